@@ -1,0 +1,2 @@
+//! slipc
+pub mod model;

@@ -1,0 +1,11 @@
+//! The spatial SLIP of paper §2.1: parameters, spring laws, flight, stance, events and the
+//! apex return map `r_1` with its composition `r_N` (eqs. 7, 10, 11).
+//!
+//! Everything here is generic over the scalar (`f64` for values, num-dual numbers for exact
+//! derivatives) and pure: no IO, no knowledge of specs, problems or solvers.
+
+pub mod params;
+pub mod spring;
+
+pub use params::{InvalidParameter, Params};
+pub use spring::{Air, BuiltinLaw, Linear, SpringLaw};
