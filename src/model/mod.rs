@@ -2,10 +2,22 @@
 //! apex return map `r_1` with its composition `r_N` (eqs. 7, 10, 11).
 //!
 //! Everything here is generic over the scalar (`f64` for values, num-dual numbers for exact
-//! derivatives) and pure: no IO, no knowledge of specs, problems or solvers.
+//! derivatives) and pure: no IO, no knowledge of specs, problems or solvers. Data flows
+//! `state` → `step` (descent, `stance`, ascent) → `map` (composition and Jacobians).
 
+pub mod error;
+pub mod map;
 pub mod params;
 pub mod spring;
+pub mod stance;
+pub mod state;
+pub mod step;
+pub mod tableau;
 
+pub use error::{DomainError, Event, Leave};
+pub use map::{ReturnJacobian, Slip, StepJacobian};
 pub use params::{InvalidParameter, Params};
 pub use spring::{Air, BuiltinLaw, Linear, SpringLaw};
+pub use stance::Accuracy;
+pub use state::{Apex, Controls};
+pub use step::{BodyState, Step, StepRecord};

@@ -63,7 +63,7 @@ pub struct Air;
 impl SpringLaw for Air {
     #[inline]
     fn force<D: DualNum<Primitive = f64> + Copy>(&self, r: D, lambda: D, leg: f64) -> D {
-        lambda * leg * (-r + leg) / r
+        lambda * leg * (-r + leg) * r.recip()
     }
 
     fn energy(&self, r: f64, lambda: f64, leg: f64) -> f64 {

@@ -1,0 +1,231 @@
+//! `slipc map`: one evaluation of `r_N` at a given apex and controls, with its Jacobian and
+//! the events of every step (DESIGN.md, JSON contract).
+
+use std::io::Write;
+
+use clap::Args;
+use serde::Serialize;
+
+use super::output::{Failure, document, num, pretty};
+use crate::model::{Accuracy, Apex, Controls, Linear, Params, Slip};
+
+#[derive(Debug, Args)]
+pub struct MapArgs {
+    /// Initial apex `x,xd,y,yd,z` (m, m/s).
+    #[arg(long, allow_hyphen_values = true)]
+    pub apex: String,
+    /// Controls of one step `theta,phi,kc,kd` (rad, or with a `deg` suffix; N/m). Repeat once
+    /// per step: the horizon is the number of `--controls`.
+    #[arg(long, required = true, allow_hyphen_values = true)]
+    pub controls: Vec<String>,
+    /// Body mass [kg].
+    #[arg(long, default_value_t = 72.7)]
+    pub mass: f64,
+    /// Leg rest length [m].
+    #[arg(long, default_value_t = 0.97)]
+    pub leg: f64,
+    /// Gravity [m/s²].
+    #[arg(long, default_value_t = 9.81)]
+    pub gravity: f64,
+    /// Integrator steps per stance phase.
+    #[arg(long, default_value_t = Accuracy::default().steps_per_phase)]
+    pub steps_per_phase: usize,
+    /// Print the stable JSON document instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn numbers(what: &str, text: &str, names: &[&str], angles: usize) -> Result<Vec<f64>, Failure> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != names.len() {
+        return Err(Failure::argument(format!(
+            "--{what} expects {} comma-separated numbers ({}), got {} in `{text}`",
+            names.len(),
+            names.join(","),
+            parts.len()
+        )));
+    }
+    parts
+        .iter()
+        .zip(names)
+        .enumerate()
+        .map(|(i, (p, name))| {
+            let (body, scale) = match p.strip_suffix("deg") {
+                Some(b) if i < angles => (b.trim(), std::f64::consts::PI / 180.0),
+                _ => (*p, 1.0),
+            };
+            body.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .map(|v| v * scale)
+                .ok_or_else(|| {
+                    Failure::argument(format!(
+                        "--{what}: `{p}` is not a finite number (component {name})"
+                    ))
+                })
+        })
+        .collect()
+}
+
+#[derive(Serialize)]
+struct StepEvents {
+    touchdown: f64,
+    bottom: f64,
+    liftoff: f64,
+    apex: f64,
+    foot: [f64; 2],
+}
+
+#[derive(Serialize)]
+struct Jacobian {
+    apex: Vec<Vec<f64>>,
+    controls: Vec<Vec<f64>>,
+}
+
+#[derive(Serialize)]
+struct MapReport {
+    model: Params,
+    spring: String,
+    accuracy: Accuracy,
+    controls: Vec<Controls<f64>>,
+    apexes: Vec<Apex<f64>>,
+    jacobian: Jacobian,
+    steps: Vec<StepEvents>,
+}
+
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|r| m.row(r).iter().copied().collect())
+        .collect()
+}
+
+pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
+    let params =
+        Params::new(a.mass, a.leg, a.gravity).map_err(|e| Failure::argument(e.to_string()))?;
+    let x = numbers("apex", &a.apex, &Apex::<f64>::NAMES, 0)?;
+    let x0 = Apex::from_array([x[0], x[1], x[2], x[3], x[4]]);
+    let us = a
+        .controls
+        .iter()
+        .map(|c| {
+            numbers("controls", c, &Controls::<f64>::NAMES, 2)
+                .map(|u| Controls::from_array([u[0], u[1], u[2], u[3]]))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let slip = Slip::new(params, Linear).with_accuracy(Accuracy::new(a.steps_per_phase));
+    let jac = slip
+        .rn_jacobian(&x0, &us)
+        .map_err(|e| Failure::domain(&e))?;
+    let records = slip.records(&x0, &us).map_err(|e| Failure::domain(&e))?;
+    let report = MapReport {
+        model: params,
+        spring: crate::model::SpringLaw::describe(&Linear),
+        accuracy: slip.accuracy,
+        controls: us.clone(),
+        apexes: jac.apexes.clone(),
+        jacobian: Jacobian {
+            apex: rows(&nalgebra::DMatrix::from_iterator(
+                5,
+                5,
+                jac.d_apex.iter().copied(),
+            )),
+            controls: rows(&jac.d_controls),
+        },
+        steps: records
+            .iter()
+            .map(|r| StepEvents {
+                touchdown: r.touchdown.t,
+                bottom: r.bottom.t,
+                liftoff: r.liftoff.t,
+                apex: r.apex_time,
+                foot: r.foot,
+            })
+            .collect(),
+    };
+    let text = if a.json {
+        pretty(&document(&report)) + "\n"
+    } else {
+        render(&report)
+    };
+    // A closed pipe is not an error of the computation.
+    let _ = out.write_all(text.as_bytes());
+    Ok(())
+}
+
+fn render(r: &MapReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let n = r.controls.len();
+    let _ = writeln!(
+        s,
+        "r_{n}: m = {} kg, l = {} m, g = {} m/s², spring {}, {} steps per stance phase\n",
+        r.model.mass(),
+        r.model.leg(),
+        r.model.gravity(),
+        r.spring,
+        r.accuracy.steps_per_phase
+    );
+    let _ = writeln!(
+        s,
+        "{:>5} {:>18} {:>18} {:>18} {:>18} {:>18}",
+        "apex", "x", "xd", "y", "yd", "z"
+    );
+    for (j, a) in r.apexes.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{j:>5} {:>18} {:>18} {:>18} {:>18} {:>18}",
+            num(a.x),
+            num(a.xd),
+            num(a.y),
+            num(a.yd),
+            num(a.z)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{:>5} {:>14} {:>14} {:>14} {:>14} {:>14} {:>14}   (times since the step's first apex, s; foot in m)",
+        "step", "touchdown", "bottom", "liftoff", "apex", "foot x", "foot y"
+    );
+    for (j, e) in r.steps.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{j:>5} {:>14.9} {:>14.9} {:>14.9} {:>14.9} {:>14.9} {:>14.9}",
+            e.touchdown, e.bottom, e.liftoff, e.apex, e.foot[0], e.foot[1]
+        );
+    }
+    let _ = writeln!(s, "\nd x_{n} / d x_0:");
+    let _ = writeln!(
+        s,
+        "{:>5} {}",
+        "",
+        ["x", "xd", "y", "yd", "z"]
+            .map(|c| format!("{c:>16}"))
+            .join("")
+    );
+    for (i, row) in r.jacobian.apex.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:>5} {}",
+            Apex::<f64>::NAMES[i],
+            row.iter()
+                .map(|v| format!("{:>16}", format!("{v:.6e}")))
+                .collect::<String>()
+        );
+    }
+    let _ = writeln!(s, "\nd x_{n} / d u (columns step by step):");
+    let header: String = (0..n)
+        .flat_map(|j| Controls::<f64>::NAMES.map(|c| format!("{:>16}", format!("{c}[{j}]"))))
+        .collect();
+    let _ = writeln!(s, "{:>5} {header}", "");
+    for (i, row) in r.jacobian.controls.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:>5} {}",
+            Apex::<f64>::NAMES[i],
+            row.iter()
+                .map(|v| format!("{:>16}", format!("{v:.6e}")))
+                .collect::<String>()
+        );
+    }
+    s
+}

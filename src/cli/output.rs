@@ -1,0 +1,104 @@
+//! Shared rendering: the JSON envelope (`"schema": 1`), failures in text and JSON with their
+//! exit status, and number formatting for tables.
+
+use std::io::Write;
+
+use serde::Serialize;
+use serde_json::{Value, json};
+
+/// A failed command: what to print and which exit status to return.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// Stable machine-readable code (`usage`, `domain`, a diagnostic code, ...).
+    pub code: String,
+    pub message: String,
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    /// 1 for a failed condition, solve or domain exit; 2 for a wrong spec or arguments.
+    pub status: i32,
+    /// Extra structured detail for the JSON document.
+    pub detail: Option<Value>,
+}
+
+impl Failure {
+    /// Malformed arguments (exit 2).
+    pub fn usage(message: &str) -> Self {
+        Failure {
+            code: "usage".into(),
+            message: message.trim_end().to_string(),
+            line: None,
+            column: None,
+            status: 2,
+            detail: None,
+        }
+    }
+
+    /// A bad argument value we checked ourselves (exit 2).
+    pub fn argument(message: impl Into<String>) -> Self {
+        Failure {
+            code: "usage".into(),
+            message: message.into(),
+            line: None,
+            column: None,
+            status: 2,
+            detail: None,
+        }
+    }
+
+    /// The map left its domain (exit 1).
+    pub fn domain(e: &crate::model::DomainError) -> Self {
+        Failure {
+            code: format!("domain.{}", e.leave.code()),
+            message: e.to_string(),
+            line: None,
+            column: None,
+            status: 1,
+            detail: serde_json::to_value(e).ok(),
+        }
+    }
+}
+
+/// Print a failure (JSON on `out` with `--json`, else text on `err`); return its status.
+pub fn fail(f: &Failure, json: bool, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    if json {
+        let mut error = json!({
+            "code": f.code,
+            "message": f.message,
+            "line": f.line,
+            "column": f.column,
+        });
+        if let (Some(d), Some(obj)) = (&f.detail, error.as_object_mut()) {
+            obj.insert("detail".into(), d.clone());
+        }
+        let _ = writeln!(out, "{}", pretty(&json!({"schema": 1, "error": error})));
+    } else {
+        let _ = writeln!(err, "error: {}", f.message);
+    }
+    f.status
+}
+
+/// Serialize a report with `"schema": 1` first.
+pub fn document<T: Serialize>(body: &T) -> Value {
+    let mut doc = serde_json::Map::new();
+    doc.insert("schema".into(), json!(1));
+    if let Ok(Value::Object(fields)) = serde_json::to_value(body) {
+        doc.extend(fields);
+    }
+    Value::Object(doc)
+}
+
+pub fn pretty(v: &Value) -> String {
+    // Serializing a `Value` cannot fail: every map key is a string.
+    serde_json::to_string_pretty(v).unwrap_or_default()
+}
+
+/// Fixed-width engineering number for tables.
+pub fn num(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if (1e-3..1e5).contains(&v.abs()) {
+        format!("{v:.9}")
+    } else {
+        format!("{v:.6e}")
+    }
+}

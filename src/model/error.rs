@@ -1,0 +1,105 @@
+//! Why a step leaves the domain of the return map (paper §2.1; implicit function theorem
+//! condition 2). Every variant carries the numbers that show why, and every failure of the
+//! model is one of these: the model never returns a NaN.
+//!
+//! Owns the error vocabulary of the model; it must not format for a particular front end
+//! beyond `Display`.
+
+use serde::Serialize;
+use thiserror::Error;
+
+use super::params::InvalidParameter;
+
+/// The events of a step, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Event {
+    Touchdown,
+    Bottom,
+    Liftoff,
+    Apex,
+}
+
+impl std::fmt::Display for Event {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Event::Touchdown => "touchdown",
+            Event::Bottom => "bottom",
+            Event::Liftoff => "liftoff",
+            Event::Apex => "apex",
+        })
+    }
+}
+
+/// How a step left the domain.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Leave {
+    #[error(
+        "touchdown unreachable: the leg reaches down to l cos(theta) = {reach:.6} m but the apex is {apex_height:.6} m high (need apex height > l cos(theta) > 0)"
+    )]
+    TouchdownUnreachable { apex_height: f64, reach: f64 },
+
+    #[error(
+        "not compressing at touchdown: the body moves away from the foot (r·v = {radial:.6e} m²/s >= 0)"
+    )]
+    NotCompressing { radial: f64 },
+
+    #[error("leg collapse: leg length fell to {length:.6e} m at {time:.6} s after touchdown")]
+    LegCollapse { length: f64, time: f64 },
+
+    #[error("the body reaches the ground (z = {z:.6e} m) {time:.6} s after touchdown")]
+    BodyReachesGround { z: f64, time: f64 },
+
+    #[error(
+        "no bottom: the leg was still compressing {after:.6} s after touchdown (the spring never stops the body)"
+    )]
+    NoBottom { after: f64 },
+
+    #[error("no liftoff: {reason} ({after:.6} s after bottom)")]
+    NoLiftoff { after: f64, reason: &'static str },
+
+    #[error(
+        "liftoff without upward velocity (zd = {vertical_speed:.6e} m/s): the step has no apex"
+    )]
+    NoApex { vertical_speed: f64 },
+
+    #[error(
+        "grazing {event}: the event function's rate {rate:.3e} is too small for a transversal crossing"
+    )]
+    Grazing { event: Event, rate: f64 },
+
+    #[error("{0}")]
+    InvalidParameter(InvalidParameter),
+}
+
+impl Leave {
+    /// A stable machine-readable name of the failure class.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Leave::TouchdownUnreachable { .. } => "touchdown_unreachable",
+            Leave::NotCompressing { .. } => "not_compressing",
+            Leave::LegCollapse { .. } => "leg_collapse",
+            Leave::BodyReachesGround { .. } => "body_reaches_ground",
+            Leave::NoBottom { .. } => "no_bottom",
+            Leave::NoLiftoff { .. } => "no_liftoff",
+            Leave::NoApex { .. } => "no_apex",
+            Leave::Grazing { .. } => "grazing",
+            Leave::InvalidParameter(_) => "invalid_parameter",
+        }
+    }
+}
+
+impl From<InvalidParameter> for Leave {
+    fn from(e: InvalidParameter) -> Self {
+        Leave::InvalidParameter(e)
+    }
+}
+
+/// A step of a multi-step map left the domain: which step (0-based) and how.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[error("step {step}: {leave}")]
+pub struct DomainError {
+    pub step: usize,
+    pub leave: Leave,
+}

@@ -1,0 +1,191 @@
+//! The N-step return map `r_N` (eqs. 10–11) and its exact Jacobians.
+//!
+//! Owns composition: `r_N` is `r_1` applied step by step, and its Jacobians are the chain
+//! rule over per-step Jacobians `A_j = d x_{j+1} / d x_j` (5×5) and
+//! `B_j = d x_{j+1} / d u_j` (5×4), each computed in one pass of `DualSVec64<9>` through
+//! the generic step. It must not know about criteria, synergies or solvers.
+
+use nalgebra::{DMatrix, SMatrix};
+use num_dual::{DualNum, DualSVec64};
+
+use super::Params;
+use super::error::DomainError;
+use super::spring::SpringLaw;
+use super::stance::Accuracy;
+use super::state::{Apex, Controls};
+use super::step::{StepRecord, record, step};
+
+/// `d x_{j+1} / d x_j`.
+pub type ApexJacobian = SMatrix<f64, 5, 5>;
+/// `d x_{j+1} / d u_j`.
+pub type ControlJacobian = SMatrix<f64, 5, 4>;
+
+/// The model a map is evaluated with: parameters, spring law, integrator accuracy.
+#[derive(Debug, Clone)]
+pub struct Slip<L> {
+    pub params: Params,
+    pub law: L,
+    pub accuracy: Accuracy,
+}
+
+/// `r_1` with its Jacobian.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepJacobian {
+    pub apex: Apex<f64>,
+    pub d_apex: ApexJacobian,
+    pub d_controls: ControlJacobian,
+}
+
+/// `r_N` with its Jacobian and the record of every step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReturnJacobian {
+    /// `x_0, x_1, …, x_N`.
+    pub apexes: Vec<Apex<f64>>,
+    /// `d x_N / d x_0` (5×5).
+    pub d_apex: ApexJacobian,
+    /// `d x_N / d (u_0, …, u_{N-1})` (5×4N, columns step by step).
+    pub d_controls: DMatrix<f64>,
+}
+
+impl<L: SpringLaw> Slip<L> {
+    pub fn new(params: Params, law: L) -> Self {
+        Slip {
+            params,
+            law,
+            accuracy: Accuracy::default(),
+        }
+    }
+
+    pub fn with_accuracy(mut self, accuracy: Accuracy) -> Self {
+        self.accuracy = accuracy;
+        self
+    }
+
+    /// `r_1(x, u)` in any scalar (eq. 7).
+    pub fn r1<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &Apex<D>,
+        u: &Controls<D>,
+    ) -> Result<Apex<D>, DomainError> {
+        step(
+            &self.params,
+            &self.law,
+            x,
+            u,
+            &self.accuracy,
+            &mut |_, _, _| {},
+        )
+        .map(|s| s.apex)
+        .map_err(|leave| DomainError { step: 0, leave })
+    }
+
+    /// `x_0, …, x_N` under controls `u_0, …, u_{N-1}` (eqs. 10–11), in any scalar.
+    pub fn rn<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x0: &Apex<D>,
+        us: &[Controls<D>],
+    ) -> Result<Vec<Apex<D>>, DomainError> {
+        let mut apexes = Vec::with_capacity(us.len() + 1);
+        apexes.push(*x0);
+        for (j, u) in us.iter().enumerate() {
+            let x = apexes[j];
+            let next = step(
+                &self.params,
+                &self.law,
+                &x,
+                u,
+                &self.accuracy,
+                &mut |_, _, _| {},
+            )
+            .map_err(|leave| DomainError { step: j, leave })?;
+            apexes.push(next.apex);
+        }
+        Ok(apexes)
+    }
+
+    /// The records of every step of `r_N` (events, feet, stance samples).
+    pub fn records(
+        &self,
+        x0: &Apex<f64>,
+        us: &[Controls<f64>],
+    ) -> Result<Vec<StepRecord>, DomainError> {
+        let mut out: Vec<StepRecord> = Vec::with_capacity(us.len());
+        let mut x = *x0;
+        for (j, u) in us.iter().enumerate() {
+            let r = record(&self.params, &self.law, &x, u, &self.accuracy)
+                .map_err(|leave| DomainError { step: j, leave })?;
+            x = r.apex;
+            out.push(r);
+        }
+        Ok(out)
+    }
+
+    /// `r_1` with `A = d x_1 / d x_0` and `B = d x_1 / d u_0`, from one dual pass.
+    pub fn r1_jacobian(
+        &self,
+        x: &Apex<f64>,
+        u: &Controls<f64>,
+    ) -> Result<StepJacobian, DomainError> {
+        type D9 = DualSVec64<9>;
+        let xs = x.to_array();
+        let dx = Apex::from_array(std::array::from_fn(|i| D9::from_re(xs[i]).derivative(i)));
+        let ua = u.to_array();
+        let du = Controls::from_array(std::array::from_fn(|i| {
+            D9::from_re(ua[i]).derivative(5 + i)
+        }));
+        let out = self.r1(&dx, &du)?;
+        let mut d_apex = ApexJacobian::zeros();
+        let mut d_controls = ControlJacobian::zeros();
+        for (row, v) in out.to_array().iter().enumerate() {
+            // A component with no dependence on any input carries no derivative vector.
+            if let Some(eps) = &v.eps.0 {
+                for col in 0..5 {
+                    d_apex[(row, col)] = eps[col];
+                }
+                for col in 0..4 {
+                    d_controls[(row, col)] = eps[5 + col];
+                }
+            }
+        }
+        Ok(StepJacobian {
+            apex: out.re(),
+            d_apex,
+            d_controls,
+        })
+    }
+
+    /// `r_N` with its Jacobians by the chain rule over steps:
+    /// `d x_N / d x_0 = A_{N-1} ⋯ A_0`, `d x_N / d u_j = A_{N-1} ⋯ A_{j+1} B_j`.
+    pub fn rn_jacobian(
+        &self,
+        x0: &Apex<f64>,
+        us: &[Controls<f64>],
+    ) -> Result<ReturnJacobian, DomainError> {
+        let n = us.len();
+        let mut apexes = Vec::with_capacity(n + 1);
+        apexes.push(*x0);
+        let mut d_apex = ApexJacobian::identity();
+        let mut d_controls = DMatrix::<f64>::zeros(5, 4 * n);
+        for (j, u) in us.iter().enumerate() {
+            let s = self
+                .r1_jacobian(&apexes[j], u)
+                .map_err(|e| DomainError { step: j, ..e })?;
+            for k in 0..j {
+                let block = s.d_apex * d_controls.fixed_view::<5, 4>(0, 4 * k);
+                d_controls
+                    .fixed_view_mut::<5, 4>(0, 4 * k)
+                    .copy_from(&block);
+            }
+            d_controls
+                .fixed_view_mut::<5, 4>(0, 4 * j)
+                .copy_from(&s.d_controls);
+            d_apex = s.d_apex * d_apex;
+            apexes.push(s.apex);
+        }
+        Ok(ReturnJacobian {
+            apexes,
+            d_apex,
+            d_controls,
+        })
+    }
+}

@@ -1,0 +1,251 @@
+//! One step of the SLIP, apex to apex (§2.1, §2.2): analytic descent to touchdown at
+//! `z = l cos(theta)` with the foot of eqs. (2)–(3), stance (eq. 6) with `kc` until bottom and
+//! `kd` after it until liftoff, analytic ascent to the next apex (`zd = 0`). This is the
+//! one-step return map `r_1` of eq. (7).
+//!
+//! Owns the sequencing of phases and the domain checks between them. Generic over the
+//! scalar: the same code gives values (`f64`) and exact Jacobians (num-dual). It must not
+//! compose steps (see `map`) nor know about problems.
+
+use num_dual::DualNum;
+use serde::Serialize;
+
+use super::error::{Event, Leave};
+use super::params::{Params, finite, positive};
+use super::spring::SpringLaw;
+use super::stance::{Accuracy, Dynamics, GRAZING, State};
+use super::state::{Apex, Controls};
+
+/// The body at an event: time since the step's initial apex, inertial position and velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BodyState<D> {
+    pub t: D,
+    pub pos: [D; 3],
+    pub vel: [D; 3],
+}
+
+impl<D: DualNum<Primitive = f64> + Copy> BodyState<D> {
+    pub fn re(&self) -> BodyState<f64> {
+        BodyState {
+            t: self.t.re(),
+            pos: self.pos.map(|v| v.re()),
+            vel: self.vel.map(|v| v.re()),
+        }
+    }
+}
+
+/// Everything a step computes, in the caller's scalar.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step<D> {
+    /// The apex this step ends at, `r_1(x, u)`.
+    pub apex: Apex<D>,
+    /// Foot position `(x^f, y^f)` (eqs. 2–3).
+    pub foot: [D; 2],
+    pub touchdown: BodyState<D>,
+    pub bottom: BodyState<D>,
+    pub liftoff: BodyState<D>,
+    /// Time of the final apex since the initial one.
+    pub apex_time: D,
+}
+
+/// A step as simulation and plots need it: events, foot, and stance samples, in `f64`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    pub initial: Apex<f64>,
+    pub controls: Controls<f64>,
+    pub apex: Apex<f64>,
+    pub foot: [f64; 2],
+    pub touchdown: BodyState<f64>,
+    pub bottom: BodyState<f64>,
+    pub liftoff: BodyState<f64>,
+    pub apex_time: f64,
+    /// Stance grid states of the integrator (compression then decompression), inertial.
+    pub stance: Vec<BodyState<f64>>,
+}
+
+impl StepRecord {
+    /// Body position and velocity at time `t` (since the initial apex) in flight: the
+    /// analytic parabola of eq. (1) from the nearest flight endpoint. `None` during stance.
+    pub fn flight_at(&self, t: f64, gravity: f64) -> Option<BodyState<f64>> {
+        let from = if t <= self.touchdown.t {
+            let a = &self.initial;
+            BodyState {
+                t: 0.0,
+                pos: [a.x, a.y, a.z],
+                vel: [a.xd, a.yd, 0.0],
+            }
+        } else if t >= self.liftoff.t {
+            self.liftoff
+        } else {
+            return None;
+        };
+        let dt = t - from.t;
+        Some(BodyState {
+            t,
+            pos: [
+                from.pos[0] + from.vel[0] * dt,
+                from.pos[1] + from.vel[1] * dt,
+                from.pos[2] + from.vel[2] * dt - 0.5 * gravity * dt * dt,
+            ],
+            vel: [from.vel[0], from.vel[1], from.vel[2] - gravity * dt],
+        })
+    }
+
+    /// Duration of the stance phase.
+    pub fn contact_time(&self) -> f64 {
+        self.liftoff.t - self.touchdown.t
+    }
+
+    /// Duration of flight: apex to touchdown plus liftoff to apex.
+    pub fn flight_time(&self) -> f64 {
+        self.apex_time - self.contact_time()
+    }
+}
+
+fn check_inputs(x: &Apex<f64>, u: &Controls<f64>) -> Result<(), Leave> {
+    finite("apex x", x.x)?;
+    finite("apex xd", x.xd)?;
+    finite("apex y", x.y)?;
+    finite("apex yd", x.yd)?;
+    positive("apex z", x.z)?;
+    finite("theta", u.theta)?;
+    finite("phi", u.phi)?;
+    positive("kc", u.kc)?;
+    positive("kd", u.kd)?;
+    Ok(())
+}
+
+/// The one-step return map `r_1(x, u)` (eq. 7) with its event data. `observe` sees the stance
+/// grid states as `(phase start event, time since that event, foot-frame state)`.
+pub fn step<D, L>(
+    params: &Params,
+    law: &L,
+    x: &Apex<D>,
+    u: &Controls<D>,
+    acc: &Accuracy,
+    observe: &mut dyn FnMut(Event, f64, &State<D>),
+) -> Result<Step<D>, Leave>
+where
+    D: DualNum<Primitive = f64> + Copy,
+    L: SpringLaw,
+{
+    check_inputs(&x.re(), &u.re())?;
+    let (l, g) = (params.leg(), params.gravity());
+
+    // Descent: touchdown when z = l cos(theta).
+    let (st, ct) = u.theta.sin_cos();
+    let reach = ct * l;
+    let drop = x.z - reach;
+    if !(reach.re() > 0.0 && drop.re() > 0.0) {
+        return Err(Leave::TouchdownUnreachable {
+            apex_height: x.z.re(),
+            reach: reach.re(),
+        });
+    }
+    let t_td = (drop * (2.0 / g)).sqrt();
+    // The touchdown event z - l cos(theta) crosses at rate g t_td: zero when the apex itself
+    // is the touchdown, where the touchdown time has no derivative.
+    let rate = g * t_td.re();
+    if !(rate > GRAZING * (g * l).sqrt()) {
+        return Err(Leave::Grazing {
+            event: Event::Touchdown,
+            rate: -rate,
+        });
+    }
+    let (sp, cp) = u.phi.sin_cos();
+    // Foot frame at touchdown (eqs. 4–5): r = body - foot.
+    let xh = -(st * cp) * l;
+    let yh = -(st * sp) * l;
+    let body_td = [x.x + x.xd * t_td, x.y + x.yd * t_td, reach];
+    let foot = [body_td[0] - xh, body_td[1] - yh];
+    let y_td: State<D> = [xh, yh, reach, x.xd, x.yd, -(t_td * g)];
+    let radial = xh * x.xd + yh * x.yd + reach * y_td[5];
+    if !(radial.re() < 0.0) {
+        return Err(Leave::NotCompressing {
+            radial: radial.re(),
+        });
+    }
+
+    let dynamics = Dynamics { law, params };
+    // Compression with kc until bottom, then decompression with kd until liftoff.
+    let (y_b, t_c) = dynamics.phase(&y_td, u.kc, Event::Bottom, acc, &mut |t, s| {
+        observe(Event::Touchdown, t, s)
+    })?;
+    let (y_lo, t_d) = dynamics.phase(&y_b, u.kd, Event::Liftoff, acc, &mut |t, s| {
+        observe(Event::Bottom, t, s)
+    })?;
+    let zd = y_lo[5];
+    if !(zd.re() > 0.0) {
+        return Err(Leave::NoApex {
+            vertical_speed: zd.re(),
+        });
+    }
+
+    // Ascent to the next apex, zd = 0.
+    let t_up = zd / g;
+    let inertial = |s: &State<D>, t: D| BodyState {
+        t,
+        pos: [s[0] + foot[0], s[1] + foot[1], s[2]],
+        vel: [s[3], s[4], s[5]],
+    };
+    let t_b = t_td + t_c;
+    let t_lo = t_b + t_d;
+    let touchdown = inertial(&y_td, t_td);
+    let bottom = inertial(&y_b, t_b);
+    let liftoff = inertial(&y_lo, t_lo);
+    let apex = Apex {
+        x: liftoff.pos[0] + y_lo[3] * t_up,
+        xd: y_lo[3],
+        y: liftoff.pos[1] + y_lo[4] * t_up,
+        yd: y_lo[4],
+        z: y_lo[2] + zd * zd * (0.5 / g),
+    };
+    Ok(Step {
+        apex,
+        foot,
+        touchdown,
+        bottom,
+        liftoff,
+        apex_time: t_lo + t_up,
+    })
+}
+
+/// `r_1` on values, with the full record of the step (events, foot, stance samples).
+pub fn record<L: SpringLaw>(
+    params: &Params,
+    law: &L,
+    x: &Apex<f64>,
+    u: &Controls<f64>,
+    acc: &Accuracy,
+) -> Result<StepRecord, Leave> {
+    let mut samples: Vec<(Event, f64, State<f64>)> = Vec::new();
+    let s = step(params, law, x, u, acc, &mut |e, t, y| {
+        samples.push((e, t, *y))
+    })?;
+    let stance = samples
+        .iter()
+        .map(|&(e, t, y)| {
+            let t0 = if e == Event::Touchdown {
+                s.touchdown.t
+            } else {
+                s.bottom.t
+            };
+            BodyState {
+                t: t0 + t,
+                pos: [y[0] + s.foot[0], y[1] + s.foot[1], y[2]],
+                vel: [y[3], y[4], y[5]],
+            }
+        })
+        .collect();
+    Ok(StepRecord {
+        initial: *x,
+        controls: *u,
+        apex: s.apex,
+        foot: s.foot,
+        touchdown: s.touchdown,
+        bottom: s.bottom,
+        liftoff: s.liftoff,
+        apex_time: s.apex_time,
+        stance,
+    })
+}

@@ -1,0 +1,159 @@
+//! `slipc map` as a user runs it: exit codes, the JSON contract, and the rendered report.
+
+use std::process::Command;
+
+use serde_json::Value;
+
+fn slipc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("the slipc binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Round every number to 10 significant digits so snapshots hold across machines.
+fn rounded(v: Value) -> Value {
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(f) if f != 0.0 && !n.is_i64() && !n.is_u64() => {
+                let digits = 9 - f.abs().log10().floor() as i32;
+                let scale = 10f64.powi(digits.clamp(-300, 300));
+                serde_json::json!((f * scale).round() / scale)
+            }
+            _ => Value::Number(n),
+        },
+        Value::Array(a) => Value::Array(a.into_iter().map(rounded).collect()),
+        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, rounded(v))).collect()),
+        other => other,
+    }
+}
+
+const SPRINTER: [&str; 5] = [
+    "map",
+    "--apex",
+    "0,8.22,0,0,0.886",
+    "--controls",
+    "27.34deg,0,18770,18770",
+];
+
+#[test]
+fn map_json_follows_the_contract() {
+    let mut args = SPRINTER.to_vec();
+    args.extend(["--controls", "0.48,0.02,18500,19000", "--json"]);
+    let (status, out, _) = slipc(&args);
+    assert_eq!(status, 0);
+    let doc: Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(doc["schema"], 1);
+    assert_eq!(doc["apexes"].as_array().map(Vec::len), Some(3));
+    assert_eq!(doc["jacobian"]["apex"].as_array().map(Vec::len), Some(5));
+    assert_eq!(
+        doc["jacobian"]["controls"][0].as_array().map(Vec::len),
+        Some(8)
+    );
+    for key in ["touchdown", "bottom", "liftoff", "apex", "foot"] {
+        assert!(doc["steps"][1].get(key).is_some(), "steps[1].{key}");
+    }
+    insta::assert_json_snapshot!("map_two_steps", rounded(doc));
+}
+
+#[test]
+fn map_prints_a_readable_report() {
+    let (status, out, _) = slipc(&SPRINTER);
+    assert_eq!(status, 0);
+    insta::assert_snapshot!("map_sprinter_text", out);
+}
+
+#[test]
+fn leaving_the_domain_exits_1_with_the_reason_in_words() {
+    let (status, out, err) = slipc(&[
+        "map",
+        "--apex",
+        "0,8.22,0,0,0.5",
+        "--controls",
+        "27.34deg,0,18770,18770",
+    ]);
+    assert_eq!(status, 1);
+    assert!(out.is_empty());
+    assert!(err.contains("touchdown unreachable"), "{err}");
+
+    let (status, out, _) = slipc(&[
+        "map",
+        "--apex",
+        "0,8.22,0,0,0.5",
+        "--controls",
+        "27.34deg,0,18770,18770",
+        "--json",
+    ]);
+    assert_eq!(status, 1);
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["schema"], 1);
+    assert_eq!(doc["error"]["code"], "domain.touchdown_unreachable");
+    assert_eq!(doc["error"]["detail"]["step"], 0);
+}
+
+#[test]
+fn malformed_arguments_exit_2() {
+    for args in [
+        vec![
+            "map",
+            "--apex",
+            "0,8.22,0,0",
+            "--controls",
+            "0.4,0,18770,18770",
+        ],
+        vec![
+            "map",
+            "--apex",
+            "0,8.22,0,0,zero",
+            "--controls",
+            "0.4,0,18770,18770",
+        ],
+        vec!["map", "--apex", "0,8.22,0,0,0.886"],
+        vec![
+            "map",
+            "--apex",
+            "0,8.22,0,0,0.886",
+            "--controls",
+            "0.4,0,18770,18770",
+            "--mass",
+            "-1",
+        ],
+        vec![
+            "map",
+            "--apex",
+            "0,8.22,0,0,0.886",
+            "--controls",
+            "0.4,0,18770,inf",
+        ],
+        vec!["frobnicate"],
+    ] {
+        let (status, _, err) = slipc(&args);
+        assert_eq!(status, 2, "{args:?}: {err}");
+        assert!(!err.is_empty());
+        let mut json = args.clone();
+        json.push("--json");
+        let (status, out, _) = slipc(&json);
+        assert_eq!(status, 2, "{json:?}");
+        let doc: Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(doc["error"]["code"], "usage");
+    }
+}
+
+#[test]
+fn a_negative_stiffness_is_a_domain_error_in_words() {
+    let (status, _, err) = slipc(&[
+        "map",
+        "--apex",
+        "0,8.22,0,0,0.886",
+        "--controls",
+        "0.4,0,-5,18770",
+    ]);
+    assert_eq!(status, 1);
+    assert!(err.contains("invalid kc = -5"), "{err}");
+}
