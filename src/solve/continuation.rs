@@ -1,0 +1,311 @@
+//! Continuation of a solution of `F(p, u) = 0` along a path `p(s)`, `s ∈ [0, 1]` (paper §2.5):
+//! halve the increment when Newton fails, grow it by 30% after convergence in fewer than 4
+//! iterations, clamp the last step at the end of the path, give up below a minimum increment.
+//!
+//! Owns the step rule, the tangent predictor and the branch-jump guard. The paper's rule
+//! starts with the whole path as its first increment, which can land Newton on a branch not
+//! connected to the start (DESIGN.md, hazards). Every step here is predicted along the
+//! tangent `du/ds = -F_u⁻¹ F_p dp/ds` and a corrector that strays from the prediction by more
+//! than a fraction of the step is rejected like a failed Newton, so every answer is connected
+//! to the start. It must not know what `p` and `u` mean.
+
+use nalgebra::DVector;
+use serde::Serialize;
+
+use super::newton::{Newton, NewtonConfig, NewtonFailure};
+use super::{Linearised, ParametrisedMap, singular_values};
+
+/// A path in parameter space.
+pub trait Path {
+    fn point(&self, s: f64) -> DVector<f64>;
+    fn tangent(&self, s: f64) -> DVector<f64>;
+}
+
+/// The segment `J` from `from` to `to` (§2.5).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    pub from: DVector<f64>,
+    pub to: DVector<f64>,
+}
+
+impl Path for Segment {
+    fn point(&self, s: f64) -> DVector<f64> {
+        &self.from + (&self.to - &self.from) * s
+    }
+    fn tangent(&self, _s: f64) -> DVector<f64> {
+        &self.to - &self.from
+    }
+}
+
+/// Step rule and guard settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct ContinuationConfig {
+    pub newton: NewtonConfig,
+    /// First increment in `s` (the paper: 1, the whole segment).
+    pub first: f64,
+    /// Give up when the increment falls below this.
+    pub min_increment: f64,
+    /// Growth after a quick convergence (§2.5: 30%).
+    pub growth: f64,
+    /// "Quick" means fewer than this many Newton iterations (§2.5: 4).
+    pub quick: usize,
+    /// Reject a corrector further than this fraction of the predicted step from the
+    /// prediction (plus `guard_floor` in absolute terms).
+    pub guard: f64,
+    pub guard_floor: f64,
+    /// Safety cap on accepted and rejected steps together.
+    pub max_steps: usize,
+}
+
+impl Default for ContinuationConfig {
+    fn default() -> Self {
+        ContinuationConfig {
+            newton: NewtonConfig::default(),
+            first: 1.0,
+            min_increment: 1e-6,
+            growth: 1.3,
+            quick: 4,
+            guard: 0.5,
+            guard_floor: 1e-9,
+            max_steps: 10_000,
+        }
+    }
+}
+
+/// Counters of one continuation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ContinuationStats {
+    pub accepted: usize,
+    pub rejected: usize,
+    /// Rejections by the branch-jump guard (Newton converged, but elsewhere).
+    pub guarded: usize,
+    pub newton_iterations: usize,
+    pub evaluations: usize,
+}
+
+/// Why the last attempted step failed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Stop {
+    /// `F_u` became singular: the solution branch folds back (IFT condition 3 fails).
+    /// `sigma_min` is the smallest singular value of `F_u` at the last solution, `relative`
+    /// the same divided by its value at the start of the path.
+    Fold { sigma_min: f64, relative: f64 },
+    /// The map's domain ends here (the message says how).
+    Domain { message: String },
+    /// Newton did not converge (or converged onto another branch).
+    NoConvergence { message: String },
+}
+
+/// Continuation that stopped before the end of the path.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ContinuationFailure {
+    /// How far along the path the last accepted solution is.
+    pub reached: f64,
+    /// The last accepted solution, at `p(reached)`.
+    pub u: Vec<f64>,
+    pub stop: Stop,
+    pub stats: ContinuationStats,
+}
+
+impl std::fmt::Display for ContinuationFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let pct = 100.0 * self.reached;
+        match &self.stop {
+            Stop::Fold {
+                sigma_min,
+                relative,
+            } => write!(
+                f,
+                "the solution branch folds {pct:.4}% of the way along the path (smallest singular value of df/du {sigma_min:.2e}, {relative:.2e} of its value at the start): the perturbation lies beyond a fold"
+            ),
+            Stop::Domain { message } => write!(
+                f,
+                "continuation stopped {pct:.4}% of the way along the path: {message}"
+            ),
+            Stop::NoConvergence { message } => write!(
+                f,
+                "continuation stopped {pct:.4}% of the way along the path: {message}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ContinuationFailure {}
+
+/// The continued solution at the end of the path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Continued {
+    pub u: DVector<f64>,
+    pub residual: f64,
+    pub stats: ContinuationStats,
+}
+
+/// Continuation with a configuration.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Continuation {
+    pub config: ContinuationConfig,
+}
+
+impl Continuation {
+    pub fn new(config: ContinuationConfig) -> Self {
+        Continuation { config }
+    }
+
+    /// Continue the solution `u0` of `F(path(0), u) = 0` to `path(1)`.
+    pub fn run<M: ParametrisedMap, P: Path>(
+        &self,
+        map: &M,
+        path: &P,
+        u0: &DVector<f64>,
+    ) -> Result<Continued, ContinuationFailure> {
+        let c = &self.config;
+        let newton = Newton::new(c.newton);
+        let mut stats = ContinuationStats::default();
+        let fail =
+            |s: f64, u: &DVector<f64>, stop: Stop, stats: ContinuationStats| ContinuationFailure {
+                reached: s,
+                u: u.iter().copied().collect(),
+                stop,
+                stats,
+            };
+
+        // The start must itself be a solution: refine it (and learn its tangent).
+        let p0 = path.point(0.0);
+        let start = newton
+            .solve(map, &p0, u0)
+            .map_err(|e| fail(0.0, u0, classify(&e, f64::NAN), stats))?;
+        stats.newton_iterations += start.iterations;
+        let mut u = start.u;
+        let mut residual = start.residual;
+        let mut s = 0.0;
+        let mut ds = c.first.clamp(c.min_increment, 1.0);
+        let mut lin = map.linearise(&p0, &u).map_err(|e| {
+            fail(
+                0.0,
+                &u,
+                Stop::Domain {
+                    message: e.to_string(),
+                },
+                stats,
+            )
+        })?;
+        stats.evaluations += 1;
+        let start_sigma = sigma_min(&lin.f_u);
+        let mut last_stop = None;
+
+        while s < 1.0 {
+            if stats.accepted + stats.rejected >= c.max_steps || ds < c.min_increment {
+                let stop = last_stop.unwrap_or(Stop::NoConvergence {
+                    message: "the step limit was reached".into(),
+                });
+                return Err(fail(s, &u, refine_fold(stop, &lin, start_sigma), stats));
+            }
+            let s_next = (s + ds).min(1.0);
+            let h = s_next - s;
+            // Tangent predictor: F_u du = -F_p dp.
+            let dp = path.tangent(s) * h;
+            let predicted = match lin.f_u.clone().lu().solve(&(&lin.f_p * &dp)) {
+                Some(du) if du.iter().all(|v| v.is_finite()) => &u - du,
+                _ => {
+                    let sigma = sigma_min(&lin.f_u);
+                    let stop = Stop::Fold {
+                        sigma_min: sigma,
+                        relative: sigma / start_sigma,
+                    };
+                    return Err(fail(s, &u, stop, stats));
+                }
+            };
+            let p_next = path.point(s_next);
+            match newton.solve(map, &p_next, &predicted) {
+                Ok(sol) => {
+                    stats.newton_iterations += sol.iterations;
+                    let strayed = (&sol.u - &predicted).norm();
+                    let stepped = (&predicted - &u).norm();
+                    if strayed > c.guard * stepped + c.guard_floor * (1.0 + u.norm()) {
+                        stats.rejected += 1;
+                        stats.guarded += 1;
+                        last_stop = Some(Stop::NoConvergence {
+                            message: format!(
+                                "Newton converged {strayed:.3e} away from the tangent prediction (step {stepped:.3e}): another branch"
+                            ),
+                        });
+                        ds = h / 2.0;
+                        continue;
+                    }
+                    match map.linearise(&p_next, &sol.u) {
+                        Ok(l) => {
+                            stats.evaluations += 1;
+                            lin = l;
+                        }
+                        Err(e) => {
+                            stats.rejected += 1;
+                            last_stop = Some(Stop::Domain {
+                                message: e.to_string(),
+                            });
+                            ds = h / 2.0;
+                            continue;
+                        }
+                    }
+                    stats.accepted += 1;
+                    s = s_next;
+                    u = sol.u;
+                    residual = sol.residual;
+                    ds = if sol.iterations < c.quick {
+                        h * c.growth
+                    } else {
+                        h
+                    };
+                    last_stop = None;
+                }
+                Err(e) => {
+                    if let NewtonFailure::Domain { .. } = e {
+                        stats.evaluations += 1;
+                    }
+                    stats.rejected += 1;
+                    last_stop = Some(classify(&e, start_sigma));
+                    ds = h / 2.0;
+                }
+            }
+        }
+        Ok(Continued { u, residual, stats })
+    }
+}
+
+fn classify<E: std::error::Error>(e: &NewtonFailure<E>, start_sigma: f64) -> Stop {
+    match e {
+        NewtonFailure::Singular { sigma_min, .. } => Stop::Fold {
+            sigma_min: *sigma_min,
+            relative: sigma_min / start_sigma,
+        },
+        NewtonFailure::Domain { error, .. } => Stop::Domain {
+            message: error.to_string(),
+        },
+        other => Stop::NoConvergence {
+            message: other.to_string(),
+        },
+    }
+}
+
+fn sigma_min(m: &nalgebra::DMatrix<f64>) -> f64 {
+    singular_values(m).last().copied().unwrap_or(0.0)
+}
+
+/// Below the minimum increment, an `F_u` whose smallest singular value fell far below its
+/// value at the start means the branch folds there (`sigma_min ~ sqrt(s_fold - s)`), whatever
+/// the last Newton failure looked like; a domain boundary stays a domain boundary.
+fn refine_fold(stop: Stop, lin: &Linearised, start_sigma: f64) -> Stop {
+    let sigma = sigma_min(&lin.f_u);
+    match stop {
+        Stop::Domain { .. } => stop,
+        _ if sigma < FOLD_DROP * start_sigma => Stop::Fold {
+            sigma_min: sigma,
+            relative: sigma / start_sigma,
+        },
+        other => other,
+    }
+}
+
+/// A stalled continuation whose smallest singular value fell below this fraction of its
+/// value at the start has met a fold.
+const FOLD_DROP: f64 = 0.05;

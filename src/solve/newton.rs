@@ -1,0 +1,152 @@
+//! Newton's method on `F(p, u) = 0` for fixed `p`, with typed failures.
+//!
+//! Owns the iteration, its termination and its failure classes. The convergence test is on
+//! the residual's max-norm; the map's rows must therefore be scaled comparably (the lowering
+//! stage does that). It must not damp or globalise: continuation owns robustness, so that
+//! every answer stays on the branch it was continued along.
+
+use nalgebra::DVector;
+use thiserror::Error;
+
+use super::{ParametrisedMap, inverse_condition, singular_values};
+
+/// Termination settings.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NewtonConfig {
+    /// Converged when `max |F| <= tolerance`.
+    pub tolerance: f64,
+    /// Give up after this many iterations.
+    pub max_iterations: usize,
+    /// Diverged when the residual grows by more than this factor over the initial one.
+    pub divergence: f64,
+    /// Singular when `sigma_min / sigma_max` of `F_u` is below this.
+    pub singular: f64,
+}
+
+impl Default for NewtonConfig {
+    fn default() -> Self {
+        NewtonConfig {
+            tolerance: 1e-10,
+            max_iterations: 20,
+            divergence: 1e6,
+            singular: 1e-13,
+        }
+    }
+}
+
+/// A converged Newton iteration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewtonSolution {
+    pub u: DVector<f64>,
+    /// `max |F|` at `u`.
+    pub residual: f64,
+    pub iterations: usize,
+}
+
+/// Why Newton stopped without converging.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum NewtonFailure<E: std::error::Error> {
+    #[error(
+        "singular Jacobian at iteration {iteration} (smallest singular value {sigma_min:.3e}, {inverse_condition:.3e} of the largest)"
+    )]
+    Singular {
+        iteration: usize,
+        sigma_min: f64,
+        inverse_condition: f64,
+    },
+    #[error("diverged at iteration {iteration} (residual {residual:.3e})")]
+    Diverged { iteration: usize, residual: f64 },
+    #[error("left the domain at iteration {iteration}: {error}")]
+    Domain { iteration: usize, error: E },
+    #[error("no convergence in {iterations} iterations (residual {residual:.3e})")]
+    NoConvergence { iterations: usize, residual: f64 },
+}
+
+/// Newton's method with a configuration.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Newton {
+    pub config: NewtonConfig,
+}
+
+fn max_norm(v: &DVector<f64>) -> f64 {
+    v.iter().fold(0.0, |m, x| {
+        if x.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(x.abs())
+        }
+    })
+}
+
+impl Newton {
+    pub fn new(config: NewtonConfig) -> Self {
+        Newton { config }
+    }
+
+    /// Solve `F(p, u) = 0` from `u0`.
+    pub fn solve<M: ParametrisedMap>(
+        &self,
+        map: &M,
+        p: &DVector<f64>,
+        u0: &DVector<f64>,
+    ) -> Result<NewtonSolution, NewtonFailure<M::Error>> {
+        let c = &self.config;
+        let mut u = u0.clone();
+        let mut initial = None;
+        let mut iteration = 0;
+        loop {
+            let lin = map
+                .linearise(p, &u)
+                .map_err(|error| NewtonFailure::Domain { iteration, error })?;
+            let residual = max_norm(&lin.f);
+            if residual <= c.tolerance {
+                return Ok(NewtonSolution {
+                    u,
+                    residual,
+                    iterations: iteration,
+                });
+            }
+            let r0 = *initial.get_or_insert(residual);
+            if !(residual <= c.divergence * r0.max(c.tolerance)) {
+                return Err(NewtonFailure::Diverged {
+                    iteration,
+                    residual,
+                });
+            }
+            if iteration == c.max_iterations {
+                return Err(NewtonFailure::NoConvergence {
+                    iterations: iteration,
+                    residual,
+                });
+            }
+            let singular = |lin: &super::Linearised| {
+                let s = singular_values(&lin.f_u);
+                let (max, min) = (
+                    s.first().copied().unwrap_or(0.0),
+                    s.last().copied().unwrap_or(0.0),
+                );
+                NewtonFailure::Singular {
+                    iteration,
+                    sigma_min: min,
+                    inverse_condition: if max > 0.0 { min / max } else { 0.0 },
+                }
+            };
+            let step = lin
+                .f_u
+                .clone()
+                .lu()
+                .solve(&lin.f)
+                .ok_or_else(|| singular(&lin))?;
+            if !step.iter().all(|v| v.is_finite()) {
+                return Err(singular(&lin));
+            }
+            // Near-singular systems solve "successfully" into garbage: test the condition
+            // only when the step is suspiciously large, to keep the common path cheap.
+            if step.norm() > 1e3 * (1.0 + u.norm()) && inverse_condition(&lin.f_u) < c.singular {
+                return Err(singular(&lin));
+            }
+            u -= step;
+            iteration += 1;
+        }
+    }
+}
