@@ -15,5 +15,6 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cli;
+pub mod gait;
 pub mod model;
 pub mod solve;

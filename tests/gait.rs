@@ -1,0 +1,234 @@
+//! Reference gaits: the sprinter fit of §3.4 against an independent computation, periodicity
+//! (up to a rotation for circle hopping), the alternating gait's two-step period, and clear
+//! failures for gaits that cannot exist.
+
+use slipc::gait::{Gait, GaitError, GaitSpec};
+use slipc::model::{Linear, Params, Slip};
+
+fn sprinter() -> Slip<Linear> {
+    Slip::new(Params::SPRINTER, Linear)
+}
+
+fn sprinter_fit() -> Gait {
+    Gait::solve(
+        &sprinter(),
+        &GaitSpec::Fit {
+            contact_time: 0.110,
+            flight_time: 0.141,
+            contact_speed: 8.1,
+        },
+    )
+    .expect("the sprinter gait exists")
+}
+
+fn close(got: f64, want: f64, rel: f64) -> bool {
+    (got - want).abs() <= rel * want.abs()
+}
+
+#[test]
+fn the_sprinter_fit_matches_an_independent_computation() {
+    let g = sprinter_fit();
+    let u = g.controls[0];
+    // Independent values: theta* ≈ 27.34°, k* ≈ 18.77 kN/m, z* ≈ 0.886 m, xd* ≈ 8.22 m/s.
+    assert!(
+        close(u.theta.to_degrees(), 27.34, 5e-4),
+        "theta* = {}",
+        u.theta.to_degrees()
+    );
+    assert!(close(u.kc, 18_770.0, 5e-4), "k* = {}", u.kc);
+    assert!(close(g.apex.z, 0.886, 5e-4), "z* = {}", g.apex.z);
+    assert!(close(g.apex.xd, 8.22, 5e-4), "xd* = {}", g.apex.xd);
+    assert_eq!((u.phi, u.kc), (0.0, u.kd), "neutral: phi* = 0, kc* = kd*");
+    assert_eq!((g.apex.y, g.apex.yd), (0.0, 0.0));
+    // The fit meets its own conditions.
+    let s = g.summary(&sprinter()).unwrap();
+    assert!((s.contact_time - 0.110).abs() < 1e-12, "{}", s.contact_time);
+    assert!((s.flight_time - 0.141).abs() < 1e-12, "{}", s.flight_time);
+    assert!((s.contact_speed - 8.1).abs() < 1e-11, "{}", s.contact_speed);
+    // About 2.4 cm of flight above touchdown (DESIGN.md, hazards).
+    assert!(
+        (s.flight_height - 0.0244).abs() < 1e-3,
+        "{}",
+        s.flight_height
+    );
+    println!(
+        "sprinter: theta* = {:.10}°, k* = {:.10} N/m, z* = {:.10} m, xd* = {:.10} m/s",
+        u.theta.to_degrees(),
+        u.kc,
+        g.apex.z,
+        g.apex.xd
+    );
+}
+
+#[test]
+fn the_fitted_gait_is_periodic_over_five_steps() {
+    let g = sprinter_fit();
+    let (xs, us) = g.reference(&sprinter(), 5).unwrap();
+    let step = xs[1].x - xs[0].x;
+    for (j, x) in xs.iter().enumerate() {
+        let shifted = slipc::model::Apex {
+            x: x.x - step * j as f64,
+            ..*x
+        };
+        assert!(shifted.distance(&g.apex) <= 1e-10, "apex {j}: {x:?}");
+    }
+    assert!(us.iter().all(|u| *u == g.controls[0]));
+}
+
+#[test]
+fn a_neutral_gait_solves_its_one_missing_value() {
+    let slip = sprinter();
+    let fit = sprinter_fit();
+    let u = fit.controls[0];
+    for missing in 0..4 {
+        let mut v = [
+            Some(u.theta),
+            Some(u.kc),
+            Some(fit.apex.z),
+            Some(fit.apex.xd),
+        ];
+        v[missing] = None;
+        let g = Gait::solve(
+            &slip,
+            &GaitSpec::Neutral {
+                theta: v[0],
+                k: v[1],
+                height: v[2],
+                speed: v[3],
+            },
+        )
+        .unwrap();
+        let got = [g.controls[0].theta, g.controls[0].kc, g.apex.z, g.apex.xd];
+        let want = [u.theta, u.kc, fit.apex.z, fit.apex.xd];
+        assert!(
+            close(got[missing], want[missing], 1e-8),
+            "value {missing}: {got:?}"
+        );
+    }
+    let two_missing = GaitSpec::Neutral {
+        theta: None,
+        k: None,
+        height: Some(0.9),
+        speed: Some(8.0),
+    };
+    assert!(matches!(
+        Gait::solve(&slip, &two_missing),
+        Err(GaitError::Invalid(_))
+    ));
+}
+
+#[test]
+fn circle_hopping_apexes_lie_on_a_circle_and_turn_by_the_declared_angle() {
+    let slip = sprinter();
+    let turn = 8f64.to_radians();
+    let g = Gait::solve(
+        &slip,
+        &GaitSpec::Circle {
+            speed: 5.0,
+            height: 1.0,
+            turn,
+            k: 20_000.0,
+        },
+    )
+    .unwrap();
+    let c = g.centre.unwrap();
+    let (xs, _) = g.reference(&slip, 4).unwrap();
+    let radius = |x: &slipc::model::Apex<f64>| ((x.x - c[0]).powi(2) + (x.y - c[1]).powi(2)).sqrt();
+    let r0 = radius(&xs[0]);
+    for w in xs.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert!(
+            (radius(b) - r0).abs() <= 1e-9 * r0,
+            "radius {} vs {r0}",
+            radius(b)
+        );
+        let turned = b.yd.atan2(b.xd) - a.yd.atan2(a.xd);
+        assert!((turned - turn).abs() <= 1e-10, "turned {turned}");
+        assert!((b.z - a.z).abs() <= 1e-10);
+        assert!(((b.xd.hypot(b.yd)) - 5.0).abs() <= 1e-10);
+    }
+}
+
+#[test]
+fn back_and_forth_hopping_reverses_every_step() {
+    let slip = sprinter();
+    let g = Gait::solve(
+        &slip,
+        &GaitSpec::BackAndForth {
+            speed: 1.0,
+            height: 1.0,
+            k: 20_000.0,
+        },
+    )
+    .unwrap();
+    let (xs, _) = g.reference(&slip, 2).unwrap();
+    assert!(
+        (xs[1].xd + 1.0).abs() <= 1e-10 && (xs[2].xd - 1.0).abs() <= 1e-10,
+        "{xs:?}"
+    );
+    assert!(xs[2].distance(&xs[0]) <= 1e-10);
+}
+
+#[test]
+fn the_alternating_gait_repeats_after_two_steps() {
+    let slip = sprinter();
+    let g = Gait::solve(
+        &slip,
+        &GaitSpec::Alternating {
+            speed: 5.0,
+            height: 1.0,
+            width: 0.1,
+            k: 20_000.0,
+        },
+    )
+    .unwrap();
+    assert_eq!(g.period(), 2);
+    let (xs, us) = g.reference(&slip, 4).unwrap();
+    // Mirror image after one step, the same state (advanced) after two.
+    assert!((xs[1].yd + xs[0].yd).abs() <= 1e-10);
+    assert!(xs[0].yd.abs() > 1e-3, "the body sways");
+    let stride = xs[2].x - xs[0].x;
+    for j in 0..2 {
+        let a = xs[j + 2];
+        let shifted = slipc::model::Apex {
+            x: a.x - stride,
+            ..a
+        };
+        assert!(
+            shifted.distance(&xs[j]) <= 1e-10,
+            "{:?} vs {:?}",
+            xs[j + 2],
+            xs[j]
+        );
+    }
+    assert_eq!(us[0].phi, -us[1].phi);
+    // The feet are `width` apart.
+    let recs = slip.records(&xs[0], &us[..2]).unwrap();
+    assert!(((recs[0].foot[1] - recs[1].foot[1]).abs() - 0.1).abs() <= 1e-10);
+}
+
+#[test]
+fn an_impossible_gait_says_which_condition_fails() {
+    // 50 m/s over 0.11 s of contact is 5.5 m of stance for a 0.97 m leg.
+    let e = Gait::solve(
+        &sprinter(),
+        &GaitSpec::Fit {
+            contact_time: 0.110,
+            flight_time: 0.141,
+            contact_speed: 50.0,
+        },
+    )
+    .unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("could not"), "{msg}");
+    assert!(!msg.contains("NaN"), "{msg}");
+    let negative = Gait::solve(
+        &sprinter(),
+        &GaitSpec::Fit {
+            contact_time: -0.1,
+            flight_time: 0.141,
+            contact_speed: 8.1,
+        },
+    );
+    assert!(matches!(negative, Err(GaitError::Invalid(_))));
+}
