@@ -560,3 +560,61 @@ fn step_errors_name_their_step() {
     assert_eq!(e.step, 1);
     assert!(e.to_string().starts_with("step 1: "), "{e}");
 }
+
+#[test]
+fn the_foot_chart_is_the_same_map_and_regular_at_theta_zero() {
+    let slip = sprinter();
+    let (x, u) = lateral_point();
+    let l = slip.params.leg();
+    let c = Chart::Foot.from_angles(&u, l);
+    let by_angles = slip.r1(&x, &u).unwrap();
+    let by_foot = slip.rn_in(Chart::Foot, &x, &[c]).unwrap()[1];
+    assert!(
+        by_angles.distance(&by_foot) <= 1e-12,
+        "{by_angles:?} vs {by_foot:?}"
+    );
+    // The foot-chart Jacobian against central differences in the foot chart.
+    let j = slip.r1_jacobian_in(Chart::Foot, &x, &c).unwrap();
+    for col in 0..2 {
+        let h = 1e-4;
+        let f = |d: f64| {
+            let mut cc = c;
+            cc[col] += d;
+            slip.rn_in(Chart::Foot, &x, &[cc]).unwrap()[1].to_array()
+        };
+        let (p, m) = (f(h), f(-h));
+        let (p2, m2) = (f(h / 2.0), f(-h / 2.0));
+        for row in 0..5 {
+            let d1 = (p[row] - m[row]) / (2.0 * h);
+            let d2 = (p2[row] - m2[row]) / h;
+            let fd = (4.0 * d2 - d1) / 3.0;
+            assert!(
+                (j.d_controls[(row, col)] - fd).abs() <= 1e-7 * fd.abs().max(1e-3),
+                "[{row},{col}]"
+            );
+        }
+    }
+    // In-place hopping: the foot under the body. The angle chart loses a direction there
+    // (phi does nothing at theta = 0); the foot chart does not.
+    let unit = unit();
+    let hop = apex_z(1.3);
+    let ja = unit.r1_jacobian(&hop, &vertical(15.0, 15.0)).unwrap();
+    assert_eq!(
+        ja.d_controls.column(1).norm(),
+        0.0,
+        "d/dphi vanishes at theta = 0"
+    );
+    let jf = unit
+        .r1_jacobian_in(Chart::Foot, &hop, &[0.0, 0.0, 15.0, 15.0])
+        .unwrap();
+    assert!(
+        jf.d_controls[(1, 0)].abs() > 0.1 && jf.d_controls[(3, 1)].abs() > 0.1,
+        "{}",
+        jf.d_controls
+    );
+    // A foot beyond the leg's reach is refused in words.
+    let e = slip
+        .rn_in(Chart::Foot, &x, &[[1.0, 0.2, 18000.0, 18000.0]])
+        .unwrap_err();
+    assert!(matches!(e.leave, Leave::FootOutOfReach { .. }), "{e}");
+}

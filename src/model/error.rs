@@ -41,6 +41,11 @@ pub enum Leave {
     TouchdownUnreachable { apex_height: f64, reach: f64 },
 
     #[error(
+        "foot out of reach: a horizontal foot offset of {offset:.6} m needs a leg longer than {leg} m"
+    )]
+    FootOutOfReach { offset: f64, leg: f64 },
+
+    #[error(
         "not compressing at touchdown: the body moves away from the foot (r·v = {radial:.6e} m²/s >= 0)"
     )]
     NotCompressing { radial: f64 },
@@ -78,6 +83,7 @@ impl Leave {
     pub fn code(&self) -> &'static str {
         match self {
             Leave::TouchdownUnreachable { .. } => "touchdown_unreachable",
+            Leave::FootOutOfReach { .. } => "foot_out_of_reach",
             Leave::NotCompressing { .. } => "not_compressing",
             Leave::LegCollapse { .. } => "leg_collapse",
             Leave::BodyReachesGround { .. } => "body_reaches_ground",

@@ -12,8 +12,8 @@ use super::Params;
 use super::error::DomainError;
 use super::spring::SpringLaw;
 use super::stance::Accuracy;
-use super::state::{Apex, Controls};
-use super::step::{StepRecord, record, step};
+use super::state::{Apex, Chart, Controls};
+use super::step::{StepRecord, record_in, step, step_in};
 
 /// `d x_{j+1} / d x_j`.
 pub type ApexJacobian = SMatrix<f64, 5, 5>;
@@ -85,22 +85,8 @@ impl<L: SpringLaw> Slip<L> {
         x0: &Apex<D>,
         us: &[Controls<D>],
     ) -> Result<Vec<Apex<D>>, DomainError> {
-        let mut apexes = Vec::with_capacity(us.len() + 1);
-        apexes.push(*x0);
-        for (j, u) in us.iter().enumerate() {
-            let x = apexes[j];
-            let next = step(
-                &self.params,
-                &self.law,
-                &x,
-                u,
-                &self.accuracy,
-                &mut |_, _, _| {},
-            )
-            .map_err(|leave| DomainError { step: j, leave })?;
-            apexes.push(next.apex);
-        }
-        Ok(apexes)
+        let cs: Vec<[D; 4]> = us.iter().map(|u| u.to_array()).collect();
+        self.rn_in(Chart::Angles, x0, &cs)
     }
 
     /// The records of every step of `r_N` (events, feet, stance samples).
@@ -109,15 +95,8 @@ impl<L: SpringLaw> Slip<L> {
         x0: &Apex<f64>,
         us: &[Controls<f64>],
     ) -> Result<Vec<StepRecord>, DomainError> {
-        let mut out: Vec<StepRecord> = Vec::with_capacity(us.len());
-        let mut x = *x0;
-        for (j, u) in us.iter().enumerate() {
-            let r = record(&self.params, &self.law, &x, u, &self.accuracy)
-                .map_err(|leave| DomainError { step: j, leave })?;
-            x = r.apex;
-            out.push(r);
-        }
-        Ok(out)
+        let cs: Vec<[f64; 4]> = us.iter().map(|u| u.to_array()).collect();
+        self.records_in(Chart::Angles, x0, &cs)
     }
 
     /// `r_1` with `A = d x_1 / d x_0` and `B = d x_1 / d u_0`, from one dual pass.
@@ -126,14 +105,31 @@ impl<L: SpringLaw> Slip<L> {
         x: &Apex<f64>,
         u: &Controls<f64>,
     ) -> Result<StepJacobian, DomainError> {
+        self.r1_jacobian_in(Chart::Angles, x, &u.to_array())
+    }
+
+    /// [`Slip::r1_jacobian`] with the controls in `chart` (`B` then is `d x_1 / d c_0`).
+    pub fn r1_jacobian_in(
+        &self,
+        chart: Chart,
+        x: &Apex<f64>,
+        c: &[f64; 4],
+    ) -> Result<StepJacobian, DomainError> {
         type D9 = DualSVec64<9>;
         let xs = x.to_array();
         let dx = Apex::from_array(std::array::from_fn(|i| D9::from_re(xs[i]).derivative(i)));
-        let ua = u.to_array();
-        let du = Controls::from_array(std::array::from_fn(|i| {
-            D9::from_re(ua[i]).derivative(5 + i)
-        }));
-        let out = self.r1(&dx, &du)?;
+        let dc: [D9; 4] = std::array::from_fn(|i| D9::from_re(c[i]).derivative(5 + i));
+        let out = step_in(
+            &self.params,
+            &self.law,
+            chart,
+            &dx,
+            &dc,
+            &self.accuracy,
+            &mut |_, _, _| {},
+        )
+        .map_err(|leave| DomainError { step: 0, leave })?
+        .apex;
         let mut d_apex = ApexJacobian::zeros();
         let mut d_controls = ControlJacobian::zeros();
         for (row, v) in out.to_array().iter().enumerate() {
@@ -154,21 +150,65 @@ impl<L: SpringLaw> Slip<L> {
         })
     }
 
-    /// `r_N` with its Jacobians by the chain rule over steps:
-    /// `d x_N / d x_0 = A_{N-1} ⋯ A_0`, `d x_N / d u_j = A_{N-1} ⋯ A_{j+1} B_j`.
-    pub fn rn_jacobian(
+    /// `x_0, …, x_N` with the controls in `chart`.
+    pub fn rn_in<D: DualNum<Primitive = f64> + Copy>(
         &self,
+        chart: Chart,
+        x0: &Apex<D>,
+        cs: &[[D; 4]],
+    ) -> Result<Vec<Apex<D>>, DomainError> {
+        let mut apexes = Vec::with_capacity(cs.len() + 1);
+        apexes.push(*x0);
+        for (j, c) in cs.iter().enumerate() {
+            let x = apexes[j];
+            let next = step_in(
+                &self.params,
+                &self.law,
+                chart,
+                &x,
+                c,
+                &self.accuracy,
+                &mut |_, _, _| {},
+            )
+            .map_err(|leave| DomainError { step: j, leave })?;
+            apexes.push(next.apex);
+        }
+        Ok(apexes)
+    }
+
+    /// The records of every step with the controls in `chart`.
+    pub fn records_in(
+        &self,
+        chart: Chart,
         x0: &Apex<f64>,
-        us: &[Controls<f64>],
+        cs: &[[f64; 4]],
+    ) -> Result<Vec<StepRecord>, DomainError> {
+        let mut out: Vec<StepRecord> = Vec::with_capacity(cs.len());
+        let mut x = *x0;
+        for (j, c) in cs.iter().enumerate() {
+            let r = record_in(&self.params, &self.law, chart, &x, c, &self.accuracy)
+                .map_err(|leave| DomainError { step: j, leave })?;
+            x = r.apex;
+            out.push(r);
+        }
+        Ok(out)
+    }
+
+    /// `r_N` with its Jacobians with the controls in `chart`.
+    pub fn rn_jacobian_in(
+        &self,
+        chart: Chart,
+        x0: &Apex<f64>,
+        cs: &[[f64; 4]],
     ) -> Result<ReturnJacobian, DomainError> {
-        let n = us.len();
+        let n = cs.len();
         let mut apexes = Vec::with_capacity(n + 1);
         apexes.push(*x0);
         let mut d_apex = ApexJacobian::identity();
         let mut d_controls = DMatrix::<f64>::zeros(5, 4 * n);
-        for (j, u) in us.iter().enumerate() {
+        for (j, c) in cs.iter().enumerate() {
             let s = self
-                .r1_jacobian(&apexes[j], u)
+                .r1_jacobian_in(chart, &apexes[j], c)
                 .map_err(|e| DomainError { step: j, ..e })?;
             for k in 0..j {
                 let block = s.d_apex * d_controls.fixed_view::<5, 4>(0, 4 * k);
@@ -187,5 +227,16 @@ impl<L: SpringLaw> Slip<L> {
             d_apex,
             d_controls,
         })
+    }
+
+    /// `r_N` with its Jacobians by the chain rule over steps:
+    /// `d x_N / d x_0 = A_{N-1} ⋯ A_0`, `d x_N / d u_j = A_{N-1} ⋯ A_{j+1} B_j`.
+    pub fn rn_jacobian(
+        &self,
+        x0: &Apex<f64>,
+        us: &[Controls<f64>],
+    ) -> Result<ReturnJacobian, DomainError> {
+        let cs: Vec<[f64; 4]> = us.iter().map(|u| u.to_array()).collect();
+        self.rn_jacobian_in(Chart::Angles, x0, &cs)
     }
 }

@@ -113,3 +113,97 @@ impl Apex<f64> {
             .sqrt()
     }
 }
+
+/// How the four numbers of a step's controls are read. The stiffnesses are always the last
+/// two; the touchdown leg is given either by the paper's angles or by the foot's offset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Chart {
+    /// `(theta, phi, kc, kd)`: elevation from the downward vertical and azimuth from +x.
+    /// Singular at `theta = 0`, where `phi` has no effect.
+    #[default]
+    Angles,
+    /// `(fx, fy, kc, kd)`: the foot's horizontal offset from the body at touchdown,
+    /// `fx = l sin(theta) cos(phi)`, `fy = l sin(theta) sin(phi)`. Regular at `theta = 0`.
+    Foot,
+}
+
+/// The touchdown leg: the foot's horizontal offset from the body and the body's height
+/// above the ground at touchdown (`l cos(theta)`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg<D> {
+    pub fx: D,
+    pub fy: D,
+    pub reach: D,
+}
+
+impl Chart {
+    /// The names of the four controls in this chart.
+    pub fn names(self) -> [&'static str; 4] {
+        match self {
+            Chart::Angles => ["theta", "phi", "kc", "kd"],
+            Chart::Foot => ["fx", "fy", "kc", "kd"],
+        }
+    }
+
+    /// The touchdown leg of controls `c` for leg length `l`.
+    pub fn leg<D: DualNum<Primitive = f64> + Copy>(
+        self,
+        c: &[D; 4],
+        l: f64,
+    ) -> Result<Leg<D>, super::Leave> {
+        match self {
+            Chart::Angles => {
+                let (st, ct) = c[0].sin_cos();
+                let (sp, cp) = c[1].sin_cos();
+                Ok(Leg {
+                    fx: st * cp * l,
+                    fy: st * sp * l,
+                    reach: ct * l,
+                })
+            }
+            Chart::Foot => {
+                let rho2 = c[0] * c[0] + c[1] * c[1];
+                let left = -rho2 + l * l;
+                if !(left.re() > 0.0) {
+                    return Err(super::Leave::FootOutOfReach {
+                        offset: rho2.re().sqrt(),
+                        leg: l,
+                    });
+                }
+                Ok(Leg {
+                    fx: c[0],
+                    fy: c[1],
+                    reach: left.sqrt(),
+                })
+            }
+        }
+    }
+
+    /// Convert values in this chart to the paper's angles `(theta, phi, kc, kd)`. At
+    /// `fx = fy = 0` the azimuth is undefined and reported as 0.
+    pub fn to_angles(self, c: &[f64; 4], l: f64) -> [f64; 4] {
+        match self {
+            Chart::Angles => *c,
+            Chart::Foot => {
+                let rho = c[0].hypot(c[1]);
+                let theta = (rho / l).min(1.0).asin();
+                let phi = if rho > 0.0 { c[1].atan2(c[0]) } else { 0.0 };
+                [theta, phi, c[2], c[3]]
+            }
+        }
+    }
+
+    /// Convert the paper's angles to this chart.
+    pub fn from_angles(self, u: &Controls<f64>, l: f64) -> [f64; 4] {
+        match self {
+            Chart::Angles => u.to_array(),
+            Chart::Foot => [
+                l * u.theta.sin() * u.phi.cos(),
+                l * u.theta.sin() * u.phi.sin(),
+                u.kc,
+                u.kd,
+            ],
+        }
+    }
+}

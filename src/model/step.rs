@@ -14,7 +14,7 @@ use super::error::{Event, Leave};
 use super::params::{Params, finite, positive};
 use super::spring::SpringLaw;
 use super::stance::{Accuracy, Dynamics, GRAZING, State};
-use super::state::{Apex, Controls};
+use super::state::{Apex, Chart, Controls};
 
 /// The body at an event: time since the step's initial apex, inertial position and velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -129,12 +129,32 @@ where
     D: DualNum<Primitive = f64> + Copy,
     L: SpringLaw,
 {
-    check_inputs(&x.re(), &u.re())?;
+    let c = [u.theta, u.phi, u.kc, u.kd];
+    step_in(params, law, Chart::Angles, x, &c, acc, observe)
+}
+
+/// `r_1` with the controls of a step given in `chart` (see [`Chart`]).
+pub fn step_in<D, L>(
+    params: &Params,
+    law: &L,
+    chart: Chart,
+    x: &Apex<D>,
+    c: &[D; 4],
+    acc: &Accuracy,
+    observe: &mut dyn FnMut(Event, f64, &State<D>),
+) -> Result<Step<D>, Leave>
+where
+    D: DualNum<Primitive = f64> + Copy,
+    L: SpringLaw,
+{
+    let angles = chart.to_angles(&c.map(|v| v.re()), params.leg());
+    check_inputs(&x.re(), &Controls::from_array(angles))?;
     let (l, g) = (params.leg(), params.gravity());
+    let leg = chart.leg(c, l)?;
+    let (kc, kd) = (c[2], c[3]);
 
     // Descent: touchdown when z = l cos(theta).
-    let (st, ct) = u.theta.sin_cos();
-    let reach = ct * l;
+    let reach = leg.reach;
     let drop = x.z - reach;
     if !(reach.re() > 0.0 && drop.re() > 0.0) {
         return Err(Leave::TouchdownUnreachable {
@@ -152,10 +172,9 @@ where
             rate: -rate,
         });
     }
-    let (sp, cp) = u.phi.sin_cos();
-    // Foot frame at touchdown (eqs. 4–5): r = body - foot.
-    let xh = -(st * cp) * l;
-    let yh = -(st * sp) * l;
+    // Foot frame at touchdown (eqs. 2–5): r = body - foot.
+    let xh = -leg.fx;
+    let yh = -leg.fy;
     let body_td = [x.x + x.xd * t_td, x.y + x.yd * t_td, reach];
     let foot = [body_td[0] - xh, body_td[1] - yh];
     let y_td: State<D> = [xh, yh, reach, x.xd, x.yd, -(t_td * g)];
@@ -168,10 +187,10 @@ where
 
     let dynamics = Dynamics { law, params };
     // Compression with kc until bottom, then decompression with kd until liftoff.
-    let (y_b, t_c) = dynamics.phase(&y_td, u.kc, Event::Bottom, acc, &mut |t, s| {
+    let (y_b, t_c) = dynamics.phase(&y_td, kc, Event::Bottom, acc, &mut |t, s| {
         observe(Event::Touchdown, t, s)
     })?;
-    let (y_lo, t_d) = dynamics.phase(&y_b, u.kd, Event::Liftoff, acc, &mut |t, s| {
+    let (y_lo, t_d) = dynamics.phase(&y_b, kd, Event::Liftoff, acc, &mut |t, s| {
         observe(Event::Bottom, t, s)
     })?;
     let zd = y_lo[5];
@@ -218,8 +237,20 @@ pub fn record<L: SpringLaw>(
     u: &Controls<f64>,
     acc: &Accuracy,
 ) -> Result<StepRecord, Leave> {
+    record_in(params, law, Chart::Angles, x, &u.to_array(), acc)
+}
+
+/// [`record`] with the controls in `chart`.
+pub fn record_in<L: SpringLaw>(
+    params: &Params,
+    law: &L,
+    chart: Chart,
+    x: &Apex<f64>,
+    c: &[f64; 4],
+    acc: &Accuracy,
+) -> Result<StepRecord, Leave> {
     let mut samples: Vec<(Event, f64, State<f64>)> = Vec::new();
-    let s = step(params, law, x, u, acc, &mut |e, t, y| {
+    let s = step_in(params, law, chart, x, c, acc, &mut |e, t, y| {
         samples.push((e, t, *y))
     })?;
     let stance = samples
@@ -239,7 +270,7 @@ pub fn record<L: SpringLaw>(
         .collect();
     Ok(StepRecord {
         initial: *x,
-        controls: *u,
+        controls: Controls::from_array(chart.to_angles(c, params.leg())),
         apex: s.apex,
         foot: s.foot,
         touchdown: s.touchdown,
