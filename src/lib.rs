@@ -1,2 +1,4 @@
 //! slipc
+pub mod diag;
 pub mod model;
+pub mod syntax;

@@ -1,0 +1,340 @@
+//! Diagnostics of the .slip front end: stable codes, messages with source spans and hints,
+//! rendered for people (ariadne, colour only when asked) and for machines (JSON with 1-based
+//! line and column).
+//!
+//! Owns the code table, which is also the user documentation (docs/language.md repeats it and
+//! a test keeps the two in step). It must not know how specs are parsed or checked: the
+//! parser and the checker build `Diagnostic`s, this module only presents them.
+
+use serde::Serialize;
+use std::fmt;
+use std::ops::Range;
+use thiserror::Error;
+
+/// A byte range into the spec source.
+pub type Span = Range<usize>;
+
+macro_rules! codes {
+    ($( $(#[doc = $doc:literal])* $name:ident = $code:literal, )*) => {
+        /// Every diagnostic the front end can emit. Codes are stable: never renumber one,
+        /// only add new ones.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+        pub enum Code {
+            $( $(#[doc = $doc])* $name, )*
+        }
+
+        impl Code {
+            /// Every code, in numeric order.
+            pub const ALL: &'static [Code] = &[$(Code::$name,)*];
+
+            /// The stable code, e.g. `E0101`.
+            pub fn as_str(self) -> &'static str {
+                match self { $(Code::$name => $code,)* }
+            }
+
+            /// The documentation of the code (its doc comment), one paragraph.
+            pub fn explain(self) -> &'static str {
+                match self { $(Code::$name => concat!($($doc, "\n",)*),)* }
+            }
+        }
+    };
+}
+
+codes! {
+    /// Syntax error: the text does not follow the grammar at this point. The message lists
+    /// what was expected.
+    Syntax = "E0101",
+    /// Parentheses, brackets or operator chains nest deeper than the parser allows (64
+    /// levels). Name intermediate results with `let` instead.
+    TooDeep = "E0102",
+    /// The spec declares nothing: no model, gait, maneuver or problem.
+    Empty = "E0103",
+    /// The file is not text: it holds bytes that are not UTF-8 or control characters.
+    NotText = "E0104",
+    /// A number is out of range: it overflows to infinity, or a step index is too large.
+    NumberRange = "E0105",
+    /// A name is not defined where it is used. The hint suggests the nearest known name.
+    UnknownName = "E0201",
+    /// A name is defined twice in the same scope (items, fields, `let` bindings, controls).
+    Duplicate = "E0202",
+    /// A field that this item (or this gait kind) does not take.
+    UnknownField = "E0203",
+    /// A field that this item needs is missing.
+    MissingField = "E0204",
+    /// An unknown gait, maneuver or item kind after `=` in a header.
+    UnknownKind = "E0205",
+    /// An unknown function, or a function called with the wrong number of arguments.
+    UnknownFunction = "E0206",
+    /// A name of the wrong sort: e.g. a problem's `gait` naming a model.
+    WrongSort = "E0207",
+    /// A variable that cannot be used here: an apex component in a synergy, a control in a
+    /// criterion, a control outside the problem's chart, `r` outside the spring law.
+    OutOfContext = "E0208",
+    /// A control that the problem holds at its reference value is used in a synergy. Held
+    /// controls are not unknowns; make it free or drop it from the synergy.
+    HeldControl = "E0209",
+    /// An option that is not one of the allowed words (e.g. `chart = feet`).
+    InvalidOption = "E0210",
+    /// Dimensions do not match: e.g. `mass = 0.97 m`, or adding a length to a time.
+    Dimension = "E0301",
+    /// A power of a dimensioned quantity that is not a whole number (or `sqrt` of a quantity
+    /// whose dimensions are not even).
+    DimensionPower = "E0302",
+    /// A function that needs a dimensionless argument (`sin`, `exp`, `log`, ...) was given a
+    /// dimensioned one.
+    DimensionArgument = "E0303",
+    /// A unit exponent is out of range (more than 9 in magnitude).
+    BadUnit = "E0304",
+    /// A non-physical number: mass, leg length, gravity, times, speeds or heights that must
+    /// be positive are not.
+    NonPhysical = "E0401",
+    /// A field needs a constant, but the expression uses a variable.
+    NotConstant = "E0402",
+    /// A field needs a whole number (horizon, steps, iterations, step index).
+    NotInteger = "E0403",
+    /// A constant expression evaluates to a non-finite number (division by zero, log of a
+    /// negative number, ...).
+    NotFinite = "E0404",
+    /// A control index beyond the horizon: `kd[2]` in a 2-step problem (steps are 0-based).
+    IndexRange = "E0405",
+    /// The spring law is not positive on `(0, l)` for some sampled `k` (§2.1).
+    SpringNotPositive = "E0501",
+    /// The spring law is not decreasing in `r` for some sampled `k` (§2.1).
+    SpringNotDecreasing = "E0502",
+    /// The spring law is not increasing in the modulation parameter `k` (§2.1).
+    SpringNotIncreasing = "E0503",
+    /// The spring law does not vanish at the rest length `r = leg`.
+    SpringNotRest = "E0504",
+    /// The spring law is not finite at a sampled point of `(0, l]`.
+    SpringNotFinite = "E0505",
+    /// A synergy that involves no unknown control: it is a constant equation.
+    SynergyConstant = "E0601",
+    /// A criterion that refers to a gait's centre for a gait that has none (only circle
+    /// gaits do).
+    NoCentre = "E0602",
+    /// Both `free` and `hold` are given; say one of them.
+    FreeAndHold = "E0603",
+    /// No control is left free: the problem has no unknowns.
+    NoUnknowns = "E0604",
+}
+
+impl fmt::Display for Code {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One finding about a spec: what is wrong, where, and how to fix it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Diagnostic {
+    pub code: Code,
+    pub message: String,
+    /// Byte range of the offending text.
+    pub span: Span,
+    /// Short text under the underline.
+    pub label: String,
+    pub hint: Option<String>,
+}
+
+impl Diagnostic {
+    pub fn new(code: Code, span: Span, message: impl Into<String>) -> Self {
+        Diagnostic {
+            code,
+            message: message.into(),
+            span,
+            label: String::new(),
+            hint: None,
+        }
+    }
+
+    pub fn label(mut self, label: impl Into<String>) -> Self {
+        self.label = label.into();
+        self
+    }
+
+    pub fn hint(mut self, hint: impl Into<String>) -> Self {
+        self.hint = Some(hint.into());
+        self
+    }
+
+    pub fn maybe_hint(mut self, hint: Option<String>) -> Self {
+        self.hint = hint;
+        self
+    }
+}
+
+/// The machine form of a diagnostic (`--json`): keys are stable.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DiagnosticJson {
+    pub code: &'static str,
+    pub message: String,
+    /// 1-based line of the span start.
+    pub line: usize,
+    /// 1-based column (in characters) of the span start.
+    pub column: usize,
+    pub hint: Option<String>,
+}
+
+/// The findings about one spec, in source order. Non-empty when returned as an error.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[error("{} in spec: {}", count(.0.len()), .0.first().map(|d| d.message.as_str()).unwrap_or(""))]
+pub struct Diagnostics(pub Vec<Diagnostic>);
+
+fn count(n: usize) -> String {
+    if n == 1 {
+        "1 error".into()
+    } else {
+        format!("{n} errors")
+    }
+}
+
+/// Whether to colour output written to stderr: only on a terminal and never with `NO_COLOR`.
+pub fn use_color() -> bool {
+    use std::io::IsTerminal;
+    std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty()) && std::io::stderr().is_terminal()
+}
+
+/// 1-based line and column (in characters) of byte offset `at` in `source`.
+pub fn line_column(source: &str, at: usize) -> (usize, usize) {
+    let at = floor_char_boundary(source, at.min(source.len()));
+    let before = &source[..at];
+    let line = before.matches('\n').count() + 1;
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    (line, before[start..].chars().count() + 1)
+}
+
+fn floor_char_boundary(s: &str, mut at: usize) -> usize {
+    while at > 0 && !s.is_char_boundary(at) {
+        at -= 1;
+    }
+    at
+}
+
+impl Diagnostics {
+    pub fn single(d: Diagnostic) -> Self {
+        Diagnostics(vec![d])
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// Every diagnostic rendered with its source line and underline, separated by blank lines.
+    /// `color` should come from [`use_color`] for a terminal; snapshots pass `false`.
+    pub fn render(&self, source: &str, filename: &str, color: bool) -> String {
+        let mut out = String::new();
+        for d in &self.0 {
+            out.push_str(&render_one(d, source, filename, color));
+        }
+        out
+    }
+
+    /// The JSON form, one object per diagnostic.
+    pub fn to_json(&self, source: &str) -> Vec<DiagnosticJson> {
+        self.0
+            .iter()
+            .map(|d| {
+                let (line, column) = line_column(source, d.span.start);
+                DiagnosticJson {
+                    code: d.code.as_str(),
+                    message: d.message.clone(),
+                    line,
+                    column,
+                    hint: d.hint.clone(),
+                }
+            })
+            .collect()
+    }
+}
+
+fn render_one(d: &Diagnostic, source: &str, filename: &str, color: bool) -> String {
+    use ariadne::{CharSet, Config, IndexType, Label, Report, ReportKind, Source};
+    // Clamp to char boundaries: ariadne indexes bytes and a span must not split a character.
+    let start = floor_char_boundary(source, d.span.start.min(source.len()));
+    let end = floor_char_boundary(source, d.span.end.min(source.len())).max(start);
+    let span = (filename, start..end);
+    let config = Config::default()
+        .with_color(color)
+        .with_index_type(IndexType::Byte)
+        .with_char_set(CharSet::Ascii);
+    let label = if d.label.is_empty() {
+        Label::new(span.clone())
+    } else {
+        Label::new(span.clone()).with_message(&d.label)
+    };
+    let mut report = Report::build(ReportKind::Error, span)
+        .with_config(config)
+        .with_code(d.code)
+        .with_message(&d.message)
+        .with_label(label);
+    if let Some(h) = &d.hint {
+        report = report.with_help(h);
+    }
+    let mut buf = Vec::new();
+    match report
+        .finish()
+        .write((filename, Source::from(source)), &mut buf)
+    {
+        Ok(()) => String::from_utf8_lossy(&buf).into_owned(),
+        // Rendering into memory cannot fail for IO reasons; fall back to the plain form anyway.
+        Err(_) => {
+            let (line, column) = line_column(source, d.span.start);
+            format!(
+                "error[{}]: {}\n  --> {filename}:{line}:{column}\n",
+                d.code, d.message
+            )
+        }
+    }
+}
+
+/// Levenshtein distance, for "did you mean" hints.
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    let mut cur = vec![0; b.len() + 1];
+    for (i, ca) in a.chars().enumerate() {
+        cur[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    prev[b.len()]
+}
+
+/// The candidate nearest to `name`, if it is near enough to be a plausible typo.
+pub fn did_you_mean<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<String> {
+    let limit = (name.chars().count() / 3).max(1) + 1;
+    candidates
+        .into_iter()
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, c)| *d <= limit && *d < c.chars().count().max(2))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| format!("did you mean `{c}`?"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distance_and_suggestion() {
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(
+            did_you_mean("gravty", ["mass", "gravity"]).as_deref(),
+            Some("did you mean `gravity`?")
+        );
+        assert_eq!(did_you_mean("zzzz", ["mass", "gravity"]), None);
+    }
+
+    #[test]
+    fn line_and_column_are_one_based() {
+        assert_eq!(line_column("ab\ncd", 0), (1, 1));
+        assert_eq!(line_column("ab\ncd", 4), (2, 2));
+        assert_eq!(line_column("é\nx", 3), (2, 1));
+    }
+}

@@ -1,0 +1,182 @@
+//! The syntax tree of a .slip spec, exactly as written, with a byte span on every node.
+//!
+//! Owns the shape of the surface syntax only: no names are resolved, no units converted, no
+//! numbers judged. The checker (src/check) gives the tree its meaning; nothing here may depend
+//! on it.
+
+use crate::diag::Span;
+use serde::Serialize;
+
+/// A name as written, with where.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Ident {
+    pub name: String,
+    pub span: Span,
+}
+
+/// A unit as written after a number: factors `atom^power` joined by `/` (all after the first
+/// are divided).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UnitAst {
+    /// `(atom, power)` with the sign of the power already applied for divided factors.
+    pub factors: Vec<(String, i32)>,
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum BinOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+}
+
+impl BinOp {
+    pub fn symbol(self) -> &'static str {
+        match self {
+            BinOp::Add => "+",
+            BinOp::Sub => "-",
+            BinOp::Mul => "*",
+            BinOp::Div => "/",
+            BinOp::Pow => "^",
+        }
+    }
+
+    /// Binding strength; unary minus sits between `* /` and `^` (so `-x^2 = -(x^2)`).
+    pub fn precedence(self) -> u8 {
+        match self {
+            BinOp::Add | BinOp::Sub => 1,
+            BinOp::Mul | BinOp::Div => 2,
+            BinOp::Pow => 4,
+        }
+    }
+
+    pub fn right_assoc(self) -> bool {
+        self == BinOp::Pow
+    }
+}
+
+/// Precedence of unary minus (see [`BinOp::precedence`]).
+pub const NEG_PRECEDENCE: u8 = 3;
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Expr {
+    pub kind: ExprKind,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum ExprKind {
+    /// A number with an optional unit: `0.97 m`, `15`, `9.81 m/s^2`.
+    Number {
+        value: f64,
+        unit: Option<UnitAst>,
+    },
+    /// A plain name: `leg`, `r`, `z`, a `let` binding, or an option word like `trajectory`.
+    Name(String),
+    /// A reference value: `theta*`, `k*` (the name without the star).
+    Reference(String),
+    /// A control variable at a step: `kd[1]`.
+    Index {
+        name: Ident,
+        index: usize,
+    },
+    /// A function call: `hypot(x, y)`.
+    Call {
+        func: Ident,
+        args: Vec<Expr>,
+    },
+    Neg(Box<Expr>),
+    Binary {
+        op: BinOp,
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+}
+
+/// `let name = value`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Let {
+    pub name: Ident,
+    pub value: Expr,
+    pub span: Span,
+}
+
+/// One line of a sub-block: an optional `label:` and a chain `e0 = e1 = ...` (one expression
+/// for criteria, two or more for equations).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Entry {
+    pub label: Option<Ident>,
+    pub sides: Vec<Expr>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Stmt {
+    Let(Let),
+    /// `name = value, value, ...`
+    Field {
+        name: Ident,
+        values: Vec<Expr>,
+        span: Span,
+    },
+    /// `name { entry ... }`
+    Block {
+        name: Ident,
+        entries: Vec<Entry>,
+        span: Span,
+    },
+}
+
+impl Stmt {
+    pub fn span(&self) -> &Span {
+        match self {
+            Stmt::Let(l) => &l.span,
+            Stmt::Field { span, .. } | Stmt::Block { span, .. } => span,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Keyword {
+    Model,
+    Gait,
+    Maneuver,
+    Problem,
+}
+
+impl Keyword {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Keyword::Model => "model",
+            Keyword::Gait => "gait",
+            Keyword::Maneuver => "maneuver",
+            Keyword::Problem => "problem",
+        }
+    }
+}
+
+/// `keyword name [= kind base] { stmt ... }`
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Decl {
+    pub keyword: Keyword,
+    pub name: Ident,
+    /// `= kind base`, e.g. `= fit sprinter` for a gait, `= lane_change neutral` for a maneuver.
+    pub header: Option<(Ident, Ident)>,
+    pub body: Vec<Stmt>,
+    pub span: Span,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Item {
+    Let(Let),
+    Decl(Decl),
+}
+
+/// A whole spec: its items in source order.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Ast {
+    pub items: Vec<Item>,
+}
