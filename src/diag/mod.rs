@@ -45,7 +45,7 @@ codes! {
     /// what was expected.
     Syntax = "E0101",
     /// Parentheses, brackets or operator chains nest deeper than the parser allows (64
-    /// levels). Name intermediate results with `let` instead.
+    /// levels of brackets, 256 operators deep). Name intermediate results with `let`.
     TooDeep = "E0102",
     /// The spec declares nothing: no model, gait, maneuver or problem.
     Empty = "E0103",
@@ -55,13 +55,17 @@ codes! {
     NumberRange = "E0105",
     /// A name is not defined where it is used. The hint suggests the nearest known name.
     UnknownName = "E0201",
-    /// A name is defined twice in the same scope (items, fields, `let` bindings, controls).
+    /// A name is defined twice in the same scope (declarations, fields, `let` bindings,
+    /// controls), or a `let` would hide a built-in name.
     Duplicate = "E0202",
-    /// A field that this item (or this gait kind) does not take.
+    /// A field that this declaration (or gait kind) does not take, or a field written as a
+    /// block (or a block as a field).
     UnknownField = "E0203",
-    /// A field that this item needs is missing.
+    /// A field that this declaration needs is missing (also: a gait without `= kind model`,
+    /// a neutral gait without exactly three values).
     MissingField = "E0204",
-    /// An unknown gait, maneuver or item kind after `=` in a header.
+    /// An unknown gait or maneuver kind after `=` in a header, or a header where none
+    /// belongs.
     UnknownKind = "E0205",
     /// An unknown function, or a function called with the wrong number of arguments.
     UnknownFunction = "E0206",
@@ -71,26 +75,30 @@ codes! {
     /// criterion, a control outside the problem's chart, `r` outside the spring law.
     OutOfContext = "E0208",
     /// A control that the problem holds at its reference value is used in a synergy. Held
-    /// controls are not unknowns; make it free or drop it from the synergy.
+    /// controls are not unknowns.
     HeldControl = "E0209",
-    /// An option that is not one of the allowed words (e.g. `chart = feet`).
+    /// An option that is not one of the allowed words (e.g. `chart = feet`), a criterion
+    /// written as an equation, a synergy without `=`, a setting not of the form
+    /// `name = value`.
     InvalidOption = "E0210",
-    /// Dimensions do not match: e.g. `mass = 0.97 m`, or adding a length to a time.
+    /// Dimensions do not match: `mass = 0.97 m`, adding a length to a time, an equation
+    /// whose sides differ, a spring law that is not a force.
     Dimension = "E0301",
-    /// A power of a dimensioned quantity that is not a whole number (or `sqrt` of a quantity
-    /// whose dimensions are not even).
+    /// A power of a dimensioned quantity that is not a constant keeping whole exponents, an
+    /// exponent with a dimension, or `sqrt` of a quantity with odd dimensions.
     DimensionPower = "E0302",
     /// A function that needs a dimensionless argument (`sin`, `exp`, `log`, ...) was given a
     /// dimensioned one.
     DimensionArgument = "E0303",
-    /// A unit exponent is out of range (more than 9 in magnitude).
+    /// A unit power is out of range (beyond ±9).
     BadUnit = "E0304",
-    /// A non-physical number: mass, leg length, gravity, times, speeds or heights that must
-    /// be positive are not.
+    /// A non-physical number: mass, leg length, gravity, times, speeds, heights or
+    /// stiffnesses that must be positive are not; a touchdown angle not within ±90 deg; a
+    /// turn not within (0, 180) deg.
     NonPhysical = "E0401",
     /// A field needs a constant, but the expression uses a variable.
     NotConstant = "E0402",
-    /// A field needs a whole number (horizon, steps, iterations, step index).
+    /// A field needs a whole number (horizon 1 to 1000, iterations, steps, step index).
     NotInteger = "E0403",
     /// A constant expression evaluates to a non-finite number (division by zero, log of a
     /// negative number, ...).
@@ -107,10 +115,11 @@ codes! {
     SpringNotRest = "E0504",
     /// The spring law is not finite at a sampled point of `(0, l]`.
     SpringNotFinite = "E0505",
-    /// A synergy that involves no unknown control: it is a constant equation.
+    /// A synergy that involves no unknown control (a constant equation), or a criterion
+    /// that does not depend on the final apex.
     SynergyConstant = "E0601",
-    /// A criterion that refers to a gait's centre for a gait that has none (only circle
-    /// gaits do).
+    /// A criterion refers to a gait's centre (`centre_x`, `centre_y`, `radius`) for a gait
+    /// that has none (only circle gaits do).
     NoCentre = "E0602",
     /// Both `free` and `hold` are given; say one of them.
     FreeAndHold = "E0603",

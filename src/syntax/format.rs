@@ -225,7 +225,10 @@ impl Formatter<'_> {
                     _ => self.blank(),
                 }
             }
-            self.comments_before(span.start, last_end);
+            let after_comments = self.comments_before(span.start, last_end);
+            if after_comments != last_end && self.blank_between(after_comments, span.start) {
+                self.blank();
+            }
             self.trail_limit = ast.items.get(i + 1).map_or(usize::MAX, |n| match n {
                 Item::Let(l) => l.span.start,
                 Item::Decl(d) => d.span.start,
@@ -296,7 +299,11 @@ impl Formatter<'_> {
                     self.blank();
                 }
             }
-            last_end = self.comments_before(span.start, last_end);
+            let after_comments = self.comments_before(span.start, last_end);
+            if after_comments != last_end && self.blank_between(after_comments, span.start) {
+                self.blank();
+            }
+            last_end = after_comments;
             self.trail_limit = stmts.get(i + 1).map_or(close, |n| n.span().start);
             self.stmt(s);
             last_end = last_end.max(span.end);
@@ -391,6 +398,8 @@ impl Formatter<'_> {
 #[derive(Clone, Copy, PartialEq)]
 enum Tok {
     Operand,
+    /// A number with a unit: a `^` right after it would read as the unit's power.
+    WithUnit,
     Open,
     Close,
     Comma,
@@ -434,7 +443,7 @@ fn unit_factor_len(s: &str) -> Option<usize> {
 
 /// Re-space one expression's source text (comments inside are dropped here; the caller has
 /// already moved them above the statement).
-fn respace(text: &str) -> String {
+pub(crate) fn respace(text: &str) -> String {
     let mut out = String::new();
     let mut prev = Tok::Start;
     let b = text;
@@ -469,6 +478,7 @@ fn respace(text: &str) -> String {
             let mut token = rest[..n].to_string();
             let after = &rest[n..];
             let pad = after.len() - after.trim_start_matches([' ', '\t']).len();
+            prev = Tok::Operand;
             if let Some(mut u) = unit_factor_len(&after[pad..]) {
                 let unit_src = &after[pad..];
                 while let Some(more) = unit_src[u..].strip_prefix('/').and_then(unit_factor_len) {
@@ -477,9 +487,9 @@ fn respace(text: &str) -> String {
                 token.push(' ');
                 token.push_str(&unit_src[..u]);
                 n += pad + u;
+                prev = Tok::WithUnit;
             }
             out.push_str(&token);
-            prev = Tok::Operand;
             i += n;
             continue;
         }
@@ -514,6 +524,10 @@ fn respace(text: &str) -> String {
             ',' => {
                 out.push_str(", ");
                 prev = Tok::Comma;
+            }
+            '^' if prev == Tok::WithUnit => {
+                out.push_str(" ^ ");
+                prev = Tok::BinOp;
             }
             '^' => {
                 out.push('^');
@@ -558,6 +572,7 @@ mod tests {
         assert_eq!(respace("-x ^ -2"), "-x^-2");
         assert_eq!(respace("9.81   m/s^2"), "9.81 m/s^2");
         assert_eq!(respace("k*-1"), "k* - 1");
+        assert_eq!(respace("9.81 m/s^ 2 m"), "9.81 m/s ^ 2 m");
         assert_eq!(respace("hypot( x ,y )"), "hypot(x, y)");
     }
 

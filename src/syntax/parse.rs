@@ -52,14 +52,16 @@ pub fn parse_partial(source: &str) -> (Ast, Vec<Diagnostic>) {
             errors.push(d);
             continue;
         }
-        match SlipParser::parse(Rule::item_only, text) {
-            Ok(mut pairs) => {
-                let builder = Builder {
-                    base: chunk.start,
-                    errors: &mut errors,
-                };
-                if let Some(item) = pairs.next().and_then(|p| builder.item(p)) {
-                    ast.items.push(item);
+        match SlipParser::parse(Rule::items, text) {
+            Ok(pairs) => {
+                for p in pairs {
+                    let builder = Builder {
+                        base: chunk.start,
+                        errors: &mut errors,
+                    };
+                    if let Some(item) = builder.item(p) {
+                        ast.items.push(item);
+                    }
                 }
             }
             Err(e) => errors.push(syntax_error(&e, text, chunk.start)),
@@ -97,7 +99,9 @@ fn split_items(source: &str) -> Vec<Span> {
         }
         if line_start {
             line_start = false;
-            if starts_item(&source[i..]) && (depth <= 0 || indent == 0) {
+            // `let` also starts statements inside blocks, so only braces decide for it.
+            let is_let = source[i..].starts_with("let");
+            if starts_item(&source[i..]) && (depth <= 0 || (indent == 0 && !is_let)) {
                 starts.push(i);
                 depth = 0;
             }
@@ -262,6 +266,26 @@ fn found_at(text: &str, pos: usize) -> String {
 
 fn syntax_hint(text: &str, pos: usize) -> Option<String> {
     let rest = &text[pos..];
+    let word: String = rest
+        .chars()
+        .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+        .collect();
+    if !word.is_empty() && !TOP_KEYWORDS.contains(&word.as_str()) {
+        let at_line_start = text[..pos]
+            .rsplit('\n')
+            .next()
+            .is_some_and(|l| l.trim().is_empty());
+        if at_line_start && let Some(h) = crate::diag::did_you_mean(&word, TOP_KEYWORDS) {
+            return Some(h);
+        }
+    }
+    if rest.starts_with('=') {
+        return Some(
+            "is a value missing before this? statements end at a new line or `;`, but an \
+             expression may continue on the next line"
+                .into(),
+        );
+    }
     let before = text[..pos].trim_end();
     if before.chars().last().is_some_and(|c| c.is_ascii_digit())
         && rest.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
@@ -547,8 +571,10 @@ impl Builder<'_> {
             }
             Rule::paren => {
                 let inner = p.into_inner().next()?;
-                let e = self.expr(inner, nest + 1)?;
-                // Parentheses leave no node: the tree's shape already says what they said.
+                let mut e = self.expr(inner, nest + 1)?;
+                // Parentheses leave no node (the tree's shape says what they said), but the
+                // span keeps them so that text cut from it stays balanced.
+                e.span = span;
                 let d = expr_depth_hint(&e);
                 return Some((e, d));
             }

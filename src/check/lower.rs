@@ -1,0 +1,684 @@
+//! Syntax-tree expressions → IR: resolves names in a context, inlines `let` bindings, folds
+//! constants, converts units to SI and checks dimensions.
+//!
+//! Owns the rules of what a name means where (a spring law sees `r` and `k`, a criterion the
+//! final apex, a synergy the controls) and the dimension rules: a number without a unit is a
+//! plain number that takes whatever dimension its use needs, so checking happens wherever
+//! units or dimensioned variables meet. It must not know about items or fields (`check`).
+
+use super::units::{Dim, unit_value};
+use crate::diag::{Code, Diagnostic, Span, did_you_mean};
+use crate::expr::{
+    ApexVar, Control, Expr, FUNCTION_NAMES, Func1, Func2, GaitConst, Reference, Slot,
+};
+use crate::syntax::ast::{self, BinOp, ExprKind};
+
+/// The dimension of a lowered expression: `None` for a plain number (dimension-flexible).
+pub type DimOf = Option<Dim>;
+
+/// A `let` binding, lowered where it was defined.
+#[derive(Debug, Clone)]
+pub struct Binding {
+    pub name: String,
+    pub expr: Expr,
+    pub dim: DimOf,
+}
+
+/// What variables an expression may use.
+#[derive(Debug, Clone, Copy)]
+pub enum Place<'a> {
+    /// Only constants: numbers, `let`s, model constants.
+    Constant,
+    /// A spring law: `r`, `k`.
+    Spring,
+    /// A correction criterion: the final apex, reference values, gait constants.
+    Criterion { has_centre: bool },
+    /// A synergy: controls (free ones, steps < horizon) and reference values.
+    Synergy(Controls<'a>),
+    /// A `let` in a problem: anything a criterion or synergy may use, checked at each use.
+    ProblemLet {
+        has_centre: bool,
+        controls: Controls<'a>,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Controls<'a> {
+    pub horizon: usize,
+    pub chart: [Control; 4],
+    pub chart_name: &'a str,
+    pub free: &'a [Control],
+}
+
+/// Where names are looked up: local lets, then top-level lets, then model constants.
+pub struct Scope<'a> {
+    pub locals: &'a [Binding],
+    pub globals: &'a [Binding],
+    /// `mass`, `leg`, `gravity` of the model in reach, SI.
+    pub model: Option<[f64; 3]>,
+    pub place: Place<'a>,
+}
+
+const MODEL_CONSTS: [(&str, Dim); 3] = [
+    ("mass", Dim::MASS),
+    ("leg", Dim::LENGTH),
+    ("gravity", Dim::ACCELERATION),
+];
+
+pub fn apex_dim(a: ApexVar) -> Dim {
+    match a {
+        ApexVar::X | ApexVar::Y | ApexVar::Z => Dim::LENGTH,
+        ApexVar::Xd | ApexVar::Yd => Dim::SPEED,
+    }
+}
+
+pub fn control_dim(c: Control) -> Dim {
+    match c {
+        Control::Theta | Control::Phi => Dim::NONE,
+        Control::Fx | Control::Fy => Dim::LENGTH,
+        Control::Kc | Control::Kd => Dim::STIFFNESS,
+    }
+}
+
+pub fn control_by_name(name: &str) -> Option<Control> {
+    Control::ALL.into_iter().find(|c| c.name() == name)
+}
+
+fn apex_by_name(name: &str) -> Option<ApexVar> {
+    ApexVar::ALL.into_iter().find(|a| a.name() == name)
+}
+
+fn gait_const_by_name(name: &str) -> Option<GaitConst> {
+    [GaitConst::CentreX, GaitConst::CentreY, GaitConst::Radius]
+        .into_iter()
+        .find(|g| g.name() == name)
+}
+
+fn reference_by_name(name: &str) -> Option<Reference> {
+    if name == "k" {
+        return Some(Reference::K);
+    }
+    control_by_name(name).map(Reference::Control)
+}
+
+const REFERENCE_NAMES: [&str; 7] = ["theta", "phi", "fx", "fy", "kc", "kd", "k"];
+
+fn reference_dim(r: Reference) -> Dim {
+    match r {
+        Reference::Control(c) => control_dim(c),
+        Reference::K => Dim::STIFFNESS,
+    }
+}
+
+type Lowered = Option<(Expr, DimOf)>;
+
+/// Lowers expressions, collecting diagnostics.
+pub struct Lowerer<'e> {
+    pub errors: &'e mut Vec<Diagnostic>,
+}
+
+impl Lowerer<'_> {
+    fn err(&mut self, d: Diagnostic) -> Lowered {
+        self.errors.push(d);
+        None
+    }
+
+    pub fn lower(&mut self, e: &ast::Expr, scope: &Scope) -> Lowered {
+        let span = e.span.clone();
+        match &e.kind {
+            ExprKind::Number { value, unit } => match unit {
+                None => Some((Expr::Const(*value), None)),
+                Some(u) => match unit_value(&u.factors) {
+                    Some((scale, dim)) => Some((Expr::Const(value * scale), Some(dim))),
+                    None => self.err(
+                        Diagnostic::new(
+                            Code::BadUnit,
+                            u.span.clone(),
+                            format!("unit `{}` is out of range", u.text),
+                        )
+                        .label("unit")
+                        .hint("unit powers are whole numbers from -9 to 9"),
+                    ),
+                },
+            },
+            ExprKind::Name(n) => self.name(n, span, scope),
+            ExprKind::Reference(n) => self.reference(n, span, scope),
+            ExprKind::Index { name, index } => self.index(name, *index, span, scope),
+            ExprKind::Call { func, args } => self.call(func, args, span, scope),
+            ExprKind::Neg(a) => {
+                let (a, d) = self.lower(a, scope)?;
+                Some((Expr::unary(Func1::Neg, a), d))
+            }
+            ExprKind::Binary { op, lhs, rhs } => {
+                let l = self.lower(lhs, scope);
+                let r = self.lower(rhs, scope);
+                let ((a, da), (b, db)) = (l?, r?);
+                self.binary(*op, a, da, b, db, span, &rhs.span)
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn binary(
+        &mut self,
+        op: BinOp,
+        a: Expr,
+        da: DimOf,
+        b: Expr,
+        db: DimOf,
+        span: Span,
+        rspan: &Span,
+    ) -> Lowered {
+        match op {
+            BinOp::Add | BinOp::Sub => {
+                let d = self.same(
+                    da,
+                    db,
+                    span,
+                    if op == BinOp::Add { "add" } else { "subtract" },
+                )?;
+                let f = if op == BinOp::Add {
+                    Func2::Add
+                } else {
+                    Func2::Sub
+                };
+                Some((Expr::binary(f, a, b), d))
+            }
+            BinOp::Mul | BinOp::Div => {
+                let d = match (da, db) {
+                    (Some(x), Some(y)) => {
+                        let d = if op == BinOp::Mul { x.times(y) } else { x.per(y) };
+                        match d {
+                            Some(d) => Some(d),
+                            None => {
+                                return self.err(Diagnostic::new(
+                                    Code::DimensionPower,
+                                    span,
+                                    "dimension exponents out of range",
+                                ));
+                            }
+                        }
+                    }
+                    // A plain number times anything: the number may carry any dimension.
+                    _ => None,
+                };
+                let f = if op == BinOp::Mul {
+                    Func2::Mul
+                } else {
+                    Func2::Div
+                };
+                Some((Expr::binary(f, a, b), d))
+            }
+            BinOp::Pow => {
+                if let Some(d) = db
+                    && !d.is_none()
+                {
+                    return self.err(
+                        Diagnostic::new(
+                            Code::DimensionPower,
+                            rspan.clone(),
+                            format!("an exponent must be dimensionless, found {d}"),
+                        )
+                        .label("exponent"),
+                    );
+                }
+                let d = match da {
+                    Some(d) if !d.is_none() => match b.constant().and_then(|p| d.pow(p)) {
+                        Some(d) => Some(d),
+                        None => {
+                            return self.err(
+                                Diagnostic::new(
+                                    Code::DimensionPower,
+                                    span,
+                                    format!("cannot raise {d} to this power"),
+                                )
+                                .label("power of a dimensioned quantity")
+                                .hint("the power of a dimensioned quantity must be a constant that keeps whole exponents (e.g. ^2, or ^0.5 of an area)"),
+                            );
+                        }
+                    },
+                    d => d,
+                };
+                Some((Expr::binary(Func2::Pow, a, b), d))
+            }
+        }
+    }
+
+    /// The common dimension of two operands that must agree.
+    fn same(&mut self, a: DimOf, b: DimOf, span: Span, verb: &str) -> Option<DimOf> {
+        match (a, b) {
+            (Some(x), Some(y)) if x != y => {
+                self.errors.push(
+                    Diagnostic::new(Code::Dimension, span, format!("cannot {verb} {x} and {y}"))
+                        .label("dimensions differ")
+                        .hint("both sides must have the same dimension; check the units"),
+                );
+                None
+            }
+            (Some(x), _) | (_, Some(x)) => Some(Some(x)),
+            _ => Some(None),
+        }
+    }
+
+    /// Check that both sides of an equation have the same dimension.
+    pub fn equation_dims(&mut self, a: DimOf, b: DimOf, span: Span) -> bool {
+        match (a, b) {
+            (Some(x), Some(y)) if x != y => {
+                self.errors.push(
+                    Diagnostic::new(
+                        Code::Dimension,
+                        span,
+                        format!("the two sides of this equation differ: {x} = {y}"),
+                    )
+                    .label("dimensions differ")
+                    .hint("both sides must have the same dimension; check the units"),
+                );
+                false
+            }
+            _ => true,
+        }
+    }
+
+    fn name(&mut self, n: &str, span: Span, scope: &Scope) -> Lowered {
+        if let Some(b) = scope
+            .locals
+            .iter()
+            .rev()
+            .chain(scope.globals.iter().rev())
+            .find(|b| b.name == n)
+        {
+            self.check_binding(b, &span, scope)?;
+            return Some((b.expr.clone(), b.dim));
+        }
+        let place = scope.place;
+        let criterion_like = match place {
+            Place::Criterion { has_centre } | Place::ProblemLet { has_centre, .. } => {
+                Some(has_centre)
+            }
+            _ => None,
+        };
+        if let Some(has_centre) = criterion_like {
+            if let Some(a) = apex_by_name(n) {
+                return Some((Expr::Slot(Slot::Apex(a)), Some(apex_dim(a))));
+            }
+            if let Some(g) = gait_const_by_name(n) {
+                if !has_centre {
+                    return self.err(
+                        Diagnostic::new(
+                            Code::NoCentre,
+                            span,
+                            format!("`{n}` is defined only for circle gaits"),
+                        )
+                        .label("no centre")
+                        .hint("use a `circle` gait, or express the criterion in x, xd, y, yd, z"),
+                    );
+                }
+                return Some((Expr::Slot(Slot::Gait(g)), Some(Dim::LENGTH)));
+            }
+        }
+        if let Place::Spring = place {
+            match n {
+                "r" => return Some((Expr::Slot(Slot::LegLength), Some(Dim::LENGTH))),
+                "k" => return Some((Expr::Slot(Slot::Modulation), Some(Dim::STIFFNESS))),
+                _ => {}
+            }
+        }
+        if let Some(m) = scope.model
+            && let Some(i) = MODEL_CONSTS.iter().position(|(c, _)| *c == n)
+        {
+            return Some((Expr::Const(m[i]), Some(MODEL_CONSTS[i].1)));
+        }
+        // Not found: explain the names that exist elsewhere, or suggest a near one.
+        let (msg, hint) = self.misplaced(n, scope);
+        let code = if msg.is_some() {
+            Code::OutOfContext
+        } else {
+            Code::UnknownName
+        };
+        let message = msg.unwrap_or_else(|| format!("unknown name `{n}`"));
+        let hint =
+            hint.or_else(|| did_you_mean(n, visible_names(scope).iter().map(String::as_str)));
+        self.err(
+            Diagnostic::new(code, span, message)
+                .label("not defined here")
+                .maybe_hint(hint),
+        )
+    }
+
+    /// For a name that exists but not here: the message and hint.
+    fn misplaced(&self, n: &str, scope: &Scope) -> (Option<String>, Option<String>) {
+        let place = scope.place;
+        if apex_by_name(n).is_some() {
+            return (
+                Some(format!(
+                    "`{n}` is a component of the final apex, which only criteria can use"
+                )),
+                None,
+            );
+        }
+        if control_by_name(n).is_some() {
+            let h = match place {
+                Place::Synergy(_) | Place::ProblemLet { .. } => Some(format!(
+                    "controls are indexed by step: write `{n}[0]`, or `{n}*` for the reference value"
+                )),
+                _ => Some("controls appear only in synergies".to_string()),
+            };
+            return (Some(format!("control `{n}` needs a step index")), h);
+        }
+        if (n == "r" || n == "k") && !matches!(place, Place::Spring) {
+            let hint = if n == "k" {
+                Some("the reference spring constant is `k*`".to_string())
+            } else {
+                None
+            };
+            return (
+                Some(format!("`{n}` is a variable of the spring law only")),
+                hint,
+            );
+        }
+        if FUNCTION_NAMES.contains(&n) {
+            return (
+                Some(format!("`{n}` is a function: call it as `{n}(...)`")),
+                None,
+            );
+        }
+        if MODEL_CONSTS.iter().any(|(c, _)| *c == n) && scope.model.is_none() {
+            return (
+                Some(format!("no model constant `{n}` in reach here")),
+                Some("model constants can be used in models, gaits and problems".into()),
+            );
+        }
+        (None, None)
+    }
+
+    /// A `let` used at `span`: every slot it reads must be allowed here.
+    fn check_binding(&mut self, b: &Binding, span: &Span, scope: &Scope) -> Option<()> {
+        for s in b.expr.slots() {
+            if let Err((code, msg, hint)) = slot_allowed(s, scope.place) {
+                self.errors.push(
+                    Diagnostic::new(
+                        code,
+                        span.clone(),
+                        format!("`{}` uses `{s}`: {msg}", b.name),
+                    )
+                    .label("used here")
+                    .maybe_hint(hint),
+                );
+                return None;
+            }
+        }
+        Some(())
+    }
+
+    fn reference(&mut self, n: &str, span: Span, scope: &Scope) -> Lowered {
+        let Some(r) = reference_by_name(n) else {
+            let starred = REFERENCE_NAMES.map(|r| format!("{r}*"));
+            let hint = did_you_mean(&format!("{n}*"), starred.iter().map(String::as_str)).or(Some(
+                "reference values are theta*, phi*, fx*, fy*, kc*, kd* and k*".into(),
+            ));
+            return self.err(
+                Diagnostic::new(
+                    Code::UnknownName,
+                    span,
+                    format!("unknown reference value `{n}*`"),
+                )
+                .label("not a reference value")
+                .maybe_hint(hint),
+            );
+        };
+        let slot = Slot::Reference(r);
+        if let Err((code, msg, hint)) = slot_allowed(slot, scope.place) {
+            return self.err(
+                Diagnostic::new(code, span, msg)
+                    .label("not here")
+                    .maybe_hint(hint),
+            );
+        }
+        Some((Expr::Slot(slot), Some(reference_dim(r))))
+    }
+
+    fn index(&mut self, name: &ast::Ident, index: usize, span: Span, scope: &Scope) -> Lowered {
+        let Some(c) = control_by_name(&name.name) else {
+            let hint = did_you_mean(&name.name, Control::ALL.iter().map(|c| c.name())).or(Some(
+                "only controls are indexed: theta, phi, fx, fy, kc, kd".into(),
+            ));
+            return self.err(
+                Diagnostic::new(
+                    Code::UnknownName,
+                    name.span.clone(),
+                    format!("`{}` is not a control", name.name),
+                )
+                .label("not a control")
+                .maybe_hint(hint),
+            );
+        };
+        let slot = Slot::Control {
+            var: c,
+            step: index,
+        };
+        if let Err((code, msg, hint)) = slot_allowed(slot, scope.place) {
+            return self.err(
+                Diagnostic::new(code, span, msg)
+                    .label("not here")
+                    .maybe_hint(hint),
+            );
+        }
+        Some((Expr::Slot(slot), Some(control_dim(c))))
+    }
+
+    fn call(
+        &mut self,
+        func: &ast::Ident,
+        args: &[ast::Expr],
+        span: Span,
+        scope: &Scope,
+    ) -> Lowered {
+        let name = func.name.as_str();
+        let arity = if Func1::by_name(name).is_some() {
+            1
+        } else if Func2::by_name(name).is_some() {
+            2
+        } else {
+            let hint = did_you_mean(name, FUNCTION_NAMES)
+                .or(Some(format!("functions: {}", FUNCTION_NAMES.join(", "))));
+            return self.err(
+                Diagnostic::new(
+                    Code::UnknownFunction,
+                    func.span.clone(),
+                    format!("unknown function `{name}`"),
+                )
+                .label("not a function")
+                .maybe_hint(hint),
+            );
+        };
+        if args.len() != arity {
+            return self.err(
+                Diagnostic::new(
+                    Code::UnknownFunction,
+                    span,
+                    format!(
+                        "`{name}` takes {arity} argument{}, found {}",
+                        if arity == 1 { "" } else { "s" },
+                        args.len()
+                    ),
+                )
+                .label("wrong number of arguments"),
+            );
+        }
+        let lowered: Vec<Lowered> = args.iter().map(|a| self.lower(a, scope)).collect();
+        let mut vals = Vec::with_capacity(2);
+        for l in lowered {
+            vals.push(l?);
+        }
+        if let Some(f) = Func1::by_name(name) {
+            let (a, d) = vals.pop()?;
+            let d = match (f, d) {
+                (Func1::Abs, d) => d,
+                (Func1::Sqrt, Some(d)) => match d.pow(0.5) {
+                    Some(h) => Some(h),
+                    None => {
+                        return self.err(
+                            Diagnostic::new(
+                                Code::DimensionPower,
+                                span,
+                                format!("cannot take the square root of {d}"),
+                            )
+                            .label("odd dimension"),
+                        );
+                    }
+                },
+                (Func1::Sqrt, None) => None,
+                (_, Some(d)) if !d.is_none() => {
+                    return self.err(
+                        Diagnostic::new(
+                            Code::DimensionArgument,
+                            args[0].span.clone(),
+                            format!("`{name}` needs a dimensionless argument, found {d}"),
+                        )
+                        .label("dimensioned")
+                        .hint("divide by a reference quantity, e.g. `r / leg`"),
+                    );
+                }
+                (_, d) => d,
+            };
+            return Some((Expr::unary(f, a), d));
+        }
+        let f = Func2::by_name(name)?;
+        let (b, db) = vals.pop()?;
+        let (a, da) = vals.pop()?;
+        let d = self.same(da, db, span, &format!("combine in `{name}`"))?;
+        let d = if f == Func2::Atan2 {
+            d.map(|_| Dim::NONE)
+        } else {
+            d
+        };
+        Some((Expr::binary(f, a, b), d))
+    }
+}
+
+type Refusal = (Code, String, Option<String>);
+
+/// Whether `slot` may appear at `place`.
+pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
+    let controls = match place {
+        Place::Synergy(c) => Some((c, true)),
+        Place::ProblemLet { controls, .. } => Some((controls, false)),
+        _ => None,
+    };
+    match slot {
+        Slot::Apex(a) => match place {
+            Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                format!(
+                    "`{}` is a component of the final apex, which only criteria can use",
+                    a.name()
+                ),
+                None,
+            )),
+        },
+        Slot::Gait(_) => match place {
+            Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                format!("`{slot}` can only be used in criteria"),
+                None,
+            )),
+        },
+        Slot::Reference(_) => match place {
+            Place::Constant | Place::Spring => Err((
+                Code::OutOfContext,
+                format!("reference value `{slot}` is known only in problems"),
+                None,
+            )),
+            _ => Ok(()),
+        },
+        Slot::LegLength | Slot::Modulation => match place {
+            Place::Spring => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                format!("`{slot}` is a variable of the spring law only"),
+                None,
+            )),
+        },
+        Slot::Control { var, step } => {
+            let Some((c, strict)) = controls else {
+                return Err((
+                    Code::OutOfContext,
+                    format!("control `{slot}` can only be used in synergies"),
+                    Some("criteria are functions of the final apex x, xd, y, yd, z".into()),
+                ));
+            };
+            if !c.chart.contains(&var) {
+                let names: Vec<&str> = c.chart.iter().map(|c| c.name()).collect();
+                let other = if c.chart_name == "angles" {
+                    "foot"
+                } else {
+                    "angles"
+                };
+                return Err((
+                    Code::OutOfContext,
+                    format!(
+                        "control `{}` is not in the {} chart ({})",
+                        var.name(),
+                        c.chart_name,
+                        names.join(", ")
+                    ),
+                    Some(format!("write `chart = {other}` to use it")),
+                ));
+            }
+            if step >= c.horizon {
+                return Err((
+                    Code::IndexRange,
+                    format!(
+                        "step {step} is beyond the horizon of {} step{}",
+                        c.horizon,
+                        if c.horizon == 1 { "" } else { "s" }
+                    ),
+                    Some(format!(
+                        "steps are numbered 0 to {}",
+                        c.horizon.saturating_sub(1)
+                    )),
+                ));
+            }
+            if strict && !c.free.contains(&var) {
+                return Err((
+                    Code::HeldControl,
+                    format!(
+                        "control `{}` is held at its reference value, so it is not an unknown",
+                        var.name()
+                    ),
+                    Some(format!(
+                        "add `{}` to `free`, or remove it from the synergy",
+                        var.name()
+                    )),
+                ));
+            }
+            Ok(())
+        }
+    }
+}
+
+fn visible_names(scope: &Scope) -> Vec<String> {
+    let mut out: Vec<String> = scope
+        .locals
+        .iter()
+        .chain(scope.globals)
+        .map(|b| b.name.clone())
+        .collect();
+    if scope.model.is_some() {
+        out.extend(MODEL_CONSTS.iter().map(|(c, _)| c.to_string()));
+    }
+    match scope.place {
+        Place::Spring => out.extend(["r".to_string(), "k".to_string()]),
+        Place::Criterion { has_centre } | Place::ProblemLet { has_centre, .. } => {
+            out.extend(ApexVar::ALL.iter().map(|a| a.name().to_string()));
+            if has_centre {
+                out.extend(["centre_x", "centre_y", "radius"].map(String::from));
+            }
+        }
+        _ => {}
+    }
+    out.extend(FUNCTION_NAMES.iter().map(|f| f.to_string()));
+    out
+}

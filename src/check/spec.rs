@@ -1,0 +1,604 @@
+//! The resolved spec: what the checker hands to lowering (issue 4). Every number is in SI
+//! units (angles in radians), every name is resolved, every expression is IR over slots.
+//!
+//! Owns these types and the tables that define gait kinds, maneuver kinds and criterion
+//! presets, so that adding one is a single local change here. It must not parse or report
+//! diagnostics (that is `check`), nor fit gaits or integrate (that is the model and lowering).
+
+use super::units::Dim;
+use crate::expr::{ApexVar, Control, Expr, ExprLaw, Slot};
+use crate::model::{Air, BuiltinLaw, Linear, Params, SpringLaw};
+use num_dual::DualNum;
+use serde::Serialize;
+
+/// A checked spec: its declarations by kind, each in source order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Spec {
+    pub models: Vec<Model>,
+    pub gaits: Vec<Gait>,
+    pub maneuvers: Vec<Maneuver>,
+    pub problems: Vec<Problem>,
+}
+
+impl Spec {
+    pub fn model(&self, name: &str) -> Option<&Model> {
+        self.models.iter().find(|m| m.name == name)
+    }
+    pub fn gait(&self, name: &str) -> Option<&Gait> {
+        self.gaits.iter().find(|g| g.name == name)
+    }
+    pub fn maneuver(&self, name: &str) -> Option<&Maneuver> {
+        self.maneuvers.iter().find(|m| m.name == name)
+    }
+    pub fn problem(&self, name: &str) -> Option<&Problem> {
+        self.problems.iter().find(|p| p.name == name)
+    }
+}
+
+/// `model NAME { mass, leg, gravity, spring }`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Model {
+    pub name: String,
+    pub params: Params,
+    pub spring: Spring,
+}
+
+/// The spring law `f_k(r)` of a model: built in, or an expression checked against §2.1 on
+/// samples (positive on `(0, l)`, decreasing in `r`, increasing in `k`, zero at `r = l`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "law", rename_all = "snake_case")]
+pub enum Spring {
+    /// `k (l - r)`.
+    Linear,
+    /// `k l (l - r) / r`.
+    Air,
+    /// Written in the spec, over [`Slot::LegLength`] and [`Slot::Modulation`].
+    Expr(ExprLaw),
+}
+
+impl Spring {
+    /// The model's built-in law, if the spec named one.
+    pub fn builtin(&self) -> Option<BuiltinLaw> {
+        match self {
+            Spring::Linear => Some(BuiltinLaw::Linear),
+            Spring::Air => Some(BuiltinLaw::Air),
+            Spring::Expr(_) => None,
+        }
+    }
+}
+
+impl SpringLaw for Spring {
+    #[inline]
+    fn force<D: DualNum<Primitive = f64> + Copy>(&self, r: D, lambda: D, leg: f64) -> D {
+        match self {
+            Spring::Linear => Linear.force(r, lambda, leg),
+            Spring::Air => Air.force(r, lambda, leg),
+            Spring::Expr(e) => e.force(r, lambda, leg),
+        }
+    }
+
+    fn energy(&self, r: f64, lambda: f64, leg: f64) -> f64 {
+        match self {
+            Spring::Linear => Linear.energy(r, lambda, leg),
+            Spring::Air => Air.energy(r, lambda, leg),
+            Spring::Expr(e) => e.energy(r, lambda, leg),
+        }
+    }
+
+    fn describe(&self) -> String {
+        match self {
+            Spring::Linear => Linear.describe(),
+            Spring::Air => Air.describe(),
+            Spring::Expr(e) => e.describe(),
+        }
+    }
+}
+
+/// `gait NAME = KIND MODEL { fields }`: a reference gait, still to be fitted by the gait
+/// stage. All numbers SI, angles in radians.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Gait {
+    pub name: String,
+    pub model: String,
+    pub kind: GaitKind,
+    pub params: GaitParams,
+}
+
+/// The kinds of reference gait (paper §3.4, §3.6, Figs. 2, 4, 5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GaitKind {
+    Fit,
+    Neutral,
+    Vertical,
+    InPlace,
+    Circle,
+    BackAndForth,
+    Alternating,
+}
+
+/// A gait's numbers, by kind. The gait stage solves for the rest of the reference point.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum GaitParams {
+    /// Neutral gait fitted to trajectory data (§3.4): contact time [s], flight time [s], mean
+    /// forward speed during contact [m/s]; solves theta*, k*, apex speed and height, with
+    /// phi* = 0 and kc* = kd* = k*.
+    Fit {
+        contact_time: f64,
+        flight_time: f64,
+        contact_speed: f64,
+    },
+    /// Neutral gait given by its reference values. Exactly one is `None`: periodicity is one
+    /// equation, which the gait stage solves for the missing value. theta [rad], k [N/m],
+    /// apex_height [m], speed (apex forward speed) [m/s].
+    Neutral {
+        theta: Option<f64>,
+        k: Option<f64>,
+        apex_height: Option<f64>,
+        speed: Option<f64>,
+    },
+    /// Hopping on a vertical line (Figs. 2, 4): theta* = phi* = 0, kc* = kd* = k. Only the
+    /// spring controls matter (phi is singular at theta = 0); problems default to
+    /// `free = kc, kd`.
+    Vertical { apex_height: f64, k: f64 },
+    /// The spatial hopper with zero forward speed (Fig. 5): the apex state has all five
+    /// components, the reference foot is under the body. Use the foot chart.
+    InPlace { apex_height: f64, k: f64 },
+    /// Circle hopping (§3.6): constant apex speed and height, the direction turning by `turn`
+    /// [rad] (0 < |turn| < pi, positive to the left) each step, at spring constant k.
+    Circle {
+        speed: f64,
+        apex_height: f64,
+        turn: f64,
+        k: f64,
+    },
+    /// Back-and-forth hopping: circle hopping with a turn of pi, alternating between two apex
+    /// states with opposite velocities.
+    BackAndForth {
+        speed: f64,
+        apex_height: f64,
+        k: f64,
+    },
+    /// Alternating gait (§3.6): two-step period, apexes alternating at lateral offsets
+    /// `+sway` and `-sway` [m] about the line of progression.
+    Alternating {
+        speed: f64,
+        apex_height: f64,
+        sway: f64,
+        k: f64,
+    },
+}
+
+/// How a field's value must look (beyond its dimension).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ValueRule {
+    Positive,
+    Finite,
+    /// Finite, strictly between -pi/2 and pi/2 (a touchdown angle from the vertical).
+    TouchdownAngle,
+    /// Finite, 0 < |value| < pi (a turning angle per step).
+    TurnAngle,
+    /// A whole number >= 0.
+    Index,
+}
+
+/// One field a declaration kind takes.
+#[derive(Debug, Clone, Copy)]
+pub struct FieldDef {
+    pub name: &'static str,
+    pub dim: Dim,
+    pub rule: ValueRule,
+    pub required: bool,
+}
+
+const fn field(name: &'static str, dim: Dim, rule: ValueRule) -> FieldDef {
+    FieldDef {
+        name,
+        dim,
+        rule,
+        required: true,
+    }
+}
+
+const fn optional(name: &'static str, dim: Dim, rule: ValueRule) -> FieldDef {
+    FieldDef {
+        name,
+        dim,
+        rule,
+        required: false,
+    }
+}
+
+/// Field values by name, as the checker collected them (SI); `get` of a required field is
+/// always `Some` when a builder runs.
+pub struct Values<'a>(pub &'a [(&'static str, f64)]);
+
+impl Values<'_> {
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.0.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)
+    }
+
+    /// A required field (the checker ran the table's `required` check first; NaN otherwise).
+    fn req(&self, name: &str) -> f64 {
+        self.get(name).unwrap_or(f64::NAN)
+    }
+}
+
+/// One row of the gait table: how a `gait NAME = KEYWORD MODEL { ... }` reads.
+pub struct GaitKindDef {
+    pub kind: GaitKind,
+    pub keyword: &'static str,
+    pub fields: &'static [FieldDef],
+    /// If set, exactly this many of the (optional) fields must be given.
+    pub exactly: Option<usize>,
+    /// The controls a problem on this gait leaves free unless it says otherwise.
+    pub default_free: Option<&'static [Control]>,
+    /// Whether criteria may use `centre_x`, `centre_y` and `radius`.
+    pub has_centre: bool,
+    pub build: fn(&Values) -> GaitParams,
+}
+
+use ValueRule::*;
+
+/// The gait kinds. Adding one: a `GaitKind` variant, a `GaitParams` variant, and a row here.
+pub static GAIT_KINDS: &[GaitKindDef] = &[
+    GaitKindDef {
+        kind: GaitKind::Fit,
+        keyword: "fit",
+        fields: &[
+            field("contact_time", Dim::TIME, Positive),
+            field("flight_time", Dim::TIME, Positive),
+            field("contact_speed", Dim::SPEED, Positive),
+        ],
+        exactly: None,
+        default_free: None,
+        has_centre: false,
+        build: |v| GaitParams::Fit {
+            contact_time: v.req("contact_time"),
+            flight_time: v.req("flight_time"),
+            contact_speed: v.req("contact_speed"),
+        },
+    },
+    GaitKindDef {
+        kind: GaitKind::Neutral,
+        keyword: "neutral",
+        fields: &[
+            optional("theta", Dim::NONE, TouchdownAngle),
+            optional("k", Dim::STIFFNESS, Positive),
+            optional("apex_height", Dim::LENGTH, Positive),
+            optional("speed", Dim::SPEED, Positive),
+        ],
+        exactly: Some(3),
+        default_free: None,
+        has_centre: false,
+        build: |v| GaitParams::Neutral {
+            theta: v.get("theta"),
+            k: v.get("k"),
+            apex_height: v.get("apex_height"),
+            speed: v.get("speed"),
+        },
+    },
+    GaitKindDef {
+        kind: GaitKind::Vertical,
+        keyword: "vertical",
+        fields: &[
+            field("apex_height", Dim::LENGTH, Positive),
+            field("k", Dim::STIFFNESS, Positive),
+        ],
+        exactly: None,
+        default_free: Some(&[Control::Kc, Control::Kd]),
+        has_centre: false,
+        build: |v| GaitParams::Vertical {
+            apex_height: v.req("apex_height"),
+            k: v.req("k"),
+        },
+    },
+    GaitKindDef {
+        kind: GaitKind::InPlace,
+        keyword: "in_place",
+        fields: &[
+            field("apex_height", Dim::LENGTH, Positive),
+            field("k", Dim::STIFFNESS, Positive),
+        ],
+        exactly: None,
+        default_free: None,
+        has_centre: false,
+        build: |v| GaitParams::InPlace {
+            apex_height: v.req("apex_height"),
+            k: v.req("k"),
+        },
+    },
+    GaitKindDef {
+        kind: GaitKind::Circle,
+        keyword: "circle",
+        fields: &[
+            field("speed", Dim::SPEED, Positive),
+            field("apex_height", Dim::LENGTH, Positive),
+            field("turn", Dim::NONE, TurnAngle),
+            field("k", Dim::STIFFNESS, Positive),
+        ],
+        exactly: None,
+        default_free: None,
+        has_centre: true,
+        build: |v| GaitParams::Circle {
+            speed: v.req("speed"),
+            apex_height: v.req("apex_height"),
+            turn: v.req("turn"),
+            k: v.req("k"),
+        },
+    },
+    GaitKindDef {
+        kind: GaitKind::BackAndForth,
+        keyword: "back_and_forth",
+        fields: &[
+            field("speed", Dim::SPEED, Positive),
+            field("apex_height", Dim::LENGTH, Positive),
+            field("k", Dim::STIFFNESS, Positive),
+        ],
+        exactly: None,
+        default_free: None,
+        has_centre: false,
+        build: |v| GaitParams::BackAndForth {
+            speed: v.req("speed"),
+            apex_height: v.req("apex_height"),
+            k: v.req("k"),
+        },
+    },
+    GaitKindDef {
+        kind: GaitKind::Alternating,
+        keyword: "alternating",
+        fields: &[
+            field("speed", Dim::SPEED, Positive),
+            field("apex_height", Dim::LENGTH, Positive),
+            field("sway", Dim::LENGTH, Positive),
+            field("k", Dim::STIFFNESS, Positive),
+        ],
+        exactly: None,
+        default_free: None,
+        has_centre: false,
+        build: |v| GaitParams::Alternating {
+            speed: v.req("speed"),
+            apex_height: v.req("apex_height"),
+            sway: v.req("sway"),
+            k: v.req("k"),
+        },
+    },
+];
+
+/// `maneuver NAME = KIND GAIT { fields }`: step-dependent targets on a reference gait
+/// (§3.6, eqs. 24–25).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Maneuver {
+    pub name: String,
+    pub gait: String,
+    pub kind: ManeuverKind,
+    pub params: ManeuverParams,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ManeuverKind {
+    LaneChange,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ManeuverParams {
+    /// Lane change: the lateral target `y*` of every apex from step `from_step` on (counting
+    /// the problem's initial apex as step 0) is shifted by `shift` [m], positive to the left.
+    LaneChange { shift: f64, from_step: usize },
+}
+
+/// One row of the maneuver table.
+pub struct ManeuverKindDef {
+    pub kind: ManeuverKind,
+    pub keyword: &'static str,
+    pub fields: &'static [FieldDef],
+    pub build: fn(&Values) -> ManeuverParams,
+}
+
+/// The maneuver kinds. Adding one: a `ManeuverKind` variant, a `ManeuverParams` variant, a row.
+pub static MANEUVER_KINDS: &[ManeuverKindDef] = &[ManeuverKindDef {
+    kind: ManeuverKind::LaneChange,
+    keyword: "lane_change",
+    fields: &[
+        field("shift", Dim::LENGTH, Finite),
+        field("from_step", Dim::NONE, Index),
+    ],
+    build: |v| ManeuverParams::LaneChange {
+        shift: v.req("shift"),
+        // An Index field is a whole number >= 0 (checked), so the cast is exact.
+        from_step: v.req("from_step") as usize,
+    },
+}];
+
+/// The control chart: which four numbers parametrise a step's controls.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Chart {
+    /// `(theta, phi, kc, kd)`, the paper's controls (singular at theta = 0).
+    Angles,
+    /// `(fx, fy, kc, kd)` with `fx = l sin(theta) cos(phi)`, `fy = l sin(theta) sin(phi)`:
+    /// the foot's horizontal offset from the body at touchdown, regular at theta = 0.
+    Foot,
+}
+
+impl Chart {
+    pub const ALL: [(Chart, &'static str); 2] = [(Chart::Angles, "angles"), (Chart::Foot, "foot")];
+
+    /// The chart's four controls, in unknown order.
+    pub fn controls(self) -> [Control; 4] {
+        match self {
+            Chart::Angles => [Control::Theta, Control::Phi, Control::Kc, Control::Kd],
+            Chart::Foot => [Control::Fx, Control::Fy, Control::Kc, Control::Kd],
+        }
+    }
+}
+
+/// A named set of correction criteria (§3.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CriteriaPreset {
+    Trajectory,
+    Path,
+    Compass,
+}
+
+/// The criterion presets: name and the final-apex components they constrain. Adding one: a
+/// `CriteriaPreset` variant and a row.
+pub static CRITERIA_PRESETS: &[(CriteriaPreset, &str, &[ApexVar])] = &[
+    (
+        CriteriaPreset::Trajectory,
+        "trajectory",
+        &[ApexVar::X, ApexVar::Xd, ApexVar::Y, ApexVar::Yd, ApexVar::Z],
+    ),
+    (
+        CriteriaPreset::Path,
+        "path",
+        &[ApexVar::Xd, ApexVar::Y, ApexVar::Yd, ApexVar::Z],
+    ),
+    (
+        CriteriaPreset::Compass,
+        "compass",
+        &[ApexVar::Xd, ApexVar::Yd, ApexVar::Z],
+    ),
+];
+
+/// One correction criterion: a function `h_i` of the final apex; its target is its value at
+/// the reference final apex `x*_{j+N}` (computed by lowering).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Criterion {
+    /// The label written in the spec, the component name for presets, or the expression.
+    pub name: String,
+    /// Over [`Slot::Apex`], [`Slot::Reference`] and [`Slot::Gait`] only.
+    pub expr: Expr,
+}
+
+/// One synergy `lhs = rhs`, kept as the residual `lhs - rhs` (zero when it holds).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Synergy {
+    /// The equation as written (formatted), for reports.
+    pub text: String,
+    /// Over [`Slot::Control`] (free controls, steps < horizon) and [`Slot::Reference`] only.
+    pub residual: Expr,
+}
+
+/// Newton and continuation settings (§2.5); defaults when the spec says nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SolverSettings {
+    /// Newton stops when the residual's max-norm is below this.
+    pub tolerance: f64,
+    /// Newton iterations per continuation point.
+    pub max_iterations: usize,
+    /// Smallest continuation increment (fraction of the segment) before giving up.
+    pub min_increment: f64,
+    /// First continuation increment (fraction of the segment); less than 1 so Newton does
+    /// not start with the whole segment (a known way to land on a foreign branch).
+    pub initial_increment: f64,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            tolerance: 1e-10,
+            max_iterations: 50,
+            min_increment: 1e-6,
+            initial_increment: 0.25,
+        }
+    }
+}
+
+/// Integrator settings; defaults when the spec says nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct IntegratorSettings {
+    /// Fixed integration steps per stance phase (compression, decompression).
+    pub steps_per_phase: usize,
+}
+
+impl Default for IntegratorSettings {
+    fn default() -> Self {
+        IntegratorSettings { steps_per_phase: 5 }
+    }
+}
+
+/// The implicit function theorem's condition 1 (§2.3) as counted from the spec: unknowns
+/// ≥ criteria and synergies = unknowns − criteria. Not a spec error: `slipc check` reports it
+/// as a failed condition (exit 1).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Condition1 {
+    pub unknowns: usize,
+    pub criteria: usize,
+    pub synergies: usize,
+    pub holds: bool,
+    pub message: String,
+}
+
+impl Condition1 {
+    pub fn count(free_per_step: usize, horizon: usize, criteria: usize, synergies: usize) -> Self {
+        let unknowns = free_per_step * horizon;
+        let needed = unknowns.checked_sub(criteria);
+        let holds = needed == Some(synergies);
+        let counts = format!(
+            "{} ({} x {}), {}, {}",
+            plural(unknowns, "unknown"),
+            plural(free_per_step, "free control"),
+            plural(horizon, "step"),
+            plural(criteria, "criterion"),
+            plural(synergies, "synergy"),
+        );
+        let message = match needed {
+            _ if holds => format!("condition 1 holds: {counts}"),
+            None => format!(
+                "condition 1 fails: {counts}; fewer unknowns than criteria (a longer horizon or \
+                 fewer criteria is needed)"
+            ),
+            Some(n) => format!(
+                "condition 1 fails: {counts}; unknowns - criteria = {n}, so {} {} needed",
+                plural(n, "synergy"),
+                if n == 1 { "is" } else { "are" }
+            ),
+        };
+        Condition1 {
+            unknowns,
+            criteria,
+            synergies,
+            holds,
+            message,
+        }
+    }
+}
+
+fn plural(n: usize, word: &str) -> String {
+    match (n, word) {
+        (1, w) => format!("1 {w}"),
+        (n, "criterion") => format!("{n} criteria"),
+        (n, "synergy") => format!("{n} synergies"),
+        (n, w) => format!("{n} {w}s"),
+    }
+}
+
+/// `problem NAME { ... }`: one deadbeat control problem, ready for lowering.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Problem {
+    pub name: String,
+    /// The reference gait (the maneuver's gait when the problem names a maneuver).
+    pub gait: String,
+    pub maneuver: Option<String>,
+    pub model: String,
+    /// Number of steps N.
+    pub horizon: usize,
+    pub chart: Chart,
+    /// Free controls per step, in chart order; the others are held at their reference values.
+    pub free: Vec<Control>,
+    pub held: Vec<Control>,
+    /// The unknowns in order: step-major, free controls in chart order within a step.
+    pub unknowns: Vec<Slot>,
+    /// The preset the criteria came from, if any.
+    pub preset: Option<CriteriaPreset>,
+    pub criteria: Vec<Criterion>,
+    pub synergies: Vec<Synergy>,
+    pub solver: SolverSettings,
+    pub integrator: IntegratorSettings,
+    pub condition_1: Condition1,
+}
