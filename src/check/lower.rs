@@ -187,7 +187,11 @@ impl Lowerer<'_> {
             BinOp::Mul | BinOp::Div => {
                 let d = match (da, db) {
                     (Some(x), Some(y)) => {
-                        let d = if op == BinOp::Mul { x.times(y) } else { x.per(y) };
+                        let d = if op == BinOp::Mul {
+                            x.times(y)
+                        } else {
+                            x.per(y)
+                        };
                         match d {
                             Some(d) => Some(d),
                             None => {

@@ -352,7 +352,7 @@ impl Formatter<'_> {
                 for (k, e) in entries.iter().enumerate() {
                     last_end = self.comments_before(e.span.start, last_end);
                     self.trail_limit = entries.get(k + 1).map_or(close, |n| n.span.start);
-                    self.entry(e);
+                    self.entry(e, entries.get(k + 1));
                     last_end = last_end.max(e.span.end);
                 }
                 self.trail_limit = outer_limit;
@@ -376,7 +376,7 @@ impl Formatter<'_> {
         }
     }
 
-    fn entry(&mut self, e: &Entry) {
+    fn entry(&mut self, e: &Entry, next: Option<&Entry>) {
         let sides: Vec<String> = e.sides.iter().map(|s| self.expr(s)).collect();
         self.move_inner_comments(&e.span);
         let mut text = String::new();
@@ -385,6 +385,11 @@ impl Formatter<'_> {
             text.push_str(": ");
         }
         text.push_str(&sides.join(" = "));
+        // A next entry that opens with unary minus would continue this one across the line
+        // break; the `;` keeps them apart.
+        if next.is_some_and(|n| n.label.is_none() && self.src[n.span.clone()].starts_with('-')) {
+            text.push(';');
+        }
         self.line(&text);
         self.trailing_comment(e.span.end);
     }

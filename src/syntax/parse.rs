@@ -189,7 +189,7 @@ fn too_deep(at: usize) -> Diagnostic {
 fn rule_name(rule: Rule) -> Option<&'static str> {
     Some(match rule {
         Rule::expr | Rule::primary | Rule::paren | Rule::call | Rule::indexed => "an expression",
-        Rule::ident | Rule::reference => "a name",
+        Rule::ident | Rule::reference | Rule::callee | Rule::indexee => "a name",
         Rule::number | Rule::quantity | Rule::int => "a number",
         Rule::unit | Rule::unit_atom | Rule::unit_factor => "a unit",
         Rule::unit_power => "a unit power",
