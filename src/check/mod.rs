@@ -27,6 +27,13 @@ pub fn check_source(source: &str) -> Result<Spec, Diagnostics> {
     check(&ast, source)
 }
 
+/// Parse and check a file's bytes (`E0104` if they are not text). Returns the text too, for
+/// rendering diagnostics found later (e.g. by lowering) against it.
+pub fn check_bytes(bytes: &[u8]) -> Result<(&str, Spec), Diagnostics> {
+    let source = crate::syntax::source_from_bytes(bytes)?;
+    check_source(source).map(|spec| (source, spec))
+}
+
 /// Check a parsed spec. `source` is only used to say where a duplicate was first defined.
 pub fn check(ast: &Ast, source: &str) -> Result<Spec, Diagnostics> {
     let mut c = Checker {
@@ -872,7 +879,10 @@ impl<'s> Checker<'s> {
 
         // chart
         let chart = match get("chart") {
-            None => Some(Chart::Angles),
+            None => Some(
+                gait.as_ref()
+                    .map_or(Chart::Angles, |(_, def)| def.default_chart),
+            ),
             Some((n, s)) => self
                 .single(n, s)
                 .and_then(|e| self.option(e, "chart", &Chart::ALL)),

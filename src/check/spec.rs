@@ -143,7 +143,7 @@ pub enum GaitParams {
     /// `free = kc, kd`.
     Vertical { apex_height: f64, k: f64 },
     /// The spatial hopper with zero forward speed (Fig. 5): the apex state has all five
-    /// components, the reference foot is under the body. Use the foot chart.
+    /// components, the reference foot is under the body. Problems default to the foot chart.
     InPlace { apex_height: f64, k: f64 },
     /// Circle hopping (§3.6): constant apex speed and height, the direction turning by `turn`
     /// [rad] (0 < |turn| < pi, positive to the left) each step, at spring constant k.
@@ -154,7 +154,7 @@ pub enum GaitParams {
         k: f64,
     },
     /// Back-and-forth hopping: circle hopping with a turn of pi, alternating between two apex
-    /// states with opposite velocities.
+    /// states with opposite velocities; its centre is midway between them.
     BackAndForth {
         speed: f64,
         apex_height: f64,
@@ -234,8 +234,12 @@ pub struct GaitKindDef {
     pub exactly: Option<usize>,
     /// The controls a problem on this gait leaves free unless it says otherwise.
     pub default_free: Option<&'static [Control]>,
-    /// Whether criteria may use `centre_x`, `centre_y` and `radius`.
+    /// Whether criteria may use `centre_x`, `centre_y` and `radius` (circle gaits and their
+    /// degenerate form, back-and-forth hopping).
     pub has_centre: bool,
+    /// The chart a problem on this gait uses unless it says otherwise: the foot chart where
+    /// the reference touchdown is vertical (theta* = 0, where the angle chart is singular).
+    pub default_chart: Chart,
     pub build: fn(&Values) -> GaitParams,
 }
 
@@ -254,6 +258,7 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         exactly: None,
         default_free: None,
         has_centre: false,
+        default_chart: Chart::Angles,
         build: |v| GaitParams::Fit {
             contact_time: v.req("contact_time"),
             flight_time: v.req("flight_time"),
@@ -272,6 +277,7 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         exactly: Some(3),
         default_free: None,
         has_centre: false,
+        default_chart: Chart::Angles,
         build: |v| GaitParams::Neutral {
             theta: v.get("theta"),
             k: v.get("k"),
@@ -289,6 +295,7 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         exactly: None,
         default_free: Some(&[Control::Kc, Control::Kd]),
         has_centre: false,
+        default_chart: Chart::Angles,
         build: |v| GaitParams::Vertical {
             apex_height: v.req("apex_height"),
             k: v.req("k"),
@@ -304,6 +311,7 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         exactly: None,
         default_free: None,
         has_centre: false,
+        default_chart: Chart::Foot,
         build: |v| GaitParams::InPlace {
             apex_height: v.req("apex_height"),
             k: v.req("k"),
@@ -321,6 +329,7 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         exactly: None,
         default_free: None,
         has_centre: true,
+        default_chart: Chart::Angles,
         build: |v| GaitParams::Circle {
             speed: v.req("speed"),
             apex_height: v.req("apex_height"),
@@ -338,7 +347,8 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         ],
         exactly: None,
         default_free: None,
-        has_centre: false,
+        has_centre: true,
+        default_chart: Chart::Angles,
         build: |v| GaitParams::BackAndForth {
             speed: v.req("speed"),
             apex_height: v.req("apex_height"),
@@ -357,6 +367,7 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         exactly: None,
         default_free: None,
         has_centre: false,
+        default_chart: Chart::Angles,
         build: |v| GaitParams::Alternating {
             speed: v.req("speed"),
             apex_height: v.req("apex_height"),

@@ -238,6 +238,17 @@ impl Diagnostics {
         out
     }
 
+    /// The CLI's JSON failure document (DESIGN.md, JSON contract): `{"schema": 1, "error":
+    /// first, "errors": all}`, each `{"code", "message", "line", "column", "hint"}`.
+    pub fn json_error(&self, source: &str) -> serde_json::Value {
+        let all = self.to_json(source);
+        serde_json::json!({
+            "schema": 1,
+            "error": all.first(),
+            "errors": all,
+        })
+    }
+
     /// The JSON form, one object per diagnostic.
     pub fn to_json(&self, source: &str) -> Vec<DiagnosticJson> {
         self.0
