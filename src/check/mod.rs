@@ -977,6 +977,7 @@ impl<'s> Checker<'s> {
                             .map(|a| Criterion {
                                 name: a.name().to_string(),
                                 expr: Expr::Slot(Slot::Apex(*a)),
+                                span: s.span().clone(),
                             })
                             .collect();
                     }
@@ -1049,6 +1050,7 @@ impl<'s> Checker<'s> {
         let condition_1 = Condition1::count(free.len(), horizon, criteria.len(), synergies.len());
         self.problems.push(Problem {
             name: d.name.name.clone(),
+            span: d.name.span.clone(),
             gait: gait.name,
             maneuver,
             model,
@@ -1271,7 +1273,11 @@ impl<'s> Checker<'s> {
             .label
             .as_ref()
             .map_or_else(|| expr.to_string(), |l| l.name.clone());
-        Some(Criterion { name, expr })
+        Some(Criterion {
+            name,
+            expr,
+            span: e.span.clone(),
+        })
     }
 
     fn synergy(&mut self, e: &ast::Entry, scope: &Scope) -> Vec<Synergy> {
@@ -1328,7 +1334,11 @@ impl<'s> Checker<'s> {
                 );
                 continue;
             }
-            out.push(Synergy { text, residual });
+            out.push(Synergy {
+                text,
+                residual,
+                span: span.start..last_span.end,
+            });
         }
         out
     }

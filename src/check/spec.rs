@@ -6,6 +6,7 @@
 //! diagnostics (that is `check`), nor fit gaits or integrate (that is the model and lowering).
 
 use super::units::Dim;
+use crate::diag::Span;
 use crate::expr::{ApexVar, Control, Expr, ExprLaw, Slot};
 use crate::model::{Air, BuiltinLaw, Linear, Params, SpringLaw};
 use num_dual::DualNum;
@@ -484,6 +485,10 @@ pub struct Criterion {
     pub name: String,
     /// Over [`Slot::Apex`], [`Slot::Reference`] and [`Slot::Gait`] only.
     pub expr: Expr,
+    /// Where it is written (the `correct = preset` field for presets), for diagnostics
+    /// found later, e.g. which criteria a rank-deficient Jacobian blames.
+    #[serde(skip)]
+    pub span: Span,
 }
 
 /// One synergy `lhs = rhs`, kept as the residual `lhs - rhs` (zero when it holds).
@@ -493,6 +498,9 @@ pub struct Synergy {
     pub text: String,
     /// Over [`Slot::Control`] (free controls, steps < horizon) and [`Slot::Reference`] only.
     pub residual: Expr,
+    /// Where the equation is written (a chain `a = b = c` gives each link its own span).
+    #[serde(skip)]
+    pub span: Span,
 }
 
 /// Newton and continuation settings (§2.5); defaults when the spec says nothing.
@@ -593,6 +601,10 @@ fn plural(n: usize, word: &str) -> String {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Problem {
     pub name: String,
+    /// The problem's name in the source, for diagnostics about the whole problem (e.g. a
+    /// failed condition rendered with `slipc::diag`).
+    #[serde(skip)]
+    pub span: Span,
     /// The reference gait (the maneuver's gait when the problem names a maneuver).
     pub gait: String,
     pub maneuver: Option<String>,
