@@ -345,32 +345,45 @@ impl<'s> Checker<'s> {
             );
             return None;
         };
+        let shown = num(v);
         if !v.is_finite() {
             self.err(
-                Diagnostic::new(Code::NotFinite, span, format!("`{name}` evaluates to {v}"))
-                    .label("not finite")
-                    .hint("check for a division by zero or the log of a non-positive number"),
+                Diagnostic::new(
+                    Code::NotFinite,
+                    span,
+                    format!("`{name}` evaluates to {shown}"),
+                )
+                .label("not finite")
+                .hint("check for a division by zero or the log of a non-positive number"),
             );
             return None;
         }
         let bad = match rule {
             ValueRule::Positive if v <= 0.0 => Some((
                 Code::NonPhysical,
-                format!("`{name}` must be positive, found {v}"),
+                format!("`{name}` must be positive, found {shown}"),
             )),
             ValueRule::TouchdownAngle if v.abs() >= std::f64::consts::FRAC_PI_2 => Some((
                 Code::NonPhysical,
-                format!("`{name}` must lie strictly between -90 deg and 90 deg, found {v} rad"),
+                format!("`{name}` must lie strictly between -90 deg and 90 deg, found {shown} rad"),
             )),
             ValueRule::TurnAngle if v == 0.0 || v.abs() >= std::f64::consts::PI => Some((
                 Code::NonPhysical,
                 format!(
-                    "`{name}` must be a turn strictly between 0 and 180 deg (either sign), found {v} rad"
+                    "`{name}` must be a turn strictly between 0 and 180 deg (either sign), found {shown} rad"
                 ),
             )),
             ValueRule::Index if v < 0.0 || v.fract() != 0.0 || v > 1e6 => Some((
                 Code::NotInteger,
-                format!("`{name}` must be a whole number >= 0, found {v}"),
+                format!("`{name}` must be a whole number >= 0, found {shown}"),
+            )),
+            ValueRule::Count if v < 1.0 || v.fract() != 0.0 || v > 1e6 => Some((
+                Code::NotInteger,
+                format!("`{name}` must be a whole number >= 1, found {shown}"),
+            )),
+            ValueRule::Fraction if !(v > 0.0 && v <= 1.0) => Some((
+                Code::NonPhysical,
+                format!("`{name}` must be a fraction of the segment in (0, 1], found {shown}"),
             )),
             _ => None,
         };
@@ -1009,24 +1022,25 @@ impl<'s> Checker<'s> {
         if let Some((n, s)) = get("solver") {
             let table: [(&str, ValueRule); 4] = [
                 ("tolerance", ValueRule::Positive),
-                ("max_iterations", ValueRule::Index),
-                ("min_increment", ValueRule::Positive),
-                ("initial_increment", ValueRule::Positive),
+                ("max_iterations", ValueRule::Count),
+                ("min_increment", ValueRule::Fraction),
+                ("initial_increment", ValueRule::Fraction),
             ];
             for (k, v) in self.settings(n, s, &table, &cscope) {
                 match k {
                     "tolerance" => solver.tolerance = v,
-                    // Index values are whole and at most 1e6 (checked): the casts are exact.
+                    // Count values are whole, from 1 to 1e6 (checked): the casts are exact.
                     "max_iterations" => solver.max_iterations = v as usize,
                     "min_increment" => solver.min_increment = v,
-                    _ => solver.initial_increment = v.min(1.0),
+                    _ => solver.initial_increment = v,
                 }
             }
         }
         let mut integrator = IntegratorSettings::default();
         if let Some((n, s)) = get("integrator") {
-            for (_, v) in self.settings(n, s, &[("steps_per_phase", ValueRule::Index)], &cscope) {
-                integrator.steps_per_phase = (v as usize).max(1);
+            for (_, v) in self.settings(n, s, &[("steps_per_phase", ValueRule::Count)], &cscope) {
+                // A Count: whole, from 1 to 1e6 (checked), so the cast is exact.
+                integrator.steps_per_phase = v as usize;
             }
         }
         self.globals = globals;
@@ -1397,6 +1411,15 @@ impl<'s> Checker<'s> {
             }
         }
         out
+    }
+}
+
+/// A number for a message: plain, or in exponent form when tiny or huge.
+fn num(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 

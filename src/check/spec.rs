@@ -182,6 +182,10 @@ pub enum ValueRule {
     TurnAngle,
     /// A whole number >= 0.
     Index,
+    /// A whole number >= 1.
+    Count,
+    /// 0 < value <= 1 (a fraction of the continuation segment).
+    Fraction,
 }
 
 /// One field a declaration kind takes.
