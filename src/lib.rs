@@ -6,15 +6,30 @@
 //! ```
 //!
 //! Modules, in the order data flows through them:
+//! - [`syntax`]: the pest grammar (`grammar/slip.pest`) → AST with spans; the formatter.
+//! - [`diag`]: diagnostics with stable codes, rendered with ariadne or as JSON.
+//! - [`check`]: name resolution, units, physics sanity → the resolved [`check::Spec`];
+//!   condition 1 is counted here.
+//! - [`expr`]: the expression IR of spring laws, criteria and synergies, evaluated over any
+//!   scalar.
 //! - [`model`]: the SLIP of paper §2.1 and its apex return map `r_N` with exact Jacobians,
 //!   generic over the scalar.
+//! - [`gait`]: reference gaits solved by Newton with dual Jacobians.
+//! - [`lower`]: a checked problem → its target map `F(x_0, U)` with Jacobians and scaling.
+//! - [`solve`]: the generic Newton and continuation solver (knows nothing of the SLIP).
+//! - [`deadbeat`]: the implicit function theorem's conditions, the least horizon and the
+//!   control law at a perturbed apex.
 //! - [`cli`]: the command line (thin: it renders what the library computes).
 
 // Negated comparisons (`!(x > 0.0)`) are how this crate rejects NaN along with the values
 // out of range; rewriting them as `x <= 0.0` would let NaN through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod check;
 pub mod cli;
+pub mod diag;
+pub mod expr;
 pub mod gait;
 pub mod model;
 pub mod solve;
+pub mod syntax;
