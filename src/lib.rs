@@ -27,9 +27,11 @@
 
 pub mod check;
 pub mod cli;
+pub mod deadbeat;
 pub mod diag;
 pub mod expr;
 pub mod gait;
+pub mod lower;
 pub mod model;
 pub mod solve;
 pub mod syntax;

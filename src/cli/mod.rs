@@ -9,8 +9,13 @@
 // A failure is built once per run and printed: its size does not matter.
 #![allow(clippy::result_large_err)]
 
+mod check;
+mod compile;
+mod gait;
+mod load;
 mod map;
 mod output;
+mod solve;
 
 use std::io::Write;
 
@@ -28,8 +33,29 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Parse, resolve, fit the gait, test the three conditions of the implicit function
+    /// theorem and find the least horizon.
+    Check(check::CheckArgs),
+    /// Print the lowered target map: unknowns, equations, reference, f*, Jacobian.
+    Compile(compile::CompileArgs),
+    /// The solved reference gait: controls, apex state, contact and flight times.
+    Gait(gait::GaitArgs),
     /// One evaluation of the N-step return map r_N at an apex, with its exact Jacobian.
     Map(map::MapArgs),
+    /// The deadbeat controls for a perturbation of the reference apex.
+    Solve(solve::SolveArgs),
+    /// Format spec files in the canonical layout (comments kept).
+    Fmt(FmtArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct FmtArgs {
+    /// Spec files to format in place.
+    #[arg(required = true)]
+    pub files: Vec<std::path::PathBuf>,
+    /// Only check: exit 1 if a file is not formatted, change nothing.
+    #[arg(long)]
+    pub check: bool,
 }
 
 /// Parse `args` (the program name first) and run the command. Output goes to `out`,
@@ -49,10 +75,15 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         }
     };
     let result = match &cli.command {
-        Command::Map(a) => map::run(a, out),
+        Command::Check(a) => check::run(a, out),
+        Command::Compile(a) => compile::run(a, out),
+        Command::Gait(a) => gait::run(a, out),
+        Command::Map(a) => map::run(a, out).map(|()| 0),
+        Command::Solve(a) => solve::run(a, out),
+        Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
     };
     match result {
-        Ok(()) => 0,
+        Ok(status) => status,
         Err(failure) => output::fail(&failure, json, out, err),
     }
 }

@@ -1,0 +1,108 @@
+//! `slipc check`: the implicit function theorem's conditions (§2.3) and the least horizon
+//! (§2.4) for one problem.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::load::{self, color};
+use super::output::{Failure, document, pretty};
+use crate::deadbeat::{CheckReport, check};
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The spec file.
+    pub spec: PathBuf,
+    /// The problem to check (default: the first in the file).
+    #[arg(long)]
+    pub problem: Option<String>,
+    /// Print the stable JSON document instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &CheckArgs, out: &mut dyn Write) -> Result<i32, Failure> {
+    let l = load::load(&a.spec, color() && !a.json)?;
+    let p = load::problem(&l, a.problem.as_deref())?;
+    let map = load::lower(&l, p)?;
+    let report = check(&map);
+    let text = if a.json {
+        pretty(&document(&report)) + "\n"
+    } else {
+        render(&report)
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(if report.holds { 0 } else { 1 })
+}
+
+pub fn render(r: &CheckReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {}: a deadbeat control law {}",
+        r.problem,
+        if r.holds {
+            "exists near the reference (all three conditions hold)"
+        } else {
+            "is not guaranteed: a condition of the implicit function theorem fails"
+        }
+    );
+    for c in &r.conditions {
+        let _ = writeln!(
+            s,
+            "  [{}] {}",
+            if c.holds { "ok" } else { "FAIL" },
+            c.message
+        );
+    }
+    if !r.margins.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nmargins of the reference point (condition 2, smallest over the steps):"
+        );
+        for m in &r.margins {
+            let _ = writeln!(
+                s,
+                "  {:<34} {:>12.4e} {:<6} (step {})",
+                m.name, m.value, m.unit, m.step
+            );
+        }
+    }
+    if !r.singular_values.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nsingular values of the scaled df/dU (condition 3): {}",
+            r.singular_values
+                .iter()
+                .map(|v| format!("{v:.4e}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
+    if let Some(b) = &r.blame {
+        let _ = writeln!(
+            s,
+            "to blame: rows {}; columns {}",
+            b.rows.join(", "),
+            b.columns.join(", ")
+        );
+    }
+    match r.least_horizon {
+        Some(n) => {
+            let _ = writeln!(
+                s,
+                "least horizon for these criteria (linear controllability, §2.4): {n} step{}",
+                if n == 1 { "" } else { "s" }
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "least horizon: the criteria are not reachable within 6 steps of the linearised map"
+            );
+        }
+    }
+    s
+}

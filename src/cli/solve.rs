@@ -1,0 +1,169 @@
+//! `slipc solve`: the deadbeat controls for a perturbation of the reference apex (§2.5).
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use serde::Serialize;
+
+use super::load::{self, color};
+use super::output::{Failure, document, pretty};
+use crate::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
+use crate::model::Apex;
+use crate::solve::Stop;
+
+#[derive(Debug, Args)]
+pub struct SolveArgs {
+    /// The spec file.
+    pub spec: PathBuf,
+    /// Deltas from the reference apex, e.g. `y=0.05,xd=-0.03` (m, m/s).
+    #[arg(long, allow_hyphen_values = true, default_value = "")]
+    pub perturb: String,
+    /// The problem to solve (default: the first in the file).
+    #[arg(long)]
+    pub problem: Option<String>,
+    /// Print the stable JSON document instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Serialize)]
+struct SolveReport<'a> {
+    problem: &'a str,
+    perturbation: Apex<f64>,
+    initial: Apex<f64>,
+    #[serde(flatten)]
+    solution: &'a Solution,
+    reference_apexes: &'a [Apex<f64>],
+}
+
+pub fn run(a: &SolveArgs, out: &mut dyn Write) -> Result<i32, Failure> {
+    let perturbation = Perturbation::parse(&a.perturb)
+        .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
+    let l = load::load(&a.spec, color() && !a.json)?;
+    let p = load::problem(&l, a.problem.as_deref())?;
+    let map = load::lower(&l, p)?;
+    let x0 = perturbation.apply(&map.reference_apexes[0]);
+    match law::solve(&map, &x0, &law::config(&map)) {
+        Ok(sol) => {
+            let r = SolveReport {
+                problem: &map.problem.name,
+                perturbation: Apex::from_array(perturbation.0),
+                initial: x0,
+                solution: &sol,
+                reference_apexes: &map.reference_apexes,
+            };
+            let text = if a.json {
+                pretty(&document(&r)) + "\n"
+            } else {
+                render(&r, &map.chart.names(), map.slip.params.leg())
+            };
+            let _ = out.write_all(text.as_bytes());
+            Ok(0)
+        }
+        Err(e) => Err(failure(&e)),
+    }
+}
+
+fn failure(e: &SolveFailure) -> Failure {
+    let (code, detail) = match e {
+        SolveFailure::Continuation(c) => (
+            match &c.stop {
+                Stop::Fold { .. } => "solve.fold",
+                Stop::Domain { .. } => "solve.domain",
+                Stop::NoConvergence { .. } => "solve.no_convergence",
+            },
+            serde_json::to_value(c).ok(),
+        ),
+        SolveFailure::NotSquare { .. } => ("condition.1", None),
+    };
+    Failure {
+        code: code.into(),
+        message: e.to_string(),
+        line: None,
+        column: None,
+        status: 1,
+        detail,
+    }
+}
+
+fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
+    use std::fmt::Write as _;
+    let s_ = r.solution;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {}: deadbeat controls for the perturbation",
+        r.problem
+    );
+    let p = r.perturbation.to_array();
+    let d: Vec<String> = Apex::<f64>::NAMES
+        .iter()
+        .zip(p)
+        .filter(|(_, v)| *v != 0.0)
+        .map(|(n, v)| format!("{n} {v:+}"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "  perturbation: {}",
+        if d.is_empty() {
+            "none".to_string()
+        } else {
+            d.join(", ")
+        }
+    );
+    let _ = writeln!(
+        s,
+        "\n{:>5} {:>14} {:>14} {:>14} {:>14}",
+        "step", "theta [deg]", "phi [deg]", "kc [N/m]", "kd [N/m]"
+    );
+    for (j, u) in s_.controls.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{j:>5} {:>14.6} {:>14.6} {:>14.3} {:>14.3}",
+            u.theta.to_degrees(),
+            u.phi.to_degrees(),
+            u.kc,
+            u.kd
+        );
+    }
+    if names[0] != "theta" {
+        let _ = writeln!(s, "  in the {} chart:", names.join(", "));
+        for (j, c) in s_.chart_controls.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "{j:>5} {:>14.6} {:>14.6} {:>14.3} {:>14.3}",
+                c[0], c[1], c[2], c[3]
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n{:>5} {:>14} {:>14} {:>14} {:>14} {:>14}",
+        "apex", "x", "xd", "y", "yd", "z"
+    );
+    for (j, a) in s_.apexes.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{j:>5} {:>14.9} {:>14.9} {:>14.9} {:>14.9} {:>14.9}",
+            a.x, a.xd, a.y, a.yd, a.z
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nresidual max |f - f*| = {:.2e} (re-checked at a finer integrator accuracy)",
+        s_.residual
+    );
+    let _ = writeln!(
+        s,
+        "one-step distance |x_1 - x*_1| = {:.6e}",
+        s_.one_step_distance
+    );
+    let st = &s_.stats;
+    let _ = writeln!(
+        s,
+        "continuation: {} steps accepted, {} rejected ({} by the branch guard), {} Newton iterations",
+        st.accepted, st.rejected, st.guarded, st.newton_iterations
+    );
+    s
+}

@@ -1,0 +1,430 @@
+//! The implicit function theorem's conditions at the reference point (§2.3) and the least
+//! horizon from linear controllability (§2.4).
+
+use nalgebra::DMatrix;
+use num_dual::DualSVec64;
+use serde::Serialize;
+
+use crate::lower::TargetMap;
+use crate::model::{Apex, SpringLaw, StepRecord};
+use crate::solve::{ParametrisedMap, singular_values};
+
+/// Singular values below this fraction of the largest count as zero: well above the
+/// Jacobian's accuracy (about 1e-10 relative) and far below any physical sensitivity.
+pub const RANK_TOLERANCE: f64 = 1e-8;
+
+/// One condition's verdict.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConditionReport {
+    pub number: u8,
+    pub holds: bool,
+    pub message: String,
+}
+
+/// One interior margin of the reference point (condition 2): positive inside the domain.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Margin {
+    pub name: &'static str,
+    /// The step (0-based) where the margin is smallest.
+    pub step: usize,
+    pub value: f64,
+    pub unit: &'static str,
+}
+
+/// Everything `slipc check` reports.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CheckReport {
+    pub problem: String,
+    pub holds: bool,
+    pub conditions: Vec<ConditionReport>,
+    pub unknowns: usize,
+    pub criteria: usize,
+    pub synergies: usize,
+    pub margins: Vec<Margin>,
+    /// Rank of the scaled `df/dU` at the reference (`None` when condition 1 fails and the
+    /// matrix is not square).
+    pub rank: Option<usize>,
+    pub singular_values: Vec<f64>,
+    /// Rows and columns to blame when condition 3 fails.
+    pub blame: Option<Blame>,
+    /// Least `N` for which the linearised apex map can reach every criterion (§2.4).
+    pub least_horizon: Option<usize>,
+}
+
+/// The part of `df/dU` responsible for a rank failure.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Blame {
+    pub rows: Vec<String>,
+    pub columns: Vec<String>,
+    pub message: String,
+}
+
+/// The margins of the reference trajectory: how far inside the domain each step is.
+pub fn margins<L: SpringLaw>(
+    records: &[StepRecord],
+    law: &L,
+    mass: f64,
+    leg: f64,
+    g: f64,
+) -> Vec<Margin> {
+    let mut out: Vec<Margin> = Vec::new();
+    let mut push = |name: &'static str, unit: &'static str, step: usize, value: f64| match out
+        .iter_mut()
+        .find(|m| m.name == name)
+    {
+        Some(m) if value < m.value => {
+            m.value = value;
+            m.step = step;
+        }
+        Some(_) => {}
+        None => out.push(Margin {
+            name,
+            step,
+            value,
+            unit,
+        }),
+    };
+    for (j, r) in records.iter().enumerate() {
+        let foot_frame = |p: &[f64; 3]| [p[0] - r.foot[0], p[1] - r.foot[1], p[2]];
+        let touchdown_height = r.touchdown.pos[2];
+        push(
+            "flight height above touchdown",
+            "m",
+            j,
+            r.initial.z - touchdown_height,
+        );
+        push("touchdown descent speed", "m/s", j, -r.touchdown.vel[2]);
+        let rt = foot_frame(&r.touchdown.pos);
+        let v = r.touchdown.vel;
+        push(
+            "compression rate at touchdown",
+            "m/s",
+            j,
+            -(rt[0] * v[0] + rt[1] * v[1] + rt[2] * v[2]) / leg,
+        );
+        let rb = foot_frame(&r.bottom.pos);
+        let len = (rb[0] * rb[0] + rb[1] * rb[1] + rb[2] * rb[2]).sqrt();
+        push("leg length left at bottom", "m", j, len);
+        push("body height at bottom", "m", j, rb[2]);
+        // Bottom transversality: d(r·v)/dt = |v|² + r·a, with a from eq. (6) under kc.
+        let vb = r.bottom.vel;
+        let c = law.force(len, r.controls.kc, leg) / (mass * len);
+        let ra = c * len * len - g * rb[2];
+        push(
+            "bottom rate d(r·v)/dt",
+            "m²/s²",
+            j,
+            vb.iter().map(|x| x * x).sum::<f64>() + ra,
+        );
+        let rl = foot_frame(&r.liftoff.pos);
+        let vl = r.liftoff.vel;
+        push(
+            "extension rate at liftoff",
+            "m/s",
+            j,
+            (rl[0] * vl[0] + rl[1] * vl[1] + rl[2] * vl[2]) / leg,
+        );
+        push("upward speed at liftoff", "m/s", j, vl[2]);
+        if let Some(next) = records.get(j + 1) {
+            push(
+                "middle flight duration",
+                "s",
+                j,
+                (r.apex_time - r.liftoff.t) + next.touchdown.t,
+            );
+        }
+    }
+    out
+}
+
+/// The rows and columns to blame for a rank-deficient `j` (rows, columns named): the support
+/// of the left null vectors, and the columns those rows depend on (a block with more rows
+/// than columns can never have full row rank, e.g. Appendix B's 2×1 mediolateral block).
+fn blame(j: &DMatrix<f64>, rank: usize, rows: &[String], cols: &[String]) -> Blame {
+    let svd = j.clone().svd(true, true);
+    let (n, m) = (j.nrows(), j.ncols());
+    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    let null: Vec<usize> = order[rank..].to_vec();
+    let mut blamed_rows = vec![false; n];
+    if let Some(u) = &svd.u {
+        for &k in &null {
+            let col = u.column(k);
+            let max = col.amax();
+            for i in 0..n {
+                if col[i].abs() > 1e-6 * max {
+                    blamed_rows[i] = true;
+                }
+            }
+        }
+    }
+    let row_max = j.amax();
+    let mut used_cols = vec![false; m];
+    for i in (0..n).filter(|&i| blamed_rows[i]) {
+        for c in 0..m {
+            if j[(i, c)].abs() > 1e-10 * row_max {
+                used_cols[c] = true;
+            }
+        }
+    }
+    let r: Vec<String> = (0..n)
+        .filter(|&i| blamed_rows[i])
+        .map(|i| rows[i].clone())
+        .collect();
+    let c: Vec<String> = (0..m)
+        .filter(|&i| used_cols[i])
+        .map(|i| cols[i].clone())
+        .collect();
+    let message = if c.len() < r.len() {
+        format!(
+            "the rows {} depend on the columns {} alone: a {}×{} block cannot have rank {}",
+            r.join(", "),
+            if c.is_empty() {
+                "(none)".to_string()
+            } else {
+                c.join(", ")
+            },
+            r.len(),
+            c.len(),
+            r.len()
+        )
+    } else {
+        format!(
+            "the rows {} are linearly dependent through the columns {}",
+            r.join(", "),
+            c.join(", ")
+        )
+    };
+    Blame {
+        rows: r,
+        columns: c,
+        message,
+    }
+}
+
+fn rank_of(sv: &[f64]) -> usize {
+    let max = sv.first().copied().unwrap_or(0.0);
+    sv.iter().filter(|&&s| s > RANK_TOLERANCE * max).count()
+}
+
+/// Least horizon `N` (up to `max`) for which the criteria of the final apex, linearised along
+/// the reference trajectory, are reachable by the free controls: `rank H [A^{N-1}B_0, …, B_{N-1}]
+/// = number of criteria` (§2.4; for a neutral gait this is `rank H [B, AB, …, A^{N-1}B]`).
+pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
+    let slip = &map.slip;
+    let n_c = map.problem.criteria.len();
+    if n_c == 0 {
+        return Some(0);
+    }
+    let free: Vec<usize> = {
+        let mut f: Vec<usize> = map
+            .unknowns
+            .iter()
+            .filter(|u| u.step == 0)
+            .map(|u| u.index)
+            .collect();
+        f.dedup();
+        f
+    };
+    let (xs, us) = map.gait.reference(slip, map.start + max).ok()?;
+    let l = slip.params.leg();
+    for n in 1..=max {
+        let cs: Vec<[f64; 4]> = us[map.start..map.start + n]
+            .iter()
+            .map(|u| map.chart.from_angles(u, l))
+            .collect();
+        let rj = slip.rn_jacobian_in(map.chart, &xs[map.start], &cs).ok()?;
+        // H: gradient of each criterion at the reference final apex.
+        let xn = rj.apexes[n];
+        let h = criteria_gradient(map, &xn);
+        let mut b = DMatrix::zeros(5, free.len() * n);
+        for (step, c) in cs.iter().enumerate() {
+            for (k, &i) in free.iter().enumerate() {
+                let scale = if i >= 2 { c[i].abs().max(1.0) } else { 1.0 };
+                b.set_column(
+                    step * free.len() + k,
+                    &(rj.d_controls.column(4 * step + i) * scale),
+                );
+            }
+        }
+        let hb = &h * &b;
+        // Equilibrate rows so units do not decide the rank.
+        let mut hb = hb;
+        for mut row in hb.row_iter_mut() {
+            let m = row.amax();
+            if m > 0.0 {
+                row /= m;
+            }
+        }
+        if rank_of(&singular_values(&hb)) == n_c {
+            return Some(n);
+        }
+    }
+    None
+}
+
+fn criteria_gradient(map: &TargetMap, x: &Apex<f64>) -> DMatrix<f64> {
+    type D5 = DualSVec64<5>;
+    let xa = x.to_array();
+    let xd: Apex<D5> = Apex::from_array(std::array::from_fn(|i| D5::from_re(xa[i]).derivative(i)));
+    let n_c = map.problem.criteria.len();
+    let mut h = DMatrix::zeros(n_c, 5);
+    for i in 0..n_c {
+        let v = map.criterion_value(i, &xd);
+        if let Some(eps) = &v.eps.0 {
+            for c in 0..5 {
+                h[(i, c)] = eps[c];
+            }
+        }
+    }
+    h
+}
+
+/// The three conditions of §2.3 and the least horizon for a lowered problem.
+pub fn check(map: &TargetMap) -> CheckReport {
+    let p = &map.problem;
+    let c1 = &p.condition_1;
+    let mut conditions = vec![ConditionReport {
+        number: 1,
+        holds: c1.holds,
+        message: c1.message.clone(),
+    }];
+
+    // Condition 2: the reference trajectory and its margins.
+    let records = map
+        .slip
+        .records_in(map.chart, &map.reference_apexes[0], &map.reference_controls);
+    let (c2, margins) = match &records {
+        Ok(recs) => {
+            let params = &map.slip.params;
+            let ms = margins(
+                recs,
+                &map.slip.law,
+                params.mass(),
+                params.leg(),
+                params.gravity(),
+            );
+            let worst = ms
+                .iter()
+                .min_by(|a, b| a.value.total_cmp(&b.value))
+                .map(|m| {
+                    format!(
+                        "; smallest margin: {} {:.4e} {} (step {})",
+                        m.name, m.value, m.unit, m.step
+                    )
+                })
+                .unwrap_or_default();
+            let inside = ms.iter().all(|m| m.value > 0.0);
+            (
+                ConditionReport {
+                    number: 2,
+                    holds: inside,
+                    message: if inside {
+                        format!(
+                            "condition 2 holds: the reference point lies inside the domain{worst}"
+                        )
+                    } else {
+                        format!(
+                            "condition 2 fails: the reference point is on the domain's boundary{worst}"
+                        )
+                    },
+                },
+                ms,
+            )
+        }
+        Err(e) => (
+            ConditionReport {
+                number: 2,
+                holds: false,
+                message: format!(
+                    "condition 2 fails: the reference trajectory leaves the domain: {e}"
+                ),
+            },
+            Vec::new(),
+        ),
+    };
+    conditions.push(c2);
+
+    // Condition 3: full rank of the scaled df/dU at the reference.
+    let p0 = map.reference_parameters();
+    let (rank, singular, blame_, c3) = match map.linearise(&p0, &map.reference_unknowns) {
+        Ok(lin) => {
+            let sv = singular_values(&lin.f_u);
+            let rank = rank_of(&sv);
+            let (n, m) = (lin.f_u.nrows(), lin.f_u.ncols());
+            let full = n.min(m);
+            let rows: Vec<String> = map.equations.iter().map(|e| e.text.clone()).collect();
+            let cols: Vec<String> = map.unknowns.iter().map(|u| u.name.clone()).collect();
+            let smallest = sv.last().copied().unwrap_or(0.0);
+            let ratio = smallest / sv.first().copied().unwrap_or(1.0);
+            if rank == full && n == m {
+                (
+                    Some(rank),
+                    sv,
+                    None,
+                    ConditionReport {
+                        number: 3,
+                        holds: true,
+                        message: format!(
+                            "condition 3 holds: df/dU has full rank {rank} (smallest singular value {smallest:.4e}, {ratio:.2e} of the largest)"
+                        ),
+                    },
+                )
+            } else if n != m {
+                (
+                    Some(rank),
+                    sv,
+                    None,
+                    ConditionReport {
+                        number: 3,
+                        holds: false,
+                        message: format!(
+                            "condition 3 cannot hold: df/dU is {n}×{m}, not square (see condition 1); its rank is {rank}"
+                        ),
+                    },
+                )
+            } else {
+                let b = blame(&lin.f_u, rank, &rows, &cols);
+                let msg = format!(
+                    "condition 3 fails: df/dU has rank {rank} < {full} (smallest singular value {smallest:.2e}): {}",
+                    b.message
+                );
+                (
+                    Some(rank),
+                    sv,
+                    Some(b),
+                    ConditionReport {
+                        number: 3,
+                        holds: false,
+                        message: msg,
+                    },
+                )
+            }
+        }
+        Err(e) => (
+            None,
+            Vec::new(),
+            None,
+            ConditionReport {
+                number: 3,
+                holds: false,
+                message: format!("condition 3 cannot be tested: {e}"),
+            },
+        ),
+    };
+    conditions.push(c3);
+    let holds = conditions.iter().all(|c| c.holds);
+    CheckReport {
+        problem: p.name.clone(),
+        holds,
+        conditions,
+        unknowns: c1.unknowns,
+        criteria: c1.criteria,
+        synergies: c1.synergies,
+        margins,
+        rank,
+        singular_values: singular,
+        blame: blame_,
+        least_horizon: least_horizon(map, 6.max(map.horizon + 2)),
+    }
+}

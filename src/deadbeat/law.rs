@@ -1,0 +1,181 @@
+//! The deadbeat control law at one perturbed apex (§2.5): continuation from the reference
+//! point along the segment to the perturbed apex (and, for maneuvers, from the gait's targets
+//! to the maneuver's), then an independent re-check of the answer at a finer integrator
+//! accuracy.
+
+use nalgebra::DVector;
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::lower::TargetMap;
+use crate::model::{Accuracy, Apex, Controls};
+use crate::solve::{
+    Continuation, ContinuationConfig, ContinuationFailure, ContinuationStats, NewtonConfig,
+    ParametrisedMap, Segment,
+};
+
+/// A perturbation of the initial apex: deltas of `(x, xd, y, yd, z)` from the reference.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Perturbation(pub [f64; 5]);
+
+impl Perturbation {
+    /// Parse `name=delta,…` with names `x, xd, y, yd, z`.
+    pub fn parse(text: &str) -> Result<Perturbation, String> {
+        let mut d = [0.0; 5];
+        for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (name, value) = part
+                .split_once('=')
+                .ok_or_else(|| format!("`{part}` is not `name=delta` (names: x, xd, y, yd, z)"))?;
+            let i = Apex::<f64>::NAMES
+                .iter()
+                .position(|n| *n == name.trim())
+                .ok_or_else(|| {
+                    format!(
+                        "`{}` is not an apex component (x, xd, y, yd, z)",
+                        name.trim()
+                    )
+                })?;
+            d[i] = value
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("`{}` is not a finite number", value.trim()))?;
+        }
+        Ok(Perturbation(d))
+    }
+
+    /// The perturbed apex.
+    pub fn apply(&self, x: &Apex<f64>) -> Apex<f64> {
+        let a = x.to_array();
+        Apex::from_array(std::array::from_fn(|i| a[i] + self.0[i]))
+    }
+}
+
+/// The deadbeat controls for one initial apex.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Solution {
+    /// Controls of every step in the paper's angles.
+    pub controls: Vec<Controls<f64>>,
+    /// The same in the problem's chart.
+    pub chart_controls: Vec<[f64; 4]>,
+    /// `x_0, …, x_N`.
+    pub apexes: Vec<Apex<f64>>,
+    /// `max |f - f*|` (unscaled, SI), re-evaluated independently at a finer accuracy.
+    pub residual: f64,
+    /// The same at the problem's own accuracy, scaled as Newton saw it.
+    pub scaled_residual: f64,
+    /// `‖x_1 - x*_1‖`, the distance from one-step correction (Figs. 7, 9).
+    pub one_step_distance: f64,
+    pub stats: ContinuationStats,
+    #[serde(skip)]
+    pub unknowns: DVector<f64>,
+}
+
+/// Why no deadbeat controls were found.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+pub enum SolveFailure {
+    #[error("{0}")]
+    Continuation(ContinuationFailure),
+    #[error(
+        "the problem is not square ({equations} equations, {unknowns} unknowns): condition 1 fails"
+    )]
+    NotSquare { equations: usize, unknowns: usize },
+}
+
+/// The continuation settings of a problem's `solver` block.
+pub fn config(map: &TargetMap) -> ContinuationConfig {
+    let s = &map.problem.solver;
+    ContinuationConfig {
+        newton: NewtonConfig {
+            tolerance: s.tolerance,
+            max_iterations: s.max_iterations,
+            ..NewtonConfig::default()
+        },
+        first: s.initial_increment,
+        min_increment: s.min_increment,
+        ..ContinuationConfig::default()
+    }
+}
+
+/// Solve the target equation (16) at the initial apex `x0` by continuation from the
+/// reference point, and re-check the answer independently.
+pub fn solve(
+    map: &TargetMap,
+    x0: &Apex<f64>,
+    config: &ContinuationConfig,
+) -> Result<Solution, SolveFailure> {
+    solve_from(
+        map,
+        &map.reference_parameters(),
+        &map.reference_unknowns,
+        x0,
+        config,
+    )
+}
+
+/// Continue from a known solution `u_start` at parameters `p_start` to `x0`.
+pub fn solve_from(
+    map: &TargetMap,
+    p_start: &DVector<f64>,
+    u_start: &DVector<f64>,
+    x0: &Apex<f64>,
+    config: &ContinuationConfig,
+) -> Result<Solution, SolveFailure> {
+    if map.equations.len() != map.dim() {
+        return Err(SolveFailure::NotSquare {
+            equations: map.equations.len(),
+            unknowns: map.dim(),
+        });
+    }
+    let path = Segment {
+        from: p_start.clone(),
+        to: map.parameters(x0),
+    };
+    let done = Continuation::new(*config)
+        .run(map, &path, u_start)
+        .map_err(SolveFailure::Continuation)?;
+    Ok(finish(map, x0, done.u, done.residual, done.stats))
+}
+
+/// Package a converged solution, re-checking its residual with a finer integrator.
+pub fn finish(
+    map: &TargetMap,
+    x0: &Apex<f64>,
+    u: DVector<f64>,
+    scaled: f64,
+    stats: ContinuationStats,
+) -> Solution {
+    let cs = map.step_controls(&u);
+    let l = map.slip.params.leg();
+    let mut fine = map.clone();
+    fine.slip.accuracy = Accuracy::fine();
+    let (residual, apexes) = match (fine.values(x0, &u), map.values(x0, &u)) {
+        (Ok((f, _)), Ok((_, apexes))) => ((f - map.target()).amax(), apexes),
+        (Err(_), Ok((f, apexes))) => ((f - map.target()).amax(), apexes),
+        _ => (f64::INFINITY, vec![*x0]),
+    };
+    let one_step_distance = apexes
+        .get(1)
+        .map(|a| a.distance(&map.reference_apexes[1]))
+        .unwrap_or(f64::INFINITY);
+    Solution {
+        controls: cs
+            .iter()
+            .map(|c| Controls::from_array(map.chart.to_angles(c, l)))
+            .collect(),
+        chart_controls: cs,
+        apexes,
+        residual,
+        scaled_residual: scaled,
+        one_step_distance,
+        stats,
+        unknowns: u,
+    }
+}
+
+/// Quick solve without continuation (Newton from the reference's unknowns): for callers that
+/// continue themselves, such as domain maps.
+pub fn residual_at(map: &TargetMap, x0: &Apex<f64>, u: &DVector<f64>) -> Option<f64> {
+    map.residual(&map.parameters(x0), u).ok().map(|r| r.amax())
+}

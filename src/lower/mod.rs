@@ -1,0 +1,620 @@
+//! Lowering: a checked problem becomes its target map
+//! `F(x_0, U) = S (f(x_0, U) - f*)`, `f = [h(r_N(x_0, u(U))); e(u(U))]` (eqs. 15, 16, 23, 24),
+//! evaluable with its exact Jacobians `F_U` and `F_x0`.
+//!
+//! Owns the bridge from spec to numbers: the model's spring law and accuracy, the solved
+//! reference gait, the reference point (`x*_j`, `u*_j`, `f*`), the unknowns in the spec's
+//! control chart, and the scaling that makes rank decisions independent of units. It must not
+//! decide conditions or solve for perturbations (that is `ift` and `solve`): it only evaluates.
+
+use nalgebra::{DMatrix, DVector};
+use num_dual::{Dual64, DualNum, DualSVec64};
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::check::spec::{self, GaitParams, ManeuverParams, Problem, Spec, Spring};
+use crate::expr::{ApexVar, Control, Expr, GaitConst, Reference, Slot};
+use crate::gait::{Gait, GaitError, GaitSpec};
+use crate::model::{Accuracy, Apex, Chart, DomainError, Slip};
+use crate::solve::{Linearised, ParametrisedMap};
+
+/// Why a problem could not be lowered.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum LowerError {
+    #[error("no problem named `{0}` in the spec{1}")]
+    NoProblem(String, String),
+    #[error("the spec declares no problem")]
+    NoProblems,
+    #[error("gait `{gait}`: {error}")]
+    Gait { gait: String, error: GaitError },
+    #[error("the reference point of problem `{problem}` leaves the domain: {error}")]
+    Reference { problem: String, error: DomainError },
+    #[error("{0}")]
+    Internal(String),
+}
+
+/// One unknown: a free control of one step, in the spec's chart, and its scale.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Unknown {
+    pub step: usize,
+    /// Index of the control in the chart's four (`theta, phi, kc, kd` or `fx, fy, kc, kd`).
+    pub index: usize,
+    pub name: String,
+    /// The unknown is `value / scale` internally.
+    pub scale: f64,
+    pub unit: &'static str,
+}
+
+/// One row of `f`: a correction criterion or a synergy, with its target and scale.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Equation {
+    /// `criterion` or `synergy`.
+    pub kind: &'static str,
+    /// As written in the spec.
+    pub text: String,
+    /// `f*_i`.
+    pub target: f64,
+    /// The same without the maneuver's shift: `h(x*_{j+N})` of the gait itself.
+    pub gait_target: f64,
+    /// Rows are multiplied by this: the inverse of the largest entry of the row of
+    /// `df/dU` (scaled unknowns) at the reference.
+    pub scale: f64,
+}
+
+/// `f`, `df/dU` (scaled unknowns), `df/dx_0`, unscaled rows, with the apexes `x_0..x_N`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Jacobians {
+    pub f: DVector<f64>,
+    pub f_u: DMatrix<f64>,
+    pub f_x: DMatrix<f64>,
+    pub apexes: Vec<Apex<f64>>,
+}
+
+/// A lowered deadbeat problem at a given start apex `j` of its gait (eq. 24: the targets
+/// depend on `j` for maneuvers).
+#[derive(Debug, Clone)]
+pub struct TargetMap {
+    pub problem: Problem,
+    pub slip: Slip<Spring>,
+    pub gait: Gait,
+    pub gait_name: String,
+    pub maneuver: Option<ManeuverParams>,
+    pub chart: Chart,
+    pub horizon: usize,
+    /// The apex index `j` of the gait this map starts at.
+    pub start: usize,
+    pub unknowns: Vec<Unknown>,
+    pub equations: Vec<Equation>,
+    /// `x*_j, …, x*_{j+N}` (with maneuver targets applied to the final apex only through
+    /// `f*`: the states are the gait's).
+    pub reference_apexes: Vec<Apex<f64>>,
+    /// `u*_j, …` in the chart.
+    pub reference_controls: Vec<[f64; 4]>,
+    /// The reference point's scaled unknowns.
+    pub reference_unknowns: DVector<f64>,
+    /// The apex whose criteria are the targets `h(x*_{j+N})` (maneuvers shift it).
+    pub target_apex: Apex<f64>,
+    /// Gait constants available to criteria (circle centre and radius).
+    centre: [f64; 3],
+    /// Reference values `theta*, phi*, fx*, fy*, kc*, kd*, k*` for synergies.
+    references: [f64; 7],
+}
+
+fn model_chart(c: spec::Chart) -> Chart {
+    match c {
+        spec::Chart::Angles => Chart::Angles,
+        spec::Chart::Foot => Chart::Foot,
+    }
+}
+
+/// The gait stage's spec for a checked gait.
+pub fn gait_spec(p: &GaitParams) -> GaitSpec {
+    match *p {
+        GaitParams::Fit {
+            contact_time,
+            flight_time,
+            contact_speed,
+        } => GaitSpec::Fit {
+            contact_time,
+            flight_time,
+            contact_speed,
+        },
+        GaitParams::Neutral {
+            theta,
+            k,
+            apex_height,
+            speed,
+        } => GaitSpec::Neutral {
+            theta,
+            k,
+            height: apex_height,
+            speed,
+        },
+        GaitParams::Vertical { apex_height, k } => GaitSpec::Vertical {
+            height: apex_height,
+            k,
+        },
+        GaitParams::InPlace { apex_height, k } => GaitSpec::InPlace {
+            height: apex_height,
+            k,
+        },
+        GaitParams::Circle {
+            speed,
+            apex_height,
+            turn,
+            k,
+        } => GaitSpec::Circle {
+            speed,
+            height: apex_height,
+            turn,
+            k,
+        },
+        GaitParams::BackAndForth {
+            speed,
+            apex_height,
+            k,
+        } => GaitSpec::BackAndForth {
+            speed,
+            height: apex_height,
+            k,
+        },
+        GaitParams::Alternating {
+            speed,
+            apex_height,
+            sway,
+            k,
+        } => GaitSpec::Alternating {
+            speed,
+            height: apex_height,
+            width: 2.0 * sway,
+            k,
+        },
+    }
+}
+
+/// The model of a checked spec as the solver's `Slip`.
+pub fn slip_of(spec: &Spec, model: &str, accuracy: Accuracy) -> Result<Slip<Spring>, LowerError> {
+    let m = spec.model(model).ok_or_else(|| {
+        LowerError::Internal(format!("model `{model}` was checked but is missing"))
+    })?;
+    Ok(Slip::new(m.params, m.spring.clone()).with_accuracy(accuracy))
+}
+
+/// Solve a checked gait on its model.
+pub fn solve_gait(spec: &Spec, name: &str) -> Result<(Slip<Spring>, Gait), LowerError> {
+    let g = spec
+        .gait(name)
+        .ok_or_else(|| LowerError::Internal(format!("gait `{name}` was checked but is missing")))?;
+    let slip = slip_of(spec, &g.model, Accuracy::default())?;
+    let gait = Gait::solve(&slip, &gait_spec(&g.params)).map_err(|error| LowerError::Gait {
+        gait: name.to_string(),
+        error,
+    })?;
+    Ok((slip, gait))
+}
+
+/// Pick a problem: the named one, or the only/first one.
+pub fn pick_problem<'a>(spec: &'a Spec, name: Option<&str>) -> Result<&'a Problem, LowerError> {
+    match name {
+        Some(n) => spec.problem(n).ok_or_else(|| {
+            let names: Vec<&str> = spec.problems.iter().map(|p| p.name.as_str()).collect();
+            LowerError::NoProblem(
+                n.to_string(),
+                if names.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (it has: {})", names.join(", "))
+                },
+            )
+        }),
+        None => spec.problems.first().ok_or(LowerError::NoProblems),
+    }
+}
+
+const UNIT_ANGLE: &str = "rad";
+const UNIT_LENGTH: &str = "m";
+const UNIT_K: &str = "k*";
+
+impl TargetMap {
+    /// Lower `problem` of `spec` at the gait's first apex.
+    pub fn lower(spec: &Spec, problem: &Problem) -> Result<TargetMap, LowerError> {
+        let (mut slip, gait) = solve_gait(spec, &problem.gait)?;
+        slip.accuracy = Accuracy::new(problem.integrator.steps_per_phase);
+        let maneuver = problem
+            .maneuver
+            .as_ref()
+            .and_then(|m| spec.maneuver(m))
+            .map(|m| m.params.clone());
+        TargetMap::build(problem.clone(), slip, gait, maneuver, 0)
+    }
+
+    /// The same problem started at apex `start` of the gait (eq. 24).
+    pub fn at_step(&self, start: usize) -> Result<TargetMap, LowerError> {
+        TargetMap::build(
+            self.problem.clone(),
+            self.slip.clone(),
+            self.gait.clone(),
+            self.maneuver.clone(),
+            start,
+        )
+    }
+
+    fn build(
+        problem: Problem,
+        slip: Slip<Spring>,
+        gait: Gait,
+        maneuver: Option<ManeuverParams>,
+        start: usize,
+    ) -> Result<TargetMap, LowerError> {
+        let n = problem.horizon;
+        let chart = model_chart(problem.chart);
+        let l = slip.params.leg();
+        let (xs, us) = gait
+            .reference(&slip, start + n)
+            .map_err(|error| LowerError::Reference {
+                problem: problem.name.clone(),
+                error,
+            })?;
+        let reference_apexes = xs[start..=start + n].to_vec();
+        let reference_controls: Vec<[f64; 4]> = us[start..start + n]
+            .iter()
+            .map(|u| chart.from_angles(u, l))
+            .collect();
+        let u0 = us.get(start).copied().unwrap_or(gait.controls[0]);
+        let k_ref = 0.5 * (u0.kc + u0.kd);
+        let foot0 = Chart::Foot.from_angles(&u0, l);
+        let references = [u0.theta, u0.phi, foot0[0], foot0[1], u0.kc, u0.kd, k_ref];
+        let centre = match gait.centre {
+            Some(c) => {
+                let a = &reference_apexes[0];
+                [c[0], c[1], (a.x - c[0]).hypot(a.y - c[1])]
+            }
+            None => [f64::NAN; 3],
+        };
+
+        let names = chart.names();
+        let mut unknowns = Vec::new();
+        for step in 0..n {
+            for var in &problem.free {
+                let Some(index) = chart_index(chart, *var) else {
+                    return Err(LowerError::Internal(format!(
+                        "control `{}` is not in the {:?} chart",
+                        var.name(),
+                        chart
+                    )));
+                };
+                let (scale, unit) = match index {
+                    0 | 1 if chart == Chart::Angles => (1.0, UNIT_ANGLE),
+                    0 | 1 => (l, UNIT_LENGTH),
+                    _ => (k_ref, UNIT_K),
+                };
+                unknowns.push(Unknown {
+                    step,
+                    index,
+                    name: format!("{}[{step}]", names[index]),
+                    scale,
+                    unit,
+                });
+            }
+        }
+        let reference_unknowns = DVector::from_iterator(
+            unknowns.len(),
+            unknowns
+                .iter()
+                .map(|u| reference_controls[u.step][u.index] / u.scale),
+        );
+
+        // Maneuver targets (eqs. 24–25): the final apex the criteria aim at.
+        let mut target_apex = reference_apexes[n];
+        if let Some(ManeuverParams::LaneChange { shift, from_step }) = &maneuver
+            && start + n >= *from_step
+        {
+            // Shift perpendicular to the direction of travel at the final apex.
+            let speed = target_apex.xd.hypot(target_apex.yd);
+            let (nx, ny) = if speed > 0.0 {
+                (-target_apex.yd / speed, target_apex.xd / speed)
+            } else {
+                (0.0, 1.0)
+            };
+            target_apex.x += shift * nx;
+            target_apex.y += shift * ny;
+        }
+
+        let mut map = TargetMap {
+            problem,
+            slip,
+            gait,
+            gait_name: String::new(),
+            maneuver,
+            chart,
+            horizon: n,
+            start,
+            unknowns,
+            equations: Vec::new(),
+            reference_apexes,
+            reference_controls,
+            reference_unknowns,
+            target_apex,
+            centre,
+            references,
+        };
+        map.gait_name = map.problem.gait.clone();
+        let controls = map.reference_controls.clone();
+        let mut equations: Vec<Equation> = map
+            .problem
+            .criteria
+            .iter()
+            .map(|c| Equation {
+                kind: "criterion",
+                text: c.name.clone(),
+                target: map.criterion(&c.expr, &target_apex),
+                gait_target: map.criterion(&c.expr, &map.reference_apexes[n]),
+                scale: 1.0,
+            })
+            .collect();
+        equations.extend(map.problem.synergies.iter().map(|s| Equation {
+            kind: "synergy",
+            text: s.text.clone(),
+            // e* = e(u*): the reference satisfies its synergies by construction.
+            target: map.synergy::<f64>(&s.residual, &|step, i| controls[step][i]),
+            gait_target: map.synergy::<f64>(&s.residual, &|step, i| controls[step][i]),
+            scale: 1.0,
+        }));
+        map.equations = equations;
+        // Row scales from the Jacobian at the reference.
+        let Jacobians { f_u, .. } = map
+            .jacobians(
+                &map.reference_apexes[0].clone(),
+                &map.reference_unknowns.clone(),
+            )
+            .map_err(|error| LowerError::Reference {
+                problem: map.problem.name.clone(),
+                error,
+            })?;
+        for (i, e) in map.equations.iter_mut().enumerate() {
+            let m = f_u.row(i).amax();
+            e.scale = if m > 0.0 { 1.0 / m } else { 1.0 };
+        }
+        Ok(map)
+    }
+
+    /// Number of unknowns.
+    pub fn dim(&self) -> usize {
+        self.unknowns.len()
+    }
+
+    /// The chart controls of every step for scaled unknowns `u`.
+    pub fn step_controls(&self, u: &DVector<f64>) -> Vec<[f64; 4]> {
+        let mut cs = self.reference_controls.clone();
+        for (k, unk) in self.unknowns.iter().enumerate() {
+            cs[unk.step][unk.index] = u[k] * unk.scale;
+        }
+        cs
+    }
+
+    /// A criterion's value at a final apex, in any scalar.
+    fn criterion<D: DualNum<Primitive = f64> + Copy>(&self, e: &Expr, x: &Apex<D>) -> D {
+        let xs = x.to_array();
+        e.eval(&|s| match s {
+            Slot::Apex(v) => xs[apex_index(v)],
+            other => D::from(self.constant(other)),
+        })
+    }
+
+    /// Criterion `i` at a final apex, in any scalar.
+    pub fn criterion_value<D: DualNum<Primitive = f64> + Copy>(&self, i: usize, x: &Apex<D>) -> D {
+        self.criterion(&self.problem.criteria[i].expr, x)
+    }
+
+    /// A synergy residual for controls `c(step, index)`.
+    fn synergy<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        e: &Expr,
+        c: &dyn Fn(usize, usize) -> D,
+    ) -> D {
+        e.eval(&|s| match s {
+            Slot::Control { var, step } => match chart_index(self.chart, var) {
+                Some(i) => c(step, i),
+                None => D::from(f64::NAN),
+            },
+            other => D::from(self.constant(other)),
+        })
+    }
+
+    /// Reference values and gait constants.
+    fn constant(&self, s: Slot) -> f64 {
+        match s {
+            Slot::Reference(Reference::K) => self.references[6],
+            Slot::Reference(Reference::Control(c)) => match c {
+                Control::Theta => self.references[0],
+                Control::Phi => self.references[1],
+                Control::Fx => self.references[2],
+                Control::Fy => self.references[3],
+                Control::Kc => self.references[4],
+                Control::Kd => self.references[5],
+            },
+            Slot::Gait(GaitConst::CentreX) => self.centre[0],
+            Slot::Gait(GaitConst::CentreY) => self.centre[1],
+            Slot::Gait(GaitConst::Radius) => self.centre[2],
+            Slot::LegLength => self.slip.params.leg(),
+            _ => f64::NAN,
+        }
+    }
+
+    /// `f*`.
+    pub fn target(&self) -> DVector<f64> {
+        DVector::from_iterator(
+            self.equations.len(),
+            self.equations.iter().map(|e| e.target),
+        )
+    }
+
+    /// The unscaled `f(x_0, U)` and the apexes `x_0..x_N`.
+    pub fn values(
+        &self,
+        x0: &Apex<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
+        let cs = self.step_controls(u);
+        let apexes = self.slip.rn_in(self.chart, x0, &cs)?;
+        let xn = apexes[self.horizon];
+        let mut f: Vec<f64> = self
+            .problem
+            .criteria
+            .iter()
+            .map(|c| self.criterion(&c.expr, &xn))
+            .collect();
+        f.extend(
+            self.problem
+                .synergies
+                .iter()
+                .map(|s| self.synergy::<f64>(&s.residual, &|step, i| cs[step][i])),
+        );
+        Ok((DVector::from_vec(f), apexes))
+    }
+
+    /// The unscaled Jacobians `df/dU` (scaled unknowns) and `df/dx_0`, with `f`.
+    pub fn jacobians(&self, x0: &Apex<f64>, u: &DVector<f64>) -> Result<Jacobians, DomainError> {
+        let cs = self.step_controls(u);
+        let rj = self.slip.rn_jacobian_in(self.chart, x0, &cs)?;
+        let xn = rj.apexes[self.horizon];
+        let nc = self.problem.criteria.len();
+        let ns = self.problem.synergies.len();
+        let m = self.dim();
+        let mut f = DVector::zeros(nc + ns);
+        let mut f_u = DMatrix::zeros(nc + ns, m);
+        let mut f_x = DMatrix::zeros(nc + ns, 5);
+        // d x_N / d U: the free columns of d x_N / d c, times the unknowns' scales.
+        let mut dxn_du = DMatrix::zeros(5, m);
+        for (k, unk) in self.unknowns.iter().enumerate() {
+            let col = rj.d_controls.column(4 * unk.step + unk.index) * unk.scale;
+            dxn_du.set_column(k, &col);
+        }
+        let dxn_dx0 = DMatrix::from_iterator(5, 5, rj.d_apex.iter().copied());
+        type D5 = DualSVec64<5>;
+        let xa = xn.to_array();
+        let xd: Apex<D5> =
+            Apex::from_array(std::array::from_fn(|i| D5::from_re(xa[i]).derivative(i)));
+        for (i, c) in self.problem.criteria.iter().enumerate() {
+            let v = self.criterion(&c.expr, &xd);
+            f[i] = v.re;
+            if let Some(eps) = &v.eps.0 {
+                let grad = nalgebra::RowDVector::from_iterator(5, eps.iter().copied());
+                f_u.set_row(i, &(&grad * &dxn_du));
+                f_x.set_row(i, &(&grad * &dxn_dx0));
+            }
+        }
+        // Synergies depend on the controls only: one forward pass per unknown they read.
+        for (i, s) in self.problem.synergies.iter().enumerate() {
+            f[nc + i] = self.synergy::<f64>(&s.residual, &|step, idx| cs[step][idx]);
+            for slot in s.residual.slots() {
+                let Slot::Control { var, step } = slot else {
+                    continue;
+                };
+                let Some(idx) = chart_index(self.chart, var) else {
+                    continue;
+                };
+                let Some(k) = self
+                    .unknowns
+                    .iter()
+                    .position(|q| q.step == step && q.index == idx)
+                else {
+                    continue;
+                };
+                let d = self.synergy::<Dual64>(&s.residual, &|st, ix| {
+                    if st == step && ix == idx {
+                        Dual64::new(cs[st][ix], self.unknowns[k].scale)
+                    } else {
+                        Dual64::from(cs[st][ix])
+                    }
+                });
+                f_u[(nc + i, k)] = d.eps;
+            }
+        }
+        Ok(Jacobians {
+            f,
+            f_u,
+            f_x,
+            apexes: rj.apexes,
+        })
+    }
+
+    /// Row scales `S`.
+    pub fn row_scales(&self) -> DVector<f64> {
+        DVector::from_iterator(self.equations.len(), self.equations.iter().map(|e| e.scale))
+    }
+}
+
+fn apex_index(v: ApexVar) -> usize {
+    v.index()
+}
+
+/// Position of a spec control in the chart's four.
+fn chart_index(chart: Chart, var: Control) -> Option<usize> {
+    match (chart, var) {
+        (Chart::Angles, Control::Theta) | (Chart::Foot, Control::Fx) => Some(0),
+        (Chart::Angles, Control::Phi) | (Chart::Foot, Control::Fy) => Some(1),
+        (_, Control::Kc) => Some(2),
+        (_, Control::Kd) => Some(3),
+        _ => None,
+    }
+}
+
+/// `F(p, U) = S (f(x_0, U) - f*)` for the generic solver. The parameters are the initial apex
+/// and the targets, `p = (x_0, f*)`, so that continuation can also move the targets (from the
+/// gait's to a maneuver's) along with the apex.
+impl ParametrisedMap for TargetMap {
+    type Error = DomainError;
+
+    fn unknowns(&self) -> usize {
+        self.dim()
+    }
+
+    fn residual(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<DVector<f64>, DomainError> {
+        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+        let (f, _) = self.values(&x0, u)?;
+        let target = p.rows(5, self.equations.len());
+        Ok((f - target).component_mul(&self.row_scales()))
+    }
+
+    fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, DomainError> {
+        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+        let Jacobians { f, f_u, f_x, .. } = self.jacobians(&x0, u)?;
+        let s = self.row_scales();
+        let n = self.equations.len();
+        let mut f_p = DMatrix::zeros(n, 5 + n);
+        for i in 0..n {
+            for c in 0..5 {
+                f_p[(i, c)] = s[i] * f_x[(i, c)];
+            }
+            f_p[(i, 5 + i)] = -s[i];
+        }
+        let mut f_u = f_u;
+        for (i, mut row) in f_u.row_iter_mut().enumerate() {
+            row *= s[i];
+        }
+        let target = p.rows(5, n);
+        Ok(Linearised {
+            f: (f - target).component_mul(&s),
+            f_u,
+            f_p,
+        })
+    }
+}
+
+impl TargetMap {
+    /// The solver parameters `p = (x_0, f*)` for an initial apex and this map's targets.
+    pub fn parameters(&self, x0: &Apex<f64>) -> DVector<f64> {
+        let mut p: Vec<f64> = x0.to_array().to_vec();
+        p.extend(self.equations.iter().map(|e| e.target));
+        DVector::from_vec(p)
+    }
+
+    /// The parameters of the reference point: the gait's own apex and targets (for a
+    /// maneuver these differ from [`TargetMap::parameters`], which aims at the shifted ones).
+    pub fn reference_parameters(&self) -> DVector<f64> {
+        let mut p: Vec<f64> = self.reference_apexes[0].to_array().to_vec();
+        p.extend(self.equations.iter().map(|e| e.gait_target));
+        DVector::from_vec(p)
+    }
+}
