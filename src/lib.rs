@@ -19,6 +19,7 @@
 //! - [`solve`]: the generic Newton and continuation solver (knows nothing of the SLIP).
 //! - [`deadbeat`]: the implicit function theorem's conditions, the least horizon and the
 //!   control law at a perturbed apex.
+//! - [`plot`]: figure styling, the embedded font, atomic output.
 //! - [`cli`]: the command line (thin: it renders what the library computes).
 
 // Negated comparisons (`!(x > 0.0)`) are how this crate rejects NaN along with the values
@@ -33,5 +34,6 @@ pub mod expr;
 pub mod gait;
 pub mod lower;
 pub mod model;
+pub mod plot;
 pub mod solve;
 pub mod syntax;
