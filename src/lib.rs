@@ -19,6 +19,8 @@
 //! - [`solve`]: the generic Newton and continuation solver (knows nothing of the SLIP).
 //! - [`deadbeat`]: the implicit function theorem's conditions, the least horizon and the
 //!   control law at a perturbed apex.
+//! - [`sim`]: closed-loop runs under the first-step or schedule policy, robustness studies
+//!   under repeated random perturbations, trajectory figures (Figs. 5, 8, 9).
 //! - [`plot`]: figure styling, the embedded font, atomic output.
 //! - [`cli`]: the command line (thin: it renders what the library computes).
 
@@ -35,5 +37,6 @@ pub mod gait;
 pub mod lower;
 pub mod model;
 pub mod plot;
+pub mod sim;
 pub mod solve;
 pub mod syntax;

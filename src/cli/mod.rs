@@ -15,6 +15,7 @@ mod gait;
 mod load;
 mod map;
 mod output;
+mod simulate;
 mod solve;
 
 use std::io::Write;
@@ -44,6 +45,9 @@ pub enum Command {
     Map(map::MapArgs),
     /// The deadbeat controls for a perturbation of the reference apex.
     Solve(solve::SolveArgs),
+    /// Closed-loop steps under a policy (first-step or schedule), with disturbances, figures
+    /// and robustness studies under random perturbations.
+    Simulate(simulate::SimulateArgs),
     /// Format spec files in the canonical layout (comments kept).
     Fmt(FmtArgs),
 }
@@ -80,6 +84,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Gait(a) => gait::run(a, out),
         Command::Map(a) => map::run(a, out).map(|()| 0),
         Command::Solve(a) => solve::run(a, out),
+        Command::Simulate(a) => simulate::run(a, out, err),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
     };
     match result {

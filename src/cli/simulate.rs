@@ -1,0 +1,653 @@
+//! `slipc simulate`: closed-loop steps of a deadbeat control law under the first-step or
+//! schedule policy (§3.2), with disturbances, a table / `--json` / `--csv` report and a
+//! trajectory figure (`--plot`, Figs. 5, 8, 9); with `--noise` a robustness study of R runs.
+//!
+//! Owns the arguments, rendering and exit codes of the command (0 the run completed, 1 it
+//! stopped early — what was computed is still printed and written —, 2 spec or argument
+//! errors). It must not compute anything `sim` does not offer.
+
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+
+use super::load::{self, color};
+use super::output::{Failure, document, pretty};
+use crate::deadbeat::law::Perturbation;
+use crate::lower::TargetMap;
+use crate::model::{Apex, Controls};
+use crate::sim::figure::Figure;
+use crate::sim::robust::{self, Noise, PolicyStudy, StudyConfig};
+use crate::sim::{Disturbance, Policy, Run, RunConfig, SimError, SimStep, Simulator};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PolicyArg {
+    /// Plan at every apex, apply the first step.
+    FirstStep,
+    /// Apply a whole N-step schedule before planning again.
+    Schedule,
+    /// Both, one after the other (robustness studies only).
+    Both,
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The spec file.
+    pub spec: PathBuf,
+    /// Deltas of the initial apex from the reference, e.g. `y=0.02,xd=-0.01` (m, m/s).
+    #[arg(long, allow_hyphen_values = true, default_value = "")]
+    pub perturb: String,
+    /// Number of steps to take.
+    #[arg(long, default_value_t = 6)]
+    pub steps: usize,
+    /// When to plan (default: first-step; both policies for a robustness study).
+    #[arg(long, value_enum)]
+    pub policy: Option<PolicyArg>,
+    /// A disturbance added to the apex reached at the end of step STEP, e.g. `1:y=0.02`
+    /// (repeatable).
+    #[arg(
+        long = "disturb",
+        value_name = "STEP:DELTAS",
+        allow_hyphen_values = true
+    )]
+    pub disturb: Vec<String>,
+    /// The problem to simulate (default: the first in the file).
+    #[arg(long)]
+    pub problem: Option<String>,
+    /// Print the stable JSON document instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write one row per step to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Also draw the trajectory (x–y above, x–z below) to this .png or .svg file.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// The figure's title (default: problem, policy and perturbation).
+    #[arg(long)]
+    pub title: Option<String>,
+    /// Robustness study: standard deviation of a Gaussian apex perturbation drawn at every
+    /// apex, for all components (`0.005`) or per component (`y=0.01,xd=0.005`).
+    #[arg(long, value_name = "SIGMA", allow_hyphen_values = true)]
+    pub noise: Option<String>,
+    /// Number of runs of the robustness study.
+    #[arg(long, default_value_t = 100)]
+    pub runs: usize,
+    /// Seed of the robustness study (each run draws from its own stream of it).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
+    let initial = Perturbation::parse(&a.perturb)
+        .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
+    let disturbances = a
+        .disturb
+        .iter()
+        .map(|d| Disturbance::parse(d).map_err(|m| Failure::argument(format!("--disturb: {m}"))))
+        .collect::<Result<Vec<_>, _>>()?;
+    if a.steps == 0 {
+        return Err(Failure::argument("--steps must be at least 1"));
+    }
+    if let Some(d) = disturbances.iter().find(|d| d.step > a.steps) {
+        return Err(Failure::argument(format!(
+            "--disturb {}: a run of {} steps reaches apexes 1 to {}",
+            d.step, a.steps, a.steps
+        )));
+    }
+    let noise = match &a.noise {
+        Some(n) => Some(Noise::parse(n).map_err(|m| Failure::argument(format!("--noise: {m}")))?),
+        None => None,
+    };
+    if noise.is_none() && a.policy == Some(PolicyArg::Both) {
+        return Err(Failure::argument(
+            "--policy both is for robustness studies (with --noise)",
+        ));
+    }
+    if noise.is_some() && (a.csv.is_some() || a.plot.is_some()) {
+        return Err(Failure::argument(
+            "--csv and --plot describe one run: drop them or drop --noise",
+        ));
+    }
+    if let Some(p) = &a.plot
+        && crate::plot::Format::of(p).is_none()
+    {
+        return Err(Failure::argument(format!(
+            "--plot {}: the file must end in .png or .svg",
+            p.display()
+        )));
+    }
+
+    let l = load::load(&a.spec, color() && !a.json)?;
+    let p = load::problem(&l, a.problem.as_deref())?;
+    let map = load::lower(&l, p)?;
+    let sim = Simulator::new(&map, a.steps).map_err(|e| sim_failure(&e))?;
+
+    if let Some(noise) = noise {
+        let policies = match a.policy {
+            Some(PolicyArg::FirstStep) => vec![Policy::FirstStep],
+            Some(PolicyArg::Schedule) => vec![Policy::Schedule],
+            Some(PolicyArg::Both) | None => vec![Policy::FirstStep, Policy::Schedule],
+        };
+        let config = StudyConfig {
+            steps: a.steps,
+            runs: a.runs,
+            seed: a.seed,
+            noise,
+            initial,
+            disturbances,
+        };
+        return study(a, &map, &sim, &config, &policies, out);
+    }
+
+    let policy = match a.policy {
+        Some(PolicyArg::Schedule) => Policy::Schedule,
+        _ => Policy::FirstStep,
+    };
+    let config = RunConfig {
+        steps: a.steps,
+        policy,
+        initial,
+        disturbances,
+    };
+    let run = sim.run(&config).map_err(|e| sim_failure(&e))?;
+
+    // Files first, so a failure to write is reported before the report claims success.
+    if let Some(path) = &a.csv {
+        let bytes = csv_bytes(&run).map_err(|e| Failure {
+            code: "io".into(),
+            message: format!("cannot write {}: {e}", path.display()),
+            line: None,
+            column: None,
+            status: 2,
+            detail: None,
+        })?;
+        crate::plot::write_atomically(path, &bytes).map_err(|e| Failure {
+            code: "io".into(),
+            message: format!("cannot write {}: {e}", path.display()),
+            line: None,
+            column: None,
+            status: 2,
+            detail: None,
+        })?;
+        if !a.json {
+            let _ = writeln!(err, "wrote {} ({} steps)", path.display(), run.steps.len());
+        }
+    }
+    if let Some(path) = &a.plot {
+        let title = a.title.clone().unwrap_or_else(|| {
+            format!(
+                "{}: {} policy, {}",
+                map.problem.name,
+                policy.name(),
+                describe(&initial.0)
+            )
+        });
+        let drawn = Figure::of_run(&sim, &run, &title).and_then(|f| f.write(path));
+        match drawn {
+            Ok(_) => {
+                if !a.json {
+                    let _ = writeln!(err, "wrote {}", path.display());
+                }
+            }
+            Err(e) => {
+                return Err(Failure {
+                    code: "figure".into(),
+                    message: e.to_string(),
+                    line: None,
+                    column: None,
+                    status: 2,
+                    detail: None,
+                });
+            }
+        }
+    }
+
+    let report = Report::new(&map, &run, &config);
+    let text = if a.json {
+        pretty(&document(&report)) + "\n"
+    } else {
+        render(&report)
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(if run.completed { 0 } else { 1 })
+}
+
+fn sim_failure(e: &SimError) -> Failure {
+    match e {
+        SimError::Lower(l) => load::lower_failure(l),
+        other => Failure::argument(other.to_string()),
+    }
+}
+
+/// `name +delta, …` of the nonzero deltas, or `no perturbation`.
+fn describe(d: &[f64; 5]) -> String {
+    let parts: Vec<String> = Apex::<f64>::NAMES
+        .iter()
+        .zip(d)
+        .filter(|(_, v)| **v != 0.0)
+        .map(|(n, v)| format!("{n} {v:+}"))
+        .collect();
+    if parts.is_empty() {
+        "no perturbation".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
+#[derive(Serialize)]
+struct Times {
+    touchdown: f64,
+    bottom: f64,
+    liftoff: f64,
+    apex: f64,
+}
+
+#[derive(Serialize)]
+struct StepView<'a> {
+    #[serde(flatten)]
+    step: &'a SimStep,
+    /// Event times since the step's start apex.
+    times: Times,
+    foot: [f64; 2],
+}
+
+#[derive(Serialize)]
+struct StopView {
+    step: usize,
+    code: String,
+    #[serde(flatten)]
+    detail: serde_json::Value,
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    problem: &'a str,
+    policy: Policy,
+    steps_requested: usize,
+    initial: Apex<f64>,
+    disturbances: &'a [Disturbance],
+    steps: Vec<StepView<'a>>,
+    completed: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stop: Option<StopView>,
+    #[serde(skip)]
+    chart: [&'static str; 4],
+    #[serde(skip)]
+    perturbation: [f64; 5],
+}
+
+impl<'a> Report<'a> {
+    fn new(map: &'a TargetMap, run: &'a Run, config: &'a RunConfig) -> Report<'a> {
+        let (perturbation, disturbances, steps_requested) =
+            (config.initial.0, &config.disturbances[..], config.steps);
+        Report {
+            problem: &map.problem.name,
+            policy: run.policy,
+            steps_requested,
+            initial: run.initial,
+            disturbances,
+            steps: run
+                .steps
+                .iter()
+                .map(|s| StepView {
+                    step: s,
+                    times: Times {
+                        touchdown: s.record.touchdown.t,
+                        bottom: s.record.bottom.t,
+                        liftoff: s.record.liftoff.t,
+                        apex: s.record.apex_time,
+                    },
+                    foot: s.record.foot,
+                })
+                .collect(),
+            completed: run.completed,
+            reason: run.stopped.as_ref().map(|s| s.reason.to_string()),
+            stop: run.stopped.as_ref().map(|s| StopView {
+                step: s.step,
+                code: s.reason.code(),
+                detail: serde_json::to_value(&s.reason).unwrap_or_default(),
+            }),
+            chart: map.chart.names(),
+            perturbation,
+        }
+    }
+}
+
+/// Distances this small are exact correction up to the integrator and solver tolerances;
+/// printing their digits would only show rounding noise.
+const EXACT: f64 = 1e-9;
+
+fn distance(d: f64) -> String {
+    if d < EXACT {
+        format!("<{EXACT:.0e}")
+    } else {
+        format!("{d:.3e}")
+    }
+}
+
+/// `v` with `p` decimals, without the sign of a value that rounds to zero.
+fn fixed(v: f64, p: usize) -> String {
+    let t = format!("{v:.p$}");
+    if t.starts_with('-') && t[1..].chars().all(|c| c == '0' || c == '.') {
+        t[1..].to_string()
+    } else {
+        t
+    }
+}
+
+fn render(r: &Report) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {}: closed loop, {} policy, {} steps",
+        r.problem,
+        r.policy.name(),
+        r.steps_requested
+    );
+    let _ = writeln!(s, "  initial perturbation: {}", describe(&r.perturbation));
+    for d in r.disturbances {
+        let _ = writeln!(
+            s,
+            "  disturbance after step {}: {}",
+            d.step,
+            describe(&d.delta.0)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{:>4} {:>4} {:>11} {:>11} {:>10} {:>10} {:>11} {:>10} {:>11} {:>10} {:>10} {:>10}",
+        "step",
+        "plan",
+        "theta [deg]",
+        "phi [deg]",
+        "kc [N/m]",
+        "kd [N/m]",
+        "x",
+        "xd",
+        "y",
+        "yd",
+        "z",
+        "distance"
+    );
+    for v in &r.steps {
+        let st = v.step;
+        let u: &Controls<f64> = &st.controls;
+        let a = &st.apex;
+        let _ = writeln!(
+            s,
+            "{:>4} {:>4} {:>11} {:>11} {:>10} {:>10} {:>11} {:>10} {:>11} {:>10} {:>10} {:>10}",
+            st.step,
+            if st.planned { "*" } else { "" },
+            fixed(u.theta.to_degrees(), 5),
+            fixed(u.phi.to_degrees(), 5),
+            fixed(u.kc, 2),
+            fixed(u.kd, 2),
+            fixed(a.x, 6),
+            fixed(a.xd, 6),
+            fixed(a.y, 6),
+            fixed(a.yd, 6),
+            fixed(a.z, 6),
+            distance(st.distance)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{:>4} {:>10} {:>10} {:>10} {:>10} {:>11} {:>11}  disturbance",
+        "step", "touchdown", "bottom", "liftoff", "apex", "foot x", "foot y"
+    );
+    for v in &r.steps {
+        let _ = writeln!(
+            s,
+            "{:>4} {:>10} {:>10} {:>10} {:>10} {:>11} {:>11}  {}",
+            v.step.step,
+            fixed(v.times.touchdown, 6),
+            fixed(v.times.bottom, 6),
+            fixed(v.times.liftoff, 6),
+            fixed(v.times.apex, 6),
+            fixed(v.foot[0], 6),
+            fixed(v.foot[1], 6),
+            v.step
+                .disturbance
+                .map(|d| describe(&d.to_array()))
+                .unwrap_or_default()
+        );
+        // Trailing blanks of rows without a disturbance would only trouble snapshots.
+        while s.ends_with(" \n") {
+            s.truncate(s.len() - 2);
+            s.push('\n');
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n  plan *: a new schedule was planned at the step's start apex; times [s] since it; \
+         distance |x_j - x*_j| (m, m/s)"
+    );
+    if r.chart[0] != "theta" {
+        let _ = writeln!(s, "  controls in the {} chart:", r.chart.join(", "));
+        for v in &r.steps {
+            let c = v.step.chart_controls;
+            let _ = writeln!(
+                s,
+                "{:>4} {:>11} {:>11} {:>10} {:>10}",
+                v.step.step,
+                fixed(c[0], 6),
+                fixed(c[1], 6),
+                fixed(c[2], 2),
+                fixed(c[3], 2)
+            );
+        }
+    }
+    match (&r.reason, &r.stop) {
+        (Some(reason), Some(stop)) => {
+            let _ = writeln!(
+                s,
+                "\nstopped at step {} of {} ({}): {reason}",
+                stop.step, r.steps_requested, stop.code
+            );
+        }
+        _ => {
+            let _ = writeln!(s, "\ncompleted {} steps", r.steps.len());
+        }
+    }
+    s
+}
+
+/// One CSV row per step (flat: the csv crate does not nest).
+#[derive(Serialize)]
+struct CsvRow {
+    step: usize,
+    planned: bool,
+    start_time: f64,
+    theta: f64,
+    phi: f64,
+    kc: f64,
+    kd: f64,
+    x: f64,
+    xd: f64,
+    y: f64,
+    yd: f64,
+    z: f64,
+    ref_x: f64,
+    ref_xd: f64,
+    ref_y: f64,
+    ref_yd: f64,
+    ref_z: f64,
+    distance: f64,
+    touchdown: f64,
+    bottom: f64,
+    liftoff: f64,
+    apex_time: f64,
+    foot_x: f64,
+    foot_y: f64,
+    disturbed: bool,
+}
+
+fn csv_bytes(run: &Run) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for s in &run.steps {
+        let r = &s.record;
+        w.serialize(CsvRow {
+            step: s.step,
+            planned: s.planned,
+            start_time: s.start_time,
+            theta: s.controls.theta,
+            phi: s.controls.phi,
+            kc: s.controls.kc,
+            kd: s.controls.kd,
+            x: s.apex.x,
+            xd: s.apex.xd,
+            y: s.apex.y,
+            yd: s.apex.yd,
+            z: s.apex.z,
+            ref_x: s.reference.x,
+            ref_xd: s.reference.xd,
+            ref_y: s.reference.y,
+            ref_yd: s.reference.yd,
+            ref_z: s.reference.z,
+            distance: s.distance,
+            touchdown: r.touchdown.t,
+            bottom: r.bottom.t,
+            liftoff: r.liftoff.t,
+            apex_time: r.apex_time,
+            foot_x: r.foot[0],
+            foot_y: r.foot[1],
+            disturbed: s.disturbance.is_some(),
+        })?;
+    }
+    w.into_inner()
+        .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
+}
+
+#[derive(Serialize)]
+struct StudyReport<'a> {
+    problem: &'a str,
+    steps: usize,
+    runs: usize,
+    seed: u64,
+    noise: Apex<f64>,
+    initial: Apex<f64>,
+    disturbances: &'a [Disturbance],
+    policies: Vec<PolicyStudy>,
+}
+
+fn study(
+    a: &SimulateArgs,
+    map: &TargetMap,
+    sim: &Simulator,
+    config: &StudyConfig,
+    policies: &[Policy],
+    out: &mut dyn Write,
+) -> Result<i32, Failure> {
+    let total = (config.runs * policies.len()) as u64;
+    let bar = if a.json || !std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(total);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} runs ({eta} left)",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b
+    };
+    let mut results = Vec::new();
+    for &policy in policies {
+        bar.set_message(policy.name());
+        let r = robust::study(sim, config, policy, &|| bar.inc(1)).map_err(|e| sim_failure(&e))?;
+        results.push(r);
+    }
+    bar.finish_and_clear();
+    let report = StudyReport {
+        problem: &map.problem.name,
+        steps: config.steps,
+        runs: config.runs,
+        seed: config.seed,
+        noise: robust::as_apex(&config.noise),
+        initial: Apex::from_array(config.initial.0),
+        disturbances: &config.disturbances,
+        policies: results,
+    };
+    let text = if a.json {
+        pretty(&document(&report)) + "\n"
+    } else {
+        render_study(&report)
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(0)
+}
+
+fn render_study(r: &StudyReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {}: robustness, {} runs of {} steps, seed {}",
+        r.problem, r.runs, r.steps, r.seed
+    );
+    let _ = writeln!(
+        s,
+        "  noise at every apex: standard deviation {}",
+        describe(&r.noise.to_array()).replace('+', "")
+    );
+    if r.initial.to_array().iter().any(|v| *v != 0.0) {
+        let _ = writeln!(
+            s,
+            "  initial perturbation: {}",
+            describe(&r.initial.to_array())
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{:<11} {:>9} {:>9} {:>10}   distance to the reference, every apex: {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "policy", "completed", "fraction", "mean steps", "mean", "q50", "q90", "q99", "max"
+    );
+    for p in &r.policies {
+        let d = |f: fn(&robust::Summary) -> f64| {
+            p.distance
+                .as_ref()
+                .map(|x| format!("{:.3e}", f(x)))
+                .unwrap_or_else(|| "-".into())
+        };
+        let _ = writeln!(
+            s,
+            "{:<11} {:>9} {:>9.3} {:>10.2}   {:>47} {:>9} {:>9} {:>9} {:>9}",
+            p.policy.name(),
+            format!("{}/{}", p.completed, p.runs),
+            p.fraction_completed,
+            p.mean_steps,
+            d(|x| x.mean),
+            d(|x| x.q50),
+            d(|x| x.q90),
+            d(|x| x.q99),
+            d(|x| x.max)
+        );
+    }
+    for p in &r.policies {
+        if let Some(f) = &p.final_distance {
+            let _ = writeln!(
+                s,
+                "  {}: final apex of completed runs: mean {:.3e}, q50 {:.3e}, q90 {:.3e}, max {:.3e}",
+                p.policy.name(),
+                f.mean,
+                f.q50,
+                f.q90,
+                f.max
+            );
+        }
+        if !p.failures.is_empty() {
+            let list: Vec<String> = p.failures.iter().map(|(c, n)| format!("{c} {n}")).collect();
+            let _ = writeln!(
+                s,
+                "  {}: stopped early: {}",
+                p.policy.name(),
+                list.join(", ")
+            );
+        }
+    }
+    s
+}

@@ -1,0 +1,340 @@
+//! Trajectory figures in the layout of paper Figs. 5, 8 and 9: the body path seen from above
+//! (upper panel) and from the side (lower panel), flight in blue and stance in red, apexes as
+//! circles, feet as asterisks, the reference dashed.
+//!
+//! Owns the dense samples of a run and their drawing. Samples come from the model's own
+//! integrator: each step is recorded again from the same start apex and controls with a finer
+//! [`Accuracy`] (more grid states of the same scheme), flight from the analytic parabola of
+//! the [`StepRecord`]. It must not solve or decide anything about the run; it writes a figure
+//! only through [`crate::plot::write_atomically`], so a reader never sees half a file.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use thiserror::Error;
+
+use super::{Run, Simulator};
+use crate::model::{Accuracy, DomainError, StepRecord};
+use crate::plot::{self, FAMILY, FLIGHT, Format, REFERENCE, STANCE};
+
+/// Figure size in pixels (PNG) or user units (SVG).
+pub const SIZE: (u32, u32) = (1000, 800);
+/// Grid steps per stance phase for the dense samples.
+const DENSE: usize = 48;
+/// Samples per flight arc.
+const FLIGHT_SAMPLES: usize = 32;
+
+/// Why a figure could not be made.
+#[derive(Debug, Error)]
+pub enum FigureError {
+    #[error("{0}: a figure file must end in .png or .svg")]
+    Format(String),
+    #[error("re-sampling a step for the figure left the domain: {0}")]
+    Domain(#[from] DomainError),
+    #[error("drawing the figure failed: {0}")]
+    Draw(String),
+    #[error("cannot write {path}: {error}")]
+    Io { path: String, error: std::io::Error },
+}
+
+/// Dense samples of a sequence of steps, in inertial coordinates `(x, y, z)`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Trajectory {
+    pub flight: Vec<Vec<[f64; 3]>>,
+    pub stance: Vec<Vec<[f64; 3]>>,
+    pub apexes: Vec<[f64; 3]>,
+    pub feet: Vec<[f64; 2]>,
+}
+
+impl Trajectory {
+    /// Add one step: its start apex, descent, stance, ascent and end apex.
+    fn push(&mut self, r: &StepRecord, gravity: f64) {
+        let arc = |t0: f64, t1: f64| -> Vec<[f64; 3]> {
+            (0..=FLIGHT_SAMPLES)
+                .filter_map(|i| {
+                    let t = t0 + (t1 - t0) * i as f64 / FLIGHT_SAMPLES as f64;
+                    r.flight_at(t, gravity).map(|s| s.pos)
+                })
+                .collect()
+        };
+        let a = &r.initial;
+        if self.apexes.last() != Some(&[a.x, a.y, a.z]) {
+            self.apexes.push([a.x, a.y, a.z]);
+        }
+        self.flight.push(arc(0.0, r.touchdown.t));
+        let mut stance = vec![r.touchdown.pos];
+        stance.extend(r.stance.iter().map(|s| s.pos));
+        stance.push(r.liftoff.pos);
+        self.stance.push(stance);
+        self.flight.push(arc(r.liftoff.t, r.apex_time));
+        self.apexes.push([r.apex.x, r.apex.y, r.apex.z]);
+        self.feet.push(r.foot);
+    }
+
+    fn points(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        self.flight
+            .iter()
+            .chain(&self.stance)
+            .flatten()
+            .copied()
+            .chain(self.apexes.iter().copied())
+            .chain(self.feet.iter().map(|f| [f[0], f[1], 0.0]))
+    }
+}
+
+/// A trajectory figure: the run, the reference gait over the same steps, the target apexes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figure {
+    pub title: String,
+    pub run: Trajectory,
+    pub reference: Trajectory,
+    /// The apexes the controller aims at (maneuvers shift them off the gait).
+    pub targets: Vec<[f64; 3]>,
+}
+
+/// Pixel counts of a drawn figure, for tests and sanity checks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FigureStats {
+    pub width: u32,
+    pub height: u32,
+    /// Pixels in the flight, stance and reference colours.
+    pub flight: usize,
+    pub stance: usize,
+    pub reference: usize,
+    /// Pixels that are not white.
+    pub ink: usize,
+}
+
+impl Figure {
+    /// Dense samples of `run` and of the reference gait for as many steps.
+    pub fn of_run(sim: &Simulator, run: &Run, title: &str) -> Result<Figure, FigureError> {
+        let map = sim.map();
+        let dense = map.slip.clone().with_accuracy(Accuracy::new(DENSE));
+        let g = map.slip.params.gravity();
+        let mut traj = Trajectory::default();
+        for s in &run.steps {
+            let r = dense.records_in(map.chart, &s.start, &[s.chart_controls])?;
+            for rec in &r {
+                traj.push(rec, g);
+            }
+        }
+        let mut reference = Trajectory::default();
+        let k = run.steps.len().max(1);
+        let (xs, us) = map.gait.reference(&dense, k)?;
+        for rec in dense.records(&xs[0], &us)? {
+            reference.push(&rec, g);
+        }
+        let targets = sim
+            .references()
+            .iter()
+            .take(k + 1)
+            .map(|a| [a.x, a.y, a.z])
+            .collect();
+        Ok(Figure {
+            title: title.to_string(),
+            run: traj,
+            reference,
+            targets,
+        })
+    }
+
+    /// Draw to `path` (PNG or SVG by extension), replacing it atomically.
+    pub fn write(&self, path: &Path) -> Result<FigureStats, FigureError> {
+        let shown = path.display().to_string();
+        let format = Format::of(path).ok_or_else(|| FigureError::Format(shown.clone()))?;
+        plot::init();
+        let (w, h) = SIZE;
+        let mut rgb = vec![255u8; (w * h * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+            self.draw(&root)?;
+            root.present()
+                .map_err(|e| FigureError::Draw(e.to_string()))?;
+        }
+        let stats = stats(&rgb, w, h);
+        let io = |error| FigureError::Io {
+            path: shown.clone(),
+            error,
+        };
+        let bytes = match format {
+            Format::Svg => {
+                let mut svg = String::new();
+                {
+                    let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+                    self.draw(&root)?;
+                    root.present()
+                        .map_err(|e| FigureError::Draw(e.to_string()))?;
+                }
+                svg.into_bytes()
+            }
+            Format::Png => encode_png(path, &rgb).map_err(io)?,
+        };
+        plot::write_atomically(path, &bytes).map_err(io)?;
+        Ok(stats)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), FigureError> {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| FigureError::Draw(e.to_string());
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(&self.title, (FAMILY, 22)).map_err(err)?;
+        let (upper, lower) = root.split_vertically(SIZE.1 as f64 * 0.47);
+        // The axis of travel goes across both panels: x for running, y for a sideways
+        // maneuver in place (Fig. 5).
+        let (lo, hi) = extent(self.all(), |p| p[0]);
+        let (lo_y, hi_y) = extent(self.all(), |p| p[1]);
+        let along_x = hi - lo >= hi_y - lo_y;
+        let (h, v) = if along_x { (0, 1) } else { (1, 0) };
+        let names = ["x [m]", "y [m]", "z [m]"];
+        self.panel(&upper, h, v, names[h], names[v]).map_err(err)?;
+        self.panel(&lower, h, 2, names[h], names[2]).map_err(err)?;
+        Ok(())
+    }
+
+    fn all(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        self.run
+            .points()
+            .chain(self.reference.points())
+            .chain(self.targets.iter().copied())
+    }
+
+    /// One panel: coordinate `h` across, `v` up.
+    fn panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        h: usize,
+        v: usize,
+        h_name: &str,
+        v_name: &str,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let xr = padded(extent(self.all(), |p| p[h]));
+        let yr = if v == 2 {
+            let (_, top) = extent(self.all(), |p| p[2]);
+            (0.0, top * 1.08)
+        } else {
+            padded(extent(self.all(), |p| p[v]))
+        };
+        let mut chart = ChartBuilder::on(area)
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(h_name)
+            .y_desc(v_name)
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 16))
+            .draw()?;
+        let pt = |p: &[f64; 3]| (p[h], p[v]);
+        let reference = ShapeStyle::from(&REFERENCE).stroke_width(2);
+        for seg in self.reference.flight.iter().chain(&self.reference.stance) {
+            chart.draw_series(DashedLineSeries::new(seg.iter().map(pt), 8, 6, reference))?;
+        }
+        chart.draw_series(
+            self.targets
+                .iter()
+                .map(|p| Circle::new(pt(p), 5, ShapeStyle::from(&REFERENCE).stroke_width(1))),
+        )?;
+        for seg in &self.run.flight {
+            chart.draw_series(LineSeries::new(
+                seg.iter().map(pt),
+                ShapeStyle::from(&FLIGHT).stroke_width(2),
+            ))?;
+        }
+        for seg in &self.run.stance {
+            chart.draw_series(LineSeries::new(
+                seg.iter().map(pt),
+                ShapeStyle::from(&STANCE).stroke_width(2),
+            ))?;
+        }
+        chart.draw_series(
+            self.run
+                .apexes
+                .iter()
+                .map(|p| Circle::new(pt(p), 5, ShapeStyle::from(&FLIGHT).stroke_width(2))),
+        )?;
+        // Asterisks: three strokes through each foot, in pixels.
+        let strokes = [(6, 0), (3, 5), (-3, 5)];
+        let foot = ShapeStyle::from(&STANCE).stroke_width(2);
+        chart.draw_series(self.run.feet.iter().flat_map(|f| {
+            let c = pt(&[f[0], f[1], 0.0]);
+            strokes.iter().map(move |&(dx, dy)| {
+                EmptyElement::at(c) + PathElement::new(vec![(-dx, -dy), (dx, dy)], foot)
+            })
+        }))?;
+        Ok(())
+    }
+}
+
+/// Count pixels of the figure's colours in an RGB buffer.
+fn stats(rgb: &[u8], width: u32, height: u32) -> FigureStats {
+    let mut st = FigureStats {
+        width,
+        height,
+        flight: 0,
+        stance: 0,
+        reference: 0,
+        ink: 0,
+    };
+    for p in rgb.chunks_exact(3) {
+        let c = (p[0], p[1], p[2]);
+        if c == (FLIGHT.0, FLIGHT.1, FLIGHT.2) {
+            st.flight += 1;
+        } else if c == (STANCE.0, STANCE.1, STANCE.2) {
+            st.stance += 1;
+        } else if c == (REFERENCE.0, REFERENCE.1, REFERENCE.2) {
+            st.reference += 1;
+        }
+        if c != (255, 255, 255) {
+            st.ink += 1;
+        }
+    }
+    st
+}
+
+/// Encode an RGB buffer as PNG with plotters' own encoder: it writes to a file, so render to
+/// a private file beside the target and hand its bytes to the atomic writer.
+fn encode_png(path: &Path, rgb: &[u8]) -> std::io::Result<Vec<u8>> {
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = dir.join(format!(
+        ".slipc-render.{}.{}.png",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let drawn = (|| {
+        let mut backend = BitMapBackend::new(&tmp, SIZE);
+        backend
+            .blit_bitmap((0, 0), SIZE, rgb)
+            .and_then(|()| backend.present())
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        drop(backend);
+        std::fs::read(&tmp)
+    })();
+    let _ = std::fs::remove_file(&tmp);
+    drawn
+}
+
+/// Smallest and largest of a coordinate (0, 0 for no points).
+fn extent(points: impl Iterator<Item = [f64; 3]>, c: impl Fn(&[f64; 3]) -> f64) -> (f64, f64) {
+    let (lo, hi) = points
+        .map(|p| c(&p))
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if lo <= hi { (lo, hi) } else { (0.0, 0.0) }
+}
+
+/// A range with 6% padding and at least 10 cm across.
+fn padded((lo, hi): (f64, f64)) -> (f64, f64) {
+    let mid = 0.5 * (lo + hi);
+    let half = (0.53 * (hi - lo)).max(0.05);
+    (mid - half, mid + half)
+}

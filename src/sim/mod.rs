@@ -1,0 +1,354 @@
+//! Closed-loop runs of a deadbeat control law (paper §3.2): step the SLIP apex to apex under a
+//! policy that plans with the N-step law, with disturbances added to chosen apexes, and record
+//! every step (apex reached, controls applied, events, foot, distance to the reference).
+//!
+//! Owns the closed loop: when to plan (`first-step` plans at every apex and applies the first
+//! step, `schedule` applies a whole N-step schedule before planning again), which gait apex a
+//! plan targets (`TargetMap::at_step`, eq. 24), and where a run stops (a step leaves the domain
+//! or the law has no solution; what was computed before is kept). Robustness studies
+//! ([`robust`]) and trajectory figures ([`figure`]) build on the records of a run. It must not
+//! solve (that is `deadbeat::law`), integrate (that is `model`) or print: the core does no IO
+//! except the figure writer, which only ever replaces a whole file.
+
+pub mod figure;
+pub mod robust;
+
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::deadbeat::law::{self, Perturbation, SolveFailure};
+use crate::lower::{LowerError, TargetMap};
+use crate::model::{Apex, Controls, DomainError, StepRecord};
+
+/// When the controller plans (§3.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Policy {
+    /// Plan an N-step schedule at every apex and apply only its first step (iterating the
+    /// first-step policy).
+    FirstStep,
+    /// Plan an N-step schedule and apply all of it before planning again.
+    Schedule,
+}
+
+impl Policy {
+    pub fn name(self) -> &'static str {
+        match self {
+            Policy::FirstStep => "first-step",
+            Policy::Schedule => "schedule",
+        }
+    }
+}
+
+/// A disturbance added to the apex reached at the end of step `step` (1-based: step 1 ends at
+/// apex 1; the initial perturbation is the apex-0 disturbance).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Disturbance {
+    pub step: usize,
+    /// Serialized as an apex object of deltas (DESIGN.md: apex states are objects).
+    #[serde(serialize_with = "deltas_as_apex")]
+    pub delta: Perturbation,
+}
+
+fn deltas_as_apex<S: serde::Serializer>(p: &Perturbation, s: S) -> Result<S::Ok, S::Error> {
+    Apex::from_array(p.0).serialize(s)
+}
+
+impl Disturbance {
+    /// Parse `STEP:name=delta,…`, e.g. `1:y=0.02,xd=-0.01`.
+    pub fn parse(text: &str) -> Result<Disturbance, String> {
+        let (step, deltas) = text
+            .split_once(':')
+            .ok_or_else(|| format!("`{text}` is not `STEP:name=delta,…` (e.g. `1:y=0.02`)"))?;
+        let step = step
+            .trim()
+            .parse::<usize>()
+            .map_err(|_| format!("`{}` is not a step number (0, 1, 2, …)", step.trim()))?;
+        Ok(Disturbance {
+            step,
+            delta: Perturbation::parse(deltas)?,
+        })
+    }
+}
+
+/// What a run does: how many steps, under which policy, from which perturbation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunConfig {
+    pub steps: usize,
+    pub policy: Policy,
+    /// The perturbation of the initial apex from `x*_0`.
+    pub initial: Perturbation,
+    pub disturbances: Vec<Disturbance>,
+}
+
+/// One step of a closed-loop run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimStep {
+    /// 1-based: this step goes from apex `step - 1` to apex `step`.
+    pub step: usize,
+    /// Whether a new N-step schedule was planned at the start of this step.
+    pub planned: bool,
+    /// The apex the step started from (after any disturbance of it).
+    pub start: Apex<f64>,
+    /// The apex reached, before any disturbance added to it.
+    pub apex: Apex<f64>,
+    /// The apex the controller aims at here: `x*_step` of the gait (maneuvers shift it).
+    pub reference: Apex<f64>,
+    /// `‖apex - reference‖` (m and m/s mixed, as in Fig. 7).
+    pub distance: f64,
+    /// The controls applied, in the paper's angles.
+    pub controls: Controls<f64>,
+    /// The same in the problem's chart.
+    pub chart_controls: [f64; 4],
+    /// Time of the start apex since the start of the run.
+    pub start_time: f64,
+    /// The disturbance added to the apex reached, if any (deltas `x, xd, y, yd, z`).
+    pub disturbance: Option<Apex<f64>>,
+    /// Events, foot and stance samples of the step (times since its start apex).
+    #[serde(skip)]
+    pub record: StepRecord,
+}
+
+/// Why a run ended before its last step.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StopReason {
+    /// The control law has no solution at the apex the step starts from.
+    #[error("the control law cannot be solved at apex {apex}: {failure}")]
+    Law { apex: usize, failure: SolveFailure },
+    /// The step left the domain of the return map (a stale schedule on a disturbed apex).
+    #[error("the step left the domain: {}", .error.leave)]
+    Domain { error: DomainError },
+    /// The gait's reference could not be continued to this step.
+    #[error("no reference at apex {apex}: {message}")]
+    Reference { apex: usize, message: String },
+}
+
+impl StopReason {
+    /// A stable machine-readable code.
+    pub fn code(&self) -> String {
+        match self {
+            StopReason::Law { failure, .. } => match failure {
+                SolveFailure::Continuation(c) => match &c.stop {
+                    crate::solve::Stop::Fold { .. } => "solve.fold".into(),
+                    crate::solve::Stop::Domain { .. } => "solve.domain".into(),
+                    crate::solve::Stop::NoConvergence { .. } => "solve.no_convergence".into(),
+                },
+                SolveFailure::NotSquare { .. } => "condition.1".into(),
+            },
+            StopReason::Domain { error } => format!("domain.{}", error.leave.code()),
+            StopReason::Reference { .. } => "domain.reference".into(),
+        }
+    }
+}
+
+/// Where and why a run stopped early.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stopped {
+    /// The 1-based step that could not be taken.
+    pub step: usize,
+    pub reason: StopReason,
+}
+
+/// A closed-loop run: the steps taken, and why it ended early if it did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Run {
+    pub policy: Policy,
+    /// The perturbed initial apex `x_0`.
+    pub initial: Apex<f64>,
+    pub steps: Vec<SimStep>,
+    pub completed: bool,
+    pub stopped: Option<Stopped>,
+}
+
+/// Why a simulation could not be set up.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    #[error("--steps must be at least 1")]
+    NoSteps,
+    #[error("a run of {steps} steps on a simulator prepared for {prepared}")]
+    TooManySteps { steps: usize, prepared: usize },
+    #[error("disturbance at step {step}: a run of {steps} steps reaches apexes 1 to {steps}")]
+    DisturbanceOutOfRange { step: usize, steps: usize },
+    #[error("{0}")]
+    Lower(#[from] LowerError),
+}
+
+/// The problem re-targeted at every apex of a run: `maps[j]` is `TargetMap::at_step(j)`,
+/// built once and shared by every run (robustness studies run thousands).
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    maps: Vec<TargetMap>,
+    /// `x*_j` the controller aims at, for apexes `0..=steps`.
+    references: Vec<Apex<f64>>,
+}
+
+impl Simulator {
+    /// Prepare runs of up to `steps` steps of `map`'s problem.
+    pub fn new(map: &TargetMap, steps: usize) -> Result<Simulator, SimError> {
+        if steps == 0 {
+            return Err(SimError::NoSteps);
+        }
+        let maps = (0..steps)
+            .map(|j| {
+                if j == map.start {
+                    Ok(map.clone())
+                } else {
+                    map.at_step(j)
+                }
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let n = map.horizon;
+        // Apex k is the final apex of the plan made at k - N, whose target carries the
+        // maneuver's shift; earlier apexes are the gait's own.
+        let references = (0..=steps)
+            .map(|k| {
+                if k >= n {
+                    maps[k - n].target_apex
+                } else {
+                    maps[0].reference_apexes[k]
+                }
+            })
+            .collect();
+        Ok(Simulator { maps, references })
+    }
+
+    /// The most steps a run may take.
+    pub fn steps(&self) -> usize {
+        self.maps.len()
+    }
+
+    /// The problem at apex 0.
+    pub fn map(&self) -> &TargetMap {
+        &self.maps[0]
+    }
+
+    /// The reference apexes `x*_0..x*_K` the run is measured against.
+    pub fn references(&self) -> &[Apex<f64>] {
+        &self.references
+    }
+
+    /// Run the closed loop with the configured disturbances.
+    pub fn run(&self, config: &RunConfig) -> Result<Run, SimError> {
+        let k = config.steps;
+        if k == 0 {
+            return Err(SimError::NoSteps);
+        }
+        if k > self.steps() {
+            return Err(SimError::TooManySteps {
+                steps: k,
+                prepared: self.steps(),
+            });
+        }
+        for d in &config.disturbances {
+            if d.step > k {
+                return Err(SimError::DisturbanceOutOfRange {
+                    step: d.step,
+                    steps: k,
+                });
+            }
+        }
+        let mut deltas = vec![[0.0; 5]; k + 1];
+        deltas[0] = config.initial.0;
+        for d in &config.disturbances {
+            for (a, b) in deltas[d.step].iter_mut().zip(d.delta.0) {
+                *a += b;
+            }
+        }
+        Ok(self.run_with(config.policy, k, &mut |j| deltas[j]))
+    }
+
+    /// Run `steps` steps under `policy`; `delta(j)` is added to apex `j` once it is reached
+    /// (apex 0: to `x*_0`). Stops early, keeping the steps taken, when the law or a step
+    /// fails.
+    pub fn run_with(
+        &self,
+        policy: Policy,
+        steps: usize,
+        delta: &mut dyn FnMut(usize) -> [f64; 5],
+    ) -> Run {
+        let steps = steps.min(self.steps());
+        let base = &self.maps[0];
+        let initial = Perturbation(delta(0)).apply(&base.reference_apexes[0]);
+        let mut run = Run {
+            policy,
+            initial,
+            steps: Vec::with_capacity(steps),
+            completed: false,
+            stopped: None,
+        };
+        let mut x = initial;
+        let mut time = 0.0;
+        // The schedule being followed, next step first.
+        let mut plan: std::collections::VecDeque<[f64; 4]> = Default::default();
+        for j in 0..steps {
+            let planned = policy == Policy::FirstStep || plan.is_empty();
+            if planned {
+                let map = &self.maps[j];
+                match law::solve(map, &x, &law::config(map)) {
+                    Ok(sol) => plan = sol.chart_controls.into_iter().collect(),
+                    Err(failure) => {
+                        run.stopped = Some(Stopped {
+                            step: j + 1,
+                            reason: StopReason::Law { apex: j, failure },
+                        });
+                        return run;
+                    }
+                }
+            }
+            let Some(c) = plan.pop_front() else {
+                // A solved law has N >= 1 steps; an empty one is a broken problem.
+                run.stopped = Some(Stopped {
+                    step: j + 1,
+                    reason: StopReason::Reference {
+                        apex: j,
+                        message: "the control law returned no controls".into(),
+                    },
+                });
+                return run;
+            };
+            let record = match base.slip.records_in(base.chart, &x, &[c]) {
+                Ok(mut r) if !r.is_empty() => r.remove(0),
+                Ok(_) => {
+                    run.stopped = Some(Stopped {
+                        step: j + 1,
+                        reason: StopReason::Reference {
+                            apex: j,
+                            message: "the model returned no step".into(),
+                        },
+                    });
+                    return run;
+                }
+                Err(mut error) => {
+                    error.step = j;
+                    run.stopped = Some(Stopped {
+                        step: j + 1,
+                        reason: StopReason::Domain { error },
+                    });
+                    return run;
+                }
+            };
+            let reached = record.apex;
+            let reference = self.references[j + 1];
+            let d = delta(j + 1);
+            let disturbance = d.iter().any(|v| *v != 0.0).then(|| Apex::from_array(d));
+            run.steps.push(SimStep {
+                step: j + 1,
+                planned,
+                start: x,
+                apex: reached,
+                reference,
+                distance: reached.distance(&reference),
+                controls: record.controls,
+                chart_controls: c,
+                start_time: time,
+                disturbance,
+                record: record.clone(),
+            });
+            time += record.apex_time;
+            x = Perturbation(d).apply(&reached);
+        }
+        run.completed = true;
+        run
+    }
+}

@@ -1,0 +1,239 @@
+//! Robustness under perturbations that keep coming: R closed-loop runs, each with a Gaussian
+//! apex perturbation drawn at every apex, summarised per policy by the fraction of runs that
+//! stay inside the law's domain for all K steps and the distribution of the distance to the
+//! reference.
+//!
+//! Owns the random draws and the statistics. Each run has its own ChaCha8 stream, seeded from
+//! `(seed, run index)`, and results are gathered in run order, so the numbers are the same
+//! for a given seed whatever the thread count. The draws of apex `j` of run `r` do not depend
+//! on the policy (common random numbers: policies are compared on the same disturbances). It
+//! must not print or draw progress itself: callers pass an observer.
+
+use std::collections::BTreeMap;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::{Disturbance, Policy, RunConfig, SimError, Simulator};
+use crate::deadbeat::law::Perturbation;
+use crate::model::Apex;
+
+/// Standard deviations of the apex perturbation drawn at every apex, per component
+/// `(x, xd, y, yd, z)` in m and m/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Noise(pub [f64; 5]);
+
+impl Noise {
+    /// `SIGMA` for all five components, or `name=sigma,…` (others 0), e.g. `y=0.01,xd=0.005`.
+    pub fn parse(text: &str) -> Result<Noise, String> {
+        let sigma = match text.trim().parse::<f64>() {
+            Ok(s) => [s; 5],
+            Err(_) => Perturbation::parse(text)?.0,
+        };
+        if sigma.iter().any(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(format!(
+                "`{text}`: standard deviations must be finite and >= 0"
+            ));
+        }
+        Ok(Noise(sigma))
+    }
+}
+
+/// A robustness study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyConfig {
+    pub steps: usize,
+    pub runs: usize,
+    pub seed: u64,
+    pub noise: Noise,
+    /// Deterministic perturbations added on top of the noise.
+    pub initial: Perturbation,
+    pub disturbances: Vec<Disturbance>,
+}
+
+/// Mean and quantiles (nearest rank) of a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Summary {
+    pub count: usize,
+    pub mean: f64,
+    pub q50: f64,
+    pub q90: f64,
+    pub q99: f64,
+    pub max: f64,
+}
+
+impl Summary {
+    /// `None` for an empty sample. Non-finite values are not expected (distances of apexes
+    /// that were reached) and are left out.
+    pub fn of(values: &[f64]) -> Option<Summary> {
+        let mut v: Vec<f64> = values.iter().copied().filter(|d| d.is_finite()).collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let q = |p: f64| v[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
+        Some(Summary {
+            count: n,
+            mean: v.iter().sum::<f64>() / n as f64,
+            q50: q(0.5),
+            q90: q(0.9),
+            q99: q(0.99),
+            max: v[n - 1],
+        })
+    }
+}
+
+/// One run of a study, reduced to what the statistics need.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunOutcome {
+    /// Steps taken before the run ended.
+    pub steps: usize,
+    pub completed: bool,
+    /// The stop code when it ended early.
+    pub code: Option<String>,
+    /// The distance of every apex reached to its reference.
+    pub distances: Vec<f64>,
+}
+
+/// The study's result for one policy.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PolicyStudy {
+    pub policy: Policy,
+    pub runs: usize,
+    /// Runs that stayed inside the law's domain for all K steps.
+    pub completed: usize,
+    pub fraction_completed: f64,
+    /// Mean number of steps taken.
+    pub mean_steps: f64,
+    /// Distances of every apex reached, over all runs.
+    pub distance: Option<Summary>,
+    /// Distances of the last apex of the runs that completed.
+    pub final_distance: Option<Summary>,
+    /// How the other runs ended: stop code → count.
+    pub failures: BTreeMap<String, usize>,
+    #[serde(skip)]
+    pub outcomes: Vec<RunOutcome>,
+}
+
+/// The generator of run `run`: its own stream of the seed, independent of scheduling.
+pub fn rng(seed: u64, run: usize) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(run as u64);
+    r
+}
+
+/// R runs of `policy` in parallel (rayon, in the current thread pool); `progress` is called
+/// once per finished run.
+pub fn study(
+    sim: &Simulator,
+    config: &StudyConfig,
+    policy: Policy,
+    progress: &(dyn Fn() + Sync),
+) -> Result<PolicyStudy, SimError> {
+    // Validates steps and disturbances once, with the deterministic deltas.
+    let deterministic = RunConfig {
+        steps: config.steps,
+        policy,
+        initial: config.initial,
+        disturbances: config.disturbances.clone(),
+    };
+    let k = config.steps;
+    if k == 0 {
+        return Err(SimError::NoSteps);
+    }
+    if k > sim.steps() {
+        return Err(SimError::TooManySteps {
+            steps: k,
+            prepared: sim.steps(),
+        });
+    }
+    for d in &deterministic.disturbances {
+        if d.step > k {
+            return Err(SimError::DisturbanceOutOfRange {
+                step: d.step,
+                steps: k,
+            });
+        }
+    }
+    let mut fixed = vec![[0.0; 5]; k + 1];
+    fixed[0] = config.initial.0;
+    for d in &config.disturbances {
+        for (a, b) in fixed[d.step].iter_mut().zip(d.delta.0) {
+            *a += b;
+        }
+    }
+    let sigma = config.noise.0;
+    let outcomes: Vec<RunOutcome> = (0..config.runs)
+        .into_par_iter()
+        .map(|r| {
+            let mut g = rng(config.seed, r);
+            let mut delta = |j: usize| -> [f64; 5] {
+                std::array::from_fn(|i| {
+                    let e: f64 = StandardNormal.sample(&mut g);
+                    fixed[j][i] + sigma[i] * e
+                })
+            };
+            let run = sim.run_with(policy, k, &mut delta);
+            progress();
+            RunOutcome {
+                steps: run.steps.len(),
+                completed: run.completed,
+                code: run.stopped.as_ref().map(|s| s.reason.code()),
+                distances: run.steps.iter().map(|s| s.distance).collect(),
+            }
+        })
+        .collect();
+    Ok(summarise(policy, outcomes))
+}
+
+fn summarise(policy: Policy, outcomes: Vec<RunOutcome>) -> PolicyStudy {
+    let runs = outcomes.len();
+    let completed = outcomes.iter().filter(|o| o.completed).count();
+    let all: Vec<f64> = outcomes
+        .iter()
+        .flat_map(|o| o.distances.iter().copied())
+        .collect();
+    let last: Vec<f64> = outcomes
+        .iter()
+        .filter(|o| o.completed)
+        .filter_map(|o| o.distances.last().copied())
+        .collect();
+    let mut failures = BTreeMap::new();
+    for code in outcomes.iter().filter_map(|o| o.code.clone()) {
+        *failures.entry(code).or_insert(0) += 1;
+    }
+    let per = |v: f64| if runs == 0 { 0.0 } else { v / runs as f64 };
+    PolicyStudy {
+        policy,
+        runs,
+        completed,
+        fraction_completed: per(completed as f64),
+        mean_steps: per(outcomes.iter().map(|o| o.steps as f64).sum()),
+        distance: Summary::of(&all),
+        final_distance: Summary::of(&last),
+        failures,
+        outcomes,
+    }
+}
+
+/// The apex reached with the largest distance is worth naming in reports.
+pub fn worst(study: &PolicyStudy) -> Option<(usize, usize, f64)> {
+    let mut best: Option<(usize, usize, f64)> = None;
+    for (r, o) in study.outcomes.iter().enumerate() {
+        for (s, d) in o.distances.iter().enumerate() {
+            if best.is_none_or(|b| *d > b.2) {
+                best = Some((r, s + 1, *d));
+            }
+        }
+    }
+    best
+}
+
+/// Deltas as an apex, for reports.
+pub fn as_apex(sigma: &Noise) -> Apex<f64> {
+    Apex::from_array(sigma.0)
+}
