@@ -603,7 +603,12 @@ fn render_study(r: &StudyReport) -> String {
     }
     let _ = writeln!(
         s,
-        "\n{:<11} {:>9} {:>9} {:>10}   distance to the reference, every apex: {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "\n{:43}distance to the reference, every apex reached",
+        ""
+    );
+    let _ = writeln!(
+        s,
+        "{:<11} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
         "policy", "completed", "fraction", "mean steps", "mean", "q50", "q90", "q99", "max"
     );
     for p in &r.policies {
@@ -615,7 +620,7 @@ fn render_study(r: &StudyReport) -> String {
         };
         let _ = writeln!(
             s,
-            "{:<11} {:>9} {:>9.3} {:>10.2}   {:>47} {:>9} {:>9} {:>9} {:>9}",
+            "{:<11} {:>9} {:>9.3} {:>10.2} {:>10} {:>10} {:>10} {:>10} {:>10}",
             p.policy.name(),
             format!("{}/{}", p.completed, p.runs),
             p.fraction_completed,

@@ -59,9 +59,12 @@ impl Trajectory {
                 })
                 .collect()
         };
-        let a = &r.initial;
-        if self.apexes.last() != Some(&[a.x, a.y, a.z]) {
-            self.apexes.push([a.x, a.y, a.z]);
+        let a = [r.initial.x, r.initial.y, r.initial.z];
+        // The previous step's end apex, unless a disturbance moved the body off it (the
+        // dense re-sample itself differs from the run's apex by the integrator's error).
+        let near = |p: &[f64; 3]| p.iter().zip(a).all(|(u, v)| (u - v).abs() < 1e-7);
+        if !self.apexes.last().is_some_and(near) {
+            self.apexes.push(a);
         }
         self.flight.push(arc(0.0, r.touchdown.t));
         let mut stance = vec![r.touchdown.pos];
