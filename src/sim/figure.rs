@@ -228,6 +228,8 @@ impl Figure {
             .disable_mesh()
             .x_desc(h_name)
             .y_desc(v_name)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
             .label_style((FAMILY, 14))
             .axis_desc_style((FAMILY, 16))
             .draw()?;
@@ -270,6 +272,12 @@ impl Figure {
         }))?;
         Ok(())
     }
+}
+
+/// A tick label: shortest form, without the sign of a zero that rounding left behind.
+fn tick(v: &f64) -> String {
+    let r = (v * 1e9).round() / 1e9 + 0.0;
+    format!("{r}")
 }
 
 /// Count pixels of the figure's colours in an RGB buffer.
