@@ -276,3 +276,52 @@ fn figures_have_flight_stance_and_reference_ink() {
         }
     }
 }
+
+#[test]
+fn a_robustness_study_reports_both_policies_and_ignores_the_thread_count() {
+    let args = [
+        "simulate",
+        "specs/e2.slip",
+        "--steps",
+        "3",
+        "--noise",
+        "y=0.003,z=0.002",
+        "--runs",
+        "8",
+        "--seed",
+        "3",
+        "--json",
+    ];
+    let run = |threads: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
+            .args(args)
+            .env("RAYON_NUM_THREADS", threads)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let one = run("1");
+    assert_eq!(one, run("2"));
+    let doc: Value = serde_json::from_str(&one).unwrap();
+    assert_eq!(doc["schema"], 1);
+    let policies = doc["policies"].as_array().unwrap();
+    let names: Vec<&str> = policies
+        .iter()
+        .map(|p| p["policy"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["first-step", "schedule"]);
+    for p in policies {
+        assert_eq!(p["runs"], 8);
+        let f = p["fraction_completed"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&f));
+        for k in ["mean", "q50", "q90", "q99", "max"] {
+            assert!(p["distance"][k].is_f64(), "distance.{k}");
+        }
+    }
+    // --csv and --plot describe one run.
+    let mut bad = args[..10].to_vec();
+    bad.extend(["--plot", "x.png"]);
+    assert_eq!(slipc(&bad).0, 2);
+}

@@ -220,19 +220,6 @@ fn summarise(policy: Policy, outcomes: Vec<RunOutcome>) -> PolicyStudy {
     }
 }
 
-/// The apex reached with the largest distance is worth naming in reports.
-pub fn worst(study: &PolicyStudy) -> Option<(usize, usize, f64)> {
-    let mut best: Option<(usize, usize, f64)> = None;
-    for (r, o) in study.outcomes.iter().enumerate() {
-        for (s, d) in o.distances.iter().enumerate() {
-            if best.is_none_or(|b| *d > b.2) {
-                best = Some((r, s + 1, *d));
-            }
-        }
-    }
-    best
-}
-
 /// Deltas as an apex, for reports.
 pub fn as_apex(sigma: &Noise) -> Apex<f64> {
     Apex::from_array(sigma.0)
