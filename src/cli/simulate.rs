@@ -100,6 +100,9 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         Some(n) => Some(Noise::parse(n).map_err(|m| Failure::argument(format!("--noise: {m}")))?),
         None => None,
     };
+    if noise.is_some() && a.runs == 0 {
+        return Err(Failure::argument("--runs must be at least 1"));
+    }
     if noise.is_none() && a.policy == Some(PolicyArg::Both) {
         return Err(Failure::argument(
             "--policy both is for robustness studies (with --noise)",
@@ -155,22 +158,16 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
 
     // Files first, so a failure to write is reported before the report claims success.
     if let Some(path) = &a.csv {
-        let bytes = csv_bytes(&run).map_err(|e| Failure {
+        let io = |e: &dyn std::fmt::Display| Failure {
             code: "io".into(),
             message: format!("cannot write {}: {e}", path.display()),
             line: None,
             column: None,
             status: 2,
             detail: None,
-        })?;
-        crate::plot::write_atomically(path, &bytes).map_err(|e| Failure {
-            code: "io".into(),
-            message: format!("cannot write {}: {e}", path.display()),
-            line: None,
-            column: None,
-            status: 2,
-            detail: None,
-        })?;
+        };
+        let bytes = csv_bytes(&run).map_err(|e| io(&e))?;
+        crate::plot::write_atomically(path, &bytes).map_err(|e| io(&e))?;
         if !a.json {
             let _ = writeln!(err, "wrote {} ({} steps)", path.display(), run.steps.len());
         }

@@ -119,9 +119,9 @@ pub enum StopReason {
     /// The step left the domain of the return map (a stale schedule on a disturbed apex).
     #[error("the step left the domain: {}", .error.leave)]
     Domain { error: DomainError },
-    /// The gait's reference could not be continued to this step.
-    #[error("no reference at apex {apex}: {message}")]
-    Reference { apex: usize, message: String },
+    /// A broken invariant of the pipeline (a law without controls): a bug, not a domain edge.
+    #[error("internal error: {message}")]
+    Internal { message: String },
 }
 
 impl StopReason {
@@ -137,7 +137,7 @@ impl StopReason {
                 SolveFailure::NotSquare { .. } => "condition.1".into(),
             },
             StopReason::Domain { error } => format!("domain.{}", error.leave.code()),
-            StopReason::Reference { .. } => "domain.reference".into(),
+            StopReason::Internal { .. } => "internal".into(),
         }
     }
 }
@@ -230,32 +230,41 @@ impl Simulator {
 
     /// Run the closed loop with the configured disturbances.
     pub fn run(&self, config: &RunConfig) -> Result<Run, SimError> {
-        let k = config.steps;
-        if k == 0 {
+        let deltas = self.deltas(config.steps, &config.initial, &config.disturbances)?;
+        Ok(self.run_with(config.policy, config.steps, &mut |j| deltas[j]))
+    }
+
+    /// The deterministic delta of every apex `0..=steps` (initial perturbation and
+    /// disturbances summed), after checking that the run fits this simulator.
+    pub fn deltas(
+        &self,
+        steps: usize,
+        initial: &Perturbation,
+        disturbances: &[Disturbance],
+    ) -> Result<Vec<[f64; 5]>, SimError> {
+        if steps == 0 {
             return Err(SimError::NoSteps);
         }
-        if k > self.steps() {
+        if steps > self.steps() {
             return Err(SimError::TooManySteps {
-                steps: k,
+                steps,
                 prepared: self.steps(),
             });
         }
-        for d in &config.disturbances {
-            if d.step > k {
+        let mut deltas = vec![[0.0; 5]; steps + 1];
+        deltas[0] = initial.0;
+        for d in disturbances {
+            let Some(at) = deltas.get_mut(d.step) else {
                 return Err(SimError::DisturbanceOutOfRange {
                     step: d.step,
-                    steps: k,
+                    steps,
                 });
-            }
-        }
-        let mut deltas = vec![[0.0; 5]; k + 1];
-        deltas[0] = config.initial.0;
-        for d in &config.disturbances {
-            for (a, b) in deltas[d.step].iter_mut().zip(d.delta.0) {
+            };
+            for (a, b) in at.iter_mut().zip(d.delta.0) {
                 *a += b;
             }
         }
-        Ok(self.run_with(config.policy, k, &mut |j| deltas[j]))
+        Ok(deltas)
     }
 
     /// Run `steps` steps under `policy`; `delta(j)` is added to apex `j` once it is reached
@@ -300,8 +309,7 @@ impl Simulator {
                 // A solved law has N >= 1 steps; an empty one is a broken problem.
                 run.stopped = Some(Stopped {
                     step: j + 1,
-                    reason: StopReason::Reference {
-                        apex: j,
+                    reason: StopReason::Internal {
                         message: "the control law returned no controls".into(),
                     },
                 });
@@ -312,8 +320,7 @@ impl Simulator {
                 Ok(_) => {
                     run.stopped = Some(Stopped {
                         step: j + 1,
-                        reason: StopReason::Reference {
-                            apex: j,
+                        reason: StopReason::Internal {
                             message: "the model returned no step".into(),
                         },
                     });
@@ -332,6 +339,7 @@ impl Simulator {
             let reference = self.references[j + 1];
             let d = delta(j + 1);
             let disturbance = d.iter().any(|v| *v != 0.0).then(|| Apex::from_array(d));
+            let duration = record.apex_time;
             run.steps.push(SimStep {
                 step: j + 1,
                 planned,
@@ -343,9 +351,9 @@ impl Simulator {
                 chart_controls: c,
                 start_time: time,
                 disturbance,
-                record: record.clone(),
+                record,
             });
-            time += record.apex_time;
+            time += duration;
             x = Perturbation(d).apply(&reached);
         }
         run.completed = true;

@@ -17,7 +17,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{Disturbance, Policy, RunConfig, SimError, Simulator};
+use super::{Disturbance, Policy, SimError, Simulator};
 use crate::deadbeat::law::Perturbation;
 use crate::model::Apex;
 
@@ -134,38 +134,8 @@ pub fn study(
     policy: Policy,
     progress: &(dyn Fn() + Sync),
 ) -> Result<PolicyStudy, SimError> {
-    // Validates steps and disturbances once, with the deterministic deltas.
-    let deterministic = RunConfig {
-        steps: config.steps,
-        policy,
-        initial: config.initial,
-        disturbances: config.disturbances.clone(),
-    };
     let k = config.steps;
-    if k == 0 {
-        return Err(SimError::NoSteps);
-    }
-    if k > sim.steps() {
-        return Err(SimError::TooManySteps {
-            steps: k,
-            prepared: sim.steps(),
-        });
-    }
-    for d in &deterministic.disturbances {
-        if d.step > k {
-            return Err(SimError::DisturbanceOutOfRange {
-                step: d.step,
-                steps: k,
-            });
-        }
-    }
-    let mut fixed = vec![[0.0; 5]; k + 1];
-    fixed[0] = config.initial.0;
-    for d in &config.disturbances {
-        for (a, b) in fixed[d.step].iter_mut().zip(d.delta.0) {
-            *a += b;
-        }
-    }
+    let fixed = sim.deltas(k, &config.initial, &config.disturbances)?;
     let sigma = config.noise.0;
     let outcomes: Vec<RunOutcome> = (0..config.runs)
         .into_par_iter()
