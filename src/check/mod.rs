@@ -871,7 +871,7 @@ impl<'s> Checker<'s> {
             }
             Some((n, s)) => self
                 .single(n, s)
-                .and_then(|e| self.constant(e, "horizon", Dim::NONE, ValueRule::Index, &cscope))
+                .and_then(|e| self.constant(e, "horizon", Dim::NONE, ValueRule::Count, &cscope))
                 .and_then(|v| {
                     if (1.0..=1000.0).contains(&v) {
                         // Whole and within 1..=1000 (checked): the cast is exact.
