@@ -1045,6 +1045,16 @@ impl<'s> Checker<'s> {
         }
         self.globals = globals;
 
+        self.repeated(
+            &criteria,
+            |c| (c.expr.to_string(), c.span.clone()),
+            "criterion",
+        );
+        self.repeated(
+            &synergies,
+            |y| (y.residual.to_string(), y.span.clone()),
+            "synergy",
+        );
         if self.errors.len() > errors_before {
             return;
         }
@@ -1080,6 +1090,26 @@ impl<'s> Checker<'s> {
             integrator,
             condition_1,
         });
+    }
+
+    /// A repeated criterion or synergy adds an equation but no information: the Jacobian
+    /// would be singular by construction.
+    fn repeated<T>(&mut self, items: &[T], key: impl Fn(&T) -> (String, Span), what: &str) {
+        let keys: Vec<(String, Span)> = items.iter().map(key).collect();
+        for (i, (k, span)) in keys.iter().enumerate() {
+            if let Some((_, first)) = keys[..i].iter().find(|(j, _)| j == k) {
+                let hint = format!("the same {what} is at {}", self.where_(first));
+                self.err(
+                    Diagnostic::new(
+                        Code::Duplicate,
+                        span.clone(),
+                        format!("this {what} repeats an earlier one"),
+                    )
+                    .label("repeated")
+                    .hint(hint),
+                );
+            }
+        }
     }
 
     fn block_expected(&mut self, n: &Ident, what: &str) {

@@ -17,8 +17,8 @@ pub type Span = Range<usize>;
 macro_rules! codes {
     ($( $(#[doc = $doc:literal])* $name:ident = $code:literal, )*) => {
         /// Every diagnostic the front end can emit. Codes are stable: never renumber one,
-        /// only add new ones.
-        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+        /// only add new ones. Serializes as its code string (`"E0101"`).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum Code {
             $( $(#[doc = $doc])* $name, )*
         }
@@ -56,7 +56,8 @@ codes! {
     /// A name is not defined where it is used. The hint suggests the nearest known name.
     UnknownName = "E0201",
     /// A name is defined twice in the same scope (declarations, fields, `let` bindings,
-    /// controls), or a `let` would hide a built-in name.
+    /// controls), a `let` would hide a built-in name, or a criterion or synergy repeats an
+    /// earlier one (its Jacobian row would be a copy).
     Duplicate = "E0202",
     /// A field that this declaration (or gait kind) does not take, or a field written as a
     /// block (or a block as a field).
@@ -125,6 +126,12 @@ codes! {
     FreeAndHold = "E0603",
     /// No control is left free: the problem has no unknowns.
     NoUnknowns = "E0604",
+}
+
+impl Serialize for Code {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
 }
 
 impl fmt::Display for Code {
