@@ -717,19 +717,20 @@ impl<'s> Checker<'s> {
         if !self.resolve(base, Keyword::Model, None) {
             return;
         }
-        // A model that failed its own checks has been reported already.
-        let model = self
+        // A model that failed its own checks has been reported already; checking the gait
+        // against it would only add errors that follow from those.
+        let Some(model) = self
             .models
             .iter()
             .find(|(m, _)| m.name == base.name)
-            .map(|(_, c)| *c);
-        let what = format!("a {} gait", def.keyword);
-        let Some(values) = self.kind_fields(d, def.fields, def.exactly, &what, model) else {
+            .map(|(_, c)| *c)
+        else {
             return;
         };
-        if model.is_none() {
+        let what = format!("a {} gait", def.keyword);
+        let Some(values) = self.kind_fields(d, def.fields, def.exactly, &what, Some(model)) else {
             return;
-        }
+        };
         let params = (def.build)(&Values(&values));
         self.gaits.push((
             Gait {
@@ -777,19 +778,20 @@ impl<'s> Checker<'s> {
         if !self.resolve(base, Keyword::Gait, None) {
             return;
         }
-        let model = self
+        // A gait that failed its own checks has been reported already.
+        let Some(model) = self
             .gaits
             .iter()
             .find(|(g, _)| g.name == base.name)
             .and_then(|(g, _)| self.models.iter().find(|(m, _)| m.name == g.model))
-            .map(|(_, c)| *c);
-        let what = format!("a {} maneuver", def.keyword);
-        let Some(values) = self.kind_fields(d, def.fields, None, &what, model) else {
+            .map(|(_, c)| *c)
+        else {
             return;
         };
-        if !self.gaits.iter().any(|(g, _)| g.name == base.name) {
+        let what = format!("a {} maneuver", def.keyword);
+        let Some(values) = self.kind_fields(d, def.fields, None, &what, Some(model)) else {
             return;
-        }
+        };
         let params = (def.build)(&Values(&values));
         self.maneuvers.push(Maneuver {
             name: d.name.name.clone(),
@@ -850,6 +852,23 @@ impl<'s> Checker<'s> {
             .as_ref()
             .and_then(|g| self.gaits.iter().find(|(x, _)| &x.name == g))
             .map(|(g, def)| (g.clone(), *def));
+        // The gait (or maneuver) exists but failed its own checks: those errors say it all.
+        let named = get("gait").and_then(|(n, s)| match s {
+            Stmt::Field { values, .. } => match values.first().map(|v| &v.kind) {
+                Some(ExprKind::Name(g)) => Some((n, g.clone())),
+                _ => None,
+            },
+            _ => None,
+        });
+        if let Some((_, g)) = &named
+            && gait.is_none()
+            && self
+                .decls
+                .get(g)
+                .is_some_and(|(k, _)| matches!(k, Keyword::Gait | Keyword::Maneuver))
+        {
+            return;
+        }
         let model = gait
             .as_ref()
             .and_then(|(g, _)| self.models.iter().find(|(m, _)| m.name == g.model))
