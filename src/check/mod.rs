@@ -5,6 +5,12 @@
 //! Owns the meaning of each item's fields (the kind tables live in `spec`). It must not fit
 //! gaits, integrate, or decide conditions 2 and 3: those need the model and belong to lowering
 //! and the solver. Condition 1 is counted here but is never a spec error.
+//!
+//! The stages, each a public function from one form to the next:
+//! [`crate::syntax::source_from_bytes`] (bytes → text), [`crate::syntax::parse()`] (text →
+//! [`Ast`]), [`check`] (tree → [`Spec`]); [`check_source`] and [`check_bytes`] chain them.
+//! Errors are [`Diagnostics`], rendered with [`Diagnostics::render`] or as JSON with
+//! [`Diagnostics::json_error`].
 
 pub mod lower;
 pub mod spec;

@@ -122,8 +122,8 @@ pub enum GaitKind {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum GaitParams {
-    /// Neutral gait fitted to trajectory data (§3.4): contact time [s], flight time [s], mean
-    /// forward speed during contact [m/s]; solves theta*, k*, apex speed and height, with
+    /// Neutral gait fitted to trajectory data (§3.4): contact time (s), flight time (s), mean
+    /// forward speed during contact (m/s); solves theta*, k*, apex speed and height, with
     /// phi* = 0 and kc* = kd* = k*.
     Fit {
         contact_time: f64,
@@ -131,8 +131,8 @@ pub enum GaitParams {
         contact_speed: f64,
     },
     /// Neutral gait given by its reference values. Exactly one is `None`: periodicity is one
-    /// equation, which the gait stage solves for the missing value. theta [rad], k [N/m],
-    /// apex_height [m], speed (apex forward speed) [m/s].
+    /// equation, which the gait stage solves for the missing value. theta (rad), k (N/m),
+    /// apex_height (m), speed (apex forward speed) (m/s).
     Neutral {
         theta: Option<f64>,
         k: Option<f64>,
@@ -147,7 +147,7 @@ pub enum GaitParams {
     /// components, the reference foot is under the body. Problems default to the foot chart.
     InPlace { apex_height: f64, k: f64 },
     /// Circle hopping (§3.6): constant apex speed and height, the direction turning by `turn`
-    /// [rad] (0 < |turn| < pi, positive to the left) each step, at spring constant k.
+    /// (rad) (0 < |turn| < pi, positive to the left) each step, at spring constant k.
     Circle {
         speed: f64,
         apex_height: f64,
@@ -162,7 +162,7 @@ pub enum GaitParams {
         k: f64,
     },
     /// Alternating gait (§3.6): two-step period, apexes alternating at lateral offsets
-    /// `+sway` and `-sway` [m] about the line of progression.
+    /// `+sway` and `-sway` (m) about the line of progression.
     Alternating {
         speed: f64,
         apex_height: f64,
@@ -402,7 +402,7 @@ pub enum ManeuverKind {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ManeuverParams {
     /// Lane change: the lateral target `y*` of every apex from step `from_step` on (counting
-    /// the problem's initial apex as step 0) is shifted by `shift` [m], positive to the left.
+    /// the problem's initial apex as step 0) is shifted by `shift` (m), positive to the left.
     LaneChange { shift: f64, from_step: usize },
 }
 

@@ -102,11 +102,11 @@ impl Reference {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GaitConst {
-    /// x of the circle's centre [m].
+    /// x of the circle's centre (m).
     CentreX,
-    /// y of the circle's centre [m].
+    /// y of the circle's centre (m).
     CentreY,
-    /// Radius of the circle through the reference apexes [m].
+    /// Radius of the circle through the reference apexes (m).
     Radius,
 }
 
@@ -132,7 +132,7 @@ pub enum Slot {
     Reference(Reference),
     /// A gait constant (criteria of circle gaits).
     Gait(GaitConst),
-    /// Leg length `r` [m] in a spring law.
+    /// Leg length `r` (m) in a spring law.
     LegLength,
     /// The modulation parameter `k` in a spring law.
     Modulation,
@@ -417,8 +417,11 @@ impl Expr {
 }
 
 fn fmt_number(f: &mut fmt::Formatter<'_>, c: f64) -> fmt::Result {
-    // Rust's shortest round-trip form, which re-parses to the same f64.
-    if c.is_finite() && c.fract() == 0.0 && c.abs() < 1e15 {
+    // Shortest round-trip forms, which re-parse to the same f64; exponent form when tiny or
+    // huge so that `1e-10` does not print as ten zeros.
+    if c != 0.0 && c.is_finite() && !(1e-4..1e15).contains(&c.abs()) {
+        write!(f, "{c:e}")
+    } else if c.is_finite() && c.fract() == 0.0 {
         write!(f, "{c:.0}")
     } else {
         write!(f, "{c}")
@@ -531,6 +534,8 @@ mod tests {
         );
         assert_eq!(e.to_string(), "x - (y - 1.5)");
         assert_eq!(k_times_l_minus_r().to_string(), "k * (1 - r)");
+        assert_eq!(Expr::Const(1e-10).to_string(), "1e-10");
+        assert_eq!(Expr::Const(0.11).to_string(), "0.11");
     }
 
     #[test]
