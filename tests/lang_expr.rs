@@ -124,4 +124,23 @@ fn unknowns_are_step_major_in_chart_order() {
     let first: Vec<String> = p.unknowns.iter().take(4).map(|u| u.to_string()).collect();
     assert_eq!(first, ["fx[0]", "fy[0]", "kc[0]", "kd[0]"]);
     assert_eq!(p.unknowns.len(), 8);
+    for (i, u) in p.unknowns.iter().enumerate() {
+        assert_eq!(p.unknown_index(*u), Some(i));
+    }
+    let v = spec("vertical_s1");
+    let kd0 = Slot::Control {
+        var: Control::Kd,
+        step: 0,
+    };
+    let theta0 = Slot::Control {
+        var: Control::Theta,
+        step: 0,
+    };
+    assert_eq!(
+        (
+            v.problems[0].unknown_index(kd0),
+            v.problems[0].unknown_index(theta0)
+        ),
+        (Some(1), None)
+    );
 }

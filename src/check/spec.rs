@@ -592,6 +592,20 @@ impl Condition1 {
     }
 }
 
+impl Problem {
+    /// Position of a control slot among the unknowns (`None` for a held control, a step
+    /// beyond the horizon, or a slot that is not a control).
+    pub fn unknown_index(&self, slot: Slot) -> Option<usize> {
+        match slot {
+            Slot::Control { var, step } if step < self.horizon => {
+                let k = self.free.iter().position(|c| *c == var)?;
+                Some(step * self.free.len() + k)
+            }
+            _ => None,
+        }
+    }
+}
+
 fn plural(n: usize, word: &str) -> String {
     match (n, word) {
         (1, w) => format!("1 {w}"),
