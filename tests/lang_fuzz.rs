@@ -181,3 +181,18 @@ fn very_long_lines_are_handled() {
     on_small_stack(spec.replace('\n', " "));
     on_small_stack(format!("let a = 1{}\n", " + 1".repeat(100_000)));
 }
+
+#[test]
+fn crlf_line_endings_mean_the_same() {
+    for src in specs() {
+        let crlf = src.replace('\n', "\r\n");
+        let a = check_source(&src)
+            .map(|s| serde_json::to_value(s).ok())
+            .ok();
+        let b = check_source(&crlf)
+            .map(|s| serde_json::to_value(s).ok())
+            .ok();
+        assert_eq!(a, b);
+        assert_eq!(format_source(&crlf).ok().as_deref(), Some(src.as_str()));
+    }
+}
