@@ -258,12 +258,12 @@ impl Formatter<'_> {
         let open = self.src[after..d.span.end]
             .find('{')
             .map_or(after, |i| after + i + 1);
-        self.comments_inside(after, open);
+        self.comments_inside(open);
         self.body(&head, open, d.span.end, &d.body);
     }
 
     /// Comments between two tokens of one line (e.g. inside a header) move above it.
-    fn comments_inside(&mut self, _from: usize, to: usize) {
+    fn comments_inside(&mut self, to: usize) {
         while let Some(c) = self.comments.get(self.next_comment) {
             if c.start >= to {
                 break;
@@ -332,7 +332,7 @@ impl Formatter<'_> {
                 let open = self.src[name.span.end..span.end]
                     .find('{')
                     .map_or(name.span.end, |i| name.span.end + i + 1);
-                self.comments_inside(name.span.end, open);
+                self.comments_inside(open);
                 let close = span.end.saturating_sub(1);
                 let has_comment = self
                     .comments
@@ -451,10 +451,9 @@ fn unit_factor_len(s: &str) -> Option<usize> {
 pub(crate) fn respace(text: &str) -> String {
     let mut out = String::new();
     let mut prev = Tok::Start;
-    let b = text;
     let mut i = 0;
-    while i < b.len() {
-        let rest = &b[i..];
+    while i < text.len() {
+        let rest = &text[i..];
         let Some(c) = rest.chars().next() else { break };
         if c.is_whitespace() {
             i += c.len_utf8();
@@ -559,7 +558,6 @@ pub(crate) fn respace(text: &str) -> String {
         }
         i += c.len_utf8();
     }
-    // `a ^ b` was emitted as `a^b`; a binary op after `^`'s operand is fine as is.
     out
 }
 
