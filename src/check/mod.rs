@@ -5,6 +5,12 @@
 //! Owns the meaning of each item's fields (the kind tables live in `spec`). It must not fit
 //! gaits, integrate, or decide conditions 2 and 3: those need the model and belong to lowering
 //! and the solver. Condition 1 is counted here but is never a spec error.
+//!
+//! The stages, each a public function from one form to the next:
+//! [`crate::syntax::source_from_bytes`] (bytes → text), [`crate::syntax::parse()`] (text →
+//! [`Ast`]), [`check`] (tree → [`Spec`]); [`check_source`] and [`check_bytes`] chain them.
+//! Errors are [`Diagnostics`], rendered with [`Diagnostics::render`] or as JSON with
+//! [`Diagnostics::json_error`].
 
 pub mod lower;
 pub mod spec;
@@ -717,19 +723,20 @@ impl<'s> Checker<'s> {
         if !self.resolve(base, Keyword::Model, None) {
             return;
         }
-        // A model that failed its own checks has been reported already.
-        let model = self
+        // A model that failed its own checks has been reported already; checking the gait
+        // against it would only add errors that follow from those.
+        let Some(model) = self
             .models
             .iter()
             .find(|(m, _)| m.name == base.name)
-            .map(|(_, c)| *c);
-        let what = format!("a {} gait", def.keyword);
-        let Some(values) = self.kind_fields(d, def.fields, def.exactly, &what, model) else {
+            .map(|(_, c)| *c)
+        else {
             return;
         };
-        if model.is_none() {
+        let what = format!("a {} gait", def.keyword);
+        let Some(values) = self.kind_fields(d, def.fields, def.exactly, &what, Some(model)) else {
             return;
-        }
+        };
         let params = (def.build)(&Values(&values));
         self.gaits.push((
             Gait {
@@ -777,19 +784,20 @@ impl<'s> Checker<'s> {
         if !self.resolve(base, Keyword::Gait, None) {
             return;
         }
-        let model = self
+        // A gait that failed its own checks has been reported already.
+        let Some(model) = self
             .gaits
             .iter()
             .find(|(g, _)| g.name == base.name)
             .and_then(|(g, _)| self.models.iter().find(|(m, _)| m.name == g.model))
-            .map(|(_, c)| *c);
-        let what = format!("a {} maneuver", def.keyword);
-        let Some(values) = self.kind_fields(d, def.fields, None, &what, model) else {
+            .map(|(_, c)| *c)
+        else {
             return;
         };
-        if !self.gaits.iter().any(|(g, _)| g.name == base.name) {
+        let what = format!("a {} maneuver", def.keyword);
+        let Some(values) = self.kind_fields(d, def.fields, None, &what, Some(model)) else {
             return;
-        }
+        };
         let params = (def.build)(&Values(&values));
         self.maneuvers.push(Maneuver {
             name: d.name.name.clone(),
@@ -850,6 +858,23 @@ impl<'s> Checker<'s> {
             .as_ref()
             .and_then(|g| self.gaits.iter().find(|(x, _)| &x.name == g))
             .map(|(g, def)| (g.clone(), *def));
+        // The gait (or maneuver) exists but failed its own checks: those errors say it all.
+        let named = get("gait").and_then(|(n, s)| match s {
+            Stmt::Field { values, .. } => match values.first().map(|v| &v.kind) {
+                Some(ExprKind::Name(g)) => Some((n, g.clone())),
+                _ => None,
+            },
+            _ => None,
+        });
+        if let Some((_, g)) = &named
+            && gait.is_none()
+            && self
+                .decls
+                .get(g)
+                .is_some_and(|(k, _)| matches!(k, Keyword::Gait | Keyword::Maneuver))
+        {
+            return;
+        }
         let model = gait
             .as_ref()
             .and_then(|(g, _)| self.models.iter().find(|(m, _)| m.name == g.model))
@@ -871,7 +896,7 @@ impl<'s> Checker<'s> {
             }
             Some((n, s)) => self
                 .single(n, s)
-                .and_then(|e| self.constant(e, "horizon", Dim::NONE, ValueRule::Index, &cscope))
+                .and_then(|e| self.constant(e, "horizon", Dim::NONE, ValueRule::Count, &cscope))
                 .and_then(|v| {
                     if (1.0..=1000.0).contains(&v) {
                         // Whole and within 1..=1000 (checked): the cast is exact.
@@ -1045,6 +1070,16 @@ impl<'s> Checker<'s> {
         }
         self.globals = globals;
 
+        self.repeated(
+            &criteria,
+            |c| (c.expr.to_string(), c.span.clone()),
+            "criterion",
+        );
+        self.repeated(
+            &synergies,
+            |y| (y.residual.to_string(), y.span.clone()),
+            "synergy",
+        );
         if self.errors.len() > errors_before {
             return;
         }
@@ -1080,6 +1115,26 @@ impl<'s> Checker<'s> {
             integrator,
             condition_1,
         });
+    }
+
+    /// A repeated criterion or synergy adds an equation but no information: the Jacobian
+    /// would be singular by construction.
+    fn repeated<T>(&mut self, items: &[T], key: impl Fn(&T) -> (String, Span), what: &str) {
+        let keys: Vec<(String, Span)> = items.iter().map(key).collect();
+        for (i, (k, span)) in keys.iter().enumerate() {
+            if let Some((_, first)) = keys[..i].iter().find(|(j, _)| j == k) {
+                let hint = format!("the same {what} is at {}", self.where_(first));
+                self.err(
+                    Diagnostic::new(
+                        Code::Duplicate,
+                        span.clone(),
+                        format!("this {what} repeats an earlier one"),
+                    )
+                    .label("repeated")
+                    .hint(hint),
+                );
+            }
+        }
     }
 
     fn block_expected(&mut self, n: &Ident, what: &str) {
