@@ -161,8 +161,9 @@ pub enum GaitParams {
         apex_height: f64,
         k: f64,
     },
-    /// Alternating gait (§3.6): two-step period, apexes alternating at lateral offsets
-    /// `+sway` and `-sway` (m) about the line of progression.
+    /// Alternating gait (§3.6): two-step period, the feet alternating at lateral offsets
+    /// `+sway` and `-sway` (m) from the line of progression of the apexes; the body sways
+    /// between them, its lateral speed at apex reversing every step.
     Alternating {
         speed: f64,
         apex_height: f64,
@@ -516,8 +517,9 @@ pub struct SolverSettings {
     pub max_iterations: usize,
     /// Smallest continuation increment (fraction of the segment) before giving up.
     pub min_increment: f64,
-    /// First continuation increment (fraction of the segment); less than 1 so Newton does
-    /// not start with the whole segment (a known way to land on a foreign branch).
+    /// First continuation increment (fraction of the segment). The paper's §2.5 takes the
+    /// whole segment (1); the solver's branch-jump guard rejects a first step that lands on a
+    /// branch not connected to the reference.
     pub initial_increment: f64,
 }
 
@@ -525,9 +527,9 @@ impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {
             tolerance: 1e-10,
-            max_iterations: 50,
+            max_iterations: 25,
             min_increment: 1e-6,
-            initial_increment: 0.25,
+            initial_increment: 1.0,
         }
     }
 }
@@ -541,7 +543,9 @@ pub struct IntegratorSettings {
 
 impl Default for IntegratorSettings {
     fn default() -> Self {
-        IntegratorSettings { steps_per_phase: 5 }
+        IntegratorSettings {
+            steps_per_phase: crate::model::Accuracy::default().steps_per_phase,
+        }
     }
 }
 

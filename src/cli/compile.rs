@@ -135,7 +135,7 @@ fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
         singular_values: singular_values(&lin.f_u),
         scaling: Scaling {
             unknowns: format!(
-                "angles in rad, foot offsets in units of the leg (l = {l} m), stiffnesses in units of k* = {k} N/m"
+                "angles in rad, foot offsets in units of the leg (l = {l} m), stiffnesses in units of k* = {k:.6e} N/m"
             ),
             rows: "each equation divided by the largest entry of its row of df/dU at the reference"
                 .into(),
@@ -159,7 +159,12 @@ pub fn run(a: &CompileArgs, out: &mut dyn Write) -> Result<i32, Failure> {
 }
 
 fn e(v: f64) -> String {
-    format!("{v:.6e}")
+    format!("{:.6e}", clean(v, 1e-12))
+}
+
+/// Printed noise would make reports differ between machines: entries below `floor` are zeros.
+fn clean(v: f64, floor: f64) -> f64 {
+    if v.abs() < floor { 0.0 } else { v }
 }
 
 fn render(r: &CompileReport) -> String {
@@ -226,7 +231,7 @@ fn render(r: &CompileReport) -> String {
         "\nresidual S (f - f*) at the reference: {}",
         r.residual
             .iter()
-            .map(|v| format!("{v:.1e}"))
+            .map(|v| format!("{:.1e}", clean(*v, 1e-12)))
             .collect::<Vec<_>>()
             .join(" ")
     );
@@ -239,7 +244,7 @@ fn render(r: &CompileReport) -> String {
             s,
             "  {}",
             row.iter()
-                .map(|v| format!("{:>11.4e}", v))
+                .map(|v| format!("{:>11.4e}", clean(*v, 1e-10)))
                 .collect::<Vec<_>>()
                 .join(" ")
         );

@@ -61,11 +61,11 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write) -> Result<i32, Failure> {
             let _ = out.write_all(text.as_bytes());
             Ok(0)
         }
-        Err(e) => Err(failure(&e)),
+        Err(e) => Err(failure(&e, &perturbation)),
     }
 }
 
-fn failure(e: &SolveFailure) -> Failure {
+fn failure(e: &SolveFailure, perturbation: &Perturbation) -> Failure {
     let (code, detail) = match e {
         SolveFailure::Continuation(c) => (
             match &c.stop {
@@ -77,9 +77,26 @@ fn failure(e: &SolveFailure) -> Failure {
         ),
         SolveFailure::NotSquare { .. } => ("condition.1", None),
     };
+    // Say where along the perturbation the law ended, in the user's own terms.
+    let message = match e {
+        SolveFailure::Continuation(c) => {
+            let at: Vec<String> = Apex::<f64>::NAMES
+                .iter()
+                .zip(perturbation.0)
+                .filter(|(_, d)| *d != 0.0)
+                .map(|(n, d)| format!("{n} {:+.6}", d * c.reached))
+                .collect();
+            if at.is_empty() {
+                e.to_string()
+            } else {
+                format!("{e}; the law was continued up to {}", at.join(", "))
+            }
+        }
+        _ => e.to_string(),
+    };
     Failure {
         code: code.into(),
-        message: e.to_string(),
+        message,
         line: None,
         column: None,
         status: 1,
@@ -146,7 +163,11 @@ fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
         let _ = writeln!(
             s,
             "{j:>5} {:>14.9} {:>14.9} {:>14.9} {:>14.9} {:>14.9}",
-            a.x, a.xd, a.y, a.yd, a.z
+            clean(a.x),
+            clean(a.xd),
+            clean(a.y),
+            clean(a.yd),
+            clean(a.z)
         );
     }
     let _ = writeln!(
@@ -162,8 +183,13 @@ fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
     let st = &s_.stats;
     let _ = writeln!(
         s,
-        "continuation: {} steps accepted, {} rejected ({} by the branch guard), {} Newton iterations",
+        "continuation: accepted steps {}, rejected {} ({} by the branch guard), Newton iterations {}",
         st.accepted, st.rejected, st.guarded, st.newton_iterations
     );
     s
+}
+
+/// Below the printed precision a value is zero, whatever its sign (no `-0.000000000`).
+fn clean(v: f64) -> f64 {
+    if v.abs() < 5e-10 { 0.0 } else { v }
 }

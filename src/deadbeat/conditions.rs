@@ -29,6 +29,9 @@ pub struct Margin {
     pub step: usize,
     pub value: f64,
     pub unit: &'static str,
+    /// `value` in the model's natural units (lengths over `l`, speeds over `sqrt(g l)`,
+    /// times over `sqrt(l / g)`), so margins of different kinds compare.
+    pub relative: f64,
 }
 
 /// Everything `slipc check` reports.
@@ -68,21 +71,29 @@ pub fn margins<L: SpringLaw>(
     g: f64,
 ) -> Vec<Margin> {
     let mut out: Vec<Margin> = Vec::new();
-    let mut push = |name: &'static str, unit: &'static str, step: usize, value: f64| match out
-        .iter_mut()
-        .find(|m| m.name == name)
-    {
-        Some(m) if value < m.value => {
-            m.value = value;
-            m.step = step;
+    let natural = |unit: &str| match unit {
+        "m" => leg,
+        "m/s" => (g * leg).sqrt(),
+        "s" => (leg / g).sqrt(),
+        _ => g * leg,
+    };
+    let mut push = |name: &'static str, unit: &'static str, step: usize, value: f64| {
+        let relative = value / natural(unit);
+        match out.iter_mut().find(|m| m.name == name) {
+            Some(m) if value < m.value => {
+                m.value = value;
+                m.step = step;
+                m.relative = relative;
+            }
+            Some(_) => {}
+            None => out.push(Margin {
+                name,
+                step,
+                value,
+                unit,
+                relative,
+            }),
         }
-        Some(_) => {}
-        None => out.push(Margin {
-            name,
-            step,
-            value,
-            unit,
-        }),
     };
     for (j, r) in records.iter().enumerate() {
         let foot_frame = |p: &[f64; 3]| [p[0] - r.foot[0], p[1] - r.foot[1], p[2]];
@@ -306,7 +317,7 @@ pub fn check(map: &TargetMap) -> CheckReport {
             );
             let worst = ms
                 .iter()
-                .min_by(|a, b| a.value.total_cmp(&b.value))
+                .min_by(|a, b| a.relative.total_cmp(&b.relative))
                 .map(|m| {
                     format!(
                         "; smallest margin: {} {:.4e} {} (step {})",

@@ -1,0 +1,160 @@
+//! The compiled target maps of every spec: snapshots of `slipc compile` (text and JSON, numbers
+//! rounded so they hold across machines), the residual at every reference point, and the
+//! compiled Jacobians against central differences of the compiled map itself.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use nalgebra::DVector;
+use serde_json::Value;
+use slipc::lower::TargetMap;
+use slipc::solve::ParametrisedMap;
+
+fn specs() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/specs"))
+        .expect("specs/ exists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "slip"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn maps(path: &PathBuf) -> Vec<TargetMap> {
+    let source = std::fs::read_to_string(path).unwrap();
+    let spec = slipc::check::check_source(&source).unwrap();
+    spec.problems
+        .iter()
+        .map(|p| TargetMap::lower(&spec, p).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .collect()
+}
+
+fn slipc(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("slipc runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+    )
+}
+
+/// Round every float to 6 significant digits, and anything below 1e-9 in magnitude to 0
+/// (residuals at the reference are rounding noise).
+fn rounded(v: Value) -> Value {
+    match v {
+        Value::Number(n) if !n.is_i64() && !n.is_u64() => {
+            let f = n.as_f64().unwrap_or(0.0);
+            if f.abs() < 1e-9 {
+                serde_json::json!(0.0)
+            } else {
+                let digits = 5 - f.abs().log10().floor() as i32;
+                let scale = 10f64.powi(digits.clamp(-300, 300));
+                serde_json::json!((f * scale).round() / scale)
+            }
+        }
+        Value::Array(a) => Value::Array(a.into_iter().map(rounded).collect()),
+        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, rounded(v))).collect()),
+        other => other,
+    }
+}
+
+#[test]
+fn every_spec_compiles_to_the_snapshot() {
+    for path in specs() {
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let p = path.to_string_lossy().into_owned();
+        let (status, json) = slipc(&["compile", &p, "--emit", "json"]);
+        assert_eq!(status, 0, "{name}");
+        let doc: Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(doc["schema"], 1);
+        insta::assert_json_snapshot!(format!("compile_{name}_json"), rounded(doc));
+        let (status, text) = slipc(&["compile", &p]);
+        assert_eq!(status, 0, "{name}");
+        insta::assert_snapshot!(format!("compile_{name}_text"), text);
+    }
+}
+
+#[test]
+fn the_residual_at_every_reference_point_vanishes() {
+    for path in specs() {
+        for map in maps(&path) {
+            let r = map
+                .residual(&map.reference_parameters(), &map.reference_unknowns)
+                .unwrap();
+            assert!(r.amax() <= 1e-10, "{}: {}", path.display(), r.amax());
+        }
+    }
+}
+
+#[test]
+fn compiled_jacobians_match_central_differences_of_the_compiled_map() {
+    for path in specs() {
+        for map in maps(&path) {
+            let p0 = map.reference_parameters();
+            // Off the reference, so that no symmetry zeroes an entry by accident.
+            let mut p = p0.clone();
+            p[2] += 0.01;
+            p[1] -= 0.01;
+            let u = map.reference_unknowns.clone();
+            let lin = map.linearise(&p, &u).unwrap();
+            let f = |p: &DVector<f64>, u: &DVector<f64>| map.residual(p, u).unwrap();
+            let h = 1e-4;
+            let check = |exact: f64,
+                         plus: DVector<f64>,
+                         minus: DVector<f64>,
+                         plus2: DVector<f64>,
+                         minus2: DVector<f64>,
+                         i: usize,
+                         what: String| {
+                let d1 = (plus[i] - minus[i]) / (2.0 * h);
+                let d2 = (plus2[i] - minus2[i]) / h;
+                let fd = (4.0 * d2 - d1) / 3.0;
+                assert!(
+                    (exact - fd).abs() <= 1e-6 * fd.abs().max(1e-2),
+                    "{}: {what}: {exact:e} vs {fd:e}",
+                    path.display()
+                );
+            };
+            for k in 0..map.dim() {
+                let e = |s: f64| {
+                    let mut v = u.clone();
+                    v[k] += s;
+                    f(&p, &v)
+                };
+                for i in 0..lin.f.len() {
+                    check(
+                        lin.f_u[(i, k)],
+                        e(h),
+                        e(-h),
+                        e(h / 2.0),
+                        e(-h / 2.0),
+                        i,
+                        format!("dF{i}/dU{k}"),
+                    );
+                }
+            }
+            for k in 0..5 {
+                let step = if k == 4 { 1e-5 } else { 1.0 };
+                let e = |s: f64| {
+                    let mut q = p.clone();
+                    q[k] += s * step;
+                    f(&q, &u)
+                };
+                for i in 0..lin.f.len() {
+                    check(
+                        lin.f_p[(i, k)] * step,
+                        e(h),
+                        e(-h),
+                        e(h / 2.0),
+                        e(-h / 2.0),
+                        i,
+                        format!("dF{i}/dx0[{k}]"),
+                    );
+                }
+            }
+        }
+    }
+}
