@@ -219,3 +219,22 @@ fn fmt_check_accepts_every_spec() {
     let (status, _, err) = slipc(&refs);
     assert_eq!(status, 0, "{err}");
 }
+
+#[test]
+fn an_impossible_gait_is_a_spec_error_that_says_which_condition_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("fast.slip");
+    let text = std::fs::read_to_string("specs/e1.slip")
+        .unwrap()
+        .replace("contact_speed = 8.1 m/s", "contact_speed = 50 m/s");
+    std::fs::write(&path, text).unwrap();
+    let p = path.to_string_lossy().into_owned();
+    let (status, out, err) = slipc(&["check", &p]);
+    assert_eq!(status, 2, "{out}");
+    assert!(err.contains("gait `running`") && err.contains("could not"), "{err}");
+    assert!(!err.contains("NaN"), "{err}");
+    let (status, out, _) = slipc(&["gait", &p, "--json"]);
+    assert_eq!(status, 2);
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["error"]["code"], "gait");
+}
