@@ -20,7 +20,9 @@ fn e1() -> TargetMap {
 fn bench(c: &mut Criterion) {
     let map = e1();
     let config = law::config(&map);
-    let x0 = Perturbation::parse("y=0.05").unwrap_or_default().apply(&map.reference_apexes[0]);
+    let x0 = Perturbation::parse("y=0.05")
+        .unwrap_or_default()
+        .apply(&map.reference_apexes[0]);
     let mut g = c.benchmark_group("solve");
     g.bench_function("e1 y+0.05 from the reference", |b| {
         b.iter(|| law::solve(black_box(&map), black_box(&x0), &config))

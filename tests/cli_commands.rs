@@ -231,7 +231,10 @@ fn an_impossible_gait_is_a_spec_error_that_says_which_condition_fails() {
     let p = path.to_string_lossy().into_owned();
     let (status, out, err) = slipc(&["check", &p]);
     assert_eq!(status, 2, "{out}");
-    assert!(err.contains("gait `running`") && err.contains("could not"), "{err}");
+    assert!(
+        err.contains("gait `running`") && err.contains("could not"),
+        "{err}"
+    );
     assert!(!err.contains("NaN"), "{err}");
     let (status, out, _) = slipc(&["gait", &p, "--json"]);
     assert_eq!(status, 2);

@@ -72,7 +72,7 @@ pub struct Gait {
     /// `u*_0, u*_1, …` repeating with this period (1 or 2), each repetition rotated by
     /// `turn` about the vertical.
     pub controls: Vec<Controls<f64>>,
-    /// Rotation of the gait per period [rad] (0 for straight gaits).
+    /// Rotation of the gait per period (rad) (0 for straight gaits).
     pub turn: f64,
     /// Centre of the apex circle for turning gaits.
     pub centre: Option<[f64; 2]>,

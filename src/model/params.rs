@@ -44,7 +44,7 @@ pub fn finite(name: &'static str, value: f64) -> Result<f64, InvalidParameter> {
     }
 }
 
-/// Mass `m` [kg], leg rest length `l` [m] and gravity `g` [m/s²], all finite and positive.
+/// Mass `m` (kg), leg rest length `l` (m) and gravity `g` (m/s²), all finite and positive.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Params {
     mass: f64,

@@ -13,7 +13,7 @@ use num_dual::DualNum;
 
 /// A parametrised leg force law `f_lambda(r)`, with `f_lambda(l) = 0` at the rest length.
 pub trait SpringLaw {
-    /// Leg force [N] at leg length `r` [m] with modulation parameter `lambda`; `leg` is the
+    /// Leg force (N) at leg length `r` (m) with modulation parameter `lambda`; `leg` is the
     /// rest length `l`.
     fn force<D: DualNum<Primitive = f64> + Copy>(&self, r: D, lambda: D, leg: f64) -> D;
 
@@ -36,7 +36,7 @@ pub trait SpringLaw {
     fn describe(&self) -> String;
 }
 
-/// The linear spring `f = k (l - r)` with `lambda = k` [N/m], the law of the paper's simulations.
+/// The linear spring `f = k (l - r)` with `lambda = k` (N/m), the law of the paper's simulations.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Linear;
 
@@ -56,7 +56,7 @@ impl SpringLaw for Linear {
 }
 
 /// An air spring `f = k l (l - r) / r`: stiffness `k` at the rest length like the linear law,
-/// diverging as `r -> 0` (the law that eases analytical stance approximations, ref. [17]).
+/// diverging as `r -> 0` (the law that eases analytical stance approximations, ref. 17).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Air;
 

@@ -18,7 +18,7 @@ pub struct Apex<D> {
 }
 
 /// The controls of one step: touchdown elevation `theta` (from the downward vertical) and
-/// azimuth `phi` (from +x) [rad], compression and decompression modulation `kc`, `kd`.
+/// azimuth `phi` (from +x) (rad), compression and decompression modulation `kc`, `kd`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Controls<D> {
     pub theta: D,
