@@ -157,3 +157,34 @@ fn a_negative_stiffness_is_a_domain_error_in_words() {
     assert_eq!(status, 1);
     assert!(err.contains("invalid kc = -5"), "{err}");
 }
+
+#[test]
+fn map_takes_its_model_from_a_spec() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/vertical_s1.slip");
+    let (status, out, _) = slipc(&[
+        "map",
+        spec,
+        "--apex",
+        "0,0,0,0,1.3",
+        "--controls",
+        "0,0,15,15",
+        "--json",
+    ]);
+    assert_eq!(status, 0);
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["model"]["mass"], 1.0);
+    // Vertical hopping with kc = kd is periodic: the unit hopper returns to 1.3.
+    assert!((doc["apexes"][1]["z"].as_f64().unwrap() - 1.3).abs() < 1e-11);
+    let (status, _, err) = slipc(&[
+        "map",
+        spec,
+        "--model",
+        "nope",
+        "--apex",
+        "0,0,0,0,1.3",
+        "--controls",
+        "0,0,15,15",
+    ]);
+    assert_eq!(status, 2);
+    assert!(err.contains("no model named `nope`"), "{err}");
+}

@@ -7,10 +7,16 @@ use clap::Args;
 use serde::Serialize;
 
 use super::output::{Failure, document, num, pretty};
-use crate::model::{Accuracy, Apex, Controls, Linear, Params, Slip};
+use crate::check::spec::Spring;
+use crate::model::{Accuracy, Apex, Controls, Params, Slip};
 
 #[derive(Debug, Args)]
 pub struct MapArgs {
+    /// A spec whose model (mass, leg, gravity, spring law) to use instead of the flags.
+    pub spec: Option<std::path::PathBuf>,
+    /// The model of the spec to use (default: its first).
+    #[arg(long)]
+    pub model: Option<String>,
     /// Initial apex `x,xd,y,yd,z` (m, m/s).
     #[arg(long, allow_hyphen_values = true)]
     pub apex: String,
@@ -18,13 +24,13 @@ pub struct MapArgs {
     /// per step: the horizon is the number of `--controls`.
     #[arg(long, required = true, allow_hyphen_values = true)]
     pub controls: Vec<String>,
-    /// Body mass [kg].
+    /// Body mass (kg).
     #[arg(long, default_value_t = 72.7)]
     pub mass: f64,
-    /// Leg rest length [m].
+    /// Leg rest length (m).
     #[arg(long, default_value_t = 0.97)]
     pub leg: f64,
-    /// Gravity [m/s²].
+    /// Gravity (m/s²).
     #[arg(long, default_value_t = 9.81)]
     pub gravity: f64,
     /// Integrator steps per stance phase.
@@ -100,8 +106,30 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 }
 
 pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
-    let params =
-        Params::new(a.mass, a.leg, a.gravity).map_err(|e| Failure::argument(e.to_string()))?;
+    let (params, law) = match &a.spec {
+        Some(path) => {
+            let l = super::load::load(path, super::load::color() && !a.json)?;
+            let m = match &a.model {
+                Some(n) => l.spec.model(n),
+                None => l.spec.models.first(),
+            }
+            .ok_or_else(|| {
+                Failure::argument(format!(
+                    "{} has no model{}",
+                    l.path,
+                    a.model
+                        .as_ref()
+                        .map(|n| format!(" named `{n}`"))
+                        .unwrap_or_default()
+                ))
+            })?;
+            (m.params, m.spring.clone())
+        }
+        None => (
+            Params::new(a.mass, a.leg, a.gravity).map_err(|e| Failure::argument(e.to_string()))?,
+            Spring::Linear,
+        ),
+    };
     let x = numbers("apex", &a.apex, &Apex::<f64>::NAMES, 0)?;
     let x0 = Apex::from_array([x[0], x[1], x[2], x[3], x[4]]);
     let us = a
@@ -112,14 +140,14 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
                 .map(|u| Controls::from_array([u[0], u[1], u[2], u[3]]))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let slip = Slip::new(params, Linear).with_accuracy(Accuracy::new(a.steps_per_phase));
+    let slip = Slip::new(params, law).with_accuracy(Accuracy::new(a.steps_per_phase));
     let jac = slip
         .rn_jacobian(&x0, &us)
         .map_err(|e| Failure::domain(&e))?;
     let records = slip.records(&x0, &us).map_err(|e| Failure::domain(&e))?;
     let report = MapReport {
         model: params,
-        spring: crate::model::SpringLaw::describe(&Linear),
+        spring: crate::model::SpringLaw::describe(&slip.law),
         accuracy: slip.accuracy,
         controls: us.clone(),
         apexes: jac.apexes.clone(),
