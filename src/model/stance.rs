@@ -306,9 +306,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             }
             let (rate, _) = event_rate(event, &ys, &self.rhs(&ys, lambda));
             let newton = gs / rate;
-            // Newton's error after a step of 1e-12 h is far below rounding. Test before the
+            // Newton converges quadratically: after a correction of 1e-6 h the root is known
+            // to about 1e-12 h, far inside the scouting pass's own integration error (about
+            // 1e-10), which the dual correction in `phase` removes anyway. Test before the
             // safeguard: a converged iterate may sit on the bracket's end.
-            if newton.abs() <= 1e-12 * h {
+            if newton.abs() <= 1e-6 * h {
                 return (s - newton).clamp(lo, hi);
             }
             s -= newton;
