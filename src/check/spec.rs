@@ -122,8 +122,8 @@ pub enum GaitKind {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum GaitParams {
-    /// Neutral gait fitted to trajectory data (§3.4): contact time [s], flight time [s], mean
-    /// forward speed during contact [m/s]; solves theta*, k*, apex speed and height, with
+    /// Neutral gait fitted to trajectory data (§3.4): contact time (s), flight time (s), mean
+    /// forward speed during contact (m/s); solves theta*, k*, apex speed and height, with
     /// phi* = 0 and kc* = kd* = k*.
     Fit {
         contact_time: f64,
@@ -131,8 +131,8 @@ pub enum GaitParams {
         contact_speed: f64,
     },
     /// Neutral gait given by its reference values. Exactly one is `None`: periodicity is one
-    /// equation, which the gait stage solves for the missing value. theta [rad], k [N/m],
-    /// apex_height [m], speed (apex forward speed) [m/s].
+    /// equation, which the gait stage solves for the missing value. theta (rad), k (N/m),
+    /// apex_height (m), speed (apex forward speed) (m/s).
     Neutral {
         theta: Option<f64>,
         k: Option<f64>,
@@ -147,7 +147,7 @@ pub enum GaitParams {
     /// components, the reference foot is under the body. Problems default to the foot chart.
     InPlace { apex_height: f64, k: f64 },
     /// Circle hopping (§3.6): constant apex speed and height, the direction turning by `turn`
-    /// [rad] (0 < |turn| < pi, positive to the left) each step, at spring constant k.
+    /// (rad) (0 < |turn| < pi, positive to the left) each step, at spring constant k.
     Circle {
         speed: f64,
         apex_height: f64,
@@ -161,8 +161,9 @@ pub enum GaitParams {
         apex_height: f64,
         k: f64,
     },
-    /// Alternating gait (§3.6): two-step period, apexes alternating at lateral offsets
-    /// `+sway` and `-sway` [m] about the line of progression.
+    /// Alternating gait (§3.6): two-step period, the feet alternating at lateral offsets
+    /// `+sway` and `-sway` (m) from the line of progression of the apexes; the body sways
+    /// between them, its lateral speed at apex reversing every step.
     Alternating {
         speed: f64,
         apex_height: f64,
@@ -402,7 +403,7 @@ pub enum ManeuverKind {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum ManeuverParams {
     /// Lane change: the lateral target `y*` of every apex from step `from_step` on (counting
-    /// the problem's initial apex as step 0) is shifted by `shift` [m], positive to the left.
+    /// the problem's initial apex as step 0) is shifted by `shift` (m), positive to the left.
     LaneChange { shift: f64, from_step: usize },
 }
 
@@ -516,8 +517,9 @@ pub struct SolverSettings {
     pub max_iterations: usize,
     /// Smallest continuation increment (fraction of the segment) before giving up.
     pub min_increment: f64,
-    /// First continuation increment (fraction of the segment); less than 1 so Newton does
-    /// not start with the whole segment (a known way to land on a foreign branch).
+    /// First continuation increment (fraction of the segment). The paper's §2.5 takes the
+    /// whole segment (1); the solver's branch-jump guard rejects a first step that lands on a
+    /// branch not connected to the reference.
     pub initial_increment: f64,
 }
 
@@ -525,9 +527,9 @@ impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {
             tolerance: 1e-10,
-            max_iterations: 50,
+            max_iterations: 25,
             min_increment: 1e-6,
-            initial_increment: 0.25,
+            initial_increment: 1.0,
         }
     }
 }
@@ -541,7 +543,9 @@ pub struct IntegratorSettings {
 
 impl Default for IntegratorSettings {
     fn default() -> Self {
-        IntegratorSettings { steps_per_phase: 5 }
+        IntegratorSettings {
+            steps_per_phase: crate::model::Accuracy::default().steps_per_phase,
+        }
     }
 }
 
@@ -588,6 +592,20 @@ impl Condition1 {
             synergies,
             holds,
             message,
+        }
+    }
+}
+
+impl Problem {
+    /// Position of a control slot among the unknowns (`None` for a held control, a step
+    /// beyond the horizon, or a slot that is not a control).
+    pub fn unknown_index(&self, slot: Slot) -> Option<usize> {
+        match slot {
+            Slot::Control { var, step } if step < self.horizon => {
+                let k = self.free.iter().position(|c| *c == var)?;
+                Some(step * self.free.len() + k)
+            }
+            _ => None,
         }
     }
 }
