@@ -10,8 +10,7 @@ use thiserror::Error;
 use crate::lower::TargetMap;
 use crate::model::{Accuracy, Apex, Controls};
 use crate::solve::{
-    Continuation, ContinuationConfig, ContinuationFailure, ContinuationStats, NewtonConfig,
-    ParametrisedMap, Segment,
+    Continuation, ContinuationConfig, ContinuationFailure, ContinuationStats, NewtonConfig, Segment,
 };
 
 /// A perturbation of the initial apex: deltas of `(x, xd, y, yd, z)` from the reference.
@@ -172,10 +171,4 @@ pub fn finish(
         stats,
         unknowns: u,
     }
-}
-
-/// Quick solve without continuation (Newton from the reference's unknowns): for callers that
-/// continue themselves, such as domain maps.
-pub fn residual_at(map: &TargetMap, x0: &Apex<f64>, u: &DVector<f64>) -> Option<f64> {
-    map.residual(&map.parameters(x0), u).ok().map(|r| r.amax())
 }

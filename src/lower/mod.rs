@@ -77,7 +77,6 @@ pub struct TargetMap {
     pub problem: Problem,
     pub slip: Slip<Spring>,
     pub gait: Gait,
-    pub gait_name: String,
     pub maneuver: Option<ManeuverParams>,
     pub chart: Chart,
     pub horizon: usize,
@@ -324,7 +323,6 @@ impl TargetMap {
             problem,
             slip,
             gait,
-            gait_name: String::new(),
             maneuver,
             chart,
             horizon: n,
@@ -338,7 +336,6 @@ impl TargetMap {
             centre,
             references,
         };
-        map.gait_name = map.problem.gait.clone();
         let controls = map.reference_controls.clone();
         let mut equations: Vec<Equation> = map
             .problem
