@@ -19,6 +19,8 @@
 //! - [`solve`]: the generic Newton and continuation solver (knows nothing of the SLIP).
 //! - [`deadbeat`]: the implicit function theorem's conditions, the least horizon and the
 //!   control law at a perturbed apex.
+//! - [`domain`]: domain maps of control laws on a 2-D slice (§3.4, Figs. 7, 9): exploration
+//!   by continuation, boundary classes, checkpoints and shards.
 //! - [`plot`]: figure styling, the embedded font, atomic output.
 //! - [`cli`]: the command line (thin: it renders what the library computes).
 
@@ -30,6 +32,7 @@ pub mod check;
 pub mod cli;
 pub mod deadbeat;
 pub mod diag;
+pub mod domain;
 pub mod expr;
 pub mod gait;
 pub mod lower;

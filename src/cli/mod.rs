@@ -11,6 +11,7 @@
 
 mod check;
 mod compile;
+mod domain;
 mod gait;
 mod load;
 mod map;
@@ -44,6 +45,9 @@ pub enum Command {
     Map(map::MapArgs),
     /// The deadbeat controls for a perturbation of the reference apex.
     Solve(solve::SolveArgs),
+    /// The domain of a control law on a 2-D slice of initial apexes (Figs. 7, 9); `merge`
+    /// combines shards.
+    Domain(Box<domain::DomainArgs>),
     /// Format spec files in the canonical layout (comments kept).
     Fmt(FmtArgs),
 }
@@ -80,6 +84,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Gait(a) => gait::run(a, out),
         Command::Map(a) => map::run(a, out).map(|()| 0),
         Command::Solve(a) => solve::run(a, out),
+        Command::Domain(a) => domain::run(a, out),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
     };
     match result {

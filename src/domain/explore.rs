@@ -1,0 +1,754 @@
+//! The exploration of §3.4, generic over a [`Slice`]: breadth-first continuation over the grid
+//! from a seed continued from the reference, in the four directions (±each axis) from every
+//! solved point, until every direction from every solution has been followed to failure.
+//!
+//! Owns the neighbour step (tangent predictor, Newton, branch guard, halving), the level-by-level
+//! schedule that makes results independent of thread scheduling, the matching of solutions
+//! reached by different paths, and the resumable state. It must not know the SLIP (the adapter in
+//! `mod.rs` does) and does no IO: checkpoints leave through the `observe` callback.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::{Boundary, DomainError, ExploreConfig, Failure, Grid, Slice};
+use crate::solve::{Linearised, ParametrisedMap, singular_values};
+
+/// The four directions, in the order they are followed and reported.
+pub const DIRECTIONS: [(i64, i64, &str); 4] =
+    [(1, 0, "+a"), (-1, 0, "-a"), (0, 1, "+b"), (0, -1, "-b")];
+
+/// One solution at one grid point: a node of the exploration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Node {
+    pub i: usize,
+    pub j: usize,
+    /// The stripe this point belongs to.
+    pub stripe: usize,
+    /// Scaled unknowns.
+    pub u: Vec<f64>,
+    /// `du/da` and `du/db` along the slice axes (tangent predictors to the neighbours).
+    pub tangent: [Vec<f64>; 2],
+    /// Smallest singular value of `F_u` here (fold test of failures from this node).
+    pub sigma_min: f64,
+    pub controls: Vec<f64>,
+    pub one_step_distance: f64,
+    /// Directions from this solution that failed, by index into [`DIRECTIONS`].
+    pub failures: Vec<Failure>,
+}
+
+/// Work counters (integers: identical on every schedule).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Stats {
+    /// Continuations run from a solved point to a neighbour (or from the reference to a seed).
+    pub continuations: u64,
+    /// Neighbour steps settled by the tangent predictor alone (an existing solution within the
+    /// guard of the prediction: the same branch, no evaluation needed).
+    pub joined: u64,
+    pub newton_iterations: u64,
+    /// Linearisations (value and Jacobian) of the map.
+    pub evaluations: u64,
+    /// Substeps accepted and rejected inside continuations.
+    pub accepted: u64,
+    pub rejected: u64,
+    pub levels: u64,
+}
+
+impl Stats {
+    fn add(&mut self, o: &Stats) {
+        self.continuations += o.continuations;
+        self.joined += o.joined;
+        self.newton_iterations += o.newton_iterations;
+        self.evaluations += o.evaluations;
+        self.accepted += o.accepted;
+        self.rejected += o.rejected;
+    }
+}
+
+/// How a stripe's seed went.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Seed {
+    /// Not yet computed.
+    Pending,
+    /// The seed grid point `(i, j)`, solved.
+    Solved { i: usize, j: usize },
+    /// The continuation from the reference to the seed point `(i, j)` failed.
+    Failed {
+        i: usize,
+        j: usize,
+        failure: Failure,
+    },
+}
+
+/// The resumable state of an exploration: everything the rest of the run depends on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    pub grid: Grid,
+    /// Which stripes this run computes (all of them without sharding).
+    pub stripes: Vec<usize>,
+    pub seeds: BTreeMap<usize, Seed>,
+    /// All nodes, in creation order.
+    pub nodes: Vec<Node>,
+    /// Nodes created by the last level, still to be explored.
+    pub frontier: Vec<usize>,
+    pub stats: Stats,
+    pub done: bool,
+}
+
+impl State {
+    pub fn new(grid: Grid, stripes: Vec<usize>) -> State {
+        State {
+            seeds: stripes.iter().map(|&s| (s, Seed::Pending)).collect(),
+            grid,
+            stripes,
+            nodes: Vec::new(),
+            frontier: Vec::new(),
+            stats: Stats::default(),
+            done: false,
+        }
+    }
+}
+
+/// Why an exploration returned before the end.
+#[derive(Debug)]
+pub enum Halt {
+    /// The test hook (`ExploreConfig::stop_after`) stopped the run at a level boundary.
+    Stopped,
+    Error(DomainError),
+}
+
+/// What every step of one exploration shares.
+pub(crate) struct Ctx<'a, S: Slice> {
+    pub slice: &'a S,
+    pub grid: &'a Grid,
+    pub cfg: &'a ExploreConfig,
+    /// Smallest singular value of `F_u` at the reference: the scale of the fold test.
+    pub ref_sigma: f64,
+}
+
+/// A solved point on the way: unknowns and the linearisation there.
+struct Point {
+    p: DVector<f64>,
+    u: DVector<f64>,
+    lin: Linearised,
+}
+
+/// The result of one continuation between two parameter points.
+struct Reached {
+    u: DVector<f64>,
+    lin: Linearised,
+}
+
+struct Stopped {
+    reached: f64,
+    boundary: Boundary,
+    detail: String,
+}
+
+enum NewtonStop<E> {
+    Domain(E),
+    Singular,
+    NoConvergence,
+}
+
+fn max_norm(v: &DVector<f64>) -> f64 {
+    v.iter().fold(0.0, |m, x| {
+        if x.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(x.abs())
+        }
+    })
+}
+
+/// Newton at fixed `p` that hands back the linearisation at its answer (the explorer needs it
+/// for the next tangent, so it is not recomputed).
+fn newton<M: ParametrisedMap>(
+    map: &M,
+    p: &DVector<f64>,
+    u0: DVector<f64>,
+    cfg: &ExploreConfig,
+    stats: &mut Stats,
+) -> Result<Reached, NewtonStop<M::Error>> {
+    let mut u = u0;
+    let mut first = None;
+    let mut previous: Option<f64> = None;
+    let mut iteration = 0;
+    loop {
+        stats.evaluations += 1;
+        let lin = map.linearise(p, &u).map_err(NewtonStop::Domain)?;
+        let r = max_norm(&lin.f);
+        if r <= cfg.tolerance {
+            stats.newton_iterations += iteration as u64;
+            return Ok(Reached { u, lin });
+        }
+        let r0 = *first.get_or_insert(r);
+        // From a tangent prediction Newton converges fast or not at all: a residual that
+        // stops falling means a halved step will do better.
+        let stalled = previous.is_some_and(|q| !(r < q));
+        previous = Some(r);
+        if iteration >= cfg.max_iterations || stalled || !(r <= 1e6 * r0.max(cfg.tolerance)) {
+            stats.newton_iterations += iteration as u64;
+            return Err(NewtonStop::NoConvergence);
+        }
+        let step = match lin.f_u.clone().lu().solve(&lin.f) {
+            Some(s) if s.iter().all(|v| v.is_finite()) => s,
+            _ => {
+                stats.newton_iterations += iteration as u64;
+                return Err(NewtonStop::Singular);
+            }
+        };
+        u -= step;
+        iteration += 1;
+    }
+}
+
+/// `du` for a parameter change `dp` at a linearisation: `F_u du = -F_p dp`.
+fn tangent(lin: &Linearised, dp: &DVector<f64>) -> Option<DVector<f64>> {
+    let rhs = -(&lin.f_p * dp);
+    lin.f_u
+        .clone()
+        .lu()
+        .solve(&rhs)
+        .filter(|t| t.iter().all(|v| v.is_finite()))
+}
+
+fn sigma_min(m: &DMatrix<f64>) -> f64 {
+    singular_values(m).last().copied().unwrap_or(0.0)
+}
+
+/// Continue from `start` (with the predictor `first_du` for the whole step, when known) to
+/// `p_to`: §2.5's rule on a short path: halve on failure, grow after quick convergence, reject
+/// a corrector that strays from the prediction (another branch).
+fn continue_to<S: Slice>(
+    ctx: &Ctx<S>,
+    start: Point,
+    start_sigma: f64,
+    first_du: Option<&DVector<f64>>,
+    p_to: &DVector<f64>,
+    stats: &mut Stats,
+) -> Result<Reached, Stopped> {
+    let (slice, cfg) = (ctx.slice, ctx.cfg);
+    let map = slice.map();
+    stats.continuations += 1;
+    let p_from = start.p.clone();
+    let total = p_to - &p_from;
+    let mut cur = start;
+    let mut cur_sigma = start_sigma;
+    let mut s = 0.0;
+    let mut ds = 1.0;
+    let mut last: Option<NewtonStop<<S::Map as ParametrisedMap>::Error>> = None;
+    let mut at_start = true;
+    loop {
+        if ds < cfg.min_fraction {
+            let relative = cur_sigma / ctx.ref_sigma;
+            let (boundary, detail) = match last {
+                _ if relative < cfg.fold_drop => (
+                    Boundary::Fold,
+                    format!(
+                        "smallest singular value of F_u {cur_sigma:.3e} ({relative:.2e} of the reference's)"
+                    ),
+                ),
+                Some(NewtonStop::Domain(e)) => slice.classify(&e),
+                Some(NewtonStop::Singular) => (Boundary::Fold, "singular F_u".to_string()),
+                _ => (
+                    Boundary::NoConvergence,
+                    "Newton did not converge".to_string(),
+                ),
+            };
+            return Err(Stopped {
+                reached: s,
+                boundary,
+                detail,
+            });
+        }
+        let s_next = (s + ds).min(1.0);
+        let h = s_next - s;
+        let p_next = &p_from + &total * s_next;
+        let du = match (at_start, first_du) {
+            (true, Some(t)) => t * h,
+            _ => {
+                if cur.lin_opt().is_none() {
+                    // The start came without its linearisation: compute it once.
+                    stats.evaluations += 1;
+                    match map.linearise(&cur.p, &cur.u) {
+                        Ok(l) => cur.lin = l,
+                        Err(e) => {
+                            let (boundary, detail) = slice.classify(&e);
+                            return Err(Stopped {
+                                reached: s,
+                                boundary,
+                                detail,
+                            });
+                        }
+                    }
+                }
+                match tangent(&cur.lin, &(&total * h)) {
+                    Some(t) => t,
+                    None => {
+                        return Err(Stopped {
+                            reached: s,
+                            boundary: Boundary::Fold,
+                            detail: "singular F_u: no tangent".into(),
+                        });
+                    }
+                }
+            }
+        };
+        let predicted = &cur.u + &du;
+        match newton(map, &p_next, predicted.clone(), cfg, stats) {
+            Ok(r) => {
+                let strayed = (&r.u - &predicted).norm();
+                if strayed > cfg.guard * du.norm() + cfg.guard_floor {
+                    stats.rejected += 1;
+                    last = Some(NewtonStop::NoConvergence);
+                    ds = h / 2.0;
+                    continue;
+                }
+                stats.accepted += 1;
+                s = s_next;
+                if s >= 1.0 {
+                    return Ok(r);
+                }
+                cur_sigma = sigma_min(&r.lin.f_u);
+                cur = Point {
+                    p: p_next,
+                    u: r.u,
+                    lin: r.lin,
+                };
+                at_start = false;
+                ds = h * cfg.growth;
+                last = None;
+            }
+            Err(e) => {
+                stats.rejected += 1;
+                last = Some(e);
+                ds = h / 2.0;
+            }
+        }
+    }
+}
+
+impl Point {
+    /// A point whose linearisation is not known yet (an empty `f` marks it).
+    fn bare(p: DVector<f64>, u: DVector<f64>) -> Point {
+        Point {
+            p,
+            u,
+            lin: Linearised {
+                f: DVector::zeros(0),
+                f_u: DMatrix::zeros(0, 0),
+                f_p: DMatrix::zeros(0, 0),
+            },
+        }
+    }
+    fn lin_opt(&self) -> Option<&Linearised> {
+        (self.lin.f.len() == self.u.len()).then_some(&self.lin)
+    }
+}
+
+/// Pseudo-arclength continuation of `G(u, l) = F(p_s + l (p_t - p_s), u)` from the solution
+/// `(u_s, 0)` with `l` increasing, around a fold, until `l` comes back to 0 (a solution on the
+/// other sheet at the source: `Some((false, …))`) or reaches 1 (`Some((true, …))`). `None` when
+/// it returns to the start's own solution or gets lost.
+fn turn_fold<S: Slice>(
+    ctx: &Ctx<S>,
+    p_s: &DVector<f64>,
+    u_s: &DVector<f64>,
+    p_t: &DVector<f64>,
+    stats: &mut Stats,
+) -> Option<(bool, Reached)> {
+    let (map, cfg) = (ctx.slice.map(), ctx.cfg);
+    let n = u_s.len();
+    let dp = p_t - p_s;
+    let at = |l: f64| p_s + &dp * l;
+    // The extended Jacobian [G_u G_l; t^T] and the tangent from it.
+    let extended = |lin: &Linearised, t: &DVector<f64>| {
+        let g_l = &lin.f_p * &dp;
+        let mut m = DMatrix::zeros(n + 1, n + 1);
+        m.view_mut((0, 0), (n, n)).copy_from(&lin.f_u);
+        m.view_mut((0, n), (n, 1)).copy_from(&g_l);
+        for k in 0..=n {
+            m[(n, k)] = t[k];
+        }
+        m
+    };
+    let next_tangent = |lin: &Linearised, t: &DVector<f64>| {
+        let mut rhs = DVector::zeros(n + 1);
+        rhs[n] = 1.0;
+        extended(lin, t)
+            .lu()
+            .solve(&rhs)
+            .filter(|v| v.iter().all(|x| x.is_finite()))
+            .map(|v| v.normalize())
+    };
+    stats.evaluations += 1;
+    let lin0 = map.linearise(p_s, u_s).ok()?;
+    let mut e = DVector::zeros(n + 1);
+    e[n] = 1.0;
+    let mut t = next_tangent(&lin0, &e)?;
+    let mut w = u_s.clone().insert_row(n, 0.0);
+    let mut ds = cfg.arc_first;
+    let mut turned = false;
+    for _ in 0..cfg.arc_steps {
+        if ds < cfg.arc_min {
+            return None;
+        }
+        let predicted = &w + &t * ds;
+        // Corrector: Newton on [G; t·(w - predicted)] = 0.
+        let mut v = predicted.clone();
+        let mut ok = None;
+        for _ in 0..cfg.max_iterations {
+            let u = v.rows(0, n).into_owned();
+            stats.evaluations += 1;
+            let Ok(lin) = map.linearise(&at(v[n]), &u) else {
+                break;
+            };
+            let r = max_norm(&lin.f);
+            let mut h = lin.f.clone().insert_row(n, t.dot(&(&v - &predicted)));
+            if r <= cfg.tolerance && h[n].abs() <= cfg.tolerance {
+                ok = Some(lin);
+                break;
+            }
+            stats.newton_iterations += 1;
+            let Some(step) = extended(&lin, &t).lu().solve(&h) else {
+                break;
+            };
+            h = step;
+            v -= h;
+        }
+        let Some(lin) = ok else {
+            ds /= 2.0;
+            continue;
+        };
+        let t_new = next_tangent(&lin, &t)?;
+        let l_new = v[n];
+        if t_new[n] < 0.0 {
+            turned = true;
+        }
+        if l_new >= 1.0 || (turned && l_new <= 0.0) {
+            // Land exactly on l = 1 or l = 0 by Newton from the chord's interpolation.
+            let l_end = if l_new >= 1.0 { 1.0 } else { 0.0 };
+            let f = (l_end - w[n]) / (l_new - w[n]);
+            let guess = (w.rows(0, n) + (v.rows(0, n) - w.rows(0, n)) * f).into_owned();
+            let r = newton(map, &at(l_end), guess, cfg, stats).ok()?;
+            let target = l_end == 1.0;
+            if !target && close(r.u.as_slice(), u_s.as_slice(), cfg.same) {
+                return None;
+            }
+            return Some((target, r));
+        }
+        w = v;
+        t = t_new;
+        ds = (ds * cfg.growth).min(cfg.arc_max);
+    }
+    None
+}
+
+/// Build a node from a converged solution (tangents along both axes, measurements).
+fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<Node, Failure> {
+    let [ea, eb] = axis_directions(ctx.slice);
+    let (Some(ta), Some(tb)) = (tangent(&r.lin, &ea), tangent(&r.lin, &eb)) else {
+        return Err(Failure {
+            direction: None,
+            boundary: Boundary::Fold,
+            detail: "singular F_u at the solution".into(),
+            reached: 1.0,
+        });
+    };
+    let record = ctx
+        .slice
+        .record(ctx.grid.value(i, j), &r.u)
+        .map_err(|(boundary, detail)| Failure {
+            direction: None,
+            boundary,
+            detail,
+            reached: 1.0,
+        })?;
+    Ok(Node {
+        i,
+        j,
+        stripe: ctx.grid.stripe_of(j),
+        u: r.u.iter().copied().collect(),
+        tangent: [ta.iter().copied().collect(), tb.iter().copied().collect()],
+        sigma_min: sigma_min(&r.lin.f_u),
+        controls: record.controls,
+        one_step_distance: record.one_step_distance,
+        failures: Vec::new(),
+    })
+}
+
+/// `dp/da`, `dp/db`: the parameter change of a unit step along each slice axis.
+fn axis_directions<S: Slice>(slice: &S) -> [DVector<f64>; 2] {
+    let o = slice.parameters([0.0, 0.0]);
+    [
+        slice.parameters([1.0, 0.0]) - &o,
+        slice.parameters([0.0, 1.0]) - &o,
+    ]
+}
+
+/// Max-norm comparison of scaled unknowns.
+fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
+    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+}
+
+/// One attempted step from a solved node to a neighbour.
+struct Attempt {
+    source: usize,
+    direction: usize,
+}
+
+/// What one target point's group of attempts produced.
+struct GroupResult {
+    nodes: Vec<Node>,
+    /// `(source node, failure)`.
+    failures: Vec<(usize, Failure)>,
+    stats: Stats,
+}
+
+/// A stripe's seed, its node when solved, and the work it took.
+type Seeded = (Seed, Option<Node>, Stats);
+
+/// The seed of `stripe`: continuation from the reference to the stripe's grid point nearest it.
+fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
+    let mut stats = Stats::default();
+    let (i, j) = ctx.grid.seed_point(stripe);
+    let (p0, u0) = ctx.slice.reference();
+    let p_to = ctx.slice.parameters(ctx.grid.value(i, j));
+    let start = Point::bare(p0, u0);
+    let outcome = continue_to(ctx, start, ctx.ref_sigma, None, &p_to, &mut stats)
+        .map_err(|st| Failure {
+            direction: None,
+            boundary: st.boundary,
+            detail: st.detail,
+            reached: st.reached,
+        })
+        .and_then(|r| make_node(ctx, i, j, &r));
+    match outcome {
+        Ok(n) => (Seed::Solved { i, j }, Some(n), stats),
+        Err(failure) => (Seed::Failed { i, j, failure }, None, stats),
+    }
+}
+
+/// The smallest singular value of `F_u` at the reference point.
+pub fn reference_sigma<S: Slice>(slice: &S) -> Result<f64, DomainError> {
+    let (p, u) = slice.reference();
+    let lin = slice
+        .map()
+        .linearise(&p, &u)
+        .map_err(|e| DomainError::Reference(e.to_string()))?;
+    let s = sigma_min(&lin.f_u);
+    if s > 0.0 && s.is_finite() {
+        Ok(s)
+    } else {
+        Err(DomainError::Reference(format!(
+            "F_u is singular at the reference (smallest singular value {s:.3e})"
+        )))
+    }
+}
+
+/// Run (or resume) the exploration to the end. `observe` sees the state after every level
+/// (checkpoints, progress); an error it returns aborts the run.
+pub fn explore<S: Slice>(
+    slice: &S,
+    state: &mut State,
+    cfg: &ExploreConfig,
+    observe: &mut dyn FnMut(&State) -> Result<(), DomainError>,
+) -> Result<(), Halt> {
+    if state.done {
+        return Ok(());
+    }
+    let grid = state.grid.clone();
+    let ctx = Ctx {
+        slice,
+        grid: &grid,
+        cfg,
+        ref_sigma: reference_sigma(slice).map_err(Halt::Error)?,
+    };
+    // Level 0: the seeds, one per stripe, in parallel.
+    let pending: Vec<usize> = state
+        .seeds
+        .iter()
+        .filter(|(_, s)| matches!(s, Seed::Pending))
+        .map(|(&k, _)| k)
+        .collect();
+    if !pending.is_empty() {
+        let seeds: Vec<(usize, Seeded)> = pending.par_iter().map(|&k| (k, seed(&ctx, k))).collect();
+        for (k, (sd, node, st)) in seeds {
+            state.seeds.insert(k, sd);
+            state.stats.add(&st);
+            if let Some(n) = node {
+                state.frontier.push(state.nodes.len());
+                state.nodes.push(n);
+            }
+        }
+        state.stats.levels += 1;
+        observe(state).map_err(Halt::Error)?;
+    }
+    // The solutions of every grid point, for matching.
+    let mut at: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
+    for (k, n) in state.nodes.iter().enumerate() {
+        at.entry((n.i, n.j)).or_default().push(k);
+    }
+    while !state.frontier.is_empty() {
+        if let Some(limit) = cfg.stop_after
+            && state.nodes.len() >= limit
+        {
+            return Err(Halt::Stopped);
+        }
+        // Attempts grouped by target point (row-major), sources in creation order.
+        let mut groups: BTreeMap<(usize, usize), Vec<Attempt>> = BTreeMap::new();
+        for &k in &state.frontier {
+            let n = &state.nodes[k];
+            for (d, &(di, dj, _)) in DIRECTIONS.iter().enumerate() {
+                let Some((ti, tj)) = grid.neighbour(n.i, n.j, di, dj) else {
+                    continue;
+                };
+                if grid.stripe_of(tj) != n.stripe {
+                    continue;
+                }
+                groups.entry((tj, ti)).or_default().push(Attempt {
+                    source: k,
+                    direction: d,
+                });
+            }
+        }
+        let groups: Vec<((usize, usize), Vec<Attempt>)> = groups.into_iter().collect();
+        let (nodes, at_ref) = (&state.nodes, &at);
+        // Each group depends only on the state at the start of the level: the merge below
+        // is in group order, so the result does not depend on the schedule.
+        let results: Vec<GroupResult> = groups
+            .par_iter()
+            .map(|((tj, ti), attempts)| run_group(&ctx, nodes, at_ref, (*ti, *tj), attempts))
+            .collect();
+        let mut frontier = Vec::new();
+        for r in results {
+            state.stats.add(&r.stats);
+            for (src, f) in r.failures {
+                let fs = &mut state.nodes[src].failures;
+                fs.push(f);
+                fs.sort_by_key(|f| f.direction);
+            }
+            for n in r.nodes {
+                // Folds turned in other groups may land on the same solution: the first wins.
+                let list = at.entry((n.i, n.j)).or_default();
+                if list
+                    .iter()
+                    .any(|&k| close(&state.nodes[k].u, &n.u, cfg.same))
+                {
+                    continue;
+                }
+                let k = state.nodes.len();
+                list.push(k);
+                frontier.push(k);
+                state.nodes.push(n);
+            }
+        }
+        state.frontier = frontier;
+        state.stats.levels += 1;
+        state.done = state.frontier.is_empty();
+        observe(state).map_err(Halt::Error)?;
+    }
+    state.done = true;
+    Ok(())
+}
+
+/// All attempts into one target point, in order: each either joins a known solution (the
+/// tangent prediction lies within the guard of it: the branch is the same), or continues to
+/// a new or known solution, or fails.
+fn run_group<S: Slice>(
+    ctx: &Ctx<S>,
+    nodes: &[Node],
+    at: &BTreeMap<(usize, usize), Vec<usize>>,
+    (ti, tj): (usize, usize),
+    attempts: &[Attempt],
+) -> GroupResult {
+    let cfg = ctx.cfg;
+    let mut stats = Stats::default();
+    let mut found: Vec<Node> = Vec::new();
+    let mut failures = Vec::new();
+    let known: Vec<&Node> = at
+        .get(&(ti, tj))
+        .map(|v| v.iter().map(|&k| &nodes[k]).collect())
+        .unwrap_or_default();
+    let [wa, wb] = ctx.grid.value(ti, tj);
+    let p_to = ctx.slice.parameters([wa, wb]);
+    for a in attempts {
+        let src = &nodes[a.source];
+        let [va, vb] = ctx.grid.value(src.i, src.j);
+        let du = DVector::from_iterator(
+            src.u.len(),
+            src.tangent[0]
+                .iter()
+                .zip(&src.tangent[1])
+                .map(|(x, y)| x * (wa - va) + y * (wb - vb)),
+        );
+        let u_src = DVector::from_column_slice(&src.u);
+        let predicted = &u_src + &du;
+        let reach = cfg.join * du.norm() + cfg.guard_floor;
+        let joins = |u: &[f64]| {
+            u.iter()
+                .zip(predicted.iter())
+                .map(|(x, y)| (x - y) * (x - y))
+                .sum::<f64>()
+                .sqrt()
+                <= reach
+        };
+        if known.iter().any(|n| joins(&n.u)) || found.iter().any(|n| joins(&n.u)) {
+            stats.joined += 1;
+            continue;
+        }
+        let start = Point::bare(ctx.slice.parameters([va, vb]), u_src);
+        match continue_to(ctx, start, src.sigma_min, Some(&du), &p_to, &mut stats) {
+            Ok(r) => {
+                let same = |n: &Node| close(&n.u, r.u.as_slice(), cfg.same);
+                if known.iter().any(|n| same(n)) || found.iter().any(same) {
+                    continue;
+                }
+                match make_node(ctx, ti, tj, &r) {
+                    Ok(n) => found.push(n),
+                    Err(mut f) => {
+                        f.direction = Some(a.direction);
+                        failures.push((a.source, f));
+                    }
+                }
+            }
+            Err(st) => {
+                if st.boundary == Boundary::Fold && cfg.turn_folds {
+                    // The branch folds back before the neighbour: follow it around the fold
+                    // to the other sheet (a second solution at the source, or one at the
+                    // target).
+                    let p_src = ctx.slice.parameters([va, vb]);
+                    let u_src = DVector::from_column_slice(&src.u);
+                    if let Some((at_target, r)) = turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats)
+                    {
+                        let (i, j) = if at_target { (ti, tj) } else { (src.i, src.j) };
+                        let known_here = |n: &&Node| close(&n.u, r.u.as_slice(), cfg.same);
+                        let fresh = !(at_target
+                            && (known.iter().any(known_here)
+                                || found.iter().any(|n| known_here(&n))));
+                        if fresh && let Ok(n) = make_node(ctx, i, j, &r) {
+                            found.push(n);
+                        }
+                    }
+                }
+                failures.push((
+                    a.source,
+                    Failure {
+                        direction: Some(a.direction),
+                        boundary: st.boundary,
+                        detail: st.detail,
+                        reached: st.reached,
+                    },
+                ));
+            }
+        }
+    }
+    GroupResult {
+        nodes: found,
+        failures,
+        stats,
+    }
+}

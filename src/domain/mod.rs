@@ -1,0 +1,700 @@
+//! Domain maps of deadbeat control laws on a two-dimensional slice of initial apex states
+//! (paper §3.4, Figs. 7 and 9): which perturbations the law corrects, with which controls, how
+//! close to one-step correction, and why it stops existing at the edge.
+//!
+//! Owns the slice and grid, the boundary classes, the generic [`Slice`] interface the explorer
+//! works on (so it can be tested on analytic maps), the SLIP adapter [`SlipSlice`], the
+//! resumable state file (checkpoints and shards) and the merge of shards. The exploration itself
+//! is in `explore`, figures and tables in `output`. It must not change the model, the lowering or
+//! the solver: it only calls them. No IO here except through the callers' bytes.
+
+pub mod explore;
+pub mod output;
+
+use std::collections::BTreeMap;
+
+use nalgebra::DVector;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::lower::TargetMap;
+use crate::model::{Apex, DomainError as ModelError, Leave};
+use crate::solve::ParametrisedMap;
+
+pub use explore::{Halt, Node, Seed, State, Stats, explore};
+
+/// Why a domain map could not be made.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DomainError {
+    #[error("{0}")]
+    Slice(String),
+    #[error("the reference point cannot start the map: {0}")]
+    Reference(String),
+    #[error("state file: {0}")]
+    State(String),
+    #[error("merge: {0}")]
+    Merge(String),
+}
+
+/// Why continuation stopped at the edge of the domain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Boundary {
+    /// The smallest singular value of `F_u` tends to zero: the branch folds back.
+    Fold,
+    /// Two events meet: the apex meets touchdown (middle flight → 0), an event grazes, or
+    /// liftoff has no upward speed.
+    EventCoincidence,
+    /// The leg length tends to zero.
+    LegCollapse,
+    /// The body reaches the ground.
+    BodyReachesGround,
+    /// Another exit from the model's domain (foot out of reach, no bottom, no liftoff, ...).
+    Domain,
+    /// Newton failed without any of the above.
+    NoConvergence,
+}
+
+impl Boundary {
+    pub const ALL: [Boundary; 6] = [
+        Boundary::Fold,
+        Boundary::EventCoincidence,
+        Boundary::LegCollapse,
+        Boundary::BodyReachesGround,
+        Boundary::Domain,
+        Boundary::NoConvergence,
+    ];
+
+    pub fn code(self) -> &'static str {
+        match self {
+            Boundary::Fold => "fold",
+            Boundary::EventCoincidence => "event_coincidence",
+            Boundary::LegCollapse => "leg_collapse",
+            Boundary::BodyReachesGround => "body_reaches_ground",
+            Boundary::Domain => "domain",
+            Boundary::NoConvergence => "no_convergence",
+        }
+    }
+
+    /// The class of a model exit.
+    pub fn of_leave(leave: &Leave) -> Boundary {
+        match leave {
+            Leave::TouchdownUnreachable { .. }
+            | Leave::Grazing { .. }
+            | Leave::NoApex { .. }
+            | Leave::NotCompressing { .. } => Boundary::EventCoincidence,
+            Leave::LegCollapse { .. } => Boundary::LegCollapse,
+            Leave::BodyReachesGround { .. } => Boundary::BodyReachesGround,
+            _ => Boundary::Domain,
+        }
+    }
+}
+
+/// A direction from a solution that failed (or a seed that failed: no direction).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// Index into [`explore::DIRECTIONS`].
+    pub direction: Option<usize>,
+    pub boundary: Boundary,
+    /// What the solver or the model said.
+    pub detail: String,
+    /// How far towards the neighbour (fraction of a grid spacing) the continuation got.
+    pub reached: f64,
+}
+
+/// One slice axis: an apex component and the range of its delta from the reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    pub name: String,
+    /// Index among the slice's parameters (`x, xd, y, yd, z` for the SLIP).
+    pub index: usize,
+    pub from: f64,
+    pub to: f64,
+}
+
+/// The grid of the slice, split into stripes of rows (each explored from its own seed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub axes: [Axis; 2],
+    pub nx: usize,
+    pub ny: usize,
+    pub stripes: usize,
+}
+
+impl Grid {
+    pub fn new(axes: [Axis; 2], nx: usize, ny: usize, stripes: usize) -> Result<Grid, DomainError> {
+        if nx < 1 || ny < 1 || nx * ny > 100_000_000 {
+            return Err(DomainError::Slice(format!(
+                "the grid {nx}x{ny} must have at least one point per axis (and at most 1e8 points)"
+            )));
+        }
+        if stripes < 1 || stripes > ny {
+            return Err(DomainError::Slice(format!(
+                "{stripes} stripes for {ny} rows: need 1 <= stripes <= rows"
+            )));
+        }
+        for a in &axes {
+            if !(a.from.is_finite() && a.to.is_finite() && a.from <= a.to) {
+                return Err(DomainError::Slice(format!(
+                    "axis {}: the range {}:{} must be finite and increasing",
+                    a.name, a.from, a.to
+                )));
+            }
+        }
+        if axes[0].index == axes[1].index {
+            return Err(DomainError::Slice(format!(
+                "the two slice axes are both `{}`",
+                axes[0].name
+            )));
+        }
+        Ok(Grid {
+            axes,
+            nx,
+            ny,
+            stripes,
+        })
+    }
+
+    fn coordinate(a: &Axis, k: usize, n: usize) -> f64 {
+        if n == 1 {
+            a.from
+        } else {
+            a.from + (a.to - a.from) * (k as f64 / (n - 1) as f64)
+        }
+    }
+
+    /// The slice value (deltas from the reference) of grid point `(i, j)`.
+    pub fn value(&self, i: usize, j: usize) -> [f64; 2] {
+        [
+            Grid::coordinate(&self.axes[0], i, self.nx),
+            Grid::coordinate(&self.axes[1], j, self.ny),
+        ]
+    }
+
+    /// The spacing of each axis (0 for a single point).
+    pub fn spacing(&self) -> [f64; 2] {
+        let s = |a: &Axis, n: usize| {
+            if n > 1 {
+                (a.to - a.from) / (n - 1) as f64
+            } else {
+                0.0
+            }
+        };
+        [s(&self.axes[0], self.nx), s(&self.axes[1], self.ny)]
+    }
+
+    /// The stripe of row `j`: contiguous bands of rows.
+    pub fn stripe_of(&self, j: usize) -> usize {
+        j * self.stripes / self.ny
+    }
+
+    pub fn neighbour(&self, i: usize, j: usize, di: i64, dj: i64) -> Option<(usize, usize)> {
+        let (ti, tj) = (i as i64 + di, j as i64 + dj);
+        (ti >= 0 && tj >= 0 && ti < self.nx as i64 && tj < self.ny as i64)
+            .then_some((ti as usize, tj as usize))
+    }
+
+    /// The grid point of `stripe` nearest the reference (the slice origin); ties to the lower
+    /// index.
+    pub fn seed_point(&self, stripe: usize) -> (usize, usize) {
+        let nearest = |n: usize, axis: usize, ok: &dyn Fn(usize) -> bool| {
+            (0..n)
+                .filter(|&k| ok(k))
+                .map(|k| {
+                    let v = if axis == 0 {
+                        self.value(k, 0)[0]
+                    } else {
+                        self.value(0, k)[1]
+                    };
+                    (v.abs(), k)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                .map(|(_, k)| k)
+                .unwrap_or(0)
+        };
+        let i = nearest(self.nx, 0, &|_| true);
+        let j = nearest(self.ny, 1, &|j| self.stripe_of(j) == stripe);
+        (i, j)
+    }
+}
+
+/// What is recorded at a solved point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// The controls of every step, flat (`names().len()` per step).
+    pub controls: Vec<f64>,
+    /// `‖x_1 - x*_1‖`.
+    pub one_step_distance: f64,
+}
+
+/// A slice of a parametrised map that the explorer can walk: the map, the parameters of a
+/// slice value, the reference solution, and what to record at a solution.
+pub trait Slice: Sync {
+    type Map: ParametrisedMap + Sync;
+    fn map(&self) -> &Self::Map;
+    /// Solver parameters at slice value `[a, b]` (deltas from the reference); affine in it.
+    fn parameters(&self, value: [f64; 2]) -> DVector<f64>;
+    /// The reference point: its parameters and unknowns.
+    fn reference(&self) -> (DVector<f64>, DVector<f64>);
+    /// The controls and one-step distance of a solution.
+    fn record(&self, value: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)>;
+    /// The boundary class and a detail of an evaluation failure.
+    fn classify(&self, e: &<Self::Map as ParametrisedMap>::Error) -> (Boundary, String);
+}
+
+/// Settings of the exploration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExploreConfig {
+    /// Newton's tolerance on the scaled residual (the problem's).
+    pub tolerance: f64,
+    /// Newton iterations per attempt (short: a neighbour step starts close).
+    pub max_iterations: usize,
+    /// Reject a corrector further than this fraction of the predicted step from the prediction.
+    pub guard: f64,
+    pub guard_floor: f64,
+    /// An existing solution within this fraction of the predicted step from the prediction is
+    /// the same branch: no continuation is run.
+    pub join: f64,
+    /// Growth of the sub-step after an accepted one.
+    pub growth: f64,
+    /// Give up below this fraction of a grid spacing.
+    pub min_fraction: f64,
+    /// A failure where the smallest singular value fell below this fraction of the reference's
+    /// is a fold.
+    pub fold_drop: f64,
+    /// Two solutions at a point are the same when their scaled unknowns agree to this.
+    pub same: f64,
+    /// Follow a fold around to the other sheet of the branch (pseudo-arclength), so that the
+    /// second solution beyond the fold is explored too.
+    pub turn_folds: bool,
+    /// Pseudo-arclength steps (in the norm of scaled unknowns and the fraction of a grid
+    /// spacing): first, smallest, largest, and their number.
+    pub arc_first: f64,
+    pub arc_min: f64,
+    pub arc_max: f64,
+    pub arc_steps: usize,
+    /// Test hook: stop at the first level boundary with at least this many solutions.
+    pub stop_after: Option<usize>,
+}
+
+impl Default for ExploreConfig {
+    fn default() -> Self {
+        ExploreConfig {
+            tolerance: 1e-10,
+            max_iterations: 8,
+            guard: 0.5,
+            guard_floor: 1e-9,
+            join: 0.25,
+            growth: 1.3,
+            min_fraction: 1.0 / 64.0,
+            fold_drop: 0.05,
+            same: 1e-5,
+            turn_folds: true,
+            arc_first: 0.05,
+            arc_min: 1e-7,
+            arc_max: 0.5,
+            arc_steps: 400,
+            stop_after: None,
+        }
+    }
+}
+
+/// A deadbeat problem's target map on a slice of initial apexes.
+pub struct SlipSlice {
+    pub map: TargetMap,
+    /// Apex components of the two axes.
+    pub axes: [usize; 2],
+}
+
+impl SlipSlice {
+    pub fn new(map: TargetMap, axes: [usize; 2]) -> Result<SlipSlice, DomainError> {
+        if axes.iter().any(|&a| a >= 5) || axes[0] == axes[1] {
+            return Err(DomainError::Slice(
+                "the slice needs two different apex components".into(),
+            ));
+        }
+        if map.equations.len() != map.dim() {
+            return Err(DomainError::Slice(format!(
+                "the problem is not square ({} equations, {} unknowns): condition 1 fails",
+                map.equations.len(),
+                map.dim()
+            )));
+        }
+        Ok(SlipSlice { map, axes })
+    }
+
+    fn apex(&self, value: [f64; 2]) -> Apex<f64> {
+        let mut a = self.map.reference_apexes[0].to_array();
+        a[self.axes[0]] += value[0];
+        a[self.axes[1]] += value[1];
+        Apex::from_array(a)
+    }
+}
+
+impl Slice for SlipSlice {
+    type Map = TargetMap;
+    fn map(&self) -> &TargetMap {
+        &self.map
+    }
+    fn parameters(&self, value: [f64; 2]) -> DVector<f64> {
+        self.map.parameters(&self.apex(value))
+    }
+    fn reference(&self) -> (DVector<f64>, DVector<f64>) {
+        (
+            self.map.reference_parameters(),
+            self.map.reference_unknowns.clone(),
+        )
+    }
+    fn record(&self, value: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)> {
+        let x0 = self.apex(value);
+        let (_, apexes) = self.map.values(&x0, u).map_err(|e| self.classify(&e))?;
+        let l = self.map.slip.params.leg();
+        let controls = self
+            .map
+            .step_controls(u)
+            .iter()
+            .flat_map(|c| self.map.chart.to_angles(c, l))
+            .collect();
+        let d = apexes
+            .get(1)
+            .map(|a| a.distance(&self.map.reference_apexes[1]))
+            .filter(|d| d.is_finite())
+            .ok_or((Boundary::Domain, "no first apex".to_string()))?;
+        Ok(Record {
+            controls,
+            one_step_distance: d,
+        })
+    }
+    fn classify(&self, e: &ModelError) -> (Boundary, String) {
+        (
+            Boundary::of_leave(&e.leave),
+            format!("{} at step {}", e.leave.code(), e.step),
+        )
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The state file: checkpoints, shard results. Floats are stored as their bits so that a resumed
+// or merged run continues from exactly the numbers it stopped at (JSON decimal round trips are
+// not guaranteed bit-exact by serde_json without `float_roundtrip`).
+
+/// What identifies a map: everything the result depends on except sharding and threads.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Identity {
+    /// FNV-1a of the spec text, the problem, the slice, the grid and the stripes.
+    pub fingerprint: String,
+    pub problem: String,
+    pub control_names: Vec<String>,
+    /// Steps of controls per solution.
+    pub steps: usize,
+}
+
+#[derive(Serialize, Deserialize)]
+struct AxisFile {
+    name: String,
+    index: usize,
+    from: u64,
+    to: u64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct FailureFile {
+    direction: Option<usize>,
+    boundary: Boundary,
+    detail: String,
+    reached: u64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct NodeFile {
+    i: usize,
+    j: usize,
+    stripe: usize,
+    u: Vec<u64>,
+    tangent: [Vec<u64>; 2],
+    sigma_min: u64,
+    controls: Vec<u64>,
+    one_step_distance: u64,
+    failures: Vec<FailureFile>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+enum SeedFile {
+    Pending,
+    Solved {
+        i: usize,
+        j: usize,
+    },
+    Failed {
+        i: usize,
+        j: usize,
+        failure: FailureFile,
+    },
+}
+
+#[derive(Serialize, Deserialize)]
+struct StateFile {
+    schema: u32,
+    kind: String,
+    identity: Identity,
+    axes: [AxisFile; 2],
+    nx: usize,
+    ny: usize,
+    stripes: usize,
+    computed: Vec<usize>,
+    seeds: BTreeMap<usize, SeedFile>,
+    nodes: Vec<NodeFile>,
+    frontier: Vec<usize>,
+    stats: Stats,
+    done: bool,
+}
+
+const STATE_KIND: &str = "slipc-domain-state";
+
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+fn floats(v: &[u64]) -> Vec<f64> {
+    v.iter().map(|&b| f64::from_bits(b)).collect()
+}
+fn failure_file(f: &Failure) -> FailureFile {
+    FailureFile {
+        direction: f.direction,
+        boundary: f.boundary,
+        detail: f.detail.clone(),
+        reached: f.reached.to_bits(),
+    }
+}
+fn failure_of(f: FailureFile) -> Failure {
+    Failure {
+        direction: f.direction,
+        boundary: f.boundary,
+        detail: f.detail,
+        reached: f64::from_bits(f.reached),
+    }
+}
+
+/// Serialize a state with its identity (bit-exact floats).
+pub fn state_to_bytes(identity: &Identity, s: &State) -> Vec<u8> {
+    let axis = |a: &Axis| AxisFile {
+        name: a.name.clone(),
+        index: a.index,
+        from: a.from.to_bits(),
+        to: a.to.to_bits(),
+    };
+    let file = StateFile {
+        schema: 1,
+        kind: STATE_KIND.into(),
+        identity: identity.clone(),
+        axes: [axis(&s.grid.axes[0]), axis(&s.grid.axes[1])],
+        nx: s.grid.nx,
+        ny: s.grid.ny,
+        stripes: s.grid.stripes,
+        computed: s.stripes.clone(),
+        seeds: s
+            .seeds
+            .iter()
+            .map(|(&k, sd)| {
+                (
+                    k,
+                    match sd {
+                        Seed::Pending => SeedFile::Pending,
+                        Seed::Solved { i, j } => SeedFile::Solved { i: *i, j: *j },
+                        Seed::Failed { i, j, failure } => SeedFile::Failed {
+                            i: *i,
+                            j: *j,
+                            failure: failure_file(failure),
+                        },
+                    },
+                )
+            })
+            .collect(),
+        nodes: s
+            .nodes
+            .iter()
+            .map(|n| NodeFile {
+                i: n.i,
+                j: n.j,
+                stripe: n.stripe,
+                u: bits(&n.u),
+                tangent: [bits(&n.tangent[0]), bits(&n.tangent[1])],
+                sigma_min: n.sigma_min.to_bits(),
+                controls: bits(&n.controls),
+                one_step_distance: n.one_step_distance.to_bits(),
+                failures: n.failures.iter().map(failure_file).collect(),
+            })
+            .collect(),
+        frontier: s.frontier.clone(),
+        stats: s.stats,
+        done: s.done,
+    };
+    // Serializing plain structs of numbers and strings cannot fail.
+    serde_json::to_vec(&file).unwrap_or_default()
+}
+
+/// Read a state file back.
+pub fn state_from_bytes(bytes: &[u8]) -> Result<(Identity, State), DomainError> {
+    let f: StateFile = serde_json::from_slice(bytes)
+        .map_err(|e| DomainError::State(format!("not a slipc domain state file: {e}")))?;
+    if f.schema != 1 || f.kind != STATE_KIND {
+        return Err(DomainError::State(format!(
+            "unsupported state file (kind `{}`, schema {})",
+            f.kind, f.schema
+        )));
+    }
+    let [a, b] = f.axes;
+    let axis = |a: AxisFile| Axis {
+        name: a.name,
+        index: a.index,
+        from: f64::from_bits(a.from),
+        to: f64::from_bits(a.to),
+    };
+    let grid = Grid::new([axis(a), axis(b)], f.nx, f.ny, f.stripes)?;
+    let n_nodes = f.nodes.len();
+    let nodes: Vec<Node> = f
+        .nodes
+        .into_iter()
+        .map(|n| Node {
+            i: n.i,
+            j: n.j,
+            stripe: n.stripe,
+            u: floats(&n.u),
+            tangent: [floats(&n.tangent[0]), floats(&n.tangent[1])],
+            sigma_min: f64::from_bits(n.sigma_min),
+            controls: floats(&n.controls),
+            one_step_distance: f64::from_bits(n.one_step_distance),
+            failures: n.failures.into_iter().map(failure_of).collect(),
+        })
+        .collect();
+    if nodes.iter().any(|n| n.i >= grid.nx || n.j >= grid.ny)
+        || f.frontier.iter().any(|&k| k >= n_nodes)
+    {
+        return Err(DomainError::State("a point lies outside the grid".into()));
+    }
+    let seeds = f
+        .seeds
+        .into_iter()
+        .map(|(k, s)| {
+            (
+                k,
+                match s {
+                    SeedFile::Pending => Seed::Pending,
+                    SeedFile::Solved { i, j } => Seed::Solved { i, j },
+                    SeedFile::Failed { i, j, failure } => Seed::Failed {
+                        i,
+                        j,
+                        failure: failure_of(failure),
+                    },
+                },
+            )
+        })
+        .collect();
+    Ok((
+        f.identity,
+        State {
+            grid,
+            stripes: f.computed,
+            seeds,
+            nodes,
+            frontier: f.frontier,
+            stats: f.stats,
+            done: f.done,
+        },
+    ))
+}
+
+/// The stripes shard `i` of `n` computes: `i, i + n, i + 2n, …` (1-based `i`).
+pub fn shard_stripes(stripes: usize, i: usize, n: usize) -> Result<Vec<usize>, DomainError> {
+    if n < 1 || i < 1 || i > n {
+        return Err(DomainError::Slice(format!(
+            "shard {i}/{n}: need 1 <= i <= n"
+        )));
+    }
+    if n > stripes {
+        return Err(DomainError::Slice(format!(
+            "{n} shards but only {stripes} stripes: use --stripes {n} (or more)"
+        )));
+    }
+    Ok((i - 1..stripes).step_by(n).collect())
+}
+
+/// Combine finished shard states into the state of one run over all stripes.
+pub fn merge(parts: Vec<(Identity, State)>) -> Result<(Identity, State), DomainError> {
+    let mut it = parts.into_iter();
+    let Some((identity, first)) = it.next() else {
+        return Err(DomainError::Merge("no shard files".into()));
+    };
+    let grid = first.grid.clone();
+    let mut all = vec![(identity.clone(), first)];
+    all.extend(it);
+    let mut seeds = BTreeMap::new();
+    let mut nodes = Vec::new();
+    let mut stats = Stats::default();
+    for (k, (id, s)) in all.into_iter().enumerate() {
+        if id != identity || s.grid != grid {
+            return Err(DomainError::Merge(format!(
+                "shard file {} is of another map (fingerprint {} vs {})",
+                k + 1,
+                id.fingerprint,
+                identity.fingerprint
+            )));
+        }
+        if !s.done {
+            return Err(DomainError::Merge(format!(
+                "shard file {} is not finished: run it again with --resume",
+                k + 1
+            )));
+        }
+        for (stripe, sd) in s.seeds {
+            if seeds.insert(stripe, sd).is_some() {
+                return Err(DomainError::Merge(format!(
+                    "stripe {stripe} appears in more than one shard file"
+                )));
+            }
+        }
+        nodes.extend(s.nodes);
+        stats.continuations += s.stats.continuations;
+        stats.joined += s.stats.joined;
+        stats.newton_iterations += s.stats.newton_iterations;
+        stats.evaluations += s.stats.evaluations;
+        stats.accepted += s.stats.accepted;
+        stats.rejected += s.stats.rejected;
+        stats.levels = stats.levels.max(s.stats.levels);
+    }
+    let missing: Vec<String> = (0..grid.stripes)
+        .filter(|k| !seeds.contains_key(k))
+        .map(|k| k.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(DomainError::Merge(format!(
+            "stripes {} are missing: merge every shard of the run",
+            missing.join(", ")
+        )));
+    }
+    // Within a point every solution comes from one stripe's exploration, in its order: a
+    // stable sort by stripe reproduces the order of a single run's output.
+    nodes.sort_by_key(|n| n.stripe);
+    Ok((
+        identity,
+        State {
+            stripes: (0..grid.stripes).collect(),
+            grid,
+            seeds,
+            nodes,
+            frontier: Vec::new(),
+            stats,
+            done: true,
+        },
+    ))
+}
+
+/// FNV-1a, 64 bits, of some bytes, in hex: a stable fingerprint without a dependency.
+pub fn fnv(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}

@@ -1,0 +1,559 @@
+//! What a finished (or merged) domain map shows: the per-point report (JSON contract of
+//! DESIGN.md), the CSV table, the text summary, and the bitmaps of Figs. 7 and 9 (white outside
+//! the domain, green by one-step distance with the brightest for one-step correction, a colour
+//! bar, the reference marked).
+//!
+//! Owns rendering only: it reads a [`State`] and never explores or solves. Files are produced as
+//! bytes (or through a temporary file for the PNG encoder) and land with
+//! [`crate::plot::write_atomically`].
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+use super::explore::DIRECTIONS;
+use super::{Boundary, DomainError, Failure, Identity, Seed, State, Stats};
+use crate::plot::{FAMILY, write_atomically};
+
+#[derive(Debug, Clone, Serialize)]
+pub struct AxisOut {
+    pub name: String,
+    pub from: f64,
+    pub to: f64,
+    pub points: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FailureOut {
+    pub direction: String,
+    pub boundary: &'static str,
+    pub detail: String,
+    /// Fraction of the grid spacing towards the neighbour the continuation reached.
+    pub reached: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SolutionOut {
+    /// Per step, `{"theta","phi","kc","kd"}` (SI, radians) for the SLIP.
+    pub controls: Vec<Map<String, Value>>,
+    pub one_step_distance: f64,
+    pub failures: Vec<FailureOut>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PointOut {
+    pub i: usize,
+    pub j: usize,
+    pub value: [f64; 2],
+    pub solutions: Vec<SolutionOut>,
+    /// The failure class at the edge: the first failed direction (solutions in order, then
+    /// `+a, -a, +b, -b`) towards a point outside the domain.
+    pub boundary: Option<&'static str>,
+    pub boundary_detail: Option<String>,
+    pub multiple: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SeedOut {
+    pub stripe: usize,
+    pub i: usize,
+    pub j: usize,
+    pub solved: bool,
+    pub failure: Option<FailureOut>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SummaryOut {
+    pub points: usize,
+    pub in_domain: usize,
+    pub solutions: usize,
+    pub multiple: usize,
+    pub max_one_step_distance: f64,
+    /// Edge points by class.
+    pub boundaries: BTreeMap<&'static str, usize>,
+    pub newton_iterations_per_solution: f64,
+    pub stats: Stats,
+}
+
+/// The whole map (the `--json` document without `schema`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub problem: String,
+    pub fingerprint: String,
+    pub axes: [AxisOut; 2],
+    pub grid: [usize; 2],
+    pub stripes: usize,
+    pub seeds: Vec<SeedOut>,
+    pub summary: SummaryOut,
+    pub points: Vec<PointOut>,
+}
+
+fn failure_out(f: &Failure, axes: &[String; 2]) -> FailureOut {
+    let direction = match f.direction {
+        Some(d) => {
+            let (di, dj, _) = DIRECTIONS[d];
+            let sign = if di + dj > 0 { "+" } else { "-" };
+            format!("{sign}{}", axes[if di != 0 { 0 } else { 1 }])
+        }
+        None => "seed".into(),
+    };
+    FailureOut {
+        direction,
+        boundary: f.boundary.code(),
+        detail: f.detail.clone(),
+        reached: f.reached,
+    }
+}
+
+/// The report of a state.
+pub fn report(identity: &Identity, state: &State) -> Report {
+    let g = &state.grid;
+    let names = [g.axes[0].name.clone(), g.axes[1].name.clone()];
+    let mut at: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
+    for (k, n) in state.nodes.iter().enumerate() {
+        at.entry((n.j, n.i)).or_default().push(k);
+    }
+    let seed_failure: BTreeMap<(usize, usize), &Failure> = state
+        .seeds
+        .values()
+        .filter_map(|s| match s {
+            Seed::Failed { i, j, failure } => Some(((*j, *i), failure)),
+            _ => None,
+        })
+        .collect();
+    let per = identity.control_names.len().max(1);
+    let mut points = Vec::with_capacity(g.nx * g.ny);
+    let mut boundaries: BTreeMap<&'static str, usize> =
+        Boundary::ALL.iter().map(|b| (b.code(), 0)).collect();
+    let mut max_d: f64 = 0.0;
+    for j in 0..g.ny {
+        for i in 0..g.nx {
+            let ks = at.get(&(j, i)).map(Vec::as_slice).unwrap_or(&[]);
+            let mut solutions = Vec::with_capacity(ks.len());
+            let mut boundary = None;
+            for &k in ks {
+                let n = &state.nodes[k];
+                max_d = max_d.max(n.one_step_distance);
+                for f in &n.failures {
+                    if boundary.is_some() {
+                        break;
+                    }
+                    let outside = f.direction.and_then(|d| {
+                        let (di, dj, _) = DIRECTIONS[d];
+                        g.neighbour(i, j, di, dj)
+                    });
+                    if let Some((ti, tj)) = outside
+                        && !at.contains_key(&(tj, ti))
+                    {
+                        boundary = Some(f);
+                    }
+                }
+                solutions.push(SolutionOut {
+                    controls: n
+                        .controls
+                        .chunks(per)
+                        .map(|c| {
+                            identity
+                                .control_names
+                                .iter()
+                                .zip(c)
+                                .map(|(name, v)| (name.clone(), Value::from(*v)))
+                                .collect()
+                        })
+                        .collect(),
+                    one_step_distance: n.one_step_distance,
+                    failures: n.failures.iter().map(|f| failure_out(f, &names)).collect(),
+                });
+            }
+            if boundary.is_none() && ks.is_empty() {
+                boundary = seed_failure.get(&(j, i)).copied();
+            }
+            if let Some(b) = boundary {
+                *boundaries.entry(b.boundary.code()).or_default() += 1;
+            }
+            points.push(PointOut {
+                i,
+                j,
+                value: g.value(i, j),
+                multiple: solutions.len() > 1,
+                solutions,
+                boundary: boundary.map(|b| b.boundary.code()),
+                boundary_detail: boundary.map(|b| b.detail.clone()),
+            });
+        }
+    }
+    let solutions = state.nodes.len();
+    let summary = SummaryOut {
+        points: points.len(),
+        in_domain: points.iter().filter(|p| !p.solutions.is_empty()).count(),
+        solutions,
+        multiple: points.iter().filter(|p| p.multiple).count(),
+        max_one_step_distance: max_d,
+        boundaries,
+        newton_iterations_per_solution: if solutions > 0 {
+            state.stats.newton_iterations as f64 / solutions as f64
+        } else {
+            0.0
+        },
+        stats: state.stats,
+    };
+    Report {
+        problem: identity.problem.clone(),
+        fingerprint: identity.fingerprint.clone(),
+        axes: [0, 1].map(|k| AxisOut {
+            name: g.axes[k].name.clone(),
+            from: g.axes[k].from,
+            to: g.axes[k].to,
+            points: if k == 0 { g.nx } else { g.ny },
+        }),
+        grid: [g.nx, g.ny],
+        stripes: g.stripes,
+        seeds: state
+            .seeds
+            .iter()
+            .map(|(&stripe, s)| match s {
+                Seed::Solved { i, j } => SeedOut {
+                    stripe,
+                    i: *i,
+                    j: *j,
+                    solved: true,
+                    failure: None,
+                },
+                Seed::Failed { i, j, failure } => SeedOut {
+                    stripe,
+                    i: *i,
+                    j: *j,
+                    solved: false,
+                    failure: Some(failure_out(failure, &names)),
+                },
+                Seed::Pending => SeedOut {
+                    stripe,
+                    i: 0,
+                    j: 0,
+                    solved: false,
+                    failure: None,
+                },
+            })
+            .collect(),
+        summary,
+        points,
+    }
+}
+
+fn unit(name: &str) -> &'static str {
+    match name {
+        "x" | "y" | "z" => "m",
+        "xd" | "yd" => "m/s",
+        _ => "",
+    }
+}
+
+/// The text summary (deterministic: no timings).
+pub fn summary_text(r: &Report) -> String {
+    let mut s = String::new();
+    let axis = |a: &AxisOut| {
+        let u = unit(&a.name);
+        let u = if u.is_empty() {
+            String::new()
+        } else {
+            format!(" {u}")
+        };
+        format!(
+            "{} in [{}, {}]{u} ({} points)",
+            a.name, a.from, a.to, a.points
+        )
+    };
+    let _ = writeln!(
+        s,
+        "domain of problem {} on the slice {} x {}, {} stripe{}",
+        r.problem,
+        axis(&r.axes[0]),
+        axis(&r.axes[1]),
+        r.stripes,
+        if r.stripes == 1 { "" } else { "s" }
+    );
+    let m = &r.summary;
+    let pct = if m.points > 0 {
+        100.0 * m.in_domain as f64 / m.points as f64
+    } else {
+        0.0
+    };
+    let _ = writeln!(
+        s,
+        "  in the domain:           {} of {} points ({pct:.1}%)",
+        m.in_domain, m.points
+    );
+    let _ = writeln!(
+        s,
+        "  more than one solution:  {} points ({} solutions in all)",
+        m.multiple, m.solutions
+    );
+    let _ = writeln!(
+        s,
+        "  one-step distance:       up to {:.4e}",
+        m.max_one_step_distance
+    );
+    let b: Vec<String> = m
+        .boundaries
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    let _ = writeln!(s, "  edge points by class:    {}", b.join(", "));
+    for sd in &r.seeds {
+        match &sd.failure {
+            None if sd.solved => {
+                let _ = writeln!(s, "  stripe {} seeded at ({}, {})", sd.stripe, sd.i, sd.j);
+            }
+            Some(f) => {
+                let _ = writeln!(
+                    s,
+                    "  stripe {} not seeded: the continuation from the reference to ({}, {}) stopped: {} ({})",
+                    sd.stripe, sd.i, sd.j, f.boundary, f.detail
+                );
+            }
+            None => {
+                let _ = writeln!(s, "  stripe {} pending", sd.stripe);
+            }
+        }
+    }
+    let st = &m.stats;
+    let _ = writeln!(
+        s,
+        "  work: {} continuations, {} neighbour steps joined by the predictor, {} Newton iterations ({:.2} per solution), {} evaluations, {} levels",
+        st.continuations,
+        st.joined,
+        st.newton_iterations,
+        m.newton_iterations_per_solution,
+        st.evaluations,
+        st.levels
+    );
+    s
+}
+
+/// The CSV table: one row per solution, one row with empty solution fields per point outside.
+pub fn csv_bytes(
+    r: &Report,
+    control_names: &[String],
+    steps: usize,
+) -> Result<Vec<u8>, DomainError> {
+    let err = |e: csv::Error| DomainError::State(format!("csv: {e}"));
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec![
+        "i".to_string(),
+        "j".into(),
+        r.axes[0].name.clone(),
+        r.axes[1].name.clone(),
+        "solution".into(),
+        "solutions".into(),
+        "one_step_distance".into(),
+    ];
+    for k in 0..steps {
+        head.extend(control_names.iter().map(|n| format!("{n}{k}")));
+    }
+    head.extend(["boundary".to_string(), "boundary_detail".into()]);
+    w.write_record(&head).map_err(err)?;
+    let width = steps * control_names.len();
+    for p in &r.points {
+        let base = [
+            p.i.to_string(),
+            p.j.to_string(),
+            format!("{:?}", p.value[0]),
+            format!("{:?}", p.value[1]),
+        ];
+        let tail = [
+            p.boundary.unwrap_or("").to_string(),
+            p.boundary_detail.clone().unwrap_or_default(),
+        ];
+        if p.solutions.is_empty() {
+            let mut row: Vec<String> = base.to_vec();
+            row.extend(["".into(), "0".into(), "".into()]);
+            row.extend(std::iter::repeat_n(String::new(), width));
+            row.extend(tail.iter().cloned());
+            w.write_record(&row).map_err(err)?;
+        }
+        for (k, s) in p.solutions.iter().enumerate() {
+            let mut row: Vec<String> = base.to_vec();
+            row.extend([
+                k.to_string(),
+                p.solutions.len().to_string(),
+                format!("{:?}", s.one_step_distance),
+            ]);
+            let mut vals: Vec<String> = s
+                .controls
+                .iter()
+                .flat_map(|c| c.values().map(|v| v.to_string()))
+                .collect();
+            vals.resize(width, String::new());
+            row.extend(vals);
+            row.extend(tail.iter().cloned());
+            w.write_record(&row).map_err(err)?;
+        }
+    }
+    w.into_inner()
+        .map_err(|e| DomainError::State(format!("csv: {e}")))
+}
+
+/// The JSON document (`schema: 1`).
+pub fn json_value(r: &Report) -> Value {
+    let mut doc = Map::new();
+    doc.insert("schema".into(), Value::from(1));
+    if let Ok(Value::Object(fields)) = serde_json::to_value(r) {
+        doc.extend(fields);
+    }
+    Value::Object(doc)
+}
+
+/// Green by one-step distance: brightest at zero (one-step correction), darkest at `max`.
+pub fn green(d: f64, max: f64) -> RGBColor {
+    let t = if max > 0.0 {
+        (d / max).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let lerp = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
+    RGBColor(lerp(70.0, 0.0), lerp(255.0, 55.0), lerp(70.0, 0.0))
+}
+
+/// Figure size in pixels.
+pub const FIGURE: (u32, u32) = (860, 700);
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (main, bar) = root.split_horizontally(FIGURE.0 - 140);
+    let [ax, ay] = &r.axes;
+    let half = |a: &AxisOut| {
+        if a.points > 1 {
+            0.5 * (a.to - a.from) / (a.points - 1) as f64
+        } else {
+            0.5e-3_f64.max(a.from.abs() * 1e-3)
+        }
+    };
+    let (hx, hy) = (half(ax), half(ay));
+    let label = |a: &AxisOut| {
+        let u = unit(&a.name);
+        if u.is_empty() {
+            format!("Δ{}", a.name)
+        } else {
+            format!("Δ{} [{u}]", a.name)
+        }
+    };
+    let mut chart = ChartBuilder::on(&main)
+        .caption(
+            format!("domain of the deadbeat control law {}", r.problem),
+            (FAMILY, 20),
+        )
+        .margin(14)
+        .x_label_area_size(48)
+        .y_label_area_size(70)
+        .build_cartesian_2d(ax.from - hx..ax.to + hx, ay.from - hy..ay.to + hy)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(label(ax))
+        .y_desc(label(ay))
+        .label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 16))
+        .draw()
+        .map_err(e)?;
+    let max = r.summary.max_one_step_distance;
+    chart
+        .draw_series(r.points.iter().filter_map(|p| {
+            // Where several solutions exist, the one closest to one-step correction is shown
+            // (the bright tongue over the dark annulus of Fig. 7).
+            let d = p
+                .solutions
+                .iter()
+                .map(|s| s.one_step_distance)
+                .min_by(|a, b| a.total_cmp(b))?;
+            let [a, b] = p.value;
+            Some(Rectangle::new(
+                [(a - hx, b - hy), (a + hx, b + hy)],
+                green(d, max).filled(),
+            ))
+        }))
+        .map_err(e)?;
+    let inside = |a: &AxisOut, h: f64| a.from - h <= 0.0 && 0.0 <= a.to + h;
+    if inside(ax, hx) && inside(ay, hy) {
+        chart
+            .draw_series([Cross::new((0.0, 0.0), 7, BLACK.stroke_width(2))])
+            .map_err(e)?;
+        chart
+            .draw_series([Text::new(
+                "reference",
+                (
+                    2.0 * hx.max((ax.to - ax.from) / 80.0),
+                    2.0 * hy.max((ay.to - ay.from) / 80.0),
+                ),
+                (FAMILY, 13).into_font().color(&BLACK),
+            )])
+            .map_err(e)?;
+    }
+    // The colour bar.
+    let top = if max > 0.0 { max } else { 1.0 };
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_top(48)
+        .margin_bottom(62)
+        .margin_left(8)
+        .margin_right(8)
+        .y_label_area_size(62)
+        .caption("one-step distance", (FAMILY, 13))
+        .build_cartesian_2d(0.0..1.0, 0.0..top)
+        .map_err(e)?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_label_formatter(&|v| format!("{v:.3}"))
+        .label_style((FAMILY, 12))
+        .draw()
+        .map_err(e)?;
+    let n = 120;
+    cb.draw_series((0..n).map(|k| {
+        let lo = top * k as f64 / n as f64;
+        let hi = top * (k + 1) as f64 / n as f64;
+        Rectangle::new([(0.0, lo), (1.0, hi)], green(lo, top).filled())
+    }))
+    .map_err(e)?;
+    root.present().map_err(|x| x.to_string())?;
+    Ok(())
+}
+
+/// Write the figure as SVG.
+pub fn write_svg(r: &Report, path: &Path) -> Result<(), DomainError> {
+    crate::plot::init();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, FIGURE).into_drawing_area();
+        draw(root, r).map_err(|m| DomainError::State(format!("svg: {m}")))?;
+    }
+    write_atomically(path, svg.as_bytes())
+        .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
+}
+
+/// Write the figure as PNG: the encoder writes a temporary file beside the target, whose bytes
+/// then land atomically.
+pub fn write_png(r: &Report, path: &Path) -> Result<(), DomainError> {
+    crate::plot::init();
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.render.png", std::process::id()));
+    let drawn = draw(BitMapBackend::new(&tmp, FIGURE).into_drawing_area(), r);
+    let bytes = drawn.and_then(|()| std::fs::read(&tmp).map_err(|e| e.to_string()));
+    let _ = std::fs::remove_file(&tmp);
+    let bytes = bytes.map_err(|m| DomainError::State(format!("png: {m}")))?;
+    write_atomically(path, &bytes)
+        .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
+}
