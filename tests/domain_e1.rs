@@ -1,0 +1,170 @@
+//! `slipc domain` on the sprinter's control laws (paper §3.4): small slices of E1 (Figs. 7–8)
+//! and G (Fig. 9), through the command line, with resume, shards, threads and the figures.
+
+use serde_json::Value;
+
+fn slipc(args: &[&str]) -> (i32, String, String) {
+    let mut out = Vec::new();
+    let mut err = Vec::new();
+    let mut all = vec!["slipc".to_string()];
+    all.extend(args.iter().map(|s| s.to_string()));
+    let status = slipc::cli::main_with(all, &mut out, &mut err);
+    (
+        status,
+        String::from_utf8_lossy(&out).into_owned(),
+        String::from_utf8_lossy(&err).into_owned(),
+    )
+}
+
+const E1: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/e1.slip");
+const G: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/g.slip");
+const SLICE: &str = "x=-0.03:0.03,y=-0.03:0.03";
+
+fn json(args: &[&str]) -> Value {
+    let (status, out, err) = slipc(args);
+    assert_eq!(status, 0, "{err}{out}");
+    serde_json::from_str(&out).unwrap()
+}
+
+fn points(v: &Value) -> &Vec<Value> {
+    v["points"].as_array().unwrap()
+}
+
+#[test]
+fn e1_small_slice_contains_the_reference_and_is_symmetric_in_y() {
+    let v = json(&["domain", E1, "--slice", SLICE, "--grid", "21x21", "--json"]);
+    assert_eq!(v["schema"], 1);
+    assert_eq!(v["grid"], serde_json::json!([21, 21]));
+    let ps = points(&v);
+    let at = |i: usize, j: usize| &ps[j * 21 + i];
+    // The reference is the grid point (10, 10): one-step correction, the reference controls.
+    let r = at(10, 10);
+    assert_eq!(r["value"], serde_json::json!([0.0, 0.0]));
+    let d = r["solutions"][0]["one_step_distance"].as_f64().unwrap();
+    assert!(d < 1e-9, "{d}");
+    for i in 0..21 {
+        for j in 0..21 {
+            let (p, q) = (at(i, j), at(i, 20 - j));
+            let (sp, sq) = (&p["solutions"][0], &q["solutions"][0]);
+            let dp = sp["one_step_distance"].as_f64().unwrap();
+            let dq = sq["one_step_distance"].as_f64().unwrap();
+            assert!((dp - dq).abs() < 1e-8, "({i},{j}): {dp} vs {dq}");
+            for (cp, cq) in sp["controls"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(sq["controls"].as_array().unwrap())
+            {
+                let f = |c: &Value, k: &str| c[k].as_f64().unwrap();
+                assert!((f(cp, "phi") + f(cq, "phi")).abs() < 1e-8);
+                assert!((f(cp, "theta") - f(cq, "theta")).abs() < 1e-8);
+                assert!((f(cp, "kd") - f(cq, "kd")).abs() < 1e-4);
+            }
+        }
+    }
+}
+
+#[test]
+fn g_corrects_in_one_step_along_the_x_axis() {
+    let v = json(&["domain", G, "--slice", SLICE, "--grid", "21x11", "--json"]);
+    let ps = points(&v);
+    for p in ps.iter().filter(|p| p["j"] == 5) {
+        assert_eq!(p["value"][1], 0.0);
+        let d = p["solutions"][0]["one_step_distance"].as_f64().unwrap();
+        assert!(d <= 1e-9, "{p}");
+    }
+    // Off the axis the correction takes two steps.
+    let off = ps.iter().find(|p| p["j"] == 0 && p["i"] == 10).unwrap();
+    assert!(off["solutions"][0]["one_step_distance"].as_f64().unwrap() > 1e-3);
+}
+
+#[test]
+fn threads_resume_and_shards_give_the_same_document() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |n: &str| dir.path().join(n).to_string_lossy().into_owned();
+    let base = [
+        "domain",
+        E1,
+        "--slice",
+        SLICE,
+        "--grid",
+        "15x15",
+        "--stripes",
+        "2",
+    ];
+    let with = |extra: &[&str]| {
+        let mut a: Vec<&str> = base.to_vec();
+        a.extend(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let run = |extra: &[&str]| {
+        let a = with(extra);
+        json(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let one = run(&["--threads", "1", "--json"]);
+    let two = run(&["--threads", "2", "--json"]);
+    assert_eq!(one, two);
+
+    // Killed after some solutions (test hook), then resumed.
+    let cp = path("e1.state");
+    let a = with(&["--checkpoint", &cp, "--stop-after", "60"]);
+    let (status, _, err) = slipc(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(status, 3, "{err}");
+    let resumed = run(&["--checkpoint", &cp, "--resume", "--json"]);
+    assert_eq!(resumed, one);
+
+    // Two shards, merged.
+    let (s1, s2, m) = (path("s1"), path("s2"), path("merged"));
+    for (k, f) in [("1/2", &s1), ("2/2", &s2)] {
+        let a = with(&["--shard", k, "--checkpoint", f]);
+        let (status, _, err) = slipc(&a.iter().map(String::as_str).collect::<Vec<_>>());
+        assert_eq!(status, 0, "{err}");
+    }
+    let merged = json(&["domain", "merge", &s1, &s2, "--out", &m, "--json"]);
+    assert_eq!(merged, one);
+    // A missing shard is an error, not a partial map.
+    let (status, _, err) = slipc(&["domain", "merge", &s1, "--out", &m]);
+    assert_eq!(status, 1);
+    assert!(err.contains("missing"), "{err}");
+}
+
+#[test]
+fn summary_snapshot_and_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("e1.png");
+    let svg = dir.path().join("e1.svg");
+    let csv = dir.path().join("e1.csv");
+    let (status, out, err) = slipc(&[
+        "domain",
+        E1,
+        // Wide enough to meet the folds of Fig. 7's tongue.
+        "--slice",
+        "x=-0.5:0.5,y=-0.3:0.3",
+        "--grid",
+        "11x13",
+        "--png",
+        png.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(status, 0, "{err}");
+    insta::assert_snapshot!("domain_e1_summary", out);
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let be = |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
+    assert_eq!(
+        (be(16), be(20)),
+        slipc::domain::output::FIGURE,
+        "IHDR width and height"
+    );
+    // A white page compresses to a few kB; a filled map does not.
+    assert!(bytes.len() > 10_000, "{} bytes", bytes.len());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("width=\"860\"") && text.contains("height=\"700\""));
+    assert!(text.matches("<rect").count() > 60, "the cells are drawn");
+    let table = std::fs::read_to_string(&csv).unwrap();
+    assert!(table.lines().count() > 143);
+    assert!(table.starts_with("i,j,x,y,solution,solutions,one_step_distance,theta0,"));
+}
