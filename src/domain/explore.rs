@@ -54,6 +54,9 @@ pub struct Stats {
     pub accepted: u64,
     pub rejected: u64,
     pub levels: u64,
+    /// Folds followed around by pseudo-arclength, and the linearisations that took.
+    pub folds_followed: u64,
+    pub arc_evaluations: u64,
 }
 
 impl Stats {
@@ -64,6 +67,8 @@ impl Stats {
         self.evaluations += o.evaluations;
         self.accepted += o.accepted;
         self.rejected += o.rejected;
+        self.folds_followed += o.folds_followed;
+        self.arc_evaluations += o.arc_evaluations;
     }
 }
 
@@ -722,8 +727,11 @@ fn run_group<S: Slice>(
                     // target).
                     let p_src = ctx.slice.parameters([va, vb]);
                     let u_src = DVector::from_column_slice(&src.u);
-                    if let Some((at_target, r)) = turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats)
-                    {
+                    let before = stats.evaluations;
+                    let turned = turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats);
+                    stats.folds_followed += 1;
+                    stats.arc_evaluations += stats.evaluations - before;
+                    if let Some((at_target, r)) = turned {
                         let (i, j) = if at_target { (ti, tj) } else { (src.i, src.j) };
                         let known_here = |n: &&Node| close(&n.u, r.u.as_slice(), cfg.same);
                         let fresh = !(at_target

@@ -290,9 +290,9 @@ impl Default for ExploreConfig {
             fold_drop: 0.05,
             same: 1e-5,
             turn_folds: true,
-            arc_first: 0.05,
+            arc_first: 0.2,
             arc_min: 1e-7,
-            arc_max: 0.5,
+            arc_max: 1.0,
             arc_steps: 400,
             stop_after: None,
         }
@@ -660,6 +660,8 @@ pub fn merge(parts: Vec<(Identity, State)>) -> Result<(Identity, State), DomainE
         stats.evaluations += s.stats.evaluations;
         stats.accepted += s.stats.accepted;
         stats.rejected += s.stats.rejected;
+        stats.folds_followed += s.stats.folds_followed;
+        stats.arc_evaluations += s.stats.arc_evaluations;
         stats.levels = stats.levels.max(s.stats.levels);
     }
     let missing: Vec<String> = (0..grid.stripes)

@@ -76,6 +76,9 @@ pub struct SummaryOut {
     pub max_one_step_distance: f64,
     /// Edge points by class.
     pub boundaries: BTreeMap<&'static str, usize>,
+    /// Failed directions of every solution by class (also those towards points that another
+    /// sheet covers: the edges of the sheets).
+    pub failed_directions: BTreeMap<&'static str, usize>,
     pub newton_iterations_per_solution: f64,
     pub stats: Stats,
 }
@@ -188,7 +191,13 @@ pub fn report(identity: &Identity, state: &State) -> Report {
         }
     }
     let solutions = state.nodes.len();
+    let mut failed_directions: BTreeMap<&'static str, usize> =
+        Boundary::ALL.iter().map(|b| (b.code(), 0)).collect();
+    for f in state.nodes.iter().flat_map(|n| &n.failures) {
+        *failed_directions.entry(f.boundary.code()).or_default() += 1;
+    }
     let summary = SummaryOut {
+        failed_directions,
         points: points.len(),
         in_domain: points.iter().filter(|p| !p.solutions.is_empty()).count(),
         solutions,
@@ -304,6 +313,12 @@ pub fn summary_text(r: &Report) -> String {
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     let _ = writeln!(s, "  edge points by class:    {}", b.join(", "));
+    let f: Vec<String> = m
+        .failed_directions
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    let _ = writeln!(s, "  failed directions:       {}", f.join(", "));
     for sd in &r.seeds {
         match &sd.failure {
             None if sd.solved => {
