@@ -133,11 +133,11 @@ pub(crate) struct Ctx<'a, S: Slice> {
     pub ref_sigma: f64,
 }
 
-/// A solved point on the way: unknowns and the linearisation there.
+/// A solved point on the way: unknowns and, once computed, the linearisation there.
 struct Point {
     p: DVector<f64>,
     u: DVector<f64>,
-    lin: Linearised,
+    lin: Option<Linearised>,
 }
 
 /// The result of one continuation between two parameter points.
@@ -275,22 +275,27 @@ fn continue_to<S: Slice>(
         let du = match (at_start, first_du) {
             (true, Some(t)) => t * h,
             _ => {
-                if cur.lin_opt().is_none() {
+                let lin = match cur.lin.take() {
+                    Some(l) => l,
                     // The start came without its linearisation: compute it once.
-                    stats.evaluations += 1;
-                    match map.linearise(&cur.p, &cur.u) {
-                        Ok(l) => cur.lin = l,
-                        Err(e) => {
-                            let (boundary, detail) = slice.classify(&e);
-                            return Err(Stopped {
-                                reached: s,
-                                boundary,
-                                detail,
-                            });
+                    None => {
+                        stats.evaluations += 1;
+                        match map.linearise(&cur.p, &cur.u) {
+                            Ok(l) => l,
+                            Err(e) => {
+                                let (boundary, detail) = slice.classify(&e);
+                                return Err(Stopped {
+                                    reached: s,
+                                    boundary,
+                                    detail,
+                                });
+                            }
                         }
                     }
-                }
-                match tangent(&cur.lin, &(&total * h)) {
+                };
+                let t = tangent(&lin, &(&total * h));
+                cur.lin = Some(lin);
+                match t {
                     Some(t) => t,
                     None => {
                         return Err(Stopped {
@@ -321,7 +326,7 @@ fn continue_to<S: Slice>(
                 cur = Point {
                     p: p_next,
                     u: r.u,
-                    lin: r.lin,
+                    lin: Some(r.lin),
                 };
                 at_start = false;
                 ds = h * cfg.growth;
@@ -333,24 +338,6 @@ fn continue_to<S: Slice>(
                 ds = h / 2.0;
             }
         }
-    }
-}
-
-impl Point {
-    /// A point whose linearisation is not known yet (an empty `f` marks it).
-    fn bare(p: DVector<f64>, u: DVector<f64>) -> Point {
-        Point {
-            p,
-            u,
-            lin: Linearised {
-                f: DVector::zeros(0),
-                f_u: DMatrix::zeros(0, 0),
-                f_p: DMatrix::zeros(0, 0),
-            },
-        }
-    }
-    fn lin_opt(&self) -> Option<&Linearised> {
-        (self.lin.f.len() == self.u.len()).then_some(&self.lin)
     }
 }
 
@@ -386,8 +373,8 @@ fn turn_fold<S: Slice>(
         extended(lin, t)
             .lu()
             .solve(&rhs)
-            .filter(|v| v.iter().all(|x| x.is_finite()))
             .map(|v| v.normalize())
+            .filter(|v| v.iter().all(|x| x.is_finite()))
     };
     stats.evaluations += 1;
     let lin0 = map.linearise(p_s, u_s).ok()?;
@@ -463,6 +450,14 @@ fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<
             reached: 1.0,
         });
     };
+    if !r.u.iter().all(|v| v.is_finite()) {
+        return Err(Failure {
+            direction: None,
+            boundary: Boundary::NoConvergence,
+            detail: "non-finite unknowns".into(),
+            reached: 1.0,
+        });
+    }
     let record = ctx
         .slice
         .record(ctx.grid.value(i, j), &r.u)
@@ -472,6 +467,14 @@ fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<
             detail,
             reached: 1.0,
         })?;
+    if !(record.one_step_distance.is_finite() && record.controls.iter().all(|v| v.is_finite())) {
+        return Err(Failure {
+            direction: None,
+            boundary: Boundary::NoConvergence,
+            detail: "non-finite controls or distance".into(),
+            reached: 1.0,
+        });
+    }
     Ok(Node {
         i,
         j,
@@ -522,7 +525,11 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     let (i, j) = ctx.grid.seed_point(stripe);
     let (p0, u0) = ctx.slice.reference();
     let p_to = ctx.slice.parameters(ctx.grid.value(i, j));
-    let start = Point::bare(p0, u0);
+    let start = Point {
+        p: p0,
+        u: u0,
+        lin: None,
+    };
     let outcome = continue_to(ctx, start, ctx.ref_sigma, None, &p_to, &mut stats)
         .map_err(|st| Failure {
             direction: None,
@@ -705,7 +712,11 @@ fn run_group<S: Slice>(
             stats.joined += 1;
             continue;
         }
-        let start = Point::bare(ctx.slice.parameters([va, vb]), u_src);
+        let start = Point {
+            p: ctx.slice.parameters([va, vb]),
+            u: u_src,
+            lin: None,
+        };
         match continue_to(ctx, start, src.sigma_min, Some(&du), &p_to, &mut stats) {
             Ok(r) => {
                 let same = |n: &Node| close(&n.u, r.u.as_slice(), cfg.same);

@@ -468,9 +468,30 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<
         .y_label_area_size(70)
         .build_cartesian_2d(ax.from - hx..ax.to + hx, ay.from - hy..ay.to + hy)
         .map_err(e)?;
+    // Enough decimals for the span, and no "-0.0".
+    let decimals = |a: &AxisOut| {
+        let span = (a.to - a.from).abs().max(1e-9);
+        (1.0 - span.log10().floor()).clamp(0.0, 8.0) as usize
+    };
+    let (dx, dy) = (decimals(ax), decimals(ay));
+    let tick = |v: f64, d: usize| {
+        let s = format!("{v:.d$}");
+        if s.trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            s.trim_start_matches('-').to_string()
+        } else {
+            s
+        }
+    };
+    let fx = |v: &f64| tick(*v, dx);
+    let fy = |v: &f64| tick(*v, dy);
     chart
         .configure_mesh()
         .disable_mesh()
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
         .x_desc(label(ax))
         .y_desc(label(ay))
         .label_style((FAMILY, 14))
