@@ -131,6 +131,8 @@ pub(crate) struct Ctx<'a, S: Slice> {
     pub cfg: &'a ExploreConfig,
     /// Smallest singular value of `F_u` at the reference: the scale of the fold test.
     pub ref_sigma: f64,
+    /// Period of each unknown, if any.
+    pub periods: Vec<Option<f64>>,
 }
 
 /// A solved point on the way: unknowns and, once computed, the linearisation there.
@@ -246,8 +248,10 @@ fn continue_to<S: Slice>(
     let mut ds = 1.0;
     let mut last: Option<NewtonStop<<S::Map as ParametrisedMap>::Error>> = None;
     let mut at_start = true;
+    let mut tries = 0;
     loop {
-        if ds < cfg.min_fraction {
+        tries += 1;
+        if ds < cfg.min_fraction || tries > cfg.max_substeps {
             let relative = cur_sigma / ctx.ref_sigma;
             let (boundary, detail) = match last {
                 _ if relative < cfg.fold_drop => (
@@ -427,7 +431,7 @@ fn turn_fold<S: Slice>(
             let guess = (w.rows(0, n) + (v.rows(0, n) - w.rows(0, n)) * f).into_owned();
             let r = newton(map, &at(l_end), guess, cfg, stats).ok()?;
             let target = l_end == 1.0;
-            if !target && close(r.u.as_slice(), u_s.as_slice(), cfg.same) {
+            if !target && close(r.u.as_slice(), u_s.as_slice(), cfg.same, &ctx.periods) {
                 return None;
             }
             return Some((target, r));
@@ -497,9 +501,33 @@ fn axis_directions<S: Slice>(slice: &S) -> [DVector<f64>; 2] {
     ]
 }
 
-/// Max-norm comparison of scaled unknowns.
-fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
-    a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
+/// The difference `a - b` of two unknowns, wrapped to the nearest period when it has one
+/// (angles: `phi` and `phi + 2 pi` are the same control, and continuation around a hole in the
+/// domain can come back with the other).
+fn wrapped(a: f64, b: f64, period: Option<f64>) -> f64 {
+    let d = a - b;
+    match period {
+        Some(p) if p > 0.0 => d - p * (d / p).round(),
+        _ => d,
+    }
+}
+
+/// Max-norm comparison of scaled unknowns, modulo their periods.
+fn close(a: &[f64], b: &[f64], tol: f64, periods: &[Option<f64>]) -> bool {
+    a.iter()
+        .zip(b)
+        .enumerate()
+        .all(|(k, (x, y))| wrapped(*x, *y, periods.get(k).copied().flatten()).abs() <= tol)
+}
+
+/// Euclidean distance of scaled unknowns, modulo their periods.
+fn distance(a: &[f64], b: &[f64], periods: &[Option<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .enumerate()
+        .map(|(k, (x, y))| wrapped(*x, *y, periods.get(k).copied().flatten()).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// One attempted step from a solved node to a neighbour.
@@ -578,6 +606,7 @@ pub fn explore<S: Slice>(
         grid: &grid,
         cfg,
         ref_sigma: reference_sigma(slice).map_err(Halt::Error)?,
+        periods: slice.periods(),
     };
     // Level 0: the seeds, one per stripe, in parallel.
     let pending: Vec<usize> = state
@@ -648,7 +677,7 @@ pub fn explore<S: Slice>(
                 let list = at.entry((n.i, n.j)).or_default();
                 if list
                     .iter()
-                    .any(|&k| close(&state.nodes[k].u, &n.u, cfg.same))
+                    .any(|&k| close(&state.nodes[k].u, &n.u, cfg.same, &ctx.periods))
                 {
                     continue;
                 }
@@ -700,14 +729,7 @@ fn run_group<S: Slice>(
         let u_src = DVector::from_column_slice(&src.u);
         let predicted = &u_src + &du;
         let reach = cfg.join * du.norm() + cfg.guard_floor;
-        let joins = |u: &[f64]| {
-            u.iter()
-                .zip(predicted.iter())
-                .map(|(x, y)| (x - y) * (x - y))
-                .sum::<f64>()
-                .sqrt()
-                <= reach
-        };
+        let joins = |u: &[f64]| distance(u, predicted.as_slice(), &ctx.periods) <= reach;
         if known.iter().any(|n| joins(&n.u)) || found.iter().any(|n| joins(&n.u)) {
             stats.joined += 1;
             continue;
@@ -719,7 +741,7 @@ fn run_group<S: Slice>(
         };
         match continue_to(ctx, start, src.sigma_min, Some(&du), &p_to, &mut stats) {
             Ok(r) => {
-                let same = |n: &Node| close(&n.u, r.u.as_slice(), cfg.same);
+                let same = |n: &Node| close(&n.u, r.u.as_slice(), cfg.same, &ctx.periods);
                 if known.iter().any(|n| same(n)) || found.iter().any(same) {
                     continue;
                 }
@@ -744,7 +766,8 @@ fn run_group<S: Slice>(
                     stats.arc_evaluations += stats.evaluations - before;
                     if let Some((at_target, r)) = turned {
                         let (i, j) = if at_target { (ti, tj) } else { (src.i, src.j) };
-                        let known_here = |n: &&Node| close(&n.u, r.u.as_slice(), cfg.same);
+                        let known_here =
+                            |n: &&Node| close(&n.u, r.u.as_slice(), cfg.same, &ctx.periods);
                         let fresh = !(at_target
                             && (known.iter().any(known_here)
                                 || found.iter().any(|n| known_here(&n))));

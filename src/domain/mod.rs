@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::lower::TargetMap;
-use crate::model::{Apex, DomainError as ModelError, Leave};
+use crate::model::{Apex, Chart, DomainError as ModelError, Leave};
 use crate::solve::ParametrisedMap;
 
 pub use explore::{Halt, Node, Seed, State, Stats, explore};
@@ -240,6 +240,11 @@ pub trait Slice: Sync {
     fn record(&self, value: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)>;
     /// The boundary class and a detail of an evaluation failure.
     fn classify(&self, e: &<Self::Map as ParametrisedMap>::Error) -> (Boundary, String);
+    /// The period of each unknown (angles), if any: solutions that differ by whole periods are
+    /// the same. Default: none.
+    fn periods(&self) -> Vec<Option<f64>> {
+        Vec::new()
+    }
 }
 
 /// Settings of the exploration.
@@ -257,8 +262,9 @@ pub struct ExploreConfig {
     pub join: f64,
     /// Growth of the sub-step after an accepted one.
     pub growth: f64,
-    /// Give up below this fraction of a grid spacing.
+    /// Give up below this fraction of a grid spacing, or after this many sub-steps.
     pub min_fraction: f64,
+    pub max_substeps: usize,
     /// A failure where the smallest singular value fell below this fraction of the reference's
     /// is a fold.
     pub fold_drop: f64,
@@ -287,13 +293,14 @@ impl Default for ExploreConfig {
             join: 0.25,
             growth: 1.3,
             min_fraction: 1.0 / 64.0,
+            max_substeps: 40,
             fold_drop: 0.05,
             same: 1e-5,
             turn_folds: true,
             arc_first: 0.2,
             arc_min: 1e-7,
             arc_max: 1.0,
-            arc_steps: 400,
+            arc_steps: 100,
             stop_after: None,
         }
     }
@@ -353,7 +360,14 @@ impl Slice for SlipSlice {
             .map
             .step_controls(u)
             .iter()
-            .flat_map(|c| self.map.chart.to_angles(c, l))
+            .flat_map(|c| {
+                let mut a = self.map.chart.to_angles(c, l);
+                // Angles in (-pi, pi]: continuation may have wound them by whole turns.
+                for v in &mut a[..2] {
+                    *v = wrap_angle(*v);
+                }
+                a
+            })
             .collect();
         let d = apexes
             .get(1)
@@ -365,12 +379,27 @@ impl Slice for SlipSlice {
             one_step_distance: d,
         })
     }
+    fn periods(&self) -> Vec<Option<f64>> {
+        let angles = self.map.chart == Chart::Angles;
+        self.map
+            .unknowns
+            .iter()
+            .map(|k| (angles && k.index < 2).then_some(std::f64::consts::TAU / k.scale))
+            .collect()
+    }
     fn classify(&self, e: &ModelError) -> (Boundary, String) {
         (
             Boundary::of_leave(&e.leave),
             format!("{} at step {}", e.leave.code(), e.step),
         )
     }
+}
+
+/// An angle in `(-pi, pi]`.
+fn wrap_angle(v: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = v - TAU * (v / TAU).round();
+    if w <= -PI { w + TAU } else { w }
 }
 
 // ---------------------------------------------------------------------------------------------
