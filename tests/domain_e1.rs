@@ -168,3 +168,38 @@ fn summary_snapshot_and_figures() {
     assert!(table.lines().count() > 143);
     assert!(table.starts_with("i,j,x,y,solution,solutions,one_step_distance,theta0,"));
 }
+
+#[test]
+fn the_wide_e1_slice_shows_fig7s_two_solutions_at_the_reference() {
+    // Coarse, but wide enough for the holes and the dark sheet around the tongue. Without
+    // comparing angles modulo whole turns this slice never finished (phi came back + 2 pi).
+    let v = json(&[
+        "domain",
+        E1,
+        "--slice",
+        "x=-3:3,y=-1.5:1.5",
+        "--grid",
+        "31x16",
+        "--json",
+    ]);
+    let m = &v["summary"];
+    assert!(m["solutions"].as_u64().unwrap() < 2 * 496, "{m}");
+    let far = m["max_one_step_distance"].as_f64().unwrap();
+    assert!(
+        (far - 17.33).abs() < 0.05,
+        "Fig. 7's darkest green is 17.33: {far}"
+    );
+    // The grid point nearest the reference (x = 0, y = -0.1): a bright and a dark solution.
+    let p = &points(&v)[7 * 31 + 15];
+    let d: Vec<f64> = p["solutions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["one_step_distance"].as_f64().unwrap())
+        .collect();
+    assert_eq!(p["multiple"], true, "{p}");
+    assert!(
+        d.iter().any(|&x| x < 0.5) && d.iter().any(|&x| x > 15.0),
+        "{d:?}"
+    );
+}
