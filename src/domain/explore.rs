@@ -554,11 +554,33 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     let (p0, u0) = ctx.slice.reference();
     let p_to = ctx.slice.parameters(ctx.grid.value(i, j));
     let start = Point {
-        p: p0,
-        u: u0,
+        p: p0.clone(),
+        u: u0.clone(),
         lin: None,
     };
-    let outcome = continue_to(ctx, start, ctx.ref_sigma, None, &p_to, &mut stats)
+    let direct = continue_to(ctx, start, ctx.ref_sigma, None, &p_to, &mut stats);
+    // A fold between the reference and the seed point: follow it around, and continue on the
+    // other sheet (Fig. 7's dark sheet also solves the reference), so that a stripe away from
+    // the tongue is still seeded.
+    let reached = match direct {
+        Err(st) if st.boundary == Boundary::Fold && ctx.cfg.turn_folds => {
+            match turn_fold(ctx, &p0, &u0, &p_to, &mut stats) {
+                Some((true, r)) => Ok(r),
+                Some((false, r)) => {
+                    let sigma = sigma_min(&r.lin.f_u);
+                    let other = Point {
+                        p: p0,
+                        u: r.u,
+                        lin: Some(r.lin),
+                    };
+                    continue_to(ctx, other, sigma, None, &p_to, &mut stats).map_err(|_| st)
+                }
+                None => Err(st),
+            }
+        }
+        other => other,
+    };
+    let outcome = reached
         .map_err(|st| Failure {
             direction: None,
             boundary: st.boundary,
