@@ -594,6 +594,91 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     }
 }
 
+/// The subsampling of the coarse pass that seeds stripes: the largest of 8, 4, 2 that divides
+/// both axes' intervals (so coarse points are fine grid points).
+fn coarse_factor(g: &Grid) -> Option<usize> {
+    [8, 4, 2].into_iter().find(|&f| {
+        (g.nx - 1).is_multiple_of(f) && (g.ny - 1).is_multiple_of(f) && g.nx > f && g.ny > f
+    })
+}
+
+/// Seeds of every stripe from a coarse map of the whole slice (one stripe, every `f`-th grid
+/// point): each coarse solution in a stripe this run computes is re-solved at its fine grid
+/// point and starts that stripe's exploration. Every shard computes the same coarse map, so
+/// shards stay independent and their merge equals a single run, while a stripe is seeded on
+/// every sheet the coarse map reached through the others. The coarse pass's work is counted
+/// by the run that owns stripe 0, so that a merge counts it once.
+fn coarse_seed<S: Slice>(ctx: &Ctx<S>, state: &mut State, f: usize) -> Result<(), Halt> {
+    let g = ctx.grid;
+    let cgrid = Grid::new(g.axes.clone(), (g.nx - 1) / f + 1, (g.ny - 1) / f + 1, 1)
+        .map_err(Halt::Error)?;
+    let mut coarse = State::new(cgrid, vec![0]);
+    let cfg = ExploreConfig {
+        stop_after: None,
+        ..*ctx.cfg
+    };
+    explore(ctx.slice, &mut coarse, &cfg, &mut |_| Ok(()))?;
+    if state.stripes.contains(&0) {
+        state.stats.add(&coarse.stats);
+    }
+    let picked: Vec<(usize, usize, Vec<f64>)> = coarse
+        .nodes
+        .iter()
+        .map(|n| (n.i * f, n.j * f, n.u.clone()))
+        .filter(|(_, j, _)| state.stripes.contains(&g.stripe_of(*j)))
+        .collect();
+    let solved: Vec<(Option<Node>, Stats)> = picked
+        .par_iter()
+        .map(|(i, j, u)| {
+            let mut st = Stats::default();
+            let p = ctx.slice.parameters(g.value(*i, *j));
+            let node = newton(
+                ctx.slice.map(),
+                &p,
+                DVector::from_column_slice(u),
+                ctx.cfg,
+                &mut st,
+            )
+            .ok()
+            .and_then(|r| make_node(ctx, *i, *j, &r).ok());
+            (node, st)
+        })
+        .collect();
+    for (node, st) in solved {
+        state.stats.add(&st);
+        let Some(n) = node else { continue };
+        let dup = state
+            .nodes
+            .iter()
+            .any(|m| (m.i, m.j) == (n.i, n.j) && close(&m.u, &n.u, ctx.cfg.same, &ctx.periods));
+        if !dup {
+            state.frontier.push(state.nodes.len());
+            state.nodes.push(n);
+        }
+    }
+    for &k in &state.stripes {
+        let first = state.nodes.iter().find(|n| n.stripe == k);
+        let sd = match first {
+            Some(n) => Seed::Solved { i: n.i, j: n.j },
+            None => {
+                let (i, j) = g.seed_point(k);
+                Seed::Failed {
+                    i,
+                    j,
+                    failure: Failure {
+                        direction: None,
+                        boundary: Boundary::NoConvergence,
+                        detail: "the coarse map has no solution in this stripe".into(),
+                        reached: 0.0,
+                    },
+                }
+            }
+        };
+        state.seeds.insert(k, sd);
+    }
+    Ok(())
+}
+
 /// The smallest singular value of `F_u` at the reference point.
 pub fn reference_sigma<S: Slice>(slice: &S) -> Result<f64, DomainError> {
     let (p, u) = slice.reference();
@@ -637,7 +722,12 @@ pub fn explore<S: Slice>(
         .filter(|(_, s)| matches!(s, Seed::Pending))
         .map(|(&k, _)| k)
         .collect();
-    if !pending.is_empty() {
+    let coarse = coarse_factor(&grid).filter(|_| grid.stripes > 1 && cfg.coarse_seeds);
+    if let (false, Some(f)) = (pending.is_empty(), coarse) {
+        coarse_seed(&ctx, state, f)?;
+        state.stats.levels += 1;
+        observe(state).map_err(Halt::Error)?;
+    } else if !pending.is_empty() {
         let seeds: Vec<(usize, Seeded)> = pending.par_iter().map(|&k| (k, seed(&ctx, k))).collect();
         for (k, (sd, node, st)) in seeds {
             state.seeds.insert(k, sd);

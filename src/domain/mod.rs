@@ -279,6 +279,9 @@ pub struct ExploreConfig {
     pub arc_min: f64,
     pub arc_max: f64,
     pub arc_steps: usize,
+    /// With more than one stripe, seed every stripe from a coarse map of the whole slice
+    /// (rather than by continuation from the reference alone).
+    pub coarse_seeds: bool,
     /// Test hook: stop at the first level boundary with at least this many solutions.
     pub stop_after: Option<usize>,
 }
@@ -301,6 +304,7 @@ impl Default for ExploreConfig {
             arc_min: 1e-7,
             arc_max: 1.0,
             arc_steps: 100,
+            coarse_seeds: true,
             stop_after: None,
         }
     }
