@@ -394,7 +394,7 @@ impl Slice for SlipSlice {
     fn classify(&self, e: &ModelError) -> (Boundary, String) {
         (
             Boundary::of_leave(&e.leave),
-            format!("{} at step {}", e.leave.code(), e.step),
+            format!("{} at step {}: {}", e.leave.code(), e.step, e.leave),
         )
     }
 }
