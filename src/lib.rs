@@ -21,6 +21,8 @@
 //!   control law at a perturbed apex.
 //! - [`sim`]: closed-loop runs under the first-step or schedule policy, robustness studies
 //!   under repeated random perturbations, trajectory figures (Figs. 5, 8, 9).
+//! - [`domain`]: domain maps of control laws on a 2-D slice (§3.4, Figs. 7, 9): exploration
+//!   by continuation, boundary classes, checkpoints and shards.
 //! - [`plot`]: figure styling, the embedded font, atomic output.
 //! - [`cli`]: the command line (thin: it renders what the library computes).
 
@@ -32,6 +34,7 @@ pub mod check;
 pub mod cli;
 pub mod deadbeat;
 pub mod diag;
+pub mod domain;
 pub mod expr;
 pub mod gait;
 pub mod lower;

@@ -11,6 +11,7 @@
 
 mod check;
 mod compile;
+mod domain;
 mod gait;
 mod load;
 mod map;
@@ -48,6 +49,9 @@ pub enum Command {
     /// Closed-loop steps under a policy (first-step or schedule), with disturbances, figures
     /// and robustness studies under random perturbations.
     Simulate(simulate::SimulateArgs),
+    /// The domain of a control law on a 2-D slice of initial apexes (Figs. 7, 9); `merge`
+    /// combines shards.
+    Domain(Box<domain::DomainArgs>),
     /// Format spec files in the canonical layout (comments kept).
     Fmt(FmtArgs),
 }
@@ -85,6 +89,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Map(a) => map::run(a, out).map(|()| 0),
         Command::Solve(a) => solve::run(a, out),
         Command::Simulate(a) => simulate::run(a, out, err),
+        Command::Domain(a) => domain::run(a, out),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
     };
     match result {
