@@ -2,41 +2,10 @@
 //! codes), `gait`, `solve` (answers, folds, errors), `fmt --check`, and spec errors in text
 //! and JSON.
 
-use std::process::Command;
+mod common;
+use common::{rounded, slipc};
 
 use serde_json::Value;
-
-fn slipc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("slipc runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn rounded(v: Value) -> Value {
-    match v {
-        Value::Number(n) if !n.is_i64() && !n.is_u64() => {
-            let f = n.as_f64().unwrap_or(0.0);
-            if f.abs() < 1e-9 {
-                serde_json::json!(0.0)
-            } else {
-                let digits = 5 - f.abs().log10().floor() as i32;
-                let scale = 10f64.powi(digits.clamp(-300, 300));
-                serde_json::json!((f * scale).round() / scale)
-            }
-        }
-        Value::Array(a) => Value::Array(a.into_iter().map(rounded).collect()),
-        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, rounded(v))).collect()),
-        other => other,
-    }
-}
 
 /// Every spec, and whether all three conditions hold for its (first) problem.
 const SPECS: &[(&str, bool)] = &[

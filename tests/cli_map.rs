@@ -1,38 +1,9 @@
 //! `slipc map` as a user runs it: exit codes, the JSON contract, and the rendered report.
 
-use std::process::Command;
+mod common;
+use common::{rounded_to, slipc};
 
 use serde_json::Value;
-
-fn slipc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("the slipc binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-/// Round every number to 10 significant digits so snapshots hold across machines.
-fn rounded(v: Value) -> Value {
-    match v {
-        Value::Number(n) => match n.as_f64() {
-            Some(f) if f != 0.0 && !n.is_i64() && !n.is_u64() => {
-                let digits = 9 - f.abs().log10().floor() as i32;
-                let scale = 10f64.powi(digits.clamp(-300, 300));
-                serde_json::json!((f * scale).round() / scale)
-            }
-            _ => Value::Number(n),
-        },
-        Value::Array(a) => Value::Array(a.into_iter().map(rounded).collect()),
-        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, rounded(v))).collect()),
-        other => other,
-    }
-}
 
 const SPRINTER: [&str; 5] = [
     "map",
@@ -59,7 +30,7 @@ fn map_json_follows_the_contract() {
     for key in ["touchdown", "bottom", "liftoff", "apex", "foot"] {
         assert!(doc["steps"][1].get(key).is_some(), "steps[1].{key}");
     }
-    insta::assert_json_snapshot!("map_two_steps", rounded(doc));
+    insta::assert_json_snapshot!("map_two_steps", rounded_to(doc, 10, 0.0));
 }
 
 #[test]

@@ -2,8 +2,10 @@
 //! rounded so they hold across machines), the residual at every reference point, and the
 //! compiled Jacobians against central differences of the compiled map itself.
 
+mod common;
+use common::{rounded, slipc};
+
 use std::path::PathBuf;
-use std::process::Command;
 
 use nalgebra::DVector;
 use serde_json::Value;
@@ -29,49 +31,17 @@ fn maps(path: &PathBuf) -> Vec<TargetMap> {
         .collect()
 }
 
-fn slipc(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("slipc runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-    )
-}
-
-/// Round every float to 6 significant digits, and anything below 1e-9 in magnitude to 0
-/// (residuals at the reference are rounding noise).
-fn rounded(v: Value) -> Value {
-    match v {
-        Value::Number(n) if !n.is_i64() && !n.is_u64() => {
-            let f = n.as_f64().unwrap_or(0.0);
-            if f.abs() < 1e-9 {
-                serde_json::json!(0.0)
-            } else {
-                let digits = 5 - f.abs().log10().floor() as i32;
-                let scale = 10f64.powi(digits.clamp(-300, 300));
-                serde_json::json!((f * scale).round() / scale)
-            }
-        }
-        Value::Array(a) => Value::Array(a.into_iter().map(rounded).collect()),
-        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, rounded(v))).collect()),
-        other => other,
-    }
-}
-
 #[test]
 fn every_spec_compiles_to_the_snapshot() {
     for path in specs() {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         let p = path.to_string_lossy().into_owned();
-        let (status, json) = slipc(&["compile", &p, "--emit", "json"]);
+        let (status, json, _) = slipc(&["compile", &p, "--emit", "json"]);
         assert_eq!(status, 0, "{name}");
         let doc: Value = serde_json::from_str(&json).unwrap();
         assert_eq!(doc["schema"], 1);
         insta::assert_json_snapshot!(format!("compile_{name}_json"), rounded(doc));
-        let (status, text) = slipc(&["compile", &p]);
+        let (status, text, _) = slipc(&["compile", &p]);
         assert_eq!(status, 0, "{name}");
         insta::assert_snapshot!(format!("compile_{name}_text"), text);
     }

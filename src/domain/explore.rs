@@ -14,6 +14,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::{Boundary, DomainError, ExploreConfig, Failure, Grid, Slice};
+use crate::solve::newton::max_norm;
 use crate::solve::{Linearised, ParametrisedMap, singular_values};
 
 /// The four directions, in the order they are followed and reported.
@@ -158,16 +159,6 @@ enum NewtonStop<E> {
     Domain(E),
     Singular,
     NoConvergence,
-}
-
-fn max_norm(v: &DVector<f64>) -> f64 {
-    v.iter().fold(0.0, |m, x| {
-        if x.is_nan() {
-            f64::INFINITY
-        } else {
-            m.max(x.abs())
-        }
-    })
 }
 
 /// Newton at fixed `p` that hands back the linearisation at its answer (the explorer needs it

@@ -573,23 +573,17 @@ pub fn write_svg(r: &Report, path: &Path) -> Result<(), DomainError> {
         .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
 }
 
-/// Write the figure as PNG: the encoder writes a temporary file beside the target, whose bytes
-/// then land atomically.
+/// Write the figure as PNG: drawn into an RGB buffer, encoded, then written atomically.
 pub fn write_png(r: &Report, path: &Path) -> Result<(), DomainError> {
     crate::plot::init();
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.render.png", std::process::id()));
-    let drawn = draw(BitMapBackend::new(&tmp, FIGURE).into_drawing_area(), r);
-    let bytes = drawn.and_then(|()| std::fs::read(&tmp).map_err(|e| e.to_string()));
-    let _ = std::fs::remove_file(&tmp);
-    let bytes = bytes.map_err(|m| DomainError::State(format!("png: {m}")))?;
+    let mut rgb = vec![255u8; (FIGURE.0 * FIGURE.1 * 3) as usize];
+    draw(
+        BitMapBackend::with_buffer(&mut rgb, FIGURE).into_drawing_area(),
+        r,
+    )
+    .map_err(|m| DomainError::State(format!("png: {m}")))?;
+    let bytes = crate::plot::png_bytes(path, &rgb, FIGURE)
+        .map_err(|e| DomainError::State(format!("png: {e}")))?;
     write_atomically(path, &bytes)
         .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
 }

@@ -6,6 +6,7 @@
 
 use std::path::Path;
 use std::sync::Once;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use plotters::style::{FontStyle, RGBColor};
 
@@ -76,4 +77,32 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Encode an RGB buffer of `size` pixels as PNG bytes with plotters' own encoder. It can only
+/// write to a file, so it renders to a private file beside `near` (the eventual target) and
+/// hands the bytes back for [`write_atomically`]; the private file is always removed.
+pub fn png_bytes(near: &Path, rgb: &[u8], size: (u32, u32)) -> std::io::Result<Vec<u8>> {
+    use plotters::prelude::{BitMapBackend, DrawingBackend};
+    static COUNTER: AtomicUsize = AtomicUsize::new(0);
+    let dir = near
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = dir.join(format!(
+        ".slipc-render.{}.{}.png",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let drawn = (|| {
+        let mut backend = BitMapBackend::new(&tmp, size);
+        backend
+            .blit_bitmap((0, 0), size, rgb)
+            .and_then(|()| backend.present())
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
+        drop(backend);
+        std::fs::read(&tmp)
+    })();
+    let _ = std::fs::remove_file(&tmp);
+    drawn
 }

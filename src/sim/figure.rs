@@ -9,7 +9,6 @@
 //! only through [`crate::plot::write_atomically`], so a reader never sees half a file.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -172,7 +171,7 @@ impl Figure {
                 }
                 svg.into_bytes()
             }
-            Format::Png => encode_png(path, &rgb).map_err(io)?,
+            Format::Png => crate::plot::png_bytes(path, &rgb, SIZE).map_err(io)?,
         };
         plot::write_atomically(path, &bytes).map_err(io)?;
         Ok(stats)
@@ -304,32 +303,6 @@ fn stats(rgb: &[u8], width: u32, height: u32) -> FigureStats {
         }
     }
     st
-}
-
-/// Encode an RGB buffer as PNG with plotters' own encoder: it writes to a file, so render to
-/// a private file beside the target and hand its bytes to the atomic writer.
-fn encode_png(path: &Path, rgb: &[u8]) -> std::io::Result<Vec<u8>> {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let tmp = dir.join(format!(
-        ".slipc-render.{}.{}.png",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let drawn = (|| {
-        let mut backend = BitMapBackend::new(&tmp, SIZE);
-        backend
-            .blit_bitmap((0, 0), SIZE, rgb)
-            .and_then(|()| backend.present())
-            .map_err(|e| std::io::Error::other(e.to_string()))?;
-        drop(backend);
-        std::fs::read(&tmp)
-    })();
-    let _ = std::fs::remove_file(&tmp);
-    drawn
 }
 
 /// Smallest and largest of a coordinate (0, 0 for no points).

@@ -68,7 +68,8 @@ pub struct Newton {
     pub config: NewtonConfig,
 }
 
-fn max_norm(v: &DVector<f64>) -> f64 {
+/// `max |v_i|`, infinite when any entry is NaN (so a NaN residual never counts as small).
+pub fn max_norm(v: &DVector<f64>) -> f64 {
     v.iter().fold(0.0, |m, x| {
         if x.is_nan() {
             f64::INFINITY
