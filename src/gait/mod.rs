@@ -13,7 +13,7 @@ use num_dual::DualSVec64;
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::model::{Apex, Controls, DomainError, Slip, SpringLaw, StepRecord, step};
+use crate::model::{Apex, Controls, DomainError, Slip, SpringLaw, StepRecord};
 
 pub use newton::{Condition, Unsolved};
 
@@ -191,14 +191,7 @@ impl Gait {
                             kc: q[1],
                             kd: q[1],
                         };
-                        let s = step::step(
-                            &slip.params,
-                            &slip.law,
-                            &x,
-                            &u,
-                            &slip.accuracy,
-                            &mut |_, _, _| {},
-                        )?;
+                        let s = slip.step(&x, &u)?;
                         let contact = s.liftoff.t - s.touchdown.t;
                         Ok([
                             contact,
@@ -265,14 +258,7 @@ impl Gait {
                                 kc: p[1],
                                 kd: p[1],
                             };
-                            let s = step::step(
-                                &slip.params,
-                                &slip.law,
-                                &x,
-                                &u,
-                                &slip.accuracy,
-                                &mut |_, _, _| {},
-                            )?;
+                            let s = slip.step(&x, &u)?;
                             Ok([s.bottom.pos[0] - s.foot[0]])
                         })?;
                         q[i] = sol[0];
@@ -355,14 +341,7 @@ impl Gait {
                             kc: cst(k),
                             kd: cst(k),
                         };
-                        let s = step::step(
-                            &slip.params,
-                            &slip.law,
-                            &x,
-                            &u,
-                            &slip.accuracy,
-                            &mut |_, _, _| {},
-                        )?;
+                        let s = slip.step(&x, &u)?;
                         Ok([s.apex.z - height, s.apex.yd + q[2], s.foot[1]])
                     },
                 )?;
@@ -467,16 +446,7 @@ fn steepest_symmetric_theta<L: SpringLaw>(
             kc: k,
             kd: k,
         };
-        step::step(
-            &slip.params,
-            &slip.law,
-            &x,
-            &u,
-            &slip.accuracy,
-            &mut |_, _, _| {},
-        )
-        .ok()
-        .map(|s| s.bottom.pos[0] - s.foot[0])
+        slip.step(&x, &u).ok().map(|s| s.bottom.pos[0] - s.foot[0])
     };
     // Touchdown needs l cos(theta) < height.
     let low = if height < l { (height / l).acos() } else { 0.0 };
@@ -560,14 +530,7 @@ fn turning<L: SpringLaw>(
             kc: cst(k),
             kd: cst(k),
         };
-        let s = step::step(
-            &slip.params,
-            &slip.law,
-            &x,
-            &u,
-            &slip.accuracy,
-            &mut |_, _, _| {},
-        )?;
+        let s = slip.step(&x, &u)?;
         // The velocity is parallel to the direction `turn`: its normal component vanishes.
         Ok([s.apex.z - height, s.apex.xd * st - s.apex.yd * ct])
     })?;

@@ -9,11 +9,11 @@ use nalgebra::{DMatrix, SMatrix};
 use num_dual::{DualNum, DualSVec64};
 
 use super::Params;
-use super::error::DomainError;
+use super::error::{DomainError, Leave};
 use super::spring::SpringLaw;
 use super::stance::Accuracy;
 use super::state::{Apex, Chart, Controls};
-use super::step::{StepRecord, record_in, step, step_in};
+use super::step::{Step, StepRecord, record_in, step, step_in};
 
 /// `d x_{j+1} / d x_j`.
 pub type ApexJacobian = SMatrix<f64, 5, 5>;
@@ -77,6 +77,22 @@ impl<L: SpringLaw> Slip<L> {
         )
         .map(|s| s.apex)
         .map_err(|leave| DomainError { step: 0, leave })
+    }
+
+    /// One step in any scalar with its events (touchdown, bottom, liftoff, apex, foot).
+    pub fn step<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        x: &Apex<D>,
+        u: &Controls<D>,
+    ) -> Result<Step<D>, Leave> {
+        step(
+            &self.params,
+            &self.law,
+            x,
+            u,
+            &self.accuracy,
+            &mut |_, _, _| {},
+        )
     }
 
     /// `x_0, …, x_N` under controls `u_0, …, u_{N-1}` (eqs. 10–11), in any scalar.
