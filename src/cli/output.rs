@@ -72,7 +72,13 @@ pub fn fail(f: &Failure, json: bool, out: &mut dyn Write, err: &mut dyn Write) -
         }
         let _ = writeln!(out, "{}", pretty(&json!({"schema": 1, "error": error})));
     } else {
-        let _ = writeln!(err, "error: {}", f.message);
+        // A spec diagnostic is already rendered with its own code and heading.
+        let rendered = f.code.starts_with('E') && f.code[1..].chars().all(|c| c.is_ascii_digit());
+        if rendered {
+            let _ = writeln!(err, "{}", f.message);
+        } else {
+            let _ = writeln!(err, "error: {}", f.message);
+        }
     }
     f.status
 }
