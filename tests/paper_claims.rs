@@ -267,3 +267,56 @@ fn path_correction_reports_the_fold_instead_of_a_disconnected_branch() {
     let s = solve(&map, "xd=-0.004");
     assert!(s.residual < 1e-9);
 }
+
+/// The spec `name` with horizon 1 and no synergies: the one-step version of its problem.
+fn one_step_variant(name: &str) -> TargetMap {
+    let path = format!("{}/specs/{name}.slip", env!("CARGO_MANIFEST_DIR"));
+    let source = std::fs::read_to_string(&path).unwrap();
+    let mut out = String::new();
+    let mut in_synergies = false;
+    for line in source.lines() {
+        let t = line.trim();
+        if t.starts_with("synergies {") {
+            in_synergies = true;
+            continue;
+        }
+        if in_synergies {
+            in_synergies = t != "}";
+            continue;
+        }
+        out.push_str(&line.replace("horizon = 2", "horizon = 1"));
+        out.push('\n');
+    }
+    let spec = slipc::check::check_source(&out).expect("the one-step variant checks");
+    TargetMap::lower(&spec, &spec.problems[0]).unwrap()
+}
+
+#[test]
+fn one_step_control_is_impossible_for_circle_hopping_too() {
+    // §3.1, §3.6: without the sagittal symmetry of a straight gait, one-step correction of the
+    // circle gait's height, radial and tangential speed and distance to the centre still
+    // fails condition 3; two steps suffice.
+    let r = check(&one_step_variant("circle"));
+    assert!(condition(&r, 1) && condition(&r, 2));
+    assert!(!condition(&r, 3), "{:?}", r.conditions);
+    let two = checked("circle");
+    assert!(
+        two.holds && two.least_horizon == Some(2),
+        "{:?}",
+        two.conditions
+    );
+}
+
+#[test]
+fn the_alternating_gait_still_needs_two_steps_for_path_correction() {
+    // §3.6: breaking the sagittal symmetry with an alternating gait does not make one-step
+    // path correction possible.
+    let r = check(&one_step_variant("alternating"));
+    assert!(condition(&r, 1) && !condition(&r, 3), "{:?}", r.conditions);
+    let two = checked("alternating");
+    assert!(
+        two.holds && two.least_horizon == Some(2),
+        "{:?}",
+        two.conditions
+    );
+}
