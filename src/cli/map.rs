@@ -231,14 +231,7 @@ fn render(r: &MapReport) -> String {
             .join("")
     );
     for (i, row) in r.jacobian.apex.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "{:>5} {}",
-            Apex::<f64>::NAMES[i],
-            row.iter()
-                .map(|v| format!("{:>16}", format!("{v:.6e}")))
-                .collect::<String>()
-        );
+        let _ = writeln!(s, "{:>5} {}", Apex::<f64>::NAMES[i], cells(row));
     }
     let _ = writeln!(s, "\nd x_{n} / d u (columns step by step):");
     let header: String = (0..n)
@@ -246,14 +239,14 @@ fn render(r: &MapReport) -> String {
         .collect();
     let _ = writeln!(s, "{:>5} {header}", "");
     for (i, row) in r.jacobian.controls.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "{:>5} {}",
-            Apex::<f64>::NAMES[i],
-            row.iter()
-                .map(|v| format!("{:>16}", format!("{v:.6e}")))
-                .collect::<String>()
-        );
+        let _ = writeln!(s, "{:>5} {}", Apex::<f64>::NAMES[i], cells(row));
     }
     s
+}
+
+/// One matrix row as right-aligned cells.
+fn cells(row: &[f64]) -> String {
+    row.iter()
+        .map(|v| format!("{:>16}", format!("{v:.6e}")))
+        .collect()
 }

@@ -144,6 +144,24 @@ impl Gait {
             turn: 0.0,
             centre: None,
         };
+        // A neutral gait from (theta*, k*, z*, xd*): phi* = 0, kc* = kd* = k*, no lateral motion.
+        let neutral = |q: [f64; 4]| {
+            straight(
+                Apex {
+                    x: 0.0,
+                    xd: q[3],
+                    y: 0.0,
+                    yd: 0.0,
+                    z: q[2],
+                },
+                Controls {
+                    theta: q[0],
+                    phi: 0.0,
+                    kc: q[1],
+                    kd: q[1],
+                },
+            )
+        };
         match *spec {
             GaitSpec::Fit {
                 contact_time,
@@ -201,21 +219,7 @@ impl Gait {
                         ])
                     },
                 )?;
-                Ok(straight(
-                    Apex {
-                        x: 0.0,
-                        xd: q[3],
-                        y: 0.0,
-                        yd: 0.0,
-                        z: q[2],
-                    },
-                    Controls {
-                        theta: q[0],
-                        phi: 0.0,
-                        kc: q[1],
-                        kd: q[1],
-                    },
-                ))
+                Ok(neutral(q))
             }
             GaitSpec::Neutral {
                 theta,
@@ -270,21 +274,7 @@ impl Gait {
                         ));
                     }
                 }
-                Ok(straight(
-                    Apex {
-                        x: 0.0,
-                        xd: q[3],
-                        y: 0.0,
-                        yd: 0.0,
-                        z: q[2],
-                    },
-                    Controls {
-                        theta: q[0],
-                        phi: 0.0,
-                        kc: q[1],
-                        kd: q[1],
-                    },
-                ))
+                Ok(neutral(q))
             }
             GaitSpec::Vertical { height, k } | GaitSpec::InPlace { height, k } => Ok(straight(
                 Apex {
