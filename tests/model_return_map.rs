@@ -86,9 +86,9 @@ fn vertical_closed_form(h0: f64, kc: f64, kd: f64) -> (f64, [f64; 3]) {
 
 #[test]
 fn vertical_hopping_matches_its_closed_form() {
-    // The unit hopper's stance is softer than the sprinter's relative to its step: 12 steps
-    // per phase put the integrator well below the 1e-12 asked of the closed form.
-    let slip = unit().with_accuracy(Accuracy::new(12));
+    // The tightest tolerance puts the integrator well below the 1e-12 asked of the closed
+    // form.
+    let slip = unit().with_accuracy(Accuracy::new(1e-13).unwrap());
     for &h0 in &[1.2, 1.3, 1.4] {
         for &(kc, kd) in &[(15.0, 15.0), (14.0, 16.5), (16.0, 13.5)] {
             let (h1, [d_h0, d_kc, d_kd]) = vertical_closed_form(h0, kc, kd);
@@ -133,7 +133,10 @@ fn energy_is_conserved_when_kc_equals_kd() {
 
 #[test]
 fn energy_jumps_at_bottom_by_the_change_of_spring() {
-    for slip in [sprinter(), sprinter().with_accuracy(Accuracy::fine())] {
+    for slip in [
+        sprinter(),
+        sprinter().with_accuracy(Accuracy::default().fine()),
+    ] {
         let (x, u) = lateral_point();
         let rec = &slip.records(&x, &[u]).unwrap()[0];
         let b = rec.bottom.pos;
@@ -195,7 +198,7 @@ fn angular_momentum_about_the_foot_vertical_is_conserved_in_stance() {
     }
 }
 
-/// Richardson-extrapolated central difference of `f` in direction `i` with step `h`.
+/// Twice Richardson-extrapolated central difference of `f` in direction `i` with step `h`.
 fn central<const M: usize>(
     f: &dyn Fn(&[f64]) -> [f64; M],
     p: &[f64],
@@ -209,8 +212,13 @@ fn central<const M: usize>(
         let (fa, fb) = (f(&a), f(&b));
         std::array::from_fn(|r| (fa[r] - fb[r]) / (2.0 * h))
     };
-    let (d1, d2) = (d(h), d(h / 2.0));
-    std::array::from_fn(|r| (4.0 * d2[r] - d1[r]) / 3.0)
+    // Two Richardson levels: the h^4 term of one level is 1e-7 of the small entries at
+    // h = 1e-3 rad, as large as the tolerance asked of them.
+    let (d1, d2, d3) = (d(h), d(h / 2.0), d(h / 4.0));
+    std::array::from_fn(|r| {
+        let (r1, r2) = ((4.0 * d2[r] - d1[r]) / 3.0, (4.0 * d3[r] - d2[r]) / 3.0);
+        (16.0 * r2 - r1) / 15.0
+    })
 }
 
 /// Compare an analytic Jacobian with differences, column by column. Columns are scaled by
@@ -318,15 +326,7 @@ fn the_bottom_time_carries_its_derivative_in_kc() {
     let xd = x.map(D1::from_re);
     let mut ud = u.map(D1::from_re);
     ud.kc = D1::from_re(u.kc).derivative(0);
-    let s = step::step(
-        &slip.params,
-        &slip.law,
-        &xd,
-        &ud,
-        &slip.accuracy,
-        &mut |_, _, _| {},
-    )
-    .unwrap();
+    let s = step::step(&slip.params, &slip.law, &xd, &ud, &slip.accuracy, None).unwrap();
     let dt = s
         .bottom
         .t
@@ -350,35 +350,38 @@ fn the_bottom_time_carries_its_derivative_in_kc() {
 fn observed_order_matches_the_eighth_order_scheme() {
     let (x, u) = sprinter_point();
     let truth = sprinter()
-        .with_accuracy(Accuracy::new(64))
+        .with_accuracy(Accuracy::tightest())
         .r1(&x, &u)
         .unwrap();
+    // The loosest tolerance never refines here: the grid is 2 steps per quarter period times
+    // the multiplier, so doubling the multiplier halves the step.
     let err = |n| {
-        let a = sprinter()
-            .with_accuracy(Accuracy::new(n))
-            .r1(&x, &u)
-            .unwrap();
+        let acc = Accuracy::new(1e-3).unwrap().refined(n).unwrap();
+        let a = sprinter().with_accuracy(acc).r1(&x, &u).unwrap();
         a.distance(&truth)
     };
-    let (e3, e6) = (err(3), err(6));
-    let order = (e3 / e6).log2();
+    let (e2, e4) = (err(2), err(4));
+    let order = (e2 / e4).log2();
     assert!(
         (order - tableau::ORDER as f64).abs() < 1.0,
-        "observed order {order} ({e3:e} -> {e6:e})"
+        "observed order {order} ({e2:e} -> {e4:e})"
     );
 }
 
 #[test]
-fn the_default_accuracy_reaches_1e_11_at_the_sprinter_gait() {
+fn the_default_tolerance_holds_at_the_sprinter_gait() {
     let (x, u) = sprinter_point();
     let fine = sprinter()
-        .with_accuracy(Accuracy::new(64))
+        .with_accuracy(Accuracy::tightest())
         .rn(&x, &[u, u])
         .unwrap();
     let default = sprinter().rn(&x, &[u, u]).unwrap();
+    // 1e-10 m per step on positions, 1e-10 / sqrt(l / g) on speeds; two steps.
+    let speed = 1e-10 / (0.97f64 / 9.81).sqrt();
     for (a, b) in default.iter().zip(&fine) {
-        for (p, q) in a.to_array().iter().zip(b.to_array()) {
-            assert!((p - q).abs() <= 1e-11, "{p} vs {q}");
+        for (i, (p, q)) in a.to_array().iter().zip(b.to_array()).enumerate() {
+            let bound = 2.0 * if i == 1 || i == 3 { speed } else { 1e-10 };
+            assert!((p - q).abs() <= bound, "component {i}: {p} vs {q}");
         }
     }
 }

@@ -391,6 +391,19 @@ impl<'s> Checker<'s> {
                 Code::NonPhysical,
                 format!("`{name}` must be a fraction of the segment in (0, 1], found {shown}"),
             )),
+            ValueRule::Tolerance
+                if !(crate::model::stance::MIN_TOLERANCE..=crate::model::stance::MAX_TOLERANCE)
+                    .contains(&v) =>
+            {
+                Some((
+                    Code::NonPhysical,
+                    format!(
+                        "`{name}` must lie in [{:e}, {:e}] m, found {shown} m",
+                        crate::model::stance::MIN_TOLERANCE,
+                        crate::model::stance::MAX_TOLERANCE
+                    ),
+                ))
+            }
             _ => None,
         };
         if let Some((code, msg)) = bad {
@@ -1045,11 +1058,11 @@ impl<'s> Checker<'s> {
         // solver { ... } and integrator { ... }
         let mut solver = SolverSettings::default();
         if let Some((n, s)) = get("solver") {
-            let table: [(&str, ValueRule); 4] = [
-                ("tolerance", ValueRule::Positive),
-                ("max_iterations", ValueRule::Count),
-                ("min_increment", ValueRule::Fraction),
-                ("initial_increment", ValueRule::Fraction),
+            let table: [(&str, ValueRule, Dim); 4] = [
+                ("tolerance", ValueRule::Positive, Dim::NONE),
+                ("max_iterations", ValueRule::Count, Dim::NONE),
+                ("min_increment", ValueRule::Fraction, Dim::NONE),
+                ("initial_increment", ValueRule::Fraction, Dim::NONE),
             ];
             for (k, v) in self.settings(n, s, &table, &cscope) {
                 match k {
@@ -1063,9 +1076,9 @@ impl<'s> Checker<'s> {
         }
         let mut integrator = IntegratorSettings::default();
         if let Some((n, s)) = get("integrator") {
-            for (_, v) in self.settings(n, s, &[("steps_per_phase", ValueRule::Count)], &cscope) {
-                // A Count: whole, from 1 to 1e6 (checked), so the cast is exact.
-                integrator.steps_per_phase = v as usize;
+            let table = [("tolerance", ValueRule::Tolerance, Dim::LENGTH)];
+            for (_, v) in self.settings(n, s, &table, &cscope) {
+                integrator.tolerance = v;
             }
         }
         self.globals = globals;
@@ -1417,14 +1430,14 @@ impl<'s> Checker<'s> {
         &mut self,
         n: &Ident,
         s: &Stmt,
-        table: &[(&'static str, ValueRule)],
+        table: &[(&'static str, ValueRule, Dim)],
         scope: &Scope,
     ) -> Vec<(&'static str, f64)> {
         let Stmt::Block { entries, .. } = s else {
             self.block_expected(n, &n.name);
             return Vec::new();
         };
-        let names: Vec<&str> = table.iter().map(|(k, _)| *k).collect();
+        let names: Vec<&str> = table.iter().map(|(k, _, _)| *k).collect();
         let mut out: Vec<(&'static str, f64)> = Vec::new();
         for e in entries {
             let key = match (e.sides.as_slice(), &e.label) {
@@ -1446,7 +1459,7 @@ impl<'s> Checker<'s> {
                 );
                 continue;
             };
-            let Some((k, rule)) = table.iter().find(|(k, _)| *k == key) else {
+            let Some((k, rule, dim)) = table.iter().find(|(k, _, _)| *k == key) else {
                 let id = Ident {
                     name: key,
                     span: kspan,
@@ -1461,7 +1474,7 @@ impl<'s> Checker<'s> {
                 );
                 continue;
             }
-            if let Some(v) = self.constant(&e.sides[1], k, Dim::NONE, *rule, scope) {
+            if let Some(v) = self.constant(&e.sides[1], k, *dim, *rule, scope) {
                 out.push((k, v));
             }
         }

@@ -187,6 +187,8 @@ pub enum ValueRule {
     Count,
     /// 0 < value <= 1 (a fraction of the continuation segment).
     Fraction,
+    /// An integrator tolerance within what the integrator can keep.
+    Tolerance,
 }
 
 /// One field a declaration kind takes.
@@ -537,14 +539,14 @@ impl Default for SolverSettings {
 /// Integrator settings; defaults when the spec says nothing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct IntegratorSettings {
-    /// Fixed integration steps per stance phase (compression, decompression).
-    pub steps_per_phase: usize,
+    /// Bound on each step's apex position error (m).
+    pub tolerance: f64,
 }
 
 impl Default for IntegratorSettings {
     fn default() -> Self {
         IntegratorSettings {
-            steps_per_phase: crate::model::Accuracy::default().steps_per_phase,
+            tolerance: crate::model::Accuracy::default().tolerance,
         }
     }
 }

@@ -73,6 +73,7 @@ pub fn lower_failure(e: &LowerError) -> Failure {
         LowerError::Gait { .. } => ("gait", 2),
         LowerError::Reference { .. } => ("domain.reference", 1),
         LowerError::Internal(_) => ("internal", 2),
+        LowerError::Accuracy(_) => ("usage.tolerance", 2),
     };
     Failure {
         code: code.into(),

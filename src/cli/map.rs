@@ -33,9 +33,9 @@ pub struct MapArgs {
     /// Gravity (m/s²).
     #[arg(long, default_value_t = 9.81)]
     pub gravity: f64,
-    /// Integrator steps per stance phase.
-    #[arg(long, default_value_t = Accuracy::default().steps_per_phase)]
-    pub steps_per_phase: usize,
+    /// Bound on each step's apex position error (m), from 1e-13 to 1e-3.
+    #[arg(long, default_value_t = Accuracy::default().tolerance)]
+    pub tolerance: f64,
     /// Print the stable JSON document instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -140,7 +140,8 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
                 .map(|u| Controls::from_array([u[0], u[1], u[2], u[3]]))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let slip = Slip::new(params, law).with_accuracy(Accuracy::new(a.steps_per_phase));
+    let accuracy = Accuracy::new(a.tolerance).map_err(|e| Failure::argument(e.to_string()))?;
+    let slip = Slip::new(params, law).with_accuracy(accuracy);
     let jac = slip
         .rn_jacobian(&x0, &us)
         .map_err(|e| Failure::domain(&e))?;
@@ -186,12 +187,12 @@ fn render(r: &MapReport) -> String {
     let n = r.controls.len();
     let _ = writeln!(
         s,
-        "r_{n}: m = {} kg, l = {} m, g = {} m/s², spring {}, {} steps per stance phase\n",
+        "r_{n}: m = {} kg, l = {} m, g = {} m/s², spring {}, integrator tolerance {:e} m per step\n",
         r.model.mass(),
         r.model.leg(),
         r.model.gravity(),
         r.spring,
-        r.accuracy.steps_per_phase
+        r.accuracy.tolerance
     );
     let _ = writeln!(
         s,

@@ -8,7 +8,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 use crate::lower::TargetMap;
-use crate::model::{Accuracy, Apex, Controls};
+use crate::model::{Apex, Controls};
 use crate::solve::{
     Continuation, ContinuationConfig, ContinuationFailure, ContinuationStats, NewtonConfig, Segment,
 };
@@ -148,7 +148,7 @@ pub fn finish(
     let cs = map.step_controls(&u);
     let l = map.slip.params.leg();
     let mut fine = map.clone();
-    fine.slip.accuracy = Accuracy::fine();
+    fine.slip.accuracy = map.slip.accuracy.fine();
     let (residual, apexes) = match (fine.values(x0, &u), map.values(x0, &u)) {
         (Ok((f, _)), Ok((_, apexes))) => ((f - map.target()).amax(), apexes),
         (Err(_), Ok((f, apexes))) => ((f - map.target()).amax(), apexes),

@@ -51,17 +51,21 @@ pub enum Boundary {
     BodyReachesGround,
     /// Another exit from the model's domain (foot out of reach, no bottom, no liftoff, ...).
     Domain,
+    /// The integrator cannot meet its error bound there: not a solution, not an edge of
+    /// the law either.
+    Inaccurate,
     /// Newton failed without any of the above.
     NoConvergence,
 }
 
 impl Boundary {
-    pub const ALL: [Boundary; 6] = [
+    pub const ALL: [Boundary; 7] = [
         Boundary::Fold,
         Boundary::EventCoincidence,
         Boundary::LegCollapse,
         Boundary::BodyReachesGround,
         Boundary::Domain,
+        Boundary::Inaccurate,
         Boundary::NoConvergence,
     ];
 
@@ -72,6 +76,7 @@ impl Boundary {
             Boundary::LegCollapse => "leg_collapse",
             Boundary::BodyReachesGround => "body_reaches_ground",
             Boundary::Domain => "domain",
+            Boundary::Inaccurate => "inaccurate",
             Boundary::NoConvergence => "no_convergence",
         }
     }
@@ -85,6 +90,7 @@ impl Boundary {
             | Leave::NotCompressing { .. } => Boundary::EventCoincidence,
             Leave::LegCollapse { .. } => Boundary::LegCollapse,
             Leave::BodyReachesGround { .. } => Boundary::BodyReachesGround,
+            Leave::Inaccurate { .. } => Boundary::Inaccurate,
             _ => Boundary::Domain,
         }
     }

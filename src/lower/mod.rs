@@ -31,6 +31,8 @@ pub enum LowerError {
     Reference { problem: String, error: DomainError },
     #[error("{0}")]
     Internal(String),
+    #[error("{0}")]
+    Accuracy(#[from] crate::model::stance::AccuracyError),
 }
 
 /// One unknown: a free control of one step, in the spec's chart, and its scale.
@@ -218,7 +220,8 @@ impl TargetMap {
     /// Lower `problem` of `spec` at the gait's first apex.
     pub fn lower(spec: &Spec, problem: &Problem) -> Result<TargetMap, LowerError> {
         let (mut slip, gait) = solve_gait(spec, &problem.gait)?;
-        slip.accuracy = Accuracy::new(problem.integrator.steps_per_phase);
+        // The checker kept the tolerance within the integrator's range.
+        slip.accuracy = Accuracy::new(problem.integrator.tolerance)?;
         let maneuver = problem
             .maneuver
             .as_ref()

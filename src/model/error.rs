@@ -74,6 +74,24 @@ pub enum Leave {
     )]
     Grazing { event: Event, rate: f64 },
 
+    #[error(
+        "inaccurate {event} phase: the integration error estimate {estimate:.3e} m stays above its budget {tolerance:.3e} m at the finest resolution (loosen the integrator tolerance, or this stance is too extreme to integrate reliably)"
+    )]
+    Inaccurate {
+        event: Event,
+        tolerance: f64,
+        estimate: f64,
+    },
+
+    #[error(
+        "the dynamics are not finite before {event}: the spring law gives no finite force near leg length {length:.6e} m ({time:.6} s into the phase)"
+    )]
+    NonFinite {
+        event: Event,
+        length: f64,
+        time: f64,
+    },
+
     #[error("{0}")]
     InvalidParameter(InvalidParameter),
 }
@@ -91,6 +109,8 @@ impl Leave {
             Leave::NoLiftoff { .. } => "no_liftoff",
             Leave::NoApex { .. } => "no_apex",
             Leave::Grazing { .. } => "grazing",
+            Leave::Inaccurate { .. } => "inaccurate",
+            Leave::NonFinite { .. } => "non_finite",
             Leave::InvalidParameter(_) => "invalid_parameter",
         }
     }

@@ -2,8 +2,8 @@
 //!
 //! Owns composition: `r_N` is `r_1` applied step by step, and its Jacobians are the chain
 //! rule over per-step Jacobians `A_j = d x_{j+1} / d x_j` (5×5) and
-//! `B_j = d x_{j+1} / d u_j` (5×4), each computed in one pass of `DualSVec64<9>` through
-//! the generic step. It must not know about criteria, synergies or solvers.
+//! `B_j = d x_{j+1} / d u_j` (5×4), each computed in one pass of `DualSVec64<7>` through
+//! the generic step (the `x` and `y` columns follow from translation invariance). It must not know about criteria, synergies or solvers.
 
 use nalgebra::{DMatrix, SMatrix};
 use num_dual::{DualNum, DualSVec64};
@@ -67,16 +67,9 @@ impl<L: SpringLaw> Slip<L> {
         x: &Apex<D>,
         u: &Controls<D>,
     ) -> Result<Apex<D>, DomainError> {
-        step(
-            &self.params,
-            &self.law,
-            x,
-            u,
-            &self.accuracy,
-            &mut |_, _, _| {},
-        )
-        .map(|s| s.apex)
-        .map_err(|leave| DomainError { step: 0, leave })
+        step(&self.params, &self.law, x, u, &self.accuracy, None)
+            .map(|s| s.apex)
+            .map_err(|leave| DomainError { step: 0, leave })
     }
 
     /// One step in any scalar with its events (touchdown, bottom, liftoff, apex, foot).
@@ -85,14 +78,7 @@ impl<L: SpringLaw> Slip<L> {
         x: &Apex<D>,
         u: &Controls<D>,
     ) -> Result<Step<D>, Leave> {
-        step(
-            &self.params,
-            &self.law,
-            x,
-            u,
-            &self.accuracy,
-            &mut |_, _, _| {},
-        )
+        step(&self.params, &self.law, x, u, &self.accuracy, None)
     }
 
     /// `x_0, …, x_N` under controls `u_0, …, u_{N-1}` (eqs. 10–11), in any scalar.
@@ -131,10 +117,18 @@ impl<L: SpringLaw> Slip<L> {
         x: &Apex<f64>,
         c: &[f64; 4],
     ) -> Result<StepJacobian, DomainError> {
-        type D9 = DualSVec64<9>;
-        let xs = x.to_array();
-        let dx = Apex::from_array(std::array::from_fn(|i| D9::from_re(xs[i]).derivative(i)));
-        let dc: [D9; 4] = std::array::from_fn(|i| D9::from_re(c[i]).derivative(5 + i));
+        // The step is invariant under horizontal translations: `x_1 - x_0` and every other
+        // output are independent of the initial `x` and `y`, whose columns are therefore
+        // unit vectors. Seven directions carry the rest: xd, yd, z and the four controls.
+        type D7 = DualSVec64<7>;
+        let dx = Apex {
+            x: D7::from_re(x.x),
+            xd: D7::from_re(x.xd).derivative(0),
+            y: D7::from_re(x.y),
+            yd: D7::from_re(x.yd).derivative(1),
+            z: D7::from_re(x.z).derivative(2),
+        };
+        let dc: [D7; 4] = std::array::from_fn(|i| D7::from_re(c[i]).derivative(3 + i));
         let out = step_in(
             &self.params,
             &self.law,
@@ -142,20 +136,22 @@ impl<L: SpringLaw> Slip<L> {
             &dx,
             &dc,
             &self.accuracy,
-            &mut |_, _, _| {},
+            None,
         )
         .map_err(|leave| DomainError { step: 0, leave })?
         .apex;
         let mut d_apex = ApexJacobian::zeros();
+        d_apex[(0, 0)] = 1.0;
+        d_apex[(2, 2)] = 1.0;
         let mut d_controls = ControlJacobian::zeros();
         for (row, v) in out.to_array().iter().enumerate() {
             // A component with no dependence on any input carries no derivative vector.
             if let Some(eps) = &v.eps.0 {
-                for col in 0..5 {
-                    d_apex[(row, col)] = eps[col];
+                for (col, k) in [(1, 0), (3, 1), (4, 2)] {
+                    d_apex[(row, col)] = eps[k];
                 }
                 for col in 0..4 {
-                    d_controls[(row, col)] = eps[5 + col];
+                    d_controls[(row, col)] = eps[3 + col];
                 }
             }
         }
@@ -177,16 +173,8 @@ impl<L: SpringLaw> Slip<L> {
         apexes.push(*x0);
         for (j, c) in cs.iter().enumerate() {
             let x = apexes[j];
-            let next = step_in(
-                &self.params,
-                &self.law,
-                chart,
-                &x,
-                c,
-                &self.accuracy,
-                &mut |_, _, _| {},
-            )
-            .map_err(|leave| DomainError { step: j, leave })?;
+            let next = step_in(&self.params, &self.law, chart, &x, c, &self.accuracy, None)
+                .map_err(|leave| DomainError { step: j, leave })?;
             apexes.push(next.apex);
         }
         Ok(apexes)

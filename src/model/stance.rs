@@ -1,65 +1,139 @@
 //! Stance in the foot frame (eq. 6): `r'' = (0, 0, -g) + f_lambda(|r|) r / (m |r|)`, integrated
-//! with the 8th-order Dormand–Prince solution on a fixed number of steps in normalised time
-//! `tau = t / T` per phase, where the phase duration `T` is the root of the event function.
+//! with the 8th-order Dormand–Prince solution under error control, to the bottom (`r·v = 0`)
+//! and liftoff (`|r| = l`) events.
 //!
-//! Owns the stance integrator and the location of the bottom (`r·v = 0`) and liftoff
-//! (`|r| = l`) events. It must not know about apexes, flight or controls beyond the
-//! modulation parameter of the phase.
+//! Owns the stance integrator, its error estimate and resolution rule, and the location of the
+//! events. It must not know about apexes, flight or controls beyond the modulation parameter
+//! of the phase.
 //!
-//! Why normalised time: a fixed number of steps over the exact phase duration makes the
-//! discrete map smooth in its inputs everywhere (no step-count switches), so Newton,
-//! continuation and central differences all see one smooth map.
+//! The independent variable is Sundman's `s` with `dt = (|r| / l) ds`: equal steps in `s` are
+//! short in time where the leg is short, which is where a nearly collapsed stance (the G law's
+//! retarded end, Fig. 9B) moves fast. The time `t` is integrated as a seventh component, so
+//! phase durations carry exact derivatives.
 //!
-//! Exact event-time derivatives: the event is first located on real numbers (a scouting
-//! pass), then the phase is integrated once in the caller's scalar over `T1` steps and
-//! corrected by one Newton step of the event equation in that scalar,
-//! `dT = -g(y(T1)) / (dg/dt)`, `y(T1 + dT) = y(T1) + y'(T1) dT`. The dual part of `dT` is the
-//! implicit-function-theorem derivative `-(dg/dp) / (dg/dt)` of the event time.
+//! Each phase takes equal steps of `h` in `s` until the event function changes sign, and a
+//! last step shortened to the event (so the value is continuous where the step count
+//! changes: a step of zero length is the identity). The embedded 5th- and 3rd-order solutions
+//! estimate each step's local error (Hairer's combination); their sum over the phase must meet
+//! the phase's share of [`Accuracy::tolerance`], or the phase is integrated again with `h`
+//! halved, up to [`MAX_LEVEL`] times, after which the step is [`Leave::Inaccurate`]. All
+//! decisions (step counts, levels) are taken on real parts, so a dual evaluation follows the
+//! same discrete map as the `f64` one and its derivatives are that map's derivatives.
+//!
+//! Exact event-time derivatives: the event is located on real numbers within the last step
+//! (safeguarded Newton on the one-step map), the last step is taken in the caller's scalar,
+//! and one Newton step of the event equation in that scalar, `ds = -g(Y) / (dg/ds)`,
+//! `Y += F(Y) ds`, carries the implicit-function-theorem derivative `-(dg/dp) / (dg/ds)` of
+//! the event into the state and the duration.
 
 use num_dual::{Dual64, DualNum};
 
 use super::error::{Event, Leave};
 use super::params::Params;
 use super::spring::SpringLaw;
-use super::tableau::{A, B, STAGES};
+use super::tableau::{A, B, E3, E5, STAGES};
 
 /// Stance state in the foot frame: `(xh, yh, z, xd, yd, zd)`.
 pub type State<D> = [D; 6];
 
-/// Integrator accuracy: steps of the 8th-order scheme per stance phase (compression and
-/// decompression each).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+/// The integrated state: the stance state and the time since the phase started.
+type Extended<D> = [D; 7];
+
+/// An observer of the grid states of a phase: time since the phase start, state.
+pub type PhaseObserver<'a, D> = &'a mut dyn FnMut(f64, &State<D>);
+
+/// The tightest tolerance the integrator accepts: below it the estimate drowns in rounding.
+pub const MIN_TOLERANCE: f64 = 1e-13;
+/// The loosest tolerance: beyond it the events' Newton corrections lose their meaning.
+pub const MAX_TOLERANCE: f64 = 1e-3;
+/// Largest multiplier of the resolution a caller may ask for.
+pub const MAX_REFINE: u32 = 64;
+
+/// Integrator accuracy: the bound on each step's apex error, and an optional multiplier of the
+/// resolution (for re-checks of a result on a finer grid, and for dense figure samples).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Accuracy {
-    pub steps_per_phase: usize,
+    /// Bound on the apex position error of one step (m); speeds meet the same bound divided
+    /// by `sqrt(l / g)`.
+    pub tolerance: f64,
+    /// The grid is this many times finer than the tolerance asks for (1 = as it asks).
+    pub refine: u32,
+}
+
+/// An accuracy setting outside what the integrator can keep.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AccuracyError {
+    #[error(
+        "integrator tolerance {0:e} m is out of range: it must lie in [{MIN_TOLERANCE:e}, {MAX_TOLERANCE:e}] m"
+    )]
+    Tolerance(f64),
+    #[error("resolution multiplier {0} is out of range: it must lie in 1..={MAX_REFINE}")]
+    Refine(u32),
 }
 
 impl Accuracy {
-    /// At least one step per phase.
-    pub fn new(steps_per_phase: usize) -> Self {
+    /// `tolerance` (m) in `[MIN_TOLERANCE, MAX_TOLERANCE]`.
+    pub fn new(tolerance: f64) -> Result<Self, AccuracyError> {
+        if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&tolerance) {
+            return Err(AccuracyError::Tolerance(tolerance));
+        }
+        Ok(Accuracy {
+            tolerance,
+            refine: 1,
+        })
+    }
+
+    /// The same tolerance on a grid `factor` times finer.
+    pub fn refined(self, factor: u32) -> Result<Self, AccuracyError> {
+        if !(1..=MAX_REFINE).contains(&factor) {
+            return Err(AccuracyError::Refine(factor));
+        }
+        Ok(Accuracy {
+            refine: factor,
+            ..self
+        })
+    }
+
+    /// A tighter setting for independent re-checks of a result: a hundred times the
+    /// tolerance (never below the tightest) on a grid twice as fine.
+    pub fn fine(&self) -> Self {
         Accuracy {
-            steps_per_phase: steps_per_phase.max(1),
+            tolerance: (self.tolerance * 1e-2).max(MIN_TOLERANCE),
+            refine: 2,
         }
     }
 
-    /// A tighter setting for independent re-checks of a result.
-    pub fn fine() -> Self {
-        Accuracy::new(24)
+    /// The tightest setting on a grid four times finer: the reference for accuracy tests.
+    pub fn tightest() -> Self {
+        Accuracy {
+            tolerance: MIN_TOLERANCE,
+            refine: 4,
+        }
+    }
+
+    /// Steps per quarter period at the coarsest level: 8th order, so the step count scales
+    /// as `tolerance^(-1/8)`; 6 steps meet 1e-10 m at the sprinter gait.
+    fn base_steps(&self) -> f64 {
+        (6.0 * (1e-10 / self.tolerance).powf(0.125)).ceil().max(2.0) * f64::from(self.refine)
     }
 }
 
 impl Default for Accuracy {
-    /// 6 steps per phase: ≤ 1e-11 apex error at the sprinter gait (see the order test).
+    /// 1e-10 m on apex positions.
     fn default() -> Self {
-        Accuracy::new(6)
+        Accuracy {
+            tolerance: 1e-10,
+            refine: 1,
+        }
     }
 }
 
-/// Scouting steps per quarter period of the radial oscillation.
-const SCOUT_STEPS: f64 = 6.0;
-/// Give up after this many scouting steps (about 50 quarter periods).
-const SCOUT_LIMIT: usize = 400;
-/// A leg shorter than this fraction of `l` has collapsed.
-const COLLAPSE: f64 = 1e-3;
+/// Halvings of the step the error control may take (1024 times the first resolution).
+pub const MAX_LEVEL: u32 = 10;
+/// A phase longer than this many quarter periods of the leg's oscillation has no event.
+const PHASE_QUARTERS: f64 = 50.0;
+/// A leg shorter than this fraction of `l` has collapsed: the body has reached the foot.
+pub(crate) const COLLAPSE: f64 = 1e-3;
 /// An event rate below this fraction of its natural scale is a tangency: the event time's
 /// derivative `-(dg/dp)/(dg/dt)` would exceed a million times its natural size.
 pub(crate) const GRAZING: f64 = 1e-6;
@@ -70,7 +144,22 @@ pub(crate) struct Dynamics<'a, L> {
     pub params: &'a Params,
 }
 
+/// What a pass at one resolution found.
+enum Pass<D> {
+    /// The event was reached within the error budget: state, duration, error estimate.
+    Event(State<D>, D, f64),
+    /// The error estimate exceeded the budget (the estimate so far): refine.
+    Refine(f64),
+    /// The dynamics stopped being finite: the law, or a step too coarse; refine a few times
+    /// before blaming the law.
+    NonFinite(Leave),
+}
+
+/// Extra halvings tried after the dynamics first stop being finite.
+const NON_FINITE_RETRIES: u32 = 3;
+
 impl<L: SpringLaw> Dynamics<'_, L> {
+    /// Eq. (6) in time: velocity and acceleration.
     #[inline]
     pub fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, s: &State<D>, lambda: D) -> State<D> {
         let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
@@ -87,86 +176,353 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         ]
     }
 
-    /// One step of the 8th-order Dormand–Prince solution.
+    /// Eq. (6) in Sundman's variable: `d/ds = (|r| / l) d/dt`, with `dt/ds` last.
     #[inline]
-    pub fn rk_step<D: DualNum<Primitive = f64> + Copy>(
+    fn rhs_s<D: DualNum<Primitive = f64> + Copy>(&self, y: &Extended<D>, lambda: D) -> Extended<D> {
+        let leg = self.params.leg();
+        let r = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
+        let w = r * leg.recip();
+        // (|r| / l) f(r) r / (m |r|) = f(r) r / (m l): the Sundman factor cancels the 1/|r|.
+        let c = self.law.force(r, lambda, leg) * (self.params.mass() * leg).recip();
+        [
+            y[3] * w,
+            y[4] * w,
+            y[5] * w,
+            y[0] * c,
+            y[1] * c,
+            y[2] * c - w * self.params.gravity(),
+            w,
+        ]
+    }
+
+    /// One step of the 8th-order solution with the stages it used.
+    #[inline]
+    fn rk_step<D: DualNum<Primitive = f64> + Copy>(
         &self,
-        y: &State<D>,
+        y: &Extended<D>,
         h: f64,
         lambda: D,
-    ) -> State<D> {
-        let mut k = [[D::zero(); 6]; STAGES];
+    ) -> (Extended<D>, [Extended<D>; STAGES]) {
+        let mut k = [[D::zero(); 7]; STAGES];
         for i in 0..STAGES {
             let mut yi = *y;
             for &(j, a) in A[i] {
                 let ha = h * a;
-                for c in 0..6 {
+                for c in 0..7 {
                     yi[c] += k[j][c] * ha;
                 }
             }
-            k[i] = self.rhs(&yi, lambda);
+            k[i] = self.rhs_s(&yi, lambda);
         }
         let mut out = *y;
         for &(j, b) in B {
             let hb = h * b;
-            for c in 0..6 {
+            for c in 0..7 {
                 out[c] += k[j][c] * hb;
             }
         }
-        out
+        (out, k)
     }
 
-    /// `n` equal steps from `y0` over duration `t`; `observe` sees every grid state.
-    ///
-    /// The duration is real: its derivative enters through the event correction in `phase`,
-    /// which keeps the dual arithmetic here to scalings of the state.
-    pub fn pass<D: DualNum<Primitive = f64> + Copy>(
+    /// The local error (m) of a step of length `h` from its stages (real parts): positions as
+    /// they are, speeds times the time over which a speed error becomes an apex position
+    /// error (`sqrt(l / g)` plus `|v| / g`, the ascent's lever on the in-line position), by
+    /// Hairer's combination of the two embedded estimates.
+    // `c` indexes the components inside each stage, not the stages.
+    #[allow(clippy::needless_range_loop)]
+    fn step_error<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        y: &Extended<D>,
+        k: &[Extended<D>; STAGES],
+        h: f64,
+    ) -> f64 {
+        let g = self.params.gravity();
+        let speed = (y[3].re() * y[3].re() + y[4].re() * y[4].re() + y[5].re() * y[5].re()).sqrt();
+        let lever = (self.params.leg() / g).sqrt() + speed / g;
+        let (mut e5, mut e3) = (0.0, 0.0);
+        for c in 0..6 {
+            let scale = if c < 3 { 1.0 } else { lever };
+            let sum = |w: &[(usize, f64)]| w.iter().map(|&(j, b)| b * k[j][c].re()).sum::<f64>();
+            let (a, b) = (sum(E5) * scale, sum(E3) * scale);
+            e5 += a * a;
+            e3 += b * b;
+        }
+        let den = e5 + 0.01 * e3;
+        if den > 0.0 {
+            h.abs() * e5 / den.sqrt()
+        } else {
+            0.0
+        }
+    }
+
+    /// A quarter period (s) of the leg's radial oscillation at the rest length, the phase's
+    /// natural duration: the step size's scale.
+    fn quarter(&self, lambda: f64) -> f64 {
+        let p = self.params;
+        let leg = p.leg();
+        let stiffness = -self
+            .law
+            .force(Dual64::new(leg, 1.0), Dual64::from(lambda), leg)
+            .eps;
+        let omega2 = (stiffness / p.mass()).max(p.gravity() / leg);
+        // A law with no finite stiffness at the rest length falls back to gravity's scale.
+        let omega2 = if omega2.is_finite() {
+            omega2
+        } else {
+            p.gravity() / leg
+        };
+        std::f64::consts::FRAC_PI_2 / omega2.sqrt()
+    }
+
+    /// Integrate one stance phase from `y0` with modulation `lambda` to its event, in the
+    /// caller's scalar, within an error budget (m). Returns the state at the event and the
+    /// phase duration, both carrying exact derivatives, and the error estimate (m). `observe`
+    /// sees the grid states of the accepted resolution (times from the phase start).
+    pub fn phase<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        t: f64,
-        n: usize,
         lambda: D,
+        event: Event,
+        budget: f64,
+        acc: &Accuracy,
+        observe: Option<PhaseObserver<'_, D>>,
+    ) -> Result<(State<D>, D, f64), Leave> {
+        let quarter = self.quarter(lambda.re());
+        let base = acc.base_steps();
+        let mut estimate = f64::INFINITY;
+        let mut first_non_finite: Option<u32> = None;
+        for level in 0..=MAX_LEVEL {
+            let n = base * f64::from(1u32 << level);
+            let (h, limit) = (quarter / n, (PHASE_QUARTERS * n) as usize);
+            match self.pass(y0, lambda, event, h, limit, budget, &mut |_, _| {})? {
+                Pass::Event(y, t, err) => {
+                    if let Some(obs) = observe {
+                        // Replay the accepted resolution for the observer: records and
+                        // figures only, never on the hot path.
+                        self.pass(y0, lambda, event, h, limit, budget, obs)?;
+                    }
+                    return Ok((y, t, err));
+                }
+                Pass::Refine(err) => estimate = err,
+                Pass::NonFinite(leave) => {
+                    let first = *first_non_finite.get_or_insert(level);
+                    if level >= first + NON_FINITE_RETRIES {
+                        return Err(leave);
+                    }
+                }
+            }
+        }
+        Err(Leave::Inaccurate {
+            event,
+            tolerance: budget,
+            estimate,
+        })
+    }
+
+    /// One pass at step `h` (in `s`) with at most `limit` steps.
+    #[allow(clippy::too_many_arguments)]
+    fn pass<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        y0: &State<D>,
+        lambda: D,
+        event: Event,
+        h: f64,
+        limit: usize,
+        budget: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
-    ) -> State<D> {
-        let h = t / n as f64;
-        let mut y = *y0;
-        observe(0.0, &y);
-        for i in 0..n {
-            y = self.rk_step(&y, h, lambda);
-            observe(h * (i + 1) as f64, &y);
+    ) -> Result<Pass<D>, Leave> {
+        let leg = self.params.leg();
+        let lam = lambda.re();
+        let mut y: Extended<D> = [y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], D::zero()];
+        let mut err = 0.0;
+        observe(0.0, &head(&y));
+        for _ in 0..limit {
+            let (next, k) = self.rk_step(&y, h, lambda);
+            let e = self.step_error(&y, &k, h);
+            let yr = next.map(|v| v.re());
+            if !yr.iter().all(|v| v.is_finite()) || !e.is_finite() {
+                return Ok(Pass::NonFinite(self.non_finite(&y, event)));
+            }
+            let crossed = event_value(event, &yr, leg) >= 0.0;
+            // The liftoff phase may turn back (|r| has a maximum below l) within a step: the
+            // event is then missed unless that maximum is looked at.
+            let turned = event == Event::Liftoff && event_value(Event::Bottom, &yr, leg) < 0.0;
+            if crossed || turned {
+                let yre = y.map(|v| v.re());
+                let hit = if crossed {
+                    Some(self.root(&yre, h, lam, Root::Event(event)))
+                } else {
+                    // The leg's longest length within the step, where r·v = 0.
+                    let top = self.root(&yre, h, lam, Root::Top);
+                    let (at_top, _) = self.rk_step(&yre, top, lam);
+                    (event_value(event, &at_top, leg) >= 0.0)
+                        .then(|| self.root(&yre, top, lam, Root::Event(event)))
+                };
+                if let Some(sigma) = hit {
+                    let (last, k) = self.rk_step(&y, sigma, lambda);
+                    let total = err + self.step_error(&y, &k, sigma);
+                    if !(total <= budget) {
+                        return Ok(Pass::Refine(total));
+                    }
+                    return self.finish(&last, lambda, event, total, observe);
+                }
+            }
+            err += e;
+            // An exit is trusted only while the integration so far met its budget.
+            if !(err <= budget) {
+                return Ok(Pass::Refine(err));
+            }
+            let r = (yr[0] * yr[0] + yr[1] * yr[1] + yr[2] * yr[2]).sqrt();
+            if !(r > COLLAPSE * leg) {
+                return Err(Leave::LegCollapse {
+                    length: r,
+                    time: yr[6],
+                });
+            }
+            if yr[2] <= 0.0 {
+                // Reaching the ground at the foot itself is the leg collapsing.
+                let horizontal = (yr[0] * yr[0] + yr[1] * yr[1]).sqrt();
+                return Err(if horizontal > COLLAPSE * leg {
+                    Leave::BodyReachesGround {
+                        z: yr[2],
+                        time: yr[6],
+                    }
+                } else {
+                    Leave::LegCollapse {
+                        length: r,
+                        time: yr[6],
+                    }
+                });
+            }
+            if turned {
+                return Err(Leave::NoLiftoff {
+                    after: yr[6],
+                    reason: "the leg compresses again before reaching its rest length",
+                });
+            }
+            y = next;
+            observe(yr[6], &head(&y));
         }
-        y
+        let after = y[6].re();
+        Err(match event {
+            Event::Bottom => Leave::NoBottom { after },
+            _ => Leave::NoLiftoff {
+                after,
+                reason: "the leg never returns to its rest length",
+            },
+        })
+    }
+
+    /// The event state from the state `y1` at the located root: transversality, then one
+    /// Newton step of the event equation in the caller's scalar (module doc).
+    fn finish<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        y1: &Extended<D>,
+        lambda: D,
+        event: Event,
+        err: f64,
+        observe: &mut dyn FnMut(f64, &State<D>),
+    ) -> Result<Pass<D>, Leave> {
+        let leg = self.params.leg();
+        let y1r = y1.map(|v| v.re());
+        let dy = self.rhs_s(&y1r, lambda.re());
+        let s1 = head(&y1r);
+        let speed = (self.params.gravity() * leg).sqrt();
+        let (rate, scale) = event_rate(event, &s1, &self.rhs(&s1, lambda.re()), speed);
+        // The crossing must be upward and transversal: a rate that vanishes is a graze, and
+        // only then (the event time's derivative would be unbounded).
+        if !(rate > GRAZING * scale) {
+            return Err(Leave::Grazing { event, rate });
+        }
+        // The rate in `s` is the rate in time times dt/ds.
+        let ds = -event_value(event, y1, leg) * (rate * dy[6]).recip();
+        let mut y = *y1;
+        for c in 0..7 {
+            y[c] += ds * dy[c];
+        }
+        let state = head(&y);
+        observe(y[6].re(), &state);
+        Ok(Pass::Event(state, y[6], err))
+    }
+
+    /// The model's exit where the dynamics stop being finite.
+    fn non_finite<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        y: &Extended<D>,
+        event: Event,
+    ) -> Leave {
+        let yr = y.map(|v| v.re());
+        let r = (yr[0] * yr[0] + yr[1] * yr[1] + yr[2] * yr[2]).sqrt();
+        Leave::NonFinite {
+            event,
+            length: r,
+            time: yr[6],
+        }
+    }
+
+    /// Root `sigma` in `[0, h]` of `g(step(y, sigma))` for a function `g` with
+    /// `g(y) < 0 <= g(step(y, h))`: Newton on the one-step map (each iterate is one step of
+    /// the scheme, so the root is that of the very map integrated), with the rate of `g`
+    /// along the flow as slope, safeguarded by bisection.
+    fn root(&self, y: &Extended<f64>, h: f64, lambda: f64, g: Root) -> f64 {
+        let leg = self.params.leg();
+        let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, lambda), leg);
+        let (mut lo, mut hi) = (0.0, h);
+        let (g0, d0) = value(y);
+        let (g1, d1) = value(&self.rk_step(y, h, lambda).0);
+        if !(g0 < 0.0) {
+            return 0.0;
+        }
+        if !(g1 >= 0.0) {
+            return h;
+        }
+        let mut s = hermite_root(g0, g1, d0 * h, d1 * h) * h;
+        for _ in 0..40 {
+            let (gs, ds) = value(&self.rk_step(y, s, lambda).0);
+            if gs < 0.0 {
+                lo = s;
+            } else {
+                hi = s;
+            }
+            let newton = gs / ds;
+            // Quadratic convergence: after a correction of 1e-7 h the root is known to about
+            // 1e-14 h. Test before the safeguard: a converged iterate may sit on the bracket.
+            if newton.abs() <= 1e-7 * h {
+                return (s - newton).clamp(lo, hi);
+            }
+            s -= newton;
+            if !(s > lo && s < hi) {
+                s = 0.5 * (lo + hi);
+            }
+            if hi - lo <= 1e-14 * h {
+                break;
+            }
+        }
+        s
     }
 }
 
-/// The event function of a phase, negative before the event and crossing zero upwards.
-#[inline]
-pub(crate) fn event_value<D: DualNum<Primitive = f64> + Copy>(
-    event: Event,
-    s: &State<D>,
-    leg: f64,
-) -> D {
-    match event {
-        // Bottom: r·v = 0 (maximal compression).
-        Event::Bottom => s[0] * s[3] + s[1] * s[4] + s[2] * s[5],
-        // Liftoff: |r|² = l².
-        _ => (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] - leg * leg) * 0.5,
-    }
+/// A function whose root within a step is sought, with its rate along the flow in `s`.
+#[derive(Clone, Copy)]
+enum Root {
+    Event(Event),
+    /// `-(r·v)`: the leg's longest length.
+    Top,
 }
 
-/// Time derivative of the event function along the flow, with its natural scale for the
-/// grazing test.
-fn event_rate(event: Event, s: &State<f64>, ds: &State<f64>) -> (f64, f64) {
-    let rv = s[0] * ds[0] + s[1] * ds[1] + s[2] * ds[2];
-    let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
-    let v2 = s[3] * s[3] + s[4] * s[4] + s[5] * s[5];
-    match event {
-        Event::Bottom => {
-            let ra = s[0] * ds[3] + s[1] * ds[4] + s[2] * ds[5];
-            let a = (ds[3] * ds[3] + ds[4] * ds[4] + ds[5] * ds[5]).sqrt();
-            (v2 + ra, v2 + r * a)
+impl Root {
+    fn value(self, y: &Extended<f64>, f: &Extended<f64>, leg: f64) -> (f64, f64) {
+        // d(r·v)/ds = r'·v + r·v'; d(|r|² - l²)/2/ds = r·r'.
+        let rv = y[0] * y[3] + y[1] * y[4] + y[2] * y[5];
+        let drv = f[0] * y[3] + f[1] * y[4] + f[2] * y[5] + y[0] * f[3] + y[1] * f[4] + y[2] * f[5];
+        match self {
+            Root::Event(Event::Bottom) => (rv, drv),
+            Root::Event(_) => (
+                event_value(Event::Liftoff, y, leg),
+                y[0] * f[0] + y[1] * f[1] + y[2] * f[2],
+            ),
+            Root::Top => (-rv, -drv),
         }
-        _ => (rv, r * v2.sqrt()),
     }
 }
 
@@ -206,154 +562,38 @@ fn hermite_root(g0: f64, g1: f64, d0: f64, d1: f64) -> f64 {
     s
 }
 
-fn re6<D: DualNum<Primitive = f64> + Copy>(s: &State<D>) -> State<f64> {
-    s.map(|v| v.re())
+fn head<D: Copy>(y: &Extended<D>) -> State<D> {
+    [y[0], y[1], y[2], y[3], y[4], y[5]]
 }
 
-impl<L: SpringLaw> Dynamics<'_, L> {
-    /// Stiffness scale `-df/dr` at leg length `r`, for the scouting step size.
-    fn stiffness(&self, r: f64, lambda: f64) -> f64 {
-        let f = self
-            .law
-            .force(Dual64::new(r, 1.0), Dual64::from(lambda), self.params.leg());
-        -f.eps
+/// The event function of a phase, negative before the event and crossing zero upwards.
+#[inline]
+pub(crate) fn event_value<D: DualNum<Primitive = f64> + Copy>(
+    event: Event,
+    s: &[D],
+    leg: f64,
+) -> D {
+    match event {
+        // Bottom: r·v = 0 (maximal compression).
+        Event::Bottom => s[0] * s[3] + s[1] * s[4] + s[2] * s[5],
+        // Liftoff: |r|² = l².
+        _ => (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] - leg * leg) * 0.5,
     }
+}
 
-    /// Locate the event on real numbers: scout with fixed real-time steps until the event
-    /// function changes sign, then solve for the root within the last step.
-    fn locate(&self, y0: &State<f64>, lambda: f64, event: Event) -> Result<f64, Leave> {
-        let p = self.params;
-        let leg = p.leg();
-        let r0 = (y0[0] * y0[0] + y0[1] * y0[1] + y0[2] * y0[2]).sqrt();
-        let omega2 = (self.stiffness(r0, lambda) / p.mass()).max(p.gravity() / leg);
-        let h = std::f64::consts::FRAC_PI_2 / omega2.sqrt() / SCOUT_STEPS;
-
-        let mut y = *y0;
-        let mut g = event_value(event, &y, leg);
-        let mut t = 0.0;
-        for _ in 0..SCOUT_LIMIT {
-            let next = self.rk_step(&y, h, lambda);
-            let g_next = event_value(event, &next, leg);
-            let r_next = (next[0] * next[0] + next[1] * next[1] + next[2] * next[2]).sqrt();
-            if !next.iter().all(|v| v.is_finite()) || !(r_next > COLLAPSE * leg) {
-                return Err(Leave::LegCollapse {
-                    length: r_next,
-                    time: t + h,
-                });
-            }
-            if next[2] <= 0.0 {
-                // Reaching the ground at the foot itself is the leg collapsing.
-                let horizontal = (next[0] * next[0] + next[1] * next[1]).sqrt();
-                return Err(if horizontal > COLLAPSE * leg {
-                    Leave::BodyReachesGround {
-                        z: next[2],
-                        time: t + h,
-                    }
-                } else {
-                    Leave::LegCollapse {
-                        length: r_next,
-                        time: t + h,
-                    }
-                });
-            }
-            if g_next >= 0.0 {
-                return Ok(t + self.root_in_step(&y, &next, g, g_next, h, lambda, event));
-            }
-            if event == Event::Liftoff && event_value(Event::Bottom, &next, leg) < 0.0 {
-                return Err(Leave::NoLiftoff {
-                    after: t + h,
-                    reason: "the leg compresses again before reaching its rest length",
-                });
-            }
-            y = next;
-            g = g_next;
-            t += h;
+/// Time derivative of the event function along the flow, with its natural scale for the
+/// grazing test (`speed` is the model's natural speed `sqrt(g l)`: a liftoff whose radial
+/// speed vanishes grazes even when the body is nearly at rest).
+fn event_rate(event: Event, s: &State<f64>, ds: &State<f64>, speed: f64) -> (f64, f64) {
+    let rv = s[0] * ds[0] + s[1] * ds[1] + s[2] * ds[2];
+    let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+    let v2 = s[3] * s[3] + s[4] * s[4] + s[5] * s[5];
+    match event {
+        Event::Bottom => {
+            let ra = s[0] * ds[3] + s[1] * ds[4] + s[2] * ds[5];
+            let a = (ds[3] * ds[3] + ds[4] * ds[4] + ds[5] * ds[5]).sqrt();
+            (v2 + ra, v2 + r * a)
         }
-        Err(match event {
-            Event::Bottom => Leave::NoBottom { after: t },
-            _ => Leave::NoLiftoff {
-                after: t,
-                reason: "the leg never returns to its rest length",
-            },
-        })
-    }
-
-    /// Root `s` in `[0, h]` of `g(step(y, s))`, given `g(y) < 0 <= g(step(y, h))`:
-    /// safeguarded Newton on the one-step map, started from the cubic Hermite estimate.
-    #[allow(clippy::too_many_arguments)]
-    fn root_in_step(
-        &self,
-        y: &State<f64>,
-        next: &State<f64>,
-        g0: f64,
-        g1: f64,
-        h: f64,
-        lambda: f64,
-        event: Event,
-    ) -> f64 {
-        let leg = self.params.leg();
-        let (d0, _) = event_rate(event, y, &self.rhs(y, lambda));
-        let (d1, _) = event_rate(event, next, &self.rhs(next, lambda));
-        let (mut lo, mut hi) = (0.0, h);
-        let mut s = hermite_root(g0, g1, d0 * h, d1 * h) * h;
-        for _ in 0..12 {
-            let ys = self.rk_step(y, s, lambda);
-            let gs = event_value(event, &ys, leg);
-            if gs < 0.0 {
-                lo = s;
-            } else {
-                hi = s;
-            }
-            let (rate, _) = event_rate(event, &ys, &self.rhs(&ys, lambda));
-            let newton = gs / rate;
-            // Newton converges quadratically: after a correction of 1e-6 h the root is known
-            // to about 1e-12 h, far inside the scouting pass's own integration error (about
-            // 1e-10), which the dual correction in `phase` removes anyway. Test before the
-            // safeguard: a converged iterate may sit on the bracket's end.
-            if newton.abs() <= 1e-6 * h {
-                return (s - newton).clamp(lo, hi);
-            }
-            s -= newton;
-            if !(s > lo && s < hi) {
-                s = 0.5 * (lo + hi);
-            }
-        }
-        s
-    }
-
-    /// Integrate one stance phase from `y0` with modulation `lambda` to its event, in the
-    /// caller's scalar. Returns the state at the event and the phase duration, both carrying
-    /// exact derivatives. `observe` sees the grid states (times from the phase start).
-    pub fn phase<D: DualNum<Primitive = f64> + Copy>(
-        &self,
-        y0: &State<D>,
-        lambda: D,
-        event: Event,
-        acc: &Accuracy,
-        observe: &mut dyn FnMut(f64, &State<D>),
-    ) -> Result<(State<D>, D), Leave> {
-        let leg = self.params.leg();
-        let t1 = self.locate(&re6(y0), lambda.re(), event)?;
-        let y1 = self.pass(y0, t1, acc.steps_per_phase, lambda, observe);
-        let y1r = re6(&y1);
-        let dy = self.rhs(&y1r, lambda.re());
-        let (rate, scale) = event_rate(event, &y1r, &dy);
-        // The crossing must be upward and transversal; near a tangency the scouting pass and
-        // the normalised pass may even disagree on whether the event happens at all.
-        if !(rate > GRAZING * scale) {
-            return Err(Leave::Grazing { event, rate });
-        }
-        // One Newton step of the event equation in the caller's scalar (module doc).
-        let dt = -event_value(event, &y1, leg) / rate;
-        // Transversal crossings put the scouted and the normalised roots within rounding of
-        // each other; a large correction means the crossing is close to tangent.
-        if !(dt.re().abs() <= 1e-6 * t1) {
-            return Err(Leave::Grazing { event, rate });
-        }
-        let mut y = y1;
-        for c in 0..6 {
-            y[c] += dt * dy[c];
-        }
-        Ok((y, dt + t1))
+        _ => (rv, r * v2.sqrt().max(speed)),
     }
 }

@@ -46,7 +46,13 @@ pub struct Step<D> {
     pub liftoff: BodyState<D>,
     /// Time of the final apex since the initial one.
     pub apex_time: D,
+    /// The integrator's estimate of the apex position error (m), within the tolerance.
+    pub error: f64,
 }
+
+/// An observer of a step's stance grid states: the event that started the phase, the time
+/// since it, the foot-frame state.
+pub type StepObserver<'a, D> = &'a mut dyn FnMut(Event, f64, &State<D>);
 
 /// A step as simulation and plots need it: events, foot, and stance samples, in `f64`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -123,7 +129,7 @@ pub fn step<D, L>(
     x: &Apex<D>,
     u: &Controls<D>,
     acc: &Accuracy,
-    observe: &mut dyn FnMut(Event, f64, &State<D>),
+    observe: Option<StepObserver<'_, D>>,
 ) -> Result<Step<D>, Leave>
 where
     D: DualNum<Primitive = f64> + Copy,
@@ -141,7 +147,7 @@ pub fn step_in<D, L>(
     x: &Apex<D>,
     c: &[D; 4],
     acc: &Accuracy,
-    observe: &mut dyn FnMut(Event, f64, &State<D>),
+    mut observe: Option<StepObserver<'_, D>>,
 ) -> Result<Step<D>, Leave>
 where
     D: DualNum<Primitive = f64> + Copy,
@@ -186,13 +192,32 @@ where
     }
 
     let dynamics = Dynamics { law, params };
-    // Compression with kc until bottom, then decompression with kd until liftoff.
-    let (y_b, t_c) = dynamics.phase(&y_td, kc, Event::Bottom, acc, &mut |t, s| {
-        observe(Event::Touchdown, t, s)
-    })?;
-    let (y_lo, t_d) = dynamics.phase(&y_b, kd, Event::Liftoff, acc, &mut |t, s| {
-        observe(Event::Bottom, t, s)
-    })?;
+    // Compression with kc until bottom, then decompression with kd until liftoff, each phase
+    // with a quarter of the step's error budget: the rest is room for the growth of the
+    // compression's error through decompression and the ascent.
+    let budget = acc.tolerance * 0.25;
+    let (y_b, t_c, e_c) = match observe.as_deref_mut() {
+        Some(obs) => dynamics.phase(
+            &y_td,
+            kc,
+            Event::Bottom,
+            budget,
+            acc,
+            Some(&mut |t, s| obs(Event::Touchdown, t, s)),
+        ),
+        None => dynamics.phase(&y_td, kc, Event::Bottom, budget, acc, None),
+    }?;
+    let (y_lo, t_d, e_d) = match observe {
+        Some(obs) => dynamics.phase(
+            &y_b,
+            kd,
+            Event::Liftoff,
+            budget,
+            acc,
+            Some(&mut |t, s| obs(Event::Bottom, t, s)),
+        ),
+        None => dynamics.phase(&y_b, kd, Event::Liftoff, budget, acc, None),
+    }?;
     let zd = y_lo[5];
     if !(zd.re() > 0.0) {
         return Err(Leave::NoApex {
@@ -226,6 +251,7 @@ where
         bottom,
         liftoff,
         apex_time: t_lo + t_up,
+        error: e_c + e_d,
     })
 }
 
@@ -250,9 +276,15 @@ pub fn record_in<L: SpringLaw>(
     acc: &Accuracy,
 ) -> Result<StepRecord, Leave> {
     let mut samples: Vec<(Event, f64, State<f64>)> = Vec::new();
-    let s = step_in(params, law, chart, x, c, acc, &mut |e, t, y| {
-        samples.push((e, t, *y))
-    })?;
+    let s = step_in(
+        params,
+        law,
+        chart,
+        x,
+        c,
+        acc,
+        Some(&mut |e, t, y: &State<f64>| samples.push((e, t, *y))),
+    )?;
     let stance = samples
         .iter()
         .map(|&(e, t, y)| {

@@ -1,5 +1,6 @@
-//! The Dormand–Prince 8(5,3) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*), of which
-//! only the 8th-order solution is used, with fixed steps: 12 stages per step.
+//! The Dormand–Prince 8(5,3) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*): the
+//! 8th-order solution, 12 stages per step, and the weights of its embedded 5th- and 3rd-order
+//! error estimates.
 //!
 //! Owns the coefficients and nothing else; the stepping lives in `stance`.
 
@@ -114,4 +115,42 @@ pub const B: &[(usize, f64)] = &[
     (9, -1.52160949662516078556178806805e-1),
     (10, 2.01365400804030348374776537501e-1),
     (11, 4.47106157277725905176885569043e-2),
+];
+
+/// Error weights `b_j - bhat_j` of the embedded 5th-order solution (Hairer's `er`, zeros
+/// omitted): `h Σ E5_j k_j` estimates the 5th-order solution's error.
+#[allow(clippy::excessive_precision)]
+pub const E5: &[(usize, f64)] = &[
+    (0, 0.1312004499419488073250102996e-1),
+    (5, -0.1225156446376204440720569753e1),
+    (6, -0.4957589496572501915214079952),
+    (7, 0.1664377182454986536961530415e1),
+    (8, -0.3503288487499736816886487290),
+    (9, 0.3341791187130174790297318841),
+    (10, 0.8192320648511571246570742613e-1),
+    (11, -0.2235530786388629525884427845e-1),
+];
+
+/// Error weights of the embedded 3rd-order solution, `b_j - bhh_j` (Hairer's `bhh`, which
+/// sit on stages 1, 9 and 12). Hairer's combination `e5² / sqrt(e5² + 0.01 e3²)` of the two
+/// estimates behaves like the 8th-order solution's own local error (order 9 in `h`).
+#[allow(clippy::excessive_precision)]
+pub const E3: &[(usize, f64)] = &[
+    (
+        0,
+        5.42937341165687622380535766363e-2 - 0.244094488188976377952755905512,
+    ),
+    (5, 4.45031289275240888144113950566),
+    (6, 1.89151789931450038304281599044),
+    (7, -5.8012039600105847814672114227),
+    (
+        8,
+        3.1116436695781989440891606237e-1 - 0.733846688281611857341361741547,
+    ),
+    (9, -1.52160949662516078556178806805e-1),
+    (10, 2.01365400804030348374776537501e-1),
+    (
+        11,
+        4.47106157277725905176885569043e-2 - 0.220588235294117647058823529412e-1,
+    ),
 ];

@@ -15,13 +15,13 @@ use plotters::prelude::*;
 use thiserror::Error;
 
 use super::{Run, Simulator};
-use crate::model::{Accuracy, DomainError, StepRecord};
+use crate::model::{DomainError, StepRecord};
 use crate::plot::{self, FAMILY, FLIGHT, Format, REFERENCE, STANCE};
 
 /// Figure size in pixels (PNG) or user units (SVG).
 pub const SIZE: (u32, u32) = (1000, 800);
-/// Grid steps per stance phase for the dense samples.
-const DENSE: usize = 48;
+/// How many times finer than the tolerance asks the dense samples' grid is.
+const DENSE: u32 = 8;
 /// Samples per flight arc.
 const FLIGHT_SAMPLES: usize = 32;
 
@@ -113,7 +113,13 @@ impl Figure {
     /// Dense samples of `run` and of the reference gait for as many steps.
     pub fn of_run(sim: &Simulator, run: &Run, title: &str) -> Result<Figure, FigureError> {
         let map = sim.map();
-        let dense = map.slip.clone().with_accuracy(Accuracy::new(DENSE));
+        // DENSE is within the integrator's range of multipliers (a constant below it).
+        let accuracy = map
+            .slip
+            .accuracy
+            .refined(DENSE)
+            .unwrap_or(map.slip.accuracy);
+        let dense = map.slip.clone().with_accuracy(accuracy);
         let g = map.slip.params.gravity();
         let mut traj = Trajectory::default();
         for s in &run.steps {
