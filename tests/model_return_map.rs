@@ -246,6 +246,11 @@ fn assert_jacobian(
 
 /// The full Jacobian `d x_N / d (x_0, u_0..u_{N-1})` of `r_N` against differences.
 fn check_rn_jacobian(slip: &Slip<Linear>, x: Apex<f64>, us: Vec<Controls<f64>>) {
+    check_rn_jacobian_steps(slip, x, us, 1.0);
+}
+
+/// [`check_rn_jacobian`] with the difference steps scaled by `step`.
+fn check_rn_jacobian_steps(slip: &Slip<Linear>, x: Apex<f64>, us: Vec<Controls<f64>>, step: f64) {
     let n = us.len();
     let mut p: Vec<f64> = x.to_array().to_vec();
     for u in &us {
@@ -271,10 +276,12 @@ fn check_rn_jacobian(slip: &Slip<Linear>, x: Apex<f64>, us: Vec<Controls<f64>>) 
     let steps: Vec<f64> = (0..cols)
         // z sits only ~2.4 cm above touchdown height, where the descent time's higher
         // derivatives grow like that distance to negative powers: a finer step for z.
-        .map(|c| match c {
-            4 => 1e-4,
-            c if c < 5 || (c - 5) % 4 < 2 => 1e-3,
-            c => 1e-3 * p[c],
+        .map(|c| {
+            step * match c {
+                4 => 1e-4,
+                c if c < 5 || (c - 5) % 4 < 2 => 1e-3,
+                c => 1e-3 * p[c],
+            }
         })
         .collect();
     let jac = slip.rn_jacobian(&x, &us).unwrap();
@@ -620,4 +627,26 @@ fn the_foot_chart_is_the_same_map_and_regular_at_theta_zero() {
         .rn_in(Chart::Foot, &x, &[[1.0, 0.2, 18000.0, 18000.0]])
         .unwrap_err();
     assert!(matches!(e.leave, Leave::FootOutOfReach { .. }), "{e}");
+}
+
+#[test]
+fn jacobian_of_r1_matches_central_differences_near_a_collapsing_leg() {
+    // G's law at x = -4.9 (Fig. 9B): the leg compresses to 1.1% of its length, the body
+    // passes a centimetre above the foot.
+    let x = Apex {
+        x: -4.9,
+        xd: 8.2215297685,
+        y: 0.0,
+        yd: 0.0,
+        z: 0.8860227091,
+    };
+    let u = Controls {
+        theta: 1.1469947150169262,
+        phi: 0.0,
+        kc: 6587.743609459976,
+        kd: 6587.743609460241,
+    };
+    // The map is far more curved here: 1e-3 rad differences are 70% off in dx/dtheta, 1e-5
+    // rad ones agree to 1e-10.
+    check_rn_jacobian_steps(&sprinter(), x, vec![u], 1e-2);
 }

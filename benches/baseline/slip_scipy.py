@@ -7,6 +7,13 @@ way of computing them (adaptive DOP853 with event location, Jacobians by central
 
 It evaluates r_1 at the sprinter point and at a lateral point, compares apexes and Jacobians
 with `slipc map --json`, and times both.
+
+    python3 benches/baseline/slip_scipy.py --points points.json
+
+evaluates r_1 at every point of a JSON list `[{"name", "apex": [x, xd, y, yd, z],
+"controls": [theta, phi, kc, kd]}, ...]` (sprinter model, linear spring) and prints the list
+with each point's `"next"` apex added, for tests that compare slipc with an independent
+integration far from the reference (tests/baseline_scipy.rs).
 """
 import json
 import math
@@ -46,9 +53,13 @@ def r1(x, u):
         return s[0] ** 2 + s[1] ** 2 + s[2] ** 2 - L * L
     liftoff.terminal, liftoff.direction = True, 1
 
-    a = solve_ivp(rhs(kc), (0, 2), s0, method="DOP853", events=bottom, rtol=RTOL, atol=ATOL)
+    # A short first step: near a grazing touchdown or a collapsing leg the default one is too
+    # coarse for rtol 1e-13.
+    a = solve_ivp(rhs(kc), (0, 2), s0, method="DOP853", events=bottom, rtol=RTOL, atol=ATOL,
+                  first_step=1e-6)
     sb = a.y_events[0][0]
-    b = solve_ivp(rhs(kd), (0, 2), sb, method="DOP853", events=liftoff, rtol=RTOL, atol=ATOL)
+    b = solve_ivp(rhs(kd), (0, 2), sb, method="DOP853", events=liftoff, rtol=RTOL, atol=ATOL,
+                  first_step=1e-6)
     sl = b.y_events[0][0]
     t_up = sl[5] / G
     return np.array([foot[0] + sl[0] + sl[3] * t_up, sl[3], foot[1] + sl[1] + sl[4] * t_up, sl[4],
@@ -78,7 +89,18 @@ def slipc(x, u, exe):
             np.hstack([np.array(d["jacobian"]["apex"]), np.array(d["jacobian"]["controls"])]))
 
 
+def evaluate_points(path):
+    with open(path) as f:
+        pts = json.load(f)
+    for p in pts:
+        p["next"] = [float(v) for v in r1(np.array(p["apex"]), np.array(p["controls"]))]
+    print(json.dumps(pts))
+
+
 def main():
+    if len(sys.argv) > 2 and sys.argv[1] == "--points":
+        evaluate_points(sys.argv[2])
+        return
     exe = sys.argv[1] if len(sys.argv) > 1 else "target/release/slipc"
     points = {
         "sprinter": ([0.0, 8.22, 0.0, 0.0, 0.886], [math.radians(27.34), 0.0, 18770.0, 18770.0]),

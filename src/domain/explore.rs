@@ -253,10 +253,10 @@ fn continue_to<S: Slice>(
                 ),
                 Some(NewtonStop::Domain(e)) => slice.classify(&e),
                 Some(NewtonStop::Singular) => (Boundary::Fold, "singular F_u".to_string()),
-                _ => (
+                _ => slice.edge(&cur.p, &cur.u).unwrap_or((
                     Boundary::NoConvergence,
                     "Newton did not converge".to_string(),
-                ),
+                )),
             };
             return Err(Stopped {
                 reached: s,
@@ -329,7 +329,14 @@ fn continue_to<S: Slice>(
             }
             Err(e) => {
                 stats.rejected += 1;
-                last = Some(e);
+                // A model exit met on the way keeps naming the edge when shorter steps then
+                // merely fail to converge: it says what lies beyond (a collapsing leg at G's
+                // retarded end), where "no convergence" says nothing.
+                if !(matches!(e, NewtonStop::NoConvergence)
+                    && matches!(last, Some(NewtonStop::Domain(_))))
+                {
+                    last = Some(e);
+                }
                 ds = h / 2.0;
             }
         }

@@ -251,7 +251,18 @@ pub trait Slice: Sync {
     fn periods(&self) -> Vec<Option<f64>> {
         Vec::new()
     }
+    /// What an edge is where Newton merely stopped converging, judged from the last solution
+    /// before it (parameters `p`, unknowns `u`): a margin of the model that has nearly run out
+    /// names it. Default: nothing to say.
+    fn edge(&self, _p: &DVector<f64>, _u: &DVector<f64>) -> Option<(Boundary, String)> {
+        None
+    }
 }
+
+/// A margin below this fraction of its natural scale at the last solution names the edge.
+const EXHAUSTED: f64 = 0.02;
+/// The leg compressed below this fraction of its length at the last solution is collapsing.
+const COLLAPSING: f64 = 0.1;
 
 /// Settings of the exploration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -402,6 +413,42 @@ impl Slice for SlipSlice {
             Boundary::of_leave(&e.leave),
             format!("{} at step {}: {}", e.leave.code(), e.step, e.leave),
         )
+    }
+    fn edge(&self, p: &DVector<f64>, u: &DVector<f64>) -> Option<(Boundary, String)> {
+        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+        let slip = &self.map.slip;
+        let records = slip
+            .records_in(self.map.chart, &x0, &self.map.step_controls(u))
+            .ok()?;
+        let (m, l, g) = (slip.params.mass(), slip.params.leg(), slip.params.gravity());
+        let margins = crate::deadbeat::conditions::margins(&records, &slip.law, m, l, g);
+        let find = |name: &str| margins.iter().find(|x| x.name == name);
+        if let Some(b) = find("leg length left at bottom")
+            && b.relative < COLLAPSING
+        {
+            return Some((
+                Boundary::LegCollapse,
+                format!(
+                    "the leg collapses: at the last solution it is compressed to {:.4e} m at bottom ({:.1}% of its length, step {})",
+                    b.value,
+                    100.0 * b.relative,
+                    b.step
+                ),
+            ));
+        }
+        let least = margins
+            .iter()
+            .filter(|x| x.relative.is_finite())
+            .min_by(|a, b| a.relative.total_cmp(&b.relative))?;
+        (least.relative < EXHAUSTED).then(|| {
+            (
+                Boundary::EventCoincidence,
+                format!(
+                    "the {} runs out: {:.4e} {} at the last solution (step {})",
+                    least.name, least.value, least.unit, least.step
+                ),
+            )
+        })
     }
 }
 

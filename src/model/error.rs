@@ -53,8 +53,10 @@ pub enum Leave {
     #[error("leg collapse: leg length fell to {length:.6e} m at {time:.6} s after touchdown")]
     LegCollapse { length: f64, time: f64 },
 
-    #[error("the body reaches the ground (z = {z:.6e} m) {time:.6} s after touchdown")]
-    BodyReachesGround { z: f64, time: f64 },
+    #[error(
+        "the body reaches the ground (z = {z:.6e} m) {length:.6} m from the foot, {time:.6} s after touchdown"
+    )]
+    BodyReachesGround { z: f64, length: f64, time: f64 },
 
     #[error(
         "no bottom: the leg was still compressing {after:.6} s after touchdown (the spring never stops the body)"

@@ -112,9 +112,13 @@ impl Accuracy {
     }
 
     /// Steps per quarter period at the coarsest level: 8th order, so the step count scales
-    /// as `tolerance^(-1/8)`; 6 steps meet 1e-10 m at the sprinter gait.
+    /// as `tolerance^(-1/8)`; 10 steps meet the estimate's 1e-10 m at the sprinter gait
+    /// with a margin of two, so the reference never pays for a rejected pass.
     fn base_steps(&self) -> f64 {
-        (6.0 * (1e-10 / self.tolerance).powf(0.125)).ceil().max(2.0) * f64::from(self.refine)
+        (10.0 * (1e-10 / self.tolerance).powf(0.125))
+            .ceil()
+            .max(2.0)
+            * f64::from(self.refine)
     }
 }
 
@@ -134,6 +138,10 @@ pub const MAX_LEVEL: u32 = 10;
 const PHASE_QUARTERS: f64 = 50.0;
 /// A leg shorter than this fraction of `l` has collapsed: the body has reached the foot.
 pub(crate) const COLLAPSE: f64 = 1e-3;
+/// The body reaching the ground with the leg compressed below this fraction of `l` is the leg
+/// collapsing (the body reaches the foot, Fig. 9B), not the body falling beside a standing
+/// leg. At G's retarded end Newton's trial steps meet the ground 8 to 9 cm from the foot.
+const FOOT: f64 = 0.1;
 /// An event rate below this fraction of its natural scale is a tangency: the event time's
 /// derivative `-(dg/dp)/(dg/dt)` would exceed a million times its natural size.
 pub(crate) const GRAZING: f64 = 1e-6;
@@ -380,11 +388,12 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 });
             }
             if yr[2] <= 0.0 {
-                // Reaching the ground at the foot itself is the leg collapsing.
-                let horizontal = (yr[0] * yr[0] + yr[1] * yr[1]).sqrt();
-                return Err(if horizontal > COLLAPSE * leg {
+                // Reaching the ground next to the foot is the leg collapsing: the body
+                // reaches the foot (Fig. 9B), whichever of the two a step sees first.
+                return Err(if r > FOOT * leg {
                     Leave::BodyReachesGround {
                         z: yr[2],
+                        length: r,
                         time: yr[6],
                     }
                 } else {
@@ -485,9 +494,10 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 hi = s;
             }
             let newton = gs / ds;
-            // Quadratic convergence: after a correction of 1e-7 h the root is known to about
-            // 1e-14 h. Test before the safeguard: a converged iterate may sit on the bracket.
-            if newton.abs() <= 1e-7 * h {
+            // Quadratic convergence: after a correction of 1e-4 h the root is known to about
+            // 1e-8 h, and the event's Newton step in `finish` leaves an error of its square.
+            // Test before the safeguard: a converged iterate may sit on the bracket.
+            if newton.abs() <= 1e-4 * h {
                 return (s - newton).clamp(lo, hi);
             }
             s -= newton;

@@ -193,9 +193,10 @@ where
 
     let dynamics = Dynamics { law, params };
     // Compression with kc until bottom, then decompression with kd until liftoff, each phase
-    // with a quarter of the step's error budget: the rest is room for the growth of the
-    // compression's error through decompression and the ascent.
-    let budget = acc.tolerance * 0.25;
+    // with half the step's error budget. The estimate overstates the error twenty to a
+    // hundred times wherever it was measured (docs/theory.md): that is the room for the growth
+    // of the compression's error through decompression and the ascent.
+    let budget = acc.tolerance * 0.5;
     let (y_b, t_c, e_c) = match observe.as_deref_mut() {
         Some(obs) => dynamics.phase(
             &y_td,
