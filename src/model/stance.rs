@@ -163,6 +163,12 @@ enum Pass<D> {
     NonFinite(Leave),
 }
 
+/// The stage sums `Σ E5_j k_j` and `Σ E3_j k_j` of a step's stance components.
+struct Embedded {
+    e5: [f64; 6],
+    e3: [f64; 6],
+}
+
 /// Extra halvings tried after the dynamics first stop being finite.
 const NON_FINITE_RETRIES: u32 = 3;
 
@@ -203,14 +209,15 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         ]
     }
 
-    /// One step of the 8th-order solution with the stages it used.
+    /// One step of the 8th-order solution, with the embedded estimates' stage sums (real
+    /// parts; the stages themselves stay here, as copying them out costs more than this).
     #[inline]
     fn rk_step<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y: &Extended<D>,
         h: f64,
         lambda: D,
-    ) -> (Extended<D>, [Extended<D>; STAGES]) {
+    ) -> (Extended<D>, Embedded) {
         let mut k = [[D::zero(); 7]; STAGES];
         for i in 0..STAGES {
             let mut yi = *y;
@@ -229,29 +236,35 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 out[c] += k[j][c] * hb;
             }
         }
-        (out, k)
+        let sum = |w: &[(usize, f64)]| -> [f64; 6] {
+            std::array::from_fn(|c| w.iter().map(|&(j, b)| b * k[j][c].re()).sum())
+        };
+        (
+            out,
+            Embedded {
+                e5: sum(E5),
+                e3: sum(E3),
+            },
+        )
     }
 
     /// The local error (m) of a step of length `h` from its stages (real parts): positions as
     /// they are, speeds times the time over which a speed error becomes an apex position
     /// error (`sqrt(l / g)` plus `|v| / g`, the ascent's lever on the in-line position), by
     /// Hairer's combination of the two embedded estimates.
-    // `c` indexes the components inside each stage, not the stages.
-    #[allow(clippy::needless_range_loop)]
     fn step_error<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y: &Extended<D>,
-        k: &[Extended<D>; STAGES],
+        est: &Embedded,
         h: f64,
     ) -> f64 {
         let g = self.params.gravity();
         let speed = (y[3].re() * y[3].re() + y[4].re() * y[4].re() + y[5].re() * y[5].re()).sqrt();
         let lever = (self.params.leg() / g).sqrt() + speed / g;
         let (mut e5, mut e3) = (0.0, 0.0);
-        for c in 0..6 {
+        for (c, (a, b)) in est.e5.iter().zip(&est.e3).enumerate() {
             let scale = if c < 3 { 1.0 } else { lever };
-            let sum = |w: &[(usize, f64)]| w.iter().map(|&(j, b)| b * k[j][c].re()).sum::<f64>();
-            let (a, b) = (sum(E5) * scale, sum(E3) * scale);
+            let (a, b) = (a * scale, b * scale);
             e5 += a * a;
             e3 += b * b;
         }
@@ -343,20 +356,41 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let lam = lambda.re();
         let mut y: Extended<D> = [y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], D::zero()];
         let mut err = 0.0;
+        let mut g_prev: Option<f64> = None;
         observe(0.0, &head(&y));
+        // The liftoff phase may turn back (|r| has a maximum below l) within a step: the
+        // event is then missed unless that maximum is looked at.
+        let ends = |yr: &Extended<f64>| {
+            let crossed = event_value(event, yr, leg) >= 0.0;
+            let turned = event == Event::Liftoff && event_value(Event::Bottom, yr, leg) < 0.0;
+            (crossed, turned)
+        };
         for _ in 0..limit {
-            let (next, k) = self.rk_step(&y, h, lambda);
-            let e = self.step_error(&y, &k, h);
-            let yr = next.map(|v| v.re());
+            let yre = y.map(|v| v.re());
+            let g = event_value(event, &yre, leg);
+            // Within two steps of the event (at the rate of the last one), an evaluation with
+            // derivatives takes the step on real numbers first: a step that reaches the event
+            // is replaced by a shortened one, and its dual stages would be wasted. The real
+            // part of a dual step is this very real step, so the numbers are the same either
+            // way.
+            let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + 2.0 * (g - gp) >= 0.0);
+            g_prev = Some(g);
+            let probe = near.then(|| self.rk_step(&yre, h, lam)).filter(|(nr, _)| {
+                let (c, t) = ends(nr);
+                c || t
+            });
+            let (next, yr, e) = match probe {
+                Some((nr, kr)) => (None, nr, self.step_error(&yre, &kr, h)),
+                None => {
+                    let (next, k) = self.rk_step(&y, h, lambda);
+                    (Some(next), next.map(|v| v.re()), self.step_error(&y, &k, h))
+                }
+            };
             if !yr.iter().all(|v| v.is_finite()) || !e.is_finite() {
                 return Ok(Pass::NonFinite(self.non_finite(&y, event)));
             }
-            let crossed = event_value(event, &yr, leg) >= 0.0;
-            // The liftoff phase may turn back (|r| has a maximum below l) within a step: the
-            // event is then missed unless that maximum is looked at.
-            let turned = event == Event::Liftoff && event_value(Event::Bottom, &yr, leg) < 0.0;
+            let (crossed, turned) = ends(&yr);
             if crossed || turned {
-                let yre = y.map(|v| v.re());
                 let hit = if crossed {
                     Some(self.root(&yre, h, lam, Root::Event(event)))
                 } else {
@@ -403,12 +437,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     }
                 });
             }
-            if turned {
+            // Without a crossing or a turn the step was taken in the caller's scalar.
+            let Some(next) = next.filter(|_| !turned) else {
                 return Err(Leave::NoLiftoff {
                     after: yr[6],
                     reason: "the leg compresses again before reaching its rest length",
                 });
-            }
+            };
             y = next;
             observe(yr[6], &head(&y));
         }
