@@ -80,8 +80,8 @@ struct Checker<'s> {
     problems: Vec<Problem>,
 }
 
-/// Fields of a problem, for "did you mean".
-const PROBLEM_FIELDS: [&str; 10] = [
+/// Fields of a problem, for "did you mean" (and editor completion).
+pub const PROBLEM_FIELDS: [&str; 10] = [
     "gait",
     "horizon",
     "chart",
@@ -93,9 +93,20 @@ const PROBLEM_FIELDS: [&str; 10] = [
     "integrator",
     "let",
 ];
-const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
+/// Fields of a model.
+pub const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
 
 /// Names a `let` may not take: they would hide a variable or constant.
+/// The settings of a problem's `solver { ... }` block.
+pub const SOLVER_SETTINGS: [(&str, ValueRule); 4] = [
+    ("tolerance", ValueRule::Positive),
+    ("max_iterations", ValueRule::Count),
+    ("min_increment", ValueRule::Fraction),
+    ("initial_increment", ValueRule::Fraction),
+];
+/// The settings of a problem's `integrator { ... }` block.
+pub const INTEGRATOR_SETTINGS: [(&str, ValueRule); 1] = [("steps_per_phase", ValueRule::Count)];
+
 const RESERVED: [&str; 17] = [
     "x", "xd", "y", "yd", "z", "r", "k", "theta", "phi", "fx", "fy", "kc", "kd", "mass", "leg",
     "gravity", "radius",
@@ -1045,13 +1056,7 @@ impl<'s> Checker<'s> {
         // solver { ... } and integrator { ... }
         let mut solver = SolverSettings::default();
         if let Some((n, s)) = get("solver") {
-            let table: [(&str, ValueRule); 4] = [
-                ("tolerance", ValueRule::Positive),
-                ("max_iterations", ValueRule::Count),
-                ("min_increment", ValueRule::Fraction),
-                ("initial_increment", ValueRule::Fraction),
-            ];
-            for (k, v) in self.settings(n, s, &table, &cscope) {
+            for (k, v) in self.settings(n, s, &SOLVER_SETTINGS, &cscope) {
                 match k {
                     "tolerance" => solver.tolerance = v,
                     // Count values are whole, from 1 to 1e6 (checked): the casts are exact.
@@ -1063,7 +1068,7 @@ impl<'s> Checker<'s> {
         }
         let mut integrator = IntegratorSettings::default();
         if let Some((n, s)) = get("integrator") {
-            for (_, v) in self.settings(n, s, &[("steps_per_phase", ValueRule::Count)], &cscope) {
+            for (_, v) in self.settings(n, s, &INTEGRATOR_SETTINGS, &cscope) {
                 // A Count: whole, from 1 to 1e6 (checked), so the cast is exact.
                 integrator.steps_per_phase = v as usize;
             }

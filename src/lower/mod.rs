@@ -418,8 +418,9 @@ impl TargetMap {
         })
     }
 
-    /// Reference values and gait constants.
-    fn constant(&self, s: Slot) -> f64 {
+    /// Reference values (`k*`, `theta*`, ...) and gait constants (`centre_x`, ...) of the
+    /// problem at its start; NaN for any other slot.
+    pub fn constant(&self, s: Slot) -> f64 {
         match s {
             Slot::Reference(Reference::K) => self.references[6],
             Slot::Reference(Reference::Control(c)) => match c {
