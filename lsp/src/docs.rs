@@ -1,0 +1,397 @@
+//! What hover and completion say about the language's words: a field's meaning, a gait
+//! kind's, a variable's, a function's. Dimensions, rules and which fields a kind takes come
+//! from the library's kind tables (`slipc::check::spec`); this file adds the one-line prose.
+//!
+//! Owns that prose only. It must not decide what is valid: the checker does, and completion
+//! lists its tables.
+
+use slipc::check::units::Dim;
+use slipc::check::{
+    FieldDef, GAIT_KINDS, INTEGRATOR_SETTINGS, MANEUVER_KINDS, MODEL_FIELDS, PROBLEM_FIELDS,
+    SOLVER_SETTINGS, ValueRule,
+};
+
+/// One-line meanings of field and setting names (docs/language.md says more).
+const FIELDS: &[(&str, &str)] = &[
+    ("mass", "the body's mass"),
+    ("leg", "the leg's rest length l"),
+    ("gravity", "the gravitational acceleration"),
+    (
+        "spring",
+        "the spring law f_k(r): `linear`, `air` or an expression of `r` and `k`",
+    ),
+    (
+        "contact_time",
+        "the measured stance (contact) time of a step",
+    ),
+    ("flight_time", "the measured flight time of a step"),
+    ("contact_speed", "the mean forward speed during contact"),
+    ("theta", "the touchdown angle theta* from the vertical"),
+    ("k", "the reference spring parameter k* (kc* = kd* = k*)"),
+    ("apex_height", "the height z* of the reference apex"),
+    ("speed", "the forward speed at the reference apex"),
+    (
+        "turn",
+        "the turn of the direction of motion each step (positive to the left)",
+    ),
+    (
+        "sway",
+        "the lateral offset of the feet from the line of progression",
+    ),
+    (
+        "shift",
+        "the lateral shift of the target apexes (positive to the left)",
+    ),
+    (
+        "from_step",
+        "the first apex whose target is shifted (the initial apex is step 0)",
+    ),
+    (
+        "gait",
+        "the reference gait (or a maneuver on one) the problem corrects towards",
+    ),
+    ("horizon", "the number of steps N the correction takes"),
+    (
+        "chart",
+        "the control chart: `angles` (theta, phi, kc, kd) or `foot` (fx, fy, kc, kd)",
+    ),
+    (
+        "correct",
+        "the criteria: a preset (`trajectory`, `path`, `compass`) or a block of expressions of the final apex",
+    ),
+    (
+        "free",
+        "the controls left free at every step (the others are held at the reference)",
+    ),
+    (
+        "hold",
+        "the controls held at their reference values (the others are free)",
+    ),
+    (
+        "synergies",
+        "equations between the controls: unknowns - criteria of them are needed (condition 1)",
+    ),
+    ("solver", "Newton and continuation settings (§2.5)"),
+    ("integrator", "stance integration settings"),
+    ("let", "a named expression"),
+    (
+        "tolerance",
+        "Newton stops when the residual's max-norm is below this",
+    ),
+    ("max_iterations", "Newton iterations per continuation point"),
+    (
+        "min_increment",
+        "the smallest continuation increment before giving up (fraction of the segment)",
+    ),
+    (
+        "initial_increment",
+        "the first continuation increment (fraction of the segment)",
+    ),
+    (
+        "steps_per_phase",
+        "fixed integration steps per stance phase",
+    ),
+];
+
+/// Meanings of the gait and maneuver kinds.
+const KINDS: &[(&str, &str)] = &[
+    (
+        "fit",
+        "a neutral gait fitted to measured contact time, flight time and contact speed (§3.4)",
+    ),
+    (
+        "neutral",
+        "a neutral gait given by three of theta, k, apex_height and speed; the fourth is solved",
+    ),
+    (
+        "vertical",
+        "hopping on a vertical line (Figs. 2, 4); problems default to `free = kc, kd`",
+    ),
+    (
+        "in_place",
+        "the spatial hopper with zero forward speed (Fig. 5); problems default to the foot chart",
+    ),
+    (
+        "circle",
+        "circle hopping (§3.6): the direction turns by `turn` each step",
+    ),
+    (
+        "back_and_forth",
+        "back-and-forth hopping: circle hopping with a turn of 180 deg",
+    ),
+    (
+        "alternating",
+        "the alternating gait (§3.6): feet at +sway and -sway, a two-step period",
+    ),
+    (
+        "lane_change",
+        "a lane change (§3.6): targets shifted sideways from a step on",
+    ),
+];
+
+/// Variables and constants an expression may name, with their meaning and dimension.
+pub const VARIABLES: &[(&str, &str, Dim)] = &[
+    ("x", "the final apex's forward position", Dim::LENGTH),
+    ("xd", "the final apex's forward speed", Dim::SPEED),
+    ("y", "the final apex's lateral position", Dim::LENGTH),
+    ("yd", "the final apex's lateral speed", Dim::SPEED),
+    ("z", "the final apex's height", Dim::LENGTH),
+    (
+        "r",
+        "the leg length during stance (spring laws only)",
+        Dim::LENGTH,
+    ),
+    (
+        "k",
+        "the spring's modulation parameter (spring laws only)",
+        Dim::STIFFNESS,
+    ),
+    ("mass", "the model's mass", Dim::MASS),
+    ("leg", "the model's leg rest length", Dim::LENGTH),
+    (
+        "gravity",
+        "the model's gravitational acceleration",
+        Dim::ACCELERATION,
+    ),
+    ("centre_x", "x of the circle gait's centre", Dim::LENGTH),
+    ("centre_y", "y of the circle gait's centre", Dim::LENGTH),
+    (
+        "radius",
+        "the radius of the circle through the reference apexes",
+        Dim::LENGTH,
+    ),
+];
+
+/// The controls, written `name[step]` in synergies and `name*` for reference values.
+pub const CONTROLS: &[(&str, &str, Dim)] = &[
+    ("theta", "the touchdown angle from the vertical", Dim::NONE),
+    (
+        "phi",
+        "the touchdown direction about the vertical",
+        Dim::NONE,
+    ),
+    (
+        "fx",
+        "the foot's forward offset from the body at touchdown",
+        Dim::LENGTH,
+    ),
+    (
+        "fy",
+        "the foot's lateral offset from the body at touchdown",
+        Dim::LENGTH,
+    ),
+    (
+        "kc",
+        "the spring parameter during compression",
+        Dim::STIFFNESS,
+    ),
+    (
+        "kd",
+        "the spring parameter during decompression",
+        Dim::STIFFNESS,
+    ),
+];
+
+/// The functions with their arity.
+pub const FUNCTIONS: &[(&str, &str)] = &[
+    ("sqrt", "sqrt(a): square root (halves dimensions)"),
+    ("sin", "sin(a): sine of an angle"),
+    ("cos", "cos(a): cosine of an angle"),
+    ("tan", "tan(a): tangent of an angle"),
+    ("exp", "exp(a): exponential of a plain number"),
+    ("log", "log(a): natural logarithm of a plain number"),
+    ("abs", "abs(a): absolute value"),
+    ("atan2", "atan2(a, b): the angle of (b, a), an angle"),
+    ("hypot", "hypot(a, b): sqrt(a^2 + b^2)"),
+    ("min", "min(a, b): the smaller"),
+    ("max", "max(a, b): the larger"),
+];
+
+/// Option words: field values that are not names of declarations.
+pub const OPTIONS: &[(&str, &str, &str)] = &[
+    ("spring", "linear", "k (l - r)"),
+    ("spring", "air", "k l (l - r) / r"),
+    (
+        "chart",
+        "angles",
+        "controls (theta, phi, kc, kd): the paper's, singular at theta = 0",
+    ),
+    (
+        "chart",
+        "foot",
+        "controls (fx, fy, kc, kd): the foot's offset, regular at theta = 0",
+    ),
+];
+
+pub fn field_meaning(name: &str) -> Option<&'static str> {
+    FIELDS.iter().find(|(n, _)| *n == name).map(|(_, m)| *m)
+}
+
+pub fn kind_meaning(name: &str) -> Option<&'static str> {
+    KINDS.iter().find(|(n, _)| *n == name).map(|(_, m)| *m)
+}
+
+/// The fields of a declaration: `keyword` is `model`, `gait`, `maneuver` or `problem`;
+/// `kind` the gait or maneuver kind of its header. Unknown kinds take no fields.
+pub fn fields_of(keyword: &str, kind: Option<&str>) -> Vec<&'static str> {
+    match keyword {
+        "model" => MODEL_FIELDS.to_vec(),
+        "problem" => PROBLEM_FIELDS.to_vec(),
+        "gait" => def_fields(GAIT_KINDS.iter().map(|d| (d.keyword, d.fields)), kind),
+        "maneuver" => def_fields(MANEUVER_KINDS.iter().map(|d| (d.keyword, d.fields)), kind),
+        _ => Vec::new(),
+    }
+}
+
+fn def_fields<'a>(
+    mut defs: impl Iterator<Item = (&'a str, &'static [FieldDef])>,
+    kind: Option<&str>,
+) -> Vec<&'static str> {
+    defs.find(|(k, _)| Some(*k) == kind)
+        .map(|(_, f)| f.iter().map(|f| f.name).collect())
+        .unwrap_or_default()
+}
+
+/// The settings of a `solver` or `integrator` block.
+pub fn settings_of(block: &str) -> Vec<&'static str> {
+    match block {
+        "solver" => SOLVER_SETTINGS.iter().map(|(n, _)| *n).collect(),
+        "integrator" => INTEGRATOR_SETTINGS.iter().map(|(n, _)| *n).collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// The library's table row of a field of a gait or maneuver kind.
+pub fn field_def(keyword: &str, kind: Option<&str>, name: &str) -> Option<FieldDef> {
+    let fields: &[FieldDef] = match keyword {
+        "gait" => GAIT_KINDS
+            .iter()
+            .find(|d| Some(d.keyword) == kind)
+            .map(|d| d.fields)?,
+        "maneuver" => MANEUVER_KINDS
+            .iter()
+            .find(|d| Some(d.keyword) == kind)
+            .map(|d| d.fields)?,
+        _ => return None,
+    };
+    fields.iter().find(|f| f.name == name).copied()
+}
+
+pub fn rule_text(rule: ValueRule) -> &'static str {
+    match rule {
+        ValueRule::Positive => "positive",
+        ValueRule::Finite => "finite",
+        ValueRule::TouchdownAngle => "strictly between -90 deg and 90 deg",
+        ValueRule::TurnAngle => "a turn strictly between 0 and 180 deg, either sign",
+        ValueRule::Index => "a whole number >= 0",
+        ValueRule::Count => "a whole number >= 1",
+        ValueRule::Fraction => "a fraction in (0, 1]",
+    }
+}
+
+/// The SI unit of a dimension, for values: `N/m`, `m/s^2`, `kg m^2` ("" for none).
+pub fn si_unit(d: Dim) -> String {
+    match d {
+        Dim::NONE => String::new(),
+        Dim::MASS => "kg".into(),
+        Dim::LENGTH => "m".into(),
+        Dim::TIME => "s".into(),
+        Dim::SPEED => "m/s".into(),
+        Dim::ACCELERATION => "m/s^2".into(),
+        Dim::FORCE => "N".into(),
+        Dim::STIFFNESS => "N/m".into(),
+        Dim(e) => e
+            .iter()
+            .zip(["kg", "m", "s"])
+            .filter(|(p, _)| **p != 0)
+            .map(|(p, u)| {
+                if *p == 1 {
+                    u.to_string()
+                } else {
+                    format!("{u}^{p}")
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(" "),
+    }
+}
+
+/// A value with its SI unit, to 6 significant digits: `18773.0 N/m`, `0.97 m`.
+pub fn quantity(v: f64, d: Dim) -> String {
+    let u = si_unit(d);
+    let n = number(v);
+    if u.is_empty() { n } else { format!("{n} {u}") }
+}
+
+/// A number to 6 significant digits, always with a decimal point or an exponent.
+pub fn number(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v != 0.0 && !(1e-4..1e9).contains(&v.abs()) {
+        return format!("{v:.5e}");
+    }
+    let digits = if v == 0.0 {
+        1
+    } else {
+        // |v| in [1e-4, 1e9): the exponent is within -4..=8.
+        (5 - v.abs().log10().floor() as i32).clamp(1, 10)
+    };
+    let s = format!("{v:.*}", digits as usize);
+    let s = s.trim_end_matches('0');
+    if s.ends_with('.') {
+        format!("{s}0")
+    } else {
+        s.to_string()
+    }
+}
+
+/// An angle in radians shown in degrees too: `0.4772 rad (27.34°)`.
+pub fn angle(v: f64) -> String {
+    format!("{} rad ({:.2}°)", number(v), v.to_degrees())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_read_like_the_issue_says() {
+        assert_eq!(quantity(18773.0, Dim::STIFFNESS), "18773.0 N/m");
+        assert_eq!(quantity(0.97, Dim::LENGTH), "0.97 m");
+        assert_eq!(number(1e-10), "1.00000e-10");
+        assert_eq!(angle(27.34_f64.to_radians()), "0.477173 rad (27.34°)");
+        assert_eq!(si_unit(Dim([1, 2, 0])), "kg m^2");
+    }
+
+    #[test]
+    fn every_table_field_has_a_meaning() {
+        for d in GAIT_KINDS {
+            assert!(kind_meaning(d.keyword).is_some(), "{}", d.keyword);
+            for f in d.fields {
+                assert!(field_meaning(f.name).is_some(), "{}", f.name);
+            }
+        }
+        for d in MANEUVER_KINDS {
+            assert!(kind_meaning(d.keyword).is_some(), "{}", d.keyword);
+            for f in d.fields {
+                assert!(field_meaning(f.name).is_some(), "{}", f.name);
+            }
+        }
+        for f in MODEL_FIELDS.iter().chain(&PROBLEM_FIELDS) {
+            assert!(field_meaning(f).is_some(), "{f}");
+        }
+        for b in ["solver", "integrator"] {
+            for s in settings_of(b) {
+                assert!(field_meaning(s).is_some(), "{s}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_library_function_is_described() {
+        for f in slipc::expr::FUNCTION_NAMES {
+            assert!(FUNCTIONS.iter().any(|(n, _)| *n == f), "{f}");
+        }
+    }
+}

@@ -1,0 +1,27 @@
+//! slipc-lsp: the Language Server Protocol server for `.slip` specs (`slipc lsp`), a thin
+//! shell over the slipc library: the same parser, checker, formatter, gait stage and
+//! conditions `slipc check` uses, turned into diagnostics, hovers, navigation, completion,
+//! formatting and code lenses (docs/editor.md).
+//!
+//! Modules: [`text`] (byte offsets ↔ UTF-16 positions), [`analysis`] (the fast pass and the
+//! symbol index), [`docs`] (the prose of hovers), [`features`] (one function per request),
+//! [`slow`] (the cancellable gait-and-conditions pass on a worker thread), [`server`] (the
+//! protocol loop). It must not grow a second implementation of anything the library does.
+
+pub mod analysis;
+pub mod docs;
+pub mod features;
+pub mod server;
+pub mod slow;
+pub mod text;
+
+pub use server::{ServerError, capabilities, serve};
+
+/// Serve over stdin and stdout until the client exits.
+pub fn run_stdio() -> Result<(), ServerError> {
+    let (conn, io) = lsp_server::Connection::stdio();
+    serve(&conn)?;
+    drop(conn);
+    io.join()?;
+    Ok(())
+}
