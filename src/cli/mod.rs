@@ -14,6 +14,7 @@ mod compile;
 mod domain;
 mod gait;
 mod load;
+mod lsp;
 mod map;
 mod output;
 mod simulate;
@@ -54,6 +55,8 @@ pub enum Command {
     Domain(Box<domain::DomainArgs>),
     /// Format spec files in the canonical layout (comments kept).
     Fmt(FmtArgs),
+    /// The language server for editors, over stdio (runs the `slipc-lsp` binary).
+    Lsp(lsp::LspArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -91,6 +94,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Simulate(a) => simulate::run(a, out, err),
         Command::Domain(a) => domain::run(a, out),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
+        Command::Lsp(a) => lsp::run(a),
     };
     match result {
         Ok(status) => status,
