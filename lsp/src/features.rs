@@ -822,7 +822,10 @@ pub fn completion(a: &Analysis, at: usize) -> Vec<CompletionItem> {
             }
         }
         _ => {
-            let head: Vec<&str> = cx.open[0]
+            let head: Vec<&str> = cx
+                .open
+                .first()
+                .map_or("", String::as_str)
                 .split(|c: char| c.is_whitespace() || c == '=')
                 .filter(|w| !w.is_empty())
                 .collect();

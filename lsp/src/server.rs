@@ -19,8 +19,8 @@ use lsp_types::notification::{
     PublishDiagnostics,
 };
 use lsp_types::request::{
-    CodeLensRequest, Completion, DocumentSymbolRequest, Formatting, GotoDefinition, HoverRequest,
-    PrepareRenameRequest, References, Rename, Request as _,
+    CodeLensRefresh, CodeLensRequest, Completion, DocumentSymbolRequest, Formatting,
+    GotoDefinition, HoverRequest, PrepareRenameRequest, References, Rename, Request as _,
 };
 use lsp_types::{
     CodeLensOptions, CompletionOptions, GotoDefinitionResponse, HoverProviderCapability,
@@ -86,7 +86,12 @@ struct Doc {
 
 /// Run the server on `conn` until the client says `exit` (or goes away).
 pub fn serve(conn: &Connection) -> Result<(), ServerError> {
-    let (id, _params) = conn.initialize_start()?;
+    let (id, params) = conn.initialize_start()?;
+    // A client that can refresh code lenses is asked to when the slow pass has news.
+    let refresh_lenses = serde_json::from_value::<lsp_types::InitializeParams>(params)
+        .ok()
+        .and_then(|p| p.capabilities.workspace?.code_lens?.refresh_support)
+        .unwrap_or(false);
     let result = InitializeResult {
         capabilities: capabilities(),
         server_info: Some(ServerInfo {
@@ -100,6 +105,8 @@ pub fn serve(conn: &Connection) -> Result<(), ServerError> {
         conn,
         docs: HashMap::new(),
         worker: &worker,
+        refresh_lenses,
+        requests_sent: 0,
     };
     let outcome = s.run();
     for d in s.docs.values() {
@@ -114,6 +121,9 @@ struct Server<'c> {
     conn: &'c Connection,
     docs: HashMap<Url, Doc>,
     worker: &'c Worker,
+    refresh_lenses: bool,
+    /// Requests this server sent the client (their answers are not needed).
+    requests_sent: u64,
 }
 
 impl Server<'_> {
@@ -277,7 +287,17 @@ impl Server<'_> {
         };
         let diags = features::diagnostics(a, doc.slow.as_ref());
         let version = doc.version;
-        self.publish(&done.uri, diags, Some(version))
+        self.publish(&done.uri, diags, Some(version))?;
+        if self.refresh_lenses {
+            self.requests_sent += 1;
+            let id = RequestId::from(format!("slipc-lsp/{}", self.requests_sent));
+            self.send(Message::Request(Request::new(
+                id,
+                CodeLensRefresh::METHOD.into(),
+                serde_json::Value::Null,
+            )))?;
+        }
+        Ok(())
     }
 
     fn publish(

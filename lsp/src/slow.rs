@@ -255,3 +255,31 @@ fn problem(spec: &Spec, p: &slipc::check::Problem) -> ProblemResult {
         constants,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn job(generation: u64, newest: u64) -> Job {
+        let text =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/e1.slip"))
+                .unwrap_or_default();
+        Job {
+            uri: Url::parse("file:///e1.slip").unwrap_or_else(|_| unreachable!("a valid URI")),
+            generation,
+            newest: Arc::new(AtomicU64::new(newest)),
+            spec: slipc::check::check_source(&text).unwrap_or_else(|d| panic!("{d}")),
+        }
+    }
+
+    #[test]
+    fn a_stale_job_is_dropped_and_a_current_one_reports_every_gait_and_problem() {
+        assert!(run(&job(3, 4)).is_none());
+        let r = run(&job(4, 4)).unwrap_or_default();
+        assert_eq!((r.gaits.len(), r.problems.len()), (1, 1));
+        let p = &r.problems[0];
+        assert!(p.holds, "{}", p.summary);
+        let k = p.constant(Slot::Reference(Reference::K)).unwrap_or(0.0);
+        assert!((k - 18773.0).abs() < 1.0, "{k}");
+    }
+}

@@ -524,7 +524,18 @@ fn columns_are_utf16_units() {
 #[test]
 fn the_slow_pass_is_cancelled_by_edits_and_never_delays_the_fast_pass() {
     let mut c = Client::start();
-    let text = std::fs::read_to_string(root().join("specs/alternating.slip")).expect("spec");
+    let spec = std::fs::read_to_string(root().join("specs/alternating.slip")).expect("spec");
+    // Thirty copies of its problem make the slow pass long enough to overlap the edits.
+    let at = spec.find("\nproblem ").expect("a problem") + 1;
+    let problem = &spec[at..];
+    let name = problem["problem ".len()..]
+        .split_whitespace()
+        .next()
+        .expect("a name");
+    let mut text = spec.clone();
+    for i in 0..30 {
+        text.push_str(&problem.replacen(name, &format!("{name}_{i}"), 1));
+    }
     let uri = uri("alternating");
     c.open(&uri, &text);
     c.fast(&uri, 1);
@@ -555,8 +566,38 @@ fn the_slow_pass_is_cancelled_by_edits_and_never_delays_the_fast_pass() {
             partial_result_params: Default::default(),
         })
         .unwrap_or_default();
-    assert_eq!(lenses.len(), 1);
+    assert_eq!(lenses.len(), 31);
     let title = &lenses[0].command.as_ref().expect("a label").title;
     assert!(title.starts_with("✓ a deadbeat law exists"), "{title}");
+    c.shutdown();
+}
+
+#[test]
+fn clients_that_can_refresh_code_lenses_are_asked_to_when_the_slow_pass_is_done() {
+    let init = lsp_types::InitializeParams {
+        capabilities: lsp_types::ClientCapabilities {
+            workspace: Some(lsp_types::WorkspaceClientCapabilities {
+                code_lens: Some(lsp_types::CodeLensWorkspaceClientCapabilities {
+                    refresh_support: Some(true),
+                }),
+                ..Default::default()
+            }),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut c = Client::start_with(init);
+    let text = std::fs::read_to_string(root().join("specs/e1.slip")).expect("spec");
+    let uri = uri("e1");
+    c.open(&uri, &text);
+    c.slow(&uri, 1);
+    let _ = symbols(&mut c, &uri);
+    assert!(
+        c.requests
+            .iter()
+            .any(|r| r.method == "workspace/codeLens/refresh"),
+        "{:?}",
+        c.requests
+    );
     c.shutdown();
 }

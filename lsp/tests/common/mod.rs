@@ -26,10 +26,16 @@ pub struct Client {
     next_id: i32,
     /// Notifications received while waiting for something else, oldest first.
     pub inbox: VecDeque<Notification>,
+    /// Requests the server sent the client.
+    pub requests: Vec<Request>,
 }
 
 impl Client {
     pub fn start() -> Self {
+        Self::start_with(lsp_types::InitializeParams::default())
+    }
+
+    pub fn start_with(init: lsp_types::InitializeParams) -> Self {
         let (server, conn) = Connection::memory();
         let handle = std::thread::spawn(move || slipc_lsp::serve(&server));
         let mut c = Client {
@@ -37,8 +43,8 @@ impl Client {
             server: Some(handle),
             next_id: 0,
             inbox: VecDeque::new(),
+            requests: Vec::new(),
         };
-        let init = lsp_types::InitializeParams::default();
         let caps: lsp_types::InitializeResult = serde_json::from_value(
             c.raw_request("initialize", serde_json::to_value(init).unwrap()),
         )
@@ -91,6 +97,7 @@ impl Client {
                     };
                 }
                 Ok(Message::Notification(n)) => self.inbox.push_back(n),
+                Ok(Message::Request(r)) => self.requests.push(r),
                 Ok(_) => {}
                 Err(e) => panic!("no answer to {method}: {e}"),
             }
@@ -143,6 +150,7 @@ impl Client {
             let left = deadline.saturating_duration_since(Instant::now());
             match self.conn.receiver.recv_timeout(left) {
                 Ok(Message::Notification(n)) => self.inbox.push_back(n),
+                Ok(Message::Request(r)) => self.requests.push(r),
                 Ok(_) => {}
                 Err(e) => panic!("no diagnostics for {uri}: {e}"),
             }
