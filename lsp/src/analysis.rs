@@ -57,6 +57,83 @@ impl Analysis {
         }
     }
 
+    /// The declaration named `name`.
+    pub fn decl_named(&self, name: &str) -> Option<&Decl> {
+        self.ast.items.iter().find_map(|i| match i {
+            Item::Decl(d) if d.name.name == name => Some(d),
+            _ => None,
+        })
+    }
+
+    /// `d` and the declarations it stands on: a problem's gait (or maneuver, then its
+    /// gait), a gait's model.
+    pub fn chain<'a>(&'a self, d: &'a Decl) -> Vec<&'a Decl> {
+        let mut out = vec![d];
+        // problem → maneuver → gait → model: at most four links (a cycle is cut off).
+        for _ in 0..3 {
+            let Some(cur) = out.last() else { break };
+            let next = match cur.keyword {
+                Keyword::Model => None,
+                Keyword::Gait | Keyword::Maneuver => {
+                    cur.header.as_ref().map(|(_, b)| b.name.as_str())
+                }
+                Keyword::Problem => cur.body.iter().find_map(|s| match s {
+                    Stmt::Field { name, values, .. } if name.name == "gait" => {
+                        match values.first().map(|v| &v.kind) {
+                            Some(ExprKind::Name(g)) => Some(g.as_str()),
+                            _ => None,
+                        }
+                    }
+                    _ => None,
+                }),
+            };
+            match next.and_then(|n| self.decl_named(n)) {
+                Some(n) if !out.iter().any(|o| std::ptr::eq(*o, n)) => out.push(n),
+                _ => break,
+            }
+        }
+        out
+    }
+
+    /// The model a declaration sees: its own, its gait's, its maneuver's gait's.
+    pub fn model_of<'a>(&'a self, d: &'a Decl) -> Option<&'a str> {
+        self.chain(d)
+            .last()
+            .filter(|m| m.keyword == Keyword::Model)
+            .map(|m| m.name.name.as_str())
+    }
+
+    /// What the slow pass runs on: the spec when it checks; otherwise every problem that
+    /// checks together with the declarations it stands on (and the top-level `let`s), so a
+    /// broken item elsewhere does not hide a problem's conditions.
+    pub fn slow_specs(&self) -> Vec<Spec> {
+        if let Some(spec) = &self.spec {
+            return vec![spec.clone()];
+        }
+        let mut out = Vec::new();
+        for item in &self.ast.items {
+            let Item::Decl(p) = item else { continue };
+            if p.keyword != Keyword::Problem {
+                continue;
+            }
+            let chain = self.chain(p);
+            let items = self
+                .ast
+                .items
+                .iter()
+                .filter(|i| match i {
+                    Item::Let(_) => true,
+                    Item::Decl(d) => chain.iter().any(|c| std::ptr::eq(*c, d)),
+                })
+                .cloned()
+                .collect();
+            if let Ok(spec) = check::check(&Ast { items }, &self.text) {
+                out.push(spec);
+            }
+        }
+        out
+    }
+
     /// The declaration whose block contains `at`.
     pub fn decl_at(&self, at: usize) -> Option<(usize, &Decl)> {
         self.ast

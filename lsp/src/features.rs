@@ -87,8 +87,7 @@ pub fn code_lenses(a: &Analysis, slow: Option<&SlowReport>) -> Vec<lsp::CodeLens
         let title = match slow.and_then(|s| s.problem(&d.name.name)) {
             Some(p) if p.holds => format!("✓ {}", p.summary),
             Some(p) => format!("✗ {}", p.summary),
-            None if a.spec.is_some() => "checking the conditions…".to_string(),
-            None => "the conditions are checked once the spec has no errors".to_string(),
+            None => "conditions: pending (checked once this problem has no errors)".to_string(),
         };
         out.push(lsp::CodeLens {
             range: a.index.range(&a.text, &d.name.span),
@@ -105,12 +104,36 @@ pub fn code_lenses(a: &Analysis, slow: Option<&SlowReport>) -> Vec<lsp::CodeLens
 
 // ---------------------------------------------------------------------- navigation
 
+/// A declaration or binding; for `mass`, `leg` and `gravity` in an expression, the field of
+/// the model in reach.
 pub fn definition(a: &Analysis, uri: &Url, at: usize) -> Option<Location> {
-    let def = a.symbols.defs.get(a.symbols.at(at)?)?;
-    Some(Location::new(
-        uri.clone(),
-        a.index.range(&a.text, &def.span),
-    ))
+    let span = match a.symbols.at(at) {
+        Some(def) => a.symbols.defs.get(def)?.span.clone(),
+        None => model_constant(a, at)?,
+    };
+    Some(Location::new(uri.clone(), a.index.range(&a.text, &span)))
+}
+
+fn model_constant(a: &Analysis, at: usize) -> Option<Span> {
+    let Some(Node::Expr {
+        decl: Some(d),
+        expr,
+        ..
+    }) = a.node_at(at)
+    else {
+        return None;
+    };
+    let ExprKind::Name(n) = &expr.kind else {
+        return None;
+    };
+    if !matches!(n.as_str(), "mass" | "leg" | "gravity") {
+        return None;
+    }
+    let model = a.decl_named(a.model_of(d)?)?;
+    model.body.iter().find_map(|s| match s {
+        Stmt::Field { name, .. } if &name.name == n => Some(name.span.clone()),
+        _ => None,
+    })
 }
 
 pub fn references(a: &Analysis, uri: &Url, at: usize, declaration: bool) -> Vec<Location> {
@@ -322,7 +345,7 @@ pub fn hover_text(a: &Analysis, slow: Option<&SlowReport>, at: usize) -> Option<
         }
         Node::HeaderBase(_, base) => {
             let def = a.symbols.defs.get(a.symbols.at(base.span.start)?)?;
-            let d = decl_named(&a.ast, &def.name)?;
+            let d = a.decl_named(&def.name)?;
             Some((decl_hover(a, slow, d), base.span.clone()))
         }
         Node::Field { decl, name } => {
@@ -346,36 +369,6 @@ pub fn hover_text(a: &Analysis, slow: Option<&SlowReport>, at: usize) -> Option<
     }
 }
 
-fn decl_named<'a>(ast: &'a Ast, name: &str) -> Option<&'a Decl> {
-    ast.items.iter().find_map(|i| match i {
-        Item::Decl(d) if d.name.name == name => Some(d),
-        _ => None,
-    })
-}
-
-/// The model a declaration sees: its own, its gait's, its maneuver's gait's.
-fn model_of<'a>(ast: &'a Ast, d: &'a Decl) -> Option<&'a str> {
-    let mut cur = d;
-    // model ← gait ← maneuver ← problem: at most four hops (a cycle is cut off).
-    for _ in 0..4 {
-        let next = match cur.keyword {
-            Keyword::Model => return Some(&cur.name.name),
-            Keyword::Gait | Keyword::Maneuver => cur.header.as_ref().map(|(_, b)| b.name.as_str()),
-            Keyword::Problem => cur.body.iter().find_map(|s| match s {
-                Stmt::Field { name, values, .. } if name.name == "gait" => {
-                    match values.first().map(|v| &v.kind) {
-                        Some(ExprKind::Name(g)) => Some(g.as_str()),
-                        _ => None,
-                    }
-                }
-                _ => None,
-            }),
-        };
-        cur = decl_named(ast, next?)?;
-    }
-    None
-}
-
 /// A model checked on its own (with the top-level lets), so its values are known even when
 /// another item of the spec has errors.
 fn checked_model(a: &Analysis, name: &str) -> Option<slipc::check::Model> {
@@ -397,7 +390,7 @@ fn checked_model(a: &Analysis, name: &str) -> Option<slipc::check::Model> {
 }
 
 fn model_consts(a: &Analysis, d: &Decl) -> Option<[f64; 3]> {
-    let m = checked_model(a, model_of(&a.ast, d)?)?;
+    let m = checked_model(a, a.model_of(d)?)?;
     Some([m.params.mass(), m.params.leg(), m.params.gravity()])
 }
 
@@ -529,7 +522,7 @@ fn expr_hover(
                 let sym = a.symbols.defs.get(def)?;
                 return match sym.kind {
                     SymbolKind::Let => let_hover(a, def),
-                    _ => decl_named(&a.ast, &sym.name).map(|d| decl_hover(a, slow, d)),
+                    _ => a.decl_named(&sym.name).map(|d| decl_hover(a, slow, d)),
                 };
             }
             if let Some((_, name, comps)) = CRITERIA_PRESETS.iter().find(|(_, w, _)| w == n) {
@@ -541,6 +534,11 @@ fn expr_hover(
             }
             if let Some((field, word, m)) = docs::OPTIONS.iter().find(|(_, w, _)| w == n) {
                 return Some(format!("`{field} = {word}`: {m}"));
+            }
+            if let Some((c, meaning, dim)) = docs::CONTROLS.iter().find(|(c, _, _)| c == n) {
+                return Some(format!(
+                    "control `{c}`: {meaning}, {dim} (`{c}[step]` in synergies, `{c}*` its reference value)"
+                ));
             }
             let (name, meaning, dim) = docs::VARIABLES.iter().find(|(v, _, _)| v == n)?;
             let mut s = format!("`{name}`: {meaning}, {dim}");

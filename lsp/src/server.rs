@@ -260,13 +260,14 @@ impl Server<'_> {
         doc.due = None;
         let analysis = Analysis::new(doc.text.clone());
         let diags = features::diagnostics(&analysis, None);
-        if let Some(spec) = &analysis.spec {
+        let specs = analysis.slow_specs();
+        if !specs.is_empty() {
             // The worker outlives every document; a send fails only once it has stopped.
             let _ = self.worker.jobs.send(Job {
                 uri: uri.clone(),
                 generation: doc.generation,
                 newest: doc.newest.clone(),
-                spec: spec.clone(),
+                specs,
             });
         }
         doc.analysis = Some(analysis);

@@ -26,7 +26,8 @@ pub struct Job {
     pub generation: u64,
     /// The document's newest generation: the job is stale once it differs.
     pub newest: Arc<AtomicU64>,
-    pub spec: Spec,
+    /// The whole spec, or the problems that check on their own (`Analysis::slow_specs`).
+    pub specs: Vec<Spec>,
 }
 
 impl Job {
@@ -167,35 +168,39 @@ impl Worker {
 
 /// The slow pass of one job; `None` once it went stale.
 pub fn run(job: &Job) -> Option<SlowReport> {
-    let spec = &job.spec;
     let mut report = SlowReport::default();
-    for g in &spec.gaits {
-        if job.stale() {
-            return None;
+    for spec in &job.specs {
+        for g in &spec.gaits {
+            if report.gait(&g.name).is_some() {
+                continue;
+            }
+            if job.stale() {
+                return None;
+            }
+            let solved = solve_gait(spec, &g.name)
+                .map(|(_, gait)| {
+                    let u = gait.control(0);
+                    SolvedGait {
+                        theta: u.theta,
+                        phi: u.phi,
+                        kc: u.kc,
+                        kd: u.kd,
+                        apex_height: gait.apex.z,
+                        speed: gait.apex.xd.hypot(gait.apex.yd),
+                    }
+                })
+                .map_err(|e| e.to_string());
+            report.gaits.push(GaitResult {
+                name: g.name.clone(),
+                solved,
+            });
         }
-        let solved = solve_gait(spec, &g.name)
-            .map(|(_, gait)| {
-                let u = gait.control(0);
-                SolvedGait {
-                    theta: u.theta,
-                    phi: u.phi,
-                    kc: u.kc,
-                    kd: u.kd,
-                    apex_height: gait.apex.z,
-                    speed: gait.apex.xd.hypot(gait.apex.yd),
-                }
-            })
-            .map_err(|e| e.to_string());
-        report.gaits.push(GaitResult {
-            name: g.name.clone(),
-            solved,
-        });
-    }
-    for p in &spec.problems {
-        if job.stale() {
-            return None;
+        for p in &spec.problems {
+            if job.stale() {
+                return None;
+            }
+            report.problems.push(problem(spec, p));
         }
-        report.problems.push(problem(spec, p));
     }
     Some(report)
 }
@@ -268,7 +273,7 @@ mod tests {
             uri: Url::parse("file:///e1.slip").unwrap_or_else(|_| unreachable!("a valid URI")),
             generation,
             newest: Arc::new(AtomicU64::new(newest)),
-            spec: slipc::check::check_source(&text).unwrap_or_else(|d| panic!("{d}")),
+            specs: vec![slipc::check::check_source(&text).unwrap_or_else(|d| panic!("{d}"))],
         }
     }
 

@@ -347,6 +347,18 @@ fn lets_hover_go_to_definition_find_references_and_rename() {
     assert!(!renamed.contains("dx ") && renamed.contains("let east = x - centre_x"));
     assert!(slipc::check::check_source(&renamed).is_ok());
 
+    // `leg` in an expression goes to the model's field.
+    let with_leg = text.replace(
+        "let distance = hypot(dx, dy)",
+        "let distance = hypot(dx, dy) + 0 * leg",
+    );
+    c.change(&uri, 2, &with_leg);
+    let leg_use = find(&with_leg, "* leg", 0, 2);
+    assert_eq!(
+        definition(&mut c, &uri, leg_use).map(|r| r.start),
+        Some(find(&with_leg, "    leg = ", 0, 4))
+    );
+    c.change(&uri, 3, &text);
     // Models, gaits and problems navigate too: the gait's model.
     let base = find(&text, "circle sprinter", 0, 7);
     assert_eq!(
@@ -599,5 +611,20 @@ fn clients_that_can_refresh_code_lenses_are_asked_to_when_the_slow_pass_is_done(
         "{:?}",
         c.requests
     );
+    c.shutdown();
+}
+
+#[test]
+fn a_problem_that_checks_gets_its_conditions_while_another_item_is_broken() {
+    let mut c = Client::start();
+    let text = std::fs::read_to_string(root().join("specs/e1.slip")).expect("spec");
+    let broken = format!("{text}\nproblem half_written {{\n    gait = running\n    horizon = \n");
+    let uri = uri("half");
+    c.open(&uri, &broken);
+    let fast = c.fast(&uri, 1);
+    assert!(!fast.is_empty());
+    let slow = c.slow(&uri, 1);
+    let d = slow.iter().find(|d| is_slow(d)).expect("e1's conditions");
+    assert!(d.message.contains("a deadbeat law exists"), "{}", d.message);
     c.shutdown();
 }
