@@ -34,14 +34,25 @@ impl Analysis {
         let spec = match check::check(&ast, &text) {
             Ok(spec) => parsed.then_some(spec),
             Err(found) => {
-                // With a broken item left out, names it declares look unknown: those
-                // findings would be wrong, so only the parse error is shown for them.
-                diagnostics.extend(
-                    found
-                        .0
-                        .into_iter()
-                        .filter(|d| parsed || d.code != Code::UnknownName),
-                );
+                // A broken item is left out, or kept with the broken part dropped: names
+                // it declares look unknown and its own fields look missing. Those findings
+                // would be wrong, so only the parse errors are shown for them.
+                let broken: Vec<&Span> = ast
+                    .items
+                    .iter()
+                    .map(|i| match i {
+                        Item::Let(l) => &l.span,
+                        Item::Decl(d) => &d.span,
+                    })
+                    .filter(|s| diagnostics.iter().any(|e| contains(s, e.span.start)))
+                    .collect();
+                let keep = |d: &Diagnostic| {
+                    parsed
+                        || (d.code != Code::UnknownName
+                            && !broken.iter().any(|s| contains(s, d.span.start)))
+                };
+                let kept: Vec<Diagnostic> = found.0.into_iter().filter(keep).collect();
+                diagnostics.extend(kept);
                 None
             }
         };

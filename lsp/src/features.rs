@@ -438,11 +438,11 @@ fn decl_hover(a: &Analysis, slow: Option<&SlowReport>, d: &Decl) -> String {
             }
         }
         Keyword::Problem => {
-            if let Some(p) = a.spec.as_ref().and_then(|sp| sp.problem(name)) {
-                s.push_str(&format!("\n\n{}", p.condition_1.message));
-            }
+            // The slow pass repeats condition 1 among its findings.
             if let Some(p) = slow.and_then(|r| r.problem(name)) {
                 s.push_str(&format!("\n\n{}", p.details.join("  \n")));
+            } else if let Some(p) = a.spec.as_ref().and_then(|sp| sp.problem(name)) {
+                s.push_str(&format!("\n\n{}", p.condition_1.message));
             }
         }
     }
@@ -567,7 +567,10 @@ fn expr_hover(
                 Slot::Reference(Reference::Control(control(n)?))
             };
             let (meaning, dim) = if n == "k" {
-                ("the reference spring parameter", Dim::STIFFNESS)
+                (
+                    "the spring parameter (the mean of kc* and kd*)",
+                    Dim::STIFFNESS,
+                )
             } else {
                 docs::CONTROLS
                     .iter()
