@@ -467,6 +467,10 @@ fn broken_specs_get_every_diagnostic_with_its_code_and_the_server_keeps_answerin
                 "{name}: {code} missing from {codes:?}"
             );
         }
+        if slipc::syntax::parse(&text).is_ok() {
+            // Nothing is broken: exactly what `slipc check` reports, in source order.
+            assert_eq!(codes, expected, "{name}");
+        }
         if slipc::check::check_source(&text).is_ok() {
             // Checks, but a condition fails: the slow pass says which.
             let slow = c.slow(&uri, 1);
