@@ -118,7 +118,7 @@ fn with_unicode_comments(text: &str) -> String {
 #[test]
 fn every_spec_gets_diagnostics_hover_definition_completion_formatting_and_symbols() {
     let mut c = Client::start();
-    let mut slowest = Duration::ZERO;
+    let (mut slowest_open, mut slowest) = (Duration::ZERO, Duration::ZERO);
     for (name, bytes) in slip_files("specs") {
         let text = String::from_utf8(bytes).expect("specs are text");
         let uri = uri(&name);
@@ -131,7 +131,7 @@ fn every_spec_gets_diagnostics_hover_definition_completion_formatting_and_symbol
         let t = Instant::now();
         c.open(&uri, &text);
         let fast = c.fast(&uri, 1);
-        slowest = slowest.max(t.elapsed());
+        slowest_open = slowest_open.max(t.elapsed());
         assert!(fast.is_empty(), "{name}: {fast:?}");
 
         // The slow pass: one finding per problem, as `slipc check` judges it.
@@ -227,8 +227,13 @@ fn every_spec_gets_diagnostics_hover_definition_completion_formatting_and_symbol
             .count();
         assert_eq!(symbols(&mut c, &uri).len(), items, "{name}");
     }
+    assert!(slowest_open < FAST, "the fast pass took {slowest_open:?}");
     assert!(slowest < FAST, "the fast pass took {slowest:?}");
-    eprintln!("slowest fast pass (open or change to diagnostics): {slowest:?}");
+    eprintln!(
+        "slowest didOpen → diagnostics {slowest_open:?}; didChange → diagnostics (with the \
+         {:?} debounce) {slowest:?}",
+        slipc_lsp::server::DEBOUNCE
+    );
     c.shutdown();
 }
 
