@@ -57,7 +57,7 @@ pub fn capabilities() -> ServerCapabilities {
         definition_provider: Some(OneOf::Left(true)),
         references_provider: Some(OneOf::Left(true)),
         completion_provider: Some(CompletionOptions {
-            trigger_characters: Some(vec!["=".into(), " ".into()]),
+            trigger_characters: Some(vec!["=".into()]),
             ..Default::default()
         }),
         document_formatting_provider: Some(OneOf::Left(true)),
