@@ -4,13 +4,14 @@
 //! formatting and code lenses (docs/editor.md).
 //!
 //! Modules: [`text`] (byte offsets ↔ UTF-16 positions), [`analysis`] (the fast pass and the
-//! symbol index), [`docs`] (the prose of hovers), [`features`] (one function per request),
+//! symbol index), [`docs`] (the prose of hovers), [`features`] (one function per request), [`semantic`] (highlighting from the tree),
 //! [`slow`] (the cancellable gait-and-conditions pass on a worker thread), [`server`] (the
 //! protocol loop). It must not grow a second implementation of anything the library does.
 
 pub mod analysis;
 pub mod docs;
 pub mod features;
+pub mod semantic;
 pub mod server;
 pub mod slow;
 pub mod text;

@@ -21,6 +21,7 @@ use lsp_types::notification::{
 use lsp_types::request::{
     CodeLensRefresh, CodeLensRequest, Completion, DocumentSymbolRequest, Formatting,
     GotoDefinition, HoverRequest, PrepareRenameRequest, References, Rename, Request as _,
+    SemanticTokensFullRequest,
 };
 use lsp_types::{
     CodeLensOptions, CompletionOptions, GotoDefinitionResponse, HoverProviderCapability,
@@ -69,6 +70,16 @@ pub fn capabilities() -> ServerCapabilities {
         code_lens_provider: Some(CodeLensOptions {
             resolve_provider: Some(false),
         }),
+        semantic_tokens_provider: Some(
+            lsp_types::SemanticTokensServerCapabilities::SemanticTokensOptions(
+                lsp_types::SemanticTokensOptions {
+                    legend: crate::semantic::legend(),
+                    full: Some(lsp_types::SemanticTokensFullOptions::Bool(true)),
+                    range: None,
+                    work_done_progress_options: Default::default(),
+                },
+            ),
+        ),
         ..Default::default()
     }
 }
@@ -401,6 +412,17 @@ impl Server<'_> {
                 let p = params!(CodeLensRequest);
                 self.with(&p.text_document.uri, |a, slow| {
                     Some(features::code_lenses(a, slow))
+                })?
+            }
+            SemanticTokensFullRequest::METHOD => {
+                let p = params!(SemanticTokensFullRequest);
+                self.with(&p.text_document.uri, |a, _| {
+                    Some(lsp_types::SemanticTokensResult::Tokens(
+                        lsp_types::SemanticTokens {
+                            result_id: None,
+                            data: crate::semantic::tokens(a),
+                        },
+                    ))
                 })?
             }
             PrepareRenameRequest::METHOD => {

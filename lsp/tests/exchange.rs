@@ -637,3 +637,88 @@ fn a_problem_that_checks_gets_its_conditions_while_another_item_is_broken() {
     assert!(d.message.contains("a deadbeat law exists"), "{}", d.message);
     c.shutdown();
 }
+
+#[test]
+fn semantic_tokens_mark_every_token_kind_in_utf16() {
+    let mut c = Client::start();
+    let types: Vec<String> = slipc_lsp::semantic::legend()
+        .token_types
+        .iter()
+        .map(|t| t.as_str().to_string())
+        .collect();
+    for (name, bytes) in slip_files("specs") {
+        let text = with_unicode_comments(&String::from_utf8(bytes).expect("text"));
+        let uri = uri(&name);
+        c.open(&uri, &text);
+        let result = c
+            .request::<lsp_types::request::SemanticTokensFullRequest>(
+                lsp_types::SemanticTokensParams {
+                    text_document: TextDocumentIdentifier::new(uri.clone()),
+                    work_done_progress_params: Default::default(),
+                    partial_result_params: Default::default(),
+                },
+            )
+            .expect("tokens");
+        let lsp_types::SemanticTokensResult::Tokens(t) = result else {
+            panic!("full tokens")
+        };
+        let lines: Vec<Vec<u16>> = text
+            .split('\n')
+            .map(|l| l.encode_utf16().collect())
+            .collect();
+        let (mut line, mut col) = (0usize, 0usize);
+        let mut seen: Vec<(String, String)> = Vec::new();
+        for tok in &t.data {
+            if tok.delta_line > 0 {
+                col = 0;
+            }
+            line += tok.delta_line as usize;
+            col += tok.delta_start as usize;
+            let units = &lines[line][col..col + tok.length as usize];
+            let word = String::from_utf16(units).expect("whole characters");
+            let kind = types[tok.token_type as usize].clone();
+            let ident = |w: &str| {
+                w.chars()
+                    .next()
+                    .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                    && w.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            };
+            let ok = match kind.as_str() {
+                "keyword" => {
+                    ["model", "gait", "maneuver", "problem", "let"].contains(&word.as_str())
+                }
+                "comment" => word.starts_with("# ") || word == "#",
+                "number" => word.starts_with(|c: char| c.is_ascii_digit()),
+                "function" => slipc::expr::FUNCTION_NAMES.contains(&word.as_str()),
+                "parameter" => ["theta", "phi", "fx", "fy", "kc", "kd"].contains(&word.as_str()),
+                "variable" if tok.token_modifiers_bitset == 2 => {
+                    word.ends_with('*') && ident(word.trim_end_matches('*'))
+                }
+                _ => ident(&word),
+            };
+            assert!(ok, "{name}: {kind} `{word}` at {line}:{col}");
+            seen.push((kind, word));
+        }
+        // Every comment line is a token, and every declaration starts with a keyword.
+        let comments = text
+            .lines()
+            .filter(|l| l.trim_start().starts_with('#'))
+            .count();
+        let comment_tokens = seen
+            .iter()
+            .filter(|(k, w)| k == "comment" && w.starts_with('#'))
+            .count();
+        assert!(
+            comment_tokens >= comments,
+            "{name}: {comment_tokens} < {comments}"
+        );
+        for kw in ["model", "problem"] {
+            assert!(
+                seen.iter().any(|(k, w)| k == "keyword" && w == kw),
+                "{name}: {kw}"
+            );
+        }
+        assert!(seen.iter().any(|(k, _)| k == "number"), "{name}");
+    }
+    c.shutdown();
+}

@@ -119,7 +119,7 @@ fn random_edits_never_break_the_server() {
             });
             let p = position(&mut r, &text);
             let tp = at(&uri, p.line, p.character);
-            match r.below(6) {
+            match r.below(7) {
                 0 => {
                     let _ = c.request::<HoverRequest>(lsp_types::HoverParams {
                         text_document_position_params: tp,
@@ -157,6 +157,15 @@ fn random_edits_never_break_the_server() {
                         options: Default::default(),
                         work_done_progress_params: Default::default(),
                     });
+                }
+                5 => {
+                    let _ = c.request::<lsp_types::request::SemanticTokensFullRequest>(
+                        lsp_types::SemanticTokensParams {
+                            text_document: TextDocumentIdentifier::new(uri.clone()),
+                            work_done_progress_params: Default::default(),
+                            partial_result_params: Default::default(),
+                        },
+                    );
                 }
                 _ => {
                     let _ = c.try_raw_request(

@@ -1,0 +1,180 @@
+//! Semantic tokens: highlighting from the syntax tree, for editors without a TextMate engine
+//! (Neovim colours them by default). The token kinds follow `grammar/slip.pest` as the
+//! TextMate grammar does: declaration keywords and `let`, declaration names, kinds, fields,
+//! labels, names, reference values, controls, functions, numbers with their units, comments.
+//!
+//! Owns the legend and the encoding (sorted, non-overlapping, UTF-16 relative positions). It
+//! must not judge the spec: a token's kind is its place in the tree, never whether it checks.
+
+use lsp_types::{SemanticToken, SemanticTokenModifier, SemanticTokenType, SemanticTokensLegend};
+use slipc::diag::Span;
+use slipc::syntax::ast::{Expr, ExprKind, Item, Stmt};
+
+use crate::analysis::{Analysis, leaves};
+
+/// The legend's token types, in index order.
+pub const TYPES: [SemanticTokenType; 10] = [
+    SemanticTokenType::KEYWORD,
+    SemanticTokenType::TYPE,
+    SemanticTokenType::ENUM_MEMBER,
+    SemanticTokenType::PROPERTY,
+    SemanticTokenType::VARIABLE,
+    SemanticTokenType::FUNCTION,
+    SemanticTokenType::NUMBER,
+    SemanticTokenType::COMMENT,
+    SemanticTokenType::PARAMETER,
+    SemanticTokenType::new("label"),
+];
+
+const KEYWORD: u32 = 0;
+const TYPE: u32 = 1;
+const KIND: u32 = 2;
+const PROPERTY: u32 = 3;
+const VARIABLE: u32 = 4;
+const FUNCTION: u32 = 5;
+const NUMBER: u32 = 6;
+const COMMENT: u32 = 7;
+const CONTROL: u32 = 8;
+const LABEL: u32 = 9;
+
+/// Modifier bits: 1 declaration, 2 readonly (a reference value).
+const DECLARATION: u32 = 1;
+const READONLY: u32 = 2;
+
+pub fn legend() -> SemanticTokensLegend {
+    SemanticTokensLegend {
+        token_types: TYPES.to_vec(),
+        token_modifiers: vec![
+            SemanticTokenModifier::DECLARATION,
+            SemanticTokenModifier::READONLY,
+        ],
+    }
+}
+
+/// `(byte span, type, modifiers)` of every token, in source order, none overlapping.
+pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
+    let mut out: Vec<(Span, u32, u32)> = Vec::new();
+    let text = a.text.as_str();
+    let word = |at: usize, w: &str| text.get(at..at + w.len()) == Some(w);
+    let exprs = |out: &mut Vec<(Span, u32, u32)>, e: &Expr| {
+        for leaf in leaves(e) {
+            match &leaf.kind {
+                ExprKind::Number { .. } => out.push((leaf.span.clone(), NUMBER, 0)),
+                ExprKind::Name(_) => out.push((leaf.span.clone(), VARIABLE, 0)),
+                ExprKind::Reference(_) => out.push((leaf.span.clone(), VARIABLE, READONLY)),
+                ExprKind::Index { name, .. } => {
+                    out.push((name.span.clone(), CONTROL, 0));
+                    let rest = name.span.end..leaf.span.end;
+                    // `[n]`: the number between the brackets.
+                    if let Some(open) = text.get(rest.clone()).and_then(|s| s.find('['))
+                        && let Some(close) = text.get(rest.clone()).and_then(|s| s.find(']'))
+                        && open + 1 < close
+                    {
+                        out.push((rest.start + open + 1..rest.start + close, NUMBER, 0));
+                    }
+                }
+                ExprKind::Call { func, .. } => out.push((func.span.clone(), FUNCTION, 0)),
+                ExprKind::Neg(_) | ExprKind::Binary { .. } => {}
+            }
+        }
+    };
+    let let_kw = |out: &mut Vec<(Span, u32, u32)>, at: usize| {
+        if word(at, "let") {
+            out.push((at..at + 3, KEYWORD, 0));
+        }
+    };
+    for item in &a.ast.items {
+        match item {
+            Item::Let(l) => {
+                let_kw(&mut out, l.span.start);
+                out.push((l.name.span.clone(), VARIABLE, DECLARATION));
+                exprs(&mut out, &l.value);
+            }
+            Item::Decl(d) => {
+                let kw = d.keyword.as_str();
+                if word(d.span.start, kw) {
+                    out.push((d.span.start..d.span.start + kw.len(), KEYWORD, 0));
+                }
+                out.push((d.name.span.clone(), TYPE, DECLARATION));
+                if let Some((kind, base)) = &d.header {
+                    out.push((kind.span.clone(), KIND, 0));
+                    out.push((base.span.clone(), TYPE, 0));
+                }
+                for s in &d.body {
+                    match s {
+                        Stmt::Let(l) => {
+                            let_kw(&mut out, l.span.start);
+                            out.push((l.name.span.clone(), VARIABLE, DECLARATION));
+                            exprs(&mut out, &l.value);
+                        }
+                        Stmt::Field { name, values, .. } => {
+                            out.push((name.span.clone(), PROPERTY, 0));
+                            for v in values {
+                                exprs(&mut out, v);
+                            }
+                        }
+                        Stmt::Block { name, entries, .. } => {
+                            out.push((name.span.clone(), PROPERTY, 0));
+                            for e in entries {
+                                if let Some(l) = &e.label {
+                                    out.push((l.span.clone(), LABEL, 0));
+                                }
+                                for side in &e.sides {
+                                    exprs(&mut out, side);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Comments: `#` to the end of the line (the language has no strings).
+    for (i, _) in text.match_indices('#') {
+        let end = text[i..].find('\n').map_or(text.len(), |n| i + n);
+        let end = if text[..end].ends_with('\r') {
+            end - 1
+        } else {
+            end
+        };
+        out.push((i..end, COMMENT, 0));
+    }
+    out.sort_by_key(|(s, _, _)| (s.start, s.end));
+    // Drop anything overlapping an earlier token (a broken tree can repeat a span).
+    let mut kept: Vec<(Span, u32, u32)> = Vec::with_capacity(out.len());
+    for t in out {
+        if t.0.start < t.0.end && kept.last().is_none_or(|k| k.0.end <= t.0.start) {
+            kept.push(t);
+        }
+    }
+    kept
+}
+
+/// The tokens in the protocol's relative encoding (UTF-16 columns; a token never spans
+/// lines, as comments end at the line's end and names and numbers hold no newline).
+pub fn tokens(a: &Analysis) -> Vec<SemanticToken> {
+    let mut out = Vec::new();
+    let (mut line, mut col) = (0u32, 0u32);
+    for (span, kind, mods) in raw_tokens(a) {
+        let start = a.index.position(&a.text, span.start);
+        let end = a.index.position(&a.text, span.end);
+        if end.line != start.line {
+            continue;
+        }
+        let delta_line = start.line - line;
+        let delta_start = if delta_line == 0 {
+            start.character - col
+        } else {
+            start.character
+        };
+        out.push(SemanticToken {
+            delta_line,
+            delta_start,
+            length: end.character - start.character,
+            token_type: kind,
+            token_modifiers_bitset: mods,
+        });
+        (line, col) = (start.line, start.character);
+    }
+    out
+}
