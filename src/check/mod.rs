@@ -80,8 +80,8 @@ struct Checker<'s> {
     problems: Vec<Problem>,
 }
 
-/// Fields of a problem, for "did you mean".
-const PROBLEM_FIELDS: [&str; 10] = [
+/// Fields of a problem, for "did you mean" (and editor completion).
+pub const PROBLEM_FIELDS: [&str; 10] = [
     "gait",
     "horizon",
     "chart",
@@ -93,7 +93,20 @@ const PROBLEM_FIELDS: [&str; 10] = [
     "integrator",
     "let",
 ];
-const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
+/// Fields of a model.
+pub const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
+
+/// The settings of a problem's `solver { ... }` block: name, rule, dimension.
+pub const SOLVER_SETTINGS: [(&str, ValueRule, Dim); 4] = [
+    ("tolerance", ValueRule::Positive, Dim::NONE),
+    ("max_iterations", ValueRule::Count, Dim::NONE),
+    ("min_increment", ValueRule::Fraction, Dim::NONE),
+    ("initial_increment", ValueRule::Fraction, Dim::NONE),
+];
+/// The settings of a problem's `integrator { ... }` block: the bound on each step's apex
+/// position error.
+pub const INTEGRATOR_SETTINGS: [(&str, ValueRule, Dim); 1] =
+    [("tolerance", ValueRule::Tolerance, Dim::LENGTH)];
 
 /// Names a `let` may not take: they would hide a variable or constant.
 const RESERVED: [&str; 17] = [
@@ -1058,13 +1071,7 @@ impl<'s> Checker<'s> {
         // solver { ... } and integrator { ... }
         let mut solver = SolverSettings::default();
         if let Some((n, s)) = get("solver") {
-            let table: [(&str, ValueRule, Dim); 4] = [
-                ("tolerance", ValueRule::Positive, Dim::NONE),
-                ("max_iterations", ValueRule::Count, Dim::NONE),
-                ("min_increment", ValueRule::Fraction, Dim::NONE),
-                ("initial_increment", ValueRule::Fraction, Dim::NONE),
-            ];
-            for (k, v) in self.settings(n, s, &table, &cscope) {
+            for (k, v) in self.settings(n, s, &SOLVER_SETTINGS, &cscope) {
                 match k {
                     "tolerance" => solver.tolerance = v,
                     // Count values are whole, from 1 to 1e6 (checked): the casts are exact.
@@ -1076,8 +1083,7 @@ impl<'s> Checker<'s> {
         }
         let mut integrator = IntegratorSettings::default();
         if let Some((n, s)) = get("integrator") {
-            let table = [("tolerance", ValueRule::Tolerance, Dim::LENGTH)];
-            for (_, v) in self.settings(n, s, &table, &cscope) {
+            for (_, v) in self.settings(n, s, &INTEGRATOR_SETTINGS, &cscope) {
                 integrator.tolerance = v;
             }
         }

@@ -80,7 +80,9 @@ pub fn margins<L: SpringLaw>(
     let mut push = |name: &'static str, unit: &'static str, step: usize, value: f64| {
         let relative = value / natural(unit);
         match out.iter_mut().find(|m| m.name == name) {
-            Some(m) if value < m.value => {
+            // Periodic gaits repeat a margin at every step up to rounding: the first step
+            // where it is smallest is named, not whichever the last digits favour.
+            Some(m) if value < m.value - 1e-9 * m.value.abs() => {
                 m.value = value;
                 m.step = step;
                 m.relative = relative;
