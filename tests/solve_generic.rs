@@ -178,8 +178,44 @@ fn a_second_branch_is_reached_when_continued_from_it() {
 #[test]
 fn singular_values_come_largest_first() {
     let m = DMatrix::from_row_slice(2, 2, &[0.0, 3.0, 1e-3, 0.0]);
-    let s = singular_values(&m);
+    let s = singular_values(&m).expect("a finite 2x2 matrix decomposes");
     assert_eq!(s.len(), 2);
     assert!((s[0] - 3.0).abs() < 1e-15 && (s[1] - 1e-3).abs() < 1e-15);
     assert!((inverse_condition(&m) - 1e-3 / 3.0).abs() < 1e-15);
+}
+
+/// nalgebra's SVD iterates without end on NaN or infinite entries: the crate's one SVD
+/// refuses them, naming the entry, and answers at once.
+#[test]
+fn svd_refuses_non_finite_entries_at_once() {
+    use slipc::solve::{SvdError, sigma_min, svd};
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let m = DMatrix::from_row_slice(2, 3, &[1.0, 2.0, 3.0, 4.0, bad, 6.0]);
+        let t = std::time::Instant::now();
+        match svd(&m, true) {
+            Err(SvdError::NonFinite { row, column, .. }) => assert_eq!((row, column), (1, 1)),
+            other => panic!("expected a refusal, got {other:?}"),
+        }
+        assert!(singular_values(&m).is_err());
+        // Treated as singular by the solvers' fold tests, never NaN.
+        assert_eq!(sigma_min(&m), 0.0);
+        assert_eq!(inverse_condition(&m), 0.0);
+        assert!(t.elapsed().as_secs_f64() < 0.1);
+    }
+}
+
+/// The left singular vectors come in the order of the singular values and are orthonormal.
+#[test]
+fn svd_vectors_follow_the_sorted_values() {
+    use slipc::solve::svd;
+    let m = DMatrix::from_row_slice(3, 2, &[1e-3, 0.0, 0.0, 3.0, 0.0, 0.0]);
+    let d = svd(&m, true).expect("finite");
+    assert_eq!(d.singular_values.len(), 2);
+    assert!((d.singular_values[0] - 3.0).abs() < 1e-15);
+    let u = d.u.expect("asked for");
+    // The first left vector is e_2 (the row holding the 3), the second e_1.
+    assert!((u[(1, 0)].abs() - 1.0).abs() < 1e-12);
+    assert!((u[(0, 1)].abs() - 1.0).abs() < 1e-12);
+    let g = u.transpose() * &u;
+    assert!((g - DMatrix::<f64>::identity(2, 2)).amax() < 1e-12);
 }

@@ -36,6 +36,15 @@ pub fn run(a: &CheckArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     Ok(if report.holds { 0 } else { 1 })
 }
 
+/// Up to 8 names, then how many there are (the JSON report lists them all).
+fn listed(names: &[String]) -> String {
+    if names.len() <= 8 {
+        names.join(", ")
+    } else {
+        format!("{}, … ({} in all)", names[..8].join(", "), names.len())
+    }
+}
+
 pub fn render(r: &CheckReport) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
@@ -82,12 +91,20 @@ pub fn render(r: &CheckReport) -> String {
         );
     }
     if let Some(b) = &r.blame {
-        let _ = writeln!(
-            s,
-            "to blame: rows {}; columns {}",
-            b.rows.join(", "),
-            b.columns.join(", ")
-        );
+        if b.columns.is_empty() {
+            let _ = writeln!(
+                s,
+                "to blame: rows {} (they depend on no unknown)",
+                listed(&b.rows)
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                "to blame: rows {}; columns {}",
+                listed(&b.rows),
+                listed(&b.columns)
+            );
+        }
     }
     match r.least_horizon {
         Some(n) => {

@@ -132,7 +132,14 @@ fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
         jacobian: (0..lin.f_u.nrows())
             .map(|r| lin.f_u.row(r).iter().copied().collect())
             .collect(),
-        singular_values: singular_values(&lin.f_u),
+        singular_values: singular_values(&lin.f_u).map_err(|e| Failure {
+            code: "internal".into(),
+            message: format!("df/dU at the reference: {e}"),
+            line: None,
+            column: None,
+            status: 1,
+            detail: None,
+        })?,
         scaling: Scaling {
             unknowns: format!(
                 "angles in rad, foot offsets in units of the leg (l = {l} m), stiffnesses in units of k* = {k:.6e} N/m"

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::lower::TargetMap;
 use crate::model::{Apex, SpringLaw, StepRecord};
-use crate::solve::{ParametrisedMap, singular_values};
+use crate::solve::{ParametrisedMap, singular_values, svd};
 
 /// Singular values below this fraction of the largest count as zero: well above the
 /// Jacobian's accuracy (about 1e-10 relative) and far below any physical sensitivity.
@@ -152,14 +152,15 @@ pub fn margins<L: SpringLaw>(
 /// of the left null vectors, and the columns those rows depend on (a block with more rows
 /// than columns can never have full row rank, e.g. Appendix B's 2×1 mediolateral block).
 fn blame(j: &DMatrix<f64>, rank: usize, rows: &[String], cols: &[String]) -> Blame {
-    let svd = j.clone().svd(true, true);
     let (n, m) = (j.nrows(), j.ncols());
-    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
-    let null: Vec<usize> = order[rank..].to_vec();
     let mut blamed_rows = vec![false; n];
-    if let Some(u) = &svd.u {
-        for &k in &null {
+    // The caller decomposed the same matrix already; a failure here only loses the blame.
+    if let Ok(d) = svd(j, true)
+        && let Some(u) = &d.u
+    {
+        // Columns of `u` are sorted like the singular values, largest first: the ones past
+        // the rank span the left null space (with the rows beyond the columns, if any).
+        for k in rank..u.ncols() {
             let col = u.column(k);
             let max = col.amax();
             for i in 0..n {
@@ -186,15 +187,23 @@ fn blame(j: &DMatrix<f64>, rank: usize, rows: &[String], cols: &[String]) -> Bla
         .filter(|&i| used_cols[i])
         .map(|i| cols[i].clone())
         .collect();
-    let message = if c.len() < r.len() {
+    let message = if c.is_empty() {
+        if r.len() == 1 {
+            format!(
+                "the row {} does not depend on any unknown at the reference (its derivatives are zero)",
+                listed(&r)
+            )
+        } else {
+            format!(
+                "the rows {} do not depend on any unknown at the reference (their derivatives are zero)",
+                listed(&r)
+            )
+        }
+    } else if c.len() < r.len() {
         format!(
             "the rows {} depend on the columns {} alone: a {}×{} block cannot have rank {}",
-            r.join(", "),
-            if c.is_empty() {
-                "(none)".to_string()
-            } else {
-                c.join(", ")
-            },
+            listed(&r),
+            listed(&c),
             r.len(),
             c.len(),
             r.len()
@@ -202,14 +211,25 @@ fn blame(j: &DMatrix<f64>, rank: usize, rows: &[String], cols: &[String]) -> Bla
     } else {
         format!(
             "the rows {} are linearly dependent through the columns {}",
-            r.join(", "),
-            c.join(", ")
+            listed(&r),
+            listed(&c)
         )
     };
     Blame {
         rows: r,
         columns: c,
         message,
+    }
+}
+
+/// Names for a message: all of them up to 8, else the first 8 and how many there are, so a
+/// long horizon does not make a message of kilobytes (the report lists them all).
+fn listed(names: &[String]) -> String {
+    const SHOWN: usize = 8;
+    if names.len() <= SHOWN {
+        names.join(", ")
+    } else {
+        format!("{}, … ({} in all)", names[..SHOWN].join(", "), names.len())
     }
 }
 
@@ -267,7 +287,7 @@ pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
                 row /= m;
             }
         }
-        if rank_of(&singular_values(&hb)) == n_c {
+        if rank_of(&singular_values(&hb).unwrap_or_default()) == n_c {
             return Some(n);
         }
     }
@@ -358,9 +378,16 @@ pub fn check(map: &TargetMap) -> CheckReport {
 
     // Condition 3: full rank of the scaled df/dU at the reference.
     let p0 = map.reference_parameters();
-    let (rank, singular, blame_, c3) = match map.linearise(&p0, &map.reference_unknowns) {
-        Ok(lin) => {
-            let sv = singular_values(&lin.f_u);
+    let linearised = map
+        .linearise(&p0, &map.reference_unknowns)
+        .map_err(|e| e.to_string());
+    let decomposed = linearised.and_then(|lin| {
+        singular_values(&lin.f_u)
+            .map(|sv| (lin, sv))
+            .map_err(|e| format!("df/dU at the reference: {e}"))
+    });
+    let (rank, singular, blame_, c3) = match decomposed {
+        Ok((lin, sv)) => {
             let rank = rank_of(&sv);
             let (n, m) = (lin.f_u.nrows(), lin.f_u.ncols());
             let full = n.min(m);

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Boundary, DomainError, ExploreConfig, Failure, Grid, Slice};
 use crate::solve::newton::max_norm;
-use crate::solve::{Linearised, ParametrisedMap, singular_values};
+use crate::solve::{Linearised, ParametrisedMap, sigma_min};
 
 /// The four directions, in the order they are followed and reported.
 pub const DIRECTIONS: [(i64, i64, &str); 4] =
@@ -211,10 +211,6 @@ fn tangent(lin: &Linearised, dp: &DVector<f64>) -> Option<DVector<f64>> {
         .lu()
         .solve(&rhs)
         .filter(|t| t.iter().all(|v| v.is_finite()))
-}
-
-fn sigma_min(m: &DMatrix<f64>) -> f64 {
-    singular_values(m).last().copied().unwrap_or(0.0)
 }
 
 /// Continue from `start` (with the predictor `first_du` for the whole step, when known) to

@@ -13,7 +13,7 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 use super::newton::{Newton, NewtonConfig, NewtonFailure};
-use super::{Linearised, ParametrisedMap, singular_values};
+use super::{Linearised, ParametrisedMap};
 
 /// A path in parameter space.
 pub trait Path {
@@ -115,6 +115,13 @@ impl std::fmt::Display for ContinuationFailure {
             Stop::Fold {
                 sigma_min,
                 relative,
+            } if self.reached == 0.0 && *relative == 0.0 => write!(
+                f,
+                "df/du is singular at the start of the path (smallest singular value {sigma_min:.2e}): condition 3 of the implicit function theorem fails there"
+            ),
+            Stop::Fold {
+                sigma_min,
+                relative,
             } => write!(
                 f,
                 "the solution branch folds {pct:.4}% of the way along the path (smallest singular value of df/du {sigma_min:.2e}, {relative:.2e} of its value at the start): the perturbation lies beyond a fold"
@@ -209,9 +216,17 @@ impl Continuation {
                 Some(du) if du.iter().all(|v| v.is_finite()) => &u - du,
                 _ => {
                     let sigma = sigma_min(&lin.f_u);
-                    let stop = Stop::Fold {
-                        sigma_min: sigma,
-                        relative: sigma / start_sigma,
+                    let stop = if relative(sigma, start_sigma) < FOLD_DROP {
+                        Stop::Fold {
+                            sigma_min: sigma,
+                            relative: relative(sigma, start_sigma),
+                        }
+                    } else {
+                        Stop::NoConvergence {
+                            message: format!(
+                                "the tangent predictor is not finite while df/du is regular (smallest singular value {sigma:.2e}): the perturbation is out of the map's range"
+                            ),
+                        }
                     };
                     return Err(fail(s, &u, stop, stats));
                 }
@@ -274,10 +289,16 @@ impl Continuation {
 
 fn classify<E: std::error::Error>(e: &NewtonFailure<E>, start_sigma: f64) -> Stop {
     match e {
-        NewtonFailure::Singular { sigma_min, .. } => Stop::Fold {
-            sigma_min: *sigma_min,
-            relative: sigma_min / start_sigma,
-        },
+        // A Newton step that failed although df/du kept most of its smallest singular value
+        // is not a fold (e.g. a residual too large to be represented): only a collapse is.
+        NewtonFailure::Singular { sigma_min, .. }
+            if relative(*sigma_min, start_sigma) < FOLD_DROP || !start_sigma.is_finite() =>
+        {
+            Stop::Fold {
+                sigma_min: *sigma_min,
+                relative: relative(*sigma_min, start_sigma),
+            }
+        }
         NewtonFailure::Domain { error, .. } => Stop::Domain {
             message: error.to_string(),
         },
@@ -287,8 +308,16 @@ fn classify<E: std::error::Error>(e: &NewtonFailure<E>, start_sigma: f64) -> Sto
     }
 }
 
-fn sigma_min(m: &nalgebra::DMatrix<f64>) -> f64 {
-    singular_values(m).last().copied().unwrap_or(0.0)
+use super::sigma_min;
+
+/// `sigma / start`, or 0 when the start's own value is not a positive number (a Jacobian
+/// singular at the start of the path): never NaN.
+fn relative(sigma: f64, start: f64) -> f64 {
+    if start > 0.0 && start.is_finite() && sigma.is_finite() {
+        sigma / start
+    } else {
+        0.0
+    }
 }
 
 /// Below the minimum increment, an `F_u` whose smallest singular value fell far below its
@@ -300,7 +329,7 @@ fn refine_fold(stop: Stop, lin: &Linearised, start_sigma: f64) -> Stop {
         Stop::Domain { .. } => stop,
         _ if sigma < FOLD_DROP * start_sigma => Stop::Fold {
             sigma_min: sigma,
-            relative: sigma / start_sigma,
+            relative: relative(sigma, start_sigma),
         },
         other => other,
     }

@@ -4,11 +4,14 @@
 //! Owns Newton's method (`newton`), continuation along a path in the parameter space with the
 //! paper's step rule and a branch-jump guard (`continuation`). It must not know what the
 //! unknowns or parameters mean: the lowering stage adapts a target map to `ParametrisedMap`.
+//! Also owns the one singular value decomposition of the crate ([`svd`]): bounded, and refusing
+//! non-finite input, so no caller can hang on a NaN Jacobian.
 
 pub mod continuation;
 pub mod newton;
 
 use nalgebra::{DMatrix, DVector};
+use thiserror::Error;
 
 pub use continuation::{
     Continuation, ContinuationConfig, ContinuationFailure, ContinuationStats, Continued, Path,
@@ -40,24 +43,90 @@ pub struct Linearised {
     pub f_p: DMatrix<f64>,
 }
 
-/// Singular values of `m`, largest first.
-pub fn singular_values(m: &DMatrix<f64>) -> Vec<f64> {
-    let mut s: Vec<f64> = m
-        .clone()
-        .svd(false, false)
-        .singular_values
-        .iter()
-        .copied()
-        .collect();
-    s.sort_by(|a, b| b.total_cmp(a));
-    s
+/// Why a singular value decomposition was refused or gave up.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+pub enum SvdError {
+    /// An entry is NaN or infinite: the iteration would never converge on it.
+    #[error("the matrix has a non-finite entry ({value}) at row {row}, column {column}")]
+    NonFinite {
+        row: usize,
+        column: usize,
+        value: f64,
+    },
+    /// The iteration did not converge within its bound.
+    #[error("the singular value decomposition did not converge in {iterations} iterations")]
+    NoConvergence { iterations: usize },
 }
 
-/// `sigma_min / sigma_max` of `m` (0 for a singular or empty matrix).
+/// A singular value decomposition, singular values sorted largest first, with the left
+/// singular vectors in the same order when asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Svd {
+    pub singular_values: Vec<f64>,
+    /// Column `k` is the left singular vector of `singular_values[k]`.
+    pub u: Option<DMatrix<f64>>,
+}
+
+/// The bound on the SVD's iterations for an `n × m` matrix: far above what a finite matrix
+/// needs (a few sweeps per singular value), so that it is only ever reached on garbage.
+fn svd_iterations(n: usize, m: usize) -> usize {
+    100 * (n + m) + 100
+}
+
+/// The singular value decomposition every part of the crate uses: refuses non-finite input
+/// (nalgebra's iteration does not terminate on it) and bounds the iteration.
+pub fn svd(m: &DMatrix<f64>, left_vectors: bool) -> Result<Svd, SvdError> {
+    for (column, col) in m.column_iter().enumerate() {
+        for (row, &value) in col.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(SvdError::NonFinite { row, column, value });
+            }
+        }
+    }
+    if m.is_empty() {
+        return Ok(Svd {
+            singular_values: Vec::new(),
+            u: left_vectors.then(|| DMatrix::identity(m.nrows(), m.nrows())),
+        });
+    }
+    let iterations = svd_iterations(m.nrows(), m.ncols());
+    let d = nalgebra::SVD::try_new(m.clone(), left_vectors, false, f64::EPSILON, iterations)
+        .ok_or(SvdError::NoConvergence { iterations })?;
+    let mut order: Vec<usize> = (0..d.singular_values.len()).collect();
+    order.sort_by(|&a, &b| d.singular_values[b].total_cmp(&d.singular_values[a]));
+    let singular_values: Vec<f64> = order.iter().map(|&k| d.singular_values[k]).collect();
+    if !singular_values.iter().all(|v| v.is_finite()) {
+        return Err(SvdError::NoConvergence { iterations });
+    }
+    let u = d.u.map(|u| {
+        let mut sorted = DMatrix::zeros(u.nrows(), order.len());
+        for (to, &from) in order.iter().enumerate() {
+            sorted.set_column(to, &u.column(from));
+        }
+        sorted
+    });
+    Ok(Svd { singular_values, u })
+}
+
+/// Singular values of `m`, largest first (see [`svd`] for when there are none).
+pub fn singular_values(m: &DMatrix<f64>) -> Result<Vec<f64>, SvdError> {
+    svd(m, false).map(|d| d.singular_values)
+}
+
+/// The smallest singular value of `m`; 0 when it has none, is not finite or the
+/// decomposition fails (a matrix that cannot be decomposed is treated as singular).
+pub fn sigma_min(m: &DMatrix<f64>) -> f64 {
+    singular_values(m)
+        .ok()
+        .and_then(|s| s.last().copied())
+        .unwrap_or(0.0)
+}
+
+/// `sigma_min / sigma_max` of `m` (0 for a singular, empty or non-finite matrix).
 pub fn inverse_condition(m: &DMatrix<f64>) -> f64 {
-    let s = singular_values(m);
-    match (s.first(), s.last()) {
-        (Some(&max), Some(&min)) if max > 0.0 => min / max,
+    match singular_values(m).as_deref() {
+        Ok([max, .., min]) if *max > 0.0 => min / max,
+        Ok([only]) if *only > 0.0 => 1.0,
         _ => 0.0,
     }
 }

@@ -60,6 +60,12 @@ pub enum NewtonFailure<E: std::error::Error> {
     Domain { iteration: usize, error: E },
     #[error("no convergence in {iterations} iterations (residual {residual:.3e})")]
     NoConvergence { iterations: usize, residual: f64 },
+    /// The map returned a NaN or infinite residual or Jacobian entry: no step can be taken.
+    #[error("the {what} is not finite at iteration {iteration}")]
+    NonFinite {
+        iteration: usize,
+        what: &'static str,
+    },
 }
 
 /// Newton's method with a configuration.
@@ -100,6 +106,18 @@ impl Newton {
                 .linearise(p, &u)
                 .map_err(|error| NewtonFailure::Domain { iteration, error })?;
             let residual = max_norm(&lin.f);
+            if !residual.is_finite() {
+                return Err(NewtonFailure::NonFinite {
+                    iteration,
+                    what: "residual",
+                });
+            }
+            if !lin.f_u.iter().all(|v| v.is_finite()) {
+                return Err(NewtonFailure::NonFinite {
+                    iteration,
+                    what: "Jacobian",
+                });
+            }
             if residual <= c.tolerance {
                 return Ok(NewtonSolution {
                     u,
@@ -121,7 +139,8 @@ impl Newton {
                 });
             }
             let singular = |lin: &super::Linearised| {
-                let s = singular_values(&lin.f_u);
+                // The Jacobian was checked finite above: its decomposition is bounded.
+                let s = singular_values(&lin.f_u).unwrap_or_default();
                 let (max, min) = (
                     s.first().copied().unwrap_or(0.0),
                     s.last().copied().unwrap_or(0.0),
