@@ -112,6 +112,31 @@ fn reference_dim(r: Reference) -> Dim {
 
 type Lowered = Option<(Expr, DimOf)>;
 
+/// The most operations (IR nodes) an expression may have after inlining `let` bindings.
+pub const MAX_NODES: usize = 10_000;
+
+/// Whether `e` has more than `limit` nodes; stops counting past the limit, so the cost is
+/// bounded by the limit whatever the size of `e`.
+fn nodes_beyond(e: &Expr, limit: usize) -> bool {
+    let mut stack = vec![e];
+    let mut count = 0usize;
+    while let Some(x) = stack.pop() {
+        count += 1;
+        if count > limit {
+            return true;
+        }
+        match x {
+            Expr::Const(_) | Expr::Slot(_) => {}
+            Expr::Unary(_, a) | Expr::Powi(a, _) | Expr::Powf(a, _) => stack.push(a),
+            Expr::Binary(_, a, b) => {
+                stack.push(a);
+                stack.push(b);
+            }
+        }
+    }
+    false
+}
+
 /// Lowers expressions, collecting diagnostics.
 pub struct Lowerer<'e> {
     pub errors: &'e mut Vec<Diagnostic>,
@@ -124,6 +149,49 @@ impl Lowerer<'_> {
     }
 
     pub fn lower(&mut self, e: &ast::Expr, scope: &Scope) -> Lowered {
+        let span = e.span.clone();
+        let lowered = self.lower_unbounded(e, scope)?;
+        // Inlining `let`s copies their expressions: bindings that each use the previous one
+        // twice double at every step. Bound the result where it is built, before it grows.
+        if nodes_beyond(&lowered.0, MAX_NODES) {
+            return self.err(
+                Diagnostic::new(
+                    Code::ExpansionTooLarge,
+                    span,
+                    format!(
+                        "this expression has more than {MAX_NODES} operations once its `let` bindings are inlined"
+                    ),
+                )
+                .label("too large when expanded")
+                .hint("bindings that each use the previous one several times grow exponentially: use fewer nested uses"),
+            );
+        }
+        // A constant part of a criterion or synergy that folds to NaN or infinity (`1 / 0`)
+        // would only be found at the reference; say where it is now.
+        if let Expr::Const(c) = lowered.0
+            && !c.is_finite()
+            && matches!(
+                scope.place,
+                Place::Criterion { .. } | Place::Synergy(_) | Place::ProblemLet { .. }
+            )
+        {
+            return self.err(
+                Diagnostic::new(
+                    Code::NotFinite,
+                    span,
+                    format!(
+                        "this constant is {}",
+                        super::spring::non_finite(c)
+                    ),
+                )
+                .label("not finite")
+                .hint("check for a division by zero, the square root or log of a negative number, or an overflow"),
+            );
+        }
+        Some(lowered)
+    }
+
+    fn lower_unbounded(&mut self, e: &ast::Expr, scope: &Scope) -> Lowered {
         let span = e.span.clone();
         match &e.kind {
             ExprKind::Number { value, unit } => match unit {

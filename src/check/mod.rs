@@ -351,34 +351,46 @@ impl<'s> Checker<'s> {
             );
             return None;
         };
-        let shown = num(v);
         if !v.is_finite() {
             self.err(
                 Diagnostic::new(
                     Code::NotFinite,
                     span,
-                    format!("`{name}` evaluates to {shown}"),
+                    format!("`{name}` is {}", spring::non_finite(v)),
                 )
                 .label("not finite")
                 .hint("check for a division by zero or the log of a non-positive number"),
             );
             return None;
         }
+        let shown = num(v);
         let bad = match rule {
-            ValueRule::Positive if v <= 0.0 => Some((
+            ValueRule::Positive | ValueRule::Physical if v <= 0.0 => Some((
                 Code::NonPhysical,
                 format!("`{name}` must be positive, found {shown}"),
+            )),
+            ValueRule::Physical if !(MIN_PHYSICAL..=MAX_PHYSICAL).contains(&v) => Some((
+                Code::NonPhysical,
+                format!(
+                    "`{name}` must be from {MIN_PHYSICAL:e} to {MAX_PHYSICAL:e} in SI units, found {shown}"
+                ),
+            )),
+            ValueRule::Finite if v.abs() > MAX_PHYSICAL => Some((
+                Code::NonPhysical,
+                format!("`{name}` must be within ±{MAX_PHYSICAL:e} in SI units, found {shown}"),
             )),
             ValueRule::TouchdownAngle if v.abs() >= std::f64::consts::FRAC_PI_2 => Some((
                 Code::NonPhysical,
                 format!("`{name}` must lie strictly between -90 deg and 90 deg, found {shown} rad"),
             )),
-            ValueRule::TurnAngle if v == 0.0 || v.abs() >= std::f64::consts::PI => Some((
-                Code::NonPhysical,
-                format!(
-                    "`{name}` must be a turn strictly between 0 and 180 deg (either sign), found {shown} rad"
-                ),
-            )),
+            ValueRule::TurnAngle if v.abs() < MIN_TURN || v.abs() >= std::f64::consts::PI => {
+                Some((
+                    Code::NonPhysical,
+                    format!(
+                        "`{name}` must be a turn of at least {MIN_TURN} rad and below 180 deg (either sign), found {shown} rad"
+                    ),
+                ))
+            }
             ValueRule::Index if v < 0.0 || v.fract() != 0.0 || v > 1e6 => Some((
                 Code::NotInteger,
                 format!("`{name}` must be a whole number >= 0, found {shown}"),
@@ -387,6 +399,14 @@ impl<'s> Checker<'s> {
                 Code::NotInteger,
                 format!("`{name}` must be a whole number >= 1, found {shown}"),
             )),
+            ValueRule::Iterations if v < 1.0 || v.fract() != 0.0 || v > MAX_ITERATIONS as f64 => {
+                Some((
+                    Code::NotInteger,
+                    format!(
+                        "`{name}` must be a whole number from 1 to {MAX_ITERATIONS}, found {shown}"
+                    ),
+                ))
+            }
             ValueRule::Fraction if !(v > 0.0 && v <= 1.0) => Some((
                 Code::NonPhysical,
                 format!("`{name}` must be a fraction of the segment in (0, 1], found {shown}"),
@@ -451,7 +471,7 @@ impl<'s> Checker<'s> {
             match fields.iter().find(|(n, _)| n.name == fname) {
                 Some((n, s)) => match self
                     .single(n, s)
-                    .and_then(|e| self.constant(e, fname, dim, ValueRule::Positive, &consts_scope))
+                    .and_then(|e| self.constant(e, fname, dim, ValueRule::Physical, &consts_scope))
                 {
                     Some(v) => consts[i] = v,
                     None => ok = false,
@@ -741,6 +761,7 @@ impl<'s> Checker<'s> {
         self.gaits.push((
             Gait {
                 name: d.name.name.clone(),
+                span: d.name.span.clone(),
                 model: base.name.clone(),
                 kind: def.kind,
                 params,
@@ -823,6 +844,7 @@ impl<'s> Checker<'s> {
         // gait = GAIT | MANEUVER
         let mut gait_name = None;
         let mut maneuver = None;
+        let gait_span = get("gait").map_or(d.name.span.clone(), |(_, s)| s.span().clone());
         match get("gait") {
             None => self.missing(d, "gait", "problem"),
             Some((n, s)) => {
@@ -898,15 +920,17 @@ impl<'s> Checker<'s> {
                 .single(n, s)
                 .and_then(|e| self.constant(e, "horizon", Dim::NONE, ValueRule::Count, &cscope))
                 .and_then(|v| {
-                    if (1.0..=1000.0).contains(&v) {
-                        // Whole and within 1..=1000 (checked): the cast is exact.
+                    if (1.0..=MAX_HORIZON as f64).contains(&v) {
+                        // Whole and within 1..=MAX_HORIZON (checked): the cast is exact.
                         Some(v as usize)
                     } else {
                         self.err(
                             Diagnostic::new(
                                 Code::NotInteger,
                                 s.span().clone(),
-                                format!("`horizon` must be from 1 to 1000 steps, found {v}"),
+                                format!(
+                                    "`horizon` must be from 1 to {MAX_HORIZON} steps, found {v}"
+                                ),
                             )
                             .label("out of range"),
                         );
@@ -942,6 +966,28 @@ impl<'s> Checker<'s> {
             gait.as_ref().and_then(|(_, def)| def.default_free),
         );
 
+        if let (Some(h), Some((n, s))) = (horizon, get("horizon"))
+            && h.saturating_mul(free.len()) > MAX_UNKNOWNS
+        {
+            self.err(
+                Diagnostic::new(
+                    Code::TooLarge,
+                    s.span().clone(),
+                    format!(
+                        "{h} steps of {} free control{} make {} unknowns: at most {MAX_UNKNOWNS} are allowed",
+                        free.len(),
+                        if free.len() == 1 { "" } else { "s" },
+                        h * free.len()
+                    ),
+                )
+                .label("too many unknowns")
+                .hint(format!(
+                    "`{}` may have at most {} steps with these free controls; hold some controls or shorten the horizon",
+                    n.name,
+                    MAX_UNKNOWNS / free.len().max(1)
+                )),
+            );
+        }
         let has_centre = gait.as_ref().is_some_and(|(_, def)| def.has_centre);
         // An invalid horizon was reported; do not add index errors measured against a guess.
         let horizon_v = horizon.unwrap_or(usize::MAX);
@@ -1047,14 +1093,14 @@ impl<'s> Checker<'s> {
         if let Some((n, s)) = get("solver") {
             let table: [(&str, ValueRule); 4] = [
                 ("tolerance", ValueRule::Positive),
-                ("max_iterations", ValueRule::Count),
+                ("max_iterations", ValueRule::Iterations),
                 ("min_increment", ValueRule::Fraction),
                 ("initial_increment", ValueRule::Fraction),
             ];
             for (k, v) in self.settings(n, s, &table, &cscope) {
                 match k {
                     "tolerance" => solver.tolerance = v,
-                    // Count values are whole, from 1 to 1e6 (checked): the casts are exact.
+                    // Whole, from 1 to MAX_ITERATIONS (checked): the cast is exact.
                     "max_iterations" => solver.max_iterations = v as usize,
                     "min_increment" => solver.min_increment = v,
                     _ => solver.initial_increment = v,
@@ -1101,6 +1147,7 @@ impl<'s> Checker<'s> {
             name: d.name.name.clone(),
             span: d.name.span.clone(),
             gait: gait.name,
+            gait_span,
             maneuver,
             model,
             horizon,
@@ -1386,6 +1433,7 @@ impl<'s> Checker<'s> {
                 continue;
             }
             let text = format!("{side} = {last}");
+            let side_copy = side.clone();
             let residual = Expr::binary(Func2::Sub, side, last.clone());
             if !residual
                 .slots()
@@ -1407,6 +1455,8 @@ impl<'s> Checker<'s> {
                 text,
                 residual,
                 span: span.start..last_span.end,
+                lhs: side_copy,
+                rhs: last.clone(),
             });
         }
         out
@@ -1468,6 +1518,10 @@ impl<'s> Checker<'s> {
         out
     }
 }
+
+/// The smallest turn per step of a circle gait (rad): below it the circle's centre is too far
+/// away to be computed from the step (a radius of about 10^4 step lengths).
+pub const MIN_TURN: f64 = 1e-4;
 
 /// A number for a message: plain, or in exponent form when tiny or huge.
 fn num(v: f64) -> String {

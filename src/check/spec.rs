@@ -100,6 +100,9 @@ impl SpringLaw for Spring {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Gait {
     pub name: String,
+    /// The gait's name in its declaration, for failures found when it is solved.
+    #[serde(skip)]
+    pub span: Span,
     pub model: String,
     pub kind: GaitKind,
     pub params: GaitParams,
@@ -176,15 +179,20 @@ pub enum GaitParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ValueRule {
     Positive,
+    /// A physical magnitude of a model or gait, in SI: from [`MIN_PHYSICAL`] to
+    /// [`MAX_PHYSICAL`] (beyond, the model's arithmetic overflows or underflows).
+    Physical,
     Finite,
     /// Finite, strictly between -pi/2 and pi/2 (a touchdown angle from the vertical).
     TouchdownAngle,
-    /// Finite, 0 < |value| < pi (a turning angle per step).
+    /// Finite, `MIN_TURN` <= |value| < pi (a turning angle per step).
     TurnAngle,
     /// A whole number >= 0.
     Index,
     /// A whole number >= 1.
     Count,
+    /// A whole number from 1 to [`MAX_ITERATIONS`] (Newton iterations per point).
+    Iterations,
     /// 0 < value <= 1 (a fraction of the continuation segment).
     Fraction,
 }
@@ -257,9 +265,9 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         kind: GaitKind::Fit,
         keyword: "fit",
         fields: &[
-            field("contact_time", Dim::TIME, Positive),
-            field("flight_time", Dim::TIME, Positive),
-            field("contact_speed", Dim::SPEED, Positive),
+            field("contact_time", Dim::TIME, Physical),
+            field("flight_time", Dim::TIME, Physical),
+            field("contact_speed", Dim::SPEED, Physical),
         ],
         exactly: None,
         default_free: None,
@@ -295,8 +303,8 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         kind: GaitKind::Vertical,
         keyword: "vertical",
         fields: &[
-            field("apex_height", Dim::LENGTH, Positive),
-            field("k", Dim::STIFFNESS, Positive),
+            field("apex_height", Dim::LENGTH, Physical),
+            field("k", Dim::STIFFNESS, Physical),
         ],
         exactly: None,
         default_free: Some(&[Control::Kc, Control::Kd]),
@@ -311,8 +319,8 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         kind: GaitKind::InPlace,
         keyword: "in_place",
         fields: &[
-            field("apex_height", Dim::LENGTH, Positive),
-            field("k", Dim::STIFFNESS, Positive),
+            field("apex_height", Dim::LENGTH, Physical),
+            field("k", Dim::STIFFNESS, Physical),
         ],
         exactly: None,
         default_free: None,
@@ -327,10 +335,10 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         kind: GaitKind::Circle,
         keyword: "circle",
         fields: &[
-            field("speed", Dim::SPEED, Positive),
-            field("apex_height", Dim::LENGTH, Positive),
+            field("speed", Dim::SPEED, Physical),
+            field("apex_height", Dim::LENGTH, Physical),
             field("turn", Dim::NONE, TurnAngle),
-            field("k", Dim::STIFFNESS, Positive),
+            field("k", Dim::STIFFNESS, Physical),
         ],
         exactly: None,
         default_free: None,
@@ -347,9 +355,9 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         kind: GaitKind::BackAndForth,
         keyword: "back_and_forth",
         fields: &[
-            field("speed", Dim::SPEED, Positive),
-            field("apex_height", Dim::LENGTH, Positive),
-            field("k", Dim::STIFFNESS, Positive),
+            field("speed", Dim::SPEED, Physical),
+            field("apex_height", Dim::LENGTH, Physical),
+            field("k", Dim::STIFFNESS, Physical),
         ],
         exactly: None,
         default_free: None,
@@ -365,10 +373,10 @@ pub static GAIT_KINDS: &[GaitKindDef] = &[
         kind: GaitKind::Alternating,
         keyword: "alternating",
         fields: &[
-            field("speed", Dim::SPEED, Positive),
-            field("apex_height", Dim::LENGTH, Positive),
-            field("sway", Dim::LENGTH, Positive),
-            field("k", Dim::STIFFNESS, Positive),
+            field("speed", Dim::SPEED, Physical),
+            field("apex_height", Dim::LENGTH, Physical),
+            field("sway", Dim::LENGTH, Physical),
+            field("k", Dim::STIFFNESS, Physical),
         ],
         exactly: None,
         default_free: None,
@@ -506,6 +514,12 @@ pub struct Synergy {
     /// Where the equation is written (a chain `a = b = c` gives each link its own span).
     #[serde(skip)]
     pub span: Span,
+    /// The two sides as written (the residual is `lhs - rhs`), for the check that the
+    /// synergy holds at the reference and for the form suggested when it does not.
+    #[serde(skip)]
+    pub lhs: Expr,
+    #[serde(skip)]
+    pub rhs: Expr,
 }
 
 /// Newton and continuation settings (§2.5); defaults when the spec says nothing.
@@ -619,6 +633,20 @@ fn plural(n: usize, word: &str) -> String {
     }
 }
 
+/// The most unknowns (free controls × horizon) a problem may have, and the longest horizon:
+/// `slipc check` answers in about a second at this size, and the rank of `df/dU` is still
+/// decided reliably (its smallest singular values fall with the number of unknowns; with 800
+/// of them a full rank was reported as 798).
+pub const MAX_UNKNOWNS: usize = 200;
+pub const MAX_HORIZON: usize = 200;
+/// The range of a model's or gait's physical magnitudes (mass, leg, gravity, times, speeds,
+/// heights, stiffnesses, sway) in SI units.
+pub const MIN_PHYSICAL: f64 = 1e-6;
+pub const MAX_PHYSICAL: f64 = 1e9;
+
+/// The most Newton iterations per continuation point a problem may ask for.
+pub const MAX_ITERATIONS: usize = 1000;
+
 /// `problem NAME { ... }`: one deadbeat control problem, ready for lowering.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Problem {
@@ -629,6 +657,9 @@ pub struct Problem {
     pub span: Span,
     /// The reference gait (the maneuver's gait when the problem names a maneuver).
     pub gait: String,
+    /// Where `gait = NAME` is written, for failures of the gait found by later stages.
+    #[serde(skip)]
+    pub gait_span: Span,
     pub maneuver: Option<String>,
     pub model: String,
     /// Number of steps N.

@@ -1,5 +1,5 @@
 //! §2.1's requirements on a spring law written in a spec, checked on samples: for every fixed
-//! `k`, `f_k(r)` is finite on `(0, l]`, positive on `(0, l)`, decreasing in `r` and zero at
+//! `k`, `f_k(r)` and its derivatives are finite on `(0, l]`, positive on `(0, l)`, decreasing in `r` and zero at
 //! `r = l`; for every fixed `r`, it is increasing in `k`.
 //!
 //! Owns the sample grid and the verdicts. It must not integrate or know about gaits; the grid
@@ -9,6 +9,7 @@
 use crate::diag::Code;
 use crate::expr::ExprLaw;
 use crate::model::{Params, SpringLaw};
+use num_dual::Dual64;
 
 /// Leg lengths sampled strictly inside `(0, l)`, as fractions of `l`.
 const R_SAMPLES: usize = 40;
@@ -32,7 +33,26 @@ pub fn check_law(law: &ExprLaw, params: &Params) -> Result<(), (Code, String)> {
             if !v.is_finite() {
                 return Err((
                     Code::SpringNotFinite,
-                    format!("the spring law is not finite at {}: f = {v}", at(r, k)),
+                    format!(
+                        "the spring law is not finite at {}: f is {}",
+                        at(r, k),
+                        non_finite(v)
+                    ),
+                ));
+            }
+            // The solver differentiates the law exactly: its derivatives must be finite too
+            // (`sqrt(x^2)` is finite at x = 0, its derivative is 0/0).
+            let dr = law.force(Dual64::new(r, 1.0), Dual64::from(k), l).eps;
+            let dk = law.force(Dual64::from(r), Dual64::new(k, 1.0), l).eps;
+            if !(dr.is_finite() && dk.is_finite()) {
+                let (by, d) = if dr.is_finite() { ("k", dk) } else { ("r", dr) };
+                return Err((
+                    Code::SpringNotFinite,
+                    format!(
+                        "the spring law's derivative by {by} is not finite at {}: it is {}",
+                        at(r, k),
+                        non_finite(d)
+                    ),
                 ));
             }
             scale = scale.max(v.abs());
@@ -96,6 +116,17 @@ pub fn check_law(law: &ExprLaw, params: &Params) -> Result<(), (Code, String)> {
         }
     }
     Ok(())
+}
+
+/// A non-finite number in words (messages never print NaN or inf as numbers).
+pub fn non_finite(v: f64) -> &'static str {
+    if v.is_nan() {
+        "undefined (0/0 or alike: not a number)"
+    } else if v > 0.0 {
+        "infinite"
+    } else {
+        "minus infinite"
+    }
 }
 
 /// Four significant digits, for messages.

@@ -53,6 +53,9 @@ codes! {
     NotText = "E0104",
     /// A number is out of range: it overflows to infinity, or a step index is too large.
     NumberRange = "E0105",
+    /// An expression grows too large when its `let` bindings are inlined (more than 10,000
+    /// operations): e.g. bindings that each use the previous one twice double at every step.
+    ExpansionTooLarge = "E0106",
     /// A name is not defined where it is used. The hint suggests the nearest known name.
     UnknownName = "E0201",
     /// A name is defined twice in the same scope (declarations, fields, `let` bindings,
@@ -95,17 +98,20 @@ codes! {
     BadUnit = "E0304",
     /// A non-physical number: mass, leg length, gravity, times, speeds, heights or
     /// stiffnesses that must be positive are not; a touchdown angle not within ±90 deg; a
-    /// turn not within (0, 180) deg.
+    /// turn not within [1e-4 rad, 180 deg).
     NonPhysical = "E0401",
     /// A field needs a constant, but the expression uses a variable.
     NotConstant = "E0402",
-    /// A field needs a whole number (horizon 1 to 1000, iterations, steps, step index).
+    /// A field needs a whole number (horizon 1 to 200, iterations 1 to 1000, steps, step index).
     NotInteger = "E0403",
     /// A constant expression evaluates to a non-finite number (division by zero, log of a
     /// negative number, ...).
     NotFinite = "E0404",
     /// A control index beyond the horizon: `kd[2]` in a 2-step problem (steps are 0-based).
     IndexRange = "E0405",
+    /// A problem too large to check in a few seconds: its free controls times its horizon
+    /// exceed 200 unknowns.
+    TooLarge = "E0406",
     /// The spring law is not positive on `(0, l)` for some sampled `k` (§2.1).
     SpringNotPositive = "E0501",
     /// The spring law is not decreasing in `r` for some sampled `k` (§2.1).
@@ -126,6 +132,17 @@ codes! {
     FreeAndHold = "E0603",
     /// No control is left free: the problem has no unknowns.
     NoUnknowns = "E0604",
+    /// The reference trajectory of the problem's gait leaves the model's domain: the gait is
+    /// impossible for its model (e.g. an apex too low for the leg to touch down).
+    ReferenceOutside = "E0701",
+    /// A criterion, a synergy or the return map is not finite at the reference point (its
+    /// value or one of its derivatives is infinite or NaN), e.g. `k* / 0`, or `hypot(y, yd)`
+    /// whose derivative is 0/0 where both vanish.
+    NotFiniteAtReference = "E0702",
+    /// A synergy does not hold at the reference controls. A synergy is an equation the
+    /// reference gait must satisfy (its targets are never moved); write it through the
+    /// reference, e.g. `kd[1] = kd*`.
+    SynergyOffReference = "E0703",
 }
 
 impl Serialize for Code {
