@@ -8,6 +8,7 @@
 //! is in `explore`, figures and tables in `output`. It must not change the model, the lowering or
 //! the solver: it only calls them. No IO here except through the callers' bytes.
 
+mod checkpoint;
 pub mod explore;
 pub mod output;
 
@@ -481,8 +482,12 @@ struct StateFile {
     frontier: Vec<usize>,
     stats: Stats,
     done: bool,
+    /// CRC-32 of the rest (`checkpoint`), so a damaged file is refused.
+    checksum: String,
 }
 
+/// Schema 2 added the checksum.
+const STATE_SCHEMA: u32 = 2;
 const STATE_KIND: &str = "slipc-domain-state";
 
 fn bits(v: &[f64]) -> Vec<u64> {
@@ -516,8 +521,8 @@ pub fn state_to_bytes(identity: &Identity, s: &State) -> Vec<u8> {
         from: a.from.to_bits(),
         to: a.to.to_bits(),
     };
-    let file = StateFile {
-        schema: 1,
+    let mut file = StateFile {
+        schema: STATE_SCHEMA,
         kind: STATE_KIND.into(),
         identity: identity.clone(),
         axes: [axis(&s.grid.axes[0]), axis(&s.grid.axes[1])],
@@ -561,21 +566,24 @@ pub fn state_to_bytes(identity: &Identity, s: &State) -> Vec<u8> {
         frontier: s.frontier.clone(),
         stats: s.stats,
         done: s.done,
+        checksum: String::new(),
     };
+    checkpoint::seal(&mut file);
     // Serializing plain structs of numbers and strings cannot fail.
     serde_json::to_vec(&file).unwrap_or_default()
 }
 
 /// Read a state file back.
 pub fn state_from_bytes(bytes: &[u8]) -> Result<(Identity, State), DomainError> {
-    let f: StateFile = serde_json::from_slice(bytes)
+    let mut f: StateFile = serde_json::from_slice(bytes)
         .map_err(|e| DomainError::State(format!("not a slipc domain state file: {e}")))?;
-    if f.schema != 1 || f.kind != STATE_KIND {
+    if f.schema != STATE_SCHEMA || f.kind != STATE_KIND {
         return Err(DomainError::State(format!(
-            "unsupported state file (kind `{}`, schema {})",
+            "unsupported state file (kind `{}`, schema {}; this slipc reads schema {STATE_SCHEMA})",
             f.kind, f.schema
         )));
     }
+    checkpoint::verify(&mut f)?;
     let [a, b] = f.axes;
     let axis = |a: AxisFile| Axis {
         name: a.name,
@@ -623,18 +631,17 @@ pub fn state_from_bytes(bytes: &[u8]) -> Result<(Identity, State), DomainError> 
             )
         })
         .collect();
-    Ok((
-        f.identity,
-        State {
-            grid,
-            stripes: f.computed,
-            seeds,
-            nodes,
-            frontier: f.frontier,
-            stats: f.stats,
-            done: f.done,
-        },
-    ))
+    let state = State {
+        grid,
+        stripes: f.computed,
+        seeds,
+        nodes,
+        frontier: f.frontier,
+        stats: f.stats,
+        done: f.done,
+    };
+    checkpoint::validate(&f.identity, &state)?;
+    Ok((f.identity, state))
 }
 
 /// The stripes shard `i` of `n` computes: `i, i + n, i + 2n, …` (1-based `i`).

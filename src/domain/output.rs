@@ -97,9 +97,10 @@ pub struct Report {
 }
 
 fn failure_out(f: &Failure, axes: &[String; 2]) -> FailureOut {
-    let direction = match f.direction {
-        Some(d) => {
-            let (di, dj, _) = DIRECTIONS[d];
+    // Directions are validated when a state file is read; one out of range is still never
+    // an index panic here.
+    let direction = match f.direction.and_then(|d| DIRECTIONS.get(d)) {
+        Some(&(di, dj, _)) => {
             let sign = if di + dj > 0 { "+" } else { "-" };
             format!("{sign}{}", axes[if di != 0 { 0 } else { 1 }])
         }
@@ -146,10 +147,10 @@ pub fn report(identity: &Identity, state: &State) -> Report {
                     if boundary.is_some() {
                         break;
                     }
-                    let outside = f.direction.and_then(|d| {
-                        let (di, dj, _) = DIRECTIONS[d];
-                        g.neighbour(i, j, di, dj)
-                    });
+                    let outside = f
+                        .direction
+                        .and_then(|d| DIRECTIONS.get(d))
+                        .and_then(|&(di, dj, _)| g.neighbour(i, j, di, dj));
                     if let Some((ti, tj)) = outside
                         && !at.contains_key(&(tj, ti))
                     {
