@@ -1,7 +1,8 @@
 //! Shared ground for every figure: the embedded font (no system font lookup, so figures render
 //! the same on any machine), the paper's colours, and writing a finished figure atomically.
 //!
-//! Owns styling and output only; each figure (trajectories, domain maps) lives with the
+//! Owns styling and output only (atomic writes through symlinks, keeping the mode, and the
+//! refusal of outputs that would overwrite an input or each other); each figure (trajectories, domain maps) lives with the
 //! command that draws it. It must not compute trajectories or solve anything.
 
 use std::path::Path;
@@ -54,29 +55,108 @@ impl Format {
     }
 }
 
+/// Where a write to `path` lands: the file a symlink (or a chain of them, at most 40) points
+/// to, so that writing replaces the target and keeps the link.
+fn resolve(path: &Path) -> std::io::Result<std::path::PathBuf> {
+    let mut p = path.to_path_buf();
+    for _ in 0..40 {
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = std::fs::read_link(&p)?;
+                p = match p.parent() {
+                    Some(dir) if target.is_relative() => dir.join(target),
+                    _ => target,
+                };
+            }
+            _ => return Ok(p),
+        }
+    }
+    Err(std::io::Error::other(format!(
+        "{}: too many levels of symbolic links",
+        path.display()
+    )))
+}
+
 /// Write `bytes` to `path` atomically: a temporary file in the same folder, then a rename, so
-/// a reader never sees half a file and a failure leaves any previous file intact.
+/// a reader never sees half a file and a failure leaves any previous file intact. A symlink is
+/// written through (its target is replaced, the link kept) and an existing file keeps its
+/// permissions; a new one gets the usual ones (0666 less the umask).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
-    let dir = path
+    let target = resolve(path)?;
+    let dir = target
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    let existing = std::fs::metadata(&target).ok().map(|m| m.permissions());
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".slipc-write.");
+    #[cfg(unix)]
+    let new_file = {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::Permissions::from_mode(0o666)
+    };
+    #[cfg(unix)]
+    builder.permissions(new_file);
+    let mut tmp = builder.tempfile_in(dir)?;
+    tmp.write_all(bytes)?;
+    if let Some(p) = existing {
+        tmp.as_file().set_permissions(p)?;
     }
-    result
+    tmp.as_file().sync_all()?;
+    tmp.persist(&target).map_err(|e| e.error)?;
+    Ok(())
+}
+
+/// Why a command's outputs cannot be written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OutputClash {
+    #[error("{output} would overwrite {input}, an input of this command")]
+    Input { output: String, input: String },
+    #[error("{first} and {second} are the same file: give each output its own path")]
+    Outputs { first: String, second: String },
+}
+
+/// A path's identity for comparison: its canonical form, or for a file still to be written
+/// its canonical folder and name (symlinks followed, as [`write_atomically`] follows them).
+fn identity(path: &Path) -> std::path::PathBuf {
+    let target = resolve(path).unwrap_or_else(|_| path.to_path_buf());
+    if let Ok(c) = std::fs::canonicalize(&target) {
+        return c;
+    }
+    let dir = target
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    match (std::fs::canonicalize(dir), target.file_name()) {
+        (Ok(d), Some(n)) => d.join(n),
+        _ => target,
+    }
+}
+
+/// Refuse outputs that would overwrite an input of the same command (the spec, a checkpoint
+/// or shard being read) or that name one file twice. `outputs` are `(flag, path)`.
+pub fn check_outputs(inputs: &[&Path], outputs: &[(&str, &Path)]) -> Result<(), OutputClash> {
+    let ins: Vec<std::path::PathBuf> = inputs.iter().map(|p| identity(p)).collect();
+    let mut seen: Vec<(String, std::path::PathBuf)> = Vec::new();
+    for (flag, p) in outputs {
+        let id = identity(p);
+        let shown = format!("{flag} {}", p.display());
+        if let Some(k) = ins.iter().position(|i| *i == id) {
+            return Err(OutputClash::Input {
+                output: shown,
+                input: inputs[k].display().to_string(),
+            });
+        }
+        if let Some((first, _)) = seen.iter().find(|(_, q)| *q == id) {
+            return Err(OutputClash::Outputs {
+                first: first.clone(),
+                second: shown,
+            });
+        }
+        seen.push((shown, id));
+    }
+    Ok(())
 }
 
 /// Encode an RGB buffer of `size` pixels as PNG bytes with plotters' own encoder. It can only

@@ -77,8 +77,12 @@ fn fmt_one(path: &Path, check: bool, err: &mut dyn Write) -> Result<bool, ()> {
     Ok(true)
 }
 
-/// Write beside the target and rename over it, so a crash never leaves half a spec.
+/// Write beside the target and rename over it, so a crash never leaves half a spec. A symlink
+/// is written through: the file it points to is replaced and the link kept.
 fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    // The spec was just read, so it exists and its canonical path is its real file.
+    let real = std::fs::canonicalize(path)?;
+    let path = real.as_path();
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
     let file_name = path
         .file_name()
