@@ -1,7 +1,9 @@
 //! The `slipc` binary: hands its arguments to the library's CLI and exits with its status.
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let status = slipc::cli::main_with(args, &mut std::io::stdout(), &mut std::io::stderr());
+    // `args_os`: an argument that is not UTF-8 is refused by the CLI with a message (exit 2),
+    // where `std::env::args` would panic.
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let status = slipc::cli::main_with_os(args, &mut std::io::stdout(), &mut std::io::stderr());
     std::process::exit(status);
 }

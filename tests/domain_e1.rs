@@ -122,9 +122,9 @@ fn threads_resume_and_shards_give_the_same_document() {
     }
     let merged = json(&["domain", "merge", &s1, &s2, "--out", &m, "--json"]);
     assert_eq!(merged, one);
-    // A missing shard is an error, not a partial map.
+    // A missing shard is an error in the arguments (exit 2), not a partial map.
     let (status, _, err) = slipc(&["domain", "merge", &s1, "--out", &m]);
-    assert_eq!(status, 1);
+    assert_eq!(status, 2);
     assert!(err.contains("missing"), "{err}");
 }
 

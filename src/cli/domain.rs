@@ -98,9 +98,11 @@ pub struct MergeArgs {
 }
 
 fn dom(e: DomainError) -> Failure {
+    // A wrong slice, or a state file that is damaged, of another map, or inconsistent with
+    // the others, is a wrong argument; only the reference failing to start the map is not.
     let status = match e {
-        DomainError::Slice(_) => 2,
-        _ => 1,
+        DomainError::Slice(_) | DomainError::State(_) | DomainError::Merge(_) => 2,
+        DomainError::Reference(_) => 1,
     };
     Failure {
         code: "domain".into(),
@@ -110,6 +112,21 @@ fn dom(e: DomainError) -> Failure {
         status,
         detail: None,
     }
+}
+
+fn clash(e: crate::plot::OutputClash) -> Failure {
+    Failure::argument(e.to_string())
+}
+
+/// The outputs of a domain command as `(flag, path)`, the state file first.
+fn outputs<'a>(state: Option<(&'a str, &'a Path)>, o: &'a Outputs) -> Vec<(&'a str, &'a Path)> {
+    let mut v: Vec<(&str, &Path)> = state.into_iter().collect();
+    for (flag, p) in [("--png", &o.png), ("--svg", &o.svg), ("--csv", &o.csv)] {
+        if let Some(p) = p {
+            v.push((flag, p.as_path()));
+        }
+    }
+    v
 }
 
 fn io(path: &Path, e: std::io::Error) -> Failure {
@@ -159,6 +176,7 @@ fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
             num(&range[..cut]).ok_or_else(bad)?,
             num(&range[cut + 1..]).ok_or_else(bad)?,
         );
+        super::limits::deltas("--slice", &[name, name], &[from, to])?;
         Ok(Axis {
             name: name.to_string(),
             index,
@@ -173,7 +191,14 @@ fn parse_grid(text: &str) -> Result<(usize, usize), Failure> {
     let bad = || Failure::argument(format!("--grid: `{text}` is not `NXxNY`, e.g. 201x201"));
     let (a, b) = text.split_once(['x', 'X']).ok_or_else(bad)?;
     let n = |s: &str| s.trim().parse::<usize>().ok().filter(|&v| v >= 1);
-    Ok((n(a).ok_or_else(bad)?, n(b).ok_or_else(bad)?))
+    let (nx, ny) = (n(a).ok_or_else(bad)?, n(b).ok_or_else(bad)?);
+    use super::limits::{MAX_GRID_AXIS, MAX_GRID_POINTS};
+    if nx > MAX_GRID_AXIS || ny > MAX_GRID_AXIS || nx * ny > MAX_GRID_POINTS {
+        return Err(Failure::argument(format!(
+            "--grid {nx}x{ny}: at most {MAX_GRID_AXIS} points per axis and {MAX_GRID_POINTS} in all"
+        )));
+    }
+    Ok((nx, ny))
 }
 
 fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
@@ -185,13 +210,21 @@ fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
     ))
 }
 
-pub fn run(a: &DomainArgs, stdout: &mut dyn Write) -> Result<i32, Failure> {
+pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Result<i32, Failure> {
     if let Some(DomainCommand::Merge(m)) = &a.command {
-        return merge(m, stdout);
+        return merge(m, stdout, stderr);
     }
     let Some(spec_path) = &a.spec else {
         return Err(Failure::argument("domain: a spec file is needed"));
     };
+    // The checkpoint is read and rewritten by design; nothing else may overwrite the spec,
+    // the checkpoint, or another output.
+    let checkpoint_out = a.checkpoint.as_deref().map(|p| ("--checkpoint", p));
+    crate::plot::check_outputs(&[spec_path], &outputs(checkpoint_out, &a.outputs))
+        .map_err(clash)?;
+    if let Some(cp) = &a.checkpoint {
+        crate::plot::check_outputs(&[cp], &outputs(None, &a.outputs)).map_err(clash)?;
+    }
     let axes = parse_slice(&a.slice)?;
     let (nx, ny) = parse_grid(&a.grid)?;
     let grid = Grid::new(axes, nx, ny, a.stripes).map_err(dom)?;
@@ -312,7 +345,23 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write) -> Result<i32, Failure> {
         Err(Halt::Error(e)) => return Err(dom(e)),
     }
     let r = out::report(&identity, &state);
-    emit(&r, &identity, &a.outputs, stdout)
+    let status = emit(&r, &identity, &a.outputs, stdout)?;
+    if let (Some(shard), true) = (&a.shard, status != 0) {
+        // A shard whose stripes all lie outside the domain is a finished shard all the same:
+        // its result is the state file, for `slipc domain merge`.
+        let _ = writeln!(
+            stderr,
+            "shard {shard}: finished; no point of its stripes is inside the law's domain (merge it with the others)"
+        );
+        return Ok(0);
+    }
+    if status != 0 {
+        let _ = writeln!(
+            stderr,
+            "error: no point of the slice is inside the law's domain (the seeds failed: see the report)"
+        );
+    }
+    Ok(status)
 }
 
 fn emit(
@@ -340,7 +389,10 @@ fn emit(
     Ok(if r.summary.in_domain > 0 { 0 } else { 1 })
 }
 
-fn merge(m: &MergeArgs, stdout: &mut dyn Write) -> Result<i32, Failure> {
+fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Result<i32, Failure> {
+    let inputs: Vec<&Path> = m.shards.iter().map(PathBuf::as_path).collect();
+    crate::plot::check_outputs(&inputs, &outputs(Some(("--out", &m.out)), &m.outputs))
+        .map_err(clash)?;
     let mut parts = Vec::new();
     for f in &m.shards {
         let bytes = std::fs::read(f).map_err(|e| io(f, e))?;
@@ -350,5 +402,12 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write) -> Result<i32, Failure> {
     write_atomically(&m.out, &domain::state_to_bytes(&identity, &state))
         .map_err(|e| io(&m.out, e))?;
     let r = out::report(&identity, &state);
-    emit(&r, &identity, &m.outputs, stdout)
+    let status = emit(&r, &identity, &m.outputs, stdout)?;
+    if status != 0 {
+        let _ = writeln!(
+            stderr,
+            "error: no point of the slice is inside the law's domain (the seeds failed: see the report)"
+        );
+    }
+    Ok(status)
 }

@@ -61,9 +61,23 @@ pub fn run(a: &GaitArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     let mut reports = Vec::new();
     for name in names {
         let (slip, gait): (_, Gait) =
-            crate::lower::solve_gait(&l.spec, &name).map_err(|e| load::lower_failure(&e))?;
-        let summary = gait.summary(&slip).map_err(|e| Failure::domain(&e))?;
+            crate::lower::solve_gait(&l.spec, &name).map_err(|e| load::lower_failure(&e, &l))?;
         let decl = l.spec.gait(&name);
+        // The reference step of a solved gait leaving the domain means the gait is impossible
+        // for its model: a spec error at the gait's declaration.
+        let summary = gait.summary(&slip).map_err(|e| {
+            let span = decl.map_or(0..0, |g| g.span.clone());
+            load::located(
+                &l,
+                crate::diag::Diagnostic::new(
+                    crate::diag::Code::ReferenceOutside,
+                    span,
+                    format!("the reference trajectory of gait `{name}` leaves the model's domain: {e}"),
+                )
+                .label("impossible gait")
+                .hint("the gait's numbers cannot be run by its model: change them (e.g. an apex high enough for the leg to touch down)"),
+            )
+        })?;
         reports.push(GaitReport {
             name: name.clone(),
             model: decl.map(|g| g.model.clone()).unwrap_or_default(),

@@ -12,7 +12,10 @@ use crate::lower::{LowerError, TargetMap, pick_problem};
 /// A checked spec with its text.
 pub struct Loaded {
     pub path: String,
-
+    /// The spec's text, for diagnostics found after checking (at the reference point).
+    pub source: String,
+    /// Whether those diagnostics get colour.
+    pub color: bool,
     pub spec: Spec,
 }
 
@@ -32,7 +35,12 @@ pub fn load(path: &Path, color: bool) -> Result<Loaded, Failure> {
         Err(d) => return Err(diagnostics(&d, "", &shown, color)),
     };
     match crate::check::check_source(&source) {
-        Ok(spec) => Ok(Loaded { path: shown, spec }),
+        Ok(spec) => Ok(Loaded {
+            path: shown,
+            source,
+            color,
+            spec,
+        }),
         Err(d) => Err(diagnostics(&d, &source, &shown, color)),
     }
 }
@@ -59,27 +67,47 @@ pub fn color() -> bool {
 
 /// The problem a command works on.
 pub fn problem<'a>(l: &'a Loaded, name: Option<&str>) -> Result<&'a Problem, Failure> {
-    pick_problem(&l.spec, name).map_err(|e| lower_failure(&e))
+    pick_problem(&l.spec, name).map_err(|e| lower_failure(&e, l))
 }
 
-/// Lower a problem; an impossible gait is a wrong spec (exit 2).
+/// Lower a problem; an impossible gait, or a spec wrong at its reference point, is a wrong
+/// spec (exit 2, located).
 pub fn lower(l: &Loaded, p: &Problem) -> Result<TargetMap, Failure> {
-    TargetMap::lower(&l.spec, p).map_err(|e| lower_failure(&e))
+    TargetMap::lower(&l.spec, p).map_err(|e| lower_failure(&e, l))
 }
 
-pub fn lower_failure(e: &LowerError) -> Failure {
-    let (code, status) = match e {
-        LowerError::NoProblem(..) | LowerError::NoProblems => ("usage.problem", 2),
-        LowerError::Gait { .. } => ("gait", 2),
-        LowerError::Reference { .. } => ("domain.reference", 1),
-        LowerError::Internal(_) => ("internal", 2),
+/// A diagnostic found after checking, rendered like the checker's (exit 2, located).
+pub fn located(l: &Loaded, d: crate::diag::Diagnostic) -> Failure {
+    diagnostics(
+        &crate::diag::Diagnostics::single(d),
+        &l.source,
+        &l.path,
+        l.color,
+    )
+}
+
+/// Every lowering failure is the spec's (exit 2); those found at the reference point are
+/// rendered like the checker's diagnostics, with their line and column.
+pub fn lower_failure(e: &LowerError, l: &Loaded) -> Failure {
+    let (code, span) = match e {
+        LowerError::Spec(d) => {
+            let d = crate::diag::Diagnostics::single((**d).clone());
+            return diagnostics(&d, &l.source, &l.path, l.color);
+        }
+        LowerError::NoProblem(..) | LowerError::NoProblems => ("usage.problem", None),
+        LowerError::Gait { span, .. } => ("gait", Some(span)),
+        LowerError::Internal(_) => ("internal", None),
     };
+    let at = span.map(|s| crate::diag::line_column(&l.source, s.start));
     Failure {
         code: code.into(),
-        message: e.to_string(),
-        line: None,
-        column: None,
-        status,
+        message: match at {
+            Some((line, column)) => format!("{}:{line}:{column}: {e}", l.path),
+            None => e.to_string(),
+        },
+        line: at.map(|a| a.0),
+        column: at.map(|a| a.1),
+        status: 2,
         detail: None,
     }
 }

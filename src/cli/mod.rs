@@ -13,6 +13,7 @@ mod check;
 mod compile;
 mod domain;
 mod gait;
+mod limits;
 mod load;
 mod map;
 mod output;
@@ -66,6 +67,30 @@ pub struct FmtArgs {
     pub check: bool,
 }
 
+/// [`main_with`] for the process's own arguments, which need not be UTF-8: one that is not is
+/// a usage error (exit 2) naming it, never a panic.
+pub fn main_with_os(
+    args: Vec<std::ffi::OsString>,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> i32 {
+    let mut text = Vec::with_capacity(args.len());
+    for (k, a) in args.into_iter().enumerate() {
+        match a.into_string() {
+            Ok(s) => text.push(s),
+            Err(raw) => {
+                let json = text.iter().any(|a| a == "--json");
+                let failure = Failure::argument(format!(
+                    "argument {k} is not valid UTF-8: `{}` (slipc takes file names and values as UTF-8 text)",
+                    raw.to_string_lossy()
+                ));
+                return output::fail(&failure, json, out, err);
+            }
+        }
+    }
+    main_with(text, out, err)
+}
+
 /// Parse `args` (the program name first) and run the command. Output goes to `out`,
 /// diagnostics to `err`; the return value is the process exit status.
 pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
@@ -89,7 +114,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Map(a) => map::run(a, out).map(|()| 0),
         Command::Solve(a) => solve::run(a, out),
         Command::Simulate(a) => simulate::run(a, out, err),
-        Command::Domain(a) => domain::run(a, out),
+        Command::Domain(a) => domain::run(a, out, err),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
     };
     match result {

@@ -87,8 +87,17 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         .iter()
         .map(|d| Disturbance::parse(d).map_err(|m| Failure::argument(format!("--disturb: {m}"))))
         .collect::<Result<Vec<_>, _>>()?;
-    if a.steps == 0 {
-        return Err(Failure::argument("--steps must be at least 1"));
+    use super::limits::{MAX_RUNS, MAX_STEPS, MAX_STUDY_STEPS, deltas};
+    let names = Apex::<f64>::NAMES;
+    deltas("--perturb", &names, &initial.0)?;
+    for d in &disturbances {
+        deltas("--disturb", &names, &d.delta.0)?;
+    }
+    if a.steps == 0 || a.steps > MAX_STEPS {
+        return Err(Failure::argument(format!(
+            "--steps must be from 1 to {MAX_STEPS}, found {}",
+            a.steps
+        )));
     }
     if let Some(d) = disturbances.iter().find(|d| d.step > a.steps) {
         return Err(Failure::argument(format!(
@@ -100,8 +109,27 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         Some(n) => Some(Noise::parse(n).map_err(|m| Failure::argument(format!("--noise: {m}")))?),
         None => None,
     };
-    if noise.is_some() && a.runs == 0 {
-        return Err(Failure::argument("--runs must be at least 1"));
+    if let Some(n) = &noise {
+        deltas("--noise", &names, &n.0)?;
+        if a.runs == 0 || a.runs > MAX_RUNS {
+            return Err(Failure::argument(format!(
+                "--runs must be from 1 to {MAX_RUNS}, found {}",
+                a.runs
+            )));
+        }
+        let policies = if matches!(a.policy, Some(PolicyArg::Both) | None) {
+            2
+        } else {
+            1
+        };
+        if a.runs.saturating_mul(a.steps).saturating_mul(policies) > MAX_STUDY_STEPS {
+            return Err(Failure::argument(format!(
+                "--runs {} x --steps {} x {policies} polic{} is beyond the limit of {MAX_STUDY_STEPS} simulated steps per study",
+                a.runs,
+                a.steps,
+                if policies == 1 { "y" } else { "ies" }
+            )));
+        }
     }
     if noise.is_none() && a.policy == Some(PolicyArg::Both) {
         return Err(Failure::argument(
@@ -122,10 +150,19 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         )));
     }
 
+    let mut files: Vec<(&str, &std::path::Path)> = Vec::new();
+    if let Some(p) = &a.csv {
+        files.push(("--csv", p));
+    }
+    if let Some(p) = &a.plot {
+        files.push(("--plot", p));
+    }
+    crate::plot::check_outputs(&[&a.spec], &files).map_err(|e| Failure::argument(e.to_string()))?;
+
     let l = load::load(&a.spec, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
-    let sim = Simulator::new(&map, a.steps).map_err(|e| sim_failure(&e))?;
+    let sim = Simulator::new(&map, a.steps).map_err(|e| sim_failure(&e, &l))?;
 
     if let Some(noise) = noise {
         let policies = match a.policy {
@@ -141,7 +178,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
             initial,
             disturbances,
         };
-        return study(a, &map, &sim, &config, &policies, out);
+        return study(a, &l, &map, &sim, &config, &policies, out);
     }
 
     let policy = match a.policy {
@@ -154,7 +191,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         initial,
         disturbances,
     };
-    let run = sim.run(&config).map_err(|e| sim_failure(&e))?;
+    let run = sim.run(&config).map_err(|e| sim_failure(&e, &l))?;
 
     // Files first, so a failure to write is reported before the report claims success.
     if let Some(path) = &a.csv {
@@ -211,9 +248,9 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     Ok(if run.completed { 0 } else { 1 })
 }
 
-fn sim_failure(e: &SimError) -> Failure {
+fn sim_failure(e: &SimError, loaded: &load::Loaded) -> Failure {
     match e {
-        SimError::Lower(l) => load::lower_failure(l),
+        SimError::Lower(l) => load::lower_failure(l, loaded),
         other => Failure::argument(other.to_string()),
     }
 }
@@ -534,6 +571,7 @@ struct StudyReport<'a> {
 
 fn study(
     a: &SimulateArgs,
+    l: &load::Loaded,
     map: &TargetMap,
     sim: &Simulator,
     config: &StudyConfig,
@@ -555,7 +593,8 @@ fn study(
     let mut results = Vec::new();
     for &policy in policies {
         bar.set_message(policy.name());
-        let r = robust::study(sim, config, policy, &|| bar.inc(1)).map_err(|e| sim_failure(&e))?;
+        let r =
+            robust::study(sim, config, policy, &|| bar.inc(1)).map_err(|e| sim_failure(&e, l))?;
         results.push(r);
     }
     bar.finish_and_clear();

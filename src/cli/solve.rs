@@ -40,6 +40,7 @@ struct SolveReport<'a> {
 pub fn run(a: &SolveArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     let perturbation = Perturbation::parse(&a.perturb)
         .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
+    super::limits::deltas("--perturb", &Apex::<f64>::NAMES, &perturbation.0)?;
     let l = load::load(&a.spec, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;

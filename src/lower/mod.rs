@@ -7,16 +7,20 @@
 //! control chart, and the scaling that makes rank decisions independent of units. It must not
 //! decide conditions or solve for perturbations (that is `ift` and `solve`): it only evaluates.
 
+mod reference;
+
 use nalgebra::{DMatrix, DVector};
 use num_dual::{Dual64, DualNum, DualSVec64};
 use serde::Serialize;
 use thiserror::Error;
 
 use crate::check::spec::{self, GaitParams, ManeuverParams, Problem, Spec, Spring};
+use crate::diag::{Diagnostic, Span};
 use crate::expr::{ApexVar, Control, Expr, GaitConst, Reference, Slot};
 use crate::gait::{Gait, GaitError, GaitSpec};
 use crate::model::{Accuracy, Apex, Chart, DomainError, Slip};
 use crate::solve::{Linearised, ParametrisedMap};
+use reference::outside;
 
 /// Why a problem could not be lowered.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -26,9 +30,16 @@ pub enum LowerError {
     #[error("the spec declares no problem")]
     NoProblems,
     #[error("gait `{gait}`: {error}")]
-    Gait { gait: String, error: GaitError },
-    #[error("the reference point of problem `{problem}` leaves the domain: {error}")]
-    Reference { problem: String, error: DomainError },
+    Gait {
+        gait: String,
+        error: GaitError,
+        /// The gait's declaration.
+        span: Span,
+    },
+    /// The spec is wrong at its reference point (an impossible gait, a criterion or synergy
+    /// not finite there, a synergy that does not hold there): a located diagnostic.
+    #[error("{}", .0.message)]
+    Spec(Box<Diagnostic>),
     #[error("{0}")]
     Internal(String),
 }
@@ -188,6 +199,7 @@ pub fn solve_gait(spec: &Spec, name: &str) -> Result<(Slip<Spring>, Gait), Lower
     let gait = Gait::solve(&slip, &gait_spec(&g.params)).map_err(|error| LowerError::Gait {
         gait: name.to_string(),
         error,
+        span: g.span.clone(),
     })?;
     Ok((slip, gait))
 }
@@ -250,10 +262,7 @@ impl TargetMap {
         let l = slip.params.leg();
         let (xs, us) = gait
             .reference(&slip, start + n)
-            .map_err(|error| LowerError::Reference {
-                problem: problem.name.clone(),
-                error,
-            })?;
+            .map_err(|error| outside(&problem, &error))?;
         let reference_apexes = xs[start..=start + n].to_vec();
         let reference_controls: Vec<[f64; 4]> = us[start..start + n]
             .iter()
@@ -349,25 +358,30 @@ impl TargetMap {
                 scale: 1.0,
             })
             .collect();
+        for c in &map.problem.criteria {
+            map.criterion_finite(c, &map.reference_apexes[n])?;
+            map.criterion_finite(c, &target_apex)?;
+        }
+        for s in &map.problem.synergies {
+            map.synergy_holds(s, &controls)?;
+        }
         equations.extend(map.problem.synergies.iter().map(|s| Equation {
             kind: "synergy",
             text: s.text.clone(),
-            // e* = e(u*): the reference satisfies its synergies by construction.
+            // Zero to rounding (checked above): the synergy holds at the reference as written.
             target: map.synergy::<f64>(&s.residual, &|step, i| controls[step][i]),
             gait_target: map.synergy::<f64>(&s.residual, &|step, i| controls[step][i]),
             scale: 1.0,
         }));
         map.equations = equations;
         // Row scales from the Jacobian at the reference.
-        let Jacobians { f_u, .. } = map
+        let Jacobians { f_u, f_x, .. } = map
             .jacobians(
                 &map.reference_apexes[0].clone(),
                 &map.reference_unknowns.clone(),
             )
-            .map_err(|error| LowerError::Reference {
-                problem: map.problem.name.clone(),
-                error,
-            })?;
+            .map_err(|error| outside(&map.problem, &error))?;
+        map.jacobian_finite(&f_u, &f_x)?;
         for (i, e) in map.equations.iter_mut().enumerate() {
             let m = f_u.row(i).amax();
             e.scale = if m > 0.0 { 1.0 / m } else { 1.0 };
