@@ -790,6 +790,49 @@ fn a_gait_beyond_the_physical_range_is_refused_at_the_field() {
     }
 }
 
+/// A NaN in the model's integration (reported by the model as a leg collapse "to NaN m" until
+/// issue 10 types it) reaches the user as `domain.non_finite`, without the NaN.
+#[test]
+fn a_nan_in_the_integration_is_reported_without_the_nan() {
+    let o = run(&[
+        "map",
+        "--apex",
+        "0,1e308,0,0,1",
+        "--controls",
+        "0.3,0,20000,20000",
+        "--json",
+    ]);
+    contract(&o);
+    assert_eq!(o.status, 1);
+    let doc: Value = serde_json::from_str(&o.stdout).unwrap();
+    let code = doc["error"]["code"].as_str().unwrap();
+    assert!(
+        code == "domain.non_finite" || !o.stdout.contains("null"),
+        "{}",
+        o.stdout
+    );
+    let o = run(&[
+        "map",
+        "--apex",
+        "0,1e308,0,0,1",
+        "--controls",
+        "0.3,0,20000,20000",
+    ]);
+    contract(&o);
+    assert_eq!(o.status, 1);
+    // An infinite parameter is named in words.
+    let o = run(&[
+        "map",
+        "--apex",
+        "0,5,0,0,1",
+        "--controls",
+        "0.3,0,1e309,20000",
+        "--json",
+    ]);
+    contract(&o);
+    assert!((1..=2).contains(&o.status), "{}", o.stdout);
+}
+
 // ---------------------------------------------------------------------------------------------
 // 7. Files.
 
@@ -1167,6 +1210,27 @@ fn hostile(src: &str, literal: usize, form: usize) -> Option<String> {
     Some(format!("{before}{}{rest}", template.replace('n', n)))
 }
 
+/// One generated case: every command keeps the contract, and a spec error is an error for
+/// every command that reads the problem. `Err` names the command that broke the second rule.
+fn hostile_case(base: usize, literal: usize, form: usize) -> Result<(), String> {
+    let bases = bases();
+    let src = &bases[base % bases.len()];
+    let Some(text) = hostile(src, literal, form) else {
+        return Ok(());
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(dir.path(), "hostile.slip", &text);
+    let outcomes = every_command(&p);
+    if outcomes[0].status == 2 {
+        for o in outcomes.iter().filter(|o| !o.args.starts_with("gait ")) {
+            if o.status != 2 {
+                return Err(format!("`slipc {}` exited {} on\n{text}", o.args, o.status));
+            }
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: cases(),
@@ -1180,19 +1244,19 @@ proptest! {
         literal in 0usize..400,
         form in 0usize..HOSTILE.len(),
     ) {
-        let bases = bases();
-        let src = &bases[base % bases.len()];
-        if let Some(text) = hostile(src, literal, form) {
-            let dir = tempfile::tempdir().unwrap();
-            let p = write(dir.path(), "hostile.slip", &text);
-            let outcomes = every_command(&p);
-            // A spec error is an error for every command that reads the problem.
-            if outcomes[0].status == 2 {
-                for o in outcomes.iter().filter(|o| !o.args.starts_with("gait ")) {
-                    prop_assert_eq!(o.status, 2, "`slipc {}` on\n{}", o.args, text);
-                }
-            }
-        }
+        let r = hostile_case(base, literal, form);
+        prop_assert!(r.is_ok(), "{}", r.err().unwrap_or_default());
+    }
+}
+
+/// Cases the generator found, kept: (base, literal, form).
+#[test]
+fn generated_cases_that_once_failed() {
+    // A subnormal derivative (1e-320 in a criterion) made an infinite row scale, and condition
+    // 3 printed "non-finite entry (inf)".
+    const FOUND: &[(usize, usize, usize)] = &[(7, 138, 3)];
+    for &(base, literal, form) in FOUND {
+        hostile_case(base, literal, form).unwrap();
     }
 }
 

@@ -45,16 +45,59 @@ impl Failure {
         }
     }
 
-    /// The map left its domain (exit 1).
+    /// The map left its domain (exit 1). An exit whose numbers are not finite is a NaN in the
+    /// model's integration that the model still reports under another class (e.g. "leg
+    /// collapse to NaN m", until issue 10 types it): it is reported as `domain.non_finite`,
+    /// without the non-finite numbers.
     pub fn domain(e: &crate::model::DomainError) -> Self {
+        let detail = serde_json::to_value(e).ok();
+        if let crate::model::Leave::InvalidParameter(p) = &e.leave
+            && !p.value.is_finite()
+        {
+            return Failure {
+                code: format!("domain.{}", e.leave.code()),
+                message: format!(
+                    "step {}: invalid {}: it is not finite (expected {})",
+                    e.step, p.name, p.expected
+                ),
+                line: None,
+                column: None,
+                status: 1,
+                detail: Some(json!({ "step": e.step, "leave": { "kind": e.leave.code() } })),
+            };
+        }
+        if detail.as_ref().is_some_and(has_null) {
+            return Failure {
+                code: "domain.non_finite".into(),
+                message: format!(
+                    "step {}: the integration of the step stopped being finite (the model classed it as {})",
+                    e.step,
+                    e.leave.code()
+                ),
+                line: None,
+                column: None,
+                status: 1,
+                detail: Some(json!({ "step": e.step, "leave": { "kind": e.leave.code() } })),
+            };
+        }
         Failure {
             code: format!("domain.{}", e.leave.code()),
             message: e.to_string(),
             line: None,
             column: None,
             status: 1,
-            detail: serde_json::to_value(e).ok(),
+            detail,
         }
+    }
+}
+
+/// Whether a serialized value holds a null (serde_json writes NaN and infinities as null).
+fn has_null(v: &Value) -> bool {
+    match v {
+        Value::Null => true,
+        Value::Array(a) => a.iter().any(has_null),
+        Value::Object(o) => o.values().any(has_null),
+        _ => false,
     }
 }
 

@@ -339,16 +339,37 @@ impl<'a> Report<'a> {
                 })
                 .collect(),
             completed: run.completed,
-            reason: run.stopped.as_ref().map(|s| s.reason.to_string()),
-            stop: run.stopped.as_ref().map(|s| StopView {
-                step: s.step,
-                code: s.reason.code(),
-                detail: serde_json::to_value(&s.reason).unwrap_or_default(),
+            reason: run.stopped.as_ref().map(|s| stop_of(&s.reason).1),
+            stop: run.stopped.as_ref().map(|s| {
+                let (code, _, detail) = stop_of(&s.reason);
+                StopView {
+                    step: s.step,
+                    code,
+                    detail,
+                }
             }),
             chart: map.chart.names(),
             perturbation,
         }
     }
+}
+
+/// The code, words and detail of a stop; a domain exit with non-finite numbers is told as
+/// `Failure::domain` tells it (`domain.non_finite`), never with a NaN.
+fn stop_of(r: &crate::sim::StopReason) -> (String, String, serde_json::Value) {
+    if let crate::sim::StopReason::Domain { error } = r {
+        let f = Failure::domain(error);
+        let retold = f.code == "domain.non_finite"
+            || matches!(&error.leave, crate::model::Leave::InvalidParameter(p) if !p.value.is_finite());
+        if retold {
+            return (f.code, f.message, f.detail.unwrap_or_default());
+        }
+    }
+    (
+        r.code(),
+        r.to_string(),
+        serde_json::to_value(r).unwrap_or_default(),
+    )
 }
 
 /// Distances this small are exact correction up to the integrator and solver tolerances;

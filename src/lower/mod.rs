@@ -384,7 +384,13 @@ impl TargetMap {
         map.jacobian_finite(&f_u, &f_x)?;
         for (i, e) in map.equations.iter_mut().enumerate() {
             let m = f_u.row(i).amax();
-            e.scale = if m > 0.0 { 1.0 / m } else { 1.0 };
+            // A row whose largest entry is subnormal would get an infinite scale: it is zero
+            // for every purpose (condition 3 names it), so it keeps the unit scale.
+            e.scale = if m > 0.0 && (1.0 / m).is_finite() {
+                1.0 / m
+            } else {
+                1.0
+            };
         }
         Ok(map)
     }

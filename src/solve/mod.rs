@@ -47,7 +47,10 @@ pub struct Linearised {
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
 pub enum SvdError {
     /// An entry is NaN or infinite: the iteration would never converge on it.
-    #[error("the matrix has a non-finite entry ({value}) at row {row}, column {column}")]
+    #[error(
+        "the matrix has {} entry at row {row}, column {column}",
+        if value.is_nan() { "an undefined (not a number)" } else { "an infinite" }
+    )]
     NonFinite {
         row: usize,
         column: usize,
