@@ -876,6 +876,42 @@ fn writes_go_through_symlinks_and_keep_the_mode() {
     assert_eq!(names.len(), 2, "{names:?}");
 }
 
+/// An output that cannot be written is exit 1 for every command, with the path in the message.
+#[test]
+fn an_unwritable_output_exits_1() {
+    for args in [
+        vec![
+            "simulate",
+            "specs/e1.slip",
+            "--steps",
+            "1",
+            "--csv",
+            "/nonexistent/run.csv",
+        ],
+        vec![
+            "simulate",
+            "specs/e1.slip",
+            "--steps",
+            "1",
+            "--plot",
+            "/nonexistent/run.png",
+        ],
+        vec![
+            "domain",
+            "specs/e1.slip",
+            "--grid",
+            "3x3",
+            "--csv",
+            "/nonexistent/d.csv",
+        ],
+    ] {
+        let o = run(&args);
+        contract(&o);
+        assert_eq!(o.status, 1, "{}: {}", o.args, o.stderr);
+        assert!(o.stderr.contains("/nonexistent/"), "{}", o.stderr);
+    }
+}
+
 #[cfg(unix)]
 #[test]
 fn fmt_writes_through_a_symlink_and_keeps_the_mode() {

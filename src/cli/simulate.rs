@@ -200,7 +200,8 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
             message: format!("cannot write {}: {e}", path.display()),
             line: None,
             column: None,
-            status: 2,
+            // An output that cannot be written: exit 1, as for every command (docs/cli.md).
+            status: 1,
             detail: None,
         };
         let bytes = csv_bytes(&run).map_err(|e| io(&e))?;
@@ -231,7 +232,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
                     message: e.to_string(),
                     line: None,
                     column: None,
-                    status: 2,
+                    status: 1,
                     detail: None,
                 });
             }
