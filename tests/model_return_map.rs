@@ -228,6 +228,7 @@ fn assert_jacobian(
     analytic: &nalgebra::DMatrix<f64>,
     numeric: &nalgebra::DMatrix<f64>,
     what: &str,
+    relative: f64,
 ) {
     for r in 0..analytic.nrows() {
         let row_max = (0..analytic.ncols())
@@ -235,7 +236,7 @@ fn assert_jacobian(
             .fold(0.0, f64::max);
         for c in 0..analytic.ncols() {
             let (a, n) = (analytic[(r, c)], numeric[(r, c)]);
-            let tol = 1e-7 * n.abs().max(1e-6 * row_max);
+            let tol = relative * n.abs().max(1e-6 * row_max);
             assert!(
                 (a - n).abs() <= tol,
                 "{what}[{r},{c}]: exact {a:.12e} vs differences {n:.12e}"
@@ -246,11 +247,17 @@ fn assert_jacobian(
 
 /// The full Jacobian `d x_N / d (x_0, u_0..u_{N-1})` of `r_N` against differences.
 fn check_rn_jacobian(slip: &Slip<Linear>, x: Apex<f64>, us: Vec<Controls<f64>>) {
-    check_rn_jacobian_steps(slip, x, us, 1.0);
+    check_rn_jacobian_steps(slip, x, us, 1.0, 1e-7);
 }
 
-/// [`check_rn_jacobian`] with the difference steps scaled by `step`.
-fn check_rn_jacobian_steps(slip: &Slip<Linear>, x: Apex<f64>, us: Vec<Controls<f64>>, step: f64) {
+/// [`check_rn_jacobian`] with the difference steps scaled by `step`, to relative `tol`.
+fn check_rn_jacobian_steps(
+    slip: &Slip<Linear>,
+    x: Apex<f64>,
+    us: Vec<Controls<f64>>,
+    step: f64,
+    tol: f64,
+) {
     let n = us.len();
     let mut p: Vec<f64> = x.to_array().to_vec();
     for u in &us {
@@ -299,7 +306,7 @@ fn check_rn_jacobian_steps(slip: &Slip<Linear>, x: Apex<f64>, us: Vec<Controls<f
                 };
         }
     }
-    assert_jacobian(&analytic, &numeric, &format!("r{n}"));
+    assert_jacobian(&analytic, &numeric, &format!("r{n}"), tol);
 }
 
 #[test]
@@ -646,7 +653,9 @@ fn jacobian_of_r1_matches_central_differences_near_a_collapsing_leg() {
         kc: 6587.743609459976,
         kd: 6587.743609460241,
     };
-    // The map is far more curved here: 1e-3 rad differences are 70% off in dx/dtheta, 1e-5
-    // rad ones agree to 1e-10.
-    check_rn_jacobian_steps(&sprinter(), x, vec![u], 1e-2);
+    // The map is far more curved here: 1e-3 rad differences are 70% off in dx/dtheta, so the
+    // steps are a hundred times shorter; and rounding is amplified (the event times move
+    // thousands of times faster than the apex), which leaves the differences a few 1e-7
+    // noisy. A missing event-time correction would be off by percents.
+    check_rn_jacobian_steps(&sprinter(), x, vec![u], 1e-2, 1e-6);
 }

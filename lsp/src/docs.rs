@@ -283,6 +283,8 @@ pub fn rule_text(rule: ValueRule) -> &'static str {
         ValueRule::Count => "a whole number >= 1",
         ValueRule::Fraction => "a fraction in (0, 1]",
         ValueRule::Tolerance => "an integrator tolerance in [1e-13, 1e-3] m",
+        ValueRule::Physical => "positive, from 1e-6 to 1e9 in SI units",
+        ValueRule::Iterations => "a whole number from 1 to 1000",
     }
 }
 

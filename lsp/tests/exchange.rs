@@ -252,7 +252,7 @@ fn hover_shows_dimensions_si_values_and_solved_references() {
     let contact = hover(&mut c, &uri, find_code(&text, "contact_time", 0, 0)).expect("field");
     assert!(contact.contains("stance (contact) time"), "{contact}");
     assert!(
-        contact.contains("a time (s), positive, required"),
+        contact.contains("a time (s), positive, from 1e-6 to 1e9 in SI units, required"),
         "{contact}"
     );
     let unit = hover(&mut c, &uri, find_code(&text, "0.110 s", 0, 0)).expect("number");

@@ -15,8 +15,9 @@
 //! last step shortened to the event (so the value is continuous where the step count
 //! changes: a step of zero length is the identity). The embedded 5th- and 3rd-order solutions
 //! estimate each step's local error (Hairer's combination); their sum over the phase must meet
-//! the phase's share of [`Accuracy::tolerance`], or the phase is integrated again with `h`
-//! halved, up to [`MAX_LEVEL`] times, after which the step is [`Leave::Inaccurate`]. All
+//! the phase's share of [`Accuracy::tolerance`], or the phase is integrated again on a grid
+//! 1.25, 1.56 or 1.95 times finer (by how far the estimate missed, the error scaling as
+//! `h^8`), down to 1/1024 of the first step, after which the step is [`Leave::Inaccurate`]. All
 //! decisions (step counts, levels) are taken on real parts, so a dual evaluation follows the
 //! same discrete map as the `f64` one and its derivatives are that map's derivatives.
 //!
@@ -132,8 +133,10 @@ impl Default for Accuracy {
     }
 }
 
-/// Halvings of the step the error control may take (1024 times the first resolution).
-pub const MAX_LEVEL: u32 = 10;
+/// Refinements the error control may take, each by 1.25 to 2 times.
+pub const MAX_LEVEL: u32 = 31;
+/// The finest resolution, relative to the first.
+const FINEST: f64 = 1024.0;
 /// A phase longer than this many quarter periods of the leg's oscillation has no event.
 const PHASE_QUARTERS: f64 = 50.0;
 /// A leg shorter than this fraction of `l` has collapsed: the body has reached the foot.
@@ -312,8 +315,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let base = acc.base_steps();
         let mut estimate = f64::INFINITY;
         let mut first_non_finite: Option<u32> = None;
+        let mut n = base;
         for level in 0..=MAX_LEVEL {
-            let n = base * f64::from(1u32 << level);
+            if n > base * FINEST {
+                break;
+            }
             let (h, limit) = (quarter / n, (PHASE_QUARTERS * n) as usize);
             match self.pass(y0, lambda, event, h, limit, budget, &mut |_, _| {})? {
                 Pass::Event(y, t, err) => {
@@ -324,12 +330,22 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     }
                     return Ok((y, t, err));
                 }
-                Pass::Refine(err) => estimate = err,
+                Pass::Refine(err) => {
+                    estimate = err;
+                    // The error scales as h^8: a phase that missed its budget narrowly needs
+                    // a little more resolution, not twice as much. The grids are powers of
+                    // 1.25 times the first, so the resolution is locally constant in the
+                    // inputs and the derivative stays that of the map.
+                    let want = 1.1 * (err / budget).powf(0.125);
+                    let k = (want.ln() / 1.25f64.ln()).ceil().clamp(1.0, 3.0);
+                    n *= 1.25f64.powi(k as i32);
+                }
                 Pass::NonFinite(leave) => {
                     let first = *first_non_finite.get_or_insert(level);
                     if level >= first + NON_FINITE_RETRIES {
                         return Err(leave);
                     }
+                    n *= 2.0;
                 }
             }
         }
