@@ -2,6 +2,9 @@
 //! end (Fig. 9B) and every solution of small E1 and G domain maps, each re-integrated on a
 //! grid four times finer and at the tightest tolerance.
 
+mod common;
+
+use common::slipc;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -17,18 +20,6 @@ fn lower(path: &str) -> TargetMap {
     let source = std::fs::read_to_string(path).expect("spec exists");
     let spec = slipc::check::check_source(&source).expect("spec checks");
     TargetMap::lower(&spec, &spec.problems[0]).expect("problem lowers")
-}
-
-fn slipc(args: &[&str]) -> (i32, String, String) {
-    let (mut out, mut err) = (Vec::new(), Vec::new());
-    let mut all = vec!["slipc".to_string()];
-    all.extend(args.iter().map(|s| s.to_string()));
-    let status = slipc::cli::main_with(all, &mut out, &mut err);
-    (
-        status,
-        String::from_utf8_lossy(&out).into_owned(),
-        String::from_utf8_lossy(&err).into_owned(),
-    )
 }
 
 /// Positions to `tol` per step, speeds to `tol / sqrt(l / g)`.
