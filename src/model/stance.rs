@@ -113,10 +113,11 @@ impl Accuracy {
     }
 
     /// Steps per quarter period at the coarsest level: 8th order, so the step count scales
-    /// as `tolerance^(-1/8)`; 10 steps meet the estimate's 1e-10 m at the sprinter gait
-    /// with a margin of two, so the reference never pays for a rejected pass.
+    /// as `tolerance^(-1/8)`. 13 steps meet the estimate's 1e-10 m at the sprinter with a
+    /// margin of eight and most of the Fig. 7 slice at the first pass: the wide map takes 30%
+    /// less time than with 10, whose first passes there mostly missed narrowly.
     fn base_steps(&self) -> f64 {
-        (10.0 * (1e-10 / self.tolerance).powf(0.125))
+        (13.0 * (1e-10 / self.tolerance).powf(0.125))
             .ceil()
             .max(2.0)
             * f64::from(self.refine)
