@@ -225,16 +225,8 @@ fn problem(spec: &Spec, p: &slipc::check::Problem) -> ProblemResult {
         .map(|&s| (s, map.constant(s)))
         .collect();
     let summary = if r.holds {
-        let margin = r
-            .margins
-            .iter()
-            .min_by(|a, b| a.relative.total_cmp(&b.relative))
-            .map(|m| {
-                format!(
-                    "; smallest margin {} {:.4e} {} (step {})",
-                    m.name, m.value, m.unit, m.step
-                )
-            })
+        let margin = slipc::deadbeat::conditions::smallest(&r.margins)
+            .map(|m| format!("; smallest margin {m}"))
             .unwrap_or_default();
         format!("a deadbeat law exists (conditions 1-3 hold){margin}")
     } else {

@@ -34,6 +34,25 @@ pub struct Margin {
     pub relative: f64,
 }
 
+impl std::fmt::Display for Margin {
+    /// `name value unit (step j)`, as reports print it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} {:.4e} {} (step {})",
+            self.name, self.value, self.unit, self.step
+        )
+    }
+}
+
+/// The margin closest to running out, in the model's natural units.
+pub fn smallest(margins: &[Margin]) -> Option<&Margin> {
+    margins
+        .iter()
+        .filter(|m| m.relative.is_finite())
+        .min_by(|a, b| a.relative.total_cmp(&b.relative))
+}
+
 /// Everything `slipc check` reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CheckReport {
@@ -337,15 +356,8 @@ pub fn check(map: &TargetMap) -> CheckReport {
                 params.leg(),
                 params.gravity(),
             );
-            let worst = ms
-                .iter()
-                .min_by(|a, b| a.relative.total_cmp(&b.relative))
-                .map(|m| {
-                    format!(
-                        "; smallest margin: {} {:.4e} {} (step {})",
-                        m.name, m.value, m.unit, m.step
-                    )
-                })
+            let worst = smallest(&ms)
+                .map(|m| format!("; smallest margin: {m}"))
                 .unwrap_or_default();
             let inside = ms.iter().all(|m| m.value > 0.0);
             (

@@ -437,17 +437,11 @@ impl Slice for SlipSlice {
                 ),
             ));
         }
-        let least = margins
-            .iter()
-            .filter(|x| x.relative.is_finite())
-            .min_by(|a, b| a.relative.total_cmp(&b.relative))?;
+        let least = crate::deadbeat::conditions::smallest(&margins)?;
         (least.relative < EXHAUSTED).then(|| {
             (
                 Boundary::EventCoincidence,
-                format!(
-                    "the {} runs out: {:.4e} {} at the last solution (step {})",
-                    least.name, least.value, least.unit, least.step
-                ),
+                format!("a margin runs out at the last solution: {least}"),
             )
         })
     }
