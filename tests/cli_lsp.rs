@@ -1,21 +1,12 @@
 //! `slipc lsp` hands over to the `slipc-lsp` binary: it passes arguments and stdio on, and
 //! without a server it exits 2 naming the install command.
 
-use std::process::Command;
+mod common;
 
 fn slipc_lsp(server: &str, args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
-        .arg("lsp")
-        .args(args)
-        .env("SLIPC_LSP", server)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("the slipc binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let mut all = vec!["lsp"];
+    all.extend_from_slice(args);
+    common::slipc_env(&all, &[("SLIPC_LSP", server)])
 }
 
 #[test]

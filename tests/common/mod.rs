@@ -9,10 +9,16 @@ use serde_json::Value;
 
 /// Run `slipc` from the crate root with `NO_COLOR`: (status, stdout, stderr).
 pub fn slipc(args: &[&str]) -> (i32, String, String) {
+    slipc_env(args, &[])
+}
+
+/// [`slipc`] with more environment variables.
+pub fn slipc_env(args: &[&str], env: &[(&str, &str)]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .env("NO_COLOR", "1")
+        .envs(env.iter().copied())
         .output()
         .expect("the slipc binary runs");
     (
