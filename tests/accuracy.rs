@@ -191,3 +191,43 @@ fn random_solutions_of_the_e1_and_g_domains_meet_the_tolerance_on_a_finer_grid()
         );
     }
 }
+
+#[test]
+fn the_integrator_tolerance_is_a_length_within_what_the_integrator_can_keep() {
+    // `map --tolerance` out of range is a wrong argument, and says the range.
+    let (status, _, err) = slipc(&[
+        "map",
+        "--apex",
+        "0,8.22,0,0,0.886",
+        "--controls",
+        "0.477,0,18773,18773",
+        "--tolerance",
+        "1e-20",
+    ]);
+    assert_eq!(status, 2, "{err}");
+    assert!(err.contains("1e-13"), "{err}");
+    // In a spec: a located error for a value out of range and for a wrong unit (a bare number
+    // is SI, as everywhere in the language).
+    let source = std::fs::read_to_string(E1).unwrap();
+    let with = |setting: &str| {
+        let text = source.replace(
+            "    synergies {",
+            &format!("    integrator {{\n        {setting}\n    }}\n    synergies {{"),
+        );
+        assert_ne!(text, source, "the spec has a synergies block");
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.slip");
+        std::fs::write(&path, text).unwrap();
+        slipc(&["check", path.to_str().unwrap()])
+    };
+    let (status, _, err) = with("tolerance = 1e-20 m");
+    assert_eq!(status, 2, "{err}");
+    assert!(err.contains("must lie in"), "{err}");
+    let (status, _, err) = with("tolerance = 1e-10 s");
+    assert_eq!(status, 2, "{err}");
+    assert!(err.contains("must be a length"), "{err}");
+    let (status, _, err) = with("tolerance = 1e-10");
+    assert_eq!(status, 0, "{err}");
+    let (status, _, err) = with("tolerance = 1e-8 m");
+    assert_eq!(status, 0, "{err}");
+}
