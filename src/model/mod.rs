@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod map;
+mod nystrom;
 pub mod params;
 pub mod spring;
 pub mod stance;

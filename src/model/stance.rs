@@ -124,6 +124,21 @@ impl Accuracy {
     }
 }
 
+impl Accuracy {
+    /// Time steps per quarter period of the first Nyström pass, as `base_steps`.
+    fn nystrom_steps(&self) -> f64 {
+        (NYSTROM_BASE * (1e-10 / self.tolerance).powf(0.125))
+            .ceil()
+            .max(2.0)
+            * f64::from(self.refine)
+    }
+}
+
+/// Nyström steps per quarter period at 1e-10 m.
+const NYSTROM_BASE: f64 = 11.0;
+/// Nyström passes tried before Sundman time takes over.
+const NYSTROM_PASSES: usize = 3;
+
 impl Default for Accuracy {
     /// 1e-10 m on apex positions.
     fn default() -> Self {
@@ -145,7 +160,7 @@ pub(crate) const COLLAPSE: f64 = 1e-3;
 /// The body reaching the ground with the leg compressed below this fraction of `l` is the leg
 /// collapsing (the body reaches the foot, Fig. 9B), not the body falling beside a standing
 /// leg. At G's retarded end Newton's trial steps meet the ground 8 to 9 cm from the foot.
-const FOOT: f64 = 0.1;
+pub(super) const FOOT: f64 = 0.1;
 /// An event rate below this fraction of its natural scale is a tangency: the event time's
 /// derivative `-(dg/dp)/(dg/dt)` would exceed a million times its natural size.
 pub(crate) const GRAZING: f64 = 1e-6;
@@ -157,7 +172,7 @@ pub(crate) struct Dynamics<'a, L> {
 }
 
 /// What a pass at one resolution found.
-enum Pass<D> {
+pub(super) enum Pass<D> {
     /// The event was reached within the error budget: state, duration, error estimate.
     Event(State<D>, D, f64),
     /// The error estimate exceeded the budget (the estimate so far): refine.
@@ -174,7 +189,7 @@ struct Embedded {
 }
 
 /// Extra halvings tried after the dynamics first stop being finite.
-const NON_FINITE_RETRIES: u32 = 3;
+pub(super) const NON_FINITE_RETRIES: u32 = 3;
 
 impl<L: SpringLaw> Dynamics<'_, L> {
     /// Eq. (6) in time: velocity and acceleration.
@@ -282,7 +297,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
 
     /// A quarter period (s) of the leg's radial oscillation at the rest length, the phase's
     /// natural duration: the step size's scale.
-    fn quarter(&self, lambda: f64) -> f64 {
+    pub(super) fn quarter(&self, lambda: f64) -> f64 {
         let p = self.params;
         let leg = p.leg();
         let stiffness = -self
@@ -313,10 +328,36 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         observe: Option<PhaseObserver<'_, D>>,
     ) -> Result<(State<D>, D, f64), Leave> {
         let quarter = self.quarter(lambda.re());
+        // Equal steps in time first (`nystrom`): cheapest wherever the leg stays long.
+        let mut n = acc.nystrom_steps();
+        for _ in 0..NYSTROM_PASSES {
+            let (h, limit) = (quarter / n, (PHASE_QUARTERS * n) as usize);
+            match self.nystrom_pass(y0, lambda, event, h, limit, budget, &mut |_, _| {})? {
+                Pass::Event(y, t, err) => {
+                    if let Some(obs) = observe {
+                        self.nystrom_pass(y0, lambda, event, h, limit, budget, obs)?;
+                    }
+                    return Ok((y, t, err));
+                }
+                Pass::Refine(err) => {
+                    // The estimate scales as h^8, as in Sundman time below. A phase that needs more
+                    // than twice the resolution is one whose leg gets short and fast: Sundman
+                    // time follows it with far fewer steps.
+                    let want = 1.1 * (err / budget).powf(0.125);
+                    if want > 2.0 {
+                        break;
+                    }
+                    let k = (want.ln() / 1.25f64.ln()).ceil().clamp(1.0, 3.0);
+                    n *= 1.25f64.powi(k as i32);
+                }
+                // Whether the law or the step is to blame is Sundman's passes' to decide.
+                Pass::NonFinite(_) => break,
+            }
+        }
         let base = acc.base_steps();
         let mut estimate = f64::INFINITY;
         let mut first_non_finite: Option<u32> = None;
-        let mut n = base;
+        n = base;
         for level in 0..=MAX_LEVEL {
             if n > base * FINEST {
                 break;
@@ -566,14 +607,16 @@ impl<L: SpringLaw> Dynamics<'_, L> {
 
 /// A function whose root within a step is sought, with its rate along the flow in `s`.
 #[derive(Clone, Copy)]
-enum Root {
+pub(super) enum Root {
     Event(Event),
     /// `-(r·v)`: the leg's longest length.
     Top,
 }
 
 impl Root {
-    fn value(self, y: &Extended<f64>, f: &Extended<f64>, leg: f64) -> (f64, f64) {
+    /// Value and rate at state `y` (`xh, yh, z, xd, yd, zd`, perhaps more) whose derivative
+    /// along the flow is `f`.
+    pub(super) fn value(self, y: &[f64], f: &[f64], leg: f64) -> (f64, f64) {
         // d(r·v)/ds = r'·v + r·v'; d(|r|² - l²)/2/ds = r·r'.
         let rv = y[0] * y[3] + y[1] * y[4] + y[2] * y[5];
         let drv = f[0] * y[3] + f[1] * y[4] + f[2] * y[5] + y[0] * f[3] + y[1] * f[4] + y[2] * f[5];
@@ -590,7 +633,7 @@ impl Root {
 
 /// Root in `[0, 1]` of the cubic Hermite interpolant of values `g0 < 0 <= g1` and scaled
 /// slopes `d0`, `d1`, by bisection-safeguarded Newton (cheap: no integration involved).
-fn hermite_root(g0: f64, g1: f64, d0: f64, d1: f64) -> f64 {
+pub(super) fn hermite_root(g0: f64, g1: f64, d0: f64, d1: f64) -> f64 {
     let p = |s: f64| {
         let (s2, s3) = (s * s, s * s * s);
         let v = (2.0 * s3 - 3.0 * s2 + 1.0) * g0
@@ -646,7 +689,7 @@ pub(crate) fn event_value<D: DualNum<Primitive = f64> + Copy>(
 /// Time derivative of the event function along the flow, with its natural scale for the
 /// grazing test (`speed` is the model's natural speed `sqrt(g l)`: a liftoff whose radial
 /// speed vanishes grazes even when the body is nearly at rest).
-fn event_rate(event: Event, s: &State<f64>, ds: &State<f64>, speed: f64) -> (f64, f64) {
+pub(super) fn event_rate(event: Event, s: &State<f64>, ds: &State<f64>, speed: f64) -> (f64, f64) {
     let rv = s[0] * ds[0] + s[1] * ds[1] + s[2] * ds[2];
     let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
     let v2 = s[3] * s[3] + s[4] * s[4] + s[5] * s[5];

@@ -154,3 +154,125 @@ pub const E3: &[(usize, f64)] = &[
         4.47106157277725905176885569043e-2 - 0.220588235294117647058823529412e-1,
     ),
 ];
+
+/// The Dormand–El-Mikkawy–Prince Runge–Kutta–Nyström 8(6) pair (IMA J. Numer. Anal. 7, 1987,
+/// 423–430) for `r'' = f(r)`: nine stages, the last at the new position (first same as last,
+/// so eight evaluations a step), an 8th-order solution and an embedded 6th-order one for the
+/// error estimate. Stage `i` is at `r + c_i h v + h² Σ a_ij k_j`; the step is
+/// `r + h v + h² Σ b_j k_j`, `v + h Σ bp_j k_j`.
+pub mod rkn {
+    /// Number of stages, the last of which is `f` at the new position.
+    pub const STAGES: usize = 9;
+
+    /// Nodes `c_i`.
+    pub const C: [f64; STAGES] = [0.0, 0.05, 0.1, 0.3, 0.5, 0.7, 0.9, 1.0, 1.0];
+
+    /// Rows of the Nyström matrix as (column, coefficient) pairs, zeros omitted.
+    pub const A: [&[(usize, f64)]; STAGES] = [
+        &[],
+        &[(0, 1.0 / 800.0)],
+        &[(0, 1.0 / 600.0), (1, 1.0 / 300.0)],
+        &[(0, 9.0 / 200.0), (1, -9.0 / 100.0), (2, 9.0 / 100.0)],
+        &[
+            (0, -66701.0 / 197352.0),
+            (1, 28325.0 / 32892.0),
+            (2, -2665.0 / 5482.0),
+            (3, 2170.0 / 24669.0),
+        ],
+        &[
+            (0, 227015747.0 / 304251000.0),
+            (1, -54897451.0 / 30425100.0),
+            (2, 12942349.0 / 10141700.0),
+            (3, -9499.0 / 304251.0),
+            (4, 539.0 / 9250.0),
+        ],
+        &[
+            (0, -1131891597.0 / 901789000.0),
+            (1, 41964921.0 / 12882700.0),
+            (2, -6663147.0 / 3220675.0),
+            (3, 270954.0 / 644135.0),
+            (4, -108.0 / 5875.0),
+            (5, 114.0 / 1645.0),
+        ],
+        &[
+            (0, 13836959.0 / 3667458.0),
+            (1, -17731450.0 / 1833729.0),
+            (2, 1063919505.0 / 156478208.0),
+            (3, -33213845.0 / 39119552.0),
+            (4, 13335.0 / 28544.0),
+            (5, -705.0 / 14272.0),
+            (6, 1645.0 / 57088.0),
+        ],
+        B,
+    ];
+
+    /// Position weights `b_j` of the 8th-order solution.
+    pub const B: &[(usize, f64)] = &[
+        (0, 223.0 / 7938.0),
+        (2, 1175.0 / 8064.0),
+        (3, 925.0 / 6048.0),
+        (4, 41.0 / 448.0),
+        (5, 925.0 / 14112.0),
+        (6, 1175.0 / 72576.0),
+    ];
+
+    /// Velocity weights `b'_j` of the 8th-order solution.
+    pub const BP: &[(usize, f64)] = &[
+        (0, 223.0 / 7938.0),
+        (2, 5875.0 / 36288.0),
+        (3, 4625.0 / 21168.0),
+        (4, 41.0 / 224.0),
+        (5, 4625.0 / 21168.0),
+        (6, 5875.0 / 36288.0),
+        (7, 223.0 / 7938.0),
+    ];
+
+    /// Position error weights `b_j - bhat_j` of the embedded 6th-order solution.
+    pub const E: &[(usize, f64)] = &[
+        (0, 223.0 / 7938.0 - 7987313.0 / 109941300.0),
+        (2, 1175.0 / 8064.0 - 1610737.0 / 44674560.0),
+        (3, 925.0 / 6048.0 - 10023263.0 / 33505920.0),
+        (4, 41.0 / 448.0 + 497221.0 / 12409600.0),
+        (5, 925.0 / 14112.0 - 10023263.0 / 78180480.0),
+        (6, 1175.0 / 72576.0 - 1610737.0 / 402071040.0),
+    ];
+
+    /// Velocity error weights `b'_j - bhat'_j` of the embedded 6th-order solution (the last on
+    /// the first-same-as-last stage).
+    pub const EP: &[(usize, f64)] = &[
+        (0, 223.0 / 7938.0 - 7987313.0 / 109941300.0),
+        (2, 5875.0 / 36288.0 - 1610737.0 / 40207104.0),
+        (3, 4625.0 / 21168.0 - 10023263.0 / 23454144.0),
+        (4, 41.0 / 224.0 + 497221.0 / 6204800.0),
+        (5, 4625.0 / 21168.0 - 10023263.0 / 23454144.0),
+        (6, 5875.0 / 36288.0 - 1610737.0 / 40207104.0),
+        (7, 223.0 / 7938.0 + 4251941.0 / 54970650.0),
+        (8, -3.0 / 20.0),
+    ];
+
+    /// Velocity error weights `b'_j - b4'_j` of an embedded 4th-order solution on the stages
+    /// at c = 0, 3/10, 7/10 and 1 (weights 13/126, 25/63, 25/63, 13/126: they meet the five
+    /// velocity conditions of order 4, the fifth `Σ b'_i a_ij c_j = 1/24` included). The
+    /// stability of Hairer's combination needs a lower-order estimate beside the 6th-order
+    /// one, as DOP853's 3rd-order one.
+    pub const EP4: &[(usize, f64)] = &[
+        (0, 223.0 / 7938.0 - 13.0 / 126.0),
+        (2, 5875.0 / 36288.0),
+        (3, 4625.0 / 21168.0 - 25.0 / 63.0),
+        (4, 41.0 / 224.0),
+        (5, 4625.0 / 21168.0 - 25.0 / 63.0),
+        (6, 5875.0 / 36288.0),
+        (7, 223.0 / 7938.0 - 13.0 / 126.0),
+    ];
+
+    /// Position error weights of the same 4th-order solution, whose position weights are
+    /// `b4'_j (1 - c_j)`: 13/126, 5/18, 5/42 and 0.
+    pub const E4: &[(usize, f64)] = &[
+        (0, 223.0 / 7938.0 - 13.0 / 126.0),
+        (2, 1175.0 / 8064.0),
+        (3, 925.0 / 6048.0 - 5.0 / 18.0),
+        (4, 41.0 / 448.0),
+        (5, 925.0 / 14112.0 - 5.0 / 42.0),
+        (6, 1175.0 / 72576.0),
+    ];
+}
