@@ -134,8 +134,10 @@ impl Accuracy {
     }
 }
 
-/// Nyström steps per quarter period at 1e-10 m.
-const NYSTROM_BASE: f64 = 11.0;
+/// Nyström steps per quarter period at 1e-10 m. 11 meet the sprinter's budget, but half the
+/// phases of the Fig. 7 slice then miss their first grid; with 13 the map takes a quarter less
+/// time (callgrind, 41x41), the sprinter's Jacobian an eighth more.
+const NYSTROM_BASE: f64 = 13.0;
 /// Nyström passes tried before Sundman time takes over.
 const NYSTROM_PASSES: usize = 3;
 
@@ -169,6 +171,14 @@ pub(crate) const GRAZING: f64 = 1e-6;
 pub(crate) struct Dynamics<'a, L> {
     pub law: &'a L,
     pub params: &'a Params,
+}
+
+/// A phase's grid: equal steps of `h` in time (Nyström) or in Sundman's `s` (DOP853), at
+/// most `limit` of them.
+#[derive(Debug, Clone, Copy)]
+enum Grid {
+    Time { h: f64, limit: usize },
+    Sundman { h: f64, limit: usize },
 }
 
 /// What a pass at one resolution found.
@@ -327,22 +337,100 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         acc: &Accuracy,
         observe: Option<PhaseObserver<'_, D>>,
     ) -> Result<(State<D>, D, f64), Leave> {
-        let quarter = self.quarter(lambda.re());
+        let (y0r, lam) = (y0.map(|v| v.re()), lambda.re());
+        // The search runs on real numbers, whose passes are the real parts of the caller's.
+        // A dual caller tries the first grid in its own scalar (most phases meet their budget
+        // there), and otherwise takes the grid the search accepts, once: its failed passes
+        // cost real numbers only. An observer sees the accepted grid's states (records and
+        // figures only, never on the hot path).
+        let result = match observe {
+            None if D::NDERIV == 0 => {
+                let (_, (y, t, err)) = self.search(&y0r, lam, event, budget, acc)?;
+                Pass::Event(y.map(D::from), D::from(t), err)
+            }
+            None => match self.run(
+                self.first(lam, acc),
+                y0,
+                lambda,
+                event,
+                budget,
+                &mut |_, _| {},
+            )? {
+                Pass::Event(y, t, err) => Pass::Event(y, t, err),
+                _ => {
+                    let (grid, _) = self.search(&y0r, lam, event, budget, acc)?;
+                    self.run(grid, y0, lambda, event, budget, &mut |_, _| {})?
+                }
+            },
+            Some(obs) => {
+                let (grid, _) = self.search(&y0r, lam, event, budget, acc)?;
+                self.run(grid, y0, lambda, event, budget, obs)?
+            }
+        };
+        match result {
+            Pass::Event(y, t, err) => Ok((y, t, err)),
+            // Unreachable while real parts decide alike; a pass that disagrees with its own
+            // real parts is inaccurate, never a solution.
+            _ => Err(Leave::Inaccurate {
+                event,
+                tolerance: budget,
+                estimate: f64::INFINITY,
+            }),
+        }
+    }
+
+    /// The first grid the resolution rule tries.
+    fn first(&self, lambda: f64, acc: &Accuracy) -> Grid {
+        let n = acc.nystrom_steps();
+        Grid::Time {
+            h: self.quarter(lambda) / n,
+            limit: (PHASE_QUARTERS * n) as usize,
+        }
+    }
+
+    /// One pass of `grid` in the caller's scalar.
+    fn run<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        grid: Grid,
+        y0: &State<D>,
+        lambda: D,
+        event: Event,
+        budget: f64,
+        observe: &mut dyn FnMut(f64, &State<D>),
+    ) -> Result<Pass<D>, Leave> {
+        match grid {
+            Grid::Time { h, limit } => {
+                self.nystrom_pass(y0, lambda, event, h, limit, budget, observe)
+            }
+            Grid::Sundman { h, limit } => self.pass(y0, lambda, event, h, limit, budget, observe),
+        }
+    }
+
+    /// The resolution rule on real numbers: the first grid whose pass meets the budget, with
+    /// that pass's event state, duration and estimate.
+    #[allow(clippy::type_complexity)]
+    fn search(
+        &self,
+        y0: &State<f64>,
+        lambda: f64,
+        event: Event,
+        budget: f64,
+        acc: &Accuracy,
+    ) -> Result<(Grid, (State<f64>, f64, f64)), Leave> {
+        let quarter = self.quarter(lambda);
         // Equal steps in time first (`nystrom`): cheapest wherever the leg stays long.
         let mut n = acc.nystrom_steps();
         for _ in 0..NYSTROM_PASSES {
-            let (h, limit) = (quarter / n, (PHASE_QUARTERS * n) as usize);
-            match self.nystrom_pass(y0, lambda, event, h, limit, budget, &mut |_, _| {})? {
-                Pass::Event(y, t, err) => {
-                    if let Some(obs) = observe {
-                        self.nystrom_pass(y0, lambda, event, h, limit, budget, obs)?;
-                    }
-                    return Ok((y, t, err));
-                }
+            let grid = Grid::Time {
+                h: quarter / n,
+                limit: (PHASE_QUARTERS * n) as usize,
+            };
+            match self.run(grid, y0, lambda, event, budget, &mut |_, _| {})? {
+                Pass::Event(y, t, err) => return Ok((grid, (y, t, err))),
                 Pass::Refine(err) => {
-                    // The estimate scales as h^8, as in Sundman time below. A phase that needs more
-                    // than twice the resolution is one whose leg gets short and fast: Sundman
-                    // time follows it with far fewer steps.
+                    // The estimate scales as h^8, as in Sundman time below. A phase that
+                    // needs more than twice the resolution is one whose leg gets short and
+                    // fast: Sundman time follows it with far fewer steps.
                     let want = 1.1 * (err / budget).powf(0.125);
                     if want > 2.0 {
                         break;
@@ -362,16 +450,12 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             if n > base * FINEST {
                 break;
             }
-            let (h, limit) = (quarter / n, (PHASE_QUARTERS * n) as usize);
-            match self.pass(y0, lambda, event, h, limit, budget, &mut |_, _| {})? {
-                Pass::Event(y, t, err) => {
-                    if let Some(obs) = observe {
-                        // Replay the accepted resolution for the observer: records and
-                        // figures only, never on the hot path.
-                        self.pass(y0, lambda, event, h, limit, budget, obs)?;
-                    }
-                    return Ok((y, t, err));
-                }
+            let grid = Grid::Sundman {
+                h: quarter / n,
+                limit: (PHASE_QUARTERS * n) as usize,
+            };
+            match self.run(grid, y0, lambda, event, budget, &mut |_, _| {})? {
+                Pass::Event(y, t, err) => return Ok((grid, (y, t, err))),
                 Pass::Refine(err) => {
                     estimate = err;
                     // The error scales as h^8: a phase that missed its budget narrowly needs
