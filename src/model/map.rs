@@ -2,8 +2,10 @@
 //!
 //! Owns composition: `r_N` is `r_1` applied step by step, and its Jacobians are the chain
 //! rule over per-step Jacobians `A_j = d x_{j+1} / d x_j` (5×5) and
-//! `B_j = d x_{j+1} / d u_j` (5×4), each computed in one pass of `DualSVec64<7>` through
-//! the generic step (the `x` and `y` columns follow from translation invariance). It must not know about criteria, synergies or solvers.
+//! `B_j = d x_{j+1} / d u_j` (5×4), each computed in one pass of dual numbers through the
+//! generic step: six directions in the angle chart, seven in the foot chart (the `x` and `y`
+//! columns follow from translation invariance, and in the angle chart the `phi` column from
+//! rotation invariance). It must not know about criteria, synergies or solvers.
 
 use nalgebra::{DMatrix, SMatrix};
 use num_dual::{DualNum, DualSVec64};
@@ -117,9 +119,82 @@ impl<L: SpringLaw> Slip<L> {
         x: &Apex<f64>,
         c: &[f64; 4],
     ) -> Result<StepJacobian, DomainError> {
-        // The step is invariant under horizontal translations: `x_1 - x_0` and every other
-        // output are independent of the initial `x` and `y`, whose columns are therefore
-        // unit vectors. Seven directions carry the rest: xd, yd, z and the four controls.
+        match chart {
+            Chart::Angles => self.r1_jacobian_angles(x, c),
+            Chart::Foot => self.r1_jacobian_seven(chart, x, c),
+        }
+    }
+
+    /// The Jacobian in the angle chart from six derivative directions. The step is invariant
+    /// under horizontal translations (the `x` and `y` columns are unit vectors) and under
+    /// rotations about the vertical: turning the initial apex and the azimuth `phi` by the
+    /// same angle about the initial apex turns the final apex. Differentiating
+    /// `F(R x, phi + a) = R F(x, phi)` at `a = 0` gives the `phi` column
+    /// `dF/dphi = (-(y1 - y), -yd1, x1 - x, xd1, 0) + yd dF/dxd - xd dF/dyd`, from the `xd`
+    /// and `yd` columns.
+    fn r1_jacobian_angles(&self, x: &Apex<f64>, c: &[f64; 4]) -> Result<StepJacobian, DomainError> {
+        type D6 = DualSVec64<6>;
+        // Directions: xd, yd, z, theta, kc, kd.
+        let dx = Apex {
+            x: D6::from_re(x.x),
+            xd: D6::from_re(x.xd).derivative(0),
+            y: D6::from_re(x.y),
+            yd: D6::from_re(x.yd).derivative(1),
+            z: D6::from_re(x.z).derivative(2),
+        };
+        let dc = [
+            D6::from_re(c[0]).derivative(3),
+            D6::from_re(c[1]),
+            D6::from_re(c[2]).derivative(4),
+            D6::from_re(c[3]).derivative(5),
+        ];
+        let out = step_in(
+            &self.params,
+            &self.law,
+            Chart::Angles,
+            &dx,
+            &dc,
+            &self.accuracy,
+            None,
+        )
+        .map_err(|leave| DomainError { step: 0, leave })?
+        .apex;
+        let apex = out.re();
+        let mut d_apex = ApexJacobian::zeros();
+        d_apex[(0, 0)] = 1.0;
+        d_apex[(2, 2)] = 1.0;
+        let mut d_controls = ControlJacobian::zeros();
+        for (row, v) in out.to_array().iter().enumerate() {
+            // A component with no dependence on any input carries no derivative vector.
+            if let Some(eps) = &v.eps.0 {
+                for (col, k) in [(1, 0), (3, 1), (4, 2)] {
+                    d_apex[(row, col)] = eps[k];
+                }
+                for (col, k) in [(0, 3), (2, 4), (3, 5)] {
+                    d_controls[(row, col)] = eps[k];
+                }
+            }
+        }
+        // The turn of the final apex about the initial one: no cancellation in x1 - x0.
+        let turned = [-(apex.y - x.y), -apex.yd, apex.x - x.x, apex.xd, 0.0];
+        for (row, t) in turned.iter().enumerate() {
+            d_controls[(row, 1)] = t + x.yd * d_apex[(row, 1)] - x.xd * d_apex[(row, 3)];
+        }
+        Ok(StepJacobian {
+            apex,
+            d_apex,
+            d_controls,
+        })
+    }
+
+    /// The Jacobian from seven derivative directions (xd, yd, z and the four controls), the
+    /// `x` and `y` columns following from translation invariance.
+    fn r1_jacobian_seven(
+        &self,
+        chart: Chart,
+        x: &Apex<f64>,
+        c: &[f64; 4],
+    ) -> Result<StepJacobian, DomainError> {
         type D7 = DualSVec64<7>;
         let dx = Apex {
             x: D7::from_re(x.x),
