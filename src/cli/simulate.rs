@@ -10,7 +10,6 @@ use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use serde::Serialize;
 
 use super::load::{self, color};
 use super::output::{Failure, document, pretty};
@@ -18,8 +17,9 @@ use crate::deadbeat::law::Perturbation;
 use crate::lower::TargetMap;
 use crate::model::{Apex, Controls};
 use crate::sim::figure::Figure;
-use crate::sim::robust::{self, Noise, PolicyStudy, StudyConfig};
-use crate::sim::{Disturbance, Policy, Run, RunConfig, SimError, SimStep, Simulator};
+use crate::sim::report::{self, Report, StudyReport, describe};
+use crate::sim::robust::{self, Noise, StudyConfig};
+use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator, trajectory};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PolicyArg {
@@ -61,6 +61,13 @@ pub struct SimulateArgs {
     /// Also write one row per step to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Also write the dense trajectory (time, phase, body position and velocity, foot, leg
+    /// length and force; one row per sample, units in the header) to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub trajectory_csv: Option<PathBuf>,
+    /// Add the dense trajectory's samples to the `--json` document (`trajectory`).
+    #[arg(long)]
+    pub trajectory: bool,
     /// Also draw the trajectory (x–y above, x–z below) to this .png or .svg file.
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
@@ -136,9 +143,16 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
             "--policy both is for robustness studies (with --noise)",
         ));
     }
-    if noise.is_some() && (a.csv.is_some() || a.plot.is_some()) {
+    if noise.is_some()
+        && (a.csv.is_some() || a.plot.is_some() || a.trajectory_csv.is_some() || a.trajectory)
+    {
         return Err(Failure::argument(
-            "--csv and --plot describe one run: drop them or drop --noise",
+            "--csv, --trajectory-csv, --trajectory and --plot describe one run: drop them or drop --noise",
+        ));
+    }
+    if a.trajectory && !a.json {
+        return Err(Failure::argument(
+            "--trajectory adds the samples to the --json document: add --json, or write them with --trajectory-csv FILE",
         ));
     }
     if let Some(p) = &a.plot
@@ -156,6 +170,9 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     }
     if let Some(p) = &a.plot {
         files.push(("--plot", p));
+    }
+    if let Some(p) = &a.trajectory_csv {
+        files.push(("--trajectory-csv", p));
     }
     crate::plot::check_outputs(&[&a.spec], &files).map_err(|e| Failure::argument(e.to_string()))?;
 
@@ -193,21 +210,31 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     };
     let run = sim.run(&config).map_err(|e| sim_failure(&e, &l))?;
 
-    // Files first, so a failure to write is reported before the report claims success.
-    if let Some(path) = &a.csv {
-        let io = |e: &dyn std::fmt::Display| Failure {
-            code: "io".into(),
-            message: format!("cannot write {}: {e}", path.display()),
+    let samples = if a.trajectory || a.trajectory_csv.is_some() {
+        trajectory::samples(&sim, &run).map_err(|e| Failure {
+            code: "figure".into(),
+            message: format!("re-sampling a step for the trajectory left the domain: {e}"),
             line: None,
             column: None,
-            // An output that cannot be written: exit 1, as for every command (docs/cli.md).
             status: 1,
             detail: None,
-        };
-        let bytes = csv_bytes(&run).map_err(|e| io(&e))?;
-        crate::plot::write_atomically(path, &bytes).map_err(|e| io(&e))?;
+        })?
+    } else {
+        Vec::new()
+    };
+    // Files first, so a failure to write is reported before the report claims success.
+    if let Some(path) = &a.csv {
+        let bytes = report::steps_csv(&run).map_err(|e| write_failure(path, &e))?;
+        crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
         if !a.json {
             let _ = writeln!(err, "wrote {} ({} steps)", path.display(), run.steps.len());
+        }
+    }
+    if let Some(path) = &a.trajectory_csv {
+        let bytes = trajectory::csv_bytes(&samples).map_err(|e| write_failure(path, &e))?;
+        crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
+        if !a.json {
+            let _ = writeln!(err, "wrote {} ({} samples)", path.display(), samples.len());
         }
     }
     if let Some(path) = &a.plot {
@@ -239,7 +266,14 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         }
     }
 
-    let report = Report::new(&map, &run, &config);
+    let stop = run.stopped.as_ref().map(|s| stop_of(&s.reason));
+    let report = Report::new(
+        &map,
+        &run,
+        &config,
+        stop,
+        a.trajectory.then_some(&samples[..]),
+    );
     let text = if a.json {
         pretty(&document(&report)) + "\n"
     } else {
@@ -249,109 +283,22 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     Ok(if run.completed { 0 } else { 1 })
 }
 
+/// An output that cannot be written: exit 1, as for every command (docs/cli.md).
+fn write_failure(path: &std::path::Path, e: &dyn std::fmt::Display) -> Failure {
+    Failure {
+        code: "io".into(),
+        message: format!("cannot write {}: {e}", path.display()),
+        line: None,
+        column: None,
+        status: 1,
+        detail: None,
+    }
+}
+
 fn sim_failure(e: &SimError, loaded: &load::Loaded) -> Failure {
     match e {
         SimError::Lower(l) => load::lower_failure(l, loaded),
         other => Failure::argument(other.to_string()),
-    }
-}
-
-/// `name +delta, …` of the nonzero deltas, or `no perturbation`.
-fn describe(d: &[f64; 5]) -> String {
-    let parts: Vec<String> = Apex::<f64>::NAMES
-        .iter()
-        .zip(d)
-        .filter(|(_, v)| **v != 0.0)
-        .map(|(n, v)| format!("{n} {v:+}"))
-        .collect();
-    if parts.is_empty() {
-        "no perturbation".into()
-    } else {
-        parts.join(", ")
-    }
-}
-
-#[derive(Serialize)]
-struct Times {
-    touchdown: f64,
-    bottom: f64,
-    liftoff: f64,
-    apex: f64,
-}
-
-#[derive(Serialize)]
-struct StepView<'a> {
-    #[serde(flatten)]
-    step: &'a SimStep,
-    /// Event times since the step's start apex.
-    times: Times,
-    foot: [f64; 2],
-}
-
-#[derive(Serialize)]
-struct StopView {
-    step: usize,
-    code: String,
-    #[serde(flatten)]
-    detail: serde_json::Value,
-}
-
-#[derive(Serialize)]
-struct Report<'a> {
-    problem: &'a str,
-    policy: Policy,
-    steps_requested: usize,
-    initial: Apex<f64>,
-    disturbances: &'a [Disturbance],
-    steps: Vec<StepView<'a>>,
-    completed: bool,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    reason: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    stop: Option<StopView>,
-    #[serde(skip)]
-    chart: [&'static str; 4],
-    #[serde(skip)]
-    perturbation: [f64; 5],
-}
-
-impl<'a> Report<'a> {
-    fn new(map: &'a TargetMap, run: &'a Run, config: &'a RunConfig) -> Report<'a> {
-        let (perturbation, disturbances, steps_requested) =
-            (config.initial.0, &config.disturbances[..], config.steps);
-        Report {
-            problem: &map.problem.name,
-            policy: run.policy,
-            steps_requested,
-            initial: run.initial,
-            disturbances,
-            steps: run
-                .steps
-                .iter()
-                .map(|s| StepView {
-                    step: s,
-                    times: Times {
-                        touchdown: s.record.touchdown.t,
-                        bottom: s.record.bottom.t,
-                        liftoff: s.record.liftoff.t,
-                        apex: s.record.apex_time,
-                    },
-                    foot: s.record.foot,
-                })
-                .collect(),
-            completed: run.completed,
-            reason: run.stopped.as_ref().map(|s| stop_of(&s.reason).1),
-            stop: run.stopped.as_ref().map(|s| {
-                let (code, _, detail) = stop_of(&s.reason);
-                StopView {
-                    step: s.step,
-                    code,
-                    detail,
-                }
-            }),
-            chart: map.chart.names(),
-            perturbation,
-        }
     }
 }
 
@@ -511,84 +458,6 @@ fn render(r: &Report) -> String {
         }
     }
     s
-}
-
-/// One CSV row per step (flat: the csv crate does not nest).
-#[derive(Serialize)]
-struct CsvRow {
-    step: usize,
-    planned: bool,
-    start_time: f64,
-    theta: f64,
-    phi: f64,
-    kc: f64,
-    kd: f64,
-    x: f64,
-    xd: f64,
-    y: f64,
-    yd: f64,
-    z: f64,
-    ref_x: f64,
-    ref_xd: f64,
-    ref_y: f64,
-    ref_yd: f64,
-    ref_z: f64,
-    distance: f64,
-    touchdown: f64,
-    bottom: f64,
-    liftoff: f64,
-    apex_time: f64,
-    foot_x: f64,
-    foot_y: f64,
-    disturbed: bool,
-}
-
-fn csv_bytes(run: &Run) -> Result<Vec<u8>, csv::Error> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for s in &run.steps {
-        let r = &s.record;
-        w.serialize(CsvRow {
-            step: s.step,
-            planned: s.planned,
-            start_time: s.start_time,
-            theta: s.controls.theta,
-            phi: s.controls.phi,
-            kc: s.controls.kc,
-            kd: s.controls.kd,
-            x: s.apex.x,
-            xd: s.apex.xd,
-            y: s.apex.y,
-            yd: s.apex.yd,
-            z: s.apex.z,
-            ref_x: s.reference.x,
-            ref_xd: s.reference.xd,
-            ref_y: s.reference.y,
-            ref_yd: s.reference.yd,
-            ref_z: s.reference.z,
-            distance: s.distance,
-            touchdown: r.touchdown.t,
-            bottom: r.bottom.t,
-            liftoff: r.liftoff.t,
-            apex_time: r.apex_time,
-            foot_x: r.foot[0],
-            foot_y: r.foot[1],
-            disturbed: s.disturbance.is_some(),
-        })?;
-    }
-    w.into_inner()
-        .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
-}
-
-#[derive(Serialize)]
-struct StudyReport<'a> {
-    problem: &'a str,
-    steps: usize,
-    runs: usize,
-    seed: u64,
-    noise: Apex<f64>,
-    initial: Apex<f64>,
-    disturbances: &'a [Disturbance],
-    policies: Vec<PolicyStudy>,
 }
 
 fn study(

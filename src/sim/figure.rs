@@ -2,10 +2,9 @@
 //! (upper panel) and from the side (lower panel), flight in blue and stance in red, apexes as
 //! circles, feet as asterisks, the reference dashed.
 //!
-//! Owns the dense samples of a run and their drawing. Samples come from the model's own
-//! integrator: each step is recorded again from the same start apex and controls with a finer
-//! [`Accuracy`] (more grid states of the same scheme), flight from the analytic parabola of
-//! the [`StepRecord`]. It must not solve or decide anything about the run; it writes a figure
+//! Owns the drawing of a run. Samples come from [`super::trajectory::dense_records`] (the
+//! model's own integrator at a finer accuracy), flight from the analytic parabola of the
+//! [`StepRecord`]. It must not solve or decide anything about the run; it writes a figure
 //! only through [`crate::plot::write_atomically`], so a reader never sees half a file.
 
 use std::path::Path;
@@ -14,16 +13,13 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use thiserror::Error;
 
+use super::trajectory::FLIGHT_SAMPLES;
 use super::{Run, Simulator};
 use crate::model::{DomainError, StepRecord};
 use crate::plot::{self, FAMILY, FLIGHT, Format, REFERENCE, STANCE};
 
 /// Figure size in pixels (PNG) or user units (SVG).
 pub const SIZE: (u32, u32) = (1000, 800);
-/// How many times finer than the tolerance asks the dense samples' grid is.
-const DENSE: u32 = 8;
-/// Samples per flight arc.
-const FLIGHT_SAMPLES: usize = 32;
 
 /// Why a figure could not be made.
 #[derive(Debug, Error)]
@@ -113,20 +109,11 @@ impl Figure {
     /// Dense samples of `run` and of the reference gait for as many steps.
     pub fn of_run(sim: &Simulator, run: &Run, title: &str) -> Result<Figure, FigureError> {
         let map = sim.map();
-        // DENSE is within the integrator's range of multipliers (a constant below it).
-        let accuracy = map
-            .slip
-            .accuracy
-            .refined(DENSE)
-            .unwrap_or(map.slip.accuracy);
-        let dense = map.slip.clone().with_accuracy(accuracy);
+        let dense = super::trajectory::dense_slip(&map.slip);
         let g = map.slip.params.gravity();
         let mut traj = Trajectory::default();
-        for s in &run.steps {
-            let r = dense.records_in(map.chart, &s.start, &[s.chart_controls])?;
-            for rec in &r {
-                traj.push(rec, g);
-            }
+        for rec in &super::trajectory::dense_records(sim, run)? {
+            traj.push(rec, g);
         }
         let mut reference = Trajectory::default();
         let k = run.steps.len().max(1);

@@ -11,7 +11,9 @@
 //! except the figure writer, which only ever replaces a whole file.
 
 pub mod figure;
+pub mod report;
 pub mod robust;
+pub mod trajectory;
 
 use serde::Serialize;
 use thiserror::Error;

@@ -1,0 +1,214 @@
+//! The documents of `slipc simulate`: a run's report (`--json`), its one-row-per-step CSV,
+//! and a robustness study's report, built from the library's records.
+//!
+//! Owns the shape of these documents (their keys and CSV columns, docs/cli.md); the CLI only
+//! picks one and prints it. It must not run anything: it reads a [`Run`], a study's results
+//! and the dense [`Sample`]s it is handed.
+
+use serde::Serialize;
+
+use super::robust::PolicyStudy;
+use super::trajectory::Sample;
+use super::{Disturbance, Policy, Run, RunConfig, SimStep};
+use crate::lower::TargetMap;
+use crate::model::Apex;
+
+/// `name +delta, …` of the nonzero deltas, or `no perturbation`.
+pub fn describe(d: &[f64; 5]) -> String {
+    let parts: Vec<String> = Apex::<f64>::NAMES
+        .iter()
+        .zip(d)
+        .filter(|(_, v)| **v != 0.0)
+        .map(|(n, v)| format!("{n} {v:+}"))
+        .collect();
+    if parts.is_empty() {
+        "no perturbation".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
+/// Event times of a step since its start apex (s).
+#[derive(Debug, Serialize)]
+pub struct Times {
+    pub touchdown: f64,
+    pub bottom: f64,
+    pub liftoff: f64,
+    pub apex: f64,
+}
+
+/// One step as documented: the step's record, its event times and foot.
+#[derive(Debug, Serialize)]
+pub struct StepView<'a> {
+    #[serde(flatten)]
+    pub step: &'a SimStep,
+    /// Event times since the step's start apex.
+    pub times: Times,
+    pub foot: [f64; 2],
+}
+
+/// Where and why a run stopped: the step, a stable code and its detail (the CLI translates
+/// the library's reason into its failure contract and hands it back here).
+#[derive(Debug, Serialize)]
+pub struct StopView {
+    pub step: usize,
+    pub code: String,
+    #[serde(flatten)]
+    pub detail: serde_json::Value,
+}
+
+/// The report of one closed-loop run.
+#[derive(Debug, Serialize)]
+pub struct Report<'a> {
+    pub problem: &'a str,
+    pub policy: Policy,
+    pub steps_requested: usize,
+    pub initial: Apex<f64>,
+    pub disturbances: &'a [Disturbance],
+    pub steps: Vec<StepView<'a>>,
+    pub completed: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop: Option<StopView>,
+    /// The dense samples, when asked for (`--trajectory`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<&'a [Sample]>,
+    /// The names of the problem's chart controls.
+    #[serde(skip)]
+    pub chart: [&'static str; 4],
+    /// The initial perturbation's deltas.
+    #[serde(skip)]
+    pub perturbation: [f64; 5],
+}
+
+impl<'a> Report<'a> {
+    /// The report of `run`; `stop` is the reason it stopped early, already told in words
+    /// (the run's own reason is the library's; the CLI's contract may retell it).
+    pub fn new(
+        map: &'a TargetMap,
+        run: &'a Run,
+        config: &'a RunConfig,
+        stop: Option<(String, String, serde_json::Value)>,
+        trajectory: Option<&'a [Sample]>,
+    ) -> Report<'a> {
+        let (reason, stop) = match (stop, &run.stopped) {
+            (Some((code, words, detail)), Some(s)) => (
+                Some(words),
+                Some(StopView {
+                    step: s.step,
+                    code,
+                    detail,
+                }),
+            ),
+            _ => (None, None),
+        };
+        Report {
+            problem: &map.problem.name,
+            policy: run.policy,
+            steps_requested: config.steps,
+            initial: run.initial,
+            disturbances: &config.disturbances,
+            steps: run
+                .steps
+                .iter()
+                .map(|s| StepView {
+                    step: s,
+                    times: Times {
+                        touchdown: s.record.touchdown.t,
+                        bottom: s.record.bottom.t,
+                        liftoff: s.record.liftoff.t,
+                        apex: s.record.apex_time,
+                    },
+                    foot: s.record.foot,
+                })
+                .collect(),
+            completed: run.completed,
+            reason,
+            stop,
+            trajectory,
+            chart: map.chart.names(),
+            perturbation: config.initial.0,
+        }
+    }
+}
+
+/// One CSV row per step (flat: the csv crate does not nest).
+#[derive(Serialize)]
+struct CsvRow {
+    step: usize,
+    planned: bool,
+    start_time: f64,
+    theta: f64,
+    phi: f64,
+    kc: f64,
+    kd: f64,
+    x: f64,
+    xd: f64,
+    y: f64,
+    yd: f64,
+    z: f64,
+    ref_x: f64,
+    ref_xd: f64,
+    ref_y: f64,
+    ref_yd: f64,
+    ref_z: f64,
+    distance: f64,
+    touchdown: f64,
+    bottom: f64,
+    liftoff: f64,
+    apex_time: f64,
+    foot_x: f64,
+    foot_y: f64,
+    disturbed: bool,
+}
+
+/// One CSV row per step of `run`.
+pub fn steps_csv(run: &Run) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for s in &run.steps {
+        let r = &s.record;
+        w.serialize(CsvRow {
+            step: s.step,
+            planned: s.planned,
+            start_time: s.start_time,
+            theta: s.controls.theta,
+            phi: s.controls.phi,
+            kc: s.controls.kc,
+            kd: s.controls.kd,
+            x: s.apex.x,
+            xd: s.apex.xd,
+            y: s.apex.y,
+            yd: s.apex.yd,
+            z: s.apex.z,
+            ref_x: s.reference.x,
+            ref_xd: s.reference.xd,
+            ref_y: s.reference.y,
+            ref_yd: s.reference.yd,
+            ref_z: s.reference.z,
+            distance: s.distance,
+            touchdown: r.touchdown.t,
+            bottom: r.bottom.t,
+            liftoff: r.liftoff.t,
+            apex_time: r.apex_time,
+            foot_x: r.foot[0],
+            foot_y: r.foot[1],
+            disturbed: s.disturbance.is_some(),
+        })?;
+    }
+    w.into_inner()
+        .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
+}
+
+/// The report of a robustness study.
+#[derive(Debug, Serialize)]
+pub struct StudyReport<'a> {
+    pub problem: &'a str,
+    pub steps: usize,
+    pub runs: usize,
+    pub seed: u64,
+    pub noise: Apex<f64>,
+    pub initial: Apex<f64>,
+    pub disturbances: &'a [Disturbance],
+    pub policies: Vec<PolicyStudy>,
+}
