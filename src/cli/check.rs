@@ -20,17 +20,42 @@ pub struct CheckArgs {
     /// Print the stable JSON document instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub gains: super::gains::GainsArgs,
 }
 
-pub fn run(a: &CheckArgs, out: &mut dyn Write) -> Result<i32, Failure> {
+pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
+    crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
+        .map_err(|e| Failure::argument(e.to_string()))?;
     let l = load::load(&a.spec, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let report = check(&map);
+    let gains = a
+        .gains
+        .wanted()
+        .then(|| crate::deadbeat::gains::at_reference(&map));
+    if let Some(g) = &gains {
+        super::gains::write(&a.gains, g, a.json, err)?;
+    }
     let text = if a.json {
-        pretty(&document(&report)) + "\n"
+        let mut doc = document(&report);
+        if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
+            let (value, error) = super::gains::to_json(g);
+            obj.insert("gains".into(), value);
+            if let Some(e) = error {
+                obj.insert("gains_error".into(), e);
+            }
+        }
+        pretty(&doc) + "\n"
     } else {
-        render(&report)
+        let mut t = render(&report);
+        if a.gains.gains
+            && let Some(g) = &gains
+        {
+            t += &super::gains::render(g);
+        }
+        t
     };
     let _ = out.write_all(text.as_bytes());
     Ok(if report.holds { 0 } else { 1 })

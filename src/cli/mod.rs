@@ -12,6 +12,7 @@
 mod check;
 mod compile;
 mod domain;
+mod gains;
 mod gait;
 mod limits;
 mod load;
@@ -111,11 +112,11 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         }
     };
     let result = match &cli.command {
-        Command::Check(a) => check::run(a, out),
+        Command::Check(a) => check::run(a, out, err),
         Command::Compile(a) => compile::run(a, out),
         Command::Gait(a) => gait::run(a, out),
         Command::Map(a) => map::run(a, out).map(|()| 0),
-        Command::Solve(a) => solve::run(a, out),
+        Command::Solve(a) => solve::run(a, out, err),
         Command::Simulate(a) => simulate::run(a, out, err),
         Command::Domain(a) => domain::run(a, out, err),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),

@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use super::load::{self, color};
 use super::output::{Failure, document, pretty};
+use crate::deadbeat::gains::GainsAt;
 use crate::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
 use crate::model::Apex;
 use crate::solve::Stop;
@@ -25,6 +26,8 @@ pub struct SolveArgs {
     /// Print the stable JSON document instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub gains: super::gains::GainsArgs,
 }
 
 #[derive(Serialize)]
@@ -37,10 +40,12 @@ struct SolveReport<'a> {
     reference_apexes: &'a [Apex<f64>],
 }
 
-pub fn run(a: &SolveArgs, out: &mut dyn Write) -> Result<i32, Failure> {
+pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     let perturbation = Perturbation::parse(&a.perturb)
         .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
     super::limits::deltas("--perturb", &Apex::<f64>::NAMES, &perturbation.0)?;
+    crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
+        .map_err(|e| Failure::argument(e.to_string()))?;
     let l = load::load(&a.spec, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
@@ -54,10 +59,30 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write) -> Result<i32, Failure> {
                 solution: &sol,
                 reference_apexes: &map.reference_apexes,
             };
+            let gains = a.gains.wanted().then(|| {
+                crate::deadbeat::gains::gains(&map, &x0, &sol.unknowns, GainsAt::Solution)
+            });
+            if let Some(g) = &gains {
+                super::gains::write(&a.gains, g, a.json, err)?;
+            }
             let text = if a.json {
-                pretty(&document(&r)) + "\n"
+                let mut doc = document(&r);
+                if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
+                    let (value, error) = super::gains::to_json(g);
+                    obj.insert("gains".into(), value);
+                    if let Some(e) = error {
+                        obj.insert("gains_error".into(), e);
+                    }
+                }
+                pretty(&doc) + "\n"
             } else {
-                render(&r, &map.chart.names(), map.slip.params.leg())
+                let mut t = render(&r, &map.chart.names(), map.slip.params.leg());
+                if a.gains.gains
+                    && let Some(g) = &gains
+                {
+                    t += &super::gains::render(g);
+                }
+                t
             };
             let _ = out.write_all(text.as_bytes());
             Ok(0)

@@ -8,6 +8,7 @@
 //! through the target map and the model's records.
 
 pub mod conditions;
+pub mod gains;
 pub mod law;
 
 pub use conditions::{CheckReport, ConditionReport, Margin, check};
