@@ -113,6 +113,138 @@ pub fn unit_value(factors: &[(String, i32)]) -> Option<(f64, Dim)> {
     Some((scale, dim))
 }
 
+/// Why a command-line value could not be read as a quantity.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum QuantityError {
+    /// Not a number with a unit; `column` is 1-based in the text.
+    #[error("`{text}`: {message} (column {column}); {hint}")]
+    Syntax {
+        text: String,
+        column: usize,
+        message: String,
+        hint: String,
+    },
+    #[error("`{text}` is {found}, but {expected} is expected")]
+    Dimension {
+        text: String,
+        found: Dim,
+        expected: Dim,
+    },
+    #[error("`{text}` is not finite in SI units")]
+    NotFinite { text: String },
+}
+
+/// The SI value of a quantity written on a command line (`5cm`, `-0.03m/s`, `27deg`): a bare
+/// number is already SI (radians for angles); a unit must have the `expected` dimension. The
+/// units are the spec's (the grammar's `quantity`), never reinterpreted.
+pub fn si_value(text: &str, expected: Dim) -> Result<f64, QuantityError> {
+    let (value, unit) = crate::syntax::parse::parse_quantity(text).map_err(|d| {
+        let column = text[..d.span.start.min(text.len())].chars().count() + 1;
+        let hint = if d.code == crate::diag::Code::BadUnit {
+            unit_hint(text.trim().trim_start_matches(['-', '+']))
+        } else {
+            "write a number, optionally with a unit, e.g. `0.05`, `5cm`, `-0.03m/s`, `27deg`"
+                .to_string()
+        };
+        QuantityError::Syntax {
+            text: text.to_string(),
+            column,
+            message: d.message.clone(),
+            hint,
+        }
+    })?;
+    let (scale, dim) = match &unit {
+        None => (1.0, expected),
+        Some(u) => unit_value(&u.factors).ok_or_else(|| QuantityError::Syntax {
+            text: text.to_string(),
+            column: 1,
+            message: format!("`{}` is not a unit", u.text),
+            hint: unit_hint(&u.text),
+        })?,
+    };
+    if dim != expected {
+        return Err(QuantityError::Dimension {
+            text: text.to_string(),
+            found: dim,
+            expected,
+        });
+    }
+    let v = value * scale;
+    if !v.is_finite() {
+        return Err(QuantityError::NotFinite {
+            text: text.to_string(),
+        });
+    }
+    Ok(v)
+}
+
+/// Units people write that the language spells differently, with what to write instead.
+const MISTAKES: &[(&str, &str)] = &[
+    (
+        "h",
+        "hours are not a unit here: write speeds in m/s (1 km/h = 1/3.6 m/s)",
+    ),
+    (
+        "hr",
+        "hours are not a unit here: write speeds in m/s (1 km/h = 1/3.6 m/s)",
+    ),
+    ("min", "minutes are not a unit here: write times in s"),
+    ("sec", "write seconds as `s`"),
+    ("g", "grams are not a unit here: write masses in kg"),
+    ("degree", "write degrees as `deg`"),
+    ("degrees", "write degrees as `deg`"),
+    ("radians", "write radians as `rad` (or a bare number)"),
+    ("kph", "write speeds in m/s (1 km/h = 1/3.6 m/s)"),
+    ("mph", "write speeds in m/s (1 mph = 0.44704 m/s)"),
+];
+
+/// A hint for a unit that does not read: `text` is the unit as written (possibly with the
+/// number before it). Powers written without `^` (`m/s2`) get the spelling with it; common
+/// foreign units (`km/h`, `g`, `min`) say what to write instead; otherwise the atoms are
+/// listed.
+pub fn unit_hint(text: &str) -> String {
+    let unit: String = text
+        .trim_start_matches(|c: char| c.is_ascii_digit() || ".+-eE ".contains(c))
+        .to_string();
+    // `s2` -> `s^2`: a letter directly followed by digits.
+    let mut fixed = String::new();
+    let mut prev_alpha = false;
+    for c in unit.chars() {
+        if c.is_ascii_digit() && prev_alpha {
+            fixed.push('^');
+        }
+        prev_alpha = c.is_ascii_alphabetic();
+        fixed.push(c);
+    }
+    if fixed != unit && unit_factors(&fixed).is_some() {
+        return format!("powers are written with `^`: did you mean `{fixed}`?");
+    }
+    for atom in unit.split(['/', '*', '^']) {
+        if let Some((_, h)) = MISTAKES.iter().find(|(m, _)| *m == atom) {
+            return (*h).to_string();
+        }
+    }
+    let atoms: Vec<&str> = UNITS.iter().map(|u| u.0).collect();
+    format!(
+        "units are products of {} with `/` and whole powers `^n`, e.g. `m/s^2`, `kN/m`",
+        atoms.join(", ")
+    )
+}
+
+/// `m/s^2` as `(atom, power)` factors, if every atom is known (the grammar's unit rule).
+pub fn unit_factors(text: &str) -> Option<Vec<(String, i32)>> {
+    let mut out = Vec::new();
+    for (k, f) in text.split('/').enumerate() {
+        let (atom, power) = match f.split_once('^') {
+            Some((a, p)) => (a, p.parse::<i32>().ok().filter(|p| p.abs() <= 9)?),
+            None => (f, 1),
+        };
+        UNITS.iter().find(|u| u.0 == atom)?;
+        out.push((atom.to_string(), if k == 0 { power } else { -power }));
+    }
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -171,11 +171,12 @@ fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
             .find(|&(_, c)| c == ':')
             .map(|(k, _)| k)
             .ok_or_else(bad)?;
-        let num = |s: &str| s.trim().parse::<f64>().ok().filter(|v| v.is_finite());
-        let (from, to) = (
-            num(&range[..cut]).ok_or_else(bad)?,
-            num(&range[cut + 1..]).ok_or_else(bad)?,
-        );
+        let dim = crate::deadbeat::law::APEX_DIMS[index];
+        let num = |s: &str| {
+            crate::check::units::si_value(s.trim(), dim)
+                .map_err(|e| Failure::argument(format!("--slice: {name}: {e}")))
+        };
+        let (from, to) = (num(&range[..cut])?, num(&range[cut + 1..])?);
         super::limits::deltas("--slice", &[name, name], &[from, to])?;
         Ok(Axis {
             name: name.to_string(),

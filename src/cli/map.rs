@@ -8,6 +8,11 @@ use serde::Serialize;
 
 use super::output::{Failure, document, num, pretty};
 use crate::check::spec::Spring;
+use crate::check::units::{Dim, si_value};
+use crate::deadbeat::law::APEX_DIMS;
+
+/// The dimensions of a step's controls `theta, phi, kc, kd`: angles, then stiffnesses.
+const CONTROL_DIMS: [Dim; 4] = [Dim::NONE, Dim::NONE, Dim::STIFFNESS, Dim::STIFFNESS];
 use crate::model::{Accuracy, Apex, Controls, Params, Slip};
 
 #[derive(Debug, Args)]
@@ -24,15 +29,15 @@ pub struct MapArgs {
     /// per step: the horizon is the number of `--controls`.
     #[arg(long, required = true, allow_hyphen_values = true)]
     pub controls: Vec<String>,
-    /// Body mass (kg).
-    #[arg(long, default_value_t = 72.7)]
-    pub mass: f64,
-    /// Leg rest length (m).
-    #[arg(long, default_value_t = 0.97)]
-    pub leg: f64,
-    /// Gravity (m/s²).
-    #[arg(long, default_value_t = 9.81)]
-    pub gravity: f64,
+    /// Body mass (kg, or with a unit), without a spec (default 72.7 kg, the sprinter).
+    #[arg(long, allow_hyphen_values = true)]
+    pub mass: Option<String>,
+    /// Leg rest length (m, or with a unit), without a spec (default 0.97 m).
+    #[arg(long, allow_hyphen_values = true)]
+    pub leg: Option<String>,
+    /// Gravity (m/s², or with a unit), without a spec (default 9.81 m/s^2).
+    #[arg(long, allow_hyphen_values = true)]
+    pub gravity: Option<String>,
     /// Bound on each step's apex position error (m), from 1e-13 to 1e-3.
     #[arg(long, default_value_t = Accuracy::default().tolerance)]
     pub tolerance: f64,
@@ -41,7 +46,14 @@ pub struct MapArgs {
     pub json: bool,
 }
 
-fn numbers(what: &str, text: &str, names: &[&str], angles: usize) -> Result<Vec<f64>, Failure> {
+/// Comma-separated quantities with the dimensions `dims` (bare numbers SI, radians for
+/// angles; units as in a spec: `27deg`, `18.773kN/m`, `5cm`).
+fn numbers(
+    what: &str,
+    text: &str,
+    names: &[&str],
+    dims: &[crate::check::units::Dim],
+) -> Result<Vec<f64>, Failure> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != names.len() {
         return Err(Failure::argument(format!(
@@ -53,22 +65,10 @@ fn numbers(what: &str, text: &str, names: &[&str], angles: usize) -> Result<Vec<
     }
     parts
         .iter()
-        .zip(names)
-        .enumerate()
-        .map(|(i, (p, name))| {
-            let (body, scale) = match p.strip_suffix("deg") {
-                Some(b) if i < angles => (b.trim(), std::f64::consts::PI / 180.0),
-                _ => (*p, 1.0),
-            };
-            body.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .map(|v| v * scale)
-                .ok_or_else(|| {
-                    Failure::argument(format!(
-                        "--{what}: `{p}` is not a finite number (component {name})"
-                    ))
-                })
+        .zip(names.iter().zip(dims))
+        .map(|(p, (name, dim))| {
+            crate::check::units::si_value(p, *dim)
+                .map_err(|e| Failure::argument(format!("--{what}: component {name}: {e}")))
         })
         .collect()
 }
@@ -106,8 +106,19 @@ fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
 }
 
 pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
+    let given = [
+        ("--mass", &a.mass),
+        ("--leg", &a.leg),
+        ("--gravity", &a.gravity),
+    ];
     let (params, law) = match &a.spec {
         Some(path) => {
+            if let Some((flag, _)) = given.iter().find(|(_, v)| v.is_some()) {
+                return Err(Failure::argument(format!(
+                    "{flag} describes the model without a spec, but {} gives its own model: drop {flag}, or the spec",
+                    path.display()
+                )));
+            }
             let l = super::load::load(path, super::load::color() && !a.json)?;
             let m = match &a.model {
                 Some(n) => l.spec.model(n),
@@ -125,18 +136,27 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
             })?;
             (m.params, m.spring.clone())
         }
-        None => (
-            Params::new(a.mass, a.leg, a.gravity).map_err(|e| Failure::argument(e.to_string()))?,
-            Spring::Linear,
-        ),
+        None => {
+            let value = |flag: &str, v: &Option<String>, default: f64, dim: Dim| match v {
+                Some(t) => si_value(t, dim).map_err(|e| Failure::argument(format!("{flag}: {e}"))),
+                None => Ok(default),
+            };
+            let mass = value("--mass", &a.mass, 72.7, Dim::MASS)?;
+            let leg = value("--leg", &a.leg, 0.97, Dim::LENGTH)?;
+            let gravity = value("--gravity", &a.gravity, 9.81, Dim::ACCELERATION)?;
+            (
+                Params::new(mass, leg, gravity).map_err(|e| Failure::argument(e.to_string()))?,
+                Spring::Linear,
+            )
+        }
     };
-    let x = numbers("apex", &a.apex, &Apex::<f64>::NAMES, 0)?;
+    let x = numbers("apex", &a.apex, &Apex::<f64>::NAMES, &APEX_DIMS)?;
     let x0 = Apex::from_array([x[0], x[1], x[2], x[3], x[4]]);
     let us = a
         .controls
         .iter()
         .map(|c| {
-            numbers("controls", c, &Controls::<f64>::NAMES, 2)
+            numbers("controls", c, &Controls::<f64>::NAMES, &CONTROL_DIMS)
                 .map(|u| Controls::from_array([u[0], u[1], u[2], u[3]]))
         })
         .collect::<Result<Vec<_>, _>>()?;

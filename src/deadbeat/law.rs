@@ -7,6 +7,7 @@ use nalgebra::DVector;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::check::units::{Dim, si_value};
 use crate::lower::TargetMap;
 use crate::model::{Apex, Controls};
 use crate::solve::{
@@ -17,29 +18,50 @@ use crate::solve::{
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Perturbation(pub [f64; 5]);
 
+/// The dimension of each apex component `(x, xd, y, yd, z)`: lengths and speeds.
+pub const APEX_DIMS: [Dim; 5] = [
+    Dim::LENGTH,
+    Dim::SPEED,
+    Dim::LENGTH,
+    Dim::SPEED,
+    Dim::LENGTH,
+];
+
+/// An apex component's delta read from `name=value`, with its unit (`5cm`, `-0.03m/s`; bare
+/// numbers are m and m/s): the component's index and its SI value.
+pub fn apex_delta(part: &str) -> Result<(usize, f64), String> {
+    let (name, value) = part
+        .split_once('=')
+        .ok_or_else(|| format!("`{part}` is not `name=delta` (names: x, xd, y, yd, z)"))?;
+    let i = Apex::<f64>::NAMES
+        .iter()
+        .position(|n| *n == name.trim())
+        .ok_or_else(|| {
+            format!(
+                "`{}` is not an apex component (x, xd, y, yd, z)",
+                name.trim()
+            )
+        })?;
+    let v = si_value(value.trim(), APEX_DIMS[i]).map_err(|e| format!("{}: {e}", name.trim()))?;
+    Ok((i, v))
+}
+
 impl Perturbation {
-    /// Parse `name=delta,…` with names `x, xd, y, yd, z`.
+    /// Parse `name=delta,…` with names `x, xd, y, yd, z`, e.g. `y=5cm,xd=-0.03`. A component
+    /// named twice is refused (neither value would be the user's whole intent).
     pub fn parse(text: &str) -> Result<Perturbation, String> {
         let mut d = [0.0; 5];
+        let mut seen = [false; 5];
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-            let (name, value) = part
-                .split_once('=')
-                .ok_or_else(|| format!("`{part}` is not `name=delta` (names: x, xd, y, yd, z)"))?;
-            let i = Apex::<f64>::NAMES
-                .iter()
-                .position(|n| *n == name.trim())
-                .ok_or_else(|| {
-                    format!(
-                        "`{}` is not an apex component (x, xd, y, yd, z)",
-                        name.trim()
-                    )
-                })?;
-            d[i] = value
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| format!("`{}` is not a finite number", value.trim()))?;
+            let (i, v) = apex_delta(part)?;
+            if seen[i] {
+                return Err(format!(
+                    "`{}` is given twice in `{text}`: give each component once",
+                    Apex::<f64>::NAMES[i]
+                ));
+            }
+            seen[i] = true;
+            d[i] = v;
         }
         Ok(Perturbation(d))
     }

@@ -29,6 +29,7 @@ pub struct Noise(pub [f64; 5]);
 impl Noise {
     /// `SIGMA` for all five components, or `name=sigma,…` (others 0), e.g. `y=0.01,xd=0.005`.
     pub fn parse(text: &str) -> Result<Noise, String> {
+        // One bare number is every component's sigma (m and m/s alike, so no unit).
         let sigma = match text.trim().parse::<f64>() {
             Ok(s) => [s; 5],
             Err(_) => Perturbation::parse(text)?.0,

@@ -671,6 +671,67 @@ fn expr_depth_hint(e: &Expr) -> usize {
     }
 }
 
+/// A lone quantity as a command line writes one (`5cm`, `-0.03 m/s`, `27deg`, `0.05`): its
+/// number (sign applied) and unit, or a diagnostic whose span is a byte range of `text`.
+/// The grammar's own `quantity` rule reads it, so the command line and the spec agree on
+/// what a unit is.
+pub fn parse_quantity(text: &str) -> Result<(f64, Option<UnitAst>), Diagnostic> {
+    let body = text.trim_start();
+    let lead = text.len() - body.len();
+    let (sign, rest, at) = match body.strip_prefix('-') {
+        Some(r) => (
+            -1.0,
+            r.trim_start(),
+            lead + 1 + (r.len() - r.trim_start().len()),
+        ),
+        None => match body.strip_prefix('+') {
+            Some(r) => (
+                1.0,
+                r.trim_start(),
+                lead + 1 + (r.len() - r.trim_start().len()),
+            ),
+            None => (1.0, body, lead),
+        },
+    };
+    let rest = rest.trim_end();
+    let not_number = |end: usize| {
+        Diagnostic::new(Code::Syntax, at..end.max(at + 1), "expected a number")
+            .label("expected a number, e.g. `0.05`, `5cm`, `27deg`")
+    };
+    let pair = match SlipParser::parse(Rule::quantity, rest) {
+        Ok(mut pairs) => pairs.next().ok_or_else(|| not_number(text.len()))?,
+        Err(_) => return Err(not_number(text.len())),
+    };
+    let used = pair.as_str().len();
+    if used < rest.len() {
+        let tail = &rest[used..];
+        let d = Diagnostic::new(
+            Code::BadUnit,
+            at + used..at + rest.len(),
+            format!("`{tail}` is not a unit"),
+        )
+        .label("not a unit");
+        return Err(d);
+    }
+    let mut errors = Vec::new();
+    let built = Builder {
+        base: at,
+        errors: &mut errors,
+    }
+    .quantity(pair);
+    match (built, errors.pop()) {
+        (_, Some(d)) => Err(d),
+        (
+            Some(Expr {
+                kind: ExprKind::Number { value, unit },
+                ..
+            }),
+            None,
+        ) => Ok((sign * value, unit)),
+        _ => Err(not_number(text.len())),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
