@@ -7,13 +7,17 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::load::{self, color};
-use super::output::{Failure, document, pretty};
+use super::output::{Failure, pretty};
 use crate::deadbeat::{CheckReport, check};
 
 #[derive(Debug, Args)]
 pub struct CheckArgs {
     /// The spec file.
     pub spec: PathBuf,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// The problem to check (default: the first in the file).
     #[arg(long)]
     pub problem: Option<String>,
@@ -27,7 +31,7 @@ pub struct CheckArgs {
 pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
         .map_err(|e| Failure::argument(e.to_string()))?;
-    let l = load::load(&a.spec, color() && !a.json)?;
+    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let report = check(&map);
@@ -39,7 +43,7 @@ pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
         super::gains::write(&a.gains, g, a.json, err)?;
     }
     let text = if a.json {
-        let mut doc = document(&report);
+        let mut doc = l.document(&report);
         if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
             let (value, error) = super::gains::to_json(g);
             obj.insert("gains".into(), value);
@@ -49,7 +53,7 @@ pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
         }
         pretty(&doc) + "\n"
     } else {
-        let mut t = render(&report);
+        let mut t = l.echo() + &render(&report);
         if a.gains.gains
             && let Some(g) = &gains
         {

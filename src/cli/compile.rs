@@ -8,7 +8,7 @@ use clap::{Args, ValueEnum};
 use serde::Serialize;
 
 use super::load::{self, color};
-use super::output::{Failure, document, pretty};
+use super::output::{Failure, pretty};
 use crate::lower::{Equation, TargetMap, Unknown};
 use crate::model::{Apex, Controls};
 use crate::solve::{ParametrisedMap, singular_values};
@@ -23,6 +23,10 @@ pub enum Emit {
 pub struct CompileArgs {
     /// The spec file.
     pub spec: PathBuf,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// The problem to compile (default: the first in the file).
     #[arg(long)]
     pub problem: Option<String>,
@@ -152,14 +156,14 @@ fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
 
 pub fn run(a: &CompileArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     let json = a.json || a.emit == Emit::Json;
-    let l = load::load(&a.spec, color() && !json)?;
+    let l = load::load(&a.spec, &a.set, color() && !json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let r = report(&map)?;
     let text = if json {
-        pretty(&document(&r)) + "\n"
+        pretty(&l.document(&r)) + "\n"
     } else {
-        render(&r)
+        l.echo() + &render(&r)
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)

@@ -27,6 +27,10 @@ pub struct DomainArgs {
     /// The spec file.
     #[arg(required = true)]
     pub spec: Option<PathBuf>,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// The two slice axes with their delta ranges, e.g. `x=-0.5:0.5,y=-0.5:0.5`.
     #[arg(
         long,
@@ -244,8 +248,10 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         }
         None => (0..a.stripes).collect(),
     };
-    let text = std::fs::read(spec_path).map_err(|e| io(spec_path, e))?;
-    let l = load::load(spec_path, color() && !a.outputs.json)?;
+    let l = load::load(spec_path, &a.set, color() && !a.outputs.json)?;
+    // The map's identity is the checked text, overrides included: a checkpoint made with
+    // other `--set` values is another map's.
+    let text = l.source.as_bytes().to_vec();
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let mut cfg = ExploreConfig {
@@ -346,7 +352,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         Err(Halt::Error(e)) => return Err(dom(e)),
     }
     let r = out::report(&identity, &state);
-    let status = emit(&r, &identity, &a.outputs, stdout)?;
+    let status = emit(&r, &identity, &a.outputs, &l.overrides, stdout)?;
     if let (Some(shard), true) = (&a.shard, status != 0) {
         // A shard whose stripes all lie outside the domain is a finished shard all the same:
         // its result is the state file, for `slipc domain merge`.
@@ -369,6 +375,7 @@ fn emit(
     r: &Report,
     identity: &Identity,
     o: &Outputs,
+    overrides: &[crate::syntax::overrides::Override],
     stdout: &mut dyn Write,
 ) -> Result<i32, Failure> {
     if let Some(p) = &o.csv {
@@ -382,9 +389,24 @@ fn emit(
         out::write_svg(r, p).map_err(dom)?;
     }
     let text = if o.json {
-        pretty(&out::json_value(r)) + "\n"
+        let mut doc = out::json_value(r);
+        if !overrides.is_empty()
+            && let Some(obj) = doc.as_object_mut()
+        {
+            obj.insert("overrides".into(), serde_json::json!(overrides));
+        }
+        pretty(&doc) + "\n"
     } else {
-        out::summary_text(r)
+        let list: Vec<String> = overrides
+            .iter()
+            .map(|o| format!("{} = {}", o.name, o.value))
+            .collect();
+        let echo = if list.is_empty() {
+            String::new()
+        } else {
+            format!("with --set {}\n", list.join(", "))
+        };
+        echo + &out::summary_text(r)
     };
     let _ = stdout.write_all(text.as_bytes());
     Ok(if r.summary.in_domain > 0 { 0 } else { 1 })
@@ -403,7 +425,7 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Resul
     write_atomically(&m.out, &domain::state_to_bytes(&identity, &state))
         .map_err(|e| io(&m.out, e))?;
     let r = out::report(&identity, &state);
-    let status = emit(&r, &identity, &m.outputs, stdout)?;
+    let status = emit(&r, &identity, &m.outputs, &[], stdout)?;
     if status != 0 {
         let _ = writeln!(
             stderr,

@@ -8,7 +8,7 @@ use clap::Args;
 use serde::Serialize;
 
 use super::load::{self, color};
-use super::output::{Failure, document, pretty};
+use super::output::{Failure, pretty};
 use crate::gait::{Gait, GaitSummary};
 use crate::model::{Apex, Controls};
 
@@ -16,6 +16,10 @@ use crate::model::{Apex, Controls};
 pub struct GaitArgs {
     /// The spec file.
     pub spec: PathBuf,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// The gait to solve (default: every gait in the file).
     #[arg(long)]
     pub gait: Option<String>,
@@ -43,7 +47,7 @@ struct GaitsDoc {
 }
 
 pub fn run(a: &GaitArgs, out: &mut dyn Write) -> Result<i32, Failure> {
-    let l = load::load(&a.spec, color() && !a.json)?;
+    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
     let names: Vec<String> = match &a.gait {
         Some(n) => {
             if l.spec.gait(n).is_none() {
@@ -93,9 +97,9 @@ pub fn run(a: &GaitArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     }
     let doc = GaitsDoc { gaits: reports };
     let text = if a.json {
-        pretty(&document(&doc)) + "\n"
+        pretty(&l.document(&doc)) + "\n"
     } else {
-        render(&doc)
+        l.echo() + &render(&doc)
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)

@@ -8,21 +8,75 @@ use serde_json::json;
 use super::output::Failure;
 use crate::check::spec::{Problem, Spec};
 use crate::lower::{LowerError, TargetMap, pick_problem};
+use crate::syntax::overrides::Override;
 
 /// A checked spec with its text.
 pub struct Loaded {
     pub path: String,
-    /// The spec's text, for diagnostics found after checking (at the reference point).
+    /// The spec's text (with the `--set` overrides spliced in), for diagnostics found after
+    /// checking (at the reference point).
     pub source: String,
     /// Whether those diagnostics get colour.
     pub color: bool,
     pub spec: Spec,
+    /// The `--set` overrides applied, echoed in every report.
+    pub overrides: Vec<Override>,
 }
 
-/// Read and check `path`; spec errors become a failure with exit status 2.
-pub fn load(path: &Path, color: bool) -> Result<Loaded, Failure> {
-    let shown = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| Failure {
+impl Loaded {
+    /// A report's JSON document: `"schema": 1` first, then the overrides applied (when there
+    /// are any), then the report's keys.
+    pub fn document<T: serde::Serialize>(&self, body: &T) -> serde_json::Value {
+        let mut doc = super::output::document(body);
+        if !self.overrides.is_empty()
+            && let Some(obj) = doc.as_object_mut()
+        {
+            let mut out = serde_json::Map::new();
+            out.insert("schema".into(), json!(1));
+            out.insert("overrides".into(), json!(self.overrides));
+            for (k, v) in std::mem::take(obj) {
+                if k != "schema" {
+                    out.insert(k, v);
+                }
+            }
+            *obj = out;
+        }
+        doc
+    }
+
+    /// The line a text report starts with when overrides were applied.
+    pub fn echo(&self) -> String {
+        if self.overrides.is_empty() {
+            return String::new();
+        }
+        let list: Vec<String> = self
+            .overrides
+            .iter()
+            .map(|o| format!("{} = {}", o.name, o.value))
+            .collect();
+        format!("with --set {}\n", list.join(", "))
+    }
+}
+
+/// The path that means standard input.
+pub const STDIN: &str = "-";
+
+/// Read `path` (`-`: standard input), apply the `--set` overrides and check the result;
+/// spec errors become a failure with exit status 2.
+pub fn load(path: &Path, set: &[String], color: bool) -> Result<Loaded, Failure> {
+    let stdin = path.as_os_str() == STDIN;
+    let shown = if stdin {
+        "<stdin>".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let read = if stdin {
+        let mut b = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin(), &mut b).map(|_| b)
+    } else {
+        std::fs::read(path)
+    };
+    let bytes = read.map_err(|e| Failure {
         code: "io".into(),
         message: format!("cannot read {shown}: {e}"),
         line: None,
@@ -34,14 +88,44 @@ pub fn load(path: &Path, color: bool) -> Result<Loaded, Failure> {
         Ok(s) => s.to_string(),
         Err(d) => return Err(diagnostics(&d, "", &shown, color)),
     };
+    let overrides = set
+        .iter()
+        .map(|a| Override::parse(a))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| Failure::argument(format!("--set {e}")))?;
+    let (source, spans) = if overrides.is_empty() {
+        (source, Vec::new())
+    } else {
+        let ast =
+            crate::syntax::parse(&source).map_err(|d| diagnostics(&d, &source, &shown, color))?;
+        let applied = crate::syntax::overrides::apply(&source, &ast, &overrides)
+            .map_err(|e| Failure::argument(format!("--set {e}")))?;
+        (applied.source, applied.spans)
+    };
     match crate::check::check_source(&source) {
         Ok(spec) => Ok(Loaded {
             path: shown,
             source,
             color,
             spec,
+            overrides,
         }),
-        Err(d) => Err(diagnostics(&d, &source, &shown, color)),
+        Err(mut d) => {
+            // A finding in an override's text says where that text came from.
+            for x in &mut d.0 {
+                if let Some((_, k)) = spans.iter().find(|(s, _)| {
+                    s.start < x.span.end.max(x.span.start + 1) && x.span.start < s.end
+                }) {
+                    let o = &overrides[*k];
+                    let from = format!("this value was set by --set {}={}", o.name, o.value);
+                    x.hint = Some(match x.hint.take() {
+                        Some(h) => format!("{h}; {from}"),
+                        None => from,
+                    });
+                }
+            }
+            Err(diagnostics(&d, &source, &shown, color))
+        }
     }
 }
 

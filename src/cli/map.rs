@@ -19,6 +19,10 @@ use crate::model::{Accuracy, Apex, Controls, Params, Slip};
 pub struct MapArgs {
     /// A spec whose model (mass, leg, gravity, spring law) to use instead of the flags.
     pub spec: Option<std::path::PathBuf>,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// The model of the spec to use (default: its first).
     #[arg(long)]
     pub model: Option<String>,
@@ -111,6 +115,12 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
         ("--leg", &a.leg),
         ("--gravity", &a.gravity),
     ];
+    if a.spec.is_none() && !a.set.is_empty() {
+        return Err(Failure::argument(
+            "--set overrides a field of a spec: give the spec, or use --mass, --leg, --gravity",
+        ));
+    }
+    let mut loaded = None;
     let (params, law) = match &a.spec {
         Some(path) => {
             if let Some((flag, _)) = given.iter().find(|(_, v)| v.is_some()) {
@@ -119,7 +129,7 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
                     path.display()
                 )));
             }
-            let l = super::load::load(path, super::load::color() && !a.json)?;
+            let l = super::load::load(path, &a.set, super::load::color() && !a.json)?;
             let m = match &a.model {
                 Some(n) => l.spec.model(n),
                 None => l.spec.models.first(),
@@ -134,7 +144,9 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
                         .unwrap_or_default()
                 ))
             })?;
-            (m.params, m.spring.clone())
+            let model = (m.params, m.spring.clone());
+            loaded = Some(l);
+            model
         }
         None => {
             let value = |flag: &str, v: &Option<String>, default: f64, dim: Dim| match v {
@@ -192,9 +204,12 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
             .collect(),
     };
     let text = if a.json {
-        pretty(&document(&report)) + "\n"
+        match &loaded {
+            Some(l) => pretty(&l.document(&report)) + "\n",
+            None => pretty(&document(&report)) + "\n",
+        }
     } else {
-        render(&report)
+        loaded.as_ref().map(|l| l.echo()).unwrap_or_default() + &render(&report)
     };
     // A closed pipe is not an error of the computation.
     let _ = out.write_all(text.as_bytes());

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use super::load::{self, color};
-use super::output::{Failure, document, pretty};
+use super::output::{Failure, pretty};
 use crate::deadbeat::law::Perturbation;
 use crate::lower::TargetMap;
 use crate::model::{Apex, Controls};
@@ -35,6 +35,10 @@ pub enum PolicyArg {
 pub struct SimulateArgs {
     /// The spec file.
     pub spec: PathBuf,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// Deltas of the initial apex from the reference, e.g. `y=0.02,xd=-0.01` (m, m/s).
     #[arg(long, allow_hyphen_values = true, default_value = "")]
     pub perturb: String,
@@ -176,7 +180,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     }
     crate::plot::check_outputs(&[&a.spec], &files).map_err(|e| Failure::argument(e.to_string()))?;
 
-    let l = load::load(&a.spec, color() && !a.json)?;
+    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let sim = Simulator::new(&map, a.steps).map_err(|e| sim_failure(&e, &l))?;
@@ -275,9 +279,9 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         a.trajectory.then_some(&samples[..]),
     );
     let text = if a.json {
-        pretty(&document(&report)) + "\n"
+        pretty(&l.document(&report)) + "\n"
     } else {
-        render(&report)
+        l.echo() + &render(&report)
     };
     let _ = out.write_all(text.as_bytes());
     Ok(if run.completed { 0 } else { 1 })
@@ -500,9 +504,9 @@ fn study(
         policies: results,
     };
     let text = if a.json {
-        pretty(&document(&report)) + "\n"
+        pretty(&l.document(&report)) + "\n"
     } else {
-        render_study(&report)
+        l.echo() + &render_study(&report)
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)

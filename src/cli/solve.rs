@@ -7,7 +7,7 @@ use clap::Args;
 use serde::Serialize;
 
 use super::load::{self, color};
-use super::output::{Failure, document, pretty};
+use super::output::{Failure, pretty};
 use crate::deadbeat::gains::GainsAt;
 use crate::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
 use crate::model::Apex;
@@ -17,6 +17,10 @@ use crate::solve::Stop;
 pub struct SolveArgs {
     /// The spec file.
     pub spec: PathBuf,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// Deltas from the reference apex, e.g. `y=0.05,xd=-0.03` (m, m/s).
     #[arg(long, allow_hyphen_values = true, default_value = "")]
     pub perturb: String,
@@ -46,7 +50,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     super::limits::deltas("--perturb", &Apex::<f64>::NAMES, &perturbation.0)?;
     crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
         .map_err(|e| Failure::argument(e.to_string()))?;
-    let l = load::load(&a.spec, color() && !a.json)?;
+    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let x0 = perturbation.apply(&map.reference_apexes[0]);
@@ -66,7 +70,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
                 super::gains::write(&a.gains, g, a.json, err)?;
             }
             let text = if a.json {
-                let mut doc = document(&r);
+                let mut doc = l.document(&r);
                 if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
                     let (value, error) = super::gains::to_json(g);
                     obj.insert("gains".into(), value);
@@ -76,7 +80,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
                 }
                 pretty(&doc) + "\n"
             } else {
-                let mut t = render(&r, &map.chart.names(), map.slip.params.leg());
+                let mut t = l.echo() + &render(&r, &map.chart.names(), map.slip.params.leg());
                 if a.gains.gains
                     && let Some(g) = &gains
                 {

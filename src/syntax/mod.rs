@@ -6,6 +6,7 @@
 
 pub mod ast;
 pub mod format;
+pub mod overrides;
 pub mod parse;
 
 pub use ast::Ast;

@@ -732,6 +732,26 @@ pub fn parse_quantity(text: &str) -> Result<(f64, Option<UnitAst>), Diagnostic> 
     }
 }
 
+/// Whether `text` is one value or a comma-separated list of them, as a field takes (for
+/// `--set NAME=VALUE`): the number of values, or a syntax diagnostic located in `text`.
+pub fn parse_values(text: &str) -> Result<usize, Diagnostic> {
+    if let Some(d) = nesting_error(text, 0) {
+        return Err(d);
+    }
+    if let Some(at) = text.find(['\n', '\r', '#', ';']) {
+        return Err(Diagnostic::new(
+            Code::Syntax,
+            at..at + 1,
+            "a value set on the command line is one line of expressions, without `;` or comments",
+        )
+        .label("not allowed here"));
+    }
+    match SlipParser::parse(Rule::values, text) {
+        Ok(pairs) => Ok(pairs.filter(|p| p.as_rule() == Rule::expr).count()),
+        Err(e) => Err(syntax_error(&e, text, 0)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

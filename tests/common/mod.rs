@@ -60,3 +60,26 @@ pub fn rounded_to(v: Value, digits: i32, floor: f64) -> Value {
 pub fn rounded(v: Value) -> Value {
     rounded_to(v, 6, 1e-9)
 }
+
+/// [`slipc`] with `input` on standard input.
+pub fn slipc_stdin(args: &[&str], input: &str) -> (i32, String, String) {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slipc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("NO_COLOR", "1")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the slipc binary runs");
+    if let Some(mut stdin) = child.stdin.take() {
+        stdin.write_all(input.as_bytes()).expect("stdin written");
+    }
+    let out = child.wait_with_output().expect("slipc finishes");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
