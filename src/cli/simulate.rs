@@ -367,7 +367,7 @@ fn render(r: &Report) -> String {
     }
     let _ = writeln!(
         s,
-        "\n{:>4} {:>4} {:>11} {:>11} {:>10} {:>10} {:>11} {:>10} {:>11} {:>10} {:>10} {:>10}",
+        "\n{:>4} {:>4} {:>11} {:>11} {:>10} {:>10} {:>11} {:>10} {:>11} {:>10} {:>10} {:>10} {:>10}",
         "step",
         "plan",
         "theta [deg]",
@@ -379,7 +379,8 @@ fn render(r: &Report) -> String {
         "y",
         "yd",
         "z",
-        "distance"
+        "distance",
+        "criteria"
     );
     for v in &r.steps {
         let st = v.step;
@@ -387,7 +388,7 @@ fn render(r: &Report) -> String {
         let a = &st.apex;
         let _ = writeln!(
             s,
-            "{:>4} {:>4} {:>11} {:>11} {:>10} {:>10} {:>11} {:>10} {:>11} {:>10} {:>10} {:>10}",
+            "{:>4} {:>4} {:>11} {:>11} {:>10} {:>10} {:>11} {:>10} {:>11} {:>10} {:>10} {:>10} {:>10}",
             st.step,
             if st.planned { "*" } else { "" },
             fixed(u.theta.to_degrees(), 5),
@@ -399,7 +400,8 @@ fn render(r: &Report) -> String {
             fixed(a.y, 6),
             fixed(a.yd, 6),
             fixed(a.z, 6),
-            distance(st.distance)
+            distance(st.distance),
+            distance(st.criteria_distance)
         );
     }
     let _ = writeln!(
@@ -432,7 +434,7 @@ fn render(r: &Report) -> String {
     let _ = writeln!(
         s,
         "\n  plan *: a new schedule was planned at the step's start apex; times [s] since it; \
-         distance |x_j - x*_j| (m, m/s)"
+         distance |x_j - x*_j| (m, m/s), criteria |h(x_j) - h(x*_j)|"
     );
     if r.chart[0] != "theta" {
         let _ = writeln!(s, "  controls in the {} chart:", r.chart.join(", "));
@@ -572,6 +574,18 @@ fn render_study(r: &StudyReport) -> String {
                 f.mean,
                 f.q50,
                 f.q90,
+                f.max
+            );
+        }
+        if let (Some(a), Some(f)) = (&p.criteria_distance, &p.final_criteria_distance) {
+            let _ = writeln!(
+                s,
+                "  {}: in the criteria |h(x_j) - h(x*_j)|: every apex mean {:.3e}, q90 {:.3e}, max {:.3e}; final apex mean {:.3e}, max {:.3e}",
+                p.policy.name(),
+                a.mean,
+                a.q90,
+                a.max,
+                f.mean,
                 f.max
             );
         }

@@ -207,8 +207,8 @@ fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
     );
     let _ = writeln!(
         s,
-        "one-step distance |x_1 - x*_1| = {:.6e}",
-        s_.one_step_distance
+        "one-step distance |x_1 - x*_1| = {:.6e} (all five apex components); in the criteria |h(x_1) - h(x*_1)| = {:.6e}",
+        s_.one_step_distance, s_.one_step_criteria_distance
     );
     let st = &s_.stats;
     let _ = writeln!(

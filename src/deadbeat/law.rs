@@ -86,8 +86,13 @@ pub struct Solution {
     pub residual: f64,
     /// The same at the problem's own accuracy, scaled as Newton saw it.
     pub scaled_residual: f64,
-    /// `‖x_1 - x*_1‖`, the distance from one-step correction (Figs. 7, 9).
+    /// `‖x_1 - x*_1‖`, the distance from one-step correction (Figs. 7, 9), over all five
+    /// apex components (m and m/s mixed).
     pub one_step_distance: f64,
+    /// `‖h(x_1) - h(x*_1)‖`, the same measured in the problem's criteria: 0 when the first
+    /// step alone corrects what the problem corrects (a path problem ignores along-track
+    /// drift, which the five-component distance counts).
+    pub one_step_criteria_distance: f64,
     pub stats: ContinuationStats,
     #[serde(skip)]
     pub unknowns: DVector<f64>,
@@ -180,6 +185,10 @@ pub fn finish(
         .get(1)
         .map(|a| a.distance(&map.reference_apexes[1]))
         .unwrap_or(f64::INFINITY);
+    let one_step_criteria_distance = apexes
+        .get(1)
+        .map(|a| criteria_distance(map, a, &map.reference_apexes[1]))
+        .unwrap_or(f64::INFINITY);
     Solution {
         controls: cs
             .iter()
@@ -190,7 +199,20 @@ pub fn finish(
         residual,
         scaled_residual: scaled,
         one_step_distance,
+        one_step_criteria_distance,
         stats,
         unknowns: u,
     }
+}
+
+/// `‖h(a) - h(b)‖` over the problem's criteria (SI units, mixed as the criteria are): how far
+/// apex `a` is from `b` in what the problem corrects.
+pub fn criteria_distance(map: &TargetMap, a: &Apex<f64>, b: &Apex<f64>) -> f64 {
+    (0..map.problem.criteria.len())
+        .map(|i| {
+            let d = map.criterion_value(i, a) - map.criterion_value(i, b);
+            d * d
+        })
+        .sum::<f64>()
+        .sqrt()
 }

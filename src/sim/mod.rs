@@ -98,6 +98,9 @@ pub struct SimStep {
     pub reference: Apex<f64>,
     /// `‖apex - reference‖` (m and m/s mixed, as in Fig. 7).
     pub distance: f64,
+    /// The same in the problem's criteria, `‖h(apex) - h(reference)‖` (a path problem does
+    /// not count along-track drift).
+    pub criteria_distance: f64,
     /// The controls applied, in the paper's angles.
     pub controls: Controls<f64>,
     /// The same in the problem's chart.
@@ -349,6 +352,7 @@ impl Simulator {
                 apex: reached,
                 reference,
                 distance: reached.distance(&reference),
+                criteria_distance: law::criteria_distance(base, &reached, &reference),
                 controls: record.controls,
                 chart_controls: c,
                 start_time: time,

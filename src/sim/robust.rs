@@ -98,6 +98,8 @@ pub struct RunOutcome {
     pub code: Option<String>,
     /// The distance of every apex reached to its reference.
     pub distances: Vec<f64>,
+    /// The same in the problem's criteria.
+    pub criteria_distances: Vec<f64>,
 }
 
 /// The study's result for one policy.
@@ -114,6 +116,10 @@ pub struct PolicyStudy {
     pub distance: Option<Summary>,
     /// Distances of the last apex of the runs that completed.
     pub final_distance: Option<Summary>,
+    /// Distances of every apex reached in the problem's criteria, `‖h(x_j) - h(x*_j)‖`.
+    pub criteria_distance: Option<Summary>,
+    /// The same for the last apex of the runs that completed.
+    pub final_criteria_distance: Option<Summary>,
     /// How the other runs ended: stop code → count.
     pub failures: BTreeMap<String, usize>,
     #[serde(skip)]
@@ -155,6 +161,7 @@ pub fn study(
                 completed: run.completed,
                 code: run.stopped.as_ref().map(|s| s.reason.code()),
                 distances: run.steps.iter().map(|s| s.distance).collect(),
+                criteria_distances: run.steps.iter().map(|s| s.criteria_distance).collect(),
             }
         })
         .collect();
@@ -164,15 +171,16 @@ pub fn study(
 fn summarise(policy: Policy, outcomes: Vec<RunOutcome>) -> PolicyStudy {
     let runs = outcomes.len();
     let completed = outcomes.iter().filter(|o| o.completed).count();
-    let all: Vec<f64> = outcomes
-        .iter()
-        .flat_map(|o| o.distances.iter().copied())
-        .collect();
-    let last: Vec<f64> = outcomes
-        .iter()
-        .filter(|o| o.completed)
-        .filter_map(|o| o.distances.last().copied())
-        .collect();
+    let all = |d: fn(&RunOutcome) -> &Vec<f64>| -> Vec<f64> {
+        outcomes.iter().flat_map(|o| d(o).iter().copied()).collect()
+    };
+    let last = |d: fn(&RunOutcome) -> &Vec<f64>| -> Vec<f64> {
+        outcomes
+            .iter()
+            .filter(|o| o.completed)
+            .filter_map(|o| d(o).last().copied())
+            .collect()
+    };
     let mut failures = BTreeMap::new();
     for code in outcomes.iter().filter_map(|o| o.code.clone()) {
         *failures.entry(code).or_insert(0) += 1;
@@ -184,8 +192,10 @@ fn summarise(policy: Policy, outcomes: Vec<RunOutcome>) -> PolicyStudy {
         completed,
         fraction_completed: per(completed as f64),
         mean_steps: per(outcomes.iter().map(|o| o.steps as f64).sum()),
-        distance: Summary::of(&all),
-        final_distance: Summary::of(&last),
+        distance: Summary::of(&all(|o| &o.distances)),
+        final_distance: Summary::of(&last(|o| &o.distances)),
+        criteria_distance: Summary::of(&all(|o| &o.criteria_distances)),
+        final_criteria_distance: Summary::of(&last(|o| &o.criteria_distances)),
         failures,
         outcomes,
     }
