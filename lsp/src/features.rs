@@ -593,6 +593,18 @@ fn expr_hover(
                 index + 1
             ))
         }
+        ExprKind::LoopIndex { name, var, offset } => {
+            let (_, meaning, dim) = docs::CONTROLS.iter().find(|(c, _, _)| *c == name.name)?;
+            let shift = match offset.cmp(&0) {
+                std::cmp::Ordering::Equal => String::new(),
+                std::cmp::Ordering::Greater => format!(" + {offset}"),
+                std::cmp::Ordering::Less => format!(" - {}", -offset),
+            };
+            Some(format!(
+                "`{}[{}{shift}]`: {meaning} at step {}{shift} of every pass of the loop over `{}`, {dim}",
+                name.name, var.name, var.name, var.name
+            ))
+        }
         ExprKind::Call { func, .. } => docs::FUNCTIONS
             .iter()
             .find(|(f, _)| *f == func.name)

@@ -73,6 +73,10 @@ pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
                         out.push((rest.start + open + 1..rest.start + close, NUMBER, 0));
                     }
                 }
+                ExprKind::LoopIndex { name, var, .. } => {
+                    out.push((name.span.clone(), CONTROL, 0));
+                    out.push((var.span.clone(), VARIABLE, 0));
+                }
                 ExprKind::Call { func, .. } => out.push((func.span.clone(), FUNCTION, 0)),
                 ExprKind::Neg(_) | ExprKind::Binary { .. } => {}
             }

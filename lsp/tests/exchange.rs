@@ -34,6 +34,7 @@ const HOLDS: &[(&str, bool)] = &[
     ("g", true),
     ("lane_change", true),
     ("lane_change_in_place", true),
+    ("long_horizon", true),
     ("one_step_path", false),
     ("one_step_trajectory", false),
     ("path", true),

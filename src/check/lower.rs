@@ -212,6 +212,16 @@ impl Lowerer<'_> {
             ExprKind::Name(n) => self.name(n, span, scope),
             ExprKind::Reference(n) => self.reference(n, span, scope),
             ExprKind::Index { name, index } => self.index(name, *index, span, scope),
+            // Loops are unrolled before lowering: a loop index left over names no loop.
+            ExprKind::LoopIndex { var, .. } => self.err(
+                Diagnostic::new(
+                    Code::UnknownName,
+                    var.span.clone(),
+                    format!("`{}` is not the variable of an enclosing `for`", var.name),
+                )
+                .label("no loop defines it")
+                .hint("write the step as a number (`kd[1]`), or inside `for j in 0..horizon { … }` use its variable"),
+            ),
             ExprKind::Call { func, args } => self.call(func, args, span, scope),
             ExprKind::Neg(a) => {
                 let (a, d) = self.lower(a, scope)?;

@@ -125,6 +125,33 @@ impl<'s> Checker<'s> {
     }
 
     fn run(&mut self, ast: &Ast) {
+        // Loops repeat synergies over steps; nothing else is indexed by step.
+        for item in &ast.items {
+            let Item::Decl(d) = item else { continue };
+            for st in &d.body {
+                let Stmt::Block { name, entries, .. } = st else {
+                    continue;
+                };
+                if name.name == "synergies" {
+                    continue;
+                }
+                let mut seen: Vec<Span> = Vec::new();
+                for r in entries.iter().filter_map(|e| e.repeat.as_ref()) {
+                    if !seen.contains(&r.span) {
+                        seen.push(r.span.clone());
+                        self.err(
+                            Diagnostic::new(
+                                Code::InvalidOption,
+                                r.header.clone(),
+                                format!("a `for` loop cannot be used in `{}`", name.name),
+                            )
+                            .label("loop")
+                            .hint("loops repeat synergies over steps: use them inside `synergies { … }`"),
+                        );
+                    }
+                }
+            }
+        }
         // Top-level lets first, in order (constants only); then declarations by dependency:
         // models, gaits, maneuvers, problems, whatever their order in the file.
         for item in &ast.items {
@@ -1106,8 +1133,29 @@ impl<'s> Checker<'s> {
                         model: model_consts,
                         place: Place::Synergy(controls),
                     };
-                    for e in entries {
-                        synergies.extend(self.synergy(e, &scope));
+                    let mut k = 0;
+                    while k < entries.len() {
+                        let e = &entries[k];
+                        let Some(r) = &e.repeat else {
+                            synergies.extend(self.synergy(e, &scope));
+                            k += 1;
+                            continue;
+                        };
+                        // The entries of one loop, unrolled step by step: for every j, all of
+                        // its entries in order, as they would be written out.
+                        let group = entries[k..]
+                            .iter()
+                            .take_while(|x| x.repeat.as_ref().is_some_and(|q| q.span == r.span))
+                            .count();
+                        let before = self.errors.len();
+                        for x in self.unroll(&entries[k..k + group], r, horizon) {
+                            synergies.extend(self.synergy(&x, &scope));
+                            // One report per mistake, not one per step.
+                            if self.errors.len() > before {
+                                break;
+                            }
+                        }
+                        k += group;
                     }
                 }
                 _ => self.block_expected(n, "synergies"),
@@ -1415,6 +1463,86 @@ impl<'s> Checker<'s> {
         })
     }
 
+    /// The value of a loop bound: a whole number, or `horizon` shifted by one.
+    fn bound(&mut self, b: &ast::Bound, horizon: Option<usize>) -> Option<i64> {
+        match b {
+            ast::Bound::Int { value, .. } => i64::try_from(*value).ok(),
+            ast::Bound::Name { name, offset, .. } if name.name == "horizon" => horizon
+                .and_then(|h| i64::try_from(h).ok())
+                .map(|h| h + offset),
+            ast::Bound::Name { name, .. } => {
+                self.err(
+                    Diagnostic::new(
+                        Code::UnknownName,
+                        name.span.clone(),
+                        format!("`{}` cannot bound a loop", name.name),
+                    )
+                    .label("not a bound")
+                    .hint("a loop bound is a whole number or `horizon`, optionally `horizon - n`"),
+                );
+                None
+            }
+        }
+    }
+
+    /// The entries of `for var in from..to { body }`, step by step, with the loop variable's
+    /// indices replaced by the step (spans stay on the loop's text).
+    fn unroll(
+        &mut self,
+        body: &[ast::Entry],
+        r: &ast::Repeat,
+        horizon: Option<usize>,
+    ) -> Vec<ast::Entry> {
+        // An invalid horizon was reported already.
+        let (Some(from), Some(to)) = (self.bound(&r.from, horizon), self.bound(&r.to, horizon))
+        else {
+            return Vec::new();
+        };
+        if from >= to || from < 0 {
+            self.err(
+                Diagnostic::new(
+                    Code::IndexRange,
+                    r.header.clone(),
+                    format!(
+                        "the loop runs no step: `{}` goes from {from} up to, not including, {to}",
+                        r.var.name
+                    ),
+                )
+                .label("empty or negative range")
+                .hint("steps are 0 to horizon - 1: e.g. `for j in 1..horizon` for every step but the first"),
+            );
+            return Vec::new();
+        }
+        let mut out = Vec::new();
+        for j in from..to {
+            for e in body {
+                let mut x = e.clone();
+                x.repeat = None;
+                let mut bad = None;
+                for side in &mut x.sides {
+                    substitute(side, &r.var.name, j, &mut bad);
+                }
+                if let Some((span, step)) = bad {
+                    self.err(
+                        Diagnostic::new(
+                            Code::IndexRange,
+                            span,
+                            format!(
+                                "at {} = {j} this is step {step}, before the first",
+                                r.var.name
+                            ),
+                        )
+                        .label("negative step")
+                        .hint("start the loop later, e.g. `for j in 1..horizon` with `kc[j-1]`"),
+                    );
+                    return out;
+                }
+                out.push(x);
+            }
+        }
+        out
+    }
+
     fn synergy(&mut self, e: &ast::Entry, scope: &Scope) -> Vec<Synergy> {
         if e.sides.len() < 2 {
             self.err(
@@ -1557,4 +1685,38 @@ fn names(chart: &[Control; 4]) -> String {
         .map(|c| c.name())
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// Replace `name[var + offset]` by `name[j + offset]` throughout `e`; a negative step is
+/// left for the caller to report (`bad`).
+fn substitute(e: &mut ast::Expr, var: &str, j: i64, bad: &mut Option<(Span, i64)>) {
+    match &mut e.kind {
+        ExprKind::LoopIndex {
+            name,
+            var: v,
+            offset,
+        } if v.name == var => {
+            let step = j + *offset;
+            match usize::try_from(step) {
+                Ok(index) => {
+                    e.kind = ExprKind::Index {
+                        name: name.clone(),
+                        index,
+                    }
+                }
+                Err(_) => *bad = Some((e.span.clone(), step)),
+            }
+        }
+        ExprKind::Neg(a) => substitute(a, var, j, bad),
+        ExprKind::Binary { lhs, rhs, .. } => {
+            substitute(lhs, var, j, bad);
+            substitute(rhs, var, j, bad);
+        }
+        ExprKind::Call { args, .. } => {
+            for a in args {
+                substitute(a, var, j, bad);
+            }
+        }
+        _ => {}
+    }
 }

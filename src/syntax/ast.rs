@@ -83,6 +83,13 @@ pub enum ExprKind {
         name: Ident,
         index: usize,
     },
+    /// A control variable at a step given by a `for` loop's variable: `kd[j]`, `kc[j+1]`
+    /// (`offset` 1). The checker replaces it by an [`ExprKind::Index`] for every step.
+    LoopIndex {
+        name: Ident,
+        var: Ident,
+        offset: i64,
+    },
     /// A function call: `hypot(x, y)`.
     Call {
         func: Ident,
@@ -111,6 +118,44 @@ pub struct Entry {
     pub label: Option<Ident>,
     pub sides: Vec<Expr>,
     pub span: Span,
+    /// The `for` loop the entry is written in, if any (every entry of one loop carries a
+    /// copy; the spans tell loops apart).
+    pub repeat: Option<Box<Repeat>>,
+}
+
+/// `for var in from..to { … }`: the entries once for every `var` from `from` up to, not
+/// including, `to`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Repeat {
+    pub var: Ident,
+    pub from: Bound,
+    pub to: Bound,
+    /// The whole loop, braces included.
+    pub span: Span,
+    /// `for var in from..to`, as written.
+    pub header: Span,
+}
+
+/// A loop bound: a whole number, or a name (`horizon`) shifted by a whole number.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub enum Bound {
+    Int {
+        value: usize,
+        span: Span,
+    },
+    Name {
+        name: Ident,
+        offset: i64,
+        span: Span,
+    },
+}
+
+impl Bound {
+    pub fn span(&self) -> &Span {
+        match self {
+            Bound::Int { span, .. } | Bound::Name { span, .. } => span,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

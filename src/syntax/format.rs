@@ -353,11 +353,36 @@ impl Formatter<'_> {
                 self.indent += 1;
                 let mut last_end = open;
                 let outer_limit = self.trail_limit;
+                let loop_of =
+                    |e: Option<&Entry>| e.and_then(|e| e.repeat.as_ref()).map(|r| r.span.clone());
                 for (k, e) in entries.iter().enumerate() {
+                    let this = loop_of(Some(e));
+                    let opens = this.is_some()
+                        && this != loop_of(k.checked_sub(1).and_then(|p| entries.get(p)));
+                    if let (true, Some(r)) = (opens, &e.repeat) {
+                        last_end = self.comments_before(r.span.start, last_end);
+                        self.line(&format!(
+                            "for {} in {}..{} {{",
+                            r.var.name,
+                            bound(&r.from),
+                            bound(&r.to)
+                        ));
+                        last_end = last_end.max(r.header.end);
+                        self.indent += 1;
+                    }
                     last_end = self.comments_before(e.span.start, last_end);
                     self.trail_limit = entries.get(k + 1).map_or(close, |n| n.span.start);
                     self.entry(e, entries.get(k + 1));
                     last_end = last_end.max(e.span.end);
+                    if let Some(r) = &e.repeat
+                        && this != loop_of(entries.get(k + 1))
+                    {
+                        let end = r.span.end.saturating_sub(1);
+                        last_end = self.comments_before(end, last_end);
+                        self.indent -= 1;
+                        self.line("}");
+                        last_end = last_end.max(r.span.end);
+                    }
                 }
                 self.trail_limit = outer_limit;
                 self.comments_before(close, last_end);
@@ -401,6 +426,18 @@ impl Formatter<'_> {
     /// An expression re-spaced from its source text (parentheses and number spellings kept).
     fn expr(&self, e: &Expr) -> String {
         respace(&self.src[e.span.clone()])
+    }
+}
+
+/// A loop bound as the canonical layout writes it: `3`, `horizon`, `horizon - 1`.
+fn bound(b: &Bound) -> String {
+    match b {
+        Bound::Int { value, .. } => value.to_string(),
+        Bound::Name { name, offset, .. } => match offset.cmp(&0) {
+            std::cmp::Ordering::Equal => name.name.clone(),
+            std::cmp::Ordering::Greater => format!("{} + {offset}", name.name),
+            std::cmp::Ordering::Less => format!("{} - {}", name.name, -offset),
+        },
     }
 }
 

@@ -376,7 +376,14 @@ impl Builder<'_> {
             Rule::block => {
                 let mut inner = p.into_inner();
                 let name = self.ident(inner.next()?);
-                let entries = inner.filter_map(|q| self.entry(q)).collect();
+                let mut entries = Vec::new();
+                for q in inner {
+                    if q.as_rule() == Rule::repeat {
+                        entries.extend(self.repeat(q)?);
+                    } else if let Some(e) = self.entry(q) {
+                        entries.push(e);
+                    }
+                }
                 Some(Stmt::Block {
                     name,
                     entries,
@@ -405,7 +412,90 @@ impl Builder<'_> {
                 _ => sides.push(self.expr(q, 0)?),
             }
         }
-        Some(Entry { label, sides, span })
+        Some(Entry {
+            label,
+            sides,
+            span,
+            repeat: None,
+        })
+    }
+
+    /// `for var in from..to { entry … }`: the entries, each carrying the loop.
+    fn repeat(&mut self, p: Pair<Rule>) -> Option<Vec<Entry>> {
+        let span = self.span(&p);
+        let mut inner = p
+            .into_inner()
+            .filter(|q| !matches!(q.as_rule(), Rule::for_kw | Rule::in_kw));
+        let var = self.ident(inner.next()?);
+        let range = inner.next()?;
+        let header = span.start..self.span(&range).end;
+        let mut bounds = range.into_inner();
+        let from = self.bound(bounds.next()?)?;
+        let to = self.bound(bounds.next()?)?;
+        let repeat = Repeat {
+            var,
+            from,
+            to,
+            span,
+            header,
+        };
+        let mut entries = Vec::new();
+        for q in inner {
+            let mut e = self.entry(q)?;
+            e.repeat = Some(Box::new(repeat.clone()));
+            entries.push(e);
+        }
+        if entries.is_empty() {
+            self.errors.push(
+                Diagnostic::new(
+                    Code::Syntax,
+                    repeat.header.clone(),
+                    "a `for` loop without entries",
+                )
+                .label("repeats nothing")
+                .hint("write the synergies it repeats inside its braces, e.g. `kc[j] = k*`"),
+            );
+            return None;
+        }
+        Some(entries)
+    }
+
+    fn bound(&mut self, p: Pair<Rule>) -> Option<Bound> {
+        let span = self.span(&p);
+        let mut inner = p.into_inner();
+        let first = inner.next()?;
+        if first.as_rule() == Rule::int {
+            let value = self.whole(&first)?;
+            return Some(Bound::Int { value, span });
+        }
+        let name = self.ident(first);
+        let offset = self.offset(&mut inner)?;
+        Some(Bound::Name { name, offset, span })
+    }
+
+    /// `(+|-) int` after a name, as a signed shift (0 when absent).
+    fn offset(&mut self, inner: &mut pest::iterators::Pairs<Rule>) -> Option<i64> {
+        let Some(op) = inner.next() else {
+            return Some(0);
+        };
+        let n = inner.next()?;
+        let v = i64::try_from(self.whole(&n)?).ok()?;
+        Some(if op.as_rule() == Rule::sub { -v } else { v })
+    }
+
+    /// A whole number that fits a step index.
+    fn whole(&mut self, p: &Pair<Rule>) -> Option<usize> {
+        match p.as_str().parse::<usize>() {
+            Ok(v) if v <= 1_000_000 => Some(v),
+            _ => {
+                self.errors.push(
+                    Diagnostic::new(Code::NumberRange, self.span(p), "step index too large")
+                        .label("index")
+                        .hint("steps are numbered 0, 1, ... up to the horizon minus one"),
+                );
+                None
+            }
+        }
     }
 
     /// Folds `neg* primary (op neg* primary)*` with an explicit operator stack, so long
@@ -534,6 +624,18 @@ impl Builder<'_> {
                 let mut inner = p.into_inner();
                 let name = self.ident(inner.next()?);
                 let idx = inner.next()?;
+                if idx.as_rule() == Rule::loop_index {
+                    let mut li = idx.into_inner();
+                    let var = self.ident(li.next()?);
+                    let offset = self.offset(&mut li)?;
+                    return Some((
+                        Expr {
+                            kind: ExprKind::LoopIndex { name, var, offset },
+                            span,
+                        },
+                        1,
+                    ));
+                }
                 let index = match idx.as_str().parse::<usize>() {
                     Ok(i) => i,
                     Err(_) => {
