@@ -32,17 +32,31 @@ pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
         .map_err(|e| Failure::argument(e.to_string()))?;
     let l = load::load(&a.spec, &a.set, color() && !a.json)?;
-    let p = load::problem(&l, a.problem.as_deref())?;
-    let map = load::lower(&l, p)?;
-    let report = check(&map);
-    let gains = a
-        .gains
-        .wanted()
-        .then(|| crate::deadbeat::gains::at_reference(&map));
-    if let Some(g) = &gains {
-        super::gains::write(&a.gains, g, a.json, err)?;
+    // Without --problem every problem of the spec is checked, never silently the first alone.
+    let problems: Vec<&crate::check::spec::Problem> = match a.problem.as_deref() {
+        Some(n) => vec![load::problem(&l, Some(n))?],
+        None if l.spec.problems.len() > 1 => l.spec.problems.iter().collect(),
+        None => vec![load::problem(&l, None)?],
+    };
+    if problems.len() > 1 && a.gains.gains_csv.is_some() {
+        return Err(Failure::argument(format!(
+            "--gains-csv writes the gains of one problem, and {} has {}: pick one with --problem",
+            l.path,
+            problems.len()
+        )));
     }
-    let text = if a.json {
+    let (mut docs, mut texts, mut holds) = (Vec::new(), Vec::new(), true);
+    for p in &problems {
+        let map = load::lower(&l, p)?;
+        let report = check(&map);
+        holds &= report.holds;
+        let gains = a
+            .gains
+            .wanted()
+            .then(|| crate::deadbeat::gains::at_reference(&map));
+        if let Some(g) = &gains {
+            super::gains::write(&a.gains, g, a.json, err)?;
+        }
         let mut doc = l.document(&report);
         if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
             let (value, error) = super::gains::to_json(g);
@@ -51,18 +65,39 @@ pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
                 obj.insert("gains_error".into(), e);
             }
         }
-        pretty(&doc) + "\n"
-    } else {
-        let mut t = l.echo() + &render(&report);
+        docs.push(doc);
+        let mut t = render(&report);
         if a.gains.gains
             && let Some(g) = &gains
         {
             t += &super::gains::render(g);
         }
-        t
+        texts.push(t);
+    }
+    let text = if a.json {
+        match docs.len() {
+            1 => pretty(&docs[0]) + "\n",
+            _ => {
+                // One document per problem, each as `check --problem` would print it.
+                for d in &mut docs {
+                    if let Some(o) = d.as_object_mut() {
+                        o.remove("schema");
+                        o.remove("overrides");
+                    }
+                }
+                let body = serde_json::json!({ "holds": holds, "problems": docs });
+                pretty(&l.document(&body)) + "\n"
+            }
+        }
+    } else {
+        let mut t = l.echo();
+        if texts.len() > 1 {
+            t += &format!("{}: {} problems, each checked\n\n", l.path, texts.len());
+        }
+        t + &texts.join("\n")
     };
     let _ = out.write_all(text.as_bytes());
-    Ok(if report.holds { 0 } else { 1 })
+    Ok(if holds { 0 } else { 1 })
 }
 
 /// Up to 8 names, then how many there are (the JSON report lists them all).

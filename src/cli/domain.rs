@@ -123,6 +123,22 @@ fn clash(e: crate::plot::OutputClash) -> Failure {
 }
 
 /// The outputs of a domain command as `(flag, path)`, the state file first.
+/// `--png` and `--svg` files must carry their format's extension: bytes of one format under
+/// the other's name would mislead every viewer.
+fn check_extensions(o: &Outputs) -> Result<(), Failure> {
+    for (flag, p, ext) in [("--png", &o.png, "png"), ("--svg", &o.svg, "svg")] {
+        if let Some(p) = p
+            && !p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext))
+        {
+            return Err(Failure::argument(format!(
+                "{flag} {}: the file must end in .{ext} (use --png for .png, --svg for .svg)",
+                p.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn outputs<'a>(state: Option<(&'a str, &'a Path)>, o: &'a Outputs) -> Vec<(&'a str, &'a Path)> {
     let mut v: Vec<(&str, &Path)> = state.into_iter().collect();
     for (flag, p) in [("--png", &o.png), ("--svg", &o.svg), ("--csv", &o.csv)] {
@@ -225,6 +241,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     // The checkpoint is read and rewritten by design; nothing else may overwrite the spec,
     // the checkpoint, or another output.
     let checkpoint_out = a.checkpoint.as_deref().map(|p| ("--checkpoint", p));
+    check_extensions(&a.outputs)?;
     crate::plot::check_outputs(&[spec_path], &outputs(checkpoint_out, &a.outputs))
         .map_err(clash)?;
     if let Some(cp) = &a.checkpoint {
@@ -414,6 +431,7 @@ fn emit(
 
 fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Result<i32, Failure> {
     let inputs: Vec<&Path> = m.shards.iter().map(PathBuf::as_path).collect();
+    check_extensions(&m.outputs)?;
     crate::plot::check_outputs(&inputs, &outputs(Some(("--out", &m.out)), &m.outputs))
         .map_err(clash)?;
     let mut parts = Vec::new();

@@ -69,6 +69,9 @@ pub struct FmtArgs {
     /// Only check: exit 1 if a file is not formatted, change nothing.
     #[arg(long)]
     pub check: bool,
+    /// Print the stable JSON document instead of text: what happened to every file.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// [`main_with`] for the process's own arguments, which need not be UTF-8: one that is not is
@@ -119,6 +122,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Solve(a) => solve::run(a, out, err),
         Command::Simulate(a) => simulate::run(a, out, err),
         Command::Domain(a) => domain::run(a, out, err),
+        Command::Fmt(a) if a.json => Ok(fmt_json(a, out)),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
         Command::Lsp(a) => lsp::run(a),
     };
@@ -126,4 +130,26 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Ok(status) => status,
         Err(failure) => output::fail(&failure, json, out, err),
     }
+}
+
+/// `slipc fmt --json`: `{schema, check, files: [{path, status, …}]}`, the status of the worst
+/// file.
+fn fmt_json(a: &FmtArgs, out: &mut dyn Write) -> i32 {
+    let mut status = 0;
+    let files: Vec<serde_json::Value> = a
+        .files
+        .iter()
+        .map(|p| {
+            let o = crate::syntax::format::fmt_file(p, a.check, false);
+            status = status.max(o.status());
+            let mut v = serde_json::to_value(&o).unwrap_or_default();
+            if let Some(obj) = v.as_object_mut() {
+                obj.insert("path".into(), serde_json::json!(p.display().to_string()));
+            }
+            v
+        })
+        .collect();
+    let doc = output::document(&serde_json::json!({ "check": a.check, "files": files }));
+    let _ = writeln!(out, "{}", output::pretty(&doc));
+    status
 }

@@ -21,11 +21,16 @@ pub struct Failure {
 }
 
 impl Failure {
-    /// Malformed arguments (exit 2).
+    /// Malformed arguments (exit 2). Clap's own rendering starts with `error: `, which the
+    /// text output adds itself.
     pub fn usage(message: &str) -> Self {
+        let message = message.trim_end();
         Failure {
             code: "usage".into(),
-            message: message.trim_end().to_string(),
+            message: message
+                .strip_prefix("error: ")
+                .unwrap_or(message)
+                .to_string(),
             line: None,
             column: None,
             status: 2,

@@ -164,7 +164,8 @@ impl Grid {
 
     fn coordinate(a: &Axis, k: usize, n: usize) -> f64 {
         if n == 1 {
-            a.from
+            // A lone point stands for the whole range: its middle, not an end.
+            0.5 * (a.from + a.to)
         } else {
             a.from + (a.to - a.from) * (k as f64 / (n - 1) as f64)
         }

@@ -28,6 +28,39 @@ pub fn format_source(source: &str) -> Result<String, Diagnostics> {
     Ok(f.out)
 }
 
+/// What `fmt` did with one file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum FmtOutcome {
+    /// Already in the canonical layout.
+    Unchanged,
+    /// Rewritten in place.
+    Formatted,
+    /// `--check`: it is not formatted (nothing written).
+    WouldChange,
+    /// It could not be read, parsed or written: the first diagnostic's code and place, and
+    /// the whole message as rendered for a terminal (`rendered`).
+    Error {
+        code: String,
+        message: String,
+        line: Option<usize>,
+        column: Option<usize>,
+        #[serde(skip)]
+        rendered: String,
+    },
+}
+
+impl FmtOutcome {
+    /// The exit status this outcome asks for: 0 fine, 1 `--check` found work, 2 an error.
+    pub fn status(&self) -> i32 {
+        match self {
+            FmtOutcome::Unchanged | FmtOutcome::Formatted => 0,
+            FmtOutcome::WouldChange => 1,
+            FmtOutcome::Error { .. } => 2,
+        }
+    }
+}
+
 /// `slipc fmt [--check] FILE…`: formats each file in place (atomically: temp file + rename),
 /// or with `check` only reports the files that are not formatted. Returns the exit status:
 /// 0 all formatted (or now formatted), 1 `--check` found unformatted files, 2 a file could not
@@ -35,46 +68,66 @@ pub fn format_source(source: &str) -> Result<String, Diagnostics> {
 pub fn run_fmt(paths: &[PathBuf], check: bool, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
     let mut status = 0;
     for path in paths {
-        match fmt_one(path, check, err) {
-            Ok(true) => {}
-            Ok(false) => {
-                // Writes to the caller's streams are best effort: nothing sensible to do if
-                // the terminal is gone.
+        let o = fmt_file(path, check, use_color());
+        match &o {
+            // Writes to the caller's streams are best effort: nothing sensible to do if the
+            // terminal is gone.
+            FmtOutcome::WouldChange => {
                 let _ = writeln!(out, "would reformat {}", path.display());
-                status = status.max(1);
             }
-            Err(()) => status = 2,
+            FmtOutcome::Error { rendered, .. } => {
+                let _ = write!(err, "{rendered}");
+            }
+            _ => {}
         }
+        status = status.max(o.status());
     }
     status
 }
 
-/// Ok(true): formatted (or already was). Ok(false): `check` and not formatted. Err: reported.
-fn fmt_one(path: &Path, check: bool, err: &mut dyn Write) -> Result<bool, ()> {
+/// Format (or with `check` only inspect) one file.
+pub fn fmt_file(path: &Path, check: bool, color: bool) -> FmtOutcome {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| {
-        let _ = writeln!(err, "error: cannot read {name}: {e}");
-    })?;
-    let source = match super::source_from_bytes(&bytes) {
-        Ok(s) => s,
-        Err(d) => {
-            let _ = write!(err, "{}", d.render("", &name, use_color()));
-            return Err(());
+    let failed = |code: &str, message: String| FmtOutcome::Error {
+        code: code.into(),
+        rendered: format!("error: {message}\n"),
+        message,
+        line: None,
+        column: None,
+    };
+    let diagnosed = |d: &Diagnostics, source: &str| {
+        let first = d.0.first();
+        let at = first.map(|x| crate::diag::line_column(source, x.span.start));
+        FmtOutcome::Error {
+            code: first.map_or("spec".into(), |x| x.code.as_str().to_string()),
+            message: first.map_or(String::new(), |x| x.message.clone()),
+            line: at.map(|a| a.0),
+            column: at.map(|a| a.1),
+            rendered: d.render(source, &name, color),
         }
     };
-    let formatted = format_source(source).map_err(|d| {
-        let _ = write!(err, "{}", d.render(source, &name, use_color()));
-    })?;
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => return failed("io", format!("cannot read {name}: {e}")),
+    };
+    let source = match super::source_from_bytes(&bytes) {
+        Ok(s) => s,
+        Err(d) => return diagnosed(&d, ""),
+    };
+    let formatted = match format_source(source) {
+        Ok(f) => f,
+        Err(d) => return diagnosed(&d, source),
+    };
     if formatted == source {
-        return Ok(true);
+        return FmtOutcome::Unchanged;
     }
     if check {
-        return Ok(false);
+        return FmtOutcome::WouldChange;
     }
-    write_atomically(path, formatted.as_bytes()).map_err(|e| {
-        let _ = writeln!(err, "error: cannot write {name}: {e}");
-    })?;
-    Ok(true)
+    match write_atomically(path, formatted.as_bytes()) {
+        Ok(()) => FmtOutcome::Formatted,
+        Err(e) => failed("io", format!("cannot write {name}: {e}")),
+    }
 }
 
 /// Write beside the target and rename over it, so a crash never leaves half a spec. A symlink

@@ -1,0 +1,121 @@
+//! Rough edges a new user hit (issue 12, items 9 and 10): clap errors without a doubled
+//! prefix, figure files named for their format, a lone grid column in the middle of its
+//! range, every problem of a spec checked, and `fmt --json`.
+
+mod common;
+
+use common::{slipc, slipc_stdin};
+use serde_json::Value;
+
+#[test]
+fn argument_errors_say_error_once() {
+    let (status, _, err) = slipc(&["check", "specs/e1.slip", "--bogus"]);
+    assert_eq!(status, 2);
+    assert!(
+        err.starts_with("error: unexpected argument '--bogus'"),
+        "{err}"
+    );
+    assert!(!err.contains("error: error:"), "{err}");
+}
+
+#[test]
+fn a_figure_file_must_carry_its_format() {
+    for (flag, file) in [("--png", "out.svg"), ("--svg", "out.png")] {
+        let (status, _, err) = slipc(&[
+            "domain",
+            "specs/e1.slip",
+            "--slice",
+            "x=-1:1,y=-1:1",
+            "--grid",
+            "3x3",
+            flag,
+            file,
+        ]);
+        assert_eq!(status, 2, "{flag} {file}");
+        assert!(err.contains("the file must end in"), "{err}");
+    }
+}
+
+#[test]
+fn a_lone_grid_column_sits_in_the_middle_of_its_range() {
+    let (status, out, _) = slipc(&[
+        "domain",
+        "specs/e1.slip",
+        "--slice",
+        "x=-1:0.5,y=-1:1",
+        "--grid",
+        "1x3",
+        "--json",
+    ]);
+    assert_eq!(status, 0);
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    for p in doc["points"].as_array().unwrap() {
+        assert_eq!(p["value"][0], -0.25);
+    }
+}
+
+#[test]
+fn check_checks_every_problem_of_a_spec() {
+    let e1 = std::fs::read_to_string("specs/e1.slip").unwrap();
+    let path = std::fs::read_to_string("specs/one_step_path.slip").unwrap();
+    let problem = &path[path.find("problem ").unwrap()..];
+    let both = format!("{e1}\n{problem}");
+    let (status, out, _) = slipc_stdin(&["check", "-"], &both);
+    assert_eq!(status, 1, "one of the two fails condition 3");
+    assert!(
+        out.starts_with("<stdin>: 2 problems, each checked"),
+        "{out}"
+    );
+    assert!(out.contains("problem e1: a deadbeat control law exists"));
+    assert!(out.contains("problem one_step_path: a deadbeat control law is not guaranteed"));
+    let (_, out, _) = slipc_stdin(&["check", "-", "--json"], &both);
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["holds"], false);
+    let names: Vec<&str> = doc["problems"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["problem"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["e1", "one_step_path"]);
+    // Each entry is what `check --problem` prints.
+    let (_, single, _) = slipc_stdin(&["check", "-", "--problem", "e1", "--json"], &both);
+    let mut single: Value = serde_json::from_str(&single).unwrap();
+    single.as_object_mut().unwrap().remove("schema");
+    assert_eq!(doc["problems"][0], single);
+}
+
+#[test]
+fn fmt_takes_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let ugly = dir.path().join("u.slip");
+    std::fs::write(
+        &ugly,
+        "model m { mass = 72.7 kg\n leg = 0.97 m\n gravity = 9.81 m/s^2 }\n",
+    )
+    .unwrap();
+    let u = ugly.to_str().unwrap();
+    let (status, out, _) = slipc(&["fmt", "--check", "--json", u, "specs/e1.slip"]);
+    assert_eq!(status, 1);
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["schema"], 1);
+    assert_eq!(doc["files"][0]["status"], "would_change");
+    assert_eq!(doc["files"][1]["status"], "unchanged");
+    let (status, out, _) = slipc(&["fmt", "--json", u]);
+    assert_eq!(status, 0);
+    assert_eq!(
+        serde_json::from_str::<Value>(&out).unwrap()["files"][0]["status"],
+        "formatted"
+    );
+    std::fs::write(&ugly, "model m {\n    mass = \n}\n").unwrap();
+    let (status, out, _) = slipc(&["fmt", "--json", u]);
+    assert_eq!(status, 2);
+    let doc: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        (
+            doc["files"][0]["code"].as_str(),
+            doc["files"][0]["line"].as_u64()
+        ),
+        (Some("E0101"), Some(3))
+    );
+}
