@@ -152,3 +152,21 @@ fn wrong_units_are_refused_with_what_was_expected() {
         assert!(err.contains(expected), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn misspelt_units_in_a_spec_get_a_unit_hint() {
+    let e1 = std::fs::read_to_string("specs/e1.slip").unwrap();
+    for (from, to, hint) in [
+        (
+            "9.81 m/s^2",
+            "9.81 m/s2",
+            "powers are written with `^`: `s^2`",
+        ),
+        ("8.1 m/s ", "29 km/h ", "1 km/h = 1/3.6 m/s"),
+    ] {
+        let (status, _, err) = common::slipc_stdin(&["check", "-"], &e1.replace(from, to));
+        assert_eq!(status, 2);
+        assert!(err.contains(hint), "{to}: {err}");
+        assert!(!err.contains("did you mean `sin`"), "{err}");
+    }
+}

@@ -418,8 +418,11 @@ impl Lowerer<'_> {
             Code::UnknownName
         };
         let message = msg.unwrap_or_else(|| format!("unknown name `{n}`"));
-        let hint =
-            hint.or_else(|| did_you_mean(n, visible_names(scope).iter().map(String::as_str)));
+        // A misspelt unit reads as a name after `/`: say so before guessing a near name.
+        let hint = hint
+            .or_else(|| super::units::unit_mistake(n))
+            .or_else(|| super::units::foreign_unit(n))
+            .or_else(|| did_you_mean(n, visible_names(scope).iter().map(String::as_str)));
         self.err(
             Diagnostic::new(code, span, message)
                 .label("not defined here")

@@ -231,6 +231,30 @@ pub fn unit_hint(text: &str) -> String {
     )
 }
 
+/// A hint for a name that reads as a misspelt unit after a `/` in a spec (`9.81 m/s2` is
+/// `9.81 m` divided by a name `s2`; `30 km/h` divides by `h`): `None` for other names.
+pub fn unit_mistake(name: &str) -> Option<String> {
+    let digits = name.find(|c: char| c.is_ascii_digit())?;
+    let (atom, power) = name.split_at(digits);
+    if !atom.is_empty()
+        && power.chars().all(|c| c.is_ascii_digit())
+        && unit_factors(&format!("{atom}^{power}")).is_some()
+    {
+        return Some(format!(
+            "if this is a unit, powers are written with `^`: `{atom}^{power}` (e.g. `9.81 m/s^2`)"
+        ));
+    }
+    None
+}
+
+/// The hint for a name that is a unit people write but the language does not know.
+pub fn foreign_unit(name: &str) -> Option<String> {
+    MISTAKES
+        .iter()
+        .find(|(m, _)| *m == name)
+        .map(|(_, h)| format!("if this is a unit: {h}"))
+}
+
 /// `m/s^2` as `(atom, power)` factors, if every atom is known (the grammar's unit rule).
 pub fn unit_factors(text: &str) -> Option<Vec<(String, i32)>> {
     let mut out = Vec::new();
