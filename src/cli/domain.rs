@@ -241,9 +241,9 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     // The checkpoint is read and rewritten by design; nothing else may overwrite the spec,
     // the checkpoint, or another output.
     let checkpoint_out = a.checkpoint.as_deref().map(|p| ("--checkpoint", p));
-    check_extensions(&a.outputs)?;
     crate::plot::check_outputs(&[spec_path], &outputs(checkpoint_out, &a.outputs))
         .map_err(clash)?;
+    check_extensions(&a.outputs)?;
     if let Some(cp) = &a.checkpoint {
         crate::plot::check_outputs(&[cp], &outputs(None, &a.outputs)).map_err(clash)?;
     }
@@ -431,9 +431,9 @@ fn emit(
 
 fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Result<i32, Failure> {
     let inputs: Vec<&Path> = m.shards.iter().map(PathBuf::as_path).collect();
-    check_extensions(&m.outputs)?;
     crate::plot::check_outputs(&inputs, &outputs(Some(("--out", &m.out)), &m.outputs))
         .map_err(clash)?;
+    check_extensions(&m.outputs)?;
     let mut parts = Vec::new();
     for f in &m.shards {
         let bytes = std::fs::read(f).map_err(|e| io(f, e))?;

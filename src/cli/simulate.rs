@@ -401,7 +401,9 @@ fn render(r: &Report) -> String {
             fixed(a.yd, 6),
             fixed(a.z, 6),
             distance(st.distance),
-            distance(st.criteria_distance)
+            st.criteria_distance
+                .map(distance)
+                .unwrap_or_else(|| "-".into())
         );
     }
     let _ = writeln!(

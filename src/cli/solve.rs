@@ -207,8 +207,11 @@ fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
     );
     let _ = writeln!(
         s,
-        "one-step distance |x_1 - x*_1| = {:.6e} (all five apex components); in the criteria |h(x_1) - h(x*_1)| = {:.6e}",
-        s_.one_step_distance, s_.one_step_criteria_distance
+        "one-step distance |x_1 - x*_1| = {:.6e} (all five apex components); in the criteria |h(x_1) - h(x*_1)| = {}",
+        s_.one_step_distance,
+        s_.one_step_criteria_distance
+            .map(|d| format!("{d:.6e}"))
+            .unwrap_or_else(|| "not finite (a criterion is not finite at x_1)".into())
     );
     let st = &s_.stats;
     let _ = writeln!(

@@ -92,7 +92,9 @@ pub struct Solution {
     /// `‖h(x_1) - h(x*_1)‖`, the same measured in the problem's criteria: 0 when the first
     /// step alone corrects what the problem corrects (a path problem ignores along-track
     /// drift, which the five-component distance counts).
-    pub one_step_criteria_distance: f64,
+    /// Absent where a criterion is not finite at `x_1` (far outside the reference).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub one_step_criteria_distance: Option<f64>,
     pub stats: ContinuationStats,
     #[serde(skip)]
     pub unknowns: DVector<f64>,
@@ -187,8 +189,7 @@ pub fn finish(
         .unwrap_or(f64::INFINITY);
     let one_step_criteria_distance = apexes
         .get(1)
-        .map(|a| criteria_distance(map, a, &map.reference_apexes[1]))
-        .unwrap_or(f64::INFINITY);
+        .and_then(|a| criteria_distance(map, a, &map.reference_apexes[1]));
     Solution {
         controls: cs
             .iter()
@@ -206,13 +207,20 @@ pub fn finish(
 }
 
 /// `‖h(a) - h(b)‖` over the problem's criteria (SI units, mixed as the criteria are): how far
-/// apex `a` is from `b` in what the problem corrects.
-pub fn criteria_distance(map: &TargetMap, a: &Apex<f64>, b: &Apex<f64>) -> f64 {
-    (0..map.problem.criteria.len())
-        .map(|i| {
-            let d = map.criterion_value(i, a) - map.criterion_value(i, b);
-            d * d
-        })
-        .sum::<f64>()
-        .sqrt()
+/// apex `a` is from `b` in what the problem corrects. `None` where a criterion is not finite
+/// at either apex; the norm is scaled by its largest term, so large finite differences do not
+/// overflow.
+pub fn criteria_distance(map: &TargetMap, a: &Apex<f64>, b: &Apex<f64>) -> Option<f64> {
+    let d: Vec<f64> = (0..map.problem.criteria.len())
+        .map(|i| map.criterion_value(i, a) - map.criterion_value(i, b))
+        .collect();
+    if !d.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let m = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if m == 0.0 {
+        return Some(0.0);
+    }
+    let n = m * d.iter().map(|v| (v / m) * (v / m)).sum::<f64>().sqrt();
+    n.is_finite().then_some(n)
 }

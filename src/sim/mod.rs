@@ -100,7 +100,9 @@ pub struct SimStep {
     pub distance: f64,
     /// The same in the problem's criteria, `‖h(apex) - h(reference)‖` (a path problem does
     /// not count along-track drift).
-    pub criteria_distance: f64,
+    /// Absent where a criterion is not finite at the apex reached.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub criteria_distance: Option<f64>,
     /// The controls applied, in the paper's angles.
     pub controls: Controls<f64>,
     /// The same in the problem's chart.

@@ -161,7 +161,12 @@ pub fn study(
                 completed: run.completed,
                 code: run.stopped.as_ref().map(|s| s.reason.code()),
                 distances: run.steps.iter().map(|s| s.distance).collect(),
-                criteria_distances: run.steps.iter().map(|s| s.criteria_distance).collect(),
+                // An apex where a criterion is not finite has no criteria distance.
+                criteria_distances: run
+                    .steps
+                    .iter()
+                    .filter_map(|s| s.criteria_distance)
+                    .collect(),
             }
         })
         .collect();

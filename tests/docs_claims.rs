@@ -1,0 +1,50 @@
+//! Claims the docs make about where a law ends, run as the docs state them (issue 12, item
+//! 14): the lane change of `specs/lane_change.slip` and `docs/tutorial.md` solves up to a
+//! 15 cm shift and folds from 16 cm on.
+
+mod common;
+
+use common::slipc;
+
+fn shifted(cm: u32, args: &[&str]) -> (i32, String, String) {
+    let set = format!("left_lane.shift={cm}cm");
+    let mut a = args.to_vec();
+    a.extend(["--set", &set]);
+    slipc(&a)
+}
+
+#[test]
+fn the_lane_change_solves_to_15_cm_and_folds_from_16_cm() {
+    for cm in [10, 15] {
+        let (status, _, err) = shifted(cm, &["solve", "specs/lane_change.slip"]);
+        assert_eq!(status, 0, "{cm} cm: {err}");
+        let (status, out, _) = shifted(
+            cm,
+            &[
+                "simulate",
+                "specs/lane_change.slip",
+                "--steps",
+                "4",
+                "--policy",
+                "schedule",
+            ],
+        );
+        assert_eq!(status, 0, "{cm} cm: the schedule policy completes: {out}");
+    }
+    for cm in [16, 20] {
+        let (status, _, err) = shifted(cm, &["solve", "specs/lane_change.slip"]);
+        assert_eq!(status, 1, "{cm} cm");
+        assert!(err.contains("folds"), "{cm} cm: {err}");
+    }
+    // The docs say both.
+    let spec = std::fs::read_to_string("specs/lane_change.slip").unwrap();
+    let tutorial = std::fs::read_to_string("docs/tutorial.md").unwrap();
+    assert!(
+        spec.contains("16 cm or more lies beyond a fold"),
+        "specs/lane_change.slip"
+    );
+    assert!(
+        tutorial.contains("15 cm but not for 16 cm"),
+        "docs/tutorial.md"
+    );
+}
