@@ -212,6 +212,16 @@ impl Lowerer<'_> {
             ExprKind::Name(n) => self.name(n, span, scope),
             ExprKind::Reference(n) => self.reference(n, span, scope),
             ExprKind::Index { name, index } => self.index(name, *index, span, scope),
+            // Loops are unrolled before lowering: a loop index left over names no loop.
+            ExprKind::LoopIndex { var, .. } => self.err(
+                Diagnostic::new(
+                    Code::UnknownName,
+                    var.span.clone(),
+                    format!("`{}` is not the variable of an enclosing `for`", var.name),
+                )
+                .label("no loop defines it")
+                .hint("write the step as a number (`kd[1]`), or inside `for j in 0..horizon { … }` use its variable"),
+            ),
             ExprKind::Call { func, args } => self.call(func, args, span, scope),
             ExprKind::Neg(a) => {
                 let (a, d) = self.lower(a, scope)?;
@@ -408,8 +418,11 @@ impl Lowerer<'_> {
             Code::UnknownName
         };
         let message = msg.unwrap_or_else(|| format!("unknown name `{n}`"));
-        let hint =
-            hint.or_else(|| did_you_mean(n, visible_names(scope).iter().map(String::as_str)));
+        // A misspelt unit reads as a name after `/`: say so before guessing a near name.
+        let hint = hint
+            .or_else(|| super::units::unit_mistake(n))
+            .or_else(|| super::units::foreign_unit(n))
+            .or_else(|| did_you_mean(n, visible_names(scope).iter().map(String::as_str)));
         self.err(
             Diagnostic::new(code, span, message)
                 .label("not defined here")

@@ -27,6 +27,10 @@ pub struct DomainArgs {
     /// The spec file.
     #[arg(required = true)]
     pub spec: Option<PathBuf>,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// The two slice axes with their delta ranges, e.g. `x=-0.5:0.5,y=-0.5:0.5`.
     #[arg(
         long,
@@ -119,6 +123,22 @@ fn clash(e: crate::plot::OutputClash) -> Failure {
 }
 
 /// The outputs of a domain command as `(flag, path)`, the state file first.
+/// `--png` and `--svg` files must carry their format's extension: bytes of one format under
+/// the other's name would mislead every viewer.
+fn check_extensions(o: &Outputs) -> Result<(), Failure> {
+    for (flag, p, ext) in [("--png", &o.png, "png"), ("--svg", &o.svg, "svg")] {
+        if let Some(p) = p
+            && !p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext))
+        {
+            return Err(Failure::argument(format!(
+                "{flag} {}: the file must end in .{ext} (use --png for .png, --svg for .svg)",
+                p.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn outputs<'a>(state: Option<(&'a str, &'a Path)>, o: &'a Outputs) -> Vec<(&'a str, &'a Path)> {
     let mut v: Vec<(&str, &Path)> = state.into_iter().collect();
     for (flag, p) in [("--png", &o.png), ("--svg", &o.svg), ("--csv", &o.csv)] {
@@ -171,11 +191,12 @@ fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
             .find(|&(_, c)| c == ':')
             .map(|(k, _)| k)
             .ok_or_else(bad)?;
-        let num = |s: &str| s.trim().parse::<f64>().ok().filter(|v| v.is_finite());
-        let (from, to) = (
-            num(&range[..cut]).ok_or_else(bad)?,
-            num(&range[cut + 1..]).ok_or_else(bad)?,
-        );
+        let dim = crate::deadbeat::law::APEX_DIMS[index];
+        let num = |s: &str| {
+            crate::check::units::si_value(s.trim(), dim)
+                .map_err(|e| Failure::argument(format!("--slice: {name}: {e}")))
+        };
+        let (from, to) = (num(&range[..cut])?, num(&range[cut + 1..])?);
         super::limits::deltas("--slice", &[name, name], &[from, to])?;
         Ok(Axis {
             name: name.to_string(),
@@ -222,6 +243,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     let checkpoint_out = a.checkpoint.as_deref().map(|p| ("--checkpoint", p));
     crate::plot::check_outputs(&[spec_path], &outputs(checkpoint_out, &a.outputs))
         .map_err(clash)?;
+    check_extensions(&a.outputs)?;
     if let Some(cp) = &a.checkpoint {
         crate::plot::check_outputs(&[cp], &outputs(None, &a.outputs)).map_err(clash)?;
     }
@@ -243,8 +265,10 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         }
         None => (0..a.stripes).collect(),
     };
-    let text = std::fs::read(spec_path).map_err(|e| io(spec_path, e))?;
-    let l = load::load(spec_path, color() && !a.outputs.json)?;
+    let l = load::load(spec_path, &a.set, color() && !a.outputs.json)?;
+    // The map's identity is the checked text, overrides included: a checkpoint made with
+    // other `--set` values is another map's.
+    let text = l.source.as_bytes().to_vec();
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let mut cfg = ExploreConfig {
@@ -345,7 +369,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         Err(Halt::Error(e)) => return Err(dom(e)),
     }
     let r = out::report(&identity, &state);
-    let status = emit(&r, &identity, &a.outputs, stdout)?;
+    let status = emit(&r, &identity, &a.outputs, &l.overrides, stdout)?;
     if let (Some(shard), true) = (&a.shard, status != 0) {
         // A shard whose stripes all lie outside the domain is a finished shard all the same:
         // its result is the state file, for `slipc domain merge`.
@@ -368,6 +392,7 @@ fn emit(
     r: &Report,
     identity: &Identity,
     o: &Outputs,
+    overrides: &[crate::syntax::overrides::Override],
     stdout: &mut dyn Write,
 ) -> Result<i32, Failure> {
     if let Some(p) = &o.csv {
@@ -381,9 +406,24 @@ fn emit(
         out::write_svg(r, p).map_err(dom)?;
     }
     let text = if o.json {
-        pretty(&out::json_value(r)) + "\n"
+        let mut doc = out::json_value(r);
+        if !overrides.is_empty()
+            && let Some(obj) = doc.as_object_mut()
+        {
+            obj.insert("overrides".into(), serde_json::json!(overrides));
+        }
+        pretty(&doc) + "\n"
     } else {
-        out::summary_text(r)
+        let list: Vec<String> = overrides
+            .iter()
+            .map(|o| format!("{} = {}", o.name, o.value))
+            .collect();
+        let echo = if list.is_empty() {
+            String::new()
+        } else {
+            format!("with --set {}\n", list.join(", "))
+        };
+        echo + &out::summary_text(r)
     };
     let _ = stdout.write_all(text.as_bytes());
     Ok(if r.summary.in_domain > 0 { 0 } else { 1 })
@@ -393,6 +433,7 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Resul
     let inputs: Vec<&Path> = m.shards.iter().map(PathBuf::as_path).collect();
     crate::plot::check_outputs(&inputs, &outputs(Some(("--out", &m.out)), &m.outputs))
         .map_err(clash)?;
+    check_extensions(&m.outputs)?;
     let mut parts = Vec::new();
     for f in &m.shards {
         let bytes = std::fs::read(f).map_err(|e| io(f, e))?;
@@ -402,7 +443,7 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Resul
     write_atomically(&m.out, &domain::state_to_bytes(&identity, &state))
         .map_err(|e| io(&m.out, e))?;
     let r = out::report(&identity, &state);
-    let status = emit(&r, &identity, &m.outputs, stdout)?;
+    let status = emit(&r, &identity, &m.outputs, &[], stdout)?;
     if status != 0 {
         let _ = writeln!(
             stderr,

@@ -7,7 +7,8 @@ use clap::Args;
 use serde::Serialize;
 
 use super::load::{self, color};
-use super::output::{Failure, document, pretty};
+use super::output::{Failure, pretty};
+use crate::deadbeat::gains::GainsAt;
 use crate::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
 use crate::model::Apex;
 use crate::solve::Stop;
@@ -16,6 +17,10 @@ use crate::solve::Stop;
 pub struct SolveArgs {
     /// The spec file.
     pub spec: PathBuf,
+    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
+    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// Deltas from the reference apex, e.g. `y=0.05,xd=-0.03` (m, m/s).
     #[arg(long, allow_hyphen_values = true, default_value = "")]
     pub perturb: String,
@@ -25,6 +30,8 @@ pub struct SolveArgs {
     /// Print the stable JSON document instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub gains: super::gains::GainsArgs,
 }
 
 #[derive(Serialize)]
@@ -37,11 +44,13 @@ struct SolveReport<'a> {
     reference_apexes: &'a [Apex<f64>],
 }
 
-pub fn run(a: &SolveArgs, out: &mut dyn Write) -> Result<i32, Failure> {
+pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     let perturbation = Perturbation::parse(&a.perturb)
         .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
     super::limits::deltas("--perturb", &Apex::<f64>::NAMES, &perturbation.0)?;
-    let l = load::load(&a.spec, color() && !a.json)?;
+    crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
+        .map_err(|e| Failure::argument(e.to_string()))?;
+    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let x0 = perturbation.apply(&map.reference_apexes[0]);
@@ -54,10 +63,30 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write) -> Result<i32, Failure> {
                 solution: &sol,
                 reference_apexes: &map.reference_apexes,
             };
+            let gains = a.gains.wanted().then(|| {
+                crate::deadbeat::gains::gains(&map, &x0, &sol.unknowns, GainsAt::Solution)
+            });
+            if let Some(g) = &gains {
+                super::gains::write(&a.gains, g, a.json, err)?;
+            }
             let text = if a.json {
-                pretty(&document(&r)) + "\n"
+                let mut doc = l.document(&r);
+                if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
+                    let (value, error) = super::gains::to_json(g);
+                    obj.insert("gains".into(), value);
+                    if let Some(e) = error {
+                        obj.insert("gains_error".into(), e);
+                    }
+                }
+                pretty(&doc) + "\n"
             } else {
-                render(&r, &map.chart.names(), map.slip.params.leg())
+                let mut t = l.echo() + &render(&r, &map.chart.names(), map.slip.params.leg());
+                if a.gains.gains
+                    && let Some(g) = &gains
+                {
+                    t += &super::gains::render(g);
+                }
+                t
             };
             let _ = out.write_all(text.as_bytes());
             Ok(0)
@@ -178,8 +207,11 @@ fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
     );
     let _ = writeln!(
         s,
-        "one-step distance |x_1 - x*_1| = {:.6e}",
-        s_.one_step_distance
+        "one-step distance |x_1 - x*_1| = {:.6e} (all five apex components); in the criteria |h(x_1) - h(x*_1)| = {}",
+        s_.one_step_distance,
+        s_.one_step_criteria_distance
+            .map(|d| format!("{d:.6e}"))
+            .unwrap_or_else(|| "not finite (a criterion is not finite at x_1)".into())
     );
     let st = &s_.stats;
     let _ = writeln!(

@@ -7,6 +7,7 @@ use nalgebra::DVector;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::check::units::{Dim, si_value};
 use crate::lower::TargetMap;
 use crate::model::{Apex, Controls};
 use crate::solve::{
@@ -17,29 +18,50 @@ use crate::solve::{
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Perturbation(pub [f64; 5]);
 
+/// The dimension of each apex component `(x, xd, y, yd, z)`: lengths and speeds.
+pub const APEX_DIMS: [Dim; 5] = [
+    Dim::LENGTH,
+    Dim::SPEED,
+    Dim::LENGTH,
+    Dim::SPEED,
+    Dim::LENGTH,
+];
+
+/// An apex component's delta read from `name=value`, with its unit (`5cm`, `-0.03m/s`; bare
+/// numbers are m and m/s): the component's index and its SI value.
+pub fn apex_delta(part: &str) -> Result<(usize, f64), String> {
+    let (name, value) = part
+        .split_once('=')
+        .ok_or_else(|| format!("`{part}` is not `name=delta` (names: x, xd, y, yd, z)"))?;
+    let i = Apex::<f64>::NAMES
+        .iter()
+        .position(|n| *n == name.trim())
+        .ok_or_else(|| {
+            format!(
+                "`{}` is not an apex component (x, xd, y, yd, z)",
+                name.trim()
+            )
+        })?;
+    let v = si_value(value.trim(), APEX_DIMS[i]).map_err(|e| format!("{}: {e}", name.trim()))?;
+    Ok((i, v))
+}
+
 impl Perturbation {
-    /// Parse `name=delta,…` with names `x, xd, y, yd, z`.
+    /// Parse `name=delta,…` with names `x, xd, y, yd, z`, e.g. `y=5cm,xd=-0.03`. A component
+    /// named twice is refused (neither value would be the user's whole intent).
     pub fn parse(text: &str) -> Result<Perturbation, String> {
         let mut d = [0.0; 5];
+        let mut seen = [false; 5];
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-            let (name, value) = part
-                .split_once('=')
-                .ok_or_else(|| format!("`{part}` is not `name=delta` (names: x, xd, y, yd, z)"))?;
-            let i = Apex::<f64>::NAMES
-                .iter()
-                .position(|n| *n == name.trim())
-                .ok_or_else(|| {
-                    format!(
-                        "`{}` is not an apex component (x, xd, y, yd, z)",
-                        name.trim()
-                    )
-                })?;
-            d[i] = value
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| format!("`{}` is not a finite number", value.trim()))?;
+            let (i, v) = apex_delta(part)?;
+            if seen[i] {
+                return Err(format!(
+                    "`{}` is given twice in `{text}`: give each component once",
+                    Apex::<f64>::NAMES[i]
+                ));
+            }
+            seen[i] = true;
+            d[i] = v;
         }
         Ok(Perturbation(d))
     }
@@ -64,8 +86,15 @@ pub struct Solution {
     pub residual: f64,
     /// The same at the problem's own accuracy, scaled as Newton saw it.
     pub scaled_residual: f64,
-    /// `‖x_1 - x*_1‖`, the distance from one-step correction (Figs. 7, 9).
+    /// `‖x_1 - x*_1‖`, the distance from one-step correction (Figs. 7, 9), over all five
+    /// apex components (m and m/s mixed).
     pub one_step_distance: f64,
+    /// `‖h(x_1) - h(x*_1)‖`, the same measured in the problem's criteria: 0 when the first
+    /// step alone corrects what the problem corrects (a path problem ignores along-track
+    /// drift, which the five-component distance counts).
+    /// Absent where a criterion is not finite at `x_1` (far outside the reference).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub one_step_criteria_distance: Option<f64>,
     pub stats: ContinuationStats,
     #[serde(skip)]
     pub unknowns: DVector<f64>,
@@ -158,6 +187,9 @@ pub fn finish(
         .get(1)
         .map(|a| a.distance(&map.reference_apexes[1]))
         .unwrap_or(f64::INFINITY);
+    let one_step_criteria_distance = apexes
+        .get(1)
+        .and_then(|a| criteria_distance(map, a, &map.reference_apexes[1]));
     Solution {
         controls: cs
             .iter()
@@ -168,7 +200,27 @@ pub fn finish(
         residual,
         scaled_residual: scaled,
         one_step_distance,
+        one_step_criteria_distance,
         stats,
         unknowns: u,
     }
+}
+
+/// `‖h(a) - h(b)‖` over the problem's criteria (SI units, mixed as the criteria are): how far
+/// apex `a` is from `b` in what the problem corrects. `None` where a criterion is not finite
+/// at either apex; the norm is scaled by its largest term, so large finite differences do not
+/// overflow.
+pub fn criteria_distance(map: &TargetMap, a: &Apex<f64>, b: &Apex<f64>) -> Option<f64> {
+    let d: Vec<f64> = (0..map.problem.criteria.len())
+        .map(|i| map.criterion_value(i, a) - map.criterion_value(i, b))
+        .collect();
+    if !d.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let m = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if m == 0.0 {
+        return Some(0.0);
+    }
+    let n = m * d.iter().map(|v| (v / m) * (v / m)).sum::<f64>().sqrt();
+    n.is_finite().then_some(n)
 }

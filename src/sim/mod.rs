@@ -11,7 +11,9 @@
 //! except the figure writer, which only ever replaces a whole file.
 
 pub mod figure;
+pub mod report;
 pub mod robust;
+pub mod trajectory;
 
 use serde::Serialize;
 use thiserror::Error;
@@ -96,6 +98,11 @@ pub struct SimStep {
     pub reference: Apex<f64>,
     /// `‖apex - reference‖` (m and m/s mixed, as in Fig. 7).
     pub distance: f64,
+    /// The same in the problem's criteria, `‖h(apex) - h(reference)‖` (a path problem does
+    /// not count along-track drift).
+    /// Absent where a criterion is not finite at the apex reached.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub criteria_distance: Option<f64>,
     /// The controls applied, in the paper's angles.
     pub controls: Controls<f64>,
     /// The same in the problem's chart.
@@ -347,6 +354,7 @@ impl Simulator {
                 apex: reached,
                 reference,
                 distance: reached.distance(&reference),
+                criteria_distance: law::criteria_distance(base, &reached, &reference),
                 controls: record.controls,
                 chart_controls: c,
                 start_time: time,
