@@ -1,0 +1,29 @@
+"""`examples/fig7.py` reproduces Fig. 7 with matplotlib (Agg): run on a coarse grid, it writes
+the figure, and its map shows what the paper's does (points with several solutions, a
+darkest shade near the caption's 17.33)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import pytest
+
+from conftest import ROOT
+
+pytest.importorskip("matplotlib")
+
+
+def test_fig7_example_draws_the_figure(tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("fig7", ROOT / "examples" / "fig7.py")
+    fig7 = importlib.util.module_from_spec(spec)
+    sys.modules["fig7"] = fig7
+    spec.loader.exec_module(fig7)
+    out = tmp_path / "fig7.png"
+    m = fig7.main(["--grid", "41", "--out", str(out)])
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    assert "wrote" in capsys.readouterr().out
+    s = m.summary
+    assert 0 < s["in_domain"] < 41 * 41
+    assert s["multiple"] > 0
+    assert 15 < s["max_one_step_distance"] < 20
