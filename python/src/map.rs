@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 use slipc::check::spec::Spring;
 use slipc::lower::TargetMap;
-use slipc::model::{Apex, Chart, Params, Slip};
+use slipc::model::{Apex, Chart, Params, ReturnJacobian, Slip};
 use slipc::solve::ParametrisedMap;
 
 use crate::error::Raised;
@@ -140,22 +140,72 @@ pub fn map<'py>(
         let j = slip
             .rn_jacobian_in(Chart::Angles, &x0, &cs)
             .map_err(|e| Raised::domain(&e))?;
-        let xn = j.apexes[cs.len()].to_array();
-        let d_apex = Array2::from_shape_fn((5, 5), |(r, c)| j.d_apex[(r, c)]);
-        let d_u = Array2::from_shape_fn((5, 4 * cs.len()), |(r, c)| j.d_controls[(r, c)]);
-        Ok((
-            PyArray1::from_slice(py, &xn),
-            d_apex.into_pyarray(py),
-            d_u.into_pyarray(py),
-        )
-            .into_pyobject(py)?
-            .into_any())
+        jacobian_outputs(py, &j)
     } else {
         let xs = slip
             .rn_in(Chart::Angles, &x0, &cs)
             .map_err(|e| Raised::domain(&e))?;
         Ok(PyArray1::from_slice(py, &xs[cs.len()].to_array()).into_any())
     }
+}
+
+/// `(x_N, d x_N / d x_0, d x_N / d u)` as three new arrays.
+fn jacobian_outputs<'py>(py: Python<'py>, j: &ReturnJacobian) -> PyResult<Bound<'py, PyAny>> {
+    let n = j.apexes.len() - 1;
+    Ok((
+        PyArray1::from_slice(py, &j.apexes[n].to_array()),
+        filled(py, 5, 5, |r, c| j.d_apex[(r, c)]),
+        filled(py, 5, j.d_controls.ncols(), |r, c| j.d_controls[(r, c)]),
+    )
+        .into_pyobject(py)?
+        .into_any())
+}
+
+/// What `slipc.map` costs beyond its Rust call: the same argument conversions and the same
+/// outputs, built from a result computed once (at the first call's arguments) instead of
+/// a new evaluation. `python/bench/bench_map.py` times it; no other use.
+#[pyfunction]
+#[pyo3(signature = (apex, controls, model=None, jacobian=true, tolerance=None))]
+pub fn _map_overhead_probe<'py>(
+    py: Python<'py>,
+    apex: &Bound<'py, PyAny>,
+    controls: &Bound<'py, PyAny>,
+    model: Option<&Bound<'py, PyModel>>,
+    jacobian: bool,
+    tolerance: Option<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    static FIRST: OnceLock<Option<ReturnJacobian>> = OnceLock::new();
+    let x0 = self::apex(apex)?;
+    let cs = self::controls(controls)?;
+    let _ = (model, tolerance);
+    let Some(j) = FIRST.get_or_init(|| sprinter().rn_jacobian_in(Chart::Angles, &x0, &cs).ok())
+    else {
+        return Err(Raised::usage("the probe's first arguments leave the domain").into());
+    };
+    if jacobian {
+        jacobian_outputs(py, j)
+    } else {
+        Ok(PyArray1::from_slice(py, &j.apexes[j.apexes.len() - 1].to_array()).into_any())
+    }
+}
+
+/// A new C-ordered `rows × cols` array with entries `f(r, c)`, written in place (no
+/// intermediate ndarray, no owning capsule: the cheapest array numpy can make).
+fn filled<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    f: impl Fn(usize, usize) -> f64,
+) -> Bound<'py, PyArray2<f64>> {
+    let a = PyArray2::<f64>::zeros(py, [rows, cols], false);
+    // SAFETY: the array was created just above, C-contiguous (`false` = not Fortran order),
+    // and no other reference to it exists yet, so this is its only view while we write.
+    if let Ok(cells) = unsafe { a.as_slice_mut() } {
+        for (k, cell) in cells.iter_mut().enumerate() {
+            *cell = f(k / cols, k % cols);
+        }
+    }
+    a
 }
 
 /// One row of a batch: `x_N` and, when asked, the Jacobians flattened row-major.

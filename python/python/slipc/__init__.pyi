@@ -1,0 +1,275 @@
+"""Type stubs of the `slipc` package (docs/python.md)."""
+
+import os
+from typing import Any, Callable, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+APEX: Tuple[str, str, str, str, str]
+CONTROLS: Tuple[str, str, str, str]
+
+ArrayLike = npt.ArrayLike
+Deltas = Mapping[str, float]
+ProgressLike = Union[None, bool, Callable[[int, int], Any], Any]
+
+class SlipcError(Exception):
+    error: Dict[str, Any]
+    code: str
+    message: str
+    line: Optional[int]
+    column: Optional[int]
+    detail: Optional[Dict[str, Any]]
+    def __init__(self, error: Dict[str, Any]) -> None: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
+class SpecError(SlipcError, ValueError):
+    diagnostics: List[Dict[str, Any]]
+    hint: Optional[str]
+
+class UsageError(SlipcError, ValueError): ...
+
+class SolveError(SlipcError):
+    reached: float
+    boundary: str
+    stop: Dict[str, Any]
+    u: Optional[List[float]]
+    stats: Optional[Dict[str, int]]
+
+class DomainError(SlipcError):
+    step: Optional[int]
+    leave: str
+
+class DomainMapError(SlipcError): ...
+class FileError(SlipcError, OSError): ...
+class InternalError(SlipcError): ...
+
+class Model:
+    def __init__(self, mass: float = 72.7, leg: float = 0.97, gravity: float = 9.81) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def mass(self) -> float: ...
+    @property
+    def leg(self) -> float: ...
+    @property
+    def gravity(self) -> float: ...
+    @property
+    def spring(self) -> str: ...
+
+class TargetMap:
+    @property
+    def unknowns(self) -> List[str]: ...
+    @property
+    def scales(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def row_scales(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def equations(self) -> List[str]: ...
+    @property
+    def target(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def reference_apex(self) -> npt.NDArray[np.float64]: ...
+    def reference_unknowns(self, scaled: bool = False) -> npt.NDArray[np.float64]: ...
+    def residual(self, x0: ArrayLike, u: npt.NDArray[np.float64], scaled: bool = False) -> npt.NDArray[np.float64]: ...
+    def jacobian(
+        self, x0: ArrayLike, u: npt.NDArray[np.float64], scaled: bool = False
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+
+@overload
+def map(
+    apex: ArrayLike,
+    controls: ArrayLike,
+    model: Optional[Model] = None,
+    jacobian: Literal[True] = True,
+    tolerance: Optional[float] = None,
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+@overload
+def map(
+    apex: ArrayLike,
+    controls: ArrayLike,
+    model: Optional[Model] = None,
+    *,
+    jacobian: Literal[False],
+    tolerance: Optional[float] = None,
+) -> npt.NDArray[np.float64]: ...
+@overload
+def map_many(
+    apexes: npt.NDArray[np.float64],
+    controls: npt.NDArray[np.float64],
+    model: Optional[Model] = None,
+    jacobian: Literal[False] = False,
+    tolerance: Optional[float] = None,
+    on_error: Literal["raise", "nan"] = "raise",
+) -> npt.NDArray[np.float64]: ...
+@overload
+def map_many(
+    apexes: npt.NDArray[np.float64],
+    controls: npt.NDArray[np.float64],
+    model: Optional[Model] = None,
+    *,
+    jacobian: Literal[True],
+    tolerance: Optional[float] = None,
+    on_error: Literal["raise", "nan"] = "raise",
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+def load(path: Union[str, "os.PathLike[str]"]) -> Spec: ...
+def loads(text: str, path: str = "<string>") -> Spec: ...
+
+class Spec:
+    @property
+    def path(self) -> str: ...
+    @property
+    def source(self) -> str: ...
+    @property
+    def problems(self) -> List[str]: ...
+    @property
+    def gaits(self) -> List[str]: ...
+    @property
+    def models(self) -> List[str]: ...
+    def problem(self, name: Optional[str] = None) -> Problem: ...
+    def gait(self, name: str) -> Gait: ...
+    def model(self, name: Optional[str] = None) -> Model: ...
+
+class Gait:
+    @property
+    def name(self) -> str: ...
+    @property
+    def controls(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def apex(self) -> npt.NDArray[np.float64]: ...
+    model: str
+    kind: str
+    contact_time: float
+    flight_time: float
+    contact_speed: float
+    step_length: float
+    leg_compression: float
+    peak_force: float
+    flight_height: float
+    touchdown_height: float
+    turn: float
+    centre: Optional[List[float]]
+    def to_dict(self) -> Dict[str, Any]: ...
+
+class Condition:
+    number: int
+    holds: bool
+    message: str
+
+class Margin:
+    name: str
+    step: int
+    value: float
+    unit: str
+    relative: float
+
+class Blame:
+    rows: List[str]
+    columns: List[str]
+    message: str
+
+class CheckReport:
+    problem: str
+    holds: bool
+    unknowns: int
+    criteria: int
+    synergies: int
+    rank: Optional[int]
+    least_horizon: Optional[int]
+    @property
+    def conditions(self) -> List[Condition]: ...
+    @property
+    def margins(self) -> List[Margin]: ...
+    @property
+    def singular_values(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def blame(self) -> Optional[Blame]: ...
+    def __bool__(self) -> bool: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
+class Solution:
+    problem: str
+    residual: float
+    scaled_residual: float
+    one_step_distance: float
+    stats: Dict[str, int]
+    @property
+    def controls(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def chart_controls(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def apexes(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def reference_apexes(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def perturbation(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def initial(self) -> npt.NDArray[np.float64]: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
+class Run:
+    problem: str
+    policy: str
+    completed: bool
+    reason: Optional[str]
+    stop: Optional[Dict[str, Any]]
+    @property
+    def initial(self) -> npt.NDArray[np.float64]: ...
+    starts: npt.NDArray[np.float64]
+    apexes: npt.NDArray[np.float64]
+    references: npt.NDArray[np.float64]
+    @property
+    def distance(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def controls(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def times(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def feet(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def start_times(self) -> npt.NDArray[np.float64]: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
+class DomainMap:
+    axes: Tuple[str, str]
+    extent: Tuple[float, float, float, float]
+    a: npt.NDArray[np.float64]
+    b: npt.NDArray[np.float64]
+    in_domain: npt.NDArray[np.bool_]
+    distance: npt.NDArray[np.float64]
+    solutions: npt.NDArray[np.int32]
+    controls: npt.NDArray[np.float64]
+    boundary: npt.NDArray[np.int8]
+    boundary_classes: Tuple[str, ...]
+    summary: Dict[str, Any]
+    def to_dict(self) -> Dict[str, Any]: ...
+
+class Problem:
+    @property
+    def name(self) -> str: ...
+    @property
+    def horizon(self) -> int: ...
+    @property
+    def chart(self) -> List[str]: ...
+    @property
+    def reference_apexes(self) -> npt.NDArray[np.float64]: ...
+    def check(self) -> CheckReport: ...
+    def solve(self, perturb: Optional[Deltas] = None) -> Solution: ...
+    def simulate(
+        self,
+        perturb: Optional[Deltas] = None,
+        steps: int = 6,
+        policy: Literal["first-step", "schedule"] = "first-step",
+        disturb: Optional[Sequence[Tuple[int, Deltas]]] = None,
+    ) -> Run: ...
+    def domain(
+        self,
+        slice: Optional[Mapping[str, Tuple[float, float]]] = None,
+        grid: Tuple[int, int] = (201, 201),
+        stripes: int = 1,
+        threads: Optional[int] = None,
+        progress: ProgressLike = False,
+    ) -> DomainMap: ...
+    def target_map(self) -> TargetMap: ...
+    def model(self) -> Model: ...
