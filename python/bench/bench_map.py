@@ -65,7 +65,7 @@ def main() -> None:
     ok = int(np.isfinite(out[:, 0]).sum())
     print(
         f"map_many, {n} points x 2 steps: wall {wall:.3f} s, CPU {cpu:.3f} s, CPU/wall {cpu / wall:.2f} "
-        f"({wall / n * 1e6:.2f} us per point; {ok} in the domain)"
+        f"({wall / n * 1e6:.2f} us per point; {ok} in the domain; {_slipc._threads()} threads in the pool)"
     )
 
 

@@ -58,6 +58,7 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(map::map_many, m)?)?;
     m.add_function(wrap_pyfunction!(map::_time_rust_map, m)?)?;
     m.add_function(wrap_pyfunction!(map::_map_overhead_probe, m)?)?;
+    m.add_function(wrap_pyfunction!(map::_threads, m)?)?;
     m.add_class::<spec::PySpec>()?;
     m.add_class::<spec::PyModel>()?;
     m.add_class::<spec::PyProblem>()?;

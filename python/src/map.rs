@@ -356,6 +356,13 @@ pub fn _time_rust_map(
     Ok(seconds / repeat.max(1) as f64)
 }
 
+/// The number of threads `map_many` (and a domain map without `threads=`) spreads over:
+/// rayon's global pool, one per core unless `RAYON_NUM_THREADS` says otherwise.
+#[pyfunction]
+pub fn _threads() -> usize {
+    rayon::current_num_threads()
+}
+
 /// A problem's target map: `residual(x0, U) = f(x0, U) - f*` and its Jacobians, with `U` the
 /// free controls in SI units (or, with `scaled=True`, exactly what Newton sees:
 /// `F = S (f - f*)` over the scaled unknowns, as `slipc compile --json` prints it).
