@@ -35,8 +35,11 @@ fn sprinter() -> &'static Slip<Spring> {
 /// An apex from a 1-D float array or a sequence of five numbers.
 fn apex(x: &Bound<'_, PyAny>) -> PyResult<Apex<f64>> {
     let a: [f64; 5] = if let Ok(arr) = x.cast::<PyArray1<f64>>() {
-        let ro = arr.readonly();
-        let v = ro.as_array();
+        // SAFETY: the GIL is held from here to the copy below and no Python code runs in
+        // between, so nothing writes the array meanwhile, and no exclusive Rust view of it
+        // exists (this crate makes none of its inputs). The borrow checker's flags would cost
+        // more than copying a few numbers on the hot path of `slipc.map`.
+        let v = unsafe { arr.as_array() };
         if v.len() != 5 {
             return Err(Raised::usage(format!(
                 "apex: expected 5 numbers (x, xd, y, yd, z), got {}",
@@ -63,8 +66,8 @@ fn apex(x: &Bound<'_, PyAny>) -> PyResult<Apex<f64>> {
 /// Controls of `N` steps from an `(N, 4)` or `(4N,)` array or nested sequences.
 fn controls(u: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 4]>> {
     let flat: Vec<f64> = if let Ok(arr) = u.cast::<PyArray2<f64>>() {
-        let ro = arr.readonly();
-        let v = ro.as_array();
+        // SAFETY: as for the apex: read and copied under the GIL, no Python code in between.
+        let v = unsafe { arr.as_array() };
         if v.ncols() != 4 {
             return Err(Raised::usage(format!(
                 "controls: expected rows of 4 (theta, phi, kc, kd), got shape {:?}",
@@ -74,7 +77,10 @@ fn controls(u: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 4]>> {
         }
         v.iter().copied().collect()
     } else if let Ok(arr) = u.cast::<PyArray1<f64>>() {
-        arr.readonly().as_array().iter().copied().collect()
+        {
+            // SAFETY: as for the apex.
+            unsafe { arr.as_array() }.iter().copied().collect()
+        }
     } else if let Ok(rows) = u.extract::<Vec<[f64; 4]>>() {
         rows.into_iter().flatten().collect()
     } else {
