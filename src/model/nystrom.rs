@@ -19,7 +19,8 @@ use num_dual::DualNum;
 use super::error::{Event, Leave};
 use super::spring::SpringLaw;
 use super::stance::{
-    COLLAPSE, Dynamics, FOOT, GRAZING, Pass, Root, State, event_rate, event_value, hermite_root,
+    Dynamics, GRAZING, Pass, Root, State, event_rate, event_value, grid_exit, one_step_root,
+    ran_out,
 };
 use super::tableau::rkn::{A, B, BP, C, E, E4, EP, EP4, STAGES};
 
@@ -210,28 +211,9 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             if !(err <= budget) {
                 return Ok(Pass::Refine(err));
             }
-            let len = (s1[0] * s1[0] + s1[1] * s1[1] + s1[2] * s1[2]).sqrt();
             let t1 = t0 + h;
-            if !(len > COLLAPSE * leg) {
-                return Err(Leave::LegCollapse {
-                    length: len,
-                    time: t1,
-                });
-            }
-            if s1[2] <= 0.0 {
-                // As in `stance::pass`: the ground met next to the foot is the leg collapsing.
-                return Err(if len > FOOT * leg {
-                    Leave::BodyReachesGround {
-                        z: s1[2],
-                        length: len,
-                        time: t1,
-                    }
-                } else {
-                    Leave::LegCollapse {
-                        length: len,
-                        time: t1,
-                    }
-                });
+            if let Some(exit) = grid_exit(&s1, t1, leg) {
+                return Err(exit);
             }
             let Some(next) = next.filter(|_| !turned) else {
                 return Err(Leave::NoLiftoff {
@@ -242,14 +224,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             (r, v, a) = (next.r, next.v, next.a);
             observe(t1, &next.state());
         }
-        let after = limit as f64 * h;
-        Err(match event {
-            Event::Bottom => Leave::NoBottom { after },
-            _ => Leave::NoLiftoff {
-                after,
-                reason: "the leg never returns to its rest length",
-            },
-        })
+        Err(ran_out(event, limit as f64 * h))
     }
 
     /// The event state from the last step's end: transversality, then one Newton step of the
@@ -283,8 +258,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     }
 
     /// Root `sigma` in `[0, h]` of `g(step(y, sigma))`, where `g(y) < 0 <= g(end)` and `end` is
-    /// the step of length `h`: Newton on the one-step map from the cubic Hermite estimate,
-    /// safeguarded by bisection (as `stance::root`).
+    /// the step of length `h` (`stance::one_step_root`).
     fn nystrom_root(
         &self,
         s: &State<f64>,
@@ -300,39 +274,10 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             g.value(s, &f, leg)
         };
         let (r, v) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
-        let (g0, d0) = value(s, a0);
-        let (g1, d1) = value(&end.state(), &end.a);
-        if !(g0 < 0.0) {
-            return 0.0;
-        }
-        if !(g1 >= 0.0) {
-            return h;
-        }
-        let (mut lo, mut hi) = (0.0, h);
-        let mut sigma = hermite_root(g0, g1, d0 * h, d1 * h) * h;
-        for _ in 0..40 {
+        one_step_root(value(s, a0), value(&end.state(), &end.a), h, |sigma| {
             let e = self.nystrom_step(&r, &v, a0, sigma, lambda);
-            let (gs, ds) = value(&e.state(), &e.a);
-            if gs < 0.0 {
-                lo = sigma;
-            } else {
-                hi = sigma;
-            }
-            let newton = gs / ds;
-            // As in `stance::root`: a correction of 1e-4 h leaves the root within 1e-8 h,
-            // and the event's Newton step in `nystrom_finish` an error of its square.
-            if newton.abs() <= 1e-4 * h {
-                return (sigma - newton).clamp(lo, hi);
-            }
-            sigma -= newton;
-            if !(sigma > lo && sigma < hi) {
-                sigma = 0.5 * (lo + hi);
-            }
-            if hi - lo <= 1e-14 * h {
-                break;
-            }
-        }
-        sigma
+            value(&e.state(), &e.a)
+        })
     }
 }
 

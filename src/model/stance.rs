@@ -162,7 +162,7 @@ pub(crate) const COLLAPSE: f64 = 1e-3;
 /// The body reaching the ground with the leg compressed below this fraction of `l` is the leg
 /// collapsing (the body reaches the foot, Fig. 9B), not the body falling beside a standing
 /// leg. At G's retarded end Newton's trial steps meet the ground 8 to 9 cm from the foot.
-pub(super) const FOOT: f64 = 0.1;
+const FOOT: f64 = 0.1;
 /// An event rate below this fraction of its natural scale is a tangency: the event time's
 /// derivative `-(dg/dp)/(dg/dt)` would exceed a million times its natural size.
 pub(crate) const GRAZING: f64 = 1e-6;
@@ -556,28 +556,8 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             if !(err <= budget) {
                 return Ok(Pass::Refine(err));
             }
-            let r = (yr[0] * yr[0] + yr[1] * yr[1] + yr[2] * yr[2]).sqrt();
-            if !(r > COLLAPSE * leg) {
-                return Err(Leave::LegCollapse {
-                    length: r,
-                    time: yr[6],
-                });
-            }
-            if yr[2] <= 0.0 {
-                // Reaching the ground next to the foot is the leg collapsing: the body
-                // reaches the foot (Fig. 9B), whichever of the two a step sees first.
-                return Err(if r > FOOT * leg {
-                    Leave::BodyReachesGround {
-                        z: yr[2],
-                        length: r,
-                        time: yr[6],
-                    }
-                } else {
-                    Leave::LegCollapse {
-                        length: r,
-                        time: yr[6],
-                    }
-                });
+            if let Some(exit) = grid_exit(&yr, yr[6], leg) {
+                return Err(exit);
             }
             // Without a crossing or a turn the step was taken in the caller's scalar.
             let Some(next) = next.filter(|_| !turned) else {
@@ -589,14 +569,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             y = next;
             observe(yr[6], &head(&y));
         }
-        let after = y[6].re();
-        Err(match event {
-            Event::Bottom => Leave::NoBottom { after },
-            _ => Leave::NoLiftoff {
-                after,
-                reason: "the leg never returns to its rest length",
-            },
-        })
+        Err(ran_out(event, y[6].re()))
     }
 
     /// The event state from the state `y1` at the located root: transversality, then one
@@ -653,39 +626,80 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn root(&self, y: &Extended<f64>, h: f64, lambda: f64, g: Root) -> f64 {
         let leg = self.params.leg();
         let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, lambda), leg);
-        let (mut lo, mut hi) = (0.0, h);
         let (g0, d0) = value(y);
         let (g1, d1) = value(&self.rk_step(y, h, lambda).0);
-        if !(g0 < 0.0) {
-            return 0.0;
+        one_step_root((g0, d0), (g1, d1), h, |s| {
+            value(&self.rk_step(y, s, lambda).0)
+        })
+    }
+}
+
+/// Root `sigma` in `[0, h]` of `g(step(sigma))`, given `g` and its rate at both ends of the
+/// step (`g0 < 0 <= g1`) and `at(sigma)`, the value and rate after a step of `sigma`: Newton
+/// on the one-step map (each iterate is one step of the scheme, so the root is that of the
+/// very map integrated) from the cubic Hermite estimate, safeguarded by bisection.
+pub(super) fn one_step_root(
+    (g0, d0): (f64, f64),
+    (g1, d1): (f64, f64),
+    h: f64,
+    mut at: impl FnMut(f64) -> (f64, f64),
+) -> f64 {
+    if !(g0 < 0.0) {
+        return 0.0;
+    }
+    if !(g1 >= 0.0) {
+        return h;
+    }
+    let (mut lo, mut hi) = (0.0, h);
+    let mut s = hermite_root(g0, g1, d0 * h, d1 * h) * h;
+    for _ in 0..40 {
+        let (gs, ds) = at(s);
+        if gs < 0.0 {
+            lo = s;
+        } else {
+            hi = s;
         }
-        if !(g1 >= 0.0) {
-            return h;
+        let newton = gs / ds;
+        // Quadratic convergence: after a correction of 1e-4 h the root is known to about
+        // 1e-8 h, and the event's Newton step leaves an error of its square. Test before
+        // the safeguard: a converged iterate may sit on the bracket.
+        if newton.abs() <= 1e-4 * h {
+            return (s - newton).clamp(lo, hi);
         }
-        let mut s = hermite_root(g0, g1, d0 * h, d1 * h) * h;
-        for _ in 0..40 {
-            let (gs, ds) = value(&self.rk_step(y, s, lambda).0);
-            if gs < 0.0 {
-                lo = s;
-            } else {
-                hi = s;
-            }
-            let newton = gs / ds;
-            // Quadratic convergence: after a correction of 1e-4 h the root is known to about
-            // 1e-8 h, and the event's Newton step in `finish` leaves an error of its square.
-            // Test before the safeguard: a converged iterate may sit on the bracket.
-            if newton.abs() <= 1e-4 * h {
-                return (s - newton).clamp(lo, hi);
-            }
-            s -= newton;
-            if !(s > lo && s < hi) {
-                s = 0.5 * (lo + hi);
-            }
-            if hi - lo <= 1e-14 * h {
-                break;
-            }
+        s -= newton;
+        if !(s > lo && s < hi) {
+            s = 0.5 * (lo + hi);
         }
-        s
+        if hi - lo <= 1e-14 * h {
+            break;
+        }
+    }
+    s
+}
+
+/// The model's exit at a grid state `s` (foot frame) reached at `time`, if any: the leg
+/// collapsed, or the body reached the ground. Reaching the ground next to the foot is the leg
+/// collapsing: the body reaches the foot (Fig. 9B), whichever of the two a step sees first.
+pub(super) fn grid_exit(s: &[f64], time: f64, leg: f64) -> Option<Leave> {
+    let length = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+    if !(length > COLLAPSE * leg) || (s[2] <= 0.0 && length <= FOOT * leg) {
+        return Some(Leave::LegCollapse { length, time });
+    }
+    (s[2] <= 0.0).then_some(Leave::BodyReachesGround {
+        z: s[2],
+        length,
+        time,
+    })
+}
+
+/// The exit of a phase that ran out of steps without its event, `after` seconds in.
+pub(super) fn ran_out(event: Event, after: f64) -> Leave {
+    match event {
+        Event::Bottom => Leave::NoBottom { after },
+        _ => Leave::NoLiftoff {
+            after,
+            reason: "the leg never returns to its rest length",
+        },
     }
 }
 
@@ -717,7 +731,7 @@ impl Root {
 
 /// Root in `[0, 1]` of the cubic Hermite interpolant of values `g0 < 0 <= g1` and scaled
 /// slopes `d0`, `d1`, by bisection-safeguarded Newton (cheap: no integration involved).
-pub(super) fn hermite_root(g0: f64, g1: f64, d0: f64, d1: f64) -> f64 {
+fn hermite_root(g0: f64, g1: f64, d0: f64, d1: f64) -> f64 {
     let p = |s: f64| {
         let (s2, s3) = (s * s, s * s * s);
         let v = (2.0 * s3 - 3.0 * s2 + 1.0) * g0
