@@ -100,12 +100,14 @@ def test_the_gil_is_released_during_a_map(e1):
     t = threading.Thread(target=count)
     t.start()
     start = time.perf_counter()
-    e1.domain(slice=XY, grid=(15, 11))
+    e1.domain(slice=XY, grid=(41, 31))
     elapsed = time.perf_counter() - start
     stop.set()
     t.join()
-    # The counter ran throughout (it would be frozen if the map held the GIL).
-    assert elapsed > 0.1 and ticks[0] > 20, (ticks[0], elapsed)
+    # The counter ran throughout, at about one tick a millisecond (it would be frozen if the
+    # map held the GIL). The map's length is not the point: a faster map must not fail this.
+    assert elapsed > 0.02, elapsed
+    assert ticks[0] > 0.25 * elapsed / 0.001, (ticks[0], elapsed)
 
 
 def test_ctrl_c_stops_a_domain_map_within_a_second(e1):
