@@ -160,21 +160,7 @@ impl<L: SpringLaw> Slip<L> {
         .map_err(|leave| DomainError { step: 0, leave })?
         .apex;
         let apex = out.re();
-        let mut d_apex = ApexJacobian::zeros();
-        d_apex[(0, 0)] = 1.0;
-        d_apex[(2, 2)] = 1.0;
-        let mut d_controls = ControlJacobian::zeros();
-        for (row, v) in out.to_array().iter().enumerate() {
-            // A component with no dependence on any input carries no derivative vector.
-            if let Some(eps) = &v.eps.0 {
-                for (col, k) in [(1, 0), (3, 1), (4, 2)] {
-                    d_apex[(row, col)] = eps[k];
-                }
-                for (col, k) in [(0, 3), (2, 4), (3, 5)] {
-                    d_controls[(row, col)] = eps[k];
-                }
-            }
-        }
+        let (d_apex, mut d_controls) = unpack(&out, &[(0, 3), (2, 4), (3, 5)]);
         // The turn of the final apex about the initial one: no cancellation in x1 - x0.
         let turned = [-(apex.y - x.y), -apex.yd, apex.x - x.x, apex.xd, 0.0];
         for (row, t) in turned.iter().enumerate() {
@@ -215,21 +201,7 @@ impl<L: SpringLaw> Slip<L> {
         )
         .map_err(|leave| DomainError { step: 0, leave })?
         .apex;
-        let mut d_apex = ApexJacobian::zeros();
-        d_apex[(0, 0)] = 1.0;
-        d_apex[(2, 2)] = 1.0;
-        let mut d_controls = ControlJacobian::zeros();
-        for (row, v) in out.to_array().iter().enumerate() {
-            // A component with no dependence on any input carries no derivative vector.
-            if let Some(eps) = &v.eps.0 {
-                for (col, k) in [(1, 0), (3, 1), (4, 2)] {
-                    d_apex[(row, col)] = eps[k];
-                }
-                for col in 0..4 {
-                    d_controls[(row, col)] = eps[3 + col];
-                }
-            }
-        }
+        let (d_apex, d_controls) = unpack(&out, &[(0, 3), (1, 4), (2, 5), (3, 6)]);
         Ok(StepJacobian {
             apex: out.re(),
             d_apex,
@@ -318,4 +290,29 @@ impl<L: SpringLaw> Slip<L> {
         let cs: Vec<[f64; 4]> = us.iter().map(|u| u.to_array()).collect();
         self.rn_jacobian_in(Chart::Angles, x0, &cs)
     }
+}
+
+/// The step Jacobians from a dual apex whose directions 0, 1, 2 are `xd`, `yd`, `z` and whose
+/// control directions are `(control column, direction)` pairs; the `x` and `y` columns are
+/// unit vectors by translation invariance.
+fn unpack<const N: usize>(
+    out: &Apex<DualSVec64<N>>,
+    controls: &[(usize, usize)],
+) -> (ApexJacobian, ControlJacobian) {
+    let mut d_apex = ApexJacobian::zeros();
+    d_apex[(0, 0)] = 1.0;
+    d_apex[(2, 2)] = 1.0;
+    let mut d_controls = ControlJacobian::zeros();
+    for (row, v) in out.to_array().iter().enumerate() {
+        // A component with no dependence on any input carries no derivative vector.
+        if let Some(eps) = &v.eps.0 {
+            for (col, k) in [(1, 0), (3, 1), (4, 2)] {
+                d_apex[(row, col)] = eps[k];
+            }
+            for &(col, k) in controls {
+                d_controls[(row, col)] = eps[k];
+            }
+        }
+    }
+    (d_apex, d_controls)
 }
