@@ -24,6 +24,8 @@
 //! - [`domain`]: domain maps of control laws on a 2-D slice (§3.4, Figs. 7, 9): exploration
 //!   by continuation, boundary classes, checkpoints and shards.
 //! - [`plot`]: figure styling, the embedded font, atomic output.
+//! - [`report`]: the failure contract (one error object for every command) and the JSON
+//!   envelope.
 //! - [`cli`]: the command line (thin: it renders what the library computes).
 
 // Negated comparisons (`!(x > 0.0)`) are how this crate rejects NaN along with the values
@@ -40,6 +42,7 @@ pub mod gait;
 pub mod lower;
 pub mod model;
 pub mod plot;
+pub mod report;
 pub mod sim;
 pub mod solve;
 pub mod syntax;

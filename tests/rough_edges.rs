@@ -113,8 +113,8 @@ fn fmt_takes_json() {
     let doc: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(
         (
-            doc["files"][0]["code"].as_str(),
-            doc["files"][0]["line"].as_u64()
+            doc["files"][0]["error"]["code"].as_str(),
+            doc["files"][0]["error"]["line"].as_u64()
         ),
         (Some("E0101"), Some(3))
     );

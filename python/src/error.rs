@@ -1,5 +1,5 @@
 //! Failures of library calls as Python exceptions. Every failure is first the CLI's error
-//! object (`slipc::cli::Failure`: `code`, `message`, `line`, `column`, `detail`), so a Python
+//! object (`slipc::report::Failure`: `code`, `message`, `line`, `column`, `hint`, `detail`), so a Python
 //! exception carries exactly what `slipc … --json` would print; `slipc._errors.from_failure`
 //! turns that object into the matching exception class (`SpecError`, `SolveError`, …).
 //!
@@ -8,10 +8,10 @@
 //! turned into its exception becomes the Python error that prevented it.
 
 use pyo3::prelude::*;
-use serde_json::{Value, json};
-use slipc::cli::Failure;
+use serde_json::Value;
 use slipc::diag::Diagnostics;
 use slipc::lower::LowerError;
+use slipc::report::Failure;
 
 /// A failure on its way to Python (a typed Rust error until it crosses the boundary).
 #[derive(Debug, Clone, thiserror::Error)]
@@ -31,14 +31,9 @@ impl Raised {
         status: i32,
         detail: Option<Value>,
     ) -> Raised {
-        Raised(Box::new(Failure {
-            code: code.into(),
-            message: message.into(),
-            line: None,
-            column: None,
-            status,
-            detail,
-        }))
+        Raised(Box::new(
+            Failure::coded(code, message, status).with_detail(detail),
+        ))
     }
 
     /// The map left its domain (`domain.<class>`, told as the CLI tells it).
@@ -48,27 +43,18 @@ impl Raised {
 
     /// The CLI's `error` object.
     pub fn to_json(&self) -> Value {
-        let f = &self.0;
-        let mut error = json!({
-            "code": f.code,
-            "message": f.message,
-            "line": f.line,
-            "column": f.column,
-        });
-        if let (Some(d), Some(obj)) = (&f.detail, error.as_object_mut()) {
-            obj.insert("detail".into(), d.clone());
-        }
-        error
+        serde_json::to_value(self.0.object()).unwrap_or_default()
     }
 }
 
 impl From<Raised> for PyErr {
     fn from(r: Raised) -> PyErr {
         let text = r.to_json().to_string();
+        let rendered = r.0.rendered.clone();
         Python::attach(|py| {
             match py
                 .import("slipc._errors")
-                .and_then(|m| m.call_method1("from_failure", (text,)))
+                .and_then(|m| m.call_method1("from_failure", (text, rendered)))
             {
                 Ok(exception) => PyErr::from_value(exception),
                 Err(e) => e,
@@ -77,55 +63,19 @@ impl From<Raised> for PyErr {
     }
 }
 
-/// Spec diagnostics as the CLI reports them: the first one's code and location, the rendered
-/// text (never coloured: it is a Python string) as the message, all of them in `detail`.
+/// Spec diagnostics as the CLI reports them: the first one's code, sentence and location,
+/// all of them in `detail`; the rendered text (never coloured: it is a Python string) is what
+/// `str()` of the exception shows.
 pub fn diagnostics(d: &Diagnostics, source: &str, path: &str) -> Raised {
-    let all = d.to_json(source);
-    let first = all.first();
-    Raised(Box::new(Failure {
-        code: first
-            .map(|j| j.code.to_string())
-            .unwrap_or_else(|| "spec".into()),
-        message: d.render(source, path, false).trim_end().to_string(),
-        line: first.map(|j| j.line),
-        column: first.map(|j| j.column),
-        status: 2,
-        detail: Some(json!({ "diagnostics": all })),
-    }))
+    Raised(Box::new(Failure::diagnostics(d, source, path, false)))
 }
 
-/// A lowering failure, as `slipc check` reports it: spec errors found at the reference point
-/// are rendered diagnostics; a gait that cannot be solved is located at its declaration.
+/// A lowering failure, as `slipc check` reports it.
 pub fn lower(e: &LowerError, source: &str, path: &str) -> Raised {
-    let (code, span) = match e {
-        LowerError::Spec(d) => {
-            return diagnostics(&Diagnostics::single((**d).clone()), source, path);
-        }
-        LowerError::NoProblem(..) | LowerError::NoProblems => ("usage.problem", None),
-        LowerError::Gait { span, .. } => ("gait", Some(span)),
-        LowerError::Internal(_) => ("internal", None),
-        LowerError::Accuracy(_) => ("usage.tolerance", None),
-    };
-    let at = span.map(|s| slipc::diag::line_column(source, s.start));
-    Raised(Box::new(Failure {
-        code: code.into(),
-        message: match at {
-            Some((line, column)) => format!("{path}:{line}:{column}: {e}"),
-            None => e.to_string(),
-        },
-        line: at.map(|a| a.0),
-        column: at.map(|a| a.1),
-        status: 2,
-        detail: None,
-    }))
+    Raised(Box::new(Failure::lower(e, source, path, false)))
 }
 
 /// Serialize a report with `"schema": 1` first, as every `--json` document.
 pub fn document<T: serde::Serialize>(body: &T) -> String {
-    let mut doc = serde_json::Map::new();
-    doc.insert("schema".into(), json!(1));
-    if let Ok(Value::Object(fields)) = serde_json::to_value(body) {
-        doc.extend(fields);
-    }
-    Value::Object(doc).to_string()
+    slipc::report::document(body).to_string()
 }

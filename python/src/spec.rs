@@ -15,10 +15,10 @@ use slipc::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
 use slipc::gait::GaitSummary;
 use slipc::lower::{TargetMap, pick_problem};
 use slipc::model::{Accuracy, Apex, Controls, Params, Slip};
-use slipc::sim::{Disturbance, Policy, RunConfig, SimStep, Simulator, StopReason};
-use slipc::solve::Stop;
+use slipc::sim::{Disturbance, Policy, RunConfig, Simulator};
 
 use crate::error::{self, Raised, document};
+use slipc::report::Failure;
 
 /// The CLI's limit on apex deltas, disturbances and slice bounds (m or m/s; docs/cli.md).
 pub const MAX_DELTA: f64 = 100.0;
@@ -300,90 +300,7 @@ struct SolveReport<'a> {
 
 /// A failed solve, as `slipc solve` reports it (exit 1).
 fn solve_failure(e: &SolveFailure, perturbation: &Perturbation) -> Raised {
-    let (code, detail) = match e {
-        SolveFailure::Continuation(c) => (
-            match &c.stop {
-                Stop::Fold { .. } => "solve.fold",
-                Stop::Domain { .. } => "solve.domain",
-                Stop::NoConvergence { .. } => "solve.no_convergence",
-            },
-            serde_json::to_value(c).ok(),
-        ),
-        SolveFailure::NotSquare { .. } => ("condition.1", None),
-    };
-    let message = match e {
-        SolveFailure::Continuation(c) => {
-            let at: Vec<String> = Apex::<f64>::NAMES
-                .iter()
-                .zip(perturbation.0)
-                .filter(|(_, d)| *d != 0.0)
-                .map(|(n, d)| format!("{n} {:+.6}", d * c.reached))
-                .collect();
-            if at.is_empty() {
-                e.to_string()
-            } else {
-                format!("{e}; the law was continued up to {}", at.join(", "))
-            }
-        }
-        _ => e.to_string(),
-    };
-    Raised::coded(code, message, 1, detail)
-}
-
-#[derive(Serialize)]
-struct Times {
-    touchdown: f64,
-    bottom: f64,
-    liftoff: f64,
-    apex: f64,
-}
-
-#[derive(Serialize)]
-struct StepView<'a> {
-    #[serde(flatten)]
-    step: &'a SimStep,
-    times: Times,
-    foot: [f64; 2],
-}
-
-#[derive(Serialize)]
-struct StopView {
-    step: usize,
-    code: String,
-    #[serde(flatten)]
-    detail: serde_json::Value,
-}
-
-#[derive(Serialize)]
-struct SimReport<'a> {
-    problem: &'a str,
-    policy: Policy,
-    steps_requested: usize,
-    initial: Apex<f64>,
-    disturbances: &'a [Disturbance],
-    steps: Vec<StepView<'a>>,
-    completed: bool,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    reason: Option<String>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    stop: Option<StopView>,
-}
-
-/// The code, words and detail of a stop, told as `slipc simulate` tells it.
-fn stop_of(r: &StopReason) -> (String, String, serde_json::Value) {
-    if let StopReason::Domain { error } = r {
-        let f = slipc::cli::Failure::domain(error);
-        let retold = f.code == "domain.non_finite"
-            || matches!(&error.leave, slipc::model::Leave::InvalidParameter(p) if !p.value.is_finite());
-        if retold {
-            return (f.code, f.message, f.detail.unwrap_or_default());
-        }
-    }
-    (
-        r.code(),
-        r.to_string(),
-        serde_json::to_value(r).unwrap_or_default(),
-    )
+    Raised(Box::new(Failure::law(e, Some(perturbation))))
 }
 
 #[pymethods]
@@ -498,37 +415,11 @@ impl PyProblem {
                 disturbances,
             };
             let run = sim.run(&config).map_err(|e| lower(&e))?;
-            let report = SimReport {
-                problem: &map.problem.name,
-                policy: run.policy,
-                steps_requested: config.steps,
-                initial: run.initial,
-                disturbances: &config.disturbances,
-                steps: run
-                    .steps
-                    .iter()
-                    .map(|s| StepView {
-                        step: s,
-                        times: Times {
-                            touchdown: s.record.touchdown.t,
-                            bottom: s.record.bottom.t,
-                            liftoff: s.record.liftoff.t,
-                            apex: s.record.apex_time,
-                        },
-                        foot: s.record.foot,
-                    })
-                    .collect(),
-                completed: run.completed,
-                reason: run.stopped.as_ref().map(|s| stop_of(&s.reason).1),
-                stop: run.stopped.as_ref().map(|s| {
-                    let (code, _, detail) = stop_of(&s.reason);
-                    StopView {
-                        step: s.step,
-                        code,
-                        detail,
-                    }
-                }),
-            };
+            let stop = run
+                .stopped
+                .as_ref()
+                .map(|s| Failure::stop(&s.reason).object());
+            let report = slipc::sim::report::Report::new(&map, &run, &config, stop, None);
             Ok(document(&report))
         })?;
         Ok(text)

@@ -80,16 +80,13 @@ struct CompileReport<'a> {
 
 fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
     let p0 = map.reference_parameters();
-    let lin = map
-        .linearise(&p0, &map.reference_unknowns)
-        .map_err(|e| Failure {
-            code: format!("domain.{}", e.leave.code()),
-            message: format!("the reference point leaves the domain: {e}"),
-            line: None,
-            column: None,
-            status: 1,
-            detail: None,
-        })?;
+    let lin = map.linearise(&p0, &map.reference_unknowns).map_err(|e| {
+        Failure::coded(
+            format!("domain.{}", e.leave.code()),
+            format!("the reference point leaves the domain: {e}"),
+            1,
+        )
+    })?;
     let l = map.slip.params.leg();
     let equations = map
         .equations
@@ -136,14 +133,8 @@ fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
         jacobian: (0..lin.f_u.nrows())
             .map(|r| lin.f_u.row(r).iter().copied().collect())
             .collect(),
-        singular_values: singular_values(&lin.f_u).map_err(|e| Failure {
-            code: "internal".into(),
-            message: format!("df/dU at the reference: {e}"),
-            line: None,
-            column: None,
-            status: 1,
-            detail: None,
-        })?,
+        singular_values: singular_values(&lin.f_u)
+            .map_err(|e| Failure::coded("internal", format!("df/dU at the reference: {e}"), 1))?,
         scaling: Scaling {
             unknowns: format!(
                 "angles in rad, foot offsets in units of the leg (l = {l} m), stiffnesses in units of k* = {k:.6e} N/m"

@@ -108,14 +108,7 @@ fn dom(e: DomainError) -> Failure {
         DomainError::Slice(_) | DomainError::State(_) | DomainError::Merge(_) => 2,
         DomainError::Reference(_) => 1,
     };
-    Failure {
-        code: "domain".into(),
-        message: e.to_string(),
-        line: None,
-        column: None,
-        status,
-        detail: None,
-    }
+    Failure::coded("domain", e.to_string(), status)
 }
 
 fn clash(e: crate::plot::OutputClash) -> Failure {
@@ -150,14 +143,7 @@ fn outputs<'a>(state: Option<(&'a str, &'a Path)>, o: &'a Outputs) -> Vec<(&'a s
 }
 
 fn io(path: &Path, e: std::io::Error) -> Failure {
-    Failure {
-        code: "io".into(),
-        message: format!("{}: {e}", path.display()),
-        line: None,
-        column: None,
-        status: 1,
-        detail: None,
-    }
+    Failure::coded("io", format!("{}: {e}", path.display()), 1)
 }
 
 /// `x=-0.5:0.5,y=-0.5:0.5` → two axes over the apex components.

@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use serde_json::{Value, json};
+use serde_json::Value;
 
 use super::output::Failure;
 use crate::deadbeat::gains::{Gains, GainsAt, GainsError};
@@ -47,21 +47,12 @@ pub fn write(
     let Some(path) = &a.gains_csv else {
         return Ok(());
     };
-    let g = g.as_ref().map_err(|e| Failure {
-        code: "gains".into(),
-        message: format!("--gains-csv {}: {e}", path.display()),
-        line: None,
-        column: None,
-        status: 1,
-        detail: serde_json::to_value(e).ok(),
+    let g = g.as_ref().map_err(|e| {
+        Failure::coded("gains", format!("--gains-csv {}: {e}", path.display()), 1)
+            .with_detail(serde_json::to_value(e).ok())
     })?;
-    let io = |e: &dyn std::fmt::Display| Failure {
-        code: "io".into(),
-        message: format!("cannot write {}: {e}", path.display()),
-        line: None,
-        column: None,
-        status: 1,
-        detail: None,
+    let io = |e: &dyn std::fmt::Display| {
+        Failure::coded("io", format!("cannot write {}: {e}", path.display()), 1)
     };
     let bytes = g.csv_bytes().map_err(|e| io(&e))?;
     crate::plot::write_atomically(path, &bytes).map_err(|e| io(&e))?;
@@ -77,8 +68,12 @@ pub fn to_json(g: &Result<Gains, GainsError>) -> (Value, Option<Value>) {
         Ok(g) => (serde_json::to_value(g).unwrap_or(Value::Null), None),
         Err(e) => (
             Value::Null,
-            Some(json!({ "code": "gains", "message": e.to_string(),
-                         "detail": serde_json::to_value(e).unwrap_or(Value::Null) })),
+            serde_json::to_value(
+                Failure::coded("gains", e.to_string(), 1)
+                    .with_detail(serde_json::to_value(e).ok())
+                    .object(),
+            )
+            .ok(),
         ),
     }
 }

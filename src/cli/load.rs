@@ -76,14 +76,7 @@ pub fn load(path: &Path, set: &[String], color: bool) -> Result<Loaded, Failure>
     } else {
         std::fs::read(path)
     };
-    let bytes = read.map_err(|e| Failure {
-        code: "io".into(),
-        message: format!("cannot read {shown}: {e}"),
-        line: None,
-        column: None,
-        status: 2,
-        detail: None,
-    })?;
+    let bytes = read.map_err(|e| Failure::coded("io", format!("cannot read {shown}: {e}"), 2))?;
     let source = match crate::syntax::source_from_bytes(&bytes) {
         Ok(s) => s.to_string(),
         Err(d) => return Err(diagnostics(&d, "", &shown, color)),
@@ -130,18 +123,7 @@ pub fn load(path: &Path, set: &[String], color: bool) -> Result<Loaded, Failure>
 }
 
 fn diagnostics(d: &crate::diag::Diagnostics, source: &str, path: &str, color: bool) -> Failure {
-    let json = d.to_json(source);
-    let first = json.first();
-    Failure {
-        code: first
-            .map(|j| j.code.to_string())
-            .unwrap_or_else(|| "spec".into()),
-        message: d.render(source, path, color).trim_end().to_string(),
-        line: first.map(|j| j.line),
-        column: first.map(|j| j.column),
-        status: 2,
-        detail: Some(json!({ "diagnostics": json })),
-    }
+    Failure::diagnostics(d, source, path, color)
 }
 
 /// Whether diagnostics get colour: only on a terminal, never with `NO_COLOR`.
@@ -173,26 +155,5 @@ pub fn located(l: &Loaded, d: crate::diag::Diagnostic) -> Failure {
 /// Every lowering failure is the spec's (exit 2); those found at the reference point are
 /// rendered like the checker's diagnostics, with their line and column.
 pub fn lower_failure(e: &LowerError, l: &Loaded) -> Failure {
-    let (code, span) = match e {
-        LowerError::Spec(d) => {
-            let d = crate::diag::Diagnostics::single((**d).clone());
-            return diagnostics(&d, &l.source, &l.path, l.color);
-        }
-        LowerError::NoProblem(..) | LowerError::NoProblems => ("usage.problem", None),
-        LowerError::Gait { span, .. } => ("gait", Some(span)),
-        LowerError::Internal(_) => ("internal", None),
-        LowerError::Accuracy(_) => ("usage.tolerance", None),
-    };
-    let at = span.map(|s| crate::diag::line_column(&l.source, s.start));
-    Failure {
-        code: code.into(),
-        message: match at {
-            Some((line, column)) => format!("{}:{line}:{column}: {e}", l.path),
-            None => e.to_string(),
-        },
-        line: at.map(|a| a.0),
-        column: at.map(|a| a.1),
-        status: 2,
-        detail: None,
-    }
+    Failure::lower(e, &l.source, &l.path, l.color)
 }

@@ -86,7 +86,7 @@ pub fn main_with_os(
         match a.into_string() {
             Ok(s) => text.push(s),
             Err(raw) => {
-                let json = text.iter().any(|a| a == "--json");
+                let json = wants_json(&text);
                 let failure = Failure::argument(format!(
                     "argument {k} is not valid UTF-8: `{}` (slipc takes file names and values as UTF-8 text)",
                     raw.to_string_lossy()
@@ -98,10 +98,17 @@ pub fn main_with_os(
     main_with(text, out, err)
 }
 
+/// Whether a failure is told as a JSON document: `--json`, or `compile --emit json`, whose
+/// output is JSON (decided on the raw words, since a failure may come before clap parses them).
+fn wants_json(args: &[String]) -> bool {
+    args.iter().any(|a| a == "--json" || a == "--emit=json")
+        || args.windows(2).any(|w| w[0] == "--emit" && w[1] == "json")
+}
+
 /// Parse `args` (the program name first) and run the command. Output goes to `out`,
 /// diagnostics to `err`; the return value is the process exit status.
 pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
-    let json = args.iter().any(|a| a == "--json");
+    let json = wants_json(&args);
     let cli = match Cli::try_parse_from(&args) {
         Ok(cli) => cli,
         Err(e) => {

@@ -215,13 +215,12 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     let run = sim.run(&config).map_err(|e| sim_failure(&e, &l))?;
 
     let samples = if a.trajectory || a.trajectory_csv.is_some() {
-        trajectory::samples(&sim, &run).map_err(|e| Failure {
-            code: "figure".into(),
-            message: format!("re-sampling a step for the trajectory left the domain: {e}"),
-            line: None,
-            column: None,
-            status: 1,
-            detail: None,
+        trajectory::samples(&sim, &run).map_err(|e| {
+            Failure::coded(
+                "figure",
+                format!("re-sampling a step for the trajectory left the domain: {e}"),
+                1,
+            )
         })?
     } else {
         Vec::new()
@@ -258,19 +257,15 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
                 }
             }
             Err(e) => {
-                return Err(Failure {
-                    code: "figure".into(),
-                    message: e.to_string(),
-                    line: None,
-                    column: None,
-                    status: 1,
-                    detail: None,
-                });
+                return Err(Failure::coded("figure", e.to_string(), 1));
             }
         }
     }
 
-    let stop = run.stopped.as_ref().map(|s| stop_of(&s.reason));
+    let stop = run
+        .stopped
+        .as_ref()
+        .map(|s| Failure::stop(&s.reason).object());
     let report = Report::new(
         &map,
         &run,
@@ -289,14 +284,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
 
 /// An output that cannot be written: exit 1, as for every command (docs/cli.md).
 fn write_failure(path: &std::path::Path, e: &dyn std::fmt::Display) -> Failure {
-    Failure {
-        code: "io".into(),
-        message: format!("cannot write {}: {e}", path.display()),
-        line: None,
-        column: None,
-        status: 1,
-        detail: None,
-    }
+    Failure::coded("io", format!("cannot write {}: {e}", path.display()), 1)
 }
 
 fn sim_failure(e: &SimError, loaded: &load::Loaded) -> Failure {
@@ -304,24 +292,6 @@ fn sim_failure(e: &SimError, loaded: &load::Loaded) -> Failure {
         SimError::Lower(l) => load::lower_failure(l, loaded),
         other => Failure::argument(other.to_string()),
     }
-}
-
-/// The code, words and detail of a stop; a domain exit with non-finite numbers is told as
-/// `Failure::domain` tells it (`domain.non_finite`), never with a NaN.
-fn stop_of(r: &crate::sim::StopReason) -> (String, String, serde_json::Value) {
-    if let crate::sim::StopReason::Domain { error } = r {
-        let f = Failure::domain(error);
-        let retold = f.code == "domain.non_finite"
-            || matches!(&error.leave, crate::model::Leave::InvalidParameter(p) if !p.value.is_finite());
-        if retold {
-            return (f.code, f.message, f.detail.unwrap_or_default());
-        }
-    }
-    (
-        r.code(),
-        r.to_string(),
-        serde_json::to_value(r).unwrap_or_default(),
-    )
 }
 
 /// Distances this small are exact correction up to the integrator and solver tolerances;
@@ -458,7 +428,7 @@ fn render(r: &Report) -> String {
             let _ = writeln!(
                 s,
                 "\nstopped at step {} of {} ({}): {reason}",
-                stop.step, r.steps_requested, stop.code
+                stop.step, r.steps_requested, stop.error.code
             );
         }
         _ => {

@@ -11,7 +11,6 @@ use super::output::{Failure, pretty};
 use crate::deadbeat::gains::GainsAt;
 use crate::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
 use crate::model::Apex;
-use crate::solve::Stop;
 
 #[derive(Debug, Args)]
 pub struct SolveArgs {
@@ -96,42 +95,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
 }
 
 fn failure(e: &SolveFailure, perturbation: &Perturbation) -> Failure {
-    let (code, detail) = match e {
-        SolveFailure::Continuation(c) => (
-            match &c.stop {
-                Stop::Fold { .. } => "solve.fold",
-                Stop::Domain { .. } => "solve.domain",
-                Stop::NoConvergence { .. } => "solve.no_convergence",
-            },
-            serde_json::to_value(c).ok(),
-        ),
-        SolveFailure::NotSquare { .. } => ("condition.1", None),
-    };
-    // Say where along the perturbation the law ended, in the user's own terms.
-    let message = match e {
-        SolveFailure::Continuation(c) => {
-            let at: Vec<String> = Apex::<f64>::NAMES
-                .iter()
-                .zip(perturbation.0)
-                .filter(|(_, d)| *d != 0.0)
-                .map(|(n, d)| format!("{n} {:+.6}", d * c.reached))
-                .collect();
-            if at.is_empty() {
-                e.to_string()
-            } else {
-                format!("{e}; the law was continued up to {}", at.join(", "))
-            }
-        }
-        _ => e.to_string(),
-    };
-    Failure {
-        code: code.into(),
-        message,
-        line: None,
-        column: None,
-        status: 1,
-        detail,
-    }
+    Failure::law(e, Some(perturbation))
 }
 
 fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {

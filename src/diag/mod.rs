@@ -208,6 +208,22 @@ pub struct DiagnosticJson {
     pub hint: Option<String>,
 }
 
+/// The one error object of every `--json` document (`{"schema": 1, "error": …}`) and of a
+/// simulation's `stop.error`: the same keys whatever failed, `null` where a key does not apply.
+/// `message` is one plain sentence (never the rendered source excerpt); `detail` is the
+/// failure's structured form (the diagnostics of a spec, the continuation of a solve, the
+/// model's exit of a domain error), documented per code in `docs/cli.md`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ErrorObject {
+    pub code: String,
+    pub message: String,
+    /// 1-based line and column (in characters) of the offending text, for a spec error.
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    pub hint: Option<String>,
+    pub detail: Option<serde_json::Value>,
+}
+
 /// The findings about one spec, in source order. Non-empty when returned as an error.
 #[derive(Debug, Clone, PartialEq, Error, Serialize)]
 #[error("{} in spec: {}", count(.0.len()), .0.first().map(|d| d.message.as_str()).unwrap_or(""))]

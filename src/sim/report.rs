@@ -10,6 +10,7 @@ use serde::Serialize;
 use super::robust::PolicyStudy;
 use super::trajectory::Sample;
 use super::{Disturbance, Policy, Run, RunConfig, SimStep};
+use crate::diag::ErrorObject;
 use crate::lower::TargetMap;
 use crate::model::Apex;
 
@@ -47,14 +48,12 @@ pub struct StepView<'a> {
     pub foot: [f64; 2],
 }
 
-/// Where and why a run stopped: the step, a stable code and its detail (the CLI translates
-/// the library's reason into its failure contract and hands it back here).
+/// Where and why a run stopped: the step and the one error object of every command (the
+/// caller tells the library's reason through `crate::report`, which sits above this module).
 #[derive(Debug, Serialize)]
 pub struct StopView {
     pub step: usize,
-    pub code: String,
-    #[serde(flatten)]
-    pub detail: serde_json::Value,
+    pub error: ErrorObject,
 }
 
 /// The report of one closed-loop run.
@@ -83,22 +82,21 @@ pub struct Report<'a> {
 }
 
 impl<'a> Report<'a> {
-    /// The report of `run`; `stop` is the reason it stopped early, already told in words
-    /// (the run's own reason is the library's; the CLI's contract may retell it).
+    /// The report of `run`; `stop` is the reason it stopped early, as the error object of
+    /// the failure contract (`crate::report::Failure::stop`).
     pub fn new(
         map: &'a TargetMap,
         run: &'a Run,
         config: &'a RunConfig,
-        stop: Option<(String, String, serde_json::Value)>,
+        stop: Option<ErrorObject>,
         trajectory: Option<&'a [Sample]>,
     ) -> Report<'a> {
         let (reason, stop) = match (stop, &run.stopped) {
-            (Some((code, words, detail)), Some(s)) => (
-                Some(words),
+            (Some(error), Some(s)) => (
+                Some(error.message.clone()),
                 Some(StopView {
                     step: s.step,
-                    code,
-                    detail,
+                    error,
                 }),
             ),
             _ => (None, None),

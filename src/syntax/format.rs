@@ -38,13 +38,11 @@ pub enum FmtOutcome {
     Formatted,
     /// `--check`: it is not formatted (nothing written).
     WouldChange,
-    /// It could not be read, parsed or written: the first diagnostic's code and place, and
-    /// the whole message as rendered for a terminal (`rendered`).
+    /// It could not be read, parsed or written: the error object of every command (the first
+    /// diagnostic's code, sentence and place, all of them in `detail`), and the whole message
+    /// as rendered for a terminal (`rendered`).
     Error {
-        code: String,
-        message: String,
-        line: Option<usize>,
-        column: Option<usize>,
+        error: crate::diag::ErrorObject,
         #[serde(skip)]
         rendered: String,
     },
@@ -89,20 +87,30 @@ pub fn run_fmt(paths: &[PathBuf], check: bool, out: &mut dyn Write, err: &mut dy
 pub fn fmt_file(path: &Path, check: bool, color: bool) -> FmtOutcome {
     let name = path.display().to_string();
     let failed = |code: &str, message: String| FmtOutcome::Error {
-        code: code.into(),
         rendered: format!("error: {message}\n"),
-        message,
-        line: None,
-        column: None,
+        error: crate::diag::ErrorObject {
+            code: code.into(),
+            message,
+            line: None,
+            column: None,
+            hint: None,
+            detail: None,
+        },
     };
     let diagnosed = |d: &Diagnostics, source: &str| {
-        let first = d.0.first();
-        let at = first.map(|x| crate::diag::line_column(source, x.span.start));
+        let all = d.to_json(source);
+        let first = all.first();
         FmtOutcome::Error {
-            code: first.map_or("spec".into(), |x| x.code.as_str().to_string()),
-            message: first.map_or(String::new(), |x| x.message.clone()),
-            line: at.map(|a| a.0),
-            column: at.map(|a| a.1),
+            error: crate::diag::ErrorObject {
+                code: first.map_or("spec".into(), |x| x.code.to_string()),
+                message: first.map_or(String::new(), |x| x.message.clone()),
+                line: first.map(|x| x.line),
+                column: first.map(|x| x.column),
+                hint: first.and_then(|x| x.hint.clone()),
+                detail: serde_json::to_value(&all)
+                    .ok()
+                    .map(|a| serde_json::json!({ "diagnostics": a })),
+            },
             rendered: d.render(source, &name, color),
         }
     };

@@ -20,13 +20,14 @@ class SlipcError(Exception):
     message: str
     line: Optional[int]
     column: Optional[int]
+    hint: Optional[str]
     detail: Optional[Dict[str, Any]]
-    def __init__(self, error: Dict[str, Any]) -> None: ...
+    rendered: Optional[str]
+    def __init__(self, error: Dict[str, Any], rendered: Optional[str] = ...) -> None: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 class SpecError(SlipcError, ValueError):
     diagnostics: List[Dict[str, Any]]
-    hint: Optional[str]
 
 class UsageError(SlipcError, ValueError): ...
 

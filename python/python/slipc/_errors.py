@@ -1,7 +1,7 @@
 """The exceptions of the `slipc` package, one per kind of failure of the command line.
 
 Every exception is built from the error object that `slipc ... --json` prints on failure
-(``code``, ``message``, ``line``, ``column``, ``detail``); :func:`from_failure` picks the
+(``code``, ``message``, ``line``, ``column``, ``hint``, ``detail``); :func:`from_failure` picks the
 class from the code. The compiled module calls it, so the classes live in Python and can be
 caught, subclassed and pickled like any exception.
 """
@@ -25,23 +25,26 @@ __all__ = [
 
 
 class SlipcError(Exception):
-    """Base class: ``code``, ``message``, ``line``, ``column`` and ``detail`` as in the
-    CLI's JSON error object; ``str(e)`` is the message."""
+    """Base class: ``code``, ``message``, ``line``, ``column``, ``hint`` and ``detail`` as in
+    the CLI's JSON error object; ``str(e)`` is what the CLI prints on a terminal (the message,
+    or a spec diagnostic rendered with its source line)."""
 
-    def __init__(self, error: Dict[str, Any]):
+    def __init__(self, error: Dict[str, Any], rendered: Optional[str] = None):
         self.error = dict(error)
+        self.rendered = rendered
         self.code: str = error.get("code", "")
         self.message: str = error.get("message", "")
         self.line: Optional[int] = error.get("line")
         self.column: Optional[int] = error.get("column")
+        self.hint: Optional[str] = error.get("hint")
         self.detail: Optional[Dict[str, Any]] = error.get("detail")
         super().__init__(self.message)
 
     def __str__(self) -> str:
-        return self.error.get("message", "")
+        return self.rendered if self.rendered else self.error.get("message", "")
 
     def __reduce__(self):
-        return (type(self), (self.error,))
+        return (type(self), (self.error, self.rendered))
 
     def to_dict(self) -> Dict[str, Any]:
         """The CLI's ``error`` object."""
@@ -53,13 +56,9 @@ class SpecError(SlipcError, ValueError):
     ``gait``). ``message`` is the diagnostic's own sentence; ``str(e)`` the rendered
     diagnostic with the source line underlined (what the CLI prints)."""
 
-    def __init__(self, error: Dict[str, Any]):
-        super().__init__(error)
-        diagnostics = (self.detail or {}).get("diagnostics") or []
-        self.diagnostics = diagnostics
-        self.hint: Optional[str] = diagnostics[0].get("hint") if diagnostics else None
-        if diagnostics:
-            self.message = diagnostics[0].get("message", self.message)
+    def __init__(self, error: Dict[str, Any], rendered: Optional[str] = None):
+        super().__init__(error, rendered)
+        self.diagnostics = (self.detail or {}).get("diagnostics") or []
 
 
 class UsageError(SlipcError, ValueError):
@@ -74,8 +73,8 @@ class SolveError(SlipcError):
     (``fold``, ``domain``, ``no_convergence`` or ``condition.1``), ``u`` the last solution
     (scaled unknowns)."""
 
-    def __init__(self, error: Dict[str, Any]):
-        super().__init__(error)
+    def __init__(self, error: Dict[str, Any], rendered: Optional[str] = None):
+        super().__init__(error, rendered)
         d = self.detail or {}
         stop = d.get("stop") or {}
         self.reached: float = float(d.get("reached", 0.0))
@@ -89,8 +88,8 @@ class DomainError(SlipcError):
     """The return map left its domain (code ``domain.<class>``: ``leg_collapse``,
     ``touchdown_unreachable``, ...). ``step`` is the 0-based step, ``leave`` the class."""
 
-    def __init__(self, error: Dict[str, Any]):
-        super().__init__(error)
+    def __init__(self, error: Dict[str, Any], rendered: Optional[str] = None):
+        super().__init__(error, rendered)
         d = self.detail or {}
         self.step: Optional[int] = d.get("step")
         self.leave: str = self.code.split(".", 1)[-1]
@@ -109,20 +108,21 @@ class InternalError(SlipcError):
     """A broken invariant of slipc (code ``internal``): a bug, please report it."""
 
 
-def from_failure(text: str) -> SlipcError:
-    """The exception for the CLI's JSON error object ``text``."""
+def from_failure(text: str, rendered: Optional[str] = None) -> SlipcError:
+    """The exception for the CLI's JSON error object ``text``; ``rendered`` is what the CLI
+    prints on a terminal, when that is more than the message."""
     error = json.loads(text)
     code: str = error.get("code", "")
     if (code[:1] == "E" and code[1:].isdigit()) or code == "gait":
-        return SpecError(error)
+        return SpecError(error, rendered)
     if code == "usage" or code.startswith("usage."):
-        return UsageError(error)
+        return UsageError(error, rendered)
     if code.startswith("solve.") or code == "condition.1":
-        return SolveError(error)
+        return SolveError(error, rendered)
     if code.startswith("domain."):
-        return DomainError(error)
+        return DomainError(error, rendered)
     if code == "domain":
-        return DomainMapError(error)
+        return DomainMapError(error, rendered)
     if code == "io":
-        return FileError(error)
-    return InternalError(error)
+        return FileError(error, rendered)
+    return InternalError(error, rendered)

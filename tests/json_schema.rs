@@ -1,0 +1,343 @@
+//! One contract for outputs (issue 12, item 8): every `--json` document of every command, on
+//! every spec in `specs/`, validates against its JSON Schema in `docs/schema/`, successes and
+//! failures alike; every failure's `error` is the one error object, also inside a
+//! simulation's `stop` and `fmt`'s files. The schemas forbid keys they do not name, so a key
+//! added to a document without documenting it fails here.
+
+mod common;
+
+use std::path::Path;
+
+use serde_json::Value;
+
+fn schema(kind: &str) -> jsonschema::Validator {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("docs/schema/{kind}.json"));
+    let text = std::fs::read_to_string(&path).expect("the schema file exists");
+    let v: Value = serde_json::from_str(&text).expect("the schema is JSON");
+    jsonschema::validator_for(&v).expect("the schema is a valid JSON Schema")
+}
+
+/// Run `args`, parse stdout and validate it against `kind` (or `error` when the command
+/// failed with an error document).
+fn validate(kind: &str, args: &[&str]) -> (i32, Value) {
+    let (status, out, err) = common::slipc(args);
+    let doc: Value = serde_json::from_str(&out)
+        .unwrap_or_else(|e| panic!("{args:?}: stdout is not JSON ({e}): {out}\n{err}"));
+    let kind = if doc.get("error").is_some() {
+        assert_ne!(status, 0, "{args:?}: an error document with status 0");
+        "error"
+    } else {
+        kind
+    };
+    let v = schema(kind);
+    let errors: Vec<String> = v
+        .iter_errors(&doc)
+        .map(|e| format!("{} at {}", e, e.instance_path()))
+        .collect();
+    assert!(
+        errors.is_empty(),
+        "{args:?} against docs/schema/{kind}.json:\n{}",
+        errors.join("\n")
+    );
+    (status, doc)
+}
+
+fn specs() -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("specs"))
+        .expect("specs/ exists")
+        .filter_map(|e| e.ok())
+        .map(|e| format!("specs/{}", e.file_name().to_string_lossy()))
+        .filter(|p| p.ends_with(".slip"))
+        .collect();
+    v.sort();
+    assert!(v.len() >= 15, "{v:?}");
+    v
+}
+
+#[test]
+fn every_spec_document_of_check_compile_gait_and_fmt_follows_its_schema() {
+    for s in specs() {
+        validate("check", &["check", &s, "--json"]);
+        validate("check", &["check", &s, "--json", "--gains"]);
+        validate("compile", &["compile", &s, "--emit", "json"]);
+        validate("gait", &["gait", &s, "--json"]);
+        let (status, _) = validate("fmt", &["fmt", "--check", "--json", &s]);
+        assert_eq!(status, 0, "{s} is formatted");
+    }
+}
+
+/// The schemas bite: an undocumented key, a missing one, or a number where a string belongs
+/// is refused.
+#[test]
+fn a_document_with_an_undocumented_or_missing_key_fails_its_schema() {
+    let (_, doc) = validate("check", &["check", "specs/e1.slip", "--json"]);
+    let v = schema("check");
+    let mut extra = doc.clone();
+    extra["undocumented"] = Value::from(1);
+    assert!(!v.is_valid(&extra));
+    let mut missing = doc.clone();
+    missing.as_object_mut().unwrap().remove("problem");
+    assert!(!v.is_valid(&missing));
+    let (_, err) = validate(
+        "error",
+        &["check", "specs/e1.slip", "--json", "--problem", "x"],
+    );
+    let mut wrong = err.clone();
+    wrong["error"]["message"] = Value::from(3);
+    assert!(!schema("error").is_valid(&wrong));
+}
+
+#[test]
+fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
+    let apex = "0,8.2215297685,0,0,0.8860227091";
+    let u = "0.4771826269,0,18773,18773";
+    for (kind, args) in [
+        (
+            "solve",
+            vec!["solve", "specs/e1.slip", "--perturb", "y=0.05", "--json"],
+        ),
+        (
+            "solve",
+            vec![
+                "solve",
+                "specs/e1.slip",
+                "--perturb",
+                "y=5cm",
+                "--json",
+                "--gains",
+            ],
+        ),
+        (
+            "solve",
+            vec![
+                "solve",
+                "specs/circle.slip",
+                "--perturb",
+                "y=0.02",
+                "--json",
+            ],
+        ),
+        (
+            "map",
+            vec![
+                "map",
+                "specs/e1.slip",
+                "--apex",
+                apex,
+                "--controls",
+                u,
+                "--json",
+            ],
+        ),
+        (
+            "simulate",
+            vec!["simulate", "specs/e1.slip", "--perturb", "y=0.05", "--json"],
+        ),
+        (
+            "simulate",
+            vec![
+                "simulate",
+                "specs/e1.slip",
+                "--perturb",
+                "y=0.05",
+                "--json",
+                "--trajectory",
+                "--steps",
+                "2",
+            ],
+        ),
+        (
+            "simulate",
+            vec![
+                "simulate",
+                "specs/e2.slip",
+                "--perturb",
+                "y=0.05",
+                "--policy",
+                "schedule",
+                "--json",
+                "--disturb",
+                "1:y=0.01",
+            ],
+        ),
+        (
+            "robustness",
+            vec![
+                "simulate",
+                "specs/e1.slip",
+                "--noise",
+                "y=0.01",
+                "--runs",
+                "4",
+                "--steps",
+                "3",
+                "--seed",
+                "1",
+                "--json",
+            ],
+        ),
+        (
+            "robustness",
+            vec![
+                "simulate",
+                "specs/path.slip",
+                "--noise",
+                "0.05",
+                "--runs",
+                "4",
+                "--steps",
+                "3",
+                "--seed",
+                "1",
+                "--json",
+                "--policy",
+                "both",
+            ],
+        ),
+        (
+            "domain",
+            vec![
+                "domain",
+                "specs/e1.slip",
+                "--slice",
+                "x=-4:4,y=-4:4",
+                "--grid",
+                "5x5",
+                "--json",
+            ],
+        ),
+        (
+            "domain",
+            vec![
+                "domain",
+                "specs/path.slip",
+                "--slice",
+                "xd=-1:1,yd=-1:1",
+                "--grid",
+                "5x5",
+                "--json",
+            ],
+        ),
+        (
+            "check",
+            vec![
+                "check",
+                "specs/e1.slip",
+                "--json",
+                "--set",
+                "running.contact_speed=7.5m/s",
+            ],
+        ),
+    ] {
+        let (status, _) = validate(kind, &args);
+        assert_eq!(status, 0, "{args:?}");
+    }
+}
+
+/// Failures: one error object with the same keys whatever failed, and the message one plain
+/// sentence (the rendered source excerpt is for terminals only).
+#[test]
+fn every_failure_is_the_one_error_object() {
+    let bad = std::env::temp_dir().join(format!("slipc_schema_{}.slip", std::process::id()));
+    std::fs::write(&bad, "gait g {\n  leg = 1 q\n}\n").unwrap();
+    let bad = bad.to_string_lossy().into_owned();
+    let apex_low = "0,8.2215297685,0,0,0.3";
+    let u = "0.4771826269,0,18773,18773";
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["check", &bad, "--json"], "E0101"),
+        (
+            vec!["check", "specs/e1.slip", "--json", "--problem", "nope"],
+            "usage.problem",
+        ),
+        (
+            vec!["solve", "specs/e1.slip", "--json", "--perturb", "y=5s"],
+            "usage",
+        ),
+        (
+            vec!["solve", "specs/path.slip", "--perturb", "xd=-0.3", "--json"],
+            "solve.fold",
+        ),
+        (
+            vec!["solve", "specs/g.slip", "--perturb", "x=-5", "--json"],
+            "solve.domain",
+        ),
+        (
+            vec![
+                "map",
+                "specs/e1.slip",
+                "--apex",
+                apex_low,
+                "--controls",
+                u,
+                "--json",
+            ],
+            "domain.touchdown_unreachable",
+        ),
+        (
+            vec![
+                "domain",
+                "specs/e1.slip",
+                "--slice",
+                "x=-4:4",
+                "--grid",
+                "5x5",
+                "--json",
+            ],
+            "usage",
+        ),
+        (
+            vec!["gait", "specs/e1.slip", "--gait", "nope", "--json"],
+            "usage",
+        ),
+        (vec!["compile", "/nonexistent.slip", "--emit", "json"], "io"),
+    ];
+    for (args, code) in cases {
+        let (_, doc) = validate("error", &args);
+        let e = &doc["error"];
+        assert_eq!(e["code"], code, "{args:?}: {e}");
+        let m = e["message"].as_str().unwrap();
+        assert!(
+            !m.contains('\n') && !m.is_empty(),
+            "{args:?}: message is one sentence: {m:?}"
+        );
+    }
+    // A spec error carries its hint at the top, as `docs/language.md` promises.
+    let (_, doc) = validate("error", &["check", &bad, "--json"]);
+    assert_eq!(
+        (
+            doc["error"]["line"].as_u64(),
+            doc["error"]["column"].as_u64()
+        ),
+        (Some(2), Some(11))
+    );
+    assert!(doc["error"]["hint"].as_str().unwrap().contains("units are"));
+
+    // fmt reports the same object per file.
+    let (status, doc) = validate("fmt", &["fmt", "--check", "--json", &bad]);
+    assert_eq!(status, 2);
+    assert_eq!(doc["files"][0]["error"]["code"], "E0101");
+
+    // A simulation that stops carries the error object `solve` prints, at `stop.error`.
+    let (status, sim) = validate(
+        "simulate",
+        &[
+            "simulate",
+            "specs/path.slip",
+            "--perturb",
+            "xd=-0.3",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 1);
+    let (_, solve) = validate(
+        "error",
+        &["solve", "specs/path.slip", "--perturb", "xd=-0.3", "--json"],
+    );
+    let (stop, err) = (&sim["stop"]["error"], &solve["error"]);
+    assert_eq!(stop["code"], err["code"]);
+    for k in ["reached", "u", "stop"] {
+        assert_eq!(stop["detail"][k], err["detail"][k], "{k}");
+    }
+    assert_eq!(stop["detail"]["apex"], 0);
+    let _ = std::fs::remove_file(&bad);
+}
