@@ -265,14 +265,17 @@ fn figures_have_flight_stance_and_reference_ink() {
         );
         let st = fig.write(&dir.path().join(format!("{name}.png"))).unwrap();
         assert_eq!((st.width, st.height), (1000, 800));
-        assert!(st.flight > 2000 && st.stance > 1000, "{name}: {st:?}");
+        // Drawn at equal scale (a metre as long across as up), a hop in place is a narrow
+        // trace: fewer pixels than a run, but more than a thousand of each phase.
+        assert!(st.flight > 1000 && st.stance > 1000, "{name}: {st:?}");
         assert!(
             st.ink > st.flight + st.stance,
             "{name}: axes and labels: {st:?}"
         );
         if name != "fig5" {
-            // Where the run is back on the reference it hides it (in place: all of it).
-            assert!(st.reference > 50, "{name}: {st:?}");
+            // Where the run is back on the reference it hides it (in place: all of it); at
+            // equal scale the few centimetres where they differ are a few dozen pixels.
+            assert!(st.reference > 20, "{name}: {st:?}");
         }
     }
 }

@@ -261,6 +261,17 @@ pub struct GaitKindDef {
 
 use ValueRule::*;
 
+impl std::fmt::Display for GaitKind {
+    /// The keyword a spec writes (`kind = in_place`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let k = GAIT_KINDS
+            .iter()
+            .find(|d| d.kind == *self)
+            .map(|d| d.keyword);
+        f.write_str(k.unwrap_or("unknown"))
+    }
+}
+
 /// The gait kinds. Adding one: a `GaitKind` variant, a `GaitParams` variant, and a row here.
 pub static GAIT_KINDS: &[GaitKindDef] = &[
     GaitKindDef {

@@ -174,7 +174,7 @@ fn render(r: &CompileReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "problem {}: gait {}{}, horizon {}, chart {:?}",
+        "problem {}: gait {}{}, horizon {}, chart {}",
         r.problem,
         r.gait,
         r.maneuver

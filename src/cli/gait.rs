@@ -109,7 +109,7 @@ fn render(d: &GaitsDoc) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
     for g in &d.gaits {
-        let _ = writeln!(s, "gait {} ({:?} on model {}):", g.name, g.kind, g.model);
+        let _ = writeln!(s, "gait {} (kind {}, model {}):", g.name, g.kind, g.model);
         for (j, u) in g.controls.iter().enumerate() {
             let _ = writeln!(
                 s,

@@ -167,7 +167,16 @@ impl Grid {
             // A lone point stands for the whole range: its middle, not an end.
             0.5 * (a.from + a.to)
         } else {
-            a.from + (a.to - a.from) * (k as f64 / (n - 1) as f64)
+            // Snapped to 12 significant digits of the range, so that `-4:4` over 41 points
+            // gives 2.1, not 2.0999999999999996 (the shortest decimal that rounds to it).
+            let v = a.from + (a.to - a.from) * (k as f64 / (n - 1) as f64);
+            let q = 1e-12 * a.from.abs().max(a.to.abs());
+            if q > 0.0 && q.is_finite() {
+                let snapped = (v / q).round() * q;
+                format!("{snapped:.12e}").parse().unwrap_or(v)
+            } else {
+                v
+            }
         }
     }
 
@@ -384,12 +393,8 @@ impl Slice for SlipSlice {
             .step_controls(u)
             .iter()
             .flat_map(|c| {
-                let mut a = self.map.chart.to_angles(c, l);
-                // Angles in (-pi, pi]: continuation may have wound them by whole turns.
-                for v in &mut a[..2] {
-                    *v = wrap_angle(*v);
-                }
-                a
+                // In their normal form: continuation may have wound them by whole turns.
+                self.map.chart.to_angles(c, l)
             })
             .collect();
         let d = apexes
@@ -446,13 +451,6 @@ impl Slice for SlipSlice {
             )
         })
     }
-}
-
-/// An angle in `(-pi, pi]`.
-fn wrap_angle(v: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let w = v - TAU * (v / TAU).round();
-    if w <= -PI { w + TAU } else { w }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -274,8 +274,11 @@ pub fn summary_text(r: &Report) -> String {
             format!(" {u}")
         };
         format!(
-            "{} in [{}, {}]{u} ({} points)",
-            a.name, a.from, a.to, a.points
+            "{} in [{}, {}]{u} ({})",
+            a.name,
+            a.from,
+            a.to,
+            points(a.points)
         )
     };
     let _ = writeln!(
@@ -295,13 +298,15 @@ pub fn summary_text(r: &Report) -> String {
     };
     let _ = writeln!(
         s,
-        "  in the domain:           {} of {} points ({pct:.1}%)",
-        m.in_domain, m.points
+        "  in the domain:           {} of {} ({pct:.1}%)",
+        m.in_domain,
+        points(m.points)
     );
     let _ = writeln!(
         s,
-        "  more than one solution:  {} points ({} solutions in all)",
-        m.multiple, m.solutions
+        "  more than one solution:  {} ({} in all)",
+        points(m.multiple),
+        plural(m.solutions, "solution")
     );
     let _ = writeln!(
         s,
@@ -461,7 +466,12 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<
     };
     let mut chart = ChartBuilder::on(&main)
         .caption(
-            format!("domain of the deadbeat control law {}", r.problem),
+            // The cross is named in the caption: a label in the plot would cover the data (the
+            // tongue of Fig. 7 runs through the reference).
+            format!(
+                "domain of the deadbeat control law {} (\u{d7} the reference)",
+                r.problem
+            ),
             (FAMILY, 20),
         )
         .margin(14)
@@ -521,16 +531,6 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<
         chart
             .draw_series([Cross::new((0.0, 0.0), 7, BLACK.stroke_width(2))])
             .map_err(e)?;
-        chart
-            .draw_series([Text::new(
-                "reference",
-                (
-                    2.0 * hx.max((ax.to - ax.from) / 80.0),
-                    2.0 * hy.max((ay.to - ay.from) / 80.0),
-                ),
-                (FAMILY, 13).into_font().color(&BLACK),
-            )])
-            .map_err(e)?;
     }
     // The colour bar.
     let top = if max > 0.0 { max } else { 1.0 };
@@ -587,4 +587,17 @@ pub fn write_png(r: &Report, path: &Path) -> Result<(), DomainError> {
         .map_err(|e| DomainError::State(format!("png: {e}")))?;
     write_atomically(path, &bytes)
         .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
+}
+
+/// `n point(s)`.
+fn points(n: usize) -> String {
+    plural(n, "point")
+}
+
+fn plural(n: usize, what: &str) -> String {
+    if n == 1 {
+        format!("1 {what}")
+    } else {
+        format!("{n} {what}s")
+    }
 }

@@ -36,7 +36,7 @@ impl std::fmt::Display for Event {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Leave {
     #[error(
-        "touchdown unreachable: the leg reaches down to l cos(theta) = {reach:.6} m but the apex is {apex_height:.6} m high (need apex height > l cos(theta) > 0)"
+        "touchdown unreachable: the leg reaches down to l cos(theta) = {reach:.9} m but the apex is {apex_height:.9} m high, {:.3e} m too low (need apex height > l cos(theta) > 0)", .reach - .apex_height
     )]
     TouchdownUnreachable { apex_height: f64, reach: f64 },
 

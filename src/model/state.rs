@@ -128,6 +128,16 @@ pub enum Chart {
     Foot,
 }
 
+impl std::fmt::Display for Chart {
+    /// The keyword a spec writes (`chart = foot`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Chart::Angles => "angles",
+            Chart::Foot => "foot",
+        })
+    }
+}
+
 /// The touchdown leg: the foot's horizontal offset from the body and the body's height
 /// above the ground at touchdown (`l cos(theta)`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -180,11 +190,22 @@ impl Chart {
         }
     }
 
-    /// Convert values in this chart to the paper's angles `(theta, phi, kc, kd)`. At
-    /// `fx = fy = 0` the azimuth is undefined and reported as 0.
+    /// Convert values in this chart to the paper's angles `(theta, phi, kc, kd)`, in their
+    /// normal form: `(theta, phi)` and `(-theta, phi + pi)` (or either plus whole turns) are
+    /// the same leg, which is reported with `theta` in `[0, pi]` and `phi` in `(-pi, pi]`
+    /// (continuation may wind the angle chart's unknowns anywhere). At `fx = fy = 0` the
+    /// azimuth is undefined and reported as 0.
     pub fn to_angles(self, c: &[f64; 4], l: f64) -> [f64; 4] {
         match self {
-            Chart::Angles => *c,
+            Chart::Angles => {
+                let mut theta = wrap_angle(c[0]);
+                let mut phi = c[1];
+                if theta < 0.0 {
+                    theta = -theta;
+                    phi += std::f64::consts::PI;
+                }
+                [theta, wrap_angle(phi), c[2], c[3]]
+            }
             Chart::Foot => {
                 let rho = c[0].hypot(c[1]);
                 let theta = (rho / l).min(1.0).asin();
@@ -206,4 +227,11 @@ impl Chart {
             ],
         }
     }
+}
+
+/// An angle in `(-pi, pi]`.
+pub fn wrap_angle(v: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let w = v - TAU * (v / TAU).round();
+    if w <= -PI { w + TAU } else { w }
 }

@@ -210,10 +210,16 @@ impl Figure {
         } else {
             padded(extent(self.all(), |p| p[v]))
         };
+        let (w, ht) = area.dim_in_pixel();
+        let plot = (
+            f64::from(w.saturating_sub(2 * MARGIN + Y_LABELS).max(1)),
+            f64::from(ht.saturating_sub(2 * MARGIN + X_LABELS).max(1)),
+        );
+        let (xr, yr) = equal_scale(xr, yr, plot, v == 2);
         let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
+            .margin(MARGIN)
+            .x_label_area_size(X_LABELS)
+            .y_label_area_size(Y_LABELS)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
         chart
             .configure_mesh()
@@ -309,9 +315,62 @@ fn extent(points: impl Iterator<Item = [f64; 3]>, c: impl Fn(&[f64; 3]) -> f64) 
     if lo <= hi { (lo, hi) } else { (0.0, 0.0) }
 }
 
+/// Panel margins and label areas, in pixels.
+const MARGIN: u32 = 12;
+const X_LABELS: u32 = 40;
+const Y_LABELS: u32 = 64;
+
+/// Widen one of two ranges so that a metre is as long across as up on a plotting area of
+/// `(w, h)` pixels (a circle drawn as a circle); `floor` keeps the vertical range's bottom
+/// (the ground, z = 0) and widens it upwards only.
+fn equal_scale(
+    x: (f64, f64),
+    y: (f64, f64),
+    (w, h): (f64, f64),
+    floor: bool,
+) -> ((f64, f64), (f64, f64)) {
+    let per_px = ((x.1 - x.0) / w).max((y.1 - y.0) / h);
+    if !(per_px > 0.0 && per_px.is_finite()) {
+        return (x, y);
+    }
+    let mid = 0.5 * (x.0 + x.1);
+    let x = (mid - 0.5 * per_px * w, mid + 0.5 * per_px * w);
+    let y = if floor {
+        (y.0, y.0 + per_px * h)
+    } else {
+        let mid = 0.5 * (y.0 + y.1);
+        (mid - 0.5 * per_px * h, mid + 0.5 * per_px * h)
+    };
+    (x, y)
+}
+
 /// A range with 6% padding and at least 10 cm across.
 fn padded((lo, hi): (f64, f64)) -> (f64, f64) {
     let mid = 0.5 * (lo + hi);
     let half = (0.53 * (hi - lo)).max(0.05);
     (mid - half, mid + half)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::equal_scale;
+
+    /// A metre is as many pixels across as up, and each data range stays inside its axis.
+    #[test]
+    fn equal_scale_gives_both_axes_the_same_metres_per_pixel() {
+        let (w, h) = (900.0, 300.0);
+        for (x, y, floor) in [
+            ((0.0, 12.0), (-0.1, 0.1), false),
+            ((0.0, 0.2), (0.0, 1.0), true),
+            ((-1.0, 1.0), (-1.0, 1.0), false),
+        ] {
+            let (xs, ys) = equal_scale(x, y, (w, h), floor);
+            let (sx, sy) = ((xs.1 - xs.0) / w, (ys.1 - ys.0) / h);
+            assert!((sx - sy).abs() <= 1e-12 * sx, "{sx} {sy}");
+            assert!(xs.0 <= x.0 && x.1 <= xs.1 && ys.0 <= y.0 && y.1 <= ys.1);
+            if floor {
+                assert_eq!(ys.0, y.0);
+            }
+        }
+    }
 }
