@@ -48,3 +48,31 @@ fn the_lane_change_solves_to_15_cm_and_folds_from_16_cm() {
         "docs/tutorial.md"
     );
 }
+
+/// The README's examples do what their comments say.
+#[test]
+fn the_readme_examples_do_what_their_comments_say() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    for line in [
+        "slipc check specs/one_step_path.slip             # condition 3 fails: the 2×1 mediolateral block",
+        "slipc solve specs/path.slip --perturb xd=-0.3    # beyond a fold: says where the law ends",
+        "cargo run --release -- check specs/e1.slip",
+    ] {
+        assert!(readme.contains(line), "README no longer says: {line}");
+    }
+    let (status, out, _) = slipc(&["check", "specs/one_step_path.slip"]);
+    assert_eq!(status, 1);
+    assert!(
+        out.contains("condition 3 fails") && out.contains("2×1 block"),
+        "{out}"
+    );
+    let (status, _, err) = slipc(&["solve", "specs/path.slip", "--perturb", "xd=-0.3"]);
+    assert_eq!(status, 1);
+    assert!(
+        err.contains("folds") && err.contains("continued up to xd"),
+        "{err}"
+    );
+    let (status, out, _) = slipc(&["check", "specs/e1.slip"]);
+    assert_eq!(status, 0);
+    assert!(out.contains("all three conditions hold"), "{out}");
+}
