@@ -293,6 +293,8 @@ struct SolveReport<'a> {
     problem: &'a str,
     perturbation: Apex<f64>,
     initial: Apex<f64>,
+    /// As `slipc solve` says: the branch continued along the straight path.
+    branch: &'static str,
     #[serde(flatten)]
     solution: &'a Solution,
     reference_apexes: &'a [Apex<f64>],
@@ -351,6 +353,7 @@ impl PyProblem {
                     problem: &map.problem.name,
                     perturbation: Apex::from_array(p.0),
                     initial: x0,
+                    branch: "straight",
                     solution: &sol,
                     reference_apexes: &map.reference_apexes,
                 })),

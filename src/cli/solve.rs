@@ -10,6 +10,7 @@ use super::load::{self, color};
 use super::output::{Failure, pretty};
 use crate::deadbeat::gains::GainsAt;
 use crate::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
+use crate::domain::solutions::{AllConfig, AllSolutions, all_solutions};
 use crate::model::Apex;
 
 #[derive(Debug, Args)]
@@ -29,6 +30,11 @@ pub struct SolveArgs {
     /// Print the stable JSON document instead of text.
     #[arg(long)]
     pub json: bool,
+    /// List every solution the domain machinery reaches at this apex (continuation along the
+    /// straight path and across planes through the reference, folds followed), not only the
+    /// straight path's.
+    #[arg(long)]
+    pub all: bool,
     #[command(flatten)]
     pub gains: super::gains::GainsArgs,
 }
@@ -38,8 +44,23 @@ struct SolveReport<'a> {
     problem: &'a str,
     perturbation: Apex<f64>,
     initial: Apex<f64>,
+    /// Which solution this is: `straight`, the branch continued along the straight path from
+    /// the reference (`--all` lists the others).
+    branch: &'static str,
     #[serde(flatten)]
     solution: &'a Solution,
+    reference_apexes: &'a [Apex<f64>],
+}
+
+#[derive(Serialize)]
+struct AllReport<'a> {
+    problem: &'a str,
+    perturbation: Apex<f64>,
+    initial: Apex<f64>,
+    #[serde(flatten)]
+    all: &'a AllSolutions,
+    /// Why the straight path failed, when it did, as the error object of every command.
+    straight_error: Option<crate::diag::ErrorObject>,
     reference_apexes: &'a [Apex<f64>],
 }
 
@@ -53,12 +74,16 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let x0 = perturbation.apply(&map.reference_apexes[0]);
+    if a.all {
+        return all(a, &l, &map, &perturbation, &x0, out);
+    }
     match law::solve(&map, &x0, &law::config(&map)) {
         Ok(sol) => {
             let r = SolveReport {
                 problem: &map.problem.name,
                 perturbation: Apex::from_array(perturbation.0),
                 initial: x0,
+                branch: "straight",
                 solution: &sol,
                 reference_apexes: &map.reference_apexes,
             };
@@ -98,16 +123,99 @@ fn failure(e: &SolveFailure, perturbation: &Perturbation) -> Failure {
     Failure::law(e, Some(perturbation))
 }
 
+/// `solve --all`: every solution found, exit 0 when there is one, else the straight path's
+/// failure (exit 1).
+fn all(
+    a: &SolveArgs,
+    l: &load::Loaded,
+    map: &crate::lower::TargetMap,
+    perturbation: &Perturbation,
+    x0: &Apex<f64>,
+    out: &mut dyn Write,
+) -> Result<i32, Failure> {
+    let found = all_solutions(map, x0, &AllConfig::default())
+        .map_err(|e| Failure::coded("domain", e.to_string(), 1))?;
+    if found.solutions.is_empty() {
+        let e = found.straight_failure.as_ref().map_or_else(
+            || {
+                Failure::coded(
+                    "solve.no_convergence",
+                    "no solution was found at this apex",
+                    1,
+                )
+            },
+            |e| failure(e, perturbation),
+        );
+        return Err(e);
+    }
+    let r = AllReport {
+        problem: &map.problem.name,
+        perturbation: Apex::from_array(perturbation.0),
+        initial: *x0,
+        all: &found,
+        straight_error: found
+            .straight_failure
+            .as_ref()
+            .map(|e| failure(e, perturbation).object()),
+        reference_apexes: &map.reference_apexes,
+    };
+    let text = if a.json {
+        pretty(&l.document(&r)) + "\n"
+    } else {
+        use std::fmt::Write as _;
+        let names = map.chart.names();
+        let n = found.solutions.len();
+        let mut s = l.echo() + &header(r.problem, &r.perturbation);
+        let _ = writeln!(
+            s,
+            "  {n} solution{} reached at this apex (the straight path from the reference, and planes through it and the apex in {})",
+            if n == 1 { "" } else { "s" },
+            found
+                .planes
+                .iter()
+                .map(|p| p.path.trim_start_matches("detour in "))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if let Some(e) = &r.straight_error {
+            let _ = writeln!(s, "  the straight path failed: {}", e.message);
+        }
+        for (k, f) in found.solutions.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "\nsolution {} of {n}{}: reached by {}",
+                k + 1,
+                if f.straight {
+                    " (the one `slipc solve` returns)"
+                } else {
+                    ""
+                },
+                f.reached_by.join(", ")
+            );
+            s += &body(&f.solution, &names);
+        }
+        s
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(0)
+}
+
 fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
+    let mut s = header(r.problem, &r.perturbation);
+    s += &body(r.solution, names);
+    s += "branch: continued along the straight path from the reference (`--all` lists every solution reached at this apex)\n";
+    s
+}
+
+fn header(problem: &str, perturbation: &Apex<f64>) -> String {
     use std::fmt::Write as _;
-    let s_ = r.solution;
     let mut s = String::new();
     let _ = writeln!(
         s,
         "problem {}: deadbeat controls for the perturbation",
-        r.problem
+        problem
     );
-    let p = r.perturbation.to_array();
+    let p = perturbation.to_array();
     let d: Vec<String> = Apex::<f64>::NAMES
         .iter()
         .zip(p)
@@ -123,6 +231,13 @@ fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
             d.join(", ")
         }
     );
+    s
+}
+
+/// One solution: controls, apexes, residual, distances, work.
+fn body(s_: &Solution, names: &[&str; 4]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "\n{:>5} {:>14} {:>14} {:>14} {:>14}",

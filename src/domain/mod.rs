@@ -11,6 +11,7 @@
 mod checkpoint;
 pub mod explore;
 pub mod output;
+pub mod solutions;
 
 use std::collections::BTreeMap;
 
@@ -341,8 +342,9 @@ impl Default for ExploreConfig {
 /// A deadbeat problem's target map on a slice of initial apexes.
 pub struct SlipSlice {
     pub map: TargetMap,
-    /// Apex components of the two axes.
-    pub axes: [usize; 2],
+    /// The apex deltas (`x, xd, y, yd, z`) of a unit step along each axis: unit vectors of
+    /// two apex components for a map (`new`), any two directions for `along`.
+    dirs: [[f64; 5]; 2],
 }
 
 impl SlipSlice {
@@ -359,13 +361,28 @@ impl SlipSlice {
                 map.dim()
             )));
         }
-        Ok(SlipSlice { map, axes })
+        let mut dirs = [[0.0; 5]; 2];
+        dirs[0][axes[0]] = 1.0;
+        dirs[1][axes[1]] = 1.0;
+        Ok(SlipSlice { map, dirs })
+    }
+
+    /// The plane through the reference apex spanned by two apex deltas (`solve --all`: the
+    /// perturbation itself and a detour across it).
+    pub fn along(map: TargetMap, dirs: [[f64; 5]; 2]) -> Result<SlipSlice, DomainError> {
+        let mut s = SlipSlice::new(map, [0, 1])?;
+        if dirs.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(DomainError::Slice("a slice direction is not finite".into()));
+        }
+        s.dirs = dirs;
+        Ok(s)
     }
 
     fn apex(&self, value: [f64; 2]) -> Apex<f64> {
         let mut a = self.map.reference_apexes[0].to_array();
-        a[self.axes[0]] += value[0];
-        a[self.axes[1]] += value[1];
+        for (k, v) in a.iter_mut().enumerate() {
+            *v += value[0] * self.dirs[0][k] + value[1] * self.dirs[1][k];
+        }
         Apex::from_array(a)
     }
 }
