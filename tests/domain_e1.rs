@@ -166,7 +166,9 @@ fn summary_snapshot_and_figures() {
     assert!(text.matches("<rect").count() > 60, "the cells are drawn");
     let table = std::fs::read_to_string(&csv).unwrap();
     assert!(table.lines().count() > 143);
-    assert!(table.starts_with("i,j,x,y,solution,solutions,one_step_distance,theta0,"));
+    assert!(table.starts_with(
+        "i,j,x [m],y [m],solution,solutions,one_step_distance,theta0 [rad],phi0 [rad],kc0 [N/m],"
+    ));
 }
 
 #[test]

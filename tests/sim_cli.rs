@@ -122,11 +122,16 @@ fn wrong_arguments_exit_2() {
 struct Row {
     step: usize,
     planned: bool,
+    #[serde(rename = "x [m]")]
     x: f64,
+    #[serde(rename = "y [m]")]
     y: f64,
+    #[serde(rename = "z [m]")]
     z: f64,
     distance: f64,
+    #[serde(rename = "kd [N/m]")]
     kd: f64,
+    #[serde(rename = "foot_y [m]")]
     foot_y: f64,
     disturbed: bool,
 }

@@ -230,7 +230,13 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         let bytes = report::steps_csv(&run).map_err(|e| write_failure(path, &e))?;
         crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
         if !a.json {
-            let _ = writeln!(err, "wrote {} ({} steps)", path.display(), run.steps.len());
+            let n = run.steps.len();
+            let _ = writeln!(
+                err,
+                "wrote {} ({n} step{})",
+                path.display(),
+                if n == 1 { "" } else { "s" }
+            );
         }
     }
     if let Some(path) = &a.trajectory_csv {
@@ -294,6 +300,15 @@ fn sim_failure(e: &SimError, loaded: &load::Loaded) -> Failure {
     }
 }
 
+/// `n thing(s)`.
+fn count(n: usize, thing: &str) -> String {
+    if n == 1 {
+        format!("1 {thing}")
+    } else {
+        format!("{n} {thing}s")
+    }
+}
+
 /// Distances this small are exact correction up to the integrator and solver tolerances;
 /// printing their digits would only show rounding noise.
 const EXACT: f64 = 1e-9;
@@ -321,10 +336,10 @@ fn render(r: &Report) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "problem {}: closed loop, {} policy, {} steps",
+        "problem {}: closed loop, {} policy, {}",
         r.problem,
         r.policy.name(),
-        r.steps_requested
+        count(r.steps_requested, "step")
     );
     let _ = writeln!(s, "  initial perturbation: {}", describe(&r.perturbation));
     for d in r.disturbances {
@@ -432,7 +447,7 @@ fn render(r: &Report) -> String {
             );
         }
         _ => {
-            let _ = writeln!(s, "\ncompleted {} steps", r.steps.len());
+            let _ = writeln!(s, "\ncompleted {}", count(r.steps.len(), "step"));
         }
     }
     s
@@ -491,8 +506,11 @@ fn render_study(r: &StudyReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "problem {}: robustness, {} runs of {} steps, seed {}",
-        r.problem, r.runs, r.steps, r.seed
+        "problem {}: robustness, {} of {}, seed {}",
+        r.problem,
+        count(r.runs, "run"),
+        count(r.steps, "step"),
+        r.seed
     );
     let _ = writeln!(
         s,

@@ -263,6 +263,15 @@ fn unit(name: &str) -> &'static str {
     }
 }
 
+/// A CSV header with its unit, `name [unit]` (bare where it has none).
+fn with_unit(name: &str, unit: &str) -> String {
+    if unit.is_empty() {
+        name.to_string()
+    } else {
+        format!("{name} [{unit}]")
+    }
+}
+
 /// The text summary (deterministic: no timings).
 pub fn summary_text(r: &Report) -> String {
     let mut s = String::new();
@@ -367,14 +376,21 @@ pub fn csv_bytes(
     let mut head = vec![
         "i".to_string(),
         "j".into(),
-        r.axes[0].name.clone(),
-        r.axes[1].name.clone(),
+        with_unit(&r.axes[0].name, unit(&r.axes[0].name)),
+        with_unit(&r.axes[1].name, unit(&r.axes[1].name)),
         "solution".into(),
         "solutions".into(),
         "one_step_distance".into(),
     ];
     for k in 0..steps {
-        head.extend(control_names.iter().map(|n| format!("{n}{k}")));
+        head.extend(control_names.iter().map(|n| {
+            let u = match n.as_str() {
+                "theta" | "phi" => "rad",
+                "kc" | "kd" => "N/m",
+                _ => "",
+            };
+            with_unit(&format!("{n}{k}"), u)
+        }));
     }
     head.extend(["boundary".to_string(), "boundary_detail".into()]);
     w.write_record(&head).map_err(err)?;

@@ -131,32 +131,54 @@ impl<'a> Report<'a> {
     }
 }
 
-/// One CSV row per step (flat: the csv crate does not nest).
+/// One CSV row per step (flat: the csv crate does not nest); headers carry their units,
+/// angles in radians. `distance` mixes m and m/s as in Figs. 7 and 9.
 #[derive(Serialize)]
 struct CsvRow {
     step: usize,
     planned: bool,
+    #[serde(rename = "start_time [s]")]
     start_time: f64,
+    #[serde(rename = "theta [rad]")]
     theta: f64,
+    #[serde(rename = "phi [rad]")]
     phi: f64,
+    #[serde(rename = "kc [N/m]")]
     kc: f64,
+    #[serde(rename = "kd [N/m]")]
     kd: f64,
+    #[serde(rename = "x [m]")]
     x: f64,
+    #[serde(rename = "xd [m/s]")]
     xd: f64,
+    #[serde(rename = "y [m]")]
     y: f64,
+    #[serde(rename = "yd [m/s]")]
     yd: f64,
+    #[serde(rename = "z [m]")]
     z: f64,
+    #[serde(rename = "ref_x [m]")]
     ref_x: f64,
+    #[serde(rename = "ref_xd [m/s]")]
     ref_xd: f64,
+    #[serde(rename = "ref_y [m]")]
     ref_y: f64,
+    #[serde(rename = "ref_yd [m/s]")]
     ref_yd: f64,
+    #[serde(rename = "ref_z [m]")]
     ref_z: f64,
     distance: f64,
+    #[serde(rename = "touchdown [s]")]
     touchdown: f64,
+    #[serde(rename = "bottom [s]")]
     bottom: f64,
+    #[serde(rename = "liftoff [s]")]
     liftoff: f64,
+    #[serde(rename = "apex_time [s]")]
     apex_time: f64,
+    #[serde(rename = "foot_x [m]")]
     foot_x: f64,
+    #[serde(rename = "foot_y [m]")]
     foot_y: f64,
     disturbed: bool,
 }
