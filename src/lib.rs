@@ -40,6 +40,7 @@ pub mod gait;
 pub mod lower;
 pub mod model;
 pub mod plot;
+pub mod search;
 pub mod sim;
 pub mod solve;
 pub mod syntax;

@@ -12,6 +12,7 @@
 //! Errors are [`Diagnostics`], rendered with [`Diagnostics::render`] or as JSON with
 //! [`Diagnostics::json_error`].
 
+pub mod family;
 pub mod lower;
 pub mod spec;
 pub mod spring;
@@ -81,7 +82,7 @@ struct Checker<'s> {
 }
 
 /// Fields of a problem, for "did you mean" (and editor completion).
-pub const PROBLEM_FIELDS: [&str; 10] = [
+pub const PROBLEM_FIELDS: [&str; 11] = [
     "gait",
     "horizon",
     "chart",
@@ -92,6 +93,7 @@ pub const PROBLEM_FIELDS: [&str; 10] = [
     "solver",
     "integrator",
     "let",
+    "family",
 ];
 /// Fields of a model.
 pub const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
@@ -1162,6 +1164,25 @@ impl<'s> Checker<'s> {
             }
         }
 
+        // family { ... }: candidate synergy sets for `slipc synergies` (family.rs)
+        let unknown_slots: Vec<Slot> = (0..horizon.unwrap_or(0))
+            .flat_map(|step| free.iter().map(move |&var| Slot::Control { var, step }))
+            .collect();
+        let family = get("family").and_then(|(n, s)| {
+            let scope = Scope {
+                locals: &locals,
+                globals: &globals,
+                model: model_consts,
+                place: Place::Synergy(controls),
+            };
+            let cx = family::Context {
+                unknowns: &unknown_slots,
+                criteria: criteria.len(),
+                fixed: synergies.len(),
+            };
+            self.family(n, s, &scope, &cx)
+        });
+
         // solver { ... } and integrator { ... }
         let mut solver = SolverSettings::default();
         if let Some((n, s)) = get("solver") {
@@ -1228,6 +1249,7 @@ impl<'s> Checker<'s> {
             solver,
             integrator,
             condition_1,
+            family,
         });
     }
 

@@ -679,4 +679,8 @@ pub struct Problem {
     pub solver: SolverSettings,
     pub integrator: IntegratorSettings,
     pub condition_1: Condition1,
+    /// Candidate synergy sets for `slipc synergies` (`family { … }`); other commands use the
+    /// problem's own `synergies` and ignore it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub family: Option<super::family::Family>,
 }

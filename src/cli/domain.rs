@@ -161,7 +161,7 @@ fn io(path: &Path, e: std::io::Error) -> Failure {
 }
 
 /// `x=-0.5:0.5,y=-0.5:0.5` → two axes over the apex components.
-fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
+pub(super) fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
     let parts: Vec<&str> = text
         .split(',')
         .map(str::trim)
@@ -208,7 +208,7 @@ fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
     Ok([axis(parts[0])?, axis(parts[1])?])
 }
 
-fn parse_grid(text: &str) -> Result<(usize, usize), Failure> {
+pub(super) fn parse_grid(text: &str) -> Result<(usize, usize), Failure> {
     let bad = || Failure::argument(format!("--grid: `{text}` is not `NXxNY`, e.g. 201x201"));
     let (a, b) = text.split_once(['x', 'X']).ok_or_else(bad)?;
     let n = |s: &str| s.trim().parse::<usize>().ok().filter(|&v| v >= 1);
@@ -222,7 +222,7 @@ fn parse_grid(text: &str) -> Result<(usize, usize), Failure> {
     Ok((nx, ny))
 }
 
-fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
+pub(super) fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
     let bad = || Failure::argument(format!("--shard: `{text}` is not `i/n`, e.g. 2/4"));
     let (a, b) = text.split_once('/').ok_or_else(bad)?;
     Ok((

@@ -21,6 +21,7 @@ mod map;
 mod output;
 mod simulate;
 mod solve;
+mod synergies;
 
 use std::io::Write;
 
@@ -57,6 +58,9 @@ pub enum Command {
     Domain(Box<domain::DomainArgs>),
     /// Format spec files in the canonical layout (comments kept).
     Fmt(FmtArgs),
+    /// Search a problem's family of candidate synergy sets: conditions, Appendix C
+    /// properties, domains, ranked; `merge` combines shards.
+    Synergies(Box<synergies::SynergiesArgs>),
     /// The language server for editors, over stdio (runs the `slipc-lsp` binary).
     Lsp(lsp::LspArgs),
 }
@@ -125,6 +129,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Fmt(a) if a.json => Ok(fmt_json(a, out)),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
         Command::Lsp(a) => lsp::run(a),
+        Command::Synergies(a) => synergies::run(a, out, err),
     };
     match result {
         Ok(status) => status,

@@ -143,6 +143,12 @@ codes! {
     /// reference gait must satisfy (its targets are never moved); write it through the
     /// reference, e.g. `kd[1] = kd*`.
     SynergyOffReference = "E0703",
+    /// A synergy family (`family { … }`) has no candidate: nothing to choose (condition 1
+    /// needs no more synergies), `choose: 0`, or more to choose than its pool holds.
+    FamilyEmpty = "E0611",
+    /// A synergy family has more candidates than its limit (`limit: n`, default 10,000, at
+    /// most 1,000,000); they are counted, never enumerated, so the check is instant.
+    FamilyTooLarge = "E0612",
 }
 
 impl Serialize for Code {

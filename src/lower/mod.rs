@@ -14,7 +14,9 @@ use num_dual::{Dual64, DualNum, DualSVec64};
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::check::spec::{self, GaitParams, ManeuverParams, Problem, Spec, Spring};
+use crate::check::spec::{
+    self, Condition1, GaitParams, ManeuverParams, Problem, Spec, Spring, Synergy,
+};
 use crate::diag::{Diagnostic, Span};
 use crate::expr::{ApexVar, Control, Expr, GaitConst, Reference, Slot};
 use crate::gait::{Gait, GaitError, GaitSpec};
@@ -240,6 +242,34 @@ impl TargetMap {
             .and_then(|m| spec.maneuver(m))
             .map(|m| m.params.clone());
         TargetMap::build(problem.clone(), slip, gait, maneuver, 0)
+    }
+
+    /// The same problem with other synergies (a candidate of a synergy family, issue 13):
+    /// lowered exactly as if they were written in the spec, on the gait already solved.
+    pub fn with_synergies(&self, synergies: Vec<Synergy>) -> Result<TargetMap, LowerError> {
+        let mut problem = self.problem.clone();
+        let p = &problem;
+        problem.condition_1 =
+            Condition1::count(p.free.len(), p.horizon, p.criteria.len(), synergies.len());
+        problem.synergies = synergies;
+        problem.family = None;
+        TargetMap::build(
+            problem,
+            self.slip.clone(),
+            self.gait.clone(),
+            self.maneuver.clone(),
+            self.start,
+        )
+    }
+
+    /// A synergy residual at the chart controls `c(step, index)` of every step, in any
+    /// scalar (the reference values are the problem's, as lowering evaluates them).
+    pub fn synergy_residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        e: &Expr,
+        c: &dyn Fn(usize, usize) -> D,
+    ) -> D {
+        self.synergy(e, c)
     }
 
     /// The same problem started at apex `start` of the gait (eq. 24).

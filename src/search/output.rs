@@ -1,0 +1,308 @@
+//! Renderings of a synergy search: the ranked text table, the CSV rows, and the figure of
+//! the best candidates' domain bitmaps as small multiples, each titled with its synergies.
+//!
+//! Owns layout only: every number comes from the [`Report`]. It must not compute a measure.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{Candidate, Report};
+use crate::domain::output::green;
+use crate::plot::{FAMILY, write_atomically};
+
+fn yes(b: bool) -> &'static str {
+    if b { "yes" } else { "no" }
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// A verification verdict: `✓` agrees with the decision, `✗` disagrees, `-` not run.
+fn check_mark(v: &Option<super::properties::Verified>) -> &'static str {
+    match v {
+        Some(v) if v.agrees => "✓",
+        Some(_) => "✗",
+        None => "-",
+    }
+}
+
+/// Conditions as `123` with a failed one shown as `-` (e.g. `12-`).
+fn conditions(c: &Candidate) -> String {
+    if c.conditions.is_empty() {
+        return "---".into();
+    }
+    c.conditions
+        .iter()
+        .map(|r| {
+            if r.holds {
+                char::from(b'0' + r.number)
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+/// The ranked table, `top` rows (all with `None`).
+pub fn table(r: &Report, top: Option<usize>) -> String {
+    let mut s = format!(
+        "synergy search of problem {}: {} candidates (choose {} of {} equations), {} pass all three conditions; ranked by {}\n",
+        r.problem,
+        r.count,
+        r.choose,
+        r.pool.len(),
+        r.conditions_hold,
+        super::RankBy::ALL
+            .iter()
+            .find(|(b, _)| *b == r.rank_by)
+            .map_or("domain", |(_, n)| *n)
+    );
+    s.push_str(&format!(
+        "{:>4} {:>4}  {:<40} {:>4} {:>6} {:>6} {:>6} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+        "rank",
+        "#",
+        "synergies",
+        "IFT",
+        "expr",
+        "greedy",
+        "energy",
+        "domain",
+        "multi",
+        "max d1",
+        "newton",
+        "robust"
+    ));
+    let rows = top.unwrap_or(r.candidates.len()).min(r.candidates.len());
+    for c in &r.candidates[..rows] {
+        let p = &c.properties;
+        s.push_str(&format!(
+            "{:>4} {:>4}  {:<40} {:>4} {:>4} {} {:>4} {} {:>4} {} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+            c.rank,
+            c.index,
+            c.synergies.join(", "),
+            conditions(c),
+            yes(c.one_step_expressible),
+            check_mark(&p.expressible_check),
+            yes(c.greedy),
+            check_mark(&p.greedy_check),
+            yes(c.energy_first_step),
+            check_mark(&p.energy_check),
+            if c.conditions_hold {
+                format!("{:.4}", c.domain_fraction)
+            } else {
+                "-".into()
+            },
+            if c.conditions_hold {
+                c.multiple.to_string()
+            } else {
+                "-".into()
+            },
+            opt(c.max_one_step_distance, 4),
+            opt(c.newton_median, 1),
+            opt(c.robustness, 3),
+        ));
+        if let Some(e) = &c.error {
+            s.push_str(&format!("{:>11}{e}\n", ""));
+        } else if let Some(b) = &c.failing_block {
+            s.push_str(&format!("{:>11}condition 3: {b}\n", ""));
+        } else if let Some(f) = c.conditions.iter().find(|x| !x.holds) {
+            s.push_str(&format!("{:>11}{}\n", "", f.message));
+        }
+    }
+    if rows < r.candidates.len() {
+        s.push_str(&format!(
+            "… {} more (--top {})\n",
+            r.candidates.len() - rows,
+            r.candidates.len()
+        ));
+    }
+    s.push_str(
+        "IFT: the conditions that hold (- fails); expr/greedy/energy: decided, then ✓ verified on the law (✗ not confirmed, - no law); \
+         domain: fraction of the slice; max d1: largest one-step distance; newton: median iterations\n",
+    );
+    s
+}
+
+/// CSV of the ranked candidates, `top` rows.
+pub fn csv_bytes(r: &Report, top: Option<usize>) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "rank",
+        "index",
+        "synergies",
+        "conditions_hold",
+        "condition_1",
+        "condition_2",
+        "condition_3",
+        "failing_block",
+        "one_step_expressible",
+        "expressible_verified",
+        "greedy",
+        "greedy_verified",
+        "energy_first_step",
+        "energy_verified",
+        "least_horizon",
+        "domain_fraction",
+        "domain_area",
+        "multiple",
+        "max_one_step_distance",
+        "newton_median",
+        "robustness",
+    ])?;
+    let rows = top.unwrap_or(r.candidates.len()).min(r.candidates.len());
+    let o = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    let v = |x: &Option<super::properties::Verified>| {
+        x.as_ref().map(|x| x.agrees.to_string()).unwrap_or_default()
+    };
+    for c in &r.candidates[..rows] {
+        let cond = |n: u8| {
+            c.conditions
+                .iter()
+                .find(|x| x.number == n)
+                .map(|x| x.holds.to_string())
+                .unwrap_or_default()
+        };
+        let p = &c.properties;
+        w.write_record([
+            c.rank.to_string(),
+            c.index.to_string(),
+            c.synergies.join("; "),
+            c.conditions_hold.to_string(),
+            cond(1),
+            cond(2),
+            cond(3),
+            c.failing_block.clone().unwrap_or_default(),
+            c.one_step_expressible.to_string(),
+            v(&p.expressible_check),
+            c.greedy.to_string(),
+            v(&p.greedy_check),
+            c.energy_first_step.to_string(),
+            v(&p.energy_check),
+            c.least_horizon.map(|h| h.to_string()).unwrap_or_default(),
+            c.domain_fraction.to_string(),
+            c.domain_area.to_string(),
+            c.multiple.to_string(),
+            o(c.max_one_step_distance),
+            o(c.newton_median),
+            o(c.robustness),
+        ])?;
+    }
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+}
+
+/// Panels per row of the figure, and a panel's size in pixels.
+const COLUMNS: usize = 3;
+const PANEL: (u32, u32) = (340, 330);
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    shown: &[&Candidate],
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let rows = shown.len().div_ceil(COLUMNS).max(1);
+    let panels = root.split_evenly((rows, COLUMNS));
+    // One colour scale for all panels, so that their greens compare.
+    let max = shown
+        .iter()
+        .filter_map(|c| c.max_one_step_distance)
+        .fold(0.0f64, f64::max);
+    for (c, area) in shown.iter().zip(panels.iter()) {
+        let Some(b) = &c.bitmap else { continue };
+        let [(na, a0, a1), (nb, b0, b1)] = &b.axes;
+        let half = |from: f64, to: f64, n: usize| {
+            if n > 1 {
+                0.5 * (to - from) / (n - 1) as f64
+            } else {
+                1e-3
+            }
+        };
+        let (hx, hy) = (half(*a0, *a1, b.nx), half(*b0, *b1, b.ny));
+        let mut title = c.synergies.join(", ");
+        if title.chars().count() > 44 {
+            title = title.chars().take(43).collect::<String>() + "…";
+        }
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("#{} {title}", c.rank), (FAMILY, 12))
+            .margin(6)
+            .x_label_area_size(28)
+            .y_label_area_size(40)
+            .build_cartesian_2d(a0 - hx..a1 + hx, b0 - hy..b1 + hy)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(5)
+            .y_labels(5)
+            .x_desc(format!("Δ{na}"))
+            .y_desc(format!("Δ{nb}"))
+            .label_style((FAMILY, 10))
+            .axis_desc_style((FAMILY, 11))
+            .draw()
+            .map_err(e)?;
+        let step = |from: f64, to: f64, n: usize, k: usize| {
+            if n > 1 {
+                from + (to - from) * k as f64 / (n - 1) as f64
+            } else {
+                0.5 * (from + to)
+            }
+        };
+        chart
+            .draw_series(b.distances.iter().enumerate().filter_map(|(k, d)| {
+                let d = (*d)?;
+                let (i, j) = (k % b.nx.max(1), k / b.nx.max(1));
+                let (x, y) = (step(*a0, *a1, b.nx, i), step(*b0, *b1, b.ny, j));
+                Some(Rectangle::new(
+                    [(x - hx, y - hy), (x + hx, y + hy)],
+                    green(d, max).filled(),
+                ))
+            }))
+            .map_err(e)?;
+    }
+    root.present().map_err(|x| x.to_string())?;
+    Ok(())
+}
+
+/// The best `n` candidates that have a domain bitmap, in rank order.
+fn best(r: &Report, n: usize) -> Vec<&Candidate> {
+    r.candidates
+        .iter()
+        .filter(|c| c.bitmap.is_some())
+        .take(n)
+        .collect()
+}
+
+fn size(k: usize) -> (u32, u32) {
+    let rows = k.div_ceil(COLUMNS).max(1) as u32;
+    (PANEL.0 * COLUMNS as u32, PANEL.1 * rows)
+}
+
+/// The small multiples of the best `n` candidates as SVG.
+pub fn write_svg(r: &Report, n: usize, path: &Path) -> Result<(), String> {
+    crate::plot::init();
+    let shown = best(r, n);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size(shown.len())).into_drawing_area();
+        draw(root, &shown)?;
+    }
+    write_atomically(path, svg.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// The same as PNG.
+pub fn write_png(r: &Report, n: usize, path: &Path) -> Result<(), String> {
+    crate::plot::init();
+    let shown = best(r, n);
+    let dims = size(shown.len());
+    let mut rgb = vec![255u8; (dims.0 * dims.1 * 3) as usize];
+    draw(
+        BitMapBackend::with_buffer(&mut rgb, dims).into_drawing_area(),
+        &shown,
+    )?;
+    let bytes = crate::plot::png_bytes(path, &rgb, dims).map_err(|e| format!("png: {e}"))?;
+    write_atomically(path, &bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
