@@ -81,9 +81,11 @@ fn condition_1_is_counted_not_rejected() {
     for (name, src) in specs() {
         let spec = checked(&name, &src);
         let c1 = &spec.problems[0].condition_1;
+        // A synergy family's problem writes no synergies of its own: each candidate of the
+        // family makes it square (`slipc synergies`, docs/synergies.md).
         assert_eq!(
             c1.holds,
-            name != "one_step_trajectory",
+            name != "one_step_trajectory" && name != "synergy_search",
             "{name}: {}",
             c1.message
         );
