@@ -149,6 +149,12 @@ fn each_domain_fraction_equals_slipc_domain_for_the_same_synergies() {
         GRID,
         "--json",
     ]);
+    // §3.4: E1's and E2's corrections coincide when the correction conserves energy, as for
+    // perturbations of x and y alone; G's domain is smaller than E1's.
+    let (e1, e2, g) = (held(&doc, &E1), held(&doc, &E2), held(&doc, &G));
+    assert_eq!(e1["domain_fraction"], e2["domain_fraction"]);
+    assert_eq!(e1["multiple"], e2["multiple"]);
+    assert!(g["domain_fraction"].as_f64() < e1["domain_fraction"].as_f64());
     let dir = tempfile::tempdir().expect("tempdir");
     let text = std::fs::read_to_string(SPEC).expect("spec");
     let cands = doc["candidates"].as_array().expect("candidates");

@@ -110,7 +110,9 @@ pub struct Candidate {
     pub greedy: bool,
     pub energy_first_step: bool,
     pub properties: properties::Properties,
-    /// Fraction of the slice's grid points inside the domain (0 without a law).
+    /// A domain map was made (a slice was given and the law exists).
+    pub domain_mapped: bool,
+    /// Fraction of the slice's grid points inside the domain (0 without a law or a map).
     pub domain_fraction: f64,
     /// The same as an area of the slice (units of the two axes multiplied, SI).
     pub domain_area: f64,
@@ -280,6 +282,7 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
             energy_first_step: false,
             energy_check: None,
         },
+        domain_mapped: false,
         domain_fraction: 0.0,
         domain_area: 0.0,
         multiple: 0,
@@ -331,6 +334,7 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
     {
         let s = &r.summary;
         let g = &d.grid;
+        c.domain_mapped = true;
         c.domain_fraction = s.in_domain as f64 / s.points.max(1) as f64;
         c.domain_area = c.domain_fraction
             * (g.axes[0].to - g.axes[0].from).abs()

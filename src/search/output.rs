@@ -90,12 +90,12 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
             check_mark(&p.greedy_check),
             yes(c.energy_first_step),
             check_mark(&p.energy_check),
-            if c.conditions_hold {
+            if c.domain_mapped {
                 format!("{:.4}", c.domain_fraction)
             } else {
                 "-".into()
             },
-            if c.conditions_hold {
+            if c.domain_mapped {
                 c.multiple.to_string()
             } else {
                 "-".into()
