@@ -224,23 +224,8 @@ pub fn run(
     let base = load::lower(&l, p)?;
     let ks = search::shard_candidates(count, shard)
         .map_err(|e| Failure::argument(format!("--shard: {e}")))?;
-    let mut key = l.source.as_bytes().to_vec();
-    key.extend_from_slice(
-        format!(
-            "\0{}\0{:?}\0{}\0{}:{}:{}:{}:{:?}",
-            p.name,
-            a.slice,
-            a.grid,
-            a.runs,
-            a.steps,
-            a.seed,
-            a.noise.is_some(),
-            a.noise
-        )
-        .as_bytes(),
-    );
-    let fingerprint = crate::domain::fnv(&key);
     let cfg = SearchConfig { domain, robust };
+    let fingerprint = search::fingerprint(&l.source, &p.name, &cfg);
 
     let bar = if a.view.json || !std::io::stderr().is_terminal() {
         indicatif::ProgressBar::hidden()
@@ -279,10 +264,16 @@ pub fn run(
         let doc = document(&r);
         write_atomically(out, (pretty(&doc) + "\n").as_bytes()).map_err(|e| io(out, e))?;
     }
-    emit(&r, &a.view, &l.echo(), stdout)
+    emit(&r, &a.view, &l.overrides, &l.echo(), stdout)
 }
 
-fn emit(r: &Report, v: &View, echo: &str, stdout: &mut dyn Write) -> Result<i32, Failure> {
+fn emit(
+    r: &Report,
+    v: &View,
+    overrides: &[crate::syntax::overrides::Override],
+    echo: &str,
+    stdout: &mut dyn Write,
+) -> Result<i32, Failure> {
     if let Some(p) = &v.csv {
         let bytes = search::output::csv_bytes(r, v.top).map_err(|e| io(p, e))?;
         write_atomically(p, &bytes).map_err(|e| io(p, e))?;
@@ -295,14 +286,21 @@ fn emit(r: &Report, v: &View, echo: &str, stdout: &mut dyn Write) -> Result<i32,
         search::output::write_svg(r, panels, p).map_err(|e| io(p, e))?;
     }
     if v.json {
-        let mut shown = r.clone();
-        if let Some(t) = v.top {
-            shown.candidates.truncate(t);
+        let mut doc = search::output::document(r, v.top);
+        // The overrides right after `schema`, as every command's document has them.
+        if !overrides.is_empty()
+            && let Some(obj) = doc.as_object_mut()
+        {
+            let mut out = serde_json::Map::new();
+            for (k, x) in std::mem::take(obj) {
+                out.insert(k.clone(), x);
+                if k == "schema" {
+                    out.insert("overrides".into(), serde_json::json!(overrides));
+                }
+            }
+            *obj = out;
         }
-        for c in &mut shown.candidates {
-            c.bitmap = None;
-        }
-        let _ = writeln!(stdout, "{}", pretty(&document(&shown)));
+        let _ = writeln!(stdout, "{}", pretty(&doc));
     } else {
         let _ = write!(stdout, "{echo}{}", search::output::table(r, v.top));
     }
@@ -326,5 +324,5 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write) -> Result<i32, Failure> {
         parts.push(r);
     }
     let r = search::merge(parts, by).map_err(|e| Failure::argument(e.to_string()))?;
-    emit(&r, &m.view, "", stdout)
+    emit(&r, &m.view, &[], "", stdout)
 }

@@ -199,6 +199,30 @@ pub struct Report {
     pub candidates: Vec<Candidate>,
 }
 
+/// FNV-1a of everything that decides a search's numbers: the checked spec text (overrides
+/// spliced in), the problem, and the slice, grid and robustness settings as numbers (so `4`
+/// and `4m` on the command line, or a slice given from Python, key the same search).
+pub fn fingerprint(source: &str, problem: &str, cfg: &SearchConfig) -> String {
+    let mut key = source.as_bytes().to_vec();
+    key.extend_from_slice(format!("\0{problem}\0").as_bytes());
+    if let Some(d) = &cfg.domain {
+        let g = &d.grid;
+        for a in &g.axes {
+            key.extend_from_slice(
+                format!("{}:{:x}:{:x}\0", a.name, a.from.to_bits(), a.to.to_bits()).as_bytes(),
+            );
+        }
+        key.extend_from_slice(format!("{}x{}\0", g.nx, g.ny).as_bytes());
+    }
+    if let Some(r) = &cfg.robust {
+        key.extend_from_slice(format!("{}:{}:{}", r.runs, r.steps, r.seed).as_bytes());
+        for s in r.noise.0 {
+            key.extend_from_slice(format!(":{:x}", s.to_bits()).as_bytes());
+        }
+    }
+    domain::fnv(&key)
+}
+
 /// Candidate `k` of the family: its chosen equations.
 fn chosen(family: &Family, k: usize) -> Vec<Synergy> {
     family

@@ -61,7 +61,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
             .map_or("domain", |(_, n)| *n)
     );
     s.push_str(&format!(
-        "{:>4} {:>4}  {:<40} {:>4} {:>6} {:>6} {:>6} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+        "{:>4} {:>4}  {:<48} {:>4} {:>6} {:>6} {:>6} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
         "rank",
         "#",
         "synergies",
@@ -79,7 +79,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
     for c in &r.candidates[..rows] {
         let p = &c.properties;
         s.push_str(&format!(
-            "{:>4} {:>4}  {:<40} {:>4} {:>4} {} {:>4} {} {:>4} {} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+            "{:>4} {:>4}  {:<48} {:>4} {:>4} {} {:>4} {} {:>4} {} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
             c.rank,
             c.index,
             c.synergies.join(", "),
@@ -124,6 +124,24 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
          domain: fraction of the slice; max d1: largest one-step distance; newton: median iterations\n",
     );
     s
+}
+
+/// The `--json` document: `"schema": 1`, then the report with the best `top` candidates and
+/// without the bitmaps (those go to shard files and figures).
+pub fn document(r: &Report, top: Option<usize>) -> serde_json::Value {
+    let mut shown = r.clone();
+    if let Some(t) = top {
+        shown.candidates.truncate(t);
+    }
+    for c in &mut shown.candidates {
+        c.bitmap = None;
+    }
+    let mut doc = serde_json::Map::new();
+    doc.insert("schema".into(), serde_json::json!(1));
+    if let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(&shown) {
+        doc.extend(fields);
+    }
+    serde_json::Value::Object(doc)
 }
 
 /// CSV of the ranked candidates, `top` rows.
@@ -222,8 +240,8 @@ fn draw<DB: DrawingBackend>(
         };
         let (hx, hy) = (half(*a0, *a1, b.nx), half(*b0, *b1, b.ny));
         let mut title = c.synergies.join(", ");
-        if title.chars().count() > 44 {
-            title = title.chars().take(43).collect::<String>() + "…";
+        if title.chars().count() > 56 {
+            title = title.chars().take(55).collect::<String>() + "…";
         }
         let mut chart = ChartBuilder::on(area)
             .caption(format!("#{} {title}", c.rank), (FAMILY, 12))
