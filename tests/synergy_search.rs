@@ -341,3 +341,71 @@ fn a_written_list_is_chosen_from_linear_or_not() {
         "{c}"
     );
 }
+
+#[test]
+fn outputs_and_wrong_arguments() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let csv = dir.path().join("s.csv");
+    let svg = dir.path().join("s.svg");
+    let png = dir.path().join("s.png");
+    let (c, s, p) = (
+        csv.to_string_lossy().to_string(),
+        svg.to_string_lossy().to_string(),
+        png.to_string_lossy().to_string(),
+    );
+    let (st, out, err) = slipc(&[
+        "synergies",
+        SPEC,
+        "--slice",
+        SLICE,
+        "--grid",
+        "5x5",
+        "--top",
+        "4",
+        "--csv",
+        &c,
+        "--svg",
+        &s,
+        "--png",
+        &p,
+        "--rank-by",
+        "greedy",
+    ]);
+    assert_eq!(st, 0, "{err}");
+    // Ranked by greedy: G first, then the other laws by domain.
+    let first = out.lines().nth(2).unwrap_or_default();
+    assert!(
+        first.contains("theta[1] = theta*, kc[1] = kc*, kd[1] = kd*"),
+        "{out}"
+    );
+    let rows = std::fs::read_to_string(&csv).expect("csv");
+    assert_eq!(rows.lines().count(), 5, "a header and --top 4 rows: {rows}");
+    assert!(rows.starts_with("rank,index,synergies,conditions_hold"));
+    let text = std::fs::read_to_string(&svg).expect("svg");
+    assert_eq!(
+        text.matches("#1 theta[1] = theta*").count(),
+        1,
+        "titled panels"
+    );
+    assert_eq!(&std::fs::read(&png).expect("png")[..4], b"\x89PNG");
+    for (args, says) in [
+        (
+            vec!["synergies", SPEC, "--rank-by", "beauty"],
+            "--rank-by beauty",
+        ),
+        (
+            vec!["synergies", SPEC, "--shard", "1/2"],
+            "--shard needs --out",
+        ),
+        (vec!["synergies", "specs/e1.slip"], "declares no `family"),
+        (vec!["synergies", SPEC, "--png", &c], "must end in .png"),
+        (
+            vec!["synergies", SPEC, "--runs", "3"],
+            "--runs needs --noise",
+        ),
+    ] {
+        let (st, _, err) = slipc(&args);
+        assert_eq!(st, 2, "{args:?}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}

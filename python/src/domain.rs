@@ -37,7 +37,7 @@ fn dom(e: DomainError) -> Raised {
 }
 
 /// The slice's two axes from `{"x": (lo, hi), "y": (lo, hi)}` (deltas, in order).
-fn axes(slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
+pub(crate) fn axes(slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
     let mut found = Vec::new();
     for (k, v) in slice.iter() {
         let name: String = k.extract()?;

@@ -15,6 +15,7 @@ mod domain;
 mod error;
 mod map;
 mod spec;
+mod synergies;
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -59,6 +60,7 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(map::_time_rust_map, m)?)?;
     m.add_function(wrap_pyfunction!(map::_map_overhead_probe, m)?)?;
     m.add_function(wrap_pyfunction!(map::_threads, m)?)?;
+    m.add_function(wrap_pyfunction!(synergies::_synergies, m)?)?;
     m.add_class::<spec::PySpec>()?;
     m.add_class::<spec::PyModel>()?;
     m.add_class::<spec::PyProblem>()?;

@@ -499,6 +499,21 @@ class Problem:
             close()
         return DomainMap(text, arrays)
 
+    def synergies(
+        self,
+        slice: Optional[Mapping[str, Tuple[float, float]]] = None,
+        grid: Tuple[int, int] = (41, 41),
+        rank_by: str = "domain",
+        top: Optional[int] = None,
+        threads: Optional[int] = None,
+    ) -> Dict[str, Any]:
+        """The synergy search of the problem's ``family { … }`` (``slipc synergies --json``):
+        every candidate with its conditions, Appendix C properties and, with ``slice``, its
+        domain on that slice; ranked by ``rank_by``. The keys are docs/cli.md's."""
+        s = {str(k): (float(v[0]), float(v[1])) for k, v in slice.items()} if slice else None
+        text = _slipc._synergies(self._p, s, (int(grid[0]), int(grid[1])), rank_by, top, threads)
+        return json.loads(text)
+
     def target_map(self) -> TargetMap:
         """The lowered target map with ``residual(x0, U)`` and ``jacobian(x0, U)``."""
         return self._p.target_map()

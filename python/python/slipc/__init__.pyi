@@ -271,5 +271,13 @@ class Problem:
         threads: Optional[int] = None,
         progress: ProgressLike = False,
     ) -> DomainMap: ...
+    def synergies(
+        self,
+        slice: Optional[Mapping[str, Tuple[float, float]]] = None,
+        grid: Tuple[int, int] = (41, 41),
+        rank_by: str = "domain",
+        top: Optional[int] = None,
+        threads: Optional[int] = None,
+    ) -> Dict[str, Any]: ...
     def target_map(self) -> TargetMap: ...
     def model(self) -> Model: ...

@@ -1,0 +1,40 @@
+"""``problem.synergies()`` is ``slipc synergies --json`` (issue 13): the same document, key for
+key and bit for bit, and the paper's claims about E1, E2 and G read off it."""
+
+from __future__ import annotations
+
+import slipc
+from conftest import SPECS
+
+
+def _held(doc, slots):
+    want = [f"{s} = {s.split('[')[0]}*" for s in slots]
+    return next(c for c in doc["candidates"] if c["synergies"] == want)
+
+
+def test_synergies_is_the_cli_document(cli):
+    args = ("--slice", "x=-4:4,y=-4:4", "--grid", "5x5")
+    status, doc = cli("synergies", "specs/synergy_search.slip", *args)
+    p = slipc.load(SPECS / "synergy_search.slip").problem()
+    mine = p.synergies(slice={"x": (-4.0, 4.0), "y": (-4.0, 4.0)}, grid=(5, 5), threads=1)
+    assert status == 0
+    assert mine == doc
+
+
+def test_g_is_the_one_greedy_law_e2_is_not_expressible():
+    doc = slipc.load(SPECS / "synergy_search.slip").problem().synergies()
+    assert doc["count"] == 56 and doc["conditions_hold"] == 20
+    greedy = [c for c in doc["candidates"] if c["greedy"] and c["conditions_hold"]]
+    assert [c["synergies"] for c in greedy] == [["theta[1] = theta*", "kc[1] = kc*", "kd[1] = kd*"]]
+    assert _held(doc, ["kc[0]", "kc[1]", "kd[1]"])["one_step_expressible"] is True
+    assert _held(doc, ["kc[0]", "kd[0]", "kc[1]"])["one_step_expressible"] is False
+
+
+def test_a_problem_without_a_family_is_a_usage_error():
+    p = slipc.load(SPECS / "e1.slip").problem()
+    try:
+        p.synergies()
+    except slipc.UsageError as e:
+        assert "family" in str(e)
+    else:
+        raise AssertionError("no error")
