@@ -75,6 +75,10 @@ const FIELDS: &[(&str, &str)] = &[
     ("integrator", "stance integration settings"),
     ("let", "a named expression"),
     (
+        "family",
+        "candidate synergy sets for `slipc synergies`: `hold`, `pairs`, equations, `choose: s`, `limit: n`",
+    ),
+    (
         "tolerance",
         "in `solver`: Newton stops when the residual's max-norm is below this; in `integrator`: the bound on each step's apex position error (m)",
     ),

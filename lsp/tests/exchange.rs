@@ -38,6 +38,7 @@ const HOLDS: &[(&str, bool)] = &[
     ("one_step_path", false),
     ("one_step_trajectory", false),
     ("path", true),
+    ("synergy_search", false), // its family writes no synergies of its own: condition 1 fails
     ("vertical_s1", true),
     ("vertical_s2", true),
     ("vertical_s3", true),
