@@ -305,6 +305,8 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
             greedy_check: None,
             energy_first_step: false,
             energy_check: None,
+            correction_steps: None,
+            sagittal_correction_steps: None,
         },
         domain_mapped: false,
         domain_fraction: 0.0,

@@ -46,6 +46,15 @@ fn conditions(c: &Candidate) -> String {
         .collect()
 }
 
+/// The law's correction steps, general/sagittal (`2/1` for G), `-` without a law.
+fn steps(p: &super::properties::Properties) -> String {
+    let s = |v: Option<usize>| v.map_or_else(|| "-".to_string(), |k| k.to_string());
+    match (p.correction_steps, p.sagittal_correction_steps) {
+        (None, None) => "-".into(),
+        (a, b) => format!("{}/{}", s(a), s(b)),
+    }
+}
+
 /// The ranked table, `top` rows (all with `None`).
 pub fn table(r: &Report, top: Option<usize>) -> String {
     let mut s = format!(
@@ -61,7 +70,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
             .map_or("domain", |(_, n)| *n)
     );
     s.push_str(&format!(
-        "{:>4} {:>4}  {:<48} {:>4} {:>6} {:>6} {:>6} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+        "{:>4} {:>4}  {:<48} {:>4} {:>6} {:>6} {:>6} {:>5} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
         "rank",
         "#",
         "synergies",
@@ -69,6 +78,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
         "expr",
         "greedy",
         "energy",
+        "steps",
         "domain",
         "multi",
         "max d1",
@@ -79,7 +89,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
     for c in &r.candidates[..rows] {
         let p = &c.properties;
         s.push_str(&format!(
-            "{:>4} {:>4}  {:<48} {:>4} {:>4} {} {:>4} {} {:>4} {} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+            "{:>4} {:>4}  {:<48} {:>4} {:>4} {} {:>4} {} {:>4} {} {:>5} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
             c.rank,
             c.index,
             c.synergies.join(", "),
@@ -90,6 +100,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
             check_mark(&p.greedy_check),
             yes(c.energy_first_step),
             check_mark(&p.energy_check),
+            steps(p),
             if c.domain_mapped {
                 format!("{:.4}", c.domain_fraction)
             } else {
@@ -121,7 +132,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
     }
     s.push_str(
         "IFT: the conditions that hold (- fails); expr/greedy/energy: decided, then ✓ verified on the law (✗ not confirmed, - no law); \
-         domain: fraction of the slice; max d1: largest one-step distance; newton: median iterations\n",
+         steps: the law's correction steps, general/sagittal; domain: fraction of the slice; max d1: largest one-step distance; newton: median iterations\n",
     );
     s
 }
@@ -163,6 +174,8 @@ pub fn csv_bytes(r: &Report, top: Option<usize>) -> Result<Vec<u8>, csv::Error> 
         "energy_first_step",
         "energy_verified",
         "least_horizon",
+        "correction_steps",
+        "sagittal_correction_steps",
         "domain_fraction",
         "domain_area",
         "multiple",
@@ -200,6 +213,12 @@ pub fn csv_bytes(r: &Report, top: Option<usize>) -> Result<Vec<u8>, csv::Error> 
             c.energy_first_step.to_string(),
             v(&p.energy_check),
             c.least_horizon.map(|h| h.to_string()).unwrap_or_default(),
+            p.correction_steps
+                .map(|h| h.to_string())
+                .unwrap_or_default(),
+            p.sagittal_correction_steps
+                .map(|h| h.to_string())
+                .unwrap_or_default(),
             c.domain_fraction.to_string(),
             c.domain_area.to_string(),
             c.multiple.to_string(),

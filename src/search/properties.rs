@@ -68,6 +68,24 @@ pub struct Properties {
     /// `|E(x_1) − E*| / |E(x_0) − E*|` (energy per unit mass) over perturbations that change
     /// energy: 0 when the first step restores it.
     pub energy_check: Option<Verified>,
+    /// The law's own least horizon: the most steps its maneuvers take to reach the reference
+    /// (the first apex `x_j = x*_j`), over the general perturbations; `None` without a law.
+    pub correction_steps: Option<usize>,
+    /// The same over the sagittal perturbations: 1 for a greedy law (one-step corrections
+    /// exist there, §3.4), the horizon for one that ignores them.
+    pub sagittal_correction_steps: Option<usize>,
+}
+
+/// The first apex of a maneuver from a perturbation of size `size` that is at its reference
+/// (to `ZERO` of the perturbation), counted in steps.
+fn steps_to_reference(sol: &law::Solution, m: &TargetMap, size: f64) -> usize {
+    (1..sol.apexes.len())
+        .find(|&j| {
+            m.reference_apexes
+                .get(j)
+                .is_some_and(|r| sol.apexes[j].distance(r) < ZERO * size)
+        })
+        .unwrap_or(m.horizon)
 }
 
 /// Offset of measured values that says "zero" relative to the perturbation (the law is solved
@@ -284,6 +302,8 @@ pub fn properties(m: &TargetMap, law_exists: bool) -> (Properties, Iterations) {
         greedy_check: None,
         energy_first_step: energy_first,
         energy_check: None,
+        correction_steps: None,
+        sagittal_correction_steps: None,
     };
     let mut iterations = Vec::new();
     if !law_exists {
@@ -323,18 +343,37 @@ pub fn properties(m: &TargetMap, law_exists: bool) -> (Properties, Iterations) {
     });
     p.expressible_check = verdict(worst_first, expressible);
 
+    // The law's least horizon: the steps its maneuvers take from the general perturbations.
+    let mut most: Option<usize> = Some(0);
+    for d in &GENERAL {
+        match law::solve(m, &Perturbation(*d).apply(&x0), &cfg) {
+            Ok(sol) => {
+                iterations.push(sol.stats.newton_iterations);
+                most = most.map(|k| k.max(steps_to_reference(&sol, m, size(d))));
+            }
+            Err(_) => most = None,
+        }
+    }
+    p.correction_steps = most;
+
     // Greedy: on sagittal perturbations the law's first step reaches x*_1.
     let mut worst_one: Option<f64> = Some(0.0);
+    let mut most: Option<usize> = Some(0);
     for d in &SAGITTAL {
         match law::solve(m, &Perturbation(*d).apply(&x0), &cfg) {
             Ok(sol) => {
                 iterations.push(sol.stats.newton_iterations);
                 worst_one = worst_one.map(|w| w.max(sol.one_step_distance / size(d)));
+                most = most.map(|k| k.max(steps_to_reference(&sol, m, size(d))));
             }
-            Err(_) => worst_one = None,
+            Err(_) => {
+                worst_one = None;
+                most = None;
+            }
         }
     }
     p.greedy_check = verdict(worst_one, greedy);
+    p.sagittal_correction_steps = most;
 
     // Energy: the first step restores the reference energy.
     let g = m.slip.params.gravity();
