@@ -43,6 +43,7 @@ pub mod lower;
 pub mod model;
 pub mod plot;
 pub mod report;
+pub mod search;
 pub mod sim;
 pub mod solve;
 pub mod syntax;

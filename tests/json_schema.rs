@@ -228,6 +228,40 @@ fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
                 "running.contact_speed=7.5m/s",
             ],
         ),
+        (
+            "synergies",
+            vec!["synergies", "specs/synergy_search.slip", "--json"],
+        ),
+        (
+            "synergies",
+            vec![
+                "synergies",
+                "specs/synergy_search.slip",
+                "--json",
+                "--slice",
+                "x=-4:4,y=-4:4",
+                "--grid",
+                "5x5",
+                "--top",
+                "5",
+            ],
+        ),
+        (
+            "synergies",
+            vec![
+                "synergies",
+                "specs/synergy_search.slip",
+                "--json",
+                "--runs",
+                "2",
+                "--steps",
+                "2",
+                "--noise",
+                "y=0.01",
+                "--top",
+                "3",
+            ],
+        ),
     ] {
         let (status, _) = validate(kind, &args);
         assert_eq!(status, 0, "{args:?}");
