@@ -36,6 +36,7 @@ pub mod deadbeat;
 pub mod diag;
 pub mod domain;
 pub mod expr;
+pub mod fit;
 pub mod gait;
 pub mod lower;
 pub mod model;

@@ -75,6 +75,10 @@ const FIELDS: &[(&str, &str)] = &[
     ("integrator", "stance integration settings"),
     ("let", "a named expression"),
     (
+        "fit",
+        "parameters of synergies and criteria fitted to observations by `slipc fit`: `a = start` or `a = bounded(start, lower, upper)`",
+    ),
+    (
         "tolerance",
         "in `solver`: Newton stops when the residual's max-norm is below this; in `integrator`: the bound on each step's apex position error (m)",
     ),

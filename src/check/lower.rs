@@ -678,6 +678,14 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
             )),
             _ => Ok(()),
         },
+        Slot::Param { .. } => match place {
+            Place::Synergy(_) | Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                format!("fitted parameter `{slot}` can only be used in synergies and criteria"),
+                None,
+            )),
+        },
         Slot::LegLength | Slot::Modulation => match place {
             Place::Spring => Ok(()),
             _ => Err((

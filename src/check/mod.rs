@@ -12,6 +12,7 @@
 //! Errors are [`Diagnostics`], rendered with [`Diagnostics::render`] or as JSON with
 //! [`Diagnostics::json_error`].
 
+mod fit;
 pub mod lower;
 pub mod spec;
 pub mod spring;
@@ -81,7 +82,7 @@ struct Checker<'s> {
 }
 
 /// Fields of a problem, for "did you mean" (and editor completion).
-pub const PROBLEM_FIELDS: [&str; 10] = [
+pub const PROBLEM_FIELDS: [&str; 11] = [
     "gait",
     "horizon",
     "chart",
@@ -92,6 +93,7 @@ pub const PROBLEM_FIELDS: [&str; 10] = [
     "solver",
     "integrator",
     "let",
+    "fit",
 ];
 /// Fields of a model.
 pub const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
@@ -1051,8 +1053,9 @@ impl<'s> Checker<'s> {
             free: &free,
         };
 
+        // fit { a = … }: parameters visible to the lets, criteria and synergies below.
+        let (params, mut locals) = self.fit_params(get("fit"), &cscope);
         // problem lets, in order
-        let mut locals = Vec::new();
         for s in &d.body {
             if let Stmt::Let(l) = s
                 && let Some(b) = self.binding(
@@ -1228,6 +1231,7 @@ impl<'s> Checker<'s> {
             solver,
             integrator,
             condition_1,
+            params,
         });
     }
 

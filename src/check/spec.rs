@@ -679,4 +679,20 @@ pub struct Problem {
     pub solver: SolverSettings,
     pub integrator: IntegratorSettings,
     pub condition_1: Condition1,
+    /// The parameters of the `fit { … }` block, in order ([`Slot::Param`] indexes them).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub params: Vec<FitParam>,
+}
+
+/// A parameter of a problem's synergies or criteria, to be fitted to observations (SI).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitParam {
+    pub name: String,
+    /// The declared start of the fit.
+    pub start: f64,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+    pub dim: crate::check::units::Dim,
+    #[serde(skip)]
+    pub span: Span,
 }

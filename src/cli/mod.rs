@@ -12,6 +12,7 @@
 mod check;
 mod compile;
 mod domain;
+mod fit;
 mod gains;
 mod gait;
 mod limits;
@@ -59,6 +60,9 @@ pub enum Command {
     Fmt(FmtArgs),
     /// The language server for editors, over stdio (runs the `slipc-lsp` binary).
     Lsp(lsp::LspArgs),
+    /// Fit the parameters of a problem's synergies and criteria to observed maneuvers
+    /// (docs/fitting.md), compare candidate specs, or synthesize observations.
+    Fit(Box<fit::FitArgs>),
 }
 
 #[derive(Debug, clap::Args)]
@@ -125,6 +129,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Fmt(a) if a.json => Ok(fmt_json(a, out)),
         Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
         Command::Lsp(a) => lsp::run(a),
+        Command::Fit(a) => fit::run(a, out, err),
     };
     match result {
         Ok(status) => status,

@@ -136,6 +136,54 @@ pub enum Slot {
     LegLength,
     /// The modulation parameter `k` in a spring law.
     Modulation,
+    /// An unknown parameter of a problem's `fit { … }` block (synergies, criteria): its
+    /// position in the block and its name.
+    Param { index: usize, name: ParamName },
+}
+
+/// The name of a fitted parameter, stored inline so that [`Slot`] stays `Copy`; the checker
+/// refuses longer names ([`ParamName::MAX`]).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ParamName {
+    bytes: [u8; ParamName::MAX],
+    len: u8,
+}
+
+impl ParamName {
+    /// The longest name a parameter may have, in bytes.
+    pub const MAX: usize = 32;
+
+    /// The name, if it fits.
+    pub fn new(name: &str) -> Option<ParamName> {
+        let b = name.as_bytes();
+        if b.len() > Self::MAX {
+            return None;
+        }
+        let mut bytes = [0; Self::MAX];
+        bytes[..b.len()].copy_from_slice(b);
+        // At most MAX = 32 bytes (checked above): the length fits a u8.
+        Some(ParamName {
+            bytes,
+            len: b.len() as u8,
+        })
+    }
+
+    pub fn as_str(&self) -> &str {
+        // Built from a `&str` cut at its own end, so always valid UTF-8.
+        std::str::from_utf8(&self.bytes[..usize::from(self.len)]).unwrap_or("?")
+    }
+}
+
+impl fmt::Debug for ParamName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{:?}", self.as_str())
+    }
+}
+
+impl Serialize for ParamName {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
 }
 
 impl fmt::Display for Slot {
@@ -147,6 +195,7 @@ impl fmt::Display for Slot {
             Slot::Gait(g) => f.write_str(g.name()),
             Slot::LegLength => f.write_str("r"),
             Slot::Modulation => f.write_str("k"),
+            Slot::Param { name, .. } => f.write_str(name.as_str()),
         }
     }
 }

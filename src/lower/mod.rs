@@ -110,6 +110,9 @@ pub struct TargetMap {
     centre: [f64; 3],
     /// Reference values `theta*, phi*, fx*, fy*, kc*, kd*, k*` for synergies.
     references: [f64; 7],
+    /// Values of the problem's `fit` parameters ([`Slot::Param`]); their declared starts
+    /// unless [`TargetMap::with_params`] set others.
+    params: Vec<f64>,
 }
 
 fn model_chart(c: spec::Chart) -> Chart {
@@ -239,7 +242,72 @@ impl TargetMap {
             .as_ref()
             .and_then(|m| spec.maneuver(m))
             .map(|m| m.params.clone());
-        TargetMap::build(problem.clone(), slip, gait, maneuver, 0)
+        let params = problem.params.iter().map(|p| p.start).collect();
+        TargetMap::build(problem.clone(), slip, gait, maneuver, 0, params)
+    }
+
+    /// The same problem with its `fit` parameters set to `values` (SI, in the block's
+    /// order): targets, row scales and the checks at the reference redone, so a synergy that
+    /// no longer holds at the reference for these values is the located spec error it would
+    /// be if written with them.
+    pub fn with_params(&self, values: &[f64]) -> Result<TargetMap, LowerError> {
+        if values.len() != self.problem.params.len() {
+            return Err(LowerError::Internal(format!(
+                "{} parameter values for {} parameters",
+                values.len(),
+                self.problem.params.len()
+            )));
+        }
+        TargetMap::build(
+            self.problem.clone(),
+            self.slip.clone(),
+            self.gait.clone(),
+            self.maneuver.clone(),
+            self.start,
+            values.to_vec(),
+        )
+    }
+
+    /// The values of the `fit` parameters this map was built with.
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+
+    /// `d(f - f*)/da` (unscaled rows, one column per `fit` parameter) at a final apex `xn`
+    /// and chart controls `cs`: the parameters enter only criteria and synergies, so one dual
+    /// pass per parameter through their expressions gives it exactly. The targets move with
+    /// the parameters too (`f* = h(x*_N; a)`), so their derivative is subtracted.
+    pub fn param_jacobian(&self, xn: &Apex<f64>, cs: &[[f64; 4]]) -> DMatrix<f64> {
+        let nc = self.problem.criteria.len();
+        let ns = self.problem.synergies.len();
+        let np = self.params.len();
+        let mut out = DMatrix::zeros(nc + ns, np);
+        let target = self.target_apex;
+        let refs = self.reference_controls.clone();
+        for j in 0..np {
+            let slot = |s: Slot, apex: &Apex<f64>, c: &[[f64; 4]]| -> Dual64 {
+                match s {
+                    Slot::Param { index, .. } if index == j => Dual64::new(self.params[index], 1.0),
+                    Slot::Apex(v) => Dual64::from(apex.to_array()[apex_index(v)]),
+                    Slot::Control { var, step } => match chart_index(self.chart, var) {
+                        Some(i) => Dual64::from(c[step][i]),
+                        None => Dual64::from(f64::NAN),
+                    },
+                    other => Dual64::from(self.constant(other)),
+                }
+            };
+            for (i, c) in self.problem.criteria.iter().enumerate() {
+                let here = c.expr.eval(&|s| slot(s, xn, cs));
+                let there = c.expr.eval(&|s| slot(s, &target, cs));
+                out[(i, j)] = here.eps - there.eps;
+            }
+            for (i, y) in self.problem.synergies.iter().enumerate() {
+                let here = y.residual.eval(&|s| slot(s, xn, cs));
+                let there = y.residual.eval(&|s| slot(s, xn, &refs));
+                out[(nc + i, j)] = here.eps - there.eps;
+            }
+        }
+        out
     }
 
     /// The same problem started at apex `start` of the gait (eq. 24).
@@ -250,6 +318,7 @@ impl TargetMap {
             self.gait.clone(),
             self.maneuver.clone(),
             start,
+            self.params.clone(),
         )
     }
 
@@ -259,6 +328,7 @@ impl TargetMap {
         gait: Gait,
         maneuver: Option<ManeuverParams>,
         start: usize,
+        params: Vec<f64>,
     ) -> Result<TargetMap, LowerError> {
         let n = problem.horizon;
         let chart = model_chart(problem.chart);
@@ -347,6 +417,7 @@ impl TargetMap {
             target_apex,
             centre,
             references,
+            params,
         };
         let controls = map.reference_controls.clone();
         let mut equations: Vec<Equation> = map
@@ -458,6 +529,7 @@ impl TargetMap {
             Slot::Gait(GaitConst::CentreY) => self.centre[1],
             Slot::Gait(GaitConst::Radius) => self.centre[2],
             Slot::LegLength => self.slip.params.leg(),
+            Slot::Param { index, .. } => self.params.get(index).copied().unwrap_or(f64::NAN),
             _ => f64::NAN,
         }
     }

@@ -133,3 +133,80 @@ pub fn inverse_condition(m: &DMatrix<f64>) -> f64 {
         _ => 0.0,
     }
 }
+
+/// A singular value decomposition with the right singular vectors: `m = U diag(s) Vᵀ`,
+/// singular values largest first and column `k` of `v` the right singular vector of `s[k]`
+/// (for the fit's identifiability: a vanishing singular value names the parameter
+/// combination `v[:, k]` that the data cannot see).
+pub fn svd_right(m: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), SvdError> {
+    let d = decompose(m, false, true)?;
+    let order = order_of(&d.singular_values);
+    let s: Vec<f64> = order.iter().map(|&k| d.singular_values[k]).collect();
+    let vt = d.v_t.ok_or(SvdError::NoConvergence {
+        iterations: svd_iterations(m.nrows(), m.ncols()),
+    })?;
+    let mut v = DMatrix::zeros(m.ncols(), order.len());
+    for (to, &from) in order.iter().enumerate() {
+        v.set_column(to, &vt.row(from).transpose());
+    }
+    Ok((s, v))
+}
+
+/// The least-squares solution of `m x = b` of smallest norm, singular values below
+/// `rcond` times the largest treated as zero (the Levenberg–Marquardt step of the fit).
+pub fn least_squares(
+    m: &DMatrix<f64>,
+    b: &DVector<f64>,
+    rcond: f64,
+) -> Result<DVector<f64>, SvdError> {
+    if m.is_empty() {
+        return Ok(DVector::zeros(m.ncols()));
+    }
+    for (row, &value) in b.iter().enumerate() {
+        if !value.is_finite() {
+            return Err(SvdError::NonFinite {
+                row,
+                column: m.ncols(),
+                value,
+            });
+        }
+    }
+    let d = decompose(m, true, true)?;
+    let max = d.singular_values.iter().fold(0.0f64, |a, &s| a.max(s));
+    let iterations = svd_iterations(m.nrows(), m.ncols());
+    let x = d
+        .solve(b, rcond * max)
+        .map_err(|_| SvdError::NoConvergence { iterations })?;
+    if !x.iter().all(|v| v.is_finite()) {
+        return Err(SvdError::NoConvergence { iterations });
+    }
+    Ok(x)
+}
+
+/// nalgebra's SVD behind the same refusal of non-finite input and the same bound.
+fn decompose(
+    m: &DMatrix<f64>,
+    u: bool,
+    v: bool,
+) -> Result<nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>, SvdError> {
+    for (column, col) in m.column_iter().enumerate() {
+        for (row, &value) in col.iter().enumerate() {
+            if !value.is_finite() {
+                return Err(SvdError::NonFinite { row, column, value });
+            }
+        }
+    }
+    let iterations = svd_iterations(m.nrows(), m.ncols());
+    let d = nalgebra::SVD::try_new(m.clone(), u, v, f64::EPSILON, iterations)
+        .ok_or(SvdError::NoConvergence { iterations })?;
+    if !d.singular_values.iter().all(|s| s.is_finite()) {
+        return Err(SvdError::NoConvergence { iterations });
+    }
+    Ok(d)
+}
+
+fn order_of(s: &DVector<f64>) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..s.len()).collect();
+    order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
+    order
+}

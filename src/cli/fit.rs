@@ -1,0 +1,500 @@
+//! `slipc fit`: synergies and criteria fitted to observed maneuvers (docs/fitting.md), the
+//! comparison of candidate specs, and synthetic observations. Thin: the library's
+//! `fit` module computes, this prints.
+
+use std::fmt::Write as _;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use super::load::{self, color};
+use super::output::{Failure, num, pretty};
+use crate::fit::report::{Comparison, FitError, compare};
+use crate::fit::synth::{SynthSpec, all_controls, synthesize};
+use crate::fit::{
+    DataError, FitOptions, FitReport, Observations, Quantity, check_domain, data, fit,
+};
+use crate::lower::TargetMap;
+
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The spec file: a problem with a `fit { … }` block.
+    pub spec: PathBuf,
+    /// The observations (CSV, docs/fitting.md); `-` for standard input. Not with
+    /// `--synthesize`.
+    pub data: Option<PathBuf>,
+    /// Standard deviations of the observed columns: a CSV file with their names in its
+    /// header and one row of values (SI, radians).
+    #[arg(long, value_name = "FILE")]
+    pub sigma: Option<PathBuf>,
+    /// Override a field of the spec (repeatable; as for `solve`).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// The problem to fit (default: the first in the file).
+    #[arg(long)]
+    pub problem: Option<String>,
+    /// Number of starts: the declared one, then deterministic others inside the bounds.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=7))]
+    pub starts: u32,
+    /// Bound on the Levenberg–Marquardt iterations of each start.
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub max_iterations: u32,
+    /// Also fit these specs to the same data and rank all by AIC and BIC.
+    #[arg(long, num_args = 1.., value_name = "SPEC")]
+    pub compare: Vec<PathBuf>,
+    /// Write N synthetic maneuvers from the spec's law (CSV on standard output, or
+    /// `--out`) instead of fitting.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100000))]
+    pub synthesize: Option<u32>,
+    /// With --synthesize: the true parameter values, `a=0.3,b=-1` (SI; default: the starts).
+    #[arg(long, allow_hyphen_values = true, default_value = "")]
+    pub truth: String,
+    /// With --synthesize: the observed columns, `theta0,kc0,z1` (default: every control).
+    #[arg(long, default_value = "")]
+    pub observe: String,
+    /// With --synthesize: observation noise per kind of quantity, `theta=0.001,kc=100,z=0.002`
+    /// (SI, radians; kinds theta, phi, kc, kd, x, xd, y, yd, z; default none).
+    #[arg(long, default_value = "")]
+    pub noise: String,
+    /// With --synthesize: spread of the initial apexes around the reference, standard
+    /// deviations `xd=0.05,y=0.03` (m, m/s; default xd=0.05,y=0.03,yd=0.05,z=0.01).
+    #[arg(long, default_value = "xd=0.05,y=0.03,yd=0.05,z=0.01")]
+    pub spread: String,
+    /// With --synthesize: the seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// With --synthesize: write the CSV here instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Print the stable JSON document instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn read(path: &Path) -> Result<(String, String), Failure> {
+    let shown = path.display().to_string();
+    let bytes = if path.as_os_str() == load::STDIN {
+        let mut b = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin(), &mut b).map(|_| b)
+    } else {
+        std::fs::read(path)
+    }
+    .map_err(|e| Failure {
+        code: "io".into(),
+        message: format!("cannot read {shown}: {e}"),
+        line: None,
+        column: None,
+        status: 2,
+        detail: None,
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| Failure {
+        code: "data".into(),
+        message: format!("{shown}: not UTF-8 text ({e})"),
+        line: None,
+        column: None,
+        status: 2,
+        detail: None,
+    })?;
+    Ok((shown, text))
+}
+
+fn data_failure(e: &DataError) -> Failure {
+    Failure {
+        code: "data".into(),
+        message: e.to_string(),
+        line: usize::try_from(e.line).ok(),
+        column: Some(e.column),
+        status: 2,
+        detail: serde_json::to_value(e).ok(),
+    }
+}
+
+fn fit_failure(e: &FitError, l: &load::Loaded) -> Failure {
+    match e {
+        FitError::NoParams(_) => Failure {
+            status: 2,
+            ..Failure::argument(e.to_string())
+        },
+        FitError::Lower { values, error } => {
+            let mut f = load::lower_failure(error, l);
+            f.message = format!("with {values}: {}", f.message);
+            f
+        }
+        _ => Failure {
+            code: "fit".into(),
+            message: e.to_string(),
+            line: None,
+            column: None,
+            status: 1,
+            detail: None,
+        },
+    }
+}
+
+/// `name=value,…` pairs.
+fn pairs(flag: &str, text: &str) -> Result<Vec<(String, f64)>, Failure> {
+    text.split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            let (n, v) = p
+                .split_once('=')
+                .ok_or_else(|| Failure::argument(format!("{flag}: `{p}` is not `name=value`")))?;
+            let v: f64 = v
+                .trim()
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .ok_or_else(|| {
+                    Failure::argument(format!("{flag}: `{}` is not a finite number", v.trim()))
+                })?;
+            Ok((n.trim().to_string(), v))
+        })
+        .collect()
+}
+
+struct Fitted {
+    loaded: load::Loaded,
+    map: TargetMap,
+}
+
+fn prepare(spec: &Path, a: &FitArgs) -> Result<Fitted, Failure> {
+    let l = load::load(spec, &a.set, color() && !a.json)?;
+    let p = load::problem(&l, a.problem.as_deref())?;
+    let map = load::lower(&l, p)?;
+    Ok(Fitted { loaded: l, map })
+}
+
+pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32, Failure> {
+    let f = prepare(&a.spec, a)?;
+    if let Some(n) = a.synthesize {
+        return run_synthesize(a, &f, n as usize, out);
+    }
+    let data_path = a.data.as_ref().ok_or_else(|| {
+        Failure::argument("give the observations: `slipc fit SPEC DATA` (or --synthesize N)")
+    })?;
+    let (dname, dtext) = read(data_path)?;
+    let sigma = a.sigma.as_deref().map(read).transpose()?;
+    let opts = FitOptions {
+        starts: a.starts as usize,
+        lm: crate::fit::lm::LmConfig {
+            max_iterations: a.max_iterations as usize,
+            ..Default::default()
+        },
+    };
+    let obs_for = |map: &TargetMap| -> Result<Observations, Failure> {
+        let o = data::parse(
+            &dname,
+            &dtext,
+            map.horizon,
+            sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str())),
+        )
+        .map_err(|e| data_failure(&e))?;
+        check_domain(map, &o, &dname).map_err(|e| data_failure(&e))?;
+        Ok(o)
+    };
+    let obs = obs_for(&f.map)?;
+    let report = fit(&f.map, &obs, &opts).map_err(|e| fit_failure(&e, &f.loaded))?;
+    if a.compare.is_empty() {
+        let text = if a.json {
+            pretty(&f.loaded.document(&report))
+        } else {
+            format!("{}{}", f.loaded.echo(), render(&report))
+        };
+        let _ = writeln!(out, "{}", text.trim_end());
+        return Ok(0);
+    }
+    let mut fits = vec![(f.loaded.path.clone(), report)];
+    for spec in &a.compare {
+        let g = prepare(spec, a)?;
+        let o = obs_for(&g.map)?;
+        let r = fit(&g.map, &o, &opts).map_err(|e| fit_failure(&e, &g.loaded))?;
+        fits.push((g.loaded.path.clone(), r));
+    }
+    let c = compare(fits);
+    let text = if a.json {
+        pretty(&f.loaded.document(&c))
+    } else {
+        render_comparison(&c)
+    };
+    let _ = writeln!(out, "{}", text.trim_end());
+    Ok(0)
+}
+
+fn run_synthesize(a: &FitArgs, f: &Fitted, n: usize, out: &mut dyn Write) -> Result<i32, Failure> {
+    let map = &f.map;
+    let names: Vec<&str> = map.problem.params.iter().map(|p| p.name.as_str()).collect();
+    let mut params: Vec<f64> = map.problem.params.iter().map(|p| p.start).collect();
+    for (k, v) in pairs("--truth", &a.truth)? {
+        let i = names.iter().position(|x| *x == k).ok_or_else(|| {
+            Failure::argument(format!(
+                "--truth: `{k}` is not a parameter of the problem (it has: {})",
+                names.join(", ")
+            ))
+        })?;
+        params[i] = v;
+    }
+    let quantities: Vec<Quantity> = if a.observe.trim().is_empty() {
+        all_controls(map.horizon)
+    } else {
+        a.observe
+            .split(',')
+            .map(str::trim)
+            .map(|q| {
+                Quantity::parse(q)
+                    .filter(|x| match x {
+                        Quantity::Control { step, .. } => *step < map.horizon,
+                        Quantity::Apex { step, .. } => *step <= map.horizon,
+                    })
+                    .ok_or_else(|| {
+                        Failure::argument(format!(
+                            "--observe: `{q}` is not an observable of this {}-step problem",
+                            map.horizon
+                        ))
+                    })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let mut noise = vec![0.0; quantities.len()];
+    for (k, v) in pairs("--noise", &a.noise)? {
+        if v < 0.0 {
+            return Err(Failure::argument(format!("--noise: `{k}` must be >= 0")));
+        }
+        let mut hit = false;
+        for (q, sd) in quantities.iter().zip(noise.iter_mut()) {
+            let stem = match q {
+                Quantity::Control { var, .. } => data::CONTROL_NAMES[*var],
+                Quantity::Apex { var, .. } => data::APEX_NAMES[*var],
+            };
+            if stem == k {
+                *sd = v;
+                hit = true;
+            }
+        }
+        if !hit {
+            return Err(Failure::argument(format!(
+                "--noise: no observed quantity of kind `{k}`"
+            )));
+        }
+    }
+    let mut spread = [0.0; 5];
+    for (k, v) in pairs("--spread", &a.spread)? {
+        let i = data::APEX_NAMES
+            .iter()
+            .position(|x| *x == k)
+            .ok_or_else(|| {
+                Failure::argument(format!(
+                    "--spread: `{k}` is not an apex component (x, xd, y, yd, z)"
+                ))
+            })?;
+        spread[i] = v.abs();
+    }
+    let s = SynthSpec {
+        count: n,
+        params,
+        spread,
+        quantities,
+        noise,
+        seed: a.seed,
+    };
+    let obs = synthesize(map, &s).map_err(|e| fit_failure(&e, &f.loaded))?;
+    let csv = data::write(&obs);
+    match &a.out {
+        Some(p) => crate::plot::write_atomically(p, csv.as_bytes()).map_err(|e| Failure {
+            code: "io".into(),
+            message: format!("cannot write {}: {e}", p.display()),
+            line: None,
+            column: None,
+            status: 2,
+            detail: None,
+        })?,
+        None => {
+            let _ = write!(out, "{csv}");
+        }
+    }
+    Ok(0)
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("-".into(), num)
+}
+
+/// The text report, laid out like lmfit's `fit_report`.
+pub fn render(r: &FitReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "[[Fit Statistics]]");
+    let _ = writeln!(s, "    problem            {}", r.problem);
+    let _ = writeln!(
+        s,
+        "    # observations     {} ({} used, {} outside the law's domain)",
+        r.observations,
+        r.used,
+        r.outside.len()
+    );
+    let _ = writeln!(
+        s,
+        "    # data points      {} ({})",
+        r.points,
+        r.quantities.join(", ")
+    );
+    let _ = writeln!(s, "    # variables        {}", r.parameters.len());
+    let _ = writeln!(s, "    chi-square         {}", num(r.chi_square));
+    let _ = writeln!(s, "    reduced chi-square {}", opt(r.reduced_chi_square));
+    let _ = writeln!(s, "    Akaike info crit   {}", num(r.aic));
+    let _ = writeln!(s, "    Bayesian info crit {}", num(r.bic));
+    let _ = writeln!(
+        s,
+        "    stopped            after {} iterations ({} evaluations over {} starts): {}",
+        r.iterations,
+        r.evaluations,
+        r.starts.len(),
+        r.stop_reason
+    );
+    if !r.sigma_given {
+        let _ = writeln!(
+            s,
+            "    (no standard deviations given: unit weights, errors scaled by the reduced chi-square)"
+        );
+    }
+    let _ = writeln!(s, "[[Variables]]");
+    for p in &r.parameters {
+        let err = match p.stderr {
+            Some(e) if p.value != 0.0 => {
+                format!("+/- {} ({:.2}%)", num(e), 100.0 * e / p.value.abs())
+            }
+            Some(e) => format!("+/- {}", num(e)),
+            None => "(unidentifiable: no standard error)".into(),
+        };
+        let bounds = match (p.lower, p.upper) {
+            (Some(l), Some(h)) => format!(", bounds {}..{}", num(l), num(h)),
+            _ => String::new(),
+        };
+        let at = if p.at_bound { " at bound" } else { "" };
+        let _ = writeln!(
+            s,
+            "    {}: {} {err} (init = {}{bounds}){at}",
+            p.name,
+            num(p.value),
+            num(p.start)
+        );
+    }
+    let _ = writeln!(s, "[[Correlations]] (unreported correlations are < 0.100)");
+    for c in &r.correlations {
+        let _ = writeln!(s, "    C({}, {}) = {:+.4}", c.a, c.b, c.value);
+    }
+    let _ = writeln!(s, "[[Identifiability]]");
+    let sv: Vec<String> = r.singular_values.iter().map(|v| num(*v)).collect();
+    let _ = writeln!(
+        s,
+        "    singular values of the weighted sensitivity matrix (parameter scales {}): {}",
+        r.scales
+            .iter()
+            .map(|v| num(*v))
+            .collect::<Vec<_>>()
+            .join(", "),
+        sv.join(" ")
+    );
+    if r.unidentifiable.is_empty() {
+        let _ = writeln!(s, "    every parameter is identifiable");
+    }
+    for u in &r.unidentifiable {
+        let _ = writeln!(
+            s,
+            "    unidentifiable: {} (singular value {}): the data do not see this combination",
+            u.text,
+            num(u.singular_value)
+        );
+    }
+    let _ = writeln!(s, "[[Starts]]");
+    for st in &r.starts {
+        let v = |x: &[f64]| x.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "    from ({}) -> {} chi-square {} after {} iterations{}",
+            v(&st.start),
+            st.end
+                .as_deref()
+                .map_or("no law at the start".into(), |e| format!("({})", v(e))),
+            opt(st.chi_square),
+            st.iterations,
+            if st.outside > 0 {
+                format!(", {} outside", st.outside)
+            } else {
+                String::new()
+            }
+        );
+    }
+    let mut worst: Vec<&crate::fit::report::Residuals> = r.residuals.iter().collect();
+    let shown = if worst.len() > 10 {
+        worst.sort_by(|a, b| b.chi_square.total_cmp(&a.chi_square));
+        worst.truncate(10);
+        format!("the 10 largest of {}", r.residuals.len())
+    } else {
+        "all".into()
+    };
+    let _ = writeln!(
+        s,
+        "[[Residuals]] (observed - predicted over sigma; {shown})"
+    );
+    let _ = writeln!(
+        s,
+        "    {:>6}  {:>10}  {}",
+        "line",
+        "chi-square",
+        r.quantities.join("  ")
+    );
+    for x in worst {
+        let v: Vec<String> = x.normalized.iter().map(|v| format!("{v:+.3}")).collect();
+        let _ = writeln!(
+            s,
+            "    {:>6}  {:>10}  {}",
+            x.line,
+            num(x.chi_square),
+            v.join("  ")
+        );
+    }
+    if !r.outside.is_empty() {
+        let _ = writeln!(s, "[[Outside the law's domain]] (left out of the sums)");
+        for o in &r.outside {
+            let _ = writeln!(s, "    line {}: {}", o.line, o.reason);
+        }
+    }
+    s
+}
+
+fn render_comparison(c: &Comparison) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "candidates ranked by AIC (best first):");
+    let _ = writeln!(
+        s,
+        "    {:<32} {:>4} {:>6} {:>12} {:>12} {:>10} {:>12} {:>10} {:>8}",
+        "spec", "k", "n", "chi-square", "AIC", "dAIC", "BIC", "dBIC", "weight"
+    );
+    for x in &c.candidates {
+        let _ = writeln!(
+            s,
+            "    {:<32} {:>4} {:>6} {:>12} {:>12} {:>10} {:>12} {:>10} {:>8.4}",
+            format!("{} ({})", x.spec, x.problem),
+            x.parameters,
+            x.points,
+            num(x.chi_square),
+            num(x.aic),
+            num(x.delta_aic),
+            num(x.bic),
+            num(x.delta_bic),
+            x.aic_weight
+        );
+    }
+    if !c.same_data {
+        let _ = writeln!(
+            s,
+            "    note: the candidates did not use the same observations (some left a law's domain): AIC and BIC do not compare"
+        );
+    }
+    for f in &c.fits {
+        let _ = writeln!(s);
+        s.push_str(&render(f));
+    }
+    s
+}

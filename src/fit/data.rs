@@ -1,0 +1,424 @@
+//! Observations of maneuvers as CSV (docs/fitting.md): one row per maneuver with its initial
+//! apex `x,xd,y,yd,z` (absolute, SI) and any subset of the observed controls
+//! `theta0,phi0,kc0,kd0,theta1,…` (radians, N/m) and apexes after each step
+//! `x1,xd1,y1,yd1,z1,x2,…`; standard deviations as `sigma_NAME` columns or in a second file
+//! with the same names in its header and one row of values.
+//!
+//! Owns reading and validating the text: every error is located by line and column of the
+//! CSV (1-based; the column counts fields). It must not solve anything: whether an initial
+//! apex lies in the gait's domain is asked of the target map by `fit::mod`.
+
+use serde::Serialize;
+use thiserror::Error;
+
+/// An observed quantity of a maneuver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Quantity {
+    /// Control `var` (0 theta, 1 phi, 2 kc, 3 kd: the paper's angles) of step `step`.
+    Control { var: usize, step: usize },
+    /// Apex component `var` (0 x, 1 xd, 2 y, 3 yd, 4 z) after step `step` (1..=N).
+    Apex { var: usize, step: usize },
+}
+
+pub const CONTROL_NAMES: [&str; 4] = ["theta", "phi", "kc", "kd"];
+pub const APEX_NAMES: [&str; 5] = ["x", "xd", "y", "yd", "z"];
+
+impl Quantity {
+    /// The column name: `theta0`, `kd1`, `z2`.
+    pub fn name(self) -> String {
+        match self {
+            Quantity::Control { var, step } => format!("{}{step}", CONTROL_NAMES[var]),
+            Quantity::Apex { var, step } => format!("{}{step}", APEX_NAMES[var]),
+        }
+    }
+
+    /// Its SI unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Quantity::Control { var: 0 | 1, .. } => "rad",
+            Quantity::Control { .. } => "N/m",
+            Quantity::Apex { var: 1 | 3, .. } => "m/s",
+            Quantity::Apex { .. } => "m",
+        }
+    }
+
+    /// Read a column name (without the `sigma_` prefix); `None` if it names no quantity.
+    pub fn parse(name: &str) -> Option<Quantity> {
+        let digits = name.len() - name.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+        if digits == 0 || digits > 3 {
+            return None;
+        }
+        let (stem, num) = name.split_at(name.len() - digits);
+        let step: usize = num.parse().ok()?;
+        if let Some(var) = CONTROL_NAMES.iter().position(|n| *n == stem) {
+            return Some(Quantity::Control { var, step });
+        }
+        APEX_NAMES
+            .iter()
+            .position(|n| *n == stem)
+            .filter(|_| step >= 1)
+            .map(|var| Quantity::Apex { var, step })
+    }
+}
+
+/// One observed maneuver.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Observation {
+    /// Its line in the CSV (1-based, the header is line 1).
+    pub line: u64,
+    /// The initial apex `(x, xd, y, yd, z)`, absolute (m, m/s).
+    pub x0: [f64; 5],
+    /// One value per [`Observations::quantities`] entry (SI).
+    pub values: Vec<f64>,
+    /// Its standard deviation (SI), 1 where none was given.
+    pub sigmas: Vec<f64>,
+}
+
+/// A data set: the observed quantities (columns) and the maneuvers (rows).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Observations {
+    pub quantities: Vec<Quantity>,
+    /// Whether every quantity has a standard deviation (a column or the sigma file); else
+    /// the fit scales its covariance by the reduced chi-square, as lmfit does.
+    pub sigma_given: bool,
+    pub rows: Vec<Observation>,
+    /// The CSV column (1-based) of each initial-apex component, for located errors.
+    pub start_columns: [usize; 5],
+}
+
+/// A located problem with an observations file: exit 2.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[error("{file}: line {line}, column {column}: {message}")]
+pub struct DataError {
+    pub file: String,
+    pub line: u64,
+    pub column: usize,
+    /// The offending field as written (empty when the problem is a missing one).
+    pub text: String,
+    pub message: String,
+}
+
+/// What a header column holds.
+enum Role {
+    Start(usize),
+    Value(usize),
+    Sigma(usize),
+}
+
+fn located(file: &str, line: u64, column: usize, text: &str, message: String) -> DataError {
+    DataError {
+        file: file.to_string(),
+        line,
+        column,
+        text: text.to_string(),
+        message,
+    }
+}
+
+/// A finite number, or a located error.
+fn number(file: &str, line: u64, column: usize, name: &str, text: &str) -> Result<f64, DataError> {
+    let t = text.trim();
+    match t.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(located(
+            file,
+            line,
+            column,
+            text,
+            format!("`{name}` is `{t}`: every value must be a finite number"),
+        )),
+        Err(_) => Err(located(
+            file,
+            line,
+            column,
+            text,
+            if t.is_empty() {
+                format!("`{name}` is empty: every row gives every column")
+            } else {
+                format!("`{name}` is `{t}`, not a number (SI units, angles in radians)")
+            },
+        )),
+    }
+}
+
+/// A CSV's header and its records with their line numbers.
+type Records = (Vec<String>, Vec<(u64, Vec<String>)>);
+
+fn records(file: &str, text: &str) -> Result<Records, DataError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let bad = |e: csv::Error| {
+        let line = e.position().map_or(1, |p| p.line());
+        located(file, line, 1, "", format!("not CSV: {e}"))
+    };
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(bad)?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let mut rows = Vec::new();
+    for r in reader.records() {
+        let r = r.map_err(bad)?;
+        let line = r.position().map_or(0, |p| p.line());
+        if line > 10_000_000 {
+            return Err(located(file, line, 1, "", "more than 10^7 lines".into()));
+        }
+        rows.push((line, r.iter().map(str::to_string).collect()));
+    }
+    Ok((header, rows))
+}
+
+/// Parse observations for a problem of `horizon` steps. `sigma` is the optional second file
+/// `(name, text)`: a header of column names and one row of standard deviations.
+pub fn parse(
+    file: &str,
+    text: &str,
+    horizon: usize,
+    sigma: Option<(&str, &str)>,
+) -> Result<Observations, DataError> {
+    let (header, rows) = records(file, text)?;
+    let mut roles = Vec::new();
+    let mut quantities: Vec<Quantity> = Vec::new();
+    let mut starts = [None; 5];
+    let mut sigma_cols: Vec<Option<usize>> = Vec::new();
+    let mut sigma_names: Vec<(String, usize)> = Vec::new();
+    for (c, name) in header.iter().enumerate() {
+        let column = c + 1;
+        let dup = || {
+            located(
+                file,
+                1,
+                column,
+                name,
+                format!("column `{name}` is given twice"),
+            )
+        };
+        if let Some(i) = APEX_NAMES.iter().position(|n| n == name) {
+            if starts[i].is_some() {
+                return Err(dup());
+            }
+            starts[i] = Some(c);
+            roles.push(Role::Start(i));
+            continue;
+        }
+        let (is_sigma, base) = match name.strip_prefix("sigma_") {
+            Some(b) => (true, b),
+            None => (false, name.as_str()),
+        };
+        let Some(q) = Quantity::parse(base) else {
+            return Err(located(
+                file,
+                1,
+                column,
+                name,
+                format!(
+                    "`{name}` is not a column of observations (x,xd,y,yd,z; theta0,phi0,kc0,kd0,…; x1,xd1,y1,yd1,z1,…; sigma_ before any of the observed)"
+                ),
+            ));
+        };
+        let step_ok = match q {
+            Quantity::Control { step, .. } => step < horizon,
+            Quantity::Apex { step, .. } => step <= horizon,
+        };
+        if !step_ok {
+            return Err(located(
+                file,
+                1,
+                column,
+                name,
+                format!(
+                    "`{name}` is beyond the problem's horizon of {horizon} steps (controls 0..{}, apexes 1..{horizon})",
+                    horizon - 1
+                ),
+            ));
+        }
+        if is_sigma {
+            if sigma_names.iter().any(|(n, _)| n == base) {
+                return Err(dup());
+            }
+            sigma_names.push((base.to_string(), c));
+            roles.push(Role::Sigma(0));
+        } else {
+            if quantities.contains(&q) {
+                return Err(dup());
+            }
+            quantities.push(q);
+            sigma_cols.push(None);
+            roles.push(Role::Value(quantities.len() - 1));
+        }
+    }
+    for (i, s) in starts.iter().enumerate() {
+        if s.is_none() {
+            return Err(located(
+                file,
+                1,
+                header.len() + 1,
+                "",
+                format!(
+                    "column `{}` of the initial apex is missing (the header needs x,xd,y,yd,z)",
+                    APEX_NAMES[i]
+                ),
+            ));
+        }
+    }
+    if quantities.is_empty() {
+        return Err(located(
+            file,
+            1,
+            header.len() + 1,
+            "",
+            "no observed quantity: add controls (theta0, kc0, …) or apexes after a step (x1, z2, …)".into(),
+        ));
+    }
+    for (base, c) in &sigma_names {
+        let Some(k) = quantities.iter().position(|q| q.name() == *base) else {
+            return Err(located(
+                file,
+                1,
+                c + 1,
+                &header[*c],
+                format!("`sigma_{base}` has no column `{base}` to belong to"),
+            ));
+        };
+        sigma_cols[k] = Some(*c);
+        roles[*c] = Role::Sigma(k);
+    }
+    // The second file: one standard deviation per named column.
+    let mut fixed: Vec<Option<f64>> = vec![None; quantities.len()];
+    if let Some((sfile, stext)) = sigma {
+        let (sh, srows) = records(sfile, stext)?;
+        let Some((line, vals)) = srows.first() else {
+            return Err(located(
+                sfile,
+                2,
+                1,
+                "",
+                "no row of standard deviations".into(),
+            ));
+        };
+        if srows.len() > 1 {
+            return Err(located(
+                sfile,
+                srows[1].0,
+                1,
+                "",
+                "one row of standard deviations, found more".into(),
+            ));
+        }
+        for (c, name) in sh.iter().enumerate() {
+            let Some(k) = quantities.iter().position(|q| q.name() == *name) else {
+                return Err(located(
+                    sfile,
+                    1,
+                    c + 1,
+                    name,
+                    format!("`{name}` is not an observed column of {file}"),
+                ));
+            };
+            let t = vals.get(c).map_or("", String::as_str);
+            let v = number(sfile, *line, c + 1, name, t)?;
+            if v <= 0.0 {
+                return Err(located(
+                    sfile,
+                    *line,
+                    c + 1,
+                    t,
+                    format!("the standard deviation of `{name}` must be positive"),
+                ));
+            }
+            fixed[k] = Some(v);
+        }
+    }
+    let sigma_given = (0..quantities.len()).all(|k| fixed[k].is_some() || sigma_cols[k].is_some());
+    let mut out = Vec::with_capacity(rows.len());
+    for (line, fields) in rows {
+        if fields.len() != header.len() {
+            return Err(located(
+                file,
+                line,
+                fields.len().min(header.len()) + 1,
+                "",
+                format!(
+                    "{} fields where the header has {}",
+                    fields.len(),
+                    header.len()
+                ),
+            ));
+        }
+        let mut x0 = [0.0; 5];
+        let mut values = vec![0.0; quantities.len()];
+        let mut sigmas: Vec<f64> = fixed.iter().map(|s| s.unwrap_or(1.0)).collect();
+        for (c, (t, role)) in fields.iter().zip(&roles).enumerate() {
+            let v = number(file, line, c + 1, &header[c], t)?;
+            match role {
+                Role::Start(i) => x0[*i] = v,
+                Role::Value(k) => values[*k] = v,
+                Role::Sigma(k) => {
+                    if v <= 0.0 {
+                        return Err(located(
+                            file,
+                            line,
+                            c + 1,
+                            t,
+                            format!("`{}` must be positive", header[c]),
+                        ));
+                    }
+                    sigmas[*k] = v;
+                }
+            }
+        }
+        out.push(Observation {
+            line,
+            x0,
+            values,
+            sigmas,
+        });
+    }
+    if out.is_empty() {
+        return Err(located(
+            file,
+            2,
+            1,
+            "",
+            "no observations: the file has a header only".into(),
+        ));
+    }
+    Ok(Observations {
+        quantities,
+        sigma_given,
+        rows: out,
+        // Every start column was found above.
+        start_columns: starts.map(|s| s.map_or(0, |c| c + 1)),
+    })
+}
+
+/// The CSV text of observations, as [`parse`] reads it (with `sigma_` columns when the
+/// standard deviations are given).
+pub fn write(obs: &Observations) -> String {
+    let mut s = String::from("x,xd,y,yd,z");
+    for q in &obs.quantities {
+        s.push(',');
+        s.push_str(&q.name());
+    }
+    for q in obs.quantities.iter().filter(|_| obs.sigma_given) {
+        s.push_str(",sigma_");
+        s.push_str(&q.name());
+    }
+    s.push('\n');
+    for r in &obs.rows {
+        let mut fields: Vec<String> = r.x0.iter().map(|v| format!("{v:e}")).collect();
+        fields.extend(r.values.iter().map(|v| format!("{v:e}")));
+        if obs.sigma_given {
+            fields.extend(r.sigmas.iter().map(|v| format!("{v:e}")));
+        }
+        s.push_str(&fields.join(","));
+        s.push('\n');
+    }
+    s
+}

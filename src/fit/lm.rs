@@ -1,0 +1,216 @@
+//! Levenberg–Marquardt on nalgebra's SVD, written here because the `levenberg-marquardt`
+//! crate and argmin build on nalgebra 0.34, not the crate's 0.35 (ARCHITECTURE.md).
+//!
+//! Minimises `chi2(a) = |r(a)|^2` given `r` and `J = dr/da`: each iteration solves the
+//! damped least-squares problem `min |J δ + r|^2 + λ |D δ|^2` (Marquardt's scaling `D` from
+//! the columns of `J`) through `solve::least_squares`, projects onto the box bounds, and
+//! accepts the step only if `chi2` falls. Every loop is bounded. It owns the iteration and
+//! its stopping rule; it knows nothing of control laws.
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use crate::solve::least_squares;
+
+/// Why the iteration stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// The last accepted step was below `xtol` relative to the parameters.
+    SmallStep,
+    /// `chi2` fell by less than `ftol` of itself.
+    SmallDecrease,
+    /// `J^T r` vanished: a stationary point.
+    Gradient,
+    /// The residuals vanished (to rounding): the data are fitted exactly.
+    ZeroResidual,
+    /// No damping found a lower `chi2`: a minimum to the precision of the predictions.
+    NoDecrease,
+    /// The iteration bound was reached.
+    MaxIterations,
+}
+
+impl Stop {
+    pub fn describe(self) -> &'static str {
+        match self {
+            Stop::SmallStep => "the step fell below the parameter tolerance",
+            Stop::SmallDecrease => {
+                "chi-square stopped decreasing (relative change below tolerance)"
+            }
+            Stop::Gradient => "the gradient of chi-square vanished",
+            Stop::ZeroResidual => "the residuals vanished: the data are fitted exactly",
+            Stop::NoDecrease => "no damped step lowers chi-square further",
+            Stop::MaxIterations => "the iteration limit was reached",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LmConfig {
+    pub max_iterations: usize,
+    /// Relative step tolerance.
+    pub xtol: f64,
+    /// Relative chi-square decrease tolerance.
+    pub ftol: f64,
+}
+
+impl Default for LmConfig {
+    fn default() -> Self {
+        LmConfig {
+            max_iterations: 50,
+            xtol: 1e-10,
+            ftol: 1e-12,
+        }
+    }
+}
+
+/// The end of one minimisation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LmResult {
+    pub x: Vec<f64>,
+    pub chi2: f64,
+    pub iterations: usize,
+    /// Evaluations of the residuals (each one law solve per observation).
+    pub evaluations: usize,
+    pub stop: Stop,
+}
+
+/// Residuals and their Jacobian at a point, or `None` where they cannot be evaluated.
+pub type Evaluator<'a> = dyn FnMut(&[f64]) -> Option<(DVector<f64>, DMatrix<f64>)> + 'a;
+
+/// Bounds on each parameter.
+pub type Bounds = [(Option<f64>, Option<f64>)];
+
+fn project(x: &mut [f64], bounds: &Bounds) {
+    for (v, (lo, hi)) in x.iter_mut().zip(bounds) {
+        if let Some(l) = lo {
+            *v = v.max(*l);
+        }
+        if let Some(h) = hi {
+            *v = v.min(*h);
+        }
+    }
+}
+
+/// Minimise from `start`. `eval` returns `(r, J)` or `None` where the residuals cannot be
+/// evaluated (a trial point outside some observation's law): such a step is refused like
+/// one that raises `chi2`. `None` at the start is returned as `None`.
+pub fn minimise(
+    start: &[f64],
+    bounds: &Bounds,
+    config: &LmConfig,
+    eval: &mut Evaluator,
+) -> Option<LmResult> {
+    let mut x = start.to_vec();
+    project(&mut x, bounds);
+    let (mut r, mut j) = eval(&x)?;
+    let mut evaluations = 1;
+    let mut chi2 = r.norm_squared();
+    let mut lambda: f64 = 1e-3;
+    let np = x.len();
+    let tiny = f64::MIN_POSITIVE.sqrt();
+    for iteration in 0..config.max_iterations {
+        if chi2 <= tiny * r.len() as f64 {
+            return Some(LmResult {
+                x,
+                chi2,
+                iterations: iteration,
+                evaluations,
+                stop: Stop::ZeroResidual,
+            });
+        }
+        let g = j.transpose() * &r;
+        let gscale = j.column_iter().map(|c| c.norm()).fold(0.0f64, f64::max) * r.norm();
+        if g.amax() <= 1e-15 * gscale || gscale == 0.0 {
+            return Some(LmResult {
+                x,
+                chi2,
+                iterations: iteration,
+                evaluations,
+                stop: Stop::Gradient,
+            });
+        }
+        // Marquardt's scaling: the column norms of J (a zero column keeps the unit scale,
+        // so a parameter the data cannot see is held, not thrown).
+        let d: Vec<f64> = j
+            .column_iter()
+            .map(|c| {
+                let n = c.norm();
+                if n > 0.0 { n } else { 1.0 }
+            })
+            .collect();
+        let mut accepted = None;
+        for _ in 0..16 {
+            let mut a = DMatrix::zeros(r.len() + np, np);
+            a.view_mut((0, 0), (r.len(), np)).copy_from(&j);
+            let mut b = DVector::zeros(r.len() + np);
+            b.rows_mut(0, r.len()).copy_from(&(-&r));
+            for k in 0..np {
+                a[(r.len() + k, k)] = lambda.sqrt() * d[k];
+            }
+            let Ok(delta) = least_squares(&a, &b, 1e-14) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut trial: Vec<f64> = x.iter().zip(delta.iter()).map(|(v, s)| v + s).collect();
+            project(&mut trial, bounds);
+            let step: Vec<f64> = trial.iter().zip(&x).map(|(t, v)| t - v).collect();
+            if step.iter().all(|s| *s == 0.0) {
+                break;
+            }
+            evaluations += 1;
+            match eval(&trial) {
+                Some((rt, jt)) if rt.norm_squared() < chi2 => {
+                    accepted = Some((trial, step, rt, jt));
+                    break;
+                }
+                _ => lambda *= 10.0,
+            }
+        }
+        let Some((trial, step, rt, jt)) = accepted else {
+            return Some(LmResult {
+                x,
+                chi2,
+                iterations: iteration,
+                evaluations,
+                stop: Stop::NoDecrease,
+            });
+        };
+        let chi2_new = rt.norm_squared();
+        let small_step = step
+            .iter()
+            .zip(&trial)
+            .all(|(s, v)| s.abs() <= config.xtol * (v.abs() + config.xtol));
+        let small_decrease = chi2 - chi2_new <= config.ftol * chi2_new;
+        x = trial;
+        r = rt;
+        j = jt;
+        chi2 = chi2_new;
+        lambda = (lambda / 10.0).max(1e-12);
+        if small_step {
+            return Some(LmResult {
+                x,
+                chi2,
+                iterations: iteration + 1,
+                evaluations,
+                stop: Stop::SmallStep,
+            });
+        }
+        if small_decrease {
+            return Some(LmResult {
+                x,
+                chi2,
+                iterations: iteration + 1,
+                evaluations,
+                stop: Stop::SmallDecrease,
+            });
+        }
+    }
+    Some(LmResult {
+        x,
+        chi2,
+        iterations: config.max_iterations,
+        evaluations,
+        stop: Stop::MaxIterations,
+    })
+}

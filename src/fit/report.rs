@@ -1,0 +1,680 @@
+//! The weighted least-squares fit of a problem's `fit` parameters to observations and its
+//! report, in the spirit of lmfit's: estimates with standard errors, correlations, reduced
+//! chi-square, AIC and BIC, the singular values of the weighted sensitivity matrix with the
+//! parameter combinations the data cannot see, per-observation residuals, and observations
+//! whose maneuver leaves the law's domain (reported, never dropped silently). Also the
+//! ranking of candidate specs fitted to the same data (`--compare`).
+//!
+//! Owns the statistics and the multi-start driver; observations run in parallel (rayon)
+//! with each observation's result in its own slot, so the result never depends on the
+//! thread count. It must not render.
+
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+use super::data::Observations;
+use super::lm::{self, LmConfig, Stop};
+use super::predict::{Prediction, Warm, predict};
+use crate::lower::{LowerError, TargetMap};
+use crate::model::Apex;
+use crate::solve::svd_right;
+
+/// Below this ratio to the largest singular value of the (parameter-scaled) weighted
+/// sensitivity matrix, a direction of the parameters is unidentifiable.
+pub const IDENTIFIABLE: f64 = 1e-8;
+
+/// Correlations at or below this magnitude are left out of the text report (lmfit's 0.1).
+pub const SHOWN_CORRELATION: f64 = 0.1;
+
+/// Settings of a fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitOptions {
+    /// How many starts: the declared one, then deterministic others inside the bounds.
+    pub starts: usize,
+    pub lm: LmConfig,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            starts: 3,
+            lm: LmConfig::default(),
+        }
+    }
+}
+
+/// Why no fit could be made.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum FitError {
+    #[error(
+        "problem `{0}` declares no parameters: add a `fit {{ a = 0 }}` block and use its names in synergies or criteria"
+    )]
+    NoParams(String),
+    /// A parameter value at which the spec is wrong at its reference (a synergy that does
+    /// not hold there for every value of its parameters).
+    #[error("at {values}: {error}")]
+    Lower {
+        values: String,
+        error: Box<LowerError>,
+    },
+    #[error(
+        "every observation leaves the law's domain at every start (first: line {line}: {reason})"
+    )]
+    AllOutside { line: u64, reason: String },
+    #[error("{0}")]
+    Numerics(String),
+}
+
+/// One fitted parameter.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Estimate {
+    pub name: String,
+    /// SI.
+    pub value: f64,
+    /// One standard error (SI); absent when the parameter is unidentifiable.
+    pub stderr: Option<f64>,
+    /// The SI dimension of the parameter, e.g. `dimensionless (a plain number or rad)`.
+    pub dimension: String,
+    pub start: f64,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+    /// The estimate sits on a bound (its standard error then describes the interior).
+    pub at_bound: bool,
+    pub identifiable: bool,
+}
+
+/// A correlation between two identifiable parameters.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Correlation {
+    pub a: String,
+    pub b: String,
+    pub value: f64,
+}
+
+/// A combination of parameters the data do not constrain.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Unidentifiable {
+    pub singular_value: f64,
+    /// `(parameter, coefficient)` of the unit direction, in each parameter's scale
+    /// ([`FitReport::scales`]); coefficients below 1e-3 left out.
+    pub combination: Vec<(String, f64)>,
+    /// The same, readable: `1 b`, `0.707 a - 0.707 b`.
+    pub text: String,
+}
+
+/// One observation's residuals at the estimate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Residuals {
+    /// Its line in the CSV.
+    pub line: u64,
+    /// Observed minus predicted, per quantity (SI, radians).
+    pub residuals: Vec<f64>,
+    /// The same over the standard deviations.
+    pub normalized: Vec<f64>,
+    /// Its contribution to chi-square.
+    pub chi_square: f64,
+}
+
+/// An observation whose maneuver has no law at the parameters (left out of the sums).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Outside {
+    pub line: u64,
+    pub reason: String,
+}
+
+/// One start of the multi-start.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StartRun {
+    pub start: Vec<f64>,
+    /// Absent when no observation had a law at the start.
+    pub end: Option<Vec<f64>>,
+    pub chi_square: Option<f64>,
+    pub iterations: usize,
+    pub stop: Option<Stop>,
+    /// Observations outside the law's domain at this start.
+    pub outside: usize,
+}
+
+/// The fit report (`slipc fit --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitReport {
+    pub schema: u32,
+    pub problem: String,
+    /// The observed quantities (column names) and their SI units.
+    pub quantities: Vec<String>,
+    pub units: Vec<&'static str>,
+    pub observations: usize,
+    /// Observations in the sums (the others are in `outside`).
+    pub used: usize,
+    /// Residuals in the sums: used observations times quantities.
+    pub points: usize,
+    pub parameters: Vec<Estimate>,
+    pub chi_square: f64,
+    pub degrees_of_freedom: usize,
+    /// chi-square per degree of freedom; absent with no degree of freedom.
+    pub reduced_chi_square: Option<f64>,
+    /// `n ln(chi2/n) + 2k` (lmfit's).
+    pub aic: f64,
+    /// `n ln(chi2/n) + k ln n`.
+    pub bic: f64,
+    /// Whether every quantity had a standard deviation; if not, the covariance is scaled by
+    /// the reduced chi-square (lmfit's `scale_covar`).
+    pub sigma_given: bool,
+    /// Correlation matrix, parameters in order; `null` where a parameter is unidentifiable.
+    pub correlation: Vec<Vec<Option<f64>>>,
+    /// The pairs with |correlation| above 0.1.
+    pub correlations: Vec<Correlation>,
+    /// Each parameter's scale for the singular values: its bound interval, else
+    /// max(|value|, 1) (SI).
+    pub scales: Vec<f64>,
+    /// Singular values of the weighted sensitivity matrix `dr/da` with columns in those
+    /// scales, largest first.
+    pub singular_values: Vec<f64>,
+    pub unidentifiable: Vec<Unidentifiable>,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub stop: Stop,
+    pub stop_reason: &'static str,
+    pub starts: Vec<StartRun>,
+    pub residuals: Vec<Residuals>,
+    pub outside: Vec<Outside>,
+}
+
+/// Everything the observations give at one parameter value.
+struct Evaluation {
+    predictions: Vec<Result<Prediction, String>>,
+}
+
+/// Solve every observation's law at the parameters of `map`, in parallel, each
+/// observation warm-started from its own last solution.
+fn evaluate(map: &TargetMap, obs: &Observations, warm: &mut [Option<Warm>]) -> Evaluation {
+    let predictions = obs
+        .rows
+        .par_iter()
+        .zip(warm.par_iter_mut())
+        .map(|(row, w)| {
+            let x0 = Apex::from_array(row.x0);
+            match predict(map, &x0, &obs.quantities, w.as_ref()) {
+                Ok((p, next)) => {
+                    *w = Some(next);
+                    Ok(p)
+                }
+                Err(e) => Err(e),
+            }
+        })
+        .collect();
+    Evaluation { predictions }
+}
+
+/// Weighted residuals `(y - pred)/sigma` and their Jacobian over the `used` observations,
+/// in row order; `None` if one of them failed.
+fn stack(
+    obs: &Observations,
+    ev: &Evaluation,
+    used: &[bool],
+    np: usize,
+) -> Option<(DVector<f64>, DMatrix<f64>)> {
+    let nq = obs.quantities.len();
+    let n = used.iter().filter(|u| **u).count() * nq;
+    let mut r = DVector::zeros(n);
+    let mut j = DMatrix::zeros(n, np);
+    let mut k = 0;
+    for ((row, p), _) in obs
+        .rows
+        .iter()
+        .zip(&ev.predictions)
+        .zip(used)
+        .filter(|(_, u)| **u)
+    {
+        let p = p.as_ref().ok()?;
+        for q in 0..nq {
+            let s = row.sigmas[q];
+            r[k] = (row.values[q] - p.values[q]) / s;
+            for c in 0..np {
+                j[(k, c)] = -p.d_params[(q, c)] / s;
+            }
+            k += 1;
+        }
+    }
+    Some((r, j))
+}
+
+fn values_text(map: &TargetMap, a: &[f64]) -> String {
+    map.problem
+        .params
+        .iter()
+        .zip(a)
+        .map(|(p, v)| format!("{} = {v}", p.name))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The deterministic starts: the declared one, then points at fixed fractions of each
+/// bounded interval (or offsets of max(|start|, 1) for an unbounded parameter).
+pub fn starts(map: &TargetMap, count: usize) -> Vec<Vec<f64>> {
+    const FRACTIONS: [f64; 6] = [0.25, 0.75, 0.125, 0.875, 0.375, 0.625];
+    let mut out = vec![
+        map.problem
+            .params
+            .iter()
+            .map(|p| p.start)
+            .collect::<Vec<_>>(),
+    ];
+    for f in FRACTIONS.iter().take(count.saturating_sub(1)) {
+        out.push(
+            map.problem
+                .params
+                .iter()
+                .map(|p| match (p.lower, p.upper) {
+                    (Some(l), Some(h)) => l + f * (h - l),
+                    _ => p.start + (2.0 * f - 1.0) * p.start.abs().max(1.0),
+                })
+                .collect(),
+        );
+    }
+    out
+}
+
+/// The law of `map` predicts, for the parameters `a`, the observations: solve all.
+pub fn predictions_at(
+    map: &TargetMap,
+    obs: &Observations,
+    a: &[f64],
+) -> Result<Vec<Result<Prediction, String>>, FitError> {
+    let m = map.with_params(a).map_err(|error| FitError::Lower {
+        values: values_text(map, a),
+        error: Box::new(error),
+    })?;
+    let mut warm = vec![None; obs.rows.len()];
+    Ok(evaluate(&m, obs, &mut warm).predictions)
+}
+
+/// Fit the `fit` parameters of `map`'s problem to `obs`.
+pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<FitReport, FitError> {
+    let params = &map.problem.params;
+    if params.is_empty() {
+        return Err(FitError::NoParams(map.problem.name.clone()));
+    }
+    let np = params.len();
+    let bounds: Vec<(Option<f64>, Option<f64>)> =
+        params.iter().map(|p| (p.lower, p.upper)).collect();
+    struct Best {
+        run: lm::LmResult,
+        used: Vec<bool>,
+    }
+    let mut best: Option<Best> = None;
+    let mut runs = Vec::new();
+    let mut first_outside: Option<(u64, String)> = None;
+    let mut evaluations = 0;
+    for start in starts(map, opts.starts.max(1)) {
+        let mut warm: Vec<Option<Warm>> = vec![None; obs.rows.len()];
+        let mut lower_error: Option<FitError> = None;
+        let mut used: Option<Vec<bool>> = None;
+        let mut outside = 0;
+        let result = lm::minimise(&start, &bounds, &opts.lm, &mut |a: &[f64]| {
+            let m = match map.with_params(a) {
+                Ok(m) => m,
+                Err(error) => {
+                    lower_error.get_or_insert(FitError::Lower {
+                        values: values_text(map, a),
+                        error: Box::new(error),
+                    });
+                    return None;
+                }
+            };
+            let ev = evaluate(&m, obs, &mut warm);
+            let u = used.get_or_insert_with(|| ev.predictions.iter().map(|p| p.is_ok()).collect());
+            outside = u.iter().filter(|x| !**x).count();
+            if first_outside.is_none()
+                && let Some((row, Err(e))) = obs
+                    .rows
+                    .iter()
+                    .zip(&ev.predictions)
+                    .find(|(_, p)| p.is_err())
+            {
+                first_outside = Some((row.line, e.clone()));
+            }
+            if !u.iter().any(|x| *x) {
+                return None;
+            }
+            stack(obs, &ev, u, np)
+        });
+        if let Some(e) = lower_error {
+            return Err(e);
+        }
+        runs.push(StartRun {
+            start: start.clone(),
+            end: result.as_ref().map(|r| r.x.clone()),
+            chi_square: result.as_ref().map(|r| r.chi2),
+            iterations: result.as_ref().map_or(0, |r| r.iterations),
+            stop: result.as_ref().map(|r| r.stop),
+            outside,
+        });
+        evaluations += result.as_ref().map_or(1, |r| r.evaluations);
+        let (Some(run), Some(used)) = (result, used) else {
+            continue;
+        };
+        let count = used.iter().filter(|u| **u).count();
+        let better = match &best {
+            None => true,
+            Some(b) => {
+                let bc = b.used.iter().filter(|u| **u).count();
+                count > bc || (count == bc && run.chi2 < b.run.chi2)
+            }
+        };
+        if better {
+            best = Some(Best { run, used });
+        }
+    }
+    let Some(Best { run, used }) = best else {
+        let (line, reason) = first_outside.unwrap_or((0, "no law".into()));
+        return Err(FitError::AllOutside { line, reason });
+    };
+    // The final evaluation at the estimate, from the reference for every observation (so
+    // the report is that of the laws `slipc solve` would give there).
+    let m = map.with_params(&run.x).map_err(|error| FitError::Lower {
+        values: values_text(map, &run.x),
+        error: Box::new(error),
+    })?;
+    let mut warm = vec![None; obs.rows.len()];
+    let ev = evaluate(&m, obs, &mut warm);
+    let used: Vec<bool> = used
+        .iter()
+        .zip(&ev.predictions)
+        .map(|(u, p)| *u && p.is_ok())
+        .collect();
+    let (r, j) = stack(obs, &ev, &used, np)
+        .ok_or_else(|| FitError::Numerics("the estimate's laws could not be re-solved".into()))?;
+    Ok(build_report(
+        map,
+        obs,
+        &run,
+        &used,
+        &ev,
+        r,
+        j,
+        runs,
+        evaluations,
+    ))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_report(
+    map: &TargetMap,
+    obs: &Observations,
+    run: &lm::LmResult,
+    used: &[bool],
+    ev: &Evaluation,
+    r: DVector<f64>,
+    j: DMatrix<f64>,
+    starts: Vec<StartRun>,
+    evaluations: usize,
+) -> FitReport {
+    let params = &map.problem.params;
+    let np = params.len();
+    let n = r.len();
+    let chi2 = r.norm_squared();
+    let dof = n.saturating_sub(np);
+    let reduced = (dof > 0).then(|| chi2 / dof as f64);
+    // ln(chi2/n) with chi2 = 0 (noise-free data fitted exactly) kept finite.
+    let ln_mean = (chi2.max(f64::MIN_POSITIVE) / n.max(1) as f64).ln();
+    let nf = n as f64;
+    let aic = nf * ln_mean + 2.0 * np as f64;
+    let bic = nf * ln_mean + np as f64 * nf.max(1.0).ln();
+    let scales: Vec<f64> = params
+        .iter()
+        .zip(&run.x)
+        .map(|(p, v)| match (p.lower, p.upper) {
+            (Some(l), Some(h)) => h - l,
+            _ => v.abs().max(1.0),
+        })
+        .collect();
+    let mut js = j.clone();
+    for (c, s) in scales.iter().enumerate() {
+        js.column_mut(c).scale_mut(*s);
+    }
+    let (sv, v) = svd_right(&js).unwrap_or_else(|_| (vec![0.0; np], DMatrix::identity(np, np)));
+    let smax = sv.first().copied().unwrap_or(0.0);
+    let null: Vec<usize> = (0..sv.len())
+        .filter(|&k| !(sv[k] > IDENTIFIABLE * smax))
+        .chain(sv.len()..np)
+        .collect();
+    let mut identifiable = vec![true; np];
+    let mut unidentifiable = Vec::new();
+    for &k in &null {
+        let col: Vec<f64> = (0..np)
+            .map(|i| {
+                if k < v.ncols() {
+                    v[(i, k)]
+                } else {
+                    f64::from(u8::from(i == k))
+                }
+            })
+            .collect();
+        // Sign: the largest coefficient positive, so the text is stable.
+        let big = col
+            .iter()
+            .copied()
+            .fold(0.0f64, |m, c| if c.abs() > m.abs() { c } else { m });
+        let sign = if big < 0.0 { -1.0 } else { 1.0 };
+        let mut combination = Vec::new();
+        for (i, c) in col.iter().enumerate() {
+            if c.abs() > 1e-3 {
+                identifiable[i] = false;
+                combination.push((params[i].name.clone(), sign * c));
+            }
+        }
+        let text = combination
+            .iter()
+            .enumerate()
+            .map(|(t, (name, c))| {
+                let mag = format!("{:.3}", c.abs());
+                match (t, *c < 0.0) {
+                    (0, false) => format!("{mag} {name}"),
+                    (0, true) => format!("-{mag} {name}"),
+                    (_, false) => format!(" + {mag} {name}"),
+                    (_, true) => format!(" - {mag} {name}"),
+                }
+            })
+            .collect::<String>();
+        unidentifiable.push(Unidentifiable {
+            singular_value: sv.get(k).copied().unwrap_or(0.0),
+            combination,
+            text,
+        });
+    }
+    // Covariance over the identifiable directions, back in SI.
+    let mut cov = DMatrix::zeros(np, np);
+    for (k, s) in sv.iter().enumerate().take(v.ncols()) {
+        if null.contains(&k) {
+            continue;
+        }
+        let vk = v.column(k);
+        cov += (vk * vk.transpose()) / (s * s);
+    }
+    for a in 0..np {
+        for b in 0..np {
+            cov[(a, b)] *= scales[a] * scales[b];
+        }
+    }
+    if !obs.sigma_given
+        && let Some(rc) = reduced
+    {
+        cov *= rc;
+    }
+    let stderr: Vec<Option<f64>> = (0..np)
+        .map(|i| {
+            let s = cov[(i, i)].max(0.0).sqrt();
+            (identifiable[i] && s.is_finite()).then_some(s)
+        })
+        .collect();
+    let mut correlation = vec![vec![None; np]; np];
+    let mut correlations = Vec::new();
+    for a in 0..np {
+        for b in 0..np {
+            if let (Some(sa), Some(sb)) = (stderr[a], stderr[b]) {
+                let c = if a == b {
+                    1.0
+                } else if sa > 0.0 && sb > 0.0 {
+                    (cov[(a, b)] / (sa * sb)).clamp(-1.0, 1.0)
+                } else {
+                    0.0
+                };
+                correlation[a][b] = Some(c);
+                if b > a && c.abs() > SHOWN_CORRELATION {
+                    correlations.push(Correlation {
+                        a: params[a].name.clone(),
+                        b: params[b].name.clone(),
+                        value: c,
+                    });
+                }
+            }
+        }
+    }
+    let parameters = params
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Estimate {
+            name: p.name.clone(),
+            value: run.x[i],
+            stderr: stderr[i],
+            dimension: p.dim.to_string(),
+            start: p.start,
+            lower: p.lower,
+            upper: p.upper,
+            at_bound: p.lower == Some(run.x[i]) || p.upper == Some(run.x[i]),
+            identifiable: identifiable[i],
+        })
+        .collect();
+    let nq = obs.quantities.len();
+    let mut residuals = Vec::new();
+    let mut outside = Vec::new();
+    for ((row, p), u) in obs.rows.iter().zip(&ev.predictions).zip(used) {
+        match p {
+            Ok(p) if *u => {
+                let res: Vec<f64> = (0..nq).map(|q| row.values[q] - p.values[q]).collect();
+                let nrm: Vec<f64> = res.iter().zip(&row.sigmas).map(|(r, s)| r / s).collect();
+                residuals.push(Residuals {
+                    line: row.line,
+                    chi_square: nrm.iter().map(|x| x * x).sum(),
+                    residuals: res,
+                    normalized: nrm,
+                });
+            }
+            Ok(_) => outside.push(Outside {
+                line: row.line,
+                reason: "outside the law's domain at the start".into(),
+            }),
+            Err(e) => outside.push(Outside {
+                line: row.line,
+                reason: e.clone(),
+            }),
+        }
+    }
+    FitReport {
+        schema: 1,
+        problem: map.problem.name.clone(),
+        quantities: obs.quantities.iter().map(|q| q.name()).collect(),
+        units: obs.quantities.iter().map(|q| q.unit()).collect(),
+        observations: obs.rows.len(),
+        used: residuals.len(),
+        points: n,
+        parameters,
+        chi_square: chi2,
+        degrees_of_freedom: dof,
+        reduced_chi_square: reduced,
+        aic,
+        bic,
+        sigma_given: obs.sigma_given,
+        correlation,
+        correlations,
+        scales,
+        singular_values: sv,
+        unidentifiable,
+        iterations: run.iterations,
+        evaluations,
+        stop: run.stop,
+        stop_reason: run.stop.describe(),
+        starts,
+        residuals,
+        outside,
+    }
+}
+
+/// One candidate of `--compare`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Candidate {
+    /// The spec file (as given).
+    pub spec: String,
+    pub problem: String,
+    pub parameters: usize,
+    pub points: usize,
+    pub chi_square: f64,
+    pub aic: f64,
+    pub bic: f64,
+    /// AIC minus the best AIC (0 for the best).
+    pub delta_aic: f64,
+    pub delta_bic: f64,
+    /// Akaike weight `exp(-ΔAIC/2)` normalised over the candidates.
+    pub aic_weight: f64,
+}
+
+/// Candidates ranked by AIC (best first).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    pub schema: u32,
+    pub candidates: Vec<Candidate>,
+    /// Whether every candidate used the same observations (else AIC and BIC do not
+    /// compare, and this says so).
+    pub same_data: bool,
+    pub fits: Vec<FitReport>,
+}
+
+/// Rank fits of several specs to the same data.
+pub fn compare(fits: Vec<(String, FitReport)>) -> Comparison {
+    let best_aic = fits
+        .iter()
+        .map(|(_, f)| f.aic)
+        .fold(f64::INFINITY, f64::min);
+    let best_bic = fits
+        .iter()
+        .map(|(_, f)| f.bic)
+        .fold(f64::INFINITY, f64::min);
+    let total: f64 = fits
+        .iter()
+        .map(|(_, f)| (-(f.aic - best_aic) / 2.0).exp())
+        .sum();
+    let same_data = fits.windows(2).all(|w| {
+        w[0].1.points == w[1].1.points
+            && w[0]
+                .1
+                .residuals
+                .iter()
+                .map(|r| r.line)
+                .eq(w[1].1.residuals.iter().map(|r| r.line))
+    });
+    let mut candidates: Vec<Candidate> = fits
+        .iter()
+        .map(|(spec, f)| Candidate {
+            spec: spec.clone(),
+            problem: f.problem.clone(),
+            parameters: f.parameters.len(),
+            points: f.points,
+            chi_square: f.chi_square,
+            aic: f.aic,
+            bic: f.bic,
+            delta_aic: f.aic - best_aic,
+            delta_bic: f.bic - best_bic,
+            aic_weight: (-(f.aic - best_aic) / 2.0).exp() / total,
+        })
+        .collect();
+    candidates.sort_by(|a, b| a.aic.total_cmp(&b.aic));
+    Comparison {
+        schema: 1,
+        candidates,
+        same_data,
+        fits: fits.into_iter().map(|(_, f)| f).collect(),
+    }
+}
