@@ -75,8 +75,18 @@ pub struct LmResult {
     pub stop: Stop,
 }
 
+/// Residuals at a point.
+pub struct Evaluated {
+    pub r: DVector<f64>,
+    /// `dr/da`.
+    pub j: DMatrix<f64>,
+    /// The set of residuals changed at this point (an observation left its law's domain
+    /// and is out from now on): chi-square values from before do not compare.
+    pub reset: bool,
+}
+
 /// Residuals and their Jacobian at a point, or `None` where they cannot be evaluated.
-pub type Evaluator<'a> = dyn FnMut(&[f64]) -> Option<(DVector<f64>, DMatrix<f64>)> + 'a;
+pub type Evaluator<'a> = dyn FnMut(&[f64]) -> Option<Evaluated> + 'a;
 
 /// Bounds on each parameter.
 pub type Bounds = [(Option<f64>, Option<f64>)];
@@ -93,8 +103,9 @@ fn project(x: &mut [f64], bounds: &Bounds) {
 }
 
 /// Minimise from `start`. `eval` returns `(r, J)` or `None` where the residuals cannot be
-/// evaluated (a trial point outside some observation's law): such a step is refused like
-/// one that raises `chi2`. `None` at the start is returned as `None`.
+/// evaluated: such a step is refused like one that raises `chi2`. A trial point that
+/// changes the set of residuals (`reset`) is compared after re-evaluating the current point
+/// on the new set. `None` at the start is returned as `None`.
 pub fn minimise(
     start: &[f64],
     bounds: &Bounds,
@@ -103,7 +114,8 @@ pub fn minimise(
 ) -> Option<LmResult> {
     let mut x = start.to_vec();
     project(&mut x, bounds);
-    let (mut r, mut j) = eval(&x)?;
+    let first = eval(&x)?;
+    let (mut r, mut j) = (first.r, first.j);
     let mut evaluations = 1;
     let mut chi2 = r.norm_squared();
     let mut lambda: f64 = 1e-3;
@@ -160,8 +172,22 @@ pub fn minimise(
             }
             evaluations += 1;
             match eval(&trial) {
-                Some((rt, jt)) if rt.norm_squared() < chi2 => {
-                    accepted = Some((trial, step, rt, jt));
+                Some(e) if e.reset => {
+                    // The current point on the smaller set of residuals, then the same
+                    // comparison.
+                    evaluations += 1;
+                    let Some(now) = eval(&x) else { break };
+                    r = now.r;
+                    j = now.j;
+                    chi2 = r.norm_squared();
+                    if e.r.norm_squared() < chi2 && e.r.len() == r.len() {
+                        accepted = Some((trial, step, e.r, e.j));
+                        break;
+                    }
+                    lambda *= 10.0;
+                }
+                Some(e) if e.r.norm_squared() < chi2 => {
+                    accepted = Some((trial, step, e.r, e.j));
                     break;
                 }
                 _ => lambda *= 10.0,

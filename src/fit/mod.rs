@@ -22,18 +22,21 @@ use rayon::prelude::*;
 use crate::lower::TargetMap;
 use crate::model::Apex;
 
-/// Every initial apex must lie in the gait's domain: the reference controls must carry it
-/// through the horizon (else no law is continued from the reference to it, and the row is
-/// a data error, not an outcome of the fit). Located at the row's `z` column.
-pub fn check_domain(map: &TargetMap, obs: &Observations, file: &str) -> Result<(), DataError> {
+/// Every initial apex must lie in the gait's domain of apexes: a flight apex above the
+/// ground, `z > 0`, from which some touchdown angle reaches the ground (else the row is a
+/// data error, not an outcome of the fit). Whether the law exists there is the
+/// fit's to report. Located at the row's `z` column.
+pub fn check_domain(_map: &TargetMap, obs: &Observations, file: &str) -> Result<(), DataError> {
     let bad: Vec<Option<String>> = obs
         .rows
         .par_iter()
         .map(|r| {
-            map.slip
-                .rn_in(map.chart, &Apex::from_array(r.x0), &map.reference_controls)
-                .err()
-                .map(|e| e.to_string())
+            let x = Apex::from_array(r.x0);
+            if !(x.z > 0.0) {
+                Some("an apex must lie above the ground (z > 0)".to_string())
+            } else {
+                None
+            }
         })
         .collect();
     match obs
@@ -49,7 +52,7 @@ pub fn check_domain(map: &TargetMap, obs: &Observations, file: &str) -> Result<(
             column: obs.start_columns[4],
             text: format!("{}", r.x0[4]),
             message: format!(
-                "the initial apex (x, xd, y, yd, z) = ({}, {}, {}, {}, {}) is outside the gait's domain: under the reference controls {reason}",
+                "the initial apex (x, xd, y, yd, z) = ({}, {}, {}, {}, {}) is outside the gait's domain: {reason}",
                 r.x0[0], r.x0[1], r.x0[2], r.x0[3], r.x0[4]
             ),
         }),

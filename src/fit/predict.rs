@@ -13,9 +13,10 @@ use num_dual::{DualNum, DualSVec64};
 
 use super::data::Quantity;
 use crate::deadbeat::law;
+use crate::lower::Jacobians;
 use crate::lower::TargetMap;
 use crate::model::{Apex, Chart};
-use crate::solve::{Newton, NewtonConfig};
+use crate::solve::{Continuation, Segment};
 
 /// The scaled residual a fitted law is solved to: tighter than a `solve`'s default, since
 /// the fit differences predictions at the level of the data's noise (Newton converges
@@ -44,31 +45,86 @@ pub struct Prediction {
     pub unknowns: DVector<f64>,
 }
 
-/// Solve the law of `map` (at its parameter values) at `x0`: warm from `warm` if given and
-/// Newton converges there, else by continuation from the reference like `slipc solve`.
-fn solve_law(map: &TargetMap, x0: &Apex<f64>, warm: Option<&Warm>) -> Result<DVector<f64>, String> {
-    let newton = Newton::new(NewtonConfig {
-        tolerance: FIT_TOLERANCE,
-        max_iterations: 8,
-        ..NewtonConfig::default()
-    });
-    let p = map.parameters(x0);
+/// A Newton answer further than this (max-norm, scaled unknowns) from its warm guess is not
+/// trusted to lie on the law's branch: the law is then continued from the reference.
+const TRUST: f64 = 0.05;
+
+/// Newton from `guess` to the fit's tolerance, returning the Jacobians at the answer (the
+/// last linearisation is the one the sensitivities need, so none is computed twice).
+fn newton(
+    map: &TargetMap,
+    x0: &Apex<f64>,
+    guess: &DVector<f64>,
+) -> Option<(DVector<f64>, Jacobians)> {
+    newton_from(map, x0, guess).filter(|(u, _)| (u - guess).amax() <= TRUST)
+}
+
+/// Newton from `guess` to the fit's tolerance, with the Jacobians at the answer.
+fn newton_from(
+    map: &TargetMap,
+    x0: &Apex<f64>,
+    guess: &DVector<f64>,
+) -> Option<(DVector<f64>, Jacobians)> {
+    let s = map.row_scales();
+    let target = map.target();
+    let mut u = guess.clone();
+    for _ in 0..8 {
+        let j = map.jacobians(x0, &u).ok()?;
+        let f = (&j.f - &target).component_mul(&s);
+        if !f.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if f.amax() <= FIT_TOLERANCE {
+            return Some((u, j));
+        }
+        let mut a = j.f_u.clone();
+        for i in 0..a.nrows() {
+            a.row_mut(i).scale_mut(s[i]);
+        }
+        let step = a.lu().solve(&f)?;
+        if !step.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        u -= step;
+    }
+    None
+}
+
+/// Solve the law of `map` (at its parameter values) at `x0`: the first time by
+/// continuation from the reference like `slipc solve` (so the law and its domain are
+/// `solve`'s), then by Newton from the last solution moved by `dU/da Δa` (a continuation in
+/// the parameters), falling back to the continuation from the reference.
+fn solve_law(
+    map: &TargetMap,
+    x0: &Apex<f64>,
+    warm: Option<&Warm>,
+) -> Result<(DVector<f64>, Jacobians), String> {
     if let Some(w) = warm {
         let da = DVector::from_iterator(
             w.params.len(),
             map.params().iter().zip(&w.params).map(|(a, b)| a - b),
         );
         let guess = &w.u + &w.du_da * da;
-        if let Ok(s) = newton.solve(map, &p, &guess) {
-            return Ok(s.u);
+        if let Some(done) = newton(map, x0, &guess) {
+            return Ok(done);
         }
     }
     let cfg = law::config(map);
-    let s = law::solve(map, x0, &cfg).map_err(|e| e.to_string())?;
-    // Polish to the fit's tolerance; the continuation's answer stands if it cannot be.
-    Ok(newton
-        .solve(map, &p, &s.unknowns)
-        .map_or(s.unknowns, |t| t.u))
+    let path = Segment {
+        from: map.reference_parameters(),
+        to: map.parameters(x0),
+    };
+    let c = Continuation::new(cfg)
+        .run(map, &path, &map.reference_unknowns)
+        .map_err(|e| e.to_string())?;
+    // Polish to the fit's tolerance (the continuation's answer is the branch).
+    let (u, j) = newton_from(map, x0, &c.u).ok_or_else(|| {
+        format!(
+            "the law's answer cannot be refined to {FIT_TOLERANCE:e} (continued to {:.1e})",
+            c.residual
+        )
+    })?;
+    Ok((u, j))
 }
 
 /// The paper's angles of chart controls, with `d angles / d chart` (4×4).
@@ -104,8 +160,7 @@ pub fn predict(
     quantities: &[Quantity],
     warm: Option<&Warm>,
 ) -> Result<(Prediction, Warm), String> {
-    let u = solve_law(map, x0, warm)?;
-    let jac = map.jacobians(x0, &u).map_err(|e| e.to_string())?;
+    let (u, jac) = solve_law(map, x0, warm)?;
     let cs = map.step_controls(&u);
     let n = map.horizon;
     let np = map.params().len();

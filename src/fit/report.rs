@@ -133,8 +133,13 @@ pub struct StartRun {
     pub chi_square: Option<f64>,
     pub iterations: usize,
     pub stop: Option<Stop>,
-    /// Observations outside the law's domain at this start.
+    /// Observations that left their law's domain during this run.
     pub outside: usize,
+    /// Observations in the sums at its end.
+    pub observations: usize,
+    /// Whether it ran on the evenly spaced subsample of a large data set (the starts'
+    /// exploration), not on all observations.
+    pub subsample: bool,
 }
 
 /// The fit report (`slipc fit --json`).
@@ -187,14 +192,23 @@ struct Evaluation {
     predictions: Vec<Result<Prediction, String>>,
 }
 
-/// Solve every observation's law at the parameters of `map`, in parallel, each
-/// observation warm-started from its own last solution.
-fn evaluate(map: &TargetMap, obs: &Observations, warm: &mut [Option<Warm>]) -> Evaluation {
+/// Solve the law of every observation in `only` (all if `None`) at the parameters of `map`,
+/// in parallel, each observation warm-started from its own last solution.
+fn evaluate(
+    map: &TargetMap,
+    obs: &Observations,
+    warm: &mut [Option<Warm>],
+    only: Option<&[bool]>,
+) -> Evaluation {
     let predictions = obs
         .rows
         .par_iter()
         .zip(warm.par_iter_mut())
-        .map(|(row, w)| {
+        .enumerate()
+        .map(|(i, (row, w))| {
+            if only.is_some_and(|u| !u[i]) {
+                return Err("left out at this start".to_string());
+            }
             let x0 = Apex::from_array(row.x0);
             match predict(map, &x0, &obs.quantities, w.as_ref()) {
                 Ok((p, next)) => {
@@ -288,7 +302,84 @@ pub fn predictions_at(
         error: Box::new(error),
     })?;
     let mut warm = vec![None; obs.rows.len()];
-    Ok(evaluate(&m, obs, &mut warm).predictions)
+    Ok(evaluate(&m, obs, &mut warm, None).predictions)
+}
+
+/// Above this many observations the starts explore on an evenly spaced subsample of
+/// [`EXPLORE`] of them, and only the best start's end is refined on all.
+pub const EXPLORE: usize = 100;
+
+/// One Levenberg–Marquardt run over the observations in `candidates`.
+struct Run {
+    result: Option<lm::LmResult>,
+    /// Observations in the sums at the end.
+    used: Vec<bool>,
+    /// Observations that left their law's domain during the run: line and reason.
+    left: Vec<(u64, String)>,
+}
+
+fn run_lm(
+    map: &TargetMap,
+    obs: &Observations,
+    candidates: &[bool],
+    start: &[f64],
+    opts: &FitOptions,
+) -> Result<Run, FitError> {
+    let np = map.problem.params.len();
+    let bounds: Vec<(Option<f64>, Option<f64>)> = map
+        .problem
+        .params
+        .iter()
+        .map(|p| (p.lower, p.upper))
+        .collect();
+    let mut warm: Vec<Option<Warm>> = vec![None; obs.rows.len()];
+    let mut lower_error: Option<FitError> = None;
+    let mut used = candidates.to_vec();
+    let mut left: Vec<(u64, String)> = Vec::new();
+    let result = lm::minimise(start, &bounds, &opts.lm, &mut |a: &[f64]| {
+        let m = match map.with_params(a) {
+            Ok(m) => m,
+            Err(error) => {
+                lower_error.get_or_insert(FitError::Lower {
+                    values: values_text(map, a),
+                    error: Box::new(error),
+                });
+                return None;
+            }
+        };
+        let ev = evaluate(&m, obs, &mut warm, Some(&used));
+        let mut reset = false;
+        for (i, p) in ev.predictions.iter().enumerate() {
+            if let (true, Err(e)) = (used[i], p) {
+                used[i] = false;
+                reset = true;
+                left.push((obs.rows[i].line, format!("at {}: {e}", values_text(map, a))));
+            }
+        }
+        if !used.iter().any(|x| *x) {
+            return None;
+        }
+        let (r, j) = stack(obs, &ev, &used, np)?;
+        Some(lm::Evaluated { r, j, reset })
+    });
+    if let Some(e) = lower_error {
+        return Err(e);
+    }
+    Ok(Run { result, used, left })
+}
+
+fn start_run(start: &[f64], run: &Run, subsample: bool) -> StartRun {
+    let r = run.result.as_ref();
+    StartRun {
+        start: start.to_vec(),
+        end: r.map(|r| r.x.clone()),
+        chi_square: r.map(|r| r.chi2),
+        iterations: r.map_or(0, |r| r.iterations),
+        stop: r.map(|r| r.stop),
+        outside: run.left.len(),
+        observations: run.used.iter().filter(|u| **u).count(),
+        subsample,
+    }
 }
 
 /// Fit the `fit` parameters of `map`'s problem to `obs`.
@@ -298,89 +389,79 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
         return Err(FitError::NoParams(map.problem.name.clone()));
     }
     let np = params.len();
-    let bounds: Vec<(Option<f64>, Option<f64>)> =
-        params.iter().map(|p| (p.lower, p.upper)).collect();
-    struct Best {
-        run: lm::LmResult,
-        used: Vec<bool>,
-    }
-    let mut best: Option<Best> = None;
+    let n = obs.rows.len();
+    let all = vec![true; n];
+    // The starts explore on an evenly spaced subsample of a large data set.
+    let explore: Vec<bool> = if n > 2 * EXPLORE {
+        (0..n).map(|i| i * EXPLORE % n < EXPLORE).collect()
+    } else {
+        all.clone()
+    };
+    let subsample = n > 2 * EXPLORE;
     let mut runs = Vec::new();
-    let mut first_outside: Option<(u64, String)> = None;
     let mut evaluations = 0;
+    let mut best: Option<(f64, Run)> = None;
+    let mut first_left: Option<(u64, String)> = None;
     for start in starts(map, opts.starts.max(1)) {
-        let mut warm: Vec<Option<Warm>> = vec![None; obs.rows.len()];
-        let mut lower_error: Option<FitError> = None;
-        let mut used: Option<Vec<bool>> = None;
-        let mut outside = 0;
-        let result = lm::minimise(&start, &bounds, &opts.lm, &mut |a: &[f64]| {
-            let m = match map.with_params(a) {
-                Ok(m) => m,
-                Err(error) => {
-                    lower_error.get_or_insert(FitError::Lower {
-                        values: values_text(map, a),
-                        error: Box::new(error),
-                    });
-                    return None;
-                }
-            };
-            let ev = evaluate(&m, obs, &mut warm);
-            let u = used.get_or_insert_with(|| ev.predictions.iter().map(|p| p.is_ok()).collect());
-            outside = u.iter().filter(|x| !**x).count();
-            if first_outside.is_none()
-                && let Some((row, Err(e))) = obs
-                    .rows
-                    .iter()
-                    .zip(&ev.predictions)
-                    .find(|(_, p)| p.is_err())
-            {
-                first_outside = Some((row.line, e.clone()));
-            }
-            if !u.iter().any(|x| *x) {
-                return None;
-            }
-            stack(obs, &ev, u, np)
-        });
-        if let Some(e) = lower_error {
-            return Err(e);
+        let run = run_lm(map, obs, &explore, &start, opts)?;
+        runs.push(start_run(&start, &run, subsample));
+        evaluations += run.result.as_ref().map_or(1, |r| r.evaluations);
+        if first_left.is_none() {
+            first_left = run.left.first().cloned();
         }
-        runs.push(StartRun {
-            start: start.clone(),
-            end: result.as_ref().map(|r| r.x.clone()),
-            chi_square: result.as_ref().map(|r| r.chi2),
-            iterations: result.as_ref().map_or(0, |r| r.iterations),
-            stop: result.as_ref().map(|r| r.stop),
-            outside,
-        });
-        evaluations += result.as_ref().map_or(1, |r| r.evaluations);
-        let (Some(run), Some(used)) = (result, used) else {
-            continue;
-        };
-        let count = used.iter().filter(|u| **u).count();
-        let better = match &best {
-            None => true,
-            Some(b) => {
-                let bc = b.used.iter().filter(|u| **u).count();
-                count > bc || (count == bc && run.chi2 < b.run.chi2)
-            }
-        };
-        if better {
-            best = Some(Best { run, used });
+        let Some(res) = &run.result else { continue };
+        // Starts may leave different observations out: compare chi-square per point.
+        let per_point = res.chi2 / run.used.iter().filter(|u| **u).count().max(1) as f64;
+        if best.as_ref().is_none_or(|(b, _)| per_point < *b) {
+            best = Some((per_point, run));
         }
     }
-    let Some(Best { run, used }) = best else {
-        let (line, reason) = first_outside.unwrap_or((0, "no law".into()));
+    let Some((_, mut run)) = best else {
+        let (line, reason) = first_left.unwrap_or((0, "no observation has a law".into()));
         return Err(FitError::AllOutside { line, reason });
     };
-    // The final evaluation at the estimate, from the reference for every observation (so
-    // the report is that of the laws `slipc solve` would give there).
-    let m = map.with_params(&run.x).map_err(|error| FitError::Lower {
-        values: values_text(map, &run.x),
-        error: Box::new(error),
-    })?;
-    let mut warm = vec![None; obs.rows.len()];
-    let ev = evaluate(&m, obs, &mut warm);
-    let used: Vec<bool> = used
+    let final_eval = |x: &[f64]| -> Result<Evaluation, FitError> {
+        // Every observation solved afresh at the estimate, so the report is of the laws
+        // `slipc solve` would give there.
+        let m = map.with_params(x).map_err(|error| FitError::Lower {
+            values: values_text(map, x),
+            error: Box::new(error),
+        })?;
+        let mut warm = vec![None; n];
+        Ok(evaluate(&m, obs, &mut warm, None))
+    };
+    let x_of = |run: &Run| run.result.as_ref().map(|r| r.x.clone()).unwrap_or_default();
+    // After a subsample's exploration, refine on all observations.
+    if subsample {
+        let x = x_of(&run);
+        let next = run_lm(map, obs, &all, &x, opts)?;
+        runs.push(start_run(&x, &next, false));
+        evaluations += next.result.as_ref().map_or(1, |r| r.evaluations);
+        if next.result.is_some() {
+            run = next;
+        }
+    }
+    let mut ev = final_eval(&x_of(&run))?;
+    // Observations that left a law's domain during the run but have one at the estimate:
+    // once more with them.
+    let ok: Vec<bool> = ev.predictions.iter().map(|p| p.is_ok()).collect();
+    if ok.iter().zip(&run.used).any(|(o, u)| *o && !*u) {
+        let x = x_of(&run);
+        let next = run_lm(map, obs, &ok, &x, opts)?;
+        runs.push(start_run(&x, &next, false));
+        evaluations += next.result.as_ref().map_or(1, |r| r.evaluations);
+        if next.result.is_some() {
+            let mut left = run.left.clone();
+            left.extend(next.left.iter().cloned());
+            run = Run { left, ..next };
+            ev = final_eval(&x_of(&run))?;
+        }
+    }
+    let Some(res) = run.result.clone() else {
+        return Err(FitError::Numerics("the refinement found no law".into()));
+    };
+    let used: Vec<bool> = run
+        .used
         .iter()
         .zip(&ev.predictions)
         .map(|(u, p)| *u && p.is_ok())
@@ -390,25 +471,24 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
     Ok(build_report(
         map,
         obs,
-        &run,
-        &used,
+        &res,
+        (&used, &run.left),
         &ev,
-        r,
-        j,
+        (r, j),
         runs,
         evaluations,
     ))
 }
 
+// The pieces of one fit, passed once from `fit`.
 #[allow(clippy::too_many_arguments)]
 fn build_report(
     map: &TargetMap,
     obs: &Observations,
     run: &lm::LmResult,
-    used: &[bool],
+    (used, left): (&[bool], &[(u64, String)]),
     ev: &Evaluation,
-    r: DVector<f64>,
-    j: DMatrix<f64>,
+    (r, j): (DVector<f64>, DMatrix<f64>),
     starts: Vec<StartRun>,
     evaluations: usize,
 ) -> FitReport {
@@ -565,7 +645,12 @@ fn build_report(
             }
             Ok(_) => outside.push(Outside {
                 line: row.line,
-                reason: "outside the law's domain at the start".into(),
+                reason: left.iter().find(|(l, _)| *l == row.line).map_or(
+                    "left out during the fit".into(),
+                    |(_, r)| {
+                        format!("{r} (it has a law at the estimate, but was left out of the fit)")
+                    },
+                ),
             }),
             Err(e) => outside.push(Outside {
                 line: row.line,
