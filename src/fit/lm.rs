@@ -85,8 +85,14 @@ pub struct Evaluated {
     pub reset: bool,
 }
 
-/// Residuals and their Jacobian at a point, or `None` where they cannot be evaluated.
-pub type Evaluator<'a> = dyn FnMut(&[f64]) -> Option<Evaluated> + 'a;
+/// Residuals and their Jacobian at a point, or `None` where they cannot be evaluated. The
+/// flag allows the evaluator to shrink its set of residuals (leave out observations whose
+/// law fails here): the loop allows it only for a step already damped [`DROP_AFTER`] times,
+/// so a wild trial step never costs an observation.
+pub type Evaluator<'a> = dyn FnMut(&[f64], bool) -> Option<Evaluated> + 'a;
+
+/// Refused trial steps within one iteration before observations may be left out.
+pub const DROP_AFTER: usize = 3;
 
 /// Bounds on each parameter.
 pub type Bounds = [(Option<f64>, Option<f64>)];
@@ -114,7 +120,7 @@ pub fn minimise(
 ) -> Option<LmResult> {
     let mut x = start.to_vec();
     project(&mut x, bounds);
-    let first = eval(&x)?;
+    let first = eval(&x, true)?;
     let (mut r, mut j) = (first.r, first.j);
     let mut evaluations = 1;
     let mut chi2 = r.norm_squared();
@@ -152,7 +158,7 @@ pub fn minimise(
             })
             .collect();
         let mut accepted = None;
-        for _ in 0..16 {
+        for attempt in 0..16 {
             let mut a = DMatrix::zeros(r.len() + np, np);
             a.view_mut((0, 0), (r.len(), np)).copy_from(&j);
             let mut b = DVector::zeros(r.len() + np);
@@ -171,12 +177,12 @@ pub fn minimise(
                 break;
             }
             evaluations += 1;
-            match eval(&trial) {
+            match eval(&trial, attempt >= DROP_AFTER) {
                 Some(e) if e.reset => {
                     // The current point on the smaller set of residuals, then the same
                     // comparison.
                     evaluations += 1;
-                    let Some(now) = eval(&x) else { break };
+                    let Some(now) = eval(&x, true) else { break };
                     r = now.r;
                     j = now.j;
                     chi2 = r.norm_squared();

@@ -336,32 +336,45 @@ fn run_lm(
     let mut lower_error: Option<FitError> = None;
     let mut used = candidates.to_vec();
     let mut left: Vec<(u64, String)> = Vec::new();
-    let result = lm::minimise(start, &bounds, &opts.lm, &mut |a: &[f64]| {
-        let m = match map.with_params(a) {
-            Ok(m) => m,
-            Err(error) => {
-                lower_error.get_or_insert(FitError::Lower {
-                    values: values_text(map, a),
-                    error: Box::new(error),
-                });
+    let result = lm::minimise(
+        start,
+        &bounds,
+        &opts.lm,
+        &mut |a: &[f64], may_drop: bool| {
+            let m = match map.with_params(a) {
+                Ok(m) => m,
+                Err(error) => {
+                    lower_error.get_or_insert(FitError::Lower {
+                        values: values_text(map, a),
+                        error: Box::new(error),
+                    });
+                    return None;
+                }
+            };
+            let ev = evaluate(&m, obs, &mut warm, Some(&used));
+            let fails = ev
+                .predictions
+                .iter()
+                .zip(&used)
+                .any(|(p, u)| *u && p.is_err());
+            if fails && !may_drop {
                 return None;
             }
-        };
-        let ev = evaluate(&m, obs, &mut warm, Some(&used));
-        let mut reset = false;
-        for (i, p) in ev.predictions.iter().enumerate() {
-            if let (true, Err(e)) = (used[i], p) {
-                used[i] = false;
-                reset = true;
-                left.push((obs.rows[i].line, format!("at {}: {e}", values_text(map, a))));
+            let mut reset = false;
+            for (i, p) in ev.predictions.iter().enumerate() {
+                if let (true, Err(e)) = (used[i], p) {
+                    used[i] = false;
+                    reset = true;
+                    left.push((obs.rows[i].line, format!("at {}: {e}", values_text(map, a))));
+                }
             }
-        }
-        if !used.iter().any(|x| *x) {
-            return None;
-        }
-        let (r, j) = stack(obs, &ev, &used, np)?;
-        Some(lm::Evaluated { r, j, reset })
-    });
+            if !used.iter().any(|x| *x) {
+                return None;
+            }
+            let (r, j) = stack(obs, &ev, &used, np)?;
+            Some(lm::Evaluated { r, j, reset })
+        },
+    );
     if let Some(e) = lower_error {
         return Err(e);
     }
@@ -400,7 +413,7 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
     let subsample = n > 2 * EXPLORE;
     let mut runs = Vec::new();
     let mut evaluations = 0;
-    let mut best: Option<(f64, Run)> = None;
+    let mut best: Option<((usize, f64), Run)> = None;
     let mut first_left: Option<(u64, String)> = None;
     for start in starts(map, opts.starts.max(1)) {
         let run = run_lm(map, obs, &explore, &start, opts)?;
@@ -410,10 +423,14 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
             first_left = run.left.first().cloned();
         }
         let Some(res) = &run.result else { continue };
-        // Starts may leave different observations out: compare chi-square per point.
-        let per_point = res.chi2 / run.used.iter().filter(|u| **u).count().max(1) as f64;
-        if best.as_ref().is_none_or(|(b, _)| per_point < *b) {
-            best = Some((per_point, run));
+        // The run that keeps the most observations, then the lowest chi-square.
+        let kept = run.used.iter().filter(|u| **u).count();
+        let key = (kept, -res.chi2);
+        if best
+            .as_ref()
+            .is_none_or(|(b, _)| key.0 > b.0 || (key.0 == b.0 && key.1 > b.1))
+        {
+            best = Some((key, run));
         }
     }
     let Some((_, mut run)) = best else {
