@@ -316,6 +316,8 @@ struct Run {
     used: Vec<bool>,
     /// Observations that left their law's domain during the run: line and reason.
     left: Vec<(u64, String)>,
+    /// Each observation's last solution, to follow the law from.
+    warm: Vec<Option<Warm>>,
 }
 
 fn run_lm(
@@ -378,7 +380,26 @@ fn run_lm(
     if let Some(e) = lower_error {
         return Err(e);
     }
-    Ok(Run { result, used, left })
+    Ok(Run {
+        result,
+        used,
+        left,
+        warm,
+    })
+}
+
+/// Whether `dF/dU` (rows scaled) is regular at the reference: condition 3 of the implicit
+/// function theorem, decided as `slipc check` decides it.
+fn regular_at_reference(m: &TargetMap) -> bool {
+    let Ok(j) = m.jacobians(&m.reference_apexes[0], &m.reference_unknowns) else {
+        return false;
+    };
+    let s = m.row_scales();
+    let mut f_u = j.f_u;
+    for i in 0..f_u.nrows() {
+        f_u.row_mut(i).scale_mut(s[i]);
+    }
+    crate::solve::inverse_condition(&f_u) > crate::deadbeat::conditions::RANK_TOLERANCE
 }
 
 fn start_run(start: &[f64], run: &Run, subsample: bool) -> StartRun {
@@ -437,14 +458,15 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
         let (line, reason) = first_left.unwrap_or((0, "no observation has a law".into()));
         return Err(FitError::AllOutside { line, reason });
     };
-    let final_eval = |x: &[f64]| -> Result<Evaluation, FitError> {
-        // Every observation solved afresh at the estimate, so the report is of the laws
-        // `slipc solve` would give there.
+    let final_eval = |x: &[f64], warm: &[Option<Warm>]| -> Result<Evaluation, FitError> {
+        // Every observation at the estimate: those of the run followed from their last
+        // solution (on the branch continued from the reference), the others solved afresh
+        // like `slipc solve`.
         let m = map.with_params(x).map_err(|error| FitError::Lower {
             values: values_text(map, x),
             error: Box::new(error),
         })?;
-        let mut warm = vec![None; n];
+        let mut warm = warm.to_vec();
         Ok(evaluate(&m, obs, &mut warm, None))
     };
     let x_of = |run: &Run| run.result.as_ref().map(|r| r.x.clone()).unwrap_or_default();
@@ -458,7 +480,7 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
             run = next;
         }
     }
-    let mut ev = final_eval(&x_of(&run))?;
+    let mut ev = final_eval(&x_of(&run), &run.warm)?;
     // Observations that left a law's domain during the run but have one at the estimate:
     // once more with them.
     let ok: Vec<bool> = ev.predictions.iter().map(|p| p.is_ok()).collect();
@@ -471,7 +493,7 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
             let mut left = run.left.clone();
             left.extend(next.left.iter().cloned());
             run = Run { left, ..next };
-            ev = final_eval(&x_of(&run))?;
+            ev = final_eval(&x_of(&run), &run.warm)?;
         }
     }
     let Some(res) = run.result.clone() else {
