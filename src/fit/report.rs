@@ -353,6 +353,11 @@ fn run_lm(
                     return None;
                 }
             };
+            if !regular_at_reference(&m) {
+                // Condition 3 fails at the reference for these values: no observation has
+                // a law here, and finding that out one continuation at a time is costly.
+                return None;
+            }
             let ev = evaluate(&m, obs, &mut warm, Some(&used));
             let fails = ev
                 .predictions
