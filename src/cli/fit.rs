@@ -409,17 +409,28 @@ pub fn render(r: &FitReport) -> String {
     let _ = writeln!(s, "[[Starts]]");
     for st in &r.starts {
         let v = |x: &[f64]| x.iter().map(|v| num(*v)).collect::<Vec<_>>().join(", ");
+        let on = if st.subsample {
+            format!(" on a subsample of {}", st.observations)
+        } else {
+            String::new()
+        };
+        let Some(end) = st.end.as_deref() else {
+            let _ = writeln!(
+                s,
+                "    from ({}){on}: no law at the start (condition 3 fails at the reference, or every observation leaves its law's domain)",
+                v(&st.start)
+            );
+            continue;
+        };
         let _ = writeln!(
             s,
-            "    from ({}) -> {} chi-square {} after {} iterations{}",
+            "    from ({}){on} -> ({}) chi-square {} after {} iterations{}",
             v(&st.start),
-            st.end
-                .as_deref()
-                .map_or("no law at the start".into(), |e| format!("({})", v(e))),
+            v(end),
             opt(st.chi_square),
             st.iterations,
             if st.outside > 0 {
-                format!(", {} outside", st.outside)
+                format!(", {} left their law's domain", st.outside)
             } else {
                 String::new()
             }

@@ -150,7 +150,6 @@ fn records(file: &str, text: &str) -> Result<Records, DataError> {
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::All)
-        .comment(Some(b'#'))
         .from_reader(text.as_bytes());
     let bad = |e: csv::Error| {
         let line = e.position().map_or(1, |p| p.line());
