@@ -195,6 +195,10 @@ pub const CONTROLS: &[(&str, &str, Dim)] = &[
 /// The functions with their arity.
 pub const FUNCTIONS: &[(&str, &str)] = &[
     ("sqrt", "sqrt(a): square root (halves dimensions)"),
+    (
+        "bounded",
+        "bounded(start, lower, upper): in a problem's `fit` block, a parameter's start and bounds",
+    ),
     ("sin", "sin(a): sine of an angle"),
     ("cos", "cos(a): cosine of an angle"),
     ("tan", "tan(a): tangent of an angle"),

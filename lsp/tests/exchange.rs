@@ -31,6 +31,9 @@ const HOLDS: &[(&str, bool)] = &[
     ("compass", true),
     ("e1", true),
     ("e2", true),
+    ("fit_e1_family", true),
+    ("fit_e1_three", true),
+    ("fit_e2_family", true),
     ("g", true),
     ("lane_change", true),
     ("lane_change_in_place", true),
@@ -690,7 +693,10 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
                 }
                 "comment" => word.starts_with("# ") || word == "#",
                 "number" => word.starts_with(|c: char| c.is_ascii_digit()),
-                "function" => slipc::expr::FUNCTION_NAMES.contains(&word.as_str()),
+                // `bounded(start, lower, upper)` is the form of a `fit` block's entries.
+                "function" => {
+                    slipc::expr::FUNCTION_NAMES.contains(&word.as_str()) || word == "bounded"
+                }
                 "parameter" => ["theta", "phi", "fx", "fy", "kc", "kd"].contains(&word.as_str()),
                 "variable" if tok.token_modifiers_bitset == 2 => {
                     word.ends_with('*') && ident(word.trim_end_matches('*'))
