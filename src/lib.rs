@@ -38,6 +38,7 @@ pub mod deadbeat;
 pub mod diag;
 pub mod domain;
 pub mod expr;
+pub mod fit;
 pub mod gait;
 pub mod lower;
 pub mod model;

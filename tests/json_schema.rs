@@ -268,6 +268,62 @@ fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
     }
 }
 
+/// `slipc fit` on synthetic maneuvers, alone and compared with another family.
+#[test]
+fn fit_documents_follow_their_schemas() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("e1.csv");
+    let data = data.to_str().unwrap();
+    let (status, _, err) = common::slipc(&[
+        "fit",
+        "specs/fit_e1_family.slip",
+        "--synthesize",
+        "20",
+        "--truth",
+        "a=0.3",
+        "--noise",
+        "kc=200,theta=0.002",
+        "--seed",
+        "1",
+        "--out",
+        data,
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let (status, _) = validate("fit", &["fit", "specs/fit_e1_family.slip", data, "--json"]);
+    assert_eq!(status, 0);
+    let (status, _) = validate(
+        "fit_compare",
+        &[
+            "fit",
+            "specs/fit_e1_family.slip",
+            data,
+            "--json",
+            "--compare",
+            "specs/fit_e2_family.slip",
+        ],
+    );
+    assert_eq!(status, 0);
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "x,xd,y,yd,z,theta0\n0,1,abc,0,0.9,0.4\n").unwrap();
+    let (_, doc) = validate(
+        "error",
+        &[
+            "fit",
+            "specs/fit_e1_family.slip",
+            bad.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert_eq!(doc["error"]["code"], "data");
+    assert_eq!(
+        (
+            doc["error"]["line"].as_u64(),
+            doc["error"]["column"].as_u64()
+        ),
+        (Some(2), Some(3))
+    );
+}
+
 /// Failures: one error object with the same keys whatever failed, and the message one plain
 /// sentence (the rendered source excerpt is for terminals only).
 #[test]

@@ -79,6 +79,10 @@ const FIELDS: &[(&str, &str)] = &[
         "candidate synergy sets for `slipc synergies`: `hold`, `pairs`, equations, `choose: s`, `limit: n`",
     ),
     (
+        "fit",
+        "parameters of synergies and criteria fitted to observations by `slipc fit`: `a = start` or `a = bounded(start, lower, upper)`",
+    ),
+    (
         "tolerance",
         "in `solver`: Newton stops when the residual's max-norm is below this; in `integrator`: the bound on each step's apex position error (m)",
     ),
@@ -195,6 +199,10 @@ pub const CONTROLS: &[(&str, &str, Dim)] = &[
 /// The functions with their arity.
 pub const FUNCTIONS: &[(&str, &str)] = &[
     ("sqrt", "sqrt(a): square root (halves dimensions)"),
+    (
+        "bounded",
+        "bounded(start, lower, upper): in a problem's `fit` block, a parameter's start and bounds",
+    ),
     ("sin", "sin(a): sine of an angle"),
     ("cos", "cos(a): cosine of an angle"),
     ("tan", "tan(a): tangent of an angle"),

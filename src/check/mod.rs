@@ -13,6 +13,7 @@
 //! [`Diagnostics::json_error`].
 
 pub mod family;
+mod fit;
 pub mod lower;
 pub mod spec;
 pub mod spring;
@@ -82,7 +83,7 @@ struct Checker<'s> {
 }
 
 /// Fields of a problem, for "did you mean" (and editor completion).
-pub const PROBLEM_FIELDS: [&str; 11] = [
+pub const PROBLEM_FIELDS: [&str; 12] = [
     "gait",
     "horizon",
     "chart",
@@ -94,6 +95,7 @@ pub const PROBLEM_FIELDS: [&str; 11] = [
     "integrator",
     "let",
     "family",
+    "fit",
 ];
 /// Fields of a model.
 pub const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
@@ -1053,8 +1055,9 @@ impl<'s> Checker<'s> {
             free: &free,
         };
 
+        // fit { a = … }: parameters visible to the lets, criteria and synergies below.
+        let (params, mut locals) = self.fit_params(get("fit"), &cscope);
         // problem lets, in order
-        let mut locals = Vec::new();
         for s in &d.body {
             if let Stmt::Let(l) = s
                 && let Some(b) = self.binding(
@@ -1250,6 +1253,7 @@ impl<'s> Checker<'s> {
             integrator,
             condition_1,
             family,
+            params,
         });
     }
 
