@@ -87,26 +87,11 @@ fn read(path: &Path) -> Result<(String, String), Failure> {
 }
 
 fn data_failure(e: &DataError) -> Failure {
-    Failure {
-        line: usize::try_from(e.line).ok(),
-        column: Some(e.column),
-        ..Failure::coded("data", e.to_string(), 2).with_detail(serde_json::to_value(e).ok())
-    }
+    Failure::data(e)
 }
 
 fn fit_failure(e: &FitError, l: &load::Loaded) -> Failure {
-    match e {
-        FitError::NoParams(_) => Failure {
-            status: 2,
-            ..Failure::argument(e.to_string())
-        },
-        FitError::Lower { values, error } => {
-            let mut f = load::lower_failure(error, l);
-            f.message = format!("with {values}: {}", f.message);
-            f
-        }
-        _ => Failure::coded("fit", e.to_string(), 1),
-    }
+    Failure::fit(e, &l.source, &l.path, l.color)
 }
 
 /// `name=value,…` pairs.

@@ -13,6 +13,8 @@ use serde_json::{Value, json};
 
 use crate::deadbeat::{Perturbation, SolveFailure};
 use crate::diag::{Diagnostic, Diagnostics, ErrorObject};
+use crate::fit::DataError;
+use crate::fit::report::FitError;
 use crate::lower::LowerError;
 use crate::model::{Apex, DomainError, Leave};
 use crate::sim::StopReason;
@@ -208,6 +210,30 @@ impl Failure {
             _ => e.to_string(),
         };
         Failure::coded(code, message, 1).with_detail(detail)
+    }
+
+    /// A bad observations file (`slipc fit`): exit 2, at its line and column of the CSV.
+    pub fn data(e: &DataError) -> Self {
+        Failure {
+            line: usize::try_from(e.line).ok(),
+            column: Some(e.column),
+            ..Failure::coded("data", e.to_string(), 2).with_detail(serde_json::to_value(e).ok())
+        }
+    }
+
+    /// No fit: a problem without parameters is a wrong argument (exit 2); a parameter value
+    /// at which the spec is wrong at its reference is the spec's located error, naming the
+    /// value; no law for any observation is exit 1 (`fit`).
+    pub fn fit(e: &FitError, source: &str, path: &str, color: bool) -> Self {
+        match e {
+            FitError::NoParams(_) => Failure::argument(e.to_string()),
+            FitError::Lower { values, error } => {
+                let mut f = Failure::lower(error, source, path, color);
+                f.message = format!("with {values}: {}", f.message);
+                f
+            }
+            _ => Failure::coded("fit", e.to_string(), 1),
+        }
     }
 
     /// Why a closed-loop run stopped: a law failure is told as `solve` tells it (its apex in

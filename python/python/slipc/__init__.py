@@ -22,6 +22,8 @@ from ._errors import (
     DomainError,
     DomainMapError,
     FileError,
+    FitError,
+    ObservationsError,
     InternalError,
     SlipcError,
     SolveError,
@@ -67,6 +69,8 @@ __all__ = [
     "DomainError",
     "DomainMapError",
     "FileError",
+    "FitError",
+    "ObservationsError",
     "InternalError",
     "APEX",
     "CONTROLS",
@@ -513,6 +517,29 @@ class Problem:
         s = {str(k): (float(v[0]), float(v[1])) for k, v in slice.items()} if slice else None
         text = _slipc._synergies(self._p, s, (int(grid[0]), int(grid[1])), rank_by, top, threads)
         return json.loads(text)
+
+    def fit(
+        self,
+        data: Union[str, "os.PathLike[str]"],
+        sigma: Optional[Union[str, "os.PathLike[str]"]] = None,
+        starts: int = 3,
+        max_iterations: int = 50,
+    ) -> Dict[str, Any]:
+        """Fit the problem's ``fit { … }`` parameters to the observed maneuvers in the CSV
+        file ``data`` (``slipc fit SPEC DATA --json``; docs/fitting.md): estimates with
+        standard errors, correlations, chi-square, AIC, BIC, identifiability, residuals.
+        ``sigma`` is the optional file of standard deviations. A bad file raises
+        :class:`ObservationsError` (code ``data``) at its line and column; no law for any
+        observation raises :class:`FitError`."""
+        name = os.fspath(data)
+        with open(name, encoding="utf-8") as f:
+            text = f.read()
+        sig = None
+        if sigma is not None:
+            sname = os.fspath(sigma)
+            with open(sname, encoding="utf-8") as f:
+                sig = (sname, f.read())
+        return json.loads(_slipc._fit(self._p, name, text, sig, int(starts), int(max_iterations)))
 
     def target_map(self) -> TargetMap:
         """The lowered target map with ``residual(x0, U)`` and ``jacobian(x0, U)``."""

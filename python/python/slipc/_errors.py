@@ -19,6 +19,8 @@ __all__ = [
     "DomainError",
     "DomainMapError",
     "FileError",
+    "ObservationsError",
+    "FitError",
     "InternalError",
     "from_failure",
 ]
@@ -104,6 +106,16 @@ class FileError(SlipcError, OSError):
     """A file cannot be read (code ``io``)."""
 
 
+class ObservationsError(SlipcError, ValueError):
+    """An observations file of :meth:`Problem.fit` is wrong (code ``data``): a missing column,
+    a non-number, NaN, an apex outside the gait's domain. ``line`` and ``column`` locate it in
+    the CSV (fields from 1)."""
+
+
+class FitError(SlipcError):
+    """No fit (code ``fit``): no observation has a law at any start."""
+
+
 class InternalError(SlipcError):
     """A broken invariant of slipc (code ``internal``): a bug, please report it."""
 
@@ -125,4 +137,8 @@ def from_failure(text: str, rendered: Optional[str] = None) -> SlipcError:
         return DomainMapError(error, rendered)
     if code == "io":
         return FileError(error, rendered)
+    if code == "data":
+        return ObservationsError(error, rendered)
+    if code == "fit":
+        return FitError(error, rendered)
     return InternalError(error, rendered)

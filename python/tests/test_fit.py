@@ -1,0 +1,64 @@
+"""`problem.fit(data)` is `slipc fit SPEC DATA --json` (issue 14): the same document, key for
+key, on synthetic maneuvers written by the CLI; a noise-free fit gives back the truth; a bad
+file raises the located `data` error the CLI prints."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+import slipc
+
+from conftest import SPECS, _binary
+
+SPEC = SPECS / "fit_e1_family.slip"
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    exe = _binary()
+    if exe is None:
+        pytest.skip("no slipc binary to synthesize data with")
+    out = tmp_path_factory.mktemp("fit") / "e1.csv"
+    subprocess.run(
+        [exe, "fit", str(SPEC), "--synthesize", "12", "--truth", "a=0.3", "--noise",
+         "kc=200,theta=0.002", "--seed", "3", "--out", str(out)],
+        check=True, capture_output=True,
+    )
+    return out
+
+
+def test_fit_equals_the_cli_document(data, cli):
+    status, doc = cli("fit", str(SPEC), str(data))
+    assert status == 0
+    got = slipc.load(SPEC).problem().fit(data)
+    assert got == doc
+    a = got["parameters"][0]
+    assert a["name"] == "a" and abs(a["value"] - 0.3) < 5 * a["stderr"]
+
+
+def test_noise_free_maneuvers_give_back_the_truth(tmp_path):
+    exe = _binary()
+    if exe is None:
+        pytest.skip("no slipc binary to synthesize data with")
+    out = tmp_path / "clean.csv"
+    subprocess.run(
+        [exe, "fit", str(SPEC), "--synthesize", "4", "--truth", "a=0.3", "--seed", "1", "--out", str(out)],
+        check=True, capture_output=True,
+    )
+    doc = slipc.load(SPEC).problem().fit(out, starts=1)
+    assert abs(doc["parameters"][0]["value"] - 0.3) < 1e-8
+
+
+def test_a_bad_file_is_located(tmp_path, cli):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,xd,y,yd,z,theta0\n0,1,abc,0,0.9,0.4\n")
+    with pytest.raises(slipc.ObservationsError) as info:
+        slipc.load(SPEC).problem().fit(bad)
+    e = info.value
+    assert (e.code, e.line, e.column) == ("data", 2, 3)
+    status, doc = cli("fit", str(SPEC), str(bad))
+    assert status == 2 and e.to_dict() == doc["error"]
+    with pytest.raises(slipc.UsageError):
+        slipc.load(SPEC).problem().fit(bad, starts=0)
