@@ -4,129 +4,22 @@
 //! else 0). Every figure the page embeds must exist in `docs/figures/` and be written by one
 //! of its commands.
 
+mod common;
+
 use std::path::Path;
-use std::process::Command;
+
+use common::doc::{commands, copy_dir, run_page};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-/// A command of the tutorial: its arguments after `slipc` and the exit status it must have.
-#[derive(Debug)]
-struct Line {
-    args: Vec<String>,
-    status: i32,
-    text: String,
-}
-
-/// Split like a POSIX shell for the little the tutorial uses: blanks, '…' and "…".
-fn words(s: &str) -> Vec<String> {
-    let (mut out, mut cur, mut quote, mut any) = (Vec::new(), String::new(), None, false);
-    for c in s.chars() {
-        match (quote, c) {
-            (None, '\'' | '"') => {
-                quote = Some(c);
-                any = true;
-            }
-            (Some(q), c) if c == q => quote = None,
-            (None, c) if c.is_whitespace() => {
-                if any {
-                    out.push(std::mem::take(&mut cur));
-                    any = false;
-                }
-            }
-            (_, c) => {
-                cur.push(c);
-                any = true;
-            }
-        }
-    }
-    if any {
-        out.push(cur);
-    }
-    out
-}
-
-fn commands(md: &str) -> Vec<Line> {
-    let mut lines = Vec::new();
-    let mut in_sh = false;
-    let mut pending = String::new();
-    for raw in md.lines() {
-        let t = raw.trim();
-        if t.starts_with("```") {
-            in_sh = !in_sh && t == "```sh";
-            continue;
-        }
-        if !in_sh || t.is_empty() {
-            continue;
-        }
-        // Continuation lines end in a backslash.
-        if let Some(head) = t.strip_suffix('\\') {
-            pending.push_str(head);
-            pending.push(' ');
-            continue;
-        }
-        let full = std::mem::take(&mut pending) + t;
-        let (cmd, comment) = match full.split_once('#') {
-            Some((c, k)) => (c.trim().to_string(), k.trim().to_string()),
-            None => (full.trim().to_string(), String::new()),
-        };
-        if cmd.is_empty() {
-            continue;
-        }
-        let status = comment
-            .strip_prefix("exit ")
-            .and_then(|n| n.trim().parse().ok())
-            .unwrap_or(0);
-        let w = words(&cmd);
-        match w.first().map(String::as_str) {
-            Some("slipc") => lines.push(Line {
-                args: w[1..].to_vec(),
-                status,
-                text: full.clone(),
-            }),
-            // Setup lines a reader runs once; the test has the binary already.
-            Some("cargo") => {}
-            _ => panic!("the tutorial runs `{cmd}`, which this test cannot check"),
-        }
-    }
-    lines
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        if e.file_type().unwrap().is_file() {
-            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-        }
-    }
-}
 
 #[test]
 fn every_tutorial_command_runs_with_the_documented_exit_status() {
     let md = std::fs::read_to_string(Path::new(ROOT).join("docs/tutorial.md")).unwrap();
-    let lines = commands(&md);
-    assert!(lines.len() >= 25, "{} commands", lines.len());
     let dir = tempfile::tempdir().unwrap();
     copy_dir(&Path::new(ROOT).join("specs"), &dir.path().join("specs"));
     std::fs::create_dir_all(dir.path().join("docs/figures")).unwrap();
-    let mut failures = Vec::new();
-    for l in &lines {
-        let out = Command::new(env!("CARGO_BIN_EXE_slipc"))
-            .args(&l.args)
-            .current_dir(dir.path())
-            .env("NO_COLOR", "1")
-            .output()
-            .expect("the slipc binary runs");
-        let got = out.status.code().unwrap_or(-1);
-        if got != l.status {
-            failures.push(format!(
-                "`{}`: exit {got}, documented {}\n{}",
-                l.text,
-                l.status,
-                String::from_utf8_lossy(&out.stderr)
-            ));
-        }
-    }
+    let (lines, _, failures) = run_page(&md, dir.path());
+    assert!(lines.len() >= 25, "{} commands", lines.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 
     // Every embedded figure is committed and made by a command of the page.
