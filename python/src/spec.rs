@@ -11,7 +11,7 @@ use std::sync::Arc;
 use pyo3::prelude::*;
 use serde::Serialize;
 use slipc::check::spec::{GaitKind, Spec, Spring};
-use slipc::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
+use slipc::deadbeat::law::{self, Perturbation, SolveFailure};
 use slipc::gait::GaitSummary;
 use slipc::lower::{TargetMap, pick_problem};
 use slipc::model::{Accuracy, Apex, Controls, Params, Slip};
@@ -288,18 +288,6 @@ pub struct PyProblem {
     pub map: Arc<TargetMap>,
 }
 
-#[derive(Serialize)]
-struct SolveReport<'a> {
-    problem: &'a str,
-    perturbation: Apex<f64>,
-    initial: Apex<f64>,
-    /// As `slipc solve` says: the branch continued along the straight path.
-    branch: &'static str,
-    #[serde(flatten)]
-    solution: &'a Solution,
-    reference_apexes: &'a [Apex<f64>],
-}
-
 /// A failed solve, as `slipc solve` reports it (exit 1).
 fn solve_failure(e: &SolveFailure, perturbation: &Perturbation) -> Raised {
     Raised(Box::new(Failure::law(e, Some(perturbation))))
@@ -349,14 +337,7 @@ impl PyProblem {
         let text = py.detach(move || {
             let x0 = p.apply(&map.reference_apexes[0]);
             match law::solve(&map, &x0, &law::config(&map)) {
-                Ok(sol) => Ok(document(&SolveReport {
-                    problem: &map.problem.name,
-                    perturbation: Apex::from_array(p.0),
-                    initial: x0,
-                    branch: "straight",
-                    solution: &sol,
-                    reference_apexes: &map.reference_apexes,
-                })),
+                Ok(sol) => Ok(document(&law::SolveDocument::straight(&map, &p, &sol))),
                 Err(e) => Err(solve_failure(&e, &p)),
             }
         })?;

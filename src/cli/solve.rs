@@ -9,7 +9,7 @@ use serde::Serialize;
 use super::load::{self, color};
 use super::output::{Failure, pretty};
 use crate::deadbeat::gains::GainsAt;
-use crate::deadbeat::law::{self, Perturbation, Solution, SolveFailure};
+use crate::deadbeat::law::{self, Perturbation, Solution, SolveDocument, SolveFailure};
 use crate::domain::solutions::{AllConfig, AllSolutions, all_solutions};
 use crate::model::Apex;
 
@@ -40,19 +40,6 @@ pub struct SolveArgs {
 }
 
 #[derive(Serialize)]
-struct SolveReport<'a> {
-    problem: &'a str,
-    perturbation: Apex<f64>,
-    initial: Apex<f64>,
-    /// Which solution this is: `straight`, the branch continued along the straight path from
-    /// the reference (`--all` lists the others).
-    branch: &'static str,
-    #[serde(flatten)]
-    solution: &'a Solution,
-    reference_apexes: &'a [Apex<f64>],
-}
-
-#[derive(Serialize)]
 struct AllReport<'a> {
     problem: &'a str,
     perturbation: Apex<f64>,
@@ -79,14 +66,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     }
     match law::solve(&map, &x0, &law::config(&map)) {
         Ok(sol) => {
-            let r = SolveReport {
-                problem: &map.problem.name,
-                perturbation: Apex::from_array(perturbation.0),
-                initial: x0,
-                branch: "straight",
-                solution: &sol,
-                reference_apexes: &map.reference_apexes,
-            };
+            let r = SolveDocument::straight(&map, &perturbation, &sol);
             let gains = a.gains.wanted().then(|| {
                 crate::deadbeat::gains::gains(&map, &x0, &sol.unknowns, GainsAt::Solution)
             });
@@ -200,7 +180,7 @@ fn all(
     Ok(0)
 }
 
-fn render(r: &SolveReport, names: &[&str; 4], _leg: f64) -> String {
+fn render(r: &SolveDocument, names: &[&str; 4], _leg: f64) -> String {
     let mut s = header(r.problem, &r.perturbation);
     s += &body(r.solution, names);
     s += "branch: continued along the straight path from the reference (`--all` lists every solution reached at this apex)\n";

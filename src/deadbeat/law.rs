@@ -100,6 +100,39 @@ pub struct Solution {
     pub unknowns: DVector<f64>,
 }
 
+/// The document of `slipc solve` (and of Python's `problem.solve`): the perturbation, the
+/// initial apex, which branch the solution is, the solution and the reference apexes.
+#[derive(Debug, Serialize)]
+pub struct SolveDocument<'a> {
+    pub problem: &'a str,
+    pub perturbation: Apex<f64>,
+    pub initial: Apex<f64>,
+    /// Which solution this is: `straight`, the branch continued along the straight path from
+    /// the reference (`solve --all` lists the others).
+    pub branch: &'static str,
+    #[serde(flatten)]
+    pub solution: &'a Solution,
+    pub reference_apexes: &'a [Apex<f64>],
+}
+
+impl<'a> SolveDocument<'a> {
+    /// The document of the straight branch's solution `solution` at `perturbation`.
+    pub fn straight(
+        map: &'a TargetMap,
+        perturbation: &Perturbation,
+        solution: &'a Solution,
+    ) -> SolveDocument<'a> {
+        SolveDocument {
+            problem: &map.problem.name,
+            perturbation: Apex::from_array(perturbation.0),
+            initial: perturbation.apply(&map.reference_apexes[0]),
+            branch: "straight",
+            solution,
+            reference_apexes: &map.reference_apexes,
+        }
+    }
+}
+
 /// Why no deadbeat controls were found.
 #[derive(Debug, Clone, PartialEq, Error, Serialize)]
 pub enum SolveFailure {
