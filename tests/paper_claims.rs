@@ -93,8 +93,8 @@ fn synergies_g_are_greedy_for_sagittal_perturbations() {
             "G, {perturb}: distance {}",
             s.one_step_distance
         );
-        let u1 = s.chart_controls[1];
-        let r1 = g.reference_controls[1];
+        let u1 = &s.chart_controls[1];
+        let r1 = &g.reference_controls[1];
         for i in 0..4 {
             assert!(
                 (u1[i] - r1[i]).abs() <= 1e-8 * r1[i].abs().max(1.0),
@@ -160,7 +160,7 @@ fn e1_and_g_are_expressible_as_iterations_of_their_first_step() {
         let s = solve(&map, "y=0.04,xd=-0.01,z=0.003");
         let next = map.at_step(1).unwrap();
         let again = law::solve(&next, &s.apexes[1], &law::config(&next)).unwrap();
-        let want = [s.chart_controls[1], next.reference_controls[1]];
+        let want = [s.chart_controls[1].clone(), next.reference_controls[1].clone()];
         for (got, want) in again.chart_controls.iter().zip(want) {
             for i in 0..4 {
                 assert!(

@@ -56,7 +56,7 @@ fn e1_and_g_first_step_iteration_corrects_in_two_steps_and_equals_the_schedule()
             [true, false, true, false]
         );
         for (a, b) in first.steps.iter().zip(&schedule.steps) {
-            for (u, v) in a.chart_controls.iter().zip(b.chart_controls) {
+            for (u, v) in a.chart_controls.iter().zip(&b.chart_controls) {
                 assert!(
                     (u - v).abs() <= 1e-7 * v.abs().max(1.0),
                     "{name} step {}: {:?} vs {:?}",

@@ -83,6 +83,10 @@ const FIELDS: &[(&str, &str)] = &[
         "parameters of synergies and criteria fitted to observations by `slipc fit`: `a = start` or `a = bounded(start, lower, upper)`",
     ),
     (
+        "actuation",
+        "more leg actuation (Appendix B): further decompression stiffnesses `k2 = extension(0.5)` or `k2 = after(20 ms)`, and a rest-length change at bottom `dl = rest_length`",
+    ),
+    (
         "tolerance",
         "in `solver`: Newton stops when the residual's max-norm is below this; in `integrator`: the bound on each step's apex position error (m)",
     ),

@@ -672,7 +672,7 @@ fn lowered_let(
     let chart = Chart::Angles.controls();
     let controls = Controls {
         horizon: 1000,
-        chart,
+        chart: &chart,
         chart_name: "angles",
         free: &chart,
     };

@@ -45,7 +45,8 @@ pub enum Place<'a> {
 #[derive(Debug, Clone, Copy)]
 pub struct Controls<'a> {
     pub horizon: usize,
-    pub chart: [Control; 4],
+    /// Every control of a step: the chart's four, then the actuation's.
+    pub chart: &'a [Control],
     pub chart_name: &'a str,
     pub free: &'a [Control],
 }
@@ -76,7 +77,8 @@ pub fn control_dim(c: Control) -> Dim {
     match c {
         Control::Theta | Control::Phi => Dim::NONE,
         Control::Fx | Control::Fy => Dim::LENGTH,
-        Control::Kc | Control::Kd => Dim::STIFFNESS,
+        Control::Kc | Control::Kd | Control::Switch(_) => Dim::STIFFNESS,
+        Control::RestLength => Dim::LENGTH,
     }
 }
 
@@ -702,6 +704,23 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
                     Some("criteria are functions of the final apex x, xd, y, yd, z".into()),
                 ));
             };
+            if var.is_actuation() && !c.chart.contains(&var) {
+                return Err((
+                    Code::OutOfContext,
+                    format!(
+                        "control `{}` is not declared: the problem's leg has no such actuation",
+                        var.name()
+                    ),
+                    Some(format!(
+                        "declare it in the problem's `actuation {{ … }}`, e.g. `{}`",
+                        if var == Control::RestLength {
+                            "dl = rest_length".to_string()
+                        } else {
+                            format!("{} = extension(0.5)", var.name())
+                        }
+                    )),
+                ));
+            }
             if !c.chart.contains(&var) {
                 let names: Vec<&str> = c.chart.iter().map(|c| c.name()).collect();
                 let other = if c.chart_name == "angles" {

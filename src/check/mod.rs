@@ -12,6 +12,7 @@
 //! Errors are [`Diagnostics`], rendered with [`Diagnostics::render`] or as JSON with
 //! [`Diagnostics::json_error`].
 
+mod actuation;
 pub mod family;
 mod fit;
 pub mod lower;
@@ -83,7 +84,7 @@ struct Checker<'s> {
 }
 
 /// Fields of a problem, for "did you mean" (and editor completion).
-pub const PROBLEM_FIELDS: [&str; 12] = [
+pub const PROBLEM_FIELDS: [&str; 13] = [
     "gait",
     "horizon",
     "chart",
@@ -96,6 +97,7 @@ pub const PROBLEM_FIELDS: [&str; 12] = [
     "let",
     "family",
     "fit",
+    "actuation",
 ];
 /// Fields of a model.
 pub const MODEL_FIELDS: [&str; 4] = ["mass", "leg", "gravity", "spring"];
@@ -1011,14 +1013,20 @@ impl<'s> Checker<'s> {
             .iter()
             .find(|(c, _)| *c == chart_v)
             .map_or("angles", |(_, n)| *n);
-        let chart_controls = chart_v.controls();
+        // actuation { … }: controls beyond the chart's four (Appendix B)
+        let (actuation, extra_controls) = self.actuation(get("actuation"), &cscope);
+        let step_controls: Vec<Control> = chart_v
+            .controls()
+            .into_iter()
+            .chain(extra_controls)
+            .collect();
 
         // free / hold
         let free = self.free_controls(
             d,
             get("free"),
             get("hold"),
-            chart_controls,
+            &step_controls,
             chart_name,
             gait.as_ref().and_then(|(_, def)| def.default_free),
         );
@@ -1050,7 +1058,7 @@ impl<'s> Checker<'s> {
         let horizon_v = horizon.unwrap_or(usize::MAX);
         let controls = Controls {
             horizon: horizon_v,
-            chart: chart_controls,
+            chart: &step_controls,
             chart_name,
             free: &free,
         };
@@ -1225,9 +1233,9 @@ impl<'s> Checker<'s> {
         else {
             return;
         };
-        let held: Vec<Control> = chart
-            .controls()
-            .into_iter()
+        let held: Vec<Control> = step_controls
+            .iter()
+            .copied()
             .filter(|c| !free.contains(c))
             .collect();
         let unknowns = (0..horizon)
@@ -1254,6 +1262,7 @@ impl<'s> Checker<'s> {
             condition_1,
             family,
             params,
+            actuation,
         });
     }
 
@@ -1319,7 +1328,7 @@ impl<'s> Checker<'s> {
         d: &Decl,
         free: Option<(&Ident, &Stmt)>,
         hold: Option<(&Ident, &Stmt)>,
-        chart: [Control; 4],
+        chart: &[Control],
         chart_name: &str,
         default: Option<&[Control]>,
     ) -> Vec<Control> {
@@ -1363,7 +1372,7 @@ impl<'s> Checker<'s> {
                         .label("not a control")
                         .hint(format!(
                             "the {chart_name} chart's controls are {}",
-                            names(&chart)
+                            names(chart)
                         )),
                     );
                     continue;
@@ -1395,7 +1404,7 @@ impl<'s> Checker<'s> {
                                 v.span.clone(),
                                 format!(
                                     "control `{w}` is not in the {chart_name} chart ({})",
-                                    names(&chart)
+                                    names(chart)
                                 ),
                             )
                             .label("other chart")
@@ -1406,7 +1415,7 @@ impl<'s> Checker<'s> {
                         let hint = did_you_mean(w, chart.iter().map(|c| c.name())).or_else(|| {
                             Some(format!(
                                 "the {chart_name} chart's controls are {}",
-                                names(&chart)
+                                names(chart)
                             ))
                         });
                         this.err(
@@ -1427,14 +1436,18 @@ impl<'s> Checker<'s> {
             (Some(f), _) => listed(self, f),
             (None, Some(h)) => {
                 let held = listed(self, h);
-                chart.into_iter().filter(|c| !held.contains(c)).collect()
+                chart.iter().copied().filter(|c| !held.contains(c)).collect()
             }
             (None, None) => match default {
                 Some(dflt) if dflt.iter().all(|c| chart.contains(c)) => dflt.to_vec(),
                 _ => chart.to_vec(),
             },
         };
-        let ordered: Vec<Control> = chart.into_iter().filter(|c| chosen.contains(c)).collect();
+        let ordered: Vec<Control> = chart
+            .iter()
+            .copied()
+            .filter(|c| chosen.contains(c))
+            .collect();
         if ordered.is_empty() && (free.is_some() || hold.is_some()) {
             let span = free
                 .or(hold)
@@ -1705,7 +1718,7 @@ fn num(v: f64) -> String {
     }
 }
 
-fn names(chart: &[Control; 4]) -> String {
+fn names(chart: &[Control]) -> String {
     chart
         .iter()
         .map(|c| c.name())

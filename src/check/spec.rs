@@ -697,6 +697,10 @@ pub struct Problem {
     /// The parameters of the `fit { … }` block, in order ([`Slot::Param`] indexes them).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub params: Vec<FitParam>,
+    /// Leg actuation beyond the chart's four controls (`actuation { … }`, Appendix B); its
+    /// controls follow the chart's in every step.
+    #[serde(skip_serializing_if = "crate::model::Actuation::is_none")]
+    pub actuation: crate::model::Actuation,
 }
 
 /// A parameter of a problem's synergies or criteria, to be fitted to observations (SI).

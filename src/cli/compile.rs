@@ -50,7 +50,7 @@ struct EquationOut<'a> {
 struct Reference {
     apexes: Vec<Apex<f64>>,
     controls: Vec<Controls<f64>>,
-    chart_controls: Vec<[f64; 4]>,
+    chart_controls: Vec<Vec<f64>>,
     unknowns: Vec<f64>,
 }
 

@@ -426,7 +426,7 @@ fn render(r: &Report) -> String {
     if r.chart[0] != "theta" {
         let _ = writeln!(s, "  controls in the {} chart:", r.chart.join(", "));
         for v in &r.steps {
-            let c = v.step.chart_controls;
+            let c = &v.step.chart_controls;
             let _ = writeln!(
                 s,
                 "{:>4} {:>11} {:>11} {:>10} {:>10}",

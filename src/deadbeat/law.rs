@@ -78,8 +78,9 @@ impl Perturbation {
 pub struct Solution {
     /// Controls of every step in the paper's angles.
     pub controls: Vec<Controls<f64>>,
-    /// The same in the problem's chart.
-    pub chart_controls: Vec<[f64; 4]>,
+    /// The same in the problem's chart, each step followed by its extra actuation controls
+    /// (`actuation { … }`: `k2`, …, `dl`).
+    pub chart_controls: Vec<Vec<f64>>,
     /// `x_0, …, x_N`.
     pub apexes: Vec<Apex<f64>>,
     /// `max |f - f*|` (unscaled, SI), re-evaluated independently at a finer accuracy.

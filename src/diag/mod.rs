@@ -149,6 +149,10 @@ codes! {
     /// A synergy family has more candidates than its limit (`limit: n`, default 10,000, at
     /// most 1,000,000); they are counted, never enumerated, so the check is instant.
     FamilyTooLarge = "E0612",
+    /// An `actuation { … }` entry is not `k2 = extension(f)` (0 < f < 1), `k2 = after(t)`
+    /// (a time > 0), or `dl = rest_length`, or its stiffnesses are not `k2`, `k3`, … in
+    /// order (paper Appendix B).
+    Actuation = "E0620",
 }
 
 impl Serialize for Code {

@@ -47,8 +47,7 @@ impl ApexVar {
 
 /// A control variable of one step. The angle chart uses `theta, phi, kc, kd`; the foot chart
 /// uses `fx, fy, kc, kd` with `fx = l sin(theta) cos(phi)`, `fy = l sin(theta) sin(phi)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Control {
     Theta,
     Phi,
@@ -56,16 +55,26 @@ pub enum Control {
     Fy,
     Kc,
     Kd,
+    /// The stiffness of the decompression phase after schedule switch `n` (0-based): `k2`,
+    /// `k3`, … (`actuation { … }`, paper Appendix B).
+    Switch(u8),
+    /// The change of the leg's rest length at bottom, `dl` (`actuation { … }`).
+    RestLength,
 }
 
 impl Control {
-    pub const ALL: [Control; 6] = [
+    pub const ALL: [Control; 11] = [
         Control::Theta,
         Control::Phi,
         Control::Fx,
         Control::Fy,
         Control::Kc,
         Control::Kd,
+        Control::Switch(0),
+        Control::Switch(1),
+        Control::Switch(2),
+        Control::Switch(3),
+        Control::RestLength,
     ];
 
     pub fn name(self) -> &'static str {
@@ -76,7 +85,25 @@ impl Control {
             Control::Fy => "fy",
             Control::Kc => "kc",
             Control::Kd => "kd",
+            Control::Switch(n) => crate::model::actuation::SWITCH_NAMES
+                .get(usize::from(n))
+                .copied()
+                .unwrap_or("k?"),
+            Control::RestLength => crate::model::actuation::REST_LENGTH_NAME,
         }
+    }
+
+    /// Whether the control exists only with an `actuation { … }` that declares it.
+    #[inline]
+    pub fn is_actuation(self) -> bool {
+        matches!(self, Control::Switch(_) | Control::RestLength)
+    }
+}
+
+/// A control serializes as the name a spec writes (`"kd"`, `"k2"`, `"dl"`).
+impl Serialize for Control {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
     }
 }
 

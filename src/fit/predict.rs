@@ -128,9 +128,9 @@ fn solve_law(
 }
 
 /// The paper's angles of chart controls, with `d angles / d chart` (4×4).
-fn angles_of(chart: Chart, c: &[f64; 4], l: f64) -> ([f64; 4], nalgebra::Matrix4<f64>) {
+fn angles_of(chart: Chart, c: &[f64], l: f64) -> ([f64; 4], nalgebra::Matrix4<f64>) {
     match chart {
-        Chart::Angles => (*c, nalgebra::Matrix4::identity()),
+        Chart::Angles => ([c[0], c[1], c[2], c[3]], nalgebra::Matrix4::identity()),
         Chart::Foot => {
             type D2 = DualSVec64<2>;
             let fx = D2::from_re(c[0]).derivative(0);
@@ -179,7 +179,8 @@ pub fn predict(
         .filter(|m| m.iter().all(|v| v.is_finite()))
         .ok_or_else(|| "dF/dU is singular at the law's solution: the law folds here".to_string())?;
     // d chart controls / d a, step by step (held controls do not move).
-    let mut dc: Vec<DMatrix<f64>> = vec![DMatrix::zeros(4, np); n];
+    let per_step = map.slip.controls_per_step();
+    let mut dc: Vec<DMatrix<f64>> = vec![DMatrix::zeros(per_step, np); n];
     for (k, unk) in map.unknowns.iter().enumerate() {
         let row = du_da.row(k) * unk.scale;
         dc[unk.step].set_row(unk.index, &row);
@@ -196,7 +197,7 @@ pub fn predict(
                 .r1_jacobian_in(map.chart, &jac.apexes[j], &cs[j])
                 .map_err(|e| e.to_string())?;
             let a_j = DMatrix::from_iterator(5, 5, sj.d_apex.iter().copied());
-            let b_j = DMatrix::from_iterator(5, 4, sj.d_controls.iter().copied());
+            let b_j = sj.d_controls;
             let next = &a_j * &dx[j] + &b_j * &dc[j];
             dx.push(next);
         }
@@ -209,7 +210,7 @@ pub fn predict(
                 let (ang, jm) = angles_of(map.chart, &cs[step], l);
                 values.push(ang[var]);
                 let row = jm.row(var).clone_owned();
-                let row = DMatrix::from_row_slice(1, 4, row.as_slice()) * &dc[step];
+                let row = DMatrix::from_row_slice(1, 4, row.as_slice()) * dc[step].rows(0, 4);
                 d_params.set_row(r, &row.row(0));
             }
             Quantity::Apex { var, step } => {

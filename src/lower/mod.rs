@@ -20,7 +20,7 @@ use crate::check::spec::{
 use crate::diag::{Diagnostic, Span};
 use crate::expr::{ApexVar, Control, Expr, GaitConst, Reference, Slot};
 use crate::gait::{Gait, GaitError, GaitSpec};
-use crate::model::{Accuracy, Apex, Chart, DomainError, Slip};
+use crate::model::{Accuracy, Actuation, Apex, Chart, DomainError, Slip};
 use crate::solve::{Linearised, ParametrisedMap};
 use reference::outside;
 
@@ -102,8 +102,9 @@ pub struct TargetMap {
     /// `x*_j, …, x*_{j+N}` (with maneuver targets applied to the final apex only through
     /// `f*`: the states are the gait's).
     pub reference_apexes: Vec<Apex<f64>>,
-    /// `u*_j, …` in the chart.
-    pub reference_controls: Vec<[f64; 4]>,
+    /// `u*_j, …` in the chart, each followed by the actuation's extra controls at their
+    /// neutral values (every later stiffness `kd*`, no rest-length change).
+    pub reference_controls: Vec<Vec<f64>>,
     /// The reference point's scaled unknowns.
     pub reference_unknowns: DVector<f64>,
     /// The apex whose criteria are the targets `h(x*_{j+N})` (maneuvers shift it).
@@ -279,7 +280,7 @@ impl TargetMap {
     /// and chart controls `cs`: the parameters enter only criteria and synergies, so one dual
     /// pass per parameter through their expressions gives it exactly. The targets move with
     /// the parameters too (`f* = h(x*_N; a)`), so their derivative is subtracted.
-    pub fn param_jacobian(&self, xn: &Apex<f64>, cs: &[[f64; 4]]) -> DMatrix<f64> {
+    pub fn param_jacobian(&self, xn: &Apex<f64>, cs: &[Vec<f64>]) -> DMatrix<f64> {
         let nc = self.problem.criteria.len();
         let ns = self.problem.synergies.len();
         let np = self.params.len();
@@ -287,11 +288,11 @@ impl TargetMap {
         let target = self.target_apex;
         let refs = self.reference_controls.clone();
         for j in 0..np {
-            let slot = |s: Slot, apex: &Apex<f64>, c: &[[f64; 4]]| -> Dual64 {
+            let slot = |s: Slot, apex: &Apex<f64>, c: &[Vec<f64>]| -> Dual64 {
                 match s {
                     Slot::Param { index, .. } if index == j => Dual64::new(self.params[index], 1.0),
                     Slot::Apex(v) => Dual64::from(apex.to_array()[apex_index(v)]),
-                    Slot::Control { var, step } => match chart_index(self.chart, var) {
+                    Slot::Control { var, step } => match self.control_index(var) {
                         Some(i) => Dual64::from(c[step][i]),
                         None => Dual64::from(f64::NAN),
                     },
@@ -355,7 +356,7 @@ impl TargetMap {
 
     fn build(
         problem: Problem,
-        slip: Slip<Spring>,
+        mut slip: Slip<Spring>,
         gait: Gait,
         maneuver: Option<ManeuverParams>,
         start: usize,
@@ -363,14 +364,19 @@ impl TargetMap {
     ) -> Result<TargetMap, LowerError> {
         let n = problem.horizon;
         let chart = model_chart(problem.chart);
+        slip.actuation = problem.actuation.clone();
         let l = slip.params.leg();
         let (xs, us) = gait
             .reference(&slip, start + n)
             .map_err(|error| outside(&problem, &error))?;
         let reference_apexes = xs[start..=start + n].to_vec();
-        let reference_controls: Vec<[f64; 4]> = us[start..start + n]
+        let reference_controls: Vec<Vec<f64>> = us[start..start + n]
             .iter()
-            .map(|u| chart.from_angles(u, l))
+            .map(|u| {
+                let mut c = chart.from_angles(u, l).to_vec();
+                c.extend(slip.actuation.neutral(u.kd));
+                c
+            })
             .collect();
         let u0 = us.get(start).copied().unwrap_or(gait.controls[0]);
         let k_ref = 0.5 * (u0.kc + u0.kd);
@@ -384,26 +390,25 @@ impl TargetMap {
             None => [f64::NAN; 3],
         };
 
-        let names = chart.names();
         let mut unknowns = Vec::new();
         for step in 0..n {
             for var in &problem.free {
-                let Some(index) = chart_index(chart, *var) else {
+                let Some(index) = control_index(chart, &slip.actuation, *var) else {
                     return Err(LowerError::Internal(format!(
                         "control `{}` is not in the {:?} chart",
                         var.name(),
                         chart
                     )));
                 };
-                let (scale, unit) = match index {
-                    0 | 1 if chart == Chart::Angles => (1.0, UNIT_ANGLE),
-                    0 | 1 => (l, UNIT_LENGTH),
+                let (scale, unit) = match var {
+                    Control::Theta | Control::Phi => (1.0, UNIT_ANGLE),
+                    Control::Fx | Control::Fy | Control::RestLength => (l, UNIT_LENGTH),
                     _ => (k_ref, UNIT_K),
                 };
                 unknowns.push(Unknown {
                     step,
                     index,
-                    name: format!("{}[{step}]", names[index]),
+                    name: format!("{}[{step}]", var.name()),
                     scale,
                     unit,
                 });
@@ -506,7 +511,7 @@ impl TargetMap {
     }
 
     /// The chart controls of every step for scaled unknowns `u`.
-    pub fn step_controls(&self, u: &DVector<f64>) -> Vec<[f64; 4]> {
+    pub fn step_controls(&self, u: &DVector<f64>) -> Vec<Vec<f64>> {
         let mut cs = self.reference_controls.clone();
         for (k, unk) in self.unknowns.iter().enumerate() {
             cs[unk.step][unk.index] = u[k] * unk.scale;
@@ -535,7 +540,7 @@ impl TargetMap {
         c: &dyn Fn(usize, usize) -> D,
     ) -> D {
         e.eval(&|s| match s {
-            Slot::Control { var, step } => match chart_index(self.chart, var) {
+            Slot::Control { var, step } => match self.control_index(var) {
                 Some(i) => c(step, i),
                 None => D::from(f64::NAN),
             },
@@ -554,7 +559,9 @@ impl TargetMap {
                 Control::Fx => self.references[2],
                 Control::Fy => self.references[3],
                 Control::Kc => self.references[4],
-                Control::Kd => self.references[5],
+                // A later stiffness of the schedule continues kd's at the reference.
+                Control::Kd | Control::Switch(_) => self.references[5],
+                Control::RestLength => 0.0,
             },
             Slot::Gait(GaitConst::CentreX) => self.centre[0],
             Slot::Gait(GaitConst::CentreY) => self.centre[1],
@@ -609,9 +616,10 @@ impl TargetMap {
         let mut f_u = DMatrix::zeros(nc + ns, m);
         let mut f_x = DMatrix::zeros(nc + ns, 5);
         // d x_N / d U: the free columns of d x_N / d c, times the unknowns' scales.
+        let per_step = self.slip.controls_per_step();
         let mut dxn_du = DMatrix::zeros(5, m);
         for (k, unk) in self.unknowns.iter().enumerate() {
-            let col = rj.d_controls.column(4 * unk.step + unk.index) * unk.scale;
+            let col = rj.d_controls.column(per_step * unk.step + unk.index) * unk.scale;
             dxn_du.set_column(k, &col);
         }
         let dxn_dx0 = DMatrix::from_iterator(5, 5, rj.d_apex.iter().copied());
@@ -635,7 +643,7 @@ impl TargetMap {
                 let Slot::Control { var, step } = slot else {
                     continue;
                 };
-                let Some(idx) = chart_index(self.chart, var) else {
+                let Some(idx) = self.control_index(var) else {
                     continue;
                 };
                 let Some(k) = self
@@ -673,14 +681,33 @@ fn apex_index(v: ApexVar) -> usize {
     v.index()
 }
 
-/// Position of a spec control in the chart's four.
-fn chart_index(chart: Chart, var: Control) -> Option<usize> {
+/// Position of a spec control in a step's controls: the chart's four, then the actuation's.
+fn control_index(chart: Chart, act: &Actuation, var: Control) -> Option<usize> {
     match (chart, var) {
         (Chart::Angles, Control::Theta) | (Chart::Foot, Control::Fx) => Some(0),
         (Chart::Angles, Control::Phi) | (Chart::Foot, Control::Fy) => Some(1),
         (_, Control::Kc) => Some(2),
         (_, Control::Kd) => Some(3),
+        (_, Control::Switch(n)) => {
+            let n = usize::from(n);
+            (n < act.switches().len()).then_some(4 + n)
+        }
+        (_, Control::RestLength) => act.rest_length_index().map(|i| 4 + i),
         _ => None,
+    }
+}
+
+impl TargetMap {
+    /// Position of a spec control in this problem's step controls.
+    pub fn control_index(&self, var: Control) -> Option<usize> {
+        control_index(self.chart, &self.slip.actuation, var)
+    }
+
+    /// The names of a step's controls, in order: the chart's four, then the actuation's.
+    pub fn control_names(&self) -> Vec<&'static str> {
+        let mut out = self.chart.names().to_vec();
+        out.extend(self.slip.actuation.names());
+        out
     }
 }
 

@@ -10,7 +10,7 @@
 use nalgebra::DMatrix;
 use num_dual::{Dual64, DualNum, DualSVec64};
 
-use super::{LowerError, TargetMap, chart_index};
+use super::{LowerError, TargetMap};
 use crate::check::spec::{Criterion, Problem, Synergy};
 use crate::diag::{Code, Diagnostic, Span};
 use crate::expr::{ApexVar, Expr, Reference, Slot};
@@ -172,12 +172,12 @@ impl TargetMap {
     pub(super) fn synergy_holds(
         &self,
         s: &Synergy,
-        controls: &[[f64; 4]],
+        controls: &[Vec<f64>],
     ) -> Result<(), LowerError> {
         let value = |st: usize, i: usize| controls[st][i];
         let f64_slot = |sl: Slot| match sl {
             Slot::Control { var, step } => {
-                chart_index(self.chart, var).map_or(f64::NAN, |i| value(step, i))
+                self.control_index(var).map_or(f64::NAN, |i| value(step, i))
             }
             other => self.constant(other),
         };
@@ -205,11 +205,11 @@ impl TargetMap {
             let Slot::Control { var, step } = sl else {
                 continue;
             };
-            let Some(idx) = chart_index(self.chart, var) else {
+            let Some(idx) = self.control_index(var) else {
                 continue;
             };
             let seeded = |q: Slot| match q {
-                Slot::Control { var: v, step: st } => match chart_index(self.chart, v) {
+                Slot::Control { var: v, step: st } => match self.control_index(v) {
                     Some(i) if st == step && i == idx => Dual64::new(value(st, i), 1.0),
                     Some(i) => Dual64::from(value(st, i)),
                     None => Dual64::from(f64::NAN),
@@ -242,7 +242,7 @@ impl TargetMap {
             .into_iter()
             .filter_map(|sl| match sl {
                 Slot::Control { var, step } => {
-                    let i = chart_index(self.chart, var)?;
+                    let i = self.control_index(var)?;
                     let v = value(step, i);
                     Some(if i < 2 && self.chart == crate::model::Chart::Angles {
                         format!("{sl} = {} rad ({} deg)", num(v), num(v.to_degrees()))

@@ -17,6 +17,8 @@ pub enum Event {
     Touchdown,
     Bottom,
     Liftoff,
+    /// A switch of the decompression stiffness schedule (`actuation`).
+    Switch,
     Apex,
 }
 
@@ -26,6 +28,7 @@ impl std::fmt::Display for Event {
             Event::Touchdown => "touchdown",
             Event::Bottom => "bottom",
             Event::Liftoff => "liftoff",
+            Event::Switch => "schedule switch",
             Event::Apex => "apex",
         })
     }
@@ -94,6 +97,42 @@ pub enum Leave {
         time: f64,
     },
 
+    #[error(
+        "the schedule switch to {control} is never reached: {reason} ({after:.6} s into the phase before it)"
+    )]
+    SwitchUnreached {
+        control: &'static str,
+        after: f64,
+        reason: &'static str,
+    },
+
+    #[error(
+        "the schedule switch to {control} comes after liftoff: the leg reached its rest length {after:.6} s into the phase before it, {remaining:.6} s before the switch"
+    )]
+    SwitchAfterLiftoff {
+        control: &'static str,
+        after: f64,
+        remaining: f64,
+    },
+
+    #[error(
+        "the schedule switch to {control} comes before the one to {previous}: its event had already passed when the phase of {previous} began"
+    )]
+    SwitchOutOfOrder {
+        control: &'static str,
+        previous: &'static str,
+    },
+
+    #[error(
+        "rest-length change dl = {dl:.6} m leaves no decompression: {reason} (leg length at bottom {bottom:.6} m, new rest length {rest:.6} m)"
+    )]
+    RestLength {
+        dl: f64,
+        bottom: f64,
+        rest: f64,
+        reason: &'static str,
+    },
+
     #[error("{0}")]
     InvalidParameter(InvalidParameter),
 }
@@ -113,6 +152,10 @@ impl Leave {
             Leave::Grazing { .. } => "grazing",
             Leave::Inaccurate { .. } => "inaccurate",
             Leave::NonFinite { .. } => "non_finite",
+            Leave::SwitchUnreached { .. } => "switch_unreached",
+            Leave::SwitchAfterLiftoff { .. } => "switch_after_liftoff",
+            Leave::SwitchOutOfOrder { .. } => "switch_out_of_order",
+            Leave::RestLength { .. } => "rest_length",
             Leave::InvalidParameter(_) => "invalid_parameter",
         }
     }

@@ -2,15 +2,17 @@
 //!
 //! Owns composition: `r_N` is `r_1` applied step by step, and its Jacobians are the chain
 //! rule over per-step Jacobians `A_j = d x_{j+1} / d x_j` (5×5) and
-//! `B_j = d x_{j+1} / d u_j` (5×4), each computed in one pass of dual numbers through the
-//! generic step: six directions in the angle chart, seven in the foot chart (the `x` and `y`
-//! columns follow from translation invariance, and in the angle chart the `phi` column from
+//! `B_j = d x_{j+1} / d u_j` (5×4, and one more column per extra actuation control), each
+//! computed in one pass of dual numbers through the generic step: six directions in the angle
+//! chart, seven in the foot chart, twelve with an actuation (the `x` and `y` columns follow
+//! from translation invariance, and in the angle chart without actuation the `phi` column from
 //! rotation invariance). It must not know about criteria, synergies or solvers.
 
 use nalgebra::{DMatrix, SMatrix};
 use num_dual::{DualNum, DualSVec64};
 
 use super::Params;
+use super::actuation::{Actuation, MAX_EXTRA};
 use super::error::{DomainError, Leave};
 use super::spring::SpringLaw;
 use super::stance::Accuracy;
@@ -19,15 +21,19 @@ use super::step::{Step, StepRecord, record_in, step, step_in};
 
 /// `d x_{j+1} / d x_j`.
 pub type ApexJacobian = SMatrix<f64, 5, 5>;
-/// `d x_{j+1} / d u_j`.
-pub type ControlJacobian = SMatrix<f64, 5, 4>;
+/// `d x_{j+1} / d u_j` (5 × the step's controls: the chart's four, then the actuation's).
+pub type ControlJacobian = DMatrix<f64>;
 
-/// The model a map is evaluated with: parameters, spring law, integrator accuracy.
+/// The model a map is evaluated with: parameters, spring law, integrator accuracy, and the
+/// leg's actuation beyond the paper's four controls. The methods that take [`Controls`] are
+/// the paper's step; the `_in` methods take each step's chart controls followed by the
+/// actuation's extra controls.
 #[derive(Debug, Clone)]
 pub struct Slip<L> {
     pub params: Params,
     pub law: L,
     pub accuracy: Accuracy,
+    pub actuation: Actuation,
 }
 
 /// `r_1` with its Jacobian.
@@ -45,7 +51,7 @@ pub struct ReturnJacobian {
     pub apexes: Vec<Apex<f64>>,
     /// `d x_N / d x_0` (5×5).
     pub d_apex: ApexJacobian,
-    /// `d x_N / d (u_0, …, u_{N-1})` (5×4N, columns step by step).
+    /// `d x_N / d (u_0, …, u_{N-1})` (5×mN for m controls per step, columns step by step).
     pub d_controls: DMatrix<f64>,
 }
 
@@ -55,7 +61,18 @@ impl<L: SpringLaw> Slip<L> {
             params,
             law,
             accuracy: Accuracy::default(),
+            actuation: Actuation::default(),
         }
+    }
+
+    pub fn with_actuation(mut self, actuation: Actuation) -> Self {
+        self.actuation = actuation;
+        self
+    }
+
+    /// Controls per step in the `_in` methods: the chart's four and the actuation's extra.
+    pub fn controls_per_step(&self) -> usize {
+        4 + self.actuation.extra()
     }
 
     pub fn with_accuracy(mut self, accuracy: Accuracy) -> Self {
@@ -90,7 +107,7 @@ impl<L: SpringLaw> Slip<L> {
         us: &[Controls<D>],
     ) -> Result<Vec<Apex<D>>, DomainError> {
         let cs: Vec<[D; 4]> = us.iter().map(|u| u.to_array()).collect();
-        self.rn_in(Chart::Angles, x0, &cs)
+        self.rn_with(&Actuation::default(), Chart::Angles, x0, &cs)
     }
 
     /// The records of every step of `r_N` (events, feet, stance samples).
@@ -100,7 +117,7 @@ impl<L: SpringLaw> Slip<L> {
         us: &[Controls<f64>],
     ) -> Result<Vec<StepRecord>, DomainError> {
         let cs: Vec<[f64; 4]> = us.iter().map(|u| u.to_array()).collect();
-        self.records_in(Chart::Angles, x0, &cs)
+        self.records_with(&Actuation::default(), Chart::Angles, x0, &cs)
     }
 
     /// `r_1` with `A = d x_1 / d x_0` and `B = d x_1 / d u_0`, from one dual pass.
@@ -109,19 +126,32 @@ impl<L: SpringLaw> Slip<L> {
         x: &Apex<f64>,
         u: &Controls<f64>,
     ) -> Result<StepJacobian, DomainError> {
-        self.r1_jacobian_in(Chart::Angles, x, &u.to_array())
+        self.r1_jacobian_with(&Actuation::default(), Chart::Angles, x, &u.to_array())
     }
 
-    /// [`Slip::r1_jacobian`] with the controls in `chart` (`B` then is `d x_1 / d c_0`).
+    /// [`Slip::r1_jacobian`] with the controls in `chart` followed by the actuation's (`B`
+    /// then is `d x_1 / d c_0`).
     pub fn r1_jacobian_in(
         &self,
         chart: Chart,
         x: &Apex<f64>,
-        c: &[f64; 4],
+        c: &[f64],
+    ) -> Result<StepJacobian, DomainError> {
+        self.r1_jacobian_with(&self.actuation, chart, x, c)
+    }
+
+    fn r1_jacobian_with(
+        &self,
+        act: &Actuation,
+        chart: Chart,
+        x: &Apex<f64>,
+        c: &[f64],
     ) -> Result<StepJacobian, DomainError> {
         match chart {
-            Chart::Angles => self.r1_jacobian_angles(x, c),
-            Chart::Foot => self.r1_jacobian_seven(chart, x, c),
+            Chart::Angles if act.is_none() => self.r1_jacobian_angles(x, c),
+            _ if act.is_none() => self.r1_jacobian_dirs::<7>(act, chart, x, c),
+            // Every extra control is one more direction: one size for every schedule.
+            _ => self.r1_jacobian_dirs::<{ 7 + MAX_EXTRA }>(act, chart, x, c),
         }
     }
 
@@ -132,7 +162,7 @@ impl<L: SpringLaw> Slip<L> {
     /// `F(R x, phi + a) = R F(x, phi)` at `a = 0` gives the `phi` column
     /// `dF/dphi = (-(y1 - y), -yd1, x1 - x, xd1, 0) + yd dF/dxd - xd dF/dyd`, from the `xd`
     /// and `yd` columns.
-    fn r1_jacobian_angles(&self, x: &Apex<f64>, c: &[f64; 4]) -> Result<StepJacobian, DomainError> {
+    fn r1_jacobian_angles(&self, x: &Apex<f64>, c: &[f64]) -> Result<StepJacobian, DomainError> {
         type D6 = DualSVec64<6>;
         // Directions: xd, yd, z, theta, kc, kd.
         let dx = Apex {
@@ -152,6 +182,7 @@ impl<L: SpringLaw> Slip<L> {
             &self.params,
             &self.law,
             Chart::Angles,
+            &Actuation::default(),
             &dx,
             &dc,
             &self.accuracy,
@@ -160,7 +191,7 @@ impl<L: SpringLaw> Slip<L> {
         .map_err(|leave| DomainError { step: 0, leave })?
         .apex;
         let apex = out.re();
-        let (d_apex, mut d_controls) = unpack(&out, &[(0, 3), (2, 4), (3, 5)]);
+        let (d_apex, mut d_controls) = unpack(&out, 4, &[(0, 3), (2, 4), (3, 5)]);
         // The turn of the final apex about the initial one: no cancellation in x1 - x0.
         let turned = [-(apex.y - x.y), -apex.yd, apex.x - x.x, apex.xd, 0.0];
         for (row, t) in turned.iter().enumerate() {
@@ -173,27 +204,43 @@ impl<L: SpringLaw> Slip<L> {
         })
     }
 
-    /// The Jacobian from seven derivative directions (xd, yd, z and the four controls), the
-    /// `x` and `y` columns following from translation invariance.
-    fn r1_jacobian_seven(
+    /// The Jacobian from `N` derivative directions: xd, yd, z and every control of the step
+    /// (`N` at least `3 +` their number; spare directions stay zero), the `x` and `y` columns
+    /// following from translation invariance.
+    fn r1_jacobian_dirs<const N: usize>(
         &self,
+        act: &Actuation,
         chart: Chart,
         x: &Apex<f64>,
-        c: &[f64; 4],
+        c: &[f64],
     ) -> Result<StepJacobian, DomainError> {
-        type D7 = DualSVec64<7>;
+        type D<const N: usize> = DualSVec64<N>;
+        let m = c.len();
+        if 3 + m > N {
+            return Err(DomainError {
+                step: 0,
+                leave: Leave::InvalidParameter(super::InvalidParameter {
+                    name: "controls",
+                    value: m as f64,
+                    expected: "at most four controls and the actuation's extra ones",
+                }),
+            });
+        }
         let dx = Apex {
-            x: D7::from_re(x.x),
-            xd: D7::from_re(x.xd).derivative(0),
-            y: D7::from_re(x.y),
-            yd: D7::from_re(x.yd).derivative(1),
-            z: D7::from_re(x.z).derivative(2),
+            x: D::<N>::from_re(x.x),
+            xd: D::<N>::from_re(x.xd).derivative(0),
+            y: D::<N>::from_re(x.y),
+            yd: D::<N>::from_re(x.yd).derivative(1),
+            z: D::<N>::from_re(x.z).derivative(2),
         };
-        let dc: [D7; 4] = std::array::from_fn(|i| D7::from_re(c[i]).derivative(3 + i));
+        let dc: Vec<D<N>> = (0..m)
+            .map(|i| D::<N>::from_re(c[i]).derivative(3 + i))
+            .collect();
         let out = step_in(
             &self.params,
             &self.law,
             chart,
+            act,
             &dx,
             &dc,
             &self.accuracy,
@@ -201,7 +248,8 @@ impl<L: SpringLaw> Slip<L> {
         )
         .map_err(|leave| DomainError { step: 0, leave })?
         .apex;
-        let (d_apex, d_controls) = unpack(&out, &[(0, 3), (1, 4), (2, 5), (3, 6)]);
+        let columns: Vec<(usize, usize)> = (0..m).map(|i| (i, 3 + i)).collect();
+        let (d_apex, d_controls) = unpack(&out, m, &columns);
         Ok(StepJacobian {
             apex: out.re(),
             d_apex,
@@ -209,66 +257,112 @@ impl<L: SpringLaw> Slip<L> {
         })
     }
 
-    /// `x_0, …, x_N` with the controls in `chart`.
-    pub fn rn_in<D: DualNum<Primitive = f64> + Copy>(
+    /// `x_0, …, x_N` with each step's controls in `chart`, then the actuation's.
+    pub fn rn_in<D: DualNum<Primitive = f64> + Copy, C: AsRef<[D]>>(
         &self,
         chart: Chart,
         x0: &Apex<D>,
-        cs: &[[D; 4]],
+        cs: &[C],
+    ) -> Result<Vec<Apex<D>>, DomainError> {
+        self.rn_with(&self.actuation, chart, x0, cs)
+    }
+
+    fn rn_with<D: DualNum<Primitive = f64> + Copy, C: AsRef<[D]>>(
+        &self,
+        act: &Actuation,
+        chart: Chart,
+        x0: &Apex<D>,
+        cs: &[C],
     ) -> Result<Vec<Apex<D>>, DomainError> {
         let mut apexes = Vec::with_capacity(cs.len() + 1);
         apexes.push(*x0);
         for (j, c) in cs.iter().enumerate() {
             let x = apexes[j];
-            let next = step_in(&self.params, &self.law, chart, &x, c, &self.accuracy, None)
-                .map_err(|leave| DomainError { step: j, leave })?;
+            let next = step_in(
+                &self.params,
+                &self.law,
+                chart,
+                act,
+                &x,
+                c.as_ref(),
+                &self.accuracy,
+                None,
+            )
+            .map_err(|leave| DomainError { step: j, leave })?;
             apexes.push(next.apex);
         }
         Ok(apexes)
     }
 
-    /// The records of every step with the controls in `chart`.
-    pub fn records_in(
+    /// The records of every step with the controls in `chart`, then the actuation's.
+    pub fn records_in<C: AsRef<[f64]>>(
         &self,
         chart: Chart,
         x0: &Apex<f64>,
-        cs: &[[f64; 4]],
+        cs: &[C],
+    ) -> Result<Vec<StepRecord>, DomainError> {
+        self.records_with(&self.actuation, chart, x0, cs)
+    }
+
+    fn records_with<C: AsRef<[f64]>>(
+        &self,
+        act: &Actuation,
+        chart: Chart,
+        x0: &Apex<f64>,
+        cs: &[C],
     ) -> Result<Vec<StepRecord>, DomainError> {
         let mut out: Vec<StepRecord> = Vec::with_capacity(cs.len());
         let mut x = *x0;
         for (j, c) in cs.iter().enumerate() {
-            let r = record_in(&self.params, &self.law, chart, &x, c, &self.accuracy)
-                .map_err(|leave| DomainError { step: j, leave })?;
+            let r = record_in(
+                &self.params,
+                &self.law,
+                chart,
+                act,
+                &x,
+                c.as_ref(),
+                &self.accuracy,
+            )
+            .map_err(|leave| DomainError { step: j, leave })?;
             x = r.apex;
             out.push(r);
         }
         Ok(out)
     }
 
-    /// `r_N` with its Jacobians with the controls in `chart`.
-    pub fn rn_jacobian_in(
+    /// `r_N` with its Jacobians with the controls in `chart`, then the actuation's.
+    pub fn rn_jacobian_in<C: AsRef<[f64]>>(
         &self,
         chart: Chart,
         x0: &Apex<f64>,
-        cs: &[[f64; 4]],
+        cs: &[C],
+    ) -> Result<ReturnJacobian, DomainError> {
+        self.rn_jacobian_with(&self.actuation, chart, x0, cs)
+    }
+
+    fn rn_jacobian_with<C: AsRef<[f64]>>(
+        &self,
+        act: &Actuation,
+        chart: Chart,
+        x0: &Apex<f64>,
+        cs: &[C],
     ) -> Result<ReturnJacobian, DomainError> {
         let n = cs.len();
+        let m = 4 + act.extra();
         let mut apexes = Vec::with_capacity(n + 1);
         apexes.push(*x0);
         let mut d_apex = ApexJacobian::identity();
-        let mut d_controls = DMatrix::<f64>::zeros(5, 4 * n);
+        let mut d_controls = DMatrix::<f64>::zeros(5, m * n);
         for (j, c) in cs.iter().enumerate() {
             let s = self
-                .r1_jacobian_in(chart, &apexes[j], c)
+                .r1_jacobian_with(act, chart, &apexes[j], c.as_ref())
                 .map_err(|e| DomainError { step: j, ..e })?;
             for k in 0..j {
-                let block = s.d_apex * d_controls.fixed_view::<5, 4>(0, 4 * k);
-                d_controls
-                    .fixed_view_mut::<5, 4>(0, 4 * k)
-                    .copy_from(&block);
+                let block = s.d_apex * d_controls.view((0, m * k), (5, m));
+                d_controls.view_mut((0, m * k), (5, m)).copy_from(&block);
             }
             d_controls
-                .fixed_view_mut::<5, 4>(0, 4 * j)
+                .view_mut((0, m * j), (5, m))
                 .copy_from(&s.d_controls);
             d_apex = s.d_apex * d_apex;
             apexes.push(s.apex);
@@ -288,7 +382,7 @@ impl<L: SpringLaw> Slip<L> {
         us: &[Controls<f64>],
     ) -> Result<ReturnJacobian, DomainError> {
         let cs: Vec<[f64; 4]> = us.iter().map(|u| u.to_array()).collect();
-        self.rn_jacobian_in(Chart::Angles, x0, &cs)
+        self.rn_jacobian_with(&Actuation::default(), Chart::Angles, x0, &cs)
     }
 }
 
@@ -297,12 +391,13 @@ impl<L: SpringLaw> Slip<L> {
 /// unit vectors by translation invariance.
 fn unpack<const N: usize>(
     out: &Apex<DualSVec64<N>>,
+    m: usize,
     controls: &[(usize, usize)],
 ) -> (ApexJacobian, ControlJacobian) {
     let mut d_apex = ApexJacobian::zeros();
     d_apex[(0, 0)] = 1.0;
     d_apex[(2, 2)] = 1.0;
-    let mut d_controls = ControlJacobian::zeros();
+    let mut d_controls = ControlJacobian::zeros(5, m);
     for (row, v) in out.to_array().iter().enumerate() {
         // A component with no dependence on any input carries no derivative vector.
         if let Some(eps) = &v.eps.0 {

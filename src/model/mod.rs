@@ -5,6 +5,7 @@
 //! derivatives) and pure: no IO, no knowledge of specs, problems or solvers. Data flows
 //! `state` → `step` (descent, `stance`, ascent) → `map` (composition and Jacobians).
 
+pub mod actuation;
 pub mod error;
 pub mod map;
 mod nystrom;
@@ -15,6 +16,7 @@ pub mod state;
 pub mod step;
 pub mod tableau;
 
+pub use actuation::{Actuation, ActuationError, Switch};
 pub use error::{DomainError, Event, Leave};
 pub use map::{ReturnJacobian, Slip, StepJacobian};
 pub use params::{InvalidParameter, Params};

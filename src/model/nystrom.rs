@@ -16,11 +16,11 @@
 
 use num_dual::DualNum;
 
-use super::error::{Event, Leave};
+use super::error::Leave;
 use super::spring::SpringLaw;
 use super::stance::{
-    Dynamics, GRAZING, Pass, Root, State, event_rate, event_value, grid_exit, one_step_root,
-    ran_out,
+    Dynamics, GRAZING, Goal, Pass, PhaseSpring, Root, State, event_rate, grid_exit,
+    one_step_root,
 };
 use super::tableau::rkn::{A, B, BP, C, E, E4, EP, EP4, STAGES};
 
@@ -51,11 +51,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     /// The acceleration of eq. (6) at foot-frame position `r`. Inlined into the stage loop:
     /// a call per stage costs a sixth of a domain map's time (callgrind).
     #[inline(always)]
-    fn accel<D: DualNum<Primitive = f64> + Copy>(&self, r: &Vec3<D>, lambda: D) -> Vec3<D> {
+    fn accel<D: DualNum<Primitive = f64> + Copy>(&self, r: &Vec3<D>, lambda: PhaseSpring<D>) -> Vec3<D> {
         let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
         // A product with the reciprocal, as in `rhs`: the real part of a dual evaluation is
         // bit for bit the f64 evaluation.
-        let c = self.law.force(len, lambda, self.params.leg()) * (len * self.params.mass()).recip();
+        let c = lambda.force(self.law, len, self.params.leg()) * (len * self.params.mass()).recip();
         [r[0] * c, r[1] * c, r[2] * c - self.params.gravity()]
     }
 
@@ -67,7 +67,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         v: &Vec3<D>,
         a0: &Vec3<D>,
         h: f64,
-        lambda: D,
+        lambda: PhaseSpring<D>,
     ) -> End<D> {
         let mut k = [[D::zero(); 3]; STAGES];
         k[0] = *a0;
@@ -130,31 +130,32 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     pub(super) fn nystrom_pass<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        lambda: D,
-        event: Event,
+        lambda: PhaseSpring<D>,
+        goal: Goal<D>,
         h: f64,
         limit: usize,
         budget: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
         let leg = self.params.leg();
-        let lam = lambda.re();
+        let (lam, gr) = (lambda.re(), goal.re());
+        let event = goal.event();
         let mut r: Vec3<D> = [y0[0], y0[1], y0[2]];
         let mut v: Vec3<D> = [y0[3], y0[4], y0[5]];
         let mut a = self.accel(&r, lambda);
         let mut err = 0.0;
         let mut g_prev: Option<f64> = None;
         observe(0.0, y0);
-        let ends = |s: &State<f64>| {
-            let crossed = event_value(event, s, leg) >= 0.0;
-            let turned = event == Event::Liftoff && event_value(Event::Bottom, s, leg) < 0.0;
+        let ends = |s: &State<f64>, t: f64| {
+            let crossed = gr.value(s, t) >= 0.0;
+            let turned = gr.length().is_some() && Goal::Bottom.value(s, t) < 0.0;
             (crossed, turned)
         };
         for step in 0..limit {
             let t0 = step as f64 * h;
             let (rr, vr, ar) = (re3(&r), re3(&v), re3(&a));
             let sr = [rr[0], rr[1], rr[2], vr[0], vr[1], vr[2]];
-            let g = event_value(event, &sr, leg);
+            let g = gr.value(&sr, t0);
             // Near the event an evaluation with derivatives steps on reals first (as in
             // `stance::pass`): a step the event replaces costs no dual stages.
             let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + 2.0 * (g - gp) >= 0.0);
@@ -162,7 +163,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             let probe = near
                 .then(|| self.nystrom_step(&rr, &vr, &ar, h, lam))
                 .filter(|e| {
-                    let (c, t) = ends(&e.state());
+                    let (c, t) = ends(&e.state(), t0 + h);
                     c || t
                 });
             let (next, end) = match probe {
@@ -187,15 +188,18 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     time: t0,
                 }));
             }
-            let (crossed, turned) = ends(&s1);
+            let (crossed, turned) = ends(&s1, t0 + h);
             if crossed || turned {
-                let hit = if crossed {
-                    Some(self.nystrom_root(&sr, &ar, h, lam, Root::Event(event), &end))
+                let hit = if let (true, Goal::Time { time, .. }) = (crossed, gr) {
+                    // A time is reached at a known step length.
+                    Some((time - t0).clamp(0.0, h))
+                } else if crossed {
+                    Some(self.nystrom_root(&sr, &ar, h, lam, Root::Goal(gr), &end))
                 } else {
                     let top = self.nystrom_root(&sr, &ar, h, lam, Root::Top, &end);
                     let at_top = self.nystrom_step(&rr, &vr, &ar, top, lam);
-                    (event_value(event, &at_top.state(), leg) >= 0.0)
-                        .then(|| self.nystrom_root(&sr, &ar, top, lam, Root::Event(event), &at_top))
+                    (gr.value(&at_top.state(), t0 + top) >= 0.0)
+                        .then(|| self.nystrom_root(&sr, &ar, top, lam, Root::Goal(gr), &at_top))
                 };
                 if let Some(sigma) = hit {
                     let last = self.nystrom_step(&r, &v, &a, sigma, lambda);
@@ -203,7 +207,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     if !(total <= budget) {
                         return Ok(Pass::Refine(total));
                     }
-                    return self.nystrom_finish(&last, lambda, event, t0 + sigma, total, observe);
+                    return self.nystrom_finish(&last, lambda, goal, t0 + sigma, total, observe);
                 }
             }
             err += end.error;
@@ -212,19 +216,16 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 return Ok(Pass::Refine(err));
             }
             let t1 = t0 + h;
-            if let Some(exit) = grid_exit(&s1, t1, leg) {
+            if let Some(exit) = grid_exit(&s1, t1, leg).or_else(|| gr.guard(&s1, t1)) {
                 return Err(exit);
             }
             let Some(next) = next.filter(|_| !turned) else {
-                return Err(Leave::NoLiftoff {
-                    after: t1,
-                    reason: "the leg compresses again before reaching its rest length",
-                });
+                return Err(gr.turned(t1));
             };
             (r, v, a) = (next.r, next.v, next.a);
             observe(t1, &next.state());
         }
-        Err(ran_out(event, limit as f64 * h))
+        Err(gr.ran_out(limit as f64 * h))
     }
 
     /// The event state from the last step's end: transversality, then one Newton step of the
@@ -232,8 +233,8 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn nystrom_finish<D: DualNum<Primitive = f64> + Copy>(
         &self,
         last: &End<D>,
-        lambda: D,
-        event: Event,
+        lambda: PhaseSpring<D>,
+        goal: Goal<D>,
         time: f64,
         err: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
@@ -243,11 +244,14 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let s1 = y1.map(|x| x.re());
         let f1 = self.rhs(&s1, lambda.re());
         let speed = (self.params.gravity() * leg).sqrt();
-        let (rate, scale) = event_rate(event, &s1, &f1, speed);
+        let (rate, scale) = event_rate(&goal.re(), &s1, &f1, speed);
         if !(rate > GRAZING * scale) {
-            return Err(Leave::Grazing { event, rate });
+            return Err(Leave::Grazing {
+                event: goal.event(),
+                rate,
+            });
         }
-        let dt = -event_value(event, &y1, leg) * rate.recip();
+        let dt = -goal.value(&y1, D::from(time)) * rate.recip();
         let mut y = y1;
         for c in 0..6 {
             y[c] += dt * f1[c];
@@ -264,14 +268,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         s: &State<f64>,
         a0: &Vec3<f64>,
         h: f64,
-        lambda: f64,
+        lambda: PhaseSpring<f64>,
         g: Root,
         end: &End<f64>,
     ) -> f64 {
-        let leg = self.params.leg();
         let value = |s: &State<f64>, a: &Vec3<f64>| {
             let f = [s[3], s[4], s[5], a[0], a[1], a[2]];
-            g.value(s, &f, leg)
+            g.value(s, &f)
         };
         let (r, v) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
         one_step_root(value(s, a0), value(&end.state(), &end.a), h, |sigma| {
@@ -294,11 +297,11 @@ mod tests {
             params: &params,
         };
         let (mut r, mut v) = ([0.3, 0.05, 0.9], [8.0, 0.3, -1.0]);
-        let mut a = d.accel(&r, 18770.0);
+        let mut a = d.accel(&r, PhaseSpring::plain(18770.0));
         let h = 0.3 / n as f64;
         let mut err = 0.0;
         for _ in 0..n {
-            let e = d.nystrom_step(&r, &v, &a, h, 18770.0);
+            let e = d.nystrom_step(&r, &v, &a, h, PhaseSpring::plain(18770.0));
             (r, v, a) = (e.r, e.v, e.a);
             err += e.error;
         }

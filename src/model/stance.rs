@@ -40,6 +40,152 @@ pub type State<D> = [D; 6];
 /// The integrated state: the stance state and the time since the phase started.
 type Extended<D> = [D; 7];
 
+/// The leg spring of a phase: the modulation parameter `lambda` and, from a rest-length change
+/// at bottom on (`actuation`), the length `shift` of the actuator in series with the spring,
+/// whose force is then `f_lambda(|r| - shift)`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PhaseSpring<D> {
+    pub lambda: D,
+    pub shift: Option<D>,
+}
+
+impl<D: DualNum<Primitive = f64> + Copy> PhaseSpring<D> {
+    /// The paper's spring: modulation `lambda`, rest length `l`.
+    pub fn plain(lambda: D) -> Self {
+        PhaseSpring {
+            lambda,
+            shift: None,
+        }
+    }
+
+    /// The leg force at leg length `r`.
+    #[inline(always)]
+    pub(super) fn force<L: SpringLaw>(&self, law: &L, r: D, leg: f64) -> D {
+        match self.shift {
+            None => law.force(r, self.lambda, leg),
+            Some(s) => law.force(r - s, self.lambda, leg),
+        }
+    }
+
+    pub(super) fn re(&self) -> PhaseSpring<f64> {
+        PhaseSpring {
+            lambda: self.lambda.re(),
+            shift: self.shift.map(|s| s.re()),
+        }
+    }
+}
+
+/// Where a stance phase ends: its event function is negative before and crosses zero upwards.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Goal<D> {
+    /// `r·v = 0`: maximal compression.
+    Bottom,
+    /// `|r|` reaches the leg's rest length (`l`, or `l + dl` after a rest-length change).
+    Liftoff(D),
+    /// Schedule switch `name` (`actuation`) when `|r|` reaches `length` from below.
+    Length { length: D, name: &'static str },
+    /// Schedule switch `name` when the phase has lasted `time`; the leg must not reach its
+    /// rest length `guard` first.
+    Time {
+        time: D,
+        guard: f64,
+        name: &'static str,
+    },
+}
+
+impl<D: DualNum<Primitive = f64> + Copy> Goal<D> {
+    pub fn event(&self) -> Event {
+        match self {
+            Goal::Bottom => Event::Bottom,
+            Goal::Liftoff(_) => Event::Liftoff,
+            _ => Event::Switch,
+        }
+    }
+
+    pub(super) fn re(&self) -> Goal<f64> {
+        match *self {
+            Goal::Bottom => Goal::Bottom,
+            Goal::Liftoff(l) => Goal::Liftoff(l.re()),
+            Goal::Length { length, name } => Goal::Length {
+                length: length.re(),
+                name,
+            },
+            Goal::Time { time, guard, name } => Goal::Time {
+                time: time.re(),
+                guard,
+                name,
+            },
+        }
+    }
+
+    /// A leg-length goal, which the leg misses if it turns back (`r·v < 0`) first.
+    pub(super) fn length(&self) -> Option<D> {
+        match *self {
+            Goal::Liftoff(l) | Goal::Length { length: l, .. } => Some(l),
+            _ => None,
+        }
+    }
+
+    /// The event function at foot-frame state `s` (its first six components) and phase
+    /// time `t`.
+    #[inline]
+    pub(crate) fn value(&self, s: &[D], t: D) -> D {
+        match *self {
+            Goal::Bottom => s[0] * s[3] + s[1] * s[4] + s[2] * s[5],
+            Goal::Liftoff(l) | Goal::Length { length: l, .. } => {
+                (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] - l * l) * 0.5
+            }
+            Goal::Time { time, .. } => t - time,
+        }
+    }
+}
+
+impl Goal<f64> {
+    /// The exit of a phase that ran out of steps without its event, `after` seconds in.
+    pub(super) fn ran_out(&self, after: f64) -> Leave {
+        match *self {
+            Goal::Bottom => Leave::NoBottom { after },
+            Goal::Liftoff(_) => Leave::NoLiftoff {
+                after,
+                reason: "the leg never returns to its rest length",
+            },
+            Goal::Length { name, .. } | Goal::Time { name, .. } => Leave::SwitchUnreached {
+                control: name,
+                after,
+                reason: "the stance never reaches it",
+            },
+        }
+    }
+
+    /// The exit of a length goal the leg turned back from, `after` seconds in.
+    pub(super) fn turned(&self, after: f64) -> Leave {
+        match *self {
+            Goal::Length { name, .. } => Leave::SwitchUnreached {
+                control: name,
+                after,
+                reason: "the leg compresses again before it re-extends that far",
+            },
+            _ => Leave::NoLiftoff {
+                after,
+                reason: "the leg compresses again before reaching its rest length",
+            },
+        }
+    }
+
+    /// A time goal's exit where the leg reached its rest length at grid state `s` first.
+    pub(super) fn guard(&self, s: &[f64], after: f64) -> Option<Leave> {
+        let Goal::Time { time, guard, name } = *self else {
+            return None;
+        };
+        let r2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+        (r2 >= guard * guard).then_some(Leave::SwitchAfterLiftoff {
+            control: name,
+            remaining: time - after,
+            after,
+        })
+    }
+}
+
 /// An observer of the grid states of a phase: time since the phase start, state.
 pub type PhaseObserver<'a, D> = &'a mut dyn FnMut(f64, &State<D>);
 
@@ -204,11 +350,11 @@ pub(super) const NON_FINITE_RETRIES: u32 = 3;
 impl<L: SpringLaw> Dynamics<'_, L> {
     /// Eq. (6) in time: velocity and acceleration.
     #[inline]
-    pub fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, s: &State<D>, lambda: D) -> State<D> {
+    pub fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, s: &State<D>, lambda: PhaseSpring<D>) -> State<D> {
         let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
         // A product with the reciprocal, not a quotient: num-dual divides that way, so the
         // real part of a dual evaluation is bit for bit the f64 evaluation.
-        let c = self.law.force(r, lambda, self.params.leg()) * (r * self.params.mass()).recip();
+        let c = lambda.force(self.law, r, self.params.leg()) * (r * self.params.mass()).recip();
         [
             s[3],
             s[4],
@@ -221,12 +367,12 @@ impl<L: SpringLaw> Dynamics<'_, L> {
 
     /// Eq. (6) in Sundman's variable: `d/ds = (|r| / l) d/dt`, with `dt/ds` last.
     #[inline]
-    fn rhs_s<D: DualNum<Primitive = f64> + Copy>(&self, y: &Extended<D>, lambda: D) -> Extended<D> {
+    fn rhs_s<D: DualNum<Primitive = f64> + Copy>(&self, y: &Extended<D>, lambda: PhaseSpring<D>) -> Extended<D> {
         let leg = self.params.leg();
         let r = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
         let w = r * leg.recip();
         // (|r| / l) f(r) r / (m |r|) = f(r) r / (m l): the Sundman factor cancels the 1/|r|.
-        let c = self.law.force(r, lambda, leg) * (self.params.mass() * leg).recip();
+        let c = lambda.force(self.law, r, leg) * (self.params.mass() * leg).recip();
         [
             y[3] * w,
             y[4] * w,
@@ -245,7 +391,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         &self,
         y: &Extended<D>,
         h: f64,
-        lambda: D,
+        lambda: PhaseSpring<D>,
     ) -> (Extended<D>, Embedded) {
         let mut k = [[D::zero(); 7]; STAGES];
         for i in 0..STAGES {
@@ -331,13 +477,14 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     pub fn phase<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        lambda: D,
-        event: Event,
+        lambda: PhaseSpring<D>,
+        goal: Goal<D>,
         budget: f64,
         acc: &Accuracy,
         observe: Option<PhaseObserver<'_, D>>,
     ) -> Result<(State<D>, D, f64), Leave> {
-        let (y0r, lam) = (y0.map(|v| v.re()), lambda.re());
+        let (y0r, lam, gr) = (y0.map(|v| v.re()), lambda.re(), goal.re());
+        let event = goal.event();
         // The search runs on real numbers, whose passes are the real parts of the caller's.
         // A dual caller tries the first grid in its own scalar (most phases meet their budget
         // there), and otherwise takes the grid the search accepts, once: its failed passes
@@ -345,26 +492,26 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         // figures only, never on the hot path).
         let result = match observe {
             None if D::NDERIV == 0 => {
-                let (_, (y, t, err)) = self.search(&y0r, lam, event, budget, acc)?;
+                let (_, (y, t, err)) = self.search(&y0r, lam, gr, budget, acc)?;
                 Pass::Event(y.map(D::from), D::from(t), err)
             }
             None => match self.run(
                 self.first(lam, acc),
                 y0,
                 lambda,
-                event,
+                goal,
                 budget,
                 &mut |_, _| {},
             )? {
                 Pass::Event(y, t, err) => Pass::Event(y, t, err),
                 _ => {
-                    let (grid, _) = self.search(&y0r, lam, event, budget, acc)?;
-                    self.run(grid, y0, lambda, event, budget, &mut |_, _| {})?
+                    let (grid, _) = self.search(&y0r, lam, gr, budget, acc)?;
+                    self.run(grid, y0, lambda, goal, budget, &mut |_, _| {})?
                 }
             },
             Some(obs) => {
-                let (grid, _) = self.search(&y0r, lam, event, budget, acc)?;
-                self.run(grid, y0, lambda, event, budget, obs)?
+                let (grid, _) = self.search(&y0r, lam, gr, budget, acc)?;
+                self.run(grid, y0, lambda, goal, budget, obs)?
             }
         };
         match result {
@@ -380,10 +527,10 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     }
 
     /// The first grid the resolution rule tries.
-    fn first(&self, lambda: f64, acc: &Accuracy) -> Grid {
+    fn first(&self, lambda: PhaseSpring<f64>, acc: &Accuracy) -> Grid {
         let n = acc.nystrom_steps();
         Grid::Time {
-            h: self.quarter(lambda) / n,
+            h: self.quarter(lambda.lambda) / n,
             limit: (PHASE_QUARTERS * n) as usize,
         }
     }
@@ -393,16 +540,16 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         &self,
         grid: Grid,
         y0: &State<D>,
-        lambda: D,
-        event: Event,
+        lambda: PhaseSpring<D>,
+        goal: Goal<D>,
         budget: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
         match grid {
             Grid::Time { h, limit } => {
-                self.nystrom_pass(y0, lambda, event, h, limit, budget, observe)
+                self.nystrom_pass(y0, lambda, goal, h, limit, budget, observe)
             }
-            Grid::Sundman { h, limit } => self.pass(y0, lambda, event, h, limit, budget, observe),
+            Grid::Sundman { h, limit } => self.pass(y0, lambda, goal, h, limit, budget, observe),
         }
     }
 
@@ -412,12 +559,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn search(
         &self,
         y0: &State<f64>,
-        lambda: f64,
-        event: Event,
+        lambda: PhaseSpring<f64>,
+        goal: Goal<f64>,
         budget: f64,
         acc: &Accuracy,
     ) -> Result<(Grid, (State<f64>, f64, f64)), Leave> {
-        let quarter = self.quarter(lambda);
+        let event = goal.event();
+        let quarter = self.quarter(lambda.lambda);
         // Equal steps in time first (`nystrom`): cheapest wherever the leg stays long.
         let mut n = acc.nystrom_steps();
         for _ in 0..NYSTROM_PASSES {
@@ -425,7 +573,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 h: quarter / n,
                 limit: (PHASE_QUARTERS * n) as usize,
             };
-            match self.run(grid, y0, lambda, event, budget, &mut |_, _| {})? {
+            match self.run(grid, y0, lambda, goal, budget, &mut |_, _| {})? {
                 Pass::Event(y, t, err) => return Ok((grid, (y, t, err))),
                 Pass::Refine(err) => {
                     // The estimate scales as h^8, as in Sundman time below. A phase that
@@ -454,7 +602,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 h: quarter / n,
                 limit: (PHASE_QUARTERS * n) as usize,
             };
-            match self.run(grid, y0, lambda, event, budget, &mut |_, _| {})? {
+            match self.run(grid, y0, lambda, goal, budget, &mut |_, _| {})? {
                 Pass::Event(y, t, err) => return Ok((grid, (y, t, err))),
                 Pass::Refine(err) => {
                     estimate = err;
@@ -487,29 +635,30 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn pass<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        lambda: D,
-        event: Event,
+        lambda: PhaseSpring<D>,
+        goal: Goal<D>,
         h: f64,
         limit: usize,
         budget: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
         let leg = self.params.leg();
-        let lam = lambda.re();
+        let (lam, gr) = (lambda.re(), goal.re());
+        let event = goal.event();
         let mut y: Extended<D> = [y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], D::zero()];
         let mut err = 0.0;
         let mut g_prev: Option<f64> = None;
         observe(0.0, &head(&y));
-        // The liftoff phase may turn back (|r| has a maximum below l) within a step: the
-        // event is then missed unless that maximum is looked at.
+        // A phase to a leg length may turn back (|r| has a maximum below it) within a step:
+        // the event is then missed unless that maximum is looked at.
         let ends = |yr: &Extended<f64>| {
-            let crossed = event_value(event, yr, leg) >= 0.0;
-            let turned = event == Event::Liftoff && event_value(Event::Bottom, yr, leg) < 0.0;
+            let crossed = gr.value(yr, yr[6]) >= 0.0;
+            let turned = gr.length().is_some() && Goal::Bottom.value(yr, yr[6]) < 0.0;
             (crossed, turned)
         };
         for _ in 0..limit {
             let yre = y.map(|v| v.re());
-            let g = event_value(event, &yre, leg);
+            let g = gr.value(&yre, yre[6]);
             // Within two steps of the event (at the rate of the last one), an evaluation with
             // derivatives takes the step on real numbers first: a step that reaches the event
             // is replaced by a shortened one, and its dual stages would be wasted. The real
@@ -534,13 +683,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             let (crossed, turned) = ends(&yr);
             if crossed || turned {
                 let hit = if crossed {
-                    Some(self.root(&yre, h, lam, Root::Event(event)))
+                    Some(self.root(&yre, h, lam, Root::Goal(gr)))
                 } else {
                     // The leg's longest length within the step, where r·v = 0.
                     let top = self.root(&yre, h, lam, Root::Top);
                     let (at_top, _) = self.rk_step(&yre, top, lam);
-                    (event_value(event, &at_top, leg) >= 0.0)
-                        .then(|| self.root(&yre, top, lam, Root::Event(event)))
+                    (gr.value(&at_top, at_top[6]) >= 0.0)
+                        .then(|| self.root(&yre, top, lam, Root::Goal(gr)))
                 };
                 if let Some(sigma) = hit {
                     let (last, k) = self.rk_step(&y, sigma, lambda);
@@ -548,7 +697,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     if !(total <= budget) {
                         return Ok(Pass::Refine(total));
                     }
-                    return self.finish(&last, lambda, event, total, observe);
+                    return self.finish(&last, lambda, goal, total, observe);
                 }
             }
             err += e;
@@ -556,20 +705,17 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             if !(err <= budget) {
                 return Ok(Pass::Refine(err));
             }
-            if let Some(exit) = grid_exit(&yr, yr[6], leg) {
+            if let Some(exit) = grid_exit(&yr, yr[6], leg).or_else(|| gr.guard(&yr, yr[6])) {
                 return Err(exit);
             }
             // Without a crossing or a turn the step was taken in the caller's scalar.
             let Some(next) = next.filter(|_| !turned) else {
-                return Err(Leave::NoLiftoff {
-                    after: yr[6],
-                    reason: "the leg compresses again before reaching its rest length",
-                });
+                return Err(gr.turned(yr[6]));
             };
             y = next;
             observe(yr[6], &head(&y));
         }
-        Err(ran_out(event, y[6].re()))
+        Err(gr.ran_out(y[6].re()))
     }
 
     /// The event state from the state `y1` at the located root: transversality, then one
@@ -577,24 +723,25 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn finish<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y1: &Extended<D>,
-        lambda: D,
-        event: Event,
+        lambda: PhaseSpring<D>,
+        goal: Goal<D>,
         err: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
         let leg = self.params.leg();
+        let event = goal.event();
         let y1r = y1.map(|v| v.re());
         let dy = self.rhs_s(&y1r, lambda.re());
         let s1 = head(&y1r);
         let speed = (self.params.gravity() * leg).sqrt();
-        let (rate, scale) = event_rate(event, &s1, &self.rhs(&s1, lambda.re()), speed);
+        let (rate, scale) = event_rate(&goal.re(), &s1, &self.rhs(&s1, lambda.re()), speed);
         // The crossing must be upward and transversal: a rate that vanishes is a graze, and
         // only then (the event time's derivative would be unbounded).
         if !(rate > GRAZING * scale) {
             return Err(Leave::Grazing { event, rate });
         }
         // The rate in `s` is the rate in time times dt/ds.
-        let ds = -event_value(event, y1, leg) * (rate * dy[6]).recip();
+        let ds = -goal.value(y1, y1[6]) * (rate * dy[6]).recip();
         let mut y = *y1;
         for c in 0..7 {
             y[c] += ds * dy[c];
@@ -623,9 +770,8 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     /// `g(y) < 0 <= g(step(y, h))`: Newton on the one-step map (each iterate is one step of
     /// the scheme, so the root is that of the very map integrated), with the rate of `g`
     /// along the flow as slope, safeguarded by bisection.
-    fn root(&self, y: &Extended<f64>, h: f64, lambda: f64, g: Root) -> f64 {
-        let leg = self.params.leg();
-        let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, lambda), leg);
+    fn root(&self, y: &Extended<f64>, h: f64, lambda: PhaseSpring<f64>, g: Root) -> f64 {
+        let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, lambda));
         let (g0, d0) = value(y);
         let (g1, d1) = value(&self.rk_step(y, h, lambda).0);
         one_step_root((g0, d0), (g1, d1), h, |s| {
@@ -692,38 +838,27 @@ pub(super) fn grid_exit(s: &[f64], time: f64, leg: f64) -> Option<Leave> {
     })
 }
 
-/// The exit of a phase that ran out of steps without its event, `after` seconds in.
-pub(super) fn ran_out(event: Event, after: f64) -> Leave {
-    match event {
-        Event::Bottom => Leave::NoBottom { after },
-        _ => Leave::NoLiftoff {
-            after,
-            reason: "the leg never returns to its rest length",
-        },
-    }
-}
-
 /// A function whose root within a step is sought, with its rate along the flow in `s`.
 #[derive(Clone, Copy)]
 pub(super) enum Root {
-    Event(Event),
+    Goal(Goal<f64>),
     /// `-(r·v)`: the leg's longest length.
     Top,
 }
 
 impl Root {
-    /// Value and rate at state `y` (`xh, yh, z, xd, yd, zd`, perhaps more) whose derivative
-    /// along the flow is `f`.
-    pub(super) fn value(self, y: &[f64], f: &[f64], leg: f64) -> (f64, f64) {
-        // d(r·v)/ds = r'·v + r·v'; d(|r|² - l²)/2/ds = r·r'.
+    /// Value and rate at state `y` (`xh, yh, z, xd, yd, zd`, and in Sundman time `t`) whose
+    /// derivative along the flow is `f`.
+    pub(super) fn value(self, y: &[f64], f: &[f64]) -> (f64, f64) {
+        // d(r·v)/ds = r'·v + r·v'; d(|r|² - l²)/2/ds = r·r'; d(t - time)/ds = dt/ds.
         let rv = y[0] * y[3] + y[1] * y[4] + y[2] * y[5];
         let drv = f[0] * y[3] + f[1] * y[4] + f[2] * y[5] + y[0] * f[3] + y[1] * f[4] + y[2] * f[5];
         match self {
-            Root::Event(Event::Bottom) => (rv, drv),
-            Root::Event(_) => (
-                event_value(Event::Liftoff, y, leg),
-                y[0] * f[0] + y[1] * f[1] + y[2] * f[2],
-            ),
+            Root::Goal(Goal::Bottom) => (rv, drv),
+            Root::Goal(g @ (Goal::Liftoff(_) | Goal::Length { .. })) => {
+                (g.value(y, 0.0), y[0] * f[0] + y[1] * f[1] + y[2] * f[2])
+            }
+            Root::Goal(g @ Goal::Time { .. }) => (g.value(y, y[6]), f[6]),
             Root::Top => (-rv, -drv),
         }
     }
@@ -769,34 +904,26 @@ fn head<D: Copy>(y: &Extended<D>) -> State<D> {
     [y[0], y[1], y[2], y[3], y[4], y[5]]
 }
 
-/// The event function of a phase, negative before the event and crossing zero upwards.
-#[inline]
-pub(crate) fn event_value<D: DualNum<Primitive = f64> + Copy>(
-    event: Event,
-    s: &[D],
-    leg: f64,
-) -> D {
-    match event {
-        // Bottom: r·v = 0 (maximal compression).
-        Event::Bottom => s[0] * s[3] + s[1] * s[4] + s[2] * s[5],
-        // Liftoff: |r|² = l².
-        _ => (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] - leg * leg) * 0.5,
-    }
-}
-
 /// Time derivative of the event function along the flow, with its natural scale for the
 /// grazing test (`speed` is the model's natural speed `sqrt(g l)`: a liftoff whose radial
 /// speed vanishes grazes even when the body is nearly at rest).
-pub(super) fn event_rate(event: Event, s: &State<f64>, ds: &State<f64>, speed: f64) -> (f64, f64) {
+pub(super) fn event_rate(
+    goal: &Goal<f64>,
+    s: &State<f64>,
+    ds: &State<f64>,
+    speed: f64,
+) -> (f64, f64) {
     let rv = s[0] * ds[0] + s[1] * ds[1] + s[2] * ds[2];
     let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
     let v2 = s[3] * s[3] + s[4] * s[4] + s[5] * s[5];
-    match event {
-        Event::Bottom => {
+    match goal {
+        Goal::Bottom => {
             let ra = s[0] * ds[3] + s[1] * ds[4] + s[2] * ds[5];
             let a = (ds[3] * ds[3] + ds[4] * ds[4] + ds[5] * ds[5]).sqrt();
             (v2 + ra, v2 + r * a)
         }
+        // A time never grazes: it runs at unit rate.
+        Goal::Time { .. } => (1.0, 1.0),
         _ => (rv, r * v2.sqrt().max(speed)),
     }
 }

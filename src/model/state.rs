@@ -159,7 +159,7 @@ impl Chart {
     /// The touchdown leg of controls `c` for leg length `l`.
     pub fn leg<D: DualNum<Primitive = f64> + Copy>(
         self,
-        c: &[D; 4],
+        c: &[D],
         l: f64,
     ) -> Result<Leg<D>, super::Leave> {
         match self {
@@ -190,12 +190,13 @@ impl Chart {
         }
     }
 
-    /// Convert values in this chart to the paper's angles `(theta, phi, kc, kd)`, in their
+    /// Convert values in this chart (the first four of `c`) to the paper's angles
+    /// `(theta, phi, kc, kd)`, in their
     /// normal form: `(theta, phi)` and `(-theta, phi + pi)` (or either plus whole turns) are
     /// the same leg, which is reported with `theta` in `[0, pi]` and `phi` in `(-pi, pi]`
     /// (continuation may wind the angle chart's unknowns anywhere). At `fx = fy = 0` the
     /// azimuth is undefined and reported as 0.
-    pub fn to_angles(self, c: &[f64; 4], l: f64) -> [f64; 4] {
+    pub fn to_angles(self, c: &[f64], l: f64) -> [f64; 4] {
         match self {
             Chart::Angles => {
                 let mut theta = wrap_angle(c[0]);

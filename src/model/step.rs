@@ -10,10 +10,11 @@
 use num_dual::DualNum;
 use serde::Serialize;
 
+use super::actuation::{Actuation, MAX_SWITCHES, REST_LENGTH_NAME, SWITCH_NAMES, Switch};
 use super::error::{Event, Leave};
-use super::params::{Params, finite, positive};
+use super::params::{InvalidParameter, Params, finite, positive};
 use super::spring::SpringLaw;
-use super::stance::{Accuracy, Dynamics, GRAZING, State};
+use super::stance::{Accuracy, COLLAPSE, Dynamics, GRAZING, Goal, PhaseSpring, State};
 use super::state::{Apex, Chart, Controls};
 
 /// The body at an event: time since the step's initial apex, inertial position and velocity.
@@ -43,6 +44,8 @@ pub struct Step<D> {
     pub foot: [D; 2],
     pub touchdown: BodyState<D>,
     pub bottom: BodyState<D>,
+    /// The schedule's switches in order (`actuation`), `None` past the last.
+    pub switches: [Option<BodyState<D>>; MAX_SWITCHES],
     pub liftoff: BodyState<D>,
     /// Time of the final apex since the initial one.
     pub apex_time: D,
@@ -51,7 +54,7 @@ pub struct Step<D> {
 }
 
 /// An observer of a step's stance grid states: the event that started the phase, the time
-/// since it, the foot-frame state.
+/// since it, the foot-frame state. Each phase begins with its state at time 0.
 pub type StepObserver<'a, D> = &'a mut dyn FnMut(Event, f64, &State<D>);
 
 /// A step as simulation and plots need it: events, foot, and stance samples, in `f64`.
@@ -63,6 +66,9 @@ pub struct StepRecord {
     pub foot: [f64; 2],
     pub touchdown: BodyState<f64>,
     pub bottom: BodyState<f64>,
+    /// The schedule's switches in order (`actuation`; none without a schedule).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub switches: Vec<BodyState<f64>>,
     pub liftoff: BodyState<f64>,
     pub apex_time: f64,
     /// Stance grid states of the integrator (compression then decompression), inertial.
@@ -108,7 +114,12 @@ impl StepRecord {
     }
 }
 
-fn check_inputs(x: &Apex<f64>, u: &Controls<f64>) -> Result<(), Leave> {
+fn check_inputs(
+    x: &Apex<f64>,
+    u: &Controls<f64>,
+    act: &Actuation,
+    extra: &[f64],
+) -> Result<(), Leave> {
     finite("apex x", x.x)?;
     finite("apex xd", x.xd)?;
     finite("apex y", x.y)?;
@@ -118,6 +129,21 @@ fn check_inputs(x: &Apex<f64>, u: &Controls<f64>) -> Result<(), Leave> {
     finite("phi", u.phi)?;
     positive("kc", u.kc)?;
     positive("kd", u.kd)?;
+    if extra.len() != act.extra() {
+        return Err(InvalidParameter {
+            name: "controls",
+            value: (4 + extra.len()) as f64,
+            expected: "four controls and one more per extra actuation control",
+        }
+        .into());
+    }
+    for (name, v) in act.names().into_iter().zip(extra) {
+        if name == REST_LENGTH_NAME {
+            finite(name, *v)?;
+        } else {
+            positive(name, *v)?;
+        }
+    }
     Ok(())
 }
 
@@ -136,16 +162,28 @@ where
     L: SpringLaw,
 {
     let c = [u.theta, u.phi, u.kc, u.kd];
-    step_in(params, law, Chart::Angles, x, &c, acc, observe)
+    step_in(
+        params,
+        law,
+        Chart::Angles,
+        &Actuation::default(),
+        x,
+        &c,
+        acc,
+        observe,
+    )
 }
 
-/// `r_1` with the controls of a step given in `chart` (see [`Chart`]).
+/// `r_1` with the controls of a step given in `chart` (see [`Chart`]) followed by the
+/// actuation's extra controls (see [`Actuation`]): `c` holds `4 + act.extra()` numbers.
+#[allow(clippy::too_many_arguments)]
 pub fn step_in<D, L>(
     params: &Params,
     law: &L,
     chart: Chart,
+    act: &Actuation,
     x: &Apex<D>,
-    c: &[D; 4],
+    c: &[D],
     acc: &Accuracy,
     mut observe: Option<StepObserver<'_, D>>,
 ) -> Result<Step<D>, Leave>
@@ -153,10 +191,20 @@ where
     D: DualNum<Primitive = f64> + Copy,
     L: SpringLaw,
 {
-    let angles = chart.to_angles(&c.map(|v| v.re()), params.leg());
-    check_inputs(&x.re(), &Controls::from_array(angles))?;
+    if c.len() < 4 {
+        return Err(InvalidParameter {
+            name: "controls",
+            value: c.len() as f64,
+            expected: "at least the chart's four controls",
+        }
+        .into());
+    }
+    let (base, extra) = (&c[..4], &c[4..]);
+    let angles = chart.to_angles(&[c[0].re(), c[1].re(), c[2].re(), c[3].re()], params.leg());
+    let extra_re: Vec<f64> = extra.iter().map(|v| v.re()).collect();
+    check_inputs(&x.re(), &Controls::from_array(angles), act, &extra_re)?;
     let (l, g) = (params.leg(), params.gravity());
-    let leg = chart.leg(c, l)?;
+    let leg = chart.leg(base, l)?;
     let (kc, kd) = (c[2], c[3]);
 
     // Descent: touchdown when z = l cos(theta).
@@ -192,33 +240,38 @@ where
     }
 
     let dynamics = Dynamics { law, params };
-    // Compression with kc until bottom, then decompression with kd until liftoff, each phase
-    // with half the step's error budget. The estimate overstates the error twenty to a
-    // hundred times wherever it was measured (docs/theory.md): that is the room for the growth
-    // of the compression's error through decompression and the ascent.
+    // Compression with kc until bottom, then decompression with kd (and the schedule's later
+    // stiffnesses) until liftoff, compression and decompression each with half the step's
+    // error budget. The estimate overstates the error twenty to a hundred times wherever it
+    // was measured (docs/theory.md): that is the room for the growth of the compression's
+    // error through decompression and the ascent.
     let budget = acc.tolerance * 0.5;
-    let (y_b, t_c, e_c) = match observe.as_deref_mut() {
-        Some(obs) => dynamics.phase(
-            &y_td,
-            kc,
-            Event::Bottom,
-            budget,
-            acc,
-            Some(&mut |t, s| obs(Event::Touchdown, t, s)),
-        ),
-        None => dynamics.phase(&y_td, kc, Event::Bottom, budget, acc, None),
-    }?;
-    let (y_lo, t_d, e_d) = match observe {
-        Some(obs) => dynamics.phase(
-            &y_b,
-            kd,
-            Event::Liftoff,
-            budget,
-            acc,
-            Some(&mut |t, s| obs(Event::Bottom, t, s)),
-        ),
-        None => dynamics.phase(&y_b, kd, Event::Liftoff, budget, acc, None),
-    }?;
+    let mut phase = |y0: &State<D>,
+                     spring: PhaseSpring<D>,
+                     goal: Goal<D>,
+                     start: Event,
+                     budget: f64| {
+        match observe.as_deref_mut() {
+            Some(obs) => dynamics.phase(
+                y0,
+                spring,
+                goal,
+                budget,
+                acc,
+                Some(&mut |t, s| obs(start, t, s)),
+            ),
+            None => dynamics.phase(y0, spring, goal, budget, acc, None),
+        }
+    };
+    let (y_b, t_c, e_c) = phase(
+        &y_td,
+        PhaseSpring::plain(kc),
+        Goal::Bottom,
+        Event::Touchdown,
+        budget,
+    )?;
+    let (decompression, t_d, e_d) = decompress(&mut phase, params, act, &y_b, kd, extra, budget)?;
+    let y_lo = decompression.liftoff;
     let zd = y_lo[5];
     if !(zd.re() > 0.0) {
         return Err(Leave::NoApex {
@@ -238,6 +291,10 @@ where
     let touchdown = inertial(&y_td, t_td);
     let bottom = inertial(&y_b, t_b);
     let liftoff = inertial(&y_lo, t_lo);
+    let mut switches = [None; MAX_SWITCHES];
+    for (out, (s, t)) in switches.iter_mut().zip(decompression.switches) {
+        *out = Some(inertial(&s, t_b + t));
+    }
     let apex = Apex {
         x: liftoff.pos[0] + y_lo[3] * t_up,
         xd: y_lo[3],
@@ -250,10 +307,121 @@ where
         foot,
         touchdown,
         bottom,
+        switches,
         liftoff,
         apex_time: t_lo + t_up,
         error: e_c + e_d,
     })
+}
+
+/// The states a decompression reached: each schedule switch (foot frame, time since bottom)
+/// and liftoff.
+struct Decompression<D> {
+    switches: Vec<(State<D>, D)>,
+    liftoff: State<D>,
+}
+
+/// Decompression from the bottom state `y_b`: `kd` until the first switch, each switch's stiffness until the next, the last until
+/// liftoff at the rest length, which a rest-length change `dl` moves to `l + dl` from bottom
+/// on. Returns the states, the duration since bottom and the error estimate.
+#[allow(clippy::too_many_arguments)]
+fn decompress<D, F>(
+    phase: &mut F,
+    params: &Params,
+    act: &Actuation,
+    y_b: &State<D>,
+    kd: D,
+    extra: &[D],
+    budget: f64,
+) -> Result<(Decompression<D>, D, f64), Leave>
+where
+    D: DualNum<Primitive = f64> + Copy,
+    F: FnMut(&State<D>, PhaseSpring<D>, Goal<D>, Event, f64) -> Result<(State<D>, D, f64), Leave>,
+{
+    let l = params.leg();
+    let r_b = (y_b[0] * y_b[0] + y_b[1] * y_b[1] + y_b[2] * y_b[2]).sqrt();
+    let shift = act.rest_length_index().map(|i| extra[i]);
+    let rest = match shift {
+        Some(dl) => {
+            let rest = dl + l;
+            let reason = if !(r_b.re() - dl.re() > COLLAPSE * l) {
+                Some("the actuator would be longer than the leg at bottom")
+            } else if !(rest.re() > r_b.re()) {
+                Some("the new rest length is no longer than the leg at bottom")
+            } else {
+                None
+            };
+            if let Some(reason) = reason {
+                return Err(Leave::RestLength {
+                    dl: dl.re(),
+                    bottom: r_b.re(),
+                    rest: rest.re(),
+                    reason,
+                });
+            }
+            rest
+        }
+        None => D::from(l),
+    };
+    let n = act.switches().len();
+    // Without a schedule the one decompression phase has the budget it always had; a
+    // schedule shares it among its phases.
+    let share = budget / (n + 1) as f64;
+    let mut y = *y_b;
+    let mut elapsed = D::zero();
+    let mut err = 0.0;
+    let mut start = Event::Bottom;
+    let mut stiffness = kd;
+    let mut previous = "kd";
+    let mut switches = Vec::with_capacity(n);
+    for (i, sw) in act.switches().iter().enumerate() {
+        let name = SWITCH_NAMES[i];
+        let r = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
+        let goal = match *sw {
+            Switch::Extension { fraction } => {
+                let length = r_b + (rest - r_b) * fraction;
+                if !(length.re() > r.re()) {
+                    return Err(Leave::SwitchOutOfOrder {
+                        control: name,
+                        previous,
+                    });
+                }
+                Goal::Length { length, name }
+            }
+            Switch::After { time } => {
+                let remaining = -elapsed + time;
+                if !(remaining.re() > 0.0) {
+                    return Err(Leave::SwitchOutOfOrder {
+                        control: name,
+                        previous,
+                    });
+                }
+                Goal::Time {
+                    time: remaining,
+                    guard: rest.re(),
+                    name,
+                }
+            }
+        };
+        let spring = PhaseSpring {
+            lambda: stiffness,
+            shift,
+        };
+        let (next, t, e) = phase(&y, spring, goal, start, share)?;
+        elapsed += t;
+        err += e;
+        y = next;
+        switches.push((y, elapsed));
+        start = Event::Switch;
+        stiffness = extra[i];
+        previous = name;
+    }
+    let spring = PhaseSpring {
+        lambda: stiffness,
+        shift,
+    };
+    let (liftoff, t, e) = phase(&y, spring, Goal::Liftoff(rest), start, share)?;
+    Ok((Decompression { switches, liftoff }, elapsed + t, err + e))
 }
 
 /// `r_1` on values, with the full record of the step (events, foot, stance samples).
@@ -264,16 +432,25 @@ pub fn record<L: SpringLaw>(
     u: &Controls<f64>,
     acc: &Accuracy,
 ) -> Result<StepRecord, Leave> {
-    record_in(params, law, Chart::Angles, x, &u.to_array(), acc)
+    record_in(
+        params,
+        law,
+        Chart::Angles,
+        &Actuation::default(),
+        x,
+        &u.to_array(),
+        acc,
+    )
 }
 
-/// [`record`] with the controls in `chart`.
+/// [`record`] with the controls in `chart`, followed by the actuation's extra controls.
 pub fn record_in<L: SpringLaw>(
     params: &Params,
     law: &L,
     chart: Chart,
+    act: &Actuation,
     x: &Apex<f64>,
-    c: &[f64; 4],
+    c: &[f64],
     acc: &Accuracy,
 ) -> Result<StepRecord, Leave> {
     let mut samples: Vec<(Event, f64, State<f64>)> = Vec::new();
@@ -281,18 +458,30 @@ pub fn record_in<L: SpringLaw>(
         params,
         law,
         chart,
+        act,
         x,
         c,
         acc,
         Some(&mut |e, t, y: &State<f64>| samples.push((e, t, *y))),
     )?;
+    let switches: Vec<BodyState<f64>> = s.switches.iter().flatten().copied().collect();
+    // Each phase begins with its state at time 0: the k-th schedule phase starts at the k-th
+    // switch.
+    let mut phase_switch = 0;
     let stance = samples
         .iter()
         .map(|&(e, t, y)| {
-            let t0 = if e == Event::Touchdown {
-                s.touchdown.t
-            } else {
-                s.bottom.t
+            let t0 = match e {
+                Event::Touchdown => s.touchdown.t,
+                Event::Bottom => s.bottom.t,
+                _ => {
+                    if t == 0.0 {
+                        phase_switch += 1;
+                    }
+                    switches
+                        .get(phase_switch.max(1) - 1)
+                        .map_or(s.bottom.t, |b| b.t)
+                }
             };
             BodyState {
                 t: t0 + t,
@@ -301,13 +490,15 @@ pub fn record_in<L: SpringLaw>(
             }
         })
         .collect();
+    let base = [c[0], c[1], c[2], c[3]];
     Ok(StepRecord {
         initial: *x,
-        controls: Controls::from_array(chart.to_angles(c, params.leg())),
+        controls: Controls::from_array(chart.to_angles(&base, params.leg())),
         apex: s.apex,
         foot: s.foot,
         touchdown: s.touchdown,
         bottom: s.bottom,
+        switches,
         liftoff: s.liftoff,
         apex_time: s.apex_time,
         stance,

@@ -114,11 +114,11 @@ fn size(d: &[f64; 5]) -> f64 {
 }
 
 /// The chart controls of every step for scaled unknowns `u`, in any scalar.
-fn controls<D: DualNum<Primitive = f64> + Copy>(m: &TargetMap, u: &[D]) -> Vec<[D; 4]> {
-    let mut cs: Vec<[D; 4]> = m
+fn controls<D: DualNum<Primitive = f64> + Copy>(m: &TargetMap, u: &[D]) -> Vec<Vec<D>> {
+    let mut cs: Vec<Vec<D>> = m
         .reference_controls
         .iter()
-        .map(|c| c.map(D::from))
+        .map(|c| c.iter().copied().map(D::from).collect())
         .collect();
     for (k, unk) in m.unknowns.iter().enumerate() {
         cs[unk.step][unk.index] = u[k] * unk.scale;
@@ -127,7 +127,7 @@ fn controls<D: DualNum<Primitive = f64> + Copy>(m: &TargetMap, u: &[D]) -> Vec<[
 }
 
 /// Synergy residuals at a schedule of chart controls.
-fn residuals<D: DualNum<Primitive = f64> + Copy>(m: &TargetMap, cs: &[[D; 4]]) -> Vec<D> {
+fn residuals<D: DualNum<Primitive = f64> + Copy>(m: &TargetMap, cs: &[Vec<D>]) -> Vec<D> {
     m.problem
         .synergies
         .iter()
@@ -211,7 +211,7 @@ pub fn samples(m: &TargetMap) -> (Vec<Vec<f64>>, Vec<f64>) {
 }
 
 /// A map from one control schedule (chart controls per step) to another.
-type Schedule<'a> = dyn Fn(&[[f64; 4]]) -> Vec<[f64; 4]> + 'a;
+type Schedule<'a> = dyn Fn(&[Vec<f64>]) -> Vec<Vec<f64>> + 'a;
 
 /// The largest distance from the synergies of `schedule(u)` over the samples `us`; `None`
 /// without samples.
@@ -228,11 +228,11 @@ fn worst(m: &TargetMap, us: &[Vec<f64>], norms: &[f64], schedule: &Schedule) -> 
 pub fn decide(m: &TargetMap) -> (bool, bool, bool) {
     let (us, norms) = samples(m);
     let n = m.horizon;
-    let last = m.reference_controls[n - 1];
+    let last = m.reference_controls[n - 1].clone();
     // (u_1, …, u_{N-1}, u*)
     let shifted = worst(m, &us, &norms, &|cs| {
-        let mut out: Vec<[f64; 4]> = cs[1..].to_vec();
-        out.push(last);
+        let mut out: Vec<Vec<f64>> = cs[1..].to_vec();
+        out.push(last.clone());
         out
     });
     // (u_0, u*, …, u*) for any u_0: the samples' first steps are arbitrary offsets (the

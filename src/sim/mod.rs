@@ -105,8 +105,8 @@ pub struct SimStep {
     pub criteria_distance: Option<f64>,
     /// The controls applied, in the paper's angles.
     pub controls: Controls<f64>,
-    /// The same in the problem's chart.
-    pub chart_controls: [f64; 4],
+    /// The same in the problem's chart, followed by the extra actuation controls.
+    pub chart_controls: Vec<f64>,
     /// Time of the start apex since the start of the run.
     pub start_time: f64,
     /// The disturbance added to the apex reached, if any (deltas `x, xd, y, yd, z`).
@@ -296,7 +296,7 @@ impl Simulator {
         let mut x = initial;
         let mut time = 0.0;
         // The schedule being followed, next step first.
-        let mut plan: std::collections::VecDeque<[f64; 4]> = Default::default();
+        let mut plan: std::collections::VecDeque<Vec<f64>> = Default::default();
         for j in 0..steps {
             let planned = policy == Policy::FirstStep || plan.is_empty();
             if planned {
@@ -322,7 +322,7 @@ impl Simulator {
                 });
                 return run;
             };
-            let record = match base.slip.records_in(base.chart, &x, &[c]) {
+            let record = match base.slip.records_in(base.chart, &x, std::slice::from_ref(&c)) {
                 Ok(mut r) if !r.is_empty() => r.remove(0),
                 Ok(_) => {
                     run.stopped = Some(Stopped {
