@@ -160,7 +160,10 @@ fn e1_and_g_are_expressible_as_iterations_of_their_first_step() {
         let s = solve(&map, "y=0.04,xd=-0.01,z=0.003");
         let next = map.at_step(1).unwrap();
         let again = law::solve(&next, &s.apexes[1], &law::config(&next)).unwrap();
-        let want = [s.chart_controls[1].clone(), next.reference_controls[1].clone()];
+        let want = [
+            s.chart_controls[1].clone(),
+            next.reference_controls[1].clone(),
+        ];
         for (got, want) in again.chart_controls.iter().zip(want) {
             for i in 0..4 {
                 assert!(

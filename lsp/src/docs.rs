@@ -198,6 +198,31 @@ pub const CONTROLS: &[(&str, &str, Dim)] = &[
         "the spring parameter during decompression",
         Dim::STIFFNESS,
     ),
+    (
+        "k2",
+        "the spring parameter after the first switch of the decompression schedule (`actuation`)",
+        Dim::STIFFNESS,
+    ),
+    (
+        "k3",
+        "the spring parameter after the second schedule switch (`actuation`)",
+        Dim::STIFFNESS,
+    ),
+    (
+        "k4",
+        "the spring parameter after the third schedule switch (`actuation`)",
+        Dim::STIFFNESS,
+    ),
+    (
+        "k5",
+        "the spring parameter after the fourth schedule switch (`actuation`)",
+        Dim::STIFFNESS,
+    ),
+    (
+        "dl",
+        "the change of the leg's rest length at bottom (`actuation { dl = rest_length }`)",
+        Dim::LENGTH,
+    ),
 ];
 
 /// The functions with their arity.
@@ -206,6 +231,14 @@ pub const FUNCTIONS: &[(&str, &str)] = &[
     (
         "bounded",
         "bounded(start, lower, upper): in a problem's `fit` block, a parameter's start and bounds",
+    ),
+    (
+        "extension",
+        "extension(f): in `actuation`, a schedule switch when the leg has re-extended the fraction f of its bottom compression",
+    ),
+    (
+        "after",
+        "after(t): in `actuation`, a schedule switch the time t after bottom",
     ),
     ("sin", "sin(a): sine of an angle"),
     ("cos", "cos(a): cosine of an angle"),

@@ -27,7 +27,9 @@ const FAST: Duration = Duration::from_millis(50);
 /// `slipc check` says, tests/cli_commands.rs).
 const HOLDS: &[(&str, bool)] = &[
     ("alternating", true),
+    ("alternating_actuated", true),
     ("circle", true),
+    ("circle_actuated", true),
     ("compass", true),
     ("e1", true),
     ("e2", true),
@@ -38,10 +40,13 @@ const HOLDS: &[(&str, bool)] = &[
     ("lane_change", true),
     ("lane_change_in_place", true),
     ("long_horizon", true),
+    ("one_step_actuated", false),
     ("one_step_path", false),
+    ("one_step_path_actuated", false),
     ("one_step_trajectory", false),
     ("path", true),
     ("synergy_search", false), // its family writes no synergies of its own: condition 1 fails
+    ("two_step_actuated", true),
     ("vertical_s1", true),
     ("vertical_s2", true),
     ("vertical_s3", true),
@@ -696,9 +701,13 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
                 "number" => word.starts_with(|c: char| c.is_ascii_digit()),
                 // `bounded(start, lower, upper)` is the form of a `fit` block's entries.
                 "function" => {
-                    slipc::expr::FUNCTION_NAMES.contains(&word.as_str()) || word == "bounded"
+                    slipc::expr::FUNCTION_NAMES.contains(&word.as_str())
+                        || ["bounded", "extension", "after"].contains(&word.as_str())
                 }
-                "parameter" => ["theta", "phi", "fx", "fy", "kc", "kd"].contains(&word.as_str()),
+                "parameter" => [
+                    "theta", "phi", "fx", "fy", "kc", "kd", "k2", "k3", "k4", "k5", "dl",
+                ]
+                .contains(&word.as_str()),
                 "variable" if tok.token_modifiers_bitset == 2 => {
                     word.ends_with('*') && ident(word.trim_end_matches('*'))
                 }

@@ -10,9 +10,9 @@
 //! every step, in the model's order (`k2`, `k3`, …, then `dl`). It must not integrate anything.
 
 use super::Checker;
+use super::ValueRule;
 use super::lower::Scope;
 use super::units::Dim;
-use super::ValueRule;
 use crate::diag::{Code, Diagnostic};
 use crate::expr::Control;
 use crate::model::actuation::{MAX_SWITCHES, SWITCH_NAMES};
@@ -39,6 +39,7 @@ impl Checker<'_> {
         let before = self.errors.len();
         let mut switches: Vec<Switch> = Vec::new();
         let mut rest: Option<&ast::Entry> = None;
+        let mut named = 0;
         for e in entries {
             let ([k, v], None) = (e.sides.as_slice(), &e.label) else {
                 self.actuation_error(e.span.clone(), "not an actuation entry", None);
@@ -51,12 +52,8 @@ impl Checker<'_> {
             if name == "dl" {
                 if rest.is_some() {
                     self.err(
-                        Diagnostic::new(
-                            Code::Duplicate,
-                            k.span.clone(),
-                            "`dl` is declared twice",
-                        )
-                        .label("again"),
+                        Diagnostic::new(Code::Duplicate, k.span.clone(), "`dl` is declared twice")
+                            .label("again"),
                     );
                 } else if matches!(&v.kind, ExprKind::Name(w) if w == "rest_length") {
                     rest = Some(e);
@@ -86,8 +83,8 @@ impl Checker<'_> {
                 );
                 continue;
             };
-            if i != switches.len() {
-                let want = SWITCH_NAMES.get(switches.len()).copied().unwrap_or("none");
+            if i != named {
+                let want = SWITCH_NAMES.get(named).copied().unwrap_or("none");
                 self.err(
                     Diagnostic::new(
                         Code::Actuation,
@@ -101,6 +98,8 @@ impl Checker<'_> {
                 );
                 continue;
             }
+            // A bad value is reported once; the next name is still checked against its place.
+            named += 1;
             if let Some(sw) = self.switch(v, scope) {
                 switches.push(sw);
             }
@@ -113,8 +112,9 @@ impl Checker<'_> {
             self.actuation_error(n.span.clone(), "the schedule cannot be integrated", None);
             return none;
         };
-        let mut controls: Vec<Control> =
-            (0..act.switches().len()).map(|i| Control::Switch(i as u8)).collect();
+        let mut controls: Vec<Control> = (0..act.switches().len())
+            .map(|i| Control::Switch(i as u8))
+            .collect();
         if act.rest_length() {
             controls.push(Control::RestLength);
         }

@@ -1436,7 +1436,11 @@ impl<'s> Checker<'s> {
             (Some(f), _) => listed(self, f),
             (None, Some(h)) => {
                 let held = listed(self, h);
-                chart.iter().copied().filter(|c| !held.contains(c)).collect()
+                chart
+                    .iter()
+                    .copied()
+                    .filter(|c| !held.contains(c))
+                    .collect()
             }
             (None, None) => match default {
                 Some(dflt) if dflt.iter().all(|c| chart.contains(c)) => dflt.to_vec(),

@@ -154,6 +154,9 @@ pub fn render(r: &CheckReport) -> String {
                 .join(" ")
         );
     }
+    if let Some(k) = &r.blocks {
+        let _ = writeln!(s, "block structure (Appendix B): {}", k.message);
+    }
     if let Some(b) = &r.blame {
         if b.columns.is_empty() {
             let _ = writeln!(

@@ -84,7 +84,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
                 }
                 pretty(&doc) + "\n"
             } else {
-                let mut t = l.echo() + &render(&r, &map.chart.names(), map.slip.params.leg());
+                let mut t = l.echo() + &render(&r, &map.control_names(), map.slip.params.leg());
                 if a.gains.gains
                     && let Some(g) = &gains
                 {
@@ -143,7 +143,7 @@ fn all(
         pretty(&l.document(&r)) + "\n"
     } else {
         use std::fmt::Write as _;
-        let names = map.chart.names();
+        let names = map.control_names();
         let n = found.solutions.len();
         let mut s = l.echo() + &header(r.problem, &r.perturbation);
         let _ = writeln!(
@@ -180,7 +180,7 @@ fn all(
     Ok(0)
 }
 
-fn render(r: &SolveDocument, names: &[&str; 4], _leg: f64) -> String {
+fn render(r: &SolveDocument, names: &[&str], _leg: f64) -> String {
     let mut s = header(r.problem, &r.perturbation);
     s += &body(r.solution, names);
     s += "branch: continued along the straight path from the reference (`--all` lists every solution reached at this apex)\n";
@@ -215,7 +215,7 @@ fn header(problem: &str, perturbation: &Apex<f64>) -> String {
 }
 
 /// One solution: controls, apexes, residual, distances, work.
-fn body(s_: &Solution, names: &[&str; 4]) -> String {
+fn body(s_: &Solution, names: &[&str]) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
     let _ = writeln!(
@@ -233,8 +233,11 @@ fn body(s_: &Solution, names: &[&str; 4]) -> String {
             u.kd
         );
     }
+    if names.len() > 4 {
+        s += &actuation_table(&names[4..], &s_.chart_controls);
+    }
     if names[0] != "theta" {
-        let _ = writeln!(s, "  in the {} chart:", names.join(", "));
+        let _ = writeln!(s, "  in the {} chart:", names[..4].join(", "));
         for (j, c) in s_.chart_controls.iter().enumerate() {
             let _ = writeln!(
                 s,
@@ -278,6 +281,43 @@ fn body(s_: &Solution, names: &[&str; 4]) -> String {
         "continuation: accepted steps {}, rejected {} ({} by the branch guard), Newton iterations {}",
         st.accepted, st.rejected, st.guarded, st.newton_iterations
     );
+    s
+}
+
+/// The extra actuation controls of every step (`actuation { … }`): stiffnesses in N/m, the
+/// rest-length change in m.
+pub(super) fn actuation_table(names: &[&str], steps: &[Vec<f64>]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let head: Vec<String> = names
+        .iter()
+        .map(|n| {
+            format!(
+                "{:>14}",
+                format!("{n} [{}]", if *n == "dl" { "m" } else { "N/m" })
+            )
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "  actuation (Appendix B):\n{:>5} {}",
+        "step",
+        head.join(" ")
+    );
+    for (j, c) in steps.iter().enumerate() {
+        let cells: Vec<String> = names
+            .iter()
+            .zip(c.iter().skip(4))
+            .map(|(n, v)| {
+                if *n == "dl" {
+                    format!("{:>14.9}", clean(*v))
+                } else {
+                    format!("{v:>14.3}")
+                }
+            })
+            .collect();
+        let _ = writeln!(s, "{j:>5} {}", cells.join(" "));
+    }
     s
 }
 

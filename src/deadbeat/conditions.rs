@@ -69,6 +69,11 @@ pub struct CheckReport {
     pub singular_values: Vec<f64>,
     /// Rows and columns to blame when condition 3 fails.
     pub blame: Option<Blame>,
+    /// The sagittal / mediolateral block structure of the scaled `df/dU` (Appendix B,
+    /// eq. 26) where every row and column belongs to one plane: given when condition 3 fails
+    /// for want of rank, and for every problem with extra leg actuation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub blocks: Option<super::blocks::Blocks>,
     /// Least `N` for which the linearised apex map can reach every criterion (§2.4).
     pub least_horizon: Option<usize>,
 }
@@ -281,10 +286,15 @@ pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
     let (xs, us) = map.gait.reference(slip, map.start + max).ok()?;
     let l = slip.params.leg();
     for n in 1..=max {
-        let cs: Vec<[f64; 4]> = us[map.start..map.start + n]
+        let cs: Vec<Vec<f64>> = us[map.start..map.start + n]
             .iter()
-            .map(|u| map.chart.from_angles(u, l))
+            .map(|u| {
+                let mut c = map.chart.from_angles(u, l).to_vec();
+                c.extend(slip.actuation.neutral(u.kd));
+                c
+            })
             .collect();
+        let per_step = slip.controls_per_step();
         let rj = slip.rn_jacobian_in(map.chart, &xs[map.start], &cs).ok()?;
         // H: gradient of each criterion at the reference final apex.
         let xn = rj.apexes[n];
@@ -295,7 +305,7 @@ pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
                 let scale = if i >= 2 { c[i].abs().max(1.0) } else { 1.0 };
                 b.set_column(
                     step * free.len() + k,
-                    &(rj.d_controls.column(4 * step + i) * scale),
+                    &(rj.d_controls.column(per_step * step + i) * scale),
                 );
             }
         }
@@ -400,8 +410,13 @@ pub fn check(map: &TargetMap) -> CheckReport {
             .map(|sv| (lin, sv))
             .map_err(|e| format!("df/dU at the reference: {e}"))
     });
+    let mut blocks = None;
     let (rank, singular, blame_, c3) = match decomposed {
         Ok((lin, sv)) => {
+            let deficient = rank_of(&sv) < lin.f_u.nrows().min(lin.f_u.ncols());
+            if lin.f_u.is_square() && (deficient || !map.slip.actuation.is_none()) {
+                blocks = super::blocks::blocks(map, &lin.f_u);
+            }
             let rank = rank_of(&sv);
             let (n, m) = (lin.f_u.nrows(), lin.f_u.ncols());
             let full = n.min(m);
@@ -477,6 +492,7 @@ pub fn check(map: &TargetMap) -> CheckReport {
         rank,
         singular_values: singular,
         blame: blame_,
+        blocks,
         least_horizon: least_horizon(map, 6.max(map.horizon + 2)),
     }
 }

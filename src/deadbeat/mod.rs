@@ -7,6 +7,7 @@
 //! independent re-check. It must not render (the CLI does) nor evaluate the SLIP except
 //! through the target map and the model's records.
 
+pub mod blocks;
 pub mod conditions;
 pub mod gains;
 pub mod law;

@@ -19,8 +19,7 @@ use num_dual::DualNum;
 use super::error::Leave;
 use super::spring::SpringLaw;
 use super::stance::{
-    Dynamics, GRAZING, Goal, Pass, PhaseSpring, Root, State, event_rate, grid_exit,
-    one_step_root,
+    Dynamics, GRAZING, Goal, Pass, PhaseSpring, Root, State, event_rate, grid_exit, one_step_root,
 };
 use super::tableau::rkn::{A, B, BP, C, E, E4, EP, EP4, STAGES};
 
@@ -51,7 +50,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     /// The acceleration of eq. (6) at foot-frame position `r`. Inlined into the stage loop:
     /// a call per stage costs a sixth of a domain map's time (callgrind).
     #[inline(always)]
-    fn accel<D: DualNum<Primitive = f64> + Copy>(&self, r: &Vec3<D>, lambda: PhaseSpring<D>) -> Vec3<D> {
+    fn accel<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        r: &Vec3<D>,
+        lambda: PhaseSpring<D>,
+    ) -> Vec3<D> {
         let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
         // A product with the reciprocal, as in `rhs`: the real part of a dual evaluation is
         // bit for bit the f64 evaluation.

@@ -350,7 +350,11 @@ pub(super) const NON_FINITE_RETRIES: u32 = 3;
 impl<L: SpringLaw> Dynamics<'_, L> {
     /// Eq. (6) in time: velocity and acceleration.
     #[inline]
-    pub fn rhs<D: DualNum<Primitive = f64> + Copy>(&self, s: &State<D>, lambda: PhaseSpring<D>) -> State<D> {
+    pub fn rhs<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        s: &State<D>,
+        lambda: PhaseSpring<D>,
+    ) -> State<D> {
         let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
         // A product with the reciprocal, not a quotient: num-dual divides that way, so the
         // real part of a dual evaluation is bit for bit the f64 evaluation.
@@ -367,7 +371,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
 
     /// Eq. (6) in Sundman's variable: `d/ds = (|r| / l) d/dt`, with `dt/ds` last.
     #[inline]
-    fn rhs_s<D: DualNum<Primitive = f64> + Copy>(&self, y: &Extended<D>, lambda: PhaseSpring<D>) -> Extended<D> {
+    fn rhs_s<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        y: &Extended<D>,
+        lambda: PhaseSpring<D>,
+    ) -> Extended<D> {
         let leg = self.params.leg();
         let r = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
         let w = r * leg.recip();

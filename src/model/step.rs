@@ -246,23 +246,20 @@ where
     // was measured (docs/theory.md): that is the room for the growth of the compression's
     // error through decompression and the ascent.
     let budget = acc.tolerance * 0.5;
-    let mut phase = |y0: &State<D>,
-                     spring: PhaseSpring<D>,
-                     goal: Goal<D>,
-                     start: Event,
-                     budget: f64| {
-        match observe.as_deref_mut() {
-            Some(obs) => dynamics.phase(
-                y0,
-                spring,
-                goal,
-                budget,
-                acc,
-                Some(&mut |t, s| obs(start, t, s)),
-            ),
-            None => dynamics.phase(y0, spring, goal, budget, acc, None),
-        }
-    };
+    let mut phase =
+        |y0: &State<D>, spring: PhaseSpring<D>, goal: Goal<D>, start: Event, budget: f64| {
+            match observe.as_deref_mut() {
+                Some(obs) => dynamics.phase(
+                    y0,
+                    spring,
+                    goal,
+                    budget,
+                    acc,
+                    Some(&mut |t, s| obs(start, t, s)),
+                ),
+                None => dynamics.phase(y0, spring, goal, budget, acc, None),
+            }
+        };
     let (y_b, t_c, e_c) = phase(
         &y_td,
         PhaseSpring::plain(kc),

@@ -322,7 +322,10 @@ impl Simulator {
                 });
                 return run;
             };
-            let record = match base.slip.records_in(base.chart, &x, std::slice::from_ref(&c)) {
+            let record = match base
+                .slip
+                .records_in(base.chart, &x, std::slice::from_ref(&c))
+            {
                 Ok(mut r) if !r.is_empty() => r.remove(0),
                 Ok(_) => {
                     run.stopped = Some(Stopped {

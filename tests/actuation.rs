@@ -1,0 +1,271 @@
+//! More leg actuation (paper Appendices A and B): stiffness schedules and a rest-length change
+//! at bottom, against independent truths: Richardson central differences of every Jacobian
+//! column (each schedule stiffness, the switch events, the rest-length change), the closed
+//! form of the work a linear spring's schedule does, the paper's Appendix B claim, and a typed
+//! exit for every schedule the stance cannot follow.
+
+use slipc::model::*;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// kd, then k2 from half re-extension, k3 from 45 ms after bottom, and a rest-length change.
+fn full_actuation() -> Actuation {
+    Actuation::new(
+        vec![
+            Switch::Extension { fraction: 0.5 },
+            Switch::After { time: 0.045 },
+        ],
+        true,
+    )
+    .unwrap()
+}
+
+fn actuated() -> Slip<Linear> {
+    Slip::new(Params::SPRINTER, Linear).with_actuation(full_actuation())
+}
+
+/// The sprinter's reference point with every extra control away from its neutral value.
+fn sprinter_point() -> (Apex<f64>, Vec<f64>) {
+    (
+        Apex {
+            x: 0.0,
+            xd: 8.22,
+            y: 0.0,
+            yd: 0.0,
+            z: 0.886,
+        },
+        vec![27.34 * DEG, 0.0, 18770.0, 17000.0, 21000.0, 19500.0, 0.02],
+    )
+}
+
+/// Off the sagittal plane, kc != kd, the leg shortening at bottom.
+fn lateral_point() -> (Apex<f64>, Vec<f64>) {
+    (
+        Apex {
+            x: 0.1,
+            xd: 7.9,
+            y: -0.05,
+            yd: 0.3,
+            z: 0.9,
+        },
+        vec![
+            26.0 * DEG,
+            4.0 * DEG,
+            18000.0,
+            19500.0,
+            16000.0,
+            22000.0,
+            -0.01,
+        ],
+    )
+}
+
+/// Twice Richardson-extrapolated central difference of `f` in direction `i` with step `h`.
+fn central(f: &dyn Fn(&[f64]) -> [f64; 5], p: &[f64], i: usize, h: f64) -> [f64; 5] {
+    let d = |h: f64| -> [f64; 5] {
+        let (mut a, mut b) = (p.to_vec(), p.to_vec());
+        a[i] += h;
+        b[i] -= h;
+        let (fa, fb) = (f(&a), f(&b));
+        std::array::from_fn(|r| (fa[r] - fb[r]) / (2.0 * h))
+    };
+    let (d1, d2, d3) = (d(h), d(h / 2.0), d(h / 4.0));
+    std::array::from_fn(|r| {
+        let (r1, r2) = ((4.0 * d2[r] - d1[r]) / 3.0, (4.0 * d3[r] - d2[r]) / 3.0);
+        (16.0 * r2 - r1) / 15.0
+    })
+}
+
+/// Every entry of `d x_1 / d (x_0, c_0)` against differences, to 1e-7 relative (to the larger
+/// of the entry and 1e-6 of its row's largest scaled entry).
+fn check_jacobian(slip: &Slip<Linear>, x: Apex<f64>, c: Vec<f64>) {
+    let m = c.len();
+    let mut p: Vec<f64> = x.to_array().to_vec();
+    p.extend(&c);
+    let f = |q: &[f64]| -> [f64; 5] {
+        let x = Apex::from_array([q[0], q[1], q[2], q[3], q[4]]);
+        slip.rn_in(Chart::Angles, &x, &[q[5..].to_vec()]).unwrap()[1].to_array()
+    };
+    let names = ["theta", "phi", "kc", "kd", "k2", "k3", "dl"];
+    let jac = slip.r1_jacobian_in(Chart::Angles, &x, &c).unwrap();
+    assert_eq!(jac.d_controls.ncols(), m);
+    for col in 0..5 + m {
+        // Stiffness columns are scaled by their value, the rest by one.
+        let stiffness = (7..=10).contains(&col);
+        let scale = if stiffness { p[col] } else { 1.0 };
+        let step = match col {
+            4 => 1e-4,
+            _ if stiffness => 1e-3 * p[col],
+            11 => 1e-4,
+            _ => 1e-3,
+        };
+        let d = central(&f, &p, col, step);
+        for (r, dr) in d.iter().enumerate() {
+            let exact = if col < 5 {
+                jac.d_apex[(r, col)]
+            } else {
+                jac.d_controls[(r, col - 5)]
+            } * scale;
+            let row_max = (0..5 + m)
+                .map(|k| {
+                    let s = if (7..=10).contains(&k) { p[k] } else { 1.0 };
+                    (if k < 5 {
+                        jac.d_apex[(r, k)]
+                    } else {
+                        jac.d_controls[(r, k - 5)]
+                    } * s)
+                        .abs()
+                })
+                .fold(0.0, f64::max);
+            let numeric = dr * scale;
+            let tol = 1e-7 * numeric.abs().max(1e-6 * row_max);
+            let what = if col < 5 {
+                Apex::<f64>::NAMES[col]
+            } else {
+                names[col - 5]
+            };
+            assert!(
+                (exact - numeric).abs() <= tol,
+                "d {}/d {what}: exact {exact:.12e} vs differences {numeric:.12e}",
+                Apex::<f64>::NAMES[r]
+            );
+        }
+    }
+}
+
+#[test]
+fn jacobian_through_every_schedule_event_matches_central_differences_at_the_sprinter_point() {
+    let (x, c) = sprinter_point();
+    check_jacobian(&actuated(), x, c);
+}
+
+#[test]
+fn jacobian_through_every_schedule_event_matches_central_differences_off_the_sagittal_plane() {
+    let (x, c) = lateral_point();
+    check_jacobian(&actuated(), x, c);
+}
+
+#[test]
+fn neutral_extra_controls_give_the_papers_step() {
+    // Every later stiffness equal to kd and no rest-length change is the paper's step: the
+    // same apex to the integrator's accuracy (the split phases take other grids).
+    let paper = Slip::new(Params::SPRINTER, Linear);
+    for (x, c) in [sprinter_point(), lateral_point()] {
+        let kd = c[3];
+        let neutral = vec![c[0], c[1], c[2], kd, kd, kd, 0.0];
+        let a = actuated().rn_in(Chart::Angles, &x, &[neutral]).unwrap()[1];
+        let u = Controls::from_array([c[0], c[1], c[2], kd]);
+        let b = paper.r1(&x, &u).unwrap();
+        assert!(a.distance(&b) < 1e-9, "{a:?} vs {b:?}");
+    }
+}
+
+/// The paper's energy bookkeeping with a schedule: stance conserves the body's energy plus the
+/// spring's (`V = k (l' - r)² / 2`, `l'` the rest length of the phase), so the apex-to-apex
+/// change of the body's energy is the spring energy the switches add: at bottom
+/// `kd (l + dl - r_b)² / 2 - kc (l - r_b)² / 2`, at each switch `(k_new - k_old)(l + dl - r_s)² / 2`.
+#[test]
+fn apex_energy_change_equals_the_work_of_the_schedule_in_closed_form() {
+    let slip = actuated();
+    let p = slip.params;
+    let (m, g, l) = (p.mass(), p.gravity(), p.leg());
+    for (x, c) in [sprinter_point(), lateral_point()] {
+        let rec = &slip
+            .records_in(Chart::Angles, &x, std::slice::from_ref(&c))
+            .unwrap()[0];
+        assert_eq!(rec.switches.len(), 2);
+        let length = |b: &BodyState<f64>| {
+            let r = [b.pos[0] - rec.foot[0], b.pos[1] - rec.foot[1], b.pos[2]];
+            (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt()
+        };
+        let (kc, kd, k2, k3, dl) = (c[2], c[3], c[4], c[5], c[6]);
+        let rest = l + dl;
+        let rb = length(&rec.bottom);
+        let (r2, r3) = (length(&rec.switches[0]), length(&rec.switches[1]));
+        // The first switch is at half re-extension, exactly where the schedule says.
+        assert!((r2 - (rb + 0.5 * (rest - rb))).abs() < 1e-9, "r2 {r2}");
+        // The second 45 ms after bottom.
+        assert!((rec.switches[1].t - rec.bottom.t - 0.045).abs() < 1e-12);
+        let work = 0.5 * kd * (rest - rb).powi(2) - 0.5 * kc * (l - rb).powi(2)
+            + 0.5 * (k2 - kd) * (rest - r2).powi(2)
+            + 0.5 * (k3 - k2) * (rest - r3).powi(2);
+        let de = m * (rec.apex.specific_energy(g) - x.specific_energy(g));
+        // The integrator keeps apex positions to 1e-10 m: m g 1e-10 is 7e-8 J.
+        assert!(
+            (de - work).abs() < 1e-6,
+            "apex energy change {de:.9} J vs work of the schedule {work:.9} J"
+        );
+        assert!(work.abs() > 1.0, "the test must exercise real work: {work}");
+    }
+}
+
+#[test]
+fn a_switch_after_liftoff_is_a_typed_exit() {
+    let slip = Slip::new(Params::SPRINTER, Linear)
+        .with_actuation(Actuation::new(vec![Switch::After { time: 0.5 }], false).unwrap());
+    let (x, c) = sprinter_point();
+    let e = slip
+        .rn_in(Chart::Angles, &x, &[c[..5].to_vec()])
+        .unwrap_err();
+    assert!(
+        matches!(e.leave, Leave::SwitchAfterLiftoff { control: "k2", .. }),
+        "{e}"
+    );
+    assert_eq!(e.leave.code(), "switch_after_liftoff");
+    assert!(e.to_string().contains("comes after liftoff"), "{e}");
+}
+
+#[test]
+fn a_switch_before_the_previous_one_is_a_typed_exit() {
+    let slip = Slip::new(Params::SPRINTER, Linear).with_actuation(
+        Actuation::new(
+            vec![
+                Switch::Extension { fraction: 0.8 },
+                Switch::Extension { fraction: 0.3 },
+            ],
+            false,
+        )
+        .unwrap(),
+    );
+    let (x, c) = sprinter_point();
+    let e = slip
+        .rn_in(Chart::Angles, &x, &[c[..6].to_vec()])
+        .unwrap_err();
+    assert!(
+        matches!(
+            e.leave,
+            Leave::SwitchOutOfOrder {
+                control: "k3",
+                previous: "k2"
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_rest_length_change_that_leaves_no_decompression_is_a_typed_exit() {
+    let slip =
+        Slip::new(Params::SPRINTER, Linear).with_actuation(Actuation::new(vec![], true).unwrap());
+    let (x, c) = sprinter_point();
+    // Shorter than the leg at bottom (about 0.83 m): nothing pushes.
+    for dl in [-0.2, 0.9] {
+        let cs = vec![c[0], c[1], c[2], c[3], dl];
+        let e = slip.rn_in(Chart::Angles, &x, &[cs]).unwrap_err();
+        assert!(matches!(e.leave, Leave::RestLength { .. }), "dl {dl}: {e}");
+        assert!(e.to_string().contains("leaves no decompression"), "{e}");
+    }
+    // A wrong number of controls is refused, never read as another schedule.
+    let e = slip
+        .rn_in(Chart::Angles, &x, &[c[..4].to_vec()])
+        .unwrap_err();
+    assert!(matches!(e.leave, Leave::InvalidParameter(_)), "{e}");
+}
+
+#[test]
+fn invalid_schedules_are_refused() {
+    assert!(Actuation::new(vec![Switch::Extension { fraction: 1.0 }], false).is_err());
+    assert!(Actuation::new(vec![Switch::After { time: 0.0 }], false).is_err());
+    assert!(Actuation::new(vec![Switch::After { time: f64::NAN }], false).is_err());
+    assert!(Actuation::new(vec![Switch::After { time: 0.01 }; 5], false).is_err());
+}
