@@ -269,3 +269,106 @@ fn invalid_schedules_are_refused() {
     assert!(Actuation::new(vec![Switch::After { time: f64::NAN }], false).is_err());
     assert!(Actuation::new(vec![Switch::After { time: 0.01 }; 5], false).is_err());
 }
+
+mod common;
+
+fn lowered(spec: &str) -> slipc::lower::TargetMap {
+    let path = format!("{}/specs/{spec}.slip", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).unwrap();
+    let spec = slipc::check::check_source(&text).unwrap();
+    let p = slipc::lower::pick_problem(&spec, None).unwrap();
+    slipc::lower::TargetMap::lower(&spec, p).unwrap()
+}
+
+/// Appendix B: with five controls (and with the rest-length change), one-step trajectory and
+/// path correction of the neutral gait meet condition 1 but not condition 3: df/dU is block
+/// diagonal (eq. 26), its rank one short, the 2×1 mediolateral block to blame.
+#[test]
+fn appendix_b_one_step_correction_with_five_controls_fails_condition_3_on_the_mediolateral_block() {
+    for spec in ["one_step_actuated", "one_step_path_actuated"] {
+        let map = lowered(spec);
+        assert_eq!(map.dim(), 5, "{spec}: five controls");
+        let r = slipc::deadbeat::check(&map);
+        let holds: Vec<bool> = r.conditions.iter().map(|c| c.holds).collect();
+        assert_eq!(holds, [true, true, false], "{spec}: {:?}", r.conditions);
+        // Rank deficient by exactly one.
+        assert_eq!(r.rank, Some(4), "{spec}");
+        let sv = &r.singular_values;
+        assert!(
+            sv[3] > 1e-2 * sv[0],
+            "{spec}: only one singular value vanishes: {sv:?}"
+        );
+        assert!(sv[4] <= 1e-12 * sv[0], "{spec}: {sv:?}");
+        let b = r.blame.as_ref().unwrap();
+        assert_eq!(b.rows, ["y", "yd"], "{spec}");
+        assert_eq!(b.columns, ["phi[0]"], "{spec}");
+        let k = r.blocks.as_ref().unwrap();
+        assert!(k.block_diagonal, "{spec}");
+        // Zero to rounding on the sagittally symmetric gait.
+        assert!(
+            k.j_ms <= 1e-12 && k.j_sm <= 1e-12,
+            "{spec}: {} {}",
+            k.j_ms,
+            k.j_sm
+        );
+        assert_eq!(k.mediolateral_rows, ["y", "yd"]);
+        assert_eq!(k.mediolateral_columns, ["phi[0]"]);
+        assert_eq!(k.mediolateral_rank, 1);
+        assert_eq!(
+            k.sagittal_rank,
+            k.sagittal_rows.len(),
+            "{spec}: the sagittal block is full"
+        );
+        assert!(k.message.contains("2×1"), "{}", k.message);
+    }
+    // The same actuation over two steps passes all three conditions and corrects a lateral
+    // perturbation exactly.
+    let map = lowered("two_step_actuated");
+    let r = slipc::deadbeat::check(&map);
+    assert!(r.holds, "{:?}", r.conditions);
+    let x0 = Apex {
+        y: map.reference_apexes[0].y + 0.05,
+        ..map.reference_apexes[0]
+    };
+    let s = slipc::deadbeat::solve(&map, &x0, &slipc::deadbeat::law::config(&map)).unwrap();
+    assert!(s.residual < 1e-9, "{}", s.residual);
+    assert_eq!(s.chart_controls[0].len(), 5, "k2 follows the chart's four");
+}
+
+/// Beyond symmetry (circle and alternating gaits): the numbers `slipc check` reports for
+/// one-step correction with the extra actuation, and how far the one-step law reaches
+/// sideways before a stiffness turns negative.
+#[test]
+fn one_step_actuated_on_gaits_without_sagittal_symmetry() {
+    let mut out = String::new();
+    for spec in ["circle_actuated", "alternating_actuated"] {
+        let file = format!("specs/{spec}.slip");
+        let (code, text, err) = common::slipc(&["check", &file]);
+        assert_eq!(code, 0, "{spec}: {err}");
+        out += &text;
+        let map = lowered(spec);
+        let r = slipc::deadbeat::check(&map);
+        let sv = &r.singular_values;
+        let ratio = sv[sv.len() - 1] / sv[0];
+        // Full rank, but barely: about 1e-5 of the largest.
+        assert!(ratio > 1e-7 && ratio < 1e-4, "{spec}: {ratio:e}");
+        let k = r.blocks.as_ref().unwrap();
+        assert!(!k.block_diagonal && k.j_ms > 0.1, "{spec}: {}", k.message);
+        // A lane change of 10 cm is out of reach: the law stops within a tenth of a
+        // millimetre.
+        let x0 = Apex {
+            y: map.reference_apexes[0].y + 0.1,
+            ..map.reference_apexes[0]
+        };
+        let e = slipc::deadbeat::solve(&map, &x0, &slipc::deadbeat::law::config(&map)).unwrap_err();
+        let slipc::deadbeat::SolveFailure::Continuation(c) = e else {
+            panic!("{spec}: {e}");
+        };
+        let reached = c.reached * 0.1;
+        assert!(reached < 1e-4, "{spec}: reached {reached} m");
+        out += &format!(
+            "{spec}: the one-step law reaches y + {reached:.2e} m of a 0.1 m lane change\n\n"
+        );
+    }
+    insta::assert_snapshot!("one_step_actuated_without_symmetry", out);
+}
