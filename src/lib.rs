@@ -43,6 +43,7 @@ pub mod gait;
 pub mod lower;
 pub mod model;
 pub mod plot;
+pub mod reach;
 pub mod report;
 pub mod search;
 pub mod sim;

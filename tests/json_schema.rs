@@ -97,6 +97,28 @@ fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
             vec!["solve", "specs/e1.slip", "--perturb", "y=0.05", "--json"],
         ),
         (
+            "reach",
+            vec![
+                "reach",
+                "specs/lane_change_in_place_actuated.slip",
+                "--perturb",
+                "y=0.1",
+                "--samples",
+                "40",
+                "--json",
+            ],
+        ),
+        (
+            "solve",
+            vec![
+                "solve",
+                "specs/two_step_actuated.slip",
+                "--perturb",
+                "y=0.05",
+                "--json",
+            ],
+        ),
+        (
             "solve",
             vec![
                 "solve",

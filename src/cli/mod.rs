@@ -20,6 +20,7 @@ mod load;
 mod lsp;
 mod map;
 mod output;
+mod reach;
 mod simulate;
 mod solve;
 mod synergies;
@@ -67,6 +68,9 @@ pub enum Command {
     /// Fit the parameters of a problem's synergies and criteria to observed maneuvers
     /// (docs/fitting.md), compare candidate specs, or synthesize observations.
     Fit(Box<fit::FitArgs>),
+    /// The apexes one step can reach from a perturbed apex, sampled over every control
+    /// (Appendix A: a lane change from rest needs two steps).
+    Reach(Box<reach::ReachArgs>),
 }
 
 #[derive(Debug, clap::Args)]
@@ -142,6 +146,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Lsp(a) => lsp::run(a),
         Command::Synergies(a) => synergies::run(a, out, err),
         Command::Fit(a) => fit::run(a, out, err),
+        Command::Reach(a) => reach::run(a, out, err),
     };
     match result {
         Ok(status) => status,
