@@ -57,6 +57,7 @@ fn the_readme_examples_do_what_their_comments_say() {
         "slipc check specs/one_step_path.slip             # condition 3 fails: the 2×1 mediolateral block",
         "slipc solve specs/path.slip --perturb xd=-0.3    # beyond a fold: says where the law ends",
         "cargo run --release -- check specs/e1.slip",
+        "slipc check specs/one_step_actuated.slip                     # five controls, one step: still the 2×1 block (Appendix B)",
     ] {
         assert!(readme.contains(line), "README no longer says: {line}");
     }
@@ -71,6 +72,14 @@ fn the_readme_examples_do_what_their_comments_say() {
     assert!(
         err.contains("folds") && err.contains("continued up to xd"),
         "{err}"
+    );
+    let (status, out, _) = slipc(&["check", "specs/one_step_actuated.slip"]);
+    assert_eq!(status, 1);
+    assert!(
+        out.contains("5 unknowns (5 free controls x 1 step)")
+            && out.contains("condition 3 fails")
+            && out.contains("2×1 block"),
+        "{out}"
     );
     let (status, out, _) = slipc(&["check", "specs/e1.slip"]);
     assert_eq!(status, 0);
