@@ -15,6 +15,7 @@ mod domain;
 mod error;
 mod fit;
 mod map;
+mod reach;
 mod spec;
 mod synergies;
 
@@ -63,6 +64,7 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(map::_threads, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_fit, m)?)?;
+    m.add_function(wrap_pyfunction!(reach::_reach, m)?)?;
     m.add_class::<spec::PySpec>()?;
     m.add_class::<spec::PyModel>()?;
     m.add_class::<spec::PyProblem>()?;

@@ -243,6 +243,12 @@ class CheckReport(_Document):
         b = self._doc["blame"]
         return None if b is None else Blame(**b)
 
+    @property
+    def blocks(self) -> Optional[Dict[str, Any]]:
+        """The sagittal / mediolateral block structure of ``df/dU`` (Appendix B), where the
+        CLI reports it: keys as in docs/cli.md; None otherwise."""
+        return self._doc.get("blocks")
+
     def __bool__(self) -> bool:
         return bool(self.holds)
 
@@ -540,6 +546,24 @@ class Problem:
             with open(sname, encoding="utf-8") as f:
                 sig = (sname, f.read())
         return json.loads(_slipc._fit(self._p, name, text, sig, int(starts), int(max_iterations)))
+
+    def reach(
+        self,
+        perturb: Optional[Mapping[str, float]] = None,
+        samples: int = 2000,
+        seed: int = 1,
+    ) -> Dict[str, Any]:
+        """The apexes one step can reach from the reference apex plus ``perturb``, sampled
+        over every control of the first step (``slipc reach --json``; docs/actuation.md,
+        Appendix A). Besides the document's keys, ``reached`` is a numpy array with one row
+        per reached apex and the columns named in ``reached_columns``."""
+        text, rows = _slipc._reach(self._p, dict(perturb) if perturb else None, int(samples), int(seed))
+        doc = json.loads(text)
+        doc["reached"] = rows
+        doc["reached_columns"] = [r["name"] for r in doc["ranges"]] + [
+            "x", "xd", "y", "yd", "z", "displacement", "speed", "distance",
+        ]
+        return doc
 
     def target_map(self) -> TargetMap:
         """The lowered target map with ``residual(x0, U)`` and ``jacobian(x0, U)``."""
