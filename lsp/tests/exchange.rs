@@ -39,6 +39,7 @@ const HOLDS: &[(&str, bool)] = &[
     ("g", true),
     ("lane_change", true),
     ("lane_change_in_place", true),
+    ("lane_change_in_place_actuated", true),
     ("long_horizon", true),
     ("one_step_actuated", false),
     ("one_step_path", false),
