@@ -55,10 +55,26 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         r: &Vec3<D>,
         lambda: PhaseSpring<D>,
     ) -> Vec3<D> {
+        let leg = self.params.leg();
+        match lambda.shift {
+            None => self.accel_with(r, &|len| self.law.force(len, lambda.lambda, leg)),
+            Some(s) => self.accel_with(r, &|len| self.law.force(len - s, lambda.lambda, leg)),
+        }
+    }
+
+    /// [`Self::accel`] with the leg force as a function of the leg length: the stage loop is
+    /// compiled once per spring form, with no branch on the form inside it (a branch there
+    /// costs a tenth of a dual step).
+    #[inline(always)]
+    fn accel_with<D: DualNum<Primitive = f64> + Copy, F: Fn(D) -> D>(
+        &self,
+        r: &Vec3<D>,
+        force: &F,
+    ) -> Vec3<D> {
         let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
         // A product with the reciprocal, as in `rhs`: the real part of a dual evaluation is
         // bit for bit the f64 evaluation.
-        let c = lambda.force(self.law, len, self.params.leg()) * (len * self.params.mass()).recip();
+        let c = force(len) * (len * self.params.mass()).recip();
         [r[0] * c, r[1] * c, r[2] * c - self.params.gravity()]
     }
 
@@ -72,6 +88,24 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         h: f64,
         lambda: PhaseSpring<D>,
     ) -> End<D> {
+        let leg = self.params.leg();
+        let k = lambda.lambda;
+        match lambda.shift {
+            None => self.nystrom_step_with(r, v, a0, h, &|len| self.law.force(len, k, leg)),
+            Some(s) => self.nystrom_step_with(r, v, a0, h, &|len| self.law.force(len - s, k, leg)),
+        }
+    }
+
+    /// [`Self::nystrom_step`] with the leg force as a function of the leg length.
+    #[inline(always)]
+    fn nystrom_step_with<D: DualNum<Primitive = f64> + Copy, F: Fn(D) -> D>(
+        &self,
+        r: &Vec3<D>,
+        v: &Vec3<D>,
+        a0: &Vec3<D>,
+        h: f64,
+        force: &F,
+    ) -> End<D> {
         let mut k = [[D::zero(); 3]; STAGES];
         k[0] = *a0;
         let h2 = h * h;
@@ -84,7 +118,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     ri[c] += k[j][c] * w;
                 }
             }
-            k[i] = self.accel(&ri, lambda);
+            k[i] = self.accel_with(&ri, force);
         }
         // The last stage sits at the new position: r1 = r + h v + h² Σ b_j k_j.
         let mut r1 = [r[0] + v[0] * h, r[1] + v[1] * h, r[2] + v[2] * h];

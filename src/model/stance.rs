@@ -128,7 +128,7 @@ impl<D: DualNum<Primitive = f64> + Copy> Goal<D> {
 
     /// The event function at foot-frame state `s` (its first six components) and phase
     /// time `t`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn value(&self, s: &[D], t: D) -> D {
         match *self {
             Goal::Bottom => s[0] * s[3] + s[1] * s[4] + s[2] * s[5],
