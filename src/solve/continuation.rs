@@ -80,6 +80,7 @@ pub struct ContinuationStats {
     /// Rejections by the branch-jump guard (Newton converged, but elsewhere).
     pub guarded: usize,
     pub newton_iterations: usize,
+    /// Evaluations of the map (each a linearisation), Newton's included, failed ones too.
     pub evaluations: usize,
 }
 
@@ -177,28 +178,27 @@ impl Continuation {
                 stats,
             };
 
-        // The start must itself be a solution: refine it (and learn its tangent).
+        // The start must itself be a solution: refine it (and learn its tangent from the
+        // linearisation Newton's last iteration made there).
         let p0 = path.point(0.0);
-        let start = newton
-            .solve(map, &p0, u0)
-            .map_err(|e| fail(0.0, u0, classify(&e, f64::NAN), stats))?;
+        let (start, mut lin) = match newton.solve_linearised(map, &p0, u0) {
+            Ok(done) => done,
+            Err(e) => {
+                stats.evaluations += e.evaluations();
+                return Err(fail(0.0, u0, classify(&e, f64::NAN), stats));
+            }
+        };
         stats.newton_iterations += start.iterations;
+        stats.evaluations += start.iterations + 1;
         let mut u = start.u;
         let mut residual = start.residual;
         let mut s = 0.0;
         let mut ds = c.first.clamp(c.min_increment, 1.0);
-        let mut lin = map.linearise(&p0, &u).map_err(|e| {
-            fail(
-                0.0,
-                &u,
-                Stop::Domain {
-                    message: e.to_string(),
-                },
-                stats,
-            )
-        })?;
-        stats.evaluations += 1;
-        let start_sigma = sigma_min(&lin.f_u);
+        // The start's smallest singular value only scales the verdict of a failure: its SVD
+        // is taken when one needs it, from the start's own `F_u`.
+        let start_f_u = lin.f_u.clone();
+        let start_sigma_cell = std::cell::OnceCell::new();
+        let start_sigma = || *start_sigma_cell.get_or_init(|| sigma_min(&start_f_u));
         let mut last_stop = None;
 
         while s < 1.0 {
@@ -206,7 +206,7 @@ impl Continuation {
                 let stop = last_stop.unwrap_or(Stop::NoConvergence {
                     message: "the step limit was reached".into(),
                 });
-                return Err(fail(s, &u, refine_fold(stop, &lin, start_sigma), stats));
+                return Err(fail(s, &u, refine_fold(stop, &lin, start_sigma()), stats));
             }
             let s_next = (s + ds).min(1.0);
             let h = s_next - s;
@@ -216,6 +216,7 @@ impl Continuation {
                 Some(du) if du.iter().all(|v| v.is_finite()) => &u - du,
                 _ => {
                     let sigma = sigma_min(&lin.f_u);
+                    let start_sigma = start_sigma();
                     let stop = if relative(sigma, start_sigma) < FOLD_DROP {
                         Stop::Fold {
                             sigma_min: sigma,
@@ -232,9 +233,10 @@ impl Continuation {
                 }
             };
             let p_next = path.point(s_next);
-            match newton.solve(map, &p_next, &predicted) {
-                Ok(sol) => {
+            match newton.solve_linearised(map, &p_next, &predicted) {
+                Ok((sol, at_sol)) => {
                     stats.newton_iterations += sol.iterations;
+                    stats.evaluations += sol.iterations + 1;
                     let strayed = (&sol.u - &predicted).norm();
                     let stepped = (&predicted - &u).norm();
                     if strayed > c.guard * stepped + c.guard_floor * (1.0 + u.norm()) {
@@ -248,20 +250,9 @@ impl Continuation {
                         ds = h / 2.0;
                         continue;
                     }
-                    match map.linearise(&p_next, &sol.u) {
-                        Ok(l) => {
-                            stats.evaluations += 1;
-                            lin = l;
-                        }
-                        Err(e) => {
-                            stats.rejected += 1;
-                            last_stop = Some(Stop::Domain {
-                                message: e.to_string(),
-                            });
-                            ds = h / 2.0;
-                            continue;
-                        }
-                    }
+                    // The next tangent's linearisation: Newton's last evaluation, at this
+                    // very point (the same bits a fresh one would give).
+                    lin = at_sol;
                     stats.accepted += 1;
                     s = s_next;
                     u = sol.u;
@@ -274,11 +265,9 @@ impl Continuation {
                     last_stop = None;
                 }
                 Err(e) => {
-                    if let NewtonFailure::Domain { .. } = e {
-                        stats.evaluations += 1;
-                    }
+                    stats.evaluations += e.evaluations();
                     stats.rejected += 1;
-                    last_stop = Some(classify(&e, start_sigma));
+                    last_stop = Some(classify(&e, start_sigma()));
                     ds = h / 2.0;
                 }
             }
@@ -338,3 +327,81 @@ fn refine_fold(stop: Stop, lin: &Linearised, start_sigma: f64) -> Stop {
 /// A stalled continuation whose smallest singular value fell below this fraction of its
 /// value at the start has met a fold.
 const FOLD_DROP: f64 = 0.05;
+
+#[cfg(test)]
+mod tests {
+    use std::cell::RefCell;
+
+    use nalgebra::{DMatrix, DVector, dvector};
+
+    use super::*;
+
+    #[derive(Debug, Clone, thiserror::Error)]
+    #[error("outside")]
+    struct Outside;
+
+    /// `F(p, u) = (u0³ + u0 - p0, u1 - sin u0 - p1)`, recording the bits of every point it is
+    /// linearised at.
+    #[derive(Default)]
+    struct Counting {
+        seen: RefCell<Vec<Vec<u64>>>,
+    }
+
+    impl ParametrisedMap for Counting {
+        type Error = Outside;
+        fn unknowns(&self) -> usize {
+            2
+        }
+        fn residual(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<DVector<f64>, Outside> {
+            Ok(dvector![
+                u[0].powi(3) + u[0] - p[0],
+                u[1] - u[0].sin() - p[1]
+            ])
+        }
+        fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, Outside> {
+            let key = p.iter().chain(u.iter()).map(|v| v.to_bits()).collect();
+            self.seen.borrow_mut().push(key);
+            Ok(Linearised {
+                f: self.residual(p, u)?,
+                f_u: DMatrix::from_row_slice(
+                    2,
+                    2,
+                    &[3.0 * u[0] * u[0] + 1.0, 0.0, -u[0].cos(), 1.0],
+                ),
+                f_p: DMatrix::from_row_slice(2, 2, &[-1.0, 0.0, 0.0, -1.0]),
+            })
+        }
+    }
+
+    #[test]
+    fn continuation_linearises_each_point_once_and_counts_every_evaluation() {
+        let map = Counting::default();
+        let path = Segment {
+            from: dvector![0.0, 0.0],
+            to: dvector![30.0, 1.0],
+        };
+        // A first increment of a tenth: several accepted steps, each one's tangent taken from
+        // the linearisation Newton ended on.
+        let config = ContinuationConfig {
+            first: 0.1,
+            ..ContinuationConfig::default()
+        };
+        let done = Continuation::new(config)
+            .run(&map, &path, &dvector![0.0, 0.0])
+            .expect("the smooth branch reaches the end");
+        let seen = map.seen.borrow();
+        assert!(done.stats.accepted >= 3, "{:?}", done.stats);
+        assert_eq!(done.stats.evaluations, seen.len(), "{:?}", done.stats);
+        let mut unique = seen.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), seen.len(), "a point was linearised twice");
+        // u0³ + u0 = 30 at u0 = 3; u1 = sin 3 + 1.
+        assert!((done.u[0] - 3.0).abs() < 1e-12, "{}", done.u[0]);
+        assert!(
+            (done.u[1] - (3.0f64.sin() + 1.0)).abs() < 1e-12,
+            "{}",
+            done.u[1]
+        );
+    }
+}

@@ -8,7 +8,7 @@
 use nalgebra::DVector;
 use thiserror::Error;
 
-use super::{ParametrisedMap, inverse_condition, singular_values};
+use super::{Linearised, ParametrisedMap, inverse_condition, singular_values};
 
 /// Termination settings.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -68,6 +68,20 @@ pub enum NewtonFailure<E: std::error::Error> {
     },
 }
 
+impl<E: std::error::Error> NewtonFailure<E> {
+    /// Evaluations of the map the failed iteration made (the last one included, even when it
+    /// left the domain): one per iteration started.
+    pub fn evaluations(&self) -> usize {
+        match self {
+            NewtonFailure::Singular { iteration, .. }
+            | NewtonFailure::Diverged { iteration, .. }
+            | NewtonFailure::Domain { iteration, .. }
+            | NewtonFailure::NonFinite { iteration, .. } => iteration + 1,
+            NewtonFailure::NoConvergence { iterations, .. } => iterations + 1,
+        }
+    }
+}
+
 /// Newton's method with a configuration.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Newton {
@@ -97,6 +111,19 @@ impl Newton {
         p: &DVector<f64>,
         u0: &DVector<f64>,
     ) -> Result<NewtonSolution, NewtonFailure<M::Error>> {
+        self.solve_linearised(map, p, u0).map(|(sol, _)| sol)
+    }
+
+    /// [`Newton::solve`], handing back the linearisation at the answer too: the iteration
+    /// computed it to test convergence, and a caller that needs `F_u` and `F_p` there (the
+    /// next tangent of a continuation) would otherwise evaluate the map again at the same
+    /// point, for the same bits. The iteration made `iterations + 1` evaluations.
+    pub fn solve_linearised<M: ParametrisedMap>(
+        &self,
+        map: &M,
+        p: &DVector<f64>,
+        u0: &DVector<f64>,
+    ) -> Result<(NewtonSolution, Linearised), NewtonFailure<M::Error>> {
         let c = &self.config;
         let mut u = u0.clone();
         let mut initial = None;
@@ -119,11 +146,14 @@ impl Newton {
                 });
             }
             if residual <= c.tolerance {
-                return Ok(NewtonSolution {
-                    u,
-                    residual,
-                    iterations: iteration,
-                });
+                return Ok((
+                    NewtonSolution {
+                        u,
+                        residual,
+                        iterations: iteration,
+                    },
+                    lin,
+                ));
             }
             let r0 = *initial.get_or_insert(residual);
             if !(residual <= c.divergence * r0.max(c.tolerance)) {
@@ -138,7 +168,7 @@ impl Newton {
                     residual,
                 });
             }
-            let singular = |lin: &super::Linearised| {
+            let singular = |lin: &Linearised| {
                 // The Jacobian was checked finite above: its decomposition is bounded.
                 let s = singular_values(&lin.f_u).unwrap_or_default();
                 let (max, min) = (
