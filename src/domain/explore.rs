@@ -147,6 +147,8 @@ struct Point {
 struct Reached {
     u: DVector<f64>,
     lin: Linearised,
+    /// What the slice kept from the linearisation for the record ([`Slice::record_kept`]).
+    kept: Vec<f64>,
 }
 
 struct Stopped {
@@ -162,25 +164,25 @@ enum NewtonStop<E> {
 }
 
 /// Newton at fixed `p` that hands back the linearisation at its answer (the explorer needs it
-/// for the next tangent, so it is not recomputed).
-fn newton<M: ParametrisedMap>(
-    map: &M,
+/// for the next tangent, so it is not recomputed), with what the slice kept for the record.
+fn newton<S: Slice>(
+    slice: &S,
     p: &DVector<f64>,
     u0: DVector<f64>,
     cfg: &ExploreConfig,
     stats: &mut Stats,
-) -> Result<Reached, NewtonStop<M::Error>> {
+) -> Result<Reached, NewtonStop<<S::Map as ParametrisedMap>::Error>> {
     let mut u = u0;
     let mut first = None;
     let mut previous: Option<f64> = None;
     let mut iteration = 0;
     loop {
         stats.evaluations += 1;
-        let lin = map.linearise(p, &u).map_err(NewtonStop::Domain)?;
+        let (lin, kept) = slice.linearise_keeping(p, &u).map_err(NewtonStop::Domain)?;
         let r = max_norm(&lin.f);
         if r <= cfg.tolerance {
             stats.newton_iterations += iteration as u64;
-            return Ok(Reached { u, lin });
+            return Ok(Reached { u, lin, kept });
         }
         let r0 = *first.get_or_insert(r);
         // From a tangent prediction Newton converges fast or not at all: a residual that
@@ -299,7 +301,7 @@ fn continue_to<S: Slice>(
             }
         };
         let predicted = &cur.u + &du;
-        match newton(map, &p_next, predicted.clone(), cfg, stats) {
+        match newton(slice, &p_next, predicted.clone(), cfg, stats) {
             Ok(r) => {
                 let strayed = (&r.u - &predicted).norm();
                 if strayed > cfg.guard * du.norm() + cfg.guard_floor {
@@ -423,7 +425,7 @@ fn turn_fold<S: Slice>(
             let l_end = if l_new >= 1.0 { 1.0 } else { 0.0 };
             let f = (l_end - w[n]) / (l_new - w[n]);
             let guess = (w.rows(0, n) + (v.rows(0, n) - w.rows(0, n)) * f).into_owned();
-            let r = newton(map, &at(l_end), guess, cfg, stats).ok()?;
+            let r = newton(ctx.slice, &at(l_end), guess, cfg, stats).ok()?;
             let target = l_end == 1.0;
             if !target && close(r.u.as_slice(), u_s.as_slice(), cfg.same, &ctx.periods) {
                 return None;
@@ -458,7 +460,7 @@ fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<
     }
     let record = ctx
         .slice
-        .record(ctx.grid.value(i, j), &r.u)
+        .record_kept(ctx.grid.value(i, j), &r.u, &r.kept)
         .map_err(|(boundary, detail)| Failure {
             direction: None,
             boundary,
@@ -627,7 +629,7 @@ fn coarse_seed<S: Slice>(ctx: &Ctx<S>, state: &mut State, f: usize) -> Result<()
             let mut st = Stats::default();
             let p = ctx.slice.parameters(g.value(*i, *j));
             let node = newton(
-                ctx.slice.map(),
+                ctx.slice,
                 &p,
                 DVector::from_column_slice(u),
                 ctx.cfg,

@@ -19,9 +19,9 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::lower::TargetMap;
+use crate::lower::{Jacobians, TargetMap};
 use crate::model::{Apex, Chart, DomainError as ModelError, Leave};
-use crate::solve::ParametrisedMap;
+use crate::solve::{Linearised, ParametrisedMap};
 
 pub use explore::{Halt, Node, Seed, State, Stats, explore};
 
@@ -256,6 +256,28 @@ pub trait Slice: Sync {
     fn reference(&self) -> (DVector<f64>, DVector<f64>);
     /// The controls and one-step distance of a solution.
     fn record(&self, value: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)>;
+    /// The linearisation the explorer's Newton takes, with what [`Slice::record_kept`] can
+    /// use at the same point (flat numbers; the SLIP keeps the first apex, which the dual
+    /// pass integrated anyway). It must equal `map().linearise(p, u)` bit for bit. Default:
+    /// that, keeping nothing.
+    fn linearise_keeping(
+        &self,
+        p: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(Linearised, Vec<f64>), <Self::Map as ParametrisedMap>::Error> {
+        self.map().linearise(p, u).map(|l| (l, Vec::new()))
+    }
+    /// [`Slice::record`] at the point of a [`Slice::linearise_keeping`] that kept `kept`: the
+    /// same record, without evaluating the map again where `kept` has what it needs.
+    /// Default: `record`.
+    fn record_kept(
+        &self,
+        value: [f64; 2],
+        u: &DVector<f64>,
+        _kept: &[f64],
+    ) -> Result<Record, (Boundary, String)> {
+        self.record(value, u)
+    }
     /// The boundary class and a detail of an evaluation failure.
     fn classify(&self, e: &<Self::Map as ParametrisedMap>::Error) -> (Boundary, String);
     /// The period of each unknown (angles), if any: solutions that differ by whole periods are
@@ -387,6 +409,65 @@ impl SlipSlice {
     }
 }
 
+impl SlipSlice {
+    /// The record of a solution `u` whose first apex is `first`.
+    fn record_at(
+        &self,
+        u: &DVector<f64>,
+        first: Option<&Apex<f64>>,
+    ) -> Result<Record, (Boundary, String)> {
+        let l = self.map.slip.params.leg();
+        let controls = self
+            .map
+            .step_controls(u)
+            .iter()
+            .flat_map(|c| {
+                // In their normal form: continuation may have wound them by whole turns.
+                self.map.chart.to_angles(c, l)
+            })
+            .collect();
+        let d = first
+            .map(|a| a.distance(&self.map.reference_apexes[1]))
+            .filter(|d| d.is_finite())
+            .ok_or((Boundary::Domain, "no first apex".to_string()))?;
+        Ok(Record {
+            controls,
+            one_step_distance: d,
+        })
+    }
+}
+
+/// `TargetMap::linearise`'s scaling of its Jacobians, `F = S (f - f*)`, `F_u = S f_u`,
+/// `F_p = S [f_x, -I]`, in the same operations (so the same bits: a unit test compares them),
+/// for the explorer's linearisation that also keeps the first apex.
+fn scaled(
+    map: &TargetMap,
+    p: &DVector<f64>,
+    f: DVector<f64>,
+    f_u: nalgebra::DMatrix<f64>,
+    f_x: &nalgebra::DMatrix<f64>,
+) -> Linearised {
+    let s = map.row_scales();
+    let n = map.equations.len();
+    let mut f_p = nalgebra::DMatrix::zeros(n, 5 + n);
+    for i in 0..n {
+        for c in 0..5 {
+            f_p[(i, c)] = s[i] * f_x[(i, c)];
+        }
+        f_p[(i, 5 + i)] = -s[i];
+    }
+    let mut f_u = f_u;
+    for (i, mut row) in f_u.row_iter_mut().enumerate() {
+        row *= s[i];
+    }
+    let target = p.rows(5, n);
+    Linearised {
+        f: (f - target).component_mul(&s),
+        f_u,
+        f_p,
+    }
+}
+
 impl Slice for SlipSlice {
     type Map = TargetMap;
     fn map(&self) -> &TargetMap {
@@ -404,25 +485,47 @@ impl Slice for SlipSlice {
     fn record(&self, value: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)> {
         let x0 = self.apex(value);
         let (_, apexes) = self.map.values(&x0, u).map_err(|e| self.classify(&e))?;
-        let l = self.map.slip.params.leg();
-        let controls = self
-            .map
-            .step_controls(u)
-            .iter()
-            .flat_map(|c| {
-                // In their normal form: continuation may have wound them by whole turns.
-                self.map.chart.to_angles(c, l)
-            })
-            .collect();
-        let d = apexes
-            .get(1)
-            .map(|a| a.distance(&self.map.reference_apexes[1]))
-            .filter(|d| d.is_finite())
-            .ok_or((Boundary::Domain, "no first apex".to_string()))?;
-        Ok(Record {
-            controls,
-            one_step_distance: d,
-        })
+        self.record_at(u, apexes.get(1))
+    }
+    fn linearise_keeping(
+        &self,
+        p: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(Linearised, Vec<f64>), ModelError> {
+        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+        let Jacobians {
+            f,
+            f_u,
+            f_x,
+            apexes,
+        } = self.map.jacobians(&x0, u)?;
+        // The start apex, then the first: the record may use the first only for the very
+        // start apex it was integrated from (a continuation's last point `p_from + (p_to -
+        // p_from)` can differ from the grid point's `p_to` in the last bit).
+        let kept = match apexes.get(1) {
+            Some(a) => x0.to_array().into_iter().chain(a.to_array()).collect(),
+            None => Vec::new(),
+        };
+        Ok((scaled(&self.map, p, f, f_u, &f_x), kept))
+    }
+    fn record_kept(
+        &self,
+        value: [f64; 2],
+        u: &DVector<f64>,
+        kept: &[f64],
+    ) -> Result<Record, (Boundary, String)> {
+        // The real parts of the dual pass are the `f64` evaluation bit for bit (the model's
+        // invariant), so the kept first apex is the one `record` would integrate again.
+        let x0 = self.apex(value).to_array();
+        let same_start = kept.len() == 10
+            && kept[..5]
+                .iter()
+                .zip(&x0)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        match <[f64; 5]>::try_from(&kept[kept.len().min(5)..]) {
+            Ok(a) if same_start => self.record_at(u, Some(&Apex::from_array(a))),
+            _ => self.record(value, u),
+        }
     }
     fn periods(&self) -> Vec<Option<f64>> {
         let angles = self.map.chart == Chart::Angles;
@@ -802,4 +905,74 @@ pub fn fnv(bytes: &[u8]) -> String {
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lower::pick_problem;
+
+    fn slice(text: &str) -> SlipSlice {
+        let spec = crate::check::check_source(text).expect("the spec checks");
+        let problem = pick_problem(&spec, None).expect("a problem");
+        let map = TargetMap::lower(&spec, problem).expect("it lowers");
+        SlipSlice::new(map, [0, 2]).expect("x and y are apex components")
+    }
+
+    fn bits(m: &[f64]) -> Vec<u64> {
+        m.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// The explorer's linearisation (which keeps the first apex for the record) is the target
+    /// map's own, bit for bit, and so is the record made from what it kept: the domain maps
+    /// may not depend on which of the two computed them.
+    #[test]
+    fn the_kept_linearisation_and_record_are_the_target_maps_bit_for_bit() {
+        for text in [
+            include_str!("../../specs/e1.slip"),
+            include_str!("../../specs/g.slip"),
+        ] {
+            let s = slice(text);
+            let (_, u_ref) = s.reference();
+            let mut compared = 0;
+            for (k, value) in [
+                [0.0, 0.0],
+                [0.3, -0.2],
+                [-1.7, 0.9],
+                [2.5, 2.5],
+                [-4.0, 0.1],
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let p = s.parameters(value);
+                // Unknowns off the reference too, so every Jacobian entry is exercised.
+                let u = u_ref.map(|v| v * (1.0 + 1e-3 * k as f64));
+                let (Ok(lin), Ok((kept_lin, kept))) =
+                    (s.map.linearise(&p, &u), s.linearise_keeping(&p, &u))
+                else {
+                    continue;
+                };
+                assert_eq!(bits(lin.f.as_slice()), bits(kept_lin.f.as_slice()));
+                assert_eq!(bits(lin.f_u.as_slice()), bits(kept_lin.f_u.as_slice()));
+                assert_eq!(bits(lin.f_p.as_slice()), bits(kept_lin.f_p.as_slice()));
+                assert_eq!(kept.len(), 10);
+                let (a, b) = (s.record(value, &u), s.record_kept(value, &u, &kept));
+                let (Ok(a), Ok(b)) = (a, b) else {
+                    panic!("both records fail or neither");
+                };
+                assert_eq!(bits(&a.controls), bits(&b.controls));
+                assert_eq!(a.one_step_distance.to_bits(), b.one_step_distance.to_bits());
+                // What was kept at another start apex is not used for this one.
+                let other = s.record_kept([value[0] + 0.25, value[1]], &u, &kept);
+                let direct = s.record([value[0] + 0.25, value[1]], &u);
+                assert_eq!(
+                    other.map(|r| r.one_step_distance.to_bits()).ok(),
+                    direct.map(|r| r.one_step_distance.to_bits()).ok()
+                );
+                compared += 1;
+            }
+            assert!(compared >= 3, "only {compared} points in the domain");
+        }
+    }
 }
