@@ -134,6 +134,16 @@ pub(crate) struct Ctx<'a, S: Slice> {
     pub ref_sigma: f64,
     /// Period of each unknown, if any.
     pub periods: Vec<Option<f64>>,
+    /// The grid's coordinates along each axis, `grid.value` computed once (it snaps each
+    /// through a decimal string).
+    pub coordinates: [Vec<f64>; 2],
+}
+
+impl<S: Slice> Ctx<'_, S> {
+    /// `grid.value(i, j)`, from the table.
+    fn value(&self, i: usize, j: usize) -> [f64; 2] {
+        [self.coordinates[0][i], self.coordinates[1][j]]
+    }
 }
 
 /// A solved point on the way: unknowns and, once computed, the linearisation there.
@@ -232,7 +242,9 @@ fn continue_to<S: Slice>(
     let p_from = start.p.clone();
     let total = p_to - &p_from;
     let mut cur = start;
-    let mut cur_sigma = start_sigma;
+    // The smallest singular value at `cur`, for a failure's verdict only: known at the start,
+    // taken from `cur.lin` (which every later `cur` carries) when a failure needs it.
+    let mut cur_sigma = Some(start_sigma);
     let mut s = 0.0;
     let mut ds = 1.0;
     let mut last: Option<NewtonStop<<S::Map as ParametrisedMap>::Error>> = None;
@@ -241,6 +253,9 @@ fn continue_to<S: Slice>(
     loop {
         tries += 1;
         if ds < cfg.min_fraction || tries > cfg.max_substeps {
+            let cur_sigma = cur_sigma
+                .or_else(|| cur.lin.as_ref().map(|l| sigma_min(&l.f_u)))
+                .unwrap_or(0.0);
             let relative = cur_sigma / ctx.ref_sigma;
             let (boundary, detail) = match last {
                 _ if relative < cfg.fold_drop => (
@@ -315,7 +330,7 @@ fn continue_to<S: Slice>(
                 if s >= 1.0 {
                     return Ok(r);
                 }
-                cur_sigma = sigma_min(&r.lin.f_u);
+                cur_sigma = None;
                 cur = Point {
                     p: p_next,
                     u: r.u,
@@ -442,7 +457,13 @@ fn turn_fold<S: Slice>(
 /// Build a node from a converged solution (tangents along both axes, measurements).
 fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<Node, Failure> {
     let [ea, eb] = axis_directions(ctx.slice);
-    let (Some(ta), Some(tb)) = (tangent(&r.lin, &ea), tangent(&r.lin, &eb)) else {
+    // One factorisation for both tangents (the same bits as one each).
+    let lu = r.lin.f_u.clone().lu();
+    let along = |e: &DVector<f64>| {
+        lu.solve(&-(&r.lin.f_p * e))
+            .filter(|t| t.iter().all(|v| v.is_finite()))
+    };
+    let (Some(ta), Some(tb)) = (along(&ea), along(&eb)) else {
         return Err(Failure {
             direction: None,
             boundary: Boundary::Fold,
@@ -460,7 +481,7 @@ fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<
     }
     let record = ctx
         .slice
-        .record_kept(ctx.grid.value(i, j), &r.u, &r.kept)
+        .record_kept(ctx.value(i, j), &r.u, &r.kept)
         .map_err(|(boundary, detail)| Failure {
             direction: None,
             boundary,
@@ -548,7 +569,7 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     let mut stats = Stats::default();
     let (i, j) = ctx.grid.seed_point(stripe);
     let (p0, u0) = ctx.slice.reference();
-    let p_to = ctx.slice.parameters(ctx.grid.value(i, j));
+    let p_to = ctx.slice.parameters(ctx.value(i, j));
     let start = Point {
         p: p0.clone(),
         u: u0.clone(),
@@ -627,7 +648,7 @@ fn coarse_seed<S: Slice>(ctx: &Ctx<S>, state: &mut State, f: usize) -> Result<()
         .par_iter()
         .map(|(i, j, u)| {
             let mut st = Stats::default();
-            let p = ctx.slice.parameters(g.value(*i, *j));
+            let p = ctx.slice.parameters(ctx.value(*i, *j));
             let node = newton(
                 ctx.slice,
                 &p,
@@ -710,6 +731,7 @@ pub fn explore<S: Slice>(
         cfg,
         ref_sigma: reference_sigma(slice).map_err(Halt::Error)?,
         periods: slice.periods(),
+        coordinates: grid.coordinates(),
     };
     // Level 0: the seeds, one per stripe, in parallel.
     let pending: Vec<usize> = state
@@ -822,11 +844,11 @@ fn run_group<S: Slice>(
         .get(&(ti, tj))
         .map(|v| v.iter().map(|&k| &nodes[k]).collect())
         .unwrap_or_default();
-    let [wa, wb] = ctx.grid.value(ti, tj);
+    let [wa, wb] = ctx.value(ti, tj);
     let p_to = ctx.slice.parameters([wa, wb]);
     for a in attempts {
         let src = &nodes[a.source];
-        let [va, vb] = ctx.grid.value(src.i, src.j);
+        let [va, vb] = ctx.value(src.i, src.j);
         let du = DVector::from_iterator(
             src.u.len(),
             src.tangent[0]

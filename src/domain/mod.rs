@@ -189,6 +189,20 @@ impl Grid {
         ]
     }
 
+    /// The coordinates of every grid line along each axis: `value(i, j)` is
+    /// `[coordinates()[0][i], coordinates()[1][j]]`, each snapped once (through a decimal
+    /// string, which costs a microsecond) rather than at every look-up.
+    pub fn coordinates(&self) -> [Vec<f64>; 2] {
+        [
+            (0..self.nx)
+                .map(|i| Grid::coordinate(&self.axes[0], i, self.nx))
+                .collect(),
+            (0..self.ny)
+                .map(|j| Grid::coordinate(&self.axes[1], j, self.ny))
+                .collect(),
+        ]
+    }
+
     /// The spacing of each axis (0 for a single point).
     pub fn spacing(&self) -> [f64; 2] {
         let s = |a: &Axis, n: usize| {

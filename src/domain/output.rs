@@ -135,8 +135,9 @@ pub fn report(identity: &Identity, state: &State) -> Report {
     let mut boundaries: BTreeMap<&'static str, usize> =
         Boundary::ALL.iter().map(|b| (b.code(), 0)).collect();
     let mut max_d: f64 = 0.0;
-    for j in 0..g.ny {
-        for i in 0..g.nx {
+    let [ca, cb] = g.coordinates();
+    for (j, &vb) in cb.iter().enumerate() {
+        for (i, &va) in ca.iter().enumerate() {
             let ks = at.get(&(j, i)).map(Vec::as_slice).unwrap_or(&[]);
             let mut solutions = Vec::with_capacity(ks.len());
             let mut boundary = None;
@@ -183,7 +184,7 @@ pub fn report(identity: &Identity, state: &State) -> Report {
             points.push(PointOut {
                 i,
                 j,
-                value: g.value(i, j),
+                value: [va, vb],
                 multiple: solutions.len() > 1,
                 solutions,
                 boundary: boundary.map(|b| b.boundary.code()),
