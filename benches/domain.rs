@@ -2,7 +2,8 @@
 //! 2-core machine): a slice inside the domain (neighbour steps only) and one that meets the
 //! folds of Fig. 7's tongue (failures, folds followed around, the second sheet).
 //!
-//! `cargo bench --bench domain`
+//! `cargo bench --bench domain` (the 41×41 Fig. 7 slice is the one issue 10's speed figures
+//! quote beside the 201×201 command's wall time).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -33,13 +34,15 @@ fn bench(c: &mut Criterion) {
     let cfg = ExploreConfig::default();
     let mut g = c.benchmark_group("domain");
     g.sample_size(10);
-    for (name, x, y) in [
-        ("e1 21x21 inside", 0.05, 0.05),
-        ("e1 21x21 to the folds", 0.5, 0.3),
+    for (name, x, y, n) in [
+        ("e1 21x21 inside", 0.05, 0.05, 21),
+        ("e1 21x21 to the folds", 0.5, 0.3, 21),
+        // Fig. 7's slice at a fifth of its resolution: 17k linearisations, 30 folds followed.
+        ("e1 41x41 Fig. 7 slice", 4.0, 4.0, 41),
     ] {
         g.bench_function(name, |b| {
             b.iter(|| {
-                let mut st = State::new(grid(x, y, 21), vec![0]);
+                let mut st = State::new(grid(x, y, n), vec![0]);
                 let r = explore(&s, &mut st, &cfg, &mut |_| Ok(()));
                 black_box((r.is_ok(), st.nodes.len()))
             })
