@@ -939,7 +939,8 @@ mod tests {
 
     /// The explorer's linearisation (which keeps the first apex for the record) is the target
     /// map's own, bit for bit, and so is the record made from what it kept: the domain maps
-    /// may not depend on which of the two computed them.
+    /// may not depend on which of the two computed them. The target map's residual is its
+    /// linearisation's `f`, bit for bit, too (the end of a solve is tested on it alone).
     #[test]
     fn the_kept_linearisation_and_record_are_the_target_maps_bit_for_bit() {
         for text in [
@@ -968,6 +969,12 @@ mod tests {
                     continue;
                 };
                 assert_eq!(bits(lin.f.as_slice()), bits(kept_lin.f.as_slice()));
+                // The solver tests a continuation's last answer on `residual` alone.
+                let f = s
+                    .map
+                    .residual(&p, &u)
+                    .expect("the residual where the linearisation is");
+                assert_eq!(bits(lin.f.as_slice()), bits(f.as_slice()));
                 assert_eq!(bits(lin.f_u.as_slice()), bits(kept_lin.f_u.as_slice()));
                 assert_eq!(bits(lin.f_p.as_slice()), bits(kept_lin.f_p.as_slice()));
                 assert_eq!(kept.len(), 10);

@@ -233,10 +233,24 @@ impl Continuation {
                 }
             };
             let p_next = path.point(s_next);
-            match newton.solve_linearised(map, &p_next, &predicted) {
+            // The last step's answer needs no Jacobian: nothing continues from it.
+            let last = s_next >= 1.0;
+            let solved = if last {
+                let mut evaluations = 0;
+                let r = newton.solve_answer_only(map, &p_next, &predicted, &mut evaluations);
+                stats.evaluations += evaluations;
+                r.map(|sol| (sol, None))
+            } else {
+                let r = newton.solve_linearised(map, &p_next, &predicted);
+                stats.evaluations += match &r {
+                    Ok((sol, _)) => sol.iterations + 1,
+                    Err(e) => e.evaluations(),
+                };
+                r.map(|(sol, lin)| (sol, Some(lin)))
+            };
+            match solved {
                 Ok((sol, at_sol)) => {
                     stats.newton_iterations += sol.iterations;
-                    stats.evaluations += sol.iterations + 1;
                     let strayed = (&sol.u - &predicted).norm();
                     let stepped = (&predicted - &u).norm();
                     if strayed > c.guard * stepped + c.guard_floor * (1.0 + u.norm()) {
@@ -251,8 +265,11 @@ impl Continuation {
                         continue;
                     }
                     // The next tangent's linearisation: Newton's last evaluation, at this
-                    // very point (the same bits a fresh one would give).
-                    lin = at_sol;
+                    // very point (the same bits a fresh one would give). The last step's
+                    // answer is not linearised: the loop ends with it.
+                    if let Some(at_sol) = at_sol {
+                        lin = at_sol;
+                    }
                     stats.accepted += 1;
                     s = s_next;
                     u = sol.u;
@@ -265,7 +282,6 @@ impl Continuation {
                     last_stop = None;
                 }
                 Err(e) => {
-                    stats.evaluations += e.evaluations();
                     stats.rejected += 1;
                     last_stop = Some(classify(&e, start_sigma()));
                     ds = h / 2.0;
@@ -341,10 +357,15 @@ mod tests {
     struct Outside;
 
     /// `F(p, u) = (u0³ + u0 - p0, u1 - sin u0 - p1)`, recording the bits of every point it is
-    /// linearised at.
+    /// linearised at, and counting its residual-only evaluations.
     #[derive(Default)]
     struct Counting {
         seen: RefCell<Vec<Vec<u64>>>,
+        values: RefCell<usize>,
+    }
+
+    fn f(p: &DVector<f64>, u: &DVector<f64>) -> DVector<f64> {
+        dvector![u[0].powi(3) + u[0] - p[0], u[1] - u[0].sin() - p[1]]
     }
 
     impl ParametrisedMap for Counting {
@@ -353,16 +374,14 @@ mod tests {
             2
         }
         fn residual(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<DVector<f64>, Outside> {
-            Ok(dvector![
-                u[0].powi(3) + u[0] - p[0],
-                u[1] - u[0].sin() - p[1]
-            ])
+            *self.values.borrow_mut() += 1;
+            Ok(f(p, u))
         }
         fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, Outside> {
             let key = p.iter().chain(u.iter()).map(|v| v.to_bits()).collect();
             self.seen.borrow_mut().push(key);
             Ok(Linearised {
-                f: self.residual(p, u)?,
+                f: f(p, u),
                 f_u: DMatrix::from_row_slice(
                     2,
                     2,
@@ -390,8 +409,16 @@ mod tests {
             .run(&map, &path, &dvector![0.0, 0.0])
             .expect("the smooth branch reaches the end");
         let seen = map.seen.borrow();
+        let values = *map.values.borrow();
         assert!(done.stats.accepted >= 3, "{:?}", done.stats);
-        assert_eq!(done.stats.evaluations, seen.len(), "{:?}", done.stats);
+        assert_eq!(
+            done.stats.evaluations,
+            seen.len() + values,
+            "{:?}",
+            done.stats
+        );
+        // The last step's answer was tested on its residual alone, not linearised.
+        assert!(values >= 1, "{values} residual-only evaluations");
         let mut unique = seen.clone();
         unique.sort();
         unique.dedup();
@@ -403,5 +430,32 @@ mod tests {
             "{}",
             done.u[1]
         );
+    }
+
+    /// The end of a continuation tests its answer on the residual alone: the same iterates,
+    /// answer and residual as Newton with linearisations throughout, bit for bit.
+    #[test]
+    fn newton_for_an_answer_only_is_newton_bit_for_bit() {
+        let newton = Newton::default();
+        for (p, u0) in [
+            (dvector![30.0, 1.0], dvector![2.5, 0.0]),
+            (dvector![2.0, -1.0], dvector![0.0, 0.0]),
+            (dvector![-7.0, 0.5], dvector![-1.0, 3.0]),
+        ] {
+            let full = Counting::default();
+            let lean = Counting::default();
+            let a = newton.solve(&full, &p, &u0).expect("converges");
+            let mut evaluations = 0;
+            let b = newton
+                .solve_answer_only(&lean, &p, &u0, &mut evaluations)
+                .expect("converges");
+            let bits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a.u), bits(&b.u));
+            assert_eq!(a.residual.to_bits(), b.residual.to_bits());
+            assert_eq!(a.iterations, b.iterations);
+            let (lin_a, lin_b) = (full.seen.borrow().len(), lean.seen.borrow().len());
+            assert_eq!(evaluations, lin_b + *lean.values.borrow());
+            assert!(lin_b < lin_a || a.iterations < 2, "{lin_b} vs {lin_a}");
+        }
     }
 }

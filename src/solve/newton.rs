@@ -124,11 +124,77 @@ impl Newton {
         p: &DVector<f64>,
         u0: &DVector<f64>,
     ) -> Result<(NewtonSolution, Linearised), NewtonFailure<M::Error>> {
+        let mut evaluations = 0;
+        match self.iterate(map, p, u0, true, &mut evaluations)? {
+            (sol, Some(lin)) => Ok((sol, lin)),
+            // With the answer's Jacobian asked for, every return carries it; this arm only
+            // keeps the types total.
+            (sol, None) => {
+                let iteration = sol.iterations;
+                map.linearise(p, &sol.u)
+                    .map(|lin| (sol, lin))
+                    .map_err(|error| NewtonFailure::Domain { iteration, error })
+            }
+        }
+    }
+
+    /// [`Newton::solve`] for an answer whose Jacobian nobody reads (the end of a
+    /// continuation): where quadratic convergence predicts that the next iterate meets the
+    /// tolerance, it is tested on the residual alone, a third of a linearisation for the
+    /// target maps; a wrong guess costs that residual and goes on as [`Newton::solve`]. The
+    /// iterates, the answer and its residual are `solve`'s bit for bit (the map's `residual`
+    /// is its `linearise`'s `f`); only the test that the answer's `F_u` is finite is not
+    /// made. Counts every evaluation (values and linearisations) into `evaluations`.
+    pub fn solve_answer_only<M: ParametrisedMap>(
+        &self,
+        map: &M,
+        p: &DVector<f64>,
+        u0: &DVector<f64>,
+        evaluations: &mut usize,
+    ) -> Result<NewtonSolution, NewtonFailure<M::Error>> {
+        self.iterate(map, p, u0, false, evaluations)
+            .map(|(sol, _)| sol)
+    }
+
+    /// The iteration; the answer's linearisation comes back when `answer_jacobian` (then
+    /// every evaluation is a linearisation), else where the last test needed one anyway.
+    fn iterate<M: ParametrisedMap>(
+        &self,
+        map: &M,
+        p: &DVector<f64>,
+        u0: &DVector<f64>,
+        answer_jacobian: bool,
+        evaluations: &mut usize,
+    ) -> Result<(NewtonSolution, Option<Linearised>), NewtonFailure<M::Error>> {
         let c = &self.config;
         let mut u = u0.clone();
         let mut initial = None;
         let mut iteration = 0;
+        // The last two residuals, for the guess that the next iterate converges.
+        let mut history: (Option<f64>, Option<f64>) = (None, None);
         loop {
+            if let (false, (Some(before), Some(last))) = (answer_jacobian, history) {
+                // Quadratic convergence: r_{k+1} ≈ r_k (r_k / r_{k-1})².
+                let predicted = last * (last / before) * (last / before);
+                if predicted <= c.tolerance {
+                    *evaluations += 1;
+                    if let Ok(f) = map.residual(p, &u) {
+                        let residual = max_norm(&f);
+                        if residual <= c.tolerance {
+                            return Ok((
+                                NewtonSolution {
+                                    u,
+                                    residual,
+                                    iterations: iteration,
+                                },
+                                None,
+                            ));
+                        }
+                    }
+                    // Not converged after all (or outside the domain): on as without the guess.
+                }
+            }
+            *evaluations += 1;
             let lin = map
                 .linearise(p, &u)
                 .map_err(|error| NewtonFailure::Domain { iteration, error })?;
@@ -152,9 +218,10 @@ impl Newton {
                         residual,
                         iterations: iteration,
                     },
-                    lin,
+                    Some(lin),
                 ));
             }
+            history = (history.1, Some(residual));
             let r0 = *initial.get_or_insert(residual);
             if !(residual <= c.divergence * r0.max(c.tolerance)) {
                 return Err(NewtonFailure::Diverged {
