@@ -80,7 +80,8 @@ pub struct ContinuationStats {
     /// Rejections by the branch-jump guard (Newton converged, but elsewhere).
     pub guarded: usize,
     pub newton_iterations: usize,
-    /// Evaluations of the map (each a linearisation), Newton's included, failed ones too.
+    /// Evaluations of the map, Newton's included, failed ones too: linearisations, and the
+    /// residuals on which the last answer was tested alone (`Newton::solve_answer_only`).
     pub evaluations: usize,
 }
 
