@@ -89,7 +89,12 @@ impl Boundary {
             Leave::TouchdownUnreachable { .. }
             | Leave::Grazing { .. }
             | Leave::NoApex { .. }
-            | Leave::NotCompressing { .. } => Boundary::EventCoincidence,
+            | Leave::NotCompressing { .. }
+            // An actuation's events meeting each other or liftoff (docs/actuation.md).
+            | Leave::SwitchAfterLiftoff { .. }
+            | Leave::SwitchOutOfOrder { .. }
+            | Leave::SwitchUnreached { .. }
+            | Leave::RestLength { .. } => Boundary::EventCoincidence,
             Leave::LegCollapse { .. } => Boundary::LegCollapse,
             Leave::BodyReachesGround { .. } => Boundary::BodyReachesGround,
             Leave::Inaccurate { .. } => Boundary::Inaccurate,
