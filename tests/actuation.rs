@@ -6,6 +6,9 @@
 
 use slipc::model::*;
 
+mod common;
+use common::{central, lowered};
+
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// kd, then k2 from half re-extension, k3 from 45 ms after bottom, and a rest-length change.
@@ -58,22 +61,6 @@ fn lateral_point() -> (Apex<f64>, Vec<f64>) {
             -0.01,
         ],
     )
-}
-
-/// Twice Richardson-extrapolated central difference of `f` in direction `i` with step `h`.
-fn central(f: &dyn Fn(&[f64]) -> [f64; 5], p: &[f64], i: usize, h: f64) -> [f64; 5] {
-    let d = |h: f64| -> [f64; 5] {
-        let (mut a, mut b) = (p.to_vec(), p.to_vec());
-        a[i] += h;
-        b[i] -= h;
-        let (fa, fb) = (f(&a), f(&b));
-        std::array::from_fn(|r| (fa[r] - fb[r]) / (2.0 * h))
-    };
-    let (d1, d2, d3) = (d(h), d(h / 2.0), d(h / 4.0));
-    std::array::from_fn(|r| {
-        let (r1, r2) = ((4.0 * d2[r] - d1[r]) / 3.0, (4.0 * d3[r] - d2[r]) / 3.0);
-        (16.0 * r2 - r1) / 15.0
-    })
 }
 
 /// Every entry of `d x_1 / d (x_0, c_0)` against differences, to 1e-7 relative (to the larger
@@ -270,16 +257,6 @@ fn invalid_schedules_are_refused() {
     assert!(Actuation::new(vec![Switch::After { time: 0.01 }; 5], false).is_err());
 }
 
-mod common;
-
-fn lowered(spec: &str) -> slipc::lower::TargetMap {
-    let path = format!("{}/specs/{spec}.slip", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(path).unwrap();
-    let spec = slipc::check::check_source(&text).unwrap();
-    let p = slipc::lower::pick_problem(&spec, None).unwrap();
-    slipc::lower::TargetMap::lower(&spec, p).unwrap()
-}
-
 /// Appendix B: with five controls (and with the rest-length change), one-step trajectory and
 /// path correction of the neutral gait meet condition 1 but not condition 3: df/dU is block
 /// diagonal (eq. 26), its rank one short, the 2×1 mediolateral block to blame.
@@ -371,4 +348,37 @@ fn one_step_actuated_on_gaits_without_sagittal_symmetry() {
         );
     }
     insta::assert_snapshot!("one_step_actuated_without_symmetry", out);
+}
+
+/// Every report shows the extra controls: solve's and simulate's text, simulate's CSV.
+#[test]
+fn reports_show_the_actuation_controls() {
+    let spec = "specs/two_step_actuated.slip";
+    let (code, out, err) = common::slipc(&["solve", spec, "--perturb", "y=0.05"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("actuation (Appendix B):") && out.contains("k2 [N/m]"),
+        "{out}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("run.csv");
+    let (code, out, err) = common::slipc(&[
+        "simulate",
+        spec,
+        "--perturb",
+        "y=0.05",
+        "--steps",
+        "2",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("actuation (Appendix B):"), "{out}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert!(lines.next().unwrap().ends_with(",disturbed,k2 [N/m]"));
+    for row in lines {
+        let k2: f64 = row.rsplit(',').next().unwrap().parse().unwrap();
+        assert!(k2 > 1e4 && k2 < 3e4, "{row}");
+    }
 }

@@ -5,6 +5,9 @@
 use num_dual::{DualNum, DualSVec64};
 use slipc::model::*;
 
+mod common;
+use common::central;
+
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 fn sprinter() -> Slip<Linear> {
@@ -196,29 +199,6 @@ fn angular_momentum_about_the_foot_vertical_is_conserved_in_stance() {
     for s in rec.stance.iter().chain([&rec.bottom, &rec.liftoff]) {
         assert!((h(s) - h0).abs() <= 1e-11 * h0.abs(), "{} vs {}", h(s), h0);
     }
-}
-
-/// Twice Richardson-extrapolated central difference of `f` in direction `i` with step `h`.
-fn central<const M: usize>(
-    f: &dyn Fn(&[f64]) -> [f64; M],
-    p: &[f64],
-    i: usize,
-    h: f64,
-) -> [f64; M] {
-    let d = |h: f64| -> [f64; M] {
-        let (mut a, mut b) = (p.to_vec(), p.to_vec());
-        a[i] += h;
-        b[i] -= h;
-        let (fa, fb) = (f(&a), f(&b));
-        std::array::from_fn(|r| (fa[r] - fb[r]) / (2.0 * h))
-    };
-    // Two Richardson levels: the h^4 term of one level is 1e-7 of the small entries at
-    // h = 1e-3 rad, as large as the tolerance asked of them.
-    let (d1, d2, d3) = (d(h), d(h / 2.0), d(h / 4.0));
-    std::array::from_fn(|r| {
-        let (r1, r2) = ((4.0 * d2[r] - d1[r]) / 3.0, (4.0 * d3[r] - d2[r]) / 3.0);
-        (16.0 * r2 - r1) / 15.0
-    })
 }
 
 /// Compare an analytic Jacobian with differences, column by column. Columns are scaled by

@@ -3,17 +3,10 @@
 //! while two steps change lanes exactly.
 
 mod common;
+use common::lowered;
 
 use slipc::model::Apex;
 use slipc::reach::{ReachConfig, reach};
-
-fn lowered(spec: &str) -> slipc::lower::TargetMap {
-    let path = format!("{}/specs/{spec}.slip", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(path).unwrap();
-    let spec = slipc::check::check_source(&text).unwrap();
-    let p = slipc::lower::pick_problem(&spec, None).unwrap();
-    slipc::lower::TargetMap::lower(&spec, p).unwrap()
-}
 
 #[test]
 fn appendix_a_one_step_never_reaches_the_shifted_apex_at_rest_but_two_steps_do() {

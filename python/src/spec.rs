@@ -306,10 +306,11 @@ impl PyProblem {
         self.map.horizon
     }
 
-    /// The names of the chart's four controls (`theta, phi, kc, kd` or `fx, fy, kc, kd`).
+    /// The names of a step's controls: the chart's four (`theta, phi, kc, kd` or `fx, fy, kc,
+    /// kd`), then those of an `actuation` block (`k2`, …, `dl`).
     #[getter]
     fn chart(&self) -> Vec<&'static str> {
-        self.map.chart.names().to_vec()
+        self.map.control_names()
     }
 
     /// The reference apexes `x*_0 … x*_N`, one row `(x, xd, y, yd, z)` each.

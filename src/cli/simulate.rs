@@ -227,7 +227,8 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     };
     // Files first, so a failure to write is reported before the report claims success.
     if let Some(path) = &a.csv {
-        let bytes = report::steps_csv(&run).map_err(|e| write_failure(path, &e))?;
+        let names = map.control_names();
+        let bytes = report::steps_csv(&run, &names[4..]).map_err(|e| write_failure(path, &e))?;
         crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
         if !a.json {
             let n = run.steps.len();
@@ -423,8 +424,16 @@ fn render(r: &Report) -> String {
         "\n  plan *: a new schedule was planned at the step's start apex; times [s] since it; \
          distance |x_j - x*_j| (m, m/s), criteria |h(x_j) - h(x*_j)|"
     );
+    if r.chart.len() > 4 {
+        let steps: Vec<(usize, &[f64])> = r
+            .steps
+            .iter()
+            .map(|v| (v.step.step, v.step.chart_controls.as_slice()))
+            .collect();
+        s += &super::solve::actuation_table(&r.chart[4..], &steps);
+    }
     if r.chart[0] != "theta" {
-        let _ = writeln!(s, "  controls in the {} chart:", r.chart.join(", "));
+        let _ = writeln!(s, "  controls in the {} chart:", r.chart[..4].join(", "));
         for v in &r.steps {
             let c = &v.step.chart_controls;
             let _ = writeln!(

@@ -234,7 +234,13 @@ fn body(s_: &Solution, names: &[&str]) -> String {
         );
     }
     if names.len() > 4 {
-        s += &actuation_table(&names[4..], &s_.chart_controls);
+        let rows: Vec<(usize, &[f64])> = s_
+            .chart_controls
+            .iter()
+            .enumerate()
+            .map(|(j, c)| (j, c.as_slice()))
+            .collect();
+        s += &actuation_table(&names[4..], &rows);
     }
     if names[0] != "theta" {
         let _ = writeln!(s, "  in the {} chart:", names[..4].join(", "));
@@ -284,9 +290,9 @@ fn body(s_: &Solution, names: &[&str]) -> String {
     s
 }
 
-/// The extra actuation controls of every step (`actuation { … }`): stiffnesses in N/m, the
-/// rest-length change in m.
-pub(super) fn actuation_table(names: &[&str], steps: &[Vec<f64>]) -> String {
+/// The extra actuation controls of every step (`actuation { … }`), rows of (step, the step's
+/// controls): stiffnesses in N/m, the rest-length change in m.
+pub(super) fn actuation_table(names: &[&str], steps: &[(usize, &[f64])]) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
     let head: Vec<String> = names
@@ -304,7 +310,7 @@ pub(super) fn actuation_table(names: &[&str], steps: &[Vec<f64>]) -> String {
         "step",
         head.join(" ")
     );
-    for (j, c) in steps.iter().enumerate() {
+    for (j, c) in steps {
         let cells: Vec<String> = names
             .iter()
             .zip(c.iter().skip(4))

@@ -19,7 +19,7 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::lower::{Jacobians, TargetMap};
+use crate::lower::TargetMap;
 use crate::model::{Apex, Chart, DomainError as ModelError, Leave};
 use crate::solve::{Linearised, ParametrisedMap};
 
@@ -456,37 +456,6 @@ impl SlipSlice {
     }
 }
 
-/// `TargetMap::linearise`'s scaling of its Jacobians, `F = S (f - f*)`, `F_u = S f_u`,
-/// `F_p = S [f_x, -I]`, in the same operations (so the same bits: a unit test compares them),
-/// for the explorer's linearisation that also keeps the first apex.
-fn scaled(
-    map: &TargetMap,
-    p: &DVector<f64>,
-    f: DVector<f64>,
-    f_u: nalgebra::DMatrix<f64>,
-    f_x: &nalgebra::DMatrix<f64>,
-) -> Linearised {
-    let s = map.row_scales();
-    let n = map.equations.len();
-    let mut f_p = nalgebra::DMatrix::zeros(n, 5 + n);
-    for i in 0..n {
-        for c in 0..5 {
-            f_p[(i, c)] = s[i] * f_x[(i, c)];
-        }
-        f_p[(i, 5 + i)] = -s[i];
-    }
-    let mut f_u = f_u;
-    for (i, mut row) in f_u.row_iter_mut().enumerate() {
-        row *= s[i];
-    }
-    let target = p.rows(5, n);
-    Linearised {
-        f: (f - target).component_mul(&s),
-        f_u,
-        f_p,
-    }
-}
-
 impl Slice for SlipSlice {
     type Map = TargetMap;
     fn map(&self) -> &TargetMap {
@@ -512,12 +481,7 @@ impl Slice for SlipSlice {
         u: &DVector<f64>,
     ) -> Result<(Linearised, Vec<f64>), ModelError> {
         let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
-        let Jacobians {
-            f,
-            f_u,
-            f_x,
-            apexes,
-        } = self.map.jacobians(&x0, u)?;
+        let (lin, apexes) = self.map.linearise_with_apexes(p, u)?;
         // The start apex, then the first: the record may use the first only for the very
         // start apex it was integrated from (a continuation's last point `p_from + (p_to -
         // p_from)` can differ from the grid point's `p_to` in the last bit).
@@ -525,7 +489,7 @@ impl Slice for SlipSlice {
             Some(a) => x0.to_array().into_iter().chain(a.to_array()).collect(),
             None => Vec::new(),
         };
-        Ok((scaled(&self.map, p, f, f_u, &f_x), kept))
+        Ok((lin, kept))
     }
     fn record_kept(
         &self,

@@ -729,8 +729,25 @@ impl ParametrisedMap for TargetMap {
     }
 
     fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, DomainError> {
+        self.linearise_with_apexes(p, u).map(|(l, _)| l)
+    }
+}
+
+impl TargetMap {
+    /// [`ParametrisedMap::linearise`] with the apexes `x_0..x_N` the evaluation integrated
+    /// (the domain explorer keeps the first for its record instead of integrating again).
+    pub fn linearise_with_apexes(
+        &self,
+        p: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(Linearised, Vec<Apex<f64>>), DomainError> {
         let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
-        let Jacobians { f, f_u, f_x, .. } = self.jacobians(&x0, u)?;
+        let Jacobians {
+            f,
+            f_u,
+            f_x,
+            apexes,
+        } = self.jacobians(&x0, u)?;
         let s = self.row_scales();
         let n = self.equations.len();
         let mut f_p = DMatrix::zeros(n, 5 + n);
@@ -745,11 +762,12 @@ impl ParametrisedMap for TargetMap {
             row *= s[i];
         }
         let target = p.rows(5, n);
-        Ok(Linearised {
+        let lin = Linearised {
             f: (f - target).component_mul(&s),
             f_u,
             f_p,
-        })
+        };
+        Ok((lin, apexes))
     }
 }
 

@@ -73,9 +73,9 @@ pub struct Report<'a> {
     /// The dense samples, when asked for (`--trajectory`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub trajectory: Option<&'a [Sample]>,
-    /// The names of the problem's chart controls.
+    /// The names of the problem's step controls: the chart's four, then the actuation's.
     #[serde(skip)]
-    pub chart: [&'static str; 4],
+    pub chart: Vec<&'static str>,
     /// The initial perturbation's deltas.
     #[serde(skip)]
     pub perturbation: [f64; 5],
@@ -125,7 +125,7 @@ impl<'a> Report<'a> {
             reason,
             stop,
             trajectory,
-            chart: map.chart.names(),
+            chart: map.control_names(),
             perturbation: config.initial.0,
         }
     }
@@ -183,8 +183,33 @@ struct CsvRow {
     disturbed: bool,
 }
 
-/// One CSV row per step of `run`.
-pub fn steps_csv(run: &Run) -> Result<Vec<u8>, csv::Error> {
+/// One CSV row per step of `run`; an `actuation` block's controls (named `extra`: `k2…` in
+/// N/m, `dl` in m) follow as last columns.
+pub fn steps_csv(run: &Run, extra: &[&str]) -> Result<Vec<u8>, csv::Error> {
+    let bytes = paper_steps_csv(run)?;
+    if extra.is_empty() {
+        return Ok(bytes);
+    }
+    // The paper's columns as they are, the extra ones appended: one reader, one writer.
+    let mut r = csv::Reader::from_reader(bytes.as_slice());
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = r.headers()?.clone();
+    for n in extra {
+        head.push_field(&format!("{n} [{}]", if *n == "dl" { "m" } else { "N/m" }));
+    }
+    w.write_record(&head)?;
+    for (rec, s) in r.records().zip(&run.steps) {
+        let mut rec = rec?;
+        for v in s.chart_controls.iter().skip(4) {
+            rec.push_field(&v.to_string());
+        }
+        w.write_record(&rec)?;
+    }
+    w.into_inner()
+        .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
+}
+
+fn paper_steps_csv(run: &Run) -> Result<Vec<u8>, csv::Error> {
     let mut w = csv::Writer::from_writer(Vec::new());
     for s in &run.steps {
         let r = &s.record;

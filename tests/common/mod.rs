@@ -85,3 +85,35 @@ pub fn slipc_stdin(args: &[&str], input: &str) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// Twice Richardson-extrapolated central difference of `f` in direction `i` with step `h`.
+pub fn central<const M: usize>(
+    f: &dyn Fn(&[f64]) -> [f64; M],
+    p: &[f64],
+    i: usize,
+    h: f64,
+) -> [f64; M] {
+    let d = |h: f64| -> [f64; M] {
+        let (mut a, mut b) = (p.to_vec(), p.to_vec());
+        a[i] += h;
+        b[i] -= h;
+        let (fa, fb) = (f(&a), f(&b));
+        std::array::from_fn(|r| (fa[r] - fb[r]) / (2.0 * h))
+    };
+    // Two Richardson levels: the h^4 term of one level is 1e-7 of the small entries at
+    // h = 1e-3 rad, as large as the tolerance asked of them.
+    let (d1, d2, d3) = (d(h), d(h / 2.0), d(h / 4.0));
+    std::array::from_fn(|r| {
+        let (r1, r2) = ((4.0 * d2[r] - d1[r]) / 3.0, (4.0 * d3[r] - d2[r]) / 3.0);
+        (16.0 * r2 - r1) / 15.0
+    })
+}
+
+/// The first problem of `specs/NAME.slip`, checked and lowered.
+pub fn lowered(spec: &str) -> slipc::lower::TargetMap {
+    let path = format!("{}/specs/{spec}.slip", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let spec = slipc::check::check_source(&text).unwrap_or_else(|e| panic!("{path}: {e:?}"));
+    let p = slipc::lower::pick_problem(&spec, None).expect("the spec has a problem");
+    slipc::lower::TargetMap::lower(&spec, p).expect("the problem lowers")
+}
