@@ -210,9 +210,8 @@ pub fn finish(
 ) -> Solution {
     let cs = map.step_controls(&u);
     let l = map.slip.params.leg();
-    let mut fine = map.clone();
-    fine.slip.accuracy = map.slip.accuracy.fine();
-    let (residual, apexes) = match (fine.values(x0, &u), map.values(x0, &u)) {
+    let fine = map.slip.accuracy.fine();
+    let (residual, apexes) = match (map.values_at(&fine, x0, &u), map.values(x0, &u)) {
         (Ok((f, _)), Ok((_, apexes))) => ((f - map.target()).amax(), apexes),
         (Err(_), Ok((f, apexes))) => ((f - map.target()).amax(), apexes),
         _ => (f64::INFINITY, vec![*x0]),

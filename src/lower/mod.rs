@@ -586,8 +586,25 @@ impl TargetMap {
         x0: &Apex<f64>,
         u: &DVector<f64>,
     ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
+        self.values_at(&self.slip.accuracy, x0, u)
+    }
+
+    /// [`TargetMap::values`] with the stance integrated at `accuracy` (re-checks of an answer
+    /// at a finer accuracy, without a copy of the whole map).
+    pub fn values_at(
+        &self,
+        accuracy: &Accuracy,
+        x0: &Apex<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
         let cs = self.step_controls(u);
-        let apexes = self.slip.rn_in(self.chart, x0, &cs)?;
+        let apexes = if *accuracy == self.slip.accuracy {
+            self.slip.rn_in(self.chart, x0, &cs)?
+        } else {
+            let mut slip = self.slip.clone();
+            slip.accuracy = *accuracy;
+            slip.rn_in(self.chart, x0, &cs)?
+        };
         let xn = apexes[self.horizon];
         let mut f: Vec<f64> = self
             .problem
