@@ -53,12 +53,12 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn accel<D: DualNum<Primitive = f64> + Copy>(
         &self,
         r: &Vec3<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
     ) -> Vec3<D> {
         let leg = self.params.leg();
-        match lambda.shift {
-            None => self.accel_with(r, &|len| self.law.force(len, lambda.lambda, leg)),
-            Some(s) => self.accel_with(r, &|len| self.law.force(len - s, lambda.lambda, leg)),
+        match spring.shift {
+            None => self.accel_with(r, &|len| self.law.force(len, spring.lambda, leg)),
+            Some(s) => self.accel_with(r, &|len| self.law.force(len - s, spring.lambda, leg)),
         }
     }
 
@@ -86,11 +86,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         v: &Vec3<D>,
         a0: &Vec3<D>,
         h: f64,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
     ) -> End<D> {
         let leg = self.params.leg();
-        let k = lambda.lambda;
-        match lambda.shift {
+        let k = spring.lambda;
+        match spring.shift {
             None => self.nystrom_step_with(r, v, a0, h, &|len| self.law.force(len, k, leg)),
             Some(s) => self.nystrom_step_with(r, v, a0, h, &|len| self.law.force(len - s, k, leg)),
         }
@@ -167,7 +167,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     pub(super) fn nystrom_pass<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
         goal: Goal<D>,
         h: f64,
         limit: usize,
@@ -175,11 +175,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
         let leg = self.params.leg();
-        let (lam, gr) = (lambda.re(), goal.re());
+        let (spring_re, gr) = (spring.re(), goal.re());
         let event = goal.event();
         let mut r: Vec3<D> = [y0[0], y0[1], y0[2]];
         let mut v: Vec3<D> = [y0[3], y0[4], y0[5]];
-        let mut a = self.accel(&r, lambda);
+        let mut a = self.accel(&r, spring);
         let mut err = 0.0;
         let mut g_prev: Option<f64> = None;
         observe(0.0, y0);
@@ -198,7 +198,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + 2.0 * (g - gp) >= 0.0);
             g_prev = Some(g);
             let probe = near
-                .then(|| self.nystrom_step(&rr, &vr, &ar, h, lam))
+                .then(|| self.nystrom_step(&rr, &vr, &ar, h, spring_re))
                 .filter(|e| {
                     let (c, t) = ends(&e.state(), t0 + h);
                     c || t
@@ -206,7 +206,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             let (next, end) = match probe {
                 Some(end) => (None, end),
                 None => {
-                    let next = self.nystrom_step(&r, &v, &a, h, lambda);
+                    let next = self.nystrom_step(&r, &v, &a, h, spring);
                     let end = End {
                         r: re3(&next.r),
                         v: re3(&next.v),
@@ -231,20 +231,21 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     // A time is reached at a known step length.
                     Some((time - t0).clamp(0.0, h))
                 } else if crossed {
-                    Some(self.nystrom_root(&sr, &ar, h, lam, Root::Goal(gr), &end))
+                    Some(self.nystrom_root(&sr, &ar, h, spring_re, Root::Goal(gr), &end))
                 } else {
-                    let top = self.nystrom_root(&sr, &ar, h, lam, Root::Top, &end);
-                    let at_top = self.nystrom_step(&rr, &vr, &ar, top, lam);
-                    (gr.value(&at_top.state(), t0 + top) >= 0.0)
-                        .then(|| self.nystrom_root(&sr, &ar, top, lam, Root::Goal(gr), &at_top))
+                    let top = self.nystrom_root(&sr, &ar, h, spring_re, Root::Top, &end);
+                    let at_top = self.nystrom_step(&rr, &vr, &ar, top, spring_re);
+                    (gr.value(&at_top.state(), t0 + top) >= 0.0).then(|| {
+                        self.nystrom_root(&sr, &ar, top, spring_re, Root::Goal(gr), &at_top)
+                    })
                 };
                 if let Some(sigma) = hit {
-                    let last = self.nystrom_step(&r, &v, &a, sigma, lambda);
+                    let last = self.nystrom_step(&r, &v, &a, sigma, spring);
                     let total = err + last.error;
                     if !(total <= budget) {
                         return Ok(Pass::Refine(total));
                     }
-                    return self.nystrom_finish(&last, lambda, goal, t0 + sigma, total, observe);
+                    return self.nystrom_finish(&last, spring, goal, t0 + sigma, total, observe);
                 }
             }
             err += end.error;
@@ -270,7 +271,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn nystrom_finish<D: DualNum<Primitive = f64> + Copy>(
         &self,
         last: &End<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
         goal: Goal<D>,
         time: f64,
         err: f64,
@@ -279,7 +280,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let leg = self.params.leg();
         let y1 = last.state();
         let s1 = y1.map(|x| x.re());
-        let f1 = self.rhs(&s1, lambda.re());
+        let f1 = self.rhs(&s1, spring.re());
         let speed = (self.params.gravity() * leg).sqrt();
         let (rate, scale) = event_rate(&goal.re(), &s1, &f1, speed);
         if !(rate > GRAZING * scale) {
@@ -305,7 +306,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         s: &State<f64>,
         a0: &Vec3<f64>,
         h: f64,
-        lambda: PhaseSpring<f64>,
+        spring: PhaseSpring<f64>,
         g: Root,
         end: &End<f64>,
     ) -> f64 {
@@ -315,7 +316,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         };
         let (r, v) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
         one_step_root(value(s, a0), value(&end.state(), &end.a), h, |sigma| {
-            let e = self.nystrom_step(&r, &v, a0, sigma, lambda);
+            let e = self.nystrom_step(&r, &v, a0, sigma, spring);
             value(&e.state(), &e.a)
         })
     }

@@ -3,8 +3,8 @@
 //! and liftoff (`|r| = l`) events.
 //!
 //! Owns the stance integrator, its error estimate and resolution rule, and the location of the
-//! events. It must not know about apexes, flight or controls beyond the modulation parameter
-//! of the phase.
+//! events. It must not know about apexes, flight or controls beyond the phase's spring (its
+//! modulation parameter and a rest-length shift) and its goal (the event that ends it).
 //!
 //! The independent variable is Sundman's `s` with `dt = (|r| / l) ds`: equal steps in `s` are
 //! short in time where the leg is short, which is where a nearly collapsed stance (the G law's
@@ -353,12 +353,12 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     pub fn rhs<D: DualNum<Primitive = f64> + Copy>(
         &self,
         s: &State<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
     ) -> State<D> {
         let r = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
         // A product with the reciprocal, not a quotient: num-dual divides that way, so the
         // real part of a dual evaluation is bit for bit the f64 evaluation.
-        let c = lambda.force(self.law, r, self.params.leg()) * (r * self.params.mass()).recip();
+        let c = spring.force(self.law, r, self.params.leg()) * (r * self.params.mass()).recip();
         [
             s[3],
             s[4],
@@ -374,13 +374,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn rhs_s<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y: &Extended<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
     ) -> Extended<D> {
         let leg = self.params.leg();
         let r = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
         let w = r * leg.recip();
         // (|r| / l) f(r) r / (m |r|) = f(r) r / (m l): the Sundman factor cancels the 1/|r|.
-        let c = lambda.force(self.law, r, leg) * (self.params.mass() * leg).recip();
+        let c = spring.force(self.law, r, leg) * (self.params.mass() * leg).recip();
         [
             y[3] * w,
             y[4] * w,
@@ -399,7 +399,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         &self,
         y: &Extended<D>,
         h: f64,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
     ) -> (Extended<D>, Embedded) {
         let mut k = [[D::zero(); 7]; STAGES];
         for i in 0..STAGES {
@@ -410,7 +410,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     yi[c] += k[j][c] * ha;
                 }
             }
-            k[i] = self.rhs_s(&yi, lambda);
+            k[i] = self.rhs_s(&yi, spring);
         }
         let mut out = *y;
         for &(j, b) in B {
@@ -485,13 +485,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     pub fn phase<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
         goal: Goal<D>,
         budget: f64,
         acc: &Accuracy,
         observe: Option<PhaseObserver<'_, D>>,
     ) -> Result<(State<D>, D, f64), Leave> {
-        let (y0r, lam, gr) = (y0.map(|v| v.re()), lambda.re(), goal.re());
+        let (y0r, spring_re, gr) = (y0.map(|v| v.re()), spring.re(), goal.re());
         let event = goal.event();
         // The search runs on real numbers, whose passes are the real parts of the caller's.
         // A dual caller tries the first grid in its own scalar (most phases meet their budget
@@ -500,26 +500,26 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         // figures only, never on the hot path).
         let result = match observe {
             None if D::NDERIV == 0 => {
-                let (_, (y, t, err)) = self.search(&y0r, lam, gr, budget, acc)?;
+                let (_, (y, t, err)) = self.search(&y0r, spring_re, gr, budget, acc)?;
                 Pass::Event(y.map(D::from), D::from(t), err)
             }
             None => match self.run(
-                self.first(lam, acc),
+                self.first(spring_re, acc),
                 y0,
-                lambda,
+                spring,
                 goal,
                 budget,
                 &mut |_, _| {},
             )? {
                 Pass::Event(y, t, err) => Pass::Event(y, t, err),
                 _ => {
-                    let (grid, _) = self.search(&y0r, lam, gr, budget, acc)?;
-                    self.run(grid, y0, lambda, goal, budget, &mut |_, _| {})?
+                    let (grid, _) = self.search(&y0r, spring_re, gr, budget, acc)?;
+                    self.run(grid, y0, spring, goal, budget, &mut |_, _| {})?
                 }
             },
             Some(obs) => {
-                let (grid, _) = self.search(&y0r, lam, gr, budget, acc)?;
-                self.run(grid, y0, lambda, goal, budget, obs)?
+                let (grid, _) = self.search(&y0r, spring_re, gr, budget, acc)?;
+                self.run(grid, y0, spring, goal, budget, obs)?
             }
         };
         match result {
@@ -535,10 +535,10 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     }
 
     /// The first grid the resolution rule tries.
-    fn first(&self, lambda: PhaseSpring<f64>, acc: &Accuracy) -> Grid {
+    fn first(&self, spring: PhaseSpring<f64>, acc: &Accuracy) -> Grid {
         let n = acc.nystrom_steps();
         Grid::Time {
-            h: self.quarter(lambda.lambda) / n,
+            h: self.quarter(spring.lambda) / n,
             limit: (PHASE_QUARTERS * n) as usize,
         }
     }
@@ -548,16 +548,16 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         &self,
         grid: Grid,
         y0: &State<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
         goal: Goal<D>,
         budget: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
         match grid {
             Grid::Time { h, limit } => {
-                self.nystrom_pass(y0, lambda, goal, h, limit, budget, observe)
+                self.nystrom_pass(y0, spring, goal, h, limit, budget, observe)
             }
-            Grid::Sundman { h, limit } => self.pass(y0, lambda, goal, h, limit, budget, observe),
+            Grid::Sundman { h, limit } => self.pass(y0, spring, goal, h, limit, budget, observe),
         }
     }
 
@@ -567,13 +567,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn search(
         &self,
         y0: &State<f64>,
-        lambda: PhaseSpring<f64>,
+        spring: PhaseSpring<f64>,
         goal: Goal<f64>,
         budget: f64,
         acc: &Accuracy,
     ) -> Result<(Grid, (State<f64>, f64, f64)), Leave> {
         let event = goal.event();
-        let quarter = self.quarter(lambda.lambda);
+        let quarter = self.quarter(spring.lambda);
         // Equal steps in time first (`nystrom`): cheapest wherever the leg stays long.
         let mut n = acc.nystrom_steps();
         for _ in 0..NYSTROM_PASSES {
@@ -581,7 +581,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 h: quarter / n,
                 limit: (PHASE_QUARTERS * n) as usize,
             };
-            match self.run(grid, y0, lambda, goal, budget, &mut |_, _| {})? {
+            match self.run(grid, y0, spring, goal, budget, &mut |_, _| {})? {
                 Pass::Event(y, t, err) => return Ok((grid, (y, t, err))),
                 Pass::Refine(err) => {
                     // The estimate scales as h^8, as in Sundman time below. A phase that
@@ -610,7 +610,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                 h: quarter / n,
                 limit: (PHASE_QUARTERS * n) as usize,
             };
-            match self.run(grid, y0, lambda, goal, budget, &mut |_, _| {})? {
+            match self.run(grid, y0, spring, goal, budget, &mut |_, _| {})? {
                 Pass::Event(y, t, err) => return Ok((grid, (y, t, err))),
                 Pass::Refine(err) => {
                     estimate = err;
@@ -643,7 +643,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn pass<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
         goal: Goal<D>,
         h: f64,
         limit: usize,
@@ -651,7 +651,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
         let leg = self.params.leg();
-        let (lam, gr) = (lambda.re(), goal.re());
+        let (spring_re, gr) = (spring.re(), goal.re());
         let event = goal.event();
         let mut y: Extended<D> = [y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], D::zero()];
         let mut err = 0.0;
@@ -674,14 +674,16 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             // way.
             let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + 2.0 * (g - gp) >= 0.0);
             g_prev = Some(g);
-            let probe = near.then(|| self.rk_step(&yre, h, lam)).filter(|(nr, _)| {
-                let (c, t) = ends(nr);
-                c || t
-            });
+            let probe = near
+                .then(|| self.rk_step(&yre, h, spring_re))
+                .filter(|(nr, _)| {
+                    let (c, t) = ends(nr);
+                    c || t
+                });
             let (next, yr, e) = match probe {
                 Some((nr, kr)) => (None, nr, self.step_error(&yre, &kr, h)),
                 None => {
-                    let (next, k) = self.rk_step(&y, h, lambda);
+                    let (next, k) = self.rk_step(&y, h, spring);
                     (Some(next), next.map(|v| v.re()), self.step_error(&y, &k, h))
                 }
             };
@@ -691,21 +693,21 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             let (crossed, turned) = ends(&yr);
             if crossed || turned {
                 let hit = if crossed {
-                    Some(self.root(&yre, h, lam, Root::Goal(gr)))
+                    Some(self.root(&yre, h, spring_re, Root::Goal(gr)))
                 } else {
                     // The leg's longest length within the step, where r·v = 0.
-                    let top = self.root(&yre, h, lam, Root::Top);
-                    let (at_top, _) = self.rk_step(&yre, top, lam);
+                    let top = self.root(&yre, h, spring_re, Root::Top);
+                    let (at_top, _) = self.rk_step(&yre, top, spring_re);
                     (gr.value(&at_top, at_top[6]) >= 0.0)
-                        .then(|| self.root(&yre, top, lam, Root::Goal(gr)))
+                        .then(|| self.root(&yre, top, spring_re, Root::Goal(gr)))
                 };
                 if let Some(sigma) = hit {
-                    let (last, k) = self.rk_step(&y, sigma, lambda);
+                    let (last, k) = self.rk_step(&y, sigma, spring);
                     let total = err + self.step_error(&y, &k, sigma);
                     if !(total <= budget) {
                         return Ok(Pass::Refine(total));
                     }
-                    return self.finish(&last, lambda, goal, total, observe);
+                    return self.finish(&last, spring, goal, total, observe);
                 }
             }
             err += e;
@@ -731,7 +733,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     fn finish<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y1: &Extended<D>,
-        lambda: PhaseSpring<D>,
+        spring: PhaseSpring<D>,
         goal: Goal<D>,
         err: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
@@ -739,10 +741,10 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let leg = self.params.leg();
         let event = goal.event();
         let y1r = y1.map(|v| v.re());
-        let dy = self.rhs_s(&y1r, lambda.re());
+        let dy = self.rhs_s(&y1r, spring.re());
         let s1 = head(&y1r);
         let speed = (self.params.gravity() * leg).sqrt();
-        let (rate, scale) = event_rate(&goal.re(), &s1, &self.rhs(&s1, lambda.re()), speed);
+        let (rate, scale) = event_rate(&goal.re(), &s1, &self.rhs(&s1, spring.re()), speed);
         // The crossing must be upward and transversal: a rate that vanishes is a graze, and
         // only then (the event time's derivative would be unbounded).
         if !(rate > GRAZING * scale) {
@@ -778,12 +780,12 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     /// `g(y) < 0 <= g(step(y, h))`: Newton on the one-step map (each iterate is one step of
     /// the scheme, so the root is that of the very map integrated), with the rate of `g`
     /// along the flow as slope, safeguarded by bisection.
-    fn root(&self, y: &Extended<f64>, h: f64, lambda: PhaseSpring<f64>, g: Root) -> f64 {
-        let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, lambda));
+    fn root(&self, y: &Extended<f64>, h: f64, spring: PhaseSpring<f64>, g: Root) -> f64 {
+        let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, spring));
         let (g0, d0) = value(y);
-        let (g1, d1) = value(&self.rk_step(y, h, lambda).0);
+        let (g1, d1) = value(&self.rk_step(y, h, spring).0);
         one_step_root((g0, d0), (g1, d1), h, |s| {
-            value(&self.rk_step(y, s, lambda).0)
+            value(&self.rk_step(y, s, spring).0)
         })
     }
 }
