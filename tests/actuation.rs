@@ -382,3 +382,28 @@ fn reports_show_the_actuation_controls() {
         assert!(k2 > 1e4 && k2 < 3e4, "{row}");
     }
 }
+
+/// A switch the leg never reaches: hopping in place, the decompression spring is too weak to
+/// lift the body against gravity, so after bottom the leg compresses again at once.
+#[test]
+fn a_switch_the_leg_never_reaches_is_a_typed_exit() {
+    let slip = Slip::new(Params::SPRINTER, Linear)
+        .with_actuation(Actuation::new(vec![Switch::Extension { fraction: 0.5 }], false).unwrap());
+    let x = Apex {
+        x: 0.0,
+        xd: 0.0,
+        y: 0.0,
+        yd: 0.0,
+        z: 1.0,
+    };
+    for kd in [300.0, 1000.0] {
+        let cs = vec![0.0, 0.0, 20000.0, kd, 20000.0];
+        let e = slip.rn_in(Chart::Angles, &x, &[cs]).unwrap_err();
+        assert!(
+            matches!(e.leave, Leave::SwitchUnreached { control: "k2", .. }),
+            "kd {kd}: {e}"
+        );
+        assert_eq!(e.leave.code(), "switch_unreached");
+        assert!(e.to_string().contains("never reached"), "{e}");
+    }
+}
