@@ -66,6 +66,17 @@ fn lateral_point() -> (Apex<f64>, Vec<f64>) {
 /// Every entry of `d x_1 / d (x_0, c_0)` against differences, to 1e-7 relative (to the larger
 /// of the entry and 1e-6 of its row's largest scaled entry).
 fn check_jacobian(slip: &Slip<Linear>, x: Apex<f64>, c: Vec<f64>) {
+    check_jacobian_steps(slip, x, c, 1.0, 1e-7);
+}
+
+/// [`check_jacobian`] with the difference steps scaled by `scale_steps`, to relative `tol`.
+fn check_jacobian_steps(
+    slip: &Slip<Linear>,
+    x: Apex<f64>,
+    c: Vec<f64>,
+    scale_steps: f64,
+    tol: f64,
+) {
     let m = c.len();
     let mut p: Vec<f64> = x.to_array().to_vec();
     p.extend(&c);
@@ -73,19 +84,24 @@ fn check_jacobian(slip: &Slip<Linear>, x: Apex<f64>, c: Vec<f64>) {
         let x = Apex::from_array([q[0], q[1], q[2], q[3], q[4]]);
         slip.rn_in(Chart::Angles, &x, &[q[5..].to_vec()]).unwrap()[1].to_array()
     };
-    let names = ["theta", "phi", "kc", "kd", "k2", "k3", "dl"];
+    let names: Vec<&str> = ["theta", "phi", "kc", "kd"]
+        .into_iter()
+        .chain(slip.actuation.names())
+        .collect();
+    // Stiffness columns are scaled by their value, the rest by one.
+    let is_stiffness = |col: usize| col >= 7 && names[col - 5].starts_with('k');
     let jac = slip.r1_jacobian_in(Chart::Angles, &x, &c).unwrap();
     assert_eq!(jac.d_controls.ncols(), m);
     for col in 0..5 + m {
-        // Stiffness columns are scaled by their value, the rest by one.
-        let stiffness = (7..=10).contains(&col);
+        let stiffness = is_stiffness(col);
         let scale = if stiffness { p[col] } else { 1.0 };
-        let step = match col {
-            4 => 1e-4,
-            _ if stiffness => 1e-3 * p[col],
-            11 => 1e-4,
-            _ => 1e-3,
-        };
+        let step = scale_steps
+            * match col {
+                4 => 1e-4,
+                _ if stiffness => 1e-3 * p[col],
+                _ if col >= 5 && names[col - 5] == "dl" => 1e-4,
+                _ => 1e-3,
+            };
         let d = central(&f, &p, col, step);
         for (r, dr) in d.iter().enumerate() {
             let exact = if col < 5 {
@@ -95,7 +111,7 @@ fn check_jacobian(slip: &Slip<Linear>, x: Apex<f64>, c: Vec<f64>) {
             } * scale;
             let row_max = (0..5 + m)
                 .map(|k| {
-                    let s = if (7..=10).contains(&k) { p[k] } else { 1.0 };
+                    let s = if is_stiffness(k) { p[k] } else { 1.0 };
                     (if k < 5 {
                         jac.d_apex[(r, k)]
                     } else {
@@ -105,7 +121,7 @@ fn check_jacobian(slip: &Slip<Linear>, x: Apex<f64>, c: Vec<f64>) {
                 })
                 .fold(0.0, f64::max);
             let numeric = dr * scale;
-            let tol = 1e-7 * numeric.abs().max(1e-6 * row_max);
+            let tol = tol * numeric.abs().max(1e-6 * row_max);
             let what = if col < 5 {
                 Apex::<f64>::NAMES[col]
             } else {
@@ -130,6 +146,25 @@ fn jacobian_through_every_schedule_event_matches_central_differences_at_the_spri
 fn jacobian_through_every_schedule_event_matches_central_differences_off_the_sagittal_plane() {
     let (x, c) = lateral_point();
     check_jacobian(&actuated(), x, c);
+}
+
+#[test]
+fn jacobian_through_the_schedule_matches_central_differences_near_a_collapsing_leg() {
+    // G's law at x = -4.9 (Fig. 9B), where the leg compresses to 1.1% of its length, with a
+    // switch at half re-extension and the leg lengthening 2 mm at bottom. As for the paper's
+    // step there (tests/model_return_map.rs), steps a hundred times shorter and 1e-6.
+    let slip = Slip::new(Params::SPRINTER, Linear)
+        .with_actuation(Actuation::new(vec![Switch::Extension { fraction: 0.5 }], true).unwrap());
+    let x = Apex {
+        x: -4.9,
+        xd: 8.2215297685,
+        y: 0.0,
+        yd: 0.0,
+        z: 0.8860227091,
+    };
+    let k = 6587.743609459976;
+    let c = vec![1.1469947150169262, 0.0, k, k, 1.1 * k, 0.002];
+    check_jacobian_steps(&slip, x, c, 1e-2, 1e-6);
 }
 
 #[test]
