@@ -23,6 +23,10 @@ use super::stance::{
 };
 use super::tableau::rkn::{A, B, BP, C, E, E4, EP, EP4, STAGES};
 
+// `nystrom_step_with` unrolls the stages 1 to 8 and takes the last one's position as the
+// step's: the tableau must have nine stages, the last at `c = 1` with the row `b`.
+const _: () = assert!(STAGES == 9 && C[STAGES - 1] == 1.0 && A[STAGES - 1].len() == B.len());
+
 type Vec3<D> = [D; 3];
 
 /// The end of one Nyström step: position, velocity, the acceleration there (the next step's
@@ -109,25 +113,33 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let mut k = [[D::zero(); 3]; STAGES];
         k[0] = *a0;
         let h2 = h * h;
-        for i in 1..STAGES {
-            let ch = C[i] * h;
-            let mut ri = [r[0] + v[0] * ch, r[1] + v[1] * ch, r[2] + v[2] * ch];
-            for &(j, a) in A[i] {
-                let w = h2 * a;
-                for c in 0..3 {
-                    ri[c] += k[j][c] * w;
+        // Stage `i` at `r + c_i h v + h² Σ_j a_ij k_j`. Unrolled, so that each row's (constant)
+        // coefficients are known where its sum is compiled: the loop over a row's slice cost
+        // a third of a real step (callgrind).
+        macro_rules! stage {
+            ($i:literal) => {{
+                let ch = C[$i] * h;
+                let mut ri = [r[0] + v[0] * ch, r[1] + v[1] * ch, r[2] + v[2] * ch];
+                for &(j, a) in A[$i] {
+                    let w = h2 * a;
+                    for c in 0..3 {
+                        ri[c] += k[j][c] * w;
+                    }
                 }
-            }
-            k[i] = self.accel_with(&ri, force);
+                k[$i] = self.accel_with(&ri, force);
+                ri
+            }};
         }
-        // The last stage sits at the new position: r1 = r + h v + h² Σ b_j k_j.
-        let mut r1 = [r[0] + v[0] * h, r[1] + v[1] * h, r[2] + v[2] * h];
-        for &(j, b) in B {
-            let w = h2 * b;
-            for c in 0..3 {
-                r1[c] += k[j][c] * w;
-            }
-        }
+        stage!(1);
+        stage!(2);
+        stage!(3);
+        stage!(4);
+        stage!(5);
+        stage!(6);
+        stage!(7);
+        // The last stage sits at the new position (`c_9 = 1`, its row is `b`): it is
+        // r1 = r + h v + h² Σ b_j k_j, the 8th-order solution.
+        let r1 = stage!(8);
         let mut v1 = *v;
         for &(j, b) in BP {
             let w = h * b;
