@@ -13,7 +13,7 @@ use lsp_types::{
     CompletionItem, CompletionItemKind, DocumentSymbol, Hover, HoverContents, Location,
     MarkupContent, MarkupKind, Position, TextEdit, Url, WorkspaceEdit,
 };
-use slipc::check::lower::{Binding, Controls, Lowerer, Place, Scope};
+use slipc::check::resolve::{Binding, Controls, Lowerer, Place, Scope};
 use slipc::check::units::{Dim, unit_value};
 use slipc::check::{CRITERIA_PRESETS, Chart, GAIT_KINDS, MANEUVER_KINDS, Spec};
 use slipc::diag::Span;
@@ -614,7 +614,7 @@ fn expr_hover(
 }
 
 fn control(name: &str) -> Option<Control> {
-    slipc::check::lower::control_by_name(name)
+    slipc::check::resolve::control_by_name(name)
 }
 
 /// A `let` binding: as written, its dimension and (when constant) its SI value.
@@ -640,7 +640,7 @@ fn let_hover(a: &Analysis, def: usize) -> Option<String> {
 fn lowered_let(
     a: &Analysis,
     def: usize,
-) -> Option<(slipc::expr::Expr, slipc::check::lower::DimOf)> {
+) -> Option<(slipc::expr::Expr, slipc::check::resolve::DimOf)> {
     let sym = a.symbols.defs.get(def)?;
     let mut ignored = Vec::new();
     let mut globals: Vec<Binding> = Vec::new();

@@ -11,7 +11,7 @@
 
 use super::Checker;
 use super::ValueRule;
-use super::lower::Scope;
+use super::resolve::Scope;
 use super::units::Dim;
 use crate::diag::{Code, Diagnostic};
 use crate::expr::Control;

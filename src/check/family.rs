@@ -9,7 +9,7 @@
 //! anything (that is `lower` and `search`).
 
 use super::Checker;
-use super::lower::Scope;
+use super::resolve::Scope;
 use super::spec::Synergy;
 use crate::diag::{Code, Diagnostic, Span};
 use crate::expr::{Control, Expr, Func2, Reference, Slot};

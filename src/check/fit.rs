@@ -7,7 +7,7 @@
 //! [`Slot::Param`] so that synergies and criteria resolve, unit-check and print them like any
 //! other name. It must not evaluate or fit anything.
 
-use super::lower::{Binding, Lowerer, Scope};
+use super::resolve::{Binding, Lowerer, Scope};
 use super::spec::FitParam;
 use super::units::Dim;
 use super::{Checker, RESERVED, ValueRule};

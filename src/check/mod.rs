@@ -15,7 +15,7 @@
 mod actuation;
 pub mod family;
 mod fit;
-pub mod lower;
+pub mod resolve;
 pub mod spec;
 pub mod spring;
 pub mod units;
@@ -26,7 +26,7 @@ use crate::diag::{Code, Diagnostic, Diagnostics, Span, did_you_mean, line_column
 use crate::expr::{Control, Expr, ExprLaw, Func2, Slot};
 use crate::model::Params;
 use crate::syntax::ast::{self, Ast, Decl, ExprKind, Ident, Item, Keyword, Stmt};
-use lower::{Binding, Controls, DimOf, Lowerer, Place, Scope};
+use resolve::{Binding, Controls, DimOf, Lowerer, Place, Scope};
 use std::collections::HashMap;
 use units::Dim;
 
@@ -650,7 +650,7 @@ impl<'s> Checker<'s> {
     // ------------------------------------------------------------------ gaits and maneuvers
 
     /// The item named `base` if it is of sort `want`.
-    fn resolve(&mut self, base: &Ident, want: Keyword, also: Option<Keyword>) -> bool {
+    fn resolve_item(&mut self, base: &Ident, want: Keyword, also: Option<Keyword>) -> bool {
         match self.decls.get(&base.name) {
             Some((kw, _)) if *kw == want || Some(*kw) == also => true,
             Some((kw, _)) => {
@@ -799,7 +799,7 @@ impl<'s> Checker<'s> {
             );
             return;
         };
-        if !self.resolve(base, Keyword::Model, None) {
+        if !self.resolve_item(base, Keyword::Model, None) {
             return;
         }
         // A model that failed its own checks has been reported already; checking the gait
@@ -861,7 +861,7 @@ impl<'s> Checker<'s> {
             );
             return;
         };
-        if !self.resolve(base, Keyword::Gait, None) {
+        if !self.resolve_item(base, Keyword::Gait, None) {
             return;
         }
         // A gait that failed its own checks has been reported already.
@@ -914,7 +914,7 @@ impl<'s> Checker<'s> {
                                 name: g.clone(),
                                 span: e.span.clone(),
                             };
-                            if self.resolve(&id, Keyword::Gait, Some(Keyword::Maneuver)) {
+                            if self.resolve_item(&id, Keyword::Gait, Some(Keyword::Maneuver)) {
                                 if let Some(m) = self.maneuvers.iter().find(|m| &m.name == g) {
                                     maneuver = Some(m.name.clone());
                                     gait_name = Some(m.gait.clone());
@@ -1377,7 +1377,7 @@ impl<'s> Checker<'s> {
                     );
                     continue;
                 };
-                match lower::control_by_name(w) {
+                match resolve::control_by_name(w) {
                     Some(c) if chart.contains(&c) => {
                         if out.contains(&c) {
                             this.err(

@@ -2,7 +2,7 @@
 //! exponents of (mass, length, time).
 //!
 //! Owns the unit table and dimension arithmetic. It must not know about expressions or
-//! fields; `check::lower` applies these rules to the tree.
+//! fields; `check::resolve` applies these rules to the tree.
 
 use serde::Serialize;
 use std::fmt;

@@ -1,5 +1,11 @@
-//! Syntax-tree expressions → IR: resolves names in a context, inlines `let` bindings, folds
-//! constants, converts units to SI and checks dimensions.
+//! Resolve names and dimensions: syntax-tree expressions → expression IR. Resolves names in a
+//! context, inlines `let` bindings, folds constants, converts units to SI and checks
+//! dimensions.
+//!
+//! Named for what it decides (what each name means, in which unit), not for the step's shape:
+//! the pipeline's lowering stage is `src/lower/` (`Spec` → `TargetMap`), which this file has
+//! nothing to do with. Its [`Lowerer`] lowers in the compiler's general sense only (syntax to
+//! IR, inside `check`).
 //!
 //! Owns the rules of what a name means where (a spring law sees `r` and `k`, a criterion the
 //! final apex, a synergy the controls) and the dimension rules: a number without a unit is a
@@ -214,7 +220,7 @@ impl Lowerer<'_> {
             ExprKind::Name(n) => self.name(n, span, scope),
             ExprKind::Reference(n) => self.reference(n, span, scope),
             ExprKind::Index { name, index } => self.index(name, *index, span, scope),
-            // Loops are unrolled before lowering: a loop index left over names no loop.
+            // Loops are unrolled before resolving: a loop index left over names no loop.
             ExprKind::LoopIndex { var, .. } => self.err(
                 Diagnostic::new(
                     Code::UnknownName,
