@@ -4,9 +4,9 @@
 //! diagnostics every item shares (an unknown field with "did you mean", a missing field, a block
 //! where a field was expected, a `= kind base` header on an item that takes none).
 //!
-//! Owns the ranges of the value rules and their messages (the rules are declared in `spec.rs`).
-//! It must not know which item it reads or what a field means: that is the item's file
-//! (`model_item.rs`, `gait_item.rs`, `problem_item.rs`).
+//! Owns how each value rule is decided and worded (the rules, and most of their bounds, are
+//! declared in `spec.rs`). It must not know which item it reads or what a field means: that is
+//! the item's file (`model_item.rs`, `gait_item.rs`, `problem_item.rs`).
 
 use super::resolve::{DimOf, Lowerer, Scope};
 use super::units::Dim;

@@ -95,6 +95,9 @@ pub fn check(ast: &Ast, source: &str) -> Result<Spec, Diagnostics> {
     }
 }
 
+/// The state of one walk over a spec: the errors so far, the top-level `let`s, every item's
+/// name, and the items checked so far (each model with its SI `mass`, `leg`, `gravity`, the
+/// constants its gaits and problems see; each gait with its kind).
 struct Checker<'s> {
     source: &'s str,
     errors: Vec<Diagnostic>,

@@ -1,8 +1,9 @@
 //! `problem NAME { ... }`: one deadbeat control problem, its fields checked in the order mod.rs
-//! lists: the gait or maneuver, the horizon (1 to `MAX_HORIZON` steps, at most `MAX_UNKNOWNS`
-//! unknowns), the chart, the blocks that have files of their own, the problem's `let`s, the
-//! `solver` and `integrator` settings; then repeated criteria or synergies refused and
-//! condition 1 counted.
+//! lists. This file checks the gait or maneuver, the horizon (1 to `MAX_HORIZON` steps, at most
+//! `MAX_UNKNOWNS` unknowns), the chart, the problem's `let`s and the `solver` and `integrator`
+//! settings itself, and hands each block to its file (`actuation.rs`, `free_hold.rs`, `fit.rs`,
+//! `equations.rs`, `family.rs`); then it refuses repeated criteria or synergies and counts
+//! condition 1.
 //!
 //! Owns the problem's field list, the order of its checks and the scope each part sees
 //! (constants; the `let`s; the criteria; the synergies). It must not resolve expressions
