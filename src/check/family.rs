@@ -6,7 +6,7 @@
 //! its limit) and the enumeration of candidates. Every equation of the pool is a [`Synergy`]
 //! exactly as the checker makes one from written text, so lowering, the conditions and the
 //! domain explorer see a candidate as they see any spec. It must not lower or evaluate
-//! anything (that is `lower` and `search`).
+//! anything (that is `src/lower/` and `src/search/`).
 
 use super::Checker;
 use super::resolve::Scope;
