@@ -113,33 +113,38 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let mut k = [[D::zero(); 3]; STAGES];
         k[0] = *a0;
         let h2 = h * h;
-        // Stage `i` at `r + c_i h v + h² Σ_j a_ij k_j`. Unrolled, so that each row's (constant)
-        // coefficients are known where its sum is compiled: the loop over a row's slice cost
-        // a third of a real step (callgrind).
-        macro_rules! stage {
-            ($i:literal) => {{
-                let ch = C[$i] * h;
-                let mut ri = [r[0] + v[0] * ch, r[1] + v[1] * ch, r[2] + v[2] * ch];
-                for &(j, a) in A[$i] {
-                    let w = h2 * a;
-                    for c in 0..3 {
-                        ri[c] += k[j][c] * w;
-                    }
+        // Stage `i` at `r + c_i h v + h² Σ_j a_ij k_j`; the last stage sits at the new position
+        // (`c_9 = 1`, its row is `b`): r1 = r + h v + h² Σ b_j k_j, the 8th-order solution.
+        let stage = |i: usize, k: &[Vec3<D>; STAGES]| -> Vec3<D> {
+            let ch = C[i] * h;
+            let mut ri = [r[0] + v[0] * ch, r[1] + v[1] * ch, r[2] + v[2] * ch];
+            for &(j, a) in A[i] {
+                let w = h2 * a;
+                for c in 0..3 {
+                    ri[c] += k[j][c] * w;
                 }
-                k[$i] = self.accel_with(&ri, force);
-                ri
-            }};
+            }
+            ri
+        };
+        let mut r1 = *r;
+        if D::NDERIV == 0 {
+            // On reals the stages are unrolled, so that each row's constant coefficients are
+            // known where its sum is compiled: the loop over a row's slice cost a third of a
+            // real step. With derivatives the unrolled code is eight times larger and slower
+            // (criterion, though it counts fewer instructions): the loop stays.
+            macro_rules! unrolled {
+                ($($i:literal)*) => {$(
+                    r1 = stage($i, &k);
+                    k[$i] = self.accel_with(&r1, force);
+                )*};
+            }
+            unrolled!(1 2 3 4 5 6 7 8);
+        } else {
+            for i in 1..STAGES {
+                r1 = stage(i, &k);
+                k[i] = self.accel_with(&r1, force);
+            }
         }
-        stage!(1);
-        stage!(2);
-        stage!(3);
-        stage!(4);
-        stage!(5);
-        stage!(6);
-        stage!(7);
-        // The last stage sits at the new position (`c_9 = 1`, its row is `b`): it is
-        // r1 = r + h v + h² Σ b_j k_j, the 8th-order solution.
-        let r1 = stage!(8);
         let mut v1 = *v;
         for &(j, b) in BP {
             let w = h * b;
