@@ -1,12 +1,13 @@
 //! Reference gaits (paper §2.2, §3.4, §3.6): the unperturbed sequences `(x*_j, u*_j)` of eq. (8)
-//! that deadbeat control stabilises, solved by Newton with dual Jacobians.
+//! that deadbeat control stabilises, solved by the damped Newton of `solve::damped` with dual
+//! Jacobians (`conditions`).
 //!
 //! Owns what makes a gait a gait: its defining conditions (periodicity, possibly up to a
 //! rotation about the vertical; the sprinter's measured contact and flight times and contact
 //! speed) and the solution of those conditions. It must not know about specs (the lowering
 //! stage builds a `GaitSpec`) nor about problems (criteria, synergies).
 
-mod newton;
+mod conditions;
 
 use nalgebra::{Rotation2, Vector2};
 use num_dual::DualSVec64;
@@ -15,7 +16,7 @@ use thiserror::Error;
 
 use crate::model::{Apex, Controls, DomainError, Slip, SpringLaw, StepRecord};
 
-pub use newton::{Condition, Unsolved};
+pub use conditions::{Condition, Unsolved};
 
 /// What defines a reference gait. Angles in radians, SI units.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -191,7 +192,7 @@ impl Gait {
                     Condition::new("contact speed", "m/s", contact_speed),
                     Condition::new("periodicity (next apex height)", "m", 0.0),
                 ];
-                let q = newton::solve(
+                let q = conditions::solve(
                     &conditions,
                     [theta0, k0, height0, speed0],
                     [1.0, k0, 1.0, speed0],
@@ -246,7 +247,7 @@ impl Gait {
                             q[0] = steepest_symmetric_theta(slip, q[1], q[2], q[3]).unwrap_or(q[0]);
                         }
                         let base = q;
-                        let sol = newton::solve(&conditions, [q[i]], scale, |v: &[D1; 1]| {
+                        let sol = conditions::solve(&conditions, [q[i]], scale, |v: &[D1; 1]| {
                             let mut p: [D1; 4] = base.map(cst);
                             p[i] = v[0];
                             let x = Apex {
@@ -313,7 +314,7 @@ impl Gait {
                 ];
                 let theta0 = neutral_theta(slip, speed, height, k)?;
                 let phi0 = (width / 2.0 / (l * theta0.sin())).atan();
-                let q = newton::solve(
+                let q = conditions::solve(
                     &conditions,
                     [theta0, phi0, 0.1 * width.signum()],
                     [1.0, 1.0, 1.0],
@@ -506,7 +507,7 @@ fn turning<L: SpringLaw>(
         th
     };
     let phi0 = turn / 2.0 * ct.max(0.0);
-    let q = newton::solve(&conditions, [theta0, phi0], [1.0, 1.0], |q: &[D2; 2]| {
+    let q = conditions::solve(&conditions, [theta0, phi0], [1.0, 1.0], |q: &[D2; 2]| {
         let x = Apex {
             x: cst(0.0),
             xd: cst(speed),

@@ -2,12 +2,15 @@
 //! with its Jacobians and knows nothing of the SLIP (paper §2.3, §2.5).
 //!
 //! Owns Newton's method (`newton`), continuation along a path in the parameter space with the
-//! paper's step rule and a branch-jump guard (`continuation`). It must not know what the
-//! unknowns or parameters mean: the lowering stage adapts a target map to `ParametrisedMap`.
+//! paper's step rule and a branch-jump guard (`continuation`), and the crate's one damped
+//! Newton, for small systems given with their Jacobians (`damped`: the reference gaits). It
+//! must not know what the unknowns or parameters mean: the lowering stage adapts a target map
+//! to `ParametrisedMap`, the gait stage builds its conditions' residuals for `damped`.
 //! Also owns the one singular value decomposition of the crate ([`svd`]): bounded, and refusing
 //! non-finite input, so no caller can hang on a NaN Jacobian.
 
 pub mod continuation;
+pub mod damped;
 pub mod newton;
 
 use nalgebra::{DMatrix, DVector};
