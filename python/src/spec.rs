@@ -2,8 +2,9 @@
 //! (`check`, `solve`, `gait`, `simulate`), each answered with the document its `--json` prints.
 //!
 //! Owns the argument checks of the Python calls (names of apex components, finite values, the
-//! CLI's limits) and the report shapes, which mirror `src/cli/` field for field (a test
-//! compares them with the CLI's output). Every long call runs with the GIL released.
+//! CLI's limits) and the gait report's shape, which mirrors `src/cli/gait.rs` field for field
+//! (a test compares them with the CLI's output); a simulated run is `sim::command`'s, as for
+//! the CLI. Every long call runs with the GIL released.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -15,7 +16,7 @@ use slipc::deadbeat::law::{self, Perturbation, SolveFailure};
 use slipc::gait::GaitSummary;
 use slipc::lower::{TargetMap, pick_problem};
 use slipc::model::{Accuracy, Apex, Controls, Params, Slip};
-use slipc::sim::{Disturbance, Policy, RunConfig, Simulator};
+use slipc::sim::{Disturbance, Policy, RunConfig, Simulator, command};
 
 use crate::error::{self, Raised, document};
 use slipc::report::Failure;
@@ -399,13 +400,20 @@ impl PyProblem {
                 initial,
                 disturbances,
             };
-            let run = sim.run(&config).map_err(|e| lower(&e))?;
-            let stop = run
+            // The command line's run, without the dense samples (no trajectory is asked for).
+            let s = command::simulate(&map, sim, config, false).map_err(|e| match e {
+                command::SimulateError::Sim(e) => lower(&e),
+                // Only with dense samples; told as the command line tells it.
+                e @ command::SimulateError::Trajectory(_) => {
+                    Raised::coded("figure", e.to_string(), 1, None)
+                }
+            })?;
+            let stop = s
+                .run
                 .stopped
                 .as_ref()
-                .map(|s| Failure::stop(&s.reason).object());
-            let report = slipc::sim::report::Report::new(&map, &run, &config, stop, None);
-            Ok(document(&report))
+                .map(|st| Failure::stop(&st.reason).object());
+            Ok(document(&s.report(stop, false)))
         })?;
         Ok(text)
     }

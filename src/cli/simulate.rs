@@ -2,9 +2,11 @@
 //! schedule policy (§3.2), with disturbances, a table / `--json` / `--csv` report and a
 //! trajectory figure (`--plot`, Figs. 5, 8, 9); with `--noise` a robustness study of R runs.
 //!
-//! Owns the arguments, rendering and exit codes of the command (0 the run completed, 1 it
-//! stopped early — what was computed is still printed and written —, 2 spec or argument
-//! errors). It must not compute anything `sim` does not offer.
+//! Owns the arguments (their limits and combinations), the text rendering, the progress bar,
+//! the files written and the exit codes of the command (0 the run completed, 1 it stopped
+//! early — what was computed is still printed and written —, 2 spec or argument errors). The
+//! run, the study, their reports, CSV bytes and figure are `sim::command`'s (the Python
+//! package calls the same); this file must not compute anything `sim` does not offer.
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
@@ -16,10 +18,10 @@ use super::output::{Failure, pretty};
 use crate::deadbeat::law::Perturbation;
 use crate::lower::TargetMap;
 use crate::model::{Apex, Controls};
-use crate::sim::figure::Figure;
-use crate::sim::report::{self, Report, StudyReport, describe};
+use crate::sim::command::{self, SimulateError};
+use crate::sim::report::{Report, StudyReport, describe};
 use crate::sim::robust::{self, Noise, StudyConfig};
-use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator, trajectory};
+use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PolicyArg {
@@ -128,11 +130,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
                 a.runs
             )));
         }
-        let policies = if matches!(a.policy, Some(PolicyArg::Both) | None) {
-            2
-        } else {
-            1
-        };
+        let policies = command::study_policies(named(a.policy)).len();
         if a.runs.saturating_mul(a.steps).saturating_mul(policies) > MAX_STUDY_STEPS {
             return Err(Failure::argument(format!(
                 "--runs {} x --steps {} x {policies} polic{} is beyond the limit of {MAX_STUDY_STEPS} simulated steps per study",
@@ -186,11 +184,6 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     let sim = Simulator::new(&map, a.steps).map_err(|e| sim_failure(&e, &l))?;
 
     if let Some(noise) = noise {
-        let policies = match a.policy {
-            Some(PolicyArg::FirstStep) => vec![Policy::FirstStep],
-            Some(PolicyArg::Schedule) => vec![Policy::Schedule],
-            Some(PolicyArg::Both) | None => vec![Policy::FirstStep, Policy::Schedule],
-        };
         let config = StudyConfig {
             steps: a.steps,
             runs: a.runs,
@@ -199,39 +192,27 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
             initial,
             disturbances,
         };
+        let policies = command::study_policies(named(a.policy));
         return study(a, &l, &map, &sim, &config, &policies, out);
     }
 
-    let policy = match a.policy {
-        Some(PolicyArg::Schedule) => Policy::Schedule,
-        _ => Policy::FirstStep,
-    };
     let config = RunConfig {
         steps: a.steps,
-        policy,
+        policy: command::run_policy(named(a.policy)),
         initial,
         disturbances,
     };
-    let run = sim.run(&config).map_err(|e| sim_failure(&e, &l))?;
-
-    let samples = if a.trajectory || a.trajectory_csv.is_some() {
-        trajectory::samples(&sim, &run).map_err(|e| {
-            Failure::coded(
-                "figure",
-                format!("re-sampling a step for the trajectory left the domain: {e}"),
-                1,
-            )
-        })?
-    } else {
-        Vec::new()
-    };
+    let dense = a.trajectory || a.trajectory_csv.is_some();
+    let s = command::simulate(&map, sim, config, dense).map_err(|e| match e {
+        SimulateError::Sim(e) => sim_failure(&e, &l),
+        e @ SimulateError::Trajectory(_) => Failure::coded("figure", e.to_string(), 1),
+    })?;
     // Files first, so a failure to write is reported before the report claims success.
     if let Some(path) = &a.csv {
-        let names = map.control_names();
-        let bytes = report::steps_csv(&run, &names[4..]).map_err(|e| write_failure(path, &e))?;
+        let bytes = s.steps_csv().map_err(|e| write_failure(path, &e))?;
         crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
         if !a.json {
-            let n = run.steps.len();
+            let n = s.run.steps.len();
             let _ = writeln!(
                 err,
                 "wrote {} ({n} step{})",
@@ -241,22 +222,20 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         }
     }
     if let Some(path) = &a.trajectory_csv {
-        let bytes = trajectory::csv_bytes(&samples).map_err(|e| write_failure(path, &e))?;
+        let bytes = s.trajectory_csv().map_err(|e| write_failure(path, &e))?;
         crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
         if !a.json {
-            let _ = writeln!(err, "wrote {} ({} samples)", path.display(), samples.len());
+            let _ = writeln!(
+                err,
+                "wrote {} ({} samples)",
+                path.display(),
+                s.samples.len()
+            );
         }
     }
     if let Some(path) = &a.plot {
-        let title = a.title.clone().unwrap_or_else(|| {
-            format!(
-                "{}: {} policy, {}",
-                map.problem.name,
-                policy.name(),
-                describe(&initial.0)
-            )
-        });
-        let drawn = Figure::of_run(&sim, &run, &title).and_then(|f| f.write(path));
+        let title = a.title.clone().unwrap_or_else(|| s.title());
+        let drawn = s.figure(&title).and_then(|f| f.write(path));
         match drawn {
             Ok(_) => {
                 if !a.json {
@@ -269,24 +248,28 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         }
     }
 
-    let stop = run
+    let stop = s
+        .run
         .stopped
         .as_ref()
-        .map(|s| Failure::stop(&s.reason).object());
-    let report = Report::new(
-        &map,
-        &run,
-        &config,
-        stop,
-        a.trajectory.then_some(&samples[..]),
-    );
+        .map(|st| Failure::stop(&st.reason).object());
+    let report = s.report(stop, a.trajectory);
     let text = if a.json {
         pretty(&l.document(&report)) + "\n"
     } else {
         l.echo() + &render(&report)
     };
     let _ = out.write_all(text.as_bytes());
-    Ok(if run.completed { 0 } else { 1 })
+    Ok(if s.run.completed { 0 } else { 1 })
+}
+
+/// The policy named on the command line; `both` and none leave the choice to `sim::command`.
+fn named(p: Option<PolicyArg>) -> Option<Policy> {
+    match p {
+        Some(PolicyArg::FirstStep) => Some(Policy::FirstStep),
+        Some(PolicyArg::Schedule) => Some(Policy::Schedule),
+        Some(PolicyArg::Both) | None => None,
+    }
 }
 
 /// An output that cannot be written: exit 1, as for every command (docs/cli.md).
@@ -483,24 +466,16 @@ fn study(
         }
         b
     };
-    let mut results = Vec::new();
-    for &policy in policies {
-        bar.set_message(policy.name());
-        let r =
-            robust::study(sim, config, policy, &|| bar.inc(1)).map_err(|e| sim_failure(&e, l))?;
-        results.push(r);
-    }
+    let report = command::study(
+        map,
+        sim,
+        config,
+        policies,
+        &mut |p| bar.set_message(p.name()),
+        &|| bar.inc(1),
+    )
+    .map_err(|e| sim_failure(&e, l))?;
     bar.finish_and_clear();
-    let report = StudyReport {
-        problem: &map.problem.name,
-        steps: config.steps,
-        runs: config.runs,
-        seed: config.seed,
-        noise: robust::as_apex(&config.noise),
-        initial: Apex::from_array(config.initial.0),
-        disturbances: &config.disturbances,
-        policies: results,
-    };
     let text = if a.json {
         pretty(&l.document(&report)) + "\n"
     } else {

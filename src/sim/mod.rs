@@ -6,10 +6,12 @@
 //! step, `schedule` applies a whole N-step schedule before planning again), which gait apex a
 //! plan targets (`TargetMap::at_step`, eq. 24), and where a run stops (a step leaves the domain
 //! or the law has no solution; what was computed before is kept). Robustness studies
-//! ([`robust`]) and trajectory figures ([`figure`]) build on the records of a run. It must not
+//! ([`robust`]) and trajectory figures ([`figure`]) build on the records of a run; `slipc
+//! simulate` is [`command`]'s calls, for the CLI and the Python package alike. It must not
 //! solve (that is `deadbeat::law`), integrate (that is `model`) or print: the core does no IO
 //! except the figure writer, which only ever replaces a whole file.
 
+pub mod command;
 pub mod figure;
 pub mod report;
 pub mod robust;

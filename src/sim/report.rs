@@ -1,8 +1,8 @@
 //! The documents of `slipc simulate`: a run's report (`--json`), its one-row-per-step CSV,
 //! and a robustness study's report, built from the library's records.
 //!
-//! Owns the shape of these documents (their keys and CSV columns, docs/cli.md); the CLI only
-//! picks one and prints it. It must not run anything: it reads a [`Run`], a study's results
+//! Owns the shape of these documents (their keys and CSV columns, docs/cli.md); `command`
+//! assembles them and the CLI only picks one and prints it. It must not run anything: it reads a [`Run`], a study's results
 //! and the dense [`Sample`]s it is handed.
 
 use serde::Serialize;
