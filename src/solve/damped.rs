@@ -60,6 +60,9 @@ pub fn solve<const N: usize, E: std::error::Error>(
     let mut q = q0;
     let (mut r, mut j) = eval(&q).map_err(|e| fail(DampedStop::Start(e), q, 0))?;
     for iteration in 1..=MAX_ITERATIONS {
+        // nalgebra's `amax`, not `newton::max_norm`: the two differ on a NaN entry (`amax`
+        // skips it unless every entry is NaN, `max_norm` counts it infinite), and the gaits
+        // have always been solved with this test.
         let norm = r.amax();
         if norm <= TOLERANCE {
             return Ok(q);

@@ -3,7 +3,8 @@
 //! Owns the iteration, its termination and its failure classes. The convergence test is on
 //! the residual's max-norm; the map's rows must therefore be scaled comparably (the lowering
 //! stage does that). It must not damp or globalise: continuation owns robustness, so that
-//! every answer stays on the branch it was continued along.
+//! every answer stays on the branch it was continued along (the damped iteration of the gaits
+//! is `damped`'s).
 
 use nalgebra::DVector;
 use thiserror::Error;
