@@ -10,12 +10,10 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use pyo3::prelude::*;
-use serde::Serialize;
-use slipc::check::spec::{GaitKind, Spec, Spring};
+use slipc::check::spec::{Spec, Spring};
 use slipc::deadbeat::law::{self, Perturbation, SolveFailure};
-use slipc::gait::GaitSummary;
 use slipc::lower::{TargetMap, pick_problem};
-use slipc::model::{Accuracy, Apex, Controls, Params, Slip};
+use slipc::model::{Accuracy, Apex, Params, Slip};
 use slipc::sim::{Disturbance, Policy, RunConfig, Simulator, command};
 
 use crate::error::{self, Raised, document};
@@ -173,50 +171,17 @@ impl PySpec {
     }
 }
 
-#[derive(Serialize)]
-struct GaitReport {
-    name: String,
-    model: String,
-    kind: GaitKind,
-    controls: Vec<Controls<f64>>,
-    apex: Apex<f64>,
-    #[serde(flatten)]
-    summary: GaitSummary,
-    turn: f64,
-    centre: Option<[f64; 2]>,
-}
-
 fn gait(l: &Loaded, name: &str) -> Result<String, Raised> {
-    let Some(decl) = l.spec.gait(name) else {
+    if l.spec.gait(name).is_none() {
         let all: Vec<&str> = l.spec.gaits.iter().map(|g| g.name.as_str()).collect();
         return Err(Raised::usage(format!(
             "no gait named `{name}` in {} (it has: {})",
             l.path,
             all.join(", ")
         )));
-    };
-    let (slip, g) = slipc::lower::solve_gait(&l.spec, name)
+    }
+    let report = slipc::lower::gait_report(&l.spec, name)
         .map_err(|e| error::lower(&e, &l.source, &l.path))?;
-    let summary = g.summary(&slip).map_err(|e| {
-        let d = slipc::diag::Diagnostic::new(
-            slipc::diag::Code::ReferenceOutside,
-            decl.span.clone(),
-            format!("the reference trajectory of gait `{name}` leaves the model's domain: {e}"),
-        )
-        .label("impossible gait")
-        .hint("the gait's numbers cannot be run by its model: change them (e.g. an apex high enough for the leg to touch down)");
-        error::diagnostics(&slipc::diag::Diagnostics::single(d), &l.source, &l.path)
-    })?;
-    let report = GaitReport {
-        name: name.to_string(),
-        model: decl.model.clone(),
-        kind: decl.kind,
-        controls: g.controls.clone(),
-        apex: g.apex,
-        summary,
-        turn: g.turn,
-        centre: g.centre,
-    };
     Ok(serde_json::to_value(&report)
         .map(|v| v.to_string())
         .unwrap_or_default())

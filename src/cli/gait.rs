@@ -9,8 +9,7 @@ use serde::Serialize;
 
 use super::load::{self, color};
 use super::output::{Failure, pretty};
-use crate::gait::{Gait, GaitSummary};
-use crate::model::{Apex, Controls};
+use crate::lower::GaitReport;
 
 #[derive(Debug, Args)]
 pub struct GaitArgs {
@@ -26,19 +25,6 @@ pub struct GaitArgs {
     /// Print the stable JSON document instead of text.
     #[arg(long)]
     pub json: bool,
-}
-
-#[derive(Serialize)]
-struct GaitReport {
-    name: String,
-    model: String,
-    kind: crate::check::spec::GaitKind,
-    controls: Vec<Controls<f64>>,
-    apex: Apex<f64>,
-    #[serde(flatten)]
-    summary: GaitSummary,
-    turn: f64,
-    centre: Option<[f64; 2]>,
 }
 
 #[derive(Serialize)]
@@ -64,36 +50,9 @@ pub fn run(a: &GaitArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     };
     let mut reports = Vec::new();
     for name in names {
-        let (slip, gait): (_, Gait) =
-            crate::lower::solve_gait(&l.spec, &name).map_err(|e| load::lower_failure(&e, &l))?;
-        let decl = l.spec.gait(&name);
-        // The reference step of a solved gait leaving the domain means the gait is impossible
-        // for its model: a spec error at the gait's declaration.
-        let summary = gait.summary(&slip).map_err(|e| {
-            let span = decl.map_or(0..0, |g| g.span.clone());
-            load::located(
-                &l,
-                crate::diag::Diagnostic::new(
-                    crate::diag::Code::ReferenceOutside,
-                    span,
-                    format!("the reference trajectory of gait `{name}` leaves the model's domain: {e}"),
-                )
-                .label("impossible gait")
-                .hint("the gait's numbers cannot be run by its model: change them (e.g. an apex high enough for the leg to touch down)"),
-            )
-        })?;
-        reports.push(GaitReport {
-            name: name.clone(),
-            model: decl.map(|g| g.model.clone()).unwrap_or_default(),
-            kind: decl
-                .map(|g| g.kind)
-                .unwrap_or(crate::check::spec::GaitKind::Fit),
-            controls: gait.controls.clone(),
-            apex: gait.apex,
-            summary,
-            turn: gait.turn,
-            centre: gait.centre,
-        });
+        reports.push(
+            crate::lower::gait_report(&l.spec, &name).map_err(|e| load::lower_failure(&e, &l))?,
+        );
     }
     let doc = GaitsDoc { gaits: reports };
     let text = if a.json {

@@ -142,16 +142,6 @@ pub fn lower(l: &Loaded, p: &Problem) -> Result<TargetMap, Failure> {
     TargetMap::lower(&l.spec, p).map_err(|e| lower_failure(&e, l))
 }
 
-/// A diagnostic found after checking, rendered like the checker's (exit 2, located).
-pub fn located(l: &Loaded, d: crate::diag::Diagnostic) -> Failure {
-    diagnostics(
-        &crate::diag::Diagnostics::single(d),
-        &l.source,
-        &l.path,
-        l.color,
-    )
-}
-
 /// Every lowering failure is the spec's (exit 2); those found at the reference point are
 /// rendered like the checker's diagnostics, with their line and column.
 pub fn lower_failure(e: &LowerError, l: &Loaded) -> Failure {

@@ -7,6 +7,7 @@
 //! control chart, and the scaling that makes rank decisions independent of units. It must not
 //! decide conditions or solve for perturbations (that is `ift` and `solve`): it only evaluates.
 
+mod gait_report;
 mod reference;
 
 use nalgebra::{DMatrix, DVector};
@@ -22,6 +23,7 @@ use crate::expr::{ApexVar, Control, Expr, GaitConst, Reference, Slot};
 use crate::gait::{Gait, GaitError, GaitSpec};
 use crate::model::{Accuracy, Actuation, Apex, Chart, DomainError, Slip};
 use crate::solve::{Linearised, ParametrisedMap};
+pub use gait_report::{GaitReport, gait_report};
 use reference::outside;
 
 /// Why a problem could not be lowered.
