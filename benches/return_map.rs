@@ -1,6 +1,6 @@
 //! The return map's cost at the sprinter gait under error control (issue 10's targets on a
 //! 2-core machine: r1 value ≤ 3.5 µs, r1 with its full 5×9 Jacobian ≤ 10 µs, r2 with its 5×8
-//! control Jacobian ≤ 20 µs; measured 5.3, 11.2 and 23 µs, docs/theory.md).
+//! control Jacobian ≤ 20 µs; measured 5.4, 13 and 24 µs, docs/theory.md).
 //!
 //! `cargo bench --bench return_map`
 

@@ -23,9 +23,9 @@ use super::stance::{
 };
 use super::tableau::rkn::{A, B, BP, C, E, E4, EP, EP4, STAGES};
 
-// `nystrom_step_with` unrolls the stages 1 to 8 and takes the last one's position as the
-// step's: the tableau must have nine stages, the last at `c = 1` with the row `b`.
-const _: () = assert!(STAGES == 9 && C[STAGES - 1] == 1.0 && A[STAGES - 1].len() == B.len());
+// `nystrom_step_with` takes the last stage's position as the step's: the last stage must sit
+// at `c = 1` with the row `b`.
+const _: () = assert!(C[STAGES - 1] == 1.0 && A[STAGES - 1].len() == B.len());
 
 type Vec3<D> = [D; 3];
 
@@ -127,23 +127,9 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             ri
         };
         let mut r1 = *r;
-        if D::NDERIV == 0 {
-            // On reals the stages are unrolled, so that each row's constant coefficients are
-            // known where its sum is compiled: the loop over a row's slice cost a third of a
-            // real step. With derivatives the unrolled code is eight times larger and slower
-            // (criterion, though it counts fewer instructions): the loop stays.
-            macro_rules! unrolled {
-                ($($i:literal)*) => {$(
-                    r1 = stage($i, &k);
-                    k[$i] = self.accel_with(&r1, force);
-                )*};
-            }
-            unrolled!(1 2 3 4 5 6 7 8);
-        } else {
-            for i in 1..STAGES {
-                r1 = stage(i, &k);
-                k[i] = self.accel_with(&r1, force);
-            }
+        for i in 1..STAGES {
+            r1 = stage(i, &k);
+            k[i] = self.accel_with(&r1, force);
         }
         let mut v1 = *v;
         for &(j, b) in BP {
