@@ -114,7 +114,14 @@ fn three_branches_folds_and_the_domain_end_land_where_they_must() {
     let mut by_point: BTreeMap<(usize, usize), Vec<f64>> = BTreeMap::new();
     for n in &s.nodes {
         by_point.entry((n.i, n.j)).or_default().push(n.u[0]);
+        // Every solution meets Newton's tolerance, those tested on their residual alone too.
+        let [a, b] = s.grid.value(n.i, n.j);
+        let u = n.u[0];
+        let f = u.powi(3) - 3.0 * u - (a + 0.5 * b);
+        assert!(f.abs() <= 1e-10, "residual {f:e} at a={a}, b={b}, u={u}");
     }
+    // Newton predicted convergence and tested answers on their residual alone.
+    assert!(s.stats.residuals > 0, "{:?}", s.stats);
     for j in 0..g.ny {
         for i in 0..g.nx {
             let [a, b] = g.value(i, j);

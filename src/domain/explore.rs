@@ -51,6 +51,9 @@ pub struct Stats {
     pub newton_iterations: u64,
     /// Linearisations (value and Jacobian) of the map.
     pub evaluations: u64,
+    /// Residuals (values alone): Newton's answers tested where it predicted convergence.
+    #[serde(default)]
+    pub residuals: u64,
     /// Substeps accepted and rejected inside continuations.
     pub accepted: u64,
     pub rejected: u64,
@@ -61,11 +64,13 @@ pub struct Stats {
 }
 
 impl Stats {
-    fn add(&mut self, o: &Stats) {
+    /// Add another run's counters (all but `levels`, which the schedule sets).
+    pub(super) fn add(&mut self, o: &Stats) {
         self.continuations += o.continuations;
         self.joined += o.joined;
         self.newton_iterations += o.newton_iterations;
         self.evaluations += o.evaluations;
+        self.residuals += o.residuals;
         self.accepted += o.accepted;
         self.rejected += o.rejected;
         self.folds_followed += o.folds_followed;
@@ -173,8 +178,14 @@ enum NewtonStop<E> {
     NoConvergence,
 }
 
-/// Newton at fixed `p` that hands back the linearisation at its answer (the explorer needs it
-/// for the next tangent, so it is not recomputed), with what the slice kept for the record.
+/// Newton at fixed `p` that hands back a linearisation for the next tangents, with what the
+/// slice kept for the record. Where quadratic convergence predicts that the next iterate meets
+/// the tolerance (`r_{k+1} ≈ r_k (r_k / r_{k-1})²`, as `Newton::solve_answer_only`), that
+/// iterate is tested on its residual alone, a quarter of a linearisation, and the
+/// linearisation handed back is the last iterate's, one Newton step before the answer: the
+/// tangents and the fold test it makes are off by that step (about 1e-5 relative where the
+/// guess is taken), which a predictor and a threshold do not feel. The iterates and the answer
+/// are those of plain Newton bit for bit (the map's `residual` is its `linearise`'s `f`).
 fn newton<S: Slice>(
     slice: &S,
     p: &DVector<f64>,
@@ -186,7 +197,23 @@ fn newton<S: Slice>(
     let mut first = None;
     let mut previous: Option<f64> = None;
     let mut iteration = 0;
+    // The last iterate's linearisation and the residual before it, for the guess.
+    let mut held: Option<(Linearised, Option<f64>)> = None;
     loop {
+        if let Some((lin, Some(before))) = held.take() {
+            let last = max_norm(&lin.f);
+            let predicted = last * (last / before) * (last / before);
+            if predicted <= cfg.tolerance {
+                stats.residuals += 1;
+                if let Ok((f, kept)) = slice.residual_keeping(p, &u)
+                    && max_norm(&f) <= cfg.tolerance
+                {
+                    stats.newton_iterations += iteration as u64;
+                    return Ok(Reached { u, lin, kept });
+                }
+                // Not converged after all (or outside the domain): on as without the guess.
+            }
+        }
         stats.evaluations += 1;
         let (lin, kept) = slice.linearise_keeping(p, &u).map_err(NewtonStop::Domain)?;
         let r = max_norm(&lin.f);
@@ -198,7 +225,7 @@ fn newton<S: Slice>(
         // From a tangent prediction Newton converges fast or not at all: a residual that
         // stops falling means a halved step will do better.
         let stalled = previous.is_some_and(|q| !(r < q));
-        previous = Some(r);
+        let before = previous.replace(r);
         if iteration >= cfg.max_iterations || stalled || !(r <= 1e6 * r0.max(cfg.tolerance)) {
             stats.newton_iterations += iteration as u64;
             return Err(NewtonStop::NoConvergence);
@@ -212,6 +239,7 @@ fn newton<S: Slice>(
         };
         u -= step;
         iteration += 1;
+        held = Some((lin, before));
     }
 }
 

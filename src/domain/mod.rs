@@ -286,6 +286,16 @@ pub trait Slice: Sync {
     ) -> Result<(Linearised, Vec<f64>), <Self::Map as ParametrisedMap>::Error> {
         self.map().linearise(p, u).map(|l| (l, Vec::new()))
     }
+    /// The residual at `(p, u)` with what [`Slice::record_kept`] can use there, as
+    /// [`Slice::linearise_keeping`]. It must equal `map().residual(p, u)` bit for bit (which
+    /// is `linearise`'s `f`). Default: that, keeping nothing.
+    fn residual_keeping(
+        &self,
+        p: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(DVector<f64>, Vec<f64>), MapError<Self>> {
+        self.map().residual(p, u).map(|f| (f, Vec::new()))
+    }
     /// [`Slice::record`] at the point of a [`Slice::linearise_keeping`] that kept `kept`: the
     /// same record, without evaluating the map again where `kept` has what it needs.
     /// Default: `record`.
@@ -456,6 +466,21 @@ impl SlipSlice {
     }
 }
 
+/// The error of a slice's map.
+pub type MapError<S> = <<S as Slice>::Map as ParametrisedMap>::Error;
+
+/// What the SLIP slice keeps from an evaluation at `p` that integrated `apexes`: the start
+/// apex, then the first. The record may use the first only for the very start apex it was
+/// integrated from (a continuation's last point `p_from + (p_to - p_from)` can differ from the
+/// grid point's `p_to` in the last bit).
+fn kept_apexes(p: &DVector<f64>, apexes: &[Apex<f64>]) -> Vec<f64> {
+    let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+    match apexes.get(1) {
+        Some(a) => x0.to_array().into_iter().chain(a.to_array()).collect(),
+        None => Vec::new(),
+    }
+}
+
 impl Slice for SlipSlice {
     type Map = TargetMap;
     fn map(&self) -> &TargetMap {
@@ -480,16 +505,16 @@ impl Slice for SlipSlice {
         p: &DVector<f64>,
         u: &DVector<f64>,
     ) -> Result<(Linearised, Vec<f64>), ModelError> {
-        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
         let (lin, apexes) = self.map.linearise_with_apexes(p, u)?;
-        // The start apex, then the first: the record may use the first only for the very
-        // start apex it was integrated from (a continuation's last point `p_from + (p_to -
-        // p_from)` can differ from the grid point's `p_to` in the last bit).
-        let kept = match apexes.get(1) {
-            Some(a) => x0.to_array().into_iter().chain(a.to_array()).collect(),
-            None => Vec::new(),
-        };
-        Ok((lin, kept))
+        Ok((lin, kept_apexes(p, &apexes)))
+    }
+    fn residual_keeping(
+        &self,
+        p: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(DVector<f64>, Vec<f64>), ModelError> {
+        let (f, apexes) = self.map.residual_with_apexes(p, u)?;
+        Ok((f, kept_apexes(p, &apexes)))
     }
     fn record_kept(
         &self,
@@ -843,14 +868,7 @@ pub fn merge(parts: Vec<(Identity, State)>) -> Result<(Identity, State), DomainE
             }
         }
         nodes.extend(s.nodes);
-        stats.continuations += s.stats.continuations;
-        stats.joined += s.stats.joined;
-        stats.newton_iterations += s.stats.newton_iterations;
-        stats.evaluations += s.stats.evaluations;
-        stats.accepted += s.stats.accepted;
-        stats.rejected += s.stats.rejected;
-        stats.folds_followed += s.stats.folds_followed;
-        stats.arc_evaluations += s.stats.arc_evaluations;
+        stats.add(&s.stats);
         stats.levels = stats.levels.max(s.stats.levels);
     }
     let missing: Vec<String> = (0..grid.stripes)
@@ -909,7 +927,8 @@ mod tests {
     /// The explorer's linearisation (which keeps the first apex for the record) is the target
     /// map's own, bit for bit, and so is the record made from what it kept: the domain maps
     /// may not depend on which of the two computed them. The target map's residual is its
-    /// linearisation's `f`, bit for bit, too (the end of a solve is tested on it alone).
+    /// linearisation's `f`, bit for bit, too (the end of a solve is tested on it alone), and
+    /// the kept residual keeps the same apexes.
     #[test]
     fn the_kept_linearisation_and_record_are_the_target_maps_bit_for_bit() {
         for text in [
@@ -944,6 +963,12 @@ mod tests {
                     .residual(&p, &u)
                     .expect("the residual where the linearisation is");
                 assert_eq!(bits(lin.f.as_slice()), bits(f.as_slice()));
+                // The explorer's Newton tests an answer it predicts on the kept residual.
+                let (kept_f, kept_by_value) = s
+                    .residual_keeping(&p, &u)
+                    .expect("the residual where the linearisation is");
+                assert_eq!(bits(f.as_slice()), bits(kept_f.as_slice()));
+                assert_eq!(bits(&kept), bits(&kept_by_value));
                 assert_eq!(bits(lin.f_u.as_slice()), bits(kept_lin.f_u.as_slice()));
                 assert_eq!(bits(lin.f_p.as_slice()), bits(kept_lin.f_p.as_slice()));
                 assert_eq!(kept.len(), 10);

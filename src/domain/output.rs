@@ -355,12 +355,13 @@ pub fn summary_text(r: &Report) -> String {
     let st = &m.stats;
     let _ = writeln!(
         s,
-        "  work: {} continuations, {} neighbour steps joined by the predictor, {} Newton iterations ({:.2} per solution), {} evaluations, {} levels",
+        "  work: {} continuations, {} neighbour steps joined by the predictor, {} Newton iterations ({:.2} per solution), {} linearisations and {} residuals, {} levels",
         st.continuations,
         st.joined,
         st.newton_iterations,
         m.newton_iterations_per_solution,
         st.evaluations,
+        st.residuals,
         st.levels
     );
     s

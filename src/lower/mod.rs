@@ -741,10 +741,7 @@ impl ParametrisedMap for TargetMap {
     }
 
     fn residual(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<DVector<f64>, DomainError> {
-        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
-        let (f, _) = self.values(&x0, u)?;
-        let target = p.rows(5, self.equations.len());
-        Ok((f - target).component_mul(&self.row_scales()))
+        self.residual_with_apexes(p, u).map(|(f, _)| f)
     }
 
     fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, DomainError> {
@@ -753,6 +750,19 @@ impl ParametrisedMap for TargetMap {
 }
 
 impl TargetMap {
+    /// [`ParametrisedMap::residual`] with the apexes `x_0..x_N` the evaluation integrated, as
+    /// [`TargetMap::linearise_with_apexes`].
+    pub fn residual_with_apexes(
+        &self,
+        p: &DVector<f64>,
+        u: &DVector<f64>,
+    ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
+        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+        let (f, apexes) = self.values(&x0, u)?;
+        let target = p.rows(5, self.equations.len());
+        Ok(((f - target).component_mul(&self.row_scales()), apexes))
+    }
+
     /// [`ParametrisedMap::linearise`] with the apexes `x_0..x_N` the evaluation integrated
     /// (the domain explorer keeps the first for its record instead of integrating again).
     pub fn linearise_with_apexes(

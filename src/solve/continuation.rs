@@ -81,7 +81,8 @@ pub struct ContinuationStats {
     pub guarded: usize,
     pub newton_iterations: usize,
     /// Evaluations of the map, Newton's included, failed ones too: linearisations, and the
-    /// residuals on which the last answer was tested alone (`Newton::solve_answer_only`).
+    /// residuals on which answers were tested alone where Newton predicted convergence
+    /// (`Newton::solve_answer_only`, `Newton::solve_linearised_near`).
     pub evaluations: usize,
 }
 
@@ -242,11 +243,9 @@ impl Continuation {
                 stats.evaluations += evaluations;
                 r.map(|sol| (sol, None))
             } else {
-                let r = newton.solve_linearised(map, &p_next, &predicted);
-                stats.evaluations += match &r {
-                    Ok((sol, _)) => sol.iterations + 1,
-                    Err(e) => e.evaluations(),
-                };
+                let mut evaluations = 0;
+                let r = newton.solve_linearised_near(map, &p_next, &predicted, &mut evaluations);
+                stats.evaluations += evaluations;
                 r.map(|(sol, lin)| (sol, Some(lin)))
             };
             match solved {
@@ -265,9 +264,9 @@ impl Continuation {
                         ds = h / 2.0;
                         continue;
                     }
-                    // The next tangent's linearisation: Newton's last evaluation, at this
-                    // very point (the same bits a fresh one would give). The last step's
-                    // answer is not linearised: the loop ends with it.
+                    // The next tangent's linearisation: Newton's last, at this point or
+                    // one Newton step before it (a predictor needs no more). The last
+                    // step's answer is not linearised: the loop ends with it.
                     if let Some(at_sol) = at_sol {
                         lin = at_sol;
                     }
@@ -401,7 +400,7 @@ mod tests {
             to: dvector![30.0, 1.0],
         };
         // A first increment of a tenth: several accepted steps, each one's tangent taken from
-        // the linearisation Newton ended on.
+        // the last linearisation Newton made (at its answer or one step before it).
         let config = ContinuationConfig {
             first: 0.1,
             ..ContinuationConfig::default()
@@ -458,5 +457,45 @@ mod tests {
             assert_eq!(evaluations, lin_b + *lean.values.borrow());
             assert!(lin_b < lin_a || a.iterations < 2, "{lin_b} vs {lin_a}");
         }
+    }
+    /// A continuation's inner steps: the answer is Newton's bit for bit, and the linearisation
+    /// handed back for the next tangent is the last one made, at the answer or one Newton
+    /// step before it, never a point further off.
+    #[test]
+    fn an_inner_step_hands_back_its_last_linearisation() {
+        let newton = Newton::default();
+        let mut guessed = 0;
+        for (p, u0) in [
+            (dvector![30.0, 1.0], dvector![2.5, 0.0]),
+            (dvector![2.0, -1.0], dvector![0.0, 0.0]),
+            (dvector![-7.0, 0.5], dvector![-1.0, 3.0]),
+        ] {
+            let full = Counting::default();
+            let near = Counting::default();
+            let a = newton.solve(&full, &p, &u0).expect("converges");
+            let mut evaluations = 0;
+            let (b, lin) = newton
+                .solve_linearised_near(&near, &p, &u0, &mut evaluations)
+                .expect("converges");
+            let bits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a.u), bits(&b.u));
+            assert_eq!(a.residual.to_bits(), b.residual.to_bits());
+            let seen = near.seen.borrow();
+            assert_eq!(evaluations, seen.len() + *near.values.borrow());
+            // The handed-back linearisation is the last point's, whose Jacobian it carries.
+            let last = seen.last().expect("linearised at least once");
+            let at: Vec<f64> = last[2..].iter().map(|b| f64::from_bits(*b)).collect();
+            let fresh = Counting::default()
+                .linearise(&p, &DVector::from_vec(at.clone()))
+                .expect("inside");
+            assert_eq!(bits(&lin.f), bits(&fresh.f));
+            let off = (DVector::from_vec(at) - &b.u).norm();
+            if off > 0.0 {
+                guessed += 1;
+                // One Newton step from an iterate whose residual predicted convergence.
+                assert!(off < 1e-3, "{off}");
+            }
+        }
+        assert!(guessed >= 1, "no answer was tested on its residual alone");
     }
 }

@@ -157,8 +157,36 @@ impl Newton {
             .map(|(sol, _)| sol)
     }
 
+    /// [`Newton::solve_answer_only`], handing back the last linearisation the iteration
+    /// computed: at the answer, or, where the answer was tested on its residual alone, at the
+    /// iterate one Newton step before it. For a continuation's next tangent predictor, which a
+    /// linearisation that close serves as well as the answer's (it is off by the last step,
+    /// the square root of the tolerance or less where the guess is taken), at a quarter of
+    /// the cost. The iterates and the answer are `solve`'s bit for bit.
+    pub fn solve_linearised_near<M: ParametrisedMap>(
+        &self,
+        map: &M,
+        p: &DVector<f64>,
+        u0: &DVector<f64>,
+        evaluations: &mut usize,
+    ) -> Result<(NewtonSolution, Linearised), NewtonFailure<M::Error>> {
+        match self.iterate(map, p, u0, false, evaluations)? {
+            (sol, Some(lin)) => Ok((sol, lin)),
+            // The guess needs two residuals, hence two linearisations before it: every
+            // return carries one; this arm only keeps the types total.
+            (sol, None) => {
+                let iteration = sol.iterations;
+                *evaluations += 1;
+                map.linearise(p, &sol.u)
+                    .map(|lin| (sol, lin))
+                    .map_err(|error| NewtonFailure::Domain { iteration, error })
+            }
+        }
+    }
+
     /// The iteration; the answer's linearisation comes back when `answer_jacobian` (then
-    /// every evaluation is a linearisation), else where the last test needed one anyway.
+    /// every evaluation is a linearisation), else the last one computed (at the answer, or
+    /// one Newton step before it where the answer was tested on its residual alone).
     fn iterate<M: ParametrisedMap>(
         &self,
         map: &M,
@@ -173,6 +201,7 @@ impl Newton {
         let mut iteration = 0;
         // The last two residuals, for the guess that the next iterate converges.
         let mut history: (Option<f64>, Option<f64>) = (None, None);
+        let mut last_lin: Option<Linearised> = None;
         loop {
             if let (false, (Some(before), Some(last))) = (answer_jacobian, history) {
                 // Quadratic convergence: r_{k+1} ≈ r_k (r_k / r_{k-1})².
@@ -188,7 +217,7 @@ impl Newton {
                                     residual,
                                     iterations: iteration,
                                 },
-                                None,
+                                last_lin,
                             ));
                         }
                     }
@@ -265,6 +294,7 @@ impl Newton {
             }
             u -= step;
             iteration += 1;
+            last_lin = Some(lin);
         }
     }
 }
