@@ -125,18 +125,7 @@ impl Newton {
         p: &DVector<f64>,
         u0: &DVector<f64>,
     ) -> Result<(NewtonSolution, Linearised), NewtonFailure<M::Error>> {
-        let mut evaluations = 0;
-        match self.iterate(map, p, u0, true, &mut evaluations)? {
-            (sol, Some(lin)) => Ok((sol, lin)),
-            // With the answer's Jacobian asked for, every return carries it; this arm only
-            // keeps the types total.
-            (sol, None) => {
-                let iteration = sol.iterations;
-                map.linearise(p, &sol.u)
-                    .map(|lin| (sol, lin))
-                    .map_err(|error| NewtonFailure::Domain { iteration, error })
-            }
-        }
+        self.with_linearisation(map, p, u0, true, &mut 0)
     }
 
     /// [`Newton::solve`] for an answer whose Jacobian nobody reads (the end of a
@@ -170,10 +159,23 @@ impl Newton {
         u0: &DVector<f64>,
         evaluations: &mut usize,
     ) -> Result<(NewtonSolution, Linearised), NewtonFailure<M::Error>> {
-        match self.iterate(map, p, u0, false, evaluations)? {
+        self.with_linearisation(map, p, u0, false, evaluations)
+    }
+
+    /// The iteration with the linearisation it hands back.
+    fn with_linearisation<M: ParametrisedMap>(
+        &self,
+        map: &M,
+        p: &DVector<f64>,
+        u0: &DVector<f64>,
+        answer_jacobian: bool,
+        evaluations: &mut usize,
+    ) -> Result<(NewtonSolution, Linearised), NewtonFailure<M::Error>> {
+        match self.iterate(map, p, u0, answer_jacobian, evaluations)? {
             (sol, Some(lin)) => Ok((sol, lin)),
-            // The guess needs two residuals, hence two linearisations before it: every
-            // return carries one; this arm only keeps the types total.
+            // Every return carries one (with the answer's Jacobian asked for, every
+            // evaluation is a linearisation; the guess needs two residuals, hence two
+            // linearisations before it): this arm only keeps the types total.
             (sol, None) => {
                 let iteration = sol.iterations;
                 *evaluations += 1;
