@@ -432,11 +432,29 @@ fn turn_fold<S: Slice>(
             return None;
         }
         let predicted = &w + &t * ds;
-        // Corrector: Newton on [G; t·(w - predicted)] = 0.
+        // Corrector: Newton on [G; t·(w - predicted)] = 0. As in `newton`, the answer is
+        // tested on its residual alone where quadratic convergence predicts it, and the next
+        // tangent then comes from the corrector's last linearisation, one step before.
         let mut v = predicted.clone();
         let mut ok = None;
+        let mut held: Option<(Linearised, Option<f64>)> = None;
+        let mut before: Option<f64> = None;
         for _ in 0..cfg.max_iterations {
             let u = v.rows(0, n).into_owned();
+            if let Some((lin, Some(b))) = held.take() {
+                let last = max_norm(&lin.f);
+                if last * (last / b) * (last / b) <= cfg.tolerance {
+                    stats.residuals += 1;
+                    let arc = t.dot(&(&v - &predicted));
+                    if let Ok(f) = map.residual(&at(v[n]), &u)
+                        && max_norm(&f) <= cfg.tolerance
+                        && arc.abs() <= cfg.tolerance
+                    {
+                        ok = Some(lin);
+                        break;
+                    }
+                }
+            }
             stats.evaluations += 1;
             let Ok(lin) = map.linearise(&at(v[n]), &u) else {
                 break;
@@ -453,6 +471,7 @@ fn turn_fold<S: Slice>(
             };
             h = step;
             v -= h;
+            held = Some((lin, before.replace(r)));
         }
         let Some(lin) = ok else {
             ds /= 2.0;
