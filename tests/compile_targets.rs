@@ -59,6 +59,37 @@ fn the_residual_at_every_reference_point_vanishes() {
     }
 }
 
+/// Lowering keeps the reference's linearisation (the row scales' Jacobians in their scales):
+/// a solve from the reference starts from it, so it must be the map's own there, bit for bit,
+/// and it is withheld once the integrator's accuracy is changed.
+#[test]
+fn the_kept_reference_linearisation_is_the_maps_own() {
+    let bits = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    for path in specs() {
+        for map in maps(&path) {
+            let kept = map.reference_linearisation().expect("kept at lowering");
+            let fresh = map
+                .linearise(&map.reference_parameters(), &map.reference_unknowns)
+                .unwrap();
+            let what = path.display();
+            assert_eq!(bits(kept.f.as_slice()), bits(fresh.f.as_slice()), "{what}");
+            assert_eq!(
+                bits(kept.f_u.as_slice()),
+                bits(fresh.f_u.as_slice()),
+                "{what}"
+            );
+            assert_eq!(
+                bits(kept.f_p.as_slice()),
+                bits(fresh.f_p.as_slice()),
+                "{what}"
+            );
+            let mut finer = map.clone();
+            finer.slip.accuracy = finer.slip.accuracy.fine();
+            assert!(finer.reference_linearisation().is_none(), "{what}");
+        }
+    }
+}
+
 #[test]
 fn compiled_jacobians_match_central_differences_of_the_compiled_map() {
     for path in specs() {

@@ -94,6 +94,33 @@ fn continuation_reports_a_domain_wall_with_how_far_it_got() {
     assert!(e.to_string().contains("outside"), "{e}");
 }
 
+/// A start whose linearisation the caller has is not evaluated again when it shows the start
+/// solved, and the continuation is the same bit for bit; a start it shows unsolved is refined
+/// by Newton as without it.
+#[test]
+fn a_start_known_solved_is_not_evaluated_again() {
+    let path = Segment {
+        from: dvector![0.0],
+        to: dvector![1.0],
+    };
+    let c = Continuation::default();
+    let plain = c.run(&Cubic, &path, &dvector![0.0]).expect("smooth path");
+    let start = Cubic.linearise(&dvector![0.0], &dvector![0.0]).unwrap();
+    let known = c
+        .run_from(&Cubic, &path, &dvector![0.0], Some(&start))
+        .expect("smooth path");
+    assert_eq!(plain.u[0].to_bits(), known.u[0].to_bits());
+    assert_eq!(known.stats.evaluations + 1, plain.stats.evaluations);
+    // Off the branch: the start is refined first, as `run` does.
+    let off = Cubic.linearise(&dvector![0.0], &dvector![0.1]).unwrap();
+    let refined = c
+        .run_from(&Cubic, &path, &dvector![0.1], Some(&off))
+        .expect("smooth path");
+    let again = c.run(&Cubic, &path, &dvector![0.1]).expect("smooth path");
+    assert_eq!(refined.u[0].to_bits(), again.u[0].to_bits());
+    assert_eq!(refined.stats.evaluations, again.stats.evaluations);
+}
+
 #[test]
 fn the_fold_is_found_where_it_is() {
     // From (p, u) = (0, 0) toward p = 2.5: the branch folds at p = 2, 80% of the way.

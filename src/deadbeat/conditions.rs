@@ -402,9 +402,12 @@ pub fn check(map: &TargetMap) -> CheckReport {
 
     // Condition 3: full rank of the scaled df/dU at the reference.
     let p0 = map.reference_parameters();
-    let linearised = map
-        .linearise(&p0, &map.reference_unknowns)
-        .map_err(|e| e.to_string());
+    let linearised = match map.reference_linearisation() {
+        Some(lin) => Ok(lin.clone()),
+        None => map
+            .linearise(&p0, &map.reference_unknowns)
+            .map_err(|e| e.to_string()),
+    };
     let decomposed = linearised.and_then(|lin| {
         singular_values(&lin.f_u)
             .map(|sv| (lin, sv))

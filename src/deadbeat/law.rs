@@ -11,7 +11,8 @@ use crate::check::units::{Dim, si_value};
 use crate::lower::TargetMap;
 use crate::model::{Apex, Controls};
 use crate::solve::{
-    Continuation, ContinuationConfig, ContinuationFailure, ContinuationStats, NewtonConfig, Segment,
+    Continuation, ContinuationConfig, ContinuationFailure, ContinuationStats, Linearised,
+    NewtonConfig, Segment,
 };
 
 /// A perturbation of the initial apex: deltas of `(x, xd, y, yd, z)` from the reference.
@@ -167,10 +168,11 @@ pub fn solve(
     x0: &Apex<f64>,
     config: &ContinuationConfig,
 ) -> Result<Solution, SolveFailure> {
-    solve_from(
+    continue_to(
         map,
         &map.reference_parameters(),
         &map.reference_unknowns,
+        map.reference_linearisation(),
         x0,
         config,
     )
@@ -181,6 +183,18 @@ pub fn solve_from(
     map: &TargetMap,
     p_start: &DVector<f64>,
     u_start: &DVector<f64>,
+    x0: &Apex<f64>,
+    config: &ContinuationConfig,
+) -> Result<Solution, SolveFailure> {
+    continue_to(map, p_start, u_start, None, x0, config)
+}
+
+/// [`solve_from`] with the start's linearisation, when known.
+fn continue_to(
+    map: &TargetMap,
+    p_start: &DVector<f64>,
+    u_start: &DVector<f64>,
+    start: Option<&Linearised>,
     x0: &Apex<f64>,
     config: &ContinuationConfig,
 ) -> Result<Solution, SolveFailure> {
@@ -195,7 +209,7 @@ pub fn solve_from(
         to: map.parameters(x0),
     };
     let done = Continuation::new(*config)
-        .run(map, &path, u_start)
+        .run_from(map, &path, u_start, start)
         .map_err(SolveFailure::Continuation)?;
     Ok(finish(map, x0, done.u, done.residual, done.stats))
 }

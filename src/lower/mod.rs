@@ -118,6 +118,9 @@ pub struct TargetMap {
     /// Values of the problem's `fit` parameters ([`Slot::Param`]); their declared starts
     /// unless [`TargetMap::with_params`] set others.
     params: Vec<f64>,
+    /// The linearisation at the reference point, from the Jacobians the row scales came from,
+    /// and the accuracy it was integrated at.
+    reference_linearisation: (Linearised, Accuracy),
 }
 
 fn model_chart(c: spec::Chart) -> Chart {
@@ -456,6 +459,15 @@ impl TargetMap {
             centre,
             references,
             params,
+            // Set below, with the row scales, from the same Jacobians.
+            reference_linearisation: (
+                Linearised {
+                    f: DVector::zeros(0),
+                    f_u: DMatrix::zeros(0, 0),
+                    f_p: DMatrix::zeros(0, 0),
+                },
+                Accuracy::default(),
+            ),
         };
         let controls = map.reference_controls.clone();
         let mut equations: Vec<Equation> = map
@@ -487,15 +499,15 @@ impl TargetMap {
         }));
         map.equations = equations;
         // Row scales from the Jacobian at the reference.
-        let Jacobians { f_u, f_x, .. } = map
+        let at_reference = map
             .jacobians(
                 &map.reference_apexes[0].clone(),
                 &map.reference_unknowns.clone(),
             )
             .map_err(|error| outside(&map.problem, &error))?;
-        map.jacobian_finite(&f_u, &f_x)?;
+        map.jacobian_finite(&at_reference.f_u, &at_reference.f_x)?;
         for (i, e) in map.equations.iter_mut().enumerate() {
-            let m = f_u.row(i).amax();
+            let m = at_reference.f_u.row(i).amax();
             // A row whose largest entry is subnormal would get an infinite scale: it is zero
             // for every purpose (condition 3 names it), so it keeps the unit scale.
             e.scale = if m > 0.0 && (1.0 / m).is_finite() {
@@ -504,7 +516,20 @@ impl TargetMap {
                 1.0
             };
         }
+        // The reference's linearisation in these scales: a solve from the reference starts
+        // from it (and condition 3 reads it) instead of evaluating the same point again.
+        let p0 = map.reference_parameters();
+        map.reference_linearisation = (map.scaled(&p0, at_reference).0, map.slip.accuracy);
         Ok(map)
+    }
+
+    /// The linearisation at the reference point (`reference_parameters`,
+    /// `reference_unknowns`): `linearise` there, bit for bit. `None` where the integrator's
+    /// accuracy was changed after the map was built (a map whose other fields change is
+    /// built again: `with_params`, `at_step`, `with_synergies`).
+    pub fn reference_linearisation(&self) -> Option<&Linearised> {
+        let (lin, accuracy) = &self.reference_linearisation;
+        (*accuracy == self.slip.accuracy).then_some(lin)
     }
 
     /// Number of unknowns.
@@ -771,12 +796,17 @@ impl TargetMap {
         u: &DVector<f64>,
     ) -> Result<(Linearised, Vec<Apex<f64>>), DomainError> {
         let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+        Ok(self.scaled(p, self.jacobians(&x0, u)?))
+    }
+
+    /// The linearisation at `p` in the rows' scales from the unscaled Jacobians there.
+    fn scaled(&self, p: &DVector<f64>, jacobians: Jacobians) -> (Linearised, Vec<Apex<f64>>) {
         let Jacobians {
             f,
             f_u,
             f_x,
             apexes,
-        } = self.jacobians(&x0, u)?;
+        } = jacobians;
         let s = self.row_scales();
         let n = self.equations.len();
         let mut f_p = DMatrix::zeros(n, 5 + n);
@@ -796,7 +826,7 @@ impl TargetMap {
             f_u,
             f_p,
         };
-        Ok((lin, apexes))
+        (lin, apexes)
     }
 }
 

@@ -12,7 +12,7 @@
 use nalgebra::DVector;
 use serde::Serialize;
 
-use super::newton::{Newton, NewtonConfig, NewtonFailure};
+use super::newton::{Newton, NewtonConfig, NewtonFailure, NewtonSolution, max_norm};
 use super::{Linearised, ParametrisedMap};
 
 /// A path in parameter space.
@@ -169,6 +169,19 @@ impl Continuation {
         path: &P,
         u0: &DVector<f64>,
     ) -> Result<Continued, ContinuationFailure> {
+        self.run_from(map, path, u0, None)
+    }
+
+    /// [`Continuation::run`] with the start's linearisation `start` when the caller has it
+    /// (`map.linearise(path(0), u0)`, bit for bit, e.g. the reference's, which lowering
+    /// computed): a start it shows solved is not evaluated again.
+    pub fn run_from<M: ParametrisedMap, P: Path>(
+        &self,
+        map: &M,
+        path: &P,
+        u0: &DVector<f64>,
+        start: Option<&Linearised>,
+    ) -> Result<Continued, ContinuationFailure> {
         let c = &self.config;
         let newton = Newton::new(c.newton);
         let mut stats = ContinuationStats::default();
@@ -183,15 +196,31 @@ impl Continuation {
         // The start must itself be a solution: refine it (and learn its tangent from the
         // linearisation Newton's last iteration made there).
         let p0 = path.point(0.0);
-        let (start, mut lin) = match newton.solve_linearised(map, &p0, u0) {
-            Ok(done) => done,
-            Err(e) => {
-                stats.evaluations += e.evaluations();
-                return Err(fail(0.0, u0, classify(&e, f64::NAN), stats));
-            }
+        let known = start.filter(|lin| {
+            let r = max_norm(&lin.f);
+            r <= c.newton.tolerance && lin.f_u.iter().all(|v| v.is_finite())
+        });
+        let (start, mut lin) = match known {
+            Some(lin) => (
+                NewtonSolution {
+                    u: u0.clone(),
+                    residual: max_norm(&lin.f),
+                    iterations: 0,
+                },
+                lin.clone(),
+            ),
+            None => match newton.solve_linearised(map, &p0, u0) {
+                Ok(done) => {
+                    stats.evaluations += done.0.iterations + 1;
+                    done
+                }
+                Err(e) => {
+                    stats.evaluations += e.evaluations();
+                    return Err(fail(0.0, u0, classify(&e, f64::NAN), stats));
+                }
+            },
         };
         stats.newton_iterations += start.iterations;
-        stats.evaluations += start.iterations + 1;
         let mut u = start.u;
         let mut residual = start.residual;
         let mut s = 0.0;
