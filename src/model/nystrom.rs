@@ -198,7 +198,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             let g = gr.value(&sr, t0);
             // Near the event an evaluation with derivatives steps on reals first (as in
             // `stance::pass`): a step the event replaces costs no dual stages.
-            let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + 2.0 * (g - gp) >= 0.0);
+            let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + (g - gp) >= 0.0);
             g_prev = Some(g);
             let probe = near
                 .then(|| self.nystrom_step(&rr, &vr, &ar, h, spring_re))

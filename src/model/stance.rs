@@ -667,12 +667,13 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         for _ in 0..limit {
             let yre = y.map(|v| v.re());
             let g = gr.value(&yre, yre[6]);
-            // Within two steps of the event (at the rate of the last one), an evaluation with
+            // Within a step of the event (at the rate of the last one), an evaluation with
             // derivatives takes the step on real numbers first: a step that reaches the event
             // is replaced by a shortened one, and its dual stages would be wasted. The real
             // part of a dual step is this very real step, so the numbers are the same either
-            // way.
-            let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + 2.0 * (g - gp) >= 0.0);
+            // way. (Two steps ahead probed twice as often for the same bits: 2% more
+            // instructions in a Jacobian, 1% in the Fig. 7 map.)
+            let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + (g - gp) >= 0.0);
             g_prev = Some(g);
             let probe = near
                 .then(|| self.rk_step(&yre, h, spring_re))
