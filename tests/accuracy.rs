@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 use slipc::deadbeat::law::{self, Perturbation};
 use slipc::lower::TargetMap;
-use slipc::model::{Accuracy, Apex, Controls};
+use slipc::model::{Accuracy, Apex, Controls, Linear, Params, Slip};
 
 const E1: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/e1.slip");
 const G: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/g.slip");
@@ -230,4 +230,58 @@ fn the_integrator_tolerance_is_a_length_within_what_the_integrator_can_keep() {
     assert_eq!(status, 0, "{err}");
     let (status, _, err) = with("tolerance = 1e-8 m");
     assert_eq!(status, 0, "{err}");
+}
+
+/// The error control's certificate where it is tightest: a step's summed estimate must exceed
+/// twice its true apex error (against the tightest setting) at random points over and beyond the
+/// domains of `specs/` (angles 20° to 65°, stiffnesses 6,000 to 40,000 N/m, touchdown to
+/// near-collapse legs), at three tolerances. A sharper estimate than the model's, or a
+/// coarser first grid than its error allows, fails here before it fails on a figure.
+#[test]
+fn the_step_error_estimate_bounds_the_true_error_at_random_points() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let params = Params::SPRINTER;
+    let lever = (params.leg() / params.gravity()).sqrt();
+    let tight = Slip::new(params, Linear).with_accuracy(Accuracy::tightest());
+    let deg = std::f64::consts::PI / 180.0;
+    let mut uniform = |lo: f64, hi: f64| {
+        lo + (hi - lo) * (rand::Rng::next_u64(&mut rng) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for tolerance in [1e-8, 1e-9, 1e-10] {
+        let slip = Slip::new(params, Linear).with_accuracy(Accuracy::new(tolerance).unwrap());
+        let (mut steps, mut least) = (0, f64::INFINITY);
+        for _ in 0..2000 {
+            let x = Apex {
+                x: 0.0,
+                xd: uniform(6.0, 10.0),
+                y: 0.0,
+                yd: uniform(-0.5, 0.5),
+                z: uniform(0.8, 1.0),
+            };
+            let u = Controls {
+                theta: uniform(20.0, 65.0) * deg,
+                phi: uniform(-10.0, 10.0) * deg,
+                kc: uniform(6000.0, 40000.0),
+                kd: uniform(6000.0, 40000.0),
+            };
+            let (Ok(a), Ok(b)) = (slip.step(&x, &u), tight.step(&x, &u)) else {
+                continue;
+            };
+            steps += 1;
+            let (p, q) = (a.apex.to_array(), b.apex.to_array());
+            let error = (0..5)
+                .map(|i| (p[i] - q[i]).abs() * if i == 1 || i == 3 { lever } else { 1.0 })
+                .fold(0.0, f64::max);
+            // With a margin of two: the least ratio measured is 5 (a stiff decompression,
+            // kd 39,000 N/m after kc 16,000).
+            assert!(
+                2.0 * error <= a.error && a.error <= tolerance,
+                "at {x:?} {u:?}, tolerance {tolerance:e}: true error {error:e}, estimate {:e}",
+                a.error
+            );
+            least = least.min(a.error / error.max(f64::MIN_POSITIVE));
+        }
+        assert!(steps >= 1000, "{steps} of 2000 random steps succeeded");
+        eprintln!("tolerance {tolerance:e}: {steps} steps, estimate / error at least {least:.1}");
+    }
 }

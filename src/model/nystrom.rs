@@ -29,6 +29,13 @@ const _: () = assert!(C[STAGES - 1] == 1.0 && A[STAGES - 1].len() == B.len());
 
 type Vec3<D> = [D; 3];
 
+/// The weight `w` of the 4th-order estimate in Hairer's combination. DOP853 takes 0.01, ten
+/// times the error sequence's own ratio `e6 · (e6 / e4)` as a margin; here the estimate with
+/// `w = 1` still overstates a step's apex error at least five times over random touchdowns
+/// (`tests/accuracy.rs` asserts twice; docs/theory.md), and the tenfold margin cost a
+/// quarter more steps.
+const LOW_ORDER_WEIGHT: f64 = 1.0;
+
 /// The end of one Nyström step: position, velocity, the acceleration there (the next step's
 /// first stage), and the step's error estimate (m).
 struct End<D> {
@@ -151,11 +158,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let g = self.params.gravity();
         let speed = re3(v).iter().map(|x| x * x).sum::<f64>().sqrt();
         let lever = (self.params.leg() / g).sqrt() + speed / g;
-        // Hairer's combination `e6² / sqrt(e6² + 0.01 e4²)`: of order 9 in h like the
+        // Hairer's combination `e6² / sqrt(e6² + w e4²)`: of order 9 in h like the
         // 8th-order solution's local error, where the 6th-order estimate alone is of order 7.
         let e6 = sum(E, h2) + sum(EP, h * lever);
         let e4 = sum(E4, h2) + sum(EP4, h * lever);
-        let den = e6 + 0.01 * e4;
+        let den = e6 + LOW_ORDER_WEIGHT * e4;
         let error = if den > 0.0 { e6 / den.sqrt() } else { 0.0 };
         End {
             r: r1,

@@ -280,10 +280,10 @@ impl Accuracy {
     }
 }
 
-/// Nyström steps per quarter period at 1e-10 m. 11 meet the sprinter's budget, but half the
-/// phases of the Fig. 7 slice then miss their first grid; with 13 the map takes a quarter less
-/// time (callgrind, 41x41), the sprinter's Jacobian an eighth more.
-const NYSTROM_BASE: f64 = 13.0;
+/// Nyström steps per quarter period at 1e-10 m. 8 meet the sprinter's budget, but most
+/// phases of the Fig. 7 slice then miss their first grid; the 41x41 map takes the fewest
+/// instructions with 10 (callgrind: 12 and 9 take 15% and 13% more, 8 a third more).
+const NYSTROM_BASE: f64 = 10.0;
 /// Nyström passes tried before Sundman time takes over.
 const NYSTROM_PASSES: usize = 3;
 

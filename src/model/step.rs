@@ -242,9 +242,9 @@ where
     let dynamics = Dynamics { law, params };
     // Compression with kc until bottom, then decompression with kd (and the schedule's later
     // stiffnesses) until liftoff, compression and decompression each with half the step's
-    // error budget. The estimate overstates the error twenty to a hundred times wherever it
-    // was measured (docs/theory.md): that is the room for the growth of the compression's
-    // error through decompression and the ascent.
+    // error budget. The estimate overstates the apex error at least five times wherever it
+    // was measured (docs/theory.md, tests/accuracy.rs): that is the room for the growth of
+    // the compression's error through decompression and the ascent.
     let budget = acc.tolerance * 0.5;
     let mut phase =
         |y0: &State<D>, spring: PhaseSpring<D>, goal: Goal<D>, start: Event, budget: f64| {
