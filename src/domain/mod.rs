@@ -354,7 +354,11 @@ pub struct ExploreConfig {
     /// second solution beyond the fold is explored too.
     pub turn_folds: bool,
     /// Pseudo-arclength steps (in the norm of scaled unknowns and the fraction of a grid
-    /// spacing): first, smallest, largest, and their number.
+    /// spacing): first, smallest, largest, and their number. An arc around a fold is smooth;
+    /// one whose steps fall below a thousandth of the spacing runs into an edge of the map's
+    /// domain and is given up (with 1e-7, such arcs took 45% of the arcs' linearisations on
+    /// the Fig. 7 41×41 map, an eighth of all its linearisations, and no map of Figs. 7 and 9
+    /// gained a solution from them).
     pub arc_first: f64,
     pub arc_min: f64,
     pub arc_max: f64,
@@ -381,7 +385,7 @@ impl Default for ExploreConfig {
             same: 1e-5,
             turn_folds: true,
             arc_first: 0.2,
-            arc_min: 1e-7,
+            arc_min: 1e-3,
             arc_max: 1.0,
             arc_steps: 100,
             coarse_seeds: true,
