@@ -211,7 +211,8 @@ pub fn run<'py>(
         cb.call1((state.nodes.len(), total))?;
     }
     let report = out::report(&identity, &state);
-    let json = out::json_value(&report).to_string();
+    // Serializing cannot fail: every map key is a string (non-finite numbers become null).
+    let json = serde_json::to_string(&out::document(&report, None)).unwrap_or_default();
     Ok((json, arrays(py, &report, &identity)?))
 }
 

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use clap::{Args, Subcommand};
 
 use super::load::{self, color};
-use super::output::{Failure, pretty};
+use super::output::Failure;
 use crate::domain::output::{self as out, Report};
 use crate::domain::{
     self, Axis, DomainError, ExploreConfig, Grid, Halt, Identity, SlipSlice, State,
@@ -392,13 +392,8 @@ fn emit(
         out::write_svg(r, p).map_err(dom)?;
     }
     let text = if o.json {
-        let mut doc = out::json_value(r);
-        if !overrides.is_empty()
-            && let Some(obj) = doc.as_object_mut()
-        {
-            obj.insert("overrides".into(), serde_json::json!(overrides));
-        }
-        pretty(&doc) + "\n"
+        let set = (!overrides.is_empty()).then(|| serde_json::json!(overrides));
+        out::json_text(&out::document(r, set)) + "\n"
     } else {
         let list: Vec<String> = overrides
             .iter()

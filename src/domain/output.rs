@@ -437,14 +437,31 @@ pub fn csv_bytes(
         .map_err(|e| DomainError::State(format!("csv: {e}")))
 }
 
-/// The JSON document (`schema: 1`).
-pub fn json_value(r: &Report) -> Value {
-    let mut doc = Map::new();
-    doc.insert("schema".into(), Value::from(1));
-    if let Ok(Value::Object(fields)) = serde_json::to_value(r) {
-        doc.extend(fields);
+/// The JSON document (`schema: 1`): the report's fields, then the `--set` overrides the map
+/// was made with where there are any. Serialized straight from the report: through a
+/// `serde_json::Value` tree first, a 201×201 map's document took a tenth of the map's time.
+#[derive(Serialize)]
+pub struct Document<'a> {
+    schema: u32,
+    #[serde(flatten)]
+    report: &'a Report,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    overrides: Option<Value>,
+}
+
+/// The JSON document of a report.
+pub fn document(r: &Report, overrides: Option<Value>) -> Document<'_> {
+    Document {
+        schema: 1,
+        report: r,
+        overrides,
     }
-    Value::Object(doc)
+}
+
+/// The JSON document as pretty-printed text.
+pub fn json_text(doc: &Document) -> String {
+    // Serializing cannot fail: every map key is a string (non-finite numbers become null).
+    serde_json::to_string_pretty(doc).unwrap_or_default()
 }
 
 /// Green by one-step distance: brightest at zero (one-step correction), darkest at `max`.
