@@ -357,7 +357,7 @@ pub struct ExploreConfig {
     /// spacing): first, smallest, largest, and their number. An arc around a fold is smooth;
     /// one whose steps fall below a thousandth of the spacing runs into an edge of the map's
     /// domain and is given up (with 1e-7, such arcs took 45% of the arcs' linearisations on
-    /// the Fig. 7 41×41 map, an eighth of all its linearisations, and no map of Figs. 7 and 9
+    /// the Fig. 7 41×41 map, a seventh of all its linearisations, and no map of Figs. 7 and 9
     /// gained a solution from them).
     pub arc_first: f64,
     pub arc_min: f64,
