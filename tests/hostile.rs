@@ -1278,8 +1278,10 @@ proptest! {
 #[test]
 fn generated_cases_that_once_failed() {
     // A subnormal derivative (1e-320 in a criterion) made an infinite row scale, and condition
-    // 3 printed "non-finite entry (inf)".
-    const FOUND: &[(usize, usize, usize)] = &[(7, 138, 3)];
+    // 3 printed "non-finite entry (inf)". A `min_increment` of 1e-313 let the continuation
+    // creep towards a fold until its 10,000-step cap (22 s): an increment of one rounding
+    // unit of `s` rounded back up to it.
+    const FOUND: &[(usize, usize, usize)] = &[(7, 138, 3), (7, 304, 10)];
     for &(base, literal, form) in FOUND {
         hostile_case(base, literal, form).unwrap();
     }

@@ -233,7 +233,11 @@ impl Continuation {
         let mut last_stop = None;
 
         while s < 1.0 {
-            if stats.accepted + stats.rejected >= c.max_steps || ds < c.min_increment {
+            // An increment within a few rounding units of `s` makes no progress, however small
+            // the spec's `min_increment` (a fold approached in ever shorter steps; halving
+            // one unit rounds back up to it).
+            let stalled = ds <= 4.0 * f64::EPSILON * s;
+            if stats.accepted + stats.rejected >= c.max_steps || ds < c.min_increment || stalled {
                 let stop = last_stop.unwrap_or(Stop::NoConvergence {
                     message: "the step limit was reached".into(),
                 });
