@@ -215,3 +215,93 @@ fn merged_shards_equal_one_run() {
     assert_eq!(json(&merged), json(&whole));
     assert!(shard_stripes(3, 1, 4).is_err());
 }
+
+/// `F(a, b, u) = e + e³` with `e = u - 3a - a²/2`: the branch `u = 3a + a²/2` is a parabola, on which the
+/// quadratic predictor through the solution behind a point is exact and the tangent's is off
+/// by the spacing squared.
+struct Parabola;
+
+impl ParametrisedMap for Parabola {
+    type Error = Outside;
+    fn unknowns(&self) -> usize {
+        1
+    }
+    fn residual(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<DVector<f64>, Outside> {
+        let e = u[0] - 3.0 * p[0] - 0.5 * p[0] * p[0];
+        Ok(dvector![e + e * e * e])
+    }
+    fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, Outside> {
+        let e = u[0] - 3.0 * p[0] - 0.5 * p[0] * p[0];
+        let de = 1.0 + 3.0 * e * e;
+        Ok(Linearised {
+            f: dvector![e + e * e * e],
+            f_u: DMatrix::from_element(1, 1, de),
+            f_p: DMatrix::from_row_slice(1, 2, &[-(3.0 + p[0]) * de, 0.0]),
+        })
+    }
+}
+
+struct ParabolaSlice;
+
+impl Slice for ParabolaSlice {
+    type Map = Parabola;
+    fn map(&self) -> &Parabola {
+        &Parabola
+    }
+    fn parameters(&self, v: [f64; 2]) -> DVector<f64> {
+        dvector![v[0], v[1]]
+    }
+    fn reference(&self) -> (DVector<f64>, DVector<f64>) {
+        (dvector![0.0, 0.0], dvector![0.0])
+    }
+    fn record(&self, _v: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)> {
+        Ok(Record {
+            controls: vec![u[0]],
+            one_step_distance: u[0].abs(),
+        })
+    }
+    fn classify(&self, e: &Outside) -> (Boundary, String) {
+        (Boundary::Domain, e.to_string())
+    }
+}
+
+#[test]
+fn the_predictor_through_the_point_behind_is_exact_on_a_parabola() {
+    let axis = |name: &str, index, from, to| Axis {
+        name: name.into(),
+        index,
+        from,
+        to,
+    };
+    // 41 points along a: the seed at a = 0, and 19 or 20 steps out each way of which all but
+    // the first have a solution behind them.
+    let g = Grid::new([axis("a", 0, -2.0, 2.0), axis("b", 1, 0.0, 0.0)], 41, 1, 1).unwrap(); // a valid literal grid
+    let mut s = State::new(g, vec![0]);
+    assert!(
+        explore(
+            &ParabolaSlice,
+            &mut s,
+            &ExploreConfig::default(),
+            &mut |_| Ok(())
+        )
+        .is_ok()
+    );
+    assert_eq!(s.nodes.len(), 41);
+    for n in &s.nodes {
+        let a = s.grid.value(n.i, n.j)[0];
+        assert!(
+            (n.u[0] - 3.0 * a - 0.5 * a * a).abs() <= 1e-10,
+            "u = {} at a = {a}",
+            n.u[0]
+        );
+    }
+    // With the tangent alone every step's first residual is about the spacing squared (0.01)
+    // and takes Newton iterations; through the point behind only the first step from the
+    // seed each way needs any (at most two each).
+    assert!(
+        s.stats.newton_iterations <= 4,
+        "{} Newton iterations: {:?}",
+        s.stats.newton_iterations,
+        s.stats
+    );
+}

@@ -178,6 +178,16 @@ enum NewtonStop<E> {
     NoConvergence,
 }
 
+/// The residual quadratic convergence predicts after the last residual `last`, from the one
+/// `before` it: `r_{k+1} = K r_k²` with `K = r_k / r_{k-1}²`; after the first iteration, with
+/// no `before`, `K = 1`.
+fn quadratic_guess(last: f64, before: Option<f64>) -> f64 {
+    match before {
+        Some(before) => last * (last / before) * (last / before),
+        None => last * last,
+    }
+}
+
 /// Newton at fixed `p` that hands back a linearisation for the next tangents, with what the
 /// slice kept for the record. Where quadratic convergence predicts that the next iterate meets
 /// the tolerance (`r_{k+1} ≈ r_k (r_k / r_{k-1})²`, as `Newton::solve_answer_only`), that
@@ -200,9 +210,9 @@ fn newton<S: Slice>(
     // The last iterate's linearisation and the residual before it, for the guess.
     let mut held: Option<(Linearised, Option<f64>)> = None;
     loop {
-        if let Some((lin, Some(before))) = held.take() {
+        if let Some((lin, before)) = held.take() {
             let last = max_norm(&lin.f);
-            let predicted = last * (last / before) * (last / before);
+            let predicted = quadratic_guess(last, before);
             if predicted <= cfg.tolerance {
                 stats.residuals += 1;
                 if let Ok((f, kept)) = slice.residual_keeping(p, &u)
@@ -253,7 +263,8 @@ fn tangent(lin: &Linearised, dp: &DVector<f64>) -> Option<DVector<f64>> {
         .filter(|t| t.iter().all(|v| v.is_finite()))
 }
 
-/// Continue from `start` (with the predictor `first_du` for the whole step, when known) to
+/// Continue from `start` (with the tangent's predictor `first_du` for the whole step, when
+/// known, and a sharper one `whole` for it, as [`leapfrog`]'s) to
 /// `p_to`: §2.5's rule on a short path: halve on failure, grow after quick convergence, reject
 /// a corrector that strays from the prediction (another branch).
 fn continue_to<S: Slice>(
@@ -261,6 +272,7 @@ fn continue_to<S: Slice>(
     start: Point,
     start_sigma: f64,
     first_du: Option<&DVector<f64>>,
+    whole: Option<&DVector<f64>>,
     p_to: &DVector<f64>,
     stats: &mut Stats,
 ) -> Result<Reached, Stopped> {
@@ -308,8 +320,9 @@ fn continue_to<S: Slice>(
         let s_next = (s + ds).min(1.0);
         let h = s_next - s;
         let p_next = &p_from + &total * s_next;
-        let du = match (at_start, first_du) {
-            (true, Some(t)) => t * h,
+        let du = match (at_start, whole, first_du) {
+            (true, Some(w), _) if h == 1.0 => w.clone(),
+            (true, _, Some(t)) => t * h,
             _ => {
                 let lin = match cur.lin.take() {
                     Some(l) => l,
@@ -443,7 +456,7 @@ fn turn_fold<S: Slice>(
             let u = v.rows(0, n).into_owned();
             if let Some((lin, Some(b))) = held.take() {
                 let last = max_norm(&lin.f);
-                if last * (last / b) * (last / b) <= cfg.tolerance {
+                if quadratic_guess(last, Some(b)) <= cfg.tolerance {
                     stats.residuals += 1;
                     let arc = t.dot(&(&v - &predicted));
                     if let Ok(f) = map.residual(&at(v[n]), &u)
@@ -622,7 +635,7 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
         u: u0.clone(),
         lin: None,
     };
-    let direct = continue_to(ctx, start, ctx.ref_sigma, None, &p_to, &mut stats);
+    let direct = continue_to(ctx, start, ctx.ref_sigma, None, None, &p_to, &mut stats);
     // A fold between the reference and the seed point: follow it around, and continue on the
     // other sheet (Fig. 7's dark sheet also solves the reference), so that a stripe away from
     // the tongue is still seeded.
@@ -637,7 +650,7 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
                         u: r.u,
                         lin: Some(r.lin),
                     };
-                    continue_to(ctx, other, sigma, None, &p_to, &mut stats).map_err(|_| st)
+                    continue_to(ctx, other, sigma, None, None, &p_to, &mut stats).map_err(|_| st)
                 }
                 None => Err(st),
             }
@@ -873,6 +886,64 @@ pub fn explore<S: Slice>(
     Ok(())
 }
 
+/// The quadratic predictor of the whole step from `src` to `(ti, tj)` through the solution
+/// behind `src` on the same line, where there is one on the same branch (within `reach` of
+/// the tangent's backward prediction): `q(s) = u + u' s + c s²` through that solution, at
+/// the target. Its error is third order in the spacing where the tangent's is second.
+#[allow(clippy::too_many_arguments)]
+fn leapfrog<S: Slice>(
+    ctx: &Ctx<S>,
+    nodes: &[Node],
+    at: &BTreeMap<(usize, usize), Vec<usize>>,
+    src: &Node,
+    (ti, tj): (usize, usize),
+    u_src: &DVector<f64>,
+    du: &DVector<f64>,
+    reach: f64,
+) -> Option<DVector<f64>> {
+    let (bi, bj) = ctx.grid.neighbour(
+        src.i,
+        src.j,
+        src.i as i64 - ti as i64,
+        src.j as i64 - tj as i64,
+    )?;
+    let [va, vb] = ctx.value(src.i, src.j);
+    let [wa, wb] = ctx.value(ti, tj);
+    let [ba, bb] = ctx.value(bi, bj);
+    // Forward over backward spacing, on the axis the step follows.
+    let rho = if ti != src.i {
+        (wa - va) / (va - ba)
+    } else {
+        (wb - vb) / (vb - bb)
+    };
+    if !(rho.is_finite() && rho > 0.0) {
+        return None;
+    }
+    let back_du = du / rho;
+    let behind = u_src - &back_du;
+    let reach = reach / rho;
+    let back = at
+        .get(&(bi, bj))?
+        .iter()
+        .map(|&k| &nodes[k])
+        .filter(|n| n.stripe == src.stripe)
+        .map(|n| (distance(&n.u, behind.as_slice(), &ctx.periods), n))
+        .filter(|(d, _)| *d <= reach)
+        .min_by(|a, b| a.0.total_cmp(&b.0))?
+        .1;
+    // `u_b - u_src`, modulo the unknowns' periods.
+    let offset = DVector::from_iterator(
+        u_src.len(),
+        back.u
+            .iter()
+            .zip(u_src.iter())
+            .enumerate()
+            .map(|(k, (b, u))| wrapped(*b, *u, ctx.periods.get(k).copied().flatten())),
+    );
+    // q(Δf) - u = u' Δf + c Δf², with c Δb² = u_b - u + u' Δb.
+    Some(du + (offset + back_du) * (rho * rho))
+}
+
 /// All attempts into one target point, in order: each either joins a known solution (the
 /// tangent prediction lies within the guard of it: the branch is the same), or continues to
 /// a new or known solution, or fails.
@@ -911,12 +982,21 @@ fn run_group<S: Slice>(
             stats.joined += 1;
             continue;
         }
+        let whole = leapfrog(ctx, nodes, at, src, (ti, tj), &u_src, &du, reach);
         let start = Point {
             p: ctx.slice.parameters([va, vb]),
             u: u_src,
             lin: None,
         };
-        match continue_to(ctx, start, src.sigma_min, Some(&du), &p_to, &mut stats) {
+        match continue_to(
+            ctx,
+            start,
+            src.sigma_min,
+            Some(&du),
+            whole.as_ref(),
+            &p_to,
+            &mut stats,
+        ) {
             Ok(r) => {
                 let same = |n: &Node| close(&n.u, r.u.as_slice(), cfg.same, &ctx.periods);
                 if known.iter().any(|n| same(n)) || found.iter().any(same) {

@@ -82,10 +82,10 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         r: &Vec3<D>,
         force: &F,
     ) -> Vec3<D> {
-        let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        // A product with the reciprocal, as in `rhs`: the real part of a dual evaluation is
-        // bit for bit the f64 evaluation.
-        let c = force(len) * (len * self.params.mass()).recip();
+        let q = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        let len = q.sqrt();
+        // 1/|r| as |r| / q: the division waits for q, not for the square root.
+        let c = force(len) * (len * (q * self.params.mass()).recip());
         [r[0] * c, r[1] * c, r[2] * c - self.params.gravity()]
     }
 
@@ -192,6 +192,8 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let mut a = self.accel(&r, spring);
         let mut err = 0.0;
         let mut g_prev: Option<f64> = None;
+        // The previous grid point, for the event's interpolant.
+        let mut before: Option<Node3> = None;
         observe(0.0, y0);
         let ends = |s: &State<f64>, t: f64| {
             let crossed = gr.value(s, t) >= 0.0;
@@ -237,9 +239,18 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             }
             let (crossed, turned) = ends(&s1, t0 + h);
             if crossed || turned {
+                // The crossing's root on the interpolant through this step and the one before:
+                // kept where the last step to it confirms it, else Newton on the one-step map.
+                let mut estimate = None;
                 let hit = if let (true, Goal::Time { time, .. }) = (crossed, gr) {
                     // A time is reached at a known step length.
                     Some((time - t0).clamp(0.0, h))
+                } else if let Some(sigma) = before.as_ref().filter(|_| crossed).and_then(|b| {
+                    let ends = (re3(&end.r), re3(&end.v), re3(&end.a));
+                    interpolated_root([b, &(rr, vr, ar), &ends], h, &gr)
+                }) {
+                    estimate = Some(sigma);
+                    Some(sigma)
                 } else if crossed {
                     Some(self.nystrom_root(&sr, &ar, h, spring_re, Root::Goal(gr), &end))
                 } else {
@@ -250,7 +261,11 @@ impl<L: SpringLaw> Dynamics<'_, L> {
                     })
                 };
                 if let Some(sigma) = hit {
-                    let last = self.nystrom_step(&r, &v, &a, sigma, spring);
+                    let mut last = self.nystrom_step(&r, &v, &a, sigma, spring);
+                    if estimate.is_some() && !confirmed(&last, Root::Goal(gr), h) {
+                        let sigma = self.nystrom_root(&sr, &ar, h, spring_re, Root::Goal(gr), &end);
+                        last = self.nystrom_step(&r, &v, &a, sigma, spring);
+                    }
                     let total = err + last.error;
                     if !(total <= budget) {
                         return Ok(Pass::Refine(total));
@@ -270,6 +285,7 @@ impl<L: SpringLaw> Dynamics<'_, L> {
             let Some(next) = next.filter(|_| !turned) else {
                 return Err(gr.turned(t1));
             };
+            before = Some((rr, vr, ar));
             (r, v, a) = (next.r, next.v, next.a);
             observe(t1, &next.state());
         }
@@ -332,6 +348,113 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     }
 }
 
+/// The largest event-time correction, relative to the step, that the event's Newton step
+/// (`nystrom_finish`) may make after a last step to an interpolated root: the event state is
+/// then off by its square times the dynamics' rate (below 1e-18 m), and the event-time
+/// derivatives by it times the step over the stance's time scale (below 1e-9 relative,
+/// under the Jacobians' 1e-10 at the first grid).
+const CONFIRMED: f64 = 1e-9;
+
+/// Whether the event's Newton step after `last` corrects the event time by at most
+/// [`CONFIRMED`] of the step `h`.
+fn confirmed<D: DualNum<Primitive = f64> + Copy>(last: &End<D>, g: Root, h: f64) -> bool {
+    let (rr, vr, ar) = (re3(&last.r), re3(&last.v), re3(&last.a));
+    let y = [rr[0], rr[1], rr[2], vr[0], vr[1], vr[2]];
+    let f = [vr[0], vr[1], vr[2], ar[0], ar[1], ar[2]];
+    let (value, rate) = g.value(&y, &f);
+    (value / rate).abs() <= CONFIRMED * h
+}
+
+/// The monomial coefficients of the degree-8 Hermite interpolant on `θ = -1, 0, 1` of a value,
+/// its first and its second derivative at each (in that order, nine numbers): row `k` gives
+/// the coefficient of `θ^k`.
+#[rustfmt::skip]
+const HERMITE8: [[f64; 9]; 9] = [
+    [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0],
+    [-35.0 / 16.0, -11.0 / 16.0, -1.0 / 16.0, 0.0, -3.0, 0.0, 35.0 / 16.0, -11.0 / 16.0, 1.0 / 16.0],
+    [3.0, 13.0 / 16.0, 1.0 / 16.0, -6.0, 0.0, -1.5, 3.0, -13.0 / 16.0, 1.0 / 16.0],
+    [21.0 / 8.0, 9.0 / 8.0, 1.0 / 8.0, 0.0, 3.0, 0.0, -21.0 / 8.0, 9.0 / 8.0, -1.0 / 8.0],
+    [-4.0, -11.0 / 8.0, -1.0 / 8.0, 8.0, 0.0, 1.5, -4.0, 11.0 / 8.0, -1.0 / 8.0],
+    [-15.0 / 16.0, -7.0 / 16.0, -1.0 / 16.0, 0.0, -1.0, 0.0, 15.0 / 16.0, -7.0 / 16.0, 1.0 / 16.0],
+    [1.5, 9.0 / 16.0, 1.0 / 16.0, -3.0, 0.0, -0.5, 1.5, -9.0 / 16.0, 1.0 / 16.0],
+];
+
+/// Position, velocity and acceleration at one grid point (real parts).
+type Node3 = (Vec3<f64>, Vec3<f64>, Vec3<f64>);
+
+/// Root `sigma` in `[0, h]` of a leg-length goal or of the bottom on the degree-8 Hermite
+/// interpolant of `G = |r|² / 2` through the grid points before, at and after the step, where
+/// `G' = r·v` and `G'' = v·v + r·a` are known exactly: no evaluation of the dynamics. A length
+/// goal is a root of `G - length² / 2`, the bottom one of `G'`. The interpolant's error is of
+/// order `h^9` in `G` and `h^8` in `G'`, below 1e-10 of the step in the event time over
+/// the Fig. 7 slice at the first grid; the last step to the root confirms it ([`confirmed`]).
+/// `None` for a goal of another kind.
+fn interpolated_root(nodes: [&Node3; 3], h: f64, goal: &Goal<f64>) -> Option<f64> {
+    let dot = |x: &Vec3<f64>, y: &Vec3<f64>| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+    let mut data = [0.0; 9];
+    for (n, (r, v, a)) in nodes.iter().enumerate() {
+        data[3 * n] = 0.5 * dot(r, r);
+        data[3 * n + 1] = dot(r, v) * h;
+        data[3 * n + 2] = (dot(v, v) + dot(r, a)) * h * h;
+    }
+    // P(θ) = Σ c_k θ^k, θ = (t - t_start) / h.
+    let mut c = [0.0; 9];
+    for (k, row) in HERMITE8.iter().enumerate() {
+        for m in 0..9 {
+            c[k] += row[m] * data[m];
+        }
+    }
+    // The goal as a polynomial `q` in θ, and whether it is `P` (else `P'`).
+    let (offset, derivative) = match *goal {
+        Goal::Liftoff(l) | Goal::Length { length: l, .. } => (0.5 * l * l, false),
+        Goal::Bottom => (0.0, true),
+        Goal::Time { .. } => return None,
+    };
+    let q = |t: f64| -> (f64, f64) {
+        let (mut p, mut dp, mut ddp) = (0.0, 0.0, 0.0);
+        for k in c.iter().rev() {
+            ddp = ddp * t + 2.0 * dp;
+            dp = dp * t + p;
+            p = p * t + k;
+        }
+        if derivative {
+            (dp, ddp)
+        } else {
+            (p - offset, dp)
+        }
+    };
+    let (q0, q1) = (q(0.0).0, q(1.0).0);
+    if !(q0 < 0.0 && q1 >= 0.0) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    let mut t = q0 / (q0 - q1);
+    // Bisection-safeguarded Newton: each of at most 60 iterations halves the bracket or
+    // converges quadratically; 1e-13 of the step is below the interpolant's error.
+    for _ in 0..60 {
+        let (v, dv) = q(t);
+        if v < 0.0 {
+            lo = t;
+        } else {
+            hi = t;
+        }
+        let newton = v / dv;
+        if newton.abs() < 1e-13 {
+            return Some((t - newton).clamp(lo, hi) * h);
+        }
+        t -= newton;
+        if !(t > lo && t < hi) {
+            t = 0.5 * (lo + hi);
+        }
+        if hi - lo <= 1e-15 {
+            break;
+        }
+    }
+    Some(t * h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -379,5 +502,61 @@ mod tests {
             ea > d1 && eb > d2,
             "estimates {ea:e} {eb:e} under errors {d1:e} {d2:e}"
         );
+    }
+
+    /// A quartic motion: `G = |r|²/2` is of degree 8, which the interpolant reproduces, so its
+    /// roots are the motion's own to rounding (a wrong coefficient of `HERMITE8` moves them by
+    /// a sizeable part of the step).
+    #[test]
+    fn the_interpolated_root_is_exact_for_a_quartic_motion() {
+        // r(t) per component: Σ k_j t^j.
+        let k = [
+            [-0.5, 1.0, 0.0, 0.05, -0.02],
+            [0.1, 0.2, -0.1, 0.0, 0.0],
+            [0.9, 0.0, -0.1, 0.0, 0.03],
+        ];
+        let node = |t: f64| -> Node3 {
+            let at = |c: usize, d: usize| -> f64 {
+                (d..5)
+                    .map(|j| {
+                        let falling: f64 = (j + 1 - d..=j).map(|x| x as f64).product();
+                        k[c][j] * falling * t.powi((j - d) as i32)
+                    })
+                    .sum()
+            };
+            let v = |d: usize| [at(0, d), at(1, d), at(2, d)];
+            (v(0), v(1), v(2))
+        };
+        let dot = |x: &Vec3<f64>, y: &Vec3<f64>| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+        let g = |t: f64| 0.5 * dot(&node(t).0, &node(t).0);
+        let dg = |t: f64| dot(&node(t).0, &node(t).1);
+        let bisect = |f: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64| {
+            assert!(f(lo) < 0.0 && f(hi) > 0.0, "no sign change in [{lo}, {hi}]");
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if f(mid) < 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            0.5 * (lo + hi)
+        };
+        let h = 0.3;
+        let root = |t0: f64, goal: Goal<f64>| {
+            let n = [node(t0 - h), node(t0), node(t0 + h)];
+            interpolated_root([&n[0], &n[1], &n[2]], h, &goal).map(|s| t0 + s)
+        };
+        // The bottom, where `G'` turns positive in the step [0.5, 0.8].
+        let want = bisect(&dg, 0.5, 0.8);
+        let got = root(0.5, Goal::Bottom).unwrap();
+        assert!((got - want).abs() <= 1e-13, "bottom at {got}, not {want}");
+        // A liftoff in the step [0.8, 1.1] at the length the leg has at 0.93.
+        let l = (2.0 * g(0.93)).sqrt();
+        let want = bisect(&|t| g(t) - 0.5 * l * l, 0.8, 1.1);
+        let got = root(0.8, Goal::Liftoff(l)).unwrap();
+        assert!((got - want).abs() <= 1e-13, "liftoff at {got}, not {want}");
+        // No crossing in the step: no root.
+        assert!(root(1.2, Goal::Liftoff(l)).is_none());
     }
 }
