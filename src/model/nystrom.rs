@@ -3,7 +3,8 @@
 //! scheme needs the acceleration alone (three components, not six) at eight stages a step,
 //! against DOP853's twelve stages of seven components in Sundman time.
 //!
-//! Owns the Nyström pass of a stance phase: equal steps in time up to the event, a last step
+//! Owns the Nyström pass of a stance phase: equal steps in time up to the event, the event's
+//! root on an interpolant of the grid points around it (or on the one-step map), a last step
 //! shortened to it, the embedded 6th-order estimate of each step's error, and the event's
 //! Newton step in the caller's scalar (exact event-time derivatives, as in `stance`). It must
 //! not choose resolutions or integrators: `stance::Dynamics::phase` does, and falls back to
