@@ -39,12 +39,13 @@ impl ParametrisedMap for Cubic {
     }
 }
 
-struct CubicSlice;
+/// A slice of a one-unknown map on its two parameters, from the reference `u = 0` at `(0, 0)`.
+struct On<M>(M);
 
-impl Slice for CubicSlice {
-    type Map = Cubic;
-    fn map(&self) -> &Cubic {
-        &Cubic
+impl<M: ParametrisedMap<Error = Outside> + Sync> Slice for On<M> {
+    type Map = M;
+    fn map(&self) -> &M {
+        &self.0
     }
     fn parameters(&self, v: [f64; 2]) -> DVector<f64> {
         dvector![v[0], v[1]]
@@ -94,7 +95,7 @@ fn run(state: &mut State, cfg: &ExploreConfig, threads: usize) -> Result<(), Hal
         .num_threads(threads)
         .build()
         .unwrap(); // a fixed small pool always builds
-    pool.install(|| explore(&CubicSlice, state, cfg, &mut |_| Ok(())))
+    pool.install(|| explore(&On(Cubic), state, cfg, &mut |_| Ok(())))
 }
 
 fn full(stripes: usize, threads: usize) -> State {
@@ -241,30 +242,6 @@ impl ParametrisedMap for Parabola {
     }
 }
 
-struct ParabolaSlice;
-
-impl Slice for ParabolaSlice {
-    type Map = Parabola;
-    fn map(&self) -> &Parabola {
-        &Parabola
-    }
-    fn parameters(&self, v: [f64; 2]) -> DVector<f64> {
-        dvector![v[0], v[1]]
-    }
-    fn reference(&self) -> (DVector<f64>, DVector<f64>) {
-        (dvector![0.0, 0.0], dvector![0.0])
-    }
-    fn record(&self, _v: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)> {
-        Ok(Record {
-            controls: vec![u[0]],
-            one_step_distance: u[0].abs(),
-        })
-    }
-    fn classify(&self, e: &Outside) -> (Boundary, String) {
-        (Boundary::Domain, e.to_string())
-    }
-}
-
 #[test]
 fn the_predictor_through_the_point_behind_is_exact_on_a_parabola() {
     let axis = |name: &str, index, from, to| Axis {
@@ -279,7 +256,7 @@ fn the_predictor_through_the_point_behind_is_exact_on_a_parabola() {
     let mut s = State::new(g, vec![0]);
     assert!(
         explore(
-            &ParabolaSlice,
+            &On(Parabola),
             &mut s,
             &ExploreConfig::default(),
             &mut |_| Ok(())

@@ -21,6 +21,7 @@ use super::error::Leave;
 use super::spring::SpringLaw;
 use super::stance::{
     Dynamics, GRAZING, Goal, Pass, PhaseSpring, Root, State, event_rate, grid_exit, one_step_root,
+    unit_root,
 };
 use super::tableau::rkn::{A, B, BP, C, E, E4, EP, EP4, STAGES};
 
@@ -430,30 +431,8 @@ fn interpolated_root(nodes: [&Node3; 3], h: f64, goal: &Goal<f64>) -> Option<f64
     if !(q0 < 0.0 && q1 >= 0.0) {
         return None;
     }
-    let (mut lo, mut hi) = (0.0, 1.0);
-    let mut t = q0 / (q0 - q1);
-    // Bisection-safeguarded Newton: each of at most 60 iterations halves the bracket or
-    // converges quadratically; 1e-13 of the step is below the interpolant's error.
-    for _ in 0..60 {
-        let (v, dv) = q(t);
-        if v < 0.0 {
-            lo = t;
-        } else {
-            hi = t;
-        }
-        let newton = v / dv;
-        if newton.abs() < 1e-13 {
-            return Some((t - newton).clamp(lo, hi) * h);
-        }
-        t -= newton;
-        if !(t > lo && t < hi) {
-            t = 0.5 * (lo + hi);
-        }
-        if hi - lo <= 1e-15 {
-            break;
-        }
-    }
-    Some(t * h)
+    // 1e-13 of the step is below the interpolant's error.
+    Some(unit_root(q, q0 / (q0 - q1), 1e-13) * h)
 }
 
 #[cfg(test)]

@@ -890,17 +890,24 @@ fn hermite_root(g0: f64, g1: f64, d0: f64, d1: f64) -> f64 {
             + (3.0 * s2 - 2.0 * s) * d1;
         (v, dv)
     };
+    unit_root(p, g0 / (g0 - g1), 1e-14)
+}
+
+/// Root in `[0, 1]` of `q` (value and derivative), `q(0) < 0 <= q(1)`, by Newton from `start`
+/// safeguarded by bisection: each of at most 60 iterations shrinks the bracket or converges
+/// quadratically; stops at a Newton correction below `tol`.
+pub(super) fn unit_root(q: impl Fn(f64) -> (f64, f64), start: f64, tol: f64) -> f64 {
     let (mut lo, mut hi) = (0.0, 1.0);
-    let mut s = g0 / (g0 - g1);
-    for _ in 0..30 {
-        let (v, dv) = p(s);
+    let mut s = start;
+    for _ in 0..60 {
+        let (v, dv) = q(s);
         if v < 0.0 {
             lo = s;
         } else {
             hi = s;
         }
         let newton = v / dv;
-        if newton.abs() < 1e-14 {
+        if newton.abs() < tol {
             return (s - newton).clamp(lo, hi);
         }
         s -= newton;
