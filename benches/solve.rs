@@ -1,5 +1,6 @@
 //! A deadbeat solve from the reference (issue target: median ≤ 1 ms for `y + 0.05 m` with
-//! synergies E1), and the pieces it is made of.
+//! synergies E1), and the pieces it is made of; every solution at one apex of the Fig. 7 slice
+//! (`solve --all`, issue 27 target: ≤ 0.3 s), with and without the reference apex's own search.
 //!
 //! `cargo bench --bench solve`
 
@@ -7,6 +8,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use slipc::deadbeat::law::{self, Perturbation};
+use slipc::domain::solutions::{AllConfig, all_solutions, reference_solutions};
 use slipc::lower::TargetMap;
 use slipc::solve::ParametrisedMap;
 
@@ -34,6 +36,24 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("e1 target map residual", |b| {
         b.iter(|| map.residual(black_box(&p), black_box(&u)))
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("solve --all");
+    g.sample_size(10);
+    let cfg = AllConfig::default();
+    let far = Perturbation::parse("x=-1,y=-0.2")
+        .unwrap_or_default()
+        .apply(&map.reference_apexes[0]);
+    g.bench_function("e1 x-1 y-0.2, the reference's search included", |b| {
+        b.iter(|| {
+            let reference = reference_solutions(black_box(&map), &cfg);
+            all_solutions(&map, black_box(&far), &reference, &[], &cfg)
+        })
+    });
+    let reference = reference_solutions(&map, &cfg);
+    g.bench_function("e1 x-1 y-0.2, the reference's solutions given", |b| {
+        b.iter(|| all_solutions(black_box(&map), black_box(&far), &reference, &[], &cfg))
     });
     g.finish();
 }

@@ -10,7 +10,9 @@ use super::load::{self, color};
 use super::output::{Failure, pretty};
 use crate::deadbeat::gains::GainsAt;
 use crate::deadbeat::law::{self, Perturbation, Solution, SolveDocument, SolveFailure};
-use crate::domain::solutions::{AllConfig, AllSolutions, all_solutions};
+use crate::domain::solutions::{
+    AllConfig, AllSolutions, MAX_STARTS, all_solutions, reference_solutions,
+};
 use crate::model::Apex;
 
 #[derive(Debug, Args)]
@@ -30,11 +32,15 @@ pub struct SolveArgs {
     /// Print the stable JSON document instead of text.
     #[arg(long)]
     pub json: bool,
-    /// List every solution the domain machinery reaches at this apex (continuation along the
-    /// straight path and across planes through the reference, folds followed), not only the
+    /// List every distinct solution found at this apex (deflated Newton from the straight
+    /// path's answer, the reference controls and seeded starts; docs/cli.md), not only the
     /// straight path's.
     #[arg(long)]
     pub all: bool,
+    /// With `--all`: how many seeded starts the search draws (more look further; at most
+    /// 10000).
+    #[arg(long, requires = "all", value_name = "N")]
+    pub starts: Option<usize>,
     #[command(flatten)]
     pub gains: super::gains::GainsArgs,
 }
@@ -113,8 +119,17 @@ fn all(
     x0: &Apex<f64>,
     out: &mut dyn Write,
 ) -> Result<i32, Failure> {
-    let found = all_solutions(map, x0, &AllConfig::default())
-        .map_err(|e| Failure::coded("domain", e.to_string(), 1))?;
+    let mut cfg = AllConfig::default();
+    if let Some(n) = a.starts {
+        if n > MAX_STARTS {
+            return Err(Failure::argument(format!(
+                "--starts {n} is beyond the limit of {MAX_STARTS}"
+            )));
+        }
+        cfg.starts = n;
+    }
+    let reference = reference_solutions(map, &cfg);
+    let found = all_solutions(map, x0, &reference, &[], &cfg);
     if found.solutions.is_empty() {
         let e = found.straight_failure.as_ref().map_or_else(
             || {
@@ -148,29 +163,39 @@ fn all(
         let mut s = l.echo() + &header(r.problem, &r.perturbation);
         let _ = writeln!(
             s,
-            "  {n} solution{} reached at this apex (the straight path from the reference, and planes through it and the apex in {})",
+            "  {n} distinct solution{} found at this apex: Newton from the straight path's answer, the reference apex's {} other solutions continued here and the reference controls, then deflated Newton from {} seeded starts ({} evaluations; search region: {})",
             if n == 1 { "" } else { "s" },
-            found
-                .planes
-                .iter()
-                .map(|p| p.path.trim_start_matches("detour in "))
-                .collect::<Vec<_>>()
-                .join(", ")
+            found.search.reference,
+            found.search.starts,
+            found.search.stats.evaluations,
+            found.search.region,
         );
+        if found.search.stats.exhausted {
+            let _ = writeln!(
+                s,
+                "  the search stopped at its budget: more solutions may exist"
+            );
+        }
         if let Some(e) = &r.straight_error {
             let _ = writeln!(s, "  the straight path failed: {}", e.message);
         }
         for (k, f) in found.solutions.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "\nsolution {} of {n}{}: reached by {}",
+                "\nsolution {} of {n}{}: {}, found from {}",
                 k + 1,
                 if f.straight {
                     " (the one `slipc solve` returns)"
                 } else {
                     ""
                 },
-                f.reached_by.join(", ")
+                match f.parity {
+                    1 => "sheet parity +1 (det df/dU has its sign at the reference)",
+                    -1 =>
+                        "sheet parity -1 (det df/dU has the opposite sign: across an odd number of folds from the reference's sheet)",
+                    _ => "df/dU singular here (on a fold)",
+                },
+                f.found_by
             );
             s += &body(&f.solution, &names);
         }

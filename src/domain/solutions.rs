@@ -1,41 +1,61 @@
-//! Every solution of a deadbeat law at one initial apex that the domain machinery reaches
-//! (`slipc solve --all`). Equation (16) can have several solutions at an apex (Fig. 7's
-//! second sheet); continuation along the straight path from the reference finds one. Here the
-//! explorer of this module's parent walks small planes through the reference that contain the
-//! target apex — spanned by the perturbation and a detour across it in each other apex
-//! component — following folds to the other sheet, and every solution it reaches at the
-//! target is polished by Newton there and re-checked at a finer integrator accuracy
-//! (`deadbeat::law::finish`), so each printed solution meets the same bound as `solve`'s.
+//! Every solution of a deadbeat law at one initial apex (`slipc solve --all`). Equation (16)
+//! can have several solutions at an apex (Fig. 7's tongue over its annulus); continuation
+//! along the straight path from the reference finds one. Here the others are found by
+//! deflation (`solve::deflation`, Farrell, Birkisson & Funke 2015) at the apex itself: plain
+//! Newton from the straight path's answer, the reference controls and any guesses the caller
+//! has (solutions at neighbouring apexes), then deflated Newton from a fixed, seeded set of
+//! starts spread over the search region. Each root is polished by Newton at the apex and
+//! re-checked at a finer integrator accuracy (`deadbeat::law::finish`), so each printed
+//! solution meets the same bound as `solve`'s.
 //!
-//! Owns the choice of planes and the merging of what they find; it must not change how a
-//! domain map is explored (it calls `explore` on a `SlipSlice` like `slipc domain` does).
+//! What the search covers is stated, not implied: the region ([`REGION`]) and the starts
+//! depend only on the problem (never on the apex, a window or a grid), so the same apex gets
+//! the same answer in every study that asks. A solution the starts do not lead to is not
+//! found; "no solution" means "none found by this search", as docs/domain.md says.
+//!
+//! Owns the search region and starts for the SLIP's unknowns, distinctness (angles modulo
+//! whole turns, a leg direction `(theta, phi)` equal to `(-theta, phi + pi)`) and each
+//! solution's sheet parity. It must not change how a domain map is explored.
 
 use nalgebra::DVector;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardUniform};
 use serde::Serialize;
 
-use super::explore::{State, explore};
-use super::{Axis, DomainError, ExploreConfig, Grid, Halt, Slice, SlipSlice};
 use crate::deadbeat::law::{self, Solution, SolveFailure};
 use crate::lower::TargetMap;
-use crate::model::Apex;
+use crate::model::{Apex, Chart};
+use crate::solve::deflation::{self, DeflationConfig, DeflationStats, SolutionSpace};
+use crate::solve::{ContinuationStats, ParametrisedMap};
 
-/// How far the planes reach: both axes run from `-reach` to `reach` times the perturbation
-/// (its size in the model's natural scales, `l` for positions and `sqrt(g l)` for speeds),
-/// with `per_unit` grid points per perturbation, so that the target and the reference are grid
-/// points. The other sheet of Fig. 7 is reached around its fold only through apexes a few
-/// times further out than the target, hence the default reach of 4 (Fig. 7's slice is ±3.6
-/// times the apex `x = 1, y = 0.5`).
+/// The search region, in words (documents carry it): roots outside it are not reported.
+pub const REGION: &str =
+    "every touchdown leg below the horizontal (0 <= theta < 90 deg) and every stiffness positive";
+
+/// The seed of the starts: fixed, so the starts depend on the problem alone.
+const SEED: u64 = 0x5eed_2701;
+
+/// The most seeded starts a search may draw (`--starts`).
+pub const MAX_STARTS: usize = 10_000;
+
+/// The search's evaluation budget per guess and start.
+const EVALUATIONS_PER_GUESS: usize = 100;
+
+/// How many starts, and the deflation's bounds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AllConfig {
-    pub reach: usize,
-    pub per_unit: usize,
+    /// Deflated Newton runs from this many seeded starts (besides the straight path's answer
+    /// and the reference controls).
+    pub starts: usize,
+    pub deflation: DeflationConfig,
 }
 
 impl Default for AllConfig {
     fn default() -> Self {
         AllConfig {
-            reach: 4,
-            per_unit: 4,
+            starts: 64,
+            deflation: DeflationConfig::default(),
         }
     }
 }
@@ -46,22 +66,32 @@ pub struct Found {
     /// Whether this is the solution `slipc solve` returns: the branch continued along the
     /// straight path from the reference.
     pub straight: bool,
-    /// The paths that reached it (`straight`, `detour in yd`, ...).
-    pub reached_by: Vec<String>,
+    /// The sign of `det(dF/dU)` relative to its sign at the reference: `1` on the
+    /// reference's sheet (it changes at every fold), `-1` on a sheet that meets it across a
+    /// fold (Fig. 7's annulus at the reference), `0` where `dF/dU` is singular.
+    pub parity: i8,
+    /// What the search started from: `straight`, `reference`, `guess K` or `start K`.
+    pub found_by: String,
     #[serde(flatten)]
     pub solution: Solution,
 }
 
-/// One plane explored.
+/// What the search did and where it looked.
 #[derive(Debug, Clone, Serialize)]
-pub struct PlaneReport {
-    /// `detour in <component>`.
-    pub path: String,
-    /// Grid points of the plane in the law's domain, of all.
-    pub in_domain: usize,
-    pub points: usize,
-    /// Solutions the plane has at the target.
-    pub at_target: usize,
+pub struct SearchReport {
+    /// `deflation`.
+    pub method: &'static str,
+    /// [`REGION`].
+    pub region: &'static str,
+    /// Seeded starts besides the straight answer, the reference and the guesses (those drawn
+    /// inside the model's domain, of `cfg.starts`).
+    pub starts: usize,
+    /// The reference apex's other solutions continued to this apex (of those given).
+    pub reference: usize,
+    /// Guesses the caller gave.
+    pub guesses: usize,
+    #[serde(flatten)]
+    pub stats: DeflationStats,
 }
 
 /// Every solution found at one apex.
@@ -69,147 +99,341 @@ pub struct PlaneReport {
 pub struct AllSolutions {
     /// The straight branch first (when it solved), then the others by one-step distance.
     pub solutions: Vec<Found>,
-    pub planes: Vec<PlaneReport>,
+    pub search: SearchReport,
     /// Why the straight continuation failed, when it did (then no solution is `straight`);
     /// documents carry it as the error object of `crate::report`, which sits above this module.
     #[serde(skip)]
     pub straight_failure: Option<SolveFailure>,
 }
 
-/// Solutions whose scaled unknowns agree to this (with angles modulo whole turns) are one.
-const SAME: f64 = 1e-6;
+/// The SLIP's unknowns as a [`SolutionSpace`]: periods of the angles, the leg direction's
+/// second writing, the region.
+pub struct Unknowns<'a> {
+    map: &'a TargetMap,
+    /// Per step, the indices of its `theta` and `phi` unknowns where both are free.
+    pairs: Vec<(usize, usize)>,
+}
 
-/// Every solution of `map`'s law at the initial apex `x0` that continuation reaches from the
-/// reference: along the straight path, and across planes through the reference and `x0`.
+impl<'a> Unknowns<'a> {
+    pub fn new(map: &'a TargetMap) -> Unknowns<'a> {
+        let mut pairs = Vec::new();
+        if map.chart == Chart::Angles {
+            for step in 0..map.horizon {
+                let at = |index| {
+                    map.unknowns
+                        .iter()
+                        .position(|u| u.step == step && u.index == index)
+                };
+                if let (Some(t), Some(p)) = (at(0), at(1)) {
+                    pairs.push((t, p));
+                }
+            }
+        }
+        Unknowns { map, pairs }
+    }
+
+    /// `u` with every free leg direction written with `theta` in `[0, pi]` (the writing the
+    /// outputs use, and the one the sheet parity is measured in).
+    pub fn canonical(&self, u: &DVector<f64>) -> DVector<f64> {
+        let mut out = u.clone();
+        for &(t, p) in &self.pairs {
+            if angle_gap(u[t], 0.0) < 0.0 {
+                out[t] = -u[t];
+                out[p] = u[p] + std::f64::consts::PI;
+            }
+        }
+        out
+    }
+
+    fn is_angle(&self, k: usize) -> bool {
+        self.map.chart == Chart::Angles && self.map.unknowns[k].index < 2
+    }
+}
+
+/// `a - b` wrapped to `(-pi, pi]`.
+fn angle_gap(a: f64, b: f64) -> f64 {
+    let d = a - b;
+    d - std::f64::consts::TAU * (d / std::f64::consts::TAU).round()
+}
+
+impl SolutionSpace for Unknowns<'_> {
+    fn periods(&self) -> Vec<Option<f64>> {
+        (0..self.map.dim())
+            .map(|k| {
+                self.is_angle(k)
+                    .then_some(std::f64::consts::TAU / self.map.unknowns[k].scale)
+            })
+            .collect()
+    }
+
+    fn nearest_image(&self, r: &DVector<f64>, u: &DVector<f64>) -> DVector<f64> {
+        let mut out = r.clone();
+        for &(t, p) in &self.pairs {
+            // (theta, phi) and (-theta, phi + pi) place the foot at the same point.
+            let same = angle_gap(u[t], r[t]).abs().max(angle_gap(u[p], r[p]).abs());
+            let mirrored = angle_gap(u[t], -r[t])
+                .abs()
+                .max(angle_gap(u[p], r[p] + std::f64::consts::PI).abs());
+            if mirrored < same {
+                out[t] = -r[t];
+                out[p] = r[p] + std::f64::consts::PI;
+            }
+        }
+        out
+    }
+
+    fn in_region(&self, u: &DVector<f64>) -> bool {
+        let l = self.map.slip.params.leg();
+        self.map
+            .step_controls(u)
+            .iter()
+            .all(|c| match self.map.chart.to_angles(c, l) {
+                [theta, _, kc, kd] => {
+                    theta < std::f64::consts::FRAC_PI_2
+                        && kc > 0.0
+                        && kd > 0.0
+                        && c[4..].iter().all(|v| v.is_finite())
+                }
+            })
+    }
+}
+
+/// Draws of one step's controls before a start is given up on.
+const DRAWS: usize = 16;
+
+/// The seeded starts at the initial apex `x0`, drawn step by step inside the model's domain:
+/// each step's free leg direction has an elevation between the least that reaches the ground
+/// from that step's apex and 85°, and an azimuth within 90° of the apex's heading (the body
+/// must move towards the foot at touchdown); stiffnesses and other actuation controls start at
+/// the reference's. A step whose draw leaves the model's domain is drawn again, up to
+/// [`DRAWS`] times; a start whose step cannot be drawn is dropped. The draws depend on the
+/// problem and `x0` alone.
+pub fn starts(map: &TargetMap, x0: &Apex<f64>, count: usize) -> Vec<DVector<f64>> {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED);
+    let l = map.slip.params.leg();
+    let mut out = Vec::with_capacity(count);
+    for k in 0..count {
+        let mut cs = map.reference_controls.clone();
+        let mut apex = *x0;
+        let mut whole = true;
+        for (step, slot) in cs.iter_mut().enumerate().take(map.horizon) {
+            let free = |index| {
+                map.unknowns
+                    .iter()
+                    .any(|u| u.step == step && u.index == index)
+            };
+            let (free_theta, free_phi) = (free(0), free(1));
+            let mut next = None;
+            for _ in 0..DRAWS {
+                let (s, t): (f64, f64) = (
+                    StandardUniform.sample(&mut rng),
+                    StandardUniform.sample(&mut rng),
+                );
+                let mut c = slot.clone();
+                let [theta, phi, _, _] = map.chart.to_angles(&c, l);
+                let lowest = (apex.z / l).clamp(-1.0, 1.0).acos();
+                // The first step's elevation is stratified over the starts (it tells the
+                // sheets of a two-step law apart: the tongue's ~27°, the far ones' 55-70°).
+                let s = if step == 0 {
+                    (k as f64 + s) / count as f64
+                } else {
+                    s
+                };
+                let theta = if free_theta {
+                    lowest + (85f64.to_radians() - lowest).max(0.0) * s
+                } else {
+                    theta
+                };
+                // The first step's foot ahead of the body (within 90° of its heading: it runs at
+                // the gait's speed); later ones anywhere (a far sheet's step may begin nearly
+                // at rest).
+                let width = if step == 0 { FRAC_PI_2 } else { PI };
+                let phi = if free_phi {
+                    apex.yd.atan2(apex.xd) + width * (2.0 * t - 1.0)
+                } else {
+                    phi
+                };
+                if !(free_theta || free_phi) {
+                    // Nothing of the leg's direction is free: the step is the reference's.
+                } else if map.chart == crate::model::Chart::Angles {
+                    c[0] = theta;
+                    c[1] = phi;
+                } else {
+                    let foot = map.chart.from_angles(
+                        &crate::model::Controls::from_array([
+                            theta.min(FRAC_PI_2),
+                            phi,
+                            c[2],
+                            c[3],
+                        ]),
+                        l,
+                    );
+                    if free_theta {
+                        c[0] = foot[0];
+                    }
+                    if free_phi {
+                        c[1] = foot[1];
+                    }
+                }
+                if let Ok(a) = map.slip.rn_in(map.chart, &apex, std::slice::from_ref(&c)) {
+                    next = Some((c, a[1]));
+                    break;
+                }
+            }
+            let Some((c, a)) = next else {
+                whole = false;
+                break;
+            };
+            *slot = c;
+            apex = a;
+        }
+        if whole {
+            out.push(DVector::from_iterator(
+                map.dim(),
+                map.unknowns
+                    .iter()
+                    .map(|unk| cs[unk.step][unk.index] / unk.scale),
+            ));
+        }
+    }
+    out
+}
+
+/// The distinct solutions at the reference apex itself besides the reference controls (Fig.
+/// 7's annulus under the tongue, and others): deflation from the seeded starts there, with
+/// [`REFERENCE_STARTS`] times as many starts as `cfg` says. They depend on the problem alone;
+/// continued along the straight path to any apex, they are the first guesses of
+/// [`all_solutions`] there.
+pub fn reference_solutions(map: &TargetMap, cfg: &AllConfig) -> Vec<DVector<f64>> {
+    let x0 = map.reference_apexes[0];
+    let space = Unknowns::new(map);
+    let p = map.reference_parameters();
+    let known = [map.reference_unknowns.clone()];
+    let seeded = starts(map, &x0, REFERENCE_STARTS * cfg.starts);
+    let deflation = DeflationConfig {
+        newton: law::config(map).newton,
+        max_evaluations: EVALUATIONS_PER_GUESS * (known.len() + seeded.len()),
+        ..cfg.deflation
+    };
+    let (roots, _) = deflation::deflated_roots(map, &space, &p, &known, &seeded, &deflation);
+    roots
+        .into_iter()
+        .filter(|r| r.found_from != 0 || r.deflated)
+        .map(|r| r.u)
+        .collect()
+}
+
+/// How many times more starts the reference apex's search draws: its solutions seed every
+/// other apex's search.
+pub const REFERENCE_STARTS: usize = 4;
+
+/// Every solution of `map`'s law at the initial apex `x0` that the search finds: the straight
+/// path's, the reference apex's other solutions (`reference`, from [`reference_solutions`])
+/// continued along the same straight path, the reference controls, the `guesses` (unknowns
+/// near solutions, e.g. at neighbouring apexes), then deflation from the seeded starts.
 pub fn all_solutions(
     map: &TargetMap,
     x0: &Apex<f64>,
+    reference: &[DVector<f64>],
+    guesses: &[DVector<f64>],
     cfg: &AllConfig,
-) -> Result<AllSolutions, DomainError> {
+) -> AllSolutions {
     let config = law::config(map);
-    let mut found: Vec<Found> = Vec::new();
     let straight = law::solve(map, x0, &config);
-    let straight_failure = match straight {
+    let space = Unknowns::new(map);
+    let p = map.parameters(x0);
+    let mut known = Vec::new();
+    let mut labels = Vec::new();
+    let (straight_solution, straight_failure) = match straight {
         Ok(s) => {
-            found.push(Found {
-                straight: true,
-                reached_by: vec!["straight".into()],
-                solution: s,
-            });
-            None
+            known.push(s.unknowns.clone());
+            labels.push("straight".to_string());
+            (Some(s), None)
         }
-        Err(e) => Some(e),
+        Err(e) => (None, Some(e)),
     };
-    let reference = map.reference_apexes[0].to_array();
-    let delta: Vec<f64> = x0
-        .to_array()
-        .iter()
-        .zip(reference)
-        .map(|(a, b)| a - b)
-        .collect();
-    let (l, g) = (map.slip.params.leg(), map.slip.params.gravity());
-    let scales = [l, (g * l).sqrt(), l, (g * l).sqrt(), l];
-    let size = delta
-        .iter()
-        .zip(scales)
-        .map(|(d, s)| (d / s).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let mut planes = Vec::new();
-    if size > 0.0 && size.is_finite() {
-        let names = Apex::<f64>::NAMES;
-        let along: [f64; 5] = [delta[0], delta[1], delta[2], delta[3], delta[4]];
-        let slice_probe = SlipSlice::new(map.clone(), [0, 1])?;
-        let periods = slice_probe.periods();
-        for b in 0..5 {
-            // A detour along the perturbation itself spans no plane.
-            let off: f64 = (0..5)
-                .filter(|&k| k != b)
-                .map(|k| (delta[k] / scales[k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            if off == 0.0 {
-                continue;
-            }
-            let mut across = [0.0; 5];
-            across[b] = scales[b] * size;
-            let path = format!("detour in {}", names[b]);
-            let slice = SlipSlice::along(map.clone(), [along, across])?;
-            let (r, k_) = (cfg.reach.max(1), cfg.per_unit.max(1));
-            let (reach, points) = (r as f64, 2 * r * k_ + 1);
-            let grid = Grid::new(
-                [
-                    Axis {
-                        name: "s".into(),
-                        index: 0,
-                        from: -reach,
-                        to: reach,
-                    },
-                    Axis {
-                        name: "t".into(),
-                        index: 1,
-                        from: -reach,
-                        to: reach,
-                    },
-                ],
-                points,
-                points,
-                1,
-            )?;
-            let mut state = State::new(grid, vec![0]);
-            let ecfg = ExploreConfig {
-                tolerance: map.problem.solver.tolerance,
-                ..ExploreConfig::default()
-            };
-            match explore(&slice, &mut state, &ecfg, &mut |_| Ok(())) {
-                Ok(()) => {}
-                // The reference cannot start the plane: nothing beyond the straight path.
-                Err(Halt::Error(DomainError::Reference(_))) | Err(Halt::Stopped) => continue,
-                Err(Halt::Error(e)) => return Err(e),
-            }
-            let mut in_domain: Vec<(usize, usize)> =
-                state.nodes.iter().map(|k| (k.i, k.j)).collect();
-            in_domain.sort_unstable();
-            in_domain.dedup();
-            let mut at_target = 0;
-            for node in state
-                .nodes
-                .iter()
-                .filter(|k| k.i == (r + 1) * k_ && k.j == r * k_)
-            {
-                at_target += 1;
-                let u = DVector::from_vec(node.u.clone());
-                if let Some(f) = found
-                    .iter_mut()
-                    .find(|f| same(&f.solution.unknowns, &u, &periods))
-                {
-                    if !f.reached_by.contains(&path) {
-                        f.reached_by.push(path.clone());
-                    }
-                    continue;
-                }
-                // Polished by Newton at the target and re-checked like `solve`'s answer.
-                let p = map.parameters(x0);
-                if let Ok(s) = law::solve_from(map, &p, &u, x0, &config)
-                    && !found
-                        .iter()
-                        .any(|f| same(&f.solution.unknowns, &s.unknowns, &periods))
-                {
-                    found.push(Found {
-                        straight: false,
-                        reached_by: vec![path.clone()],
-                        solution: s,
-                    });
-                }
-            }
-            planes.push(PlaneReport {
-                path,
-                in_domain: in_domain.len(),
-                points: state.grid.nx * state.grid.ny,
-                at_target,
-            });
+    let p_ref = map.reference_parameters();
+    let corners = corner_paths(&map.reference_apexes[0], x0);
+    for (k, r) in reference.iter().enumerate() {
+        if let Ok(s) = law::solve_from(map, &p_ref, r, x0, &config) {
+            known.push(s.unknowns);
+            labels.push(format!("reference solution {} continued", k + 2));
         }
     }
+    // Every reference solution (the reference controls first) along the two paths that change
+    // one apex component at a time: around a hole or a fold that the straight path meets.
+    for (k, r) in std::iter::once(&map.reference_unknowns)
+        .chain(reference)
+        .enumerate()
+    {
+        for (c, path) in corners.iter().enumerate() {
+            if let Some(u) = continue_through(map, &p_ref, r, path, x0) {
+                known.push(u);
+                labels.push(format!(
+                    "reference solution {} continued {}",
+                    k + 1,
+                    [
+                        "one component at a time",
+                        "one component at a time, in reverse"
+                    ][c]
+                ));
+            }
+        }
+    }
+    known.push(map.reference_unknowns.clone());
+    labels.push("reference".to_string());
+    for (k, g) in guesses.iter().enumerate() {
+        known.push(g.clone());
+        labels.push(format!("guess {k}"));
+    }
+    let seeded = starts(map, x0, cfg.starts);
+    // The budget grows with the starts: about three full deflated runs per guess.
+    let deflation = DeflationConfig {
+        newton: config.newton,
+        max_evaluations: EVALUATIONS_PER_GUESS * (known.len() + seeded.len()),
+        ..cfg.deflation
+    };
+    let (roots, stats) = deflation::deflated_roots(map, &space, &p, &known, &seeded, &deflation);
+    let reference_sign = map
+        .reference_linearisation()
+        .map(|lin| det_sign(&lin.f_u))
+        .unwrap_or_else(|| {
+            map.linearise(&map.reference_parameters(), &map.reference_unknowns)
+                .map_or(0, |lin| det_sign(&lin.f_u))
+        });
+    let mut found: Vec<Found> = roots
+        .into_iter()
+        .map(|root| {
+            let from = root.found_from;
+            let is_straight = straight_solution.is_some() && from == 0 && !root.deflated;
+            let solution = match (&straight_solution, is_straight) {
+                (Some(s), true) => s.clone(),
+                _ => law::finish(
+                    map,
+                    x0,
+                    root.u.clone(),
+                    root.residual,
+                    ContinuationStats::default(),
+                ),
+            };
+            // In the canonical writing (theta >= 0): mirroring a leg direction flips the sign
+            // of its theta column, and so the determinant's.
+            let parity = map
+                .linearise(&p, &space.canonical(&root.u))
+                .map_or(0, |lin| det_sign(&lin.f_u) * reference_sign);
+            Found {
+                straight: is_straight,
+                parity,
+                found_by: match (labels.get(from), root.deflated) {
+                    (Some(l), false) => l.clone(),
+                    (Some(l), true) => format!("deflation from {l}"),
+                    (None, _) => format!("start {}", from - labels.len()),
+                },
+                solution,
+            }
+        })
+        .collect();
     found.sort_by(|a, b| {
         b.straight.cmp(&a.straight).then(
             a.solution
@@ -217,22 +441,72 @@ pub fn all_solutions(
                 .total_cmp(&b.solution.one_step_distance),
         )
     });
-    Ok(AllSolutions {
+    AllSolutions {
         solutions: found,
-        planes,
+        search: SearchReport {
+            method: "deflation",
+            region: REGION,
+            starts: seeded.len(),
+            reference: reference.len(),
+            guesses: guesses.len(),
+            stats,
+        },
         straight_failure,
-    })
+    }
 }
 
-/// Whether two solutions are the same (scaled unknowns; angles modulo their period).
-fn same(a: &DVector<f64>, b: &DVector<f64>, periods: &[Option<f64>]) -> bool {
-    a.len() == b.len()
-        && a.iter().zip(b.iter()).enumerate().all(|(k, (x, y))| {
-            let d = x - y;
-            let d = match periods.get(k).copied().flatten() {
-                Some(p) => d - p * (d / p).round(),
-                None => d,
-            };
-            d.abs() <= SAME * (1.0 + x.abs().max(y.abs()))
-        })
+/// The two paths from `from` to `to` that change one apex component at a time, in the
+/// order `x, xd, y, yd, z` and in reverse, as their corners (`to` last); none where at most one
+/// component differs (both would be the straight path).
+fn corner_paths(from: &Apex<f64>, to: &Apex<f64>) -> Vec<Vec<Apex<f64>>> {
+    let (a, b) = (from.to_array(), to.to_array());
+    let changed: Vec<usize> = (0..5).filter(|&k| a[k] != b[k]).collect();
+    if changed.len() < 2 {
+        return Vec::new();
+    }
+    let path = |order: &mut dyn Iterator<Item = usize>| {
+        let mut at = a;
+        order
+            .map(|k| {
+                at[k] = b[k];
+                Apex::from_array(at)
+            })
+            .collect::<Vec<_>>()
+    };
+    vec![
+        path(&mut changed.iter().copied()),
+        path(&mut changed.iter().rev().copied()),
+    ]
+}
+
+/// `u` at `p` continued through the apexes of `path` in turn, or `None` where a leg fails.
+fn continue_through(
+    map: &TargetMap,
+    p: &DVector<f64>,
+    u: &DVector<f64>,
+    path: &[Apex<f64>],
+    x0: &Apex<f64>,
+) -> Option<DVector<f64>> {
+    let config = law::config(map);
+    let (mut p, mut u) = (p.clone(), u.clone());
+    for corner in path {
+        let s = law::solve_from(map, &p, &u, corner, &config).ok()?;
+        p = map.parameters(corner);
+        u = s.unknowns;
+    }
+    // The last corner is `x0`.
+    debug_assert!(path.last().is_some_and(|c| c == x0));
+    Some(u)
+}
+
+/// The sign of a square matrix's determinant: `0` where LU finds it singular or not finite.
+fn det_sign(m: &nalgebra::DMatrix<f64>) -> i8 {
+    let d = m.clone().lu().determinant();
+    if d > 0.0 {
+        1
+    } else if d < 0.0 {
+        -1
+    } else {
+        0
+    }
 }

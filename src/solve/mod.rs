@@ -6,11 +6,14 @@
 //! Newton, for small systems given with their Jacobians (`damped`: the reference gaits). It
 //! must not know what the unknowns or parameters mean: the lowering stage adapts a target map
 //! to `ParametrisedMap`, the gait stage builds its conditions' residuals for `damped`.
+//! Deflation (`deflation`) finds the distinct roots of `F(p, ·)` at one `p` from a set of
+//! starts (`slipc solve --all`).
 //! Also owns the one singular value decomposition of the crate ([`svd`]): bounded, and refusing
 //! non-finite input, so no caller can hang on a NaN Jacobian.
 
 pub mod continuation;
 pub mod damped;
+pub mod deflation;
 pub mod newton;
 
 use nalgebra::{DMatrix, DVector};
