@@ -232,3 +232,123 @@ fn an_impossible_gait_says_which_condition_fails() {
     );
     assert!(matches!(negative, Err(GaitError::Invalid(_))));
 }
+
+fn fit(contact_time: f64, flight_time: f64, contact_speed: f64) -> Result<Gait, GaitError> {
+    Gait::solve(
+        &sprinter(),
+        &GaitSpec::Fit {
+            contact_time,
+            flight_time,
+            contact_speed,
+        },
+    )
+}
+
+/// Issue 27: at 6.0 m/s of contact speed the default starting guess cannot touch down, and the
+/// gait is reached by continuation from the sprinter's. Independent facts: theta* ≈ 19.89°,
+/// k* ≈ 29.5 kN/m; and the neutral gait given those values (and the apex height) solves its
+/// speed with the same contact and flight times and contact speed.
+#[test]
+fn the_sprinter_family_reaches_six_metres_per_second_by_continuation() {
+    let slip = sprinter();
+    let g = fit(0.110, 0.141, 6.0).expect("the gait at 6.0 m/s exists");
+    let u = g.controls[0];
+    assert!(
+        (u.theta.to_degrees() - 19.89).abs() <= 0.01,
+        "theta* = {}",
+        u.theta.to_degrees()
+    );
+    assert!((u.kc - 29_500.0).abs() <= 100.0, "k* = {}", u.kc);
+    let s = g.summary(&slip).unwrap();
+    assert!((s.contact_time - 0.110).abs() < 1e-9, "{}", s.contact_time);
+    assert!((s.flight_time - 0.141).abs() < 1e-9, "{}", s.flight_time);
+    assert!((s.contact_speed - 6.0).abs() < 1e-9, "{}", s.contact_speed);
+    let n = Gait::solve(
+        &slip,
+        &GaitSpec::Neutral {
+            theta: Some(u.theta),
+            k: Some(u.kc),
+            height: Some(g.apex.z),
+            speed: None,
+        },
+    )
+    .unwrap();
+    assert!(
+        (n.apex.xd - g.apex.xd).abs() <= 1e-9 * g.apex.xd,
+        "{}",
+        n.apex.xd
+    );
+    let m = n.summary(&slip).unwrap();
+    assert!((m.contact_time - 0.110).abs() < 1e-9 && (m.contact_speed - 6.0).abs() < 1e-9);
+}
+
+/// Where the direct solve converges, the continued gait is the same gait (to the solver's
+/// tolerance): continuation only starts, it never answers differently.
+#[test]
+fn a_continued_gait_equals_the_direct_solve() {
+    let slip = sprinter();
+    let start = sprinter_fit();
+    for v in [7.0, 9.0, 10.0] {
+        let target = GaitSpec::Fit {
+            contact_time: 0.110,
+            flight_time: 0.141,
+            contact_speed: v,
+        };
+        let direct = Gait::solve_from(&slip, &target, None).expect("direct");
+        let continued = slipc::gait::continuation::continue_to(
+            &slip,
+            &start,
+            &target,
+            0.125,
+            slipc::gait::continuation::Origin::Sprinter,
+        )
+        .expect("continued");
+        let (a, b) = (direct.controls[0], continued.controls[0]);
+        assert!((a.theta - b.theta).abs() <= 1e-10, "{v}: {a:?} {b:?}");
+        assert!((a.kc - b.kc).abs() <= 1e-10 * a.kc, "{v}: {a:?} {b:?}");
+        assert!(direct.apex.distance(&continued.apex) <= 1e-10, "{v}");
+        assert_eq!(continued.spec, target);
+    }
+}
+
+/// A neutral gait at 6 m/s (directly or continued from the sprinter's values) is the fit's.
+#[test]
+fn a_neutral_gait_at_six_metres_per_second_is_the_fits() {
+    let slip = sprinter();
+    let spec = GaitSpec::Neutral {
+        theta: Some(19.8894365027f64.to_radians()),
+        k: Some(29_534.887),
+        height: None,
+        speed: Some(6.0858935138),
+    };
+    let g = Gait::solve(&slip, &spec).expect("neutral gait");
+    assert!((g.apex.z - 0.93652).abs() < 1e-4, "{}", g.apex.z);
+}
+
+/// A jogger whose numbers admit no gait: 7 m/s over 0.3 s of contact is 2.1 m of stance for a
+/// 0.97 m leg (at most 1.94 m from touchdown to liftoff). The message says how far the family
+/// from the sprinter got, which margin ran out, which condition could not be met, what to
+/// change, and no longer the starting guess's domain.
+#[test]
+fn no_gait_says_which_conditions_cannot_hold_together() {
+    let e = fit(0.3, 0.1, 7.0).unwrap_err();
+    let GaitError::NoGait(end) = &e else {
+        panic!("{e:?}")
+    };
+    assert!(end.fraction > 0.5 && end.fraction < 1.0, "{}", end.fraction);
+    let msg = e.to_string();
+    for words in [
+        "no gait with contact time 0.3 s, flight time 0.1 s and contact speed 7 m/s",
+        "continued from the sprinter's gait",
+        "of the way",
+        "leg length at bottom",
+        "compressed to collapse",
+        "the periodicity (next apex height) condition could not be met",
+        "cannot hold together",
+        "keep contact time at most",
+    ] {
+        assert!(msg.contains(words), "`{words}` in {msg}");
+    }
+    assert!(!msg.contains("starting guess leaves"), "{msg}");
+    assert!(!msg.contains("NaN") && !msg.contains("inf"), "{msg}");
+}

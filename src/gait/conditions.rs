@@ -39,17 +39,43 @@ pub struct Unsolved {
     pub iterations: usize,
     /// Why the iteration stopped.
     pub reason: String,
+    /// The same, typed.
+    pub stop: Stop,
+}
+
+/// Why the damped Newton of a gait stopped short.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Stop {
+    /// The model cannot run the starting guess: why (the model's `Leave`, told).
+    Start { leave: String },
+    /// The conditions' Jacobian is singular at the iterate.
+    Singular,
+    /// No step along the Newton direction brings the conditions closer.
+    NoDescent,
+    /// The iteration used its budget.
+    NoConvergence,
+    /// A continuation used its budget of solves (`continuation::MAX_SOLVES`).
+    Budget,
 }
 
 impl Unsolved {
+    /// The condition furthest from its target (residuals relative to the targets' sizes) and
+    /// its residual, if the best point reached could be evaluated.
+    pub fn worst(&self) -> Option<(&Condition, f64)> {
+        self.residuals
+            .iter()
+            .max_by(|a, b| {
+                (a.1 / scale(&a.0))
+                    .abs()
+                    .total_cmp(&(b.1 / scale(&b.0)).abs())
+            })
+            .map(|(c, r)| (c, *r))
+    }
+
     fn describe(&self) -> String {
-        let worst = self.residuals.iter().max_by(|a, b| {
-            (a.1 / scale(&a.0))
-                .abs()
-                .total_cmp(&(b.1 / scale(&b.0)).abs())
-        });
         let mut s = format!("the gait could not be solved ({})", self.reason);
-        if let Some((c, r)) = worst {
+        if let Some((c, r)) = self.worst() {
             s += &format!(
                 "; the {} condition could not be met: it stays {:.4e} {} from its target {}",
                 c.name,
@@ -91,7 +117,7 @@ pub fn solve<const N: usize>(
         }
         Ok((r, j))
     };
-    let report = |q: &[f64; N], iterations: usize, reason: String| {
+    let report = |q: &[f64; N], iterations: usize, reason: String, stop: Stop| {
         let residuals = match eval(q) {
             Ok((r, _)) => (0..N)
                 .map(|i| (conditions[i].clone(), r[i] / weights[i]))
@@ -102,19 +128,30 @@ pub fn solve<const N: usize>(
             residuals,
             iterations,
             reason,
+            stop,
         }
     };
     damped::solve(q0, scale, eval).map_err(|f| {
-        let reason = match &f.stop {
-            DampedStop::Start(e) => format!("the starting guess leaves the model's domain: {e}"),
-            DampedStop::Singular => "the conditions' Jacobian is singular".into(),
-            DampedStop::NoDescent => {
-                "no step along the Newton direction reduces the residual".into()
-            }
-            DampedStop::NoConvergence => {
-                format!("no convergence in {} iterations", damped::MAX_ITERATIONS)
-            }
+        let (reason, stop) = match &f.stop {
+            DampedStop::Start(e) => (
+                format!("the starting guess leaves the model's domain: {e}"),
+                Stop::Start {
+                    leave: e.to_string(),
+                },
+            ),
+            DampedStop::Singular => (
+                "the conditions' Jacobian is singular".into(),
+                Stop::Singular,
+            ),
+            DampedStop::NoDescent => (
+                "no step along the Newton direction reduces the residual".into(),
+                Stop::NoDescent,
+            ),
+            DampedStop::NoConvergence => (
+                format!("no convergence in {} iterations", damped::MAX_ITERATIONS),
+                Stop::NoConvergence,
+            ),
         };
-        report(&f.at, f.iterations, reason)
+        report(&f.at, f.iterations, reason, stop)
     })
 }

@@ -8,6 +8,7 @@
 //! stage builds a `GaitSpec`) nor about problems (criteria, synergies).
 
 mod conditions;
+pub mod continuation;
 
 use nalgebra::{Rotation2, Vector2};
 use num_dual::DualSVec64;
@@ -16,7 +17,8 @@ use thiserror::Error;
 
 use crate::model::{Apex, Controls, DomainError, Slip, SpringLaw, StepRecord};
 
-pub use conditions::{Condition, Unsolved};
+pub use conditions::{Condition, Stop, Unsolved};
+pub use continuation::{FamilyEnd, Margin, PathValue};
 
 /// What defines a reference gait. Angles in radians, SI units.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -91,6 +93,10 @@ pub enum GaitError {
     Domain(#[from] DomainError),
     #[error("invalid gait: {0}")]
     Invalid(String),
+    /// No gait with the defining values given: the family continued from a gait that solves
+    /// ends before reaching them (`continuation`).
+    #[error(transparent)]
+    NoGait(Box<FamilyEnd>),
 }
 
 /// The measured summary of one reference step (`slipc gait`).
@@ -134,8 +140,25 @@ pub fn rotate_apex(a: &Apex<f64>, centre: [f64; 2], angle: f64) -> Apex<f64> {
 }
 
 impl Gait {
-    /// Solve the gait `spec` on the model `slip` (its parameters and spring law).
+    /// Solve the gait `spec` on the model `slip` (its parameters and spring law): by damped
+    /// Newton from the default starting guess, and where that fails (a `fit` or `neutral` gait
+    /// far from the paper's sprinter), by continuation in the defining values from the
+    /// sprinter's gait (`continuation::solve`). Wherever the direct solve converges its answer
+    /// is the answer.
     pub fn solve<L: SpringLaw>(slip: &Slip<L>, spec: &GaitSpec) -> Result<Gait, GaitError> {
+        continuation::solve(slip, spec)
+    }
+
+    /// Solve the gait `spec` by one damped Newton: from the unknowns of `start` (a solved gait
+    /// of the same kind, e.g. the previous one of a family) or, without one, from the default
+    /// starting guess of the kind.
+    pub fn solve_from<L: SpringLaw>(
+        slip: &Slip<L>,
+        spec: &GaitSpec,
+        start: Option<&Gait>,
+    ) -> Result<Gait, GaitError> {
+        // The unknowns of the starting gait: its first step's controls and its apex.
+        let from = start.map(|g| (g.controls[0], g.apex));
         let l = slip.params.leg();
         let g = slip.params.gravity();
         let straight = |apex: Apex<f64>, u: Controls<f64>| Gait {
@@ -186,17 +209,18 @@ impl Gait {
                 let theta0 = ((speed0 * contact_time / 2.0) / l).clamp(0.05, 0.95).asin();
                 let omega = std::f64::consts::PI / contact_time;
                 let k0 = slip.params.mass() * omega * omega;
+                let q0 = match from {
+                    Some((u, x)) => [u.theta, u.kc, x.z, x.xd],
+                    None => [theta0, k0, height0, speed0],
+                };
                 let conditions = [
                     Condition::new("contact time", "s", contact_time),
                     Condition::new("flight time", "s", flight_time),
                     Condition::new("contact speed", "m/s", contact_speed),
                     Condition::new("periodicity (next apex height)", "m", 0.0),
                 ];
-                let q = conditions::solve(
-                    &conditions,
-                    [theta0, k0, height0, speed0],
-                    [1.0, k0, 1.0, speed0],
-                    |q: &[D4; 4]| {
+                let q =
+                    conditions::solve(&conditions, q0, [1.0, k0, 1.0, speed0], |q: &[D4; 4]| {
                         let x = Apex {
                             x: cst(0.0),
                             xd: q[3],
@@ -218,8 +242,7 @@ impl Gait {
                             (s.liftoff.pos[0] - s.touchdown.pos[0]) / contact,
                             s.apex.z - q[2],
                         ])
-                    },
-                )?;
+                    })?;
                 Ok(neutral(q))
             }
             GaitSpec::Neutral {
@@ -243,7 +266,9 @@ impl Gait {
                         let conditions =
                             [Condition::new("periodicity (next apex height)", "m", 0.0)];
                         let scale = [[1.0, q[1], 1.0, q[3].abs().max(1.0)][i]];
-                        if i == 0 {
+                        if let Some((u, x)) = from {
+                            q[i] = [u.theta, u.kc, x.z, x.xd][i];
+                        } else if i == 0 {
                             q[0] = steepest_symmetric_theta(slip, q[1], q[2], q[3]).unwrap_or(q[0]);
                         }
                         let base = q;
@@ -297,9 +322,9 @@ impl Gait {
                 height,
                 turn,
                 k,
-            } => turning(slip, spec, speed, height, turn, k),
+            } => turning(slip, spec, speed, height, turn, k, from),
             GaitSpec::BackAndForth { speed, height, k } => {
-                turning(slip, spec, speed, height, std::f64::consts::PI, k)
+                turning(slip, spec, speed, height, std::f64::consts::PI, k, from)
             }
             GaitSpec::Alternating {
                 speed,
@@ -312,30 +337,31 @@ impl Gait {
                     Condition::new("mirror (next apex lateral speed reversed)", "m/s", 0.0),
                     Condition::new("foot offset (half the step width)", "m", width / 2.0),
                 ];
-                let theta0 = neutral_theta(slip, speed, height, k)?;
-                let phi0 = (width / 2.0 / (l * theta0.sin())).atan();
-                let q = conditions::solve(
-                    &conditions,
-                    [theta0, phi0, 0.1 * width.signum()],
-                    [1.0, 1.0, 1.0],
-                    |q: &[D3; 3]| {
-                        let x = Apex {
-                            x: cst(0.0),
-                            xd: cst(speed),
-                            y: cst(0.0),
-                            yd: q[2],
-                            z: cst(height),
-                        };
-                        let u = Controls {
-                            theta: q[0],
-                            phi: q[1],
-                            kc: cst(k),
-                            kd: cst(k),
-                        };
-                        let s = slip.step(&x, &u)?;
-                        Ok([s.apex.z - height, s.apex.yd + q[2], s.foot[1]])
-                    },
-                )?;
+                let q0 = match from {
+                    Some((u, x)) => [u.theta, u.phi, x.yd],
+                    None => {
+                        let theta0 = neutral_theta(slip, speed, height, k)?;
+                        let phi0 = (width / 2.0 / (l * theta0.sin())).atan();
+                        [theta0, phi0, 0.1 * width.signum()]
+                    }
+                };
+                let q = conditions::solve(&conditions, q0, [1.0, 1.0, 1.0], |q: &[D3; 3]| {
+                    let x = Apex {
+                        x: cst(0.0),
+                        xd: cst(speed),
+                        y: cst(0.0),
+                        yd: q[2],
+                        z: cst(height),
+                    };
+                    let u = Controls {
+                        theta: q[0],
+                        phi: q[1],
+                        kc: cst(k),
+                        kd: cst(k),
+                    };
+                    let s = slip.step(&x, &u)?;
+                    Ok([s.apex.z - height, s.apex.yd + q[2], s.foot[1]])
+                })?;
                 let u0 = Controls {
                     theta: q[0],
                     phi: q[1],
@@ -486,6 +512,7 @@ fn turning<L: SpringLaw>(
     height: f64,
     turn: f64,
     k: f64,
+    from: Option<(Controls<f64>, Apex<f64>)>,
 ) -> Result<Gait, GaitError> {
     let (st, ct) = turn.sin_cos();
     let conditions = [
@@ -494,7 +521,9 @@ fn turning<L: SpringLaw>(
     ];
     // Start from the neutral gait for gentle turns, from a vertical bounce along the leg for
     // reversals (back-and-forth hopping).
-    let theta0 = if ct > 0.0 {
+    let theta0 = if let Some((u, _)) = from {
+        u.theta
+    } else if ct > 0.0 {
         neutral_theta(slip, speed, height, k)?
     } else {
         let l = slip.params.leg();
@@ -506,7 +535,10 @@ fn turning<L: SpringLaw>(
         }
         th
     };
-    let phi0 = turn / 2.0 * ct.max(0.0);
+    let phi0 = match from {
+        Some((u, _)) => u.phi,
+        None => turn / 2.0 * ct.max(0.0),
+    };
     let q = conditions::solve(&conditions, [theta0, phi0], [1.0, 1.0], |q: &[D2; 2]| {
         let x = Apex {
             x: cst(0.0),
