@@ -453,3 +453,50 @@ fn every_failure_is_the_one_error_object() {
     assert_eq!(stop["detail"]["apex"], 0);
     let _ = std::fs::remove_file(&bad);
 }
+
+/// `slipc gait --sweep --json`: a family solved throughout, one that ends, and with `--set`
+/// echoed; bad sweep arguments are error documents.
+#[test]
+fn gait_sweep_documents_follow_their_schema() {
+    for args in [
+        vec![
+            "gait",
+            "specs/e1.slip",
+            "--sweep",
+            "running.contact_speed=6m/s:7m/s:0.5m/s",
+            "--json",
+        ],
+        vec![
+            "gait",
+            "specs/e1.slip",
+            "--sweep",
+            "running.contact_speed=17.5m/s:18m/s:0.5m/s",
+            "--json",
+        ],
+        vec![
+            "gait",
+            "specs/e1.slip",
+            "--set",
+            "running.flight_time=0.12s",
+            "--sweep",
+            "running.contact_time=0.1s:0.11s:0.01s",
+            "--json",
+        ],
+    ] {
+        let (status, doc) = validate("gait_sweep", &args);
+        assert_eq!(status, 0, "{args:?}");
+        assert!(doc.get("error").is_none(), "{doc}");
+    }
+    let (status, doc) = validate(
+        "error",
+        &[
+            "gait",
+            "specs/e1.slip",
+            "--sweep",
+            "sprinter.mass=1kg:2kg:1kg",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 2);
+    assert_eq!(doc["error"]["code"], "usage");
+}

@@ -1,5 +1,6 @@
 //! `slipc gait`: the solved reference gait — controls, apex state, contact and flight times,
-//! step length, leg compression, peak leg force in body weights.
+//! step length, leg compression, peak leg force in body weights; with `--sweep`, a family of
+//! gaits over one defining value (`lower::gait_sweep`), as a table, JSON or CSV.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -9,7 +10,8 @@ use serde::Serialize;
 
 use super::load::{self, color};
 use super::output::{Failure, pretty};
-use crate::lower::GaitReport;
+use crate::lower::gait_sweep::{self, GaitSweep};
+use crate::lower::{GaitReport, SweepArg, SweepError};
 
 #[derive(Debug, Args)]
 pub struct GaitArgs {
@@ -25,6 +27,14 @@ pub struct GaitArgs {
     /// Print the stable JSON document instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Sweep one defining value of a gait, each gait continued from the previous one, e.g.
+    /// `running.contact_speed=5m/s:9m/s:0.1m/s` (FROM:TO:STEP, units as for --set; at most
+    /// 10001 points).
+    #[arg(long, value_name = "NAME=FROM:TO:STEP", allow_hyphen_values = true)]
+    pub sweep: Option<String>,
+    /// With --sweep: also write the family's rows as CSV (a header with units).
+    #[arg(long, value_name = "FILE", requires = "sweep")]
+    pub csv: Option<PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -32,8 +42,18 @@ struct GaitsDoc {
     gaits: Vec<GaitReport>,
 }
 
-pub fn run(a: &GaitArgs, out: &mut dyn Write) -> Result<i32, Failure> {
+pub fn run(a: &GaitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
+    // The sweep's own syntax first: a malformed argument is told before the spec is read.
+    let sweep = a
+        .sweep
+        .as_deref()
+        .map(SweepArg::parse)
+        .transpose()
+        .map_err(|e| sweep_failure(&e, None))?;
     let l = load::load(&a.spec, &a.set, color() && !a.json)?;
+    if let Some(arg) = sweep {
+        return run_sweep(a, &l, &arg, out, err);
+    }
     let names: Vec<String> = match &a.gait {
         Some(n) => {
             if l.spec.gait(n).is_none() {
@@ -106,6 +126,128 @@ fn render(d: &GaitsDoc) -> String {
                 c[0],
                 c[1]
             );
+        }
+    }
+    s
+}
+
+fn sweep_failure(e: &SweepError, l: Option<&load::Loaded>) -> Failure {
+    match (e, l) {
+        (SweepError::Lower(e), Some(l)) => load::lower_failure(e, l),
+        _ => Failure::argument(e.to_string()),
+    }
+}
+
+fn run_sweep(
+    a: &GaitArgs,
+    l: &load::Loaded,
+    arg: &SweepArg,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<i32, Failure> {
+    if let Some(g) = &a.gait
+        && arg.name.split('.').next() != Some(g.as_str())
+    {
+        return Err(Failure::argument(format!(
+            "--gait {g} and --sweep {} name different gaits: the sweep solves its own gait",
+            arg.name
+        )));
+    }
+    let set: Vec<String> = l.overrides.iter().map(|o| o.name.clone()).collect();
+    let plan = gait_sweep::plan(&l.spec, arg, &set).map_err(|e| sweep_failure(&e, Some(l)))?;
+    let sweep = crate::lower::gait_sweep(&l.source, &l.spec, &plan)
+        .map_err(|e| sweep_failure(&e, Some(l)))?;
+    // Files first, so a failure to write is reported before the report claims success.
+    if let Some(path) = &a.csv {
+        crate::plot::write_atomically(path, sweep.csv().as_bytes()).map_err(|e| {
+            Failure::coded("io", format!("cannot write {}: {e}", path.display()), 1)
+        })?;
+        if !a.json {
+            let _ = writeln!(err, "wrote {} ({} rows)", path.display(), sweep.rows.len());
+        }
+    }
+    let text = if a.json {
+        pretty(&l.document(&sweep)) + "\n"
+    } else {
+        l.echo() + &render_sweep(&sweep)
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(0)
+}
+
+fn render_sweep(w: &GaitSweep) -> String {
+    use std::fmt::Write as _;
+    let p = &w.sweep;
+    let mut s = format!(
+        "gait {} swept over {} from {} to {} {} in steps of {} ({} points), each continued from the previous:\n",
+        p.gait, p.field, p.from, p.to, p.unit, p.step, p.points
+    );
+    let _ = writeln!(
+        s,
+        "{:>14} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}",
+        format!("{} ({})", p.field, p.unit),
+        "theta(°)",
+        "k(kN/m)",
+        "apex z(m)",
+        "xd(m/s)",
+        "contact(s)",
+        "flight(s)",
+        "vc(m/s)",
+        "compr(m)",
+        "flight h(m)",
+        "peak(BW)"
+    );
+    for r in &w.rows {
+        match &r.gait {
+            Some(g) => {
+                let u = g.controls[0];
+                let m = &g.summary;
+                let _ = writeln!(
+                    s,
+                    "{:>14.6} {:>10.4} {:>10.4} {:>9.5} {:>9.5} {:>9.5} {:>9.5} {:>9.5} {:>9.5} {:>9.5} {:>8.4}",
+                    r.value,
+                    u.theta.to_degrees(),
+                    u.kc / 1e3,
+                    g.apex.z,
+                    g.apex.xd,
+                    m.contact_time,
+                    m.flight_time,
+                    m.contact_speed,
+                    m.leg_compression,
+                    m.flight_height,
+                    m.peak_force
+                );
+            }
+            None => {
+                let _ = writeln!(s, "{:>14.6} no gait", r.value);
+            }
+        }
+    }
+    match &w.end {
+        None => {
+            let _ = writeln!(s, "every value of the sweep has its gait");
+        }
+        Some(e) => {
+            match e.last_solved {
+                Some(v) => {
+                    let _ = write!(
+                        s,
+                        "the family ends after {} = {v} {}: at {} {}",
+                        p.field, p.unit, e.value, p.unit
+                    );
+                }
+                None => {
+                    let _ = write!(
+                        s,
+                        "no value of the sweep has a gait; at the last, {} {}",
+                        e.value, p.unit
+                    );
+                }
+            }
+            let _ = writeln!(s, ": {}", e.reason);
+            if e.not_tried > 0 {
+                let _ = writeln!(s, "({} values past it not tried)", e.not_tried);
+            }
         }
     }
     s

@@ -136,7 +136,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
     let result = match &cli.command {
         Command::Check(a) => check::run(a, out, err),
         Command::Compile(a) => compile::run(a, out),
-        Command::Gait(a) => gait::run(a, out),
+        Command::Gait(a) => gait::run(a, out, err),
         Command::Map(a) => map::run(a, out).map(|()| 0),
         Command::Solve(a) => solve::run(a, out, err),
         Command::Simulate(a) => simulate::run(a, out, err),

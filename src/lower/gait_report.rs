@@ -8,10 +8,10 @@
 use serde::Serialize;
 
 use super::{LowerError, solve_gait};
-use crate::check::spec::{GaitKind, Spec};
+use crate::check::spec::{GaitKind, Spec, Spring};
 use crate::diag::{Code, Diagnostic};
-use crate::gait::GaitSummary;
-use crate::model::{Apex, Controls};
+use crate::gait::{Gait, GaitSummary};
+use crate::model::{Apex, Controls, Slip};
 
 /// One solved gait.
 #[derive(Debug, Clone, Serialize)]
@@ -34,12 +34,22 @@ pub struct GaitReport {
 /// Solve gait `name` of a checked spec and measure its reference step.
 pub fn gait_report(spec: &Spec, name: &str) -> Result<GaitReport, LowerError> {
     let (slip, gait) = solve_gait(spec, name)?;
+    report_of(spec, name, &slip, &gait)
+}
+
+/// The report of gait `name` of `spec`, solved as `gait` on its model `slip`.
+pub(super) fn report_of(
+    spec: &Spec,
+    name: &str,
+    slip: &Slip<Spring>,
+    gait: &Gait,
+) -> Result<GaitReport, LowerError> {
     let decl = spec
         .gait(name)
         .ok_or_else(|| LowerError::Internal(format!("gait `{name}` was checked but is missing")))?;
     // The reference step of a solved gait leaving the domain means the gait is impossible
     // for its model: a spec error at the gait's declaration.
-    let summary = gait.summary(&slip).map_err(|e| {
+    let summary = gait.summary(slip).map_err(|e| {
         LowerError::Spec(Box::new(
             Diagnostic::new(
                 Code::ReferenceOutside,

@@ -8,6 +8,7 @@
 //! decide conditions or solve for perturbations (that is `ift` and `solve`): it only evaluates.
 
 mod gait_report;
+pub mod gait_sweep;
 mod reference;
 
 use nalgebra::{DMatrix, DVector};
@@ -24,6 +25,7 @@ use crate::gait::{Gait, GaitError, GaitSpec};
 use crate::model::{Accuracy, Actuation, Apex, Chart, DomainError, Slip};
 use crate::solve::{Linearised, ParametrisedMap};
 pub use gait_report::{GaitReport, gait_report};
+pub use gait_sweep::{GaitSweep, SweepArg, SweepError, gait_sweep};
 use reference::outside;
 
 /// Why a problem could not be lowered.
