@@ -1,5 +1,5 @@
 //! `Spec`, `Model` and `Problem`: a checked spec and what the command line does with it
-//! (`check`, `solve`, `gait`, `simulate`), each answered with the document its `--json` prints.
+//! (`check`, `solve`, `gait`, `gait_sweep`, `simulate`), each answered with the document its `--json` prints.
 //!
 //! Owns the argument checks of the Python calls (names of apex components, finite values, the
 //! CLI's limits) and the gait report's shape, which mirrors `src/cli/gait.rs` field for field
@@ -12,7 +12,7 @@ use std::sync::Arc;
 use pyo3::prelude::*;
 use slipc::check::spec::{Spec, Spring};
 use slipc::deadbeat::law::{self, Perturbation, SolveFailure};
-use slipc::lower::{TargetMap, pick_problem};
+use slipc::lower::{SweepArg, SweepError, TargetMap, pick_problem};
 use slipc::model::{Accuracy, Apex, Params, Slip};
 use slipc::sim::{Disturbance, Policy, RunConfig, Simulator, command};
 
@@ -169,6 +169,37 @@ impl PySpec {
         let loaded = self.loaded.clone();
         Ok(py.detach(move || gait(&loaded, &name))?)
     }
+
+    /// The family of gaits `slipc gait --sweep NAME=FROM:TO:STEP --json` prints.
+    fn _gait_sweep(
+        &self,
+        py: Python<'_>,
+        name: String,
+        from: String,
+        to: String,
+        step: String,
+    ) -> PyResult<String> {
+        let loaded = self.loaded.clone();
+        let arg = SweepArg {
+            name,
+            from,
+            to,
+            step,
+        };
+        Ok(py.detach(move || gait_sweep(&loaded, &arg))?)
+    }
+}
+
+/// A sweep as the CLI runs it (`lower::gait_sweep`): its argument errors are usage errors,
+/// its lowering errors the spec's.
+fn gait_sweep(l: &Loaded, arg: &SweepArg) -> Result<String, Raised> {
+    let fail = |e: SweepError| match e {
+        SweepError::Lower(e) => error::lower(&e, &l.source, &l.path),
+        e @ SweepError::Argument(_) => Raised::usage(e.to_string()),
+    };
+    let plan = slipc::lower::gait_sweep::plan(&l.spec, arg, &[]).map_err(fail)?;
+    let sweep = slipc::lower::gait_sweep(&l.source, &l.spec, &plan).map_err(fail)?;
+    Ok(document(&sweep))
 }
 
 fn gait(l: &Loaded, name: &str) -> Result<String, Raised> {

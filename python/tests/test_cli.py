@@ -66,6 +66,20 @@ def test_gait_is_the_cli_document(cli):
     assert g.contact_time == doc["gaits"][0]["contact_time"]
 
 
+def test_gait_sweep_is_the_cli_document(cli):
+    spec = slipc.load(SPECS / "e1.slip")
+    status, doc = cli("gait", "specs/e1.slip", "--sweep", "running.contact_speed=6m/s:7m/s:0.5m/s")
+    assert status == 0
+    sweep = spec.gait_sweep("running.contact_speed", "6m/s", "7m/s", "0.5m/s")
+    assert sweep.to_dict() == doc
+    assert sweep.end is None and [r["value"] for r in sweep.rows] == [6.0, 6.5, 7.0]
+    assert sweep.gaits[0].contact_speed == doc["rows"][0]["gait"]["contact_speed"]
+    # Floats are SI, as a bare number on the command line.
+    assert spec.gait_sweep("running.contact_speed", 6.0, 7.0, 0.5).to_dict() == doc
+    with pytest.raises(slipc.UsageError, match="is a model"):
+        spec.gait_sweep("sprinter.mass", "70kg", "80kg", "1kg")
+
+
 def _args(apex, controls):
     args = ["--apex", ",".join(repr(float(v)) for v in apex)]
     for u in np.reshape(controls, (-1, 4)):

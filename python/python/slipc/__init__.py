@@ -54,6 +54,7 @@ __all__ = [
     "Spec",
     "Problem",
     "Gait",
+    "GaitSweep",
     "CheckReport",
     "Condition",
     "Margin",
@@ -132,6 +133,20 @@ class Spec:
         """The solved reference gait ``name`` (what ``slipc gait --gait NAME`` reports)."""
         return Gait(json.loads(self._spec._gait(name)))
 
+    def gait_sweep(
+        self,
+        name: str,
+        start: Union[str, float],
+        stop: Union[str, float],
+        step: Union[str, float],
+    ) -> "GaitSweep":
+        """The family of gaits over the defining value ``name`` (``"running.contact_speed"``)
+        from ``start`` to ``stop`` by ``step``, each continued from the previous one: what
+        ``slipc gait --sweep NAME=START:STOP:STEP --json`` prints. Values are quantities as
+        ``--set`` takes them (``"5m/s"``); a float is SI."""
+        q = lambda v: v if isinstance(v, str) else repr(float(v))
+        return GaitSweep(json.loads(self._spec._gait_sweep(name, q(start), q(stop), q(step))))
+
     def model(self, name: Optional[str] = None) -> Model:
         """The model ``name`` (default: the first), for :func:`map`."""
         return self._spec.model(name)
@@ -181,6 +196,27 @@ class Gait(_Document):
 
     def __repr__(self) -> str:
         return f"Gait(name={self.name!r}, apex={self.apex!r})"
+
+
+class GaitSweep(_Document):
+    """``slipc gait --sweep``: ``sweep`` (what was swept, SI), ``rows`` (each ``value``,
+    ``solved`` and its ``gait`` as a :class:`Gait`'s dictionary, or its ``failure``) and
+    ``end`` (``None``, or where the family ends: ``last_solved``, ``value``, ``reason``,
+    ``not_tried``). ``to_dict()`` is the CLI's document."""
+
+    __slots__ = ()
+
+    sweep = property(lambda self: self._doc["sweep"])
+    rows = property(lambda self: self._doc["rows"])
+    end = property(lambda self: self._doc["end"])
+
+    @property
+    def gaits(self) -> List["Gait"]:
+        """The solved rows' gaits, in order."""
+        return [Gait(r["gait"]) for r in self._doc["rows"] if r["solved"]]
+
+    def __repr__(self) -> str:
+        return f"GaitSweep(name={self.sweep['name']!r}, rows={len(self.rows)})"
 
 
 @dataclass(frozen=True)
