@@ -188,5 +188,8 @@ pub fn render(r: &CheckReport) -> String {
             );
         }
     }
+    for w in &r.warnings {
+        let _ = writeln!(s, "warning: {w}");
+    }
     s
 }

@@ -13,6 +13,12 @@ use crate::solve::{ParametrisedMap, singular_values, svd};
 /// Jacobian's accuracy (about 1e-10 relative) and far below any physical sensitivity.
 pub const RANK_TOLERANCE: f64 = 1e-8;
 
+/// Below this ratio `sigma_min / sigma_max` of the scaled `df/dU` at the reference, `check`
+/// warns: condition 3 holds in exact arithmetic, but an error of that relative size in the
+/// Jacobian or the data (a model parameter, a measured gait value) makes `df/dU` singular, and
+/// solutions near the reference move by the residual over `sigma_min`.
+pub const ILL_CONDITIONED: f64 = 1e-6;
+
 /// One condition's verdict.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ConditionReport {
@@ -76,6 +82,9 @@ pub struct CheckReport {
     pub blocks: Option<super::blocks::Blocks>,
     /// Least `N` for which the linearised apex map can reach every criterion (§2.4).
     pub least_horizon: Option<usize>,
+    /// What holds but only just: condition 3 at `sigma_min / sigma_max` below
+    /// [`ILL_CONDITIONED`], a least horizon that singular values of that size decide.
+    pub warnings: Vec<String>,
 }
 
 /// The part of `df/dU` responsible for a rank failure.
@@ -268,11 +277,18 @@ fn rank_of(sv: &[f64]) -> usize {
 /// the reference trajectory, are reachable by the free controls: `rank H [A^{N-1}B_0, …, B_{N-1}]
 /// = number of criteria` (§2.4; for a neutral gait this is `rank H [B, AB, …, A^{N-1}B]`).
 pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
+    least_horizons(map, max).0
+}
+
+/// [`least_horizon`], and the same where singular values below [`ILL_CONDITIONED`] of the
+/// largest count as zero (what noise of that relative size would leave of the rank).
+pub fn least_horizons(map: &TargetMap, max: usize) -> (Option<usize>, Option<usize>) {
     let slip = &map.slip;
     let n_c = map.problem.criteria.len();
     if n_c == 0 {
-        return Some(0);
+        return (Some(0), Some(0));
     }
+    let mut exact = None;
     let free: Vec<usize> = {
         let mut f: Vec<usize> = map
             .unknowns
@@ -283,7 +299,9 @@ pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
         f.dedup();
         f
     };
-    let (xs, us) = map.gait.reference(slip, map.start + max).ok()?;
+    let Ok((xs, us)) = map.gait.reference(slip, map.start + max) else {
+        return (None, None);
+    };
     let l = slip.params.leg();
     for n in 1..=max {
         let cs: Vec<Vec<f64>> = us[map.start..map.start + n]
@@ -295,7 +313,9 @@ pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
             })
             .collect();
         let per_step = slip.controls_per_step();
-        let rj = slip.rn_jacobian_in(map.chart, &xs[map.start], &cs).ok()?;
+        let Ok(rj) = slip.rn_jacobian_in(map.chart, &xs[map.start], &cs) else {
+            return (exact, None);
+        };
         // H: gradient of each criterion at the reference final apex.
         let xn = rj.apexes[n];
         let h = criteria_gradient(map, &xn);
@@ -318,11 +338,16 @@ pub fn least_horizon(map: &TargetMap, max: usize) -> Option<usize> {
                 row /= m;
             }
         }
-        if rank_of(&singular_values(&hb).unwrap_or_default()) == n_c {
-            return Some(n);
+        let sv = singular_values(&hb).unwrap_or_default();
+        if exact.is_none() && rank_of(&sv) == n_c {
+            exact = Some(n);
+        }
+        let max = sv.first().copied().unwrap_or(0.0);
+        if sv.iter().filter(|&&s| s > ILL_CONDITIONED * max).count() == n_c {
+            return (exact, Some(n));
         }
     }
-    None
+    (exact, None)
 }
 
 fn criteria_gradient(map: &TargetMap, x: &Apex<f64>) -> DMatrix<f64> {
@@ -484,6 +509,29 @@ pub fn check(map: &TargetMap) -> CheckReport {
     };
     conditions.push(c3);
     let holds = conditions.iter().all(|c| c.holds);
+    let mut warnings = Vec::new();
+    if let (true, Some(&max), Some(&min)) = (
+        rank.is_some() && conditions[2].holds,
+        singular.first(),
+        singular.last(),
+    ) && min < ILL_CONDITIONED * max
+    {
+        warnings.push(format!(
+            "df/dU is ill-conditioned at the reference: its smallest singular value is {:.2e} of the largest (below {ILL_CONDITIONED:.0e}). Condition 3 holds, but a relative error of that size in the model or the gait makes df/dU singular, and a solve's residual is amplified {:.1e} times in the controls",
+            min / max,
+            max / min
+        ));
+    }
+    let (least, noisy) = least_horizons(map, 6.max(map.horizon + 2));
+    if least != noisy {
+        let say =
+            |n: Option<usize>| n.map_or("more than the steps tried".to_string(), |n| n.to_string());
+        warnings.push(format!(
+            "the least horizon is {} at rank tolerance {RANK_TOLERANCE:.0e} but {} where singular values below {ILL_CONDITIONED:.0e} of the largest count as zero: noise of that size would change it",
+            say(least),
+            say(noisy)
+        ));
+    }
     CheckReport {
         problem: p.name.clone(),
         holds,
@@ -496,6 +544,7 @@ pub fn check(map: &TargetMap) -> CheckReport {
         singular_values: singular,
         blame: blame_,
         blocks,
-        least_horizon: least_horizon(map, 6.max(map.horizon + 2)),
+        least_horizon: least,
+        warnings,
     }
 }
