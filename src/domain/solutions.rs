@@ -1,17 +1,19 @@
 //! Every solution of a deadbeat law at one initial apex (`slipc solve --all`). Equation (16)
 //! can have several solutions at an apex (Fig. 7's tongue over its annulus); continuation
-//! along the straight path from the reference finds one. Here the others are found by
-//! deflation (`solve::deflation`, Farrell, Birkisson & Funke 2015) at the apex itself: plain
-//! Newton from the straight path's answer, the reference controls and any guesses the caller
-//! has (solutions at neighbouring apexes), then deflated Newton from a fixed, seeded set of
-//! starts spread over the search region. Each root is polished by Newton at the apex and
-//! re-checked at a finer integrator accuracy (`deadbeat::law::finish`), so each printed
-//! solution meets the same bound as `solve`'s.
+//! along the straight path from the reference finds one. Here the others are found at the apex
+//! itself: plain Newton from the straight path's answer, from the reference apex's own other
+//! solutions ([`reference_solutions`]) continued to the apex (straight, and one apex component
+//! at a time), from the reference controls and from any guesses the caller has (solutions at
+//! neighbouring apexes); then deflation (`solve::deflation`, Farrell, Birkisson & Funke 2015)
+//! beside each of those roots and from a fixed, seeded set of starts drawn inside the model's
+//! domain ([`starts`]). Each root is polished by Newton at the apex and re-checked at a finer
+//! integrator accuracy (`deadbeat::law::finish`), so each printed solution meets the same bound
+//! as `solve`'s.
 //!
 //! What the search covers is stated, not implied: the region ([`REGION`]) and the starts
-//! depend only on the problem (never on the apex, a window or a grid), so the same apex gets
-//! the same answer in every study that asks. A solution the starts do not lead to is not
-//! found; "no solution" means "none found by this search", as docs/domain.md says.
+//! depend only on the problem and the apex (never on a window or a grid), so the same apex gets
+//! the same answer in every study that asks. A solution the search does not lead to is not
+//! found; "no solution" means "none found by this search", as docs/cli.md says.
 //!
 //! Owns the search region and starts for the SLIP's unknowns, distinctness (angles modulo
 //! whole turns, a leg direction `(theta, phi)` equal to `(-theta, phi + pi)`) and each

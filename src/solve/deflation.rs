@@ -160,10 +160,10 @@ fn deflation_gradient<S: SolutionSpace + ?Sized>(
 }
 
 /// Every distinct root of `map` at `p` reached from the guesses: each `known` guess (a point
-/// near a root, such as a continued solution) by plain Newton, then each of the `starts` by
-/// deflated Newton (the `known` guesses first, then the starts), repeated from the same start
-/// while it finds new roots. Roots outside
-/// `space`'s region are dropped. The work is bounded by `cfg` (`stats.exhausted` says when a
+/// near a root, such as a continued solution) by plain Newton; then deflated Newton from
+/// beside each root so found (a step of `cfg.null_step` each way along the least singular
+/// direction of `F_u`) and from each of the `starts`, repeated from the same start while it
+/// finds new roots. Roots outside `space`'s region are deflated but not reported. The work is bounded by `cfg` (`stats.exhausted` says when a
 /// bound cut the search short).
 pub fn deflated_roots<M: ParametrisedMap, S: SolutionSpace + ?Sized>(
     map: &M,
