@@ -34,6 +34,7 @@
 
 pub mod check;
 pub mod cli;
+pub mod commands;
 pub mod deadbeat;
 pub mod diag;
 pub mod domain;

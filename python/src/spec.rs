@@ -342,6 +342,28 @@ impl PyProblem {
         Ok(text)
     }
 
+    /// Every solution found at a perturbed apex: the JSON document of `slipc solve --all
+    /// --json` (`commands::solve_all`, the CLI's own call).
+    #[pyo3(signature = (perturb=None, starts=None))]
+    fn _solve_all(
+        &self,
+        py: Python<'_>,
+        perturb: Option<BTreeMap<String, f64>>,
+        starts: Option<usize>,
+    ) -> PyResult<String> {
+        let request = slipc::commands::solve_all::AllRequest {
+            perturbation: perturbation("perturb", perturb)?,
+            starts,
+        };
+        let map = self.map.clone();
+        let text = py.detach(move || {
+            slipc::commands::solve_all::solve_all(&map, &request)
+                .map(|r| document(&r))
+                .map_err(|f| Raised(Box::new(f)))
+        })?;
+        Ok(text)
+    }
+
     /// Closed-loop steps: the JSON document of `slipc simulate --json`.
     #[pyo3(signature = (perturb=None, steps=6, policy="first-step", disturb=None))]
     fn _simulate(

@@ -44,6 +44,22 @@ def test_solve_is_the_cli_document(cli, e1):
     assert sol.residual == doc["residual"] and sol.residual < 1e-9
 
 
+def test_solve_all_is_the_cli_document(cli, e1):
+    status, doc = cli("solve", "specs/e1.slip", "--perturb", "x=-1,y=-0.2", "--all")
+    assert status == 0
+    found = e1.solve_all({"x": -1.0, "y": -0.2})
+    assert found.to_dict() == doc
+    assert len(found.solutions) == len(doc["solutions"]) >= 3
+    assert found.solutions[0].to_dict()["straight"] is True
+    assert found.parities == [s["parity"] for s in doc["solutions"]]
+    assert np.array_equal(found.one_step_distances, [s["one_step_distance"] for s in doc["solutions"]])
+    assert found.solutions[0].controls.shape == (2, 4)
+    status, doc = cli("solve", "specs/e1.slip", "--perturb", "x=-1,y=-0.2", "--all", "--starts", "0")
+    assert e1.solve_all({"x": -1.0, "y": -0.2}, starts=0).to_dict() == doc
+    with pytest.raises(slipc.UsageError, match="beyond the limit of 10000"):
+        e1.solve_all(starts=100000)
+
+
 def test_solve_failure_is_the_cli_error(cli):
     status, doc = cli("solve", "specs/path.slip", "--perturb", "xd=-0.3")
     with pytest.raises(slipc.SolveError) as info:

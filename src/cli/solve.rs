@@ -4,15 +4,12 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use serde::Serialize;
 
 use super::load::{self, color};
 use super::output::{Failure, pretty};
+use crate::commands::solve_all::{AllRequest, solve_all};
 use crate::deadbeat::gains::GainsAt;
 use crate::deadbeat::law::{self, Perturbation, Solution, SolveDocument, SolveFailure};
-use crate::domain::solutions::{
-    AllConfig, AllSolutions, MAX_STARTS, all_solutions, reference_solutions,
-};
 use crate::model::Apex;
 
 #[derive(Debug, Args)]
@@ -45,18 +42,6 @@ pub struct SolveArgs {
     pub gains: super::gains::GainsArgs,
 }
 
-#[derive(Serialize)]
-struct AllReport<'a> {
-    problem: &'a str,
-    perturbation: Apex<f64>,
-    initial: Apex<f64>,
-    #[serde(flatten)]
-    all: &'a AllSolutions,
-    /// Why the straight path failed, when it did, as the error object of every command.
-    straight_error: Option<crate::diag::ErrorObject>,
-    reference_apexes: &'a [Apex<f64>],
-}
-
 pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     let perturbation = Perturbation::parse(&a.perturb)
         .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
@@ -68,7 +53,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     let map = load::lower(&l, p)?;
     let x0 = perturbation.apply(&map.reference_apexes[0]);
     if a.all {
-        return all(a, &l, &map, &perturbation, &x0, out);
+        return all(a, &l, &map, &perturbation, out);
     }
     match law::solve(&map, &x0, &law::config(&map)) {
         Ok(sol) => {
@@ -116,51 +101,21 @@ fn all(
     l: &load::Loaded,
     map: &crate::lower::TargetMap,
     perturbation: &Perturbation,
-    x0: &Apex<f64>,
     out: &mut dyn Write,
 ) -> Result<i32, Failure> {
-    let mut cfg = AllConfig::default();
-    if let Some(n) = a.starts {
-        if n > MAX_STARTS {
-            return Err(Failure::argument(format!(
-                "--starts {n} is beyond the limit of {MAX_STARTS}"
-            )));
-        }
-        cfg.starts = n;
-    }
-    let reference = reference_solutions(map, &cfg);
-    let found = all_solutions(map, x0, &reference, &[], &cfg);
-    if found.solutions.is_empty() {
-        let e = found.straight_failure.as_ref().map_or_else(
-            || {
-                Failure::coded(
-                    "solve.no_convergence",
-                    "no solution was found at this apex",
-                    1,
-                )
-            },
-            |e| failure(e, perturbation),
-        );
-        return Err(e);
-    }
-    let r = AllReport {
-        problem: &map.problem.name,
-        perturbation: Apex::from_array(perturbation.0),
-        initial: *x0,
-        all: &found,
-        straight_error: found
-            .straight_failure
-            .as_ref()
-            .map(|e| failure(e, perturbation).object()),
-        reference_apexes: &map.reference_apexes,
+    let request = AllRequest {
+        perturbation: *perturbation,
+        starts: a.starts,
     };
+    let r = solve_all(map, &request)?;
+    let found = &r.all;
     let text = if a.json {
         pretty(&l.document(&r)) + "\n"
     } else {
         use std::fmt::Write as _;
         let names = map.control_names();
         let n = found.solutions.len();
-        let mut s = l.echo() + &header(r.problem, &r.perturbation);
+        let mut s = l.echo() + &header(&r.problem, &r.perturbation);
         let _ = writeln!(
             s,
             "  {n} distinct solution{} found at this apex: Newton from the straight path's answer, the reference apex's {} other solutions continued here and the reference controls, then deflated Newton from {} seeded starts ({} evaluations; search region: {})",

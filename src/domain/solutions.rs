@@ -208,7 +208,7 @@ const DRAWS: usize = 16;
 /// from that step's apex and 85°, and an azimuth within 90° of the apex's heading (the body
 /// must move towards the foot at touchdown); stiffnesses and other actuation controls start at
 /// the reference's. A step whose draw leaves the model's domain is drawn again, up to
-/// [`DRAWS`] times; a start whose step cannot be drawn is dropped. The draws depend on the
+/// `DRAWS` (16) times; a start whose step cannot be drawn is dropped. The draws depend on the
 /// problem and `x0` alone.
 pub fn starts(map: &TargetMap, x0: &Apex<f64>, count: usize) -> Vec<DVector<f64>> {
     use std::f64::consts::{FRAC_PI_2, PI};

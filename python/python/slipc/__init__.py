@@ -60,6 +60,7 @@ __all__ = [
     "Margin",
     "Blame",
     "Solution",
+    "AllSolutions",
     "Run",
     "DomainMap",
     "TargetMap",
@@ -332,6 +333,38 @@ class Solution(_Document):
         return f"Solution(problem={self.problem!r}, residual={self.residual:.3g}, steps={len(self._doc['controls'])})"
 
 
+class AllSolutions(_Document):
+    """``slipc solve --all``: every distinct solution the search found at one apex.
+    ``solutions`` is a list of :class:`Solution` (each with its ``straight``, ``parity`` and
+    ``found_by`` in ``to_dict()``), ``search`` what the search did (region, starts,
+    evaluations, ``exhausted``), ``straight_error`` the straight path's failure or ``None``."""
+
+    __slots__ = ()
+
+    problem = property(lambda self: self._doc["problem"])
+    search = property(lambda self: dict(self._doc["search"]))
+    straight_error = property(lambda self: self._doc["straight_error"])
+
+    @property
+    def solutions(self) -> List["Solution"]:
+        keep = ("problem", "perturbation", "initial", "reference_apexes")
+        return [
+            Solution(dict(s, **{k: self._doc[k] for k in keep})) for s in self._doc["solutions"]
+        ]
+
+    @property
+    def parities(self) -> List[int]:
+        """Each solution's sheet parity (the sign of det dF/dU against the reference's)."""
+        return [s["parity"] for s in self._doc["solutions"]]
+
+    @property
+    def one_step_distances(self) -> np.ndarray:
+        return np.array([s["one_step_distance"] for s in self._doc["solutions"]], dtype=float)
+
+    def __repr__(self) -> str:
+        return f"AllSolutions(problem={self.problem!r}, solutions={len(self._doc['solutions'])})"
+
+
 class Run(_Document):
     """``slipc simulate``: a closed-loop run. Per step (K rows): ``starts``, ``apexes``
     (reached), ``references``, ``distance``, ``controls``, ``times`` (touchdown, bottom,
@@ -505,6 +538,16 @@ class Problem:
         """The deadbeat controls for the reference apex plus ``perturb`` (deltas of ``x, xd,
         y, yd, z``); raises :class:`SolveError` where ``slipc solve`` exits 1."""
         return Solution(json.loads(self._p._solve(dict(perturb) if perturb else None)))
+
+    def solve_all(
+        self, perturb: Optional[Mapping[str, float]] = None, starts: Optional[int] = None
+    ) -> AllSolutions:
+        """Every distinct solution found at the reference apex plus ``perturb``: what
+        ``slipc solve --all [--starts N] --json`` prints (docs/cli.md, "All solutions").
+        Raises :class:`SolveError` where no solution is found (exit 1)."""
+        return AllSolutions(
+            json.loads(self._p._solve_all(dict(perturb) if perturb else None, starts))
+        )
 
     def simulate(
         self,
