@@ -170,6 +170,9 @@ struct Stopped {
     reached: f64,
     boundary: Boundary,
     detail: String,
+    /// Whether no model exit and no singular value named the edge: Newton merely stopped
+    /// converging, and at most a margin of the last solution was low (`Slice::edge`).
+    unexplained: bool,
 }
 
 enum NewtonStop<E> {
@@ -297,24 +300,32 @@ fn continue_to<S: Slice>(
                 .or_else(|| cur.lin.as_ref().map(|l| sigma_min(&l.f_u)))
                 .unwrap_or(0.0);
             let relative = cur_sigma / ctx.ref_sigma;
-            let (boundary, detail) = match last {
+            let (boundary, detail, unexplained) = match last {
                 _ if relative < cfg.fold_drop => (
                     Boundary::Fold,
                     format!(
                         "smallest singular value of F_u {cur_sigma:.3e} ({relative:.2e} of the reference's)"
                     ),
+                    false,
                 ),
-                Some(NewtonStop::Domain(e)) => slice.classify(&e),
-                Some(NewtonStop::Singular) => (Boundary::Fold, "singular F_u".to_string()),
-                _ => slice.edge(&cur.p, &cur.u).unwrap_or((
-                    Boundary::NoConvergence,
-                    "Newton did not converge".to_string(),
-                )),
+                Some(NewtonStop::Domain(e)) => {
+                    let (b, d) = slice.classify(&e);
+                    (b, d, false)
+                }
+                Some(NewtonStop::Singular) => (Boundary::Fold, "singular F_u".to_string(), false),
+                _ => {
+                    let (b, d) = slice.edge(&cur.p, &cur.u).unwrap_or((
+                        Boundary::NoConvergence,
+                        "Newton did not converge".to_string(),
+                    ));
+                    (b, d, true)
+                }
             };
             return Err(Stopped {
                 reached: s,
                 boundary,
                 detail,
+                unexplained,
             });
         }
         let s_next = (s + ds).min(1.0);
@@ -337,6 +348,7 @@ fn continue_to<S: Slice>(
                                     reached: s,
                                     boundary,
                                     detail,
+                                    unexplained: false,
                                 });
                             }
                         }
@@ -351,6 +363,7 @@ fn continue_to<S: Slice>(
                             reached: s,
                             boundary: Boundary::Fold,
                             detail: "singular F_u: no tangent".into(),
+                            unexplained: false,
                         });
                     }
                 }
@@ -401,12 +414,15 @@ fn continue_to<S: Slice>(
 /// `(u_s, 0)` with `l` increasing, around a fold, until `l` comes back to 0 (a solution on the
 /// other sheet at the source: `Some((false, …))`) or reaches 1 (`Some((true, …))`). `None` when
 /// it returns to the start's own solution or gets lost.
+/// `turn` is set to the largest `l` the arc reached once it has turned back (the fold's place
+/// along the step, as a fraction of it), whether or not a solution is found after.
 fn turn_fold<S: Slice>(
     ctx: &Ctx<S>,
     p_s: &DVector<f64>,
     u_s: &DVector<f64>,
     p_t: &DVector<f64>,
     stats: &mut Stats,
+    turn: &mut Option<f64>,
 ) -> Option<(bool, Reached)> {
     let (map, cfg) = (ctx.slice.map(), ctx.cfg);
     let n = u_s.len();
@@ -440,6 +456,7 @@ fn turn_fold<S: Slice>(
     let mut w = u_s.clone().insert_row(n, 0.0);
     let mut ds = cfg.arc_first;
     let mut turned = false;
+    let mut farthest = 0.0f64;
     for _ in 0..cfg.arc_steps {
         if ds < cfg.arc_min {
             return None;
@@ -492,8 +509,10 @@ fn turn_fold<S: Slice>(
         };
         let t_new = next_tangent(&lin, &t)?;
         let l_new = v[n];
+        farthest = farthest.max(l_new);
         if t_new[n] < 0.0 {
             turned = true;
+            turn.get_or_insert(farthest);
         }
         if l_new >= 1.0 || (turned && l_new <= 0.0) {
             // Land exactly on l = 1 or l = 0 by Newton from the chord's interpolation.
@@ -641,7 +660,7 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     // the tongue is still seeded.
     let reached = match direct {
         Err(st) if st.boundary == Boundary::Fold && ctx.cfg.turn_folds => {
-            match turn_fold(ctx, &p0, &u0, &p_to, &mut stats) {
+            match turn_fold(ctx, &p0, &u0, &p_to, &mut stats, &mut None) {
                 Some((true, r)) => Ok(r),
                 Some((false, r)) => {
                     let sigma = sigma_min(&r.lin.f_u);
@@ -1010,17 +1029,32 @@ fn run_group<S: Slice>(
                     }
                 }
             }
-            Err(st) => {
-                if st.boundary == Boundary::Fold && cfg.turn_folds {
+            Err(mut st) => {
+                // A step that stopped without a model exit (Newton merely failed, or a margin
+                // ran low) may have met a fold that the singular value did not reveal in
+                // time: the arc below says so when it turns back to the source.
+                let unexplained = st.unexplained;
+                if (st.boundary == Boundary::Fold || unexplained) && cfg.turn_folds {
                     // The branch folds back before the neighbour: follow it around the fold
                     // to the other sheet (a second solution at the source, or one at the
                     // target).
                     let p_src = ctx.slice.parameters([va, vb]);
                     let u_src = DVector::from_column_slice(&src.u);
                     let before = stats.evaluations;
-                    let turned = turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats);
+                    let mut turn = None;
+                    let turned = turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats, &mut turn);
                     stats.folds_followed += 1;
                     stats.arc_evaluations += stats.evaluations - before;
+                    if let (true, Some(l)) = (unexplained, turn) {
+                        // The branch turns back there: a fold, whatever Newton's failure or
+                        // a low margin suggested (kept in the detail).
+                        st.boundary = Boundary::Fold;
+                        st.reached = l;
+                        st.detail = format!(
+                            "the branch turns back at {l:.4} of the step (arclength continuation); the step's own stop: {}",
+                            st.detail
+                        );
+                    }
                     if let Some((at_target, r)) = turned {
                         let (i, j) = if at_target { (ti, tj) } else { (src.i, src.j) };
                         let known_here =
