@@ -8,7 +8,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use slipc::deadbeat::law::{self, Perturbation};
-use slipc::domain::solutions::{AllConfig, all_solutions, reference_solutions};
+use slipc::domain::solutions::{AllConfig, all_solutions, reference_sheets};
 use slipc::lower::TargetMap;
 use slipc::solve::ParametrisedMap;
 
@@ -47,11 +47,11 @@ fn bench(c: &mut Criterion) {
         .apply(&map.reference_apexes[0]);
     g.bench_function("e1 x-1 y-0.2, the reference's search included", |b| {
         b.iter(|| {
-            let reference = reference_solutions(black_box(&map), &cfg);
+            let reference = reference_sheets(black_box(&map));
             all_solutions(&map, black_box(&far), &reference, &[], &cfg)
         })
     });
-    let reference = reference_solutions(&map, &cfg);
+    let reference = reference_sheets(&map);
     g.bench_function("e1 x-1 y-0.2, the reference's solutions given", |b| {
         b.iter(|| all_solutions(black_box(&map), black_box(&far), &reference, &[], &cfg))
     });

@@ -167,7 +167,7 @@ fn summary_snapshot_and_figures() {
     let table = std::fs::read_to_string(&csv).unwrap();
     assert!(table.lines().count() > 143);
     assert!(table.starts_with(
-        "i,j,x [m],y [m],solution,solutions,one_step_distance,theta0 [rad],phi0 [rad],kc0 [N/m],"
+        "i,j,x [m],y [m],solution,solutions,sheet,one_step_distance,theta0 [rad],phi0 [rad],kc0 [N/m],"
     ));
 }
 

@@ -101,7 +101,9 @@ fn non_finite_word(text: &str) -> Option<String> {
 }
 
 /// Keys whose value may be null in a report (absent things, not numbers).
-const NULLABLE: [&str; 16] = [
+const NULLABLE: [&str; 17] = [
+    // A solution on no named sheet (docs/domain.md, "Sheets").
+    "sheet",
     "blame",
     "centre",
     "turn",
@@ -1023,7 +1025,8 @@ fn a_finished_shard_outside_the_domain_exits_0_and_says_so() {
         "domain",
         "specs/e1.slip",
         "--slice",
-        "x=-0.01:0.01,yd=-0.01:4",
+        // Apexes below the ground: no solution anywhere (the global search finds none either).
+        "z=-0.9:-0.8,yd=-0.01:0.01",
         "--grid",
         "3x9",
         "--stripes",

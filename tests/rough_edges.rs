@@ -140,7 +140,7 @@ fn reports_speak_the_spec_s_words_and_numbers() {
         "3x3",
     ]);
     assert!(out.contains("x in [-4, 4] m (3 points)"), "{out}");
-    assert!(out.contains("more than one solution:  1 point ("), "{out}");
+    assert!(out.contains("more than one solution:  9 points ("), "{out}");
 
     // The grid of Fig. 7's slice at 41 points: 2.1, never 2.0999999999999996.
     let (_, out, _) = slipc(&[

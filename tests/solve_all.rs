@@ -200,6 +200,15 @@ fn solve_all_at_the_reference_finds_its_second_maneuver_and_the_straight_is_solv
     assert_eq!(sols[0]["straight"], true);
     assert_eq!(sols[0]["parity"], 1);
     assert!(sols[0]["one_step_distance"].as_f64().unwrap() < 1e-9);
+    // At the reference each solution is its own sheet: 1 the reference controls, then the
+    // others by one-step distance.
+    let named: Vec<u64> = sols.iter().map(|s| s["sheet"].as_u64().unwrap()).collect();
+    assert_eq!(named, [1, 2, 3], "{doc}");
+    let d: Vec<f64> = sols
+        .iter()
+        .map(|s| s["one_step_distance"].as_f64().unwrap())
+        .collect();
+    assert!(d[1] < d[2], "{d:?}");
     // Fig. 7's annulus under the reference: the dark maneuver, 17.26 from one-step correction.
     assert!(
         sols.iter()
@@ -260,11 +269,12 @@ fn solve_all_starts_are_bounded_and_belong_to_all() {
     assert!(err.contains("beyond the limit of 10000"), "{err}");
     let (status, _, err) = slipc(&["solve", "specs/e1.slip", "--starts", "10"]);
     assert_eq!(status, 2, "{err}");
-    // No seeded starts (here nor at the reference apex): the straight answer and Newton from
-    // the reference controls alone.
+    // No seeded starts at the apex: the straight answer, the reference apex's other
+    // solutions (its own search names the sheets and never depends on --starts) and Newton
+    // from the reference controls.
     let (status, doc, err) = json(&["solve", "specs/e1.slip", "--all", "--starts", "0", "--json"]);
     assert_eq!(status, 0, "{err}");
     assert_eq!(doc["search"]["starts"], 0);
-    assert_eq!(doc["search"]["reference"], 0);
+    assert_eq!(doc["search"]["reference"], 2);
     assert_eq!(doc["solutions"][0]["straight"], true);
 }

@@ -218,7 +218,8 @@ pub fn run<'py>(
 
 /// The per-point arrays of a report, `(ny, nx)`: in-domain mask, one-step distance (the
 /// smallest over the point's solutions, as the bitmap colours it; NaN outside), number of
-/// solutions, controls of the first solution `(ny, nx, N, 4)` and the boundary class code
+/// solutions, whether one is on the reference's sheet (sheet 1), controls of the first
+/// solution `(ny, nx, N, 4)` and the boundary class code
 /// (index into `Boundary::ALL`, -1 for none).
 fn arrays<'py>(py: Python<'py>, r: &out::Report, id: &Identity) -> PyResult<Bound<'py, PyDict>> {
     let [nx, ny] = r.grid;
@@ -226,6 +227,7 @@ fn arrays<'py>(py: Python<'py>, r: &out::Report, id: &Identity) -> PyResult<Boun
     let mut inside = Array2::from_elem((ny, nx), false);
     let mut distance = Array2::from_elem((ny, nx), f64::NAN);
     let mut count = Array2::<i32>::zeros((ny, nx));
+    let mut reference_sheet = Array2::from_elem((ny, nx), false);
     let mut boundary = Array2::<i8>::from_elem((ny, nx), -1);
     let mut controls = Array4::from_elem((ny, nx, steps, 4), f64::NAN);
     for p in &r.points {
@@ -235,6 +237,7 @@ fn arrays<'py>(py: Python<'py>, r: &out::Report, id: &Identity) -> PyResult<Boun
         }
         inside[(j, i)] = !p.solutions.is_empty();
         count[(j, i)] = p.solutions.len() as i32;
+        reference_sheet[(j, i)] = p.solutions.iter().any(|s| s.sheet == Some(1));
         distance[(j, i)] = p
             .solutions
             .iter()
@@ -261,6 +264,7 @@ fn arrays<'py>(py: Python<'py>, r: &out::Report, id: &Identity) -> PyResult<Boun
     d.set_item("in_domain", inside.into_pyarray(py))?;
     d.set_item("distance", distance.into_pyarray(py))?;
     d.set_item("solutions", count.into_pyarray(py))?;
+    d.set_item("reference_sheet", reference_sheet.into_pyarray(py))?;
     d.set_item("boundary", boundary.into_pyarray(py))?;
     d.set_item("controls", controls.into_pyarray(py))?;
     d.set_item(

@@ -52,6 +52,7 @@ def test_solve_all_is_the_cli_document(cli, e1):
     assert len(found.solutions) == len(doc["solutions"]) >= 3
     assert found.solutions[0].to_dict()["straight"] is True
     assert found.parities == [s["parity"] for s in doc["solutions"]]
+    assert found.sheets == [s["sheet"] for s in doc["solutions"]] and found.sheets[0] == 1
     assert np.array_equal(found.one_step_distances, [s["one_step_distance"] for s in doc["solutions"]])
     assert found.solutions[0].controls.shape == (2, 4)
     status, doc = cli("solve", "specs/e1.slip", "--perturb", "x=-1,y=-0.2", "--all", "--starts", "0")

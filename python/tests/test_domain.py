@@ -45,10 +45,13 @@ def test_arrays_are_shaped_for_imshow(small, e1):
 def test_the_straight_gait_is_mirror_symmetric(e1):
     m = e1.domain(slice={"y": (-0.3, 0.3), "yd": (-0.3, 0.3)}, grid=(11, 11))
     flip = (slice(None, None, -1), slice(None, None, -1))
-    assert 0 < m.summary["in_domain"] < 121
-    assert np.array_equal(m.in_domain, m.in_domain[flip])
-    inside = m.in_domain
-    np.testing.assert_allclose(m.distance[inside], m.distance[flip][inside], rtol=0, atol=1e-8)
+    # The reference's sheet (the law `slipc solve` continues) mirrors; the far sheets the
+    # global search adds are found from starts that are not mirrored.
+    inside = m.reference_sheet
+    assert 0 < int(inside.sum()) < 121
+    assert np.array_equal(inside, inside[flip])
+    assert np.all(m.in_domain[inside])
+    # The first solution of a point is its sheet-1 one where it has one.
     c, cf = m.controls[inside], m.controls[flip][inside]
     # (y, yd) -> (-y, -yd) mirrors the run: theta, kc, kd the same, phi of opposite sign.
     np.testing.assert_allclose(c[..., [0, 2, 3]], cf[..., [0, 2, 3]], rtol=1e-8, atol=1e-8)

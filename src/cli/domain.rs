@@ -81,6 +81,10 @@ pub struct Outputs {
     /// Print the JSON document (every point) instead of the summary.
     #[arg(long)]
     pub json: bool,
+    /// The sheets the figure draws, e.g. `1,3` (Fig. 7: E1's tongue and annulus); `unnamed`
+    /// for solutions on no named sheet. Default: every sheet.
+    #[arg(long, value_name = "LIST")]
+    pub sheets: Option<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -118,7 +122,27 @@ fn clash(e: crate::plot::OutputClash) -> Failure {
 /// The outputs of a domain command as `(flag, path)`, the state file first.
 /// `--png` and `--svg` files must carry their format's extension: bytes of one format under
 /// the other's name would mislead every viewer.
+/// `--sheets 1,3,unnamed`: the sheets the figure draws.
+fn parse_sheets(o: &Outputs) -> Result<Option<Vec<Option<usize>>>, Failure> {
+    let Some(list) = &o.sheets else {
+        return Ok(None);
+    };
+    list.split(',')
+        .map(|t| match t.trim() {
+            "unnamed" => Ok(None),
+            t => match t.parse::<usize>() {
+                Ok(k) if (1..=64).contains(&k) => Ok(Some(k)),
+                _ => Err(Failure::argument(format!(
+                    "--sheets: `{t}` is not a sheet: expected a number from 1 to 64 or `unnamed`, e.g. `--sheets 1,3`"
+                ))),
+            },
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Some)
+}
+
 fn check_extensions(o: &Outputs) -> Result<(), Failure> {
+    parse_sheets(o)?;
     for (flag, p, ext) in [("--png", &o.png, "png"), ("--svg", &o.svg, "svg")] {
         if let Some(p) = p
             && !p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext))
@@ -368,7 +392,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     if status != 0 {
         let _ = writeln!(
             stderr,
-            "error: no point of the slice is inside the law's domain (the seeds failed: see the report)"
+            "error: no point of the slice is inside the law's domain (the seeds failed and the global search found no solution: see the report)"
         );
     }
     Ok(status)
@@ -385,11 +409,12 @@ fn emit(
         let bytes = out::csv_bytes(r, &identity.control_names, identity.steps).map_err(dom)?;
         write_atomically(p, &bytes).map_err(|e| io(p, e))?;
     }
+    let sheets = parse_sheets(o)?;
     if let Some(p) = &o.png {
-        out::write_png(r, p).map_err(dom)?;
+        out::write_png(r, sheets.as_deref(), p).map_err(dom)?;
     }
     if let Some(p) = &o.svg {
-        out::write_svg(r, p).map_err(dom)?;
+        out::write_svg(r, sheets.as_deref(), p).map_err(dom)?;
     }
     let text = if o.json {
         let set = (!overrides.is_empty()).then(|| serde_json::json!(overrides));
@@ -428,7 +453,7 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Resul
     if status != 0 {
         let _ = writeln!(
             stderr,
-            "error: no point of the slice is inside the law's domain (the seeds failed: see the report)"
+            "error: no point of the slice is inside the law's domain (the seeds failed and the global search found no solution: see the report)"
         );
     }
     Ok(status)

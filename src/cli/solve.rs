@@ -137,12 +137,17 @@ fn all(
         for (k, f) in found.solutions.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "\nsolution {} of {n}{}: {}, found from {}",
+                "\nsolution {} of {n}{}: {}; {}, found from {}",
                 k + 1,
                 if f.straight {
                     " (the one `slipc solve` returns)"
                 } else {
                     ""
+                },
+                match f.sheet {
+                    Some(1) => "sheet 1 (the reference's own: its straight path back ends at the reference controls)".to_string(),
+                    Some(k) => format!("sheet {k} (its straight path back ends at the reference apex's solution {k})"),
+                    None => "on no named sheet (its straight path back to the reference apex folds or leaves the model's domain)".to_string(),
                 },
                 match f.parity {
                     1 => "sheet parity +1 (det df/dU has its sign at the reference)",

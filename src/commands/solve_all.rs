@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::deadbeat::law::Perturbation;
 use crate::diag::ErrorObject;
 use crate::domain::solutions::{
-    AllConfig, AllSolutions, MAX_STARTS, all_solutions, reference_solutions,
+    AllConfig, AllSolutions, MAX_STARTS, all_solutions, reference_sheets,
 };
 use crate::lower::TargetMap;
 use crate::model::Apex;
@@ -49,8 +49,8 @@ pub fn solve_all(map: &TargetMap, request: &AllRequest) -> Result<AllReport, Fai
     }
     let p = &request.perturbation;
     let x0 = p.apply(&map.reference_apexes[0]);
-    let reference = reference_solutions(map, &cfg);
-    let found = all_solutions(map, &x0, &reference, &[], &cfg);
+    let sheets = reference_sheets(map);
+    let found = all_solutions(map, &x0, &sheets, &[], &cfg);
     if found.solutions.is_empty() {
         return Err(found.straight_failure.as_ref().map_or_else(
             || {

@@ -11,6 +11,10 @@ use std::collections::BTreeSet;
 use super::explore::DIRECTIONS;
 use super::{DomainError, Failure, Identity, Seed, State, StateFile};
 
+/// The most sheets a law has: the reference apex's search reports at most 32 roots besides
+/// the reference controls (`solve::deflation`), with room to spare.
+const MAX_SHEET: usize = 64;
+
 /// The prefix of the checksum field's value.
 const CRC: &str = "crc32:";
 
@@ -143,6 +147,13 @@ pub(super) fn validate(id: &Identity, s: &State) -> Result<(), DomainError> {
                 .all(|v| v.is_finite());
         if !(finite && n.sigma_min >= 0.0 && n.sigma_min.is_finite()) {
             return Err(state_error(format!("{what} holds a non-finite number")));
+        }
+        if let Some(sheet) = n.sheet
+            && !(1..=MAX_SHEET).contains(&sheet)
+        {
+            return Err(state_error(format!(
+                "{what} is on sheet {sheet}, not within 1 to {MAX_SHEET}"
+            )));
         }
         if !(n.one_step_distance >= 0.0 && n.one_step_distance.is_finite()) {
             return Err(state_error(format!(

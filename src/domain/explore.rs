@@ -1,10 +1,13 @@
 //! The exploration of §3.4, generic over a [`Slice`]: breadth-first continuation over the grid
 //! from a seed continued from the reference, in the four directions (±each axis) from every
-//! solved point, until every direction from every solution has been followed to failure.
+//! solved point, until every direction from every solution has been followed to failure; then
+//! the slice's global search ([`Slice::search`]) at a lattice of the grid, whose new solutions
+//! are continued in turn; then every solution's sheet named ([`Slice::sheet`], by neighbours
+//! along the path back to the reference where that is safe).
 //!
 //! Owns the neighbour step (tangent predictor, Newton, branch guard, halving), the level-by-level
 //! schedule that makes results independent of thread scheduling, the matching of solutions
-//! reached by different paths, and the resumable state. It must not know the SLIP (the adapter in
+//! reached by different paths, the lattice, the naming of sheets, and the resumable state. It must not know the SLIP (the adapter in
 //! `mod.rs` does) and does no IO: checkpoints leave through the `observe` callback.
 
 use std::collections::BTreeMap;
@@ -38,6 +41,11 @@ pub struct Node {
     pub one_step_distance: f64,
     /// Directions from this solution that failed, by index into [`DIRECTIONS`].
     pub failures: Vec<Failure>,
+    /// The sheet ([`Slice::sheet`]): 1 for the reference's own, 2 and on the reference
+    /// point's other solutions, `None` unnamed; set where the solution is known to continue
+    /// from a reference solution along the straight path (the seed, the global search's
+    /// continued guesses), else by [`name_sheets`] once the map is explored.
+    pub sheet: Option<usize>,
 }
 
 /// Work counters (integers: identical on every schedule).
@@ -61,6 +69,17 @@ pub struct Stats {
     /// Folds followed around by pseudo-arclength, and the linearisations that took.
     pub folds_followed: u64,
     pub arc_evaluations: u64,
+    /// Nodes of the global search's lattice searched, the map evaluations that took and the
+    /// solutions it added.
+    #[serde(default)]
+    pub searched: u64,
+    #[serde(default)]
+    pub search_evaluations: u64,
+    #[serde(default)]
+    pub search_found: u64,
+    /// Solutions whose sheet was named by following their own path back to the reference.
+    #[serde(default)]
+    pub sheets_followed: u64,
 }
 
 impl Stats {
@@ -75,6 +94,10 @@ impl Stats {
         self.rejected += o.rejected;
         self.folds_followed += o.folds_followed;
         self.arc_evaluations += o.arc_evaluations;
+        self.searched += o.searched;
+        self.search_evaluations += o.search_evaluations;
+        self.sheets_followed += o.sheets_followed;
+        self.search_found += o.search_found;
     }
 }
 
@@ -105,6 +128,8 @@ pub struct State {
     /// Nodes created by the last level, still to be explored.
     pub frontier: Vec<usize>,
     pub stats: Stats,
+    /// Whether the global search has run (it runs once, when continuation has run out).
+    pub searched: bool,
     pub done: bool,
 }
 
@@ -117,6 +142,7 @@ impl State {
             nodes: Vec::new(),
             frontier: Vec::new(),
             stats: Stats::default(),
+            searched: false,
             done: false,
         }
     }
@@ -534,7 +560,13 @@ fn turn_fold<S: Slice>(
 }
 
 /// Build a node from a converged solution (tangents along both axes, measurements).
-fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<Node, Failure> {
+fn make_node<S: Slice>(
+    ctx: &Ctx<S>,
+    i: usize,
+    j: usize,
+    r: &Reached,
+    sheet: Option<usize>,
+) -> Result<Node, Failure> {
     let [ea, eb] = axis_directions(ctx.slice);
     // One factorisation for both tangents (the same bits as one each).
     let lu = r.lin.f_u.clone().lu();
@@ -585,6 +617,7 @@ fn make_node<S: Slice>(ctx: &Ctx<S>, i: usize, j: usize, r: &Reached) -> Result<
         controls: record.controls,
         one_step_distance: record.one_step_distance,
         failures: Vec::new(),
+        sheet,
     })
 }
 
@@ -658,8 +691,12 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     // A fold between the reference and the seed point: follow it around, and continue on the
     // other sheet (Fig. 7's dark sheet also solves the reference), so that a stripe away from
     // the tongue is still seeded.
+    // Continued from the reference controls, the seed is on the reference's sheet; around a
+    // fold, on the sheet its path back names.
+    let mut turned = false;
     let reached = match direct {
         Err(st) if st.boundary == Boundary::Fold && ctx.cfg.turn_folds => {
+            turned = true;
             match turn_fold(ctx, &p0, &u0, &p_to, &mut stats, &mut None) {
                 Some((true, r)) => Ok(r),
                 Some((false, r)) => {
@@ -683,7 +720,11 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
             detail: st.detail,
             reached: st.reached,
         })
-        .and_then(|r| make_node(ctx, i, j, &r));
+        .and_then(|r| {
+            // The straight path from the reference: sheet 1 by definition.
+            let sheet = (!turned).then_some(1);
+            make_node(ctx, i, j, &r, sheet)
+        });
     match outcome {
         Ok(n) => (Seed::Solved { i, j }, Some(n), stats),
         Err(failure) => (Seed::Failed { i, j, failure }, None, stats),
@@ -717,15 +758,15 @@ fn coarse_seed<S: Slice>(ctx: &Ctx<S>, state: &mut State, f: usize) -> Result<()
     if state.stripes.contains(&0) {
         state.stats.add(&coarse.stats);
     }
-    let picked: Vec<(usize, usize, Vec<f64>)> = coarse
+    let picked: Vec<(usize, usize, Vec<f64>, Option<usize>)> = coarse
         .nodes
         .iter()
-        .map(|n| (n.i * f, n.j * f, n.u.clone()))
-        .filter(|(_, j, _)| state.stripes.contains(&g.stripe_of(*j)))
+        .map(|n| (n.i * f, n.j * f, n.u.clone(), n.sheet))
+        .filter(|(_, j, _, _)| state.stripes.contains(&g.stripe_of(*j)))
         .collect();
     let solved: Vec<(Option<Node>, Stats)> = picked
         .par_iter()
-        .map(|(i, j, u)| {
+        .map(|(i, j, u, sheet)| {
             let mut st = Stats::default();
             let p = ctx.slice.parameters(ctx.value(*i, *j));
             let node = newton(
@@ -736,7 +777,7 @@ fn coarse_seed<S: Slice>(ctx: &Ctx<S>, state: &mut State, f: usize) -> Result<()
                 &mut st,
             )
             .ok()
-            .and_then(|r| make_node(ctx, *i, *j, &r).ok());
+            .and_then(|r| make_node(ctx, *i, *j, &r, *sheet).ok());
             (node, st)
         })
         .collect();
@@ -842,67 +883,339 @@ pub fn explore<S: Slice>(
     for (k, n) in state.nodes.iter().enumerate() {
         at.entry((n.i, n.j)).or_default().push(k);
     }
-    while !state.frontier.is_empty() {
-        if let Some(limit) = cfg.stop_after
-            && state.nodes.len() >= limit
-        {
-            return Err(Halt::Stopped);
-        }
-        // Attempts grouped by target point (row-major), sources in creation order.
-        let mut groups: BTreeMap<(usize, usize), Vec<Attempt>> = BTreeMap::new();
-        for &k in &state.frontier {
-            let n = &state.nodes[k];
-            for (d, &(di, dj, _)) in DIRECTIONS.iter().enumerate() {
-                let Some((ti, tj)) = grid.neighbour(n.i, n.j, di, dj) else {
-                    continue;
-                };
-                if grid.stripe_of(tj) != n.stripe {
-                    continue;
+    // Continuation to the end, then the global search once (its solutions are continued in
+    // turn), then to the end again.
+    loop {
+        while !state.frontier.is_empty() {
+            if let Some(limit) = cfg.stop_after
+                && state.nodes.len() >= limit
+            {
+                return Err(Halt::Stopped);
+            }
+            // Attempts grouped by target point (row-major), sources in creation order.
+            let mut groups: BTreeMap<(usize, usize), Vec<Attempt>> = BTreeMap::new();
+            for &k in &state.frontier {
+                let n = &state.nodes[k];
+                for (d, &(di, dj, _)) in DIRECTIONS.iter().enumerate() {
+                    let Some((ti, tj)) = grid.neighbour(n.i, n.j, di, dj) else {
+                        continue;
+                    };
+                    if grid.stripe_of(tj) != n.stripe {
+                        continue;
+                    }
+                    groups.entry((tj, ti)).or_default().push(Attempt {
+                        source: k,
+                        direction: d,
+                    });
                 }
-                groups.entry((tj, ti)).or_default().push(Attempt {
-                    source: k,
-                    direction: d,
-                });
             }
-        }
-        let groups: Vec<((usize, usize), Vec<Attempt>)> = groups.into_iter().collect();
-        let (nodes, at_ref) = (&state.nodes, &at);
-        // Each group depends only on the state at the start of the level: the merge below
-        // is in group order, so the result does not depend on the schedule.
-        let results: Vec<GroupResult> = groups
-            .par_iter()
-            .map(|((tj, ti), attempts)| run_group(&ctx, nodes, at_ref, (*ti, *tj), attempts))
-            .collect();
-        let mut frontier = Vec::new();
-        for r in results {
-            state.stats.add(&r.stats);
-            for (src, f) in r.failures {
-                let fs = &mut state.nodes[src].failures;
-                fs.push(f);
-                fs.sort_by_key(|f| f.direction);
-            }
-            for n in r.nodes {
-                // Folds turned in other groups may land on the same solution: the first wins.
-                let list = at.entry((n.i, n.j)).or_default();
-                if list
-                    .iter()
-                    .any(|&k| close(&state.nodes[k].u, &n.u, cfg.same, &ctx.periods))
-                {
-                    continue;
+            let groups: Vec<((usize, usize), Vec<Attempt>)> = groups.into_iter().collect();
+            let (nodes, at_ref) = (&state.nodes, &at);
+            // Each group depends only on the state at the start of the level: the merge below
+            // is in group order, so the result does not depend on the schedule.
+            let results: Vec<GroupResult> = groups
+                .par_iter()
+                .map(|((tj, ti), attempts)| run_group(&ctx, nodes, at_ref, (*ti, *tj), attempts))
+                .collect();
+            let mut frontier = Vec::new();
+            for r in results {
+                state.stats.add(&r.stats);
+                for (src, f) in r.failures {
+                    let fs = &mut state.nodes[src].failures;
+                    fs.push(f);
+                    fs.sort_by_key(|f| f.direction);
                 }
-                let k = state.nodes.len();
-                list.push(k);
-                frontier.push(k);
-                state.nodes.push(n);
+                for n in r.nodes {
+                    // Folds turned in other groups may land on the same solution: the first wins.
+                    let list = at.entry((n.i, n.j)).or_default();
+                    if list
+                        .iter()
+                        .any(|&k| close(&state.nodes[k].u, &n.u, cfg.same, &ctx.periods))
+                    {
+                        continue;
+                    }
+                    let k = state.nodes.len();
+                    list.push(k);
+                    frontier.push(k);
+                    state.nodes.push(n);
+                }
             }
+            state.frontier = frontier;
+            state.stats.levels += 1;
+            // Done only once the sheets are named, below.
+            observe(state).map_err(Halt::Error)?;
         }
-        state.frontier = frontier;
+        if cfg.global_starts == 0 || state.searched {
+            break;
+        }
+        global_search(&ctx, state, &mut at);
+        state.searched = true;
         state.stats.levels += 1;
-        state.done = state.frontier.is_empty();
         observe(state).map_err(Halt::Error)?;
     }
+    name_sheets(&ctx, state, &at);
     state.done = true;
     Ok(())
+}
+
+/// Below this distance from the reference (in grid spacings) every solution's sheet is
+/// named by its own path back ([`Slice::sheet`]).
+const NEAR_REFERENCE: f64 = 2.0;
+
+/// Name every node's sheet that its creation did not: a solution's sheet is the reference
+/// solution it continues to along the straight path back to the reference (star-shaped: the
+/// path from any point of that path on is the rest of it), so it is the sheet of the solution
+/// it continues to at the grid neighbour best aligned with that path, one step nearer the
+/// reference. Nodes are named shell by shell outwards (shells half a spacing wide; the best
+/// aligned of the eight neighbours is at least 0.67 spacings nearer beyond two spacings, so
+/// always in an earlier shell). The neighbour's solution is the one the tangent predicts
+/// (within half the predicted change, and unambiguous: the next is twice as far); where there
+/// is none, where it is ambiguous, where the second-best aligned neighbour names another
+/// sheet, and within [`NEAR_REFERENCE`] spacings of the reference, the node's own path back is
+/// followed ([`Slice::sheet`]): at the edges of sheets, where a neighbour's answer could be
+/// another sheet's.
+fn name_sheets<S: Slice>(
+    ctx: &Ctx<S>,
+    state: &mut State,
+    at: &BTreeMap<(usize, usize), Vec<usize>>,
+) {
+    let g = ctx.grid;
+    let [sa, sb] = g.spacing();
+    // The reference's place in grid index units (the slice value 0).
+    let origin = [
+        if sa > 0.0 { -g.axes[0].from / sa } else { 0.0 },
+        if sb > 0.0 { -g.axes[1].from / sb } else { 0.0 },
+    ];
+    let radius = |i: usize, j: usize| (i as f64 - origin[0]).hypot(j as f64 - origin[1]);
+    let shell = |i: usize, j: usize| (radius(i, j) / 0.5).floor() as u64;
+    let mut order: Vec<usize> = (0..state.nodes.len())
+        .filter(|&k| state.nodes[k].sheet.is_none())
+        .collect();
+    order.sort_by_key(|&k| (shell(state.nodes[k].i, state.nodes[k].j), k));
+    // Per sheet, which grid points hold a solution on it (so far).
+    let mut holding: BTreeMap<usize, Vec<bool>> = BTreeMap::new();
+    for n in &state.nodes {
+        if let Some(sh) = n.sheet {
+            holding
+                .entry(sh)
+                .or_insert_with(|| vec![false; g.nx * g.ny])[n.j * g.nx + n.i] = true;
+        }
+    }
+    let mut start = 0;
+    while start < order.len() {
+        let sh = {
+            let n = &state.nodes[order[start]];
+            shell(n.i, n.j)
+        };
+        let end = start
+            + order[start..]
+                .iter()
+                .take_while(|&&k| shell(state.nodes[k].i, state.nodes[k].j) == sh)
+                .count();
+        let nodes = &state.nodes;
+        // Whether the grid points on the straight path from `(i, j)` back to the reference,
+        // from 1.5 spacings on (earlier shells, named already) to within NEAR_REFERENCE of
+        // it, hold a solution on sheet `k`; points outside the grid or the stripe are not
+        // known (so a shard names as the whole run does).
+        let along_path = |i: usize, j: usize, k: usize| -> bool {
+            let Some(points) = holding.get(&k) else {
+                return false;
+            };
+            let r = radius(i, j);
+            let back = [(origin[0] - i as f64) / r, (origin[1] - j as f64) / r];
+            let mut t = 1.5;
+            while t < r - NEAR_REFERENCE {
+                let (a, b) = (
+                    (i as f64 + back[0] * t).round(),
+                    (j as f64 + back[1] * t).round(),
+                );
+                if a >= 0.0 && b >= 0.0 && (a as usize) < g.nx && (b as usize) < g.ny {
+                    let (a, b) = (a as usize, b as usize);
+                    if g.stripe_of(b) == g.stripe_of(j) && !points[b * g.nx + a] {
+                        return false;
+                    }
+                }
+                t += 0.5;
+            }
+            true
+        };
+        let named: Vec<(Option<usize>, bool)> = order[start..end]
+            .par_iter()
+            .map(|&k| {
+                let n = &nodes[k];
+                let follow = || {
+                    (
+                        ctx.slice
+                            .sheet(ctx.value(n.i, n.j), &DVector::from_column_slice(&n.u)),
+                        true,
+                    )
+                };
+                let r = radius(n.i, n.j);
+                if r < NEAR_REFERENCE {
+                    return follow();
+                }
+                // The eight neighbours by alignment with the path back, nearer shells only.
+                let back = [(origin[0] - n.i as f64) / r, (origin[1] - n.j as f64) / r];
+                let mut around: Vec<(f64, (usize, usize))> = Vec::new();
+                for di in -1i64..=1 {
+                    for dj in -1i64..=1 {
+                        if (di, dj) == (0, 0) {
+                            continue;
+                        }
+                        let Some(q) = g.neighbour(n.i, n.j, di, dj) else {
+                            continue;
+                        };
+                        // Within the stripe: a shard has no other (and names as a whole
+                        // run does).
+                        if shell(q.0, q.1) >= sh || g.stripe_of(q.1) != n.stripe {
+                            continue;
+                        }
+                        let cos = (di as f64 * back[0] + dj as f64 * back[1])
+                            / ((di * di + dj * dj) as f64).sqrt();
+                        around.push((cos, q));
+                    }
+                }
+                around.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                let answer = |q: (usize, usize)| -> Option<Option<usize>> {
+                    let [va, vb] = ctx.value(n.i, n.j);
+                    let [wa, wb] = ctx.value(q.0, q.1);
+                    let du: Vec<f64> = n.tangent[0]
+                        .iter()
+                        .zip(&n.tangent[1])
+                        .map(|(x, y)| x * (wa - va) + y * (wb - vb))
+                        .collect();
+                    let predicted: Vec<f64> = n.u.iter().zip(&du).map(|(u, d)| u + d).collect();
+                    let reach = 0.5 * du.iter().map(|d| d * d).sum::<f64>().sqrt() + 1e-6;
+                    let mut near: Vec<(f64, Option<usize>)> = at
+                        .get(&q)?
+                        .iter()
+                        .map(|&m| {
+                            (
+                                distance(&nodes[m].u, &predicted, &ctx.periods),
+                                nodes[m].sheet,
+                            )
+                        })
+                        .collect();
+                    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    let first = near.first().filter(|f| f.0 <= reach)?;
+                    if near.get(1).is_some_and(|s| s.0 < 2.0 * first.0) {
+                        return None;
+                    }
+                    Some(first.1)
+                };
+                // The neighbours within 45° of the path back (the best always is), in order
+                // of alignment: the first that has the predicted solution names the sheet,
+                // unless another of them names another.
+                let answers: Vec<Option<usize>> = around
+                    .iter()
+                    .take_while(|(cos, _)| *cos > 0.7)
+                    .filter_map(|&(_, q)| answer(q))
+                    .collect();
+                match answers.split_first() {
+                    Some((first, rest)) if rest.iter().all(|a| a == first) => {
+                        // The sheet's domain is star-shaped about the reference: the grid
+                        // points along the path back must hold it too, or the neighbour's
+                        // answer came around a hole (its shadow) and the node's own path back
+                        // decides.
+                        match first {
+                            Some(k) if !along_path(n.i, n.j, *k) => follow(),
+                            _ => (*first, false),
+                        }
+                    }
+                    _ => follow(),
+                }
+            })
+            .collect();
+        for (&k, (sheet, followed)) in order[start..end].iter().zip(named) {
+            let n = &mut state.nodes[k];
+            n.sheet = sheet;
+            if let Some(sh) = sheet {
+                holding
+                    .entry(sh)
+                    .or_insert_with(|| vec![false; g.nx * g.ny])[n.j * g.nx + n.i] = true;
+            }
+            state.stats.sheets_followed += u64::from(followed);
+        }
+        start = end;
+    }
+}
+
+/// The global search ([`Slice::search`]) at the nodes of the search lattice in this run's
+/// stripes ([`Grid::search_lines`] along each axis; a stripe with no lattice row is searched
+/// on its seed's row). Every solution it adds is polished by the explorer's Newton, which
+/// gives the tangents, and joins the frontier: continuation spreads it over its sheet. The
+/// lattice depends on the grid alone and the search on the point alone, so what a sheet
+/// covers does not hang on reaching it by continuation from the reference inside the window.
+fn global_search<S: Slice>(
+    ctx: &Ctx<S>,
+    state: &mut State,
+    at: &mut BTreeMap<(usize, usize), Vec<usize>>,
+) {
+    let g = ctx.grid;
+    let cols = Grid::search_lines(g.nx, ctx.cfg.global_nodes);
+    let mut rows: Vec<usize> = Grid::search_lines(g.ny, ctx.cfg.global_nodes)
+        .into_iter()
+        .filter(|&j| state.stripes.contains(&g.stripe_of(j)))
+        .collect();
+    for &k in &state.stripes {
+        if !rows.iter().any(|&j| g.stripe_of(j) == k) {
+            rows.push(g.seed_point(k).1);
+        }
+    }
+    rows.sort_unstable();
+    rows.dedup();
+    let targets: Vec<(usize, usize)> = rows
+        .iter()
+        .flat_map(|&j| cols.iter().map(move |&i| (i, j)))
+        .collect();
+    let (nodes, known_at) = (&state.nodes, &*at);
+    let results: Vec<(Vec<Node>, Stats)> = targets
+        .par_iter()
+        .map(|&(i, j)| {
+            let mut st = Stats {
+                searched: 1,
+                ..Stats::default()
+            };
+            let value = ctx.value(i, j);
+            let known: Vec<DVector<f64>> = known_at
+                .get(&(i, j))
+                .map(|v| {
+                    v.iter()
+                        .map(|&k| DVector::from_column_slice(&nodes[k].u))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let p = ctx.slice.parameters(value);
+            let (found, evaluations) = ctx.slice.search(value, &known, ctx.cfg.global_starts);
+            st.search_evaluations += evaluations;
+            let mut out = Vec::new();
+            for super::Sheeted { u, sheet } in found {
+                if let Ok(r) = newton(ctx.slice, &p, u, ctx.cfg, &mut st)
+                    && let Ok(n) = make_node(ctx, i, j, &r, sheet)
+                {
+                    out.push(n);
+                }
+            }
+            (out, st)
+        })
+        .collect();
+    for (found, st) in results {
+        state.stats.add(&st);
+        for n in found {
+            let list = at.entry((n.i, n.j)).or_default();
+            if list
+                .iter()
+                .any(|&k| close(&state.nodes[k].u, &n.u, ctx.cfg.same, &ctx.periods))
+            {
+                continue;
+            }
+            state.stats.search_found += 1;
+            let k = state.nodes.len();
+            list.push(k);
+            state.frontier.push(k);
+            state.nodes.push(n);
+        }
+    }
 }
 
 /// The quadratic predictor of the whole step from `src` to `(ti, tj)` through the solution
@@ -1021,7 +1334,7 @@ fn run_group<S: Slice>(
                 if known.iter().any(|n| same(n)) || found.iter().any(same) {
                     continue;
                 }
-                match make_node(ctx, ti, tj, &r) {
+                match make_node(ctx, ti, tj, &r, None) {
                     Ok(n) => found.push(n),
                     Err(mut f) => {
                         f.direction = Some(a.direction);
@@ -1062,7 +1375,7 @@ fn run_group<S: Slice>(
                         let fresh = !(at_target
                             && (known.iter().any(known_here)
                                 || found.iter().any(|n| known_here(&n))));
-                        if fresh && let Ok(n) = make_node(ctx, i, j, &r) {
+                        if fresh && let Ok(n) = make_node(ctx, i, j, &r, None) {
                             found.push(n);
                         }
                     }

@@ -220,6 +220,21 @@ impl Grid {
         [s(&self.axes[0], self.nx), s(&self.axes[1], self.ny)]
     }
 
+    /// The grid lines of the global search's lattice along an axis of `n` points: every
+    /// `f`-th with `f = ceil((n - 1) / (most - 1))`, and the last, so at most `most + 1`
+    /// (for `most >= 2`); every line for `n <= most`.
+    pub fn search_lines(n: usize, most: usize) -> Vec<usize> {
+        if n <= most.max(1) {
+            return (0..n).collect();
+        }
+        let f = (n - 1).div_ceil(most.max(2) - 1);
+        let mut lines: Vec<usize> = (0..n).step_by(f).collect();
+        if lines.last() != Some(&(n - 1)) {
+            lines.push(n - 1);
+        }
+        lines
+    }
+
     /// The stripe of row `j`: contiguous bands of rows.
     pub fn stripe_of(&self, j: usize) -> usize {
         j * self.stripes / self.ny
@@ -320,6 +335,25 @@ pub trait Slice: Sync {
     fn edge(&self, _p: &DVector<f64>, _u: &DVector<f64>) -> Option<(Boundary, String)> {
         None
     }
+    /// The global search at slice value `value`: solutions there besides `known` (the
+    /// explorer's, which it must not return again), each with its sheet, from at most `starts`
+    /// seeded starts, and the map evaluations that took. It must depend on the slice value and
+    /// `known` alone (never on a window or a grid). Default: none, so the explorer only
+    /// continues.
+    fn search(
+        &self,
+        _value: [f64; 2],
+        _known: &[DVector<f64>],
+        _starts: usize,
+    ) -> (Vec<Sheeted>, u64) {
+        (Vec::new(), 0)
+    }
+    /// The sheet of the solution `u` at slice value `value`: 1 for the reference's own, 2 and
+    /// on for the reference point's other solutions, `None` when it cannot be named. Default:
+    /// `None`.
+    fn sheet(&self, _value: [f64; 2], _u: &DVector<f64>) -> Option<usize> {
+        None
+    }
 }
 
 /// A margin below this fraction of its natural scale at the last solution names the edge.
@@ -366,6 +400,12 @@ pub struct ExploreConfig {
     /// With more than one stripe, seed every stripe from a coarse map of the whole slice
     /// (rather than by continuation from the reference alone).
     pub coarse_seeds: bool,
+    /// The global search ([`Slice::search`]) once continuation has run out: seeded starts per
+    /// node of the search lattice (0: no global search, continuation alone).
+    pub global_starts: usize,
+    /// The search lattice: at most this many nodes along each axis, every `f`-th grid line
+    /// and the last ([`Grid::search_lines`]).
+    pub global_nodes: usize,
     /// Test hook: stop at the first level boundary with at least this many solutions.
     pub stop_after: Option<usize>,
 }
@@ -389,14 +429,21 @@ impl Default for ExploreConfig {
             arc_max: 1.0,
             arc_steps: 100,
             coarse_seeds: true,
+            global_starts: 8,
+            global_nodes: 5,
             stop_after: None,
         }
     }
 }
 
+pub use solutions::Sheeted;
+
 /// A deadbeat problem's target map on a slice of initial apexes.
 pub struct SlipSlice {
     pub map: TargetMap,
+    /// The sheets' names (`solutions::reference_sheets`), found when first needed: the
+    /// reference apex's own search takes a tenth of a second.
+    sheets: std::sync::OnceLock<Vec<DVector<f64>>>,
     /// The apex deltas (`x, xd, y, yd, z`) of a unit step along each axis: unit vectors of
     /// two apex components for a map (`new`), any two directions for `along`.
     dirs: [[f64; 5]; 2],
@@ -419,7 +466,11 @@ impl SlipSlice {
         let mut dirs = [[0.0; 5]; 2];
         dirs[0][axes[0]] = 1.0;
         dirs[1][axes[1]] = 1.0;
-        Ok(SlipSlice { map, dirs })
+        Ok(SlipSlice {
+            map,
+            dirs,
+            sheets: std::sync::OnceLock::new(),
+        })
     }
 
     /// The plane through the reference apex spanned by two apex deltas (`solve --all`: the
@@ -431,6 +482,12 @@ impl SlipSlice {
         }
         s.dirs = dirs;
         Ok(s)
+    }
+
+    /// The reference apex's solutions that name the sheets (`solutions::reference_sheets`).
+    pub fn sheets(&self) -> &[DVector<f64>] {
+        self.sheets
+            .get_or_init(|| solutions::reference_sheets(&self.map))
     }
 
     fn apex(&self, value: [f64; 2]) -> Apex<f64> {
@@ -553,6 +610,19 @@ impl Slice for SlipSlice {
             format!("{} at step {}: {}", e.leave.code(), e.step, e.leave),
         )
     }
+    fn search(
+        &self,
+        value: [f64; 2],
+        known: &[DVector<f64>],
+        starts: usize,
+    ) -> (Vec<Sheeted>, u64) {
+        let (found, evaluations) =
+            solutions::search_at(&self.map, self.sheets(), &self.apex(value), known, starts);
+        (found, evaluations as u64)
+    }
+    fn sheet(&self, value: [f64; 2], u: &DVector<f64>) -> Option<usize> {
+        solutions::sheet_of(&self.map, self.sheets(), &self.apex(value), u)
+    }
     fn edge(&self, p: &DVector<f64>, u: &DVector<f64>) -> Option<(Boundary, String)> {
         let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
         let slip = &self.map.slip;
@@ -628,6 +698,7 @@ struct NodeFile {
     controls: Vec<u64>,
     one_step_distance: u64,
     failures: Vec<FailureFile>,
+    sheet: Option<usize>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -659,13 +730,15 @@ struct StateFile {
     nodes: Vec<NodeFile>,
     frontier: Vec<usize>,
     stats: Stats,
+    searched: bool,
     done: bool,
     /// CRC-32 of the rest (`checkpoint`), so a damaged file is refused.
     checksum: String,
 }
 
-/// Schema 2 added the checksum.
-const STATE_SCHEMA: u32 = 2;
+/// Schema 2 added the checksum; 3 the sheets and the global search (a map of schema 2 was
+/// explored by continuation alone: another map).
+const STATE_SCHEMA: u32 = 3;
 const STATE_KIND: &str = "slipc-domain-state";
 
 fn bits(v: &[f64]) -> Vec<u64> {
@@ -739,10 +812,12 @@ pub fn state_to_bytes(identity: &Identity, s: &State) -> Vec<u8> {
                 controls: bits(&n.controls),
                 one_step_distance: n.one_step_distance.to_bits(),
                 failures: n.failures.iter().map(failure_file).collect(),
+                sheet: n.sheet,
             })
             .collect(),
         frontier: s.frontier.clone(),
         stats: s.stats,
+        searched: s.searched,
         done: s.done,
         checksum: String::new(),
     };
@@ -784,6 +859,7 @@ pub fn state_from_bytes(bytes: &[u8]) -> Result<(Identity, State), DomainError> 
             controls: floats(&n.controls),
             one_step_distance: f64::from_bits(n.one_step_distance),
             failures: n.failures.into_iter().map(failure_of).collect(),
+            sheet: n.sheet,
         })
         .collect();
     if nodes.iter().any(|n| n.i >= grid.nx || n.j >= grid.ny)
@@ -816,6 +892,7 @@ pub fn state_from_bytes(bytes: &[u8]) -> Result<(Identity, State), DomainError> 
         nodes,
         frontier: f.frontier,
         stats: f.stats,
+        searched: f.searched,
         done: f.done,
     };
     checkpoint::validate(&f.identity, &state)?;
@@ -897,6 +974,7 @@ pub fn merge(parts: Vec<(Identity, State)>) -> Result<(Identity, State), DomainE
             nodes,
             frontier: Vec::new(),
             stats,
+            searched: true,
             done: true,
         },
     ))

@@ -39,6 +39,10 @@ pub struct FailureOut {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct SolutionOut {
+    /// The sheet: 1 the reference's own (continued from the reference controls), 2 and on
+    /// the reference apex's other solutions by one-step distance, `null` where no path back to
+    /// the reference apex names one (`domain::solutions::sheet_of`).
+    pub sheet: Option<usize>,
     /// Per step, `{"theta","phi","kc","kd"}` (SI, radians) for the SLIP.
     pub controls: Vec<Map<String, Value>>,
     pub one_step_distance: f64,
@@ -51,8 +55,9 @@ pub struct PointOut {
     pub j: usize,
     pub value: [f64; 2],
     pub solutions: Vec<SolutionOut>,
-    /// The failure class at the edge: the first failed direction (solutions in order, then
-    /// `+a, -a, +b, -b`) towards a point outside the domain.
+    /// The failure class at an edge: the first failed direction (solutions in order, then
+    /// `+a, -a, +b, -b`) towards a point with no solution on the same sheet (the edge of that
+    /// sheet's law, whether or not another sheet covers the neighbour).
     pub boundary: Option<&'static str>,
     pub boundary_detail: Option<String>,
     pub multiple: bool,
@@ -74,6 +79,9 @@ pub struct SummaryOut {
     pub solutions: usize,
     pub multiple: usize,
     pub max_one_step_distance: f64,
+    /// Per sheet (1 the reference's own; `null` unnamed), the points with a solution on it
+    /// and its solutions, by sheet.
+    pub sheets: Vec<SheetOut>,
     /// Edge points by class.
     pub boundaries: BTreeMap<&'static str, usize>,
     /// Failed directions of every solution by class (also those towards points that another
@@ -81,6 +89,14 @@ pub struct SummaryOut {
     pub failed_directions: BTreeMap<&'static str, usize>,
     pub newton_iterations_per_solution: f64,
     pub stats: Stats,
+}
+
+/// One sheet's extent on the map.
+#[derive(Debug, Clone, Serialize)]
+pub struct SheetOut {
+    pub sheet: Option<usize>,
+    pub points: usize,
+    pub solutions: usize,
 }
 
 /// The whole map (the `--json` document without `schema`).
@@ -136,9 +152,31 @@ pub fn report(identity: &Identity, state: &State) -> Report {
         Boundary::ALL.iter().map(|b| (b.code(), 0)).collect();
     let mut max_d: f64 = 0.0;
     let [ca, cb] = g.coordinates();
+    let mut sheets: BTreeMap<usize, (usize, usize)> = BTreeMap::new();
     for (j, &vb) in cb.iter().enumerate() {
         for (i, &va) in ca.iter().enumerate() {
-            let ks = at.get(&(j, i)).map(Vec::as_slice).unwrap_or(&[]);
+            // A point's solutions by sheet (unnamed last), then one-step distance: the same
+            // order in every map that holds the point.
+            let mut ks: Vec<usize> = at.get(&(j, i)).cloned().unwrap_or_default();
+            let order = |k: &usize| {
+                let n = &state.nodes[*k];
+                (n.sheet.unwrap_or(usize::MAX), n.one_step_distance)
+            };
+            ks.sort_by(|a, b| {
+                let (x, y) = (order(a), order(b));
+                x.0.cmp(&y.0).then(x.1.total_cmp(&y.1))
+            });
+            let mut seen: Vec<usize> = Vec::new();
+            for &k in &ks {
+                let key = state.nodes[k].sheet.unwrap_or(usize::MAX);
+                let e = sheets.entry(key).or_default();
+                e.1 += 1;
+                if !seen.contains(&key) {
+                    seen.push(key);
+                    e.0 += 1;
+                }
+            }
+            let ks = ks.as_slice();
             let mut solutions = Vec::with_capacity(ks.len());
             let mut boundary = None;
             for &k in ks {
@@ -152,13 +190,18 @@ pub fn report(identity: &Identity, state: &State) -> Report {
                         .direction
                         .and_then(|d| DIRECTIONS.get(d))
                         .and_then(|&(di, dj, _)| g.neighbour(i, j, di, dj));
+                    // An edge of this solution's sheet: the neighbour has no solution on it
+                    // (other sheets may cover it: each sheet's law ends where it ends).
                     if let Some((ti, tj)) = outside
-                        && !at.contains_key(&(tj, ti))
+                        && !at
+                            .get(&(tj, ti))
+                            .is_some_and(|v| v.iter().any(|&m| state.nodes[m].sheet == n.sheet))
                     {
                         boundary = Some(f);
                     }
                 }
                 solutions.push(SolutionOut {
+                    sheet: n.sheet,
                     controls: n
                         .controls
                         .chunks(per)
@@ -205,6 +248,14 @@ pub fn report(identity: &Identity, state: &State) -> Report {
         solutions,
         multiple: points.iter().filter(|p| p.multiple).count(),
         max_one_step_distance: max_d,
+        sheets: sheets
+            .into_iter()
+            .map(|(k, (points, solutions))| SheetOut {
+                sheet: (k != usize::MAX).then_some(k),
+                points,
+                solutions,
+            })
+            .collect(),
         boundaries,
         newton_iterations_per_solution: if solutions > 0 {
             state.stats.newton_iterations as f64 / solutions as f64
@@ -323,6 +374,21 @@ pub fn summary_text(r: &Report) -> String {
         "  one-step distance:       up to {:.4e}",
         m.max_one_step_distance
     );
+    let sh: Vec<String> = m
+        .sheets
+        .iter()
+        .map(|x| {
+            let name = match x.sheet {
+                Some(1) => "1 (the reference's)".to_string(),
+                Some(k) => k.to_string(),
+                None => "unnamed".to_string(),
+            };
+            format!("{name} {}", points(x.points))
+        })
+        .collect();
+    if !sh.is_empty() {
+        let _ = writeln!(s, "  points by sheet:         {}", sh.join(", "));
+    }
     let b: Vec<String> = m
         .boundaries
         .iter()
@@ -364,6 +430,13 @@ pub fn summary_text(r: &Report) -> String {
         st.residuals,
         st.levels
     );
+    if st.searched > 0 {
+        let _ = writeln!(
+            s,
+            "  global search: {} lattice points, {} solutions added ({} evaluations)",
+            st.searched, st.search_found, st.search_evaluations
+        );
+    }
     s
 }
 
@@ -382,6 +455,7 @@ pub fn csv_bytes(
         with_unit(&r.axes[1].name, unit(&r.axes[1].name)),
         "solution".into(),
         "solutions".into(),
+        "sheet".into(),
         "one_step_distance".into(),
     ];
     for k in 0..steps {
@@ -410,7 +484,7 @@ pub fn csv_bytes(
         ];
         if p.solutions.is_empty() {
             let mut row: Vec<String> = base.to_vec();
-            row.extend(["".into(), "0".into(), "".into()]);
+            row.extend(["".into(), "0".into(), "".into(), "".into()]);
             row.extend(std::iter::repeat_n(String::new(), width));
             row.extend(tail.iter().cloned());
             w.write_record(&row).map_err(err)?;
@@ -420,6 +494,7 @@ pub fn csv_bytes(
             row.extend([
                 k.to_string(),
                 p.solutions.len().to_string(),
+                s.sheet.map(|k| k.to_string()).unwrap_or_default(),
                 format!("{:?}", s.one_step_distance),
             ]);
             let mut vals: Vec<String> = s
@@ -478,7 +553,15 @@ pub fn green(d: f64, max: f64) -> RGBColor {
 /// Figure size in pixels.
 pub const FIGURE: (u32, u32) = (860, 700);
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<(), String> {
+/// The sheets a figure draws: `None` every one, else those listed (`None` in the list: the
+/// unnamed).
+pub type Sheets<'a> = Option<&'a [Option<usize>]>;
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    r: &Report,
+    sheets: Sheets,
+) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
     let (main, bar) = root.split_horizontally(FIGURE.0 - 140);
@@ -499,13 +582,23 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<
             format!("Δ{} [{u}]", a.name)
         }
     };
+    let drawn = match sheets {
+        None => String::new(),
+        Some(k) => {
+            let names: Vec<String> = k
+                .iter()
+                .map(|s| s.map_or("unnamed".into(), |n| n.to_string()))
+                .collect();
+            format!("; sheets {}", names.join(", "))
+        }
+    };
     let mut chart = ChartBuilder::on(&main)
         .caption(
             // The cross is named in the caption: a label in the plot would cover the data (the
             // tongue of Fig. 7 runs through the reference).
             format!(
-                "domain of the deadbeat control law {} (\u{d7} the reference)",
-                r.problem
+                "domain of the deadbeat control law {} (\u{d7} the reference{drawn})",
+                r.problem,
             ),
             (FAMILY, 20),
         )
@@ -544,16 +637,24 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<
         .axis_desc_style((FAMILY, 16))
         .draw()
         .map_err(e)?;
-    let max = r.summary.max_one_step_distance;
+    // The sheets drawn (every one by default; Fig. 7 is the tongue and the annulus, sheets 1
+    // and 3 of E1), green by one-step distance on the scale of those drawn.
+    let greens = |s: &&SolutionOut| sheets.is_none_or(|k| k.contains(&s.sheet));
+    let max = r
+        .points
+        .iter()
+        .flat_map(|p| p.solutions.iter().filter(greens))
+        .map(|s| s.one_step_distance)
+        .fold(0.0, f64::max);
     chart
         .draw_series(r.points.iter().filter_map(|p| {
             // Where several solutions exist, the one closest to one-step correction is shown
             // (the bright tongue over the dark annulus of Fig. 7).
-            let d = p
-                .solutions
-                .iter()
-                .map(|s| s.one_step_distance)
-                .min_by(|a, b| a.total_cmp(b))?;
+            let nearest = |it: &mut dyn Iterator<Item = &SolutionOut>| {
+                it.map(|s| s.one_step_distance)
+                    .min_by(|a, b| a.total_cmp(b))
+            };
+            let d = nearest(&mut p.solutions.iter().filter(greens))?;
             let [a, b] = p.value;
             Some(Rectangle::new(
                 [(a - hx, b - hy), (a + hx, b + hy)],
@@ -598,24 +699,25 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, r: &Report) -> Result<
 }
 
 /// Write the figure as SVG.
-pub fn write_svg(r: &Report, path: &Path) -> Result<(), DomainError> {
+pub fn write_svg(r: &Report, sheets: Sheets, path: &Path) -> Result<(), DomainError> {
     crate::plot::init();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, FIGURE).into_drawing_area();
-        draw(root, r).map_err(|m| DomainError::State(format!("svg: {m}")))?;
+        draw(root, r, sheets).map_err(|m| DomainError::State(format!("svg: {m}")))?;
     }
     write_atomically(path, svg.as_bytes())
         .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Write the figure as PNG: drawn into an RGB buffer, encoded, then written atomically.
-pub fn write_png(r: &Report, path: &Path) -> Result<(), DomainError> {
+pub fn write_png(r: &Report, sheets: Sheets, path: &Path) -> Result<(), DomainError> {
     crate::plot::init();
     let mut rgb = vec![255u8; (FIGURE.0 * FIGURE.1 * 3) as usize];
     draw(
         BitMapBackend::with_buffer(&mut rgb, FIGURE).into_drawing_area(),
         r,
+        sheets,
     )
     .map_err(|m| DomainError::State(format!("png: {m}")))?;
     let bytes = crate::plot::png_bytes(path, &rgb, FIGURE)

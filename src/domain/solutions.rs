@@ -29,7 +29,7 @@ use crate::deadbeat::law::{self, Solution, SolveFailure};
 use crate::lower::TargetMap;
 use crate::model::{Apex, Chart};
 use crate::solve::deflation::{self, DeflationConfig, DeflationStats, SolutionSpace};
-use crate::solve::{ContinuationStats, ParametrisedMap};
+use crate::solve::{ContinuationConfig, ContinuationStats, ParametrisedMap};
 
 /// The search region, in words (documents carry it): roots outside it are not reported.
 pub const REGION: &str =
@@ -74,6 +74,11 @@ pub struct Found {
     pub parity: i8,
     /// What the search started from: `straight`, `reference`, `guess K` or `start K`.
     pub found_by: String,
+    /// The sheet ([`sheet_of`]): 1 is the reference's own (the branch continued from the
+    /// reference controls: Fig. 7's bright tongue), 2 and on the reference apex's other
+    /// solutions by one-step distance; `None` where no path back to the reference apex ends
+    /// on one of them.
+    pub sheet: Option<usize>,
     #[serde(flatten)]
     pub solution: Solution,
 }
@@ -330,17 +335,152 @@ pub fn reference_solutions(map: &TargetMap, cfg: &AllConfig) -> Vec<DVector<f64>
 /// other apex's search.
 pub const REFERENCE_STARTS: usize = 4;
 
+/// The sheets of a law, named by the reference apex's solutions: the reference controls
+/// first (sheet 1, the branch `slipc solve` continues: Fig. 7's bright tongue), then the
+/// reference apex's other solutions ([`reference_solutions`] with the default starts, so the
+/// numbering never depends on a request's `--starts`) by one-step distance. A solution's sheet
+/// is the one it continues to on the way back to the reference apex ([`sheet_of`]).
+pub fn reference_sheets(map: &TargetMap) -> Vec<DVector<f64>> {
+    let x0 = map.reference_apexes[0];
+    let mut others: Vec<(f64, DVector<f64>)> = reference_solutions(map, &AllConfig::default())
+        .into_iter()
+        .map(|u| {
+            let d = map
+                .values(&x0, &u)
+                .ok()
+                .and_then(|(_, a)| a.get(1).map(|a| a.distance(&map.reference_apexes[1])))
+                .filter(|d| d.is_finite())
+                .unwrap_or(f64::INFINITY);
+            (d, u)
+        })
+        .collect();
+    // By distance, then by the unknowns: a total order on what the search found.
+    others.sort_by(|a, b| {
+        a.0.total_cmp(&b.0).then_with(|| {
+            a.1.iter()
+                .zip(b.1.iter())
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+    });
+    std::iter::once(map.reference_unknowns.clone())
+        .chain(others.into_iter().map(|(_, u)| u))
+        .collect()
+}
+
+/// The sheet (1-based, into `sheets` from [`reference_sheets`]) of the solution `u` at the
+/// initial apex `x0`: the reference apex's solution that `u` continues to along the straight
+/// path back to the reference apex. So sheet `k` is star-shaped about the reference: it is
+/// where reference solution `k` continues to along the straight path, as `slipc solve`
+/// continues sheet 1 (the paper's bright tongue is sheet 1). `None` when the path back folds,
+/// leaves the model's domain or ends at a solution the reference's search did not find.
+pub fn sheet_of(
+    map: &TargetMap,
+    sheets: &[DVector<f64>],
+    x0: &Apex<f64>,
+    u: &DVector<f64>,
+) -> Option<usize> {
+    let x_ref = map.reference_apexes[0];
+    let p = map.parameters(x0);
+    let space = Unknowns::new(map);
+    let periods = space.periods();
+    let config = ContinuationConfig {
+        min_increment: law::config(map).min_increment.max(SHEET_INCREMENT),
+        ..law::config(map)
+    };
+    let name = |v: &DVector<f64>| {
+        sheets
+            .iter()
+            .position(|r| deflation::distance(&space, &periods, v, r) <= SAME_SHEET)
+            .map(|k| k + 1)
+    };
+    if *x0 == x_ref {
+        return name(u);
+    }
+    law::solve_from(map, &p, u, &x_ref, &config)
+        .ok()
+        .and_then(|s| name(&s.unknowns))
+}
+
+/// The path back to the reference is given up where its continuation's increment falls below
+/// this fraction of the path (`solve` goes on to 1e-6): a fold or an edge of the model's
+/// domain on the way has been met by then, and a failed path costs a twentieth as much.
+pub const SHEET_INCREMENT: f64 = 1e-3;
+
+/// Two solutions at the reference apex closer than this (max-norm of the scaled unknowns,
+/// modulo periods and images) are the same sheet: Newton meets its tolerance far inside it.
+const SAME_SHEET: f64 = 1e-6;
+
+/// A new solution found by [`search_at`], with its sheet.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sheeted {
+    /// Scaled unknowns, in the canonical writing ([`Unknowns::canonical`]).
+    pub u: DVector<f64>,
+    /// 1-based into the sheets of [`reference_sheets`]; `None`: no path back reaches one.
+    pub sheet: Option<usize>,
+}
+
+/// The domain explorer's global search at the initial apex `x0`: the solutions there besides
+/// the `known` ones (the explorer's, by continuation), from each sheet's reference solution
+/// continued along the straight path to `x0` and from deflated Newton at `starts` seeded
+/// starts ([`starts`]), the known ones deflated. The same apex gets the same answer in every
+/// map that searches there: the guesses depend on the problem and the apex alone, besides the
+/// known solutions, which only deflate. Also the deflation's evaluations of the map.
+pub fn search_at(
+    map: &TargetMap,
+    sheets: &[DVector<f64>],
+    x0: &Apex<f64>,
+    known: &[DVector<f64>],
+    starts_count: usize,
+) -> (Vec<Sheeted>, usize) {
+    let config = law::config(map);
+    let space = Unknowns::new(map);
+    let p = map.parameters(x0);
+    let p_ref = map.reference_parameters();
+    let mut guesses: Vec<DVector<f64>> = known.to_vec();
+    let mut guess_sheet: Vec<Option<usize>> = vec![None; known.len()];
+    for (k, r) in sheets.iter().enumerate() {
+        if let Ok(s) = law::solve_from(map, &p_ref, r, x0, &config) {
+            guesses.push(s.unknowns);
+            guess_sheet.push(Some(k + 1));
+        }
+    }
+    let seeded = starts(map, x0, starts_count);
+    let deflation = DeflationConfig {
+        newton: config.newton,
+        max_evaluations: EVALUATIONS_PER_GUESS * (guesses.len() + seeded.len()),
+        ..DeflationConfig::default()
+    };
+    let (roots, stats) = deflation::deflated_roots(map, &space, &p, &guesses, &seeded, &deflation);
+    let found = roots
+        .into_iter()
+        .filter(|r| r.found_from >= known.len() || r.deflated)
+        .map(|r| {
+            let u = space.canonical(&r.u);
+            let sheet = match guess_sheet.get(r.found_from) {
+                Some(Some(k)) if !r.deflated => Some(*k),
+                _ => sheet_of(map, sheets, x0, &u),
+            };
+            Sheeted { u, sheet }
+        })
+        .collect();
+    (found, stats.evaluations)
+}
+
 /// Every solution of `map`'s law at the initial apex `x0` that the search finds: the straight
-/// path's, the reference apex's other solutions (`reference`, from [`reference_solutions`])
-/// continued along the same straight path, the reference controls, the `guesses` (unknowns
-/// near solutions, e.g. at neighbouring apexes), then deflation from the seeded starts.
+/// path's, the reference apex's other solutions (`sheets` after the first, from
+/// [`reference_sheets`]) continued along the same straight path, the reference controls, the
+/// `guesses` (unknowns near solutions, e.g. at neighbouring apexes), then deflation from the
+/// seeded starts. Each is named by its sheet.
 pub fn all_solutions(
     map: &TargetMap,
     x0: &Apex<f64>,
-    reference: &[DVector<f64>],
+    sheets: &[DVector<f64>],
     guesses: &[DVector<f64>],
     cfg: &AllConfig,
 ) -> AllSolutions {
+    let reference = sheets.get(1..).unwrap_or(&[]);
     let config = law::config(map);
     let straight = law::solve(map, x0, &config);
     let space = Unknowns::new(map);
@@ -424,9 +564,17 @@ pub fn all_solutions(
             let parity = map
                 .linearise(&p, &space.canonical(&root.u))
                 .map_or(0, |lin| det_sign(&lin.f_u) * reference_sign);
+            let sheet = if is_straight {
+                // Continued from the reference controls along the straight path: sheet 1 by
+                // construction (the path back is the same path).
+                Some(1)
+            } else {
+                sheet_of(map, sheets, x0, &space.canonical(&root.u))
+            };
             Found {
                 straight: is_straight,
                 parity,
+                sheet,
                 found_by: match (labels.get(from), root.deflated) {
                     (Some(l), false) => l.clone(),
                     (Some(l), true) => format!("deflation from {l}"),

@@ -335,8 +335,8 @@ class Solution(_Document):
 
 class AllSolutions(_Document):
     """``slipc solve --all``: every distinct solution the search found at one apex.
-    ``solutions`` is a list of :class:`Solution` (each with its ``straight``, ``parity`` and
-    ``found_by`` in ``to_dict()``), ``search`` what the search did (region, starts,
+    ``solutions`` is a list of :class:`Solution` (each with its ``straight``, ``sheet``,
+    ``parity`` and ``found_by`` in ``to_dict()``), ``search`` what the search did (region, starts,
     evaluations, ``exhausted``), ``straight_error`` the straight path's failure or ``None``."""
 
     __slots__ = ()
@@ -356,6 +356,12 @@ class AllSolutions(_Document):
     def parities(self) -> List[int]:
         """Each solution's sheet parity (the sign of det dF/dU against the reference's)."""
         return [s["parity"] for s in self._doc["solutions"]]
+
+    @property
+    def sheets(self) -> List[Optional[int]]:
+        """Each solution's sheet: 1 the reference's own (``slipc solve``'s), 2 and on the
+        reference apex's other solutions its straight path back ends at; ``None`` unnamed."""
+        return [s["sheet"] for s in self._doc["solutions"]]
 
     @property
     def one_step_distances(self) -> np.ndarray:
@@ -419,7 +425,8 @@ class DomainMap:
     """``slipc domain``: the law's domain on a slice. Arrays are (ny, nx), row ``j`` along the
     second axis, ready for ``plt.imshow(a, origin="lower", extent=m.extent)``:
     ``in_domain`` (bool), ``distance`` (one-step distance, the smallest over the point's
-    solutions; NaN outside), ``solutions`` (count), ``controls`` ((ny, nx, N, 4), the first
+    solutions; NaN outside), ``solutions`` (count), ``reference_sheet`` (bool: a solution on
+    sheet 1, the reference's own, which ``slipc solve`` continues), ``controls`` ((ny, nx, N, 4), the first
     solution; NaN outside), ``boundary`` (class code at the edge, index into
     ``boundary_classes``; -1 for none). ``summary`` and ``to_dict()`` are the CLI's JSON."""
 
@@ -429,6 +436,7 @@ class DomainMap:
         self.in_domain: np.ndarray = arrays["in_domain"]
         self.distance: np.ndarray = arrays["distance"]
         self.solutions: np.ndarray = arrays["solutions"]
+        self.reference_sheet: np.ndarray = arrays["reference_sheet"]
         self.controls: np.ndarray = arrays["controls"]
         self.boundary: np.ndarray = arrays["boundary"]
         self.boundary_classes: Tuple[str, ...] = tuple(arrays["boundary_classes"])

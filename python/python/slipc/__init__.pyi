@@ -240,6 +240,8 @@ class AllSolutions:
     @property
     def parities(self) -> List[int]: ...
     @property
+    def sheets(self) -> List[Optional[int]]: ...
+    @property
     def one_step_distances(self) -> npt.NDArray[np.float64]: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
@@ -274,6 +276,7 @@ class DomainMap:
     in_domain: npt.NDArray[np.bool_]
     distance: npt.NDArray[np.float64]
     solutions: npt.NDArray[np.int32]
+    reference_sheet: npt.NDArray[np.bool_]
     controls: npt.NDArray[np.float64]
     boundary: npt.NDArray[np.int8]
     boundary_classes: Tuple[str, ...]
