@@ -177,15 +177,32 @@ fn each_domain_fraction_equals_slipc_domain_for_the_same_synergies() {
         std::fs::write(&path, &written).expect("write");
         let p = path.to_string_lossy().to_string();
         let d = json(&["domain", &p, "--slice", SLICE, "--grid", GRID, "--json"]);
+        // The ranking's domain is the reference's sheet (1); the other sheets are reported
+        // apart.
         let s = &d["summary"];
-        let fraction =
-            s["in_domain"].as_f64().unwrap_or(-1.0) / s["points"].as_f64().unwrap_or(1.0);
+        let points = d["points"].as_array().expect("points");
+        let on = |p: &Value, one: bool| {
+            p["solutions"]
+                .as_array()
+                .is_some_and(|v| v.iter().any(|x| (x["sheet"] == 1) == one))
+        };
+        let n = s["points"].as_f64().unwrap_or(1.0);
+        let fraction = points.iter().filter(|p| on(p, true)).count() as f64 / n;
+        let others = points.iter().filter(|p| on(p, false)).count() as f64 / n;
         assert_eq!(c["domain_fraction"].as_f64(), Some(fraction), "{eqs:?}");
-        assert_eq!(c["multiple"], s["multiple"], "{eqs:?}");
-        assert_eq!(
-            c["max_one_step_distance"], s["max_one_step_distance"],
-            "{eqs:?}"
-        );
+        assert_eq!(c["other_sheets_fraction"].as_f64(), Some(others), "{eqs:?}");
+        let multiple = points
+            .iter()
+            .filter(|p| on(p, true) && p["solutions"].as_array().is_some_and(|v| v.len() > 1))
+            .count();
+        assert_eq!(c["multiple"].as_u64(), Some(multiple as u64), "{eqs:?}");
+        let far = points
+            .iter()
+            .flat_map(|p| p["solutions"].as_array().into_iter().flatten())
+            .filter(|x| x["sheet"] == 1)
+            .filter_map(|x| x["one_step_distance"].as_f64())
+            .reduce(f64::max);
+        assert_eq!(c["max_one_step_distance"].as_f64(), far, "{eqs:?}");
         assert!(
             fraction > 0.0,
             "{eqs:?}: the reference is inside its own domain"

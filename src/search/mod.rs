@@ -112,13 +112,19 @@ pub struct Candidate {
     pub properties: properties::Properties,
     /// A domain map was made (a slice was given and the law exists).
     pub domain_mapped: bool,
-    /// Fraction of the slice's grid points inside the domain (0 without a law or a map).
+    /// Fraction of the slice's grid points where the law has a solution on the reference's
+    /// sheet (sheet 1: continued from the reference controls along the straight path, the
+    /// paper's bright tongue; 0 without a law or a map). The ranking's domain.
     pub domain_fraction: f64,
+    /// Fraction of the grid points with a solution on another sheet (far maneuvers the global
+    /// search finds, reported apart from the ranking's domain).
+    #[serde(default)]
+    pub other_sheets_fraction: f64,
     /// The same as an area of the slice (units of the two axes multiplied, SI).
     pub domain_area: f64,
-    /// Grid points with more than one solution.
+    /// Grid points of the domain where another sheet solves too (the law is not unique).
     pub multiple: usize,
-    /// Largest `‖x_1 − x*_1‖` over the domain (m, m/s).
+    /// Largest `‖x_1 − x*_1‖` over the domain, on sheet 1 (m, m/s).
     pub max_one_step_distance: Option<f64>,
     /// Mean Newton iterations per solution of the domain map.
     pub domain_newton_per_solution: Option<f64>,
@@ -310,6 +316,7 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
         },
         domain_mapped: false,
         domain_fraction: 0.0,
+        other_sheets_fraction: 0.0,
         domain_area: 0.0,
         multiple: 0,
         max_one_step_distance: None,
@@ -361,12 +368,30 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
         let s = &r.summary;
         let g = &d.grid;
         c.domain_mapped = true;
-        c.domain_fraction = s.in_domain as f64 / s.points.max(1) as f64;
+        let on_one = |p: &domain::output::PointOut| p.solutions.iter().any(|x| x.sheet == Some(1));
+        let domain = r.points.iter().filter(|p| on_one(p)).count();
+        let points = s.points.max(1) as f64;
+        c.domain_fraction = domain as f64 / points;
+        c.other_sheets_fraction = r
+            .points
+            .iter()
+            .filter(|p| p.solutions.iter().any(|x| x.sheet != Some(1)))
+            .count() as f64
+            / points;
         c.domain_area = c.domain_fraction
             * (g.axes[0].to - g.axes[0].from).abs()
             * (g.axes[1].to - g.axes[1].from).abs();
-        c.multiple = s.multiple;
-        c.max_one_step_distance = (s.in_domain > 0).then_some(s.max_one_step_distance);
+        c.multiple = r
+            .points
+            .iter()
+            .filter(|p| on_one(p) && p.solutions.len() > 1)
+            .count();
+        c.max_one_step_distance = r
+            .points
+            .iter()
+            .flat_map(|p| p.solutions.iter().filter(|x| x.sheet == Some(1)))
+            .map(|x| x.one_step_distance)
+            .reduce(f64::max);
         c.domain_newton_per_solution =
             (s.solutions > 0).then_some(s.newton_iterations_per_solution);
         let mut distances = vec![None; g.nx * g.ny];
@@ -374,6 +399,7 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
             let best = p
                 .solutions
                 .iter()
+                .filter(|x| x.sheet == Some(1))
                 .map(|x| x.one_step_distance)
                 .filter(|v| v.is_finite())
                 .reduce(f64::min);

@@ -70,7 +70,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
             .map_or("domain", |(_, n)| *n)
     );
     s.push_str(&format!(
-        "{:>4} {:>4}  {:<48} {:>4} {:>6} {:>6} {:>6} {:>5} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+        "{:>4} {:>4}  {:<48} {:>4} {:>6} {:>6} {:>6} {:>5} {:>8} {:>6} {:>6} {:>8} {:>6} {:>6}\n",
         "rank",
         "#",
         "synergies",
@@ -80,6 +80,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
         "energy",
         "steps",
         "domain",
+        "other",
         "multi",
         "max d1",
         "newton",
@@ -89,7 +90,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
     for c in &r.candidates[..rows] {
         let p = &c.properties;
         s.push_str(&format!(
-            "{:>4} {:>4}  {:<48} {:>4} {:>4} {} {:>4} {} {:>4} {} {:>5} {:>8} {:>6} {:>8} {:>6} {:>6}\n",
+            "{:>4} {:>4}  {:<48} {:>4} {:>4} {} {:>4} {} {:>4} {} {:>5} {:>8} {:>6} {:>6} {:>8} {:>6} {:>6}\n",
             c.rank,
             c.index,
             c.synergies.join(", "),
@@ -103,6 +104,11 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
             steps(p),
             if c.domain_mapped {
                 format!("{:.4}", c.domain_fraction)
+            } else {
+                "-".into()
+            },
+            if c.domain_mapped {
+                format!("{:.3}", c.other_sheets_fraction)
             } else {
                 "-".into()
             },
@@ -177,6 +183,7 @@ pub fn csv_bytes(r: &Report, top: Option<usize>) -> Result<Vec<u8>, csv::Error> 
         "correction_steps",
         "sagittal_correction_steps",
         "domain_fraction",
+        "other_sheets_fraction",
         "domain_area",
         "multiple",
         "max_one_step_distance",
@@ -220,6 +227,7 @@ pub fn csv_bytes(r: &Report, top: Option<usize>) -> Result<Vec<u8>, csv::Error> 
                 .map(|h| h.to_string())
                 .unwrap_or_default(),
             c.domain_fraction.to_string(),
+            c.other_sheets_fraction.to_string(),
             c.domain_area.to_string(),
             c.multiple.to_string(),
             o(c.max_one_step_distance),
