@@ -44,7 +44,7 @@ pub struct Node {
     /// The sheet ([`Slice::sheet`]): 1 for the reference's own, 2 and on the reference
     /// point's other solutions, `None` unnamed; set where the solution is known to continue
     /// from a reference solution along the straight path (the seed, the global search's
-    /// continued guesses), else by [`name_sheets`] once the map is explored.
+    /// continued guesses), else by `name_sheets` once the map is explored.
     pub sheet: Option<usize>,
 }
 
