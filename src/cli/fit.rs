@@ -129,6 +129,16 @@ fn prepare(spec: &Path, a: &FitArgs) -> Result<Fitted, Failure> {
 }
 
 pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32, Failure> {
+    // `--out` onto any input (the spec under any alias or hard link, the data, a sigma file,
+    // a compared spec) is refused before anything is read or computed.
+    if let Some(o) = &a.out {
+        let mut inputs: Vec<&Path> = vec![&a.spec];
+        inputs.extend(a.data.as_deref());
+        inputs.extend(a.sigma.as_deref());
+        inputs.extend(a.compare.iter().map(PathBuf::as_path));
+        crate::plot::check_outputs(&inputs, &[("--out", o)])
+            .map_err(|e| Failure::argument(e.to_string()))?;
+    }
     let f = prepare(&a.spec, a)?;
     if let Some(n) = a.synthesize {
         return run_synthesize(a, &f, n as usize, out);
@@ -264,7 +274,7 @@ fn run_synthesize(a: &FitArgs, f: &Fitted, n: usize, out: &mut dyn Write) -> Res
     let csv = data::write(&obs);
     match &a.out {
         Some(p) => crate::plot::write_atomically(p, csv.as_bytes())
-            .map_err(|e| Failure::coded("io", format!("cannot write {}: {e}", p.display()), 2))?,
+            .map_err(|e| Failure::coded("io", format!("cannot write {}: {e}", p.display()), 1))?,
         None => {
             let _ = write!(out, "{csv}");
         }

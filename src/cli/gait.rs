@@ -50,6 +50,10 @@ pub fn run(a: &GaitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32
         .map(SweepArg::parse)
         .transpose()
         .map_err(|e| sweep_failure(&e, None))?;
+    if let Some(csv) = &a.csv {
+        crate::plot::check_outputs(&[&a.spec], &[("--csv", csv)])
+            .map_err(|e| Failure::argument(e.to_string()))?;
+    }
     let l = load::load(&a.spec, &a.set, color() && !a.json)?;
     if let Some(arg) = sweep {
         return run_sweep(a, &l, &arg, out, err);

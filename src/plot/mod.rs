@@ -117,35 +117,58 @@ pub enum OutputClash {
     Outputs { first: String, second: String },
 }
 
-/// A path's identity for comparison: its canonical form, or for a file still to be written
-/// its canonical folder and name (symlinks followed, as [`write_atomically`] follows them).
-fn identity(path: &Path) -> std::path::PathBuf {
+/// A file's identity for comparison. An existing file is its device and inode (so a hard
+/// link, `./spec.slip`, an absolute path and a symlink all name the same file), else for a
+/// file still to be written its canonical folder and name (symlinks followed, as
+/// [`write_atomically`] follows them).
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Identity {
+    #[cfg(unix)]
+    Inode(u64, u64),
+    Path(std::path::PathBuf),
+}
+
+fn identity(path: &Path) -> Identity {
     let target = resolve(path).unwrap_or_else(|_| path.to_path_buf());
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let Ok(m) = std::fs::metadata(&target) {
+            return Identity::Inode(m.dev(), m.ino());
+        }
+    }
     if let Ok(c) = std::fs::canonicalize(&target) {
-        return c;
+        return Identity::Path(c);
     }
     let dir = target
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    match (std::fs::canonicalize(dir), target.file_name()) {
+    Identity::Path(match (std::fs::canonicalize(dir), target.file_name()) {
         (Ok(d), Some(n)) => d.join(n),
         _ => target,
-    }
+    })
 }
 
-/// Refuse outputs that would overwrite an input of the same command (the spec, a checkpoint
-/// or shard being read) or that name one file twice. `outputs` are `(flag, path)`.
+/// Refuse outputs that would overwrite an input of the same command (the spec, a data file,
+/// a checkpoint or shard being read) or that name one file twice. `outputs` are `(flag,
+/// path)`; standard input and output (`-`) are never files here.
 pub fn check_outputs(inputs: &[&Path], outputs: &[(&str, &Path)]) -> Result<(), OutputClash> {
-    let ins: Vec<std::path::PathBuf> = inputs.iter().map(|p| identity(p)).collect();
-    let mut seen: Vec<(String, std::path::PathBuf)> = Vec::new();
+    let is_stdio = |p: &Path| p.as_os_str() == "-";
+    let ins: Vec<(usize, Identity)> = inputs
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !is_stdio(p))
+        .map(|(k, p)| (k, identity(p)))
+        .collect();
+    let mut seen: Vec<(String, Identity)> = Vec::new();
     for (flag, p) in outputs {
         let id = identity(p);
         let shown = format!("{flag} {}", p.display());
-        if let Some(k) = ins.iter().position(|i| *i == id) {
+        if let Some((k, _)) = ins.iter().find(|(_, i)| *i == id) {
             return Err(OutputClash::Input {
                 output: shown,
-                input: inputs[k].display().to_string(),
+                input: inputs[*k].display().to_string(),
             });
         }
         if let Some((first, _)) = seen.iter().find(|(_, q)| *q == id) {
