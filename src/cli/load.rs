@@ -70,11 +70,18 @@ pub fn load(path: &Path, set: &[String], color: bool) -> Result<Loaded, Failure>
     } else {
         path.display().to_string()
     };
+    // At most one byte beyond the parser's limit is read: the parser refuses the rest
+    // (E0107), so a file or pipe of gigabytes costs no memory.
+    let limit = crate::syntax::parse::MAX_SOURCE_BYTES as u64 + 1;
     let read = if stdin {
         let mut b = Vec::new();
-        std::io::Read::read_to_end(&mut std::io::stdin(), &mut b).map(|_| b)
+        std::io::Read::read_to_end(&mut std::io::Read::take(std::io::stdin(), limit), &mut b)
+            .map(|_| b)
     } else {
-        std::fs::read(path)
+        std::fs::File::open(path).and_then(|f| {
+            let mut b = Vec::new();
+            std::io::Read::read_to_end(&mut std::io::Read::take(f, limit), &mut b).map(|_| b)
+        })
     };
     let bytes = read.map_err(|e| Failure::coded("io", format!("cannot read {shown}: {e}"), 2))?;
     let source = match crate::syntax::source_from_bytes(&bytes) {

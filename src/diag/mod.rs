@@ -56,6 +56,9 @@ codes! {
     /// An expression grows too large when its `let` bindings are inlined (more than 10,000
     /// operations): e.g. bindings that each use the previous one twice double at every step.
     ExpansionTooLarge = "E0106",
+    /// The spec is larger than the parser reads (1 MiB, `syntax::parse::MAX_SOURCE_BYTES`):
+    /// refused before it is parsed, so no input can make the parser hold gigabytes.
+    SourceTooLarge = "E0107",
     /// A name is not defined where it is used. The hint suggests the nearest known name.
     UnknownName = "E0201",
     /// A name is defined twice in the same scope (declarations, fields, `let` bindings,
@@ -322,6 +325,14 @@ fn render_one(d: &Diagnostic, source: &str, filename: &str, color: bool) -> Stri
     // Clamp to char boundaries: ariadne indexes bytes and a span must not split a character.
     let start = floor_char_boundary(source, d.span.start.min(source.len()));
     let end = floor_char_boundary(source, d.span.end.min(source.len())).max(start);
+    let line_from = source[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_to = source[start..]
+        .find('\n')
+        .map_or(source.len(), |i| start + i);
+    if line_to - line_from > MAX_SHOWN_LINE || source.len() > crate::syntax::parse::MAX_SOURCE_BYTES
+    {
+        return render_long_line(d, source, filename, start..end);
+    }
     let span = (filename, start..end);
     let config = Config::default()
         .with_color(color)
@@ -355,6 +366,51 @@ fn render_one(d: &Diagnostic, source: &str, filename: &str, color: bool) -> Stri
             )
         }
     }
+}
+
+/// Longest source line a rendered diagnostic shows whole (bytes); a longer one is shown as an
+/// excerpt around the span, so a one-line spec of megabytes is never echoed to the terminal.
+pub const MAX_SHOWN_LINE: usize = 400;
+
+/// The plain form of a diagnostic on a line too long to show: the location, an excerpt of at
+/// most 80 characters each side of the span's start (`…` where cut), and the hint.
+fn render_long_line(d: &Diagnostic, source: &str, filename: &str, span: Span) -> String {
+    let (line, column) = line_column(source, span.start);
+    let line_from = source[..span.start].rfind('\n').map_or(0, |i| i + 1);
+    let line_to = source[span.start..]
+        .find('\n')
+        .map_or(source.len(), |i| span.start + i);
+    let before: String = {
+        let mut cs: Vec<char> = source[line_from..span.start]
+            .chars()
+            .rev()
+            .take(81)
+            .collect();
+        let cut = cs.len() > 80;
+        cs.truncate(80);
+        cs.reverse();
+        let s: String = cs.into_iter().collect();
+        if cut { format!("…{s}") } else { s }
+    };
+    let after: String = {
+        let mut cs: Vec<char> = source[span.start..line_to].chars().take(81).collect();
+        let cut = cs.len() > 80;
+        cs.truncate(80);
+        let s: String = cs.into_iter().collect();
+        if cut { format!("{s}…") } else { s }
+    };
+    let mut out = format!(
+        "[{}] Error: {}\n   ,-[ {filename}:{line}:{column} ] (a line of {} bytes, shown in part)\n   |\n   | {before}{after}\n   | {}^ {}\n",
+        d.code,
+        d.message,
+        line_to - line_from,
+        " ".repeat(before.chars().count()),
+        d.label
+    );
+    if let Some(h) = &d.hint {
+        out.push_str(&format!("   |\n   | Help: {h}\n"));
+    }
+    out
 }
 
 /// Levenshtein distance, for "did you mean" hints.

@@ -16,7 +16,11 @@ pub use parse::{parse, parse_partial};
 use crate::diag::{Code, Diagnostic, Diagnostics};
 
 /// The spec text of a file's bytes, or an `E0104` diagnostic if they are not UTF-8 text.
+/// Bytes beyond the parser's limit are `E0107` (a cut read may end inside a character).
 pub fn source_from_bytes(bytes: &[u8]) -> Result<&str, Diagnostics> {
+    if bytes.len() > parse::MAX_SOURCE_BYTES {
+        return Err(Diagnostics::single(parse::too_large()));
+    }
     std::str::from_utf8(bytes).map_err(|e| {
         let at = e.valid_up_to();
         Diagnostics::single(

@@ -20,6 +20,14 @@ pub const MAX_NESTING: usize = 64;
 /// Deepest expression tree (operators stacked on operators) the parser builds.
 pub const MAX_EXPR_DEPTH: usize = 256;
 
+/// Largest spec the parser reads, in bytes (1 MiB; the specs in `specs/` are about 1 KB).
+/// pest holds about a hundred bytes per input byte before the operation (`E0106`) and depth
+/// (`E0102`) limits apply, so a spec beyond this is refused (`E0107`) before pest sees it.
+pub const MAX_SOURCE_BYTES: usize = 1 << 20;
+
+/// The byte order mark some editors write first; a spec may start with it (it is skipped).
+pub const BOM: char = '\u{feff}';
+
 const TOP_KEYWORDS: [&str; 5] = ["model", "gait", "maneuver", "problem", "let"];
 
 /// Parse a whole spec. Returns every syntax error found (at most one per top-level item).
@@ -36,8 +44,18 @@ pub fn parse(source: &str) -> Result<Ast, Diagnostics> {
 pub fn parse_partial(source: &str) -> (Ast, Vec<Diagnostic>) {
     let mut ast = Ast::default();
     let mut errors = Vec::new();
+    if source.len() > MAX_SOURCE_BYTES {
+        return (ast, vec![too_large()]);
+    }
+    // A byte order mark first is skipped: spans stay offsets into `source`.
+    let skip = if source.starts_with(BOM) {
+        BOM.len_utf8()
+    } else {
+        0
+    };
     if let Some(at) = source
         .char_indices()
+        .skip(usize::from(skip > 0))
         .find(|(_, c)| c.is_control() && !matches!(c, '\n' | '\r' | '\t'))
         .map(|(i, _)| i)
     {
@@ -46,7 +64,8 @@ pub fn parse_partial(source: &str) -> (Ast, Vec<Diagnostic>) {
             .hint("a .slip spec is UTF-8 text; is this the right file?");
         return (ast, vec![d]);
     }
-    for chunk in split_items(source) {
+    for chunk in split_items(&source[skip..]) {
+        let chunk = chunk.start + skip..chunk.end + skip;
         let text = &source[chunk.clone()];
         if let Some(d) = nesting_error(text, chunk.start) {
             errors.push(d);
@@ -78,6 +97,17 @@ pub fn parse_partial(source: &str) -> (Ast, Vec<Diagnostic>) {
         );
     }
     (ast, errors)
+}
+
+/// The `E0107` diagnostic of a spec beyond [`MAX_SOURCE_BYTES`].
+pub fn too_large() -> Diagnostic {
+    Diagnostic::new(
+        Code::SourceTooLarge,
+        0..0,
+        format!("the spec is larger than the limit of {MAX_SOURCE_BYTES} bytes (1 MiB)"),
+    )
+    .label("not parsed")
+    .hint("a spec is a few kilobytes; is this the right file?")
 }
 
 /// Byte ranges of the top-level items. A new item starts at a line whose first word is a
