@@ -6,7 +6,7 @@
 //! Modules: [`text`] (byte offsets ↔ UTF-16 positions), [`analysis`] (the fast pass and the
 //! symbol index), [`docs`] (the prose of hovers), [`features`] (one function per request), [`semantic`] (highlighting from the tree),
 //! [`slow`] (the cancellable gait-and-conditions pass on a worker thread), [`server`] (the
-//! protocol loop). It must not grow a second implementation of anything the library does.
+//! protocol loop), [`transport`] (stdio framing that survives malformed frames). It must not grow a second implementation of anything the library does.
 
 pub mod analysis;
 pub mod docs;
@@ -15,12 +15,13 @@ pub mod semantic;
 pub mod server;
 pub mod slow;
 pub mod text;
+pub mod transport;
 
 pub use server::{ServerError, capabilities, serve};
 
-/// Serve over stdin and stdout until the client exits.
+/// Serve over stdin and stdout until the client exits (framing: [`transport`]).
 pub fn run_stdio() -> Result<(), ServerError> {
-    let (conn, io) = lsp_server::Connection::stdio();
+    let (conn, io) = transport::stdio().map_err(ServerError::Thread)?;
     serve(&conn)?;
     drop(conn);
     io.join()?;

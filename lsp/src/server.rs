@@ -45,7 +45,11 @@ pub enum ServerError {
     #[error("the client's connection is closed")]
     Disconnected,
     #[error("cannot start the worker thread: {0}")]
-    Thread(#[from] std::io::Error),
+    Thread(std::io::Error),
+    #[error("stdio: {0}")]
+    Io(#[from] std::io::Error),
+    #[error("`exit` without `shutdown` first: exit status 1, as the protocol says")]
+    ExitWithoutShutdown,
     #[error("initialize: {0}")]
     Json(#[from] serde_json::Error),
 }
@@ -111,7 +115,7 @@ pub fn serve(conn: &Connection) -> Result<(), ServerError> {
         }),
     };
     conn.initialize_finish(id, serde_json::to_value(result)?)?;
-    let worker = Worker::start()?;
+    let worker = Worker::start().map_err(ServerError::Thread)?;
     let mut s = Server {
         conn,
         docs: HashMap::new(),
@@ -187,8 +191,10 @@ impl Server<'_> {
                 self.send(Message::Response(resp))?;
             }
             Message::Notification(n) => {
+                // `handle_shutdown` reads the `exit` that follows `shutdown`; one that comes
+                // alone is the client's error, exit status 1.
                 if n.method == "exit" {
-                    return Ok(true);
+                    return Err(ServerError::ExitWithoutShutdown);
                 }
                 self.notification(n)?;
             }
