@@ -98,6 +98,11 @@ pub enum Leave {
     },
 
     #[error(
+        "the derivatives of the map stop being finite at this step: the product of the step Jacobians overflows (this many steps amplify a perturbation beyond the range of floating point)"
+    )]
+    DerivativesNotFinite,
+
+    #[error(
         "the schedule switch to {control} is never reached: {reason} ({after:.6} s into the phase before it)"
     )]
     SwitchUnreached {
@@ -151,7 +156,7 @@ impl Leave {
             Leave::NoApex { .. } => "no_apex",
             Leave::Grazing { .. } => "grazing",
             Leave::Inaccurate { .. } => "inaccurate",
-            Leave::NonFinite { .. } => "non_finite",
+            Leave::NonFinite { .. } | Leave::DerivativesNotFinite => "non_finite",
             Leave::SwitchUnreached { .. } => "switch_unreached",
             Leave::SwitchAfterLiftoff { .. } => "switch_after_liftoff",
             Leave::SwitchOutOfOrder { .. } => "switch_out_of_order",

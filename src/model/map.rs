@@ -357,14 +357,29 @@ impl<L: SpringLaw> Slip<L> {
             let s = self
                 .r1_jacobian_with(act, chart, &apexes[j], c.as_ref())
                 .map_err(|e| DomainError { step: j, ..e })?;
+            // A long chain of step Jacobians can overflow: the first step where a derivative
+            // stops being finite is a typed exit, never an inf or NaN handed on.
+            let overflow = DomainError {
+                step: j,
+                leave: Leave::DerivativesNotFinite,
+            };
             for k in 0..j {
                 let block = s.d_apex * d_controls.view((0, m * k), (5, m));
+                if !block.iter().all(|v| v.is_finite()) {
+                    return Err(overflow);
+                }
                 d_controls.view_mut((0, m * k), (5, m)).copy_from(&block);
             }
             d_controls
                 .view_mut((0, m * j), (5, m))
                 .copy_from(&s.d_controls);
             d_apex = s.d_apex * d_apex;
+            if !(d_apex.iter().all(|v| v.is_finite())
+                && s.d_controls.iter().all(|v| v.is_finite())
+                && s.apex.to_array().iter().all(|v| v.is_finite()))
+            {
+                return Err(overflow);
+            }
             apexes.push(s.apex);
         }
         Ok(ReturnJacobian {
