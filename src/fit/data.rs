@@ -116,11 +116,38 @@ fn located(file: &str, line: u64, column: usize, text: &str, message: String) ->
     }
 }
 
-/// A finite number, or a located error.
+/// Largest magnitude of an observed value or an initial apex component (SI): the model's
+/// own bound on magnitudes (docs/cli.md, "Limits"), so every residual and sum stays finite.
+pub const MAX_VALUE: f64 = 1e9;
+/// Smallest standard deviation (SI): a smaller one would weigh a residual by more than
+/// 1e24 and overflow the sums (1e-320 is a positive number, but not a usable weight).
+pub const MIN_SIGMA: f64 = 1e-12;
+/// Most observations (rows) in one file.
+pub const MAX_ROWS: usize = 100_000;
+
+/// Why a standard deviation `v` of `what` is refused.
+fn sigma_rule(what: &str, v: f64) -> String {
+    if v <= 0.0 {
+        format!("{what} must be positive")
+    } else {
+        format!(
+            "{what} must be positive and at least {MIN_SIGMA:e}: {v:e} would weigh a residual beyond what the sums can hold"
+        )
+    }
+}
+
+/// A finite number within `±MAX_VALUE`, or a located error.
 fn number(file: &str, line: u64, column: usize, name: &str, text: &str) -> Result<f64, DataError> {
     let t = text.trim();
     match t.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if v.is_finite() && v.abs() <= MAX_VALUE => Ok(v),
+        Ok(v) if v.is_finite() => Err(located(
+            file,
+            line,
+            column,
+            text,
+            format!("`{name}` is `{t}`, beyond the limit of ±{MAX_VALUE:e} (SI units)"),
+        )),
         Ok(_) => Err(located(
             file,
             line,
@@ -165,8 +192,14 @@ fn records(file: &str, text: &str) -> Result<Records, DataError> {
     for r in reader.records() {
         let r = r.map_err(bad)?;
         let line = r.position().map_or(0, |p| p.line());
-        if line > 10_000_000 {
-            return Err(located(file, line, 1, "", "more than 10^7 lines".into()));
+        if rows.len() >= MAX_ROWS {
+            return Err(located(
+                file,
+                line,
+                1,
+                "",
+                format!("more than {MAX_ROWS} observations (rows): the limit of one fit"),
+            ));
         }
         rows.push((line, r.iter().map(str::to_string).collect()));
     }
@@ -291,6 +324,18 @@ pub fn parse(
     // The second file: one standard deviation per named column.
     let mut fixed: Vec<Option<f64>> = vec![None; quantities.len()];
     if let Some((sfile, stext)) = sigma {
+        // Two sources of weights would leave one silently unused: refuse.
+        if let Some((base, c)) = sigma_names.first() {
+            return Err(located(
+                file,
+                1,
+                c + 1,
+                &header[*c],
+                format!(
+                    "`sigma_{base}` gives standard deviations in the data and {sfile} gives them too: give them in one place"
+                ),
+            ));
+        }
         let (sh, srows) = records(sfile, stext)?;
         let Some((line, vals)) = srows.first() else {
             return Err(located(
@@ -320,15 +365,24 @@ pub fn parse(
                     format!("`{name}` is not an observed column of {file}"),
                 ));
             };
+            if fixed[k].is_some() {
+                return Err(located(
+                    sfile,
+                    1,
+                    c + 1,
+                    name,
+                    format!("column `{name}` is given twice"),
+                ));
+            }
             let t = vals.get(c).map_or("", String::as_str);
             let v = number(sfile, *line, c + 1, name, t)?;
-            if v <= 0.0 {
+            if !(v >= MIN_SIGMA) {
                 return Err(located(
                     sfile,
                     *line,
                     c + 1,
                     t,
-                    format!("the standard deviation of `{name}` must be positive"),
+                    sigma_rule(&format!("the standard deviation of `{name}`"), v),
                 ));
             }
             fixed[k] = Some(v);
@@ -359,13 +413,13 @@ pub fn parse(
                 Role::Start(i) => x0[*i] = v,
                 Role::Value(k) => values[*k] = v,
                 Role::Sigma(k) => {
-                    if v <= 0.0 {
+                    if !(v >= MIN_SIGMA) {
                         return Err(located(
                             file,
                             line,
                             c + 1,
                             t,
-                            format!("`{}` must be positive", header[c]),
+                            sigma_rule(&format!("`{}`", header[c]), v),
                         ));
                     }
                     sigmas[*k] = v;

@@ -512,6 +512,16 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
         .collect();
     let (r, j) = stack(obs, &ev, &used, np)
         .ok_or_else(|| FitError::Numerics("the estimate's laws could not be re-solved".into()))?;
+    // The data are bounded (`data::MAX_VALUE`, `data::MIN_SIGMA`), so this holds; a report
+    // is never built on a non-finite sum all the same.
+    let finite = r.iter().all(|v| v.is_finite())
+        && j.iter().all(|v| v.is_finite())
+        && r.norm_squared().is_finite();
+    if !finite {
+        return Err(FitError::Numerics(
+            "the weighted residuals or their sensitivities are not finite at the estimate".into(),
+        ));
+    }
     Ok(build_report(
         map,
         obs,
