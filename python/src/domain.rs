@@ -31,6 +31,7 @@ const MAX_GRID_POINTS: usize = 4_000_000;
 fn dom(e: DomainError) -> Raised {
     let status = match e {
         DomainError::Reference(_) => 1,
+        DomainError::Io(m) => return Raised::coded("io", m, 1, None),
         _ => 2,
     };
     Raised::coded("domain", e.to_string(), status, None)
@@ -137,6 +138,7 @@ pub fn run<'py>(
         ..ExploreConfig::default()
     };
     let slice = SlipSlice::new(map, [grid.axes[0].index, grid.axes[1].index]).map_err(dom)?;
+    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
     let pool = match threads {
         Some(n) => Some(
             rayon::ThreadPoolBuilder::new()

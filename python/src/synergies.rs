@@ -29,6 +29,7 @@ pub fn _synergies(
     threads: Option<usize>,
 ) -> PyResult<String> {
     let p = problem.get();
+    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
     let by = RankBy::parse(rank_by).ok_or_else(|| {
         let names: Vec<&str> = RankBy::ALL.iter().map(|(_, n)| *n).collect();
         Raised::usage(format!("rank_by `{rank_by}`: one of {}", names.join(", ")))

@@ -132,6 +132,20 @@ pub enum QuantityError {
     },
     #[error("`{text}` is not finite in SI units")]
     NotFinite { text: String },
+    #[error(
+        "`{text}` is too small to represent: it would be read as {read:e} (the smallest normal number is about 2.2e-308)"
+    )]
+    Underflow { text: String, read: f64 },
+}
+
+/// Whether the number at the start of `text` (after a sign) has a nonzero digit before its
+/// exponent: `1e-400` does, `0.0e5` does not.
+fn nonzero_mantissa(text: &str) -> bool {
+    text.trim()
+        .trim_start_matches(['-', '+'])
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.' || *c == '_')
+        .any(|c| matches!(c, '1'..='9'))
 }
 
 /// The SI value of a quantity written on a command line (`5cm`, `-0.03m/s`, `27deg`): a bare
@@ -173,6 +187,14 @@ pub fn si_value(text: &str, expected: Dim) -> Result<f64, QuantityError> {
     if !v.is_finite() {
         return Err(QuantityError::NotFinite {
             text: text.to_string(),
+        });
+    }
+    // A nonzero number that underflows to zero or to a subnormal is refused like one that
+    // overflows, never silently read as 0.
+    if (!v.is_normal() && v != 0.0) || (v == 0.0 && nonzero_mantissa(text)) {
+        return Err(QuantityError::Underflow {
+            text: text.to_string(),
+            read: v,
         });
     }
     Ok(v)

@@ -107,6 +107,7 @@ fn dom(e: DomainError) -> Failure {
     let status = match e {
         DomainError::Slice(_) | DomainError::State(_) | DomainError::Merge(_) => 2,
         DomainError::Reference(_) => 1,
+        DomainError::Io(m) => return Failure::coded("io", m, 1),
     };
     Failure::coded("domain", e.to_string(), status)
 }
@@ -142,8 +143,15 @@ fn outputs<'a>(state: Option<(&'a str, &'a Path)>, o: &'a Outputs) -> Vec<(&'a s
     v
 }
 
+/// An output that could not be written: exit 1.
 fn io(path: &Path, e: std::io::Error) -> Failure {
     Failure::coded("io", format!("{}: {e}", path.display()), 1)
+}
+
+/// An input that could not be read (missing, a directory, unreadable): a wrong argument,
+/// exit 2, as docs/cli.md says of a missing file.
+fn unreadable(path: &Path, e: std::io::Error) -> Failure {
+    Failure::coded("io", format!("cannot read {}: {e}", path.display()), 2)
 }
 
 /// `x=-0.5:0.5,y=-0.5:0.5` → two axes over the apex components.
@@ -224,6 +232,8 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     let Some(spec_path) = &a.spec else {
         return Err(Failure::argument("domain: a spec file is needed"));
     };
+    crate::domain::check_threads(a.threads)
+        .map_err(|m| Failure::argument(format!("--threads: {m}")))?;
     // The checkpoint is read and rewritten by design; nothing else may overwrite the spec,
     // the checkpoint, or another output.
     let checkpoint_out = a.checkpoint.as_deref().map(|p| ("--checkpoint", p));
@@ -294,7 +304,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         && let Some(cp) = &a.checkpoint
         && cp.exists()
     {
-        let bytes = std::fs::read(cp).map_err(|e| io(cp, e))?;
+        let bytes = std::fs::read(cp).map_err(|e| unreadable(cp, e))?;
         let (id, s) = domain::state_from_bytes(&bytes).map_err(dom)?;
         if id != identity || s.grid != grid || s.stripes != stripes {
             return Err(dom(DomainError::State(format!(
@@ -323,7 +333,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     let save = |s: &State| -> Result<(), DomainError> {
         match &checkpoint {
             Some(cp) => write_atomically(cp, &domain::state_to_bytes(&identity, s))
-                .map_err(|e| DomainError::State(format!("cannot write {}: {e}", cp.display()))),
+                .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", cp.display()))),
             None => Ok(()),
         }
     };
@@ -417,7 +427,7 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Resul
     check_extensions(&m.outputs)?;
     let mut parts = Vec::new();
     for f in &m.shards {
-        let bytes = std::fs::read(f).map_err(|e| io(f, e))?;
+        let bytes = std::fs::read(f).map_err(|e| unreadable(f, e))?;
         parts.push(domain::state_from_bytes(&bytes).map_err(dom)?);
     }
     let (identity, state) = domain::merge(parts).map_err(dom)?;

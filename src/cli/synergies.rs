@@ -12,7 +12,7 @@ use clap::{Args, Subcommand};
 use super::domain::{parse_grid, parse_shard, parse_slice};
 use super::limits::{MAX_RUNS, MAX_STEPS, MAX_STUDY_STEPS, deltas};
 use super::load::{self, color};
-use super::output::{Failure, document, pretty};
+use super::output::{Failure, pretty};
 use crate::domain::Grid;
 use crate::plot::write_atomically;
 use crate::search::{self, DomainSettings, RankBy, Report, RobustSettings, SearchConfig};
@@ -152,6 +152,8 @@ pub fn run(
     let Some(spec_path) = &a.spec else {
         return Err(Failure::argument("synergies: a spec file is needed"));
     };
+    crate::domain::check_threads(a.threads)
+        .map_err(|m| Failure::argument(format!("--threads: {m}")))?;
     let by = rank_by(&a.view)?;
     check_views(
         &[spec_path],
@@ -242,8 +244,7 @@ pub fn run(
     let shard_field = shard.map(|(i, n)| [i, n]);
     let r = search::report(&base, fingerprint, shard_field, cands, by);
     if let (Some(out), Some(_)) = (&a.out, shard) {
-        let doc = document(&r);
-        write_atomically(out, (pretty(&doc) + "\n").as_bytes()).map_err(|e| io(out, e))?;
+        write_atomically(out, &search::output::shard_bytes(&r)).map_err(|e| io(out, e))?;
         let _ = writeln!(
             stderr,
             "shard {}: {} candidates written to {} (merge with `slipc synergies merge`)",
@@ -251,11 +252,15 @@ pub fn run(
             r.candidates.len(),
             out.display()
         );
+        // A finished shard is exit 0 whatever its candidates; `--json` still prints its
+        // document, as it does without `--shard`.
+        if a.view.json {
+            emit(&r, &a.view, &l.overrides, &l.echo(), stdout)?;
+        }
         return Ok(0);
     }
     if let Some(out) = &a.out {
-        let doc = document(&r);
-        write_atomically(out, (pretty(&doc) + "\n").as_bytes()).map_err(|e| io(out, e))?;
+        write_atomically(out, &search::output::shard_bytes(&r)).map_err(|e| io(out, e))?;
     }
     emit(&r, &a.view, &l.overrides, &l.echo(), stdout)
 }
@@ -307,13 +312,11 @@ fn merge(m: &MergeArgs, stdout: &mut dyn Write) -> Result<i32, Failure> {
     check_views(&inputs, &m.view, None)?;
     let mut parts = Vec::new();
     for f in &m.shards {
-        let text = std::fs::read_to_string(f).map_err(|e| io(f, e))?;
-        let r: Report = serde_json::from_str(&text).map_err(|e| {
-            Failure::argument(format!(
-                "{}: not a shard file of `slipc synergies --shard` ({e})",
-                f.display()
-            ))
-        })?;
+        // A missing or unreadable input is a wrong argument (exit 2), as for every command.
+        let bytes = std::fs::read(f)
+            .map_err(|e| Failure::io(format!("cannot read {}: {e}", f.display()), 2))?;
+        let r: Report = search::output::shard_from_bytes(&bytes)
+            .map_err(|e| Failure::argument(format!("{}: {e}", f.display())))?;
         parts.push(r);
     }
     let r = search::merge(parts, by).map_err(|e| Failure::argument(e.to_string()))?;

@@ -25,6 +25,21 @@ use crate::solve::{Linearised, ParametrisedMap};
 
 pub use explore::{Halt, Node, Seed, State, Stats, explore};
 
+/// The most worker threads a domain map or a synergy search gets (`--threads`, Python's
+/// `threads=`): more than any machine this runs on has cores, and few enough that spawning
+/// them costs milliseconds. Beyond it is a usage error.
+pub const MAX_THREADS: usize = 256;
+
+/// `threads` within `1..=MAX_THREADS` (`None`: every core), or why not.
+pub fn check_threads(threads: Option<usize>) -> Result<(), String> {
+    match threads {
+        Some(n) if n == 0 || n > MAX_THREADS => Err(format!(
+            "{n} threads: give 1 to {MAX_THREADS} (or leave it out for every core)"
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// Why a domain map could not be made.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum DomainError {
@@ -36,6 +51,9 @@ pub enum DomainError {
     State(String),
     #[error("merge: {0}")]
     Merge(String),
+    /// An output (a figure, a checkpoint) could not be written: exit 1, code `io`.
+    #[error("{0}")]
+    Io(String),
 }
 
 /// Why continuation stopped at the edge of the domain.
@@ -146,11 +164,18 @@ impl Grid {
                 "{stripes} stripes for {ny} rows: need 1 <= stripes <= rows"
             )));
         }
-        for a in &axes {
+        for (a, n) in axes.iter().zip([nx, ny]) {
             if !(a.from.is_finite() && a.to.is_finite() && a.from <= a.to) {
                 return Err(DomainError::Slice(format!(
                     "axis {}: the range {}:{} must be finite and increasing",
                     a.name, a.from, a.to
+                )));
+            }
+            // An empty range holds one point: more grid points on it would all be that one.
+            if a.from == a.to && n > 1 {
+                return Err(DomainError::Slice(format!(
+                    "axis {}: the range {}:{} is empty, yet the grid puts {n} points on it: give lo < hi, or one grid point along {}",
+                    a.name, a.from, a.to, a.name
                 )));
             }
         }

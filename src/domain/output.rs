@@ -606,7 +606,7 @@ pub fn write_svg(r: &Report, path: &Path) -> Result<(), DomainError> {
         draw(root, r).map_err(|m| DomainError::State(format!("svg: {m}")))?;
     }
     write_atomically(path, svg.as_bytes())
-        .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
+        .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Write the figure as PNG: drawn into an RGB buffer, encoded, then written atomically.
@@ -619,9 +619,9 @@ pub fn write_png(r: &Report, path: &Path) -> Result<(), DomainError> {
     )
     .map_err(|m| DomainError::State(format!("png: {m}")))?;
     let bytes = crate::plot::png_bytes(path, &rgb, FIGURE)
-        .map_err(|e| DomainError::State(format!("png: {e}")))?;
+        .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", path.display())))?;
     write_atomically(path, &bytes)
-        .map_err(|e| DomainError::State(format!("cannot write {}: {e}", path.display())))
+        .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", path.display())))
 }
 
 /// `n point(s)`.

@@ -343,3 +343,56 @@ pub fn write_png(r: &Report, n: usize, path: &Path) -> Result<(), String> {
     let bytes = crate::plot::png_bytes(path, &rgb, dims).map_err(|e| format!("png: {e}"))?;
     write_atomically(path, &bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
+
+/// The prefix of a shard file's checksum, as domain state files write theirs.
+const CRC: &str = "crc32:";
+
+/// The CRC-32 of a shard document's pretty JSON with an empty `checksum`.
+fn shard_checksum(doc: &mut serde_json::Map<String, serde_json::Value>) -> String {
+    doc.insert("checksum".into(), serde_json::json!(""));
+    // Serializing a `Value` cannot fail: every map key is a string.
+    let text = serde_json::to_string_pretty(doc).unwrap_or_default();
+    format!("{CRC}{:08x}", crc32fast::hash(text.as_bytes()))
+}
+
+/// A shard file's bytes: the report's whole document (with `shard` and every candidate's
+/// bitmap) and a `checksum` of it, so that an edited or damaged shard is refused by
+/// [`shard_from_bytes`] instead of merged.
+pub fn shard_bytes(r: &Report) -> Vec<u8> {
+    let mut doc = match crate::report::document(r) {
+        serde_json::Value::Object(m) => m,
+        _ => serde_json::Map::new(),
+    };
+    let sum = shard_checksum(&mut doc);
+    doc.insert("checksum".into(), serde_json::json!(sum));
+    let mut text = serde_json::to_string_pretty(&doc).unwrap_or_default();
+    text.push('\n');
+    text.into_bytes()
+}
+
+/// Read a shard file written by [`shard_bytes`]: its checksum must match its content.
+pub fn shard_from_bytes(bytes: &[u8]) -> Result<Report, String> {
+    let v: serde_json::Value = serde_json::from_slice(bytes)
+        .map_err(|e| format!("not a shard file of `slipc synergies --shard` ({e})"))?;
+    let serde_json::Value::Object(mut doc) = v else {
+        return Err("not a shard file of `slipc synergies --shard` (not a JSON object)".into());
+    };
+    let stored = match doc.get("checksum").and_then(|c| c.as_str()) {
+        Some(s) if s.starts_with(CRC) => s.to_string(),
+        _ => {
+            return Err(
+                "no checksum: the file is damaged or was not written by `slipc synergies --shard`"
+                    .into(),
+            );
+        }
+    };
+    let expected = shard_checksum(&mut doc);
+    if expected != stored {
+        return Err(format!(
+            "the content does not match its checksum ({stored} stored, {expected} computed): the file is damaged or was edited; run the shard again"
+        ));
+    }
+    doc.remove("checksum");
+    serde_json::from_value(serde_json::Value::Object(doc))
+        .map_err(|e| format!("not a shard file of `slipc synergies --shard` ({e})"))
+}

@@ -55,6 +55,27 @@ pub enum OverrideError {
     },
     #[error("`{name}` is not `item.field`, `item.block.field` or a top-level `let` name")]
     Path { name: String },
+    #[error(
+        "`{name}`: the block `{block}` has no entry `{entry} = …` to replace (--set replaces an entry's value; it never adds an equation)"
+    )]
+    NoEntry {
+        name: String,
+        block: String,
+        entry: String,
+    },
+}
+
+/// A name as the grammar writes one: a letter or `_`, then letters, digits or `_`.
+fn is_name(s: &str) -> bool {
+    let mut cs = s.chars();
+    cs.next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && cs.all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Text without whitespace, to compare an entry's left side as written with a `--set` path.
+fn squeezed(s: &str) -> String {
+    s.chars().filter(|c| !c.is_whitespace()).collect()
 }
 
 impl Override {
@@ -156,6 +177,17 @@ fn locate(source: &str, ast: &Ast, o: &Override) -> Result<(Span, String), Overr
             Item::Let(_) => None,
         })
     };
+    // Every part but a block entry's is a name (`running..contact_speed` is not a path, and
+    // splicing it would make a syntax error the user did not write).
+    let names = match parts.len() {
+        3 => &parts[..2],
+        _ => &parts[..],
+    };
+    if !names.iter().all(|p| is_name(p)) || parts.last().is_some_and(|p| p.is_empty()) {
+        return Err(OverrideError::Path {
+            name: o.name.clone(),
+        });
+    }
     match parts.as_slice() {
         [name] => {
             let l = ast
@@ -268,16 +300,34 @@ fn block_field(
         } = s
             && name.name == block
         {
+            // An entry is named by its left side as written (`tolerance`, `kc[0]`).
+            let want = squeezed(field);
             for e in entries {
                 if let [lhs, rhs] = e.sides.as_slice()
-                    && matches!(&lhs.kind, ExprKind::Name(n) if n == field)
+                    && (matches!(&lhs.kind, ExprKind::Name(n) if n == field)
+                        || squeezed(&source[lhs.span.clone()]) == want)
                 {
                     return Ok((rhs.span.clone(), o.value.clone()));
                 }
             }
+            // A new entry only for a name (a setting); an equation's side is never added.
+            if !is_name(field) {
+                return Err(OverrideError::NoEntry {
+                    name: o.name.clone(),
+                    block: block.to_string(),
+                    entry: field.to_string(),
+                });
+            }
             let at = before_close(source, span);
             return Ok((at..at, format!(" {field} = {} ", o.value)));
         }
+    }
+    if !is_name(field) {
+        return Err(OverrideError::NoEntry {
+            name: o.name.clone(),
+            block: block.to_string(),
+            entry: field.to_string(),
+        });
     }
     let at = before_close(source, &d.span);
     Ok((at..at, format!(" {block} {{ {field} = {} }} ", o.value)))
