@@ -1306,3 +1306,637 @@ fn the_generator_reaches_every_literal_and_keeps_specs_parseable() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 28, the third round: fit data, Python, the language server, files, signals.
+
+/// Run with `stdin` fed from `input` (on its own thread, so a command that stops reading early
+/// does not block the test).
+fn run_stdin(args: &[&str], input: Vec<u8>) -> Outcome {
+    let shown = args.join(" ");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slipc"))
+        .args(args)
+        .current_dir(ROOT)
+        .env("NO_COLOR", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the slipc binary runs");
+    let mut sin = child.stdin.take().expect("piped");
+    let t_in = std::thread::spawn(move || {
+        use std::io::Write;
+        let _ = sin.write_all(&input);
+    });
+    let mut out = child.stdout.take().expect("piped");
+    let mut err = child.stderr.take().expect("piped");
+    let t_out = std::thread::spawn(move || {
+        let mut s = Vec::new();
+        let _ = out.read_to_end(&mut s);
+        s
+    });
+    let t_err = std::thread::spawn(move || {
+        let mut s = Vec::new();
+        let _ = err.read_to_end(&mut s);
+        s
+    });
+    let status = match child.wait_timeout(LIMIT).expect("wait") {
+        Some(s) => s,
+        None => {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("`slipc {shown}` did not answer within {LIMIT:?}");
+        }
+    };
+    let _ = t_in.join();
+    Outcome {
+        status: status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&t_out.join().unwrap_or_default()).into_owned(),
+        stderr: String::from_utf8_lossy(&t_err.join().unwrap_or_default()).into_owned(),
+        args: shown,
+    }
+}
+
+/// Every output flag of every command refuses an input named by another path: a hard link,
+/// `./`, an absolute path (the guard compares device and inode, not names), and `fit
+/// --synthesize --out` among them. The spec is untouched.
+#[cfg(unix)]
+#[test]
+fn every_output_flag_refuses_an_input_under_any_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_string_lossy().into_owned();
+    let e1 = write(dir.path(), "e1.slip", &spec_text("e1.slip"));
+    let fit = write(dir.path(), "fit.slip", &spec_text("fit_e1_family.slip"));
+    let ss = write(dir.path(), "ss.slip", &spec_text("synergy_search.slip"));
+    let link = |spec: &str, name: &str| {
+        let l = d(name);
+        std::fs::hard_link(spec, &l).unwrap();
+        l
+    };
+    // The same file through `.` and `..` in its path.
+    let dotted = |p: &str| {
+        let p = Path::new(p);
+        let folder = p.parent().unwrap();
+        format!(
+            "{}/./../{}/{}",
+            folder.display(),
+            folder.file_name().unwrap().to_string_lossy(),
+            p.file_name().unwrap().to_string_lossy()
+        )
+    };
+    let cases: Vec<(Vec<String>, String)> = vec![
+        (
+            vec![
+                "fit".into(),
+                fit.clone(),
+                "--synthesize".into(),
+                "3".into(),
+                "--out".into(),
+                fit.clone(),
+            ],
+            fit.clone(),
+        ),
+        (
+            vec![
+                "fit".into(),
+                fit.clone(),
+                "--synthesize".into(),
+                "3".into(),
+                "--out".into(),
+                link(&fit, "fit.csv"),
+            ],
+            fit.clone(),
+        ),
+        (
+            vec![
+                "simulate".into(),
+                e1.clone(),
+                "--steps".into(),
+                "1".into(),
+                "--csv".into(),
+                link(&e1, "a.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "simulate".into(),
+                e1.clone(),
+                "--steps".into(),
+                "1".into(),
+                "--trajectory-csv".into(),
+                link(&e1, "b.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "simulate".into(),
+                e1.clone(),
+                "--steps".into(),
+                "1".into(),
+                "--plot".into(),
+                link(&e1, "c.png"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "check".into(),
+                e1.clone(),
+                "--gains-csv".into(),
+                link(&e1, "d.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "solve".into(),
+                e1.clone(),
+                "--perturb".into(),
+                "y=0.01".into(),
+                "--gains-csv".into(),
+                link(&e1, "e.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "reach".into(),
+                e1.clone(),
+                "--csv".into(),
+                link(&e1, "f.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "reach".into(),
+                e1.clone(),
+                "--figure".into(),
+                link(&e1, "g.png"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "gait".into(),
+                e1.clone(),
+                "--sweep".into(),
+                "running.contact_speed=7:8:0.5".into(),
+                "--csv".into(),
+                link(&e1, "h.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--checkpoint".into(),
+                link(&e1, "i.state"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--png".into(),
+                link(&e1, "j.png"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--svg".into(),
+                link(&e1, "k.svg"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--csv".into(),
+                dotted(&e1),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--out".into(),
+                link(&ss, "l.json"),
+            ],
+            ss.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--csv".into(),
+                link(&ss, "m.csv"),
+            ],
+            ss.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--png".into(),
+                link(&ss, "n.png"),
+            ],
+            ss.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--svg".into(),
+                link(&ss, "o.svg"),
+            ],
+            ss.clone(),
+        ),
+    ];
+    for (args, spec) in &cases {
+        let before = std::fs::read(spec).unwrap();
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = run(&a);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        assert!(o.stderr.contains("overwrite"), "{}: {}", o.args, o.stderr);
+        assert_eq!(
+            std::fs::read(spec).unwrap(),
+            before,
+            "{} changed the spec",
+            o.args
+        );
+    }
+    // The data file of a fit is an input too.
+    let data = d("data.csv");
+    let o = run(&["fit", &fit, "--synthesize", "3", "--out", &data]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let o = run(&["fit", &fit, &data, "--synthesize", "3", "--out", &data]);
+    assert_eq!(o.status, 2, "{}", o.stderr);
+}
+
+/// A spec beyond 1 MiB is `E0107` within seconds from a file, from standard input (100 MB of
+/// `2+0+0+…`: pest never sees it) and from the library; a long line is never echoed whole.
+#[test]
+fn a_spec_beyond_the_size_limit_is_refused_within_seconds() {
+    let mut big = b"horizon = 2".to_vec();
+    while big.len() < 100_000_000 {
+        big.extend_from_slice(b"+0+0+0+0+0+0+0+0+0+0");
+    }
+    let t = Instant::now();
+    let o = run_stdin(&["check", "-", "--json"], big.clone());
+    contract(&o);
+    assert_eq!(o.status, 2, "{}", o.stderr);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "E0107", "{v}");
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    let o = run_stdin(&["check", "-"], big);
+    assert_eq!(o.status, 2);
+    assert!(o.stderr.len() < 2000, "{} bytes of stderr", o.stderr.len());
+    // The library refuses the text before parsing it.
+    let text = format!("horizon = 2{}", "+0".repeat(600_000));
+    let e = slipc::syntax::parse(&text).unwrap_err();
+    assert_eq!(e.0[0].code.to_string(), "E0107");
+    // A one-line spec of 20 MB, and a 0.9 MB one under the limit, print a short excerpt.
+    let dir = tempfile::tempdir().unwrap();
+    for n in [20_000_000, 900_000] {
+        let src = spec_text("e1.slip").replacen(
+            "horizon = 2",
+            &format!("horizon = 2{}", "+0".repeat(n / 2)),
+            1,
+        );
+        let p = write(dir.path(), "long.slip", &src);
+        let t = Instant::now();
+        let o = run(&["check", &p]);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}", o.stderr);
+        assert!(
+            o.stderr.len() < 2000,
+            "{} bytes of stderr for a line of {n}",
+            o.stderr.len()
+        );
+        assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    }
+}
+
+/// A byte order mark before the first item is skipped, not `E0101`.
+#[test]
+fn a_byte_order_mark_at_the_start_is_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "bom.slip",
+        &format!("\u{feff}{}", spec_text("e1.slip")),
+    );
+    let o = run(&["check", &p, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 0, "{}", o.stdout);
+    let o = run(&["fmt", "--check", &p]);
+    contract(&o);
+    assert!(o.status <= 1, "{}", o.stderr);
+}
+
+/// `map` over thousands of steps whose chained Jacobian overflows is a typed failure at the
+/// step where it stops being finite (`domain.non_finite`), never NaN or null in the output.
+#[test]
+fn a_long_map_whose_derivatives_overflow_is_a_typed_failure() {
+    let mut args = vec!["map", "--apex", "0,8.2215,0,0,0.8854", "--json"];
+    for _ in 0..5000 {
+        args.extend(["--controls", "0.4923,0.0,18773,18773"]);
+    }
+    let o = run(&args);
+    contract(&o);
+    assert_eq!(o.status, 1, "{}", o.stderr);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "domain.non_finite", "{v}");
+    assert!(v["error"]["detail"]["step"].as_u64().is_some(), "{v}");
+}
+
+/// Synthesized observations of the E1 family, as CSV lines (header first).
+fn fit_data(dir: &Path) -> (String, Vec<String>) {
+    let fit = write(dir, "fit.slip", &spec_text("fit_e1_family.slip"));
+    let o = run(&["fit", &fit, "--synthesize", "4"]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    (fit, o.stdout.lines().map(str::to_string).collect())
+}
+
+/// Observations and weights beyond what the sums can hold (1e308, a sigma of 1e-320) are
+/// located data errors, never an infinite chi-square.
+#[test]
+fn fit_data_beyond_the_limits_is_a_located_data_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let mut rows = lines.clone();
+    let mut f: Vec<String> = rows[1].split(',').map(str::to_string).collect();
+    f[5] = "1e308".into();
+    rows[1] = f.join(",");
+    let p = write(dir.path(), "d.csv", &(rows.join("\n") + "\n"));
+    let o = run(&["fit", &fit, &p, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "data");
+    assert_eq!(
+        (v["error"]["line"].as_u64(), v["error"]["column"].as_u64()),
+        (Some(2), Some(6)),
+        "{v}"
+    );
+    let good = write(dir.path(), "good.csv", &(lines.join("\n") + "\n"));
+    let col = lines[0].split(',').nth(5).unwrap().to_string();
+    let s = write(dir.path(), "s.csv", &format!("{col}\n1e-320\n"));
+    let o = run(&["fit", &fit, &good, "--sigma", &s, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "data", "{v}");
+    assert_eq!(v["error"]["line"], 2, "{v}");
+}
+
+/// Weights are never reinterpreted: a sigma file beside `sigma_` columns, or with a column
+/// twice, is refused like a data file with a column twice.
+#[test]
+fn weights_are_never_silently_reinterpreted() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let col = lines[0].split(',').nth(5).unwrap().to_string();
+    let good = write(dir.path(), "good.csv", &(lines.join("\n") + "\n"));
+    let twice = write(dir.path(), "twice.csv", &format!("{col},{col}\n0.1,0.2\n"));
+    let o = run(&["fit", &fit, &good, "--sigma", &twice, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    assert!(o.stdout.contains("given twice"), "{}", o.stdout);
+    // Data with a sigma_ column and a sigma file.
+    let mut with: Vec<String> = lines.clone();
+    with[0] = format!("{},sigma_{col}", with[0]);
+    for r in with.iter_mut().skip(1) {
+        r.push_str(",0.01");
+    }
+    let ws = write(dir.path(), "ws.csv", &(with.join("\n") + "\n"));
+    let one = write(dir.path(), "one.csv", &format!("{col}\n0.1\n"));
+    let o = run(&["fit", &fit, &ws, "--sigma", &one, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "data", "{v}");
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("one place"),
+        "{v}"
+    );
+}
+
+/// A number that underflows is refused like one that overflows; an empty slice range with
+/// several points on it is refused like a decreasing one.
+#[test]
+fn underflowing_numbers_and_empty_ranges_are_refused() {
+    for args in [
+        vec!["solve", "specs/e1.slip", "--perturb", "y=1e-400"],
+        vec!["solve", "specs/e1.slip", "--perturb", "y=1e400"],
+        vec!["solve", "specs/e1.slip", "--perturb", "y=4e-320"],
+        vec![
+            "domain",
+            "specs/e1.slip",
+            "--slice",
+            "x=0:0,y=-0.01:0.01",
+            "--grid",
+            "3x3",
+        ],
+        vec![
+            "domain",
+            "specs/e1.slip",
+            "--slice",
+            "x=4:-4,y=-0.01:0.01",
+            "--grid",
+            "3x3",
+        ],
+    ] {
+        let o = run(&args);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+    }
+    // Zero is zero, and an empty range under one grid point is that point.
+    let o = run(&["solve", "specs/e1.slip", "--perturb", "y=0e-400"]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let o = run(&[
+        "domain",
+        "specs/e1.slip",
+        "--slice",
+        "x=-0.01:0.01,y=0:0",
+        "--grid",
+        "3x1",
+    ]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+}
+
+/// `--set` paths that are not paths, and entries that are not there, are usage errors about
+/// the `--set`, never spliced into the user's text.
+#[test]
+fn set_paths_that_are_not_paths_are_usage_errors() {
+    for set in [
+        "running..contact_speed=7",
+        ".running.contact_speed=7",
+        "running.contact_speed.=7",
+        "e1.synergies.kc[0]=kd[0]",
+        "e1.synergies.kc[0] + 1=kd[0]",
+        "e1.solver.max iterations=3",
+        "run-ning.contact_speed=7",
+    ] {
+        let o = run(&["check", "specs/e1.slip", "--set", set, "--json"]);
+        contract(&o);
+        assert_eq!(o.status, 2, "{set}: {}", o.stdout);
+        let v: Value = serde_json::from_str(&o.stdout).unwrap();
+        assert_eq!(v["error"]["code"], "usage", "{set}: {v}");
+        assert!(
+            v["error"]["message"].as_str().unwrap().contains("--set"),
+            "{v}"
+        );
+    }
+    // An entry written on its left side is replaced, not appended.
+    let dir = tempfile::tempdir().unwrap();
+    let src = spec_text("e1.slip").replace(
+        "kc[0] = kc[1] = kd[1] = k*",
+        "kc[0] = k*\n        kc[1] = k*\n        kd[1] = k*",
+    );
+    let p = write(dir.path(), "e1.slip", &src);
+    let o = run(&["check", &p, "--set", "e1.synergies.kc[0]=kd[0]", "--json"]);
+    contract(&o);
+    assert!(o.status <= 2, "{}", o.stdout);
+    assert!(
+        !o.stdout.contains("E0202"),
+        "the entry was appended: {}",
+        o.stdout
+    );
+}
+
+/// A synergy shard carries a checksum: an edited one is refused; a missing input to either
+/// merge is exit 2; `--shard --json` prints the shard's document.
+#[test]
+fn tampered_synergy_shards_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let sh = dir.path().join("s.json").to_string_lossy().into_owned();
+    let o = run(&[
+        "synergies",
+        "specs/synergy_search.slip",
+        "--shard",
+        "1/1",
+        "--out",
+        &sh,
+        "--json",
+    ]);
+    // (The search document has nulls of its own, `error` and `robustness`: json_schema.rs checks it.)
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let v: Value = serde_json::from_str(&o.stdout).expect("the shard's document");
+    assert!(v["candidates"].as_array().is_some_and(|c| !c.is_empty()));
+    let o = run(&["synergies", "merge", &sh]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let text = std::fs::read_to_string(&sh).unwrap();
+    assert!(text.contains("\"checksum\": \"crc32:"));
+    let edited = text.replacen("kc[0] = kc*", "kc[0] = 42 * kc*", 1);
+    assert_ne!(edited, text);
+    std::fs::write(&sh, edited).unwrap();
+    let o = run(&["synergies", "merge", &sh]);
+    contract(&o);
+    assert_eq!(o.status, 2, "{}", o.stdout);
+    assert!(o.stderr.contains("checksum"), "{}", o.stderr);
+    for args in [
+        vec!["synergies", "merge", "/nonexistent/s.json"],
+        vec![
+            "domain",
+            "merge",
+            "/nonexistent/a.state",
+            "--out",
+            "/tmp/h28-never.state",
+        ],
+    ] {
+        let o = run(&args);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+    }
+}
+
+/// Figures and checkpoints that cannot be written are exit 1, code `io`, as docs/cli.md says.
+#[test]
+fn domain_outputs_that_cannot_be_written_exit_1_with_code_io() {
+    for flag in [
+        ["--png", "/nonexistent/d.png"],
+        ["--svg", "/nonexistent/d.svg"],
+        ["--checkpoint", "/nonexistent/d.state"],
+        ["--checkpoint", "."],
+    ] {
+        let o = run(&[
+            "domain",
+            "specs/e1.slip",
+            "--grid",
+            "3x3",
+            "--slice",
+            "x=-0.01:0.01,y=-0.01:0.01",
+            flag[0],
+            flag[1],
+            "--json",
+        ]);
+        contract(&o);
+        assert_eq!(o.status, 1, "{}: {}", o.args, o.stdout);
+        let v: Value = serde_json::from_str(&o.stdout).unwrap();
+        assert_eq!(v["error"]["code"], "io", "{}: {v}", o.args);
+    }
+}
+
+/// Threads and fit rows have stated limits, refused past them.
+#[test]
+fn threads_and_fit_rows_beyond_their_limits_are_refused() {
+    for args in [
+        vec![
+            "domain",
+            "specs/e1.slip",
+            "--grid",
+            "3x3",
+            "--threads",
+            "3000",
+        ],
+        vec!["domain", "specs/e1.slip", "--grid", "3x3", "--threads", "0"],
+        vec![
+            "synergies",
+            "specs/synergy_search.slip",
+            "--threads",
+            "100000",
+        ],
+    ] {
+        let t = Instant::now();
+        let o = run(&args);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        assert!(o.stderr.contains("256"), "{}", o.stderr);
+        assert!(t.elapsed() < Duration::from_secs(2));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let mut text = lines[0].clone() + "\n";
+    for k in 0..100_001 {
+        text.push_str(&lines[1 + k % 4]);
+        text.push('\n');
+    }
+    let p = write(dir.path(), "many.csv", &text);
+    let o = run(&["fit", &fit, &p, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    assert!(o.stdout.contains("100000"), "{}", o.stdout);
+}
