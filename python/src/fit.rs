@@ -12,6 +12,7 @@ use slipc::fit::{FitOptions, data, fit};
 use slipc::report::Failure;
 
 use crate::error::{Raised, document};
+use crate::interrupt::interruptible;
 use crate::spec::PyProblem;
 
 /// The fit of the problem's `fit { … }` parameters to the observations `data` (CSV text
@@ -37,7 +38,8 @@ pub fn _fit(
     }
     let p = problem.get();
     let (map, loaded) = (p.map.clone(), p.loaded.clone());
-    let text = py.detach(move || -> Result<String, Raised> {
+    // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
+    let text = interruptible(py, move |_| -> Result<String, Raised> {
         let sigma = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
         let obs = data::parse(&name, &data, map.horizon, sigma)
             .map_err(|e| Raised(Box::new(Failure::data(&e))))?;
@@ -59,6 +61,6 @@ pub fn _fit(
             )))
         })?;
         Ok(document(&report))
-    })?;
+    })??;
     Ok(text)
 }

@@ -14,6 +14,7 @@
 mod domain;
 mod error;
 mod fit;
+mod interrupt;
 mod map;
 mod reach;
 mod spec;
@@ -55,6 +56,9 @@ fn loads(text: &str, path: &str) -> PyResult<PySpec> {
 
 #[pymodule]
 fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // numpy's C API is imported here, once: imported later, inside a call that a Ctrl-C
+    // interrupted, the import would fail and rust-numpy would panic (`PanicException`).
+    let _ = numpy::PyArray1::<f64>::from_slice(m.py(), &[0.0]);
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(loads, m)?)?;
     m.add_function(wrap_pyfunction!(map::map, m)?)?;

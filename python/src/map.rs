@@ -19,6 +19,7 @@ use slipc::model::{Apex, Chart, Params, ReturnJacobian, Slip};
 use slipc::solve::ParametrisedMap;
 
 use crate::error::Raised;
+use crate::interrupt::interruptible;
 use crate::spec::{PyModel, accuracy};
 
 /// The default model of `slipc map` without a spec: the linear sprinter.
@@ -118,6 +119,10 @@ fn model_slip(
     Ok(base.clone().with_accuracy(acc))
 }
 
+/// Steps beyond which `slipc.map` runs on a thread Ctrl-C can interrupt (about a millisecond
+/// of work; a shorter map keeps its microsecond overhead).
+const LONG_MAP: usize = 16;
+
 /// `x_N` after `N` steps from `apex` under `controls` (angles in radians, `kc, kd` in N/m);
 /// with `jacobian=True` also `d x_N / d x_0` (5×5) and `d x_N / d u` (5×4N).
 #[pyfunction]
@@ -142,6 +147,19 @@ pub fn map<'py>(
             &owned
         }
     };
+    if cs.len() > LONG_MAP {
+        // A long map takes long enough that Ctrl-C must reach it (`interrupt`).
+        let (slip, x0c) = (slip.clone(), x0);
+        if jacobian {
+            let j = interruptible(py, move |_| slip.rn_jacobian_in(Chart::Angles, &x0c, &cs))?
+                .map_err(|e| Raised::domain(&e))?;
+            return jacobian_outputs(py, &j);
+        }
+        let n = cs.len();
+        let xs = interruptible(py, move |_| slip.rn_in(Chart::Angles, &x0c, &cs))?
+            .map_err(|e| Raised::domain(&e))?;
+        return Ok(PyArray1::from_slice(py, &xs[n].to_array()).into_any());
+    }
     if jacobian {
         let j = slip
             .rn_jacobian_in(Chart::Angles, &x0, &cs)
@@ -270,11 +288,16 @@ pub fn map_many<'py>(
         })
         .collect();
     let slip = model_slip(model, tolerance)?;
-    let rows: Vec<Row> = py.detach(|| {
+    // On its own thread, so Ctrl-C stops the call within 50 ms (`interrupt`); rows not yet
+    // started are skipped once it has.
+    let rows: Vec<Option<Row>> = interruptible(py, move |cancel| {
         xs.par_iter()
             .zip(us.par_iter())
             .map(|(x0, cs)| {
-                if jacobian {
+                if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+                    return None;
+                }
+                Some(if jacobian {
                     slip.rn_jacobian_in(Chart::Angles, x0, cs).map(|j| {
                         let da: Vec<f64> = (0..25).map(|k| j.d_apex[(k / 5, k % 5)]).collect();
                         let du: Vec<f64> =
@@ -284,14 +307,20 @@ pub fn map_many<'py>(
                 } else {
                     slip.rn_in(Chart::Angles, x0, cs)
                         .map(|a| (a[cs.len()].to_array(), Vec::new(), Vec::new()))
-                }
+                })
             })
             .collect()
-    });
+    })?;
     let mut next = Array2::from_elem((n, 5), f64::NAN);
     let mut d_apex = Array3::from_elem((if jacobian { n } else { 0 }, 5, 5), f64::NAN);
     let mut d_u = Array3::from_elem((if jacobian { n } else { 0 }, 5, m), f64::NAN);
     for (k, row) in rows.iter().enumerate() {
+        // Rows are skipped only after an interrupt, which returned above.
+        let Some(row) = row else {
+            return Err(
+                Raised::coded("internal", format!("row {k} was not computed"), 1, None).into(),
+            );
+        };
         match row {
             Ok((a, da, du)) => {
                 next.row_mut(k)

@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 use slipc::reach::{MAX_SAMPLES, ReachConfig, reach};
 
 use crate::error::{Raised, document};
+use crate::interrupt::interruptible;
 use crate::spec::{PyProblem, perturbation};
 
 /// The one-step reachable set from the reference apex plus `perturb`: the JSON document of
@@ -34,7 +35,8 @@ pub fn _reach<'py>(
     }
     let p = perturbation("perturb", perturb)?;
     let map = problem.get().map.clone();
-    let (text, rows, width) = py.detach(move || -> Result<_, Raised> {
+    // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
+    let (text, rows, width) = interruptible(py, move |_| -> Result<_, Raised> {
         let start = p.apply(&map.reference_apexes[0]);
         let r = reach(
             &map,
@@ -55,7 +57,7 @@ pub fn _reach<'py>(
             })
             .collect();
         Ok((document(&r), rows, width))
-    })?;
+    })??;
     let n = rows.len() / width;
     let array = Array2::from_shape_vec((n, width), rows)
         .map_err(|e| Raised::usage(format!("reached apexes: {e}")))?;

@@ -10,6 +10,7 @@ use slipc::domain::Grid;
 use slipc::search::{self, DomainSettings, RankBy, SearchConfig};
 
 use crate::error::Raised;
+use crate::interrupt::interruptible;
 use crate::spec::PyProblem;
 
 /// The CLI's limit on a domain grid (docs/cli.md).
@@ -64,18 +65,19 @@ pub fn _synergies(
         domain,
         robust: None,
     };
-    let text = py.detach(move || -> Result<String, Raised> {
+    // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
+    let text = interruptible(py, move |stop| -> Result<String, Raised> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.unwrap_or(0))
             .build()
             .map_err(|e| Raised::usage(format!("threads: {e}")))?;
         let ks: Vec<usize> = (0..count).collect();
         let cands = pool
-            .install(|| search::search(&map, &ks, &cfg, &|| {}))
+            .install(|| search::search_until(&map, &ks, &cfg, &|| {}, stop))
             .map_err(|e| Raised::usage(e.to_string()))?;
         let fp = search::fingerprint(&source, &map.problem.name, &cfg);
         let r = search::report(&map, fp, None, cands, by);
         Ok(serde_json::to_string(&search::output::document(&r, top)).unwrap_or_default())
-    })?;
+    })??;
     Ok(text)
 }

@@ -16,6 +16,7 @@ pub mod output;
 pub mod properties;
 
 use std::cmp::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -38,6 +39,8 @@ pub enum SearchError {
     Shard(usize, usize),
     #[error("{0}")]
     Merge(String),
+    #[error("the search was stopped")]
+    Stopped,
 }
 
 /// The domain part of a search: a slice and its grid, as `slipc domain` takes them.
@@ -429,19 +432,37 @@ pub fn search(
     cfg: &SearchConfig,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<Candidate>, SearchError> {
+    search_until(base, ks, cfg, progress, &AtomicBool::new(false))
+}
+
+/// [`search`], stopped once `stop` is set: the candidates not yet started are skipped and
+/// the answer is [`SearchError::Stopped`] (Python's Ctrl-C).
+pub fn search_until(
+    base: &TargetMap,
+    ks: &[usize],
+    cfg: &SearchConfig,
+    progress: &(dyn Fn() + Sync),
+    stop: &AtomicBool,
+) -> Result<Vec<Candidate>, SearchError> {
     let family = base
         .problem
         .family
         .as_ref()
         .ok_or_else(|| SearchError::NoFamily(base.problem.name.clone()))?;
-    Ok(ks
+    let out: Vec<Option<Candidate>> = ks
         .par_iter()
         .map(|&k| {
+            if stop.load(AtomicOrdering::Relaxed) {
+                return None;
+            }
             let c = evaluate(base, family, k, cfg);
             progress();
-            c
+            Some(c)
         })
-        .collect())
+        .collect();
+    out.into_iter()
+        .collect::<Option<Vec<_>>>()
+        .ok_or(SearchError::Stopped)
 }
 
 fn key(c: &Candidate, by: RankBy) -> Option<f64> {

@@ -10,6 +10,7 @@ made in Rust. Nothing is computed in Python. The guide is ``docs/python.md``.
 from __future__ import annotations
 
 import json
+import operator
 import os
 import sys
 from dataclasses import dataclass
@@ -77,6 +78,44 @@ __all__ = [
     "APEX",
     "CONTROLS",
 ]
+
+
+def _error(code: str, message: str) -> Dict[str, Any]:
+    """A CLI error object (every key present, as the CLI's JSON has them)."""
+    return {"code": code, "message": message, "line": None, "column": None, "hint": None, "detail": None}
+
+
+def _read_text(path: Union[str, "os.PathLike[str]"]) -> Tuple[str, str]:
+    """The name and UTF-8 text of an observations file, as ``slipc fit`` reads it: a file that
+    cannot be read (missing, a directory, no permission) is :class:`FileError` (code ``io``),
+    one that is not UTF-8 text :class:`ObservationsError` (code ``data``)."""
+    name = os.fspath(path)
+    try:
+        with open(name, "rb") as f:
+            raw = f.read()
+    except OSError as e:
+        raise FileError(_error("io", f"cannot read {name}: {e.strerror or e}")) from None
+    try:
+        return name, raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ObservationsError(_error("data", f"{name}: not UTF-8 text ({e})")) from None
+
+
+def _grid(grid: Sequence[Any]) -> Tuple[int, int]:
+    """Two whole numbers of grid points; ``(5.9, 5)`` is refused, never truncated to 5x5."""
+    try:
+        nx, ny = grid
+    except (TypeError, ValueError):
+        raise UsageError(_error("usage", f"grid must be two whole numbers (nx, ny), not {grid!r}")) from None
+    out = []
+    for g in (nx, ny):
+        if isinstance(g, bool):
+            raise UsageError(_error("usage", f"grid must be two whole numbers (nx, ny), not {grid!r}"))
+        try:
+            out.append(operator.index(g))
+        except TypeError:
+            raise UsageError(_error("usage", f"grid must be two whole numbers (nx, ny), not {grid!r}")) from None
+    return out[0], out[1]
 
 
 def _apexes(objs: Sequence[Mapping[str, float]]) -> np.ndarray:
@@ -579,7 +618,7 @@ class Problem:
         try:
             text, arrays = self._p._domain(
                 {str(k): (float(v[0]), float(v[1])) for k, v in slice.items()},
-                (int(grid[0]), int(grid[1])),
+                _grid(grid),
                 int(stripes),
                 threads,
                 callback,
@@ -600,7 +639,7 @@ class Problem:
         every candidate with its conditions, Appendix C properties and, with ``slice``, its
         domain on that slice; ranked by ``rank_by``. The keys are docs/cli.md's."""
         s = {str(k): (float(v[0]), float(v[1])) for k, v in slice.items()} if slice else None
-        text = _slipc._synergies(self._p, s, (int(grid[0]), int(grid[1])), rank_by, top, threads)
+        text = _slipc._synergies(self._p, s, _grid(grid), rank_by, top, threads)
         return json.loads(text)
 
     def fit(
@@ -616,14 +655,8 @@ class Problem:
         ``sigma`` is the optional file of standard deviations. A bad file raises
         :class:`ObservationsError` (code ``data``) at its line and column; no law for any
         observation raises :class:`FitError`."""
-        name = os.fspath(data)
-        with open(name, encoding="utf-8") as f:
-            text = f.read()
-        sig = None
-        if sigma is not None:
-            sname = os.fspath(sigma)
-            with open(sname, encoding="utf-8") as f:
-                sig = (sname, f.read())
+        name, text = _read_text(data)
+        sig = _read_text(sigma) if sigma is not None else None
         return json.loads(_slipc._fit(self._p, name, text, sig, int(starts), int(max_iterations)))
 
     def reach(
