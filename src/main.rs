@@ -1,6 +1,10 @@
 //! The `slipc` binary: hands its arguments to the library's CLI and exits with its status.
 
 fn main() {
+    // Temporary files older than this run were left by an earlier one (swept on the next
+    // write of the same output); SIGTERM or SIGINT during a write removes its own.
+    slipc::plot::mark_process_start();
+    slipc::plot::signals::install();
     // `args_os`: an argument that is not UTF-8 is refused by the CLI with a message (exit 2),
     // where `std::env::args` would panic.
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();

@@ -1940,3 +1940,94 @@ fn threads_and_fit_rows_beyond_their_limits_are_refused() {
     assert_eq!(o.status, 2);
     assert!(o.stdout.contains("100000"), "{}", o.stdout);
 }
+
+/// SIGTERM (Slurm's preemption) or SIGINT while an output is being written removes its
+/// temporary file; the signal still ends the process.
+#[cfg(unix)]
+#[test]
+fn a_signal_during_a_write_removes_the_temporary_file() {
+    use std::os::unix::process::ExitStatusExt;
+    for sig in ["TERM", "INT"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run.csv");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_slipc"))
+            .args(["simulate", "specs/e1.slip", "--steps", "1", "--csv"])
+            .arg(&out)
+            .current_dir(ROOT)
+            .env("SLIPC_TEST_WRITE_PAUSE_MS", "20000")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let temps = || -> Vec<String> {
+            std::fs::read_dir(dir.path())
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(".slipc-write."))
+                .collect()
+        };
+        let t = Instant::now();
+        while temps().is_empty() {
+            assert!(t.elapsed() < LIMIT, "no temporary file appeared");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(
+            temps()[0].starts_with(".slipc-write.run.csv."),
+            "{:?}",
+            temps()
+        );
+        let killed = Command::new("kill")
+            .args([&format!("-{sig}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child
+            .wait_timeout(LIMIT)
+            .unwrap()
+            .expect("the signal ends it");
+        assert!(
+            status.signal().is_some() || status.code().is_some_and(|c| c > 128),
+            "{status:?}"
+        );
+        assert!(temps().is_empty(), "SIG{sig} left {:?}", temps());
+        assert!(!out.exists());
+    }
+}
+
+/// The next write of an output sweeps the temporary files an earlier, killed run left for
+/// that output (its writer gone, older than this run), and nothing else.
+#[cfg(unix)]
+#[test]
+fn a_write_sweeps_stale_temporary_files_of_its_own_output_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let old = std::time::SystemTime::now() - Duration::from_secs(3600);
+    let make = |name: &str| {
+        let p = dir.path().join(name);
+        let f = std::fs::File::create(&p).unwrap();
+        f.set_modified(old).unwrap();
+        p
+    };
+    // pid 4194304 is beyond Linux's largest pid: no process has it.
+    let stale = make(".slipc-write.run.csv.4194304.AbC123");
+    let other_output = make(".slipc-write.other.csv.4194304.AbC123");
+    let live = make(&format!(
+        ".slipc-write.run.csv.{}.AbC123",
+        std::process::id()
+    ));
+    let unrelated = make(".slipc-write.run.csv.notapid.AbC123");
+    let out = dir.path().join("run.csv");
+    let o = run_os(&[
+        OsStr::new("simulate"),
+        OsStr::new("specs/e1.slip"),
+        OsStr::new("--steps"),
+        OsStr::new("1"),
+        OsStr::new("--csv"),
+        out.as_os_str(),
+    ]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    assert!(out.exists());
+    assert!(!stale.exists(), "the stale temporary file stayed");
+    for kept in [&other_output, &live, &unrelated] {
+        assert!(kept.exists(), "{} was removed", kept.display());
+    }
+}

@@ -5,6 +5,8 @@
 //! refusal of outputs that would overwrite an input or each other); each figure (trajectories, domain maps) lives with the
 //! command that draws it. It must not compute trajectories or solve anything.
 
+pub mod signals;
+
 use std::path::Path;
 use std::sync::Once;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -89,8 +91,11 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let existing = std::fs::metadata(&target).ok().map(|m| m.permissions());
+    let prefix = temp_prefix(&target);
+    sweep_stale(dir, &prefix);
+    let own = format!("{prefix}{}.", std::process::id());
     let mut builder = tempfile::Builder::new();
-    builder.prefix(".slipc-write.");
+    builder.prefix(&own);
     #[cfg(unix)]
     let new_file = {
         use std::os::unix::fs::PermissionsExt;
@@ -99,13 +104,88 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     #[cfg(unix)]
     builder.permissions(new_file);
     let mut tmp = builder.tempfile_in(dir)?;
+    // Removed by the signal handler if SIGTERM or SIGINT comes before the rename.
+    let _in_flight = signals::InFlight::new(tmp.path());
     tmp.write_all(bytes)?;
+    test_pause();
     if let Some(p) = existing {
         tmp.as_file().set_permissions(p)?;
     }
     tmp.as_file().sync_all()?;
     tmp.persist(&target).map_err(|e| e.error)?;
     Ok(())
+}
+
+/// The test hook of `tests/hostile.rs`: `SLIPC_TEST_WRITE_PAUSE_MS` holds every write between
+/// its temporary file and the rename, so a test can signal the process in between.
+fn test_pause() {
+    if let Some(ms) = std::env::var("SLIPC_TEST_WRITE_PAUSE_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        std::thread::sleep(std::time::Duration::from_millis(ms.min(60_000)));
+    }
+}
+
+/// When this process started (or first wrote), for [`sweep_stale`].
+static STARTED: std::sync::OnceLock<std::time::SystemTime> = std::sync::OnceLock::new();
+
+/// Note the process's start: temporary files older than it were left by an earlier run.
+pub fn mark_process_start() {
+    STARTED.get_or_init(std::time::SystemTime::now);
+}
+
+/// The name of `target`'s temporary files up to their writer's process id:
+/// `.slipc-write.NAME.` (the name cut to 100 bytes, so the whole stays a legal file name).
+fn temp_prefix(target: &Path) -> String {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut cut = name.len().min(100);
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    format!(".slipc-write.{}.", &name[..cut])
+}
+
+/// Remove what an interrupted write of the same output left in `dir`: files named
+/// `PREFIX<pid>.<random>` whose writer is not running (Linux: no `/proc/<pid>`) and which are
+/// older than this process. Nothing else is touched; a failure to remove is ignored.
+fn sweep_stale(dir: &Path, prefix: &str) {
+    let started = *STARTED.get_or_init(std::time::SystemTime::now);
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let me = std::process::id();
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(prefix)) else {
+            continue;
+        };
+        let Some((pid, random)) = rest.split_once('.') else {
+            continue;
+        };
+        let Ok(pid) = pid.parse::<u32>() else {
+            continue;
+        };
+        if pid == me || random.is_empty() || random.contains('.') {
+            continue;
+        }
+        let proc = Path::new("/proc");
+        if proc.is_dir() && proc.join(pid.to_string()).exists() {
+            continue;
+        }
+        let old = e
+            .metadata()
+            .ok()
+            .filter(|m| m.is_file())
+            .and_then(|m| m.modified().ok())
+            .is_some_and(|t| t < started);
+        if old {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Why a command's outputs cannot be written.
