@@ -2031,3 +2031,376 @@ fn a_write_sweeps_stale_temporary_files_of_its_own_output_only() {
         assert!(kept.exists(), "{} was removed", kept.display());
     }
 }
+
+/// A command's arguments that succeed, and the flag of one of its outputs with its extension.
+type Walked<'a> = (Vec<&'a str>, Option<(&'a str, &'a str)>);
+
+/// docs/cli.md's exit-status rules, walked for every command: success 0; an output that
+/// cannot be written 1 (code `io`); a missing input file, wrong arguments and an output onto
+/// an input 2. The sentences are the doc's, so a rule changed there fails here.
+#[test]
+fn the_exit_status_table_holds_for_every_command() {
+    let doc = std::fs::read_to_string(Path::new(ROOT).join("docs/cli.md")).unwrap();
+    for rule in [
+        "an output file could not be written",
+        "a missing file",
+        "an output that would overwrite an input",
+        "the spec or\nthe arguments are wrong",
+    ] {
+        assert!(doc.contains(rule), "docs/cli.md no longer says `{rule}`");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_string_lossy().into_owned();
+    let e1 = write(dir.path(), "e1.slip", &spec_text("e1.slip"));
+    let ss = write(dir.path(), "ss.slip", &spec_text("synergy_search.slip"));
+    let (fit, lines) = fit_data(dir.path());
+    let data = write(dir.path(), "data.csv", &(lines.join("\n") + "\n"));
+    let shard = d("shard.json");
+    assert_eq!(
+        run(&["synergies", &ss, "--shard", "1/1", "--out", &shard]).status,
+        0
+    );
+    let state = d("d.state");
+    let slice = "x=-0.01:0.01,y=-0.01:0.01";
+    assert_eq!(
+        run(&[
+            "domain",
+            &e1,
+            "--grid",
+            "3x3",
+            "--slice",
+            slice,
+            "--shard",
+            "1/1",
+            "--checkpoint",
+            &state
+        ])
+        .status,
+        0
+    );
+    let nowhere = "/nonexistent/out";
+    let merged = d("m.state");
+    let ctl = [
+        "--apex",
+        "0,8.2215,0,0,0.8854",
+        "--controls",
+        "0.4923,0,18773,18773",
+    ];
+    let sweep = "running.contact_speed=7:8:0.5";
+    // (command, arguments that succeed, the flag of an output, if it has one, with its extension)
+    let commands: Vec<Walked> = vec![
+        (vec!["check", &e1], Some(("--gains-csv", "csv"))),
+        (
+            vec!["solve", &e1, "--perturb", "y=0.01"],
+            Some(("--gains-csv", "csv")),
+        ),
+        (vec!["compile", &e1], None),
+        (vec!["gait", &e1, "--sweep", sweep], Some(("--csv", "csv"))),
+        ([vec!["map", &e1], ctl.to_vec()].concat(), None),
+        (
+            vec!["simulate", &e1, "--steps", "1"],
+            Some(("--csv", "csv")),
+        ),
+        (
+            vec!["domain", &e1, "--grid", "3x3", "--slice", slice],
+            Some(("--png", "png")),
+        ),
+        (
+            vec!["domain", "merge", &state, "--out", &merged],
+            Some(("--csv", "csv")),
+        ),
+        (vec!["synergies", &ss], Some(("--csv", "csv"))),
+        (vec!["synergies", "merge", &shard], Some(("--csv", "csv"))),
+        (vec!["fit", &fit, &data], None),
+        (
+            vec!["fit", &fit, "--synthesize", "2"],
+            Some(("--out", "csv")),
+        ),
+        (
+            vec!["reach", &e1, "--samples", "50"],
+            Some(("--csv", "csv")),
+        ),
+        (vec!["fmt", "--check", &e1], None),
+    ];
+    for (args, output) in &commands {
+        let o = run(args);
+        contract(&o);
+        assert_eq!(o.status, 0, "{}: {}", o.args, o.stderr);
+        // A missing input (the spec, a shard, a state file, the data) is exit 2.
+        let k = if args[1] == "merge" || args[0] == "fmt" {
+            2
+        } else {
+            1
+        };
+        let mut missing = args.clone();
+        missing[k] = "/nonexistent/in.slip";
+        let o = run(&missing);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        // A wrong argument is exit 2.
+        let mut wrong = args.clone();
+        wrong.push("--no-such-flag");
+        let o = run(&wrong);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        if let Some((flag, ext)) = output {
+            // An output that cannot be written is exit 1, code `io`.
+            let target = format!("{nowhere}.{ext}");
+            let mut unwritable = args.clone();
+            unwritable.extend([*flag, target.as_str(), "--json"]);
+            let o = run(&unwritable);
+            contract(&o);
+            assert_eq!(o.status, 1, "{}: {}", o.args, o.stdout);
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            assert_eq!(v["error"]["code"], "io", "{}: {v}", o.args);
+            // An output onto an input (the command's first file) is exit 2.
+            let input = args[k];
+            let alias = d(&format!("alias-{}.{ext}", args[0]));
+            let _ = std::fs::remove_file(&alias);
+            std::fs::hard_link(input, &alias).unwrap();
+            let mut onto = args.clone();
+            onto.extend([*flag, alias.as_str()]);
+            let o = run(&onto);
+            contract(&o);
+            assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The generator, extended (issue 28): fit data, `--set` paths and shard files. Each draws a
+// bounded number of cases (a tenth of `SLIPC_HOSTILE_CASES`, 30 by default) with a seeded
+// generator, so a failure names a case that replays.
+
+/// A small deterministic generator (SplitMix64).
+struct Draw(u64);
+
+impl Draw {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+
+    fn pick<'a, T>(&mut self, xs: &'a [T]) -> &'a T {
+        &xs[self.below(xs.len())]
+    }
+}
+
+fn extended_cases() -> usize {
+    (cases() as usize / 10).max(1)
+}
+
+/// Hostile fields of a CSV: numbers at and beyond the limits (overflowing to infinity when
+/// read), non-numbers, empty. (`nan` and `inf` as written are refused too, tests/fit.rs; the
+/// error echoes the field, which the contract's word check would flag.)
+const HOSTILE_FIELDS: [&str; 16] = [
+    "0",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "1e999",
+    "-1e999",
+    "0e99999",
+    "",
+    "abc",
+    "1e9",
+    "1.0000001e9",
+    "  7 ",
+    "0x10",
+    "1e-400",
+    "\"8\"",
+    "1,2",
+];
+
+/// Observations with hostile fields, columns and weights: every one is a fit, or a located
+/// data error (exit 2 with a line and column), never NaN or infinity.
+#[test]
+fn generated_fit_data_keeps_the_contract() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let mut g = Draw(28);
+    for case in 0..extended_cases() {
+        let mut rows: Vec<Vec<String>> = lines
+            .iter()
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect();
+        let width = rows[0].len();
+        let mut sigma = None;
+        match g.below(5) {
+            // A hostile value in a row.
+            0 | 1 => {
+                let r = 1 + g.below(rows.len() - 1);
+                let c = g.below(width);
+                rows[r][c] = g.pick(&HOSTILE_FIELDS).to_string();
+            }
+            // A header renamed, duplicated or dropped.
+            2 => {
+                let c = g.below(width);
+                let other = rows[0][g.below(width)].clone();
+                let name = g.pick(&["sigma_theta0", "theta9", "z0", "", "x", "sigma_x", "kc0"]);
+                rows[0][c] = match g.below(3) {
+                    0 => name.to_string(),
+                    1 => other,
+                    _ => format!("{} ", rows[0][c]),
+                };
+            }
+            // A weight column.
+            3 => {
+                let c = 5 + g.below(width - 5);
+                let name = format!("sigma_{}", rows[0][c]);
+                rows[0].push(name);
+                for r in rows.iter_mut().skip(1) {
+                    r.push(g.pick(&HOSTILE_FIELDS).to_string());
+                }
+            }
+            // A sigma file.
+            _ => {
+                let c = 5 + g.below(width - 5);
+                let name = rows[0][c].clone();
+                let value = g.pick(&HOSTILE_FIELDS);
+                sigma = Some(write(
+                    dir.path(),
+                    "sigma.csv",
+                    &format!("{name}\n{value}\n"),
+                ));
+            }
+        }
+        let text: Vec<String> = rows.iter().map(|r| r.join(",")).collect();
+        let p = write(dir.path(), "d.csv", &(text.join("\n") + "\n"));
+        let mut args = vec![
+            "fit",
+            &fit,
+            &p,
+            "--starts",
+            "1",
+            "--max-iterations",
+            "3",
+            "--json",
+        ];
+        if let Some(s) = &sigma {
+            args.extend(["--sigma", s]);
+        }
+        let o = run(&args);
+        contract(&o);
+        if o.status == 2 {
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            if v["error"]["code"] == "data" {
+                assert!(
+                    v["error"]["line"].as_u64().is_some()
+                        && v["error"]["column"].as_u64().is_some(),
+                    "case {case}: a data error without its place: {v}\n{}",
+                    text.join("\n")
+                );
+            }
+        }
+    }
+}
+
+/// `--set` with hostile paths and values: a usage error about the `--set`, or the spec's own
+/// located diagnostic, or a report; never a panic or a silently appended equation.
+#[test]
+fn generated_set_paths_keep_the_contract() {
+    let parts = [
+        "e1",
+        "running",
+        "sprinter",
+        "",
+        "synergies",
+        "kc[0]",
+        "integrator",
+        "solver",
+        "horizon",
+        "x y",
+        "é",
+        "1a",
+        "tolerance",
+        "max_iterations",
+        "kc[0] = kc[1]",
+        "mass",
+        "_",
+        "e1.",
+    ];
+    let values = [
+        "7", "1e400", "1e-400", "kd[0]", "{", "#", "a;b", "7.5m/s", "-", "1 +", "k*",
+    ];
+    let mut g = Draw(2828);
+    for case in 0..extended_cases() {
+        let n = 1 + g.below(3);
+        let name: Vec<&str> = (0..n).map(|_| *g.pick(&parts)).collect();
+        let set = format!("{}={}", name.join("."), g.pick(&values));
+        let o = run(&["check", "specs/e1.slip", "--set", &set, "--json"]);
+        contract(&o);
+        if o.status == 2 {
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            let code = v["error"]["code"].as_str().unwrap_or_default();
+            assert!(
+                code == "usage" || (code.starts_with('E') && v["error"]["line"].is_u64()),
+                "case {case} `--set {set}`: {v}"
+            );
+            if code == "usage" {
+                assert!(
+                    v["error"]["message"].as_str().unwrap().contains("--set"),
+                    "{v}"
+                );
+            }
+        }
+    }
+}
+
+/// A shard file damaged anywhere (a byte changed, cut short, a number edited) is refused
+/// (exit 2) or, where the damage left the JSON's content as it was (whitespace), merges to the
+/// same report.
+#[test]
+fn generated_shard_damage_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let sh = dir.path().join("s.json").to_string_lossy().into_owned();
+    let o = run(&[
+        "synergies",
+        "specs/synergy_search.slip",
+        "--shard",
+        "1/1",
+        "--out",
+        &sh,
+    ]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let good = std::fs::read(&sh).unwrap();
+    let whole = run(&["synergies", "merge", &sh, "--json"]);
+    assert_eq!(whole.status, 0);
+    let damaged = dir.path().join("d.json").to_string_lossy().into_owned();
+    let mut g = Draw(282828);
+    for case in 0..extended_cases() {
+        let mut b = good.clone();
+        match g.below(3) {
+            0 => {
+                let at = g.below(b.len());
+                b[at] = *g.pick(b"0123456789\"{}[],: xe-");
+            }
+            1 => b.truncate(g.below(b.len())),
+            _ => {
+                // A digit changed, as an editor would.
+                let digits: Vec<usize> = (0..b.len()).filter(|&i| b[i].is_ascii_digit()).collect();
+                let at = *g.pick(&digits);
+                b[at] = if b[at] == b'9' { b'1' } else { b[at] + 1 };
+            }
+        }
+        std::fs::write(&damaged, &b).unwrap();
+        let o = run(&["synergies", "merge", &damaged, "--json"]);
+        if o.status == 0 {
+            assert_eq!(
+                o.stdout, whole.stdout,
+                "case {case}: a damaged shard merged to another report"
+            );
+        } else {
+            assert_eq!(o.status, 2, "case {case}: {}", o.stdout);
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            assert!(v["error"]["code"].is_string(), "{v}");
+        }
+    }
+}
