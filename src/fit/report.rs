@@ -187,9 +187,12 @@ pub struct FitReport {
     pub outside: Vec<Outside>,
 }
 
+/// One prediction per observation, or why its law could not be solved.
+type Predictions = Vec<Result<Prediction, String>>;
+
 /// Everything the observations give at one parameter value.
 struct Evaluation {
-    predictions: Vec<Result<Prediction, String>>,
+    predictions: Predictions,
 }
 
 /// Solve the law of every observation in `only` (all if `None`) at the parameters of `map`,
@@ -318,6 +321,9 @@ struct Run {
     left: Vec<(u64, String)>,
     /// Each observation's last solution, to follow the law from.
     warm: Vec<Option<Warm>>,
+    /// The evaluation with the least chi-square (the minimiser's answer when it equals
+    /// `result.x`): its predictions, so the report need not solve every law once more.
+    best: Option<(Vec<f64>, Predictions)>,
 }
 
 fn run_lm(
@@ -338,6 +344,7 @@ fn run_lm(
     let mut lower_error: Option<FitError> = None;
     let mut used = candidates.to_vec();
     let mut left: Vec<(u64, String)> = Vec::new();
+    let mut best: Option<(f64, Vec<f64>, Predictions)> = None;
     let result = lm::minimise(
         start,
         &bounds,
@@ -379,6 +386,14 @@ fn run_lm(
                 return None;
             }
             let (r, j) = stack(obs, &ev, &used, np)?;
+            let chi2 = r.norm_squared();
+            if reset {
+                // The sums changed their rows: earlier evaluations do not compare.
+                best = None;
+            }
+            if best.as_ref().is_none_or(|(c, _, _)| chi2 < *c) {
+                best = Some((chi2, a.to_vec(), ev.predictions));
+            }
             Some(lm::Evaluated { r, j, reset })
         },
     );
@@ -390,6 +405,7 @@ fn run_lm(
         used,
         left,
         warm,
+        best: best.map(|(_, a, p)| (a, p)),
     })
 }
 
@@ -463,16 +479,30 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
         let (line, reason) = first_left.unwrap_or((0, "no observation has a law".into()));
         return Err(FitError::AllOutside { line, reason });
     };
-    let final_eval = |x: &[f64], warm: &[Option<Warm>]| -> Result<Evaluation, FitError> {
+    let final_eval = |x: &[f64], run: &Run| -> Result<Evaluation, FitError> {
         // Every observation at the estimate: those of the run followed from their last
         // solution (on the branch continued from the reference), the others solved afresh
-        // like `slipc solve`.
+        // like `slipc solve`. Where the run's best evaluation is at the estimate, its
+        // predictions are the ones of the observations it solved (one pass less over a
+        // large data set).
         let m = map.with_params(x).map_err(|error| FitError::Lower {
             values: values_text(map, x),
             error: Box::new(error),
         })?;
-        let mut warm = warm.to_vec();
-        Ok(evaluate(&m, obs, &mut warm, None))
+        let mut warm = run.warm.to_vec();
+        match &run.best {
+            Some((a, known)) if a.as_slice() == x => {
+                let todo: Vec<bool> = known.iter().map(Result::is_err).collect();
+                let mut ev = evaluate(&m, obs, &mut warm, Some(&todo));
+                for (p, k) in ev.predictions.iter_mut().zip(known) {
+                    if k.is_ok() {
+                        *p = k.clone();
+                    }
+                }
+                Ok(ev)
+            }
+            _ => Ok(evaluate(&m, obs, &mut warm, None)),
+        }
     };
     let x_of = |run: &Run| run.result.as_ref().map(|r| r.x.clone()).unwrap_or_default();
     // After a subsample's exploration, refine on all observations.
@@ -485,7 +515,7 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
             run = next;
         }
     }
-    let mut ev = final_eval(&x_of(&run), &run.warm)?;
+    let mut ev = final_eval(&x_of(&run), &run)?;
     // Observations that left a law's domain during the run but have one at the estimate:
     // once more with them.
     let ok: Vec<bool> = ev.predictions.iter().map(|p| p.is_ok()).collect();
@@ -498,7 +528,7 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
             let mut left = run.left.clone();
             left.extend(next.left.iter().cloned());
             run = Run { left, ..next };
-            ev = final_eval(&x_of(&run), &run.warm)?;
+            ev = final_eval(&x_of(&run), &run)?;
         }
     }
     let Some(res) = run.result.clone() else {
