@@ -223,3 +223,42 @@ fn generated_damaged_frames_never_end_the_server() {
     }
     assert_eq!(s.finish(), 0);
 }
+
+/// A 20 MB document is refused by the parser's size limit (`E0107`) within seconds, and a
+/// frame beyond the transport's limit (a 50 MB document) is read past; the server stays.
+#[test]
+fn huge_documents_are_refused_within_seconds() {
+    let mut s = Server::start();
+    let t = Instant::now();
+    let text = format!("horizon = 2{}", "+0".repeat(10_000_000));
+    s.send(&frame(
+        &json!({"jsonrpc": "2.0", "method": "textDocument/didOpen",
+        "params": {"textDocument": {"uri": "file:///big.slip", "languageId": "slip",
+        "version": 1, "text": text}}}),
+    ));
+    loop {
+        let m = read_message(&mut s.output);
+        if m["method"] == "textDocument/publishDiagnostics"
+            && m["params"]["uri"] == "file:///big.slip"
+        {
+            let codes: Vec<&str> = m["params"]["diagnostics"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter_map(|d| d["code"].as_str())
+                .collect();
+            assert_eq!(codes, ["E0107"], "{m}");
+            break;
+        }
+    }
+    assert!(t.elapsed() < Duration::from_secs(10), "{:?}", t.elapsed());
+    let huge = format!("horizon = 2{}", "+0".repeat(25_000_000));
+    s.send(&frame(
+        &json!({"jsonrpc": "2.0", "method": "textDocument/didOpen",
+        "params": {"textDocument": {"uri": "file:///huge.slip", "languageId": "slip",
+        "version": 1, "text": huge}}}),
+    ));
+    s.alive(0);
+    assert!(t.elapsed() < Duration::from_secs(20), "{:?}", t.elapsed());
+    assert_eq!(s.finish(), 0);
+}
