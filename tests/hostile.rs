@@ -1309,3 +1309,1101 @@ fn the_generator_reaches_every_literal_and_keeps_specs_parseable() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 28, the third round: fit data, Python, the language server, files, signals.
+
+/// Run with `stdin` fed from `input` (on its own thread, so a command that stops reading early
+/// does not block the test).
+fn run_stdin(args: &[&str], input: Vec<u8>) -> Outcome {
+    let shown = args.join(" ");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slipc"))
+        .args(args)
+        .current_dir(ROOT)
+        .env("NO_COLOR", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the slipc binary runs");
+    let mut sin = child.stdin.take().expect("piped");
+    let t_in = std::thread::spawn(move || {
+        use std::io::Write;
+        let _ = sin.write_all(&input);
+    });
+    let mut out = child.stdout.take().expect("piped");
+    let mut err = child.stderr.take().expect("piped");
+    let t_out = std::thread::spawn(move || {
+        let mut s = Vec::new();
+        let _ = out.read_to_end(&mut s);
+        s
+    });
+    let t_err = std::thread::spawn(move || {
+        let mut s = Vec::new();
+        let _ = err.read_to_end(&mut s);
+        s
+    });
+    let status = match child.wait_timeout(LIMIT).expect("wait") {
+        Some(s) => s,
+        None => {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("`slipc {shown}` did not answer within {LIMIT:?}");
+        }
+    };
+    let _ = t_in.join();
+    Outcome {
+        status: status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&t_out.join().unwrap_or_default()).into_owned(),
+        stderr: String::from_utf8_lossy(&t_err.join().unwrap_or_default()).into_owned(),
+        args: shown,
+    }
+}
+
+/// Every output flag of every command refuses an input named by another path: a hard link,
+/// `./`, an absolute path (the guard compares device and inode, not names), and `fit
+/// --synthesize --out` among them. The spec is untouched.
+#[cfg(unix)]
+#[test]
+fn every_output_flag_refuses_an_input_under_any_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_string_lossy().into_owned();
+    let e1 = write(dir.path(), "e1.slip", &spec_text("e1.slip"));
+    let fit = write(dir.path(), "fit.slip", &spec_text("fit_e1_family.slip"));
+    let ss = write(dir.path(), "ss.slip", &spec_text("synergy_search.slip"));
+    let link = |spec: &str, name: &str| {
+        let l = d(name);
+        std::fs::hard_link(spec, &l).unwrap();
+        l
+    };
+    // The same file through `.` and `..` in its path.
+    let dotted = |p: &str| {
+        let p = Path::new(p);
+        let folder = p.parent().unwrap();
+        format!(
+            "{}/./../{}/{}",
+            folder.display(),
+            folder.file_name().unwrap().to_string_lossy(),
+            p.file_name().unwrap().to_string_lossy()
+        )
+    };
+    let cases: Vec<(Vec<String>, String)> = vec![
+        (
+            vec![
+                "fit".into(),
+                fit.clone(),
+                "--synthesize".into(),
+                "3".into(),
+                "--out".into(),
+                fit.clone(),
+            ],
+            fit.clone(),
+        ),
+        (
+            vec![
+                "fit".into(),
+                fit.clone(),
+                "--synthesize".into(),
+                "3".into(),
+                "--out".into(),
+                link(&fit, "fit.csv"),
+            ],
+            fit.clone(),
+        ),
+        (
+            vec![
+                "simulate".into(),
+                e1.clone(),
+                "--steps".into(),
+                "1".into(),
+                "--csv".into(),
+                link(&e1, "a.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "simulate".into(),
+                e1.clone(),
+                "--steps".into(),
+                "1".into(),
+                "--trajectory-csv".into(),
+                link(&e1, "b.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "simulate".into(),
+                e1.clone(),
+                "--steps".into(),
+                "1".into(),
+                "--plot".into(),
+                link(&e1, "c.png"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "check".into(),
+                e1.clone(),
+                "--gains-csv".into(),
+                link(&e1, "d.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "solve".into(),
+                e1.clone(),
+                "--perturb".into(),
+                "y=0.01".into(),
+                "--gains-csv".into(),
+                link(&e1, "e.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "reach".into(),
+                e1.clone(),
+                "--csv".into(),
+                link(&e1, "f.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "reach".into(),
+                e1.clone(),
+                "--figure".into(),
+                link(&e1, "g.png"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "gait".into(),
+                e1.clone(),
+                "--sweep".into(),
+                "running.contact_speed=7:8:0.5".into(),
+                "--csv".into(),
+                link(&e1, "h.csv"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--checkpoint".into(),
+                link(&e1, "i.state"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--png".into(),
+                link(&e1, "j.png"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--svg".into(),
+                link(&e1, "k.svg"),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "domain".into(),
+                e1.clone(),
+                "--grid".into(),
+                "3x3".into(),
+                "--csv".into(),
+                dotted(&e1),
+            ],
+            e1.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--out".into(),
+                link(&ss, "l.json"),
+            ],
+            ss.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--csv".into(),
+                link(&ss, "m.csv"),
+            ],
+            ss.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--png".into(),
+                link(&ss, "n.png"),
+            ],
+            ss.clone(),
+        ),
+        (
+            vec![
+                "synergies".into(),
+                ss.clone(),
+                "--svg".into(),
+                link(&ss, "o.svg"),
+            ],
+            ss.clone(),
+        ),
+    ];
+    for (args, spec) in &cases {
+        let before = std::fs::read(spec).unwrap();
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = run(&a);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        assert!(o.stderr.contains("overwrite"), "{}: {}", o.args, o.stderr);
+        assert_eq!(
+            std::fs::read(spec).unwrap(),
+            before,
+            "{} changed the spec",
+            o.args
+        );
+    }
+    // The data file of a fit is an input too.
+    let data = d("data.csv");
+    let o = run(&["fit", &fit, "--synthesize", "3", "--out", &data]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let o = run(&["fit", &fit, &data, "--synthesize", "3", "--out", &data]);
+    assert_eq!(o.status, 2, "{}", o.stderr);
+}
+
+/// A spec beyond 1 MiB is `E0107` within seconds from a file, from standard input (100 MB of
+/// `2+0+0+…`: pest never sees it) and from the library; a long line is never echoed whole.
+#[test]
+fn a_spec_beyond_the_size_limit_is_refused_within_seconds() {
+    let mut big = b"horizon = 2".to_vec();
+    while big.len() < 100_000_000 {
+        big.extend_from_slice(b"+0+0+0+0+0+0+0+0+0+0");
+    }
+    let t = Instant::now();
+    let o = run_stdin(&["check", "-", "--json"], big.clone());
+    contract(&o);
+    assert_eq!(o.status, 2, "{}", o.stderr);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "E0107", "{v}");
+    assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    let o = run_stdin(&["check", "-"], big);
+    assert_eq!(o.status, 2);
+    assert!(o.stderr.len() < 2000, "{} bytes of stderr", o.stderr.len());
+    // The library refuses the text before parsing it.
+    let text = format!("horizon = 2{}", "+0".repeat(600_000));
+    let e = slipc::syntax::parse(&text).unwrap_err();
+    assert_eq!(e.0[0].code.to_string(), "E0107");
+    // A one-line spec of 20 MB, and a 0.9 MB one under the limit, print a short excerpt.
+    let dir = tempfile::tempdir().unwrap();
+    for n in [20_000_000, 900_000] {
+        let src = spec_text("e1.slip").replacen(
+            "horizon = 2",
+            &format!("horizon = 2{}", "+0".repeat(n / 2)),
+            1,
+        );
+        let p = write(dir.path(), "long.slip", &src);
+        let t = Instant::now();
+        let o = run(&["check", &p]);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}", o.stderr);
+        assert!(
+            o.stderr.len() < 2000,
+            "{} bytes of stderr for a line of {n}",
+            o.stderr.len()
+        );
+        assert!(t.elapsed() < Duration::from_secs(5), "{:?}", t.elapsed());
+    }
+}
+
+/// A byte order mark before the first item is skipped, not `E0101`.
+#[test]
+fn a_byte_order_mark_at_the_start_is_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write(
+        dir.path(),
+        "bom.slip",
+        &format!("\u{feff}{}", spec_text("e1.slip")),
+    );
+    let o = run(&["check", &p, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 0, "{}", o.stdout);
+    let o = run(&["fmt", "--check", &p]);
+    contract(&o);
+    assert!(o.status <= 1, "{}", o.stderr);
+}
+
+/// `map` over thousands of steps whose chained Jacobian overflows is a typed failure at the
+/// step where it stops being finite (`domain.non_finite`), never NaN or null in the output.
+#[test]
+fn a_long_map_whose_derivatives_overflow_is_a_typed_failure() {
+    let mut args = vec!["map", "--apex", "0,8.2215,0,0,0.8854", "--json"];
+    for _ in 0..5000 {
+        args.extend(["--controls", "0.4923,0.0,18773,18773"]);
+    }
+    let o = run(&args);
+    contract(&o);
+    assert_eq!(o.status, 1, "{}", o.stderr);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "domain.non_finite", "{v}");
+    assert!(v["error"]["detail"]["step"].as_u64().is_some(), "{v}");
+}
+
+/// Synthesized observations of the E1 family, as CSV lines (header first).
+fn fit_data(dir: &Path) -> (String, Vec<String>) {
+    let fit = write(dir, "fit.slip", &spec_text("fit_e1_family.slip"));
+    let o = run(&["fit", &fit, "--synthesize", "4"]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    (fit, o.stdout.lines().map(str::to_string).collect())
+}
+
+/// Observations and weights beyond what the sums can hold (1e308, a sigma of 1e-320) are
+/// located data errors, never an infinite chi-square.
+#[test]
+fn fit_data_beyond_the_limits_is_a_located_data_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let mut rows = lines.clone();
+    let mut f: Vec<String> = rows[1].split(',').map(str::to_string).collect();
+    f[5] = "1e308".into();
+    rows[1] = f.join(",");
+    let p = write(dir.path(), "d.csv", &(rows.join("\n") + "\n"));
+    let o = run(&["fit", &fit, &p, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "data");
+    assert_eq!(
+        (v["error"]["line"].as_u64(), v["error"]["column"].as_u64()),
+        (Some(2), Some(6)),
+        "{v}"
+    );
+    let good = write(dir.path(), "good.csv", &(lines.join("\n") + "\n"));
+    let col = lines[0].split(',').nth(5).unwrap().to_string();
+    let s = write(dir.path(), "s.csv", &format!("{col}\n1e-320\n"));
+    let o = run(&["fit", &fit, &good, "--sigma", &s, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "data", "{v}");
+    assert_eq!(v["error"]["line"], 2, "{v}");
+}
+
+/// Weights are never reinterpreted: a sigma file beside `sigma_` columns, or with a column
+/// twice, is refused like a data file with a column twice.
+#[test]
+fn weights_are_never_silently_reinterpreted() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let col = lines[0].split(',').nth(5).unwrap().to_string();
+    let good = write(dir.path(), "good.csv", &(lines.join("\n") + "\n"));
+    let twice = write(dir.path(), "twice.csv", &format!("{col},{col}\n0.1,0.2\n"));
+    let o = run(&["fit", &fit, &good, "--sigma", &twice, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    assert!(o.stdout.contains("given twice"), "{}", o.stdout);
+    // Data with a sigma_ column and a sigma file.
+    let mut with: Vec<String> = lines.clone();
+    with[0] = format!("{},sigma_{col}", with[0]);
+    for r in with.iter_mut().skip(1) {
+        r.push_str(",0.01");
+    }
+    let ws = write(dir.path(), "ws.csv", &(with.join("\n") + "\n"));
+    let one = write(dir.path(), "one.csv", &format!("{col}\n0.1\n"));
+    let o = run(&["fit", &fit, &ws, "--sigma", &one, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    let v: Value = serde_json::from_str(&o.stdout).unwrap();
+    assert_eq!(v["error"]["code"], "data", "{v}");
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("one place"),
+        "{v}"
+    );
+}
+
+/// A number that underflows is refused like one that overflows; an empty slice range with
+/// several points on it is refused like a decreasing one.
+#[test]
+fn underflowing_numbers_and_empty_ranges_are_refused() {
+    for args in [
+        vec!["solve", "specs/e1.slip", "--perturb", "y=1e-400"],
+        vec!["solve", "specs/e1.slip", "--perturb", "y=1e400"],
+        vec!["solve", "specs/e1.slip", "--perturb", "y=4e-320"],
+        vec![
+            "domain",
+            "specs/e1.slip",
+            "--slice",
+            "x=0:0,y=-0.01:0.01",
+            "--grid",
+            "3x3",
+        ],
+        vec![
+            "domain",
+            "specs/e1.slip",
+            "--slice",
+            "x=4:-4,y=-0.01:0.01",
+            "--grid",
+            "3x3",
+        ],
+    ] {
+        let o = run(&args);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+    }
+    // Zero is zero, and an empty range under one grid point is that point.
+    let o = run(&["solve", "specs/e1.slip", "--perturb", "y=0e-400"]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let o = run(&[
+        "domain",
+        "specs/e1.slip",
+        "--slice",
+        "x=-0.01:0.01,y=0:0",
+        "--grid",
+        "3x1",
+    ]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+}
+
+/// `--set` paths that are not paths, and entries that are not there, are usage errors about
+/// the `--set`, never spliced into the user's text.
+#[test]
+fn set_paths_that_are_not_paths_are_usage_errors() {
+    for set in [
+        "running..contact_speed=7",
+        ".running.contact_speed=7",
+        "running.contact_speed.=7",
+        "e1.synergies.kc[0]=kd[0]",
+        "e1.synergies.kc[0] + 1=kd[0]",
+        "e1.solver.max iterations=3",
+        "run-ning.contact_speed=7",
+    ] {
+        let o = run(&["check", "specs/e1.slip", "--set", set, "--json"]);
+        contract(&o);
+        assert_eq!(o.status, 2, "{set}: {}", o.stdout);
+        let v: Value = serde_json::from_str(&o.stdout).unwrap();
+        assert_eq!(v["error"]["code"], "usage", "{set}: {v}");
+        assert!(
+            v["error"]["message"].as_str().unwrap().contains("--set"),
+            "{v}"
+        );
+    }
+    // An entry written on its left side is replaced, not appended.
+    let dir = tempfile::tempdir().unwrap();
+    let src = spec_text("e1.slip").replace(
+        "kc[0] = kc[1] = kd[1] = k*",
+        "kc[0] = k*\n        kc[1] = k*\n        kd[1] = k*",
+    );
+    let p = write(dir.path(), "e1.slip", &src);
+    let o = run(&["check", &p, "--set", "e1.synergies.kc[0]=kd[0]", "--json"]);
+    contract(&o);
+    assert!(o.status <= 2, "{}", o.stdout);
+    assert!(
+        !o.stdout.contains("E0202"),
+        "the entry was appended: {}",
+        o.stdout
+    );
+}
+
+/// A synergy shard carries a checksum: an edited one is refused; a missing input to either
+/// merge is exit 2; `--shard --json` prints the shard's document.
+#[test]
+fn tampered_synergy_shards_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let sh = dir.path().join("s.json").to_string_lossy().into_owned();
+    let o = run(&[
+        "synergies",
+        "specs/synergy_search.slip",
+        "--shard",
+        "1/1",
+        "--out",
+        &sh,
+        "--json",
+    ]);
+    // (The search document has nulls of its own, `error` and `robustness`: json_schema.rs checks it.)
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let v: Value = serde_json::from_str(&o.stdout).expect("the shard's document");
+    assert!(v["candidates"].as_array().is_some_and(|c| !c.is_empty()));
+    let o = run(&["synergies", "merge", &sh]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let text = std::fs::read_to_string(&sh).unwrap();
+    assert!(text.contains("\"checksum\": \"crc32:"));
+    let edited = text.replacen("kc[0] = kc*", "kc[0] = 42 * kc*", 1);
+    assert_ne!(edited, text);
+    std::fs::write(&sh, edited).unwrap();
+    let o = run(&["synergies", "merge", &sh]);
+    contract(&o);
+    assert_eq!(o.status, 2, "{}", o.stdout);
+    assert!(o.stderr.contains("checksum"), "{}", o.stderr);
+    for args in [
+        vec!["synergies", "merge", "/nonexistent/s.json"],
+        vec![
+            "domain",
+            "merge",
+            "/nonexistent/a.state",
+            "--out",
+            "/tmp/h28-never.state",
+        ],
+    ] {
+        let o = run(&args);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+    }
+}
+
+/// Figures and checkpoints that cannot be written are exit 1, code `io`, as docs/cli.md says.
+#[test]
+fn domain_outputs_that_cannot_be_written_exit_1_with_code_io() {
+    for flag in [
+        ["--png", "/nonexistent/d.png"],
+        ["--svg", "/nonexistent/d.svg"],
+        ["--checkpoint", "/nonexistent/d.state"],
+        ["--checkpoint", "."],
+    ] {
+        let o = run(&[
+            "domain",
+            "specs/e1.slip",
+            "--grid",
+            "3x3",
+            "--slice",
+            "x=-0.01:0.01,y=-0.01:0.01",
+            flag[0],
+            flag[1],
+            "--json",
+        ]);
+        contract(&o);
+        assert_eq!(o.status, 1, "{}: {}", o.args, o.stdout);
+        let v: Value = serde_json::from_str(&o.stdout).unwrap();
+        assert_eq!(v["error"]["code"], "io", "{}: {v}", o.args);
+    }
+}
+
+/// Threads and fit rows have stated limits, refused past them.
+#[test]
+fn threads_and_fit_rows_beyond_their_limits_are_refused() {
+    for args in [
+        vec![
+            "domain",
+            "specs/e1.slip",
+            "--grid",
+            "3x3",
+            "--threads",
+            "3000",
+        ],
+        vec!["domain", "specs/e1.slip", "--grid", "3x3", "--threads", "0"],
+        vec![
+            "synergies",
+            "specs/synergy_search.slip",
+            "--threads",
+            "100000",
+        ],
+    ] {
+        let t = Instant::now();
+        let o = run(&args);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        assert!(o.stderr.contains("256"), "{}", o.stderr);
+        assert!(t.elapsed() < Duration::from_secs(2));
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let mut text = lines[0].clone() + "\n";
+    for k in 0..100_001 {
+        text.push_str(&lines[1 + k % 4]);
+        text.push('\n');
+    }
+    let p = write(dir.path(), "many.csv", &text);
+    let o = run(&["fit", &fit, &p, "--json"]);
+    contract(&o);
+    assert_eq!(o.status, 2);
+    assert!(o.stdout.contains("100000"), "{}", o.stdout);
+}
+
+/// SIGTERM (Slurm's preemption) or SIGINT while an output is being written removes its
+/// temporary file; the signal still ends the process.
+#[cfg(unix)]
+#[test]
+fn a_signal_during_a_write_removes_the_temporary_file() {
+    use std::os::unix::process::ExitStatusExt;
+    for sig in ["TERM", "INT"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("run.csv");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_slipc"))
+            .args(["simulate", "specs/e1.slip", "--steps", "1", "--csv"])
+            .arg(&out)
+            .current_dir(ROOT)
+            .env("SLIPC_TEST_WRITE_PAUSE_MS", "20000")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let temps = || -> Vec<String> {
+            std::fs::read_dir(dir.path())
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(".slipc-write."))
+                .collect()
+        };
+        let t = Instant::now();
+        while temps().is_empty() {
+            assert!(t.elapsed() < LIMIT, "no temporary file appeared");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(
+            temps()[0].starts_with(".slipc-write.run.csv."),
+            "{:?}",
+            temps()
+        );
+        let killed = Command::new("kill")
+            .args([&format!("-{sig}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child
+            .wait_timeout(LIMIT)
+            .unwrap()
+            .expect("the signal ends it");
+        assert!(
+            status.signal().is_some() || status.code().is_some_and(|c| c > 128),
+            "{status:?}"
+        );
+        assert!(temps().is_empty(), "SIG{sig} left {:?}", temps());
+        assert!(!out.exists());
+    }
+}
+
+/// The next write of an output sweeps the temporary files an earlier, killed run left for
+/// that output (its writer gone, older than this run), and nothing else.
+#[cfg(unix)]
+#[test]
+fn a_write_sweeps_stale_temporary_files_of_its_own_output_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let old = std::time::SystemTime::now() - Duration::from_secs(3600);
+    let make = |name: &str| {
+        let p = dir.path().join(name);
+        let f = std::fs::File::create(&p).unwrap();
+        f.set_modified(old).unwrap();
+        p
+    };
+    // pid 4194304 is beyond Linux's largest pid: no process has it.
+    let stale = make(".slipc-write.run.csv.4194304.AbC123");
+    let other_output = make(".slipc-write.other.csv.4194304.AbC123");
+    let live = make(&format!(
+        ".slipc-write.run.csv.{}.AbC123",
+        std::process::id()
+    ));
+    let unrelated = make(".slipc-write.run.csv.notapid.AbC123");
+    let out = dir.path().join("run.csv");
+    let o = run_os(&[
+        OsStr::new("simulate"),
+        OsStr::new("specs/e1.slip"),
+        OsStr::new("--steps"),
+        OsStr::new("1"),
+        OsStr::new("--csv"),
+        out.as_os_str(),
+    ]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    assert!(out.exists());
+    assert!(!stale.exists(), "the stale temporary file stayed");
+    for kept in [&other_output, &live, &unrelated] {
+        assert!(kept.exists(), "{} was removed", kept.display());
+    }
+}
+
+/// A command's arguments that succeed, and the flag of one of its outputs with its extension.
+type Walked<'a> = (Vec<&'a str>, Option<(&'a str, &'a str)>);
+
+/// docs/cli.md's exit-status rules, walked for every command: success 0; an output that
+/// cannot be written 1 (code `io`); a missing input file, wrong arguments and an output onto
+/// an input 2. The sentences are the doc's, so a rule changed there fails here.
+#[test]
+fn the_exit_status_table_holds_for_every_command() {
+    let doc = std::fs::read_to_string(Path::new(ROOT).join("docs/cli.md")).unwrap();
+    for rule in [
+        "an output file could not be written",
+        "a missing file",
+        "an output that would overwrite an input",
+        "the spec or\nthe arguments are wrong",
+    ] {
+        assert!(doc.contains(rule), "docs/cli.md no longer says `{rule}`");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n).to_string_lossy().into_owned();
+    let e1 = write(dir.path(), "e1.slip", &spec_text("e1.slip"));
+    let ss = write(dir.path(), "ss.slip", &spec_text("synergy_search.slip"));
+    let (fit, lines) = fit_data(dir.path());
+    let data = write(dir.path(), "data.csv", &(lines.join("\n") + "\n"));
+    let shard = d("shard.json");
+    assert_eq!(
+        run(&["synergies", &ss, "--shard", "1/1", "--out", &shard]).status,
+        0
+    );
+    let state = d("d.state");
+    let slice = "x=-0.01:0.01,y=-0.01:0.01";
+    assert_eq!(
+        run(&[
+            "domain",
+            &e1,
+            "--grid",
+            "3x3",
+            "--slice",
+            slice,
+            "--shard",
+            "1/1",
+            "--checkpoint",
+            &state
+        ])
+        .status,
+        0
+    );
+    let nowhere = "/nonexistent/out";
+    let merged = d("m.state");
+    let ctl = [
+        "--apex",
+        "0,8.2215,0,0,0.8854",
+        "--controls",
+        "0.4923,0,18773,18773",
+    ];
+    let sweep = "running.contact_speed=7:8:0.5";
+    // (command, arguments that succeed, the flag of an output, if it has one, with its extension)
+    let commands: Vec<Walked> = vec![
+        (vec!["check", &e1], Some(("--gains-csv", "csv"))),
+        (
+            vec!["solve", &e1, "--perturb", "y=0.01"],
+            Some(("--gains-csv", "csv")),
+        ),
+        (vec!["compile", &e1], None),
+        (vec!["gait", &e1, "--sweep", sweep], Some(("--csv", "csv"))),
+        ([vec!["map", &e1], ctl.to_vec()].concat(), None),
+        (
+            vec!["simulate", &e1, "--steps", "1"],
+            Some(("--csv", "csv")),
+        ),
+        (
+            vec!["domain", &e1, "--grid", "3x3", "--slice", slice],
+            Some(("--png", "png")),
+        ),
+        (
+            vec!["domain", "merge", &state, "--out", &merged],
+            Some(("--csv", "csv")),
+        ),
+        (vec!["synergies", &ss], Some(("--csv", "csv"))),
+        (vec!["synergies", "merge", &shard], Some(("--csv", "csv"))),
+        (vec!["fit", &fit, &data], None),
+        (
+            vec!["fit", &fit, "--synthesize", "2"],
+            Some(("--out", "csv")),
+        ),
+        (
+            vec!["reach", &e1, "--samples", "50"],
+            Some(("--csv", "csv")),
+        ),
+        (vec!["fmt", "--check", &e1], None),
+    ];
+    for (args, output) in &commands {
+        let o = run(args);
+        contract(&o);
+        assert_eq!(o.status, 0, "{}: {}", o.args, o.stderr);
+        // A missing input (the spec, a shard, a state file, the data) is exit 2.
+        let k = if args[1] == "merge" || args[0] == "fmt" {
+            2
+        } else {
+            1
+        };
+        let mut missing = args.clone();
+        missing[k] = "/nonexistent/in.slip";
+        let o = run(&missing);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        // A wrong argument is exit 2.
+        let mut wrong = args.clone();
+        wrong.push("--no-such-flag");
+        let o = run(&wrong);
+        contract(&o);
+        assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        if let Some((flag, ext)) = output {
+            // An output that cannot be written is exit 1, code `io`.
+            let target = format!("{nowhere}.{ext}");
+            let mut unwritable = args.clone();
+            unwritable.extend([*flag, target.as_str(), "--json"]);
+            let o = run(&unwritable);
+            contract(&o);
+            assert_eq!(o.status, 1, "{}: {}", o.args, o.stdout);
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            assert_eq!(v["error"]["code"], "io", "{}: {v}", o.args);
+            // An output onto an input (the command's first file) is exit 2.
+            let input = args[k];
+            let alias = d(&format!("alias-{}.{ext}", args[0]));
+            let _ = std::fs::remove_file(&alias);
+            std::fs::hard_link(input, &alias).unwrap();
+            let mut onto = args.clone();
+            onto.extend([*flag, alias.as_str()]);
+            let o = run(&onto);
+            contract(&o);
+            assert_eq!(o.status, 2, "{}: {}", o.args, o.stderr);
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The generator, extended (issue 28): fit data, `--set` paths and shard files. Each draws a
+// bounded number of cases (a tenth of `SLIPC_HOSTILE_CASES`, 30 by default) with a seeded
+// generator, so a failure names a case that replays.
+
+/// A small deterministic generator (SplitMix64).
+struct Draw(u64);
+
+impl Draw {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+
+    fn pick<'a, T>(&mut self, xs: &'a [T]) -> &'a T {
+        &xs[self.below(xs.len())]
+    }
+}
+
+fn extended_cases() -> usize {
+    (cases() as usize / 10).max(1)
+}
+
+/// Hostile fields of a CSV: numbers at and beyond the limits (overflowing to infinity when
+/// read), non-numbers, empty. (`nan` and `inf` as written are refused too, tests/fit.rs; the
+/// error echoes the field, which the contract's word check would flag.)
+const HOSTILE_FIELDS: [&str; 16] = [
+    "0",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "1e999",
+    "-1e999",
+    "0e99999",
+    "",
+    "abc",
+    "1e9",
+    "1.0000001e9",
+    "  7 ",
+    "0x10",
+    "1e-400",
+    "\"8\"",
+    "1,2",
+];
+
+/// Observations with hostile fields, columns and weights: every one is a fit, or a located
+/// data error (exit 2 with a line and column), never NaN or infinity.
+#[test]
+fn generated_fit_data_keeps_the_contract() {
+    let dir = tempfile::tempdir().unwrap();
+    let (fit, lines) = fit_data(dir.path());
+    let mut g = Draw(28);
+    for case in 0..extended_cases() {
+        let mut rows: Vec<Vec<String>> = lines
+            .iter()
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect();
+        let width = rows[0].len();
+        let mut sigma = None;
+        match g.below(5) {
+            // A hostile value in a row.
+            0 | 1 => {
+                let r = 1 + g.below(rows.len() - 1);
+                let c = g.below(width);
+                rows[r][c] = g.pick(&HOSTILE_FIELDS).to_string();
+            }
+            // A header renamed, duplicated or dropped.
+            2 => {
+                let c = g.below(width);
+                let other = rows[0][g.below(width)].clone();
+                let name = g.pick(&["sigma_theta0", "theta9", "z0", "", "x", "sigma_x", "kc0"]);
+                rows[0][c] = match g.below(3) {
+                    0 => name.to_string(),
+                    1 => other,
+                    _ => format!("{} ", rows[0][c]),
+                };
+            }
+            // A weight column.
+            3 => {
+                let c = 5 + g.below(width - 5);
+                let name = format!("sigma_{}", rows[0][c]);
+                rows[0].push(name);
+                for r in rows.iter_mut().skip(1) {
+                    r.push(g.pick(&HOSTILE_FIELDS).to_string());
+                }
+            }
+            // A sigma file.
+            _ => {
+                let c = 5 + g.below(width - 5);
+                let name = rows[0][c].clone();
+                let value = g.pick(&HOSTILE_FIELDS);
+                sigma = Some(write(
+                    dir.path(),
+                    "sigma.csv",
+                    &format!("{name}\n{value}\n"),
+                ));
+            }
+        }
+        let text: Vec<String> = rows.iter().map(|r| r.join(",")).collect();
+        let p = write(dir.path(), "d.csv", &(text.join("\n") + "\n"));
+        let mut args = vec![
+            "fit",
+            &fit,
+            &p,
+            "--starts",
+            "1",
+            "--max-iterations",
+            "3",
+            "--json",
+        ];
+        if let Some(s) = &sigma {
+            args.extend(["--sigma", s]);
+        }
+        let o = run(&args);
+        contract(&o);
+        if o.status == 2 {
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            if v["error"]["code"] == "data" {
+                assert!(
+                    v["error"]["line"].as_u64().is_some()
+                        && v["error"]["column"].as_u64().is_some(),
+                    "case {case}: a data error without its place: {v}\n{}",
+                    text.join("\n")
+                );
+            }
+        }
+    }
+}
+
+/// `--set` with hostile paths and values: a usage error about the `--set`, or the spec's own
+/// located diagnostic, or a report; never a panic or a silently appended equation.
+#[test]
+fn generated_set_paths_keep_the_contract() {
+    let parts = [
+        "e1",
+        "running",
+        "sprinter",
+        "",
+        "synergies",
+        "kc[0]",
+        "integrator",
+        "solver",
+        "horizon",
+        "x y",
+        "é",
+        "1a",
+        "tolerance",
+        "max_iterations",
+        "kc[0] = kc[1]",
+        "mass",
+        "_",
+        "e1.",
+    ];
+    let values = [
+        "7", "1e400", "1e-400", "kd[0]", "{", "#", "a;b", "7.5m/s", "-", "1 +", "k*",
+    ];
+    let mut g = Draw(2828);
+    for case in 0..extended_cases() {
+        let n = 1 + g.below(3);
+        let name: Vec<&str> = (0..n).map(|_| *g.pick(&parts)).collect();
+        let set = format!("{}={}", name.join("."), g.pick(&values));
+        let o = run(&["check", "specs/e1.slip", "--set", &set, "--json"]);
+        contract(&o);
+        if o.status == 2 {
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            let code = v["error"]["code"].as_str().unwrap_or_default();
+            assert!(
+                code == "usage" || (code.starts_with('E') && v["error"]["line"].is_u64()),
+                "case {case} `--set {set}`: {v}"
+            );
+            if code == "usage" {
+                assert!(
+                    v["error"]["message"].as_str().unwrap().contains("--set"),
+                    "{v}"
+                );
+            }
+        }
+    }
+}
+
+/// A shard file damaged anywhere (a byte changed, cut short, a number edited) is refused
+/// (exit 2) or, where the damage left the JSON's content as it was (whitespace), merges to the
+/// same report.
+#[test]
+fn generated_shard_damage_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let sh = dir.path().join("s.json").to_string_lossy().into_owned();
+    let o = run(&[
+        "synergies",
+        "specs/synergy_search.slip",
+        "--shard",
+        "1/1",
+        "--out",
+        &sh,
+    ]);
+    assert_eq!(o.status, 0, "{}", o.stderr);
+    let good = std::fs::read(&sh).unwrap();
+    let whole = run(&["synergies", "merge", &sh, "--json"]);
+    assert_eq!(whole.status, 0);
+    let damaged = dir.path().join("d.json").to_string_lossy().into_owned();
+    let mut g = Draw(282828);
+    for case in 0..extended_cases() {
+        let mut b = good.clone();
+        match g.below(3) {
+            0 => {
+                let at = g.below(b.len());
+                b[at] = *g.pick(b"0123456789\"{}[],: xe-");
+            }
+            1 => b.truncate(g.below(b.len())),
+            _ => {
+                // A digit changed, as an editor would.
+                let digits: Vec<usize> = (0..b.len()).filter(|&i| b[i].is_ascii_digit()).collect();
+                let at = *g.pick(&digits);
+                b[at] = if b[at] == b'9' { b'1' } else { b[at] + 1 };
+            }
+        }
+        std::fs::write(&damaged, &b).unwrap();
+        let o = run(&["synergies", "merge", &damaged, "--json"]);
+        if o.status == 0 {
+            assert_eq!(
+                o.stdout, whole.stdout,
+                "case {case}: a damaged shard merged to another report"
+            );
+        } else {
+            assert_eq!(o.status, 2, "case {case}: {}", o.stdout);
+            let v: Value = serde_json::from_str(&o.stdout).unwrap();
+            assert!(v["error"]["code"].is_string(), "{v}");
+        }
+    }
+}
