@@ -1,7 +1,8 @@
 """Fig. 7 of the paper from Python: the domain of the E1 two-step deadbeat law on the x-y slice
-of initial apexes, white outside, green by the distance from one-step correction (brightest:
-corrected in one step), the reference marked — the figure `slipc domain specs/e1.slip --slice
-x=-4:4,y=-4:4 --grid 201x201 --png fig7.png` draws, here with matplotlib from numpy arrays.
+of initial apexes (its sheets 1 and 3, the tongue and the annulus), white outside, green by the
+distance from one-step correction (brightest: corrected in one step), the reference marked — the
+figure `slipc domain specs/e1.slip --slice x=-4:4,y=-4:4 --grid 201x201 --sheets 1,3 --png
+fig7.png` draws, here with matplotlib from numpy arrays.
 
     python examples/fig7.py [--grid 201] [--out fig7.png] [--spec specs/e1.slip]
 
@@ -26,6 +27,20 @@ import slipc  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
+FIG7_SHEETS = (1, 3)
+
+
+def drawn_distance(m: slipc.DomainMap, sheets) -> np.ndarray:
+    """Per point (ny, nx), the smallest one-step distance of its solutions on `sheets`; NaN
+    where none is."""
+    d = np.full(m.in_domain.shape, np.nan)
+    for p in m.to_dict()["points"]:
+        on = [s["one_step_distance"] for s in p["solutions"] if s["sheet"] in sheets]
+        if on:
+            d[p["j"], p["i"]] = min(on)
+    return d
+
+
 def main(argv=None) -> slipc.DomainMap:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, default=201, help="points per axis (default 201, as in the paper)")
@@ -37,26 +52,30 @@ def main(argv=None) -> slipc.DomainMap:
     problem = slipc.load(a.spec).problem()
     m = problem.domain(slice={"x": (-4, 4), "y": (-4, 4)}, grid=(a.grid, a.grid), progress=a.progress)
 
-    # Brightest green at one-step correction, darkest at the largest distance; white outside.
+    # Fig. 7 is sheets 1 (the tongue) and 3 (the annulus): docs/domain.md, "Sheets". Brightest
+    # green at one-step correction, darkest at the largest distance; white where neither solves.
+    distance = drawn_distance(m, FIG7_SHEETS)
     greens = LinearSegmentedColormap.from_list("slipc", ["#3cff3c", "#003c00"]).with_extremes(bad="white")
-    shown = np.ma.masked_invalid(m.distance)
+    shown = np.ma.masked_invalid(distance)
     fig, ax = plt.subplots(figsize=(6, 5.2))
     im = ax.imshow(shown, origin="lower", extent=m.extent, cmap=greens, vmin=0.0, interpolation="nearest")
     ax.plot([0], [0], marker="+", color="black", markersize=10)
     several = m.solutions > 1
+    several &= np.isfinite(distance)
     if several.any():
         jj, ii = np.nonzero(several)
         ax.plot(m.a[ii], m.b[jj], ",", color="black", alpha=0.3)
     ax.set_xlabel("x - x* (m)")
     ax.set_ylabel("y - y* (m)")
-    ax.set_title(f"{problem.name}: domain of the two-step law, {m.summary['in_domain']} of {m.in_domain.size} points")
+    inside = int(np.isfinite(distance).sum())
+    ax.set_title(f"{problem.name}: domain of the two-step law (sheets 1, 3), {inside} of {m.in_domain.size} points")
     fig.colorbar(im, ax=ax, label="one-step distance |x1 - x*1|")
     fig.tight_layout()
     fig.savefig(a.out, dpi=120)
     plt.close(fig)
-    print(f"wrote {a.out}: {m.summary['in_domain']} points in the domain, "
+    print(f"wrote {a.out}: {inside} points on sheets 1 and 3, "
           f"{m.summary['multiple']} with more than one solution, "
-          f"largest one-step distance {m.summary['max_one_step_distance']:.2f}")
+          f"largest one-step distance {np.nanmax(distance):.2f}")
     return m
 
 

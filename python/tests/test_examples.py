@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import sys
 
+import numpy as np
 import pytest
 
 from conftest import ROOT
@@ -23,7 +24,9 @@ def test_fig7_example_draws_the_figure(tmp_path, capsys):
     m = fig7.main(["--grid", "41", "--out", str(out)])
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
     assert "wrote" in capsys.readouterr().out
-    s = m.summary
-    assert 0 < s["in_domain"] < 41 * 41
-    assert s["multiple"] > 0
-    assert 15 < s["max_one_step_distance"] < 20
+    # Sheets 1 and 3 (the tongue and the annulus): the holes stay white, the darkest green
+    # is the caption's 17.33.
+    d = fig7.drawn_distance(m, fig7.FIG7_SHEETS)
+    assert 0 < int(np.isfinite(d).sum()) < 41 * 41
+    assert m.summary["multiple"] > 0
+    assert 15 < np.nanmax(d) < 20
