@@ -258,6 +258,13 @@ fn body(s_: &Solution, names: &[&str]) -> String {
         "\nresidual max |f - f*| = {:.2e} (re-checked at a finer integrator accuracy)",
         s_.residual
     );
+    for r in &s_.residuals {
+        let _ = writeln!(
+            s,
+            "  {:<9} {:<40} {:>10.2e}  (the tolerance bounds it by {:.2e})",
+            r.kind, r.equation, r.residual, r.bound
+        );
+    }
     let _ = writeln!(
         s,
         "one-step distance |x_1 - x*_1| = {:.6e} (all five apex components); in the criteria |h(x_1) - h(x*_1)| = {}",

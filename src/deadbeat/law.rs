@@ -88,6 +88,9 @@ pub struct Solution {
     pub residual: f64,
     /// The same at the problem's own accuracy, scaled as Newton saw it.
     pub scaled_residual: f64,
+    /// Each row of equation (16), criteria then synergies: its residual in its own units and
+    /// what the solver's tolerance bounds it by there.
+    pub residuals: Vec<RowResidual>,
     /// `‖x_1 - x*_1‖`, the distance from one-step correction (Figs. 7, 9), over all five
     /// apex components (m and m/s mixed).
     pub one_step_distance: f64,
@@ -100,6 +103,21 @@ pub struct Solution {
     pub stats: ContinuationStats,
     #[serde(skip)]
     pub unknowns: DVector<f64>,
+}
+
+/// One row of equation (16) at a solution.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RowResidual {
+    /// `criterion` or `synergy`.
+    pub kind: &'static str,
+    /// The row as written in the spec.
+    pub equation: String,
+    /// `f_i - f*_i` in the row's own SI units, re-evaluated at the finer integrator accuracy.
+    pub residual: f64,
+    /// What the solver's tolerance on the scaled residual guarantees in the row's units:
+    /// `tolerance / scale` (the scale is the inverse of the row's largest `df/dU` entry at the
+    /// reference), e.g. 1.75e-9 m for the sprinter's `x` row at 1e-10.
+    pub bound: f64,
 }
 
 /// The document of `slipc solve` (and of Python's `problem.solve`): the perturbation, the
@@ -225,11 +243,28 @@ pub fn finish(
     let cs = map.step_controls(&u);
     let l = map.slip.params.leg();
     let fine = map.slip.accuracy.fine();
-    let (residual, apexes) = match (map.values_at(&fine, x0, &u), map.values(x0, &u)) {
-        (Ok((f, _)), Ok((_, apexes))) => ((f - map.target()).amax(), apexes),
-        (Err(_), Ok((f, apexes))) => ((f - map.target()).amax(), apexes),
-        _ => (f64::INFINITY, vec![*x0]),
+    let (rows, apexes) = match (map.values_at(&fine, x0, &u), map.values(x0, &u)) {
+        (Ok((f, _)), Ok((_, apexes))) => (Some(f - map.target()), apexes),
+        (Err(_), Ok((f, apexes))) => (Some(f - map.target()), apexes),
+        _ => (None, vec![*x0]),
     };
+    let residual = rows.as_ref().map_or(f64::INFINITY, |r| r.amax());
+    let tolerance = map.problem.solver.tolerance;
+    let residuals = rows
+        .map(|r| {
+            map.equations
+                .iter()
+                .zip(r.iter())
+                .map(|(e, v)| RowResidual {
+                    kind: e.kind,
+                    equation: e.text.clone(),
+                    residual: *v,
+                    bound: tolerance / e.scale,
+                })
+                .filter(|row| row.residual.is_finite() && row.bound.is_finite())
+                .collect()
+        })
+        .unwrap_or_default();
     let one_step_distance = apexes
         .get(1)
         .map(|a| a.distance(&map.reference_apexes[1]))
@@ -246,6 +281,7 @@ pub fn finish(
         apexes,
         residual,
         scaled_residual: scaled,
+        residuals,
         one_step_distance,
         one_step_criteria_distance,
         stats,

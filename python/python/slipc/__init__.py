@@ -341,6 +341,10 @@ class Solution(_Document):
     problem = property(lambda self: self._doc["problem"])
     residual = property(lambda self: self._doc["residual"], doc="max |f - f*| at a finer accuracy.")
     scaled_residual = property(lambda self: self._doc["scaled_residual"])
+    residuals = property(
+        lambda self: [dict(r) for r in self._doc["residuals"]],
+        doc="Each row of equation (16): kind, equation, residual (SI, its own units) and the bound the tolerance gives it.",
+    )
     one_step_distance = property(lambda self: self._doc["one_step_distance"])
     stats = property(lambda self: dict(self._doc["stats"]))
 

@@ -215,6 +215,7 @@ class Solution:
     problem: str
     residual: float
     scaled_residual: float
+    residuals: List[Dict[str, Any]]
     one_step_distance: float
     stats: Dict[str, int]
     @property
