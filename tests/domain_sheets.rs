@@ -5,22 +5,12 @@
 //! they are checked against is `slipc solve` (sheet 1 is what it continues) and `slipc solve
 //! --all` (each solution's own path back).
 
+mod common;
+
 use std::collections::BTreeMap;
 
+use common::slipc;
 use serde_json::Value;
-
-fn slipc(args: &[&str]) -> (i32, String, String) {
-    let mut out = Vec::new();
-    let mut err = Vec::new();
-    let mut all = vec!["slipc".to_string()];
-    all.extend(args.iter().map(|s| s.to_string()));
-    let status = slipc::cli::main_with(all, &mut out, &mut err);
-    (
-        status,
-        String::from_utf8_lossy(&out).into_owned(),
-        String::from_utf8_lossy(&err).into_owned(),
-    )
-}
 
 const E1: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/e1.slip");
 

@@ -15,9 +15,15 @@
 //! the same answer in every study that asks. A solution the search does not lead to is not
 //! found; "no solution" means "none found by this search", as docs/cli.md says.
 //!
+//! The same search, from fewer starts and with the explorer's solutions deflated, is the domain
+//! explorer's global search at its lattice points ([`search_at`]), and both name solutions by
+//! their sheet: the reference apex's solution the straight path back ends at
+//! ([`reference_sheets`], [`sheet_of`]).
+//!
 //! Owns the search region and starts for the SLIP's unknowns, distinctness (angles modulo
-//! whole turns, a leg direction `(theta, phi)` equal to `(-theta, phi + pi)`) and each
-//! solution's sheet parity. It must not change how a domain map is explored.
+//! whole turns, a leg direction `(theta, phi)` equal to `(-theta, phi + pi)`), the sheets and
+//! each solution's sheet parity. It must not change how a domain map is explored: the explorer
+//! calls it through `Slice::search` and `Slice::sheet`.
 
 use nalgebra::DVector;
 use rand::SeedableRng;
