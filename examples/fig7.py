@@ -1,7 +1,7 @@
 """Fig. 7 of the paper from Python: the domain of the E1 two-step deadbeat law on the x-y slice
 of initial apexes (its sheets 1 and 3, the tongue and the annulus), white outside, green by the
 distance from one-step correction (brightest: corrected in one step), the reference marked — the
-figure `slipc domain specs/e1.slip --slice x=-4:4,y=-4:4 --grid 201x201 --sheets 1,3 --png
+figure `slipc domain specs/e1.slip --slice x=-4:4,y=-4:4 --grid 201x201 --sheets 1,3 --figure
 fig7.png` draws, here with matplotlib from numpy arrays.
 
     python examples/fig7.py [--grid 201] [--out fig7.png] [--spec specs/e1.slip]

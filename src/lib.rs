@@ -23,10 +23,19 @@
 //!   under repeated random perturbations, trajectory figures (Figs. 5, 8, 9).
 //! - [`domain`]: domain maps of control laws on a 2-D slice (§3.4, Figs. 7, 9): exploration
 //!   by continuation, boundary classes, checkpoints and shards.
-//! - [`plot`]: figure styling, the embedded font, atomic output.
+//! - [`search`]: the synergy search over a problem's `family` of candidates (Appendix C
+//!   properties, domains, ranking, shards).
+//! - [`fit`]: parameters of synergies and criteria fitted to observed maneuvers
+//!   (Levenberg–Marquardt, identifiability, model comparison, synthetic data).
+//! - [`reach`]: the one-step reachable set of an apex sampled over every control
+//!   (Appendix A).
+//! - [`plot`]: figure styling, the embedded font, the one renderer of PNG and SVG bytes.
 //! - [`report`]: the failure contract (one error object for every command) and the JSON
 //!   envelope.
-//! - [`cli`]: the command line (thin: it renders what the library computes).
+//! - [`commands`]: one call per command (a validated request in, the document and file bytes
+//!   out), shared by the CLI and the Python package; the only module that reads and writes
+//!   files.
+//! - [`cli`]: the command line (thin: clap, text rendering and progress over [`commands`]).
 
 // Negated comparisons (`!(x > 0.0)`) are how this crate rejects NaN along with the values
 // out of range; rewriting them as `x <= 0.0` would let NaN through.

@@ -45,7 +45,7 @@ fn the_sprinter_fit_matches_an_independent_computation() {
     assert!((s.contact_time - 0.110).abs() < 1e-12, "{}", s.contact_time);
     assert!((s.flight_time - 0.141).abs() < 1e-12, "{}", s.flight_time);
     assert!((s.contact_speed - 8.1).abs() < 1e-11, "{}", s.contact_speed);
-    // About 2.4 cm of flight above touchdown (DESIGN.md, hazards).
+    // About 2.4 cm of flight above touchdown (ARCHITECTURE.md, "Hazards already met").
     assert!(
         (s.flight_height - 0.0244).abs() < 1e-3,
         "{}",

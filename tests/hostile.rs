@@ -362,7 +362,7 @@ fn a_slice_beyond_the_limits_is_refused_at_once() {
         "5x5",
         "--slice",
         "x=-1e308:1e308,y=-0.1:0.1",
-        "--png",
+        "--figure",
         "/nonexistent/a.png",
     ]);
     contract(&o);
@@ -884,7 +884,7 @@ fn an_unwritable_output_exits_1() {
             "specs/e1.slip",
             "--steps",
             "1",
-            "--plot",
+            "--figure",
             "/nonexistent/run.png",
         ],
         vec![
@@ -947,10 +947,12 @@ fn outputs_never_overwrite_inputs_or_each_other() {
     std::os::unix::fs::symlink(&spec, &fig).unwrap();
     let cases: Vec<Vec<&str>> = vec![
         vec!["simulate", &spec, "--steps", "1", "--csv", &spec],
-        vec!["simulate", &spec, "--steps", "1", "--plot", &fig],
+        vec!["simulate", &spec, "--steps", "1", "--figure", &fig],
         vec!["domain", &spec, "--grid", "3x3", "--checkpoint", &spec],
         vec!["domain", &spec, "--grid", "3x3", "--csv", &spec],
-        vec!["domain", &spec, "--grid", "3x3", "--png", &s1, "--csv", &s1],
+        vec![
+            "domain", &spec, "--grid", "3x3", "--figure", &s1, "--csv", &s1,
+        ],
         vec![
             "domain",
             &spec,
@@ -1438,7 +1440,7 @@ fn every_output_flag_refuses_an_input_under_any_name() {
                 e1.clone(),
                 "--steps".into(),
                 "1".into(),
-                "--plot".into(),
+                "--figure".into(),
                 link(&e1, "c.png"),
             ],
             e1.clone(),
@@ -1509,7 +1511,7 @@ fn every_output_flag_refuses_an_input_under_any_name() {
                 e1.clone(),
                 "--grid".into(),
                 "3x3".into(),
-                "--png".into(),
+                "--figure".into(),
                 link(&e1, "j.png"),
             ],
             e1.clone(),
@@ -1520,7 +1522,7 @@ fn every_output_flag_refuses_an_input_under_any_name() {
                 e1.clone(),
                 "--grid".into(),
                 "3x3".into(),
-                "--svg".into(),
+                "--figure".into(),
                 link(&e1, "k.svg"),
             ],
             e1.clone(),
@@ -1558,7 +1560,7 @@ fn every_output_flag_refuses_an_input_under_any_name() {
             vec![
                 "synergies".into(),
                 ss.clone(),
-                "--png".into(),
+                "--figure".into(),
                 link(&ss, "n.png"),
             ],
             ss.clone(),
@@ -1567,7 +1569,7 @@ fn every_output_flag_refuses_an_input_under_any_name() {
             vec![
                 "synergies".into(),
                 ss.clone(),
-                "--svg".into(),
+                "--figure".into(),
                 link(&ss, "o.svg"),
             ],
             ss.clone(),
@@ -1880,8 +1882,8 @@ fn tampered_synergy_shards_are_refused() {
 #[test]
 fn domain_outputs_that_cannot_be_written_exit_1_with_code_io() {
     for flag in [
-        ["--png", "/nonexistent/d.png"],
-        ["--svg", "/nonexistent/d.svg"],
+        ["--figure", "/nonexistent/d.png"],
+        ["--figure", "/nonexistent/d.svg"],
         ["--checkpoint", "/nonexistent/d.state"],
         ["--checkpoint", "."],
     ] {
@@ -2106,7 +2108,7 @@ fn the_exit_status_table_holds_for_every_command() {
         ),
         (
             vec!["domain", &e1, "--grid", "3x3", "--slice", slice],
-            Some(("--png", "png")),
+            Some(("--figure", "png")),
         ),
         (
             vec!["domain", "merge", &state, "--out", &merged],

@@ -3,7 +3,7 @@
 //! Owns the file-level behaviour of `run_fmt`; layout rules are tested in the formatter and
 //! on the spec library.
 
-use slipc::syntax::run_fmt;
+use slipc::commands::fmt::run_fmt;
 use std::path::PathBuf;
 
 fn scratch(name: &str) -> PathBuf {

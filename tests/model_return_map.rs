@@ -312,7 +312,7 @@ fn jacobian_of_r2_matches_central_differences() {
 
 #[test]
 fn the_bottom_time_carries_its_derivative_in_kc() {
-    // The hazard of DESIGN.md: without the dual correction of the bottom time, dz/dkc came
+    // A hazard of ARCHITECTURE.md: without the dual correction of the bottom time, dz/dkc came
     // out 3% wrong while values were exact. Check the event time's own derivative.
     let slip = sprinter();
     let (x, u) = lateral_point();

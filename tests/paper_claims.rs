@@ -249,7 +249,7 @@ fn vertical_hopping_synergies_match_the_closed_form() {
 
 #[test]
 fn path_correction_reports_the_fold_instead_of_a_disconnected_branch() {
-    // DESIGN.md hazard: at xd - 0.3 m/s Newton from the whole segment converges (first-step
+    // ARCHITECTURE.md, "Hazards already met": at xd - 0.3 m/s Newton from the whole segment converges (first-step
     // theta ≈ 36.7°) on a branch not connected to the reference, which folds near
     // -0.006 m/s. The solver must report the fold.
     let map = lower("path");

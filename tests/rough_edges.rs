@@ -20,7 +20,7 @@ fn argument_errors_say_error_once() {
 
 #[test]
 fn a_figure_file_must_carry_its_format() {
-    for (flag, file) in [("--png", "out.svg"), ("--svg", "out.png")] {
+    for (flag, file) in [("--figure", "out.txt"), ("--figure", "out")] {
         let (status, _, err) = slipc(&[
             "domain",
             "specs/e1.slip",
@@ -32,7 +32,7 @@ fn a_figure_file_must_carry_its_format() {
             file,
         ]);
         assert_eq!(status, 2, "{flag} {file}");
-        assert!(err.contains("the file must end in"), "{err}");
+        assert!(err.contains("must end in .png or .svg"), "{err}");
     }
 }
 

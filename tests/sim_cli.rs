@@ -97,7 +97,7 @@ fn a_run_that_stops_early_keeps_its_steps_and_exits_1() {
 #[test]
 fn wrong_arguments_exit_2() {
     for bad in [
-        &["simulate", "specs/e1.slip", "--plot", "fig.txt"][..],
+        &["simulate", "specs/e1.slip", "--figure", "fig.txt"][..],
         &["simulate", "specs/e1.slip", "--disturb", "y=0.01"],
         &[
             "simulate",
@@ -215,7 +215,7 @@ fn figures_5_8_and_9_are_drawn_as_png_and_svg() {
             let file = dir.path().join(format!("{name}.{ext}"));
             let mut args = vec!["simulate"];
             args.extend(spec_args);
-            args.extend(["--plot", file.to_str().unwrap()]);
+            args.extend(["--figure", file.to_str().unwrap()]);
             let (status, _, err) = slipc(&args);
             assert_eq!(status, 0, "{name}: {err}");
             let bytes = std::fs::read(&file).expect("figure written");
@@ -268,7 +268,13 @@ fn figures_have_flight_stance_and_reference_ink() {
             fig.run.stance.iter().all(|s| s.len() > 40),
             "dense stance samples"
         );
-        let st = fig.write(&dir.path().join(format!("{name}.png"))).unwrap();
+        let st = fig.stats().unwrap();
+        // The PNG the one renderer encodes decodes to the same pixels the counts were taken on.
+        let png = slipc::plot::render(&fig, slipc::plot::Format::Png).unwrap();
+        std::fs::write(dir.path().join(format!("{name}.png")), &png).unwrap();
+        let decoded = image::load_from_memory(&png).unwrap().to_rgb8();
+        assert_eq!(decoded.dimensions(), (1000, 800));
+        assert_eq!(decoded.into_raw(), slipc::plot::pixels(&fig).unwrap());
         assert_eq!((st.width, st.height), (1000, 800));
         // Drawn at equal scale (a metre as long across as up), a hop in place is a narrow
         // trace: fewer pixels than a run, but more than a thousand of each phase.
@@ -330,6 +336,6 @@ fn a_robustness_study_reports_both_policies_and_ignores_the_thread_count() {
     }
     // --csv and --plot describe one run.
     let mut bad = args[..10].to_vec();
-    bad.extend(["--plot", "x.png"]);
+    bad.extend(["--figure", "x.png"]);
     assert_eq!(slipc(&bad).0, 2);
 }

@@ -136,7 +136,7 @@ fn after_a_second_disturbance_first_step_needs_two_more_steps_and_schedule_three
 
 #[test]
 fn a_stale_schedule_or_an_unsolvable_law_ends_the_run_and_keeps_the_steps_taken() {
-    // DESIGN.md: the sprinter gait has about 2.4 cm of flight above touchdown; a disturbance
+    // ARCHITECTURE.md, "Hazards already met": the sprinter gait has about 2.4 cm of flight above touchdown; a disturbance
     // of 5 cm in height at apex 1 puts the next apex below the leg's reach or out of the law's
     // domain. The run stops there with a reason and the first step kept.
     let sim = simulator("e1", 4);

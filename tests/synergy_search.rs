@@ -381,9 +381,9 @@ fn outputs_and_wrong_arguments() {
         "4",
         "--csv",
         &c,
-        "--svg",
+        "--figure",
         &s,
-        "--png",
+        "--figure",
         &p,
         "--rank-by",
         "greedy",
@@ -415,7 +415,10 @@ fn outputs_and_wrong_arguments() {
             "--shard needs --out",
         ),
         (vec!["synergies", "specs/e1.slip"], "declares no `family"),
-        (vec!["synergies", SPEC, "--png", &c], "must end in .png"),
+        (
+            vec!["synergies", SPEC, "--figure", &c],
+            "must end in .png or .svg",
+        ),
         (
             vec!["synergies", SPEC, "--runs", "3"],
             "--runs needs --noise",

@@ -15,58 +15,42 @@ use numpy::IntoPyArray;
 use numpy::ndarray::{Array2, Array4};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use slipc::domain::output as out;
-use slipc::domain::{
-    self, Axis, Boundary, DomainError, ExploreConfig, Grid, Halt, Identity, SlipSlice, State,
-};
-use slipc::model::{Apex, Controls};
+use slipc::commands::domain::{self as cmd, failure as dom};
+use slipc::commands::values::{Quantity, component_value};
+use slipc::domain::{self, Axis, Boundary, DomainError, Halt, Identity, State};
 
 use crate::error::Raised;
-use crate::spec::{MAX_DELTA, PyProblem};
+use crate::spec::PyProblem;
 
-/// The CLI's limits on a domain grid (docs/cli.md).
-const MAX_GRID_AXIS: usize = 10_001;
-const MAX_GRID_POINTS: usize = 4_000_000;
-
-fn dom(e: DomainError) -> Raised {
-    let status = match e {
-        DomainError::Reference(_) => 1,
-        DomainError::Io(m) => return Raised::coded("io", m, 1, None),
-        _ => 2,
-    };
-    Raised::coded("domain", e.to_string(), status, None)
+/// One bound of a slice axis: a number (SI) or text with a unit.
+fn bound(name: &str, v: &Bound<'_, PyAny>) -> Result<Quantity, Raised> {
+    if let Ok(t) = v.extract::<String>() {
+        Ok(Quantity::Text(t))
+    } else if let Ok(x) = v.extract::<f64>() {
+        Ok(Quantity::Number(x))
+    } else {
+        Err(Raised::usage(format!(
+            "slice: `{name}` must map to a (from, to) pair of numbers or quantities such as \"-5cm\""
+        )))
+    }
 }
 
-/// The slice's two axes from `{"x": (lo, hi), "y": (lo, hi)}` (deltas, in order).
+/// The slice's two axes from `{"x": (lo, hi), "y": (lo, hi)}` (deltas, in order; numbers in
+/// SI or text with units), within the commands layer's limits.
 pub(crate) fn axes(slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
     let mut found = Vec::new();
     for (k, v) in slice.iter() {
         let name: String = k.extract()?;
-        let (from, to): (f64, f64) = v.extract().map_err(|_| {
+        let pair: (Bound<'_, PyAny>, Bound<'_, PyAny>) = v.extract().map_err(|_| {
             Raised::usage(format!(
                 "slice: `{name}` must map to a (from, to) pair of numbers"
             ))
         })?;
-        let Some(index) = Apex::<f64>::NAMES.iter().position(|n| *n == name) else {
-            return Err(Raised::usage(format!(
-                "slice: `{name}` is not an apex component (x, xd, y, yd, z)"
-            ))
-            .into());
-        };
-        for v in [from, to] {
-            if !(v.abs() <= MAX_DELTA) {
-                return Err(Raised::usage(format!(
-                    "slice: {name} = {v:e} is beyond the limit of ±{MAX_DELTA} (m or m/s)"
-                ))
-                .into());
-            }
-        }
-        found.push(Axis {
-            name,
-            index,
-            from,
-            to,
-        });
+        let (_, from) =
+            component_value("slice", &name, &bound(&name, &pair.0)?).map_err(Raised::from)?;
+        let (_, to) =
+            component_value("slice", &name, &bound(&name, &pair.1)?).map_err(Raised::from)?;
+        found.push(cmd::axis("slice", &name, from, to).map_err(Raised::from)?);
     }
     <[Axis; 2]>::try_from(found).map_err(|f| {
         Raised::usage(format!(
@@ -77,27 +61,13 @@ pub(crate) fn axes(slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
     })
 }
 
-/// What `slipc domain` keys its state files with: the spec's bytes, the problem, the slice,
-/// the grid and the stripes (the same bytes, so the same fingerprint).
-fn fingerprint(spec: &[u8], problem: &str, grid: &Grid) -> String {
-    let mut key = spec.to_vec();
-    key.extend_from_slice(
-        format!(
-            "\0{}\0{}:{:x}:{:x}\0{}:{:x}:{:x}\0{}x{}\0{}",
-            problem,
-            grid.axes[0].name,
-            grid.axes[0].from.to_bits(),
-            grid.axes[0].to.to_bits(),
-            grid.axes[1].name,
-            grid.axes[1].from.to_bits(),
-            grid.axes[1].to.to_bits(),
-            grid.nx,
-            grid.ny,
-            grid.stripes
-        )
-        .as_bytes(),
-    );
-    domain::fnv(&key)
+/// The state files of a call: a shard `(i, n)` of the stripes, the checkpoint written as the
+/// map goes (with a shard: its result), and whether to resume from it.
+#[derive(Debug, Clone, Default)]
+pub struct Persist {
+    pub shard: Option<(usize, usize)>,
+    pub checkpoint: Option<std::path::PathBuf>,
+    pub resume: bool,
 }
 
 /// Why the worker stopped: the caller asked it to (Ctrl-C) — told apart from real errors.
@@ -105,6 +75,7 @@ const CANCELLED: &str = "cancelled from Python";
 
 /// The domain map: `(json, arrays)` with the JSON document of `slipc domain --json` and
 /// the arrays `(ny, nx)` (rows along the second axis, for `imshow(origin="lower")`).
+#[allow(clippy::too_many_arguments)]
 pub fn run<'py>(
     problem: &PyProblem,
     py: Python<'py>,
@@ -113,31 +84,27 @@ pub fn run<'py>(
     stripes: usize,
     threads: Option<usize>,
     progress: Option<Bound<'py, PyAny>>,
+    outputs: &cmd::Outputs<'_>,
+    persist: &Persist,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
-    let axes = axes(slice)?;
-    let (nx, ny) = grid;
-    if nx < 1 || ny < 1 || nx > MAX_GRID_AXIS || ny > MAX_GRID_AXIS || nx * ny > MAX_GRID_POINTS {
-        return Err(Raised::usage(format!(
-                "grid {nx}x{ny}: at least 1 and at most {MAX_GRID_AXIS} points per axis, {MAX_GRID_POINTS} in all"
-            ))
-            .into());
+    if persist.shard.is_some() && persist.checkpoint.is_none() {
+        return Err(Raised::usage(
+            "shard needs checkpoint: the file of the shard's result, for `slipc.domain_merge`",
+        )
+        .into());
     }
-    let grid = Grid::new(axes, nx, ny, stripes).map_err(dom)?;
-    let map = problem.map.as_ref().clone();
-    let identity = Identity {
-        fingerprint: fingerprint(&problem.loaded.bytes, &map.problem.name, &grid),
-        problem: map.problem.name.clone(),
-        control_names: Controls::<f64>::NAMES
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-        steps: map.horizon,
+    if persist.resume && persist.checkpoint.is_none() {
+        return Err(Raised::usage("resume needs checkpoint: the file to resume from").into());
+    }
+    let request = cmd::Request {
+        axes: axes(slice)?,
+        grid,
+        stripes,
     };
-    let cfg = ExploreConfig {
-        tolerance: map.problem.solver.tolerance,
-        ..ExploreConfig::default()
-    };
-    let slice = SlipSlice::new(map, [grid.axes[0].index, grid.axes[1].index]).map_err(dom)?;
+    let (nx, ny) = grid;
+    let plan =
+        cmd::plan(&problem.loaded, problem.map.as_ref().clone(), &request).map_err(Raised::from)?;
+    let (grid, identity, cfg, slice) = (plan.grid, plan.identity, plan.config, plan.slice);
     slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
     let pool = match threads {
         Some(n) => Some(
@@ -148,7 +115,23 @@ pub fn run<'py>(
         ),
         None => None,
     };
-    let mut state = State::new(grid.clone(), (0..grid.stripes).collect());
+    let stripes = cmd::stripes(grid.stripes, persist.shard).map_err(Raised::from)?;
+    let resume = persist.checkpoint.as_deref().filter(|_| persist.resume);
+    let plan_view = cmd::Plan {
+        grid,
+        identity,
+        config: cfg,
+        slice,
+    };
+    let mut state = cmd::start_state(&plan_view, stripes, resume).map_err(Raised::from)?;
+    let cmd::Plan {
+        identity,
+        config: cfg,
+        slice,
+        ..
+    } = plan_view;
+    let checkpoint = persist.checkpoint.clone();
+    let mut last = std::time::Instant::now();
     let (cancel, solved) = (AtomicBool::new(false), AtomicUsize::new(0));
     let total = nx * ny;
     let mut interrupted: Option<PyErr> = None;
@@ -156,6 +139,13 @@ pub fn run<'py>(
         let worker = s.spawn(|| {
             let mut observe = |st: &State| -> Result<(), DomainError> {
                 solved.store(st.nodes.len(), Ordering::Relaxed);
+                // The checkpoint is rewritten every 2 s, as the CLI does.
+                if let Some(cp) = &checkpoint
+                    && last.elapsed() >= Duration::from_secs(2)
+                {
+                    cmd::save(cp, &identity, st).map_err(|f| DomainError::Io(f.message))?;
+                    last = std::time::Instant::now();
+                }
                 if cancel.load(Ordering::Relaxed) {
                     Err(DomainError::State(CANCELLED.into()))
                 } else {
@@ -190,12 +180,16 @@ pub fn run<'py>(
         }
         worker.join()
     });
+    // What was computed is kept, interrupted or not: a resume continues from it.
+    if let Some(cp) = &persist.checkpoint {
+        cmd::save(cp, &identity, &state).map_err(Raised::from)?;
+    }
     if let Some(e) = interrupted {
         return Err(e);
     }
     match outcome {
         Ok(Ok(())) => {}
-        Ok(Err(Halt::Error(e))) => return Err(dom(e).into()),
+        Ok(Err(Halt::Error(e))) => return Err(Raised::from(dom(e)).into()),
         Ok(Err(Halt::Stopped)) => {
             return Err(Raised::coded("internal", "the exploration stopped early", 1, None).into());
         }
@@ -212,10 +206,10 @@ pub fn run<'py>(
     if let Some(cb) = &progress {
         cb.call1((state.nodes.len(), total))?;
     }
-    let report = out::report(&identity, &state);
-    // Serializing cannot fail: every map key is a string (non-finite numbers become null).
-    let json = serde_json::to_string(&out::document(&report, None)).unwrap_or_default();
-    Ok((json, arrays(py, &report, &identity)?))
+    let e =
+        cmd::emit(&identity, &state, outputs, &problem.loaded.overrides).map_err(Raised::from)?;
+    crate::spec::write(&problem.loaded, &e.files)?;
+    Ok((e.document.to_string(), arrays(py, &e.report, &identity)?))
 }
 
 /// The per-point arrays of a report, `(ny, nx)`: in-domain mask, one-step distance (the
@@ -223,7 +217,11 @@ pub fn run<'py>(
 /// solutions, whether one is on the reference's sheet (sheet 1), controls of the first
 /// solution `(ny, nx, N, 4)` and the boundary class code
 /// (index into `Boundary::ALL`, -1 for none).
-fn arrays<'py>(py: Python<'py>, r: &out::Report, id: &Identity) -> PyResult<Bound<'py, PyDict>> {
+fn arrays<'py>(
+    py: Python<'py>,
+    r: &slipc::domain::output::Report,
+    id: &Identity,
+) -> PyResult<Bound<'py, PyDict>> {
     let [nx, ny] = r.grid;
     let steps = id.steps;
     let mut inside = Array2::from_elem((ny, nx), false);
@@ -274,4 +272,49 @@ fn arrays<'py>(py: Python<'py>, r: &out::Report, id: &Identity) -> PyResult<Boun
         Boundary::ALL.iter().map(|b| b.code()).collect::<Vec<_>>(),
     )?;
     Ok(d)
+}
+
+/// `slipc domain merge SHARDS --out FILE`: the shards' state files merged into the result of
+/// one run, written to `out`; `(json, arrays)` as [`run`] returns them.
+#[pyfunction]
+#[pyo3(signature = (shards, out, figure=None, csv=None, sheets=None))]
+pub fn _domain_merge<'py>(
+    py: Python<'py>,
+    shards: Vec<std::path::PathBuf>,
+    out: std::path::PathBuf,
+    figure: Option<Vec<std::path::PathBuf>>,
+    csv: Option<std::path::PathBuf>,
+    sheets: Option<String>,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let inputs: Vec<&std::path::Path> = shards.iter().map(|p| p.as_path()).collect();
+    let figure = figure.unwrap_or_default();
+    let mut outs: Vec<(&str, &std::path::Path)> = vec![("out", out.as_path())];
+    outs.extend(figure.iter().map(|p| ("figure", p.as_path())));
+    outs.extend(csv.iter().map(|p| ("csv", p.as_path())));
+    slipc::commands::files::check(&inputs, &outs).map_err(Raised::from)?;
+    let figures = figure
+        .iter()
+        .map(|p| slipc::commands::files::figure_format("figure", p).map(|f| (p.as_path(), f)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Raised::from)?;
+    let outputs = cmd::Outputs {
+        csv: csv.as_deref(),
+        figures,
+        sheets: sheets
+            .as_deref()
+            .map(cmd::parse_sheets)
+            .transpose()
+            .map_err(Raised::from)?,
+    };
+    let e = py
+        .detach(|| -> Result<_, slipc::report::Failure> {
+            let (identity, state) = cmd::merge(&inputs)?;
+            cmd::save(&out, &identity, &state)?;
+            let e = cmd::emit(&identity, &state, &outputs, &[])?;
+            slipc::commands::files::write(&e.files)?;
+            Ok((e, identity))
+        })
+        .map_err(Raised::from)?;
+    let (e, identity) = e;
+    Ok((e.document.to_string(), arrays(py, &e.report, &identity)?))
 }

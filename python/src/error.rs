@@ -9,8 +9,6 @@
 
 use pyo3::prelude::*;
 use serde_json::Value;
-use slipc::diag::Diagnostics;
-use slipc::lower::LowerError;
 use slipc::report::Failure;
 
 /// A failure on its way to Python (a typed Rust error until it crosses the boundary).
@@ -47,6 +45,12 @@ impl Raised {
     }
 }
 
+impl From<Failure> for Raised {
+    fn from(f: Failure) -> Raised {
+        Raised(Box::new(f))
+    }
+}
+
 impl From<Raised> for PyErr {
     fn from(r: Raised) -> PyErr {
         let text = r.to_json().to_string();
@@ -61,21 +65,4 @@ impl From<Raised> for PyErr {
             }
         })
     }
-}
-
-/// Spec diagnostics as the CLI reports them: the first one's code, sentence and location,
-/// all of them in `detail`; the rendered text (never coloured: it is a Python string) is what
-/// `str()` of the exception shows.
-pub fn diagnostics(d: &Diagnostics, source: &str, path: &str) -> Raised {
-    Raised(Box::new(Failure::diagnostics(d, source, path, false)))
-}
-
-/// A lowering failure, as `slipc check` reports it.
-pub fn lower(e: &LowerError, source: &str, path: &str) -> Raised {
-    Raised(Box::new(Failure::lower(e, source, path, false)))
-}
-
-/// Serialize a report with `"schema": 1` first, as every `--json` document.
-pub fn document<T: serde::Serialize>(body: &T) -> String {
-    slipc::report::document(body).to_string()
 }

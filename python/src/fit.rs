@@ -1,66 +1,92 @@
-//! `problem.fit(data)`: `slipc fit` (issue 14) from Python, with the GIL released. The
-//! observations are the CSV text Python read (the package does its IO in Python); the
-//! document is the library's `FitReport` serialized as `slipc fit --json` serializes it, and
-//! failures are `slipc::report::Failure::data` / `fit`, so a bad file raises the same
-//! located `data` error the CLI prints.
+//! `problem.fit(data)` and `problem.synthesize(n)`: `slipc fit` from Python, with the GIL
+//! released. The observations are read by `slipc::commands::fit` as the CLI reads them (a bad
+//! file raises the same located `data` error); the documents are `slipc fit --json`'s, the
+//! comparison `slipc fit --compare`'s.
 //!
 //! Owns the argument conversions only; every number is computed by `slipc::fit`.
 
-use pyo3::prelude::*;
-use slipc::fit::lm::LmConfig;
-use slipc::fit::{FitOptions, data, fit};
-use slipc::report::Failure;
+use std::path::PathBuf;
 
-use crate::error::{Raised, document};
+use pyo3::prelude::*;
+use slipc::commands::fit::{self as cmd, SynthRequest};
+
+use crate::error::Raised;
 use crate::interrupt::interruptible;
 use crate::spec::PyProblem;
 
-/// The fit of the problem's `fit { … }` parameters to the observations `data` (CSV text
-/// named `name` in messages; `sigma` the optional `(name, text)` of standard deviations):
-/// the JSON document of `slipc fit --json`.
+/// The fit of the problem's `fit { … }` parameters to the observations file `data`
+/// (`sigma`: the optional file of standard deviations): the JSON document of
+/// `slipc fit --json`; with `compare`, the problems fitted to the same data beside it and
+/// the document of `slipc fit --compare`.
 #[pyfunction]
-#[pyo3(signature = (problem, name, data, sigma=None, starts=3, max_iterations=50))]
+#[pyo3(signature = (problem, data, sigma=None, starts=3, max_iterations=50, compare=None))]
 pub fn _fit(
     py: Python<'_>,
     problem: &Bound<'_, PyProblem>,
-    name: String,
-    data: String,
-    sigma: Option<(String, String)>,
+    data: PathBuf,
+    sigma: Option<PathBuf>,
     starts: usize,
     max_iterations: usize,
+    compare: Option<Vec<Bound<'_, PyProblem>>>,
 ) -> PyResult<String> {
-    // The CLI's ranges (docs/cli.md): 1 to 7 starts, 1 to 1000 iterations.
-    if !(1..=7).contains(&starts) || !(1..=1000).contains(&max_iterations) {
-        return Err(Raised::usage(format!(
-            "starts {starts}, max_iterations {max_iterations}: need 1 <= starts <= 7 and 1 <= max_iterations <= 1000"
-        ))
-        .into());
-    }
+    let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
     let p = problem.get();
+    let others: Vec<_> = compare
+        .unwrap_or_default()
+        .iter()
+        .map(|q| (q.get().loaded.clone(), q.get().map.clone()))
+        .collect();
     let (map, loaded) = (p.map.clone(), p.loaded.clone());
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let text = interruptible(py, move |_| -> Result<String, Raised> {
-        let sigma = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
-        let obs = data::parse(&name, &data, map.horizon, sigma)
-            .map_err(|e| Raised(Box::new(Failure::data(&e))))?;
-        slipc::fit::check_domain(&map, &obs, &name)
-            .map_err(|e| Raised(Box::new(Failure::data(&e))))?;
-        let opts = FitOptions {
-            starts,
-            lm: LmConfig {
-                max_iterations,
-                ..LmConfig::default()
-            },
-        };
-        let report = fit(&map, &obs, &opts).map_err(|e| {
-            Raised(Box::new(Failure::fit(
-                &e,
-                &loaded.source,
-                &loaded.path,
-                false,
-            )))
-        })?;
-        Ok(document(&report))
+        let (name, text) = cmd::read_text(&data)?;
+        let sigma = sigma.as_deref().map(cmd::read_text).transpose()?;
+        let sig = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
+        let obs = cmd::observations(&map, &name, &text, sig)?;
+        let report = cmd::run(&loaded, &map, &obs, &options)?;
+        if others.is_empty() {
+            return Ok(loaded.document(&report).to_string());
+        }
+        let mut fits = vec![(loaded.path.clone(), report)];
+        for (l, m) in &others {
+            let o = cmd::observations(m, &name, &text, sig)?;
+            fits.push((l.path.clone(), cmd::run(l, m, &o, &options)?));
+        }
+        Ok(loaded.document(&cmd::comparison(fits)).to_string())
+    })??;
+    Ok(text)
+}
+
+/// `slipc fit --synthesize N`: the CSV text of `count` synthetic maneuvers from the
+/// problem's law.
+#[pyfunction]
+#[pyo3(signature = (problem, count, truth=None, observe=None, noise=None, spread=None, seed=1))]
+#[allow(clippy::too_many_arguments)]
+pub fn _synthesize(
+    py: Python<'_>,
+    problem: &Bound<'_, PyProblem>,
+    count: usize,
+    truth: Option<Vec<(String, f64)>>,
+    observe: Option<Vec<String>>,
+    noise: Option<Vec<(String, f64)>>,
+    spread: Option<Vec<(String, f64)>>,
+    seed: u64,
+) -> PyResult<String> {
+    let request = SynthRequest {
+        count,
+        truth: truth.unwrap_or_default(),
+        observe: observe.unwrap_or_default(),
+        noise: noise.unwrap_or_default(),
+        // The CLI's default spread of the initial apexes.
+        spread: match spread {
+            Some(s) => s,
+            None => cmd::pairs("--spread", cmd::DEFAULT_SPREAD).map_err(Raised::from)?,
+        },
+        seed,
+    };
+    let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
+    let text = interruptible(py, move |_| -> Result<String, Raised> {
+        Ok(cmd::synthesize_csv(&loaded, &map, &request)?)
     })??;
     Ok(text)
 }

@@ -10,6 +10,9 @@
 // Negated comparisons (`!(x <= limit)`) reject NaN along with the values out of range, as in
 // the core crate.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
+// The commands layer fails with `report::Failure`, built once per call and turned into a
+// Python exception at once; its size never matters on a hot path.
+#![allow(clippy::result_large_err)]
 
 mod domain;
 mod error;
@@ -26,17 +29,17 @@ use std::sync::Arc;
 use pyo3::prelude::*;
 
 use error::Raised;
-use spec::{Loaded, PySpec};
+use slipc::commands::spec::Source;
+use spec::PySpec;
 
-/// Read and check a spec file.
+/// Read and check a spec file, with `set` overrides as `slipc --set NAME=VALUE` applies them.
 #[pyfunction]
-fn load(py: Python<'_>, path: PathBuf) -> PyResult<PySpec> {
-    let shown = path.display().to_string();
-    let loaded = py.detach(move || -> Result<Loaded, Raised> {
-        let bytes = std::fs::read(&path)
-            .map_err(|e| Raised::coded("io", format!("cannot read {shown}: {e}"), 2, None))?;
-        Loaded::from_bytes(bytes, shown)
-    })?;
+#[pyo3(signature = (path, set=None))]
+fn load(py: Python<'_>, path: PathBuf, set: Option<Vec<String>>) -> PyResult<PySpec> {
+    let set = set.unwrap_or_default();
+    let loaded = py
+        .detach(move || slipc::commands::spec::load_from(Source::Path(&path), &set, false))
+        .map_err(Raised::from)?;
     Ok(PySpec {
         loaded: Arc::new(loaded),
     })
@@ -44,14 +47,37 @@ fn load(py: Python<'_>, path: PathBuf) -> PyResult<PySpec> {
 
 /// Check a spec given as text; `path` names it in diagnostics.
 #[pyfunction]
-#[pyo3(signature = (text, path="<string>"))]
-fn loads(text: &str, path: &str) -> PyResult<PySpec> {
+#[pyo3(signature = (text, path="<string>", set=None))]
+fn loads(text: &str, path: &str, set: Option<Vec<String>>) -> PyResult<PySpec> {
+    let source = Source::Bytes {
+        bytes: text.as_bytes(),
+        name: path,
+    };
     Ok(PySpec {
-        loaded: Arc::new(Loaded::from_bytes(
-            text.as_bytes().to_vec(),
-            path.to_string(),
-        )?),
+        loaded: Arc::new(
+            slipc::commands::spec::load_from(source, &set.unwrap_or_default(), false)
+                .map_err(Raised::from)?,
+        ),
     })
+}
+
+/// `slipc fmt [--check] FILES… --json`: the document, and the exit status it would have.
+#[pyfunction]
+#[pyo3(signature = (paths, check=false))]
+fn _fmt(py: Python<'_>, paths: Vec<PathBuf>, check: bool) -> (String, i32) {
+    py.detach(move || {
+        let (doc, status) = slipc::commands::fmt::document(&paths, check);
+        (doc.to_string(), status)
+    })
+}
+
+/// Write `text` to `path` atomically through the commands layer's one writer (code `io`,
+/// exit 1, when it cannot be written).
+#[pyfunction]
+fn _write_text(py: Python<'_>, path: PathBuf, text: String) -> PyResult<()> {
+    py.detach(move || slipc::commands::files::write_one(&path, text.as_bytes()))
+        .map_err(Raised::from)?;
+    Ok(())
 }
 
 #[pymodule]
@@ -61,13 +87,18 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let _ = numpy::PyArray1::<f64>::from_slice(m.py(), &[0.0]);
     m.add_function(wrap_pyfunction!(load, m)?)?;
     m.add_function(wrap_pyfunction!(loads, m)?)?;
+    m.add_function(wrap_pyfunction!(_fmt, m)?)?;
+    m.add_function(wrap_pyfunction!(_write_text, m)?)?;
     m.add_function(wrap_pyfunction!(map::map, m)?)?;
     m.add_function(wrap_pyfunction!(map::map_many, m)?)?;
     m.add_function(wrap_pyfunction!(map::_time_rust_map, m)?)?;
     m.add_function(wrap_pyfunction!(map::_map_overhead_probe, m)?)?;
     m.add_function(wrap_pyfunction!(map::_threads, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies, m)?)?;
+    m.add_function(wrap_pyfunction!(synergies::_synergies_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(domain::_domain_merge, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_fit, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::_synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(reach::_reach, m)?)?;
     m.add_class::<spec::PySpec>()?;
     m.add_class::<spec::PyModel>()?;

@@ -26,10 +26,8 @@ use crate::spec::{PyModel, accuracy};
 fn sprinter() -> &'static Slip<Spring> {
     static SPRINTER: OnceLock<Slip<Spring>> = OnceLock::new();
     SPRINTER.get_or_init(|| {
-        // 72.7 kg, 0.97 m, 9.81 m/s² are inside every parameter check (`Params::new` accepts
-        // them; the CLI's `map` defaults are the same numbers).
-        let params = Params::new(72.7, 0.97, 9.81).unwrap_or_else(|_| unreachable!());
-        Slip::new(params, Spring::Linear)
+        // The CLI's `map` defaults: the sprinter's parameters.
+        Slip::new(Params::SPRINTER, Spring::Linear)
     })
 }
 
@@ -434,11 +432,7 @@ impl PyTargetMap {
     }
 
     fn names(&self) -> Vec<String> {
-        self.map
-            .unknowns
-            .iter()
-            .map(|k| format!("{}[{}]", k.name, k.step))
-            .collect()
+        self.map.unknowns.iter().map(|k| k.name.clone()).collect()
     }
 }
 

@@ -1,75 +1,98 @@
 //! `Spec`, `Model` and `Problem`: a checked spec and what the command line does with it
-//! (`check`, `solve`, `gait`, `gait_sweep`, `simulate`), each answered with the document its `--json` prints.
+//! (`check`, `compile`, `solve`, `gait`, `gait --sweep`, `simulate`, robustness studies), each
+//! a call of the commands layer (`slipc::commands`) answered with the document its `--json`
+//! prints.
 //!
-//! Owns the argument checks of the Python calls (names of apex components, finite values, the
-//! CLI's limits) and the gait report's shape, which mirrors `src/cli/gait.rs` field for field
-//! (a test compares them with the CLI's output); a simulated run is `sim::command`'s, as for
-//! the CLI. Every long call runs with the GIL released.
+//! Owns the conversion of Python values into the commands' requests (apex deltas as numbers
+//! or text with units, `(step, deltas)` disturbances, file paths) and nothing else: limits,
+//! defaults and failures are the commands layer's, so Python and the CLI refuse the same
+//! requests with the same words. Every long call runs with the GIL released.
 
-use std::collections::BTreeMap;
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use pyo3::prelude::*;
-use slipc::check::spec::{Spec, Spring};
-use slipc::deadbeat::law::{self, Perturbation, SolveFailure};
-use slipc::lower::{SweepArg, SweepError, TargetMap, pick_problem};
+use pyo3::types::PyDict;
+use slipc::check::spec::Spring;
+use slipc::commands::gains::GainsWanted;
+use slipc::commands::simulate::{self as sim, Flags, PolicyChoice, RunOutputs, RunRequest};
+use slipc::commands::spec::Loaded;
+use slipc::commands::values::{self, Quantity};
+use slipc::commands::{self, files};
+use slipc::deadbeat::law::Perturbation;
+use slipc::lower::{SweepArg, TargetMap};
 use slipc::model::{Accuracy, Apex, Params, Slip};
-use slipc::sim::{Disturbance, Policy, RunConfig, Simulator, command};
+use slipc::sim::Disturbance;
+use slipc::sim::robust::StudyConfig;
 
-use crate::error::{self, Raised, document};
-use slipc::report::Failure;
+use crate::error::Raised;
 
-/// The CLI's limit on apex deltas, disturbances and slice bounds (m or m/s; docs/cli.md).
-pub const MAX_DELTA: f64 = 100.0;
-/// The CLI's limit on the steps of one simulated run.
-pub const MAX_STEPS: usize = 10_000;
-
-/// A spec as read: its bytes (the domain map's fingerprint), text, and the checked spec.
-pub struct Loaded {
-    pub path: String,
-    pub bytes: Vec<u8>,
-    pub source: String,
-    pub spec: Spec,
-}
-
-impl Loaded {
-    pub fn from_bytes(bytes: Vec<u8>, path: String) -> Result<Loaded, Raised> {
-        let source = match slipc::syntax::source_from_bytes(&bytes) {
-            Ok(s) => s.to_string(),
-            Err(d) => return Err(error::diagnostics(&d, "", &path)),
-        };
-        match slipc::check::check_source(&source) {
-            Ok(spec) => Ok(Loaded {
-                path,
-                bytes,
-                source,
-                spec,
-            }),
-            Err(d) => Err(error::diagnostics(&d, &source, &path)),
-        }
-    }
-}
-
-/// Deltas of the initial apex by component name (`x, xd, y, yd, z`), within the CLI's limits.
-pub fn perturbation(
+/// `(name, value)` pairs of a Python mapping whose values are numbers (SI) or text with a
+/// unit (`"5cm"`); anything else is a usage error naming the key.
+pub fn quantities(
     what: &str,
-    deltas: Option<BTreeMap<String, f64>>,
-) -> Result<Perturbation, Raised> {
-    let mut d = [0.0; 5];
-    for (name, v) in deltas.unwrap_or_default() {
-        let Some(i) = Apex::<f64>::NAMES.iter().position(|n| *n == name) else {
+    d: Option<&Bound<'_, PyDict>>,
+) -> Result<Vec<(String, Quantity)>, Raised> {
+    let mut out = Vec::new();
+    let Some(d) = d else {
+        return Ok(out);
+    };
+    for (k, v) in d.iter() {
+        let name: String = k.extract().map_err(|_| {
+            Raised::usage(format!(
+                "{what}: keys are apex component names (x, xd, y, yd, z)"
+            ))
+        })?;
+        let q = if let Ok(t) = v.extract::<String>() {
+            Quantity::Text(t)
+        } else if let Ok(x) = v.extract::<f64>() {
+            Quantity::Number(x)
+        } else {
             return Err(Raised::usage(format!(
-                "{what}: `{name}` is not an apex component (x, xd, y, yd, z)"
+                "{what}: `{name}` must be a number (SI) or text with a unit such as \"5cm\""
             )));
         };
-        if !(v.abs() <= MAX_DELTA) {
-            return Err(Raised::usage(format!(
-                "{what}: {name} = {v:e} is beyond the limit of ±{MAX_DELTA} (m or m/s)"
-            )));
-        }
-        d[i] = v;
+        out.push((name, q));
     }
-    Ok(Perturbation(d))
+    Ok(out)
+}
+
+/// Deltas of the initial apex by component name (`x, xd, y, yd, z`), numbers or text with
+/// units, within the commands layer's limits.
+pub fn perturbation(what: &str, d: Option<&Bound<'_, PyDict>>) -> Result<Perturbation, Raised> {
+    Ok(values::perturbation(what, &quantities(what, d)?)?)
+}
+
+/// `[(step, deltas), …]` disturbances.
+fn disturbances(d: Option<Vec<(usize, Bound<'_, PyDict>)>>) -> Result<Vec<Disturbance>, Raised> {
+    d.unwrap_or_default()
+        .iter()
+        .map(|(step, deltas)| {
+            Ok(Disturbance {
+                step: *step,
+                delta: perturbation("disturb", Some(deltas))?,
+            })
+        })
+        .collect()
+}
+
+/// A figure's path with its format from the extension.
+fn figures(paths: &[PathBuf]) -> Result<Vec<(&std::path::Path, slipc::plot::Format)>, Raised> {
+    paths
+        .iter()
+        .map(|p| Ok((p.as_path(), files::figure_format("figure", p)?)))
+        .collect()
+}
+
+/// Write a command's files through the one writer, after the clash check against the spec.
+pub fn write(loaded: &Loaded, out: &[files::FileOut]) -> Result<(), Raised> {
+    let spec = std::path::Path::new(&loaded.path);
+    let outputs: Vec<(&str, &std::path::Path)> = out
+        .iter()
+        .map(|f| (f.flag.as_str(), f.path.as_path()))
+        .collect();
+    files::check(&[spec], &outputs)?;
+    Ok(files::write(out)?)
 }
 
 /// A checked spec: `slipc.load(path)` or `slipc.loads(text)`.
@@ -129,11 +152,9 @@ impl PySpec {
     #[pyo3(signature = (name=None))]
     fn problem(&self, py: Python<'_>, name: Option<String>) -> PyResult<PyProblem> {
         let loaded = self.loaded.clone();
-        let map = py.detach(move || {
-            let l = &loaded;
-            let p = pick_problem(&l.spec, name.as_deref())
-                .map_err(|e| error::lower(&e, &l.source, &l.path))?;
-            TargetMap::lower(&l.spec, p).map_err(|e| error::lower(&e, &l.source, &l.path))
+        let map = py.detach(move || -> Result<TargetMap, Raised> {
+            let p = commands::spec::problem(&loaded, name.as_deref())?;
+            Ok(commands::spec::lower(&loaded, p)?)
         })?;
         Ok(PyProblem {
             loaded: self.loaded.clone(),
@@ -144,33 +165,23 @@ impl PySpec {
     /// The model `name` (default: the first) for `slipc.map`.
     #[pyo3(signature = (name=None))]
     fn model(&self, name: Option<&str>) -> PyResult<PyModel> {
-        let spec = &self.loaded.spec;
-        let m = match name {
-            Some(n) => spec.model(n),
-            None => spec.models.first(),
-        }
-        .ok_or_else(|| {
-            Raised::coded(
-                "usage.model",
-                format!(
-                    "{} has no model{}",
-                    self.loaded.path,
-                    name.map(|n| format!(" named `{n}`")).unwrap_or_default()
-                ),
-                2,
-                None,
-            )
-        })?;
+        let m = commands::spec::model(&self.loaded, name).map_err(Raised::from)?;
         Ok(PyModel::of(m.name.clone(), m.params, m.spring.clone()))
     }
 
     /// The solved gait `name` as the JSON object `slipc gait --gait NAME --json` lists.
     fn _gait(&self, py: Python<'_>, name: String) -> PyResult<String> {
         let loaded = self.loaded.clone();
-        Ok(py.detach(move || gait(&loaded, &name))?)
+        let report = py
+            .detach(move || commands::gait::gait(&loaded, &name))
+            .map_err(Raised::from)?;
+        Ok(serde_json::to_value(&report)
+            .map(|v| v.to_string())
+            .unwrap_or_default())
     }
 
-    /// The family of gaits `slipc gait --sweep NAME=FROM:TO:STEP --json` prints.
+    /// The family of gaits `slipc gait --sweep NAME=FROM:TO:STEP [--csv FILE] --json` prints.
+    #[pyo3(signature = (name, from, to, step, csv=None))]
     fn _gait_sweep(
         &self,
         py: Python<'_>,
@@ -178,6 +189,7 @@ impl PySpec {
         from: String,
         to: String,
         step: String,
+        csv: Option<PathBuf>,
     ) -> PyResult<String> {
         let loaded = self.loaded.clone();
         let arg = SweepArg {
@@ -186,36 +198,13 @@ impl PySpec {
             to,
             step,
         };
-        Ok(py.detach(move || gait_sweep(&loaded, &arg))?)
+        let text = py.detach(move || -> Result<String, Raised> {
+            let (sweep, out) = commands::gait::sweep(&loaded, &arg, None, csv.as_deref())?;
+            write(&loaded, &out)?;
+            Ok(loaded.document(&sweep).to_string())
+        })?;
+        Ok(text)
     }
-}
-
-/// A sweep as the CLI runs it (`lower::gait_sweep`): its argument errors are usage errors,
-/// its lowering errors the spec's.
-fn gait_sweep(l: &Loaded, arg: &SweepArg) -> Result<String, Raised> {
-    let fail = |e: SweepError| match e {
-        SweepError::Lower(e) => error::lower(&e, &l.source, &l.path),
-        e @ SweepError::Argument(_) => Raised::usage(e.to_string()),
-    };
-    let plan = slipc::lower::gait_sweep::plan(&l.spec, arg, &[]).map_err(fail)?;
-    let sweep = slipc::lower::gait_sweep(&l.source, &l.spec, &plan).map_err(fail)?;
-    Ok(document(&sweep))
-}
-
-fn gait(l: &Loaded, name: &str) -> Result<String, Raised> {
-    if l.spec.gait(name).is_none() {
-        let all: Vec<&str> = l.spec.gaits.iter().map(|g| g.name.as_str()).collect();
-        return Err(Raised::usage(format!(
-            "no gait named `{name}` in {} (it has: {})",
-            l.path,
-            all.join(", ")
-        )));
-    }
-    let report = slipc::lower::gait_report(&l.spec, name)
-        .map_err(|e| error::lower(&e, &l.source, &l.path))?;
-    Ok(serde_json::to_value(&report)
-        .map(|v| v.to_string())
-        .unwrap_or_default())
 }
 
 /// A model of the SLIP (parameters and spring law) for `slipc.map`.
@@ -236,11 +225,17 @@ impl PyModel {
 
 #[pymethods]
 impl PyModel {
-    /// A linear-spring model (the sprinter by default: 72.7 kg, 0.97 m, 9.81 m/s²).
+    /// A linear-spring model; each parameter left out is the sprinter's (`Params::SPRINTER`).
     #[new]
-    #[pyo3(signature = (mass=72.7, leg=0.97, gravity=9.81))]
-    fn new(mass: f64, leg: f64, gravity: f64) -> PyResult<PyModel> {
-        let params = Params::new(mass, leg, gravity).map_err(|e| Raised::usage(e.to_string()))?;
+    #[pyo3(signature = (mass=None, leg=None, gravity=None))]
+    fn new(mass: Option<f64>, leg: Option<f64>, gravity: Option<f64>) -> PyResult<PyModel> {
+        let s = Params::SPRINTER;
+        let params = Params::new(
+            mass.unwrap_or(s.mass()),
+            leg.unwrap_or(s.leg()),
+            gravity.unwrap_or(s.gravity()),
+        )
+        .map_err(|e| Raised::usage(e.to_string()))?;
         Ok(PyModel::of("linear".into(), params, Spring::Linear))
     }
 
@@ -285,11 +280,6 @@ pub struct PyProblem {
     pub map: Arc<TargetMap>,
 }
 
-/// A failed solve, as `slipc solve` reports it (exit 1).
-fn solve_failure(e: &SolveFailure, perturbation: &Perturbation) -> Raised {
-    Raised(Box::new(Failure::law(e, Some(perturbation))))
-}
-
 #[pymethods]
 impl PyProblem {
     #[getter]
@@ -321,23 +311,54 @@ impl PyProblem {
     }
 
     /// The IFT conditions, margins, singular values, blame and least horizon: the JSON
-    /// document of `slipc check --json`.
-    fn _check(&self, py: Python<'_>) -> String {
-        let map = self.map.clone();
-        py.detach(move || document(&slipc::deadbeat::check(&map)))
+    /// document of `slipc check --problem NAME --json [--gains] [--gains-csv FILE]`.
+    #[pyo3(signature = (gains=false, gains_csv=None))]
+    fn _check(&self, py: Python<'_>, gains: bool, gains_csv: Option<PathBuf>) -> PyResult<String> {
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let wanted = GainsWanted {
+                gains,
+                csv: gains_csv.as_deref(),
+            };
+            let c = commands::check::check_map(&loaded, &map, wanted);
+            if let (Some(path), Some(g)) = (wanted.csv, &c.gains) {
+                write(&loaded, &[commands::gains::csv(path, g)?])?;
+            }
+            Ok(c.document.to_string())
+        })?;
+        Ok(text)
     }
 
-    /// The deadbeat controls for a perturbed apex: the JSON document of `slipc solve --json`.
-    #[pyo3(signature = (perturb=None))]
-    fn _solve(&self, py: Python<'_>, perturb: Option<BTreeMap<String, f64>>) -> PyResult<String> {
-        let p = perturbation("perturb", perturb)?;
-        let map = self.map.clone();
-        let text = py.detach(move || {
-            let x0 = p.apply(&map.reference_apexes[0]);
-            match law::solve(&map, &x0, &law::config(&map)) {
-                Ok(sol) => Ok(document(&law::SolveDocument::straight(&map, &p, &sol))),
-                Err(e) => Err(solve_failure(&e, &p)),
-            }
+    /// The lowered target map as `slipc compile --emit json` prints it.
+    fn _compile(&self, py: Python<'_>) -> PyResult<String> {
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let r = commands::compile::report(&map)?;
+            Ok(loaded.document(&r).to_string())
+        })?;
+        Ok(text)
+    }
+
+    /// The deadbeat controls for a perturbed apex: the JSON document of `slipc solve --json
+    /// [--gains] [--gains-csv FILE]`.
+    #[pyo3(signature = (perturb=None, gains=false, gains_csv=None))]
+    fn _solve(
+        &self,
+        py: Python<'_>,
+        perturb: Option<Bound<'_, PyDict>>,
+        gains: bool,
+        gains_csv: Option<PathBuf>,
+    ) -> PyResult<String> {
+        let p = perturbation("perturb", perturb.as_ref())?;
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let wanted = GainsWanted {
+                gains,
+                csv: gains_csv.as_deref(),
+            };
+            let solved = commands::solve::solve(&loaded, &map, p, wanted)?;
+            write(&loaded, &solved.files)?;
+            Ok(solved.document.to_string())
         })?;
         Ok(text)
     }
@@ -348,96 +369,127 @@ impl PyProblem {
     fn _solve_all(
         &self,
         py: Python<'_>,
-        perturb: Option<BTreeMap<String, f64>>,
+        perturb: Option<Bound<'_, PyDict>>,
         starts: Option<usize>,
     ) -> PyResult<String> {
         let request = slipc::commands::solve_all::AllRequest {
-            perturbation: perturbation("perturb", perturb)?,
+            perturbation: perturbation("perturb", perturb.as_ref())?,
             starts,
         };
-        let map = self.map.clone();
-        let text = py.detach(move || {
-            slipc::commands::solve_all::solve_all(&map, &request)
-                .map(|r| document(&r))
-                .map_err(|f| Raised(Box::new(f)))
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let r = slipc::commands::solve_all::solve_all(&map, &request)?;
+            Ok(loaded.document(&r).to_string())
         })?;
         Ok(text)
     }
 
-    /// Closed-loop steps: the JSON document of `slipc simulate --json`.
-    #[pyo3(signature = (perturb=None, steps=6, policy="first-step", disturb=None))]
+    /// Closed-loop steps: the JSON document of `slipc simulate --json`, with the files asked
+    /// for written as the CLI writes them.
+    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None))]
+    #[allow(clippy::too_many_arguments)]
     fn _simulate(
         &self,
         py: Python<'_>,
-        perturb: Option<BTreeMap<String, f64>>,
+        perturb: Option<Bound<'_, PyDict>>,
         steps: usize,
-        policy: &str,
-        disturb: Option<Vec<(usize, BTreeMap<String, f64>)>>,
+        policy: Option<String>,
+        disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+        trajectory: bool,
+        csv: Option<PathBuf>,
+        trajectory_csv: Option<PathBuf>,
+        figure: Option<Vec<PathBuf>>,
+        title: Option<String>,
     ) -> PyResult<String> {
-        let initial = perturbation("perturb", perturb)?;
-        let policy = match policy {
-            "first-step" => Policy::FirstStep,
-            "schedule" => Policy::Schedule,
-            other => {
-                return Err(Raised::usage(format!(
-                    "policy `{other}`: expected \"first-step\" or \"schedule\""
-                ))
-                .into());
-            }
+        let request = RunRequest {
+            steps,
+            policy: policy
+                .as_deref()
+                .map(|p| PolicyChoice::parse("policy", p))
+                .transpose()
+                .map_err(Raised::from)?,
+            initial: perturbation("perturb", perturb.as_ref())?,
+            disturbances: disturbances(disturb)?,
         };
-        if steps == 0 || steps > MAX_STEPS {
-            return Err(Raised::usage(format!(
-                "steps must be from 1 to {MAX_STEPS}, found {steps}"
-            ))
-            .into());
-        }
-        let mut disturbances = Vec::new();
-        for (step, d) in disturb.unwrap_or_default() {
-            if step > steps {
-                return Err(Raised::usage(format!(
-                    "disturb at step {step}: a run of {steps} steps reaches apexes 1 to {steps}"
-                ))
-                .into());
-            }
-            disturbances.push(Disturbance {
-                step,
-                delta: perturbation("disturb", Some(d))?,
-            });
-        }
-        let map = self.map.clone();
-        let loaded = self.loaded.clone();
+        let figure = figure.unwrap_or_default();
+        let outputs = RunOutputs {
+            csv: csv.as_deref(),
+            trajectory_csv: trajectory_csv.as_deref(),
+            trajectory,
+            figures: figures(&figure)?,
+            title,
+        };
+        sim::validate(&request, None, &outputs, &Flags::PYTHON).map_err(Raised::from)?;
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
         let text = py.detach(move || -> Result<String, Raised> {
-            let lower = |e: &slipc::sim::SimError| match e {
-                slipc::sim::SimError::Lower(l) => error::lower(l, &loaded.source, &loaded.path),
-                other => Raised::usage(other.to_string()),
-            };
-            let sim = Simulator::new(&map, steps).map_err(|e| lower(&e))?;
-            let config = RunConfig {
-                steps,
-                policy,
-                initial,
-                disturbances,
-            };
-            // The command line's run, without the dense samples (no trajectory is asked for).
-            let s = command::simulate(&map, sim, config, false).map_err(|e| match e {
-                command::SimulateError::Sim(e) => lower(&e),
-                // Only with dense samples; told as the command line tells it.
-                e @ command::SimulateError::Trajectory(_) => {
-                    Raised::coded("figure", e.to_string(), 1, None)
-                }
-            })?;
-            let stop = s
-                .run
-                .stopped
-                .as_ref()
-                .map(|st| Failure::stop(&st.reason).object());
-            Ok(document(&s.report(stop, false)))
+            let r = sim::run(&loaded, &map, &request, &outputs)?;
+            write(&loaded, &r.files)?;
+            Ok(r.document.to_string())
         })?;
+        Ok(text)
+    }
+
+    /// A robustness study: the JSON document of `slipc simulate --noise SIGMA --json`.
+    #[pyo3(signature = (noise, runs=100, seed=0, steps=6, policy=None, perturb=None, disturb=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn _robustness(
+        &self,
+        py: Python<'_>,
+        noise: Bound<'_, PyAny>,
+        runs: usize,
+        seed: u64,
+        steps: usize,
+        policy: Option<String>,
+        perturb: Option<Bound<'_, PyDict>>,
+        disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+    ) -> PyResult<String> {
+        let noise = if let Ok(d) = noise.cast::<PyDict>() {
+            values::noise("noise", &quantities("noise", Some(d))?).map_err(Raised::from)?
+        } else if let Ok(sigma) = noise.extract::<f64>() {
+            values::noise_all("noise", sigma).map_err(Raised::from)?
+        } else {
+            return Err(Raised::usage(
+                "noise: one standard deviation for every component, or a mapping such as {\"y\": 0.01, \"xd\": \"5 cm/s\"}",
+            )
+            .into());
+        };
+        let request = RunRequest {
+            steps,
+            policy: policy
+                .as_deref()
+                .map(|p| PolicyChoice::parse("policy", p))
+                .transpose()
+                .map_err(Raised::from)?,
+            initial: perturbation("perturb", perturb.as_ref())?,
+            disturbances: disturbances(disturb)?,
+        };
+        let study = commands::simulate::StudyRequest { noise, runs, seed };
+        sim::validate(
+            &request,
+            Some(&study),
+            &RunOutputs::default(),
+            &Flags::PYTHON,
+        )
+        .map_err(Raised::from)?;
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = crate::interrupt::interruptible(py, move |_| -> Result<String, Raised> {
+            let config = StudyConfig {
+                steps: request.steps,
+                runs: study.runs,
+                seed: study.seed,
+                noise: study.noise,
+                initial: request.initial,
+                disturbances: request.disturbances.clone(),
+            };
+            let r = sim::study(&loaded, &map, &config, request.policy, &mut |_| {}, &|| {})?;
+            Ok(loaded.document(&r).to_string())
+        })??;
         Ok(text)
     }
 
     /// The domain map on a slice: `(json, arrays)` (see `crate::domain::run`).
-    #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None))]
+    #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None, figure=None, csv=None, sheets=None, shard=None, checkpoint=None, resume=false))]
+    #[allow(clippy::too_many_arguments)]
     fn _domain<'py>(
         &self,
         py: Python<'py>,
@@ -446,8 +498,31 @@ impl PyProblem {
         stripes: usize,
         threads: Option<usize>,
         progress: Option<Bound<'py, PyAny>>,
+        figure: Option<Vec<PathBuf>>,
+        csv: Option<PathBuf>,
+        sheets: Option<String>,
+        shard: Option<(usize, usize)>,
+        checkpoint: Option<PathBuf>,
+        resume: bool,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
-        crate::domain::run(self, py, slice, grid, stripes, threads, progress)
+        let figure = figure.unwrap_or_default();
+        let outputs = commands::domain::Outputs {
+            csv: csv.as_deref(),
+            figures: figures(&figure)?,
+            sheets: sheets
+                .as_deref()
+                .map(commands::domain::parse_sheets)
+                .transpose()
+                .map_err(Raised::from)?,
+        };
+        let persist = crate::domain::Persist {
+            shard,
+            checkpoint,
+            resume,
+        };
+        crate::domain::run(
+            self, py, slice, grid, stripes, threads, progress, &outputs, &persist,
+        )
     }
 
     /// The lowered target map `f(x0, U) - f*` with its Jacobians.

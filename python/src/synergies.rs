@@ -1,25 +1,27 @@
-//! `problem.synergies(...)`: the synergy search of `slipc synergies` (issue 13) from Python,
-//! with the GIL released. The document is the library's (`slipc::search::output::document`),
-//! so it equals `slipc synergies --json` for the same spec, slice and grid, key for key.
+//! `problem.synergies(...)`: the synergy search of `slipc synergies` from Python, with the GIL
+//! released: the request checked, planned and emitted by `slipc::commands::synergies` (the
+//! CLI's calls), so the document equals `slipc synergies --json` for the same spec, slice and
+//! grid, key for key, and the same files are written.
 //!
 //! Owns the argument conversions only; every number is computed by `slipc::search`.
 
+use std::path::PathBuf;
+
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use slipc::domain::Grid;
-use slipc::search::{self, DomainSettings, RankBy, SearchConfig};
+use slipc::commands::synergies as cmd;
+use slipc::commands::values;
+use slipc::search::{self, SearchConfig};
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::PyProblem;
-
-/// The CLI's limit on a domain grid (docs/cli.md).
-const MAX_GRID_POINTS: usize = 4_000_000;
+use crate::spec::{PyProblem, quantities, write};
 
 /// Every candidate of the problem's `family`, ranked: the JSON document of
 /// `slipc synergies --json`.
 #[pyfunction]
-#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None))]
+#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, runs=0, steps=10, noise=None, seed=1, figure=None, csv=None, shard=None, out=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn _synergies(
     py: Python<'_>,
     problem: &Bound<'_, PyProblem>,
@@ -28,56 +30,111 @@ pub fn _synergies(
     rank_by: &str,
     top: Option<usize>,
     threads: Option<usize>,
+    runs: usize,
+    steps: usize,
+    noise: Option<Bound<'_, PyDict>>,
+    seed: u64,
+    figure: Option<Vec<PathBuf>>,
+    csv: Option<PathBuf>,
+    shard: Option<(usize, usize)>,
+    out: Option<PathBuf>,
 ) -> PyResult<String> {
+    if shard.is_some() && out.is_none() {
+        return Err(Raised::usage(
+            "shard needs out: the file of the shard's result, for `slipc.synergies_merge`",
+        )
+        .into());
+    }
     let p = problem.get();
     slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
-    let by = RankBy::parse(rank_by).ok_or_else(|| {
-        let names: Vec<&str> = RankBy::ALL.iter().map(|(_, n)| *n).collect();
-        Raised::usage(format!("rank_by `{rank_by}`: one of {}", names.join(", ")))
-    })?;
+    let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
     let domain = match slice {
         Some(s) => {
-            let axes = crate::domain::axes(&s)?;
-            let (nx, ny) = grid;
-            if nx == 0 || ny == 0 || nx.saturating_mul(ny) > MAX_GRID_POINTS {
-                return Err(Raised::usage(format!(
-                    "grid {nx}x{ny}: at least one point per axis and at most {MAX_GRID_POINTS} in all"
-                ))
-                .into());
-            }
-            let grid =
-                Grid::new(axes, nx, ny, 1).map_err(|e| Raised::usage(format!("slice: {e}")))?;
-            Some(DomainSettings { grid })
+            Some(cmd::domain(crate::domain::axes(&s)?, grid.0, grid.1).map_err(Raised::from)?)
         }
         None => None,
     };
-    let map = p.map.clone();
-    let Some(family) = &map.problem.family else {
-        return Err(Raised::usage(format!(
-            "problem `{}` declares no `family {{ … }}` of candidate synergies",
-            map.problem.name
-        ))
-        .into());
+    let robust = if runs > 0 {
+        let Some(n) = &noise else {
+            return Err(Raised::usage("runs needs noise: the sigmas of the draws").into());
+        };
+        let sigma = values::noise("noise", &quantities("noise", Some(n))?).map_err(Raised::from)?;
+        Some(cmd::robust(runs, steps, seed, sigma).map_err(Raised::from)?)
+    } else {
+        None
     };
-    let count = family.count;
-    let source = p.loaded.source.clone();
-    let cfg = SearchConfig {
-        domain,
-        robust: None,
-    };
+    let figure = figure.unwrap_or_default();
+    let figures = figure
+        .iter()
+        .map(|f| {
+            Ok((
+                f.clone(),
+                slipc::commands::files::figure_format("figure", f)?,
+            ))
+        })
+        .collect::<Result<Vec<_>, Raised>>()?;
+    let loaded = p.loaded.clone();
+    let name = p.map.problem.name.clone();
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let text = interruptible(py, move |stop| -> Result<String, Raised> {
+        let plan = cmd::plan(&loaded, Some(&name), SearchConfig { domain, robust }, shard)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.unwrap_or(0))
             .build()
             .map_err(|e| Raised::usage(format!("threads: {e}")))?;
-        let ks: Vec<usize> = (0..count).collect();
-        let cands = pool
-            .install(|| search::search_until(&map, &ks, &cfg, &|| {}, stop))
-            .map_err(|e| Raised::usage(e.to_string()))?;
-        let fp = search::fingerprint(&source, &map.problem.name, &cfg);
-        let r = search::report(&map, fp, None, cands, by);
-        Ok(serde_json::to_string(&search::output::document(&r, top)).unwrap_or_default())
+        let found = pool.install(|| {
+            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
+        });
+        let r = cmd::report(&plan, found, by)?;
+        let view = cmd::View {
+            top,
+            csv: csv.as_deref(),
+            figures: figures.iter().map(|(p, f)| (p.as_path(), *f)).collect(),
+        };
+        if let Some(out) = &out {
+            write(&loaded, &[cmd::shard_file(&r, out)])?;
+        }
+        let e = cmd::emit(&r, &view, &loaded.overrides)?;
+        write(&loaded, &e.files)?;
+        Ok(e.document.to_string())
     })??;
+    Ok(text)
+}
+
+/// `slipc synergies merge SHARDS --json`: the shards' results merged and ranked.
+#[pyfunction]
+#[pyo3(signature = (shards, rank_by="domain", top=None, figure=None, csv=None))]
+pub fn _synergies_merge(
+    py: Python<'_>,
+    shards: Vec<PathBuf>,
+    rank_by: &str,
+    top: Option<usize>,
+    figure: Option<Vec<PathBuf>>,
+    csv: Option<PathBuf>,
+) -> PyResult<String> {
+    let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
+    let figure = figure.unwrap_or_default();
+    let inputs: Vec<&std::path::Path> = shards.iter().map(|p| p.as_path()).collect();
+    let mut outs: Vec<(&str, &std::path::Path)> =
+        figure.iter().map(|p| ("figure", p.as_path())).collect();
+    outs.extend(csv.iter().map(|p| ("csv", p.as_path())));
+    slipc::commands::files::check(&inputs, &outs).map_err(Raised::from)?;
+    let view = cmd::View {
+        top,
+        csv: csv.as_deref(),
+        figures: figure
+            .iter()
+            .map(|p| slipc::commands::files::figure_format("figure", p).map(|f| (p.as_path(), f)))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(Raised::from)?,
+    };
+    let text = py
+        .detach(|| -> Result<String, slipc::report::Failure> {
+            let r = cmd::merge(&inputs, by)?;
+            let e = cmd::emit(&r, &view, &[])?;
+            slipc::commands::files::write(&e.files)?;
+            Ok(e.document.to_string())
+        })
+        .map_err(Raised::from)?;
     Ok(text)
 }

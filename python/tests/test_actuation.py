@@ -29,9 +29,8 @@ def test_reach_equals_the_cli_document_and_no_one_step_lane_change(cli):
     status, doc = cli("reach", str(spec), "--perturb", "y=0.1", "--samples", "400", "--seed", "3")
     assert status == 0
     got = slipc.load(spec).problem().reach({"y": 0.1}, samples=400, seed=3)
-    rows = got.pop("reached")
-    columns = got.pop("reached_columns")
-    assert got == doc
+    rows, columns = got.reached, got.reached_columns
+    assert got.to_dict() == doc
     assert rows.shape == (doc["in_domain"], 6 + 8)
     assert columns[:6] == ["fx", "fy", "kc", "kd", "k2", "dl"]
     displaced = rows[:, columns.index("displacement")] > 0.02

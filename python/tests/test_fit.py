@@ -33,8 +33,8 @@ def test_fit_equals_the_cli_document(data, cli):
     status, doc = cli("fit", str(SPEC), str(data))
     assert status == 0
     got = slipc.load(SPEC).problem().fit(data)
-    assert got == doc
-    a = got["parameters"][0]
+    assert got.to_dict() == doc
+    a = got.parameters[0]
     assert a["name"] == "a" and abs(a["value"] - 0.3) < 5 * a["stderr"]
 
 
@@ -47,7 +47,7 @@ def test_noise_free_maneuvers_give_back_the_truth(tmp_path):
         [exe, "fit", str(SPEC), "--synthesize", "4", "--truth", "a=0.3", "--seed", "1", "--out", str(out)],
         check=True, capture_output=True,
     )
-    doc = slipc.load(SPEC).problem().fit(out, starts=1)
+    doc = slipc.load(SPEC).problem().fit(out, starts=1).to_dict()
     assert abs(doc["parameters"][0]["value"] - 0.3) < 1e-8
 
 
@@ -62,3 +62,28 @@ def test_a_bad_file_is_located(tmp_path, cli):
     assert status == 2 and e.to_dict() == doc["error"]
     with pytest.raises(slipc.UsageError):
         slipc.load(SPEC).problem().fit(bad, starts=0)
+
+
+def test_synthesize_is_the_clis(tmp_path):
+    exe = _binary()
+    if exe is None:
+        pytest.skip("no slipc binary to compare with")
+    out = tmp_path / "cli.csv"
+    subprocess.run(
+        [exe, "fit", str(SPEC), "--synthesize", "5", "--truth", "a=0.3", "--noise", "kc=200,theta=0.002",
+         "--seed", "3", "--out", str(out)],
+        check=True, capture_output=True,
+    )
+    mine = tmp_path / "py.csv"
+    p = slipc.load(SPEC).problem()
+    text = p.synthesize(5, truth={"a": 0.3}, noise={"kc": 200, "theta": 0.002}, seed=3, out=mine)
+    assert text == out.read_text() == mine.read_text()
+    with pytest.raises(slipc.UsageError, match="not a parameter"):
+        p.synthesize(2, truth={"nope": 1.0})
+
+
+def test_compare_ranks_specs_as_the_cli_does(data, cli):
+    status, doc = cli("fit", str(SPEC), str(data), "--compare", str(SPEC))
+    p = slipc.load(SPEC).problem()
+    got = p.fit(data, compare=[slipc.load(SPEC).problem()])
+    assert status == 0 and got.to_dict() == doc

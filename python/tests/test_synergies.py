@@ -18,11 +18,12 @@ def test_synergies_is_the_cli_document(cli):
     p = slipc.load(SPECS / "synergy_search.slip").problem()
     mine = p.synergies(slice={"x": (-4.0, 4.0), "y": (-4.0, 4.0)}, grid=(5, 5), threads=1)
     assert status == 0
-    assert mine == doc
+    assert mine.to_dict() == doc
+    assert mine.count == doc["count"] and "candidates" in dir(mine)
 
 
 def test_g_is_the_one_greedy_law_e2_is_not_expressible():
-    doc = slipc.load(SPECS / "synergy_search.slip").problem().synergies()
+    doc = slipc.load(SPECS / "synergy_search.slip").problem().synergies().to_dict()
     assert doc["count"] == 56 and doc["conditions_hold"] == 20
     greedy = [c for c in doc["candidates"] if c["greedy"] and c["conditions_hold"]]
     assert [c["synergies"] for c in greedy] == [["theta[1] = theta*", "kc[1] = kc*", "kd[1] = kd*"]]

@@ -2,102 +2,61 @@
 //! (§2.4) for one problem.
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use clap::Args;
 
-use super::load::{self, color};
+use super::args::{JsonArg, SpecArgs};
 use super::output::{Failure, pretty};
-use crate::deadbeat::{CheckReport, check};
+use crate::commands;
+use crate::deadbeat::CheckReport;
 
 #[derive(Debug, Args)]
 pub struct CheckArgs {
-    /// The spec file.
-    pub spec: PathBuf,
-    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
-    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
-    /// The problem to check (default: the first in the file).
+    #[command(flatten)]
+    pub spec: SpecArgs,
+    /// The problem to check (default: every problem of the file).
     #[arg(long)]
     pub problem: Option<String>,
-    /// Print the stable JSON document instead of text.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub json: JsonArg,
     #[command(flatten)]
     pub gains: super::gains::GainsArgs,
 }
 
 pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
-    crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
-        .map_err(|e| Failure::argument(e.to_string()))?;
-    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
-    // Without --problem every problem of the spec is checked, never silently the first alone.
-    let problems: Vec<&crate::check::spec::Problem> = match a.problem.as_deref() {
-        Some(n) => vec![load::problem(&l, Some(n))?],
-        None if l.spec.problems.len() > 1 => l.spec.problems.iter().collect(),
-        None => vec![load::problem(&l, None)?],
-    };
-    if problems.len() > 1 && a.gains.gains_csv.is_some() {
-        return Err(Failure::argument(format!(
-            "--gains-csv writes the gains of one problem, and {} has {}: pick one with --problem",
-            l.path,
-            problems.len()
-        )));
-    }
-    let (mut docs, mut texts, mut holds) = (Vec::new(), Vec::new(), true);
-    for p in &problems {
-        let map = load::lower(&l, p)?;
-        let report = check(&map);
-        holds &= report.holds;
-        let gains = a
-            .gains
-            .wanted()
-            .then(|| crate::deadbeat::gains::at_reference(&map));
-        if let Some(g) = &gains {
-            super::gains::write(&a.gains, g, a.json, err)?;
-        }
-        let mut doc = l.document(&report);
-        if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
-            let (value, error) = super::gains::to_json(g);
-            obj.insert("gains".into(), value);
-            if let Some(e) = error {
-                obj.insert("gains_error".into(), e);
-            }
-        }
-        docs.push(doc);
-        let mut t = render(&report);
-        if a.gains.gains
-            && let Some(g) = &gains
-        {
-            t += &super::gains::render(g);
-        }
-        texts.push(t);
-    }
-    let text = if a.json {
-        match docs.len() {
-            1 => pretty(&docs[0]) + "\n",
-            _ => {
-                // One document per problem, each as `check --problem` would print it.
-                for d in &mut docs {
-                    if let Some(o) = d.as_object_mut() {
-                        o.remove("schema");
-                        o.remove("overrides");
-                    }
-                }
-                let body = serde_json::json!({ "holds": holds, "problems": docs });
-                pretty(&l.document(&body)) + "\n"
-            }
-        }
+    let json = a.json.json;
+    commands::files::check(&[a.spec.path()], &a.gains.outputs())?;
+    let l = a.spec.load(json)?;
+    let c = commands::check::run(&l, a.problem.as_deref(), a.gains.wanted())?;
+    super::args::write_files(&c.files, json, err)?;
+    let text = if json {
+        pretty(&c.document) + "\n"
     } else {
         let mut t = l.echo();
-        if texts.len() > 1 {
-            t += &format!("{}: {} problems, each checked\n\n", l.path, texts.len());
+        if c.problems.len() > 1 {
+            t += &format!(
+                "{}: {} problems, each checked\n\n",
+                l.path,
+                c.problems.len()
+            );
         }
+        let texts: Vec<String> = c
+            .problems
+            .iter()
+            .map(|p| {
+                let mut t = render(&p.report);
+                if a.gains.gains
+                    && let Some(g) = &p.gains
+                {
+                    t += &super::gains::render(g);
+                }
+                t
+            })
+            .collect();
         t + &texts.join("\n")
     };
     let _ = out.write_all(text.as_bytes());
-    Ok(if holds { 0 } else { 1 })
+    Ok(if c.holds { 0 } else { 1 })
 }
 
 /// Up to 8 names, then how many there are (the JSON report lists them all).

@@ -10,27 +10,24 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
 
-use super::load::{self, color};
+use super::args::{FigureArg, ProblemArg};
 use super::output::Failure;
-use crate::domain::output::{self as out, Report};
-use crate::domain::{
-    self, Axis, DomainError, ExploreConfig, Grid, Halt, Identity, SlipSlice, State,
-};
-use crate::model::Apex;
-use crate::plot::write_atomically;
+use crate::commands::domain::{self as cmd, failure as dom};
+use crate::commands::files;
+use crate::commands::spec as load;
+use crate::domain::output as out;
+use crate::domain::{self, DomainError, Halt, Identity, State};
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct DomainArgs {
     #[command(subcommand)]
     pub command: Option<DomainCommand>,
-    /// The spec file.
+    /// The spec file (`-`: standard input).
     #[arg(required = true)]
     pub spec: Option<PathBuf>,
-    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
-    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub set: super::args::SetArg,
     /// The two slice axes with their delta ranges, e.g. `x=-0.5:0.5,y=-0.5:0.5`.
     #[arg(
         long,
@@ -41,9 +38,8 @@ pub struct DomainArgs {
     /// Grid points per axis, e.g. `201x201`.
     #[arg(long, default_value = "201x201")]
     pub grid: String,
-    /// The problem (default: the first in the file).
-    #[arg(long)]
-    pub problem: Option<String>,
+    #[command(flatten)]
+    pub problem: ProblemArg,
     /// Stripes of rows, each explored from its own seed: part of the map's definition (the
     /// unit of sharding).
     #[arg(long, default_value_t = 1)]
@@ -69,12 +65,9 @@ pub struct DomainArgs {
 
 #[derive(Debug, Args)]
 pub struct Outputs {
-    /// Write the bitmap as PNG.
-    #[arg(long)]
-    pub png: Option<PathBuf>,
-    /// Write the bitmap as SVG.
-    #[arg(long)]
-    pub svg: Option<PathBuf>,
+    /// The bitmap (Figs. 7 and 9).
+    #[command(flatten)]
+    pub figure: FigureArg,
     /// Write every point as CSV.
     #[arg(long)]
     pub csv: Option<PathBuf>,
@@ -85,6 +78,27 @@ pub struct Outputs {
     /// for solutions on no named sheet. Default: every sheet.
     #[arg(long, value_name = "LIST")]
     pub sheets: Option<String>,
+}
+
+impl Outputs {
+    /// The files asked for, checked (figure extensions, sheets) before anything is computed.
+    fn request(&self) -> Result<cmd::Outputs<'_>, Failure> {
+        Ok(cmd::Outputs {
+            csv: self.csv.as_deref(),
+            figures: self.figure.formats()?,
+            sheets: self.sheets.as_deref().map(cmd::parse_sheets).transpose()?,
+        })
+    }
+
+    /// `(flag, path)` of every output, `state` (the state file) first.
+    fn files<'a>(&'a self, state: Option<(&'a str, &'a Path)>) -> Vec<(&'a str, &'a Path)> {
+        let mut v: Vec<(&str, &Path)> = state.into_iter().collect();
+        v.extend(self.figure.outputs());
+        if let Some(p) = &self.csv {
+            v.push(("--csv", p.as_path()));
+        }
+        v
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -105,150 +119,6 @@ pub struct MergeArgs {
     pub outputs: Outputs,
 }
 
-fn dom(e: DomainError) -> Failure {
-    // A wrong slice, or a state file that is damaged, of another map, or inconsistent with
-    // the others, is a wrong argument; only the reference failing to start the map is not.
-    let status = match e {
-        DomainError::Slice(_) | DomainError::State(_) | DomainError::Merge(_) => 2,
-        DomainError::Reference(_) => 1,
-        DomainError::Io(m) => return Failure::coded("io", m, 1),
-    };
-    Failure::coded("domain", e.to_string(), status)
-}
-
-fn clash(e: crate::plot::OutputClash) -> Failure {
-    Failure::argument(e.to_string())
-}
-
-/// The outputs of a domain command as `(flag, path)`, the state file first.
-/// `--png` and `--svg` files must carry their format's extension: bytes of one format under
-/// the other's name would mislead every viewer.
-/// `--sheets 1,3,unnamed`: the sheets the figure draws.
-fn parse_sheets(o: &Outputs) -> Result<Option<Vec<Option<usize>>>, Failure> {
-    let Some(list) = &o.sheets else {
-        return Ok(None);
-    };
-    list.split(',')
-        .map(|t| match t.trim() {
-            "unnamed" => Ok(None),
-            t => match t.parse::<usize>() {
-                Ok(k) if (1..=64).contains(&k) => Ok(Some(k)),
-                _ => Err(Failure::argument(format!(
-                    "--sheets: `{t}` is not a sheet: expected a number from 1 to 64 or `unnamed`, e.g. `--sheets 1,3`"
-                ))),
-            },
-        })
-        .collect::<Result<Vec<_>, _>>()
-        .map(Some)
-}
-
-fn check_extensions(o: &Outputs) -> Result<(), Failure> {
-    parse_sheets(o)?;
-    for (flag, p, ext) in [("--png", &o.png, "png"), ("--svg", &o.svg, "svg")] {
-        if let Some(p) = p
-            && !p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext))
-        {
-            return Err(Failure::argument(format!(
-                "{flag} {}: the file must end in .{ext} (use --png for .png, --svg for .svg)",
-                p.display()
-            )));
-        }
-    }
-    Ok(())
-}
-
-fn outputs<'a>(state: Option<(&'a str, &'a Path)>, o: &'a Outputs) -> Vec<(&'a str, &'a Path)> {
-    let mut v: Vec<(&str, &Path)> = state.into_iter().collect();
-    for (flag, p) in [("--png", &o.png), ("--svg", &o.svg), ("--csv", &o.csv)] {
-        if let Some(p) = p {
-            v.push((flag, p.as_path()));
-        }
-    }
-    v
-}
-
-/// An output that could not be written: exit 1.
-fn io(path: &Path, e: std::io::Error) -> Failure {
-    Failure::coded("io", format!("{}: {e}", path.display()), 1)
-}
-
-/// An input that could not be read (missing, a directory, unreadable): a wrong argument,
-/// exit 2, as docs/cli.md says of a missing file.
-fn unreadable(path: &Path, e: std::io::Error) -> Failure {
-    Failure::coded("io", format!("cannot read {}: {e}", path.display()), 2)
-}
-
-/// `x=-0.5:0.5,y=-0.5:0.5` → two axes over the apex components.
-pub(super) fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
-    let parts: Vec<&str> = text
-        .split(',')
-        .map(str::trim)
-        .filter(|p| !p.is_empty())
-        .collect();
-    if parts.len() != 2 {
-        return Err(Failure::argument(format!(
-            "--slice: `{text}` must name two apex components, e.g. x=-0.5:0.5,y=-0.5:0.5"
-        )));
-    }
-    let axis = |p: &str| -> Result<Axis, Failure> {
-        let bad = || {
-            Failure::argument(format!(
-                "--slice: `{p}` is not `name=from:to` (names: x, xd, y, yd, z)"
-            ))
-        };
-        let (name, range) = p.split_once('=').ok_or_else(bad)?;
-        let name = name.trim();
-        let index = Apex::<f64>::NAMES
-            .iter()
-            .position(|n| *n == name)
-            .ok_or_else(bad)?;
-        // The separator is the first `:` after the first character (a sign may lead).
-        let cut = range
-            .char_indices()
-            .skip(1)
-            .find(|&(_, c)| c == ':')
-            .map(|(k, _)| k)
-            .ok_or_else(bad)?;
-        let dim = crate::deadbeat::law::APEX_DIMS[index];
-        let num = |s: &str| {
-            crate::check::units::si_value(s.trim(), dim)
-                .map_err(|e| Failure::argument(format!("--slice: {name}: {e}")))
-        };
-        let (from, to) = (num(&range[..cut])?, num(&range[cut + 1..])?);
-        super::limits::deltas("--slice", &[name, name], &[from, to])?;
-        Ok(Axis {
-            name: name.to_string(),
-            index,
-            from,
-            to,
-        })
-    };
-    Ok([axis(parts[0])?, axis(parts[1])?])
-}
-
-pub(super) fn parse_grid(text: &str) -> Result<(usize, usize), Failure> {
-    let bad = || Failure::argument(format!("--grid: `{text}` is not `NXxNY`, e.g. 201x201"));
-    let (a, b) = text.split_once(['x', 'X']).ok_or_else(bad)?;
-    let n = |s: &str| s.trim().parse::<usize>().ok().filter(|&v| v >= 1);
-    let (nx, ny) = (n(a).ok_or_else(bad)?, n(b).ok_or_else(bad)?);
-    use super::limits::{MAX_GRID_AXIS, MAX_GRID_POINTS};
-    if nx > MAX_GRID_AXIS || ny > MAX_GRID_AXIS || nx * ny > MAX_GRID_POINTS {
-        return Err(Failure::argument(format!(
-            "--grid {nx}x{ny}: at most {MAX_GRID_AXIS} points per axis and {MAX_GRID_POINTS} in all"
-        )));
-    }
-    Ok((nx, ny))
-}
-
-pub(super) fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
-    let bad = || Failure::argument(format!("--shard: `{text}` is not `i/n`, e.g. 2/4"));
-    let (a, b) = text.split_once('/').ok_or_else(bad)?;
-    Ok((
-        a.trim().parse().map_err(|_| bad())?,
-        b.trim().parse().map_err(|_| bad())?,
-    ))
-}
-
 pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Result<i32, Failure> {
     if let Some(DomainCommand::Merge(m)) = &a.command {
         return merge(m, stdout, stderr);
@@ -261,83 +131,44 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     // The checkpoint is read and rewritten by design; nothing else may overwrite the spec,
     // the checkpoint, or another output.
     let checkpoint_out = a.checkpoint.as_deref().map(|p| ("--checkpoint", p));
-    crate::plot::check_outputs(&[spec_path], &outputs(checkpoint_out, &a.outputs))
-        .map_err(clash)?;
-    check_extensions(&a.outputs)?;
+    files::check(&[spec_path], &a.outputs.files(checkpoint_out))?;
+    let wanted = a.outputs.request()?;
     if let Some(cp) = &a.checkpoint {
-        crate::plot::check_outputs(&[cp], &outputs(None, &a.outputs)).map_err(clash)?;
+        files::check(&[cp], &a.outputs.files(None))?;
     }
-    let axes = parse_slice(&a.slice)?;
-    let (nx, ny) = parse_grid(&a.grid)?;
-    let grid = Grid::new(axes, nx, ny, a.stripes).map_err(dom)?;
+    let axes = cmd::parse_slice(&a.slice)?;
+    let (nx, ny) = cmd::parse_grid(&a.grid)?;
+    let request = cmd::Request {
+        axes,
+        grid: (nx, ny),
+        stripes: a.stripes,
+    };
+    // The grid's own checks (an empty range, stripes) before the spec is read.
+    domain::Grid::new(request.axes.clone(), nx, ny, a.stripes).map_err(dom)?;
     if a.resume && a.checkpoint.is_none() {
         return Err(Failure::argument("--resume needs --checkpoint FILE"));
     }
-    let stripes = match &a.shard {
-        Some(s) => {
-            if a.checkpoint.is_none() {
-                return Err(Failure::argument(
-                    "--shard needs --checkpoint FILE: the shard's result, for `slipc domain merge`",
-                ));
-            }
-            let (i, n) = parse_shard(s)?;
-            domain::shard_stripes(a.stripes, i, n).map_err(dom)?
-        }
-        None => (0..a.stripes).collect(),
-    };
-    let l = load::load(spec_path, &a.set, color() && !a.outputs.json)?;
-    // The map's identity is the checked text, overrides included: a checkpoint made with
-    // other `--set` values is another map's.
-    let text = l.source.as_bytes().to_vec();
-    let p = load::problem(&l, a.problem.as_deref())?;
-    let map = load::lower(&l, p)?;
-    let mut cfg = ExploreConfig {
-        tolerance: map.problem.solver.tolerance,
-        ..ExploreConfig::default()
-    };
-    cfg.stop_after = a.stop_after;
-    let control_names: Vec<String> = crate::model::Controls::<f64>::NAMES
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let mut key = text.clone();
-    key.extend_from_slice(
-        format!(
-            "\0{}\0{}:{:x}:{:x}\0{}:{:x}:{:x}\0{nx}x{ny}\0{}",
-            map.problem.name,
-            grid.axes[0].name,
-            grid.axes[0].from.to_bits(),
-            grid.axes[0].to.to_bits(),
-            grid.axes[1].name,
-            grid.axes[1].from.to_bits(),
-            grid.axes[1].to.to_bits(),
-            grid.stripes
-        )
-        .as_bytes(),
-    );
-    let identity = Identity {
-        fingerprint: domain::fnv(&key),
-        problem: map.problem.name.clone(),
-        control_names,
-        steps: map.horizon,
-    };
-    let slice = SlipSlice::new(map, [grid.axes[0].index, grid.axes[1].index]).map_err(dom)?;
-
-    let mut state = State::new(grid.clone(), stripes.clone());
-    if a.resume
-        && let Some(cp) = &a.checkpoint
-        && cp.exists()
-    {
-        let bytes = std::fs::read(cp).map_err(|e| unreadable(cp, e))?;
-        let (id, s) = domain::state_from_bytes(&bytes).map_err(dom)?;
-        if id != identity || s.grid != grid || s.stripes != stripes {
-            return Err(dom(DomainError::State(format!(
-                "{} is the checkpoint of another map (spec, problem, slice, grid, stripes or shard differ)",
-                cp.display()
-            ))));
-        }
-        state = s;
+    if a.shard.is_some() && a.checkpoint.is_none() {
+        return Err(Failure::argument(
+            "--shard needs --checkpoint FILE: the shard's result, for `slipc domain merge`",
+        ));
     }
+    let shard = a.shard.as_deref().map(cmd::parse_shard).transpose()?;
+    let stripes = cmd::stripes(a.stripes, shard)?;
+    let l = load::load(
+        spec_path,
+        &a.set.set,
+        crate::diag::use_color() && !a.outputs.json,
+    )?;
+    let p = load::problem(&l, a.problem.problem.as_deref())?;
+    let map = load::lower(&l, p)?;
+    let mut plan = cmd::plan(&l, map, &request)?;
+    plan.config.stop_after = a.stop_after;
+    let identity = plan.identity.clone();
+    let (slice, cfg) = (&plan.slice, &plan.config);
+
+    let resume = a.checkpoint.as_deref().filter(|_| a.resume);
+    let mut state = cmd::start_state(&plan, stripes, resume)?;
 
     let total = (nx * ny) as u64;
     let bar = if a.outputs.json || !std::io::stderr().is_terminal() {
@@ -354,17 +185,16 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     bar.set_position(state.nodes.len() as u64);
     let mut last = Instant::now();
     let checkpoint = a.checkpoint.clone();
-    let save = |s: &State| -> Result<(), DomainError> {
+    let save = |s: &State| -> Result<(), Failure> {
         match &checkpoint {
-            Some(cp) => write_atomically(cp, &domain::state_to_bytes(&identity, s))
-                .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", cp.display()))),
+            Some(cp) => cmd::save(cp, &identity, s),
             None => Ok(()),
         }
     };
     let mut observe = |s: &State| -> Result<(), DomainError> {
         bar.set_position(s.nodes.len() as u64);
         if last.elapsed() >= Duration::from_secs(2) {
-            save(s)?;
+            save(s).map_err(|f| DomainError::Io(f.message))?;
             last = Instant::now();
         }
         Ok(())
@@ -373,9 +203,9 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         .num_threads(a.threads.unwrap_or(0))
         .build()
         .map_err(|e| Failure::argument(format!("--threads: {e}")))?;
-    let outcome = pool.install(|| domain::explore(&slice, &mut state, &cfg, &mut observe));
+    let outcome = pool.install(|| domain::explore(slice, &mut state, cfg, &mut observe));
     bar.finish_and_clear();
-    save(&state).map_err(dom)?;
+    save(&state)?;
     match outcome {
         Ok(()) => {}
         Err(Halt::Stopped) => {
@@ -388,8 +218,15 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         }
         Err(Halt::Error(e)) => return Err(dom(e)),
     }
-    let r = out::report(&identity, &state);
-    let status = emit(&r, &identity, &a.outputs, &l.overrides, stdout)?;
+    let status = emit(
+        &identity,
+        &state,
+        &wanted,
+        &l.overrides,
+        a.outputs.json,
+        stdout,
+        stderr,
+    )?;
     if let (Some(shard), true) = (&a.shard, status != 0) {
         // A shard whose stripes all lie outside the domain is a finished shard all the same:
         // its result is the state file, for `slipc domain merge`.
@@ -409,26 +246,18 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
 }
 
 fn emit(
-    r: &Report,
     identity: &Identity,
-    o: &Outputs,
+    state: &State,
+    wanted: &cmd::Outputs<'_>,
     overrides: &[crate::syntax::overrides::Override],
+    json: bool,
     stdout: &mut dyn Write,
+    stderr: &mut dyn Write,
 ) -> Result<i32, Failure> {
-    if let Some(p) = &o.csv {
-        let bytes = out::csv_bytes(r, &identity.control_names, identity.steps).map_err(dom)?;
-        write_atomically(p, &bytes).map_err(|e| io(p, e))?;
-    }
-    let sheets = parse_sheets(o)?;
-    if let Some(p) = &o.png {
-        out::write_png(r, sheets.as_deref(), p).map_err(dom)?;
-    }
-    if let Some(p) = &o.svg {
-        out::write_svg(r, sheets.as_deref(), p).map_err(dom)?;
-    }
-    let text = if o.json {
-        let set = (!overrides.is_empty()).then(|| serde_json::json!(overrides));
-        out::json_text(&out::document(r, set)) + "\n"
+    let e = cmd::emit(identity, state, wanted, overrides)?;
+    super::args::write_files(&e.files, json, stderr)?;
+    let text = if json {
+        super::output::pretty(&e.document) + "\n"
     } else {
         let list: Vec<String> = overrides
             .iter()
@@ -439,27 +268,27 @@ fn emit(
         } else {
             format!("with --set {}\n", list.join(", "))
         };
-        echo + &out::summary_text(r)
+        echo + &out::summary_text(&e.report)
     };
     let _ = stdout.write_all(text.as_bytes());
-    Ok(if r.summary.in_domain > 0 { 0 } else { 1 })
+    Ok(e.status)
 }
 
 fn merge(m: &MergeArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Result<i32, Failure> {
     let inputs: Vec<&Path> = m.shards.iter().map(PathBuf::as_path).collect();
-    crate::plot::check_outputs(&inputs, &outputs(Some(("--out", &m.out)), &m.outputs))
-        .map_err(clash)?;
-    check_extensions(&m.outputs)?;
-    let mut parts = Vec::new();
-    for f in &m.shards {
-        let bytes = std::fs::read(f).map_err(|e| unreadable(f, e))?;
-        parts.push(domain::state_from_bytes(&bytes).map_err(dom)?);
-    }
-    let (identity, state) = domain::merge(parts).map_err(dom)?;
-    write_atomically(&m.out, &domain::state_to_bytes(&identity, &state))
-        .map_err(|e| io(&m.out, e))?;
-    let r = out::report(&identity, &state);
-    let status = emit(&r, &identity, &m.outputs, &[], stdout)?;
+    files::check(&inputs, &m.outputs.files(Some(("--out", &m.out))))?;
+    let wanted = m.outputs.request()?;
+    let (identity, state) = cmd::merge(&inputs)?;
+    cmd::save(&m.out, &identity, &state)?;
+    let status = emit(
+        &identity,
+        &state,
+        &wanted,
+        &[],
+        m.outputs.json,
+        stdout,
+        stderr,
+    )?;
     if status != 0 {
         let _ = writeln!(
             stderr,

@@ -8,13 +8,11 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
-use super::load::{self, color};
 use super::output::{Failure, num, pretty};
-use crate::fit::report::{Comparison, FitError, compare};
-use crate::fit::synth::{SynthSpec, all_controls, synthesize};
-use crate::fit::{
-    DataError, FitOptions, FitReport, Observations, Quantity, check_domain, data, fit,
-};
+use crate::commands::fit::{self as cmd, SynthRequest};
+use crate::commands::spec as load;
+use crate::fit::FitReport;
+use crate::fit::report::Comparison;
 use crate::lower::TargetMap;
 
 #[derive(Debug, Args)]
@@ -28,9 +26,8 @@ pub struct FitArgs {
     /// header and one row of values (SI, radians).
     #[arg(long, value_name = "FILE")]
     pub sigma: Option<PathBuf>,
-    /// Override a field of the spec (repeatable; as for `solve`).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub set: super::args::SetArg,
     /// The problem to fit (default: the first in the file).
     #[arg(long)]
     pub problem: Option<String>,
@@ -59,7 +56,7 @@ pub struct FitArgs {
     pub noise: String,
     /// With --synthesize: spread of the initial apexes around the reference, standard
     /// deviations `xd=0.05,y=0.03` (m, m/s; default xd=0.05,y=0.03,yd=0.05,z=0.01).
-    #[arg(long, default_value = "xd=0.05,y=0.03,yd=0.05,z=0.01")]
+    #[arg(long, default_value = crate::commands::fit::DEFAULT_SPREAD)]
     pub spread: String,
     /// With --synthesize: the seed.
     #[arg(long, default_value_t = 1)]
@@ -72,57 +69,13 @@ pub struct FitArgs {
     pub json: bool,
 }
 
-fn read(path: &Path) -> Result<(String, String), Failure> {
-    let shown = path.display().to_string();
-    let bytes = if path.as_os_str() == load::STDIN {
-        let mut b = Vec::new();
-        std::io::Read::read_to_end(&mut std::io::stdin(), &mut b).map(|_| b)
-    } else {
-        std::fs::read(path)
-    }
-    .map_err(|e| Failure::coded("io", format!("cannot read {shown}: {e}"), 2))?;
-    let text = String::from_utf8(bytes)
-        .map_err(|e| Failure::coded("data", format!("{shown}: not UTF-8 text ({e})"), 2))?;
-    Ok((shown, text))
-}
-
-fn data_failure(e: &DataError) -> Failure {
-    Failure::data(e)
-}
-
-fn fit_failure(e: &FitError, l: &load::Loaded) -> Failure {
-    Failure::fit(e, &l.source, &l.path, l.color)
-}
-
-/// `name=value,…` pairs.
-fn pairs(flag: &str, text: &str) -> Result<Vec<(String, f64)>, Failure> {
-    text.split(',')
-        .map(str::trim)
-        .filter(|p| !p.is_empty())
-        .map(|p| {
-            let (n, v) = p
-                .split_once('=')
-                .ok_or_else(|| Failure::argument(format!("{flag}: `{p}` is not `name=value`")))?;
-            let v: f64 = v
-                .trim()
-                .parse()
-                .ok()
-                .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| {
-                    Failure::argument(format!("{flag}: `{}` is not a finite number", v.trim()))
-                })?;
-            Ok((n.trim().to_string(), v))
-        })
-        .collect()
-}
-
 struct Fitted {
     loaded: load::Loaded,
     map: TargetMap,
 }
 
 fn prepare(spec: &Path, a: &FitArgs) -> Result<Fitted, Failure> {
-    let l = load::load(spec, &a.set, color() && !a.json)?;
+    let l = load::load(spec, &a.set.set, crate::diag::use_color() && !a.json)?;
     let p = load::problem(&l, a.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     Ok(Fitted { loaded: l, map })
@@ -136,38 +89,49 @@ pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32
         inputs.extend(a.data.as_deref());
         inputs.extend(a.sigma.as_deref());
         inputs.extend(a.compare.iter().map(PathBuf::as_path));
-        crate::plot::check_outputs(&inputs, &[("--out", o)])
-            .map_err(|e| Failure::argument(e.to_string()))?;
+        crate::commands::files::check(&inputs, &[("--out", o)])?;
     }
     let f = prepare(&a.spec, a)?;
     if let Some(n) = a.synthesize {
-        return run_synthesize(a, &f, n as usize, out);
+        let request = SynthRequest {
+            count: n as usize,
+            truth: cmd::pairs("--truth", &a.truth)?,
+            observe: a
+                .observe
+                .split(',')
+                .map(str::trim)
+                .filter(|q| !q.is_empty())
+                .map(String::from)
+                .collect(),
+            noise: cmd::pairs("--noise", &a.noise)?,
+            spread: cmd::pairs("--spread", &a.spread)?,
+            seed: a.seed,
+        };
+        let csv = cmd::synthesize_csv(&f.loaded, &f.map, &request)?;
+        match &a.out {
+            Some(p) => crate::commands::files::write_one(p, csv.as_bytes())?,
+            None => {
+                let _ = write!(out, "{csv}");
+            }
+        }
+        return Ok(0);
     }
     let data_path = a.data.as_ref().ok_or_else(|| {
         Failure::argument("give the observations: `slipc fit SPEC DATA` (or --synthesize N)")
     })?;
-    let (dname, dtext) = read(data_path)?;
-    let sigma = a.sigma.as_deref().map(read).transpose()?;
-    let opts = FitOptions {
-        starts: a.starts as usize,
-        lm: crate::fit::lm::LmConfig {
-            max_iterations: a.max_iterations as usize,
-            ..Default::default()
-        },
-    };
-    let obs_for = |map: &TargetMap| -> Result<Observations, Failure> {
-        let o = data::parse(
+    let (dname, dtext) = cmd::read_text(data_path)?;
+    let sigma = a.sigma.as_deref().map(cmd::read_text).transpose()?;
+    let opts = cmd::options(a.starts as usize, a.max_iterations as usize)?;
+    let obs_for = |map: &TargetMap| {
+        cmd::observations(
+            map,
             &dname,
             &dtext,
-            map.horizon,
             sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str())),
         )
-        .map_err(|e| data_failure(&e))?;
-        check_domain(map, &o, &dname).map_err(|e| data_failure(&e))?;
-        Ok(o)
     };
     let obs = obs_for(&f.map)?;
-    let report = fit(&f.map, &obs, &opts).map_err(|e| fit_failure(&e, &f.loaded))?;
+    let report = cmd::run(&f.loaded, &f.map, &obs, &opts)?;
     if a.compare.is_empty() {
         let text = if a.json {
             pretty(&f.loaded.document(&report))
@@ -181,104 +145,16 @@ pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32
     for spec in &a.compare {
         let g = prepare(spec, a)?;
         let o = obs_for(&g.map)?;
-        let r = fit(&g.map, &o, &opts).map_err(|e| fit_failure(&e, &g.loaded))?;
+        let r = cmd::run(&g.loaded, &g.map, &o, &opts)?;
         fits.push((g.loaded.path.clone(), r));
     }
-    let c = compare(fits);
+    let c = cmd::comparison(fits);
     let text = if a.json {
         pretty(&f.loaded.document(&c))
     } else {
         render_comparison(&c)
     };
     let _ = writeln!(out, "{}", text.trim_end());
-    Ok(0)
-}
-
-fn run_synthesize(a: &FitArgs, f: &Fitted, n: usize, out: &mut dyn Write) -> Result<i32, Failure> {
-    let map = &f.map;
-    let names: Vec<&str> = map.problem.params.iter().map(|p| p.name.as_str()).collect();
-    let mut params: Vec<f64> = map.problem.params.iter().map(|p| p.start).collect();
-    for (k, v) in pairs("--truth", &a.truth)? {
-        let i = names.iter().position(|x| *x == k).ok_or_else(|| {
-            Failure::argument(format!(
-                "--truth: `{k}` is not a parameter of the problem (it has: {})",
-                names.join(", ")
-            ))
-        })?;
-        params[i] = v;
-    }
-    let quantities: Vec<Quantity> = if a.observe.trim().is_empty() {
-        all_controls(map.horizon)
-    } else {
-        a.observe
-            .split(',')
-            .map(str::trim)
-            .map(|q| {
-                Quantity::parse(q)
-                    .filter(|x| match x {
-                        Quantity::Control { step, .. } => *step < map.horizon,
-                        Quantity::Apex { step, .. } => *step <= map.horizon,
-                    })
-                    .ok_or_else(|| {
-                        Failure::argument(format!(
-                            "--observe: `{q}` is not an observable of this {}-step problem",
-                            map.horizon
-                        ))
-                    })
-            })
-            .collect::<Result<_, _>>()?
-    };
-    let mut noise = vec![0.0; quantities.len()];
-    for (k, v) in pairs("--noise", &a.noise)? {
-        if v < 0.0 {
-            return Err(Failure::argument(format!("--noise: `{k}` must be >= 0")));
-        }
-        let mut hit = false;
-        for (q, sd) in quantities.iter().zip(noise.iter_mut()) {
-            let stem = match q {
-                Quantity::Control { var, .. } => data::CONTROL_NAMES[*var],
-                Quantity::Apex { var, .. } => data::APEX_NAMES[*var],
-            };
-            if stem == k {
-                *sd = v;
-                hit = true;
-            }
-        }
-        if !hit {
-            return Err(Failure::argument(format!(
-                "--noise: no observed quantity of kind `{k}`"
-            )));
-        }
-    }
-    let mut spread = [0.0; 5];
-    for (k, v) in pairs("--spread", &a.spread)? {
-        let i = data::APEX_NAMES
-            .iter()
-            .position(|x| *x == k)
-            .ok_or_else(|| {
-                Failure::argument(format!(
-                    "--spread: `{k}` is not an apex component (x, xd, y, yd, z)"
-                ))
-            })?;
-        spread[i] = v.abs();
-    }
-    let s = SynthSpec {
-        count: n,
-        params,
-        spread,
-        quantities,
-        noise,
-        seed: a.seed,
-    };
-    let obs = synthesize(map, &s).map_err(|e| fit_failure(&e, &f.loaded))?;
-    let csv = data::write(&obs);
-    match &a.out {
-        Some(p) => crate::plot::write_atomically(p, csv.as_bytes())
-            .map_err(|e| Failure::coded("io", format!("cannot write {}: {e}", p.display()), 1))?,
-        None => {
-            let _ = write!(out, "{csv}");
-        }
-    }
     Ok(0)
 }
 

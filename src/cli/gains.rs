@@ -1,15 +1,14 @@
 //! `--gains` and `--gains-csv` of `check` (at the reference) and `solve` (at the solution):
 //! the arguments, the text table (angles in degrees) and the CSV file (SI, radians).
 //!
-//! Owns only the presentation; the matrix is `deadbeat::gains`.
+//! Owns only the flags and the text; the matrix is `deadbeat::gains`, its place in the
+//! document and its CSV file `commands::gains`.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use serde_json::Value;
 
-use super::output::Failure;
+use crate::commands::gains::GainsWanted;
 use crate::deadbeat::gains::{Gains, GainsAt, GainsError};
 
 #[derive(Debug, Args)]
@@ -24,8 +23,12 @@ pub struct GainsArgs {
 }
 
 impl GainsArgs {
-    pub fn wanted(&self) -> bool {
-        self.gains || self.gains_csv.is_some()
+    /// What the command is asked about the gains.
+    pub fn wanted(&self) -> GainsWanted<'_> {
+        GainsWanted {
+            gains: self.gains,
+            csv: self.gains_csv.as_deref(),
+        }
     }
 
     /// The output file, for the command's clash check.
@@ -34,47 +37,6 @@ impl GainsArgs {
             .iter()
             .map(|p| ("--gains-csv", p.as_path()))
             .collect()
-    }
-}
-
-/// Write the CSV file if asked; the gains themselves or why there are none.
-pub fn write(
-    a: &GainsArgs,
-    g: &Result<Gains, GainsError>,
-    json: bool,
-    err: &mut dyn Write,
-) -> Result<(), Failure> {
-    let Some(path) = &a.gains_csv else {
-        return Ok(());
-    };
-    let g = g.as_ref().map_err(|e| {
-        Failure::coded("gains", format!("--gains-csv {}: {e}", path.display()), 1)
-            .with_detail(serde_json::to_value(e).ok())
-    })?;
-    let io = |e: &dyn std::fmt::Display| {
-        Failure::coded("io", format!("cannot write {}: {e}", path.display()), 1)
-    };
-    let bytes = g.csv_bytes().map_err(|e| io(&e))?;
-    crate::plot::write_atomically(path, &bytes).map_err(|e| io(&e))?;
-    if !json {
-        let _ = writeln!(err, "wrote {} ({} rows)", path.display(), g.rows.len());
-    }
-    Ok(())
-}
-
-/// The JSON value of `gains` (null with `gains_error` beside it when there are none).
-pub fn to_json(g: &Result<Gains, GainsError>) -> (Value, Option<Value>) {
-    match g {
-        Ok(g) => (serde_json::to_value(g).unwrap_or(Value::Null), None),
-        Err(e) => (
-            Value::Null,
-            serde_json::to_value(
-                Failure::coded("gains", e.to_string(), 1)
-                    .with_detail(serde_json::to_value(e).ok())
-                    .object(),
-            )
-            .ok(),
-        ),
     }
 }
 

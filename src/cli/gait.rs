@@ -6,27 +6,22 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
-use serde::Serialize;
 
-use super::load::{self, color};
+use super::args::{JsonArg, SpecArgs};
 use super::output::{Failure, pretty};
-use crate::lower::gait_sweep::{self, GaitSweep};
-use crate::lower::{GaitReport, SweepArg, SweepError};
+use crate::commands;
+use crate::commands::gait::GaitsDoc;
+use crate::lower::gait_sweep::GaitSweep;
 
 #[derive(Debug, Args)]
 pub struct GaitArgs {
-    /// The spec file.
-    pub spec: PathBuf,
-    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
-    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub spec: SpecArgs,
     /// The gait to solve (default: every gait in the file).
     #[arg(long)]
     pub gait: Option<String>,
-    /// Print the stable JSON document instead of text.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub json: JsonArg,
     /// Sweep one defining value of a gait, each gait continued from the previous one, e.g.
     /// `running.contact_speed=5m/s:9m/s:0.1m/s` (FROM:TO:STEP, units as for --set; at most
     /// 10001 points).
@@ -37,49 +32,32 @@ pub struct GaitArgs {
     pub csv: Option<PathBuf>,
 }
 
-#[derive(Serialize)]
-struct GaitsDoc {
-    gaits: Vec<GaitReport>,
-}
-
 pub fn run(a: &GaitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
+    let json = a.json.json;
     // The sweep's own syntax first: a malformed argument is told before the spec is read.
     let sweep = a
         .sweep
         .as_deref()
-        .map(SweepArg::parse)
-        .transpose()
-        .map_err(|e| sweep_failure(&e, None))?;
+        .map(commands::gait::sweep_arg)
+        .transpose()?;
     if let Some(csv) = &a.csv {
-        crate::plot::check_outputs(&[&a.spec], &[("--csv", csv)])
-            .map_err(|e| Failure::argument(e.to_string()))?;
+        commands::files::check(&[a.spec.path()], &[("--csv", csv)])?;
     }
-    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
+    let l = a.spec.load(json)?;
     if let Some(arg) = sweep {
-        return run_sweep(a, &l, &arg, out, err);
+        let (sweep, files) = commands::gait::sweep(&l, &arg, a.gait.as_deref(), a.csv.as_deref())?;
+        // Files first, so a failure to write is reported before the report claims success.
+        super::args::write_files(&files, json, err)?;
+        let text = if json {
+            pretty(&l.document(&sweep)) + "\n"
+        } else {
+            l.echo() + &render_sweep(&sweep)
+        };
+        let _ = out.write_all(text.as_bytes());
+        return Ok(0);
     }
-    let names: Vec<String> = match &a.gait {
-        Some(n) => {
-            if l.spec.gait(n).is_none() {
-                let all: Vec<&str> = l.spec.gaits.iter().map(|g| g.name.as_str()).collect();
-                return Err(Failure::argument(format!(
-                    "no gait named `{n}` in {} (it has: {})",
-                    l.path,
-                    all.join(", ")
-                )));
-            }
-            vec![n.clone()]
-        }
-        None => l.spec.gaits.iter().map(|g| g.name.clone()).collect(),
-    };
-    let mut reports = Vec::new();
-    for name in names {
-        reports.push(
-            crate::lower::gait_report(&l.spec, &name).map_err(|e| load::lower_failure(&e, &l))?,
-        );
-    }
-    let doc = GaitsDoc { gaits: reports };
-    let text = if a.json {
+    let doc = commands::gait::gaits(&l, a.gait.as_deref())?;
+    let text = if json {
         pretty(&l.document(&doc)) + "\n"
     } else {
         l.echo() + &render(&doc)
@@ -133,50 +111,6 @@ fn render(d: &GaitsDoc) -> String {
         }
     }
     s
-}
-
-fn sweep_failure(e: &SweepError, l: Option<&load::Loaded>) -> Failure {
-    match (e, l) {
-        (SweepError::Lower(e), Some(l)) => load::lower_failure(e, l),
-        _ => Failure::argument(e.to_string()),
-    }
-}
-
-fn run_sweep(
-    a: &GaitArgs,
-    l: &load::Loaded,
-    arg: &SweepArg,
-    out: &mut dyn Write,
-    err: &mut dyn Write,
-) -> Result<i32, Failure> {
-    if let Some(g) = &a.gait
-        && arg.name.split('.').next() != Some(g.as_str())
-    {
-        return Err(Failure::argument(format!(
-            "--gait {g} and --sweep {} name different gaits: the sweep solves its own gait",
-            arg.name
-        )));
-    }
-    let set: Vec<String> = l.overrides.iter().map(|o| o.name.clone()).collect();
-    let plan = gait_sweep::plan(&l.spec, arg, &set).map_err(|e| sweep_failure(&e, Some(l)))?;
-    let sweep = crate::lower::gait_sweep(&l.source, &l.spec, &plan)
-        .map_err(|e| sweep_failure(&e, Some(l)))?;
-    // Files first, so a failure to write is reported before the report claims success.
-    if let Some(path) = &a.csv {
-        crate::plot::write_atomically(path, sweep.csv().as_bytes()).map_err(|e| {
-            Failure::coded("io", format!("cannot write {}: {e}", path.display()), 1)
-        })?;
-        if !a.json {
-            let _ = writeln!(err, "wrote {} ({} rows)", path.display(), sweep.rows.len());
-        }
-    }
-    let text = if a.json {
-        pretty(&l.document(&sweep)) + "\n"
-    } else {
-        l.echo() + &render_sweep(&sweep)
-    };
-    let _ = out.write_all(text.as_bytes());
-    Ok(0)
 }
 
 fn render_sweep(w: &GaitSweep) -> String {

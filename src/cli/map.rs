@@ -1,5 +1,5 @@
 //! `slipc map`: one evaluation of `r_N` at a given apex and controls, with its Jacobian and
-//! the events of every step (DESIGN.md, JSON contract).
+//! the events of every step (docs/cli.md).
 
 use std::io::Write;
 
@@ -19,10 +19,8 @@ use crate::model::{Accuracy, Apex, Controls, Params, Slip};
 pub struct MapArgs {
     /// A spec whose model (mass, leg, gravity, spring law) to use instead of the flags.
     pub spec: Option<std::path::PathBuf>,
-    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
-    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub set: super::args::SetArg,
     /// The model of the spec to use (default: its first).
     #[arg(long)]
     pub model: Option<String>,
@@ -115,7 +113,7 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
         ("--leg", &a.leg),
         ("--gravity", &a.gravity),
     ];
-    if a.spec.is_none() && !a.set.is_empty() {
+    if a.spec.is_none() && !a.set.set.is_empty() {
         return Err(Failure::argument(
             "--set overrides a field of a spec: give the spec, or use --mass, --leg, --gravity",
         ));
@@ -129,21 +127,9 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
                     path.display()
                 )));
             }
-            let l = super::load::load(path, &a.set, super::load::color() && !a.json)?;
-            let m = match &a.model {
-                Some(n) => l.spec.model(n),
-                None => l.spec.models.first(),
-            }
-            .ok_or_else(|| {
-                Failure::argument(format!(
-                    "{} has no model{}",
-                    l.path,
-                    a.model
-                        .as_ref()
-                        .map(|n| format!(" named `{n}`"))
-                        .unwrap_or_default()
-                ))
-            })?;
+            let l =
+                crate::commands::spec::load(path, &a.set.set, crate::diag::use_color() && !a.json)?;
+            let m = crate::commands::spec::model(&l, a.model.as_deref())?;
             let model = (m.params, m.spring.clone());
             loaded = Some(l);
             model
@@ -153,9 +139,15 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
                 Some(t) => si_value(t, dim).map_err(|e| Failure::argument(format!("{flag}: {e}"))),
                 None => Ok(default),
             };
-            let mass = value("--mass", &a.mass, 72.7, Dim::MASS)?;
-            let leg = value("--leg", &a.leg, 0.97, Dim::LENGTH)?;
-            let gravity = value("--gravity", &a.gravity, 9.81, Dim::ACCELERATION)?;
+            let sprinter = Params::SPRINTER;
+            let mass = value("--mass", &a.mass, sprinter.mass(), Dim::MASS)?;
+            let leg = value("--leg", &a.leg, sprinter.leg(), Dim::LENGTH)?;
+            let gravity = value(
+                "--gravity",
+                &a.gravity,
+                sprinter.gravity(),
+                Dim::ACCELERATION,
+            )?;
             (
                 Params::new(mass, leg, gravity).map_err(|e| Failure::argument(e.to_string()))?,
                 Spring::Linear,

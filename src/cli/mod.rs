@@ -9,14 +9,13 @@
 // A failure is built once per run and printed: its size does not matter.
 #![allow(clippy::result_large_err)]
 
+mod args;
 mod check;
 mod compile;
 mod domain;
 mod fit;
 mod gains;
 mod gait;
-mod limits;
-mod load;
 mod lsp;
 mod map;
 mod output;
@@ -142,7 +141,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Simulate(a) => simulate::run(a, out, err),
         Command::Domain(a) => domain::run(a, out, err),
         Command::Fmt(a) if a.json => Ok(fmt_json(a, out)),
-        Command::Fmt(a) => Ok(crate::syntax::format::run_fmt(&a.files, a.check, out, err)),
+        Command::Fmt(a) => Ok(crate::commands::fmt::run_fmt(&a.files, a.check, out, err)),
         Command::Lsp(a) => lsp::run(a),
         Command::Synergies(a) => synergies::run(a, out, err),
         Command::Fit(a) => fit::run(a, out, err),
@@ -154,24 +153,10 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
     }
 }
 
-/// `slipc fmt --json`: `{schema, check, files: [{path, status, …}]}`, the status of the worst
+/// `slipc fmt --json`: the document of `commands::fmt::document`, the status of the worst
 /// file.
 fn fmt_json(a: &FmtArgs, out: &mut dyn Write) -> i32 {
-    let mut status = 0;
-    let files: Vec<serde_json::Value> = a
-        .files
-        .iter()
-        .map(|p| {
-            let o = crate::syntax::format::fmt_file(p, a.check, false);
-            status = status.max(o.status());
-            let mut v = serde_json::to_value(&o).unwrap_or_default();
-            if let Some(obj) = v.as_object_mut() {
-                obj.insert("path".into(), serde_json::json!(p.display().to_string()));
-            }
-            v
-        })
-        .collect();
-    let doc = output::document(&serde_json::json!({ "check": a.check, "files": files }));
+    let (doc, status) = crate::commands::fmt::document(&a.files, a.check);
     let _ = writeln!(out, "{}", output::pretty(&doc));
     status
 }

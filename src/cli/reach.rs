@@ -7,92 +7,63 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::load::{self, color};
+use super::args::{FigureArg, JsonArg, ProblemArg, SpecArgs};
 use super::output::{Failure, pretty};
-use crate::deadbeat::law::Perturbation;
+use crate::commands::reach::ReachRequest;
+use crate::commands::{self, spec as load};
 use crate::model::Apex;
-use crate::reach::{ReachConfig, ReachReport, figure, reach};
+use crate::reach::ReachReport;
 
 #[derive(Debug, Args)]
 pub struct ReachArgs {
-    /// The spec file.
-    pub spec: PathBuf,
-    /// Override a field of the spec (repeatable; checked like the spec).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
-    /// Deltas of the start apex from the reference, e.g. `y=-0.1` (m, m/s): the target is
-    /// the reference's next apex.
+    #[command(flatten)]
+    pub spec: SpecArgs,
+    /// Deltas of the start apex from the reference, e.g. `y=-0.1` (m, m/s unless a unit is
+    /// given): the target is the reference's next apex.
     #[arg(long, allow_hyphen_values = true, default_value = "")]
     pub perturb: String,
     /// The problem whose chart and actuation give the controls (default: the first).
-    #[arg(long)]
-    pub problem: Option<String>,
+    #[command(flatten)]
+    pub problem: ProblemArg,
     /// Number of control samples.
     #[arg(long, default_value_t = 2000)]
     pub samples: usize,
     /// Seed of the samples (the same seed gives the same samples on every machine).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Draw the reached apexes (displacement against speed) to this PNG or SVG file.
-    #[arg(long, value_name = "FILE")]
-    pub figure: Option<PathBuf>,
+    /// The reached apexes (displacement against speed).
+    #[command(flatten)]
+    pub figure: FigureArg,
     /// Write every reached apex with its controls to this CSV file (SI, radians).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
-    /// Print the stable JSON document instead of text.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub json: JsonArg,
 }
 
 pub fn run(a: &ReachArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
-    let perturbation = Perturbation::parse(&a.perturb)
-        .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
-    super::limits::deltas("--perturb", &Apex::<f64>::NAMES, &perturbation.0)?;
-    let mut outputs: Vec<(&str, &std::path::Path)> = Vec::new();
-    if let Some(p) = &a.figure {
-        if crate::plot::Format::of(p).is_none() {
-            return Err(Failure::argument(format!(
-                "--figure {}: a figure file must end in .png or .svg",
-                p.display()
-            )));
-        }
-        outputs.push(("--figure", p));
-    }
+    let json = a.json.json;
+    let perturbation = commands::values::perturbation_text("--perturb", &a.perturb)?;
+    let figures = a.figure.formats()?;
+    let mut outputs = a.figure.outputs();
     if let Some(p) = &a.csv {
         outputs.push(("--csv", p));
     }
-    crate::plot::check_outputs(&[&a.spec], &outputs)
-        .map_err(|e| Failure::argument(e.to_string()))?;
-    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
-    let p = load::problem(&l, a.problem.as_deref())?;
+    commands::files::check(&[a.spec.path()], &outputs)?;
+    let l = a.spec.load(json)?;
+    let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
-    let start = perturbation.apply(&map.reference_apexes[0]);
-    let config = ReachConfig {
+    let request = ReachRequest {
+        perturbation,
         samples: a.samples,
         seed: a.seed,
     };
-    let r = reach(&map, &start, &map.reference_apexes[1], &config)
-        .map_err(|e| Failure::argument(e.to_string()))?;
-    if let Some(path) = &a.figure {
-        figure::write(&r, path).map_err(|e| Failure::coded("io", e.to_string(), 1))?;
-        if !a.json {
-            let _ = writeln!(err, "wrote {}", path.display());
-        }
-    }
-    if let Some(path) = &a.csv {
-        let io = |e: &dyn std::fmt::Display| {
-            Failure::coded("io", format!("cannot write {}: {e}", path.display()), 1)
-        };
-        let bytes = r.csv_bytes().map_err(|e| io(&e))?;
-        crate::plot::write_atomically(path, &bytes).map_err(|e| io(&e))?;
-        if !a.json {
-            let _ = writeln!(err, "wrote {} ({} rows)", path.display(), r.reached.len());
-        }
-    }
-    let text = if a.json {
-        pretty(&l.document(&r)) + "\n"
+    let r = commands::reach::run(&l, &map, &request, &figures, a.csv.as_deref())?;
+    super::args::write_files(&r.files, json, err)?;
+    let text = if json {
+        pretty(&r.document) + "\n"
     } else {
-        l.echo() + &render(&r)
+        l.echo() + &render(&r.report)
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)

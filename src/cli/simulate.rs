@@ -1,6 +1,6 @@
 //! `slipc simulate`: closed-loop steps of a deadbeat control law under the first-step or
 //! schedule policy (§3.2), with disturbances, a table / `--json` / `--csv` report and a
-//! trajectory figure (`--plot`, Figs. 5, 8, 9); with `--noise` a robustness study of R runs.
+//! trajectory figure (`--figure`, Figs. 5, 8, 9); with `--noise` a robustness study of R runs.
 //!
 //! Owns the arguments (their limits and combinations), the text rendering, the progress bar,
 //! the files written and the exit codes of the command (0 the run completed, 1 it stopped
@@ -13,15 +13,15 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use super::load::{self, color};
+use super::args::{FigureArg, JsonArg, ProblemArg, SpecArgs};
 use super::output::{Failure, pretty};
-use crate::deadbeat::law::Perturbation;
-use crate::lower::TargetMap;
-use crate::model::{Apex, Controls};
-use crate::sim::command::{self, SimulateError};
+use crate::commands::simulate::{
+    self as cmd, Flags, PolicyChoice, RunOutputs, RunRequest, StudyRequest,
+};
+use crate::commands::{self, spec as load};
+use crate::model::Controls;
 use crate::sim::report::{Report, StudyReport, describe};
-use crate::sim::robust::{self, Noise, StudyConfig};
-use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator};
+use crate::sim::robust::{self, StudyConfig};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PolicyArg {
@@ -33,15 +33,22 @@ pub enum PolicyArg {
     Both,
 }
 
+impl PolicyArg {
+    fn choice(self) -> PolicyChoice {
+        match self {
+            PolicyArg::FirstStep => PolicyChoice::FirstStep,
+            PolicyArg::Schedule => PolicyChoice::Schedule,
+            PolicyArg::Both => PolicyChoice::Both,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// The spec file.
-    pub spec: PathBuf,
-    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
-    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
-    /// Deltas of the initial apex from the reference, e.g. `y=0.02,xd=-0.01` (m, m/s).
+    #[command(flatten)]
+    pub spec: SpecArgs,
+    /// Deltas of the initial apex from the reference, e.g. `y=0.02,xd=-0.01` or `y=2cm` (m,
+    /// m/s unless a unit is given).
     #[arg(long, allow_hyphen_values = true, default_value = "")]
     pub perturb: String,
     /// Number of steps to take.
@@ -58,12 +65,10 @@ pub struct SimulateArgs {
         allow_hyphen_values = true
     )]
     pub disturb: Vec<String>,
-    /// The problem to simulate (default: the first in the file).
-    #[arg(long)]
-    pub problem: Option<String>,
-    /// Print the stable JSON document instead of text.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub problem: ProblemArg,
+    #[command(flatten)]
+    pub json: JsonArg,
     /// Also write one row per step to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
@@ -74,9 +79,9 @@ pub struct SimulateArgs {
     /// Add the dense trajectory's samples to the `--json` document (`trajectory`).
     #[arg(long)]
     pub trajectory: bool,
-    /// Also draw the trajectory (x–y above, x–z below) to this .png or .svg file.
-    #[arg(long, value_name = "FILE")]
-    pub plot: Option<PathBuf>,
+    /// The trajectory figure (x–y above, x–z below).
+    #[command(flatten)]
+    pub figure: FigureArg,
     /// The figure's title (default: problem, policy and perturbation).
     #[arg(long)]
     pub title: Option<String>,
@@ -93,195 +98,82 @@ pub struct SimulateArgs {
 }
 
 pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
-    let initial = Perturbation::parse(&a.perturb)
-        .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
+    let json = a.json.json;
+    let initial = commands::values::perturbation_text("--perturb", &a.perturb)?;
     let disturbances = a
         .disturb
         .iter()
-        .map(|d| Disturbance::parse(d).map_err(|m| Failure::argument(format!("--disturb: {m}"))))
+        .map(|d| commands::values::disturbance_text("--disturb", d))
         .collect::<Result<Vec<_>, _>>()?;
-    use super::limits::{MAX_RUNS, MAX_STEPS, MAX_STUDY_STEPS, deltas};
-    let names = Apex::<f64>::NAMES;
-    deltas("--perturb", &names, &initial.0)?;
-    for d in &disturbances {
-        deltas("--disturb", &names, &d.delta.0)?;
-    }
-    if a.steps == 0 || a.steps > MAX_STEPS {
-        return Err(Failure::argument(format!(
-            "--steps must be from 1 to {MAX_STEPS}, found {}",
-            a.steps
-        )));
-    }
-    if let Some(d) = disturbances.iter().find(|d| d.step > a.steps) {
-        return Err(Failure::argument(format!(
-            "--disturb {}: a run of {} steps reaches apexes 1 to {}",
-            d.step, a.steps, a.steps
-        )));
-    }
-    let noise = match &a.noise {
-        Some(n) => Some(Noise::parse(n).map_err(|m| Failure::argument(format!("--noise: {m}")))?),
+    let request = RunRequest {
+        steps: a.steps,
+        policy: a.policy.map(PolicyArg::choice),
+        initial,
+        disturbances,
+    };
+    let study = match &a.noise {
+        Some(n) => Some(StudyRequest {
+            noise: commands::values::noise_text("--noise", n)?,
+            runs: a.runs,
+            seed: a.seed,
+        }),
         None => None,
     };
-    if let Some(n) = &noise {
-        deltas("--noise", &names, &n.0)?;
-        if a.runs == 0 || a.runs > MAX_RUNS {
-            return Err(Failure::argument(format!(
-                "--runs must be from 1 to {MAX_RUNS}, found {}",
-                a.runs
-            )));
-        }
-        let policies = command::study_policies(named(a.policy)).len();
-        if a.runs.saturating_mul(a.steps).saturating_mul(policies) > MAX_STUDY_STEPS {
-            return Err(Failure::argument(format!(
-                "--runs {} x --steps {} x {policies} polic{} is beyond the limit of {MAX_STUDY_STEPS} simulated steps per study",
-                a.runs,
-                a.steps,
-                if policies == 1 { "y" } else { "ies" }
-            )));
-        }
-    }
-    if noise.is_none() && a.policy == Some(PolicyArg::Both) {
-        return Err(Failure::argument(
-            "--policy both is for robustness studies (with --noise)",
-        ));
-    }
-    if noise.is_some()
-        && (a.csv.is_some() || a.plot.is_some() || a.trajectory_csv.is_some() || a.trajectory)
-    {
-        return Err(Failure::argument(
-            "--csv, --trajectory-csv, --trajectory and --plot describe one run: drop them or drop --noise",
-        ));
-    }
-    if a.trajectory && !a.json {
+    let outputs = RunOutputs {
+        csv: a.csv.as_deref(),
+        trajectory_csv: a.trajectory_csv.as_deref(),
+        trajectory: a.trajectory,
+        figures: a.figure.formats()?,
+        title: a.title.clone(),
+    };
+    cmd::validate(&request, study.as_ref(), &outputs, &Flags::CLI)?;
+    if a.trajectory && !json {
         return Err(Failure::argument(
             "--trajectory adds the samples to the --json document: add --json, or write them with --trajectory-csv FILE",
         ));
     }
-    if let Some(p) = &a.plot
-        && crate::plot::Format::of(p).is_none()
-    {
-        return Err(Failure::argument(format!(
-            "--plot {}: the file must end in .png or .svg",
-            p.display()
-        )));
-    }
-
     let mut files: Vec<(&str, &std::path::Path)> = Vec::new();
     if let Some(p) = &a.csv {
         files.push(("--csv", p));
     }
-    if let Some(p) = &a.plot {
-        files.push(("--plot", p));
-    }
+    files.extend(a.figure.outputs());
     if let Some(p) = &a.trajectory_csv {
         files.push(("--trajectory-csv", p));
     }
-    crate::plot::check_outputs(&[&a.spec], &files).map_err(|e| Failure::argument(e.to_string()))?;
+    commands::files::check(&[a.spec.path()], &files)?;
 
-    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
-    let p = load::problem(&l, a.problem.as_deref())?;
+    let l = a.spec.load(json)?;
+    let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
-    let sim = Simulator::new(&map, a.steps).map_err(|e| sim_failure(&e, &l))?;
 
-    if let Some(noise) = noise {
+    if let Some(st) = study {
         let config = StudyConfig {
-            steps: a.steps,
-            runs: a.runs,
-            seed: a.seed,
-            noise,
-            initial,
-            disturbances,
+            steps: request.steps,
+            runs: st.runs,
+            seed: st.seed,
+            noise: st.noise,
+            initial: request.initial,
+            disturbances: request.disturbances.clone(),
         };
-        let policies = command::study_policies(named(a.policy));
-        return study(a, &l, &map, &sim, &config, &policies, out);
+        return run_study(a, &l, &map, &config, request.policy, out);
     }
 
-    let config = RunConfig {
-        steps: a.steps,
-        policy: command::run_policy(named(a.policy)),
-        initial,
-        disturbances,
-    };
-    let dense = a.trajectory || a.trajectory_csv.is_some();
-    let s = command::simulate(&map, sim, config, dense).map_err(|e| match e {
-        SimulateError::Sim(e) => sim_failure(&e, &l),
-        e @ SimulateError::Trajectory(_) => Failure::coded("figure", e.to_string(), 1),
-    })?;
+    let r = cmd::run(&l, &map, &request, &outputs)?;
     // Files first, so a failure to write is reported before the report claims success.
-    if let Some(path) = &a.csv {
-        let bytes = s.steps_csv().map_err(|e| write_failure(path, &e))?;
-        crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
-        if !a.json {
-            let n = s.run.steps.len();
-            let _ = writeln!(
-                err,
-                "wrote {} ({n} step{})",
-                path.display(),
-                if n == 1 { "" } else { "s" }
-            );
-        }
-    }
-    if let Some(path) = &a.trajectory_csv {
-        let bytes = s.trajectory_csv().map_err(|e| write_failure(path, &e))?;
-        crate::plot::write_atomically(path, &bytes).map_err(|e| write_failure(path, &e))?;
-        if !a.json {
-            let _ = writeln!(
-                err,
-                "wrote {} ({} samples)",
-                path.display(),
-                s.samples.len()
-            );
-        }
-    }
-    if let Some(path) = &a.plot {
-        let title = a.title.clone().unwrap_or_else(|| s.title());
-        let drawn = s.figure(&title).and_then(|f| f.write(path));
-        match drawn {
-            Ok(_) => {
-                if !a.json {
-                    let _ = writeln!(err, "wrote {}", path.display());
-                }
-            }
-            Err(e) => {
-                return Err(Failure::coded("figure", e.to_string(), 1));
-            }
-        }
-    }
-
-    let stop = s
-        .run
-        .stopped
-        .as_ref()
-        .map(|st| Failure::stop(&st.reason).object());
-    let report = s.report(stop, a.trajectory);
-    let text = if a.json {
-        pretty(&l.document(&report)) + "\n"
+    super::args::write_files(&r.files, json, err)?;
+    let text = if json {
+        pretty(&r.document) + "\n"
     } else {
-        l.echo() + &render(&report)
+        let stop = r
+            .simulated
+            .run
+            .stopped
+            .as_ref()
+            .map(|st| Failure::stop(&st.reason).object());
+        l.echo() + &render(&r.simulated.report(stop, false))
     };
     let _ = out.write_all(text.as_bytes());
-    Ok(if s.run.completed { 0 } else { 1 })
-}
-
-/// The policy named on the command line; `both` and none leave the choice to `sim::command`.
-fn named(p: Option<PolicyArg>) -> Option<Policy> {
-    match p {
-        Some(PolicyArg::FirstStep) => Some(Policy::FirstStep),
-        Some(PolicyArg::Schedule) => Some(Policy::Schedule),
-        Some(PolicyArg::Both) | None => None,
-    }
-}
-
-/// An output that cannot be written: exit 1, as for every command (docs/cli.md).
-fn write_failure(path: &std::path::Path, e: &dyn std::fmt::Display) -> Failure {
-    Failure::coded("io", format!("cannot write {}: {e}", path.display()), 1)
-}
-
-fn sim_failure(e: &SimError, loaded: &load::Loaded) -> Failure {
-    match e {
-        SimError::Lower(l) => load::lower_failure(l, loaded),
-        other => Failure::argument(other.to_string()),
-    }
+    Ok(if r.completed { 0 } else { 1 })
 }
 
 /// `n thing(s)`.
@@ -445,17 +337,17 @@ fn render(r: &Report) -> String {
     s
 }
 
-fn study(
+fn run_study(
     a: &SimulateArgs,
     l: &load::Loaded,
-    map: &TargetMap,
-    sim: &Simulator,
+    map: &crate::lower::TargetMap,
     config: &StudyConfig,
-    policies: &[Policy],
+    policy: Option<PolicyChoice>,
     out: &mut dyn Write,
 ) -> Result<i32, Failure> {
-    let total = (config.runs * policies.len()) as u64;
-    let bar = if a.json || !std::io::stderr().is_terminal() {
+    let json = a.json.json;
+    let total = (config.runs * cmd::study_policies(policy).len()) as u64;
+    let bar = if json || !std::io::stderr().is_terminal() {
         indicatif::ProgressBar::hidden()
     } else {
         let b = indicatif::ProgressBar::new(total);
@@ -466,17 +358,16 @@ fn study(
         }
         b
     };
-    let report = command::study(
+    let report = cmd::study(
+        l,
         map,
-        sim,
         config,
-        policies,
+        policy,
         &mut |p| bar.set_message(p.name()),
         &|| bar.inc(1),
-    )
-    .map_err(|e| sim_failure(&e, l))?;
+    )?;
     bar.finish_and_clear();
-    let text = if a.json {
+    let text = if json {
         pretty(&l.document(&report)) + "\n"
     } else {
         l.echo() + &render_study(&report)

@@ -1,34 +1,28 @@
 //! `slipc solve`: the deadbeat controls for a perturbation of the reference apex (§2.5).
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use clap::Args;
 
-use super::load::{self, color};
+use super::args::{JsonArg, ProblemArg, SpecArgs};
 use super::output::{Failure, pretty};
 use crate::commands::solve_all::{AllRequest, solve_all};
-use crate::deadbeat::gains::GainsAt;
-use crate::deadbeat::law::{self, Perturbation, Solution, SolveDocument, SolveFailure};
+use crate::commands::{self, spec as load};
+use crate::deadbeat::law::{Perturbation, Solution, SolveDocument};
 use crate::model::Apex;
 
 #[derive(Debug, Args)]
 pub struct SolveArgs {
-    /// The spec file.
-    pub spec: PathBuf,
-    /// Override a field of the spec, e.g. `running.contact_speed=7.5m/s`,
-    /// `sprinter.mass=80kg` (repeatable; checked like the spec and echoed in the report).
-    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
-    pub set: Vec<String>,
-    /// Deltas from the reference apex, e.g. `y=0.05,xd=-0.03` (m, m/s).
+    #[command(flatten)]
+    pub spec: SpecArgs,
+    /// Deltas from the reference apex, e.g. `y=0.05,xd=-0.03` or `y=5cm` (m, m/s unless a
+    /// unit is given).
     #[arg(long, allow_hyphen_values = true, default_value = "")]
     pub perturb: String,
-    /// The problem to solve (default: the first in the file).
-    #[arg(long)]
-    pub problem: Option<String>,
-    /// Print the stable JSON document instead of text.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub problem: ProblemArg,
+    #[command(flatten)]
+    pub json: JsonArg,
     /// List every distinct solution found at this apex (deflated Newton from the straight
     /// path's answer, the reference controls and seeded starts; docs/cli.md), not only the
     /// straight path's.
@@ -43,55 +37,31 @@ pub struct SolveArgs {
 }
 
 pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
-    let perturbation = Perturbation::parse(&a.perturb)
-        .map_err(|m| Failure::argument(format!("--perturb: {m}")))?;
-    super::limits::deltas("--perturb", &Apex::<f64>::NAMES, &perturbation.0)?;
-    crate::plot::check_outputs(&[&a.spec], &a.gains.outputs())
-        .map_err(|e| Failure::argument(e.to_string()))?;
-    let l = load::load(&a.spec, &a.set, color() && !a.json)?;
-    let p = load::problem(&l, a.problem.as_deref())?;
+    let json = a.json.json;
+    let perturbation = commands::values::perturbation_text("--perturb", &a.perturb)?;
+    commands::files::check(&[a.spec.path()], &a.gains.outputs())?;
+    let l = a.spec.load(json)?;
+    let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
-    let x0 = perturbation.apply(&map.reference_apexes[0]);
     if a.all {
         return all(a, &l, &map, &perturbation, out);
     }
-    match law::solve(&map, &x0, &law::config(&map)) {
-        Ok(sol) => {
-            let r = SolveDocument::straight(&map, &perturbation, &sol);
-            let gains = a.gains.wanted().then(|| {
-                crate::deadbeat::gains::gains(&map, &x0, &sol.unknowns, GainsAt::Solution)
-            });
-            if let Some(g) = &gains {
-                super::gains::write(&a.gains, g, a.json, err)?;
-            }
-            let text = if a.json {
-                let mut doc = l.document(&r);
-                if let (Some(g), Some(obj)) = (&gains, doc.as_object_mut()) {
-                    let (value, error) = super::gains::to_json(g);
-                    obj.insert("gains".into(), value);
-                    if let Some(e) = error {
-                        obj.insert("gains_error".into(), e);
-                    }
-                }
-                pretty(&doc) + "\n"
-            } else {
-                let mut t = l.echo() + &render(&r, &map.control_names(), map.slip.params.leg());
-                if a.gains.gains
-                    && let Some(g) = &gains
-                {
-                    t += &super::gains::render(g);
-                }
-                t
-            };
-            let _ = out.write_all(text.as_bytes());
-            Ok(0)
+    let solved = commands::solve::solve(&l, &map, perturbation, a.gains.wanted())?;
+    super::args::write_files(&solved.files, json, err)?;
+    let text = if json {
+        pretty(&solved.document) + "\n"
+    } else {
+        let r = solved.report(&map);
+        let mut t = l.echo() + &render(&r, &map.control_names(), map.slip.params.leg());
+        if a.gains.gains
+            && let Some(g) = &solved.gains
+        {
+            t += &super::gains::render(g);
         }
-        Err(e) => Err(failure(&e, &perturbation)),
-    }
-}
-
-fn failure(e: &SolveFailure, perturbation: &Perturbation) -> Failure {
-    Failure::law(e, Some(perturbation))
+        t
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(0)
 }
 
 /// `solve --all`: every solution found, exit 0 when there is one, else the straight path's
@@ -109,7 +79,7 @@ fn all(
     };
     let r = solve_all(map, &request)?;
     let found = &r.all;
-    let text = if a.json {
+    let text = if a.json.json {
         pretty(&l.document(&r)) + "\n"
     } else {
         use std::fmt::Write as _;

@@ -35,7 +35,7 @@ pub struct AllReport {
 }
 
 /// Every solution found at the reference apex plus the request's perturbation (its deltas
-/// already within the front end's limits). Starts beyond [`MAX_STARTS`] are a usage failure
+/// already within the limits: `values::perturbation`). Starts beyond [`MAX_STARTS`] are a usage failure
 /// (exit 2); no solution at all is the straight path's failure (exit 1).
 pub fn solve_all(map: &TargetMap, request: &AllRequest) -> Result<AllReport, Failure> {
     let mut cfg = AllConfig::default();

@@ -291,7 +291,7 @@ impl Diagnostics {
         out
     }
 
-    /// The CLI's JSON failure document (DESIGN.md, JSON contract): `{"schema": 1, "error":
+    /// The CLI's JSON failure document (docs/cli.md, the error object): `{"schema": 1, "error":
     /// first, "errors": all}`, each `{"code", "message", "line", "column", "hint"}`.
     pub fn json_error(&self, source: &str) -> serde_json::Value {
         let all = self.to_json(source);

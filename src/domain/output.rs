@@ -1,15 +1,13 @@
 //! What a finished (or merged) domain map shows: the per-point report (JSON contract of
-//! DESIGN.md), the CSV table, the text summary, and the bitmaps of Figs. 7 and 9 (white outside
+//! docs/domain.md), the CSV table, the text summary, and the bitmaps of Figs. 7 and 9 (white outside
 //! the domain, green by one-step distance with the brightest for one-step correction, a colour
 //! bar, the reference marked).
 //!
 //! Owns rendering only: it reads a [`State`] and never explores or solves. Files are produced as
-//! bytes (or through a temporary file for the PNG encoder) and land with
-//! [`crate::plot::write_atomically`].
+//! bytes (the figure through [`crate::plot::render`]); the commands layer writes them.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -18,7 +16,7 @@ use serde_json::{Map, Value};
 
 use super::explore::DIRECTIONS;
 use super::{Boundary, DomainError, Failure, Identity, Seed, State, Stats};
-use crate::plot::{FAMILY, write_atomically};
+use crate::plot::FAMILY;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct AxisOut {
@@ -557,8 +555,24 @@ pub const FIGURE: (u32, u32) = (860, 700);
 /// unnamed).
 pub type Sheets<'a> = Option<&'a [Option<usize>]>;
 
+/// The bitmap of Figs. 7 and 9 for [`crate::plot::render`]: the report's points on the
+/// sheets listed.
+pub struct Figure<'a> {
+    pub report: &'a Report,
+    pub sheets: Sheets<'a>,
+}
+
+impl crate::plot::Drawing for Figure<'_> {
+    fn size(&self) -> (u32, u32) {
+        FIGURE
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw(root, self.report, self.sheets)
+    }
+}
+
 fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
+    root: &DrawingArea<DB, Shift>,
     r: &Report,
     sheets: Sheets,
 ) -> Result<(), String> {
@@ -694,36 +708,7 @@ fn draw<DB: DrawingBackend>(
         Rectangle::new([(0.0, lo), (1.0, hi)], green(lo, top).filled())
     }))
     .map_err(e)?;
-    root.present().map_err(|x| x.to_string())?;
     Ok(())
-}
-
-/// Write the figure as SVG.
-pub fn write_svg(r: &Report, sheets: Sheets, path: &Path) -> Result<(), DomainError> {
-    crate::plot::init();
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, FIGURE).into_drawing_area();
-        draw(root, r, sheets).map_err(|m| DomainError::State(format!("svg: {m}")))?;
-    }
-    write_atomically(path, svg.as_bytes())
-        .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", path.display())))
-}
-
-/// Write the figure as PNG: drawn into an RGB buffer, encoded, then written atomically.
-pub fn write_png(r: &Report, sheets: Sheets, path: &Path) -> Result<(), DomainError> {
-    crate::plot::init();
-    let mut rgb = vec![255u8; (FIGURE.0 * FIGURE.1 * 3) as usize];
-    draw(
-        BitMapBackend::with_buffer(&mut rgb, FIGURE).into_drawing_area(),
-        r,
-        sheets,
-    )
-    .map_err(|m| DomainError::State(format!("png: {m}")))?;
-    let bytes = crate::plot::png_bytes(path, &rgb, FIGURE)
-        .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", path.display())))?;
-    write_atomically(path, &bytes)
-        .map_err(|e| DomainError::Io(format!("cannot write {}: {e}", path.display())))
 }
 
 /// `n point(s)`.

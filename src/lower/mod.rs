@@ -5,7 +5,7 @@
 //! Owns the bridge from spec to numbers: the model's spring law and accuracy, the solved
 //! reference gait, the reference point (`x*_j`, `u*_j`, `f*`), the unknowns in the spec's
 //! control chart, and the scaling that makes rank decisions independent of units. It must not
-//! decide conditions or solve for perturbations (that is `ift` and `solve`): it only evaluates.
+//! decide conditions or solve for perturbations (that is `deadbeat` and `solve`): it only evaluates.
 
 mod gait_report;
 pub mod gait_sweep;

@@ -1,17 +1,18 @@
 //! Shared ground for every figure: the embedded font (no system font lookup, so figures render
-//! the same on any machine), the paper's colours, and writing a finished figure atomically.
+//! the same on any machine), the paper's colours, the format from a file's extension, and the
+//! one renderer ([`render`]) that turns any [`Drawing`] into PNG or SVG bytes.
 //!
-//! Owns styling and output only (atomic writes through symlinks, keeping the mode, and the
-//! refusal of outputs that would overwrite an input or each other); each figure (trajectories, domain maps) lives with the
-//! command that draws it. It must not compute trajectories or solve anything.
-
-pub mod signals;
+//! Owns styling and rendering only; each figure (trajectories, domain maps, reach sets, small
+//! multiples) lives with the stage that computes what it shows, and the bytes are written by
+//! the commands layer's one writer (`crate::commands::files`). It does no IO and must not
+//! compute trajectories or solve anything.
 
 use std::path::Path;
 use std::sync::Once;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-use plotters::style::{FontStyle, RGBColor};
+use plotters::coord::Shift;
+use plotters::prelude::{BitMapBackend, DrawingArea, DrawingBackend, IntoDrawingArea, SVGBackend};
+use plotters::style::{FontStyle, RGBColor, WHITE};
 
 /// DejaVu Sans (Bitstream Vera licence, `assets/DejaVuSans.LICENSE`).
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -57,235 +58,88 @@ impl Format {
     }
 }
 
-/// Where a write to `path` lands: the file a symlink (or a chain of them, at most 40) points
-/// to, so that writing replaces the target and keeps the link.
-fn resolve(path: &Path) -> std::io::Result<std::path::PathBuf> {
-    let mut p = path.to_path_buf();
-    for _ in 0..40 {
-        match std::fs::symlink_metadata(&p) {
-            Ok(m) if m.file_type().is_symlink() => {
-                let target = std::fs::read_link(&p)?;
-                p = match p.parent() {
-                    Some(dir) if target.is_relative() => dir.join(target),
-                    _ => target,
-                };
+/// A figure that can be drawn on any plotters backend, so one writer makes both formats.
+pub trait Drawing {
+    /// The figure's size in pixels (the SVG's view box).
+    fn size(&self) -> (u32, u32);
+    /// Draw the whole figure on `root` (it is white and the caller presents it).
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// The bytes of `figure` in `format`: SVG text, or PNG drawn into an RGB buffer and encoded
+/// in memory. Drawing never touches the file system; the caller writes the bytes.
+pub fn render<D: Drawing>(figure: &D, format: Format) -> Result<Vec<u8>, String> {
+    init();
+    let size = figure.size();
+    match format {
+        Format::Svg => {
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+                root.fill(&WHITE).map_err(|e| e.to_string())?;
+                figure.draw(&root)?;
+                root.present().map_err(|e| e.to_string())?;
             }
-            _ => return Ok(p),
+            Ok(svg.into_bytes())
         }
+        Format::Png => png_bytes(&pixels(figure)?, size),
     }
-    Err(std::io::Error::other(format!(
-        "{}: too many levels of symbolic links",
-        path.display()
-    )))
 }
 
-/// Write `bytes` to `path` atomically: a temporary file in the same folder, then a rename, so
-/// a reader never sees half a file and a failure leaves any previous file intact. A symlink is
-/// written through (its target is replaced, the link kept) and an existing file keeps its
-/// permissions; a new one gets the usual ones (0666 less the umask).
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    let target = resolve(path)?;
-    let dir = target
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let existing = std::fs::metadata(&target).ok().map(|m| m.permissions());
-    let prefix = temp_prefix(&target);
-    sweep_stale(dir, &prefix);
-    let own = format!("{prefix}{}.", std::process::id());
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(&own);
-    #[cfg(unix)]
-    let new_file = {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::Permissions::from_mode(0o666)
-    };
-    #[cfg(unix)]
-    builder.permissions(new_file);
-    let mut tmp = builder.tempfile_in(dir)?;
-    // Removed by the signal handler if SIGTERM or SIGINT comes before the rename.
-    let _in_flight = signals::InFlight::new(tmp.path());
-    tmp.write_all(bytes)?;
-    test_pause();
-    if let Some(p) = existing {
-        tmp.as_file().set_permissions(p)?;
-    }
-    tmp.as_file().sync_all()?;
-    tmp.persist(&target).map_err(|e| e.error)?;
-    Ok(())
-}
-
-/// The test hook of `tests/hostile.rs`: `SLIPC_TEST_WRITE_PAUSE_MS` holds every write between
-/// its temporary file and the rename, so a test can signal the process in between.
-fn test_pause() {
-    if let Some(ms) = std::env::var("SLIPC_TEST_WRITE_PAUSE_MS")
-        .ok()
-        .and_then(|v| v.parse::<u64>().ok())
+/// `figure` drawn into an RGB buffer (`3 × width × height` bytes, row by row).
+pub fn pixels<D: Drawing>(figure: &D) -> Result<Vec<u8>, String> {
+    init();
+    let (w, h) = figure.size();
+    let mut rgb = vec![255u8; 3 * w as usize * h as usize];
     {
-        std::thread::sleep(std::time::Duration::from_millis(ms.min(60_000)));
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        figure.draw(&root)?;
+        root.present().map_err(|e| e.to_string())?;
     }
+    Ok(rgb)
 }
 
-/// When this process started (or first wrote), for [`sweep_stale`].
-static STARTED: std::sync::OnceLock<std::time::SystemTime> = std::sync::OnceLock::new();
-
-/// Note the process's start: temporary files older than it were left by an earlier run.
-pub fn mark_process_start() {
-    STARTED.get_or_init(std::time::SystemTime::now);
+/// Encode an RGB buffer of `size` pixels as PNG bytes, in memory (the `image` crate plotters
+/// itself encodes with).
+pub fn png_bytes(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>, String> {
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(rgb, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| format!("png: {e}"))?;
+    Ok(bytes)
 }
 
-/// The name of `target`'s temporary files up to their writer's process id:
-/// `.slipc-write.NAME.` (the name cut to 100 bytes, so the whole stays a legal file name).
-fn temp_prefix(target: &Path) -> String {
-    let name = target
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let mut cut = name.len().min(100);
-    while !name.is_char_boundary(cut) {
-        cut -= 1;
-    }
-    format!(".slipc-write.{}.", &name[..cut])
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// Remove what an interrupted write of the same output left in `dir`: files named
-/// `PREFIX<pid>.<random>` whose writer is not running (Linux: no `/proc/<pid>`) and which are
-/// older than this process. Nothing else is touched; a failure to remove is ignored.
-fn sweep_stale(dir: &Path, prefix: &str) {
-    let started = *STARTED.get_or_init(std::time::SystemTime::now);
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    let me = std::process::id();
-    for e in entries.flatten() {
-        let name = e.file_name();
-        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(prefix)) else {
-            continue;
-        };
-        let Some((pid, random)) = rest.split_once('.') else {
-            continue;
-        };
-        let Ok(pid) = pid.parse::<u32>() else {
-            continue;
-        };
-        if pid == me || random.is_empty() || random.contains('.') {
-            continue;
+    struct Square;
+
+    impl Drawing for Square {
+        fn size(&self) -> (u32, u32) {
+            (40, 30)
         }
-        let proc = Path::new("/proc");
-        if proc.is_dir() && proc.join(pid.to_string()).exists() {
-            continue;
-        }
-        let old = e
-            .metadata()
-            .ok()
-            .filter(|m| m.is_file())
-            .and_then(|m| m.modified().ok())
-            .is_some_and(|t| t < started);
-        if old {
-            let _ = std::fs::remove_file(e.path());
+        fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+            use plotters::prelude::*;
+            root.draw(&Rectangle::new([(10, 10), (20, 20)], RED.filled()))
+                .map_err(|e| e.to_string())
         }
     }
-}
 
-/// Why a command's outputs cannot be written.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum OutputClash {
-    #[error("{output} would overwrite {input}, an input of this command")]
-    Input { output: String, input: String },
-    #[error("{first} and {second} are the same file: give each output its own path")]
-    Outputs { first: String, second: String },
-}
-
-/// A file's identity for comparison. An existing file is its device and inode (so a hard
-/// link, `./spec.slip`, an absolute path and a symlink all name the same file), else for a
-/// file still to be written its canonical folder and name (symlinks followed, as
-/// [`write_atomically`] follows them).
-#[derive(Debug, Clone, PartialEq, Eq)]
-enum Identity {
-    #[cfg(unix)]
-    Inode(u64, u64),
-    Path(std::path::PathBuf),
-}
-
-fn identity(path: &Path) -> Identity {
-    let target = resolve(path).unwrap_or_else(|_| path.to_path_buf());
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        if let Ok(m) = std::fs::metadata(&target) {
-            return Identity::Inode(m.dev(), m.ino());
-        }
+    #[test]
+    fn one_figure_renders_to_png_and_svg() {
+        let png = render(&Square, Format::Png).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        let decoded = image::load_from_memory(&png).unwrap().to_rgb8();
+        assert_eq!(decoded.dimensions(), (40, 30));
+        assert_eq!(decoded.get_pixel(15, 15).0, [255, 0, 0]);
+        assert_eq!(decoded.get_pixel(2, 2).0, [255, 255, 255]);
+        let svg = String::from_utf8(render(&Square, Format::Svg).unwrap()).unwrap();
+        assert!(
+            svg.contains("<svg") && svg.contains("width=\"40\""),
+            "{svg}"
+        );
     }
-    if let Ok(c) = std::fs::canonicalize(&target) {
-        return Identity::Path(c);
-    }
-    let dir = target
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    Identity::Path(match (std::fs::canonicalize(dir), target.file_name()) {
-        (Ok(d), Some(n)) => d.join(n),
-        _ => target,
-    })
-}
-
-/// Refuse outputs that would overwrite an input of the same command (the spec, a data file,
-/// a checkpoint or shard being read) or that name one file twice. `outputs` are `(flag,
-/// path)`; standard input and output (`-`) are never files here.
-pub fn check_outputs(inputs: &[&Path], outputs: &[(&str, &Path)]) -> Result<(), OutputClash> {
-    let is_stdio = |p: &Path| p.as_os_str() == "-";
-    let ins: Vec<(usize, Identity)> = inputs
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| !is_stdio(p))
-        .map(|(k, p)| (k, identity(p)))
-        .collect();
-    let mut seen: Vec<(String, Identity)> = Vec::new();
-    for (flag, p) in outputs {
-        let id = identity(p);
-        let shown = format!("{flag} {}", p.display());
-        if let Some((k, _)) = ins.iter().find(|(_, i)| *i == id) {
-            return Err(OutputClash::Input {
-                output: shown,
-                input: inputs[*k].display().to_string(),
-            });
-        }
-        if let Some((first, _)) = seen.iter().find(|(_, q)| *q == id) {
-            return Err(OutputClash::Outputs {
-                first: first.clone(),
-                second: shown,
-            });
-        }
-        seen.push((shown, id));
-    }
-    Ok(())
-}
-
-/// Encode an RGB buffer of `size` pixels as PNG bytes with plotters' own encoder. It can only
-/// write to a file, so it renders to a private file beside `near` (the eventual target) and
-/// hands the bytes back for [`write_atomically`]; the private file is always removed.
-pub fn png_bytes(near: &Path, rgb: &[u8], size: (u32, u32)) -> std::io::Result<Vec<u8>> {
-    use plotters::prelude::{BitMapBackend, DrawingBackend};
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let dir = near
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let tmp = dir.join(format!(
-        ".slipc-render.{}.{}.png",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    let drawn = (|| {
-        let mut backend = BitMapBackend::new(&tmp, size);
-        backend
-            .blit_bitmap((0, 0), size, rgb)
-            .and_then(|()| backend.present())
-            .map_err(|e| std::io::Error::other(e.to_string()))?;
-        drop(backend);
-        std::fs::read(&tmp)
-    })();
-    let _ = std::fs::remove_file(&tmp);
-    drawn
 }

@@ -2,72 +2,32 @@
 //! from the start, horizontal speed at apex), the target and the start marked. A one-step
 //! lane change ending at rest would put a point on the target, on the horizontal axis.
 //!
-//! Owns the drawing of a [`ReachReport`]; it writes only through
-//! [`crate::plot::write_atomically`], so a reader never sees half a file.
-
-use std::path::Path;
+//! Owns the drawing of a [`ReachReport`]; the bytes come from [`crate::plot::render`] and
+//! are written by the commands layer.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use thiserror::Error;
 
 use super::ReachReport;
-use crate::plot::{self, FAMILY, FLIGHT, Format, STANCE};
+use crate::plot::{self, FAMILY, FLIGHT, STANCE};
 
 /// Figure size in pixels (PNG) or user units (SVG).
 pub const SIZE: (u32, u32) = (900, 700);
 
-/// Why the figure could not be made.
-#[derive(Debug, Error)]
-pub enum ReachFigureError {
-    #[error("{0}: a figure file must end in .png or .svg")]
-    Format(String),
-    #[error("drawing the figure failed: {0}")]
-    Draw(String),
-    #[error("cannot write {path}: {error}")]
-    Io { path: String, error: std::io::Error },
+/// The figure of a reach report, for [`crate::plot::render`].
+pub struct Figure<'a>(pub &'a ReachReport);
+
+impl plot::Drawing for Figure<'_> {
+    fn size(&self) -> (u32, u32) {
+        SIZE
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw(self.0, root)
+    }
 }
 
-/// Draw `r` to `path` (PNG or SVG by extension), replacing it atomically.
-pub fn write(r: &ReachReport, path: &Path) -> Result<(), ReachFigureError> {
-    let shown = path.display().to_string();
-    let format = Format::of(path).ok_or_else(|| ReachFigureError::Format(shown.clone()))?;
-    plot::init();
-    let io = |error| ReachFigureError::Io {
-        path: shown.clone(),
-        error,
-    };
-    let bytes = match format {
-        Format::Svg => {
-            let mut svg = String::new();
-            {
-                let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-                draw(r, &root)?;
-                root.present()
-                    .map_err(|e| ReachFigureError::Draw(e.to_string()))?;
-            }
-            svg.into_bytes()
-        }
-        Format::Png => {
-            let (w, h) = SIZE;
-            let mut rgb = vec![255u8; (w * h * 3) as usize];
-            {
-                let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
-                draw(r, &root)?;
-                root.present()
-                    .map_err(|e| ReachFigureError::Draw(e.to_string()))?;
-            }
-            plot::png_bytes(path, &rgb, SIZE).map_err(io)?
-        }
-    };
-    plot::write_atomically(path, &bytes).map_err(io)
-}
-
-fn draw<DB: DrawingBackend>(
-    r: &ReachReport,
-    root: &DrawingArea<DB, Shift>,
-) -> Result<(), ReachFigureError> {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| ReachFigureError::Draw(e.to_string());
+fn draw<DB: DrawingBackend>(r: &ReachReport, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
     // A window around the target: three times its offset across (all of the set when the
     // target is the start itself), the speeds reached there up.

@@ -200,6 +200,18 @@ pub fn reach(
     })
 }
 
+impl Reached {
+    /// The one row layout of a reached apex (the CSV's and Python's array): the step's
+    /// controls (the chart's, then the actuation's), `x, xd, y, yd, z`, displacement, speed,
+    /// distance.
+    pub fn row(&self) -> Vec<f64> {
+        let mut row = self.controls.clone();
+        row.extend(self.apex.to_array());
+        row.extend([self.displacement, self.speed, self.distance]);
+        row
+    }
+}
+
 impl ReachReport {
     /// The reached apexes as CSV (SI, radians): controls, apex, displacement, speed,
     /// distance.
@@ -232,11 +244,13 @@ impl ReachReport {
         );
         w.write_record(&head)?;
         for r in &self.reached {
-            let mut row: Vec<String> = r.controls.iter().map(|v| format!("{v:e}")).collect();
-            row.extend(r.apex.to_array().iter().map(|v| format!("{v:e}")));
-            row.extend([r.displacement, r.speed, r.distance].map(|v| format!("{v:e}")));
-            w.write_record(&row)?;
+            w.write_record(r.row().iter().map(|v| format!("{v:e}")))?;
         }
         w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+    }
+
+    /// Numbers per row of [`Reached::row`]: the step's controls, then eight.
+    pub fn row_width(&self) -> usize {
+        self.ranges.len() + 8
     }
 }

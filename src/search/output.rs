@@ -3,14 +3,12 @@
 //!
 //! Owns layout only: every number comes from the [`Report`]. It must not compute a measure.
 
-use std::path::Path;
-
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{Candidate, Report};
 use crate::domain::output::green;
-use crate::plot::{FAMILY, write_atomically};
+use crate::plot::FAMILY;
 
 fn yes(b: bool) -> &'static str {
     if b { "yes" } else { "no" }
@@ -242,8 +240,28 @@ pub fn csv_bytes(r: &Report, top: Option<usize>) -> Result<Vec<u8>, csv::Error> 
 const COLUMNS: usize = 3;
 const PANEL: (u32, u32) = (340, 330);
 
+/// The small multiples of the best `n` candidates, for [`crate::plot::render`].
+pub struct Multiples<'a> {
+    shown: Vec<&'a Candidate>,
+}
+
+impl<'a> Multiples<'a> {
+    pub fn new(r: &'a Report, n: usize) -> Multiples<'a> {
+        Multiples { shown: best(r, n) }
+    }
+}
+
+impl crate::plot::Drawing for Multiples<'_> {
+    fn size(&self) -> (u32, u32) {
+        size(self.shown.len())
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        draw(root, &self.shown)
+    }
+}
+
 fn draw<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
+    root: &DrawingArea<DB, Shift>,
     shown: &[&Candidate],
 ) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
@@ -307,7 +325,6 @@ fn draw<DB: DrawingBackend>(
             }))
             .map_err(e)?;
     }
-    root.present().map_err(|x| x.to_string())?;
     Ok(())
 }
 
@@ -323,33 +340,6 @@ fn best(r: &Report, n: usize) -> Vec<&Candidate> {
 fn size(k: usize) -> (u32, u32) {
     let rows = k.div_ceil(COLUMNS).max(1) as u32;
     (PANEL.0 * COLUMNS as u32, PANEL.1 * rows)
-}
-
-/// The small multiples of the best `n` candidates as SVG.
-pub fn write_svg(r: &Report, n: usize, path: &Path) -> Result<(), String> {
-    crate::plot::init();
-    let shown = best(r, n);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size(shown.len())).into_drawing_area();
-        draw(root, &shown)?;
-    }
-    write_atomically(path, svg.as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
-}
-
-/// The same as PNG.
-pub fn write_png(r: &Report, n: usize, path: &Path) -> Result<(), String> {
-    crate::plot::init();
-    let shown = best(r, n);
-    let dims = size(shown.len());
-    let mut rgb = vec![255u8; (dims.0 * dims.1 * 3) as usize];
-    draw(
-        BitMapBackend::with_buffer(&mut rgb, dims).into_drawing_area(),
-        &shown,
-    )?;
-    let bytes = crate::plot::png_bytes(path, &rgb, dims).map_err(|e| format!("png: {e}"))?;
-    write_atomically(path, &bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// The prefix of a shard file's checksum, as domain state files write theirs.

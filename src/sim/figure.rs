@@ -4,10 +4,8 @@
 //!
 //! Owns the drawing of a run. Samples come from [`super::trajectory::dense_records`] (the
 //! model's own integrator at a finer accuracy), flight from the analytic parabola of the
-//! [`StepRecord`]. It must not solve or decide anything about the run; it writes a figure
-//! only through [`crate::plot::write_atomically`], so a reader never sees half a file.
-
-use std::path::Path;
+//! [`StepRecord`]. It must not solve or decide anything about the run; its bytes come from
+//! [`crate::plot::render`] and the commands layer writes them.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -16,7 +14,7 @@ use thiserror::Error;
 use super::trajectory::FLIGHT_SAMPLES;
 use super::{Run, Simulator};
 use crate::model::{DomainError, StepRecord};
-use crate::plot::{self, FAMILY, FLIGHT, Format, REFERENCE, STANCE};
+use crate::plot::{self, FAMILY, FLIGHT, REFERENCE, STANCE};
 
 /// Figure size in pixels (PNG) or user units (SVG).
 pub const SIZE: (u32, u32) = (1000, 800);
@@ -24,14 +22,10 @@ pub const SIZE: (u32, u32) = (1000, 800);
 /// Why a figure could not be made.
 #[derive(Debug, Error)]
 pub enum FigureError {
-    #[error("{0}: a figure file must end in .png or .svg")]
-    Format(String),
     #[error("re-sampling a step for the figure left the domain: {0}")]
     Domain(#[from] DomainError),
     #[error("drawing the figure failed: {0}")]
     Draw(String),
-    #[error("cannot write {path}: {error}")]
-    Io { path: String, error: std::io::Error },
 }
 
 /// Dense samples of a sequence of steps, in inertial coordinates `(x, y, z)`.
@@ -105,6 +99,15 @@ pub struct FigureStats {
     pub ink: usize,
 }
 
+impl plot::Drawing for Figure {
+    fn size(&self) -> (u32, u32) {
+        SIZE
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        self.draw_figure(root)
+    }
+}
+
 impl Figure {
     /// Dense samples of `run` and of the reference gait for as many steps.
     pub fn of_run(sim: &Simulator, run: &Run, title: &str) -> Result<Figure, FigureError> {
@@ -135,43 +138,15 @@ impl Figure {
         })
     }
 
-    /// Draw to `path` (PNG or SVG by extension), replacing it atomically.
-    pub fn write(&self, path: &Path) -> Result<FigureStats, FigureError> {
-        let shown = path.display().to_string();
-        let format = Format::of(path).ok_or_else(|| FigureError::Format(shown.clone()))?;
-        plot::init();
-        let (w, h) = SIZE;
-        let mut rgb = vec![255u8; (w * h * 3) as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
-            self.draw(&root)?;
-            root.present()
-                .map_err(|e| FigureError::Draw(e.to_string()))?;
-        }
-        let stats = stats(&rgb, w, h);
-        let io = |error| FigureError::Io {
-            path: shown.clone(),
-            error,
-        };
-        let bytes = match format {
-            Format::Svg => {
-                let mut svg = String::new();
-                {
-                    let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-                    self.draw(&root)?;
-                    root.present()
-                        .map_err(|e| FigureError::Draw(e.to_string()))?;
-                }
-                svg.into_bytes()
-            }
-            Format::Png => crate::plot::png_bytes(path, &rgb, SIZE).map_err(io)?,
-        };
-        plot::write_atomically(path, &bytes).map_err(io)?;
-        Ok(stats)
+    /// The colours' pixel counts of the figure drawn as PNG (what tests and the CLI's
+    /// `wrote` line check: a figure with no flight or stance pixels shows nothing).
+    pub fn stats(&self) -> Result<FigureStats, String> {
+        let rgb = plot::pixels(self)?;
+        Ok(stats(&rgb, SIZE.0, SIZE.1))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), FigureError> {
-        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| FigureError::Draw(e.to_string());
+    fn draw_figure<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(err)?;
         let root = root.titled(&self.title, (FAMILY, 22)).map_err(err)?;
         let (upper, lower) = root.split_vertically(SIZE.1 as f64 * 0.47);

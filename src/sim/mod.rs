@@ -49,7 +49,7 @@ impl Policy {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Disturbance {
     pub step: usize,
-    /// Serialized as an apex object of deltas (DESIGN.md: apex states are objects).
+    /// Serialized as an apex object of deltas (docs/cli.md: apex states are objects).
     #[serde(serialize_with = "deltas_as_apex")]
     pub delta: Perturbation,
 }

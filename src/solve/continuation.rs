@@ -4,7 +4,7 @@
 //!
 //! Owns the step rule, the tangent predictor and the branch-jump guard. The paper's rule
 //! starts with the whole path as its first increment, which can land Newton on a branch not
-//! connected to the start (DESIGN.md, hazards). Every step here is predicted along the
+//! connected to the start (ARCHITECTURE.md, "Hazards already met"). Every step here is predicted along the
 //! tangent `du/ds = -F_u⁻¹ F_p dp/ds` and a corrector that strays from the prediction by more
 //! than a fraction of the step is rejected like a failed Newton, so every answer is connected
 //! to the start. It must not know what `p` and `u` mean.

@@ -5,13 +5,11 @@
 //! Owns layout only: it formats a spec that parses, driven by the tree's spans, and copies
 //! numbers, units and parentheses exactly as written. Comments inside a statement move to the
 //! line above it. It must not change meaning; `fmt` of `fmt` is `fmt` (tested on every spec).
-//! The CLI entry point [`run_fmt`] owns file IO and exit codes for `slipc fmt`.
+//! It does no IO: `slipc fmt` on files is `crate::commands::fmt`.
 
 use super::ast::*;
 use super::parse::parse;
-use crate::diag::{Diagnostics, use_color};
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use crate::diag::Diagnostics;
 
 /// Format a spec in canonical layout. Fails with the spec's syntax errors.
 pub fn format_source(source: &str) -> Result<String, Diagnostics> {
@@ -26,147 +24,6 @@ pub fn format_source(source: &str) -> Result<String, Diagnostics> {
     };
     f.file(&ast);
     Ok(f.out)
-}
-
-/// What `fmt` did with one file.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-#[serde(tag = "status", rename_all = "snake_case")]
-pub enum FmtOutcome {
-    /// Already in the canonical layout.
-    Unchanged,
-    /// Rewritten in place.
-    Formatted,
-    /// `--check`: it is not formatted (nothing written).
-    WouldChange,
-    /// It could not be read, parsed or written: the error object of every command (the first
-    /// diagnostic's code, sentence and place, all of them in `detail`), and the whole message
-    /// as rendered for a terminal (`rendered`).
-    Error {
-        error: crate::diag::ErrorObject,
-        #[serde(skip)]
-        rendered: String,
-    },
-}
-
-impl FmtOutcome {
-    /// The exit status this outcome asks for: 0 fine, 1 `--check` found work, 2 an error.
-    pub fn status(&self) -> i32 {
-        match self {
-            FmtOutcome::Unchanged | FmtOutcome::Formatted => 0,
-            FmtOutcome::WouldChange => 1,
-            FmtOutcome::Error { .. } => 2,
-        }
-    }
-}
-
-/// `slipc fmt [--check] FILE…`: formats each file in place (atomically: temp file + rename),
-/// or with `check` only reports the files that are not formatted. Returns the exit status:
-/// 0 all formatted (or now formatted), 1 `--check` found unformatted files, 2 a file could not
-/// be read, parsed or written (diagnostics go to `err`).
-pub fn run_fmt(paths: &[PathBuf], check: bool, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
-    let mut status = 0;
-    for path in paths {
-        let o = fmt_file(path, check, use_color());
-        match &o {
-            // Writes to the caller's streams are best effort: nothing sensible to do if the
-            // terminal is gone.
-            FmtOutcome::WouldChange => {
-                let _ = writeln!(out, "would reformat {}", path.display());
-            }
-            FmtOutcome::Error { rendered, .. } => {
-                let _ = write!(err, "{rendered}");
-            }
-            _ => {}
-        }
-        status = status.max(o.status());
-    }
-    status
-}
-
-/// Format (or with `check` only inspect) one file.
-pub fn fmt_file(path: &Path, check: bool, color: bool) -> FmtOutcome {
-    let name = path.display().to_string();
-    let failed = |code: &str, message: String| FmtOutcome::Error {
-        rendered: format!("error: {message}\n"),
-        error: crate::diag::ErrorObject {
-            code: code.into(),
-            message,
-            line: None,
-            column: None,
-            hint: None,
-            detail: None,
-        },
-    };
-    let diagnosed = |d: &Diagnostics, source: &str| {
-        let all = d.to_json(source);
-        let first = all.first();
-        FmtOutcome::Error {
-            error: crate::diag::ErrorObject {
-                code: first.map_or("spec".into(), |x| x.code.to_string()),
-                message: first.map_or(String::new(), |x| x.message.clone()),
-                line: first.map(|x| x.line),
-                column: first.map(|x| x.column),
-                hint: first.and_then(|x| x.hint.clone()),
-                detail: serde_json::to_value(&all)
-                    .ok()
-                    .map(|a| serde_json::json!({ "diagnostics": a })),
-            },
-            rendered: d.render(source, &name, color),
-        }
-    };
-    let bytes = match std::fs::read(path) {
-        Ok(b) => b,
-        Err(e) => return failed("io", format!("cannot read {name}: {e}")),
-    };
-    let source = match super::source_from_bytes(&bytes) {
-        Ok(s) => s,
-        Err(d) => return diagnosed(&d, ""),
-    };
-    let formatted = match format_source(source) {
-        Ok(f) => f,
-        Err(d) => return diagnosed(&d, source),
-    };
-    if formatted == source {
-        return FmtOutcome::Unchanged;
-    }
-    if check {
-        return FmtOutcome::WouldChange;
-    }
-    match write_atomically(path, formatted.as_bytes()) {
-        Ok(()) => FmtOutcome::Formatted,
-        Err(e) => failed("io", format!("cannot write {name}: {e}")),
-    }
-}
-
-/// Write beside the target and rename over it, so a crash never leaves half a spec. A symlink
-/// is written through: the file it points to is replaced and the link kept.
-fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    // The spec was just read, so it exists and its canonical path is its real file.
-    let real = std::fs::canonicalize(path)?;
-    let path = real.as_path();
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "spec".into());
-    let tmp_name = format!(".{file_name}.fmt-{}.tmp", std::process::id());
-    let tmp = match dir {
-        Some(d) => d.join(tmp_name),
-        None => PathBuf::from(tmp_name),
-    };
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        if let Ok(meta) = std::fs::metadata(path) {
-            std::fs::set_permissions(&tmp, meta.permissions())?;
-        }
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
 }
 
 struct Comment {

@@ -10,7 +10,7 @@ pub mod overrides;
 pub mod parse;
 
 pub use ast::Ast;
-pub use format::{format_source, run_fmt};
+pub use format::format_source;
 pub use parse::{parse, parse_partial};
 
 use crate::diag::{Code, Diagnostic, Diagnostics};

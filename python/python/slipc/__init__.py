@@ -9,14 +9,16 @@ made in Rust. Nothing is computed in Python. The guide is ``docs/python.md``.
 
 from __future__ import annotations
 
-import json
-import operator
-import os
-import sys
-from dataclasses import dataclass
+import html as _html
+from collections.abc import Mapping as _Mapping
+import json as _json
+import operator as _operator
+import os as _os
+import sys as _sys
+from dataclasses import dataclass as _dataclass
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-import numpy as np
+import numpy as _np
 
 from . import _slipc
 from ._errors import (
@@ -49,6 +51,9 @@ CONTROLS = ("theta", "phi", "kc", "kd")
 __all__ = [
     "load",
     "loads",
+    "fmt",
+    "domain_merge",
+    "synergies_merge",
     "map",
     "map_many",
     "Model",
@@ -64,6 +69,13 @@ __all__ = [
     "AllSolutions",
     "Run",
     "DomainMap",
+    "StudyReport",
+    "CompileReport",
+    "SynergyReport",
+    "FitReport",
+    "FitComparison",
+    "Reach",
+    "FmtReport",
     "TargetMap",
     "SlipcError",
     "SpecError",
@@ -85,22 +97,6 @@ def _error(code: str, message: str) -> Dict[str, Any]:
     return {"code": code, "message": message, "line": None, "column": None, "hint": None, "detail": None}
 
 
-def _read_text(path: Union[str, "os.PathLike[str]"]) -> Tuple[str, str]:
-    """The name and UTF-8 text of an observations file, as ``slipc fit`` reads it: a file that
-    cannot be read (missing, a directory, no permission) is :class:`FileError` (code ``io``),
-    one that is not UTF-8 text :class:`ObservationsError` (code ``data``)."""
-    name = os.fspath(path)
-    try:
-        with open(name, "rb") as f:
-            raw = f.read()
-    except OSError as e:
-        raise FileError(_error("io", f"cannot read {name}: {e.strerror or e}")) from None
-    try:
-        return name, raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ObservationsError(_error("data", f"{name}: not UTF-8 text ({e})")) from None
-
-
 def _grid(grid: Sequence[Any]) -> Tuple[int, int]:
     """Two whole numbers of grid points; ``(5.9, 5)`` is refused, never truncated to 5x5."""
     try:
@@ -112,28 +108,92 @@ def _grid(grid: Sequence[Any]) -> Tuple[int, int]:
         if isinstance(g, bool):
             raise UsageError(_error("usage", f"grid must be two whole numbers (nx, ny), not {grid!r}"))
         try:
-            out.append(operator.index(g))
+            out.append(_operator.index(g))
         except TypeError:
             raise UsageError(_error("usage", f"grid must be two whole numbers (nx, ny), not {grid!r}")) from None
     return out[0], out[1]
 
 
-def _apexes(objs: Sequence[Mapping[str, float]]) -> np.ndarray:
-    return np.array([[o[k] for k in APEX] for o in objs], dtype=float).reshape(-1, 5)
+def _apexes(objs: Sequence[Mapping[str, float]]) -> _np.ndarray:
+    return _np.array([[o[k] for k in APEX] for o in objs], dtype=float).reshape(-1, 5)
 
 
-def _controls(objs: Sequence[Mapping[str, float]]) -> np.ndarray:
-    return np.array([[o[k] for k in CONTROLS] for o in objs], dtype=float).reshape(-1, 4)
+def _controls(objs: Sequence[Mapping[str, float]]) -> _np.ndarray:
+    return _np.array([[o[k] for k in CONTROLS] for o in objs], dtype=float).reshape(-1, 4)
 
 
-def load(path: Union[str, "os.PathLike[str]"]) -> "Spec":
-    """Read and check the spec file ``path``; raises :class:`SpecError` (or :class:`FileError`)."""
-    return Spec(_slipc.load(os.fspath(path)))
+def _overrides(set: Optional[Mapping[str, Any]]) -> Optional[List[str]]:
+    """``{"running.contact_speed": "7.5 m/s", "sprinter.mass": 80}`` as the CLI's ``--set
+    NAME=VALUE`` arguments (a number is SI, written so that it reads back to the same double)."""
+    if not set:
+        return None
+    out = []
+    for k, v in set.items():
+        if isinstance(v, bool) or not isinstance(v, (str, int, float)):
+            raise UsageError(_error("usage", f"set: `{k}` must be a quantity such as \"7.5 m/s\" or a number, not {v!r}"))
+        out.append(f"{k}={v if isinstance(v, str) else repr(float(v))}")
+    return out
 
 
-def loads(text: str, path: str = "<string>") -> "Spec":
-    """Check a spec given as text (``path`` names it in diagnostics)."""
-    return Spec(_slipc.loads(text, path))
+def _paths(p: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]]) -> Optional[List[str]]:
+    """One figure path or several (PNG or SVG by the extension, as ``--figure`` takes them)."""
+    if p is None:
+        return None
+    if isinstance(p, (str, _os.PathLike)):
+        return [_os.fspath(p)]
+    return [_os.fspath(x) for x in p]
+
+
+def _path(p: Union[None, str, "os.PathLike[str]"]) -> Optional[str]:
+    return None if p is None else _os.fspath(p)
+
+
+def load(path: Union[str, "os.PathLike[str]"], set: Optional[Mapping[str, Any]] = None) -> "Spec":
+    """Read and check the spec file ``path`` with the overrides ``set`` (``slipc --set``, e.g.
+    ``{"running.contact_speed": "7.5 m/s"}``); raises :class:`SpecError` (or
+    :class:`FileError`)."""
+    return Spec(_slipc.load(_os.fspath(path), _overrides(set)))
+
+
+def loads(text: str, path: str = "<string>", set: Optional[Mapping[str, Any]] = None) -> "Spec":
+    """Check a spec given as text (``path`` names it in diagnostics), with the overrides
+    ``set``."""
+    return Spec(_slipc.loads(text, path, _overrides(set)))
+
+
+def fmt(paths: Union[str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]], check: bool = False) -> "FmtReport":
+    """``slipc fmt [--check] FILES… --json``: format spec files in place in the canonical
+    layout (atomically, comments kept), or with ``check`` only say which are not formatted.
+    ``status`` is the CLI's exit status (0 fine, 1 ``check`` found work, 2 an error)."""
+    text, status = _slipc._fmt(_paths(paths), bool(check))
+    return FmtReport(_json.loads(text), status)
+
+
+def domain_merge(
+    shards: Sequence[Union[str, "os.PathLike[str]"]],
+    out: Union[str, "os.PathLike[str]"],
+    figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+    csv: Union[None, str, "os.PathLike[str]"] = None,
+    sheets: Optional[Sequence[Union[int, str, None]]] = None,
+) -> "DomainMap":
+    """``slipc domain merge SHARDS --out FILE``: the state files of every shard
+    (``Problem.domain(shard=…, checkpoint=…)``) merged into the result of one run, written to
+    ``out``; the same map a single run makes, byte for byte."""
+    sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
+    text, arrays = _slipc._domain_merge(_paths(shards), _os.fspath(out), _paths(figure), _path(csv), sheet_list)
+    return DomainMap(text, arrays)
+
+
+def synergies_merge(
+    shards: Sequence[Union[str, "os.PathLike[str]"]],
+    rank_by: str = "domain",
+    top: Optional[int] = None,
+    figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+    csv: Union[None, str, "os.PathLike[str]"] = None,
+) -> "SynergyReport":
+    """``slipc synergies merge SHARDS``: the shards' results (``Problem.synergies(shard=…,
+    out=…)``) merged and ranked as one search ranks them."""
+    return SynergyReport(_json.loads(_slipc._synergies_merge(_paths(shards), rank_by, top, _paths(figure), _path(csv))))
 
 
 class Spec:
@@ -171,7 +231,7 @@ class Spec:
 
     def gait(self, name: str) -> "Gait":
         """The solved reference gait ``name`` (what ``slipc gait --gait NAME`` reports)."""
-        return Gait(json.loads(self._spec._gait(name)))
+        return Gait(_json.loads(self._spec._gait(name)))
 
     def gait_sweep(
         self,
@@ -179,13 +239,14 @@ class Spec:
         start: Union[str, float],
         stop: Union[str, float],
         step: Union[str, float],
+        csv: Union[None, str, "os.PathLike[str]"] = None,
     ) -> "GaitSweep":
         """The family of gaits over the defining value ``name`` (``"running.contact_speed"``)
         from ``start`` to ``stop`` by ``step``, each continued from the previous one: what
         ``slipc gait --sweep NAME=START:STOP:STEP --json`` prints. Values are quantities as
-        ``--set`` takes them (``"5m/s"``); a float is SI."""
+        ``--set`` takes them (``"5m/s"``); a float is SI. ``csv`` also writes the rows (``--csv``)."""
         q = lambda v: v if isinstance(v, str) else repr(float(v))
-        return GaitSweep(json.loads(self._spec._gait_sweep(name, q(start), q(stop), q(step))))
+        return GaitSweep(_json.loads(self._spec._gait_sweep(name, q(start), q(stop), q(step), _path(csv))))
 
     def model(self, name: Optional[str] = None) -> Model:
         """The model ``name`` (default: the first), for :func:`map`."""
@@ -195,8 +256,21 @@ class Spec:
         return f"Spec(path={self.path!r}, problems={self.problems!r})"
 
 
+def _short(v: Any) -> str:
+    """A value for a report's summary: numbers to 6 significant digits, lists by length."""
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return f"[{len(v)} items]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_short(x)}" for k, x in list(v.items())[:6]) + (", …}" if len(v) > 6 else "}")
+    return repr(v)
+
+
 class _Document:
-    """A report with the JSON document of the CLI behind it."""
+    """A report with the JSON document of the CLI behind it. Its top-level keys are
+    attributes (``dir()`` lists them); ``to_dict()`` is the document; a notebook shows its
+    numbers as a table (``_repr_html_``)."""
 
     __slots__ = ("_doc",)
 
@@ -205,7 +279,32 @@ class _Document:
 
     def to_dict(self) -> Dict[str, Any]:
         """The JSON document ``slipc ... --json`` prints (a fresh copy)."""
-        return json.loads(json.dumps(self._doc))
+        return _json.loads(_json.dumps(self._doc))
+
+    def __getattr__(self, key: str) -> Any:
+        if key.startswith("_"):
+            raise AttributeError(key)
+        try:
+            return self._doc[key]
+        except KeyError:
+            raise AttributeError(f"{type(self).__name__} has no attribute {key!r} (its keys: {', '.join(self._doc)})") from None
+
+    def __dir__(self) -> List[str]:
+        return sorted(set(object.__dir__(self)) | {k for k in self._doc if k.isidentifier() and k != "schema"})
+
+    def _rows(self) -> List[Tuple[str, str]]:
+        return [(k, _short(v)) for k, v in self._doc.items() if k != "schema"]
+
+    def __repr__(self) -> str:
+        body = ",\n".join(f"  {k}={v}" for k, v in self._rows())
+        return f"{type(self).__name__}(\n{body}\n)"
+
+    def _repr_html_(self) -> str:
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{_html.escape(k)}</th><td style='text-align:left'>{_html.escape(v)}</td></tr>"
+            for k, v in self._rows()
+        )
+        return f"<b>{type(self).__name__}</b><table>{rows}</table>"
 
 
 class Gait(_Document):
@@ -221,21 +320,19 @@ class Gait(_Document):
         return self._doc["name"]
 
     @property
-    def controls(self) -> np.ndarray:
+    def controls(self) -> _np.ndarray:
         return _controls(self._doc["controls"])
 
     @property
-    def apex(self) -> np.ndarray:
+    def apex(self) -> _np.ndarray:
         return _apexes([self._doc["apex"]])[0]
 
-    def __getattr__(self, key: str) -> Any:
-        try:
-            return self._doc[key]
-        except KeyError:
-            raise AttributeError(key) from None
-
-    def __repr__(self) -> str:
-        return f"Gait(name={self.name!r}, apex={self.apex!r})"
+    def _rows(self) -> List[Tuple[str, str]]:
+        rows = [("apex " + k, f"{v:.6g}") for k, v in self._doc["apex"].items()]
+        for j, u in enumerate(self._doc["controls"]):
+            rows.append((f"controls u*_{j}", ", ".join(f"{k} {u[k]:.6g}" for k in CONTROLS)))
+        skip = ("apex", "controls")
+        return [(k, _short(v)) for k, v in self._doc.items() if k not in skip] + rows
 
 
 class GaitSweep(_Document):
@@ -255,11 +352,9 @@ class GaitSweep(_Document):
         """The solved rows' gaits, in order."""
         return [Gait(r["gait"]) for r in self._doc["rows"] if r["solved"]]
 
-    def __repr__(self) -> str:
-        return f"GaitSweep(name={self.sweep['name']!r}, rows={len(self.rows)})"
 
 
-@dataclass(frozen=True)
+@_dataclass(frozen=True)
 class Condition:
     """One condition of the implicit function theorem (1 counts, 2 interior, 3 rank)."""
 
@@ -268,7 +363,7 @@ class Condition:
     message: str
 
 
-@dataclass(frozen=True)
+@_dataclass(frozen=True)
 class Margin:
     """An interior margin of the reference point: smallest over the steps, at ``step``;
     ``relative`` is ``value`` in the model's natural units."""
@@ -280,7 +375,7 @@ class Margin:
     relative: float
 
 
-@dataclass(frozen=True)
+@_dataclass(frozen=True)
 class Blame:
     """The rows and columns of ``df/dU`` to blame for a rank failure."""
 
@@ -311,8 +406,8 @@ class CheckReport(_Document):
         return [Margin(**m) for m in self._doc["margins"]]
 
     @property
-    def singular_values(self) -> np.ndarray:
-        return np.array(self._doc["singular_values"], dtype=float)
+    def singular_values(self) -> _np.ndarray:
+        return _np.array(self._doc["singular_values"], dtype=float)
 
     @property
     def blame(self) -> Optional[Blame]:
@@ -328,8 +423,17 @@ class CheckReport(_Document):
     def __bool__(self) -> bool:
         return bool(self.holds)
 
-    def __repr__(self) -> str:
-        return f"CheckReport(problem={self.problem!r}, holds={self.holds}, rank={self.rank})"
+    def _rows(self) -> List[Tuple[str, str]]:
+        rows = [("problem", repr(self.problem)), ("holds", repr(self.holds))]
+        rows += [(f"condition {c['number']}", ("ok: " if c["holds"] else "FAIL: ") + c["message"]) for c in self._doc["conditions"]]
+        rows += [(f"margin {m['name']}", f"{m['value']:.4g} {m['unit']} (step {m['step']})") for m in self._doc["margins"]]
+        rows.append(("singular values", " ".join(f"{v:.4g}" for v in self._doc["singular_values"])))
+        rows.append(("least horizon", repr(self._doc.get("least_horizon"))))
+        rows += [("warning", w) for w in self._doc.get("warnings", [])]
+        if "gains" in self._doc:
+            rows.append(("gains", _short(self._doc["gains"]) if self._doc["gains"] else repr(self._doc.get("gains_error"))))
+        return rows
+
 
 
 class Solution(_Document):
@@ -349,31 +453,38 @@ class Solution(_Document):
     stats = property(lambda self: dict(self._doc["stats"]))
 
     @property
-    def controls(self) -> np.ndarray:
+    def controls(self) -> _np.ndarray:
         return _controls(self._doc["controls"])
 
     @property
-    def chart_controls(self) -> np.ndarray:
-        return np.array(self._doc["chart_controls"], dtype=float).reshape(-1, 4)
+    def chart_controls(self) -> _np.ndarray:
+        return _np.array(self._doc["chart_controls"], dtype=float).reshape(-1, 4)
 
     @property
-    def apexes(self) -> np.ndarray:
+    def apexes(self) -> _np.ndarray:
         return _apexes(self._doc["apexes"])
 
     @property
-    def reference_apexes(self) -> np.ndarray:
+    def reference_apexes(self) -> _np.ndarray:
         return _apexes(self._doc["reference_apexes"])
 
     @property
-    def perturbation(self) -> np.ndarray:
+    def perturbation(self) -> _np.ndarray:
         return _apexes([self._doc["perturbation"]])[0]
 
     @property
-    def initial(self) -> np.ndarray:
+    def initial(self) -> _np.ndarray:
         return _apexes([self._doc["initial"]])[0]
 
-    def __repr__(self) -> str:
-        return f"Solution(problem={self.problem!r}, residual={self.residual:.3g}, steps={len(self._doc['controls'])})"
+    def _rows(self) -> List[Tuple[str, str]]:
+        rows = [("problem", repr(self._doc.get("problem"))), ("perturbation", _short(self._doc.get("perturbation", {})))]
+        for j, u in enumerate(self._doc["controls"]):
+            rows.append((f"controls u_{j}", ", ".join(f"{k} {u[k]:.6g}" for k in CONTROLS)))
+        rows += [("residual", f"{self.residual:.3g} (SI)"), ("one_step_distance", f"{self.one_step_distance:.6g}")]
+        if "gains" in self._doc:
+            rows.append(("gains", _short(self._doc["gains"]) if self._doc["gains"] else repr(self._doc.get("gains_error"))))
+        return rows
+
 
 
 class AllSolutions(_Document):
@@ -407,11 +518,9 @@ class AllSolutions(_Document):
         return [s["sheet"] for s in self._doc["solutions"]]
 
     @property
-    def one_step_distances(self) -> np.ndarray:
-        return np.array([s["one_step_distance"] for s in self._doc["solutions"]], dtype=float)
+    def one_step_distances(self) -> _np.ndarray:
+        return _np.array([s["one_step_distance"] for s in self._doc["solutions"]], dtype=float)
 
-    def __repr__(self) -> str:
-        return f"AllSolutions(problem={self.problem!r}, solutions={len(self._doc['solutions'])})"
 
 
 class Run(_Document):
@@ -429,10 +538,10 @@ class Run(_Document):
     stop = property(lambda self: self._doc.get("stop"))
 
     @property
-    def initial(self) -> np.ndarray:
+    def initial(self) -> _np.ndarray:
         return _apexes([self._doc["initial"]])[0]
 
-    def _steps(self, key: str) -> np.ndarray:
+    def _steps(self, key: str) -> _np.ndarray:
         return _apexes([s[key] for s in self._doc["steps"]])
 
     starts = property(lambda self: self._steps("start"))
@@ -440,28 +549,119 @@ class Run(_Document):
     references = property(lambda self: self._steps("reference"))
 
     @property
-    def distance(self) -> np.ndarray:
-        return np.array([s["distance"] for s in self._doc["steps"]], dtype=float)
+    def distance(self) -> _np.ndarray:
+        return _np.array([s["distance"] for s in self._doc["steps"]], dtype=float)
 
     @property
-    def controls(self) -> np.ndarray:
+    def controls(self) -> _np.ndarray:
         return _controls([s["controls"] for s in self._doc["steps"]])
 
     @property
-    def times(self) -> np.ndarray:
+    def times(self) -> _np.ndarray:
         keys = ("touchdown", "bottom", "liftoff", "apex")
-        return np.array([[s["times"][k] for k in keys] for s in self._doc["steps"]], dtype=float).reshape(-1, 4)
+        return _np.array([[s["times"][k] for k in keys] for s in self._doc["steps"]], dtype=float).reshape(-1, 4)
 
     @property
-    def feet(self) -> np.ndarray:
-        return np.array([s["foot"] for s in self._doc["steps"]], dtype=float).reshape(-1, 2)
+    def feet(self) -> _np.ndarray:
+        return _np.array([s["foot"] for s in self._doc["steps"]], dtype=float).reshape(-1, 2)
 
     @property
-    def start_times(self) -> np.ndarray:
-        return np.array([s["start_time"] for s in self._doc["steps"]], dtype=float)
+    def start_times(self) -> _np.ndarray:
+        return _np.array([s["start_time"] for s in self._doc["steps"]], dtype=float)
 
-    def __repr__(self) -> str:
-        return f"Run(problem={self.problem!r}, policy={self.policy!r}, steps={len(self._doc['steps'])}, completed={self.completed})"
+
+
+class StudyReport(_Document):
+    """``slipc simulate --noise``: a robustness study of ``runs`` runs under Gaussian apex noise,
+    one entry of ``policies`` per policy (steps survived, distance quantiles, failures)."""
+
+    __slots__ = ()
+
+    def _rows(self) -> List[Tuple[str, str]]:
+        rows = [(k, _short(self._doc[k])) for k in ("problem", "steps", "runs", "seed", "noise") if k in self._doc]
+        for p in self._doc.get("policies", []):
+            rows.append((f"policy {p.get('policy')}", _short({k: v for k, v in p.items() if k != "policy"})))
+        return rows
+
+
+class CompileReport(_Document):
+    """``slipc compile --emit json``: the lowered target map (unknowns, equations as written,
+    reference point, ``f*``, residual and Jacobian at the reference, singular values)."""
+
+    __slots__ = ()
+
+    @property
+    def jacobian(self) -> _np.ndarray:
+        return _np.array(self._doc["jacobian"], dtype=float)
+
+    @property
+    def singular_values(self) -> _np.ndarray:
+        return _np.array(self._doc["singular_values"], dtype=float)
+
+
+class SynergyReport(_Document):
+    """``slipc synergies``: every candidate synergy set of the problem's ``family``, with its
+    conditions, Appendix C properties and (with a slice) domain, ranked. ``candidates`` is the
+    ranked list of dictionaries (keys as in docs/cli.md)."""
+
+    __slots__ = ()
+
+    def _rows(self) -> List[Tuple[str, str]]:
+        rows = [(k, _short(v)) for k, v in self._doc.items() if k not in ("schema", "candidates")]
+        for c in self._doc.get("candidates", [])[:9]:
+            rows.append((f"#{c.get('rank')}", ", ".join(c.get("synergies", [])) + f" (conditions hold: {c.get('conditions_hold')})"))
+        return rows
+
+
+class FitReport(_Document):
+    """``slipc fit``: the parameters' estimates with standard errors, correlations,
+    chi-square, AIC, BIC, identifiability, residuals and the observations outside the law's
+    domain (docs/fitting.md)."""
+
+    __slots__ = ()
+
+    def _rows(self) -> List[Tuple[str, str]]:
+        rows = [(k, _short(v)) for k, v in self._doc.items() if k not in ("schema", "parameters", "residuals", "correlations")]
+        for q in self._doc.get("parameters", []):
+            rows.append((f"parameter {q.get('name')}", _short({k: v for k, v in q.items() if k != "name"})))
+        return rows
+
+
+class FitComparison(_Document):
+    """``slipc fit --compare``: several specs fitted to the same data, ranked by AIC and BIC."""
+
+    __slots__ = ()
+
+
+class Reach(_Document):
+    """``slipc reach``: the apexes one step reaches from the reference apex plus a
+    perturbation (Appendix A). ``reached`` is a numpy array, one row per reached apex, its
+    columns named by ``reached_columns``."""
+
+    __slots__ = ("reached", "reached_columns")
+
+    def __init__(self, doc: Dict[str, Any], rows: _np.ndarray):
+        super().__init__(doc)
+        self.reached: _np.ndarray = rows
+        self.reached_columns: List[str] = [r["name"] for r in doc["ranges"]] + [
+            "x", "xd", "y", "yd", "z", "displacement", "speed", "distance",
+        ]
+
+    def _rows(self) -> List[Tuple[str, str]]:
+        return [(k, _short(v)) for k, v in self._doc.items() if k not in ("schema", "reached")] + [
+            ("reached", f"array {self.reached.shape}")
+        ]
+
+
+class FmtReport(_Document):
+    """``slipc fmt --json``: what happened to every file (``files``: ``path``, ``status``
+    ``unchanged``/``formatted``/``would_change``/``error``); ``status`` the CLI's exit status."""
+
+    __slots__ = ("status",)
+
+    def __init__(self, doc: Dict[str, Any], status: int):
+        super().__init__(doc)
+        self.status: int = status
 
 
 class DomainMap:
@@ -476,41 +676,51 @@ class DomainMap:
     def __init__(self, text: str, arrays: Dict[str, Any]):
         self._text = text
         self._doc: Optional[Dict[str, Any]] = None
-        self.in_domain: np.ndarray = arrays["in_domain"]
-        self.distance: np.ndarray = arrays["distance"]
-        self.solutions: np.ndarray = arrays["solutions"]
-        self.reference_sheet: np.ndarray = arrays["reference_sheet"]
-        self.controls: np.ndarray = arrays["controls"]
-        self.boundary: np.ndarray = arrays["boundary"]
+        self.in_domain: _np.ndarray = arrays["in_domain"]
+        self.distance: _np.ndarray = arrays["distance"]
+        self.solutions: _np.ndarray = arrays["solutions"]
+        self.reference_sheet: _np.ndarray = arrays["reference_sheet"]
+        self.controls: _np.ndarray = arrays["controls"]
+        self.boundary: _np.ndarray = arrays["boundary"]
         self.boundary_classes: Tuple[str, ...] = tuple(arrays["boundary_classes"])
         doc = self._document()
         self.axes: Tuple[str, str] = (doc["axes"][0]["name"], doc["axes"][1]["name"])
         self.summary: Dict[str, Any] = doc["summary"]
         a, b = doc["axes"]
         self.extent: Tuple[float, float, float, float] = (a["from"], a["to"], b["from"], b["to"])
-        self.a: np.ndarray = np.array([p["value"][0] for p in doc["points"][: a["points"]]], dtype=float)
-        self.b: np.ndarray = np.array(
+        self.a: _np.ndarray = _np.array([p["value"][0] for p in doc["points"][: a["points"]]], dtype=float)
+        self.b: _np.ndarray = _np.array(
             [doc["points"][j * a["points"]]["value"][1] for j in range(b["points"])], dtype=float
         )
 
     def _document(self) -> Dict[str, Any]:
         if self._doc is None:
-            self._doc = json.loads(self._text)
+            self._doc = _json.loads(self._text)
         return self._doc
 
     def to_dict(self) -> Dict[str, Any]:
         """The JSON document of ``slipc domain --json`` (every point)."""
-        return json.loads(self._text)
+        return _json.loads(self._text)
 
     def __repr__(self) -> str:
-        s = self.summary
-        return f"DomainMap(axes={self.axes!r}, grid={self.in_domain.shape[::-1]}, in_domain={s['in_domain']})"
+        body = ",\n".join(f"  {k}={_short(v)}" for k, v in self.summary.items())
+        return f"DomainMap(axes={self.axes!r}, grid={self.in_domain.shape[::-1]},\n{body}\n)"
+
+    def __dir__(self) -> List[str]:
+        return sorted(set(object.__dir__(self)))
+
+    def _repr_html_(self) -> str:
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{_html.escape(str(k))}</th><td style='text-align:left'>{_html.escape(_short(v))}</td></tr>"
+            for k, v in [("axes", self.axes), ("grid", self.in_domain.shape[::-1]), *self.summary.items()]
+        )
+        return f"<b>DomainMap</b><table>{rows}</table>"
 
 
-ProgressLike = Union[None, bool, Callable[[int, int], Any], Any]
+_ProgressLike = Union[None, bool, Callable[[int, int], Any], Any]
 
 
-def _progress(progress: ProgressLike, what: str) -> Tuple[Optional[Callable[[int, int], Any]], Callable[[], None]]:
+def _progress(progress: _ProgressLike, what: str) -> Tuple[Optional[Callable[[int, int], Any]], Callable[[], None]]:
     """A ``(done, total)`` callback for ``progress`` and what closes it: nothing for
     None/False; tqdm (or a line on stderr without it) for True; ``update``/``total`` for a
     tqdm-compatible object; the function itself for a callable."""
@@ -528,10 +738,10 @@ def _progress(progress: ProgressLike, what: str) -> Tuple[Optional[Callable[[int
 
         except ImportError:
             def text(done: int, total: int) -> None:
-                sys.stderr.write(f"\r{what}: {done}/{total} solutions")
-                sys.stderr.flush()
+                _sys.stderr.write(f"\r{what}: {done}/{total} solutions")
+                _sys.stderr.flush()
 
-            return text, lambda: sys.stderr.write("\n")
+            return text, lambda: _sys.stderr.write("\n")
     else:
         def close() -> None:
             pass
@@ -557,7 +767,9 @@ def _progress(progress: ProgressLike, what: str) -> Tuple[Optional[Callable[[int
 
 
 class Problem:
-    """A lowered problem: ``check``, ``solve``, ``simulate``, ``domain``, ``target_map``."""
+    """A lowered problem: every command of the CLI that works on one problem (``check``,
+    ``compile``, ``solve``, ``solve_all``, ``simulate``, ``robustness``, ``domain``,
+    ``synergies``, ``fit``, ``synthesize``, ``reach``) and ``target_map``."""
 
     __slots__ = ("_p",)
 
@@ -577,63 +789,140 @@ class Problem:
         return self._p.chart
 
     @property
-    def reference_apexes(self) -> np.ndarray:
+    def reference_apexes(self) -> _np.ndarray:
         """``x*_0 … x*_N`` as (N+1, 5)."""
-        return np.array(self._p._reference_apexes, dtype=float)
+        return _np.array(self._p._reference_apexes, dtype=float)
 
-    def check(self) -> CheckReport:
-        """The conditions of the implicit function theorem at the reference (``slipc check``)."""
-        return CheckReport(json.loads(self._p._check()))
+    def check(self, gains: bool = False, gains_csv: Union[None, str, "os.PathLike[str]"] = None) -> CheckReport:
+        """The conditions of the implicit function theorem at the reference (``slipc check
+        --problem NAME``); ``gains`` adds the gains ``dU/dx0`` of the linearised law
+        (``--gains``), ``gains_csv`` writes them (``--gains-csv``)."""
+        return CheckReport(_json.loads(self._p._check(bool(gains), _path(gains_csv))))
 
-    def solve(self, perturb: Optional[Mapping[str, float]] = None) -> Solution:
+    def compile(self) -> CompileReport:
+        """The lowered target map as ``slipc compile --emit json`` prints it."""
+        return CompileReport(_json.loads(self._p._compile()))
+
+    def solve(
+        self,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        gains: bool = False,
+        gains_csv: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> Solution:
         """The deadbeat controls for the reference apex plus ``perturb`` (deltas of ``x, xd,
-        y, yd, z``); raises :class:`SolveError` where ``slipc solve`` exits 1."""
-        return Solution(json.loads(self._p._solve(dict(perturb) if perturb else None)))
+        y, yd, z``: numbers in SI or quantities such as ``"5cm"``); raises
+        :class:`SolveError` where ``slipc solve`` exits 1. ``gains``/``gains_csv`` as for
+        :meth:`check`, at the solution."""
+        return Solution(_json.loads(self._p._solve(dict(perturb) if perturb else None, bool(gains), _path(gains_csv))))
 
     def solve_all(
-        self, perturb: Optional[Mapping[str, float]] = None, starts: Optional[int] = None
+        self, perturb: Optional[Mapping[str, Union[float, str]]] = None, starts: Optional[int] = None
     ) -> AllSolutions:
         """Every distinct solution found at the reference apex plus ``perturb``: what
         ``slipc solve --all [--starts N] --json`` prints (docs/cli.md, "All solutions").
         Raises :class:`SolveError` where no solution is found (exit 1)."""
         return AllSolutions(
-            json.loads(self._p._solve_all(dict(perturb) if perturb else None, starts))
+            _json.loads(self._p._solve_all(dict(perturb) if perturb else None, starts))
         )
 
     def simulate(
         self,
-        perturb: Optional[Mapping[str, float]] = None,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
         steps: int = 6,
-        policy: str = "first-step",
-        disturb: Optional[Sequence[Tuple[int, Mapping[str, float]]]] = None,
+        policy: Optional[str] = None,
+        disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+        trajectory: bool = False,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+        trajectory_csv: Union[None, str, "os.PathLike[str]"] = None,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        title: Optional[str] = None,
     ) -> Run:
-        """Closed-loop steps (``slipc simulate``). ``disturb`` lists ``(step, deltas)`` added
-        to the apex reached at the end of that step."""
+        """Closed-loop steps (``slipc simulate``) under ``policy`` (``"first-step"``, the
+        default, or ``"schedule"``). ``disturb`` lists ``(step, deltas)`` added to the apex
+        reached at the end of that step. ``trajectory`` adds the dense samples to the document;
+        ``csv``, ``trajectory_csv`` and ``figure`` (PNG or SVG by the extension) write the
+        CLI's files."""
         d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
-        return Run(json.loads(self._p._simulate(dict(perturb) if perturb else None, steps, policy, d)))
+        return Run(
+            _json.loads(
+                self._p._simulate(
+                    dict(perturb) if perturb else None,
+                    int(steps),
+                    policy,
+                    d,
+                    bool(trajectory),
+                    _path(csv),
+                    _path(trajectory_csv),
+                    _paths(figure),
+                    title,
+                )
+            )
+        )
+
+    def robustness(
+        self,
+        noise: Union[float, Mapping[str, Union[float, str]]],
+        runs: int = 100,
+        seed: int = 0,
+        steps: int = 6,
+        policy: Optional[str] = None,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+    ) -> StudyReport:
+        """A robustness study (``slipc simulate --noise SIGMA --runs R --seed S``): ``runs``
+        runs with a Gaussian apex perturbation of standard deviation ``noise`` (one number for
+        every component, or by component) drawn at every apex, under both policies unless
+        ``policy`` names one. Seeded: the same seed gives the same study on every machine."""
+        n = dict(noise) if isinstance(noise, _Mapping) else float(noise)
+        d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
+        return StudyReport(
+            _json.loads(
+                self._p._robustness(n, int(runs), int(seed), int(steps), policy, dict(perturb) if perturb else None, d)
+            )
+        )
 
     def domain(
         self,
-        slice: Optional[Mapping[str, Tuple[float, float]]] = None,
+        slice: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
         grid: Tuple[int, int] = (201, 201),
         stripes: int = 1,
         threads: Optional[int] = None,
-        progress: ProgressLike = False,
+        progress: _ProgressLike = False,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+        sheets: Optional[Sequence[Union[int, str, None]]] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        checkpoint: Union[None, str, "os.PathLike[str]"] = None,
+        resume: bool = False,
     ) -> DomainMap:
         """The law's domain on a slice of initial apexes (``slipc domain``), e.g.
-        ``slice={"x": (-4, 4), "y": (-4, 4)}``. Releases the GIL; Ctrl-C stops it within a
-        level of the exploration (well under a second). ``progress``: True (tqdm, or a line on
-        stderr), a ``(done, total)`` callable or a tqdm-like object; silent by default."""
+        ``slice={"x": (-4, 4), "y": (-4, 4)}`` (bounds in SI or as quantities, ``"-5cm"``).
+        Releases the GIL; Ctrl-C stops it within a level of the exploration (well under a
+        second). ``progress``: True (tqdm, or a line on stderr), a ``(done, total)`` callable
+        or a tqdm-like object; silent by default. ``figure`` writes the bitmap (PNG or SVG by
+        the extension), ``csv`` every point; ``sheets`` the sheets the figure draws, e.g.
+        ``[1, 3]`` (Fig. 7; ``None`` in the list: the unnamed). ``checkpoint`` is the state
+        file written as the map goes (every 2 s, and when it ends or is interrupted);
+        ``resume`` continues from it; ``shard=(i, n)`` computes stripes i, i+n, … only, its
+        result in ``checkpoint``, for :func:`domain_merge` (``slipc domain --shard``)."""
         if slice is None:
             slice = {"x": (-0.5, 0.5), "y": (-0.5, 0.5)}
+        bounds = lambda v: v if isinstance(v, str) else float(v)
+        sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
         callback, close = _progress(progress, f"domain {self.name}")
         try:
             text, arrays = self._p._domain(
-                {str(k): (float(v[0]), float(v[1])) for k, v in slice.items()},
+                {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()},
                 _grid(grid),
                 int(stripes),
                 threads,
                 callback,
+                _paths(figure),
+                _path(csv),
+                sheet_list,
+                None if shard is None else (int(shard[0]), int(shard[1])),
+                _path(checkpoint),
+                bool(resume),
             )
         finally:
             close()
@@ -641,18 +930,34 @@ class Problem:
 
     def synergies(
         self,
-        slice: Optional[Mapping[str, Tuple[float, float]]] = None,
+        slice: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
         grid: Tuple[int, int] = (41, 41),
         rank_by: str = "domain",
         top: Optional[int] = None,
         threads: Optional[int] = None,
-    ) -> Dict[str, Any]:
+        runs: int = 0,
+        steps: int = 10,
+        noise: Optional[Mapping[str, Union[float, str]]] = None,
+        seed: int = 1,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        out: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> SynergyReport:
         """The synergy search of the problem's ``family { … }`` (``slipc synergies --json``):
         every candidate with its conditions, Appendix C properties and, with ``slice``, its
-        domain on that slice; ranked by ``rank_by``. The keys are docs/cli.md's."""
-        s = {str(k): (float(v[0]), float(v[1])) for k, v in slice.items()} if slice else None
-        text = _slipc._synergies(self._p, s, _grid(grid), rank_by, top, threads)
-        return json.loads(text)
+        domain on that slice; with ``runs`` and ``noise``, its robustness; ranked by
+        ``rank_by``. ``figure`` writes the small multiples, ``csv`` the ranked rows.
+        ``shard=(i, n)`` evaluates candidates i-1, i-1+n, … only, its result in ``out``, for
+        :func:`synergies_merge`."""
+        bounds = lambda v: v if isinstance(v, str) else float(v)
+        sl = {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()} if slice else None
+        text = _slipc._synergies(
+            self._p, sl, _grid(grid), rank_by, top, threads, int(runs), int(steps),
+            dict(noise) if noise else None, int(seed), _paths(figure), _path(csv),
+            None if shard is None else (int(shard[0]), int(shard[1])), _path(out),
+        )
+        return SynergyReport(_json.loads(text))
 
     def fit(
         self,
@@ -660,34 +965,57 @@ class Problem:
         sigma: Optional[Union[str, "os.PathLike[str]"]] = None,
         starts: int = 3,
         max_iterations: int = 50,
-    ) -> Dict[str, Any]:
+        compare: Optional[Sequence["Problem"]] = None,
+    ) -> Union[FitReport, FitComparison]:
         """Fit the problem's ``fit { … }`` parameters to the observed maneuvers in the CSV
         file ``data`` (``slipc fit SPEC DATA --json``; docs/fitting.md): estimates with
         standard errors, correlations, chi-square, AIC, BIC, identifiability, residuals.
         ``sigma`` is the optional file of standard deviations. A bad file raises
         :class:`ObservationsError` (code ``data``) at its line and column; no law for any
-        observation raises :class:`FitError`."""
-        name, text = _read_text(data)
-        sig = _read_text(sigma) if sigma is not None else None
-        return json.loads(_slipc._fit(self._p, name, text, sig, int(starts), int(max_iterations)))
+        observation raises :class:`FitError`. With ``compare`` (other problems), every one is
+        fitted to the same data and ranked by AIC and BIC (``--compare``)."""
+        others = [q._p for q in compare] if compare else None
+        text = _slipc._fit(self._p, _os.fspath(data), _path(sigma), int(starts), int(max_iterations), others)
+        return FitComparison(_json.loads(text)) if others else FitReport(_json.loads(text))
+
+    def synthesize(
+        self,
+        count: int,
+        truth: Optional[Mapping[str, float]] = None,
+        observe: Optional[Sequence[str]] = None,
+        noise: Optional[Mapping[str, float]] = None,
+        spread: Optional[Mapping[str, float]] = None,
+        seed: int = 1,
+        out: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> str:
+        """``slipc fit --synthesize N``: the CSV text of ``count`` synthetic maneuvers from the
+        problem's law with parameters ``truth`` (default: their starts), observing
+        ``observe`` (default: every control), with observation ``noise`` per kind of quantity
+        and initial apexes spread by ``spread`` (standard deviations). ``out`` also writes it."""
+        pairs = lambda m: [(str(k), float(v)) for k, v in m.items()] if m else None
+        text = _slipc._synthesize(
+            self._p, int(count), pairs(truth), list(observe) if observe else None, pairs(noise), pairs(spread), int(seed)
+        )
+        if out is not None:
+            _slipc._write_text(_os.fspath(out), text)
+        return text
 
     def reach(
         self,
-        perturb: Optional[Mapping[str, float]] = None,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
         samples: int = 2000,
         seed: int = 1,
-    ) -> Dict[str, Any]:
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> Reach:
         """The apexes one step can reach from the reference apex plus ``perturb``, sampled
         over every control of the first step (``slipc reach --json``; docs/actuation.md,
-        Appendix A). Besides the document's keys, ``reached`` is a numpy array with one row
-        per reached apex and the columns named in ``reached_columns``."""
-        text, rows = _slipc._reach(self._p, dict(perturb) if perturb else None, int(samples), int(seed))
-        doc = json.loads(text)
-        doc["reached"] = rows
-        doc["reached_columns"] = [r["name"] for r in doc["ranges"]] + [
-            "x", "xd", "y", "yd", "z", "displacement", "speed", "distance",
-        ]
-        return doc
+        Appendix A). ``reached`` is a numpy array with one row per reached apex and the
+        columns named in ``reached_columns``; ``figure`` and ``csv`` write the CLI's files."""
+        text, rows = _slipc._reach(
+            self._p, dict(perturb) if perturb else None, int(samples), int(seed), _paths(figure), _path(csv)
+        )
+        return Reach(_json.loads(text), rows)
 
     def target_map(self) -> TargetMap:
         """The lowered target map with ``residual(x0, U)`` and ``jacobian(x0, U)``."""
@@ -699,3 +1027,10 @@ class Problem:
 
     def __repr__(self) -> str:
         return repr(self._p)
+
+
+def __dir__() -> List[str]:
+    return sorted(__all__ + ["__version__"])
+
+
+del Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union

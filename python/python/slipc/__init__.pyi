@@ -11,7 +11,10 @@ APEX: Tuple[str, str, str, str, str]
 CONTROLS: Tuple[str, str, str, str]
 
 ArrayLike = npt.ArrayLike
-Deltas = Mapping[str, float]
+Deltas = Mapping[str, Union[float, str]]
+PathLike = Union[str, "os.PathLike[str]"]
+Figures = Union[None, PathLike, Sequence[PathLike]]
+Overrides = Mapping[str, Union[str, float]]
 ProgressLike = Union[None, bool, Callable[[int, int], Any], Any]
 
 class SlipcError(Exception):
@@ -116,8 +119,23 @@ def map_many(
     tolerance: Optional[float] = None,
     on_error: Literal["raise", "nan"] = "raise",
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-def load(path: Union[str, "os.PathLike[str]"]) -> Spec: ...
-def loads(text: str, path: str = "<string>") -> Spec: ...
+def load(path: PathLike, set: Optional[Overrides] = None) -> Spec: ...
+def loads(text: str, path: str = "<string>", set: Optional[Overrides] = None) -> Spec: ...
+def fmt(paths: Union[PathLike, Sequence[PathLike]], check: bool = False) -> FmtReport: ...
+def domain_merge(
+    shards: Sequence[PathLike],
+    out: PathLike,
+    figure: Figures = None,
+    csv: Optional[PathLike] = None,
+    sheets: Optional[Sequence[Union[int, str, None]]] = None,
+) -> DomainMap: ...
+def synergies_merge(
+    shards: Sequence[PathLike],
+    rank_by: str = "domain",
+    top: Optional[int] = None,
+    figure: Figures = None,
+    csv: Optional[PathLike] = None,
+) -> SynergyReport: ...
 
 class Spec:
     @property
@@ -138,6 +156,7 @@ class Spec:
         start: Union[str, float],
         stop: Union[str, float],
         step: Union[str, float],
+        csv: Optional[PathLike] = None,
     ) -> GaitSweep: ...
     def model(self, name: Optional[str] = None) -> Model: ...
 
@@ -293,8 +312,11 @@ class Problem:
     def chart(self) -> List[str]: ...
     @property
     def reference_apexes(self) -> npt.NDArray[np.float64]: ...
-    def check(self) -> CheckReport: ...
-    def solve(self, perturb: Optional[Deltas] = None) -> Solution: ...
+    def check(self, gains: bool = False, gains_csv: Optional[PathLike] = None) -> CheckReport: ...
+    def compile(self) -> CompileReport: ...
+    def solve(
+        self, perturb: Optional[Deltas] = None, gains: bool = False, gains_csv: Optional[PathLike] = None
+    ) -> Solution: ...
     def solve_all(
         self, perturb: Optional[Deltas] = None, starts: Optional[int] = None
     ) -> AllSolutions: ...
@@ -302,37 +324,103 @@ class Problem:
         self,
         perturb: Optional[Deltas] = None,
         steps: int = 6,
-        policy: Literal["first-step", "schedule"] = "first-step",
+        policy: Optional[Literal["first-step", "schedule"]] = None,
         disturb: Optional[Sequence[Tuple[int, Deltas]]] = None,
+        trajectory: bool = False,
+        csv: Optional[PathLike] = None,
+        trajectory_csv: Optional[PathLike] = None,
+        figure: Figures = None,
+        title: Optional[str] = None,
     ) -> Run: ...
+    def robustness(
+        self,
+        noise: Union[float, Deltas],
+        runs: int = 100,
+        seed: int = 0,
+        steps: int = 6,
+        policy: Optional[Literal["first-step", "schedule", "both"]] = None,
+        perturb: Optional[Deltas] = None,
+        disturb: Optional[Sequence[Tuple[int, Deltas]]] = None,
+    ) -> StudyReport: ...
     def domain(
         self,
-        slice: Optional[Mapping[str, Tuple[float, float]]] = None,
+        slice: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
         grid: Tuple[int, int] = (201, 201),
         stripes: int = 1,
         threads: Optional[int] = None,
         progress: ProgressLike = False,
+        figure: Figures = None,
+        csv: Optional[PathLike] = None,
+        sheets: Optional[Sequence[Union[int, str, None]]] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        checkpoint: Optional[PathLike] = None,
+        resume: bool = False,
     ) -> DomainMap: ...
     def synergies(
         self,
-        slice: Optional[Mapping[str, Tuple[float, float]]] = None,
+        slice: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
         grid: Tuple[int, int] = (41, 41),
         rank_by: str = "domain",
         top: Optional[int] = None,
         threads: Optional[int] = None,
-    ) -> Dict[str, Any]: ...
+        runs: int = 0,
+        steps: int = 10,
+        noise: Optional[Deltas] = None,
+        seed: int = 1,
+        figure: Figures = None,
+        csv: Optional[PathLike] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        out: Optional[PathLike] = None,
+    ) -> SynergyReport: ...
     def fit(
         self,
-        data: Union[str, "os.PathLike[str]"],
-        sigma: Optional[Union[str, "os.PathLike[str]"]] = None,
+        data: PathLike,
+        sigma: Optional[PathLike] = None,
         starts: int = 3,
         max_iterations: int = 50,
-    ) -> Dict[str, Any]: ...
+        compare: Optional[Sequence[Problem]] = None,
+    ) -> Union[FitReport, FitComparison]: ...
+    def synthesize(
+        self,
+        count: int,
+        truth: Optional[Mapping[str, float]] = None,
+        observe: Optional[Sequence[str]] = None,
+        noise: Optional[Mapping[str, float]] = None,
+        spread: Optional[Mapping[str, float]] = None,
+        seed: int = 1,
+        out: Optional[PathLike] = None,
+    ) -> str: ...
     def reach(
         self,
-        perturb: Optional[Mapping[str, float]] = None,
+        perturb: Optional[Deltas] = None,
         samples: int = 2000,
         seed: int = 1,
-    ) -> Dict[str, Any]: ...
+        figure: Figures = None,
+        csv: Optional[PathLike] = None,
+    ) -> Reach: ...
     def target_map(self) -> TargetMap: ...
     def model(self) -> Model: ...
+
+class _Document:
+    def to_dict(self) -> Dict[str, Any]: ...
+    def __getattr__(self, key: str) -> Any: ...
+    def _repr_html_(self) -> str: ...
+
+class StudyReport(_Document): ...
+
+class CompileReport(_Document):
+    @property
+    def jacobian(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def singular_values(self) -> npt.NDArray[np.float64]: ...
+
+class SynergyReport(_Document): ...
+class FitReport(_Document): ...
+class FitComparison(_Document): ...
+
+class Reach(_Document):
+    reached: npt.NDArray[np.float64]
+    reached_columns: List[str]
+
+class FmtReport(_Document):
+    status: int

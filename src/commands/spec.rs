@@ -1,13 +1,19 @@
-//! Reading a spec file for a command: IO, decoding, parsing and checking, with diagnostics
-//! rendered for the terminal (colour only on one, never with `NO_COLOR`) or as JSON.
+//! The spec a command works on: read from a file, standard input or text handed in (Python's
+//! `slipc.loads`), decoded, the `--set` overrides spliced in, checked; then the problem picked
+//! and lowered. Every failure is the one the CLI and Python both tell (`report::Failure`):
+//! spec diagnostics with their line and column (coloured only when the caller asks), exit 2.
+//!
+//! Owns the reading of specs (the size limit before the parser's, the BOM), the overrides'
+//! provenance in diagnostics, and the echo of the overrides in every report (text and JSON).
+//! It must not render anything but failures.
 
 use std::path::Path;
 
 use serde_json::json;
 
-use super::output::Failure;
 use crate::check::spec::{Problem, Spec};
 use crate::lower::{LowerError, TargetMap, pick_problem};
+use crate::report::Failure;
 use crate::syntax::overrides::Override;
 
 /// A checked spec with its text.
@@ -27,7 +33,7 @@ impl Loaded {
     /// A report's JSON document: `"schema": 1` first, then the overrides applied (when there
     /// are any), then the report's keys.
     pub fn document<T: serde::Serialize>(&self, body: &T) -> serde_json::Value {
-        let mut doc = super::output::document(body);
+        let mut doc = crate::report::document(body);
         if !self.overrides.is_empty()
             && let Some(obj) = doc.as_object_mut()
         {
@@ -61,17 +67,42 @@ impl Loaded {
 /// The path that means standard input.
 pub const STDIN: &str = "-";
 
+/// Where a spec comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum Source<'a> {
+    /// A file, or standard input for `-` ([`STDIN`]).
+    Path(&'a Path),
+    /// Bytes already read, named `name` in diagnostics (Python's `slipc.loads`).
+    Bytes { bytes: &'a [u8], name: &'a str },
+}
+
 /// Read `path` (`-`: standard input), apply the `--set` overrides and check the result;
 /// spec errors become a failure with exit status 2.
 pub fn load(path: &Path, set: &[String], color: bool) -> Result<Loaded, Failure> {
+    load_from(Source::Path(path), set, color)
+}
+
+/// [`load`] from any [`Source`].
+pub fn load_from(source: Source<'_>, set: &[String], color: bool) -> Result<Loaded, Failure> {
+    match source {
+        Source::Path(path) => {
+            let (bytes, shown) = read(path)?;
+            from_bytes(&bytes, shown, set, color)
+        }
+        Source::Bytes { bytes, name } => from_bytes(bytes, name.to_string(), set, color),
+    }
+}
+
+/// The bytes of `path` (`-`: standard input) and the name diagnostics give it. At most one
+/// byte beyond the parser's limit is read: the parser refuses the rest (E0107), so a file or
+/// pipe of gigabytes costs no memory. A file that cannot be read is a wrong argument (exit 2).
+fn read(path: &Path) -> Result<(Vec<u8>, String), Failure> {
     let stdin = path.as_os_str() == STDIN;
     let shown = if stdin {
         "<stdin>".to_string()
     } else {
         path.display().to_string()
     };
-    // At most one byte beyond the parser's limit is read: the parser refuses the rest
-    // (E0107), so a file or pipe of gigabytes costs no memory.
     let limit = crate::syntax::parse::MAX_SOURCE_BYTES as u64 + 1;
     let read = if stdin {
         let mut b = Vec::new();
@@ -84,7 +115,12 @@ pub fn load(path: &Path, set: &[String], color: bool) -> Result<Loaded, Failure>
         })
     };
     let bytes = read.map_err(|e| Failure::coded("io", format!("cannot read {shown}: {e}"), 2))?;
-    let source = match crate::syntax::source_from_bytes(&bytes) {
+    Ok((bytes, shown))
+}
+
+/// Decode, splice the overrides into and check a spec's bytes.
+fn from_bytes(bytes: &[u8], shown: String, set: &[String], color: bool) -> Result<Loaded, Failure> {
+    let source = match crate::syntax::source_from_bytes(bytes) {
         Ok(s) => s.to_string(),
         Err(d) => return Err(diagnostics(&d, "", &shown, color)),
     };
@@ -133,9 +169,27 @@ fn diagnostics(d: &crate::diag::Diagnostics, source: &str, path: &str, color: bo
     Failure::diagnostics(d, source, path, color)
 }
 
-/// Whether diagnostics get colour: only on a terminal, never with `NO_COLOR`.
-pub fn color() -> bool {
-    crate::diag::use_color()
+/// The model `name` (default: the first) of the spec: what `slipc map SPEC --model NAME` and
+/// Python's `Spec.model` evaluate.
+pub fn model<'a>(
+    l: &'a Loaded,
+    name: Option<&str>,
+) -> Result<&'a crate::check::spec::Model, Failure> {
+    match name {
+        Some(n) => l.spec.model(n),
+        None => l.spec.models.first(),
+    }
+    .ok_or_else(|| {
+        Failure::coded(
+            "usage.model",
+            format!(
+                "{} has no model{}",
+                l.path,
+                name.map(|n| format!(" named `{n}`")).unwrap_or_default()
+            ),
+            2,
+        )
+    })
 }
 
 /// The problem a command works on.

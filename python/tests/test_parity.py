@@ -1,0 +1,281 @@
+"""Python does everything the CLI does: every command of ``slipc --help`` and every option of
+``slipc COMMAND --help`` has its Python twin here, and the twin's parameter exists. A new CLI
+option without a Python twin (or a twin renamed away) fails this test.
+
+The table says where each option lives in Python. Options that choose an output format the
+package never needs (``--json``: every Python call returns the document; ``--emit``) or select
+what Python selects by object (``--set`` on ``load``, ``--problem`` on ``Spec.problem``) are
+mapped to where that choice is made. Only ``lsp`` has no twin: it is an editor protocol over
+stdio, not a computation."""
+
+from __future__ import annotations
+
+import inspect
+import os
+import re
+import subprocess
+
+import pytest
+
+import slipc
+from conftest import ROOT, _binary
+
+P = slipc.Problem
+LOAD = (slipc.load, "set")
+PROBLEM = (slipc.Spec.problem, "name")
+JSON = (slipc.Problem.check, None)  # every call returns the document `--json` prints
+
+TWINS = {
+    "check": {
+        None: P.check,
+        "--set": LOAD,
+        "--problem": PROBLEM,
+        "--json": JSON,
+        "--gains": (P.check, "gains"),
+        "--gains-csv": (P.check, "gains_csv"),
+    },
+    "compile": {None: P.compile, "--set": LOAD, "--problem": PROBLEM, "--emit": JSON, "--json": JSON},
+    "gait": {
+        None: slipc.Spec.gait,
+        "--set": LOAD,
+        "--gait": (slipc.Spec.gait, "name"),
+        "--json": JSON,
+        "--sweep": (slipc.Spec.gait_sweep, "name"),
+        "--csv": (slipc.Spec.gait_sweep, "csv"),
+    },
+    "map": {
+        None: slipc.map,
+        "--set": LOAD,
+        "--model": (slipc.Spec.model, "name"),
+        "--apex": (slipc.map, "apex"),
+        "--controls": (slipc.map, "controls"),
+        "--mass": (slipc.Model, "mass"),
+        "--leg": (slipc.Model, "leg"),
+        "--gravity": (slipc.Model, "gravity"),
+        "--tolerance": (slipc.map, "tolerance"),
+        "--json": JSON,
+    },
+    "solve": {
+        None: P.solve,
+        "--set": LOAD,
+        "--perturb": (P.solve, "perturb"),
+        "--problem": PROBLEM,
+        "--json": JSON,
+        "--all": (P.solve_all, None),
+        "--starts": (P.solve_all, "starts"),
+        "--gains": (P.solve, "gains"),
+        "--gains-csv": (P.solve, "gains_csv"),
+    },
+    "simulate": {
+        None: P.simulate,
+        "--set": LOAD,
+        "--perturb": (P.simulate, "perturb"),
+        "--steps": (P.simulate, "steps"),
+        "--policy": (P.simulate, "policy"),
+        "--disturb": (P.simulate, "disturb"),
+        "--problem": PROBLEM,
+        "--json": JSON,
+        "--csv": (P.simulate, "csv"),
+        "--trajectory-csv": (P.simulate, "trajectory_csv"),
+        "--trajectory": (P.simulate, "trajectory"),
+        "--figure": (P.simulate, "figure"),
+        "--title": (P.simulate, "title"),
+        "--noise": (P.robustness, "noise"),
+        "--runs": (P.robustness, "runs"),
+        "--seed": (P.robustness, "seed"),
+    },
+    "domain": {
+        None: P.domain,
+        "--set": LOAD,
+        "--slice": (P.domain, "slice"),
+        "--grid": (P.domain, "grid"),
+        "--problem": PROBLEM,
+        "--stripes": (P.domain, "stripes"),
+        "--shard": (P.domain, "shard"),
+        "--checkpoint": (P.domain, "checkpoint"),
+        "--resume": (P.domain, "resume"),
+        "--threads": (P.domain, "threads"),
+        "--figure": (P.domain, "figure"),
+        "--csv": (P.domain, "csv"),
+        "--json": JSON,
+        "--sheets": (P.domain, "sheets"),
+    },
+    "domain merge": {
+        None: slipc.domain_merge,
+        "--out": (slipc.domain_merge, "out"),
+        "--figure": (slipc.domain_merge, "figure"),
+        "--csv": (slipc.domain_merge, "csv"),
+        "--json": JSON,
+        "--sheets": (slipc.domain_merge, "sheets"),
+    },
+    "fmt": {None: slipc.fmt, "--check": (slipc.fmt, "check"), "--json": JSON},
+    "synergies": {
+        None: P.synergies,
+        "--set": LOAD,
+        "--problem": PROBLEM,
+        "--slice": (P.synergies, "slice"),
+        "--grid": (P.synergies, "grid"),
+        "--runs": (P.synergies, "runs"),
+        "--steps": (P.synergies, "steps"),
+        "--noise": (P.synergies, "noise"),
+        "--seed": (P.synergies, "seed"),
+        "--shard": (P.synergies, "shard"),
+        "--out": (P.synergies, "out"),
+        "--threads": (P.synergies, "threads"),
+        "--rank-by": (P.synergies, "rank_by"),
+        "--top": (P.synergies, "top"),
+        "--json": JSON,
+        "--csv": (P.synergies, "csv"),
+        "--figure": (P.synergies, "figure"),
+    },
+    "synergies merge": {
+        None: slipc.synergies_merge,
+        "--rank-by": (slipc.synergies_merge, "rank_by"),
+        "--top": (slipc.synergies_merge, "top"),
+        "--json": JSON,
+        "--csv": (slipc.synergies_merge, "csv"),
+        "--figure": (slipc.synergies_merge, "figure"),
+    },
+    "fit": {
+        None: P.fit,
+        "--sigma": (P.fit, "sigma"),
+        "--set": LOAD,
+        "--problem": PROBLEM,
+        "--starts": (P.fit, "starts"),
+        "--max-iterations": (P.fit, "max_iterations"),
+        "--compare": (P.fit, "compare"),
+        "--synthesize": (P.synthesize, "count"),
+        "--truth": (P.synthesize, "truth"),
+        "--observe": (P.synthesize, "observe"),
+        "--noise": (P.synthesize, "noise"),
+        "--spread": (P.synthesize, "spread"),
+        "--seed": (P.synthesize, "seed"),
+        "--out": (P.synthesize, "out"),
+        "--json": JSON,
+    },
+    "reach": {
+        None: P.reach,
+        "--set": LOAD,
+        "--perturb": (P.reach, "perturb"),
+        "--problem": PROBLEM,
+        "--samples": (P.reach, "samples"),
+        "--seed": (P.reach, "seed"),
+        "--figure": (P.reach, "figure"),
+        "--csv": (P.reach, "csv"),
+        "--json": JSON,
+    },
+}
+
+#: Commands without a Python twin, and why.
+NO_TWIN = {"lsp": "the language server: an editor protocol over stdio, not a computation"}
+
+
+def _help(*words: str) -> str:
+    exe = _binary()
+    if exe is None or not os.path.exists(exe):
+        if os.environ.get("CI"):
+            pytest.fail("no slipc binary: set SLIPC_BIN")
+        pytest.skip("no slipc binary")
+    p = subprocess.run([exe, *words, "--help"], capture_output=True, text=True, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    return p.stdout
+
+
+def _commands(text: str) -> list:
+    block = text.split("Commands:", 1)[1].split("Options:", 1)[0]
+    return [m.group(1) for m in re.finditer(r"^  ([a-z]+)\s", block, re.M) if m.group(1) != "help"]
+
+
+def _options(text: str) -> list:
+    block = text.split("Options:", 1)[1]
+    found = re.findall(r"^\s+(?:-[a-zA-Z], )?(--[a-z][a-z-]*)", block, re.M)
+    return [o for o in found if o not in ("--help", "--version")]
+
+
+def _params(fn) -> set:
+    try:
+        return set(inspect.signature(fn).parameters)
+    except (TypeError, ValueError):
+        # A compiled function: its text signature.
+        sig = getattr(fn, "__text_signature__", "") or ""
+        return set(re.findall(r"(\w+)\s*(?:=|,|\))", sig))
+
+
+def _every_command():
+    top = _commands(_help())
+    out = []
+    for c in top:
+        out.append(c)
+        t = _help(c)
+        if "Commands:" in t:
+            out += [f"{c} {s}" for s in _commands(t)]
+    return out
+
+
+def test_every_cli_command_and_option_has_a_python_twin():
+    missing = []
+    for cmd in _every_command():
+        if cmd in NO_TWIN:
+            continue
+        twins = TWINS.get(cmd)
+        if twins is None:
+            missing.append(f"`slipc {cmd}` has no Python twin")
+            continue
+        assert callable(twins[None]), cmd
+        for opt in _options(_help(*cmd.split())):
+            twin = twins.get(opt)
+            if twin is None:
+                missing.append(f"`slipc {cmd} {opt}` has no Python twin")
+                continue
+            fn, param = twin
+            if param is not None and param not in _params(fn):
+                missing.append(f"`slipc {cmd} {opt}`: {fn.__qualname__} takes no `{param}`")
+    assert not missing, "\n".join(missing)
+
+
+def test_the_namespace_holds_only_the_package():
+    for leaked in ("np", "os", "json", "sys", "Any", "Dict", "Optional", "dataclass", "operator"):
+        assert not hasattr(slipc, leaked), leaked
+    assert set(dir(slipc)) >= set(slipc.__all__)
+
+
+def test_documents_show_their_numbers(e1):
+    r = e1.check()
+    text = repr(r)
+    assert "condition 3" in text and "singular values" in text and "\n" in text
+    html = r._repr_html_()
+    assert "<table>" in html and "least horizon" in html
+    sol = e1.solve({"y": "5cm"})
+    assert "controls u_0" in repr(sol) and "residual" in sol._repr_html_()
+    g = slipc.load(ROOT / "specs" / "e1.slip").gait(slipc.load(ROOT / "specs" / "e1.slip").gaits[0])
+    assert "contact_time" in dir(g) and g.contact_time == g.to_dict()["contact_time"]
+    assert "controls" in dir(g) and "name" in dir(g)
+
+
+def test_units_and_overrides_are_the_clis(cli, e1):
+    status, doc = cli("solve", "specs/e1.slip", "--perturb", "y=5cm")
+    assert e1.solve({"y": "5cm"}).to_dict() == doc
+    assert e1.solve({"y": 0.05}).to_dict() == doc
+    status, doc = cli("check", "specs/e1.slip", "--set", "running.contact_speed=7.5m/s")
+    spec = slipc.load(ROOT / "specs" / "e1.slip", set={"running.contact_speed": "7.5m/s"})
+    assert spec.problem().check().to_dict() == doc
+    with pytest.raises(slipc.UsageError, match="not a finite number"):
+        e1.solve({"y": float("nan")})
+    with pytest.raises(slipc.UsageError, match="not an apex component"):
+        e1.solve({"q": 1.0})
+
+
+def test_gains_are_the_clis(cli, e1):
+    status, doc = cli("solve", "specs/e1.slip", "--perturb", "y=0.02", "--gains")
+    assert e1.solve({"y": 0.02}, gains=True).to_dict() == doc
+    status, doc = cli("check", "specs/e1.slip", "--gains")
+    assert e1.check(gains=True).to_dict() == doc
+
+
+def test_robustness_reach_and_compile_are_the_clis(cli, e1):
+    status, doc = cli("simulate", "specs/e1.slip", "--noise", "0.005", "--runs", "4", "--steps", "3", "--seed", "2")
+    assert e1.robustness(0.005, runs=4, steps=3, seed=2).to_dict() == doc
+    status, doc = cli("compile", "specs/e1.slip")
+    c = e1.compile()
+    assert c.to_dict() == doc and c.jacobian.shape == (len(doc["equations"]), len(doc["unknowns"]))
+    assert e1.target_map().unknowns == [u["name"] for u in doc["unknowns"]]

@@ -1,0 +1,110 @@
+//! `slipc check` (and Python's `Problem.check`): the implicit function theorem's conditions
+//! (§2.3), the margins, the least horizon (§2.4) and, when asked, the gains at the reference;
+//! one problem, or every problem of a spec when none is named (never silently the first).
+//!
+//! Owns the choice of problems, the document of several (`{holds, problems: [...]}`, each as
+//! `check --problem` prints it) and the files asked for. It must not render text.
+
+use serde_json::Value;
+
+use super::files::FileOut;
+use super::gains::{self, GainsWanted};
+use super::spec::{self, Loaded};
+use crate::deadbeat::gains::{Gains, GainsError};
+use crate::deadbeat::{CheckReport, check};
+use crate::lower::TargetMap;
+use crate::report::Failure;
+
+/// One problem checked.
+#[derive(Debug)]
+pub struct Checked {
+    pub report: CheckReport,
+    /// The gains at the reference, when asked for.
+    pub gains: Option<Result<Gains, GainsError>>,
+    /// `check --problem NAME --json`'s document.
+    pub document: Value,
+}
+
+/// What `check` found.
+#[derive(Debug)]
+pub struct CheckOutput {
+    pub problems: Vec<Checked>,
+    /// Whether every problem's conditions hold (exit 0, else 1).
+    pub holds: bool,
+    /// The `--json` document.
+    pub document: Value,
+    /// The gains CSV, when asked for.
+    pub files: Vec<FileOut>,
+}
+
+/// Check one lowered problem of `l`.
+pub fn check_map(l: &Loaded, map: &TargetMap, wanted: GainsWanted<'_>) -> Checked {
+    let report = check(map);
+    let gains = wanted
+        .any()
+        .then(|| crate::deadbeat::gains::at_reference(map));
+    let mut document = l.document(&report);
+    if let Some(g) = &gains {
+        gains::insert(&mut document, g);
+    }
+    Checked {
+        report,
+        gains,
+        document,
+    }
+}
+
+/// `check`: the problem named, else every problem of the spec.
+pub fn run(
+    l: &Loaded,
+    problem: Option<&str>,
+    wanted: GainsWanted<'_>,
+) -> Result<CheckOutput, Failure> {
+    let problems: Vec<&crate::check::spec::Problem> = match problem {
+        Some(n) => vec![spec::problem(l, Some(n))?],
+        None if l.spec.problems.len() > 1 => l.spec.problems.iter().collect(),
+        None => vec![spec::problem(l, None)?],
+    };
+    if problems.len() > 1 && wanted.csv.is_some() {
+        return Err(Failure::argument(format!(
+            "--gains-csv writes the gains of one problem, and {} has {}: pick one with --problem",
+            l.path,
+            problems.len()
+        )));
+    }
+    let mut out = Vec::new();
+    let mut files = Vec::new();
+    for p in problems {
+        let map = spec::lower(l, p)?;
+        let c = check_map(l, &map, wanted);
+        if let (Some(path), Some(g)) = (wanted.csv, &c.gains) {
+            files.push(gains::csv(path, g)?);
+        }
+        out.push(c);
+    }
+    let holds = out.iter().all(|c| c.report.holds);
+    let document = match out.as_slice() {
+        [one] => one.document.clone(),
+        all => {
+            // One document per problem, each as `check --problem` would print it.
+            let docs: Vec<Value> = all
+                .iter()
+                .map(|c| {
+                    let mut d = c.document.clone();
+                    if let Some(o) = d.as_object_mut() {
+                        o.remove("schema");
+                        o.remove("overrides");
+                    }
+                    d
+                })
+                .collect();
+            l.document(&serde_json::json!({ "holds": holds, "problems": docs }))
+        }
+    };
+    Ok(CheckOutput {
+        problems: out,
+        holds,
+        document,
+        files,
+    })
+}

@@ -1,0 +1,119 @@
+//! `slipc compile` (and Python's `Problem.compile`): the lowered target map of a problem as a
+//! document: unknowns, equations as written, reference point, `f*`, residual and Jacobian at
+//! the reference with its singular values, and the scaling.
+//!
+//! Owns the document's shape; the map is `lower`'s. It must not render text.
+
+use serde::Serialize;
+
+use crate::lower::{Equation, TargetMap, Unknown};
+use crate::model::{Apex, Controls};
+use crate::report::Failure;
+use crate::solve::{ParametrisedMap, singular_values};
+
+#[derive(Serialize)]
+pub struct EquationOut<'a> {
+    #[serde(flatten)]
+    pub equation: &'a Equation,
+    /// The lowered expression (`h_i` of the final apex, or the synergy residual `lhs - rhs`).
+    pub expr: String,
+}
+
+#[derive(Serialize)]
+pub struct Reference {
+    pub apexes: Vec<Apex<f64>>,
+    pub controls: Vec<Controls<f64>>,
+    pub chart_controls: Vec<Vec<f64>>,
+    pub unknowns: Vec<f64>,
+}
+
+#[derive(Serialize)]
+pub struct Scaling {
+    pub unknowns: String,
+    pub rows: String,
+}
+
+#[derive(Serialize)]
+pub struct CompileReport<'a> {
+    pub problem: &'a str,
+    pub gait: &'a str,
+    pub maneuver: Option<&'a str>,
+    pub horizon: usize,
+    pub chart: crate::model::Chart,
+    pub start: usize,
+    pub unknowns: &'a [Unknown],
+    pub equations: Vec<EquationOut<'a>>,
+    pub reference: Reference,
+    pub target: Vec<f64>,
+    pub residual: Vec<f64>,
+    pub jacobian: Vec<Vec<f64>>,
+    pub singular_values: Vec<f64>,
+    pub scaling: Scaling,
+}
+
+pub fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
+    let p0 = map.reference_parameters();
+    let lin = map.linearise(&p0, &map.reference_unknowns).map_err(|e| {
+        Failure::coded(
+            format!("domain.{}", e.leave.code()),
+            format!("the reference point leaves the domain: {e}"),
+            1,
+        )
+    })?;
+    let l = map.slip.params.leg();
+    let equations = map
+        .equations
+        .iter()
+        .enumerate()
+        .map(|(i, e)| EquationOut {
+            equation: e,
+            expr: if i < map.problem.criteria.len() {
+                map.problem.criteria[i].expr.to_string()
+            } else {
+                map.problem.synergies[i - map.problem.criteria.len()]
+                    .residual
+                    .to_string()
+            },
+        })
+        .collect();
+    let k = map
+        .unknowns
+        .iter()
+        .find(|u| u.unit == "k*")
+        .map(|u| u.scale)
+        .unwrap_or(map.reference_controls[0][2]);
+    Ok(CompileReport {
+        problem: &map.problem.name,
+        gait: &map.problem.gait,
+        maneuver: map.problem.maneuver.as_deref(),
+        horizon: map.horizon,
+        chart: map.chart,
+        start: map.start,
+        unknowns: &map.unknowns,
+        equations,
+        reference: Reference {
+            apexes: map.reference_apexes.clone(),
+            controls: map
+                .reference_controls
+                .iter()
+                .map(|c| Controls::from_array(map.chart.to_angles(c, l)))
+                .collect(),
+            chart_controls: map.reference_controls.clone(),
+            unknowns: map.reference_unknowns.iter().copied().collect(),
+        },
+        target: map.equations.iter().map(|e| e.target).collect(),
+        residual: lin.f.iter().copied().collect(),
+        jacobian: (0..lin.f_u.nrows())
+            .map(|r| lin.f_u.row(r).iter().copied().collect())
+            .collect(),
+        singular_values: singular_values(&lin.f_u)
+            .map_err(|e| Failure::coded("internal", format!("df/dU at the reference: {e}"), 1))?,
+        scaling: Scaling {
+            unknowns: format!(
+                "angles in rad, foot offsets in units of the leg (l = {l} m), stiffnesses in units of k* = {k:.6e} N/m"
+            ),
+            rows: "each equation divided by the largest entry of its row of df/dU at the reference"
+                .into(),
+        },
+    })
+}

@@ -1,0 +1,229 @@
+//! `slipc fit` (and Python's `Problem.fit`, `Problem.synthesize`): a problem's parameters
+//! fitted to observed maneuvers (docs/fitting.md), the comparison of candidate specs on the
+//! same data, and synthetic observations from a spec's law.
+//!
+//! Owns the request's ranges (1 to 7 starts, 1 to 1000 iterations, at most 100000 synthetic
+//! maneuvers), the reading of observation files (a located `data` failure for a bad file),
+//! the synthetic request's names, and the failures of the command. The fit is `fit`'s.
+
+use std::path::Path;
+
+use super::spec::Loaded;
+use crate::fit::report::{Comparison, FitError, compare};
+use crate::fit::synth::{SynthSpec, all_controls, synthesize};
+use crate::fit::{FitOptions, FitReport, Observations, Quantity, check_domain, data, fit};
+use crate::lower::TargetMap;
+use crate::report::Failure;
+
+/// The spread of synthetic initial apexes around the reference when none is given
+/// (standard deviations, m and m/s).
+pub const DEFAULT_SPREAD: &str = "xd=0.05,y=0.03,yd=0.05,z=0.01";
+
+/// Synthetic maneuvers at most.
+pub const MAX_SYNTHESIZE: usize = 100_000;
+
+/// The minimiser's settings: starts (1 to 7) and iterations per start (1 to 1000).
+pub fn options(starts: usize, max_iterations: usize) -> Result<FitOptions, Failure> {
+    if !(1..=7).contains(&starts) {
+        return Err(Failure::argument(format!(
+            "starts {starts}: need 1 to 7 (the declared start, then deterministic others inside the bounds)"
+        )));
+    }
+    if !(1..=1000).contains(&max_iterations) {
+        return Err(Failure::argument(format!(
+            "max_iterations {max_iterations}: need 1 to 1000"
+        )));
+    }
+    Ok(FitOptions {
+        starts,
+        lm: crate::fit::lm::LmConfig {
+            max_iterations,
+            ..Default::default()
+        },
+    })
+}
+
+/// The text of an observations or sigma file (`-`: standard input), with the name messages
+/// give it; a file that is not UTF-8 is a `data` failure (exit 2).
+pub fn read_text(path: &Path) -> Result<(String, String), Failure> {
+    let shown = path.display().to_string();
+    let bytes = if path.as_os_str() == super::spec::STDIN {
+        let mut b = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin(), &mut b)
+            .map(|_| b)
+            .map_err(|e| super::files::cannot_read(path, &e))?
+    } else {
+        super::files::read(path)?
+    };
+    let text = String::from_utf8(bytes)
+        .map_err(|e| Failure::coded("data", format!("{shown}: not UTF-8 text ({e})"), 2))?;
+    Ok((shown, text))
+}
+
+/// The observations of `text` (named `name`) for `map`, every one inside the model's domain;
+/// `sigma` the optional `(name, text)` of standard deviations.
+pub fn observations(
+    map: &TargetMap,
+    name: &str,
+    text: &str,
+    sigma: Option<(&str, &str)>,
+) -> Result<Observations, Failure> {
+    let o = data::parse(name, text, map.horizon, sigma).map_err(|e| Failure::data(&e))?;
+    check_domain(map, &o, name).map_err(|e| Failure::data(&e))?;
+    Ok(o)
+}
+
+fn fit_failure(e: &FitError, l: &Loaded) -> Failure {
+    Failure::fit(e, &l.source, &l.path, l.color)
+}
+
+/// Fit `map` (a problem of `l`) to `obs`.
+pub fn run(
+    l: &Loaded,
+    map: &TargetMap,
+    obs: &Observations,
+    options: &FitOptions,
+) -> Result<FitReport, Failure> {
+    fit(map, obs, options).map_err(|e| fit_failure(&e, l))
+}
+
+/// The fits of several specs to the same data, ranked by AIC and BIC.
+pub fn comparison(fits: Vec<(String, FitReport)>) -> Comparison {
+    compare(fits)
+}
+
+/// What a synthetic data set is asked: parameters by name (default: their starts), the
+/// observed quantities (default: every control), noise per kind of quantity, the spread of
+/// the initial apexes (standard deviations by component) and the seed.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SynthRequest {
+    pub count: usize,
+    pub truth: Vec<(String, f64)>,
+    pub observe: Vec<String>,
+    pub noise: Vec<(String, f64)>,
+    pub spread: Vec<(String, f64)>,
+    pub seed: u64,
+}
+
+/// The CSV of `request.count` synthetic maneuvers from `map`'s law.
+pub fn synthesize_csv(
+    l: &Loaded,
+    map: &TargetMap,
+    request: &SynthRequest,
+) -> Result<String, Failure> {
+    if !(1..=MAX_SYNTHESIZE).contains(&request.count) {
+        return Err(Failure::argument(format!(
+            "--synthesize {}: need 1 to {MAX_SYNTHESIZE} maneuvers",
+            request.count
+        )));
+    }
+    let finite = |flag: &str, k: &str, v: f64| {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(Failure::argument(format!(
+                "{flag}: `{k}` = {v} is not a finite number"
+            )))
+        }
+    };
+    let names: Vec<&str> = map.problem.params.iter().map(|p| p.name.as_str()).collect();
+    let mut params: Vec<f64> = map.problem.params.iter().map(|p| p.start).collect();
+    for (k, v) in &request.truth {
+        let i = names.iter().position(|x| x == k).ok_or_else(|| {
+            Failure::argument(format!(
+                "--truth: `{k}` is not a parameter of the problem (it has: {})",
+                names.join(", ")
+            ))
+        })?;
+        params[i] = finite("--truth", k, *v)?;
+    }
+    let quantities: Vec<Quantity> = if request.observe.is_empty() {
+        all_controls(map.horizon)
+    } else {
+        request
+            .observe
+            .iter()
+            .map(|q| {
+                let q = q.trim();
+                Quantity::parse(q)
+                    .filter(|x| match x {
+                        Quantity::Control { step, .. } => *step < map.horizon,
+                        Quantity::Apex { step, .. } => *step <= map.horizon,
+                    })
+                    .ok_or_else(|| {
+                        Failure::argument(format!(
+                            "--observe: `{q}` is not an observable of this {}-step problem",
+                            map.horizon
+                        ))
+                    })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let mut noise = vec![0.0; quantities.len()];
+    for (k, v) in &request.noise {
+        let v = finite("--noise", k, *v)?;
+        if v < 0.0 {
+            return Err(Failure::argument(format!("--noise: `{k}` must be >= 0")));
+        }
+        let mut hit = false;
+        for (q, sd) in quantities.iter().zip(noise.iter_mut()) {
+            let stem = match q {
+                Quantity::Control { var, .. } => data::CONTROL_NAMES[*var],
+                Quantity::Apex { var, .. } => data::APEX_NAMES[*var],
+            };
+            if stem == k {
+                *sd = v;
+                hit = true;
+            }
+        }
+        if !hit {
+            return Err(Failure::argument(format!(
+                "--noise: no observed quantity of kind `{k}`"
+            )));
+        }
+    }
+    let mut spread = [0.0; 5];
+    for (k, v) in &request.spread {
+        let i = data::APEX_NAMES
+            .iter()
+            .position(|x| x == k)
+            .ok_or_else(|| {
+                Failure::argument(format!(
+                    "--spread: `{k}` is not an apex component (x, xd, y, yd, z)"
+                ))
+            })?;
+        spread[i] = finite("--spread", k, *v)?.abs();
+    }
+    let s = SynthSpec {
+        count: request.count,
+        params,
+        spread,
+        quantities,
+        noise,
+        seed: request.seed,
+    };
+    let obs = synthesize(map, &s).map_err(|e| fit_failure(&e, l))?;
+    Ok(data::write(&obs))
+}
+
+/// `name=value,…` pairs of finite numbers, as the CLI takes them.
+pub fn pairs(flag: &str, text: &str) -> Result<Vec<(String, f64)>, Failure> {
+    text.split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            let (n, v) = p
+                .split_once('=')
+                .ok_or_else(|| Failure::argument(format!("{flag}: `{p}` is not `name=value`")))?;
+            let v: f64 = v
+                .trim()
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .ok_or_else(|| {
+                    Failure::argument(format!("{flag}: `{}` is not a finite number", v.trim()))
+                })?;
+            Ok((n.trim().to_string(), v))
+        })
+        .collect()
+}

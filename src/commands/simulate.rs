@@ -1,0 +1,286 @@
+//! `slipc simulate` (and Python's `Problem.simulate`, `Problem.robustness`): the request's
+//! limits and combinations, then one closed-loop run with the files it asks for (step CSV,
+//! dense trajectory CSV, figures) or a robustness study. The run, the study and their reports
+//! are `sim::command`'s.
+//!
+//! Owns what a request may ask (steps, runs and study size within [`super::limits`], a
+//! disturbance within the run, `both` policies only for a study, per-run outputs not with a
+//! study) and the failures of the command: a simulator that cannot be prepared is the spec's
+//! (exit 2), a run that stops early is still a report (the caller's exit 1). It must not
+//! render text or write files.
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use super::files::FileOut;
+use super::limits::{self, MAX_RUNS, MAX_STUDY_STEPS};
+use super::spec::{self, Loaded};
+use crate::deadbeat::law::Perturbation;
+use crate::lower::TargetMap;
+use crate::plot::Format;
+use crate::report::Failure;
+use crate::sim::command::{self, SimulateError, Simulated};
+use crate::sim::report::StudyReport;
+use crate::sim::robust::{Noise, StudyConfig};
+use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator};
+
+/// The policy asked for: one of the two, or both (a study compares them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolicyChoice {
+    FirstStep,
+    Schedule,
+    Both,
+}
+
+impl PolicyChoice {
+    /// `first-step`, `schedule` or `both`, as the CLI and Python spell them.
+    pub fn parse(flag: &str, text: &str) -> Result<PolicyChoice, Failure> {
+        match text {
+            "first-step" => Ok(PolicyChoice::FirstStep),
+            "schedule" => Ok(PolicyChoice::Schedule),
+            "both" => Ok(PolicyChoice::Both),
+            other => Err(Failure::argument(format!(
+                "{flag} `{other}`: expected \"first-step\", \"schedule\" or \"both\""
+            ))),
+        }
+    }
+
+    /// The one policy named; `both` leaves the choice to `sim::command`.
+    fn named(self) -> Option<Policy> {
+        match self {
+            PolicyChoice::FirstStep => Some(Policy::FirstStep),
+            PolicyChoice::Schedule => Some(Policy::Schedule),
+            PolicyChoice::Both => None,
+        }
+    }
+}
+
+/// The runs a request asks for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRequest {
+    pub steps: usize,
+    pub policy: Option<PolicyChoice>,
+    pub initial: Perturbation,
+    pub disturbances: Vec<Disturbance>,
+}
+
+/// A robustness study's draws.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StudyRequest {
+    pub noise: Noise,
+    pub runs: usize,
+    pub seed: u64,
+}
+
+/// The files and extras of one run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOutputs<'a> {
+    /// One row per step.
+    pub csv: Option<&'a Path>,
+    /// The dense trajectory, one row per sample.
+    pub trajectory_csv: Option<&'a Path>,
+    /// The dense samples in the document (`trajectory`).
+    pub trajectory: bool,
+    /// Figures, each with its format (`files::figure_format`).
+    pub figures: Vec<(&'a Path, Format)>,
+    /// The figures' title (default: problem, policy and perturbation).
+    pub title: Option<String>,
+}
+
+impl RunOutputs<'_> {
+    fn any(&self) -> bool {
+        self.csv.is_some()
+            || self.trajectory_csv.is_some()
+            || self.trajectory
+            || !self.figures.is_empty()
+    }
+}
+
+/// Refuse what the request cannot ask: steps, disturbances and the study beyond their limits,
+/// `both` without a study, per-run outputs with one. `flags` names the arguments as the front
+/// end calls them (`--steps` or `steps`, …).
+pub fn validate(
+    run: &RunRequest,
+    study: Option<&StudyRequest>,
+    outputs: &RunOutputs<'_>,
+    flags: &Flags,
+) -> Result<(), Failure> {
+    limits::steps(flags.steps, run.steps)?;
+    if let Some(d) = run.disturbances.iter().find(|d| d.step > run.steps) {
+        return Err(Failure::argument(format!(
+            "{} {}: a run of {} steps reaches apexes 1 to {}",
+            flags.disturb, d.step, run.steps, run.steps
+        )));
+    }
+    match study {
+        Some(s) => {
+            if s.runs == 0 || s.runs > MAX_RUNS {
+                return Err(Failure::argument(format!(
+                    "{} must be from 1 to {MAX_RUNS}, found {}",
+                    flags.runs, s.runs
+                )));
+            }
+            let policies = study_policies(run.policy).len();
+            if s.runs.saturating_mul(run.steps).saturating_mul(policies) > MAX_STUDY_STEPS {
+                return Err(Failure::argument(format!(
+                    "{} {} x {} {} x {policies} polic{} is beyond the limit of {MAX_STUDY_STEPS} simulated steps per study",
+                    flags.runs,
+                    s.runs,
+                    flags.steps,
+                    run.steps,
+                    if policies == 1 { "y" } else { "ies" }
+                )));
+            }
+            if outputs.any() {
+                return Err(Failure::argument(format!(
+                    "{} describe one run: drop them or drop {}",
+                    flags.outputs, flags.noise
+                )));
+            }
+        }
+        None if run.policy == Some(PolicyChoice::Both) => {
+            return Err(Failure::argument(format!(
+                "{} both is for robustness studies (with {})",
+                flags.policy, flags.noise
+            )));
+        }
+        None => {}
+    }
+    Ok(())
+}
+
+/// The names a front end gives the arguments, for the failures' words.
+#[derive(Debug, Clone, Copy)]
+pub struct Flags {
+    pub steps: &'static str,
+    pub disturb: &'static str,
+    pub runs: &'static str,
+    pub noise: &'static str,
+    pub policy: &'static str,
+    pub outputs: &'static str,
+}
+
+impl Flags {
+    pub const CLI: Flags = Flags {
+        steps: "--steps",
+        disturb: "--disturb",
+        runs: "--runs",
+        noise: "--noise",
+        policy: "--policy",
+        outputs: "--csv, --trajectory-csv, --trajectory and --figure",
+    };
+    pub const PYTHON: Flags = Flags {
+        steps: "steps",
+        disturb: "disturb at step",
+        runs: "runs",
+        noise: "noise",
+        policy: "policy",
+        outputs: "csv, trajectory_csv, trajectory and figure",
+    };
+}
+
+/// The policies a study compares: the one named, else both.
+pub fn study_policies(choice: Option<PolicyChoice>) -> Vec<Policy> {
+    command::study_policies(choice.and_then(PolicyChoice::named))
+}
+
+/// The simulator of `map` for `steps` steps; a problem it cannot run is the spec's failure.
+pub fn simulator(l: &Loaded, map: &TargetMap, steps: usize) -> Result<Simulator, Failure> {
+    Simulator::new(map, steps).map_err(|e| sim_failure(&e, l))
+}
+
+/// A failure of the simulator, as every command tells it.
+pub fn sim_failure(e: &SimError, l: &Loaded) -> Failure {
+    match e {
+        SimError::Lower(e) => spec::lower_failure(e, l),
+        other => Failure::argument(other.to_string()),
+    }
+}
+
+/// One run with its document and files.
+pub struct RunOutput<'m> {
+    pub simulated: Simulated<'m>,
+    /// The `--json` document.
+    pub document: Value,
+    pub files: Vec<FileOut>,
+    /// Whether every step was taken (exit 0, else 1).
+    pub completed: bool,
+}
+
+/// One closed-loop run of a validated request on `map` (a problem of `l`).
+pub fn run<'m>(
+    l: &Loaded,
+    map: &'m TargetMap,
+    request: &RunRequest,
+    outputs: &RunOutputs<'_>,
+) -> Result<RunOutput<'m>, Failure> {
+    let sim = simulator(l, map, request.steps)?;
+    let config = RunConfig {
+        steps: request.steps,
+        policy: command::run_policy(request.policy.and_then(PolicyChoice::named)),
+        initial: request.initial,
+        disturbances: request.disturbances.clone(),
+    };
+    let dense = outputs.trajectory || outputs.trajectory_csv.is_some();
+    let s = command::simulate(map, sim, config, dense).map_err(|e| match e {
+        SimulateError::Sim(e) => sim_failure(&e, l),
+        e @ SimulateError::Trajectory(_) => Failure::coded("figure", e.to_string(), 1),
+    })?;
+    let mut files = Vec::new();
+    if let Some(path) = outputs.csv {
+        let bytes = s
+            .steps_csv()
+            .map_err(|e| super::files::cannot_write(path, &e))?;
+        let n = s.run.steps.len();
+        let what = format!("{n} step{}", if n == 1 { "" } else { "s" });
+        files.push(FileOut::new("--csv", path, bytes, what));
+    }
+    if let Some(path) = outputs.trajectory_csv {
+        let bytes = s
+            .trajectory_csv()
+            .map_err(|e| super::files::cannot_write(path, &e))?;
+        let what = format!("{} samples", s.samples.len());
+        files.push(FileOut::new("--trajectory-csv", path, bytes, what));
+    }
+    if !outputs.figures.is_empty() {
+        let title = outputs.title.clone().unwrap_or_else(|| s.title());
+        let figure = s
+            .figure(&title)
+            .map_err(|e| Failure::coded("figure", e.to_string(), 1))?;
+        for (path, format) in &outputs.figures {
+            let bytes = crate::plot::render(&figure, *format).map_err(|e| {
+                Failure::coded("figure", format!("drawing the figure failed: {e}"), 1)
+            })?;
+            files.push(FileOut::new("--figure", path, bytes, ""));
+        }
+    }
+    let stop = s
+        .run
+        .stopped
+        .as_ref()
+        .map(|st| Failure::stop(&st.reason).object());
+    let document = l.document(&s.report(stop, outputs.trajectory));
+    let completed = s.run.completed;
+    Ok(RunOutput {
+        simulated: s,
+        document,
+        files,
+        completed,
+    })
+}
+
+/// A robustness study of a validated request; `policy` is told each policy as its runs
+/// start, `progress` once per finished run.
+pub fn study<'a>(
+    l: &Loaded,
+    map: &'a TargetMap,
+    config: &'a StudyConfig,
+    choice: Option<PolicyChoice>,
+    policy: &mut dyn FnMut(Policy),
+    progress: &(dyn Fn() + Sync),
+) -> Result<StudyReport<'a>, Failure> {
+    let sim = simulator(l, map, config.steps)?;
+    command::study(map, &sim, config, &study_policies(choice), policy, progress)
+        .map_err(|e| sim_failure(&e, l))
+}

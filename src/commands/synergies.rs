@@ -1,0 +1,201 @@
+//! `slipc synergies` (and Python's `Problem.synergies`): the synergy search of a problem's
+//! `family { … }`: the request's domain slice, robustness study, shard and ranking checked;
+//! the search's configuration and fingerprint; what a finished (or merged) search emits.
+//!
+//! Owns these choices and the failures of the command (a problem without a family, a shard
+//! or measure that does not exist: usage, exit 2; no candidate whose law exists: exit 1). The
+//! search itself is `search`'s; threads and progress are the front ends'.
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use super::files::{FileOut, cannot_write};
+use super::limits::{self, MAX_RUNS, MAX_STUDY_STEPS};
+use super::spec::{self, Loaded};
+use crate::domain::{Axis, Grid};
+use crate::lower::TargetMap;
+use crate::plot::Format;
+use crate::report::Failure;
+use crate::search::{self, DomainSettings, RankBy, Report, RobustSettings, SearchConfig};
+use crate::sim::robust::Noise;
+
+/// Panels of the figure at most.
+pub const FIGURE_PANELS: usize = 9;
+
+/// The measure named `text`.
+pub fn rank_by(flag: &str, text: &str) -> Result<RankBy, Failure> {
+    RankBy::parse(text).ok_or_else(|| {
+        let names: Vec<&str> = RankBy::ALL.iter().map(|(_, n)| *n).collect();
+        Failure::argument(format!(
+            "{flag} {text}: not a measure (one of {})",
+            names.join(", ")
+        ))
+    })
+}
+
+/// Each law's domain map on a slice.
+pub fn domain(axes: [Axis; 2], nx: usize, ny: usize) -> Result<DomainSettings, Failure> {
+    limits::grid("--grid", nx, ny)?;
+    let grid =
+        Grid::new(axes, nx, ny, 1).map_err(|e| Failure::argument(format!("--slice: {e}")))?;
+    Ok(DomainSettings { grid })
+}
+
+/// The robustness study of each law: `runs` first-step runs of `steps` steps under `noise`.
+pub fn robust(
+    runs: usize,
+    steps: usize,
+    seed: u64,
+    noise: Noise,
+) -> Result<RobustSettings, Failure> {
+    limits::steps("--steps", steps)?;
+    if runs == 0 || runs > MAX_RUNS {
+        return Err(Failure::argument(format!(
+            "--runs must be from 1 to {MAX_RUNS}, found {runs}"
+        )));
+    }
+    if runs.saturating_mul(steps) > MAX_STUDY_STEPS {
+        return Err(Failure::argument(format!(
+            "--runs {runs} x --steps {steps} is beyond the limit of {MAX_STUDY_STEPS} simulated steps per law"
+        )));
+    }
+    Ok(RobustSettings {
+        runs,
+        steps,
+        seed,
+        noise,
+    })
+}
+
+/// A search ready to run: the problem lowered as written, its candidates and fingerprint.
+pub struct Plan {
+    pub base: TargetMap,
+    /// The candidates this run evaluates (all, or a shard's).
+    pub candidates: Vec<usize>,
+    pub config: SearchConfig,
+    pub fingerprint: String,
+    pub shard: Option<(usize, usize)>,
+}
+
+/// The search of problem `problem` of `l` under `config`, or of shard `i/n` of its
+/// candidates.
+pub fn plan(
+    l: &Loaded,
+    problem: Option<&str>,
+    config: SearchConfig,
+    shard: Option<(usize, usize)>,
+) -> Result<Plan, Failure> {
+    let p = spec::problem(l, problem)?;
+    let Some(family) = &p.family else {
+        return Err(Failure::argument(format!(
+            "problem `{}` declares no `family {{ … }}` of candidate synergies (docs/language.md, \"Synergy families\")",
+            p.name
+        )));
+    };
+    let count = family.count;
+    let base = spec::lower(l, p)?;
+    let candidates = search::shard_candidates(count, shard)
+        .map_err(|e| Failure::argument(format!("--shard: {e}")))?;
+    let fingerprint = search::fingerprint(&l.source, &p.name, &config);
+    Ok(Plan {
+        base,
+        candidates,
+        config,
+        fingerprint,
+        shard,
+    })
+}
+
+/// The candidates evaluated: a search failure is the request's (exit 2).
+pub fn report(
+    plan: &Plan,
+    found: Result<Vec<search::Candidate>, search::SearchError>,
+    by: RankBy,
+) -> Result<Report, Failure> {
+    let cands = found.map_err(|e| Failure::argument(e.to_string()))?;
+    Ok(search::report(
+        &plan.base,
+        plan.fingerprint.clone(),
+        plan.shard.map(|(i, n)| [i, n]),
+        cands,
+        by,
+    ))
+}
+
+/// How a result is shown.
+#[derive(Debug, Clone, Default)]
+pub struct View<'a> {
+    /// Only the best N candidates (table, CSV, JSON; the figure at most [`FIGURE_PANELS`]).
+    pub top: Option<usize>,
+    pub csv: Option<&'a Path>,
+    pub figures: Vec<(&'a Path, Format)>,
+}
+
+/// What a finished search emits.
+pub struct Emitted {
+    /// The `--json` document (overrides right after `schema`).
+    pub document: Value,
+    pub files: Vec<FileOut>,
+    /// 0 when some candidate's law exists, else 1 (as `check`).
+    pub status: i32,
+}
+
+/// The document and files of a finished (or merged) search.
+pub fn emit(
+    r: &Report,
+    view: &View<'_>,
+    overrides: &[crate::syntax::overrides::Override],
+) -> Result<Emitted, Failure> {
+    let mut files = Vec::new();
+    if let Some(p) = view.csv {
+        let bytes = search::output::csv_bytes(r, view.top).map_err(|e| cannot_write(p, &e))?;
+        files.push(FileOut::new("--csv", p, bytes, ""));
+    }
+    let panels = view.top.unwrap_or(FIGURE_PANELS).min(FIGURE_PANELS);
+    for (p, format) in &view.figures {
+        let bytes = crate::plot::render(&search::output::Multiples::new(r, panels), *format)
+            .map_err(|e| Failure::coded("figure", format!("drawing the figure failed: {e}"), 1))?;
+        files.push(FileOut::new("--figure", p, bytes, ""));
+    }
+    let mut document = search::output::document(r, view.top);
+    if !overrides.is_empty()
+        && let Some(obj) = document.as_object_mut()
+    {
+        let mut out = serde_json::Map::new();
+        for (k, x) in std::mem::take(obj) {
+            out.insert(k.clone(), x);
+            if k == "schema" {
+                out.insert("overrides".into(), serde_json::json!(overrides));
+            }
+        }
+        *obj = out;
+    }
+    Ok(Emitted {
+        document,
+        files,
+        status: if r.conditions_hold > 0 { 0 } else { 1 },
+    })
+}
+
+/// A shard's result file.
+pub fn shard_file(r: &Report, path: &Path) -> FileOut {
+    FileOut::new(
+        "--out",
+        path,
+        search::output::shard_bytes(r),
+        format!("{} candidates", r.candidates.len()),
+    )
+}
+
+/// The merged result of shards' files (each read, checked and parsed).
+pub fn merge(shards: &[&Path], by: RankBy) -> Result<Report, Failure> {
+    let mut parts = Vec::new();
+    for f in shards {
+        let bytes = super::files::read(f)?;
+        let r: Report = search::output::shard_from_bytes(&bytes)
+            .map_err(|e| Failure::argument(format!("{}: {e}", f.display())))?;
+        parts.push(r);
+    }
+    search::merge(parts, by).map_err(|e| Failure::argument(e.to_string()))
+}
