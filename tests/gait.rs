@@ -2,7 +2,7 @@
 //! (up to a rotation for circle hopping), the alternating gait's two-step period, and clear
 //! failures for gaits that cannot exist.
 
-use slipc::gait::{Gait, GaitError, GaitSpec};
+use slipc::gait::{Gait, GaitError, GaitParams};
 use slipc::model::{Linear, Params, Slip};
 
 fn sprinter() -> Slip<Linear> {
@@ -12,7 +12,7 @@ fn sprinter() -> Slip<Linear> {
 fn sprinter_fit() -> Gait {
     Gait::solve(
         &sprinter(),
-        &GaitSpec::Fit {
+        &GaitParams::Fit {
             contact_time: 0.110,
             flight_time: 0.141,
             contact_speed: 8.1,
@@ -90,10 +90,10 @@ fn a_neutral_gait_solves_its_one_missing_value() {
         v[missing] = None;
         let g = Gait::solve(
             &slip,
-            &GaitSpec::Neutral {
+            &GaitParams::Neutral {
                 theta: v[0],
                 k: v[1],
-                height: v[2],
+                apex_height: v[2],
                 speed: v[3],
             },
         )
@@ -105,10 +105,10 @@ fn a_neutral_gait_solves_its_one_missing_value() {
             "value {missing}: {got:?}"
         );
     }
-    let two_missing = GaitSpec::Neutral {
+    let two_missing = GaitParams::Neutral {
         theta: None,
         k: None,
-        height: Some(0.9),
+        apex_height: Some(0.9),
         speed: Some(8.0),
     };
     assert!(matches!(
@@ -123,9 +123,9 @@ fn circle_hopping_apexes_lie_on_a_circle_and_turn_by_the_declared_angle() {
     let turn = 8f64.to_radians();
     let g = Gait::solve(
         &slip,
-        &GaitSpec::Circle {
+        &GaitParams::Circle {
             speed: 5.0,
-            height: 1.0,
+            apex_height: 1.0,
             turn,
             k: 20_000.0,
         },
@@ -154,9 +154,9 @@ fn back_and_forth_hopping_reverses_every_step() {
     let slip = sprinter();
     let g = Gait::solve(
         &slip,
-        &GaitSpec::BackAndForth {
+        &GaitParams::BackAndForth {
             speed: 1.0,
-            height: 1.0,
+            apex_height: 1.0,
             k: 20_000.0,
         },
     )
@@ -174,10 +174,10 @@ fn the_alternating_gait_repeats_after_two_steps() {
     let slip = sprinter();
     let g = Gait::solve(
         &slip,
-        &GaitSpec::Alternating {
+        &GaitParams::Alternating {
             speed: 5.0,
-            height: 1.0,
-            width: 0.1,
+            apex_height: 1.0,
+            sway: 0.05,
             k: 20_000.0,
         },
     )
@@ -202,7 +202,7 @@ fn the_alternating_gait_repeats_after_two_steps() {
         );
     }
     assert_eq!(us[0].phi, -us[1].phi);
-    // The feet are `width` apart.
+    // The feet are `2 sway` apart.
     let recs = slip.records(&xs[0], &us[..2]).unwrap();
     assert!(((recs[0].foot[1] - recs[1].foot[1]).abs() - 0.1).abs() <= 1e-10);
 }
@@ -212,7 +212,7 @@ fn an_impossible_gait_says_which_condition_fails() {
     // 50 m/s over 0.11 s of contact is 5.5 m of stance for a 0.97 m leg.
     let e = Gait::solve(
         &sprinter(),
-        &GaitSpec::Fit {
+        &GaitParams::Fit {
             contact_time: 0.110,
             flight_time: 0.141,
             contact_speed: 50.0,
@@ -224,7 +224,7 @@ fn an_impossible_gait_says_which_condition_fails() {
     assert!(!msg.contains("NaN"), "{msg}");
     let negative = Gait::solve(
         &sprinter(),
-        &GaitSpec::Fit {
+        &GaitParams::Fit {
             contact_time: -0.1,
             flight_time: 0.141,
             contact_speed: 8.1,
@@ -236,7 +236,7 @@ fn an_impossible_gait_says_which_condition_fails() {
 fn fit(contact_time: f64, flight_time: f64, contact_speed: f64) -> Result<Gait, GaitError> {
     Gait::solve(
         &sprinter(),
-        &GaitSpec::Fit {
+        &GaitParams::Fit {
             contact_time,
             flight_time,
             contact_speed,
@@ -265,10 +265,10 @@ fn the_sprinter_family_reaches_six_metres_per_second_by_continuation() {
     assert!((s.contact_speed - 6.0).abs() < 1e-9, "{}", s.contact_speed);
     let n = Gait::solve(
         &slip,
-        &GaitSpec::Neutral {
+        &GaitParams::Neutral {
             theta: Some(u.theta),
             k: Some(u.kc),
-            height: Some(g.apex.z),
+            apex_height: Some(g.apex.z),
             speed: None,
         },
     )
@@ -289,7 +289,7 @@ fn a_continued_gait_equals_the_direct_solve() {
     let slip = sprinter();
     let start = sprinter_fit();
     for v in [7.0, 9.0, 10.0] {
-        let target = GaitSpec::Fit {
+        let target = GaitParams::Fit {
             contact_time: 0.110,
             flight_time: 0.141,
             contact_speed: v,
@@ -315,10 +315,10 @@ fn a_continued_gait_equals_the_direct_solve() {
 #[test]
 fn a_neutral_gait_at_six_metres_per_second_is_the_fits() {
     let slip = sprinter();
-    let spec = GaitSpec::Neutral {
+    let spec = GaitParams::Neutral {
         theta: Some(19.8894365027f64.to_radians()),
         k: Some(29_534.887),
-        height: None,
+        apex_height: None,
         speed: Some(6.0858935138),
     };
     let g = Gait::solve(&slip, &spec).expect("neutral gait");

@@ -2,14 +2,20 @@
 //! units (angles in radians), every name is resolved, every expression is IR over slots.
 //!
 //! Owns these types and the tables that define gait kinds, maneuver kinds and criterion
-//! presets, so that adding one is a single local change here. It must not parse or report
-//! diagnostics (that is `check`), nor fit gaits or integrate (that is the model and lowering).
+//! presets, so that adding one is a single local change here. Where a concept belongs to a
+//! later stage the checker builds that stage's type directly and only re-exports it here: the
+//! control chart (`model::Chart`), the gait's defining values (`gait::GaitParams`), the spring
+//! law (`expr::Spring`), the size limits (`model::map::MAX_HORIZON`, `solve::MAX_UNKNOWNS`).
+//! It must not parse or report diagnostics (that is `check`), nor fit gaits or integrate (that
+//! is the model and lowering).
 
 use super::units::Dim;
 use crate::diag::Span;
-use crate::expr::{ApexVar, Control, Expr, ExprLaw, Slot};
-use crate::model::{Air, BuiltinLaw, Linear, Params, SpringLaw};
-use num_dual::DualNum;
+pub use crate::expr::Spring;
+use crate::expr::{ApexVar, Control, Expr, Slot};
+pub use crate::gait::GaitParams;
+pub use crate::model::Chart;
+use crate::model::Params;
 use serde::Serialize;
 
 /// A checked spec: its declarations by kind, each in source order.
@@ -44,57 +50,6 @@ pub struct Model {
     pub spring: Spring,
 }
 
-/// The spring law `f_k(r)` of a model: built in, or an expression checked against §2.1 on
-/// samples (positive on `(0, l)`, decreasing in `r`, increasing in `k`, zero at `r = l`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "law", rename_all = "snake_case")]
-pub enum Spring {
-    /// `k (l - r)`.
-    Linear,
-    /// `k l (l - r) / r`.
-    Air,
-    /// Written in the spec, over [`Slot::LegLength`] and [`Slot::Modulation`].
-    Expr(ExprLaw),
-}
-
-impl Spring {
-    /// The model's built-in law, if the spec named one.
-    pub fn builtin(&self) -> Option<BuiltinLaw> {
-        match self {
-            Spring::Linear => Some(BuiltinLaw::Linear),
-            Spring::Air => Some(BuiltinLaw::Air),
-            Spring::Expr(_) => None,
-        }
-    }
-}
-
-impl SpringLaw for Spring {
-    #[inline]
-    fn force<D: DualNum<Primitive = f64> + Copy>(&self, r: D, lambda: D, leg: f64) -> D {
-        match self {
-            Spring::Linear => Linear.force(r, lambda, leg),
-            Spring::Air => Air.force(r, lambda, leg),
-            Spring::Expr(e) => e.force(r, lambda, leg),
-        }
-    }
-
-    fn energy(&self, r: f64, lambda: f64, leg: f64) -> f64 {
-        match self {
-            Spring::Linear => Linear.energy(r, lambda, leg),
-            Spring::Air => Air.energy(r, lambda, leg),
-            Spring::Expr(e) => e.energy(r, lambda, leg),
-        }
-    }
-
-    fn describe(&self) -> String {
-        match self {
-            Spring::Linear => Linear.describe(),
-            Spring::Air => Air.describe(),
-            Spring::Expr(e) => e.describe(),
-        }
-    }
-}
-
 /// `gait NAME = KIND MODEL { fields }`: a reference gait, still to be fitted by the gait
 /// stage. All numbers SI, angles in radians.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -119,60 +74,6 @@ pub enum GaitKind {
     Circle,
     BackAndForth,
     Alternating,
-}
-
-/// A gait's numbers, by kind. The gait stage solves for the rest of the reference point.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum GaitParams {
-    /// Neutral gait fitted to trajectory data (§3.4): contact time (s), flight time (s), mean
-    /// forward speed during contact (m/s); solves theta*, k*, apex speed and height, with
-    /// phi* = 0 and kc* = kd* = k*.
-    Fit {
-        contact_time: f64,
-        flight_time: f64,
-        contact_speed: f64,
-    },
-    /// Neutral gait given by its reference values. Exactly one is `None`: periodicity is one
-    /// equation, which the gait stage solves for the missing value. theta (rad), k (N/m),
-    /// apex_height (m), speed (apex forward speed) (m/s).
-    Neutral {
-        theta: Option<f64>,
-        k: Option<f64>,
-        apex_height: Option<f64>,
-        speed: Option<f64>,
-    },
-    /// Hopping on a vertical line (Figs. 2, 4): theta* = phi* = 0, kc* = kd* = k. Only the
-    /// spring controls matter (phi is singular at theta = 0); problems default to
-    /// `free = kc, kd`.
-    Vertical { apex_height: f64, k: f64 },
-    /// The spatial hopper with zero forward speed (Fig. 5): the apex state has all five
-    /// components, the reference foot is under the body. Problems default to the foot chart.
-    InPlace { apex_height: f64, k: f64 },
-    /// Circle hopping (§3.6): constant apex speed and height, the direction turning by `turn`
-    /// (rad) (0 < |turn| < pi, positive to the left) each step, at spring constant k.
-    Circle {
-        speed: f64,
-        apex_height: f64,
-        turn: f64,
-        k: f64,
-    },
-    /// Back-and-forth hopping: circle hopping with a turn of pi, alternating between two apex
-    /// states with opposite velocities; its centre is midway between them.
-    BackAndForth {
-        speed: f64,
-        apex_height: f64,
-        k: f64,
-    },
-    /// Alternating gait (§3.6): two-step period, the feet alternating at lateral offsets
-    /// `+sway` and `-sway` (m) from the line of progression of the apexes; the body sways
-    /// between them, its lateral speed at apex reversing every step.
-    Alternating {
-        speed: f64,
-        apex_height: f64,
-        sway: f64,
-        k: f64,
-    },
 }
 
 /// How a field's value must look (beyond its dimension).
@@ -451,29 +352,6 @@ pub static MANEUVER_KINDS: &[ManeuverKindDef] = &[ManeuverKindDef {
     },
 }];
 
-/// The control chart: which four numbers parametrise a step's controls.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Chart {
-    /// `(theta, phi, kc, kd)`, the paper's controls (singular at theta = 0).
-    Angles,
-    /// `(fx, fy, kc, kd)` with `fx = l sin(theta) cos(phi)`, `fy = l sin(theta) sin(phi)`:
-    /// the foot's horizontal offset from the body at touchdown, regular at theta = 0.
-    Foot,
-}
-
-impl Chart {
-    pub const ALL: [(Chart, &'static str); 2] = [(Chart::Angles, "angles"), (Chart::Foot, "foot")];
-
-    /// The chart's four controls, in unknown order.
-    pub fn controls(self) -> [Control; 4] {
-        match self {
-            Chart::Angles => [Control::Theta, Control::Phi, Control::Kc, Control::Kd],
-            Chart::Foot => [Control::Fx, Control::Fy, Control::Kc, Control::Kd],
-        }
-    }
-}
-
 /// A named set of correction criteria (§3.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -646,12 +524,11 @@ fn plural(n: usize, word: &str) -> String {
     }
 }
 
-/// The most unknowns (free controls × horizon) a problem may have, and the longest horizon:
-/// `slipc check` answers in about a second at this size, and the rank of `df/dU` is still
-/// decided reliably (its smallest singular values fall with the number of unknowns; with 800
-/// of them a full rank was reported as 798).
-pub const MAX_UNKNOWNS: usize = 200;
-pub const MAX_HORIZON: usize = 200;
+/// The limits of a problem's size live with the concepts they bound: the longest horizon with
+/// the return map `r_N` (`model::map`), the most unknowns with the solver's rank decision
+/// (`solve`).
+pub use crate::model::map::MAX_HORIZON;
+pub use crate::solve::MAX_UNKNOWNS;
 /// The range of a model's or gait's physical magnitudes (mass, leg, gravity, times, speeds,
 /// heights, stiffnesses, sway) in SI units.
 pub const MIN_PHYSICAL: f64 = 1e-6;

@@ -78,7 +78,7 @@ pub(super) fn validate(id: &Identity, s: &State) -> Result<(), DomainError> {
     if id.control_names.is_empty() || id.control_names.len() > 16 {
         return Err(state_error("the identity names no controls"));
     }
-    if id.steps < 1 || id.steps > crate::check::spec::MAX_UNKNOWNS {
+    if id.steps < 1 || id.steps > crate::model::map::MAX_HORIZON {
         return Err(state_error(format!(
             "{} steps per solution is out of range",
             id.steps

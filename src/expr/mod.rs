@@ -5,12 +5,14 @@
 //! exact derivatives with num-dual numbers), without allocating: the caller provides slot
 //! values through a closure. Also owns the readable symbolic form (`Display`), used in reports
 //! and snapshots. It must not know about source text or spans (that is `check`), nor about the
-//! SLIP dynamics beyond [`ExprLaw`] implementing the model's `SpringLaw`.
+//! SLIP dynamics beyond [`ExprLaw`] and the run-time spring law [`Spring`] (built in, or
+//! written in the spec) implementing the model's `SpringLaw`. [`Control`] is the model's.
 //!
 //! Trees are shallow by construction (the parser bounds their depth), so the recursive
 //! evaluation cannot exhaust the stack.
 
-use crate::model::SpringLaw;
+pub use crate::model::Control;
+use crate::model::{Air, BuiltinLaw, Linear, SpringLaw};
 use num_dual::DualNum;
 use serde::{Serialize, Serializer};
 use std::fmt;
@@ -45,65 +47,54 @@ impl ApexVar {
     }
 }
 
-/// A control variable of one step. The angle chart uses `theta, phi, kc, kd`; the foot chart
-/// uses `fx, fy, kc, kd` with `fx = l sin(theta) cos(phi)`, `fy = l sin(theta) sin(phi)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Control {
-    Theta,
-    Phi,
-    Fx,
-    Fy,
-    Kc,
-    Kd,
-    /// The stiffness of the decompression phase after schedule switch `n` (0-based): `k2`,
-    /// `k3`, … (`actuation { … }`, paper Appendix B).
-    Switch(u8),
-    /// The change of the leg's rest length at bottom, `dl` (`actuation { … }`).
-    RestLength,
+/// The spring law `f_k(r)` of a model: built in, or an expression checked against §2.1 on
+/// samples (positive on `(0, l)`, decreasing in `r`, increasing in `k`, zero at `r = l`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "law", rename_all = "snake_case")]
+pub enum Spring {
+    /// `k (l - r)`.
+    Linear,
+    /// `k l (l - r) / r`.
+    Air,
+    /// Written in the spec, over [`Slot::LegLength`] and [`Slot::Modulation`].
+    Expr(ExprLaw),
 }
 
-impl Control {
-    pub const ALL: [Control; 11] = [
-        Control::Theta,
-        Control::Phi,
-        Control::Fx,
-        Control::Fy,
-        Control::Kc,
-        Control::Kd,
-        Control::Switch(0),
-        Control::Switch(1),
-        Control::Switch(2),
-        Control::Switch(3),
-        Control::RestLength,
-    ];
-
-    pub fn name(self) -> &'static str {
+impl Spring {
+    /// The model's built-in law, if the spec named one.
+    pub fn builtin(&self) -> Option<BuiltinLaw> {
         match self {
-            Control::Theta => "theta",
-            Control::Phi => "phi",
-            Control::Fx => "fx",
-            Control::Fy => "fy",
-            Control::Kc => "kc",
-            Control::Kd => "kd",
-            Control::Switch(n) => crate::model::actuation::SWITCH_NAMES
-                .get(usize::from(n))
-                .copied()
-                .unwrap_or("k?"),
-            Control::RestLength => crate::model::actuation::REST_LENGTH_NAME,
+            Spring::Linear => Some(BuiltinLaw::Linear),
+            Spring::Air => Some(BuiltinLaw::Air),
+            Spring::Expr(_) => None,
+        }
+    }
+}
+
+impl SpringLaw for Spring {
+    #[inline]
+    fn force<D: DualNum<Primitive = f64> + Copy>(&self, r: D, lambda: D, leg: f64) -> D {
+        match self {
+            Spring::Linear => Linear.force(r, lambda, leg),
+            Spring::Air => Air.force(r, lambda, leg),
+            Spring::Expr(e) => e.force(r, lambda, leg),
         }
     }
 
-    /// Whether the control exists only with an `actuation { … }` that declares it.
-    #[inline]
-    pub fn is_actuation(self) -> bool {
-        matches!(self, Control::Switch(_) | Control::RestLength)
+    fn energy(&self, r: f64, lambda: f64, leg: f64) -> f64 {
+        match self {
+            Spring::Linear => Linear.energy(r, lambda, leg),
+            Spring::Air => Air.energy(r, lambda, leg),
+            Spring::Expr(e) => e.energy(r, lambda, leg),
+        }
     }
-}
 
-/// A control serializes as the name a spec writes (`"kd"`, `"k2"`, `"dl"`).
-impl Serialize for Control {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(self.name())
+    fn describe(&self) -> String {
+        match self {
+            Spring::Linear => Linear.describe(),
+            Spring::Air => Air.describe(),
+            Spring::Expr(e) => e.describe(),
+        }
     }
 }
 

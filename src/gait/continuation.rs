@@ -16,7 +16,7 @@
 
 use serde::Serialize;
 
-use super::{Gait, GaitError, GaitSpec, Stop, Unsolved};
+use super::{Gait, GaitError, GaitParams, Stop, Unsolved};
 use crate::model::{Slip, SpringLaw};
 
 /// The largest step along the path from the sprinter's gait (a fraction of the path): small
@@ -206,9 +206,9 @@ fn short(v: f64) -> String {
 }
 
 /// The defining values of a gait: name, unit, value (the given ones only for `neutral`).
-fn values(spec: &GaitSpec) -> Vec<(&'static str, &'static str, f64)> {
+fn values(spec: &GaitParams) -> Vec<(&'static str, &'static str, f64)> {
     match *spec {
-        GaitSpec::Fit {
+        GaitParams::Fit {
             contact_time,
             flight_time,
             contact_speed,
@@ -217,10 +217,10 @@ fn values(spec: &GaitSpec) -> Vec<(&'static str, &'static str, f64)> {
             ("flight time", "s", flight_time),
             ("contact speed", "m/s", contact_speed),
         ],
-        GaitSpec::Neutral {
+        GaitParams::Neutral {
             theta,
             k,
-            height,
+            apex_height: height,
             speed,
         } => [
             ("theta", "rad", theta),
@@ -231,12 +231,19 @@ fn values(spec: &GaitSpec) -> Vec<(&'static str, &'static str, f64)> {
         .into_iter()
         .filter_map(|(n, u, v)| v.map(|v| (n, u, v)))
         .collect(),
-        GaitSpec::Vertical { height, k } | GaitSpec::InPlace { height, k } => {
+        GaitParams::Vertical {
+            apex_height: height,
+            k,
+        }
+        | GaitParams::InPlace {
+            apex_height: height,
+            k,
+        } => {
             vec![("apex height", "m", height), ("k", "N/m", k)]
         }
-        GaitSpec::Circle {
+        GaitParams::Circle {
             speed,
-            height,
+            apex_height: height,
             turn,
             k,
         } => vec![
@@ -245,20 +252,24 @@ fn values(spec: &GaitSpec) -> Vec<(&'static str, &'static str, f64)> {
             ("turn", "rad", turn),
             ("k", "N/m", k),
         ],
-        GaitSpec::BackAndForth { speed, height, k } => vec![
-            ("speed", "m/s", speed),
-            ("apex height", "m", height),
-            ("k", "N/m", k),
-        ],
-        GaitSpec::Alternating {
+        GaitParams::BackAndForth {
             speed,
-            height,
-            width,
+            apex_height: height,
             k,
         } => vec![
             ("speed", "m/s", speed),
             ("apex height", "m", height),
-            ("width", "m", width),
+            ("k", "N/m", k),
+        ],
+        GaitParams::Alternating {
+            speed,
+            apex_height: height,
+            sway,
+            k,
+        } => vec![
+            ("speed", "m/s", speed),
+            ("apex height", "m", height),
+            ("sway", "m", sway),
             ("k", "N/m", k),
         ],
     }
@@ -266,7 +277,7 @@ fn values(spec: &GaitSpec) -> Vec<(&'static str, &'static str, f64)> {
 
 /// The gait `a + s (b - a)` on the straight path between two gaits of one kind (for `neutral`,
 /// with the same value left to solve); `b` itself at `s = 1`, bit for bit.
-fn between(a: &GaitSpec, b: &GaitSpec, s: f64) -> Result<GaitSpec, GaitError> {
+fn between(a: &GaitParams, b: &GaitParams, s: f64) -> Result<GaitParams, GaitError> {
     if s >= 1.0 {
         return Ok(b.clone());
     }
@@ -280,104 +291,118 @@ fn between(a: &GaitSpec, b: &GaitSpec, s: f64) -> Result<GaitSpec, GaitError> {
     };
     Ok(match (a, b) {
         (
-            GaitSpec::Fit {
+            GaitParams::Fit {
                 contact_time: t0,
                 flight_time: f0,
                 contact_speed: v0,
             },
-            GaitSpec::Fit {
+            GaitParams::Fit {
                 contact_time: t1,
                 flight_time: f1,
                 contact_speed: v1,
             },
-        ) => GaitSpec::Fit {
+        ) => GaitParams::Fit {
             contact_time: l(*t0, *t1),
             flight_time: l(*f0, *f1),
             contact_speed: l(*v0, *v1),
         },
         (
-            GaitSpec::Neutral {
+            GaitParams::Neutral {
                 theta: a0,
                 k: b0,
-                height: c0,
+                apex_height: c0,
                 speed: d0,
             },
-            GaitSpec::Neutral {
+            GaitParams::Neutral {
                 theta: a1,
                 k: b1,
-                height: c1,
+                apex_height: c1,
                 speed: d1,
             },
-        ) => GaitSpec::Neutral {
+        ) => GaitParams::Neutral {
             theta: lo(*a0, *a1)?,
             k: lo(*b0, *b1)?,
-            height: lo(*c0, *c1)?,
+            apex_height: lo(*c0, *c1)?,
             speed: lo(*d0, *d1)?,
         },
-        (GaitSpec::Vertical { height: h0, k: k0 }, GaitSpec::Vertical { height: h1, k: k1 }) => {
-            GaitSpec::Vertical {
-                height: l(*h0, *h1),
-                k: l(*k0, *k1),
-            }
-        }
-        (GaitSpec::InPlace { height: h0, k: k0 }, GaitSpec::InPlace { height: h1, k: k1 }) => {
-            GaitSpec::InPlace {
-                height: l(*h0, *h1),
-                k: l(*k0, *k1),
-            }
-        }
         (
-            GaitSpec::Circle {
+            GaitParams::Vertical {
+                apex_height: h0,
+                k: k0,
+            },
+            GaitParams::Vertical {
+                apex_height: h1,
+                k: k1,
+            },
+        ) => GaitParams::Vertical {
+            apex_height: l(*h0, *h1),
+            k: l(*k0, *k1),
+        },
+        (
+            GaitParams::InPlace {
+                apex_height: h0,
+                k: k0,
+            },
+            GaitParams::InPlace {
+                apex_height: h1,
+                k: k1,
+            },
+        ) => GaitParams::InPlace {
+            apex_height: l(*h0, *h1),
+            k: l(*k0, *k1),
+        },
+        (
+            GaitParams::Circle {
                 speed: v0,
-                height: h0,
+                apex_height: h0,
                 turn: t0,
                 k: k0,
             },
-            GaitSpec::Circle {
+            GaitParams::Circle {
                 speed: v1,
-                height: h1,
+                apex_height: h1,
                 turn: t1,
                 k: k1,
             },
-        ) => GaitSpec::Circle {
+        ) => GaitParams::Circle {
             speed: l(*v0, *v1),
-            height: l(*h0, *h1),
+            apex_height: l(*h0, *h1),
             turn: l(*t0, *t1),
             k: l(*k0, *k1),
         },
         (
-            GaitSpec::BackAndForth {
+            GaitParams::BackAndForth {
                 speed: v0,
-                height: h0,
+                apex_height: h0,
                 k: k0,
             },
-            GaitSpec::BackAndForth {
+            GaitParams::BackAndForth {
                 speed: v1,
-                height: h1,
+                apex_height: h1,
                 k: k1,
             },
-        ) => GaitSpec::BackAndForth {
+        ) => GaitParams::BackAndForth {
             speed: l(*v0, *v1),
-            height: l(*h0, *h1),
+            apex_height: l(*h0, *h1),
             k: l(*k0, *k1),
         },
         (
-            GaitSpec::Alternating {
+            GaitParams::Alternating {
                 speed: v0,
-                height: h0,
-                width: w0,
+                apex_height: h0,
+                sway: w0,
                 k: k0,
             },
-            GaitSpec::Alternating {
+            GaitParams::Alternating {
                 speed: v1,
-                height: h1,
-                width: w1,
+                apex_height: h1,
+                sway: w1,
                 k: k1,
             },
-        ) => GaitSpec::Alternating {
+        ) => GaitParams::Alternating {
             speed: l(*v0, *v1),
-            height: l(*h0, *h1),
-            width: l(*w0, *w1),
+            apex_height: l(*h0, *h1),
+            sway: l(*w0, *w1),
             k: l(*k0, *k1),
         },
         _ => {
@@ -390,7 +415,7 @@ fn between(a: &GaitSpec, b: &GaitSpec, s: f64) -> Result<GaitSpec, GaitError> {
 
 /// Solve `spec`: directly, and where that fails for a kind with a natural start (the
 /// sprinter's `fit` gait, and the same gait as a `neutral` one), by continuation from it.
-pub fn solve<L: SpringLaw>(slip: &Slip<L>, spec: &GaitSpec) -> Result<Gait, GaitError> {
+pub fn solve<L: SpringLaw>(slip: &Slip<L>, spec: &GaitParams) -> Result<Gait, GaitError> {
     let direct = match Gait::solve_from(slip, spec, None) {
         Err(GaitError::Unsolved(u)) => u,
         other => return other,
@@ -407,11 +432,11 @@ pub fn solve<L: SpringLaw>(slip: &Slip<L>, spec: &GaitSpec) -> Result<Gait, Gait
 /// 8.1 m/s) solved on this model, as a `fit` gait, or as a `neutral` one with the same value
 /// left to solve (the sprinter is neutral: its four values are a neutral gait's). `None` for
 /// the other kinds, or where the sprinter itself does not solve on this model.
-fn natural_start<L: SpringLaw>(slip: &Slip<L>, spec: &GaitSpec) -> Option<Gait> {
+fn natural_start<L: SpringLaw>(slip: &Slip<L>, spec: &GaitParams) -> Option<Gait> {
     let sprinter = || {
         Gait::solve_from(
             slip,
-            &GaitSpec::Fit {
+            &GaitParams::Fit {
                 contact_time: SPRINTER[0],
                 flight_time: SPRINTER[1],
                 contact_speed: SPRINTER[2],
@@ -421,21 +446,21 @@ fn natural_start<L: SpringLaw>(slip: &Slip<L>, spec: &GaitSpec) -> Option<Gait> 
         .ok()
     };
     match *spec {
-        GaitSpec::Fit { .. } => sprinter(),
-        GaitSpec::Neutral {
+        GaitParams::Fit { .. } => sprinter(),
+        GaitParams::Neutral {
             theta,
             k,
-            height,
+            apex_height: height,
             speed,
         } => {
             let g = sprinter()?;
             let u = g.controls[0];
             let keep = |given: Option<f64>, v: f64| given.map(|_| v);
             Some(Gait {
-                spec: GaitSpec::Neutral {
+                spec: GaitParams::Neutral {
                     theta: keep(theta, u.theta),
                     k: keep(k, u.kc),
-                    height: keep(height, g.apex.z),
+                    apex_height: keep(height, g.apex.z),
                     speed: keep(speed, g.apex.xd),
                 },
                 ..g
@@ -452,7 +477,7 @@ fn natural_start<L: SpringLaw>(slip: &Slip<L>, spec: &GaitSpec) -> Option<Gait> 
 pub fn continue_to<L: SpringLaw>(
     slip: &Slip<L>,
     start: &Gait,
-    target: &GaitSpec,
+    target: &GaitParams,
     max_step: f64,
     origin: Origin,
 ) -> Result<Gait, GaitError> {
@@ -543,7 +568,7 @@ fn secant(a: &Gait, b: &Gait, r: f64) -> Gait {
 fn family_end<L: SpringLaw>(
     slip: &Slip<L>,
     start: &Gait,
-    target: &GaitSpec,
+    target: &GaitParams,
     last: &Gait,
     fraction: f64,
     failure: Unsolved,

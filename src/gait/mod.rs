@@ -5,7 +5,7 @@
 //! Owns what makes a gait a gait: its defining conditions (periodicity, possibly up to a
 //! rotation about the vertical; the sprinter's measured contact and flight times and contact
 //! speed) and the solution of those conditions. It must not know about specs (the lowering
-//! stage builds a `GaitSpec`) nor about problems (criteria, synergies).
+//! stage builds a `GaitParams`) nor about problems (criteria, synergies).
 
 mod conditions;
 pub mod continuation;
@@ -20,48 +20,58 @@ use crate::model::{Apex, Controls, DomainError, Slip, SpringLaw, StepRecord};
 pub use conditions::{Condition, Stop, Unsolved};
 pub use continuation::{FamilyEnd, Margin, PathValue};
 
-/// What defines a reference gait. Angles in radians, SI units.
+/// What defines a reference gait, by kind: the numbers a spec's `gait` item gives (the checker
+/// builds this type directly), SI units, angles in radians. The gait stage solves for the rest
+/// of the reference point.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
-pub enum GaitSpec {
-    /// A neutral gait fitted to measured running (§3.4): contact time, flight time (apex to
-    /// touchdown plus liftoff to apex) and contact speed (horizontal distance in stance over
-    /// contact time). Solves `theta*`, `k*`, apex height `z*` and speed `xd*`.
+pub enum GaitParams {
+    /// Neutral gait fitted to trajectory data (§3.4): contact time (s), flight time (s), mean
+    /// forward speed during contact (m/s); solves theta*, k*, apex speed and height, with
+    /// phi* = 0 and kc* = kd* = k*.
     Fit {
         contact_time: f64,
         flight_time: f64,
         contact_speed: f64,
     },
-    /// A neutral gait from reference values: exactly one of them may be omitted and is then
-    /// solved for the symmetric periodic gait (bottom directly above the foot).
+    /// Neutral gait given by its reference values. Exactly one is `None`: periodicity is one
+    /// equation, which the gait stage solves for the missing value. theta (rad), k (N/m),
+    /// apex_height (m), speed (apex forward speed) (m/s).
     Neutral {
         theta: Option<f64>,
         k: Option<f64>,
-        height: Option<f64>,
+        apex_height: Option<f64>,
         speed: Option<f64>,
     },
-    /// Vertical hopping (Figs. 2, 4): `theta = 0`, apex height `height`, stiffness `k`.
-    Vertical { height: f64, k: f64 },
-    /// In-place hopping (Fig. 5): vertical hopping in three dimensions.
-    InPlace { height: f64, k: f64 },
-    /// Circle hopping (§3.6): apex speed and height equal at every apex, the direction turning
-    /// by `turn` each step; solves `theta*`, `phi*` for the given stiffness.
+    /// Hopping on a vertical line (Figs. 2, 4): theta* = phi* = 0, kc* = kd* = k. Only the
+    /// spring controls matter (phi is singular at theta = 0); problems default to
+    /// `free = kc, kd`.
+    Vertical { apex_height: f64, k: f64 },
+    /// The spatial hopper with zero forward speed (Fig. 5): the apex state has all five
+    /// components, the reference foot is under the body. Problems default to the foot chart.
+    InPlace { apex_height: f64, k: f64 },
+    /// Circle hopping (§3.6): constant apex speed and height, the direction turning by `turn`
+    /// (rad) (0 < |turn| < pi, positive to the left) each step, at spring constant k.
     Circle {
         speed: f64,
-        height: f64,
+        apex_height: f64,
         turn: f64,
         k: f64,
     },
-    /// Back-and-forth hopping: circle hopping with a turn of 180°.
-    BackAndForth { speed: f64, height: f64, k: f64 },
-    /// Alternating gait (§3.6): a two-step period with the feet alternating left and right of
-    /// the line of the apexes, `width` apart, so that the body sways between apexes: its
-    /// lateral speed at apex alternates in sign. Solves `theta*`, `phi*` and the apex lateral
-    /// speed; the second step is the mirror image of the first.
+    /// Back-and-forth hopping: circle hopping with a turn of pi, alternating between two apex
+    /// states with opposite velocities; its centre is midway between them.
+    BackAndForth {
+        speed: f64,
+        apex_height: f64,
+        k: f64,
+    },
+    /// Alternating gait (§3.6): two-step period, the feet alternating at lateral offsets
+    /// `+sway` and `-sway` (m) from the line of progression of the apexes; the body sways
+    /// between them, its lateral speed at apex reversing every step.
     Alternating {
         speed: f64,
-        height: f64,
-        width: f64,
+        apex_height: f64,
+        sway: f64,
         k: f64,
     },
 }
@@ -69,7 +79,7 @@ pub enum GaitSpec {
 /// A solved reference gait.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Gait {
-    pub spec: GaitSpec,
+    pub spec: GaitParams,
     /// `x*_0`.
     pub apex: Apex<f64>,
     /// `u*_0, u*_1, …` repeating with this period (1 or 2), each repetition rotated by
@@ -145,7 +155,7 @@ impl Gait {
     /// far from the paper's sprinter), by continuation in the defining values from the
     /// sprinter's gait (`continuation::solve`). Wherever the direct solve converges its answer
     /// is the answer.
-    pub fn solve<L: SpringLaw>(slip: &Slip<L>, spec: &GaitSpec) -> Result<Gait, GaitError> {
+    pub fn solve<L: SpringLaw>(slip: &Slip<L>, spec: &GaitParams) -> Result<Gait, GaitError> {
         continuation::solve(slip, spec)
     }
 
@@ -154,7 +164,7 @@ impl Gait {
     /// starting guess of the kind.
     pub fn solve_from<L: SpringLaw>(
         slip: &Slip<L>,
-        spec: &GaitSpec,
+        spec: &GaitParams,
         start: Option<&Gait>,
     ) -> Result<Gait, GaitError> {
         // The unknowns of the starting gait: its first step's controls and its apex.
@@ -187,7 +197,7 @@ impl Gait {
             )
         };
         match *spec {
-            GaitSpec::Fit {
+            GaitParams::Fit {
                 contact_time,
                 flight_time,
                 contact_speed,
@@ -245,10 +255,10 @@ impl Gait {
                     })?;
                 Ok(neutral(q))
             }
-            GaitSpec::Neutral {
+            GaitParams::Neutral {
                 theta,
                 k,
-                height,
+                apex_height: height,
                 speed,
             } => {
                 let given = [theta, k, height, speed];
@@ -302,7 +312,14 @@ impl Gait {
                 }
                 Ok(neutral(q))
             }
-            GaitSpec::Vertical { height, k } | GaitSpec::InPlace { height, k } => Ok(straight(
+            GaitParams::Vertical {
+                apex_height: height,
+                k,
+            }
+            | GaitParams::InPlace {
+                apex_height: height,
+                k,
+            } => Ok(straight(
                 Apex {
                     x: 0.0,
                     xd: 0.0,
@@ -317,32 +334,34 @@ impl Gait {
                     kd: k,
                 },
             )),
-            GaitSpec::Circle {
+            GaitParams::Circle {
                 speed,
-                height,
+                apex_height: height,
                 turn,
                 k,
             } => turning(slip, spec, speed, height, turn, k, from),
-            GaitSpec::BackAndForth { speed, height, k } => {
-                turning(slip, spec, speed, height, std::f64::consts::PI, k, from)
-            }
-            GaitSpec::Alternating {
+            GaitParams::BackAndForth {
                 speed,
-                height,
-                width,
+                apex_height: height,
+                k,
+            } => turning(slip, spec, speed, height, std::f64::consts::PI, k, from),
+            GaitParams::Alternating {
+                speed,
+                apex_height: height,
+                sway,
                 k,
             } => {
                 let conditions = [
                     Condition::new("periodicity (next apex height)", "m", 0.0),
                     Condition::new("mirror (next apex lateral speed reversed)", "m/s", 0.0),
-                    Condition::new("foot offset (half the step width)", "m", width / 2.0),
+                    Condition::new("foot offset (half the step width)", "m", sway),
                 ];
                 let q0 = match from {
                     Some((u, x)) => [u.theta, u.phi, x.yd],
                     None => {
                         let theta0 = neutral_theta(slip, speed, height, k)?;
-                        let phi0 = (width / 2.0 / (l * theta0.sin())).atan();
-                        [theta0, phi0, 0.1 * width.signum()]
+                        let phi0 = (sway / (l * theta0.sin())).atan();
+                        [theta0, phi0, 0.1 * sway.signum()]
                     }
                 };
                 let q = conditions::solve(&conditions, q0, [1.0, 1.0, 1.0], |q: &[D3; 3]| {
@@ -493,10 +512,10 @@ fn neutral_theta<L: SpringLaw>(
 ) -> Result<f64, GaitError> {
     let g = Gait::solve(
         slip,
-        &GaitSpec::Neutral {
+        &GaitParams::Neutral {
             theta: None,
             k: Some(k),
-            height: Some(height),
+            apex_height: Some(height),
             speed: Some(speed),
         },
     )?;
@@ -507,7 +526,7 @@ fn neutral_theta<L: SpringLaw>(
 /// With `kc = kd` energy is conserved, so height and direction are the two conditions.
 fn turning<L: SpringLaw>(
     slip: &Slip<L>,
-    spec: &GaitSpec,
+    spec: &GaitParams,
     speed: f64,
     height: f64,
     turn: f64,

@@ -12,7 +12,7 @@
 use serde::Serialize;
 use thiserror::Error;
 
-use super::{LowerError, gait_report::report_of, gait_spec, slip_of};
+use super::{LowerError, gait_report::report_of, slip_of};
 use crate::check::spec::{GAIT_KINDS, GaitParams, Spec};
 use crate::check::units::{Dim, si_value};
 use crate::gait::{Gait, continuation};
@@ -326,12 +326,12 @@ pub fn gait_sweep(source: &str, spec: &Spec, plan: &SweepPlan) -> Result<GaitSwe
         let decl_i = spec_i
             .gait(&plan.gait)
             .ok_or_else(|| LowerError::Internal(format!("gait `{}` is missing", plan.gait)))?;
-        let target = gait_spec(&decl_i.params);
+        let target = &decl_i.params;
         let solved = match &previous {
             Some((_, g)) => {
-                continuation::continue_to(&slip, g, &target, 1.0, continuation::Origin::Previous)
+                continuation::continue_to(&slip, g, target, 1.0, continuation::Origin::Previous)
             }
-            None => Gait::solve(&slip, &target),
+            None => Gait::solve(&slip, target),
         };
         let report = solved
             .map_err(|error| LowerError::Gait {

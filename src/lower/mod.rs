@@ -16,12 +16,11 @@ use num_dual::{Dual64, DualNum, DualSVec64};
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::check::spec::{
-    self, Condition1, GaitParams, ManeuverParams, Problem, Spec, Spring, Synergy,
-};
+use crate::check::spec::{Condition1, ManeuverParams, Problem, Spec, Synergy};
 use crate::diag::{Diagnostic, Span};
+use crate::expr::Spring;
 use crate::expr::{ApexVar, Control, Expr, GaitConst, Reference, Slot};
-use crate::gait::{Gait, GaitError, GaitSpec};
+use crate::gait::{Gait, GaitError};
 use crate::model::{Accuracy, Actuation, Apex, Chart, DomainError, Slip};
 use crate::solve::{Linearised, ParametrisedMap};
 pub use gait_report::{GaitReport, gait_report};
@@ -125,78 +124,6 @@ pub struct TargetMap {
     reference_linearisation: (Linearised, Accuracy),
 }
 
-fn model_chart(c: spec::Chart) -> Chart {
-    match c {
-        spec::Chart::Angles => Chart::Angles,
-        spec::Chart::Foot => Chart::Foot,
-    }
-}
-
-/// The gait stage's spec for a checked gait.
-pub fn gait_spec(p: &GaitParams) -> GaitSpec {
-    match *p {
-        GaitParams::Fit {
-            contact_time,
-            flight_time,
-            contact_speed,
-        } => GaitSpec::Fit {
-            contact_time,
-            flight_time,
-            contact_speed,
-        },
-        GaitParams::Neutral {
-            theta,
-            k,
-            apex_height,
-            speed,
-        } => GaitSpec::Neutral {
-            theta,
-            k,
-            height: apex_height,
-            speed,
-        },
-        GaitParams::Vertical { apex_height, k } => GaitSpec::Vertical {
-            height: apex_height,
-            k,
-        },
-        GaitParams::InPlace { apex_height, k } => GaitSpec::InPlace {
-            height: apex_height,
-            k,
-        },
-        GaitParams::Circle {
-            speed,
-            apex_height,
-            turn,
-            k,
-        } => GaitSpec::Circle {
-            speed,
-            height: apex_height,
-            turn,
-            k,
-        },
-        GaitParams::BackAndForth {
-            speed,
-            apex_height,
-            k,
-        } => GaitSpec::BackAndForth {
-            speed,
-            height: apex_height,
-            k,
-        },
-        GaitParams::Alternating {
-            speed,
-            apex_height,
-            sway,
-            k,
-        } => GaitSpec::Alternating {
-            speed,
-            height: apex_height,
-            width: 2.0 * sway,
-            k,
-        },
-    }
-}
-
 /// The model of a checked spec as the solver's `Slip`.
 pub fn slip_of(spec: &Spec, model: &str, accuracy: Accuracy) -> Result<Slip<Spring>, LowerError> {
     let m = spec.model(model).ok_or_else(|| {
@@ -211,7 +138,7 @@ pub fn solve_gait(spec: &Spec, name: &str) -> Result<(Slip<Spring>, Gait), Lower
         .gait(name)
         .ok_or_else(|| LowerError::Internal(format!("gait `{name}` was checked but is missing")))?;
     let slip = slip_of(spec, &g.model, Accuracy::default())?;
-    let gait = Gait::solve(&slip, &gait_spec(&g.params)).map_err(|error| LowerError::Gait {
+    let gait = Gait::solve(&slip, &g.params).map_err(|error| LowerError::Gait {
         gait: name.to_string(),
         error,
         span: g.span.clone(),
@@ -370,7 +297,7 @@ impl TargetMap {
         params: Vec<f64>,
     ) -> Result<TargetMap, LowerError> {
         let n = problem.horizon;
-        let chart = model_chart(problem.chart);
+        let chart = problem.chart;
         slip.actuation = problem.actuation.clone();
         let l = slip.params.leg();
         let (xs, us) = gait

@@ -19,6 +19,10 @@ use super::stance::Accuracy;
 use super::state::{Apex, Chart, Controls};
 use super::step::{Step, StepRecord, record_in, step, step_in};
 
+/// The most steps a problem's `r_N` composes (its longest horizon: the checker refuses a longer
+/// one), and so the most steps per solution a domain map's files may record.
+pub const MAX_HORIZON: usize = 200;
+
 /// `d x_{j+1} / d x_j`.
 pub type ApexJacobian = SMatrix<f64, 5, 5>;
 /// `d x_{j+1} / d u_j` (5 × the step's controls: the chart's four, then the actuation's).

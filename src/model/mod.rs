@@ -22,5 +22,5 @@ pub use map::{ReturnJacobian, Slip, StepJacobian};
 pub use params::{InvalidParameter, Params};
 pub use spring::{Air, BuiltinLaw, Linear, SpringLaw};
 pub use stance::Accuracy;
-pub use state::{Apex, Chart, Controls, Leg};
+pub use state::{Apex, Chart, Control, Controls, Leg};
 pub use step::{BodyState, Step, StepRecord};

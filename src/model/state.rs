@@ -1,11 +1,13 @@
 //! Apex states and per-step controls (paper §2.1): `x = (x, xd, y, yd, z)` with `zd = 0`,
 //! `u = (theta, phi, kc, kd)`.
 //!
-//! Owns the component order, which every Jacobian and every JSON document follows. Generic
-//! over the scalar; it must not know how a step is integrated.
+//! Owns the component order, which every Jacobian and every JSON document follows, the names
+//! of the controls ([`Control`], the chart's four and an actuation's extras) and the control
+//! charts ([`Chart`], the one chart type: the checker reads `chart = …` into it). Generic over
+//! the scalar; it must not know how a step is integrated.
 
 use num_dual::DualNum;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Serialize, Serializer};
 
 /// An apex state: position and horizontal velocity of the body at `zd = 0`, and its height.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -114,6 +116,68 @@ impl Apex<f64> {
     }
 }
 
+/// A control variable of one step. The angle chart uses `theta, phi, kc, kd`; the foot chart
+/// uses `fx, fy, kc, kd` with `fx = l sin(theta) cos(phi)`, `fy = l sin(theta) sin(phi)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Control {
+    Theta,
+    Phi,
+    Fx,
+    Fy,
+    Kc,
+    Kd,
+    /// The stiffness of the decompression phase after schedule switch `n` (0-based): `k2`,
+    /// `k3`, … (`actuation { … }`, paper Appendix B).
+    Switch(u8),
+    /// The change of the leg's rest length at bottom, `dl` (`actuation { … }`).
+    RestLength,
+}
+
+impl Control {
+    pub const ALL: [Control; 11] = [
+        Control::Theta,
+        Control::Phi,
+        Control::Fx,
+        Control::Fy,
+        Control::Kc,
+        Control::Kd,
+        Control::Switch(0),
+        Control::Switch(1),
+        Control::Switch(2),
+        Control::Switch(3),
+        Control::RestLength,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Control::Theta => "theta",
+            Control::Phi => "phi",
+            Control::Fx => "fx",
+            Control::Fy => "fy",
+            Control::Kc => "kc",
+            Control::Kd => "kd",
+            Control::Switch(n) => super::actuation::SWITCH_NAMES
+                .get(usize::from(n))
+                .copied()
+                .unwrap_or("k?"),
+            Control::RestLength => super::actuation::REST_LENGTH_NAME,
+        }
+    }
+
+    /// Whether the control exists only with an `actuation { … }` that declares it.
+    #[inline]
+    pub fn is_actuation(self) -> bool {
+        matches!(self, Control::Switch(_) | Control::RestLength)
+    }
+}
+
+/// A control serializes as the name a spec writes (`"kd"`, `"k2"`, `"dl"`).
+impl Serialize for Control {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 /// How the four numbers of a step's controls are read. The stiffnesses are always the last
 /// two; the touchdown leg is given either by the paper's angles or by the foot's offset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -148,6 +212,17 @@ pub struct Leg<D> {
 }
 
 impl Chart {
+    /// Every chart with the keyword a spec writes for it.
+    pub const ALL: [(Chart, &'static str); 2] = [(Chart::Angles, "angles"), (Chart::Foot, "foot")];
+
+    /// The chart's four controls, in unknown order.
+    pub fn controls(self) -> [Control; 4] {
+        match self {
+            Chart::Angles => [Control::Theta, Control::Phi, Control::Kc, Control::Kd],
+            Chart::Foot => [Control::Fx, Control::Fy, Control::Kc, Control::Kd],
+        }
+    }
+
     /// The names of the four controls in this chart.
     pub fn names(self) -> [&'static str; 4] {
         match self {

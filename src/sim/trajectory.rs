@@ -13,7 +13,7 @@
 use serde::Serialize;
 
 use super::{Run, Simulator};
-use crate::check::spec::Spring;
+use crate::expr::Spring;
 use crate::model::{DomainError, Slip, SpringLaw, StepRecord};
 
 /// How many times finer than the problem's tolerance asks the dense samples' grid is.

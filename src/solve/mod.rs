@@ -25,6 +25,12 @@ pub use continuation::{
 };
 pub use newton::{Newton, NewtonConfig, NewtonFailure, NewtonSolution};
 
+/// The most unknowns (free controls × horizon) a problem may have: the rank of `df/dU` is still
+/// decided reliably at this size (its smallest singular values fall with the number of
+/// unknowns; with 800 of them a full rank was reported as 798), and `slipc check` answers in
+/// about a second.
+pub const MAX_UNKNOWNS: usize = 200;
+
 /// A map with as many equations as unknowns, `F(p, u) = f(p, u) - f*`, parametrised by `p`
 /// (for deadbeat control: the initial apex).
 pub trait ParametrisedMap {
