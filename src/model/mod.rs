@@ -10,6 +10,7 @@ pub mod error;
 pub mod map;
 mod nystrom;
 pub mod params;
+mod pass;
 pub mod spring;
 pub mod stance;
 pub mod state;

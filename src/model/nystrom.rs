@@ -3,12 +3,14 @@
 //! scheme needs the acceleration alone (three components, not six) at eight stages a step,
 //! against DOP853's twelve stages of seven components in Sundman time.
 //!
-//! Owns the Nyström pass of a stance phase: equal steps in time up to the event, the event's
-//! root on an interpolant of the grid points around it (or on the one-step map), a last step
-//! shortened to it, the embedded 6th-order estimate of each step's error, and the event's
-//! Newton step in the caller's scalar (exact event-time derivatives, as in `stance`). It must
-//! not choose resolutions or integrators: `stance::Dynamics::phase` does, and falls back to
-//! Sundman time where equal time steps cannot follow a nearly collapsed leg.
+//! Owns the Nyström scheme of a stance phase ([`Nystrom`], a `pass::Scheme`): the step in
+//! time with the embedded 6th-order estimate of its error, the event's root on an interpolant
+//! of the grid points around it (or on the one-step map) for the last step shortened to it,
+//! and the event's Newton step in the caller's scalar (exact event-time derivatives, as in
+//! `stance`). The pass itself (equal steps up to the event, the checks after each) is
+//! `pass`'s, shared with Sundman time. It must not choose resolutions or integrators:
+//! `stance::Dynamics::phase` does, and falls back to Sundman time where equal time steps cannot
+//! follow a nearly collapsed leg.
 //!
 //! The estimate is the embedded 6th-order solution's local error, an upper bound of the
 //! 8th-order solution's (which is the one propagated) by a wide margin: the phase's summed
@@ -18,10 +20,10 @@
 use num_dual::DualNum;
 
 use super::error::Leave;
+use super::pass::Scheme;
 use super::spring::SpringLaw;
 use super::stance::{
-    Dynamics, GRAZING, Goal, Pass, PhaseSpring, Root, State, event_rate, grid_exit, one_step_root,
-    unit_root,
+    Dynamics, GRAZING, Goal, Pass, PhaseSpring, Root, State, event_rate, one_step_root, unit_root,
 };
 use super::tableau::rkn::{A, B, BP, C, E, E4, EP, EP4, STAGES};
 
@@ -40,7 +42,8 @@ const LOW_ORDER_WEIGHT: f64 = 1.0;
 
 /// The end of one Nyström step: position, velocity, the acceleration there (the next step's
 /// first stage), and the step's error estimate (m).
-struct End<D> {
+#[derive(Clone, Copy)]
+pub(super) struct End<D> {
     r: Vec3<D>,
     v: Vec3<D>,
     a: Vec3<D>,
@@ -174,159 +177,6 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         }
     }
 
-    /// One Nyström pass of a phase at time step `h` with at most `limit` steps.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn nystrom_pass<D: DualNum<Primitive = f64> + Copy>(
-        &self,
-        y0: &State<D>,
-        spring: PhaseSpring<D>,
-        goal: Goal<D>,
-        h: f64,
-        limit: usize,
-        budget: f64,
-        observe: &mut dyn FnMut(f64, &State<D>),
-    ) -> Result<Pass<D>, Leave> {
-        let leg = self.params.leg();
-        let (spring_re, gr) = (spring.re(), goal.re());
-        let event = goal.event();
-        let mut r: Vec3<D> = [y0[0], y0[1], y0[2]];
-        let mut v: Vec3<D> = [y0[3], y0[4], y0[5]];
-        let mut a = self.accel(&r, spring);
-        let mut err = 0.0;
-        let mut g_prev: Option<f64> = None;
-        // The previous grid point, for the event's interpolant.
-        let mut before: Option<Node3> = None;
-        observe(0.0, y0);
-        let ends = |s: &State<f64>, t: f64| {
-            let crossed = gr.value(s, t) >= 0.0;
-            let turned = gr.length().is_some() && Goal::Bottom.value(s, t) < 0.0;
-            (crossed, turned)
-        };
-        for step in 0..limit {
-            let t0 = step as f64 * h;
-            let (rr, vr, ar) = (re3(&r), re3(&v), re3(&a));
-            let sr = [rr[0], rr[1], rr[2], vr[0], vr[1], vr[2]];
-            let g = gr.value(&sr, t0);
-            // Near the event an evaluation with derivatives steps on reals first (as in
-            // `stance::pass`): a step the event replaces costs no dual stages.
-            let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + (g - gp) >= 0.0);
-            g_prev = Some(g);
-            let probe = near
-                .then(|| self.nystrom_step(&rr, &vr, &ar, h, spring_re))
-                .filter(|e| {
-                    let (c, t) = ends(&e.state(), t0 + h);
-                    c || t
-                });
-            let (next, end) = match probe {
-                Some(end) => (None, end),
-                None => {
-                    let next = self.nystrom_step(&r, &v, &a, h, spring);
-                    let end = End {
-                        r: re3(&next.r),
-                        v: re3(&next.v),
-                        a: re3(&next.a),
-                        error: next.error,
-                    };
-                    (Some(next), end)
-                }
-            };
-            let s1 = end.state();
-            if !s1.iter().all(|x| x.is_finite()) || !end.error.is_finite() {
-                let len = (rr[0] * rr[0] + rr[1] * rr[1] + rr[2] * rr[2]).sqrt();
-                return Ok(Pass::NonFinite(Leave::NonFinite {
-                    event,
-                    length: len,
-                    time: t0,
-                }));
-            }
-            let (crossed, turned) = ends(&s1, t0 + h);
-            if crossed || turned {
-                // The crossing's root on the interpolant through this step and the one before:
-                // kept where the last step to it confirms it, else Newton on the one-step map.
-                let mut estimate = None;
-                let hit = if let (true, Goal::Time { time, .. }) = (crossed, gr) {
-                    // A time is reached at a known step length.
-                    Some((time - t0).clamp(0.0, h))
-                } else if let Some(sigma) = before.as_ref().filter(|_| crossed).and_then(|b| {
-                    let ends = (re3(&end.r), re3(&end.v), re3(&end.a));
-                    interpolated_root([b, &(rr, vr, ar), &ends], h, &gr)
-                }) {
-                    estimate = Some(sigma);
-                    Some(sigma)
-                } else if crossed {
-                    Some(self.nystrom_root(&sr, &ar, h, spring_re, Root::Goal(gr), &end))
-                } else {
-                    let top = self.nystrom_root(&sr, &ar, h, spring_re, Root::Top, &end);
-                    let at_top = self.nystrom_step(&rr, &vr, &ar, top, spring_re);
-                    (gr.value(&at_top.state(), t0 + top) >= 0.0).then(|| {
-                        self.nystrom_root(&sr, &ar, top, spring_re, Root::Goal(gr), &at_top)
-                    })
-                };
-                if let Some(sigma) = hit {
-                    let mut last = self.nystrom_step(&r, &v, &a, sigma, spring);
-                    if estimate.is_some() && !confirmed(&last, Root::Goal(gr), h) {
-                        let sigma = self.nystrom_root(&sr, &ar, h, spring_re, Root::Goal(gr), &end);
-                        last = self.nystrom_step(&r, &v, &a, sigma, spring);
-                    }
-                    let total = err + last.error;
-                    if !(total <= budget) {
-                        return Ok(Pass::Refine(total));
-                    }
-                    return self.nystrom_finish(&last, spring, goal, t0 + sigma, total, observe);
-                }
-            }
-            err += end.error;
-            // An exit is trusted only while the integration so far met its budget.
-            if !(err <= budget) {
-                return Ok(Pass::Refine(err));
-            }
-            let t1 = t0 + h;
-            if let Some(exit) = grid_exit(&s1, t1, leg).or_else(|| gr.guard(&s1, t1)) {
-                return Err(exit);
-            }
-            let Some(next) = next.filter(|_| !turned) else {
-                return Err(gr.turned(t1));
-            };
-            before = Some((rr, vr, ar));
-            (r, v, a) = (next.r, next.v, next.a);
-            observe(t1, &next.state());
-        }
-        Err(gr.ran_out(limit as f64 * h))
-    }
-
-    /// The event state from the last step's end: transversality, then one Newton step of the
-    /// event equation in the caller's scalar (`stance`'s module doc), in time.
-    fn nystrom_finish<D: DualNum<Primitive = f64> + Copy>(
-        &self,
-        last: &End<D>,
-        spring: PhaseSpring<D>,
-        goal: Goal<D>,
-        time: f64,
-        err: f64,
-        observe: &mut dyn FnMut(f64, &State<D>),
-    ) -> Result<Pass<D>, Leave> {
-        let leg = self.params.leg();
-        let y1 = last.state();
-        let s1 = y1.map(|x| x.re());
-        let f1 = self.rhs(&s1, spring.re());
-        let speed = (self.params.gravity() * leg).sqrt();
-        let (rate, scale) = event_rate(&goal.re(), &s1, &f1, speed);
-        if !(rate > GRAZING * scale) {
-            return Err(Leave::Grazing {
-                event: goal.event(),
-                rate,
-            });
-        }
-        let dt = -goal.value(&y1, D::from(time)) * rate.recip();
-        let mut y = y1;
-        for c in 0..6 {
-            y[c] += dt * f1[c];
-        }
-        let duration = dt + time;
-        observe(duration.re(), &y);
-        Ok(Pass::Event(y, duration, err))
-    }
-
     /// Root `sigma` in `[0, h]` of `g(step(y, sigma))`, where `g(y) < 0 <= g(end)` and `end` is
     /// the step of length `h` (`stance::one_step_root`).
     fn nystrom_root(
@@ -350,8 +200,165 @@ impl<L: SpringLaw> Dynamics<'_, L> {
     }
 }
 
+/// The Nyström pair in time as a [`Scheme`]: a grid point is position, velocity and
+/// acceleration (the next step's first stage); the pass remembers the grid point before the
+/// current one for the event's interpolant.
+pub(super) struct Nystrom<'d, 'a, L> {
+    d: &'d Dynamics<'a, L>,
+    /// The previous grid point (real parts).
+    before: Option<Node3>,
+}
+
+impl<'d, 'a, L> Nystrom<'d, 'a, L> {
+    pub(super) fn new(d: &'d Dynamics<'a, L>) -> Self {
+        Nystrom { d, before: None }
+    }
+}
+
+impl<L: SpringLaw> Scheme for Nystrom<'_, '_, L> {
+    type Point<D: DualNum<Primitive = f64> + Copy> = End<D>;
+
+    fn start<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        y0: &State<D>,
+        spring: PhaseSpring<D>,
+    ) -> End<D> {
+        let r: Vec3<D> = [y0[0], y0[1], y0[2]];
+        End {
+            r,
+            v: [y0[3], y0[4], y0[5]],
+            a: self.d.accel(&r, spring),
+            error: 0.0,
+        }
+    }
+
+    fn re<D: DualNum<Primitive = f64> + Copy>(p: &End<D>) -> End<f64> {
+        End {
+            r: re3(&p.r),
+            v: re3(&p.v),
+            a: re3(&p.a),
+            error: p.error,
+        }
+    }
+
+    fn state<D: DualNum<Primitive = f64> + Copy>(p: &End<D>) -> State<D> {
+        p.state()
+    }
+
+    /// The state only, as the pass has always checked: a non-finite acceleration makes the
+    /// next step's state non-finite.
+    fn finite(p: &End<f64>) -> bool {
+        p.state().iter().all(|x| x.is_finite())
+    }
+
+    /// Equal steps in time: grid point `index` is at `index h`.
+    fn time(_p: &End<f64>, index: usize, h: f64) -> f64 {
+        index as f64 * h
+    }
+
+    fn time_after(t0: f64, _end: &End<f64>, h: f64) -> f64 {
+        t0 + h
+    }
+
+    #[inline]
+    fn step<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        p: &End<D>,
+        h: f64,
+        spring: PhaseSpring<D>,
+    ) -> (End<D>, f64) {
+        let e = self.d.nystrom_step(&p.r, &p.v, &p.a, h, spring);
+        let error = e.error;
+        (e, error)
+    }
+
+    /// The crossing's root on the interpolant through this step and the one before, kept where
+    /// the last step to it confirms it, else Newton on the one-step map. The time the event's
+    /// Newton step starts from is `t0` plus the root first found.
+    fn last_step<D: DualNum<Primitive = f64> + Copy>(
+        &mut self,
+        p: &End<D>,
+        pr: &End<f64>,
+        end: &End<f64>,
+        t0: f64,
+        h: f64,
+        spring: PhaseSpring<D>,
+        goal: Goal<f64>,
+        crossed: bool,
+    ) -> Option<(End<D>, f64, f64)> {
+        let d = self.d;
+        let spring_re = spring.re();
+        let (rr, vr, ar) = (pr.r, pr.v, pr.a);
+        let sr = pr.state();
+        let mut estimate = None;
+        let sigma = if let (true, Goal::Time { time, .. }) = (crossed, goal) {
+            // A time is reached at a known step length.
+            (time - t0).clamp(0.0, h)
+        } else if let Some(sigma) = self.before.as_ref().filter(|_| crossed).and_then(|b| {
+            let ends = (end.r, end.v, end.a);
+            interpolated_root([b, &(rr, vr, ar), &ends], h, &goal)
+        }) {
+            estimate = Some(sigma);
+            sigma
+        } else if crossed {
+            d.nystrom_root(&sr, &ar, h, spring_re, Root::Goal(goal), end)
+        } else {
+            let top = d.nystrom_root(&sr, &ar, h, spring_re, Root::Top, end);
+            let at_top = d.nystrom_step(&rr, &vr, &ar, top, spring_re);
+            if !(goal.value(&at_top.state(), t0 + top) >= 0.0) {
+                return None;
+            }
+            d.nystrom_root(&sr, &ar, top, spring_re, Root::Goal(goal), &at_top)
+        };
+        let mut last = d.nystrom_step(&p.r, &p.v, &p.a, sigma, spring);
+        if estimate.is_some() && !confirmed(&last, Root::Goal(goal), h) {
+            let sigma = d.nystrom_root(&sr, &ar, h, spring_re, Root::Goal(goal), end);
+            last = d.nystrom_step(&p.r, &p.v, &p.a, sigma, spring);
+        }
+        let error = last.error;
+        Some((last, error, t0 + sigma))
+    }
+
+    /// The event state from the last step's end, in time.
+    fn finish<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        last: &End<D>,
+        time: f64,
+        spring: PhaseSpring<D>,
+        goal: Goal<D>,
+        err: f64,
+        observe: &mut dyn FnMut(f64, &State<D>),
+    ) -> Result<Pass<D>, Leave> {
+        let d = self.d;
+        let leg = d.params.leg();
+        let y1 = last.state();
+        let s1 = y1.map(|x| x.re());
+        let f1 = d.rhs(&s1, spring.re());
+        let speed = (d.params.gravity() * leg).sqrt();
+        let (rate, scale) = event_rate(&goal.re(), &s1, &f1, speed);
+        if !(rate > GRAZING * scale) {
+            return Err(Leave::Grazing {
+                event: goal.event(),
+                rate,
+            });
+        }
+        let dt = -goal.value(&y1, D::from(time)) * rate.recip();
+        let mut y = y1;
+        for c in 0..6 {
+            y[c] += dt * f1[c];
+        }
+        let duration = dt + time;
+        observe(duration.re(), &y);
+        Ok(Pass::Event(y, duration, err))
+    }
+
+    fn advance(&mut self, pr: &End<f64>) {
+        self.before = Some((pr.r, pr.v, pr.a));
+    }
+}
+
 /// The largest event-time correction, relative to the step, that the event's Newton step
-/// (`nystrom_finish`) may make after a last step to an interpolated root: the event state is
+/// (`Nystrom::finish`) may make after a last step to an interpolated root: the event state is
 /// then off by its square times the dynamics' rate (below 1e-18 m), and the event-time
 /// derivatives by it times the step over the stance's time scale (below 1e-9 relative,
 /// under the Jacobians' 1e-10 at the first grid).

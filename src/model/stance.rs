@@ -1,36 +1,48 @@
 //! Stance in the foot frame (eq. 6): `r'' = (0, 0, -g) + f_lambda(|r|) r / (m |r|)`, integrated
-//! with the 8th-order Dormand–Prince solution under error control, to the bottom (`r·v = 0`)
-//! and liftoff (`|r| = l`) events.
+//! under error control to the phase's goal: the bottom (`r·v = 0`), liftoff (`|r| = l`), or a
+//! schedule switch of an `actuation` (a leg length or a time).
 //!
-//! Owns the stance integrator, its error estimate and resolution rule, and the location of the
-//! events. It must not know about apexes, flight or controls beyond the phase's spring (its
-//! modulation parameter and a rest-length shift) and its goal (the event that ends it).
+//! Owns the resolution rule (`Dynamics::phase`: which scheme and which grid integrate a
+//! phase), the phases' springs and goals, the event functions and root finders both schemes
+//! share, and the fallback scheme, DOP853 in Sundman time. It must not know about apexes,
+//! flight or controls beyond the phase's spring (its modulation parameter and a rest-length
+//! shift) and its goal. The pass at one grid is written once for both schemes (`pass`); the
+//! Nyström scheme's step and event root live in `nystrom`, the coefficients in `tableau`.
 //!
-//! The independent variable is Sundman's `s` with `dt = (|r| / l) ds`: equal steps in `s` are
-//! short in time where the leg is short, which is where a nearly collapsed stance (the G law's
-//! retarded end, Fig. 9B) moves fast. The time `t` is integrated as a seventh component, so
-//! phase durations carry exact derivatives.
+//! The resolution rule: a phase is integrated first with the 8th-order Runge–Kutta–Nyström
+//! pair in physical time (`nystrom`), at `10 (1e-10 / tolerance)^(1/8)` time steps per
+//! quarter period of the leg's radial oscillation (`Dynamics::quarter`), on up to three grids
+//! each 1.25, 1.56 or 1.95 times finer than the last (by how far the estimate missed, the error
+//! scaling as `h^8`). A phase that would need more than twice the resolution, or whose dynamics
+//! stop being finite, goes to DOP853 in Sundman's `s` with `dt = (|r| / l) ds`: equal steps in
+//! `s` are short in time where the leg is short, which is where a nearly collapsed stance (the
+//! G law's retarded end, Fig. 9B) moves fast. The time `t` is integrated there as a seventh
+//! component, so phase durations carry exact derivatives. Sundman passes start at
+//! `13 (1e-10 / tolerance)^(1/8)` steps per quarter period and refine by the same rule down to
+//! 1/1024 of the first step, after which the step is [`Leave::Inaccurate`].
 //!
-//! Each phase takes equal steps of `h` in `s` until the event function changes sign, and a
-//! last step shortened to the event (so the value is continuous where the step count
-//! changes: a step of zero length is the identity). The embedded 5th- and 3rd-order solutions
-//! estimate each step's local error (Hairer's combination); their sum over the phase must meet
-//! the phase's share of [`Accuracy::tolerance`], or the phase is integrated again on a grid
-//! 1.25, 1.56 or 1.95 times finer (by how far the estimate missed, the error scaling as
-//! `h^8`), down to 1/1024 of the first step, after which the step is [`Leave::Inaccurate`]. All
-//! decisions (step counts, levels) are taken on real parts, so a dual evaluation follows the
+//! Each pass takes equal steps until the event function changes sign, and a last step
+//! shortened to the event (so the value is continuous where the step count changes: a step of
+//! zero length is the identity). Each scheme's embedded solutions estimate each step's local
+//! error (Hairer's combination: DOP853's 5th- and 3rd-order ones, the Nyström pair's 6th- and
+//! 4th-order ones); their sum over the phase must meet the phase's share of
+//! [`Accuracy::tolerance`], or the phase is integrated again on a finer grid. All decisions
+//! (schemes, step counts, levels) are taken on real parts, so a dual evaluation follows the
 //! same discrete map as the `f64` one and its derivatives are that map's derivatives.
 //!
 //! Exact event-time derivatives: the event is located on real numbers within the last step
-//! (safeguarded Newton on the one-step map), the last step is taken in the caller's scalar,
-//! and one Newton step of the event equation in that scalar, `ds = -g(Y) / (dg/ds)`,
-//! `Y += F(Y) ds`, carries the implicit-function-theorem derivative `-(dg/dp) / (dg/ds)` of
-//! the event into the state and the duration.
+//! (in Sundman time by safeguarded Newton on the one-step map; in time on an interpolant of
+//! the grid points around the crossing, confirmed by the last step, else on the one-step map),
+//! the last step is taken in the caller's scalar, and one Newton step of the event equation in
+//! that scalar, `ds = -g(Y) / (dg/ds)`, `Y += F(Y) ds`, carries the implicit-function-theorem
+//! derivative `-(dg/dp) / (dg/ds)` of the event into the state and the duration.
 
 use num_dual::{Dual64, DualNum};
 
 use super::error::{Event, Leave};
+use super::nystrom::Nystrom;
 use super::params::Params;
+use super::pass::{Scheme, pass};
 use super::spring::SpringLaw;
 use super::tableau::{A, B, E3, E5, STAGES};
 
@@ -258,10 +270,10 @@ impl Accuracy {
         }
     }
 
-    /// Steps per quarter period at the coarsest level: 8th order, so the step count scales
-    /// as `tolerance^(-1/8)`. 13 steps meet the estimate's 1e-10 m at the sprinter with a
-    /// margin of eight and most of the Fig. 7 slice at the first pass: the wide map takes 30%
-    /// less time than with 10, whose first passes there mostly missed narrowly.
+    /// Sundman steps per quarter period at the coarsest level: 8th order, so the step count
+    /// scales as `tolerance^(-1/8)`. 13 was chosen while DOP853 in Sundman time integrated every
+    /// phase (it met the estimate's 1e-10 m at the sprinter with a margin of eight); it now
+    /// starts the fallback for the phases the Nyström passes hand on.
     fn base_steps(&self) -> f64 {
         (13.0 * (1e-10 / self.tolerance).powf(0.125))
             .ceil()
@@ -553,11 +565,30 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         budget: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
+        let leg = self.params.leg();
         match grid {
-            Grid::Time { h, limit } => {
-                self.nystrom_pass(y0, spring, goal, h, limit, budget, observe)
-            }
-            Grid::Sundman { h, limit } => self.pass(y0, spring, goal, h, limit, budget, observe),
+            Grid::Time { h, limit } => pass(
+                &mut Nystrom::new(self),
+                leg,
+                y0,
+                spring,
+                goal,
+                h,
+                limit,
+                budget,
+                observe,
+            ),
+            Grid::Sundman { h, limit } => pass(
+                &mut Sundman(self),
+                leg,
+                y0,
+                spring,
+                goal,
+                h,
+                limit,
+                budget,
+                observe,
+            ),
         }
     }
 
@@ -638,114 +669,113 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         })
     }
 
-    /// One pass at step `h` (in `s`) with at most `limit` steps.
-    #[allow(clippy::too_many_arguments)]
-    fn pass<D: DualNum<Primitive = f64> + Copy>(
+    /// Root `sigma` in `[0, h]` of `g(step(y, sigma))` for a function `g` with
+    /// `g(y) < 0 <= g(step(y, h))`: Newton on the one-step map (each iterate is one step of
+    /// the scheme, so the root is that of the very map integrated), with the rate of `g`
+    /// along the flow as slope, safeguarded by bisection.
+    fn root(&self, y: &Extended<f64>, h: f64, spring: PhaseSpring<f64>, g: Root) -> f64 {
+        let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, spring));
+        let (g0, d0) = value(y);
+        let (g1, d1) = value(&self.rk_step(y, h, spring).0);
+        one_step_root((g0, d0), (g1, d1), h, |s| {
+            value(&self.rk_step(y, s, spring).0)
+        })
+    }
+}
+
+/// DOP853 in Sundman time as a [`Scheme`]: a grid point is the stance state with the time
+/// since the phase start as a seventh component.
+struct Sundman<'d, 'a, L>(&'d Dynamics<'a, L>);
+
+impl<L: SpringLaw> Scheme for Sundman<'_, '_, L> {
+    type Point<D: DualNum<Primitive = f64> + Copy> = Extended<D>;
+
+    fn start<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y0: &State<D>,
-        spring: PhaseSpring<D>,
-        goal: Goal<D>,
-        h: f64,
-        limit: usize,
-        budget: f64,
-        observe: &mut dyn FnMut(f64, &State<D>),
-    ) -> Result<Pass<D>, Leave> {
-        let leg = self.params.leg();
-        let (spring_re, gr) = (spring.re(), goal.re());
-        let event = goal.event();
-        let mut y: Extended<D> = [y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], D::zero()];
-        let mut err = 0.0;
-        let mut g_prev: Option<f64> = None;
-        observe(0.0, &head(&y));
-        // A phase to a leg length may turn back (|r| has a maximum below it) within a step:
-        // the event is then missed unless that maximum is looked at.
-        let ends = |yr: &Extended<f64>| {
-            let crossed = gr.value(yr, yr[6]) >= 0.0;
-            let turned = gr.length().is_some() && Goal::Bottom.value(yr, yr[6]) < 0.0;
-            (crossed, turned)
-        };
-        for _ in 0..limit {
-            let yre = y.map(|v| v.re());
-            let g = gr.value(&yre, yre[6]);
-            // Within a step of the event (at the rate of the last one), an evaluation with
-            // derivatives takes the step on real numbers first: a step that reaches the event
-            // is replaced by a shortened one, and its dual stages would be wasted. The real
-            // part of a dual step is this very real step, so the numbers are the same either
-            // way. (Two steps ahead probed twice as often for the same bits: 2% more
-            // instructions in a Jacobian, 1% in the Fig. 7 map.)
-            let near = D::NDERIV > 0 && g_prev.is_some_and(|gp| g + (g - gp) >= 0.0);
-            g_prev = Some(g);
-            let probe = near
-                .then(|| self.rk_step(&yre, h, spring_re))
-                .filter(|(nr, _)| {
-                    let (c, t) = ends(nr);
-                    c || t
-                });
-            let (next, yr, e) = match probe {
-                Some((nr, kr)) => (None, nr, self.step_error(&yre, &kr, h)),
-                None => {
-                    let (next, k) = self.rk_step(&y, h, spring);
-                    (Some(next), next.map(|v| v.re()), self.step_error(&y, &k, h))
-                }
-            };
-            if !yr.iter().all(|v| v.is_finite()) || !e.is_finite() {
-                return Ok(Pass::NonFinite(self.non_finite(&y, event)));
-            }
-            let (crossed, turned) = ends(&yr);
-            if crossed || turned {
-                let hit = if crossed {
-                    Some(self.root(&yre, h, spring_re, Root::Goal(gr)))
-                } else {
-                    // The leg's longest length within the step, where r·v = 0.
-                    let top = self.root(&yre, h, spring_re, Root::Top);
-                    let (at_top, _) = self.rk_step(&yre, top, spring_re);
-                    (gr.value(&at_top, at_top[6]) >= 0.0)
-                        .then(|| self.root(&yre, top, spring_re, Root::Goal(gr)))
-                };
-                if let Some(sigma) = hit {
-                    let (last, k) = self.rk_step(&y, sigma, spring);
-                    let total = err + self.step_error(&y, &k, sigma);
-                    if !(total <= budget) {
-                        return Ok(Pass::Refine(total));
-                    }
-                    return self.finish(&last, spring, goal, total, observe);
-                }
-            }
-            err += e;
-            // An exit is trusted only while the integration so far met its budget.
-            if !(err <= budget) {
-                return Ok(Pass::Refine(err));
-            }
-            if let Some(exit) = grid_exit(&yr, yr[6], leg).or_else(|| gr.guard(&yr, yr[6])) {
-                return Err(exit);
-            }
-            // Without a crossing or a turn the step was taken in the caller's scalar.
-            let Some(next) = next.filter(|_| !turned) else {
-                return Err(gr.turned(yr[6]));
-            };
-            y = next;
-            observe(yr[6], &head(&y));
-        }
-        Err(gr.ran_out(y[6].re()))
+        _spring: PhaseSpring<D>,
+    ) -> Extended<D> {
+        [y0[0], y0[1], y0[2], y0[3], y0[4], y0[5], D::zero()]
     }
 
-    /// The event state from the state `y1` at the located root: transversality, then one
-    /// Newton step of the event equation in the caller's scalar (module doc).
+    fn re<D: DualNum<Primitive = f64> + Copy>(p: &Extended<D>) -> Extended<f64> {
+        p.map(|v| v.re())
+    }
+
+    fn state<D: DualNum<Primitive = f64> + Copy>(p: &Extended<D>) -> State<D> {
+        head(p)
+    }
+
+    fn finite(p: &Extended<f64>) -> bool {
+        p.iter().all(|v| v.is_finite())
+    }
+
+    fn time(p: &Extended<f64>, _index: usize, _h: f64) -> f64 {
+        p[6]
+    }
+
+    fn time_after(_t0: f64, end: &Extended<f64>, _h: f64) -> f64 {
+        end[6]
+    }
+
+    #[inline]
+    fn step<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        p: &Extended<D>,
+        h: f64,
+        spring: PhaseSpring<D>,
+    ) -> (Extended<D>, f64) {
+        let (next, k) = self.0.rk_step(p, h, spring);
+        (next, self.0.step_error(p, &k, h))
+    }
+
+    fn last_step<D: DualNum<Primitive = f64> + Copy>(
+        &mut self,
+        p: &Extended<D>,
+        pr: &Extended<f64>,
+        _end: &Extended<f64>,
+        _t0: f64,
+        h: f64,
+        spring: PhaseSpring<D>,
+        goal: Goal<f64>,
+        crossed: bool,
+    ) -> Option<(Extended<D>, f64, f64)> {
+        let d = self.0;
+        let spring_re = spring.re();
+        let sigma = if crossed {
+            d.root(pr, h, spring_re, Root::Goal(goal))
+        } else {
+            // The leg's longest length within the step, where r·v = 0.
+            let top = d.root(pr, h, spring_re, Root::Top);
+            let (at_top, _) = d.rk_step(pr, top, spring_re);
+            if !(goal.value(&at_top, at_top[6]) >= 0.0) {
+                return None;
+            }
+            d.root(pr, top, spring_re, Root::Goal(goal))
+        };
+        let (last, e) = self.step(p, sigma, spring);
+        Some((last, e, 0.0))
+    }
+
+    /// The event state from the state `y1` at the located root (its own time is the event
+    /// time's start).
     fn finish<D: DualNum<Primitive = f64> + Copy>(
         &self,
         y1: &Extended<D>,
+        _time: f64,
         spring: PhaseSpring<D>,
         goal: Goal<D>,
         err: f64,
         observe: &mut dyn FnMut(f64, &State<D>),
     ) -> Result<Pass<D>, Leave> {
-        let leg = self.params.leg();
+        let d = self.0;
+        let leg = d.params.leg();
         let event = goal.event();
         let y1r = y1.map(|v| v.re());
-        let dy = self.rhs_s(&y1r, spring.re());
+        let dy = d.rhs_s(&y1r, spring.re());
         let s1 = head(&y1r);
-        let speed = (self.params.gravity() * leg).sqrt();
-        let (rate, scale) = event_rate(&goal.re(), &s1, &self.rhs(&s1, spring.re()), speed);
+        let speed = (d.params.gravity() * leg).sqrt();
+        let (rate, scale) = event_rate(&goal.re(), &s1, &d.rhs(&s1, spring.re()), speed);
         // The crossing must be upward and transversal: a rate that vanishes is a graze, and
         // only then (the event time's derivative would be unbounded).
         if !(rate > GRAZING * scale) {
@@ -760,34 +790,6 @@ impl<L: SpringLaw> Dynamics<'_, L> {
         let state = head(&y);
         observe(y[6].re(), &state);
         Ok(Pass::Event(state, y[6], err))
-    }
-
-    /// The model's exit where the dynamics stop being finite.
-    fn non_finite<D: DualNum<Primitive = f64> + Copy>(
-        &self,
-        y: &Extended<D>,
-        event: Event,
-    ) -> Leave {
-        let yr = y.map(|v| v.re());
-        let r = (yr[0] * yr[0] + yr[1] * yr[1] + yr[2] * yr[2]).sqrt();
-        Leave::NonFinite {
-            event,
-            length: r,
-            time: yr[6],
-        }
-    }
-
-    /// Root `sigma` in `[0, h]` of `g(step(y, sigma))` for a function `g` with
-    /// `g(y) < 0 <= g(step(y, h))`: Newton on the one-step map (each iterate is one step of
-    /// the scheme, so the root is that of the very map integrated), with the rate of `g`
-    /// along the flow as slope, safeguarded by bisection.
-    fn root(&self, y: &Extended<f64>, h: f64, spring: PhaseSpring<f64>, g: Root) -> f64 {
-        let value = |s: &Extended<f64>| g.value(s, &self.rhs_s(s, spring));
-        let (g0, d0) = value(y);
-        let (g1, d1) = value(&self.rk_step(y, h, spring).0);
-        one_step_root((g0, d0), (g1, d1), h, |s| {
-            value(&self.rk_step(y, s, spring).0)
-        })
     }
 }
 

@@ -1,8 +1,11 @@
-//! The Dormand–Prince 8(5,3) tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*): the
-//! 8th-order solution, 12 stages per step, and the weights of its embedded 5th- and 3rd-order
-//! error estimates.
+//! The coefficients of the two stance schemes: at the top level the Dormand–Prince 8(5,3)
+//! tableau (Hairer, Nørsett & Wanner, *Solving ODEs I*: the 8th-order solution, 12 stages per
+//! step, and the weights of its embedded 5th- and 3rd-order error estimates), used in Sundman
+//! time; in [`rkn`] the Runge–Kutta–Nyström 8(6) pair of Dormand, El-Mikkawy and Prince (9
+//! stages, its embedded 6th- and 4th-order estimates), used in physical time.
 //!
-//! Owns the coefficients and nothing else; the stepping lives in `stance`.
+//! Owns the coefficients and nothing else; the stepping lives in `stance` (DOP853) and
+//! `nystrom` (the Nyström pair), their shared pass in `pass`.
 
 /// Number of stages of the 8th-order solution.
 pub const STAGES: usize = 12;
