@@ -3,12 +3,21 @@
 //! nearly collapsed leg (G's retarded end), a grazing touchdown and a vanishing flight.
 //!
 //! Needs a Python with scipy: `SLIPC_PYTHON` names it (`.ci/run` makes a virtual environment
-//! and sets it), else `python3`. Without scipy the test says so and passes.
+//! and sets it), else `python3`. Without scipy the test says so and passes, except in CI
+//! (`CI=true`, which `.ci/run` sets), where it fails: CI must not be green with the only
+//! independent-integrator test skipped.
 
 use std::process::Command;
 
 use serde_json::{Value, json};
 use slipc::model::{Apex, Controls, Linear, Params, Slip};
+
+/// Whether this is a CI run (`CI` set to `true`, `1` or `yes`, as `.ci/run` and the usual CI
+/// services set it).
+fn in_ci() -> bool {
+    std::env::var("CI")
+        .is_ok_and(|v| matches!(v.to_ascii_lowercase().as_str(), "true" | "1" | "yes"))
+}
 
 fn python() -> Option<String> {
     let exe = std::env::var("SLIPC_PYTHON").unwrap_or_else(|_| "python3".into());
@@ -22,6 +31,10 @@ fn python() -> Option<String> {
 #[test]
 fn far_from_the_reference_slipc_agrees_with_an_independent_scipy_integration() {
     let Some(exe) = python() else {
+        assert!(
+            !in_ci(),
+            "no Python with scipy in CI (CI=true): set SLIPC_PYTHON to one (`.ci/run` makes it)"
+        );
         eprintln!("skipped: no Python with scipy (set SLIPC_PYTHON, or pip install scipy numpy)");
         return;
     };

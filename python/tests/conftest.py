@@ -3,7 +3,9 @@
 
 The binary is ``$SLIPC_BIN`` (``.ci/run`` sets it to the one ``cargo test --release`` built),
 else ``release/slipc`` under ``$CARGO_TARGET_DIR`` or the repository's ``target/``, else
-``slipc`` on ``PATH``. Without one the comparisons skip, except under ``CI``, where they fail.
+``slipc`` on ``PATH``. Without one the comparisons skip, except under ``CI``, where they fail:
+every skip of the suite goes through ``skip_unless_ci`` (or ``importorskip_unless_ci``), so a CI
+run (``CI=true``, which ``.ci/run`` sets) cannot pass with a comparison left out.
 """
 
 from __future__ import annotations
@@ -18,6 +20,27 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = ROOT / "specs"
+
+
+def in_ci() -> bool:
+    """Whether this is a CI run: ``CI`` set to ``true``, ``1`` or ``yes``."""
+    return os.environ.get("CI", "").strip().lower() in ("true", "1", "yes")
+
+
+def skip_unless_ci(reason: str, module_level: bool = False):
+    """Skip the test (or the whole module, at its top level), or under ``CI`` fail it: a missing
+    tool there is a broken CI, not a pass."""
+    if in_ci():
+        pytest.fail(f"{reason} (CI=true: CI needs it)")
+    pytest.skip(reason, allow_module_level=module_level)
+
+
+def importorskip_unless_ci(module: str):
+    """``pytest.importorskip``, failing instead under ``CI``."""
+    try:
+        return __import__(module)
+    except ImportError:
+        skip_unless_ci(f"no module {module}", module_level=True)
 
 
 def _binary():
@@ -35,9 +58,7 @@ def cli():
     """Run ``slipc ARGS --json``; return (exit status, parsed document)."""
     exe = _binary()
     if exe is None or not Path(exe).exists():
-        if os.environ.get("CI"):
-            pytest.fail("no slipc binary: set SLIPC_BIN (CI compares the package with the CLI)")
-        pytest.skip("no slipc binary to compare with (set SLIPC_BIN or build target/release/slipc)")
+        skip_unless_ci("no slipc binary to compare with (set SLIPC_BIN or build target/release/slipc)")
 
     def run(*args: str):
         p = subprocess.run(

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, importorskip_unless_ci
 
-pytest.importorskip("matplotlib")
+importorskip_unless_ci("matplotlib")
 
 
 def test_fig7_example_draws_the_figure(tmp_path, capsys):

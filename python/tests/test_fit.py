@@ -10,7 +10,7 @@ import pytest
 
 import slipc
 
-from conftest import SPECS, _binary
+from conftest import SPECS, _binary, skip_unless_ci
 
 SPEC = SPECS / "fit_e1_family.slip"
 
@@ -19,7 +19,7 @@ SPEC = SPECS / "fit_e1_family.slip"
 def data(tmp_path_factory):
     exe = _binary()
     if exe is None:
-        pytest.skip("no slipc binary to synthesize data with")
+        skip_unless_ci("no slipc binary to synthesize data with")
     out = tmp_path_factory.mktemp("fit") / "e1.csv"
     subprocess.run(
         [exe, "fit", str(SPEC), "--synthesize", "12", "--truth", "a=0.3", "--noise",
@@ -41,7 +41,7 @@ def test_fit_equals_the_cli_document(data, cli):
 def test_noise_free_maneuvers_give_back_the_truth(tmp_path):
     exe = _binary()
     if exe is None:
-        pytest.skip("no slipc binary to synthesize data with")
+        skip_unless_ci("no slipc binary to synthesize data with")
     out = tmp_path / "clean.csv"
     subprocess.run(
         [exe, "fit", str(SPEC), "--synthesize", "4", "--truth", "a=0.3", "--seed", "1", "--out", str(out)],

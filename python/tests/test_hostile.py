@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 
 import slipc
-from conftest import ROOT, SPECS, _binary
+from conftest import ROOT, SPECS, _binary, skip_unless_ci
 
 
 def _synthesized(tmp_path, n):
     """``n`` synthetic maneuvers of the E1 family (``slipc fit --synthesize``), as a file."""
     exe = _binary()
     if exe is None:
-        pytest.skip("no slipc binary to synthesize data with")
+        skip_unless_ci("no slipc binary to synthesize data with")
     out = tmp_path / f"synth{n}.csv"
     subprocess.run(
         [exe, "fit", str(SPECS / "fit_e1_family.slip"), "--synthesize", str(n), "--out", str(out)],
