@@ -128,6 +128,76 @@ fn threads_resume_and_shards_give_the_same_document() {
     assert!(err.contains("missing"), "{err}");
 }
 
+/// The summary's results (every line but the work counters, and the global search's finds
+/// without its evaluation count), and its work counters by name: how much the explorer did
+/// changes with any tuning of the search while the results must not, so the snapshot holds the
+/// results and the counters are checked against bounds.
+fn results_and_work(out: &str) -> (String, Vec<(String, f64)>) {
+    let mut results = String::new();
+    let mut work = Vec::new();
+    // `363 continuations, 966 neighbour steps …`: each number with the word after it.
+    let mut counters = |text: &str| {
+        let words: Vec<&str> = text.split_whitespace().collect();
+        for w in words.windows(2) {
+            let n = w[0].trim_start_matches('(');
+            if let Ok(v) = n.parse::<f64>() {
+                let name = w[1].trim_end_matches([',', ')']);
+                work.push((name.to_string(), v));
+            }
+        }
+    };
+    for line in out.lines() {
+        if let Some(rest) = line.trim_start().strip_prefix("work:") {
+            counters(rest);
+        } else if let Some((finds, evaluations)) = line
+            .trim_start()
+            .starts_with("global search:")
+            .then(|| line.split_once(" ("))
+            .flatten()
+        {
+            counters(evaluations);
+            results.push_str(finds);
+            results.push('\n');
+        } else {
+            results.push_str(line);
+            results.push('\n');
+        }
+    }
+    (results, work)
+}
+
+/// The explorer's work on the 11x13 E1 slice stays within about twice either side of what it
+/// took when the counters left the snapshot (363 continuations, 966 predictor steps, 3226
+/// Newton iterations at 8.99 per solution, 4000 linearisations, 888 residuals, 15 levels, 6818
+/// evaluations of the global search): a change of the search that does far more or far less
+/// work is seen here, while the results are the snapshot's.
+fn work_within_bounds(work: &[(String, f64)]) {
+    let bounds: [(&str, f64, f64); 8] = [
+        ("continuations", 180.0, 730.0),
+        ("neighbour", 480.0, 1950.0),
+        ("Newton", 1600.0, 6500.0),
+        ("per", 4.0, 18.0),
+        ("linearisations", 2000.0, 8000.0),
+        ("residuals", 0.0, 1800.0),
+        ("levels", 8.0, 30.0),
+        ("evaluations", 3400.0, 13700.0),
+    ];
+    for (name, lo, hi) in bounds {
+        let found: Vec<f64> = work
+            .iter()
+            .filter(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+            .collect();
+        let [v] = found.as_slice() else {
+            panic!("the summary's work counters have no single `{name}`: {work:?}");
+        };
+        assert!(
+            (lo..=hi).contains(v),
+            "{name}: {v} outside [{lo}, {hi}] ({work:?})"
+        );
+    }
+}
+
 #[test]
 fn summary_snapshot_and_figures() {
     let dir = tempfile::tempdir().unwrap();
@@ -150,7 +220,9 @@ fn summary_snapshot_and_figures() {
         csv.to_str().unwrap(),
     ]);
     assert_eq!(status, 0, "{err}");
-    insta::assert_snapshot!("domain_e1_summary", out);
+    let (results, work) = results_and_work(&out);
+    insta::assert_snapshot!("domain_e1_summary", results);
+    work_within_bounds(&work);
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
     let be = |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
