@@ -34,9 +34,10 @@ pub enum GaitParams {
         flight_time: f64,
         contact_speed: f64,
     },
-    /// Neutral gait given by its reference values. Exactly one is `None`: periodicity is one
-    /// equation, which the gait stage solves for the missing value. theta (rad), k (N/m),
-    /// apex_height (m), speed (apex forward speed) (m/s).
+    /// Neutral gait given by its reference values: theta (rad), k (N/m), apex_height (m),
+    /// speed (apex forward speed) (m/s). A spec gives exactly three (the checker's rule) and
+    /// the gait stage solves periodicity, one equation, for the fourth; given all four, it
+    /// takes them as they are.
     Neutral {
         theta: Option<f64>,
         k: Option<f64>,

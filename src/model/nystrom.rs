@@ -316,6 +316,10 @@ impl<L: SpringLaw> Scheme for Nystrom<'_, '_, L> {
             last = d.nystrom_step(&p.r, &p.v, &p.a, sigma, spring);
         }
         let error = last.error;
+        // After a re-located root the last step ends at the new root while the event's Newton
+        // step still starts from the interpolated one's time, as the pass always did: the
+        // duration is then off by the difference of the two roots (a known defect, kept here
+        // so that this skeleton's bits are the old pass's; fixing it changes those phases).
         Some((last, error, t0 + sigma))
     }
 
