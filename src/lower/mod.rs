@@ -4,8 +4,10 @@
 //!
 //! Owns the bridge from spec to numbers: the model's spring law and accuracy, the solved
 //! reference gait, the reference point (`x*_j`, `u*_j`, `f*`), the unknowns in the spec's
-//! control chart, and the scaling that makes rank decisions independent of units. It must not
-//! decide conditions or solve for perturbations (that is `ift` and `solve`): it only evaluates.
+//! control chart, and the scaling that makes rank decisions independent of units. The checker
+//! already builds the later stages' own types (the chart, the gait's defining values, the
+//! spring law), so nothing here converts between copies of them. It must not decide conditions
+//! or solve for perturbations (that is `deadbeat` and `solve`): it only evaluates.
 
 mod gait_report;
 pub mod gait_sweep;
