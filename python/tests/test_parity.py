@@ -18,7 +18,7 @@ import subprocess
 import pytest
 
 import slipc
-from conftest import ROOT, _binary
+from conftest import ROOT, _binary, skip_unless_ci
 
 P = slipc.Problem
 LOAD = (slipc.load, "set")
@@ -173,9 +173,7 @@ NO_TWIN = {"lsp": "the language server: an editor protocol over stdio, not a com
 def _help(*words: str) -> str:
     exe = _binary()
     if exe is None or not os.path.exists(exe):
-        if os.environ.get("CI"):
-            pytest.fail("no slipc binary: set SLIPC_BIN")
-        pytest.skip("no slipc binary")
+        skip_unless_ci("no slipc binary to read the CLI's commands from (set SLIPC_BIN)")
     p = subprocess.run([exe, *words, "--help"], capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 0, p.stderr
     return p.stdout
