@@ -226,14 +226,34 @@ impl PyModel {
 #[pymethods]
 impl PyModel {
     /// A linear-spring model; each parameter left out is the sprinter's (`Params::SPRINTER`).
+    /// A parameter is a number in SI or text with its unit (`"80 kg"`), as `slipc map --mass`
+    /// takes it.
     #[new]
     #[pyo3(signature = (mass=None, leg=None, gravity=None))]
-    fn new(mass: Option<f64>, leg: Option<f64>, gravity: Option<f64>) -> PyResult<PyModel> {
+    fn new(
+        mass: Option<Bound<'_, PyAny>>,
+        leg: Option<Bound<'_, PyAny>>,
+        gravity: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<PyModel> {
+        use slipc::check::units::{Dim, si_value};
         let s = Params::SPRINTER;
+        let value = |name: &str, v: Option<Bound<'_, PyAny>>, default: f64, dim: Dim| {
+            let Some(v) = v else {
+                return Ok(default);
+            };
+            if let Ok(t) = v.extract::<String>() {
+                return si_value(&t, dim).map_err(|e| Raised::usage(format!("{name}: {e}")));
+            }
+            v.extract::<f64>().map_err(|_| {
+                Raised::usage(format!(
+                    "{name}: a number (SI) or a quantity such as \"80 kg\""
+                ))
+            })
+        };
         let params = Params::new(
-            mass.unwrap_or(s.mass()),
-            leg.unwrap_or(s.leg()),
-            gravity.unwrap_or(s.gravity()),
+            value("mass", mass, s.mass(), Dim::MASS)?,
+            value("leg", leg, s.leg(), Dim::LENGTH)?,
+            value("gravity", gravity, s.gravity(), Dim::ACCELERATION)?,
         )
         .map_err(|e| Raised::usage(e.to_string()))?;
         Ok(PyModel::of("linear".into(), params, Spring::Linear))

@@ -257,6 +257,10 @@ def test_units_and_overrides_are_the_clis(cli, e1):
     status, doc = cli("check", "specs/e1.slip", "--set", "running.contact_speed=7.5m/s")
     spec = slipc.load(ROOT / "specs" / "e1.slip", set={"running.contact_speed": "7.5m/s"})
     assert spec.problem().check().to_dict() == doc
+    m = slipc.Model(mass="80 kg", leg="97 cm")
+    assert m.mass == 80.0 and abs(m.leg - 0.97) < 1e-15 and m.gravity == 9.81
+    with pytest.raises(slipc.UsageError, match="mass"):
+        slipc.Model(mass="80 m")
     with pytest.raises(slipc.UsageError, match="not a finite number"):
         e1.solve({"y": float("nan")})
     with pytest.raises(slipc.UsageError, match="not an apex component"):
