@@ -281,3 +281,39 @@ def test_robustness_reach_and_compile_are_the_clis(cli, e1):
     c = e1.compile()
     assert c.to_dict() == doc and c.jacobian.shape == (len(doc["equations"]), len(doc["unknowns"]))
     assert e1.target_map().unknowns == [u["name"] for u in doc["unknowns"]]
+
+
+def test_files_from_python_are_the_clis(tmp_path, cli, e1):
+    import subprocess
+
+    exe = _binary()
+    a, b = tmp_path / "cli.csv", tmp_path / "py.csv"
+    subprocess.run([exe, "simulate", "specs/e1.slip", "--perturb", "y=0.02", "--steps", "2", "--csv", str(a)],
+                   cwd=ROOT, check=True, capture_output=True)
+    run = e1.simulate({"y": 0.02}, steps=2, csv=b, figure=[tmp_path / "run.png", tmp_path / "run.svg"], trajectory=True)
+    assert a.read_bytes() == b.read_bytes()
+    assert (tmp_path / "run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "<svg" in (tmp_path / "run.svg").read_text()
+    assert len(run.trajectory) > 100
+    with pytest.raises(slipc.UsageError, match="must end in .png or .svg"):
+        e1.simulate(figure=tmp_path / "run.jpg")
+    with pytest.raises(slipc.FileError):
+        e1.simulate(steps=1, csv="/nonexistent/slipc/run.csv")
+
+
+def test_domain_shards_merge_into_the_clis_map(tmp_path, cli, e1):
+    grid, sl = (5, 5), {"x": (-0.05, 0.05), "y": ("-5cm", "5cm")}
+    status, doc = cli("domain", "specs/e1.slip", "--slice", "x=-0.05:0.05,y=-5cm:5cm", "--grid", "5x5", "--stripes", "2")
+    whole = e1.domain(sl, grid, stripes=2)
+    assert whole.to_dict() == doc
+    parts = []
+    for i in (1, 2):
+        cp = tmp_path / f"s{i}.state"
+        e1.domain(sl, grid, stripes=2, shard=(i, 2), checkpoint=cp)
+        parts.append(cp)
+    merged = slipc.domain_merge(parts, tmp_path / "all.state", csv=tmp_path / "all.csv")
+    assert merged.to_dict() == doc
+    resumed = e1.domain(sl, grid, stripes=2, checkpoint=tmp_path / "all.state", resume=True)
+    assert resumed.to_dict() == doc
+    with pytest.raises(slipc.UsageError, match="shard needs checkpoint"):
+        e1.domain(sl, grid, stripes=2, shard=(1, 2))
