@@ -110,10 +110,12 @@ struct Checker<'s> {
     problems: Vec<Problem>,
 }
 
-/// Names a `let` may not take: they would hide a variable or constant.
-const RESERVED: [&str; 17] = [
-    "x", "xd", "y", "yd", "z", "r", "k", "theta", "phi", "fx", "fy", "kc", "kd", "mass", "leg",
-    "gravity", "radius",
+/// Names a `let` (or a `fit` parameter) may not take: they would hide a variable or constant
+/// (every one the resolver knows: the final apex, the controls with the actuation's, the
+/// model's constants, the circle's, the spring law's).
+const RESERVED: [&str; 24] = [
+    "x", "xd", "y", "yd", "z", "r", "k", "theta", "phi", "fx", "fy", "kc", "kd", "k2", "k3", "k4",
+    "k5", "dl", "mass", "leg", "gravity", "centre_x", "centre_y", "radius",
 ];
 
 impl<'s> Checker<'s> {
