@@ -1,11 +1,14 @@
-//! The fast pass over one document: parse (with per-item recovery), check, and index the
-//! names, all from library calls (`slipc::syntax::parse_partial`, `slipc::check::check`).
-//! Runs on every change, in milliseconds: it never solves a gait.
+//! The fast pass over one document: parse (with per-item recovery), check, and keep the
+//! checker's symbol table, all from library calls (`slipc::syntax::parse_partial`,
+//! `slipc::check::check_symbols`). Runs on every change, in milliseconds: it never solves a
+//! gait.
 //!
-//! Owns the symbol index (declarations and `let` bindings, with every place they are
-//! named) and what is at a byte offset. It must not judge a spec (the checker's diagnostics
-//! are passed on as they are) nor speak the protocol (`server` does).
+//! Owns what is at a byte offset (which node of the tree) and which items the slow pass runs
+//! on. It must not judge a spec (the checker's diagnostics are passed on as they are),
+//! resolve a name (the checker's table says what each name means), nor speak the protocol
+//! (`server` does).
 
+use slipc::check::symbols::{DefKind, Symbols};
 use slipc::check::{self, Spec};
 use slipc::diag::{Code, Diagnostic, Span};
 use slipc::syntax::ast::{Ast, Decl, Expr, ExprKind, Ident, Item, Keyword, Stmt};
@@ -23,6 +26,7 @@ pub struct Analysis {
     pub diagnostics: Vec<Diagnostic>,
     /// The checked spec, when the whole text parses and checks (what the slow pass needs).
     pub spec: Option<Spec>,
+    /// The checker's symbol table: definitions, what every name it read means, and scopes.
     pub symbols: Symbols,
 }
 
@@ -31,7 +35,8 @@ impl Analysis {
         let index = LineIndex::new(&text);
         let (ast, mut diagnostics) = slipc::syntax::parse_partial(&text);
         let parsed = diagnostics.is_empty();
-        let spec = match check::check(&ast, &text) {
+        let (verdict, symbols) = check::check_symbols(&ast, &text);
+        let spec = match verdict {
             Ok(spec) => parsed.then_some(spec),
             Err(found) => {
                 // A broken item is left out, or kept with the broken part dropped: names
@@ -57,7 +62,6 @@ impl Analysis {
             }
         };
         diagnostics.sort_by_key(|d| (d.span.start, d.span.end));
-        let symbols = Symbols::of(&ast);
         Analysis {
             text,
             index,
@@ -76,42 +80,63 @@ impl Analysis {
         })
     }
 
-    /// `d` and the declarations it stands on: a problem's gait (or maneuver, then its
-    /// gait), a gait's model.
+    /// `d` and the declarations it stands on, as the checker resolved them: a problem's gait
+    /// (or maneuver, then its gait), a gait's model.
     pub fn chain<'a>(&'a self, d: &'a Decl) -> Vec<&'a Decl> {
         let mut out = vec![d];
-        // problem → maneuver → gait → model: at most four links (a cycle is cut off).
+        let Some(mut cur) = self.symbols.def_with_span(&d.name.span) else {
+            return out;
+        };
+        // problem → maneuver → gait → model: at most three links (the checker's item
+        // references point to items declared before they are checked, never around a cycle).
         for _ in 0..3 {
-            let Some(cur) = out.last() else { break };
-            let next = match cur.keyword {
-                Keyword::Model => None,
-                Keyword::Gait | Keyword::Maneuver => {
-                    cur.header.as_ref().map(|(_, b)| b.name.as_str())
-                }
-                Keyword::Problem => cur.body.iter().find_map(|s| match s {
-                    Stmt::Field { name, values, .. } if name.name == "gait" => {
-                        match values.first().map(|v| &v.kind) {
-                            Some(ExprKind::Name(g)) => Some(g.as_str()),
-                            _ => None,
-                        }
-                    }
-                    _ => None,
-                }),
+            let Some(next) = self.symbols.base_of(cur) else {
+                break;
             };
-            match next.and_then(|n| self.decl_named(n)) {
-                Some(n) if !out.iter().any(|o| std::ptr::eq(*o, n)) => out.push(n),
-                _ => break,
+            let Some(decl) = self
+                .symbols
+                .defs
+                .get(next)
+                .and_then(|n| self.decl_at_name(&n.span))
+            else {
+                break;
+            };
+            if out.iter().any(|o| std::ptr::eq(*o, decl)) {
+                break;
             }
+            out.push(decl);
+            cur = next;
         }
         out
     }
 
+    /// The declaration whose name is written at `span`.
+    pub fn decl_at_name(&self, span: &Span) -> Option<&Decl> {
+        self.ast.items.iter().find_map(|i| match i {
+            Item::Decl(d) if &d.name.span == span => Some(d),
+            _ => None,
+        })
+    }
+
     /// The model a declaration sees: its own, its gait's, its maneuver's gait's.
     pub fn model_of<'a>(&'a self, d: &'a Decl) -> Option<&'a str> {
-        self.chain(d)
-            .last()
-            .filter(|m| m.keyword == Keyword::Model)
-            .map(|m| m.name.name.as_str())
+        let item = self.symbols.def_with_span(&d.name.span)?;
+        let model = self.symbols.model_of(item)?;
+        self.symbols.defs.get(model).map(|m| m.name.as_str())
+    }
+
+    /// Item names of one of `kinds` the checker recorded (the first of a name).
+    pub fn item_names(&self, kinds: &[Keyword]) -> Vec<(&str, Keyword)> {
+        self.symbols
+            .defs
+            .iter()
+            .filter_map(|d| match d.kind {
+                DefKind::Item(k) if kinds.contains(&k) && d.refused.is_none() => {
+                    Some((d.name.as_str(), k))
+                }
+                _ => None,
+            })
+            .collect()
     }
 
     /// What the slow pass runs on: the spec when it checks; otherwise every problem that
@@ -301,206 +326,5 @@ pub fn expr_at(e: &Expr, at: usize) -> Option<&Expr> {
             Some(n) => cur = n,
             None => return Some(cur),
         }
-    }
-}
-
-/// Every leaf of an expression (names, numbers, ...), in no particular order.
-pub fn leaves(e: &Expr) -> Vec<&Expr> {
-    let mut out = Vec::new();
-    let mut stack = vec![e];
-    // Each node is pushed once: the loop ends after visiting the finite tree.
-    while let Some(x) = stack.pop() {
-        match &x.kind {
-            ExprKind::Neg(inner) => stack.push(inner),
-            ExprKind::Binary { lhs, rhs, .. } => {
-                stack.push(lhs);
-                stack.push(rhs);
-            }
-            ExprKind::Call { args, .. } => {
-                out.push(x);
-                stack.extend(args.iter());
-            }
-            _ => out.push(x),
-        }
-    }
-    out
-}
-
-// ---------------------------------------------------------------------- symbols
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SymbolKind {
-    Model,
-    Gait,
-    Maneuver,
-    Problem,
-    Let,
-}
-
-impl SymbolKind {
-    pub fn of(k: Keyword) -> Self {
-        match k {
-            Keyword::Model => SymbolKind::Model,
-            Keyword::Gait => SymbolKind::Gait,
-            Keyword::Maneuver => SymbolKind::Maneuver,
-            Keyword::Problem => SymbolKind::Problem,
-        }
-    }
-
-    pub fn word(self) -> &'static str {
-        match self {
-            SymbolKind::Model => "model",
-            SymbolKind::Gait => "gait",
-            SymbolKind::Maneuver => "maneuver",
-            SymbolKind::Problem => "problem",
-            SymbolKind::Let => "let",
-        }
-    }
-}
-
-/// A declaration or a `let` binding.
-#[derive(Debug, Clone)]
-pub struct Symbol {
-    pub name: String,
-    pub kind: SymbolKind,
-    /// Where its name is written.
-    pub span: Span,
-    /// The whole declaration or binding.
-    pub full: Span,
-    /// The item (index in `Ast::items`) a local `let` belongs to; `None` at top level.
-    pub scope: Option<usize>,
-}
-
-/// Definitions and the places that name them.
-#[derive(Debug, Default)]
-pub struct Symbols {
-    pub defs: Vec<Symbol>,
-    /// `(where, definition index)`.
-    pub refs: Vec<(Span, usize)>,
-}
-
-impl Symbols {
-    pub fn of(ast: &Ast) -> Self {
-        let mut s = Symbols::default();
-        for (i, item) in ast.items.iter().enumerate() {
-            match item {
-                Item::Let(l) => s.defs.push(Symbol {
-                    name: l.name.name.clone(),
-                    kind: SymbolKind::Let,
-                    span: l.name.span.clone(),
-                    full: l.span.clone(),
-                    scope: None,
-                }),
-                Item::Decl(d) => {
-                    s.defs.push(Symbol {
-                        name: d.name.name.clone(),
-                        kind: SymbolKind::of(d.keyword),
-                        span: d.name.span.clone(),
-                        full: d.span.clone(),
-                        scope: None,
-                    });
-                    for st in &d.body {
-                        if let Stmt::Let(l) = st {
-                            s.defs.push(Symbol {
-                                name: l.name.name.clone(),
-                                kind: SymbolKind::Let,
-                                span: l.name.span.clone(),
-                                full: l.span.clone(),
-                                scope: Some(i),
-                            });
-                        }
-                    }
-                }
-            }
-        }
-        for (i, item) in ast.items.iter().enumerate() {
-            match item {
-                Item::Let(l) => s.expr_refs(&l.value, None),
-                Item::Decl(d) => {
-                    if let Some((_, base)) = &d.header
-                        && let Some(def) = s.decl(&base.name)
-                    {
-                        s.refs.push((base.span.clone(), def));
-                    }
-                    for st in &d.body {
-                        match st {
-                            Stmt::Let(l) => s.expr_refs(&l.value, Some(i)),
-                            Stmt::Field { values, .. } => {
-                                for v in values {
-                                    s.expr_refs(v, Some(i));
-                                }
-                            }
-                            Stmt::Block { entries, .. } => {
-                                for e in entries {
-                                    for side in &e.sides {
-                                        s.expr_refs(side, Some(i));
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        s
-    }
-
-    fn expr_refs(&mut self, e: &Expr, scope: Option<usize>) {
-        for leaf in leaves(e) {
-            if let ExprKind::Name(n) = &leaf.kind
-                && let Some(def) = self.resolve(n, scope)
-            {
-                self.refs.push((leaf.span.clone(), def));
-            }
-        }
-    }
-
-    /// A name used in `scope`: a local `let`, else a top-level one, else a declaration.
-    pub fn resolve(&self, name: &str, scope: Option<usize>) -> Option<usize> {
-        let find = |want: Option<usize>| {
-            self.defs
-                .iter()
-                .position(|d| d.kind == SymbolKind::Let && d.scope == want && d.name == name)
-        };
-        scope
-            .and_then(|i| find(Some(i)))
-            .or_else(|| find(None))
-            .or_else(|| self.decl(name))
-    }
-
-    fn decl(&self, name: &str) -> Option<usize> {
-        self.defs
-            .iter()
-            .position(|d| d.kind != SymbolKind::Let && d.name == name)
-    }
-
-    /// The symbol defined or named at `at`.
-    pub fn at(&self, at: usize) -> Option<usize> {
-        self.defs
-            .iter()
-            .position(|d| contains(&d.span, at))
-            .or_else(|| {
-                self.refs
-                    .iter()
-                    .find(|(s, _)| contains(s, at))
-                    .map(|(_, d)| *d)
-            })
-    }
-
-    /// Every place `def` is named, its definition first.
-    pub fn occurrences(&self, def: usize) -> Vec<Span> {
-        let mut out: Vec<Span> = self
-            .defs
-            .get(def)
-            .map(|d| d.span.clone())
-            .into_iter()
-            .collect();
-        out.extend(
-            self.refs
-                .iter()
-                .filter(|(_, d)| *d == def)
-                .map(|(s, _)| s.clone()),
-        );
-        out
     }
 }

@@ -1,6 +1,7 @@
 //! What hover and completion say about the language's words: a field's meaning, a gait
 //! kind's, a variable's, a function's. Dimensions, rules and which fields a kind takes come
-//! from the library's kind tables (`slipc::check::spec`); this file adds the one-line prose.
+//! from the library's kind tables (`slipc::check::spec`) and its resolver (`dim_of`); this
+//! file adds the one-line prose.
 //!
 //! Owns that prose only. It must not decide what is valid: the checker does, and completion
 //! lists its tables.
@@ -137,93 +138,72 @@ const KINDS: &[(&str, &str)] = &[
     ),
 ];
 
-/// Variables and constants an expression may name, with their meaning and dimension.
-pub const VARIABLES: &[(&str, &str, Dim)] = &[
-    ("x", "the final apex's forward position", Dim::LENGTH),
-    ("xd", "the final apex's forward speed", Dim::SPEED),
-    ("y", "the final apex's lateral position", Dim::LENGTH),
-    ("yd", "the final apex's lateral speed", Dim::SPEED),
-    ("z", "the final apex's height", Dim::LENGTH),
-    (
-        "r",
-        "the leg length during stance (spring laws only)",
-        Dim::LENGTH,
-    ),
-    (
-        "k",
-        "the spring's modulation parameter (spring laws only)",
-        Dim::STIFFNESS,
-    ),
-    ("mass", "the model's mass", Dim::MASS),
-    ("leg", "the model's leg rest length", Dim::LENGTH),
-    (
-        "gravity",
-        "the model's gravitational acceleration",
-        Dim::ACCELERATION,
-    ),
-    ("centre_x", "x of the circle gait's centre", Dim::LENGTH),
-    ("centre_y", "y of the circle gait's centre", Dim::LENGTH),
+/// Variables and constants an expression may name, with their meaning (their dimensions are
+/// the library's: [`dim_of`]).
+pub const VARIABLES: &[(&str, &str)] = &[
+    ("x", "the final apex's forward position"),
+    ("xd", "the final apex's forward speed"),
+    ("y", "the final apex's lateral position"),
+    ("yd", "the final apex's lateral speed"),
+    ("z", "the final apex's height"),
+    ("r", "the leg length during stance (spring laws only)"),
+    ("k", "the spring's modulation parameter (spring laws only)"),
+    ("mass", "the model's mass"),
+    ("leg", "the model's leg rest length"),
+    ("gravity", "the model's gravitational acceleration"),
+    ("centre_x", "x of the circle gait's centre"),
+    ("centre_y", "y of the circle gait's centre"),
     (
         "radius",
         "the radius of the circle through the reference apexes",
-        Dim::LENGTH,
     ),
 ];
 
-/// The controls, written `name[step]` in synergies and `name*` for reference values.
-pub const CONTROLS: &[(&str, &str, Dim)] = &[
-    ("theta", "the touchdown angle from the vertical", Dim::NONE),
-    (
-        "phi",
-        "the touchdown direction about the vertical",
-        Dim::NONE,
-    ),
-    (
-        "fx",
-        "the foot's forward offset from the body at touchdown",
-        Dim::LENGTH,
-    ),
-    (
-        "fy",
-        "the foot's lateral offset from the body at touchdown",
-        Dim::LENGTH,
-    ),
-    (
-        "kc",
-        "the spring parameter during compression",
-        Dim::STIFFNESS,
-    ),
-    (
-        "kd",
-        "the spring parameter during decompression",
-        Dim::STIFFNESS,
-    ),
+/// The controls, written `name[step]` in synergies and `name*` for reference values, with
+/// their meaning (dimensions: [`dim_of`]).
+pub const CONTROLS: &[(&str, &str)] = &[
+    ("theta", "the touchdown angle from the vertical"),
+    ("phi", "the touchdown direction about the vertical"),
+    ("fx", "the foot's forward offset from the body at touchdown"),
+    ("fy", "the foot's lateral offset from the body at touchdown"),
+    ("kc", "the spring parameter during compression"),
+    ("kd", "the spring parameter during decompression"),
     (
         "k2",
         "the spring parameter after the first switch of the decompression schedule (`actuation`)",
-        Dim::STIFFNESS,
     ),
     (
         "k3",
         "the spring parameter after the second schedule switch (`actuation`)",
-        Dim::STIFFNESS,
     ),
     (
         "k4",
         "the spring parameter after the third schedule switch (`actuation`)",
-        Dim::STIFFNESS,
     ),
     (
         "k5",
         "the spring parameter after the fourth schedule switch (`actuation`)",
-        Dim::STIFFNESS,
     ),
     (
         "dl",
         "the change of the leg's rest length at bottom (`actuation { dl = rest_length }`)",
-        Dim::LENGTH,
     ),
 ];
+
+/// The dimension of a built-in name (a variable, constant or control), from the library.
+pub fn dim_of(name: &str) -> Option<Dim> {
+    slipc::check::symbols::builtin_dim(name)
+}
+
+/// The prose of a control.
+pub fn control_meaning(name: &str) -> Option<&'static str> {
+    CONTROLS.iter().find(|(n, _)| *n == name).map(|(_, m)| *m)
+}
+
+/// The prose of a variable or constant.
+pub fn variable_meaning(name: &str) -> Option<&'static str> {
+    VARIABLES.iter().find(|(n, _)| *n == name).map(|(_, m)| *m)
+}
 
 /// The functions with their arity.
 pub const FUNCTIONS: &[(&str, &str)] = &[
@@ -433,6 +413,22 @@ mod tests {
             for s in settings_of(b) {
                 assert!(field_meaning(s).is_some(), "{s}");
             }
+        }
+    }
+
+    #[test]
+    fn every_control_and_variable_is_described_and_has_the_library_dimension() {
+        for c in slipc::expr::Control::ALL {
+            assert!(control_meaning(c.name()).is_some(), "{}", c.name());
+            assert_eq!(
+                dim_of(c.name()),
+                Some(slipc::check::resolve::control_dim(c)),
+                "{}",
+                c.name()
+            );
+        }
+        for (v, _) in VARIABLES {
+            assert!(dim_of(v).is_some(), "{v}");
         }
     }
 

@@ -13,7 +13,8 @@ use lsp_types::{
     CompletionItem, CompletionItemKind, DocumentSymbol, Hover, HoverContents, Location,
     MarkupContent, MarkupKind, Position, TextEdit, Url, WorkspaceEdit,
 };
-use slipc::check::resolve::{Binding, Controls, Lowerer, Place, Scope};
+use slipc::check::resolve::MODEL_CONSTS;
+use slipc::check::symbols::{DefKind, Meaning, NameKind, is_reserved};
 use slipc::check::units::{Dim, unit_value};
 use slipc::check::{CRITERIA_PRESETS, Chart, GAIT_KINDS, MANEUVER_KINDS, Spec};
 use slipc::diag::Span;
@@ -21,7 +22,7 @@ use slipc::expr::{Control, GaitConst, Reference, Slot};
 use slipc::model::SpringLaw;
 use slipc::syntax::ast::{Ast, Decl, Expr, ExprKind, Item, Keyword, Stmt};
 
-use crate::analysis::{Analysis, Node, SymbolKind};
+use crate::analysis::{Analysis, Node};
 use crate::docs;
 use crate::slow::SlowReport;
 
@@ -104,40 +105,35 @@ pub fn code_lenses(a: &Analysis, slow: Option<&SlowReport>) -> Vec<lsp::CodeLens
 
 // ---------------------------------------------------------------------- navigation
 
-/// A declaration or binding; for `mass`, `leg` and `gravity` in an expression, the field of
-/// the model in reach.
+/// What the checker resolved the name at `at` to: a declaration, binding, parameter or loop
+/// variable; for `mass`, `leg` and `gravity`, the field of the model in reach. A name the
+/// checker did not resolve (a forward reference, E0201) has no definition.
 pub fn definition(a: &Analysis, uri: &Url, at: usize) -> Option<Location> {
-    let span = match a.symbols.at(at) {
+    let span = match a.symbols.symbol_at(at) {
         Some(def) => a.symbols.defs.get(def)?.span.clone(),
         None => model_constant(a, at)?,
     };
     Some(Location::new(uri.clone(), a.index.range(&a.text, &span)))
 }
 
+/// The model field a `mass`, `leg` or `gravity` at `at` was resolved to.
 fn model_constant(a: &Analysis, at: usize) -> Option<Span> {
-    let Some(Node::Expr {
-        decl: Some(d),
-        expr,
-        ..
-    }) = a.node_at(at)
-    else {
+    let u = a.symbols.use_at(at)?;
+    let Meaning::ModelConstant(i) = u.meaning else {
         return None;
     };
-    let ExprKind::Name(n) = &expr.kind else {
-        return None;
-    };
-    if !matches!(n.as_str(), "mass" | "leg" | "gravity") {
-        return None;
-    }
-    let model = a.decl_named(a.model_of(d)?)?;
-    model.body.iter().find_map(|s| match s {
-        Stmt::Field { name, .. } if &name.name == n => Some(name.span.clone()),
+    let field = MODEL_CONSTS.get(i)?.0;
+    let item = a.symbols.item_at(u.span.start)?;
+    let model = a.symbols.defs.get(a.symbols.model_of(item)?)?;
+    let decl = a.decl_at_name(&model.span)?;
+    decl.body.iter().find_map(|s| match s {
+        Stmt::Field { name, .. } if name.name == field => Some(name.span.clone()),
         _ => None,
     })
 }
 
 pub fn references(a: &Analysis, uri: &Url, at: usize, declaration: bool) -> Vec<Location> {
-    let Some(def) = a.symbols.at(at) else {
+    let Some(def) = a.symbols.symbol_at(at) else {
         return Vec::new();
     };
     a.symbols
@@ -150,7 +146,7 @@ pub fn references(a: &Analysis, uri: &Url, at: usize, declaration: bool) -> Vec<
 
 /// The range of the name a rename at `at` would change.
 pub fn prepare_rename(a: &Analysis, at: usize) -> Option<lsp::Range> {
-    let def = a.symbols.at(at)?;
+    let def = a.symbols.symbol_at(at)?;
     let span = a
         .symbols
         .occurrences(def)
@@ -162,18 +158,45 @@ pub fn prepare_rename(a: &Analysis, at: usize) -> Option<lsp::Range> {
 /// Why a rename is refused.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum RenameError {
-    #[error("nothing to rename here: put the cursor on a declaration or `let` name")]
+    #[error(
+        "nothing to rename here: put the cursor on a declaration, `let`, parameter or loop variable"
+    )]
     NoSymbol,
     #[error("`{0}` is not a name: use letters, digits and `_`, starting with a letter or `_`")]
     NotAName(String),
     #[error("`{0}` is a keyword")]
     Keyword(String),
-    #[error("`{0}` is already defined here")]
-    Taken(String),
+    #[error("`{new}` is a built-in name: `slipc check` would say {code}: {message}")]
+    Reserved {
+        new: String,
+        code: String,
+        message: String,
+    },
+    #[error("renaming to `{new}` would make `slipc check` say {code}: {message}")]
+    Refused {
+        new: String,
+        code: String,
+        message: String,
+    },
+    #[error("renaming to `{new}` would change what `{name}` at line {line} means")]
+    Captured {
+        new: String,
+        name: String,
+        line: usize,
+    },
+    #[error(
+        "`{name}` at line {line} was not read by the checker (the errors before it stop it): fix them, then rename"
+    )]
+    Unread { name: String, line: usize },
 }
 
+const KEYWORDS: [&str; 7] = ["model", "gait", "maneuver", "problem", "let", "for", "in"];
+
+/// Rename the definition at `at` and every use the checker resolved to it, if the checker
+/// agrees: the renamed text must not gain a diagnostic, and every name must keep its meaning
+/// (no use captured by another binding, no unresolved name captured by this one).
 pub fn rename(a: &Analysis, uri: &Url, at: usize, new: &str) -> Result<WorkspaceEdit, RenameError> {
-    let def = a.symbols.at(at).ok_or(RenameError::NoSymbol)?;
+    let def = a.symbols.symbol_at(at).ok_or(RenameError::NoSymbol)?;
     let is_ident = new
         .chars()
         .next()
@@ -182,31 +205,174 @@ pub fn rename(a: &Analysis, uri: &Url, at: usize, new: &str) -> Result<Workspace
     if !is_ident {
         return Err(RenameError::NotAName(new.to_string()));
     }
-    if matches!(new, "model" | "gait" | "maneuver" | "problem" | "let") {
+    if KEYWORDS.contains(&new) {
         return Err(RenameError::Keyword(new.to_string()));
     }
-    let sym = a.symbols.defs.get(def).ok_or(RenameError::NoSymbol)?;
-    let clash = a.symbols.defs.iter().any(|d| {
-        d.name == new
-            && match (sym.kind, d.kind) {
-                (SymbolKind::Let, SymbolKind::Let) => d.scope == sym.scope || d.scope.is_none(),
-                (SymbolKind::Let, _) | (_, SymbolKind::Let) => false,
-                _ => true,
-            }
-    });
-    if clash {
-        return Err(RenameError::Taken(new.to_string()));
+    let old = a.symbols.defs.get(def).ok_or(RenameError::NoSymbol)?;
+    let line = |at: usize| a.index.position(&a.text, at).line as usize + 1;
+    if let Some(span) = unread(a, def) {
+        return Err(RenameError::Unread {
+            name: old.name.clone(),
+            line: line(span.start),
+        });
     }
-    let edits = a
+    let mut spans = a.symbols.occurrences(def);
+    spans.sort_by_key(|s| s.start);
+    let renamed = splice(&a.text, &spans, new);
+    let shift = |p: usize| {
+        let before = spans.iter().filter(|s| s.end <= p).count() as isize;
+        let delta = new.len() as isize - old.name.len() as isize;
+        (p as isize + before * delta) as usize
+    };
+    let b = Analysis::new(renamed);
+    // The checker's verdict: no code may be reported more often than before.
+    let count = |ds: &[slipc::diag::Diagnostic], code: slipc::diag::Code| {
+        ds.iter().filter(|d| d.code == code).count()
+    };
+    if let Some(d) = b
+        .diagnostics
+        .iter()
+        .find(|d| count(&b.diagnostics, d.code) > count(&a.diagnostics, d.code))
+    {
+        let (code, message) = (d.code.as_str().to_string(), d.message.clone());
+        return Err(
+            if d.code == slipc::diag::Code::Duplicate && is_reserved(new) {
+                RenameError::Reserved {
+                    new: new.to_string(),
+                    code,
+                    message,
+                }
+            } else {
+                RenameError::Refused {
+                    new: new.to_string(),
+                    code,
+                    message,
+                }
+            },
+        );
+    }
+    // Every name keeps its meaning: the same uses, resolved to the same definitions.
+    let meaning = |s: &slipc::check::symbols::Symbols, m: Meaning| match m {
+        Meaning::Def(d) => s.defs.get(d).map(|d| (d.span.start, 0)),
+        Meaning::ModelConstant(i) => Some((i, 1)),
+        _ => Some((0, 2)),
+    };
+    for u in &a.symbols.uses {
+        let was = meaning(&a.symbols, u.meaning)
+            .map(|(p, k)| if k == 0 { (shift(p), k) } else { (p, k) });
+        let now = b
+            .symbols
+            .use_at(shift(u.span.start))
+            .and_then(|v| meaning(&b.symbols, v.meaning));
+        if was != now {
+            return Err(RenameError::Captured {
+                new: new.to_string(),
+                name: u.name.clone(),
+                line: line(u.span.start),
+            });
+        }
+    }
+    if let Some(u) = b
         .symbols
-        .occurrences(def)
-        .into_iter()
-        .map(|s| TextEdit::new(a.index.range(&a.text, &s), new.to_string()))
+        .uses
+        .iter()
+        .find(|v| v.name == new && !spans.iter().any(|s| shift(s.start) == v.span.start))
+    {
+        return Err(RenameError::Captured {
+            new: new.to_string(),
+            name: new.to_string(),
+            line: b.index.position(&b.text, u.span.start).line as usize + 1,
+        });
+    }
+    let edits = spans
+        .iter()
+        .map(|s| TextEdit::new(a.index.range(&a.text, s), new.to_string()))
         .collect();
     Ok(WorkspaceEdit {
         changes: Some(HashMap::from([(uri.clone(), edits)])),
         ..Default::default()
     })
+}
+
+/// A name spelled like `def` where the checker could have read it but did not: it neither
+/// resolved it nor reported anything there (the expression was never lowered, e.g. in a
+/// problem whose gait has errors). A rename would leave it behind.
+fn unread(a: &Analysis, def: usize) -> Option<Span> {
+    let d = a.symbols.defs.get(def)?;
+    let region = match d.item {
+        Some(item) => a.symbols.defs.get(item)?.full.clone(),
+        None => 0..a.text.len(),
+    };
+    let reported = |s: &Span| {
+        a.diagnostics
+            .iter()
+            .any(|x| x.span.start <= s.start && s.end <= x.span.end)
+    };
+    names_in_tree(a)
+        .into_iter()
+        .find(|(n, s)| {
+            n == &d.name
+                && region.start <= s.start
+                && s.end <= region.end
+                && a.symbols.use_at(s.start).is_none_or(|u| u.span != *s)
+                && a.symbols.def_with_span(s).is_none()
+                && !reported(s)
+        })
+        .map(|(_, s)| s)
+}
+
+/// Every name written in an expression (or as a loop index) of the tree, with its span.
+fn names_in_tree(a: &Analysis) -> Vec<(String, Span)> {
+    let mut exprs: Vec<&Expr> = Vec::new();
+    for item in &a.ast.items {
+        match item {
+            Item::Let(l) => exprs.push(&l.value),
+            Item::Decl(d) => {
+                for st in &d.body {
+                    match st {
+                        Stmt::Let(l) => exprs.push(&l.value),
+                        // Field values are read by their field (names of items, option
+                        // words) or as expressions; a block's entries are expressions.
+                        Stmt::Field { name, values, .. } => {
+                            if !matches!(
+                                name.name.as_str(),
+                                "gait" | "correct" | "chart" | "spring" | "free" | "hold"
+                            ) {
+                                exprs.extend(values.iter());
+                            }
+                        }
+                        Stmt::Block { entries, .. } => {
+                            exprs.extend(entries.iter().flat_map(|e| e.sides.iter()));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for e in exprs {
+        for leaf in e.leaves() {
+            match &leaf.kind {
+                ExprKind::Name(n) => out.push((n.clone(), leaf.span.clone())),
+                ExprKind::LoopIndex { var, .. } => out.push((var.name.clone(), var.span.clone())),
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+/// `text` with every span (sorted, disjoint) replaced by `new`.
+fn splice(text: &str, spans: &[Span], new: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut at = 0;
+    for s in spans {
+        out.push_str(text.get(at..s.start).unwrap_or(""));
+        out.push_str(new);
+        at = s.end;
+    }
+    out.push_str(text.get(at..).unwrap_or(""));
+    out
 }
 
 // ---------------------------------------------------------------------- formatting
@@ -344,8 +510,8 @@ pub fn hover_text(a: &Analysis, slow: Option<&SlowReport>, at: usize) -> Option<
             ))
         }
         Node::HeaderBase(_, base) => {
-            let def = a.symbols.defs.get(a.symbols.at(base.span.start)?)?;
-            let d = a.decl_named(&def.name)?;
+            let def = a.symbols.defs.get(a.symbols.symbol_at(base.span.start)?)?;
+            let d = a.decl_at_name(&def.span)?;
             Some((decl_hover(a, slow, d), base.span.clone()))
         }
         Node::Field { decl, name } => {
@@ -359,7 +525,7 @@ pub fn hover_text(a: &Analysis, slow: Option<&SlowReport>, at: usize) -> Option<
             l.span.clone(),
         )),
         Node::LetName(n) => {
-            let def = a.symbols.at(n.span.start)?;
+            let def = a.symbols.def_with_span(&n.span)?;
             Some((let_hover(a, def)?, n.span.clone()))
         }
         Node::Expr { decl, block, expr } => {
@@ -466,7 +632,8 @@ fn field_hover(a: &Analysis, d: &Decl, field: &str, block: Option<&str>) -> Stri
             if f.required { "required" } else { "optional" }
         ));
     } else if d.keyword == Keyword::Model
-        && let Some((_, _, dim)) = docs::VARIABLES.iter().find(|(n, _, _)| *n == field)
+        && MODEL_CONSTS.iter().any(|(n, _)| *n == field)
+        && let Some(dim) = docs::dim_of(field)
     {
         s.push_str(&format!("\n\n{dim}"));
         if let Some(c) = model_consts(a, d) {
@@ -475,7 +642,7 @@ fn field_hover(a: &Analysis, d: &Decl, field: &str, block: Option<&str>) -> Stri
                 "leg" => c[1],
                 _ => c[2],
             };
-            s.push_str(&format!(" = {}", docs::quantity(v, *dim)));
+            s.push_str(&format!(" = {}", docs::quantity(v, dim)));
         }
     }
     s
@@ -518,12 +685,25 @@ fn expr_hover(
             {
                 return Some(field_hover(a, d, n, Some(b)));
             }
-            if let Some(def) = a.symbols.at(e.span.start) {
+            // What the checker resolved this name to; a name it did not resolve here (a
+            // forward reference, a name out of its place) is described by the docs only.
+            let used = a.symbols.use_at(e.span.start).filter(|u| u.span == e.span);
+            if let Some(Meaning::Def(def)) = used.map(|u| u.meaning) {
                 let sym = a.symbols.defs.get(def)?;
                 return match sym.kind {
-                    SymbolKind::Let => let_hover(a, def),
-                    _ => a.decl_named(&sym.name).map(|d| decl_hover(a, slow, d)),
+                    DefKind::Item(_) => a.decl_at_name(&sym.span).map(|d| decl_hover(a, slow, d)),
+                    _ => let_hover(a, def),
                 };
+            }
+            if used.is_none()
+                && a.symbols
+                    .defs
+                    .iter()
+                    .any(|d| &d.name == n && !matches!(d.kind, DefKind::Item(_)))
+                && a.diagnostics.iter().any(|d| d.span == e.span)
+            {
+                // Defined in the text, but not where the checker looked (E0201).
+                return None;
             }
             if let Some((_, name, comps)) = CRITERIA_PRESETS.iter().find(|(_, w, _)| w == n) {
                 let names: Vec<&str> = comps.iter().map(|c| c.name()).collect();
@@ -535,16 +715,18 @@ fn expr_hover(
             if let Some((field, word, m)) = docs::OPTIONS.iter().find(|(_, w, _)| w == n) {
                 return Some(format!("`{field} = {word}`: {m}"));
             }
-            if let Some((c, meaning, dim)) = docs::CONTROLS.iter().find(|(c, _, _)| c == n) {
+            if let (Some(meaning), Some(dim)) = (docs::control_meaning(n), docs::dim_of(n)) {
                 return Some(format!(
-                    "control `{c}`: {meaning}, {dim} (`{c}[step]` in synergies, `{c}*` its reference value)"
+                    "control `{n}`: {meaning}, {dim} (`{n}[step]` in synergies, `{n}*` its reference value)"
                 ));
             }
-            let (name, meaning, dim) = docs::VARIABLES.iter().find(|(v, _, _)| v == n)?;
+            let meaning = docs::variable_meaning(n)?;
+            let dim = docs::dim_of(n)?;
+            let name = n.as_str();
             let mut s = format!("`{name}`: {meaning}, {dim}");
-            let value = match *name {
+            let value = match name {
                 "mass" | "leg" | "gravity" => {
-                    decl.and_then(|d| model_consts(a, d)).map(|c| match *name {
+                    decl.and_then(|d| model_consts(a, d)).map(|c| match name {
                         "mass" => c[0],
                         "leg" => c[1],
                         _ => c[2],
@@ -556,7 +738,7 @@ fn expr_hover(
                 _ => None,
             };
             if let Some(v) = value {
-                s.push_str(&format!(" = {}", docs::quantity(v, *dim)));
+                s.push_str(&format!(" = {}", docs::quantity(v, dim)));
             }
             Some(s)
         }
@@ -572,10 +754,7 @@ fn expr_hover(
                     Dim::STIFFNESS,
                 )
             } else {
-                docs::CONTROLS
-                    .iter()
-                    .find(|(c, _, _)| c == n)
-                    .map(|(_, m, d)| (*m, *d))?
+                (docs::control_meaning(n)?, docs::dim_of(n)?)
             };
             let mut s = format!("`{n}*`: reference value of {meaning}, {dim}");
             match problem.and_then(|p| p.constant(slot)) {
@@ -586,7 +765,10 @@ fn expr_hover(
             Some(s)
         }
         ExprKind::Index { name, index } => {
-            let (_, meaning, dim) = docs::CONTROLS.iter().find(|(c, _, _)| *c == name.name)?;
+            let (meaning, dim) = (
+                docs::control_meaning(&name.name)?,
+                docs::dim_of(&name.name)?,
+            );
             Some(format!(
                 "`{}[{index}]`: {meaning} at step {index} (step {} of the horizon), {dim}",
                 name.name,
@@ -594,7 +776,10 @@ fn expr_hover(
             ))
         }
         ExprKind::LoopIndex { name, var, offset } => {
-            let (_, meaning, dim) = docs::CONTROLS.iter().find(|(c, _, _)| *c == name.name)?;
+            let (meaning, dim) = (
+                docs::control_meaning(&name.name)?,
+                docs::dim_of(&name.name)?,
+            );
             let shift = match offset.cmp(&0) {
                 std::cmp::Ordering::Equal => String::new(),
                 std::cmp::Ordering::Greater => format!(" + {offset}"),
@@ -617,13 +802,32 @@ fn control(name: &str) -> Option<Control> {
     slipc::check::resolve::control_by_name(name)
 }
 
-/// A `let` binding: as written, its dimension and (when constant) its SI value.
+/// A `let` binding (or `fit` parameter, or loop variable): as written, and the value the
+/// checker bound it to (its dimension, and its SI value when constant).
 fn let_hover(a: &Analysis, def: usize) -> Option<String> {
     let sym = a.symbols.defs.get(def)?;
     let written = a.text.get(sym.full.clone())?.trim();
     let first_line = written.lines().next().unwrap_or(written);
     let mut s = format!("```slip\n{first_line}\n```");
-    if let Some((expr, dim)) = lowered_let(a, def) {
+    match sym.kind {
+        DefKind::LoopVar => {
+            s.push_str(&format!(
+                "\n\nthe loop's step: `{}` runs over the steps of the range",
+                sym.name
+            ));
+        }
+        DefKind::Param => s.push_str("\n\na parameter fitted by `slipc fit`"),
+        _ => {}
+    }
+    if let Some(code) = sym.refused {
+        s.push_str(&format!(
+            "\n\nnot bound: the checker refuses this name ({})",
+            code.as_str()
+        ));
+    }
+    if let Some((expr, dim)) = &sym.value
+        && sym.kind != DefKind::Param
+    {
         let dim_text = dim.map_or("a plain number".to_string(), |d| d.to_string());
         match expr.constant() {
             Some(v) => s.push_str(&format!(
@@ -634,78 +838,6 @@ fn let_hover(a: &Analysis, def: usize) -> Option<String> {
         }
     }
     Some(s)
-}
-
-/// A `let` lowered by the checker's own lowering in the scope it is written in.
-fn lowered_let(
-    a: &Analysis,
-    def: usize,
-) -> Option<(slipc::expr::Expr, slipc::check::resolve::DimOf)> {
-    let sym = a.symbols.defs.get(def)?;
-    let mut ignored = Vec::new();
-    let mut globals: Vec<Binding> = Vec::new();
-    let lower = |errors: &mut Vec<_>, e: &Expr, scope: &Scope| Lowerer { errors }.lower(e, scope);
-    for item in &a.ast.items {
-        let Item::Let(l) = item else { continue };
-        let scope = Scope {
-            locals: &[],
-            globals: &globals,
-            model: None,
-            place: Place::Constant,
-        };
-        let lowered = lower(&mut ignored, &l.value, &scope);
-        if sym.scope.is_none() && l.name.span == sym.span {
-            return lowered;
-        }
-        if let Some((expr, dim)) = lowered {
-            globals.push(Binding {
-                name: l.name.name.clone(),
-                expr,
-                dim,
-            });
-        }
-    }
-    let Some(Item::Decl(d)) = a.ast.items.get(sym.scope?) else {
-        return None;
-    };
-    let model = model_consts(a, d);
-    let chart = Chart::Angles.controls();
-    let controls = Controls {
-        horizon: 1000,
-        chart: &chart,
-        chart_name: "angles",
-        free: &chart,
-    };
-    let place = match d.keyword {
-        Keyword::Model => Place::Spring,
-        Keyword::Problem => Place::ProblemLet {
-            has_centre: true,
-            controls,
-        },
-        _ => Place::Constant,
-    };
-    let mut locals: Vec<Binding> = Vec::new();
-    for st in &d.body {
-        let Stmt::Let(l) = st else { continue };
-        let scope = Scope {
-            locals: &locals,
-            globals: &globals,
-            model,
-            place,
-        };
-        let lowered = lower(&mut ignored, &l.value, &scope);
-        if l.name.span == sym.span {
-            return lowered;
-        }
-        if let Some((expr, dim)) = lowered {
-            locals.push(Binding {
-                name: l.name.name.clone(),
-                expr,
-                dim,
-            });
-        }
-    }
-    None
 }
 
 // ---------------------------------------------------------------------- completion
@@ -769,18 +901,10 @@ fn item(label: &str, kind: CompletionItemKind, detail: Option<String>) -> Comple
     }
 }
 
-fn names_of(a: &Analysis, kinds: &[SymbolKind]) -> Vec<CompletionItem> {
-    a.symbols
-        .defs
-        .iter()
-        .filter(|d| kinds.contains(&d.kind) && d.scope.is_none())
-        .map(|d| {
-            item(
-                &d.name,
-                CompletionItemKind::REFERENCE,
-                Some(d.kind.word().into()),
-            )
-        })
+fn names_of(a: &Analysis, kinds: &[Keyword]) -> Vec<CompletionItem> {
+    a.item_names(kinds)
+        .into_iter()
+        .map(|(name, k)| item(name, CompletionItemKind::REFERENCE, Some(k.as_str().into())))
         .collect()
 }
 
@@ -824,8 +948,8 @@ pub fn completion(a: &Analysis, at: usize) -> Vec<CompletionItem> {
                         ));
                     }
                 }
-                (Some("gait"), 3, true) => out = names_of(a, &[SymbolKind::Model]),
-                (Some("maneuver"), 3, true) => out = names_of(a, &[SymbolKind::Gait]),
+                (Some("gait"), 3, true) => out = names_of(a, &[Keyword::Model]),
+                (Some("maneuver"), 3, true) => out = names_of(a, &[Keyword::Gait]),
                 (None, _, false) => {
                     for k in ["model", "gait", "maneuver", "problem", "let"] {
                         out.push(item(k, CompletionItemKind::KEYWORD, None));
@@ -871,7 +995,7 @@ pub fn completion(a: &Analysis, at: usize) -> Vec<CompletionItem> {
                         ));
                     }
                 }
-                Some(b) => out = expressions(a, at, b == "synergies"),
+                Some(_) => out = expressions(a, at),
             }
         }
     }
@@ -887,7 +1011,7 @@ fn values(a: &Analysis, keyword: &str, field: &str, at: usize) -> Vec<Completion
     };
     let mut out = Vec::new();
     match (keyword, field) {
-        ("problem", "gait") => out = names_of(a, &[SymbolKind::Gait, SymbolKind::Maneuver]),
+        ("problem", "gait") => out = names_of(a, &[Keyword::Gait, Keyword::Maneuver]),
         ("problem", "correct") => {
             for (_, name, comps) in CRITERIA_PRESETS {
                 let c: Vec<&str> = comps.iter().map(|c| c.name()).collect();
@@ -907,14 +1031,16 @@ fn values(a: &Analysis, keyword: &str, field: &str, at: usize) -> Vec<Completion
         ("problem", "free" | "hold") => {
             let chart = problem_chart(a, at);
             for c in chart.controls() {
-                let meaning = docs::CONTROLS.iter().find(|(n, _, _)| *n == c.name());
                 words(
                     &mut out,
-                    &[(c.name(), meaning.map(|(_, m, _)| m.to_string()))],
+                    &[(
+                        c.name(),
+                        docs::control_meaning(c.name()).map(str::to_string),
+                    )],
                 );
             }
         }
-        _ => out = expressions(a, at, false),
+        _ => out = expressions(a, at),
     }
     out
 }
@@ -926,49 +1052,109 @@ fn problem_chart(a: &Analysis, at: usize) -> Chart {
         .map_or(Chart::Angles, |p| p.chart)
 }
 
-/// Names an expression may use: bindings in reach, model constants, the final apex,
-/// controls (with `[` for synergies) and reference values, functions.
-fn expressions(a: &Analysis, at: usize, synergy: bool) -> Vec<CompletionItem> {
-    let scope = a.decl_at(at).map(|(i, _)| i);
-    let mut out: Vec<CompletionItem> = a
-        .symbols
-        .defs
-        .iter()
-        .filter(|d| d.kind == SymbolKind::Let && (d.scope.is_none() || d.scope == scope))
-        .map(|d| item(&d.name, CompletionItemKind::VARIABLE, Some("let".into())))
-        .collect();
-    for (n, m, d) in docs::VARIABLES {
-        out.push(item(
-            n,
-            CompletionItemKind::VARIABLE,
-            Some(format!("{m}, {d}")),
-        ));
-    }
-    for (n, m, d) in docs::CONTROLS {
-        if synergy {
-            let mut it = item(
-                n,
+/// Names an expression at `at` may use: what the checker accepts in the scope it lowers an
+/// expression there in ([`slipc::check::symbols::Symbols::names_in`]). The line being typed
+/// rarely parses, so the checker is asked about the text with that line replaced by a probe
+/// (`… = 0`, or a whole entry `0 = 0` in a block, `0` in `correct`); where it lowers no
+/// expression (an item that fails before its expressions), only the functions are offered.
+fn expressions(a: &Analysis, at: usize) -> Vec<CompletionItem> {
+    let functions = || {
+        slipc::expr::FUNCTION_NAMES
+            .iter()
+            .filter_map(|f| docs::FUNCTIONS.iter().find(|(n, _)| n == f))
+            .map(|(f, d)| item(f, CompletionItemKind::FUNCTION, Some(d.to_string())))
+            .collect()
+    };
+    let Some((text, start)) = probe(&a.text, at) else {
+        return functions();
+    };
+    let b = Analysis::new(text);
+    let Some(scope) = b.symbols.scope_starting_at(start) else {
+        return functions();
+    };
+    let defs = &b.symbols.defs;
+    let mut out = Vec::new();
+    for n in b.symbols.names_in(scope) {
+        let dim = n.dim.map(|d| format!(", {d}")).unwrap_or_default();
+        let (kind, detail) = match n.kind {
+            NameKind::Binding(id) => (
                 CompletionItemKind::VARIABLE,
-                Some(format!("{m} at a step, {d}")),
-            );
-            it.insert_text = Some(format!("{n}[0]"));
-            out.push(it);
-        }
-        out.push(item(
-            &format!("{n}*"),
-            CompletionItemKind::CONSTANT,
-            Some(format!("reference {m}")),
-        ));
-    }
-    out.push(item(
-        "k*",
-        CompletionItemKind::CONSTANT,
-        Some("reference spring parameter".into()),
-    ));
-    for (f, d) in docs::FUNCTIONS {
-        out.push(item(f, CompletionItemKind::FUNCTION, Some(d.to_string())));
+                match defs.get(id).map(|d| d.kind) {
+                    Some(DefKind::Param) => format!("fitted parameter{dim}"),
+                    _ => format!("let{dim}"),
+                },
+            ),
+            NameKind::ModelConstant
+            | NameKind::Apex
+            | NameKind::GaitConstant
+            | NameKind::SpringVariable => (
+                CompletionItemKind::VARIABLE,
+                format!("{}{dim}", docs::variable_meaning(&n.text).unwrap_or("")),
+            ),
+            NameKind::Control(c) => {
+                // Offered as the control's name, written with its first step.
+                let detail = format!(
+                    "{} at a step{dim}",
+                    docs::control_meaning(c.name()).unwrap_or("")
+                );
+                let mut it = item(c.name(), CompletionItemKind::VARIABLE, Some(detail));
+                it.insert_text = Some(n.text.clone());
+                out.push(it);
+                continue;
+            }
+            NameKind::Reference => (
+                CompletionItemKind::CONSTANT,
+                match n.text.trim_end_matches('*') {
+                    "k" => "reference spring parameter".to_string(),
+                    c => format!("reference {}", docs::control_meaning(c).unwrap_or(c)),
+                },
+            ),
+            NameKind::Function => (
+                CompletionItemKind::FUNCTION,
+                docs::FUNCTIONS
+                    .iter()
+                    .find(|(f, _)| *f == n.text)
+                    .map_or(String::new(), |(_, d)| d.to_string()),
+            ),
+        };
+        out.push(item(&n.text, kind, Some(detail)));
     }
     out
+}
+
+/// The text with the line at `at` replaced by a probe expression the checker will lower in
+/// that line's scope, and the byte offset where the probe's expression starts.
+fn probe(text: &str, at: usize) -> Option<(String, usize)> {
+    let at = floor(text, at.min(text.len()));
+    let start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+    let line = &text[start..end];
+    let cx = context(text, at);
+    let indent: String = line.chars().take_while(|c| c.is_whitespace()).collect();
+    let written = &text[start..at];
+    let (line, offset) = if let Some(eq) = written.rfind('=') {
+        let head = &written[..=eq];
+        (format!("{head} 0"), head.len() + 1)
+    } else if cx.open.len() >= 2 {
+        let block = cx.open.get(1).map(|s| s.trim()).unwrap_or("");
+        if block == "correct" {
+            (format!("{indent}0"), indent.len())
+        } else {
+            (format!("{indent}0 = 0"), indent.len())
+        }
+    } else {
+        return None;
+    };
+    let mut out = String::with_capacity(text.len() + 8);
+    out.push_str(&text[..start]);
+    out.push_str(&line);
+    out.push_str(&text[end..]);
+    // Blocks still open at the end (typing at the end of the file): close them, so the item
+    // parses.
+    for _ in 0..context(&out, out.len()).open.len() {
+        out.push_str("\n}");
+    }
+    Some((out, start + offset))
 }
 
 /// The byte offset of a position in the analysed text.

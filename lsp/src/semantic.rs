@@ -10,7 +10,7 @@ use lsp_types::{SemanticToken, SemanticTokenModifier, SemanticTokenType, Semanti
 use slipc::diag::Span;
 use slipc::syntax::ast::{Expr, ExprKind, Item, Stmt};
 
-use crate::analysis::{Analysis, leaves};
+use crate::analysis::Analysis;
 
 /// The legend's token types, in index order.
 pub const TYPES: [SemanticTokenType; 10] = [
@@ -57,7 +57,7 @@ pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
     let text = a.text.as_str();
     let word = |at: usize, w: &str| text.get(at..at + w.len()) == Some(w);
     let exprs = |out: &mut Vec<(Span, u32, u32)>, e: &Expr| {
-        for leaf in leaves(e) {
+        for leaf in e.leaves() {
             match &leaf.kind {
                 ExprKind::Number { .. } => out.push((leaf.span.clone(), NUMBER, 0)),
                 ExprKind::Name(_) => out.push((leaf.span.clone(), VARIABLE, 0)),

@@ -8,7 +8,8 @@
 //! not evaluate the equations or decide whether they determine the controls (conditions 2 and
 //! 3: lowering and `src/deadbeat/`); a repeated equation is refused by `problem_item.rs`.
 
-use super::resolve::{Lowerer, Scope};
+use super::resolve::Scope;
+use super::symbols::{DefKind, Meaning};
 use super::{CRITERIA_PRESETS, Checker, CriteriaPreset, Criterion, Synergy};
 use crate::diag::{Code, Diagnostic, Span};
 use crate::expr::{Expr, Func2, Slot};
@@ -83,10 +84,7 @@ impl Checker<'_> {
             return None;
         }
         let side = &e.sides[0];
-        let (expr, _) = Lowerer {
-            errors: &mut self.errors,
-        }
-        .lower(side, scope)?;
+        let (expr, _) = self.lowerer().lower(side, scope)?;
         if !expr.slots().iter().any(|s| matches!(s, Slot::Apex(_))) {
             self.err(
                 Diagnostic::new(
@@ -135,6 +133,7 @@ impl Checker<'_> {
                             .iter()
                             .take_while(|x| x.repeat.as_ref().is_some_and(|q| q.span == r.span))
                             .count();
+                        self.record_loop(&entries[k..k + group], r);
                         let before = self.errors.len();
                         for x in self.unroll(&entries[k..k + group], r, horizon) {
                             synergies.extend(self.synergy(&x, scope));
@@ -150,6 +149,26 @@ impl Checker<'_> {
             }
         }
         synergies
+    }
+
+    /// Record a loop's variable and its uses in the symbol table: the indices `substitute`
+    /// replaces, by the same rule (the variable's name in the loop's own entries).
+    fn record_loop(&mut self, body: &[ast::Entry], r: &ast::Repeat) {
+        let id = self
+            .symbols
+            .define(&r.var.name, DefKind::LoopVar, &r.var.span, &r.span, None);
+        for e in body {
+            for side in &e.sides {
+                for leaf in side.leaves() {
+                    if let ExprKind::LoopIndex { var, .. } = &leaf.kind
+                        && var.name == r.var.name
+                    {
+                        self.symbols
+                            .resolved(&var.span, &var.name, Meaning::Def(id));
+                    }
+                }
+            }
+        }
     }
 
     /// The value of a loop bound: a whole number, or `horizon` shifted by one.
@@ -247,11 +266,7 @@ impl Checker<'_> {
         }
         let mut sides = Vec::new();
         for s in &e.sides {
-            match (Lowerer {
-                errors: &mut self.errors,
-            })
-            .lower(s, scope)
-            {
+            match self.lowerer().lower(s, scope) {
                 Some(l) => sides.push((l, s.span.clone())),
                 None => return Vec::new(),
             }
@@ -261,10 +276,9 @@ impl Checker<'_> {
         };
         let mut out = Vec::new();
         for ((side, dim), span) in sides {
-            if !(Lowerer {
-                errors: &mut self.errors,
-            })
-            .equation_dims(dim, last_dim, span.start..last_span.end)
+            if !self
+                .lowerer()
+                .equation_dims(dim, last_dim, span.start..last_span.end)
             {
                 continue;
             }

@@ -8,7 +8,7 @@
 //! declared in `spec.rs`). It must not know which item it reads or what a field means: that is
 //! the item's file (`model_item.rs`, `gait_item.rs`, `problem_item.rs`).
 
-use super::resolve::{DimOf, Lowerer, Scope};
+use super::resolve::{DimOf, Scope};
 use super::units::Dim;
 use super::{Checker, MAX_ITERATIONS, MAX_PHYSICAL, MIN_PHYSICAL, ValueRule, spring};
 use crate::diag::{Code, Diagnostic, Span, did_you_mean};
@@ -106,10 +106,7 @@ impl Checker<'_> {
         rule: ValueRule,
         scope: &Scope,
     ) -> Option<f64> {
-        let (expr, d) = Lowerer {
-            errors: &mut self.errors,
-        }
-        .lower(e, scope)?;
+        let (expr, d) = self.lowerer().lower(e, scope)?;
         self.value(expr, d, e.span.clone(), name, dim, rule)
     }
 

@@ -7,8 +7,9 @@
 //! [`Slot::Param`] so that synergies and criteria resolve, unit-check and print them like any
 //! other name. It must not evaluate or fit anything.
 
-use super::resolve::{Binding, Lowerer, Scope};
+use super::resolve::{Binding, Scope};
 use super::spec::FitParam;
+use super::symbols::DefKind;
 use super::units::Dim;
 use super::{Checker, RESERVED, ValueRule};
 use crate::diag::{Code, Diagnostic};
@@ -106,12 +107,18 @@ impl Checker<'_> {
             let Some((start, lower, upper, dim)) = self.fit_value(&name.name, value, scope) else {
                 continue;
             };
+            let expr = Expr::Slot(Slot::Param {
+                index: params.len(),
+                name: short,
+            });
+            let id = self
+                .symbols
+                .define(&name.name, DefKind::Param, &name.span, &e.span, None);
+            self.symbols.bind(id, (expr.clone(), Some(dim)));
             bindings.push(Binding {
                 name: name.name.clone(),
-                expr: Expr::Slot(Slot::Param {
-                    index: params.len(),
-                    name: short,
-                }),
+                at: name.span.clone(),
+                expr,
                 dim: Some(dim),
             });
             params.push(FitParam {
@@ -163,10 +170,7 @@ impl Checker<'_> {
             }
             _ => vec![value],
         };
-        let (e0, d0) = Lowerer {
-            errors: &mut self.errors,
-        }
-        .lower(parts[0], scope)?;
+        let (e0, d0) = self.lowerer().lower(parts[0], scope)?;
         let dim = d0.unwrap_or(Dim::NONE);
         let start = self.value(e0, d0, parts[0].span.clone(), name, dim, ValueRule::Finite)?;
         if parts.len() == 1 {

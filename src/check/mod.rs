@@ -29,6 +29,11 @@
 //! a constant's [`ValueRule`]). A file named `*_item.rs` checks one kind of item of the spec:
 //! `model_item.rs` is the `model` item, not the `src/model/` stage. Diagnostics are collected
 //! from all of them, then sorted by span and deduplicated.
+//!
+//! As it goes, the walk records a symbol table (`symbols.rs`, returned by [`check_symbols`]):
+//! every item, `let`, `fit` parameter and loop variable where it is defined, every name at
+//! the place `resolve.rs` (or `resolve_item` here, for item names) gave it its meaning, and
+//! the scope of every expression lowered. Editors read it instead of rebuilding these rules.
 
 mod actuation;
 mod equations;
@@ -42,6 +47,7 @@ mod problem_item;
 pub mod resolve;
 pub mod spec;
 pub mod spring;
+pub mod symbols;
 pub mod units;
 
 pub use fields::MIN_TURN;
@@ -53,6 +59,7 @@ use crate::diag::{Code, Diagnostic, Diagnostics, Span, did_you_mean, line_column
 use crate::syntax::ast::{self, Ast, Ident, Item, Keyword, Stmt};
 use resolve::{Binding, Lowerer, Place, Scope};
 use std::collections::HashMap;
+use symbols::{DefKind, Meaning, Symbols};
 
 /// Parse and check a spec's text.
 pub fn check_source(source: &str) -> Result<Spec, Diagnostics> {
@@ -69,9 +76,17 @@ pub fn check_bytes(bytes: &[u8]) -> Result<(&str, Spec), Diagnostics> {
 
 /// Check a parsed spec. `source` is only used to say where a duplicate was first defined.
 pub fn check(ast: &Ast, source: &str) -> Result<Spec, Diagnostics> {
+    check_symbols(ast, source).0
+}
+
+/// Check a parsed spec, and return with the verdict the symbol table the checker built on the
+/// way ([`symbols`]: what every name it resolved means, and every scope), whether or not the
+/// spec checks.
+pub fn check_symbols(ast: &Ast, source: &str) -> (Result<Spec, Diagnostics>, Symbols) {
     let mut c = Checker {
         source,
         errors: Vec::new(),
+        symbols: Symbols::default(),
         globals: Vec::new(),
         decls: HashMap::new(),
         models: Vec::new(),
@@ -80,7 +95,8 @@ pub fn check(ast: &Ast, source: &str) -> Result<Spec, Diagnostics> {
         problems: Vec::new(),
     };
     c.run(ast);
-    if c.errors.is_empty() {
+    let symbols = std::mem::take(&mut c.symbols);
+    let verdict = if c.errors.is_empty() {
         Ok(Spec {
             models: c.models.into_iter().map(|(m, _)| m).collect(),
             gaits: c.gaits.into_iter().map(|(g, _)| g).collect(),
@@ -92,7 +108,8 @@ pub fn check(ast: &Ast, source: &str) -> Result<Spec, Diagnostics> {
         errors.sort_by_key(|d| (d.span.start, d.span.end));
         errors.dedup();
         Err(Diagnostics(errors))
-    }
+    };
+    (verdict, symbols)
 }
 
 /// The state of one walk over a spec: the errors so far, the top-level `let`s, every item's
@@ -101,6 +118,8 @@ pub fn check(ast: &Ast, source: &str) -> Result<Spec, Diagnostics> {
 struct Checker<'s> {
     source: &'s str,
     errors: Vec<Diagnostic>,
+    /// What every name resolved to, recorded as the checks go.
+    symbols: Symbols,
     globals: Vec<Binding>,
     /// Every declared item: its keyword and where its name is.
     decls: HashMap<String, (Keyword, Span)>,
@@ -111,9 +130,8 @@ struct Checker<'s> {
 }
 
 /// Names a `let` (or a `fit` parameter) may not take: they would hide a variable or constant
-/// (every one the resolver knows: the final apex, the controls with the actuation's, the
-/// model's constants, the circle's, the spring law's).
-const RESERVED: [&str; 24] = [
+/// (every one the resolver knows: `tests/check_symbols.rs` checks that the list is complete).
+pub const RESERVED: [&str; 24] = [
     "x", "xd", "y", "yd", "z", "r", "k", "theta", "phi", "fx", "fy", "kc", "kd", "k2", "k3", "k4",
     "k5", "dl", "mass", "leg", "gravity", "centre_x", "centre_y", "radius",
 ];
@@ -121,6 +139,14 @@ const RESERVED: [&str; 24] = [
 impl<'s> Checker<'s> {
     fn err(&mut self, d: Diagnostic) {
         self.errors.push(d);
+    }
+
+    /// A lowerer that reports into this walk's errors and symbol table.
+    fn lowerer(&mut self) -> Lowerer<'_> {
+        Lowerer {
+            errors: &mut self.errors,
+            symbols: &mut self.symbols,
+        }
     }
 
     fn where_(&self, span: &Span) -> String {
@@ -169,6 +195,14 @@ impl<'s> Checker<'s> {
                     }
                 }
                 Item::Decl(d) => {
+                    let twice = self.decls.contains_key(&d.name.name);
+                    self.symbols.define(
+                        &d.name.name,
+                        DefKind::Item(d.keyword),
+                        &d.name.span,
+                        &d.span,
+                        twice.then_some(Code::Duplicate),
+                    );
                     if let Some((_, first)) = self.decls.get(&d.name.name) {
                         let hint = format!("first defined at {}", self.where_(first));
                         self.err(
@@ -218,6 +252,11 @@ impl<'s> Checker<'s> {
         place: Place,
     ) -> Option<Binding> {
         let name = &l.name.name;
+        let refused = (RESERVED.contains(&name.as_str()) || locals.iter().any(|b| &b.name == name))
+            .then_some(Code::Duplicate);
+        let id = self
+            .symbols
+            .define(name, DefKind::Let, &l.name.span, &l.span, refused);
         if RESERVED.contains(&name.as_str()) {
             self.err(
                 Diagnostic::new(
@@ -247,12 +286,11 @@ impl<'s> Checker<'s> {
             model,
             place,
         };
-        let (expr, dim) = Lowerer {
-            errors: &mut self.errors,
-        }
-        .lower(&l.value, &scope)?;
+        let (expr, dim) = self.lowerer().lower(&l.value, &scope)?;
+        self.symbols.bind(id, (expr.clone(), dim));
         Some(Binding {
             name: name.clone(),
+            at: l.name.span.clone(),
             expr,
             dim,
         })
@@ -261,7 +299,13 @@ impl<'s> Checker<'s> {
     /// The item named `base` if it is of sort `want`.
     fn resolve_item(&mut self, base: &Ident, want: Keyword, also: Option<Keyword>) -> bool {
         match self.decls.get(&base.name) {
-            Some((kw, _)) if *kw == want || Some(*kw) == also => true,
+            Some((kw, at)) if *kw == want || Some(*kw) == also => {
+                if let Some(id) = self.symbols.def_with_span(at) {
+                    self.symbols
+                        .resolved(&base.span, &base.name, Meaning::Def(id));
+                }
+                true
+            }
             Some((kw, _)) => {
                 let kw = kw.as_str();
                 let wanted = match also {

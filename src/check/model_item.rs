@@ -6,7 +6,7 @@
 //! physics of the constants in `crate::model::Params::new`. It must not integrate, or check the
 //! gaits that name the model (`gait_item.rs`).
 
-use super::resolve::{Binding, Lowerer, Place, Scope};
+use super::resolve::{Binding, Place, Scope};
 use super::units::Dim;
 use super::{Checker, Model, Spring, ValueRule, spring};
 use crate::diag::{Code, Diagnostic};
@@ -131,10 +131,7 @@ impl Checker<'_> {
             model,
             place: Place::Spring,
         };
-        let (expr, d) = Lowerer {
-            errors: &mut self.errors,
-        }
-        .lower(e, &scope)?;
+        let (expr, d) = self.lowerer().lower(e, &scope)?;
         if let Some(d) = d
             && d != Dim::FORCE
         {

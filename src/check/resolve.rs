@@ -11,7 +11,11 @@
 //! final apex, a synergy the controls) and the dimension rules: a number without a unit is a
 //! plain number that takes whatever dimension its use needs, so checking happens wherever
 //! units or dimensioned variables meet. It must not know about items or fields (`check`).
+//!
+//! Every name it resolves is recorded with the meaning it gave it, and every expression with
+//! the scope it was lowered in, in the symbol table (`symbols.rs`); a name it refuses is not.
 
+use super::symbols::{Meaning, Symbols};
 use super::units::{Dim, unit_value};
 use crate::diag::{Code, Diagnostic, Span, did_you_mean};
 use crate::expr::{
@@ -26,6 +30,8 @@ pub type DimOf = Option<Dim>;
 #[derive(Debug, Clone)]
 pub struct Binding {
     pub name: String,
+    /// Where the name is defined (its key in the symbol table, [`super::symbols`]).
+    pub at: Span,
     pub expr: Expr,
     pub dim: DimOf,
 }
@@ -66,7 +72,7 @@ pub struct Scope<'a> {
     pub place: Place<'a>,
 }
 
-const MODEL_CONSTS: [(&str, Dim); 3] = [
+pub const MODEL_CONSTS: [(&str, Dim); 3] = [
     ("mass", Dim::MASS),
     ("leg", Dim::LENGTH),
     ("gravity", Dim::ACCELERATION),
@@ -145,9 +151,11 @@ fn nodes_beyond(e: &Expr, limit: usize) -> bool {
     false
 }
 
-/// Lowers expressions, collecting diagnostics.
+/// Lowers expressions, collecting diagnostics and recording every name it resolves and the
+/// scope of every expression it is given in the symbol table.
 pub struct Lowerer<'e> {
     pub errors: &'e mut Vec<Diagnostic>,
+    pub symbols: &'e mut Symbols,
 }
 
 impl Lowerer<'_> {
@@ -156,7 +164,14 @@ impl Lowerer<'_> {
         None
     }
 
+    /// Lower an expression in `scope` (recorded as the expression's scope).
     pub fn lower(&mut self, e: &ast::Expr, scope: &Scope) -> Lowered {
+        self.symbols.scope(&e.span, scope);
+        self.lower_part(e, scope)
+    }
+
+    /// Lower an expression or a part of one.
+    fn lower_part(&mut self, e: &ast::Expr, scope: &Scope) -> Lowered {
         let span = e.span.clone();
         let lowered = self.lower_unbounded(e, scope)?;
         // Inlining `let`s copies their expressions: bindings that each use the previous one
@@ -232,12 +247,12 @@ impl Lowerer<'_> {
             ),
             ExprKind::Call { func, args } => self.call(func, args, span, scope),
             ExprKind::Neg(a) => {
-                let (a, d) = self.lower(a, scope)?;
+                let (a, d) = self.lower_part(a, scope)?;
                 Some((Expr::unary(Func1::Neg, a), d))
             }
             ExprKind::Binary { op, lhs, rhs } => {
-                let l = self.lower(lhs, scope);
-                let r = self.lower(rhs, scope);
+                let l = self.lower_part(lhs, scope);
+                let r = self.lower_part(rhs, scope);
                 let ((a, da), (b, db)) = (l?, r?);
                 self.binary(*op, a, da, b, db, span, &rhs.span)
             }
@@ -377,6 +392,7 @@ impl Lowerer<'_> {
             .chain(scope.globals.iter().rev())
             .find(|b| b.name == n)
         {
+            self.symbols.resolved_binding(&span, b);
             self.check_binding(b, &span, scope)?;
             return Some((b.expr.clone(), b.dim));
         }
@@ -389,6 +405,7 @@ impl Lowerer<'_> {
         };
         if let Some(has_centre) = criterion_like {
             if let Some(a) = apex_by_name(n) {
+                self.symbols.resolved(&span, n, Meaning::Apex(a));
                 return Some((Expr::Slot(Slot::Apex(a)), Some(apex_dim(a))));
             }
             if let Some(g) = gait_const_by_name(n) {
@@ -403,19 +420,27 @@ impl Lowerer<'_> {
                         .hint("use a `circle` gait, or express the criterion in x, xd, y, yd, z"),
                     );
                 }
+                self.symbols.resolved(&span, n, Meaning::Gait(g));
                 return Some((Expr::Slot(Slot::Gait(g)), Some(Dim::LENGTH)));
             }
         }
         if let Place::Spring = place {
             match n {
-                "r" => return Some((Expr::Slot(Slot::LegLength), Some(Dim::LENGTH))),
-                "k" => return Some((Expr::Slot(Slot::Modulation), Some(Dim::STIFFNESS))),
+                "r" => {
+                    self.symbols.resolved(&span, n, Meaning::LegLength);
+                    return Some((Expr::Slot(Slot::LegLength), Some(Dim::LENGTH)));
+                }
+                "k" => {
+                    self.symbols.resolved(&span, n, Meaning::Modulation);
+                    return Some((Expr::Slot(Slot::Modulation), Some(Dim::STIFFNESS)));
+                }
                 _ => {}
             }
         }
         if let Some(m) = scope.model
             && let Some(i) = MODEL_CONSTS.iter().position(|(c, _)| *c == n)
         {
+            self.symbols.resolved(&span, n, Meaning::ModelConstant(i));
             return Some((Expr::Const(m[i]), Some(MODEL_CONSTS[i].1)));
         }
         // Not found: explain the names that exist elsewhere, or suggest a near one.
@@ -598,7 +623,7 @@ impl Lowerer<'_> {
                 .label("wrong number of arguments"),
             );
         }
-        let lowered: Vec<Lowered> = args.iter().map(|a| self.lower(a, scope)).collect();
+        let lowered: Vec<Lowered> = args.iter().map(|a| self.lower_part(a, scope)).collect();
         let mut vals = Vec::with_capacity(2);
         for l in lowered {
             vals.push(l?);

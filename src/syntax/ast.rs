@@ -67,6 +67,32 @@ pub struct Expr {
     pub span: Span,
 }
 
+impl Expr {
+    /// Every leaf of the expression (names, numbers, references, indexed controls) and every
+    /// call (whose arguments follow it), in no particular order. Iterative: the parser bounds
+    /// the depth, and an explicit stack keeps even that off the call stack.
+    pub fn leaves(&self) -> Vec<&Expr> {
+        let mut out = Vec::new();
+        let mut stack = vec![self];
+        // Each node is pushed once: the loop ends after visiting the finite tree.
+        while let Some(x) = stack.pop() {
+            match &x.kind {
+                ExprKind::Neg(inner) => stack.push(inner),
+                ExprKind::Binary { lhs, rhs, .. } => {
+                    stack.push(lhs);
+                    stack.push(rhs);
+                }
+                ExprKind::Call { args, .. } => {
+                    out.push(x);
+                    stack.extend(args.iter());
+                }
+                _ => out.push(x),
+            }
+        }
+        out
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum ExprKind {
     /// A number with an optional unit: `0.97 m`, `15`, `9.81 m/s^2`.
