@@ -1,19 +1,20 @@
 //! Semantic tokens: highlighting from the syntax tree, for editors without a TextMate engine
 //! (Neovim colours them by default). The token kinds follow `grammar/slip.pest` as the
 //! TextMate grammar does: declaration keywords and `let`, declaration names, kinds, fields,
-//! labels, names, reference values, controls, functions, numbers with their units, comments.
+//! labels, names, reference values, controls, functions, numbers with their units, comments,
+//! and `for` loops (keywords, the variable, the bounds and the `..` range operator).
 //!
 //! Owns the legend and the encoding (sorted, non-overlapping, UTF-16 relative positions). It
 //! must not judge the spec: a token's kind is its place in the tree, never whether it checks.
 
 use lsp_types::{SemanticToken, SemanticTokenModifier, SemanticTokenType, SemanticTokensLegend};
 use slipc::diag::Span;
-use slipc::syntax::ast::{Expr, ExprKind, Item, Stmt};
+use slipc::syntax::ast::{Bound, Expr, ExprKind, Item, Repeat, Stmt};
 
 use crate::analysis::Analysis;
 
 /// The legend's token types, in index order.
-pub const TYPES: [SemanticTokenType; 10] = [
+pub const TYPES: [SemanticTokenType; 11] = [
     SemanticTokenType::KEYWORD,
     SemanticTokenType::TYPE,
     SemanticTokenType::ENUM_MEMBER,
@@ -24,6 +25,7 @@ pub const TYPES: [SemanticTokenType; 10] = [
     SemanticTokenType::COMMENT,
     SemanticTokenType::PARAMETER,
     SemanticTokenType::new("label"),
+    SemanticTokenType::OPERATOR,
 ];
 
 const KEYWORD: u32 = 0;
@@ -36,6 +38,7 @@ const NUMBER: u32 = 6;
 const COMMENT: u32 = 7;
 const CONTROL: u32 = 8;
 const LABEL: u32 = 9;
+const OPERATOR: u32 = 10;
 
 /// Modifier bits: 1 declaration, 2 readonly (a reference value).
 const DECLARATION: u32 = 1;
@@ -119,6 +122,13 @@ pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
                         }
                         Stmt::Block { name, entries, .. } => {
                             out.push((name.span.clone(), PROPERTY, 0));
+                            let mut loops: Vec<&Span> = Vec::new();
+                            for r in entries.iter().filter_map(|e| e.repeat.as_deref()) {
+                                if !loops.contains(&&r.span) {
+                                    loops.push(&r.span);
+                                    repeat(&mut out, text, r);
+                                }
+                            }
                             for e in entries {
                                 if let Some(l) = &e.label {
                                     out.push((l.span.clone(), LABEL, 0));
@@ -152,6 +162,54 @@ pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
         }
     }
     kept
+}
+
+/// `for j in 0..horizon {`: the keywords, the variable (a declaration), the bounds (a number,
+/// or a name shifted by a number) and the range operator.
+fn repeat(out: &mut Vec<(Span, u32, u32)>, text: &str, r: &Repeat) {
+    let h = &r.header;
+    if text.get(h.start..h.start + 3) == Some("for") {
+        out.push((h.start..h.start + 3, KEYWORD, 0));
+    }
+    out.push((r.var.span.clone(), VARIABLE, DECLARATION));
+    let from = r.from.span();
+    if let Some(i) = text
+        .get(r.var.span.end..from.start)
+        .and_then(|s| s.find("in"))
+    {
+        let at = r.var.span.end + i;
+        out.push((at..at + 2, KEYWORD, 0));
+    }
+    if let Some(i) = text
+        .get(from.end..r.to.span().start)
+        .and_then(|s| s.find(".."))
+    {
+        let at = from.end + i;
+        out.push((at..at + 2, OPERATOR, 0));
+    }
+    for b in [&r.from, &r.to] {
+        match b {
+            Bound::Int { span, .. } => out.push((span.clone(), NUMBER, 0)),
+            Bound::Name { name, span, offset } => {
+                // `horizon`: the problem's field.
+                out.push((name.span.clone(), PROPERTY, 0));
+                if *offset != 0 {
+                    // `horizon - 1`: the operator, then the number at the bound's end.
+                    let rest = text.get(name.span.end..span.end).unwrap_or("");
+                    if let Some(o) = rest.find(['+', '-']) {
+                        let at = name.span.end + o;
+                        out.push((at..at + 1, OPERATOR, 0));
+                    }
+                    let digits =
+                        rest.len() - rest.trim_start_matches(|c: char| !c.is_ascii_digit()).len();
+                    let at = name.span.end + digits;
+                    if at < span.end {
+                        out.push((at..span.end, NUMBER, 0));
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The tokens in the protocol's relative encoding (UTF-16 columns; a token never spans

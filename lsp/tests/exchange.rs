@@ -695,9 +695,10 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
                     && w.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
             };
             let ok = match kind.as_str() {
-                "keyword" => {
-                    ["model", "gait", "maneuver", "problem", "let"].contains(&word.as_str())
-                }
+                "keyword" => ["model", "gait", "maneuver", "problem", "let", "for", "in"]
+                    .contains(&word.as_str()),
+                // A loop's range and the shift of its bound: `0..horizon - 1`.
+                "operator" => ["..", "+", "-"].contains(&word.as_str()),
                 "comment" => word.starts_with("# ") || word == "#",
                 "number" => word.starts_with(|c: char| c.is_ascii_digit()),
                 // `bounded(start, lower, upper)` is the form of a `fit` block's entries.
@@ -737,6 +738,25 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
             );
         }
         assert!(seen.iter().any(|(k, _)| k == "number"), "{name}");
+        // Loops: `for j in 0..horizon {` is keyword, variable, keyword, number, operator,
+        // field.
+        if text.contains("for j in 0..horizon") {
+            let at = seen
+                .windows(6)
+                .position(|w| {
+                    w.iter().map(|(_, t)| t.as_str()).collect::<Vec<_>>()
+                        == ["for", "j", "in", "0", "..", "horizon"]
+                })
+                .unwrap_or_else(|| panic!("{name}: no tokens for the loop"));
+            let kinds: Vec<&str> = seen[at..at + 6].iter().map(|(k, _)| k.as_str()).collect();
+            assert_eq!(
+                kinds,
+                [
+                    "keyword", "variable", "keyword", "number", "operator", "property"
+                ],
+                "{name}"
+            );
+        }
     }
     c.shutdown();
 }

@@ -3,7 +3,7 @@
 //! what `check` reports. The cases are those where a copy of the scope rules disagreed: a
 //! `let` that shadows a top-level one and reads it on its right, a forward reference
 //! (E0201), renames onto built-in names (E0202), and names offered in `synergies` that the
-//! checker refuses there (E0208).
+//! checker refuses there (E0208). Also the loops' semantic tokens.
 
 mod common;
 use common::*;
@@ -301,4 +301,52 @@ fn completion_in_synergies_offers_only_what_check_accepts_there() {
         assert!(!labels.contains(&bad), "{bad} offered: {labels:?}");
     }
     c.shutdown();
+}
+
+#[test]
+fn loops_get_semantic_tokens_for_every_part() {
+    let text = std::fs::read_to_string(root().join("specs/long_horizon.slip")).expect("spec");
+    let a = slipc_lsp::analysis::Analysis::new(text.clone());
+    let toks = slipc_lsp::semantic::raw_tokens(&a);
+    let kind = |at: usize| {
+        toks.iter()
+            .find(|(s, _, _)| s.start == at)
+            .map(|(s, k, m)| (text[s.clone()].to_string(), *k, *m))
+    };
+    let names: Vec<String> = slipc_lsp::semantic::TYPES
+        .iter()
+        .map(|t| t.as_str().to_string())
+        .collect();
+    let code = |i: usize| !text[text[..i].rfind('\n').map_or(0, |s| s + 1)..i].contains('#');
+    for (i, _) in text.match_indices("for j in ").filter(|(i, _)| code(*i)) {
+        let line = &text[i..text[i..].find('{').map_or(text.len(), |e| i + e)];
+        let at = |needle: &str| {
+            i + line
+                .find(needle)
+                .unwrap_or_else(|| panic!("{needle} in {line}"))
+        };
+        let want = [
+            (at("for"), "for", "keyword"),
+            (at(" j ") + 1, "j", "variable"),
+            (at(" in ") + 1, "in", "keyword"),
+            (at(".."), "..", "operator"),
+            (at("horizon"), "horizon", "property"),
+        ];
+        for (p, word, ty) in want {
+            let (w, k, _) = kind(p).unwrap_or_else(|| panic!("no token at `{word}` of {line}"));
+            assert_eq!(
+                (w.as_str(), names[k as usize].as_str()),
+                (word, ty),
+                "{line}"
+            );
+        }
+        let bound = at("..") - 1;
+        assert_eq!(
+            kind(bound)
+                .map(|(_, k, _)| names[k as usize].clone())
+                .as_deref(),
+            Some("number"),
+            "{line}"
+        );
+    }
 }

@@ -1,7 +1,8 @@
 //! The TextMate grammar (`editors/slip.tmLanguage.json`) against the pest grammar
 //! (`grammar/slip.pest`): a small TextMate tokenizer (leftmost match wins, ties go to the
 //! earlier pattern, as in vscode-textmate) runs over every spec, and every token kind the
-//! pest parser produces must get its scope, every comment the comment scope.
+//! pest parser produces must get its scope (a loop's `..` the range operator's), every
+//! comment the comment scope.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -110,6 +111,7 @@ fn expected(rule: Rule, parent: Option<Rule>, nth_in_parent: usize) -> Option<&'
         Rule::neg | Rule::add | Rule::sub | Rule::mul | Rule::div | Rule::pow => {
             "keyword.operator.arithmetic"
         }
+        Rule::for_kw | Rule::in_kw => "keyword.control.loop",
         Rule::ident => match parent {
             Some(Rule::decl) => "entity.name.type",
             Some(Rule::header) if nth_in_parent == 0 => "support.type.kind",
@@ -154,6 +156,26 @@ fn check(
             return;
         }
     }
+    // A loop's range: the `..` between its bounds is the range operator (not a number's point).
+    if rule == Rule::for_range {
+        let span = pair.as_span();
+        let bounds: Vec<_> = pair.clone().into_inner().map(|b| b.as_span()).collect();
+        if let [from, to] = bounds.as_slice() {
+            let between = &text[from.end()..to.start()];
+            let dots = from.end() + between.find("..").expect("a range has `..`");
+            for b in dots..dots + 2 {
+                let got = scopes.get(&b).map(String::as_str).unwrap_or("(none)");
+                assert!(
+                    got.starts_with("keyword.operator.range"),
+                    "{file}: `..` of `{}` at byte {b} is {got}",
+                    span.as_str()
+                );
+            }
+            if !seen.contains(&rule) {
+                seen.push(rule);
+            }
+        }
+    }
     let mut idents = 0;
     for inner in pair.into_inner() {
         let k = if inner.as_rule() == Rule::ident {
@@ -189,7 +211,7 @@ fn the_textmate_grammar_scopes_every_pest_token_kind_on_every_spec() {
         .collect();
     files.sort();
     // A snippet with the constructs the specs happen not to use.
-    let extra = "let half = 0.5 # a plain number\nmodel m {\n    mass = 1 kg; leg = 1 m\n    let a = sqrt(leg / 2 m^-1 * 1 km/s^2)\n    spring = k * (leg - r) ^ 1\n}\n";
+    let extra = "let half = 0.5 # a plain number\nmodel m {\n    mass = 1 kg; leg = 1 m\n    let a = sqrt(leg / 2 m^-1 * 1 km/s^2)\n    spring = k * (leg - r) ^ 1\n}\nproblem p {\n    synergies {\n        for j in 0..2 { kc[j] = k* }\n        for i in 1..horizon - 1 { kd[i] = kc[i-1] }\n        for n in 0..horizon{ kd[n+1] = 1.5 }\n    }\n}\n";
     let mut texts: Vec<(String, String)> = files
         .iter()
         .map(|p| {
@@ -235,6 +257,9 @@ fn the_textmate_grammar_scopes_every_pest_token_kind_on_every_spec() {
         Rule::mul,
         Rule::div,
         Rule::pow,
+        Rule::for_kw,
+        Rule::in_kw,
+        Rule::for_range,
     ] {
         assert!(seen.contains(&r), "no {r:?} token was checked");
     }
