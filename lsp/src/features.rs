@@ -78,7 +78,9 @@ pub fn diagnostics(a: &Analysis, slow: Option<&SlowReport>) -> Vec<lsp::Diagnost
 }
 
 /// One code lens per problem with its slow-pass summary (a label: no command to run).
-pub fn code_lenses(a: &Analysis, slow: Option<&SlowReport>) -> Vec<lsp::CodeLens> {
+/// "pending" only while the slow pass of this text runs (`running`); a problem it did not
+/// check (one with errors) says so.
+pub fn code_lenses(a: &Analysis, slow: Option<&SlowReport>, running: bool) -> Vec<lsp::CodeLens> {
     let mut out = Vec::new();
     for item in &a.ast.items {
         let Item::Decl(d) = item else { continue };
@@ -88,7 +90,11 @@ pub fn code_lenses(a: &Analysis, slow: Option<&SlowReport>) -> Vec<lsp::CodeLens
         let title = match slow.and_then(|s| s.problem(&d.name.name)) {
             Some(p) if p.holds => format!("✓ {}", p.summary),
             Some(p) => format!("✗ {}", p.summary),
-            None => "conditions: pending (checked once this problem has no errors)".to_string(),
+            None if running => {
+                "conditions: pending (the gait and the conditions are being checked)".to_string()
+            }
+            None => "conditions: not checked (this problem, or what it stands on, has errors)"
+                .to_string(),
         };
         out.push(lsp::CodeLens {
             range: a.index.range(&a.text, &d.name.span),

@@ -96,6 +96,9 @@ struct Doc {
     generation: u64,
     newest: Arc<AtomicU64>,
     slow: Option<SlowReport>,
+    /// Whether the slow pass of this generation is queued or running (its lenses say
+    /// "pending" only then).
+    slow_running: bool,
     due: Option<Instant>,
 }
 
@@ -228,6 +231,7 @@ impl Server<'_> {
                         generation: 0,
                         newest: Arc::new(AtomicU64::new(0)),
                         slow: None,
+                        slow_running: false,
                         due: None,
                     },
                 );
@@ -251,6 +255,7 @@ impl Server<'_> {
                 doc.newest.store(doc.generation, Ordering::Release);
                 doc.analysis = None;
                 doc.slow = None;
+                doc.slow_running = false;
                 doc.due = Some(Instant::now() + DEBOUNCE);
             }
             DidCloseTextDocument::METHOD => {
@@ -278,15 +283,18 @@ impl Server<'_> {
         let analysis = Analysis::new(doc.text.clone());
         let diags = features::diagnostics(&analysis, None);
         let specs = analysis.slow_specs();
-        if !specs.is_empty() {
-            // The worker outlives every document; a send fails only once it has stopped.
-            let _ = self.worker.jobs.send(Job {
-                uri: uri.clone(),
-                generation: doc.generation,
-                newest: doc.newest.clone(),
-                specs,
-            });
-        }
+        // The worker outlives every document; a send fails only once it has stopped.
+        doc.slow_running = !specs.is_empty()
+            && self
+                .worker
+                .jobs
+                .send(Job {
+                    uri: uri.clone(),
+                    generation: doc.generation,
+                    newest: doc.newest.clone(),
+                    specs,
+                })
+                .is_ok();
         doc.analysis = Some(analysis);
         let version = doc.version;
         self.publish(uri, diags, Some(version))
@@ -300,6 +308,7 @@ impl Server<'_> {
             return Ok(());
         }
         doc.slow = Some(done.report);
+        doc.slow_running = false;
         let Some(a) = &doc.analysis else {
             return Ok(());
         };
@@ -347,6 +356,11 @@ impl Server<'_> {
             .docs
             .get(uri)
             .and_then(|d| d.analysis.as_ref().map(|a| (a, d.slow.as_ref()))))
+    }
+
+    /// Whether a document's slow pass is queued or running now.
+    fn slow_running(&self, uri: &Url) -> bool {
+        self.docs.get(uri).is_some_and(|d| d.slow_running)
     }
 
     fn request(&mut self, req: Request) -> Result<Response, ServerError> {
@@ -416,8 +430,16 @@ impl Server<'_> {
             }
             CodeLensRequest::METHOD => {
                 let p = params!(CodeLensRequest);
-                self.with(&p.text_document.uri, |a, slow| {
-                    Some(features::code_lenses(a, slow))
+                // The slow pass's news may be waiting in the worker's channel: take it first,
+                // so that a request after the pass ends gets the final text.
+                while let Ok(done) = self.worker.done.try_recv() {
+                    self.slow_done(done)?;
+                }
+                let uri = p.text_document.uri;
+                self.analysed(&uri)?;
+                let running = self.slow_running(&uri);
+                self.with(&uri, |a, slow| {
+                    Some(features::code_lenses(a, slow, running))
                 })?
             }
             SemanticTokensFullRequest::METHOD => {

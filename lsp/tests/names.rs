@@ -3,15 +3,15 @@
 //! what `check` reports. The cases are those where a copy of the scope rules disagreed: a
 //! `let` that shadows a top-level one and reads it on its right, a forward reference
 //! (E0201), renames onto built-in names (E0202), and names offered in `synergies` that the
-//! checker refuses there (E0208). Also the loops' semantic tokens.
+//! checker refuses there (E0208). Also the code lens's states and the loops' tokens.
 
 mod common;
 use common::*;
 
-use lsp_types::request::{Completion, GotoDefinition, HoverRequest};
+use lsp_types::request::{CodeLensRequest, Completion, GotoDefinition, HoverRequest};
 use lsp_types::{
-    CompletionParams, CompletionResponse, GotoDefinitionParams, GotoDefinitionResponse,
-    HoverParams, Position, RenameParams, TextDocumentIdentifier, Url,
+    CodeLensParams, CompletionParams, CompletionResponse, GotoDefinitionParams,
+    GotoDefinitionResponse, HoverParams, Position, RenameParams, TextDocumentIdentifier, Url,
 };
 
 const HEAD: &str = "model sprinter {\n    mass = 72.7 kg\n    leg = 0.97 m\n    gravity = 9.81 m/s^2\n}\ngait running = fit sprinter {\n    contact_time = 0.110 s\n    flight_time = 0.141 s\n    contact_speed = 8.1 m/s\n}\n";
@@ -300,6 +300,48 @@ fn completion_in_synergies_offers_only_what_check_accepts_there() {
     for bad in ["kc", "theta", "r", "centre_x"] {
         assert!(!labels.contains(&bad), "{bad} offered: {labels:?}");
     }
+    c.shutdown();
+}
+
+fn lens_titles(c: &mut Client, uri: &Url) -> Vec<String> {
+    c.request::<CodeLensRequest>(CodeLensParams {
+        text_document: TextDocumentIdentifier::new(uri.clone()),
+        work_done_progress_params: Default::default(),
+        partial_result_params: Default::default(),
+    })
+    .unwrap_or_default()
+    .into_iter()
+    .map(|l| l.command.expect("a label").title)
+    .collect()
+}
+
+#[test]
+fn a_lens_says_pending_only_while_the_slow_pass_runs() {
+    // A client without `workspace/codeLens/refresh` (Neovim): the next request after the
+    // slow pass ends gets the final text.
+    let mut c = Client::start();
+    let text = std::fs::read_to_string(root().join("specs/e1.slip")).expect("e1");
+    let uri = uri("e1");
+    c.open(&uri, &text);
+    let first = lens_titles(&mut c, &uri);
+    assert!(
+        first[0].contains("pending") || first[0].starts_with('✓'),
+        "{first:?}"
+    );
+    c.slow(&uri, 1);
+    let done = lens_titles(&mut c, &uri);
+    assert!(done[0].starts_with("✓ a deadbeat law exists"), "{done:?}");
+    // A problem with errors is not checked: it says so, never "pending".
+    let broken = text.replace("horizon = 2", "horizon = 2 kg");
+    c.change(&uri, 2, &broken);
+    c.fast(&uri, 2);
+    let titles = lens_titles(&mut c, &uri);
+    assert!(titles[0].contains("not checked"), "{titles:?}");
+    assert!(
+        c.requests
+            .iter()
+            .all(|r| r.method != "workspace/codeLens/refresh")
+    );
     c.shutdown();
 }
 

@@ -79,3 +79,25 @@ fn the_binary_speaks_lsp_over_stdio() {
     let status = child.wait().expect("the server exits");
     assert!(status.success(), "{status}");
 }
+
+#[test]
+fn version_and_help_print_and_exit_0_without_speaking_lsp() {
+    for (arg, want) in [
+        (
+            "--version",
+            format!("slipc-lsp {}\n", env!("CARGO_PKG_VERSION")),
+        ),
+        ("--help", "Usage: slipc-lsp".to_string()),
+    ] {
+        // stdin is closed: a server would end at once, printing nothing on stdout.
+        let out = Command::new(env!("CARGO_BIN_EXE_slipc-lsp"))
+            .arg(arg)
+            .stdin(Stdio::null())
+            .output()
+            .expect("the binary runs");
+        assert!(out.status.success(), "{arg}: {:?}", out.status);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(stdout.contains(&want), "{arg}: {stdout}");
+        assert!(!stdout.contains("Content-Length"), "{arg}: {stdout}");
+    }
+}
