@@ -1,5 +1,6 @@
 //! Snapshots of what an editor shows: the diagnostics (code, UTF-16 range, message) of
-//! every file of the malformed corpus, and the hovers of e1 once its slow pass is done.
+//! every file of the malformed corpus, and the hovers of e1 once its slow pass is done (the
+//! values docs/editor.md quotes among them).
 
 mod common;
 use common::*;
@@ -7,6 +8,7 @@ use common::*;
 use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 
+use slipc::expr::{Control, Reference, Slot};
 use slipc_lsp::analysis::Analysis;
 use slipc_lsp::features;
 use slipc_lsp::slow::{Job, run};
@@ -70,6 +72,26 @@ fn hovers_of_e1_with_its_gait_solved() {
         let (h, _) = features::hover_text(&a, Some(&report), at)
             .unwrap_or_else(|| panic!("a hover at {needle}"));
         out.push_str(&format!("--- {needle} (+{shift})\n{h}\n"));
+    }
+    // docs/editor.md quotes the reference values a hover shows: they are these.
+    let editor = std::fs::read_to_string(root().join("docs/editor.md")).expect("docs");
+    for (slot, claim) in [
+        (
+            Slot::Reference(Reference::Control(Control::Theta)),
+            "`theta*` → ",
+        ),
+        (Slot::Reference(Reference::K), "`k*` → "),
+    ] {
+        let v = report.problems[0].constant(slot).expect("solved");
+        let shown = if claim.contains("theta") {
+            slipc_lsp::docs::angle(v)
+        } else {
+            slipc_lsp::docs::quantity(v, slipc::check::units::Dim::STIFFNESS)
+        };
+        assert!(
+            editor.contains(&format!("{claim}{shown}")),
+            "docs/editor.md should say {claim}{shown}"
+        );
     }
     insta::assert_snapshot!(out);
 }
