@@ -337,16 +337,10 @@ fn names_in_tree(a: &Analysis) -> Vec<(String, Span)> {
                 for st in &d.body {
                     match st {
                         Stmt::Let(l) => exprs.push(&l.value),
-                        // Field values are read by their field (names of items, option
-                        // words) or as expressions; a block's entries are expressions.
-                        Stmt::Field { name, values, .. } => {
-                            if !matches!(
-                                name.name.as_str(),
-                                "gait" | "correct" | "chart" | "spring" | "free" | "hold"
-                            ) {
-                                exprs.extend(values.iter());
-                            }
-                        }
+                        // Every value, bare words included (`correct = path`): a binding
+                        // spelled like one is never read there, so a rename of it is
+                        // refused rather than guessed.
+                        Stmt::Field { values, .. } => exprs.extend(values.iter()),
                         Stmt::Block { entries, .. } => {
                             exprs.extend(entries.iter().flat_map(|e| e.sides.iter()));
                         }

@@ -392,3 +392,28 @@ fn loops_get_semantic_tokens_for_every_part() {
         );
     }
 }
+
+#[test]
+fn a_rename_that_would_leave_an_unread_use_behind_is_refused() {
+    // The gait has an error, so the checker never reads the problem's expressions: its `w`
+    // is not known to be the top-level one, and a rename would leave it behind.
+    let text = format!(
+        "let w = 2\n{}problem p {{\n    gait = running\n    horizon = 2\n    let a = w\n    correct = trajectory\n}}\n",
+        HEAD.replace("0.110 s", "-0.110 s")
+    );
+    let mut c = Client::start();
+    let uri = uri("unread");
+    c.open(&uri, &text);
+    c.fast(&uri, 1);
+    let e = renamed(&mut c, &uri, &text, find(&text, "let w", 0, 4), "v").expect_err("refused");
+    assert!(
+        e.contains("not read by the checker") && e.contains("line 15"),
+        "{e}"
+    );
+    // Once the gait checks, the same rename goes through and reaches the problem's `w`.
+    let fixed = text.replace("-0.110 s", "0.110 s");
+    c.change(&uri, 2, &fixed);
+    let r = renamed(&mut c, &uri, &fixed, find(&fixed, "let w", 0, 4), "v").expect("renamed");
+    assert!(r.contains("let v = 2") && r.contains("let a = v"), "{r}");
+    c.shutdown();
+}
