@@ -20,9 +20,8 @@ pub enum Emit {
 pub struct CompileArgs {
     #[command(flatten)]
     pub spec: SpecArgs,
-    /// The problem to compile (default: the first in the file).
-    #[arg(long)]
-    pub problem: Option<String>,
+    #[command(flatten)]
+    pub problem: super::args::ProblemArg,
     /// Output form.
     #[arg(long, value_enum, default_value_t = Emit::Text)]
     pub emit: Emit,
@@ -34,7 +33,7 @@ pub struct CompileArgs {
 pub fn run(a: &CompileArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     let json = a.json || a.emit == Emit::Json;
     let l = a.spec.load(json)?;
-    let p = load::problem(&l, a.problem.as_deref())?;
+    let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let r = report(&map)?;
     let text = if json {

@@ -28,9 +28,8 @@ pub struct FitArgs {
     pub sigma: Option<PathBuf>,
     #[command(flatten)]
     pub set: super::args::SetArg,
-    /// The problem to fit (default: the first in the file).
-    #[arg(long)]
-    pub problem: Option<String>,
+    #[command(flatten)]
+    pub problem: super::args::ProblemArg,
     /// Number of starts: the declared one, then deterministic others inside the bounds.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=7))]
     pub starts: u32,
@@ -64,9 +63,8 @@ pub struct FitArgs {
     /// With --synthesize: write the CSV here instead of standard output.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
-    /// Print the stable JSON document instead of text.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub json: super::args::JsonArg,
 }
 
 struct Fitted {
@@ -75,8 +73,8 @@ struct Fitted {
 }
 
 fn prepare(spec: &Path, a: &FitArgs) -> Result<Fitted, Failure> {
-    let l = load::load(spec, &a.set.set, crate::diag::use_color() && !a.json)?;
-    let p = load::problem(&l, a.problem.as_deref())?;
+    let l = load::load(spec, &a.set.set, crate::diag::use_color() && !a.json.json)?;
+    let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     Ok(Fitted { loaded: l, map })
 }
@@ -133,7 +131,7 @@ pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32
     let obs = obs_for(&f.map)?;
     let report = cmd::run(&f.loaded, &f.map, &obs, &opts)?;
     if a.compare.is_empty() {
-        let text = if a.json {
+        let text = if a.json.json {
             pretty(&f.loaded.document(&report))
         } else {
             format!("{}{}", f.loaded.echo(), render(&report))
@@ -149,7 +147,7 @@ pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32
         fits.push((g.loaded.path.clone(), r));
     }
     let c = cmd::comparison(fits);
-    let text = if a.json {
+    let text = if a.json.json {
         pretty(&f.loaded.document(&c))
     } else {
         render_comparison(&c)

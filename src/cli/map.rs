@@ -43,9 +43,8 @@ pub struct MapArgs {
     /// Bound on each step's apex position error (m), from 1e-13 to 1e-3.
     #[arg(long, default_value_t = Accuracy::default().tolerance)]
     pub tolerance: f64,
-    /// Print the stable JSON document instead of tables.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub json: super::args::JsonArg,
 }
 
 /// Comma-separated quantities with the dimensions `dims` (bare numbers SI, radians for
@@ -127,8 +126,11 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
                     path.display()
                 )));
             }
-            let l =
-                crate::commands::spec::load(path, &a.set.set, crate::diag::use_color() && !a.json)?;
+            let l = crate::commands::spec::load(
+                path,
+                &a.set.set,
+                crate::diag::use_color() && !a.json.json,
+            )?;
             let m = crate::commands::spec::model(&l, a.model.as_deref())?;
             let model = (m.params, m.spring.clone());
             loaded = Some(l);
@@ -195,7 +197,7 @@ pub fn run(a: &MapArgs, out: &mut dyn Write) -> Result<(), Failure> {
             })
             .collect(),
     };
-    let text = if a.json {
+    let text = if a.json.json {
         match &loaded {
             Some(l) => pretty(&l.document(&report)) + "\n",
             None => pretty(&document(&report)) + "\n",

@@ -26,9 +26,8 @@ pub struct SynergiesArgs {
     pub spec: Option<PathBuf>,
     #[command(flatten)]
     pub set: super::args::SetArg,
-    /// The problem (default: the first in the file).
-    #[arg(long)]
-    pub problem: Option<String>,
+    #[command(flatten)]
+    pub problem: super::args::ProblemArg,
     /// Map each law's domain on this slice, e.g. `x=-4:4,y=-4:4` (as `slipc domain`).
     #[arg(long, allow_hyphen_values = true)]
     pub slice: Option<String>,
@@ -170,7 +169,7 @@ pub fn run(
     )?;
     let plan = cmd::plan(
         &l,
-        a.problem.as_deref(),
+        a.problem.problem.as_deref(),
         SearchConfig { domain, robust },
         shard,
     )?;
