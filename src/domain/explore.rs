@@ -3,7 +3,11 @@
 //! solved point, until every direction from every solution has been followed to failure; then
 //! the slice's global search ([`Slice::search`]) at a lattice of the grid, whose new solutions
 //! are continued in turn; then every solution's sheet named ([`Slice::sheet`], by neighbours
-//! along the path back to the reference where that is safe).
+//! along the path back to the reference where that is safe). A direction that fails other than
+//! at a fold the singular value shows (Newton stops converging, a margin is low, or only a
+//! trial point past the last solution left the model's domain) is followed by pseudo-arclength
+//! continuation to where the branch ends: a fold where the arc turns back, else what runs out
+//! at the arc's last solution ([`Slice::edge`]), each at its place along the step.
 //!
 //! Owns the neighbour step (tangent predictor, Newton, branch guard, halving), the level-by-level
 //! schedule that makes results independent of thread scheduling, the matching of solutions
@@ -199,6 +203,9 @@ struct Stopped {
     /// Whether no model exit and no singular value named the edge: Newton merely stopped
     /// converging, and at most a margin of the last solution was low (`Slice::edge`).
     unexplained: bool,
+    /// Whether the edge was named by a model exit that a trial point met, beyond the last
+    /// solution: what lies past a step too long, not necessarily where the branch ends.
+    trial: bool,
 }
 
 enum NewtonStop<E> {
@@ -326,25 +333,28 @@ fn continue_to<S: Slice>(
                 .or_else(|| cur.lin.as_ref().map(|l| sigma_min(&l.f_u)))
                 .unwrap_or(0.0);
             let relative = cur_sigma / ctx.ref_sigma;
-            let (boundary, detail, unexplained) = match last {
+            let (boundary, detail, unexplained, trial) = match last {
                 _ if relative < cfg.fold_drop => (
                     Boundary::Fold,
                     format!(
                         "smallest singular value of F_u {cur_sigma:.3e} ({relative:.2e} of the reference's)"
                     ),
                     false,
+                    false,
                 ),
                 Some(NewtonStop::Domain(e)) => {
                     let (b, d) = slice.classify(&e);
-                    (b, d, false)
+                    (b, d, false, true)
                 }
-                Some(NewtonStop::Singular) => (Boundary::Fold, "singular F_u".to_string(), false),
+                Some(NewtonStop::Singular) => {
+                    (Boundary::Fold, "singular F_u".to_string(), false, false)
+                }
                 _ => {
                     let (b, d) = slice.edge(&cur.p, &cur.u).unwrap_or((
                         Boundary::NoConvergence,
                         "Newton did not converge".to_string(),
                     ));
-                    (b, d, true)
+                    (b, d, true, false)
                 }
             };
             return Err(Stopped {
@@ -352,6 +362,7 @@ fn continue_to<S: Slice>(
                 boundary,
                 detail,
                 unexplained,
+                trial,
             });
         }
         let s_next = (s + ds).min(1.0);
@@ -375,6 +386,7 @@ fn continue_to<S: Slice>(
                                     boundary,
                                     detail,
                                     unexplained: false,
+                                    trial: false,
                                 });
                             }
                         }
@@ -390,6 +402,7 @@ fn continue_to<S: Slice>(
                             boundary: Boundary::Fold,
                             detail: "singular F_u: no tangent".into(),
                             unexplained: false,
+                            trial: false,
                         });
                     }
                 }
@@ -441,7 +454,10 @@ fn continue_to<S: Slice>(
 /// other sheet at the source: `Some((false, …))`) or reaches 1 (`Some((true, …))`). `None` when
 /// it returns to the start's own solution or gets lost.
 /// `turn` is set to the largest `l` the arc reached once it has turned back (the fold's place
-/// along the step, as a fraction of it), whether or not a solution is found after.
+/// along the step, as a fraction of it), whether or not a solution is found after; `end` to
+/// the last solution `(l, u)` the arc reached before turning (where the branch runs out when
+/// the arc neither turns nor reaches `l = 1`). A corrector further from its prediction than
+/// the arc step itself is another branch: the step is halved, as `continue_to` does.
 fn turn_fold<S: Slice>(
     ctx: &Ctx<S>,
     p_s: &DVector<f64>,
@@ -449,6 +465,7 @@ fn turn_fold<S: Slice>(
     p_t: &DVector<f64>,
     stats: &mut Stats,
     turn: &mut Option<f64>,
+    end: &mut Option<(f64, DVector<f64>)>,
 ) -> Option<(bool, Reached)> {
     let (map, cfg) = (ctx.slice.map(), ctx.cfg);
     let n = u_s.len();
@@ -533,12 +550,21 @@ fn turn_fold<S: Slice>(
             ds /= 2.0;
             continue;
         };
+        if (&v - &predicted).norm() > ds + cfg.guard_floor {
+            // Strayed further from the prediction than the step itself: another branch
+            // (through a fold the step was too long to see).
+            ds /= 2.0;
+            continue;
+        }
         let t_new = next_tangent(&lin, &t)?;
         let l_new = v[n];
         farthest = farthest.max(l_new);
         if t_new[n] < 0.0 {
             turned = true;
             turn.get_or_insert(farthest);
+        }
+        if !turned {
+            *end = Some((l_new, v.rows(0, n).into_owned()));
         }
         if l_new >= 1.0 || (turned && l_new <= 0.0) {
             // Land exactly on l = 1 or l = 0 by Newton from the chord's interpolation.
@@ -697,7 +723,7 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     let reached = match direct {
         Err(st) if st.boundary == Boundary::Fold && ctx.cfg.turn_folds => {
             turned = true;
-            match turn_fold(ctx, &p0, &u0, &p_to, &mut stats, &mut None) {
+            match turn_fold(ctx, &p0, &u0, &p_to, &mut stats, &mut None, &mut None) {
                 Some((true, r)) => Ok(r),
                 Some((false, r)) => {
                     let sigma = sigma_min(&r.lin.f_u);
@@ -1343,10 +1369,12 @@ fn run_group<S: Slice>(
                 }
             }
             Err(mut st) => {
-                // A step that stopped without a model exit (Newton merely failed, or a margin
-                // ran low) may have met a fold that the singular value did not reveal in
-                // time: the arc below says so when it turns back to the source.
-                let unexplained = st.unexplained;
+                // A step that stopped without a model exit at a solution (Newton merely
+                // failed, a margin ran low, or only a trial point beyond the last solution
+                // left the model's domain) may have met a fold that the singular value did
+                // not reveal in time, or stopped short of where the branch ends: the arc
+                // below follows the branch to its end, and says so when it turns back.
+                let (trial, unexplained) = (st.trial, st.unexplained || st.trial);
                 if (st.boundary == Boundary::Fold || unexplained) && cfg.turn_folds {
                     // The branch folds back before the neighbour: follow it around the fold
                     // to the other sheet (a second solution at the source, or one at the
@@ -1355,9 +1383,26 @@ fn run_group<S: Slice>(
                     let u_src = DVector::from_column_slice(&src.u);
                     let before = stats.evaluations;
                     let mut turn = None;
-                    let turned = turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats, &mut turn);
+                    let mut end = None;
+                    let turned =
+                        turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats, &mut turn, &mut end);
                     stats.folds_followed += 1;
                     stats.arc_evaluations += stats.evaluations - before;
+                    if let (true, None, None, Some((l, u))) = (unexplained, turn, &turned, end)
+                        && l > st.reached
+                    {
+                        // The arc neither turned nor reached the neighbour: the branch runs
+                        // out where the arc ends, and what runs out there names the edge.
+                        let p = &p_src + (&p_to - &p_src) * l;
+                        if let Some((b, d)) = ctx.slice.edge(&p, &u) {
+                            st.boundary = b;
+                            st.reached = l;
+                            st.detail = format!(
+                                "the branch runs out at {l:.4} of the step (arclength continuation): {d}; the step's own stop: {}",
+                                st.detail
+                            );
+                        }
+                    }
                     if let (true, Some(l)) = (unexplained, turn) {
                         // The branch turns back there: a fold, whatever Newton's failure or
                         // a low margin suggested (kept in the detail).
@@ -1368,7 +1413,11 @@ fn run_group<S: Slice>(
                             st.detail
                         );
                     }
-                    if let Some((at_target, r)) = turned {
+                    // Only a fold's own arc adds the solution it reaches: one that follows
+                    // a trial's exit places the edge and nothing else (such arcs reach
+                    // solutions at the integrator's limit, e.g. E1's sheet 3 at (-1.5, ±1)
+                    // with its middle apex 0.12 m high, residual 7e-10 at a finer accuracy).
+                    if let (false, Some((at_target, r))) = (trial, turned) {
                         let (i, j) = if at_target { (ti, tj) } else { (src.i, src.j) };
                         let known_here =
                             |n: &&Node| close(&n.u, r.u.as_slice(), cfg.same, &ctx.periods);
