@@ -141,17 +141,17 @@ fn the_g_edge_towards_retarded_apexes_is_a_collapsing_leg_where_solve_ends_on_tw
         );
         assert_eq!(class, "leg_collapse", "{grid}");
         let place = from - reached * spacing;
-        // Within a fiftieth of the coarse spacing of solve's end: the arc stops where its
-        // steps fall below a thousandth of the spacing, with the leg at 0.5–0.7% of its
-        // length at bottom, short of the model's exit at 0.1%.
+        // Within a hundredth of the coarse spacing of solve's end: the arc stops where its
+        // steps fall below a thousandth of the spacing, with the leg at 0.5% of its length
+        // at bottom, short of the model's exit at 0.1%.
         assert!(
-            (place - end).abs() < 0.35 / 50.0,
+            (place - end).abs() < 0.35 / 100.0,
             "{grid}: the edge at x {place} vs solve's {end}"
         );
         places.push(place);
     }
     assert!(
-        (places[0] - places[1]).abs() < 0.35 / 100.0,
+        (places[0] - places[1]).abs() < 0.35 / 500.0,
         "the two grids' edges {places:?}"
     );
 }

@@ -206,6 +206,9 @@ struct Stopped {
     /// Whether the edge was named by a model exit that a trial point met, beyond the last
     /// solution: what lies past a step too long, not necessarily where the branch ends.
     trial: bool,
+    /// With `trial`, the last solution `(p, u)` (at `reached`), where the arc that follows the
+    /// branch to its end starts.
+    last: Option<(DVector<f64>, DVector<f64>)>,
 }
 
 enum NewtonStop<E> {
@@ -363,6 +366,7 @@ fn continue_to<S: Slice>(
                 detail,
                 unexplained,
                 trial,
+                last: trial.then(|| (cur.p.clone(), cur.u.clone())),
             });
         }
         let s_next = (s + ds).min(1.0);
@@ -387,6 +391,7 @@ fn continue_to<S: Slice>(
                                     detail,
                                     unexplained: false,
                                     trial: false,
+                                    last: None,
                                 });
                             }
                         }
@@ -403,6 +408,7 @@ fn continue_to<S: Slice>(
                             detail: "singular F_u: no tangent".into(),
                             unexplained: false,
                             trial: false,
+                            last: None,
                         });
                     }
                 }
@@ -1379,21 +1385,33 @@ fn run_group<S: Slice>(
                     // The branch folds back before the neighbour: follow it around the fold
                     // to the other sheet (a second solution at the source, or one at the
                     // target).
-                    let p_src = ctx.slice.parameters([va, vb]);
-                    let u_src = DVector::from_column_slice(&src.u);
+                    // A fold's arc starts at the source (to reach the other sheet there); one
+                    // after a trial's exit at the step's last solution, `s0` of the way, so
+                    // that it does not follow the converged part again.
+                    let (p_src, u_src, s0) = match st.last.take() {
+                        Some((p, u)) => (p, u, st.reached),
+                        None => (
+                            ctx.slice.parameters([va, vb]),
+                            DVector::from_column_slice(&src.u),
+                            0.0,
+                        ),
+                    };
+                    let along = |l: f64| s0 + l * (1.0 - s0);
                     let before = stats.evaluations;
                     let mut turn = None;
                     let mut end = None;
                     let turned =
                         turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats, &mut turn, &mut end);
+                    let turn = turn.map(along);
                     stats.folds_followed += 1;
                     stats.arc_evaluations += stats.evaluations - before;
-                    if let (true, None, None, Some((l, u))) = (unexplained, turn, &turned, end)
-                        && l > st.reached
+                    if let (true, None, None, Some((l_arc, u))) = (unexplained, turn, &turned, end)
+                        && along(l_arc) > st.reached
                     {
                         // The arc neither turned nor reached the neighbour: the branch runs
                         // out where the arc ends, and what runs out there names the edge.
-                        let p = &p_src + (&p_to - &p_src) * l;
+                        let p = &p_src + (&p_to - &p_src) * l_arc;
+                        let l = along(l_arc);
                         if let Some((b, d)) = ctx.slice.edge(&p, &u) {
                             st.boundary = b;
                             st.reached = l;
