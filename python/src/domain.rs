@@ -291,15 +291,11 @@ pub fn _domain_merge<'py>(
     let mut outs: Vec<(&str, &std::path::Path)> = vec![("out", out.as_path())];
     outs.extend(figure.iter().map(|p| ("figure", p.as_path())));
     outs.extend(csv.iter().map(|p| ("csv", p.as_path())));
+    // Every output, the merged state included, checked against the shards before any is written.
     slipc::commands::files::check(&inputs, &outs).map_err(Raised::from)?;
-    let figures = figure
-        .iter()
-        .map(|p| slipc::commands::files::figure_format("figure", p).map(|f| (p.as_path(), f)))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(Raised::from)?;
     let outputs = cmd::Outputs {
         csv: csv.as_deref(),
-        figures,
+        figures: crate::spec::figures(&figure)?,
         sheets: sheets
             .as_deref()
             .map(cmd::parse_sheets)

@@ -14,7 +14,7 @@ use slipc::commands::reach::ReachRequest;
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::{PyProblem, perturbation, write};
+use crate::spec::{PyProblem, figures, perturbation, write};
 
 /// The one-step reachable set from the reference apex plus `perturb`: the JSON document of
 /// `slipc reach --json`, and every reached apex as rows of the step's controls (the
@@ -36,19 +36,12 @@ pub fn _reach<'py>(
         seed,
     };
     let figure = figure.unwrap_or_default();
-    let figures = figure
-        .iter()
-        .map(|f| {
-            Ok((
-                f.clone(),
-                slipc::commands::files::figure_format("figure", f)?,
-            ))
-        })
-        .collect::<Result<Vec<_>, Raised>>()?;
+    // Checked here, before the work: a wrong extension is told at once.
+    figures(&figure)?;
     let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let (text, rows, width) = interruptible(py, move |_| -> Result<_, Raised> {
-        let figs: Vec<_> = figures.iter().map(|(p, f)| (p.as_path(), *f)).collect();
+        let figs = figures(&figure)?;
         let r = slipc::commands::reach::run(&loaded, &map, &request, &figs, csv.as_deref())?;
         write(&loaded, &r.files)?;
         let rows: Vec<f64> = r.report.reached.iter().flat_map(|q| q.row()).collect();

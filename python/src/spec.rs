@@ -76,8 +76,25 @@ fn disturbances(d: Option<Vec<(usize, Bound<'_, PyDict>)>>) -> Result<Vec<Distur
         .collect()
 }
 
-/// A figure's path with its format from the extension.
-fn figures(paths: &[PathBuf]) -> Result<Vec<(&std::path::Path, slipc::plot::Format)>, Raised> {
+/// The policy, initial perturbation and disturbances of a run or a study.
+fn run_request(
+    steps: usize,
+    policy: Option<&str>,
+    perturb: Option<&Bound<'_, PyDict>>,
+    disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+) -> Result<RunRequest, Raised> {
+    Ok(RunRequest {
+        steps,
+        policy: policy
+            .map(|p| PolicyChoice::parse("policy", p))
+            .transpose()?,
+        initial: perturbation("perturb", perturb)?,
+        disturbances: disturbances(disturb)?,
+    })
+}
+
+/// Figure paths with their formats from the extensions (`files::figure_format`).
+pub fn figures(paths: &[PathBuf]) -> Result<Vec<(&std::path::Path, slipc::plot::Format)>, Raised> {
     paths
         .iter()
         .map(|p| Ok((p.as_path(), files::figure_format("figure", p)?)))
@@ -86,12 +103,16 @@ fn figures(paths: &[PathBuf]) -> Result<Vec<(&std::path::Path, slipc::plot::Form
 
 /// Write a command's files through the one writer, after the clash check against the spec.
 pub fn write(loaded: &Loaded, out: &[files::FileOut]) -> Result<(), Raised> {
-    let spec = std::path::Path::new(&loaded.path);
+    write_checked(&[std::path::Path::new(&loaded.path)], out)
+}
+
+/// Write files through the one writer, none of them onto one of `inputs` or onto another.
+pub fn write_checked(inputs: &[&std::path::Path], out: &[files::FileOut]) -> Result<(), Raised> {
     let outputs: Vec<(&str, &std::path::Path)> = out
         .iter()
         .map(|f| (f.flag.as_str(), f.path.as_path()))
         .collect();
-    files::check(&[spec], &outputs)?;
+    files::check(inputs, &outputs)?;
     Ok(files::write(out)?)
 }
 
@@ -421,16 +442,7 @@ impl PyProblem {
         figure: Option<Vec<PathBuf>>,
         title: Option<String>,
     ) -> PyResult<String> {
-        let request = RunRequest {
-            steps,
-            policy: policy
-                .as_deref()
-                .map(|p| PolicyChoice::parse("policy", p))
-                .transpose()
-                .map_err(Raised::from)?,
-            initial: perturbation("perturb", perturb.as_ref())?,
-            disturbances: disturbances(disturb)?,
-        };
+        let request = run_request(steps, policy.as_deref(), perturb.as_ref(), disturb)?;
         let figure = figure.unwrap_or_default();
         let outputs = RunOutputs {
             csv: csv.as_deref(),
@@ -473,16 +485,7 @@ impl PyProblem {
             )
             .into());
         };
-        let request = RunRequest {
-            steps,
-            policy: policy
-                .as_deref()
-                .map(|p| PolicyChoice::parse("policy", p))
-                .transpose()
-                .map_err(Raised::from)?,
-            initial: perturbation("perturb", perturb.as_ref())?,
-            disturbances: disturbances(disturb)?,
-        };
+        let request = run_request(steps, policy.as_deref(), perturb.as_ref(), disturb)?;
         let study = commands::simulate::StudyRequest { noise, runs, seed };
         sim::validate(
             &request,

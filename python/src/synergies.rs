@@ -15,7 +15,7 @@ use slipc::search::{self, SearchConfig};
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::{PyProblem, quantities, write};
+use crate::spec::{PyProblem, figures, quantities, write, write_checked};
 
 /// Every candidate of the problem's `family`, ranked: the JSON document of
 /// `slipc synergies --json`.
@@ -64,15 +64,8 @@ pub fn _synergies(
         None
     };
     let figure = figure.unwrap_or_default();
-    let figures = figure
-        .iter()
-        .map(|f| {
-            Ok((
-                f.clone(),
-                slipc::commands::files::figure_format("figure", f)?,
-            ))
-        })
-        .collect::<Result<Vec<_>, Raised>>()?;
+    // Checked here, before the work: a wrong extension is told at once.
+    figures(&figure)?;
     let loaded = p.loaded.clone();
     let name = p.map.problem.name.clone();
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
@@ -89,7 +82,7 @@ pub fn _synergies(
         let view = cmd::View {
             top,
             csv: csv.as_deref(),
-            figures: figures.iter().map(|(p, f)| (p.as_path(), *f)).collect(),
+            figures: figures(&figure)?,
         };
         if let Some(out) = &out {
             write(&loaded, &[cmd::shard_file(&r, out)])?;
@@ -115,26 +108,16 @@ pub fn _synergies_merge(
     let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
     let figure = figure.unwrap_or_default();
     let inputs: Vec<&std::path::Path> = shards.iter().map(|p| p.as_path()).collect();
-    let mut outs: Vec<(&str, &std::path::Path)> =
-        figure.iter().map(|p| ("figure", p.as_path())).collect();
-    outs.extend(csv.iter().map(|p| ("csv", p.as_path())));
-    slipc::commands::files::check(&inputs, &outs).map_err(Raised::from)?;
     let view = cmd::View {
         top,
         csv: csv.as_deref(),
-        figures: figure
-            .iter()
-            .map(|p| slipc::commands::files::figure_format("figure", p).map(|f| (p.as_path(), f)))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(Raised::from)?,
+        figures: figures(&figure)?,
     };
-    let text = py
-        .detach(|| -> Result<String, slipc::report::Failure> {
-            let r = cmd::merge(&inputs, by)?;
-            let e = cmd::emit(&r, &view, &[])?;
-            slipc::commands::files::write(&e.files)?;
-            Ok(e.document.to_string())
-        })
-        .map_err(Raised::from)?;
+    let text = py.detach(|| -> Result<String, Raised> {
+        let r = cmd::merge(&inputs, by)?;
+        let e = cmd::emit(&r, &view, &[])?;
+        write_checked(&inputs, &e.files)?;
+        Ok(e.document.to_string())
+    })?;
     Ok(text)
 }
