@@ -50,6 +50,7 @@ pub mod domain;
 pub mod expr;
 pub mod fit;
 pub mod gait;
+pub mod hybrid;
 pub mod lower;
 pub mod model;
 pub mod plot;

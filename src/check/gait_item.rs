@@ -122,6 +122,21 @@ impl Checker<'_> {
         if !self.resolve_item(base, Keyword::Model, None) {
             return;
         }
+        if self.hybrids.iter().any(|m| m.name == base.name) {
+            self.err(
+                Diagnostic::new(
+                    Code::WrongSort,
+                    base.span.clone(),
+                    format!(
+                        "`{}` is a declared model, and gaits (so problems) are built on the built-in SLIP only for now",
+                        base.name
+                    ),
+                )
+                .label("a declared model")
+                .hint("`slipc check` reports a declared model's step on its own (docs/models.md); name a built-in `model { mass, leg, gravity }` here"),
+            );
+            return;
+        }
         // A model that failed its own checks has been reported already; checking the gait
         // against it would only add errors that follow from those.
         let Some(model) = self

@@ -42,6 +42,7 @@ mod fields;
 mod fit;
 mod free_hold;
 mod gait_item;
+mod hybrid_item;
 mod model_item;
 mod problem_item;
 pub mod resolve;
@@ -93,6 +94,7 @@ pub fn check_symbols(ast: &Ast, source: &str) -> (Result<Spec, Diagnostics>, Sym
         gaits: Vec::new(),
         maneuvers: Vec::new(),
         problems: Vec::new(),
+        hybrids: Vec::new(),
     };
     c.run(ast);
     let symbols = std::mem::take(&mut c.symbols);
@@ -102,6 +104,7 @@ pub fn check_symbols(ast: &Ast, source: &str) -> (Result<Spec, Diagnostics>, Sym
             gaits: c.gaits.into_iter().map(|(g, _)| g).collect(),
             maneuvers: c.maneuvers,
             problems: c.problems,
+            hybrids: c.hybrids,
         })
     } else {
         let mut errors = c.errors;
@@ -127,6 +130,8 @@ struct Checker<'s> {
     gaits: Vec<(Gait, &'static GaitKindDef)>,
     maneuvers: Vec<Maneuver>,
     problems: Vec<Problem>,
+    /// Declared hybrid models (`hybrid_item.rs`).
+    hybrids: Vec<crate::hybrid::Model>,
 }
 
 /// Names a `let` (or a `fit` parameter) may not take: they would hide a variable or constant
@@ -232,6 +237,7 @@ impl<'s> Checker<'s> {
                     && d.keyword == kw
                 {
                     match kw {
+                        Keyword::Model if hybrid_item::is_declared(d) => self.hybrid(d),
                         Keyword::Model => self.model(d),
                         Keyword::Gait => self.gait(d),
                         Keyword::Maneuver => self.maneuver(d),

@@ -52,6 +52,9 @@ pub enum Place<'a> {
         has_centre: bool,
         controls: Controls<'a>,
     },
+    /// An equation of a declared hybrid model: its states, velocities, discrete states and
+    /// controls (bound as locals), its parameters.
+    Hybrid,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -684,6 +687,14 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
         _ => None,
     };
     match slot {
+        Slot::Declared { .. } => match place {
+            Place::Hybrid => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                format!("`{slot}` is a variable of a declared model, usable only in its equations"),
+                None,
+            )),
+        },
         Slot::Apex(a) => match place {
             Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
             _ => Err((

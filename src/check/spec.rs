@@ -25,6 +25,8 @@ pub struct Spec {
     pub gaits: Vec<Gait>,
     pub maneuvers: Vec<Maneuver>,
     pub problems: Vec<Problem>,
+    /// Declared hybrid models (docs/models.md).
+    pub hybrids: Vec<crate::hybrid::Model>,
 }
 
 impl Spec {
@@ -39,6 +41,9 @@ impl Spec {
     }
     pub fn problem(&self, name: &str) -> Option<&Problem> {
         self.problems.iter().find(|p| p.name == name)
+    }
+    pub fn hybrid(&self, name: &str) -> Option<&crate::hybrid::Model> {
+        self.hybrids.iter().find(|m| m.name == name)
     }
 }
 

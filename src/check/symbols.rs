@@ -39,6 +39,9 @@ pub enum DefKind {
     Param,
     /// The variable of a `for` loop in `synergies`.
     LoopVar,
+    /// A name declared in a declared hybrid model: a parameter, state, velocity's position,
+    /// discrete state or control.
+    Declared,
 }
 
 /// A name defined in the text.
@@ -98,6 +101,7 @@ pub enum PlaceRecord {
         has_centre: bool,
         controls: ControlsRecord,
     },
+    Hybrid,
 }
 
 /// The controls of a problem's step, as the checker's [`Controls`] (owned).
@@ -134,6 +138,7 @@ impl PlaceRecord {
         match p {
             Place::Constant => PlaceRecord::Constant,
             Place::Spring => PlaceRecord::Spring,
+            Place::Hybrid => PlaceRecord::Hybrid,
             Place::Criterion { has_centre } => PlaceRecord::Criterion {
                 has_centre: *has_centre,
             },
@@ -153,6 +158,7 @@ impl PlaceRecord {
         match self {
             PlaceRecord::Constant => Place::Constant,
             PlaceRecord::Spring => Place::Spring,
+            PlaceRecord::Hybrid => Place::Hybrid,
             PlaceRecord::Criterion { has_centre } => Place::Criterion {
                 has_centre: *has_centre,
             },

@@ -53,10 +53,80 @@ pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
                 t
             })
             .collect();
-        t + &texts.join("\n")
+        let models: Vec<String> = c.models.iter().map(render_model).collect();
+        let sep = if texts.is_empty() || models.is_empty() {
+            ""
+        } else {
+            "\n"
+        };
+        t + &texts.join("\n") + sep + &models.join("\n")
     };
     let _ = out.write_all(text.as_bytes());
     Ok(if c.holds { 0 } else { 1 })
+}
+
+/// A declared model's report: what it declares and its step from the declared state.
+pub fn render_model(r: &commands::model::ModelReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let q = |v: &commands::model::NamedVar| {
+        if v.unit.is_empty() {
+            format!("{} {:.10}", v.name, v.value)
+        } else {
+            format!("{} {:.10} {}", v.name, v.value, v.unit)
+        }
+    };
+    let _ = writeln!(
+        s,
+        "declared model {}: checks, and a step from its declared state reaches the section `{}`",
+        r.model, r.section
+    );
+    let _ = writeln!(
+        s,
+        "  parameters  {}",
+        r.parameters.iter().map(q).collect::<Vec<_>>().join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "  states      {}",
+        r.states.iter().map(q).collect::<Vec<_>>().join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "  controls    {}",
+        r.controls.iter().map(q).collect::<Vec<_>>().join(", ")
+    );
+    let _ = writeln!(s, "  phases      {}", r.phases.join(", "));
+    for e in &r.events {
+        let _ = writeln!(
+            s,
+            "  event       {}: {} -> {} (guard crossing {})",
+            e.event, e.from, e.to, e.direction
+        );
+    }
+    let _ = writeln!(s, "  coordinates {}", r.coordinates.join(", "));
+    let step = &r.reference_step;
+    let _ = writeln!(
+        s,
+        "\nthe step from the declared state at the reference controls ({:.10} s):",
+        step.duration
+    );
+    for (e, t) in &step.events {
+        let _ = writeln!(s, "  {e:<14} at {t:.10} s");
+    }
+    let _ = writeln!(
+        s,
+        "  {:<12} {:>18} {:>18} {:>18}",
+        "coordinate", "start", "after one step", "change"
+    );
+    for (k, name) in r.coordinates.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  {:<12} {:>18.10} {:>18.10} {:>18.3e}",
+            name, step.start[k], step.end[k], step.change[k]
+        );
+    }
+    s
 }
 
 /// Up to 8 names, then how many there are (the JSON report lists them all).

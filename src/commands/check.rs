@@ -35,6 +35,8 @@ pub struct CheckOutput {
     pub document: Value,
     /// The gains CSV, when asked for.
     pub files: Vec<FileOut>,
+    /// The report of every declared model of the spec (docs/models.md).
+    pub models: Vec<super::model::ModelReport>,
 }
 
 /// Check one lowered problem of `l`.
@@ -60,6 +62,26 @@ pub fn run(
     problem: Option<&str>,
     wanted: GainsWanted<'_>,
 ) -> Result<CheckOutput, Failure> {
+    let models = l
+        .spec
+        .hybrids
+        .iter()
+        .map(|m| {
+            super::model::report(m)
+                .map_err(|leave| Failure::domain(&crate::model::DomainError { step: 0, leave }))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    // A spec of declared models alone: their reports are the check.
+    if problem.is_none() && l.spec.problems.is_empty() && !models.is_empty() {
+        let document = l.document(&serde_json::json!({ "holds": true, "models": models }));
+        return Ok(CheckOutput {
+            problems: Vec::new(),
+            holds: true,
+            document,
+            files: Vec::new(),
+            models,
+        });
+    }
     let problems: Vec<&crate::check::spec::Problem> = match problem {
         Some(n) => vec![spec::problem(l, Some(n))?],
         None if l.spec.problems.len() > 1 => l.spec.problems.iter().collect(),
@@ -101,10 +123,17 @@ pub fn run(
             l.document(&serde_json::json!({ "holds": holds, "problems": docs }))
         }
     };
+    let mut document = document;
+    if !models.is_empty()
+        && let Some(o) = document.as_object_mut()
+    {
+        o.insert("models".into(), serde_json::json!(models));
+    }
     Ok(CheckOutput {
         problems: out,
         holds,
         document,
         files,
+        models,
     })
 }

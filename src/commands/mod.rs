@@ -22,6 +22,7 @@ pub mod fmt;
 pub mod gains;
 pub mod gait;
 pub mod limits;
+pub mod model;
 pub mod reach;
 pub mod signals;
 pub mod simulate;

@@ -156,6 +156,18 @@ codes! {
     /// (a time > 0), or `dl = rest_length`, or its stiffnesses are not `k2`, `k3`, … in
     /// order (paper Appendix B).
     Actuation = "E0620",
+    /// A declared model's event or section can never fire (its guard depends on no state),
+    /// a phase is never entered, or the step from the declared state never reaches the
+    /// section (docs/models.md).
+    EventNeverFires = "E0801",
+    /// A declared model's reset leaves its own guard satisfied in the phase the event fires
+    /// from, so the event would fire again at once (Zeno).
+    Zeno = "E0802",
+    /// A declared model's control is read by no equation, guard, reset or margin.
+    UnusedControl = "E0803",
+    /// A declared model's step from its declared state at the reference controls leaves
+    /// the domain: dynamics not finite, a margin reached, an inaccurate phase.
+    ModelAtReference = "E0804",
 }
 
 impl Serialize for Code {

@@ -157,6 +157,9 @@ pub enum Slot {
     /// An unknown parameter of a problem's `fit { … }` block (synergies, criteria): its
     /// position in the block and its name.
     Param { index: usize, name: ParamName },
+    /// A variable of a declared hybrid model (`src/hybrid/`): a state, a velocity, a discrete
+    /// state or a control, by its place in the model's variable table, and its name.
+    Declared { index: usize, name: ParamName },
 }
 
 /// The name of a fitted parameter, stored inline so that [`Slot`] stays `Copy`; the checker
@@ -213,7 +216,7 @@ impl fmt::Display for Slot {
             Slot::Gait(g) => f.write_str(g.name()),
             Slot::LegLength => f.write_str("r"),
             Slot::Modulation => f.write_str("k"),
-            Slot::Param { name, .. } => f.write_str(name.as_str()),
+            Slot::Param { name, .. } | Slot::Declared { name, .. } => f.write_str(name.as_str()),
         }
     }
 }

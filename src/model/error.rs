@@ -140,6 +140,95 @@ pub enum Leave {
 
     #[error("{0}")]
     InvalidParameter(InvalidParameter),
+
+    /// An exit of a declared hybrid model (`src/hybrid/`), in its own names (boxed: the
+    /// names would make every `Leave` larger).
+    #[error("{0}")]
+    Declared(Box<DeclaredExit>),
+}
+
+/// How a step of a declared hybrid model left its domain, in the model's own names.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[serde(tag = "exit", rename_all = "snake_case")]
+pub enum DeclaredExit {
+    #[error(
+        "margin `{margin}` reached {value:.6e} <= 0 in phase `{phase}`, {time:.6} s into the phase"
+    )]
+    Margin {
+        margin: String,
+        phase: String,
+        value: f64,
+        time: f64,
+    },
+
+    #[error(
+        "no event of phase `{phase}` fired within {after:.6} s (the model's `longest_phase`): {reason}"
+    )]
+    NoEvent {
+        phase: String,
+        after: f64,
+        reason: &'static str,
+    },
+
+    #[error(
+        "events `{first}` and `{second}` fire together in phase `{phase}` ({time:.6} s into it): the order of the two is not decided"
+    )]
+    EventsCoincide {
+        phase: String,
+        first: String,
+        second: String,
+        time: f64,
+    },
+
+    #[error(
+        "grazing `{event}`: its guard's rate {rate:.3e} is too small for a transversal crossing"
+    )]
+    Grazing { event: String, rate: f64 },
+
+    #[error(
+        "the dynamics of phase `{phase}` are not finite {time:.6} s into the phase (state {state})"
+    )]
+    NonFinite {
+        phase: String,
+        time: f64,
+        state: String,
+    },
+
+    #[error(
+        "inaccurate phase `{phase}`: the step size fell to {step:.3e} s {time:.6} s into the phase while the error estimate stayed above the tolerance {tolerance:.3e}"
+    )]
+    Inaccurate {
+        phase: String,
+        step: f64,
+        time: f64,
+        tolerance: f64,
+    },
+
+    #[error(
+        "more than {limit} events in one step without reaching the section (the phases cycle: a reset that never leads to the section)"
+    )]
+    TooManyEvents { limit: usize },
+}
+
+impl DeclaredExit {
+    /// The failure class, as [`Leave::code`].
+    pub fn code(&self) -> &'static str {
+        match self {
+            DeclaredExit::Margin { .. } => "margin",
+            DeclaredExit::NoEvent { .. } => "no_event",
+            DeclaredExit::EventsCoincide { .. } => "event_coincidence",
+            DeclaredExit::Grazing { .. } => "grazing",
+            DeclaredExit::NonFinite { .. } => "non_finite",
+            DeclaredExit::Inaccurate { .. } => "inaccurate",
+            DeclaredExit::TooManyEvents { .. } => "too_many_events",
+        }
+    }
+}
+
+impl From<DeclaredExit> for Leave {
+    fn from(e: DeclaredExit) -> Self {
+        Leave::Declared(Box::new(e))
+    }
 }
 
 impl Leave {
@@ -162,6 +251,7 @@ impl Leave {
             Leave::SwitchOutOfOrder { .. } => "switch_out_of_order",
             Leave::RestLength { .. } => "rest_length",
             Leave::InvalidParameter(_) => "invalid_parameter",
+            Leave::Declared(e) => e.code(),
         }
     }
 }

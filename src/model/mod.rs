@@ -18,7 +18,7 @@ pub mod step;
 pub mod tableau;
 
 pub use actuation::{Actuation, ActuationError, Switch};
-pub use error::{DomainError, Event, Leave};
+pub use error::{DeclaredExit, DomainError, Event, Leave};
 pub use map::{ReturnJacobian, Slip, StepJacobian};
 pub use params::{InvalidParameter, Params};
 pub use spring::{Air, BuiltinLaw, Linear, SpringLaw};

@@ -142,6 +142,9 @@ pub struct Let {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Entry {
     pub label: Option<Ident>,
+    /// The word that says what a declared model's entry is (`accel`, `der`, `set`,
+    /// `margin`), before its first side.
+    pub word: Option<Ident>,
     pub sides: Vec<Expr>,
     pub span: Span,
     /// The `for` loop the entry is written in, if any (every entry of one loop carries a
@@ -187,14 +190,18 @@ impl Bound {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum Stmt {
     Let(Let),
-    /// `name = value, value, ...`
+    /// `[word] name = value, value, ...` (the word, `parameter`, `position`, `state`,
+    /// `discrete`, `control` or `margin`, only in a declared model).
     Field {
+        word: Option<Ident>,
         name: Ident,
         values: Vec<Expr>,
         span: Span,
     },
-    /// `name { entry ... }`
+    /// `[word] name { entry ... }` (the word, `phase`, `event` or `section`, only in a
+    /// declared model).
     Block {
+        word: Option<Ident>,
         name: Ident,
         entries: Vec<Entry>,
         span: Span,

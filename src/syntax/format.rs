@@ -240,13 +240,24 @@ impl Formatter<'_> {
     fn stmt(&mut self, s: &Stmt) {
         match s {
             Stmt::Let(l) => self.let_stmt(l),
-            Stmt::Field { name, values, span } => {
+            Stmt::Field {
+                word,
+                name,
+                values,
+                span,
+            } => {
                 let values: Vec<String> = values.iter().map(|v| self.expr(v)).collect();
                 self.move_inner_comments(span);
-                self.line(&format!("{} = {}", name.name, values.join(", ")));
+                self.line(&format!(
+                    "{}{} = {}",
+                    worded(word),
+                    name.name,
+                    values.join(", ")
+                ));
                 self.trailing_comment(span.end);
             }
             Stmt::Block {
+                word,
                 name,
                 entries,
                 span,
@@ -261,11 +272,11 @@ impl Formatter<'_> {
                     .get(self.next_comment)
                     .is_some_and(|c| c.start < close);
                 if entries.is_empty() && !has_comment {
-                    self.line(&format!("{} {{}}", name.name));
+                    self.line(&format!("{}{} {{}}", worded(word), name.name));
                     self.trailing_comment(span.end);
                     return;
                 }
-                self.line(&format!("{} {{", name.name));
+                self.line(&format!("{}{} {{", worded(word), name.name));
                 let first = entries.first().map_or(close, |e| e.span.start);
                 self.trailing_comment_before(open, first);
                 self.indent += 1;
@@ -331,6 +342,7 @@ impl Formatter<'_> {
             text.push_str(&l.name);
             text.push_str(": ");
         }
+        text.push_str(&worded(&e.word));
         text.push_str(&sides.join(" = "));
         // A next entry that opens with unary minus would continue this one across the line
         // break; the `;` keeps them apart.
@@ -345,6 +357,12 @@ impl Formatter<'_> {
     fn expr(&self, e: &Expr) -> String {
         respace(&self.src[e.span.clone()])
     }
+}
+
+/// A declared model's word before a name, with the one space after it (or nothing).
+fn worded(word: &Option<Ident>) -> String {
+    word.as_ref()
+        .map_or(String::new(), |w| format!("{} ", w.name))
 }
 
 /// A loop bound as the canonical layout writes it: `3`, `horizon`, `horizon - 1`.

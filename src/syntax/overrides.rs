@@ -297,6 +297,7 @@ fn block_field(
             name,
             entries,
             span,
+            ..
         } = s
             && name.name == block
         {

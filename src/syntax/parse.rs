@@ -224,10 +224,13 @@ fn rule_name(rule: Rule) -> Option<&'static str> {
         Rule::unit | Rule::unit_atom | Rule::unit_factor => "a unit",
         Rule::unit_power => "a unit power",
         Rule::keyword | Rule::decl => "`model`, `gait`, `maneuver` or `problem`",
-        Rule::let_stmt | Rule::field | Rule::block | Rule::stmt => {
-            "a field (`name = value`), a block or `}`"
-        }
-        Rule::entry | Rule::label => "an equation, an expression or `}`",
+        Rule::let_stmt
+        | Rule::field
+        | Rule::block
+        | Rule::stmt
+        | Rule::decl_word
+        | Rule::block_word => "a field (`name = value`), a block or `}`",
+        Rule::entry | Rule::label | Rule::entry_word => "an equation, an expression or `}`",
         Rule::header => "`= kind base`",
         Rule::add | Rule::sub | Rule::mul | Rule::div | Rule::pow => "an operator",
         Rule::neg => "`-`",
@@ -398,13 +401,24 @@ impl Builder<'_> {
         match p.as_rule() {
             Rule::let_stmt => self.let_stmt(p).map(Stmt::Let),
             Rule::field => {
-                let mut inner = p.into_inner();
+                let mut inner = p.into_inner().peekable();
+                let word = inner
+                    .next_if(|q| q.as_rule() == Rule::decl_word)
+                    .map(|q| self.ident(q));
                 let name = self.ident(inner.next()?);
                 let values = inner.filter_map(|q| self.expr(q, 0)).collect();
-                Some(Stmt::Field { name, values, span })
+                Some(Stmt::Field {
+                    word,
+                    name,
+                    values,
+                    span,
+                })
             }
             Rule::block => {
-                let mut inner = p.into_inner();
+                let mut inner = p.into_inner().peekable();
+                let word = inner
+                    .next_if(|q| q.as_rule() == Rule::block_word)
+                    .map(|q| self.ident(q));
                 let name = self.ident(inner.next()?);
                 let mut entries = Vec::new();
                 for q in inner {
@@ -415,6 +429,7 @@ impl Builder<'_> {
                     }
                 }
                 Some(Stmt::Block {
+                    word,
                     name,
                     entries,
                     span,
@@ -435,15 +450,18 @@ impl Builder<'_> {
     fn entry(&mut self, p: Pair<Rule>) -> Option<Entry> {
         let span = self.span(&p);
         let mut label = None;
+        let mut word = None;
         let mut sides = Vec::new();
         for q in p.into_inner() {
             match q.as_rule() {
                 Rule::label => label = q.into_inner().next().map(|i| self.ident(i)),
+                Rule::entry_word => word = Some(self.ident(q)),
                 _ => sides.push(self.expr(q, 0)?),
             }
         }
         Some(Entry {
             label,
+            word,
             sides,
             span,
             repeat: None,

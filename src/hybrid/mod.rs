@@ -1,0 +1,242 @@
+//! Declared hybrid models (docs/models.md): a model written in the language — states,
+//! parameters, per-step controls, phases with their dynamics, events with guards and resets,
+//! the section where a step ends and the margins that must stay positive — compiled by the
+//! checker into a [`Model`] whose section map `r_1` this module evaluates over any scalar.
+//!
+//! Owns the compiled form ([`Model`] and its parts), the step between two sections
+//! ([`Model::step`], in `integrate.rs`: DOP853 under error control, events located on real
+//! numbers and corrected by one Newton step in the caller's scalar) and its Jacobians
+//! (`jacobian.rs`). It must not know about source text (that is `check`), nor about problems,
+//! criteria or solvers. The built-in SLIP (`src/model/`) stays the paper's fast path; a
+//! declared model uses the same [`Accuracy`] and exits with the same [`Leave`] vocabulary,
+//! its own names carried in the declared variants.
+//!
+//! Every decision (step sizes, which event fires, where) is taken on real parts, so a dual
+//! evaluation follows the same discrete path as the `f64` one and its real part is the `f64`
+//! result bit for bit.
+
+mod integrate;
+mod jacobian;
+
+pub use jacobian::{MAX_DIRECTIONS, SectionJacobian};
+
+use crate::expr::{Expr, Slot};
+use crate::model::{Accuracy, Leave};
+use num_dual::DualNum;
+use serde::Serialize;
+
+/// What a variable of a declared model is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VarKind {
+    /// A position of second-order dynamics; its velocity is the next variable.
+    Position,
+    /// The velocity of the position before it (named after it with a `d`: `z` → `zd`).
+    Velocity,
+    /// A state of first-order dynamics (`der q = …`).
+    State,
+    /// A state constant within each phase, changed only by resets (a foot's position).
+    Discrete,
+    /// A per-step control, constant over a step.
+    Control,
+}
+
+/// A variable: its name, kind and unit as written (SI; for reports).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Var {
+    pub name: String,
+    pub kind: VarKind,
+    pub unit: String,
+}
+
+/// Which way a guard must cross zero for its event to fire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// From positive to zero or below.
+    Down,
+    /// From negative to zero or above.
+    Up,
+    /// Either way.
+    Either,
+}
+
+impl Direction {
+    /// Whether a guard going from `before` to `after` over a step crosses in this direction.
+    pub fn crossed(self, before: f64, after: f64) -> bool {
+        match self {
+            Direction::Down => before > 0.0 && after <= 0.0,
+            Direction::Up => before < 0.0 && after >= 0.0,
+            Direction::Either => (before > 0.0 && after <= 0.0) || (before < 0.0 && after >= 0.0),
+        }
+    }
+
+    /// Whether a guard at `value` is already past the crossing (a reset that leaves it
+    /// there would fire its event again at once).
+    pub fn satisfied(self, value: f64) -> bool {
+        match self {
+            Direction::Down => value <= 0.0,
+            Direction::Up => value >= 0.0,
+            Direction::Either => value == 0.0,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Direction::Down => "down",
+            Direction::Up => "up",
+            Direction::Either => "either",
+        }
+    }
+}
+
+/// A phase: the rate of every continuous state, and the margins that hold in it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Phase {
+    pub name: String,
+    /// `d s_i / dt` for every continuous state `s_i` (a position's is its velocity).
+    pub rates: Vec<Expr>,
+    /// Indices into [`Model::margins`] checked in this phase (the model's own and the phase's).
+    pub margins: Vec<usize>,
+}
+
+/// Where an event leads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(tag = "to", content = "phase", rename_all = "snake_case")]
+pub enum Target {
+    Phase(usize),
+    /// The section: the step ends here.
+    Section,
+}
+
+/// An event: it fires when its guard crosses zero in its direction during phase `from`;
+/// its resets (assignments to states, all read before any is written) then apply.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Event {
+    pub name: String,
+    pub from: usize,
+    pub guard: Expr,
+    pub direction: Direction,
+    pub to: Target,
+    pub resets: Vec<(usize, Expr)>,
+}
+
+/// A quantity that must stay positive, named for the boundary class it gives.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Margin {
+    pub name: String,
+    pub expr: Expr,
+}
+
+/// A declared hybrid model, compiled.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Model {
+    pub name: String,
+    /// Continuous states (positions each followed by its velocity, first-order states), then
+    /// discrete states, then controls: the index space of [`Slot::Declared`].
+    pub vars: Vec<Var>,
+    pub n_cont: usize,
+    pub n_disc: usize,
+    pub n_ctrl: usize,
+    pub phases: Vec<Phase>,
+    /// Every event, the section's included (its target is [`Target::Section`]).
+    pub events: Vec<Event>,
+    pub margins: Vec<Margin>,
+    /// The phase a step starts in.
+    pub start: usize,
+    /// The section's coordinates: indices of the states (continuous or discrete) that carry
+    /// from one step to the next, in the order every Jacobian follows.
+    pub coords: Vec<usize>,
+    /// The declared value of every state (continuous, then discrete): the reference section
+    /// state, whose non-coordinate entries every step starts from.
+    pub reference: Vec<f64>,
+    /// The controls' reference values.
+    pub controls: Vec<f64>,
+    /// The longest a phase may last before its events are declared never to fire (s).
+    pub longest_phase: f64,
+    /// Parameters with their SI values (folded into the expressions; kept for reports).
+    pub params: Vec<(String, f64, String)>,
+}
+
+/// Why a step of a declared model ended where it did: each event in order, for reports and
+/// trajectories.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EventRecord {
+    pub event: String,
+    /// Time since the step began (s).
+    pub time: f64,
+    /// Every state right after the event's resets.
+    pub state: Vec<f64>,
+}
+
+/// The record of one step: the events it passed and its duration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepRecord {
+    pub events: Vec<EventRecord>,
+    pub duration: f64,
+}
+
+impl Model {
+    /// Number of section coordinates.
+    pub fn dim(&self) -> usize {
+        self.coords.len()
+    }
+
+    /// Names of the section coordinates in Jacobian order.
+    pub fn coord_names(&self) -> Vec<&str> {
+        self.coords
+            .iter()
+            .map(|&i| self.vars[i].name.as_str())
+            .collect()
+    }
+
+    /// Names of the controls in Jacobian order.
+    pub fn control_names(&self) -> Vec<&str> {
+        let first = self.n_cont + self.n_disc;
+        self.vars[first..].iter().map(|v| v.name.as_str()).collect()
+    }
+
+    /// The reference section coordinates.
+    pub fn reference_coords(&self) -> Vec<f64> {
+        self.coords.iter().map(|&i| self.reference[i]).collect()
+    }
+
+    /// `r_1`: the section coordinates one step after `coords` under `controls`, in any
+    /// scalar.
+    pub fn step<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        coords: &[D],
+        controls: &[D],
+        accuracy: &Accuracy,
+    ) -> Result<Vec<D>, Leave> {
+        self.step_recorded(coords, controls, accuracy, &mut |_, _| {})
+            .map(|(x, _)| x)
+    }
+
+    /// `r_1` with the step's record, calling `observe(time, state)` at every accepted
+    /// integration step (real parts) for trajectories.
+    pub fn step_recorded<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        coords: &[D],
+        controls: &[D],
+        accuracy: &Accuracy,
+        observe: &mut dyn FnMut(f64, &[f64]),
+    ) -> Result<(Vec<D>, StepRecord), Leave> {
+        integrate::step(self, coords, controls, accuracy, observe).map_err(Leave::from)
+    }
+
+    /// Evaluate `e` at states `s` (continuous then discrete) and `controls`.
+    #[inline]
+    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, e: &Expr, s: &[D], controls: &[D]) -> D {
+        let n = s.len();
+        e.eval(&|slot| match slot {
+            Slot::Declared { index, .. } if index < n => s[index],
+            Slot::Declared { index, .. } => controls
+                .get(index - n)
+                .copied()
+                .unwrap_or(D::from(f64::NAN)),
+            // The checker binds nothing else in a declared model's equations.
+            _ => D::from(f64::NAN),
+        })
+    }
+}
