@@ -260,3 +260,62 @@ fn fig7_is_sheets_one_and_three_and_the_summary_counts_them() {
         .fold(0.0, f64::max);
     assert!((far - 17.33).abs() < 0.05, "{far}");
 }
+
+/// Per solution at the slice value `(x, y)` of `map`: its sheet (unnamed as 0) and controls.
+fn solutions_at(map: &Value, x: f64, y: f64) -> Vec<(u64, Vec<f64>)> {
+    let p = map["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| key(&p["value"]) == ((x * 10.0).round() as i64, (y * 10.0).round() as i64))
+        .unwrap_or_else(|| panic!("({x}, {y}) is not a point of the map"));
+    p["solutions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| (s["sheet"].as_u64().unwrap_or(0), controls(&s["controls"])))
+        .collect()
+}
+
+#[test]
+fn a_solution_continued_from_a_reference_solution_is_named_by_it_in_maps_and_in_solve_all() {
+    // At (-1.5, ±1) and (-1.6, 1.1) the map named the far solution sheet 3 (by its
+    // neighbours) and `solve --all` left it unnamed (its own path back gave up at 1e-3 of the
+    // path, though the continuation out from reference solution 3, with `solve`'s rule, had
+    // reached it: its middle apex is 3e-5 m above touchdown at (-1.5, 1)); at (-2.6, 1.8)
+    // both left it unnamed. Now both follow the path back with `solve`'s own rule.
+    let window = map("x=-2:-1,y=0.5:1.5", "11x11");
+    let cases = [
+        (&window, -1.5, 1.0),
+        (&window, -1.6, 1.1),
+        (fig7(), -1.6, -1.0),
+        (fig7(), -2.6, 1.8),
+        (fig7(), -2.6, -1.8),
+    ];
+    let mirrored = map("x=-2:-1,y=-1.5:-0.5", "11x11");
+    for (m, x, y) in cases.into_iter().chain([(&mirrored, -1.5, -1.0)]) {
+        let in_map = solutions_at(m, x, y);
+        let all = all_at(x, y);
+        assert_eq!(
+            in_map.len(),
+            all.len(),
+            "at ({x}, {y}): the map {in_map:?}, solve --all {all:?}"
+        );
+        for (sheet, c) in &in_map {
+            let m = all.iter().find(|(_, d)| same(c, d));
+            assert!(
+                m.is_some_and(|(s, _)| s == sheet),
+                "at ({x}, {y}): the map's solution on sheet {sheet} {c:?} is not solve --all's {all:?}"
+            );
+        }
+        // Each is on a named sheet: 2 (the maneuver over the whole window) and 3.
+        let mut sheets: Vec<u64> = all.iter().map(|(s, _)| *s).collect();
+        sheets.sort_unstable();
+        let expected: &[u64] = if (x, y) == (-1.6, -1.0) {
+            &[2]
+        } else {
+            &[2, 3]
+        };
+        assert_eq!(sheets, expected, "at ({x}, {y}): {all:?}");
+    }
+}

@@ -35,7 +35,7 @@ use crate::deadbeat::law::{self, Solution, SolveFailure};
 use crate::lower::TargetMap;
 use crate::model::{Apex, Chart};
 use crate::solve::deflation::{self, DeflationConfig, DeflationStats, SolutionSpace};
-use crate::solve::{ContinuationConfig, ContinuationStats, ParametrisedMap};
+use crate::solve::{ContinuationStats, ParametrisedMap};
 
 /// The search region, in words (documents carry it): roots outside it are not reported.
 pub const REGION: &str =
@@ -391,10 +391,12 @@ pub fn sheet_of(
     let p = map.parameters(x0);
     let space = Unknowns::new(map);
     let periods = space.periods();
-    let config = ContinuationConfig {
-        min_increment: law::config(map).min_increment.max(SHEET_INCREMENT),
-        ..law::config(map)
-    };
+    // The law's own continuation (the problem's `solver` block), as `slipc solve` and the
+    // paths out from the reference apex's solutions run: the same rule both ways, so a
+    // solution continued out from reference solution `k` is named `k` on its way back. A
+    // coarser floor on the increment gave up on paths those runs follow (E1 at (-1.5, 1):
+    // sheet 3's middle apex 3e-5 m above touchdown, whose path back needs increments of 1e-4).
+    let config = law::config(map);
     let name = |v: &DVector<f64>| {
         sheets
             .iter()
@@ -408,11 +410,6 @@ pub fn sheet_of(
         .ok()
         .and_then(|s| name(&s.unknowns))
 }
-
-/// The path back to the reference is given up where its continuation's increment falls below
-/// this fraction of the path (`solve` goes on to 1e-6): a fold or an edge of the model's
-/// domain on the way has been met by then, and a failed path costs a twentieth as much.
-pub const SHEET_INCREMENT: f64 = 1e-3;
 
 /// Two solutions at the reference apex closer than this (max-norm of the scaled unknowns,
 /// modulo periods and images) are the same sheet: Newton meets its tolerance far inside it.
