@@ -6,7 +6,10 @@
 //! `event_coincidence` on a finer one; the path slice's was `no_convergence` on 41×41 (the arc
 //! strayed through the fold to another branch); G's towards −x at (−4.65, −0.04) was
 //! `body_reaches_ground`, from a trial point past the branch's end. Each is now classed and
-//! placed as `slipc solve` finds along the same ray, on two grids.
+//! placed as `slipc solve` finds along the same ray, on two grids; where the arc's steps fall
+//! below `arc_min` it goes on in shorter ones until the model's quantity reaches the model's
+//! own limit (G's leg at its collapse, E1's flight height above touchdown at 0), not a
+//! percentage of `l`.
 
 mod common;
 
@@ -17,6 +20,18 @@ use serde_json::Value;
 /// `spec` over `slice` with `grid` points: its class and how far towards the neighbour it
 /// got, as a fraction of the grid spacing.
 fn failure(spec: &str, slice: &str, grid: &str, at: [f64; 2], direction: &str) -> (String, f64) {
+    let (class, reached, _) = failure_detail(spec, slice, grid, at, direction);
+    (class, reached)
+}
+
+/// [`failure`] with its detail.
+fn failure_detail(
+    spec: &str,
+    slice: &str,
+    grid: &str,
+    at: [f64; 2],
+    direction: &str,
+) -> (String, f64, String) {
     let (status, out, err) = slipc(&["domain", spec, "--slice", slice, "--grid", grid, "--json"]);
     assert_eq!(status, 0, "{err}");
     let doc: Value = serde_json::from_str(&out).unwrap();
@@ -38,6 +53,7 @@ fn failure(spec: &str, slice: &str, grid: &str, at: [f64; 2], direction: &str) -
     (
         f["boundary"].as_str().unwrap().to_string(),
         f["reached"].as_f64().unwrap(),
+        f["detail"].as_str().unwrap().to_string(),
     )
 }
 
@@ -132,7 +148,7 @@ fn the_g_edge_towards_retarded_apexes_is_a_collapsing_leg_where_solve_ends_on_tw
     // trial point that went past the branch's end.
     let mut places = Vec::new();
     for (grid, from, spacing) in [("21x5", -4.65, 0.35), ("41x9", -4.825, 0.175)] {
-        let (class, reached) = failure(
+        let (class, reached, detail) = failure_detail(
             "specs/g.slip",
             "x=-5:2,y=-0.04:0.04",
             grid,
@@ -140,18 +156,72 @@ fn the_g_edge_towards_retarded_apexes_is_a_collapsing_leg_where_solve_ends_on_tw
             "-x",
         );
         assert_eq!(class, "leg_collapse", "{grid}");
-        let place = from - reached * spacing;
-        // Within a hundredth of the coarse spacing of solve's end: the arc stops where its
-        // steps fall below a thousandth of the spacing, with the leg at 0.5% of its length
-        // at bottom, short of the model's exit at 0.1%.
         assert!(
-            (place - end).abs() < 0.35 / 100.0,
+            detail.contains("the leg length left at bottom reaches 9.700e-4 m, the model's limit"),
+            "{grid}: {detail}"
+        );
+        let place = from - reached * spacing;
+        // The arc follows the branch until the leg at bottom is the model's collapse,
+        // 1e-3 l = 0.97 mm (it stopped at 4.6 mm with steps below a thousandth of the
+        // spacing, before the end phase): x = -4.8777583, 3.6e-5 m beyond where solve's
+        // own steps stop (-4.877722, its trial points collapsing the leg), a ten-thousandth
+        // of the coarse spacing.
+        assert!(
+            (place - end).abs() < 0.35 / 5000.0,
             "{grid}: the edge at x {place} vs solve's {end}"
         );
         places.push(place);
     }
+    // The two grids' places agree to 2.5e-11 m.
     assert!(
-        (places[0] - places[1]).abs() < 0.35 / 500.0,
+        (places[0] - places[1]).abs() < 1e-8,
         "the two grids' edges {places:?}"
     );
+}
+
+#[test]
+fn the_e1_edge_ahead_is_the_apex_meeting_touchdown_where_solve_ends_on_three_grids() {
+    // `slipc solve` along y = 0: the law exists at x = 1.97801 and is continued up to
+    // x = 1.978063 (from x = 1.9781 and from 1.979), where touchdown grazes.
+    let (status, _, err) = slipc(&["solve", "specs/e1.slip", "--perturb", "x=1.97801"]);
+    assert_eq!(status, 0, "{err}");
+    for x in ["1.9781", "1.979"] {
+        let (status, _, err) = slipc(&["solve", "specs/e1.slip", "--perturb", &format!("x={x}")]);
+        assert_eq!(status, 1);
+        assert!(
+            err.contains("grazing touchdown") && err.contains("continued up to x +1.97806"),
+            "{err}"
+        );
+    }
+    let end = 1.978063;
+    // Spacings 0.2, 0.1 and 0.05 m: the margin rule (flight height below 2% of l) placed
+    // this edge where the grid's steps stopped; the arc now follows the branch until the
+    // flight height above touchdown is within the model's resolution of 0 (the integrator's
+    // bound, 1e-10 m).
+    let mut places = Vec::new();
+    for (grid, from, spacing) in [("4x3", 1.8, 0.2), ("7x5", 1.9, 0.1), ("13x9", 1.95, 0.05)] {
+        let (class, reached, detail) = failure_detail(
+            "specs/e1.slip",
+            "x=1.6:2.2,y=-0.2:0.2",
+            grid,
+            [from, 0.0],
+            "+x",
+        );
+        assert_eq!(class, "event_coincidence", "{grid}: {detail}");
+        assert!(
+            detail
+                .contains("the flight height above touchdown reaches 0.000e0 m, the model's limit"),
+            "{grid}: {detail}"
+        );
+        let place = from + reached * spacing;
+        // Within 1e-5 of the coarse spacing of solve's end.
+        assert!(
+            (place - end).abs() < 0.2 * 1e-5,
+            "{grid}: the edge at x {place} vs solve's {end}"
+        );
+        places.push(place);
+    }
+    let spread = places.iter().cloned().fold(f64::MIN, f64::max)
+        - places.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(spread < 0.2 * 1e-5, "the three grids' edges {places:?}");
 }

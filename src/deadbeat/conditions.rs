@@ -183,6 +183,38 @@ pub fn margins<L: SpringLaw>(
     out
 }
 
+/// The leg stiffnesses `kc` and `kd` (a schedule's later ones are not counted), each least
+/// over the steps, as [`Margin`]s: the model requires them positive, so they
+/// are where a law runs out when it drives a stiffness to zero.
+pub fn stiffnesses(records: &[StepRecord], mass: f64, leg: f64, g: f64) -> Vec<Margin> {
+    // In N/m over the natural `m g / l`.
+    let natural = mass * g / leg;
+    let mut out: Vec<Margin> = Vec::new();
+    for (j, r) in records.iter().enumerate() {
+        for (name, value) in [
+            ("stiffness kc", r.controls.kc),
+            ("stiffness kd", r.controls.kd),
+        ] {
+            match out.iter_mut().find(|m| m.name == name) {
+                Some(m) if value < m.value => {
+                    m.value = value;
+                    m.step = j;
+                    m.relative = value / natural;
+                }
+                Some(_) => {}
+                None => out.push(Margin {
+                    name,
+                    step: j,
+                    value,
+                    unit: "N/m",
+                    relative: value / natural,
+                }),
+            }
+        }
+    }
+    out
+}
+
 /// The rows and columns to blame for a rank-deficient `j` (rows, columns named): the support
 /// of the left null vectors, and the columns those rows depend on (a block with more rows
 /// than columns can never have full row rank, e.g. Appendix B's 2×1 mediolateral block).

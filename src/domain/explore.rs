@@ -4,10 +4,12 @@
 //! the slice's global search ([`Slice::search`]) at a lattice of the grid, whose new solutions
 //! are continued in turn; then every solution's sheet named ([`Slice::sheet`], by neighbours
 //! along the path back to the reference where that is safe). A direction that fails other than
-//! at a fold the singular value shows (Newton stops converging, a margin is low, or only a
-//! trial point past the last solution left the model's domain) is followed by pseudo-arclength
-//! continuation to where the branch ends: a fold where the arc turns back, else what runs out
-//! at the arc's last solution ([`Slice::edge`]), each at its place along the step.
+//! at a fold the singular value shows (Newton stops converging, or only a trial point past the
+//! last solution left the model's domain) is followed by pseudo-arclength continuation to where
+//! the branch ends: a fold where the arc turns back, else, where the arc's steps fall below
+//! `arc_min`, on in shorter steps until one of the model's quantities ([`Slice::quantities`])
+//! or the smallest singular value of `F_u` reaches its limit, which names the edge at the
+//! place it does.
 //!
 //! Owns the neighbour step (tangent predictor, Newton, branch guard, halving), the level-by-level
 //! schedule that makes results independent of thread scheduling, the matching of solutions
@@ -201,7 +203,7 @@ struct Stopped {
     boundary: Boundary,
     detail: String,
     /// Whether no model exit and no singular value named the edge: Newton merely stopped
-    /// converging, and at most a margin of the last solution was low (`Slice::edge`).
+    /// converging (what runs out there is read at the branch's end, `branch_end`).
     unexplained: bool,
     /// Whether the edge was named by a model exit that a trial point met, beyond the last
     /// solution: what lies past a step too long, not necessarily where the branch ends.
@@ -352,13 +354,14 @@ fn continue_to<S: Slice>(
                 Some(NewtonStop::Singular) => {
                     (Boundary::Fold, "singular F_u".to_string(), false, false)
                 }
-                _ => {
-                    let (b, d) = slice.edge(&cur.p, &cur.u).unwrap_or((
-                        Boundary::NoConvergence,
-                        "Newton did not converge".to_string(),
-                    ));
-                    (b, d, true, false)
-                }
+                // What runs out there is read at the end of the branch, which the arc in
+                // `run_group` follows.
+                _ => (
+                    Boundary::NoConvergence,
+                    "Newton did not converge".to_string(),
+                    true,
+                    false,
+                ),
             };
             return Err(Stopped {
                 reached: s,
@@ -455,15 +458,154 @@ fn continue_to<S: Slice>(
     }
 }
 
+/// What reaches its limit first beyond the arc's last solutions `end` (oldest first): one of
+/// the slice's model quantities ([`Slice::quantities`]) or the smallest singular value of
+/// `F_u` (a fold: its limit is 0), each extrapolated along the secant through the last two
+/// solutions ([`super::reaches`]) against the place `l` along the step. In `l` because the
+/// quantities that end a branch are regular in the parameters where the unknowns are not (at
+/// the apex meeting touchdown the flight height is linear in the apex, the controls move like
+/// its square root). With the detail that names it, how much further in `l` it reaches its
+/// limit, and how much further in arclength (the secant's, for the end phase's steps).
+fn nearest_limit(end: &[ArcPoint], ref_sigma: f64, resolved: bool) -> Option<Limit> {
+    let [.., a, b] = end else {
+        return None;
+    };
+    let per_l = (b.arclength - a.arclength) / (b.l - a.l);
+    if !(per_l > 0.0 && per_l.is_finite()) {
+        return None;
+    }
+    let along = |value: &dyn Fn(&ArcPoint) -> Option<f64>, limit: f64| {
+        let values: Vec<(f64, f64)> = [a, b]
+            .iter()
+            .map(|p| value(p).map(|v| (p.l, v)))
+            .collect::<Option<_>>()?;
+        super::reaches(&values, limit)
+    };
+    let fold = along(&|p| Some(p.sigma_min), 0.0).map(|beyond| Limit {
+        boundary: Boundary::Fold,
+        detail: format!(
+            "the smallest singular value of F_u reaches 0 {beyond:.2e} of the step further ({:.3e} at the last solution, {:.2e} of the reference's)",
+            b.sigma_min,
+            b.sigma_min / ref_sigma
+        ),
+        beyond,
+        arc: beyond * per_l,
+    });
+    let model = b.quantities.iter().filter_map(|q| {
+        let value = |p: &ArcPoint| {
+            p.quantities
+                .iter()
+                .find(|x| x.name == q.name)
+                .map(|x| x.value)
+        };
+        // Within the model's resolution of its limit, it is there (`resolved`).
+        let beyond = if resolved && q.value - q.limit <= q.resolution {
+            0.0
+        } else {
+            along(&value, q.limit)?
+        };
+        Some(Limit {
+            boundary: q.boundary,
+            detail: format!(
+                "the {} reaches {:.3e} {unit}, the model's limit, {beyond:.2e} of the step further ({:.4e} {unit} at the last solution, step {}; the model resolves {:.1e} {unit})",
+                q.name,
+                q.limit,
+                q.value,
+                q.step,
+                q.resolution,
+                unit = q.unit
+            ),
+            beyond,
+            arc: beyond * per_l,
+        })
+    });
+    fold.into_iter()
+        .chain(model)
+        .min_by(|x, y| x.beyond.total_cmp(&y.beyond))
+}
+
+/// A quantity's limit beyond the end of an arc ([`nearest_limit`]).
+#[derive(Debug, Clone)]
+struct Limit {
+    boundary: Boundary,
+    detail: String,
+    /// How much further, in the place `l` along the step (fractions of the step).
+    beyond: f64,
+    /// The same in the arc's arclength.
+    arc: f64,
+}
+
+/// What runs out where an arc that neither turned nor reached its target ends (`end`, its last
+/// solutions before it gave up): [`nearest_limit`], when that reaches its limit within
+/// [`END_REACHED`] of the step beyond the arc's last solution, with the place `l` along the
+/// step where it does. `None` where nothing reaches its limit there.
+fn branch_end(end: &[ArcPoint], ref_sigma: f64) -> Option<(Boundary, String, f64)> {
+    let last = end.last()?;
+    let c = nearest_limit(end, ref_sigma, true)?;
+    let place = (last.l + c.beyond).min(1.0);
+    if c.beyond <= END_REACHED {
+        Some((c.boundary, c.detail, place))
+    } else if c.beyond <= END_NEAR {
+        Some((
+            c.boundary,
+            format!(
+                "{}: extrapolated, Newton converges no closer to it than the arc's last solution",
+                c.detail
+            ),
+            place,
+        ))
+    } else {
+        None
+    }
+}
+
+/// A quantity has reached its limit at the end of a branch when its extrapolation reaches it
+/// within this fraction of the step (a grid spacing) beyond the arc's last solution.
+const END_REACHED: f64 = 1e-5;
+
+/// Where the end phase cannot follow the branch that far (Newton stops converging: E1's far
+/// sheets meet touchdown with flight heights of 1e-10 to 2e-9 m at the last solutions, where
+/// the touchdown time's sensitivity to them grows as their inverse square root), the
+/// quantity that extrapolates to its limit within this fraction of the step still names the
+/// edge, at that place, and the detail says it was extrapolated.
+const END_NEAR: f64 = 1e-2;
+
+/// The least arc step of the end phase ([`turn_fold`] with `follow_end`), which follows a
+/// branch past where the arc's own `arc_min` gave up, towards the limit a quantity is
+/// approaching, and the most steps it takes.
+const END_MIN: f64 = 1e-7;
+const END_STEPS: usize = 30;
+
+/// How many of an arc's last solutions before it turns are kept ([`ArcPoint`]): the secant
+/// through the last two extrapolates what runs out there ([`super::reaches`]).
+const END_POINTS: usize = 3;
+
+/// A solution the arc reached before turning: its place `l` along the step, unknowns, the
+/// arc's length to it, the smallest singular value of `F_u` there (one Newton step before, as
+/// the tangent's linearisation), and the model's quantities there ([`Slice::quantities`],
+/// taken once the arc follows the branch's end).
+#[derive(Debug, Clone)]
+struct ArcPoint {
+    l: f64,
+    u: DVector<f64>,
+    arclength: f64,
+    sigma_min: f64,
+    quantities: Vec<super::Quantity>,
+}
+
 /// Pseudo-arclength continuation of `G(u, l) = F(p_s + l (p_t - p_s), u)` from the solution
 /// `(u_s, 0)` with `l` increasing, around a fold, until `l` comes back to 0 (a solution on the
 /// other sheet at the source: `Some((false, …))`) or reaches 1 (`Some((true, …))`). `None` when
 /// it returns to the start's own solution or gets lost.
 /// `turn` is set to the largest `l` the arc reached once it has turned back (the fold's place
 /// along the step, as a fraction of it), whether or not a solution is found after; `end` to
-/// the last solution `(l, u)` the arc reached before turning (where the branch runs out when
-/// the arc neither turns nor reaches `l = 1`). A corrector further from its prediction than
-/// the arc step itself is another branch: the step is halved, as `continue_to` does.
+/// the last solutions the arc reached before turning, oldest first (where the branch runs out
+/// when the arc neither turns nor reaches `l = 1`). A corrector further from its prediction than
+/// the arc step itself is another branch: the step is halved, as `continue_to` does. With
+/// `follow_end`, an arc whose steps fall below `arc_min` before it turns goes on in the end
+/// phase: steps down to [`END_MIN`], never past half the way to the limit [`nearest_limit`]
+/// predicts, at most [`END_STEPS`] more, until that limit is within [`END_REACHED`].
+#[allow(clippy::too_many_arguments)]
 fn turn_fold<S: Slice>(
     ctx: &Ctx<S>,
     p_s: &DVector<f64>,
@@ -471,7 +613,8 @@ fn turn_fold<S: Slice>(
     p_t: &DVector<f64>,
     stats: &mut Stats,
     turn: &mut Option<f64>,
-    end: &mut Option<(f64, DVector<f64>)>,
+    end: &mut Vec<ArcPoint>,
+    follow_end: bool,
 ) -> Option<(bool, Reached)> {
     let (map, cfg) = (ctx.slice.map(), ctx.cfg);
     let n = u_s.len();
@@ -506,9 +649,33 @@ fn turn_fold<S: Slice>(
     let mut ds = cfg.arc_first;
     let mut turned = false;
     let mut farthest = 0.0f64;
-    for _ in 0..cfg.arc_steps {
-        if ds < cfg.arc_min {
+    let mut arclength = 0.0;
+    // The end phase: the arc's steps fell below `arc_min` before it turned, and a quantity
+    // approaches its limit; it follows the branch on in shorter steps until that quantity
+    // reaches it (`END_REACHED`), never stepping past half the way to it.
+    let mut ending = false;
+    let mut steps = 0;
+    loop {
+        steps += 1;
+        if steps > cfg.arc_steps + if ending { END_STEPS } else { 0 } {
             return None;
+        }
+        if ds < cfg.arc_min && !ending {
+            if !follow_end || turned {
+                return None;
+            }
+            ending = true;
+            for a in end.iter_mut() {
+                a.quantities = ctx.slice.quantities(&at(a.l), &a.u);
+            }
+        }
+        if ending {
+            match nearest_limit(end, ctx.ref_sigma, false) {
+                Some(c) if c.beyond > END_REACHED && ds >= END_MIN => {
+                    ds = ds.min(0.5 * c.arc).max(END_MIN);
+                }
+                _ => return None,
+            }
         }
         let predicted = &w + &t * ds;
         // Corrector: Newton on [G; t·(w - predicted)] = 0. As in `newton`, the answer is
@@ -554,12 +721,18 @@ fn turn_fold<S: Slice>(
         }
         let Some(lin) = ok else {
             ds /= 2.0;
+            if ending && ds < END_MIN {
+                return None;
+            }
             continue;
         };
         if (&v - &predicted).norm() > ds + cfg.guard_floor {
             // Strayed further from the prediction than the step itself: another branch
             // (through a fold the step was too long to see).
             ds /= 2.0;
+            if ending && ds < END_MIN {
+                return None;
+            }
             continue;
         }
         let t_new = next_tangent(&lin, &t)?;
@@ -569,8 +742,23 @@ fn turn_fold<S: Slice>(
             turned = true;
             turn.get_or_insert(farthest);
         }
+        arclength += (&v - &w).norm();
         if !turned {
-            *end = Some((l_new, v.rows(0, n).into_owned()));
+            if end.len() == END_POINTS {
+                end.remove(0);
+            }
+            let u = v.rows(0, n).into_owned();
+            end.push(ArcPoint {
+                l: l_new,
+                quantities: if ending {
+                    ctx.slice.quantities(&at(l_new), &u)
+                } else {
+                    Vec::new()
+                },
+                u,
+                arclength,
+                sigma_min: sigma_min(&lin.f_u),
+            });
         }
         if l_new >= 1.0 || (turned && l_new <= 0.0) {
             // Land exactly on l = 1 or l = 0 by Newton from the chord's interpolation.
@@ -588,7 +776,6 @@ fn turn_fold<S: Slice>(
         t = t_new;
         ds = (ds * cfg.growth).min(cfg.arc_max);
     }
-    None
 }
 
 /// Build a node from a converged solution (tangents along both axes, measurements).
@@ -729,7 +916,16 @@ fn seed<S: Slice>(ctx: &Ctx<S>, stripe: usize) -> Seeded {
     let reached = match direct {
         Err(st) if st.boundary == Boundary::Fold && ctx.cfg.turn_folds => {
             turned = true;
-            match turn_fold(ctx, &p0, &u0, &p_to, &mut stats, &mut None, &mut None) {
+            match turn_fold(
+                ctx,
+                &p0,
+                &u0,
+                &p_to,
+                &mut stats,
+                &mut None,
+                &mut Vec::new(),
+                false,
+            ) {
                 Some((true, r)) => Ok(r),
                 Some((false, r)) => {
                     let sigma = sigma_min(&r.lin.f_u);
@@ -1376,7 +1572,7 @@ fn run_group<S: Slice>(
             }
             Err(mut st) => {
                 // A step that stopped without a model exit at a solution (Newton merely
-                // failed, a margin ran low, or only a trial point beyond the last solution
+                // failed, or only a trial point beyond the last solution
                 // left the model's domain) may have met a fold that the singular value did
                 // not reveal in time, or stopped short of where the branch ends: the arc
                 // below follows the branch to its end, and says so when it turns back.
@@ -1399,27 +1595,35 @@ fn run_group<S: Slice>(
                     let along = |l: f64| s0 + l * (1.0 - s0);
                     let before = stats.evaluations;
                     let mut turn = None;
-                    let mut end = None;
-                    let turned =
-                        turn_fold(ctx, &p_src, &u_src, &p_to, &mut stats, &mut turn, &mut end);
+                    let mut end = Vec::new();
+                    let turned = turn_fold(
+                        ctx,
+                        &p_src,
+                        &u_src,
+                        &p_to,
+                        &mut stats,
+                        &mut turn,
+                        &mut end,
+                        unexplained,
+                    );
                     let turn = turn.map(along);
                     stats.folds_followed += 1;
                     stats.arc_evaluations += stats.evaluations - before;
-                    if let (true, None, None, Some((l_arc, u))) = (unexplained, turn, &turned, end)
-                        && along(l_arc) > st.reached
+                    if let (true, None, None, Some(last)) = (unexplained, turn, &turned, end.last())
+                        && along(last.l) > st.reached
+                        && let Some((boundary, detail, l_arc)) = branch_end(&end, ctx.ref_sigma)
                     {
                         // The arc neither turned nor reached the neighbour: the branch runs
-                        // out where the arc ends, and what runs out there names the edge.
-                        let p = &p_src + (&p_to - &p_src) * l_arc;
+                        // out where the arc ends, and what reaches its limit there names the
+                        // edge, at the place it does.
                         let l = along(l_arc);
-                        if let Some((b, d)) = ctx.slice.edge(&p, &u) {
-                            st.boundary = b;
-                            st.reached = l;
-                            st.detail = format!(
-                                "the branch runs out at {l:.4} of the step (arclength continuation): {d}; the step's own stop: {}",
-                                st.detail
-                            );
-                        }
+                        st.boundary = boundary;
+                        st.reached = l;
+                        st.detail = format!(
+                            "the branch runs out at {l:.6} of the step (arclength continuation to {:.6}): {detail}; the step's own stop: {}",
+                            along(last.l),
+                            st.detail
+                        );
                     }
                     if let (true, Some(l)) = (unexplained, turn) {
                         // The branch turns back there: a fold, whatever Newton's failure or

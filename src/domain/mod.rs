@@ -19,6 +19,7 @@ use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::deadbeat::Margin;
 use crate::lower::TargetMap;
 use crate::model::{Apex, Chart, DomainError as ModelError, Leave};
 use crate::solve::{Linearised, ParametrisedMap};
@@ -354,11 +355,13 @@ pub trait Slice: Sync {
     fn periods(&self) -> Vec<Option<f64>> {
         Vec::new()
     }
-    /// What an edge is where Newton merely stopped converging, judged from the last solution
-    /// before it (parameters `p`, unknowns `u`): a margin of the model that has nearly run out
-    /// names it. Default: nothing to say.
-    fn edge(&self, _p: &DVector<f64>, _u: &DVector<f64>) -> Option<(Boundary, String)> {
-        None
+    /// The quantities of the model at the solution `(p, u)` that must stay above a limit of
+    /// the model's own for a solution to exist there (a flight height or an event rate above 0,
+    /// a leg length above the model's collapse, a stiffness above 0): what the explorer follows
+    /// to the end of a branch, where one of them reaches its limit and names the edge.
+    /// Default: none.
+    fn quantities(&self, _p: &DVector<f64>, _u: &DVector<f64>) -> Vec<Quantity> {
+        Vec::new()
     }
     /// The global search at slice value `value`: solutions there besides `known` (the
     /// explorer's, which it must not return again), each with its sheet, from at most `starts`
@@ -381,10 +384,39 @@ pub trait Slice: Sync {
     }
 }
 
-/// A margin below this fraction of its natural scale at the last solution names the edge.
-const EXHAUSTED: f64 = 0.02;
-/// The leg compressed below this fraction of its length at the last solution is collapsing.
-const COLLAPSING: f64 = 0.1;
+/// A quantity of the model at a solution that must stay above `limit` (the model's own) for
+/// solutions to exist: where it reaches the limit, the branch ends, with class `boundary`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Quantity {
+    pub name: &'static str,
+    pub boundary: Boundary,
+    pub value: f64,
+    pub limit: f64,
+    pub unit: &'static str,
+    /// The step (0-based) where it is least.
+    pub step: usize,
+    /// The model's resolution of it: a value within this of `limit` cannot be told from the
+    /// limit by the model (the integrator's error bound, in the quantity's unit).
+    pub resolution: f64,
+}
+
+/// Where the quantity with `values` (arclength, value) at the last solutions of a branch
+/// reaches `limit` from above, beyond the last: the secant through the last two, extrapolated
+/// (`Some(0)` at or past the limit already); `None` where it does not approach it there.
+pub fn reaches(values: &[(f64, f64)], limit: f64) -> Option<f64> {
+    let [.., (s0, v0), (s1, v1)] = values else {
+        return None;
+    };
+    let gap = v1 - limit;
+    if !gap.is_finite() {
+        return None;
+    }
+    if gap <= 0.0 {
+        return Some(0.0);
+    }
+    let rate = (v0 - v1) / (s1 - s0);
+    (rate > 0.0 && rate.is_finite()).then(|| gap / rate)
+}
 
 /// Settings of the exploration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -648,35 +680,58 @@ impl Slice for SlipSlice {
     fn sheet(&self, value: [f64; 2], u: &DVector<f64>) -> Option<usize> {
         solutions::sheet_of(&self.map, self.sheets(), &self.apex(value), u)
     }
-    fn edge(&self, p: &DVector<f64>, u: &DVector<f64>) -> Option<(Boundary, String)> {
-        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+    fn quantities(&self, p: &DVector<f64>, u: &DVector<f64>) -> Vec<Quantity> {
         let slip = &self.map.slip;
-        let records = slip
-            .records_in(self.map.chart, &x0, &self.map.step_controls(u))
-            .ok()?;
         let (m, l, g) = (slip.params.mass(), slip.params.leg(), slip.params.gravity());
-        let margins = crate::deadbeat::conditions::margins(&records, &slip.law, m, l, g);
-        let find = |name: &str| margins.iter().find(|x| x.name == name);
-        if let Some(b) = find("leg length left at bottom")
-            && b.relative < COLLAPSING
-        {
-            return Some((
-                Boundary::LegCollapse,
-                format!(
-                    "the leg collapses: at the last solution it is compressed to {:.4e} m at bottom ({:.1}% of its length, step {})",
-                    b.value,
-                    100.0 * b.relative,
-                    b.step
-                ),
-            ));
-        }
-        let least = crate::deadbeat::conditions::smallest(&margins)?;
-        (least.relative < EXHAUSTED).then(|| {
-            (
-                Boundary::EventCoincidence,
-                format!("a margin runs out at the last solution: {least}"),
-            )
-        })
+        let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
+        // At a solution the records can be taken; where not, there is nothing to read.
+        let Ok(records) = slip.records_in(self.map.chart, &x0, &self.map.step_controls(u)) else {
+            return Vec::new();
+        };
+        let mut margins = crate::deadbeat::conditions::margins(&records, &slip.law, m, l, g);
+        margins.extend(crate::deadbeat::conditions::stiffnesses(&records, m, l, g));
+        // The integrator's bound on a step's positions, its speeds that over `sqrt(l / g)`
+        // (`model::Accuracy`), its times those over `sqrt(g l)`; controls are exact.
+        let tol = slip.accuracy.tolerance;
+        let resolution = |unit: &str| match unit {
+            "m" => tol,
+            "m/s" => tol / (l / g).sqrt(),
+            "s" => tol / (g * l).sqrt(),
+            "m²/s²" => tol * g,
+            _ => 0.0,
+        };
+        margins
+            .into_iter()
+            .map(|q: Margin| {
+                let (boundary, limit) = limit_of(q.name, l, g);
+                Quantity {
+                    resolution: resolution(q.unit),
+                    name: q.name,
+                    boundary,
+                    value: q.value,
+                    limit,
+                    unit: q.unit,
+                    step: q.step,
+                }
+            })
+            .collect()
+    }
+}
+
+/// The class of an edge where the quantity `name` (a margin of condition 2, or a stiffness:
+/// `deadbeat::conditions::margins`, `stiffnesses`) runs out, and the model's own limit for
+/// it: the leg's collapse and an event's grazing rate as `model::stance` defines them, 0 for
+/// the rest (a flight height or duration, an event rate the model requires positive, a
+/// stiffness).
+fn limit_of(name: &str, leg: f64, g: f64) -> (Boundary, f64) {
+    use crate::model::stance::{COLLAPSE, GRAZING};
+    match name {
+        "leg length left at bottom" => (Boundary::LegCollapse, COLLAPSE * leg),
+        "body height at bottom" => (Boundary::BodyReachesGround, 0.0),
+        // The touchdown event's rate (`g t_td`, `model::step`).
+        "touchdown descent speed" => (Boundary::EventCoincidence, GRAZING * (g * leg).sqrt()),
+        n if n.starts_with("stiffness") => (Boundary::Domain, 0.0),
+        _ => (Boundary::EventCoincidence, 0.0),
     }
 }
 
