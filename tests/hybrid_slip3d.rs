@@ -147,7 +147,8 @@ fn out_of_the_domain_both_models_say_why_in_the_same_words() {
 /// the vanishing height itself: the touchdown time's derivative is `1 / sqrt(2 g h)` of the
 /// flight height `h = z - l cos(theta)`, whose rounding is `eps z`, so both models' Jacobians
 /// carry a relative rounding error of about `eps z / h` (2e-8 at h = 2.8e-9 m, in both alike,
-/// while each agrees with its own 1e-13 m run to 1e-12). The bound is 1e-9 plus that.
+/// while each agrees with its own 1e-13 m run to 1e-12). The bounds are 1e-11 m and 1e-9
+/// plus those rounding errors.
 #[test]
 fn at_the_domain_edges_the_declared_slip_gives_the_builtin_apexes_and_jacobians() {
     use rand::{RngExt, SeedableRng};
@@ -174,12 +175,17 @@ fn at_the_domain_edges_the_declared_slip_gives_the_builtin_apexes_and_jacobians(
         }
         let (x, u) = point(&m, at(lo));
         let (dv, dj) = compare(&m, x, u, acc).expect("inside the domain");
-        assert!(
-            dv <= 1e-11,
-            "apex differs by {dv:e} at the edge {x:?} {u:?}"
-        );
         let leg = m.params.iter().find(|(n, _, _)| n == "leg").expect("leg").1;
-        let conditioning = x[4] / (x[4] - leg * u[0].cos());
+        let height = x[4] - leg * u[0].cos();
+        // The touchdown time's rounding, eps z / sqrt(2 g h), moves the apex by the speed
+        // times it (and the stance amplifies that a few times): 1.1e-11 m at h = 8.3e-10 m.
+        let speed = x[1].hypot(x[3]);
+        let value_bound = 1e-11 + 10.0 * speed * f64::EPSILON * x[4] / (2.0 * 9.81 * height).sqrt();
+        assert!(
+            dv <= value_bound,
+            "apex differs by {dv:e} > {value_bound:e} at the edge {x:?} {u:?}"
+        );
+        let conditioning = x[4] / height;
         let bound = 1e-9 + 10.0 * f64::EPSILON * conditioning;
         assert!(
             dj <= bound,

@@ -495,6 +495,8 @@ impl Checker<'_> {
                 );
             }
             phases.push(Phase {
+                rates_tape: Default::default(),
+                margins_tape: Default::default(),
                 name: name.name.clone(),
                 rates: rates
                     .into_iter()
@@ -692,7 +694,8 @@ impl Checker<'_> {
             coords,
             longest_phase,
             params,
-        };
+        }
+        .compile();
         if model.dim() + model.n_ctrl > crate::hybrid::MAX_DIRECTIONS {
             self.model_error(
                 &d.name.span,
@@ -1040,6 +1043,8 @@ impl Checker<'_> {
         };
         Some((
             Event {
+                guard_tape: Default::default(),
+                resets_tape: Default::default(),
                 name: name.name.clone(),
                 from,
                 guard,

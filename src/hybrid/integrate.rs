@@ -1,16 +1,18 @@
 //! One step of a declared model, section to section: each phase integrated by the
 //! Dormand–Prince 8(5,3) pair (`model::tableau`, Hairer's combined error estimate) under error
 //! control until one of its events fires, the event located on real numbers within the last
-//! step (by the Illinois method on the one-step map), then taken in the caller's scalar to the
-//! located time and corrected by one Newton step of the guard, which gives the event time and
-//! state their exact derivatives (docs/theory.md: `dt/dp = -(∇g · ds/dp) / ġ`).
+//! step (Newton's method on the one-step map, safeguarded by the step's bracket), then taken
+//! in the caller's scalar to the located time and corrected by one Newton step of the guard,
+//! which gives the event time and state their exact derivatives (docs/theory.md:
+//! `dt/dp = -(∇g · ds/dp) / ġ`).
 //!
 //! Owns the step-size rule, event detection and location, the margins' checks and the
 //! bounds that keep every loop finite (steps per phase, rejections per step, events per step,
-//! the model's `longest_phase`). It must not compile expressions (the checker does) nor
-//! compose steps.
+//! iterations per location, the model's `longest_phase`). It evaluates only the tapes the
+//! model compiled (`tape.rs`), into buffers allocated once per step. It must not compile
+//! expressions nor compose steps.
 
-use super::{EventRecord, Model, Phase, StepRecord, Target};
+use super::{EventRecord, Model, Phase, StepRecord, Tape, Target};
 use crate::model::Accuracy;
 use crate::model::error::DeclaredExit;
 use crate::model::tableau::{A, B, E3, E5, STAGES};
@@ -23,12 +25,14 @@ const MAX_REJECTS: usize = 60;
 /// Most events in one step.
 pub const MAX_EVENTS: usize = 64;
 /// Most iterations locating an event within a step.
-const MAX_LOCATE: usize = 100;
+const MAX_LOCATE: usize = 60;
 /// The local error of a step is held to this fraction of the accuracy's tolerance, so that
 /// the error summed over a phase of some tens of steps stays within the tolerance.
 const LOCAL_FRACTION: f64 = 1e-2;
 /// The tightest local tolerance (near rounding of unit-sized states).
 const MIN_LOCAL: f64 = 1e-15;
+/// A guard within this of zero (in its own SI unit) when a phase begins counts as zero.
+const ENTRY_ZERO: f64 = 1e-12;
 /// The first step of a phase (s); error control adapts it at once.
 const FIRST_STEP: f64 = 1e-3;
 
@@ -40,6 +44,34 @@ fn re<D: DualNum<Primitive = f64> + Copy>(v: &[D]) -> Vec<f64> {
 /// less of each step, as an 8th-order grid `refine` times finer would give.
 fn local_tolerance(acc: &Accuracy) -> f64 {
     (acc.tolerance * LOCAL_FRACTION / f64::from(acc.refine).powi(8)).max(MIN_LOCAL)
+}
+
+/// Buffers of one scalar, allocated once per step.
+struct Work<D> {
+    /// The stages `k_i` (STAGES × continuous states).
+    k: Vec<D>,
+    /// A stage's state.
+    yi: Vec<D>,
+    /// Tape registers.
+    regs: Vec<D>,
+}
+
+impl<D: DualNum<Primitive = f64> + Copy> Work<D> {
+    fn new(m: &Model) -> Self {
+        let ns = m.n_cont + m.n_disc;
+        Work {
+            k: vec![D::zero(); STAGES * m.n_cont],
+            yi: vec![D::zero(); ns],
+            regs: Vec::new(),
+        }
+    }
+}
+
+/// The real-number buffers every pass needs beside the caller's scalar's.
+struct Real {
+    work: Work<f64>,
+    /// Registers for the guard's rate along the flow.
+    along: Vec<Dual64>,
 }
 
 /// `r_1` of `m` from section coordinates `coords` under `controls` (see `Model::step`).
@@ -54,6 +86,11 @@ pub(super) fn step<D: DualNum<Primitive = f64> + Copy>(
     for (k, &i) in m.coords.iter().enumerate() {
         s[i] = coords[k];
     }
+    let mut work = Work::<D>::new(m);
+    let mut real = Real {
+        work: Work::<f64>::new(m),
+        along: Vec::new(),
+    };
     let mut phase = m.start;
     let mut time = 0.0;
     let mut record = StepRecord {
@@ -61,12 +98,17 @@ pub(super) fn step<D: DualNum<Primitive = f64> + Copy>(
         duration: 0.0,
     };
     for _ in 0..MAX_EVENTS {
-        let (event, at, dt) = pass(m, phase, &s, controls, acc, time, observe)?;
+        let (event, at, dt) = pass(
+            m, phase, &s, controls, acc, time, &mut work, &mut real, observe,
+        )?;
         let e = &m.events[event];
         // Every reset reads the states before the event's assignments.
         let mut next = at.clone();
-        for (i, expr) in &e.resets {
-            next[*i] = m.eval(expr, &at, controls);
+        let mut values = vec![D::zero(); e.resets.len()];
+        e.resets_tape
+            .eval(&at, controls, &mut work.regs, &mut values);
+        for ((i, _), v) in e.resets.iter().zip(values) {
+            next[*i] = v;
         }
         time += dt;
         let next_re = re(&next);
@@ -96,21 +138,21 @@ pub(super) fn step<D: DualNum<Primitive = f64> + Copy>(
     Err(DeclaredExit::TooManyEvents { limit: MAX_EVENTS })
 }
 
-/// The rate of every continuous state of phase `ph` at states `s` (continuous, then discrete).
+/// The rate of every continuous state of phase `ph` at states `s` into `out`.
+#[inline]
 fn rates<D: DualNum<Primitive = f64> + Copy>(
-    m: &Model,
     ph: &Phase,
     s: &[D],
     u: &[D],
+    regs: &mut Vec<D>,
     out: &mut [D],
 ) {
-    for (o, e) in out.iter_mut().zip(&ph.rates) {
-        *o = m.eval(e, s, u);
-    }
+    ph.rates_tape.eval(s, u, regs, out);
 }
 
-/// One DOP853 step of length `h` from `s`: the new states and the scaled error estimate
-/// (real parts; at most 1 is within the local tolerance `tol`).
+/// One DOP853 step of length `h` from `s` into `out`: the scaled error estimate (real parts;
+/// at most 1 is within the local tolerance `tol`).
+#[allow(clippy::too_many_arguments)]
 fn rk_step<D: DualNum<Primitive = f64> + Copy>(
     m: &Model,
     ph: &Phase,
@@ -118,26 +160,26 @@ fn rk_step<D: DualNum<Primitive = f64> + Copy>(
     u: &[D],
     h: f64,
     tol: f64,
-) -> (Vec<D>, f64) {
+    w: &mut Work<D>,
+    out: &mut [D],
+) -> f64 {
     let nc = m.n_cont;
-    let mut k = vec![D::zero(); STAGES * nc];
-    let mut yi = s.to_vec();
     for (i, row) in A.iter().enumerate() {
-        yi.copy_from_slice(s);
+        w.yi.copy_from_slice(s);
         for &(j, a) in *row {
             let ha = h * a;
             for c in 0..nc {
-                yi[c] += k[j * nc + c] * ha;
+                w.yi[c] += w.k[j * nc + c] * ha;
             }
         }
-        let (_, rest) = k.split_at_mut(i * nc);
-        rates(m, ph, &yi, u, &mut rest[..nc]);
+        let (_, rest) = w.k.split_at_mut(i * nc);
+        rates(ph, &w.yi, u, &mut w.regs, &mut rest[..nc]);
     }
-    let mut out = s.to_vec();
+    out.copy_from_slice(s);
     for &(j, b) in B {
         let hb = h * b;
-        for c in 0..nc {
-            out[c] += k[j * nc + c] * hb;
+        for (o, k) in out[..nc].iter_mut().zip(&w.k[j * nc..(j + 1) * nc]) {
+            *o += *k * hb;
         }
     }
     // Hairer's combination of the embedded 5th- and 3rd-order estimates, each component
@@ -145,28 +187,49 @@ fn rk_step<D: DualNum<Primitive = f64> + Copy>(
     let (mut e5, mut e3) = (0.0, 0.0);
     for c in 0..nc {
         let sc = tol * (1.0 + s[c].re().abs().max(out[c].re().abs()));
-        let a: f64 = E5.iter().map(|&(j, w)| w * k[j * nc + c].re()).sum::<f64>() / sc;
-        let b: f64 = E3.iter().map(|&(j, w)| w * k[j * nc + c].re()).sum::<f64>() / sc;
+        let a: f64 = E5
+            .iter()
+            .map(|&(j, q)| q * w.k[j * nc + c].re())
+            .sum::<f64>()
+            / sc;
+        let b: f64 = E3
+            .iter()
+            .map(|&(j, q)| q * w.k[j * nc + c].re())
+            .sum::<f64>()
+            / sc;
         e5 += a * a;
         e3 += b * b;
     }
     let den = e5 + 0.01 * e3;
-    let err = if den > 0.0 {
+    if den > 0.0 {
         h.abs() * e5 / den.sqrt()
     } else {
         0.0
-    };
-    (out, err)
+    }
 }
 
-/// Whether every continuous state is finite.
+/// Whether every value is finite.
 fn finite(s: &[f64]) -> bool {
     s.iter().all(|v| v.is_finite())
+}
+
+/// A guard's value and its rate along the flow at `s` (real parts): `ġ = ∇g · f`, by one
+/// forward direction along the rates `f`.
+fn guard_rate(tape: &Tape, s: &[f64], f: &[f64], u: &[f64], along: &mut Vec<Dual64>) -> (f64, f64) {
+    let sd: Vec<Dual64> = s
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| Dual64::new(v, f.get(i).copied().unwrap_or(0.0)))
+        .collect();
+    let ud: Vec<Dual64> = u.iter().map(|&v| Dual64::from(v)).collect();
+    let g = tape.eval1(&sd, &ud, along);
+    (g.re, g.eps)
 }
 
 /// Integrate phase `phase` from `s0` until one of its events fires: the event, the states at
 /// it (before its resets) and the phase's duration. `t0` is the step's time at the phase's
 /// start (for `observe`).
+#[allow(clippy::too_many_arguments)]
 fn pass<D: DualNum<Primitive = f64> + Copy>(
     m: &Model,
     phase: usize,
@@ -174,18 +237,21 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
     u: &[D],
     acc: &Accuracy,
     t0: f64,
+    work: &mut Work<D>,
+    real: &mut Real,
     observe: &mut dyn FnMut(f64, &[f64]),
 ) -> Result<(usize, Vec<D>, f64), DeclaredExit> {
     let ph = &m.phases[phase];
+    let nc = m.n_cont;
     let ur = re(u);
     let tol = local_tolerance(acc);
     let events: Vec<usize> = (0..m.events.len())
         .filter(|&e| m.events[e].from == phase)
         .collect();
-    let guard = |e: usize, s: &[f64]| m.eval(&m.events[e].guard, s, &ur);
-    let margin_exit = |s: &[f64], t: f64| -> Option<DeclaredExit> {
-        ph.margins.iter().find_map(|&i| {
-            let v = m.eval(&m.margins[i].expr, s, &ur);
+    let mut margin_values = vec![0.0; ph.margins.len()];
+    let margin_exit = |s: &[f64], t: f64, regs: &mut Vec<f64>, values: &mut [f64]| {
+        ph.margins_tape.eval(s, &ur, regs, values);
+        ph.margins.iter().zip(values.iter()).find_map(|(&i, &v)| {
             (!(v > 0.0)).then(|| DeclaredExit::Margin {
                 margin: m.margins[i].name.clone(),
                 phase: ph.name.clone(),
@@ -194,13 +260,13 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
             })
         })
     };
-    let non_finite = |s: &[f64], t: f64| -> DeclaredExit {
-        let mut r = vec![0.0; m.n_cont];
-        rates(m, ph, s, &ur, &mut r);
-        let k = s[..m.n_cont].iter().chain(&r).position(|v| !v.is_finite());
+    let non_finite = |s: &[f64], t: f64, regs: &mut Vec<f64>| -> DeclaredExit {
+        let mut r = vec![0.0; nc];
+        rates(ph, s, &ur, regs, &mut r);
+        let k = s[..nc].iter().chain(&r).position(|v| !v.is_finite());
         let state = match k {
-            Some(k) if k < m.n_cont => m.vars[k].name.clone(),
-            Some(k) => format!("the rate of {}", m.vars[k - m.n_cont].name),
+            Some(k) if k < nc => m.vars[k].name.clone(),
+            Some(k) => format!("the rate of {}", m.vars[k - nc].name),
             None => String::new(),
         };
         DeclaredExit::NonFinite {
@@ -210,16 +276,31 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
         }
     };
     let mut s: Vec<D> = s0.to_vec();
+    let mut next: Vec<D> = s0.to_vec();
     let sr0 = re(&s);
-    let mut r0 = vec![0.0; m.n_cont];
-    rates(m, ph, &sr0, &ur, &mut r0);
+    let mut r0 = vec![0.0; nc];
+    rates(ph, &sr0, &ur, &mut real.work.regs, &mut r0);
     if !finite(&sr0) || !finite(&r0) {
-        return Err(non_finite(&sr0, 0.0));
+        return Err(non_finite(&sr0, 0.0, &mut real.work.regs));
     }
-    if let Some(exit) = margin_exit(&sr0, 0.0) {
+    if let Some(exit) = margin_exit(&sr0, 0.0, &mut real.work.regs, &mut margin_values) {
         return Err(exit);
     }
-    let mut g_prev: Vec<f64> = events.iter().map(|&e| guard(e, &sr0)).collect();
+    let guard =
+        |e: usize, s: &[f64], regs: &mut Vec<f64>| m.events[e].guard_tape.eval1(s, &ur, regs);
+    let mut g_prev: Vec<f64> = events
+        .iter()
+        .map(|&e| guard(e, &sr0, &mut real.work.regs))
+        .collect();
+    // A guard at zero to rounding when the phase begins (the event that entered it ended on
+    // the same surface, as a hopper's liftoff on its touchdown's) is not yet on either side:
+    // its event is armed only once the guard has left zero.
+    for g in &mut g_prev {
+        if g.abs() <= ENTRY_ZERO {
+            *g = 0.0;
+        }
+    }
+    let mut g_new = g_prev.clone();
     let longest = m.longest_phase;
     let max_step = longest / 16.0;
     let mut t = 0.0;
@@ -230,12 +311,12 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
             break;
         }
         let mut rejects = 0;
-        let (next, err, h_taken) = loop {
+        let (err, h_taken) = loop {
             let h_try = h.min(longest - t).max(f64::MIN_POSITIVE);
-            let (next, err) = rk_step(m, ph, &s, u, h_try, tol);
-            let nr = re(&next);
-            if finite(&nr) && err <= 1.0 {
-                break (next, err, h_try);
+            let err = rk_step(m, ph, &s, u, h_try, tol, work, &mut next);
+            let ok = next.iter().all(|v| v.re().is_finite());
+            if ok && err <= 1.0 {
+                break (err, h_try);
             }
             rejects += 1;
             let fac = if err.is_finite() {
@@ -246,8 +327,8 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
             h = h_try * fac;
             if rejects > MAX_REJECTS || !(h > 1e-14 * (1.0 + t)) {
                 let sr = re(&s);
-                if !finite(&nr) {
-                    return Err(non_finite(&sr, t));
+                if !ok {
+                    return Err(non_finite(&sr, t, &mut real.work.regs));
                 }
                 return Err(DeclaredExit::Inaccurate {
                     phase: ph.name.clone(),
@@ -257,20 +338,23 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
                 });
             }
         };
-        let sr = re(&s);
         let nr = re(&next);
-        let g_new: Vec<f64> = events.iter().map(|&e| guard(e, &nr)).collect();
+        for (k, &e) in events.iter().enumerate() {
+            g_new[k] = guard(e, &nr, &mut real.work.regs);
+        }
         // Every event whose guard crossed in its direction over the step, located.
-        let mut fired: Vec<(usize, f64)> = Vec::new();
+        let mut fired: Vec<(usize, usize, f64)> = Vec::new();
+        let mut sr: Option<Vec<f64>> = None;
         for (k, &e) in events.iter().enumerate() {
             if m.events[e].direction.crossed(g_prev[k], g_new[k]) {
-                let tau = locate(m, ph, &sr, &ur, h_taken, tol, e, g_prev[k], g_new[k]);
-                fired.push((e, tau));
+                let sr = sr.get_or_insert_with(|| re(&s));
+                let tau = locate(m, ph, sr, &ur, h_taken, tol, e, g_prev[k], g_new[k], real);
+                fired.push((k, e, tau));
             }
         }
         if !fired.is_empty() {
-            fired.sort_by(|a, b| a.1.total_cmp(&b.1));
-            if let [(a, ta), (b, tb), ..] = fired[..]
+            fired.sort_by(|a, b| a.2.total_cmp(&b.2));
+            if let [(_, a, ta), (_, b, tb), ..] = fired[..]
                 && tb - ta <= 1e-12 * h_taken.max(ta)
             {
                 return Err(DeclaredExit::EventsCoincide {
@@ -280,24 +364,22 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
                     time: t + ta,
                 });
             }
-            let (e, tau) = fired[0];
-            return finish(
-                m, ph, &s, u, tol, e, tau, t, t0, h_taken, &g_prev, &g_new, &events, observe,
-            )
-            .and_then(|(at, dt)| {
-                let ar = re(&at);
-                match margin_exit(&ar, dt) {
-                    Some(exit) => Err(exit),
-                    None => Ok((e, at, dt)),
-                }
-            });
+            let (k, e, tau) = fired[0];
+            let typical = (g_new[k] - g_prev[k]).abs() / h_taken;
+            let (at, dt) = finish(m, ph, &s, u, tol, e, tau, t, typical, work, real)?;
+            let ar = re(&at);
+            if let Some(exit) = margin_exit(&ar, dt, &mut real.work.regs, &mut margin_values) {
+                return Err(exit);
+            }
+            observe(t0 + dt, &ar);
+            return Ok((e, at, dt));
         }
-        if let Some(exit) = margin_exit(&nr, t + h_taken) {
+        if let Some(exit) = margin_exit(&nr, t + h_taken, &mut real.work.regs, &mut margin_values) {
             return Err(exit);
         }
         t += h_taken;
-        s = next;
-        g_prev = g_new;
+        std::mem::swap(&mut s, &mut next);
+        std::mem::swap(&mut g_prev, &mut g_new);
         observe(t0 + t, &nr);
         let fac = if err > 0.0 {
             (0.9 * err.powf(-0.125)).clamp(0.2, 5.0)
@@ -318,8 +400,10 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
 }
 
 /// The time within a step of length `h` from `s` (real parts) at which event `e`'s guard
-/// crosses zero, `before` and `after` its values at the step's ends: the Illinois method on
-/// the one-step map, bounded.
+/// crosses zero, `before` and `after` its values at the step's ends: Newton's method on the
+/// one-step map with the guard's rate along the flow, kept inside the bracket that holds the
+/// crossing (a bisection where a Newton step would leave it), bounded. Where the bracket
+/// closes first, its side past the crossing is returned.
 #[allow(clippy::too_many_arguments)]
 fn locate(
     m: &Model,
@@ -331,50 +415,57 @@ fn locate(
     e: usize,
     before: f64,
     after: f64,
+    real: &mut Real,
 ) -> f64 {
-    let g = |tau: f64| {
-        let (y, _) = rk_step(m, ph, s, u, tau, tol);
-        m.eval(&m.events[e].guard, &y, u)
-    };
-    let (mut a, mut fa, mut b, mut fb) = (0.0, before, h, after);
-    if fb == 0.0 {
+    let tape = &m.events[e].guard_tape;
+    let nc = m.n_cont;
+    let (mut a, mut b) = (0.0, h);
+    if after == 0.0 {
         return b;
     }
-    let mut side = 0;
+    let fired = |g: f64| (g > 0.0) == (after > 0.0) || g == 0.0;
+    // The first guess: where the chord through the step's ends crosses.
+    let mut tau = h * before / (before - after);
+    if !(tau > a && tau < b) {
+        tau = 0.5 * (a + b);
+    }
+    let mut y = s.to_vec();
+    let mut f = vec![0.0; nc];
     for _ in 0..MAX_LOCATE {
-        let c = (a * fb - b * fa) / (fb - fa);
-        let c = if c > a && c < b { c } else { 0.5 * (a + b) };
-        let fc = g(c);
-        if fc == 0.0 || !fc.is_finite() {
-            return c;
+        rk_step(m, ph, s, u, tau, tol, &mut real.work, &mut y);
+        rates(ph, &y, u, &mut real.work.regs, &mut f);
+        let (g, rate) = guard_rate(tape, &y, &f, u, &mut real.along);
+        if g == 0.0 || !g.is_finite() {
+            return tau;
         }
-        if (fc > 0.0) == (fb > 0.0) {
-            b = c;
-            fb = fc;
-            if side == -1 {
-                fa *= 0.5;
-            }
-            side = -1;
+        if fired(g) {
+            b = tau;
         } else {
-            a = c;
-            fa = fc;
-            if side == 1 {
-                fb *= 0.5;
-            }
-            side = 1;
+            a = tau;
         }
         if b - a <= 4.0 * f64::EPSILON * h {
             break;
         }
+        let newton = tau - g / rate;
+        let next = if newton > a && newton < b {
+            newton
+        } else {
+            0.5 * (a + b)
+        };
+        if (next - tau).abs() <= 4.0 * f64::EPSILON * h {
+            // Converged: the guard is zero to rounding there.
+            return next;
+        }
+        tau = next;
     }
-    // The side past the crossing, so the Newton step starts where the guard has fired.
     b
 }
 
 /// The event `e` located `tau` into the step from `s` at phase time `t`: the step to `tau`
 /// in the caller's scalar, then one Newton step of the guard in time (its rate on real parts:
 /// the guard's real part is zero to rounding there, so the step's derivative is exact to
-/// first order). The states at the event and the phase's duration.
+/// first order). The states at the event and the phase's duration. `typical` is the guard's
+/// rate of change over the step it crossed in.
 #[allow(clippy::too_many_arguments)]
 fn finish<D: DualNum<Primitive = f64> + Copy>(
     m: &Model,
@@ -385,34 +476,20 @@ fn finish<D: DualNum<Primitive = f64> + Copy>(
     e: usize,
     tau: f64,
     t: f64,
-    t0: f64,
-    h: f64,
-    g_prev: &[f64],
-    g_new: &[f64],
-    events: &[usize],
-    observe: &mut dyn FnMut(f64, &[f64]),
+    typical: f64,
+    work: &mut Work<D>,
+    real: &mut Real,
 ) -> Result<(Vec<D>, f64), DeclaredExit> {
     let ev = &m.events[e];
-    let (y, _) = rk_step(m, ph, s, u, tau, tol);
-    let mut f = vec![D::zero(); m.n_cont];
-    rates(m, ph, &y, u, &mut f);
-    let g = m.eval(&ev.guard, &y, u);
-    // ġ = ∇g · f on real parts, by one forward direction along f.
-    let ur = re(u);
-    let yr = re(&y);
-    let fr = re(&f);
-    let along: Vec<Dual64> = yr
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| Dual64::new(v, fr.get(i).copied().unwrap_or(0.0)))
-        .collect();
-    let uu: Vec<Dual64> = ur.iter().map(|&v| Dual64::from(v)).collect();
-    let rate = m.eval(&ev.guard, &along, &uu).eps;
-    let k = events.iter().position(|&x| x == e).unwrap_or(0);
-    // The guard's change over the step at the rate it crossed: a rate this much below it is
-    // a tangency, whose crossing time has no derivative.
-    let typical =
-        (g_new.get(k).copied().unwrap_or(0.0) - g_prev.get(k).copied().unwrap_or(0.0)).abs() / h;
+    let nc = m.n_cont;
+    let mut y = s.to_vec();
+    rk_step(m, ph, s, u, tau, tol, work, &mut y);
+    let mut f = vec![D::zero(); nc];
+    rates(ph, &y, u, &mut work.regs, &mut f);
+    let g = ev.guard_tape.eval1(&y, u, &mut work.regs);
+    let (_, rate) = guard_rate(&ev.guard_tape, &re(&y), &re(&f), &re(u), &mut real.along);
+    // A rate this far below the guard's change over the step is a tangency, whose crossing
+    // time has no derivative.
     if !(rate.abs() > 1e-9 * typical) || !rate.is_finite() {
         return Err(DeclaredExit::Grazing {
             event: ev.name.clone(),
@@ -420,11 +497,8 @@ fn finish<D: DualNum<Primitive = f64> + Copy>(
         });
     }
     let delta = -g * rate.recip();
-    let mut at = y.clone();
-    for c in 0..m.n_cont {
-        at[c] = y[c] + f[c] * delta;
+    for c in 0..nc {
+        y[c] += f[c] * delta;
     }
-    let dt = t + tau + delta.re();
-    observe(t0 + dt, &re(&at));
-    Ok((at, dt))
+    Ok((y, t + tau + delta.re()))
 }

@@ -17,10 +17,12 @@
 
 mod integrate;
 mod jacobian;
+mod tape;
 
 pub use jacobian::{MAX_DIRECTIONS, SectionJacobian};
+pub use tape::Tape;
 
-use crate::expr::{Expr, Slot};
+use crate::expr::Expr;
 use crate::model::{Accuracy, Leave};
 use num_dual::DualNum;
 use serde::Serialize;
@@ -98,6 +100,12 @@ pub struct Phase {
     pub rates: Vec<Expr>,
     /// Indices into [`Model::margins`] checked in this phase (the model's own and the phase's).
     pub margins: Vec<usize>,
+    /// The rates compiled ([`Model::compile`]).
+    #[serde(skip)]
+    pub rates_tape: Tape,
+    /// The phase's margins compiled, in the order of `margins`.
+    #[serde(skip)]
+    pub margins_tape: Tape,
 }
 
 /// Where an event leads.
@@ -119,6 +127,12 @@ pub struct Event {
     pub direction: Direction,
     pub to: Target,
     pub resets: Vec<(usize, Expr)>,
+    /// The guard compiled ([`Model::compile`]).
+    #[serde(skip)]
+    pub guard_tape: Tape,
+    /// The resets' right sides compiled, in the order of `resets`.
+    #[serde(skip)]
+    pub resets_tape: Tape,
 }
 
 /// A quantity that must stay positive, named for the boundary class it gives.
@@ -177,6 +191,23 @@ pub struct StepRecord {
 }
 
 impl Model {
+    /// Compile every expression to its tape (the checker does, once).
+    pub fn compile(mut self) -> Model {
+        let ns = self.n_cont + self.n_disc;
+        for ph in &mut self.phases {
+            let rates: Vec<&Expr> = ph.rates.iter().collect();
+            ph.rates_tape = Tape::new(&rates, ns);
+            let margins: Vec<&Expr> = ph.margins.iter().map(|&i| &self.margins[i].expr).collect();
+            ph.margins_tape = Tape::new(&margins, ns);
+        }
+        for e in &mut self.events {
+            e.guard_tape = Tape::new(&[&e.guard], ns);
+            let resets: Vec<&Expr> = e.resets.iter().map(|(_, x)| x).collect();
+            e.resets_tape = Tape::new(&resets, ns);
+        }
+        self
+    }
+
     /// Number of section coordinates.
     pub fn dim(&self) -> usize {
         self.coords.len()
@@ -223,20 +254,5 @@ impl Model {
         observe: &mut dyn FnMut(f64, &[f64]),
     ) -> Result<(Vec<D>, StepRecord), Leave> {
         integrate::step(self, coords, controls, accuracy, observe).map_err(Leave::from)
-    }
-
-    /// Evaluate `e` at states `s` (continuous then discrete) and `controls`.
-    #[inline]
-    fn eval<D: DualNum<Primitive = f64> + Copy>(&self, e: &Expr, s: &[D], controls: &[D]) -> D {
-        let n = s.len();
-        e.eval(&|slot| match slot {
-            Slot::Declared { index, .. } if index < n => s[index],
-            Slot::Declared { index, .. } => controls
-                .get(index - n)
-                .copied()
-                .unwrap_or(D::from(f64::NAN)),
-            // The checker binds nothing else in a declared model's equations.
-            _ => D::from(f64::NAN),
-        })
     }
 }
