@@ -104,3 +104,90 @@ fn far_from_the_reference_slipc_agrees_with_an_independent_scipy_integration() {
         );
     }
 }
+
+/// The declared damped-leg SLIP (`specs/models/damped_slip.slip`, integrated by slipc's
+/// general DOP853 pass with declared events) against an independent scipy integration of its
+/// physics (`benches/baseline/models_scipy.py`): at its periodic gait, with a stiffer and a
+/// softer decompression, a turn, and an apex 1e-6 m above touchdown height.
+#[test]
+fn the_declared_damped_slip_agrees_with_an_independent_scipy_integration() {
+    let Some(exe) = python() else {
+        assert!(
+            !in_ci(),
+            "no Python with scipy in CI (CI=true): set SLIPC_PYTHON to one (`.ci/run` makes it)"
+        );
+        eprintln!("skipped: no Python with scipy (set SLIPC_PYTHON, or pip install scipy numpy)");
+        return;
+    };
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/specs/models/damped_slip.slip"
+    ))
+    .unwrap();
+    let spec = slipc::check::check_source(&text).unwrap();
+    let m = spec.hybrid("damped_slip").unwrap();
+    let p = |n: &str| m.params.iter().find(|(k, _, _)| k == n).unwrap().1;
+    let params = json!({"mass": p("mass"), "leg": p("leg"), "gravity": p("gravity"), "damping": p("damping")});
+    let x0 = m.reference_coords();
+    let u0 = m.controls.clone();
+    let low = p("leg") * u0[0].cos() + 1e-6;
+    let points = json!([
+        {"name": "periodic", "apex": x0, "controls": u0},
+        {"name": "stiff_push", "apex": x0, "controls": [u0[0], 0.0, u0[2], 1.4 * u0[3]]},
+        {"name": "soft_push", "apex": [0.0, 8.0, 0.0, 0.0, 0.9], "controls": [u0[0], 0.0, 21000.0, 15000.0]},
+        {"name": "turning", "apex": [0.2, 8.5, -0.1, 0.6, 0.95], "controls": [0.5, 0.1, 20000.0, 26000.0]},
+        {"name": "grazing_touchdown", "apex": [0.0, x0[1], 0.0, 0.0, low], "controls": u0},
+    ]);
+    let points: Vec<Value> = points
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|q| {
+            let mut q = q.clone();
+            q["model"] = json!("damped_slip");
+            q["params"] = params.clone();
+            q
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("points.json");
+    std::fs::write(&file, Value::from(points).to_string()).unwrap();
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/benches/baseline/models_scipy.py"
+    );
+    let out = Command::new(&exe)
+        .arg(script)
+        .arg("--points")
+        .arg(&file)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let theirs: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for q in theirs.as_array().unwrap() {
+        let v = |k: &str| -> Vec<f64> {
+            q[k].as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        };
+        let (x, u, next) = (v("apex"), v("controls"), v("next"));
+        let ours = m.step(&x, &u, &slipc::model::Accuracy::default()).unwrap();
+        let name = q["name"].as_str().unwrap();
+        let worst = ours
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= 1e-9,
+            "{name}: slipc {ours:?} vs scipy {next:?} ({worst:e})"
+        );
+        eprintln!("{name}: max difference {worst:.1e}");
+    }
+}
