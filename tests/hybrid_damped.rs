@@ -156,11 +156,7 @@ fn the_damped_jacobians_are_richardson_differences() {
         for (r, want) in col.iter().enumerate() {
             let err = (j.d_controls[(r, c)] - want).abs();
             let tol = 1e-7 * (1.0 + j.d_controls.column(c).amax());
-            assert!(
-                err < tol,
-                "dx{r}/du{c}: {} vs {want}",
-                j.d_controls[(r, c)]
-            );
+            assert!(err < tol, "dx{r}/du{c}: {} vs {want}", j.d_controls[(r, c)]);
         }
     }
 }

@@ -87,6 +87,17 @@ pub(super) fn step<D: DualNum<Primitive = f64> + Copy>(
         s[i] = coords[k];
     }
     let mut work = Work::<D>::new(m);
+    // A step starts at a section state: what the section sets (the SLIP's zd = 0, the
+    // walker's x over its stance foot) follows from the coordinates as at a step's end.
+    if let Some(section) = m.events.iter().find(|e| e.to == Target::Section) {
+        let mut values = vec![D::zero(); section.resets.len()];
+        section
+            .resets_tape
+            .eval(&s, controls, &mut work.regs, &mut values);
+        for ((i, _), v) in section.resets.iter().zip(values) {
+            s[*i] = v;
+        }
+    }
     let mut real = Real {
         work: Work::<f64>::new(m),
         along: Vec::new(),
