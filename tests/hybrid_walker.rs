@@ -44,9 +44,11 @@ fn solve_the_walking_gait() {
     }
 }
 
-/// Samples of one step: (time, every state) at each accepted integration step and event, and
-/// the event times.
-fn samples(m: &Model) -> (Vec<(f64, Vec<f64>)>, Vec<(String, f64)>) {
+/// `(time, every state)` at each accepted integration step and event of a step.
+type Samples = Vec<(f64, Vec<f64>)>;
+
+/// Samples of one step and the event times.
+fn samples(m: &Model) -> (Samples, Vec<(String, f64)>) {
     let mut out = Vec::new();
     let acc = Accuracy::default().refined(2).expect("refine");
     let (_, rec) = m
