@@ -182,9 +182,22 @@ pub struct ScopeRecord {
     /// The bindings in reach, in the order the resolver looks them up (the first of a name
     /// is the one it finds).
     pub visible: Vec<DefId>,
+    /// The bindings in reach as the resolver holds them, in the order of `visible`: the
+    /// name each is bound to with its value. A position of a declared model binds two
+    /// names to its one definition, its own and its velocity's (`z`, `zd`).
+    pub bindings: Vec<VisibleBinding>,
     /// Whether `mass`, `leg` and `gravity` of a model are in reach.
     pub model: bool,
     pub place: PlaceRecord,
+}
+
+/// A binding in reach of a recorded scope: the name the resolver finds it by, the
+/// definition whose statement made it, and its value with its dimension.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VisibleBinding {
+    pub name: String,
+    pub def: DefId,
+    pub value: (Expr, DimOf),
 }
 
 /// What a valid name of a scope is.
@@ -324,6 +337,7 @@ impl Symbols {
             return;
         }
         let mut visible: Vec<DefId> = Vec::new();
+        let mut bindings: Vec<VisibleBinding> = Vec::new();
         let mut names: Vec<&str> = Vec::new();
         for b in scope.locals.iter().rev().chain(scope.globals.iter().rev()) {
             if names.contains(&b.name.as_str()) {
@@ -332,12 +346,18 @@ impl Symbols {
             names.push(&b.name);
             if let Some(&id) = self.by_span.get(&key(&b.at)) {
                 visible.push(id);
+                bindings.push(VisibleBinding {
+                    name: b.name.clone(),
+                    def: id,
+                    value: (b.expr.clone(), b.dim),
+                });
             }
         }
         self.scoped_at.insert(key(span), self.scopes.len());
         self.scopes.push(ScopeRecord {
             span: span.clone(),
             visible,
+            bindings,
             model: scope.model.is_some(),
             place: PlaceRecord::of(&scope.place),
         });
@@ -424,6 +444,41 @@ impl Symbols {
         None
     }
 
+    /// The names the resolver bound to `def` in the scopes it recorded, each once, with its
+    /// value: a `let`'s or a declared parameter's own name; a declared state's, as the slot
+    /// the model's equations read; a position's and its velocity's (`z`, `zd`).
+    pub fn bindings_of(&self, def: DefId) -> Vec<&VisibleBinding> {
+        let mut out: Vec<&VisibleBinding> = Vec::new();
+        for b in self.scopes.iter().flat_map(|s| s.bindings.iter()) {
+            if b.def == def && !out.iter().any(|o| o.name == b.name) {
+                out.push(b);
+            }
+        }
+        out
+    }
+
+    /// The declared name `name` of the declared model `item`: the definition of a name its
+    /// statements declare, or of the position whose velocity the resolver binds to `name`.
+    /// What the word of an entry (`accel z`, `der q`, `set zd`) names.
+    pub fn declared_in(&self, item: DefId, name: &str) -> Option<DefId> {
+        let full = &self.defs.get(item)?.full;
+        let own = |id: DefId| {
+            self.defs.get(id).is_some_and(|d| {
+                d.kind == DefKind::Declared && d.refused.is_none() && d.item == Some(item)
+            })
+        };
+        (0..self.defs.len())
+            .find(|&id| own(id) && self.defs[id].name == name)
+            .or_else(|| {
+                self.scopes
+                    .iter()
+                    .filter(|s| contains(full, s.span.start))
+                    .flat_map(|s| s.bindings.iter())
+                    .find(|b| b.name == name && own(b.def))
+                    .map(|b| b.def)
+            })
+    }
+
     /// The scope of the lowered expression that starts at `at` (the widest one there).
     pub fn scope_starting_at(&self, at: usize) -> Option<&ScopeRecord> {
         self.scopes
@@ -453,13 +508,10 @@ impl Symbols {
                 out.push(ValidName { text, kind, dim });
             }
         };
-        for &id in &scope.visible {
-            let Some(d) = self.defs.get(id) else { continue };
-            let Some((expr, dim)) = &d.value else {
-                continue;
-            };
+        for b in &scope.bindings {
+            let (expr, dim) = &b.value;
             if expr.slots().into_iter().all(allowed) {
-                push(d.name.clone(), NameKind::Binding(id), *dim, &mut out);
+                push(b.name.clone(), NameKind::Binding(b.def), *dim, &mut out);
             }
         }
         if scope.model {
