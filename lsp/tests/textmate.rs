@@ -2,7 +2,8 @@
 //! (`grammar/slip.pest`): a small TextMate tokenizer (leftmost match wins, ties go to the
 //! earlier pattern, as in vscode-textmate) runs over every spec, and every token kind the
 //! pest parser produces must get its scope (a loop's `..` the range operator's), every
-//! comment the comment scope.
+//! comment the comment scope. The specs include the declared models of `specs/models/`,
+//! whose words (`parameter`, `phase`, `accel`, …) and the names they declare get scopes too.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -99,8 +100,16 @@ fn tokenize(pats: &[Pattern], text: &str) -> HashMap<usize, String> {
 }
 
 /// The scope a token of the pest grammar must get, by its rule and its parent's.
-fn expected(rule: Rule, parent: Option<Rule>, nth_in_parent: usize) -> Option<&'static str> {
+fn expected(
+    rule: Rule,
+    parent: Option<Rule>,
+    nth_in_parent: usize,
+    after_word: bool,
+) -> Option<&'static str> {
     Some(match rule {
+        // `margin` is a statement's word and a phase's entry's: one scope family for all.
+        Rule::decl_word | Rule::entry_word => "storage.type.",
+        Rule::block_word => "storage.type.block",
         Rule::keyword => "keyword.other.declaration",
         Rule::let_kw => "keyword.other.let",
         Rule::number | Rule::int => "constant.numeric",
@@ -118,6 +127,9 @@ fn expected(rule: Rule, parent: Option<Rule>, nth_in_parent: usize) -> Option<&'
             Some(Rule::header) => "entity.name.type",
             Some(Rule::let_stmt) => "variable.other.definition",
             Some(Rule::label) => "entity.name.label",
+            // The name a declared model's word declares.
+            Some(Rule::field) if after_word => "variable.other.definition",
+            Some(Rule::block) if after_word => "entity.name.section",
             Some(Rule::field | Rule::block) => "variable.other.property",
             // A plain name in an expression; a setting's name reads as a property.
             _ => "variable.",
@@ -126,17 +138,19 @@ fn expected(rule: Rule, parent: Option<Rule>, nth_in_parent: usize) -> Option<&'
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn check(
     pair: Pair<Rule>,
     parent: Option<Rule>,
     nth: usize,
+    after_word: bool,
     scopes: &HashMap<usize, String>,
     text: &str,
     seen: &mut Vec<Rule>,
     file: &str,
 ) {
     let rule = pair.as_rule();
-    if let Some(want) = expected(rule, parent, nth) {
+    if let Some(want) = expected(rule, parent, nth, after_word) {
         let span = pair.as_span();
         let line_start = text[..span.start()].rfind('\n').map_or(0, |i| i + 1);
         let line = text[line_start..].split('\n').next().unwrap_or("");
@@ -177,6 +191,7 @@ fn check(
         }
     }
     let mut idents = 0;
+    let mut word = false;
     for inner in pair.into_inner() {
         let k = if inner.as_rule() == Rule::ident {
             idents
@@ -186,7 +201,9 @@ fn check(
         if inner.as_rule() == Rule::ident {
             idents += 1;
         }
-        check(inner, Some(rule), k, scopes, text, seen, file);
+        let is_word = matches!(inner.as_rule(), Rule::decl_word | Rule::block_word);
+        check(inner, Some(rule), k, word, scopes, text, seen, file);
+        word = is_word;
     }
 }
 
@@ -204,11 +221,17 @@ fn the_textmate_grammar_scopes_every_pest_token_kind_on_every_spec() {
     assert_eq!(grammar["scopeName"], "source.slip");
     let pats = patterns(&grammar);
     let mut seen = Vec::new();
-    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("specs"))
-        .expect("specs")
+    // Every spec, the declared models of `specs/models/` among them.
+    let mut files: Vec<PathBuf> = ["specs", "specs/models"]
+        .iter()
+        .flat_map(|dir| std::fs::read_dir(root().join(dir)).expect("specs"))
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "slip"))
         .collect();
+    assert!(
+        files.iter().any(|p| p.ends_with("models/slip3d.slip")),
+        "the declared models are among the specs"
+    );
     files.sort();
     // A snippet with the constructs the specs happen not to use.
     let extra = "let half = 0.5 # a plain number\nmodel m {\n    mass = 1 kg; leg = 1 m\n    let a = sqrt(leg / 2 m^-1 * 1 km/s^2)\n    spring = k * (leg - r) ^ 1\n}\nproblem p {\n    synergies {\n        for j in 0..2 { kc[j] = k* }\n        for i in 1..horizon - 1 { kd[i] = kc[i-1] }\n        for n in 0..horizon{ kd[n+1] = 1.5 }\n    }\n}\n";
@@ -222,11 +245,15 @@ fn the_textmate_grammar_scopes_every_pest_token_kind_on_every_spec() {
         })
         .collect();
     texts.push(("(snippet)".into(), extra.into()));
+    // A declared model's constructs slip3d does not use: first-order states, words after
+    // `;` and `{` on one line.
+    let declared = "model q {\n    parameter a = 1 kg; state s = 1 m\n    control c = 2 m/s; position z = 1 m, 0 m/s\n    phase p { accel z = -c / 1 s; der s = c; margin low = s }\n    section e { from = p; guard = s - z; direction = either; set s = 1 m }\n    coordinates = z, zd\n    longest_phase = 10 s\n}\n";
+    texts.push(("(declared snippet)".into(), declared.into()));
     for (file, text) in &texts {
         let scopes = tokenize(&pats, text);
         let pairs = SlipParser::parse(Rule::items, text).unwrap_or_else(|e| panic!("{file}: {e}"));
         for p in pairs {
-            check(p, None, 0, &scopes, text, &mut seen, file);
+            check(p, None, 0, false, &scopes, text, &mut seen, file);
         }
         // Comments: `#` to the end of the line (the language has no strings).
         for (i, _) in text.match_indices('#') {
@@ -260,6 +287,9 @@ fn the_textmate_grammar_scopes_every_pest_token_kind_on_every_spec() {
         Rule::for_kw,
         Rule::in_kw,
         Rule::for_range,
+        Rule::decl_word,
+        Rule::block_word,
+        Rule::entry_word,
     ] {
         assert!(seen.contains(&r), "no {r:?} token was checked");
     }
