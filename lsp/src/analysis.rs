@@ -8,7 +8,7 @@
 //! resolve a name (the checker's table says what each name means), nor speak the protocol
 //! (`server` does).
 
-use slipc::check::symbols::{DefKind, Symbols};
+use slipc::check::symbols::{DefKind, Meaning, Symbols, Use};
 use slipc::check::{self, Spec};
 use slipc::diag::{Code, Diagnostic, Span};
 use slipc::syntax::ast::{Ast, Decl, Expr, ExprKind, Ident, Item, Keyword, Stmt};
@@ -35,7 +35,8 @@ impl Analysis {
         let index = LineIndex::new(&text);
         let (ast, mut diagnostics) = slipc::syntax::parse_partial(&text);
         let parsed = diagnostics.is_empty();
-        let (verdict, symbols) = check::check_symbols(&ast, &text);
+        let (verdict, mut symbols) = check::check_symbols(&ast, &text);
+        entry_targets(&ast, &mut symbols);
         let spec = match verdict {
             Ok(spec) => parsed.then_some(spec),
             Err(found) => {
@@ -170,6 +171,22 @@ impl Analysis {
         out
     }
 
+    /// The statement of a declared model that defines `def`: its word and its values.
+    pub fn declared_stmt(&self, def: usize) -> Option<(&str, &[Expr])> {
+        let sym = self.symbols.defs.get(def)?;
+        let item = self.symbols.defs.get(sym.item?)?;
+        let d = self.decl_at_name(&item.span)?;
+        d.body.iter().find_map(|s| match s {
+            Stmt::Field {
+                word: Some(w),
+                name,
+                values,
+                ..
+            } if name.span == sym.span => Some((w.name.as_str(), values.as_slice())),
+            _ => None,
+        })
+    }
+
     /// The declaration whose block contains `at`.
     pub fn decl_at(&self, at: usize) -> Option<(usize, &Decl)> {
         self.ast
@@ -204,9 +221,83 @@ impl Analysis {
     }
 }
 
+/// The words of entries whose name is a declared state (`accel z`, `der q`, `set zd`); a
+/// `margin` entry names a margin instead.
+pub const STATE_WORDS: [&str; 3] = ["accel", "der", "set"];
+
+/// The names the entries of a declared model's blocks are about (`accel z = …`, `set fx =
+/// …`), as uses of the declared names the checker defined in that model (its table records
+/// the definitions and the names of every expression, not these), so that definition,
+/// references, hover and rename reach them. A name the model does not declare stays
+/// unresolved.
+fn entry_targets(ast: &Ast, symbols: &mut Symbols) {
+    let mut found: Vec<Use> = Vec::new();
+    for item in &ast.items {
+        let Item::Decl(d) = item else { continue };
+        if d.keyword != Keyword::Model {
+            continue;
+        }
+        let Some(model) = symbols.def_with_span(&d.name.span) else {
+            continue;
+        };
+        for s in &d.body {
+            let Stmt::Block {
+                word: Some(_),
+                entries,
+                ..
+            } = s
+            else {
+                continue;
+            };
+            for e in entries {
+                let Some(w) = &e.word else { continue };
+                if !STATE_WORDS.contains(&w.name.as_str()) {
+                    continue;
+                }
+                let Some(Expr {
+                    kind: ExprKind::Name(n),
+                    span,
+                }) = e.sides.first()
+                else {
+                    continue;
+                };
+                if symbols.use_at(span.start).is_some_and(|u| &u.span == span) {
+                    continue;
+                }
+                if let Some(def) = symbols.declared_in(model, n) {
+                    found.push(Use {
+                        span: span.clone(),
+                        name: n.clone(),
+                        meaning: Meaning::Def(def),
+                    });
+                }
+            }
+        }
+    }
+    symbols.uses.extend(found);
+}
+
 /// What the cursor is on.
 #[derive(Debug, Clone, Copy)]
 pub enum Node<'a> {
+    /// The word of a declared model's statement or entry (`position`, `phase`, `accel`).
+    Word(&'a Ident),
+    /// The name a declared model's field declares (`position z`, `margin height`), with
+    /// its word.
+    Declared {
+        decl: &'a Decl,
+        word: &'a Ident,
+        name: &'a Ident,
+    },
+    /// The name of a declared model's `phase`, `event` or `section`, with its word.
+    BlockName {
+        decl: &'a Decl,
+        word: &'a Ident,
+        name: &'a Ident,
+    },
+    /// The setting an event's or section's entry starts with (`from`, `guard`, …): its
+    /// name as written (an expression of the entry's first side).
+    Setting(&'a Expr),
     /// A declaration's name.
     DeclName(&'a Decl),
     /// The kind in `= kind base`.
@@ -259,7 +350,21 @@ fn decl_node(d: &Decl, at: usize) -> Option<Node<'_>> {
                     expr,
                 });
             }
-            Stmt::Field { name, values, .. } => {
+            Stmt::Field {
+                word, name, values, ..
+            } => {
+                if let Some(w) = word {
+                    if contains(&w.span, at) {
+                        return Some(Node::Word(w));
+                    }
+                    if contains(&name.span, at) {
+                        return Some(Node::Declared {
+                            decl: d,
+                            word: w,
+                            name,
+                        });
+                    }
+                }
                 if contains(&name.span, at) {
                     return Some(Node::Field { decl: d, name });
                 }
@@ -272,7 +377,24 @@ fn decl_node(d: &Decl, at: usize) -> Option<Node<'_>> {
                         expr,
                     });
             }
-            Stmt::Block { name, entries, .. } => {
+            Stmt::Block {
+                word,
+                name,
+                entries,
+                ..
+            } => {
+                if let Some(w) = word {
+                    if contains(&w.span, at) {
+                        return Some(Node::Word(w));
+                    }
+                    if contains(&name.span, at) {
+                        return Some(Node::BlockName {
+                            decl: d,
+                            word: w,
+                            name,
+                        });
+                    }
+                }
                 if contains(&name.span, at) {
                     return Some(Node::Field { decl: d, name });
                 }
@@ -284,6 +406,20 @@ fn decl_node(d: &Decl, at: usize) -> Option<Node<'_>> {
                             && contains(&l.span, at)
                         {
                             return Some(Node::Label(l));
+                        }
+                        if let Some(w) = &e.word
+                            && contains(&w.span, at)
+                        {
+                            return Some(Node::Word(w));
+                        }
+                        if word.is_some()
+                            && e.word.is_none()
+                            && e.sides.len() > 1
+                            && let Some(first) = e.sides.first()
+                            && matches!(first.kind, ExprKind::Name(_))
+                            && contains(&first.span, at)
+                        {
+                            return Some(Node::Setting(first));
                         }
                         e.sides
                             .iter()

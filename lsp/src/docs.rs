@@ -76,6 +76,14 @@ const FIELDS: &[(&str, &str)] = &[
     ("integrator", "stance integration settings"),
     ("let", "a named expression"),
     (
+        "coordinates",
+        "in a declared model: the section's coordinates, the states that carry from one step to the next, in the order of every Jacobian",
+    ),
+    (
+        "longest_phase",
+        "in a declared model: the longest a phase may last before its events are declared never to fire (default 10 s)",
+    ),
+    (
         "family",
         "candidate synergy sets for `slipc synergies`: `hold`, `pairs`, equations, `choose: s`, `limit: n`",
     ),
@@ -101,6 +109,96 @@ const FIELDS: &[(&str, &str)] = &[
         "the first continuation increment (fraction of the segment)",
     ),
 ];
+
+/// The words of a declared model (docs/models.md): what a statement, block or entry with
+/// each says, one sentence each; and the settings, fields and option words of its blocks.
+/// Which word is valid where is the checker's (completion asks it).
+pub const WORDS: &[(&str, &str)] = &[
+    (
+        "parameter",
+        "a constant of the model, folded into every expression",
+    ),
+    (
+        "position",
+        "a position of second-order dynamics with its velocity, named with a `d` (`z` → `zd`)",
+    ),
+    (
+        "state",
+        "a state of first-order dynamics, given by `der` in every phase",
+    ),
+    (
+        "discrete",
+        "a state constant within each phase, changed only by an event's `set`",
+    ),
+    ("control", "a per-step control, at its reference value"),
+    (
+        "margin",
+        "a quantity that must stay positive, in every phase (or, inside a `phase`, in that phase)",
+    ),
+    (
+        "phase",
+        "a phase of the dynamics: `accel` for every position, `der` for every first-order state, and its own margins",
+    ),
+    (
+        "event",
+        "a switch between phases: it fires when its guard crosses zero in its direction during its `from` phase",
+    ),
+    (
+        "section",
+        "the event that ends a step, where the section map's coordinates are read",
+    ),
+    ("accel", "the second derivative of a position in this phase"),
+    (
+        "der",
+        "the first derivative of a first-order state in this phase",
+    ),
+    (
+        "set",
+        "a reset of a state when the event fires (every reset reads the states before any is written)",
+    ),
+];
+
+/// The entries of an `event` or `section` block and the values of `direction`.
+pub const SETTINGS: &[(&str, &str)] = &[
+    ("from", "the phase during which the event can fire"),
+    (
+        "guard",
+        "the expression of the state whose zero crossing fires the event",
+    ),
+    (
+        "direction",
+        "the way the guard must cross zero: `down`, `up` or `either` (the default)",
+    ),
+    (
+        "to",
+        "the phase the event leads to (for the section, the phase the next step starts in; default its `from`)",
+    ),
+    (
+        "down",
+        "the guard crosses zero from positive to zero or below",
+    ),
+    (
+        "up",
+        "the guard crosses zero from negative to zero or above",
+    ),
+    ("either", "the guard crosses zero either way"),
+];
+
+/// The fields of a declared model that take no word.
+pub const DECLARED_FIELDS: [&str; 2] = ["coordinates", "longest_phase"];
+
+/// The values `direction` takes.
+pub const DIRECTIONS: [&str; 3] = ["down", "up", "either"];
+
+/// The prose of a declared model's word.
+pub fn word_meaning(word: &str) -> Option<&'static str> {
+    WORDS.iter().find(|(w, _)| *w == word).map(|(_, m)| *m)
+}
+
+/// The prose of an event's setting or a direction.
+pub fn setting_meaning(name: &str) -> Option<&'static str> {
+    SETTINGS.iter().find(|(w, _)| *w == name).map(|(_, m)| *m)
+}
 
 /// Meanings of the gait and maneuver kinds.
 const KINDS: &[(&str, &str)] = &[
@@ -429,6 +527,39 @@ mod tests {
         }
         for (v, _) in VARIABLES {
             assert!(dim_of(v).is_some(), "{v}");
+        }
+    }
+
+    #[test]
+    fn every_word_of_the_grammar_is_described() {
+        // The words are the alternatives of `decl_word`, `block_word` and `entry_word`.
+        let grammar = include_str!("../../grammar/slip.pest");
+        let mut words = Vec::new();
+        for rule in ["decl_word", "block_word", "entry_word"] {
+            let line = grammar
+                .lines()
+                .skip_while(|l| !l.starts_with(rule))
+                .take(3)
+                .collect::<String>();
+            let alternatives = line.split('(').nth(1).unwrap_or("");
+            let alternatives = alternatives.split(')').next().unwrap_or("");
+            let found: Vec<String> = alternatives
+                .split('|')
+                .map(|w| w.trim().trim_matches('"').to_string())
+                .filter(|w| !w.is_empty())
+                .collect();
+            assert!(!found.is_empty(), "no words in {rule}");
+            words.extend(found);
+        }
+        for w in &words {
+            assert!(word_meaning(w).is_some(), "{w}");
+        }
+        assert_eq!(words.len(), 13, "{words:?}");
+        for (w, _) in WORDS {
+            assert!(
+                words.iter().any(|x| x == w),
+                "{w} is not a word of the grammar"
+            );
         }
     }
 

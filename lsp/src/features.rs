@@ -14,7 +14,7 @@ use lsp_types::{
     MarkupContent, MarkupKind, Position, TextEdit, Url, WorkspaceEdit,
 };
 use slipc::check::resolve::MODEL_CONSTS;
-use slipc::check::symbols::{DefKind, Meaning, NameKind, is_reserved};
+use slipc::check::symbols::{DefKind, Meaning, NameKind, PlaceRecord, is_reserved};
 use slipc::check::units::{Dim, unit_value};
 use slipc::check::{CRITERIA_PRESETS, Chart, GAIT_KINDS, MANEUVER_KINDS, Spec};
 use slipc::diag::Span;
@@ -191,6 +191,15 @@ pub enum RenameError {
         line: usize,
     },
     #[error(
+        "`{velocity}` is the velocity of position `{position}`, named after it: a new name for it ends in `{suffix}` too (`{position}` is renamed with it), not `{new}`"
+    )]
+    Velocity {
+        new: String,
+        velocity: String,
+        position: String,
+        suffix: String,
+    },
+    #[error(
         "`{name}` at line {line} was not read by the checker (the errors before it stop it): fix them, then rename"
     )]
     Unread { name: String, line: usize },
@@ -222,9 +231,40 @@ pub fn rename(a: &Analysis, uri: &Url, at: usize, new: &str) -> Result<Workspace
             line: line(span.start),
         });
     }
+    // A position's velocity is named after it (`z`, `zd`): renaming either renames both, so
+    // a rename at a velocity keeps its suffix.
+    let at_name = a
+        .symbols
+        .use_at(at)
+        .filter(|u| u.meaning == Meaning::Def(def))
+        .map_or(old.name.as_str(), |u| u.name.as_str());
+    let base = match at_name.strip_prefix(old.name.as_str()) {
+        Some("") | None => new.to_string(),
+        Some(suffix) => match new.strip_suffix(suffix) {
+            Some(b) if !b.is_empty() => b.to_string(),
+            _ => {
+                return Err(RenameError::Velocity {
+                    new: new.to_string(),
+                    velocity: at_name.to_string(),
+                    position: old.name.clone(),
+                    suffix: suffix.to_string(),
+                });
+            }
+        },
+    };
     let mut spans = a.symbols.occurrences(def);
     spans.sort_by_key(|s| s.start);
-    let renamed = splice(&a.text, &spans, new);
+    // Each occurrence as written, its name part renamed.
+    let texts: Vec<String> = spans
+        .iter()
+        .map(|s| {
+            let written = a.text.get(s.clone()).unwrap_or("");
+            let rest = written.strip_prefix(old.name.as_str()).unwrap_or("");
+            format!("{base}{rest}")
+        })
+        .collect();
+    let renamed = splice(&a.text, &spans, &texts);
+    let new = base.as_str();
     let shift = |p: usize| {
         let before = spans.iter().filter(|s| s.end <= p).count() as isize;
         let delta = new.len() as isize - old.name.len() as isize;
@@ -278,11 +318,10 @@ pub fn rename(a: &Analysis, uri: &Url, at: usize, new: &str) -> Result<Workspace
             });
         }
     }
-    if let Some(u) = b
-        .symbols
-        .uses
-        .iter()
-        .find(|v| v.name == new && !spans.iter().any(|s| shift(s.start) == v.span.start))
+    if let Some(u) =
+        b.symbols.uses.iter().find(|v| {
+            texts.contains(&v.name) && !spans.iter().any(|s| shift(s.start) == v.span.start)
+        })
     {
         return Err(RenameError::Captured {
             new: new.to_string(),
@@ -292,7 +331,8 @@ pub fn rename(a: &Analysis, uri: &Url, at: usize, new: &str) -> Result<Workspace
     }
     let edits = spans
         .iter()
-        .map(|s| TextEdit::new(a.index.range(&a.text, s), new.to_string()))
+        .zip(&texts)
+        .map(|(s, t)| TextEdit::new(a.index.range(&a.text, s), t.clone()))
         .collect();
     Ok(WorkspaceEdit {
         changes: Some(HashMap::from([(uri.clone(), edits)])),
@@ -362,13 +402,13 @@ fn names_in_tree(a: &Analysis) -> Vec<(String, Span)> {
     out
 }
 
-/// `text` with every span (sorted, disjoint) replaced by `new`.
-fn splice(text: &str, spans: &[Span], new: &str) -> String {
+/// `text` with every span (sorted, disjoint) replaced by its text of `new`.
+fn splice(text: &str, spans: &[Span], new: &[String]) -> String {
     let mut out = String::with_capacity(text.len());
     let mut at = 0;
-    for s in spans {
+    for (s, n) in spans.iter().zip(new) {
         out.push_str(text.get(at..s.start).unwrap_or(""));
-        out.push_str(new);
+        out.push_str(n);
         at = s.end;
     }
     out.push_str(text.get(at..).unwrap_or(""));
@@ -439,11 +479,17 @@ pub fn document_symbols(a: &Analysis) -> Vec<DocumentSymbol> {
                             &l.name.span,
                             Vec::new(),
                         ),
-                        Stmt::Field { name, span, .. } | Stmt::Block { name, span, .. } => symbol(
+                        Stmt::Field {
+                            word, name, span, ..
+                        }
+                        | Stmt::Block {
+                            word, name, span, ..
+                        } => symbol(
                             a,
                             &name.name,
-                            None,
-                            lsp::SymbolKind::FIELD,
+                            word.as_ref().map(|w| w.name.clone()),
+                            word.as_ref()
+                                .map_or(lsp::SymbolKind::FIELD, |w| word_symbol(&w.name)),
                             span,
                             &name.span,
                             Vec::new(),
@@ -451,6 +497,9 @@ pub fn document_symbols(a: &Analysis) -> Vec<DocumentSymbol> {
                     })
                     .collect();
                 let (kind, detail) = match d.keyword {
+                    Keyword::Model if declared_model(d) => {
+                        (lsp::SymbolKind::CLASS, "declared model".to_string())
+                    }
                     Keyword::Model => (lsp::SymbolKind::CLASS, "model".to_string()),
                     Keyword::Gait => (lsp::SymbolKind::STRUCT, header(d, "gait")),
                     Keyword::Maneuver => (lsp::SymbolKind::EVENT, header(d, "maneuver")),
@@ -469,6 +518,19 @@ pub fn document_symbols(a: &Analysis) -> Vec<DocumentSymbol> {
         }
     }
     out
+}
+
+/// The outline's kind of a declared model's statement, by its word: phases, events and the
+/// section stand out from the names.
+fn word_symbol(word: &str) -> lsp::SymbolKind {
+    match word {
+        "phase" => lsp::SymbolKind::NAMESPACE,
+        "event" | "section" => lsp::SymbolKind::EVENT,
+        "parameter" => lsp::SymbolKind::CONSTANT,
+        "control" => lsp::SymbolKind::TYPE_PARAMETER,
+        "margin" => lsp::SymbolKind::PROPERTY,
+        _ => lsp::SymbolKind::VARIABLE,
+    }
 }
 
 fn header(d: &Decl, word: &str) -> String {
@@ -516,6 +578,52 @@ pub fn hover_text(a: &Analysis, slow: Option<&SlowReport>, at: usize) -> Option<
         }
         Node::Field { decl, name } => {
             Some((field_hover(a, decl, &name.name, None), name.span.clone()))
+        }
+        Node::Word(w) => Some((
+            format!("**`{}`**: {}", w.name, docs::word_meaning(&w.name)?),
+            w.span.clone(),
+        )),
+        Node::Declared { decl, word, name } => {
+            let text = match a.symbols.def_with_span(&name.span) {
+                Some(def) => declared_hover(a, def, &name.name)?,
+                // A margin is a name of the model's report, not of its expressions.
+                None if word.name == "margin" => format!(
+                    "margin `{}` of `{}`: {}",
+                    name.name,
+                    decl.name.name,
+                    docs::word_meaning("margin")?
+                ),
+                None => format!(
+                    "{} `{}` (not declared: see the errors)",
+                    word.name, name.name
+                ),
+            };
+            Some((text, name.span.clone()))
+        }
+        Node::BlockName { decl, word, name } => {
+            let mut text = format!(
+                "{} `{}` of `{}`: {}",
+                word.name,
+                name.name,
+                decl.name.name,
+                docs::word_meaning(&word.name)?
+            );
+            if word.name == "phase" {
+                let into = events_into(decl, &name.name);
+                if !into.is_empty() {
+                    text.push_str(&format!("\n\nentered by {}", into.join(", ")));
+                }
+            }
+            Some((text, name.span.clone()))
+        }
+        Node::Setting(e) => {
+            let ExprKind::Name(n) = &e.kind else {
+                return None;
+            };
+            Some((
+                format!("**`{n}`**: {}", docs::setting_meaning(n)?),
+                e.span.clone(),
+            ))
         }
         Node::Label(l) => Some((
             format!(
@@ -567,6 +675,48 @@ fn decl_hover(a: &Analysis, slow: Option<&SlowReport>, d: &Decl) -> String {
         s.push_str(&format!(" = `{}` on `{}`", k.name, b.name));
     }
     match d.keyword {
+        Keyword::Model if declared_model(d) => {
+            s.push_str(" (declared)");
+            if let Some(m) = checked_hybrid(a, name) {
+                let names = |kinds: &[slipc::hybrid::VarKind]| -> String {
+                    let v: Vec<String> = m
+                        .vars
+                        .iter()
+                        .filter(|v| kinds.contains(&v.kind))
+                        .map(|v| format!("`{}`", v.name))
+                        .collect();
+                    if v.is_empty() {
+                        "none".into()
+                    } else {
+                        v.join(", ")
+                    }
+                };
+                use slipc::hybrid::VarKind as K;
+                let coords: Vec<String> = m
+                    .coords
+                    .iter()
+                    .filter_map(|&i| m.vars.get(i))
+                    .map(|v| format!("`{}`", v.name))
+                    .collect();
+                let phases: Vec<String> =
+                    m.phases.iter().map(|p| format!("`{}`", p.name)).collect();
+                let section = m
+                    .events
+                    .iter()
+                    .find(|e| e.to == slipc::hybrid::Target::Section)
+                    .map_or(String::new(), |e| format!("`{}`", e.name));
+                s.push_str(&format!(
+                    "\n\nstates {}; discrete {}; controls {}\n\nphases {}; section {section}, coordinates {}",
+                    names(&[K::Position, K::Velocity, K::State]),
+                    names(&[K::Discrete]),
+                    names(&[K::Control]),
+                    phases.join(", "),
+                    coords.join(", "),
+                ));
+            } else {
+                s.push_str("\n\n(its summary appears once the model checks)");
+            }
+        }
         Keyword::Model => {
             if let Some(m) = checked_model(a, name) {
                 let p = m.params;
@@ -692,6 +842,7 @@ fn expr_hover(
                 let sym = a.symbols.defs.get(def)?;
                 return match sym.kind {
                     DefKind::Item(_) => a.decl_at_name(&sym.span).map(|d| decl_hover(a, slow, d)),
+                    DefKind::Declared => declared_hover(a, def, n),
                     _ => let_hover(a, def),
                 };
             }
@@ -704,6 +855,33 @@ fn expr_hover(
             {
                 // Defined in the text, but not where the checker looked (E0201).
                 return None;
+            }
+            // `direction = down`, `from = flight` in a declared model's event.
+            if let Some(d) = decl
+                && declared_model(d)
+            {
+                if let Some(m) = docs::DIRECTIONS
+                    .contains(&n.as_str())
+                    .then(|| docs::setting_meaning(n))
+                    .flatten()
+                {
+                    return Some(format!("direction `{n}`: {m}"));
+                }
+                if let Some(Stmt::Block { word: Some(w), .. }) = d.body.iter().find(|s| {
+                    matches!(s, Stmt::Block { word: Some(w), name, .. } if w.name == "phase" && &name.name == n)
+                }) {
+                    let into = events_into(d, n);
+                    return Some(format!(
+                        "{} `{n}` of `{}`{}",
+                        w.name,
+                        d.name.name,
+                        if into.is_empty() {
+                            String::new()
+                        } else {
+                            format!(", entered by {}", into.join(", "))
+                        }
+                    ));
+                }
             }
             if let Some((_, name, comps)) = CRITERIA_PRESETS.iter().find(|(_, w, _)| w == n) {
                 let names: Vec<&str> = comps.iter().map(|c| c.name()).collect();
@@ -800,6 +978,156 @@ fn expr_hover(
 
 fn control(name: &str) -> Option<Control> {
     slipc::check::resolve::control_by_name(name)
+}
+
+/// Whether a model declares its dynamics: any statement has a word (the parser keeps the
+/// words; the checker reads such a model as a declared one).
+pub fn declared_model(d: &Decl) -> bool {
+    d.keyword == Keyword::Model
+        && d.body.iter().any(|s| match s {
+            Stmt::Field { word, .. } | Stmt::Block { word, .. } => word.is_some(),
+            Stmt::Let(_) => false,
+        })
+}
+
+/// The events (and the section) of a declared model whose `to` is the phase `phase`, as
+/// written.
+fn events_into(d: &Decl, phase: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for s in &d.body {
+        let Stmt::Block {
+            word: Some(w),
+            name,
+            entries,
+            ..
+        } = s
+        else {
+            continue;
+        };
+        if w.name == "phase" {
+            continue;
+        }
+        let to = entries.iter().any(|e| {
+            e.word.is_none()
+                && matches!(e.sides.as_slice(), [k, v]
+                    if matches!(&k.kind, ExprKind::Name(k) if k == "to")
+                    && matches!(&v.kind, ExprKind::Name(v) if v == phase))
+        });
+        if to {
+            out.push(format!("{} `{}`", w.name, name.name));
+        }
+    }
+    out
+}
+
+/// The compiled declared model named `name`: the spec's, or the model checked on its own
+/// (with the top-level lets) when another item has errors.
+fn checked_hybrid(a: &Analysis, name: &str) -> Option<slipc::hybrid::Model> {
+    if let Some(m) = a.spec.as_ref().and_then(|s| s.hybrid(name)) {
+        return Some(m.clone());
+    }
+    let items = a
+        .ast
+        .items
+        .iter()
+        .filter(|i| match i {
+            Item::Let(_) => true,
+            Item::Decl(d) => d.keyword == Keyword::Model && d.name.name == name,
+        })
+        .cloned()
+        .collect();
+    let spec: Spec = slipc::check::check(&Ast { items }, &a.text).ok()?;
+    spec.hybrid(name).cloned()
+}
+
+/// What a name of a declared model's statement is, the name `as_name` (a position's own or
+/// its velocity's): its word, unit and declared (or reference) value, from the checker's
+/// bindings and the compiled model.
+fn declared_hover(a: &Analysis, def: usize, as_name: &str) -> Option<String> {
+    let sym = a.symbols.defs.get(def)?;
+    let (word, values) = a.declared_stmt(def)?;
+    let bindings = a.symbols.bindings_of(def);
+    let dim = bindings
+        .iter()
+        .find(|b| b.name == as_name)
+        .and_then(|b| b.value.1)
+        .or_else(|| sym.value.as_ref().and_then(|v| v.1));
+    let angle = values
+        .first()
+        .and_then(|v| a.text.get(v.span.clone()))
+        .is_some_and(|t| t.contains("rad") || t.contains("deg"));
+    let unit = dim.map(|d| match docs::si_unit(d) {
+        u if u.is_empty() && angle => "rad".to_string(),
+        u if u.is_empty() => "a plain number".to_string(),
+        u => u,
+    });
+    let in_unit = unit.map(|u| format!(" ({u})")).unwrap_or_default();
+    let model = sym
+        .item
+        .and_then(|i| a.symbols.defs.get(i))
+        .and_then(|m| checked_hybrid(a, &m.name));
+    // The value the compiled model holds for a state or control.
+    let compiled = model.as_ref().and_then(|m| {
+        let i = m.vars.iter().position(|v| v.name == as_name)?;
+        let n = m.n_cont + m.n_disc;
+        if i < n {
+            m.reference.get(i).copied()
+        } else {
+            m.controls.get(i - n).copied()
+        }
+    });
+    let shown = |v: f64| match dim {
+        Some(d) if d == Dim::NONE && angle => docs::angle(v),
+        Some(d) => docs::quantity(v, d),
+        None => docs::number(v),
+    };
+    let value = |prefix: &str| {
+        compiled
+            .map(|v| format!(", {prefix} {}", shown(v)))
+            .unwrap_or_default()
+    };
+    let name = &sym.name;
+    let mut s = match word {
+        "parameter" => {
+            let v = sym.value.as_ref().and_then(|(e, _)| e.constant());
+            match v {
+                Some(v) => format!("parameter `{name}` = {}", shown(v)),
+                None => format!("parameter `{name}`{in_unit}"),
+            }
+        }
+        "position" if as_name != name => {
+            format!(
+                "velocity `{as_name}` of position `{name}`{in_unit}{}",
+                value("declared")
+            )
+        }
+        "position" => {
+            let mut s = format!("position `{name}`{in_unit}{}", value("declared"));
+            if let Some(v) = bindings.iter().find(|b| b.name != *name) {
+                s.push_str(&format!("; its velocity is `{}`", v.name));
+            }
+            s
+        }
+        "state" => format!("state `{name}`{in_unit}{}", value("declared")),
+        "discrete" => format!("discrete state `{name}`{in_unit}{}", value("declared")),
+        "control" => format!("control `{name}`{in_unit}{}", value("reference")),
+        other => format!("{other} `{name}`{in_unit}"),
+    };
+    let velocity = word == "position" && as_name != name;
+    match docs::word_meaning(word) {
+        Some(_) if velocity => {
+            s.push_str(&format!("\n\nits rate is the `accel {name}` of each phase"))
+        }
+        Some(m) => s.push_str(&format!("\n\n{word}: {m}")),
+        None => {}
+    }
+    if let Some(code) = sym.refused {
+        s.push_str(&format!(
+            "\n\nnot bound: the checker refuses this name ({})",
+            code.as_str()
+        ));
+    }
+    Some(s)
 }
 
 /// A `let` binding (or `fit` parameter, or loop variable): as written, and the value the
@@ -969,7 +1297,32 @@ pub fn completion(a: &Analysis, at: usize) -> Vec<CompletionItem> {
             let keyword = head.first().copied().unwrap_or("");
             let kind = head.get(2).copied();
             let inner = cx.open.get(1).map(|s| s.trim());
+            // A block of a declared model is headed by its word and its name.
+            let worded = inner.filter(|b| b.split_whitespace().count() == 2);
             match inner {
+                None if keyword == "model" && !has_eq && done.is_empty() => {
+                    out = model_statements(a, at);
+                }
+                // `position ` and the like: a new name is being written.
+                None if keyword == "model" && !has_eq => {}
+                Some(_) if worded.is_some() && !has_eq && done.is_empty() => {
+                    out = block_entries(a, at);
+                }
+                Some(_) if worded.is_some() && !has_eq && done.len() == 1 => {
+                    out = entry_targets(a, at);
+                }
+                Some(_) if worded.is_some() && matches!(done.first(), Some(&("from" | "to"))) => {
+                    out = phases_at(a, at);
+                }
+                Some(_) if worded.is_some() && done.first() == Some(&"direction") => {
+                    for d in docs::DIRECTIONS {
+                        out.push(item(
+                            d,
+                            CompletionItemKind::ENUM_MEMBER,
+                            docs::setting_meaning(d).map(str::to_string),
+                        ));
+                    }
+                }
                 None if !has_eq && done.is_empty() => {
                     for f in docs::fields_of(keyword, kind) {
                         out.push(item(
@@ -1068,10 +1421,14 @@ fn expressions(a: &Analysis, at: usize) -> Vec<CompletionItem> {
     let Some((text, start)) = probe(&a.text, at) else {
         return functions();
     };
+    names_at(text, start).unwrap_or_else(functions)
+}
+
+/// The names the checker accepts in the expression starting at `start` of `text`, with
+/// what each is; `None` where it lowered no expression there.
+fn names_at(text: String, start: usize) -> Option<Vec<CompletionItem>> {
     let b = Analysis::new(text);
-    let Some(scope) = b.symbols.scope_starting_at(start) else {
-        return functions();
-    };
+    let scope = b.symbols.scope_starting_at(start)?;
     let defs = &b.symbols.defs;
     let mut out = Vec::new();
     for n in b.symbols.names_in(scope) {
@@ -1081,6 +1438,13 @@ fn expressions(a: &Analysis, at: usize) -> Vec<CompletionItem> {
                 CompletionItemKind::VARIABLE,
                 match defs.get(id).map(|d| d.kind) {
                     Some(DefKind::Param) => format!("fitted parameter{dim}"),
+                    Some(DefKind::Declared) => match b.declared_stmt(id) {
+                        Some(("position", _)) if defs.get(id).is_some_and(|d| d.name != n.text) => {
+                            format!("velocity{dim}")
+                        }
+                        Some((word, _)) => format!("{word}{dim}"),
+                        None => format!("declared{dim}"),
+                    },
                     _ => format!("let{dim}"),
                 },
             ),
@@ -1118,6 +1482,163 @@ fn expressions(a: &Analysis, at: usize) -> Vec<CompletionItem> {
             ),
         };
         out.push(item(&n.text, kind, Some(detail)));
+    }
+    Some(out)
+}
+
+/// `text` with the line at `at` replaced by `line`, the blocks still open at the end closed
+/// (so that the item parses), and the offset where `line` starts.
+fn replace_line(text: &str, at: usize, line: &str) -> (String, usize) {
+    let at = floor(text, at.min(text.len()));
+    let start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+    let mut out = String::with_capacity(text.len() + line.len() + 8);
+    out.push_str(&text[..start]);
+    out.push_str(line);
+    out.push_str(&text[end..]);
+    for _ in 0..context(&out, out.len()).open.len() {
+        out.push_str("\n}");
+    }
+    (out, start)
+}
+
+/// A name no spec uses, for probes.
+const PROBE: &str = "__probe";
+
+/// Whether the checker takes `line` (starting with the word or name being offered) in
+/// place of the line at `at`: it parses, and neither the parser nor the checker refuses
+/// its first word there (a word out of place, an unknown field or setting).
+fn accepts(a: &Analysis, at: usize, line: &str) -> bool {
+    let indent: String = {
+        let at = floor(&a.text, at.min(a.text.len()));
+        let start = a.text[..at].rfind('\n').map_or(0, |i| i + 1);
+        a.text[start..]
+            .chars()
+            .take_while(|c| *c == ' ' || *c == '\t')
+            .collect()
+    };
+    let (text, start) = replace_line(&a.text, at, &format!("{indent}{line}"));
+    let head =
+        start + indent.len()..start + indent.len() + line.split(' ').next().map_or(0, str::len);
+    let end = start + indent.len() + line.len();
+    let (_, parse) = slipc::syntax::parse_partial(&text);
+    if parse
+        .iter()
+        .any(|d| d.span.start >= start && d.span.start <= end)
+    {
+        return false;
+    }
+    let b = Analysis::new(text);
+    !b.diagnostics.iter().any(|d| {
+        head.contains(&d.span.start)
+            && matches!(
+                d.code,
+                slipc::diag::Code::Syntax
+                    | slipc::diag::Code::UnknownField
+                    | slipc::diag::Code::OutOfContext
+            )
+    })
+}
+
+/// The statements a model takes at `at`, as the checker accepts them there: the words of a
+/// declared model (each in the form of a field or of a block), its fields, the built-in
+/// model's fields, and `let`.
+fn model_statements(a: &Analysis, at: usize) -> Vec<CompletionItem> {
+    let mut out = Vec::new();
+    for (w, m) in docs::WORDS {
+        let forms = [format!("{w} {PROBE} = 0"), format!("{w} {PROBE} {{ }}")];
+        if forms.iter().any(|f| accepts(a, at, f)) {
+            out.push(item(w, CompletionItemKind::KEYWORD, Some(m.to_string())));
+        }
+    }
+    for f in docs::fields_of("model", None)
+        .into_iter()
+        .chain(docs::DECLARED_FIELDS)
+    {
+        if accepts(a, at, &format!("{f} = 0")) {
+            out.push(item(
+                f,
+                CompletionItemKind::FIELD,
+                docs::field_meaning(f).map(str::to_string),
+            ));
+        }
+    }
+    out.push(item("let", CompletionItemKind::KEYWORD, None));
+    out
+}
+
+/// The entries a declared model's block takes at `at`, as the checker accepts them there:
+/// its words (`accel`, `der`, `margin` in a phase; `set` in an event) and the event's
+/// settings.
+fn block_entries(a: &Analysis, at: usize) -> Vec<CompletionItem> {
+    let mut out = Vec::new();
+    for (w, m) in docs::WORDS {
+        if accepts(a, at, &format!("{w} {PROBE} = 0")) {
+            out.push(item(w, CompletionItemKind::KEYWORD, Some(m.to_string())));
+        }
+    }
+    for (k, m) in docs::SETTINGS {
+        if !docs::DIRECTIONS.contains(k) && accepts(a, at, &format!("{k} = 0")) {
+            out.push(item(k, CompletionItemKind::PROPERTY, Some(m.to_string())));
+        }
+    }
+    out
+}
+
+/// After an entry's word (`accel `, `set `): the declared states and velocities of the
+/// model, as the checker binds them in its equations (the names of the scope of an
+/// expression it lowered in the model, with the line being typed left out); the checker
+/// decides which of them the word may name.
+fn entry_targets(a: &Analysis, at: usize) -> Vec<CompletionItem> {
+    let (text, at) = replace_line(&a.text, at, "");
+    let b = Analysis::new(text);
+    let Some((_, d)) = b.decl_at(at) else {
+        return Vec::new();
+    };
+    let Some(scope) = b.symbols.scopes.iter().find(|s| {
+        s.place == PlaceRecord::Hybrid && d.span.start <= s.span.start && s.span.end <= d.span.end
+    }) else {
+        return Vec::new();
+    };
+    let start = scope.span.start;
+    names_at(b.text.clone(), start)
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|i| {
+            i.detail.as_deref().is_some_and(|d| {
+                ["position", "velocity", "state", "discrete"]
+                    .iter()
+                    .any(|w| d.starts_with(w))
+            })
+        })
+        .collect()
+}
+
+/// The phases of the declared model at `at`, for `from =` and `to =`.
+fn phases_at(a: &Analysis, at: usize) -> Vec<CompletionItem> {
+    let (text, at) = replace_line(&a.text, at, "");
+    let (ast, _) = slipc::syntax::parse_partial(&text);
+    let mut out = Vec::new();
+    for i in &ast.items {
+        let Item::Decl(d) = i else { continue };
+        if !(d.span.start <= at && at <= d.span.end) {
+            continue;
+        }
+        for s in &d.body {
+            if let Stmt::Block {
+                word: Some(w),
+                name,
+                ..
+            } = s
+                && w.name == "phase"
+            {
+                out.push(item(
+                    &name.name,
+                    CompletionItemKind::ENUM_MEMBER,
+                    Some("phase".into()),
+                ));
+            }
+        }
     }
     out
 }
