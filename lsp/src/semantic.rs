@@ -2,19 +2,25 @@
 //! (Neovim colours them by default). The token kinds follow `grammar/slip.pest` as the
 //! TextMate grammar does: declaration keywords and `let`, declaration names, kinds, fields,
 //! labels, names, reference values, controls, functions, numbers with their units, comments,
-//! and `for` loops (keywords, the variable, the bounds and the `..` range operator).
+//! and `for` loops (keywords, the variable, the bounds and the `..` range operator). In a
+//! declared model: its words (`parameter`, `phase`, `accel`, …) as keywords, the names it
+//! declares by what they are (a control as a control, a parameter read-only, a margin as a
+//! label), phases as namespaces, events and the section as events, an event's settings as
+//! properties; a declared name where an expression uses it gets its kind from the checker's
+//! table (what the name was resolved to).
 //!
 //! Owns the legend and the encoding (sorted, non-overlapping, UTF-16 relative positions). It
 //! must not judge the spec: a token's kind is its place in the tree, never whether it checks.
 
 use lsp_types::{SemanticToken, SemanticTokenModifier, SemanticTokenType, SemanticTokensLegend};
+use slipc::check::symbols::{DefKind, Meaning};
 use slipc::diag::Span;
-use slipc::syntax::ast::{Bound, Expr, ExprKind, Item, Repeat, Stmt};
+use slipc::syntax::ast::{Bound, Expr, ExprKind, Ident, Item, Repeat, Stmt};
 
 use crate::analysis::Analysis;
 
 /// The legend's token types, in index order.
-pub const TYPES: [SemanticTokenType; 11] = [
+pub const TYPES: [SemanticTokenType; 13] = [
     SemanticTokenType::KEYWORD,
     SemanticTokenType::TYPE,
     SemanticTokenType::ENUM_MEMBER,
@@ -26,6 +32,8 @@ pub const TYPES: [SemanticTokenType; 11] = [
     SemanticTokenType::PARAMETER,
     SemanticTokenType::new("label"),
     SemanticTokenType::OPERATOR,
+    SemanticTokenType::NAMESPACE,
+    SemanticTokenType::EVENT,
 ];
 
 const KEYWORD: u32 = 0;
@@ -39,6 +47,8 @@ const COMMENT: u32 = 7;
 const CONTROL: u32 = 8;
 const LABEL: u32 = 9;
 const OPERATOR: u32 = 10;
+const PHASE: u32 = 11;
+const EVENT: u32 = 12;
 
 /// Modifier bits: 1 declaration, 2 readonly (a reference value).
 const DECLARATION: u32 = 1;
@@ -63,7 +73,10 @@ pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
         for leaf in e.leaves() {
             match &leaf.kind {
                 ExprKind::Number { .. } => out.push((leaf.span.clone(), NUMBER, 0)),
-                ExprKind::Name(_) => out.push((leaf.span.clone(), VARIABLE, 0)),
+                ExprKind::Name(_) => {
+                    let (kind, mods) = declared_use(a, &leaf.span).unwrap_or((VARIABLE, 0));
+                    out.push((leaf.span.clone(), kind, mods));
+                }
                 ExprKind::Reference(_) => out.push((leaf.span.clone(), VARIABLE, READONLY)),
                 ExprKind::Index { name, .. } => {
                     out.push((name.span.clone(), CONTROL, 0));
@@ -114,13 +127,43 @@ pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
                             out.push((l.name.span.clone(), VARIABLE, DECLARATION));
                             exprs(&mut out, &l.value);
                         }
-                        Stmt::Field { name, values, .. } => {
-                            out.push((name.span.clone(), PROPERTY, 0));
+                        Stmt::Field {
+                            word, name, values, ..
+                        } => {
+                            match word {
+                                Some(w) => {
+                                    out.push((w.span.clone(), KEYWORD, 0));
+                                    let kind = declared_kind(&w.name);
+                                    out.push((name.span.clone(), kind.0, kind.1 | DECLARATION));
+                                }
+                                None => out.push((name.span.clone(), PROPERTY, 0)),
+                            }
                             for v in values {
                                 exprs(&mut out, v);
                             }
                         }
-                        Stmt::Block { name, entries, .. } => {
+                        Stmt::Block {
+                            word: Some(w),
+                            name,
+                            entries,
+                            ..
+                        } => {
+                            out.push((w.span.clone(), KEYWORD, 0));
+                            let kind = if w.name == "phase" { PHASE } else { EVENT };
+                            out.push((name.span.clone(), kind, DECLARATION));
+                            for e in entries {
+                                worded_entry(&mut out, e.word.as_ref(), &e.sides);
+                                for side in &e.sides {
+                                    exprs(&mut out, side);
+                                }
+                            }
+                        }
+                        Stmt::Block {
+                            word: None,
+                            name,
+                            entries,
+                            ..
+                        } => {
                             out.push((name.span.clone(), PROPERTY, 0));
                             let mut loops: Vec<&Span> = Vec::new();
                             for r in entries.iter().filter_map(|e| e.repeat.as_deref()) {
@@ -162,6 +205,60 @@ pub fn raw_tokens(a: &Analysis) -> Vec<(Span, u32, u32)> {
         }
     }
     kept
+}
+
+/// The token of a name a declared model's statement declares, by its word.
+fn declared_kind(word: &str) -> (u32, u32) {
+    match word {
+        "control" => (CONTROL, 0),
+        "parameter" => (VARIABLE, READONLY),
+        "margin" => (LABEL, 0),
+        _ => (VARIABLE, 0),
+    }
+}
+
+/// The token of a name an expression uses, when the checker resolved it to a name of a
+/// declared model (a velocity is its position's: a state).
+fn declared_use(a: &Analysis, span: &Span) -> Option<(u32, u32)> {
+    let u = a.symbols.use_at(span.start).filter(|u| &u.span == span)?;
+    let Meaning::Def(def) = u.meaning else {
+        return None;
+    };
+    if a.symbols.defs.get(def)?.kind != DefKind::Declared {
+        return None;
+    }
+    let (word, _) = a.declared_stmt(def)?;
+    Some(declared_kind(word))
+}
+
+/// An entry of a declared model's block: its word (a keyword) and, for a margin, the name
+/// it declares; without a word, the setting it starts with (`from`, `guard`, …), which comes
+/// first and so wins over the name token its expression gives it, and the phase `from` and
+/// `to` name or the word `direction` takes.
+fn worded_entry(out: &mut Vec<(Span, u32, u32)>, word: Option<&Ident>, sides: &[Expr]) {
+    let first = sides.first().map(|e| (&e.kind, &e.span));
+    match (word, first) {
+        (Some(w), Some((ExprKind::Name(_), span))) => {
+            out.push((w.span.clone(), KEYWORD, 0));
+            if w.name == "margin" {
+                out.push((span.clone(), LABEL, DECLARATION));
+            }
+        }
+        (Some(w), _) => out.push((w.span.clone(), KEYWORD, 0)),
+        (None, Some((ExprKind::Name(key), span))) if sides.len() == 2 => {
+            out.push((span.clone(), PROPERTY, 0));
+            if let Some(v) = sides.get(1)
+                && matches!(v.kind, ExprKind::Name(_))
+            {
+                match key.as_str() {
+                    "from" | "to" => out.push((v.span.clone(), PHASE, 0)),
+                    "direction" => out.push((v.span.clone(), KIND, 0)),
+                    _ => {}
+                }
+            }
+        }
+        _ => {}
+    }
 }
 
 /// `for j in 0..horizon {`: the keywords, the variable (a declaration), the bounds (a number,

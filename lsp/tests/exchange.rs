@@ -657,8 +657,18 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
         .iter()
         .map(|t| t.as_str().to_string())
         .collect();
-    for (name, bytes) in slip_files("specs") {
+    // The declared models of `specs/models/` too: their words are keywords, the controls
+    // they declare controls.
+    let files = slip_files("specs")
+        .into_iter()
+        .chain(slip_files("specs/models"));
+    for (name, bytes) in files {
         let text = with_unicode_comments(&String::from_utf8(bytes).expect("text"));
+        let declared = slipc_lsp::analysis::Analysis::new(text.clone())
+            .ast
+            .items
+            .iter()
+            .any(|i| matches!(i, slipc::syntax::ast::Item::Decl(d) if slipc_lsp::features::declared_model(d)));
         let uri = uri(&name);
         c.open(&uri, &text);
         let result = c
@@ -695,8 +705,11 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
                     && w.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
             };
             let ok = match kind.as_str() {
-                "keyword" => ["model", "gait", "maneuver", "problem", "let", "for", "in"]
-                    .contains(&word.as_str()),
+                "keyword" => {
+                    ["model", "gait", "maneuver", "problem", "let", "for", "in"]
+                        .contains(&word.as_str())
+                        || (declared && slipc_lsp::docs::word_meaning(&word).is_some())
+                }
                 // A loop's range and the shift of its bound: `0..horizon - 1`.
                 "operator" => ["..", "+", "-"].contains(&word.as_str()),
                 "comment" => word.starts_with("# ") || word == "#",
@@ -706,10 +719,13 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
                     slipc::expr::FUNCTION_NAMES.contains(&word.as_str())
                         || ["bounded", "extension", "after"].contains(&word.as_str())
                 }
+                "parameter" if declared => ident(&word),
                 "parameter" => [
                     "theta", "phi", "fx", "fy", "kc", "kd", "k2", "k3", "k4", "k5", "dl",
                 ]
                 .contains(&word.as_str()),
+                // Read-only: a reference value, or a declared model's parameter.
+                "variable" if tok.token_modifiers_bitset & 2 != 0 && declared => ident(&word),
                 "variable" if tok.token_modifiers_bitset == 2 => {
                     word.ends_with('*') && ident(word.trim_end_matches('*'))
                 }
@@ -732,6 +748,9 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
             "{name}: {comment_tokens} < {comments}"
         );
         for kw in ["model", "problem"] {
+            if kw == "problem" && declared {
+                continue;
+            }
             assert!(
                 seen.iter().any(|(k, w)| k == "keyword" && w == kw),
                 "{name}: {kw}"
