@@ -1,6 +1,7 @@
 //! The server survives any edit: seeded random edits (inserted fragments of the language,
 //! non-ASCII text, deletions, ranges past the end) sent as range changes, each followed by
-//! requests at random positions. Afterwards the server's text is the client's (its
+//! requests at random positions, on specs of the built-in model and on the declared
+//! `models/slip3d`. Afterwards the server's text is the client's (its
 //! diagnostics equal the library's on that text) and it shuts down cleanly.
 
 mod common;
@@ -68,6 +69,21 @@ const FRAGMENTS: &[&str] = &[
     "\t",
     "((((",
     "9999999999",
+    // A declared model's words.
+    "parameter ",
+    "position ",
+    "state ",
+    "control ",
+    "margin ",
+    "phase ",
+    "event ",
+    "section ",
+    "accel ",
+    "der ",
+    "set ",
+    "from = ",
+    "direction = down",
+    "zd",
 ];
 
 fn position(r: &mut Rng, text: &str) -> Position {
@@ -80,7 +96,7 @@ fn position(r: &mut Rng, text: &str) -> Position {
 fn random_edits_never_break_the_server() {
     let mut c = Client::start();
     let mut r = Rng(0x5EED_1234_ABCD_0017);
-    for name in ["e1", "circle", "lane_change"] {
+    for name in ["e1", "circle", "lane_change", "models/slip3d"] {
         let mut text =
             std::fs::read_to_string(root().join(format!("specs/{name}.slip"))).expect("spec");
         let uri = uri(&format!("fuzz/{name}"));
