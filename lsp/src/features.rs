@@ -117,9 +117,32 @@ pub fn code_lenses(a: &Analysis, slow: Option<&SlowReport>, running: bool) -> Ve
 pub fn definition(a: &Analysis, uri: &Url, at: usize) -> Option<Location> {
     let span = match a.symbols.symbol_at(at) {
         Some(def) => a.symbols.defs.get(def)?.span.clone(),
-        None => model_constant(a, at)?,
+        None => model_constant(a, at).or_else(|| phase_named_at(a, at))?,
     };
     Some(Location::new(uri.clone(), a.index.range(&a.text, &span)))
+}
+
+/// The phase block an event's `from = PHASE` or `to = PHASE` at `at` names.
+fn phase_named_at(a: &Analysis, at: usize) -> Option<Span> {
+    let Some(Node::Expr {
+        decl: Some(d),
+        block: Some(_),
+        expr,
+    }) = a.node_at(at)
+    else {
+        return None;
+    };
+    let ExprKind::Name(n) = &expr.kind else {
+        return None;
+    };
+    d.body.iter().find_map(|s| match s {
+        Stmt::Block {
+            word: Some(w),
+            name,
+            ..
+        } if w.name == "phase" && &name.name == n => Some(name.span.clone()),
+        _ => None,
+    })
 }
 
 /// The model field a `mass`, `leg` or `gravity` at `at` was resolved to.
@@ -866,6 +889,21 @@ fn expr_hover(
                     .flatten()
                 {
                     return Some(format!("direction `{n}`: {m}"));
+                }
+                // `margin NAME = …` in a phase: the margin it declares.
+                let margin = d.body.iter().any(|s| match s {
+                    Stmt::Block { entries, .. } => entries.iter().any(|x| {
+                        x.word.as_ref().is_some_and(|w| w.name == "margin")
+                            && x.sides.first().is_some_and(|l| l.span == e.span)
+                    }),
+                    _ => false,
+                });
+                if margin {
+                    return Some(format!(
+                        "margin `{n}` of phase `{}`: {}",
+                        block.unwrap_or(""),
+                        docs::word_meaning("margin")?
+                    ));
                 }
                 if let Some(Stmt::Block { word: Some(w), .. }) = d.body.iter().find(|s| {
                     matches!(s, Stmt::Block { word: Some(w), name, .. } if w.name == "phase" && &name.name == n)

@@ -54,6 +54,7 @@ fn hovers_of_slip3d() {
         ("section apex", 0, 8),
         ("accel x", 0, 0),
         ("accel z", 0, 6),
+        ("margin leg_length", 0, 7),
         ("der", 0, 0),
         ("kc * (leg", 0, 0),
         ("kc * (leg", 0, 6),
@@ -400,6 +401,11 @@ fn definition_references_and_rename_of_declared_names() {
     assert_eq!(
         definition(&mut c, &uri, find_code(&text, "set fx", 0, 4)),
         Some(fx)
+    );
+    // An event's phases lead to their blocks.
+    assert_eq!(
+        definition(&mut c, &uri, find_code(&text, "to = compression", 0, 6)),
+        Some(find_code(&text, "phase compression", 0, 6))
     );
     // References of `kc`: its statement and the compression phase's three equations.
     let refs = c
