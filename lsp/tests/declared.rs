@@ -524,3 +524,31 @@ fn every_request_anywhere_in_slip3d_answers_without_panicking() {
         t.elapsed()
     );
 }
+
+#[test]
+fn a_built_in_model_is_offered_its_fields_and_the_words_not_the_declared_fields() {
+    let text = std::fs::read_to_string(root().join("specs/e1.slip")).expect("e1");
+    let edited = text.replacen("    leg = 0.97 m\n", "    leg = 0.97 m\n    \n", 1);
+    let a = Analysis::new(edited.clone());
+    let at = a
+        .index
+        .offset(&edited, find_code(&edited, "leg = 0.97 m\n", 0, 17));
+    let offered: Vec<String> = features::completion(&a, at)
+        .into_iter()
+        .map(|i| i.label)
+        .collect();
+    for good in [
+        "mass",
+        "leg",
+        "gravity",
+        "spring",
+        "let",
+        "parameter",
+        "phase",
+    ] {
+        assert!(offered.iter().any(|o| o == good), "{good}: {offered:?}");
+    }
+    for bad in ["coordinates", "longest_phase", "accel", "set"] {
+        assert!(!offered.iter().any(|o| o == bad), "{bad}: {offered:?}");
+    }
+}
