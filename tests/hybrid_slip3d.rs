@@ -195,3 +195,16 @@ fn at_the_domain_edges_the_declared_slip_gives_the_builtin_apexes_and_jacobians(
     }
     assert!(edges >= 30, "only {edges} rays reach an edge");
 }
+
+/// docs/language.md shows the paper's SLIP written out: the very model of
+/// `specs/models/slip3d.slip`, so the two cannot drift apart.
+#[test]
+fn docs_language_md_shows_the_declared_slip_as_the_spec_has_it() {
+    let doc = std::fs::read_to_string("docs/language.md").expect("docs/language.md");
+    let spec = std::fs::read_to_string("specs/models/slip3d.slip").expect("spec");
+    let model = &spec[spec.find("model slip3d").expect("the model")..];
+    assert!(
+        doc.contains(model),
+        "docs/language.md's declared SLIP differs from specs/models/slip3d.slip"
+    );
+}

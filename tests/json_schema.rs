@@ -500,3 +500,24 @@ fn gait_sweep_documents_follow_their_schema() {
     assert_eq!(status, 2);
     assert_eq!(doc["error"]["code"], "usage");
 }
+
+/// `slipc check` on a spec of declared models (docs/models.md) prints their reports, which
+/// follow `docs/schema/check_models.json`.
+#[test]
+fn every_declared_model_document_of_check_follows_its_schema() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/models");
+    let mut n = 0;
+    for e in std::fs::read_dir(dir)
+        .expect("specs/models exists")
+        .flatten()
+    {
+        let p = format!("specs/models/{}", e.file_name().to_string_lossy());
+        if p.ends_with(".slip") {
+            let (status, doc) = validate("check_models", &["check", &p, "--json"]);
+            assert_eq!(status, 0, "{p}");
+            assert!(!doc["models"].as_array().expect("models").is_empty());
+            n += 1;
+        }
+    }
+    assert!(n >= 3, "{n} declared models");
+}
