@@ -116,6 +116,9 @@ pub fn write_checked(inputs: &[&std::path::Path], out: &[files::FileOut]) -> Res
     Ok(files::write(out)?)
 }
 
+/// A declared model's step: the next coordinates and the Jacobians' rows.
+type DeclaredStep = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
 /// A checked spec: `slipc.load(path)` or `slipc.loads(text)`.
 #[pyclass(frozen, module = "slipc._slipc", name = "Spec")]
 pub struct PySpec {
@@ -156,6 +159,73 @@ impl PySpec {
             .iter()
             .map(|m| m.name.clone())
             .collect()
+    }
+
+    /// The declared hybrid models' names (docs/models.md).
+    #[getter]
+    fn declared_models(&self) -> Vec<String> {
+        self.loaded
+            .spec
+            .hybrids
+            .iter()
+            .map(|m| m.name.clone())
+            .collect()
+    }
+
+    /// `slipc check SPEC --json`: every problem checked and every declared model reported.
+    fn _check_all(&self, py: Python<'_>) -> PyResult<String> {
+        let loaded = self.loaded.clone();
+        let text = py.detach(move || -> Result<String, Raised> {
+            let c = commands::check::run(
+                &loaded,
+                None,
+                GainsWanted {
+                    gains: false,
+                    csv: None,
+                },
+            )?;
+            Ok(c.document.to_string())
+        })?;
+        Ok(text)
+    }
+
+    /// One step of the declared model `name` from section coordinates `coords` under
+    /// `controls`, with its Jacobians: `(next, d_coords, d_controls)` as lists (the
+    /// integrator at the default accuracy).
+    fn _declared_step(
+        &self,
+        py: Python<'_>,
+        name: String,
+        coords: Vec<f64>,
+        controls: Vec<f64>,
+    ) -> PyResult<DeclaredStep> {
+        let loaded = self.loaded.clone();
+        let out = py.detach(move || -> Result<_, Raised> {
+            let m = loaded.spec.hybrid(&name).ok_or_else(|| {
+                slipc::report::Failure::argument(format!("no declared model named `{name}` in {}", loaded.path))
+            })?;
+            if coords.len() != m.dim() || controls.len() != m.n_ctrl {
+                return Err(slipc::report::Failure::argument(format!(
+                    "declared model `{name}` takes {} coordinates ({}) and {} controls ({}), given {} and {}",
+                    m.dim(),
+                    m.coord_names().join(", "),
+                    m.n_ctrl,
+                    m.control_names().join(", "),
+                    coords.len(),
+                    controls.len()
+                ))
+                .into());
+            }
+            let j = m
+                .jacobian(&coords, &controls, &slipc::model::Accuracy::default())
+                .ok_or_else(|| slipc::report::Failure::argument("too many directions"))?
+                .map_err(|leave| slipc::report::Failure::domain(&slipc::model::DomainError { step: 0, leave }))?;
+            let rows = |a: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+                (0..a.nrows()).map(|r| (0..a.ncols()).map(|c| a[(r, c)]).collect()).collect()
+            };
+            Ok((j.next.clone(), rows(&j.d_coords), rows(&j.d_controls)))
+        })?;
+        Ok(out)
     }
 
     /// The gaits' names.

@@ -248,6 +248,23 @@ class Spec:
         q = lambda v: v if isinstance(v, str) else repr(float(v))
         return GaitSweep(_json.loads(self._spec._gait_sweep(name, q(start), q(stop), q(step), _path(csv))))
 
+    @property
+    def declared_models(self) -> List[str]:
+        """The declared hybrid models' names (docs/models.md)."""
+        return self._spec.declared_models
+
+    def check(self) -> "_Document":
+        """``slipc check SPEC --json``: every problem's conditions and every declared model's
+        report (its declarations and the step from its declared state)."""
+        return _Document(_json.loads(self._spec._check_all()))
+
+    def declared_step(self, name: str, coords: Sequence[float], controls: Sequence[float]):
+        """One step of the declared model ``name`` from its section coordinates ``coords``
+        under ``controls``: ``(next, d_coords, d_controls)`` as numpy arrays (the next
+        coordinates and the section map's exact Jacobians)."""
+        nxt, a, b = self._spec._declared_step(name, [float(v) for v in coords], [float(v) for v in controls])
+        return _np.array(nxt), _np.array(a), _np.array(b)
+
     def model(self, name: Optional[str] = None) -> Model:
         """The model ``name`` (default: the first), for :func:`map`."""
         return self._spec.model(name)
