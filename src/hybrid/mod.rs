@@ -147,7 +147,7 @@ pub struct Margin {
 pub struct Model {
     pub name: String,
     /// Continuous states (positions each followed by its velocity, first-order states), then
-    /// discrete states, then controls: the index space of [`Slot::Declared`].
+    /// discrete states, then controls: the index space of [`crate::expr::Slot::Declared`].
     pub vars: Vec<Var>,
     pub n_cont: usize,
     pub n_disc: usize,
