@@ -23,7 +23,7 @@ def test_spec_error_has_code_location_message_and_rendering(cli, tmp_path):
     e = info.value
     assert isinstance(e, ValueError)
     assert (e.code, e.line, e.column) == ("E0101", 4, 12)
-    assert e.message == "expected a name, found end of input"
+    assert e.message == "expected a field (`name = value`), a block or `}`, found end of input"
     # str(e) is the rendered diagnostic: the source line, underlined, with its location.
     assert "problem p {" in str(e) and f"{bad}:4:12" in str(e) and "E0101" in str(e)
     status, doc = cli("check", str(bad))
