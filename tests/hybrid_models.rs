@@ -158,3 +158,23 @@ fn a_first_order_oscillator_flips_in_half_a_period() {
         assert!(j.d_controls[(0, 0)].abs() < 1e-9 * a0);
     }
 }
+
+/// A step given the wrong number of coordinates or controls is refused in words, never a
+/// panic (the library takes any slices).
+#[test]
+fn a_step_with_the_wrong_lengths_is_refused() {
+    let (_, m) = doc_model("hopper");
+    for (x, u) in [
+        (vec![], vec![20e3]),
+        (vec![1.1, 0.0], vec![20e3]),
+        (vec![1.1], vec![]),
+    ] {
+        let e = m.step(&x, &u, &Accuracy::default()).expect_err("refused");
+        assert_eq!(e.code(), "dimensions", "{e}");
+        assert!(
+            m.jacobian(&x, &u, &Accuracy::default())
+                .expect("directions")
+                .is_err()
+        );
+    }
+}

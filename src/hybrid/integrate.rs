@@ -82,6 +82,16 @@ pub(super) fn step<D: DualNum<Primitive = f64> + Copy>(
     acc: &Accuracy,
     observe: &mut dyn FnMut(f64, &[f64]),
 ) -> Result<(Vec<D>, StepRecord), DeclaredExit> {
+    // A library caller may hand any slices: refuse the wrong lengths in words, never index
+    // past them.
+    if coords.len() != m.coords.len() || controls.len() != m.n_ctrl {
+        return Err(DeclaredExit::Dimensions {
+            coords: coords.len(),
+            controls: controls.len(),
+            want_coords: m.coords.len(),
+            want_controls: m.n_ctrl,
+        });
+    }
     let mut s: Vec<D> = m.reference.iter().map(|&v| D::from(v)).collect();
     for (k, &i) in m.coords.iter().enumerate() {
         s[i] = coords[k];

@@ -205,6 +205,16 @@ pub enum DeclaredExit {
     },
 
     #[error(
+        "the step was given {coords} section coordinates and {controls} controls, but the model has {want_coords} and {want_controls}"
+    )]
+    Dimensions {
+        coords: usize,
+        controls: usize,
+        want_coords: usize,
+        want_controls: usize,
+    },
+
+    #[error(
         "more than {limit} events in one step without reaching the section (the phases cycle: a reset that never leads to the section)"
     )]
     TooManyEvents { limit: usize },
@@ -221,6 +231,7 @@ impl DeclaredExit {
             DeclaredExit::NonFinite { .. } => "non_finite",
             DeclaredExit::Inaccurate { .. } => "inaccurate",
             DeclaredExit::TooManyEvents { .. } => "too_many_events",
+            DeclaredExit::Dimensions { .. } => "dimensions",
         }
     }
 }
