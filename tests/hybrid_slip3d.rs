@@ -202,7 +202,11 @@ fn at_the_domain_edges_the_declared_slip_gives_the_builtin_apexes_and_jacobians(
 fn docs_language_md_shows_the_declared_slip_as_the_spec_has_it() {
     let doc = std::fs::read_to_string("docs/language.md").expect("docs/language.md");
     let spec = std::fs::read_to_string("specs/models/slip3d.slip").expect("spec");
-    let model = &spec[spec.find("model slip3d").expect("the model")..];
+    let from = spec.find("model slip3d").expect("the model");
+    // The model block: up to its closing brace at the start of a line (the gait and the
+    // problem on it follow in the spec).
+    let to = from + spec[from..].find("\n}\n").expect("the model's end") + 3;
+    let model = &spec[from..to];
     assert!(
         doc.contains(model),
         "docs/language.md's declared SLIP differs from specs/models/slip3d.slip"

@@ -516,6 +516,18 @@ fn every_declared_model_document_of_check_follows_its_schema() {
             let (status, doc) = validate("check_models", &["check", &p, "--json"]);
             assert_eq!(status, 0, "{p}");
             assert!(!doc["models"].as_array().expect("models").is_empty());
+            // Each problem on the model is `check --problem NAME`'s document.
+            let check = schema("check");
+            for d in doc["problems"].as_array().into_iter().flatten() {
+                let mut d = d.clone();
+                d["schema"] = serde_json::json!(1);
+                let errors: Vec<String> = check.iter_errors(&d).map(|e| e.to_string()).collect();
+                assert!(errors.is_empty(), "{p}: {errors:?}");
+                let name = d["problem"].as_str().expect("a name");
+                let (status, one) = validate("check", &["check", &p, "--problem", name, "--json"]);
+                assert_eq!(status, 0, "{p} {name}");
+                assert_eq!(one, d, "{p} {name}");
+            }
             n += 1;
         }
     }

@@ -407,7 +407,8 @@ fn definition_references_and_rename_of_declared_names() {
         definition(&mut c, &uri, find_code(&text, "to = compression", 0, 6)),
         Some(find_code(&text, "phase compression", 0, 6))
     );
-    // References of `kc`: its statement and the compression phase's three equations.
+    // References of `kc`: its statement, the compression phase's three equations, and the
+    // E1 problem's synergy `kc[0] = kc[1] = kd[1] = kc*`.
     let refs = c
         .request::<References>(ReferenceParams {
             text_document_position: lsp_types::TextDocumentPositionParams::new(
@@ -421,7 +422,7 @@ fn definition_references_and_rename_of_declared_names() {
             },
         })
         .unwrap_or_default();
-    assert_eq!(refs.len(), 4, "{refs:?}");
+    assert_eq!(refs.len(), 7, "{refs:?}");
 
     // Renaming the position renames its velocity; the renamed model checks as before.
     let r = renamed(&mut c, &uri, &text, z, "h").expect("renamed");
@@ -449,7 +450,11 @@ fn definition_references_and_rename_of_declared_names() {
     assert!(e.contains("E0202"), "{e}");
     // A control renamed everywhere it is used.
     let r = renamed(&mut c, &uri, &text, kc, "k_compression").expect("renamed");
-    assert_eq!(r.matches("k_compression").count(), 4);
+    assert_eq!(r.matches("k_compression").count(), 7);
+    assert!(
+        r.contains("k_compression[0] = k_compression[1] = kd[1] = k_compression*"),
+        "{r}"
+    );
     slipc::check::check_source(&r).expect("the renamed model checks");
     c.shutdown();
 }
@@ -469,7 +474,8 @@ fn the_outline_lists_phases_events_and_the_section() {
     else {
         panic!("nested symbols");
     };
-    assert_eq!(items.len(), 1);
+    // The model, its gait and the problem on it.
+    assert_eq!(items.len(), 3);
     assert_eq!(items[0].detail.as_deref(), Some("declared model"));
     let children = items[0].children.clone().unwrap_or_default();
     let of = |word: &str| -> Vec<String> {

@@ -725,7 +725,10 @@ fn semantic_tokens_mark_every_token_kind_in_utf16() {
                 ]
                 .contains(&word.as_str()),
                 // Read-only: a reference value, or a declared model's parameter.
-                "variable" if tok.token_modifiers_bitset & 2 != 0 && declared => ident(&word),
+                // (`name*` of a declared control, in a problem on the model.)
+                "variable" if tok.token_modifiers_bitset & 2 != 0 && declared => {
+                    ident(word.trim_end_matches('*'))
+                }
                 "variable" if tok.token_modifiers_bitset == 2 => {
                     word.ends_with('*') && ident(word.trim_end_matches('*'))
                 }

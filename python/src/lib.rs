@@ -103,6 +103,7 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<spec::PySpec>()?;
     m.add_class::<spec::PyModel>()?;
     m.add_class::<spec::PyProblem>()?;
+    m.add_class::<spec::PyDeclaredProblem>()?;
     m.add_class::<map::PyTargetMap>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -20,6 +20,7 @@ use slipc::commands::spec::Loaded;
 use slipc::commands::values::{self, Quantity};
 use slipc::commands::{self, files};
 use slipc::deadbeat::law::Perturbation;
+use slipc::lower::declared::DeclaredMap;
 use slipc::lower::{SweepArg, TargetMap};
 use slipc::model::{Accuracy, Apex, Params, Slip};
 use slipc::sim::Disturbance;
@@ -226,6 +227,65 @@ impl PySpec {
             Ok((j.next.clone(), rows(&j.d_coords), rows(&j.d_controls)))
         })?;
         Ok(out)
+    }
+
+    /// The problems on declared models' gaits (docs/models.md).
+    #[getter]
+    fn declared_problems(&self) -> Vec<String> {
+        self.loaded
+            .spec
+            .declared_problems
+            .iter()
+            .map(|p| p.name.clone())
+            .collect()
+    }
+
+    /// The periodic gaits of declared models.
+    #[getter]
+    fn declared_gaits(&self) -> Vec<String> {
+        self.loaded
+            .spec
+            .declared_gaits
+            .iter()
+            .map(|g| g.name.clone())
+            .collect()
+    }
+
+    /// The declared gait `name`, solved, as the JSON object `slipc gait --gait NAME --json`
+    /// lists under `declared`.
+    fn _declared_gait(&self, py: Python<'_>, name: String) -> PyResult<String> {
+        let loaded = self.loaded.clone();
+        let report = py
+            .detach(move || commands::declared::gait(&loaded, &name))
+            .map_err(Raised::from)?;
+        Ok(serde_json::to_value(&report)
+            .map(|v| v.to_string())
+            .unwrap_or_default())
+    }
+
+    /// The problem `name` on a declared model, lowered: its gait is solved here.
+    fn declared_problem(&self, py: Python<'_>, name: String) -> PyResult<PyDeclaredProblem> {
+        let loaded = self.loaded.clone();
+        let map = py.detach(move || -> Result<DeclaredMap, Raised> {
+            let p = loaded.spec.declared_problem(&name).ok_or_else(|| {
+                slipc::report::Failure::argument(format!(
+                    "no problem on a declared model named `{name}` in {} (it has: {})",
+                    loaded.path,
+                    loaded
+                        .spec
+                        .declared_problems
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })?;
+            Ok(commands::declared::lower(&loaded, p)?)
+        })?;
+        Ok(PyDeclaredProblem {
+            loaded: self.loaded.clone(),
+            map: Arc::new(map),
+        })
     }
 
     /// The gaits' names.
@@ -652,5 +712,81 @@ pub fn accuracy(slip: &Slip<Spring>, tolerance: Option<f64>) -> Result<Accuracy,
         Some(t) => {
             Accuracy::new(t).map_err(|e| Raised::coded("usage.tolerance", e.to_string(), 2, None))
         }
+    }
+}
+
+/// A lowered problem on a declared model: `spec.declared_problem(name)`.
+#[pyclass(frozen, module = "slipc._slipc", name = "DeclaredProblem")]
+pub struct PyDeclaredProblem {
+    pub loaded: Arc<Loaded>,
+    pub map: Arc<DeclaredMap>,
+}
+
+#[pymethods]
+impl PyDeclaredProblem {
+    #[getter]
+    fn name(&self) -> &str {
+        &self.map.problem.name
+    }
+
+    #[getter]
+    fn model(&self) -> String {
+        self.map.model().name.clone()
+    }
+
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.map.horizon
+    }
+
+    /// The section coordinates' names.
+    #[getter]
+    fn coordinates(&self) -> Vec<String> {
+        self.map
+            .coordinate_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    /// The controls' names.
+    #[getter]
+    fn control_names(&self) -> Vec<String> {
+        self.map
+            .model()
+            .control_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    /// The reference sections `x*_0 … x*_N`.
+    #[getter]
+    fn _reference_sections(&self) -> Vec<Vec<f64>> {
+        self.map.reference_sections.clone()
+    }
+
+    /// The JSON document of `slipc check --problem NAME --json`.
+    fn _check(&self, py: Python<'_>) -> PyResult<String> {
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        Ok(py.detach(move || {
+            commands::declared::check_map(&loaded, &map)
+                .document
+                .to_string()
+        }))
+    }
+
+    /// The JSON document of `slipc solve --problem NAME --perturb … --json`.
+    #[pyo3(signature = (perturb=None))]
+    fn _solve(&self, py: Python<'_>, perturb: Option<Bound<'_, PyDict>>) -> PyResult<String> {
+        let named = quantities("perturb", perturb.as_ref())?;
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let delta = commands::declared::perturbation(&map, "perturb", &named)?;
+            Ok(commands::declared::solve(&loaded, &map, delta)?
+                .document
+                .to_string())
+        })?;
+        Ok(text)
     }
 }

@@ -85,15 +85,29 @@ impl Checker<'_> {
         }
         let side = &e.sides[0];
         let (expr, _) = self.lowerer().lower(side, scope)?;
-        if !expr.slots().iter().any(|s| matches!(s, Slot::Apex(_))) {
+        if !expr
+            .slots()
+            .iter()
+            .any(|s| matches!(s, Slot::Apex(_) | Slot::Declared { .. }))
+        {
+            let (what, hint) = match scope.place {
+                super::resolve::Place::Declared(dc) => (
+                    "the final section's coordinates".to_string(),
+                    format!("use the coordinates of model `{}`", dc.model),
+                ),
+                _ => (
+                    "the final apex".to_string(),
+                    "use x, xd, y, yd or z".to_string(),
+                ),
+            };
             self.err(
                 Diagnostic::new(
                     Code::SynergyConstant,
                     side.span.clone(),
-                    "this criterion does not depend on the final apex",
+                    format!("this criterion does not depend on {what}"),
                 )
                 .label("constant")
-                .hint("use x, xd, y, yd or z"),
+                .hint(hint),
             );
             return None;
         }
@@ -288,7 +302,7 @@ impl Checker<'_> {
             if !residual
                 .slots()
                 .iter()
-                .any(|s| matches!(s, Slot::Control { .. }))
+                .any(|s| matches!(s, Slot::Control { .. } | Slot::DeclaredControl { .. }))
             {
                 self.err(
                     Diagnostic::new(

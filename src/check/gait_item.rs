@@ -104,6 +104,33 @@ impl Checker<'_> {
             );
             return;
         };
+        // A gait of a declared model (declared_problem.rs).
+        if let Some(m) = self.hybrids.iter().find(|m| m.name == base.name).cloned() {
+            self.declared_gait(d, kind, &m);
+            return;
+        }
+        if kind.name == super::declared_problem::DECLARED_GAIT_KIND {
+            if self.models.iter().any(|(m, _)| m.name == base.name) {
+                self.err(
+                    Diagnostic::new(
+                        Code::WrongSort,
+                        base.span.clone(),
+                        format!(
+                            "`{}` is a built-in SLIP model; `periodic` gaits are for declared models",
+                            base.name
+                        ),
+                    )
+                    .label("a built-in model")
+                    .hint("name a declared `model` (docs/models.md), or use a gait kind of the built-in SLIP"),
+                );
+                return;
+            }
+            // A declared model that failed its own checks, or a name that is no model.
+            if !self.resolve_item(base, Keyword::Model, None) || self.decls.contains_key(&base.name)
+            {
+                return;
+            }
+        }
         let Some(def) = GAIT_KINDS.iter().find(|k| k.keyword == kind.name) else {
             let kinds: Vec<&str> = GAIT_KINDS.iter().map(|k| k.keyword).collect();
             let hint = did_you_mean(&kind.name, kinds.iter().copied())
@@ -120,21 +147,6 @@ impl Checker<'_> {
             return;
         };
         if !self.resolve_item(base, Keyword::Model, None) {
-            return;
-        }
-        if self.hybrids.iter().any(|m| m.name == base.name) {
-            self.err(
-                Diagnostic::new(
-                    Code::WrongSort,
-                    base.span.clone(),
-                    format!(
-                        "`{}` is a declared model, and gaits (so problems) are built on the built-in SLIP only for now",
-                        base.name
-                    ),
-                )
-                .label("a declared model")
-                .hint("`slipc check` reports a declared model's step on its own (docs/models.md); name a built-in `model { mass, leg, gravity }` here"),
-            );
             return;
         }
         // A model that failed its own checks has been reported already; checking the gait

@@ -100,6 +100,7 @@ impl Checker<'_> {
         let mut locals: Vec<Binding> = Vec::new();
         let mut vars: Vec<Declared> = Vec::new();
         let mut params = Vec::new();
+        let mut param_bindings: Vec<Binding> = Vec::new();
         let mut seen: Vec<(String, Span)> = Vec::new();
         // Pass 1: parameters, states and controls, in the order written (a value may use the
         // parameters and top-level lets before it).
@@ -196,6 +197,12 @@ impl Checker<'_> {
                         dim: Some(dim),
                     });
                     params.push((name.name.clone(), value, unit_of(dim)));
+                    param_bindings.push(Binding {
+                        name: name.name.clone(),
+                        at: name.span.clone(),
+                        expr: Expr::Const(value),
+                        dim: Some(dim),
+                    });
                     continue;
                 }
                 "position" => VarKind::Position,
@@ -713,6 +720,20 @@ impl Checker<'_> {
         }
         self.reference_step(&model, d, &phase_blocks, &event_spans);
         if self.errors.len() == errors_before {
+            // The gaits and problems on it see these names (declared_problem.rs).
+            let n_vars = model.vars.len();
+            let var_bindings: Vec<Binding> = locals
+                .iter()
+                .filter(|b| matches!(b.expr, Expr::Slot(Slot::Declared { .. })))
+                .take(n_vars)
+                .cloned()
+                .collect();
+            self.hybrid_scopes
+                .push(super::declared_problem::HybridScope {
+                    model: model.name.clone(),
+                    params: param_bindings,
+                    vars: var_bindings,
+                });
             self.hybrids.push(model);
         }
     }

@@ -36,6 +36,7 @@
 //! the scope of every expression lowered. Editors read it instead of rebuilding these rules.
 
 mod actuation;
+mod declared_problem;
 mod equations;
 pub mod family;
 mod fields;
@@ -95,6 +96,9 @@ pub fn check_symbols(ast: &Ast, source: &str) -> (Result<Spec, Diagnostics>, Sym
         maneuvers: Vec::new(),
         problems: Vec::new(),
         hybrids: Vec::new(),
+        declared_gaits: Vec::new(),
+        declared_problems: Vec::new(),
+        hybrid_scopes: Vec::new(),
     };
     c.run(ast);
     let symbols = std::mem::take(&mut c.symbols);
@@ -105,6 +109,8 @@ pub fn check_symbols(ast: &Ast, source: &str) -> (Result<Spec, Diagnostics>, Sym
             maneuvers: c.maneuvers,
             problems: c.problems,
             hybrids: c.hybrids,
+            declared_gaits: c.declared_gaits,
+            declared_problems: c.declared_problems,
         })
     } else {
         let mut errors = c.errors;
@@ -132,6 +138,11 @@ struct Checker<'s> {
     problems: Vec<Problem>,
     /// Declared hybrid models (`hybrid_item.rs`).
     hybrids: Vec<crate::hybrid::Model>,
+    /// Gaits and problems on declared models (`declared_problem.rs`).
+    declared_gaits: Vec<DeclaredGait>,
+    declared_problems: Vec<DeclaredProblem>,
+    /// Each checked declared model's parameters and variables as its equations saw them.
+    hybrid_scopes: Vec<declared_problem::HybridScope>,
 }
 
 /// Names a `let` (or a `fit` parameter) may not take: they would hide a variable or constant

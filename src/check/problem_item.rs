@@ -53,6 +53,10 @@ pub const INTEGRATOR_SETTINGS: [(&str, ValueRule, Dim); 1] =
 impl Checker<'_> {
     pub(super) fn problem(&mut self, d: &Decl) {
         self.no_header(d);
+        if let Some(g) = self.declared_gait_of(d) {
+            self.declared_problem(d, g);
+            return;
+        }
         let fields = self.fields(d);
         let get = |name: &str| fields.iter().find(|(n, _)| n.name == name).copied();
         for (n, _) in &fields {
@@ -132,33 +136,7 @@ impl Checker<'_> {
         };
 
         // horizon
-        let horizon = match get("horizon") {
-            None => {
-                self.missing(d, "horizon", "problem");
-                None
-            }
-            Some((n, s)) => self
-                .single(n, s)
-                .and_then(|e| self.constant(e, "horizon", Dim::NONE, ValueRule::Count, &cscope))
-                .and_then(|v| {
-                    if (1.0..=MAX_HORIZON as f64).contains(&v) {
-                        // Whole and within 1..=MAX_HORIZON (checked): the cast is exact.
-                        Some(v as usize)
-                    } else {
-                        self.err(
-                            Diagnostic::new(
-                                Code::NotInteger,
-                                s.span().clone(),
-                                format!(
-                                    "`horizon` must be from 1 to {MAX_HORIZON} steps, found {v}"
-                                ),
-                            )
-                            .label("out of range"),
-                        );
-                        None
-                    }
-                }),
-        };
+        let horizon = self.horizon_field(d, get("horizon"), &cscope);
 
         // chart
         let chart = match get("chart") {
@@ -193,28 +171,7 @@ impl Checker<'_> {
             gait.as_ref().and_then(|(_, def)| def.default_free),
         );
 
-        if let (Some(h), Some((n, s))) = (horizon, get("horizon"))
-            && h.saturating_mul(free.len()) > MAX_UNKNOWNS
-        {
-            self.err(
-                Diagnostic::new(
-                    Code::TooLarge,
-                    s.span().clone(),
-                    format!(
-                        "{h} steps of {} free control{} make {} unknowns: at most {MAX_UNKNOWNS} are allowed",
-                        free.len(),
-                        if free.len() == 1 { "" } else { "s" },
-                        h * free.len()
-                    ),
-                )
-                .label("too many unknowns")
-                .hint(format!(
-                    "`{}` may have at most {} steps with these free controls; hold some controls or shorten the horizon",
-                    n.name,
-                    MAX_UNKNOWNS / free.len().max(1)
-                )),
-            );
-        }
+        self.unknowns_limit(horizon, get("horizon"), free.len());
         let has_centre = gait.as_ref().is_some_and(|(_, def)| def.has_centre);
         // An invalid horizon was reported; do not add index errors measured against a guess.
         let horizon_v = horizon.unwrap_or(usize::MAX);
@@ -283,24 +240,7 @@ impl Checker<'_> {
         });
 
         // solver { ... } and integrator { ... }
-        let mut solver = SolverSettings::default();
-        if let Some((n, s)) = get("solver") {
-            for (k, v) in self.settings(n, s, &SOLVER_SETTINGS, &cscope) {
-                match k {
-                    "tolerance" => solver.tolerance = v,
-                    // Whole, from 1 to MAX_ITERATIONS (checked): the cast is exact.
-                    "max_iterations" => solver.max_iterations = v as usize,
-                    "min_increment" => solver.min_increment = v,
-                    _ => solver.initial_increment = v,
-                }
-            }
-        }
-        let mut integrator = IntegratorSettings::default();
-        if let Some((n, s)) = get("integrator") {
-            for (_, v) in self.settings(n, s, &INTEGRATOR_SETTINGS, &cscope) {
-                integrator.tolerance = v;
-            }
-        }
+        let (solver, integrator) = self.solver_fields(get("solver"), get("integrator"), &cscope);
         self.globals = globals;
 
         self.repeated(
@@ -352,6 +292,100 @@ impl Checker<'_> {
             params,
             actuation,
         });
+    }
+
+    /// `horizon = N`: from 1 to `MAX_HORIZON` steps.
+    pub(super) fn horizon_field(
+        &mut self,
+        d: &Decl,
+        field: Option<(&Ident, &Stmt)>,
+        cscope: &Scope,
+    ) -> Option<usize> {
+        match field {
+            None => {
+                self.missing(d, "horizon", "problem");
+                None
+            }
+            Some((n, s)) => self
+                .single(n, s)
+                .and_then(|e| self.constant(e, "horizon", Dim::NONE, ValueRule::Count, cscope))
+                .and_then(|v| {
+                    if (1.0..=MAX_HORIZON as f64).contains(&v) {
+                        // Whole and within 1..=MAX_HORIZON (checked): the cast is exact.
+                        Some(v as usize)
+                    } else {
+                        self.err(
+                            Diagnostic::new(
+                                Code::NotInteger,
+                                s.span().clone(),
+                                format!(
+                                    "`horizon` must be from 1 to {MAX_HORIZON} steps, found {v}"
+                                ),
+                            )
+                            .label("out of range"),
+                        );
+                        None
+                    }
+                }),
+        }
+    }
+
+    /// At most `MAX_UNKNOWNS` unknowns: `horizon` steps of `free` controls each.
+    pub(super) fn unknowns_limit(
+        &mut self,
+        horizon: Option<usize>,
+        field: Option<(&Ident, &Stmt)>,
+        free: usize,
+    ) {
+        if let (Some(h), Some((n, s))) = (horizon, field)
+            && h.saturating_mul(free) > MAX_UNKNOWNS
+        {
+            self.err(
+                Diagnostic::new(
+                    Code::TooLarge,
+                    s.span().clone(),
+                    format!(
+                        "{h} steps of {free} free control{} make {} unknowns: at most {MAX_UNKNOWNS} are allowed",
+                        if free == 1 { "" } else { "s" },
+                        h * free
+                    ),
+                )
+                .label("too many unknowns")
+                .hint(format!(
+                    "`{}` may have at most {} steps with these free controls; hold some controls or shorten the horizon",
+                    n.name,
+                    MAX_UNKNOWNS / free.max(1)
+                )),
+            );
+        }
+    }
+
+    /// `solver { … }` and `integrator { … }`: each setting a constant checked by its rule.
+    pub(super) fn solver_fields(
+        &mut self,
+        solver_field: Option<(&Ident, &Stmt)>,
+        integrator_field: Option<(&Ident, &Stmt)>,
+        cscope: &Scope,
+    ) -> (SolverSettings, IntegratorSettings) {
+        let mut solver = SolverSettings::default();
+        if let Some((n, s)) = solver_field {
+            for (k, v) in self.settings(n, s, &SOLVER_SETTINGS, cscope) {
+                match k {
+                    "tolerance" => solver.tolerance = v,
+                    // Whole, from 1 to MAX_ITERATIONS (checked): the cast is exact.
+                    "max_iterations" => solver.max_iterations = v as usize,
+                    "min_increment" => solver.min_increment = v,
+                    _ => solver.initial_increment = v,
+                }
+            }
+        }
+        let mut integrator = IntegratorSettings::default();
+        if let Some((n, s)) = integrator_field {
+            for (_, v) in self.settings(n, s, &INTEGRATOR_SETTINGS, cscope) {
+                integrator.tolerance = v;
+            }
+        }
+        (solver, integrator)
     }
 
     /// A repeated criterion or synergy adds an equation but no information: the Jacobian

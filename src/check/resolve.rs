@@ -19,7 +19,7 @@ use super::symbols::{Meaning, Symbols};
 use super::units::{Dim, unit_value};
 use crate::diag::{Code, Diagnostic, Span, did_you_mean};
 use crate::expr::{
-    ApexVar, Control, Expr, FUNCTION_NAMES, Func1, Func2, GaitConst, Reference, Slot,
+    ApexVar, Control, Expr, FUNCTION_NAMES, Func1, Func2, GaitConst, ParamName, Reference, Slot,
 };
 use crate::syntax::ast::{self, BinOp, ExprKind};
 
@@ -55,6 +55,35 @@ pub enum Place<'a> {
     /// An equation of a declared hybrid model: its states, velocities, discrete states and
     /// controls (bound as locals), its parameters.
     Hybrid,
+    /// A criterion or a synergy of a problem on a declared hybrid model: its section
+    /// coordinates (criteria; bound as locals), its controls indexed by step and their
+    /// reference values (`name[j]`, `name*`), its parameters.
+    Declared(&'a DeclaredControls),
+}
+
+/// Which expression of a problem on a declared model is being resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeclaredUse {
+    /// A criterion: the final section's coordinates and reference values.
+    Criterion,
+    /// A synergy: the controls by step and reference values.
+    Synergy,
+}
+
+/// The controls a criterion or synergy of a problem on a declared model may name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeclaredControls {
+    /// What the expression is.
+    pub using: DeclaredUse,
+    /// The model's controls in order, with their dimensions.
+    pub controls: Vec<(String, Dim)>,
+    /// Where each control's name is declared (its key in the symbol table).
+    pub defined: Vec<Span>,
+    /// Positions (in `controls`) of the problem's free controls.
+    pub free: Vec<usize>,
+    pub horizon: usize,
+    /// The model's name, for messages.
+    pub model: String,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -400,6 +429,26 @@ impl Lowerer<'_> {
             return Some((b.expr.clone(), b.dim));
         }
         let place = scope.place;
+        if let Place::Declared(dc) = place
+            && dc.controls.iter().any(|(c, _)| c == n)
+        {
+            let hint = if dc.using == DeclaredUse::Criterion {
+                "criteria are functions of the final section's coordinates; controls appear in synergies".to_string()
+            } else {
+                format!(
+                    "controls are indexed by step: write `{n}[0]`, or `{n}*` for the reference value"
+                )
+            };
+            return self.err(
+                Diagnostic::new(
+                    Code::OutOfContext,
+                    span,
+                    format!("control `{n}` of model `{}` needs a step index", dc.model),
+                )
+                .label("not defined here")
+                .hint(hint),
+            );
+        }
         let criterion_like = match place {
             Place::Criterion { has_centre } | Place::ProblemLet { has_centre, .. } => {
                 Some(has_centre)
@@ -532,6 +581,9 @@ impl Lowerer<'_> {
     }
 
     fn reference(&mut self, n: &str, span: Span, scope: &Scope) -> Lowered {
+        if let Place::Declared(dc) = scope.place {
+            return self.declared_reference(dc, n, span);
+        }
         let Some(r) = reference_by_name(n) else {
             let starred = REFERENCE_NAMES.map(|r| format!("{r}*"));
             let hint = did_you_mean(&format!("{n}*"), starred.iter().map(String::as_str)).or(Some(
@@ -558,7 +610,92 @@ impl Lowerer<'_> {
         Some((Expr::Slot(slot), Some(reference_dim(r))))
     }
 
+    /// `name*` of a declared model's control.
+    fn declared_reference(&mut self, dc: &DeclaredControls, n: &str, span: Span) -> Lowered {
+        let Some(i) = dc.controls.iter().position(|(c, _)| c == n) else {
+            let starred: Vec<String> = dc.controls.iter().map(|(c, _)| format!("{c}*")).collect();
+            let hint = did_you_mean(&format!("{n}*"), starred.iter().map(String::as_str)).or(Some(
+                format!(
+                    "the reference values of model `{}` are {}",
+                    dc.model,
+                    starred.join(", ")
+                ),
+            ));
+            return self.err(
+                Diagnostic::new(
+                    Code::UnknownName,
+                    span,
+                    format!("unknown reference value `{n}*`"),
+                )
+                .label("not a control of the model")
+                .maybe_hint(hint),
+            );
+        };
+        let name = ParamName::new(n)?;
+        if let Some(at) = dc.defined.get(i) {
+            // The name without its `*`, so that a rename keeps the star.
+            let named = span.start..span.end.saturating_sub(1).max(span.start);
+            self.symbols.resolved_at(&named, n, at);
+        }
+        Some((
+            Expr::Slot(Slot::DeclaredReference { index: i, name }),
+            Some(dc.controls[i].1),
+        ))
+    }
+
+    /// `name[j]` of a declared model's control.
+    fn declared_index(
+        &mut self,
+        dc: &DeclaredControls,
+        id: &ast::Ident,
+        step: usize,
+        span: Span,
+    ) -> Lowered {
+        let Some(i) = dc.controls.iter().position(|(c, _)| *c == id.name) else {
+            let hint = did_you_mean(&id.name, dc.controls.iter().map(|(c, _)| c.as_str())).or(
+                Some(format!(
+                    "only controls are indexed; the controls of model `{}` are {}",
+                    dc.model,
+                    dc.controls
+                        .iter()
+                        .map(|(c, _)| c.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )),
+            );
+            return self.err(
+                Diagnostic::new(
+                    Code::UnknownName,
+                    id.span.clone(),
+                    format!("`{}` is not a control of model `{}`", id.name, dc.model),
+                )
+                .label("not a control")
+                .maybe_hint(hint),
+            );
+        };
+        let name = ParamName::new(&id.name)?;
+        if let Some(at) = dc.defined.get(i) {
+            self.symbols.resolved_at(&id.span, &id.name, at);
+        }
+        let slot = Slot::DeclaredControl {
+            index: i,
+            step,
+            name,
+        };
+        if let Err((code, msg, hint)) = slot_allowed(slot, Place::Declared(dc)) {
+            return self.err(
+                Diagnostic::new(code, span, msg)
+                    .label("not here")
+                    .maybe_hint(hint),
+            );
+        }
+        Some((Expr::Slot(slot), Some(dc.controls[i].1)))
+    }
+
     fn index(&mut self, name: &ast::Ident, index: usize, span: Span, scope: &Scope) -> Lowered {
+        if let Place::Declared(dc) = scope.place {
+            return self.declared_index(dc, name, index, span);
+        }
         let Some(c) = control_by_name(&name.name) else {
             let hint = did_you_mean(&name.name, Control::ALL.iter().map(|c| c.name())).or(Some(
                 "only controls are indexed: theta, phi, fx, fy, kc, kd".into(),
@@ -687,8 +824,57 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
         _ => None,
     };
     match slot {
+        Slot::DeclaredControl { index, step, name } => match place {
+            Place::Declared(dc) if dc.using == DeclaredUse::Criterion => Err((
+                Code::OutOfContext,
+                format!("control `{slot}` can only be used in synergies"),
+                Some("criteria are functions of the final section's coordinates".into()),
+            )),
+            Place::Declared(dc) if step >= dc.horizon => Err((
+                Code::IndexRange,
+                format!(
+                    "step {step} is beyond the horizon of {} step{}",
+                    dc.horizon,
+                    if dc.horizon == 1 { "" } else { "s" }
+                ),
+                Some(format!(
+                    "steps are numbered 0 to {}",
+                    dc.horizon.saturating_sub(1)
+                )),
+            )),
+            Place::Declared(dc) if !dc.free.contains(&index) => Err((
+                Code::HeldControl,
+                format!(
+                    "control `{}` is held at its reference value, so it is not an unknown",
+                    name.as_str()
+                ),
+                Some(format!(
+                    "add `{}` to `free`, or remove it from the synergy",
+                    name.as_str()
+                )),
+            )),
+            Place::Declared(_) => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                format!(
+                    "`{slot}` is a control of a declared model, usable only in synergies of a problem on it"
+                ),
+                None,
+            )),
+        },
+        Slot::DeclaredReference { .. } => match place {
+            Place::Declared(_) => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                format!(
+                    "`{slot}` is a reference value of a declared model, usable only in a problem on it"
+                ),
+                None,
+            )),
+        },
         Slot::Declared { .. } => match place {
             Place::Hybrid => Ok(()),
+            Place::Declared(dc) if dc.using == DeclaredUse::Criterion => Ok(()),
             _ => Err((
                 Code::OutOfContext,
                 format!("`{slot}` is a variable of a declared model, usable only in its equations"),

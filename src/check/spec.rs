@@ -27,6 +27,12 @@ pub struct Spec {
     pub problems: Vec<Problem>,
     /// Declared hybrid models (docs/models.md).
     pub hybrids: Vec<crate::hybrid::Model>,
+    /// Periodic gaits of declared models (`gait NAME = periodic MODEL { … }`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub declared_gaits: Vec<DeclaredGait>,
+    /// Deadbeat problems on declared models' gaits.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub declared_problems: Vec<DeclaredProblem>,
 }
 
 impl Spec {
@@ -45,6 +51,46 @@ impl Spec {
     pub fn hybrid(&self, name: &str) -> Option<&crate::hybrid::Model> {
         self.hybrids.iter().find(|m| m.name == name)
     }
+    pub fn declared_gait(&self, name: &str) -> Option<&DeclaredGait> {
+        self.declared_gaits.iter().find(|g| g.name == name)
+    }
+    pub fn declared_problem(&self, name: &str) -> Option<&DeclaredProblem> {
+        self.declared_problems.iter().find(|p| p.name == name)
+    }
+    /// The names of every problem, built-in or on a declared model, in the spec's order of
+    /// checking (built-in first).
+    pub fn problem_names(&self) -> Vec<&str> {
+        self.problems
+            .iter()
+            .map(|p| p.name.as_str())
+            .chain(self.declared_problems.iter().map(|p| p.name.as_str()))
+            .collect()
+    }
+}
+
+pub use crate::gait::declared::{DeclaredGait, GaitUnknown};
+
+/// A deadbeat problem on a declared model's gait (docs/models.md): criteria of the final
+/// section's coordinates (over [`crate::expr::Slot::Declared`] and
+/// [`crate::expr::Slot::DeclaredReference`]), synergies of the declared controls (over
+/// [`crate::expr::Slot::DeclaredControl`] and [`crate::expr::Slot::DeclaredReference`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DeclaredProblem {
+    pub name: String,
+    #[serde(skip)]
+    pub span: Span,
+    pub gait: String,
+    #[serde(skip)]
+    pub gait_span: Span,
+    pub model: String,
+    pub horizon: usize,
+    /// Positions (in the model's controls) of the free controls, in the model's order.
+    pub free: Vec<usize>,
+    pub criteria: Vec<Criterion>,
+    pub synergies: Vec<Synergy>,
+    pub solver: SolverSettings,
+    pub integrator: IntegratorSettings,
+    pub condition_1: Condition1,
 }
 
 /// `model NAME { mass, leg, gravity, spring }`.

@@ -102,6 +102,8 @@ pub enum PlaceRecord {
         controls: ControlsRecord,
     },
     Hybrid,
+    /// A criterion or synergy of a problem on a declared model.
+    Declared(super::resolve::DeclaredControls),
 }
 
 /// The controls of a problem's step, as the checker's [`Controls`] (owned).
@@ -139,6 +141,7 @@ impl PlaceRecord {
             Place::Constant => PlaceRecord::Constant,
             Place::Spring => PlaceRecord::Spring,
             Place::Hybrid => PlaceRecord::Hybrid,
+            Place::Declared(d) => PlaceRecord::Declared((*d).clone()),
             Place::Criterion { has_centre } => PlaceRecord::Criterion {
                 has_centre: *has_centre,
             },
@@ -159,6 +162,7 @@ impl PlaceRecord {
             PlaceRecord::Constant => Place::Constant,
             PlaceRecord::Spring => Place::Spring,
             PlaceRecord::Hybrid => Place::Hybrid,
+            PlaceRecord::Declared(d) => Place::Declared(d),
             PlaceRecord::Criterion { has_centre } => Place::Criterion {
                 has_centre: *has_centre,
             },
@@ -322,6 +326,13 @@ impl Symbols {
             name: name.to_string(),
             meaning,
         });
+    }
+
+    /// Record that the definition whose name is written at `def` was used at `span`.
+    pub(super) fn resolved_at(&mut self, span: &Span, name: &str, def: &Span) {
+        if let Some(&id) = self.by_span.get(&key(def)) {
+            self.resolved(span, name, Meaning::Def(id));
+        }
     }
 
     /// Record that `binding` was used at `span`.

@@ -69,6 +69,38 @@ pub fn run(a: &GaitArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32
 fn render(d: &GaitsDoc) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
+    for g in &d.declared {
+        let _ = writeln!(
+            s,
+            "gait {} (periodic, declared model {}): solved in {} Gauss-Newton step{}, periodic to {:.2e}",
+            g.name,
+            g.model,
+            g.gait.iterations,
+            if g.gait.iterations == 1 { "" } else { "s" },
+            g.gait.residual
+        );
+        let u: Vec<String> = g
+            .control_names
+            .iter()
+            .zip(&g.gait.controls)
+            .map(|(n, v)| format!("{n} {v:.10}"))
+            .collect();
+        let _ = writeln!(s, "  controls u*: {}", u.join(", "));
+        let _ = writeln!(s, "  {:<12} {:>18} {:>18}", "coordinate", "x*_0", "x*_1");
+        for (k, n) in g.coordinates.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  {n:<12} {:>18.12} {:>18.12}",
+                g.gait.coordinates[k], g.gait.next[k]
+            );
+        }
+        let ev: Vec<String> = g
+            .events
+            .iter()
+            .map(|(e, t)| format!("{e} at {t:.6} s"))
+            .collect();
+        let _ = writeln!(s, "  step {:.6} s: {}", g.duration, ev.join(", "));
+    }
     for g in &d.gaits {
         let _ = writeln!(s, "gait {} (kind {}, model {}):", g.name, g.kind, g.model);
         for (j, u) in g.controls.iter().enumerate() {

@@ -38,9 +38,21 @@ pub struct SolveArgs {
 
 pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     let json = a.json.json;
-    let perturbation = commands::values::perturbation_text("--perturb", &a.perturb)?;
+    // The built-in SLIP's apex names are read before the spec (a malformed argument is told
+    // first); a declared model's coordinates only once the spec says what they are.
+    let slip_perturbation = commands::values::perturbation_text("--perturb", &a.perturb);
     commands::files::check(&[a.spec.path()], &a.gains.outputs())?;
-    let l = a.spec.load(json)?;
+    let l = match a.spec.load(json) {
+        Ok(l) => l,
+        Err(e) => {
+            slip_perturbation?;
+            return Err(e);
+        }
+    };
+    if let Some(p) = commands::declared::pick(&l, a.problem.problem.as_deref()) {
+        return declared(a, &l, p, out);
+    }
+    let perturbation = slip_perturbation?;
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     if a.all {
@@ -133,6 +145,114 @@ fn all(
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)
+}
+
+/// `solve` on a problem of a declared model: the straight path's solution, in the model's
+/// own coordinates and controls.
+fn declared(
+    a: &SolveArgs,
+    l: &load::Loaded,
+    p: &crate::check::spec::DeclaredProblem,
+    out: &mut dyn Write,
+) -> Result<i32, Failure> {
+    if a.all || a.gains.wanted().any() {
+        return Err(Failure::argument(format!(
+            "problem `{}` is on the declared model `{}`: `--all` and the gains are not computed for declared models yet",
+            p.name, p.model
+        )));
+    }
+    let map = commands::declared::lower(l, p)?;
+    let delta = commands::declared::perturbation_text(&map, "--perturb", &a.perturb)?;
+    let solved = commands::declared::solve(l, &map, delta)?;
+    let text = if a.json.json {
+        pretty(&solved.document) + "\n"
+    } else {
+        l.echo() + &render_declared(&map, &solved)
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(0)
+}
+
+/// The text of a declared problem's solution.
+fn render_declared(
+    map: &crate::lower::declared::DeclaredMap,
+    solved: &commands::declared::DeclaredSolved,
+) -> String {
+    use std::fmt::Write as _;
+    let m = map.model();
+    let coords = m.coord_names();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {} (declared model {}): deadbeat controls for the perturbation",
+        map.problem.name, m.name
+    );
+    let d: Vec<String> = coords
+        .iter()
+        .zip(&solved.perturbation)
+        .filter(|(_, v)| **v != 0.0)
+        .map(|(n, v)| format!("{n} {v:+}"))
+        .collect();
+    let _ = writeln!(
+        s,
+        "  perturbation: {}",
+        if d.is_empty() {
+            "none".to_string()
+        } else {
+            d.join(", ")
+        }
+    );
+    let states = m.n_cont + m.n_disc;
+    let heads = |names: Vec<&str>, var: &dyn Fn(usize) -> usize| -> Vec<String> {
+        names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| match m.vars[var(i)].unit.as_str() {
+                "" => n.to_string(),
+                unit => format!("{n} [{unit}]"),
+            })
+            .collect()
+    };
+    s += &table(
+        "step",
+        &heads(m.control_names(), &|i| states + i),
+        &solved.solution.controls,
+    );
+    s += &table(
+        "section",
+        &heads(coords, &|k| m.coords[k]),
+        &solved.solution.sections,
+    );
+    let _ = writeln!(
+        s,
+        "\nresidual max |f - f*| = {:.3e} (re-checked at a finer integrator accuracy); scaled {:.3e}",
+        solved.solution.residual, solved.solution.scaled_residual
+    );
+    let _ = writeln!(
+        s,
+        "distance from one-step correction ||x_1 - x*_1|| = {:.6e}",
+        solved.solution.one_step_distance
+    );
+    s += "branch: continued along the straight path from the reference\n";
+    s
+}
+
+/// A table of rows of numbers under named columns, the rows numbered from 0.
+fn table(label: &str, heads: &[String], rows: &[Vec<f64>]) -> String {
+    use std::fmt::Write as _;
+    let mut s = format!("\n{label:>7}");
+    for h in heads {
+        let _ = write!(s, " {h:>16}");
+    }
+    let _ = writeln!(s);
+    for (j, row) in rows.iter().enumerate() {
+        let _ = write!(s, "{j:>7}");
+        for v in row {
+            let _ = write!(s, " {v:>16.9}");
+        }
+        let _ = writeln!(s);
+    }
+    s
 }
 
 fn render(r: &SolveDocument, names: &[&str], _leg: f64) -> String {

@@ -72,7 +72,11 @@ pub fn run(
         })
         .collect::<Result<Vec<_>, _>>()?;
     // A spec of declared models alone: their reports are the check.
-    if problem.is_none() && l.spec.problems.is_empty() && !models.is_empty() {
+    if problem.is_none()
+        && l.spec.problems.is_empty()
+        && l.spec.declared_problems.is_empty()
+        && !models.is_empty()
+    {
         let document = l.document(&serde_json::json!({ "holds": true, "models": models }));
         return Ok(CheckOutput {
             problems: Vec::new(),
@@ -82,10 +86,30 @@ pub fn run(
             models,
         });
     }
-    let problems: Vec<&crate::check::spec::Problem> = match problem {
-        Some(n) => vec![spec::problem(l, Some(n))?],
-        None if l.spec.problems.len() > 1 => l.spec.problems.iter().collect(),
-        None => vec![spec::problem(l, None)?],
+    /// A problem on the built-in SLIP or on a declared model.
+    enum Which<'a> {
+        Builtin(&'a crate::check::spec::Problem),
+        Declared(&'a crate::check::spec::DeclaredProblem),
+    }
+    let problems: Vec<Which> = match problem {
+        Some(n) => match l.spec.declared_problem(n) {
+            Some(d) => vec![Which::Declared(d)],
+            None => vec![Which::Builtin(spec::problem(l, Some(n))?)],
+        },
+        None => {
+            let all: Vec<Which> = l
+                .spec
+                .problems
+                .iter()
+                .map(Which::Builtin)
+                .chain(l.spec.declared_problems.iter().map(Which::Declared))
+                .collect();
+            if all.is_empty() {
+                vec![Which::Builtin(spec::problem(l, None)?)]
+            } else {
+                all
+            }
+        }
     };
     if problems.len() > 1 && wanted.csv.is_some() {
         return Err(Failure::argument(format!(
@@ -97,18 +121,38 @@ pub fn run(
     let mut out = Vec::new();
     let mut files = Vec::new();
     for p in problems {
-        let map = spec::lower(l, p)?;
-        let c = check_map(l, &map, wanted);
+        let c = match p {
+            Which::Builtin(p) => {
+                let map = spec::lower(l, p)?;
+                check_map(l, &map, wanted)
+            }
+            Which::Declared(p) => {
+                if wanted.any() {
+                    return Err(Failure::argument(format!(
+                        "problem `{}` is on the declared model `{}`: its gains are not computed yet (check it without --gains)",
+                        p.name, p.model
+                    )));
+                }
+                let map = super::declared::lower(l, p)?;
+                super::declared::check_map(l, &map)
+            }
+        };
         if let (Some(path), Some(g)) = (wanted.csv, &c.gains) {
             files.push(gains::csv(path, g)?);
         }
         out.push(c);
     }
     let holds = out.iter().all(|c| c.report.holds);
+    // One problem named: its document. Else every problem's, each as `check --problem`
+    // would print it, and with declared models their reports beside them.
+    let models = if problem.is_some() {
+        Vec::new()
+    } else {
+        models
+    };
     let document = match out.as_slice() {
-        [one] => one.document.clone(),
+        [one] if models.is_empty() => one.document.clone(),
         all => {
-            // One document per problem, each as `check --problem` would print it.
             let docs: Vec<Value> = all
                 .iter()
                 .map(|c| {
@@ -120,15 +164,15 @@ pub fn run(
                     d
                 })
                 .collect();
-            l.document(&serde_json::json!({ "holds": holds, "problems": docs }))
+            let mut body = serde_json::json!({ "holds": holds, "problems": docs });
+            if !models.is_empty()
+                && let Some(o) = body.as_object_mut()
+            {
+                o.insert("models".into(), serde_json::json!(models));
+            }
+            l.document(&body)
         }
     };
-    let mut document = document;
-    if !models.is_empty()
-        && let Some(o) = document.as_object_mut()
-    {
-        o.insert("models".into(), serde_json::json!(models));
-    }
     Ok(CheckOutput {
         problems: out,
         holds,

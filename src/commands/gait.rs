@@ -20,13 +20,22 @@ use crate::report::Failure;
 #[derive(Debug, Serialize)]
 pub struct GaitsDoc {
     pub gaits: Vec<GaitReport>,
+    /// Periodic gaits of declared models (docs/models.md).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub declared: Vec<super::declared::DeclaredGaitReport>,
 }
 
 /// The gait `name`, solved; a name the spec does not have is a usage failure listing those it
 /// has.
 pub fn gait(l: &Loaded, name: &str) -> Result<GaitReport, Failure> {
     if l.spec.gait(name).is_none() {
-        let all: Vec<&str> = l.spec.gaits.iter().map(|g| g.name.as_str()).collect();
+        let all: Vec<&str> = l
+            .spec
+            .gaits
+            .iter()
+            .map(|g| g.name.as_str())
+            .chain(l.spec.declared_gaits.iter().map(|g| g.name.as_str()))
+            .collect();
         return Err(Failure::argument(format!(
             "no gait named `{name}` in {} (it has: {})",
             l.path,
@@ -38,6 +47,14 @@ pub fn gait(l: &Loaded, name: &str) -> Result<GaitReport, Failure> {
 
 /// The gait named, else every gait of the spec, in the file's order.
 pub fn gaits(l: &Loaded, name: Option<&str>) -> Result<GaitsDoc, Failure> {
+    if let Some(n) = name
+        && l.spec.declared_gait(n).is_some()
+    {
+        return Ok(GaitsDoc {
+            gaits: Vec::new(),
+            declared: vec![super::declared::gait(l, n)?],
+        });
+    }
     let names: Vec<&str> = match name {
         Some(n) => vec![n],
         None => l.spec.gaits.iter().map(|g| g.name.as_str()).collect(),
@@ -46,7 +63,16 @@ pub fn gaits(l: &Loaded, name: Option<&str>) -> Result<GaitsDoc, Failure> {
         .into_iter()
         .map(|n| gait(l, n))
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(GaitsDoc { gaits })
+    let declared = match name {
+        Some(_) => Vec::new(),
+        None => l
+            .spec
+            .declared_gaits
+            .iter()
+            .map(|g| super::declared::gait(l, &g.name))
+            .collect::<Result<Vec<_>, _>>()?,
+    };
+    Ok(GaitsDoc { gaits, declared })
 }
 
 /// `NAME=FROM:TO:STEP`, read before the spec is (a malformed argument is told first).

@@ -15,6 +15,7 @@
 
 pub mod check;
 pub mod compile;
+pub mod declared;
 pub mod domain;
 pub mod files;
 pub mod fit;

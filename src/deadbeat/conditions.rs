@@ -30,11 +30,12 @@ pub struct ConditionReport {
 /// One interior margin of the reference point (condition 2): positive inside the domain.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Margin {
-    pub name: &'static str,
+    /// The margin's name: the built-in SLIP's, or a declared model's own.
+    pub name: std::borrow::Cow<'static, str>,
     /// The step (0-based) where the margin is smallest.
     pub step: usize,
     pub value: f64,
-    pub unit: &'static str,
+    pub unit: std::borrow::Cow<'static, str>,
     /// `value` in the model's natural units (lengths over `l`, speeds over `sqrt(g l)`,
     /// times over `sqrt(l / g)`), so margins of different kinds compare.
     pub relative: f64,
@@ -122,10 +123,10 @@ pub fn margins<L: SpringLaw>(
             }
             Some(_) => {}
             None => out.push(Margin {
-                name,
+                name: name.into(),
                 step,
                 value,
-                unit,
+                unit: unit.into(),
                 relative,
             }),
         }
@@ -203,10 +204,10 @@ pub fn stiffnesses(records: &[StepRecord], mass: f64, leg: f64, g: f64) -> Vec<M
                 }
                 Some(_) => {}
                 None => out.push(Margin {
-                    name,
+                    name: name.to_string().into(),
                     step: j,
                     value,
-                    unit: "N/m",
+                    unit: "N/m".into(),
                     relative: value / natural,
                 }),
             }
@@ -218,7 +219,7 @@ pub fn stiffnesses(records: &[StepRecord], mass: f64, leg: f64, g: f64) -> Vec<M
 /// The rows and columns to blame for a rank-deficient `j` (rows, columns named): the support
 /// of the left null vectors, and the columns those rows depend on (a block with more rows
 /// than columns can never have full row rank, e.g. Appendix B's 2×1 mediolateral block).
-fn blame(j: &DMatrix<f64>, rank: usize, rows: &[String], cols: &[String]) -> Blame {
+pub(crate) fn blame(j: &DMatrix<f64>, rank: usize, rows: &[String], cols: &[String]) -> Blame {
     let (n, m) = (j.nrows(), j.ncols());
     let mut blamed_rows = vec![false; n];
     // The caller decomposed the same matrix already; a failure here only loses the blame.
@@ -300,7 +301,7 @@ fn listed(names: &[String]) -> String {
     }
 }
 
-fn rank_of(sv: &[f64]) -> usize {
+pub(crate) fn rank_of(sv: &[f64]) -> usize {
     let max = sv.first().copied().unwrap_or(0.0);
     sv.iter().filter(|&&s| s > RANK_TOLERANCE * max).count()
 }
@@ -399,30 +400,11 @@ fn criteria_gradient(map: &TargetMap, x: &Apex<f64>) -> DMatrix<f64> {
     h
 }
 
-/// The three conditions of §2.3 and the least horizon for a lowered problem.
-pub fn check(map: &TargetMap) -> CheckReport {
-    let p = &map.problem;
-    let c1 = &p.condition_1;
-    let mut conditions = vec![ConditionReport {
-        number: 1,
-        holds: c1.holds,
-        message: c1.message.clone(),
-    }];
-
-    // Condition 2: the reference trajectory and its margins.
-    let records = map
-        .slip
-        .records_in(map.chart, &map.reference_apexes[0], &map.reference_controls);
-    let (c2, margins) = match &records {
-        Ok(recs) => {
-            let params = &map.slip.params;
-            let ms = margins(
-                recs,
-                &map.slip.law,
-                params.mass(),
-                params.leg(),
-                params.gravity(),
-            );
+/// Condition 2 from the margins of the reference trajectory (or why it leaves the domain),
+/// with the margins reported.
+pub(crate) fn condition_2(margins: Result<Vec<Margin>, String>) -> (ConditionReport, Vec<Margin>) {
+    match margins {
+        Ok(ms) => {
             let worst = smallest(&ms)
                 .map(|m| format!("; smallest margin: {m}"))
                 .unwrap_or_default();
@@ -454,7 +436,142 @@ pub fn check(map: &TargetMap) -> CheckReport {
             },
             Vec::new(),
         ),
+    }
+}
+
+/// Condition 3 at the reference: the rank of the scaled `df/dU` and its singular values, and
+/// the rows and columns to blame where it fails.
+pub(crate) struct Condition3 {
+    pub rank: Option<usize>,
+    pub singular: Vec<f64>,
+    pub blame: Option<Blame>,
+    pub report: ConditionReport,
+}
+
+/// [`Condition3`] for the scaled `df/dU` at the reference (or why it is not known), its rows
+/// and columns named.
+pub(crate) fn condition_3(
+    f_u: Result<&DMatrix<f64>, String>,
+    rows: &[String],
+    cols: &[String],
+) -> Condition3 {
+    let decomposed = f_u.and_then(|m| {
+        singular_values(m)
+            .map(|sv| (m, sv))
+            .map_err(|e| format!("df/dU at the reference: {e}"))
+    });
+    let (m_, sv) = match decomposed {
+        Ok(x) => x,
+        Err(e) => {
+            return Condition3 {
+                rank: None,
+                singular: Vec::new(),
+                blame: None,
+                report: ConditionReport {
+                    number: 3,
+                    holds: false,
+                    message: format!("condition 3 cannot be tested: {e}"),
+                },
+            };
+        }
     };
+    let rank = rank_of(&sv);
+    let (n, m) = (m_.nrows(), m_.ncols());
+    let full = n.min(m);
+    let smallest = sv.last().copied().unwrap_or(0.0);
+    let ratio = smallest / sv.first().copied().unwrap_or(1.0);
+    let (blame_, holds, message) = if rank == full && n == m {
+        (
+            None,
+            true,
+            format!(
+                "condition 3 holds: df/dU has full rank {rank} (smallest singular value {smallest:.4e}, {ratio:.2e} of the largest)"
+            ),
+        )
+    } else if n != m {
+        (
+            None,
+            false,
+            format!(
+                "condition 3 cannot hold: df/dU is {n}×{m}, not square (see condition 1); its rank is {rank}"
+            ),
+        )
+    } else {
+        let b = blame(m_, rank, rows, cols);
+        let msg = format!(
+            "condition 3 fails: df/dU has rank {rank} < {full} (smallest singular value {smallest:.2e}): {}",
+            b.message
+        );
+        (Some(b), false, msg)
+    };
+    Condition3 {
+        rank: Some(rank),
+        singular: sv,
+        blame: blame_,
+        report: ConditionReport {
+            number: 3,
+            holds,
+            message,
+        },
+    }
+}
+
+/// What holds but only just: condition 3 ill-conditioned, a least horizon that noise of
+/// [`ILL_CONDITIONED`] would change (`least`, `noisy` from [`least_horizons`]).
+pub(crate) fn warnings(c3: &Condition3, least: Option<usize>, noisy: Option<usize>) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if let (true, Some(&max), Some(&min)) = (
+        c3.rank.is_some() && c3.report.holds,
+        c3.singular.first(),
+        c3.singular.last(),
+    ) && min < ILL_CONDITIONED * max
+    {
+        warnings.push(format!(
+            "df/dU is ill-conditioned at the reference: its smallest singular value is {:.2e} of the largest (below {ILL_CONDITIONED:.0e}). Condition 3 holds, but a relative error of that size in the model or the gait makes df/dU singular, and a solve's residual is amplified {:.1e} times in the controls",
+            min / max,
+            max / min
+        ));
+    }
+    if least != noisy {
+        let say =
+            |n: Option<usize>| n.map_or("more than the steps tried".to_string(), |n| n.to_string());
+        warnings.push(format!(
+            "the least horizon is {} at rank tolerance {RANK_TOLERANCE:.0e} but {} where singular values below {ILL_CONDITIONED:.0e} of the largest count as zero: noise of that size would change it",
+            say(least),
+            say(noisy)
+        ));
+    }
+    warnings
+}
+
+/// The three conditions of §2.3 and the least horizon for a lowered problem.
+pub fn check(map: &TargetMap) -> CheckReport {
+    let p = &map.problem;
+    let c1 = &p.condition_1;
+    let mut conditions = vec![ConditionReport {
+        number: 1,
+        holds: c1.holds,
+        message: c1.message.clone(),
+    }];
+
+    // Condition 2: the reference trajectory and its margins.
+    let records = map
+        .slip
+        .records_in(map.chart, &map.reference_apexes[0], &map.reference_controls);
+    let (c2, margins) = condition_2(
+        records
+            .map(|recs| {
+                let params = &map.slip.params;
+                margins(
+                    &recs,
+                    &map.slip.law,
+                    params.mass(),
+                    params.leg(),
+                    params.gravity(),
+                )
+            })
+            .map_err(|e| e.to_string()),
+    );
     conditions.push(c2);
 
     // Condition 3: full rank of the scaled df/dU at the reference.
@@ -465,105 +582,27 @@ pub fn check(map: &TargetMap) -> CheckReport {
             .linearise(&p0, &map.reference_unknowns)
             .map_err(|e| e.to_string()),
     };
-    let decomposed = linearised.and_then(|lin| {
-        singular_values(&lin.f_u)
-            .map(|sv| (lin, sv))
-            .map_err(|e| format!("df/dU at the reference: {e}"))
-    });
+    let rows: Vec<String> = map.equations.iter().map(|e| e.text.clone()).collect();
+    let cols: Vec<String> = map.unknowns.iter().map(|u| u.name.clone()).collect();
+    let c3 = condition_3(
+        linearised.as_ref().map(|l| &l.f_u).map_err(Clone::clone),
+        &rows,
+        &cols,
+    );
     let mut blocks = None;
-    let (rank, singular, blame_, c3) = match decomposed {
-        Ok((lin, sv)) => {
-            let deficient = rank_of(&sv) < lin.f_u.nrows().min(lin.f_u.ncols());
-            if lin.f_u.is_square() && (deficient || !map.slip.actuation.is_none()) {
-                blocks = super::blocks::blocks(map, &lin.f_u);
-            }
-            let rank = rank_of(&sv);
-            let (n, m) = (lin.f_u.nrows(), lin.f_u.ncols());
-            let full = n.min(m);
-            let rows: Vec<String> = map.equations.iter().map(|e| e.text.clone()).collect();
-            let cols: Vec<String> = map.unknowns.iter().map(|u| u.name.clone()).collect();
-            let smallest = sv.last().copied().unwrap_or(0.0);
-            let ratio = smallest / sv.first().copied().unwrap_or(1.0);
-            if rank == full && n == m {
-                (
-                    Some(rank),
-                    sv,
-                    None,
-                    ConditionReport {
-                        number: 3,
-                        holds: true,
-                        message: format!(
-                            "condition 3 holds: df/dU has full rank {rank} (smallest singular value {smallest:.4e}, {ratio:.2e} of the largest)"
-                        ),
-                    },
-                )
-            } else if n != m {
-                (
-                    Some(rank),
-                    sv,
-                    None,
-                    ConditionReport {
-                        number: 3,
-                        holds: false,
-                        message: format!(
-                            "condition 3 cannot hold: df/dU is {n}×{m}, not square (see condition 1); its rank is {rank}"
-                        ),
-                    },
-                )
-            } else {
-                let b = blame(&lin.f_u, rank, &rows, &cols);
-                let msg = format!(
-                    "condition 3 fails: df/dU has rank {rank} < {full} (smallest singular value {smallest:.2e}): {}",
-                    b.message
-                );
-                (
-                    Some(rank),
-                    sv,
-                    Some(b),
-                    ConditionReport {
-                        number: 3,
-                        holds: false,
-                        message: msg,
-                    },
-                )
-            }
+    if let Ok(lin) = &linearised {
+        let deficient = c3
+            .rank
+            .is_some_and(|r| r < lin.f_u.nrows().min(lin.f_u.ncols()));
+        if c3.rank.is_some() && lin.f_u.is_square() && (deficient || !map.slip.actuation.is_none())
+        {
+            blocks = super::blocks::blocks(map, &lin.f_u);
         }
-        Err(e) => (
-            None,
-            Vec::new(),
-            None,
-            ConditionReport {
-                number: 3,
-                holds: false,
-                message: format!("condition 3 cannot be tested: {e}"),
-            },
-        ),
-    };
-    conditions.push(c3);
+    }
+    conditions.push(c3.report.clone());
     let holds = conditions.iter().all(|c| c.holds);
-    let mut warnings = Vec::new();
-    if let (true, Some(&max), Some(&min)) = (
-        rank.is_some() && conditions[2].holds,
-        singular.first(),
-        singular.last(),
-    ) && min < ILL_CONDITIONED * max
-    {
-        warnings.push(format!(
-            "df/dU is ill-conditioned at the reference: its smallest singular value is {:.2e} of the largest (below {ILL_CONDITIONED:.0e}). Condition 3 holds, but a relative error of that size in the model or the gait makes df/dU singular, and a solve's residual is amplified {:.1e} times in the controls",
-            min / max,
-            max / min
-        ));
-    }
     let (least, noisy) = least_horizons(map, 6.max(map.horizon + 2));
-    if least != noisy {
-        let say =
-            |n: Option<usize>| n.map_or("more than the steps tried".to_string(), |n| n.to_string());
-        warnings.push(format!(
-            "the least horizon is {} at rank tolerance {RANK_TOLERANCE:.0e} but {} where singular values below {ILL_CONDITIONED:.0e} of the largest count as zero: noise of that size would change it",
-            say(least),
-            say(noisy)
-        ));
-    }
+    let warnings = warnings(&c3, least, noisy);
     CheckReport {
         problem: p.name.clone(),
         holds,
@@ -572,9 +611,9 @@ pub fn check(map: &TargetMap) -> CheckReport {
         criteria: c1.criteria,
         synergies: c1.synergies,
         margins,
-        rank,
-        singular_values: singular,
-        blame: blame_,
+        rank: c3.rank,
+        singular_values: c3.singular,
+        blame: c3.blame,
         blocks,
         least_horizon: least,
         warnings,

@@ -105,6 +105,32 @@ pub struct Solution {
     pub unknowns: DVector<f64>,
 }
 
+/// `max |f - f*|` over the rows `f - f*` of a solution (infinite where they could not be
+/// evaluated), and each row with the bound the solver's tolerance gives it in its own units.
+pub(crate) fn row_residuals(
+    equations: &[crate::lower::Equation],
+    rows: Option<&DVector<f64>>,
+    tolerance: f64,
+) -> (f64, Vec<RowResidual>) {
+    let residual = rows.map_or(f64::INFINITY, |r| r.amax());
+    let residuals = rows
+        .map(|r| {
+            equations
+                .iter()
+                .zip(r.iter())
+                .map(|(e, v)| RowResidual {
+                    kind: e.kind,
+                    equation: e.text.clone(),
+                    residual: *v,
+                    bound: tolerance / e.scale,
+                })
+                .filter(|row| row.residual.is_finite() && row.bound.is_finite())
+                .collect()
+        })
+        .unwrap_or_default();
+    (residual, residuals)
+}
+
 /// One row of equation (16) at a solution.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RowResidual {
@@ -248,23 +274,8 @@ pub fn finish(
         (Err(_), Ok((f, apexes))) => (Some(f - map.target()), apexes),
         _ => (None, vec![*x0]),
     };
-    let residual = rows.as_ref().map_or(f64::INFINITY, |r| r.amax());
-    let tolerance = map.problem.solver.tolerance;
-    let residuals = rows
-        .map(|r| {
-            map.equations
-                .iter()
-                .zip(r.iter())
-                .map(|(e, v)| RowResidual {
-                    kind: e.kind,
-                    equation: e.text.clone(),
-                    residual: *v,
-                    bound: tolerance / e.scale,
-                })
-                .filter(|row| row.residual.is_finite() && row.bound.is_finite())
-                .collect()
-        })
-        .unwrap_or_default();
+    let (residual, residuals) =
+        row_residuals(&map.equations, rows.as_ref(), map.problem.solver.tolerance);
     let one_step_distance = apexes
         .get(1)
         .map(|a| a.distance(&map.reference_apexes[1]))

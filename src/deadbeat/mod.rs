@@ -9,6 +9,7 @@
 
 pub mod blocks;
 pub mod conditions;
+pub mod declared;
 pub mod gains;
 pub mod law;
 

@@ -388,11 +388,11 @@ pub trait Slice: Sync {
 /// solutions to exist: where it reaches the limit, the branch ends, with class `boundary`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Quantity {
-    pub name: &'static str,
+    pub name: std::borrow::Cow<'static, str>,
     pub boundary: Boundary,
     pub value: f64,
     pub limit: f64,
-    pub unit: &'static str,
+    pub unit: std::borrow::Cow<'static, str>,
     /// The step (0-based) where it is least.
     pub step: usize,
     /// The model's resolution of it: a value within this of `limit` cannot be told from the
@@ -703,9 +703,9 @@ impl Slice for SlipSlice {
         margins
             .into_iter()
             .map(|q: Margin| {
-                let (boundary, limit) = limit_of(q.name, l, g);
+                let (boundary, limit) = limit_of(&q.name, l, g);
                 Quantity {
-                    resolution: resolution(q.unit),
+                    resolution: resolution(&q.unit),
                     name: q.name,
                     boundary,
                     value: q.value,

@@ -160,6 +160,16 @@ pub enum Slot {
     /// A variable of a declared hybrid model (`src/hybrid/`): a state, a velocity, a discrete
     /// state or a control, by its place in the model's variable table, and its name.
     Declared { index: usize, name: ParamName },
+    /// A control of a declared hybrid model at a step of a problem on it (synergies): its
+    /// position among the model's controls, the step, and its name.
+    DeclaredControl {
+        index: usize,
+        step: usize,
+        name: ParamName,
+    },
+    /// A declared control's reference value `name*` (synergies, criteria of a problem on a
+    /// declared model): its position among the model's controls.
+    DeclaredReference { index: usize, name: ParamName },
 }
 
 /// The name of a fitted parameter, stored inline so that [`Slot`] stays `Copy`; the checker
@@ -217,6 +227,8 @@ impl fmt::Display for Slot {
             Slot::LegLength => f.write_str("r"),
             Slot::Modulation => f.write_str("k"),
             Slot::Param { name, .. } | Slot::Declared { name, .. } => f.write_str(name.as_str()),
+            Slot::DeclaredControl { name, step, .. } => write!(f, "{}[{step}]", name.as_str()),
+            Slot::DeclaredReference { name, .. } => write!(f, "{}*", name.as_str()),
         }
     }
 }

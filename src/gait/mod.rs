@@ -9,6 +9,7 @@
 
 mod conditions;
 pub mod continuation;
+pub mod declared;
 
 use nalgebra::{Rotation2, Vector2};
 use num_dual::DualSVec64;

@@ -9,6 +9,7 @@
 //! spring law), so nothing here converts between copies of them. It must not decide conditions
 //! or solve for perturbations (that is `deadbeat` and `solve`): it only evaluates.
 
+pub mod declared;
 mod gait_report;
 pub mod gait_sweep;
 mod reference;
@@ -437,16 +438,7 @@ impl TargetMap {
             )
             .map_err(|error| outside(&map.problem, &error))?;
         map.jacobian_finite(&at_reference.f_u, &at_reference.f_x)?;
-        for (i, e) in map.equations.iter_mut().enumerate() {
-            let m = at_reference.f_u.row(i).amax();
-            // A row whose largest entry is subnormal would get an infinite scale: it is zero
-            // for every purpose (condition 3 names it), so it keeps the unit scale.
-            e.scale = if m > 0.0 && (1.0 / m).is_finite() {
-                1.0 / m
-            } else {
-                1.0
-            };
-        }
+        set_row_scales(&mut map.equations, &at_reference.f_u);
         // The reference's linearisation in these scales: a solve from the reference starts
         // from it (and condition 3 reads it) instead of evaluating the same point again.
         let p0 = map.reference_parameters();
@@ -738,26 +730,55 @@ impl TargetMap {
             f_x,
             apexes,
         } = jacobians;
-        let s = self.row_scales();
-        let n = self.equations.len();
-        let mut f_p = DMatrix::zeros(n, 5 + n);
-        for i in 0..n {
-            for c in 0..5 {
-                f_p[(i, c)] = s[i] * f_x[(i, c)];
-            }
-            f_p[(i, 5 + i)] = -s[i];
+        (
+            scaled_linearisation(&self.row_scales(), f, f_u, &f_x, p),
+            apexes,
+        )
+    }
+}
+
+/// `F = S (f - f*)`, `F_U = S f_U` and `F_p = S [f_x0, -I]` for `p = (x_0, f*)`: the
+/// linearisation in the rows' scales `s` from the unscaled Jacobians (the built-in SLIP's and
+/// a declared model's maps alike).
+pub(crate) fn scaled_linearisation(
+    s: &DVector<f64>,
+    f: DVector<f64>,
+    f_u: DMatrix<f64>,
+    f_x: &DMatrix<f64>,
+    p: &DVector<f64>,
+) -> Linearised {
+    let n = s.len();
+    let d = f_x.ncols();
+    let mut f_p = DMatrix::zeros(n, d + n);
+    for i in 0..n {
+        for c in 0..d {
+            f_p[(i, c)] = s[i] * f_x[(i, c)];
         }
-        let mut f_u = f_u;
-        for (i, mut row) in f_u.row_iter_mut().enumerate() {
-            row *= s[i];
-        }
-        let target = p.rows(5, n);
-        let lin = Linearised {
-            f: (f - target).component_mul(&s),
-            f_u,
-            f_p,
+        f_p[(i, d + i)] = -s[i];
+    }
+    let mut f_u = f_u;
+    for (i, mut row) in f_u.row_iter_mut().enumerate() {
+        row *= s[i];
+    }
+    let target = p.rows(d, n);
+    Linearised {
+        f: (f - target).component_mul(s),
+        f_u,
+        f_p,
+    }
+}
+
+/// Each row's scale: the inverse of the largest entry of its row of `df/dU` at the reference.
+pub(crate) fn set_row_scales(equations: &mut [Equation], f_u: &DMatrix<f64>) {
+    for (i, e) in equations.iter_mut().enumerate() {
+        let m = f_u.row(i).amax();
+        // A row whose largest entry is subnormal would get an infinite scale: it is zero
+        // for every purpose (condition 3 names it), so it keeps the unit scale.
+        e.scale = if m > 0.0 && (1.0 / m).is_finite() {
+            1.0 / m
+        } else {
+            1.0
         };
-        (lin, apexes)
     }
 }
 

@@ -20,7 +20,13 @@ use crate::model::{Apex, DomainError};
 /// (and of what a relative change of this size in its unknowns would move it): rounding only.
 const HOLDS: f64 = 1e-9;
 
-fn located(code: Code, span: Span, message: String, label: &str, hint: String) -> LowerError {
+pub(super) fn located(
+    code: Code,
+    span: Span,
+    message: String,
+    label: &str,
+    hint: String,
+) -> LowerError {
     LowerError::Spec(Box::new(
         Diagnostic::new(code, span, message).label(label).hint(hint),
     ))

@@ -59,6 +59,8 @@ __all__ = [
     "Model",
     "Spec",
     "Problem",
+    "DeclaredProblem",
+    "DeclaredSolution",
     "Gait",
     "GaitSweep",
     "CheckReport",
@@ -257,6 +259,26 @@ class Spec:
         """``slipc check SPEC --json``: every problem's conditions and every declared model's
         report (its declarations and the step from its declared state)."""
         return _Document(_json.loads(self._spec._check_all()))
+
+    @property
+    def declared_problems(self) -> List[str]:
+        """The problems on declared models' gaits (docs/models.md)."""
+        return self._spec.declared_problems
+
+    @property
+    def declared_gaits(self) -> List[str]:
+        """The periodic gaits of declared models."""
+        return self._spec.declared_gaits
+
+    def declared_gait(self, name: str) -> "_Document":
+        """The periodic gait ``name`` of a declared model, solved: what ``slipc gait --gait
+        NAME --json`` lists under ``declared`` (``coordinates``, ``next``, ``controls``,
+        ``residual``, ``events``, ...)."""
+        return _Document(_json.loads(self._spec._declared_gait(name)))
+
+    def declared_problem(self, name: str) -> "DeclaredProblem":
+        """The problem ``name`` on a declared model's gait, lowered (its gait solved)."""
+        return DeclaredProblem(self._spec.declared_problem(name))
 
     def declared_step(self, name: str, coords: Sequence[float], controls: Sequence[float]):
         """One step of the declared model ``name`` from its section coordinates ``coords``
@@ -781,6 +803,55 @@ def _progress(progress: _ProgressLike, what: str) -> Tuple[Optional[Callable[[in
     if callable(progress):
         return progress, close
     raise TypeError("progress: expected True, False, a callable (done, total) or a tqdm-like object")
+
+
+class DeclaredSolution(_Document):
+    """``slipc solve`` on a declared model's problem: ``controls`` (N, controls) in the
+    model's order (``control_names``), ``sections`` (N+1, coordinates) in ``coordinates``'
+    order, ``residual`` re-checked at a finer accuracy."""
+
+    __slots__ = ()
+
+    @property
+    def controls(self) -> _np.ndarray:
+        return _np.array(self._doc["controls"], dtype=float)
+
+    @property
+    def sections(self) -> _np.ndarray:
+        return _np.array(self._doc["sections"], dtype=float)
+
+
+class DeclaredProblem:
+    """A problem on a declared model (docs/models.md), lowered: ``check()`` and ``solve()``
+    as ``slipc check`` and ``slipc solve`` answer them."""
+
+    __slots__ = ("_p",)
+
+    def __init__(self, p: Any):
+        self._p = p
+
+    name = property(lambda self: self._p.name)
+    model = property(lambda self: self._p.model)
+    horizon = property(lambda self: self._p.horizon)
+    coordinates = property(lambda self: self._p.coordinates, doc="The section coordinates' names.")
+    control_names = property(lambda self: self._p.control_names, doc="The controls' names.")
+
+    @property
+    def reference_sections(self) -> _np.ndarray:
+        """``x*_0 … x*_N`` (N+1, coordinates)."""
+        return _np.array(self._p._reference_sections, dtype=float)
+
+    def check(self) -> CheckReport:
+        """``slipc check --problem NAME``: the three conditions, margins, blame, least horizon."""
+        return CheckReport(_json.loads(self._p._check()))
+
+    def solve(self, perturb: Optional[Mapping[str, Union[float, str]]] = None) -> DeclaredSolution:
+        """``slipc solve --perturb …``: the law at the reference section plus ``perturb``
+        (coordinate name → delta, a number in SI or text with a unit such as ``"5cm/s"``)."""
+        return DeclaredSolution(_json.loads(self._p._solve(dict(perturb) if perturb else None)))
+
+    def __repr__(self) -> str:
+        return f"DeclaredProblem(name={self.name!r}, model={self.model!r}, horizon={self.horizon})"
 
 
 class Problem:

@@ -1,0 +1,59 @@
+"""Problems on declared models from Python (docs/models.md): the check and the law are the
+CLI's documents, and a law's controls meet its criteria."""
+
+from __future__ import annotations
+
+import slipc
+
+from conftest import ROOT
+
+WALKER = ROOT / "specs" / "models" / "walker.slip"
+
+
+def _without_overrides(doc):
+    return {k: v for k, v in doc.items() if k not in ("schema", "overrides")}
+
+
+def test_declared_problems_and_gaits_are_listed():
+    spec = slipc.load(WALKER)
+    assert spec.declared_problems == ["speed", "lateral"]
+    assert spec.declared_gaits == ["walk"]
+    g = spec.declared_gait("walk")
+    assert g.residual < 1e-11
+    assert g.coordinates == ["xd", "y", "yd", "z", "zd", "ax", "ay"]
+
+
+def test_a_declared_check_is_the_clis(cli):
+    spec = slipc.load(WALKER)
+    p = spec.declared_problem("speed")
+    assert p.model == "walker" and p.horizon == 2
+    assert p.control_names == ["theta", "phi", "k"]
+    report = p.check()
+    assert report.holds
+    status, theirs = cli("check", "specs/models/walker.slip", "--problem", "speed")
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(report.to_dict())
+
+
+def test_a_declared_solve_is_the_clis_and_corrects_the_speed(cli):
+    spec = slipc.load(WALKER)
+    p = spec.declared_problem("speed")
+    s = p.solve({"xd": "5cm/s"})
+    status, theirs = cli("solve", "specs/models/walker.slip", "--problem", "speed", "--perturb", "xd=5cm/s")
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(s.to_dict())
+    xd = p.coordinates.index("xd")
+    assert abs(s.sections[0, xd] - p.reference_sections[0, xd] - 0.05) < 1e-15
+    assert abs(s.sections[-1, xd] - p.reference_sections[-1, xd]) < 1e-9
+    assert s.controls.shape == (2, 3)
+
+
+def test_a_declared_perturbation_of_no_coordinate_is_refused_in_words():
+    spec = slipc.load(WALKER)
+    p = spec.declared_problem("speed")
+    try:
+        p.solve({"x": 0.1})
+    except slipc.SlipcError as e:
+        assert "not a section coordinate of model `walker`" in str(e)
+    else:
+        raise AssertionError("accepted a perturbation of `x`")

@@ -1,0 +1,226 @@
+//! The commands on gaits and problems of declared hybrid models (docs/models.md): `check`,
+//! `solve` and `gait`, as calls the CLI and the Python package share.
+//!
+//! Owns the choice between a built-in problem and a declared one (a name is looked up in
+//! both; with no name, a spec whose problems are all declared picks its first), the
+//! perturbation read in the model's own coordinates and units, and the documents. It must not
+//! render text.
+
+use serde::Serialize;
+use serde_json::Value;
+
+use super::check::Checked;
+use super::spec::Loaded;
+use super::values::Quantity;
+use crate::check::spec::DeclaredProblem;
+use crate::check::units::{Dim, si_value, unit_value};
+use crate::deadbeat::CheckReport;
+use crate::deadbeat::declared::{self, DeclaredSolution};
+use crate::gait::declared::SolvedGait;
+use crate::lower::declared::{DeclaredMap, solve_declared_gait};
+use crate::report::Failure;
+
+/// The declared problem a command works on, if the name (or, with none, the spec) picks one.
+pub fn pick<'a>(l: &'a Loaded, name: Option<&str>) -> Option<&'a DeclaredProblem> {
+    match name {
+        Some(n) => l.spec.declared_problem(n),
+        None if l.spec.problems.is_empty() => l.spec.declared_problems.first(),
+        None => None,
+    }
+}
+
+/// Lower a declared problem; a gait that is not periodic, or a spec wrong at its reference
+/// point, is a wrong spec (exit 2, located).
+pub fn lower(l: &Loaded, p: &DeclaredProblem) -> Result<DeclaredMap, Failure> {
+    DeclaredMap::lower(&l.spec, p).map_err(|e| super::spec::lower_failure(&e, l))
+}
+
+/// `check` of one declared problem: the document `check --problem NAME --json` prints.
+pub fn check_map(l: &Loaded, map: &DeclaredMap) -> Checked {
+    let report: CheckReport = declared::check(map);
+    let mut document = l.document(&report);
+    if let Some(o) = document.as_object_mut() {
+        o.insert("model".into(), serde_json::json!(map.model().name));
+    }
+    Checked {
+        report,
+        gains: None,
+        document,
+    }
+}
+
+/// The dimension of a unit as a declared model reports it (`m/s`, `N/m`; blank for none).
+fn dim_of_unit(unit: &str) -> Dim {
+    if unit.is_empty() || unit == "1" {
+        return Dim::NONE;
+    }
+    crate::syntax::parse::parse_quantity(&format!("1 {unit}"))
+        .ok()
+        .and_then(|(_, u)| u)
+        .and_then(|u| unit_value(&u.factors))
+        .map_or(Dim::NONE, |(_, d)| d)
+}
+
+/// `name=delta,…` (the CLI's `--perturb`) as named quantities for [`perturbation`].
+pub fn perturbation_text(map: &DeclaredMap, flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
+    let mut named = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (name, value) = part.split_once('=').ok_or_else(|| {
+            Failure::argument(format!(
+                "{flag}: `{part}` is not `name=delta` (the section coordinates of model `{}`: {})",
+                map.model().name,
+                map.coordinate_names().join(", ")
+            ))
+        })?;
+        named.push((
+            name.trim().to_string(),
+            Quantity::Text(value.trim().to_string()),
+        ));
+    }
+    perturbation(map, flag, &named)
+}
+
+/// Deltas of the model's section coordinates by name: each a number (SI) or text with a unit
+/// of the coordinate's dimension (`5cm`, `-0.03m/s`), within the request limits. A coordinate
+/// named twice is refused.
+pub fn perturbation(
+    map: &DeclaredMap,
+    flag: &str,
+    named: &[(String, Quantity)],
+) -> Result<Vec<f64>, Failure> {
+    let names = map.coordinate_names();
+    let m = map.model();
+    let mut d = vec![0.0; names.len()];
+    let mut seen = vec![false; names.len()];
+    for (name, q) in named {
+        let i = names.iter().position(|n| n == name).ok_or_else(|| {
+            Failure::argument(format!(
+                "{flag}: `{name}` is not a section coordinate of model `{}` ({})",
+                m.name,
+                names.join(", ")
+            ))
+        })?;
+        if seen[i] {
+            return Err(Failure::argument(format!(
+                "{flag}: `{name}` is given twice: give each coordinate once"
+            )));
+        }
+        seen[i] = true;
+        d[i] = match q {
+            Quantity::Number(v) => *v,
+            Quantity::Text(t) => si_value(t, dim_of_unit(&m.vars[m.coords[i]].unit))
+                .map_err(|e| Failure::argument(format!("{flag}: {name}: {e}")))?,
+        };
+    }
+    super::limits::deltas(flag, &names, &d)?;
+    Ok(d)
+}
+
+/// The document of `slipc solve` on a declared problem.
+#[derive(Debug, Serialize)]
+pub struct DeclaredSolveDocument<'a> {
+    pub problem: &'a str,
+    pub model: &'a str,
+    /// The section coordinates' names, the order of every section below.
+    pub coordinates: Vec<&'a str>,
+    /// The controls' names, the order of every step's controls.
+    pub control_names: Vec<&'a str>,
+    pub perturbation: &'a [f64],
+    pub initial: Vec<f64>,
+    pub branch: &'static str,
+    #[serde(flatten)]
+    pub solution: &'a DeclaredSolution,
+    pub reference_sections: &'a [Vec<f64>],
+}
+
+/// What `solve` found on a declared problem.
+#[derive(Debug)]
+pub struct DeclaredSolved {
+    pub perturbation: Vec<f64>,
+    pub solution: DeclaredSolution,
+    /// The `--json` document.
+    pub document: Value,
+}
+
+/// Solve `map` at the reference section plus `delta` on the straight path from the reference.
+pub fn solve(l: &Loaded, map: &DeclaredMap, delta: Vec<f64>) -> Result<DeclaredSolved, Failure> {
+    let x0: Vec<f64> = map.reference_sections[0]
+        .iter()
+        .zip(&delta)
+        .map(|(a, b)| a + b)
+        .collect();
+    let solution = declared::solve(map, &x0, &declared::config(map)).map_err(|e| {
+        let mut f = Failure::law(&e, None);
+        if let crate::deadbeat::SolveFailure::Continuation(c) = &e {
+            let names = map.coordinate_names();
+            let at: Vec<String> = names
+                .iter()
+                .zip(&delta)
+                .filter(|(_, d)| **d != 0.0)
+                .map(|(n, d)| format!("{n} {:+.6}", d * c.reached))
+                .collect();
+            if !at.is_empty() {
+                f.message = format!(
+                    "{}; the law was continued up to {}",
+                    f.message,
+                    at.join(", ")
+                );
+            }
+        }
+        f
+    })?;
+    let document = l.document(&DeclaredSolveDocument {
+        problem: &map.problem.name,
+        model: &map.model().name,
+        coordinates: map.coordinate_names(),
+        control_names: map.model().control_names(),
+        perturbation: &delta,
+        initial: x0.clone(),
+        branch: "straight",
+        solution: &solution,
+        reference_sections: &map.reference_sections,
+    });
+    Ok(DeclaredSolved {
+        perturbation: delta,
+        solution,
+        document,
+    })
+}
+
+/// The report of a declared gait (`slipc gait`).
+#[derive(Debug, Clone, Serialize)]
+pub struct DeclaredGaitReport {
+    pub name: String,
+    pub model: String,
+    pub coordinates: Vec<String>,
+    pub control_names: Vec<String>,
+    #[serde(flatten)]
+    pub gait: SolvedGait,
+    /// The step's duration (s) and its events, from the gait's start.
+    pub duration: f64,
+    pub events: Vec<(String, f64)>,
+}
+
+/// The declared gait `name`, solved at the default integrator accuracy.
+pub fn gait(l: &Loaded, name: &str) -> Result<DeclaredGaitReport, Failure> {
+    let accuracy = crate::model::Accuracy::default();
+    let g = solve_declared_gait(&l.spec, name, &accuracy)
+        .map_err(|e| super::spec::lower_failure(&e, l))?;
+    let m = &g.solved;
+    let (_, record) = m
+        .step_recorded(&g.coordinates, &g.controls, &accuracy, &mut |_, _| {})
+        .map_err(|leave| Failure::domain(&crate::model::DomainError { step: 0, leave }))?;
+    Ok(DeclaredGaitReport {
+        name: g.name.clone(),
+        model: g.model.clone(),
+        coordinates: m.coord_names().iter().map(|s| s.to_string()).collect(),
+        control_names: m.control_names().iter().map(|s| s.to_string()).collect(),
+        duration: record.duration,
+        events: record
+            .events
+            .iter()
+            .map(|e| (e.event.clone(), e.time))
+            .collect(),
+        gait: g,
+    })
+}

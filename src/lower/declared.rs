@@ -1,0 +1,525 @@
+//! Lowering a problem on a declared hybrid model (docs/models.md): its target map
+//! `F(x_0, U) = S (f(x_0, U) - f*)`, `f = [h(r_N(x_0, u(U))); e(u(U))]` (eqs. 15, 16), with
+//! `x` the model's section coordinates and `u` its declared controls, evaluable with its exact
+//! Jacobians `F_U` and `F_x0`.
+//!
+//! Owns the bridge from a checked problem to numbers for declared models: the solved periodic
+//! gait, the reference point (`x*_j` produced by the section map itself, `u*`, `f*`), the
+//! unknowns (free controls step by step, each over its scale), and the row scales that make
+//! rank decisions independent of units. The built-in SLIP's [`super::TargetMap`] is the same
+//! construction in the apex chart; this one knows only `hybrid::Model`. It must not decide
+//! conditions or solve for perturbations (`deadbeat::declared`).
+
+use nalgebra::{DMatrix, DVector};
+use num_dual::{Dual64, DualNum};
+use serde::Serialize;
+
+use super::reference::located;
+use super::{Equation, LowerError, scaled_linearisation, set_row_scales};
+use crate::check::spec::{DeclaredProblem, Spec};
+use crate::diag::Code;
+use crate::expr::{Expr, Slot};
+use crate::gait::declared::{self, SolvedGait};
+use crate::hybrid::Model;
+use crate::model::{Accuracy, DomainError, Leave};
+use crate::solve::{Linearised, ParametrisedMap};
+
+/// One unknown: a free control of one step, and its scale.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DeclaredUnknown {
+    pub step: usize,
+    /// Position among the model's controls.
+    pub index: usize,
+    /// `name[step]`.
+    pub name: String,
+    /// The unknown is `value / scale` internally: 1 for a dimensionless control (an angle),
+    /// else the magnitude of its reference value (1 where that is zero).
+    pub scale: f64,
+    pub unit: String,
+}
+
+/// `f`, `df/dU` (scaled unknowns), `df/dx_0`, unscaled rows, with the sections `x_0..x_N`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeclaredJacobians {
+    pub f: DVector<f64>,
+    pub f_u: DMatrix<f64>,
+    pub f_x: DMatrix<f64>,
+    pub sections: Vec<Vec<f64>>,
+}
+
+/// A lowered problem on a declared model.
+#[derive(Debug, Clone)]
+pub struct DeclaredMap {
+    pub problem: DeclaredProblem,
+    /// The gait, solved: its model integrates every step.
+    pub gait: SolvedGait,
+    pub accuracy: Accuracy,
+    pub horizon: usize,
+    pub unknowns: Vec<DeclaredUnknown>,
+    pub equations: Vec<Equation>,
+    /// `x*_0, …, x*_N`, each step of the section map from the last.
+    pub reference_sections: Vec<Vec<f64>>,
+    /// `u*` at every step.
+    pub reference_controls: Vec<Vec<f64>>,
+    pub reference_unknowns: DVector<f64>,
+    /// The linearisation at the reference point, from the Jacobians the row scales came from.
+    reference_linearisation: Linearised,
+}
+
+/// The model a declared problem names.
+fn model_of<'a>(spec: &'a Spec, name: &str) -> Result<&'a Model, LowerError> {
+    spec.hybrid(name)
+        .ok_or_else(|| LowerError::Internal(format!("no declared model `{name}`")))
+}
+
+/// Solve the declared gait `name` of `spec` at `accuracy`.
+pub fn solve_declared_gait(
+    spec: &Spec,
+    name: &str,
+    accuracy: &Accuracy,
+) -> Result<SolvedGait, LowerError> {
+    let gait = spec
+        .declared_gait(name)
+        .ok_or_else(|| LowerError::Internal(format!("no declared gait `{name}`")))?;
+    let model = model_of(spec, &gait.model)?;
+    declared::solve(model, gait, accuracy).map_err(|e| {
+        located(
+            Code::ReferenceOutside,
+            gait.span.clone(),
+            format!("gait `{}`: {e}", gait.name),
+            "no periodic gait",
+            "start the gait nearer a periodic one (its values written over the model's), or vary other values in `free`".into(),
+        )
+    })
+}
+
+impl DeclaredMap {
+    /// Lower `problem` of `spec`: solve its gait, build the reference and the scales.
+    pub fn lower(spec: &Spec, problem: &DeclaredProblem) -> Result<DeclaredMap, LowerError> {
+        let accuracy = Accuracy::new(problem.integrator.tolerance)?;
+        let gait = solve_declared_gait(spec, &problem.gait, &accuracy)?;
+        let m = &gait.solved;
+        let n = problem.horizon;
+        let outside = |step: usize, leave: Leave| {
+            located(
+                Code::ReferenceOutside,
+                problem.gait_span.clone(),
+                format!(
+                    "the reference trajectory of gait `{}` leaves the model's domain: {}",
+                    problem.gait,
+                    DomainError { step, leave }
+                ),
+                "impossible gait",
+                "the gait cannot be run for the problem's horizon by its model".into(),
+            )
+        };
+        let mut sections = vec![gait.coordinates.clone()];
+        for step in 0..n {
+            let next = m
+                .step(&sections[step], &gait.controls, &accuracy)
+                .map_err(|l| outside(step, l))?;
+            sections.push(next);
+        }
+        let states = m.n_cont + m.n_disc;
+        let unknowns: Vec<DeclaredUnknown> = (0..n)
+            .flat_map(|step| problem.free.iter().map(move |&index| (step, index)))
+            .map(|(step, index)| {
+                let var = &m.vars[states + index];
+                let reference = gait.controls[index].abs();
+                let scale = if var.unit.is_empty() || var.unit == "1" || reference == 0.0 {
+                    1.0
+                } else {
+                    reference
+                };
+                DeclaredUnknown {
+                    step,
+                    index,
+                    name: format!("{}[{step}]", var.name),
+                    scale,
+                    unit: var.unit.clone(),
+                }
+            })
+            .collect();
+        let reference_unknowns = DVector::from_iterator(
+            unknowns.len(),
+            unknowns.iter().map(|u| gait.controls[u.index] / u.scale),
+        );
+        let mut map = DeclaredMap {
+            problem: problem.clone(),
+            accuracy,
+            horizon: n,
+            unknowns,
+            equations: Vec::new(),
+            reference_sections: sections,
+            reference_controls: vec![gait.controls.clone(); n],
+            reference_unknowns,
+            gait,
+            reference_linearisation: Linearised {
+                f: DVector::zeros(0),
+                f_u: DMatrix::zeros(0, 0),
+                f_p: DMatrix::zeros(0, 0),
+            },
+        };
+        let xn = map.reference_sections[n].clone();
+        let mut equations = Vec::new();
+        for c in &map.problem.criteria {
+            let v = map.criterion::<f64>(&c.expr, &xn);
+            if !v.is_finite() {
+                return Err(located(
+                    Code::NotFiniteAtReference,
+                    c.span.clone(),
+                    format!("the criterion `{}` is not finite at the reference", c.name),
+                    "not finite at the reference",
+                    "a criterion needs a finite value at the gait's final section".into(),
+                ));
+            }
+            equations.push(Equation {
+                kind: "criterion",
+                text: c.name.clone(),
+                target: v,
+                gait_target: v,
+                scale: 1.0,
+            });
+        }
+        let cs = map.reference_controls.clone();
+        for s in &map.problem.synergies {
+            let v = map.synergy::<f64>(&s.residual, &|step, i| cs[step][i]);
+            let size = map
+                .synergy::<f64>(&s.lhs, &|step, i| cs[step][i])
+                .abs()
+                .max(map.synergy::<f64>(&s.rhs, &|step, i| cs[step][i]).abs())
+                .max(1.0);
+            if !v.is_finite() {
+                return Err(located(
+                    Code::NotFiniteAtReference,
+                    s.span.clone(),
+                    format!(
+                        "the synergy `{}` is not finite at the reference controls",
+                        s.text
+                    ),
+                    "not finite at the reference",
+                    "a synergy needs a finite value at the reference controls".into(),
+                ));
+            }
+            if v.abs() > 1e-9 * size {
+                return Err(located(
+                    Code::SynergyOffReference,
+                    s.span.clone(),
+                    format!(
+                        "the synergy `{}` does not hold at the gait's controls (its two sides differ by {v:.6e})",
+                        s.text
+                    ),
+                    "off the reference",
+                    "a synergy is an equation the reference gait satisfies: write it through the reference values, e.g. `k[1] = k*`".into(),
+                ));
+            }
+            equations.push(Equation {
+                kind: "synergy",
+                text: s.text.clone(),
+                target: 0.0,
+                gait_target: 0.0,
+                scale: 1.0,
+            });
+        }
+        map.equations = equations;
+        let at_reference = map
+            .jacobians(
+                &map.reference_sections[0].clone(),
+                &map.reference_unknowns.clone(),
+            )
+            .map_err(|e| outside(e.step, e.leave))?;
+        if !at_reference
+            .f_u
+            .iter()
+            .chain(at_reference.f_x.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(located(
+                Code::NotFiniteAtReference,
+                map.problem.span.clone(),
+                format!(
+                    "the Jacobian of problem `{}` is not finite at the reference",
+                    map.problem.name
+                ),
+                "not finite at the reference",
+                "a criterion or the model's step has no finite derivative at the gait".into(),
+            ));
+        }
+        set_row_scales(&mut map.equations, &at_reference.f_u);
+        let p0 = map.reference_parameters();
+        map.reference_linearisation = map.scaled(&p0, at_reference).0;
+        Ok(map)
+    }
+
+    /// Number of unknowns.
+    pub fn dim(&self) -> usize {
+        self.unknowns.len()
+    }
+
+    /// The model every step integrates (the gait's).
+    pub fn model(&self) -> &Model {
+        &self.gait.solved
+    }
+
+    /// Names of the section coordinates.
+    pub fn coordinate_names(&self) -> Vec<&str> {
+        self.model().coord_names()
+    }
+
+    /// The linearisation at the reference point (`reference_parameters`,
+    /// `reference_unknowns`): `linearise` there, bit for bit.
+    pub fn reference_linearisation(&self) -> &Linearised {
+        &self.reference_linearisation
+    }
+
+    /// The controls of every step for scaled unknowns `u`.
+    pub fn step_controls(&self, u: &DVector<f64>) -> Vec<Vec<f64>> {
+        let mut cs = self.reference_controls.clone();
+        for (k, unk) in self.unknowns.iter().enumerate() {
+            cs[unk.step][unk.index] = u[k] * unk.scale;
+        }
+        cs
+    }
+
+    /// A value that is neither a coordinate nor a control: the reference controls.
+    fn constant(&self, s: Slot) -> f64 {
+        match s {
+            Slot::DeclaredReference { index, .. } => {
+                self.gait.controls.get(index).copied().unwrap_or(f64::NAN)
+            }
+            _ => f64::NAN,
+        }
+    }
+
+    /// A criterion's value at a final section, in any scalar.
+    fn criterion<D: DualNum<Primitive = f64> + Copy>(&self, e: &Expr, x: &[D]) -> D {
+        let coords = &self.model().coords;
+        e.eval(&|s| match s {
+            Slot::Declared { index, .. } => coords
+                .iter()
+                .position(|&c| c == index)
+                .map_or(D::from(f64::NAN), |k| x[k]),
+            other => D::from(self.constant(other)),
+        })
+    }
+
+    /// Criterion `i` at a final section.
+    pub fn criterion_value(&self, i: usize, x: &[f64]) -> f64 {
+        self.criterion(&self.problem.criteria[i].expr, x)
+    }
+
+    /// The gradient of every criterion at a final section (criteria × coordinates).
+    pub fn criteria_gradient(&self, x: &[f64]) -> DMatrix<f64> {
+        let n = x.len();
+        let mut h = DMatrix::zeros(self.problem.criteria.len(), n);
+        for (i, c) in self.problem.criteria.iter().enumerate() {
+            for k in 0..n {
+                let xd: Vec<Dual64> = x
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &v)| Dual64::new(v, if j == k { 1.0 } else { 0.0 }))
+                    .collect();
+                h[(i, k)] = self.criterion(&c.expr, &xd).eps;
+            }
+        }
+        h
+    }
+
+    /// A synergy residual for controls `c(step, index)`.
+    fn synergy<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        e: &Expr,
+        c: &dyn Fn(usize, usize) -> D,
+    ) -> D {
+        e.eval(&|s| match s {
+            Slot::DeclaredControl { index, step, .. } => c(step, index),
+            other => D::from(self.constant(other)),
+        })
+    }
+
+    /// `f*`.
+    pub fn target(&self) -> DVector<f64> {
+        DVector::from_iterator(
+            self.equations.len(),
+            self.equations.iter().map(|e| e.target),
+        )
+    }
+
+    /// The sections `x_0..x_N` under the controls of every step, at `accuracy`.
+    pub fn sections_at(
+        &self,
+        accuracy: &Accuracy,
+        x0: &[f64],
+        cs: &[Vec<f64>],
+    ) -> Result<Vec<Vec<f64>>, DomainError> {
+        let mut out = vec![x0.to_vec()];
+        for (step, c) in cs.iter().enumerate() {
+            let next = self
+                .model()
+                .step(&out[step], c, accuracy)
+                .map_err(|leave| DomainError { step, leave })?;
+            out.push(next);
+        }
+        Ok(out)
+    }
+
+    /// The unscaled `f(x_0, U)` at `accuracy` and the sections `x_0..x_N`.
+    pub fn values_at(
+        &self,
+        accuracy: &Accuracy,
+        x0: &[f64],
+        u: &DVector<f64>,
+    ) -> Result<(DVector<f64>, Vec<Vec<f64>>), DomainError> {
+        let cs = self.step_controls(u);
+        let sections = self.sections_at(accuracy, x0, &cs)?;
+        let xn = &sections[self.horizon];
+        let mut f: Vec<f64> = self
+            .problem
+            .criteria
+            .iter()
+            .map(|c| self.criterion(&c.expr, xn))
+            .collect();
+        f.extend(
+            self.problem
+                .synergies
+                .iter()
+                .map(|s| self.synergy::<f64>(&s.residual, &|step, i| cs[step][i])),
+        );
+        Ok((DVector::from_vec(f), sections))
+    }
+
+    /// The unscaled Jacobians `df/dU` (scaled unknowns) and `df/dx_0`, with `f`: the chain
+    /// rule over the steps' exact Jacobians.
+    pub fn jacobians(
+        &self,
+        x0: &[f64],
+        u: &DVector<f64>,
+    ) -> Result<DeclaredJacobians, DomainError> {
+        let cs = self.step_controls(u);
+        let n = x0.len();
+        let m = self.model();
+        let mut sections = vec![x0.to_vec()];
+        // d x_j / d x_0, and d x_j / d c_i for every earlier step i (n × controls).
+        let mut dx0 = DMatrix::<f64>::identity(n, n);
+        let mut dcs: Vec<DMatrix<f64>> = Vec::with_capacity(self.horizon);
+        for (step, c) in cs.iter().enumerate() {
+            let j = m
+                .jacobian(&sections[step], c, &self.accuracy)
+                // `None` only beyond `MAX_DIRECTIONS` coordinates and controls, which the
+                // checker refuses (E0406): told as the dimensions a pass can carry.
+                .ok_or_else(|| DomainError {
+                    step,
+                    leave: Leave::Declared(Box::new(crate::model::DeclaredExit::Dimensions {
+                        coords: n,
+                        controls: c.len(),
+                        want_coords: n.min(crate::hybrid::MAX_DIRECTIONS),
+                        want_controls: crate::hybrid::MAX_DIRECTIONS.saturating_sub(n),
+                    })),
+                })?
+                .map_err(|leave| DomainError { step, leave })?;
+            dx0 = &j.d_coords * &dx0;
+            for d in &mut dcs {
+                *d = &j.d_coords * &*d;
+            }
+            dcs.push(j.d_controls);
+            sections.push(j.next);
+        }
+        let xn = &sections[self.horizon];
+        let nc = self.problem.criteria.len();
+        let ns = self.problem.synergies.len();
+        let k = self.dim();
+        let mut f = DVector::zeros(nc + ns);
+        let mut f_u = DMatrix::zeros(nc + ns, k);
+        let mut f_x = DMatrix::zeros(nc + ns, n);
+        let mut dxn_du = DMatrix::zeros(n, k);
+        for (col, unk) in self.unknowns.iter().enumerate() {
+            dxn_du.set_column(col, &(dcs[unk.step].column(unk.index) * unk.scale));
+        }
+        let h = self.criteria_gradient(xn);
+        for i in 0..nc {
+            f[i] = self.criterion_value(i, xn);
+        }
+        if nc > 0 {
+            f_u.rows_mut(0, nc).copy_from(&(&h * &dxn_du));
+            f_x.rows_mut(0, nc).copy_from(&(&h * &dx0));
+        }
+        for (i, s) in self.problem.synergies.iter().enumerate() {
+            f[nc + i] = self.synergy::<f64>(&s.residual, &|step, idx| cs[step][idx]);
+            for (col, unk) in self.unknowns.iter().enumerate() {
+                let d = self.synergy::<Dual64>(&s.residual, &|st, ix| {
+                    if st == unk.step && ix == unk.index {
+                        Dual64::new(cs[st][ix], unk.scale)
+                    } else {
+                        Dual64::from(cs[st][ix])
+                    }
+                });
+                f_u[(nc + i, col)] = d.eps;
+            }
+        }
+        Ok(DeclaredJacobians {
+            f,
+            f_u,
+            f_x,
+            sections,
+        })
+    }
+
+    /// Row scales `S`.
+    pub fn row_scales(&self) -> DVector<f64> {
+        DVector::from_iterator(self.equations.len(), self.equations.iter().map(|e| e.scale))
+    }
+
+    /// The solver parameters `p = (x_0, f*)` for an initial section and this map's targets.
+    pub fn parameters(&self, x0: &[f64]) -> DVector<f64> {
+        let mut p = x0.to_vec();
+        p.extend(self.equations.iter().map(|e| e.target));
+        DVector::from_vec(p)
+    }
+
+    /// The parameters of the reference point.
+    pub fn reference_parameters(&self) -> DVector<f64> {
+        self.parameters(&self.reference_sections[0])
+    }
+
+    fn split<'a>(&self, p: &'a DVector<f64>) -> (&'a [f64], DVector<f64>) {
+        let n = self.reference_sections[0].len();
+        (
+            &p.as_slice()[..n],
+            DVector::from_column_slice(&p.as_slice()[n..]),
+        )
+    }
+
+    /// The linearisation at `p` in the rows' scales from the unscaled Jacobians there.
+    fn scaled(&self, p: &DVector<f64>, j: DeclaredJacobians) -> (Linearised, Vec<Vec<f64>>) {
+        let DeclaredJacobians {
+            f,
+            f_u,
+            f_x,
+            sections,
+        } = j;
+        (
+            scaled_linearisation(&self.row_scales(), f, f_u, &f_x, p),
+            sections,
+        )
+    }
+}
+
+/// `F(p, U) = S (f(x_0, U) - f*)` with `p = (x_0, f*)`.
+impl ParametrisedMap for DeclaredMap {
+    type Error = DomainError;
+
+    fn unknowns(&self) -> usize {
+        self.dim()
+    }
+
+    fn residual(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<DVector<f64>, DomainError> {
+        let (x0, target) = self.split(p);
+        let (f, _) = self.values_at(&self.accuracy, x0, u)?;
+        Ok((f - target).component_mul(&self.row_scales()))
+    }
+
+    fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, DomainError> {
+        let (x0, _) = self.split(p);
+        Ok(self.scaled(p, self.jacobians(x0, u)?).0)
+    }
+}
