@@ -4,6 +4,8 @@
 //! built-in SLIP where the declared model is the paper's, against central differences of the
 //! map, and against an independent re-integration of the model at a finer accuracy.
 
+mod common;
+
 use nalgebra::DVector;
 use slipc::check::spec::Spec;
 use slipc::deadbeat::declared::{self, DeclaredSolution};
@@ -371,4 +373,30 @@ problem p {
     };
     assert!(d.message.contains("gait `none`"), "{}", d.message);
     assert_eq!(&text[d.span.clone()], "none");
+}
+
+/// The commands that do not take a declared model's problem yet say so, in words, with the
+/// usage status; none takes it for a built-in problem or answers "no problem".
+#[test]
+fn commands_without_declared_problems_say_so() {
+    for args in [
+        vec!["compile", "specs/models/walker.slip"],
+        vec!["simulate", "specs/models/walker.slip", "--steps", "2"],
+        vec!["reach", "specs/models/walker.slip", "--perturb", "xd=0.01"],
+        vec![
+            "compile",
+            "specs/models/walker.slip",
+            "--problem",
+            "lateral",
+        ],
+        vec!["solve", "specs/models/walker.slip", "--all"],
+        vec!["check", "specs/models/walker.slip", "--gains"],
+    ] {
+        let (status, out, err) = common::slipc(&args);
+        assert_eq!(status, 2, "{args:?}: {out}{err}");
+        assert!(
+            err.contains("is on the declared model `walker`"),
+            "{args:?}: {err}"
+        );
+    }
 }

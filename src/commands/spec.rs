@@ -194,6 +194,14 @@ pub fn model<'a>(
 
 /// The problem a command works on.
 pub fn problem<'a>(l: &'a Loaded, name: Option<&str>) -> Result<&'a Problem, Failure> {
+    // A problem on a declared model reaches only the commands that take one (`check`,
+    // `solve`, `gait`: `super::declared`); the others say so rather than "no problem".
+    if let Some(d) = super::declared::pick(l, name) {
+        return Err(Failure::argument(format!(
+            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check` and `slipc solve` take it; docs/models.md)",
+            d.name, d.model
+        )));
+    }
     pick_problem(&l.spec, name).map_err(|e| lower_failure(&e, l))
 }
 

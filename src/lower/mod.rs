@@ -153,7 +153,7 @@ pub fn solve_gait(spec: &Spec, name: &str) -> Result<(Slip<Spring>, Gait), Lower
 pub fn pick_problem<'a>(spec: &'a Spec, name: Option<&str>) -> Result<&'a Problem, LowerError> {
     match name {
         Some(n) => spec.problem(n).ok_or_else(|| {
-            let names: Vec<&str> = spec.problems.iter().map(|p| p.name.as_str()).collect();
+            let names = spec.problem_names();
             LowerError::NoProblem(
                 n.to_string(),
                 if names.is_empty() {
