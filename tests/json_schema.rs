@@ -516,6 +516,21 @@ fn every_declared_model_document_of_check_follows_its_schema() {
             let (status, doc) = validate("check_models", &["check", &p, "--json"]);
             assert_eq!(status, 0, "{p}");
             assert!(!doc["models"].as_array().expect("models").is_empty());
+            validate("gait", &["gait", &p, "--json"]);
+            // Each problem on the model is `check --problem NAME`'s document, and its law at
+            // a small perturbation `solve`'s.
+            for name in doc["problems"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|d| d["problem"].as_str())
+            {
+                let (status, _) = validate(
+                    "solve_declared",
+                    &["solve", &p, "--problem", name, "--json"],
+                );
+                assert_eq!(status, 0, "{p} {name}");
+            }
             // Each problem on the model is `check --problem NAME`'s document.
             let check = schema("check");
             for d in doc["problems"].as_array().into_iter().flatten() {

@@ -20,7 +20,10 @@ def test_declared_problems_and_gaits_are_listed():
     assert spec.declared_gaits == ["walk"]
     g = spec.declared_gait("walk")
     assert g.residual < 1e-11
-    assert g.coordinates == ["xd", "y", "yd", "z", "zd", "ax", "ay"]
+    assert g.coordinate_names == ["xd", "y", "yd", "z", "zd", "ax", "ay"]
+    z = g.coordinate_names.index("z")
+    assert abs(g.coordinates[z] - 0.97871351698153) < 1e-9
+    assert abs(g.next[z] - g.coordinates[z]) < 1e-9
 
 
 def test_a_declared_check_is_the_clis(cli):

@@ -87,7 +87,7 @@ fn render(d: &GaitsDoc) -> String {
             .collect();
         let _ = writeln!(s, "  controls u*: {}", u.join(", "));
         let _ = writeln!(s, "  {:<12} {:>18} {:>18}", "coordinate", "x*_0", "x*_1");
-        for (k, n) in g.coordinates.iter().enumerate() {
+        for (k, n) in g.coordinate_names.iter().enumerate() {
             let _ = writeln!(
                 s,
                 "  {n:<12} {:>18.12} {:>18.12}",

@@ -122,7 +122,7 @@ pub struct DeclaredSolveDocument<'a> {
     pub problem: &'a str,
     pub model: &'a str,
     /// The section coordinates' names, the order of every section below.
-    pub coordinates: Vec<&'a str>,
+    pub coordinate_names: Vec<&'a str>,
     /// The controls' names, the order of every step's controls.
     pub control_names: Vec<&'a str>,
     pub perturbation: &'a [f64],
@@ -172,7 +172,7 @@ pub fn solve(l: &Loaded, map: &DeclaredMap, delta: Vec<f64>) -> Result<DeclaredS
     let document = l.document(&DeclaredSolveDocument {
         problem: &map.problem.name,
         model: &map.model().name,
-        coordinates: map.coordinate_names(),
+        coordinate_names: map.coordinate_names(),
         control_names: map.model().control_names(),
         perturbation: &delta,
         initial: x0.clone(),
@@ -192,7 +192,8 @@ pub fn solve(l: &Loaded, map: &DeclaredMap, delta: Vec<f64>) -> Result<DeclaredS
 pub struct DeclaredGaitReport {
     pub name: String,
     pub model: String,
-    pub coordinates: Vec<String>,
+    /// The section coordinates' names, the order of `coordinates` and `next`.
+    pub coordinate_names: Vec<String>,
     pub control_names: Vec<String>,
     #[serde(flatten)]
     pub gait: SolvedGait,
@@ -213,7 +214,7 @@ pub fn gait(l: &Loaded, name: &str) -> Result<DeclaredGaitReport, Failure> {
     Ok(DeclaredGaitReport {
         name: g.name.clone(),
         model: g.model.clone(),
-        coordinates: m.coord_names().iter().map(|s| s.to_string()).collect(),
+        coordinate_names: m.coord_names().iter().map(|s| s.to_string()).collect(),
         control_names: m.control_names().iter().map(|s| s.to_string()).collect(),
         duration: record.duration,
         events: record

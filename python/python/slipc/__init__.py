@@ -272,8 +272,8 @@ class Spec:
 
     def declared_gait(self, name: str) -> "_Document":
         """The periodic gait ``name`` of a declared model, solved: what ``slipc gait --gait
-        NAME --json`` lists under ``declared`` (``coordinates``, ``next``, ``controls``,
-        ``residual``, ``events``, ...)."""
+        NAME --json`` lists under ``declared`` (``coordinate_names``, ``coordinates``, ``next``,
+        ``controls``, ``residual``, ``events``, ...)."""
         return _Document(_json.loads(self._spec._declared_gait(name)))
 
     def declared_problem(self, name: str) -> "DeclaredProblem":
