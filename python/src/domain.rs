@@ -93,6 +93,82 @@ pub fn run<'py>(
         )
         .into());
     }
+    let (identity, state) = explore(
+        problem, py, slice, grid, stripes, threads, progress, persist,
+    )?;
+    let e =
+        cmd::emit(&identity, &state, outputs, &problem.loaded.overrides).map_err(Raised::from)?;
+    crate::spec::write(&problem.loaded, &e.files)?;
+    Ok((e.document.to_string(), arrays(py, &e.report, &identity)?))
+}
+
+/// One shard `(i, n)` of the map's stripes explored, its finished state returned as the bytes
+/// of its state file (checksummed, as `slipc domain --shard i/n --checkpoint F` writes them),
+/// with no file written: what an executor's worker sends back for [`merge_bytes`].
+#[allow(clippy::too_many_arguments)]
+pub fn shard_bytes(
+    problem: &PyProblem,
+    py: Python<'_>,
+    slice: &Bound<'_, PyDict>,
+    grid: (usize, usize),
+    stripes: usize,
+    shard: (usize, usize),
+    threads: Option<usize>,
+) -> PyResult<Vec<u8>> {
+    let persist = Persist {
+        shard: Some(shard),
+        ..Persist::default()
+    };
+    let (identity, state) = explore(problem, py, slice, grid, stripes, threads, None, &persist)?;
+    Ok(slipc::domain::state_to_bytes(&identity, &state))
+}
+
+/// The shards' state bytes (each named for messages) checked against the map this request
+/// defines on `problem` (a shard of another spec, problem, slice, grid or stripes is refused,
+/// naming both fingerprints), merged as `slipc domain merge` merges files, and emitted as
+/// [`run`] emits one run (overrides echoed): `(json, arrays)`, byte for byte the single run's.
+#[allow(clippy::too_many_arguments)]
+pub fn merge_bytes<'py>(
+    problem: &PyProblem,
+    py: Python<'py>,
+    slice: &Bound<'py, PyDict>,
+    grid: (usize, usize),
+    stripes: usize,
+    shards: Vec<(String, pyo3::pybacked::PyBackedBytes)>,
+    outputs: &cmd::Outputs<'_>,
+) -> PyResult<(String, Bound<'py, PyDict>)> {
+    let request = cmd::Request {
+        axes: axes(slice)?,
+        grid,
+        stripes,
+    };
+    let plan =
+        cmd::plan(&problem.loaded, problem.map.as_ref().clone(), &request).map_err(Raised::from)?;
+    let (want, want_grid) = (plan.identity, plan.grid);
+    let parts: Vec<(&str, &[u8])> = shards.iter().map(|(n, b)| (n.as_str(), &b[..])).collect();
+    let (identity, state) = py
+        .detach(|| cmd::merge_bytes(Some((&want, &want_grid)), &parts))
+        .map_err(Raised::from)?;
+    let e =
+        cmd::emit(&identity, &state, outputs, &problem.loaded.overrides).map_err(Raised::from)?;
+    crate::spec::write(&problem.loaded, &e.files)?;
+    Ok((e.document.to_string(), arrays(py, &e.report, &identity)?))
+}
+
+/// The exploration of a request (all stripes, or a shard's), on a worker thread while this
+/// one watches for Ctrl-C and reports progress; the checkpoint written as it goes and at the
+/// end, interrupted or not. The finished state and the map's identity.
+#[allow(clippy::too_many_arguments)]
+fn explore<'py>(
+    problem: &PyProblem,
+    py: Python<'py>,
+    slice: &Bound<'py, PyDict>,
+    grid: (usize, usize),
+    stripes: usize,
+    threads: Option<usize>,
+    progress: Option<Bound<'py, PyAny>>,
+    persist: &Persist,
+) -> PyResult<(Identity, State)> {
     if persist.resume && persist.checkpoint.is_none() {
         return Err(Raised::usage("resume needs checkpoint: the file to resume from").into());
     }
@@ -206,10 +282,7 @@ pub fn run<'py>(
     if let Some(cb) = &progress {
         cb.call1((state.nodes.len(), total))?;
     }
-    let e =
-        cmd::emit(&identity, &state, outputs, &problem.loaded.overrides).map_err(Raised::from)?;
-    crate::spec::write(&problem.loaded, &e.files)?;
-    Ok((e.document.to_string(), arrays(py, &e.report, &identity)?))
+    Ok((identity, state))
 }
 
 /// The per-point arrays of a report, `(ny, nx)`: in-domain mask, one-step distance (the

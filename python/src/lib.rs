@@ -96,6 +96,8 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(map::_threads, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(synergies::_synergies_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(synergies::_synergies_merge_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(domain::_domain_merge, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_fit, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_synthesize, m)?)?;

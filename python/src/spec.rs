@@ -618,6 +618,58 @@ impl PyProblem {
         )
     }
 
+    /// One shard `(i, n)` of the map's stripes explored in this process, its finished state
+    /// returned as the bytes of its state file (no file written): an executor's task (see
+    /// `crate::domain::shard_bytes`).
+    #[pyo3(signature = (slice, grid, stripes, shard, threads=None))]
+    fn _domain_shard<'py>(
+        &self,
+        py: Python<'py>,
+        slice: &Bound<'py, pyo3::types::PyDict>,
+        grid: (usize, usize),
+        stripes: usize,
+        shard: (usize, usize),
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+        let bytes = crate::domain::shard_bytes(self, py, slice, grid, stripes, shard, threads)?;
+        Ok(pyo3::types::PyBytes::new(py, &bytes))
+    }
+
+    /// The shards' state bytes `[(name, bytes), …]` checked against this map and merged into
+    /// the single run's `(json, arrays)` (see `crate::domain::merge_bytes`).
+    #[pyo3(signature = (slice, grid, stripes, shards, figure=None, csv=None, sheets=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn _domain_merge_bytes<'py>(
+        &self,
+        py: Python<'py>,
+        slice: &Bound<'py, pyo3::types::PyDict>,
+        grid: (usize, usize),
+        stripes: usize,
+        shards: Vec<(String, pyo3::pybacked::PyBackedBytes)>,
+        figure: Option<Vec<PathBuf>>,
+        csv: Option<PathBuf>,
+        sheets: Option<String>,
+    ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
+        let figure = figure.unwrap_or_default();
+        let outputs = commands::domain::Outputs {
+            csv: csv.as_deref(),
+            figures: figures(&figure)?,
+            sheets: sheets
+                .as_deref()
+                .map(commands::domain::parse_sheets)
+                .transpose()
+                .map_err(Raised::from)?,
+        };
+        crate::domain::merge_bytes(self, py, slice, grid, stripes, shards, &outputs)
+    }
+
+    /// The number of candidates of the problem's `family { … }` (None without one): what an
+    /// executor splits a synergy search by.
+    #[getter]
+    fn _family_count(&self) -> Option<usize> {
+        self.map.problem.family.as_ref().map(|f| f.count)
+    }
+
     /// The lowered target map `f(x0, U) - f*` with its Jacobians.
     fn target_map(&self) -> crate::map::PyTargetMap {
         crate::map::PyTargetMap {

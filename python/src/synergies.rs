@@ -48,21 +48,7 @@ pub fn _synergies(
     let p = problem.get();
     slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
     let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
-    let domain = match slice {
-        Some(s) => {
-            Some(cmd::domain(crate::domain::axes(&s)?, grid.0, grid.1).map_err(Raised::from)?)
-        }
-        None => None,
-    };
-    let robust = if runs > 0 {
-        let Some(n) = &noise else {
-            return Err(Raised::usage("runs needs noise: the sigmas of the draws").into());
-        };
-        let sigma = values::noise("noise", &quantities("noise", Some(n))?).map_err(Raised::from)?;
-        Some(cmd::robust(runs, steps, seed, sigma).map_err(Raised::from)?)
-    } else {
-        None
-    };
+    let (domain, robust) = settings(slice, grid, runs, steps, noise.as_ref(), seed)?;
     let figure = figure.unwrap_or_default();
     // Checked here, before the work: a wrong extension is told at once.
     figures(&figure)?;
@@ -91,6 +77,125 @@ pub fn _synergies(
         write(&loaded, &e.files)?;
         Ok(e.document.to_string())
     })??;
+    Ok(text)
+}
+
+/// The search's measures from the arguments: each law's domain on `slice` (a grid of
+/// `grid` points), its robustness with `runs` and `noise`.
+fn settings(
+    slice: Option<Bound<'_, PyDict>>,
+    grid: (usize, usize),
+    runs: usize,
+    steps: usize,
+    noise: Option<&Bound<'_, PyDict>>,
+    seed: u64,
+) -> PyResult<(
+    Option<search::DomainSettings>,
+    Option<search::RobustSettings>,
+)> {
+    let domain = match slice {
+        Some(s) => {
+            Some(cmd::domain(crate::domain::axes(&s)?, grid.0, grid.1).map_err(Raised::from)?)
+        }
+        None => None,
+    };
+    let robust = if runs > 0 {
+        let Some(n) = noise else {
+            return Err(Raised::usage("runs needs noise: the sigmas of the draws").into());
+        };
+        let sigma = values::noise("noise", &quantities("noise", Some(n))?).map_err(Raised::from)?;
+        Some(cmd::robust(runs, steps, seed, sigma).map_err(Raised::from)?)
+    } else {
+        None
+    };
+    Ok((domain, robust))
+}
+
+/// Shard `i/n` of the search evaluated in this process, its result returned as the bytes of
+/// its shard file (checksummed, as `slipc synergies --shard i/n --out F` writes it), with no
+/// file written: what an executor's worker sends back for [`_synergies_merge_bytes`].
+#[pyfunction]
+#[pyo3(signature = (problem, shard, slice=None, grid=(41, 41), threads=None, runs=0, steps=10, noise=None, seed=1))]
+#[allow(clippy::too_many_arguments)]
+pub fn _synergies_shard<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyProblem>,
+    shard: (usize, usize),
+    slice: Option<Bound<'py, PyDict>>,
+    grid: (usize, usize),
+    threads: Option<usize>,
+    runs: usize,
+    steps: usize,
+    noise: Option<Bound<'py, PyDict>>,
+    seed: u64,
+) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+    let p = problem.get();
+    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
+    let (domain, robust) = settings(slice, grid, runs, steps, noise.as_ref(), seed)?;
+    let loaded = p.loaded.clone();
+    let name = p.map.problem.name.clone();
+    let bytes = interruptible(py, move |stop| -> Result<Vec<u8>, Raised> {
+        let plan = cmd::plan(
+            &loaded,
+            Some(&name),
+            SearchConfig { domain, robust },
+            Some(shard),
+        )?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.unwrap_or(0))
+            .build()
+            .map_err(|e| Raised::usage(format!("threads: {e}")))?;
+        let found = pool.install(|| {
+            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
+        });
+        // The ranking of a shard's file does not matter: the merge ranks again.
+        let r = cmd::report(&plan, found, search::RankBy::Domain)?;
+        Ok(search::output::shard_bytes(&r))
+    })??;
+    Ok(pyo3::types::PyBytes::new(py, &bytes))
+}
+
+/// The shards' result bytes `[(name, bytes), …]` checked against the search these arguments
+/// define on `problem` (a shard of another spec, problem, slice, grid or robustness settings
+/// is refused, naming both fingerprints), merged and ranked as `slipc synergies merge` does,
+/// and emitted as one search emits (overrides echoed): its `--json` document, byte for byte.
+#[pyfunction]
+#[pyo3(signature = (problem, shards, slice=None, grid=(41, 41), runs=0, steps=10, noise=None, seed=1, rank_by="domain", top=None, figure=None, csv=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn _synergies_merge_bytes(
+    py: Python<'_>,
+    problem: &Bound<'_, PyProblem>,
+    shards: Vec<(String, pyo3::pybacked::PyBackedBytes)>,
+    slice: Option<Bound<'_, PyDict>>,
+    grid: (usize, usize),
+    runs: usize,
+    steps: usize,
+    noise: Option<Bound<'_, PyDict>>,
+    seed: u64,
+    rank_by: &str,
+    top: Option<usize>,
+    figure: Option<Vec<PathBuf>>,
+    csv: Option<PathBuf>,
+) -> PyResult<String> {
+    let p = problem.get();
+    let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
+    let (domain, robust) = settings(slice, grid, runs, steps, noise.as_ref(), seed)?;
+    let config = SearchConfig { domain, robust };
+    let want = search::fingerprint(&p.loaded.source, &p.map.problem.name, &config);
+    let figure = figure.unwrap_or_default();
+    let view = cmd::View {
+        top,
+        csv: csv.as_deref(),
+        figures: figures(&figure)?,
+    };
+    let loaded = p.loaded.clone();
+    let parts: Vec<(&str, &[u8])> = shards.iter().map(|(n, b)| (n.as_str(), &b[..])).collect();
+    let text = py.detach(|| -> Result<String, Raised> {
+        let r = cmd::merge_bytes(Some(&want), &parts, by)?;
+        let e = cmd::emit(&r, &view, &loaded.overrides)?;
+        write(&loaded, &e.files)?;
+        Ok(e.document.to_string())
+    })?;
     Ok(text)
 }
 

@@ -236,10 +236,48 @@ pub fn save(path: &Path, identity: &Identity, state: &State) -> Result<(), Failu
 pub fn merge(shards: &[&Path]) -> Result<(Identity, State), Failure> {
     let mut parts = Vec::new();
     for f in shards {
-        let bytes = super::files::read(f)?;
-        parts.push(crate::domain::state_from_bytes(&bytes).map_err(failure)?);
+        parts.push((f.display().to_string(), super::files::read(f)?));
+    }
+    let parts: Vec<(&str, &[u8])> = parts
+        .iter()
+        .map(|(n, b)| (n.as_str(), b.as_slice()))
+        .collect();
+    merge_bytes(None, &parts)
+}
+
+/// The shards' state files as bytes, each named for messages, checked and merged into the
+/// result of one run (what [`merge`] does with files, for front ends that receive the shards
+/// from elsewhere: Python's executors). With `expected`, every shard must be of that map (its
+/// identity and grid), else it is refused naming both fingerprints: a shard of another spec,
+/// problem, slice, grid or stripes is never merged.
+pub fn merge_bytes(
+    expected: Option<(&Identity, &Grid)>,
+    shards: &[(&str, &[u8])],
+) -> Result<(Identity, State), Failure> {
+    let mut parts = Vec::new();
+    for &(name, bytes) in shards {
+        let (id, s) =
+            crate::domain::state_from_bytes(bytes).map_err(|e| failure(prefixed(name, e)))?;
+        if let Some((want, grid)) = expected
+            && (id != *want || s.grid != *grid)
+        {
+            return Err(failure(DomainError::Merge(format!(
+                "{name} is a shard of another map (fingerprint {}; this map's is {}): another spec, problem, slice, grid or stripes",
+                id.fingerprint, want.fingerprint
+            ))));
+        }
+        parts.push((id, s));
     }
     crate::domain::merge(parts).map_err(failure)
+}
+
+/// A state error told with the name of the shard it is about.
+fn prefixed(name: &str, e: DomainError) -> DomainError {
+    match e {
+        DomainError::State(m) => DomainError::State(format!("{name}: {m}")),
+        DomainError::Merge(m) => DomainError::Merge(format!("{name}: {m}")),
+        other => other,
+    }
 }
 
 /// The files a finished map writes besides its state.

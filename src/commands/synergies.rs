@@ -192,9 +192,37 @@ pub fn shard_file(r: &Report, path: &Path) -> FileOut {
 pub fn merge(shards: &[&Path], by: RankBy) -> Result<Report, Failure> {
     let mut parts = Vec::new();
     for f in shards {
-        let bytes = super::files::read(f)?;
-        let r: Report = search::output::shard_from_bytes(&bytes)
-            .map_err(|e| Failure::argument(format!("{}: {e}", f.display())))?;
+        parts.push((f.display().to_string(), super::files::read(f)?));
+    }
+    let parts: Vec<(&str, &[u8])> = parts
+        .iter()
+        .map(|(n, b)| (n.as_str(), b.as_slice()))
+        .collect();
+    merge_bytes(None, &parts, by)
+}
+
+/// The merged result of shards' files given as bytes, each named for messages (what
+/// [`merge`] does with files, for front ends that receive the shards from elsewhere: Python's
+/// executors). With `expected`, the fingerprint of the search asked for, a shard of any other
+/// search (spec, problem, slice, grid or robustness settings) is refused naming both
+/// fingerprints, never merged.
+pub fn merge_bytes(
+    expected: Option<&str>,
+    shards: &[(&str, &[u8])],
+    by: RankBy,
+) -> Result<Report, Failure> {
+    let mut parts = Vec::new();
+    for &(name, bytes) in shards {
+        let r: Report = search::output::shard_from_bytes(bytes)
+            .map_err(|e| Failure::argument(format!("{name}: {e}")))?;
+        if let Some(want) = expected
+            && r.fingerprint != want
+        {
+            return Err(Failure::argument(format!(
+                "{name} is a shard of another search (fingerprint {}; this search's is {want}): another spec, problem, slice, grid or robustness settings",
+                r.fingerprint
+            )));
+        }
         parts.push(r);
     }
     search::merge(parts, by).map_err(|e| Failure::argument(e.to_string()))

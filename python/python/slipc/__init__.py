@@ -227,7 +227,7 @@ class Spec:
 
     def problem(self, name: Optional[str] = None) -> "Problem":
         """The problem ``name`` (default: the first), lowered (its gait solved)."""
-        return Problem(self._spec.problem(name))
+        return Problem(self._spec.problem(name), self)
 
     def gait(self, name: str) -> "Gait":
         """The solved reference gait ``name`` (what ``slipc gait --gait NAME`` reports)."""
@@ -788,10 +788,12 @@ class Problem:
     ``compile``, ``solve``, ``solve_all``, ``simulate``, ``robustness``, ``domain``,
     ``synergies``, ``fit``, ``synthesize``, ``reach``) and ``target_map``."""
 
-    __slots__ = ("_p",)
+    __slots__ = ("_p", "_spec")
 
-    def __init__(self, p: Any):
+    def __init__(self, p: Any, spec: Optional["Spec"] = None):
         self._p = p
+        # The spec it came from: its text and path are what an executor's tasks load.
+        self._spec = spec
 
     @property
     def name(self) -> str:
@@ -911,6 +913,9 @@ class Problem:
         shard: Optional[Tuple[int, int]] = None,
         checkpoint: Union[None, str, "os.PathLike[str]"] = None,
         resume: bool = False,
+        executor: Optional[Any] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
     ) -> DomainMap:
         """The law's domain on a slice of initial apexes (``slipc domain``), e.g.
         ``slice={"x": (-4, 4), "y": (-4, 4)}`` (bounds in SI or as quantities, ``"-5cm"``).
@@ -921,9 +926,28 @@ class Problem:
         ``[1, 3]`` (Fig. 7; ``None`` in the list: the unnamed). ``checkpoint`` is the state
         file written as the map goes (every 2 s, and when it ends or is interrupted);
         ``resume`` continues from it; ``shard=(i, n)`` computes stripes i, i+n, … only, its
-        result in ``checkpoint``, for :func:`domain_merge` (``slipc domain --shard``)."""
+        result in ``checkpoint``, for :func:`domain_merge` (``slipc domain --shard``).
+
+        ``executor`` (any :class:`concurrent.futures.Executor`: Dask's
+        ``Client.get_executor()``, a ``ProcessPoolExecutor``, Ray's) computes the ``stripes`` in
+        shards of ``shard_size`` stripes (default ``slipc.executors.DOMAIN_SHARD_STRIPES``) on
+        its workers, ``threads`` each, and merges them: the same map as without it, byte for
+        byte. A shard whose worker died is sent again up to ``retries`` times (default
+        ``slipc.executors.RETRIES``); ``progress`` counts shards (docs/python.md, "On a
+        cluster")."""
         if slice is None:
             slice = {"x": (-0.5, 0.5), "y": (-0.5, 0.5)}
+        if executor is not None:
+            if shard is not None or checkpoint is not None or resume:
+                raise UsageError(_error("usage", "executor: shards are the executor's; shard, checkpoint and resume are for one process"))
+            from . import executors as _ex
+
+            return _ex.domain(
+                self, executor, slice, grid, stripes, threads, progress, figure, csv, sheets, shard_size,
+                _ex.RETRIES if retries is None else retries,
+            )
+        if shard_size is not None or retries is not None:
+            raise UsageError(_error("usage", "shard_size and retries need an executor"))
         bounds = lambda v: v if isinstance(v, str) else float(v)
         sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
         callback, close = _progress(progress, f"domain {self.name}")
@@ -960,13 +984,33 @@ class Problem:
         csv: Union[None, str, "os.PathLike[str]"] = None,
         shard: Optional[Tuple[int, int]] = None,
         out: Union[None, str, "os.PathLike[str]"] = None,
+        executor: Optional[Any] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
+        progress: _ProgressLike = False,
     ) -> SynergyReport:
         """The synergy search of the problem's ``family { … }`` (``slipc synergies --json``):
         every candidate with its conditions, Appendix C properties and, with ``slice``, its
         domain on that slice; with ``runs`` and ``noise``, its robustness; ranked by
         ``rank_by``. ``figure`` writes the small multiples, ``csv`` the ranked rows.
         ``shard=(i, n)`` evaluates candidates i-1, i-1+n, … only, its result in ``out``, for
-        :func:`synergies_merge`."""
+        :func:`synergies_merge`.
+
+        ``executor`` (any :class:`concurrent.futures.Executor`) evaluates the candidates in
+        shards of ``shard_size`` (default ``slipc.executors.SYNERGY_SHARD_CANDIDATES``) on its
+        workers and merges them: the same report as without it, byte for byte; ``retries`` and
+        ``progress`` (shards done, candidates per second) as for :meth:`domain`."""
+        if executor is not None:
+            if shard is not None or out is not None:
+                raise UsageError(_error("usage", "executor: shards are the executor's; shard and out are for one process"))
+            from . import executors as _ex
+
+            return _ex.synergies(
+                self, executor, slice, grid, rank_by, top, threads, runs, steps, noise, seed, figure, csv,
+                progress, shard_size, _ex.RETRIES if retries is None else retries,
+            )
+        if shard_size is not None or retries is not None or progress not in (False, None):
+            raise UsageError(_error("usage", "shard_size, retries and progress need an executor"))
         bounds = lambda v: v if isinstance(v, str) else float(v)
         sl = {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()} if slice else None
         text = _slipc._synergies(

@@ -1,5 +1,6 @@
 """Type stubs of the `slipc` package (docs/python.md)."""
 
+import concurrent.futures
 import os
 from typing import Any, Callable, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
 
@@ -366,6 +367,9 @@ class Problem:
         shard: Optional[Tuple[int, int]] = None,
         checkpoint: Optional[PathLike] = None,
         resume: bool = False,
+        executor: Optional[concurrent.futures.Executor] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
     ) -> DomainMap: ...
     def synergies(
         self,
@@ -382,6 +386,10 @@ class Problem:
         csv: Optional[PathLike] = None,
         shard: Optional[Tuple[int, int]] = None,
         out: Optional[PathLike] = None,
+        executor: Optional[concurrent.futures.Executor] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
+        progress: ProgressLike = False,
     ) -> SynergyReport: ...
     def fit(
         self,
