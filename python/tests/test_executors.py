@@ -150,7 +150,7 @@ class Flaky(cf.ThreadPoolExecutor):
         self.failures, self.shard, self.sent = failures, shard, []
         self.lock = threading.Lock()
 
-    def submit(self, fn, payload, shard):
+    def submit(self, fn, payload, shard, attempt):
         with self.lock:
             self.sent.append(shard)
             fail = shard[0] == self.shard and self.sent.count(shard) <= self.failures
@@ -158,7 +158,7 @@ class Flaky(cf.ThreadPoolExecutor):
         def run():
             if fail:
                 raise ConnectionError("the worker went away")
-            return fn(payload, shard)
+            return fn(payload, shard, attempt)
 
         return super().submit(run)
 

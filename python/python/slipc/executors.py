@@ -101,13 +101,13 @@ def _maybe_die(payload: Dict[str, Any]) -> None:
     _os._exit(70)
 
 
-def _domain_task(payload: Dict[str, Any], shard: Tuple[int, int]) -> bytes:
+def _domain_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: int = 0) -> bytes:
     _maybe_die(payload)
     p = _problem(payload["source"], payload["path"], payload["problem"])
     return p._domain_shard(payload["slice"], payload["grid"], payload["stripes"], shard, payload["threads"])
 
 
-def _synergies_task(payload: Dict[str, Any], shard: Tuple[int, int]) -> bytes:
+def _synergies_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: int = 0) -> bytes:
     _maybe_die(payload)
     p = _problem(payload["source"], payload["path"], payload["problem"])
     return _slipc._synergies_shard(
@@ -128,7 +128,7 @@ def _retry_worthy(e: BaseException) -> bool:
 
 def _send(
     executor: _cf.Executor,
-    task: Callable[[Dict[str, Any], Tuple[int, int]], bytes],
+    task: Callable[[Dict[str, Any], Tuple[int, int], int], bytes],
     payload: Dict[str, Any],
     n: int,
     retries: int,
@@ -145,7 +145,9 @@ def _send(
 
     def submit(i: int) -> None:
         try:
-            pending[executor.submit(task, payload, (i, n))] = i
+            # The attempt is an argument so that a second attempt is a new task: Dask keys a
+            # task by its arguments and would answer the same key with the same failure.
+            pending[executor.submit(task, payload, (i, n), failures.get(i, 0))] = i
         except Exception as e:
             raise ShardError(
                 f"the executor cannot take shard {i}/{n}{' again' if failures.get(i) else ''} ({type(e).__name__}: {e}); "
