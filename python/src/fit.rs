@@ -57,6 +57,77 @@ pub fn _fit(
     Ok(text)
 }
 
+/// An observations (or sigma) file read as `slipc fit` reads it: `(name, text)`; a file that
+/// is not UTF-8 is the same `data` error. What the caller of an executor sends its tasks, so
+/// that they need no shared file system.
+#[pyfunction]
+pub fn _fit_read(py: Python<'_>, path: PathBuf) -> PyResult<(String, String)> {
+    Ok(py
+        .detach(move || cmd::read_text(&path))
+        .map_err(Raised::from)?)
+}
+
+/// How many starts a fit with `starts` and `max_iterations` runs.
+#[pyfunction]
+pub fn _fit_start_count(
+    problem: &Bound<'_, PyProblem>,
+    starts: usize,
+    max_iterations: usize,
+) -> PyResult<usize> {
+    let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
+    Ok(cmd::start_count(&problem.get().map, &options))
+}
+
+/// Start `index` of the fit's multi-start run here, from the observations' text: its outcome
+/// as JSON text, for [`_fit_from_starts`].
+#[pyfunction]
+#[pyo3(signature = (problem, data, sigma, starts, max_iterations, index))]
+pub fn _fit_start(
+    py: Python<'_>,
+    problem: &Bound<'_, PyProblem>,
+    data: (String, String),
+    sigma: Option<(String, String)>,
+    starts: usize,
+    max_iterations: usize,
+    index: usize,
+) -> PyResult<String> {
+    let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
+    let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
+    let text = interruptible(py, move |_| -> Result<String, Raised> {
+        let sig = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
+        let obs = cmd::observations(&map, &data.0, &data.1, sig)?;
+        let fp = cmd::fingerprint(&loaded, &map, &data.1, sig.map(|s| s.1), &options);
+        Ok(cmd::run_start(&loaded, &map, &obs, &options, &fp, index)?)
+    })??;
+    Ok(text)
+}
+
+/// The fit's report from its starts' outcomes (`_fit_start`'s texts, any order): the JSON
+/// document of `slipc fit --json`, bit for bit.
+#[pyfunction]
+#[pyo3(signature = (problem, data, sigma, starts, max_iterations, outcomes))]
+pub fn _fit_from_starts(
+    py: Python<'_>,
+    problem: &Bound<'_, PyProblem>,
+    data: (String, String),
+    sigma: Option<(String, String)>,
+    starts: usize,
+    max_iterations: usize,
+    outcomes: Vec<String>,
+) -> PyResult<String> {
+    let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
+    let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
+    let text = interruptible(py, move |_| -> Result<String, Raised> {
+        let sig = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
+        let obs = cmd::observations(&map, &data.0, &data.1, sig)?;
+        let texts: Vec<&str> = outcomes.iter().map(String::as_str).collect();
+        let fp = cmd::fingerprint(&loaded, &map, &data.1, sig.map(|s| s.1), &options);
+        let report = cmd::run_from_starts(&loaded, &map, &obs, &options, &fp, &texts)?;
+        Ok(loaded.document(&report).to_string())
+    })??;
+    Ok(text)
+}
+
 /// `slipc fit --synthesize N`: the CSV text of `count` synthetic maneuvers from the
 /// problem's law.
 #[pyfunction]

@@ -100,6 +100,10 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synergies::_synergies_merge_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(domain::_domain_merge, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_fit, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::_fit_read, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::_fit_start_count, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::_fit_start, m)?)?;
+    m.add_function(wrap_pyfunction!(fit::_fit_from_starts, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(reach::_reach, m)?)?;
     m.add_class::<spec::PySpec>()?;

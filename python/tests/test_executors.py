@@ -238,3 +238,71 @@ def test_executor_arguments_are_checked(e1):
         e1.domain(slice=XY, grid=GRID, shard_size=2)
     with pytest.raises(TypeError, match="concurrent.futures.Executor"):
         e1.domain(slice=XY, grid=GRID, stripes=2, executor=object())
+
+
+FIT_SPEC = SPECS / "fit_e1_family.slip"
+
+
+@pytest.fixture(scope="module")
+def fit_problem():
+    return slipc.load(FIT_SPEC).problem()
+
+
+@pytest.fixture(scope="module")
+def fit_data(fit_problem, tmp_path_factory):
+    out = tmp_path_factory.mktemp("fit") / "e1.csv"
+    fit_problem.synthesize(12, truth={"a": 0.3}, noise={"kc": 200, "theta": 0.002}, seed=3, out=out)
+    return out
+
+
+def _outcomes(p, data, starts):
+    d = slipc._slipc._fit_read(str(data))
+    return d, [slipc._slipc._fit_start(p._p, d, None, starts, 50, k) for k in range(starts)]
+
+
+@pytest.mark.parametrize("starts", [1, 3, 5])
+def test_a_fits_starts_on_an_executor_give_the_one_process_report(fit_problem, fit_data, starts):
+    local = fit_problem.fit(fit_data, starts=starts)
+    with cf.ThreadPoolExecutor(2) as ex:
+        seen = []
+        got = fit_problem.fit(fit_data, starts=starts, executor=ex, progress=lambda d, t: seen.append((d, t)))
+    assert got.to_dict() == local.to_dict()
+    assert seen[-1] == (starts, starts)
+
+
+def test_a_fits_outcomes_out_of_order_give_the_same_report_and_foreign_ones_are_refused(fit_problem, fit_data, tmp_path):
+    local = fit_problem.fit(fit_data, starts=3).to_dict()
+    d, outs = _outcomes(fit_problem, fit_data, 3)
+    import json
+
+    text = slipc._slipc._fit_from_starts(fit_problem._p, d, None, 3, 50, outs[::-1])
+    assert json.loads(text) == local
+    with pytest.raises(slipc.UsageError, match=r"need each of the fit's 3 starts \(0 to 2\) once"):
+        slipc._slipc._fit_from_starts(fit_problem._p, d, None, 3, 50, [outs[0], outs[0], outs[2]])
+    with pytest.raises(slipc.UsageError, match="need each of the fit's 3 starts"):
+        slipc._slipc._fit_from_starts(fit_problem._p, d, None, 3, 50, outs[:2])
+    # Other data: the same starts, but another fit.
+    other = tmp_path / "other.csv"
+    fit_problem.synthesize(12, truth={"a": 0.3}, noise={"kc": 200, "theta": 0.002}, seed=4, out=other)
+    _, foreign = _outcomes(fit_problem, other, 3)
+    with pytest.raises(slipc.UsageError, match=r"start outcome 2 is of another fit \(fingerprint [0-9a-f]{16}; this fit's is [0-9a-f]{16}\)"):
+        slipc._slipc._fit_from_starts(fit_problem._p, d, None, 3, 50, [outs[0], foreign[1], outs[2]])
+    with pytest.raises(slipc.UsageError, match="another fit"):
+        slipc._slipc._fit_from_starts(fit_problem._p, d, None, 5, 50, outs)
+
+
+def test_a_fit_on_a_process_pool_and_its_errors(fit_problem, fit_data, tmp_path):
+    local = fit_problem.fit(fit_data, starts=3).to_dict()
+    with cf.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
+        assert fit_problem.fit(fit_data, starts=3, executor=ex).to_dict() == local
+        e1 = slipc.load(SPECS / "e1.slip").problem()
+        with pytest.raises(slipc.UsageError, match="declares no parameters"):
+            e1.fit(fit_data, executor=ex)
+        with pytest.raises(slipc.UsageError, match="compare"):
+            fit_problem.fit(fit_data, executor=ex, compare=[fit_problem])
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,xd,y,yd,z,theta0\n0,1,abc,0,0.9,0.4\n")
+    with cf.ThreadPoolExecutor(1) as ex:
+        with pytest.raises(slipc.ObservationsError) as info:
+            fit_problem.fit(bad, executor=ex)
+    assert (info.value.line, info.value.column) == (2, 3)

@@ -87,6 +87,105 @@ pub fn run(
     fit(map, obs, options).map_err(|e| fit_failure(&e, l))
 }
 
+/// How many starts a fit of `map` under `options` runs (the unit an executor sends).
+pub fn start_count(map: &TargetMap, options: &FitOptions) -> usize {
+    crate::fit::report::start_count(map, options)
+}
+
+/// The fingerprint of a fit: the checked spec text (overrides spliced in), the problem, the
+/// observations' and standard deviations' text and the minimiser's settings. A start's
+/// outcome carries it, so an outcome of another fit is never combined into this one.
+pub fn fingerprint(
+    l: &Loaded,
+    map: &TargetMap,
+    data: &str,
+    sigma: Option<&str>,
+    options: &FitOptions,
+) -> String {
+    let mut key = l.source.as_bytes().to_vec();
+    key.extend_from_slice(
+        format!(
+            "\0{}\0{}\0{}\0{}:{}:{:?}",
+            map.problem.name,
+            data,
+            sigma.unwrap_or("\u{1}"),
+            options.starts,
+            options.lm.max_iterations,
+            options.lm
+        )
+        .as_bytes(),
+    );
+    crate::domain::fnv(&key)
+}
+
+/// One start's outcome with the fingerprint of its fit, as it travels.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Keyed {
+    fingerprint: String,
+    outcome: crate::fit::report::StartOutcome,
+}
+
+/// Start `index` of the multi-start of [`run`], on its own: its outcome as JSON text (floats
+/// round-trip exactly) keyed by the fit's `fingerprint`, for [`run_from_starts`] in another
+/// process.
+pub fn run_start(
+    l: &Loaded,
+    map: &TargetMap,
+    obs: &Observations,
+    options: &FitOptions,
+    fingerprint: &str,
+    index: usize,
+) -> Result<String, Failure> {
+    let outcome =
+        crate::fit::report::fit_start(map, obs, options, index).map_err(|e| fit_failure(&e, l))?;
+    serde_json::to_string(&Keyed {
+        fingerprint: fingerprint.to_string(),
+        outcome,
+    })
+    .map_err(|e| Failure::coded("internal", format!("a start's outcome: {e}"), 1))
+}
+
+/// The report [`run`] makes, from its starts' outcomes ([`run_start`]'s texts, in any order),
+/// bit for bit; an outcome that is damaged or of another fit (another `fingerprint`: spec,
+/// problem, data or settings), a start missing or given twice is refused, never combined.
+pub fn run_from_starts(
+    l: &Loaded,
+    map: &TargetMap,
+    obs: &Observations,
+    options: &FitOptions,
+    fingerprint: &str,
+    outcomes: &[&str],
+) -> Result<FitReport, Failure> {
+    let mut parsed = Vec::new();
+    for (k, t) in outcomes.iter().enumerate() {
+        let o: Keyed = serde_json::from_str(t).map_err(|e| {
+            Failure::argument(format!(
+                "start outcome {}: not the outcome of a fit's start ({e})",
+                k + 1
+            ))
+        })?;
+        if o.fingerprint != fingerprint {
+            return Err(Failure::argument(format!(
+                "start outcome {} is of another fit (fingerprint {}; this fit's is {fingerprint}): another spec, problem, data or settings",
+                k + 1,
+                o.fingerprint
+            )));
+        }
+        parsed.push(o.outcome);
+    }
+    let mut seen: Vec<usize> = parsed.iter().map(|o| o.index).collect();
+    seen.sort_unstable();
+    let want = start_count(map, options);
+    if seen != (0..want).collect::<Vec<_>>() {
+        return Err(Failure::argument(format!(
+            "the outcomes are of starts {:?}: need each of the fit's {want} starts (0 to {}) once",
+            seen,
+            want.saturating_sub(1)
+        )));
+    }
+    crate::fit::report::fit_from_starts(map, obs, options, parsed).map_err(|e| fit_failure(&e, l))
+}
+
 /// The fits of several specs to the same data, ranked by AIC and BIC.
 pub fn comparison(fits: Vec<(String, FitReport)>) -> Comparison {
     compare(fits)

@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::solve::least_squares;
 
 /// Why the iteration stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stop {
     /// The last accepted step was below `xtol` relative to the parameters.

@@ -11,7 +11,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::data::Observations;
@@ -125,7 +125,7 @@ pub struct Outside {
 }
 
 /// One start of the multi-start.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StartRun {
     pub start: Vec<f64>,
     /// Absent when no observation had a law at the start.
@@ -437,47 +437,166 @@ fn start_run(start: &[f64], run: &Run, subsample: bool) -> StartRun {
     }
 }
 
-/// Fit the `fit` parameters of `map`'s problem to `obs`.
-pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<FitReport, FitError> {
-    let params = &map.problem.params;
-    if params.is_empty() {
+/// One start of the multi-start run on its own (`starts[index]` of [`starts`]): what
+/// [`fit_from_starts`] needs of it to make the report [`fit`] makes, so the starts can run in
+/// other processes (Python's executors) and come back in any order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StartOutcome {
+    pub index: usize,
+    pub run: StartRun,
+    /// Evaluations of the residuals it made (1 when the minimiser never started).
+    pub evaluations: usize,
+    /// The first observation that left its law's domain during the run: line and reason.
+    pub first_left: Option<(u64, String)>,
+}
+
+/// The observations the starts explore on: all, or an evenly spaced subsample of a large
+/// data set; and whether it is a subsample.
+fn explore_set(n: usize) -> (Vec<bool>, bool) {
+    if n > 2 * EXPLORE {
+        ((0..n).map(|i| i * EXPLORE % n < EXPLORE).collect(), true)
+    } else {
+        (vec![true; n], false)
+    }
+}
+
+fn outcome(index: usize, start: &[f64], run: &Run, subsample: bool) -> StartOutcome {
+    StartOutcome {
+        index,
+        run: start_run(start, run, subsample),
+        evaluations: run.result.as_ref().map_or(1, |r| r.evaluations),
+        first_left: run.left.first().cloned(),
+    }
+}
+
+/// Whether start `o` ends better than the best so far, `best`: it keeps more observations,
+/// or as many with a lower chi-square (the earlier start wins a tie).
+fn better(o: &StartOutcome, best: Option<&StartOutcome>) -> bool {
+    let Some(chi2) = o.run.chi_square else {
+        return false;
+    };
+    let key = (o.run.observations, -chi2);
+    best.is_none_or(|b| {
+        let bk = (
+            b.run.observations,
+            -b.run.chi_square.unwrap_or(f64::INFINITY),
+        );
+        key.0 > bk.0 || (key.0 == bk.0 && key.1 > bk.1)
+    })
+}
+
+/// How many starts a fit under `opts` runs.
+pub fn start_count(map: &TargetMap, opts: &FitOptions) -> usize {
+    starts(map, opts.starts.max(1)).len()
+}
+
+/// Start `index` of the multi-start of [`fit`], run on its own.
+pub fn fit_start(
+    map: &TargetMap,
+    obs: &Observations,
+    opts: &FitOptions,
+    index: usize,
+) -> Result<StartOutcome, FitError> {
+    if map.problem.params.is_empty() {
         return Err(FitError::NoParams(map.problem.name.clone()));
     }
-    let np = params.len();
-    let n = obs.rows.len();
-    let all = vec![true; n];
-    // The starts explore on an evenly spaced subsample of a large data set.
-    let explore: Vec<bool> = if n > 2 * EXPLORE {
-        (0..n).map(|i| i * EXPLORE % n < EXPLORE).collect()
-    } else {
-        all.clone()
+    let all = starts(map, opts.starts.max(1));
+    let Some(start) = all.get(index) else {
+        return Err(FitError::Numerics(format!(
+            "start {index} of a multi-start of {}: no such start",
+            all.len()
+        )));
     };
-    let subsample = n > 2 * EXPLORE;
-    let mut runs = Vec::new();
-    let mut evaluations = 0;
-    let mut best: Option<((usize, f64), Run)> = None;
-    let mut first_left: Option<(u64, String)> = None;
-    for start in starts(map, opts.starts.max(1)) {
-        let run = run_lm(map, obs, &explore, &start, opts)?;
-        runs.push(start_run(&start, &run, subsample));
-        evaluations += run.result.as_ref().map_or(1, |r| r.evaluations);
-        if first_left.is_none() {
-            first_left = run.left.first().cloned();
-        }
-        let Some(res) = &run.result else { continue };
-        // The run that keeps the most observations, then the lowest chi-square.
-        let kept = run.used.iter().filter(|u| **u).count();
-        let key = (kept, -res.chi2);
-        if best
-            .as_ref()
-            .is_none_or(|(b, _)| key.0 > b.0 || (key.0 == b.0 && key.1 > b.1))
-        {
-            best = Some((key, run));
+    let (explore, subsample) = explore_set(obs.rows.len());
+    let run = run_lm(map, obs, &explore, start, opts)?;
+    Ok(outcome(index, start, &run, subsample))
+}
+
+/// The report of [`fit`] from its starts' outcomes ([`fit_start`], in any order): the same
+/// report bit for bit. The best start is run once more here (deterministically, so to the
+/// same end) for what its refinement continues from. Outcomes that are not exactly the
+/// starts `0..start_count` once each are refused.
+pub fn fit_from_starts(
+    map: &TargetMap,
+    obs: &Observations,
+    opts: &FitOptions,
+    mut outcomes: Vec<StartOutcome>,
+) -> Result<FitReport, FitError> {
+    if map.problem.params.is_empty() {
+        return Err(FitError::NoParams(map.problem.name.clone()));
+    }
+    outcomes.sort_by_key(|o| o.index);
+    let want = start_count(map, opts);
+    let got: Vec<usize> = outcomes.iter().map(|o| o.index).collect();
+    if got != (0..want).collect::<Vec<_>>() {
+        return Err(FitError::Numerics(format!(
+            "the starts' outcomes are starts {got:?}, not each of the {want} starts once"
+        )));
+    }
+    let all = starts(map, opts.starts.max(1));
+    for o in &outcomes {
+        if o.run.start != all[o.index] {
+            return Err(FitError::Numerics(format!(
+                "start {} was run from {:?}, not from this fit's start {:?} (another spec, problem or data)",
+                o.index, o.run.start, all[o.index]
+            )));
         }
     }
-    let Some((_, mut run)) = best else {
-        let (line, reason) = first_left.unwrap_or((0, "no observation has a law".into()));
+    finish(map, obs, opts, outcomes, None)
+}
+
+/// Fit the `fit` parameters of `map`'s problem to `obs`.
+pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<FitReport, FitError> {
+    if map.problem.params.is_empty() {
+        return Err(FitError::NoParams(map.problem.name.clone()));
+    }
+    let (explore, subsample) = explore_set(obs.rows.len());
+    let mut outcomes: Vec<StartOutcome> = Vec::new();
+    let mut best: Option<(usize, Run)> = None;
+    for (k, start) in starts(map, opts.starts.max(1)).into_iter().enumerate() {
+        let run = run_lm(map, obs, &explore, &start, opts)?;
+        let o = outcome(k, &start, &run, subsample);
+        let so_far = best.as_ref().map(|(b, _)| &outcomes[*b]);
+        if better(&o, so_far) {
+            best = Some((k, run));
+        }
+        outcomes.push(o);
+    }
+    finish(map, obs, opts, outcomes, best)
+}
+
+/// The rest of a fit once every start has run: the best start's run (`best`, or run again
+/// here from its start), refined on all observations after a subsample's exploration and once
+/// more with the observations that have a law at the estimate, and the report.
+fn finish(
+    map: &TargetMap,
+    obs: &Observations,
+    opts: &FitOptions,
+    outcomes: Vec<StartOutcome>,
+    best: Option<(usize, Run)>,
+) -> Result<FitReport, FitError> {
+    let np = map.problem.params.len();
+    let n = obs.rows.len();
+    let all = vec![true; n];
+    let (explore, subsample) = explore_set(n);
+    let mut runs: Vec<StartRun> = outcomes.iter().map(|o| o.run.clone()).collect();
+    let mut evaluations: usize = outcomes.iter().map(|o| o.evaluations).sum();
+    let mut chosen: Option<usize> = None;
+    for (k, o) in outcomes.iter().enumerate() {
+        if better(o, chosen.map(|b| &outcomes[b])) {
+            chosen = Some(k);
+        }
+    }
+    let Some(chosen) = chosen else {
+        let (line, reason) = outcomes
+            .iter()
+            .find_map(|o| o.first_left.clone())
+            .unwrap_or((0, "no observation has a law".into()));
         return Err(FitError::AllOutside { line, reason });
+    };
+    let mut run = match best {
+        Some((k, run)) if k == chosen => run,
+        _ => run_lm(map, obs, &explore, &outcomes[chosen].run.start, opts)?,
     };
     let final_eval = |x: &[f64], run: &Run| -> Result<Evaluation, FitError> {
         // Every observation at the estimate: those of the run followed from their last

@@ -1027,6 +1027,9 @@ class Problem:
         starts: int = 3,
         max_iterations: int = 50,
         compare: Optional[Sequence["Problem"]] = None,
+        executor: Optional[Any] = None,
+        retries: Optional[int] = None,
+        progress: _ProgressLike = False,
     ) -> Union[FitReport, FitComparison]:
         """Fit the problem's ``fit { … }`` parameters to the observed maneuvers in the CSV
         file ``data`` (``slipc fit SPEC DATA --json``; docs/fitting.md): estimates with
@@ -1034,7 +1037,23 @@ class Problem:
         ``sigma`` is the optional file of standard deviations. A bad file raises
         :class:`ObservationsError` (code ``data``) at its line and column; no law for any
         observation raises :class:`FitError`. With ``compare`` (other problems), every one is
-        fitted to the same data and ranked by AIC and BIC (``--compare``)."""
+        fitted to the same data and ranked by AIC and BIC (``--compare``).
+
+        ``executor`` (any :class:`concurrent.futures.Executor`) runs each start of the
+        multi-start as a task and makes the report from their outcomes: the same report as
+        without it, bit for bit; ``retries`` and ``progress`` (starts done) as for
+        :meth:`domain`."""
+        if executor is not None:
+            if compare:
+                raise UsageError(_error("usage", "executor: a comparison (compare=…) runs in one process"))
+            from . import executors as _ex
+
+            return _ex.fit(
+                self, executor, data, sigma, starts, max_iterations, progress,
+                _ex.RETRIES if retries is None else retries,
+            )
+        if retries is not None or progress not in (False, None):
+            raise UsageError(_error("usage", "retries and progress need an executor"))
         others = [q._p for q in compare] if compare else None
         text = _slipc._fit(self._p, _os.fspath(data), _path(sigma), int(starts), int(max_iterations), others)
         return FitComparison(_json.loads(text)) if others else FitReport(_json.loads(text))

@@ -398,6 +398,9 @@ class Problem:
         starts: int = 3,
         max_iterations: int = 50,
         compare: Optional[Sequence[Problem]] = None,
+        executor: Optional[concurrent.futures.Executor] = None,
+        retries: Optional[int] = None,
+        progress: ProgressLike = False,
     ) -> Union[FitReport, FitComparison]: ...
     def synthesize(
         self,

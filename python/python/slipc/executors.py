@@ -39,6 +39,7 @@ __all__ = [
     "synergies",
     "synergies_shard",
     "synergies_merge",
+    "fit",
 ]
 
 #: Stripes per shard of a domain map when ``shard_size`` is not given (see
@@ -105,6 +106,19 @@ def _domain_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: int =
     _maybe_die(payload)
     p = _problem(payload["source"], payload["path"], payload["problem"])
     return p._domain_shard(payload["slice"], payload["grid"], payload["stripes"], shard, payload["threads"])
+
+
+def _fit_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: int = 0) -> bytes:
+    """Start ``shard[0] - 1`` of the fit's multi-start. A slipc error is returned, not raised:
+    the caller raises the first start's, as one process would."""
+    _maybe_die(payload)
+    p = _problem(payload["source"], payload["path"], payload["problem"])
+    try:
+        return _slipc._fit_start(
+            p, payload["data"], payload["sigma"], payload["starts"], payload["max_iterations"], shard[0] - 1
+        ).encode()
+    except SlipcError as e:
+        return e  # type: ignore[return-value]
 
 
 def _synergies_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: int = 0) -> bytes:
@@ -385,3 +399,36 @@ def synergies(problem: Any, executor: Any, slice: Any = None, grid: Tuple[int, i
     finally:
         close()
     return synergies_merge(problem, shards, slice, grid, runs, steps, noise, seed, rank_by, top, figure, csv)
+
+
+# Fits.
+
+
+def fit(problem: Any, executor: Any, data: Any, sigma: Any = None, starts: int = 3, max_iterations: int = 50,
+        progress: Any = False, retries: int = RETRIES) -> Any:
+    """``problem.fit(…, executor=…)``: each start of the multi-start a task on ``executor``
+    (the observations sent as text, so no shared file system is needed), the report made from
+    their outcomes here, bit for bit the one-process report. The best start is run once more
+    here, for the refinement that continues from it."""
+    from . import FitReport
+    import json
+
+    _check_executor(executor)
+    d = _slipc._fit_read(_os.fspath(data))
+    sg = None if sigma is None else _slipc._fit_read(_os.fspath(sigma))
+    n = _slipc._fit_start_count(problem._p, int(starts), int(max_iterations))
+    source, path, name = _source(problem)
+    payload = {
+        "source": source, "path": path, "problem": name, "data": d, "sigma": sg, "starts": int(starts),
+        "max_iterations": int(max_iterations), "kill_once": _TEST_KILL_ONCE,
+    }
+    done, close = _reporter(progress, f"fit {name}", "starts", n, [1] * n)
+    try:
+        outs = _send(executor, _fit_task, payload, n, retries, done)
+    finally:
+        close()
+    for _, o in outs:
+        if isinstance(o, BaseException):
+            raise o
+    text = _slipc._fit_from_starts(problem._p, d, sg, int(starts), int(max_iterations), [o.decode() for _, o in outs])
+    return FitReport(json.loads(text))
