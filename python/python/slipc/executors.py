@@ -45,7 +45,7 @@ __all__ = [
 #: Stripes per shard of a domain map when ``shard_size`` is not given (see
 #: ``benches/dask_scaling.py`` and docs/python.md, "On a cluster"): every shard recomputes
 #: the coarse map that seeds the stripes, so fewer, larger shards cost less overhead.
-DOMAIN_SHARD_STRIPES = 2
+DOMAIN_SHARD_STRIPES = 4
 #: Candidates per shard of a synergy search when ``shard_size`` is not given.
 SYNERGY_SHARD_CANDIDATES = 8
 #: How many times a shard whose task failed for another reason than a slipc error (its worker
