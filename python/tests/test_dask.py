@@ -81,7 +81,7 @@ def test_a_killed_workers_shard_is_moved_by_dask_and_the_map_is_unchanged(client
     assert m._text == local._text
 
 
-def test_a_killed_worker_that_dask_gives_up_on_is_retried_by_slipc(e1, local, search, local_search, tmp_path, monkeypatch):
+def test_a_killed_worker_that_dask_gives_up_on_is_retried_by_slipc(e1, local, search, tmp_path, monkeypatch):
     cluster, client = _cluster(**{"distributed.scheduler.allowed-failures": 0})
     try:
         marker = tmp_path / "killed"
@@ -93,13 +93,13 @@ def test_a_killed_worker_that_dask_gives_up_on_is_retried_by_slipc(e1, local, se
         marker2 = tmp_path / "killed-again"
         monkeypatch.setattr(executors, "_TEST_KILL_ONCE", str(marker2))
         with pytest.raises(executors.ShardError, match="KilledWorker") as e:
-            search.synergies(slice=SYN_SLICE, grid=(3, 3), executor=client.get_executor(), shard_size=7, retries=0)
+            search.synergies(executor=client.get_executor(), shard_size=7, retries=0)
         assert marker2.exists() and e.value.attempts == 1
         marker3 = tmp_path / "killed-a-third-time"
         monkeypatch.setattr(executors, "_TEST_KILL_ONCE", str(marker3))
-        r = search.synergies(slice=SYN_SLICE, grid=(3, 3), executor=client.get_executor(), shard_size=7)
+        r = search.synergies(executor=client.get_executor(), shard_size=7)
         assert marker3.exists()
-        assert r.to_dict() == local_search.to_dict()
+        assert r.to_dict() == search.synergies().to_dict()
     finally:
         client.close()
         cluster.close()

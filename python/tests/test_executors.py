@@ -20,7 +20,10 @@ from conftest import SPECS
 XY = {"x": (-0.5, 0.5), "y": (-0.5, 0.5)}
 GRID = (9, 12)
 STRIPES = 4
-SYN_SLICE = {"x": (-4.0, 4.0), "y": (-4.0, 4.0)}
+# The searches here decide conditions and properties only (fast); test_dask.py compares one
+# with a domain map per candidate.
+SYN_SLICE = None
+OTHER_SLICE = {"x": (-4.0, 4.0), "y": (-3.0, 4.0)}
 
 
 @pytest.fixture(scope="module")
@@ -131,14 +134,14 @@ def test_synergy_shards_duplicated_missing_or_foreign_are_refused(search, syn_sh
         executors.synergies_merge(search, [syn_shards[0], syn_shards[0], syn_shards[1], syn_shards[2]], SYN_SLICE, (3, 3))
     with pytest.raises(slipc.UsageError, match="shard 3/3 is missing"):
         executors.synergies_merge(search, syn_shards[:2], SYN_SLICE, (3, 3))
-    other = executors.synergies_shard(search, (3, 3), SYN_SLICE, (3, 4))
+    other = executors.synergies_shard(search, (3, 3), SYN_SLICE, (3, 4), runs=2, noise={"x": 0.01})
     with pytest.raises(slipc.UsageError, match=r"shard 3/3 is a shard of another search \(fingerprint [0-9a-f]{16}; this search's is [0-9a-f]{16}\)"):
         executors.synergies_merge(search, [syn_shards[0], syn_shards[1], ("shard 3/3", other)], SYN_SLICE, (3, 3))
     # Every shard of another search, agreeing among themselves: still not this search.
     with pytest.raises(slipc.UsageError, match="another search"):
-        executors.synergies_merge(search, syn_shards, {"x": (-4.0, 4.0), "y": (-3.0, 4.0)}, (3, 3))
+        executors.synergies_merge(search, syn_shards, OTHER_SLICE, (3, 3))
     with pytest.raises(slipc.UsageError, match="another search"):
-        executors.synergies_merge(search, syn_shards, None, (3, 3))
+        executors.synergies_merge(search, syn_shards, SYN_SLICE, (3, 3), runs=2, noise={"x": 0.01})
 
 
 class Flaky(cf.ThreadPoolExecutor):
@@ -238,6 +241,9 @@ def test_executor_arguments_are_checked(e1):
         e1.domain(slice=XY, grid=GRID, shard_size=2)
     with pytest.raises(TypeError, match="concurrent.futures.Executor"):
         e1.domain(slice=XY, grid=GRID, stripes=2, executor=object())
+    with cf.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as ex:
+        with pytest.raises(slipc.UsageError, match="forks its workers"):
+            e1.domain(slice=XY, grid=GRID, stripes=2, executor=ex)
 
 
 FIT_SPEC = SPECS / "fit_e1_family.slip"

@@ -272,6 +272,15 @@ def _bounds(slice: Optional[Any]) -> Optional[Dict[str, Tuple[Any, Any]]]:
 def _check_executor(executor: Any) -> None:
     if not callable(getattr(executor, "submit", None)):
         raise TypeError(f"executor: expected a concurrent.futures.Executor (with submit), not {type(executor).__name__}")
+    # A forked worker inherits this process's thread pool without its threads: its first
+    # parallel call would wait for them for ever. Refused before anything is sent.
+    ctx = getattr(executor, "_mp_context", None)
+    if isinstance(executor, _cf.ProcessPoolExecutor) and ctx is not None and ctx.get_start_method() == "fork":
+        raise UsageError(_usage(
+            "executor: a ProcessPoolExecutor that forks its workers cannot run slipc (a forked child has its "
+            "parent's thread pool without the threads); give it mp_context=multiprocessing.get_context(\"spawn\") "
+            "or \"forkserver\""
+        ))
 
 
 def _source(problem: Any) -> Tuple[str, str, str]:
