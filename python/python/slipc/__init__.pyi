@@ -1,5 +1,6 @@
 """Type stubs of the `slipc` package (docs/python.md)."""
 
+import concurrent.futures
 import os
 from typing import Any, Callable, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
 
@@ -397,6 +398,9 @@ class Problem:
         shard: Optional[Tuple[int, int]] = None,
         checkpoint: Optional[PathLike] = None,
         resume: bool = False,
+        executor: Optional[concurrent.futures.Executor] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
     ) -> DomainMap: ...
     def synergies(
         self,
@@ -413,6 +417,10 @@ class Problem:
         csv: Optional[PathLike] = None,
         shard: Optional[Tuple[int, int]] = None,
         out: Optional[PathLike] = None,
+        executor: Optional[concurrent.futures.Executor] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
+        progress: ProgressLike = False,
     ) -> SynergyReport: ...
     def fit(
         self,
@@ -421,6 +429,9 @@ class Problem:
         starts: int = 3,
         max_iterations: int = 50,
         compare: Optional[Sequence[Problem]] = None,
+        executor: Optional[concurrent.futures.Executor] = None,
+        retries: Optional[int] = None,
+        progress: ProgressLike = False,
     ) -> Union[FitReport, FitComparison]: ...
     def synthesize(
         self,
