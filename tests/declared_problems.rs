@@ -390,7 +390,6 @@ fn commands_without_declared_problems_say_so() {
             "lateral",
         ],
         vec!["solve", "specs/models/walker.slip", "--all"],
-        vec!["check", "specs/models/walker.slip", "--gains"],
     ] {
         let (status, out, err) = common::slipc(&args);
         assert_eq!(status, 2, "{args:?}: {out}{err}");
@@ -398,5 +397,54 @@ fn commands_without_declared_problems_say_so() {
             err.contains("is on the declared model `walker`"),
             "{args:?}: {err}"
         );
+    }
+}
+
+/// The gains `dU/dx0` of a declared problem are the central differences of its law: the
+/// controls `solve` returns at sections a little either side of the reference.
+#[test]
+fn declared_gains_are_differences_of_the_law() {
+    for (path, problem) in [
+        ("specs/models/walker.slip", "speed"),
+        ("specs/models/walker.slip", "lateral"),
+        ("specs/models/rimless_wheel.slip", "speed"),
+    ] {
+        let spec = spec_of(&read(path));
+        let m = map(&spec, problem);
+        let g = declared::gains(
+            &m,
+            &m.reference_sections[0],
+            &m.reference_unknowns,
+            slipc::deadbeat::gains::GainsAt::Reference,
+        )
+        .expect("gains");
+        let n = m.reference_sections[0].len();
+        // Richardson's extrapolation of central differences at h and h/2 (error O(h^4)).
+        let diff = |c: usize, h: f64| -> Vec<f64> {
+            let mut d = vec![0.0; n];
+            d[c] = h;
+            let (_, up) = solve(&m, &d);
+            d[c] = -h;
+            let (_, dn) = solve(&m, &d);
+            m.unknowns
+                .iter()
+                .map(|u| (up.controls[u.step][u.index] - dn.controls[u.step][u.index]) / (2.0 * h))
+                .collect()
+        };
+        for c in 0..n {
+            let (d1, d2) = (diff(c, 1e-4), diff(c, 5e-5));
+            for (k, unk) in m.unknowns.iter().enumerate() {
+                let fd = (4.0 * d2[k] - d1[k]) / 3.0;
+                let row = &g.rows[k].gains;
+                let scale = row.iter().fold(1e-9f64, |a, v| a.max(v.abs()));
+                assert!(
+                    (fd - row[c]).abs() <= 1e-5 * scale,
+                    "{path} {problem}: d{}/d{}: {} vs {fd}",
+                    unk.name,
+                    g.coordinate_names[c],
+                    row[c]
+                );
+            }
+        }
     }
 }

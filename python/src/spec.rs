@@ -818,26 +818,45 @@ impl PyDeclaredProblem {
         self.map.reference_sections.clone()
     }
 
-    /// The JSON document of `slipc check --problem NAME --json`.
-    fn _check(&self, py: Python<'_>) -> PyResult<String> {
+    /// The JSON document of `slipc check --problem NAME --json [--gains] [--gains-csv FILE]`.
+    #[pyo3(signature = (gains=false, gains_csv=None))]
+    fn _check(&self, py: Python<'_>, gains: bool, gains_csv: Option<PathBuf>) -> PyResult<String> {
         let (map, loaded) = (self.map.clone(), self.loaded.clone());
-        Ok(py.detach(move || {
-            commands::declared::check_map(&loaded, &map)
-                .document
-                .to_string()
-        }))
+        let text = py.detach(move || -> Result<String, Raised> {
+            let wanted = GainsWanted {
+                gains,
+                csv: gains_csv.as_deref(),
+            };
+            let c = commands::declared::check_map(&loaded, &map, wanted);
+            if let (Some(path), Some(g)) = (wanted.csv, &c.declared_gains) {
+                write(&loaded, &[commands::gains::csv(path, g)?])?;
+            }
+            Ok(c.document.to_string())
+        })?;
+        Ok(text)
     }
 
-    /// The JSON document of `slipc solve --problem NAME --perturb … --json`.
-    #[pyo3(signature = (perturb=None))]
-    fn _solve(&self, py: Python<'_>, perturb: Option<Bound<'_, PyDict>>) -> PyResult<String> {
+    /// The JSON document of `slipc solve --problem NAME --perturb … --json [--gains]
+    /// [--gains-csv FILE]`.
+    #[pyo3(signature = (perturb=None, gains=false, gains_csv=None))]
+    fn _solve(
+        &self,
+        py: Python<'_>,
+        perturb: Option<Bound<'_, PyDict>>,
+        gains: bool,
+        gains_csv: Option<PathBuf>,
+    ) -> PyResult<String> {
         let named = quantities("perturb", perturb.as_ref())?;
         let (map, loaded) = (self.map.clone(), self.loaded.clone());
         let text = py.detach(move || -> Result<String, Raised> {
+            let wanted = GainsWanted {
+                gains,
+                csv: gains_csv.as_deref(),
+            };
             let delta = commands::declared::perturbation(&map, "perturb", &named)?;
-            Ok(commands::declared::solve(&loaded, &map, delta)?
-                .document
-                .to_string())
+            let solved = commands::declared::solve(&loaded, &map, delta, wanted)?;
+            write(&loaded, &solved.files)?;
+            Ok(solved.document.to_string())
         })?;
         Ok(text)
     }

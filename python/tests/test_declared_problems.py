@@ -60,3 +60,18 @@ def test_a_declared_perturbation_of_no_coordinate_is_refused_in_words():
         assert "not a section coordinate of model `walker`" in str(e)
     else:
         raise AssertionError("accepted a perturbation of `x`")
+
+
+def test_declared_gains_are_the_clis(cli, tmp_path):
+    spec = slipc.load(WALKER)
+    p = spec.declared_problem("speed")
+    out = tmp_path / "g.csv"
+    report = p.check(gains=True, gains_csv=out)
+    g = report.gains
+    assert g["at"] == "reference" and len(g["rows"]) == 4
+    assert out.read_text().splitlines()[0].startswith("unknown,unit,xd [unit per m/s]")
+    status, theirs = cli("check", "specs/models/walker.slip", "--problem", "speed", "--gains")
+    assert status == 0
+    assert theirs["gains"] == g
+    s = p.solve({"xd": 0.02}, gains=True)
+    assert s.gains["at"] == "solution"

@@ -50,6 +50,11 @@ pub fn run(a: &CheckArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
                 {
                     t += &super::gains::render(g);
                 }
+                if a.gains.gains
+                    && let Some(g) = &p.declared_gains
+                {
+                    t += &super::gains::render_declared(g);
+                }
                 t
             })
             .collect();

@@ -40,6 +40,57 @@ impl GainsArgs {
     }
 }
 
+/// The text table of a declared problem's gains: one row per unknown, a column per section
+/// coordinate, SI as the model declares its units.
+pub fn render_declared(g: &Result<crate::deadbeat::declared::DeclaredGains, GainsError>) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let g = match g {
+        Ok(g) => g,
+        Err(e) => {
+            let _ = writeln!(s, "\ngains dU/dx0: not defined: {e}");
+            return s;
+        }
+    };
+    let _ = writeln!(
+        s,
+        "\ngains dU/dx0 of the linearised law at the {} (how each unknown moves per unit of the initial section, SI):",
+        match g.at {
+            GainsAt::Reference => "reference point",
+            GainsAt::Solution => "solution",
+        }
+    );
+    let _ = write!(s, "{:<16}", "unknown [unit]");
+    for (n, u) in g.coordinate_names.iter().zip(&g.coordinate_units) {
+        let head = if u.is_empty() {
+            format!("per {n}")
+        } else {
+            format!("per {n} [{u}]")
+        };
+        let _ = write!(s, " {head:>16}");
+    }
+    s.push('\n');
+    for r in &g.rows {
+        let head = if r.unit.is_empty() {
+            r.unknown.clone()
+        } else {
+            format!("{} [{}]", r.unknown, r.unit)
+        };
+        let _ = write!(s, "{head:<16}");
+        let largest = r.gains.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for &v in &r.gains {
+            let _ = write!(s, " {:>16}", entry(v, largest));
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(
+        s,
+        "  smallest/largest singular value of the scaled df/dU {:.3e}",
+        g.conditioning
+    );
+    s
+}
+
 /// The text table: one row per unknown, angles in degrees.
 pub fn render(g: &Result<Gains, GainsError>) -> String {
     use std::fmt::Write as _;

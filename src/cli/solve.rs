@@ -50,7 +50,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
         }
     };
     if let Some(p) = commands::declared::pick(&l, a.problem.problem.as_deref()) {
-        return declared(a, &l, p, out);
+        return declared(a, &l, p, out, err);
     }
     let perturbation = slip_perturbation?;
     let p = load::problem(&l, a.problem.problem.as_deref())?;
@@ -154,20 +154,28 @@ fn declared(
     l: &load::Loaded,
     p: &crate::check::spec::DeclaredProblem,
     out: &mut dyn Write,
+    err: &mut dyn Write,
 ) -> Result<i32, Failure> {
-    if a.all || a.gains.wanted().any() {
+    if a.all {
         return Err(Failure::argument(format!(
-            "problem `{}` is on the declared model `{}`: `--all` and the gains are not computed for declared models yet",
+            "problem `{}` is on the declared model `{}`: `--all` is not computed for declared models yet",
             p.name, p.model
         )));
     }
     let map = commands::declared::lower(l, p)?;
     let delta = commands::declared::perturbation_text(&map, "--perturb", &a.perturb)?;
-    let solved = commands::declared::solve(l, &map, delta)?;
+    let solved = commands::declared::solve(l, &map, delta, a.gains.wanted())?;
+    super::args::write_files(&solved.files, a.json.json, err)?;
     let text = if a.json.json {
         pretty(&solved.document) + "\n"
     } else {
-        l.echo() + &render_declared(&map, &solved)
+        let mut t = l.echo() + &render_declared(&map, &solved);
+        if a.gains.gains
+            && let Some(g) = &solved.gains
+        {
+            t += &super::gains::render_declared(g);
+        }
+        t
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)

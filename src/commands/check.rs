@@ -21,6 +21,8 @@ pub struct Checked {
     pub report: CheckReport,
     /// The gains at the reference, when asked for.
     pub gains: Option<Result<Gains, GainsError>>,
+    /// The same for a problem on a declared model.
+    pub declared_gains: Option<Result<crate::deadbeat::declared::DeclaredGains, GainsError>>,
     /// `check --problem NAME --json`'s document.
     pub document: Value,
 }
@@ -52,6 +54,7 @@ pub fn check_map(l: &Loaded, map: &TargetMap, wanted: GainsWanted<'_>) -> Checke
     Checked {
         report,
         gains,
+        declared_gains: None,
         document,
     }
 }
@@ -127,17 +130,14 @@ pub fn run(
                 check_map(l, &map, wanted)
             }
             Which::Declared(p) => {
-                if wanted.any() {
-                    return Err(Failure::argument(format!(
-                        "problem `{}` is on the declared model `{}`: its gains are not computed yet (check it without --gains)",
-                        p.name, p.model
-                    )));
-                }
                 let map = super::declared::lower(l, p)?;
-                super::declared::check_map(l, &map)
+                super::declared::check_map(l, &map, wanted)
             }
         };
         if let (Some(path), Some(g)) = (wanted.csv, &c.gains) {
+            files.push(gains::csv(path, g)?);
+        }
+        if let (Some(path), Some(g)) = (wanted.csv, &c.declared_gains) {
             files.push(gains::csv(path, g)?);
         }
         out.push(c);

@@ -10,12 +10,15 @@ use serde::Serialize;
 use serde_json::Value;
 
 use super::check::Checked;
+use super::files::FileOut;
+use super::gains::GainsWanted;
 use super::spec::Loaded;
 use super::values::Quantity;
 use crate::check::spec::DeclaredProblem;
 use crate::check::units::{Dim, si_value, unit_value};
 use crate::deadbeat::CheckReport;
-use crate::deadbeat::declared::{self, DeclaredSolution};
+use crate::deadbeat::declared::{self, DeclaredGains, DeclaredSolution};
+use crate::deadbeat::gains::{GainsAt, GainsError};
 use crate::gait::declared::SolvedGait;
 use crate::lower::declared::{DeclaredMap, solve_declared_gait};
 use crate::report::Failure;
@@ -35,16 +38,29 @@ pub fn lower(l: &Loaded, p: &DeclaredProblem) -> Result<DeclaredMap, Failure> {
     DeclaredMap::lower(&l.spec, p).map_err(|e| super::spec::lower_failure(&e, l))
 }
 
-/// `check` of one declared problem: the document `check --problem NAME --json` prints.
-pub fn check_map(l: &Loaded, map: &DeclaredMap) -> Checked {
+/// `check` of one declared problem: the document `check --problem NAME --json` prints, with
+/// the gains at the reference when asked for.
+pub fn check_map(l: &Loaded, map: &DeclaredMap, wanted: GainsWanted<'_>) -> Checked {
     let report: CheckReport = declared::check(map);
     let mut document = l.document(&report);
     if let Some(o) = document.as_object_mut() {
         o.insert("model".into(), serde_json::json!(map.model().name));
     }
+    let gains = wanted.any().then(|| {
+        declared::gains(
+            map,
+            &map.reference_sections[0],
+            &map.reference_unknowns,
+            GainsAt::Reference,
+        )
+    });
+    if let Some(g) = &gains {
+        super::gains::insert(&mut document, g);
+    }
     Checked {
         report,
         gains: None,
+        declared_gains: gains,
         document,
     }
 }
@@ -138,12 +154,22 @@ pub struct DeclaredSolveDocument<'a> {
 pub struct DeclaredSolved {
     pub perturbation: Vec<f64>,
     pub solution: DeclaredSolution,
+    /// The gains at the solution, when asked for.
+    pub gains: Option<Result<DeclaredGains, GainsError>>,
+    /// The gains CSV, when asked for.
+    pub files: Vec<FileOut>,
     /// The `--json` document.
     pub document: Value,
 }
 
-/// Solve `map` at the reference section plus `delta` on the straight path from the reference.
-pub fn solve(l: &Loaded, map: &DeclaredMap, delta: Vec<f64>) -> Result<DeclaredSolved, Failure> {
+/// Solve `map` at the reference section plus `delta` on the straight path from the
+/// reference, with the gains at the solution when asked for.
+pub fn solve(
+    l: &Loaded,
+    map: &DeclaredMap,
+    delta: Vec<f64>,
+    wanted: GainsWanted<'_>,
+) -> Result<DeclaredSolved, Failure> {
     let x0: Vec<f64> = map.reference_sections[0]
         .iter()
         .zip(&delta)
@@ -169,7 +195,10 @@ pub fn solve(l: &Loaded, map: &DeclaredMap, delta: Vec<f64>) -> Result<DeclaredS
         }
         f
     })?;
-    let document = l.document(&DeclaredSolveDocument {
+    let gains = wanted
+        .any()
+        .then(|| declared::gains(map, &x0, &solution.unknowns, GainsAt::Solution));
+    let mut document = l.document(&DeclaredSolveDocument {
         problem: &map.problem.name,
         model: &map.model().name,
         coordinate_names: map.coordinate_names(),
@@ -180,9 +209,18 @@ pub fn solve(l: &Loaded, map: &DeclaredMap, delta: Vec<f64>) -> Result<DeclaredS
         solution: &solution,
         reference_sections: &map.reference_sections,
     });
+    let mut files = Vec::new();
+    if let Some(g) = &gains {
+        super::gains::insert(&mut document, g);
+        if let Some(path) = wanted.csv {
+            files.push(super::gains::csv(path, g)?);
+        }
+    }
     Ok(DeclaredSolved {
         perturbation: delta,
         solution,
+        gains,
+        files,
         document,
     })
 }

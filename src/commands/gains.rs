@@ -30,8 +30,32 @@ impl GainsWanted<'_> {
     }
 }
 
+/// A gain matrix a command can write as CSV: the built-in SLIP's or a declared model's.
+pub trait GainTable: serde::Serialize {
+    fn csv_bytes(&self) -> Result<Vec<u8>, csv::Error>;
+    fn row_count(&self) -> usize;
+}
+
+impl GainTable for Gains {
+    fn csv_bytes(&self) -> Result<Vec<u8>, csv::Error> {
+        Gains::csv_bytes(self)
+    }
+    fn row_count(&self) -> usize {
+        self.rows.len()
+    }
+}
+
+impl GainTable for crate::deadbeat::declared::DeclaredGains {
+    fn csv_bytes(&self) -> Result<Vec<u8>, csv::Error> {
+        crate::deadbeat::declared::DeclaredGains::csv_bytes(self)
+    }
+    fn row_count(&self) -> usize {
+        self.rows.len()
+    }
+}
+
 /// Put the gains (or `null` and why there are none) into a report's JSON document.
-pub fn insert(doc: &mut Value, g: &Result<Gains, GainsError>) {
+pub fn insert<G: GainTable>(doc: &mut Value, g: &Result<G, GainsError>) {
     let Some(obj) = doc.as_object_mut() else {
         return;
     };
@@ -57,7 +81,7 @@ pub fn failure(e: &GainsError) -> Failure {
 }
 
 /// The CSV file of `path`; gains that do not exist fail the command (exit 1).
-pub fn csv(path: &Path, g: &Result<Gains, GainsError>) -> Result<FileOut, Failure> {
+pub fn csv<G: GainTable>(path: &Path, g: &Result<G, GainsError>) -> Result<FileOut, Failure> {
     let g = g.as_ref().map_err(|e| {
         Failure::coded("gains", format!("--gains-csv {}: {e}", path.display()), 1)
             .with_detail(serde_json::to_value(e).ok())
@@ -67,6 +91,6 @@ pub fn csv(path: &Path, g: &Result<Gains, GainsError>) -> Result<FileOut, Failur
         "--gains-csv",
         path,
         bytes,
-        format!("{} rows", g.rows.len()),
+        format!("{} rows", g.row_count()),
     ))
 }

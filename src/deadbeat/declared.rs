@@ -17,6 +17,7 @@ use super::conditions::{
     CheckReport, ConditionReport, ILL_CONDITIONED, Margin, condition_2, condition_3, rank_of,
     warnings,
 };
+use super::gains::{GainsAt, GainsError, gain_matrix};
 use super::law::{RowResidual, SolveFailure, row_residuals};
 use crate::expr::Slot;
 use crate::hybrid::{Model, Target};
@@ -318,4 +319,97 @@ pub fn solve(
 /// reports).
 pub fn scaled_residual(map: &DeclaredMap, x0: &[f64], u: &DVector<f64>) -> Option<f64> {
     map.residual(&map.parameters(x0), u).ok().map(|r| r.amax())
+}
+
+/// One row of a declared problem's gain matrix: how an unknown moves with the initial section.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DeclaredGainRow {
+    /// The unknown, e.g. `theta[0]`.
+    pub unknown: String,
+    /// Its SI unit, as the model declares it.
+    pub unit: String,
+    /// `d unknown / d x_0[c]` for every section coordinate `c`, SI.
+    pub gains: Vec<f64>,
+}
+
+/// The gain matrix `dU/dx0 = -(dF/dU)^-1 dF/dx0` of a declared problem at one point (§2.3).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DeclaredGains {
+    pub at: GainsAt,
+    /// The initial section the gains are taken at.
+    pub section: Vec<f64>,
+    /// The columns: the section coordinates, with their units.
+    pub coordinate_names: Vec<String>,
+    pub coordinate_units: Vec<String>,
+    pub rows: Vec<DeclaredGainRow>,
+    /// Smallest over largest singular value of the scaled `dF/dU` (how far from a fold).
+    pub conditioning: f64,
+}
+
+/// `dU/dx0` of a declared problem at `(x0, u)` (`u` the map's scaled unknowns), SI.
+pub fn gains(
+    map: &DeclaredMap,
+    x0: &[f64],
+    u: &DVector<f64>,
+    at: GainsAt,
+) -> Result<DeclaredGains, GainsError> {
+    let (n, m) = (map.equations.len(), map.dim());
+    if n != m {
+        return Err(GainsError::NotSquare {
+            equations: n,
+            unknowns: m,
+        });
+    }
+    let j = map
+        .jacobians(x0, u)
+        .map_err(|error| GainsError::Domain { error })?;
+    let (du, ratio) = gain_matrix(&j.f_u, &j.f_x, &map.row_scales())?;
+    let model = map.model();
+    let rows = map
+        .unknowns
+        .iter()
+        .enumerate()
+        .map(|(k, unk)| DeclaredGainRow {
+            unknown: unk.name.clone(),
+            unit: unk.unit.clone(),
+            gains: (0..x0.len()).map(|c| du[(k, c)] * unk.scale).collect(),
+        })
+        .collect();
+    Ok(DeclaredGains {
+        at,
+        section: x0.to_vec(),
+        coordinate_names: model.coord_names().iter().map(|s| s.to_string()).collect(),
+        coordinate_units: model
+            .coords
+            .iter()
+            .map(|&i| model.vars[i].unit.clone())
+            .collect(),
+        rows,
+        conditioning: ratio,
+    })
+}
+
+impl DeclaredGains {
+    /// The matrix as CSV: one row per unknown, a column per coordinate (SI).
+    pub fn csv_bytes(&self) -> Result<Vec<u8>, csv::Error> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut head = vec!["unknown".to_string(), "unit".to_string()];
+        head.extend(
+            self.coordinate_names
+                .iter()
+                .zip(&self.coordinate_units)
+                .map(|(n, u)| match u.as_str() {
+                    "" => format!("{n} [unit]"),
+                    u => format!("{n} [unit per {u}]"),
+                }),
+        );
+        w.write_record(&head)?;
+        for r in &self.rows {
+            let mut rec = vec![r.unknown.clone(), r.unit.clone()];
+            rec.extend(r.gains.iter().map(|g| format!("{g:e}")));
+            w.write_record(&rec)?;
+        }
+        w.into_inner()
+            .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
+    }
 }

@@ -90,29 +90,18 @@ fn per(unit: &str) -> [String; 2] {
     }
 }
 
-/// `dU/dx0` at `(x0, u)` (`u` the map's scaled unknowns), in SI units.
-pub fn gains(
-    map: &TargetMap,
-    x0: &Apex<f64>,
-    u: &nalgebra::DVector<f64>,
-    at: GainsAt,
-) -> Result<Gains, GainsError> {
-    let (n, m) = (map.equations.len(), map.dim());
-    if n != m {
-        return Err(GainsError::NotSquare {
-            equations: n,
-            unknowns: m,
-        });
-    }
-    let j = map
-        .jacobians(x0, u)
-        .map_err(|error| GainsError::Domain { error })?;
-    // Rows scaled as for condition 3, so the singularity test does not depend on units;
-    // the scales cancel in the gains themselves.
-    let s = map.row_scales();
-    let mut f_u = j.f_u.clone();
-    let mut f_x = j.f_x.clone();
-    for i in 0..n {
+/// `dU/dx0 = -(S F_U)^-1 (S F_x0)` in scaled unknowns, from the unscaled Jacobians and the
+/// row scales `s`, with the smallest over largest singular value of `S F_U`: the rows scaled
+/// as for condition 3, so the singularity test does not depend on units; the scales cancel in
+/// the gains themselves. The built-in SLIP's and a declared model's gains alike.
+pub(crate) fn gain_matrix(
+    f_u: &DMatrix<f64>,
+    f_x: &DMatrix<f64>,
+    s: &nalgebra::DVector<f64>,
+) -> Result<(DMatrix<f64>, f64), GainsError> {
+    let mut f_u = f_u.clone();
+    let mut f_x = f_x.clone();
+    for i in 0..s.len() {
         f_u.row_mut(i).scale_mut(s[i]);
         f_x.row_mut(i).scale_mut(s[i]);
     }
@@ -137,6 +126,32 @@ pub fn gains(
         .lu()
         .solve(&(-f_x))
         .ok_or(GainsError::Singular { ratio })?;
+    if du.iter().any(|g| !g.is_finite()) {
+        return Err(GainsError::Numeric {
+            message: "the gains are not finite".into(),
+        });
+    }
+    Ok((du, ratio))
+}
+
+/// `dU/dx0` at `(x0, u)` (`u` the map's scaled unknowns), in SI units.
+pub fn gains(
+    map: &TargetMap,
+    x0: &Apex<f64>,
+    u: &nalgebra::DVector<f64>,
+    at: GainsAt,
+) -> Result<Gains, GainsError> {
+    let (n, m) = (map.equations.len(), map.dim());
+    if n != m {
+        return Err(GainsError::NotSquare {
+            equations: n,
+            unknowns: m,
+        });
+    }
+    let j = map
+        .jacobians(x0, u)
+        .map_err(|error| GainsError::Domain { error })?;
+    let (du, ratio) = gain_matrix(&j.f_u, &j.f_x, &map.row_scales())?;
     let rows = map
         .unknowns
         .iter()

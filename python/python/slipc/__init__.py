@@ -841,14 +841,21 @@ class DeclaredProblem:
         """``x*_0 … x*_N`` (N+1, coordinates)."""
         return _np.array(self._p._reference_sections, dtype=float)
 
-    def check(self) -> CheckReport:
-        """``slipc check --problem NAME``: the three conditions, margins, blame, least horizon."""
-        return CheckReport(_json.loads(self._p._check()))
+    def check(self, gains: bool = False, gains_csv: Union[None, str, "os.PathLike[str]"] = None) -> CheckReport:
+        """``slipc check --problem NAME``: the three conditions, margins, blame, least horizon;
+        ``gains=True`` adds ``dU/dx0`` at the reference (``gains``), ``gains_csv`` writes it."""
+        return CheckReport(_json.loads(self._p._check(bool(gains), _path(gains_csv))))
 
-    def solve(self, perturb: Optional[Mapping[str, Union[float, str]]] = None) -> DeclaredSolution:
+    def solve(
+        self,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        gains: bool = False,
+        gains_csv: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> DeclaredSolution:
         """``slipc solve --perturb …``: the law at the reference section plus ``perturb``
-        (coordinate name → delta, a number in SI or text with a unit such as ``"5cm/s"``)."""
-        return DeclaredSolution(_json.loads(self._p._solve(dict(perturb) if perturb else None)))
+        (coordinate name to delta, a number in SI or text with a unit such as ``"5cm/s"``);
+        ``gains=True`` adds ``dU/dx0`` at the solution."""
+        return DeclaredSolution(_json.loads(self._p._solve(dict(perturb) if perturb else None, bool(gains), _path(gains_csv))))
 
     def __repr__(self) -> str:
         return f"DeclaredProblem(name={self.name!r}, model={self.model!r}, horizon={self.horizon})"
