@@ -527,7 +527,12 @@ fn every_declared_model_document_of_check_follows_its_schema() {
             {
                 let (status, _) = validate(
                     "solve_declared",
-                    &["solve", &p, "--problem", name, "--json"],
+                    &["solve", &p, "--problem", name, "--json", "--gains"],
+                );
+                assert_eq!(status, 0, "{p} {name}");
+                let (status, _) = validate(
+                    "check",
+                    &["check", &p, "--problem", name, "--json", "--gains"],
                 );
                 assert_eq!(status, 0, "{p} {name}");
             }
