@@ -24,8 +24,7 @@ use crate::hybrid::{Model, Target};
 use crate::lower::declared::DeclaredMap;
 use crate::model::{Accuracy, Leave};
 use crate::solve::{
-    Continuation, ContinuationConfig, ContinuationStats, NewtonConfig, ParametrisedMap, Segment,
-    singular_values,
+    Continuation, ContinuationConfig, ContinuationStats, ParametrisedMap, Segment, singular_values,
 };
 
 /// The smallest value of every declared margin over one step from `coords` under `controls`,
@@ -244,17 +243,7 @@ pub struct DeclaredSolution {
 
 /// The continuation settings of a problem's `solver` block.
 pub fn config(map: &DeclaredMap) -> ContinuationConfig {
-    let s = &map.problem.solver;
-    ContinuationConfig {
-        newton: NewtonConfig {
-            tolerance: s.tolerance,
-            max_iterations: s.max_iterations,
-            ..NewtonConfig::default()
-        },
-        first: s.initial_increment,
-        min_increment: s.min_increment,
-        ..ContinuationConfig::default()
-    }
+    super::law::continuation_config(&map.problem.solver)
 }
 
 /// Solve equation (16) at the initial section `x0` by continuation from the reference point,

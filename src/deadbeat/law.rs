@@ -192,7 +192,11 @@ pub enum SolveFailure {
 
 /// The continuation settings of a problem's `solver` block.
 pub fn config(map: &TargetMap) -> ContinuationConfig {
-    let s = &map.problem.solver;
+    continuation_config(&map.problem.solver)
+}
+
+/// The continuation settings of a `solver` block (a built-in or a declared model's problem).
+pub(crate) fn continuation_config(s: &crate::check::spec::SolverSettings) -> ContinuationConfig {
     ContinuationConfig {
         newton: NewtonConfig {
             tolerance: s.tolerance,
