@@ -448,3 +448,29 @@ fn declared_gains_are_differences_of_the_law() {
         }
     }
 }
+
+/// Past a fold the declared law ends and says so: the walker's speed law folds on the way to
+/// a 0.1 m/s loss (about a quarter of the way), and `solve` reports the fold with the
+/// singular value that shows it, never an answer from another branch.
+#[test]
+fn a_declared_law_that_folds_says_where() {
+    let spec = spec_of(&read("specs/models/walker.slip"));
+    let m = map(&spec, "speed");
+    let mut x0 = m.reference_sections[0].clone();
+    x0[0] -= 0.1;
+    let e = declared::solve(&m, &x0, &declared::config(&m)).expect_err("folds");
+    let slipc::deadbeat::SolveFailure::Continuation(c) = e else {
+        panic!("not a continuation failure: {e:?}")
+    };
+    assert!(
+        matches!(c.stop, slipc::solve::continuation::Stop::Fold { .. }),
+        "{:?}",
+        c.stop
+    );
+    assert!((0.1..0.6).contains(&c.reached), "reached {}", c.reached);
+    // Just inside the fold the law exists and meets its criteria.
+    let mut inside = m.reference_sections[0].clone();
+    inside[0] -= 0.1 * c.reached * 0.9;
+    let s = declared::solve(&m, &inside, &declared::config(&m)).expect("inside the fold");
+    assert!(s.residual < 1e-8, "{}", s.residual);
+}

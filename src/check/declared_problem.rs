@@ -298,28 +298,25 @@ impl Checker<'_> {
             model: None,
             place: Place::Declared(&criterion_place),
         };
-        let (criteria, preset) = match get("correct") {
+        let criteria = match get("correct") {
             Some((n, s @ Stmt::Field { .. })) => {
                 let word = self.single(n, s).and_then(|e| match &e.kind {
                     ExprKind::Name(w) => Some((w.clone(), e.span.clone())),
                     _ => None,
                 });
                 match word {
-                    Some((w, span)) if w == "trajectory" => (
-                        model
-                            .coords
-                            .iter()
-                            .filter_map(|&v| {
-                                let name = ParamName::new(&model.vars[v].name)?;
-                                Some(super::Criterion {
-                                    name: model.vars[v].name.clone(),
-                                    expr: Expr::Slot(Slot::Declared { index: v, name }),
-                                    span: span.clone(),
-                                })
+                    Some((w, span)) if w == "trajectory" => model
+                        .coords
+                        .iter()
+                        .filter_map(|&v| {
+                            let name = ParamName::new(&model.vars[v].name)?;
+                            Some(super::Criterion {
+                                name: model.vars[v].name.clone(),
+                                expr: Expr::Slot(Slot::Declared { index: v, name }),
+                                span: span.clone(),
                             })
-                            .collect(),
-                        true,
-                    ),
+                        })
+                        .collect(),
                     other => {
                         let span = other.map_or_else(|| s.span().clone(), |(_, sp)| sp);
                         self.err(
@@ -337,13 +334,12 @@ impl Checker<'_> {
                                 model.coord_names().join("; ")
                             )),
                         );
-                        (Vec::new(), true)
+                        Vec::new()
                     }
                 }
             }
-            other => (self.correct(d, other, &criteria_scope).1, false),
+            other => self.correct(d, other, &criteria_scope).1,
         };
-        let _ = preset;
         let synergy_place = place(DeclaredUse::Synergy);
         let synergy_scope = Scope {
             locals: &params,
