@@ -389,7 +389,8 @@ fn commands_without_declared_problems_say_so() {
             "--problem",
             "lateral",
         ],
-        vec!["solve", "specs/models/walker.slip", "--all"],
+        vec!["synergies", "specs/models/walker.slip"],
+        vec!["fit", "specs/models/walker.slip", "--synthesize", "2"],
     ] {
         let (status, out, err) = common::slipc(&args);
         assert_eq!(status, 2, "{args:?}: {out}{err}");

@@ -87,6 +87,8 @@ fn identity() -> Identity {
         problem: "cubic".into(),
         control_names: vec!["u".into()],
         steps: 1,
+        axis_units: Vec::new(),
+        control_units: Vec::new(),
     }
 }
 

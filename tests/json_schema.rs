@@ -553,3 +553,38 @@ fn every_declared_model_document_of_check_follows_its_schema() {
     }
     assert!(n >= 3, "{n} declared models");
 }
+
+/// `solve --all` and `domain` on a declared model's problem follow
+/// `docs/schema/solve_all_declared.json` and `docs/schema/domain.json`.
+#[test]
+fn declared_solve_all_and_domain_documents_follow_their_schemas() {
+    let p = "specs/models/slip3d.slip";
+    let (status, doc) = validate(
+        "solve_all_declared",
+        &[
+            "solve",
+            p,
+            "--perturb",
+            "x=0.1",
+            "--all",
+            "--starts",
+            "4",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+    assert!(doc["solutions"][0]["straight"].as_bool().unwrap());
+    let (status, _) = validate(
+        "domain",
+        &[
+            "domain",
+            p,
+            "--slice",
+            "x=-0.1:0.1,y=-0.1:0.1",
+            "--grid",
+            "3x1",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+}

@@ -20,7 +20,8 @@ use slipc::commands::values::{Quantity, component_value};
 use slipc::domain::{self, Axis, Boundary, DomainError, Halt, Identity, State};
 
 use crate::error::Raised;
-use crate::spec::PyProblem;
+use crate::spec::{PyDeclaredProblem, PyProblem};
+use slipc::lower::declared::DeclaredMap;
 
 /// One bound of a slice axis: a number (SI) or text with a unit.
 fn bound(name: &str, v: &Bound<'_, PyAny>) -> Result<Quantity, Raised> {
@@ -61,6 +62,78 @@ pub(crate) fn axes(slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
     })
 }
 
+/// The slice's two axes along a declared model's section coordinates, from `{"v": (lo, hi),
+/// …}` (deltas in the coordinates' units, numbers in SI or text with units).
+fn declared_axes(map: &DeclaredMap, slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
+    let mut found = Vec::new();
+    for (k, v) in slice.iter() {
+        let name: String = k.extract()?;
+        let pair: (Bound<'_, PyAny>, Bound<'_, PyAny>) = v.extract().map_err(|_| {
+            Raised::usage(format!(
+                "slice: `{name}` must map to a (from, to) pair of numbers"
+            ))
+        })?;
+        let (from, to) = (bound(&name, &pair.0)?, bound(&name, &pair.1)?);
+        found.push(
+            slipc::commands::declared::axis(map, "slice", &name, &from, &to)
+                .map_err(Raised::from)?,
+        );
+    }
+    <[Axis; 2]>::try_from(found).map_err(|f| {
+        Raised::usage(format!(
+            "slice: name two section coordinates of model `{}` ({}) (got {})",
+            map.model().name,
+            map.coordinate_names().join(", "),
+            f.len()
+        ))
+        .into()
+    })
+}
+
+/// The problem a map is made on: a built-in one or one on a declared model.
+#[derive(Clone, Copy)]
+pub enum Source<'a> {
+    Slip(&'a PyProblem),
+    Declared(&'a PyDeclaredProblem),
+}
+
+impl Source<'_> {
+    fn loaded(&self) -> &slipc::commands::spec::Loaded {
+        match self {
+            Source::Slip(p) => &p.loaded,
+            Source::Declared(p) => &p.loaded,
+        }
+    }
+
+    /// The commands layer's plan of the map `slice`, `grid`, `stripes` define.
+    fn plan(
+        &self,
+        slice: &Bound<'_, PyDict>,
+        grid: (usize, usize),
+        stripes: usize,
+    ) -> PyResult<cmd::Plan> {
+        let plan = match self {
+            Source::Slip(p) => {
+                let request = cmd::Request {
+                    axes: axes(slice)?,
+                    grid,
+                    stripes,
+                };
+                cmd::plan(&p.loaded, p.map.as_ref().clone(), &request)
+            }
+            Source::Declared(p) => {
+                let request = cmd::Request {
+                    axes: declared_axes(&p.map, slice)?,
+                    grid,
+                    stripes,
+                };
+                cmd::plan_declared(&p.loaded, p.map.as_ref().clone(), &request)
+            }
+        };
+        Ok(plan.map_err(Raised::from)?)
+    }
+}
+
 /// The state files of a call: a shard `(i, n)` of the stripes, the checkpoint written as the
 /// map goes (with a shard: its result), and whether to resume from it.
 #[derive(Debug, Clone, Default)]
@@ -77,7 +150,7 @@ const CANCELLED: &str = "cancelled from Python";
 /// the arrays `(ny, nx)` (rows along the second axis, for `imshow(origin="lower")`).
 #[allow(clippy::too_many_arguments)]
 pub fn run<'py>(
-    problem: &PyProblem,
+    problem: Source<'_>,
     py: Python<'py>,
     slice: &Bound<'py, PyDict>,
     grid: (usize, usize),
@@ -97,8 +170,8 @@ pub fn run<'py>(
         problem, py, slice, grid, stripes, threads, progress, persist,
     )?;
     let e =
-        cmd::emit(&identity, &state, outputs, &problem.loaded.overrides).map_err(Raised::from)?;
-    crate::spec::write(&problem.loaded, &e.files)?;
+        cmd::emit(&identity, &state, outputs, &problem.loaded().overrides).map_err(Raised::from)?;
+    crate::spec::write(problem.loaded(), &e.files)?;
     Ok((e.document.to_string(), arrays(py, &e.report, &identity)?))
 }
 
@@ -107,7 +180,7 @@ pub fn run<'py>(
 /// with no file written: what an executor's worker sends back for [`merge_bytes`].
 #[allow(clippy::too_many_arguments)]
 pub fn shard_bytes(
-    problem: &PyProblem,
+    problem: Source<'_>,
     py: Python<'_>,
     slice: &Bound<'_, PyDict>,
     grid: (usize, usize),
@@ -129,7 +202,7 @@ pub fn shard_bytes(
 /// [`run`] emits one run (overrides echoed): `(json, arrays)`, byte for byte the single run's.
 #[allow(clippy::too_many_arguments)]
 pub fn merge_bytes<'py>(
-    problem: &PyProblem,
+    problem: Source<'_>,
     py: Python<'py>,
     slice: &Bound<'py, PyDict>,
     grid: (usize, usize),
@@ -137,21 +210,15 @@ pub fn merge_bytes<'py>(
     shards: Vec<(String, pyo3::pybacked::PyBackedBytes)>,
     outputs: &cmd::Outputs<'_>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
-    let request = cmd::Request {
-        axes: axes(slice)?,
-        grid,
-        stripes,
-    };
-    let plan =
-        cmd::plan(&problem.loaded, problem.map.as_ref().clone(), &request).map_err(Raised::from)?;
+    let plan = problem.plan(slice, grid, stripes)?;
     let (want, want_grid) = (plan.identity, plan.grid);
     let parts: Vec<(&str, &[u8])> = shards.iter().map(|(n, b)| (n.as_str(), &b[..])).collect();
     let (identity, state) = py
         .detach(|| cmd::merge_bytes(Some((&want, &want_grid)), &parts))
         .map_err(Raised::from)?;
     let e =
-        cmd::emit(&identity, &state, outputs, &problem.loaded.overrides).map_err(Raised::from)?;
-    crate::spec::write(&problem.loaded, &e.files)?;
+        cmd::emit(&identity, &state, outputs, &problem.loaded().overrides).map_err(Raised::from)?;
+    crate::spec::write(problem.loaded(), &e.files)?;
     Ok((e.document.to_string(), arrays(py, &e.report, &identity)?))
 }
 
@@ -160,7 +227,7 @@ pub fn merge_bytes<'py>(
 /// end, interrupted or not. The finished state and the map's identity.
 #[allow(clippy::too_many_arguments)]
 fn explore<'py>(
-    problem: &PyProblem,
+    problem: Source<'_>,
     py: Python<'py>,
     slice: &Bound<'py, PyDict>,
     grid: (usize, usize),
@@ -172,14 +239,8 @@ fn explore<'py>(
     if persist.resume && persist.checkpoint.is_none() {
         return Err(Raised::usage("resume needs checkpoint: the file to resume from").into());
     }
-    let request = cmd::Request {
-        axes: axes(slice)?,
-        grid,
-        stripes,
-    };
     let (nx, ny) = grid;
-    let plan =
-        cmd::plan(&problem.loaded, problem.map.as_ref().clone(), &request).map_err(Raised::from)?;
+    let plan = problem.plan(slice, grid, stripes)?;
     let (grid, identity, cfg, slice) = (plan.grid, plan.identity, plan.config, plan.slice);
     slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
     let pool = match threads {
@@ -302,7 +363,8 @@ fn arrays<'py>(
     let mut count = Array2::<i32>::zeros((ny, nx));
     let mut reference_sheet = Array2::from_elem((ny, nx), false);
     let mut boundary = Array2::<i8>::from_elem((ny, nx), -1);
-    let mut controls = Array4::from_elem((ny, nx, steps, 4), f64::NAN);
+    let width = id.control_names.len();
+    let mut controls = Array4::from_elem((ny, nx, steps, width), f64::NAN);
     for p in &r.points {
         let (i, j) = (p.i, p.j);
         if i >= nx || j >= ny {
@@ -325,7 +387,7 @@ fn arrays<'py>(
         }
         if let Some(first) = p.solutions.first() {
             for (step, c) in first.controls.iter().enumerate().take(steps) {
-                for (k, name) in id.control_names.iter().enumerate().take(4) {
+                for (k, name) in id.control_names.iter().enumerate() {
                     if let Some(v) = c.get(name).and_then(|v| v.as_f64()) {
                         controls[(j, i, step, k)] = v;
                     }

@@ -674,7 +674,15 @@ impl PyProblem {
             resume,
         };
         crate::domain::run(
-            self, py, slice, grid, stripes, threads, progress, &outputs, &persist,
+            crate::domain::Source::Slip(self),
+            py,
+            slice,
+            grid,
+            stripes,
+            threads,
+            progress,
+            &outputs,
+            &persist,
         )
     }
 
@@ -691,7 +699,15 @@ impl PyProblem {
         shard: (usize, usize),
         threads: Option<usize>,
     ) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
-        let bytes = crate::domain::shard_bytes(self, py, slice, grid, stripes, shard, threads)?;
+        let bytes = crate::domain::shard_bytes(
+            crate::domain::Source::Slip(self),
+            py,
+            slice,
+            grid,
+            stripes,
+            shard,
+            threads,
+        )?;
         Ok(pyo3::types::PyBytes::new(py, &bytes))
     }
 
@@ -720,7 +736,15 @@ impl PyProblem {
                 .transpose()
                 .map_err(Raised::from)?,
         };
-        crate::domain::merge_bytes(self, py, slice, grid, stripes, shards, &outputs)
+        crate::domain::merge_bytes(
+            crate::domain::Source::Slip(self),
+            py,
+            slice,
+            grid,
+            stripes,
+            shards,
+            &outputs,
+        )
     }
 
     /// The number of candidates of the problem's `family { … }` (None without one): what an
@@ -776,6 +800,113 @@ pub struct PyDeclaredProblem {
 
 #[pymethods]
 impl PyDeclaredProblem {
+    /// The domain map on a slice: `(json, arrays)` (see `crate::domain::run`).
+    #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None, figure=None, csv=None, sheets=None, shard=None, checkpoint=None, resume=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn _domain<'py>(
+        &self,
+        py: Python<'py>,
+        slice: &Bound<'py, pyo3::types::PyDict>,
+        grid: (usize, usize),
+        stripes: usize,
+        threads: Option<usize>,
+        progress: Option<Bound<'py, PyAny>>,
+        figure: Option<Vec<PathBuf>>,
+        csv: Option<PathBuf>,
+        sheets: Option<String>,
+        shard: Option<(usize, usize)>,
+        checkpoint: Option<PathBuf>,
+        resume: bool,
+    ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
+        let figure = figure.unwrap_or_default();
+        let outputs = commands::domain::Outputs {
+            csv: csv.as_deref(),
+            figures: figures(&figure)?,
+            sheets: sheets
+                .as_deref()
+                .map(commands::domain::parse_sheets)
+                .transpose()
+                .map_err(Raised::from)?,
+        };
+        let persist = crate::domain::Persist {
+            shard,
+            checkpoint,
+            resume,
+        };
+        crate::domain::run(
+            crate::domain::Source::Declared(self),
+            py,
+            slice,
+            grid,
+            stripes,
+            threads,
+            progress,
+            &outputs,
+            &persist,
+        )
+    }
+
+    /// One shard `(i, n)` of the map's stripes explored in this process, its finished state
+    /// returned as the bytes of its state file (no file written): an executor's task (see
+    /// `crate::domain::shard_bytes`).
+    #[pyo3(signature = (slice, grid, stripes, shard, threads=None))]
+    fn _domain_shard<'py>(
+        &self,
+        py: Python<'py>,
+        slice: &Bound<'py, pyo3::types::PyDict>,
+        grid: (usize, usize),
+        stripes: usize,
+        shard: (usize, usize),
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+        let bytes = crate::domain::shard_bytes(
+            crate::domain::Source::Declared(self),
+            py,
+            slice,
+            grid,
+            stripes,
+            shard,
+            threads,
+        )?;
+        Ok(pyo3::types::PyBytes::new(py, &bytes))
+    }
+
+    /// The shards' state bytes `[(name, bytes), …]` checked against this map and merged into
+    /// the single run's `(json, arrays)` (see `crate::domain::merge_bytes`).
+    #[pyo3(signature = (slice, grid, stripes, shards, figure=None, csv=None, sheets=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn _domain_merge_bytes<'py>(
+        &self,
+        py: Python<'py>,
+        slice: &Bound<'py, pyo3::types::PyDict>,
+        grid: (usize, usize),
+        stripes: usize,
+        shards: Vec<(String, pyo3::pybacked::PyBackedBytes)>,
+        figure: Option<Vec<PathBuf>>,
+        csv: Option<PathBuf>,
+        sheets: Option<String>,
+    ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
+        let figure = figure.unwrap_or_default();
+        let outputs = commands::domain::Outputs {
+            csv: csv.as_deref(),
+            figures: figures(&figure)?,
+            sheets: sheets
+                .as_deref()
+                .map(commands::domain::parse_sheets)
+                .transpose()
+                .map_err(Raised::from)?,
+        };
+        crate::domain::merge_bytes(
+            crate::domain::Source::Declared(self),
+            py,
+            slice,
+            grid,
+            stripes,
+            shards,
+            &outputs,
+        )
+    }
+
     #[getter]
     fn name(&self) -> &str {
         &self.map.problem.name
@@ -832,6 +963,25 @@ impl PyDeclaredProblem {
                 write(&loaded, &[commands::gains::csv(path, g)?])?;
             }
             Ok(c.document.to_string())
+        })?;
+        Ok(text)
+    }
+
+    /// Every solution found at a perturbed section: the JSON document of `slipc solve
+    /// --problem NAME --all --json` (`commands::declared::solve_all`, the CLI's own call).
+    #[pyo3(signature = (perturb=None, starts=None))]
+    fn _solve_all(
+        &self,
+        py: Python<'_>,
+        perturb: Option<Bound<'_, PyDict>>,
+        starts: Option<usize>,
+    ) -> PyResult<String> {
+        let named = quantities("perturb", perturb.as_ref())?;
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let delta = commands::declared::perturbation(&map, "perturb", &named)?;
+            let r = commands::declared::solve_all(&loaded, &map, &delta, starts)?;
+            Ok(r.document.to_string())
         })?;
         Ok(text)
     }

@@ -75,3 +75,39 @@ def test_declared_gains_are_the_clis(cli, tmp_path):
     assert theirs["gains"] == g
     s = p.solve({"xd": 0.02}, gains=True)
     assert s.gains["at"] == "solution"
+
+
+def test_a_declared_domain_map_is_the_clis(cli, tmp_path):
+    """``DeclaredProblem.domain`` makes the map ``slipc domain`` makes (the same document), in
+    the model's coordinates and units, with one control column per declared control."""
+    p = slipc.load(ROOT / "specs" / "models" / "slip3d.slip").declared_problem("e1")
+    m = p.domain(slice={"x": ("-50cm", "50cm"), "y": (-0.5, 0.5)}, grid=(3, 3), csv=tmp_path / "d.csv")
+    status, theirs = cli(
+        "domain", "specs/models/slip3d.slip", "--slice", "x=-0.5:0.5,y=-0.5:0.5", "--grid", "3x3"
+    )
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(m.to_dict())
+    assert m.in_domain.shape == (3, 3) and m.in_domain.all()
+    assert m.controls.shape == (3, 3, 2, len(p.control_names))
+    head = (tmp_path / "d.csv").read_text().splitlines()[0]
+    assert "x [m]" in head and "kc0 [N/m]" in head
+
+
+def test_a_declared_slice_names_the_models_coordinates():
+    p = slipc.load(WALKER).declared_problem("speed")
+    try:
+        p.domain(slice={"x": (-0.1, 0.1), "y": (-0.1, 0.1)}, grid=(3, 3))
+    except slipc.UsageError as e:
+        assert "is not a section coordinate of model `walker` (xd, y, yd, z, zd, ax, ay)" in str(e)
+    else:
+        raise AssertionError("a slice along `x` on the walker was accepted")
+
+
+def test_declared_solve_all_is_the_clis(cli):
+    p = slipc.load(ROOT / "specs" / "models" / "slip3d.slip").declared_problem("e1")
+    found = p.solve_all({"y": "10cm"}, starts=8)
+    status, theirs = cli("solve", "specs/models/slip3d.slip", "--perturb", "y=0.1", "--all", "--starts", "8")
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(found.to_dict())
+    assert found.sheets[:2] == [1, 2] and found.to_dict()["solutions"][0]["straight"]
+    assert all(s.residual < 1e-9 for s in found.solutions)

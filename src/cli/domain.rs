@@ -136,15 +136,12 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
     if let Some(cp) = &a.checkpoint {
         files::check(&[cp], &a.outputs.files(None))?;
     }
-    let axes = cmd::parse_slice(&a.slice)?;
     let (nx, ny) = cmd::parse_grid(&a.grid)?;
-    let request = cmd::Request {
-        axes,
-        grid: (nx, ny),
-        stripes: a.stripes,
-    };
-    // The grid's own checks (an empty range, stripes) before the spec is read.
-    domain::Grid::new(request.axes.clone(), nx, ny, a.stripes).map_err(dom)?;
+    // The grid's own checks (an empty range, stripes) before the spec is read, where the
+    // slice names apex components; a declared model's coordinates are known once it is.
+    if let Ok(axes) = cmd::parse_slice(&a.slice) {
+        domain::Grid::new(axes, nx, ny, a.stripes).map_err(dom)?;
+    }
     if a.resume && a.checkpoint.is_none() {
         return Err(Failure::argument("--resume needs --checkpoint FILE"));
     }
@@ -160,9 +157,13 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         &a.set.set,
         crate::diag::use_color() && !a.outputs.json,
     )?;
-    let p = load::problem(&l, a.problem.problem.as_deref())?;
-    let map = load::lower(&l, p)?;
-    let mut plan = cmd::plan(&l, map, &request)?;
+    let mut plan = cmd::plan_named(
+        &l,
+        a.problem.problem.as_deref(),
+        &a.slice,
+        (nx, ny),
+        a.stripes,
+    )?;
     plan.config.stop_after = a.stop_after;
     let identity = plan.identity.clone();
     let (slice, cfg) = (&plan.slice, &plan.config);

@@ -156,14 +156,11 @@ fn declared(
     out: &mut dyn Write,
     err: &mut dyn Write,
 ) -> Result<i32, Failure> {
-    if a.all {
-        return Err(Failure::argument(format!(
-            "problem `{}` is on the declared model `{}`: `--all` is not computed for declared models yet",
-            p.name, p.model
-        )));
-    }
     let map = commands::declared::lower(l, p)?;
     let delta = commands::declared::perturbation_text(&map, "--perturb", &a.perturb)?;
+    if a.all {
+        return declared_all(a, l, &map, &delta, out);
+    }
     let solved = commands::declared::solve(l, &map, delta, a.gains.wanted())?;
     super::args::write_files(&solved.files, a.json.json, err)?;
     let text = if a.json.json {
@@ -186,18 +183,26 @@ fn render_declared(
     map: &crate::lower::declared::DeclaredMap,
     solved: &commands::declared::DeclaredSolved,
 ) -> String {
+    let mut s = declared_header(map, &solved.perturbation);
+    s += &declared_body(map, &solved.solution);
+    s += "branch: continued along the straight path from the reference (`--all` lists every solution found at this section)\n";
+    s
+}
+
+/// The first lines of a declared problem's answer: the problem, its model, the perturbation.
+fn declared_header(map: &crate::lower::declared::DeclaredMap, perturbation: &[f64]) -> String {
     use std::fmt::Write as _;
     let m = map.model();
-    let coords = m.coord_names();
     let mut s = String::new();
     let _ = writeln!(
         s,
         "problem {} (declared model {}): deadbeat controls for the perturbation",
         map.problem.name, m.name
     );
-    let d: Vec<String> = coords
+    let d: Vec<String> = m
+        .coord_names()
         .iter()
-        .zip(&solved.perturbation)
+        .zip(perturbation)
         .filter(|(_, v)| **v != 0.0)
         .map(|(n, v)| format!("{n} {v:+}"))
         .collect();
@@ -210,6 +215,18 @@ fn render_declared(
             d.join(", ")
         }
     );
+    s
+}
+
+/// One solution of a declared problem: its controls and sections by step, its residual and
+/// its one-step distance.
+fn declared_body(
+    map: &crate::lower::declared::DeclaredMap,
+    solution: &crate::deadbeat::declared::DeclaredSolution,
+) -> String {
+    use std::fmt::Write as _;
+    let m = map.model();
+    let mut s = String::new();
     let states = m.n_cont + m.n_disc;
     let heads = |names: Vec<&str>, var: &dyn Fn(usize) -> usize| -> Vec<String> {
         names
@@ -224,25 +241,88 @@ fn render_declared(
     s += &table(
         "step",
         &heads(m.control_names(), &|i| states + i),
-        &solved.solution.controls,
+        &solution.controls,
     );
     s += &table(
         "section",
-        &heads(coords, &|k| m.coords[k]),
-        &solved.solution.sections,
+        &heads(m.coord_names(), &|k| m.coords[k]),
+        &solution.sections,
     );
     let _ = writeln!(
         s,
         "\nresidual max |f - f*| = {:.3e} (re-checked at a finer integrator accuracy); scaled {:.3e}",
-        solved.solution.residual, solved.solution.scaled_residual
+        solution.residual, solution.scaled_residual
     );
     let _ = writeln!(
         s,
         "distance from one-step correction ||x_1 - x*_1|| = {:.6e}",
-        solved.solution.one_step_distance
+        solution.one_step_distance
     );
-    s += "branch: continued along the straight path from the reference\n";
     s
+}
+
+/// `solve --all` on a declared problem: every solution found at the section, exit 0 when
+/// there is one, else the straight path's failure (exit 1).
+fn declared_all(
+    a: &SolveArgs,
+    l: &load::Loaded,
+    map: &crate::lower::declared::DeclaredMap,
+    delta: &[f64],
+    out: &mut dyn Write,
+) -> Result<i32, Failure> {
+    use std::fmt::Write as _;
+    let r = commands::declared::solve_all(l, map, delta, a.starts)?;
+    let text = if a.json.json {
+        pretty(&r.document) + "\n"
+    } else {
+        let found = &r.all;
+        let n = found.solutions.len();
+        let mut s = l.echo() + &declared_header(map, delta);
+        let _ = writeln!(
+            s,
+            "  {n} distinct solution{} found at this section: the straight path's, the reference section's {} other solutions continued here, then deflated Newton from {} seeded starts ({} evaluations; search region: {})",
+            if n == 1 { "" } else { "s" },
+            found.search.reference,
+            found.search.starts,
+            found.search.stats.evaluations,
+            found.search.region,
+        );
+        if found.search.stats.exhausted {
+            let _ = writeln!(
+                s,
+                "  the search stopped at its budget: more solutions may exist"
+            );
+        }
+        if let Some(e) = &found.straight_failure {
+            let _ = writeln!(
+                s,
+                "  the straight path failed: {}",
+                Failure::law(e, None).message
+            );
+        }
+        for (k, f) in found.solutions.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "\nsolution {} of {n}{}: {}, found from {}",
+                k + 1,
+                if f.straight {
+                    " (the one `slipc solve` returns)"
+                } else {
+                    ""
+                },
+                match f.sheet {
+                    Some(1) => "sheet 1 (the reference's own: its straight path back ends at the reference controls)".to_string(),
+                    Some(k) => format!("sheet {k} (its straight path back ends at the reference section's solution {k})"),
+                    None => "on no named sheet (its straight path back to the reference section folds or leaves the model's domain)".to_string(),
+                },
+                f.found_by
+            );
+            s += &declared_body(map, &f.solution);
+        }
+        s
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(0)
 }
 
 /// A table of rows of numbers under named columns, the rows numbered from 0.

@@ -19,6 +19,7 @@ use crate::check::units::{Dim, si_value, unit_value};
 use crate::deadbeat::CheckReport;
 use crate::deadbeat::declared::{self, DeclaredGains, DeclaredSolution};
 use crate::deadbeat::gains::{GainsAt, GainsError};
+use crate::domain::declared::DeclaredAll;
 use crate::gait::declared::SolvedGait;
 use crate::lower::declared::{DeclaredMap, solve_declared_gait};
 use crate::report::Failure;
@@ -132,6 +133,39 @@ pub fn perturbation(
     Ok(d)
 }
 
+/// One slice axis along the section coordinate `name`, its bounds (deltas) numbers (SI) or
+/// text with a unit of the coordinate's dimension, within the request limits.
+pub fn axis(
+    map: &DeclaredMap,
+    flag: &str,
+    name: &str,
+    from: &Quantity,
+    to: &Quantity,
+) -> Result<crate::domain::Axis, Failure> {
+    let names = map.coordinate_names();
+    let m = map.model();
+    let index = names.iter().position(|n| *n == name).ok_or_else(|| {
+        Failure::argument(format!(
+            "{flag}: `{name}` is not a section coordinate of model `{}` ({})",
+            m.name,
+            names.join(", ")
+        ))
+    })?;
+    let value = |q: &Quantity| match q {
+        Quantity::Number(v) => Ok(*v),
+        Quantity::Text(t) => si_value(t, dim_of_unit(&m.vars[m.coords[index]].unit))
+            .map_err(|e| Failure::argument(format!("{flag}: {name}: {e}"))),
+    };
+    let (from, to) = (value(from)?, value(to)?);
+    super::limits::deltas(flag, &[name, name], &[from, to])?;
+    Ok(crate::domain::Axis {
+        name: name.to_string(),
+        index,
+        from,
+        to,
+    })
+}
+
 /// The document of `slipc solve` on a declared problem.
 #[derive(Debug, Serialize)]
 pub struct DeclaredSolveDocument<'a> {
@@ -147,6 +181,83 @@ pub struct DeclaredSolveDocument<'a> {
     #[serde(flatten)]
     pub solution: &'a DeclaredSolution,
     pub reference_sections: &'a [Vec<f64>],
+}
+
+/// The document of `slipc solve --all` on a declared problem.
+#[derive(Debug, Serialize)]
+pub struct DeclaredAllDocument<'a> {
+    pub problem: &'a str,
+    pub model: &'a str,
+    pub coordinate_names: Vec<&'a str>,
+    pub control_names: Vec<&'a str>,
+    pub perturbation: &'a [f64],
+    pub initial: &'a [f64],
+    #[serde(flatten)]
+    pub all: &'a DeclaredAll,
+    /// Why the straight path failed, when it did, as the error object of every command.
+    pub straight_error: Option<crate::diag::ErrorObject>,
+    pub reference_sections: &'a [Vec<f64>],
+}
+
+/// What `solve --all` found on a declared problem: the search and its `--json` document.
+#[derive(Debug)]
+pub struct DeclaredAllSolved {
+    pub all: DeclaredAll,
+    pub document: Value,
+}
+
+/// Every solution found at the reference section plus `delta` (`slipc solve --all`): the
+/// straight path's, the reference section's others continued there, deflation from `starts`
+/// seeded starts in the search region (`domain::declared::REGION`; at most
+/// `domain::solutions::MAX_STARTS`). No solution at all is the straight path's failure (exit
+/// 1).
+pub fn solve_all(
+    l: &Loaded,
+    map: &DeclaredMap,
+    delta: &[f64],
+    starts: Option<usize>,
+) -> Result<DeclaredAllSolved, Failure> {
+    let starts = starts.unwrap_or(crate::domain::declared::ALL_STARTS);
+    let most = crate::domain::solutions::MAX_STARTS;
+    if starts > most {
+        return Err(Failure::argument(format!(
+            "--starts {starts} is beyond the limit of {most}"
+        )));
+    }
+    let x0: Vec<f64> = map.reference_sections[0]
+        .iter()
+        .zip(delta)
+        .map(|(a, b)| a + b)
+        .collect();
+    let sheets = crate::domain::declared::reference_sheets(map);
+    let all = crate::domain::declared::all_solutions(map, &x0, &sheets, starts);
+    if all.solutions.is_empty() {
+        return Err(all.straight_failure.as_ref().map_or_else(
+            || {
+                Failure::coded(
+                    "solve.no_convergence",
+                    "no solution was found at this section",
+                    1,
+                )
+            },
+            |e| Failure::law(e, None),
+        ));
+    }
+    let document = l.document(&DeclaredAllDocument {
+        problem: &map.problem.name,
+        model: &map.model().name,
+        coordinate_names: map.coordinate_names(),
+        control_names: map.model().control_names(),
+        perturbation: delta,
+        initial: &x0,
+        all: &all,
+        straight_error: all
+            .straight_failure
+            .as_ref()
+            .map(|e| Failure::law(e, None).object()),
+        reference_sections: &map.reference_sections,
+    });
+    Ok(DeclaredAllSolved { all, document })
 }
 
 /// What `solve` found on a declared problem.

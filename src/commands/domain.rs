@@ -16,9 +16,13 @@ use serde_json::Value;
 use super::files::FileOut;
 use super::limits;
 use super::spec::Loaded;
+use super::values::Quantity;
+use crate::domain::declared::DeclaredSlice;
 use crate::domain::output::{self as out, Report};
+use crate::domain::slices::AnySlice;
 use crate::domain::{Axis, DomainError, ExploreConfig, Grid, Identity, SlipSlice, State};
 use crate::lower::TargetMap;
+use crate::lower::declared::DeclaredMap;
 use crate::model::{Apex, Controls};
 use crate::plot::Format;
 use crate::report::Failure;
@@ -56,6 +60,57 @@ pub fn axis(flag: &str, name: &str, from: f64, to: f64) -> Result<Axis, Failure>
 
 /// `x=-0.5:0.5,y=-0.5:0.5` (bounds with units as in `--perturb`) → two axes.
 pub fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
+    let words = (
+        "apex components",
+        "x, xd, y, yd, z",
+        "x=-0.5:0.5,y=-0.5:0.5",
+    );
+    parse_slice_with(text, words, &|name, from, to| {
+        let index = Apex::<f64>::NAMES.iter().position(|n| *n == name)?;
+        let dim = crate::deadbeat::law::APEX_DIMS[index];
+        let num = |s: &str| {
+            crate::check::units::si_value(s.trim(), dim)
+                .map_err(|e| Failure::argument(format!("--slice: {name}: {e}")))
+        };
+        Some(num(from).and_then(|from| axis("--slice", name, from, num(to)?)))
+    })
+}
+
+/// `v=-0.5:0.5,z=-1cm:1cm` on a declared model: two axes along its section coordinates, the
+/// bounds in each coordinate's unit.
+pub fn parse_declared_slice(map: &DeclaredMap, text: &str) -> Result<[Axis; 2], Failure> {
+    let coords = map.coordinate_names();
+    let names = coords.join(", ");
+    let what = format!("section coordinates of model `{}`", map.model().name);
+    let example = format!(
+        "{}=-0.1:0.1,{}=-0.1:0.1",
+        coords.first().copied().unwrap_or("a"),
+        coords.get(1).copied().unwrap_or("b")
+    );
+    parse_slice_with(text, (&what, &names, &example), &|name, from, to| {
+        map.coordinate_names().iter().position(|n| *n == name)?;
+        Some(super::declared::axis(
+            map,
+            "--slice",
+            name,
+            &Quantity::Text(from.trim().to_string()),
+            &Quantity::Text(to.trim().to_string()),
+        ))
+    })
+}
+
+/// What makes an axis of a name and its bounds' text: `None` where the name is not the
+/// slice's.
+type AxisOf<'a> = dyn Fn(&str, &str, &str) -> Option<Result<Axis, Failure>> + 'a;
+
+/// Two `name=from:to` parts, each made an axis by `axis(name, from, to)` (`None`: not a
+/// name of the slice's); messages say `what` the names are, list them (`names`) and give an
+/// `example`.
+fn parse_slice_with(
+    text: &str,
+    (what, names, example): (&str, &str, &str),
+    axis: &AxisOf<'_>,
+) -> Result<[Axis; 2], Failure> {
     let parts: Vec<&str> = text
         .split(',')
         .map(str::trim)
@@ -63,21 +118,17 @@ pub fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
         .collect();
     if parts.len() != 2 {
         return Err(Failure::argument(format!(
-            "--slice: `{text}` must name two apex components, e.g. x=-0.5:0.5,y=-0.5:0.5"
+            "--slice: `{text}` must name two {what}, e.g. {example}"
         )));
     }
     let one = |p: &str| -> Result<Axis, Failure> {
         let bad = || {
             Failure::argument(format!(
-                "--slice: `{p}` is not `name=from:to` (names: x, xd, y, yd, z)"
+                "--slice: `{p}` is not `name=from:to` (names: {names})"
             ))
         };
         let (name, range) = p.split_once('=').ok_or_else(bad)?;
         let name = name.trim();
-        let index = Apex::<f64>::NAMES
-            .iter()
-            .position(|n| *n == name)
-            .ok_or_else(bad)?;
         // The separator is the first `:` after the first character (a sign may lead).
         let cut = range
             .char_indices()
@@ -85,17 +136,7 @@ pub fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
             .find(|&(_, c)| c == ':')
             .map(|(k, _)| k)
             .ok_or_else(bad)?;
-        let dim = crate::deadbeat::law::APEX_DIMS[index];
-        let num = |s: &str| {
-            crate::check::units::si_value(s.trim(), dim)
-                .map_err(|e| Failure::argument(format!("--slice: {name}: {e}")))
-        };
-        axis(
-            "--slice",
-            name,
-            num(&range[..cut])?,
-            num(&range[cut + 1..])?,
-        )
+        axis(name, &range[..cut], &range[cut + 1..]).ok_or_else(bad)?
     };
     Ok([one(parts[0])?, one(parts[1])?])
 }
@@ -149,7 +190,7 @@ pub struct Plan {
     pub grid: Grid,
     pub identity: Identity,
     pub config: ExploreConfig,
-    pub slice: SlipSlice,
+    pub slice: AnySlice,
 }
 
 /// The map `request` defines on `map` (a problem of `l`). Its identity is the checked text,
@@ -159,29 +200,16 @@ pub fn plan(l: &Loaded, map: TargetMap, request: &Request) -> Result<Plan, Failu
     let (nx, ny) = request.grid;
     limits::grid("--grid", nx, ny)?;
     let grid = Grid::new(request.axes.clone(), nx, ny, request.stripes).map_err(failure)?;
-    let mut key = l.source.as_bytes().to_vec();
-    key.extend_from_slice(
-        format!(
-            "\0{}\0{}:{:x}:{:x}\0{}:{:x}:{:x}\0{nx}x{ny}\0{}",
-            map.problem.name,
-            grid.axes[0].name,
-            grid.axes[0].from.to_bits(),
-            grid.axes[0].to.to_bits(),
-            grid.axes[1].name,
-            grid.axes[1].from.to_bits(),
-            grid.axes[1].to.to_bits(),
-            grid.stripes
-        )
-        .as_bytes(),
-    );
     let identity = Identity {
-        fingerprint: crate::domain::fnv(&key),
+        fingerprint: fingerprint(l, &map.problem.name, &grid),
         problem: map.problem.name.clone(),
         control_names: Controls::<f64>::NAMES
             .iter()
             .map(|s| s.to_string())
             .collect(),
         steps: map.horizon,
+        axis_units: Vec::new(),
+        control_units: Vec::new(),
     };
     let config = ExploreConfig {
         tolerance: map.problem.solver.tolerance,
@@ -192,8 +220,105 @@ pub fn plan(l: &Loaded, map: TargetMap, request: &Request) -> Result<Plan, Failu
         grid,
         identity,
         config,
-        slice,
+        slice: AnySlice::Slip(Box::new(slice)),
     })
+}
+
+/// The map `request` defines on a declared problem (`map`, of `l`): as [`plan`], along the
+/// model's section coordinates, its controls recorded by their declared names.
+pub fn plan_declared(l: &Loaded, map: DeclaredMap, request: &Request) -> Result<Plan, Failure> {
+    let (nx, ny) = request.grid;
+    limits::grid("--grid", nx, ny)?;
+    let grid = Grid::new(request.axes.clone(), nx, ny, request.stripes).map_err(failure)?;
+    let identity = Identity {
+        fingerprint: fingerprint(l, &map.problem.name, &grid),
+        problem: map.problem.name.clone(),
+        control_names: map
+            .model()
+            .control_names()
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        steps: map.horizon,
+        axis_units: grid
+            .axes
+            .iter()
+            .map(|a| map.model().vars[map.model().coords[a.index]].unit.clone())
+            .collect(),
+        control_units: map.model().control_units(),
+    };
+    let config = ExploreConfig {
+        tolerance: map.problem.solver.tolerance,
+        ..ExploreConfig::default()
+    };
+    let slice =
+        DeclaredSlice::new(map, [grid.axes[0].index, grid.axes[1].index]).map_err(failure)?;
+    Ok(Plan {
+        grid,
+        identity,
+        config,
+        slice: AnySlice::Declared(Box::new(slice)),
+    })
+}
+
+/// The map `request` makes of the problem `name` picks in `l` (a declared one or a built-in
+/// one, `commands::declared::pick`), its slice text read in that problem's names: what the
+/// CLI asks for.
+pub fn plan_named(
+    l: &Loaded,
+    name: Option<&str>,
+    slice: &str,
+    grid: (usize, usize),
+    stripes: usize,
+) -> Result<Plan, Failure> {
+    if let Some(p) = super::declared::pick(l, name) {
+        let map = super::declared::lower(l, p)?;
+        let axes = parse_declared_slice(&map, slice)?;
+        return plan_declared(
+            l,
+            map,
+            &Request {
+                axes,
+                grid,
+                stripes,
+            },
+        );
+    }
+    let axes = parse_slice(slice)?;
+    let p = super::spec::problem(l, name)?;
+    let map = super::spec::lower(l, p)?;
+    plan(
+        l,
+        map,
+        &Request {
+            axes,
+            grid,
+            stripes,
+        },
+    )
+}
+
+/// The fingerprint of the map of `problem` on `grid`: FNV-1a of the checked text (overrides
+/// included), the problem, the slice, the grid and the stripes.
+fn fingerprint(l: &Loaded, problem: &str, grid: &Grid) -> String {
+    let mut key = l.source.as_bytes().to_vec();
+    key.extend_from_slice(
+        format!(
+            "\0{}\0{}:{:x}:{:x}\0{}:{:x}:{:x}\0{}x{}\0{}",
+            problem,
+            grid.axes[0].name,
+            grid.axes[0].from.to_bits(),
+            grid.axes[0].to.to_bits(),
+            grid.axes[1].name,
+            grid.axes[1].from.to_bits(),
+            grid.axes[1].to.to_bits(),
+            grid.nx,
+            grid.ny,
+            grid.stripes
+        )
+        .as_bytes(),
+    );
+    crate::domain::fnv(&key)
 }
 
 /// The stripes a run computes: those of shard `i/n` (stripes i, i+n, …), else all.
@@ -309,8 +434,13 @@ pub fn emit(
     let report = out::report(identity, state);
     let mut files = Vec::new();
     if let Some(p) = outputs.csv {
-        let bytes =
-            out::csv_bytes(&report, &identity.control_names, identity.steps).map_err(failure)?;
+        let bytes = out::csv_bytes(
+            &report,
+            &identity.control_names,
+            &identity.control_units,
+            identity.steps,
+        )
+        .map_err(failure)?;
         files.push(FileOut::new(
             "--csv",
             p,

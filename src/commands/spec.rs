@@ -195,10 +195,11 @@ pub fn model<'a>(
 /// The problem a command works on.
 pub fn problem<'a>(l: &'a Loaded, name: Option<&str>) -> Result<&'a Problem, Failure> {
     // A problem on a declared model reaches only the commands that take one (`check`,
-    // `solve`, `gait`: `super::declared`); the others say so rather than "no problem".
+    // `solve`, `gait`, `domain`: `super::declared`, `super::domain::plan_named`); the others
+    // say so rather than "no problem".
     if let Some(d) = super::declared::pick(l, name) {
         return Err(Failure::argument(format!(
-            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check` and `slipc solve` take it; docs/models.md)",
+            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check`, `slipc solve` and `slipc domain` take it; docs/models.md)",
             d.name, d.model
         )));
     }

@@ -86,10 +86,20 @@ fn step_margins(
 /// margin takes (its `relative`: margins of different units compare as fractions of their own
 /// range).
 pub fn margins(map: &DeclaredMap) -> Result<Vec<Margin>, crate::model::DomainError> {
+    margins_along(map, &map.reference_sections, &map.reference_controls)
+}
+
+/// [`margins`] along any trajectory of the map: the steps from `sections[j]` under
+/// `controls[j]` (a solution's, for the domain explorer's edges).
+pub fn margins_along(
+    map: &DeclaredMap,
+    sections: &[Vec<f64>],
+    controls: &[Vec<f64>],
+) -> Result<Vec<Margin>, crate::model::DomainError> {
     let m = map.model();
     let mut out: Vec<(usize, usize, f64, f64)> = Vec::new();
-    for (step, c) in map.reference_controls.iter().enumerate() {
-        let ms = step_margins(m, &map.reference_sections[step], c, &map.accuracy)
+    for (step, (c, x)) in controls.iter().zip(sections).enumerate() {
+        let ms = step_margins(m, x, c, &map.accuracy)
             .map_err(|leave| crate::model::DomainError { step, leave })?;
         for (i, lo, hi) in ms {
             match out.iter_mut().find(|(j, ..)| *j == i) {
@@ -271,7 +281,19 @@ pub fn solve(
             Some(map.reference_linearisation()),
         )
         .map_err(SolveFailure::Continuation)?;
-    let u = done.u;
+    Ok(finish(map, x0, done.u, done.residual, done.stats))
+}
+
+/// The solution `u` at `x0` (from continuation, or any root of `F`: `scaled` is its scaled
+/// residual at the problem's accuracy, `stats` the continuation's work) re-checked at a finer
+/// accuracy, with its sections, controls and one-step distance.
+pub fn finish(
+    map: &DeclaredMap,
+    x0: &[f64],
+    u: DVector<f64>,
+    scaled: f64,
+    stats: ContinuationStats,
+) -> DeclaredSolution {
     let fine = map.accuracy.fine();
     let (rows, sections) = match (
         map.values_at(&fine, x0, &u),
@@ -292,16 +314,16 @@ pub fn solve(
                 .sqrt()
         })
         .unwrap_or(f64::INFINITY);
-    Ok(DeclaredSolution {
+    DeclaredSolution {
         controls: map.step_controls(&u),
         sections,
         residual,
-        scaled_residual: done.residual,
+        scaled_residual: scaled,
         residuals,
         one_step_distance,
-        stats: done.stats,
+        stats,
         unknowns: u,
-    })
+    }
 }
 
 /// The check that `solve` converged where it says: `F` at the solution (for tests and

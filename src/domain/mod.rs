@@ -9,8 +9,10 @@
 //! the solver: it only calls them. No IO here except through the callers' bytes.
 
 mod checkpoint;
+pub mod declared;
 pub mod explore;
 pub mod output;
+pub mod slices;
 pub mod solutions;
 
 use std::collections::BTreeMap;
@@ -749,6 +751,12 @@ pub struct Identity {
     pub control_names: Vec<String>,
     /// Steps of controls per solution.
     pub steps: usize,
+    /// The units of the two slice axes and of the controls where the model declares them (a
+    /// declared model's); empty for the SLIP, whose names say their units.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub axis_units: Vec<String>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub control_units: Vec<String>,
 }
 
 #[derive(Serialize, Deserialize)]

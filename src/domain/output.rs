@@ -21,6 +21,9 @@ use crate::plot::FAMILY;
 #[derive(Debug, Clone, Serialize)]
 pub struct AxisOut {
     pub name: String,
+    /// Its unit (the model's; not in the document, whose readers know their model).
+    #[serde(skip)]
+    pub unit: String,
     pub from: f64,
     pub to: f64,
     pub points: usize,
@@ -267,6 +270,11 @@ pub fn report(identity: &Identity, state: &State) -> Report {
         fingerprint: identity.fingerprint.clone(),
         axes: [0, 1].map(|k| AxisOut {
             name: g.axes[k].name.clone(),
+            unit: identity
+                .axis_units
+                .get(k)
+                .cloned()
+                .unwrap_or_else(|| unit(&g.axes[k].name).to_string()),
             from: g.axes[k].from,
             to: g.axes[k].to,
             points: if k == 0 { g.nx } else { g.ny },
@@ -326,7 +334,7 @@ fn with_unit(name: &str, unit: &str) -> String {
 pub fn summary_text(r: &Report) -> String {
     let mut s = String::new();
     let axis = |a: &AxisOut| {
-        let u = unit(&a.name);
+        let u = a.unit.as_str();
         let u = if u.is_empty() {
             String::new()
         } else {
@@ -442,6 +450,7 @@ pub fn summary_text(r: &Report) -> String {
 pub fn csv_bytes(
     r: &Report,
     control_names: &[String],
+    control_units: &[String],
     steps: usize,
 ) -> Result<Vec<u8>, DomainError> {
     let err = |e: csv::Error| DomainError::State(format!("csv: {e}"));
@@ -449,18 +458,19 @@ pub fn csv_bytes(
     let mut head = vec![
         "i".to_string(),
         "j".into(),
-        with_unit(&r.axes[0].name, unit(&r.axes[0].name)),
-        with_unit(&r.axes[1].name, unit(&r.axes[1].name)),
+        with_unit(&r.axes[0].name, &r.axes[0].unit),
+        with_unit(&r.axes[1].name, &r.axes[1].unit),
         "solution".into(),
         "solutions".into(),
         "sheet".into(),
         "one_step_distance".into(),
     ];
     for k in 0..steps {
-        head.extend(control_names.iter().map(|n| {
-            let u = match n.as_str() {
-                "theta" | "phi" => "rad",
-                "kc" | "kd" => "N/m",
+        head.extend(control_names.iter().enumerate().map(|(c, n)| {
+            let u = match (control_units.get(c), n.as_str()) {
+                (Some(u), _) => u.as_str(),
+                (None, "theta" | "phi") => "rad",
+                (None, "kc" | "kd") => "N/m",
                 _ => "",
             };
             with_unit(&format!("{n}{k}"), u)
@@ -589,7 +599,7 @@ fn draw<DB: DrawingBackend>(
     };
     let (hx, hy) = (half(ax), half(ay));
     let label = |a: &AxisOut| {
-        let u = unit(&a.name);
+        let u = a.unit.as_str();
         if u.is_empty() {
             format!("Δ{}", a.name)
         } else {

@@ -227,6 +227,12 @@ impl Model {
         self.vars[first..].iter().map(|v| v.name.as_str()).collect()
     }
 
+    /// The controls' units, as declared (blank where dimensionless).
+    pub fn control_units(&self) -> Vec<String> {
+        let first = self.n_cont + self.n_disc;
+        self.vars[first..].iter().map(|v| v.unit.clone()).collect()
+    }
+
     /// The reference section coordinates.
     pub fn reference_coords(&self) -> Vec<f64> {
         self.coords.iter().map(|&i| self.reference[i]).collect()

@@ -273,6 +273,8 @@ pub fn domain_report(
             .map(|s| s.to_string())
             .collect(),
         steps: map.horizon,
+        axis_units: Vec::new(),
+        control_units: Vec::new(),
     };
     let slice = SlipSlice::new(map.clone(), [grid.axes[0].index, grid.axes[1].index])?;
     let mut state = State::new(grid.clone(), (0..grid.stripes).collect());

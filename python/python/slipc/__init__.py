@@ -59,6 +59,7 @@ __all__ = [
     "Model",
     "Spec",
     "Problem",
+    "DeclaredAllSolutions",
     "DeclaredProblem",
     "DeclaredSolution",
     "Gait",
@@ -708,9 +709,10 @@ class DomainMap:
     second axis, ready for ``plt.imshow(a, origin="lower", extent=m.extent)``:
     ``in_domain`` (bool), ``distance`` (one-step distance, the smallest over the point's
     solutions; NaN outside), ``solutions`` (count), ``reference_sheet`` (bool: a solution on
-    sheet 1, the reference's own, which ``slipc solve`` continues), ``controls`` ((ny, nx, N, 4), the first
-    solution; NaN outside), ``boundary`` (class code at the edge, index into
-    ``boundary_classes``; -1 for none). ``summary`` and ``to_dict()`` are the CLI's JSON."""
+    sheet 1, the reference's own, which ``slipc solve`` continues), ``controls`` ((ny, nx, N, C), the first
+    solution, C controls per step: the chart's 4, or a declared model's own; NaN outside),
+    ``boundary`` (class code at the edge, index into ``boundary_classes``; -1 for none).
+    ``summary`` and ``to_dict()`` are the CLI's JSON."""
 
     def __init__(self, text: str, arrays: Dict[str, Any]):
         self._text = text
@@ -821,6 +823,28 @@ class DeclaredSolution(_Document):
         return _np.array(self._doc["sections"], dtype=float)
 
 
+class DeclaredAllSolutions(_Document):
+    """``slipc solve --all`` on a declared model's problem: every distinct solution the
+    search found at one section. ``solutions`` is a list of :class:`DeclaredSolution` (each
+    with its ``straight``, ``sheet`` and ``found_by`` in ``to_dict()``), ``search`` what the
+    search did (region, starts, evaluations, ``exhausted``), ``straight_error`` the straight
+    path's failure or ``None``."""
+
+    __slots__ = ()
+
+    problem = property(lambda self: self._doc["problem"])
+    search = property(lambda self: dict(self._doc["search"]))
+    straight_error = property(lambda self: self._doc["straight_error"])
+
+    @property
+    def solutions(self) -> List[DeclaredSolution]:
+        return [DeclaredSolution(dict(s)) for s in self._doc["solutions"]]
+
+    @property
+    def sheets(self) -> List[Optional[int]]:
+        return [s["sheet"] for s in self._doc["solutions"]]
+
+
 class DeclaredProblem:
     """A problem on a declared model (docs/models.md), lowered: ``check()`` and ``solve()``
     as ``slipc check`` and ``slipc solve`` answer them."""
@@ -856,6 +880,54 @@ class DeclaredProblem:
         (coordinate name to delta, a number in SI or text with a unit such as ``"5cm/s"``);
         ``gains=True`` adds ``dU/dx0`` at the solution."""
         return DeclaredSolution(_json.loads(self._p._solve(dict(perturb) if perturb else None, bool(gains), _path(gains_csv))))
+
+    def solve_all(
+        self, perturb: Optional[Mapping[str, Union[float, str]]] = None, starts: Optional[int] = None
+    ) -> DeclaredAllSolutions:
+        """``slipc solve --problem NAME --all [--starts N]``: every distinct solution found at
+        the reference section plus ``perturb`` (docs/models.md). Raises :class:`SolveError`
+        where none is found (exit 1)."""
+        return DeclaredAllSolutions(_json.loads(self._p._solve_all(dict(perturb) if perturb else None, starts)))
+
+    def domain(
+        self,
+        slice: Mapping[str, Tuple[Union[float, str], Union[float, str]]],
+        grid: Tuple[int, int] = (41, 41),
+        stripes: int = 1,
+        threads: Optional[int] = None,
+        progress: _ProgressLike = False,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+        sheets: Optional[Sequence[Union[int, str, None]]] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        checkpoint: Union[None, str, "os.PathLike[str]"] = None,
+        resume: bool = False,
+    ) -> DomainMap:
+        """``slipc domain --problem NAME --slice …``: the law's domain on a slice of initial
+        sections, along two of the model's section coordinates, e.g. ``slice={"x": (-0.5,
+        0.5), "y": (-0.5, 0.5)}`` (deltas in each coordinate's unit, or text with a unit). The
+        same exploration and options as :meth:`Problem.domain` (docs/models.md, "Domain
+        maps"); ``controls`` has one column per control of the model."""
+        bounds = lambda v: v if isinstance(v, str) else float(v)
+        sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
+        callback, close = _progress(progress, f"domain {self.name}")
+        try:
+            text, arrays = self._p._domain(
+                {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()},
+                _grid(grid),
+                int(stripes),
+                threads,
+                callback,
+                _paths(figure),
+                _path(csv),
+                sheet_list,
+                None if shard is None else (int(shard[0]), int(shard[1])),
+                _path(checkpoint),
+                bool(resume),
+            )
+        finally:
+            close()
+        return DomainMap(text, arrays)
 
     def __repr__(self) -> str:
         return f"DeclaredProblem(name={self.name!r}, model={self.model!r}, horizon={self.horizon})"

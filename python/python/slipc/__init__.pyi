@@ -330,6 +330,16 @@ class DeclaredSolution:
     scaled_residual: float
     def to_dict(self) -> Dict[str, Any]: ...
 
+class DeclaredAllSolutions:
+    problem: str
+    search: Dict[str, Any]
+    straight_error: Optional[Dict[str, Any]]
+    @property
+    def solutions(self) -> List[DeclaredSolution]: ...
+    @property
+    def sheets(self) -> List[Optional[int]]: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
 class DeclaredProblem:
     @property
     def name(self) -> str: ...
@@ -350,6 +360,23 @@ class DeclaredProblem:
         gains: bool = False,
         gains_csv: Optional[PathLike] = None,
     ) -> DeclaredSolution: ...
+    def solve_all(
+        self, perturb: Optional[Mapping[str, Union[float, str]]] = None, starts: Optional[int] = None
+    ) -> DeclaredAllSolutions: ...
+    def domain(
+        self,
+        slice: Mapping[str, Tuple[Union[float, str], Union[float, str]]],
+        grid: Tuple[int, int] = (41, 41),
+        stripes: int = 1,
+        threads: Optional[int] = None,
+        progress: ProgressLike = False,
+        figure: Figures = None,
+        csv: Optional[PathLike] = None,
+        sheets: Optional[Sequence[Union[int, str, None]]] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        checkpoint: Optional[PathLike] = None,
+        resume: bool = False,
+    ) -> DomainMap: ...
 
 class Problem:
     @property
