@@ -312,3 +312,14 @@ def test_a_fit_on_a_process_pool_and_its_errors(fit_problem, fit_data, tmp_path)
         with pytest.raises(slipc.ObservationsError) as info:
             fit_problem.fit(bad, executor=ex)
     assert (info.value.line, info.value.column) == (2, 3)
+
+
+def test_a_declared_models_domain_on_an_executor_is_the_single_run():
+    """A declared model's map sharded on a process pool (the workers load the spec and pick the
+    declared problem by name) is the single process's, byte for byte."""
+    p = slipc.load(SPECS / "models" / "slip3d.slip").declared_problem("e1")
+    xy = {"x": (-0.5, 0.5), "y": (-0.5, 0.5)}
+    one = p.domain(slice=xy, grid=(3, 4), stripes=2)
+    with cf.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
+        sharded = p.domain(slice=xy, grid=(3, 4), stripes=2, executor=ex, shard_size=1)
+    assert sharded.to_dict() == one.to_dict()

@@ -279,7 +279,7 @@ class Spec:
 
     def declared_problem(self, name: str) -> "DeclaredProblem":
         """The problem ``name`` on a declared model's gait, lowered (its gait solved)."""
-        return DeclaredProblem(self._spec.declared_problem(name))
+        return DeclaredProblem(self._spec.declared_problem(name), self)
 
     def declared_step(self, name: str, coords: Sequence[float], controls: Sequence[float]):
         """One step of the declared model ``name`` from its section coordinates ``coords``
@@ -849,10 +849,12 @@ class DeclaredProblem:
     """A problem on a declared model (docs/models.md), lowered: ``check()`` and ``solve()``
     as ``slipc check`` and ``slipc solve`` answer them."""
 
-    __slots__ = ("_p",)
+    __slots__ = ("_p", "_spec")
 
-    def __init__(self, p: Any):
+    def __init__(self, p: Any, spec: Optional["Spec"] = None):
         self._p = p
+        # The spec it came from: its text and path are what an executor's tasks load.
+        self._spec = spec
 
     name = property(lambda self: self._p.name)
     model = property(lambda self: self._p.model)
@@ -902,12 +904,29 @@ class DeclaredProblem:
         shard: Optional[Tuple[int, int]] = None,
         checkpoint: Union[None, str, "os.PathLike[str]"] = None,
         resume: bool = False,
+        executor: Optional[Any] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
     ) -> DomainMap:
         """``slipc domain --problem NAME --slice …``: the law's domain on a slice of initial
         sections, along two of the model's section coordinates, e.g. ``slice={"x": (-0.5,
         0.5), "y": (-0.5, 0.5)}`` (deltas in each coordinate's unit, or text with a unit). The
-        same exploration and options as :meth:`Problem.domain` (docs/models.md, "Domain
-        maps"); ``controls`` has one column per control of the model."""
+        same exploration and options as :meth:`Problem.domain`, ``executor`` included
+        (docs/models.md, "Every solution at a section, and domain maps of a declared law");
+        ``controls`` has one column per control of the model."""
+        if executor is not None:
+            if shard is not None or checkpoint is not None or resume:
+                raise UsageError(_error("usage", "executor: shards are the executor's; shard, checkpoint and resume are for one process"))
+            if self._spec is None:
+                raise UsageError(_error("usage", "executor: this problem has no spec to send to the workers (take it from `slipc.load(…).declared_problem(name)`)"))
+            from . import executors as _ex
+
+            return _ex.domain(
+                self, executor, slice, grid, stripes, threads, progress, figure, csv, sheets, shard_size,
+                _ex.RETRIES if retries is None else retries,
+            )
+        if shard_size is not None or retries is not None:
+            raise UsageError(_error("usage", "shard_size and retries need an executor"))
         bounds = lambda v: v if isinstance(v, str) else float(v)
         sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
         callback, close = _progress(progress, f"domain {self.name}")

@@ -376,6 +376,9 @@ class DeclaredProblem:
         shard: Optional[Tuple[int, int]] = None,
         checkpoint: Optional[PathLike] = None,
         resume: bool = False,
+        executor: Optional[concurrent.futures.Executor] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
     ) -> DomainMap: ...
 
 class Problem:

@@ -86,7 +86,9 @@ def _problem(source: str, path: str, name: str) -> Any:
             _PROBLEMS.clear()
         # The text has the caller's overrides spliced in already: loaded as it is, it is the
         # same checked text, so the shard's fingerprint is the caller's.
-        p = _PROBLEMS[key] = _slipc.loads(source, path, None).problem(name)
+        # A name is looked up among the declared models' problems first, as the CLI does.
+        spec = _slipc.loads(source, path, None)
+        p = _PROBLEMS[key] = spec.declared_problem(name) if name in spec.declared_problems else spec.problem(name)
     return p
 
 
