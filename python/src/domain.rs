@@ -134,6 +134,22 @@ impl Source<'_> {
     }
 }
 
+/// The files a map writes besides its state, from a call's `figure`, `csv` and `sheets`.
+pub fn outputs<'a>(
+    figure: &'a [std::path::PathBuf],
+    csv: Option<&'a std::path::Path>,
+    sheets: Option<&str>,
+) -> PyResult<cmd::Outputs<'a>> {
+    Ok(cmd::Outputs {
+        csv,
+        figures: crate::spec::figures(figure)?,
+        sheets: sheets
+            .map(cmd::parse_sheets)
+            .transpose()
+            .map_err(Raised::from)?,
+    })
+}
+
 /// The state files of a call: a shard `(i, n)` of the stripes, the checkpoint written as the
 /// map goes (with a shard: its result), and whether to resume from it.
 #[derive(Debug, Clone, Default)]

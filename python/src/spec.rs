@@ -659,15 +659,7 @@ impl PyProblem {
         resume: bool,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = commands::domain::Outputs {
-            csv: csv.as_deref(),
-            figures: figures(&figure)?,
-            sheets: sheets
-                .as_deref()
-                .map(commands::domain::parse_sheets)
-                .transpose()
-                .map_err(Raised::from)?,
-        };
+        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
         let persist = crate::domain::Persist {
             shard,
             checkpoint,
@@ -727,15 +719,7 @@ impl PyProblem {
         sheets: Option<String>,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = commands::domain::Outputs {
-            csv: csv.as_deref(),
-            figures: figures(&figure)?,
-            sheets: sheets
-                .as_deref()
-                .map(commands::domain::parse_sheets)
-                .transpose()
-                .map_err(Raised::from)?,
-        };
+        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
         crate::domain::merge_bytes(
             crate::domain::Source::Slip(self),
             py,
@@ -819,15 +803,7 @@ impl PyDeclaredProblem {
         resume: bool,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = commands::domain::Outputs {
-            csv: csv.as_deref(),
-            figures: figures(&figure)?,
-            sheets: sheets
-                .as_deref()
-                .map(commands::domain::parse_sheets)
-                .transpose()
-                .map_err(Raised::from)?,
-        };
+        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
         let persist = crate::domain::Persist {
             shard,
             checkpoint,
@@ -887,15 +863,7 @@ impl PyDeclaredProblem {
         sheets: Option<String>,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = commands::domain::Outputs {
-            csv: csv.as_deref(),
-            figures: figures(&figure)?,
-            sheets: sheets
-                .as_deref()
-                .map(commands::domain::parse_sheets)
-                .transpose()
-                .map_err(Raised::from)?,
-        };
+        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
         crate::domain::merge_bytes(
             crate::domain::Source::Declared(self),
             py,

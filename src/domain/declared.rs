@@ -145,7 +145,7 @@ pub fn reference_sheets(map: &DeclaredMap) -> Vec<DVector<f64>> {
     let cfg = deflation_config(map, known.len() + seeded.len());
     let (roots, _) = deflation::deflated_roots(map, &space, &p, &known, &seeded, &cfg);
     let x0 = &map.reference_sections[0];
-    let mut others: Vec<(f64, DVector<f64>)> = roots
+    let others: Vec<(f64, DVector<f64>)> = roots
         .into_iter()
         .filter(|r| r.found_from != 0 || r.deflated)
         .map(|r| {
@@ -158,18 +158,7 @@ pub fn reference_sheets(map: &DeclaredMap) -> Vec<DVector<f64>> {
             (d, r.u)
         })
         .collect();
-    others.sort_by(|a, b| {
-        a.0.total_cmp(&b.0).then_with(|| {
-            a.1.iter()
-                .zip(b.1.iter())
-                .map(|(x, y)| x.total_cmp(y))
-                .find(|o| o.is_ne())
-                .unwrap_or(std::cmp::Ordering::Equal)
-        })
-    });
-    std::iter::once(map.reference_unknowns.clone())
-        .chain(others.into_iter().map(|(_, u)| u))
-        .collect()
+    super::solutions::named_sheets(&map.reference_unknowns, others)
 }
 
 /// The sheet (1-based into `sheets`) of the solution `u` at parameters `p`: the reference

@@ -348,7 +348,7 @@ pub const REFERENCE_STARTS: usize = 4;
 /// is the one it continues to on the way back to the reference apex ([`sheet_of`]).
 pub fn reference_sheets(map: &TargetMap) -> Vec<DVector<f64>> {
     let x0 = map.reference_apexes[0];
-    let mut others: Vec<(f64, DVector<f64>)> = reference_solutions(map, &AllConfig::default())
+    let others: Vec<(f64, DVector<f64>)> = reference_solutions(map, &AllConfig::default())
         .into_iter()
         .map(|u| {
             let d = map
@@ -360,7 +360,16 @@ pub fn reference_sheets(map: &TargetMap) -> Vec<DVector<f64>> {
             (d, u)
         })
         .collect();
-    // By distance, then by the unknowns: a total order on what the search found.
+    named_sheets(&map.reference_unknowns, others)
+}
+
+/// The sheets: `reference` (sheet 1), then the `others` (one-step distance, unknowns) by
+/// distance, then by the unknowns: a total order on what a search found, so the numbering
+/// never depends on the order the search found them in.
+pub(crate) fn named_sheets(
+    reference: &DVector<f64>,
+    mut others: Vec<(f64, DVector<f64>)>,
+) -> Vec<DVector<f64>> {
     others.sort_by(|a, b| {
         a.0.total_cmp(&b.0).then_with(|| {
             a.1.iter()
@@ -370,7 +379,7 @@ pub fn reference_sheets(map: &TargetMap) -> Vec<DVector<f64>> {
                 .unwrap_or(std::cmp::Ordering::Equal)
         })
     });
-    std::iter::once(map.reference_unknowns.clone())
+    std::iter::once(reference.clone())
         .chain(others.into_iter().map(|(_, u)| u))
         .collect()
 }

@@ -823,6 +823,48 @@ class DeclaredSolution(_Document):
         return _np.array(self._doc["sections"], dtype=float)
 
 
+def _domain_map(
+    owner: Any, slice: Mapping[str, Tuple[Any, Any]], grid: Tuple[int, int], stripes: int, threads: Optional[int],
+    progress: Any, figure: Any, csv: Any, sheets: Any, shard: Any, checkpoint: Any, resume: bool,
+    executor: Any, shard_size: Optional[int], retries: Optional[int],
+) -> "DomainMap":
+    """``owner.domain(…)`` of a built-in or a declared problem: in this process, or in shards
+    on ``executor`` (whose tasks load ``owner``'s spec and pick its problem by name)."""
+    if executor is not None:
+        if shard is not None or checkpoint is not None or resume:
+            raise UsageError(_error("usage", "executor: shards are the executor's; shard, checkpoint and resume are for one process"))
+        if owner._spec is None:
+            raise UsageError(_error("usage", "executor: this problem has no spec to send to the workers (take it from `slipc.load(…)`)"))
+        from . import executors as _ex
+
+        return _ex.domain(
+            owner, executor, slice, grid, stripes, threads, progress, figure, csv, sheets, shard_size,
+            _ex.RETRIES if retries is None else retries,
+        )
+    if shard_size is not None or retries is not None:
+        raise UsageError(_error("usage", "shard_size and retries need an executor"))
+    bounds = lambda v: v if isinstance(v, str) else float(v)
+    sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
+    callback, close = _progress(progress, f"domain {owner.name}")
+    try:
+        text, arrays = owner._p._domain(
+            {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()},
+            _grid(grid),
+            int(stripes),
+            threads,
+            callback,
+            _paths(figure),
+            _path(csv),
+            sheet_list,
+            None if shard is None else (int(shard[0]), int(shard[1])),
+            _path(checkpoint),
+            bool(resume),
+        )
+    finally:
+        close()
+    return DomainMap(text, arrays)
+
+
 class DeclaredAllSolutions(_Document):
     """``slipc solve --all`` on a declared model's problem: every distinct solution the
     search found at one section. ``solutions`` is a list of :class:`DeclaredSolution` (each
@@ -914,39 +956,10 @@ class DeclaredProblem:
         same exploration and options as :meth:`Problem.domain`, ``executor`` included
         (docs/models.md, "Every solution at a section, and domain maps of a declared law");
         ``controls`` has one column per control of the model."""
-        if executor is not None:
-            if shard is not None or checkpoint is not None or resume:
-                raise UsageError(_error("usage", "executor: shards are the executor's; shard, checkpoint and resume are for one process"))
-            if self._spec is None:
-                raise UsageError(_error("usage", "executor: this problem has no spec to send to the workers (take it from `slipc.load(…).declared_problem(name)`)"))
-            from . import executors as _ex
-
-            return _ex.domain(
-                self, executor, slice, grid, stripes, threads, progress, figure, csv, sheets, shard_size,
-                _ex.RETRIES if retries is None else retries,
-            )
-        if shard_size is not None or retries is not None:
-            raise UsageError(_error("usage", "shard_size and retries need an executor"))
-        bounds = lambda v: v if isinstance(v, str) else float(v)
-        sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
-        callback, close = _progress(progress, f"domain {self.name}")
-        try:
-            text, arrays = self._p._domain(
-                {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()},
-                _grid(grid),
-                int(stripes),
-                threads,
-                callback,
-                _paths(figure),
-                _path(csv),
-                sheet_list,
-                None if shard is None else (int(shard[0]), int(shard[1])),
-                _path(checkpoint),
-                bool(resume),
-            )
-        finally:
-            close()
-        return DomainMap(text, arrays)
+        return _domain_map(
+            self, slice, grid, stripes, threads, progress, figure, csv, sheets, shard, checkpoint, resume,
+            executor, shard_size, retries,
+        )
 
     def __repr__(self) -> str:
         return f"DeclaredProblem(name={self.name!r}, model={self.model!r}, horizon={self.horizon})"
@@ -1106,37 +1119,10 @@ class Problem:
         cluster")."""
         if slice is None:
             slice = {"x": (-0.5, 0.5), "y": (-0.5, 0.5)}
-        if executor is not None:
-            if shard is not None or checkpoint is not None or resume:
-                raise UsageError(_error("usage", "executor: shards are the executor's; shard, checkpoint and resume are for one process"))
-            from . import executors as _ex
-
-            return _ex.domain(
-                self, executor, slice, grid, stripes, threads, progress, figure, csv, sheets, shard_size,
-                _ex.RETRIES if retries is None else retries,
-            )
-        if shard_size is not None or retries is not None:
-            raise UsageError(_error("usage", "shard_size and retries need an executor"))
-        bounds = lambda v: v if isinstance(v, str) else float(v)
-        sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
-        callback, close = _progress(progress, f"domain {self.name}")
-        try:
-            text, arrays = self._p._domain(
-                {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()},
-                _grid(grid),
-                int(stripes),
-                threads,
-                callback,
-                _paths(figure),
-                _path(csv),
-                sheet_list,
-                None if shard is None else (int(shard[0]), int(shard[1])),
-                _path(checkpoint),
-                bool(resume),
-            )
-        finally:
-            close()
-        return DomainMap(text, arrays)
+        return _domain_map(
+            self, slice, grid, stripes, threads, progress, figure, csv, sheets, shard, checkpoint, resume,
+            executor, shard_size, retries,
+        )
 
     def synergies(
         self,
