@@ -106,6 +106,9 @@ impl Boundary {
     pub fn of_leave(leave: &Leave) -> Boundary {
         match leave {
             Leave::TouchdownUnreachable { .. }
+            // Uneven ground: the apex meets the touchdown of a higher ground (docs/terrain.md).
+            | Leave::GroundOutOfReach { .. }
+            | Leave::ApexBelowGround { .. }
             | Leave::Grazing { .. }
             | Leave::NoApex { .. }
             | Leave::NotCompressing { .. }

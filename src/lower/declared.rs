@@ -498,7 +498,14 @@ impl DeclaredMap {
             sections,
         } = j;
         (
-            scaled_linearisation(&self.row_scales(), f, f_u, &f_x, p),
+            scaled_linearisation(
+                &self.row_scales(),
+                f,
+                f_u,
+                &f_x,
+                &DMatrix::zeros(f_x.nrows(), 0),
+                p,
+            ),
             sections,
         )
     }

@@ -1,6 +1,7 @@
 //! Lowering: a checked problem becomes its target map
 //! `F(x_0, U) = S (f(x_0, U) - f*)`, `f = [h(r_N(x_0, u(U))); e(u(U))]` (eqs. 15, 16, 23, 24),
-//! evaluable with its exact Jacobians `F_U` and `F_x0`.
+//! evaluable with its exact Jacobians `F_U` and `F_x0`, and `F_h` for the ground heights of its
+//! steps (docs/terrain.md): the solver's parameters are `p = (x_0, f*, h_0, …, h_{N-1})`.
 //!
 //! Owns the bridge from spec to numbers: the model's spring law and accuracy, the solved
 //! reference gait, the reference point (`x*_j`, `u*_j`, `f*`), the unknowns in the spec's
@@ -82,12 +83,14 @@ pub struct Equation {
     pub scale: f64,
 }
 
-/// `f`, `df/dU` (scaled unknowns), `df/dx_0`, unscaled rows, with the apexes `x_0..x_N`.
+/// `f`, `df/dU` (scaled unknowns), `df/dx_0`, `df/dh` (the ground height of every step),
+/// unscaled rows, with the apexes `x_0..x_N`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Jacobians {
     pub f: DVector<f64>,
     pub f_u: DMatrix<f64>,
     pub f_x: DMatrix<f64>,
+    pub f_g: DMatrix<f64>,
     pub apexes: Vec<Apex<f64>>,
 }
 
@@ -125,6 +128,11 @@ pub struct TargetMap {
     /// The linearisation at the reference point, from the Jacobians the row scales came from,
     /// and the accuracy it was integrated at.
     reference_linearisation: (Linearised, Accuracy),
+    /// The ground height of each of the horizon's steps (m, from the reference's flat ground
+    /// at 0) that [`TargetMap::parameters`], [`TargetMap::values`] and
+    /// [`TargetMap::jacobians`] evaluate on: flat after lowering, set by
+    /// [`TargetMap::on_ground`]. The reference point is always on flat ground.
+    ground: Vec<f64>,
 }
 
 /// The model of a checked spec as the solver's `Slip`.
@@ -400,6 +408,7 @@ impl TargetMap {
                 },
                 Accuracy::default(),
             ),
+            ground: vec![0.0; n],
         };
         let controls = map.reference_controls.clone();
         let mut equations: Vec<Equation> = map
@@ -432,9 +441,10 @@ impl TargetMap {
         map.equations = equations;
         // Row scales from the Jacobian at the reference.
         let at_reference = map
-            .jacobians(
+            .jacobians_on(
                 &map.reference_apexes[0].clone(),
                 &map.reference_unknowns.clone(),
+                &[],
             )
             .map_err(|error| outside(&map.problem, &error))?;
         map.jacobian_finite(&at_reference.f_u, &at_reference.f_x)?;
@@ -530,13 +540,37 @@ impl TargetMap {
         )
     }
 
-    /// The unscaled `f(x_0, U)` and the apexes `x_0..x_N`.
+    /// The ground heights of the horizon's steps this map evaluates on (m).
+    pub fn ground(&self) -> &[f64] {
+        &self.ground
+    }
+
+    /// The same map evaluated on the ground heights `ground` (m, one per step of the horizon
+    /// from the first; missing ones flat): its [`TargetMap::parameters`] carry them, so a
+    /// continuation from the reference moves the ground from flat to them along with the
+    /// apex, and its values, Jacobians and re-checks are taken on them.
+    pub fn on_ground(&self, ground: &[f64]) -> Result<TargetMap, LowerError> {
+        if ground.len() > self.horizon {
+            return Err(LowerError::Internal(format!(
+                "{} ground heights for a horizon of {} steps",
+                ground.len(),
+                self.horizon
+            )));
+        }
+        let mut map = self.clone();
+        map.ground = (0..self.horizon)
+            .map(|j| crate::model::map::ground_at(ground, j))
+            .collect();
+        Ok(map)
+    }
+
+    /// The unscaled `f(x_0, U)` and the apexes `x_0..x_N`, on the map's ground.
     pub fn values(
         &self,
         x0: &Apex<f64>,
         u: &DVector<f64>,
     ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
-        self.values_at(&self.slip.accuracy, x0, u)
+        self.values_on(&self.slip.accuracy, x0, u, &self.ground)
     }
 
     /// [`TargetMap::values`] with the stance integrated at `accuracy` (re-checks of an answer
@@ -547,13 +581,25 @@ impl TargetMap {
         x0: &Apex<f64>,
         u: &DVector<f64>,
     ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
+        self.values_on(accuracy, x0, u, &self.ground)
+    }
+
+    /// [`TargetMap::values_at`] on the ground heights `ground` (m, per step; missing ones
+    /// flat).
+    pub fn values_on(
+        &self,
+        accuracy: &Accuracy,
+        x0: &Apex<f64>,
+        u: &DVector<f64>,
+        ground: &[f64],
+    ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
         let cs = self.step_controls(u);
         let apexes = if *accuracy == self.slip.accuracy {
-            self.slip.rn_in(self.chart, x0, &cs)?
+            self.slip.rn_on(self.chart, x0, &cs, ground)?
         } else {
             let mut slip = self.slip.clone();
             slip.accuracy = *accuracy;
-            slip.rn_in(self.chart, x0, &cs)?
+            slip.rn_on(self.chart, x0, &cs, ground)?
         };
         let xn = apexes[self.horizon];
         let mut f: Vec<f64> = self
@@ -571,10 +617,22 @@ impl TargetMap {
         Ok((DVector::from_vec(f), apexes))
     }
 
-    /// The unscaled Jacobians `df/dU` (scaled unknowns) and `df/dx_0`, with `f`.
+    /// The unscaled Jacobians `df/dU` (scaled unknowns), `df/dx_0` and `df/dh`, with `f`, on
+    /// the map's ground.
     pub fn jacobians(&self, x0: &Apex<f64>, u: &DVector<f64>) -> Result<Jacobians, DomainError> {
+        self.jacobians_on(x0, u, &self.ground)
+    }
+
+    /// [`TargetMap::jacobians`] on the ground heights `ground` (m, per step; missing ones
+    /// flat).
+    pub fn jacobians_on(
+        &self,
+        x0: &Apex<f64>,
+        u: &DVector<f64>,
+        ground: &[f64],
+    ) -> Result<Jacobians, DomainError> {
         let cs = self.step_controls(u);
-        let rj = self.slip.rn_jacobian_in(self.chart, x0, &cs)?;
+        let rj = self.slip.rn_jacobian_on(self.chart, x0, &cs, ground)?;
         let xn = rj.apexes[self.horizon];
         let nc = self.problem.criteria.len();
         let ns = self.problem.synergies.len();
@@ -582,6 +640,7 @@ impl TargetMap {
         let mut f = DVector::zeros(nc + ns);
         let mut f_u = DMatrix::zeros(nc + ns, m);
         let mut f_x = DMatrix::zeros(nc + ns, 5);
+        let mut f_g = DMatrix::zeros(nc + ns, self.horizon);
         // d x_N / d U: the free columns of d x_N / d c, times the unknowns' scales.
         let per_step = self.slip.controls_per_step();
         let mut dxn_du = DMatrix::zeros(5, m);
@@ -590,6 +649,9 @@ impl TargetMap {
             dxn_du.set_column(k, &col);
         }
         let dxn_dx0 = DMatrix::from_iterator(5, 5, rj.d_apex.iter().copied());
+        let dxn_dg = rj
+            .d_ground
+            .columns(0, self.horizon.min(rj.d_ground.ncols()));
         type D5 = DualSVec64<5>;
         let xa = xn.to_array();
         let xd: Apex<D5> =
@@ -601,6 +663,8 @@ impl TargetMap {
                 let grad = nalgebra::RowDVector::from_iterator(5, eps.iter().copied());
                 f_u.set_row(i, &(&grad * &dxn_du));
                 f_x.set_row(i, &(&grad * &dxn_dx0));
+                let g = &grad * dxn_dg;
+                f_g.view_mut((i, 0), (1, g.ncols())).copy_from(&g);
             }
         }
         // Synergies depend on the controls only: one forward pass per unknown they read.
@@ -634,6 +698,7 @@ impl TargetMap {
             f,
             f_u,
             f_x,
+            f_g,
             apexes: rj.apexes,
         })
     }
@@ -706,7 +771,7 @@ impl TargetMap {
         u: &DVector<f64>,
     ) -> Result<(DVector<f64>, Vec<Apex<f64>>), DomainError> {
         let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
-        let (f, apexes) = self.values(&x0, u)?;
+        let (f, apexes) = self.values_on(&self.slip.accuracy, &x0, u, self.ground_of(p))?;
         let target = p.rows(5, self.equations.len());
         Ok(((f - target).component_mul(&self.row_scales()), apexes))
     }
@@ -719,7 +784,13 @@ impl TargetMap {
         u: &DVector<f64>,
     ) -> Result<(Linearised, Vec<Apex<f64>>), DomainError> {
         let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
-        Ok(self.scaled(p, self.jacobians(&x0, u)?))
+        Ok(self.scaled(p, self.jacobians_on(&x0, u, self.ground_of(p))?))
+    }
+
+    /// The ground heights of parameters `p = (x_0, f*, h)`.
+    fn ground_of<'a>(&self, p: &'a DVector<f64>) -> &'a [f64] {
+        let from = (5 + self.equations.len()).min(p.len());
+        &p.as_slice()[from..]
     }
 
     /// The linearisation at `p` in the rows' scales from the unscaled Jacobians there.
@@ -728,33 +799,40 @@ impl TargetMap {
             f,
             f_u,
             f_x,
+            f_g,
             apexes,
         } = jacobians;
         (
-            scaled_linearisation(&self.row_scales(), f, f_u, &f_x, p),
+            scaled_linearisation(&self.row_scales(), f, f_u, &f_x, &f_g, p),
             apexes,
         )
     }
 }
 
-/// `F = S (f - f*)`, `F_U = S f_U` and `F_p = S [f_x0, -I]` for `p = (x_0, f*)`: the
-/// linearisation in the rows' scales `s` from the unscaled Jacobians (the built-in SLIP's and
-/// a declared model's maps alike).
+/// `F = S (f - f*)`, `F_U = S f_U` and `F_p = S [f_x0, -I, f_h]` for `p = (x_0, f*, h)`:
+/// the linearisation in the rows' scales `s` from the unscaled Jacobians (the built-in SLIP's
+/// and a declared model's maps alike; a declared model has no ground heights, `f_h` has no
+/// columns).
 pub(crate) fn scaled_linearisation(
     s: &DVector<f64>,
     f: DVector<f64>,
     f_u: DMatrix<f64>,
     f_x: &DMatrix<f64>,
+    f_g: &DMatrix<f64>,
     p: &DVector<f64>,
 ) -> Linearised {
     let n = s.len();
     let d = f_x.ncols();
-    let mut f_p = DMatrix::zeros(n, d + n);
+    let h = f_g.ncols();
+    let mut f_p = DMatrix::zeros(n, d + n + h);
     for i in 0..n {
         for c in 0..d {
             f_p[(i, c)] = s[i] * f_x[(i, c)];
         }
         f_p[(i, d + i)] = -s[i];
+        for c in 0..h {
+            f_p[(i, d + n + c)] = s[i] * f_g[(i, c)];
+        }
     }
     let mut f_u = f_u;
     for (i, mut row) in f_u.row_iter_mut().enumerate() {
@@ -783,18 +861,28 @@ pub(crate) fn set_row_scales(equations: &mut [Equation], f_u: &DMatrix<f64>) {
 }
 
 impl TargetMap {
-    /// The solver parameters `p = (x_0, f*)` for an initial apex and this map's targets.
+    /// The solver parameters `p = (x_0, f*, h)` for an initial apex, this map's targets and
+    /// its ground heights.
     pub fn parameters(&self, x0: &Apex<f64>) -> DVector<f64> {
+        self.parameters_on(x0, &self.ground)
+    }
+
+    /// The solver parameters for an initial apex and the ground heights `ground` (per step,
+    /// missing ones flat).
+    pub fn parameters_on(&self, x0: &Apex<f64>, ground: &[f64]) -> DVector<f64> {
         let mut p: Vec<f64> = x0.to_array().to_vec();
         p.extend(self.equations.iter().map(|e| e.target));
+        p.extend((0..self.horizon).map(|j| crate::model::map::ground_at(ground, j)));
         DVector::from_vec(p)
     }
 
     /// The parameters of the reference point: the gait's own apex and targets (for a
-    /// maneuver these differ from [`TargetMap::parameters`], which aims at the shifted ones).
+    /// maneuver these differ from [`TargetMap::parameters`], which aims at the shifted ones)
+    /// on the reference's flat ground.
     pub fn reference_parameters(&self) -> DVector<f64> {
         let mut p: Vec<f64> = self.reference_apexes[0].to_array().to_vec();
         p.extend(self.equations.iter().map(|e| e.gait_target));
+        p.extend(std::iter::repeat_n(0.0, self.horizon));
         DVector::from_vec(p)
     }
 }

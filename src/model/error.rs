@@ -44,6 +44,23 @@ pub enum Leave {
     TouchdownUnreachable { apex_height: f64, reach: f64 },
 
     #[error(
+        "the ground of this step at {ground:.6} m is higher than the leg can meet it: at the apex the body is {apex_height:.6} m high and the foot, l cos(theta) = {reach:.6} m below it, would already be {:.3e} m under the ground (touchdown needs apex height - l cos(theta) > ground height)", .ground + .reach - .apex_height
+    )]
+    GroundOutOfReach {
+        /// The ground height of the step (m, from the reference's flat ground at 0).
+        ground: f64,
+        /// The apex height the step starts from (m, absolute).
+        apex_height: f64,
+        /// How far below the body the foot is at touchdown, `l cos(theta)` (m).
+        reach: f64,
+    },
+
+    #[error(
+        "the ground of this step at {ground:.6} m is at or above the apex ({apex_height:.6} m high): the body would start the step in the ground"
+    )]
+    ApexBelowGround { ground: f64, apex_height: f64 },
+
+    #[error(
         "foot out of reach: a horizontal foot offset of {offset:.6} m needs a leg longer than {leg} m"
     )]
     FootOutOfReach { offset: f64, leg: f64 },
@@ -247,6 +264,8 @@ impl Leave {
     pub fn code(&self) -> &'static str {
         match self {
             Leave::TouchdownUnreachable { .. } => "touchdown_unreachable",
+            Leave::GroundOutOfReach { .. } => "ground_out_of_reach",
+            Leave::ApexBelowGround { .. } => "apex_below_ground",
             Leave::FootOutOfReach { .. } => "foot_out_of_reach",
             Leave::NotCompressing { .. } => "not_compressing",
             Leave::LegCollapse { .. } => "leg_collapse",

@@ -7,6 +7,11 @@
 //! chart, seven in the foot chart, twelve with an actuation (the `x` and `y` columns follow
 //! from translation invariance, and in the angle chart without actuation the `phi` column from
 //! rotation invariance). It must not know about criteria, synergies or solvers.
+//!
+//! Each step has a ground height (docs/terrain.md), given per step to the `_on` methods in the
+//! caller's scalar (a missing height is the reference's flat ground at 0); the other methods
+//! are the flat ground's. By vertical translation invariance a step on a ground at `h` has the
+//! flat step's Jacobians at the lowered apex, and `d x_{j+1} / d h_j = e_z - A_j e_z` exactly.
 
 use nalgebra::{DMatrix, SMatrix};
 use num_dual::{DualNum, DualSVec64};
@@ -17,7 +22,7 @@ use super::error::{DomainError, Leave};
 use super::spring::SpringLaw;
 use super::stance::Accuracy;
 use super::state::{Apex, Chart, Controls};
-use super::step::{Step, StepRecord, record_in, step, step_in};
+use super::step::{Step, StepRecord, on_ground, record_on, step, step_in, step_on};
 
 /// The most steps a problem's `r_N` composes (its longest horizon: the checker refuses a longer
 /// one), and so the most steps per solution a domain map's files may record.
@@ -57,6 +62,13 @@ pub struct ReturnJacobian {
     pub d_apex: ApexJacobian,
     /// `d x_N / d (u_0, …, u_{N-1})` (5×mN for m controls per step, columns step by step).
     pub d_controls: DMatrix<f64>,
+    /// `d x_N / d (h_0, …, h_{N-1})` (5×N): the ground height of every step.
+    pub d_ground: DMatrix<f64>,
+}
+
+/// The ground height of step `j` of a profile: the reference's flat ground (0) past its end.
+pub fn ground_at<D: DualNum<Primitive = f64> + Copy>(ground: &[D], j: usize) -> D {
+    ground.get(j).copied().unwrap_or_else(D::zero)
 }
 
 impl<L: SpringLaw> Slip<L> {
@@ -111,7 +123,7 @@ impl<L: SpringLaw> Slip<L> {
         us: &[Controls<D>],
     ) -> Result<Vec<Apex<D>>, DomainError> {
         let cs: Vec<[D; 4]> = us.iter().map(|u| u.to_array()).collect();
-        self.rn_with(&Actuation::default(), Chart::Angles, x0, &cs)
+        self.rn_with(&Actuation::default(), Chart::Angles, x0, &cs, &[])
     }
 
     /// The records of every step of `r_N` (events, feet, stance samples).
@@ -121,7 +133,7 @@ impl<L: SpringLaw> Slip<L> {
         us: &[Controls<f64>],
     ) -> Result<Vec<StepRecord>, DomainError> {
         let cs: Vec<[f64; 4]> = us.iter().map(|u| u.to_array()).collect();
-        self.records_with(&Actuation::default(), Chart::Angles, x0, &cs)
+        self.records_with(&Actuation::default(), Chart::Angles, x0, &cs, &[])
     }
 
     /// `r_1` with `A = d x_1 / d x_0` and `B = d x_1 / d u_0`, from one dual pass.
@@ -268,7 +280,19 @@ impl<L: SpringLaw> Slip<L> {
         x0: &Apex<D>,
         cs: &[C],
     ) -> Result<Vec<Apex<D>>, DomainError> {
-        self.rn_with(&self.actuation, chart, x0, cs)
+        self.rn_with(&self.actuation, chart, x0, cs, &[])
+    }
+
+    /// [`Slip::rn_in`] with step `j` on a ground at height `ground[j]` (0 past the end), in
+    /// any scalar: a dual height gives exact derivatives with respect to it.
+    pub fn rn_on<D: DualNum<Primitive = f64> + Copy, C: AsRef<[D]>>(
+        &self,
+        chart: Chart,
+        x0: &Apex<D>,
+        cs: &[C],
+        ground: &[D],
+    ) -> Result<Vec<Apex<D>>, DomainError> {
+        self.rn_with(&self.actuation, chart, x0, cs, ground)
     }
 
     fn rn_with<D: DualNum<Primitive = f64> + Copy, C: AsRef<[D]>>(
@@ -277,18 +301,20 @@ impl<L: SpringLaw> Slip<L> {
         chart: Chart,
         x0: &Apex<D>,
         cs: &[C],
+        ground: &[D],
     ) -> Result<Vec<Apex<D>>, DomainError> {
         let mut apexes = Vec::with_capacity(cs.len() + 1);
         apexes.push(*x0);
         for (j, c) in cs.iter().enumerate() {
             let x = apexes[j];
-            let next = step_in(
+            let next = step_on(
                 &self.params,
                 &self.law,
                 chart,
                 act,
                 &x,
                 c.as_ref(),
+                ground_at(ground, j),
                 &self.accuracy,
                 None,
             )
@@ -305,7 +331,18 @@ impl<L: SpringLaw> Slip<L> {
         x0: &Apex<f64>,
         cs: &[C],
     ) -> Result<Vec<StepRecord>, DomainError> {
-        self.records_with(&self.actuation, chart, x0, cs)
+        self.records_with(&self.actuation, chart, x0, cs, &[])
+    }
+
+    /// [`Slip::records_in`] with step `j` on a ground at height `ground[j]` (0 past the end).
+    pub fn records_on<C: AsRef<[f64]>>(
+        &self,
+        chart: Chart,
+        x0: &Apex<f64>,
+        cs: &[C],
+        ground: &[f64],
+    ) -> Result<Vec<StepRecord>, DomainError> {
+        self.records_with(&self.actuation, chart, x0, cs, ground)
     }
 
     fn records_with<C: AsRef<[f64]>>(
@@ -314,17 +351,19 @@ impl<L: SpringLaw> Slip<L> {
         chart: Chart,
         x0: &Apex<f64>,
         cs: &[C],
+        ground: &[f64],
     ) -> Result<Vec<StepRecord>, DomainError> {
         let mut out: Vec<StepRecord> = Vec::with_capacity(cs.len());
         let mut x = *x0;
         for (j, c) in cs.iter().enumerate() {
-            let r = record_in(
+            let r = record_on(
                 &self.params,
                 &self.law,
                 chart,
                 act,
                 &x,
                 c.as_ref(),
+                ground_at(ground, j),
                 &self.accuracy,
             )
             .map_err(|leave| DomainError { step: j, leave })?;
@@ -341,7 +380,19 @@ impl<L: SpringLaw> Slip<L> {
         x0: &Apex<f64>,
         cs: &[C],
     ) -> Result<ReturnJacobian, DomainError> {
-        self.rn_jacobian_with(&self.actuation, chart, x0, cs)
+        self.rn_jacobian_with(&self.actuation, chart, x0, cs, &[])
+    }
+
+    /// [`Slip::rn_jacobian_in`] with step `j` on a ground at height `ground[j]` (0 past the
+    /// end), with `d x_N / d h` for the horizon's `N` heights.
+    pub fn rn_jacobian_on<C: AsRef<[f64]>>(
+        &self,
+        chart: Chart,
+        x0: &Apex<f64>,
+        cs: &[C],
+        ground: &[f64],
+    ) -> Result<ReturnJacobian, DomainError> {
+        self.rn_jacobian_with(&self.actuation, chart, x0, cs, ground)
     }
 
     fn rn_jacobian_with<C: AsRef<[f64]>>(
@@ -350,6 +401,7 @@ impl<L: SpringLaw> Slip<L> {
         chart: Chart,
         x0: &Apex<f64>,
         cs: &[C],
+        ground: &[f64],
     ) -> Result<ReturnJacobian, DomainError> {
         let n = cs.len();
         let m = 4 + act.extra();
@@ -357,10 +409,22 @@ impl<L: SpringLaw> Slip<L> {
         apexes.push(*x0);
         let mut d_apex = ApexJacobian::identity();
         let mut d_controls = DMatrix::<f64>::zeros(5, m * n);
+        let mut d_ground = DMatrix::<f64>::zeros(5, n);
         for (j, c) in cs.iter().enumerate() {
-            let s = self
-                .r1_jacobian_with(act, chart, &apexes[j], c.as_ref())
-                .map_err(|e| DomainError { step: j, ..e })?;
+            // The step on its ground is the flat step from the lowered apex, raised again.
+            let h = ground_at(ground, j);
+            let from = apexes[j];
+            let lowered = Apex {
+                z: from.z - h,
+                ..from
+            };
+            let mut s = self
+                .r1_jacobian_with(act, chart, &lowered, c.as_ref())
+                .map_err(|e| DomainError {
+                    step: j,
+                    leave: on_ground(e.leave, h, from.z),
+                })?;
+            s.apex.z += h;
             // A long chain of step Jacobians can overflow: the first step where a derivative
             // stops being finite is a typed exit, never an inf or NaN handed on.
             let overflow = DomainError {
@@ -373,7 +437,17 @@ impl<L: SpringLaw> Slip<L> {
                     return Err(overflow);
                 }
                 d_controls.view_mut((0, m * k), (5, m)).copy_from(&block);
+                let column = s.d_apex * d_ground.column(k);
+                if !column.iter().all(|v| v.is_finite()) {
+                    return Err(overflow);
+                }
+                d_ground.set_column(k, &column);
             }
+            // Raising the ground of this step raises its apex and lowers the apex it starts
+            // from relative to it: `e_z - A_j e_z`.
+            let mut own = -s.d_apex.column(4);
+            own[4] += 1.0;
+            d_ground.set_column(j, &own);
             d_controls
                 .view_mut((0, m * j), (5, m))
                 .copy_from(&s.d_controls);
@@ -390,6 +464,7 @@ impl<L: SpringLaw> Slip<L> {
             apexes,
             d_apex,
             d_controls,
+            d_ground,
         })
     }
 
@@ -401,7 +476,7 @@ impl<L: SpringLaw> Slip<L> {
         us: &[Controls<f64>],
     ) -> Result<ReturnJacobian, DomainError> {
         let cs: Vec<[f64; 4]> = us.iter().map(|u| u.to_array()).collect();
-        self.rn_jacobian_with(&Actuation::default(), Chart::Angles, x0, &cs)
+        self.rn_jacobian_with(&Actuation::default(), Chart::Angles, x0, &cs, &[])
     }
 }
 

@@ -1,7 +1,8 @@
 //! One step of the SLIP, apex to apex (§2.1, §2.2): analytic descent to touchdown at
 //! `z = l cos(theta)` with the foot of eqs. (2)–(3), stance (eq. 6) with `kc` until bottom and
 //! `kd` after it until liftoff, analytic ascent to the next apex (`zd = 0`). This is the
-//! one-step return map `r_1` of eq. (7).
+//! one-step return map `r_1` of eq. (7). On uneven ground ([`step_on`], docs/terrain.md) the
+//! step's ground has a height `h` and touchdown is `z - l cos(theta) = h`.
 //!
 //! Owns the sequencing of phases and the domain checks between them. Generic over the
 //! scalar: the same code gives values (`f64`) and exact Jacobians (num-dual). It must not
@@ -311,6 +312,70 @@ where
     })
 }
 
+/// `r_1` on a ground at height `ground` (m, in the caller's scalar, from the reference's flat
+/// ground at 0): touchdown where `z - l cos(theta) = ground`. The SLIP is invariant under
+/// vertical translations (uniform gravity, stance in the foot's frame), so the step is the
+/// flat step ([`step_in`]) from the apex lowered by `ground`, raised by `ground` again: every
+/// height it reports (apex, events) is absolute, and a derivative with respect to `ground`
+/// is exact in a dual scalar. At `ground = 0` the values are [`step_in`]'s bit for bit
+/// (`z - 0` and `z + 0` are `z` for every height the step accepts, all positive).
+#[allow(clippy::too_many_arguments)]
+pub fn step_on<D, L>(
+    params: &Params,
+    law: &L,
+    chart: Chart,
+    act: &Actuation,
+    x: &Apex<D>,
+    c: &[D],
+    ground: D,
+    acc: &Accuracy,
+    observe: Option<StepObserver<'_, D>>,
+) -> Result<Step<D>, Leave>
+where
+    D: DualNum<Primitive = f64> + Copy,
+    L: SpringLaw,
+{
+    let lowered = Apex {
+        z: x.z - ground,
+        ..*x
+    };
+    let mut s = step_in(params, law, chart, act, &lowered, c, acc, observe)
+        .map_err(|leave| on_ground(leave, ground.re(), x.z.re()))?;
+    s.apex.z += ground;
+    for event in [&mut s.touchdown, &mut s.bottom, &mut s.liftoff]
+        .into_iter()
+        .chain(s.switches.iter_mut().flatten())
+    {
+        event.pos[2] += ground;
+    }
+    Ok(s)
+}
+
+/// A flat step's exit told on a ground at `ground` from an apex `apex_height` high: where the
+/// ground is not the reference's, an apex too low for touchdown is a ground out of the leg's
+/// reach (or above the apex itself), said in absolute heights.
+pub fn on_ground(leave: Leave, ground: f64, apex_height: f64) -> Leave {
+    if ground == 0.0 {
+        return leave;
+    }
+    match leave {
+        Leave::TouchdownUnreachable { reach, .. } => Leave::GroundOutOfReach {
+            ground,
+            apex_height,
+            reach,
+        },
+        Leave::InvalidParameter(InvalidParameter { name: "apex z", .. })
+            if apex_height.is_finite() && ground.is_finite() =>
+        {
+            Leave::ApexBelowGround {
+                ground,
+                apex_height,
+            }
+        }
+        other => other,
+    }
+}
+
 /// The states a decompression reached: each schedule switch (foot frame, time since bottom)
 /// and liftoff.
 struct Decompression<D> {
@@ -450,14 +515,30 @@ pub fn record_in<L: SpringLaw>(
     c: &[f64],
     acc: &Accuracy,
 ) -> Result<StepRecord, Leave> {
+    record_on(params, law, chart, act, x, c, 0.0, acc)
+}
+
+/// [`record_in`] on a ground at height `ground` ([`step_on`]): every height absolute.
+#[allow(clippy::too_many_arguments)]
+pub fn record_on<L: SpringLaw>(
+    params: &Params,
+    law: &L,
+    chart: Chart,
+    act: &Actuation,
+    x: &Apex<f64>,
+    c: &[f64],
+    ground: f64,
+    acc: &Accuracy,
+) -> Result<StepRecord, Leave> {
     let mut samples: Vec<(Event, f64, State<f64>)> = Vec::new();
-    let s = step_in(
+    let s = step_on(
         params,
         law,
         chart,
         act,
         x,
         c,
+        ground,
         acc,
         Some(&mut |e, t, y: &State<f64>| samples.push((e, t, *y))),
     )?;
@@ -482,7 +563,7 @@ pub fn record_in<L: SpringLaw>(
             };
             BodyState {
                 t: t0 + t,
-                pos: [y[0] + s.foot[0], y[1] + s.foot[1], y[2]],
+                pos: [y[0] + s.foot[0], y[1] + s.foot[1], y[2] + ground],
                 vel: [y[3], y[4], y[5]],
             }
         })

@@ -1,0 +1,255 @@
+//! Uneven ground (docs/terrain.md): the ground height of each step in the model, its exact
+//! derivatives against Richardson differences, today's bits on a flat profile, the deadbeat
+//! law on known terrain checked by re-integration, and the errors of terrain input.
+
+mod common;
+
+use common::{central, lowered};
+use nalgebra::DVector;
+use num_dual::DualSVec64;
+use slipc::lower::TargetMap;
+use slipc::model::step::step_in;
+use slipc::model::{Apex, Leave};
+
+/// Each entry of `analytic` agrees with `numeric` to `relative` of the larger of itself and
+/// 1e-6 of its row's largest entry.
+fn assert_close(analytic: &[Vec<f64>], numeric: &[Vec<f64>], what: &str, relative: f64) {
+    for (r, (a_row, n_row)) in analytic.iter().zip(numeric).enumerate() {
+        let row_max = n_row.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (c, (a, n)) in a_row.iter().zip(n_row).enumerate() {
+            let tol = relative * n.abs().max(1e-6 * row_max);
+            assert!(
+                (a - n).abs() <= tol,
+                "{what}[{r},{c}]: exact {a:.12e} vs differences {n:.12e}"
+            );
+        }
+    }
+}
+
+/// The e1 map's reference controls and a ground profile two steps long.
+fn e1() -> (TargetMap, Vec<Vec<f64>>) {
+    let map = lowered("e1");
+    let cs = map.reference_controls.clone();
+    (map, cs)
+}
+
+#[test]
+fn ground_derivatives_of_the_map_match_richardson_differences() {
+    let (map, cs) = e1();
+    let x0 = map.reference_apexes[0];
+    // Two steps down (a step up of more than the ~2.4 cm of flight above touchdown would be
+    // out of the reference leg's reach).
+    let ground = [-0.05, -0.06];
+    let jac = map
+        .slip
+        .rn_jacobian_on(map.chart, &x0, &cs, &ground)
+        .unwrap();
+    let f =
+        |g: &[f64]| -> [f64; 5] { map.slip.rn_on(map.chart, &x0, &cs, g).unwrap()[2].to_array() };
+    let mut analytic = vec![vec![0.0; 2]; 5];
+    let mut numeric = vec![vec![0.0; 2]; 5];
+    for c in 0..2 {
+        // The touchdown height is ~2.4 cm below the apex: the step of the apex's z.
+        let d = central(&f, &ground, c, 1e-4);
+        for r in 0..5 {
+            numeric[r][c] = d[r];
+            analytic[r][c] = jac.d_ground[(r, c)];
+        }
+    }
+    assert_close(&analytic, &numeric, "d x_2 / d h", 1e-7);
+
+    // The same columns from a dual pass with the heights in the caller's scalar: the
+    // invariance the Jacobian uses is exact, not a second model.
+    type D2 = DualSVec64<2>;
+    let xd = x0.map(D2::from_re);
+    let csd: Vec<Vec<D2>> = cs
+        .iter()
+        .map(|c| c.iter().map(|v| D2::from_re(*v)).collect())
+        .collect();
+    let gd = [
+        D2::from_re(ground[0]).derivative(0),
+        D2::from_re(ground[1]).derivative(1),
+    ];
+    let out = map.slip.rn_on(map.chart, &xd, &csd, &gd).unwrap()[2];
+    for (r, v) in out.to_array().iter().enumerate() {
+        let eps = v.eps.0.as_ref().expect("the apex depends on the ground");
+        for c in 0..2 {
+            let (a, b) = (eps[c], jac.d_ground[(r, c)]);
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs().max(1e-6),
+                "dual d x_2[{r}] / d h_{c} = {a:e}, Jacobian {b:e}"
+            );
+        }
+        assert_eq!(v.re.to_bits(), jac.apexes[2].to_array()[r].to_bits());
+    }
+}
+
+#[test]
+fn ground_derivatives_of_the_target_map_match_richardson_differences() {
+    let (map, _) = e1();
+    let x0 = map.reference_apexes[0];
+    let u = map.reference_unknowns.clone();
+    let ground = [-0.04, -0.05];
+    let j = map.jacobians_on(&x0, &u, &ground).unwrap();
+    let n = map.equations.len();
+    let rows: Vec<usize> = (0..n).collect();
+    // f has as many rows as equations; `central` wants a fixed size: the 5 criteria of e1
+    // (its 3 synergies do not depend on the ground, their columns are exactly zero).
+    assert_eq!(map.problem.criteria.len(), 5);
+    let f = |g: &[f64]| -> [f64; 5] {
+        let (v, _) = map.values_on(&map.slip.accuracy, &x0, &u, g).unwrap();
+        std::array::from_fn(|i| v[i])
+    };
+    let mut analytic = vec![vec![0.0; 2]; 5];
+    let mut numeric = vec![vec![0.0; 2]; 5];
+    for c in 0..2 {
+        let d = central(&f, &ground, c, 1e-4);
+        for r in 0..5 {
+            numeric[r][c] = d[r];
+            analytic[r][c] = j.f_g[(r, c)];
+        }
+    }
+    assert_close(&analytic, &numeric, "df/dh", 1e-7);
+    for r in 5..n {
+        assert!(rows.contains(&r));
+        assert_eq!(
+            j.f_g.row(r).amax(),
+            0.0,
+            "a synergy does not read the ground"
+        );
+    }
+
+    // In the solver's parameters the heights come after the targets: F_p's last columns are
+    // S df/dh, and the gains dU/dh = -(F_U)^-1 F_h exist at the reference.
+    let p = map.parameters_on(&x0, &ground);
+    assert_eq!(p.len(), 5 + n + 2);
+    let lin = slipc::solve::ParametrisedMap::linearise(&map, &p, &u).unwrap();
+    let s = map.row_scales();
+    for r in 0..n {
+        for c in 0..2 {
+            assert_eq!(lin.f_p[(r, 5 + n + c)], s[r] * j.f_g[(r, c)]);
+        }
+    }
+    let dudh = lin
+        .f_u
+        .clone()
+        .lu()
+        .solve(&-lin.f_p.columns(5 + n, 2))
+        .unwrap();
+    assert!(dudh.iter().all(|v| v.is_finite()) && dudh.amax() > 0.0);
+}
+
+#[test]
+fn a_flat_profile_gives_todays_bits() {
+    let (map, cs) = e1();
+    let x0 = map.reference_apexes[0];
+    let slip = &map.slip;
+    // Today's path: the flat kernel `step_in`, composed step by step.
+    let mut today = vec![x0];
+    for c in &cs {
+        let x = *today.last().unwrap();
+        let s = step_in(
+            &slip.params,
+            &slip.law,
+            map.chart,
+            &slip.actuation,
+            &x,
+            c,
+            &slip.accuracy,
+            None,
+        )
+        .unwrap();
+        today.push(s.apex);
+    }
+    let bits = |a: &[Apex<f64>]| -> Vec<u64> {
+        a.iter()
+            .flat_map(|x| x.to_array())
+            .map(f64::to_bits)
+            .collect()
+    };
+    let flat = slip.rn_on(map.chart, &x0, &cs, &[0.0, 0.0]).unwrap();
+    assert_eq!(bits(&flat), bits(&today));
+    assert_eq!(
+        bits(&slip.rn_in(map.chart, &x0, &cs).unwrap()),
+        bits(&today)
+    );
+
+    // Today's Jacobians: the chain rule over the flat steps' Jacobians, as `r_N` composed
+    // them before the ground existed.
+    let mut d_apex = nalgebra::SMatrix::<f64, 5, 5>::identity();
+    let mut x = x0;
+    let mut blocks: Vec<nalgebra::DMatrix<f64>> = Vec::new();
+    for c in &cs {
+        let s = slip.r1_jacobian_in(map.chart, &x, c).unwrap();
+        for b in blocks.iter_mut() {
+            let next = s.d_apex * &*b;
+            b.copy_from(&next);
+        }
+        blocks.push(s.d_controls.clone());
+        d_apex = s.d_apex * d_apex;
+        x = s.apex;
+    }
+    let on = slip
+        .rn_jacobian_on(map.chart, &x0, &cs, &[0.0, 0.0])
+        .unwrap();
+    let b = |m: &[f64]| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(b(on.d_apex.as_slice()), b(d_apex.as_slice()));
+    let m = slip.controls_per_step();
+    for (k, block) in blocks.iter().enumerate() {
+        let got = on.d_controls.columns(m * k, m).clone_owned();
+        assert_eq!(b(got.as_slice()), b(block.as_slice()));
+    }
+    assert_eq!(bits(&on.apexes), bits(&today));
+
+    // The records (events, stance samples) likewise.
+    let rec_today = slip.records_in(map.chart, &x0, &cs).unwrap();
+    let rec_flat = slip.records_on(map.chart, &x0, &cs, &[0.0, 0.0]).unwrap();
+    assert_eq!(rec_today, rec_flat);
+
+    // The target map on a flat profile: the same parameters, residual and linearisation.
+    let flat_map = map.on_ground(&[0.0, 0.0]).unwrap();
+    let p = map.parameters(&x0);
+    assert_eq!(b(p.as_slice()), b(flat_map.parameters(&x0).as_slice()));
+    let u = &map.reference_unknowns;
+    let l1 = slipc::solve::ParametrisedMap::linearise(&map, &p, u).unwrap();
+    let l2 = slipc::solve::ParametrisedMap::linearise(&flat_map, &p, u).unwrap();
+    assert_eq!(b(l1.f.as_slice()), b(l2.f.as_slice()));
+    assert_eq!(b(l1.f_u.as_slice()), b(l2.f_u.as_slice()));
+    // The reference linearisation kept by lowering is `linearise` there, bit for bit.
+    let kept = map.reference_linearisation().unwrap();
+    let at_ref = slipc::solve::ParametrisedMap::linearise(
+        &map,
+        &map.reference_parameters(),
+        &map.reference_unknowns,
+    )
+    .unwrap();
+    assert_eq!(b(kept.f_p.as_slice()), b(at_ref.f_p.as_slice()));
+    let _ = DVector::<f64>::zeros(0);
+}
+
+#[test]
+fn a_ground_out_of_reach_says_so_in_words() {
+    let (map, cs) = e1();
+    let x0 = map.reference_apexes[0];
+    // The sprinter's foot is ~2.4 cm above the ground at apex: a 10 cm step up is out of
+    // reach at the first step's reference angle.
+    let e = map
+        .slip
+        .rn_on(map.chart, &x0, &cs, &[0.1, 0.0])
+        .unwrap_err();
+    assert_eq!(e.step, 0);
+    assert!(matches!(e.leave, Leave::GroundOutOfReach { .. }), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("higher than the leg can meet it") && text.contains("0.100000 m"),
+        "{text}"
+    );
+    assert_eq!(e.leave.code(), "ground_out_of_reach");
+    // A ground above the apex itself.
+    let e = map
+        .slip
+        .rn_on(map.chart, &x0, &cs, &[x0.z + 0.5, 0.0])
+        .unwrap_err();
+    assert!(matches!(e.leave, Leave::ApexBelowGround { .. }), "{e}");
+    assert!(e.to_string().contains("in the ground"), "{e}");
+}
