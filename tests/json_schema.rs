@@ -97,6 +97,16 @@ fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
             vec!["solve", "specs/e1.slip", "--perturb", "y=0.05", "--json"],
         ),
         (
+            "solve",
+            vec![
+                "solve",
+                "specs/e1.slip",
+                "--perturb",
+                "ground[0]=-10cm",
+                "--json",
+            ],
+        ),
+        (
             "reach",
             vec![
                 "reach",

@@ -253,3 +253,51 @@ fn a_ground_out_of_reach_says_so_in_words() {
     assert!(matches!(e.leave, Leave::ApexBelowGround { .. }), "{e}");
     assert!(e.to_string().contains("in the ground"), "{e}");
 }
+
+#[test]
+fn a_step_down_of_10_cm_is_corrected_in_the_least_horizon_checked_by_re_integration() {
+    use slipc::deadbeat::{conditions, law};
+    let map = lowered("e1");
+    // E1 corrects the whole trajectory in two steps, the least horizon that can.
+    assert_eq!(conditions::least_horizon(&map, 6), Some(map.horizon));
+    assert_eq!(map.horizon, 2);
+    // `ground[0] = -10 cm`: the ground of the first step and every later one is 10 cm down.
+    let on = map.on_ground(&[-0.1]).unwrap();
+    assert_eq!(on.ground(), &[-0.1, -0.1]);
+    let x0 = map.reference_apexes[0];
+    let sol = law::solve(&on, &x0, &law::config(&on)).unwrap();
+
+    // Independent re-integration: the model itself, at a finer accuracy than the solver's,
+    // on the same ground, from the solved controls.
+    let mut slip = map.slip.clone();
+    slip.accuracy = slip.accuracy.fine();
+    let records = slip
+        .records_on(map.chart, &x0, &sol.chart_controls, &[-0.1, -0.1])
+        .unwrap();
+    let l = slip.params.leg();
+    for (j, r) in records.iter().enumerate() {
+        // The foot meets the ground of its step: touchdown at z - l cos(theta) = -0.1.
+        let foot_z = r.touchdown.pos[2] - l * r.controls.theta.cos();
+        assert!((foot_z + 0.1).abs() < 1e-12, "step {j}: foot at {foot_z}");
+        assert!(r.stance.iter().all(|s| s.pos[2] > -0.1));
+    }
+    let reached = records[1].apex.to_array();
+    let target = map.target_apex.to_array();
+    // Every criterion (all five final-apex components) to the solver's bound in its units.
+    for (i, row) in sol.residuals.iter().take(5).enumerate() {
+        let miss = reached[i] - target[i];
+        assert!(
+            miss.abs() <= row.bound,
+            "{}: missed by {miss:e}, bound {:e}",
+            row.equation,
+            row.bound
+        );
+    }
+    // The terrain matters: on flat ground the same controls cannot even touch down (the leg
+    // is set for a ground 10 cm lower).
+    let flat = slip.rn_in(map.chart, &x0, &sol.chart_controls).unwrap_err();
+    assert!(
+        matches!(flat.leave, Leave::TouchdownUnreachable { .. }),
+        "{flat}"
+    );
+}

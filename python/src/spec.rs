@@ -520,14 +520,16 @@ impl PyProblem {
         gains: bool,
         gains_csv: Option<PathBuf>,
     ) -> PyResult<String> {
-        let p = perturbation("perturb", perturb.as_ref())?;
+        let (p, ground) =
+            values::perturbation_on_ground("perturb", &quantities("perturb", perturb.as_ref())?)
+                .map_err(Raised::from)?;
         let (map, loaded) = (self.map.clone(), self.loaded.clone());
         let text = py.detach(move || -> Result<String, Raised> {
             let wanted = GainsWanted {
                 gains,
                 csv: gains_csv.as_deref(),
             };
-            let solved = commands::solve::solve(&loaded, &map, p, wanted)?;
+            let solved = commands::solve::solve(&loaded, &map, p, &ground, wanted)?;
             write(&loaded, &solved.files)?;
             Ok(solved.document.to_string())
         })?;

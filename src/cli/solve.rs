@@ -40,7 +40,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     let json = a.json.json;
     // The built-in SLIP's apex names are read before the spec (a malformed argument is told
     // first); a declared model's coordinates only once the spec says what they are.
-    let slip_perturbation = commands::values::perturbation_text("--perturb", &a.perturb);
+    let slip_perturbation = commands::values::perturbation_on_ground_text("--perturb", &a.perturb);
     commands::files::check(&[a.spec.path()], &a.gains.outputs())?;
     let l = match a.spec.load(json) {
         Ok(l) => l,
@@ -52,18 +52,23 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     if let Some(p) = commands::declared::pick(&l, a.problem.problem.as_deref()) {
         return declared(a, &l, p, out, err);
     }
-    let perturbation = slip_perturbation?;
+    let (perturbation, ground) = slip_perturbation?;
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     if a.all {
+        if !ground.is_empty() {
+            return Err(Failure::argument(
+                "--perturb: ground heights are not searched by --all yet: drop `ground[j]` or drop --all",
+            ));
+        }
         return all(a, &l, &map, &perturbation, out);
     }
-    let solved = commands::solve::solve(&l, &map, perturbation, a.gains.wanted())?;
+    let solved = commands::solve::solve(&l, &map, perturbation, &ground, a.gains.wanted())?;
     super::args::write_files(&solved.files, json, err)?;
     let text = if json {
         pretty(&solved.document) + "\n"
     } else {
-        let r = solved.report(&map);
+        let r = solved.report();
         let mut t = l.echo() + &render(&r, &map.control_names(), map.slip.params.leg());
         if a.gains.gains
             && let Some(g) = &solved.gains
@@ -265,6 +270,16 @@ fn table(label: &str, heads: &[String], rows: &[Vec<f64>]) -> String {
 
 fn render(r: &SolveDocument, names: &[&str], _leg: f64) -> String {
     let mut s = header(r.problem, &r.perturbation);
+    if !r.ground.is_empty() {
+        use std::fmt::Write as _;
+        let h: Vec<String> = r
+            .ground
+            .iter()
+            .enumerate()
+            .map(|(j, h)| format!("ground[{j}] {h:+}"))
+            .collect();
+        let _ = writeln!(s, "  ground heights (m): {}", h.join(", "));
+    }
     s += &body(r.solution, names);
     s += "branch: continued along the straight path from the reference (`--all` lists every solution reached at this apex)\n";
     s

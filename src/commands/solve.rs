@@ -19,6 +19,8 @@ use crate::report::Failure;
 #[derive(Debug)]
 pub struct Solved {
     pub perturbation: Perturbation,
+    /// The map on the perturbation's ground heights (the lowered map itself on flat ground).
+    pub map: TargetMap,
     pub solution: Solution,
     pub gains: Option<Result<Gains, GainsError>>,
     /// The `--json` document.
@@ -27,20 +29,40 @@ pub struct Solved {
 }
 
 impl Solved {
-    /// The typed document (for rendering), borrowing the map.
-    pub fn report<'a>(&'a self, map: &'a TargetMap) -> SolveDocument<'a> {
-        SolveDocument::straight(map, &self.perturbation, &self.solution)
+    /// The typed document (for rendering).
+    pub fn report(&self) -> SolveDocument<'_> {
+        SolveDocument::straight(&self.map, &self.perturbation, &self.solution)
     }
 }
 
-/// Solve `map` (a problem of `l`) at the reference apex plus `perturbation` (within the
-/// limits already: `values::perturbation`).
+/// `map` on the ground heights `ground` of its first steps (docs/terrain.md): a usage
+/// failure where they name a step beyond the horizon.
+pub fn on_ground(map: &TargetMap, flag: &str, ground: &[f64]) -> Result<TargetMap, Failure> {
+    if ground.len() > map.horizon {
+        return Err(Failure::argument(format!(
+            "{flag}: ground[{}]: the problem `{}` has a horizon of {} step{}, ground[0] to ground[{}]",
+            ground.len() - 1,
+            map.problem.name,
+            map.horizon,
+            if map.horizon == 1 { "" } else { "s" },
+            map.horizon - 1
+        )));
+    }
+    map.on_ground(ground)
+        .map_err(|e| Failure::argument(format!("{flag}: {e}")))
+}
+
+/// Solve `map` (a problem of `l`) at the reference apex plus `perturbation` on the ground
+/// heights `ground` of its first steps (within the limits already:
+/// `values::perturbation_on_ground`; none: the reference's flat ground).
 pub fn solve(
     l: &Loaded,
     map: &TargetMap,
     perturbation: Perturbation,
+    ground: &[f64],
     wanted: GainsWanted<'_>,
 ) -> Result<Solved, Failure> {
+    let map = &on_ground(map, "perturb", ground)?;
     let x0 = perturbation.apply(&map.reference_apexes[0]);
     let solution = law::solve(map, &x0, &law::config(map))
         .map_err(|e| Failure::law(&e, Some(&perturbation)))?;
@@ -57,6 +79,7 @@ pub fn solve(
     }
     Ok(Solved {
         perturbation,
+        map: map.clone(),
         solution,
         gains,
         document,

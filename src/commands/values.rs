@@ -3,8 +3,9 @@
 //! spec language takes (`check::units`) and the limits of [`super::limits`], so both front
 //! ends accept and refuse the same values with the same words.
 //!
-//! Owns the reading of apex deltas (perturbations, disturbances, noise) only; what a value
-//! means is the stage's.
+//! Owns the reading of apex deltas (perturbations, disturbances, noise) and of the ground
+//! heights a perturbation may give (`ground[j]`, docs/terrain.md) only; what a value means is
+//! the stage's.
 
 use crate::deadbeat::law::{APEX_DIMS, Perturbation};
 use crate::model::Apex;
@@ -40,11 +41,111 @@ fn component(flag: &str, name: &str) -> Result<usize, Failure> {
         .iter()
         .position(|n| *n == name.trim())
         .ok_or_else(|| {
+            let also = if ground_step(name).is_some() {
+                " (a ground height `ground[j]` is a perturbation of `solve` and a slice axis of `domain`; a run's ground is `simulate --terrain`)"
+            } else {
+                ""
+            };
             Failure::argument(format!(
-                "{flag}: `{}` is not an apex component (x, xd, y, yd, z)",
+                "{flag}: `{}` is not an apex component (x, xd, y, yd, z){also}",
                 name.trim()
             ))
         })
+}
+
+/// The most steps whose ground heights a perturbation may name (the longest horizon).
+const MAX_GROUND_STEPS: usize = crate::model::map::MAX_HORIZON;
+
+/// The step `j` of a ground height's name `ground[j]`, if it is one.
+pub fn ground_step(name: &str) -> Option<Result<usize, String>> {
+    let inner = name.trim().strip_prefix("ground[")?;
+    Some(match inner.strip_suffix(']').map(str::trim) {
+        Some(j) => match j.parse::<usize>() {
+            Ok(j) if j < MAX_GROUND_STEPS => Ok(j),
+            _ => Err(format!(
+                "`{}`: the step of a ground height is a number from 0 to {}",
+                name.trim(),
+                MAX_GROUND_STEPS - 1
+            )),
+        },
+        None => Err(format!(
+            "`{}` is not `ground[j]` (the ground height of step j, from 0)",
+            name.trim()
+        )),
+    })
+}
+
+/// A ground height in m from `q` (a number, or text with a length unit).
+fn ground_value(flag: &str, name: &str, q: &Quantity) -> Result<f64, Failure> {
+    let v = match q {
+        Quantity::Number(v) => *v,
+        Quantity::Text(t) => {
+            crate::check::units::si_value(t.trim(), crate::check::units::Dim::LENGTH)
+                .map_err(|e| Failure::argument(format!("{flag}: {}: {e}", name.trim())))?
+        }
+    };
+    limits::deltas(flag, &[name.trim()], &[v])?;
+    Ok(v)
+}
+
+/// Apex deltas and ground heights by name (`x, xd, y, yd, z` and `ground[j]`), each a
+/// number (SI) or text with its unit: the perturbation and the heights of steps `0..` up to
+/// the last one named (a step not named is on the ground of the step before it, the first
+/// ones before any height on the reference's flat ground at 0; none when no height is
+/// named). A name given twice is refused.
+pub fn perturbation_on_ground(
+    flag: &str,
+    named: &[(String, Quantity)],
+) -> Result<(Perturbation, Vec<f64>), Failure> {
+    let mut apex = Vec::new();
+    let mut ground: Vec<Option<f64>> = Vec::new();
+    for (name, q) in named {
+        match ground_step(name) {
+            Some(j) => {
+                let j = j.map_err(|m| Failure::argument(format!("{flag}: {m}")))?;
+                if ground.len() <= j {
+                    ground.resize(j + 1, None);
+                }
+                if ground[j].is_some() {
+                    return Err(Failure::argument(format!(
+                        "{flag}: `ground[{j}]` is given twice: give each component once"
+                    )));
+                }
+                ground[j] = Some(ground_value(flag, name, q)?);
+            }
+            None => apex.push((name.clone(), q.clone())),
+        }
+    }
+    let p = perturbation(flag, &apex)?;
+    let mut last = 0.0;
+    let ground = ground
+        .into_iter()
+        .map(|h| {
+            last = h.unwrap_or(last);
+            last
+        })
+        .collect();
+    Ok((p, ground))
+}
+
+/// [`perturbation_on_ground`] from the CLI's `name=delta,…` text (`ground[0]=-10cm,z=1cm`).
+pub fn perturbation_on_ground_text(
+    flag: &str,
+    text: &str,
+) -> Result<(Perturbation, Vec<f64>), Failure> {
+    let mut named = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let Some((name, value)) = part.split_once('=') else {
+            return Err(Failure::argument(format!(
+                "{flag}: `{part}` is not `name=delta` (names: x, xd, y, yd, z, ground[j])"
+            )));
+        };
+        named.push((
+            name.trim().to_string(),
+            Quantity::Text(value.trim().to_string()),
+        ));
+    }
+    perturbation_on_ground(flag, &named)
 }
 
 /// The SI value of component `i` given as `q`.
@@ -150,6 +251,34 @@ mod tests {
         assert_eq!(m.0[2], 0.05);
         let cms = perturbation("perturb", &named(&[("xd", "-5 cm/s".into())])).unwrap();
         assert!((cms.0[1] + 0.05).abs() < 1e-17, "{:?}", cms.0);
+    }
+
+    #[test]
+    fn ground_heights_are_read_with_the_apex_deltas() {
+        let (p, g) = perturbation_on_ground_text("--perturb", "ground[1]=-10cm, z=1cm").unwrap();
+        assert_eq!(p.0[4], 0.01);
+        assert_eq!(g, vec![0.0, -0.1]);
+        let (_, kept) =
+            perturbation_on_ground_text("--perturb", "ground[2]=0,ground[0]=-0.1").unwrap();
+        assert_eq!(kept, vec![-0.1, -0.1, 0.0]);
+        let (q, h) = perturbation_on_ground(
+            "perturb",
+            &named(&[("ground[1]", (-0.1).into()), ("z", "1cm".into())]),
+        )
+        .unwrap();
+        assert_eq!((p, g), (q, h));
+        let f = perturbation_on_ground_text("--perturb", "ground[0]=1,ground[0]=2").unwrap_err();
+        assert!(f.message.contains("twice"), "{}", f.message);
+        let f = perturbation_on_ground_text("--perturb", "ground[x]=1").unwrap_err();
+        assert!(
+            f.message.contains("step of a ground height"),
+            "{}",
+            f.message
+        );
+        let f = perturbation_on_ground_text("--perturb", "ground[0]=1 m/s").unwrap_err();
+        assert_eq!(f.status, 2);
+        let f = perturbation_text("--perturb", "ground[0]=1").unwrap_err();
+        assert!(f.message.contains("simulate --terrain"), "{}", f.message);
     }
 
     #[test]

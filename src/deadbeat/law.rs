@@ -38,8 +38,13 @@ pub fn apex_delta(part: &str) -> Result<(usize, f64), String> {
         .iter()
         .position(|n| *n == name.trim())
         .ok_or_else(|| {
+            let also = if name.trim().starts_with("ground[") {
+                " (a ground height `ground[j]` is a perturbation of `solve` and a slice axis of `domain`; a run's ground is `simulate --terrain`)"
+            } else {
+                ""
+            };
             format!(
-                "`{}` is not an apex component (x, xd, y, yd, z)",
+                "`{}` is not an apex component (x, xd, y, yd, z){also}",
                 name.trim()
             )
         })?;
@@ -152,6 +157,11 @@ pub struct RowResidual {
 pub struct SolveDocument<'a> {
     pub problem: &'a str,
     pub perturbation: Apex<f64>,
+    /// The ground height of every step of the horizon (m, from the reference's flat ground
+    /// at 0) where the perturbation gives any (`ground[j]`, docs/terrain.md); absent on the
+    /// reference's flat ground.
+    #[serde(skip_serializing_if = "<[f64]>::is_empty")]
+    pub ground: &'a [f64],
     pub initial: Apex<f64>,
     /// Which solution this is: `straight`, the branch continued along the straight path from
     /// the reference (`solve --all` lists the others).
@@ -168,9 +178,15 @@ impl<'a> SolveDocument<'a> {
         perturbation: &Perturbation,
         solution: &'a Solution,
     ) -> SolveDocument<'a> {
+        let ground = map.ground();
         SolveDocument {
             problem: &map.problem.name,
             perturbation: Apex::from_array(perturbation.0),
+            ground: if ground.iter().all(|h| *h == 0.0) {
+                &[]
+            } else {
+                ground
+            },
             initial: perturbation.apply(&map.reference_apexes[0]),
             branch: "straight",
             solution,

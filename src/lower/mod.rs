@@ -546,7 +546,7 @@ impl TargetMap {
     }
 
     /// The same map evaluated on the ground heights `ground` (m, one per step of the horizon
-    /// from the first; missing ones flat): its [`TargetMap::parameters`] carry them, so a
+    /// from the first; past the last given, the last: `model::map::ground_at`): its [`TargetMap::parameters`] carry them, so a
     /// continuation from the reference moves the ground from flat to them along with the
     /// apex, and its values, Jacobians and re-checks are taken on them.
     pub fn on_ground(&self, ground: &[f64]) -> Result<TargetMap, LowerError> {
@@ -584,8 +584,7 @@ impl TargetMap {
         self.values_on(accuracy, x0, u, &self.ground)
     }
 
-    /// [`TargetMap::values_at`] on the ground heights `ground` (m, per step; missing ones
-    /// flat).
+    /// [`TargetMap::values_at`] on the ground heights `ground` (m, per step, `model::map::ground_at`).
     pub fn values_on(
         &self,
         accuracy: &Accuracy,
@@ -623,8 +622,7 @@ impl TargetMap {
         self.jacobians_on(x0, u, &self.ground)
     }
 
-    /// [`TargetMap::jacobians`] on the ground heights `ground` (m, per step; missing ones
-    /// flat).
+    /// [`TargetMap::jacobians`] on the ground heights `ground` (m, per step, `model::map::ground_at`).
     pub fn jacobians_on(
         &self,
         x0: &Apex<f64>,
@@ -868,7 +866,7 @@ impl TargetMap {
     }
 
     /// The solver parameters for an initial apex and the ground heights `ground` (per step,
-    /// missing ones flat).
+    /// `model::map::ground_at`).
     pub fn parameters_on(&self, x0: &Apex<f64>, ground: &[f64]) -> DVector<f64> {
         let mut p: Vec<f64> = x0.to_array().to_vec();
         p.extend(self.equations.iter().map(|e| e.target));

@@ -9,7 +9,7 @@
 //! rotation invariance). It must not know about criteria, synergies or solvers.
 //!
 //! Each step has a ground height (docs/terrain.md), given per step to the `_on` methods in the
-//! caller's scalar (a missing height is the reference's flat ground at 0); the other methods
+//! caller's scalar (past the profile's end its last height, [`ground_at`]); the other methods
 //! are the flat ground's. By vertical translation invariance a step on a ground at `h` has the
 //! flat step's Jacobians at the lowered apex, and `d x_{j+1} / d h_j = e_z - A_j e_z` exactly.
 
@@ -66,9 +66,15 @@ pub struct ReturnJacobian {
     pub d_ground: DMatrix<f64>,
 }
 
-/// The ground height of step `j` of a profile: the reference's flat ground (0) past its end.
+/// The ground height of step `j` of a profile: past its end the ground stays at its last
+/// height (a step up or down is kept, not a hole), and an empty profile is the reference's
+/// flat ground at 0.
 pub fn ground_at<D: DualNum<Primitive = f64> + Copy>(ground: &[D], j: usize) -> D {
-    ground.get(j).copied().unwrap_or_else(D::zero)
+    ground
+        .get(j)
+        .or(ground.last())
+        .copied()
+        .unwrap_or_else(D::zero)
 }
 
 impl<L: SpringLaw> Slip<L> {
@@ -283,7 +289,7 @@ impl<L: SpringLaw> Slip<L> {
         self.rn_with(&self.actuation, chart, x0, cs, &[])
     }
 
-    /// [`Slip::rn_in`] with step `j` on a ground at height `ground[j]` (0 past the end), in
+    /// [`Slip::rn_in`] with step `j` on a ground at height `ground[j]` ([`ground_at`]), in
     /// any scalar: a dual height gives exact derivatives with respect to it.
     pub fn rn_on<D: DualNum<Primitive = f64> + Copy, C: AsRef<[D]>>(
         &self,
@@ -334,7 +340,7 @@ impl<L: SpringLaw> Slip<L> {
         self.records_with(&self.actuation, chart, x0, cs, &[])
     }
 
-    /// [`Slip::records_in`] with step `j` on a ground at height `ground[j]` (0 past the end).
+    /// [`Slip::records_in`] with step `j` on a ground at height `ground[j]` ([`ground_at`]).
     pub fn records_on<C: AsRef<[f64]>>(
         &self,
         chart: Chart,
@@ -383,8 +389,8 @@ impl<L: SpringLaw> Slip<L> {
         self.rn_jacobian_with(&self.actuation, chart, x0, cs, &[])
     }
 
-    /// [`Slip::rn_jacobian_in`] with step `j` on a ground at height `ground[j]` (0 past the
-    /// end), with `d x_N / d h` for the horizon's `N` heights.
+    /// [`Slip::rn_jacobian_in`] with step `j` on a ground at height `ground[j]`
+    /// ([`ground_at`]), with `d x_N / d h` for the horizon's `N` heights.
     pub fn rn_jacobian_on<C: AsRef<[f64]>>(
         &self,
         chart: Chart,
