@@ -170,6 +170,18 @@ fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
             vec![
                 "simulate",
                 "specs/e1.slip",
+                "--terrain",
+                "random:uniform:5mm:seed=7",
+                "--steps",
+                "3",
+                "--json",
+            ],
+        ),
+        (
+            "simulate",
+            vec![
+                "simulate",
+                "specs/e1.slip",
                 "--perturb",
                 "y=0.05",
                 "--json",

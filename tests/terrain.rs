@@ -301,3 +301,126 @@ fn a_step_down_of_10_cm_is_corrected_in_the_least_horizon_checked_by_re_integrat
         "{flat}"
     );
 }
+
+/// A scratch file of this test binary (removed by the caller's `remove_file`).
+fn scratch(name: &str, text: &str) -> std::path::PathBuf {
+    let path = std::env::temp_dir().join(format!("slipc-terrain-{}-{name}", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_bad_terrain_file_gets_a_located_error() {
+    let path = scratch("bad.txt", "# heights\n0\n  -10 kg\n");
+    let p = path.to_str().unwrap();
+    let (status, out, _) = common::slipc(&["simulate", "specs/e1.slip", "--terrain", p, "--json"]);
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(status, 2, "{out}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let e = &doc["error"];
+    assert_eq!(e["code"], "terrain");
+    assert_eq!(
+        (e["line"].as_u64(), e["column"].as_u64()),
+        (Some(3), Some(3))
+    );
+    let message = e["message"].as_str().unwrap();
+    assert!(
+        message.contains("line 3, column 3: expected one height per line")
+            && message.contains("found `-10 kg`"),
+        "{message}"
+    );
+    // A distribution that is not one, in words, before anything runs.
+    let (status, _, err) = common::slipc(&[
+        "simulate",
+        "specs/e1.slip",
+        "--terrain",
+        "random:cauchy:1cm",
+    ]);
+    assert_eq!(status, 2);
+    assert!(
+        err.contains("not a distribution of a random profile"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_ground_higher_than_the_body_can_reach_says_so() {
+    let (status, out, _) = common::slipc(&[
+        "solve",
+        "specs/e1.slip",
+        "--perturb",
+        "ground[0]=10cm",
+        "--json",
+    ]);
+    assert_eq!(status, 1, "{out}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let message = doc["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains("is higher than the leg can meet it"),
+        "{message}"
+    );
+    // A height for a step beyond the horizon is refused in words.
+    let (status, _, err) =
+        common::slipc(&["solve", "specs/e1.slip", "--perturb", "ground[2]=-1cm"]);
+    assert_eq!(status, 2);
+    assert!(err.contains("has a horizon of 2 steps"), "{err}");
+}
+
+#[test]
+fn simulate_runs_on_a_known_step_down_and_corrects_it() {
+    let path = scratch("down.txt", "# a step down of 10 cm that stays\n-10cm\n");
+    let p = path.to_str().unwrap();
+    let (status, out, err) = common::slipc(&[
+        "simulate",
+        "specs/e1.slip",
+        "--terrain",
+        p,
+        "--policy",
+        "schedule",
+        "--steps",
+        "4",
+        "--json",
+    ]);
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(status, 0, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let steps = doc["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 4);
+    for s in steps {
+        assert_eq!(s["ground"], -0.1);
+    }
+    // Two steps after the step down the run is back on its reference apex (absolute).
+    assert!(
+        steps[1]["distance"].as_f64().unwrap() < 1e-8,
+        "{}",
+        steps[1]
+    );
+    assert!(
+        steps[3]["distance"].as_f64().unwrap() < 1e-8,
+        "{}",
+        steps[3]
+    );
+    // A seeded random profile is the same profile every time.
+    let run = || {
+        common::slipc(&[
+            "simulate",
+            "specs/e1.slip",
+            "--terrain",
+            "random:uniform:5mm:seed=7",
+            "--steps",
+            "3",
+            "--json",
+        ])
+    };
+    let (a, b) = (run(), run());
+    assert_eq!(a.0, 0, "{}", a.2);
+    assert_eq!(a.1, b.1);
+    let doc: serde_json::Value = serde_json::from_str(&a.1).unwrap();
+    assert!(
+        doc["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["ground"].as_f64().unwrap().abs() <= 0.005)
+    );
+}

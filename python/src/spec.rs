@@ -77,12 +77,13 @@ fn disturbances(d: Option<Vec<(usize, Bound<'_, PyDict>)>>) -> Result<Vec<Distur
         .collect()
 }
 
-/// The policy, initial perturbation and disturbances of a run or a study.
+/// The policy, initial perturbation, disturbances and ground of a run or a study.
 fn run_request(
     steps: usize,
     policy: Option<&str>,
     perturb: Option<&Bound<'_, PyDict>>,
     disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+    terrain: Option<&str>,
 ) -> Result<RunRequest, Raised> {
     Ok(RunRequest {
         steps,
@@ -91,6 +92,9 @@ fn run_request(
             .transpose()?,
         initial: perturbation("perturb", perturb)?,
         disturbances: disturbances(disturb)?,
+        terrain: terrain
+            .map(|t| slipc::commands::simulate::TerrainRequest::parse("terrain", t))
+            .transpose()?,
     })
 }
 
@@ -559,7 +563,7 @@ impl PyProblem {
 
     /// Closed-loop steps: the JSON document of `slipc simulate --json`, with the files asked
     /// for written as the CLI writes them.
-    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None))]
+    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None, terrain=None))]
     #[allow(clippy::too_many_arguments)]
     fn _simulate(
         &self,
@@ -573,8 +577,15 @@ impl PyProblem {
         trajectory_csv: Option<PathBuf>,
         figure: Option<Vec<PathBuf>>,
         title: Option<String>,
+        terrain: Option<String>,
     ) -> PyResult<String> {
-        let request = run_request(steps, policy.as_deref(), perturb.as_ref(), disturb)?;
+        let request = run_request(
+            steps,
+            policy.as_deref(),
+            perturb.as_ref(),
+            disturb,
+            terrain.as_deref(),
+        )?;
         let figure = figure.unwrap_or_default();
         let outputs = RunOutputs {
             csv: csv.as_deref(),
@@ -617,7 +628,7 @@ impl PyProblem {
             )
             .into());
         };
-        let request = run_request(steps, policy.as_deref(), perturb.as_ref(), disturb)?;
+        let request = run_request(steps, policy.as_deref(), perturb.as_ref(), disturb, None)?;
         let study = commands::simulate::StudyRequest { noise, runs, seed };
         sim::validate(
             &request,

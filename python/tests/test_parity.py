@@ -78,6 +78,7 @@ TWINS = {
         "--csv": (P.simulate, "csv"),
         "--trajectory-csv": (P.simulate, "trajectory_csv"),
         "--trajectory": (P.simulate, "trajectory"),
+        "--terrain": (P.simulate, "terrain"),
         "--figure": (P.simulate, "figure"),
         "--title": (P.simulate, "title"),
         "--noise": (P.robustness, "noise"),

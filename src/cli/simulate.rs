@@ -95,6 +95,11 @@ pub struct SimulateArgs {
     /// Seed of the robustness study (each run draws from its own stream of it).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The ground of the run, which the controller sees (docs/terrain.md): a file of one
+    /// height per step (`-10cm`, m when bare; `#` comments), or a seeded random profile
+    /// `random:uniform:AMPLITUDE[:seed=N]` or `random:normal:SIGMA[:seed=N]`.
+    #[arg(long, value_name = "FILE|random:…", allow_hyphen_values = true)]
+    pub terrain: Option<String>,
 }
 
 pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
@@ -105,11 +110,17 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         .iter()
         .map(|d| commands::values::disturbance_text("--disturb", d))
         .collect::<Result<Vec<_>, _>>()?;
+    let terrain = a
+        .terrain
+        .as_deref()
+        .map(|t| cmd::TerrainRequest::parse("--terrain", t))
+        .transpose()?;
     let request = RunRequest {
         steps: a.steps,
         policy: a.policy.map(PolicyArg::choice),
         initial,
         disturbances,
+        terrain,
     };
     let study = match &a.noise {
         Some(n) => Some(StudyRequest {

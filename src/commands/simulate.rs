@@ -9,7 +9,7 @@
 //! (exit 2), a run that stops early is still a report (the caller's exit 1). It must not
 //! render text or write files.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
@@ -23,6 +23,7 @@ use crate::report::Failure;
 use crate::sim::command::{self, SimulateError, Simulated};
 use crate::sim::report::StudyReport;
 use crate::sim::robust::{Noise, StudyConfig};
+use crate::sim::terrain::{self, RandomTerrain};
 use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator};
 
 /// The policy asked for: one of the two, or both (a study compares them).
@@ -63,6 +64,48 @@ pub struct RunRequest {
     pub policy: Option<PolicyChoice>,
     pub initial: Perturbation,
     pub disturbances: Vec<Disturbance>,
+    /// The ground the run steps on (docs/terrain.md); `None`: the reference's flat ground.
+    pub terrain: Option<TerrainRequest>,
+}
+
+/// Where a run's ground heights come from: a profile file (one height per step) or a seeded
+/// random profile.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TerrainRequest {
+    File(PathBuf),
+    Random(RandomTerrain),
+}
+
+impl TerrainRequest {
+    /// `random:uniform:AMPLITUDE[:seed=N]`, `random:normal:SIGMA[:seed=N]`, or else the path
+    /// of a profile file.
+    pub fn parse(flag: &str, text: &str) -> Result<TerrainRequest, Failure> {
+        match RandomTerrain::parse(text) {
+            Some(r) => r
+                .map(TerrainRequest::Random)
+                .map_err(|m| Failure::argument(format!("{flag}: {m}"))),
+            None if text.trim().is_empty() => Err(Failure::argument(format!(
+                "{flag}: give a profile file or `random:uniform:AMPLITUDE[:seed=N]`"
+            ))),
+            None => Ok(TerrainRequest::File(PathBuf::from(text))),
+        }
+    }
+
+    /// The heights of a run of `steps` steps: the file read and parsed (a located `terrain`
+    /// failure, exit 2), or the seeded draws.
+    pub fn heights(&self, steps: usize) -> Result<Vec<f64>, Failure> {
+        match self {
+            TerrainRequest::Random(r) => Ok(r.heights(steps)),
+            TerrainRequest::File(path) => {
+                let bytes = super::files::read(path)?;
+                let shown = path.display().to_string();
+                let text = String::from_utf8(bytes).map_err(|e| {
+                    Failure::coded("terrain", format!("{shown}: not UTF-8 text ({e})"), 2)
+                })?;
+                terrain::parse(&text).map_err(|e| Failure::terrain(&shown, &e))
+            }
+        }
+    }
 }
 
 /// A robustness study's draws.
@@ -114,6 +157,12 @@ pub fn validate(
         )));
     }
     match study {
+        Some(_) if run.terrain.is_some() => {
+            return Err(Failure::argument(format!(
+                "{} describes the ground of one run: a robustness study on terrain is not supported yet (drop {} or drop {})",
+                flags.terrain, flags.terrain, flags.noise
+            )));
+        }
         Some(s) => {
             if s.runs == 0 || s.runs > MAX_RUNS {
                 return Err(Failure::argument(format!(
@@ -159,6 +208,7 @@ pub struct Flags {
     pub noise: &'static str,
     pub policy: &'static str,
     pub outputs: &'static str,
+    pub terrain: &'static str,
 }
 
 impl Flags {
@@ -169,6 +219,7 @@ impl Flags {
         noise: "--noise",
         policy: "--policy",
         outputs: "--csv, --trajectory-csv, --trajectory and --figure",
+        terrain: "--terrain",
     };
     pub const PYTHON: Flags = Flags {
         steps: "steps",
@@ -177,6 +228,7 @@ impl Flags {
         noise: "noise",
         policy: "policy",
         outputs: "csv, trajectory_csv, trajectory and figure",
+        terrain: "terrain",
     };
 }
 
@@ -215,7 +267,10 @@ pub fn run<'m>(
     request: &RunRequest,
     outputs: &RunOutputs<'_>,
 ) -> Result<RunOutput<'m>, Failure> {
-    let sim = simulator(l, map, request.steps)?;
+    let mut sim = simulator(l, map, request.steps)?;
+    if let Some(t) = &request.terrain {
+        sim = sim.with_terrain(t.heights(request.steps)?);
+    }
     let config = RunConfig {
         steps: request.steps,
         policy: command::run_policy(request.policy.and_then(PolicyChoice::named)),

@@ -212,6 +212,16 @@ impl Failure {
         Failure::coded(code, message, 1).with_detail(detail)
     }
 
+    /// A bad terrain profile (`simulate --terrain FILE`): exit 2, at its line and column.
+    pub fn terrain(path: &str, e: &crate::sim::terrain::TerrainError) -> Self {
+        Failure {
+            line: Some(e.line),
+            column: Some(e.column),
+            ..Failure::coded("terrain", format!("{path}: {e}"), 2)
+                .with_detail(serde_json::to_value(e).ok())
+        }
+    }
+
     /// A bad observations file (`slipc fit`): exit 2, at its line and column of the CSV.
     pub fn data(e: &DataError) -> Self {
         Failure {

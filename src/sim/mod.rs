@@ -5,7 +5,9 @@
 //! Owns the closed loop: when to plan (`first-step` plans at every apex and applies the first
 //! step, `schedule` applies a whole N-step schedule before planning again), which gait apex a
 //! plan targets (`TargetMap::at_step`, eq. 24), and where a run stops (a step leaves the domain
-//! or the law has no solution; what was computed before is kept). Robustness studies
+//! or the law has no solution; what was computed before is kept), and the ground it runs on
+//! (`terrain`: one height per step, which the controller sees: it plans the next N steps on
+//! their heights, docs/terrain.md). Robustness studies
 //! ([`robust`]) and trajectory figures ([`figure`]) build on the records of a run; `slipc
 //! simulate` is [`command`]'s calls, for the CLI and the Python package alike. It must not
 //! solve (that is `deadbeat::law`), integrate (that is `model`) or print: the core does no IO
@@ -15,6 +17,7 @@ pub mod command;
 pub mod figure;
 pub mod report;
 pub mod robust;
+pub mod terrain;
 pub mod trajectory;
 
 use serde::Serialize;
@@ -113,9 +116,17 @@ pub struct SimStep {
     pub start_time: f64,
     /// The disturbance added to the apex reached, if any (deltas `x, xd, y, yd, z`).
     pub disturbance: Option<Apex<f64>>,
+    /// The height of the ground this step touched down on (m, from the reference's flat
+    /// ground at 0); absent on flat ground.
+    #[serde(skip_serializing_if = "is_flat")]
+    pub ground: f64,
     /// Events, foot and stance samples of the step (times since its start apex).
     #[serde(skip)]
     pub record: StepRecord,
+}
+
+fn is_flat(h: &f64) -> bool {
+    *h == 0.0
 }
 
 /// Why a run ended before its last step.
@@ -190,6 +201,9 @@ pub struct Simulator {
     maps: Vec<TargetMap>,
     /// `x*_j` the controller aims at, for apexes `0..=steps`.
     references: Vec<Apex<f64>>,
+    /// The ground height of every step (index `j`: the step from apex `j`), past its end
+    /// its last height; empty: the reference's flat ground.
+    terrain: Vec<f64>,
 }
 
 impl Simulator {
@@ -219,7 +233,29 @@ impl Simulator {
                 }
             })
             .collect();
-        Ok(Simulator { maps, references })
+        Ok(Simulator {
+            maps,
+            references,
+            terrain: Vec::new(),
+        })
+    }
+
+    /// The same simulator on the ground heights `terrain` (m; index `j` is the step from
+    /// apex `j`, past the end the last height): the controller knows them and plans each
+    /// N-step schedule on the heights of those steps.
+    pub fn with_terrain(mut self, terrain: Vec<f64>) -> Simulator {
+        self.terrain = terrain;
+        self
+    }
+
+    /// The ground heights of the run's steps (empty: flat).
+    pub fn terrain(&self) -> &[f64] {
+        &self.terrain
+    }
+
+    /// The ground height of the step from apex `j`.
+    pub fn ground(&self, j: usize) -> f64 {
+        crate::model::map::ground_at(&self.terrain, j)
     }
 
     /// The most steps a run may take.
@@ -303,6 +339,28 @@ impl Simulator {
             let planned = policy == Policy::FirstStep || plan.is_empty();
             if planned {
                 let map = &self.maps[j];
+                let window: Vec<f64> = (j..j + map.horizon).map(|k| self.ground(k)).collect();
+                let on;
+                // On flat ground the map itself (its bits are the same, tests/terrain.rs).
+                let map = if window.iter().all(|h| *h == 0.0) {
+                    map
+                } else {
+                    match map.on_ground(&window) {
+                        Ok(m) => {
+                            on = m;
+                            &on
+                        }
+                        Err(e) => {
+                            run.stopped = Some(Stopped {
+                                step: j + 1,
+                                reason: StopReason::Internal {
+                                    message: e.to_string(),
+                                },
+                            });
+                            return run;
+                        }
+                    }
+                };
                 match law::solve(map, &x, &law::config(map)) {
                     Ok(sol) => plan = sol.chart_controls.into_iter().collect(),
                     Err(failure) => {
@@ -324,29 +382,31 @@ impl Simulator {
                 });
                 return run;
             };
-            let record = match base
-                .slip
-                .records_in(base.chart, &x, std::slice::from_ref(&c))
-            {
-                Ok(mut r) if !r.is_empty() => r.remove(0),
-                Ok(_) => {
-                    run.stopped = Some(Stopped {
-                        step: j + 1,
-                        reason: StopReason::Internal {
-                            message: "the model returned no step".into(),
-                        },
-                    });
-                    return run;
-                }
-                Err(mut error) => {
-                    error.step = j;
-                    run.stopped = Some(Stopped {
-                        step: j + 1,
-                        reason: StopReason::Domain { error },
-                    });
-                    return run;
-                }
-            };
+            let ground = self.ground(j);
+            let record =
+                match base
+                    .slip
+                    .records_on(base.chart, &x, std::slice::from_ref(&c), &[ground])
+                {
+                    Ok(mut r) if !r.is_empty() => r.remove(0),
+                    Ok(_) => {
+                        run.stopped = Some(Stopped {
+                            step: j + 1,
+                            reason: StopReason::Internal {
+                                message: "the model returned no step".into(),
+                            },
+                        });
+                        return run;
+                    }
+                    Err(mut error) => {
+                        error.step = j;
+                        run.stopped = Some(Stopped {
+                            step: j + 1,
+                            reason: StopReason::Domain { error },
+                        });
+                        return run;
+                    }
+                };
             let reached = record.apex;
             let reference = self.references[j + 1];
             let d = delta(j + 1);
@@ -364,6 +424,7 @@ impl Simulator {
                 chart_controls: c,
                 start_time: time,
                 disturbance,
+                ground,
                 record,
             });
             time += duration;

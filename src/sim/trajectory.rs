@@ -75,10 +75,11 @@ pub fn dense_records(sim: &Simulator, run: &Run) -> Result<Vec<StepRecord>, Doma
     let dense = dense_slip(&map.slip);
     let mut out = Vec::with_capacity(run.steps.len());
     for s in &run.steps {
-        out.extend(dense.records_in(
+        out.extend(dense.records_on(
             map.chart,
             &s.start,
             std::slice::from_ref(&s.chart_controls),
+            &[s.ground],
         )?);
     }
     Ok(out)

@@ -933,12 +933,15 @@ class Problem:
         trajectory_csv: Union[None, str, "os.PathLike[str]"] = None,
         figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
         title: Optional[str] = None,
+        terrain: Union[None, str, "os.PathLike[str]"] = None,
     ) -> Run:
         """Closed-loop steps (``slipc simulate``) under ``policy`` (``"first-step"``, the
         default, or ``"schedule"``). ``disturb`` lists ``(step, deltas)`` added to the apex
         reached at the end of that step. ``trajectory`` adds the dense samples to the document;
         ``csv``, ``trajectory_csv`` and ``figure`` (PNG or SVG by the extension) write the
-        CLI's files."""
+        CLI's files. ``terrain`` is ``--terrain``: a profile file of one ground height per
+        step, or ``"random:uniform:AMPLITUDE[:seed=N]"`` / ``"random:normal:SIGMA[:seed=N]"``
+        (docs/terrain.md); the controller sees it."""
         d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
         return Run(
             _json.loads(
@@ -952,6 +955,7 @@ class Problem:
                     _path(trajectory_csv),
                     _paths(figure),
                     title,
+                    None if terrain is None else str(_os.fspath(terrain)),
                 )
             )
         )

@@ -379,6 +379,7 @@ class Problem:
         trajectory_csv: Optional[PathLike] = None,
         figure: Figures = None,
         title: Optional[str] = None,
+        terrain: Optional[PathLike] = None,
     ) -> Run: ...
     def robustness(
         self,
