@@ -424,3 +424,62 @@ fn simulate_runs_on_a_known_step_down_and_corrects_it() {
             .all(|s| s["ground"].as_f64().unwrap().abs() <= 0.005)
     );
 }
+
+#[test]
+fn a_domain_slice_over_a_ground_height_holds_the_law_solve_gives() {
+    let (status, out, err) = common::slipc(&[
+        "domain",
+        "specs/e1.slip",
+        "--slice",
+        "ground[0]=-0.1:0.02,y=-0.05:0.05",
+        "--grid",
+        "7x3",
+        "--json",
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["axes"][0]["name"], "ground[0]");
+    // The point (ground[0] = -0.1, y = 0) on the reference's sheet: the controls `solve
+    // --perturb ground[0]=-0.1` continues to.
+    let point = doc["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["i"] == 0 && p["j"] == 1)
+        .unwrap();
+    let on_sheet_1 = point["solutions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["sheet"] == 1)
+        .expect("the step down is on the reference's sheet");
+    let (status, out, err) = common::slipc(&[
+        "solve",
+        "specs/e1.slip",
+        "--perturb",
+        "ground[0]=-0.1",
+        "--json",
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let solved: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for (a, b) in on_sheet_1["controls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(solved["controls"].as_array().unwrap())
+    {
+        let t = |v: &serde_json::Value| v["theta"].as_f64().unwrap();
+        assert!((t(a) - t(b)).abs() < 1e-8, "{a} vs {b}");
+    }
+    // A ground axis beyond the horizon is refused in words.
+    let (status, _, err) = common::slipc(&[
+        "domain",
+        "specs/e1.slip",
+        "--slice",
+        "ground[2]=-0.1:0,y=-0.05:0.05",
+        "--grid",
+        "3x3",
+    ]);
+    assert_eq!(status, 2);
+    assert!(err.contains("has a horizon of 2 steps"), "{err}");
+}

@@ -35,16 +35,28 @@ pub fn failure(e: DomainError) -> Failure {
     Failure::coded("domain", e.to_string(), status)
 }
 
-/// One slice axis: apex component `name` over the deltas `from..to`, within the limits.
-pub fn axis(flag: &str, name: &str, from: f64, to: f64) -> Result<Axis, Failure> {
-    let index = Apex::<f64>::NAMES
+/// The slice parameter index of axis `name`: an apex component (`x, xd, y, yd, z`: 0 to 4)
+/// or the ground height of step `j` (`ground[j]`: `5 + j`, docs/terrain.md).
+fn axis_index(flag: &str, name: &str) -> Result<usize, Failure> {
+    if let Some(j) = super::values::ground_step(name) {
+        return j
+            .map(|j| 5 + j)
+            .map_err(|m| Failure::argument(format!("{flag}: {m}")));
+    }
+    Apex::<f64>::NAMES
         .iter()
         .position(|n| *n == name)
         .ok_or_else(|| {
             Failure::argument(format!(
-                "{flag}: `{name}` is not an apex component (x, xd, y, yd, z)"
+                "{flag}: `{name}` is not an apex component (x, xd, y, yd, z) or a ground height (ground[j])"
             ))
-        })?;
+        })
+}
+
+/// One slice axis: apex component or ground height `name` over the deltas `from..to` (a
+/// ground height's from the reference's flat ground at 0), within the limits.
+pub fn axis(flag: &str, name: &str, from: f64, to: f64) -> Result<Axis, Failure> {
+    let index = axis_index(flag, name)?;
     limits::deltas(flag, &[name, name], &[from, to])?;
     Ok(Axis {
         name: name.to_string(),
@@ -69,15 +81,12 @@ pub fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
     let one = |p: &str| -> Result<Axis, Failure> {
         let bad = || {
             Failure::argument(format!(
-                "--slice: `{p}` is not `name=from:to` (names: x, xd, y, yd, z)"
+                "--slice: `{p}` is not `name=from:to` (names: x, xd, y, yd, z, ground[j])"
             ))
         };
         let (name, range) = p.split_once('=').ok_or_else(bad)?;
         let name = name.trim();
-        let index = Apex::<f64>::NAMES
-            .iter()
-            .position(|n| *n == name)
-            .ok_or_else(bad)?;
+        let index = axis_index("--slice", name)?;
         // The separator is the first `:` after the first character (a sign may lead).
         let cut = range
             .char_indices()
@@ -85,7 +94,10 @@ pub fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
             .find(|&(_, c)| c == ':')
             .map(|(k, _)| k)
             .ok_or_else(bad)?;
-        let dim = crate::deadbeat::law::APEX_DIMS[index];
+        let dim = crate::deadbeat::law::APEX_DIMS
+            .get(index)
+            .copied()
+            .unwrap_or(crate::check::units::Dim::LENGTH);
         let num = |s: &str| {
             crate::check::units::si_value(s.trim(), dim)
                 .map_err(|e| Failure::argument(format!("--slice: {name}: {e}")))

@@ -505,16 +505,31 @@ pub struct SlipSlice {
     /// reference apex's own search takes a tenth of a second.
     sheets: std::sync::OnceLock<Vec<DVector<f64>>>,
     /// The apex deltas (`x, xd, y, yd, z`) of a unit step along each axis: unit vectors of
-    /// two apex components for a map (`new`), any two directions for `along`.
+    /// two apex components for a map (`new`), any two directions for `along`; zero along a
+    /// ground axis.
     dirs: [[f64; 5]; 2],
+    /// The step `j` of each axis that is a ground height `ground[j]` (docs/terrain.md).
+    ground_axes: [Option<usize>; 2],
 }
 
 impl SlipSlice {
+    /// The slice of two parameters: apex components `0..5` (`x, xd, y, yd, z`) or the ground
+    /// height of step `j` of the horizon, `5 + j`.
     pub fn new(map: TargetMap, axes: [usize; 2]) -> Result<SlipSlice, DomainError> {
-        if axes.iter().any(|&a| a >= 5) || axes[0] == axes[1] {
+        if axes[0] == axes[1] {
             return Err(DomainError::Slice(
-                "the slice needs two different apex components".into(),
+                "the slice needs two different apex components or ground heights".into(),
             ));
+        }
+        if let Some(&a) = axes.iter().find(|&&a| a >= 5 + map.horizon) {
+            return Err(DomainError::Slice(format!(
+                "ground[{}]: the problem `{}` has a horizon of {} step{}, ground[0] to ground[{}]",
+                a - 5,
+                map.problem.name,
+                map.horizon,
+                if map.horizon == 1 { "" } else { "s" },
+                map.horizon.saturating_sub(1)
+            )));
         }
         if map.equations.len() != map.dim() {
             return Err(DomainError::Slice(format!(
@@ -524,13 +539,51 @@ impl SlipSlice {
             )));
         }
         let mut dirs = [[0.0; 5]; 2];
-        dirs[0][axes[0]] = 1.0;
-        dirs[1][axes[1]] = 1.0;
+        let mut ground_axes = [None; 2];
+        for k in 0..2 {
+            match axes[k].checked_sub(5) {
+                Some(j) => ground_axes[k] = Some(j),
+                None => dirs[k][axes[k]] = 1.0,
+            }
+        }
         Ok(SlipSlice {
             map,
             dirs,
+            ground_axes,
             sheets: std::sync::OnceLock::new(),
         })
+    }
+
+    /// The ground heights at slice value `value`: each ground axis sets its step's height,
+    /// and a later step keeps the height of the step before it (the steps before the first
+    /// on flat ground); empty without a ground axis.
+    fn ground(&self, value: [f64; 2]) -> Vec<f64> {
+        if self.ground_axes.iter().all(Option::is_none) {
+            return Vec::new();
+        }
+        let mut named = vec![None; self.map.horizon];
+        for (k, j) in self.ground_axes.iter().enumerate() {
+            if let Some(slot) = j.and_then(|j| named.get_mut(j)) {
+                *slot = Some(value[k]);
+            }
+        }
+        let mut last = 0.0;
+        named
+            .into_iter()
+            .map(|h| {
+                last = h.unwrap_or(last);
+                last
+            })
+            .collect()
+    }
+
+    /// The map on the ground at `value` (the map itself without a ground axis).
+    fn map_at(&self, value: [f64; 2]) -> std::borrow::Cow<'_, TargetMap> {
+        let g = self.ground(value);
+        match self.map.on_ground(&g) {
+            Ok(m) if !g.is_empty() => std::borrow::Cow::Owned(m),
+            _ => std::borrow::Cow::Borrowed(&self.map),
+        }
     }
 
     /// The plane through the reference apex spanned by two apex deltas (`solve --all`: the
@@ -608,7 +661,8 @@ impl Slice for SlipSlice {
         &self.map
     }
     fn parameters(&self, value: [f64; 2]) -> DVector<f64> {
-        self.map.parameters(&self.apex(value))
+        self.map
+            .parameters_on(&self.apex(value), &self.ground(value))
     }
     fn reference(&self) -> (DVector<f64>, DVector<f64>) {
         (
@@ -618,7 +672,10 @@ impl Slice for SlipSlice {
     }
     fn record(&self, value: [f64; 2], u: &DVector<f64>) -> Result<Record, (Boundary, String)> {
         let x0 = self.apex(value);
-        let (_, apexes) = self.map.values(&x0, u).map_err(|e| self.classify(&e))?;
+        let (_, apexes) = self
+            .map
+            .values_on(&self.map.slip.accuracy, &x0, u, &self.ground(value))
+            .map_err(|e| self.classify(&e))?;
         self.record_at(u, apexes.get(1))
     }
     fn linearise_keeping(
@@ -676,19 +733,54 @@ impl Slice for SlipSlice {
         known: &[DVector<f64>],
         starts: usize,
     ) -> (Vec<Sheeted>, u64) {
-        let (found, evaluations) =
-            solutions::search_at(&self.map, self.sheets(), &self.apex(value), known, starts);
+        let (found, evaluations) = solutions::search_at(
+            &self.map_at(value),
+            self.sheets(),
+            &self.apex(value),
+            known,
+            starts,
+        );
+        if self.ground(value).is_empty() {
+            return (found, evaluations as u64);
+        }
+        // On uneven ground a sheet is named by the straight path back to the reference on
+        // flat ground (the search's own names take the path back at this ground).
+        let found = found
+            .into_iter()
+            .map(|s| Sheeted {
+                sheet: self.sheet(value, &s.u),
+                u: s.u,
+            })
+            .collect();
         (found, evaluations as u64)
     }
     fn sheet(&self, value: [f64; 2], u: &DVector<f64>) -> Option<usize> {
-        solutions::sheet_of(&self.map, self.sheets(), &self.apex(value), u)
+        let apex = self.apex(value);
+        if self.ground(value).is_empty() {
+            return solutions::sheet_of(&self.map, self.sheets(), &apex, u);
+        }
+        // The straight path back in apex and ground together, to the reference apex on
+        // flat ground, where the solution reached is named.
+        let x_ref = self.map.reference_apexes[0];
+        let p = self.parameters(value);
+        let back = crate::deadbeat::law::solve_from(
+            &self.map,
+            &p,
+            u,
+            &x_ref,
+            &crate::deadbeat::law::config(&self.map),
+        )
+        .ok()?;
+        solutions::sheet_of(&self.map, self.sheets(), &x_ref, &back.unknowns)
     }
     fn quantities(&self, p: &DVector<f64>, u: &DVector<f64>) -> Vec<Quantity> {
         let slip = &self.map.slip;
         let (m, l, g) = (slip.params.mass(), slip.params.leg(), slip.params.gravity());
         let x0 = Apex::from_array([p[0], p[1], p[2], p[3], p[4]]);
         // At a solution the records can be taken; where not, there is nothing to read.
-        let Ok(records) = slip.records_in(self.map.chart, &x0, &self.map.step_controls(u)) else {
+        let ground = &p.as_slice()[(5 + self.map.equations.len()).min(p.len())..];
+        let Ok(records) = slip.records_on(self.map.chart, &x0, &self.map.step_controls(u), ground)
+        else {
             return Vec::new();
         };
         let mut margins = crate::deadbeat::conditions::margins(&records, &slip.law, m, l, g);

@@ -308,6 +308,7 @@ pub fn report(identity: &Identity, state: &State) -> Report {
 fn unit(name: &str) -> &'static str {
     match name {
         "x" | "y" | "z" => "m",
+        g if g.starts_with("ground[") => "m",
         "xd" | "yd" => "m/s",
         _ => "",
     }
