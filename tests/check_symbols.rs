@@ -17,7 +17,8 @@ fn every_built_in_name_is_reserved() {
     builtins.extend(Control::ALL.iter().map(|c| c.name()));
     builtins.extend([GaitConst::CentreX, GaitConst::CentreY, GaitConst::Radius].map(|g| g.name()));
     builtins.extend(MODEL_CONSTS.iter().map(|(n, _)| *n));
-    builtins.extend(["r", "k"]);
+    // `r`, `k` of a spring law; `ground`, the last step's ground height in criteria.
+    builtins.extend(["r", "k", "ground"]);
     for b in &builtins {
         assert!(
             is_reserved(b),

@@ -483,3 +483,83 @@ fn a_domain_slice_over_a_ground_height_holds_the_law_solve_gives() {
     assert_eq!(status, 2);
     assert!(err.contains("has a horizon of 2 steps"), "{err}");
 }
+
+/// E1 with the final apex's height measured above the ground the last step left.
+const ABOVE_GROUND: &str = r#"
+model sprinter {
+    mass = 72.7 kg
+    leg = 0.97 m
+    gravity = 9.81 m/s^2
+    spring = linear
+}
+
+gait running = fit sprinter {
+    contact_time = 0.110 s
+    flight_time = 0.141 s
+    contact_speed = 8.1 m/s
+}
+
+problem above {
+    gait = running
+    horizon = 2
+    correct {
+        x
+        xd
+        y
+        yd
+        height: z - ground
+    }
+    synergies {
+        kc[0] = kc[1] = kd[1] = k*
+    }
+}
+"#;
+
+#[test]
+fn a_criterion_reads_the_ground_just_left_with_exact_derivatives() {
+    let spec = slipc::check::check_source(ABOVE_GROUND).unwrap();
+    let map = TargetMap::lower(&spec, &spec.problems[0]).unwrap();
+    let x0 = map.reference_apexes[0];
+    let u = map.reference_unknowns.clone();
+    let ground = [-0.04, -0.05];
+    let j = map.jacobians_on(&x0, &u, &ground).unwrap();
+    let f = |g: &[f64]| -> [f64; 5] {
+        let (v, _) = map.values_on(&map.slip.accuracy, &x0, &u, g).unwrap();
+        std::array::from_fn(|i| v[i])
+    };
+    let mut analytic = vec![vec![0.0; 2]; 5];
+    let mut numeric = vec![vec![0.0; 2]; 5];
+    for c in 0..2 {
+        let d = central(&f, &ground, c, 1e-4);
+        for r in 0..5 {
+            numeric[r][c] = d[r];
+            analytic[r][c] = j.f_g[(r, c)];
+        }
+    }
+    assert_close(&analytic, &numeric, "d(z - ground)/dh", 1e-7);
+    // The height row is the apex's z less the last step's ground.
+    let (v, apexes) = map.values_on(&map.slip.accuracy, &x0, &u, &ground).unwrap();
+    assert_eq!(v[4], apexes[2].z - (-0.05));
+
+    // A step down that stays: the law keeps the height above the new ground, so the final
+    // apex is 2 cm lower in absolute terms than the reference's (the energy it loses goes
+    // into the first step's decompression; 10 cm is beyond this law's domain).
+    let on = map.on_ground(&[-0.02]).unwrap();
+    let sol = slipc::deadbeat::law::solve(&on, &x0, &slipc::deadbeat::law::config(&on)).unwrap();
+    let z = sol.apexes[2].z;
+    assert!((z - (map.reference_apexes[2].z - 0.02)).abs() < 1e-9, "{z}");
+
+    // `ground` is a criterion's name only, and a length.
+    let bad = ABOVE_GROUND.replace(
+        "kc[0] = kc[1] = kd[1] = k*",
+        "kc[0] = kc[1] = kd[1] = k* + ground",
+    );
+    let e = slipc::check::check_source(&bad).unwrap_err();
+    assert!(
+        format!("{e:?}").contains("only criteria can use")
+            || format!("{e:?}").contains("only be used in criteria"),
+        "{e:?}"
+    );
+    let bad = ABOVE_GROUND.replace("height: z - ground", "height: z - ground * 1 s");
+    assert!(slipc::check::check_source(&bad).is_err());
+}

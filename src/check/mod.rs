@@ -147,9 +147,9 @@ struct Checker<'s> {
 
 /// Names a `let` (or a `fit` parameter) may not take: they would hide a variable or constant
 /// (every one the resolver knows: `tests/check_symbols.rs` checks that the list is complete).
-pub const RESERVED: [&str; 24] = [
+pub const RESERVED: [&str; 25] = [
     "x", "xd", "y", "yd", "z", "r", "k", "theta", "phi", "fx", "fy", "kc", "kd", "k2", "k3", "k4",
-    "k5", "dl", "mass", "leg", "gravity", "centre_x", "centre_y", "radius",
+    "k5", "dl", "mass", "leg", "gravity", "centre_x", "centre_y", "radius", "ground",
 ];
 
 impl<'s> Checker<'s> {

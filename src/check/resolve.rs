@@ -456,6 +456,10 @@ impl Lowerer<'_> {
             _ => None,
         };
         if let Some(has_centre) = criterion_like {
+            if n == "ground" {
+                self.symbols.resolved(&span, n, Meaning::Ground);
+                return Some((Expr::Slot(Slot::Ground), Some(Dim::LENGTH)));
+            }
             if let Some(a) = apex_by_name(n) {
                 self.symbols.resolved(&span, n, Meaning::Apex(a));
                 return Some((Expr::Slot(Slot::Apex(a)), Some(apex_dim(a))));
@@ -523,6 +527,15 @@ impl Lowerer<'_> {
                 Some(format!(
                     "`{n}` is a component of the final apex, which only criteria can use"
                 )),
+                None,
+            );
+        }
+        if n == "ground" {
+            return (
+                Some(
+                    "`ground` is the ground height of the last step, which only criteria can use"
+                        .to_string(),
+                ),
                 None,
             );
         }
@@ -892,6 +905,15 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
                 None,
             )),
         },
+        Slot::Ground => match place {
+            Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
+            _ => Err((
+                Code::OutOfContext,
+                "`ground` (the ground height of the last step) can only be used in criteria"
+                    .to_string(),
+                None,
+            )),
+        },
         Slot::Gait(_) => match place {
             Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
             _ => Err((
@@ -1013,6 +1035,7 @@ fn visible_names(scope: &Scope) -> Vec<String> {
         Place::Spring => out.extend(["r".to_string(), "k".to_string()]),
         Place::Criterion { has_centre } | Place::ProblemLet { has_centre, .. } => {
             out.extend(ApexVar::ALL.iter().map(|a| a.name().to_string()));
+            out.push("ground".to_string());
             if has_centre {
                 out.extend(["centre_x", "centre_y", "radius"].map(String::from));
             }

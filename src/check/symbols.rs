@@ -74,6 +74,8 @@ pub enum Meaning {
     Apex(ApexVar),
     /// A constant of a circle gait (criteria).
     Gait(GaitConst),
+    /// `ground`, the ground height of the last step (criteria).
+    Ground,
     /// `r` in a spring law.
     LegLength,
     /// `k` in a spring law.
@@ -263,7 +265,7 @@ pub fn builtin_dim(name: &str) -> Option<Dim> {
         return Some(*d);
     }
     match name {
-        "centre_x" | "centre_y" | "radius" | "r" => Some(Dim::LENGTH),
+        "centre_x" | "centre_y" | "radius" | "r" | "ground" => Some(Dim::LENGTH),
         "k" => Some(Dim::STIFFNESS),
         _ => None,
     }

@@ -150,6 +150,9 @@ pub enum Slot {
     Reference(Reference),
     /// A gait constant (criteria of circle gaits).
     Gait(GaitConst),
+    /// `ground`: the ground height of the last step of the horizon, the ground the final
+    /// apex left (m, from the reference's flat ground at 0; criteria, docs/terrain.md).
+    Ground,
     /// Leg length `r` (m) in a spring law.
     LegLength,
     /// The modulation parameter `k` in a spring law.
@@ -224,6 +227,7 @@ impl fmt::Display for Slot {
             Slot::Control { var, step } => write!(f, "{}[{step}]", var.name()),
             Slot::Reference(r) => write!(f, "{}*", r.name()),
             Slot::Gait(g) => f.write_str(g.name()),
+            Slot::Ground => f.write_str("ground"),
             Slot::LegLength => f.write_str("r"),
             Slot::Modulation => f.write_str("k"),
             Slot::Param { name, .. } | Slot::Declared { name, .. } => f.write_str(name.as_str()),

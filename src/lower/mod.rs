@@ -479,13 +479,30 @@ impl TargetMap {
         cs
     }
 
-    /// A criterion's value at a final apex, in any scalar.
+    /// A criterion's value at a final apex, in any scalar, on the map's ground.
     fn criterion<D: DualNum<Primitive = f64> + Copy>(&self, e: &Expr, x: &Apex<D>) -> D {
+        self.criterion_on(e, x, D::from(self.last_ground()))
+    }
+
+    /// A criterion's value at a final apex left from a ground at height `ground` (the last
+    /// step's, [`Slot::Ground`]), in any scalar.
+    fn criterion_on<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        e: &Expr,
+        x: &Apex<D>,
+        ground: D,
+    ) -> D {
         let xs = x.to_array();
         e.eval(&|s| match s {
             Slot::Apex(v) => xs[apex_index(v)],
+            Slot::Ground => ground,
             other => D::from(self.constant(other)),
         })
+    }
+
+    /// The ground height of the horizon's last step on the map's ground.
+    fn last_ground(&self) -> f64 {
+        self.ground.last().copied().unwrap_or(0.0)
     }
 
     /// Criterion `i` at a final apex, in any scalar.
@@ -527,6 +544,7 @@ impl TargetMap {
             Slot::Gait(GaitConst::CentreY) => self.centre[1],
             Slot::Gait(GaitConst::Radius) => self.centre[2],
             Slot::LegLength => self.slip.params.leg(),
+            Slot::Ground => self.last_ground(),
             Slot::Param { index, .. } => self.params.get(index).copied().unwrap_or(f64::NAN),
             _ => f64::NAN,
         }
@@ -601,11 +619,12 @@ impl TargetMap {
             slip.rn_on(self.chart, x0, &cs, ground)?
         };
         let xn = apexes[self.horizon];
+        let last = crate::model::map::ground_at(ground, self.horizon.saturating_sub(1));
         let mut f: Vec<f64> = self
             .problem
             .criteria
             .iter()
-            .map(|c| self.criterion(&c.expr, &xn))
+            .map(|c| self.criterion_on(&c.expr, &xn, last))
             .collect();
         f.extend(
             self.problem
@@ -650,19 +669,26 @@ impl TargetMap {
         let dxn_dg = rj
             .d_ground
             .columns(0, self.horizon.min(rj.d_ground.ncols()));
-        type D5 = DualSVec64<5>;
+        // Directions: the final apex's five components, then the last step's ground height
+        // (`ground` in a criterion reads it directly).
+        type D6 = DualSVec64<6>;
         let xa = xn.to_array();
-        let xd: Apex<D5> =
-            Apex::from_array(std::array::from_fn(|i| D5::from_re(xa[i]).derivative(i)));
+        let xd: Apex<D6> =
+            Apex::from_array(std::array::from_fn(|i| D6::from_re(xa[i]).derivative(i)));
+        let last = self.horizon.saturating_sub(1);
+        let gd = D6::from_re(crate::model::map::ground_at(ground, last)).derivative(5);
         for (i, c) in self.problem.criteria.iter().enumerate() {
-            let v = self.criterion(&c.expr, &xd);
+            let v = self.criterion_on(&c.expr, &xd, gd);
             f[i] = v.re;
             if let Some(eps) = &v.eps.0 {
-                let grad = nalgebra::RowDVector::from_iterator(5, eps.iter().copied());
+                let grad = nalgebra::RowDVector::from_iterator(5, eps.iter().take(5).copied());
                 f_u.set_row(i, &(&grad * &dxn_du));
                 f_x.set_row(i, &(&grad * &dxn_dx0));
                 let g = &grad * dxn_dg;
                 f_g.view_mut((i, 0), (1, g.ncols())).copy_from(&g);
+                if self.horizon > 0 {
+                    f_g[(i, last)] += eps[5];
+                }
             }
         }
         // Synergies depend on the controls only: one forward pass per unknown they read.
