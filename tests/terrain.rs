@@ -563,3 +563,40 @@ fn a_criterion_reads_the_ground_just_left_with_exact_derivatives() {
     let bad = ABOVE_GROUND.replace("height: z - ground", "height: z - ground * 1 s");
     assert!(slipc::check::check_source(&bad).is_err());
 }
+
+#[test]
+fn the_laws_gains_with_respect_to_the_ground_match_differences_of_solved_laws() {
+    use slipc::deadbeat::{gains, law};
+    let map = lowered("e1");
+    let x0 = map.reference_apexes[0];
+    let at = [-0.03];
+    let on = map.on_ground(&at).unwrap();
+    let sol = law::solve(&on, &x0, &law::config(&on)).unwrap();
+    let g = gains::ground_gains(&on, &x0, &sol.unknowns).unwrap();
+    assert_eq!((g.nrows(), g.ncols()), (map.dim(), 2));
+    // The solved law at the step's heights h0 = h1 = -0.03 ± 1e-4, both columns moved
+    // together (the step that stays): dU/dh0 + dU/dh1.
+    let solve = |h: f64| {
+        let m = map.on_ground(&[h]).unwrap();
+        let s = law::solve(&m, &x0, &law::config(&m)).unwrap();
+        map.unknowns
+            .iter()
+            .map(|u| s.chart_controls[u.step][u.index])
+            .collect::<Vec<_>>()
+    };
+    let h = 1e-4;
+    let (p, q) = (solve(at[0] + h), solve(at[0] - h));
+    for k in 0..map.dim() {
+        let fd = (p[k] - q[k]) / (2.0 * h);
+        let exact = g[(k, 0)] + g[(k, 1)];
+        // The solver's tolerance (1e-10 of the unknown's scale) over h: the differences'
+        // noise floor, 1e-6 of the scale.
+        let scale = fd.abs().max(exact.abs());
+        assert!(
+            (exact - fd).abs() <= 2e-5 * scale + 1e-6 * map.unknowns[k].scale,
+            "d {} / d h: exact {exact} against differences {fd}",
+            map.unknowns[k].name
+        );
+    }
+    assert!(g.amax() > 1.0, "the angles move with the ground");
+}

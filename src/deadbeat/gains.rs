@@ -235,3 +235,28 @@ impl Gains {
             .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
     }
 }
+
+/// The gains with respect to the ground heights of the horizon's steps, `dU/dh =
+/// -(dF/dU)^-1 dF/dh` at `(x0, u)` on the map's ground (docs/terrain.md): one row per unknown
+/// (SI: rad, m or N/m per m), one column per step's height. The same rank decision as
+/// [`gains`].
+pub fn ground_gains(
+    map: &TargetMap,
+    x0: &Apex<f64>,
+    u: &nalgebra::DVector<f64>,
+) -> Result<DMatrix<f64>, GainsError> {
+    let (n, m) = (map.equations.len(), map.dim());
+    if n != m {
+        return Err(GainsError::NotSquare {
+            equations: n,
+            unknowns: m,
+        });
+    }
+    let j = map
+        .jacobians(x0, u)
+        .map_err(|error| GainsError::Domain { error })?;
+    let (du, _) = gain_matrix(&j.f_u, &j.f_g, &map.row_scales())?;
+    Ok(DMatrix::from_fn(du.nrows(), du.ncols(), |k, c| {
+        du[(k, c)] * map.unknowns[k].scale
+    }))
+}
