@@ -600,3 +600,34 @@ fn the_laws_gains_with_respect_to_the_ground_match_differences_of_solved_laws() 
     }
     assert!(g.amax() > 1.0, "the angles move with the ground");
 }
+
+#[test]
+fn docs_terrain_prints_what_the_tool_prints() {
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/terrain.md")).unwrap();
+    let (status, out, _) =
+        common::slipc(&["solve", "specs/e1.slip", "--perturb", "ground[0]=-10cm"]);
+    assert_eq!(status, 0);
+    for line in out.lines().take_while(|l| !l.starts_with("  criterion")) {
+        assert!(doc.contains(line), "docs/terrain.md lacks `{line}`");
+    }
+    let (status, _, err) =
+        common::slipc(&["solve", "specs/e1.slip", "--perturb", "ground[0]=10cm"]);
+    assert_eq!(status, 1);
+    assert!(
+        doc.contains(err.trim()),
+        "docs/terrain.md lacks `{}`",
+        err.trim()
+    );
+    let (_, out, _) = common::slipc(&[
+        "domain",
+        "specs/e1.slip",
+        "--slice",
+        "ground[0]=-0.1:0.02,y=-0.05:0.05",
+        "--grid",
+        "9x5",
+    ]);
+    for line in out.lines().take(3) {
+        assert!(doc.contains(line), "docs/terrain.md lacks `{line}`");
+    }
+}
