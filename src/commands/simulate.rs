@@ -57,6 +57,11 @@ impl PolicyChoice {
     }
 }
 
+/// A length as the spec language reads it (`-10cm`; bare numbers m).
+fn length(text: &str) -> Result<f64, String> {
+    crate::check::units::si_value(text, crate::check::units::Dim::LENGTH).map_err(|e| e.to_string())
+}
+
 /// The runs a request asks for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunRequest {
@@ -80,7 +85,7 @@ impl TerrainRequest {
     /// `random:uniform:AMPLITUDE[:seed=N]`, `random:normal:SIGMA[:seed=N]`, or else the path
     /// of a profile file.
     pub fn parse(flag: &str, text: &str) -> Result<TerrainRequest, Failure> {
-        match RandomTerrain::parse(text) {
+        match RandomTerrain::parse(text, &length) {
             Some(r) => r
                 .map(TerrainRequest::Random)
                 .map_err(|m| Failure::argument(format!("{flag}: {m}"))),
@@ -102,7 +107,7 @@ impl TerrainRequest {
                 let text = String::from_utf8(bytes).map_err(|e| {
                     Failure::coded("terrain", format!("{shown}: not UTF-8 text ({e})"), 2)
                 })?;
-                terrain::parse(&text).map_err(|e| Failure::terrain(&shown, &e))
+                terrain::parse(&text, &length).map_err(|e| Failure::terrain(&shown, &e))
             }
         }
     }

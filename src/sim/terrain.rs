@@ -6,7 +6,8 @@
 //! absolute, in m from the reference's flat ground at 0; step `k` of a run (1-based, from apex
 //! `k - 1`) is on height `k - 1` of the profile, and past the profile's end the ground stays at
 //! its last height (`model::map::ground_at`). It must not read files (that is
-//! `commands::simulate`) nor run anything.
+//! `commands::simulate`), read units (the caller hands in its reader of lengths, the
+//! checker's: no stage after the checker imports it) nor run anything.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -14,7 +15,8 @@ use rand_distr::{Distribution, Normal, Uniform};
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::check::units::{Dim, si_value};
+/// The caller's reader of one length (`-10cm`, `0.1`, `25 mm`) into m, or why not.
+pub type Length<'a> = &'a dyn Fn(&str) -> Result<f64, String>;
 
 /// The most heights a profile may hold (a run's longest, `commands::limits::MAX_STEPS`).
 pub const MAX_HEIGHTS: usize = 10_000;
@@ -35,7 +37,7 @@ pub struct TerrainError {
 /// Read a profile: one height per line, the heights of steps 1, 2, … in order, each a number
 /// in m or a length with its unit (`-0.1`, `-10cm`, `25 mm`); blank lines and everything from
 /// a `#` on are ignored.
-pub fn parse(text: &str) -> Result<Vec<f64>, TerrainError> {
+pub fn parse(text: &str, length: Length<'_>) -> Result<Vec<f64>, TerrainError> {
     let mut heights = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
@@ -56,7 +58,7 @@ pub fn parse(text: &str) -> Result<Vec<f64>, TerrainError> {
                 "at most {MAX_HEIGHTS} heights (one per step of the longest run)"
             )));
         }
-        let h = si_value(value, Dim::LENGTH).map_err(|e| {
+        let h = length(value).map_err(|e| {
             refuse(format!(
                 "one height per line, a number in m or a length with its unit such as `-10cm` ({e})"
             ))
@@ -102,12 +104,12 @@ impl RandomTerrain {
     /// Read `random:uniform:AMPLITUDE[:seed=N]` or `random:normal:SIGMA[:seed=N]` (the
     /// length with its unit, bare numbers m; seed 0 when not given). `None` when `text` does
     /// not start with `random:` (then it names a file).
-    pub fn parse(text: &str) -> Option<Result<RandomTerrain, String>> {
+    pub fn parse(text: &str, length: Length<'_>) -> Option<Result<RandomTerrain, String>> {
         let rest = text.trim().strip_prefix("random:")?;
-        Some(Self::parse_rest(rest))
+        Some(Self::parse_rest(rest, length))
     }
 
-    fn parse_rest(rest: &str) -> Result<RandomTerrain, String> {
+    fn parse_rest(rest: &str, length: Length<'_>) -> Result<RandomTerrain, String> {
         const FORM: &str = "`random:uniform:AMPLITUDE[:seed=N]` or `random:normal:SIGMA[:seed=N]`, e.g. `random:uniform:10cm:seed=7`";
         let parts: Vec<&str> = rest.split(':').map(str::trim).collect();
         let (kind, size, seed) = match parts.as_slice() {
@@ -115,7 +117,7 @@ impl RandomTerrain {
             [kind, size, seed] => (*kind, *size, Some(*seed)),
             _ => return Err(format!("`random:{rest}` is not {FORM}")),
         };
-        let v = si_value(size, Dim::LENGTH).map_err(|e| format!("`{size}`: {e} ({FORM})"))?;
+        let v = length(size).map_err(|e| format!("`{size}`: {e} ({FORM})"))?;
         if !(0.0..=MAX_HEIGHT).contains(&v) {
             return Err(format!(
                 "`{size}`: the size of a random profile must be from 0 to {MAX_HEIGHT} m"
@@ -162,25 +164,30 @@ impl RandomTerrain {
 mod tests {
     use super::*;
 
+    fn si(s: &str) -> Result<f64, String> {
+        crate::check::units::si_value(s, crate::check::units::Dim::LENGTH)
+            .map_err(|e| e.to_string())
+    }
+
     #[test]
     fn a_profile_reads_heights_with_units_comments_and_blank_lines() {
-        let h = parse("# a step down\n-10cm\n\n  -0.1  # kept\n25 mm\n").unwrap();
+        let h = parse("# a step down\n-10cm\n\n  -0.1  # kept\n25 mm\n", &si).unwrap();
         assert_eq!(h, vec![-0.1, -0.1, 0.025]);
     }
 
     #[test]
     fn a_bad_profile_is_located() {
-        let e = parse("0\n  -10 kg\n").unwrap_err();
+        let e = parse("0\n  -10 kg\n", &si).unwrap_err();
         assert_eq!((e.line, e.column), (2, 3));
         assert!(e.expected.contains("one height per line"), "{e}");
         assert_eq!(e.found, "`-10 kg`");
-        let e = parse("# nothing\n\n").unwrap_err();
+        let e = parse("# nothing\n\n", &si).unwrap_err();
         assert_eq!(e.found, "no height");
     }
 
     #[test]
     fn random_profiles_are_seeded_and_bounded() {
-        let r = RandomTerrain::parse("random:uniform:10cm:seed=7")
+        let r = RandomTerrain::parse("random:uniform:10cm:seed=7", &si)
             .unwrap()
             .unwrap();
         assert_eq!(
@@ -193,15 +200,15 @@ mod tests {
         let (a, b) = (r.heights(50), r.heights(50));
         assert_eq!(a, b);
         assert!(a.iter().all(|h| h.abs() <= 0.1));
-        assert!(RandomTerrain::parse("terrain.txt").is_none());
+        assert!(RandomTerrain::parse("terrain.txt", &si).is_none());
         assert!(
-            RandomTerrain::parse("random:cauchy:1")
+            RandomTerrain::parse("random:cauchy:1", &si)
                 .unwrap()
                 .unwrap_err()
                 .contains("not a distribution")
         );
         assert!(
-            RandomTerrain::parse("random:normal:1cm:7")
+            RandomTerrain::parse("random:normal:1cm:7", &si)
                 .unwrap()
                 .unwrap_err()
                 .contains("seed=N")
