@@ -12,6 +12,7 @@ pub mod conditions;
 pub mod declared;
 pub mod gains;
 pub mod law;
+pub mod time_based;
 
 pub use conditions::{CheckReport, ConditionReport, Margin, check};
 pub use law::{Perturbation, Solution, SolveFailure, solve};
