@@ -381,3 +381,50 @@ fn synthesized_files_are_read_back_by_fit_with_the_same_seed_giving_the_same_byt
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("candidates ranked by AIC"), "{out}");
 }
+
+/// Above `2 × 1000` observations the best start is refined on 1000 evenly spaced ones before
+/// all (`fit::report::ladder`): a shorter path, never another answer. The estimate is checked
+/// independently of the minimiser: the Gauss–Newton step from it, built here from the laws
+/// re-solved at the estimate (`predictions_at`), is below a thousandth of its standard error.
+#[test]
+fn a_large_data_set_is_refined_on_a_ladder_and_ends_at_the_full_sets_minimum() {
+    let m = map("specs/fit_e1_family.slip");
+    let obs = synth(&m, &[0.3], 2000, true, 5);
+    let r = fit(&m, &obs, &FitOptions::default()).expect("fits");
+    let stages: Vec<(bool, usize)> = r
+        .starts
+        .iter()
+        .map(|s| (s.subsample, s.observations))
+        .collect();
+    assert!(
+        stages
+            .iter()
+            .any(|&(sub, n)| sub && (900..=1000).contains(&n)),
+        "a stage on 1000 observations: {stages:?}"
+    );
+    assert!(
+        stages.last().is_some_and(|&(sub, _)| !sub),
+        "the last stage is on all: {stages:?}"
+    );
+    assert!(r.used >= 1900, "{} of 2000 in the sums", r.used);
+    let a = r.parameters[0].value;
+    let se = r.parameters[0].stderr.expect("a is identifiable");
+    assert!((a - 0.3).abs() <= 4.0 * se, "a = {a} ± {se}");
+    let preds = slipc::fit::report::predictions_at(&m, &obs, &[a]).expect("lowers");
+    let (mut jtr, mut jtj) = (0.0, 0.0);
+    for (row, p) in obs.rows.iter().zip(&preds) {
+        let Ok(p) = p else { continue };
+        for q in 0..obs.quantities.len() {
+            let s = row.sigmas[q];
+            let res = (row.values[q] - p.values[q]) / s;
+            let jac = -p.d_params[(q, 0)] / s;
+            jtr += jac * res;
+            jtj += jac * jac;
+        }
+    }
+    let step = -jtr / jtj;
+    assert!(
+        step.abs() <= 1e-3 * se,
+        "the Gauss–Newton step from the estimate is {step:e}, its standard error {se:e}"
+    );
+}

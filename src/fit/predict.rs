@@ -114,8 +114,14 @@ fn solve_law(
         from: map.reference_parameters(),
         to: map.parameters(x0),
     };
+    // From the reference's own linearisation, as `slipc solve` continues (bit for bit).
     let c = Continuation::new(cfg)
-        .run(map, &path, &map.reference_unknowns)
+        .run_from(
+            map,
+            &path,
+            &map.reference_unknowns,
+            map.reference_linearisation(),
+        )
         .map_err(|e| e.to_string())?;
     // Polish to the fit's tolerance (the continuation's answer is the branch).
     let (u, j) = newton_from(map, x0, &c.u).ok_or_else(|| {

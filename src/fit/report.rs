@@ -137,8 +137,9 @@ pub struct StartRun {
     pub outside: usize,
     /// Observations in the sums at its end.
     pub observations: usize,
-    /// Whether it ran on the evenly spaced subsample of a large data set (the starts'
-    /// exploration), not on all observations.
+    /// Whether it ran on an evenly spaced subsample of a large data set (the starts'
+    /// exploration, or a refinement stage on 1000, 10,000, … before all), not on all
+    /// observations.
     pub subsample: bool,
 }
 
@@ -309,7 +310,8 @@ pub fn predictions_at(
 }
 
 /// Above this many observations the starts explore on an evenly spaced subsample of
-/// [`EXPLORE`] of them, and only the best start's end is refined on all.
+/// [`EXPLORE`] of them, and only the best start's end is refined: on ever
+/// larger subsets, then on all.
 pub const EXPLORE: usize = 100;
 
 /// One Levenberg–Marquardt run over the observations in `candidates`.
@@ -333,6 +335,27 @@ fn run_lm(
     start: &[f64],
     opts: &FitOptions,
 ) -> Result<Run, FitError> {
+    run_lm_from(
+        map,
+        obs,
+        candidates,
+        start,
+        opts,
+        vec![None; obs.rows.len()],
+    )
+}
+
+/// [`run_lm`] with each observation's last solution `warm` (from an earlier run of the same
+/// fit): an observation solved before is followed from it, not continued from the reference
+/// again.
+fn run_lm_from(
+    map: &TargetMap,
+    obs: &Observations,
+    candidates: &[bool],
+    start: &[f64],
+    opts: &FitOptions,
+    mut warm: Vec<Option<Warm>>,
+) -> Result<Run, FitError> {
     let np = map.problem.params.len();
     let bounds: Vec<(Option<f64>, Option<f64>)> = map
         .problem
@@ -340,7 +363,6 @@ fn run_lm(
         .iter()
         .map(|p| (p.lower, p.upper))
         .collect();
-    let mut warm: Vec<Option<Warm>> = vec![None; obs.rows.len()];
     let mut lower_error: Option<FitError> = None;
     let mut used = candidates.to_vec();
     let mut left: Vec<(u64, String)> = Vec::new();
@@ -454,10 +476,33 @@ pub struct StartOutcome {
 /// data set; and whether it is a subsample.
 fn explore_set(n: usize) -> (Vec<bool>, bool) {
     if n > 2 * EXPLORE {
-        ((0..n).map(|i| i * EXPLORE % n < EXPLORE).collect(), true)
+        (spaced(n, EXPLORE), true)
     } else {
         (vec![true; n], false)
     }
+}
+
+/// `m` of `n` observations, evenly spaced (`m <= n`; `n` is at most
+/// `data::MAX_ROWS`, so `i * m` cannot overflow).
+fn spaced(n: usize, m: usize) -> Vec<bool> {
+    (0..n).map(|i| i * m % n < m).collect()
+}
+
+/// Each refinement stage after the exploration takes this many times the observations of
+/// the last.
+pub const LADDER: usize = 10;
+
+/// The sizes of the refinement stages of `n` observations after a subsample's exploration:
+/// `EXPLORE` times powers of [`LADDER`] while at most half of `n`, then `n` itself.
+fn ladder(n: usize) -> Vec<usize> {
+    let mut sizes = Vec::new();
+    let mut m = EXPLORE * LADDER;
+    while 2 * m <= n {
+        sizes.push(m);
+        m *= LADDER;
+    }
+    sizes.push(n);
+    sizes
 }
 
 fn outcome(index: usize, start: &[f64], run: &Run, subsample: bool) -> StartOutcome {
@@ -624,14 +669,23 @@ fn finish(
         }
     };
     let x_of = |run: &Run| run.result.as_ref().map(|r| r.x.clone()).unwrap_or_default();
-    // After a subsample's exploration, refine on all observations.
+    // After a subsample's exploration, refine on ever larger evenly spaced subsets, then on
+    // all observations. Each stage starts where the last ended and follows every observation
+    // already solved from its last solution, so the whole set gets only the last few
+    // iterations (each a linear pass) and each observation is continued from the reference
+    // once in the whole fit. The estimate is the full set's minimum, as before: only the
+    // path to it is shorter.
     if subsample {
-        let x = x_of(&run);
-        let next = run_lm(map, obs, &all, &x, opts)?;
-        runs.push(start_run(&x, &next, false));
-        evaluations += next.result.as_ref().map_or(1, |r| r.evaluations);
-        if next.result.is_some() {
-            run = next;
+        for size in ladder(n) {
+            let full = size == n;
+            let set = if full { all.clone() } else { spaced(n, size) };
+            let x = x_of(&run);
+            let next = run_lm_from(map, obs, &set, &x, opts, run.warm.clone())?;
+            runs.push(start_run(&x, &next, !full));
+            evaluations += next.result.as_ref().map_or(1, |r| r.evaluations);
+            if next.result.is_some() {
+                run = next;
+            }
         }
     }
     let mut ev = final_eval(&x_of(&run), &run)?;
@@ -640,7 +694,7 @@ fn finish(
     let ok: Vec<bool> = ev.predictions.iter().map(|p| p.is_ok()).collect();
     if ok.iter().zip(&run.used).any(|(o, u)| *o && !*u) {
         let x = x_of(&run);
-        let next = run_lm(map, obs, &ok, &x, opts)?;
+        let next = run_lm_from(map, obs, &ok, &x, opts, run.warm.clone())?;
         runs.push(start_run(&x, &next, false));
         evaluations += next.result.as_ref().map_or(1, |r| r.evaluations);
         if next.result.is_some() {
