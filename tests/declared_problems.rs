@@ -381,7 +381,6 @@ problem p {
 fn commands_without_declared_problems_say_so() {
     for args in [
         vec!["compile", "specs/models/walker.slip"],
-        vec!["simulate", "specs/models/walker.slip", "--steps", "2"],
         vec!["reach", "specs/models/walker.slip", "--perturb", "xd=0.01"],
         vec![
             "compile",
@@ -474,4 +473,242 @@ fn a_declared_law_that_folds_says_where() {
     inside[0] -= 0.1 * c.reached * 0.9;
     let s = declared::solve(&m, &inside, &declared::config(&m)).expect("inside the fold");
     assert!(s.residual < 1e-8, "{}", s.residual);
+}
+
+/// `simulate` on the declared SLIP is `simulate` on the built-in (docs/models.md, "Corrected
+/// runs"): the same closed loop, planning at the gait's own section at every step (the
+/// declared section's `x` moves on with the gait, eq. 24), gives the same sections and
+/// controls to the two integrators' accuracy, with a disturbance after step 2.
+#[test]
+fn a_closed_loop_on_the_declared_slip_is_the_builtin_closed_loop() {
+    use slipc::deadbeat::law::Perturbation;
+    use slipc::sim::declared::{DeclaredDisturbance, DeclaredRunConfig};
+    use slipc::sim::{Disturbance, Policy, RunConfig, Simulator};
+    let built = {
+        let spec = spec_of(&read("specs/e1.slip"));
+        let p = spec.problem("e1").expect("e1").clone();
+        TargetMap::lower(&spec, &p).expect("lowers")
+    };
+    let spec = slip3d_at_builtin_gait(&built);
+    let decl = map(&spec, "e1");
+    let delta = [0.0, 0.08, 0.02, -0.03, -0.01];
+    let kick = [0.0, 0.0, 0.01, 0.0, 0.0];
+    let steps = 5;
+    for policy in [Policy::FirstStep, Policy::Schedule] {
+        let b = Simulator::new(&built, steps)
+            .expect("simulator")
+            .run(&RunConfig {
+                steps,
+                policy,
+                initial: Perturbation(delta),
+                disturbances: vec![Disturbance {
+                    step: 2,
+                    delta: Perturbation(kick),
+                }],
+            })
+            .expect("runs");
+        let d = slipc::sim::declared::run(
+            &decl,
+            &DeclaredRunConfig {
+                steps,
+                policy,
+                initial: delta.to_vec(),
+                disturbances: vec![DeclaredDisturbance {
+                    step: 2,
+                    delta: kick.to_vec(),
+                }],
+            },
+        )
+        .expect("runs");
+        assert!(
+            b.completed && d.completed,
+            "{:?} {:?}",
+            b.stopped,
+            d.stopped
+        );
+        assert_eq!(b.steps.len(), d.steps.len());
+        for (sb, sd) in b.steps.iter().zip(&d.steps) {
+            assert_eq!(sb.planned, sd.planned, "{policy:?} step {}", sb.step);
+            for (i, (a, x)) in sb.apex.to_array().iter().zip(&sd.section).enumerate() {
+                assert!(
+                    (a - x).abs() < 1e-8,
+                    "{policy:?} step {}: apex {i}: {a} vs {x}",
+                    sb.step
+                );
+            }
+            for i in 0..4 {
+                let c = sb.chart_controls[i];
+                let scale = if i < 2 { 1.0 } else { c };
+                assert!(
+                    (c - sd.controls[i]).abs() <= 1e-8 * scale,
+                    "{policy:?} step {}: control {i}: {c} vs {}",
+                    sb.step,
+                    sd.controls[i]
+                );
+            }
+            assert!((sb.distance - sd.distance).abs() < 1e-8);
+        }
+        // E1 corrects in two steps: the sections after the plan's second step are the gait's.
+        assert!(d.steps[1].distance < 1e-8, "{:?}", d.steps[1].distance);
+    }
+}
+
+/// The walker's speed law as a schedule meets its criteria at the end of every schedule,
+/// checked by integrating each recorded step again at a finer accuracy from its start and
+/// controls (an independent pass of the model) and evaluating the criteria there.
+#[test]
+fn a_walkers_schedule_meets_its_criteria_at_every_nth_section_when_integrated_again() {
+    use slipc::sim::Policy;
+    use slipc::sim::declared::DeclaredRunConfig;
+    let spec = spec_of(&read("specs/models/walker.slip"));
+    let m = map(&spec, "speed");
+    let mut delta = vec![0.0; m.model().dim()];
+    delta[0] = 0.03;
+    let run = slipc::sim::declared::run(
+        &m,
+        &DeclaredRunConfig {
+            steps: 4,
+            policy: Policy::Schedule,
+            initial: delta,
+            disturbances: vec![],
+        },
+    )
+    .expect("runs");
+    assert!(run.completed, "{:?}", run.stopped);
+    let fine = m.accuracy.fine();
+    let mut reference = m.reference_sections[0].clone();
+    for s in &run.steps {
+        let again = m
+            .model()
+            .step(&s.start, &s.controls, &fine)
+            .expect("the step again");
+        for (a, b) in again.iter().zip(&s.section) {
+            assert!((a - b).abs() < 1e-8, "step {}: {a} vs {b}", s.step);
+        }
+        // The gait's own section there, one reference step on from the last.
+        reference = m
+            .model()
+            .step(&reference, &m.reference_controls[0], &m.accuracy)
+            .expect("the gait steps");
+        for (a, b) in reference.iter().zip(&s.reference) {
+            assert!(
+                (a - b).abs() < 1e-9,
+                "step {}: reference {a} vs {b}",
+                s.step
+            );
+        }
+        if s.step % m.horizon == 0 {
+            for i in 0..m.problem.criteria.len() {
+                let (h, h_ref) = (
+                    m.criterion_value(i, &again),
+                    m.criterion_value(i, &reference),
+                );
+                assert!(
+                    (h - h_ref).abs() < 1e-8,
+                    "step {}: criterion {i}: {h} vs {h_ref}",
+                    s.step
+                );
+            }
+        } else if s.step == 1 {
+            // Half way through the first schedule the speed is not corrected yet (once
+            // corrected, a schedule planned there keeps it so).
+            assert!(s.criteria_distance.is_some_and(|d| d > 1e-4), "{s:?}");
+        }
+    }
+}
+
+/// A declared run that cannot go on keeps the steps it took and says why (exit 1), in text
+/// and in the JSON document; what it cannot take (a study, terrain, `both`) is refused in
+/// words (exit 2).
+#[test]
+fn a_declared_run_that_cannot_go_on_keeps_its_steps_and_says_why() {
+    let p = "specs/models/walker.slip";
+    let (status, out, err) = common::slipc(&[
+        "simulate",
+        p,
+        "--problem",
+        "speed",
+        "--perturb",
+        "xd=0.6",
+        "--steps",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(status, 1, "{out}{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    assert_eq!(doc["completed"], false);
+    let stop = &doc["stop"];
+    assert!(stop["step"].as_u64().is_some_and(|s| s >= 1), "{stop}");
+    assert!(stop["error"]["code"].as_str().is_some(), "{stop}");
+    let taken = doc["steps"].as_array().expect("steps").len() as u64;
+    assert_eq!(taken + 1, stop["step"].as_u64().unwrap_or(0));
+    for (args, words) in [
+        (vec!["--noise", "0.01"], "robustness study"),
+        (vec!["--terrain", "random:uniform:0.1"], "ground model"),
+        (vec!["--policy", "both"], "both is for robustness studies"),
+        (
+            vec!["--perturb", "q=1"],
+            "is not a section coordinate of model `walker`",
+        ),
+        (vec!["--disturb", "9:xd=0.01"], "reaches sections 1 to 6"),
+    ] {
+        let mut a = vec!["simulate", p, "--problem", "speed"];
+        a.extend(args.iter().copied());
+        let (status, out, err) = common::slipc(&a);
+        assert_eq!(status, 2, "{a:?}: {out}{err}");
+        assert!(err.contains(words), "{a:?}: {err}");
+    }
+}
+
+/// The figure of a declared run has a panel for every section coordinate the run or the
+/// gait moves (the walker's lateral ones stay at zero in a speed correction) and is written
+/// as PNG and SVG; the step and trajectory CSVs carry the model's names and units.
+#[test]
+fn a_declared_runs_files_name_the_models_coordinates() {
+    let dir = std::env::temp_dir().join(format!("slipc-declared-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch");
+    let png = dir.join("run.png");
+    let svg = dir.join("run.svg");
+    let csv = dir.join("steps.csv");
+    let traj = dir.join("traj.csv");
+    let (status, out, err) = common::slipc(&[
+        "simulate",
+        "specs/models/walker.slip",
+        "--problem",
+        "speed",
+        "--perturb",
+        "xd=0.02",
+        "--steps",
+        "2",
+        "--figure",
+        png.to_str().unwrap_or_default(),
+        "--figure",
+        svg.to_str().unwrap_or_default(),
+        "--csv",
+        csv.to_str().unwrap_or_default(),
+        "--trajectory-csv",
+        traj.to_str().unwrap_or_default(),
+    ]);
+    assert_eq!(status, 0, "{out}{err}");
+    let bytes = std::fs::read(&png).expect("png");
+    assert_eq!(&bytes[1..4], b"PNG");
+    let text = std::fs::read_to_string(&svg).expect("svg");
+    assert!(text.contains("xd [m/s]") && text.contains("ax [m]") && !text.contains(">ay [m]<"));
+    assert!(
+        text.contains("y, yd, ay constant"),
+        "the caption names the flat coordinates"
+    );
+    let steps = std::fs::read_to_string(&csv).expect("csv");
+    assert!(
+        steps.starts_with("step,planned,start_time [s],duration [s],xd [m/s],"),
+        "{steps}"
+    );
+    assert_eq!(steps.lines().count(), 3);
+    let samples = std::fs::read_to_string(&traj).expect("trajectory");
+    assert!(
+        samples.starts_with("step,time [s],phase,x [m],xd [m/s],"),
+        "{samples}"
+    );
+    assert!(samples.contains(",single,") && samples.contains(",double,"));
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -85,3 +85,35 @@ fn the_readme_examples_do_what_their_comments_say() {
     assert_eq!(status, 0);
     assert!(out.contains("all three conditions hold"), "{out}");
 }
+
+/// docs/models.md's corrected walker run ("Corrected runs") is what the command prints: every
+/// line of its table, and the figure it names is the one the command writes.
+#[test]
+fn the_walkers_corrected_run_in_the_models_guide_is_the_commands_output() {
+    let doc = std::fs::read_to_string("docs/models.md").unwrap();
+    let start = doc
+        .find("```text\nstep plan     xd [m/s]")
+        .expect("docs/models.md shows the walker's run");
+    let block = &doc[start + "```text\n".len()..];
+    let block = &block[..block.find("```").expect("the block ends")];
+    let (status, out, err) = slipc(&[
+        "simulate",
+        "specs/models/walker.slip",
+        "--problem",
+        "speed",
+        "--perturb",
+        "xd=0.03",
+        "--steps",
+        "4",
+        "--policy",
+        "schedule",
+    ]);
+    assert_eq!(status, 0, "{err}");
+    for line in block.lines() {
+        assert!(
+            out.contains(line),
+            "docs/models.md shows a line the command no longer prints:\n{line}\n---\n{out}"
+        );
+    }
+    assert!(block.lines().count() == 5);
+}

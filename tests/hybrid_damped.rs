@@ -46,7 +46,7 @@ fn the_damped_step_balances_its_energy() {
     for (kc, kd) in [(m.controls[2], m.controls[3]), (18e3, 26e3), (25e3, 19e3)] {
         let u = [m.controls[0], 0.05, kc, kd];
         let (_, rec) = m
-            .step_recorded(&x0, &u, &Accuracy::default(), &mut |_, _| {})
+            .step_recorded(&x0, &u, &Accuracy::default(), &mut |_, _, _| {})
             .expect("a step");
         let at = |name: &str| {
             &rec.events

@@ -49,7 +49,7 @@ fn the_hopper_gives_its_closed_form_times_and_apex() {
     assert_eq!(m.coord_names(), ["z"]);
     for (z0, k) in [(1.1, 20e3), (1.3, 8e3), (1.02, 50e3)] {
         let (x1, rec) = m
-            .step_recorded(&[z0], &[k], &Accuracy::default(), &mut |_, _| {})
+            .step_recorded(&[z0], &[k], &Accuracy::default(), &mut |_, _, _| {})
             .expect("a step");
         let (td, lo, apex) = hopper_times(&m, z0, k);
         let times: Vec<f64> = rec.events.iter().map(|e| e.time).collect();
@@ -107,7 +107,7 @@ fn the_step_times_docs_models_md_prints_are_the_hoppers() {
             &m.reference_coords(),
             &m.controls,
             &Accuracy::default(),
-            &mut |_, _| {},
+            &mut |_, _, _| {},
         )
         .expect("a step");
     for e in &rec.events {
@@ -142,7 +142,7 @@ fn a_first_order_oscillator_flips_in_half_a_period() {
     assert_eq!(m.coord_names(), ["a"]);
     for (a0, w) in [(1.0, 3.0), (0.25, 0.5), (2.0, 10.0)] {
         let (x, rec) = m
-            .step_recorded(&[a0], &[w], &Accuracy::default(), &mut |_, _| {})
+            .step_recorded(&[a0], &[w], &Accuracy::default(), &mut |_, _, _| {})
             .expect("a step");
         let t = rec.duration;
         assert!(

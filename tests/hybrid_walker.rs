@@ -52,7 +52,7 @@ fn samples(m: &Model) -> (Samples, Vec<(String, f64)>) {
     let mut out = Vec::new();
     let acc = Accuracy::default().refined(2).expect("refine");
     let (_, rec) = m
-        .step_recorded(&m.reference_coords(), &m.controls, &acc, &mut |t, s| {
+        .step_recorded(&m.reference_coords(), &m.controls, &acc, &mut |_, t, s| {
             out.push((t, s.to_vec()))
         })
         .expect("a step");

@@ -610,3 +610,50 @@ fn declared_solve_all_and_domain_documents_follow_their_schemas() {
     );
     assert_eq!(status, 0);
 }
+
+/// `simulate` on a declared model's problem follows `docs/schema/simulate_declared.json`,
+/// with its dense samples and when it stops early.
+#[test]
+fn declared_simulate_documents_follow_their_schema() {
+    let p = "specs/models/walker.slip";
+    let (status, doc) = validate(
+        "simulate_declared",
+        &[
+            "simulate",
+            p,
+            "--problem",
+            "speed",
+            "--perturb",
+            "xd=0.02",
+            "--steps",
+            "2",
+            "--disturb",
+            "1:zd=0.01",
+            "--trajectory",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+    assert!(
+        doc["trajectory"]["samples"]
+            .as_array()
+            .is_some_and(|s| s.len() > 20)
+    );
+    assert!(doc["steps"][0]["disturbance"].is_array());
+    let (status, doc) = validate(
+        "simulate_declared",
+        &[
+            "simulate",
+            p,
+            "--problem",
+            "speed",
+            "--perturb",
+            "xd=0.6",
+            "--steps",
+            "3",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 1);
+    assert!(doc["stop"]["error"]["message"].is_string());
+}

@@ -967,6 +967,70 @@ impl PyDeclaredProblem {
         Ok(text)
     }
 
+    /// One corrected run: the JSON document of `slipc simulate --problem NAME --json` on a
+    /// declared problem (`commands::simulate::run_declared`, the CLI's own call), with the
+    /// files asked for written as the CLI writes them.
+    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn _simulate(
+        &self,
+        py: Python<'_>,
+        perturb: Option<Bound<'_, PyDict>>,
+        steps: usize,
+        policy: Option<String>,
+        disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+        trajectory: bool,
+        csv: Option<PathBuf>,
+        trajectory_csv: Option<PathBuf>,
+        figure: Option<Vec<PathBuf>>,
+        title: Option<String>,
+    ) -> PyResult<String> {
+        let named = quantities("perturb", perturb.as_ref())?;
+        let mut disturbances = Vec::new();
+        for (step, d) in disturb.unwrap_or_default() {
+            disturbances.push((step, quantities("disturb", Some(&d))?));
+        }
+        let policy = policy
+            .as_deref()
+            .map(|p| PolicyChoice::parse("policy", p))
+            .transpose()
+            .map_err(Raised::from)?;
+        let figure = figure.unwrap_or_default();
+        let outputs = RunOutputs {
+            csv: csv.as_deref(),
+            trajectory_csv: trajectory_csv.as_deref(),
+            trajectory,
+            figures: figures(&figure)?,
+            title,
+        };
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let request = sim::DeclaredRunRequest {
+                steps,
+                policy,
+                initial: commands::declared::perturbation(&map, "perturb", &named)?,
+                disturbances: disturbances
+                    .into_iter()
+                    .map(|(step, d)| {
+                        Ok(slipc::sim::declared::DeclaredDisturbance {
+                            step,
+                            delta: commands::declared::perturbation(
+                                &map,
+                                &format!("disturb at step {step}"),
+                                &d,
+                            )?,
+                        })
+                    })
+                    .collect::<Result<Vec<_>, Raised>>()?,
+            };
+            sim::validate_declared(&request, false, false, &Flags::PYTHON)?;
+            let r = sim::run_declared(&loaded, &map, &request, &outputs)?;
+            write(&loaded, &r.files)?;
+            Ok(r.document.to_string())
+        })?;
+        Ok(text)
+    }
+
     /// The JSON document of `slipc solve --problem NAME --perturb … --json [--gains]
     /// [--gains-csv FILE]`.
     #[pyo3(signature = (perturb=None, gains=false, gains_csv=None))]

@@ -111,3 +111,39 @@ def test_declared_solve_all_is_the_clis(cli):
     assert _without_overrides(theirs) == _without_overrides(found.to_dict())
     assert found.sheets[:2] == [1, 2] and found.to_dict()["solutions"][0]["straight"]
     assert all(s.residual < 1e-9 for s in found.solutions)
+
+
+def test_a_declared_run_is_the_clis_and_corrects_the_speed_in_two_steps(cli, tmp_path):
+    p = slipc.load(WALKER).declared_problem("speed")
+    run = p.simulate({"xd": "3cm/s"}, steps=4, policy="schedule", disturb=[(3, {"zd": 0.001})],
+                     trajectory=True, csv=tmp_path / "steps.csv")
+    status, theirs = cli(
+        "simulate", "specs/models/walker.slip", "--problem", "speed", "--perturb", "xd=3cm/s",
+        "--steps", "4", "--policy", "schedule", "--disturb", "3:zd=0.001", "--trajectory",
+    )
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(run.to_dict())
+    assert run.completed and run.stop is None
+    assert run.sections.shape == (4, 7) and run.controls.shape == (4, 3)
+    xd = run.coordinate_names.index("xd")
+    # The speed is the gait's after the schedule's two steps.
+    assert abs(run.sections[1, xd] - run.references[1, xd]) < 1e-9
+    assert run.criteria_distance[1] < 1e-9 and run.criteria_distance[0] > 1e-3
+    t = run.trajectory
+    assert t["state"].shape == (len(t["time"]), len(run.state_names))
+    assert set(t["phase"]) == {"single", "double"}
+    assert (tmp_path / "steps.csv").read_text().startswith("step,planned,start_time [s],")
+
+
+def test_a_declared_run_that_folds_keeps_its_steps():
+    p = slipc.load(WALKER).declared_problem("speed")
+    run = p.simulate({"xd": 0.03}, steps=4)
+    assert not run.completed
+    assert run.stop["step"] == 2 and run.stop["error"]["code"] == "solve.fold"
+    assert run.sections.shape == (1, 7)
+    try:
+        p.simulate({"xd": 0.01}, policy="both")
+    except slipc.UsageError as e:
+        assert "both is for robustness studies" in str(e)
+    else:
+        raise AssertionError("policy both was accepted for one run")

@@ -1234,7 +1234,12 @@ impl Checker<'_> {
                 .find(|(n, _, _)| n.name == name.split(' ').next().unwrap_or(name))
                 .map_or(d.name.span.clone(), |(n, _, _)| n.span.clone())
         };
-        match m.step_recorded(&coords, &m.controls, &Accuracy::default(), &mut |_, _| {}) {
+        match m.step_recorded(
+            &coords,
+            &m.controls,
+            &Accuracy::default(),
+            &mut |_, _, _| {},
+        ) {
             Ok((_, record)) => {
                 for r in &record.events {
                     let Some(k) = m.events.iter().position(|e| e.name == r.event) else {

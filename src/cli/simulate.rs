@@ -104,32 +104,19 @@ pub struct SimulateArgs {
 
 pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     let json = a.json.json;
-    let initial = commands::values::perturbation_text("--perturb", &a.perturb)?;
+    // The built-in SLIP's apex names are read before the spec (a malformed argument is told
+    // first); a declared model's coordinates only once the spec says what they are.
+    let initial = commands::values::perturbation_text("--perturb", &a.perturb);
     let disturbances = a
         .disturb
         .iter()
         .map(|d| commands::values::disturbance_text("--disturb", d))
-        .collect::<Result<Vec<_>, _>>()?;
+        .collect::<Result<Vec<_>, _>>();
     let terrain = a
         .terrain
         .as_deref()
         .map(|t| cmd::TerrainRequest::parse("--terrain", t))
         .transpose()?;
-    let request = RunRequest {
-        steps: a.steps,
-        policy: a.policy.map(PolicyArg::choice),
-        initial,
-        disturbances,
-        terrain,
-    };
-    let study = match &a.noise {
-        Some(n) => Some(StudyRequest {
-            noise: commands::values::noise_text("--noise", n)?,
-            runs: a.runs,
-            seed: a.seed,
-        }),
-        None => None,
-    };
     let outputs = RunOutputs {
         csv: a.csv.as_deref(),
         trajectory_csv: a.trajectory_csv.as_deref(),
@@ -137,7 +124,6 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         figures: a.figure.formats()?,
         title: a.title.clone(),
     };
-    cmd::validate(&request, study.as_ref(), &outputs, &Flags::CLI)?;
     if a.trajectory && !json {
         return Err(Failure::argument(
             "--trajectory adds the samples to the --json document: add --json, or write them with --trajectory-csv FILE",
@@ -152,8 +138,33 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         files.push(("--trajectory-csv", p));
     }
     commands::files::check(&[a.spec.path()], &files)?;
-
-    let l = a.spec.load(json)?;
+    let l = match a.spec.load(json) {
+        Ok(l) => l,
+        Err(e) => {
+            initial?;
+            disturbances?;
+            return Err(e);
+        }
+    };
+    if let Some(p) = commands::declared::pick(&l, a.problem.problem.as_deref()) {
+        return declared(a, &l, p, terrain.is_some(), &outputs, out, err);
+    }
+    let request = RunRequest {
+        steps: a.steps,
+        policy: a.policy.map(PolicyArg::choice),
+        initial: initial?,
+        disturbances: disturbances?,
+        terrain,
+    };
+    let study = match &a.noise {
+        Some(n) => Some(StudyRequest {
+            noise: commands::values::noise_text("--noise", n)?,
+            runs: a.runs,
+            seed: a.seed,
+        }),
+        None => None,
+    };
+    cmd::validate(&request, study.as_ref(), &outputs, &Flags::CLI)?;
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
 
@@ -472,6 +483,160 @@ fn render_study(r: &StudyReport) -> String {
                 "  {}: stopped early: {}",
                 p.policy.name(),
                 list.join(", ")
+            );
+        }
+    }
+    s
+}
+
+/// `simulate` on a problem of a declared model: one corrected run in the model's own
+/// coordinates (docs/models.md, "Corrected runs").
+fn declared(
+    a: &SimulateArgs,
+    l: &commands::spec::Loaded,
+    p: &crate::check::spec::DeclaredProblem,
+    terrain: bool,
+    outputs: &RunOutputs<'_>,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<i32, Failure> {
+    let json = a.json.json;
+    let map = commands::declared::lower(l, p)?;
+    let request = cmd::DeclaredRunRequest {
+        steps: a.steps,
+        policy: a.policy.map(PolicyArg::choice),
+        initial: commands::declared::perturbation_text(&map, "--perturb", &a.perturb)?,
+        disturbances: a
+            .disturb
+            .iter()
+            .map(|d| cmd::declared_disturbance(&map, "--disturb", d))
+            .collect::<Result<Vec<_>, _>>()?,
+    };
+    cmd::validate_declared(&request, a.noise.is_some(), terrain, &Flags::CLI)?;
+    let r = cmd::run_declared(l, &map, &request, outputs)?;
+    super::args::write_files(&r.files, json, err)?;
+    let text = if json {
+        pretty(&r.document) + "\n"
+    } else {
+        l.echo() + &render_declared(&map, &r.run)
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(if r.completed { 0 } else { 1 })
+}
+
+/// The text of a declared run: a row per step with the section reached, the distances and
+/// the controls applied, then the events' times, then why it stopped if it did.
+fn render_declared(
+    map: &crate::lower::declared::DeclaredMap,
+    run: &crate::sim::declared::DeclaredRun,
+) -> String {
+    use std::fmt::Write as _;
+    let m = map.model();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {} (declared model {}): closed loop, {} policy, {}",
+        map.problem.name,
+        m.name,
+        run.policy.name(),
+        count(run.steps_requested, "step")
+    );
+    let _ = writeln!(
+        s,
+        "  initial perturbation: {}",
+        crate::sim::declared::describe(&run.coordinate_names, &run.perturbation)
+    );
+    for d in run
+        .steps
+        .iter()
+        .filter_map(|st| st.disturbance.as_ref().map(|d| (st.step, d)))
+    {
+        let _ = writeln!(
+            s,
+            "  disturbance after step {}: {}",
+            d.0,
+            crate::sim::declared::describe(&run.coordinate_names, d.1)
+        );
+    }
+    let head = |name: &str, unit: &str| -> String {
+        if unit.is_empty() || unit == "1" {
+            name.to_string()
+        } else {
+            format!("{name} [{unit}]")
+        }
+    };
+    let coords: Vec<String> = m
+        .coords
+        .iter()
+        .map(|&i| head(&m.vars[i].name, &m.vars[i].unit))
+        .collect();
+    let controls: Vec<String> = m
+        .control_names()
+        .iter()
+        .zip(m.control_units())
+        .map(|(n, u)| head(n, &u))
+        .collect();
+    let w = |t: &str| t.len().max(12);
+    let _ = write!(s, "\n{:>4} {:>4}", "step", "plan");
+    for c in coords.iter().chain(&controls) {
+        let _ = write!(s, " {:>width$}", c, width = w(c));
+    }
+    let _ = writeln!(s, " {:>10} {:>10}", "distance", "criteria");
+    for st in &run.steps {
+        let _ = write!(s, "{:>4} {:>4}", st.step, if st.planned { "*" } else { "" });
+        for (v, c) in st.section.iter().zip(&coords) {
+            let _ = write!(s, " {:>width$}", format!("{v:.6}"), width = w(c));
+        }
+        for (v, c) in st.controls.iter().zip(&controls) {
+            let _ = write!(s, " {:>width$}", format!("{v:.6}"), width = w(c));
+        }
+        let _ = writeln!(
+            s,
+            " {:>10} {:>10}",
+            distance(st.distance),
+            st.criteria_distance
+                .map(distance)
+                .unwrap_or_else(|| "-".into())
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n{:>4} {:>10}  events (time since the step's start [s])",
+        "step", "duration"
+    );
+    for st in &run.steps {
+        let events: Vec<String> = st
+            .events
+            .iter()
+            .map(|e| format!("{} {:.6}", e.event, e.time))
+            .collect();
+        let _ = writeln!(
+            s,
+            "{:>4} {:>10}  {}",
+            st.step,
+            fixed(st.duration, 6),
+            events.join(", ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nthe gait's section x*_0 (the run is measured against x*_step, each step of the gait on): {}",
+        run.coordinate_names
+            .iter()
+            .zip(&run.reference)
+            .map(|(n, v)| format!("{n} {v:.6}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    match &run.stopped {
+        Some(st) => {
+            let _ = writeln!(s, "stopped at step {}: {}", st.step, st.reason);
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "completed; criteria = |h(section) - h(x*)| over the problem's criteria, zero to the tolerance at the end of an undisturbed {}-step schedule",
+                map.horizon
             );
         }
     }

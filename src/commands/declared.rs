@@ -358,7 +358,7 @@ pub fn gait(l: &Loaded, name: &str) -> Result<DeclaredGaitReport, Failure> {
         .map_err(|e| super::spec::lower_failure(&e, l))?;
     let m = &g.solved;
     let (_, record) = m
-        .step_recorded(&g.coordinates, &g.controls, &accuracy, &mut |_, _| {})
+        .step_recorded(&g.coordinates, &g.controls, &accuracy, &mut |_, _, _| {})
         .map_err(|leave| Failure::domain(&crate::model::DomainError { step: 0, leave }))?;
     Ok(DeclaredGaitReport {
         name: g.name.clone(),

@@ -75,7 +75,7 @@ fn kind(k: VarKind) -> &'static str {
 pub fn report(m: &Model) -> Result<ModelReport, crate::model::Leave> {
     let acc = Accuracy::default();
     let start = m.reference_coords();
-    let (end, record) = m.step_recorded(&start, &m.controls, &acc, &mut |_, _| {})?;
+    let (end, record) = m.step_recorded(&start, &m.controls, &acc, &mut |_, _, _| {})?;
     let jac = m
         .jacobian(&start, &m.controls, &acc)
         .ok_or(crate::model::Leave::DerivativesNotFinite)??;

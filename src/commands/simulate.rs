@@ -18,13 +18,19 @@ use super::limits::{self, MAX_RUNS, MAX_STUDY_STEPS};
 use super::spec::{self, Loaded};
 use crate::deadbeat::law::Perturbation;
 use crate::lower::TargetMap;
+use crate::lower::declared::DeclaredMap;
 use crate::plot::Format;
 use crate::report::Failure;
 use crate::sim::command::{self, SimulateError, Simulated};
+use crate::sim::declared::{
+    self, DeclaredDisturbance, DeclaredRun, DeclaredRunConfig, DeclaredTrajectory,
+};
+use crate::sim::declared_figure::DeclaredFigure;
 use crate::sim::report::StudyReport;
 use crate::sim::robust::{Noise, StudyConfig};
 use crate::sim::terrain::{self, RandomTerrain};
 use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator};
+use serde::Serialize;
 
 /// The policy asked for: one of the two, or both (a study compares them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -343,4 +349,273 @@ pub fn study<'a>(
     let sim = simulator(l, map, config.steps)?;
     command::study(map, &sim, config, &study_policies(choice), policy, progress)
         .map_err(|e| sim_failure(&e, l))
+}
+
+/// A closed-loop run asked of a declared problem: the built-in request's steps and policy,
+/// with the perturbation and disturbances in the model's own coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeclaredRunRequest {
+    pub steps: usize,
+    pub policy: Option<PolicyChoice>,
+    pub initial: Vec<f64>,
+    pub disturbances: Vec<DeclaredDisturbance>,
+}
+
+/// `STEP:name=delta,…` in the model's coordinates (`1:xd=-0.02`).
+pub fn declared_disturbance(
+    map: &DeclaredMap,
+    flag: &str,
+    text: &str,
+) -> Result<DeclaredDisturbance, Failure> {
+    let (step, deltas) = text.split_once(':').ok_or_else(|| {
+        Failure::argument(format!(
+            "{flag} `{text}` is not `STEP:name=delta,…` (e.g. `1:{}=0.02`)",
+            map.coordinate_names().first().copied().unwrap_or("x")
+        ))
+    })?;
+    let step = step.trim().parse::<usize>().map_err(|_| {
+        Failure::argument(format!(
+            "{flag} `{text}`: `{}` is not a step number (0, 1, 2, …)",
+            step.trim()
+        ))
+    })?;
+    Ok(DeclaredDisturbance {
+        step,
+        delta: super::declared::perturbation_text(map, flag, deltas)?,
+    })
+}
+
+/// What a declared run cannot ask yet, and the request's limits: a robustness study and
+/// terrain are the built-in SLIP's (refused in words, never ignored); `both` is for studies.
+pub fn validate_declared(
+    request: &DeclaredRunRequest,
+    study: bool,
+    terrain: bool,
+    flags: &Flags,
+) -> Result<(), Failure> {
+    limits::steps(flags.steps, request.steps)?;
+    if study {
+        return Err(Failure::argument(format!(
+            "{} (a robustness study) takes problems on the built-in SLIP only for now: drop it to run one corrected run of the declared model",
+            flags.noise
+        )));
+    }
+    if terrain {
+        return Err(Failure::argument(format!(
+            "{} is the built-in SLIP's ground model; a declared model's ground is whatever its guards say (docs/models.md): drop {}",
+            flags.terrain, flags.terrain
+        )));
+    }
+    if request.policy == Some(PolicyChoice::Both) {
+        return Err(Failure::argument(format!(
+            "{} both is for robustness studies (with {}), which declared problems do not take yet",
+            flags.policy, flags.noise
+        )));
+    }
+    if let Some(d) = request.disturbances.iter().find(|d| d.step > request.steps) {
+        return Err(Failure::argument(format!(
+            "{} {}: a run of {} steps reaches sections 1 to {}",
+            flags.disturb, d.step, request.steps, request.steps
+        )));
+    }
+    Ok(())
+}
+
+/// The document of a declared run (`simulate --json` on a declared problem;
+/// docs/schema/simulate_declared.json).
+#[derive(Debug, Serialize)]
+pub struct DeclaredRunDocument<'a> {
+    pub problem: &'a str,
+    pub model: &'a str,
+    pub horizon: usize,
+    #[serde(flatten)]
+    pub run: &'a DeclaredRun,
+    /// Where and why the run stopped early, as every failure is told (absent when it
+    /// completed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stop: Option<DeclaredStop>,
+    /// The dense samples, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<&'a DeclaredTrajectory>,
+}
+
+/// The step a declared run could not take, and the failure.
+#[derive(Debug, Serialize)]
+pub struct DeclaredStop {
+    pub step: usize,
+    pub error: crate::diag::ErrorObject,
+}
+
+/// One run of a declared problem with its document and files.
+pub struct DeclaredRunOutput {
+    pub run: DeclaredRun,
+    pub trajectory: Option<DeclaredTrajectory>,
+    pub document: Value,
+    pub files: Vec<FileOut>,
+    /// Whether every step was taken (exit 0, else 1).
+    pub completed: bool,
+}
+
+/// `name [unit]`, or the name alone for a dimensionless quantity.
+fn header(name: &str, unit: &str) -> String {
+    if unit.is_empty() || unit == "1" {
+        name.to_string()
+    } else {
+        format!("{name} [{unit}]")
+    }
+}
+
+/// One row per step: times, the section reached, the distances, the controls applied.
+fn declared_steps_csv(map: &DeclaredMap, run: &DeclaredRun) -> Result<Vec<u8>, csv::Error> {
+    let m = map.model();
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec![
+        "step".to_string(),
+        "planned".into(),
+        "start_time [s]".into(),
+        "duration [s]".into(),
+    ];
+    head.extend(
+        m.coords
+            .iter()
+            .map(|&i| header(&m.vars[i].name, &m.vars[i].unit)),
+    );
+    head.push("distance".into());
+    head.push("criteria_distance".into());
+    head.extend(
+        m.control_names()
+            .iter()
+            .zip(m.control_units())
+            .map(|(n, u)| header(n, &u)),
+    );
+    w.write_record(&head)?;
+    for s in &run.steps {
+        let mut row = vec![
+            s.step.to_string(),
+            s.planned.to_string(),
+            format!("{:e}", s.start_time),
+            format!("{:e}", s.duration),
+        ];
+        row.extend(s.section.iter().map(|v| format!("{v:e}")));
+        row.push(format!("{:e}", s.distance));
+        row.push(
+            s.criteria_distance
+                .map(|v| format!("{v:e}"))
+                .unwrap_or_default(),
+        );
+        row.extend(s.controls.iter().map(|v| format!("{v:e}")));
+        w.write_record(&row)?;
+    }
+    w.into_inner().map_err(|e| e.into_error().into())
+}
+
+/// One row per sample: step, time, phase, every state.
+fn declared_trajectory_csv(t: &DeclaredTrajectory) -> Result<Vec<u8>, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut head = vec!["step".to_string(), "time [s]".into(), "phase".into()];
+    head.extend(t.names.iter().zip(&t.units).map(|(n, u)| header(n, u)));
+    w.write_record(&head)?;
+    for s in &t.samples {
+        let mut row = vec![s.step.to_string(), format!("{:e}", s.time), s.phase.clone()];
+        row.extend(s.state.iter().map(|v| format!("{v:e}")));
+        w.write_record(&row)?;
+    }
+    w.into_inner().map_err(|e| e.into_error().into())
+}
+
+/// The default title of a declared run's figure: problem, model, policy and perturbation.
+fn declared_title(map: &DeclaredMap, run: &DeclaredRun) -> String {
+    let moved = declared::describe(&run.coordinate_names, &run.perturbation);
+    format!(
+        "{} on {} ({}){}",
+        map.problem.name,
+        map.model().name,
+        run.policy.name(),
+        if moved == "none" {
+            String::new()
+        } else {
+            format!(": {moved}")
+        }
+    )
+}
+
+/// One closed-loop run of a validated request on the declared problem `map` of `l`.
+pub fn run_declared(
+    l: &Loaded,
+    map: &DeclaredMap,
+    request: &DeclaredRunRequest,
+    outputs: &RunOutputs<'_>,
+) -> Result<DeclaredRunOutput, Failure> {
+    let config = DeclaredRunConfig {
+        steps: request.steps,
+        policy: command::run_policy(request.policy.and_then(PolicyChoice::named)),
+        initial: request.initial.clone(),
+        disturbances: request.disturbances.clone(),
+    };
+    let run = declared::run(map, &config).map_err(|e| sim_failure(&e, l))?;
+    let dense =
+        outputs.trajectory || outputs.trajectory_csv.is_some() || !outputs.figures.is_empty();
+    let trajectory = if dense {
+        Some(declared::trajectory(map, &run).map_err(|e| {
+            Failure::coded(
+                "figure",
+                format!("re-sampling a step left the domain: {e}"),
+                1,
+            )
+        })?)
+    } else {
+        None
+    };
+    let mut files = Vec::new();
+    if let Some(path) = outputs.csv {
+        let bytes =
+            declared_steps_csv(map, &run).map_err(|e| super::files::cannot_write(path, &e))?;
+        let n = run.steps.len();
+        let what = format!("{n} step{}", if n == 1 { "" } else { "s" });
+        files.push(FileOut::new("--csv", path, bytes, what));
+    }
+    if let (Some(path), Some(t)) = (outputs.trajectory_csv, &trajectory) {
+        let bytes = declared_trajectory_csv(t).map_err(|e| super::files::cannot_write(path, &e))?;
+        let what = format!("{} samples", t.samples.len());
+        files.push(FileOut::new("--trajectory-csv", path, bytes, what));
+    }
+    if let (false, Some(t)) = (outputs.figures.is_empty(), &trajectory) {
+        let title = outputs
+            .title
+            .clone()
+            .unwrap_or_else(|| declared_title(map, &run));
+        let figure = DeclaredFigure::of_run(map, &run, t, &title).map_err(|e| {
+            Failure::coded(
+                "figure",
+                format!("re-sampling the reference left the domain: {e}"),
+                1,
+            )
+        })?;
+        for (path, format) in &outputs.figures {
+            let bytes = crate::plot::render(&figure, *format).map_err(|e| {
+                Failure::coded("figure", format!("drawing the figure failed: {e}"), 1)
+            })?;
+            files.push(FileOut::new("--figure", path, bytes, ""));
+        }
+    }
+    let stop = run.stopped.as_ref().map(|st| DeclaredStop {
+        step: st.step,
+        error: Failure::stop(&st.reason).object(),
+    });
+    let document = l.document(&DeclaredRunDocument {
+        problem: &map.problem.name,
+        model: &map.model().name,
+        horizon: map.horizon,
+        run: &run,
+        stop,
+        trajectory: trajectory.as_ref().filter(|_| outputs.trajectory),
+    });
+    let completed = run.completed;
+    Ok(DeclaredRunOutput {
+        run,
+        trajectory,
+        document,
+        files,
+        completed,
+    })
 }

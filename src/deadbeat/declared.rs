@@ -36,7 +36,7 @@ fn step_margins(
     accuracy: &Accuracy,
 ) -> Result<Vec<(usize, f64, f64)>, Leave> {
     let mut samples: Vec<(f64, Vec<f64>)> = Vec::new();
-    let (_, record) = m.step_recorded(coords, controls, accuracy, &mut |t, s| {
+    let (_, record) = m.step_recorded(coords, controls, accuracy, &mut |_, t, s| {
         samples.push((t, s.to_vec()))
     })?;
     // The phase after each event, by time: a sample at an event's time is after its resets.

@@ -80,7 +80,7 @@ pub(super) fn step<D: DualNum<Primitive = f64> + Copy>(
     coords: &[D],
     controls: &[D],
     acc: &Accuracy,
-    observe: &mut dyn FnMut(f64, &[f64]),
+    observe: &mut dyn FnMut(usize, f64, &[f64]),
 ) -> Result<(Vec<D>, StepRecord), DeclaredExit> {
     // A library caller may hand any slices: refuse the wrong lengths in words, never index
     // past them.
@@ -260,7 +260,7 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
     t0: f64,
     work: &mut Work<D>,
     real: &mut Real,
-    observe: &mut dyn FnMut(f64, &[f64]),
+    observe: &mut dyn FnMut(usize, f64, &[f64]),
 ) -> Result<(usize, Vec<D>, f64), DeclaredExit> {
     let ph = &m.phases[phase];
     let nc = m.n_cont;
@@ -326,7 +326,7 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
     let max_step = longest / 16.0;
     let mut t = 0.0;
     let mut h = FIRST_STEP.min(max_step);
-    observe(t0, &sr0);
+    observe(phase, t0, &sr0);
     for _ in 0..MAX_STEPS {
         if t >= longest {
             break;
@@ -392,7 +392,7 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
             if let Some(exit) = margin_exit(&ar, dt, &mut real.work.regs, &mut margin_values) {
                 return Err(exit);
             }
-            observe(t0 + dt, &ar);
+            observe(phase, t0 + dt, &ar);
             return Ok((e, at, dt));
         }
         if let Some(exit) = margin_exit(&nr, t + h_taken, &mut real.work.regs, &mut margin_values) {
@@ -401,7 +401,7 @@ fn pass<D: DualNum<Primitive = f64> + Copy>(
         t += h_taken;
         std::mem::swap(&mut s, &mut next);
         std::mem::swap(&mut g_prev, &mut g_new);
-        observe(t0 + t, &nr);
+        observe(phase, t0 + t, &nr);
         let fac = if err > 0.0 {
             (0.9 * err.powf(-0.125)).clamp(0.2, 5.0)
         } else {

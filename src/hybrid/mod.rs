@@ -246,18 +246,20 @@ impl Model {
         controls: &[D],
         accuracy: &Accuracy,
     ) -> Result<Vec<D>, Leave> {
-        self.step_recorded(coords, controls, accuracy, &mut |_, _| {})
+        self.step_recorded(coords, controls, accuracy, &mut |_, _, _| {})
             .map(|(x, _)| x)
     }
 
-    /// `r_1` with the step's record, calling `observe(time, state)` at every accepted
-    /// integration step (real parts) for trajectories.
+    /// `r_1` with the step's record, calling `observe(phase, time, state)` at every accepted
+    /// integration step (real parts; `phase` indexes [`Model::phases`], `time` is since the
+    /// step's start, `state` every continuous and discrete state) for trajectories. A phase's
+    /// first call is at its start, after the resets of the event that began it.
     pub fn step_recorded<D: DualNum<Primitive = f64> + Copy>(
         &self,
         coords: &[D],
         controls: &[D],
         accuracy: &Accuracy,
-        observe: &mut dyn FnMut(f64, &[f64]),
+        observe: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<(Vec<D>, StepRecord), Leave> {
         integrate::step(self, coords, controls, accuracy, observe).map_err(Leave::from)
     }

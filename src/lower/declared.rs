@@ -251,6 +251,58 @@ impl DeclaredMap {
         Ok(map)
     }
 
+    /// The same problem one section on along the gait: where this map starts at `x*_j`, the
+    /// map at `x*_{j+1}` (every reference section one step on, the criteria's targets
+    /// `h(x*_{j+1+N})`, the reference linearisation there). A coordinate the gait keeps
+    /// periodic does not move; one it advances (a position along the way, a stance foot's
+    /// place) moves on with it, so a closed loop plans each step against the gait's own
+    /// section there, as the built-in SLIP's `TargetMap::at_step` does (eq. 24). The row
+    /// scales stay this map's: the tolerance means the same at every step.
+    pub fn next_step(&self) -> Result<DeclaredMap, LowerError> {
+        let mut map = self.clone();
+        let last = &self.reference_sections[self.horizon];
+        let next = self
+            .model()
+            .step(last, &self.gait.controls, &self.accuracy)
+            .map_err(|leave| {
+                LowerError::Internal(format!(
+                    "the reference gait `{}` leaves the model's domain one step on: {}",
+                    self.problem.gait,
+                    DomainError {
+                        step: self.horizon,
+                        leave
+                    }
+                ))
+            })?;
+        map.reference_sections.remove(0);
+        map.reference_sections.push(next);
+        let xn = map.reference_sections[map.horizon].clone();
+        let targets: Vec<f64> = map
+            .problem
+            .criteria
+            .iter()
+            .map(|c| map.criterion::<f64>(&c.expr, &xn))
+            .collect();
+        for (e, v) in map.equations.iter_mut().zip(targets) {
+            e.target = v;
+            e.gait_target = v;
+        }
+        let at_reference = map
+            .jacobians(
+                &map.reference_sections[0].clone(),
+                &map.reference_unknowns.clone(),
+            )
+            .map_err(|e| {
+                LowerError::Internal(format!(
+                    "the reference of problem `{}` one step on leaves the model's domain: {e}",
+                    map.problem.name
+                ))
+            })?;
+        let p0 = map.reference_parameters();
+        map.reference_linearisation = map.scaled(&p0, at_reference).0;
+        Ok(map)
+    }
+
     /// Number of unknowns.
     pub fn dim(&self) -> usize {
         self.unknowns.len()

@@ -14,6 +14,8 @@
 //! except the figure writer, which only ever replaces a whole file.
 
 pub mod command;
+pub mod declared;
+pub mod declared_figure;
 pub mod figure;
 pub mod report;
 pub mod robust;

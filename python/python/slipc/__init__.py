@@ -61,6 +61,7 @@ __all__ = [
     "Problem",
     "DeclaredAllSolutions",
     "DeclaredProblem",
+    "DeclaredRun",
     "DeclaredSolution",
     "Gait",
     "GaitSweep",
@@ -887,9 +888,76 @@ class DeclaredAllSolutions(_Document):
         return [s["sheet"] for s in self._doc["solutions"]]
 
 
+class DeclaredRun(_Document):
+    """``slipc simulate`` on a declared model's problem: one corrected run in the model's
+    own coordinates. Per step (K rows): ``starts``, ``sections`` (reached), ``references``
+    (the gait's own sections there), ``distance``, ``criteria_distance``, ``controls``,
+    ``start_times``, ``durations``; ``coordinate_names``, ``control_names``,
+    ``state_names`` name the columns; ``trajectory`` (with ``trajectory=True``) is the dense
+    samples. ``stop`` says why a run ended early (``completed`` is False then)."""
+
+    __slots__ = ()
+
+    problem = property(lambda self: self._doc["problem"])
+    model = property(lambda self: self._doc["model"])
+    policy = property(lambda self: self._doc["policy"])
+    completed = property(lambda self: self._doc["completed"])
+    stop = property(lambda self: self._doc.get("stop"))
+    coordinate_names = property(lambda self: list(self._doc["coordinate_names"]))
+    control_names = property(lambda self: list(self._doc["control_names"]))
+    state_names = property(lambda self: list(self._doc["state_names"]))
+
+    @property
+    def initial(self) -> _np.ndarray:
+        return _np.array(self._doc["initial"], dtype=float)
+
+    def _rows(self, key: str) -> _np.ndarray:
+        n = len(self._doc["coordinate_names"] if key != "controls" else self._doc["control_names"])
+        return _np.array([s[key] for s in self._doc["steps"]], dtype=float).reshape(-1, n)
+
+    starts = property(lambda self: self._rows("start"))
+    sections = property(lambda self: self._rows("section"))
+    references = property(lambda self: self._rows("reference"))
+    controls = property(lambda self: self._rows("controls"))
+
+    @property
+    def distance(self) -> _np.ndarray:
+        return _np.array([s["distance"] for s in self._doc["steps"]], dtype=float)
+
+    @property
+    def criteria_distance(self) -> _np.ndarray:
+        """NaN where a criterion is not finite at the section."""
+        return _np.array([s.get("criteria_distance", _np.nan) for s in self._doc["steps"]], dtype=float)
+
+    @property
+    def start_times(self) -> _np.ndarray:
+        return _np.array([s["start_time"] for s in self._doc["steps"]], dtype=float)
+
+    @property
+    def durations(self) -> _np.ndarray:
+        return _np.array([s["duration"] for s in self._doc["steps"]], dtype=float)
+
+    @property
+    def trajectory(self) -> Optional[Dict[str, Any]]:
+        """``{"names", "units", "time", "step", "phase", "state"}`` with ``state`` as
+        (samples, states), or ``None`` without ``trajectory=True``."""
+        t = self._doc.get("trajectory")
+        if t is None:
+            return None
+        samples = t["samples"]
+        return {
+            "names": list(t["names"]),
+            "units": list(t["units"]),
+            "time": _np.array([s["time"] for s in samples], dtype=float),
+            "step": _np.array([s["step"] for s in samples], dtype=int),
+            "phase": [s["phase"] for s in samples],
+            "state": _np.array([s["state"] for s in samples], dtype=float).reshape(-1, len(t["names"])),
+        }
+
+
 class DeclaredProblem:
-    """A problem on a declared model (docs/models.md), lowered: ``check()`` and ``solve()``
-    as ``slipc check`` and ``slipc solve`` answer them."""
+    """A problem on a declared model (docs/models.md), lowered: ``check()``, ``solve()``,
+    ``solve_all()``, ``domain()`` and ``simulate()`` as the CLI's commands answer them."""
 
     __slots__ = ("_p", "_spec")
 
@@ -959,6 +1027,41 @@ class DeclaredProblem:
         return _domain_map(
             self, slice, grid, stripes, threads, progress, figure, csv, sheets, shard, checkpoint, resume,
             executor, shard_size, retries,
+        )
+
+    def simulate(
+        self,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        steps: int = 6,
+        policy: Optional[str] = None,
+        disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+        trajectory: bool = False,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+        trajectory_csv: Union[None, str, "os.PathLike[str]"] = None,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        title: Optional[str] = None,
+    ) -> DeclaredRun:
+        """``slipc simulate --problem NAME``: one corrected run from the reference section
+        plus ``perturb`` (coordinate name to delta), planning at every section
+        (``"first-step"``, the default) or once per N-step schedule (``"schedule"``), each
+        plan against the gait's own section there. ``disturb`` lists ``(step, deltas)`` added
+        to the section reached at the end of that step; ``csv``, ``trajectory_csv`` and
+        ``figure`` write the CLI's files (docs/models.md, "Corrected runs")."""
+        d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
+        return DeclaredRun(
+            _json.loads(
+                self._p._simulate(
+                    dict(perturb) if perturb else None,
+                    int(steps),
+                    policy,
+                    d,
+                    bool(trajectory),
+                    _path(csv),
+                    _path(trajectory_csv),
+                    _paths(figure),
+                    title,
+                )
+            )
         )
 
     def __repr__(self) -> str:

@@ -340,6 +340,37 @@ class DeclaredAllSolutions:
     def sheets(self) -> List[Optional[int]]: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
+class DeclaredRun:
+    problem: str
+    model: str
+    policy: str
+    completed: bool
+    stop: Optional[Dict[str, Any]]
+    coordinate_names: List[str]
+    control_names: List[str]
+    state_names: List[str]
+    @property
+    def initial(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def starts(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def sections(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def references(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def controls(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def distance(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def criteria_distance(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def start_times(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def durations(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def trajectory(self) -> Optional[Dict[str, Any]]: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
 class DeclaredProblem:
     @property
     def name(self) -> str: ...
@@ -380,6 +411,18 @@ class DeclaredProblem:
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
     ) -> DomainMap: ...
+    def simulate(
+        self,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        steps: int = 6,
+        policy: Optional[str] = None,
+        disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+        trajectory: bool = False,
+        csv: Optional[PathLike] = None,
+        trajectory_csv: Optional[PathLike] = None,
+        figure: Figures = None,
+        title: Optional[str] = None,
+    ) -> DeclaredRun: ...
 
 class Problem:
     @property
