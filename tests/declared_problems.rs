@@ -380,14 +380,7 @@ problem p {
 #[test]
 fn commands_without_declared_problems_say_so() {
     for args in [
-        vec!["compile", "specs/models/walker.slip"],
         vec!["reach", "specs/models/walker.slip", "--perturb", "xd=0.01"],
-        vec![
-            "compile",
-            "specs/models/walker.slip",
-            "--problem",
-            "lateral",
-        ],
         vec!["synergies", "specs/models/walker.slip"],
         vec!["fit", "specs/models/walker.slip", "--synthesize", "2"],
     ] {
@@ -711,4 +704,21 @@ fn a_declared_runs_files_name_the_models_coordinates() {
     );
     assert!(samples.contains(",single,") && samples.contains(",double,"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A delta beyond the request limits names the declared coordinate's own unit, not the
+/// SLIP's "m or m/s".
+#[test]
+fn a_declared_delta_beyond_the_limits_is_told_in_its_coordinates_unit() {
+    let (status, out, err) = common::slipc(&[
+        "solve",
+        "specs/models/rimless_wheel.slip",
+        "--perturb",
+        "angled=1000",
+    ]);
+    assert_eq!(status, 2, "{out}{err}");
+    assert!(
+        err.contains("angled = 1e3 is beyond the limit of ±100 (1/s)") && !err.contains("m/s"),
+        "{err}"
+    );
 }

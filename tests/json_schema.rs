@@ -657,3 +657,40 @@ fn declared_simulate_documents_follow_their_schema() {
     assert_eq!(status, 1);
     assert!(doc["stop"]["error"]["message"].is_string());
 }
+
+/// `compile` on a declared model's problem follows `docs/schema/compile_declared.json`, and
+/// its Jacobian is the one `check` decides condition 3 on (the same singular values).
+#[test]
+fn declared_compile_documents_follow_their_schema() {
+    for (spec, problem) in [
+        ("specs/models/walker.slip", "speed"),
+        ("specs/models/walker.slip", "lateral"),
+        ("specs/models/slip3d.slip", "e1"),
+        ("specs/models/damped_slip.slip", "e1"),
+        ("specs/models/rimless_wheel.slip", "speed"),
+    ] {
+        let (status, doc) = validate(
+            "compile_declared",
+            &["compile", spec, "--problem", problem, "--json"],
+        );
+        assert_eq!(status, 0, "{spec} {problem}");
+        let (_, check) = validate("check", &["check", spec, "--problem", problem, "--json"]);
+        let a: Vec<f64> = doc["singular_values"]
+            .as_array()
+            .expect("singular values")
+            .iter()
+            .filter_map(|v| v.as_f64())
+            .collect();
+        let b: Vec<f64> = check["singular_values"]
+            .as_array()
+            .expect("check's singular values")
+            .iter()
+            .filter_map(|v| v.as_f64())
+            .collect();
+        assert_eq!(a, b, "{spec} {problem}");
+        assert_eq!(
+            doc["unknowns"].as_array().map(Vec::len),
+            doc["jacobian"][0].as_array().map(Vec::len)
+        );
+    }
+}

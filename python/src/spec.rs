@@ -967,6 +967,17 @@ impl PyDeclaredProblem {
         Ok(text)
     }
 
+    /// The compiled form: the JSON document of `slipc compile --problem NAME --json` on a
+    /// declared problem (`commands::compile::declared_report`).
+    fn _compile(&self, py: Python<'_>) -> PyResult<String> {
+        let (map, loaded) = (self.map.clone(), self.loaded.clone());
+        let text = py.detach(move || -> Result<String, Raised> {
+            let r = commands::compile::declared_report(&map)?;
+            Ok(loaded.document(&r).to_string())
+        })?;
+        Ok(text)
+    }
+
     /// One corrected run: the JSON document of `slipc simulate --problem NAME --json` on a
     /// declared problem (`commands::simulate::run_declared`, the CLI's own call), with the
     /// files asked for written as the CLI writes them.

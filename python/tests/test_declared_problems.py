@@ -147,3 +147,13 @@ def test_a_declared_run_that_folds_keeps_its_steps():
         assert "both is for robustness studies" in str(e)
     else:
         raise AssertionError("policy both was accepted for one run")
+
+
+def test_a_declared_compile_is_the_clis(cli):
+    p = slipc.load(WALKER).declared_problem("lateral")
+    c = p.compile()
+    status, theirs = cli("compile", "specs/models/walker.slip", "--problem", "lateral")
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(c.to_dict())
+    assert c.jacobian.shape == (len(c.to_dict()["equations"]), len(c.to_dict()["unknowns"]))
+    assert (c.singular_values > 0).all()

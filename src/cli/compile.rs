@@ -33,6 +33,17 @@ pub struct CompileArgs {
 pub fn run(a: &CompileArgs, out: &mut dyn Write) -> Result<i32, Failure> {
     let json = a.json || a.emit == Emit::Json;
     let l = a.spec.load(json)?;
+    if let Some(p) = crate::commands::declared::pick(&l, a.problem.problem.as_deref()) {
+        let map = crate::commands::declared::lower(&l, p)?;
+        let r = crate::commands::compile::declared_report(&map)?;
+        let text = if json {
+            pretty(&l.document(&r)) + "\n"
+        } else {
+            l.echo() + &render_declared(&r)
+        };
+        let _ = out.write_all(text.as_bytes());
+        return Ok(0);
+    }
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let r = report(&map)?;
@@ -111,6 +122,111 @@ fn render(r: &CompileReport) -> String {
             e(u.phi),
             e(u.kc),
             e(u.kd)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nresidual S (f - f*) at the reference: {}",
+        r.residual
+            .iter()
+            .map(|v| format!("{:.1e}", clean(*v, 1e-12)))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let _ = writeln!(
+        s,
+        "\nJacobian S df/dU at the reference (rows equations, columns unknowns):"
+    );
+    for row in &r.jacobian {
+        let _ = writeln!(
+            s,
+            "  {}",
+            row.iter()
+                .map(|v| format!("{:>11.4e}", clean(*v, 1e-10)))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
+    let _ = writeln!(
+        s,
+        "singular values: {}",
+        r.singular_values
+            .iter()
+            .map(|v| format!("{v:.4e}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let _ = writeln!(
+        s,
+        "\nscaling: unknowns: {}; rows: {}",
+        r.scaling.unknowns, r.scaling.rows
+    );
+    s
+}
+
+/// `name [unit]`, or the name alone where it has no unit.
+fn named(name: &str, unit: &str) -> String {
+    if unit.is_empty() || unit == "1" {
+        name.to_string()
+    } else {
+        format!("{name} [{unit}]")
+    }
+}
+
+/// The text of a declared problem's compiled form: as the built-in's, in the model's names.
+fn render_declared(r: &crate::commands::compile::DeclaredCompileReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {}: declared model {}, gait {}, horizon {}",
+        r.problem, r.model, r.gait, r.horizon
+    );
+    let _ = writeln!(s, "\nunknowns U ({}):", r.unknowns.len());
+    for (k, u) in r.unknowns.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  U[{k}] = {:<10} / {} {}   reference {}",
+            u.name,
+            e(u.scale),
+            u.unit,
+            e(r.reference.unknowns[k])
+        );
+    }
+    let _ = writeln!(s, "\nequations f(x_0, U) = f* ({}):", r.equations.len());
+    for (i, q) in r.equations.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  f[{i}] {:<9} {:<28} = {:<28} f* = {}  row scale {}",
+            q.equation.kind,
+            q.equation.text,
+            q.expr,
+            e(q.equation.target),
+            e(q.equation.scale)
+        );
+    }
+    let _ = writeln!(s, "\nreference point:");
+    let list = |names: &[String], units: &[String], values: &[f64]| -> String {
+        names
+            .iter()
+            .zip(units)
+            .zip(values)
+            .map(|((n, u), v)| format!("{} {}", named(n, u), e(*v)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    for (j, x) in r.reference.sections.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  x*_{j} = ({})",
+            list(&r.coordinate_names, &r.coordinate_units, x)
+        );
+    }
+    for (j, u) in r.reference.controls.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  u*_{j} = ({})",
+            list(&r.control_names, &r.control_units, u)
         );
     }
     let _ = writeln!(

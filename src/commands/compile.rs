@@ -117,3 +117,88 @@ pub fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
         },
     })
 }
+
+/// The reference point of a declared problem, in the model's coordinates and controls.
+#[derive(Serialize)]
+pub struct DeclaredReference {
+    pub sections: Vec<Vec<f64>>,
+    pub controls: Vec<Vec<f64>>,
+    pub unknowns: Vec<f64>,
+}
+
+/// `slipc compile` of a problem on a declared model (docs/models.md): the same document in
+/// the model's names (`docs/schema/compile_declared.json`).
+#[derive(Serialize)]
+pub struct DeclaredCompileReport<'a> {
+    pub problem: &'a str,
+    pub model: &'a str,
+    pub gait: &'a str,
+    pub horizon: usize,
+    /// The section coordinates, the order of every section.
+    pub coordinate_names: Vec<String>,
+    /// Their units as declared.
+    pub coordinate_units: Vec<String>,
+    /// The controls, the order of every step's controls.
+    pub control_names: Vec<String>,
+    pub control_units: Vec<String>,
+    pub unknowns: &'a [crate::lower::declared::DeclaredUnknown],
+    pub equations: Vec<EquationOut<'a>>,
+    pub reference: DeclaredReference,
+    pub target: Vec<f64>,
+    pub residual: Vec<f64>,
+    pub jacobian: Vec<Vec<f64>>,
+    pub singular_values: Vec<f64>,
+    pub scaling: Scaling,
+}
+
+/// The compiled form of a declared problem: its map's unknowns and equations, and the scaled
+/// linearisation lowering made at the reference (the one its row scales come from).
+pub fn declared_report(
+    map: &crate::lower::declared::DeclaredMap,
+) -> Result<DeclaredCompileReport<'_>, Failure> {
+    let m = map.model();
+    let lin = map.reference_linearisation();
+    let nc = map.problem.criteria.len();
+    let equations = map
+        .equations
+        .iter()
+        .enumerate()
+        .map(|(i, e)| EquationOut {
+            equation: e,
+            expr: if i < nc {
+                map.problem.criteria[i].expr.to_string()
+            } else {
+                map.problem.synergies[i - nc].residual.to_string()
+            },
+        })
+        .collect();
+    Ok(DeclaredCompileReport {
+        problem: &map.problem.name,
+        model: &m.name,
+        gait: &map.problem.gait,
+        horizon: map.horizon,
+        coordinate_names: m.coord_names().iter().map(|s| s.to_string()).collect(),
+        coordinate_units: m.coords.iter().map(|&i| m.vars[i].unit.clone()).collect(),
+        control_names: m.control_names().iter().map(|s| s.to_string()).collect(),
+        control_units: m.control_units(),
+        unknowns: &map.unknowns,
+        equations,
+        reference: DeclaredReference {
+            sections: map.reference_sections.clone(),
+            controls: map.reference_controls.clone(),
+            unknowns: map.reference_unknowns.iter().copied().collect(),
+        },
+        target: map.equations.iter().map(|e| e.target).collect(),
+        residual: lin.f.iter().copied().collect(),
+        jacobian: (0..lin.f_u.nrows())
+            .map(|r| lin.f_u.row(r).iter().copied().collect())
+            .collect(),
+        singular_values: singular_values(&lin.f_u)
+            .map_err(|e| Failure::coded("internal", format!("df/dU at the reference: {e}"), 1))?,
+        scaling: Scaling {
+            unknowns: "a control with a unit in units of the magnitude of its reference value (1 where that is zero), a dimensionless one (an angle) as it is".into(),
+            rows: "each equation divided by the largest entry of its row of df/dU at the reference"
+                .into(),
+        },
+    })
+}

@@ -129,7 +129,8 @@ pub fn perturbation(
                 .map_err(|e| Failure::argument(format!("{flag}: {name}: {e}")))?,
         };
     }
-    super::limits::deltas(flag, &names, &d)?;
+    let unit = |i: usize| m.vars[m.coords[i]].unit.clone();
+    super::limits::deltas_in(flag, &names, &unit, &d)?;
     Ok(d)
 }
 
@@ -157,7 +158,8 @@ pub fn axis(
             .map_err(|e| Failure::argument(format!("{flag}: {name}: {e}"))),
     };
     let (from, to) = (value(from)?, value(to)?);
-    super::limits::deltas(flag, &[name, name], &[from, to])?;
+    let unit = |_| m.vars[m.coords[index]].unit.clone();
+    super::limits::deltas_in(flag, &[name, name], &unit, &[from, to])?;
     Ok(crate::domain::Axis {
         name: name.to_string(),
         index,

@@ -22,18 +22,35 @@ pub const MAX_STUDY_STEPS: usize = 10_000_000;
 pub const MAX_GRID_POINTS: usize = 4_000_000;
 pub const MAX_GRID_AXIS: usize = 10_001;
 
-/// Every delta finite and within `±MAX_DELTA`; `flag` names the argument (`--perturb`, or
-/// Python's `perturb`).
+/// Every delta of the built-in SLIP's apex finite and within `±MAX_DELTA`; `flag` names the
+/// argument (`--perturb`, or Python's `perturb`).
 pub fn deltas(flag: &str, names: &[&str], values: &[f64]) -> Result<(), Failure> {
-    for (n, v) in names.iter().zip(values) {
+    deltas_in(flag, names, &|_| "m or m/s".to_string(), values)
+}
+
+/// [`deltas`] of any coordinates, the message naming each delta's unit (`unit(i)` of the
+/// `i`-th, e.g. a declared coordinate's `rad/s`; blank for none).
+pub fn deltas_in(
+    flag: &str,
+    names: &[&str],
+    unit: &dyn Fn(usize) -> String,
+    values: &[f64],
+) -> Result<(), Failure> {
+    let of = |i: usize| match unit(i) {
+        u if u.is_empty() || u == "1" => "dimensionless".to_string(),
+        u => u,
+    };
+    for (i, (n, v)) in names.iter().zip(values).enumerate() {
         if !v.is_finite() {
             return Err(Failure::argument(format!(
-                "{flag}: {n} = {v} is not a finite number (a delta in m or m/s)"
+                "{flag}: {n} = {v} is not a finite number (a delta in {})",
+                of(i)
             )));
         }
         if !(v.abs() <= MAX_DELTA) {
             return Err(Failure::argument(format!(
-                "{flag}: {n} = {v:e} is beyond the limit of ±{MAX_DELTA} (m or m/s)"
+                "{flag}: {n} = {v:e} is beyond the limit of ±{MAX_DELTA} ({})",
+                of(i)
             )));
         }
     }

@@ -199,7 +199,7 @@ pub fn problem<'a>(l: &'a Loaded, name: Option<&str>) -> Result<&'a Problem, Fai
     // say so rather than "no problem".
     if let Some(d) = super::declared::pick(l, name) {
         return Err(Failure::argument(format!(
-            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check`, `solve`, `domain` and `simulate` take it; docs/models.md)",
+            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check`, `compile`, `solve`, `domain` and `simulate` take it; docs/models.md)",
             d.name, d.model
         )));
     }

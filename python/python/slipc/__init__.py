@@ -956,8 +956,9 @@ class DeclaredRun(_Document):
 
 
 class DeclaredProblem:
-    """A problem on a declared model (docs/models.md), lowered: ``check()``, ``solve()``,
-    ``solve_all()``, ``domain()`` and ``simulate()`` as the CLI's commands answer them."""
+    """A problem on a declared model (docs/models.md), lowered: ``check()``, ``compile()``,
+    ``solve()``, ``solve_all()``, ``domain()`` and ``simulate()`` as the CLI's commands
+    answer them."""
 
     __slots__ = ("_p", "_spec")
 
@@ -1028,6 +1029,12 @@ class DeclaredProblem:
             self, slice, grid, stripes, threads, progress, figure, csv, sheets, shard, checkpoint, resume,
             executor, shard_size, retries,
         )
+
+    def compile(self) -> CompileReport:
+        """``slipc compile --problem NAME``: the lowered map in the model's names (unknowns,
+        equations, reference sections and controls, ``f*``, the scaled Jacobian at the
+        reference and its singular values)."""
+        return CompileReport(_json.loads(self._p._compile()))
 
     def simulate(
         self,
