@@ -96,6 +96,8 @@ fn the_walkers_corrected_run_in_the_models_guide_is_the_commands_output() {
         .expect("docs/models.md shows the walker's run");
     let block = &doc[start + "```text\n".len()..];
     let block = &block[..block.find("```").expect("the block ends")];
+    let dir = tempfile::tempdir().expect("scratch");
+    let figure = dir.path().join("walker_run.png");
     let (status, out, err) = slipc(&[
         "simulate",
         "specs/models/walker.slip",
@@ -107,8 +109,14 @@ fn the_walkers_corrected_run_in_the_models_guide_is_the_commands_output() {
         "4",
         "--policy",
         "schedule",
+        "--figure",
+        figure.to_str().expect("a UTF-8 scratch path"),
     ]);
     assert_eq!(status, 0, "{err}");
+    assert!(
+        std::fs::read(&figure).ok() == std::fs::read("docs/figures/walker_run.png").ok(),
+        "docs/figures/walker_run.png is not what the command in docs/models.md makes now: run it from the repository's root and commit the figure"
+    );
     for line in block.lines() {
         assert!(
             out.contains(line),

@@ -1,8 +1,8 @@
 //! `docs/tutorial.md` cannot rot: every `slipc …` line of its ```sh blocks is run with the
 //! built binary in a scratch folder holding a copy of `specs/` (so figures and CSV land there,
 //! not in the repository), and its exit status is checked (`# exit N` at the end of a line,
-//! else 0). Every figure the page embeds must exist in `docs/figures/` and be written by one
-//! of its commands.
+//! else 0). Every figure the page embeds must exist in `docs/figures/` and be, byte for
+//! byte, what one of its commands writes.
 
 mod common;
 
@@ -32,8 +32,14 @@ fn every_tutorial_command_runs_with_the_documented_exit_status() {
         let bytes = std::fs::read(&committed).unwrap_or_else(|_| panic!("{name} is committed"));
         let made = std::fs::read(dir.path().join("docs").join(name))
             .unwrap_or_else(|_| panic!("{name} is made by a tutorial command"));
-        // Same image size (the IHDR chunk); the pixels are the commands' to refresh.
-        assert_eq!(bytes[16..24], made[16..24], "{name}: size");
+        // Byte for byte: the figures are drawn with the embedded font and encoded in memory,
+        // the maps are the same bytes on any thread count, so a change that alters a figure
+        // must commit the figure its command now makes (`slipc … --figure docs/figures/…`
+        // from the repository's root, as the page says).
+        assert!(
+            bytes == made,
+            "docs/{name} is not what its command makes now: run the page's command for it from the repository's root and commit the figure"
+        );
     }
     assert!(embedded >= 4, "figures embedded: {embedded}");
     assert!(md.contains("## Domain maps (Figs. 7 and 9)") && md.contains("docs/domain.md"));
