@@ -610,6 +610,21 @@ class Run(_Document):
     def start_times(self) -> _np.ndarray:
         return _np.array([s["start_time"] for s in self._doc["steps"]], dtype=float)
 
+    def plot(self, axes: Any = None, title: Optional[str] = None) -> Any:
+        """The run as Figs. 5, 8 and 9 draw it (``slipc.plotting.run``): from above and from
+        the side, flight blue, stance red (the dense path needs ``trajectory=True``). Returns
+        the matplotlib figure."""
+        from . import plotting
+
+        return plotting.run(self, axes=axes, title=title)
+
+    def _repr_png_(self) -> Optional[bytes]:
+        try:
+            from . import plotting
+
+            return plotting.png(self.plot())
+        except ImportError:
+            return None
 
 
 class StudyReport(_Document):
@@ -652,6 +667,13 @@ class SynergyReport(_Document):
         for c in self._doc.get("candidates", [])[:9]:
             rows.append((f"#{c.get('rank')}", ", ".join(c.get("synergies", [])) + f" (conditions hold: {c.get('conditions_hold')})"))
         return rows
+
+    def plot(self, ax: Any = None, top: int = 20, key: str = "domain_fraction") -> Any:
+        """The ranking (``slipc.plotting.search``): a bar of ``key`` per candidate whose law
+        exists, the best ``top``. Returns the matplotlib figure."""
+        from . import plotting
+
+        return plotting.search(self, ax=ax, top=top, key=key)
 
 
 class FitReport(_Document):
@@ -757,6 +779,22 @@ class DomainMap:
             for k, v in [("axes", self.axes), ("grid", self.in_domain.shape[::-1]), *self.summary.items()]
         )
         return f"<b>DomainMap</b><table>{rows}</table>"
+
+    def plot(self, ax: Any = None, sheets: Optional[Sequence[int]] = None, color_range: Optional[Tuple[float, float]] = None, title: Optional[str] = None) -> Any:
+        """The map as Figs. 7 and 9 draw it (``slipc.plotting.domain``): green by the one-step
+        distance on ``sheets`` (every sheet by default; Fig. 7 is ``sheets=(1, 3)``), white where
+        none was found; ``color_range`` fixes the scale. Returns the matplotlib figure."""
+        from . import plotting
+
+        return plotting.domain(self, ax=ax, sheets=sheets, color_range=color_range, title=title)
+
+    def _repr_png_(self) -> Optional[bytes]:
+        try:
+            from . import plotting
+
+            return plotting.png(self.plot())
+        except ImportError:
+            return None
 
 
 _ProgressLike = Union[None, bool, Callable[[int, int], Any], Any]
@@ -953,6 +991,21 @@ class DeclaredRun(_Document):
             "phase": [s["phase"] for s in samples],
             "state": _np.array([s["state"] for s in samples], dtype=float).reshape(-1, len(t["names"])),
         }
+
+    def plot(self, axes: Any = None, title: Optional[str] = None) -> Any:
+        """The run against time, a panel per coordinate it moves (``slipc.plotting.declared_run``;
+        the dense path needs ``trajectory=True``). Returns the matplotlib figure."""
+        from . import plotting
+
+        return plotting.declared_run(self, axes=axes, title=title)
+
+    def _repr_png_(self) -> Optional[bytes]:
+        try:
+            from . import plotting
+
+            return plotting.png(self.plot())
+        except ImportError:
+            return None
 
 
 class DeclaredProblem:
