@@ -23,6 +23,7 @@ mod reach;
 mod simulate;
 mod solve;
 mod synergies;
+mod timelaw;
 
 use std::io::Write;
 
@@ -70,6 +71,10 @@ pub enum Command {
     /// The apexes one step can reach from a perturbed apex, sampled over every control
     /// (Appendix A: a lane change from rest needs two steps).
     Reach(Box<reach::ReachArgs>),
+    /// The time-based law (Wu & Geyer 2013): the first step's controls against the time since
+    /// apex over a range of ground heights, checked and exported; run on terrain it does not
+    /// see, against fixed-control leg placement (docs/terrain.md).
+    Timelaw(Box<timelaw::TimeLawArgs>),
 }
 
 #[derive(Debug, clap::Args)]
@@ -146,6 +151,7 @@ pub fn main_with(args: Vec<String>, out: &mut dyn Write, err: &mut dyn Write) ->
         Command::Synergies(a) => synergies::run(a, out, err),
         Command::Fit(a) => fit::run(a, out, err),
         Command::Reach(a) => reach::run(a, out, err),
+        Command::Timelaw(a) => timelaw::run(a, out, err),
     };
     match result {
         Ok(status) => status,

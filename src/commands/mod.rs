@@ -31,4 +31,5 @@ pub mod solve;
 pub mod solve_all;
 pub mod spec;
 pub mod synergies;
+pub mod timelaw;
 pub mod values;

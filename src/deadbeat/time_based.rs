@@ -1,17 +1,19 @@
-//! The start of a time-based law (Wu & Geyer 2013; issue 31, item 3): the first step's
+//! The time-based law (Wu & Geyer 2013; issue 31, item 3; docs/terrain.md): the first step's
 //! controls as functions of the time since apex, tabulated from the deadbeat law over a range
 //! of ground heights. If the foot meets a ground at height `h`, touchdown comes at the time
 //! `t(h)` the law on that ground touches down; a leg that at every time `t` since apex holds the
 //! controls the law chose for the height touched at `t` therefore applies, whatever the height,
 //! the law's controls for it, without the controller knowing the height.
 //!
-//! Owns the table (heights, touchdown times, first-step controls), the check that the
-//! touchdown time is a function the controller can invert (strictly decreasing in the height:
-//! two heights that touch down at the same time cannot be told apart), the interpolation of
-//! the controls in time, and an a-posteriori bound of its error (the rows left out of a table of
-//! every other row, interpolated from their neighbours). It solves only through `law::solve`
-//! and integrates only through the model; it must not simulate (a policy run on unseen terrain
-//! is for `sim`).
+//! Owns the table (heights, touchdown times, first-step controls), the scan of a range of
+//! heights (where the law exists, [`scan`]), the check that the touchdown time is a function
+//! the controller can invert (strictly decreasing in the height: two heights that touch down
+//! at the same time cannot be told apart), the interpolation of the controls in time, an
+//! a-posteriori bound of its error (the rows left out of a table of every other row,
+//! interpolated from their neighbours), and the controller's own copy of the law, [`TimeLaw`],
+//! which holds times and controls and no height. It solves only through `law::solve` and
+//! integrates only through the model; it must not simulate (a policy run on unseen terrain is
+//! `sim::blind`'s).
 
 use serde::Serialize;
 use thiserror::Error;
@@ -81,6 +83,64 @@ impl From<LowerError> for TimeLawError {
     }
 }
 
+/// The distinct heights of `grounds`, sorted, or why they cannot make a table.
+fn heights_of(grounds: &[f64]) -> Result<Vec<f64>, TimeLawError> {
+    let mut heights: Vec<f64> = grounds.to_vec();
+    heights.sort_by(f64::total_cmp);
+    heights.dedup();
+    if heights.len() < 2 || heights.len() > MAX_ROWS || heights.iter().any(|h| !h.is_finite()) {
+        return Err(TimeLawError::Heights { got: heights.len() });
+    }
+    Ok(heights)
+}
+
+/// One height's row: the law of `map` at `apex` on a ground at `ground` (every step of the
+/// horizon on it) and its first step's touchdown time.
+fn row(map: &TargetMap, apex: &Apex<f64>, ground: f64) -> Result<TimeRow, TimeLawError> {
+    let on = map.on_ground(&[ground])?;
+    let sol = law::solve(&on, apex, &law::config(&on))
+        .map_err(|failure| TimeLawError::Law { ground, failure })?;
+    let first = sol
+        .chart_controls
+        .first()
+        .cloned()
+        .ok_or_else(|| TimeLawError::Lower {
+            message: "the law returned no controls".into(),
+        })?;
+    let record = on
+        .slip
+        .records_on(on.chart, apex, std::slice::from_ref(&first), &[ground])
+        .map_err(|error| TimeLawError::Domain { ground, error })?;
+    let touchdown_time =
+        record
+            .first()
+            .map(|r| r.touchdown.t)
+            .ok_or_else(|| TimeLawError::Lower {
+                message: "the model returned no step".into(),
+            })?;
+    Ok(TimeRow {
+        ground,
+        touchdown_time,
+        controls: first,
+    })
+}
+
+/// One height of a scan with its row, or why the law has none there.
+pub type Scanned = (f64, Result<TimeRow, TimeLawError>);
+
+/// Every height of `grounds` (sorted, distinct) with its row or why the law has none there:
+/// where the law exists over a range, which [`tabulate`] needs everywhere.
+pub fn scan(
+    map: &TargetMap,
+    apex: &Apex<f64>,
+    grounds: &[f64],
+) -> Result<Vec<Scanned>, TimeLawError> {
+    Ok(heights_of(grounds)?
+        .into_iter()
+        .map(|h| (h, row(map, apex, h)))
+        .collect())
+}
+
 /// Tabulate the law of `map` at `apex` over the ground heights `grounds` (every step of the
 /// horizon on each height: a step that stays), and check that the touchdown time decreases
 /// strictly with the height.
@@ -89,40 +149,19 @@ pub fn tabulate(
     apex: &Apex<f64>,
     grounds: &[f64],
 ) -> Result<TimeTable, TimeLawError> {
-    let mut heights: Vec<f64> = grounds.to_vec();
-    heights.sort_by(f64::total_cmp);
-    heights.dedup();
-    if heights.len() < 2 || heights.len() > MAX_ROWS || heights.iter().any(|h| !h.is_finite()) {
-        return Err(TimeLawError::Heights { got: heights.len() });
-    }
-    let mut rows = Vec::with_capacity(heights.len());
-    for &ground in &heights {
-        let on = map.on_ground(&[ground])?;
-        let sol = law::solve(&on, apex, &law::config(&on))
-            .map_err(|failure| TimeLawError::Law { ground, failure })?;
-        let first = sol
-            .chart_controls
-            .first()
-            .cloned()
-            .ok_or_else(|| TimeLawError::Lower {
-                message: "the law returned no controls".into(),
-            })?;
-        let record = on
-            .slip
-            .records_on(on.chart, apex, std::slice::from_ref(&first), &[ground])
-            .map_err(|error| TimeLawError::Domain { ground, error })?;
-        let touchdown_time =
-            record
-                .first()
-                .map(|r| r.touchdown.t)
-                .ok_or_else(|| TimeLawError::Lower {
-                    message: "the model returned no step".into(),
-                })?;
-        rows.push(TimeRow {
-            ground,
-            touchdown_time,
-            controls: first,
-        });
+    let heights = heights_of(grounds)?;
+    let rows = heights
+        .into_iter()
+        .map(|h| row(map, apex, h))
+        .collect::<Result<Vec<_>, _>>()?;
+    table(*apex, rows)
+}
+
+/// The table of `rows` (by increasing height), refused where the touchdown time does not
+/// decrease strictly.
+pub fn table(apex: Apex<f64>, rows: Vec<TimeRow>) -> Result<TimeTable, TimeLawError> {
+    if rows.len() < 2 {
+        return Err(TimeLawError::Heights { got: rows.len() });
     }
     for w in rows.windows(2) {
         if !(w[1].touchdown_time < w[0].touchdown_time) {
@@ -136,7 +175,7 @@ pub fn tabulate(
     }
     let error_bound = error_bound(&rows);
     Ok(TimeTable {
-        apex: *apex,
+        apex,
         rows,
         error_bound,
     })
@@ -186,5 +225,79 @@ impl TimeTable {
                 .map(|c| interpolate(a, b, t, c))
                 .collect(),
         )
+    }
+
+    /// The controller's copy of the law: the rows' times and controls, without their heights.
+    pub fn law(&self) -> TimeLaw {
+        TimeLaw {
+            times: self.rows.iter().map(|r| r.touchdown_time).collect(),
+            controls: self.rows.iter().map(|r| r.controls.clone()).collect(),
+        }
+    }
+
+    /// The same table without row `k` (the a-posteriori bounds leave each row out in turn).
+    pub fn without(&self, k: usize) -> TimeTable {
+        let mut t = self.clone();
+        if k < t.rows.len() {
+            t.rows.remove(k);
+        }
+        t.error_bound = error_bound(&t.rows);
+        t
+    }
+}
+
+/// The time-based law as the leg's controller holds it: controls as functions of the time
+/// since apex and nothing else. It has no field for a height, so a policy built on it cannot
+/// read the ground it runs on (`sim::blind`, `tests/time_based.rs`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimeLaw {
+    /// Touchdown times of the table's rows, decreasing (s since apex).
+    times: Vec<f64>,
+    /// The controls of each time (the chart's, then the actuation's).
+    controls: Vec<Vec<f64>>,
+}
+
+impl TimeLaw {
+    /// The times the law was tabulated at, decreasing (the breaks of its interpolation).
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// Whether `t` lies within the tabulated times (else the leg holds the nearest row's
+    /// controls, and the step is outside the law).
+    pub fn covers(&self, t: f64) -> bool {
+        match (self.times.first(), self.times.last()) {
+            (Some(&hi), Some(&lo)) => t <= hi && t >= lo,
+            _ => false,
+        }
+    }
+
+    /// The controls held at `t` s since apex: linear in time between the rows around `t`,
+    /// and before the first row's time (a ground higher than the table's) or after the last
+    /// (a lower one) the nearest row's. Empty for a law without rows, which
+    /// [`TimeTable::law`] never makes (a table has at least two).
+    pub fn controls_at(&self, t: f64) -> Vec<f64> {
+        let n = self.times.len();
+        if n == 0 {
+            return Vec::new();
+        }
+        if !(t < self.times[0]) {
+            return self.controls[0].clone();
+        }
+        if !(t > self.times[n - 1]) {
+            return self.controls[n - 1].clone();
+        }
+        // Times decrease: the first pair whose later time is at most t brackets it.
+        let k = self
+            .times
+            .windows(2)
+            .position(|w| t >= w[1])
+            .unwrap_or(n - 2);
+        let s = (t - self.times[k]) / (self.times[k + 1] - self.times[k]);
+        self.controls[k]
+            .iter()
+            .zip(&self.controls[k + 1])
+            .map(|(a, b)| a + s * (b - a))
+            .collect()
     }
 }

@@ -13,6 +13,7 @@
 //! solve (that is `deadbeat::law`), integrate (that is `model`) or print: the core does no IO
 //! except the figure writer, which only ever replaces a whole file.
 
+pub mod blind;
 pub mod command;
 pub mod figure;
 pub mod report;

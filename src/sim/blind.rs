@@ -1,0 +1,461 @@
+//! Runs on ground the controller does not see (issue 31, item 3; docs/terrain.md): the leg
+//! holds, at every time since apex, the controls a [`TimePolicy`] gives for that time; the
+//! world (this module) finds when the foot so held first meets the true ground, and the model
+//! integrates the step on that ground with the controls held at that moment. The time-based
+//! law (`deadbeat::time_based::TimeLaw`) and fixed-control leg placement ([`Fixed`], the
+//! reference controls every step) are both such policies, run on the same seeded terrain.
+//!
+//! Owns the touchdown search under time-varying controls, the blind closed loop (each step
+//! measured against its target to a stated tolerance, a fall told as a typed [`Fall`]), the
+//! a-posteriori tolerance of a table ([`miss_bound`]) and the survival study against the
+//! terrain's amplitude. A policy sees only the time since apex: [`TimePolicy::controls_at`]
+//! takes nothing else, and the heights stay in this module. It must not solve (the law is
+//! tabulated before the run, `deadbeat::time_based`) nor print.
+
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+use super::Simulator;
+use super::terrain::{Draw, RandomTerrain};
+use crate::deadbeat::law;
+use crate::deadbeat::time_based::{TimeLaw, TimeTable};
+use crate::lower::TargetMap;
+use crate::model::{Apex, DomainError, StepRecord};
+
+/// A controller that knows only the time since the last apex: the controls the leg holds at
+/// that time (the problem's chart, then the actuation's). No argument carries the ground, the
+/// apex or the state, so a policy cannot adapt to the terrain except through the moment the
+/// foot meets it.
+pub trait TimePolicy: Sync {
+    /// The controls held `since_apex` s after the apex.
+    fn controls_at(&self, since_apex: f64) -> Vec<f64>;
+    /// The times at which the controls change their formula (any order): the touchdown
+    /// search brackets between them, where the held controls are smooth.
+    fn breaks(&self) -> &[f64];
+    /// Whether `since_apex` lies where the policy was designed (a time-based law's table);
+    /// a touchdown outside it is reported, not refused.
+    fn covers(&self, since_apex: f64) -> bool;
+}
+
+impl TimePolicy for TimeLaw {
+    fn controls_at(&self, since_apex: f64) -> Vec<f64> {
+        TimeLaw::controls_at(self, since_apex)
+    }
+    fn breaks(&self) -> &[f64] {
+        self.times()
+    }
+    fn covers(&self, since_apex: f64) -> bool {
+        TimeLaw::covers(self, since_apex)
+    }
+}
+
+/// Fixed-control leg placement: the same controls every step, whatever the time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fixed(pub Vec<f64>);
+
+impl TimePolicy for Fixed {
+    fn controls_at(&self, _since_apex: f64) -> Vec<f64> {
+        self.0.clone()
+    }
+    fn breaks(&self) -> &[f64] {
+        &[]
+    }
+    fn covers(&self, _since_apex: f64) -> bool {
+        true
+    }
+}
+
+impl<T: TimePolicy + ?Sized> TimePolicy for &T {
+    fn controls_at(&self, since_apex: f64) -> Vec<f64> {
+        (**self).controls_at(since_apex)
+    }
+    fn breaks(&self) -> &[f64] {
+        (**self).breaks()
+    }
+    fn covers(&self, since_apex: f64) -> bool {
+        (**self).covers(since_apex)
+    }
+}
+
+/// A controller that at every apex knows its own state and nothing of the ground: from the
+/// apex reached it makes the [`TimePolicy`] the leg holds until the next touchdown.
+pub trait Controller: Sync {
+    /// The policy of the step from `apex`, or why there is none (told as [`Fall::NoPolicy`]).
+    fn plan(&self, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String>;
+}
+
+impl Controller for Fixed {
+    fn plan(&self, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+        Ok(Box::new(self))
+    }
+}
+
+/// The time-based law of one table (tabulated at the reference apex), held every step
+/// whatever the apex: the leg's controls a function of the time since apex alone.
+impl Controller for TimeLaw {
+    fn plan(&self, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+        Ok(Box::new(self))
+    }
+}
+
+/// The time-based law tabulated afresh at every apex reached, over the same heights: the
+/// controller knows its own apex (so a step's miss is not carried into the next) but never
+/// the ground.
+#[derive(Debug, Clone)]
+pub struct Retabulated<'m> {
+    pub map: &'m TargetMap,
+    /// The heights each table is made over (m).
+    pub grounds: Vec<f64>,
+}
+
+impl Controller for Retabulated<'_> {
+    fn plan(&self, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+        let table = crate::deadbeat::time_based::tabulate(self.map, apex, &self.grounds)
+            .map_err(|e| e.to_string())?;
+        Ok(Box::new(table.law()))
+    }
+}
+
+/// Why a blind run fell: the step that could not be taken and what the world saw.
+#[derive(Debug, Clone, PartialEq, Error, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Fall {
+    /// The apex is at or below the ground of the next step.
+    #[error("the apex at {apex_height} m is not above the ground at {ground} m")]
+    ApexBelowGround { apex_height: f64, ground: f64 },
+    /// The foot the leg holds at the apex is already under the ground: it cannot swing in.
+    #[error(
+        "the foot held at the apex is {depth:.6e} m under the ground at {ground} m: the leg cannot meet it"
+    )]
+    FootInGround { ground: f64, depth: f64 },
+    /// The held controls are not a leg (a foot chart offset longer than the leg).
+    #[error("the controls held at {time} s since apex are not a leg: {message}")]
+    Controls { time: f64, message: String },
+    /// The step left the model's domain (no apex, a collapsed leg, …).
+    #[error("the step left the domain: {}", .error.leave)]
+    Domain { error: DomainError },
+    /// The controller has no policy at the apex reached (no law there over its heights).
+    #[error("the controller has no policy at this apex: {message}")]
+    NoPolicy { message: String },
+    /// A broken invariant (the model's touchdown away from the world's): a bug.
+    #[error("internal error: {message}")]
+    Internal { message: String },
+}
+
+impl Fall {
+    /// A stable machine-readable code.
+    pub fn code(&self) -> String {
+        match self {
+            Fall::ApexBelowGround { .. } => "apex_below_ground".into(),
+            Fall::FootInGround { .. } => "foot_in_ground".into(),
+            Fall::Controls { .. } => "controls".into(),
+            Fall::NoPolicy { .. } => "no_policy".into(),
+            Fall::Domain { error } => format!("domain.{}", error.leave.code()),
+            Fall::Internal { .. } => "internal".into(),
+        }
+    }
+}
+
+/// One step of a blind run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BlindStep {
+    /// 1-based: from apex `step - 1` to apex `step`.
+    pub step: usize,
+    /// The true ground of the step (m; the world's, never the policy's).
+    pub ground: f64,
+    /// When the foot met it (s since the start apex).
+    pub touchdown_time: f64,
+    /// Whether that time lies within the policy's design (the table's times).
+    pub in_law: bool,
+    /// The controls held at touchdown (the chart's, then the actuation's).
+    pub controls: Vec<f64>,
+    /// The apex reached.
+    pub apex: Apex<f64>,
+    /// `‖h(apex) - h(x*)‖` in the problem's criteria; absent where not finite.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub criteria_distance: Option<f64>,
+    /// Whether the criteria distance is within the run's tolerance.
+    pub met: bool,
+    #[serde(skip)]
+    pub record: StepRecord,
+}
+
+/// Where a blind run fell.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Fell {
+    /// The 1-based step that could not be taken.
+    pub step: usize,
+    pub code: String,
+    pub message: String,
+    pub fall: Fall,
+}
+
+/// A blind run: its steps, and where it fell if it did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BlindRun {
+    pub steps: Vec<BlindStep>,
+    pub completed: bool,
+    /// Steps whose criteria distance is within the tolerance.
+    pub met: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fell: Option<Fell>,
+}
+
+/// The most subintervals of one interval between a policy's breaks that the touchdown search
+/// samples, so a foot that dips under the ground and out again between breaks is not missed.
+const SAMPLES_PER_INTERVAL: usize = 8;
+/// The most bisection steps of one touchdown: far more than the 53 that halve any bracket of
+/// doubles down to one ulp.
+const MAX_BISECTIONS: usize = 200;
+
+/// The foot's height above `ground` at `t` s since `apex` when the leg holds `c`: the body's
+/// ballistic fall from the apex (no control acts in flight) less the leg's reach.
+fn clearance(
+    map: &TargetMap,
+    apex: &Apex<f64>,
+    ground: f64,
+    t: f64,
+    c: &[f64],
+) -> Result<f64, Fall> {
+    if c.len() < 4 {
+        return Err(Fall::Internal {
+            message: format!("a policy held {} controls, not the chart's four", c.len()),
+        });
+    }
+    let p = &map.slip.params;
+    let leg = map
+        .chart
+        .leg(&c[..4], p.leg())
+        .map_err(|e| Fall::Controls {
+            time: t,
+            message: e.to_string(),
+        })?;
+    Ok(apex.z - 0.5 * p.gravity() * t * t - leg.reach - ground)
+}
+
+/// The first time the foot held by `policy` meets `ground` after `apex`, and the controls held
+/// then. The foot's clearance is positive at the apex (else a [`Fall`]) and negative when the
+/// body itself would reach the ground, so a first crossing lies between; it is bracketed on
+/// the policy's breaks, each interval sampled [`SAMPLES_PER_INTERVAL`] times, and bisected.
+pub fn touchdown(
+    map: &TargetMap,
+    policy: &dyn TimePolicy,
+    apex: &Apex<f64>,
+    ground: f64,
+) -> Result<(f64, Vec<f64>), Fall> {
+    if !(apex.z > ground) {
+        return Err(Fall::ApexBelowGround {
+            apex_height: apex.z,
+            ground,
+        });
+    }
+    let at = |t: f64| clearance(map, apex, ground, t, &policy.controls_at(t));
+    let c0 = at(0.0)?;
+    if !(c0 > 0.0) {
+        return Err(Fall::FootInGround { ground, depth: -c0 });
+    }
+    let end = (2.0 * (apex.z - ground) / map.slip.params.gravity()).sqrt();
+    let mut knots: Vec<f64> = policy
+        .breaks()
+        .iter()
+        .copied()
+        .filter(|t| *t > 0.0 && *t < end)
+        .collect();
+    knots.push(0.0);
+    knots.push(end);
+    knots.sort_by(f64::total_cmp);
+    knots.dedup();
+    let mut lo = 0.0;
+    for w in knots.windows(2) {
+        for i in 1..=SAMPLES_PER_INTERVAL {
+            let t = w[0] + (w[1] - w[0]) * i as f64 / SAMPLES_PER_INTERVAL as f64;
+            if at(t)? <= 0.0 {
+                let mut hi = t;
+                for _ in 0..MAX_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if !(mid > lo && mid < hi) {
+                        break;
+                    }
+                    if at(mid)? > 0.0 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                return Ok((hi, policy.controls_at(hi)));
+            }
+            lo = t;
+        }
+    }
+    // At `end` the clearance is minus the leg's reach, so a positive leg crossed before it.
+    Err(Fall::FootInGround { ground, depth: 0.0 })
+}
+
+/// How far the model's own touchdown (of the held controls, fixed) may be from the world's:
+/// the bisection ends within an ulp of the crossing, and the model computes the same
+/// crossing in closed form.
+const TOUCHDOWN_AGREEMENT: f64 = 1e-9;
+
+impl Simulator {
+    /// Run `steps` steps of `controller` on `terrain` (index `j`: the ground of the step from apex
+    /// `j`, past the end its last height), from the reference apex: each step's touchdown is
+    /// where the foot the policy holds meets the true ground, and the step is integrated on
+    /// that ground with the controls held then. A step meets its target when the criteria
+    /// distance to `x*_{j+1}` is at most `tolerance`. A fall ends the run, keeping its steps.
+    pub fn run_blind(
+        &self,
+        controller: &dyn Controller,
+        terrain: &[f64],
+        steps: usize,
+        tolerance: f64,
+    ) -> BlindRun {
+        let steps = steps.min(self.steps());
+        let base = self.map();
+        let mut run = BlindRun {
+            steps: Vec::with_capacity(steps),
+            completed: false,
+            met: 0,
+            fell: None,
+        };
+        let mut x = base.reference_apexes[0];
+        for j in 0..steps {
+            let ground = crate::model::map::ground_at(terrain, j);
+            let fell = |fall: Fall| Fell {
+                step: j + 1,
+                code: fall.code(),
+                message: fall.to_string(),
+                fall,
+            };
+            let policy = match controller.plan(&x) {
+                Ok(p) => p,
+                Err(message) => {
+                    run.fell = Some(fell(Fall::NoPolicy { message }));
+                    return run;
+                }
+            };
+            let (t, c) = match touchdown(base, &*policy, &x, ground) {
+                Ok(tc) => tc,
+                Err(f) => {
+                    run.fell = Some(fell(f));
+                    return run;
+                }
+            };
+            let record =
+                match base
+                    .slip
+                    .records_on(base.chart, &x, std::slice::from_ref(&c), &[ground])
+                {
+                    Ok(mut r) if !r.is_empty() => r.remove(0),
+                    Ok(_) => {
+                        run.fell = Some(fell(Fall::Internal {
+                            message: "the model returned no step".into(),
+                        }));
+                        return run;
+                    }
+                    Err(mut error) => {
+                        error.step = j;
+                        run.fell = Some(fell(Fall::Domain { error }));
+                        return run;
+                    }
+                };
+            if !((record.touchdown.t - t).abs() <= TOUCHDOWN_AGREEMENT) {
+                run.fell = Some(fell(Fall::Internal {
+                    message: format!(
+                        "the model touches down at {} s, the foot met the ground at {t} s",
+                        record.touchdown.t
+                    ),
+                }));
+                return run;
+            }
+            let reference = self.references()[j + 1];
+            let d = law::criteria_distance(base, &record.apex, &reference);
+            let met = d.is_some_and(|d| d <= tolerance);
+            run.met += usize::from(met);
+            run.steps.push(BlindStep {
+                step: j + 1,
+                ground,
+                touchdown_time: t,
+                in_law: policy.covers(t),
+                controls: c,
+                apex: record.apex,
+                criteria_distance: d,
+                met,
+                record,
+            });
+            x = run.steps[j].apex;
+        }
+        run.completed = true;
+        run
+    }
+}
+
+/// The a-posteriori tolerance of a time-based table: for every inner row, the criteria
+/// distance to `x*_1` of one blind step on that row's ground under the table without the row
+/// (a table of half the density there). The largest, the miss of a coarser law, bounds the
+/// full table's (for a smooth law about a quarter of it). `None` with fewer than three rows
+/// or where a step falls.
+pub fn miss_bound(sim: &Simulator, table: &TimeTable) -> Option<f64> {
+    if table.rows.len() < 3 {
+        return None;
+    }
+    let mut worst = 0.0f64;
+    for k in 1..table.rows.len() - 1 {
+        let law = table.without(k).law();
+        let run = sim.run_blind(&law, &[table.rows[k].ground], 1, f64::INFINITY);
+        worst = worst.max(run.steps.first()?.criteria_distance?);
+    }
+    Some(worst)
+}
+
+/// Survival at one amplitude: how many of the seeded terrains each policy runs to the end.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SurvivalRow {
+    /// Every step's height is uniform on `[-amplitude, amplitude]` (m).
+    pub amplitude: f64,
+    /// Runs of the time-based law that took every step.
+    pub time_based: usize,
+    /// Runs of leg placement (the reference controls) that took every step.
+    pub leg_placement: usize,
+    /// Runs of the time-based law in which every step met its target.
+    pub time_based_on_target: usize,
+}
+
+/// Survival against amplitude: at each amplitude, `seeds` terrains
+/// `random:uniform:A:seed=s` (`s` = 0, 1, …), each run `steps` steps by the time-based
+/// `law` and by leg placement `fixed`. Runs are independent and collected in order, so the
+/// thread count never changes the rows.
+pub fn survival(
+    sim: &Simulator,
+    law: &dyn Controller,
+    fixed: &Fixed,
+    amplitudes: &[f64],
+    seeds: u64,
+    steps: usize,
+    tolerance: f64,
+) -> Vec<SurvivalRow> {
+    amplitudes
+        .iter()
+        .map(|&amplitude| {
+            let outcomes: Vec<(bool, bool, bool)> = (0..seeds)
+                .into_par_iter()
+                .map(|seed| {
+                    let terrain = RandomTerrain {
+                        draw: Draw::Uniform { amplitude },
+                        seed,
+                    }
+                    .heights(steps);
+                    let t = sim.run_blind(law, &terrain, steps, tolerance);
+                    let f = sim.run_blind(fixed, &terrain, steps, tolerance);
+                    (t.completed, f.completed, t.completed && t.met == steps)
+                })
+                .collect();
+            SurvivalRow {
+                amplitude,
+                time_based: outcomes.iter().filter(|o| o.0).count(),
+                leg_placement: outcomes.iter().filter(|o| o.1).count(),
+                time_based_on_target: outcomes.iter().filter(|o| o.2).count(),
+            }
+        })
+        .collect()
+}
