@@ -310,6 +310,39 @@ fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
         let (status, _) = validate(kind, &args);
         assert_eq!(status, 0, "{args:?}");
     }
+    // The time-based law: a run that falls (8 cm is beyond the law's 6 cm up) and a range
+    // where the law does not exist are both documents, exit 1.
+    let (status, doc) = validate(
+        "timelaw",
+        &[
+            "timelaw",
+            "specs/time_based.slip",
+            "--ground=-5cm:6cm:1cm",
+            "--terrain",
+            "random:uniform:8cm:seed=3",
+            "--steps",
+            "6",
+            "--survival",
+            "3cm,8cm",
+            "--seeds",
+            "2",
+            "--json",
+        ],
+    );
+    assert!(doc["run"]["leg_placement"]["steps"].is_array(), "{doc}");
+    assert!(doc["survival"]["rows"].is_array(), "{doc}");
+    assert!(status == 0 || status == 1, "{status}");
+    let (status, doc) = validate(
+        "timelaw",
+        &[
+            "timelaw",
+            "specs/time_based.slip",
+            "--ground=0:10cm:2cm",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 1);
+    assert_eq!(doc["exists"], false);
 }
 
 /// `slipc fit` on synthetic maneuvers, alone and compared with another family.

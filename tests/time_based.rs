@@ -1,12 +1,21 @@
-//! The start of the time-based law (Wu & Geyer 2013; docs/terrain.md): the first step's
-//! controls tabulated against the touchdown time over a range of ground heights, the check
-//! that the time tells the heights apart, and the interpolation's error bound.
+//! The time-based law (Wu & Geyer 2013; docs/terrain.md): the first step's controls tabulated
+//! against the touchdown time over a range of ground heights, the check that the time tells
+//! the heights apart, the interpolation's error bound; the law run on seeded terrain the
+//! controller never sees, every step on target; its survival against amplitude beside
+//! fixed-control leg placement (a claims test); a flat profile gives the flat model's bits;
+//! and `slipc timelaw`'s statuses and words.
 
 mod common;
 
-use common::lowered;
+use std::sync::Mutex;
+
+use common::{lowered, slipc};
 use slipc::deadbeat::law;
-use slipc::deadbeat::time_based::{self, TimeLawError};
+use slipc::deadbeat::time_based::{self, TimeLawError, TimeRow};
+use slipc::model::Apex;
+use slipc::sim::Simulator;
+use slipc::sim::blind::{self, Controller, Fixed, Retabulated, TimePolicy};
+use slipc::sim::terrain::{Draw, RandomTerrain};
 
 #[test]
 fn the_time_based_table_inverts_the_touchdown_time_and_bounds_its_error() {
@@ -82,4 +91,257 @@ fn a_table_needs_heights_the_law_can_reach() {
         e.to_string().contains("higher than the leg can meet it"),
         "{e}"
     );
+}
+
+#[test]
+fn heights_the_touchdown_time_cannot_tell_apart_are_refused_with_both_heights() {
+    let apex = lowered("time_based").reference_apexes[0];
+    let row = |ground: f64, touchdown_time: f64| TimeRow {
+        ground,
+        touchdown_time,
+        controls: vec![0.4, 0.0, 2e4, 2e4],
+    };
+    let e = time_based::table(
+        apex,
+        vec![row(-0.01, 0.14), row(0.0, 0.13), row(0.01, 0.13)],
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, TimeLawError::Ambiguous { lower, higher, .. } if lower == 0.0 && higher == 0.01),
+        "{e}"
+    );
+    let words = e.to_string();
+    assert!(
+        words.contains("grounds at 0 m and 0.01 m") && words.contains("cannot tell them apart"),
+        "{words}"
+    );
+}
+
+/// The table of the tests' runs: 5 cm down to 6 cm up by 1 cm (the law folds near 7 cm up:
+/// at 6 cm the foot meets the ground 46 ms after apex).
+fn grounds() -> Vec<f64> {
+    (0..=11).map(|k| -0.05 + 0.01 * k as f64).collect()
+}
+
+/// A controller that logs every input it is given, to show what a controller can know: its
+/// apex at each plan and the times since apex its policy is asked about. Neither is a height.
+struct Logged<'a, C> {
+    inner: &'a C,
+    apexes: Mutex<Vec<Apex<f64>>>,
+}
+
+impl<C: Controller> Controller for Logged<'_, C> {
+    fn plan(&self, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+        self.apexes.lock().unwrap().push(*apex);
+        self.inner.plan(apex)
+    }
+}
+
+#[test]
+fn on_100_seeded_terrains_every_step_meets_its_target_and_the_controller_never_reads_a_height() {
+    let map = lowered("time_based");
+    let x0 = map.reference_apexes[0];
+    let table = time_based::tabulate(&map, &x0, &grounds()).unwrap();
+    let steps = 10;
+    let sim = Simulator::new(&map, steps).unwrap();
+    // The tolerance each step is held to: the table's a-posteriori miss of one step.
+    let tolerance = blind::miss_bound(&sim, &table).unwrap();
+    assert!(tolerance > 0.0 && tolerance < 1e-2, "{tolerance}");
+    let each = Retabulated {
+        map: &map,
+        grounds: grounds(),
+    };
+    let mut worst = 0.0f64;
+    for seed in 0..100 {
+        // Within the table's heights: every step's ground from -5 cm to 5 cm.
+        let terrain = RandomTerrain {
+            draw: Draw::Uniform { amplitude: 0.05 },
+            seed,
+        }
+        .heights(steps);
+        let logged = Logged {
+            inner: &each,
+            apexes: Mutex::new(Vec::new()),
+        };
+        let run = sim.run_blind(&logged, &terrain, steps, tolerance);
+        assert!(run.completed, "seed {seed}: {:?}", run.fell);
+        assert_eq!(run.met, steps, "seed {seed}");
+        for s in &run.steps {
+            assert!(s.in_law && s.met, "seed {seed} step {}: {s:?}", s.step);
+            worst = worst.max(s.criteria_distance.unwrap());
+            // The world put the foot on the true ground at touchdown.
+            let leg = map
+                .chart
+                .leg(&s.controls[..4], map.slip.params.leg())
+                .unwrap();
+            let foot = s.record.touchdown.pos[2] - leg.reach;
+            assert!(
+                (foot - s.ground).abs() < 1e-9,
+                "{foot} against {}",
+                s.ground
+            );
+        }
+        // The controller was given the apexes the run reached, in order, and nothing else:
+        // made again from those apexes alone, with no terrain, its policy holds the same
+        // controls at every step's touchdown time, so nothing else reached it.
+        let apexes = logged.apexes.into_inner().unwrap();
+        assert_eq!(apexes.len(), steps);
+        for (a, s) in apexes.iter().zip(&run.steps) {
+            let again = each.plan(a).unwrap();
+            assert_eq!(again.controls_at(s.touchdown_time), s.controls);
+        }
+        // Against an independent truth on the first terrain: the law solved directly at each
+        // step's apex on its true ground (which the controller never had) gives the controls
+        // the leg held, to the table's interpolation bound.
+        if seed == 0 {
+            for (a, s) in apexes.iter().zip(&run.steps) {
+                let on = map.on_ground(&[s.ground]).unwrap();
+                let sol = law::solve(&on, a, &law::config(&on)).unwrap();
+                for (c, (held, law)) in s.controls.iter().zip(&sol.chart_controls[0]).enumerate() {
+                    assert!(
+                        (held - law).abs() <= table.error_bound[c].max(1e-9),
+                        "step {} control {c}: held {held}, the law {law}",
+                        s.step
+                    );
+                }
+            }
+        }
+    }
+    // The full table misses far less than the half-density table's bound.
+    assert!(worst < 0.5 * tolerance, "{worst} against {tolerance}");
+}
+
+#[test]
+fn one_table_at_the_reference_apex_carries_each_miss_into_the_next_step() {
+    // The leg's controls a function of the time since apex alone, never of the apex: a
+    // step's small miss is a speed the law does not see, and it grows step by step (the
+    // reason `timelaw` tabulates at every apex by default; docs/terrain.md).
+    let map = lowered("time_based");
+    let x0 = map.reference_apexes[0];
+    let table = time_based::tabulate(&map, &x0, &grounds()).unwrap();
+    let sim = Simulator::new(&map, 20).unwrap();
+    let terrain = RandomTerrain {
+        draw: Draw::Uniform { amplitude: 0.01 },
+        seed: 0,
+    }
+    .heights(20);
+    let run = sim.run_blind(&table.law(), &terrain, 20, 1e-3);
+    assert!(run.completed);
+    let d: Vec<f64> = run
+        .steps
+        .iter()
+        .map(|s| s.criteria_distance.unwrap())
+        .collect();
+    assert!(d[19] > 20.0 * d[0], "{d:?}");
+}
+
+#[test]
+fn the_time_based_law_survives_larger_amplitudes_than_leg_placement_on_the_same_terrains() {
+    // Issue 31 item 4's claim on specs/time_based.slip: 20 seeded terrains of 40 steps per
+    // amplitude, the same for both policies; `slipc timelaw specs/time_based.slip
+    // --ground=-6cm:6cm:1cm --survival 4cm,5cm,6cm --seeds 20 --steps 40` prints these rows.
+    let map = lowered("time_based");
+    let heights: Vec<f64> = (0..=12).map(|k| -0.06 + 0.01 * k as f64).collect();
+    let steps = 40;
+    let sim = Simulator::new(&map, steps).unwrap();
+    let each = Retabulated {
+        map: &map,
+        grounds: heights,
+    };
+    let fixed = Fixed(map.reference_controls[0].clone());
+    let rows = blind::survival(&sim, &each, &fixed, &[0.04, 0.05, 0.06], 20, steps, 1e-3);
+    // The time-based law takes every step of every run; within 5 cm every step is on target
+    // (at 6 cm some steps meet grounds near the fold, where the table's bound is larger).
+    for r in &rows {
+        assert_eq!(r.time_based, 20, "{r:?}");
+    }
+    assert!(
+        rows[..2].iter().all(|r| r.time_based_on_target == 20),
+        "{rows:?}"
+    );
+    // Leg placement survives 4 cm but falls on some terrains of 5 and 6 cm.
+    assert_eq!(rows[0].leg_placement, 20, "{:?}", rows[0]);
+    assert!(
+        rows[1].leg_placement < 20 && rows[2].leg_placement < 20,
+        "{rows:?}"
+    );
+    println!("{rows:?}");
+}
+
+#[test]
+fn a_flat_profile_gives_the_flat_models_bits() {
+    let map = lowered("time_based");
+    let x0 = map.reference_apexes[0];
+    let sim = Simulator::new(&map, 5).unwrap();
+    // Leg placement on a flat profile is the model's own steps of the reference controls.
+    let fixed = Fixed(map.reference_controls[0].clone());
+    let run = sim.run_blind(&fixed, &[0.0; 5], 5, 1e-9);
+    let cs = vec![map.reference_controls[0].clone(); 5];
+    let records = map.slip.records_in(map.chart, &x0, &cs).unwrap();
+    for (s, r) in run.steps.iter().zip(&records) {
+        assert_eq!(s.apex, r.apex);
+        assert_eq!(s.record.touchdown, r.touchdown);
+    }
+    // The time-based law on it holds the flat row's controls, the reference's.
+    let table = time_based::tabulate(&map, &x0, &grounds()).unwrap();
+    let flat = table.rows.iter().find(|r| r.ground == 0.0).unwrap();
+    let run = sim.run_blind(&table.law(), &[0.0; 5], 5, 1e-9);
+    assert!(run.completed && run.met == 5, "{run:?}");
+    for s in &run.steps {
+        for (a, b) in s.controls.iter().zip(&flat.controls) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn timelaw_says_where_the_law_exists_and_refuses_bad_requests_in_words() {
+    let (status, out, err) = slipc(&["timelaw", "specs/time_based.slip", "--ground=-2cm:10cm:2cm"]);
+    assert_eq!(status, 1, "{out}{err}");
+    assert!(
+        out.contains("the law exists on: -2.0 cm to 6.0 cm"),
+        "{out}"
+    );
+    assert!(
+        out.contains("no law at 8.0 cm") && out.contains("fold"),
+        "{out}"
+    );
+    let (status, _, err) = slipc(&["timelaw", "specs/time_based.slip", "--ground=6cm:-2cm:1cm"]);
+    assert_eq!(status, 2);
+    assert!(
+        err.contains("FROM (0.06 m) must be below TO (-0.02 m)"),
+        "{err}"
+    );
+    let (status, _, err) = slipc(&["timelaw", "specs/time_based.slip", "--ground=-2cm:2cm"]);
+    assert_eq!(status, 2);
+    assert!(err.contains("expected FROM:TO:STEP"), "{err}");
+    let (status, _, err) = slipc(&["timelaw", "specs/time_based.slip", "--ground=-2cm:2kg:1cm"]);
+    assert_eq!(status, 2);
+    assert!(err.contains("TO `2kg`"), "{err}");
+    let (status, _, err) = slipc(&[
+        "timelaw",
+        "specs/e1.slip",
+        "--ground=-2cm:0:1cm",
+        "--terrain",
+        "random:uniform:1cm",
+    ]);
+    assert_eq!(status, 2);
+    assert!(
+        err.contains("needs a one-step problem") && err.contains("horizon of 2"),
+        "{err}"
+    );
+    let (status, out, err) = slipc(&[
+        "timelaw",
+        "specs/time_based.slip",
+        "--ground=-5cm:6cm:1cm",
+        "--terrain",
+        "random:uniform:5cm:seed=7",
+        "--steps",
+        "8",
+        "--json",
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["run"]["time_based"]["met"], 8);
+    assert_eq!(doc["run"]["time_based"]["completed"], true);
 }

@@ -188,6 +188,8 @@ pub struct Fell {
     pub step: usize,
     pub code: String,
     pub message: String,
+    /// The fall itself (its words and code are `message` and `code`).
+    #[serde(skip)]
     pub fall: Fall,
 }
 
