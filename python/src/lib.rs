@@ -22,6 +22,7 @@ mod map;
 mod reach;
 mod spec;
 mod synergies;
+mod timelaw;
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -106,6 +107,7 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit::_fit_from_starts, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(reach::_reach, m)?)?;
+    m.add_function(wrap_pyfunction!(timelaw::_timelaw, m)?)?;
     m.add_class::<spec::PySpec>()?;
     m.add_class::<spec::PyModel>()?;
     m.add_class::<spec::PyProblem>()?;

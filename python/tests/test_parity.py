@@ -165,6 +165,20 @@ TWINS = {
         "--csv": (P.reach, "csv"),
         "--json": JSON,
     },
+    "timelaw": {
+        None: P.timelaw,
+        "--set": LOAD,
+        "--problem": PROBLEM,
+        "--ground": (P.timelaw, "ground"),
+        "--table-at": (P.timelaw, "table_at"),
+        "--tolerance": (P.timelaw, "tolerance"),
+        "--terrain": (P.timelaw, "terrain"),
+        "--steps": (P.timelaw, "steps"),
+        "--survival": (P.timelaw, "survival"),
+        "--seeds": (P.timelaw, "seeds"),
+        "--csv": (P.timelaw, "csv"),
+        "--json": JSON,
+    },
 }
 
 #: Commands without a Python twin, and why.
@@ -273,6 +287,14 @@ def test_gains_are_the_clis(cli, e1):
     assert e1.solve({"y": 0.02}, gains=True).to_dict() == doc
     status, doc = cli("check", "specs/e1.slip", "--gains")
     assert e1.check(gains=True).to_dict() == doc
+
+
+def test_timelaw_is_the_clis(cli):
+    p = slipc.load("specs/time_based.slip").problem()
+    args = ("--ground=-5cm:6cm:1cm", "--terrain", "random:uniform:5cm:seed=7", "--steps", "4")
+    status, doc = cli("timelaw", "specs/time_based.slip", *args)
+    got = p.timelaw("-5cm:6cm:1cm", terrain="random:uniform:5cm:seed=7", steps=4)
+    assert (got.status, got.to_dict()) == (status, doc)
 
 
 def test_robustness_reach_and_compile_are_the_clis(cli, e1):

@@ -59,11 +59,6 @@ pub struct TimeLawArgs {
     pub json: JsonArg,
 }
 
-fn length(flag: &str, text: &str) -> Result<f64, Failure> {
-    crate::check::units::si_value(text.trim(), crate::check::units::Dim::LENGTH)
-        .map_err(|e| Failure::argument(format!("{flag} `{text}`: {e}")))
-}
-
 pub fn run(a: &TimeLawArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     let json = a.json.json;
     let flags = Flags::CLI;
@@ -79,10 +74,10 @@ pub fn run(a: &TimeLawArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<
     };
     let survival = match &a.survival {
         Some(s) => Some(SurvivalRequest {
-            amplitudes: s
-                .split(',')
-                .map(|v| length(flags.survival, v))
-                .collect::<Result<_, _>>()?,
+            amplitudes: SurvivalRequest::amplitudes(
+                flags.survival,
+                &s.split(',').collect::<Vec<_>>(),
+            )?,
             seeds: a.seeds,
             steps: a.steps,
         }),

@@ -139,6 +139,19 @@ pub struct SurvivalRequest {
     pub steps: usize,
 }
 
+impl SurvivalRequest {
+    /// The amplitudes of a study, each a length (`4cm`; bare numbers m).
+    pub fn amplitudes<S: AsRef<str>>(flag: &str, texts: &[S]) -> Result<Vec<f64>, Failure> {
+        texts
+            .iter()
+            .map(|t| {
+                let t = t.as_ref();
+                length(t.trim()).map_err(|e| Failure::argument(format!("{flag} `{t}`: {e}")))
+            })
+            .collect()
+    }
+}
+
 /// What `timelaw` is asked.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeLawRequest {
@@ -219,6 +232,13 @@ impl Flags {
         tolerance: "--tolerance",
         survival: "--survival",
         seeds: "--seeds",
+    };
+    pub const PYTHON: Flags = Flags {
+        ground: "ground",
+        steps: "steps",
+        tolerance: "tolerance",
+        survival: "survival",
+        seeds: "seeds",
     };
 }
 

@@ -78,6 +78,7 @@ __all__ = [
     "FitReport",
     "FitComparison",
     "Reach",
+    "TimeLaw",
     "FmtReport",
     "TargetMap",
     "SlipcError",
@@ -693,6 +694,19 @@ class Reach(_Document):
         ]
 
 
+class TimeLaw(_Document):
+    """``slipc timelaw``: the time-based law over a range of ground heights (docs/terrain.md):
+    ``exists``, ``law_exists``, ``no_law``, ``ambiguous``, ``table``, and with a terrain
+    ``run`` (the time-based law and leg placement), with amplitudes ``survival``; ``status``
+    the CLI's exit status (0 the law exists and a run asked for completed, else 1)."""
+
+    __slots__ = ("status",)
+
+    def __init__(self, doc: Dict[str, Any], status: int):
+        super().__init__(doc)
+        self.status: int = status
+
+
 class FmtReport(_Document):
     """``slipc fmt --json``: what happened to every file (``files``: ``path``, ``status``
     ``unchanged``/``formatted``/``would_change``/``error``); ``status`` the CLI's exit status."""
@@ -1255,6 +1269,37 @@ class Problem:
             self._p, dict(perturb) if perturb else None, int(samples), int(seed), _paths(figure), _path(csv)
         )
         return Reach(_json.loads(text), rows)
+
+    def timelaw(
+        self,
+        ground: str,
+        table_at: str = "apex",
+        tolerance: Optional[float] = None,
+        terrain: Union[None, str, "os.PathLike[str]"] = None,
+        steps: int = 20,
+        survival: Optional[Sequence[Union[float, str]]] = None,
+        seeds: int = 20,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> TimeLaw:
+        """The time-based law over the ground heights ``ground`` (``"-30cm:6cm:1cm"``):
+        where it exists, the table and its bounds (``slipc timelaw --json``;
+        docs/terrain.md). ``terrain`` (a profile file or ``"random:uniform:5cm:seed=7"``)
+        runs it on ground it does not see beside fixed-control leg placement; ``survival``
+        (amplitudes, numbers in m or lengths) counts the runs of ``seeds`` terrains that
+        survive ``steps`` steps; ``csv`` writes the table."""
+        amplitudes = None if survival is None else [str(a) for a in survival]
+        text, status = _slipc._timelaw(
+            self._p,
+            str(ground),
+            str(table_at),
+            None if tolerance is None else float(tolerance),
+            _path(terrain),
+            int(steps),
+            amplitudes,
+            int(seeds),
+            _path(csv),
+        )
+        return TimeLaw(_json.loads(text), status)
 
     def target_map(self) -> TargetMap:
         """The lowered target map with ``residual(x0, U)`` and ``jacobian(x0, U)``."""

@@ -487,6 +487,17 @@ class Problem:
         figure: Figures = None,
         csv: Optional[PathLike] = None,
     ) -> Reach: ...
+    def timelaw(
+        self,
+        ground: str,
+        table_at: str = "apex",
+        tolerance: Optional[float] = None,
+        terrain: Optional[PathLike] = None,
+        steps: int = 20,
+        survival: Optional[Sequence[Union[float, str]]] = None,
+        seeds: int = 20,
+        csv: Optional[PathLike] = None,
+    ) -> TimeLaw: ...
     def target_map(self) -> TargetMap: ...
     def model(self) -> Model: ...
 
@@ -510,6 +521,9 @@ class FitComparison(_Document): ...
 class Reach(_Document):
     reached: npt.NDArray[np.float64]
     reached_columns: List[str]
+
+class TimeLaw(_Document):
+    status: int
 
 class FmtReport(_Document):
     status: int
