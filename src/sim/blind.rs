@@ -239,7 +239,8 @@ fn clearance(
 /// The first time the foot held by `policy` meets `ground` after `apex`, and the controls held
 /// then. The foot's clearance is positive at the apex (else a [`Fall`]) and negative when the
 /// body itself would reach the ground, so a first crossing lies between; it is bracketed on
-/// the policy's breaks, each interval sampled [`SAMPLES_PER_INTERVAL`] times, and bisected.
+/// the policy's breaks, each interval sampled 8 times (so a dip under the ground between breaks is seen), and
+/// bisected.
 pub fn touchdown(
     map: &TargetMap,
     policy: &dyn TimePolicy,

@@ -7,7 +7,8 @@
 //! plan targets (`TargetMap::at_step`, eq. 24), and where a run stops (a step leaves the domain
 //! or the law has no solution; what was computed before is kept), and the ground it runs on
 //! (`terrain`: one height per step, which the controller sees: it plans the next N steps on
-//! their heights, docs/terrain.md). Robustness studies
+//! their heights, docs/terrain.md); runs on ground the controller does not see (the
+//! time-based law) are [`blind`]'s. Robustness studies
 //! ([`robust`]) and trajectory figures ([`figure`]) build on the records of a run; `slipc
 //! simulate` is [`command`]'s calls, for the CLI and the Python package alike. It must not
 //! solve (that is `deadbeat::law`), integrate (that is `model`) or print: the core does no IO
