@@ -241,15 +241,31 @@ fn the_time_based_law_survives_larger_amplitudes_than_leg_placement_on_the_same_
     // amplitude, the same for both policies; `slipc timelaw specs/time_based.slip
     // --ground=-6cm:6cm:1cm --survival 4cm,5cm,6cm --seeds 20 --steps 40` prints these rows.
     let map = lowered("time_based");
-    let heights: Vec<f64> = (0..=12).map(|k| -0.06 + 0.01 * k as f64).collect();
+    // The command's heights and tolerance, so the rows are the ones docs/terrain.md prints.
+    let heights = slipc::commands::timelaw::GroundRange {
+        from: -0.06,
+        to: 0.06,
+        step: 0.01,
+    }
+    .heights();
     let steps = 40;
     let sim = Simulator::new(&map, steps).unwrap();
+    let table = time_based::tabulate(&map, &map.reference_apexes[0], &heights).unwrap();
+    let tolerance = blind::miss_bound(&sim, &table).unwrap();
     let each = Retabulated {
         map: &map,
         grounds: heights,
     };
     let fixed = Fixed(map.reference_controls[0].clone());
-    let rows = blind::survival(&sim, &each, &fixed, &[0.04, 0.05, 0.06], 20, steps, 1e-3);
+    let rows = blind::survival(
+        &sim,
+        &each,
+        &fixed,
+        &[0.04, 0.05, 0.06],
+        20,
+        steps,
+        tolerance,
+    );
     // The time-based law takes every step of every run; within 5 cm every step is on target
     // (at 6 cm some steps meet grounds near the fold, where the table's bound is larger).
     for r in &rows {
@@ -265,7 +281,18 @@ fn the_time_based_law_survives_larger_amplitudes_than_leg_placement_on_the_same_
         rows[1].leg_placement < 20 && rows[2].leg_placement < 20,
         "{rows:?}"
     );
-    println!("{rows:?}");
+    // docs/terrain.md prints these rows (`slipc timelaw … --survival …`).
+    let doc = std::fs::read_to_string("docs/terrain.md").unwrap();
+    for r in &rows {
+        let line = format!(
+            "  {:>9}   {:>19} ({:>3})                      {:>10}",
+            format!("{:.1} cm", r.amplitude * 100.0),
+            r.time_based,
+            r.time_based_on_target,
+            r.leg_placement
+        );
+        assert!(doc.contains(&line), "docs/terrain.md lacks `{line}`");
+    }
 }
 
 #[test]
