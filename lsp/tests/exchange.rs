@@ -47,6 +47,7 @@ const HOLDS: &[(&str, bool)] = &[
     ("one_step_trajectory", false),
     ("path", true),
     ("synergy_search", false), // its family writes no synergies of its own: condition 1 fails
+    ("time_based", true),
     ("two_step_actuated", true),
     ("vertical_s1", true),
     ("vertical_s2", true),
