@@ -61,6 +61,19 @@ fn the_readme_examples_do_what_their_comments_say() {
     ] {
         assert!(readme.contains(line), "README no longer says: {line}");
     }
+    // The gallery's figures are byte-compared with their commands' output by
+    // tests/tutorial.rs (Figs. 7 and 8, the tutorial's own commands) and below (the walker):
+    // the README shows those very commands.
+    let tutorial = std::fs::read_to_string("docs/tutorial.md").unwrap();
+    for line in [
+        "slipc domain specs/e1.slip --slice x=-4:4,y=-4:4 --grid 201x201 --figure docs/figures/fig7.png",
+        "slipc simulate specs/e1.slip --perturb x=0.1,y=0.1 --steps 2 --figure docs/figures/fig8.png",
+    ] {
+        assert!(readme.contains(line) && tutorial.contains(line), "{line}");
+    }
+    assert!(readme.contains(
+        "slipc simulate specs/models/walker.slip --problem speed --perturb xd=0.03 --steps 4 --policy schedule --figure docs/figures/walker_run.png"
+    ));
     let (status, out, _) = slipc(&["check", "specs/one_step_path.slip"]);
     assert_eq!(status, 1);
     assert!(

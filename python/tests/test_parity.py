@@ -290,7 +290,7 @@ def test_gains_are_the_clis(cli, e1):
 
 
 def test_timelaw_is_the_clis(cli):
-    p = slipc.load("specs/time_based.slip").problem()
+    p = slipc.load(ROOT / "specs" / "time_based.slip").problem()
     args = ("--ground=-5cm:6cm:1cm", "--terrain", "random:uniform:5cm:seed=7", "--steps", "4")
     status, doc = cli("timelaw", "specs/time_based.slip", *args)
     got = p.timelaw("-5cm:6cm:1cm", terrain="random:uniform:5cm:seed=7", steps=4)
