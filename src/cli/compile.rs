@@ -90,18 +90,7 @@ fn render(r: &CompileReport) -> String {
             e(r.reference.unknowns[k])
         );
     }
-    let _ = writeln!(s, "\nequations f(x_0, U) = f* ({}):", r.equations.len());
-    for (i, q) in r.equations.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "  f[{i}] {:<9} {:<28} = {:<28} f* = {}  row scale {}",
-            q.equation.kind,
-            q.equation.text,
-            q.expr,
-            e(q.equation.target),
-            e(q.equation.scale)
-        );
-    }
+    s += &equations(&r.equations);
     let _ = writeln!(s, "\nreference point:");
     for (j, a) in r.reference.apexes.iter().enumerate() {
         let _ = writeln!(
@@ -124,44 +113,7 @@ fn render(r: &CompileReport) -> String {
             e(u.kd)
         );
     }
-    let _ = writeln!(
-        s,
-        "\nresidual S (f - f*) at the reference: {}",
-        r.residual
-            .iter()
-            .map(|v| format!("{:.1e}", clean(*v, 1e-12)))
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
-    let _ = writeln!(
-        s,
-        "\nJacobian S df/dU at the reference (rows equations, columns unknowns):"
-    );
-    for row in &r.jacobian {
-        let _ = writeln!(
-            s,
-            "  {}",
-            row.iter()
-                .map(|v| format!("{:>11.4e}", clean(*v, 1e-10)))
-                .collect::<Vec<_>>()
-                .join(" ")
-        );
-    }
-    let _ = writeln!(
-        s,
-        "singular values: {}",
-        r.singular_values
-            .iter()
-            .map(|v| format!("{v:.4e}"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
-    let _ = writeln!(
-        s,
-        "\nscaling: unknowns: {}; rows: {}",
-        r.scaling.unknowns, r.scaling.rows
-    );
-    s
+    s + &numbers(&r.residual, &r.jacobian, &r.singular_values, &r.scaling)
 }
 
 /// `name [unit]`, or the name alone where it has no unit.
@@ -193,18 +145,7 @@ fn render_declared(r: &crate::commands::compile::DeclaredCompileReport) -> Strin
             e(r.reference.unknowns[k])
         );
     }
-    let _ = writeln!(s, "\nequations f(x_0, U) = f* ({}):", r.equations.len());
-    for (i, q) in r.equations.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            "  f[{i}] {:<9} {:<28} = {:<28} f* = {}  row scale {}",
-            q.equation.kind,
-            q.equation.text,
-            q.expr,
-            e(q.equation.target),
-            e(q.equation.scale)
-        );
-    }
+    s += &equations(&r.equations);
     let _ = writeln!(s, "\nreference point:");
     let list = |names: &[String], units: &[String], values: &[f64]| -> String {
         names
@@ -229,10 +170,43 @@ fn render_declared(r: &crate::commands::compile::DeclaredCompileReport) -> Strin
             list(&r.control_names, &r.control_units, u)
         );
     }
+    s + &numbers(&r.residual, &r.jacobian, &r.singular_values, &r.scaling)
+}
+
+/// The equations as written, lowered, with their targets and row scales (either kind of
+/// problem).
+fn equations(eqs: &[crate::commands::compile::EquationOut]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(s, "\nequations f(x_0, U) = f* ({}):", eqs.len());
+    for (i, q) in eqs.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  f[{i}] {:<9} {:<28} = {:<28} f* = {}  row scale {}",
+            q.equation.kind,
+            q.equation.text,
+            q.expr,
+            e(q.equation.target),
+            e(q.equation.scale)
+        );
+    }
+    s
+}
+
+/// The residual and the scaled Jacobian at the reference, its singular values and the
+/// scaling (either kind of problem).
+fn numbers(
+    residual: &[f64],
+    jacobian: &[Vec<f64>],
+    singular_values: &[f64],
+    scaling: &crate::commands::compile::Scaling,
+) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
     let _ = writeln!(
         s,
         "\nresidual S (f - f*) at the reference: {}",
-        r.residual
+        residual
             .iter()
             .map(|v| format!("{:.1e}", clean(*v, 1e-12)))
             .collect::<Vec<_>>()
@@ -242,7 +216,7 @@ fn render_declared(r: &crate::commands::compile::DeclaredCompileReport) -> Strin
         s,
         "\nJacobian S df/dU at the reference (rows equations, columns unknowns):"
     );
-    for row in &r.jacobian {
+    for row in jacobian {
         let _ = writeln!(
             s,
             "  {}",
@@ -255,7 +229,7 @@ fn render_declared(r: &crate::commands::compile::DeclaredCompileReport) -> Strin
     let _ = writeln!(
         s,
         "singular values: {}",
-        r.singular_values
+        singular_values
             .iter()
             .map(|v| format!("{v:.4e}"))
             .collect::<Vec<_>>()
@@ -264,7 +238,7 @@ fn render_declared(r: &crate::commands::compile::DeclaredCompileReport) -> Strin
     let _ = writeln!(
         s,
         "\nscaling: unknowns: {}; rows: {}",
-        r.scaling.unknowns, r.scaling.rows
+        scaling.unknowns, scaling.rows
     );
     s
 }

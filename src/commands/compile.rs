@@ -51,6 +51,29 @@ pub struct CompileReport<'a> {
     pub scaling: Scaling,
 }
 
+/// Each equation with its lowered expression: the criteria's `h_i`, then the synergies'
+/// residuals `lhs - rhs` (the order lowering gives them, for either kind of problem).
+fn lowered<'a>(
+    equations: &'a [Equation],
+    criteria: &[crate::check::spec::Criterion],
+    synergies: &[crate::check::spec::Synergy],
+) -> Vec<EquationOut<'a>> {
+    equations
+        .iter()
+        .enumerate()
+        .map(|(i, e)| EquationOut {
+            equation: e,
+            expr: match criteria.get(i) {
+                Some(c) => c.expr.to_string(),
+                None => synergies
+                    .get(i - criteria.len())
+                    .map(|s| s.residual.to_string())
+                    .unwrap_or_default(),
+            },
+        })
+        .collect()
+}
+
 pub fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
     let p0 = map.reference_parameters();
     let lin = map.linearise(&p0, &map.reference_unknowns).map_err(|e| {
@@ -61,21 +84,11 @@ pub fn report(map: &TargetMap) -> Result<CompileReport<'_>, Failure> {
         )
     })?;
     let l = map.slip.params.leg();
-    let equations = map
-        .equations
-        .iter()
-        .enumerate()
-        .map(|(i, e)| EquationOut {
-            equation: e,
-            expr: if i < map.problem.criteria.len() {
-                map.problem.criteria[i].expr.to_string()
-            } else {
-                map.problem.synergies[i - map.problem.criteria.len()]
-                    .residual
-                    .to_string()
-            },
-        })
-        .collect();
+    let equations = lowered(
+        &map.equations,
+        &map.problem.criteria,
+        &map.problem.synergies,
+    );
     let k = map
         .unknowns
         .iter()
@@ -158,20 +171,11 @@ pub fn declared_report(
 ) -> Result<DeclaredCompileReport<'_>, Failure> {
     let m = map.model();
     let lin = map.reference_linearisation();
-    let nc = map.problem.criteria.len();
-    let equations = map
-        .equations
-        .iter()
-        .enumerate()
-        .map(|(i, e)| EquationOut {
-            equation: e,
-            expr: if i < nc {
-                map.problem.criteria[i].expr.to_string()
-            } else {
-                map.problem.synergies[i - nc].residual.to_string()
-            },
-        })
-        .collect();
+    let equations = lowered(
+        &map.equations,
+        &map.problem.criteria,
+        &map.problem.synergies,
+    );
     Ok(DeclaredCompileReport {
         problem: &map.problem.name,
         model: &m.name,
