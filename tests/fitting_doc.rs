@@ -28,6 +28,24 @@ fn every_fitting_guide_command_runs_with_the_documented_exit_status() {
         .iter()
         .position(|l| l.args == ["fit", "specs/fit_e1_family.slip", "e1_data.csv"])
         .expect("the first fit is on the page");
+    // Every line of the report the page shows is the command's own (the elided residual rows
+    // aside): a number that drifts fails here.
+    let shown = md
+        .find("```sh\nslipc fit specs/fit_e1_family.slip e1_data.csv\n```\n\n```text\n")
+        .map(|i| &md[i..])
+        .and_then(|rest| {
+            rest.find("```text\n")
+                .map(|j| &rest[j + "```text\n".len()..])
+        })
+        .and_then(|block| block.find("```").map(|k| &block[..k]))
+        .expect("the page shows the first fit's report");
+    for line in shown.lines().filter(|l| l.trim() != "…") {
+        assert!(
+            outputs[fit].lines().any(|o| o == line),
+            "docs/fitting.md shows a line the fit no longer prints:\n{line}\n---\n{}",
+            outputs[fit]
+        );
+    }
     for quoted in [
         "a: 0.301028391 +/- 0.002564537",
         "reduced chi-square 0.997174205",
