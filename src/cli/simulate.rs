@@ -5,8 +5,9 @@
 //! Owns the arguments (their limits and combinations), the text rendering, the progress bar,
 //! the files written and the exit codes of the command (0 the run completed, 1 it stopped
 //! early — what was computed is still printed and written —, 2 spec or argument errors). The
-//! run, the study, their reports, CSV bytes and figure are `sim::command`'s (the Python
-//! package calls the same); this file must not compute anything `sim` does not offer.
+//! run, the study, their reports, CSV bytes and figure are `sim::command`'s, and a declared
+//! problem's run is `commands::simulate::run_declared` (the Python package calls the same);
+//! this file must not compute anything `sim` does not offer.
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
