@@ -212,20 +212,29 @@ fn each_domain_fraction_equals_slipc_domain_for_the_same_synergies() {
 
 #[test]
 fn one_and_two_threads_and_merged_shards_give_the_same_document() {
+    // Ten candidates (choose 3 of five held slots, E1, E2 and G among them), every one passing
+    // the conditions, so every one maps a domain: determinism is about the merge and the
+    // threads, not the family's size.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let spec = dir.path().join("five.slip");
+    let five = "        theta[1] = theta*\n        kc[0] = kc*\n        kd[0] = kd*\n        kc[1] = kc*\n        kd[1] = kd*\n";
+    std::fs::write(&spec, spec_with(five, 2)).expect("write");
+    let spec = spec.to_string_lossy().to_string();
     let args = [
         "synergies",
-        SPEC,
+        &spec,
         "--slice",
         SLICE,
         "--grid",
-        "7x7",
+        "3x3",
         "--json",
     ];
     let one = slipc(&[&args[..], &["--threads", "1"]].concat());
     let two = slipc(&[&args[..], &["--threads", "2"]].concat());
     assert_eq!(one.0, 0, "{}", one.2);
     assert_eq!(one.1, two.1, "1 and 2 threads");
-    let dir = tempfile::tempdir().expect("tempdir");
+    let doc: Value = serde_json::from_str(&one.1).expect("JSON");
+    assert_eq!(doc["count"], 10);
     let mut files = Vec::new();
     for i in 1..=3 {
         let f = dir.path().join(format!("s{i}.json"));

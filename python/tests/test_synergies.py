@@ -12,12 +12,20 @@ def _held(doc, slots):
     return next(c for c in doc["candidates"] if c["synergies"] == want)
 
 
-def test_synergies_is_the_cli_document(cli):
-    args = ("--slice", "x=-4:4,y=-4:4", "--grid", "5x5")
-    status, doc = cli("synergies", "specs/synergy_search.slip", *args)
-    p = slipc.load(SPECS / "synergy_search.slip").problem()
-    mine = p.synergies(slice={"x": (-4.0, 4.0), "y": (-4.0, 4.0)}, grid=(5, 5), threads=1)
-    assert status == 0
+def test_synergies_is_the_cli_document(cli, tmp_path):
+    # Ten candidates (choose 3 of five held slots), each passing the conditions and so each
+    # mapping a domain: the whole document is compared, at a fifth of the full family's cost.
+    text = (SPECS / "synergy_search.slip").read_text()
+    hold = "        hold  # every slot theta[j], phi[j], kc[j], kd[j] = its reference value; choose 3\n"
+    assert hold in text
+    five = "".join(f"        {s} = {s.split('[')[0]}*\n" for s in ["theta[1]", "kc[0]", "kd[0]", "kc[1]", "kd[1]"])
+    spec = tmp_path / "five.slip"
+    spec.write_text(text.replace(hold, five))
+    args = ("--slice", "x=-4:4,y=-4:4", "--grid", "3x3")
+    status, doc = cli("synergies", str(spec), *args)
+    p = slipc.load(spec).problem()
+    mine = p.synergies(slice={"x": (-4.0, 4.0), "y": (-4.0, 4.0)}, grid=(3, 3), threads=1)
+    assert status == 0 and doc["count"] == 10
     assert mine.to_dict() == doc
     assert mine.count == doc["count"] and "candidates" in dir(mine)
 
