@@ -374,3 +374,99 @@ fn solve_all_on_a_declared_problem_finds_the_builtin_sheets_each_once() {
         }
     }
 }
+
+/// The declared SLIP's leg angles are read only through `sin` and `cos`, so a solution and the
+/// same solution with an angle turned by whole turns are one step (`Model::control_periods`);
+/// the stiffnesses have no period, nor has an angle read any other way.
+#[test]
+fn angles_read_only_through_sin_and_cos_have_a_period_of_a_whole_turn() {
+    let text = std::fs::read_to_string("specs/models/slip3d.slip").expect("spec");
+    let spec = slipc::check::check_source(&text).expect("checks");
+    let tau = Some(std::f64::consts::TAU);
+    let m = spec.hybrid("slip3d").expect("declared");
+    assert_eq!(m.control_periods(), vec![tau, tau, None, None]);
+    // The same model with the azimuth also read as a number (a torque-like term that grows
+    // with it): no period.
+    let read = text.replace(
+        "        accel x = 0 m/s^2\n",
+        "        accel x = 0 m/s^2 + 0 m/s^2 * phi\n",
+    );
+    assert_ne!(read, text);
+    let spec = slipc::check::check_source(&read).expect("checks");
+    let m = spec.hybrid("slip3d").expect("declared");
+    assert_eq!(m.control_periods(), vec![tau, None, None, None]);
+}
+
+/// The paper's Fig. 7 window on the declared SLIP: the map ends within seconds, and no point
+/// holds one solution twice. (The explorer once compared solutions without the azimuth's
+/// period: a fold arc that turned `phi[1]` by whole turns added each turn as a new solution,
+/// and a 3×3 map of this window ran for hours, its nodes growing without end.)
+#[test]
+fn the_declared_fig7_window_ends_and_holds_each_solution_once() {
+    use std::process::{Command, Stdio};
+    use std::time::Duration;
+    use wait_timeout::ChildExt;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slipc"))
+        .args([
+            "domain",
+            "specs/models/slip3d.slip",
+            "--slice",
+            "x=-4:4,y=-4:4",
+            "--grid",
+            "3x3",
+            "--json",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("runs");
+    let mut out = child.stdout.take().expect("piped");
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        std::io::Read::read_to_string(&mut out, &mut s).map(|_| s)
+    });
+    // About 2 s on a loaded 2-core machine; the bug it guards against never ended.
+    let status = match child.wait_timeout(Duration::from_secs(120)).expect("waits") {
+        Some(s) => s,
+        None => {
+            let _ = child.kill();
+            panic!("the 3x3 map of the Fig. 7 window did not end within 120 s");
+        }
+    };
+    assert!(status.success());
+    let doc: Value = serde_json::from_str(&reader.join().expect("reads").expect("stdout"))
+        .expect("a JSON document");
+    let mut solutions = 0;
+    for p in doc["points"].as_array().expect("points") {
+        let sols = p["solutions"].as_array().expect("solutions");
+        solutions += sols.len();
+        for (a, s) in sols.iter().enumerate() {
+            for t in &sols[a + 1..] {
+                let same_legs = legs(&s["controls"])
+                    .iter()
+                    .zip(legs(&t["controls"]))
+                    .all(|(u, v)| u.iter().zip(v).all(|(x, y)| (x - y).abs() < 1e-6));
+                let k = |c: &Value| -> Vec<f64> {
+                    c.as_array()
+                        .expect("steps")
+                        .iter()
+                        .flat_map(|step| [step["kc"].as_f64(), step["kd"].as_f64()])
+                        .map(|v| v.expect("stiffness"))
+                        .collect()
+                };
+                let same_k = k(&s["controls"])
+                    .iter()
+                    .zip(k(&t["controls"]))
+                    .all(|(x, y)| (x - y).abs() <= 1e-6 * y.abs());
+                assert!(
+                    !(same_legs && same_k),
+                    "point ({}, {}) holds one solution twice:\n{s}\n{t}",
+                    p["i"],
+                    p["j"]
+                );
+            }
+        }
+    }
+    assert!(solutions >= 9, "{solutions} solutions on 9 points");
+}

@@ -49,16 +49,38 @@ const EVALUATIONS_PER_GUESS: usize = 60;
 /// are the same sheet.
 const SAME_SHEET: f64 = 1e-6;
 
-/// The declared unknowns as a [`SolutionSpace`]: no periods (the region is narrower than any
-/// period an angle has, so two writings of one solution cannot both lie in it), the box
-/// [`RADIUS`] about the reference unknowns.
+/// The declared unknowns as a [`SolutionSpace`]: the box [`RADIUS`] about the reference
+/// unknowns, and the periods of the angles the model reads only through `sin`, `cos` and
+/// `tan` ([`unknown_periods`]): the region is narrower than any period, but continuation
+/// and fold following are not held to it, and a path that turns an azimuth by whole turns
+/// must end at the solution it started from, not at a new one.
 struct Region<'a> {
     reference: &'a DVector<f64>,
+    periods: Vec<Option<f64>>,
+}
+
+impl<'a> Region<'a> {
+    fn of(map: &'a DeclaredMap) -> Region<'a> {
+        Region {
+            reference: &map.reference_unknowns,
+            periods: unknown_periods(map),
+        }
+    }
+}
+
+/// The period of each unknown in its scale (`Model::control_periods` over the unknown's
+/// scale), where its control has one.
+pub fn unknown_periods(map: &DeclaredMap) -> Vec<Option<f64>> {
+    let periods = map.model().control_periods();
+    map.unknowns
+        .iter()
+        .map(|u| periods.get(u.index).copied().flatten().map(|p| p / u.scale))
+        .collect()
 }
 
 impl SolutionSpace for Region<'_> {
     fn periods(&self) -> Vec<Option<f64>> {
-        vec![None; self.reference.len()]
+        self.periods.clone()
     }
     fn in_region(&self, u: &DVector<f64>) -> bool {
         u.iter()
@@ -136,9 +158,7 @@ fn one_step_distance(map: &DeclaredMap, first: &[f64]) -> f64 {
 /// solve` continues), then the reference section's other solutions in the region, from
 /// deflation at [`REFERENCE_STARTS`] seeded starts, by one-step distance.
 pub fn reference_sheets(map: &DeclaredMap) -> Vec<DVector<f64>> {
-    let space = Region {
-        reference: &map.reference_unknowns,
-    };
+    let space = Region::of(map);
     let p = map.reference_parameters();
     let known = [map.reference_unknowns.clone()];
     let seeded = starts(map, &p, REFERENCE_STARTS);
@@ -171,9 +191,7 @@ pub fn sheet_of(
     u: &DVector<f64>,
 ) -> Option<usize> {
     let p_ref = map.reference_parameters();
-    let space = Region {
-        reference: &map.reference_unknowns,
-    };
+    let space = Region::of(map);
     let name = |v: &DVector<f64>| {
         sheets
             .iter()
@@ -246,9 +264,7 @@ pub fn all_solutions(
     let config = law::config(map);
     let p = map.parameters(x0);
     let p_ref = map.reference_parameters();
-    let space = Region {
-        reference: &map.reference_unknowns,
-    };
+    let space = Region::of(map);
     let mut guesses = Vec::new();
     let mut labels: Vec<(String, Option<usize>)> = Vec::new();
     let straight = law::solve(map, x0, &config);
@@ -365,6 +381,9 @@ impl Slice for DeclaredSlice {
     fn map(&self) -> &DeclaredMap {
         &self.map
     }
+    fn periods(&self) -> Vec<Option<f64>> {
+        unknown_periods(&self.map)
+    }
     fn parameters(&self, value: [f64; 2]) -> DVector<f64> {
         self.map.parameters(&self.section(value))
     }
@@ -442,9 +461,7 @@ impl Slice for DeclaredSlice {
     }
     fn search(&self, value: [f64; 2], known: &[DVector<f64>], count: usize) -> (Vec<Sheeted>, u64) {
         let map = &self.map;
-        let space = Region {
-            reference: &map.reference_unknowns,
-        };
+        let space = Region::of(map);
         let p = self.parameters(value);
         let p_ref = map.reference_parameters();
         let mut guesses: Vec<DVector<f64>> = known.to_vec();

@@ -233,6 +233,40 @@ impl Model {
         self.vars[first..].iter().map(|v| v.unit.clone()).collect()
     }
 
+    /// The period of each control in its own unit, where it has one: a dimensionless control
+    /// (an angle) that every expression of the model (rates, margins, guards, resets) reads
+    /// only as the argument of `sin`, `cos` or `tan`, so that the control and the control
+    /// plus `2 pi` are the same step. Two solutions of a law that differ by whole periods of such a
+    /// control are one solution (the domain explorer's and `solve --all`'s identity); an
+    /// angle read any other way (`theta * k`, a rate of it) has no period.
+    pub fn control_periods(&self) -> Vec<Option<f64>> {
+        let first = self.n_cont + self.n_disc;
+        let exprs: Vec<&Expr> = self
+            .phases
+            .iter()
+            .flat_map(|ph| ph.rates.iter())
+            .chain(self.margins.iter().map(|m| &m.expr))
+            .chain(
+                self.events
+                    .iter()
+                    .flat_map(|e| std::iter::once(&e.guard).chain(e.resets.iter().map(|(_, x)| x))),
+            )
+            .collect();
+        (0..self.n_ctrl)
+            .map(|c| {
+                let v = first + c;
+                // Angles are stored dimensionless (`rad` is a pure number).
+                let angle = self
+                    .vars
+                    .get(v)
+                    .is_some_and(|var| matches!(var.unit.as_str(), "" | "1" | "rad"));
+                let read = exprs.iter().any(|e| reads(e, v));
+                (angle && read && exprs.iter().all(|e| only_in_trig(e, v)))
+                    .then_some(std::f64::consts::TAU)
+            })
+            .collect()
+    }
+
     /// The reference section coordinates.
     pub fn reference_coords(&self) -> Vec<f64> {
         self.coords.iter().map(|&i| self.reference[i]).collect()
@@ -262,5 +296,25 @@ impl Model {
         observe: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<(Vec<D>, StepRecord), Leave> {
         integrate::step(self, coords, controls, accuracy, observe).map_err(Leave::from)
+    }
+}
+
+/// `e` reads the model's variable `v`.
+fn reads(e: &Expr, v: usize) -> bool {
+    e.slots()
+        .iter()
+        .any(|s| matches!(s, crate::expr::Slot::Declared { index, .. } if *index == v))
+}
+
+/// Every reading of variable `v` in `e` is the whole argument of `sin`, `cos` or `tan`.
+fn only_in_trig(e: &Expr, v: usize) -> bool {
+    use crate::expr::{Func1, Slot};
+    let is_v = |x: &Expr| matches!(x, Expr::Slot(Slot::Declared { index, .. }) if *index == v);
+    match e {
+        Expr::Const(_) => true,
+        Expr::Slot(_) => !is_v(e),
+        Expr::Unary(Func1::Sin | Func1::Cos | Func1::Tan, a) if is_v(a) => true,
+        Expr::Unary(_, a) | Expr::Powi(a, _) | Expr::Powf(a, _) => only_in_trig(a, v),
+        Expr::Binary(_, a, b) => only_in_trig(a, v) && only_in_trig(b, v),
     }
 }
