@@ -32,7 +32,7 @@ fn fig7(n: usize) -> Grid {
 }
 
 fn bench(c: &mut Criterion) {
-    let m = base();
+    let m = search::Base::Slip(Box::new(base()));
     let ks: Vec<usize> = (0..56).collect();
     let mut g = c.benchmark_group("synergies");
     g.sample_size(10);

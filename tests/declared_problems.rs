@@ -381,7 +381,6 @@ problem p {
 fn commands_without_declared_problems_say_so() {
     for args in [
         vec!["reach", "specs/models/walker.slip", "--perturb", "xd=0.01"],
-        vec!["synergies", "specs/models/walker.slip"],
         vec!["fit", "specs/models/walker.slip", "--synthesize", "2"],
     ] {
         let (status, out, err) = common::slipc(&args);
@@ -391,6 +390,11 @@ fn commands_without_declared_problems_say_so() {
             "{args:?}: {err}"
         );
     }
+    // `synergies` takes declared problems (tests/synergy_search_declared.rs); one without a
+    // family is told so.
+    let (status, _, err) = common::slipc(&["synergies", "specs/models/walker.slip"]);
+    assert_eq!(status, 2);
+    assert!(err.contains("problem `speed` declares no `family"), "{err}");
 }
 
 /// The gains `dU/dx0` of a declared problem are the central differences of its law: the

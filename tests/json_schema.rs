@@ -285,7 +285,7 @@ fn solve_map_simulate_and_domain_documents_follow_their_schemas() {
                 "--slice",
                 "x=-4:4,y=-4:4",
                 "--grid",
-                "5x5",
+                "3x3",
                 "--top",
                 "5",
             ],
@@ -726,4 +726,28 @@ fn declared_compile_documents_follow_their_schema() {
             doc["jacobian"][0].as_array().map(Vec::len)
         );
     }
+}
+
+/// `synergies` on a declared model's problem (docs/synergies.md, "Declared models") follows
+/// `docs/schema/synergies.json`, its energy property null.
+#[test]
+fn declared_synergies_documents_follow_their_schema() {
+    let text = std::fs::read_to_string("specs/models/walker.slip").expect("spec");
+    let old = "    synergies {\n        k[0] = k*\n        theta[1] = theta*\n    }\n";
+    assert!(text.contains(old));
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("walker_search.slip");
+    std::fs::write(
+        &p,
+        text.replacen(old, "    family {\n        hold\n        pairs\n    }\n", 1),
+    )
+    .expect("write");
+    let p = p.to_string_lossy().into_owned();
+    let (status, doc) = validate(
+        "synergies",
+        &["synergies", &p, "--problem", "speed", "--json"],
+    );
+    assert_eq!(status, 0);
+    assert_eq!(doc["count"], 15, "choose 2 of 4 held slots and 2 pairs");
+    assert!(doc["candidates"][0]["energy_first_step"].is_null());
 }

@@ -64,7 +64,7 @@ pub(crate) fn axes(slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
 
 /// The slice's two axes along a declared model's section coordinates, from `{"v": (lo, hi),
 /// …}` (deltas in the coordinates' units, numbers in SI or text with units).
-fn declared_axes(map: &DeclaredMap, slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
+pub(crate) fn declared_axes(map: &DeclaredMap, slice: &Bound<'_, PyDict>) -> PyResult<[Axis; 2]> {
     let mut found = Vec::new();
     for (k, v) in slice.iter() {
         let name: String = k.extract()?;

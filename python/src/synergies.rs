@@ -15,7 +15,7 @@ use slipc::search::{self, SearchConfig};
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::{PyProblem, figures, quantities, write, write_checked};
+use crate::spec::{PyDeclaredProblem, PyProblem, figures, quantities, write, write_checked};
 
 /// Every candidate of the problem's `family`, ranked: the JSON document of
 /// `slipc synergies --json`.
@@ -57,6 +57,74 @@ pub fn _synergies(
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let text = interruptible(py, move |stop| -> Result<String, Raised> {
         let plan = cmd::plan(&loaded, Some(&name), SearchConfig { domain, robust }, shard)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.unwrap_or(0))
+            .build()
+            .map_err(|e| Raised::usage(format!("threads: {e}")))?;
+        let found = pool.install(|| {
+            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
+        });
+        let r = cmd::report(&plan, found, by)?;
+        let view = cmd::View {
+            top,
+            csv: csv.as_deref(),
+            figures: figures(&figure)?,
+        };
+        if let Some(out) = &out {
+            write(&loaded, &[cmd::shard_file(&r, out)])?;
+        }
+        let e = cmd::emit(&r, &view, &loaded.overrides)?;
+        write(&loaded, &e.files)?;
+        Ok(e.document.to_string())
+    })??;
+    Ok(text)
+}
+
+/// Every candidate of a declared problem's `family`, ranked: the JSON document of
+/// `slipc synergies SPEC --problem NAME --json` on a declared model (the slice along its
+/// section coordinates; no robustness study, which is the built-in SLIP's).
+#[pyfunction]
+#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, figure=None, csv=None, shard=None, out=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn _declared_synergies(
+    py: Python<'_>,
+    problem: &Bound<'_, PyDeclaredProblem>,
+    slice: Option<Bound<'_, PyDict>>,
+    grid: (usize, usize),
+    rank_by: &str,
+    top: Option<usize>,
+    threads: Option<usize>,
+    figure: Option<Vec<PathBuf>>,
+    csv: Option<PathBuf>,
+    shard: Option<(usize, usize)>,
+    out: Option<PathBuf>,
+) -> PyResult<String> {
+    if shard.is_some() && out.is_none() {
+        return Err(Raised::usage(
+            "shard needs out: the file of the shard's result, for `slipc.synergies_merge`",
+        )
+        .into());
+    }
+    let p = problem.get();
+    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
+    let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
+    let domain = match slice {
+        Some(s) => Some(
+            cmd::domain(crate::domain::declared_axes(&p.map, &s)?, grid.0, grid.1)
+                .map_err(Raised::from)?,
+        ),
+        None => None,
+    };
+    let figure = figure.unwrap_or_default();
+    figures(&figure)?;
+    let loaded = p.loaded.clone();
+    let map = p.map.as_ref().clone();
+    let text = interruptible(py, move |stop| -> Result<String, Raised> {
+        let config = SearchConfig {
+            domain,
+            robust: None,
+        };
+        let plan = cmd::plan_declared(&loaded, map, config, shard)?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.unwrap_or(0))
             .build()

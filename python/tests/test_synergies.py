@@ -47,3 +47,23 @@ def test_a_problem_without_a_family_is_a_usage_error():
         assert "family" in str(e)
     else:
         raise AssertionError("no error")
+
+
+def test_a_declared_problems_search_is_the_cli_document(cli, tmp_path):
+    # The walker's speed problem with its two synergies replaced by a family over its
+    # controls: every held slot and every pair of one kind, two at a time.
+    text = (SPECS / "models" / "walker.slip").read_text()
+    written = "    synergies {\n        k[0] = k*\n        theta[1] = theta*\n    }\n"
+    assert written in text
+    spec = tmp_path / "walker_search.slip"
+    spec.write_text(text.replace(written, "    family {\n        hold\n        pairs\n    }\n", 1))
+    status, doc = cli("synergies", str(spec), "--problem", "speed")
+    mine = slipc.load(spec).declared_problem("speed").synergies(threads=1)
+    assert status == 0 and doc["count"] == 15
+    assert mine.to_dict() == doc
+    # Energy is the SLIP's property: not stated for a declared model.
+    assert all(c["energy_first_step"] is None for c in doc["candidates"])
+    # The greedy pair (the second step held) fails condition 3: one step cannot change the
+    # walker's speed (docs/models.md).
+    g = next(c for c in doc["candidates"] if c["synergies"] == ["theta[1] = theta*", "k[1] = k*"])
+    assert g["greedy"] is True and g["conditions_hold"] is False

@@ -33,12 +33,13 @@ pub const DECLARED_GAIT_KIND: &str = "periodic";
 pub const DECLARED_GAIT_FIELDS: [&str; 2] = ["free", "periodic"];
 
 /// Fields of a problem on a declared model.
-pub const DECLARED_PROBLEM_FIELDS: [&str; 7] = [
+pub const DECLARED_PROBLEM_FIELDS: [&str; 8] = [
     "gait",
     "horizon",
     "free",
     "correct",
     "synergies",
+    "family",
     "solver",
     "integrator",
 ];
@@ -349,6 +350,33 @@ impl Checker<'_> {
         };
         let synergies = self.synergies(get("synergies"), &synergy_scope, horizon);
 
+        // family { ... }: candidate synergy sets over the declared controls (family.rs), the
+        // unknowns in the lowering's order (step-major, the free controls in the model's).
+        let names = &controls;
+        let unknown_slots: Vec<Slot> = (0..horizon.unwrap_or(0))
+            .flat_map(|step| {
+                free.iter().filter_map(move |&index| {
+                    Some(Slot::DeclaredControl {
+                        index,
+                        step,
+                        name: ParamName::new(names.get(index)?)?,
+                    })
+                })
+            })
+            .collect();
+        let units: Vec<String> = (0..controls.len())
+            .map(|i| model.vars[states + i].unit.clone())
+            .collect();
+        let family = get("family").and_then(|(n, s)| {
+            let cx = super::family::Context {
+                unknowns: &unknown_slots,
+                criteria: criteria.len(),
+                fixed: synergies.len(),
+                declared_units: &units,
+            };
+            self.family(n, s, &synergy_scope, &cx)
+        });
+
         let (solver, integrator) = self.solver_fields(get("solver"), get("integrator"), &cscope);
         self.globals = globals;
         self.repeated(
@@ -376,6 +404,7 @@ impl Checker<'_> {
             free,
             criteria,
             synergies,
+            family,
             solver,
             integrator,
             condition_1,

@@ -108,9 +108,43 @@ fn equation(lhs: Expr, rhs: Expr, span: &Span) -> Synergy {
 
 /// What the checker knows of the problem when it reads the family.
 pub(super) struct Context<'a> {
+    /// The problem's unknowns, step-major: the built-in SLIP's `Slot::Control`s or a declared
+    /// model's `Slot::DeclaredControl`s.
     pub unknowns: &'a [Slot],
     pub criteria: usize,
     pub fixed: usize,
+    /// A declared model's control units, by its control index (empty for the built-in SLIP):
+    /// `pairs` equates two declared controls of one unit.
+    pub declared_units: &'a [String],
+}
+
+impl Context<'_> {
+    /// `slot = its reference value`, for `hold`.
+    fn held(&self, slot: Slot) -> Option<Expr> {
+        match slot {
+            Slot::Control { var, .. } => Some(Expr::Slot(Slot::Reference(Reference::Control(var)))),
+            Slot::DeclaredControl { index, name, .. } => {
+                Some(Expr::Slot(Slot::DeclaredReference { index, name }))
+            }
+            _ => None,
+        }
+    }
+
+    /// `a` and `b` are slots of one kind, for `pairs`: the same control at two steps, the
+    /// SLIP's two spring constants, or two declared controls of one unit that is not a pure
+    /// number (an angle and a gain are dimensionless, and not one kind).
+    fn one_kind(&self, a: Slot, b: Slot) -> bool {
+        match (a, b) {
+            (Slot::Control { var: va, .. }, Slot::Control { var: vb, .. }) => kind(va) == kind(vb),
+            (Slot::DeclaredControl { index: ia, .. }, Slot::DeclaredControl { index: ib, .. }) => {
+                ia == ib
+                    || self.declared_units.get(ia).is_some_and(|u| {
+                        !u.is_empty() && u != "1" && self.declared_units.get(ib) == Some(u)
+                    })
+            }
+            _ => false,
+        }
+    }
 }
 
 impl Checker<'_> {
@@ -185,21 +219,15 @@ impl Checker<'_> {
         let mut pool = Vec::new();
         if hold {
             for slot in cx.unknowns {
-                if let Slot::Control { var, .. } = slot {
-                    pool.push(equation(
-                        Expr::Slot(*slot),
-                        Expr::Slot(Slot::Reference(Reference::Control(*var))),
-                        &n.span,
-                    ));
+                if let Some(reference) = cx.held(*slot) {
+                    pool.push(equation(Expr::Slot(*slot), reference, &n.span));
                 }
             }
         }
         if pairs {
             for (i, a) in cx.unknowns.iter().enumerate() {
                 for b in &cx.unknowns[i + 1..] {
-                    if let (Slot::Control { var: va, .. }, Slot::Control { var: vb, .. }) = (a, b)
-                        && kind(*va) == kind(*vb)
-                    {
+                    if cx.one_kind(*a, *b) {
                         pool.push(equation(Expr::Slot(*a), Expr::Slot(*b), &n.span));
                     }
                 }

@@ -235,6 +235,7 @@ impl Checker<'_> {
                 unknowns: &unknown_slots,
                 criteria: criteria.len(),
                 fixed: synergies.len(),
+                declared_units: &[],
             };
             self.family(n, s, &scope, &cx)
         });

@@ -88,6 +88,8 @@ pub struct DeclaredProblem {
     pub free: Vec<usize>,
     pub criteria: Vec<Criterion>,
     pub synergies: Vec<Synergy>,
+    /// Candidate synergy sets over the declared controls for `slipc synergies`.
+    pub family: Option<super::family::Family>,
     pub solver: SolverSettings,
     pub integrator: IntegratorSettings,
     pub condition_1: Condition1,

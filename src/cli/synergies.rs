@@ -11,10 +11,10 @@ use clap::{Args, Subcommand};
 
 use super::args::FigureArg;
 use super::output::{Failure, pretty};
-use crate::commands::domain::{parse_grid, parse_shard, parse_slice};
+use crate::commands::domain::{parse_grid, parse_shard};
 use crate::commands::synergies as cmd;
 use crate::commands::{self, spec as load};
-use crate::search::{self, Report, SearchConfig};
+use crate::search::{self, Report};
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
@@ -146,11 +146,10 @@ pub fn run(
         }
         None => None,
     };
-    let domain = match &a.slice {
-        Some(s) => {
-            let (nx, ny) = parse_grid(&a.grid)?;
-            Some(cmd::domain(parse_slice(s)?, nx, ny)?)
-        }
+    // The slice's names are the problem's (the SLIP's apex, or a declared model's section
+    // coordinates): read once the spec is loaded; the grid is checked at once.
+    let slice = match &a.slice {
+        Some(s) => Some((s.as_str(), parse_grid(&a.grid)?)),
         None => None,
     };
     let robust = if a.runs > 0 {
@@ -167,12 +166,7 @@ pub fn run(
         &a.set.set,
         crate::diag::use_color() && !a.view.json,
     )?;
-    let plan = cmd::plan(
-        &l,
-        a.problem.problem.as_deref(),
-        SearchConfig { domain, robust },
-        shard,
-    )?;
+    let plan = cmd::plan_named(&l, a.problem.problem.as_deref(), slice, robust, shard)?;
 
     let bar = if a.view.json || !std::io::stderr().is_terminal() {
         indicatif::ProgressBar::hidden()

@@ -200,7 +200,7 @@ pub fn problem<'a>(l: &'a Loaded, name: Option<&str>) -> Result<&'a Problem, Fai
     // `super::simulate::run_declared`); the others say so rather than "no problem".
     if let Some(d) = super::declared::pick(l, name) {
         return Err(Failure::argument(format!(
-            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check`, `compile`, `solve`, `domain` and `simulate` take it; docs/models.md)",
+            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check`, `compile`, `solve`, `domain`, `simulate` and `synergies` take it; docs/models.md)",
             d.name, d.model
         )));
     }

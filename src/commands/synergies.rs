@@ -14,10 +14,10 @@ use super::files::{FileOut, cannot_write};
 use super::limits::{self, MAX_RUNS, MAX_STUDY_STEPS};
 use super::spec::{self, Loaded};
 use crate::domain::{Axis, Grid};
-use crate::lower::TargetMap;
+use crate::lower::declared::DeclaredMap;
 use crate::plot::Format;
 use crate::report::Failure;
-use crate::search::{self, DomainSettings, RankBy, Report, RobustSettings, SearchConfig};
+use crate::search::{self, Base, DomainSettings, RankBy, Report, RobustSettings, SearchConfig};
 use crate::sim::robust::Noise;
 
 /// Panels of the figure at most.
@@ -70,7 +70,7 @@ pub fn robust(
 
 /// A search ready to run: the problem lowered as written, its candidates and fingerprint.
 pub struct Plan {
-    pub base: TargetMap,
+    pub base: Base,
     /// The candidates this run evaluates (all, or a shard's).
     pub candidates: Vec<usize>,
     pub config: SearchConfig,
@@ -94,10 +94,74 @@ pub fn plan(
         )));
     };
     let count = family.count;
-    let base = spec::lower(l, p)?;
+    let base = Base::Slip(Box::new(spec::lower(l, p)?));
+    planned(l, base, count, config, shard)
+}
+
+/// The search of the declared problem lowered as `map` (of `l`) under `config`: as [`plan`],
+/// its slice along the model's section coordinates. A robustness study is refused in words:
+/// it is `simulate`'s study of the SLIP.
+pub fn plan_declared(
+    l: &Loaded,
+    map: DeclaredMap,
+    config: SearchConfig,
+    shard: Option<(usize, usize)>,
+) -> Result<Plan, Failure> {
+    let Some(family) = &map.problem.family else {
+        return Err(Failure::argument(format!(
+            "problem `{}` declares no `family {{ … }}` of candidate synergies (docs/language.md, \"Synergy families\")",
+            map.problem.name
+        )));
+    };
+    if config.robust.is_some() {
+        return Err(Failure::argument(format!(
+            "--runs (a robustness study) takes problems on the built-in SLIP only for now; problem `{}` is on the declared model `{}`: drop --runs to rank by the domain and the conditions",
+            map.problem.name, map.problem.model
+        )));
+    }
+    let count = family.count;
+    planned(l, Base::Declared(Box::new(map)), count, config, shard)
+}
+
+/// The search of problem `problem` of `l` (a declared one or a built-in one,
+/// `commands::declared::pick`), its slice text (`x=-4:4,y=-4:4`, with its grid) read in that
+/// problem's names: what the CLI asks for.
+pub fn plan_named(
+    l: &Loaded,
+    problem: Option<&str>,
+    slice: Option<(&str, (usize, usize))>,
+    robust: Option<RobustSettings>,
+    shard: Option<(usize, usize)>,
+) -> Result<Plan, Failure> {
+    if let Some(p) = super::declared::pick(l, problem) {
+        let map = super::declared::lower(l, p)?;
+        let domain = match slice {
+            Some((text, (nx, ny))) => Some(domain(
+                super::domain::parse_declared_slice(&map, text)?,
+                nx,
+                ny,
+            )?),
+            None => None,
+        };
+        return plan_declared(l, map, SearchConfig { domain, robust }, shard);
+    }
+    let domain = match slice {
+        Some((text, (nx, ny))) => Some(domain(super::domain::parse_slice(text)?, nx, ny)?),
+        None => None,
+    };
+    plan(l, problem, SearchConfig { domain, robust }, shard)
+}
+
+fn planned(
+    l: &Loaded,
+    base: Base,
+    count: usize,
+    config: SearchConfig,
+    shard: Option<(usize, usize)>,
+) -> Result<Plan, Failure> {
     let candidates = search::shard_candidates(count, shard)
         .map_err(|e| Failure::argument(format!("--shard: {e}")))?;
-    let fingerprint = search::fingerprint(&l.source, &p.name, &config);
+    let fingerprint = search::fingerprint(&l.source, base.name(), &config);
     Ok(Plan {
         base,
         candidates,

@@ -144,7 +144,7 @@ impl DeclaredMap {
             unknowns.len(),
             unknowns.iter().map(|u| gait.controls[u.index] / u.scale),
         );
-        let mut map = DeclaredMap {
+        let map = DeclaredMap {
             problem: problem.clone(),
             accuracy,
             horizon: n,
@@ -159,6 +159,47 @@ impl DeclaredMap {
                 f_u: DMatrix::zeros(0, 0),
                 f_p: DMatrix::zeros(0, 0),
             },
+        };
+        map.equip()
+    }
+
+    /// The same problem with the synergies `synergies` in place of its own (a candidate of a
+    /// `family`, `slipc synergies`): the gait and the reference are this map's, the equations,
+    /// row scales and reference linearisation made again, with the same checks as a written
+    /// spec's (a synergy off the reference is refused, located at its text).
+    pub fn with_synergies(
+        &self,
+        synergies: Vec<crate::check::spec::Synergy>,
+    ) -> Result<DeclaredMap, LowerError> {
+        let mut map = self.clone();
+        map.problem.condition_1 = crate::check::Condition1::count(
+            map.problem.free.len(),
+            map.horizon,
+            map.problem.criteria.len(),
+            synergies.len(),
+        );
+        map.problem.synergies = synergies;
+        map.equip()
+    }
+
+    /// The equations (criteria, then synergies) at the reference, their row scales and the
+    /// reference linearisation: the part of lowering that depends on the criteria and
+    /// synergies, not on the gait.
+    fn equip(mut self) -> Result<DeclaredMap, LowerError> {
+        let map = &mut self;
+        let n = map.horizon;
+        let outside = |step: usize, leave: Leave| {
+            located(
+                Code::ReferenceOutside,
+                map.problem.gait_span.clone(),
+                format!(
+                    "the reference trajectory of gait `{}` leaves the model's domain: {}",
+                    map.problem.gait,
+                    DomainError { step, leave }
+                ),
+                "impossible gait",
+                "the gait cannot be run for the problem's horizon by its model".into(),
+            )
         };
         let xn = map.reference_sections[n].clone();
         let mut equations = Vec::new();
@@ -248,7 +289,7 @@ impl DeclaredMap {
         set_row_scales(&mut map.equations, &at_reference.f_u);
         let p0 = map.reference_parameters();
         map.reference_linearisation = map.scaled(&p0, at_reference).0;
-        Ok(map)
+        Ok(self)
     }
 
     /// The same problem one section on along the gait: where this map starts at `x*_j`, the
@@ -378,6 +419,16 @@ impl DeclaredMap {
     }
 
     /// A synergy residual for controls `c(step, index)`.
+    /// A synergy's expression at the controls `c(step, index)` of every step, in any scalar
+    /// (the reference values are the model's, as lowering evaluates them).
+    pub fn synergy_residual<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        e: &Expr,
+        c: &dyn Fn(usize, usize) -> D,
+    ) -> D {
+        self.synergy(e, c)
+    }
+
     fn synergy<D: DualNum<Primitive = f64> + Copy>(
         &self,
         e: &Expr,

@@ -12,6 +12,7 @@
 //! nor reimplement a condition, a law solve or a domain map: those are `deadbeat`'s, `sim`'s
 //! and `domain`'s.
 
+pub mod declared;
 pub mod output;
 pub mod properties;
 
@@ -27,6 +28,7 @@ use crate::check::spec::Synergy;
 use crate::deadbeat;
 use crate::domain::{self, ExploreConfig, Grid, Identity, SlipSlice, State};
 use crate::lower::TargetMap;
+use crate::lower::declared::DeclaredMap;
 use crate::sim::robust::{self, Noise, StudyConfig};
 use crate::sim::{Policy, Simulator};
 
@@ -41,6 +43,40 @@ pub enum SearchError {
     Merge(String),
     #[error("the search was stopped")]
     Stopped,
+}
+
+/// The problem a search runs on, lowered as written: one on the built-in SLIP, or one on a
+/// declared hybrid model (`declared.rs` evaluates its candidates).
+#[derive(Debug, Clone)]
+pub enum Base {
+    Slip(Box<TargetMap>),
+    Declared(Box<DeclaredMap>),
+}
+
+impl Base {
+    /// The problem's `family { … }`.
+    pub fn family(&self) -> Option<&Family> {
+        match self {
+            Base::Slip(m) => m.problem.family.as_ref(),
+            Base::Declared(m) => m.problem.family.as_ref(),
+        }
+    }
+
+    /// The problem's name.
+    pub fn name(&self) -> &str {
+        match self {
+            Base::Slip(m) => &m.problem.name,
+            Base::Declared(m) => &m.problem.name,
+        }
+    }
+
+    /// Candidate `k` of `family`, evaluated under `cfg`.
+    fn evaluate(&self, family: &Family, k: usize, cfg: &SearchConfig) -> Candidate {
+        match self {
+            Base::Slip(m) => evaluate(m, family, k, cfg),
+            Base::Declared(m) => declared::evaluate(m, family, k, cfg),
+        }
+    }
 }
 
 /// The domain part of a search: a slice and its grid, as `slipc domain` takes them.
@@ -111,7 +147,9 @@ pub struct Candidate {
     pub least_horizon: Option<usize>,
     pub one_step_expressible: bool,
     pub greedy: bool,
-    pub energy_first_step: bool,
+    /// Energy corrected on the first step; `None` on a declared model, where the property
+    /// (the SLIP's `kc[j] = kd[j]` after the first step) is not defined.
+    pub energy_first_step: Option<bool>,
     pub properties: properties::Properties,
     /// A domain map was made (a slice was given and the law exists).
     pub domain_mapped: bool,
@@ -287,13 +325,13 @@ pub fn domain_report(
     Ok(domain::output::report(&identity, &state))
 }
 
-/// Evaluate candidate `k` of `base`'s family.
-pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig) -> Candidate {
-    let fixed: Vec<Synergy> = base.problem.synergies.clone();
+/// Candidate `k`'s row before anything is measured, and its synergies (the problem's own
+/// `fixed` ones, then the chosen ones).
+fn blank(fixed: &[Synergy], family: &Family, k: usize) -> (Candidate, Vec<Synergy>) {
     let picked = chosen(family, k);
-    let mut all = fixed.clone();
+    let mut all = fixed.to_vec();
     all.extend(picked.iter().cloned());
-    let mut c = Candidate {
+    let c = Candidate {
         index: k,
         rank: 0,
         synergies: picked.iter().map(|s| s.text.clone()).collect(),
@@ -308,13 +346,13 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
         least_horizon: None,
         one_step_expressible: false,
         greedy: false,
-        energy_first_step: false,
+        energy_first_step: Some(false),
         properties: properties::Properties {
             one_step_expressible: false,
             expressible_check: None,
             greedy: false,
             greedy_check: None,
-            energy_first_step: false,
+            energy_first_step: Some(false),
             energy_check: None,
             correction_steps: None,
             sagittal_correction_steps: None,
@@ -330,14 +368,11 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
         robustness: None,
         bitmap: None,
     };
-    let map = match base.with_synergies(all) {
-        Ok(m) => m,
-        Err(e) => {
-            c.error = Some(e.to_string());
-            return c;
-        }
-    };
-    let check = deadbeat::check(&map);
+    (c, all)
+}
+
+/// The conditions' part of a candidate's row, from its check report.
+fn conditions(c: &mut Candidate, check: &deadbeat::conditions::CheckReport) {
     c.conditions_hold = check.holds;
     c.conditions = check
         .conditions
@@ -358,6 +393,20 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
         _ => None,
     };
     c.least_horizon = check.least_horizon;
+}
+
+/// Evaluate candidate `k` of `base`'s family.
+pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig) -> Candidate {
+    let (mut c, all) = blank(&base.problem.synergies, family, k);
+    let map = match base.with_synergies(all) {
+        Ok(m) => m,
+        Err(e) => {
+            c.error = Some(e.to_string());
+            return c;
+        }
+    };
+    let check = deadbeat::check(&map);
+    conditions(&mut c, &check);
     let (props, mut iterations) = properties::properties(&map, check.holds);
     c.one_step_expressible = props.one_step_expressible;
     c.greedy = props.greedy;
@@ -370,57 +419,7 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
     if let Some(d) = &cfg.domain
         && let Ok(r) = domain_report(&map, &d.grid)
     {
-        let s = &r.summary;
-        let g = &d.grid;
-        c.domain_mapped = true;
-        let on_one = |p: &domain::output::PointOut| p.solutions.iter().any(|x| x.sheet == Some(1));
-        let domain = r.points.iter().filter(|p| on_one(p)).count();
-        let points = s.points.max(1) as f64;
-        c.domain_fraction = domain as f64 / points;
-        c.other_sheets_fraction = r
-            .points
-            .iter()
-            .filter(|p| p.solutions.iter().any(|x| x.sheet != Some(1)))
-            .count() as f64
-            / points;
-        c.domain_area = c.domain_fraction
-            * (g.axes[0].to - g.axes[0].from).abs()
-            * (g.axes[1].to - g.axes[1].from).abs();
-        c.multiple = r
-            .points
-            .iter()
-            .filter(|p| on_one(p) && p.solutions.len() > 1)
-            .count();
-        c.max_one_step_distance = r
-            .points
-            .iter()
-            .flat_map(|p| p.solutions.iter().filter(|x| x.sheet == Some(1)))
-            .map(|x| x.one_step_distance)
-            .reduce(f64::max);
-        c.domain_newton_per_solution =
-            (s.solutions > 0).then_some(s.newton_iterations_per_solution);
-        let mut distances = vec![None; g.nx * g.ny];
-        for p in &r.points {
-            let best = p
-                .solutions
-                .iter()
-                .filter(|x| x.sheet == Some(1))
-                .map(|x| x.one_step_distance)
-                .filter(|v| v.is_finite())
-                .reduce(f64::min);
-            if let Some(slot) = distances.get_mut(p.j * g.nx + p.i) {
-                *slot = best;
-            }
-        }
-        c.bitmap = Some(Bitmap {
-            nx: g.nx,
-            ny: g.ny,
-            axes: [
-                (g.axes[0].name.clone(), g.axes[0].from, g.axes[0].to),
-                (g.axes[1].name.clone(), g.axes[1].from, g.axes[1].to),
-            ],
-            distances,
-        });
+        measure_domain(&mut c, &r, &d.grid);
     }
     if let Some(rs) = &cfg.robust
         && let Ok(sim) = Simulator::new(&map, rs.steps)
@@ -440,6 +439,59 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
     c
 }
 
+/// The domain part of a candidate's row, from the domain map of its law on the slice `g`.
+fn measure_domain(c: &mut Candidate, r: &domain::output::Report, g: &Grid) {
+    let s = &r.summary;
+    c.domain_mapped = true;
+    let on_one = |p: &domain::output::PointOut| p.solutions.iter().any(|x| x.sheet == Some(1));
+    let domain = r.points.iter().filter(|p| on_one(p)).count();
+    let points = s.points.max(1) as f64;
+    c.domain_fraction = domain as f64 / points;
+    c.other_sheets_fraction = r
+        .points
+        .iter()
+        .filter(|p| p.solutions.iter().any(|x| x.sheet != Some(1)))
+        .count() as f64
+        / points;
+    c.domain_area = c.domain_fraction
+        * (g.axes[0].to - g.axes[0].from).abs()
+        * (g.axes[1].to - g.axes[1].from).abs();
+    c.multiple = r
+        .points
+        .iter()
+        .filter(|p| on_one(p) && p.solutions.len() > 1)
+        .count();
+    c.max_one_step_distance = r
+        .points
+        .iter()
+        .flat_map(|p| p.solutions.iter().filter(|x| x.sheet == Some(1)))
+        .map(|x| x.one_step_distance)
+        .reduce(f64::max);
+    c.domain_newton_per_solution = (s.solutions > 0).then_some(s.newton_iterations_per_solution);
+    let mut distances = vec![None; g.nx * g.ny];
+    for p in &r.points {
+        let best = p
+            .solutions
+            .iter()
+            .filter(|x| x.sheet == Some(1))
+            .map(|x| x.one_step_distance)
+            .filter(|v| v.is_finite())
+            .reduce(f64::min);
+        if let Some(slot) = distances.get_mut(p.j * g.nx + p.i) {
+            *slot = best;
+        }
+    }
+    c.bitmap = Some(Bitmap {
+        nx: g.nx,
+        ny: g.ny,
+        axes: [
+            (g.axes[0].name.clone(), g.axes[0].from, g.axes[0].to),
+            (g.axes[1].name.clone(), g.axes[1].from, g.axes[1].to),
+        ],
+        distances,
+    });
+}
+
 /// The candidates of shard `i` of `n` (1-based, like the domain maps): `i-1, i-1+n, …`.
 pub fn shard_candidates(
     count: usize,
@@ -455,7 +507,7 @@ pub fn shard_candidates(
 /// Evaluate the candidates `ks` in parallel in the current rayon pool, in order;
 /// `progress` is called once per finished candidate.
 pub fn search(
-    base: &TargetMap,
+    base: &Base,
     ks: &[usize],
     cfg: &SearchConfig,
     progress: &(dyn Fn() + Sync),
@@ -466,24 +518,22 @@ pub fn search(
 /// [`search`], stopped once `stop` is set: the candidates not yet started are skipped and
 /// the answer is [`SearchError::Stopped`] (Python's Ctrl-C).
 pub fn search_until(
-    base: &TargetMap,
+    base: &Base,
     ks: &[usize],
     cfg: &SearchConfig,
     progress: &(dyn Fn() + Sync),
     stop: &AtomicBool,
 ) -> Result<Vec<Candidate>, SearchError> {
     let family = base
-        .problem
-        .family
-        .as_ref()
-        .ok_or_else(|| SearchError::NoFamily(base.problem.name.clone()))?;
+        .family()
+        .ok_or_else(|| SearchError::NoFamily(base.name().to_string()))?;
     let out: Vec<Option<Candidate>> = ks
         .par_iter()
         .map(|&k| {
             if stop.load(AtomicOrdering::Relaxed) {
                 return None;
             }
-            let c = evaluate(base, family, k, cfg);
+            let c = base.evaluate(family, k, cfg);
             progress();
             Some(c)
         })
@@ -504,7 +554,7 @@ fn key(c: &Candidate, by: RankBy) -> Option<f64> {
         RankBy::Robustness => c.robustness,
         RankBy::Greedy => flag(c.greedy),
         RankBy::Expressible => flag(c.one_step_expressible),
-        RankBy::Energy => flag(c.energy_first_step),
+        RankBy::Energy => c.energy_first_step.and_then(flag),
         RankBy::Index => Some(-(c.index as f64)),
     }
 }
@@ -532,16 +582,16 @@ pub fn rank(cands: &mut [Candidate], by: RankBy) {
 
 /// The report of evaluated candidates (any order), ranked.
 pub fn report(
-    base: &TargetMap,
+    base: &Base,
     fingerprint: String,
     shard: Option<[usize; 2]>,
     mut candidates: Vec<Candidate>,
     by: RankBy,
 ) -> Report {
-    let family = base.problem.family.as_ref();
+    let family = base.family();
     rank(&mut candidates, by);
     Report {
-        problem: base.problem.name.clone(),
+        problem: base.name().to_string(),
         fingerprint,
         pool: family
             .map(|f| f.pool.iter().map(|s| s.text.clone()).collect())

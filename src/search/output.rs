@@ -97,7 +97,7 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
             check_mark(&p.expressible_check),
             yes(c.greedy),
             check_mark(&p.greedy_check),
-            yes(c.energy_first_step),
+            c.energy_first_step.map_or("n/a", yes),
             check_mark(&p.energy_check),
             steps(p),
             if c.domain_mapped {
@@ -138,6 +138,11 @@ pub fn table(r: &Report, top: Option<usize>) -> String {
         "IFT: the conditions that hold (- fails); expr/greedy/energy: decided, then ✓ verified on the law (✗ not confirmed, - no law); \
          steps: the law's correction steps, general/sagittal; domain: fraction of the slice; max d1: largest one-step distance; newton: median iterations\n",
     );
+    if r.candidates.iter().any(|c| c.energy_first_step.is_none()) {
+        s.push_str(
+            "energy n/a: the energy property is the SLIP's (kc[j] = kd[j] after the first step); a declared model has no such statement\n",
+        );
+    }
     s
 }
 
@@ -215,7 +220,9 @@ pub fn csv_bytes(r: &Report, top: Option<usize>) -> Result<Vec<u8>, csv::Error> 
             v(&p.expressible_check),
             c.greedy.to_string(),
             v(&p.greedy_check),
-            c.energy_first_step.to_string(),
+            c.energy_first_step
+                .map(|b| b.to_string())
+                .unwrap_or_default(),
             v(&p.energy_check),
             c.least_horizon.map(|h| h.to_string()).unwrap_or_default(),
             p.correction_steps

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::deadbeat::law::{self, Perturbation};
 use crate::lower::TargetMap;
+use crate::lower::declared::DeclaredMap;
 use crate::model::Apex;
 use crate::sim::{Policy, RunConfig, Simulator};
 
@@ -64,7 +65,9 @@ pub struct Properties {
     pub greedy_check: Option<Verified>,
     /// Every step after the first conserves energy (`kc[j] = kd[j]` for `j ≥ 1` follows from
     /// the synergies) and the first need not: energy is corrected on the first step.
-    pub energy_first_step: bool,
+    /// `None` where the property is not defined: a declared model (it is the SLIP's spring
+    /// constants' statement).
+    pub energy_first_step: Option<bool>,
     /// `|E(x_1) − E*| / |E(x_0) − E*|` (energy per unit mass) over perturbations that change
     /// energy: 0 when the first step restores it.
     pub energy_check: Option<Verified>,
@@ -113,33 +116,101 @@ fn size(d: &[f64; 5]) -> f64 {
     d.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
-/// The chart controls of every step for scaled unknowns `u`, in any scalar.
-fn controls<D: DualNum<Primitive = f64> + Copy>(m: &TargetMap, u: &[D]) -> Vec<Vec<D>> {
+/// What the decisions read of a lowered problem: its control schedule at the reference, its
+/// unknowns (which slot of which step, over which scale) and its synergies' residuals. The
+/// built-in SLIP's [`TargetMap`] and a declared model's [`DeclaredMap`] are both such a
+/// problem: expressibility and greediness are properties of the synergies alone.
+pub trait Schedules {
+    fn horizon(&self) -> usize;
+    /// `u*` of every step.
+    fn reference_schedule(&self) -> &[Vec<f64>];
+    fn reference_point(&self) -> &DVector<f64>;
+    /// Every unknown: its step, its position in that step's controls, its scale.
+    fn unknown_slots(&self) -> Vec<(usize, usize, f64)>;
+    fn synergy_count(&self) -> usize;
+    /// The synergies' residuals at a schedule of controls, in any scalar.
+    fn synergy_residuals<D: DualNum<Primitive = f64> + Copy>(&self, cs: &[Vec<D>]) -> Vec<D>;
+}
+
+impl Schedules for TargetMap {
+    fn horizon(&self) -> usize {
+        self.horizon
+    }
+    fn reference_schedule(&self) -> &[Vec<f64>] {
+        &self.reference_controls
+    }
+    fn reference_point(&self) -> &DVector<f64> {
+        &self.reference_unknowns
+    }
+    fn unknown_slots(&self) -> Vec<(usize, usize, f64)> {
+        self.unknowns
+            .iter()
+            .map(|u| (u.step, u.index, u.scale))
+            .collect()
+    }
+    fn synergy_count(&self) -> usize {
+        self.problem.synergies.len()
+    }
+    fn synergy_residuals<D: DualNum<Primitive = f64> + Copy>(&self, cs: &[Vec<D>]) -> Vec<D> {
+        self.problem
+            .synergies
+            .iter()
+            .map(|s| self.synergy_residual(&s.residual, &|step, i| cs[step][i]))
+            .collect()
+    }
+}
+
+impl Schedules for DeclaredMap {
+    fn horizon(&self) -> usize {
+        self.horizon
+    }
+    fn reference_schedule(&self) -> &[Vec<f64>] {
+        &self.reference_controls
+    }
+    fn reference_point(&self) -> &DVector<f64> {
+        &self.reference_unknowns
+    }
+    fn unknown_slots(&self) -> Vec<(usize, usize, f64)> {
+        self.unknowns
+            .iter()
+            .map(|u| (u.step, u.index, u.scale))
+            .collect()
+    }
+    fn synergy_count(&self) -> usize {
+        self.problem.synergies.len()
+    }
+    fn synergy_residuals<D: DualNum<Primitive = f64> + Copy>(&self, cs: &[Vec<D>]) -> Vec<D> {
+        self.problem
+            .synergies
+            .iter()
+            .map(|s| self.synergy_residual(&s.residual, &|step, i| cs[step][i]))
+            .collect()
+    }
+}
+
+/// The controls of every step for scaled unknowns `u`, in any scalar.
+fn controls<M: Schedules, D: DualNum<Primitive = f64> + Copy>(m: &M, u: &[D]) -> Vec<Vec<D>> {
     let mut cs: Vec<Vec<D>> = m
-        .reference_controls
+        .reference_schedule()
         .iter()
         .map(|c| c.iter().copied().map(D::from).collect())
         .collect();
-    for (k, unk) in m.unknowns.iter().enumerate() {
-        cs[unk.step][unk.index] = u[k] * unk.scale;
+    for (k, (step, index, scale)) in m.unknown_slots().into_iter().enumerate() {
+        cs[step][index] = u[k] * scale;
     }
     cs
 }
 
-/// Synergy residuals at a schedule of chart controls.
-fn residuals<D: DualNum<Primitive = f64> + Copy>(m: &TargetMap, cs: &[Vec<D>]) -> Vec<D> {
-    m.problem
-        .synergies
-        .iter()
-        .map(|s| m.synergy_residual(&s.residual, &|step, i| cs[step][i]))
-        .collect()
+/// Synergy residuals at a schedule of controls.
+fn residuals<M: Schedules, D: DualNum<Primitive = f64> + Copy>(m: &M, cs: &[Vec<D>]) -> Vec<D> {
+    m.synergy_residuals(cs)
 }
 
 /// Residuals and their Jacobian in the scaled unknowns (one dual pass per unknown).
-fn linearise(m: &TargetMap, u: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
+fn linearise<M: Schedules>(m: &M, u: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
     let n = u.len();
-    let s = m.problem.synergies.len();
-    let f = DVector::from_iterator(s, residuals(m, &controls::<f64>(m, u)));
+    let s = m.synergy_count();
+    let f = DVector::from_iterator(s, residuals(m, &controls::<_, f64>(m, u)));
     let mut j = DMatrix::zeros(s, n);
     for k in 0..n {
         let ud: Vec<Dual64> = u
@@ -172,8 +243,8 @@ fn distance(f: &[f64], norms: &[f64]) -> f64 {
 /// Sample schedules on the synergies' surface near the reference (scaled unknowns), with the
 /// gradient norms that measure residuals. Samples whose projection does not converge are
 /// left out (they cannot arise for linear synergies).
-pub fn samples(m: &TargetMap) -> (Vec<Vec<f64>>, Vec<f64>) {
-    let u0: Vec<f64> = m.reference_unknowns.iter().copied().collect();
+pub fn samples<M: Schedules>(m: &M) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let u0: Vec<f64> = m.reference_point().iter().copied().collect();
     let (_, j0) = linearise(m, &u0);
     let norms: Vec<f64> = j0.row_iter().map(|r| r.norm()).collect();
     let mut g = ChaCha8Rng::seed_from_u64(13);
@@ -215,20 +286,21 @@ type Schedule<'a> = dyn Fn(&[Vec<f64>]) -> Vec<Vec<f64>> + 'a;
 
 /// The largest distance from the synergies of `schedule(u)` over the samples `us`; `None`
 /// without samples.
-fn worst(m: &TargetMap, us: &[Vec<f64>], norms: &[f64], schedule: &Schedule) -> Option<f64> {
+fn worst<M: Schedules>(m: &M, us: &[Vec<f64>], norms: &[f64], schedule: &Schedule) -> Option<f64> {
     us.iter()
         .map(|u| {
-            let cs = schedule(&controls::<f64>(m, u));
+            let cs = schedule(&controls::<_, f64>(m, u));
             distance(&residuals(m, &cs), norms)
         })
         .reduce(f64::max)
 }
 
-/// Decide the three properties of `m`'s synergies.
-pub fn decide(m: &TargetMap) -> (bool, bool, bool) {
+/// Decide one-step expressibility and greediness of `m`'s synergies (any model), with the
+/// sample schedules they were decided on.
+pub fn decide_schedules<M: Schedules>(m: &M) -> (bool, bool, Vec<Vec<f64>>) {
     let (us, norms) = samples(m);
-    let n = m.horizon;
-    let last = m.reference_controls[n - 1].clone();
+    let n = m.horizon();
+    let last = m.reference_schedule()[n - 1].clone();
     // (u_1, …, u_{N-1}, u*)
     let shifted = worst(m, &us, &norms, &|cs| {
         let mut out: Vec<Vec<f64>> = cs[1..].to_vec();
@@ -238,25 +310,30 @@ pub fn decide(m: &TargetMap) -> (bool, bool, bool) {
     // (u_0, u*, …, u*) for any u_0: the samples' first steps are arbitrary offsets (the
     // projection moves them, but only within the 1 % ball).
     let greedy_samples: Vec<Vec<f64>> = {
-        let u0: Vec<f64> = m.reference_unknowns.iter().copied().collect();
+        let u0: Vec<f64> = m.reference_point().iter().copied().collect();
+        let slots = m.unknown_slots();
         let mut g = ChaCha8Rng::seed_from_u64(27);
         (0..SAMPLES)
             .map(|_| {
                 u0.iter()
-                    .zip(&m.unknowns)
-                    .map(|(v, unk)| {
+                    .zip(&slots)
+                    .map(|(v, &(step, _, _))| {
                         let e: f64 = StandardNormal.sample(&mut g);
-                        if unk.step == 0 {
-                            v + SAMPLE_SIZE * e
-                        } else {
-                            *v
-                        }
+                        if step == 0 { v + SAMPLE_SIZE * e } else { *v }
                     })
                     .collect()
             })
             .collect()
     };
     let greedy = worst(m, &greedy_samples, &norms, &|cs| cs.to_vec());
+    let expressible = shifted.is_some_and(|d| d < HOLDS);
+    let greedy = greedy.is_some_and(|d| d < HOLDS);
+    (expressible, greedy, us)
+}
+
+/// Decide the three properties of `m`'s synergies.
+pub fn decide(m: &TargetMap) -> (bool, bool, bool) {
+    let (expressible, greedy, us) = decide_schedules(m);
     // kc[j] = kd[j] for j >= 1 on the surface, and not for j = 0.
     let k = m.constant(crate::expr::Slot::Reference(crate::expr::Reference::K));
     let k = if k.is_finite() && k != 0.0 {
@@ -267,7 +344,7 @@ pub fn decide(m: &TargetMap) -> (bool, bool, bool) {
     let mut later = 0.0f64;
     let mut first = 0.0f64;
     for u in &us {
-        let cs = controls::<f64>(m, u);
+        let cs = controls::<_, f64>(m, u);
         for (j, c) in cs.iter().enumerate() {
             let d = (c[2] - c[3]).abs() / k;
             if j == 0 {
@@ -277,8 +354,6 @@ pub fn decide(m: &TargetMap) -> (bool, bool, bool) {
             }
         }
     }
-    let expressible = shifted.is_some_and(|d| d < HOLDS);
-    let greedy = greedy.is_some_and(|d| d < HOLDS);
     let energy = !us.is_empty() && later < HOLDS && first > 100.0 * HOLDS;
     (expressible, greedy, energy)
 }
@@ -300,7 +375,7 @@ pub fn properties(m: &TargetMap, law_exists: bool) -> (Properties, Iterations) {
         expressible_check: None,
         greedy,
         greedy_check: None,
-        energy_first_step: energy_first,
+        energy_first_step: Some(energy_first),
         energy_check: None,
         correction_steps: None,
         sagittal_correction_steps: None,

@@ -1103,6 +1103,33 @@ class DeclaredProblem:
         reference and its singular values)."""
         return CompileReport(_json.loads(self._p._compile()))
 
+    def synergies(
+        self,
+        slice: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
+        grid: Tuple[int, int] = (41, 41),
+        rank_by: str = "domain",
+        top: Optional[int] = None,
+        threads: Optional[int] = None,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        out: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> "SynergyReport":
+        """``slipc synergies --problem NAME --json`` on a declared model: every candidate of
+        the problem's ``family { … }`` over the model's controls, with its conditions, its
+        one-step expressibility and greediness (decided from the synergies; the energy
+        property is the SLIP's and is ``None`` here) and, with ``slice`` (two section
+        coordinates), its domain; ranked by ``rank_by`` (docs/synergies.md, "Declared
+        models"). ``shard=(i, n)`` with ``out`` writes one shard's result for
+        :func:`synergies_merge`."""
+        bounds = lambda v: v if isinstance(v, str) else float(v)
+        sl = {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()} if slice else None
+        text = _slipc._declared_synergies(
+            self._p, sl, _grid(grid), rank_by, top, threads, _paths(figure), _path(csv),
+            None if shard is None else (int(shard[0]), int(shard[1])), _path(out),
+        )
+        return SynergyReport(_json.loads(text))
+
     def simulate(
         self,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,
