@@ -57,27 +57,55 @@ pub fn _synergies(
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let text = interruptible(py, move |stop| -> Result<String, Raised> {
         let plan = cmd::plan(&loaded, Some(&name), SearchConfig { domain, robust }, shard)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.unwrap_or(0))
-            .build()
-            .map_err(|e| Raised::usage(format!("threads: {e}")))?;
-        let found = pool.install(|| {
-            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
-        });
-        let r = cmd::report(&plan, found, by)?;
-        let view = cmd::View {
+        let wanted = Wanted {
+            threads,
+            by,
             top,
             csv: csv.as_deref(),
-            figures: figures(&figure)?,
+            figure: &figure,
+            out: out.as_deref(),
         };
-        if let Some(out) = &out {
-            write(&loaded, &[cmd::shard_file(&r, out)])?;
-        }
-        let e = cmd::emit(&r, &view, &loaded.overrides)?;
-        write(&loaded, &e.files)?;
-        Ok(e.document.to_string())
+        searched(&loaded, &plan, &wanted, stop)
     })??;
     Ok(text)
+}
+
+/// What a search in this process is asked to give: its threads, ranking and outputs.
+struct Wanted<'a> {
+    threads: Option<usize>,
+    by: search::RankBy,
+    top: Option<usize>,
+    csv: Option<&'a std::path::Path>,
+    figure: &'a [PathBuf],
+    out: Option<&'a std::path::Path>,
+}
+
+/// The search `plan` run on its own thread pool until `stop`, ranked, its shard file and
+/// outputs written and its `--json` document returned, as the CLI does.
+fn searched(
+    loaded: &slipc::commands::spec::Loaded,
+    plan: &cmd::Plan,
+    w: &Wanted<'_>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<String, Raised> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(w.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Raised::usage(format!("threads: {e}")))?;
+    let found = pool
+        .install(|| search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop));
+    let r = cmd::report(plan, found, w.by)?;
+    let view = cmd::View {
+        top: w.top,
+        csv: w.csv,
+        figures: figures(w.figure)?,
+    };
+    if let Some(out) = w.out {
+        write(loaded, &[cmd::shard_file(&r, out)])?;
+    }
+    let e = cmd::emit(&r, &view, &loaded.overrides)?;
+    write(loaded, &e.files)?;
+    Ok(e.document.to_string())
 }
 
 /// Every candidate of a declared problem's `family`, ranked: the JSON document of
@@ -125,25 +153,15 @@ pub fn _declared_synergies(
             robust: None,
         };
         let plan = cmd::plan_declared(&loaded, map, config, shard)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.unwrap_or(0))
-            .build()
-            .map_err(|e| Raised::usage(format!("threads: {e}")))?;
-        let found = pool.install(|| {
-            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
-        });
-        let r = cmd::report(&plan, found, by)?;
-        let view = cmd::View {
+        let wanted = Wanted {
+            threads,
+            by,
             top,
             csv: csv.as_deref(),
-            figures: figures(&figure)?,
+            figure: &figure,
+            out: out.as_deref(),
         };
-        if let Some(out) = &out {
-            write(&loaded, &[cmd::shard_file(&r, out)])?;
-        }
-        let e = cmd::emit(&r, &view, &loaded.overrides)?;
-        write(&loaded, &e.files)?;
-        Ok(e.document.to_string())
+        searched(&loaded, &plan, &wanted, stop)
     })??;
     Ok(text)
 }

@@ -34,3 +34,16 @@ def test_stubbed_methods_exist():
         for item in node.body:
             if isinstance(item, ast.FunctionDef) and not item.name.startswith("_"):
                 assert hasattr(cls, item.name), f"{node.name}.{item.name}"
+
+
+def test_every_public_method_is_stubbed():
+    # The other direction: a method added to a class at run time and forgotten in the stubs
+    # (as DeclaredProblem.synergies once was) is an error a type checker would report.
+    for node in _stub().body:
+        if not isinstance(node, ast.ClassDef):
+            continue
+        cls = getattr(slipc, node.name)
+        stubbed = {item.name for item in node.body if isinstance(item, ast.FunctionDef)}
+        stubbed |= {item.target.id for item in node.body if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name)}
+        public = {k for k in vars(cls) if not k.startswith("_")}
+        assert public - stubbed == set(), node.name

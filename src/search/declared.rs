@@ -12,11 +12,11 @@
 //! both are reported as absent, never as "no". A robustness study is refused before the
 //! search (`commands::synergies`). It must not rank, print or merge (`super`).
 
-use super::{Candidate, SearchConfig, blank, conditions, measure_domain, properties};
+use super::{Candidate, SearchConfig, blank, conditions, explored, measure_domain, properties};
 use crate::check::family::Family;
 use crate::deadbeat;
 use crate::domain::declared::DeclaredSlice;
-use crate::domain::{self, ExploreConfig, Grid, Identity, State};
+use crate::domain::{self, ExploreConfig, Grid, Identity};
 use crate::lower::declared::DeclaredMap;
 
 /// Evaluate candidate `k` of `base`'s family.
@@ -75,12 +75,5 @@ pub fn domain_report(
         control_units: m.control_units(),
     };
     let slice = DeclaredSlice::new(map.clone(), [grid.axes[0].index, grid.axes[1].index])?;
-    let mut state = State::new(grid.clone(), (0..grid.stripes).collect());
-    match domain::explore(&slice, &mut state, &cfg, &mut |_| Ok(())) {
-        Ok(()) => {}
-        Err(domain::Halt::Error(e)) => return Err(e),
-        // Only the test hook stops a run, and it is not set here.
-        Err(domain::Halt::Stopped) => {}
-    }
-    Ok(domain::output::report(&identity, &state))
+    explored(&slice, grid, &cfg, &identity)
 }

@@ -315,14 +315,24 @@ pub fn domain_report(
         control_units: Vec::new(),
     };
     let slice = SlipSlice::new(map.clone(), [grid.axes[0].index, grid.axes[1].index])?;
+    explored(&slice, grid, &cfg, &identity)
+}
+
+/// The report of `slice`'s map on `grid`, explored as `slipc domain` explores it.
+fn explored<S: domain::Slice>(
+    slice: &S,
+    grid: &Grid,
+    cfg: &ExploreConfig,
+    identity: &Identity,
+) -> Result<domain::output::Report, domain::DomainError> {
     let mut state = State::new(grid.clone(), (0..grid.stripes).collect());
-    match domain::explore(&slice, &mut state, &cfg, &mut |_| Ok(())) {
+    match domain::explore(slice, &mut state, cfg, &mut |_| Ok(())) {
         Ok(()) => {}
         Err(domain::Halt::Error(e)) => return Err(e),
         // Only the test hook stops a run, and it is not set here.
         Err(domain::Halt::Stopped) => {}
     }
-    Ok(domain::output::report(&identity, &state))
+    Ok(domain::output::report(identity, &state))
 }
 
 /// Candidate `k`'s row before anything is measured, and its synergies (the problem's own

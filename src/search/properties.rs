@@ -132,61 +132,44 @@ pub trait Schedules {
     fn synergy_residuals<D: DualNum<Primitive = f64> + Copy>(&self, cs: &[Vec<D>]) -> Vec<D>;
 }
 
-impl Schedules for TargetMap {
-    fn horizon(&self) -> usize {
-        self.horizon
-    }
-    fn reference_schedule(&self) -> &[Vec<f64>] {
-        &self.reference_controls
-    }
-    fn reference_point(&self) -> &DVector<f64> {
-        &self.reference_unknowns
-    }
-    fn unknown_slots(&self) -> Vec<(usize, usize, f64)> {
-        self.unknowns
-            .iter()
-            .map(|u| (u.step, u.index, u.scale))
-            .collect()
-    }
-    fn synergy_count(&self) -> usize {
-        self.problem.synergies.len()
-    }
-    fn synergy_residuals<D: DualNum<Primitive = f64> + Copy>(&self, cs: &[Vec<D>]) -> Vec<D> {
-        self.problem
-            .synergies
-            .iter()
-            .map(|s| self.synergy_residual(&s.residual, &|step, i| cs[step][i]))
-            .collect()
-    }
+/// Both lowered maps keep their schedule, unknowns and synergies under the same names.
+macro_rules! schedules {
+    ($map:ty) => {
+        impl Schedules for $map {
+            fn horizon(&self) -> usize {
+                self.horizon
+            }
+            fn reference_schedule(&self) -> &[Vec<f64>] {
+                &self.reference_controls
+            }
+            fn reference_point(&self) -> &DVector<f64> {
+                &self.reference_unknowns
+            }
+            fn unknown_slots(&self) -> Vec<(usize, usize, f64)> {
+                self.unknowns
+                    .iter()
+                    .map(|u| (u.step, u.index, u.scale))
+                    .collect()
+            }
+            fn synergy_count(&self) -> usize {
+                self.problem.synergies.len()
+            }
+            fn synergy_residuals<D: DualNum<Primitive = f64> + Copy>(
+                &self,
+                cs: &[Vec<D>],
+            ) -> Vec<D> {
+                self.problem
+                    .synergies
+                    .iter()
+                    .map(|s| self.synergy_residual(&s.residual, &|step, i| cs[step][i]))
+                    .collect()
+            }
+        }
+    };
 }
 
-impl Schedules for DeclaredMap {
-    fn horizon(&self) -> usize {
-        self.horizon
-    }
-    fn reference_schedule(&self) -> &[Vec<f64>] {
-        &self.reference_controls
-    }
-    fn reference_point(&self) -> &DVector<f64> {
-        &self.reference_unknowns
-    }
-    fn unknown_slots(&self) -> Vec<(usize, usize, f64)> {
-        self.unknowns
-            .iter()
-            .map(|u| (u.step, u.index, u.scale))
-            .collect()
-    }
-    fn synergy_count(&self) -> usize {
-        self.problem.synergies.len()
-    }
-    fn synergy_residuals<D: DualNum<Primitive = f64> + Copy>(&self, cs: &[Vec<D>]) -> Vec<D> {
-        self.problem
-            .synergies
-            .iter()
-            .map(|s| self.synergy_residual(&s.residual, &|step, i| cs[step][i]))
-            .collect()
-    }
-}
+schedules!(TargetMap);
+schedules!(DeclaredMap);
 
 /// The controls of every step for scaled unknowns `u`, in any scalar.
 fn controls<M: Schedules, D: DualNum<Primitive = f64> + Copy>(m: &M, u: &[D]) -> Vec<Vec<D>> {

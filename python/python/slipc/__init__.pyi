@@ -433,6 +433,18 @@ class DeclaredProblem:
         figure: Figures = None,
         title: Optional[str] = None,
     ) -> DeclaredRun: ...
+    def synergies(
+        self,
+        slice: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
+        grid: Tuple[int, int] = (41, 41),
+        rank_by: str = "domain",
+        top: Optional[int] = None,
+        threads: Optional[int] = None,
+        figure: Figures = None,
+        csv: Optional[PathLike] = None,
+        shard: Optional[Tuple[int, int]] = None,
+        out: Optional[PathLike] = None,
+    ) -> SynergyReport: ...
 
 class Problem:
     @property
