@@ -39,15 +39,8 @@ pub fn _synergies(
     shard: Option<(usize, usize)>,
     out: Option<PathBuf>,
 ) -> PyResult<String> {
-    if shard.is_some() && out.is_none() {
-        return Err(Raised::usage(
-            "shard needs out: the file of the shard's result, for `slipc.synergies_merge`",
-        )
-        .into());
-    }
+    let by = request(shard.is_some() && out.is_none(), threads, rank_by)?;
     let p = problem.get();
-    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
-    let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
     let (domain, robust) = settings(slice, grid, runs, steps, noise.as_ref(), seed)?;
     let figure = figure.unwrap_or_default();
     // Checked here, before the work: a wrong extension is told at once.
@@ -68,6 +61,23 @@ pub fn _synergies(
         searched(&loaded, &plan, &wanted, stop)
     })??;
     Ok(text)
+}
+
+/// The checks every search request makes first: a shard has its file, the thread count is
+/// one the pool can have, the ranking measure exists.
+fn request(
+    shard_without_out: bool,
+    threads: Option<usize>,
+    rank_by: &str,
+) -> PyResult<search::RankBy> {
+    if shard_without_out {
+        return Err(Raised::usage(
+            "shard needs out: the file of the shard's result, for `slipc.synergies_merge`",
+        )
+        .into());
+    }
+    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
+    Ok(cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?)
 }
 
 /// What a search in this process is asked to give: its threads, ranking and outputs.
@@ -127,15 +137,8 @@ pub fn _declared_synergies(
     shard: Option<(usize, usize)>,
     out: Option<PathBuf>,
 ) -> PyResult<String> {
-    if shard.is_some() && out.is_none() {
-        return Err(Raised::usage(
-            "shard needs out: the file of the shard's result, for `slipc.synergies_merge`",
-        )
-        .into());
-    }
+    let by = request(shard.is_some() && out.is_none(), threads, rank_by)?;
     let p = problem.get();
-    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
-    let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
     let domain = match slice {
         Some(s) => Some(
             cmd::domain(crate::domain::declared_axes(&p.map, &s)?, grid.0, grid.1)
