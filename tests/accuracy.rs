@@ -2,7 +2,7 @@
 //! end (Fig. 9B) and every solution of small E1 and G domain maps, each re-integrated on a
 //! grid four times finer and at the tightest tolerance.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use rand::SeedableRng;

@@ -6,7 +6,7 @@
 
 use slipc::model::*;
 
-mod common;
+use crate::common;
 use common::{central, lowered};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;

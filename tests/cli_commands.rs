@@ -2,7 +2,7 @@
 //! codes), `gait`, `solve` (answers, folds, errors), `fmt --check`, and spec errors in text
 //! and JSON.
 
-mod common;
+use crate::common;
 use common::{rounded, slipc};
 
 use serde_json::Value;

@@ -1,7 +1,7 @@
 //! `slipc lsp` hands over to the `slipc-lsp` binary: it passes arguments and stdio on, and
 //! without a server it exits 2 naming the install command.
 
-mod common;
+use crate::common;
 
 fn slipc_lsp(server: &str, args: &[&str]) -> (i32, String, String) {
     let mut all = vec!["lsp"];

@@ -1,6 +1,6 @@
 //! `slipc map` as a user runs it: exit codes, the JSON contract, and the rendered report.
 
-mod common;
+use crate::common;
 use common::{rounded_to, slipc};
 
 use serde_json::Value;

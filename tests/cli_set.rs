@@ -2,7 +2,7 @@
 //! override must give exactly what the edited spec gives (the independent truth here is the
 //! templated text itself), be checked like the spec, and be echoed in the report.
 
-mod common;
+use crate::common;
 
 use common::{slipc, slipc_stdin};
 use serde_json::Value;

@@ -2,7 +2,7 @@
 //! bounds, `map --mass 80kg`. A unit is read as the spec reads it; a bare number is SI; a
 //! wrong dimension or spelling is refused with what was expected.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

@@ -2,7 +2,7 @@
 //! only there (through one writer), Python keeps no limits of its own, and the same failure
 //! gets the same code, exit status and words from every command.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

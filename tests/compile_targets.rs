@@ -2,7 +2,7 @@
 //! rounded so they hold across machines), the residual at every reference point, and the
 //! compiled Jacobians against central differences of the compiled map itself.
 
-mod common;
+use crate::common;
 use common::{rounded, slipc};
 
 use std::path::PathBuf;

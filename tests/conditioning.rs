@@ -2,7 +2,7 @@
 //! only just — `sigma_min / sigma_max` of the scaled `df/dU` below 1e-6 — and where that size of
 //! singular value decides the least horizon; a well-conditioned problem gets no warning.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

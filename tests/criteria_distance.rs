@@ -2,7 +2,7 @@
 //! `criteria_distance` per simulated step and in robustness studies), against the closed form
 //! of the presets: `trajectory` measures all five components, `path` all but `x`.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

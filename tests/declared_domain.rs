@@ -4,7 +4,7 @@
 //! declared model is the paper's, by integrating every solution again at a finer accuracy,
 //! across windows and thread counts, and for the words of a wrong slice.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use nalgebra::DVector;

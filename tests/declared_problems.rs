@@ -4,7 +4,7 @@
 //! built-in SLIP where the declared model is the paper's, against central differences of the
 //! map, and against an independent re-integration of the model at a finer accuracy.
 
-mod common;
+use crate::common;
 
 use nalgebra::DVector;
 use slipc::check::spec::Spec;

@@ -2,7 +2,7 @@
 //! 14): the lane change of `specs/lane_change.slip` and `docs/tutorial.md` solves up to a
 //! 15 cm shift and folds from 16 cm on.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 

@@ -11,7 +11,7 @@
 //! own limit (G's leg at its collapse, E1's flight height above touchdown at 0), not a
 //! percentage of `l`.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

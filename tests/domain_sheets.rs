@@ -5,7 +5,7 @@
 //! they are checked against is `slipc solve` (sheet 1 is what it continues) and `slipc solve
 //! --all` (each solution's own path back).
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 

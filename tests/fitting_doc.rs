@@ -3,7 +3,7 @@
 //! land there), and its exit status is checked (`# exit N` at the end of a line, else 0).
 //! The mechanism is `tests/tutorial.rs`'s (`tests/common/doc.rs`).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! `check --gains` and `solve --gains`: the linearised law `dU/dx0 = -(dF/dU)^-1 dF/dx0`
 //! against central differences of solved laws, and the three renderings (text, JSON, CSV).
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

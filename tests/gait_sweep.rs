@@ -3,7 +3,7 @@
 //! and says where it ends, a gait that does not exist says which conditions cannot hold
 //! together, and bad sweep arguments are argument errors.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

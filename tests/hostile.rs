@@ -9,7 +9,7 @@
 //! default; `SLIPC_HOSTILE_CASES=N` for a long run:
 //!
 //! ```text
-//! SLIPC_HOSTILE_CASES=100000 cargo test --release --test hostile
+//! SLIPC_HOSTILE_CASES=100000 cargo test --release --test all hostile::
 //! ```
 
 use std::ffi::OsStr;

@@ -4,7 +4,7 @@
 //! simulation's `stop` and `fmt`'s files. The schemas forbid keys they do not name, so a key
 //! added to a document without documenting it fails here.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

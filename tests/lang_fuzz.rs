@@ -4,7 +4,7 @@
 //!
 //! Owns robustness only. Bounded for CI (256 cases per property by default); set
 //! `SLIPC_FUZZ_CASES` for a longer run, e.g. `SLIPC_FUZZ_CASES=100000 cargo test --release
-//! --test lang_fuzz`.
+//! --test all lang_fuzz::`.
 
 use proptest::prelude::*;
 use slipc::check::check_source;

@@ -2,7 +2,7 @@
 //! on a 40-step problem through `compile --json`), is laid out by `fmt`, and every misuse is
 //! a located diagnostic.
 
-mod common;
+use crate::common;
 
 use common::{slipc, slipc_stdin};
 use serde_json::Value;

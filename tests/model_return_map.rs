@@ -5,7 +5,7 @@
 use num_dual::{DualNum, DualSVec64};
 use slipc::model::*;
 
-mod common;
+use crate::common;
 use common::central;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;

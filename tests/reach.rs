@@ -2,7 +2,7 @@
 //! (foot placement, three stiffnesses, the rest-length change) reaches the target at rest,
 //! while two steps change lanes exactly.
 
-mod common;
+use crate::common;
 use common::lowered;
 
 use slipc::model::Apex;

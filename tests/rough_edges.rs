@@ -2,7 +2,7 @@
 //! prefix, figure files named for their format, a lone grid column in the middle of its
 //! range, every problem of a spec checked, and `fmt --json`.
 
-mod common;
+use crate::common;
 
 use common::{slipc, slipc_stdin};
 use serde_json::Value;

@@ -2,7 +2,7 @@
 //! against conservation of energy within each phase, the spring law's closed form, the
 //! flight parabola and the run's own apexes.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

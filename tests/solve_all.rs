@@ -5,7 +5,7 @@
 //! never list one solution twice (angles modulo whole turns, `(theta, phi)` = `(-theta, phi +
 //! pi)`), re-check each at a finer accuracy, and give `slipc solve`'s answer as the straight one.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::sync::OnceLock;

@@ -3,7 +3,7 @@
 //! the search's domains against `slipc domain`, determinism over threads and shards, and the
 //! family's diagnostics.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

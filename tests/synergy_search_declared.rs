@@ -5,7 +5,7 @@
 //! search's answers candidate by candidate: the same conditions, the same expressible and
 //! greedy decisions, the same least horizon, the same domains on a slice.
 
-mod common;
+use crate::common;
 
 use common::slipc;
 use serde_json::Value;

@@ -2,7 +2,7 @@
 //! derivatives against Richardson differences, today's bits on a flat profile, the deadbeat
 //! law on known terrain checked by re-integration, and the errors of terrain input.
 
-mod common;
+use crate::common;
 
 use common::{central, lowered};
 use nalgebra::DVector;

@@ -5,7 +5,7 @@
 //! fixed-control leg placement (a claims test); a flat profile gives the flat model's bits;
 //! and `slipc timelaw`'s statuses and words.
 
-mod common;
+use crate::common;
 
 use std::sync::Mutex;
 

@@ -4,7 +4,7 @@
 //! else 0). Every figure the page embeds must exist in `docs/figures/` and be, byte for
 //! byte, what one of its commands writes.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 //! semantic tokens of its words and names, definition, references and rename of a position
 //! together with its velocity, and the outline's phases, events and section.
 
-mod common;
+use crate::common;
 use common::*;
 
 use lsp_types::request::{

@@ -3,7 +3,7 @@
 //! formatting, document symbols, rename, code lenses and shutdown, for every spec in
 //! `specs/` and for the malformed corpus in `tests/malformed/`.
 
-mod common;
+use crate::common;
 use common::*;
 
 use std::time::{Duration, Instant};

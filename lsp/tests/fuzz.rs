@@ -4,7 +4,7 @@
 //! `models/slip3d`. Afterwards the server's text is the client's (its
 //! diagnostics equal the library's on that text) and it shuts down cleanly.
 
-mod common;
+use crate::common;
 use common::*;
 
 use lsp_types::notification::DidChangeTextDocument;

@@ -5,7 +5,7 @@
 //! (E0201), renames onto built-in names (E0202), and names offered in `synergies` that the
 //! checker refuses there (E0208). Also the code lens's states and the loops' tokens.
 
-mod common;
+use crate::common;
 use common::*;
 
 use lsp_types::request::{CodeLensRequest, Completion, GotoDefinition, HoverRequest};

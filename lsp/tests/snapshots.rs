@@ -2,7 +2,7 @@
 //! every file of the malformed corpus, and the hovers of e1 once its slow pass is done (the
 //! values docs/editor.md quotes among them).
 
-mod common;
+use crate::common;
 use common::*;
 
 use std::sync::Arc;
