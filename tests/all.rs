@@ -57,6 +57,7 @@ mod sim_robust;
 mod sim_trajectory;
 mod solve_all;
 mod solve_generic;
+mod synergies_doc;
 mod synergy_search;
 mod synergy_search_declared;
 mod terrain;
