@@ -66,7 +66,7 @@ fn the_readme_examples_do_what_their_comments_say() {
     // the README shows those very commands.
     let tutorial = std::fs::read_to_string("docs/tutorial.md").unwrap();
     for line in [
-        "slipc domain specs/e1.slip --slice x=-4:4,y=-4:4 --grid 201x201 --figure docs/figures/fig7.png",
+        "slipc domain specs/e1.slip --slice x=-4:4,y=-4:4 --grid 201x201 --sheets 1,3 --figure docs/figures/fig7.png",
         "slipc simulate specs/e1.slip --perturb x=0.1,y=0.1 --steps 2 --figure docs/figures/fig8.png",
     ] {
         assert!(readme.contains(line) && tutorial.contains(line), "{line}");
@@ -137,4 +137,35 @@ fn the_walkers_corrected_run_in_the_models_guide_is_the_commands_output() {
         );
     }
     assert!(block.lines().count() == 5);
+}
+
+/// docs/performance.md is the one page of timings: it states the machine and the commit it
+/// was measured on, and holds every bench group of `benches/` (a new bench that the page does
+/// not show fails here until `scripts/performance` is run again).
+#[test]
+fn the_performance_page_states_its_machine_and_holds_every_bench() {
+    let page = std::fs::read_to_string("docs/performance.md").expect("docs/performance.md");
+    assert!(page.contains("- **Machine:** ") && page.contains("- **Commit:** `"));
+    assert!(page.contains("scripts/performance"));
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    assert!(readme.contains("docs/performance.md"));
+    let mut groups = 0;
+    for entry in std::fs::read_dir("benches").expect("benches/") {
+        let path = entry.expect("an entry").path();
+        if path.extension().is_none_or(|e| e != "rs") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).expect("a bench");
+        for (at, _) in text.match_indices("benchmark_group(\"") {
+            let rest = &text[at + "benchmark_group(\"".len()..];
+            let group = &rest[..rest.find('"').expect("a closing quote")];
+            assert!(
+                page.contains(&format!("| `{group}` |")),
+                "docs/performance.md has no row of the bench group `{group}` ({}): run scripts/performance",
+                path.display()
+            );
+            groups += 1;
+        }
+    }
+    assert!(groups >= 7, "{groups} bench groups");
 }
