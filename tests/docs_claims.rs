@@ -169,3 +169,48 @@ fn the_performance_page_states_its_machine_and_holds_every_bench() {
     }
     assert!(groups >= 7, "{groups} bench groups");
 }
+
+/// docs/terrain.md's survival study is what the command prints, and its figure is the one the
+/// command draws (byte for byte: a change to the figure commits the new one).
+#[test]
+fn the_survival_study_in_the_terrain_guide_is_the_commands_output() {
+    let doc = std::fs::read_to_string("docs/terrain.md").unwrap();
+    let command = "slipc timelaw specs/time_based.slip --ground=-6cm:6cm:1cm --survival 2cm,4cm,5cm,6cm,7cm,8cm --seeds 20 --steps 40 --figure docs/figures/timelaw_survival.png";
+    let start = doc
+        .find(&format!("```\n$ {command}\n…\n"))
+        .expect("docs/terrain.md shows the survival study");
+    let block = &doc[start + format!("```\n$ {command}\n…\n").len()..];
+    let block = &block[..block.find("```").expect("the block ends")];
+    let dir = tempfile::tempdir().expect("scratch");
+    let figure = dir.path().join("timelaw_survival.png");
+    let mut args: Vec<&str> = command.split_whitespace().skip(1).collect();
+    let last = args.len() - 1;
+    let to = figure.to_str().expect("a UTF-8 scratch path");
+    args[last] = to;
+    let (status, out, err) = slipc(&args);
+    assert_eq!(status, 0, "{err}");
+    assert!(block.lines().count() >= 9);
+    for line in block.lines() {
+        assert!(
+            out.lines().any(|o| o == line),
+            "docs/terrain.md shows a line the command no longer prints:\n{line}\n---\n{out}"
+        );
+    }
+    assert!(
+        std::fs::read(&figure).ok() == std::fs::read("docs/figures/timelaw_survival.png").ok(),
+        "docs/figures/timelaw_survival.png is not what the command in docs/terrain.md makes now: run it from the repository's root and commit the figure"
+    );
+    // Without --survival there is nothing to draw: refused before any work, in words.
+    let (status, _, err) = slipc(&[
+        "timelaw",
+        "specs/time_based.slip",
+        "--ground=-6cm:6cm:1cm",
+        "--figure",
+        to,
+    ]);
+    assert_eq!(status, 2);
+    assert!(
+        err.contains("--figure") && err.contains("--survival"),
+        "{err}"
+    );
+}

@@ -15,13 +15,13 @@ use slipc::commands::timelaw::{
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::{PyProblem, write};
+use crate::spec::{PyProblem, figures, write};
 
 /// The time-based law over `ground` (`FROM:TO:STEP`), with a run on `terrain` and a
 /// survival study over `survival` (amplitudes) if given: the JSON document of `slipc timelaw
 /// --json` and the CLI's exit status (0 the law exists and a run completed, 1 not).
 #[pyfunction]
-#[pyo3(signature = (problem, ground, table_at="apex".to_string(), tolerance=None, terrain=None, steps=20, survival=None, seeds=20, csv=None))]
+#[pyo3(signature = (problem, ground, table_at="apex".to_string(), tolerance=None, terrain=None, steps=20, survival=None, seeds=20, csv=None, figure=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _timelaw(
     py: Python<'_>,
@@ -34,6 +34,7 @@ pub fn _timelaw(
     survival: Option<Vec<String>>,
     seeds: u64,
     csv: Option<PathBuf>,
+    figure: Option<Vec<PathBuf>>,
 ) -> PyResult<(String, i32)> {
     let flags = Flags::PYTHON;
     let request = TimeLawRequest {
@@ -59,10 +60,14 @@ pub fn _timelaw(
         },
     };
     cmd::validate(&request, &flags).map_err(Raised::from)?;
+    let figure = figure.unwrap_or_default();
+    // Checked here, before the work: a wrong extension is told at once.
+    figures(&figure)?;
     let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let (text, status) = interruptible(py, move |_| -> Result<_, Raised> {
-        let r = cmd::run(&loaded, &map, &request, csv.as_deref(), &flags)?;
+        let figs = figures(&figure)?;
+        let r = cmd::run(&loaded, &map, &request, csv.as_deref(), &figs, &flags)?;
         write(&loaded, &r.files)?;
         Ok((r.document.to_string(), r.status))
     })??;

@@ -177,6 +177,7 @@ TWINS = {
         "--survival": (P.timelaw, "survival"),
         "--seeds": (P.timelaw, "seeds"),
         "--csv": (P.timelaw, "csv"),
+        "--figure": (P.timelaw, "figure"),
         "--json": JSON,
     },
 }
@@ -295,6 +296,21 @@ def test_timelaw_is_the_clis(cli):
     status, doc = cli("timelaw", "specs/time_based.slip", *args)
     got = p.timelaw("-5cm:6cm:1cm", terrain="random:uniform:5cm:seed=7", steps=4)
     assert (got.status, got.to_dict()) == (status, doc)
+
+
+def test_timelaw_figure_is_the_clis(cli, tmp_path):
+    """The survival figure from Python is the CLI's, byte for byte."""
+    p = slipc.load(ROOT / "specs" / "time_based.slip").problem()
+    ours = tmp_path / "py.png"
+    theirs = tmp_path / "cli.png"
+    args = ("--ground=-6cm:6cm:2cm", "--survival", "4cm,6cm", "--seeds", "3", "--steps", "5")
+    status, doc = cli("timelaw", "specs/time_based.slip", *args, "--figure", str(theirs))
+    got = p.timelaw("-6cm:6cm:2cm", survival=["4cm", "6cm"], seeds=3, steps=5, figure=ours)
+    assert (got.status, got.to_dict()) == (status, doc)
+    assert ours.read_bytes() == theirs.read_bytes()
+    # Without a survival study there is nothing to draw.
+    with pytest.raises(slipc.SlipcError, match="survival"):
+        p.timelaw("-6cm:6cm:2cm", figure=tmp_path / "none.png")
 
 
 def test_robustness_reach_and_compile_are_the_clis(cli, e1):

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::args::{JsonArg, ProblemArg, SpecArgs};
+use super::args::{FigureArg, JsonArg, ProblemArg, SpecArgs};
 use super::output::{Failure, pretty};
 use crate::commands::simulate::TerrainRequest;
 use crate::commands::timelaw::{
@@ -55,6 +55,9 @@ pub struct TimeLawArgs {
     /// Write the table (ground, touchdown time, controls in SI) to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// With --survival: the survival of both policies against amplitude.
+    #[command(flatten)]
+    pub figure: FigureArg,
     #[command(flatten)]
     pub json: JsonArg,
 }
@@ -91,7 +94,8 @@ pub fn run(a: &TimeLawArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<
         survival,
     };
     cmd::validate(&request, &flags)?;
-    let mut outputs: Vec<(&str, &std::path::Path)> = Vec::new();
+    let figures = a.figure.formats()?;
+    let mut outputs: Vec<(&str, &std::path::Path)> = a.figure.outputs();
     if let Some(p) = &a.csv {
         outputs.push(("--csv", p));
     }
@@ -99,7 +103,7 @@ pub fn run(a: &TimeLawArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<
     let l = a.spec.load(json)?;
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
-    let r = cmd::run(&l, &map, &request, a.csv.as_deref(), &flags)?;
+    let r = cmd::run(&l, &map, &request, a.csv.as_deref(), &figures, &flags)?;
     super::args::write_files(&r.files, json, err)?;
     let text = if json {
         pretty(&r.document) + "\n"

@@ -23,6 +23,7 @@ use super::spec::Loaded;
 use crate::deadbeat::time_based::{self, MAX_ROWS, TimeLawError, TimeRow, TimeTable};
 use crate::lower::TargetMap;
 use crate::model::Apex;
+use crate::plot::Format;
 use crate::report::Failure;
 use crate::sim::Simulator;
 use crate::sim::blind::{self, BlindRun, Controller, Fixed, Retabulated, SurvivalRow};
@@ -223,6 +224,7 @@ pub struct Flags {
     pub tolerance: &'static str,
     pub survival: &'static str,
     pub seeds: &'static str,
+    pub figure: &'static str,
 }
 
 impl Flags {
@@ -232,6 +234,7 @@ impl Flags {
         tolerance: "--tolerance",
         survival: "--survival",
         seeds: "--seeds",
+        figure: "--figure",
     };
     pub const PYTHON: Flags = Flags {
         ground: "ground",
@@ -239,6 +242,7 @@ impl Flags {
         tolerance: "tolerance",
         survival: "survival",
         seeds: "seeds",
+        figure: "figure",
     };
 }
 
@@ -383,8 +387,15 @@ pub fn run(
     map: &TargetMap,
     request: &TimeLawRequest,
     csv: Option<&Path>,
+    figures: &[(&Path, Format)],
     flags: &Flags,
 ) -> Result<TimeLawOutput, Failure> {
+    if !figures.is_empty() && request.survival.is_none() {
+        return Err(Failure::argument(format!(
+            "{}: the figure draws the survival study against amplitude: ask for one with {}",
+            flags.figure, flags.survival
+        )));
+    }
     let wants_runs = request.run.is_some() || request.survival.is_some();
     if wants_runs && (map.horizon != 1 || map.maneuver.is_some()) {
         return Err(Failure::argument(format!(
@@ -532,6 +543,20 @@ pub fn run(
         status = 1;
     }
     let mut files = Vec::new();
+    if let Some(sv) = &survival_doc {
+        for (path, format) in figures {
+            let figure = crate::sim::survival_figure::Figure {
+                problem: &map.problem.name,
+                rows: &sv.rows,
+                seeds: sv.seeds,
+                steps: sv.steps,
+            };
+            let bytes = crate::plot::render(&figure, *format).map_err(|e| {
+                Failure::coded("figure", format!("drawing the figure failed: {e}"), 1)
+            })?;
+            files.push(FileOut::new(flags.figure, path, bytes, ""));
+        }
+    }
     if let Some(path) = csv {
         let Some(t) = &table_doc else {
             return Err(Failure::coded(

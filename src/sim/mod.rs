@@ -21,6 +21,7 @@ pub mod declared_figure;
 pub mod figure;
 pub mod report;
 pub mod robust;
+pub mod survival_figure;
 pub mod terrain;
 pub mod trajectory;
 

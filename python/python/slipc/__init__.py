@@ -1470,13 +1470,15 @@ class Problem:
         survival: Optional[Sequence[Union[float, str]]] = None,
         seeds: int = 20,
         csv: Union[None, str, "os.PathLike[str]"] = None,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
     ) -> TimeLaw:
         """The time-based law over the ground heights ``ground`` (``"-30cm:6cm:1cm"``):
         where it exists, the table and its bounds (``slipc timelaw --json``;
         docs/terrain.md). ``terrain`` (a profile file or ``"random:uniform:5cm:seed=7"``)
         runs it on ground it does not see beside fixed-control leg placement; ``survival``
         (amplitudes, numbers in m or lengths) counts the runs of ``seeds`` terrains that
-        survive ``steps`` steps; ``csv`` writes the table."""
+        survive ``steps`` steps; ``csv`` writes the table; ``figure`` (with ``survival``)
+        draws the survival of both policies against amplitude, as ``--figure``."""
         amplitudes = None if survival is None else [str(a) for a in survival]
         text, status = _slipc._timelaw(
             self._p,
@@ -1488,6 +1490,7 @@ class Problem:
             amplitudes,
             int(seeds),
             _path(csv),
+            _paths(figure),
         )
         return TimeLaw(_json.loads(text), status)
 
