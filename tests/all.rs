@@ -69,20 +69,7 @@ mod tutorial;
 #[test]
 fn every_test_file_is_a_module_of_this_binary() {
     let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
-    let list = include_str!("all.rs");
-    let mut missing = Vec::new();
-    for entry in std::fs::read_dir(&here).expect("the tests directory is readable") {
-        let path = entry.expect("a directory entry").path();
-        let Some(stem) = path.file_stem().and_then(|s| s.to_str()) else {
-            continue;
-        };
-        if path.extension().is_some_and(|e| e == "rs")
-            && stem != "all"
-            && !list.contains(&format!("\nmod {stem};\n"))
-        {
-            missing.push(stem.to_string());
-        }
-    }
+    let missing = common::modules::not_modules(&here, include_str!("all.rs"));
     assert!(
         missing.is_empty(),
         "tests/*.rs files that are not modules of tests/all.rs: {missing:?}"

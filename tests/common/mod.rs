@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod doc;
+pub mod modules;
 
 use std::process::Command;
 
