@@ -319,3 +319,29 @@ fn a_solution_continued_from_a_reference_solution_is_named_by_it_in_maps_and_in_
         assert_eq!(sheets, expected, "at ({x}, {y}): {all:?}");
     }
 }
+
+/// A striped map names as the one-stripe map does: a stripe sees only its own points, so where
+/// a solution's path back crosses another stripe its own path decides. Taking the neighbour's
+/// answer there named sheet 3, across Fig. 7's hole, solutions that `solve --all` leaves
+/// unnamed (26 points of this map, 549 at 201×201).
+#[test]
+fn four_stripes_name_the_sheets_of_one_stripe() {
+    let one = sheets(fig7());
+    let four = sheets(&json(&[
+        "domain",
+        E1,
+        "--slice",
+        "x=-4:4,y=-4:4",
+        "--grid",
+        "41x41",
+        "--stripes",
+        "4",
+        "--json",
+    ]));
+    assert_eq!(one.len(), four.len());
+    let differ: Vec<_> = one
+        .iter()
+        .filter(|(point, s)| four.get(*point) != Some(*s))
+        .collect();
+    assert!(differ.len() <= 2, "{} points: {differ:?}", differ.len());
+}

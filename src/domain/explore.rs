@@ -1243,8 +1243,11 @@ fn name_sheets<S: Slice>(
         let nodes = &state.nodes;
         // Whether the grid points on the straight path from `(i, j)` back to the reference,
         // from 1.5 spacings on (earlier shells, named already) to within NEAR_REFERENCE of
-        // it, hold a solution on sheet `k`; points outside the grid or the stripe are not
-        // known (so a shard names as the whole run does).
+        // it, hold a solution on sheet `k`; points outside the grid are not known. A point
+        // of another stripe is not known either, and fails the check: the node's own path
+        // decides (so a shard names as the whole run does). Passing it let a neighbour's
+        // answer from around a hole through: on Fig. 7's slice at 201×201, 4 stripes named
+        // sheet 3 at 549 points the solution that `solve --all`'s own path leaves unnamed.
         let along_path = |i: usize, j: usize, k: usize| -> bool {
             let Some(points) = holding.get(&k) else {
                 return false;
@@ -1259,7 +1262,7 @@ fn name_sheets<S: Slice>(
                 );
                 if a >= 0.0 && b >= 0.0 && (a as usize) < g.nx && (b as usize) < g.ny {
                     let (a, b) = (a as usize, b as usize);
-                    if g.stripe_of(b) == g.stripe_of(j) && !points[b * g.nx + a] {
+                    if g.stripe_of(b) != g.stripe_of(j) || !points[b * g.nx + a] {
                         return false;
                     }
                 }
