@@ -1199,9 +1199,9 @@ const NEAR_REFERENCE: f64 = 2.0;
 /// always in an earlier shell). The neighbour's solution is the one the tangent predicts
 /// (within half the predicted change, and unambiguous: the next is twice as far); where there
 /// is none, where it is ambiguous, where the second-best aligned neighbour names another
-/// sheet, and within [`NEAR_REFERENCE`] spacings of the reference, the node's own path back is
-/// followed ([`Slice::sheet`]): at the edges of sheets, where a neighbour's answer could be
-/// another sheet's.
+/// sheet, where the path back crosses another stripe, and within [`NEAR_REFERENCE`] spacings
+/// of the reference, the node's own path back is followed ([`Slice::sheet`]): at the edges
+/// of sheets, where a neighbour's answer could be another sheet's.
 fn name_sheets<S: Slice>(
     ctx: &Ctx<S>,
     state: &mut State,

@@ -418,7 +418,6 @@ impl DeclaredMap {
         h
     }
 
-    /// A synergy residual for controls `c(step, index)`.
     /// A synergy's expression at the controls `c(step, index)` of every step, in any scalar
     /// (the reference values are the model's, as lowering evaluates them).
     pub fn synergy_residual<D: DualNum<Primitive = f64> + Copy>(
