@@ -27,6 +27,7 @@ mod domain_boundaries;
 mod domain_e1;
 mod domain_sheets;
 mod domain_synthetic;
+mod figure_options;
 mod fit;
 mod fitting_doc;
 mod gains;

@@ -212,7 +212,7 @@ fn a_figure_takes_its_format_from_its_extension_and_may_be_asked_twice() {
         e["message"]
             .as_str()
             .unwrap()
-            .contains("must end in .png or .svg"),
+            .contains("must end in .png, .svg or .pdf"),
         "{e}"
     );
     assert!(!bad.exists());

@@ -32,7 +32,7 @@ fn a_figure_file_must_carry_its_format() {
             file,
         ]);
         assert_eq!(status, 2, "{flag} {file}");
-        assert!(err.contains("must end in .png or .svg"), "{err}");
+        assert!(err.contains("must end in .png, .svg or .pdf"), "{err}");
     }
 }
 

@@ -220,11 +220,19 @@ fn figures_5_8_and_9_are_drawn_as_png_and_svg() {
             assert_eq!(status, 0, "{name}: {err}");
             let bytes = std::fs::read(&file).expect("figure written");
             if ext == "png" {
-                assert_eq!(png_size(&bytes), (1000, 800), "{name}");
+                // A third panel (the deviation from the reference) where the correction is
+                // small against the run.
+                assert!(
+                    [(1000, 800), (1000, 1100)].contains(&png_size(&bytes)),
+                    "{name}"
+                );
                 assert!(bytes.len() > 20_000, "{name}: {} bytes", bytes.len());
             } else {
                 let text = String::from_utf8(bytes).unwrap();
-                assert_eq!(svg_size(&text), (1000, 800), "{name}");
+                assert!(
+                    [(1000, 800), (1000, 1100)].contains(&svg_size(&text)),
+                    "{name}"
+                );
                 assert!(
                     text.matches("<polyline").count() > 20,
                     "{name}: paths drawn"
@@ -268,26 +276,164 @@ fn figures_have_flight_stance_and_reference_ink() {
             fig.run.stance.iter().all(|s| s.len() > 40),
             "dense stance samples"
         );
-        let st = fig.stats().unwrap();
+        let style = slipc::plot::Style::default();
+        let st = fig.stats(&style).unwrap();
         // The PNG the one renderer encodes decodes to the same pixels the counts were taken on.
-        let png = slipc::plot::render(&fig, slipc::plot::Format::Png).unwrap();
+        let png = slipc::plot::render(&fig, slipc::plot::Format::Png, &style).unwrap();
         std::fs::write(dir.path().join(format!("{name}.png")), &png).unwrap();
         let decoded = image::load_from_memory(&png).unwrap().to_rgb8();
-        assert_eq!(decoded.dimensions(), (1000, 800));
-        assert_eq!(decoded.into_raw(), slipc::plot::pixels(&fig).unwrap());
-        assert_eq!((st.width, st.height), (1000, 800));
-        // Drawn at equal scale (a metre as long across as up), a hop in place is a narrow
-        // trace: fewer pixels than a run, but more than a thousand of each phase.
+        let size = slipc::plot::Drawing::size(&fig, &style);
+        assert_eq!(decoded.dimensions(), size);
+        assert_eq!(
+            decoded.into_raw(),
+            slipc::plot::pixels(&fig, &style).unwrap()
+        );
+        assert_eq!((st.width, st.height), size);
         assert!(st.flight > 1000 && st.stance > 1000, "{name}: {st:?}");
         assert!(
             st.ink > st.flight + st.stance,
             "{name}: axes and labels: {st:?}"
         );
         if name != "fig5" {
-            // Where the run is back on the reference it hides it (in place: all of it); at
-            // equal scale the few centimetres where they differ are a few dozen pixels.
+            // Where the run is back on the reference it hides it (in place: all of it).
             assert!(st.reference > 20, "{name}: {st:?}");
         }
+    }
+}
+
+/// The run's largest deviation from the reference covers at least a third of the vertical
+/// span of a panel that shows it (issue: a 10 cm correction must not be a hairline on a
+/// metre-scale axis), the panels share the coordinate of travel, and `--aspect equal` gives
+/// every panel one length per pixel with the side view on the ground.
+#[test]
+fn the_correction_covers_a_third_of_a_panel_and_the_panels_line_up() {
+    use slipc::deadbeat::law::Perturbation;
+    use slipc::plot::{Aspect, Style};
+    use slipc::sim::figure::Figure;
+    use slipc::sim::{Policy, RunConfig, Simulator};
+    for (spec, perturb, steps) in [
+        ("lane_change_in_place", "", 4),
+        ("e1", "x=0.1,y=0.1", 2),
+        ("e1", "y=0.02", 4),
+        ("g", "x=-0.15", 2),
+        ("g", "x=0.15", 2),
+        ("e2", "z=0.05", 3),
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("specs/{spec}.slip"));
+        let spec_ = slipc::check::check_source(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let map = slipc::lower::TargetMap::lower(&spec_, &spec_.problems[0]).unwrap();
+        let sim = Simulator::new(&map, steps).unwrap();
+        let run = sim
+            .run(&RunConfig {
+                steps,
+                policy: Policy::FirstStep,
+                initial: Perturbation::parse(perturb).unwrap(),
+                disturbances: vec![],
+            })
+            .unwrap();
+        let fig = Figure::of_run(&sim, &run, spec).unwrap();
+        let layout = fig.layout(&Style::default());
+        let span = |r: (f64, f64)| r.1 - r.0;
+        // The run's own extent against the reference, per coordinate, from its samples.
+        let run_pts: Vec<[f64; 3]> = fig
+            .run
+            .flight
+            .iter()
+            .chain(&fig.run.stance)
+            .flatten()
+            .copied()
+            .collect();
+        let ext = |c: usize| {
+            let (lo, hi) = run_pts
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                    (a.min(p[c]), b.max(p[c]))
+                });
+            hi - lo
+        };
+        // The correction: the run's deviation from the nearest reference sample along the
+        // coordinate of travel (brute force, independent of the figure's interpolation).
+        let reference: Vec<[f64; 3]> = fig
+            .reference
+            .flight
+            .iter()
+            .chain(&fig.reference.stance)
+            .flatten()
+            .copied()
+            .collect();
+        let a = layout.across;
+        let travels = {
+            let (lo, hi) = reference
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                    (l.min(p[a]), h.max(p[a]))
+                });
+            hi - lo > 0.1
+        };
+        let correction = |c: usize| {
+            let (lo, hi) = run_pts
+                .iter()
+                .filter_map(|p| {
+                    let q = reference
+                        .iter()
+                        .min_by(|u, v| (u[a] - p[a]).abs().total_cmp(&(v[a] - p[a]).abs()))?;
+                    ((q[a] - p[a]).abs() < 0.01).then_some(p[c] - q[c])
+                })
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), d| {
+                    (l.min(d), h.max(d))
+                });
+            if lo <= hi { hi - lo } else { 0.0 }
+        };
+        let (top, side) = (span(layout.top_range), span(layout.side_range));
+        if travels {
+            let (e_top, e_side) = (correction(layout.top), correction(2));
+            let in_views = e_top >= top / 3.0 || e_side >= side / 3.0;
+            let in_deviation = layout
+                .deviation
+                .is_some_and(|d| e_top.max(e_side) >= span(d) / 3.0);
+            assert!(
+                in_views || in_deviation,
+                "{spec} {perturb}: the correction ({e_top}, {e_side}) is a hairline: {layout:?}"
+            );
+        } else {
+            // In place the correction is the whole motion: a view shows it.
+            assert!(
+                ext(layout.top) >= top / 3.0 || ext(2) >= side / 3.0,
+                "{spec}: {layout:?}"
+            );
+        }
+        // Every point drawn lies inside its panel's ranges.
+        for p in &run_pts {
+            let inside = |r: (f64, f64), v: f64| r.0 <= v && v <= r.1;
+            assert!(
+                inside(layout.across_range, p[layout.across]),
+                "{spec}: {p:?}"
+            );
+            assert!(inside(layout.top_range, p[layout.top]), "{spec}: {p:?}");
+            assert!(inside(layout.side_range, p[2]), "{spec}: {p:?}");
+        }
+        // Equal aspect: one length per pixel across and up in both panels, ground in view.
+        let equal = fig.layout(&Style {
+            aspect: Some(Aspect::Equal),
+            ..Style::default()
+        });
+        assert!(equal.deviation.is_none());
+        assert_eq!(equal.side_range.0, 0.0);
+        let (w, h) = (
+            f64::from(1000 - 2 * 12 - 64),
+            (800.0 - 36.0) / 2.0 - f64::from(2 * 12 + 40),
+        );
+        let per = |r: (f64, f64), px: f64| span(r) / px;
+        let a = per(equal.across_range, w);
+        for v in [per(equal.top_range, h), per(equal.side_range, h)] {
+            assert!((a - v).abs() <= 1e-9 * a, "{spec}: {a} vs {v}");
+        }
+        // A range asked for is kept as given.
+        let fixed = fig.layout(&Style {
+            ranges: vec![("z".into(), (0.5, 1.2))],
+            ..Style::default()
+        });
+        assert_eq!(fixed.side_range, (0.5, 1.2));
     }
 }
 

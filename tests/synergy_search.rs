@@ -426,7 +426,7 @@ fn outputs_and_wrong_arguments() {
         (vec!["synergies", "specs/e1.slip"], "declares no `family"),
         (
             vec!["synergies", SPEC, "--figure", &c],
-            "must end in .png or .svg",
+            "must end in .png, .svg or .pdf",
         ),
         (
             vec!["synergies", SPEC, "--runs", "3"],

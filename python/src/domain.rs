@@ -137,12 +137,13 @@ impl Source<'_> {
 /// The files a map writes besides its state, from a call's `figure`, `csv` and `sheets`.
 pub fn outputs<'a>(
     figure: &'a [std::path::PathBuf],
+    style: &slipc::plot::Style,
     csv: Option<&'a std::path::Path>,
     sheets: Option<&str>,
 ) -> PyResult<cmd::Outputs<'a>> {
     Ok(cmd::Outputs {
         csv,
-        figures: crate::spec::figures(figure)?,
+        figures: crate::spec::figures(figure, style)?,
         sheets: sheets
             .map(cmd::parse_sheets)
             .transpose()
@@ -428,7 +429,7 @@ fn arrays<'py>(
 /// `slipc domain merge SHARDS --out FILE`: the shards' state files merged into the result of
 /// one run, written to `out`; `(json, arrays)` as [`run`] returns them.
 #[pyfunction]
-#[pyo3(signature = (shards, out, figure=None, csv=None, sheets=None))]
+#[pyo3(signature = (shards, out, figure=None, csv=None, sheets=None, figure_style=None))]
 pub fn _domain_merge<'py>(
     py: Python<'py>,
     shards: Vec<std::path::PathBuf>,
@@ -436,9 +437,11 @@ pub fn _domain_merge<'py>(
     figure: Option<Vec<std::path::PathBuf>>,
     csv: Option<std::path::PathBuf>,
     sheets: Option<String>,
+    figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(String, Bound<'py, PyDict>)> {
     let inputs: Vec<&std::path::Path> = shards.iter().map(|p| p.as_path()).collect();
     let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
     let mut outs: Vec<(&str, &std::path::Path)> = vec![("out", out.as_path())];
     outs.extend(figure.iter().map(|p| ("figure", p.as_path())));
     outs.extend(csv.iter().map(|p| ("csv", p.as_path())));
@@ -446,7 +449,7 @@ pub fn _domain_merge<'py>(
     slipc::commands::files::check(&inputs, &outs).map_err(Raised::from)?;
     let outputs = cmd::Outputs {
         csv: csv.as_deref(),
-        figures: crate::spec::figures(&figure)?,
+        figures: crate::spec::figures(&figure, &figure_style)?,
         sheets: sheets
             .as_deref()
             .map(cmd::parse_sheets)

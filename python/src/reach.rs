@@ -20,7 +20,8 @@ use crate::spec::{PyProblem, figures, perturbation, write};
 /// `slipc reach --json`, and every reached apex as rows of the step's controls (the
 /// problem's chart, then its actuation), `x, xd, y, yd, z`, displacement, speed, distance.
 #[pyfunction]
-#[pyo3(signature = (problem, perturb=None, samples=2000, seed=1, figure=None, csv=None))]
+#[allow(clippy::too_many_arguments)] // one per keyword of the Python call
+#[pyo3(signature = (problem, perturb=None, samples=2000, seed=1, figure=None, csv=None, figure_style=None))]
 pub fn _reach<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyProblem>,
@@ -29,6 +30,7 @@ pub fn _reach<'py>(
     seed: u64,
     figure: Option<Vec<PathBuf>>,
     csv: Option<PathBuf>,
+    figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(String, Bound<'py, numpy::PyArray2<f64>>)> {
     let request = ReachRequest {
         perturbation: perturbation("perturb", perturb.as_ref())?,
@@ -36,12 +38,13 @@ pub fn _reach<'py>(
         seed,
     };
     let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
     // Checked here, before the work: a wrong extension is told at once.
-    figures(&figure)?;
+    figures(&figure, &figure_style)?;
     let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let (text, rows, width) = interruptible(py, move |_| -> Result<_, Raised> {
-        let figs = figures(&figure)?;
+        let figs = figures(&figure, &figure_style)?;
         let r = slipc::commands::reach::run(&loaded, &map, &request, &figs, csv.as_deref())?;
         write(&loaded, &r.files)?;
         let rows: Vec<f64> = r.report.reached.iter().flat_map(|q| q.row()).collect();

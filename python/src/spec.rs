@@ -98,12 +98,89 @@ fn run_request(
     })
 }
 
-/// Figure paths with their formats from the extensions (`files::figure_format`).
-pub fn figures(paths: &[PathBuf]) -> Result<Vec<(&std::path::Path, slipc::plot::Format)>, Raised> {
-    paths
+/// Figure paths with their formats from the extensions (`files::figure_format`), and the
+/// options of `figure_style` ([`figure_style`]).
+pub fn figures<'a>(
+    paths: &'a [PathBuf],
+    style: &slipc::plot::Style,
+) -> Result<files::Figures<'a>, Raised> {
+    let files = paths
         .iter()
         .map(|p| Ok((p.as_path(), files::figure_format("figure", p)?)))
-        .collect()
+        .collect::<Result<Vec<_>, Raised>>()?;
+    if files.is_empty() && *style != slipc::plot::Style::default() {
+        return Err(Raised::usage(
+            "figure_style shapes a figure: ask for one with figure=[FILE]",
+        ));
+    }
+    Ok(files::Figures {
+        files,
+        style: style.clone(),
+        flags: slipc::plot::style::PYTHON_FLAGS,
+    })
+}
+
+/// A call's `figure_style`: a dict of `range` (axis name to `(lo, hi)`), `aspect` (`"equal"`
+/// or `"auto"`), `color_range` (`(lo, hi)`) and `font_size` (pixels), checked as the CLI's
+/// `--range`, `--aspect`, `--color-range` and `--font-size` are.
+pub fn figure_style(d: Option<&Bound<'_, PyDict>>) -> Result<slipc::plot::Style, Raised> {
+    use slipc::plot::style as st;
+    let flags = st::PYTHON_FLAGS;
+    let mut style = slipc::plot::Style::default();
+    let Some(d) = d else {
+        return Ok(style);
+    };
+    let pair = |v: &Bound<'_, PyAny>, flag: &str| -> Result<(f64, f64), Raised> {
+        let (lo, hi): (f64, f64) = v
+            .extract()
+            .map_err(|_| Raised::usage(format!("{flag}: expected a pair (lo, hi) of numbers")))?;
+        st::check_interval(lo, hi, flag).map_err(Raised::usage)
+    };
+    for (key, value) in d.iter() {
+        let key: String = key
+            .extract()
+            .map_err(|_| Raised::usage("figure_style: keys are strings"))?;
+        match key.as_str() {
+            "range" => {
+                let ranges = value.cast::<PyDict>().map_err(|_| {
+                    Raised::usage(format!(
+                        "{}: expected a dict of axis name to (lo, hi)",
+                        flags.range
+                    ))
+                })?;
+                for (name, r) in ranges.iter() {
+                    let name: String = name.extract().map_err(|_| {
+                        Raised::usage(format!("{}: axis names are strings", flags.range))
+                    })?;
+                    style.ranges.push((name, pair(&r, flags.range)?));
+                }
+            }
+            "aspect" => {
+                let a: String = value.extract().map_err(|_| {
+                    Raised::usage(format!("{}: expected \"equal\" or \"auto\"", flags.aspect))
+                })?;
+                style.aspect = Some(st::parse_aspect(&a, flags.aspect).map_err(Raised::usage)?);
+            }
+            "color_range" => {
+                let (lo, hi) = pair(&value, flags.color_range)?;
+                style.color_range =
+                    Some(st::check_color_range(lo, hi, flags.color_range).map_err(Raised::usage)?);
+            }
+            "font_size" => {
+                let size: f64 = value.extract().map_err(|_| {
+                    Raised::usage(format!("{}: expected a number of pixels", flags.font_size))
+                })?;
+                style.font_size =
+                    Some(st::check_font_size(size, flags.font_size).map_err(Raised::usage)?);
+            }
+            other => {
+                return Err(Raised::usage(format!(
+                    "figure_style: unknown key {other:?}; the keys are range, aspect, color_range and font_size"
+                )));
+            }
+        }
+    }
+    Ok(style)
 }
 
 /// Write a command's files through the one writer, after the clash check against the spec.
@@ -563,7 +640,7 @@ impl PyProblem {
 
     /// Closed-loop steps: the JSON document of `slipc simulate --json`, with the files asked
     /// for written as the CLI writes them.
-    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None, terrain=None))]
+    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None, terrain=None, figure_style=None))]
     #[allow(clippy::too_many_arguments)]
     fn _simulate(
         &self,
@@ -578,6 +655,7 @@ impl PyProblem {
         figure: Option<Vec<PathBuf>>,
         title: Option<String>,
         terrain: Option<String>,
+        figure_style: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<String> {
         let request = run_request(
             steps,
@@ -587,11 +665,12 @@ impl PyProblem {
             terrain.as_deref(),
         )?;
         let figure = figure.unwrap_or_default();
+        let figure_style = crate::spec::figure_style(figure_style)?;
         let outputs = RunOutputs {
             csv: csv.as_deref(),
             trajectory_csv: trajectory_csv.as_deref(),
             trajectory,
-            figures: figures(&figure)?,
+            figures: figures(&figure, &figure_style)?,
             title,
         };
         sim::validate(&request, None, &outputs, &Flags::PYTHON).map_err(Raised::from)?;
@@ -654,7 +733,7 @@ impl PyProblem {
     }
 
     /// The domain map on a slice: `(json, arrays)` (see `crate::domain::run`).
-    #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None, figure=None, csv=None, sheets=None, shard=None, checkpoint=None, resume=false))]
+    #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None, figure=None, csv=None, sheets=None, shard=None, checkpoint=None, resume=false, figure_style=None))]
     #[allow(clippy::too_many_arguments)]
     fn _domain<'py>(
         &self,
@@ -670,9 +749,12 @@ impl PyProblem {
         shard: Option<(usize, usize)>,
         checkpoint: Option<PathBuf>,
         resume: bool,
+        figure_style: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
+        let figure_style = crate::spec::figure_style(figure_style)?;
+        let outputs =
+            crate::domain::outputs(&figure, &figure_style, csv.as_deref(), sheets.as_deref())?;
         let persist = crate::domain::Persist {
             shard,
             checkpoint,
@@ -718,7 +800,7 @@ impl PyProblem {
 
     /// The shards' state bytes `[(name, bytes), …]` checked against this map and merged into
     /// the single run's `(json, arrays)` (see `crate::domain::merge_bytes`).
-    #[pyo3(signature = (slice, grid, stripes, shards, figure=None, csv=None, sheets=None))]
+    #[pyo3(signature = (slice, grid, stripes, shards, figure=None, csv=None, sheets=None, figure_style=None))]
     #[allow(clippy::too_many_arguments)]
     fn _domain_merge_bytes<'py>(
         &self,
@@ -730,9 +812,12 @@ impl PyProblem {
         figure: Option<Vec<PathBuf>>,
         csv: Option<PathBuf>,
         sheets: Option<String>,
+        figure_style: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
+        let figure_style = crate::spec::figure_style(figure_style)?;
+        let outputs =
+            crate::domain::outputs(&figure, &figure_style, csv.as_deref(), sheets.as_deref())?;
         crate::domain::merge_bytes(
             crate::domain::Source::Slip(self),
             py,
@@ -798,7 +883,7 @@ pub struct PyDeclaredProblem {
 #[pymethods]
 impl PyDeclaredProblem {
     /// The domain map on a slice: `(json, arrays)` (see `crate::domain::run`).
-    #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None, figure=None, csv=None, sheets=None, shard=None, checkpoint=None, resume=false))]
+    #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None, figure=None, csv=None, sheets=None, shard=None, checkpoint=None, resume=false, figure_style=None))]
     #[allow(clippy::too_many_arguments)]
     fn _domain<'py>(
         &self,
@@ -814,9 +899,12 @@ impl PyDeclaredProblem {
         shard: Option<(usize, usize)>,
         checkpoint: Option<PathBuf>,
         resume: bool,
+        figure_style: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
+        let figure_style = crate::spec::figure_style(figure_style)?;
+        let outputs =
+            crate::domain::outputs(&figure, &figure_style, csv.as_deref(), sheets.as_deref())?;
         let persist = crate::domain::Persist {
             shard,
             checkpoint,
@@ -862,7 +950,7 @@ impl PyDeclaredProblem {
 
     /// The shards' state bytes `[(name, bytes), …]` checked against this map and merged into
     /// the single run's `(json, arrays)` (see `crate::domain::merge_bytes`).
-    #[pyo3(signature = (slice, grid, stripes, shards, figure=None, csv=None, sheets=None))]
+    #[pyo3(signature = (slice, grid, stripes, shards, figure=None, csv=None, sheets=None, figure_style=None))]
     #[allow(clippy::too_many_arguments)]
     fn _domain_merge_bytes<'py>(
         &self,
@@ -874,9 +962,12 @@ impl PyDeclaredProblem {
         figure: Option<Vec<PathBuf>>,
         csv: Option<PathBuf>,
         sheets: Option<String>,
+        figure_style: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<(String, Bound<'py, pyo3::types::PyDict>)> {
         let figure = figure.unwrap_or_default();
-        let outputs = crate::domain::outputs(&figure, csv.as_deref(), sheets.as_deref())?;
+        let figure_style = crate::spec::figure_style(figure_style)?;
+        let outputs =
+            crate::domain::outputs(&figure, &figure_style, csv.as_deref(), sheets.as_deref())?;
         crate::domain::merge_bytes(
             crate::domain::Source::Declared(self),
             py,
@@ -981,7 +1072,7 @@ impl PyDeclaredProblem {
     /// One corrected run: the JSON document of `slipc simulate --problem NAME --json` on a
     /// declared problem (`commands::simulate::run_declared`, the CLI's own call), with the
     /// files asked for written as the CLI writes them.
-    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None))]
+    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None, figure_style=None))]
     #[allow(clippy::too_many_arguments)]
     fn _simulate(
         &self,
@@ -995,6 +1086,7 @@ impl PyDeclaredProblem {
         trajectory_csv: Option<PathBuf>,
         figure: Option<Vec<PathBuf>>,
         title: Option<String>,
+        figure_style: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<String> {
         let named = quantities("perturb", perturb.as_ref())?;
         let mut disturbances = Vec::new();
@@ -1007,11 +1099,12 @@ impl PyDeclaredProblem {
             .transpose()
             .map_err(Raised::from)?;
         let figure = figure.unwrap_or_default();
+        let figure_style = crate::spec::figure_style(figure_style)?;
         let outputs = RunOutputs {
             csv: csv.as_deref(),
             trajectory_csv: trajectory_csv.as_deref(),
             trajectory,
-            figures: figures(&figure)?,
+            figures: figures(&figure, &figure_style)?,
             title,
         };
         let (map, loaded) = (self.map.clone(), self.loaded.clone());

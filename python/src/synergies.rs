@@ -20,7 +20,7 @@ use crate::spec::{PyDeclaredProblem, PyProblem, figures, quantities, write, writ
 /// Every candidate of the problem's `family`, ranked: the JSON document of
 /// `slipc synergies --json`.
 #[pyfunction]
-#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, runs=0, steps=10, noise=None, seed=1, figure=None, csv=None, shard=None, out=None))]
+#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, runs=0, steps=10, noise=None, seed=1, figure=None, csv=None, shard=None, out=None, figure_style=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _synergies(
     py: Python<'_>,
@@ -38,13 +38,15 @@ pub fn _synergies(
     csv: Option<PathBuf>,
     shard: Option<(usize, usize)>,
     out: Option<PathBuf>,
+    figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
     let by = request(shard.is_some() && out.is_none(), threads, rank_by)?;
     let p = problem.get();
     let (domain, robust) = settings(slice, grid, runs, steps, noise.as_ref(), seed)?;
     let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
     // Checked here, before the work: a wrong extension is told at once.
-    figures(&figure)?;
+    figures(&figure, &figure_style)?;
     let loaded = p.loaded.clone();
     let name = p.map.problem.name.clone();
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
@@ -56,6 +58,7 @@ pub fn _synergies(
             top,
             csv: csv.as_deref(),
             figure: &figure,
+            style: &figure_style,
             out: out.as_deref(),
         };
         searched(&loaded, &plan, &wanted, stop)
@@ -87,6 +90,7 @@ struct Wanted<'a> {
     top: Option<usize>,
     csv: Option<&'a std::path::Path>,
     figure: &'a [PathBuf],
+    style: &'a slipc::plot::Style,
     out: Option<&'a std::path::Path>,
 }
 
@@ -108,7 +112,7 @@ fn searched(
     let view = cmd::View {
         top: w.top,
         csv: w.csv,
-        figures: figures(w.figure)?,
+        figures: figures(w.figure, w.style)?,
     };
     if let Some(out) = w.out {
         write(loaded, &[cmd::shard_file(&r, out)])?;
@@ -122,7 +126,7 @@ fn searched(
 /// `slipc synergies SPEC --problem NAME --json` on a declared model (the slice along its
 /// section coordinates; no robustness study, which is the built-in SLIP's).
 #[pyfunction]
-#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, figure=None, csv=None, shard=None, out=None))]
+#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, figure=None, csv=None, shard=None, out=None, figure_style=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _declared_synergies(
     py: Python<'_>,
@@ -136,6 +140,7 @@ pub fn _declared_synergies(
     csv: Option<PathBuf>,
     shard: Option<(usize, usize)>,
     out: Option<PathBuf>,
+    figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
     let by = request(shard.is_some() && out.is_none(), threads, rank_by)?;
     let p = problem.get();
@@ -147,7 +152,8 @@ pub fn _declared_synergies(
         None => None,
     };
     let figure = figure.unwrap_or_default();
-    figures(&figure)?;
+    let figure_style = crate::spec::figure_style(figure_style)?;
+    figures(&figure, &figure_style)?;
     let loaded = p.loaded.clone();
     let map = p.map.as_ref().clone();
     let text = interruptible(py, move |stop| -> Result<String, Raised> {
@@ -162,6 +168,7 @@ pub fn _declared_synergies(
             top,
             csv: csv.as_deref(),
             figure: &figure,
+            style: &figure_style,
             out: out.as_deref(),
         };
         searched(&loaded, &plan, &wanted, stop)
@@ -249,7 +256,7 @@ pub fn _synergies_shard<'py>(
 /// is refused, naming both fingerprints), merged and ranked as `slipc synergies merge` does,
 /// and emitted as one search emits (overrides echoed): its `--json` document, byte for byte.
 #[pyfunction]
-#[pyo3(signature = (problem, shards, slice=None, grid=(41, 41), runs=0, steps=10, noise=None, seed=1, rank_by="domain", top=None, figure=None, csv=None))]
+#[pyo3(signature = (problem, shards, slice=None, grid=(41, 41), runs=0, steps=10, noise=None, seed=1, rank_by="domain", top=None, figure=None, csv=None, figure_style=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _synergies_merge_bytes(
     py: Python<'_>,
@@ -265,6 +272,7 @@ pub fn _synergies_merge_bytes(
     top: Option<usize>,
     figure: Option<Vec<PathBuf>>,
     csv: Option<PathBuf>,
+    figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
     let p = problem.get();
     let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
@@ -272,10 +280,11 @@ pub fn _synergies_merge_bytes(
     let config = SearchConfig { domain, robust };
     let want = search::fingerprint(&p.loaded.source, &p.map.problem.name, &config);
     let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
     let view = cmd::View {
         top,
         csv: csv.as_deref(),
-        figures: figures(&figure)?,
+        figures: figures(&figure, &figure_style)?,
     };
     let loaded = p.loaded.clone();
     let parts: Vec<(&str, &[u8])> = shards.iter().map(|(n, b)| (n.as_str(), &b[..])).collect();
@@ -290,7 +299,7 @@ pub fn _synergies_merge_bytes(
 
 /// `slipc synergies merge SHARDS --json`: the shards' results merged and ranked.
 #[pyfunction]
-#[pyo3(signature = (shards, rank_by="domain", top=None, figure=None, csv=None))]
+#[pyo3(signature = (shards, rank_by="domain", top=None, figure=None, csv=None, figure_style=None))]
 pub fn _synergies_merge(
     py: Python<'_>,
     shards: Vec<PathBuf>,
@@ -298,14 +307,16 @@ pub fn _synergies_merge(
     top: Option<usize>,
     figure: Option<Vec<PathBuf>>,
     csv: Option<PathBuf>,
+    figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
     let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
     let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
     let inputs: Vec<&std::path::Path> = shards.iter().map(|p| p.as_path()).collect();
     let view = cmd::View {
         top,
         csv: csv.as_deref(),
-        figures: figures(&figure)?,
+        figures: figures(&figure, &figure_style)?,
     };
     let text = py.detach(|| -> Result<String, Raised> {
         let r = cmd::merge(&inputs, by)?;

@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use slipc::commands::simulate::TerrainRequest;
 use slipc::commands::timelaw::{
     self as cmd, Flags, GroundRange, RunRequest, SurvivalRequest, TableAt, TimeLawRequest,
@@ -21,7 +22,7 @@ use crate::spec::{PyProblem, figures, write};
 /// survival study over `survival` (amplitudes) if given: the JSON document of `slipc timelaw
 /// --json` and the CLI's exit status (0 the law exists and a run completed, 1 not).
 #[pyfunction]
-#[pyo3(signature = (problem, ground, table_at="apex".to_string(), tolerance=None, terrain=None, steps=20, survival=None, seeds=20, csv=None, figure=None))]
+#[pyo3(signature = (problem, ground, table_at="apex".to_string(), tolerance=None, terrain=None, steps=20, survival=None, seeds=20, csv=None, figure=None, figure_style=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _timelaw(
     py: Python<'_>,
@@ -35,6 +36,7 @@ pub fn _timelaw(
     seeds: u64,
     csv: Option<PathBuf>,
     figure: Option<Vec<PathBuf>>,
+    figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(String, i32)> {
     let flags = Flags::PYTHON;
     let request = TimeLawRequest {
@@ -61,12 +63,13 @@ pub fn _timelaw(
     };
     cmd::validate(&request, &flags).map_err(Raised::from)?;
     let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
     // Checked here, before the work: a wrong extension is told at once.
-    figures(&figure)?;
+    figures(&figure, &figure_style)?;
     let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let (text, status) = interruptible(py, move |_| -> Result<_, Raised> {
-        let figs = figures(&figure)?;
+        let figs = figures(&figure, &figure_style)?;
         let r = cmd::run(&loaded, &map, &request, csv.as_deref(), &figs, &flags)?;
         write(&loaded, &r.files)?;
         Ok((r.document.to_string(), r.status))

@@ -80,6 +80,10 @@ TWINS = {
         "--trajectory": (P.simulate, "trajectory"),
         "--terrain": (P.simulate, "terrain"),
         "--figure": (P.simulate, "figure"),
+        "--range": (P.simulate, "figure_style"),
+        "--aspect": (P.simulate, "figure_style"),
+        "--color-range": (P.simulate, "figure_style"),
+        "--font-size": (P.simulate, "figure_style"),
         "--title": (P.simulate, "title"),
         "--noise": (P.robustness, "noise"),
         "--runs": (P.robustness, "runs"),
@@ -97,6 +101,10 @@ TWINS = {
         "--resume": (P.domain, "resume"),
         "--threads": (P.domain, "threads"),
         "--figure": (P.domain, "figure"),
+        "--range": (P.domain, "figure_style"),
+        "--aspect": (P.domain, "figure_style"),
+        "--color-range": (P.domain, "figure_style"),
+        "--font-size": (P.domain, "figure_style"),
         "--csv": (P.domain, "csv"),
         "--json": JSON,
         "--sheets": (P.domain, "sheets"),
@@ -105,6 +113,10 @@ TWINS = {
         None: slipc.domain_merge,
         "--out": (slipc.domain_merge, "out"),
         "--figure": (slipc.domain_merge, "figure"),
+        "--range": (slipc.domain_merge, "figure_style"),
+        "--aspect": (slipc.domain_merge, "figure_style"),
+        "--color-range": (slipc.domain_merge, "figure_style"),
+        "--font-size": (slipc.domain_merge, "figure_style"),
         "--csv": (slipc.domain_merge, "csv"),
         "--json": JSON,
         "--sheets": (slipc.domain_merge, "sheets"),
@@ -128,6 +140,10 @@ TWINS = {
         "--json": JSON,
         "--csv": (P.synergies, "csv"),
         "--figure": (P.synergies, "figure"),
+        "--range": (P.synergies, "figure_style"),
+        "--aspect": (P.synergies, "figure_style"),
+        "--color-range": (P.synergies, "figure_style"),
+        "--font-size": (P.synergies, "figure_style"),
     },
     "synergies merge": {
         None: slipc.synergies_merge,
@@ -136,6 +152,10 @@ TWINS = {
         "--json": JSON,
         "--csv": (slipc.synergies_merge, "csv"),
         "--figure": (slipc.synergies_merge, "figure"),
+        "--range": (slipc.synergies_merge, "figure_style"),
+        "--aspect": (slipc.synergies_merge, "figure_style"),
+        "--color-range": (slipc.synergies_merge, "figure_style"),
+        "--font-size": (slipc.synergies_merge, "figure_style"),
     },
     "fit": {
         None: P.fit,
@@ -162,6 +182,10 @@ TWINS = {
         "--samples": (P.reach, "samples"),
         "--seed": (P.reach, "seed"),
         "--figure": (P.reach, "figure"),
+        "--range": (P.reach, "figure_style"),
+        "--aspect": (P.reach, "figure_style"),
+        "--color-range": (P.reach, "figure_style"),
+        "--font-size": (P.reach, "figure_style"),
         "--csv": (P.reach, "csv"),
         "--json": JSON,
     },
@@ -178,6 +202,10 @@ TWINS = {
         "--seeds": (P.timelaw, "seeds"),
         "--csv": (P.timelaw, "csv"),
         "--figure": (P.timelaw, "figure"),
+        "--range": (P.timelaw, "figure_style"),
+        "--aspect": (P.timelaw, "figure_style"),
+        "--color-range": (P.timelaw, "figure_style"),
+        "--font-size": (P.timelaw, "figure_style"),
         "--json": JSON,
     },
 }
@@ -334,7 +362,7 @@ def test_files_from_python_are_the_clis(tmp_path, cli, e1):
     assert (tmp_path / "run.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "<svg" in (tmp_path / "run.svg").read_text()
     assert len(run.trajectory) > 100
-    with pytest.raises(slipc.UsageError, match="must end in .png or .svg"):
+    with pytest.raises(slipc.UsageError, match="must end in .png, .svg or .pdf"):
         e1.simulate(figure=tmp_path / "run.jpg")
     with pytest.raises(slipc.FileError):
         e1.simulate(steps=1, csv="/nonexistent/slipc/run.csv")
@@ -356,3 +384,33 @@ def test_domain_shards_merge_into_the_clis_map(tmp_path, cli, e1):
     assert resumed.to_dict() == doc
     with pytest.raises(slipc.UsageError, match="shard needs checkpoint"):
         e1.domain(sl, grid, stripes=2, shard=(1, 2))
+
+
+def test_figure_options_are_the_clis(cli, e1, tmp_path):
+    """``figure_style`` draws the CLI's ``--range``, ``--aspect``, ``--color-range`` and
+    ``--font-size`` figures byte for byte (PNG and PDF), and refuses what the CLI refuses."""
+    theirs, ours = tmp_path / "cli.pdf", tmp_path / "py.pdf"
+    cli("simulate", "specs/e1.slip", "--perturb", "x=0.1,y=0.1", "--steps", "2", "--range", "y=-0.2:0.3",
+        "--font-size", "18", "--figure", str(theirs))
+    e1.simulate({"x": 0.1, "y": 0.1}, steps=2, figure=ours,
+                figure_style={"range": {"y": (-0.2, 0.3)}, "font_size": 18})
+    assert ours.read_bytes() == theirs.read_bytes() and ours.read_bytes().startswith(b"%PDF-")
+    theirs, ours = tmp_path / "cli.png", tmp_path / "py.png"
+    cli("domain", "specs/e1.slip", "--slice", "x=-2:2,y=-2:2", "--grid", "7x7", "--aspect", "equal",
+        "--color-range", "0:20", "--figure", str(theirs))
+    e1.domain({"x": (-2, 2), "y": (-2, 2)}, grid=(7, 7), figure=ours,
+              figure_style={"aspect": "equal", "color_range": (0, 20)})
+    assert ours.read_bytes() == theirs.read_bytes()
+    for style, says in [
+        ({"range": {"q": (0, 1)}}, "no axis q"),
+        ({"color_range": (0, 1)}, "no colour scale"),
+        ({"aspect": "square"}, "expected equal or auto"),
+        ({"font_size": 1}, "from 4 to 72"),
+        ({"range": {"y": (1, 0)}}, "empty"),
+        ({"colour": 1}, "unknown key"),
+    ]:
+        with pytest.raises(slipc.UsageError, match=says):
+            e1.simulate(steps=1, figure=tmp_path / "x.png", figure_style=style)
+        assert not (tmp_path / "x.png").exists()
+    with pytest.raises(slipc.UsageError, match="figure="):
+        e1.simulate(steps=1, figure_style={"font_size": 18})

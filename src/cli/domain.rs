@@ -165,6 +165,7 @@ pub fn run(a: &DomainArgs, stdout: &mut dyn Write, stderr: &mut dyn Write) -> Re
         a.stripes,
     )?;
     plan.config.stop_after = a.stop_after;
+    cmd::check_figures(&plan, &wanted)?;
     let identity = plan.identity.clone();
     let (slice, cfg) = (&plan.slice, &plan.config);
 

@@ -13,7 +13,7 @@ use std::path::Path;
 
 use serde_json::Value;
 
-use super::files::FileOut;
+use super::files::{Figures, FileOut};
 use super::limits;
 use super::spec::Loaded;
 use super::values::Quantity;
@@ -24,7 +24,7 @@ use crate::domain::{Axis, DomainError, ExploreConfig, Grid, Identity, SlipSlice,
 use crate::lower::TargetMap;
 use crate::lower::declared::DeclaredMap;
 use crate::model::{Apex, Controls};
-use crate::plot::Format;
+
 use crate::report::Failure;
 
 /// Every domain error as a failure: a wrong slice, or a state file that is damaged, of another
@@ -422,11 +422,19 @@ fn prefixed(name: &str, e: DomainError) -> DomainError {
     }
 }
 
+/// Refuse, before the map is explored, figure options its figure cannot honour (a range on
+/// an axis the slice does not have, equal scale across units).
+pub fn check_figures(plan: &Plan, outputs: &Outputs<'_>) -> Result<(), Failure> {
+    outputs
+        .figures
+        .check(&out::planned_accepts(&plan.identity, &plan.grid))
+}
+
 /// The files a finished map writes besides its state.
 #[derive(Debug, Clone, Default)]
 pub struct Outputs<'a> {
     pub csv: Option<&'a Path>,
-    pub figures: Vec<(&'a Path, Format)>,
+    pub figures: Figures<'a>,
     /// The sheets the figures draw (`None`: every one).
     pub sheets: Option<Vec<Option<usize>>>,
 }
@@ -469,11 +477,7 @@ pub fn emit(
         report: &report,
         sheets: outputs.sheets.as_deref(),
     };
-    for (p, format) in &outputs.figures {
-        let bytes = crate::plot::render(&figure, *format)
-            .map_err(|e| Failure::coded("figure", format!("drawing the figure failed: {e}"), 1))?;
-        files.push(FileOut::new("--figure", p, bytes, ""));
-    }
+    files.extend(outputs.figures.render(&figure)?);
     let set = (!overrides.is_empty()).then(|| serde_json::json!(overrides));
     let document = serde_json::to_value(out::document(&report, set)).unwrap_or(Value::Null);
     let status = if report.summary.in_domain > 0 { 0 } else { 1 };

@@ -8,6 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::plot::style::StyleFlags;
+use crate::plot::{Accepts, Drawing, Format, Style};
 use crate::report::Failure;
 
 use super::signals;
@@ -72,15 +74,76 @@ pub fn read(path: &Path) -> Result<Vec<u8>, Failure> {
     std::fs::read(path).map_err(|e| cannot_read(path, &e))
 }
 
-/// The format of a figure file from its extension: `.png` or `.svg`, else a usage failure
-/// naming the flag (bytes of one format under another name would mislead every viewer).
+/// The format of a figure file from its extension: `.png`, `.svg` or `.pdf`, else a usage
+/// failure naming the flag (bytes of one format under another name would mislead every
+/// viewer).
 pub fn figure_format(flag: &str, path: &Path) -> Result<crate::plot::Format, Failure> {
     crate::plot::Format::of(path).ok_or_else(|| {
         Failure::argument(format!(
-            "{flag} {}: a figure file must end in .png or .svg (the format is taken from the extension)",
+            "{flag} {}: a figure file must end in .png, .svg or .pdf (the format is taken from the extension)",
             path.display()
         ))
     })
+}
+
+/// The figures a command is asked for: each file with its format, the options they share,
+/// and how the front end spells those options (for its messages).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Figures<'a> {
+    pub files: Vec<(&'a Path, Format)>,
+    pub style: Style,
+    pub flags: StyleFlags,
+}
+
+impl Default for Figures<'_> {
+    fn default() -> Self {
+        Figures {
+            files: Vec::new(),
+            style: Style::default(),
+            flags: crate::plot::style::CLI_FLAGS,
+        }
+    }
+}
+
+impl<'a> Figures<'a> {
+    /// The figure files alone, with every figure's own look.
+    pub fn plain(files: Vec<(&'a Path, Format)>) -> Figures<'a> {
+        Figures {
+            files,
+            ..Figures::default()
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.files.is_empty()
+    }
+
+    /// Refuse, before anything is computed, options a figure of this kind cannot honour
+    /// (`accepts`: what it will honour); the same check runs again when it is drawn.
+    pub fn check(&self, accepts: &Accepts) -> Result<(), Failure> {
+        if self.files.is_empty() {
+            return Ok(());
+        }
+        self.style
+            .check(accepts, self.flags)
+            .map_err(Failure::argument)
+    }
+
+    /// The figure drawn in each file's format, as files to write: a
+    /// usage failure (exit 2) for options it cannot honour, code `figure` (exit 1) if
+    /// drawing fails.
+    pub fn render<D: Drawing>(&self, figure: &D) -> Result<Vec<FileOut>, Failure> {
+        self.check(&figure.accepts())?;
+        self.files
+            .iter()
+            .map(|(path, format)| {
+                let bytes = crate::plot::render(figure, *format, &self.style).map_err(|e| {
+                    Failure::coded("figure", format!("drawing the figure failed: {e}"), 1)
+                })?;
+                Ok(FileOut::new(self.flags.figure, path, bytes, ""))
+            })
+            .collect()
+    }
 }
 
 /// Refuse outputs that would overwrite an input of the same command or that name one file

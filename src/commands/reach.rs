@@ -11,9 +11,9 @@ use serde_json::Value;
 
 use super::files::{FileOut, cannot_write};
 use super::spec::Loaded;
+use crate::commands::files::Figures;
 use crate::deadbeat::law::Perturbation;
 use crate::lower::TargetMap;
-use crate::plot::Format;
 use crate::reach::{ReachConfig, ReachReport, figure, reach};
 use crate::report::Failure;
 
@@ -37,7 +37,7 @@ pub fn run(
     l: &Loaded,
     map: &TargetMap,
     request: &ReachRequest,
-    figures: &[(&Path, Format)],
+    figures: &Figures<'_>,
     csv: Option<&Path>,
 ) -> Result<Reached, Failure> {
     let start = request.perturbation.apply(&map.reference_apexes[0]);
@@ -47,12 +47,7 @@ pub fn run(
     };
     let report = reach(map, &start, &map.reference_apexes[1], &config)
         .map_err(|e| Failure::argument(e.to_string()))?;
-    let mut files = Vec::new();
-    for (path, format) in figures {
-        let bytes = crate::plot::render(&figure::Figure(&report), *format)
-            .map_err(|e| Failure::coded("figure", format!("drawing the figure failed: {e}"), 1))?;
-        files.push(FileOut::new("--figure", path, bytes, ""));
-    }
+    let mut files = figures.render(&figure::Figure(&report))?;
     if let Some(path) = csv {
         let bytes = report.csv_bytes().map_err(|e| cannot_write(path, &e))?;
         let what = format!("{} rows", report.reached.len());

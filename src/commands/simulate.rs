@@ -16,10 +16,10 @@ use serde_json::Value;
 use super::files::FileOut;
 use super::limits::{self, MAX_RUNS, MAX_STUDY_STEPS};
 use super::spec::{self, Loaded};
+use crate::commands::files::Figures;
 use crate::deadbeat::law::Perturbation;
 use crate::lower::TargetMap;
 use crate::lower::declared::DeclaredMap;
-use crate::plot::Format;
 use crate::report::Failure;
 use crate::sim::command::{self, SimulateError, Simulated};
 use crate::sim::declared::{
@@ -136,8 +136,8 @@ pub struct RunOutputs<'a> {
     pub trajectory_csv: Option<&'a Path>,
     /// The dense samples in the document (`trajectory`).
     pub trajectory: bool,
-    /// Figures, each with its format (`files::figure_format`).
-    pub figures: Vec<(&'a Path, Format)>,
+    /// Figures, each with its format (`files::figure_format`), and their options.
+    pub figures: Figures<'a>,
     /// The figures' title (default: problem, policy and perturbation).
     pub title: Option<String>,
 }
@@ -314,12 +314,7 @@ pub fn run<'m>(
         let figure = s
             .figure(&title)
             .map_err(|e| Failure::coded("figure", e.to_string(), 1))?;
-        for (path, format) in &outputs.figures {
-            let bytes = crate::plot::render(&figure, *format).map_err(|e| {
-                Failure::coded("figure", format!("drawing the figure failed: {e}"), 1)
-            })?;
-            files.push(FileOut::new("--figure", path, bytes, ""));
-        }
+        files.extend(outputs.figures.render(&figure)?);
     }
     let stop = s
         .run
@@ -591,12 +586,7 @@ pub fn run_declared(
                 1,
             )
         })?;
-        for (path, format) in &outputs.figures {
-            let bytes = crate::plot::render(&figure, *format).map_err(|e| {
-                Failure::coded("figure", format!("drawing the figure failed: {e}"), 1)
-            })?;
-            files.push(FileOut::new("--figure", path, bytes, ""));
-        }
+        files.extend(outputs.figures.render(&figure)?);
     }
     let stop = run.stopped.as_ref().map(|st| DeclaredStop {
         step: st.step,

@@ -13,9 +13,9 @@ use serde_json::Value;
 use super::files::{FileOut, cannot_write};
 use super::limits::{self, MAX_RUNS, MAX_STUDY_STEPS};
 use super::spec::{self, Loaded};
+use crate::commands::files::Figures;
 use crate::domain::{Axis, Grid};
 use crate::lower::declared::DeclaredMap;
-use crate::plot::Format;
 use crate::report::Failure;
 use crate::search::{self, Base, DomainSettings, RankBy, Report, RobustSettings, SearchConfig};
 use crate::sim::robust::Noise;
@@ -193,7 +193,7 @@ pub struct View<'a> {
     /// Only the best N candidates (table, CSV, JSON; the figure at most [`FIGURE_PANELS`]).
     pub top: Option<usize>,
     pub csv: Option<&'a Path>,
-    pub figures: Vec<(&'a Path, Format)>,
+    pub figures: Figures<'a>,
 }
 
 /// What a finished search emits.
@@ -217,11 +217,10 @@ pub fn emit(
         files.push(FileOut::new("--csv", p, bytes, ""));
     }
     let panels = view.top.unwrap_or(FIGURE_PANELS).min(FIGURE_PANELS);
-    for (p, format) in &view.figures {
-        let bytes = crate::plot::render(&search::output::Multiples::new(r, panels), *format)
-            .map_err(|e| Failure::coded("figure", format!("drawing the figure failed: {e}"), 1))?;
-        files.push(FileOut::new("--figure", p, bytes, ""));
-    }
+    files.extend(
+        view.figures
+            .render(&search::output::Multiples::new(r, panels))?,
+    );
     let mut document = search::output::document(r, view.top);
     if !overrides.is_empty()
         && let Some(obj) = document.as_object_mut()

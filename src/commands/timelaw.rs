@@ -20,10 +20,10 @@ use super::files::{FileOut, cannot_write};
 use super::limits::{self, MAX_STUDY_STEPS};
 use super::simulate::TerrainRequest;
 use super::spec::Loaded;
+use crate::commands::files::Figures;
 use crate::deadbeat::time_based::{self, MAX_ROWS, TimeLawError, TimeRow, TimeTable};
 use crate::lower::TargetMap;
 use crate::model::Apex;
-use crate::plot::Format;
 use crate::report::Failure;
 use crate::sim::Simulator;
 use crate::sim::blind::{self, BlindRun, Controller, Fixed, Retabulated, SurvivalRow};
@@ -387,7 +387,7 @@ pub fn run(
     map: &TargetMap,
     request: &TimeLawRequest,
     csv: Option<&Path>,
-    figures: &[(&Path, Format)],
+    figures: &Figures<'_>,
     flags: &Flags,
 ) -> Result<TimeLawOutput, Failure> {
     if !figures.is_empty() && request.survival.is_none() {
@@ -544,18 +544,13 @@ pub fn run(
     }
     let mut files = Vec::new();
     if let Some(sv) = &survival_doc {
-        for (path, format) in figures {
-            let figure = crate::sim::survival_figure::Figure {
-                problem: &map.problem.name,
-                rows: &sv.rows,
-                seeds: sv.seeds,
-                steps: sv.steps,
-            };
-            let bytes = crate::plot::render(&figure, *format).map_err(|e| {
-                Failure::coded("figure", format!("drawing the figure failed: {e}"), 1)
-            })?;
-            files.push(FileOut::new(flags.figure, path, bytes, ""));
-        }
+        let figure = crate::sim::survival_figure::Figure {
+            problem: &map.problem.name,
+            rows: &sv.rows,
+            seeds: sv.seeds,
+            steps: sv.steps,
+        };
+        files.extend(figures.render(&figure)?);
     }
     if let Some(path) = csv {
         let Some(t) = &table_doc else {

@@ -16,7 +16,7 @@ use serde_json::{Map, Value};
 
 use super::explore::DIRECTIONS;
 use super::{Boundary, DomainError, Failure, Identity, Seed, State, Stats};
-use crate::plot::FAMILY;
+use crate::plot::{Accepts, Aspect, FAMILY, Style};
 
 #[derive(Debug, Clone, Serialize)]
 pub struct AxisOut {
@@ -270,11 +270,7 @@ pub fn report(identity: &Identity, state: &State) -> Report {
         fingerprint: identity.fingerprint.clone(),
         axes: [0, 1].map(|k| AxisOut {
             name: g.axes[k].name.clone(),
-            unit: identity
-                .axis_units
-                .get(k)
-                .cloned()
-                .unwrap_or_else(|| unit(&g.axes[k].name).to_string()),
+            unit: axis_unit(identity, g, k),
             from: g.axes[k].from,
             to: g.axes[k].to,
             points: if k == 0 { g.nx } else { g.ny },
@@ -311,6 +307,28 @@ pub fn report(identity: &Identity, state: &State) -> Report {
         summary,
         points,
     }
+}
+
+/// The SI unit of axis `k`: the one the identity records (declared models), else the
+/// SLIP's.
+fn axis_unit(identity: &Identity, g: &super::Grid, k: usize) -> String {
+    identity
+        .axis_units
+        .get(k)
+        .cloned()
+        .unwrap_or_else(|| unit(&g.axes[k].name).to_string())
+}
+
+/// What the figure of a map of `identity` on `g` honours, known before it is explored.
+pub fn planned_accepts(identity: &Identity, g: &super::Grid) -> Accepts {
+    let axis = |k: usize| AxisOut {
+        name: g.axes[k].name.clone(),
+        unit: axis_unit(identity, g, k),
+        from: g.axes[k].from,
+        to: g.axes[k].to,
+        points: if k == 0 { g.nx } else { g.ny },
+    };
+    accepts(&[axis(0), axis(1)])
 }
 
 fn unit(name: &str) -> &'static str {
@@ -548,15 +566,102 @@ pub fn json_text(doc: &Document) -> String {
     serde_json::to_string_pretty(doc).unwrap_or_default()
 }
 
-/// Green by one-step distance: brightest at zero (one-step correction), darkest at `max`.
-pub fn green(d: f64, max: f64) -> RGBColor {
-    let t = if max > 0.0 {
-        (d / max).clamp(0.0, 1.0)
+/// Green by one-step distance on the scale `(lo, hi)`: brightest at `lo` (at 0: one-step
+/// correction), darkest at `hi` and beyond.
+pub fn green(d: f64, (lo, hi): (f64, f64)) -> RGBColor {
+    let t = if hi > lo {
+        ((d - lo) / (hi - lo)).clamp(0.0, 1.0)
     } else {
         0.0
     };
     let lerp = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
     RGBColor(lerp(70.0, 0.0), lerp(255.0, 55.0), lerp(70.0, 0.0))
+}
+
+/// The colour bar of the one-step distance on `scale`, in `area`, its text at `fonts`.
+pub fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    scale: (f64, f64),
+    fonts: crate::plot::style::Fonts,
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let (lo, hi) = scale;
+    // Two significant decimals of the span (20 → "20.0", 1 → "1.00").
+    let decimals = (2.0 - (hi - lo).log10().floor()).clamp(0.0, 6.0) as usize;
+    let mut cb = ChartBuilder::on(area)
+        .margin_top(fonts.area(48) + fonts.px(13.0).round() as u32)
+        .margin_bottom(fonts.area(62))
+        .margin_left(8)
+        .margin_right(8)
+        .y_label_area_size(fonts.area(62))
+        .caption("one-step distance", (FAMILY, fonts.px(13.0)))
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(e)?;
+    // The distance is ‖x_1 − x*_1‖ over the section's coordinates in SI units (m and m/s
+    // mixed, as in the paper).
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_desc("‖x₁ − x*₁‖, SI units")
+        .y_label_formatter(&|v| format!("{v:.decimals$}"))
+        .label_style((FAMILY, fonts.px(12.0)))
+        .axis_desc_style((FAMILY, fonts.px(12.0)))
+        .draw()
+        .map_err(e)?;
+    let n = 120;
+    cb.draw_series((0..n).map(|k| {
+        let a = lo + (hi - lo) * k as f64 / n as f64;
+        let b = lo + (hi - lo) * (k + 1) as f64 / n as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], green(a, scale).filled())
+    }))
+    .map_err(e)?;
+    Ok(())
+}
+
+/// Whether two axes can be drawn at equal scale: only in one unit.
+pub fn equal_units(a: (&str, &str), b: (&str, &str)) -> Result<(), String> {
+    if a.1 == b.1 {
+        Ok(())
+    } else {
+        let unit = |u: &str| {
+            if u.is_empty() {
+                "no unit".to_string()
+            } else {
+                u.to_string()
+            }
+        };
+        Err(format!(
+            "Δ{} is in {}, Δ{} in {}",
+            a.0,
+            unit(a.1),
+            b.0,
+            unit(b.1)
+        ))
+    }
+}
+
+/// Ranges `x`, `y` widened about their middles so that one unit is as many pixels across as
+/// up on a plotting area of `(w, h)` pixels; a range in `fixed` is kept.
+pub fn equal_scale(
+    x: (f64, f64),
+    y: (f64, f64),
+    (w, h): (f64, f64),
+    fixed: (bool, bool),
+) -> ((f64, f64), (f64, f64)) {
+    let per_px = ((x.1 - x.0) / w).max((y.1 - y.0) / h);
+    if !(per_px > 0.0 && per_px.is_finite()) {
+        return (x, y);
+    }
+    let widen = |r: (f64, f64), px: f64, keep: bool| {
+        if keep {
+            r
+        } else {
+            let mid = 0.5 * (r.0 + r.1);
+            (mid - 0.5 * per_px * px, mid + 0.5 * per_px * px)
+        }
+    };
+    (widen(x, w, fixed.0), widen(y, h, fixed.1))
 }
 
 /// Figure size in pixels.
@@ -574,22 +679,45 @@ pub struct Figure<'a> {
 }
 
 impl crate::plot::Drawing for Figure<'_> {
-    fn size(&self) -> (u32, u32) {
+    fn size(&self, _: &Style) -> (u32, u32) {
         FIGURE
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        draw(root, self.report, self.sheets)
+    fn accepts(&self) -> Accepts {
+        accepts(&self.report.axes)
+    }
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        style: &Style,
+    ) -> Result<(), String> {
+        draw(root, self.report, self.sheets, style)
     }
 }
+
+/// What a map's figure honours: its two axes by name, equal scale where they share a unit,
+/// a colour range.
+pub fn accepts(axes: &[AxisOut; 2]) -> Accepts {
+    let [a, b] = axes;
+    Accepts {
+        axes: vec![a.name.clone(), b.name.clone()],
+        equal: equal_units((&a.name, &a.unit), (&b.name, &b.unit)),
+        colour: true,
+    }
+}
+
+/// The default tick labels' size of a map.
+const TICK: f64 = 14.0;
 
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     r: &Report,
     sheets: Sheets,
+    style: &Style,
 ) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let f = style.fonts(TICK);
     root.fill(&WHITE).map_err(e)?;
-    let (main, bar) = root.split_horizontally(FIGURE.0 - 140);
+    let (main, bar) = root.split_horizontally(FIGURE.0 - f.area(140));
     let [ax, ay] = &r.axes;
     let half = |a: &AxisOut| {
         if a.points > 1 {
@@ -617,27 +745,41 @@ fn draw<DB: DrawingBackend>(
             format!("; sheets {}", names.join(", "))
         }
     };
+    let (margin, x_labels, y_labels) = (14, f.area(48), f.area(70));
+    let title = format!(
+        "domain of the deadbeat control law {} (\u{d7} the reference{drawn})",
+        r.problem,
+    );
+    let caption = f.title(20.0, &title, main.dim_in_pixel().0);
+    let mut xr = style.range_or(&ax.name, (ax.from - hx, ax.to + hx));
+    let mut yr = style.range_or(&ay.name, (ay.from - hy, ay.to + hy));
+    if style.equal(Aspect::Auto) {
+        let (w, h) = main.dim_in_pixel();
+        let plot = (
+            f64::from(w.saturating_sub(2 * margin + y_labels).max(1)),
+            f64::from(h.saturating_sub(2 * margin + x_labels).max(1)) - 1.5 * caption,
+        );
+        let fixed = (
+            style.range(&ax.name).is_some(),
+            style.range(&ay.name).is_some(),
+        );
+        (xr, yr) = equal_scale(xr, yr, plot, fixed);
+    }
     let mut chart = ChartBuilder::on(&main)
-        .caption(
-            // The cross is named in the caption: a label in the plot would cover the data (the
-            // tongue of Fig. 7 runs through the reference).
-            format!(
-                "domain of the deadbeat control law {} (\u{d7} the reference{drawn})",
-                r.problem,
-            ),
-            (FAMILY, 20),
-        )
-        .margin(14)
-        .x_label_area_size(48)
-        .y_label_area_size(70)
-        .build_cartesian_2d(ax.from - hx..ax.to + hx, ay.from - hy..ay.to + hy)
+        // The cross is named in the caption: a label in the plot would cover the data (the
+        // tongue of Fig. 7 runs through the reference).
+        .caption(title, (FAMILY, caption))
+        .margin(margin)
+        .x_label_area_size(x_labels)
+        .y_label_area_size(y_labels)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(e)?;
     // Enough decimals for the span, and no "-0.0".
-    let decimals = |a: &AxisOut| {
-        let span = (a.to - a.from).abs().max(1e-9);
+    let decimals = |r: (f64, f64)| {
+        let span = (r.1 - r.0).abs().max(1e-9);
         (1.0 - span.log10().floor()).clamp(0.0, 8.0) as usize
     };
-    let (dx, dy) = (decimals(ax), decimals(ay));
+    let (dx, dy) = (decimals(xr), decimals(yr));
     let tick = |v: f64, d: usize| {
         let s = format!("{v:.d$}");
         if s.trim_start_matches('-')
@@ -658,8 +800,8 @@ fn draw<DB: DrawingBackend>(
         .y_label_formatter(&fy)
         .x_desc(label(ax))
         .y_desc(label(ay))
-        .label_style((FAMILY, 14))
-        .axis_desc_style((FAMILY, 16))
+        .label_style((FAMILY, f.px(14.0)))
+        .axis_desc_style((FAMILY, f.px(16.0)))
         .draw()
         .map_err(e)?;
     // The sheets drawn (every one by default; Fig. 7 is the tongue and the annulus, sheets 1
@@ -671,6 +813,13 @@ fn draw<DB: DrawingBackend>(
         .flat_map(|p| p.solutions.iter().filter(greens))
         .map(|s| s.one_step_distance)
         .fold(0.0, f64::max);
+    let scale = style.colours(max);
+    // Cells that lie wholly outside the ranges asked for are not drawn (plotters would draw
+    // them over the axes); those across an edge are cut to it.
+    let clip = |(a0, a1): (f64, f64), (r0, r1): (f64, f64)| {
+        let (lo, hi) = (a0.max(r0), a1.min(r1));
+        (lo < hi).then_some((lo, hi))
+    };
     chart
         .draw_series(r.points.iter().filter_map(|p| {
             // Where several solutions exist, the one closest to one-step correction is shown
@@ -681,45 +830,21 @@ fn draw<DB: DrawingBackend>(
             };
             let d = nearest(&mut p.solutions.iter().filter(greens))?;
             let [a, b] = p.value;
+            let (a0, a1) = clip((a - hx, a + hx), xr)?;
+            let (b0, b1) = clip((b - hy, b + hy), yr)?;
             Some(Rectangle::new(
-                [(a - hx, b - hy), (a + hx, b + hy)],
-                green(d, max).filled(),
+                [(a0, b0), (a1, b1)],
+                green(d, scale).filled(),
             ))
         }))
         .map_err(e)?;
-    let inside = |a: &AxisOut, h: f64| a.from - h <= 0.0 && 0.0 <= a.to + h;
-    if inside(ax, hx) && inside(ay, hy) {
+    let inside = |v: f64, r: (f64, f64)| r.0 <= v && v <= r.1;
+    if inside(0.0, xr) && inside(0.0, yr) {
         chart
             .draw_series([Cross::new((0.0, 0.0), 7, BLACK.stroke_width(2))])
             .map_err(e)?;
     }
-    // The colour bar.
-    let top = if max > 0.0 { max } else { 1.0 };
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(48)
-        .margin_bottom(62)
-        .margin_left(8)
-        .margin_right(8)
-        .y_label_area_size(62)
-        .caption("one-step distance", (FAMILY, 13))
-        .build_cartesian_2d(0.0..1.0, 0.0..top)
-        .map_err(e)?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_labels(6)
-        .y_label_formatter(&|v| format!("{v:.3}"))
-        .label_style((FAMILY, 12))
-        .draw()
-        .map_err(e)?;
-    let n = 120;
-    cb.draw_series((0..n).map(|k| {
-        let lo = top * k as f64 / n as f64;
-        let hi = top * (k + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, lo), (1.0, hi)], green(lo, top).filled())
-    }))
-    .map_err(e)?;
-    Ok(())
+    colour_bar(&bar, scale, f)
 }
 
 /// `n point(s)`.

@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::ReachReport;
-use crate::plot::{self, FAMILY, FLIGHT, STANCE};
+use crate::plot::{self, Accepts, FAMILY, FLIGHT, STANCE, Style};
 
 /// Figure size in pixels (PNG) or user units (SVG).
 pub const SIZE: (u32, u32) = (900, 700);
@@ -18,16 +18,32 @@ pub const SIZE: (u32, u32) = (900, 700);
 pub struct Figure<'a>(pub &'a ReachReport);
 
 impl plot::Drawing for Figure<'_> {
-    fn size(&self) -> (u32, u32) {
+    fn size(&self, _: &Style) -> (u32, u32) {
         SIZE
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        draw(self.0, root)
+    fn accepts(&self) -> Accepts {
+        Accepts {
+            axes: vec!["displacement".into(), "speed".into()],
+            equal: Err("displacement is in m, speed in m/s".into()),
+            colour: false,
+        }
+    }
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        style: &Style,
+    ) -> Result<(), String> {
+        draw(self.0, root, style)
     }
 }
 
-fn draw<DB: DrawingBackend>(r: &ReachReport, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+fn draw<DB: DrawingBackend>(
+    r: &ReachReport,
+    root: &DrawingArea<DB, Shift>,
+    style: &Style,
+) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let f = style.fonts(14.0);
     root.fill(&WHITE).map_err(err)?;
     // A window around the target: three times its offset across (all of the set when the
     // target is the start itself), the speeds reached there up.
@@ -39,12 +55,21 @@ fn draw<DB: DrawingBackend>(r: &ReachReport, root: &DrawingArea<DB, Shift>) -> R
             .map(|p| p.displacement)
             .fold(1e-3, f64::max)
     };
+    let xr = style.range_or("displacement", (0.0, 1.05 * x_max));
+    let in_x = |p: &&super::Reached| (xr.0..=xr.1).contains(&p.displacement);
+    let y_max = r
+        .reached
+        .iter()
+        .filter(in_x)
+        .map(|p| p.speed)
+        .fold(1e-3, f64::max);
+    let yr = style.range_or("speed", (0.0, 1.05 * y_max));
     let shown: Vec<_> = r
         .reached
         .iter()
-        .filter(|p| p.displacement <= x_max)
+        .filter(in_x)
+        .filter(|p| (yr.0..=yr.1).contains(&p.speed))
         .collect();
-    let y_max = shown.iter().map(|p| p.speed).fold(1e-3, f64::max);
     let title = format!(
         "one step from {}: {} of {} samples in the domain, {} shown",
         r.problem,
@@ -53,17 +78,18 @@ fn draw<DB: DrawingBackend>(r: &ReachReport, root: &DrawingArea<DB, Shift>) -> R
         shown.len()
     );
     let mut chart = ChartBuilder::on(root)
-        .caption(title, (FAMILY, 18))
+        .caption(&title, (FAMILY, f.title(18.0, &title, SIZE.0)))
         .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0.0..1.05 * x_max, 0.0..1.05 * y_max)
+        .x_label_area_size(f.area(48))
+        .y_label_area_size(f.area(64))
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("horizontal displacement from the start apex [m]")
         .y_desc("horizontal speed at the apex reached [m/s]")
-        .label_style((FAMILY, 14))
+        .label_style((FAMILY, f.px(14.0)))
+        .axis_desc_style((FAMILY, f.px(14.0)))
         .draw()
         .map_err(err)?;
     chart
@@ -76,14 +102,15 @@ fn draw<DB: DrawingBackend>(r: &ReachReport, root: &DrawingArea<DB, Shift>) -> R
         .label("reached in one step")
         .legend(|(x, y)| Circle::new((x, y), 3, FLIGHT.filled()));
     let t = (r.target_offset, 0.0);
+    let target = ((xr.0..=xr.1).contains(&t.0) && (yr.0..=yr.1).contains(&t.1)).then_some(t);
     chart
-        .draw_series([Cross::new(t, 9, STANCE.stroke_width(3))])
+        .draw_series(target.map(|t| Cross::new(t, 9, STANCE.stroke_width(3))))
         .map_err(err)?
         .label("the target at rest")
         .legend(|(x, y)| Cross::new((x, y), 6, STANCE.stroke_width(3)));
     chart
         .configure_series_labels()
-        .label_font((FAMILY, 14))
+        .label_font((FAMILY, f.px(14.0)))
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .position(SeriesLabelPosition::UpperLeft)

@@ -117,6 +117,9 @@ pub struct Bitmap {
     pub ny: usize,
     /// The slice's axes: name, from, to (deltas, SI).
     pub axes: [(String, f64, f64); 2],
+    /// The axes' SI units (`m`, `m/s`, …; empty for none), for the figure's labels.
+    #[serde(default)]
+    pub units: [String; 2],
     pub distances: Vec<Option<f64>>,
 }
 
@@ -498,6 +501,7 @@ fn measure_domain(c: &mut Candidate, r: &domain::output::Report, g: &Grid) {
             (g.axes[0].name.clone(), g.axes[0].from, g.axes[0].to),
             (g.axes[1].name.clone(), g.axes[1].from, g.axes[1].to),
         ],
+        units: [r.axes[0].unit.clone(), r.axes[1].unit.clone()],
         distances,
     });
 }

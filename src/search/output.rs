@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{Candidate, Report};
-use crate::domain::output::green;
-use crate::plot::FAMILY;
+use crate::domain::output::{colour_bar, equal_scale, equal_units, green};
+use crate::plot::{Accepts, Aspect, FAMILY, Style};
 
 fn yes(b: bool) -> &'static str {
     if b { "yes" } else { "no" }
@@ -259,27 +259,50 @@ impl<'a> Multiples<'a> {
 }
 
 impl crate::plot::Drawing for Multiples<'_> {
-    fn size(&self) -> (u32, u32) {
-        size(self.shown.len())
+    fn size(&self, style: &Style) -> (u32, u32) {
+        size(self.shown.len(), style)
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        draw(root, &self.shown)
+    fn accepts(&self) -> Accepts {
+        let (names, units) = match self.shown.iter().find_map(|c| c.bitmap.as_ref()) {
+            Some(b) => ([b.axes[0].0.clone(), b.axes[1].0.clone()], b.units.clone()),
+            None => Default::default(),
+        };
+        Accepts {
+            equal: equal_units((&names[0], &units[0]), (&names[1], &units[1])),
+            axes: names.into_iter().filter(|n| !n.is_empty()).collect(),
+            colour: true,
+        }
+    }
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        style: &Style,
+    ) -> Result<(), String> {
+        draw(root, &self.shown, style)
     }
 }
+
+/// The default tick labels' size of a panel.
+const TICK: f64 = 10.0;
 
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     shown: &[&Candidate],
+    style: &Style,
 ) -> Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let f = style.fonts(TICK);
     root.fill(&WHITE).map_err(e)?;
+    let (w, _) = root.dim_in_pixel();
+    let (grid, bar) = root.split_horizontally(w - f.area(BAR));
     let rows = shown.len().div_ceil(COLUMNS).max(1);
-    let panels = root.split_evenly((rows, COLUMNS));
+    let panels = grid.split_evenly((rows, COLUMNS));
     // One colour scale for all panels, so that their greens compare.
     let max = shown
         .iter()
         .filter_map(|c| c.max_one_step_distance)
         .fold(0.0f64, f64::max);
+    let scale = style.colours(max);
     for (c, area) in shown.iter().zip(panels.iter()) {
         let Some(b) = &c.bitmap else { continue };
         let [(na, a0, a1), (nb, b0, b1)] = &b.axes;
@@ -295,22 +318,42 @@ fn draw<DB: DrawingBackend>(
         if title.chars().count() > 56 {
             title = title.chars().take(55).collect::<String>() + "…";
         }
+        let (margin, x_labels, y_labels) = (6, f.area(28), f.area(40));
+        let caption = f.title(12.0, &format!("#{} {title}", c.rank), area.dim_in_pixel().0);
+        let mut xr = style.range_or(na, (a0 - hx, a1 + hx));
+        let mut yr = style.range_or(nb, (b0 - hy, b1 + hy));
+        if style.equal(Aspect::Auto) {
+            let (pw, ph) = area.dim_in_pixel();
+            let plot = (
+                f64::from(pw.saturating_sub(2 * margin + y_labels).max(1)),
+                f64::from(ph.saturating_sub(2 * margin + x_labels).max(1)) - 1.5 * caption,
+            );
+            let fixed = (style.range(na).is_some(), style.range(nb).is_some());
+            (xr, yr) = equal_scale(xr, yr, plot, fixed);
+        }
         let mut chart = ChartBuilder::on(area)
-            .caption(format!("#{} {title}", c.rank), (FAMILY, 12))
-            .margin(6)
-            .x_label_area_size(28)
-            .y_label_area_size(40)
-            .build_cartesian_2d(a0 - hx..a1 + hx, b0 - hy..b1 + hy)
+            .caption(format!("#{} {title}", c.rank), (FAMILY, caption))
+            .margin(margin)
+            .x_label_area_size(x_labels)
+            .y_label_area_size(y_labels)
+            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(e)?;
+        let label = |name: &str, unit: &str| {
+            if unit.is_empty() {
+                format!("Δ{name}")
+            } else {
+                format!("Δ{name} [{unit}]")
+            }
+        };
         chart
             .configure_mesh()
             .disable_mesh()
             .x_labels(5)
             .y_labels(5)
-            .x_desc(format!("Δ{na}"))
-            .y_desc(format!("Δ{nb}"))
-            .label_style((FAMILY, 10))
-            .axis_desc_style((FAMILY, 11))
+            .x_desc(label(na, &b.units[0]))
+            .y_desc(label(nb, &b.units[1]))
+            .label_style((FAMILY, f.px(10.0)))
+            .axis_desc_style((FAMILY, f.px(11.0)))
             .draw()
             .map_err(e)?;
         let step = |from: f64, to: f64, n: usize, k: usize| {
@@ -320,19 +363,26 @@ fn draw<DB: DrawingBackend>(
                 0.5 * (from + to)
             }
         };
+        // Cells wholly outside the ranges are not drawn; those across an edge are cut to it.
+        let clip = |(c0, c1): (f64, f64), (r0, r1): (f64, f64)| {
+            let (lo, hi) = (c0.max(r0), c1.min(r1));
+            (lo < hi).then_some((lo, hi))
+        };
         chart
             .draw_series(b.distances.iter().enumerate().filter_map(|(k, d)| {
                 let d = (*d)?;
                 let (i, j) = (k % b.nx.max(1), k / b.nx.max(1));
                 let (x, y) = (step(*a0, *a1, b.nx, i), step(*b0, *b1, b.ny, j));
+                let (x0, x1) = clip((x - hx, x + hx), xr)?;
+                let (y0, y1) = clip((y - hy, y + hy), yr)?;
                 Some(Rectangle::new(
-                    [(x - hx, y - hy), (x + hx, y + hy)],
-                    green(d, max).filled(),
+                    [(x0, y0), (x1, y1)],
+                    green(d, scale).filled(),
                 ))
             }))
             .map_err(e)?;
     }
-    Ok(())
+    colour_bar(&bar, scale, style.fonts(12.0))
 }
 
 /// The best `n` candidates that have a domain bitmap, in rank order.
@@ -344,9 +394,13 @@ fn best(r: &Report, n: usize) -> Vec<&Candidate> {
         .collect()
 }
 
-fn size(k: usize) -> (u32, u32) {
+/// The colour bar's width beside the panels.
+const BAR: u32 = 130;
+
+fn size(k: usize, style: &Style) -> (u32, u32) {
     let rows = k.div_ceil(COLUMNS).max(1) as u32;
-    (PANEL.0 * COLUMNS as u32, PANEL.1 * rows)
+    let f = style.fonts(TICK);
+    (PANEL.0 * COLUMNS as u32 + f.area(BAR), PANEL.1 * rows)
 }
 
 /// The prefix of a shard file's checksum, as domain state files write theirs.

@@ -14,7 +14,10 @@ use plotters::prelude::*;
 use super::declared::{DeclaredRun, DeclaredTrajectory};
 use crate::lower::declared::DeclaredMap;
 use crate::model::DomainError;
-use crate::plot::{FAMILY, FLIGHT, REFERENCE, STANCE};
+use crate::plot::{Accepts, FAMILY, FLIGHT, REFERENCE, STANCE, Style};
+
+/// The name `--range` gives the time axis.
+pub const TIME: &str = "t";
 
 /// Figure width in pixels; each panel adds [`PANEL_HEIGHT`].
 pub const WIDTH: u32 = 1000;
@@ -38,6 +41,8 @@ const PHASE_COLOURS: [RGBColor; 6] = [
 /// reference's samples, the sections reached.
 #[derive(Debug, Clone, PartialEq)]
 struct Panel {
+    /// The coordinate's name (what `--range` names), and its label with the unit.
+    name: String,
     label: String,
     /// `(phase index, [(t, value)])`, one entry per stretch of one phase.
     run: Vec<(usize, Vec<(f64, f64)>)>,
@@ -120,6 +125,7 @@ impl DeclaredFigure {
                 continue;
             }
             panels.push(Panel {
+                name: v.name.clone(),
                 label: format!("{}{unit}", v.name),
                 run: segments,
                 reference: reference
@@ -209,40 +215,56 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 impl crate::plot::Drawing for DeclaredFigure {
-    fn size(&self) -> (u32, u32) {
+    fn size(&self, _: &Style) -> (u32, u32) {
         (WIDTH, 60 + PANEL_HEIGHT * self.panels.len().max(1) as u32)
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn accepts(&self) -> Accepts {
+        Accepts {
+            axes: std::iter::once(TIME.to_string())
+                .chain(self.panels.iter().map(|p| p.name.clone()))
+                .collect(),
+            equal: Err("every panel is a coordinate against time".into()),
+            colour: false,
+        }
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        style: &Style,
+    ) -> Result<(), String> {
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let f = style.fonts(13.0);
         root.fill(&WHITE).map_err(err)?;
-        let root = root.titled(&self.title, (FAMILY, 22)).map_err(err)?;
+        let size = f.title(22.0, &self.title, WIDTH);
+        let root = root.titled(&self.title, (FAMILY, size)).map_err(err)?;
         let areas = root.split_evenly((self.panels.len().max(1), 1));
         let (t_lo, t_hi) = range(
             self.panels
                 .iter()
                 .flat_map(|p| p.run.iter().flat_map(|(_, s)| s.iter().map(|q| q.0))),
         );
-        let t_lo = t_lo.max(0.0);
+        let (t_lo, t_hi) = style.range_or(TIME, (t_lo.max(0.0), t_hi));
         for (i, (panel, area)) in self.panels.iter().zip(&areas).enumerate() {
             let values = panel
                 .run
                 .iter()
                 .flat_map(|(_, s)| s.iter().map(|q| q.1))
                 .chain(panel.reference.iter().map(|q| q.1));
-            let (lo, hi) = range(values);
+            let (lo, hi) = style.range_or(&panel.name, range(values));
             let last = i + 1 == self.panels.len();
             let mut chart = ChartBuilder::on(area)
                 .margin(8)
-                .x_label_area_size(if last { 40 } else { 20 })
-                .y_label_area_size(80)
+                .x_label_area_size(f.area(if last { 40 } else { 20 }))
+                .y_label_area_size(f.area(80))
                 .build_cartesian_2d(t_lo..t_hi, lo..hi)
                 .map_err(err)?;
             let mut mesh = chart.configure_mesh();
             mesh.disable_mesh()
                 .y_desc(panel.label.as_str())
-                .label_style((FAMILY, 13))
-                .axis_desc_style((FAMILY, 15));
+                .label_style((FAMILY, f.px(13.0)))
+                .axis_desc_style((FAMILY, f.px(15.0)));
             if last {
                 mesh.x_desc("time since the run's start [s]");
             }
@@ -279,6 +301,7 @@ impl crate::plot::Drawing for DeclaredFigure {
                     panel
                         .sections
                         .iter()
+                        .filter(|&&(t, v)| (t_lo..=t_hi).contains(&t) && (lo..=hi).contains(&v))
                         .map(|&(t, v)| Circle::new((t, v), 4, BLACK.filled())),
                 )
                 .map_err(err)?;
@@ -288,7 +311,7 @@ impl crate::plot::Drawing for DeclaredFigure {
                     .position(SeriesLabelPosition::UpperRight)
                     .background_style(WHITE.mix(0.8))
                     .border_style(BLACK.mix(0.3))
-                    .label_font((FAMILY, 13))
+                    .label_font((FAMILY, f.px(13.0)))
                     .draw()
                     .map_err(err)?;
             }

@@ -1,6 +1,9 @@
 //! Trajectory figures in the layout of paper Figs. 5, 8 and 9: the body path seen from above
 //! (upper panel) and from the side (lower panel), flight in blue and stance in red, apexes as
-//! circles, feet as asterisks, the reference dashed.
+//! circles, feet as asterisks, the reference dashed. Every panel shares the coordinate of
+//! travel's range. Where the correction is small against the run (under a third of its
+//! panel), a third panel shows it: the run's deviation from the reference at the same
+//! coordinate of travel.
 //!
 //! Owns the drawing of a run. Samples come from [`super::trajectory::dense_records`] (the
 //! model's own integrator at a finer accuracy), flight from the analytic parabola of the
@@ -14,10 +17,11 @@ use thiserror::Error;
 use super::trajectory::FLIGHT_SAMPLES;
 use super::{Run, Simulator};
 use crate::model::{DomainError, StepRecord};
-use crate::plot::{self, FAMILY, FLIGHT, REFERENCE, STANCE};
+use crate::plot::{self, Accepts, Aspect, FAMILY, FLIGHT, REFERENCE, STANCE, Style};
 
-/// Figure size in pixels (PNG) or user units (SVG).
+/// Figure size in pixels (PNG) or user units (SVG, PDF points); with the deviation panel.
 pub const SIZE: (u32, u32) = (1000, 800);
+pub const SIZE_WITH_DEVIATION: (u32, u32) = (1000, 1100);
 
 /// Why a figure could not be made.
 #[derive(Debug, Error)]
@@ -100,13 +104,55 @@ pub struct FigureStats {
 }
 
 impl plot::Drawing for Figure {
-    fn size(&self) -> (u32, u32) {
-        SIZE
+    fn size(&self, style: &Style) -> (u32, u32) {
+        if self.layout(style).deviation.is_some() {
+            SIZE_WITH_DEVIATION
+        } else {
+            SIZE
+        }
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        self.draw_figure(root)
+    fn accepts(&self) -> Accepts {
+        Accepts {
+            axes: ["x", "y", "z", DEVIATION]
+                .into_iter()
+                .map(String::from)
+                .collect(),
+            equal: Ok(()),
+            colour: false,
+        }
+    }
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        style: &Style,
+    ) -> Result<(), String> {
+        self.draw_figure(root, style)
     }
 }
+
+/// The name `--range` gives the deviation panel's vertical axis.
+pub const DEVIATION: &str = "deviation";
+
+/// The axes a figure is drawn on: the coordinate of travel across every panel (one range for
+/// all, so the panels line up), the top view's other horizontal coordinate, the side view's
+/// height, and the deviation panel where the correction is small against the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    /// The coordinate across (0 = x, 1 = y) and its range.
+    pub across: usize,
+    pub across_range: (f64, f64),
+    /// The top view's vertical coordinate and range.
+    pub top: usize,
+    pub top_range: (f64, f64),
+    /// The side view's height range (z).
+    pub side_range: (f64, f64),
+    /// The deviation panel's range, when drawn.
+    pub deviation: Option<(f64, f64)>,
+}
+
+/// One coordinate's deviation from the reference at the same coordinate of travel, by
+/// segments of the run (`(phase is stance, [(across, deviation)])`).
+type Deviation = Vec<(bool, Vec<(f64, f64)>)>;
 
 impl Figure {
     /// Dense samples of `run` and of the reference gait for as many steps.
@@ -140,25 +186,136 @@ impl Figure {
 
     /// The colours' pixel counts of the figure drawn as PNG (what tests and the CLI's
     /// `wrote` line check: a figure with no flight or stance pixels shows nothing).
-    pub fn stats(&self) -> Result<FigureStats, String> {
-        let rgb = plot::pixels(self)?;
-        Ok(stats(&rgb, SIZE.0, SIZE.1))
+    pub fn stats(&self, style: &Style) -> Result<FigureStats, String> {
+        let rgb = plot::pixels(self, style)?;
+        let (w, h) = plot::Drawing::size(self, style);
+        Ok(stats(&rgb, w, h))
     }
 
-    fn draw_figure<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        root.fill(&WHITE).map_err(err)?;
-        let root = root.titled(&self.title, (FAMILY, 22)).map_err(err)?;
-        let (upper, lower) = root.split_vertically(SIZE.1 as f64 * 0.47);
-        // The axis of travel goes across both panels: x for running, y for a sideways
-        // maneuver in place (Fig. 5).
+    /// The axes the figure is drawn on with `style`.
+    ///
+    /// The coordinate of travel is x for running, y for a sideways maneuver in place (Fig. 5).
+    /// At [`Aspect::Auto`] (the default) each vertical axis spans what its panel shows: the
+    /// side view the body's height, not the ground, so a few centimetres of correction are
+    /// not a hairline. At [`Aspect::Equal`] a metre is as long across as up in both panels
+    /// and the side view stands on the ground (z = 0). A range the style gives is kept.
+    pub fn layout(&self, style: &Style) -> Layout {
+        let names = ["x", "y", "z"];
         let (lo, hi) = extent(self.all(), |p| p[0]);
         let (lo_y, hi_y) = extent(self.all(), |p| p[1]);
-        let along_x = hi - lo >= hi_y - lo_y;
-        let (h, v) = if along_x { (0, 1) } else { (1, 0) };
+        let across = if hi - lo >= hi_y - lo_y { 0 } else { 1 };
+        let top = 1 - across;
+        let equal = style.equal(Aspect::Auto);
+        let mut across_range = padded(extent(self.all(), |p| p[across]));
+        let mut top_range = padded(extent(self.all(), |p| p[top]));
+        let mut side_range = if equal {
+            (0.0, extent(self.all(), |p| p[2]).1 * 1.08)
+        } else {
+            padded(extent(self.body(), |p| p[2]))
+        };
+        let deviation = if equal {
+            None
+        } else {
+            let devs = self.deviations(across, top);
+            let ext = |d: &Deviation| extent_2d(d.iter().flat_map(|(_, s)| s.iter()));
+            let (e_top, e_side) = (ext(&devs[0]), ext(&devs[1]));
+            let span = |r: (f64, f64)| r.1 - r.0;
+            let small = |e: (f64, f64), r: (f64, f64)| span(e) < span(r) / 3.0;
+            let moved = span(e_top).max(span(e_side)) > 1e-3;
+            let shown = moved
+                && small(e_top, style.range_or(names[top], top_range))
+                && small(e_side, style.range_or("z", side_range));
+            shown.then(|| {
+                let lo = e_top.0.min(e_side.0).min(0.0);
+                let hi = e_top.1.max(e_side.1).max(0.0);
+                style.range_or(DEVIATION, padded_by((lo, hi), 0.005))
+            })
+        };
+        if equal {
+            // One length per pixel for every panel: the largest any range needs.
+            let (w, heights) = self.plot_areas(style, false);
+            let fixed = |n: &str| style.range(n).is_some();
+            let per_px = [
+                (across_range, w),
+                (top_range, heights[0]),
+                (side_range, heights[1]),
+            ]
+            .iter()
+            .map(|(r, px)| (r.1 - r.0) / px)
+            .fold(0.0, f64::max);
+            if per_px > 0.0 && per_px.is_finite() {
+                if !fixed(names[across]) {
+                    across_range = widened(across_range, per_px * w, false);
+                }
+                if !fixed(names[top]) {
+                    top_range = widened(top_range, per_px * heights[0], false);
+                }
+                if !fixed("z") {
+                    side_range = widened(side_range, per_px * heights[1], true);
+                }
+            }
+        }
+        Layout {
+            across,
+            across_range: style.range_or(names[across], across_range),
+            top,
+            top_range: style.range_or(names[top], top_range),
+            side_range: style.range_or("z", side_range),
+            deviation,
+        }
+    }
+
+    /// The plotting areas' width and the top and side panels' heights in pixels.
+    fn plot_areas(&self, style: &Style, deviation: bool) -> (f64, [f64; 2]) {
+        let f = style.fonts(TICK);
+        let (w, h) = if deviation { SIZE_WITH_DEVIATION } else { SIZE };
+        let title = f64::from(f.area(TITLE_AREA));
+        let panels = if deviation { 3.0 } else { 2.0 };
+        let panel_h = (f64::from(h) - title) / panels;
+        let plot_w = f64::from(w) - f64::from(2 * MARGIN + f.area(Y_LABELS));
+        let plot_h = panel_h - f64::from(2 * MARGIN + f.area(X_LABELS));
+        (plot_w.max(1.0), [plot_h.max(1.0); 2])
+    }
+
+    fn draw_figure<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        style: &Style,
+    ) -> Result<(), String> {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let f = style.fonts(TICK);
+        root.fill(&WHITE).map_err(err)?;
+        let (_, height) = root.dim_in_pixel();
+        let (title, body) = root.split_vertically(f.area(TITLE_AREA));
+        let size = f.title(22.0, &self.title, title.dim_in_pixel().0);
+        title.titled(&self.title, (FAMILY, size)).map_err(err)?;
+        let layout = self.layout(style);
         let names = ["x [m]", "y [m]", "z [m]"];
-        self.panel(&upper, h, v, names[h], names[v]).map_err(err)?;
-        self.panel(&lower, h, 2, names[h], names[2]).map_err(err)?;
+        let panels = if layout.deviation.is_some() { 3 } else { 2 };
+        let panel_h = (height - f.area(TITLE_AREA)) / panels;
+        let (upper, rest) = body.split_vertically(panel_h);
+        let (lower, last) = rest.split_vertically(panel_h);
+        let (h, v) = (layout.across, layout.top);
+        let top = Axes {
+            h,
+            v,
+            h_range: layout.across_range,
+            v_range: layout.top_range,
+            h_name: names[h],
+            v_name: names[v],
+        };
+        self.panel(&upper, &top, style).map_err(err)?;
+        let side = Axes {
+            v: 2,
+            v_range: layout.side_range,
+            v_name: names[2],
+            ..top
+        };
+        self.panel(&lower, &side, style).map_err(err)?;
+        if let Some(range) = layout.deviation {
+            self.deviation_panel(&last, &layout, range, style)
+                .map_err(err)?;
+        }
         Ok(())
     }
 
@@ -169,44 +326,103 @@ impl Figure {
             .chain(self.targets.iter().copied())
     }
 
-    /// One panel: coordinate `h` across, `v` up.
+    /// The body's points (no feet): what the side view spans at auto aspect.
+    fn body(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        let paths = |t: &'_ Trajectory| {
+            t.flight
+                .iter()
+                .chain(&t.stance)
+                .flatten()
+                .copied()
+                .chain(t.apexes.iter().copied())
+                .collect::<Vec<_>>()
+        };
+        paths(&self.run)
+            .into_iter()
+            .chain(paths(&self.reference))
+            .chain(self.targets.iter().copied())
+    }
+
+    /// The run's deviation from the reference at the same coordinate of travel, in the top
+    /// view's coordinate and in height: `[top, z]`. Empty where the reference does not travel
+    /// (a maneuver in place has no reference to compare with at one place).
+    fn deviations(&self, across: usize, top: usize) -> [Deviation; 2] {
+        let mut reference: Vec<[f64; 3]> = self
+            .reference
+            .flight
+            .iter()
+            .chain(&self.reference.stance)
+            .flatten()
+            .copied()
+            .filter(|p| p.iter().all(|v| v.is_finite()))
+            .collect();
+        reference.sort_by(|a, b| a[across].total_cmp(&b[across]));
+        let travels = match (reference.first(), reference.last()) {
+            (Some(a), Some(b)) => b[across] - a[across] > 0.1,
+            _ => false,
+        };
+        if !travels {
+            return [vec![], vec![]];
+        }
+        // The reference's coordinate `c` at travel `s`, linear between its dense samples.
+        let at = |s: f64, c: usize| -> Option<f64> {
+            let k = reference.partition_point(|p| p[across] < s);
+            let (a, b) = (reference.get(k.checked_sub(1)?)?, reference.get(k)?);
+            let span = b[across] - a[across];
+            let t = if span > 0.0 {
+                (s - a[across]) / span
+            } else {
+                0.0
+            };
+            Some(a[c] + t * (b[c] - a[c]))
+        };
+        let of = |c: usize| -> Deviation {
+            let segments = self
+                .run
+                .flight
+                .iter()
+                .map(|s| (false, s))
+                .chain(self.run.stance.iter().map(|s| (true, s)));
+            segments
+                .map(|(stance, seg)| {
+                    let pts = seg
+                        .iter()
+                        .filter_map(|p| Some((p[across], p[c] - at(p[across], c)?)))
+                        .collect();
+                    (stance, pts)
+                })
+                .collect()
+        };
+        [of(top), of(2)]
+    }
+
+    /// One panel of the run: coordinate `axes.h` across, `axes.v` up.
     fn panel<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
-        h: usize,
-        v: usize,
-        h_name: &str,
-        v_name: &str,
+        axes: &Axes,
+        style: &Style,
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-        let xr = padded(extent(self.all(), |p| p[h]));
-        let yr = if v == 2 {
-            let (_, top) = extent(self.all(), |p| p[2]);
-            (0.0, top * 1.08)
-        } else {
-            padded(extent(self.all(), |p| p[v]))
-        };
-        let (w, ht) = area.dim_in_pixel();
-        let plot = (
-            f64::from(w.saturating_sub(2 * MARGIN + Y_LABELS).max(1)),
-            f64::from(ht.saturating_sub(2 * MARGIN + X_LABELS).max(1)),
-        );
-        let (xr, yr) = equal_scale(xr, yr, plot, v == 2);
+        let f = style.fonts(TICK);
+        let (xr, yr) = (axes.h_range, axes.v_range);
         let mut chart = ChartBuilder::on(area)
             .margin(MARGIN)
-            .x_label_area_size(X_LABELS)
-            .y_label_area_size(Y_LABELS)
+            .x_label_area_size(f.area(X_LABELS))
+            .y_label_area_size(f.area(Y_LABELS))
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_desc(h_name)
-            .y_desc(v_name)
+            .x_desc(axes.h_name)
+            .y_desc(axes.v_name)
             .x_label_formatter(&tick)
             .y_label_formatter(&tick)
-            .label_style((FAMILY, 14))
-            .axis_desc_style((FAMILY, 16))
+            .label_style((FAMILY, f.px(14.0)))
+            .axis_desc_style((FAMILY, f.px(16.0)))
             .draw()?;
+        let (h, v) = (axes.h, axes.v);
         let pt = |p: &[f64; 3]| (p[h], p[v]);
+        let inside = |p: &(f64, f64)| (xr.0..=xr.1).contains(&p.0) && (yr.0..=yr.1).contains(&p.1);
         let reference = ShapeStyle::from(&REFERENCE).stroke_width(2);
         for seg in self.reference.flight.iter().chain(&self.reference.stance) {
             chart.draw_series(DashedLineSeries::new(seg.iter().map(pt), 8, 6, reference))?;
@@ -214,7 +430,9 @@ impl Figure {
         chart.draw_series(
             self.targets
                 .iter()
-                .map(|p| Circle::new(pt(p), 5, ShapeStyle::from(&REFERENCE).stroke_width(1))),
+                .map(pt)
+                .filter(inside)
+                .map(|p| Circle::new(p, 5, ShapeStyle::from(&REFERENCE).stroke_width(1))),
         )?;
         for seg in &self.run.flight {
             chart.draw_series(LineSeries::new(
@@ -232,19 +450,110 @@ impl Figure {
             self.run
                 .apexes
                 .iter()
-                .map(|p| Circle::new(pt(p), 5, ShapeStyle::from(&FLIGHT).stroke_width(2))),
+                .map(pt)
+                .filter(inside)
+                .map(|p| Circle::new(p, 5, ShapeStyle::from(&FLIGHT).stroke_width(2))),
         )?;
-        // Asterisks: three strokes through each foot, in pixels.
+        // Asterisks: three strokes through each foot, in pixels; a side view that does not
+        // reach the ground shows none.
         let strokes = [(6, 0), (3, 5), (-3, 5)];
         let foot = ShapeStyle::from(&STANCE).stroke_width(2);
-        chart.draw_series(self.run.feet.iter().flat_map(|f| {
-            let c = pt(&[f[0], f[1], 0.0]);
-            strokes.iter().map(move |&(dx, dy)| {
-                EmptyElement::at(c) + PathElement::new(vec![(-dx, -dy), (dx, dy)], foot)
-            })
-        }))?;
+        chart.draw_series(
+            self.run
+                .feet
+                .iter()
+                .map(|f| pt(&[f[0], f[1], 0.0]))
+                .filter(inside)
+                .flat_map(|c| {
+                    strokes.iter().map(move |&(dx, dy)| {
+                        EmptyElement::at(c) + PathElement::new(vec![(-dx, -dy), (dx, dy)], foot)
+                    })
+                }),
+        )?;
         Ok(())
     }
+
+    /// The deviation panel: the run minus the reference at the same coordinate of travel,
+    /// the top view's coordinate solid and the height dashed, by phase colour.
+    fn deviation_panel<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        layout: &Layout,
+        range: (f64, f64),
+        style: &Style,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let f = style.fonts(TICK);
+        let names = ["x", "y"];
+        let (across, top) = (names[layout.across], names[layout.top]);
+        let xr = layout.across_range;
+        let mut chart = ChartBuilder::on(area)
+            .margin(MARGIN)
+            .x_label_area_size(f.area(X_LABELS))
+            .y_label_area_size(f.area(Y_LABELS))
+            .build_cartesian_2d(xr.0..xr.1, range.0..range.1)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(format!("{across} [m]"))
+            .y_desc(format!("deviation at the same {across} [m]"))
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .label_style((FAMILY, f.px(14.0)))
+            .axis_desc_style((FAMILY, f.px(16.0)))
+            .draw()?;
+        chart.draw_series(LineSeries::new(
+            [(xr.0, 0.0), (xr.1, 0.0)],
+            ShapeStyle::from(&REFERENCE).stroke_width(1),
+        ))?;
+        let colour = |stance: bool| if stance { STANCE } else { FLIGHT };
+        let [dev_top, dev_z] = self.deviations(layout.across, layout.top);
+        for (k, (stance, seg)) in dev_top.iter().enumerate() {
+            let s = chart.draw_series(LineSeries::new(
+                seg.iter().copied(),
+                ShapeStyle::from(&colour(*stance)).stroke_width(2),
+            ))?;
+            if k == 0 {
+                s.label(format!("{top} - {top} of the reference"))
+                    .legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 18, y)], FLIGHT.stroke_width(2))
+                    });
+            }
+        }
+        for (k, (stance, seg)) in dev_z.iter().enumerate() {
+            let s = chart.draw_series(DashedLineSeries::new(
+                seg.iter().copied(),
+                6,
+                4,
+                ShapeStyle::from(&colour(*stance)).stroke_width(2),
+            ))?;
+            if k == 0 {
+                s.label("z - z of the reference (dashed)").legend(|(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new([(0, 0), (6, 0)], FLIGHT.stroke_width(2))
+                        + PathElement::new([(10, 0), (16, 0)], FLIGHT.stroke_width(2))
+                });
+            }
+        }
+        chart
+            .configure_series_labels()
+            .label_font((FAMILY, f.px(14.0)))
+            .background_style(WHITE.mix(0.9))
+            .border_style(REFERENCE)
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()?;
+        Ok(())
+    }
+}
+
+/// One panel's coordinates, ranges and axis names.
+#[derive(Debug, Clone, Copy)]
+struct Axes<'a> {
+    h: usize,
+    v: usize,
+    h_range: (f64, f64),
+    v_range: (f64, f64),
+    h_name: &'a str,
+    v_name: &'a str,
 }
 
 /// A tick label: shortest form, without the sign of a zero that rounding left behind.
@@ -295,57 +604,50 @@ const MARGIN: u32 = 12;
 const X_LABELS: u32 = 40;
 const Y_LABELS: u32 = 64;
 
-/// Widen one of two ranges so that a metre is as long across as up on a plotting area of
-/// `(w, h)` pixels (a circle drawn as a circle); `floor` keeps the vertical range's bottom
-/// (the ground, z = 0) and widens it upwards only.
-fn equal_scale(
-    x: (f64, f64),
-    y: (f64, f64),
-    (w, h): (f64, f64),
-    floor: bool,
-) -> ((f64, f64), (f64, f64)) {
-    let per_px = ((x.1 - x.0) / w).max((y.1 - y.0) / h);
-    if !(per_px > 0.0 && per_px.is_finite()) {
-        return (x, y);
-    }
-    let mid = 0.5 * (x.0 + x.1);
-    let x = (mid - 0.5 * per_px * w, mid + 0.5 * per_px * w);
-    let y = if floor {
-        (y.0, y.0 + per_px * h)
+/// The default tick labels' size (what `--font-size` scales from), and the title's area.
+const TICK: f64 = 14.0;
+const TITLE_AREA: u32 = 36;
+
+/// `range` widened about its middle to `span` (`floor`: upwards only, keeping its bottom,
+/// the ground).
+fn widened(range: (f64, f64), span: f64, floor: bool) -> (f64, f64) {
+    if floor {
+        (range.0, range.0 + span)
     } else {
-        let mid = 0.5 * (y.0 + y.1);
-        (mid - 0.5 * per_px * h, mid + 0.5 * per_px * h)
-    };
-    (x, y)
+        let mid = 0.5 * (range.0 + range.1);
+        (mid - 0.5 * span, mid + 0.5 * span)
+    }
 }
 
 /// A range with 6% padding and at least 10 cm across.
-fn padded((lo, hi): (f64, f64)) -> (f64, f64) {
+fn padded(range: (f64, f64)) -> (f64, f64) {
+    padded_by(range, 0.05)
+}
+
+/// A range with 6% padding and at least `2 half` across.
+fn padded_by((lo, hi): (f64, f64), half: f64) -> (f64, f64) {
     let mid = 0.5 * (lo + hi);
-    let half = (0.53 * (hi - lo)).max(0.05);
+    let half = (0.53 * (hi - lo)).max(half);
     (mid - half, mid + half)
+}
+
+/// Smallest and largest second member of pairs (0, 0 for none).
+fn extent_2d<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64) {
+    extent(points.map(|p| [p.1, 0.0, 0.0]), |p| p[0])
 }
 
 #[cfg(test)]
 mod tests {
-    use super::equal_scale;
+    use super::widened;
 
-    /// A metre is as many pixels across as up, and each data range stays inside its axis.
+    /// Widening keeps the data inside and the ground at the bottom.
     #[test]
-    fn equal_scale_gives_both_axes_the_same_metres_per_pixel() {
-        let (w, h) = (900.0, 300.0);
-        for (x, y, floor) in [
-            ((0.0, 12.0), (-0.1, 0.1), false),
-            ((0.0, 0.2), (0.0, 1.0), true),
-            ((-1.0, 1.0), (-1.0, 1.0), false),
-        ] {
-            let (xs, ys) = equal_scale(x, y, (w, h), floor);
-            let (sx, sy) = ((xs.1 - xs.0) / w, (ys.1 - ys.0) / h);
-            assert!((sx - sy).abs() <= 1e-12 * sx, "{sx} {sy}");
-            assert!(xs.0 <= x.0 && x.1 <= xs.1 && ys.0 <= y.0 && y.1 <= ys.1);
-            if floor {
-                assert_eq!(ys.0, y.0);
-            }
-        }
+    fn widening_keeps_the_range_inside_and_the_floor_down() {
+        let r = widened((0.2, 0.4), 1.0, false);
+        assert!(
+            (r.0 - -0.2).abs() < 1e-15 && (r.1 - 0.8).abs() < 1e-15,
+            "{r:?}"
+        );
+        assert_eq!(widened((0.0, 0.4), 1.0, true), (0.0, 1.0));
     }
 }

@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::blind::SurvivalRow;
-use crate::plot::{self, FAMILY, FLIGHT, REFERENCE, STANCE};
+use crate::plot::{self, Accepts, FAMILY, FLIGHT, REFERENCE, STANCE, Style};
 
 /// A drawn count: its legend, colour and the row's count.
 type Series = (&'static str, RGBColor, fn(&SurvivalRow) -> usize);
@@ -31,16 +31,32 @@ pub struct Figure<'a> {
 }
 
 impl plot::Drawing for Figure<'_> {
-    fn size(&self) -> (u32, u32) {
+    fn size(&self, _: &Style) -> (u32, u32) {
         SIZE
     }
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        draw(self, root)
+    fn accepts(&self) -> Accepts {
+        Accepts {
+            axes: vec!["amplitude".into(), "fraction".into()],
+            equal: Err("the amplitude is in cm, the fraction has no unit".into()),
+            colour: false,
+        }
+    }
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        style: &Style,
+    ) -> Result<(), String> {
+        draw(self, root, style)
     }
 }
 
-fn draw<DB: DrawingBackend>(f: &Figure, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+fn draw<DB: DrawingBackend>(
+    f: &Figure,
+    root: &DrawingArea<DB, Shift>,
+    style: &Style,
+) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let fonts = style.fonts(14.0);
     root.fill(&WHITE).map_err(err)?;
     // Amplitudes in cm, from 0 to a little past the largest.
     let top = f
@@ -54,18 +70,22 @@ fn draw<DB: DrawingBackend>(f: &Figure, root: &DrawingArea<DB, Shift>) -> Result
         "{}: runs of {} steps that take every step, {} terrains per amplitude",
         f.problem, f.steps, f.seeds
     );
+    let xr = style.range_or("amplitude", (0.0, 1.05 * top));
+    let yr = style.range_or("fraction", (0.0, 1.05));
+    let inside = |p: &(f64, f64)| (xr.0..=xr.1).contains(&p.0) && (yr.0..=yr.1).contains(&p.1);
     let mut chart = ChartBuilder::on(root)
-        .caption(title, (FAMILY, 18))
+        .caption(&title, (FAMILY, fonts.title(18.0, &title, SIZE.0)))
         .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0.0..1.05 * top, 0.0..1.05)
+        .x_label_area_size(fonts.area(48))
+        .y_label_area_size(fonts.area(64))
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
         .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("ground height amplitude A, heights uniform on [-A, A] [cm]")
         .y_desc("fraction of terrains survived")
-        .label_style((FAMILY, 14))
+        .label_style((FAMILY, fonts.px(14.0)))
+        .axis_desc_style((FAMILY, fonts.px(14.0)))
         .draw()
         .map_err(err)?;
     // The on-target runs first, so the law's own line lies over them where they agree.
@@ -93,13 +113,14 @@ fn draw<DB: DrawingBackend>(f: &Figure, root: &DrawingArea<DB, Shift>) -> Result
             .draw_series(
                 points
                     .into_iter()
+                    .filter(inside)
                     .map(|p| Circle::new(p, 4, colour.filled())),
             )
             .map_err(err)?;
     }
     chart
         .configure_series_labels()
-        .label_font((FAMILY, 14))
+        .label_font((FAMILY, fonts.px(14.0)))
         .background_style(WHITE.mix(0.9))
         .border_style(REFERENCE)
         .position(SeriesLabelPosition::LowerLeft)

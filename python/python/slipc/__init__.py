@@ -140,6 +140,19 @@ def _overrides(set: Optional[Mapping[str, Any]]) -> Optional[List[str]]:
     return out
 
 
+def _style(style: Optional[Mapping[str, Any]]) -> Optional[Dict[str, Any]]:
+    """A call's ``figure_style`` as the plain dict the extension reads (``range`` a dict of
+    axis name to ``(lo, hi)``); the extension checks it as the CLI checks its flags."""
+    if style is None:
+        return None
+    out = dict(style)
+    if isinstance(out.get("range"), _Mapping):
+        out["range"] = {str(k): tuple(v) for k, v in out["range"].items()}
+    if "color_range" in out and out["color_range"] is not None:
+        out["color_range"] = tuple(out["color_range"])
+    return out
+
+
 def _paths(p: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]]) -> Optional[List[str]]:
     """One figure path or several (PNG or SVG by the extension, as ``--figure`` takes them)."""
     if p is None:
@@ -180,12 +193,16 @@ def domain_merge(
     figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
     csv: Union[None, str, "os.PathLike[str]"] = None,
     sheets: Optional[Sequence[Union[int, str, None]]] = None,
+    figure_style: Optional[Mapping[str, Any]] = None,
 ) -> "DomainMap":
     """``slipc domain merge SHARDS --out FILE``: the state files of every shard
     (``Problem.domain(shard=…, checkpoint=…)``) merged into the result of one run, written to
-    ``out``; the same map a single run makes, byte for byte."""
+    ``out``; the same map a single run makes, byte for byte. ``figure_style`` as for
+    :meth:`Problem.domain`."""
     sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
-    text, arrays = _slipc._domain_merge(_paths(shards), _os.fspath(out), _paths(figure), _path(csv), sheet_list)
+    text, arrays = _slipc._domain_merge(
+        _paths(shards), _os.fspath(out), _paths(figure), _path(csv), sheet_list, figure_style=_style(figure_style)
+    )
     return DomainMap(text, arrays)
 
 
@@ -195,10 +212,13 @@ def synergies_merge(
     top: Optional[int] = None,
     figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
     csv: Union[None, str, "os.PathLike[str]"] = None,
+    figure_style: Optional[Mapping[str, Any]] = None,
 ) -> "SynergyReport":
     """``slipc synergies merge SHARDS``: the shards' results (``Problem.synergies(shard=…,
     out=…)``) merged and ranked as one search ranks them."""
-    return SynergyReport(_json.loads(_slipc._synergies_merge(_paths(shards), rank_by, top, _paths(figure), _path(csv))))
+    return SynergyReport(_json.loads(_slipc._synergies_merge(
+        _paths(shards), rank_by, top, _paths(figure), _path(csv), figure_style=_style(figure_style)
+    )))
 
 
 class Spec:
@@ -879,7 +899,7 @@ class DeclaredSolution(_Document):
 def _domain_map(
     owner: Any, slice: Mapping[str, Tuple[Any, Any]], grid: Tuple[int, int], stripes: int, threads: Optional[int],
     progress: Any, figure: Any, csv: Any, sheets: Any, shard: Any, checkpoint: Any, resume: bool,
-    executor: Any, shard_size: Optional[int], retries: Optional[int],
+    executor: Any, shard_size: Optional[int], retries: Optional[int], figure_style: Any = None,
 ) -> "DomainMap":
     """``owner.domain(…)`` of a built-in or a declared problem: in this process, or in shards
     on ``executor`` (whose tasks load ``owner``'s spec and pick its problem by name)."""
@@ -892,7 +912,7 @@ def _domain_map(
 
         return _ex.domain(
             owner, executor, slice, grid, stripes, threads, progress, figure, csv, sheets, shard_size,
-            _ex.RETRIES if retries is None else retries,
+            _ex.RETRIES if retries is None else retries, figure_style=figure_style,
         )
     if shard_size is not None or retries is not None:
         raise UsageError(_error("usage", "shard_size and retries need an executor"))
@@ -912,6 +932,7 @@ def _domain_map(
             None if shard is None else (int(shard[0]), int(shard[1])),
             _path(checkpoint),
             bool(resume),
+            figure_style=_style(figure_style),
         )
     finally:
         close()
@@ -1085,6 +1106,7 @@ class DeclaredProblem:
         executor: Optional[Any] = None,
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> DomainMap:
         """``slipc domain --problem NAME --slice …``: the law's domain on a slice of initial
         sections, along two of the model's section coordinates, e.g. ``slice={"x": (-0.5,
@@ -1094,7 +1116,7 @@ class DeclaredProblem:
         ``controls`` has one column per control of the model."""
         return _domain_map(
             self, slice, grid, stripes, threads, progress, figure, csv, sheets, shard, checkpoint, resume,
-            executor, shard_size, retries,
+            executor, shard_size, retries, figure_style,
         )
 
     def compile(self) -> CompileReport:
@@ -1114,6 +1136,7 @@ class DeclaredProblem:
         csv: Union[None, str, "os.PathLike[str]"] = None,
         shard: Optional[Tuple[int, int]] = None,
         out: Union[None, str, "os.PathLike[str]"] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> "SynergyReport":
         """``slipc synergies --problem NAME --json`` on a declared model: every candidate of
         the problem's ``family { … }`` over the model's controls, with its conditions, its
@@ -1127,6 +1150,7 @@ class DeclaredProblem:
         text = _slipc._declared_synergies(
             self._p, sl, _grid(grid), rank_by, top, threads, _paths(figure), _path(csv),
             None if shard is None else (int(shard[0]), int(shard[1])), _path(out),
+            figure_style=_style(figure_style),
         )
         return SynergyReport(_json.loads(text))
 
@@ -1141,6 +1165,7 @@ class DeclaredProblem:
         trajectory_csv: Union[None, str, "os.PathLike[str]"] = None,
         figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
         title: Optional[str] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> DeclaredRun:
         """``slipc simulate --problem NAME``: one corrected run from the reference section
         plus ``perturb`` (coordinate name to delta), planning at every section
@@ -1161,6 +1186,7 @@ class DeclaredProblem:
                     _path(trajectory_csv),
                     _paths(figure),
                     title,
+                    figure_style=_style(figure_style),
                 )
             )
         )
@@ -1242,12 +1268,14 @@ class Problem:
         figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
         title: Optional[str] = None,
         terrain: Union[None, str, "os.PathLike[str]"] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> Run:
         """Closed-loop steps (``slipc simulate``) under ``policy`` (``"first-step"``, the
         default, or ``"schedule"``). ``disturb`` lists ``(step, deltas)`` added to the apex
         reached at the end of that step. ``trajectory`` adds the dense samples to the document;
-        ``csv``, ``trajectory_csv`` and ``figure`` (PNG or SVG by the extension) write the
-        CLI's files. ``terrain`` is ``--terrain``: a profile file of one ground height per
+        ``csv``, ``trajectory_csv`` and ``figure`` (PNG, SVG or PDF by the extension) write the
+        CLI's files; ``figure_style`` is the CLI's figure options (``{"range": {"y": (-0.1,
+        0.2)}, "aspect": "equal", "font_size": 18}``, docs/figures.md). ``terrain`` is ``--terrain``: a profile file of one ground height per
         step, or ``"random:uniform:AMPLITUDE[:seed=N]"`` / ``"random:normal:SIGMA[:seed=N]"``
         (docs/terrain.md); the controller sees it."""
         d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
@@ -1264,6 +1292,7 @@ class Problem:
                     _paths(figure),
                     title,
                     None if terrain is None else str(_os.fspath(terrain)),
+                    figure_style=_style(figure_style),
                 )
             )
         )
@@ -1306,6 +1335,7 @@ class Problem:
         executor: Optional[Any] = None,
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> DomainMap:
         """The law's domain on a slice of initial apexes (``slipc domain``), e.g.
         ``slice={"x": (-4, 4), "y": (-4, 4)}`` (bounds in SI or as quantities, ``"-5cm"``).
@@ -1329,7 +1359,7 @@ class Problem:
             slice = {"x": (-0.5, 0.5), "y": (-0.5, 0.5)}
         return _domain_map(
             self, slice, grid, stripes, threads, progress, figure, csv, sheets, shard, checkpoint, resume,
-            executor, shard_size, retries,
+            executor, shard_size, retries, figure_style,
         )
 
     def synergies(
@@ -1351,6 +1381,7 @@ class Problem:
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
         progress: _ProgressLike = False,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> SynergyReport:
         """The synergy search of the problem's ``family { … }`` (``slipc synergies --json``):
         every candidate with its conditions, Appendix C properties and, with ``slice``, its
@@ -1370,7 +1401,7 @@ class Problem:
 
             return _ex.synergies(
                 self, executor, slice, grid, rank_by, top, threads, runs, steps, noise, seed, figure, csv,
-                progress, shard_size, _ex.RETRIES if retries is None else retries,
+                progress, shard_size, _ex.RETRIES if retries is None else retries, figure_style=figure_style,
             )
         if shard_size is not None or retries is not None or progress not in (False, None):
             raise UsageError(_error("usage", "shard_size, retries and progress need an executor"))
@@ -1380,6 +1411,7 @@ class Problem:
             self._p, sl, _grid(grid), rank_by, top, threads, int(runs), int(steps),
             dict(noise) if noise else None, int(seed), _paths(figure), _path(csv),
             None if shard is None else (int(shard[0]), int(shard[1])), _path(out),
+            figure_style=_style(figure_style),
         )
         return SynergyReport(_json.loads(text))
 
@@ -1450,13 +1482,15 @@ class Problem:
         seed: int = 1,
         figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
         csv: Union[None, str, "os.PathLike[str]"] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> Reach:
         """The apexes one step can reach from the reference apex plus ``perturb``, sampled
         over every control of the first step (``slipc reach --json``; docs/actuation.md,
         Appendix A). ``reached`` is a numpy array with one row per reached apex and the
         columns named in ``reached_columns``; ``figure`` and ``csv`` write the CLI's files."""
         text, rows = _slipc._reach(
-            self._p, dict(perturb) if perturb else None, int(samples), int(seed), _paths(figure), _path(csv)
+            self._p, dict(perturb) if perturb else None, int(samples), int(seed), _paths(figure), _path(csv),
+            figure_style=_style(figure_style),
         )
         return Reach(_json.loads(text), rows)
 
@@ -1471,6 +1505,7 @@ class Problem:
         seeds: int = 20,
         csv: Union[None, str, "os.PathLike[str]"] = None,
         figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
     ) -> TimeLaw:
         """The time-based law over the ground heights ``ground`` (``"-30cm:6cm:1cm"``):
         where it exists, the table and its bounds (``slipc timelaw --json``;
@@ -1491,6 +1526,7 @@ class Problem:
             int(seeds),
             _path(csv),
             _paths(figure),
+            figure_style=_style(figure_style),
         )
         return TimeLaw(_json.loads(text), status)
 

@@ -15,6 +15,9 @@ ArrayLike = npt.ArrayLike
 Deltas = Mapping[str, Union[float, str]]
 PathLike = Union[str, "os.PathLike[str]"]
 Figures = Union[None, PathLike, Sequence[PathLike]]
+#: The figure options (docs/figures.md): ``range`` (axis name to ``(lo, hi)``), ``aspect``
+#: (``"equal"`` or ``"auto"``), ``color_range`` (``(lo, hi)``), ``font_size`` (pixels).
+FigureStyle = Mapping[str, Any]
 Overrides = Mapping[str, Union[str, float]]
 ProgressLike = Union[None, bool, Callable[[int, int], Any], Any]
 
@@ -134,6 +137,7 @@ def domain_merge(
     figure: Figures = None,
     csv: Optional[PathLike] = None,
     sheets: Optional[Sequence[Union[int, str, None]]] = None,
+    figure_style: Optional[FigureStyle] = None,
 ) -> DomainMap: ...
 def synergies_merge(
     shards: Sequence[PathLike],
@@ -141,6 +145,7 @@ def synergies_merge(
     top: Optional[int] = None,
     figure: Figures = None,
     csv: Optional[PathLike] = None,
+    figure_style: Optional[FigureStyle] = None,
 ) -> SynergyReport: ...
 
 class Spec:
@@ -420,6 +425,7 @@ class DeclaredProblem:
         executor: Optional[concurrent.futures.Executor] = None,
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
+        figure_style: Optional[FigureStyle] = None,
     ) -> DomainMap: ...
     def simulate(
         self,
@@ -432,6 +438,7 @@ class DeclaredProblem:
         trajectory_csv: Optional[PathLike] = None,
         figure: Figures = None,
         title: Optional[str] = None,
+        figure_style: Optional[FigureStyle] = None,
     ) -> DeclaredRun: ...
     def synergies(
         self,
@@ -444,6 +451,7 @@ class DeclaredProblem:
         csv: Optional[PathLike] = None,
         shard: Optional[Tuple[int, int]] = None,
         out: Optional[PathLike] = None,
+        figure_style: Optional[FigureStyle] = None,
     ) -> SynergyReport: ...
 
 class Problem:
@@ -475,6 +483,7 @@ class Problem:
         figure: Figures = None,
         title: Optional[str] = None,
         terrain: Optional[PathLike] = None,
+        figure_style: Optional[FigureStyle] = None,
     ) -> Run: ...
     def robustness(
         self,
@@ -502,6 +511,7 @@ class Problem:
         executor: Optional[concurrent.futures.Executor] = None,
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
+        figure_style: Optional[FigureStyle] = None,
     ) -> DomainMap: ...
     def synergies(
         self,
@@ -522,6 +532,7 @@ class Problem:
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
         progress: ProgressLike = False,
+        figure_style: Optional[FigureStyle] = None,
     ) -> SynergyReport: ...
     def fit(
         self,
@@ -551,6 +562,7 @@ class Problem:
         seed: int = 1,
         figure: Figures = None,
         csv: Optional[PathLike] = None,
+        figure_style: Optional[FigureStyle] = None,
     ) -> Reach: ...
     def timelaw(
         self,
@@ -563,6 +575,7 @@ class Problem:
         seeds: int = 20,
         csv: Optional[PathLike] = None,
         figure: Figures = None,
+        figure_style: Optional[FigureStyle] = None,
     ) -> TimeLaw: ...
     def target_map(self) -> TargetMap: ...
     def model(self) -> Model: ...

@@ -303,24 +303,26 @@ def domain_shard(problem: Any, slice: Dict[str, Tuple[Any, Any]], grid: Tuple[in
 
 
 def domain_merge(problem: Any, shards: Sequence[Tuple[str, bytes]], slice: Dict[str, Tuple[Any, Any]],
-                 grid: Tuple[int, int], stripes: int, figure: Any = None, csv: Any = None, sheets: Any = None) -> Any:
+                 grid: Tuple[int, int], stripes: int, figure: Any = None, csv: Any = None, sheets: Any = None,
+                 figure_style: Any = None) -> Any:
     """The shards' bytes ``[(name, bytes), …]`` merged into the map ``problem.domain(slice,
     grid, stripes)`` makes in one process, byte for byte; a shard of another map (spec, problem,
     slice, grid or stripes: another fingerprint), a stripe given twice, a missing or unfinished
     shard is refused with :class:`~slipc.DomainMapError` naming it, never merged."""
-    from . import DomainMap, _grid, _path, _paths
+    from . import DomainMap, _grid, _path, _paths, _style
 
     sheet_list = None if sheets is None else ",".join("unnamed" if k is None else str(k) for k in sheets)
     text, arrays = problem._p._domain_merge_bytes(
         _bounds(slice), _grid(grid), int(stripes), [(str(k), bytes(v)) for k, v in shards],
-        _paths(figure), _path(csv), sheet_list,
+        _paths(figure), _path(csv), sheet_list, figure_style=_style(figure_style),
     )
     return DomainMap(text, arrays)
 
 
 def domain(problem: Any, executor: Any, slice: Dict[str, Tuple[Any, Any]], grid: Tuple[int, int], stripes: int,
            threads: Optional[int] = None, progress: Any = False, figure: Any = None, csv: Any = None,
-           sheets: Any = None, shard_size: Optional[int] = None, retries: int = RETRIES) -> Any:
+           sheets: Any = None, shard_size: Optional[int] = None, retries: int = RETRIES,
+           figure_style: Any = None) -> Any:
     """``problem.domain(…, executor=…)``: the map's ``stripes`` in shards of ``shard_size``
     stripes (default :data:`DOMAIN_SHARD_STRIPES`) on ``executor``, ``threads`` per task."""
     from . import _grid
@@ -342,7 +344,7 @@ def domain(problem: Any, executor: Any, slice: Dict[str, Tuple[Any, Any]], grid:
         shards = _send(executor, _domain_task, payload, n, retries, done)
     finally:
         close()
-    return domain_merge(problem, shards, slice, (nx, ny), k, figure, csv, sheets)
+    return domain_merge(problem, shards, slice, (nx, ny), k, figure, csv, sheets, figure_style)
 
 
 # Synergy searches.
@@ -373,18 +375,18 @@ def synergies_shard(problem: Any, shard: Tuple[int, int], slice: Any = None, gri
 def synergies_merge(problem: Any, shards: Sequence[Tuple[str, bytes]], slice: Any = None,
                     grid: Tuple[int, int] = (41, 41), runs: int = 0, steps: int = 10, noise: Any = None,
                     seed: int = 1, rank_by: str = "domain", top: Optional[int] = None, figure: Any = None,
-                    csv: Any = None) -> Any:
+                    csv: Any = None, figure_style: Any = None) -> Any:
     """The shards' bytes ``[(name, bytes), …]`` merged into the report of the search these
     arguments define, byte for byte the single run's; a shard of another search (another
     fingerprint), a shard given twice or missing is refused with :class:`~slipc.UsageError`
     naming it, never merged."""
-    from . import SynergyReport, _path, _paths
+    from . import SynergyReport, _path, _paths, _style
     import json
 
     p = _synergy_payload(problem, slice, grid, None, runs, steps, noise, seed)
     text = _slipc._synergies_merge_bytes(
         problem._p, [(str(k), bytes(v)) for k, v in shards], p["slice"], p["grid"], p["runs"], p["steps"],
-        p["noise"], p["seed"], rank_by, top, _paths(figure), _path(csv),
+        p["noise"], p["seed"], rank_by, top, _paths(figure), _path(csv), figure_style=_style(figure_style),
     )
     r = SynergyReport(json.loads(text))
     return r
@@ -393,7 +395,8 @@ def synergies_merge(problem: Any, shards: Sequence[Tuple[str, bytes]], slice: An
 def synergies(problem: Any, executor: Any, slice: Any = None, grid: Tuple[int, int] = (41, 41),
               rank_by: str = "domain", top: Optional[int] = None, threads: Optional[int] = None, runs: int = 0,
               steps: int = 10, noise: Any = None, seed: int = 1, figure: Any = None, csv: Any = None,
-              progress: Any = False, shard_size: Optional[int] = None, retries: int = RETRIES) -> Any:
+              progress: Any = False, shard_size: Optional[int] = None, retries: int = RETRIES,
+              figure_style: Any = None) -> Any:
     """``problem.synergies(…, executor=…)``: the family's candidates in shards of
     ``shard_size`` (default :data:`SYNERGY_SHARD_CANDIDATES`) on ``executor``."""
     _check_executor(executor)
@@ -409,7 +412,8 @@ def synergies(problem: Any, executor: Any, slice: Any = None, grid: Tuple[int, i
         shards = _send(executor, _synergies_task, payload, n, retries, done)
     finally:
         close()
-    return synergies_merge(problem, shards, slice, grid, runs, steps, noise, seed, rank_by, top, figure, csv)
+    return synergies_merge(problem, shards, slice, grid, runs, steps, noise, seed, rank_by, top, figure, csv,
+                           figure_style)
 
 
 # Fits.
