@@ -210,7 +210,51 @@ fn the_survival_study_in_the_terrain_guide_is_the_commands_output() {
     ]);
     assert_eq!(status, 2);
     assert!(
-        err.contains("--figure") && err.contains("--survival"),
+        err.contains("--figure") && err.contains("--survival") && err.contains("--terrain"),
         "{err}"
     );
+}
+
+/// docs/terrain.md's figure of a run over rough ground is what its command draws, and a run
+/// and a survival study in one call are refused a figure (which would it draw?).
+#[test]
+fn the_run_over_rough_ground_in_the_terrain_guide_is_the_commands_figure() {
+    let doc = std::fs::read_to_string("docs/terrain.md").unwrap();
+    let command = "slipc timelaw specs/time_based.slip --ground=-5cm:6cm:1cm --terrain random:uniform:5cm:seed=7 --steps 8 --figure docs/figures/timelaw_run.png";
+    assert!(
+        doc.contains(&format!("```sh\n{command}\n```")),
+        "docs/terrain.md shows the command"
+    );
+    assert!(doc.contains("](figures/timelaw_run.png)"));
+    let dir = tempfile::tempdir().expect("scratch");
+    let figure = dir.path().join("timelaw_run.png");
+    let to = figure.to_str().expect("a UTF-8 scratch path");
+    let mut args: Vec<&str> = command.split_whitespace().skip(1).collect();
+    let last = args.len() - 1;
+    args[last] = to;
+    let (status, _, err) = slipc(&args);
+    assert_eq!(status, 0, "{err}");
+    assert!(
+        std::fs::read(&figure).ok() == std::fs::read("docs/figures/timelaw_run.png").ok(),
+        "docs/figures/timelaw_run.png is not what the command in docs/terrain.md makes now: run it from the repository's root and commit the figure"
+    );
+    // The figure shows the run: flight, stance, the compared run and the ground all inked.
+    let rgb = image::open(&figure).expect("a PNG").to_rgb8();
+    let count = |c: [u8; 3]| rgb.pixels().filter(|p| p.0 == c).count();
+    for (what, c) in [
+        ("flight", [31, 90, 200]),
+        ("stance", [210, 30, 30]),
+        ("leg placement", [230, 140, 20]),
+        ("ground", [130, 90, 50]),
+    ] {
+        assert!(count(c) > 300, "{what}: {} pixels", count(c));
+    }
+    let refused = dir.path().join("both.png");
+    let refused_to = refused.to_str().expect("a UTF-8 scratch path");
+    args[last] = refused_to;
+    args.extend(["--survival", "4cm"]);
+    let (status, _, err) = slipc(&args);
+    assert_eq!(status, 2);
+    assert!(err.contains("not both"), "{err}");
+    assert!(!refused.exists(), "a refused figure is not written");
 }

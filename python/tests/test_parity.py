@@ -336,9 +336,16 @@ def test_timelaw_figure_is_the_clis(cli, tmp_path):
     got = p.timelaw("-6cm:6cm:2cm", survival=["4cm", "6cm"], seeds=3, steps=5, figure=ours)
     assert (got.status, got.to_dict()) == (status, doc)
     assert ours.read_bytes() == theirs.read_bytes()
-    # Without a survival study there is nothing to draw.
+    # Without a survival study or a run there is nothing to draw.
     with pytest.raises(slipc.SlipcError, match="survival"):
         p.timelaw("-6cm:6cm:2cm", figure=tmp_path / "none.png")
+    # The run over rough ground, leg placement beside it, is the CLI's figure too.
+    ours, theirs = tmp_path / "run-py.svg", tmp_path / "run-cli.svg"
+    args = ("--ground=-5cm:6cm:1cm", "--terrain", "random:uniform:5cm:seed=7", "--steps", "3")
+    status, doc = cli("timelaw", "specs/time_based.slip", *args, "--figure", str(theirs))
+    got = p.timelaw("-5cm:6cm:1cm", terrain="random:uniform:5cm:seed=7", steps=3, figure=ours)
+    assert (got.status, got.to_dict()) == (status, doc)
+    assert ours.read_bytes() == theirs.read_bytes() and b"<svg" in ours.read_bytes()
 
 
 def test_robustness_reach_and_compile_are_the_clis(cli, e1):

@@ -225,6 +225,7 @@ pub struct Flags {
     pub survival: &'static str,
     pub seeds: &'static str,
     pub figure: &'static str,
+    pub terrain: &'static str,
 }
 
 impl Flags {
@@ -235,6 +236,7 @@ impl Flags {
         survival: "--survival",
         seeds: "--seeds",
         figure: "--figure",
+        terrain: "--terrain",
     };
     pub const PYTHON: Flags = Flags {
         ground: "ground",
@@ -243,6 +245,7 @@ impl Flags {
         survival: "survival",
         seeds: "seeds",
         figure: "figure",
+        terrain: "terrain",
     };
 }
 
@@ -390,11 +393,22 @@ pub fn run(
     figures: &Figures<'_>,
     flags: &Flags,
 ) -> Result<TimeLawOutput, Failure> {
-    if !figures.is_empty() && request.survival.is_none() {
-        return Err(Failure::argument(format!(
-            "{}: the figure draws the survival study against amplitude: ask for one with {}",
-            flags.figure, flags.survival
-        )));
+    if !figures.is_empty() {
+        match (&request.run, &request.survival) {
+            (None, None) => {
+                return Err(Failure::argument(format!(
+                    "{}: the figure draws a run over rough ground ({}) or the survival study against amplitude ({}): ask for one of them",
+                    flags.figure, flags.terrain, flags.survival
+                )));
+            }
+            (Some(_), Some(_)) => {
+                return Err(Failure::argument(format!(
+                    "{}: the figure draws one study: the run over rough ground ({}) or the survival study ({}), not both; ask for them in two calls",
+                    flags.figure, flags.terrain, flags.survival
+                )));
+            }
+            _ => {}
+        }
     }
     let wants_runs = request.run.is_some() || request.survival.is_some();
     if wants_runs && (map.horizon != 1 || map.maneuver.is_some()) {
@@ -543,6 +557,24 @@ pub fn run(
         status = 1;
     }
     let mut files = Vec::new();
+    if let (Some(r), Some(sim), false) = (&run_doc, &sim, figures.is_empty()) {
+        // The time-based law's run over the terrain, leg placement on the same terrain beside it.
+        let title = format!(
+            "{}: time-based law on {} ({} of {} steps)",
+            map.problem.name,
+            r.terrain,
+            r.time_based.steps.len(),
+            r.steps
+        );
+        let figure = crate::sim::figure::Figure::of_blind_run(
+            sim,
+            &r.time_based,
+            Some(("leg placement (reference controls)", &r.leg_placement)),
+            &title,
+        )
+        .map_err(|e| Failure::coded("figure", e.to_string(), 1))?;
+        files.extend(figures.render(&figure)?);
+    }
     if let Some(sv) = &survival_doc {
         let figure = crate::sim::survival_figure::Figure {
             problem: &map.problem.name,

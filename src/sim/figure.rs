@@ -38,12 +38,14 @@ pub struct Trajectory {
     pub flight: Vec<Vec<[f64; 3]>>,
     pub stance: Vec<Vec<[f64; 3]>>,
     pub apexes: Vec<[f64; 3]>,
-    pub feet: Vec<[f64; 2]>,
+    /// Where each foot met the ground (its height: the step's ground).
+    pub feet: Vec<[f64; 3]>,
 }
 
 impl Trajectory {
-    /// Add one step: its start apex, descent, stance, ascent and end apex.
-    fn push(&mut self, r: &StepRecord, gravity: f64) {
+    /// Add one step on ground at `ground` m: its start apex, descent, stance, ascent and end
+    /// apex.
+    fn push(&mut self, r: &StepRecord, gravity: f64, ground: f64) {
         let arc = |t0: f64, t1: f64| -> Vec<[f64; 3]> {
             (0..=FLIGHT_SAMPLES)
                 .filter_map(|i| {
@@ -66,7 +68,7 @@ impl Trajectory {
         self.stance.push(stance);
         self.flight.push(arc(r.liftoff.t, r.apex_time));
         self.apexes.push([r.apex.x, r.apex.y, r.apex.z]);
-        self.feet.push(r.foot);
+        self.feet.push([r.foot[0], r.foot[1], ground]);
     }
 
     fn points(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
@@ -76,7 +78,7 @@ impl Trajectory {
             .flatten()
             .copied()
             .chain(self.apexes.iter().copied())
-            .chain(self.feet.iter().map(|f| [f[0], f[1], 0.0]))
+            .chain(self.feet.iter().copied())
     }
 }
 
@@ -88,7 +90,25 @@ pub struct Figure {
     pub reference: Trajectory,
     /// The apexes the controller aims at (maneuvers shift them off the gait).
     pub targets: Vec<[f64; 3]>,
+    /// The ground of each step where it is not flat: from the step's start apex to its end
+    /// apex (horizontal positions) at its height. Empty on flat ground.
+    pub ground: Vec<Ground>,
+    /// Another run over the same ground to compare with (its name, its path), drawn in one
+    /// colour (leg placement beside the time-based law).
+    pub compare: Option<(String, Trajectory)>,
 }
+
+/// The ground of one step: from `from` to `to` (x, y) at `height` m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ground {
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+    pub height: f64,
+}
+
+/// The compared run's colour (orange) and the ground's (brown).
+const COMPARE: RGBColor = RGBColor(230, 140, 20);
+const GROUND: RGBColor = RGBColor(130, 90, 50);
 
 /// Pixel counts of a drawn figure, for tests and sanity checks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -157,18 +177,64 @@ type Deviation = Vec<(bool, Vec<(f64, f64)>)>;
 impl Figure {
     /// Dense samples of `run` and of the reference gait for as many steps.
     pub fn of_run(sim: &Simulator, run: &Run, title: &str) -> Result<Figure, FigureError> {
+        let g = sim.map().slip.params.gravity();
+        let mut traj = Trajectory::default();
+        let mut ground = Vec::new();
+        for (rec, s) in super::trajectory::dense_records(sim, run)?
+            .iter()
+            .zip(&run.steps)
+        {
+            traj.push(rec, g, s.ground);
+            ground.push(Ground {
+                from: [s.start.x, s.start.y],
+                to: [rec.apex.x, rec.apex.y],
+                height: s.ground,
+            });
+        }
+        if ground.iter().all(|g| g.height == 0.0) {
+            ground.clear();
+        }
+        Self::with_reference(sim, traj, ground, None, run.steps.len(), title)
+    }
+
+    /// A run on ground the controller does not see ([`super::blind::BlindRun`]: the
+    /// time-based law of `slipc timelaw --terrain`), re-sampled step by step on its ground,
+    /// with `compare` (leg placement on the same terrain) beside it.
+    pub fn of_blind_run(
+        sim: &Simulator,
+        run: &super::blind::BlindRun,
+        compare: Option<(&str, &super::blind::BlindRun)>,
+        title: &str,
+    ) -> Result<Figure, FigureError> {
+        let (traj, ground) = blind_path(sim, run)?;
+        let compare = match compare {
+            Some((name, other)) => Some((name.to_string(), blind_path(sim, other)?.0)),
+            None => None,
+        };
+        let steps = run
+            .steps
+            .len()
+            .max(compare.as_ref().map_or(0, |(_, t)| t.feet.len()));
+        Self::with_reference(sim, traj, ground, compare, steps, title)
+    }
+
+    /// The figure of `run` with the reference gait over `steps` steps and its targets.
+    fn with_reference(
+        sim: &Simulator,
+        run: Trajectory,
+        ground: Vec<Ground>,
+        compare: Option<(String, Trajectory)>,
+        steps: usize,
+        title: &str,
+    ) -> Result<Figure, FigureError> {
         let map = sim.map();
         let dense = super::trajectory::dense_slip(&map.slip);
         let g = map.slip.params.gravity();
-        let mut traj = Trajectory::default();
-        for rec in &super::trajectory::dense_records(sim, run)? {
-            traj.push(rec, g);
-        }
         let mut reference = Trajectory::default();
-        let k = run.steps.len().max(1);
+        let k = steps.max(1);
         let (xs, us) = map.gait.reference(&dense, k)?;
         for rec in dense.records(&xs[0], &us)? {
-            reference.push(&rec, g);
+            reference.push(&rec, g, 0.0);
         }
         let targets = sim
             .references()
@@ -178,9 +244,11 @@ impl Figure {
             .collect();
         Ok(Figure {
             title: title.to_string(),
-            run: traj,
+            run,
             reference,
             targets,
+            ground,
+            compare,
         })
     }
 
@@ -213,7 +281,9 @@ impl Figure {
         } else {
             padded(extent(self.body(), |p| p[2]))
         };
-        let deviation = if equal {
+        // Over uneven ground the run differs from the flat-ground reference by design: the
+        // ground, not a deviation panel, is what the side view shows.
+        let deviation = if equal || !self.ground.is_empty() {
             None
         } else {
             let devs = self.deviations(across, top);
@@ -324,6 +394,18 @@ impl Figure {
             .points()
             .chain(self.reference.points())
             .chain(self.targets.iter().copied())
+            .chain(self.compare.iter().flat_map(|(_, t)| t.points()))
+            .chain(self.ground_points())
+    }
+
+    /// The ground segments' ends at their heights.
+    fn ground_points(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        self.ground.iter().flat_map(|g| {
+            [
+                [g.from[0], g.from[1], g.height],
+                [g.to[0], g.to[1], g.height],
+            ]
+        })
     }
 
     /// The body's points (no feet): what the side view spans at auto aspect.
@@ -341,6 +423,9 @@ impl Figure {
             .into_iter()
             .chain(paths(&self.reference))
             .chain(self.targets.iter().copied())
+            .chain(self.compare.iter().flat_map(move |(_, t)| paths(t)))
+            // Uneven ground is part of what the side view shows.
+            .chain(self.ground_points())
     }
 
     /// The run's deviation from the reference at the same coordinate of travel, in the top
@@ -423,9 +508,28 @@ impl Figure {
         let (h, v) = (axes.h, axes.v);
         let pt = |p: &[f64; 3]| (p[h], p[v]);
         let inside = |p: &(f64, f64)| (xr.0..=xr.1).contains(&p.0) && (yr.0..=yr.1).contains(&p.1);
+        if v == 2 {
+            // Each step's ground under the side view, from the apex before it to the next.
+            let line = ShapeStyle::from(&GROUND).stroke_width(2);
+            for g in &self.ground {
+                let ends = [(g.from[h], g.height), (g.to[h], g.height)];
+                chart.draw_series(LineSeries::new(ends, line))?;
+            }
+        }
         let reference = ShapeStyle::from(&REFERENCE).stroke_width(2);
         for seg in self.reference.flight.iter().chain(&self.reference.stance) {
             chart.draw_series(DashedLineSeries::new(seg.iter().map(pt), 8, 6, reference))?;
+        }
+        if let Some((name, other)) = &self.compare {
+            let line = ShapeStyle::from(&COMPARE).stroke_width(2);
+            for (k, seg) in other.flight.iter().chain(&other.stance).enumerate() {
+                let s = chart.draw_series(LineSeries::new(seg.iter().map(pt), line))?;
+                if k == 0 && v != 2 {
+                    s.label(name.as_str()).legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 18, y)], COMPARE.stroke_width(2))
+                    });
+                }
+            }
         }
         chart.draw_series(
             self.targets
@@ -458,18 +562,20 @@ impl Figure {
         // reach the ground shows none.
         let strokes = [(6, 0), (3, 5), (-3, 5)];
         let foot = ShapeStyle::from(&STANCE).stroke_width(2);
-        chart.draw_series(
-            self.run
-                .feet
-                .iter()
-                .map(|f| pt(&[f[0], f[1], 0.0]))
-                .filter(inside)
-                .flat_map(|c| {
-                    strokes.iter().map(move |&(dx, dy)| {
-                        EmptyElement::at(c) + PathElement::new(vec![(-dx, -dy), (dx, dy)], foot)
-                    })
-                }),
-        )?;
+        chart.draw_series(self.run.feet.iter().map(pt).filter(inside).flat_map(|c| {
+            strokes.iter().map(move |&(dx, dy)| {
+                EmptyElement::at(c) + PathElement::new(vec![(-dx, -dy), (dx, dy)], foot)
+            })
+        }))?;
+        if self.compare.is_some() && v != 2 {
+            chart
+                .configure_series_labels()
+                .label_font((FAMILY, f.px(14.0)))
+                .background_style(WHITE.mix(0.9))
+                .border_style(REFERENCE)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()?;
+        }
         Ok(())
     }
 
@@ -543,6 +649,40 @@ impl Figure {
             .draw()?;
         Ok(())
     }
+}
+
+/// The dense path of a blind run, each step re-integrated from the apex it started at with
+/// the controls it held on its ground, and that ground.
+fn blind_path(
+    sim: &Simulator,
+    run: &super::blind::BlindRun,
+) -> Result<(Trajectory, Vec<Ground>), FigureError> {
+    let map = sim.map();
+    let dense = super::trajectory::dense_slip(&map.slip);
+    let g = map.slip.params.gravity();
+    let mut traj = Trajectory::default();
+    let mut ground = Vec::new();
+    let mut start = map.reference_apexes[0];
+    for s in &run.steps {
+        let records = dense.records_on(
+            map.chart,
+            &start,
+            std::slice::from_ref(&s.controls),
+            &[s.ground],
+        )?;
+        for rec in &records {
+            traj.push(rec, g, s.ground);
+            ground.push(Ground {
+                from: [start.x, start.y],
+                to: [rec.apex.x, rec.apex.y],
+                height: s.ground,
+            });
+        }
+        // The next step starts where the run's own step ended (the dense re-sample agrees to
+        // the integrator's error).
+        start = s.apex;
+    }
+    Ok((traj, ground))
 }
 
 /// One panel's coordinates, ranges and axis names.
