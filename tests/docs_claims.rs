@@ -74,6 +74,10 @@ fn the_readme_examples_do_what_their_comments_say() {
     assert!(readme.contains(
         "slipc simulate specs/models/walker.slip --problem speed --perturb xd=0.03 --steps 4 --policy schedule --figure docs/figures/walker_run.png"
     ));
+    // The synergy panel's figure is byte-compared by tests/synergies_doc.rs with this command.
+    let synergies = std::fs::read_to_string("docs/synergies.md").unwrap();
+    let search = "slipc synergies specs/synergy_search.slip --slice x=-4:4,y=-4:4 --grid 41x41 --figure docs/figures/synergies_fig7.png";
+    assert!(readme.contains(search) && synergies.contains(search));
     let (status, out, _) = slipc(&["check", "specs/one_step_path.slip"]);
     assert_eq!(status, 1);
     assert!(

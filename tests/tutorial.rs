@@ -18,9 +18,35 @@ fn every_tutorial_command_runs_with_the_documented_exit_status() {
     let dir = tempfile::tempdir().unwrap();
     copy_dir(&Path::new(ROOT).join("specs"), &dir.path().join("specs"));
     std::fs::create_dir_all(dir.path().join("docs/figures")).unwrap();
-    let (lines, _, failures) = run_page(&md, dir.path());
+    let (lines, outputs, failures) = run_page(&md, dir.path());
     assert!(lines.len() >= 25, "{} commands", lines.len());
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+
+    // docs/domain.md quotes the summary of the 201×201 Fig. 7 map this page makes: every line
+    // it shows is one the command printed here (the map is too long to run twice).
+    let fig7 = lines
+        .iter()
+        .position(|l| {
+            l.text
+                .contains("--grid 201x201 --sheets 1,3 --figure docs/figures/fig7.png")
+        })
+        .expect("the tutorial makes Fig. 7 at 201x201");
+    let printed = String::from_utf8_lossy(&outputs[fig7].stdout).to_string();
+    let domain = std::fs::read_to_string(Path::new(ROOT).join("docs/domain.md")).unwrap();
+    let quoted: Vec<&str> = domain
+        .split("checks each line):\n\n```\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("docs/domain.md quotes the Fig. 7 summary")
+        .lines()
+        .collect();
+    assert!(quoted.len() >= 6, "{quoted:?}");
+    for line in quoted {
+        assert!(
+            printed.lines().any(|p| p == line),
+            "docs/domain.md quotes a line the Fig. 7 command no longer prints:\n{line}\n---\n{printed}"
+        );
+    }
 
     // Every embedded figure is committed and made by a command of the page.
     let mut embedded = 0;
