@@ -372,3 +372,105 @@ fn timelaw_says_where_the_law_exists_and_refuses_bad_requests_in_words() {
     assert_eq!(doc["run"]["time_based"]["met"], 8);
     assert_eq!(doc["run"]["time_based"]["completed"], true);
 }
+
+/// `--world-set`: the runs take place in a model the controller does not know. A world equal
+/// to the spec gives the spec's runs bit for bit; the measured comparisons of docs/terrain.md
+/// ("A world the controller does not know") hold; a bad name says which flag set it.
+#[test]
+fn a_world_the_controller_does_not_know_is_where_the_runs_take_place() {
+    let study = |world: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "timelaw",
+            "specs/time_based.slip",
+            "--ground=-6cm:6cm:1cm",
+            "--survival",
+            "2cm,6cm",
+            "--seeds",
+            "5",
+            "--steps",
+            "10",
+            "--json",
+        ];
+        for w in world {
+            args.extend(["--world-set", w]);
+        }
+        let (status, out, err) = slipc(&args);
+        assert_eq!(status, 0, "{err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let rows = |d: &serde_json::Value| -> Vec<[u64; 3]> {
+        d["survival"]["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                ["time_based", "time_based_on_target", "leg_placement"]
+                    .map(|k| r[k].as_u64().unwrap())
+            })
+            .collect()
+    };
+    let spec = study(&[]);
+    let mut same = study(&["human.mass=80kg"]);
+    assert_eq!(same["world_set"][0]["name"], "human.mass");
+    same.as_object_mut().unwrap().remove("world_set");
+    assert_eq!(same, spec, "a world equal to the spec is the spec");
+    assert_eq!(rows(&spec), [[5, 5, 5], [5, 5, 5]]);
+    // 10 % lighter than the controller thinks: the time-based law takes every step of every
+    // terrain, on target on none; leg placement (the spec's controls) falls on every one.
+    assert_eq!(rows(&study(&["human.mass=72kg"])), [[5, 0, 0], [5, 0, 0]]);
+    // 10 % faster (21 % more kinetic energy) with tables at the apex reached: the law brings
+    // every step back on target; leg placement falls on most terrains.
+    let fast = rows(&study(&["running.speed=5.5m/s"]));
+    assert_eq!(fast[0][..2], [5, 5]);
+    assert_eq!(fast[1][..2], [5, 5]);
+    assert!(fast[0][2] < 5 && fast[1][2] == 0, "{fast:?}");
+    // 2.5 % heavier: the apex reached leaves the table's range without a law at its top
+    // (a fold), so the controller has no policy; leg placement survives the small terrains.
+    let heavy = rows(&study(&["human.mass=82kg"]));
+    assert_eq!([heavy[0][0], heavy[1][0]], [0, 0], "{heavy:?}");
+    assert_eq!(heavy[0][2], 5);
+    let (status, out, _) = slipc(&[
+        "timelaw",
+        "specs/time_based.slip",
+        "--ground=-6cm:6cm:1cm",
+        "--terrain",
+        "random:uniform:2cm:seed=1",
+        "--steps",
+        "3",
+        "--world-set",
+        "human.mass=82kg",
+        "--json",
+    ]);
+    assert_eq!(status, 1);
+    let d: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let fell = &d["run"]["time_based"]["fell"];
+    assert_eq!(fell["code"], "no_policy", "{fell}");
+    assert!(
+        fell["message"].as_str().unwrap().contains("folds"),
+        "{fell}"
+    );
+    // Refusals, in words.
+    let (status, _, err) = slipc(&[
+        "timelaw",
+        "specs/time_based.slip",
+        "--ground=-6cm:6cm:1cm",
+        "--survival",
+        "2cm",
+        "--world-set",
+        "human.mas=72kg",
+    ]);
+    assert_eq!(status, 2);
+    assert!(err.contains("set by --world-set human.mas=72kg"), "{err}");
+    let (status, _, err) = slipc(&[
+        "timelaw",
+        "specs/time_based.slip",
+        "--ground=-6cm:6cm:1cm",
+        "--world-set",
+        "human.mass=72kg",
+    ]);
+    assert_eq!(status, 2);
+    assert!(
+        err.contains("ask for a run (--terrain) or a survival study"),
+        "{err}"
+    );
+}

@@ -22,7 +22,7 @@ use crate::spec::{PyProblem, figures, write};
 /// survival study over `survival` (amplitudes) if given: the JSON document of `slipc timelaw
 /// --json` and the CLI's exit status (0 the law exists and a run completed, 1 not).
 #[pyfunction]
-#[pyo3(signature = (problem, ground, table_at="apex".to_string(), tolerance=None, terrain=None, steps=20, survival=None, seeds=20, csv=None, figure=None, figure_style=None))]
+#[pyo3(signature = (problem, ground, table_at="apex".to_string(), tolerance=None, terrain=None, steps=20, survival=None, seeds=20, csv=None, figure=None, figure_style=None, world_set=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn _timelaw(
     py: Python<'_>,
@@ -37,6 +37,7 @@ pub fn _timelaw(
     csv: Option<PathBuf>,
     figure: Option<Vec<PathBuf>>,
     figure_style: Option<&Bound<'_, PyDict>>,
+    world_set: Option<Vec<String>>,
 ) -> PyResult<(String, i32)> {
     let flags = Flags::PYTHON;
     let request = TimeLawRequest {
@@ -60,6 +61,7 @@ pub fn _timelaw(
             }),
             None => None,
         },
+        world_set: world_set.unwrap_or_default(),
     };
     cmd::validate(&request, &flags).map_err(Raised::from)?;
     let figure = figure.unwrap_or_default();

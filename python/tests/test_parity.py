@@ -201,6 +201,7 @@ TWINS = {
         "--survival": (P.timelaw, "survival"),
         "--seeds": (P.timelaw, "seeds"),
         "--csv": (P.timelaw, "csv"),
+        "--world-set": (P.timelaw, "world_set"),
         "--figure": (P.timelaw, "figure"),
         "--range": (P.timelaw, "figure_style"),
         "--aspect": (P.timelaw, "figure_style"),
@@ -421,3 +422,15 @@ def test_figure_options_are_the_clis(cli, e1, tmp_path):
         assert not (tmp_path / "x.png").exists()
     with pytest.raises(slipc.UsageError, match="figure="):
         e1.simulate(steps=1, figure_style={"font_size": 18})
+
+
+def test_timelaw_world_set_is_the_clis(cli):
+    """``world_set`` is ``--world-set``: the same document, the world echoed."""
+    p = slipc.load(ROOT / "specs" / "time_based.slip").problem()
+    args = ("--ground=-6cm:6cm:1cm", "--survival", "2cm", "--seeds", "3", "--steps", "5")
+    status, doc = cli("timelaw", "specs/time_based.slip", *args, "--world-set", "human.mass=72kg")
+    got = p.timelaw("-6cm:6cm:1cm", survival=["2cm"], seeds=3, steps=5, world_set={"human.mass": "72kg"})
+    assert (got.status, got.to_dict()) == (status, doc)
+    assert doc["world_set"] == [{"name": "human.mass", "value": "72kg"}]
+    with pytest.raises(slipc.SlipcError, match="world_set"):
+        p.timelaw("-6cm:6cm:1cm", world_set={"human.mass": "72kg"})

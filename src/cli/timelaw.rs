@@ -52,10 +52,15 @@ pub struct TimeLawArgs {
     /// Terrains per amplitude of the survival study.
     #[arg(long, default_value_t = 20)]
     pub seeds: u64,
+    /// The world's model differs from the controller's by NAME=VALUE (as `--set`, repeatable,
+    /// e.g. `--world-set human.mass=88kg`): runs and survival take place in it, while the
+    /// table, the targets and leg placement's controls are the spec's.
+    #[arg(long = "world-set", value_name = "NAME=VALUE")]
+    pub world_set: Vec<String>,
     /// Write the table (ground, touchdown time, controls in SI) to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
-    /// With --survival: the survival of both policies against amplitude.
+    /// With --terrain: the run over the ground; with --survival: survival against amplitude.
     #[command(flatten)]
     pub figure: FigureArg,
     #[command(flatten)]
@@ -92,6 +97,7 @@ pub fn run(a: &TimeLawArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<
         tolerance: a.tolerance,
         run,
         survival,
+        world_set: a.world_set.clone(),
     };
     cmd::validate(&request, &flags)?;
     let figures = a.figure.formats()?;
@@ -171,6 +177,18 @@ fn render(r: &TimeLawReport) -> String {
                 "  a-posteriori miss of one step (criteria distance, half-density table): {b:.3e}"
             );
         }
+    }
+    if !r.world_set.is_empty() {
+        let set: Vec<String> = r
+            .world_set
+            .iter()
+            .map(|o| format!("{} = {}", o.name, o.value))
+            .collect();
+        let _ = writeln!(
+            s,
+            "world: {} (the runs take place in this model; the table, the targets and leg placement are the spec's)",
+            set.join(", ")
+        );
     }
     if let Some(run) = &r.run {
         let _ = writeln!(

@@ -163,6 +163,10 @@ pub struct TimeLawRequest {
     pub tolerance: Option<f64>,
     pub run: Option<RunRequest>,
     pub survival: Option<SurvivalRequest>,
+    /// Overrides (`NAME=VALUE`, as `--set`) of the world's model only: the runs and the
+    /// survival study take place in a model the controller does not know (its table, its
+    /// targets and leg placement's controls are the spec's). Empty: the world is the spec.
+    pub world_set: Vec<String>,
 }
 
 /// The most amplitudes of a survival study.
@@ -170,6 +174,12 @@ pub const MAX_AMPLITUDES: usize = 100;
 
 /// Refuse what the request cannot ask (`flags` names the arguments as the front end does).
 pub fn validate(r: &TimeLawRequest, flags: &Flags) -> Result<(), Failure> {
+    if !r.world_set.is_empty() && r.run.is_none() && r.survival.is_none() {
+        return Err(Failure::argument(format!(
+            "{}: the world's model is where runs take place: ask for a run ({}) or a survival study ({})",
+            flags.world_set, flags.terrain, flags.survival
+        )));
+    }
     if let Some(t) = r.tolerance
         && !(t > 0.0 && t.is_finite())
     {
@@ -216,6 +226,37 @@ pub fn validate(r: &TimeLawRequest, flags: &Flags) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The world's model: `None` when it is the spec's, else the problem lowered from the spec with
+/// `world_set` applied on top of its own overrides, and those overrides. A name or value the
+/// spec refuses is a failure naming the flag.
+fn world(
+    l: &Loaded,
+    map: &TargetMap,
+    world_set: &[String],
+    flags: &Flags,
+) -> Result<Option<(TargetMap, Vec<crate::syntax::overrides::Override>)>, Failure> {
+    if world_set.is_empty() {
+        return Ok(None);
+    }
+    let source = super::spec::Source::Bytes {
+        bytes: l.source.as_bytes(),
+        name: &l.path,
+    };
+    // The loader says a value "was set by --set NAME=VALUE"; here it was set by the world's flag.
+    let by = format!("set by {} ", flags.world_set);
+    let says = |t: &str| t.replace("set by --set ", &by);
+    let named = |mut f: Failure| {
+        f.message = says(&f.message);
+        f.hint = f.hint.as_deref().map(says);
+        f.rendered = f.rendered.as_deref().map(says);
+        f
+    };
+    let w = super::spec::load_from(source, world_set, false).map_err(named)?;
+    let p = super::spec::problem(&w, Some(&map.problem.name)).map_err(named)?;
+    let lowered = super::spec::lower(&w, p).map_err(named)?;
+    Ok(Some((lowered, w.overrides.clone())))
+}
+
 /// The names a front end gives the arguments, for the failures' words.
 #[derive(Debug, Clone, Copy)]
 pub struct Flags {
@@ -226,6 +267,7 @@ pub struct Flags {
     pub seeds: &'static str,
     pub figure: &'static str,
     pub terrain: &'static str,
+    pub world_set: &'static str,
 }
 
 impl Flags {
@@ -237,6 +279,7 @@ impl Flags {
         seeds: "--seeds",
         figure: "--figure",
         terrain: "--terrain",
+        world_set: "--world-set",
     };
     pub const PYTHON: Flags = Flags {
         ground: "ground",
@@ -246,6 +289,7 @@ impl Flags {
         seeds: "seeds",
         figure: "figure",
         terrain: "terrain",
+        world_set: "world_set",
     };
 }
 
@@ -341,6 +385,10 @@ pub struct TimeLawReport {
     pub run: Option<RunDoc>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub survival: Option<SurvivalDoc>,
+    /// The world's overrides (`--world-set`): the model the runs took place in differs from
+    /// the controller's by these. Absent when the world is the spec.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub world_set: Vec<crate::syntax::overrides::Override>,
 }
 
 /// The report with its document, files and exit status.
@@ -476,19 +524,31 @@ pub fn run(
             Err(e) => return Err(Failure::argument(format!("{}: {e}", flags.ground))),
         }
     }
-    let sim = match &table {
-        Some(_) => Some(
-            Simulator::new(map, request_steps(request).max(1))
-                .map_err(|e| super::simulate::sim_failure(&e, l))?,
-        ),
+    let steps = request_steps(request).max(1);
+    let nominal = match &table {
+        Some(_) => {
+            Some(Simulator::new(map, steps).map_err(|e| super::simulate::sim_failure(&e, l))?)
+        }
         None => None,
+    };
+    // The world the runs take place in: the spec's model, or the spec's with the world's
+    // overrides, aiming at the spec's targets (the controller's).
+    let world_map = world(l, map, &request.world_set, flags)?;
+    let sim = match (&nominal, &world_map) {
+        (Some(n), Some((w, _))) => Some(
+            Simulator::new(w, steps)
+                .map_err(|e| super::simulate::sim_failure(&e, l))?
+                .with_references(n.references().to_vec()),
+        ),
+        (n, _) => n.clone(),
     };
     let mut status = 0;
     let mut table_doc = None;
     let mut run_doc = None;
     let mut survival_doc = None;
-    if let (Some(t), Some(sim)) = (&table, &sim) {
-        let target_bound = blind::miss_bound(sim, t);
+    if let (Some(t), Some(sim), Some(nominal)) = (&table, &sim, &nominal) {
+        // The table's own bound, in the controller's model.
+        let target_bound = blind::miss_bound(nominal, t);
         let tolerance = request.tolerance.or(target_bound).unwrap_or(1e-3);
         let mut controls: Vec<&'static str> = map.chart.names().to_vec();
         controls.extend(map.slip.actuation.names());
@@ -614,6 +674,7 @@ pub fn run(
         table: table_doc,
         run: run_doc,
         survival: survival_doc,
+        world_set: world_map.map(|(_, o)| o).unwrap_or_default(),
     };
     let document = l.document(&report);
     Ok(TimeLawOutput {

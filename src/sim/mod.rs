@@ -253,6 +253,13 @@ impl Simulator {
         self
     }
 
+    /// The same simulator aiming at `references` (`x*_j` for apexes `0..=steps`): a world whose
+    /// model differs from the controller's is judged by the controller's targets.
+    pub fn with_references(mut self, references: Vec<Apex<f64>>) -> Simulator {
+        self.references = references;
+        self
+    }
+
     /// The ground heights of the run's steps (empty: flat).
     pub fn terrain(&self) -> &[f64] {
         &self.terrain

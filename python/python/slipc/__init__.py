@@ -1506,6 +1506,7 @@ class Problem:
         csv: Union[None, str, "os.PathLike[str]"] = None,
         figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
         figure_style: Optional[Mapping[str, Any]] = None,
+        world_set: Optional[Mapping[str, Any]] = None,
     ) -> TimeLaw:
         """The time-based law over the ground heights ``ground`` (``"-30cm:6cm:1cm"``):
         where it exists, the table and its bounds (``slipc timelaw --json``;
@@ -1513,7 +1514,10 @@ class Problem:
         runs it on ground it does not see beside fixed-control leg placement; ``survival``
         (amplitudes, numbers in m or lengths) counts the runs of ``seeds`` terrains that
         survive ``steps`` steps; ``csv`` writes the table; ``figure`` (with ``survival``)
-        draws the survival of both policies against amplitude, as ``--figure``."""
+        draws the survival of both policies against amplitude, as ``--figure`` (with
+        ``terrain``: the run over the ground). ``world_set`` (``{"human.mass": "88kg"}``, as
+        ``load(set=…)``) is ``--world-set``: the runs take place in that model while the
+        controller's table, targets and leg placement are the spec's."""
         amplitudes = None if survival is None else [str(a) for a in survival]
         text, status = _slipc._timelaw(
             self._p,
@@ -1527,6 +1531,7 @@ class Problem:
             _path(csv),
             _paths(figure),
             figure_style=_style(figure_style),
+            world_set=_overrides(world_set),
         )
         return TimeLaw(_json.loads(text), status)
 
