@@ -490,21 +490,7 @@ impl Figure {
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         let f = style.fonts(TICK);
         let (xr, yr) = (axes.h_range, axes.v_range);
-        let mut chart = ChartBuilder::on(area)
-            .margin(MARGIN)
-            .x_label_area_size(f.area(X_LABELS))
-            .y_label_area_size(f.area(Y_LABELS))
-            .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(axes.h_name)
-            .y_desc(axes.v_name)
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style((FAMILY, f.px(14.0)))
-            .axis_desc_style((FAMILY, f.px(16.0)))
-            .draw()?;
+        let mut chart = chart(area, (xr, yr), (axes.h_name, axes.v_name), style)?;
         let (h, v) = (axes.h, axes.v);
         let pt = |p: &[f64; 3]| (p[h], p[v]);
         let inside = |p: &(f64, f64)| (xr.0..=xr.1).contains(&p.0) && (yr.0..=yr.1).contains(&p.1);
@@ -592,21 +578,11 @@ impl Figure {
         let names = ["x", "y"];
         let (across, top) = (names[layout.across], names[layout.top]);
         let xr = layout.across_range;
-        let mut chart = ChartBuilder::on(area)
-            .margin(MARGIN)
-            .x_label_area_size(f.area(X_LABELS))
-            .y_label_area_size(f.area(Y_LABELS))
-            .build_cartesian_2d(xr.0..xr.1, range.0..range.1)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(format!("{across} [m]"))
-            .y_desc(format!("deviation at the same {across} [m]"))
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
-            .label_style((FAMILY, f.px(14.0)))
-            .axis_desc_style((FAMILY, f.px(16.0)))
-            .draw()?;
+        let (h_name, v_name) = (
+            format!("{across} [m]"),
+            format!("deviation at the same {across} [m]"),
+        );
+        let mut chart = chart(area, (xr, range), (&h_name, &v_name), style)?;
         chart.draw_series(LineSeries::new(
             [(xr.0, 0.0), (xr.1, 0.0)],
             ShapeStyle::from(&REFERENCE).stroke_width(1),
@@ -683,6 +659,39 @@ fn blind_path(
         start = s.apex;
     }
     Ok((traj, ground))
+}
+
+/// A panel's chart: metres across and up.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A panel's axes on `area`: `ranges` across and up, named, ticks in the figure's style.
+fn chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    (xr, yr): ((f64, f64), (f64, f64)),
+    (h_name, v_name): (&str, &str),
+    style: &Style,
+) -> Result<Chart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let f = style.fonts(TICK);
+    let mut chart = ChartBuilder::on(area)
+        .margin(MARGIN)
+        .x_label_area_size(f.area(X_LABELS))
+        .y_label_area_size(f.area(Y_LABELS))
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(h_name)
+        .y_desc(v_name)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((FAMILY, f.px(14.0)))
+        .axis_desc_style((FAMILY, f.px(16.0)))
+        .draw()?;
+    Ok(chart)
 }
 
 /// One panel's coordinates, ranges and axis names.
