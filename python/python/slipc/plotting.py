@@ -19,6 +19,8 @@ import numpy as np
 FLIGHT = "#1f5ac8"
 STANCE = "#d21e1e"
 REFERENCE = "#787878"
+#: Each step's ground on uneven terrain (the CLI's brown).
+GROUND = "#825a32"
 #: The greens of Figs. 7 and 9: brightest at one-step correction.
 GREENS = ("#3cff3c", "#003c00")
 
@@ -110,7 +112,10 @@ def run(r: Any, axes: Any = None, title: Optional[str] = None) -> Any:
     """A built-in SLIP run as Figs. 5, 8 and 9 show it: the body path from above (x–y) and
     from the side (x–z), flight blue, stance red, apexes as circles, feet as asterisks, the
     target apexes in grey. The dense path needs ``simulate(..., trajectory=True)``; without
-    it the apexes are joined by straight lines. The two panels share the horizontal axis."""
+    it the apexes are joined by straight lines. The two panels share the horizontal axis. On
+    uneven ground (``simulate(terrain=…)``) the side view draws each step's ground (brown, from
+    the apex before it to the apex after it) with the feet on it, as ``--figure`` does; on
+    flat ground it spans the body's height (the CLI's default ``--aspect auto``)."""
     plt = _pyplot()
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(8, 6.4), sharex=True)
@@ -139,9 +144,13 @@ def run(r: Any, axes: Any = None, title: Optional[str] = None) -> Any:
         ax.plot(np.r_[first[:, 0], apexes[:, 0]], np.r_[first[:, v], apexes[:, v]], "o", color="black", ms=4)
         if v == 1:
             ax.plot(feet[:, 0], feet[:, 1], "*", color=STANCE, ms=8)
-        else:
-            ax.plot(feet[:, 0], np.zeros(len(feet)), "*", color=STANCE, ms=8)
-            ax.set_ylim(bottom=0.0)
+        elif any(s.get("ground") for s in doc["steps"]):
+            starts = np.vstack([first, apexes])[:-1]
+            for s, a, b in zip(doc["steps"], starts, apexes):
+                h = float(s.get("ground", 0.0))
+                ax.plot([a[0], b[0]], [h, h], color=GROUND, lw=2)
+            heights = [float(s.get("ground", 0.0)) for s in doc["steps"]]
+            ax.plot(feet[:, 0], heights, "*", color=STANCE, ms=8)
         ax.set_ylabel(name)
     side.set_xlabel("x [m]")
     top.set_title(title or f"{doc['problem']} ({doc['policy']}): {len(doc['steps'])} steps")
