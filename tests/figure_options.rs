@@ -110,6 +110,18 @@ fn options_a_figure_cannot_honour_are_refused_in_words_and_nothing_is_written() 
             "given twice",
         ),
         (
+            // Bounded: a span near the largest double made plotters' tick search run on.
+            &[
+                "simulate",
+                "specs/e1.slip",
+                "--figure",
+                f,
+                "--range",
+                "x=-1e308:1e308",
+            ],
+            "within ±1e6",
+        ),
+        (
             &[
                 "simulate",
                 "specs/e1.slip",

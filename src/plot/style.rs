@@ -173,10 +173,19 @@ pub fn parse_interval(text: &str, flag: &str) -> Result<(f64, f64), String> {
     check_interval(number(lo, flag)?, number(hi, flag)?, flag)
 }
 
-/// An interval `lo < hi`, both finite.
+/// The largest magnitude of a range's ends, in the axis's unit. A span near the largest
+/// double made plotters' tick search run without end; a million metres (or m/s, or cm) is far
+/// beyond anything a figure of running shows.
+pub const MAX_END: f64 = 1e6;
+
+/// An interval `lo < hi`, both finite and within [`MAX_END`].
 pub fn check_interval(lo: f64, hi: f64, flag: &str) -> Result<(f64, f64), String> {
     if !(lo.is_finite() && hi.is_finite()) {
         Err(format!("{flag} {lo}:{hi}: the ends must be finite numbers"))
+    } else if lo.abs() > MAX_END || hi.abs() > MAX_END {
+        Err(format!(
+            "{flag} {lo:e}:{hi:e}: the ends must lie within ±{MAX_END:e} of zero"
+        ))
     } else if lo < hi {
         Ok((lo, hi))
     } else {
@@ -258,6 +267,7 @@ mod tests {
             ("y=1:1", "empty"),
             ("y=0:inf", "not a finite number"),
             ("y=0:1,y=2:3", "given twice"),
+            ("x=-1e308:1e308", "within ±1e6"),
             ("=0:1", "not an axis name"),
             ("y=0..1", "expected LO:HI"),
         ] {
