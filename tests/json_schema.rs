@@ -691,6 +691,49 @@ fn declared_simulate_documents_follow_their_schema() {
     assert!(doc["stop"]["error"]["message"].is_string());
 }
 
+/// `reach` on a declared model's problem follows `docs/schema/reach_declared.json`, with
+/// samples in the domain and with none.
+#[test]
+fn declared_reach_documents_follow_their_schema() {
+    let (status, doc) = validate(
+        "reach_declared",
+        &[
+            "reach",
+            "specs/models/walker.slip",
+            "--samples",
+            "40",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+    assert!(doc["nearest"].is_object() && doc["spans"].is_array());
+    let (status, doc) = validate(
+        "reach_declared",
+        &[
+            "reach",
+            "specs/models/walker.slip",
+            "--samples",
+            "5",
+            "--control-range",
+            "k=1N/m:2N/m",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+    assert!(doc["nearest"].is_null() && doc["spans"].is_null(), "{doc}");
+    let (status, _) = validate(
+        "reach_declared",
+        &[
+            "reach",
+            "specs/models/slip3d.slip",
+            "--samples",
+            "40",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+}
+
 /// `compile` on a declared model's problem follows `docs/schema/compile_declared.json`, and
 /// its Jacobian is the one `check` decides condition 3 on (the same singular values).
 #[test]

@@ -108,6 +108,7 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit::_fit_from_starts, m)?)?;
     m.add_function(wrap_pyfunction!(fit::_synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(reach::_reach, m)?)?;
+    m.add_function(wrap_pyfunction!(reach::_declared_reach, m)?)?;
     m.add_function(wrap_pyfunction!(timelaw::_timelaw, m)?)?;
     m.add_class::<spec::PySpec>()?;
     m.add_class::<spec::PyModel>()?;

@@ -2,6 +2,8 @@
 //! Python, with the GIL released: `slipc::commands::reach::run`, the CLI's call. The reached
 //! apexes cross as one numpy array in the row layout of the CSV (`Reached::row`).
 //!
+//! A declared model's reach (`_declared_reach`) is `slipc::commands::reach::run_declared`.
+//!
 //! Owns the argument conversions only; every number is computed by `slipc::reach`.
 
 use std::path::PathBuf;
@@ -10,11 +12,12 @@ use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use slipc::commands::reach::ReachRequest;
+use slipc::commands::reach::{DeclaredReachRequest, ReachRequest};
+use slipc::commands::values::Quantity;
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::{PyProblem, figures, perturbation, write};
+use crate::spec::{PyDeclaredProblem, PyProblem, figures, perturbation, quantities, write};
 
 /// The one-step reachable set from the reference apex plus `perturb`: the JSON document of
 /// `slipc reach --json`, and every reached apex as rows of the step's controls (the
@@ -54,4 +57,82 @@ pub fn _reach<'py>(
     let array = Array2::from_shape_vec((n, width), rows)
         .map_err(|e| Raised::usage(format!("reached apexes: {e}")))?;
     Ok((text, array.into_pyarray(py)))
+}
+
+/// A declared model's one-step reachable set from the reference section plus `perturb`:
+/// the JSON document of `slipc reach --problem NAME --json`, and every reached section as
+/// rows of the step's controls, the section's coordinates and the distance
+/// (`DeclaredReached::row`). `ranges` maps a control's name to `(lo, hi)`, numbers (SI) or
+/// text with a unit, as `--control-range`; `axes` the figure's two coordinates.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)] // one per keyword of the Python call
+#[pyo3(signature = (problem, perturb=None, ranges=None, samples=2000, seed=1, axes=None, figure=None, csv=None, figure_style=None))]
+pub fn _declared_reach<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyDeclaredProblem>,
+    perturb: Option<Bound<'py, PyDict>>,
+    ranges: Option<Bound<'py, PyDict>>,
+    samples: usize,
+    seed: u64,
+    axes: Option<(String, String)>,
+    figure: Option<Vec<PathBuf>>,
+    csv: Option<PathBuf>,
+    figure_style: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(String, Bound<'py, numpy::PyArray2<f64>>)> {
+    let named = quantities("perturb", perturb.as_ref())?;
+    let bounds = control_bounds(ranges.as_ref())?;
+    let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
+    figures(&figure, &figure_style)?;
+    let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
+    let (text, rows, width) = interruptible(py, move |_| -> Result<_, Raised> {
+        let request = DeclaredReachRequest {
+            perturbation: slipc::commands::declared::perturbation(&map, "perturb", &named)?,
+            ranges: slipc::commands::declared::control_ranges(&map, "ranges", &bounds)?,
+            samples,
+            seed,
+            axes: axes.map(|(a, b)| [a, b]),
+        };
+        let figs = figures(&figure, &figure_style)?;
+        let r =
+            slipc::commands::reach::run_declared(&loaded, &map, &request, &figs, csv.as_deref())?;
+        write(&loaded, &r.files)?;
+        let rows: Vec<f64> = r.report.reached.iter().flat_map(|q| q.row()).collect();
+        Ok((r.document.to_string(), rows, r.report.row_width()))
+    })??;
+    let n = rows.len().checked_div(width).unwrap_or(0);
+    let array = Array2::from_shape_vec((n, width), rows)
+        .map_err(|e| Raised::usage(format!("reached sections: {e}")))?;
+    Ok((text, array.into_pyarray(py)))
+}
+
+/// `{name: (lo, hi)}`, each bound a number (SI) or text with a unit.
+fn control_bounds(
+    d: Option<&Bound<'_, PyDict>>,
+) -> Result<Vec<(String, Quantity, Quantity)>, Raised> {
+    let mut out = Vec::new();
+    let Some(d) = d else {
+        return Ok(out);
+    };
+    let bound = |name: &str, v: &Bound<'_, PyAny>| -> Result<Quantity, Raised> {
+        if let Ok(t) = v.extract::<String>() {
+            Ok(Quantity::Text(t))
+        } else if let Ok(x) = v.extract::<f64>() {
+            Ok(Quantity::Number(x))
+        } else {
+            Err(Raised::usage(format!(
+                "ranges: `{name}`: each bound must be a number (SI) or text with a unit such as \"10deg\""
+            )))
+        }
+    };
+    for (k, v) in d.iter() {
+        let name: String = k
+            .extract()
+            .map_err(|_| Raised::usage("ranges: keys are the model's control names"))?;
+        let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = v
+            .extract()
+            .map_err(|_| Raised::usage(format!("ranges: `{name}` must be a pair (lo, hi)")))?;
+        out.push((name.clone(), bound(&name, &lo)?, bound(&name, &hi)?));
+    }
+    Ok(out)
 }

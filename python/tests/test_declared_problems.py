@@ -157,3 +157,34 @@ def test_a_declared_compile_is_the_clis(cli):
     assert _without_overrides(theirs) == _without_overrides(c.to_dict())
     assert c.jacobian.shape == (len(c.to_dict()["equations"]), len(c.to_dict()["unknowns"]))
     assert (c.singular_values > 0).all()
+
+
+def test_a_declared_reach_is_the_clis_and_its_rows_are_the_csvs(cli, tmp_path):
+    p = slipc.load(WALKER).declared_problem("speed")
+    csv = tmp_path / "reached.csv"
+    r = p.reach({"yd": "5cm/s"}, ranges={"theta": ("10deg", "30deg"), "k": (15000.0, 25000.0)}, samples=200,
+                seed=2, csv=csv)
+    status, theirs = cli(
+        "reach", "specs/models/walker.slip", "--problem", "speed", "--perturb", "yd=5cm/s",
+        "--control-range", "theta=10deg:30deg,k=15000:25000", "--samples", "200", "--seed", "2",
+    )
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(r.to_dict())
+    assert r.reached_columns == ["theta", "phi", "k", "xd", "y", "yd", "z", "zd", "ax", "ay", "distance"]
+    assert r.reached.shape == (r.in_domain, 11)
+    import numpy as np
+
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+    assert np.array_equal(rows, r.reached)
+    assert r.reached[:, -1].min() == r.nearest["distance"]
+    assert ((r.reached[:, 2] >= 15000.0) & (r.reached[:, 2] <= 25000.0)).all()
+
+
+def test_a_declared_reach_refuses_a_control_the_model_lacks():
+    p = slipc.load(WALKER).declared_problem("speed")
+    try:
+        p.reach(ranges={"stiffness": (1.0, 2.0)}, samples=5)
+    except slipc.SlipcError as e:
+        assert "`stiffness` is not a control of model `walker`" in str(e)
+    else:
+        raise AssertionError("an unknown control was accepted")

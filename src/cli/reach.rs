@@ -31,7 +31,21 @@ pub struct ReachArgs {
     /// Seed of the samples (the same seed gives the same samples on every machine).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The reached apexes (displacement against speed).
+    /// A declared model's control ranges, e.g. `theta=10deg:40deg,k=10kN/m:40kN/m` (the
+    /// others: within 60° of the reference for an angle, a quarter to four times the
+    /// reference for a dimensional control; docs/models.md).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        default_value = "",
+        value_name = "NAME=LO:HI,…"
+    )]
+    pub control_range: String,
+    /// A declared model's figure axes: two section coordinates (default: the first two).
+    #[arg(long, value_name = "A,B")]
+    pub axes: Option<String>,
+    /// The reached apexes (displacement against speed); on a declared model, the reached
+    /// sections in two coordinates (`--axes`).
     #[command(flatten)]
     pub figure: FigureArg,
     /// Write every reached apex with its controls to this CSV file (SI, radians).
@@ -51,6 +65,14 @@ pub fn run(a: &ReachArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     }
     commands::files::check(&[a.spec.path()], &outputs)?;
     let l = a.spec.load(json)?;
+    if let Some(p) = commands::declared::pick(&l, a.problem.problem.as_deref()) {
+        return declared(a, &l, p, &figures, out, err);
+    }
+    if !a.control_range.trim().is_empty() || a.axes.is_some() {
+        return Err(Failure::argument(
+            "--control-range and --axes are for problems on declared models: the built-in SLIP's controls are drawn over the ranges the report lists (docs/cli.md)",
+        ));
+    }
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let request = ReachRequest {
@@ -67,6 +89,121 @@ pub fn run(a: &ReachArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)
+}
+
+/// `reach` on a problem of a declared model: the sections one step reaches.
+fn declared(
+    a: &ReachArgs,
+    l: &commands::spec::Loaded,
+    p: &crate::check::spec::DeclaredProblem,
+    figures: &commands::files::Figures<'_>,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<i32, Failure> {
+    let json = a.json.json;
+    let map = commands::declared::lower(l, p)?;
+    let perturbation = commands::declared::perturbation_text(&map, "--perturb", &a.perturb)?;
+    let ranges =
+        commands::declared::control_ranges_text(&map, "--control-range", &a.control_range)?;
+    let axes = match &a.axes {
+        None => None,
+        Some(t) => match t.split(',').map(str::trim).collect::<Vec<_>>().as_slice() {
+            [x, y] => Some([x.to_string(), y.to_string()]),
+            _ => {
+                return Err(Failure::argument(format!(
+                    "--axes: `{t}` is not two section coordinates `A,B` (model `{}`: {})",
+                    map.model().name,
+                    map.coordinate_names().join(", ")
+                )));
+            }
+        },
+    };
+    let request = commands::reach::DeclaredReachRequest {
+        perturbation,
+        ranges,
+        samples: a.samples,
+        seed: a.seed,
+        axes,
+    };
+    let r = commands::reach::run_declared(l, &map, &request, figures, a.csv.as_deref())?;
+    super::args::write_files(&r.files, json, err)?;
+    let text = if json {
+        pretty(&r.document) + "\n"
+    } else {
+        l.echo() + &render_declared(&r.report)
+    };
+    let _ = out.write_all(text.as_bytes());
+    Ok(0)
+}
+
+/// The text of a declared model's reach report.
+fn render_declared(r: &crate::reach::declared::DeclaredReachReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let section = |x: &[f64]| {
+        r.coordinates
+            .iter()
+            .zip(&r.units)
+            .zip(x)
+            .map(|((n, u), v)| {
+                if u.is_empty() {
+                    format!("{n} {v:.6}")
+                } else {
+                    format!("{n} {v:.6} {u}")
+                }
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(
+        s,
+        "problem {} (declared model {}): the sections one step reaches, {} control samples (seed {})",
+        r.problem, r.model, r.samples, r.seed
+    );
+    let _ = writeln!(s, "  start  {}", section(&r.start));
+    let _ = writeln!(
+        s,
+        "  target {} (distance {:.6e} from the start, SI units mixed)",
+        section(&r.target),
+        r.target_distance
+    );
+    let _ = writeln!(s, "  controls drawn:");
+    for c in &r.ranges {
+        let how = match (c.given, c.logarithmic) {
+            (true, _) => ", as given",
+            (false, true) => ", log-uniform",
+            (false, false) => "",
+        };
+        let (from, to, unit) = if c.unit.is_empty() {
+            (c.from.to_degrees(), c.to.to_degrees(), "deg")
+        } else {
+            (c.from, c.to, c.unit.as_str())
+        };
+        let _ = writeln!(s, "    {:<8} {from:.6} to {to:.6} {unit}{how}", c.name);
+    }
+    let _ = writeln!(
+        s,
+        "  in the domain: {} of {} samples",
+        r.in_domain, r.samples
+    );
+    match (&r.nearest, &r.spans) {
+        (Some(n), Some(spans)) => {
+            let _ = writeln!(
+                s,
+                "  nearest to the target: distance {:.6e} (SI units mixed), at {}",
+                n.distance,
+                section(&n.section)
+            );
+            let _ = writeln!(s, "  reached, per coordinate:");
+            for ((name, unit), [lo, hi]) in r.coordinates.iter().zip(&r.units).zip(spans) {
+                let _ = writeln!(s, "    {name:<8} {lo:.6} to {hi:.6} {unit}");
+            }
+        }
+        _ => {
+            let _ = writeln!(s, "  no sample stayed in the domain");
+        }
+    }
+    s
 }
 
 fn render(r: &ReachReport) -> String {

@@ -134,6 +134,63 @@ pub fn perturbation(
     Ok(d)
 }
 
+/// `NAME=LO:HI,…` (the CLI's `--control-range`) as named bounds for [`control_ranges`].
+pub fn control_ranges_text(
+    map: &DeclaredMap,
+    flag: &str,
+    text: &str,
+) -> Result<Vec<(String, f64, f64)>, Failure> {
+    let mut named = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let bad = || {
+            Failure::argument(format!(
+                "{flag}: `{part}` is not `name=lo:hi` (the controls of model `{}`: {})",
+                map.model().name,
+                map.model().control_names().join(", ")
+            ))
+        };
+        let (name, bounds) = part.split_once('=').ok_or_else(bad)?;
+        let (from, to) = bounds.split_once(':').ok_or_else(bad)?;
+        named.push((
+            name.trim().to_string(),
+            Quantity::Text(from.trim().to_string()),
+            Quantity::Text(to.trim().to_string()),
+        ));
+    }
+    control_ranges(map, flag, &named)
+}
+
+/// Ranges of the model's controls by name, their bounds numbers (SI) or text with a unit of
+/// the control's dimension (`10deg`, `15kN/m`); whether each range can be drawn is
+/// `reach::declared::ranges`' to say.
+pub fn control_ranges(
+    map: &DeclaredMap,
+    flag: &str,
+    named: &[(String, Quantity, Quantity)],
+) -> Result<Vec<(String, f64, f64)>, Failure> {
+    let m = map.model();
+    let names = m.control_names();
+    let units = m.control_units();
+    named
+        .iter()
+        .map(|(name, from, to)| {
+            let i = names.iter().position(|n| n == name).ok_or_else(|| {
+                Failure::argument(format!(
+                    "{flag}: `{name}` is not a control of model `{}` ({})",
+                    m.name,
+                    names.join(", ")
+                ))
+            })?;
+            let value = |q: &Quantity| match q {
+                Quantity::Number(v) => Ok(*v),
+                Quantity::Text(t) => si_value(t, dim_of_unit(&units[i]))
+                    .map_err(|e| Failure::argument(format!("{flag}: {name}: {e}"))),
+            };
+            Ok((name.clone(), value(from)?, value(to)?))
+        })
+        .collect()
+}
+
 /// One slice axis along the section coordinate `name`, its bounds (deltas) numbers (SI) or
 /// text with a unit of the coordinate's dimension, within the request limits.
 pub fn axis(

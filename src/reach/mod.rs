@@ -12,6 +12,7 @@
 //! the report) and the distances. It must not solve anything: every sample is one evaluation
 //! of the model through the problem's lowered map (its chart and actuation).
 
+pub mod declared;
 pub mod figure;
 
 use rand::SeedableRng;
@@ -48,6 +49,9 @@ impl Default for ReachConfig {
 pub enum ReachError {
     #[error("--samples must be from 1 to {MAX_SAMPLES}, found {0}")]
     Samples(usize),
+    /// A control's range (declared models: `--control-range`).
+    #[error("--control-range: {0}")]
+    Range(String),
 }
 
 /// The range one control is drawn from, in the problem's chart (SI).

@@ -61,6 +61,7 @@ __all__ = [
     "Problem",
     "DeclaredAllSolutions",
     "DeclaredProblem",
+    "DeclaredReach",
     "DeclaredRun",
     "DeclaredSolution",
     "Gait",
@@ -737,6 +738,27 @@ class Reach(_Document):
         ]
 
 
+class DeclaredReach(_Document):
+    """``slipc reach --problem NAME`` on a declared model: the sections one step reaches from
+    the reference section plus a perturbation. ``reached`` is a numpy array, one row per
+    reached section, its columns named by ``reached_columns`` (the controls, the section
+    coordinates, the distance to the target)."""
+
+    __slots__ = ("reached", "reached_columns")
+
+    def __init__(self, doc: Dict[str, Any], rows: _np.ndarray):
+        super().__init__(doc)
+        self.reached: _np.ndarray = rows
+        self.reached_columns: List[str] = [r["name"] for r in doc["ranges"]] + list(doc["coordinates"]) + [
+            "distance"
+        ]
+
+    def _rows(self) -> List[Tuple[str, str]]:
+        return [(k, _short(v)) for k, v in self._doc.items() if k not in ("schema", "reached")] + [
+            ("reached", f"array {self.reached.shape}")
+        ]
+
+
 class TimeLaw(_Document):
     """``slipc timelaw``: the time-based law over a range of ground heights (docs/terrain.md):
     ``exists``, ``law_exists``, ``no_law``, ``ambiguous``, ``table``, and with a terrain
@@ -1045,8 +1067,8 @@ class DeclaredRun(_Document):
 
 class DeclaredProblem:
     """A problem on a declared model (docs/models.md), lowered: ``check()``, ``compile()``,
-    ``solve()``, ``solve_all()``, ``domain()`` and ``simulate()`` as the CLI's commands
-    answer them."""
+    ``solve()``, ``solve_all()``, ``domain()``, ``synergies()``, ``simulate()`` and
+    ``reach()`` as the CLI's commands answer them."""
 
     __slots__ = ("_p", "_spec")
 
@@ -1190,6 +1212,32 @@ class DeclaredProblem:
                 )
             )
         )
+
+    def reach(
+        self,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        ranges: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
+        samples: int = 2000,
+        seed: int = 1,
+        axes: Optional[Tuple[str, str]] = None,
+        figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
+        csv: Union[None, str, "os.PathLike[str]"] = None,
+        figure_style: Optional[Mapping[str, Any]] = None,
+    ) -> DeclaredReach:
+        """``slipc reach --problem NAME``: the sections one step can reach from the reference
+        section plus ``perturb``, sampled over the model's controls, against the reference's
+        next section (docs/models.md, "One-step reachable sets"). ``ranges`` maps a control to
+        ``(lo, hi)`` (numbers in SI or text with a unit, as ``--control-range``); the others
+        follow the default rule the document states. ``axes`` names the figure's two
+        section coordinates."""
+        rg = {str(k): (v[0] if isinstance(v[0], str) else float(v[0]), v[1] if isinstance(v[1], str) else float(v[1]))
+              for k, v in ranges.items()} if ranges else None
+        text, rows = _slipc._declared_reach(
+            self._p, dict(perturb) if perturb else None, rg, int(samples), int(seed),
+            None if axes is None else (str(axes[0]), str(axes[1])), _paths(figure), _path(csv),
+            figure_style=_style(figure_style),
+        )
+        return DeclaredReach(_json.loads(text), rows)
 
     def __repr__(self) -> str:
         return f"DeclaredProblem(name={self.name!r}, model={self.model!r}, horizon={self.horizon})"

@@ -453,6 +453,17 @@ class DeclaredProblem:
         out: Optional[PathLike] = None,
         figure_style: Optional[FigureStyle] = None,
     ) -> SynergyReport: ...
+    def reach(
+        self,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        ranges: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
+        samples: int = 2000,
+        seed: int = 1,
+        axes: Optional[Tuple[str, str]] = None,
+        figure: Figures = None,
+        csv: Optional[PathLike] = None,
+        figure_style: Optional[FigureStyle] = None,
+    ) -> DeclaredReach: ...
 
 class Problem:
     @property
@@ -600,6 +611,10 @@ class FitReport(_Document): ...
 class FitComparison(_Document): ...
 
 class Reach(_Document):
+    reached: npt.NDArray[np.float64]
+    reached_columns: List[str]
+
+class DeclaredReach(_Document):
     reached: npt.NDArray[np.float64]
     reached_columns: List[str]
 
