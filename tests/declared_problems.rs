@@ -726,3 +726,68 @@ fn a_declared_delta_beyond_the_limits_is_told_in_its_coordinates_unit() {
         "{err}"
     );
 }
+
+/// A problem on a declared model may name expressions with `let`: one of the final section
+/// for its criteria, one of the controls for its synergies. The law is the one with the
+/// expressions written out, bit for bit; a `let` of the final section in a synergy, one of
+/// the controls in a criterion and one that hides a control are located errors.
+#[test]
+fn lets_in_a_declared_problem_are_their_expressions() {
+    let walker = read("specs/models/walker.slip");
+    let model = &walker[..walker
+        .find("\n# A speed perturbation")
+        .expect("the problem")];
+    let problem = |body: &str| {
+        format!(
+            "{model}\nproblem p {{\n    gait = walk\n    horizon = 2\n    free = theta, k\n{body}\n}}\n"
+        )
+    };
+    let written = spec_of(&problem(
+        "    correct {\n        speed: xd * (1 + 0 * z)\n        zd\n    }\n    synergies {\n        k[0] - k* = 0\n        theta[1] = theta*\n    }",
+    ));
+    let with_lets = spec_of(&problem(
+        "    let forward = xd * (1 + 0 * z)\n    let stiffer = k[0] - k*\n    correct {\n        speed: forward\n        zd\n    }\n    synergies {\n        stiffer = 0\n        theta[1] = theta*\n    }",
+    ));
+    let (a, b) = (map(&written, "p"), map(&with_lets, "p"));
+    assert_eq!(a.target(), b.target());
+    let delta = [0.04, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let ((_, sa), (_, sb)) = (solve(&a, &delta), solve(&b, &delta));
+    assert_eq!(sa.unknowns, sb.unknowns);
+    assert!(sa.residual < 1e-9);
+
+    for (body, says, at) in [
+        (
+            "    let height = z\n    correct {\n        xd\n        zd\n    }\n    synergies {\n        k[0] = k*\n        theta[1] = theta* + 0 * height\n    }",
+            "`height` uses `z`: `z` is a coordinate of the final section, which only criteria can use",
+            "0 * height",
+        ),
+        (
+            "    let change = k[1] - k*\n    correct {\n        xd + 0 * change\n        zd\n    }\n    synergies {\n        k[0] = k*\n        theta[1] = theta*\n    }",
+            "can only be used in synergies",
+            "change\n",
+        ),
+        (
+            "    let k = 1 N/m\n    correct {\n        xd\n        zd\n    }\n    synergies {\n        k[0] = k*\n        theta[1] = theta*\n    }",
+            "`let k` would hide control `k` of model `walker`",
+            "k = 1 N/m",
+        ),
+    ] {
+        let text = problem(body);
+        let d = slipc::check::check_source(&text).expect_err(body).0;
+        let found = d
+            .iter()
+            .find(|d| d.message.contains(says))
+            .unwrap_or_else(|| {
+                panic!(
+                    "{body}: {:?}",
+                    d.iter().map(|d| &d.message).collect::<Vec<_>>()
+                )
+            });
+        let start = text.rfind(at).expect("the use");
+        assert!(
+            found.span.start >= start && found.span.start < start + at.len(),
+            "{body}: located at {:?}, not at `{at}`",
+            found.span
+        );
+    }
+}

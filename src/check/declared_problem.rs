@@ -212,19 +212,6 @@ impl Checker<'_> {
                 self.unknown_field(n, "a problem on a declared model", &DECLARED_PROBLEM_FIELDS);
             }
         }
-        for s in &d.body {
-            if let Stmt::Let(l) = s {
-                self.err(
-                    Diagnostic::new(
-                        Code::InvalidOption,
-                        l.name.span.clone(),
-                        "a problem on a declared model has no `let`s yet",
-                    )
-                    .label("not supported here")
-                    .hint("write the expression in the criterion or synergy, or as a top-level `let` of constants"),
-                );
-            }
-        }
         let errors_before = self.errors.len();
         let gait_span = get("gait").map_or(d.name.span.clone(), |(_, s)| s.span().clone());
         let globals = std::mem::take(&mut self.globals);
@@ -292,6 +279,38 @@ impl Checker<'_> {
         let params = self.param_bindings(&model);
         let mut coordinates = params.clone();
         coordinates.extend(model.coords.iter().filter_map(|&v| vars.get(v).cloned()));
+        // The problem's lets, in order: each may read the section coordinates, the controls
+        // by step and the reference values, and is checked where it is used (a let of the
+        // final section in a synergy is refused there).
+        let let_place = place(DeclaredUse::Let);
+        let mut lets: Vec<super::resolve::Binding> = Vec::new();
+        for s in &d.body {
+            let Stmt::Let(l) = s else { continue };
+            if let Some(c) = controls.iter().find(|c| **c == l.name.name) {
+                self.err(
+                    Diagnostic::new(
+                        Code::Duplicate,
+                        l.name.span.clone(),
+                        format!(
+                            "`let {c}` would hide control `{c}` of model `{}`",
+                            model.name
+                        ),
+                    )
+                    .label("a control's name")
+                    .hint("choose another name"),
+                );
+                continue;
+            }
+            let mut visible = coordinates.clone();
+            visible.extend(lets.iter().cloned());
+            if let Some(b) = self.binding(l, &visible, &globals, None, Place::Declared(&let_place))
+            {
+                lets.push(b);
+            }
+        }
+        coordinates.extend(lets.iter().cloned());
+        let mut params = params;
+        params.extend(lets);
         let criterion_place = place(DeclaredUse::Criterion);
         let criteria_scope = Scope {
             locals: &coordinates,

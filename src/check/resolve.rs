@@ -68,6 +68,9 @@ pub enum DeclaredUse {
     Criterion,
     /// A synergy: the controls by step and reference values.
     Synergy,
+    /// A `let` of the problem: anything a criterion or a synergy may use, checked at each
+    /// use (as the built-in's `Place::ProblemLet`).
+    Let,
 }
 
 /// The controls a criterion or synergy of a problem on a declared model may name.
@@ -887,7 +890,14 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
         },
         Slot::Declared { .. } => match place {
             Place::Hybrid => Ok(()),
-            Place::Declared(dc) if dc.using == DeclaredUse::Criterion => Ok(()),
+            Place::Declared(dc) if dc.using != DeclaredUse::Synergy => Ok(()),
+            Place::Declared(_) => Err((
+                Code::OutOfContext,
+                format!(
+                    "`{slot}` is a coordinate of the final section, which only criteria can use"
+                ),
+                Some("synergies are relations between the controls of the steps".into()),
+            )),
             _ => Err((
                 Code::OutOfContext,
                 format!("`{slot}` is a variable of a declared model, usable only in its equations"),
