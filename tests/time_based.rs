@@ -150,6 +150,7 @@ fn on_100_seeded_terrains_every_step_meets_its_target_and_the_controller_never_r
     let each = Retabulated {
         map: &map,
         grounds: grounds(),
+        reachable: false,
     };
     let mut worst = 0.0f64;
     for seed in 0..100 {
@@ -255,6 +256,7 @@ fn the_time_based_law_survives_larger_amplitudes_than_leg_placement_on_the_same_
     let each = Retabulated {
         map: &map,
         grounds: heights,
+        reachable: false,
     };
     let fixed = Fixed(map.reference_controls[0].clone());
     let rows = blind::survival(
@@ -473,4 +475,85 @@ fn a_world_the_controller_does_not_know_is_where_the_runs_take_place() {
         err.contains("ask for a run (--terrain) or a survival study"),
         "{err}"
     );
+}
+
+/// A controller that tabulates, at every apex reached, only the heights its law reaches
+/// (`--table-at reachable`): where the law exists over the whole range it is the full
+/// table's controller, step for step; 2.5 % heavier than it thinks, the apex reached loses the
+/// law at the top of the range, and the controller keeps a policy over the rest, so every
+/// run survives the terrains that leave the full-range controller without one.
+#[test]
+fn a_table_of_the_heights_the_law_reaches_keeps_a_policy() {
+    let study = |world: &[&str], at: &str| -> serde_json::Value {
+        let mut args = vec![
+            "timelaw",
+            "specs/time_based.slip",
+            "--ground=-6cm:6cm:1cm",
+            "--survival",
+            "2cm,6cm",
+            "--seeds",
+            "5",
+            "--steps",
+            "10",
+            "--table-at",
+            at,
+            "--json",
+        ];
+        for w in world {
+            args.extend(["--world-set", w]);
+        }
+        let (status, out, err) = slipc(&args);
+        assert_eq!(status, 0, "{err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let rows = |d: &serde_json::Value| -> Vec<[u64; 3]> {
+        d["survival"]["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                ["time_based", "time_based_on_target", "leg_placement"]
+                    .map(|k| r[k].as_u64().unwrap())
+            })
+            .collect()
+    };
+    let (all, reach) = (study(&[], "apex"), study(&[], "reachable"));
+    assert_eq!(reach["survival"]["table_at"], "reachable");
+    assert_eq!(rows(&all), rows(&reach));
+    let heavy = study(&["human.mass=82kg"], "reachable");
+    assert_eq!(rows(&heavy)[0][0], 5, "{:?}", rows(&heavy));
+    assert_eq!(rows(&heavy)[1][0], 5, "{:?}", rows(&heavy));
+    assert_eq!(rows(&study(&["human.mass=82kg"], "apex"))[0][0], 0);
+
+    // The table itself: at an apex from which the law folds at the top of the range, the
+    // rows of the heights below the fold, each the law's row at that height.
+    let map = lowered("time_based");
+    let x = map.reference_apexes[0];
+    let low = Apex { z: x.z - 0.02, ..x };
+    let heights: Vec<f64> = (-6..=6).map(|k| f64::from(k) * 0.01).collect();
+    let scanned = time_based::scan(&map, &low, &heights).unwrap();
+    let failing: Vec<f64> = scanned
+        .iter()
+        .filter(|(_, r)| r.is_err())
+        .map(|(h, _)| *h)
+        .collect();
+    assert!(
+        !failing.is_empty(),
+        "the law reaches every height from the lower apex"
+    );
+    assert!(time_based::tabulate(&map, &low, &heights).is_err());
+    let t = time_based::tabulate_reachable(&map, &low, &heights).unwrap();
+    let kept: Vec<f64> = t.rows.iter().map(|r| r.ground).collect();
+    assert!(
+        kept.len() >= 2 && kept.iter().all(|h| !failing.contains(h)),
+        "{kept:?}"
+    );
+    let consecutive = heights
+        .windows(kept.len())
+        .any(|w| w.iter().zip(&kept).all(|(a, b)| a == b));
+    assert!(consecutive, "{kept:?} is not a run of {heights:?}");
+    for r in &t.rows {
+        let (_, row) = scanned.iter().find(|(h, _)| *h == r.ground).unwrap();
+        assert_eq!(row.as_ref().unwrap(), r);
+    }
 }

@@ -31,8 +31,9 @@ pub struct TimeLawArgs {
     #[command(flatten)]
     pub problem: ProblemArg,
     /// Where a run's tables are made: `apex` (afresh at every apex reached: the controller
-    /// knows its own apex, never the ground) or `reference` (one table, held every step).
-    #[arg(long, value_name = "apex|reference", default_value = "apex")]
+    /// knows its own apex, never the ground), `reachable` (the same, over the heights of
+    /// `--ground` its law reaches from that apex) or `reference` (one table, held every step).
+    #[arg(long, value_name = "apex|reachable|reference", default_value = "apex")]
     pub table_at: String,
     /// A step meets its target within this distance in the problem's criteria (m and m/s
     /// mixed; default: the table's a-posteriori bound, `target_bound`).
@@ -198,6 +199,7 @@ fn render(r: &TimeLawReport) -> String {
             run.steps,
             match run.table_at {
                 TableAt::Apex => "apex reached",
+                TableAt::Reachable => "apex reached, over the heights its law reaches",
                 TableAt::Reference => "reference apex",
             },
             run.tolerance

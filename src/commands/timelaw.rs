@@ -102,22 +102,27 @@ impl GroundRange {
 }
 
 /// Where each step's table is made: once at the reference apex, or afresh at every apex
-/// reached (the controller knows its own apex, never the ground).
+/// reached (the controller knows its own apex, never the ground), over every height of the
+/// range or over those the law reaches from that apex.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TableAt {
     Reference,
     Apex,
+    /// At every apex reached, over the longest run of heights where the law exists there
+    /// (`time_based::tabulate_reachable`).
+    Reachable,
 }
 
 impl TableAt {
-    /// `reference` or `apex`, as the CLI and Python spell them.
+    /// `reference`, `apex` or `reachable`, as the CLI and Python spell them.
     pub fn parse(flag: &str, text: &str) -> Result<TableAt, Failure> {
         match text {
             "reference" => Ok(TableAt::Reference),
             "apex" => Ok(TableAt::Apex),
+            "reachable" => Ok(TableAt::Reachable),
             other => Err(Failure::argument(format!(
-                "{flag} `{other}`: expected \"apex\" (a table at every apex reached) or \"reference\" (one table, at the reference apex)"
+                "{flag} `{other}`: expected \"apex\" (a table at every apex reached), \"reachable\" (a table at every apex reached, over the heights its law reaches) or \"reference\" (one table, at the reference apex)"
             ))),
         }
     }
@@ -564,10 +569,11 @@ pub fn run(
         let each = Retabulated {
             map,
             grounds: heights.clone(),
+            reachable: request.table_at == TableAt::Reachable,
         };
         let controller: &dyn Controller = match request.table_at {
             TableAt::Reference => &one,
-            TableAt::Apex => &each,
+            TableAt::Apex | TableAt::Reachable => &each,
         };
         let fixed = Fixed(map.reference_controls[0].clone());
         if let Some(r) = &request.run {

@@ -6,7 +6,8 @@
 //! the law's controls for it, without the controller knowing the height.
 //!
 //! Owns the table (heights, touchdown times, first-step controls), the scan of a range of
-//! heights (where the law exists, [`scan`]), the check that the touchdown time is a function
+//! heights (where the law exists, [`scan`]; a table over the heights it reaches,
+//! [`tabulate_reachable`]), the check that the touchdown time is a function
 //! the controller can invert (strictly decreasing in the height: two heights that touch down
 //! at the same time cannot be told apart), the interpolation of the controls in time, an
 //! a-posteriori bound of its error (the rows left out of a table of every other row,
@@ -155,6 +156,59 @@ pub fn tabulate(
         .map(|h| row(map, apex, h))
         .collect::<Result<Vec<_>, _>>()?;
     table(*apex, rows)
+}
+
+/// Tabulate the law of `map` at `apex` over the heights of `grounds` it reaches: the longest
+/// run of consecutive heights (sorted, distinct) where the law exists at this apex (of equal
+/// runs, the one with the height nearest the reference's flat ground), so that an apex from
+/// which the law folds at the top or the bottom of the range still has a policy over the
+/// rest; a ground outside the run is met outside the table (the leg holds its nearest row,
+/// [`TimeLaw::controls_at`]). Without two such heights in a row, the first height's failure.
+pub fn tabulate_reachable(
+    map: &TargetMap,
+    apex: &Apex<f64>,
+    grounds: &[f64],
+) -> Result<TimeTable, TimeLawError> {
+    let scanned = scan(map, apex, grounds)?;
+    // Runs of consecutive rows: (start, length) into `scanned`.
+    let mut best: Option<(usize, usize)> = None;
+    let nearest = |start: usize, len: usize| {
+        scanned[start..start + len]
+            .iter()
+            .map(|(h, _)| h.abs())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut k = 0;
+    while k < scanned.len() {
+        if scanned[k].1.is_err() {
+            k += 1;
+            continue;
+        }
+        let len = scanned[k..].iter().take_while(|(_, r)| r.is_ok()).count();
+        let better = match best {
+            None => true,
+            Some((s, l)) => len > l || (len == l && nearest(k, len) < nearest(s, l)),
+        };
+        if better {
+            best = Some((k, len));
+        }
+        k += len;
+    }
+    match best {
+        Some((start, len)) if len >= 2 => {
+            let rows: Vec<TimeRow> = scanned
+                .into_iter()
+                .skip(start)
+                .take(len)
+                .filter_map(|(_, r)| r.ok())
+                .collect();
+            table(*apex, rows)
+        }
+        _ => Err(scanned
+            .into_iter()
+            .find_map(|(_, r)| r.err())
+            .unwrap_or(TimeLawError::Heights { got: 0 })),
+    }
 }
 
 /// The table of `rows` (by increasing height), refused where the touchdown time does not

@@ -107,12 +107,20 @@ pub struct Retabulated<'m> {
     pub map: &'m TargetMap,
     /// The heights each table is made over (m).
     pub grounds: Vec<f64>,
+    /// Each table over the heights the law reaches from the apex
+    /// (`time_based::tabulate_reachable`), not all of them: an apex from which the law folds
+    /// at an end of the range keeps a policy over the rest.
+    pub reachable: bool,
 }
 
 impl Controller for Retabulated<'_> {
     fn plan(&self, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
-        let table = crate::deadbeat::time_based::tabulate(self.map, apex, &self.grounds)
-            .map_err(|e| e.to_string())?;
+        let table = if self.reachable {
+            crate::deadbeat::time_based::tabulate_reachable(self.map, apex, &self.grounds)
+        } else {
+            crate::deadbeat::time_based::tabulate(self.map, apex, &self.grounds)
+        }
+        .map_err(|e| e.to_string())?;
         Ok(Box::new(table.law()))
     }
 }
