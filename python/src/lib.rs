@@ -97,6 +97,11 @@ fn _slipc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(map::_threads, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_declared_synergies, m)?)?;
+    m.add_function(wrap_pyfunction!(synergies::_declared_synergies_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(
+        synergies::_declared_synergies_merge_bytes,
+        m
+    )?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies_merge, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies_shard, m)?)?;
     m.add_function(wrap_pyfunction!(synergies::_synergies_merge_bytes, m)?)?;

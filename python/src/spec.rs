@@ -882,6 +882,13 @@ pub struct PyDeclaredProblem {
 
 #[pymethods]
 impl PyDeclaredProblem {
+    /// The number of candidates of the problem's `family { … }` (None without one): what an
+    /// executor splits a synergy search by.
+    #[getter]
+    fn _family_count(&self) -> Option<usize> {
+        self.map.problem.family.as_ref().map(|f| f.count)
+    }
+
     /// The domain map on a slice: `(json, arrays)` (see `crate::domain::run`).
     #[pyo3(signature = (slice, grid, stripes=1, threads=None, progress=None, figure=None, csv=None, sheets=None, shard=None, checkpoint=None, resume=false, figure_style=None))]
     #[allow(clippy::too_many_arguments)]

@@ -326,3 +326,98 @@ pub fn _synergies_merge(
     })?;
     Ok(text)
 }
+
+/// The slice of a declared problem's search (its section coordinates' names) as the domain
+/// settings.
+fn declared_domain(
+    p: &PyDeclaredProblem,
+    slice: Option<Bound<'_, PyDict>>,
+    grid: (usize, usize),
+) -> PyResult<Option<search::DomainSettings>> {
+    Ok(match slice {
+        Some(s) => Some(
+            cmd::domain(crate::domain::declared_axes(&p.map, &s)?, grid.0, grid.1)
+                .map_err(Raised::from)?,
+        ),
+        None => None,
+    })
+}
+
+/// [`_synergies_shard`] on a declared problem: shard `i/n` of its family's search evaluated
+/// in this process, the bytes of its shard file returned.
+#[pyfunction]
+#[pyo3(signature = (problem, shard, slice=None, grid=(41, 41), threads=None))]
+pub fn _declared_synergies_shard<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyDeclaredProblem>,
+    shard: (usize, usize),
+    slice: Option<Bound<'py, PyDict>>,
+    grid: (usize, usize),
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
+    let p = problem.get();
+    slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
+    let domain = declared_domain(p, slice, grid)?;
+    let loaded = p.loaded.clone();
+    let map = p.map.as_ref().clone();
+    let bytes = interruptible(py, move |stop| -> Result<Vec<u8>, Raised> {
+        let config = SearchConfig {
+            domain,
+            robust: None,
+        };
+        let plan = cmd::plan_declared(&loaded, map, config, Some(shard))?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.unwrap_or(0))
+            .build()
+            .map_err(|e| Raised::usage(format!("threads: {e}")))?;
+        let found = pool.install(|| {
+            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
+        });
+        // The ranking of a shard's file does not matter: the merge ranks again.
+        let r = cmd::report(&plan, found, search::RankBy::Domain)?;
+        Ok(search::output::shard_bytes(&r))
+    })??;
+    Ok(pyo3::types::PyBytes::new(py, &bytes))
+}
+
+/// [`_synergies_merge_bytes`] on a declared problem: the shards checked against its search
+/// (fingerprint), merged, ranked and emitted as one search emits.
+#[pyfunction]
+#[pyo3(signature = (problem, shards, slice=None, grid=(41, 41), rank_by="domain", top=None, figure=None, csv=None, figure_style=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn _declared_synergies_merge_bytes(
+    py: Python<'_>,
+    problem: &Bound<'_, PyDeclaredProblem>,
+    shards: Vec<(String, pyo3::pybacked::PyBackedBytes)>,
+    slice: Option<Bound<'_, PyDict>>,
+    grid: (usize, usize),
+    rank_by: &str,
+    top: Option<usize>,
+    figure: Option<Vec<PathBuf>>,
+    csv: Option<PathBuf>,
+    figure_style: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let p = problem.get();
+    let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
+    let config = SearchConfig {
+        domain: declared_domain(p, slice, grid)?,
+        robust: None,
+    };
+    let want = search::fingerprint(&p.loaded.source, &p.map.problem.name, &config);
+    let figure = figure.unwrap_or_default();
+    let figure_style = crate::spec::figure_style(figure_style)?;
+    let view = cmd::View {
+        top,
+        csv: csv.as_deref(),
+        figures: figures(&figure, &figure_style)?,
+    };
+    let loaded = p.loaded.clone();
+    let parts: Vec<(&str, &[u8])> = shards.iter().map(|(n, b)| (n.as_str(), &b[..])).collect();
+    let text = py.detach(|| -> Result<String, Raised> {
+        let r = cmd::merge_bytes(Some(&want), &parts, by)?;
+        let e = cmd::emit(&r, &view, &loaded.overrides)?;
+        write(&loaded, &e.files)?;
+        Ok(e.document.to_string())
+    })?;
+    Ok(text)
+}

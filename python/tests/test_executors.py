@@ -323,3 +323,29 @@ def test_a_declared_models_domain_on_an_executor_is_the_single_run():
     with cf.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
         sharded = p.domain(slice=xy, grid=(3, 4), stripes=2, executor=ex, shard_size=1)
     assert sharded.to_dict() == one.to_dict()
+
+
+def test_a_declared_search_on_an_executor_is_the_single_process_report(tmp_path):
+    # The walker's speed problem with a family over its controls (as test_synergies.py): its
+    # 15 candidates' conditions and properties, in shards of 4 on a thread pool and of 7 on
+    # processes (a domain per candidate is test_synergies.py's, in one process).
+    text = (SPECS / "models" / "walker.slip").read_text()
+    written = "    synergies {\n        k[0] = k*\n        theta[1] = theta*\n    }\n"
+    assert written in text
+    spec = tmp_path / "walker_search.slip"
+    spec.write_text(text.replace(written, "    family {\n        hold\n        pairs\n    }\n", 1))
+    p = slipc.load(spec).declared_problem("speed")
+    one = p.synergies(threads=1)
+    assert one.to_dict()["count"] == 15
+    with cf.ThreadPoolExecutor(2) as pool:
+        assert p.synergies(executor=pool, shard_size=4).to_dict() == one.to_dict()
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(2, mp_context=ctx) as pool:
+        assert p.synergies(executor=pool, shard_size=7).to_dict() == one.to_dict()
+    shards = [(f"shard {i}/2", executors.synergies_shard(p, (i, 2))) for i in (1, 2)]
+    assert executors.synergies_merge(p, shards).to_dict() == one.to_dict()
+    # Shards of a search without a domain are not those of one with it.
+    with pytest.raises(slipc.UsageError, match="another search"):
+        executors.synergies_merge(p, shards, {"xd": (-0.02, 0.02), "zd": (-0.01, 0.01)}, (3, 3))
+    with pytest.raises(slipc.UsageError, match="shard_size, retries and progress need an executor"):
+        p.synergies(shard_size=3)

@@ -1159,6 +1159,10 @@ class DeclaredProblem:
         shard: Optional[Tuple[int, int]] = None,
         out: Union[None, str, "os.PathLike[str]"] = None,
         figure_style: Optional[Mapping[str, Any]] = None,
+        executor: Optional[Any] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
+        progress: _ProgressLike = False,
     ) -> "SynergyReport":
         """``slipc synergies --problem NAME --json`` on a declared model: every candidate of
         the problem's ``family { … }`` over the model's controls, with its conditions, its
@@ -1166,7 +1170,20 @@ class DeclaredProblem:
         property is the SLIP's and is ``None`` here) and, with ``slice`` (two section
         coordinates), its domain; ranked by ``rank_by`` (docs/synergies.md, "Declared
         models"). ``shard=(i, n)`` with ``out`` writes one shard's result for
-        :func:`synergies_merge`."""
+        :func:`synergies_merge`. ``executor``, ``shard_size``, ``retries`` and ``progress``
+        are :meth:`Problem.synergies`'s: the same report as without an executor, byte for
+        byte."""
+        if executor is not None:
+            if shard is not None or out is not None:
+                raise UsageError(_error("usage", "executor: shards are the executor's; shard and out are for one process"))
+            from . import executors as _ex
+
+            return _ex.synergies(
+                self, executor, slice, grid, rank_by, top, threads, 0, 10, None, 1, figure, csv,
+                progress, shard_size, _ex.RETRIES if retries is None else retries, figure_style=figure_style,
+            )
+        if shard_size is not None or retries is not None or progress not in (False, None):
+            raise UsageError(_error("usage", "shard_size, retries and progress need an executor"))
         bounds = lambda v: v if isinstance(v, str) else float(v)
         sl = {str(k): (bounds(v[0]), bounds(v[1])) for k, v in slice.items()} if slice else None
         text = _slipc._declared_synergies(
@@ -1565,7 +1582,9 @@ class Problem:
         draws the survival of both policies against amplitude, as ``--figure`` (with
         ``terrain``: the run over the ground). ``world_set`` (``{"human.mass": "88kg"}``, as
         ``load(set=…)``) is ``--world-set``: the runs take place in that model while the
-        controller's table, targets and leg placement are the spec's."""
+        controller's table, targets and leg placement are the spec's. ``table_at`` is
+        ``--table-at``: ``"apex"``, ``"reachable"`` (at every apex, over the heights its law
+        reaches) or ``"reference"``."""
         amplitudes = None if survival is None else [str(a) for a in survival]
         text, status = _slipc._timelaw(
             self._p,

@@ -452,6 +452,10 @@ class DeclaredProblem:
         shard: Optional[Tuple[int, int]] = None,
         out: Optional[PathLike] = None,
         figure_style: Optional[FigureStyle] = None,
+        executor: Optional[concurrent.futures.Executor] = None,
+        shard_size: Optional[int] = None,
+        retries: Optional[int] = None,
+        progress: ProgressLike = False,
     ) -> SynergyReport: ...
     def reach(
         self,

@@ -123,9 +123,17 @@ def _fit_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: int = 0)
         return e  # type: ignore[return-value]
 
 
+def _declared(p: Any) -> bool:
+    """Whether the native problem ``p`` is on a declared model (its search has no
+    robustness study; its slice names the model's section coordinates)."""
+    return isinstance(p, _slipc.DeclaredProblem)
+
+
 def _synergies_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: int = 0) -> bytes:
     _maybe_die(payload)
     p = _problem(payload["source"], payload["path"], payload["problem"])
+    if _declared(p):
+        return _slipc._declared_synergies_shard(p, shard, payload["slice"], payload["grid"], payload["threads"])
     return _slipc._synergies_shard(
         p, shard, payload["slice"], payload["grid"], payload["threads"], payload["runs"], payload["steps"],
         payload["noise"], payload["seed"],
@@ -368,6 +376,9 @@ def synergies_shard(problem: Any, shard: Tuple[int, int], slice: Any = None, gri
     """Shard ``shard=(i, n)`` of the search evaluated here; the bytes of its shard file (what
     ``slipc synergies --shard i/n --out F`` writes), no file written."""
     p = _synergy_payload(problem, slice, grid, threads, runs, steps, noise, seed)
+    if _declared(problem._p):
+        return _slipc._declared_synergies_shard(problem._p, (int(shard[0]), int(shard[1])), p["slice"], p["grid"],
+                                                threads)
     return _slipc._synergies_shard(problem._p, (int(shard[0]), int(shard[1])), p["slice"], p["grid"], threads,
                                    p["runs"], p["steps"], p["noise"], p["seed"])
 
@@ -384,6 +395,12 @@ def synergies_merge(problem: Any, shards: Sequence[Tuple[str, bytes]], slice: An
     import json
 
     p = _synergy_payload(problem, slice, grid, None, runs, steps, noise, seed)
+    if _declared(problem._p):
+        text = _slipc._declared_synergies_merge_bytes(
+            problem._p, [(str(k), bytes(v)) for k, v in shards], p["slice"], p["grid"], rank_by, top,
+            _paths(figure), _path(csv), figure_style=_style(figure_style),
+        )
+        return SynergyReport(json.loads(text))
     text = _slipc._synergies_merge_bytes(
         problem._p, [(str(k), bytes(v)) for k, v in shards], p["slice"], p["grid"], p["runs"], p["steps"],
         p["noise"], p["seed"], rank_by, top, _paths(figure), _path(csv), figure_style=_style(figure_style),
