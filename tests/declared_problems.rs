@@ -375,21 +375,18 @@ problem p {
     assert_eq!(&text[d.span.clone()], "none");
 }
 
-/// The commands that do not take a declared model's problem yet say so, in words, with the
-/// usage status; none takes it for a built-in problem or answers "no problem".
+/// The command that does not take a declared model's problem yet (`fit`) says so, in
+/// words, with the usage status; it does not take it for a built-in problem or answer "no
+/// problem". (`reach` takes one: tests/reach.rs.)
 #[test]
 fn commands_without_declared_problems_say_so() {
-    for args in [
-        vec!["reach", "specs/models/walker.slip", "--perturb", "xd=0.01"],
-        vec!["fit", "specs/models/walker.slip", "--synthesize", "2"],
-    ] {
-        let (status, out, err) = common::slipc(&args);
-        assert_eq!(status, 2, "{args:?}: {out}{err}");
-        assert!(
-            err.contains("is on the declared model `walker`"),
-            "{args:?}: {err}"
-        );
-    }
+    let args = ["fit", "specs/models/walker.slip", "--synthesize", "2"];
+    let (status, out, err) = common::slipc(&args);
+    assert_eq!(status, 2, "{args:?}: {out}{err}");
+    assert!(
+        err.contains("is on the declared model `walker`"),
+        "{args:?}: {err}"
+    );
     // `synergies` takes declared problems (tests/synergy_search_declared.rs); one without a
     // family is told so.
     let (status, _, err) = common::slipc(&["synergies", "specs/models/walker.slip"]);
@@ -640,7 +637,6 @@ fn a_declared_run_that_cannot_go_on_keeps_its_steps_and_says_why() {
     let taken = doc["steps"].as_array().expect("steps").len() as u64;
     assert_eq!(taken + 1, stop["step"].as_u64().unwrap_or(0));
     for (args, words) in [
-        (vec!["--noise", "0.01"], "robustness study"),
         (vec!["--terrain", "random:uniform:0.1"], "ground model"),
         (vec!["--policy", "both"], "both is for robustness studies"),
         (
@@ -790,4 +786,149 @@ fn lets_in_a_declared_problem_are_their_expressions() {
             found.span
         );
     }
+}
+
+/// A robustness study on a declared model (`simulate --noise` on a declared problem): on the
+/// paper's SLIP declared, the built-in E1 study's numbers, policy for policy (the same draws:
+/// each run's stream, the sections in order, the coordinates in order); on the walker, run `r`
+/// is the closed loop under its own draws; the document follows its schema, and is the same
+/// on one and two threads.
+#[test]
+fn a_declared_study_is_the_builtin_one_on_the_declared_slip() {
+    let study = |args: &[&str], threads: &str| -> serde_json::Value {
+        let (status, out, err) = common::slipc_env(args, &[("RAYON_NUM_THREADS", threads)]);
+        assert_eq!(status, 0, "{err}");
+        serde_json::from_str(&out).unwrap()
+    };
+    let tail = [
+        "--noise", "0.01", "--runs", "20", "--steps", "4", "--seed", "3", "--json",
+    ];
+    let declared: Vec<&str> = ["simulate", "specs/models/slip3d.slip", "--problem", "e1"]
+        .into_iter()
+        .chain(tail)
+        .collect();
+    let builtin: Vec<&str> = ["simulate", "specs/e1.slip"]
+        .into_iter()
+        .chain(tail)
+        .collect();
+    let (d, b) = (study(&declared, "2"), study(&builtin, "2"));
+    assert_eq!(d, study(&declared, "1"));
+    for (pd, pb) in d["policies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(b["policies"].as_array().unwrap())
+    {
+        for k in [
+            "policy",
+            "runs",
+            "completed",
+            "fraction_completed",
+            "mean_steps",
+        ] {
+            assert_eq!(pd[k], pb[k], "{k}: {pd} {pb}");
+        }
+        for k in ["distance", "final_distance", "criteria_distance"] {
+            for q in ["count", "mean", "q50", "q90", "max"] {
+                let (x, y) = (pd[k][q].as_f64().unwrap(), pb[k][q].as_f64().unwrap());
+                assert!(
+                    (x - y).abs() <= 1e-6 * y.abs().max(1e-3),
+                    "{k}.{q}: {x} {y}"
+                );
+            }
+        }
+    }
+
+    // The walker: run r is the closed loop from its own draws.
+    use slipc::sim::declared::{self as run, DeclaredDisturbance, DeclaredRunConfig};
+    use slipc::sim::declared_robust::{self, DeclaredStudyConfig};
+    let spec = spec_of(&read("specs/models/walker.slip"));
+    let m = map(&spec, "speed");
+    let n = m.coordinate_names().len();
+    let mut noise = vec![0.0; n];
+    noise[0] = 0.004;
+    noise[4] = 0.002;
+    let config = DeclaredStudyConfig {
+        steps: 3,
+        runs: 4,
+        seed: 9,
+        noise: noise.clone(),
+        initial: vec![0.0; n],
+        disturbances: vec![],
+    };
+    let s = declared_robust::study(&m, &config, slipc::sim::Policy::Schedule, &|| {}).unwrap();
+    use rand_distr::Distribution;
+    for (r, outcome) in s.outcomes.iter().enumerate() {
+        let mut g = slipc::sim::robust::rng(9, r);
+        let mut draw = || -> Vec<f64> {
+            noise
+                .iter()
+                .map(|sd| {
+                    sd * <rand_distr::StandardNormal as Distribution<f64>>::sample(
+                        &rand_distr::StandardNormal,
+                        &mut g,
+                    )
+                })
+                .collect()
+        };
+        let initial = draw();
+        let disturbances = (1..=3)
+            .map(|step| DeclaredDisturbance {
+                step,
+                delta: draw(),
+            })
+            .collect();
+        let one = run::run(
+            &m,
+            &DeclaredRunConfig {
+                steps: 3,
+                policy: slipc::sim::Policy::Schedule,
+                initial,
+                disturbances,
+            },
+        )
+        .unwrap();
+        let distances: Vec<f64> = one.steps.iter().map(|st| st.distance).collect();
+        assert_eq!(outcome.distances, distances, "run {r}");
+        assert_eq!(outcome.completed, one.completed);
+    }
+}
+
+/// A declared study's requests that cannot be honoured are refused in words (exit 2).
+#[test]
+fn a_declared_study_refuses_what_it_cannot_do() {
+    let base = [
+        "simulate",
+        "specs/models/walker.slip",
+        "--problem",
+        "speed",
+        "--steps",
+        "2",
+    ];
+    for (extra, says) in [
+        (
+            vec!["--noise", "xd=-0.01"],
+            "a standard deviation must be finite and at least 0",
+        ),
+        (
+            vec!["--noise", "q=0.01"],
+            "`q` is not a section coordinate of model `walker`",
+        ),
+        (
+            vec!["--noise", "0.01", "--runs", "0"],
+            "--runs must be from 1",
+        ),
+        (
+            vec!["--noise", "0.01", "--csv", "never.csv"],
+            "describe one run",
+        ),
+        (vec!["--policy", "both"], "both is for robustness studies"),
+    ] {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(extra.iter().copied());
+        let (status, _, err) = common::slipc(&args);
+        assert_eq!(status, 2, "{extra:?}: {err}");
+        assert!(err.contains(says), "{extra:?}: {err}");
+    }
+    assert!(!std::path::Path::new("never.csv").exists());
 }

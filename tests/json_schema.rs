@@ -691,6 +691,32 @@ fn declared_simulate_documents_follow_their_schema() {
     assert!(doc["stop"]["error"]["message"].is_string());
 }
 
+/// A robustness study on a declared model's problem follows
+/// `docs/schema/robustness_declared.json`, with a disturbance, under both policies.
+#[test]
+fn declared_robustness_documents_follow_their_schema() {
+    let (status, doc) = validate(
+        "robustness_declared",
+        &[
+            "simulate",
+            "specs/models/walker.slip",
+            "--problem",
+            "speed",
+            "--noise",
+            "xd=0.005",
+            "--runs",
+            "3",
+            "--steps",
+            "2",
+            "--disturb",
+            "1:zd=0.01",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+    assert_eq!(doc["policies"].as_array().map(Vec::len), Some(2));
+}
+
 /// `reach` on a declared model's problem follows `docs/schema/reach_declared.json`, with
 /// samples in the domain and with none.
 #[test]

@@ -1134,11 +1134,93 @@ impl PyDeclaredProblem {
                     })
                     .collect::<Result<Vec<_>, Raised>>()?,
             };
-            sim::validate_declared(&request, false, false, &Flags::PYTHON)?;
+            sim::validate_declared(&request, None, &outputs, false, &Flags::PYTHON)?;
             let r = sim::run_declared(&loaded, &map, &request, &outputs)?;
             write(&loaded, &r.files)?;
             Ok(r.document.to_string())
         })?;
+        Ok(text)
+    }
+
+    /// A robustness study of the declared law: the JSON document of `slipc simulate
+    /// --problem NAME --noise … --runs R --seed S --json` (`commands::simulate::study_declared`,
+    /// the CLI's call). `noise` is one standard deviation for every section coordinate or a
+    /// mapping by name.
+    #[pyo3(signature = (noise, runs=100, seed=0, steps=6, policy=None, perturb=None, disturb=None))]
+    #[allow(clippy::too_many_arguments)] // one per keyword of the Python call
+    fn _robustness(
+        &self,
+        py: Python<'_>,
+        noise: Bound<'_, PyAny>,
+        runs: usize,
+        seed: u64,
+        steps: usize,
+        policy: Option<String>,
+        perturb: Option<Bound<'_, PyDict>>,
+        disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+    ) -> PyResult<String> {
+        let map = self.map.clone();
+        let noise = if let Ok(d) = noise.cast::<PyDict>() {
+            sim::declared_noise(&map, "noise", &quantities("noise", Some(d))?)
+                .map_err(Raised::from)?
+        } else if let Ok(sigma) = noise.extract::<f64>() {
+            sim::declared_noise_text(&map, "noise", &format!("{sigma:e}")).map_err(Raised::from)?
+        } else {
+            return Err(Raised::usage(
+                "noise: one standard deviation for every section coordinate, or a mapping such as {\"xd\": \"5cm/s\"}",
+            )
+            .into());
+        };
+        let named = quantities("perturb", perturb.as_ref())?;
+        let mut disturbances = Vec::new();
+        for (step, d) in disturb.unwrap_or_default() {
+            disturbances.push((step, quantities("disturb", Some(&d))?));
+        }
+        let policy = policy
+            .as_deref()
+            .map(|p| PolicyChoice::parse("policy", p))
+            .transpose()
+            .map_err(Raised::from)?;
+        let loaded = self.loaded.clone();
+        let text = crate::interrupt::interruptible(py, move |_| -> Result<String, Raised> {
+            let request = sim::DeclaredRunRequest {
+                steps,
+                policy,
+                initial: commands::declared::perturbation(&map, "perturb", &named)?,
+                disturbances: disturbances
+                    .into_iter()
+                    .map(|(step, d)| {
+                        Ok(slipc::sim::declared::DeclaredDisturbance {
+                            step,
+                            delta: commands::declared::perturbation(
+                                &map,
+                                &format!("disturb at step {step}"),
+                                &d,
+                            )?,
+                        })
+                    })
+                    .collect::<Result<Vec<_>, Raised>>()?,
+            };
+            let study = sim::DeclaredStudyRequest { noise, runs, seed };
+            sim::validate_declared(
+                &request,
+                Some(&study),
+                &RunOutputs::default(),
+                false,
+                &Flags::PYTHON,
+            )?;
+            let config = slipc::sim::declared_robust::DeclaredStudyConfig {
+                steps: request.steps,
+                runs: study.runs,
+                seed: study.seed,
+                noise: study.noise,
+                initial: request.initial,
+                disturbances: request.disturbances,
+            };
+            let r =
+                sim::study_declared(&loaded, &map, &config, request.policy, &mut |_| {}, &|| {})?;
+            Ok(loaded.document(&r).to_string())
+        })??;
         Ok(text)
     }
 

@@ -188,3 +188,21 @@ def test_a_declared_reach_refuses_a_control_the_model_lacks():
         assert "`stiffness` is not a control of model `walker`" in str(e)
     else:
         raise AssertionError("an unknown control was accepted")
+
+
+def test_a_declared_robustness_study_is_the_clis(cli):
+    p = slipc.load(WALKER).declared_problem("speed")
+    r = p.robustness({"xd": "5mm/s", "zd": 0.002}, runs=6, seed=4, steps=3)
+    status, theirs = cli(
+        "simulate", "specs/models/walker.slip", "--problem", "speed", "--noise", "xd=5mm/s,zd=0.002",
+        "--runs", "6", "--seed", "4", "--steps", "3",
+    )
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(r.to_dict())
+    assert [q["policy"] for q in r.to_dict()["policies"]] == ["first-step", "schedule"]
+    try:
+        p.robustness({"xd": -0.1}, runs=2)
+    except slipc.SlipcError as e:
+        assert "a standard deviation must be finite and at least 0" in str(e)
+    else:
+        raise AssertionError("a negative sigma was accepted")

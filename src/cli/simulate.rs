@@ -369,18 +369,10 @@ fn run_study(
     out: &mut dyn Write,
 ) -> Result<i32, Failure> {
     let json = a.json.json;
-    let total = (config.runs * cmd::study_policies(policy).len()) as u64;
-    let bar = if json || !std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:40}] {pos}/{len} runs ({eta} left)",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b
-    };
+    let bar = study_bar(
+        json,
+        (config.runs * cmd::study_policies(policy).len()) as u64,
+    );
     let report = cmd::study(
         l,
         map,
@@ -397,6 +389,49 @@ fn run_study(
     };
     let _ = out.write_all(text.as_bytes());
     Ok(0)
+}
+
+/// The progress bar of a study's `total` runs, hidden for JSON and off a terminal.
+fn study_bar(json: bool, total: u64) -> indicatif::ProgressBar {
+    if json || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(total);
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} runs ({eta} left)")
+    {
+        b.set_style(style.progress_chars("=> "));
+    }
+    b
+}
+
+/// The text of a declared study: its request in the model's coordinates, then the policies'
+/// rows as the built-in study's.
+fn render_declared_study(r: &crate::sim::declared_robust::DeclaredStudyReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "problem {} (declared model {}): robustness, {} of {}, seed {}",
+        r.problem,
+        r.model,
+        count(r.runs, "run"),
+        count(r.steps, "step"),
+        r.seed
+    );
+    let _ = writeln!(
+        s,
+        "  noise at every section: standard deviation {}",
+        crate::sim::declared::describe(&r.coordinate_names, r.noise).replace('+', "")
+    );
+    if r.initial.iter().any(|v| *v != 0.0) {
+        let _ = writeln!(
+            s,
+            "  initial perturbation: {}",
+            crate::sim::declared::describe(&r.coordinate_names, r.initial)
+        );
+    }
+    s + &policy_rows(&r.policies, "section")
 }
 
 fn render_study(r: &StudyReport) -> String {
@@ -422,9 +457,17 @@ fn render_study(r: &StudyReport) -> String {
             describe(&r.initial.to_array())
         );
     }
+    s + &policy_rows(&r.policies, "apex")
+}
+
+/// The policies' rows of a study: completion, the distances to the reference at every
+/// `point` reached (apex or section), the final ones, the criteria's, how runs stopped.
+fn policy_rows(policies: &[robust::PolicyStudy], point: &str) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
     let _ = writeln!(
         s,
-        "\n{:43}distance to the reference, every apex reached",
+        "\n{:43}distance to the reference, every {point} reached",
         ""
     );
     let _ = writeln!(
@@ -432,7 +475,7 @@ fn render_study(r: &StudyReport) -> String {
         "{:<11} {:>9} {:>9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
         "policy", "completed", "fraction", "mean steps", "mean", "q50", "q90", "q99", "max"
     );
-    for p in &r.policies {
+    for p in policies {
         let d = |f: fn(&robust::Summary) -> f64| {
             p.distance
                 .as_ref()
@@ -453,11 +496,11 @@ fn render_study(r: &StudyReport) -> String {
             d(|x| x.max)
         );
     }
-    for p in &r.policies {
+    for p in policies {
         if let Some(f) = &p.final_distance {
             let _ = writeln!(
                 s,
-                "  {}: final apex of completed runs: mean {:.3e}, q50 {:.3e}, q90 {:.3e}, max {:.3e}",
+                "  {}: final {point} of completed runs: mean {:.3e}, q50 {:.3e}, q90 {:.3e}, max {:.3e}",
                 p.policy.name(),
                 f.mean,
                 f.q50,
@@ -468,7 +511,7 @@ fn render_study(r: &StudyReport) -> String {
         if let (Some(a), Some(f)) = (&p.criteria_distance, &p.final_criteria_distance) {
             let _ = writeln!(
                 s,
-                "  {}: in the criteria |h(x_j) - h(x*_j)|: every apex mean {:.3e}, q90 {:.3e}, max {:.3e}; final apex mean {:.3e}, max {:.3e}",
+                "  {}: in the criteria |h(x_j) - h(x*_j)|: every {point} mean {:.3e}, q90 {:.3e}, max {:.3e}; final {point} mean {:.3e}, max {:.3e}",
                 p.policy.name(),
                 a.mean,
                 a.q90,
@@ -513,7 +556,45 @@ fn declared(
             .map(|d| cmd::declared_disturbance(&map, "--disturb", d))
             .collect::<Result<Vec<_>, _>>()?,
     };
-    cmd::validate_declared(&request, a.noise.is_some(), terrain, &Flags::CLI)?;
+    let study = match &a.noise {
+        Some(n) => Some(cmd::DeclaredStudyRequest {
+            noise: cmd::declared_noise_text(&map, "--noise", n)?,
+            runs: a.runs,
+            seed: a.seed,
+        }),
+        None => None,
+    };
+    cmd::validate_declared(&request, study.as_ref(), outputs, terrain, &Flags::CLI)?;
+    if let Some(st) = study {
+        let config = crate::sim::declared_robust::DeclaredStudyConfig {
+            steps: request.steps,
+            runs: st.runs,
+            seed: st.seed,
+            noise: st.noise,
+            initial: request.initial,
+            disturbances: request.disturbances,
+        };
+        let bar = study_bar(
+            json,
+            (config.runs * cmd::study_policies(request.policy).len()) as u64,
+        );
+        let report = cmd::study_declared(
+            l,
+            &map,
+            &config,
+            request.policy,
+            &mut |p| bar.set_message(p.name()),
+            &|| bar.inc(1),
+        )?;
+        bar.finish_and_clear();
+        let text = if json {
+            pretty(&l.document(&report)) + "\n"
+        } else {
+            l.echo() + &render_declared_study(&report)
+        };
+        let _ = out.write_all(text.as_bytes());
+        return Ok(0);
+    }
     let r = cmd::run_declared(l, &map, &request, outputs)?;
     super::args::write_files(&r.files, json, err)?;
     let text = if json {

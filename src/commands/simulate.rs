@@ -26,6 +26,7 @@ use crate::sim::declared::{
     self, DeclaredDisturbance, DeclaredRun, DeclaredRunConfig, DeclaredTrajectory,
 };
 use crate::sim::declared_figure::DeclaredFigure;
+use crate::sim::declared_robust::{self, DeclaredStudyConfig, DeclaredStudyReport};
 use crate::sim::report::StudyReport;
 use crate::sim::robust::{Noise, StudyConfig};
 use crate::sim::terrain::{self, RandomTerrain};
@@ -380,32 +381,109 @@ pub fn declared_disturbance(
     })
 }
 
-/// What a declared run cannot ask yet, and the request's limits: a robustness study and
-/// terrain are the built-in SLIP's (refused in words, never ignored); `both` is for studies.
+/// A robustness study asked of a declared problem: the noise per section coordinate (SI),
+/// the runs and the seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeclaredStudyRequest {
+    pub noise: Vec<f64>,
+    pub runs: usize,
+    pub seed: u64,
+}
+
+/// `SIGMA` for every section coordinate of the declared model (a bare number, SI in each
+/// coordinate's unit) or `name=sigma,…` (others 0; numbers or text with a unit), each finite
+/// and at least 0, within the request limits.
+pub fn declared_noise_text(map: &DeclaredMap, flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
+    let n = map.coordinate_names().len();
+    let sigma = match text.trim().parse::<f64>() {
+        Ok(s) => vec![s; n],
+        Err(_) => super::declared::perturbation_text(map, flag, text)?,
+    };
+    declared_sigmas(map, flag, sigma)
+}
+
+/// [`declared_noise_text`] from sigmas by name (Python's `noise={…}`).
+pub fn declared_noise(
+    map: &DeclaredMap,
+    flag: &str,
+    named: &[(String, super::values::Quantity)],
+) -> Result<Vec<f64>, Failure> {
+    let sigma = super::declared::perturbation(map, flag, named)?;
+    declared_sigmas(map, flag, sigma)
+}
+
+fn declared_sigmas(map: &DeclaredMap, flag: &str, sigma: Vec<f64>) -> Result<Vec<f64>, Failure> {
+    let names = map.coordinate_names();
+    if let Some((k, s)) = sigma
+        .iter()
+        .enumerate()
+        .find(|(_, s)| !(s.is_finite() && **s >= 0.0))
+    {
+        return Err(Failure::argument(format!(
+            "{flag}: {} = {s}: a standard deviation must be finite and at least 0",
+            names[k]
+        )));
+    }
+    let m = map.model();
+    let unit = |i: usize| m.vars[m.coords[i]].unit.clone();
+    limits::deltas_in(flag, &names, &unit, &sigma)?;
+    Ok(sigma)
+}
+
+/// What a declared run cannot ask, and the request's limits: terrain is the built-in SLIP's
+/// (refused in words, never ignored); a study's runs and simulated steps are bounded as the
+/// built-in's, and its runs write no files; `both` is for studies.
 pub fn validate_declared(
     request: &DeclaredRunRequest,
-    study: bool,
+    study: Option<&DeclaredStudyRequest>,
+    outputs: &RunOutputs<'_>,
     terrain: bool,
     flags: &Flags,
 ) -> Result<(), Failure> {
     limits::steps(flags.steps, request.steps)?;
-    if study {
-        return Err(Failure::argument(format!(
-            "{} (a robustness study) takes problems on the built-in SLIP only for now: drop it to run one corrected run of the declared model",
-            flags.noise
-        )));
-    }
     if terrain {
         return Err(Failure::argument(format!(
             "{} is the built-in SLIP's ground model; a declared model's ground is whatever its guards say (docs/models.md): drop {}",
             flags.terrain, flags.terrain
         )));
     }
-    if request.policy == Some(PolicyChoice::Both) {
-        return Err(Failure::argument(format!(
-            "{} both is for robustness studies (with {}), which declared problems do not take yet",
-            flags.policy, flags.noise
-        )));
+    match study {
+        Some(s) => {
+            if s.runs == 0 || s.runs > MAX_RUNS {
+                return Err(Failure::argument(format!(
+                    "{} must be from 1 to {MAX_RUNS}, found {}",
+                    flags.runs, s.runs
+                )));
+            }
+            let policies = study_policies(request.policy).len();
+            if s.runs
+                .saturating_mul(request.steps)
+                .saturating_mul(policies)
+                > MAX_STUDY_STEPS
+            {
+                return Err(Failure::argument(format!(
+                    "{} {} x {} {} x {policies} polic{} is beyond the limit of {MAX_STUDY_STEPS} simulated steps per study",
+                    flags.runs,
+                    s.runs,
+                    flags.steps,
+                    request.steps,
+                    if policies == 1 { "y" } else { "ies" }
+                )));
+            }
+            if outputs.any() {
+                return Err(Failure::argument(format!(
+                    "{} describe one run: drop them or drop {}",
+                    flags.outputs, flags.noise
+                )));
+            }
+        }
+        None if request.policy == Some(PolicyChoice::Both) => {
+            return Err(Failure::argument(format!(
+                "{} both is for robustness studies (with {})",
+                flags.policy, flags.noise
+            )));
+        }
+        None => {}
     }
     if let Some(d) = request.disturbances.iter().find(|d| d.step > request.steps) {
         return Err(Failure::argument(format!(
@@ -414,6 +492,20 @@ pub fn validate_declared(
         )));
     }
     Ok(())
+}
+
+/// A robustness study of a validated declared request on `map` (a problem of `l`): R runs
+/// under each policy of `choice` (both when none is named), on the same draws.
+pub fn study_declared<'a>(
+    l: &Loaded,
+    map: &'a DeclaredMap,
+    config: &'a DeclaredStudyConfig,
+    choice: Option<PolicyChoice>,
+    policy: &mut dyn FnMut(Policy),
+    progress: &(dyn Fn() + Sync),
+) -> Result<DeclaredStudyReport<'a>, Failure> {
+    declared_robust::studies(map, config, &study_policies(choice), policy, progress)
+        .map_err(|e| sim_failure(&e, l))
 }
 
 /// The document of a declared run (`simulate --json` on a declared problem;

@@ -18,6 +18,7 @@ pub mod blind;
 pub mod command;
 pub mod declared;
 pub mod declared_figure;
+pub mod declared_robust;
 pub mod figure;
 pub mod report;
 pub mod robust;

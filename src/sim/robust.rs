@@ -173,7 +173,7 @@ pub fn study(
     Ok(summarise(policy, outcomes))
 }
 
-fn summarise(policy: Policy, outcomes: Vec<RunOutcome>) -> PolicyStudy {
+pub(super) fn summarise(policy: Policy, outcomes: Vec<RunOutcome>) -> PolicyStudy {
     let runs = outcomes.len();
     let completed = outcomes.iter().filter(|o| o.completed).count();
     let all = |d: fn(&RunOutcome) -> &Vec<f64>| -> Vec<f64> {

@@ -1230,6 +1230,29 @@ class DeclaredProblem:
             )
         )
 
+    def robustness(
+        self,
+        noise: Union[float, Mapping[str, Union[float, str]]],
+        runs: int = 100,
+        seed: int = 0,
+        steps: int = 6,
+        policy: Optional[str] = None,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+    ) -> StudyReport:
+        """``slipc simulate --problem NAME --noise … --runs R --seed S``: ``runs`` closed-loop
+        runs with a Gaussian perturbation of every section coordinate drawn at every section
+        (``noise``: one standard deviation for all, or by coordinate name, numbers in SI or
+        text with a unit), under both policies unless ``policy`` names one; the same draws as
+        the built-in study's (docs/models.md, "Robustness")."""
+        n = dict(noise) if isinstance(noise, _Mapping) else float(noise)
+        d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
+        return StudyReport(
+            _json.loads(
+                self._p._robustness(n, int(runs), int(seed), int(steps), policy, dict(perturb) if perturb else None, d)
+            )
+        )
+
     def reach(
         self,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,

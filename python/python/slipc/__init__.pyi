@@ -457,6 +457,16 @@ class DeclaredProblem:
         retries: Optional[int] = None,
         progress: ProgressLike = False,
     ) -> SynergyReport: ...
+    def robustness(
+        self,
+        noise: Union[float, Mapping[str, Union[float, str]]],
+        runs: int = 100,
+        seed: int = 0,
+        steps: int = 6,
+        policy: Optional[str] = None,
+        perturb: Optional[Mapping[str, Union[float, str]]] = None,
+        disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+    ) -> StudyReport: ...
     def reach(
         self,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,
