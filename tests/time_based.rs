@@ -380,37 +380,8 @@ fn timelaw_says_where_the_law_exists_and_refuses_bad_requests_in_words() {
 /// ("A world the controller does not know") hold; a bad name says which flag set it.
 #[test]
 fn a_world_the_controller_does_not_know_is_where_the_runs_take_place() {
-    let study = |world: &[&str]| -> serde_json::Value {
-        let mut args = vec![
-            "timelaw",
-            "specs/time_based.slip",
-            "--ground=-6cm:6cm:1cm",
-            "--survival",
-            "2cm,6cm",
-            "--seeds",
-            "5",
-            "--steps",
-            "10",
-            "--json",
-        ];
-        for w in world {
-            args.extend(["--world-set", w]);
-        }
-        let (status, out, err) = slipc(&args);
-        assert_eq!(status, 0, "{err}");
-        serde_json::from_str(&out).unwrap()
-    };
-    let rows = |d: &serde_json::Value| -> Vec<[u64; 3]> {
-        d["survival"]["rows"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|r| {
-                ["time_based", "time_based_on_target", "leg_placement"]
-                    .map(|k| r[k].as_u64().unwrap())
-            })
-            .collect()
-    };
+    let study = |world: &[&str]| survival_study(world, "apex");
+    let rows = survival_rows;
     let spec = study(&[]);
     let mut same = study(&["human.mass=80kg"]);
     assert_eq!(same["world_set"][0]["name"], "human.mass");
@@ -477,6 +448,43 @@ fn a_world_the_controller_does_not_know_is_where_the_runs_take_place() {
     );
 }
 
+/// The survival study of `specs/time_based.slip` over ±6 cm (2 and 6 cm, 5 terrains of 10
+/// steps each) with tables made as `table_at` says, in the world `world` (`--world-set`).
+fn survival_study(world: &[&str], table_at: &str) -> serde_json::Value {
+    let mut args = vec![
+        "timelaw",
+        "specs/time_based.slip",
+        "--ground=-6cm:6cm:1cm",
+        "--survival",
+        "2cm,6cm",
+        "--seeds",
+        "5",
+        "--steps",
+        "10",
+        "--table-at",
+        table_at,
+        "--json",
+    ];
+    for w in world {
+        args.extend(["--world-set", w]);
+    }
+    let (status, out, err) = slipc(&args);
+    assert_eq!(status, 0, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+/// Per amplitude: time-based runs surviving, of them on target, leg placement surviving.
+fn survival_rows(d: &serde_json::Value) -> Vec<[u64; 3]> {
+    d["survival"]["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            ["time_based", "time_based_on_target", "leg_placement"].map(|k| r[k].as_u64().unwrap())
+        })
+        .collect()
+}
+
 /// A controller that tabulates, at every apex reached, only the heights its law reaches
 /// (`--table-at reachable`): where the law exists over the whole range it is the full
 /// table's controller, step for step; 2.5 % heavier than it thinks, the apex reached loses the
@@ -484,39 +492,8 @@ fn a_world_the_controller_does_not_know_is_where_the_runs_take_place() {
 /// run survives the terrains that leave the full-range controller without one.
 #[test]
 fn a_table_of_the_heights_the_law_reaches_keeps_a_policy() {
-    let study = |world: &[&str], at: &str| -> serde_json::Value {
-        let mut args = vec![
-            "timelaw",
-            "specs/time_based.slip",
-            "--ground=-6cm:6cm:1cm",
-            "--survival",
-            "2cm,6cm",
-            "--seeds",
-            "5",
-            "--steps",
-            "10",
-            "--table-at",
-            at,
-            "--json",
-        ];
-        for w in world {
-            args.extend(["--world-set", w]);
-        }
-        let (status, out, err) = slipc(&args);
-        assert_eq!(status, 0, "{err}");
-        serde_json::from_str(&out).unwrap()
-    };
-    let rows = |d: &serde_json::Value| -> Vec<[u64; 3]> {
-        d["survival"]["rows"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|r| {
-                ["time_based", "time_based_on_target", "leg_placement"]
-                    .map(|k| r[k].as_u64().unwrap())
-            })
-            .collect()
-    };
+    let study = survival_study;
+    let rows = survival_rows;
     let (all, reach) = (study(&[], "apex"), study(&[], "reachable"));
     assert_eq!(reach["survival"]["table_at"], "reachable");
     assert_eq!(rows(&all), rows(&reach));

@@ -1116,24 +1116,7 @@ impl PyDeclaredProblem {
         };
         let (map, loaded) = (self.map.clone(), self.loaded.clone());
         let text = py.detach(move || -> Result<String, Raised> {
-            let request = sim::DeclaredRunRequest {
-                steps,
-                policy,
-                initial: commands::declared::perturbation(&map, "perturb", &named)?,
-                disturbances: disturbances
-                    .into_iter()
-                    .map(|(step, d)| {
-                        Ok(slipc::sim::declared::DeclaredDisturbance {
-                            step,
-                            delta: commands::declared::perturbation(
-                                &map,
-                                &format!("disturb at step {step}"),
-                                &d,
-                            )?,
-                        })
-                    })
-                    .collect::<Result<Vec<_>, Raised>>()?,
-            };
+            let request = declared_run_request(&map, steps, policy, &named, disturbances)?;
             sim::validate_declared(&request, None, &outputs, false, &Flags::PYTHON)?;
             let r = sim::run_declared(&loaded, &map, &request, &outputs)?;
             write(&loaded, &r.files)?;
@@ -1183,24 +1166,7 @@ impl PyDeclaredProblem {
             .map_err(Raised::from)?;
         let loaded = self.loaded.clone();
         let text = crate::interrupt::interruptible(py, move |_| -> Result<String, Raised> {
-            let request = sim::DeclaredRunRequest {
-                steps,
-                policy,
-                initial: commands::declared::perturbation(&map, "perturb", &named)?,
-                disturbances: disturbances
-                    .into_iter()
-                    .map(|(step, d)| {
-                        Ok(slipc::sim::declared::DeclaredDisturbance {
-                            step,
-                            delta: commands::declared::perturbation(
-                                &map,
-                                &format!("disturb at step {step}"),
-                                &d,
-                            )?,
-                        })
-                    })
-                    .collect::<Result<Vec<_>, Raised>>()?,
-            };
+            let request = declared_run_request(&map, steps, policy, &named, disturbances)?;
             let study = sim::DeclaredStudyRequest { noise, runs, seed };
             sim::validate_declared(
                 &request,
@@ -1248,4 +1214,32 @@ impl PyDeclaredProblem {
         })?;
         Ok(text)
     }
+}
+
+/// A declared run's request from Python's arguments, read in the model's coordinates.
+fn declared_run_request(
+    map: &DeclaredMap,
+    steps: usize,
+    policy: Option<PolicyChoice>,
+    named: &[(String, Quantity)],
+    disturbances: Vec<(usize, Vec<(String, Quantity)>)>,
+) -> Result<sim::DeclaredRunRequest, Raised> {
+    Ok(sim::DeclaredRunRequest {
+        steps,
+        policy,
+        initial: commands::declared::perturbation(map, "perturb", named)?,
+        disturbances: disturbances
+            .into_iter()
+            .map(|(step, d)| {
+                Ok(slipc::sim::declared::DeclaredDisturbance {
+                    step,
+                    delta: commands::declared::perturbation(
+                        map,
+                        &format!("disturb at step {step}"),
+                        &d,
+                    )?,
+                })
+            })
+            .collect::<Result<Vec<_>, Raised>>()?,
+    })
 }

@@ -237,16 +237,7 @@ pub fn _synergies_shard<'py>(
             SearchConfig { domain, robust },
             Some(shard),
         )?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.unwrap_or(0))
-            .build()
-            .map_err(|e| Raised::usage(format!("threads: {e}")))?;
-        let found = pool.install(|| {
-            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
-        });
-        // The ranking of a shard's file does not matter: the merge ranks again.
-        let r = cmd::report(&plan, found, search::RankBy::Domain)?;
-        Ok(search::output::shard_bytes(&r))
+        shard_of(&plan, threads, stop)
     })??;
     Ok(pyo3::types::PyBytes::new(py, &bytes))
 }
@@ -279,22 +270,13 @@ pub fn _synergies_merge_bytes(
     let (domain, robust) = settings(slice, grid, runs, steps, noise.as_ref(), seed)?;
     let config = SearchConfig { domain, robust };
     let want = search::fingerprint(&p.loaded.source, &p.map.problem.name, &config);
-    let figure = figure.unwrap_or_default();
-    let figure_style = crate::spec::figure_style(figure_style)?;
-    let view = cmd::View {
+    let outputs = Outputs {
         top,
-        csv: csv.as_deref(),
-        figures: figures(&figure, &figure_style)?,
+        csv,
+        figure: figure.unwrap_or_default(),
+        style: crate::spec::figure_style(figure_style)?,
     };
-    let loaded = p.loaded.clone();
-    let parts: Vec<(&str, &[u8])> = shards.iter().map(|(n, b)| (n.as_str(), &b[..])).collect();
-    let text = py.detach(|| -> Result<String, Raised> {
-        let r = cmd::merge_bytes(Some(&want), &parts, by)?;
-        let e = cmd::emit(&r, &view, &loaded.overrides)?;
-        write(&loaded, &e.files)?;
-        Ok(e.document.to_string())
-    })?;
-    Ok(text)
+    merged(py, &p.loaded, &want, &shards, by, &outputs)
 }
 
 /// `slipc synergies merge SHARDS --json`: the shards' results merged and ranked.
@@ -366,16 +348,7 @@ pub fn _declared_synergies_shard<'py>(
             robust: None,
         };
         let plan = cmd::plan_declared(&loaded, map, config, Some(shard))?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.unwrap_or(0))
-            .build()
-            .map_err(|e| Raised::usage(format!("threads: {e}")))?;
-        let found = pool.install(|| {
-            search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop)
-        });
-        // The ranking of a shard's file does not matter: the merge ranks again.
-        let r = cmd::report(&plan, found, search::RankBy::Domain)?;
-        Ok(search::output::shard_bytes(&r))
+        shard_of(&plan, threads, stop)
     })??;
     Ok(pyo3::types::PyBytes::new(py, &bytes))
 }
@@ -404,19 +377,60 @@ pub fn _declared_synergies_merge_bytes(
         robust: None,
     };
     let want = search::fingerprint(&p.loaded.source, &p.map.problem.name, &config);
-    let figure = figure.unwrap_or_default();
-    let figure_style = crate::spec::figure_style(figure_style)?;
-    let view = cmd::View {
+    let outputs = Outputs {
         top,
-        csv: csv.as_deref(),
-        figures: figures(&figure, &figure_style)?,
+        csv,
+        figure: figure.unwrap_or_default(),
+        style: crate::spec::figure_style(figure_style)?,
     };
-    let loaded = p.loaded.clone();
+    merged(py, &p.loaded, &want, &shards, by, &outputs)
+}
+
+/// Shard `plan` searched on its own pool of `threads` until `stop`: its shard file's bytes.
+fn shard_of(
+    plan: &cmd::Plan,
+    threads: Option<usize>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<Vec<u8>, Raised> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Raised::usage(format!("threads: {e}")))?;
+    let found = pool
+        .install(|| search::search_until(&plan.base, &plan.candidates, &plan.config, &|| {}, stop));
+    // The ranking of a shard's file does not matter: the merge ranks again.
+    let r = cmd::report(plan, found, search::RankBy::Domain)?;
+    Ok(search::output::shard_bytes(&r))
+}
+
+/// The outputs a merge writes.
+struct Outputs {
+    top: Option<usize>,
+    csv: Option<PathBuf>,
+    figure: Vec<PathBuf>,
+    style: slipc::plot::Style,
+}
+
+/// The shards' bytes checked against the fingerprint `want`, merged, ranked by `by` and
+/// emitted as one search emits (overrides echoed): the `--json` document.
+fn merged(
+    py: Python<'_>,
+    loaded: &std::sync::Arc<slipc::commands::spec::Loaded>,
+    want: &str,
+    shards: &[(String, pyo3::pybacked::PyBackedBytes)],
+    by: search::RankBy,
+    o: &Outputs,
+) -> PyResult<String> {
+    let view = cmd::View {
+        top: o.top,
+        csv: o.csv.as_deref(),
+        figures: figures(&o.figure, &o.style)?,
+    };
     let parts: Vec<(&str, &[u8])> = shards.iter().map(|(n, b)| (n.as_str(), &b[..])).collect();
     let text = py.detach(|| -> Result<String, Raised> {
-        let r = cmd::merge_bytes(Some(&want), &parts, by)?;
+        let r = cmd::merge_bytes(Some(want), &parts, by)?;
         let e = cmd::emit(&r, &view, &loaded.overrides)?;
-        write(&loaded, &e.files)?;
+        write(loaded, &e.files)?;
         Ok(e.document.to_string())
     })?;
     Ok(text)
