@@ -198,12 +198,12 @@ fn a_declared_family_is_checked_and_enumerated_as_a_builtin_one() {
     let (declared, _) = pair(dir.path(), "        k[0] = kc*\n");
     let (st, out, _) = slipc(&["synergies", &declared, "--json"]);
     assert_eq!(st, 2, "{out}");
-    // A robustness study is the SLIP's `simulate` study: refused in words, before any work.
+    // A robustness study's noise is read in the model's section coordinates.
     let (declared, _) = pair(dir.path(), "        hold\n");
-    let (st, _, err) = slipc(&["synergies", &declared, "--runs", "3", "--noise", "y=1cm"]);
+    let (st, _, err) = slipc(&["synergies", &declared, "--runs", "3", "--noise", "q=1cm"]);
     assert_eq!(st, 2);
     assert!(
-        err.contains("built-in SLIP only") && err.contains("declared model `slip3d`"),
+        err.contains("`q` is not a section coordinate of model `slip3d`"),
         "{err}"
     );
     // A slice is read in the model's section coordinates.
@@ -237,4 +237,84 @@ fn shards_of_a_declared_search_merge_into_the_single_run() {
     }
     let merged = json(&["synergies", "merge", &files[1], &files[0], "--json"]);
     assert_eq!(merged, whole);
+}
+
+/// Ranking by robustness on a declared model: each law's robustness is the declared study's
+/// fraction of first-step runs that took every step. On the declared SLIP it is the built-in
+/// E1 search's, candidate for candidate (the same draws); on the walker, the candidate that is
+/// the spec's own problem has the robustness `simulate --noise --policy first-step` gives it.
+#[test]
+fn a_declared_search_ranks_by_the_declared_robustness_study() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (declared, builtin) = pair(dir.path(), "        hold\n");
+    let study = [
+        "--runs",
+        "6",
+        "--steps",
+        "3",
+        "--seed",
+        "2",
+        "--noise",
+        "y=1cm,yd=1cm/s",
+        "--json",
+    ];
+    let args = |spec: &str| -> Vec<String> {
+        ["synergies", spec]
+            .iter()
+            .chain(study.iter())
+            .map(|s| s.to_string())
+            .collect()
+    };
+    let run = |a: Vec<String>| json(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let (d, b) = (run(args(&declared)), run(args(&builtin)));
+    let mut compared = 0;
+    for (cd, cb) in by_index(&d).into_iter().zip(by_index(&b)) {
+        assert_eq!(cd["robustness"], cb["robustness"], "{cd} {cb}");
+        compared += usize::from(cd["robustness"].is_number());
+    }
+    assert!(compared > 0, "no candidate has a robustness");
+
+    let walker = dir.path().join("walker.slip");
+    let text = std::fs::read_to_string("specs/models/walker.slip").expect("walker");
+    std::fs::write(&walker, with_family(&text, "        hold\n        pairs\n")).expect("write");
+    let noise = [
+        "--noise",
+        "xd=3cm/s,zd=0.01",
+        "--runs",
+        "10",
+        "--steps",
+        "4",
+        "--seed",
+        "5",
+    ];
+    let mut a = vec![
+        "synergies",
+        walker.to_str().unwrap(),
+        "--problem",
+        "speed",
+        "--json",
+    ];
+    a.extend(noise);
+    let doc = json(&a);
+    let own = doc["candidates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["synergies"] == serde_json::json!(["k[0] = k*", "theta[1] = theta*"]))
+        .expect("the spec's own synergies are a candidate");
+    let mut a = vec![
+        "simulate",
+        "specs/models/walker.slip",
+        "--problem",
+        "speed",
+        "--policy",
+        "first-step",
+        "--json",
+    ];
+    a.extend(noise);
+    let sim = json(&a);
+    assert_eq!(
+        own["robustness"], sim["policies"][0]["fraction_completed"],
+        "{own}"
+    );
 }

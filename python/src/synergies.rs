@@ -126,7 +126,7 @@ fn searched(
 /// `slipc synergies SPEC --problem NAME --json` on a declared model (the slice along its
 /// section coordinates; no robustness study, which is the built-in SLIP's).
 #[pyfunction]
-#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, figure=None, csv=None, shard=None, out=None, figure_style=None))]
+#[pyo3(signature = (problem, slice=None, grid=(41, 41), rank_by="domain", top=None, threads=None, figure=None, csv=None, shard=None, out=None, figure_style=None, runs=0, steps=10, noise=None, seed=1))]
 #[allow(clippy::too_many_arguments)]
 pub fn _declared_synergies(
     py: Python<'_>,
@@ -141,26 +141,22 @@ pub fn _declared_synergies(
     shard: Option<(usize, usize)>,
     out: Option<PathBuf>,
     figure_style: Option<&Bound<'_, PyDict>>,
+    runs: usize,
+    steps: usize,
+    noise: Option<Bound<'_, PyDict>>,
+    seed: u64,
 ) -> PyResult<String> {
     let by = request(shard.is_some() && out.is_none(), threads, rank_by)?;
     let p = problem.get();
-    let domain = match slice {
-        Some(s) => Some(
-            cmd::domain(crate::domain::declared_axes(&p.map, &s)?, grid.0, grid.1)
-                .map_err(Raised::from)?,
-        ),
-        None => None,
-    };
+    let domain = declared_domain(p, slice, grid)?;
+    let robust = declared_robust(p, runs, steps, noise.as_ref(), seed)?;
     let figure = figure.unwrap_or_default();
     let figure_style = crate::spec::figure_style(figure_style)?;
     figures(&figure, &figure_style)?;
     let loaded = p.loaded.clone();
     let map = p.map.as_ref().clone();
     let text = interruptible(py, move |stop| -> Result<String, Raised> {
-        let config = SearchConfig {
-            domain,
-            robust: None,
-        };
+        let config = SearchConfig { domain, robust };
         let plan = cmd::plan_declared(&loaded, map, config, shard)?;
         let wanted = Wanted {
             threads,
@@ -200,7 +196,7 @@ fn settings(
             return Err(Raised::usage("runs needs noise: the sigmas of the draws").into());
         };
         let sigma = values::noise("noise", &quantities("noise", Some(n))?).map_err(Raised::from)?;
-        Some(cmd::robust(runs, steps, seed, sigma).map_err(Raised::from)?)
+        Some(cmd::robust(runs, steps, seed, sigma.0.to_vec()).map_err(Raised::from)?)
     } else {
         None
     };
@@ -325,10 +321,34 @@ fn declared_domain(
     })
 }
 
+/// The robustness part of a declared problem's search: `runs` first-step runs of `steps`
+/// steps under `noise` (sigmas by section coordinate), none when `runs` is 0.
+fn declared_robust(
+    p: &PyDeclaredProblem,
+    runs: usize,
+    steps: usize,
+    noise: Option<&Bound<'_, PyDict>>,
+    seed: u64,
+) -> PyResult<Option<search::RobustSettings>> {
+    if runs == 0 {
+        return Ok(None);
+    }
+    let Some(n) = noise else {
+        return Err(Raised::usage("runs needs noise: the sigmas of the draws").into());
+    };
+    let sigma =
+        slipc::commands::simulate::declared_noise(&p.map, "noise", &quantities("noise", Some(n))?)
+            .map_err(Raised::from)?;
+    Ok(Some(
+        cmd::robust(runs, steps, seed, sigma).map_err(Raised::from)?,
+    ))
+}
+
 /// [`_synergies_shard`] on a declared problem: shard `i/n` of its family's search evaluated
 /// in this process, the bytes of its shard file returned.
 #[pyfunction]
-#[pyo3(signature = (problem, shard, slice=None, grid=(41, 41), threads=None))]
+#[pyo3(signature = (problem, shard, slice=None, grid=(41, 41), threads=None, runs=0, steps=10, noise=None, seed=1))]
+#[allow(clippy::too_many_arguments)]
 pub fn _declared_synergies_shard<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyDeclaredProblem>,
@@ -336,17 +356,19 @@ pub fn _declared_synergies_shard<'py>(
     slice: Option<Bound<'py, PyDict>>,
     grid: (usize, usize),
     threads: Option<usize>,
+    runs: usize,
+    steps: usize,
+    noise: Option<Bound<'py, PyDict>>,
+    seed: u64,
 ) -> PyResult<Bound<'py, pyo3::types::PyBytes>> {
     let p = problem.get();
     slipc::domain::check_threads(threads).map_err(|m| Raised::usage(format!("threads: {m}")))?;
     let domain = declared_domain(p, slice, grid)?;
+    let robust = declared_robust(p, runs, steps, noise.as_ref(), seed)?;
     let loaded = p.loaded.clone();
     let map = p.map.as_ref().clone();
     let bytes = interruptible(py, move |stop| -> Result<Vec<u8>, Raised> {
-        let config = SearchConfig {
-            domain,
-            robust: None,
-        };
+        let config = SearchConfig { domain, robust };
         let plan = cmd::plan_declared(&loaded, map, config, Some(shard))?;
         shard_of(&plan, threads, stop)
     })??;
@@ -356,7 +378,7 @@ pub fn _declared_synergies_shard<'py>(
 /// [`_synergies_merge_bytes`] on a declared problem: the shards checked against its search
 /// (fingerprint), merged, ranked and emitted as one search emits.
 #[pyfunction]
-#[pyo3(signature = (problem, shards, slice=None, grid=(41, 41), rank_by="domain", top=None, figure=None, csv=None, figure_style=None))]
+#[pyo3(signature = (problem, shards, slice=None, grid=(41, 41), rank_by="domain", top=None, figure=None, csv=None, figure_style=None, runs=0, steps=10, noise=None, seed=1))]
 #[allow(clippy::too_many_arguments)]
 pub fn _declared_synergies_merge_bytes(
     py: Python<'_>,
@@ -369,12 +391,16 @@ pub fn _declared_synergies_merge_bytes(
     figure: Option<Vec<PathBuf>>,
     csv: Option<PathBuf>,
     figure_style: Option<&Bound<'_, PyDict>>,
+    runs: usize,
+    steps: usize,
+    noise: Option<Bound<'_, PyDict>>,
+    seed: u64,
 ) -> PyResult<String> {
     let p = problem.get();
     let by = cmd::rank_by("rank_by", rank_by).map_err(Raised::from)?;
     let config = SearchConfig {
         domain: declared_domain(p, slice, grid)?,
-        robust: None,
+        robust: declared_robust(p, runs, steps, noise.as_ref(), seed)?,
     };
     let want = search::fingerprint(&p.loaded.source, &p.map.problem.name, &config);
     let outputs = Outputs {

@@ -344,6 +344,12 @@ def test_a_declared_search_on_an_executor_is_the_single_process_report(tmp_path)
         assert p.synergies(executor=pool, shard_size=7).to_dict() == one.to_dict()
     shards = [(f"shard {i}/2", executors.synergies_shard(p, (i, 2))) for i in (1, 2)]
     assert executors.synergies_merge(p, shards).to_dict() == one.to_dict()
+    # With each law's robustness (the declared study's), on the executor too.
+    robust = dict(runs=3, steps=2, noise={"xd": "2cm/s"}, seed=4)
+    alone = p.synergies(threads=1, **robust).to_dict()
+    assert any(c["robustness"] is not None for c in alone["candidates"])
+    with cf.ThreadPoolExecutor(2) as pool:
+        assert p.synergies(executor=pool, shard_size=5, **robust).to_dict() == alone
     # Shards of a search without a domain are not those of one with it.
     with pytest.raises(slipc.UsageError, match="another search"):
         executors.synergies_merge(p, shards, {"xd": (-0.02, 0.02), "zd": (-0.01, 0.01)}, (3, 3))

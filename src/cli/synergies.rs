@@ -152,12 +152,17 @@ pub fn run(
         Some(s) => Some((s.as_str(), parse_grid(&a.grid)?)),
         None => None,
     };
+    // The noise's names are the problem's too: read once the spec is loaded.
     let robust = if a.runs > 0 {
         let Some(n) = &a.noise else {
             return Err(Failure::argument("--runs needs --noise SIGMAS"));
         };
-        let noise = commands::values::noise_text("--noise", n)?;
-        Some(cmd::robust(a.runs, a.steps, a.seed, noise)?)
+        Some(cmd::RobustText {
+            runs: a.runs,
+            steps: a.steps,
+            seed: a.seed,
+            noise: n,
+        })
     } else {
         None
     };

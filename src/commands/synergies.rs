@@ -18,7 +18,6 @@ use crate::domain::{Axis, Grid};
 use crate::lower::declared::DeclaredMap;
 use crate::report::Failure;
 use crate::search::{self, Base, DomainSettings, RankBy, Report, RobustSettings, SearchConfig};
-use crate::sim::robust::Noise;
 
 /// Panels of the figure at most.
 pub const FIGURE_PANELS: usize = 9;
@@ -47,7 +46,7 @@ pub fn robust(
     runs: usize,
     steps: usize,
     seed: u64,
-    noise: Noise,
+    noise: Vec<f64>,
 ) -> Result<RobustSettings, Failure> {
     limits::steps("--steps", steps)?;
     if runs == 0 || runs > MAX_RUNS {
@@ -99,8 +98,7 @@ pub fn plan(
 }
 
 /// The search of the declared problem lowered as `map` (of `l`) under `config`: as [`plan`],
-/// its slice along the model's section coordinates. A robustness study is refused in words:
-/// it is `simulate`'s study of the SLIP.
+/// its slice along the model's section coordinates, its robustness noise in them.
 pub fn plan_declared(
     l: &Loaded,
     map: DeclaredMap,
@@ -113,28 +111,52 @@ pub fn plan_declared(
             map.problem.name
         )));
     };
-    if config.robust.is_some() {
+    if let Some(r) = &config.robust
+        && r.noise.len() != map.model().dim()
+    {
         return Err(Failure::argument(format!(
-            "--runs (a robustness study) takes problems on the built-in SLIP only for now; problem `{}` is on the declared model `{}`: drop --runs to rank by the domain and the conditions",
-            map.problem.name, map.problem.model
+            "--noise has {} standard deviations for the {} section coordinates of model `{}` ({})",
+            r.noise.len(),
+            map.model().dim(),
+            map.problem.model,
+            map.coordinate_names().join(", ")
         )));
     }
     let count = family.count;
     planned(l, Base::Declared(Box::new(map)), count, config, shard)
 }
 
+/// A robustness study asked by text (`--runs R --steps K --seed S --noise SIGMAS`), its noise
+/// read in the names of the problem once it is known.
+#[derive(Debug, Clone, Copy)]
+pub struct RobustText<'a> {
+    pub runs: usize,
+    pub steps: usize,
+    pub seed: u64,
+    pub noise: &'a str,
+}
+
 /// The search of problem `problem` of `l` (a declared one or a built-in one,
-/// `commands::declared::pick`), its slice text (`x=-4:4,y=-4:4`, with its grid) read in that
-/// problem's names: what the CLI asks for.
+/// `commands::declared::pick`), its slice text (`x=-4:4,y=-4:4`, with its grid) and its
+/// robustness noise read in that problem's names: what the CLI asks for.
 pub fn plan_named(
     l: &Loaded,
     problem: Option<&str>,
     slice: Option<(&str, (usize, usize))>,
-    robust: Option<RobustSettings>,
+    robust: Option<RobustText<'_>>,
     shard: Option<(usize, usize)>,
 ) -> Result<Plan, Failure> {
     if let Some(p) = super::declared::pick(l, problem) {
         let map = super::declared::lower(l, p)?;
+        let robust = match robust {
+            Some(r) => Some(self::robust(
+                r.runs,
+                r.steps,
+                r.seed,
+                super::simulate::declared_noise_text(&map, "--noise", r.noise)?,
+            )?),
+            None => None,
+        };
         let domain = match slice {
             Some((text, (nx, ny))) => Some(domain(
                 super::domain::parse_declared_slice(&map, text)?,
@@ -147,6 +169,15 @@ pub fn plan_named(
     }
     let domain = match slice {
         Some((text, (nx, ny))) => Some(domain(super::domain::parse_slice(text)?, nx, ny)?),
+        None => None,
+    };
+    let robust = match robust {
+        Some(r) => Some(self::robust(
+            r.runs,
+            r.steps,
+            r.seed,
+            super::values::noise_text("--noise", r.noise)?.0.to_vec(),
+        )?),
         None => None,
     };
     plan(l, problem, SearchConfig { domain, robust }, shard)

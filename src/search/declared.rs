@@ -9,8 +9,9 @@
 //! Owns what differs from the built-in SLIP's candidate: the energy property is not defined
 //! (it is the SLIP's `kc[j] = kd[j]` after the first step), and the verifications of
 //! Appendix C on the law are not made (they are solves at the SLIP's apex perturbations);
-//! both are reported as absent, never as "no". A robustness study is refused before the
-//! search (`commands::synergies`). It must not rank, print or merge (`super`).
+//! both are reported as absent, never as "no". The robustness of a law is the declared
+//! study's (`sim::declared_robust`, first-step policy), its noise in the model's section
+//! coordinates. It must not rank, print or merge (`super`).
 
 use super::{Candidate, SearchConfig, blank, conditions, explored, measure_domain, properties};
 use crate::check::family::Family;
@@ -18,6 +19,8 @@ use crate::deadbeat;
 use crate::domain::declared::DeclaredSlice;
 use crate::domain::{self, ExploreConfig, Grid, Identity};
 use crate::lower::declared::DeclaredMap;
+use crate::sim::Policy;
+use crate::sim::declared_robust::{self, DeclaredStudyConfig};
 
 /// Evaluate candidate `k` of `base`'s family.
 pub fn evaluate(base: &DeclaredMap, family: &Family, k: usize, cfg: &SearchConfig) -> Candidate {
@@ -47,6 +50,19 @@ pub fn evaluate(base: &DeclaredMap, family: &Family, k: usize, cfg: &SearchConfi
         measure_domain(&mut c, &r, &d.grid);
         // The law's Newton work is the map's: no verification solves are made here.
         c.newton_median = c.domain_newton_per_solution;
+    }
+    if let Some(rs) = &cfg.robust {
+        let study = DeclaredStudyConfig {
+            steps: rs.steps,
+            runs: rs.runs,
+            seed: rs.seed,
+            noise: rs.noise.clone(),
+            initial: vec![0.0; map.model().dim()],
+            disturbances: Vec::new(),
+        };
+        if let Ok(st) = declared_robust::study(&map, &study, Policy::FirstStep, &|| {}) {
+            c.robustness = Some(st.fraction_completed);
+        }
     }
     c
 }

@@ -91,7 +91,9 @@ pub struct RobustSettings {
     pub runs: usize,
     pub steps: usize,
     pub seed: u64,
-    pub noise: Noise,
+    /// Standard deviations per coordinate (SI): the SLIP's five apex components, or a
+    /// declared model's section coordinates.
+    pub noise: Vec<f64>,
 }
 
 /// What to compute for each candidate.
@@ -266,7 +268,7 @@ pub fn fingerprint(source: &str, problem: &str, cfg: &SearchConfig) -> String {
     }
     if let Some(r) = &cfg.robust {
         key.extend_from_slice(format!("{}:{}:{}", r.runs, r.steps, r.seed).as_bytes());
-        for s in r.noise.0 {
+        for s in &r.noise {
             key.extend_from_slice(format!(":{:x}", s.to_bits()).as_bytes());
         }
     }
@@ -434,14 +436,17 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
     {
         measure_domain(&mut c, &r, &d.grid);
     }
+    // The settings of a search on the SLIP have its five apex components
+    // (`commands::synergies::plan`).
     if let Some(rs) = &cfg.robust
+        && let Ok(sigma) = <[f64; 5]>::try_from(rs.noise.as_slice())
         && let Ok(sim) = Simulator::new(&map, rs.steps)
     {
         let study = StudyConfig {
             steps: rs.steps,
             runs: rs.runs,
             seed: rs.seed,
-            noise: rs.noise,
+            noise: Noise(sigma),
             initial: Default::default(),
             disturbances: Vec::new(),
         };

@@ -1163,6 +1163,10 @@ class DeclaredProblem:
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
         progress: _ProgressLike = False,
+        runs: int = 0,
+        steps: int = 10,
+        noise: Optional[Mapping[str, Union[float, str]]] = None,
+        seed: int = 1,
     ) -> "SynergyReport":
         """``slipc synergies --problem NAME --json`` on a declared model: every candidate of
         the problem's ``family { … }`` over the model's controls, with its conditions, its
@@ -1172,14 +1176,16 @@ class DeclaredProblem:
         models"). ``shard=(i, n)`` with ``out`` writes one shard's result for
         :func:`synergies_merge`. ``executor``, ``shard_size``, ``retries`` and ``progress``
         are :meth:`Problem.synergies`'s: the same report as without an executor, byte for
-        byte."""
+        byte. ``runs`` and ``noise`` (sigmas by section coordinate) add each law's
+        robustness: the fraction of ``runs`` first-step runs of ``steps`` steps that took every
+        step (docs/models.md, "Robustness")."""
         if executor is not None:
             if shard is not None or out is not None:
                 raise UsageError(_error("usage", "executor: shards are the executor's; shard and out are for one process"))
             from . import executors as _ex
 
             return _ex.synergies(
-                self, executor, slice, grid, rank_by, top, threads, 0, 10, None, 1, figure, csv,
+                self, executor, slice, grid, rank_by, top, threads, runs, steps, noise, seed, figure, csv,
                 progress, shard_size, _ex.RETRIES if retries is None else retries, figure_style=figure_style,
             )
         if shard_size is not None or retries is not None or progress not in (False, None):
@@ -1189,7 +1195,8 @@ class DeclaredProblem:
         text = _slipc._declared_synergies(
             self._p, sl, _grid(grid), rank_by, top, threads, _paths(figure), _path(csv),
             None if shard is None else (int(shard[0]), int(shard[1])), _path(out),
-            figure_style=_style(figure_style),
+            figure_style=_style(figure_style), runs=int(runs), steps=int(steps),
+            noise=dict(noise) if noise else None, seed=int(seed),
         )
         return SynergyReport(_json.loads(text))
 

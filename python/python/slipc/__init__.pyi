@@ -456,6 +456,10 @@ class DeclaredProblem:
         shard_size: Optional[int] = None,
         retries: Optional[int] = None,
         progress: ProgressLike = False,
+        runs: int = 0,
+        steps: int = 10,
+        noise: Optional[Mapping[str, Union[float, str]]] = None,
+        seed: int = 1,
     ) -> SynergyReport: ...
     def robustness(
         self,

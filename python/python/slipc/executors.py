@@ -133,7 +133,8 @@ def _synergies_task(payload: Dict[str, Any], shard: Tuple[int, int], attempt: in
     _maybe_die(payload)
     p = _problem(payload["source"], payload["path"], payload["problem"])
     if _declared(p):
-        return _slipc._declared_synergies_shard(p, shard, payload["slice"], payload["grid"], payload["threads"])
+        return _slipc._declared_synergies_shard(p, shard, payload["slice"], payload["grid"], payload["threads"],
+                                                payload["runs"], payload["steps"], payload["noise"], payload["seed"])
     return _slipc._synergies_shard(
         p, shard, payload["slice"], payload["grid"], payload["threads"], payload["runs"], payload["steps"],
         payload["noise"], payload["seed"],
@@ -378,7 +379,7 @@ def synergies_shard(problem: Any, shard: Tuple[int, int], slice: Any = None, gri
     p = _synergy_payload(problem, slice, grid, threads, runs, steps, noise, seed)
     if _declared(problem._p):
         return _slipc._declared_synergies_shard(problem._p, (int(shard[0]), int(shard[1])), p["slice"], p["grid"],
-                                                threads)
+                                                threads, p["runs"], p["steps"], p["noise"], p["seed"])
     return _slipc._synergies_shard(problem._p, (int(shard[0]), int(shard[1])), p["slice"], p["grid"], threads,
                                    p["runs"], p["steps"], p["noise"], p["seed"])
 
@@ -398,7 +399,7 @@ def synergies_merge(problem: Any, shards: Sequence[Tuple[str, bytes]], slice: An
     if _declared(problem._p):
         text = _slipc._declared_synergies_merge_bytes(
             problem._p, [(str(k), bytes(v)) for k, v in shards], p["slice"], p["grid"], rank_by, top,
-            _paths(figure), _path(csv), figure_style=_style(figure_style),
+            _paths(figure), _path(csv), _style(figure_style), p["runs"], p["steps"], p["noise"], p["seed"],
         )
         return SynergyReport(json.loads(text))
     text = _slipc._synergies_merge_bytes(
