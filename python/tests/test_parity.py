@@ -187,6 +187,9 @@ TWINS = {
         "--color-range": (P.reach, "figure_style"),
         "--font-size": (P.reach, "figure_style"),
         "--csv": (P.reach, "csv"),
+        # A declared model's control ranges and figure axes (docs/models.md).
+        "--control-range": (slipc.DeclaredProblem.reach, "ranges"),
+        "--axes": (slipc.DeclaredProblem.reach, "axes"),
         "--json": JSON,
     },
     "timelaw": {
