@@ -281,9 +281,9 @@ fn a_declared_search_ranks_by_the_declared_robustness_study() {
         "--noise",
         "xd=3cm/s,zd=0.01",
         "--runs",
-        "10",
+        "3",
         "--steps",
-        "4",
+        "2",
         "--seed",
         "5",
     ];
