@@ -62,16 +62,16 @@ pub fn _reach<'py>(
 /// A declared model's one-step reachable set from the reference section plus `perturb`:
 /// the JSON document of `slipc reach --problem NAME --json`, and every reached section as
 /// rows of the step's controls, the section's coordinates and the distance
-/// (`DeclaredReached::row`). `ranges` maps a control's name to `(lo, hi)`, numbers (SI) or
+/// (`DeclaredReached::row`). `control_range` maps a control's name to `(lo, hi)`, numbers (SI) or
 /// text with a unit, as `--control-range`; `axes` the figure's two coordinates.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)] // one per keyword of the Python call
-#[pyo3(signature = (problem, perturb=None, ranges=None, samples=2000, seed=1, axes=None, figure=None, csv=None, figure_style=None))]
+#[pyo3(signature = (problem, perturb=None, control_range=None, samples=2000, seed=1, axes=None, figure=None, csv=None, figure_style=None))]
 pub fn _declared_reach<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyDeclaredProblem>,
     perturb: Option<Bound<'py, PyDict>>,
-    ranges: Option<Bound<'py, PyDict>>,
+    control_range: Option<Bound<'py, PyDict>>,
     samples: usize,
     seed: u64,
     axes: Option<(String, String)>,
@@ -80,7 +80,7 @@ pub fn _declared_reach<'py>(
     figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(String, Bound<'py, numpy::PyArray2<f64>>)> {
     let named = quantities("perturb", perturb.as_ref())?;
-    let bounds = control_bounds(ranges.as_ref())?;
+    let bounds = control_bounds(control_range.as_ref())?;
     let figure = figure.unwrap_or_default();
     let figure_style = crate::spec::figure_style(figure_style)?;
     figures(&figure, &figure_style)?;
@@ -88,7 +88,7 @@ pub fn _declared_reach<'py>(
     let (text, rows, width) = interruptible(py, move |_| -> Result<_, Raised> {
         let request = DeclaredReachRequest {
             perturbation: slipc::commands::declared::perturbation(&map, "perturb", &named)?,
-            ranges: slipc::commands::declared::control_ranges(&map, "ranges", &bounds)?,
+            ranges: slipc::commands::declared::control_ranges(&map, "control_range", &bounds)?,
             samples,
             seed,
             axes: axes.map(|(a, b)| [a, b]),
@@ -121,17 +121,17 @@ fn control_bounds(
             Ok(Quantity::Number(x))
         } else {
             Err(Raised::usage(format!(
-                "ranges: `{name}`: each bound must be a number (SI) or text with a unit such as \"10deg\""
+                "control_range: `{name}`: each bound must be a number (SI) or text with a unit such as \"10deg\""
             )))
         }
     };
     for (k, v) in d.iter() {
         let name: String = k
             .extract()
-            .map_err(|_| Raised::usage("ranges: keys are the model's control names"))?;
-        let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = v
-            .extract()
-            .map_err(|_| Raised::usage(format!("ranges: `{name}` must be a pair (lo, hi)")))?;
+            .map_err(|_| Raised::usage("control_range: keys are the model's control names"))?;
+        let (lo, hi): (Bound<'_, PyAny>, Bound<'_, PyAny>) = v.extract().map_err(|_| {
+            Raised::usage(format!("control_range: `{name}` must be a pair (lo, hi)"))
+        })?;
         out.push((name.clone(), bound(&name, &lo)?, bound(&name, &hi)?));
     }
     Ok(out)

@@ -1175,16 +1175,7 @@ impl PyDeclaredProblem {
                 false,
                 &Flags::PYTHON,
             )?;
-            let config = slipc::sim::declared_robust::DeclaredStudyConfig {
-                steps: request.steps,
-                runs: study.runs,
-                seed: study.seed,
-                noise: study.noise,
-                initial: request.initial,
-                disturbances: request.disturbances,
-            };
-            let r =
-                sim::study_declared(&loaded, &map, &config, request.policy, &mut |_| {}, &|| {})?;
+            let r = sim::study_declared(&loaded, &map, &request, &study, &mut |_| {}, &|| {})?;
             Ok(loaded.document(&r).to_string())
         })??;
         Ok(text)

@@ -162,7 +162,7 @@ def test_a_declared_compile_is_the_clis(cli):
 def test_a_declared_reach_is_the_clis_and_its_rows_are_the_csvs(cli, tmp_path):
     p = slipc.load(WALKER).declared_problem("speed")
     csv = tmp_path / "reached.csv"
-    r = p.reach({"yd": "5cm/s"}, ranges={"theta": ("10deg", "30deg"), "k": (15000.0, 25000.0)}, samples=200,
+    r = p.reach({"yd": "5cm/s"}, control_range={"theta": ("10deg", "30deg"), "k": (15000.0, 25000.0)}, samples=200,
                 seed=2, csv=csv)
     status, theirs = cli(
         "reach", "specs/models/walker.slip", "--problem", "speed", "--perturb", "yd=5cm/s",
@@ -183,7 +183,7 @@ def test_a_declared_reach_is_the_clis_and_its_rows_are_the_csvs(cli, tmp_path):
 def test_a_declared_reach_refuses_a_control_the_model_lacks():
     p = slipc.load(WALKER).declared_problem("speed")
     try:
-        p.reach(ranges={"stiffness": (1.0, 2.0)}, samples=5)
+        p.reach(control_range={"stiffness": (1.0, 2.0)}, samples=5)
     except slipc.SlipcError as e:
         assert "`stiffness` is not a control of model `walker`" in str(e)
     else:

@@ -188,7 +188,7 @@ TWINS = {
         "--font-size": (P.reach, "figure_style"),
         "--csv": (P.reach, "csv"),
         # A declared model's control ranges and figure axes (docs/models.md).
-        "--control-range": (slipc.DeclaredProblem.reach, "ranges"),
+        "--control-range": (slipc.DeclaredProblem.reach, "control_range"),
         "--axes": (slipc.DeclaredProblem.reach, "axes"),
         "--json": JSON,
     },

@@ -422,13 +422,13 @@ fn render_declared_study(r: &crate::sim::declared_robust::DeclaredStudyReport) -
     let _ = writeln!(
         s,
         "  noise at every section: standard deviation {}",
-        crate::sim::declared::describe(&r.coordinate_names, r.noise).replace('+', "")
+        crate::sim::declared::describe(&r.coordinate_names, &r.noise).replace('+', "")
     );
     if r.initial.iter().any(|v| *v != 0.0) {
         let _ = writeln!(
             s,
             "  initial perturbation: {}",
-            crate::sim::declared::describe(&r.coordinate_names, r.initial)
+            crate::sim::declared::describe(&r.coordinate_names, &r.initial)
         );
     }
     s + &policy_rows(&r.policies, "section")
@@ -566,23 +566,13 @@ fn declared(
     };
     cmd::validate_declared(&request, study.as_ref(), outputs, terrain, &Flags::CLI)?;
     if let Some(st) = study {
-        let config = crate::sim::declared_robust::DeclaredStudyConfig {
-            steps: request.steps,
-            runs: st.runs,
-            seed: st.seed,
-            noise: st.noise,
-            initial: request.initial,
-            disturbances: request.disturbances,
-        };
-        let bar = study_bar(
-            json,
-            (config.runs * cmd::study_policies(request.policy).len()) as u64,
-        );
+        let total = (st.runs * cmd::study_policies(request.policy).len()) as u64;
+        let bar = study_bar(json, total);
         let report = cmd::study_declared(
             l,
             &map,
-            &config,
-            request.policy,
+            &request,
+            &st,
             &mut |p| bar.set_message(p.name()),
             &|| bar.inc(1),
         )?;

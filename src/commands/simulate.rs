@@ -494,17 +494,28 @@ pub fn validate_declared(
     Ok(())
 }
 
-/// A robustness study of a validated declared request on `map` (a problem of `l`): R runs
-/// under each policy of `choice` (both when none is named), on the same draws.
-pub fn study_declared<'a>(
+/// The robustness study `study` of a declared request validated with it
+/// ([`validate_declared`]) on `map` (a problem of `l`): R runs under each policy of the
+/// request (both when none is named), on the same draws, from its perturbation and
+/// disturbances.
+pub fn study_declared(
     l: &Loaded,
-    map: &'a DeclaredMap,
-    config: &'a DeclaredStudyConfig,
-    choice: Option<PolicyChoice>,
+    map: &DeclaredMap,
+    request: &DeclaredRunRequest,
+    study: &DeclaredStudyRequest,
     policy: &mut dyn FnMut(Policy),
     progress: &(dyn Fn() + Sync),
-) -> Result<DeclaredStudyReport<'a>, Failure> {
-    declared_robust::studies(map, config, &study_policies(choice), policy, progress)
+) -> Result<DeclaredStudyReport, Failure> {
+    let config = DeclaredStudyConfig {
+        steps: request.steps,
+        runs: study.runs,
+        seed: study.seed,
+        noise: study.noise.clone(),
+        initial: request.initial.clone(),
+        disturbances: request.disturbances.clone(),
+    };
+    let policies = study_policies(request.policy);
+    declared_robust::studies(map, &config, &policies, policy, progress)
         .map_err(|e| sim_failure(&e, l))
 }
 

@@ -33,17 +33,17 @@ pub struct DeclaredStudyConfig {
 
 /// The study's document: its request and one result per policy.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct DeclaredStudyReport<'a> {
-    pub problem: &'a str,
-    pub model: &'a str,
+pub struct DeclaredStudyReport {
+    pub problem: String,
+    pub model: String,
     /// The section coordinates, the order of `noise` and `initial`.
     pub coordinate_names: Vec<String>,
     pub steps: usize,
     pub runs: usize,
     pub seed: u64,
-    pub noise: &'a [f64],
-    pub initial: &'a [f64],
-    pub disturbances: &'a [DeclaredDisturbance],
+    pub noise: Vec<f64>,
+    pub initial: Vec<f64>,
+    pub disturbances: Vec<DeclaredDisturbance>,
     pub policies: Vec<PolicyStudy>,
 }
 
@@ -111,21 +111,21 @@ pub fn study(
 
 /// The study of `config` on `map` under each of `policies` in turn; `policy` is told each
 /// policy as its runs start, `progress` once per finished run.
-pub fn studies<'a>(
-    map: &'a DeclaredMap,
-    config: &'a DeclaredStudyConfig,
+pub fn studies(
+    map: &DeclaredMap,
+    config: &DeclaredStudyConfig,
     policies: &[Policy],
     policy: &mut dyn FnMut(Policy),
     progress: &(dyn Fn() + Sync),
-) -> Result<DeclaredStudyReport<'a>, SimError> {
+) -> Result<DeclaredStudyReport, SimError> {
     let mut results = Vec::new();
     for &p in policies {
         policy(p);
         results.push(study(map, config, p, progress)?);
     }
     Ok(DeclaredStudyReport {
-        problem: &map.problem.name,
-        model: &map.model().name,
+        problem: map.problem.name.clone(),
+        model: map.model().name.clone(),
         coordinate_names: map
             .coordinate_names()
             .iter()
@@ -134,9 +134,9 @@ pub fn studies<'a>(
         steps: config.steps,
         runs: config.runs,
         seed: config.seed,
-        noise: &config.noise,
-        initial: &config.initial,
-        disturbances: &config.disturbances,
+        noise: config.noise.clone(),
+        initial: config.initial.clone(),
+        disturbances: config.disturbances.clone(),
         policies: results,
     })
 }

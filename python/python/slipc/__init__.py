@@ -1263,7 +1263,7 @@ class DeclaredProblem:
     def reach(
         self,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,
-        ranges: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
+        control_range: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
         samples: int = 2000,
         seed: int = 1,
         axes: Optional[Tuple[str, str]] = None,
@@ -1273,12 +1273,12 @@ class DeclaredProblem:
     ) -> DeclaredReach:
         """``slipc reach --problem NAME``: the sections one step can reach from the reference
         section plus ``perturb``, sampled over the model's controls, against the reference's
-        next section (docs/models.md, "One-step reachable sets"). ``ranges`` maps a control to
+        next section (docs/models.md, "One-step reachable sets"). ``control_range`` maps a control to
         ``(lo, hi)`` (numbers in SI or text with a unit, as ``--control-range``); the others
         follow the default rule the document states. ``axes`` names the figure's two
         section coordinates."""
         rg = {str(k): (v[0] if isinstance(v[0], str) else float(v[0]), v[1] if isinstance(v[1], str) else float(v[1]))
-              for k, v in ranges.items()} if ranges else None
+              for k, v in control_range.items()} if control_range else None
         text, rows = _slipc._declared_reach(
             self._p, dict(perturb) if perturb else None, rg, int(samples), int(seed),
             None if axes is None else (str(axes[0]), str(axes[1])), _paths(figure), _path(csv),

@@ -474,7 +474,7 @@ class DeclaredProblem:
     def reach(
         self,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,
-        ranges: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
+        control_range: Optional[Mapping[str, Tuple[Union[float, str], Union[float, str]]]] = None,
         samples: int = 2000,
         seed: int = 1,
         axes: Optional[Tuple[str, str]] = None,
