@@ -1,7 +1,8 @@
 //! `slipc simulate` (and Python's `Problem.simulate`, `Problem.robustness`): the request's
 //! limits and combinations, then one closed-loop run with the files it asks for (step CSV,
-//! dense trajectory CSV, figures) or a robustness study. The run, the study and their reports
-//! are `sim::command`'s.
+//! dense trajectory CSV, figures) or a robustness study; on a declared problem the same in
+//! the model's coordinates (`run_declared`, `study_declared`). The run, the study and their
+//! reports are `sim::command`'s (`sim::declared`, `sim::declared_robust` for declared ones).
 //!
 //! Owns what a request may ask (steps, runs and study size within [`super::limits`], a
 //! disturbance within the run, `both` policies only for a study, per-run outputs not with a
