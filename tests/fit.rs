@@ -428,3 +428,96 @@ fn a_large_data_set_is_refined_on_a_ladder_and_ends_at_the_full_sets_minimum() {
         "the Gauss–Newton step from the estimate is {step:e}, its standard error {se:e}"
     );
 }
+
+/// The minimiser on a problem with a closed form: `r(a) = A a - b` plus a deterministic
+/// perturbation of 1e-9 (the precision of a fit's predictions), so that near the minimum a
+/// trial's chi-square is noise. The estimate is the least-squares solution to the noise's
+/// level, and once a trial is refused there, no damped trial whose predicted decrease is below
+/// the tolerance is evaluated (before, up to 16 damped trials of one pass each were).
+#[test]
+fn the_minimiser_stops_without_evaluating_trials_below_the_noise_of_its_residuals() {
+    use nalgebra::{DMatrix, DVector};
+    use slipc::fit::lm::{Evaluated, LmConfig, minimise};
+    let a = DMatrix::from_row_slice(4, 2, &[1.0, 0.0, 0.0, 2.0, 1.0, 1.0, 3.0, -1.0]);
+    let b = DVector::from_column_slice(&[1.0, 2.0, -1.0, 4.0]);
+    // Normal equations: the closed form of min |A x - b|^2.
+    let exact = (a.transpose() * &a)
+        .lu()
+        .solve(&(a.transpose() * &b))
+        .expect("A has full rank");
+    let mut eval = |x: &[f64], _may_drop: bool| {
+        let x = DVector::from_column_slice(x);
+        let mut r = &a * &x - &b;
+        for (i, v) in r.iter_mut().enumerate() {
+            // A wiggle of 1e-9 that changes with the point at the scale of the last steps.
+            *v += 1e-9 * ((x[0] * 1e12 + x[1] * 7e11 + i as f64).sin());
+        }
+        Some(Evaluated {
+            r,
+            j: a.clone(),
+            reset: false,
+        })
+    };
+    let res = minimise(
+        &[5.0, -3.0],
+        &[(None, None); 2],
+        &LmConfig::default(),
+        &mut eval,
+    )
+    .expect("evaluable at the start");
+    // The excess of the exact chi-square over its minimum, against the noise the wiggle puts
+    // on chi-square (2 |r| 1e-9 with |r| about 2): the estimate is as good as the residuals
+    // allow.
+    let e = DVector::from_column_slice(&res.x) - &exact;
+    let excess = (&a * &e).norm_squared();
+    let noise = 2.0 * (&a * &exact - &b).norm() * 1e-9;
+    assert!(
+        excess < noise,
+        "{:?}: excess {excess:e} over noise {noise:e}",
+        res.x
+    );
+    assert!(
+        res.evaluations <= res.iterations + 2,
+        "{} evaluations for {} iterations ({:?})",
+        res.evaluations,
+        res.iterations,
+        res.stop
+    );
+}
+
+/// An estimate creeping towards the edge of one observation's law: the minimum of two
+/// residuals `a - 5` is at 5, but the second observation's law ends at `a = 4.9`, so each full
+/// step is refused and a damped one accepted, closer to 4.9 each time. After three such
+/// iterations the first trial may leave the observation out, and the estimate is the
+/// remaining one's minimum (before, it crept to 4.9 at two evaluations an iteration).
+#[test]
+fn an_estimate_creeping_to_an_observations_edge_leaves_that_observation_out() {
+    use nalgebra::{DMatrix, DVector};
+    use slipc::fit::lm::{Evaluated, LmConfig, minimise};
+    let mut second_in = true;
+    let mut eval = |x: &[f64], may_drop: bool| {
+        let reset = second_in && x[0] > 4.9;
+        if reset && !may_drop {
+            return None;
+        }
+        if reset {
+            second_in = false;
+        }
+        let rows = if second_in { 2 } else { 1 };
+        Some(Evaluated {
+            r: DVector::from_element(rows, x[0] - 5.0),
+            j: DMatrix::from_element(rows, 1, 1.0),
+            reset,
+        })
+    };
+    let res = minimise(&[0.0], &[(None, None)], &LmConfig::default(), &mut eval)
+        .expect("evaluable at the start");
+    assert!(!second_in, "the second observation was never left out");
+    assert!(
+        (res.x[0] - 5.0).abs() < 1e-9,
+        "{:?} ({:?})",
+        res.x,
+        res.stop
+    );
+    assert!(res.iterations <= 8, "{} iterations", res.iterations);
+}

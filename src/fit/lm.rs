@@ -88,10 +88,15 @@ pub struct Evaluated {
 /// Residuals and their Jacobian at a point, or `None` where they cannot be evaluated. The
 /// flag allows the evaluator to shrink its set of residuals (leave out observations whose
 /// law fails here): the loop allows it only for a step already damped [`DROP_AFTER`] times,
-/// so a wild trial step never costs an observation.
+/// or after [`DROP_AFTER`] iterations in a row whose full step it refused, so a wild trial
+/// step never costs an observation.
 pub type Evaluator<'a> = dyn FnMut(&[f64], bool) -> Option<Evaluated> + 'a;
 
-/// Refused trial steps within one iteration before observations may be left out.
+/// Refused trial steps within one iteration before observations may be left out; also the
+/// iterations in a row whose first trial the evaluator refused (`None`) while a damped one
+/// was accepted. Such an iterate creeps towards a point where the residuals cannot be
+/// evaluated (an observation's law ends there), each iteration paying two evaluations for a
+/// fraction of the step; from then on the first trial may leave that observation out.
 pub const DROP_AFTER: usize = 3;
 
 /// Bounds on each parameter.
@@ -127,6 +132,7 @@ pub fn minimise(
     let mut lambda: f64 = 1e-3;
     let np = x.len();
     let tiny = f64::MIN_POSITIVE.sqrt();
+    let mut refused_in_a_row = 0;
     for iteration in 0..config.max_iterations {
         if chi2 <= tiny * r.len() as f64 {
             return Some(LmResult {
@@ -158,6 +164,7 @@ pub fn minimise(
             })
             .collect();
         let mut accepted = None;
+        let mut refused_first = false;
         for attempt in 0..16 {
             let mut a = DMatrix::zeros(r.len() + np, np);
             a.view_mut((0, 0), (r.len(), np)).copy_from(&j);
@@ -176,8 +183,26 @@ pub fn minimise(
             if step.iter().all(|s| *s == 0.0) {
                 break;
             }
+            // The decrease the linear model predicts, `|r|^2 - |r + J step|^2` (written
+            // without the cancellation). Once a trial has been refused, a damped one whose
+            // predicted decrease is below the decrease tolerance is not evaluated: it could
+            // not pass the test of a small decrease, at the precision of the predictions its
+            // chi-square is noise, and damping more only shrinks it (on a large data set each
+            // such trial is a pass over every observation).
+            if attempt > 0 {
+                let jd = &j * DVector::from_column_slice(&step);
+                let predicted = -(2.0 * r.dot(&jd) + jd.norm_squared());
+                if predicted <= config.ftol * chi2 {
+                    break;
+                }
+            }
             evaluations += 1;
-            match eval(&trial, attempt >= DROP_AFTER) {
+            let may_drop = attempt >= DROP_AFTER || refused_in_a_row >= DROP_AFTER;
+            let evaluated = eval(&trial, may_drop);
+            if attempt == 0 && evaluated.is_none() {
+                refused_first = true;
+            }
+            match evaluated {
                 Some(e) if e.reset => {
                     // The current point on the smaller set of residuals, then the same
                     // comparison.
@@ -207,6 +232,11 @@ pub fn minimise(
                 evaluations,
                 stop: Stop::NoDecrease,
             });
+        };
+        refused_in_a_row = if refused_first {
+            refused_in_a_row + 1
+        } else {
+            0
         };
         let chi2_new = rt.norm_squared();
         let small_step = step

@@ -226,6 +226,36 @@ fn evaluate(
     Evaluation { predictions }
 }
 
+/// [`evaluate`] at the parameters `a` of `map`, taking each prediction `known` holds at the
+/// same parameters (`known.0 == a`) instead of solving it again. Solving it again would be
+/// Newton from its own last solution, which stops there at once, so the reuse changes no bit;
+/// on a large data set it saves a pass over every observation.
+fn evaluate_reusing(
+    map: &TargetMap,
+    obs: &Observations,
+    warm: &mut [Option<Warm>],
+    only: Option<&[bool]>,
+    a: &[f64],
+    known: Option<&(Vec<f64>, Predictions)>,
+) -> Evaluation {
+    let Some((_, known)) = known.filter(|(at, _)| at.as_slice() == a) else {
+        return evaluate(map, obs, warm, only);
+    };
+    let wanted = |i: usize| only.is_none_or(|u| u[i]);
+    let todo: Vec<bool> = known
+        .iter()
+        .enumerate()
+        .map(|(i, k)| k.is_err() && wanted(i))
+        .collect();
+    let mut ev = evaluate(map, obs, warm, Some(&todo));
+    for (i, (p, k)) in ev.predictions.iter_mut().zip(known).enumerate() {
+        if k.is_ok() && wanted(i) {
+            *p = k.clone();
+        }
+    }
+    ev
+}
+
 /// Weighted residuals `(y - pred)/sigma` and their Jacobian over the `used` observations,
 /// in row order; `None` if one of them failed.
 fn stack(
@@ -342,12 +372,14 @@ fn run_lm(
         start,
         opts,
         vec![None; obs.rows.len()],
+        None,
     )
 }
 
 /// [`run_lm`] with each observation's last solution `warm` (from an earlier run of the same
 /// fit): an observation solved before is followed from it, not continued from the reference
-/// again.
+/// again. `known` holds predictions at some parameters (an earlier run's best evaluation):
+/// the first evaluation takes them where it is at those parameters.
 fn run_lm_from(
     map: &TargetMap,
     obs: &Observations,
@@ -355,6 +387,7 @@ fn run_lm_from(
     start: &[f64],
     opts: &FitOptions,
     mut warm: Vec<Option<Warm>>,
+    mut known: Option<(Vec<f64>, Predictions)>,
 ) -> Result<Run, FitError> {
     let np = map.problem.params.len();
     let bounds: Vec<(Option<f64>, Option<f64>)> = map
@@ -387,7 +420,7 @@ fn run_lm_from(
                 // a law here, and finding that out one continuation at a time is costly.
                 return None;
             }
-            let ev = evaluate(&m, obs, &mut warm, Some(&used));
+            let ev = evaluate_reusing(&m, obs, &mut warm, Some(&used), a, known.take().as_ref());
             let fails = ev
                 .predictions
                 .iter()
@@ -643,7 +676,7 @@ fn finish(
         Some((k, run)) if k == chosen => run,
         _ => run_lm(map, obs, &explore, &outcomes[chosen].run.start, opts)?,
     };
-    let final_eval = |x: &[f64], run: &Run| -> Result<Evaluation, FitError> {
+    let final_eval = |x: &[f64], run: &Run| -> Result<(Evaluation, Vec<Option<Warm>>), FitError> {
         // Every observation at the estimate: those of the run followed from their last
         // solution (on the branch continued from the reference), the others solved afresh
         // like `slipc solve`. Where the run's best evaluation is at the estimate, its
@@ -654,19 +687,8 @@ fn finish(
             error: Box::new(error),
         })?;
         let mut warm = run.warm.to_vec();
-        match &run.best {
-            Some((a, known)) if a.as_slice() == x => {
-                let todo: Vec<bool> = known.iter().map(Result::is_err).collect();
-                let mut ev = evaluate(&m, obs, &mut warm, Some(&todo));
-                for (p, k) in ev.predictions.iter_mut().zip(known) {
-                    if k.is_ok() {
-                        *p = k.clone();
-                    }
-                }
-                Ok(ev)
-            }
-            _ => Ok(evaluate(&m, obs, &mut warm, None)),
-        }
+        let ev = evaluate_reusing(&m, obs, &mut warm, None, x, run.best.as_ref());
+        Ok((ev, warm))
     };
     let x_of = |run: &Run| run.result.as_ref().map(|r| r.x.clone()).unwrap_or_default();
     // After a subsample's exploration, refine on ever larger evenly spaced subsets, then on
@@ -680,7 +702,7 @@ fn finish(
             let full = size == n;
             let set = if full { all.clone() } else { spaced(n, size) };
             let x = x_of(&run);
-            let next = run_lm_from(map, obs, &set, &x, opts, run.warm.clone())?;
+            let next = run_lm_from(map, obs, &set, &x, opts, run.warm.clone(), run.best.clone())?;
             runs.push(start_run(&x, &next, !full));
             evaluations += next.result.as_ref().map_or(1, |r| r.evaluations);
             if next.result.is_some() {
@@ -688,20 +710,21 @@ fn finish(
             }
         }
     }
-    let mut ev = final_eval(&x_of(&run), &run)?;
+    let (mut ev, warm) = final_eval(&x_of(&run), &run)?;
     // Observations that left a law's domain during the run but have one at the estimate:
-    // once more with them.
+    // once more with them, from the predictions just made at the estimate.
     let ok: Vec<bool> = ev.predictions.iter().map(|p| p.is_ok()).collect();
     if ok.iter().zip(&run.used).any(|(o, u)| *o && !*u) {
         let x = x_of(&run);
-        let next = run_lm_from(map, obs, &ok, &x, opts, run.warm.clone())?;
+        let known = (x.clone(), ev.predictions.clone());
+        let next = run_lm_from(map, obs, &ok, &x, opts, warm, Some(known))?;
         runs.push(start_run(&x, &next, false));
         evaluations += next.result.as_ref().map_or(1, |r| r.evaluations);
         if next.result.is_some() {
             let mut left = run.left.clone();
             left.extend(next.left.iter().cloned());
             run = Run { left, ..next };
-            ev = final_eval(&x_of(&run), &run)?;
+            ev = final_eval(&x_of(&run), &run)?.0;
         }
     }
     let Some(res) = run.result.clone() else {
