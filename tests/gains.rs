@@ -139,9 +139,12 @@ fn text_json_and_csv_say_the_same() {
             "xd [unit s/m]",
             "y [unit/m]",
             "yd [unit s/m]",
-            "z [unit/m]"
+            "z [unit/m]",
+            "ground[0] [unit/m]",
+            "ground[1] [unit/m]"
         ]
     );
+    assert_eq!(doc["gains"]["ground_components"][1], "ground[1]");
     for (rec, row) in reader
         .records()
         .zip(doc["gains"]["rows"].as_array().unwrap())
@@ -152,6 +155,11 @@ fn text_json_and_csv_say_the_same() {
             let v: f64 = rec[2 + c].parse().unwrap();
             let j = row["gains"][c].as_f64().unwrap();
             assert!((v - j).abs() <= 4.0 * f64::EPSILON * j.abs(), "{v} {j}");
+        }
+        for c in 0..2 {
+            let v: f64 = rec[7 + c].parse().unwrap();
+            let j = row["ground"][c].as_f64().unwrap();
+            assert_eq!(v, j, "{} per ground[{c}]", row["unknown"]);
         }
     }
     // The text is in degrees: theta[0] per y, rad in JSON.

@@ -110,11 +110,15 @@ pub fn render(g: &Result<Gains, GainsError>) -> String {
             GainsAt::Solution => "solution",
         }
     );
-    let _ = writeln!(
+    let _ = write!(
         s,
         "{:<16} {:>14} {:>14} {:>14} {:>14} {:>14}",
         "unknown [unit]", "per x [m]", "per xd [m/s]", "per y [m]", "per yd [m/s]", "per z [m]"
     );
+    for name in &g.ground_components {
+        let _ = write!(s, " {:>18}", format!("per {name} [m]"));
+    }
+    s.push('\n');
     for r in &g.rows {
         let (unit, scale) = if r.unit == "rad" {
             ("deg", 180.0 / std::f64::consts::PI)
@@ -122,9 +126,17 @@ pub fn render(g: &Result<Gains, GainsError>) -> String {
             (r.unit, 1.0)
         };
         let _ = write!(s, "{:<16}", format!("{} [{unit}]", r.unknown));
-        let largest = r.gains.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // Apex and ground columns share a unit per m (or m/s): one scale for the zeros.
+        let largest = r
+            .gains
+            .iter()
+            .chain(&r.ground)
+            .fold(0.0f64, |m, v| m.max(v.abs()));
         for v in r.gains {
             let _ = write!(s, " {:>14}", entry(v * scale, largest * scale));
+        }
+        for v in &r.ground {
+            let _ = write!(s, " {:>18}", entry(v * scale, largest * scale));
         }
         s.push('\n');
     }

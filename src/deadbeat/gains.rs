@@ -39,6 +39,9 @@ pub struct GainRow {
     pub gains: [f64; 5],
     /// The unit of each entry, e.g. `rad/m`, `rad s/m`.
     pub units: [String; 5],
+    /// `d unknown / d ground[j]`, the ground height of each step of the horizon (docs/terrain.md),
+    /// in `unit` per m: how the law answers a step up or down it is told of.
+    pub ground: Vec<f64>,
 }
 
 /// The gain matrix at one point.
@@ -50,6 +53,8 @@ pub struct Gains {
     /// The columns: `x, xd, y, yd, z`.
     pub components: [&'static str; 5],
     pub rows: Vec<GainRow>,
+    /// The columns of each row's `ground`: `ground[0]`, …, one per step of the horizon.
+    pub ground_components: Vec<String>,
     /// Smallest over largest singular value of the scaled `dF/dU` (how far from a fold).
     pub conditioning: f64,
 }
@@ -152,6 +157,8 @@ pub fn gains(
         .jacobians(x0, u)
         .map_err(|error| GainsError::Domain { error })?;
     let (du, ratio) = gain_matrix(&j.f_u, &j.f_x, &map.row_scales())?;
+    // The same rank decision on the same `dF/dU`, so the two matrices exist together.
+    let (dh, _) = gain_matrix(&j.f_u, &j.f_g, &map.row_scales())?;
     let rows = map
         .unknowns
         .iter()
@@ -171,10 +178,14 @@ pub fn gains(
                         per_m.clone()
                     }
                 }),
+                ground: (0..dh.ncols()).map(|c| dh[(k, c)] * unk.scale).collect(),
             }
         })
         .collect::<Vec<_>>();
-    if rows.iter().flat_map(|r| r.gains).any(|g| !g.is_finite()) {
+    let finite = rows
+        .iter()
+        .all(|r| r.gains.iter().chain(&r.ground).all(|g| g.is_finite()));
+    if !finite {
         return Err(GainsError::Numeric {
             message: "the gains are not finite".into(),
         });
@@ -184,6 +195,7 @@ pub fn gains(
         apex: *x0,
         components: Apex::<f64>::NAMES,
         rows,
+        ground_components: (0..dh.ncols()).map(|j| format!("ground[{j}]")).collect(),
         conditioning: ratio,
     })
 }
@@ -198,38 +210,31 @@ pub fn at_reference(map: &TargetMap) -> Result<Gains, GainsError> {
     )
 }
 
-/// One CSV row: SI units; `unit` names the row's unit, the header says per what.
-#[derive(Serialize)]
-struct CsvRow<'a> {
-    unknown: &'a str,
-    unit: &'a str,
-    #[serde(rename = "x [unit/m]")]
-    x: f64,
-    #[serde(rename = "xd [unit s/m]")]
-    xd: f64,
-    #[serde(rename = "y [unit/m]")]
-    y: f64,
-    #[serde(rename = "yd [unit s/m]")]
-    yd: f64,
-    #[serde(rename = "z [unit/m]")]
-    z: f64,
-}
-
 impl Gains {
-    /// The matrix as CSV, one row per unknown, SI units (angles in radians).
+    /// The matrix as CSV, one row per unknown, SI units (angles in radians): `unknown, unit`,
+    /// then `x [unit/m], xd [unit s/m], y [unit/m], yd [unit s/m], z [unit/m]`, then
+    /// `ground[j] [unit/m]` for each step of the horizon.
     pub fn csv_bytes(&self) -> Result<Vec<u8>, csv::Error> {
         let mut w = csv::Writer::from_writer(Vec::new());
+        let mut header: Vec<String> = ["unknown", "unit"].map(String::from).to_vec();
+        for (c, name) in self.components.iter().enumerate() {
+            let per = if c == 1 || c == 3 {
+                "unit s/m"
+            } else {
+                "unit/m"
+            };
+            header.push(format!("{name} [{per}]"));
+        }
+        header.extend(
+            self.ground_components
+                .iter()
+                .map(|g| format!("{g} [unit/m]")),
+        );
+        w.write_record(&header)?;
         for r in &self.rows {
-            let g = r.gains;
-            w.serialize(CsvRow {
-                unknown: &r.unknown,
-                unit: r.unit,
-                x: g[0],
-                xd: g[1],
-                y: g[2],
-                yd: g[3],
-                z: g[4],
-            })?;
+            let mut record = vec![r.unknown.clone(), r.unit.to_string()];
+            record.extend(r.gains.iter().chain(&r.ground).map(|g| g.to_string()));
+            w.write_record(&record)?;
         }
         w.into_inner()
             .map_err(|e| csv::Error::from(std::io::Error::other(e.to_string())))
@@ -238,25 +243,15 @@ impl Gains {
 
 /// The gains with respect to the ground heights of the horizon's steps, `dU/dh =
 /// -(dF/dU)^-1 dF/dh` at `(x0, u)` on the map's ground (docs/terrain.md): one row per unknown
-/// (SI: rad, m or N/m per m), one column per step's height. The same rank decision as
-/// [`gains`].
+/// (SI: rad, m or N/m per m), one column per step's height; the rows' `ground` of [`gains`].
 pub fn ground_gains(
     map: &TargetMap,
     x0: &Apex<f64>,
     u: &nalgebra::DVector<f64>,
 ) -> Result<DMatrix<f64>, GainsError> {
-    let (n, m) = (map.equations.len(), map.dim());
-    if n != m {
-        return Err(GainsError::NotSquare {
-            equations: n,
-            unknowns: m,
-        });
-    }
-    let j = map
-        .jacobians(x0, u)
-        .map_err(|error| GainsError::Domain { error })?;
-    let (du, _) = gain_matrix(&j.f_u, &j.f_g, &map.row_scales())?;
-    Ok(DMatrix::from_fn(du.nrows(), du.ncols(), |k, c| {
-        du[(k, c)] * map.unknowns[k].scale
+    let g = gains(map, x0, u, GainsAt::Solution)?;
+    let steps = g.ground_components.len();
+    Ok(DMatrix::from_fn(g.rows.len(), steps, |k, c| {
+        g.rows[k].ground[c]
     }))
 }
