@@ -40,6 +40,7 @@ fn bench(c: &mut Criterion) {
         noise: Noise([0.0, 0.005, 0.005, 0.0, 0.001]),
         initial: Perturbation::default(),
         disturbances: vec![],
+        terrain: None,
     };
     g.bench_function("e1 study, 16 runs x 4 steps", |b| {
         b.iter(|| robust::study(&sim, black_box(&study), Policy::FirstStep, &|| {}))

@@ -22,6 +22,7 @@ fn config(seed: u64) -> StudyConfig {
         noise: Noise::parse("y=0.004,xd=0.004,z=0.002").unwrap(),
         initial: Perturbation::default(),
         disturbances: Vec::new(),
+        terrain: None,
     }
 }
 

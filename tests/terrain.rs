@@ -631,3 +631,130 @@ fn docs_terrain_prints_what_the_tool_prints() {
         assert!(doc.contains(line), "docs/terrain.md lacks `{line}`");
     }
 }
+
+/// A robustness study on a random terrain: each run meets its own draw (stream `r` of the
+/// terrain's seed), and is the closed loop on that profile run alone. Run 0's profile is the
+/// one `simulate --terrain` draws for one run of the same text; the study's document says
+/// what ground its runs met.
+#[test]
+fn a_study_on_random_terrain_runs_each_run_on_its_own_draw() {
+    use slipc::sim::robust::{self, Noise, StudyConfig, StudyTerrain};
+    use slipc::sim::terrain::RandomTerrain;
+    use slipc::sim::{Policy, RunConfig, Simulator};
+    let map = lowered("lane_change");
+    let steps = 4;
+    let sim = Simulator::new(&map, steps).unwrap();
+    let terrain = RandomTerrain::parse("random:uniform:2cm:seed=5", &|t: &str| {
+        slipc::check::units::si_value(t, slipc::check::units::Dim::LENGTH)
+            .map_err(|e| e.to_string())
+    })
+    .unwrap()
+    .unwrap();
+    assert_eq!(terrain.heights_of_run(steps, 0), terrain.heights(steps));
+    assert_ne!(terrain.heights_of_run(steps, 1), terrain.heights(steps));
+    let config = StudyConfig {
+        steps,
+        runs: 6,
+        seed: 3,
+        noise: Noise([0.0; 5]),
+        initial: Default::default(),
+        disturbances: Vec::new(),
+        terrain: Some(StudyTerrain::Drawn { terrain }),
+    };
+    for policy in [Policy::FirstStep, Policy::Schedule] {
+        let study = robust::study(&sim, &config, policy, &|| {}).unwrap();
+        let mut ends = std::collections::BTreeSet::new();
+        for (r, o) in study.outcomes.iter().enumerate() {
+            let alone = sim
+                .clone()
+                .with_terrain(terrain.heights_of_run(steps, r))
+                .run(&RunConfig {
+                    steps,
+                    policy,
+                    initial: Default::default(),
+                    disturbances: Vec::new(),
+                })
+                .unwrap();
+            let distances: Vec<f64> = alone.steps.iter().map(|s| s.distance).collect();
+            assert_eq!(o.distances, distances, "run {r} under {policy:?}");
+            assert_eq!(o.completed, alone.completed);
+            ends.insert(o.steps);
+        }
+        // The draws differ enough that runs end at different steps: not one ground six times.
+        assert!(ends.len() > 1, "{policy:?}: every run took {ends:?} steps");
+    }
+    let (status, out, _) = common::slipc(&[
+        "simulate",
+        "specs/lane_change.slip",
+        "--terrain",
+        "random:uniform:2cm:seed=5",
+        "--noise",
+        "0",
+        "--runs",
+        "6",
+        "--seed",
+        "3",
+        "--steps",
+        "4",
+        "--json",
+    ]);
+    assert_eq!(status, 0);
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["terrain"]["kind"], "drawn");
+    assert_eq!(doc["terrain"]["distribution"], "uniform");
+    assert_eq!(doc["terrain"]["amplitude"], 0.02);
+    assert_eq!(doc["terrain"]["seed"], 5);
+    let first = robust::study(&sim, &config, Policy::FirstStep, &|| {}).unwrap();
+    assert_eq!(
+        doc["policies"][0]["completed"].as_u64(),
+        Some(first.completed as u64)
+    );
+}
+
+/// docs/terrain.md's table of the lateral two-step strategy on rough ground is the tool's:
+/// every count is a 100-run study with the ground the only perturbation.
+#[test]
+fn docs_terrain_table_of_runs_over_rough_ground_is_the_tools() {
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/terrain.md")).unwrap();
+    let head = "| amplitude | E1, first-step | E1, schedule | lane change, first-step | lane change, schedule |";
+    let at = doc.find(head).expect("the table is on the page");
+    let rows: Vec<Vec<String>> = doc[at..]
+        .lines()
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            l.trim_matches('|')
+                .split('|')
+                .map(|c| c.trim().to_string())
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 5);
+    for row in &rows {
+        let amplitude = row[0].replace(' ', "");
+        let mut counts = Vec::new();
+        for spec in ["specs/e1.slip", "specs/lane_change.slip"] {
+            let terrain = format!("random:uniform:{amplitude}");
+            let (status, out, err) = common::slipc(&[
+                "simulate",
+                spec,
+                "--terrain",
+                &terrain,
+                "--noise",
+                "0",
+                "--runs",
+                "100",
+                "--steps",
+                "6",
+                "--json",
+            ]);
+            assert_eq!(status, 0, "{err}");
+            let d: serde_json::Value = serde_json::from_str(&out).unwrap();
+            for p in d["policies"].as_array().unwrap() {
+                counts.push(p["completed"].as_u64().unwrap().to_string());
+            }
+        }
+        assert_eq!(&row[1..], &counts[..], "the {amplitude} row");
+    }
+}

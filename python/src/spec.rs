@@ -24,7 +24,6 @@ use slipc::lower::declared::DeclaredMap;
 use slipc::lower::{SweepArg, TargetMap};
 use slipc::model::{Accuracy, Apex, Params, Slip};
 use slipc::sim::Disturbance;
-use slipc::sim::robust::StudyConfig;
 
 use crate::error::Raised;
 
@@ -684,7 +683,7 @@ impl PyProblem {
     }
 
     /// A robustness study: the JSON document of `slipc simulate --noise SIGMA --json`.
-    #[pyo3(signature = (noise, runs=100, seed=0, steps=6, policy=None, perturb=None, disturb=None))]
+    #[pyo3(signature = (noise, runs=100, seed=0, steps=6, policy=None, perturb=None, disturb=None, terrain=None))]
     #[allow(clippy::too_many_arguments)]
     fn _robustness(
         &self,
@@ -696,6 +695,7 @@ impl PyProblem {
         policy: Option<String>,
         perturb: Option<Bound<'_, PyDict>>,
         disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+        terrain: Option<String>,
     ) -> PyResult<String> {
         let noise = if let Ok(d) = noise.cast::<PyDict>() {
             values::noise("noise", &quantities("noise", Some(d))?).map_err(Raised::from)?
@@ -707,7 +707,13 @@ impl PyProblem {
             )
             .into());
         };
-        let request = run_request(steps, policy.as_deref(), perturb.as_ref(), disturb, None)?;
+        let request = run_request(
+            steps,
+            policy.as_deref(),
+            perturb.as_ref(),
+            disturb,
+            terrain.as_deref(),
+        )?;
         let study = commands::simulate::StudyRequest { noise, runs, seed };
         sim::validate(
             &request,
@@ -718,14 +724,7 @@ impl PyProblem {
         .map_err(Raised::from)?;
         let (map, loaded) = (self.map.clone(), self.loaded.clone());
         let text = crate::interrupt::interruptible(py, move |_| -> Result<String, Raised> {
-            let config = StudyConfig {
-                steps: request.steps,
-                runs: study.runs,
-                seed: study.seed,
-                noise: study.noise,
-                initial: request.initial,
-                disturbances: request.disturbances.clone(),
-            };
+            let config = sim::study_config(&request, &study)?;
             let r = sim::study(&loaded, &map, &config, request.policy, &mut |_| {}, &|| {})?;
             Ok(loaded.document(&r).to_string())
         })??;

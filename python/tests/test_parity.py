@@ -437,3 +437,13 @@ def test_timelaw_world_set_is_the_clis(cli):
     assert doc["world_set"] == [{"name": "human.mass", "value": "72kg"}]
     with pytest.raises(slipc.SlipcError, match="world_set"):
         p.timelaw("-6cm:6cm:1cm", world_set={"human.mass": "72kg"})
+
+
+def test_robustness_on_random_terrain_is_the_clis(cli):
+    """A study whose runs each meet their own draw of the ground: the CLI's document."""
+    p = slipc.load(ROOT / "specs" / "lane_change.slip").problem()
+    args = ("--noise", "0", "--terrain", "random:uniform:1cm:seed=4", "--runs", "8", "--steps", "4")
+    status, doc = cli("simulate", "specs/lane_change.slip", *args)
+    got = p.robustness(0.0, runs=8, steps=4, terrain="random:uniform:1cm:seed=4")
+    assert got.to_dict() == doc
+    assert doc["terrain"] == {"kind": "drawn", "distribution": "uniform", "amplitude": 0.01, "seed": 4}

@@ -170,14 +170,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
     let map = load::lower(&l, p)?;
 
     if let Some(st) = study {
-        let config = StudyConfig {
-            steps: request.steps,
-            runs: st.runs,
-            seed: st.seed,
-            noise: st.noise,
-            initial: request.initial,
-            disturbances: request.disturbances.clone(),
-        };
+        let config = cmd::study_config(&request, &st)?;
         return run_study(a, &l, &map, &config, request.policy, out);
     }
 
@@ -456,6 +449,31 @@ fn render_study(r: &StudyReport) -> String {
             "  initial perturbation: {}",
             describe(&r.initial.to_array())
         );
+    }
+    match r.terrain {
+        None => {}
+        Some(robust::StudyTerrain::Profile { heights }) => {
+            let _ = writeln!(
+                s,
+                "  terrain: every run on the profile of {} (m), the last held after it",
+                count(heights.len(), "height")
+            );
+        }
+        Some(robust::StudyTerrain::Drawn { terrain }) => {
+            let draw = match terrain.draw {
+                crate::sim::terrain::Draw::Uniform { amplitude } => {
+                    format!("uniform on ±{amplitude} m")
+                }
+                crate::sim::terrain::Draw::Normal { sigma } => {
+                    format!("normal with standard deviation {sigma} m")
+                }
+            };
+            let _ = writeln!(
+                s,
+                "  terrain: each run on its own draw, every step's height {draw} (run r: stream r of seed {})",
+                terrain.seed
+            );
+        }
     }
     s + &policy_rows(&r.policies, "apex")
 }

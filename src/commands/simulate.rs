@@ -29,7 +29,7 @@ use crate::sim::declared::{
 use crate::sim::declared_figure::DeclaredFigure;
 use crate::sim::declared_robust::{self, DeclaredStudyConfig, DeclaredStudyReport};
 use crate::sim::report::StudyReport;
-use crate::sim::robust::{Noise, StudyConfig};
+use crate::sim::robust::{Noise, StudyConfig, StudyTerrain};
 use crate::sim::terrain::{self, RandomTerrain};
 use crate::sim::{Disturbance, Policy, RunConfig, SimError, Simulator};
 use serde::Serialize;
@@ -170,12 +170,6 @@ pub fn validate(
         )));
     }
     match study {
-        Some(_) if run.terrain.is_some() => {
-            return Err(Failure::argument(format!(
-                "{} describes the ground of one run: a robustness study on terrain is not supported yet (drop {} or drop {})",
-                flags.terrain, flags.terrain, flags.noise
-            )));
-        }
         Some(s) => {
             if s.runs == 0 || s.runs > MAX_RUNS {
                 return Err(Failure::argument(format!(
@@ -333,8 +327,31 @@ pub fn run<'m>(
     })
 }
 
-/// A robustness study of a validated request; `policy` is told each policy as its runs
-/// start, `progress` once per finished run.
+/// The study a validated request asks for: its runs, draws and ground. A terrain file is every
+/// run's ground (read here, a located `terrain` failure); a random profile is drawn afresh for
+/// each run (run `r` on stream `r` of its seed: `random:uniform:2cm:seed=0` is then the
+/// distribution of a survival study, not one ground).
+pub fn study_config(request: &RunRequest, study: &StudyRequest) -> Result<StudyConfig, Failure> {
+    let terrain = match &request.terrain {
+        None => None,
+        Some(TerrainRequest::Random(terrain)) => Some(StudyTerrain::Drawn { terrain: *terrain }),
+        Some(t @ TerrainRequest::File(_)) => Some(StudyTerrain::Profile {
+            heights: t.heights(request.steps)?,
+        }),
+    };
+    Ok(StudyConfig {
+        steps: request.steps,
+        runs: study.runs,
+        seed: study.seed,
+        noise: study.noise,
+        initial: request.initial,
+        disturbances: request.disturbances.clone(),
+        terrain,
+    })
+}
+
+/// A robustness study of a validated request ([`study_config`]); `policy` is told each policy
+/// as its runs start, `progress` once per finished run.
 pub fn study<'a>(
     l: &Loaded,
     map: &'a TargetMap,

@@ -449,6 +449,7 @@ pub fn evaluate(base: &TargetMap, family: &Family, k: usize, cfg: &SearchConfig)
             noise: Noise(sigma),
             initial: Default::default(),
             disturbances: Vec::new(),
+            terrain: None,
         };
         if let Ok(st) = robust::study(&sim, &study, Policy::FirstStep, &|| {}) {
             c.robustness = Some(st.fraction_completed);

@@ -146,6 +146,7 @@ pub fn study<'a>(
         noise: robust::as_apex(&config.noise),
         initial: Apex::from_array(config.initial.0),
         disturbances: &config.disturbances,
+        terrain: config.terrain.as_ref(),
         policies: results,
     })
 }

@@ -255,5 +255,8 @@ pub struct StudyReport<'a> {
     pub noise: Apex<f64>,
     pub initial: Apex<f64>,
     pub disturbances: &'a [Disturbance],
+    /// The runs' ground; absent on the reference's flat ground.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub terrain: Option<&'a super::robust::StudyTerrain>,
     pub policies: Vec<PolicyStudy>,
 }

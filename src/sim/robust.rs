@@ -7,7 +7,9 @@
 //! `(seed, run index)`, and results are gathered in run order, so the numbers are the same
 //! for a given seed whatever the thread count. The draws of apex `j` of run `r` do not depend
 //! on the policy (common random numbers: policies are compared on the same disturbances). It
-//! must not print or draw progress itself: callers pass an observer.
+//! must not print or draw progress itself: callers pass an observer. On a random terrain
+//! (`StudyTerrain::Drawn`) each run also has its own profile, stream `r` of the terrain's
+//! seed, so the same runs meet the same grounds under every policy.
 
 use std::collections::BTreeMap;
 
@@ -17,6 +19,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::terrain::RandomTerrain;
 use super::{Disturbance, Policy, SimError, Simulator};
 use crate::deadbeat::law::Perturbation;
 use crate::model::Apex;
@@ -53,6 +56,22 @@ pub struct StudyConfig {
     /// Deterministic perturbations added on top of the noise.
     pub initial: Perturbation,
     pub disturbances: Vec<Disturbance>,
+    /// The ground of the runs (docs/terrain.md); `None`: the simulator's own.
+    pub terrain: Option<StudyTerrain>,
+}
+
+/// The ground a study's runs step on, which the controller sees as in one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum StudyTerrain {
+    /// Every run on the same profile (one height per step, past its end its last).
+    Profile { heights: Vec<f64> },
+    /// Each run on its own draw of the random profile: run `r` on stream `r` of its seed
+    /// ([`RandomTerrain::heights_of_run`]), independent of the noise's draws.
+    Drawn {
+        #[serde(flatten)]
+        terrain: RandomTerrain,
+    },
 }
 
 /// Mean and quantiles (nearest rank) of a sample.
@@ -147,6 +166,18 @@ pub fn study(
     let outcomes: Vec<RunOutcome> = (0..config.runs)
         .into_par_iter()
         .map(|r| {
+            let on_ground;
+            let sim = match &config.terrain {
+                None => sim,
+                Some(t) => {
+                    let heights = match t {
+                        StudyTerrain::Profile { heights } => heights.clone(),
+                        StudyTerrain::Drawn { terrain } => terrain.heights_of_run(k, r),
+                    };
+                    on_ground = sim.clone().with_terrain(heights);
+                    &on_ground
+                }
+            };
             let mut g = rng(config.seed, r);
             let mut delta = |j: usize| -> [f64; 5] {
                 std::array::from_fn(|i| {

@@ -144,7 +144,15 @@ impl RandomTerrain {
 
     /// The heights of steps `1..=steps`.
     pub fn heights(&self, steps: usize) -> Vec<f64> {
+        self.heights_of_run(steps, 0)
+    }
+
+    /// The heights of steps `1..=steps` of run `run` of a study: stream `run` of the seed, so
+    /// every run has its own profile whatever the scheduling, and run 0's is [`Self::heights`]
+    /// (stream 0 is the generator's own).
+    pub fn heights_of_run(&self, steps: usize, run: usize) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        rng.set_stream(run as u64);
         let steps = steps.min(MAX_HEIGHTS);
         match self.draw {
             Draw::Uniform { amplitude } => match Uniform::new_inclusive(-amplitude, amplitude) {

@@ -1401,16 +1401,28 @@ class Problem:
         policy: Optional[str] = None,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,
         disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+        terrain: Union[None, str, "os.PathLike[str]"] = None,
     ) -> StudyReport:
         """A robustness study (``slipc simulate --noise SIGMA --runs R --seed S``): ``runs``
         runs with a Gaussian apex perturbation of standard deviation ``noise`` (one number for
         every component, or by component) drawn at every apex, under both policies unless
-        ``policy`` names one. Seeded: the same seed gives the same study on every machine."""
+        ``policy`` names one. Seeded: the same seed gives the same study on every machine.
+        ``terrain`` is ``--terrain``: a profile file is every run's ground, and a random profile
+        (``"random:uniform:2cm:seed=0"``) is drawn afresh for each run (docs/terrain.md)."""
         n = dict(noise) if isinstance(noise, _Mapping) else float(noise)
         d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
         return StudyReport(
             _json.loads(
-                self._p._robustness(n, int(runs), int(seed), int(steps), policy, dict(perturb) if perturb else None, d)
+                self._p._robustness(
+                    n,
+                    int(runs),
+                    int(seed),
+                    int(steps),
+                    policy,
+                    dict(perturb) if perturb else None,
+                    d,
+                    None if terrain is None else str(_os.fspath(terrain)),
+                )
             )
         )
 

@@ -523,6 +523,7 @@ class Problem:
         policy: Optional[Literal["first-step", "schedule", "both"]] = None,
         perturb: Optional[Deltas] = None,
         disturb: Optional[Sequence[Tuple[int, Deltas]]] = None,
+        terrain: Optional[PathLike] = None,
     ) -> StudyReport: ...
     def domain(
         self,
