@@ -932,3 +932,83 @@ fn a_declared_study_refuses_what_it_cannot_do() {
     }
     assert!(!std::path::Path::new("never.csv").exists());
 }
+
+/// A `fit { … }` block in a problem on a declared model (the first part of `slipc fit` on
+/// declared models): the parameter enters the synergies and criteria like a number, so the
+/// map at `a = 0.3` is the map with `0.3` written in, bit for bit, and `dF/da` is the central
+/// difference of the map in `a` at fixed section and unknowns.
+#[test]
+fn a_declared_problems_fit_parameters_are_numbers_in_its_synergies_and_criteria() {
+    let base = read("specs/models/slip3d.slip");
+    let family = |synergy: &str, criterion: &str, fit: &str| {
+        format!(
+            "{base}\nproblem fam {{\n    gait = running\n    horizon = 2\n    {fit}\n    correct {{\n        {criterion}\n        xd\n        y\n        yd\n        z\n    }}\n    synergies {{\n        {synergy}\n        kc[1] = kd[1] = kc*\n    }}\n}}\n"
+        )
+    };
+    let fitted = spec_of(&family(
+        "kc[0] - kc* = a * (kd[0] - kc*)",
+        "x + b * xd",
+        "fit {\n        a = bounded(0, -2, 2)\n        b = 0 s\n    }",
+    ));
+    let written = spec_of(&family(
+        "kc[0] - kc* = 0.3 * (kd[0] - kc*)",
+        "x + 0.02 s * xd",
+        "",
+    ));
+    let p = fitted.declared_problem("fam").unwrap();
+    assert_eq!(
+        p.params.iter().map(|q| q.name.as_str()).collect::<Vec<_>>(),
+        ["a", "b"]
+    );
+    let at = map(&fitted, "fam").with_params(&[0.3, 0.02]).unwrap();
+    let same = map(&written, "fam");
+    assert_eq!(at.params(), [0.3, 0.02]);
+    assert_eq!(at.target(), same.target());
+    let delta = [0.01, 0.05, -0.02, 0.03, 0.01];
+    let x0: Vec<f64> = at.reference_sections[0]
+        .iter()
+        .zip(delta)
+        .map(|(a, b)| a + b)
+        .collect();
+    let u = at.reference_unknowns.clone() * 1.01;
+    let (ja, jw) = (
+        at.jacobians(&x0, &u).unwrap(),
+        same.jacobians(&x0, &u).unwrap(),
+    );
+    assert_eq!((&ja.f, &ja.f_u, &ja.f_x), (&jw.f, &jw.f_u, &jw.f_x));
+    // dF/da against central differences of the map in a (targets moved with a).
+    let cs = at.step_controls(&u);
+    let fa = at.param_jacobian(ja.sections.last().unwrap(), &cs);
+    for k in 0..2 {
+        let h = 1e-6;
+        let value = |d: f64| {
+            let mut v = vec![0.3, 0.02];
+            v[k] += d;
+            let m = map(&fitted, "fam").with_params(&v).unwrap();
+            m.jacobians(&x0, &u).unwrap().f - m.target()
+        };
+        let d = (value(h) - value(-h)) / (2.0 * h);
+        for r in 0..d.len() {
+            let scale = d[r].abs().max(fa[(r, k)].abs()).max(1e-9);
+            assert!(
+                (d[r] - fa[(r, k)]).abs() <= 1e-6 * scale,
+                "d f{r} / d {}: {} vs {}",
+                p.params[k].name,
+                fa[(r, k)],
+                d[r]
+            );
+        }
+    }
+    assert!(fa[(0, 1)].abs() > 0.0 && fa[(5, 0)].abs() > 0.0, "{fa}");
+    // A family member off the reference is refused where the synergy is written.
+    let off = spec_of(&family(
+        "kc[0] = a * kd[0]",
+        "x",
+        "fit {\n        a = 1\n    }",
+    ));
+    let e = map(&off, "fam").with_params(&[0.5]).unwrap_err();
+    assert!(
+        format!("{e}").contains("does not hold at the gait's controls"),
+        "{e}"
+    );
+}

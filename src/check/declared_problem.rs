@@ -33,13 +33,14 @@ pub const DECLARED_GAIT_KIND: &str = "periodic";
 pub const DECLARED_GAIT_FIELDS: [&str; 2] = ["free", "periodic"];
 
 /// Fields of a problem on a declared model.
-pub const DECLARED_PROBLEM_FIELDS: [&str; 8] = [
+pub const DECLARED_PROBLEM_FIELDS: [&str; 9] = [
     "gait",
     "horizon",
     "free",
     "correct",
     "synergies",
     "family",
+    "fit",
     "solver",
     "integrator",
 ];
@@ -223,6 +224,9 @@ impl Checker<'_> {
         };
 
         let horizon = self.horizon_field(d, get("horizon"), &cscope);
+        // fit { … }: parameters of the synergies and criteria (check/fit.rs), visible to both
+        // and to the lets, as on the built-in SLIP.
+        let (fit_params, fit_bindings) = self.fit_params(get("fit"), &cscope);
 
         // free = NAME, …: the model's controls (every one when not given), in its order.
         let controls = model.control_names();
@@ -276,7 +280,8 @@ impl Checker<'_> {
             model: model.name.clone(),
         };
         // The model's parameters, and for criteria its section coordinates.
-        let params = self.param_bindings(&model);
+        let mut params = self.param_bindings(&model);
+        params.extend(fit_bindings);
         let mut coordinates = params.clone();
         coordinates.extend(model.coords.iter().filter_map(|&v| vars.get(v).cloned()));
         // The problem's lets, in order: each may read the section coordinates, the controls
@@ -309,7 +314,6 @@ impl Checker<'_> {
             }
         }
         coordinates.extend(lets.iter().cloned());
-        let mut params = params;
         params.extend(lets);
         let criterion_place = place(DeclaredUse::Criterion);
         let criteria_scope = Scope {
@@ -424,6 +428,7 @@ impl Checker<'_> {
             criteria,
             synergies,
             family,
+            params: fit_params,
             solver,
             integrator,
             condition_1,

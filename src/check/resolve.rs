@@ -941,7 +941,10 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
             _ => Ok(()),
         },
         Slot::Param { .. } => match place {
-            Place::Synergy(_) | Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
+            Place::Synergy(_)
+            | Place::Criterion { .. }
+            | Place::ProblemLet { .. }
+            | Place::Declared(_) => Ok(()),
             _ => Err((
                 Code::OutOfContext,
                 format!("fitted parameter `{slot}` can only be used in synergies and criteria"),

@@ -90,6 +90,8 @@ pub struct DeclaredProblem {
     pub synergies: Vec<Synergy>,
     /// Candidate synergy sets over the declared controls for `slipc synergies`.
     pub family: Option<super::family::Family>,
+    /// The parameters of the `fit { … }` block, in order ([`Slot::Param`] indexes them).
+    pub params: Vec<FitParam>,
     pub solver: SolverSettings,
     pub integrator: IntegratorSettings,
     pub condition_1: Condition1,

@@ -62,6 +62,8 @@ pub struct DeclaredMap {
     /// `u*` at every step.
     pub reference_controls: Vec<Vec<f64>>,
     pub reference_unknowns: DVector<f64>,
+    /// The values of the `fit` parameters the map was built with (their starts when lowered).
+    params: Vec<f64>,
     /// The linearisation at the reference point, from the Jacobians the row scales came from.
     reference_linearisation: Linearised,
 }
@@ -154,6 +156,7 @@ impl DeclaredMap {
             reference_controls: vec![gait.controls.clone(); n],
             reference_unknowns,
             gait,
+            params: problem.params.iter().map(|p| p.start).collect(),
             reference_linearisation: Linearised {
                 f: DVector::zeros(0),
                 f_u: DMatrix::zeros(0, 0),
@@ -180,6 +183,68 @@ impl DeclaredMap {
         );
         map.problem.synergies = synergies;
         map.equip()
+    }
+
+    /// The same problem at the `fit` parameter values `values` (as many as the problem
+    /// declares): the gait and the reference are this map's; the targets `f* = h(x*_N; a)`,
+    /// the row scales and the reference linearisation are made again, with a written spec's
+    /// checks (a synergy that does not hold at the reference for these values is refused,
+    /// located at its text).
+    pub fn with_params(&self, values: &[f64]) -> Result<DeclaredMap, LowerError> {
+        if values.len() != self.problem.params.len() {
+            return Err(LowerError::Internal(format!(
+                "{} parameter values for {} parameters",
+                values.len(),
+                self.problem.params.len()
+            )));
+        }
+        let mut map = self.clone();
+        map.params = values.to_vec();
+        map.equip()
+    }
+
+    /// The values of the `fit` parameters this map was built with.
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+
+    /// `d(f - f*)/da` (unscaled rows, one column per `fit` parameter) at a final section `xn`
+    /// and controls `cs` (per step, the model's controls): the parameters enter only criteria
+    /// and synergies, so one dual pass per parameter through their expressions gives it
+    /// exactly; the targets move with the parameters (`f* = h(x*_N; a)`), so their
+    /// derivative is subtracted. The built-in [`super::TargetMap::param_jacobian`]'s rule.
+    pub fn param_jacobian(&self, xn: &[f64], cs: &[Vec<f64>]) -> DMatrix<f64> {
+        let nc = self.problem.criteria.len();
+        let ns = self.problem.synergies.len();
+        let np = self.params.len();
+        let coords = &self.model().coords;
+        let target = &self.reference_sections[self.horizon];
+        let mut out = DMatrix::zeros(nc + ns, np);
+        for j in 0..np {
+            let slot = |s: Slot, x: &[f64]| -> Dual64 {
+                match s {
+                    Slot::Param { index, .. } if index == j => Dual64::new(self.params[j], 1.0),
+                    Slot::Declared { index, .. } => coords
+                        .iter()
+                        .position(|&c| c == index)
+                        .map_or(Dual64::from(f64::NAN), |k| Dual64::from(x[k])),
+                    Slot::DeclaredControl { index, step, .. } => cs
+                        .get(step)
+                        .and_then(|c| c.get(index))
+                        .map_or(Dual64::from(f64::NAN), |&v| Dual64::from(v)),
+                    other => Dual64::from(self.constant(other)),
+                }
+            };
+            for (i, c) in self.problem.criteria.iter().enumerate() {
+                let here = c.expr.eval(&|s| slot(s, xn));
+                let there = c.expr.eval(&|s| slot(s, target));
+                out[(i, j)] = here.eps - there.eps;
+            }
+            for (i, y) in self.problem.synergies.iter().enumerate() {
+                out[(nc + i, j)] = y.residual.eval(&|s| slot(s, xn)).eps;
+            }
+        }
+        out
     }
 
     /// The equations (criteria, then synergies) at the reference, their row scales and the
@@ -380,6 +445,7 @@ impl DeclaredMap {
             Slot::DeclaredReference { index, .. } => {
                 self.gait.controls.get(index).copied().unwrap_or(f64::NAN)
             }
+            Slot::Param { index, .. } => self.params.get(index).copied().unwrap_or(f64::NAN),
             _ => f64::NAN,
         }
     }
