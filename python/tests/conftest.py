@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 from pathlib import Path
 
@@ -20,6 +21,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = ROOT / "specs"
+
+# A shell starts a background job (`.ci/run &` from a script) with SIGINT ignored, and Python
+# then raises no KeyboardInterrupt for it, not even for `_thread.interrupt_main()`: the Ctrl-C
+# tests would see calls run to their end. They test what a user's Ctrl-C does, so the suite
+# takes Python's own handler whatever the disposition it inherited.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def in_ci() -> bool:
