@@ -156,9 +156,18 @@ pub fn gains(
     let j = map
         .jacobians(x0, u)
         .map_err(|error| GainsError::Domain { error })?;
-    let (du, ratio) = gain_matrix(&j.f_u, &j.f_x, &map.row_scales())?;
-    // The same rank decision on the same `dF/dU`, so the two matrices exist together.
-    let (dh, _) = gain_matrix(&j.f_u, &j.f_g, &map.row_scales())?;
+    // `dU/dx0` and `dU/dh` in one solve: the columns of `dF/dx0`, then those of `dF/dh`.
+    let (f_x, f_g) = (&j.f_x, &j.f_g);
+    let f_p = DMatrix::from_fn(f_x.nrows(), f_x.ncols() + f_g.ncols(), |r, c| {
+        if c < f_x.ncols() {
+            f_x[(r, c)]
+        } else {
+            f_g[(r, c - f_x.ncols())]
+        }
+    });
+    let (dp, ratio) = gain_matrix(&j.f_u, &f_p, &map.row_scales())?;
+    let du = dp.columns(0, f_x.ncols());
+    let dh = dp.columns(f_x.ncols(), f_g.ncols());
     let rows = map
         .unknowns
         .iter()

@@ -201,10 +201,11 @@ pub enum SimError {
 }
 
 /// The problem re-targeted at every apex of a run: `maps[j]` is `TargetMap::at_step(j)`,
-/// built once and shared by every run (robustness studies run thousands).
+/// built once and shared by every run (robustness studies run thousands; a study on random
+/// terrain clones the simulator per run for its ground, which shares the maps).
 #[derive(Debug, Clone)]
 pub struct Simulator {
-    maps: Vec<TargetMap>,
+    maps: std::sync::Arc<[TargetMap]>,
     /// `x*_j` the controller aims at, for apexes `0..=steps`.
     references: Vec<Apex<f64>>,
     /// The ground height of every step (index `j`: the step from apex `j`), past its end
@@ -240,7 +241,7 @@ impl Simulator {
             })
             .collect();
         Ok(Simulator {
-            maps,
+            maps: maps.into(),
             references,
             terrain: Vec::new(),
         })
