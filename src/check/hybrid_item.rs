@@ -504,6 +504,7 @@ impl Checker<'_> {
             phases.push(Phase {
                 rates_tape: Default::default(),
                 margins_tape: Default::default(),
+                nystrom: None,
                 name: name.name.clone(),
                 rates: rates
                     .into_iter()

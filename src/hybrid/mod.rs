@@ -4,8 +4,9 @@
 //! checker into a [`Model`] whose section map `r_1` this module evaluates over any scalar.
 //!
 //! Owns the compiled form ([`Model`] and its parts), the step between two sections
-//! ([`Model::step`], in `integrate.rs`: DOP853 under error control, events located on real
-//! numbers and corrected by one Newton step in the caller's scalar) and its Jacobians
+//! ([`Model::step`], in `integrate.rs`: the Runge–Kutta–Nyström pair for a phase of the form
+//! `r'' = f(r)`, DOP853 otherwise, both under error control; events located on real numbers
+//! and corrected by one Newton step in the caller's scalar) and its Jacobians
 //! (`jacobian.rs`). It must not know about source text (that is `check`), nor about problems,
 //! criteria or solvers. The built-in SLIP (`src/model/`) stays the paper's fast path; a
 //! declared model uses the same [`Accuracy`] and exits with the same [`Leave`] vocabulary,
@@ -106,6 +107,27 @@ pub struct Phase {
     /// The phase's margins compiled, in the order of `margins`.
     #[serde(skip)]
     pub margins_tape: Tape,
+    /// The phase's dynamics as `r'' = f(r)` where they are of that form ([`Model::compile`]):
+    /// then it is integrated by the Runge–Kutta–Nyström pair, else by DOP853.
+    #[serde(skip)]
+    pub nystrom: Option<Nystrom>,
+}
+
+/// A phase whose dynamics are `r'' = f(r)`: every continuous state a position or its
+/// velocity, every position's rate its velocity, and no acceleration reading a velocity.
+/// The Nyström pair then needs the accelerations alone at eight stages a step, against
+/// DOP853's twelve stages of every rate (docs/models.md, "How a declared model is integrated").
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Nystrom {
+    /// The positions' state indices.
+    pub positions: Vec<usize>,
+    /// Each position's velocity's state index, in the order of `positions`.
+    pub velocities: Vec<usize>,
+    /// The accelerations (the velocities' rates) compiled, in the order of `positions`.
+    pub accel_tape: Tape,
+    /// The accelerations read no state (a flight's `accel z = -gravity`): every step is then
+    /// exact, whatever its length, so the phase's last step says nothing of the next phase's.
+    pub constant: bool,
 }
 
 /// Where an event leads.
@@ -199,6 +221,7 @@ impl Model {
             ph.rates_tape = Tape::new(&rates, ns);
             let margins: Vec<&Expr> = ph.margins.iter().map(|&i| &self.margins[i].expr).collect();
             ph.margins_tape = Tape::new(&margins, ns);
+            ph.nystrom = nystrom_form(&self.vars[..self.n_cont], &ph.rates, ns);
         }
         for e in &mut self.events {
             e.guard_tape = Tape::new(&[&e.guard], ns);
@@ -297,6 +320,46 @@ impl Model {
     ) -> Result<(Vec<D>, StepRecord), Leave> {
         integrate::step(self, coords, controls, accuracy, observe).map_err(Leave::from)
     }
+}
+
+/// The Nyström form of a phase with `rates` over continuous variables `cont`, where it
+/// has one ([`Nystrom`]).
+fn nystrom_form(cont: &[Var], rates: &[Expr], states: usize) -> Option<Nystrom> {
+    use crate::expr::Slot;
+    if cont.is_empty() || rates.len() != cont.len() {
+        return None;
+    }
+    let (mut positions, mut velocities) = (Vec::new(), Vec::new());
+    let mut i = 0;
+    while i < cont.len() {
+        let paired = cont[i].kind == VarKind::Position
+            && cont.get(i + 1).is_some_and(|v| v.kind == VarKind::Velocity);
+        // A position's rate is its velocity, read as such and nothing else.
+        let rate_is_velocity = matches!(
+            &rates[i],
+            Expr::Slot(Slot::Declared { index, .. }) if *index == i + 1
+        );
+        if !paired || !rate_is_velocity {
+            return None;
+        }
+        positions.push(i);
+        velocities.push(i + 1);
+        i += 2;
+    }
+    let accels: Vec<&Expr> = velocities.iter().map(|&v| &rates[v]).collect();
+    if accels
+        .iter()
+        .any(|e| velocities.iter().any(|&v| reads(e, v)))
+    {
+        return None;
+    }
+    let constant = accels.iter().all(|e| (0..states).all(|v| !reads(e, v)));
+    Some(Nystrom {
+        positions,
+        velocities,
+        accel_tape: Tape::new(&accels, states),
+        constant,
+    })
 }
 
 /// `e` reads the model's variable `v`.

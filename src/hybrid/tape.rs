@@ -28,6 +28,31 @@ enum Op {
     Binary(Func2, usize, usize),
     Powi(usize, i32),
     Powf(usize, f64),
+    // The commonest operations by themselves, so that one dispatch evaluates them (a tape's
+    // evaluation is most of a declared step's time); each is its `Func` form's arithmetic.
+    Neg(usize),
+    Sqrt(usize),
+    Add(usize, usize),
+    Sub(usize, usize),
+    Mul(usize, usize),
+    Div(usize, usize),
+}
+
+impl Op {
+    /// The operation in its direct form where it has one. `x^2` is `x * x`: `powi(x, 2)` is
+    /// that product bit for bit, in `f64` (repeated squaring from 1) as in num-dual's duals.
+    fn direct(self) -> Op {
+        match self {
+            Op::Unary(Func1::Neg, a) => Op::Neg(a),
+            Op::Unary(Func1::Sqrt, a) => Op::Sqrt(a),
+            Op::Binary(Func2::Add, a, b) => Op::Add(a, b),
+            Op::Binary(Func2::Sub, a, b) => Op::Sub(a, b),
+            Op::Binary(Func2::Mul, a, b) => Op::Mul(a, b),
+            Op::Binary(Func2::Div, a, b) => Op::Div(a, b),
+            Op::Powi(a, 2) => Op::Mul(a, a),
+            op => op,
+        }
+    }
 }
 
 /// The hash-consing key of an operation (constants by their bits).
@@ -61,7 +86,7 @@ impl Builder {
         if let Some(&r) = self.seen.get(&key) {
             return r;
         }
-        self.ops.push(op);
+        self.ops.push(op.direct());
         let r = self.ops.len() - 1;
         self.seen.insert(key, r);
         r
@@ -146,6 +171,12 @@ impl Tape {
                 Op::Binary(f, a, b) => f.apply(regs[a], regs[b]),
                 Op::Powi(a, n) => regs[a].powi(n),
                 Op::Powf(a, p) => regs[a].powf(p),
+                Op::Neg(a) => -regs[a],
+                Op::Sqrt(a) => regs[a].sqrt(),
+                Op::Add(a, b) => regs[a] + regs[b],
+                Op::Sub(a, b) => regs[a] - regs[b],
+                Op::Mul(a, b) => regs[a] * regs[b],
+                Op::Div(a, b) => regs[a] / regs[b],
             };
             regs[i] = v;
         }
