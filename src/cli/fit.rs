@@ -9,11 +9,10 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 
 use super::output::{Failure, num, pretty};
-use crate::commands::fit::{self as cmd, SynthRequest};
+use crate::commands::fit::{self as cmd, FitProblem, SynthRequest};
 use crate::commands::spec as load;
 use crate::fit::FitReport;
 use crate::fit::report::Comparison;
-use crate::lower::TargetMap;
 
 #[derive(Debug, Args)]
 pub struct FitArgs {
@@ -50,13 +49,15 @@ pub struct FitArgs {
     #[arg(long, default_value = "")]
     pub observe: String,
     /// With --synthesize: observation noise per kind of quantity, `theta=0.001,kc=100,z=0.002`
-    /// (SI, radians; kinds theta, phi, kc, kd, x, xd, y, yd, z; default none).
+    /// (SI, radians; kinds theta, phi, kc, kd, x, xd, y, yd, z, or a declared model's
+    /// controls and coordinates; default none).
     #[arg(long, default_value = "")]
     pub noise: String,
     /// With --synthesize: spread of the initial apexes around the reference, standard
-    /// deviations `xd=0.05,y=0.03` (m, m/s; default xd=0.05,y=0.03,yd=0.05,z=0.01).
-    #[arg(long, default_value = crate::commands::fit::DEFAULT_SPREAD)]
-    pub spread: String,
+    /// deviations `xd=0.05,y=0.03` (m, m/s; default xd=0.05,y=0.03,yd=0.05,z=0.01; on a
+    /// declared model its section coordinates, the default on those of these names).
+    #[arg(long)]
+    pub spread: Option<String>,
     /// With --synthesize: the seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -69,13 +70,12 @@ pub struct FitArgs {
 
 struct Fitted {
     loaded: load::Loaded,
-    map: TargetMap,
+    map: FitProblem,
 }
 
 fn prepare(spec: &Path, a: &FitArgs) -> Result<Fitted, Failure> {
     let l = load::load(spec, &a.set.set, crate::diag::use_color() && !a.json.json)?;
-    let p = load::problem(&l, a.problem.problem.as_deref())?;
-    let map = load::lower(&l, p)?;
+    let map = cmd::prepare(&l, a.problem.problem.as_deref())?;
     Ok(Fitted { loaded: l, map })
 }
 
@@ -102,10 +102,14 @@ pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32
                 .map(String::from)
                 .collect(),
             noise: cmd::pairs("--noise", &a.noise)?,
-            spread: cmd::pairs("--spread", &a.spread)?,
+            spread: a
+                .spread
+                .as_deref()
+                .map(|s| cmd::pairs("--spread", s))
+                .transpose()?,
             seed: a.seed,
         };
-        let csv = cmd::synthesize_csv(&f.loaded, &f.map, &request)?;
+        let csv = f.map.synthesize_csv(&f.loaded, &request)?;
         match &a.out {
             Some(p) => crate::commands::files::write_one(p, csv.as_bytes())?,
             None => {
@@ -120,16 +124,12 @@ pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32
     let (dname, dtext) = cmd::read_text(data_path)?;
     let sigma = a.sigma.as_deref().map(cmd::read_text).transpose()?;
     let opts = cmd::options(a.starts as usize, a.max_iterations as usize)?;
-    let obs_for = |map: &TargetMap| {
-        cmd::observations(
-            map,
-            &dname,
-            &dtext,
-            sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str())),
-        )
-    };
-    let obs = obs_for(&f.map)?;
-    let report = cmd::run(&f.loaded, &f.map, &obs, &opts)?;
+    let data = (
+        dname.as_str(),
+        dtext.as_str(),
+        sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str())),
+    );
+    let report = f.map.fit(&f.loaded, data, &opts)?;
     if a.compare.is_empty() {
         let text = if a.json.json {
             pretty(&f.loaded.document(&report))
@@ -142,8 +142,7 @@ pub fn run(a: &FitArgs, out: &mut dyn Write, _err: &mut dyn Write) -> Result<i32
     let mut fits = vec![(f.loaded.path.clone(), report)];
     for spec in &a.compare {
         let g = prepare(spec, a)?;
-        let o = obs_for(&g.map)?;
-        let r = cmd::run(&g.loaded, &g.map, &o, &opts)?;
+        let r = g.map.fit(&g.loaded, data, &opts)?;
         fits.push((g.loaded.path.clone(), r));
     }
     let c = cmd::comparison(fits);

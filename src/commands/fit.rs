@@ -4,16 +4,131 @@
 //!
 //! Owns the request's ranges (1 to 7 starts, 1 to 1000 iterations, at most 100000 synthetic
 //! maneuvers), the reading of observation files (a located `data` failure for a bad file),
-//! the synthetic request's names, and the failures of the command. The fit is `fit`'s.
+//! the synthetic request's names, which kind of problem a name picks ([`FitProblem`]: one on
+//! the built-in SLIP or on a declared model, each fitted by the same `fit` over
+//! [`FitMap`]), and the failures of the command. The fit is `fit`'s.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use super::spec::Loaded;
 use crate::fit::report::{Comparison, FitError, compare};
-use crate::fit::synth::{SynthSpec, all_controls, synthesize};
-use crate::fit::{FitOptions, FitReport, Observations, Quantity, check_domain, data, fit};
+use crate::fit::synth::{SynthSpec, all_controls_of, synthesize};
+use crate::fit::{FitMap, FitOptions, FitReport, Observations, Quantity, check_domain, data, fit};
 use crate::lower::TargetMap;
+use crate::lower::declared::DeclaredMap;
 use crate::report::Failure;
+
+/// A problem to fit: on the built-in SLIP or on a declared model.
+#[derive(Debug, Clone)]
+pub enum FitProblem {
+    Builtin(Arc<TargetMap>),
+    Declared(Arc<DeclaredMap>),
+}
+
+/// The problem `name` (default: the first) of `l`, lowered: a problem on a declared model's
+/// gait is lowered on it (its gait solved), any other on the built-in SLIP.
+pub fn prepare(l: &Loaded, name: Option<&str>) -> Result<FitProblem, Failure> {
+    if let Some(d) = super::declared::pick(l, name) {
+        return Ok(FitProblem::Declared(Arc::new(super::declared::lower(l, d)?)));
+    }
+    let p = super::spec::problem(l, name)?;
+    Ok(FitProblem::Builtin(Arc::new(super::spec::lower(l, p)?)))
+}
+
+/// The data of one fit as the front ends hold it: the observations' `(name, text)` and the
+/// optional standard deviations' `(name, text)`.
+pub type DataText<'a> = (&'a str, &'a str, Option<(&'a str, &'a str)>);
+
+impl FitProblem {
+    /// [`observations`] and [`run`]: the fit of this problem to the data's text.
+    pub fn fit(
+        &self,
+        l: &Loaded,
+        data: DataText<'_>,
+        options: &FitOptions,
+    ) -> Result<FitReport, Failure> {
+        fn go<M: FitMap>(
+            l: &Loaded,
+            m: &M,
+            (name, text, sigma): DataText<'_>,
+            options: &FitOptions,
+        ) -> Result<FitReport, Failure> {
+            let obs = observations(m, name, text, sigma)?;
+            run(l, m, &obs, options)
+        }
+        match self {
+            FitProblem::Builtin(m) => go(l, m.as_ref(), data, options),
+            FitProblem::Declared(m) => go(l, m.as_ref(), data, options),
+        }
+    }
+
+    /// [`start_count`].
+    pub fn start_count(&self, options: &FitOptions) -> usize {
+        match self {
+            FitProblem::Builtin(m) => start_count(m.as_ref(), options),
+            FitProblem::Declared(m) => start_count(m.as_ref(), options),
+        }
+    }
+
+    /// [`run_start`] on the data's text, keyed by the fit's [`fingerprint`].
+    pub fn run_start(
+        &self,
+        l: &Loaded,
+        data: DataText<'_>,
+        options: &FitOptions,
+        index: usize,
+    ) -> Result<String, Failure> {
+        fn go<M: FitMap>(
+            l: &Loaded,
+            m: &M,
+            (name, text, sigma): DataText<'_>,
+            options: &FitOptions,
+            index: usize,
+        ) -> Result<String, Failure> {
+            let obs = observations(m, name, text, sigma)?;
+            let fp = fingerprint(l, m, text, sigma.map(|s| s.1), options);
+            run_start(l, m, &obs, options, &fp, index)
+        }
+        match self {
+            FitProblem::Builtin(m) => go(l, m.as_ref(), data, options, index),
+            FitProblem::Declared(m) => go(l, m.as_ref(), data, options, index),
+        }
+    }
+
+    /// [`run_from_starts`] on the data's text.
+    pub fn run_from_starts(
+        &self,
+        l: &Loaded,
+        data: DataText<'_>,
+        options: &FitOptions,
+        outcomes: &[&str],
+    ) -> Result<FitReport, Failure> {
+        fn go<M: FitMap>(
+            l: &Loaded,
+            m: &M,
+            (name, text, sigma): DataText<'_>,
+            options: &FitOptions,
+            outcomes: &[&str],
+        ) -> Result<FitReport, Failure> {
+            let obs = observations(m, name, text, sigma)?;
+            let fp = fingerprint(l, m, text, sigma.map(|s| s.1), options);
+            run_from_starts(l, m, &obs, options, &fp, outcomes)
+        }
+        match self {
+            FitProblem::Builtin(m) => go(l, m.as_ref(), data, options, outcomes),
+            FitProblem::Declared(m) => go(l, m.as_ref(), data, options, outcomes),
+        }
+    }
+
+    /// [`synthesize_csv`].
+    pub fn synthesize_csv(&self, l: &Loaded, request: &SynthRequest) -> Result<String, Failure> {
+        match self {
+            FitProblem::Builtin(m) => synthesize_csv(l, m.as_ref(), request),
+            FitProblem::Declared(m) => synthesize_csv(l, m.as_ref(), request),
+        }
+    }
+}
 
 /// The spread of synthetic initial apexes around the reference when none is given
 /// (standard deviations, m and m/s).
@@ -62,13 +177,14 @@ pub fn read_text(path: &Path) -> Result<(String, String), Failure> {
 
 /// The observations of `text` (named `name`) for `map`, every one inside the model's domain;
 /// `sigma` the optional `(name, text)` of standard deviations.
-pub fn observations(
-    map: &TargetMap,
+pub fn observations<M: FitMap>(
+    map: &M,
     name: &str,
     text: &str,
     sigma: Option<(&str, &str)>,
-) -> Result<Observations, Failure> {
-    let o = data::parse(name, text, map.horizon, sigma).map_err(|e| Failure::data(&e))?;
+) -> Result<Observations<M::Row>, Failure> {
+    let o = data::parse_with(&map.columns(), name, text, map.horizon(), sigma)
+        .map_err(|e| Failure::data(&e))?;
     check_domain(map, &o, name).map_err(|e| Failure::data(&e))?;
     Ok(o)
 }
@@ -78,26 +194,26 @@ fn fit_failure(e: &FitError, l: &Loaded) -> Failure {
 }
 
 /// Fit `map` (a problem of `l`) to `obs`.
-pub fn run(
+pub fn run<M: FitMap>(
     l: &Loaded,
-    map: &TargetMap,
-    obs: &Observations,
+    map: &M,
+    obs: &Observations<M::Row>,
     options: &FitOptions,
 ) -> Result<FitReport, Failure> {
     fit(map, obs, options).map_err(|e| fit_failure(&e, l))
 }
 
 /// How many starts a fit of `map` under `options` runs (the unit an executor sends).
-pub fn start_count(map: &TargetMap, options: &FitOptions) -> usize {
+pub fn start_count<M: FitMap>(map: &M, options: &FitOptions) -> usize {
     crate::fit::report::start_count(map, options)
 }
 
 /// The fingerprint of a fit: the checked spec text (overrides spliced in), the problem, the
 /// observations' and standard deviations' text and the minimiser's settings. A start's
 /// outcome carries it, so an outcome of another fit is never combined into this one.
-pub fn fingerprint(
+pub fn fingerprint<M: FitMap>(
     l: &Loaded,
-    map: &TargetMap,
+    map: &M,
     data: &str,
     sigma: Option<&str>,
     options: &FitOptions,
@@ -106,7 +222,7 @@ pub fn fingerprint(
     key.extend_from_slice(
         format!(
             "\0{}\0{}\0{}\0{}:{}:{:?}",
-            map.problem.name,
+            map.problem_name(),
             data,
             sigma.unwrap_or("\u{1}"),
             options.starts,
@@ -128,10 +244,10 @@ struct Keyed {
 /// Start `index` of the multi-start of [`run`], on its own: its outcome as JSON text (floats
 /// round-trip exactly) keyed by the fit's `fingerprint`, for [`run_from_starts`] in another
 /// process.
-pub fn run_start(
+pub fn run_start<M: FitMap>(
     l: &Loaded,
-    map: &TargetMap,
-    obs: &Observations,
+    map: &M,
+    obs: &Observations<M::Row>,
     options: &FitOptions,
     fingerprint: &str,
     index: usize,
@@ -148,10 +264,10 @@ pub fn run_start(
 /// The report [`run`] makes, from its starts' outcomes ([`run_start`]'s texts, in any order),
 /// bit for bit; an outcome that is damaged or of another fit (another `fingerprint`: spec,
 /// problem, data or settings), a start missing or given twice is refused, never combined.
-pub fn run_from_starts(
+pub fn run_from_starts<M: FitMap>(
     l: &Loaded,
-    map: &TargetMap,
-    obs: &Observations,
+    map: &M,
+    obs: &Observations<M::Row>,
     options: &FitOptions,
     fingerprint: &str,
     outcomes: &[&str],
@@ -193,21 +309,33 @@ pub fn comparison(fits: Vec<(String, FitReport)>) -> Comparison {
 
 /// What a synthetic data set is asked: parameters by name (default: their starts), the
 /// observed quantities (default: every control), noise per kind of quantity, the spread of
-/// the initial apexes (standard deviations by component) and the seed.
+/// the initial sections (standard deviations by coordinate; `None`: [`default_spread`]) and
+/// the seed.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SynthRequest {
     pub count: usize,
     pub truth: Vec<(String, f64)>,
     pub observe: Vec<String>,
     pub noise: Vec<(String, f64)>,
-    pub spread: Vec<(String, f64)>,
+    pub spread: Option<Vec<(String, f64)>>,
     pub seed: u64,
 }
 
+/// The spread of synthetic initial sections when none is given: [`DEFAULT_SPREAD`] on the
+/// built-in SLIP; on a declared model the same on its coordinates of those names (the
+/// declared SLIP's are the built-in's), none on the others.
+pub fn default_spread<M: FitMap>(map: &M) -> Result<Vec<(String, f64)>, Failure> {
+    let columns = map.columns();
+    Ok(pairs("--spread", DEFAULT_SPREAD)?
+        .into_iter()
+        .filter(|(k, _)| columns.coordinates.iter().any(|c| c == k))
+        .collect())
+}
+
 /// The CSV of `request.count` synthetic maneuvers from `map`'s law.
-pub fn synthesize_csv(
+pub fn synthesize_csv<M: FitMap>(
     l: &Loaded,
-    map: &TargetMap,
+    map: &M,
     request: &SynthRequest,
 ) -> Result<String, Failure> {
     if !(1..=MAX_SYNTHESIZE).contains(&request.count) {
@@ -225,8 +353,9 @@ pub fn synthesize_csv(
             )))
         }
     };
-    let names: Vec<&str> = map.problem.params.iter().map(|p| p.name.as_str()).collect();
-    let mut params: Vec<f64> = map.problem.params.iter().map(|p| p.start).collect();
+    let columns = map.columns();
+    let names: Vec<&str> = map.fit_params().iter().map(|p| p.name.as_str()).collect();
+    let mut params: Vec<f64> = map.fit_params().iter().map(|p| p.start).collect();
     for (k, v) in &request.truth {
         let i = names.iter().position(|x| x == k).ok_or_else(|| {
             Failure::argument(format!(
@@ -236,23 +365,34 @@ pub fn synthesize_csv(
         })?;
         params[i] = finite("--truth", k, *v)?;
     }
+    let horizon = map.horizon();
     let quantities: Vec<Quantity> = if request.observe.is_empty() {
-        all_controls(map.horizon)
+        all_controls_of(&columns, horizon)
     } else {
         request
             .observe
             .iter()
             .map(|q| {
                 let q = q.trim();
-                Quantity::parse(q)
+                columns
+                    .parse(q)
                     .filter(|x| match x {
-                        Quantity::Control { step, .. } => *step < map.horizon,
-                        Quantity::Apex { step, .. } => *step <= map.horizon,
+                        Quantity::Control { step, .. } => *step < horizon,
+                        Quantity::Apex { step, .. } => *step <= horizon,
                     })
                     .ok_or_else(|| {
+                        let names = if columns.is_builtin() {
+                            String::new()
+                        } else {
+                            format!(
+                                " on model `{}` (controls {} from step 0, coordinates {} from step 1)",
+                                columns.model,
+                                columns.controls.join(", "),
+                                columns.coordinates.join(", ")
+                            )
+                        };
                         Failure::argument(format!(
-                            "--observe: `{q}` is not an observable of this {}-step problem",
-                            map.horizon
+                            "--observe: `{q}` is not an observable of this {horizon}-step problem{names}"
                         ))
                     })
             })
@@ -266,11 +406,7 @@ pub fn synthesize_csv(
         }
         let mut hit = false;
         for (q, sd) in quantities.iter().zip(noise.iter_mut()) {
-            let stem = match q {
-                Quantity::Control { var, .. } => data::CONTROL_NAMES[*var],
-                Quantity::Apex { var, .. } => data::APEX_NAMES[*var],
-            };
-            if stem == k {
+            if columns.stem(*q) == k {
                 *sd = v;
                 hit = true;
             }
@@ -281,15 +417,26 @@ pub fn synthesize_csv(
             )));
         }
     }
-    let mut spread = [0.0; 5];
-    for (k, v) in &request.spread {
-        let i = data::APEX_NAMES
+    let mut spread = vec![0.0; columns.coordinates.len()];
+    let given = match &request.spread {
+        Some(s) => s.clone(),
+        None => default_spread(map)?,
+    };
+    for (k, v) in &given {
+        let i = columns
+            .coordinates
             .iter()
             .position(|x| x == k)
             .ok_or_else(|| {
-                Failure::argument(format!(
-                    "--spread: `{k}` is not an apex component (x, xd, y, yd, z)"
-                ))
+                Failure::argument(if columns.is_builtin() {
+                    format!("--spread: `{k}` is not an apex component (x, xd, y, yd, z)")
+                } else {
+                    format!(
+                        "--spread: `{k}` is not a section coordinate of model `{}` ({})",
+                        columns.model,
+                        columns.coordinates.join(", ")
+                    )
+                })
             })?;
         spread[i] = finite("--spread", k, *v)?.abs();
     }

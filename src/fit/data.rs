@@ -2,7 +2,10 @@
 //! apex `x,xd,y,yd,z` (absolute, SI) and any subset of the observed controls
 //! `theta0,phi0,kc0,kd0,theta1,…` (radians, N/m) and apexes after each step
 //! `x1,xd1,y1,yd1,z1,x2,…`; standard deviations as `sigma_NAME` columns or in a second file
-//! with the same names in its header and one row of values.
+//! with the same names in its header and one row of values. A problem on a declared model
+//! names its columns the same way in the model's own names ([`Columns`]): its section
+//! coordinates for the initial section and the sections after each step, its controls by
+//! step, in the model's SI units.
 //!
 //! Owns reading and validating the text: every error is located by line and column of the
 //! CSV (1-based; the column counts fields). It must not solve anything: whether an initial
@@ -11,18 +14,161 @@
 use serde::Serialize;
 use thiserror::Error;
 
-/// An observed quantity of a maneuver.
+/// An observed quantity of a maneuver. `var` indexes the problem's [`Columns`]: on the
+/// built-in SLIP the paper's controls and the apex components, on a declared model its
+/// controls and section coordinates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Quantity {
-    /// Control `var` (0 theta, 1 phi, 2 kc, 3 kd: the paper's angles) of step `step`.
+    /// Control `var` (0 theta, 1 phi, 2 kc, 3 kd: the paper's angles; a declared model's
+    /// controls in its order) of step `step`.
     Control { var: usize, step: usize },
-    /// Apex component `var` (0 x, 1 xd, 2 y, 3 yd, 4 z) after step `step` (1..=N).
+    /// Apex component `var` (0 x, 1 xd, 2 y, 3 yd, 4 z; a declared model's section
+    /// coordinates in its order) after step `step` (1..=N).
     Apex { var: usize, step: usize },
 }
 
 pub const CONTROL_NAMES: [&str; 4] = ["theta", "phi", "kc", "kd"];
 pub const APEX_NAMES: [&str; 5] = ["x", "xd", "y", "yd", "z"];
+
+/// The names and SI units of a problem's columns: the section coordinates (the initial
+/// section, and with a step index the sections after the steps) and the controls (with a
+/// step index). The built-in SLIP's are [`Columns::builtin`]; a declared model's are its own.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Columns {
+    /// `slip` for the built-in SLIP, else the declared model's name (for messages).
+    pub model: String,
+    pub coordinates: Vec<String>,
+    pub coordinate_units: Vec<String>,
+    pub controls: Vec<String>,
+    pub control_units: Vec<String>,
+}
+
+impl Columns {
+    /// The built-in SLIP's: the apex `x,xd,y,yd,z` and the paper's controls
+    /// `theta,phi,kc,kd` (whatever the problem's chart).
+    pub fn builtin() -> Columns {
+        let own = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        Columns {
+            model: BUILTIN.into(),
+            coordinates: own(&APEX_NAMES),
+            coordinate_units: own(&["m", "m/s", "m", "m/s", "m"]),
+            controls: own(&CONTROL_NAMES),
+            control_units: own(&["rad", "rad", "N/m", "N/m"]),
+        }
+    }
+
+    /// Whether these are the built-in SLIP's columns.
+    pub fn is_builtin(&self) -> bool {
+        self.model == BUILTIN
+    }
+
+    /// The column name of `q`: `theta0`, `kd1`, `z2`.
+    pub fn name(&self, q: Quantity) -> String {
+        let (names, var, step) = match q {
+            Quantity::Control { var, step } => (&self.controls, var, step),
+            Quantity::Apex { var, step } => (&self.coordinates, var, step),
+        };
+        format!("{}{step}", names.get(var).map_or("?", String::as_str))
+    }
+
+    /// The SI unit of `q`.
+    pub fn unit(&self, q: Quantity) -> String {
+        let (units, var) = match q {
+            Quantity::Control { var, .. } => (&self.control_units, var),
+            Quantity::Apex { var, .. } => (&self.coordinate_units, var),
+        };
+        units.get(var).cloned().unwrap_or_default()
+    }
+
+    /// The kind of `q` without its step (`kc`, `z`): what `--noise` names.
+    pub fn stem(&self, q: Quantity) -> &str {
+        let (names, var) = match q {
+            Quantity::Control { var, .. } => (&self.controls, var),
+            Quantity::Apex { var, .. } => (&self.coordinates, var),
+        };
+        names.get(var).map_or("?", String::as_str)
+    }
+
+    /// Read a column name (without the `sigma_` prefix): a name followed by its step (a
+    /// control from step 0, a section coordinate from step 1); `None` if it names no
+    /// quantity. A name that ends in digits itself (`q1`) is tried at every split of the
+    /// trailing digits; only a single reading is taken.
+    pub fn parse(&self, name: &str) -> Option<Quantity> {
+        if self.is_builtin() {
+            return Quantity::parse(name);
+        }
+        let digits = name.len() - name.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+        let mut found = None;
+        // At most three digits of step, as the built-in reads them.
+        for d in 1..=digits.min(3) {
+            let (stem, num) = name.split_at(name.len() - d);
+            let Ok(step) = num.parse::<usize>() else {
+                continue;
+            };
+            let control = self
+                .controls
+                .iter()
+                .position(|n| n == stem)
+                .map(|var| Quantity::Control { var, step });
+            let coordinate = self
+                .coordinates
+                .iter()
+                .position(|n| n == stem)
+                .filter(|_| step >= 1)
+                .map(|var| Quantity::Apex { var, step });
+            for q in [control, coordinate].into_iter().flatten() {
+                if found.is_some() {
+                    return None;
+                }
+                found = Some(q);
+            }
+        }
+        found
+    }
+
+    /// The list of valid names for a message: `x,xd,y,yd,z; theta0,phi0,kc0,kd0,…; x1,…`.
+    fn listing(&self) -> String {
+        format!(
+            "{}; {},…; {},…",
+            self.coordinates.join(","),
+            self.controls
+                .iter()
+                .map(|c| format!("{c}0"))
+                .collect::<Vec<_>>()
+                .join(","),
+            self.coordinates
+                .iter()
+                .map(|c| format!("{c}1"))
+                .collect::<Vec<_>>()
+                .join(",")
+        )
+    }
+}
+
+/// [`Columns::model`] of the built-in SLIP.
+const BUILTIN: &str = "slip";
+
+/// An initial section as a row of observations holds it: the built-in SLIP's apex
+/// `[f64; 5]`, a declared model's coordinates `Vec<f64>`.
+pub trait Section: AsRef<[f64]> + Clone + std::fmt::Debug + PartialEq + Send + Sync {
+    /// From the values in column order; the parser gives exactly as many as the columns
+    /// have coordinates.
+    fn from_values(v: &[f64]) -> Self;
+}
+
+impl Section for [f64; 5] {
+    fn from_values(v: &[f64]) -> Self {
+        // The built-in's columns have five coordinates, so `v` has five values.
+        std::array::from_fn(|i| v.get(i).copied().unwrap_or(0.0))
+    }
+}
+
+impl Section for Vec<f64> {
+    fn from_values(v: &[f64]) -> Self {
+        v.to_vec()
+    }
+}
 
 impl Quantity {
     /// The column name: `theta0`, `kd1`, `z2`.
@@ -64,11 +210,12 @@ impl Quantity {
 
 /// One observed maneuver.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Observation {
+pub struct Observation<X = [f64; 5]> {
     /// Its line in the CSV (1-based, the header is line 1).
     pub line: u64,
-    /// The initial apex `(x, xd, y, yd, z)`, absolute (m, m/s).
-    pub x0: [f64; 5],
+    /// The initial apex `(x, xd, y, yd, z)`, absolute (m, m/s); on a declared model its
+    /// section coordinates in order (SI).
+    pub x0: X,
     /// One value per [`Observations::quantities`] entry (SI).
     pub values: Vec<f64>,
     /// Its standard deviation (SI), 1 where none was given.
@@ -77,14 +224,16 @@ pub struct Observation {
 
 /// A data set: the observed quantities (columns) and the maneuvers (rows).
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Observations {
+pub struct Observations<X = [f64; 5]> {
+    /// The names and units of the problem's columns.
+    pub columns: Columns,
     pub quantities: Vec<Quantity>,
     /// Whether every quantity has a standard deviation (a column or the sigma file); else
     /// the fit scales its covariance by the reduced chi-square, as lmfit does.
     pub sigma_given: bool,
-    pub rows: Vec<Observation>,
+    pub rows: Vec<Observation<X>>,
     /// The CSV column (1-based) of each initial-apex component, for located errors.
-    pub start_columns: [usize; 5],
+    pub start_columns: Vec<usize>,
 }
 
 /// A located problem with an observations file: exit 2.
@@ -206,18 +355,31 @@ fn records(file: &str, text: &str) -> Result<Records, DataError> {
     Ok((header, rows))
 }
 
-/// Parse observations for a problem of `horizon` steps. `sigma` is the optional second file
-/// `(name, text)`: a header of column names and one row of standard deviations.
+/// Parse observations for a problem of `horizon` steps on the built-in SLIP. `sigma` is the
+/// optional second file `(name, text)`: a header of column names and one row of standard
+/// deviations.
 pub fn parse(
     file: &str,
     text: &str,
     horizon: usize,
     sigma: Option<(&str, &str)>,
 ) -> Result<Observations, DataError> {
+    parse_with(&Columns::builtin(), file, text, horizon, sigma)
+}
+
+/// [`parse`] for a problem whose columns are `columns` (a declared model's names).
+pub fn parse_with<X: Section>(
+    columns: &Columns,
+    file: &str,
+    text: &str,
+    horizon: usize,
+    sigma: Option<(&str, &str)>,
+) -> Result<Observations<X>, DataError> {
     let (header, rows) = records(file, text)?;
+    let nx = columns.coordinates.len();
     let mut roles = Vec::new();
     let mut quantities: Vec<Quantity> = Vec::new();
-    let mut starts = [None; 5];
+    let mut starts: Vec<Option<usize>> = vec![None; nx];
     let mut sigma_cols: Vec<Option<usize>> = Vec::new();
     let mut sigma_names: Vec<(String, usize)> = Vec::new();
     for (c, name) in header.iter().enumerate() {
@@ -231,7 +393,7 @@ pub fn parse(
                 format!("column `{name}` is given twice"),
             )
         };
-        if let Some(i) = APEX_NAMES.iter().position(|n| n == name) {
+        if let Some(i) = columns.coordinates.iter().position(|n| n == name) {
             if starts[i].is_some() {
                 return Err(dup());
             }
@@ -243,14 +405,20 @@ pub fn parse(
             Some(b) => (true, b),
             None => (false, name.as_str()),
         };
-        let Some(q) = Quantity::parse(base) else {
+        let Some(q) = columns.parse(base) else {
+            let of = if columns.is_builtin() {
+                String::new()
+            } else {
+                format!(" of model `{}`", columns.model)
+            };
             return Err(located(
                 file,
                 1,
                 column,
                 name,
                 format!(
-                    "`{name}` is not a column of observations (x,xd,y,yd,z; theta0,phi0,kc0,kd0,…; x1,xd1,y1,yd1,z1,…; sigma_ before any of the observed)"
+                    "`{name}` is not a column of observations{of} ({}; sigma_ before any of the observed)",
+                    columns.listing()
                 ),
             ));
         };
@@ -292,10 +460,19 @@ pub fn parse(
                 1,
                 header.len() + 1,
                 "",
-                format!(
-                    "column `{}` of the initial apex is missing (the header needs x,xd,y,yd,z)",
-                    APEX_NAMES[i]
-                ),
+                if columns.is_builtin() {
+                    format!(
+                        "column `{}` of the initial apex is missing (the header needs x,xd,y,yd,z)",
+                        columns.coordinates[i]
+                    )
+                } else {
+                    format!(
+                        "column `{}` of the initial section is missing (the header needs {}, the section coordinates of model `{}`)",
+                        columns.coordinates[i],
+                        columns.coordinates.join(","),
+                        columns.model
+                    )
+                },
             ));
         }
     }
@@ -305,11 +482,19 @@ pub fn parse(
             1,
             header.len() + 1,
             "",
-            "no observed quantity: add controls (theta0, kc0, …) or apexes after a step (x1, z2, …)".into(),
+            if columns.is_builtin() {
+                "no observed quantity: add controls (theta0, kc0, …) or apexes after a step (x1, z2, …)".into()
+            } else {
+                format!(
+                    "no observed quantity: add controls ({}) or sections after a step ({})",
+                    columns.controls.iter().map(|c| format!("{c}0")).collect::<Vec<_>>().join(", "),
+                    columns.coordinates.iter().map(|c| format!("{c}1")).collect::<Vec<_>>().join(", ")
+                )
+            },
         ));
     }
     for (base, c) in &sigma_names {
-        let Some(k) = quantities.iter().position(|q| q.name() == *base) else {
+        let Some(k) = quantities.iter().position(|q| columns.name(*q) == *base) else {
             return Err(located(
                 file,
                 1,
@@ -356,7 +541,7 @@ pub fn parse(
             ));
         }
         for (c, name) in sh.iter().enumerate() {
-            let Some(k) = quantities.iter().position(|q| q.name() == *name) else {
+            let Some(k) = quantities.iter().position(|q| columns.name(*q) == *name) else {
                 return Err(located(
                     sfile,
                     1,
@@ -404,7 +589,7 @@ pub fn parse(
                 ),
             ));
         }
-        let mut x0 = [0.0; 5];
+        let mut x0 = vec![0.0; nx];
         let mut values = vec![0.0; quantities.len()];
         let mut sigmas: Vec<f64> = fixed.iter().map(|s| s.unwrap_or(1.0)).collect();
         for (c, (t, role)) in fields.iter().zip(&roles).enumerate() {
@@ -428,7 +613,7 @@ pub fn parse(
         }
         out.push(Observation {
             line,
-            x0,
+            x0: X::from_values(&x0),
             values,
             sigmas,
         });
@@ -443,29 +628,30 @@ pub fn parse(
         ));
     }
     Ok(Observations {
+        columns: columns.clone(),
         quantities,
         sigma_given,
         rows: out,
         // Every start column was found above.
-        start_columns: starts.map(|s| s.map_or(0, |c| c + 1)),
+        start_columns: starts.iter().map(|s| s.map_or(0, |c| c + 1)).collect(),
     })
 }
 
 /// The CSV text of observations, as [`parse`] reads it (with `sigma_` columns when the
 /// standard deviations are given).
-pub fn write(obs: &Observations) -> String {
-    let mut s = String::from("x,xd,y,yd,z");
+pub fn write<X: Section>(obs: &Observations<X>) -> String {
+    let mut s = obs.columns.coordinates.join(",");
     for q in &obs.quantities {
         s.push(',');
-        s.push_str(&q.name());
+        s.push_str(&obs.columns.name(*q));
     }
     for q in obs.quantities.iter().filter(|_| obs.sigma_given) {
         s.push_str(",sigma_");
-        s.push_str(&q.name());
+        s.push_str(&obs.columns.name(*q));
     }
     s.push('\n');
     for r in &obs.rows {
-        let mut fields: Vec<String> = r.x0.iter().map(|v| format!("{v:e}")).collect();
+        let mut fields: Vec<String> = r.x0.as_ref().iter().map(|v| format!("{v:e}")).collect();
         fields.extend(r.values.iter().map(|v| format!("{v:e}")));
         if obs.sigma_given {
             fields.extend(r.sigmas.iter().map(|v| format!("{v:e}")));

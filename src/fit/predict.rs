@@ -5,17 +5,16 @@
 //! enter the stance integration). The apexes after each step follow by the chain rule
 //! through the step Jacobians, `dx_{j+1}/da = A_j dx_j/da + B_j du_j/da`.
 //!
+//! Written over [`FitMap`], so the built-in SLIP's target map and a declared model's give
+//! their predictions by the same steps (each map observes its own quantities).
+//!
 //! Owns one observation's prediction; it must not weight, sum or decide anything about the
 //! fit (that is `fit::mod` and `fit::lm`).
 
 use nalgebra::{DMatrix, DVector};
-use num_dual::{DualNum, DualSVec64};
 
 use super::data::Quantity;
-use crate::deadbeat::law;
-use crate::lower::Jacobians;
-use crate::lower::TargetMap;
-use crate::model::{Apex, Chart};
+use super::map::FitMap;
 use crate::solve::{Continuation, Segment};
 
 /// The scaled residual a fitted law is solved to: tighter than a `solve`'s default, since
@@ -51,33 +50,33 @@ const TRUST: f64 = 0.05;
 
 /// Newton from `guess` to the fit's tolerance, returning the Jacobians at the answer (the
 /// last linearisation is the one the sensitivities need, so none is computed twice).
-fn newton(
-    map: &TargetMap,
-    x0: &Apex<f64>,
+fn newton<M: FitMap>(
+    map: &M,
+    x0: &M::Start,
     guess: &DVector<f64>,
-) -> Option<(DVector<f64>, Jacobians)> {
+) -> Option<(DVector<f64>, M::Jac)> {
     newton_from(map, x0, guess).filter(|(u, _)| (u - guess).amax() <= TRUST)
 }
 
 /// Newton from `guess` to the fit's tolerance, with the Jacobians at the answer.
-fn newton_from(
-    map: &TargetMap,
-    x0: &Apex<f64>,
+fn newton_from<M: FitMap>(
+    map: &M,
+    x0: &M::Start,
     guess: &DVector<f64>,
-) -> Option<(DVector<f64>, Jacobians)> {
-    let s = map.row_scales();
-    let target = map.target();
+) -> Option<(DVector<f64>, M::Jac)> {
+    let s = map.scales();
+    let target = map.targets();
     let mut u = guess.clone();
     for _ in 0..8 {
-        let j = map.jacobians(x0, &u).ok()?;
-        let f = (&j.f - &target).component_mul(&s);
+        let j = map.jacobians_at(x0, &u).ok()?;
+        let f = (M::f_of(&j) - &target).component_mul(&s);
         if !f.iter().all(|v| v.is_finite()) {
             return None;
         }
         if f.amax() <= FIT_TOLERANCE {
             return Some((u, j));
         }
-        let mut a = j.f_u.clone();
+        let mut a = M::f_u_of(&j).clone();
         for i in 0..a.nrows() {
             a.row_mut(i).scale_mut(s[i]);
         }
@@ -94,34 +93,29 @@ fn newton_from(
 /// continuation from the reference like `slipc solve` (so the law and its domain are
 /// `solve`'s), then by Newton from the last solution moved by `dU/da Δa` (a continuation in
 /// the parameters), falling back to the continuation from the reference.
-fn solve_law(
-    map: &TargetMap,
-    x0: &Apex<f64>,
+fn solve_law<M: FitMap>(
+    map: &M,
+    x0: &M::Start,
     warm: Option<&Warm>,
-) -> Result<(DVector<f64>, Jacobians), String> {
+) -> Result<(DVector<f64>, M::Jac), String> {
     if let Some(w) = warm {
         let da = DVector::from_iterator(
             w.params.len(),
-            map.params().iter().zip(&w.params).map(|(a, b)| a - b),
+            map.param_values().iter().zip(&w.params).map(|(a, b)| a - b),
         );
         let guess = &w.u + &w.du_da * da;
         if let Some(done) = newton(map, x0, &guess) {
             return Ok(done);
         }
     }
-    let cfg = law::config(map);
+    let cfg = map.continuation();
     let path = Segment {
-        from: map.reference_parameters(),
-        to: map.parameters(x0),
+        from: map.reference_point(),
+        to: map.point_at(x0),
     };
     // From the reference's own linearisation, as `slipc solve` continues (bit for bit).
     let c = Continuation::new(cfg)
-        .run_from(
-            map,
-            &path,
-            &map.reference_unknowns,
-            map.reference_linearisation(),
-        )
+        .run_from(map, &path, map.reference_u(), map.reference_lin())
         .map_err(|e| e.to_string())?;
     // Polish to the fit's tolerance (the continuation's answer is the branch).
     let (u, j) = newton_from(map, x0, &c.u).ok_or_else(|| {
@@ -133,47 +127,18 @@ fn solve_law(
     Ok((u, j))
 }
 
-/// The paper's angles of chart controls, with `d angles / d chart` (4×4).
-fn angles_of(chart: Chart, c: &[f64], l: f64) -> ([f64; 4], nalgebra::Matrix4<f64>) {
-    match chart {
-        Chart::Angles => ([c[0], c[1], c[2], c[3]], nalgebra::Matrix4::identity()),
-        Chart::Foot => {
-            type D2 = DualSVec64<2>;
-            let fx = D2::from_re(c[0]).derivative(0);
-            let fy = D2::from_re(c[1]).derivative(1);
-            let rho = (fx * fx + fy * fy).sqrt();
-            let theta = (rho * (1.0 / l)).asin();
-            let phi = fy.atan2(fx);
-            let mut j = nalgebra::Matrix4::identity();
-            for (row, v) in [(0, theta), (1, phi)] {
-                j[(row, 0)] = 0.0;
-                j[(row, 1)] = 0.0;
-                if let Some(e) = &v.eps.0 {
-                    j[(row, 0)] = e[0];
-                    j[(row, 1)] = e[1];
-                }
-            }
-            let a = chart.to_angles(c, l);
-            (a, j)
-        }
-    }
-}
-
 /// Predict `quantities` for the maneuver from `x0` under the law of `map`.
-pub fn predict(
-    map: &TargetMap,
-    x0: &Apex<f64>,
+pub fn predict<M: FitMap>(
+    map: &M,
+    x0: &M::Start,
     quantities: &[Quantity],
     warm: Option<&Warm>,
 ) -> Result<(Prediction, Warm), String> {
     let (u, jac) = solve_law(map, x0, warm)?;
-    let cs = map.step_controls(&u);
-    let n = map.horizon;
-    let np = map.params().len();
-    let fa = map.param_jacobian(&jac.apexes[n], &cs);
+    let fa = map.param_jacobian_at(&jac, &u);
     // Rows scaled as Newton sees them; the scales cancel in dU/da.
-    let s = map.row_scales();
-    let mut a = jac.f_u.clone();
+    let s = map.scales();
+    let mut a = M::f_u_of(&jac).clone();
     let mut b = fa;
     for i in 0..a.nrows() {
         a.row_mut(i).scale_mut(s[i]);
@@ -184,54 +149,12 @@ pub fn predict(
         .solve(&b)
         .filter(|m| m.iter().all(|v| v.is_finite()))
         .ok_or_else(|| "dF/dU is singular at the law's solution: the law folds here".to_string())?;
-    // d chart controls / d a, step by step (held controls do not move).
-    let per_step = map.slip.controls_per_step();
-    let mut dc: Vec<DMatrix<f64>> = vec![DMatrix::zeros(per_step, np); n];
-    for (k, unk) in map.unknowns.iter().enumerate() {
-        let row = du_da.row(k) * unk.scale;
-        dc[unk.step].set_row(unk.index, &row);
-    }
-    let l = map.slip.params.leg();
-    let needs_apex = quantities
-        .iter()
-        .any(|q| matches!(q, Quantity::Apex { .. }));
-    let mut dx: Vec<DMatrix<f64>> = vec![DMatrix::zeros(5, np)];
-    if needs_apex {
-        for j in 0..n {
-            let sj = map
-                .slip
-                .r1_jacobian_in(map.chart, &jac.apexes[j], &cs[j])
-                .map_err(|e| e.to_string())?;
-            let a_j = DMatrix::from_iterator(5, 5, sj.d_apex.iter().copied());
-            let b_j = sj.d_controls;
-            let next = &a_j * &dx[j] + &b_j * &dc[j];
-            dx.push(next);
-        }
-    }
-    let mut values = Vec::with_capacity(quantities.len());
-    let mut d_params = DMatrix::zeros(quantities.len(), np);
-    for (r, q) in quantities.iter().enumerate() {
-        match *q {
-            Quantity::Control { var, step } => {
-                let (ang, jm) = angles_of(map.chart, &cs[step], l);
-                values.push(ang[var]);
-                let row = jm.row(var).clone_owned();
-                let row = DMatrix::from_row_slice(1, 4, row.as_slice()) * dc[step].rows(0, 4);
-                d_params.set_row(r, &row.row(0));
-            }
-            Quantity::Apex { var, step } => {
-                values.push(jac.apexes[step].to_array()[var]);
-                if needs_apex {
-                    d_params.set_row(r, &dx[step].row(var));
-                }
-            }
-        }
-    }
+    let (values, d_params) = map.observe(&jac, &u, &du_da, quantities)?;
     if !values.iter().all(|v| v.is_finite()) {
         return Err("the prediction is not finite".into());
     }
     let warm = Warm {
-        params: map.params().to_vec(),
+        params: map.param_values().to_vec(),
         u: u.clone(),
         du_da: du_da.clone(),
     };

@@ -16,9 +16,9 @@ use thiserror::Error;
 
 use super::data::Observations;
 use super::lm::{self, LmConfig, Stop};
+use super::map::FitMap;
 use super::predict::{Prediction, Warm, predict};
-use crate::lower::{LowerError, TargetMap};
-use crate::model::Apex;
+use crate::lower::LowerError;
 use crate::solve::svd_right;
 
 /// Below this ratio to the largest singular value of the (parameter-scaled) weighted
@@ -150,7 +150,7 @@ pub struct FitReport {
     pub problem: String,
     /// The observed quantities (column names) and their SI units.
     pub quantities: Vec<String>,
-    pub units: Vec<&'static str>,
+    pub units: Vec<String>,
     pub observations: usize,
     /// Observations in the sums (the others are in `outside`).
     pub used: usize,
@@ -198,9 +198,9 @@ struct Evaluation {
 
 /// Solve the law of every observation in `only` (all if `None`) at the parameters of `map`,
 /// in parallel, each observation warm-started from its own last solution.
-fn evaluate(
-    map: &TargetMap,
-    obs: &Observations,
+fn evaluate<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     warm: &mut [Option<Warm>],
     only: Option<&[bool]>,
 ) -> Evaluation {
@@ -213,7 +213,7 @@ fn evaluate(
             if only.is_some_and(|u| !u[i]) {
                 return Err("left out at this start".to_string());
             }
-            let x0 = Apex::from_array(row.x0);
+            let x0 = M::start_of(&row.x0);
             match predict(map, &x0, &obs.quantities, w.as_ref()) {
                 Ok((p, next)) => {
                     *w = Some(next);
@@ -230,9 +230,9 @@ fn evaluate(
 /// same parameters (`known.0 == a`) instead of solving it again. Solving it again would be
 /// Newton from its own last solution, which stops there at once, so the reuse changes no bit;
 /// on a large data set it saves a pass over every observation.
-fn evaluate_reusing(
-    map: &TargetMap,
-    obs: &Observations,
+fn evaluate_reusing<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     warm: &mut [Option<Warm>],
     only: Option<&[bool]>,
     a: &[f64],
@@ -258,8 +258,8 @@ fn evaluate_reusing(
 
 /// Weighted residuals `(y - pred)/sigma` and their Jacobian over the `used` observations,
 /// in row order; `None` if one of them failed.
-fn stack(
-    obs: &Observations,
+fn stack<X>(
+    obs: &Observations<X>,
     ev: &Evaluation,
     used: &[bool],
     np: usize,
@@ -289,9 +289,8 @@ fn stack(
     Some((r, j))
 }
 
-fn values_text(map: &TargetMap, a: &[f64]) -> String {
-    map.problem
-        .params
+fn values_text<M: FitMap>(map: &M, a: &[f64]) -> String {
+    map.fit_params()
         .iter()
         .zip(a)
         .map(|(p, v)| format!("{} = {v}", p.name))
@@ -301,19 +300,12 @@ fn values_text(map: &TargetMap, a: &[f64]) -> String {
 
 /// The deterministic starts: the declared one, then points at fixed fractions of each
 /// bounded interval (or offsets of max(|start|, 1) for an unbounded parameter).
-pub fn starts(map: &TargetMap, count: usize) -> Vec<Vec<f64>> {
+pub fn starts<M: FitMap>(map: &M, count: usize) -> Vec<Vec<f64>> {
     const FRACTIONS: [f64; 6] = [0.25, 0.75, 0.125, 0.875, 0.375, 0.625];
-    let mut out = vec![
-        map.problem
-            .params
-            .iter()
-            .map(|p| p.start)
-            .collect::<Vec<_>>(),
-    ];
+    let mut out = vec![map.fit_params().iter().map(|p| p.start).collect::<Vec<_>>()];
     for f in FRACTIONS.iter().take(count.saturating_sub(1)) {
         out.push(
-            map.problem
-                .params
+            map.fit_params()
                 .iter()
                 .map(|p| match (p.lower, p.upper) {
                     (Some(l), Some(h)) => l + f * (h - l),
@@ -326,12 +318,12 @@ pub fn starts(map: &TargetMap, count: usize) -> Vec<Vec<f64>> {
 }
 
 /// The law of `map` predicts, for the parameters `a`, the observations: solve all.
-pub fn predictions_at(
-    map: &TargetMap,
-    obs: &Observations,
+pub fn predictions_at<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     a: &[f64],
 ) -> Result<Vec<Result<Prediction, String>>, FitError> {
-    let m = map.with_params(a).map_err(|error| FitError::Lower {
+    let m = map.at_params(a).map_err(|error| FitError::Lower {
         values: values_text(map, a),
         error: Box::new(error),
     })?;
@@ -358,9 +350,9 @@ struct Run {
     best: Option<(Vec<f64>, Predictions)>,
 }
 
-fn run_lm(
-    map: &TargetMap,
-    obs: &Observations,
+fn run_lm<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     candidates: &[bool],
     start: &[f64],
     opts: &FitOptions,
@@ -380,19 +372,18 @@ fn run_lm(
 /// fit): an observation solved before is followed from it, not continued from the reference
 /// again. `known` holds predictions at some parameters (an earlier run's best evaluation):
 /// the first evaluation takes them where it is at those parameters.
-fn run_lm_from(
-    map: &TargetMap,
-    obs: &Observations,
+fn run_lm_from<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     candidates: &[bool],
     start: &[f64],
     opts: &FitOptions,
     mut warm: Vec<Option<Warm>>,
     mut known: Option<(Vec<f64>, Predictions)>,
 ) -> Result<Run, FitError> {
-    let np = map.problem.params.len();
+    let np = map.fit_params().len();
     let bounds: Vec<(Option<f64>, Option<f64>)> = map
-        .problem
-        .params
+        .fit_params()
         .iter()
         .map(|p| (p.lower, p.upper))
         .collect();
@@ -405,7 +396,7 @@ fn run_lm_from(
         &bounds,
         &opts.lm,
         &mut |a: &[f64], may_drop: bool| {
-            let m = match map.with_params(a) {
+            let m = match map.at_params(a) {
                 Ok(m) => m,
                 Err(error) => {
                     lower_error.get_or_insert(FitError::Lower {
@@ -466,12 +457,12 @@ fn run_lm_from(
 
 /// Whether `dF/dU` (rows scaled) is regular at the reference: condition 3 of the implicit
 /// function theorem, decided as `slipc check` decides it.
-fn regular_at_reference(m: &TargetMap) -> bool {
-    let Ok(j) = m.jacobians(&m.reference_apexes[0], &m.reference_unknowns) else {
+fn regular_at_reference<M: FitMap>(m: &M) -> bool {
+    let Ok(j) = m.jacobians_at(&m.reference_start(), m.reference_u()) else {
         return false;
     };
-    let s = m.row_scales();
-    let mut f_u = j.f_u;
+    let s = m.scales();
+    let mut f_u = M::f_u_of(&j).clone();
     for i in 0..f_u.nrows() {
         f_u.row_mut(i).scale_mut(s[i]);
     }
@@ -564,19 +555,19 @@ fn better(o: &StartOutcome, best: Option<&StartOutcome>) -> bool {
 }
 
 /// How many starts a fit under `opts` runs.
-pub fn start_count(map: &TargetMap, opts: &FitOptions) -> usize {
+pub fn start_count<M: FitMap>(map: &M, opts: &FitOptions) -> usize {
     starts(map, opts.starts.max(1)).len()
 }
 
 /// Start `index` of the multi-start of [`fit`], run on its own.
-pub fn fit_start(
-    map: &TargetMap,
-    obs: &Observations,
+pub fn fit_start<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     opts: &FitOptions,
     index: usize,
 ) -> Result<StartOutcome, FitError> {
-    if map.problem.params.is_empty() {
-        return Err(FitError::NoParams(map.problem.name.clone()));
+    if map.fit_params().is_empty() {
+        return Err(FitError::NoParams(map.problem_name().to_string()));
     }
     let all = starts(map, opts.starts.max(1));
     let Some(start) = all.get(index) else {
@@ -594,14 +585,14 @@ pub fn fit_start(
 /// report bit for bit. The best start is run once more here (deterministically, so to the
 /// same end) for what its refinement continues from. Outcomes that are not exactly the
 /// starts `0..start_count` once each are refused.
-pub fn fit_from_starts(
-    map: &TargetMap,
-    obs: &Observations,
+pub fn fit_from_starts<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     opts: &FitOptions,
     mut outcomes: Vec<StartOutcome>,
 ) -> Result<FitReport, FitError> {
-    if map.problem.params.is_empty() {
-        return Err(FitError::NoParams(map.problem.name.clone()));
+    if map.fit_params().is_empty() {
+        return Err(FitError::NoParams(map.problem_name().to_string()));
     }
     outcomes.sort_by_key(|o| o.index);
     let want = start_count(map, opts);
@@ -624,9 +615,13 @@ pub fn fit_from_starts(
 }
 
 /// Fit the `fit` parameters of `map`'s problem to `obs`.
-pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<FitReport, FitError> {
-    if map.problem.params.is_empty() {
-        return Err(FitError::NoParams(map.problem.name.clone()));
+pub fn fit<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
+    opts: &FitOptions,
+) -> Result<FitReport, FitError> {
+    if map.fit_params().is_empty() {
+        return Err(FitError::NoParams(map.problem_name().to_string()));
     }
     let (explore, subsample) = explore_set(obs.rows.len());
     let mut outcomes: Vec<StartOutcome> = Vec::new();
@@ -646,14 +641,14 @@ pub fn fit(map: &TargetMap, obs: &Observations, opts: &FitOptions) -> Result<Fit
 /// The rest of a fit once every start has run: the best start's run (`best`, or run again
 /// here from its start), refined on all observations after a subsample's exploration and once
 /// more with the observations that have a law at the estimate, and the report.
-fn finish(
-    map: &TargetMap,
-    obs: &Observations,
+fn finish<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     opts: &FitOptions,
     outcomes: Vec<StartOutcome>,
     best: Option<(usize, Run)>,
 ) -> Result<FitReport, FitError> {
-    let np = map.problem.params.len();
+    let np = map.fit_params().len();
     let n = obs.rows.len();
     let all = vec![true; n];
     let (explore, subsample) = explore_set(n);
@@ -682,7 +677,7 @@ fn finish(
         // like `slipc solve`. Where the run's best evaluation is at the estimate, its
         // predictions are the ones of the observations it solved (one pass less over a
         // large data set).
-        let m = map.with_params(x).map_err(|error| FitError::Lower {
+        let m = map.at_params(x).map_err(|error| FitError::Lower {
             values: values_text(map, x),
             error: Box::new(error),
         })?;
@@ -762,9 +757,9 @@ fn finish(
 
 // The pieces of one fit, passed once from `fit`.
 #[allow(clippy::too_many_arguments)]
-fn build_report(
-    map: &TargetMap,
-    obs: &Observations,
+fn build_report<M: FitMap>(
+    map: &M,
+    obs: &Observations<M::Row>,
     run: &lm::LmResult,
     (used, left): (&[bool], &[(u64, String)]),
     ev: &Evaluation,
@@ -772,7 +767,7 @@ fn build_report(
     starts: Vec<StartRun>,
     evaluations: usize,
 ) -> FitReport {
-    let params = &map.problem.params;
+    let params = map.fit_params();
     let np = params.len();
     let n = r.len();
     let chi2 = r.norm_squared();
@@ -940,9 +935,9 @@ fn build_report(
     }
     FitReport {
         schema: 1,
-        problem: map.problem.name.clone(),
-        quantities: obs.quantities.iter().map(|q| q.name()).collect(),
-        units: obs.quantities.iter().map(|q| q.unit()).collect(),
+        problem: map.problem_name().to_string(),
+        quantities: obs.quantities.iter().map(|q| obs.columns.name(*q)).collect(),
+        units: obs.quantities.iter().map(|q| obs.columns.unit(*q)).collect(),
         observations: obs.rows.len(),
         used: residuals.len(),
         points: n,
