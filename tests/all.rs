@@ -29,6 +29,7 @@ mod domain_sheets;
 mod domain_synthetic;
 mod figure_options;
 mod fit;
+mod fit_declared;
 mod fitting_doc;
 mod gains;
 mod gait;

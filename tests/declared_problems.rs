@@ -375,12 +375,18 @@ problem p {
     assert_eq!(&text[d.span.clone()], "none");
 }
 
-/// The command that does not take a declared model's problem yet (`fit`) says so, in
-/// words, with the usage status; it does not take it for a built-in problem or answer "no
-/// problem". (`reach` takes one: tests/reach.rs.)
+/// A command that does not take a declared model's problem (`timelaw`, the built-in SLIP's
+/// time-based law) says so, in words, with the usage status; it does not take it for a
+/// built-in problem or answer "no problem". (`reach` takes one: tests/reach.rs; `fit` too:
+/// tests/fit_declared.rs.)
 #[test]
 fn commands_without_declared_problems_say_so() {
-    let args = ["fit", "specs/models/walker.slip", "--synthesize", "2"];
+    let args = [
+        "timelaw",
+        "specs/models/walker.slip",
+        "--ground",
+        "0:0.01:0.01",
+    ];
     let (status, out, err) = common::slipc(&args);
     assert_eq!(status, 2, "{args:?}: {out}{err}");
     assert!(

@@ -417,6 +417,50 @@ fn fit_documents_follow_their_schemas() {
     );
 }
 
+/// `slipc fit` on a problem of a declared model: the same document, in the model's names.
+#[test]
+fn a_declared_fit_document_follows_the_fit_schema() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("damped.csv");
+    let data = data.to_str().unwrap();
+    let (status, _, err) = common::slipc(&[
+        "fit",
+        "specs/models/damped_slip.slip",
+        "--problem",
+        "e1_family",
+        "--synthesize",
+        "4",
+        "--truth",
+        "a=0.3",
+        "--noise",
+        "kc=200,theta=0.002",
+        "--observe",
+        "theta0,kc0,xd1,z2",
+        "--seed",
+        "1",
+        "--out",
+        data,
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let (status, doc) = validate(
+        "fit",
+        &[
+            "fit",
+            "specs/models/damped_slip.slip",
+            data,
+            "--problem",
+            "e1_family",
+            "--starts",
+            "1",
+            "--json",
+        ],
+    );
+    assert_eq!(status, 0);
+    assert_eq!(doc["problem"], "e1_family");
+    assert_eq!(doc["quantities"][2], "xd1");
+    assert_eq!(doc["units"][2], "m/s");
+}
+
 /// Failures: one error object with the same keys whatever failed, and the message one plain
 /// sentence (the rendered source excerpt is for terminals only).
 #[test]

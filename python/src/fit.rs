@@ -3,16 +3,45 @@
 //! file raises the same located `data` error); the documents are `slipc fit --json`'s, the
 //! comparison `slipc fit --compare`'s.
 //!
+//! A problem on the built-in SLIP (`Problem`) and one on a declared model
+//! (`DeclaredProblem`) are both taken ([`AnyProblem`]): the commands layer's
+//! [`cmd::FitProblem`] fits either.
+//!
 //! Owns the argument conversions only; every number is computed by `slipc::fit`.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use pyo3::prelude::*;
-use slipc::commands::fit::{self as cmd, SynthRequest};
+use slipc::commands::fit::{self as cmd, FitProblem, SynthRequest};
+use slipc::commands::spec::Loaded;
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::PyProblem;
+use crate::spec::{PyDeclaredProblem, PyProblem};
+
+/// A problem of either kind, as the fit's functions take it.
+#[derive(FromPyObject)]
+pub enum AnyProblem<'py> {
+    Slip(Bound<'py, PyProblem>),
+    Declared(Bound<'py, PyDeclaredProblem>),
+}
+
+impl AnyProblem<'_> {
+    /// Its spec and its map, shared (no copy).
+    fn parts(&self) -> (Arc<Loaded>, FitProblem) {
+        match self {
+            AnyProblem::Slip(p) => {
+                let p = p.get();
+                (p.loaded.clone(), FitProblem::Builtin(p.map.clone()))
+            }
+            AnyProblem::Declared(p) => {
+                let p = p.get();
+                (p.loaded.clone(), FitProblem::Declared(p.map.clone()))
+            }
+        }
+    }
+}
 
 /// The fit of the problem's `fit { … }` parameters to the observations file `data`
 /// (`sigma`: the optional file of standard deviations): the JSON document of
@@ -22,35 +51,32 @@ use crate::spec::PyProblem;
 #[pyo3(signature = (problem, data, sigma=None, starts=3, max_iterations=50, compare=None))]
 pub fn _fit(
     py: Python<'_>,
-    problem: &Bound<'_, PyProblem>,
+    problem: AnyProblem<'_>,
     data: PathBuf,
     sigma: Option<PathBuf>,
     starts: usize,
     max_iterations: usize,
-    compare: Option<Vec<Bound<'_, PyProblem>>>,
+    compare: Option<Vec<AnyProblem<'_>>>,
 ) -> PyResult<String> {
     let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
-    let p = problem.get();
     let others: Vec<_> = compare
         .unwrap_or_default()
         .iter()
-        .map(|q| (q.get().loaded.clone(), q.get().map.clone()))
+        .map(AnyProblem::parts)
         .collect();
-    let (map, loaded) = (p.map.clone(), p.loaded.clone());
+    let (loaded, map) = problem.parts();
     // On its own thread, so Ctrl-C stops the wait within 50 ms (`interrupt`).
     let text = interruptible(py, move |_| -> Result<String, Raised> {
         let (name, text) = cmd::read_text(&data)?;
         let sigma = sigma.as_deref().map(cmd::read_text).transpose()?;
         let sig = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
-        let obs = cmd::observations(&map, &name, &text, sig)?;
-        let report = cmd::run(&loaded, &map, &obs, &options)?;
+        let report = map.fit(&loaded, (&name, &text, sig), &options)?;
         if others.is_empty() {
             return Ok(loaded.document(&report).to_string());
         }
         let mut fits = vec![(loaded.path.clone(), report)];
         for (l, m) in &others {
-            let o = cmd::observations(m, &name, &text, sig)?;
-            fits.push((l.path.clone(), cmd::run(l, m, &o, &options)?));
+            fits.push((l.path.clone(), m.fit(l, (&name, &text, sig), &options)?));
         }
         Ok(loaded.document(&cmd::comparison(fits)).to_string())
     })??;
@@ -70,12 +96,12 @@ pub fn _fit_read(py: Python<'_>, path: PathBuf) -> PyResult<(String, String)> {
 /// How many starts a fit with `starts` and `max_iterations` runs.
 #[pyfunction]
 pub fn _fit_start_count(
-    problem: &Bound<'_, PyProblem>,
+    problem: AnyProblem<'_>,
     starts: usize,
     max_iterations: usize,
 ) -> PyResult<usize> {
     let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
-    Ok(cmd::start_count(&problem.get().map, &options))
+    Ok(problem.parts().1.start_count(&options))
 }
 
 /// Start `index` of the fit's multi-start run here, from the observations' text: its outcome
@@ -84,7 +110,7 @@ pub fn _fit_start_count(
 #[pyo3(signature = (problem, data, sigma, starts, max_iterations, index))]
 pub fn _fit_start(
     py: Python<'_>,
-    problem: &Bound<'_, PyProblem>,
+    problem: AnyProblem<'_>,
     data: (String, String),
     sigma: Option<(String, String)>,
     starts: usize,
@@ -92,12 +118,10 @@ pub fn _fit_start(
     index: usize,
 ) -> PyResult<String> {
     let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
-    let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
+    let (loaded, map) = problem.parts();
     let text = interruptible(py, move |_| -> Result<String, Raised> {
         let sig = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
-        let obs = cmd::observations(&map, &data.0, &data.1, sig)?;
-        let fp = cmd::fingerprint(&loaded, &map, &data.1, sig.map(|s| s.1), &options);
-        Ok(cmd::run_start(&loaded, &map, &obs, &options, &fp, index)?)
+        Ok(map.run_start(&loaded, (&data.0, &data.1, sig), &options, index)?)
     })??;
     Ok(text)
 }
@@ -108,7 +132,7 @@ pub fn _fit_start(
 #[pyo3(signature = (problem, data, sigma, starts, max_iterations, outcomes))]
 pub fn _fit_from_starts(
     py: Python<'_>,
-    problem: &Bound<'_, PyProblem>,
+    problem: AnyProblem<'_>,
     data: (String, String),
     sigma: Option<(String, String)>,
     starts: usize,
@@ -116,13 +140,11 @@ pub fn _fit_from_starts(
     outcomes: Vec<String>,
 ) -> PyResult<String> {
     let options = cmd::options(starts, max_iterations).map_err(Raised::from)?;
-    let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
+    let (loaded, map) = problem.parts();
     let text = interruptible(py, move |_| -> Result<String, Raised> {
         let sig = sigma.as_ref().map(|(n, t)| (n.as_str(), t.as_str()));
-        let obs = cmd::observations(&map, &data.0, &data.1, sig)?;
         let texts: Vec<&str> = outcomes.iter().map(String::as_str).collect();
-        let fp = cmd::fingerprint(&loaded, &map, &data.1, sig.map(|s| s.1), &options);
-        let report = cmd::run_from_starts(&loaded, &map, &obs, &options, &fp, &texts)?;
+        let report = map.run_from_starts(&loaded, (&data.0, &data.1, sig), &options, &texts)?;
         Ok(loaded.document(&report).to_string())
     })??;
     Ok(text)
@@ -135,7 +157,7 @@ pub fn _fit_from_starts(
 #[allow(clippy::too_many_arguments)]
 pub fn _synthesize(
     py: Python<'_>,
-    problem: &Bound<'_, PyProblem>,
+    problem: AnyProblem<'_>,
     count: usize,
     truth: Option<Vec<(String, f64)>>,
     observe: Option<Vec<String>>,
@@ -148,16 +170,13 @@ pub fn _synthesize(
         truth: truth.unwrap_or_default(),
         observe: observe.unwrap_or_default(),
         noise: noise.unwrap_or_default(),
-        // The CLI's default spread of the initial apexes.
-        spread: match spread {
-            Some(s) => s,
-            None => cmd::pairs("--spread", cmd::DEFAULT_SPREAD).map_err(Raised::from)?,
-        },
+        // `None`: the CLI's default spread of the initial sections.
+        spread,
         seed,
     };
-    let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
+    let (loaded, map) = problem.parts();
     let text = interruptible(py, move |_| -> Result<String, Raised> {
-        Ok(cmd::synthesize_csv(&loaded, &map, &request)?)
+        Ok(map.synthesize_csv(&loaded, &request)?)
     })??;
     Ok(text)
 }

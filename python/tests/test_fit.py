@@ -87,3 +87,32 @@ def test_compare_ranks_specs_as_the_cli_does(data, cli):
     p = slipc.load(SPEC).problem()
     got = p.fit(data, compare=[slipc.load(SPEC).problem()])
     assert status == 0 and got.to_dict() == doc
+
+
+DAMPED = SPECS / "models" / "damped_slip.slip"
+
+
+def test_a_declared_problem_fits_and_synthesizes_as_the_cli_does(tmp_path, cli):
+    # `DeclaredProblem.fit` and `.synthesize` are `slipc fit --problem NAME` on a declared
+    # model (docs/fitting.md, "Fitting a declared model"): the same CSV, the same document,
+    # in the model's names.
+    exe = _binary()
+    if exe is None:
+        skip_unless_ci("no slipc binary to compare with")
+    p = slipc.load(DAMPED).declared_problem("e1_family")
+    out = tmp_path / "damped.csv"
+    args = ["--synthesize", "4", "--truth", "a=0.3", "--noise", "theta=0.002,phi=0.002,kc=200,kd=200", "--seed", "2"]
+    cli_csv = subprocess.run(
+        [exe, "fit", str(DAMPED), "--problem", "e1_family", *args], check=True, capture_output=True, text=True
+    ).stdout
+    text = p.synthesize(4, truth={"a": 0.3}, noise={"theta": 0.002, "phi": 0.002, "kc": 200, "kd": 200}, seed=2, out=out)
+    assert text == cli_csv and out.read_text() == cli_csv
+    assert text.startswith("x,xd,y,yd,z,theta0,phi0,kc0,kd0,")
+    status, doc = cli("fit", str(DAMPED), str(out), "--problem", "e1_family", "--starts", "1")
+    assert status == 0
+    got = p.fit(out, starts=1)
+    assert got.to_dict() == doc
+    assert got.parameters[0]["name"] == "a" and doc["units"][2] == "N/m"
+    with pytest.raises(slipc.ObservationsError) as info:
+        slipc.load(SPECS / "models" / "walker.slip").declared_problem("speed_family").fit(out)
+    assert (info.value.code, info.value.line, info.value.column) == ("data", 1, 1)

@@ -30,7 +30,9 @@ pub enum FitProblem {
 /// gait is lowered on it (its gait solved), any other on the built-in SLIP.
 pub fn prepare(l: &Loaded, name: Option<&str>) -> Result<FitProblem, Failure> {
     if let Some(d) = super::declared::pick(l, name) {
-        return Ok(FitProblem::Declared(Arc::new(super::declared::lower(l, d)?)));
+        return Ok(FitProblem::Declared(Arc::new(super::declared::lower(
+            l, d,
+        )?)));
     }
     let p = super::spec::problem(l, name)?;
     Ok(FitProblem::Builtin(Arc::new(super::spec::lower(l, p)?)))

@@ -195,13 +195,14 @@ pub fn model<'a>(
 /// The problem a command works on.
 pub fn problem<'a>(l: &'a Loaded, name: Option<&str>) -> Result<&'a Problem, Failure> {
     // A problem on a declared model reaches only the commands that take one (`check`,
-    // `compile`, `solve`, `gait`, `domain`, `simulate`, `synergies`, `reach`:
+    // `compile`, `solve`, `gait`, `domain`, `simulate`, `synergies`, `reach`, `fit`:
     // `super::declared`, `super::domain::plan_named`, `super::compile::declared_report`,
     // `super::simulate::run_declared`, `super::synergies::plan_declared`,
-    // `super::reach::run_declared`); the others say so rather than "no problem".
+    // `super::reach::run_declared`, `super::fit::prepare`); the others say so rather than
+    // "no problem".
     if let Some(d) = super::declared::pick(l, name) {
         return Err(Failure::argument(format!(
-            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check`, `compile`, `solve`, `gait`, `domain`, `simulate`, `synergies` and `reach` take it; docs/models.md)",
+            "problem `{}` is on the declared model `{}`: this command takes problems on the built-in SLIP only for now (`slipc check`, `compile`, `solve`, `gait`, `domain`, `simulate`, `synergies`, `reach` and `fit` take it; docs/models.md)",
             d.name, d.model
         )));
     }

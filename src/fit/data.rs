@@ -487,8 +487,18 @@ pub fn parse_with<X: Section>(
             } else {
                 format!(
                     "no observed quantity: add controls ({}) or sections after a step ({})",
-                    columns.controls.iter().map(|c| format!("{c}0")).collect::<Vec<_>>().join(", "),
-                    columns.coordinates.iter().map(|c| format!("{c}1")).collect::<Vec<_>>().join(", ")
+                    columns
+                        .controls
+                        .iter()
+                        .map(|c| format!("{c}0"))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    columns
+                        .coordinates
+                        .iter()
+                        .map(|c| format!("{c}1"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 )
             },
         ));

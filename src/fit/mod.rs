@@ -48,7 +48,11 @@ pub fn check_domain<M: FitMap>(
             file: file.to_string(),
             line: r.line,
             column: obs.start_columns.get(i).copied().unwrap_or(1),
-            text: r.x0.as_ref().get(i).map_or(String::new(), |v| format!("{v}")),
+            text: r
+                .x0
+                .as_ref()
+                .get(i)
+                .map_or(String::new(), |v| format!("{v}")),
             message,
         }),
     }

@@ -936,8 +936,16 @@ fn build_report<M: FitMap>(
     FitReport {
         schema: 1,
         problem: map.problem_name().to_string(),
-        quantities: obs.quantities.iter().map(|q| obs.columns.name(*q)).collect(),
-        units: obs.quantities.iter().map(|q| obs.columns.unit(*q)).collect(),
+        quantities: obs
+            .quantities
+            .iter()
+            .map(|q| obs.columns.name(*q))
+            .collect(),
+        units: obs
+            .quantities
+            .iter()
+            .map(|q| obs.columns.unit(*q))
+            .collect(),
         observations: obs.rows.len(),
         used: residuals.len(),
         points: n,

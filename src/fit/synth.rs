@@ -66,7 +66,9 @@ pub fn synthesize<M: FitMap, X: AsRef<[f64]>>(
         let x0s: Vec<M::Row> = (0..need)
             .map(|_| {
                 let x: Vec<f64> = (0..x_ref.len())
-                    .map(|i| x_ref[i] + spread.get(i).copied().unwrap_or(0.0) * unit.sample(&mut rng))
+                    .map(|i| {
+                        x_ref[i] + spread.get(i).copied().unwrap_or(0.0) * unit.sample(&mut rng)
+                    })
                     .collect();
                 M::Row::from_values(&x)
             })

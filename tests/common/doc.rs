@@ -89,13 +89,17 @@ pub fn commands(md: &str) -> Vec<Line> {
     lines
 }
 
-/// Copy the files (not the folders) of `from` into `to`.
+/// Copy `from` into `to`, with its folders (bounded by the tree of `specs/`).
 pub fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
         let e = e.unwrap();
-        if e.file_type().unwrap().is_file() {
+        let kind = e.file_type().unwrap();
+        if kind.is_file() {
             std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        } else if kind.is_dir() {
+            // `specs/models/` too: a page's commands fit and solve declared models.
+            copy_dir(&e.path(), &to.join(e.file_name()));
         }
     }
 }

@@ -1067,8 +1067,8 @@ class DeclaredRun(_Document):
 
 class DeclaredProblem:
     """A problem on a declared model (docs/models.md), lowered: ``check()``, ``compile()``,
-    ``solve()``, ``solve_all()``, ``domain()``, ``synergies()``, ``simulate()`` and
-    ``reach()`` as the CLI's commands answer them."""
+    ``solve()``, ``solve_all()``, ``domain()``, ``synergies()``, ``simulate()``, ``reach()``,
+    ``fit()`` and ``synthesize()`` as the CLI's commands answer them."""
 
     __slots__ = ("_p", "_spec")
 
@@ -1285,6 +1285,36 @@ class DeclaredProblem:
             figure_style=_style(figure_style),
         )
         return DeclaredReach(_json.loads(text), rows)
+
+    def fit(
+        self,
+        data: Union[str, "os.PathLike[str]"],
+        sigma: Optional[Union[str, "os.PathLike[str]"]] = None,
+        starts: int = 3,
+        max_iterations: int = 50,
+        compare: Optional[Sequence[Union["Problem", "DeclaredProblem"]]] = None,
+        executor: Optional[Any] = None,
+        retries: Optional[int] = None,
+        progress: _ProgressLike = False,
+    ) -> Union[FitReport, FitComparison]:
+        """``slipc fit SPEC DATA --problem NAME --json`` (docs/fitting.md, "Fitting a declared
+        model"): :meth:`Problem.fit` on this problem, the columns of ``data`` named by the
+        model's section coordinates and controls."""
+        return Problem.fit(self, data, sigma, starts, max_iterations, compare, executor, retries, progress)  # type: ignore[arg-type]
+
+    def synthesize(
+        self,
+        count: int,
+        truth: Optional[Mapping[str, float]] = None,
+        observe: Optional[Sequence[str]] = None,
+        noise: Optional[Mapping[str, float]] = None,
+        spread: Optional[Mapping[str, float]] = None,
+        seed: int = 1,
+        out: Union[None, str, "os.PathLike[str]"] = None,
+    ) -> str:
+        """``slipc fit --problem NAME --synthesize N``: :meth:`Problem.synthesize` on this
+        problem, in the model's names (``spread`` by section coordinate)."""
+        return Problem.synthesize(self, count, truth, observe, noise, spread, seed, out)  # type: ignore[arg-type]
 
     def __repr__(self) -> str:
         return f"DeclaredProblem(name={self.name!r}, model={self.model!r}, horizon={self.horizon})"
@@ -1528,7 +1558,7 @@ class Problem:
         sigma: Optional[Union[str, "os.PathLike[str]"]] = None,
         starts: int = 3,
         max_iterations: int = 50,
-        compare: Optional[Sequence["Problem"]] = None,
+        compare: Optional[Sequence[Union["Problem", "DeclaredProblem"]]] = None,
         executor: Optional[Any] = None,
         retries: Optional[int] = None,
         progress: _ProgressLike = False,

@@ -482,6 +482,27 @@ class DeclaredProblem:
         csv: Optional[PathLike] = None,
         figure_style: Optional[FigureStyle] = None,
     ) -> DeclaredReach: ...
+    def fit(
+        self,
+        data: PathLike,
+        sigma: Optional[PathLike] = None,
+        starts: int = 3,
+        max_iterations: int = 50,
+        compare: Optional[Sequence[Union[Problem, DeclaredProblem]]] = None,
+        executor: Optional[concurrent.futures.Executor] = None,
+        retries: Optional[int] = None,
+        progress: ProgressLike = False,
+    ) -> Union[FitReport, FitComparison]: ...
+    def synthesize(
+        self,
+        count: int,
+        truth: Optional[Mapping[str, float]] = None,
+        observe: Optional[Sequence[str]] = None,
+        noise: Optional[Mapping[str, float]] = None,
+        spread: Optional[Mapping[str, float]] = None,
+        seed: int = 1,
+        out: Optional[PathLike] = None,
+    ) -> str: ...
 
 class Problem:
     @property
@@ -570,7 +591,7 @@ class Problem:
         sigma: Optional[PathLike] = None,
         starts: int = 3,
         max_iterations: int = 50,
-        compare: Optional[Sequence[Problem]] = None,
+        compare: Optional[Sequence[Union[Problem, DeclaredProblem]]] = None,
         executor: Optional[concurrent.futures.Executor] = None,
         retries: Optional[int] = None,
         progress: ProgressLike = False,
