@@ -16,7 +16,7 @@ def _without_overrides(doc):
 
 def test_declared_problems_and_gaits_are_listed():
     spec = slipc.load(WALKER)
-    assert spec.declared_problems == ["speed", "lateral"]
+    assert spec.declared_problems == ["speed", "lateral", "speed_family"]
     assert spec.declared_gaits == ["walk"]
     g = spec.declared_gait("walk")
     assert g.residual < 1e-11
