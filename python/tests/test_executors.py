@@ -276,6 +276,18 @@ def test_a_fits_starts_on_an_executor_give_the_one_process_report(fit_problem, f
     assert seen[-1] == (starts, starts)
 
 
+def test_a_declared_fits_starts_on_an_executor_give_the_one_process_report(tmp_path):
+    # A problem on a declared model: its starts are tasks as the built-in's are, each worker
+    # lowering the declared problem from the spec's text.
+    p = slipc.load(SPECS / "models" / "damped_slip.slip").declared_problem("e1_family")
+    data = tmp_path / "damped.csv"
+    p.synthesize(4, truth={"a": 0.3}, noise={"kc": 200, "kd": 200, "theta": 0.002, "phi": 0.002}, seed=1, out=data)
+    local = p.fit(data, starts=2, max_iterations=5)
+    with cf.ThreadPoolExecutor(2) as ex:
+        got = p.fit(data, starts=2, max_iterations=5, executor=ex)
+    assert got.to_dict() == local.to_dict()
+
+
 def test_a_fits_outcomes_out_of_order_give_the_same_report_and_foreign_ones_are_refused(fit_problem, fit_data, tmp_path):
     local = fit_problem.fit(fit_data, starts=3).to_dict()
     d, outs = _outcomes(fit_problem, fit_data, 3)
