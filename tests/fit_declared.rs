@@ -88,7 +88,12 @@ fn the_declared_slip_fitted_to_the_builtins_data_finds_the_builtins_estimate() {
     assert_eq!(rd.problem, "e1_three");
     assert_eq!(rd.quantities, rb.quantities);
     assert_eq!((rd.used, rd.points), (30, 240));
-    for (b, d) in rb.parameters.iter().zip(&rd.parameters) {
+    for ((b, d), truth) in rb
+        .parameters
+        .iter()
+        .zip(&rd.parameters)
+        .zip([0.3, 0.1, 0.1])
+    {
         assert_eq!(b.name, d.name);
         let (sb, sd) = (
             b.stderr.expect("identifiable"),
@@ -102,12 +107,7 @@ fn the_declared_slip_fitted_to_the_builtins_data_finds_the_builtins_estimate() {
             d.value
         );
         assert!((sb - sd).abs() <= 1e-6 * sb, "{}: {sb} vs {sd}", b.name);
-        // And both near the truth the data were made with.
-        let truth = [0.3, 0.1, 0.1][rb
-            .parameters
-            .iter()
-            .position(|p| p.name == b.name)
-            .unwrap_or(0)];
+        // And near the truth the data were made with.
         assert!(
             (d.value - truth).abs() <= 3.0 * sd,
             "{}: {} ± {sd}",
@@ -302,6 +302,22 @@ fn a_column_not_of_the_declared_model_is_located_with_its_names() {
     assert_eq!(status, 2, "{out}{err}");
     assert!(
         err.contains("line 1, column 8: `x` is not a column of observations of model `walker` (xd,y,yd,z,zd,ax,ay; theta0,phi0,k0,…; xd1,y1,yd1,z1,zd1,ax1,ay1,…; sigma_ before any of the observed)"),
+        "{err}"
+    );
+    // A step beyond the horizon is told in sections.
+    std::fs::write(&data, "xd,y,yd,z,zd,ax,ay,zd3\n1.1,0,0,0.98,0,0,0,0\n").expect("written");
+    let (status, _, err) = common::slipc(&[
+        "fit",
+        "specs/models/walker.slip",
+        d,
+        "--problem",
+        "speed_family",
+    ]);
+    assert_eq!(status, 2);
+    assert!(
+        err.contains(
+            "`zd3` is beyond the problem's horizon of 2 steps (controls 0..1, sections 1..2)"
+        ),
         "{err}"
     );
     // A missing coordinate of the initial section names them all.

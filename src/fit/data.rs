@@ -433,8 +433,13 @@ pub fn parse_with<X: Section>(
                 column,
                 name,
                 format!(
-                    "`{name}` is beyond the problem's horizon of {horizon} steps (controls 0..{}, apexes 1..{horizon})",
-                    horizon - 1
+                    "`{name}` is beyond the problem's horizon of {horizon} steps (controls 0..{}, {} 1..{horizon})",
+                    horizon.saturating_sub(1),
+                    if columns.is_builtin() {
+                        "apexes"
+                    } else {
+                        "sections"
+                    }
                 ),
             ));
         }
