@@ -407,8 +407,9 @@ fn definition_references_and_rename_of_declared_names() {
         definition(&mut c, &uri, find_code(&text, "to = compression", 0, 6)),
         Some(find_code(&text, "phase compression", 0, 6))
     );
-    // References of `kc`: its statement, the compression phase's three equations, and the
-    // E1 problem's synergy `kc[0] = kc[1] = kd[1] = kc*`.
+    // References of `kc`: its statement, the compression phase's three equations, the E1
+    // problem's synergy `kc[0] = kc[1] = kd[1] = kc*`, and the four of `e1_three`'s family
+    // (`kc[0] - kc* = …`, `kc[1] - kc* = …`).
     let refs = c
         .request::<References>(ReferenceParams {
             text_document_position: lsp_types::TextDocumentPositionParams::new(
@@ -422,7 +423,7 @@ fn definition_references_and_rename_of_declared_names() {
             },
         })
         .unwrap_or_default();
-    assert_eq!(refs.len(), 7, "{refs:?}");
+    assert_eq!(refs.len(), 11, "{refs:?}");
 
     // Renaming the position renames its velocity; the renamed model checks as before.
     let r = renamed(&mut c, &uri, &text, z, "h").expect("renamed");
@@ -450,7 +451,7 @@ fn definition_references_and_rename_of_declared_names() {
     assert!(e.contains("E0202"), "{e}");
     // A control renamed everywhere it is used.
     let r = renamed(&mut c, &uri, &text, kc, "k_compression").expect("renamed");
-    assert_eq!(r.matches("k_compression").count(), 7);
+    assert_eq!(r.matches("k_compression").count(), 11);
     assert!(
         r.contains("k_compression[0] = k_compression[1] = kd[1] = k_compression*"),
         "{r}"
@@ -474,8 +475,8 @@ fn the_outline_lists_phases_events_and_the_section() {
     else {
         panic!("nested symbols");
     };
-    // The model, its gait and the problem on it.
-    assert_eq!(items.len(), 3);
+    // The model, its gait and the two problems on it.
+    assert_eq!(items.len(), 4);
     assert_eq!(items[0].detail.as_deref(), Some("declared model"));
     let children = items[0].children.clone().unwrap_or_default();
     let of = |word: &str| -> Vec<String> {
