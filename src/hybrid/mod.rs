@@ -116,7 +116,7 @@ pub struct Phase {
 /// A phase whose dynamics are `r'' = f(r)`: every continuous state a position or its
 /// velocity, every position's rate its velocity, and no acceleration reading a velocity.
 /// The Nyström pair then needs the accelerations alone at eight stages a step, against
-/// DOP853's twelve stages of every rate (docs/models.md, "How a declared model is integrated").
+/// DOP853's twelve stages of every rate (docs/models.md, "What a step is", **Integration**).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Nystrom {
     /// The positions' state indices.
