@@ -262,3 +262,39 @@ fn the_run_over_rough_ground_in_the_terrain_guide_is_the_commands_figure() {
     assert!(err.contains("not both"), "{err}");
     assert!(!refused.exists(), "a refused figure is not written");
 }
+
+/// docs/terrain.md's lane change on rough ground: its figure is what its command draws, and
+/// the lines the page quotes are what the command prints.
+#[test]
+fn the_lane_change_on_unseen_ground_in_the_terrain_guide_is_the_commands_output() {
+    let doc = std::fs::read_to_string("docs/terrain.md").unwrap();
+    let command = "slipc timelaw specs/time_based_lane_change.slip --ground=-6cm:6cm:1cm --terrain random:uniform:4cm:seed=7 --steps 8 --figure docs/figures/timelaw_lane_run.png";
+    assert!(
+        doc.contains(&format!("```sh\n{command}\n```")),
+        "docs/terrain.md shows the command"
+    );
+    assert!(doc.contains("](figures/timelaw_lane_run.png)"));
+    let dir = tempfile::tempdir().expect("scratch");
+    let figure = dir.path().join("timelaw_lane_run.png");
+    let to = figure.to_str().expect("a UTF-8 scratch path");
+    let mut args: Vec<&str> = command.split_whitespace().skip(1).collect();
+    let last = args.len() - 1;
+    args[last] = to;
+    let (status, out, err) = slipc(&args);
+    assert_eq!(status, 0, "{err}");
+    assert!(
+        std::fs::read(&figure).ok() == std::fs::read("docs/figures/timelaw_lane_run.png").ok(),
+        "docs/figures/timelaw_lane_run.png is not what the command in docs/terrain.md makes now: run it from the repository's root and commit the figure"
+    );
+    let block = doc
+        .split(&format!("```sh\n{command}\n```\n\n```\n…\n"))
+        .nth(1)
+        .and_then(|rest| rest.split("```").next())
+        .expect("the page quotes the command's last lines");
+    for line in block.lines() {
+        assert!(
+            out.contains(line),
+            "the command no longer prints `{line}`:\n{out}"
+        );
+    }
+}

@@ -100,6 +100,7 @@ fn heights_the_touchdown_time_cannot_tell_apart_are_refused_with_both_heights() 
         ground,
         touchdown_time,
         controls: vec![0.4, 0.0, 2e4, 2e4],
+        apex,
     };
     let e = time_based::table(
         apex,
@@ -131,9 +132,12 @@ struct Logged<'a, C> {
 }
 
 impl<C: Controller> Controller for Logged<'_, C> {
-    fn plan(&self, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+    fn plan(&self, step: usize, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
         self.apexes.lock().unwrap().push(*apex);
-        self.inner.plan(apex)
+        self.inner.plan(step, apex)
+    }
+    fn aim(&self, step: usize, apex: &Apex<f64>, ground: f64) -> blind::Aim {
+        self.inner.aim(step, apex, ground)
     }
 }
 
@@ -148,7 +152,7 @@ fn on_100_seeded_terrains_every_step_meets_its_target_and_the_controller_never_r
     let tolerance = blind::miss_bound(&sim, &table).unwrap();
     assert!(tolerance > 0.0 && tolerance < 1e-2, "{tolerance}");
     let each = Retabulated {
-        map: &map,
+        plans: &sim,
         grounds: grounds(),
         reachable: false,
     };
@@ -187,8 +191,8 @@ fn on_100_seeded_terrains_every_step_meets_its_target_and_the_controller_never_r
         // controls at every step's touchdown time, so nothing else reached it.
         let apexes = logged.apexes.into_inner().unwrap();
         assert_eq!(apexes.len(), steps);
-        for (a, s) in apexes.iter().zip(&run.steps) {
-            let again = each.plan(a).unwrap();
+        for (k, (a, s)) in apexes.iter().zip(&run.steps).enumerate() {
+            let again = each.plan(k, a).unwrap();
             assert_eq!(again.controls_at(s.touchdown_time), s.controls);
         }
         // Against an independent truth on the first terrain: the law solved directly at each
@@ -254,7 +258,7 @@ fn the_time_based_law_survives_larger_amplitudes_than_leg_placement_on_the_same_
     let table = time_based::tabulate(&map, &map.reference_apexes[0], &heights).unwrap();
     let tolerance = blind::miss_bound(&sim, &table).unwrap();
     let each = Retabulated {
-        map: &map,
+        plans: &sim,
         grounds: heights,
         reachable: false,
     };
@@ -353,10 +357,12 @@ fn timelaw_says_where_the_law_exists_and_refuses_bad_requests_in_words() {
         "--ground=-2cm:0:1cm",
         "--terrain",
         "random:uniform:1cm",
+        "--table-at",
+        "reference",
     ]);
     assert_eq!(status, 2);
     assert!(
-        err.contains("needs a one-step problem") && err.contains("horizon of 2"),
+        err.contains("one table held every step") && err.contains("a law of 2 steps"),
         "{err}"
     );
     let (status, out, err) = slipc(&[
@@ -532,5 +538,189 @@ fn a_table_of_the_heights_the_law_reaches_keeps_a_policy() {
     for r in &t.rows {
         let (_, row) = scanned.iter().find(|(h, _)| *h == r.ground).unwrap();
         assert_eq!(row.as_ref().unwrap(), r);
+    }
+}
+
+/// The lane change's tables: 6 cm down to 6 cm up by 1 cm.
+fn lane_grounds() -> Vec<f64> {
+    (0..=12).map(|k| -0.06 + 0.01 * k as f64).collect()
+}
+
+/// Leg placement along the lane change: the maneuver's controls on flat ground (the first-step
+/// policy there, as `slipc timelaw` makes it).
+fn scheduled(sim: &Simulator, steps: usize) -> blind::Scheduled {
+    let flat = sim.run_with(slipc::sim::Policy::FirstStep, steps, &mut |_| [0.0; 5]);
+    assert!(flat.completed, "{:?}", flat.stopped);
+    blind::Scheduled {
+        controls: flat
+            .steps
+            .iter()
+            .map(|s| s.chart_controls.clone())
+            .collect(),
+        apexes: flat.steps.iter().map(|s| s.apex).collect(),
+    }
+}
+
+#[test]
+fn a_time_based_lane_change_holds_the_new_lane_on_ground_it_does_not_see() {
+    // Issue 31 item 4 beyond the 2013 paper: the lateral two-step strategy (a 10 cm lane change
+    // from apex 2, corrected in two steps with synergies E1) on random ground the controller
+    // never reads. At every apex the two-step law is tabulated over the heights against the
+    // touchdown time; each step is judged against its plan's next apex for the ground it met.
+    let map = lowered("time_based_lane_change");
+    assert_eq!(map.horizon, 2);
+    let x0 = map.reference_apexes[0];
+    let steps = 12;
+    let sim = Simulator::new(&map, steps).unwrap();
+    let table = time_based::tabulate(&map, &x0, &lane_grounds()).unwrap();
+    let tolerance = blind::miss_bound(&sim, &table).unwrap();
+    assert!(tolerance > 0.0 && tolerance < 1e-2, "{tolerance}");
+    let each = Retabulated {
+        plans: &sim,
+        grounds: lane_grounds(),
+        reachable: false,
+    };
+    let fixed = scheduled(&sim, steps);
+    let lane = 0.1;
+    let mut drifted = 0;
+    for seed in 0..20 {
+        let terrain = RandomTerrain {
+            draw: Draw::Uniform { amplitude: 0.04 },
+            seed,
+        }
+        .heights(steps);
+        let logged = Logged {
+            inner: &each,
+            apexes: Mutex::new(Vec::new()),
+        };
+        let run = sim.run_blind(&logged, &terrain, steps, tolerance);
+        assert!(run.completed, "seed {seed}: {:?}", run.fell);
+        assert_eq!(run.met, steps, "seed {seed}");
+        for s in &run.steps {
+            let aim = s.aim_distance.unwrap();
+            assert!(s.in_law && s.met && aim <= tolerance, "seed {seed}: {s:?}");
+            // From the fourth apex on the runner holds the new lane, whatever the ground.
+            if s.step >= 4 {
+                assert!(
+                    (s.apex.y - lane).abs() < 1e-4 && s.apex.yd.abs() < 1e-4,
+                    "seed {seed} step {}: y {} yd {}",
+                    s.step,
+                    s.apex.y,
+                    s.apex.yd
+                );
+            }
+        }
+        // The controller was given the apexes reached (and its step), nothing else: made again
+        // from those alone, its policy holds the same controls at every touchdown.
+        let apexes = logged.apexes.into_inner().unwrap();
+        assert_eq!(apexes.len(), steps);
+        for (k, (a, s)) in apexes.iter().zip(&run.steps).enumerate() {
+            assert_eq!(
+                each.plan(k, a).unwrap().controls_at(s.touchdown_time),
+                s.controls
+            );
+        }
+        // Against an independent truth on the first terrain: the two-step law solved directly
+        // at each apex on its true ground (which the controller never had), retargeted at that
+        // step, gives the controls the leg held to that apex's table's interpolation bound.
+        if seed == 0 {
+            for (k, (a, s)) in apexes.iter().zip(&run.steps).enumerate() {
+                let at = sim.map_at(k).unwrap();
+                let on = at.on_ground(&[s.ground]).unwrap();
+                let sol = law::solve(&on, a, &law::config(&on)).unwrap();
+                let bound = time_based::tabulate(at, a, &lane_grounds())
+                    .unwrap()
+                    .error_bound;
+                for (c, (held, law)) in s.controls.iter().zip(&sol.chart_controls[0]).enumerate() {
+                    assert!(
+                        (held - law).abs() <= bound[c].max(1e-9),
+                        "step {} control {c}: held {held}, the law {law}, bound {}",
+                        s.step,
+                        bound[c]
+                    );
+                }
+            }
+        }
+        // Leg placement on the same ground (the maneuver's flat-ground controls) drifts out of
+        // the lane or falls.
+        let open = sim.run_blind(&fixed, &terrain, steps, tolerance);
+        let off = open
+            .steps
+            .last()
+            .is_none_or(|s| (s.apex.y - lane).abs() > 0.05);
+        drifted += usize::from(!open.completed || off);
+    }
+    assert!(
+        drifted >= 18,
+        "leg placement held the lane on {} terrains",
+        20 - drifted
+    );
+}
+
+#[test]
+fn on_flat_ground_the_time_based_lane_change_is_the_planned_maneuver() {
+    // With every height 0 the first row of every table is the flat plan's, so the time-based
+    // law and leg placement both run the maneuver `simulate` runs on flat ground.
+    let map = lowered("time_based_lane_change");
+    let steps = 6;
+    let sim = Simulator::new(&map, steps).unwrap();
+    let flat = scheduled(&sim, steps);
+    let each = Retabulated {
+        plans: &sim,
+        grounds: lane_grounds(),
+        reachable: false,
+    };
+    let run = sim.run_blind(&each, &[0.0; 6], steps, 1e-9);
+    let open = sim.run_blind(&flat, &[0.0; 6], steps, 1e-9);
+    assert!(run.completed && run.met == steps, "{run:?}");
+    assert!(open.completed && open.met == steps, "{open:?}");
+    for ((t, o), a) in run.steps.iter().zip(&open.steps).zip(&flat.apexes) {
+        assert_eq!(o.apex, *a);
+        assert!(
+            t.apex.distance(a) < 1e-9,
+            "step {}: {:?} vs {a:?}",
+            t.step,
+            t.apex
+        );
+    }
+    // The lane is reached at apex 2 and held.
+    assert!((run.steps[5].apex.y - 0.1).abs() < 1e-9);
+}
+
+#[test]
+fn the_time_based_lane_change_survives_rough_ground_where_leg_placement_falls() {
+    // `slipc timelaw specs/time_based_lane_change.slip --ground=-6cm:6cm:1cm --survival 2cm,4cm
+    // --seeds 20 --steps 40`: every terrain run to the end with every step on its plan, while
+    // the maneuver's flat-ground controls fall on every one (docs/terrain.md prints the rows).
+    let (status, out, err) = slipc(&[
+        "timelaw",
+        "specs/time_based_lane_change.slip",
+        "--ground=-6cm:6cm:1cm",
+        "--survival",
+        "2cm,4cm",
+        "--seeds",
+        "20",
+        "--steps",
+        "40",
+        "--json",
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc["horizon"], 2);
+    assert_eq!(doc["maneuver"], true);
+    let rows = doc["survival"]["rows"].as_array().unwrap();
+    let doc_md = std::fs::read_to_string("docs/terrain.md").unwrap();
+    for r in rows {
+        assert_eq!(r["time_based"], 20, "{r}");
+        assert_eq!(r["time_based_on_target"], 20, "{r}");
+        assert_eq!(r["leg_placement"], 0, "{r}");
+        let line = format!(
+            "  {:>9}   {:>19} ({:>3})                      {:>10}",
+            format!("{:.1} cm", r["amplitude"].as_f64().unwrap() * 100.0),
+            r["time_based"].as_u64().unwrap(),
+            r["time_based_on_target"].as_u64().unwrap(),
+            r["leg_placement"].as_u64().unwrap()
+        );
+        assert!(doc_md.contains(&line), "docs/terrain.md lacks `{line}`");
     }
 }

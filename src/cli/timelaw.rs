@@ -219,7 +219,8 @@ fn render(r: &TimeLawReport) -> String {
             let show = |b: Option<&crate::sim::blind::BlindStep>| match b {
                 Some(b) => (
                     format!("{:.6}", b.touchdown_time),
-                    b.criteria_distance
+                    b.aim_distance
+                        .or(b.criteria_distance)
                         .map_or("-".into(), |d| format!("{d:.3e}")),
                     if b.met { "yes" } else { "no" },
                 ),
@@ -237,6 +238,29 @@ fn render(r: &TimeLawReport) -> String {
                 tm,
                 fd,
                 fm
+            );
+        }
+        if r.horizon > 1 || r.maneuver {
+            let _ = writeln!(
+                s,
+                "  distance: the time-based law's to the apex its {}-step plan for the ground met reaches next (re-planned at every apex){}",
+                r.horizon,
+                if r.maneuver {
+                    "; leg placement's to the maneuver's apex on flat ground"
+                } else {
+                    ""
+                }
+            );
+            let last = |b: &BlindRun| match b.steps.last() {
+                Some(x) if b.completed => format!("y {:.4} m, yd {:.4} m/s", x.apex.y, x.apex.yd),
+                _ => "-".into(),
+            };
+            let _ = writeln!(
+                s,
+                "  last apex, sideways (target y {:.4} m): time-based {}; leg placement {}",
+                run.target_y,
+                last(&run.time_based),
+                last(&run.leg_placement)
             );
         }
         let outcome = |name: &str, b: &BlindRun| match &b.fell {

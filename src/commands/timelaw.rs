@@ -5,8 +5,9 @@
 //! fixed-control leg placement, and its survival against the terrain's amplitude.
 //!
 //! Owns the request (the heights `FROM:TO:STEP` within `deadbeat::time_based::MAX_ROWS`, a
-//! run's steps, the study's size within [`super::limits`], a one-step problem without a
-//! maneuver for runs), the document and the exit status (0 the law exists and a run asked
+//! run's steps, the study's size within [`super::limits`], one table held every step only for
+//! a one-step law without a maneuver), leg placement (the reference's controls, or a
+//! maneuver's as planned on flat ground), the document and the exit status (0 the law exists and a run asked
 //! for completed, 1 the law fails somewhere in the range or the time-based run fell, 2 the
 //! spec or the arguments). The table is `deadbeat::time_based`'s, the runs `sim::blind`'s; it
 //! must not render text.
@@ -26,7 +27,7 @@ use crate::lower::TargetMap;
 use crate::model::Apex;
 use crate::report::Failure;
 use crate::sim::Simulator;
-use crate::sim::blind::{self, BlindRun, Controller, Fixed, Retabulated, SurvivalRow};
+use crate::sim::blind::{self, BlindRun, Controller, Fixed, Retabulated, Scheduled, SurvivalRow};
 
 /// The heights of a table: `from`, `from + step`, … up to `to` (m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -331,8 +332,10 @@ pub struct TableDoc {
     pub rows: Vec<TimeRow>,
     /// Per control, the a-posteriori bound of the interpolation's error (same order).
     pub error_bound: Vec<f64>,
-    /// The largest criteria distance to `x*_1` of one blind step on an inner row's ground
-    /// under the table without that row: the tolerance runs are measured against by default.
+    /// The largest criteria distance of one blind step on an inner row's ground under the
+    /// table without that row to what the law means it to reach (`x*_1`, or for a law of
+    /// more than one step the row's next apex): the tolerance runs are measured against by
+    /// default.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub target_bound: Option<f64>,
     /// The touchdown times the table spans (s since apex): latest (lowest ground) first.
@@ -347,8 +350,11 @@ pub struct RunDoc {
     pub steps: usize,
     pub table_at: TableAt,
     pub tolerance: f64,
+    /// The lateral position of the run's last target apex `x*_K` (m): a lane change's new lane.
+    pub target_y: f64,
     pub time_based: BlindRun,
-    /// Fixed-control leg placement: the reference's controls every step.
+    /// Fixed-control leg placement: the reference's controls every step (along a maneuver,
+    /// the controls of the maneuver as planned on flat ground).
     pub leg_placement: BlindRun,
 }
 
@@ -374,6 +380,12 @@ pub struct TimeLawReport {
     pub problem: String,
     /// The apex the table is made at (the reference's `x*_0`).
     pub apex: Apex<f64>,
+    /// The law's steps: a law of more than one step is re-planned at every apex, and its
+    /// steps are judged against its plan's next apex for the ground met.
+    pub horizon: usize,
+    /// Whether the gait carries a maneuver (leg placement then follows the maneuver as
+    /// planned on flat ground).
+    pub maneuver: bool,
     pub ground: GroundRange,
     /// Whether the law exists at every height of the range and the touchdown time tells
     /// them apart.
@@ -464,13 +476,14 @@ pub fn run(
         }
     }
     let wants_runs = request.run.is_some() || request.survival.is_some();
-    if wants_runs && (map.horizon != 1 || map.maneuver.is_some()) {
+    let steers = map.horizon != 1 || map.maneuver.is_some();
+    if wants_runs && steers && request.table_at == TableAt::Reference {
         return Err(Failure::argument(format!(
-            "problem `{}`: a run of the time-based law needs a one-step problem on a gait without a maneuver (every step brought back to the reference apex, e.g. specs/time_based.slip); this one has a horizon of {}{}",
+            "problem `{}`: one table held every step (tables at the reference apex) cannot follow a law of {} steps{}: the controls of a step then depend on the apex and the step reached; make the tables at the apex reached (the default) or over the heights its law reaches",
             map.problem.name,
             map.horizon,
             if map.maneuver.is_some() {
-                " and a maneuver"
+                " along a maneuver"
             } else {
                 ""
             }
@@ -567,7 +580,7 @@ pub fn run(
         });
         let one = t.law();
         let each = Retabulated {
-            map,
+            plans: nominal,
             grounds: heights.clone(),
             reachable: request.table_at == TableAt::Reachable,
         };
@@ -575,11 +588,15 @@ pub fn run(
             TableAt::Reference => &one,
             TableAt::Apex | TableAt::Reachable => &each,
         };
-        let fixed = Fixed(map.reference_controls[0].clone());
+        let fixed = leg_placement(map, nominal)?;
+        let fixed: &dyn Controller = match &fixed {
+            LegPlacement::Fixed(f) => f,
+            LegPlacement::Scheduled(s) => s,
+        };
         if let Some(r) = &request.run {
             let terrain = r.terrain.heights(r.steps)?;
             let time_based = sim.run_blind(controller, &terrain, r.steps, tolerance);
-            let leg_placement = sim.run_blind(&fixed, &terrain, r.steps, tolerance);
+            let leg_placement = sim.run_blind(fixed, &terrain, r.steps, tolerance);
             if !time_based.completed {
                 status = 1;
             }
@@ -588,6 +605,7 @@ pub fn run(
                 steps: r.steps,
                 table_at: request.table_at,
                 tolerance,
+                target_y: sim.references().get(r.steps).map_or(0.0, |a| a.y),
                 time_based,
                 leg_placement,
             });
@@ -596,7 +614,7 @@ pub fn run(
             let rows = blind::survival(
                 sim,
                 controller,
-                &fixed,
+                fixed,
                 &s.amplitudes,
                 s.seeds,
                 s.steps,
@@ -635,7 +653,14 @@ pub fn run(
         let figure = crate::sim::figure::Figure::of_blind_run(
             sim,
             &r.time_based,
-            Some(("leg placement (reference controls)", &r.leg_placement)),
+            Some((
+                if map.maneuver.is_some() {
+                    "leg placement (the maneuver's flat-ground controls)"
+                } else {
+                    "leg placement (reference controls)"
+                },
+                &r.leg_placement,
+            )),
             &title,
         )
         .map_err(|e| Failure::coded("figure", e.to_string(), 1))?;
@@ -672,6 +697,8 @@ pub fn run(
     let report = TimeLawReport {
         problem: map.problem.name.clone(),
         apex,
+        horizon: map.horizon,
+        maneuver: map.maneuver.is_some(),
         ground: request.grounds,
         exists: table_doc.is_some(),
         law_exists,
@@ -689,6 +716,45 @@ pub fn run(
         files,
         status,
     })
+}
+
+/// Leg placement, the time-based law's comparison: the reference's controls every step, or
+/// along a maneuver the controls of the maneuver run on flat ground.
+enum LegPlacement {
+    Fixed(Fixed),
+    Scheduled(Scheduled),
+}
+
+/// The leg placement of `map`'s runs, planned by `nominal` (the controller's problems): on a
+/// gait without a maneuver the reference's controls; along a maneuver, the controls of the
+/// first-step policy on flat ground (the maneuver as planned), or why it has none.
+fn leg_placement(map: &TargetMap, nominal: &Simulator) -> Result<LegPlacement, Failure> {
+    if map.maneuver.is_none() {
+        return Ok(LegPlacement::Fixed(Fixed(
+            map.reference_controls[0].clone(),
+        )));
+    }
+    let flat = nominal.run_with(crate::sim::Policy::FirstStep, nominal.steps(), &mut |_| {
+        [0.0; 5]
+    });
+    if let Some(stop) = &flat.stopped {
+        return Err(Failure::coded(
+            "timelaw",
+            format!(
+                "problem `{}`: leg placement follows the maneuver as planned on flat ground, and the maneuver has no plan there: step {}: {}",
+                map.problem.name, stop.step, stop.reason
+            ),
+            1,
+        ));
+    }
+    Ok(LegPlacement::Scheduled(Scheduled {
+        controls: flat
+            .steps
+            .iter()
+            .map(|s| s.chart_controls.clone())
+            .collect(),
+        apexes: flat.steps.iter().map(|s| s.apex).collect(),
+    }))
 }
 
 /// The longest run the request makes (the simulator is prepared for it).

@@ -35,6 +35,10 @@ pub struct TimeRow {
     pub touchdown_time: f64,
     /// The first step's controls in the problem's chart, then the actuation's.
     pub controls: Vec<f64>,
+    /// The apex the law's first step reaches on this ground: `x*_1` (to the solver's
+    /// tolerance) for a one-step law, the plan's next apex for a longer one (where a step of
+    /// the law is judged, `sim::blind`).
+    pub apex: Apex<f64>,
 }
 
 /// The tabulated time-based law at one apex.
@@ -96,8 +100,8 @@ fn heights_of(grounds: &[f64]) -> Result<Vec<f64>, TimeLawError> {
 }
 
 /// One height's row: the law of `map` at `apex` on a ground at `ground` (every step of the
-/// horizon on it) and its first step's touchdown time.
-fn row(map: &TargetMap, apex: &Apex<f64>, ground: f64) -> Result<TimeRow, TimeLawError> {
+/// horizon on it), its first step's touchdown time and the apex that step reaches.
+pub fn row(map: &TargetMap, apex: &Apex<f64>, ground: f64) -> Result<TimeRow, TimeLawError> {
     let on = map.on_ground(&[ground])?;
     let sol = law::solve(&on, apex, &law::config(&on))
         .map_err(|failure| TimeLawError::Law { ground, failure })?;
@@ -112,17 +116,14 @@ fn row(map: &TargetMap, apex: &Apex<f64>, ground: f64) -> Result<TimeRow, TimeLa
         .slip
         .records_on(on.chart, apex, std::slice::from_ref(&first), &[ground])
         .map_err(|error| TimeLawError::Domain { ground, error })?;
-    let touchdown_time =
-        record
-            .first()
-            .map(|r| r.touchdown.t)
-            .ok_or_else(|| TimeLawError::Lower {
-                message: "the model returned no step".into(),
-            })?;
+    let step = record.first().ok_or_else(|| TimeLawError::Lower {
+        message: "the model returned no step".into(),
+    })?;
     Ok(TimeRow {
         ground,
-        touchdown_time,
+        touchdown_time: step.touchdown.t,
         controls: first,
+        apex: step.apex,
     })
 }
 

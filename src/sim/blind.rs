@@ -81,30 +81,85 @@ impl<T: TimePolicy + ?Sized> TimePolicy for &T {
 /// A controller that at every apex knows its own state and nothing of the ground: from the
 /// apex reached it makes the [`TimePolicy`] the leg holds until the next touchdown.
 pub trait Controller: Sync {
-    /// The policy of the step from `apex`, or why there is none (told as [`Fall::NoPolicy`]).
-    fn plan(&self, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String>;
+    /// The policy of the step from apex `step` (0-based) at `apex`, or why there is none (told
+    /// as [`Fall::NoPolicy`]). The step's index is the controller's clock (a maneuver's
+    /// targets move with it), not a sight of the ground.
+    fn plan(&self, step: usize, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String>;
+    /// What the step from apex `step` at `apex` is judged against once it has landed on
+    /// `ground`: asked by the world after the step, never by a policy, so it may know the
+    /// ground. By default the run's target `x*_{step+1}`.
+    fn aim(&self, _step: usize, _apex: &Apex<f64>, _ground: f64) -> Aim {
+        Aim::Target
+    }
+}
+
+/// What a step is judged against ([`Controller::aim`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Aim {
+    /// The run's target apex `x*_{j+1}` (a one-step law brings every step there).
+    Target,
+    /// The apex the controller's law means the step to reach on the ground it met: a law of
+    /// more than one step re-planned at every apex does not bring the next apex to a target,
+    /// but to its plan's next apex for that ground.
+    Apex(Apex<f64>),
+    /// The controller's law has no plan on that ground from that apex: the step cannot be on
+    /// target, whatever it reached.
+    NoLaw(String),
 }
 
 impl Controller for Fixed {
-    fn plan(&self, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+    fn plan(&self, _step: usize, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
         Ok(Box::new(self))
+    }
+}
+
+/// Leg placement along a maneuver: the controls of the maneuver run on flat ground, step by
+/// step (past the last, the last), whatever the apex or the time, judged against that flat run's
+/// apexes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scheduled {
+    /// Step `j`'s controls (the chart's, then the actuation's).
+    pub controls: Vec<Vec<f64>>,
+    /// The apex step `j` reaches on flat ground.
+    pub apexes: Vec<Apex<f64>>,
+}
+
+impl Controller for Scheduled {
+    fn plan(&self, step: usize, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+        let at = step.min(self.controls.len().saturating_sub(1));
+        let c = self
+            .controls
+            .get(at)
+            .ok_or("leg placement has no controls")?;
+        Ok(Box::new(Fixed(c.clone())))
+    }
+    fn aim(&self, step: usize, _apex: &Apex<f64>, _ground: f64) -> Aim {
+        match self.apexes.get(step) {
+            Some(a) => Aim::Apex(*a),
+            None => Aim::Target,
+        }
     }
 }
 
 /// The time-based law of one table (tabulated at the reference apex), held every step
 /// whatever the apex: the leg's controls a function of the time since apex alone.
 impl Controller for TimeLaw {
-    fn plan(&self, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+    fn plan(&self, _step: usize, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
         Ok(Box::new(self))
     }
 }
 
 /// The time-based law tabulated afresh at every apex reached, over the same heights: the
-/// controller knows its own apex (so a step's miss is not carried into the next) but never
-/// the ground.
+/// controller knows its own apex and the step it is at (so a step's miss is not carried into
+/// the next, and a maneuver's targets move on), but never the ground. The table of step `j`
+/// is the law of `plans.map_at(j)`, the problem re-targeted at that apex; with a horizon of
+/// `N > 1` it is the first step of an `N`-step law for a ground that stays at the height met,
+/// re-planned at the next apex (a receding horizon), and a step is judged against that plan's
+/// next apex on the ground it met ([`Aim::Apex`]).
 #[derive(Debug, Clone)]
 pub struct Retabulated<'m> {
-    pub map: &'m TargetMap,
+    /// The controller's problem at every apex of the run (its model, not the world's).
+    pub plans: &'m Simulator,
     /// The heights each table is made over (m).
     pub grounds: Vec<f64>,
     /// Each table over the heights the law reaches from the apex
@@ -114,15 +169,36 @@ pub struct Retabulated<'m> {
 }
 
 impl Controller for Retabulated<'_> {
-    fn plan(&self, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+    fn plan(&self, step: usize, apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
+        let map = self.plans.map_at(step).ok_or_else(|| beyond(step))?;
         let table = if self.reachable {
-            crate::deadbeat::time_based::tabulate_reachable(self.map, apex, &self.grounds)
+            crate::deadbeat::time_based::tabulate_reachable(map, apex, &self.grounds)
         } else {
-            crate::deadbeat::time_based::tabulate(self.map, apex, &self.grounds)
+            crate::deadbeat::time_based::tabulate(map, apex, &self.grounds)
         }
         .map_err(|e| e.to_string())?;
         Ok(Box::new(table.law()))
     }
+    fn aim(&self, step: usize, apex: &Apex<f64>, ground: f64) -> Aim {
+        let Some(map) = self.plans.map_at(step) else {
+            return Aim::NoLaw(beyond(step));
+        };
+        if map.horizon == 1 {
+            return Aim::Target;
+        }
+        match crate::deadbeat::time_based::row(map, apex, ground) {
+            Ok(row) => Aim::Apex(row.apex),
+            Err(e) => Aim::NoLaw(e.to_string()),
+        }
+    }
+}
+
+/// The words of a step past the controller's prepared problems.
+fn beyond(step: usize) -> String {
+    format!(
+        "the controller has no problem prepared for step {}",
+        step + 1
+    )
 }
 
 /// Why a blind run fell: the step that could not be taken and what the world saw.
@@ -183,7 +259,13 @@ pub struct BlindStep {
     /// `‖h(apex) - h(x*)‖` in the problem's criteria; absent where not finite.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub criteria_distance: Option<f64>,
-    /// Whether the criteria distance is within the run's tolerance.
+    /// The same distance to the apex the controller meant the step to reach on the ground it
+    /// met ([`Aim::Apex`]: a law of more than one step, leg placement along a maneuver);
+    /// absent where the step is judged against `x*` ([`Aim::Target`]) or there was no plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub aim_distance: Option<f64>,
+    /// Whether the step is within the run's tolerance of what it is judged against: `x*`, or
+    /// the controller's aim (never where the controller's law has no plan on that ground).
     pub met: bool,
     #[serde(skip)]
     pub record: StepRecord,
@@ -338,7 +420,7 @@ impl Simulator {
                 message: fall.to_string(),
                 fall,
             };
-            let policy = match controller.plan(&x) {
+            let policy = match controller.plan(j, &x) {
                 Ok(p) => p,
                 Err(message) => {
                     run.fell = Some(fell(Fall::NoPolicy { message }));
@@ -381,7 +463,14 @@ impl Simulator {
             }
             let reference = self.references()[j + 1];
             let d = law::criteria_distance(base, &record.apex, &reference);
-            let met = d.is_some_and(|d| d <= tolerance);
+            let (aim_distance, met) = match controller.aim(j, &x, ground) {
+                Aim::Target => (None, d.is_some_and(|d| d <= tolerance)),
+                Aim::Apex(a) => {
+                    let e = law::criteria_distance(base, &record.apex, &a);
+                    (e, e.is_some_and(|e| e <= tolerance))
+                }
+                Aim::NoLaw(_) => (None, false),
+            };
             run.met += usize::from(met);
             run.steps.push(BlindStep {
                 step: j + 1,
@@ -391,6 +480,7 @@ impl Simulator {
                 controls: c,
                 apex: record.apex,
                 criteria_distance: d,
+                aim_distance,
                 met,
                 record,
             });
@@ -402,19 +492,27 @@ impl Simulator {
 }
 
 /// The a-posteriori tolerance of a time-based table: for every inner row, the criteria
-/// distance to `x*_1` of one blind step on that row's ground under the table without the row
-/// (a table of half the density there). The largest, the miss of a coarser law, bounds the
-/// full table's (for a smooth law about a quarter of it). `None` with fewer than three rows
-/// or where a step falls.
+/// distance of one blind step on that row's ground under the table without the row (a table
+/// of half the density there) to what the law means that step to reach: `x*_1` for a one-step
+/// law, the row's own next apex for a longer one. The largest, the miss of a coarser law,
+/// bounds the full table's (for a smooth law about a quarter of it). `None` with fewer than
+/// three rows or where a step falls.
 pub fn miss_bound(sim: &Simulator, table: &TimeTable) -> Option<f64> {
     if table.rows.len() < 3 {
         return None;
     }
+    let one_step = sim.map().horizon == 1;
     let mut worst = 0.0f64;
     for k in 1..table.rows.len() - 1 {
         let law = table.without(k).law();
         let run = sim.run_blind(&law, &[table.rows[k].ground], 1, f64::INFINITY);
-        worst = worst.max(run.steps.first()?.criteria_distance?);
+        let step = run.steps.first()?;
+        let miss = if one_step {
+            step.criteria_distance?
+        } else {
+            law::criteria_distance(sim.map(), &step.apex, &table.rows[k].apex)?
+        };
+        worst = worst.max(miss);
     }
     Some(worst)
 }
@@ -434,12 +532,13 @@ pub struct SurvivalRow {
 
 /// Survival against amplitude: at each amplitude, `seeds` terrains
 /// `random:uniform:A:seed=s` (`s` = 0, 1, …), each run `steps` steps by the time-based
-/// `law` and by leg placement `fixed`. Runs are independent and collected in order, so the
-/// thread count never changes the rows.
+/// `law` and by leg placement `fixed` (the reference's controls, or a maneuver's
+/// [`Scheduled`]). Runs are independent and collected in order, so the thread count never
+/// changes the rows.
 pub fn survival(
     sim: &Simulator,
     law: &dyn Controller,
-    fixed: &Fixed,
+    fixed: &dyn Controller,
     amplitudes: &[f64],
     seeds: u64,
     steps: usize,

@@ -282,6 +282,12 @@ impl Simulator {
         &self.maps[0]
     }
 
+    /// The problem re-targeted at apex `j` (`TargetMap::at_step`), for `j` below
+    /// [`Simulator::steps`].
+    pub fn map_at(&self, j: usize) -> Option<&TargetMap> {
+        self.maps.get(j)
+    }
+
     /// The reference apexes `x*_0..x*_K` the run is measured against.
     pub fn references(&self) -> &[Apex<f64>] {
         &self.references
