@@ -48,6 +48,7 @@ const HOLDS: &[(&str, bool)] = &[
     ("path", true),
     ("synergy_search", false), // its family writes no synergies of its own: condition 1 fails
     ("time_based", true),
+    ("time_based_lane_change", true),
     ("two_step_actuated", true),
     ("vertical_s1", true),
     ("vertical_s2", true),

@@ -330,6 +330,17 @@ def test_timelaw_is_the_clis(cli):
     assert (got.status, got.to_dict()) == (status, doc)
 
 
+def test_a_time_based_lane_change_is_the_clis(cli):
+    """A two-step law along a maneuver, re-planned at every apex, from Python as from the CLI."""
+    p = slipc.load(ROOT / "specs" / "time_based_lane_change.slip").problem()
+    args = ("--ground=-6cm:6cm:1cm", "--terrain", "random:uniform:4cm:seed=7", "--steps", "4")
+    status, doc = cli("timelaw", "specs/time_based_lane_change.slip", *args)
+    got = p.timelaw("-6cm:6cm:1cm", terrain="random:uniform:4cm:seed=7", steps=4)
+    assert (got.status, got.to_dict()) == (status, doc)
+    assert doc["horizon"] == 2 and doc["maneuver"] is True
+    assert all(s["met"] and "aim_distance" in s for s in doc["run"]["time_based"]["steps"])
+
+
 def test_timelaw_figure_is_the_clis(cli, tmp_path):
     """The survival figure from Python is the CLI's, byte for byte."""
     p = slipc.load(ROOT / "specs" / "time_based.slip").problem()
