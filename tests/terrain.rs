@@ -630,6 +630,22 @@ fn docs_terrain_prints_what_the_tool_prints() {
     for line in out.lines().take(3) {
         assert!(doc.contains(line), "docs/terrain.md lacks `{line}`");
     }
+    let (status, out, _) = common::slipc(&[
+        "solve",
+        "specs/e1.slip",
+        "--perturb",
+        "ground[0]=-10cm",
+        "--all",
+    ]);
+    assert_eq!(status, 0);
+    let heights = out.lines().find(|l| l.contains("ground heights")).unwrap();
+    assert!(doc.contains(heights), "docs/terrain.md lacks `{heights}`");
+    let count = out
+        .lines()
+        .find(|l| l.contains("distinct solutions"))
+        .unwrap();
+    let head = count.split(':').next().unwrap();
+    assert!(doc.contains(head), "docs/terrain.md lacks `{head}`");
 }
 
 /// A robustness study on a random terrain: each run meets its own draw (stream `r` of the
@@ -757,4 +773,132 @@ fn docs_terrain_table_of_runs_over_rough_ground_is_the_tools() {
         }
         assert_eq!(&row[1..], &counts[..], "the {amplitude} row");
     }
+}
+
+#[test]
+fn solve_all_on_uneven_ground_finds_every_solution_the_map_holds_and_names_their_sheets() {
+    // `solve --all` with ground heights searches on the map on that ground and names each
+    // solution by its path back, in apex and heights together, to the reference on flat
+    // ground: the domain map's rule, so both say the same at every point of a ground slice.
+    let (status, out, err) = common::slipc(&[
+        "domain",
+        "specs/e1.slip",
+        "--slice",
+        "ground[0]=-0.1:0.02,y=-0.05:0.05",
+        "--grid",
+        "5x3",
+        "--json",
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let map_doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let theta = |s: &serde_json::Value| s["controls"][0]["theta"].as_f64().unwrap();
+    let sheets = |list: &serde_json::Value| {
+        let mut v: Vec<(i64, f64)> = list
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| (s["sheet"].as_i64().unwrap_or(0), theta(s)))
+            .collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        v
+    };
+    for p in map_doc["points"].as_array().unwrap() {
+        let (g, y) = (
+            p["value"][0].as_f64().unwrap(),
+            p["value"][1].as_f64().unwrap(),
+        );
+        let perturb = format!("ground[0]={g:?},y={y:?}");
+        let (status, out, err) = common::slipc(&[
+            "solve",
+            "specs/e1.slip",
+            "--perturb",
+            &perturb,
+            "--all",
+            "--json",
+        ]);
+        assert_eq!(status, 0, "{perturb}: {err}");
+        let all: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(all["ground"], serde_json::json!([g, g]), "{perturb}");
+        let (a, b) = (sheets(&p["solutions"]), sheets(&all["solutions"]));
+        assert_eq!(a.len(), b.len(), "{perturb}: map {a:?}, --all {b:?}");
+        for ((sa, ta), (sb, tb)) in a.iter().zip(&b) {
+            assert_eq!(sa, sb, "{perturb}: map {a:?}, --all {b:?}");
+            assert!((ta - tb).abs() < 1e-8, "{perturb}: theta {ta} vs {tb}");
+        }
+    }
+    // Every solution at a 10 cm step down meets the criteria re-integrated at a finer
+    // accuracy on that ground with the foot on it at each touchdown (an independent truth),
+    // and the straight one is `solve`'s.
+    use slipc::deadbeat::law;
+    let map = lowered("e1");
+    let on = map.on_ground(&[-0.1]).unwrap();
+    let x0 = map.reference_apexes[0];
+    let (status, out, err) = common::slipc(&[
+        "solve",
+        "specs/e1.slip",
+        "--perturb",
+        "ground[0]=-10cm",
+        "--all",
+        "--json",
+    ]);
+    assert_eq!(status, 0, "{err}");
+    let all: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let found = all["solutions"].as_array().unwrap();
+    assert_eq!(found.len(), 3, "{all}");
+    let straight = law::solve(&on, &x0, &law::config(&on)).unwrap();
+    let mut slip = map.slip.clone();
+    slip.accuracy = slip.accuracy.fine();
+    let l = slip.params.leg();
+    let target = map.target_apex.to_array();
+    for s in found {
+        let controls: Vec<Vec<f64>> = s["chart_controls"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                c.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect()
+            })
+            .collect();
+        if s["straight"] == true {
+            assert_eq!(s["sheet"], 1);
+            for (a, b) in controls
+                .iter()
+                .flatten()
+                .zip(straight.chart_controls.iter().flatten())
+            {
+                assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+            }
+        }
+        let records = slip
+            .records_on(map.chart, &x0, &controls, &[-0.1, -0.1])
+            .unwrap();
+        for r in &records {
+            let foot_z = r.touchdown.pos[2] - l * r.controls.theta.cos();
+            assert!((foot_z + 0.1).abs() < 1e-12, "foot at {foot_z}");
+        }
+        let reached = records[1].apex.to_array();
+        for (i, row) in straight.residuals.iter().take(5).enumerate() {
+            let miss = reached[i] - target[i];
+            assert!(
+                miss.abs() <= row.bound,
+                "sheet {}: {} missed by {miss:e}",
+                s["sheet"],
+                row.equation
+            );
+        }
+    }
+    // A height beyond the horizon is refused by --all as by `solve`.
+    let (status, _, err) = common::slipc(&[
+        "solve",
+        "specs/e1.slip",
+        "--perturb",
+        "ground[2]=-1cm",
+        "--all",
+    ]);
+    assert_eq!(status, 2);
+    assert!(err.contains("has a horizon of 2 steps"), "{err}");
 }

@@ -625,8 +625,12 @@ impl PyProblem {
         perturb: Option<Bound<'_, PyDict>>,
         starts: Option<usize>,
     ) -> PyResult<String> {
+        let (perturbation, ground) =
+            values::perturbation_on_ground("perturb", &quantities("perturb", perturb.as_ref())?)
+                .map_err(Raised::from)?;
         let request = slipc::commands::solve_all::AllRequest {
-            perturbation: perturbation("perturb", perturb.as_ref())?,
+            perturbation,
+            ground,
             starts,
         };
         let (map, loaded) = (self.map.clone(), self.loaded.clone());

@@ -61,6 +61,16 @@ def test_solve_all_is_the_cli_document(cli, e1):
         e1.solve_all(starts=100000)
 
 
+def test_solve_all_on_uneven_ground_is_the_cli_document(cli, e1):
+    status, doc = cli("solve", "specs/e1.slip", "--perturb", "ground[0]=-10cm", "--all")
+    assert status == 0 and doc["ground"] == [-0.1, -0.1]
+    found = e1.solve_all({"ground[0]": "-10cm"})
+    assert found.to_dict() == doc
+    assert found.sheets == [1, 2, 3]
+    with pytest.raises(slipc.UsageError, match="has a horizon of 2 steps"):
+        e1.solve_all({"ground[2]": -0.01})
+
+
 def test_solve_failure_is_the_cli_error(cli):
     status, doc = cli("solve", "specs/path.slip", "--perturb", "xd=-0.3")
     with pytest.raises(slipc.SolveError) as info:

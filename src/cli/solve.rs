@@ -56,12 +56,7 @@ pub fn run(a: &SolveArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     if a.all {
-        if !ground.is_empty() {
-            return Err(Failure::argument(
-                "--perturb: ground heights are not searched by --all yet: drop `ground[j]` or drop --all",
-            ));
-        }
-        return all(a, &l, &map, &perturbation, out);
+        return all(a, &l, &map, &perturbation, ground, out);
     }
     let solved = commands::solve::solve(&l, &map, perturbation, &ground, a.gains.wanted())?;
     super::args::write_files(&solved.files, json, err)?;
@@ -88,10 +83,12 @@ fn all(
     l: &load::Loaded,
     map: &crate::lower::TargetMap,
     perturbation: &Perturbation,
+    ground: Vec<f64>,
     out: &mut dyn Write,
 ) -> Result<i32, Failure> {
     let request = AllRequest {
         perturbation: *perturbation,
+        ground,
         starts: a.starts,
     };
     let r = solve_all(map, &request)?;
@@ -102,7 +99,7 @@ fn all(
         use std::fmt::Write as _;
         let names = map.control_names();
         let n = found.solutions.len();
-        let mut s = l.echo() + &header(&r.problem, &r.perturbation);
+        let mut s = l.echo() + &header(&r.problem, &r.perturbation) + &ground_line(&r.ground);
         let _ = writeln!(
             s,
             "  {n} distinct solution{} found at this apex: Newton from the straight path's answer, the reference apex's {} other solutions continued here and the reference controls, then deflated Newton from {} seeded starts ({} evaluations; search region: {})",
@@ -139,7 +136,7 @@ fn all(
                 match f.parity {
                     1 => "sheet parity +1 (det df/dU has its sign at the reference)",
                     -1 =>
-                        "sheet parity -1 (det df/dU has the opposite sign: across an odd number of folds from the reference's sheet)",
+                        "sheet parity -1 (det df/dU has the opposite sign: an odd number of points where df/dU is singular, folds or a branch passing through one, lie between it and the reference)",
                     _ => "df/dU singular here (on a fold)",
                 },
                 f.found_by
@@ -350,19 +347,23 @@ fn table(label: &str, heads: &[String], rows: &[Vec<f64>]) -> String {
 
 fn render(r: &SolveDocument, names: &[&str], _leg: f64) -> String {
     let mut s = header(r.problem, &r.perturbation);
-    if !r.ground.is_empty() {
-        use std::fmt::Write as _;
-        let h: Vec<String> = r
-            .ground
-            .iter()
-            .enumerate()
-            .map(|(j, h)| format!("ground[{j}] {h:+}"))
-            .collect();
-        let _ = writeln!(s, "  ground heights (m): {}", h.join(", "));
-    }
+    s += &ground_line(r.ground);
     s += &body(r.solution, names);
     s += "branch: continued along the straight path from the reference (`--all` lists every solution reached at this apex)\n";
     s
+}
+
+/// The ground heights of the horizon's steps, where the perturbation gives any.
+fn ground_line(ground: &[f64]) -> String {
+    if ground.is_empty() {
+        return String::new();
+    }
+    let h: Vec<String> = ground
+        .iter()
+        .enumerate()
+        .map(|(j, h)| format!("ground[{j}] {h:+}"))
+        .collect();
+    format!("  ground heights (m): {}\n", h.join(", "))
 }
 
 fn header(problem: &str, perturbation: &Apex<f64>) -> String {

@@ -14,9 +14,13 @@ use crate::model::Apex;
 use crate::report::Failure;
 
 /// What `solve --all` is asked.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct AllRequest {
     pub perturbation: Perturbation,
+    /// The ground heights of the horizon's first steps (`ground[j]`, docs/terrain.md; within
+    /// the limits already: `values::perturbation_on_ground`); empty: the reference's flat
+    /// ground.
+    pub ground: Vec<f64>,
     /// Seeded starts of the search (`--starts`); the default's where `None`.
     pub starts: Option<usize>,
 }
@@ -26,6 +30,10 @@ pub struct AllRequest {
 pub struct AllReport {
     pub problem: String,
     pub perturbation: Apex<f64>,
+    /// The ground height of every step of the horizon (m) where the request gives any, as in
+    /// `solve`'s document; absent on the reference's flat ground.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub ground: Vec<f64>,
     pub initial: Apex<f64>,
     #[serde(flatten)]
     pub all: AllSolutions,
@@ -35,9 +43,19 @@ pub struct AllReport {
 }
 
 /// Every solution found at the reference apex plus the request's perturbation (its deltas
-/// already within the limits: `values::perturbation`). Starts beyond [`MAX_STARTS`] are a usage failure
-/// (exit 2); no solution at all is the straight path's failure (exit 1).
+/// already within the limits: `values::perturbation`), on its ground heights: the search runs
+/// on the map on that ground (its paths from the reference's solutions in apex and heights
+/// together) and names each solution by its path back to the reference on flat ground. Starts
+/// beyond [`MAX_STARTS`] and a height beyond the horizon are usage failures (exit 2); no
+/// solution at all is the straight path's failure (exit 1).
 pub fn solve_all(map: &TargetMap, request: &AllRequest) -> Result<AllReport, Failure> {
+    let on;
+    let map = if request.ground.is_empty() {
+        map
+    } else {
+        on = super::solve::on_ground(map, "--perturb", &request.ground)?;
+        &on
+    };
     let mut cfg = AllConfig::default();
     if let Some(n) = request.starts {
         if n > MAX_STARTS {
@@ -66,6 +84,11 @@ pub fn solve_all(map: &TargetMap, request: &AllRequest) -> Result<AllReport, Fai
     Ok(AllReport {
         problem: map.problem.name.clone(),
         perturbation: Apex::from_array(p.0),
+        ground: if request.ground.is_empty() {
+            Vec::new()
+        } else {
+            map.ground().to_vec()
+        },
         initial: x0,
         straight_error: found
             .straight_failure

@@ -74,9 +74,11 @@ pub struct Found {
     /// Whether this is the solution `slipc solve` returns: the branch continued along the
     /// straight path from the reference.
     pub straight: bool,
-    /// The sign of `det(dF/dU)` relative to its sign at the reference: `1` on the
-    /// reference's sheet (it changes at every fold), `-1` on a sheet that meets it across a
-    /// fold (Fig. 7's annulus at the reference), `0` where `dF/dU` is singular.
+    /// The sign of `det(dF/dU)` relative to its sign at the reference: it changes wherever
+    /// `dF/dU` is singular on the way, at a fold or where a branch passes through a singular
+    /// point without turning (E1's own sheet 6.5 cm down a step), so `1` on the reference's
+    /// sheet near the reference, `-1` on a sheet that meets it across a fold (Fig. 7's
+    /// annulus at the reference), `0` where `dF/dU` is singular.
     pub parity: i8,
     /// What the search started from: `straight`, `reference`, `guess K` or `start K`.
     pub found_by: String,
@@ -389,7 +391,10 @@ pub(crate) fn named_sheets(
 /// path back to the reference apex. So sheet `k` is star-shaped about the reference: it is
 /// where reference solution `k` continues to along the straight path, as `slipc solve`
 /// continues sheet 1 (the paper's bright tongue is sheet 1). `None` when the path back folds,
-/// leaves the model's domain or ends at a solution the reference's search did not find.
+/// leaves the model's domain or ends at a solution the reference's search did not find. On a
+/// map on uneven ground (`TargetMap::on_ground`) the path back runs in apex and heights
+/// together, to the reference apex on its flat ground, where the sheets are named (the way
+/// `solve` continues out from the reference).
 pub fn sheet_of(
     map: &TargetMap,
     sheets: &[DVector<f64>],
@@ -412,10 +417,20 @@ pub fn sheet_of(
             .position(|r| deflation::distance(&space, &periods, v, r) <= SAME_SHEET)
             .map(|k| k + 1)
     };
-    if *x0 == x_ref {
+    let flat = map.ground().iter().all(|h| *h == 0.0);
+    if *x0 == x_ref && flat {
         return name(u);
     }
-    law::solve_from(map, &p, u, &x_ref, &config)
+    // The flat map's parameters at the reference apex end the path on flat ground; the map
+    // reads the heights from the parameters, so it is the same map along the way.
+    let on_flat;
+    let back = if flat {
+        map
+    } else {
+        on_flat = map.on_ground(&[]).ok()?;
+        &on_flat
+    };
+    law::solve_from(back, &p, u, &x_ref, &config)
         .ok()
         .and_then(|s| name(&s.unknowns))
 }
