@@ -178,7 +178,7 @@ pub(crate) struct Ctx<'a, S: Slice> {
 
 impl<S: Slice> Ctx<'_, S> {
     /// `grid.value(i, j)`, from the table.
-    fn value(&self, i: usize, j: usize) -> [f64; 2] {
+    pub(super) fn value(&self, i: usize, j: usize) -> [f64; 2] {
         [self.coordinates[0][i], self.coordinates[1][j]]
     }
 }
@@ -869,7 +869,7 @@ fn close(a: &[f64], b: &[f64], tol: f64, periods: &[Option<f64>]) -> bool {
 }
 
 /// Euclidean distance of scaled unknowns, modulo their periods.
-fn distance(a: &[f64], b: &[f64], periods: &[Option<f64>]) -> f64 {
+pub(super) fn distance(a: &[f64], b: &[f64], periods: &[Option<f64>]) -> f64 {
     a.iter()
         .zip(b)
         .enumerate()
@@ -1181,194 +1181,9 @@ pub fn explore<S: Slice>(
         state.stats.levels += 1;
         observe(state).map_err(Halt::Error)?;
     }
-    name_sheets(&ctx, state, &at);
+    super::names::name_sheets(&ctx, state, &at);
     state.done = true;
     Ok(())
-}
-
-/// Below this distance from the reference (in grid spacings) every solution's sheet is
-/// named by its own path back ([`Slice::sheet`]).
-const NEAR_REFERENCE: f64 = 2.0;
-
-/// Name every node's sheet that its creation did not: a solution's sheet is the reference
-/// solution it continues to along the straight path back to the reference (star-shaped: the
-/// path from any point of that path on is the rest of it), so it is the sheet of the solution
-/// it continues to at the grid neighbour best aligned with that path, one step nearer the
-/// reference. Nodes are named shell by shell outwards (shells half a spacing wide; the best
-/// aligned of the eight neighbours is at least 0.67 spacings nearer beyond two spacings, so
-/// always in an earlier shell). The neighbour's solution is the one the tangent predicts
-/// (within half the predicted change, and unambiguous: the next is twice as far); where there
-/// is none, where it is ambiguous, where the second-best aligned neighbour names another
-/// sheet, where the path back crosses another stripe, and within [`NEAR_REFERENCE`] spacings
-/// of the reference, the node's own path back is followed ([`Slice::sheet`]): at the edges
-/// of sheets, where a neighbour's answer could be another sheet's.
-fn name_sheets<S: Slice>(
-    ctx: &Ctx<S>,
-    state: &mut State,
-    at: &BTreeMap<(usize, usize), Vec<usize>>,
-) {
-    let g = ctx.grid;
-    let [sa, sb] = g.spacing();
-    // The reference's place in grid index units (the slice value 0).
-    let origin = [
-        if sa > 0.0 { -g.axes[0].from / sa } else { 0.0 },
-        if sb > 0.0 { -g.axes[1].from / sb } else { 0.0 },
-    ];
-    let radius = |i: usize, j: usize| (i as f64 - origin[0]).hypot(j as f64 - origin[1]);
-    let shell = |i: usize, j: usize| (radius(i, j) / 0.5).floor() as u64;
-    let mut order: Vec<usize> = (0..state.nodes.len())
-        .filter(|&k| state.nodes[k].sheet.is_none())
-        .collect();
-    order.sort_by_key(|&k| (shell(state.nodes[k].i, state.nodes[k].j), k));
-    // Per sheet, which grid points hold a solution on it (so far).
-    let mut holding: BTreeMap<usize, Vec<bool>> = BTreeMap::new();
-    for n in &state.nodes {
-        if let Some(sh) = n.sheet {
-            holding
-                .entry(sh)
-                .or_insert_with(|| vec![false; g.nx * g.ny])[n.j * g.nx + n.i] = true;
-        }
-    }
-    let mut start = 0;
-    while start < order.len() {
-        let sh = {
-            let n = &state.nodes[order[start]];
-            shell(n.i, n.j)
-        };
-        let end = start
-            + order[start..]
-                .iter()
-                .take_while(|&&k| shell(state.nodes[k].i, state.nodes[k].j) == sh)
-                .count();
-        let nodes = &state.nodes;
-        // Whether the grid points on the straight path from `(i, j)` back to the reference,
-        // from 1.5 spacings on (earlier shells, named already) to within NEAR_REFERENCE of
-        // it, hold a solution on sheet `k`; points outside the grid are not known. A point
-        // of another stripe is not known either, and fails the check: the node's own path
-        // decides (so a shard names as the whole run does). Passing it let a neighbour's
-        // answer from around a hole through: on Fig. 7's slice at 201×201, 4 stripes named
-        // sheet 3 at 549 points the solution that `solve --all`'s own path leaves unnamed.
-        let along_path = |i: usize, j: usize, k: usize| -> bool {
-            let Some(points) = holding.get(&k) else {
-                return false;
-            };
-            let r = radius(i, j);
-            let back = [(origin[0] - i as f64) / r, (origin[1] - j as f64) / r];
-            let mut t = 1.5;
-            while t < r - NEAR_REFERENCE {
-                let (a, b) = (
-                    (i as f64 + back[0] * t).round(),
-                    (j as f64 + back[1] * t).round(),
-                );
-                if a >= 0.0 && b >= 0.0 && (a as usize) < g.nx && (b as usize) < g.ny {
-                    let (a, b) = (a as usize, b as usize);
-                    if g.stripe_of(b) != g.stripe_of(j) || !points[b * g.nx + a] {
-                        return false;
-                    }
-                }
-                t += 0.5;
-            }
-            true
-        };
-        let named: Vec<(Option<usize>, bool)> = order[start..end]
-            .par_iter()
-            .map(|&k| {
-                let n = &nodes[k];
-                let follow = || {
-                    (
-                        ctx.slice
-                            .sheet(ctx.value(n.i, n.j), &DVector::from_column_slice(&n.u)),
-                        true,
-                    )
-                };
-                let r = radius(n.i, n.j);
-                if r < NEAR_REFERENCE {
-                    return follow();
-                }
-                // The eight neighbours by alignment with the path back, nearer shells only.
-                let back = [(origin[0] - n.i as f64) / r, (origin[1] - n.j as f64) / r];
-                let mut around: Vec<(f64, (usize, usize))> = Vec::new();
-                for di in -1i64..=1 {
-                    for dj in -1i64..=1 {
-                        if (di, dj) == (0, 0) {
-                            continue;
-                        }
-                        let Some(q) = g.neighbour(n.i, n.j, di, dj) else {
-                            continue;
-                        };
-                        // Within the stripe: a shard has no other (and names as a whole
-                        // run does).
-                        if shell(q.0, q.1) >= sh || g.stripe_of(q.1) != n.stripe {
-                            continue;
-                        }
-                        let cos = (di as f64 * back[0] + dj as f64 * back[1])
-                            / ((di * di + dj * dj) as f64).sqrt();
-                        around.push((cos, q));
-                    }
-                }
-                around.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-                let answer = |q: (usize, usize)| -> Option<Option<usize>> {
-                    let [va, vb] = ctx.value(n.i, n.j);
-                    let [wa, wb] = ctx.value(q.0, q.1);
-                    let du: Vec<f64> = n.tangent[0]
-                        .iter()
-                        .zip(&n.tangent[1])
-                        .map(|(x, y)| x * (wa - va) + y * (wb - vb))
-                        .collect();
-                    let predicted: Vec<f64> = n.u.iter().zip(&du).map(|(u, d)| u + d).collect();
-                    let reach = 0.5 * du.iter().map(|d| d * d).sum::<f64>().sqrt() + 1e-6;
-                    let mut near: Vec<(f64, Option<usize>)> = at
-                        .get(&q)?
-                        .iter()
-                        .map(|&m| {
-                            (
-                                distance(&nodes[m].u, &predicted, &ctx.periods),
-                                nodes[m].sheet,
-                            )
-                        })
-                        .collect();
-                    near.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    let first = near.first().filter(|f| f.0 <= reach)?;
-                    if near.get(1).is_some_and(|s| s.0 < 2.0 * first.0) {
-                        return None;
-                    }
-                    Some(first.1)
-                };
-                // The neighbours within 45° of the path back (the best always is), in order
-                // of alignment: the first that has the predicted solution names the sheet,
-                // unless another of them names another.
-                let answers: Vec<Option<usize>> = around
-                    .iter()
-                    .take_while(|(cos, _)| *cos > 0.7)
-                    .filter_map(|&(_, q)| answer(q))
-                    .collect();
-                match answers.split_first() {
-                    Some((first, rest)) if rest.iter().all(|a| a == first) => {
-                        // The sheet's domain is star-shaped about the reference: the grid
-                        // points along the path back must hold it too, or the neighbour's
-                        // answer came around a hole (its shadow) and the node's own path back
-                        // decides.
-                        match first {
-                            Some(k) if !along_path(n.i, n.j, *k) => follow(),
-                            _ => (*first, false),
-                        }
-                    }
-                    _ => follow(),
-                }
-            })
-            .collect();
-        for (&k, (sheet, followed)) in order[start..end].iter().zip(named) {
-            let n = &mut state.nodes[k];
-            n.sheet = sheet;
-            if let Some(sh) = sheet {
-                holding
-                    .entry(sh)
-                    .or_insert_with(|| vec![false; g.nx * g.ny])[n.j * g.nx + n.i] = true;
-            }
-            state.stats.sheets_followed += u64::from(followed);
-        }
-        start = end;
-    }
 }
 
 /// The global search ([`Slice::search`]) at the nodes of the search lattice in this run's

@@ -11,6 +11,7 @@
 mod checkpoint;
 pub mod declared;
 pub mod explore;
+mod names;
 pub mod output;
 pub mod slices;
 pub mod solutions;
