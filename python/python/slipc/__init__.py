@@ -1656,7 +1656,10 @@ class Problem:
         ``load(set=…)``) is ``--world-set``: the runs take place in that model while the
         controller's table, targets and leg placement are the spec's. ``table_at`` is
         ``--table-at``: ``"apex"``, ``"reachable"`` (at every apex, over the heights its law
-        reaches) or ``"reference"``."""
+        reaches) or ``"reference"``. A law of more than one step, or along a maneuver
+        (``specs/time_based_lane_change.slip``), is re-planned at every apex and each step
+        judged against its plan's next apex on the ground it met (``aim_distance``); leg
+        placement then follows the maneuver as planned on flat ground."""
         amplitudes = None if survival is None else [str(a) for a in survival]
         text, status = _slipc._timelaw(
             self._p,
