@@ -548,17 +548,8 @@ fn lane_grounds() -> Vec<f64> {
 
 /// Leg placement along the lane change: the maneuver's controls on flat ground (the first-step
 /// policy there, as `slipc timelaw` makes it).
-fn scheduled(sim: &Simulator, steps: usize) -> blind::Scheduled {
-    let flat = sim.run_with(slipc::sim::Policy::FirstStep, steps, &mut |_| [0.0; 5]);
-    assert!(flat.completed, "{:?}", flat.stopped);
-    blind::Scheduled {
-        controls: flat
-            .steps
-            .iter()
-            .map(|s| s.chart_controls.clone())
-            .collect(),
-        apexes: flat.steps.iter().map(|s| s.apex).collect(),
-    }
+fn scheduled(sim: &Simulator) -> blind::Scheduled {
+    blind::Scheduled::planned(sim).unwrap()
 }
 
 #[test]
@@ -580,7 +571,7 @@ fn a_time_based_lane_change_holds_the_new_lane_on_ground_it_does_not_see() {
         grounds: lane_grounds(),
         reachable: false,
     };
-    let fixed = scheduled(&sim, steps);
+    let fixed = scheduled(&sim);
     let lane = 0.1;
     let mut drifted = 0;
     for seed in 0..20 {
@@ -664,7 +655,7 @@ fn on_flat_ground_the_time_based_lane_change_is_the_planned_maneuver() {
     let map = lowered("time_based_lane_change");
     let steps = 6;
     let sim = Simulator::new(&map, steps).unwrap();
-    let flat = scheduled(&sim, steps);
+    let flat = scheduled(&sim);
     let each = Retabulated {
         plans: &sim,
         grounds: lane_grounds(),

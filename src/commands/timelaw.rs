@@ -734,27 +734,18 @@ fn leg_placement(map: &TargetMap, nominal: &Simulator) -> Result<LegPlacement, F
             map.reference_controls[0].clone(),
         )));
     }
-    let flat = nominal.run_with(crate::sim::Policy::FirstStep, nominal.steps(), &mut |_| {
-        [0.0; 5]
-    });
-    if let Some(stop) = &flat.stopped {
-        return Err(Failure::coded(
-            "timelaw",
-            format!(
-                "problem `{}`: leg placement follows the maneuver as planned on flat ground, and the maneuver has no plan there: step {}: {}",
-                map.problem.name, stop.step, stop.reason
-            ),
-            1,
-        ));
-    }
-    Ok(LegPlacement::Scheduled(Scheduled {
-        controls: flat
-            .steps
-            .iter()
-            .map(|s| s.chart_controls.clone())
-            .collect(),
-        apexes: flat.steps.iter().map(|s| s.apex).collect(),
-    }))
+    Scheduled::planned(nominal)
+        .map(LegPlacement::Scheduled)
+        .map_err(|stop| {
+            Failure::coded(
+                "timelaw",
+                format!(
+                    "problem `{}`: leg placement follows the maneuver as planned on flat ground, and the maneuver has no plan there: step {}: {}",
+                    map.problem.name, stop.step, stop.reason
+                ),
+                1,
+            )
+        })
 }
 
 /// The longest run the request makes (the simulator is prepared for it).

@@ -20,7 +20,7 @@
 //! It must not know the SLIP (the slice does) and does no IO.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::sync::{Condvar, Mutex};
+use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
 
 use nalgebra::DVector;
 
@@ -62,27 +62,28 @@ impl Drop for Close<'_> {
     }
 }
 
+/// A lock's data even where another thread panicked holding it: every critical section here
+/// is one push, pop or take, so the data is whole either way (and a path's panic is raised
+/// again once the workers are joined).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
 impl Paths {
     fn push(&self, k: usize) {
-        // A poisoned lock means a worker panicked; its path is then never answered and the
-        // deciding thread's wait ends with the scope's panic, which is the panic itself.
-        if let Ok(mut q) = self.queue.lock() {
-            q.0.push_back(k);
-            self.queued.notify_one();
-        }
+        lock(&self.queue).0.push_back(k);
+        self.queued.notify_one();
     }
     fn close(&self) {
-        if let Ok(mut q) = self.queue.lock() {
-            q.1 = true;
-            self.queued.notify_all();
-        }
+        lock(&self.queue).1 = true;
+        self.queued.notify_all();
     }
     fn pop(&self) -> Option<usize> {
-        self.queue.lock().ok()?.0.pop_front()
+        lock(&self.queue).0.pop_front()
     }
     /// The next path for a worker, waiting while none is queued; `None` once closed and empty.
     fn next(&self) -> Option<usize> {
-        let mut q = self.queue.lock().ok()?;
+        let mut q = lock(&self.queue);
         loop {
             if let Some(k) = q.0.pop_front() {
                 return Some(k);
@@ -90,13 +91,66 @@ impl Paths {
             if q.1 {
                 return None;
             }
-            q = self.queued.wait(q).ok()?;
+            q = self.queued.wait(q).unwrap_or_else(PoisonError::into_inner);
         }
     }
     fn answer(&self, k: usize, sheet: Option<usize>) {
-        if let Ok(mut a) = self.answers.lock() {
-            a.push((k, sheet));
-            self.answered.notify_all();
+        lock(&self.answers).push((k, sheet));
+        self.answered.notify_all();
+    }
+    /// The answers so far, waiting for one while there are none.
+    fn take(&self) -> Vec<(usize, Option<usize>)> {
+        let mut a = lock(&self.answers);
+        while a.is_empty() {
+            a = self
+                .answered
+                .wait(a)
+                .unwrap_or_else(PoisonError::into_inner);
+        }
+        std::mem::take(&mut *a)
+    }
+}
+
+/// The naming's state: the names so far, per sheet which grid points hold a solution on it,
+/// which nodes are settled (named, their paths back answered), per grid point the nodes there
+/// not yet settled, the decisions waiting on a node, and the decisions ready to be taken.
+struct Names {
+    sheet: Vec<Option<usize>>,
+    holding: BTreeMap<usize, Vec<bool>>,
+    settled: Vec<bool>,
+    unsettled_at: BTreeMap<usize, Vec<usize>>,
+    waiting: BTreeMap<usize, Vec<usize>>,
+    ready: VecDeque<usize>,
+}
+
+impl Names {
+    /// Grid point `point` holds a solution on sheet `sh` (of `points` grid points).
+    fn hold(&mut self, sh: usize, point: usize, points: usize) {
+        self.holding
+            .entry(sh)
+            .or_insert_with(|| vec![false; points])[point] = true;
+    }
+
+    /// Node `k` is named `s`: its waiters are ready to decide again.
+    fn settle(
+        &mut self,
+        nodes: &[super::explore::Node],
+        g: &super::Grid,
+        k: usize,
+        s: Option<usize>,
+    ) {
+        let n = &nodes[k];
+        let point = n.j * g.nx + n.i;
+        self.sheet[k] = s;
+        self.settled[k] = true;
+        if let Some(list) = self.unsettled_at.get_mut(&point) {
+            list.retain(|&m| m != k);
+        }
+        if let Some(s) = s {
+            self.hold(s, point, g.nx * g.ny);
+        }
+        if let Some(w) = self.waiting.remove(&k) {
+            self.ready.extend(w);
         }
     }
 }
@@ -121,25 +175,20 @@ pub(super) fn name_sheets<S: Slice>(
         .filter(|&k| nodes[k].sheet.is_none())
         .collect();
     order.sort_by_key(|&k| (shell(nodes[k].i, nodes[k].j), k));
-    // The names so far, and per sheet which grid points hold a solution on it.
-    let mut sheet: Vec<Option<usize>> = nodes.iter().map(|n| n.sheet).collect();
-    let mut holding: BTreeMap<usize, Vec<bool>> = BTreeMap::new();
-    for n in nodes {
-        if let Some(sh) = n.sheet {
-            holding
-                .entry(sh)
-                .or_insert_with(|| vec![false; g.nx * g.ny])[n.j * g.nx + n.i] = true;
+    let mut names = Names {
+        sheet: nodes.iter().map(|n| n.sheet).collect(),
+        holding: BTreeMap::new(),
+        settled: nodes.iter().map(|n| n.sheet.is_some()).collect(),
+        unsettled_at: BTreeMap::new(),
+        waiting: BTreeMap::new(),
+        ready: order.iter().copied().collect(),
+    };
+    for (k, n) in nodes.iter().enumerate() {
+        let point = n.j * g.nx + n.i;
+        match n.sheet {
+            Some(sh) => names.hold(sh, point, g.nx * g.ny),
+            None => names.unsettled_at.entry(point).or_default().push(k),
         }
-    }
-    // Per node whether its name is settled, and per grid point the nodes there not yet
-    // settled (undecided, or their path back running).
-    let mut settled: Vec<bool> = sheet.iter().map(Option::is_some).collect();
-    let mut unsettled_at: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
-    for &k in &order {
-        unsettled_at
-            .entry(nodes[k].j * g.nx + nodes[k].i)
-            .or_default()
-            .push(k);
     }
     let follow = |k: usize| -> Option<usize> {
         let n = &nodes[k];
@@ -148,12 +197,7 @@ pub(super) fn name_sheets<S: Slice>(
     };
     // The decision of node `k` from the names of earlier shells, or the nodes it reads whose
     // names are not settled yet.
-    let decide = |k: usize,
-                  sheet: &[Option<usize>],
-                  holding: &BTreeMap<usize, Vec<bool>>,
-                  settled: &[bool],
-                  unsettled_at: &BTreeMap<usize, Vec<usize>>|
-     -> Result<Decision, Blocked> {
+    let decide = |k: usize, names: &Names| -> Result<Decision, Blocked> {
         let n = &nodes[k];
         let sh = shell(n.i, n.j);
         let r = radius(n.i, n.j);
@@ -212,11 +256,15 @@ pub(super) fn name_sheets<S: Slice>(
             .take_while(|(cos, _)| *cos > 0.7)
             .filter_map(|&(_, q)| matched(q))
             .collect();
-        let waits: Vec<usize> = matches.iter().copied().filter(|&m| !settled[m]).collect();
+        let waits: Vec<usize> = matches
+            .iter()
+            .copied()
+            .filter(|&m| !names.settled[m])
+            .collect();
         if !waits.is_empty() {
             return Err(Blocked(waits));
         }
-        let answers: Vec<Option<usize>> = matches.iter().map(|&m| sheet[m]).collect();
+        let answers: Vec<Option<usize>> = matches.iter().map(|&m| names.sheet[m]).collect();
         let Some((first, rest)) = answers.split_first() else {
             return Ok(Decision::Follow);
         };
@@ -234,7 +282,7 @@ pub(super) fn name_sheets<S: Slice>(
         // decides (a shard then names as the whole run does: passing it let a neighbour's
         // answer from around a hole through, on Fig. 7's slice at 201×201 with 4 stripes at 549
         // points). A point whose solutions are not all settled may yet hold it.
-        let points = holding.get(&k);
+        let points = names.holding.get(&k);
         let mut unknown = Vec::new();
         let mut t = 1.5;
         while t < r - NEAR_REFERENCE {
@@ -249,7 +297,7 @@ pub(super) fn name_sheets<S: Slice>(
                     return Ok(Decision::Follow);
                 }
                 if !points.is_some_and(|p| p[point]) {
-                    match unsettled_at.get(&point) {
+                    match names.unsettled_at.get(&point) {
                         Some(list) if !list.is_empty() => unknown.extend(list),
                         _ => return Ok(Decision::Follow),
                     }
@@ -284,9 +332,7 @@ pub(super) fn name_sheets<S: Slice>(
                     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| follow(k))) {
                         Ok(s) => paths.answer(k, s),
                         Err(payload) => {
-                            if let Ok(mut p) = paths.panic.lock() {
-                                p.get_or_insert(payload);
-                            }
+                            lock(&paths.panic).get_or_insert(payload);
                             paths.answer(k, None);
                         }
                     }
@@ -295,101 +341,52 @@ pub(super) fn name_sheets<S: Slice>(
         }
         // A dataflow over the decisions: a node is decided once every node it reads is
         // settled, else it waits on the first that is not; a settled node wakes its waiters.
-        let mut waiting: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
-        let mut ready: VecDeque<usize> = order.iter().copied().collect();
         let mut running = 0usize;
-        let settle = |k: usize,
-                      s: Option<usize>,
-                      sheet: &mut Vec<Option<usize>>,
-                      holding: &mut BTreeMap<usize, Vec<bool>>,
-                      settled: &mut Vec<bool>,
-                      unsettled_at: &mut BTreeMap<usize, Vec<usize>>,
-                      waiting: &mut BTreeMap<usize, Vec<usize>>,
-                      ready: &mut VecDeque<usize>| {
-            let n = &nodes[k];
-            let point = n.j * g.nx + n.i;
-            sheet[k] = s;
-            settled[k] = true;
-            if let Some(list) = unsettled_at.get_mut(&point) {
-                list.retain(|&m| m != k);
-            }
-            if let Some(s) = s {
-                holding.entry(s).or_insert_with(|| vec![false; g.nx * g.ny])[point] = true;
-            }
-            if let Some(w) = waiting.remove(&k) {
-                ready.extend(w);
-            }
-        };
         loop {
-            while let Some(k) = ready.pop_front() {
-                match decide(k, &sheet, &holding, &settled, &unsettled_at) {
-                    Ok(Decision::Named(s)) => settle(
-                        k,
-                        s,
-                        &mut sheet,
-                        &mut holding,
-                        &mut settled,
-                        &mut unsettled_at,
-                        &mut waiting,
-                        &mut ready,
-                    ),
+            while let Some(k) = names.ready.pop_front() {
+                match decide(k, &names) {
+                    Ok(Decision::Named(s)) => names.settle(nodes, g, k, s),
                     Ok(Decision::Follow) => {
                         followed += 1;
                         running += 1;
                         paths.push(k);
                     }
-                    Err(Blocked(need)) => waiting.entry(need[0]).or_default().push(k),
+                    Err(Blocked(need)) => names.waiting.entry(need[0]).or_default().push(k),
                 }
             }
             if running == 0 {
                 // Waits point inwards (a node reads only earlier shells), so none is left
                 // waiting once nothing runs; were one left, its own path back names it.
-                debug_assert!(waiting.is_empty(), "nodes left waiting: {waiting:?}");
-                for k in std::mem::take(&mut waiting).into_values().flatten() {
+                debug_assert!(
+                    names.waiting.is_empty(),
+                    "left waiting: {:?}",
+                    names.waiting
+                );
+                for k in std::mem::take(&mut names.waiting).into_values().flatten() {
                     followed += 1;
-                    sheet[k] = follow(k);
+                    names.sheet[k] = follow(k);
                 }
                 break;
             }
-            // Nothing to decide until a path back answers: take the answers in, running a
-            // queued path here rather than waiting for a worker to reach it.
-            let taken: Vec<(usize, Option<usize>)> = match paths.answers.lock() {
-                Ok(mut a) => {
-                    if a.is_empty() {
-                        drop(a);
-                        if let Some(k) = paths.pop() {
-                            paths.answer(k, follow(k));
-                        } else if let Ok(a) = paths.answers.lock()
-                            && a.is_empty()
-                        {
-                            // A path is out on a worker: its answer wakes this wait.
-                            drop(paths.answered.wait(a));
-                        }
-                        continue;
-                    }
-                    std::mem::take(&mut *a)
-                }
-                Err(_) => break,
-            };
-            for (k, s) in taken {
+            // Nothing to decide until a path back answers: run a queued path here rather than
+            // wait for a worker to reach it, else wait for an answer.
+            if let Some(k) = paths.pop() {
+                paths.answer(k, follow(k));
+            }
+            for (k, s) in paths.take() {
                 running -= 1;
-                settle(
-                    k,
-                    s,
-                    &mut sheet,
-                    &mut holding,
-                    &mut settled,
-                    &mut unsettled_at,
-                    &mut waiting,
-                    &mut ready,
-                );
+                names.settle(nodes, g, k, s);
             }
         }
     });
-    if let Some(payload) = paths.panic.into_inner().ok().flatten() {
+    if let Some(payload) = paths
+        .panic
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner)
+    {
         std::panic::resume_unwind(payload);
     }
-    for (n, s) in state.nodes.iter_mut().zip(sheet) {
+    for (n, s) in state.nodes.iter_mut().zip(names.sheet) {
         n.sheet = s;
     }
     state.stats.sheets_followed += followed;

@@ -124,6 +124,25 @@ pub struct Scheduled {
     pub apexes: Vec<Apex<f64>>,
 }
 
+impl Scheduled {
+    /// The maneuver of `sim` as planned on flat ground: its first-step policy run over every
+    /// prepared step from the reference apex, or where that stops.
+    pub fn planned(sim: &Simulator) -> Result<Scheduled, super::Stopped> {
+        let flat = sim.run_with(super::Policy::FirstStep, sim.steps(), &mut |_| [0.0; 5]);
+        if let Some(stop) = flat.stopped {
+            return Err(stop);
+        }
+        Ok(Scheduled {
+            controls: flat
+                .steps
+                .iter()
+                .map(|s| s.chart_controls.clone())
+                .collect(),
+            apexes: flat.steps.iter().map(|s| s.apex).collect(),
+        })
+    }
+}
+
 impl Controller for Scheduled {
     fn plan(&self, step: usize, _apex: &Apex<f64>) -> Result<Box<dyn TimePolicy + '_>, String> {
         let at = step.min(self.controls.len().saturating_sub(1));
