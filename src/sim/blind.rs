@@ -3,14 +3,17 @@
 //! world (this module) finds when the foot so held first meets the true ground, and the model
 //! integrates the step on that ground with the controls held at that moment. The time-based
 //! law (`deadbeat::time_based::TimeLaw`) and fixed-control leg placement ([`Fixed`], the
-//! reference controls every step) are both such policies, run on the same seeded terrain.
+//! reference controls every step; [`Scheduled`] along a maneuver) are both such policies, run
+//! on the same seeded terrain. A law of more than one step is re-planned at every apex
+//! ([`Retabulated`]), and its steps are judged against its plan's next apex ([`Aim`]).
 //!
 //! Owns the touchdown search under time-varying controls, the blind closed loop (each step
-//! measured against its target to a stated tolerance, a fall told as a typed [`Fall`]), the
-//! a-posteriori tolerance of a table ([`miss_bound`]) and the survival study against the
-//! terrain's amplitude. A policy sees only the time since apex: [`TimePolicy::controls_at`]
-//! takes nothing else, and the heights stay in this module. It must not solve (the law is
-//! tabulated before the run, `deadbeat::time_based`) nor print.
+//! measured against its target or its controller's aim to a stated tolerance, a fall told as
+//! a typed [`Fall`]), the a-posteriori tolerance of a table ([`miss_bound`]) and the survival
+//! study against the terrain's amplitude. A policy sees only the time since apex:
+//! [`TimePolicy::controls_at`] takes nothing else, and the heights stay in this module (a
+//! controller's aim is asked by the world after the step). It solves only through the
+//! controllers' tables and aims (`deadbeat::time_based`) and must not print.
 
 use rayon::prelude::*;
 use serde::Serialize;
