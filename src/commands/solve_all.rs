@@ -1,6 +1,7 @@
-//! `slipc solve --all` (and Python's `Problem.solve_all`): the request's limit on the starts,
-//! the search of `domain::solutions` and its document, with the straight path's failure as the
-//! error object every command uses.
+//! `slipc solve --all` (and Python's `Problem.solve_all`): the request's limit on the starts
+//! and its ground heights (the map put on them, a height beyond the horizon refused), the search
+//! of `domain::solutions` and its document, with the straight path's failure as the error
+//! object every command uses.
 
 use serde::Serialize;
 
