@@ -63,6 +63,7 @@ mod synergies_doc;
 mod synergy_search;
 mod synergy_search_declared;
 mod terrain;
+mod terrain_declared;
 mod time_based;
 mod tutorial;
 

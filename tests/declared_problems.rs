@@ -42,7 +42,7 @@ fn solve(map: &DeclaredMap, delta: &[f64]) -> (Vec<f64>, DeclaredSolution) {
 
 /// The declared SLIP with its gait's start written as the built-in E1 gait's own values (all
 /// digits), and E1 on it.
-fn slip3d_at_builtin_gait(builtin: &TargetMap) -> Spec {
+pub(crate) fn slip3d_at_builtin_gait(builtin: &TargetMap) -> Spec {
     let a = builtin.reference_apexes[0];
     let c = &builtin.reference_controls[0];
     let spec = read("specs/models/slip3d.slip");
@@ -517,6 +517,7 @@ fn a_closed_loop_on_the_declared_slip_is_the_builtin_closed_loop() {
                     step: 2,
                     delta: kick.to_vec(),
                 }],
+                ground: vec![],
             },
         )
         .expect("runs");
@@ -571,6 +572,7 @@ fn a_walkers_schedule_meets_its_criteria_at_every_nth_section_when_integrated_ag
             policy: Policy::Schedule,
             initial: delta,
             disturbances: vec![],
+            ground: vec![],
         },
     )
     .expect("runs");
@@ -643,7 +645,10 @@ fn a_declared_run_that_cannot_go_on_keeps_its_steps_and_says_why() {
     let taken = doc["steps"].as_array().expect("steps").len() as u64;
     assert_eq!(taken + 1, stop["step"].as_u64().unwrap_or(0));
     for (args, words) in [
-        (vec!["--terrain", "random:uniform:0.1"], "ground model"),
+        (
+            vec!["--terrain", "random:uniform:0.1"],
+            "model `walker` never reads `ground`",
+        ),
         (vec!["--policy", "both"], "both is for robustness studies"),
         (
             vec!["--perturb", "q=1"],
@@ -891,6 +896,7 @@ fn a_declared_study_is_the_builtin_one_on_the_declared_slip() {
                 policy: slipc::sim::Policy::Schedule,
                 initial,
                 disturbances,
+                ground: vec![],
             },
         )
         .unwrap();

@@ -879,6 +879,16 @@ fn expr_hover(
                 // Defined in the text, but not where the checker looked (E0201).
                 return None;
             }
+            // `ground` in a declared model's equations: the step's ground height.
+            if let Some(d) = decl
+                && declared_model(d)
+                && used.is_some_and(|u| u.meaning == Meaning::Ground)
+            {
+                return Some(format!(
+                    "`ground` of `{}`: the height of this step's ground (m, from the reference's flat ground at 0), constant over the step and 0 on the gait; a perturbation `ground[j]=…`, a slice axis `ground[j]` or `simulate --terrain` sets it (docs/models.md, \"The ground\")",
+                    d.name.name
+                ));
+            }
             // `direction = down`, `from = flight` in a declared model's event.
             if let Some(d) = decl
                 && declared_model(d)

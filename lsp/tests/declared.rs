@@ -58,7 +58,8 @@ fn hovers_of_slip3d() {
         ("der", 0, 0),
         ("kc * (leg", 0, 0),
         ("kc * (leg", 0, 6),
-        ("mass * z", 0, 0),
+        ("mass * height", 0, 0),
+        ("- ground", 0, 2),
         ("* zd", 0, 2),
         ("from = flight", 0, 0),
         ("from = flight", 0, 7),
@@ -129,7 +130,7 @@ fn completion_offers_declared_names_and_the_words_of_each_block() {
     let line = "        accel y = kc * (leg - length) / mass * (y - fy) / length\n";
     let edited = text.replacen(line, &format!("{line}        accel z = \n"), 1);
     let edited = edited.replacen(
-        "        accel z = kc * (leg - length) / mass * z / length - gravity\n",
+        "        accel z = kc * (leg - length) / mass * height / length - gravity\n",
         "",
         1,
     );
@@ -229,13 +230,13 @@ fn completion_offers_declared_names_and_the_words_of_each_block() {
     // At the start of a statement of the model: its words and fields, not the built-in
     // model's.
     let stmt = text.replacen(
-        "    margin body_height = z\n",
-        "    margin body_height = z\n    \n",
+        "    margin body_height = height\n",
+        "    margin body_height = height\n    \n",
         1,
     );
     c.change(&uri, 7, &stmt);
     c.fast(&uri, 7);
-    let offered = complete(&mut c, &uri, find(&stmt, "body_height = z\n", 0, 20));
+    let offered = complete(&mut c, &uri, find(&stmt, "body_height = height\n", 0, 25));
     let l = labels(&offered);
     for good in [
         "parameter",
@@ -380,7 +381,7 @@ fn definition_references_and_rename_of_declared_names() {
     let z = find_code(&text, "position z", 0, 9);
     // A use, the target of an entry's word and a velocity all lead to the position.
     for (needle, shift) in [
-        ("mass * z", 7),
+        ("height = z", 9),
         ("accel z", 6),
         ("* zd", 2),
         ("set zd", 4),
@@ -433,7 +434,8 @@ fn definition_references_and_rename_of_declared_names() {
         r.contains("guard = hd") && r.contains("set hd = 0 m/s"),
         "{r}"
     );
-    assert!(r.contains("(y - fy) * yd + h * hd"), "{r}");
+    assert!(r.contains("(y - fy) * yd + height * hd"), "{r}");
+    assert!(r.contains("let height = h - ground"), "{r}");
     assert!(
         !r.contains("= zd") && !r.contains("set zd") && !r.contains("accel z"),
         "{r}"
@@ -441,8 +443,8 @@ fn definition_references_and_rename_of_declared_names() {
     slipc::check::check_source(&r).expect("the renamed model checks");
     // From a velocity: its new name keeps the `d`.
     let at_zd = find_code(&text, "guard = zd", 0, 8);
-    let r = renamed(&mut c, &uri, &text, at_zd, "heightd").expect("renamed");
-    assert!(r.contains("position height = ") && r.contains("set heightd = 0 m/s"));
+    let r = renamed(&mut c, &uri, &text, at_zd, "elevationd").expect("renamed");
+    assert!(r.contains("position elevation = ") && r.contains("set elevationd = 0 m/s"));
     slipc::check::check_source(&r).expect("the renamed model checks");
     let e = renamed(&mut c, &uri, &text, at_zd, "vz").expect_err("refused");
     assert!(e.contains("velocity of position `z`"), "{e}");

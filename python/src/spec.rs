@@ -1061,7 +1061,9 @@ impl PyDeclaredProblem {
         let named = quantities("perturb", perturb.as_ref())?;
         let (map, loaded) = (self.map.clone(), self.loaded.clone());
         let text = py.detach(move || -> Result<String, Raised> {
-            let delta = commands::declared::perturbation(&map, "perturb", &named)?;
+            let (delta, ground) =
+                commands::declared::perturbation_on_ground(&map, "perturb", &named)?;
+            let map = commands::declared::on_ground(&map, "perturb", &ground)?;
             let r = commands::declared::solve_all(&loaded, &map, &delta, starts)?;
             Ok(r.document.to_string())
         })?;
@@ -1082,7 +1084,7 @@ impl PyDeclaredProblem {
     /// One corrected run: the JSON document of `slipc simulate --problem NAME --json` on a
     /// declared problem (`commands::simulate::run_declared`, the CLI's own call), with the
     /// files asked for written as the CLI writes them.
-    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None, figure_style=None))]
+    #[pyo3(signature = (perturb=None, steps=6, policy=None, disturb=None, trajectory=false, csv=None, trajectory_csv=None, figure=None, title=None, terrain=None, figure_style=None))]
     #[allow(clippy::too_many_arguments)]
     fn _simulate(
         &self,
@@ -1096,8 +1098,14 @@ impl PyDeclaredProblem {
         trajectory_csv: Option<PathBuf>,
         figure: Option<Vec<PathBuf>>,
         title: Option<String>,
+        terrain: Option<String>,
         figure_style: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<String> {
+        let terrain = terrain
+            .as_deref()
+            .map(|t| sim::TerrainRequest::parse("terrain", t))
+            .transpose()
+            .map_err(Raised::from)?;
         let named = quantities("perturb", perturb.as_ref())?;
         let mut disturbances = Vec::new();
         for (step, d) in disturb.unwrap_or_default() {
@@ -1119,8 +1127,9 @@ impl PyDeclaredProblem {
         };
         let (map, loaded) = (self.map.clone(), self.loaded.clone());
         let text = py.detach(move || -> Result<String, Raised> {
-            let request = declared_run_request(&map, steps, policy, &named, disturbances)?;
-            sim::validate_declared(&request, None, &outputs, false, &Flags::PYTHON)?;
+            let mut request = declared_run_request(&map, steps, policy, &named, disturbances)?;
+            request.terrain = terrain;
+            sim::validate_declared(&map, &request, None, &outputs, &Flags::PYTHON)?;
             let r = sim::run_declared(&loaded, &map, &request, &outputs)?;
             write(&loaded, &r.files)?;
             Ok(r.document.to_string())
@@ -1172,10 +1181,10 @@ impl PyDeclaredProblem {
             let request = declared_run_request(&map, steps, policy, &named, disturbances)?;
             let study = sim::DeclaredStudyRequest { noise, runs, seed };
             sim::validate_declared(
+                &map,
                 &request,
                 Some(&study),
                 &RunOutputs::default(),
-                false,
                 &Flags::PYTHON,
             )?;
             let r = sim::study_declared(&loaded, &map, &request, &study, &mut |_| {}, &|| {})?;
@@ -1201,8 +1210,9 @@ impl PyDeclaredProblem {
                 gains,
                 csv: gains_csv.as_deref(),
             };
-            let delta = commands::declared::perturbation(&map, "perturb", &named)?;
-            let solved = commands::declared::solve(&loaded, &map, delta, wanted)?;
+            let (delta, ground) =
+                commands::declared::perturbation_on_ground(&map, "perturb", &named)?;
+            let solved = commands::declared::solve(&loaded, &map, delta, &ground, wanted)?;
             write(&loaded, &solved.files)?;
             Ok(solved.document.to_string())
         })?;
@@ -1235,5 +1245,6 @@ fn declared_run_request(
                 })
             })
             .collect::<Result<Vec<_>, Raised>>()?,
+        terrain: None,
     })
 }

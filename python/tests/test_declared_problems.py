@@ -206,3 +206,32 @@ def test_a_declared_robustness_study_is_the_clis(cli):
         assert "a standard deviation must be finite and at least 0" in str(e)
     else:
         raise AssertionError("a negative sigma was accepted")
+
+
+def test_a_declared_model_on_a_step_down_is_the_clis(cli, tmp_path):
+    """`ground[j]` in a declared perturbation and `terrain` of a declared run: the CLI's
+    documents (docs/models.md, "The ground")."""
+    p = slipc.load(ROOT / "specs" / "models" / "slip3d.slip").declared_problem("e1")
+    s = p.solve({"ground[0]": "-10cm"})
+    status, theirs = cli("solve", "specs/models/slip3d.slip", "--problem", "e1", "--perturb", "ground[0]=-10cm")
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(s.to_dict())
+    assert s.to_dict()["ground"] == [-0.1, -0.1]
+    profile = tmp_path / "down.txt"
+    profile.write_text("-10cm\n")
+    run = p.simulate(steps=4, policy="schedule", terrain=profile)
+    status, theirs = cli(
+        "simulate", "specs/models/slip3d.slip", "--problem", "e1", "--steps", "4",
+        "--policy", "schedule", "--terrain", str(profile),
+    )
+    assert status == 0
+    assert _without_overrides(theirs) == _without_overrides(run.to_dict())
+    assert [st["ground"] for st in run.to_dict()["steps"]] == [-0.1] * 4
+    try:
+        slipc.load(ROOT / "specs" / "models" / "damped_slip.slip").declared_problem("e1").solve(
+            {"ground[0]": -0.05}
+        )
+    except slipc.SlipcError as e:
+        assert "never reads `ground`" in str(e)
+    else:
+        raise AssertionError("a model that never reads ground took a height")

@@ -702,13 +702,19 @@ impl Checker<'_> {
             coords,
             longest_phase,
             params,
+            reads_ground: false,
         }
         .compile();
-        if model.dim() + model.n_ctrl > crate::hybrid::MAX_DIRECTIONS {
+        if model.directions() > crate::hybrid::MAX_DIRECTIONS {
+            let ground = if model.reads_ground {
+                " (and the ground height it reads)"
+            } else {
+                ""
+            };
             self.model_error(
                 &d.name.span,
                 Code::TooLarge,
-                format!("declared model `{}` has {} section coordinates and controls; at most {} are supported", d.name.name, model.dim() + model.n_ctrl, crate::hybrid::MAX_DIRECTIONS),
+                format!("declared model `{}` has {} section coordinates and controls{ground}; at most {} are supported", d.name.name, model.directions(), crate::hybrid::MAX_DIRECTIONS),
                 "too many",
                 None,
             );
@@ -761,6 +767,16 @@ impl Checker<'_> {
                 format!("`{}` is a function", name.name),
                 "function name",
                 Some("choose another name".into()),
+            );
+            return false;
+        }
+        if name.name == "ground" {
+            self.model_error(
+                &name.span,
+                Code::Duplicate,
+                "`ground` is the height of the step's ground, which every equation of a model can read".to_string(),
+                "built-in name",
+                Some("choose another name; write `ground` where the model meets the ground (docs/models.md, \"The ground\")".into()),
             );
             return false;
         }
@@ -1255,6 +1271,8 @@ impl Checker<'_> {
                                 .get(index - r.state.len())
                                 .copied()
                                 .unwrap_or(f64::NAN),
+                            // The reference step is on the flat ground.
+                            Slot::Ground => 0.0,
                             _ => f64::NAN,
                         });
                         if e.direction.satisfied(g) {

@@ -452,6 +452,18 @@ impl Lowerer<'_> {
                 .hint(hint),
             );
         }
+        // In a declared model's equations `ground` is the height of the step's ground; in a
+        // criterion (or a let) of a problem on one, the height of the ground the final section
+        // left, as in the built-in SLIP's criteria.
+        let declared_ground = match place {
+            Place::Hybrid => true,
+            Place::Declared(dc) => dc.using != DeclaredUse::Synergy,
+            _ => false,
+        };
+        if declared_ground && n == "ground" {
+            self.symbols.resolved(&span, n, Meaning::Ground);
+            return Some((Expr::Slot(Slot::Ground), Some(Dim::LENGTH)));
+        }
         let criterion_like = match place {
             Place::Criterion { has_centre } | Place::ProblemLet { has_centre, .. } => {
                 Some(has_centre)
@@ -916,7 +928,14 @@ pub fn slot_allowed(slot: Slot, place: Place) -> Result<(), Refusal> {
             )),
         },
         Slot::Ground => match place {
-            Place::Criterion { .. } | Place::ProblemLet { .. } => Ok(()),
+            Place::Criterion { .. } | Place::ProblemLet { .. } | Place::Hybrid => Ok(()),
+            Place::Declared(dc) if dc.using != DeclaredUse::Synergy => Ok(()),
+            Place::Declared(_) => Err((
+                Code::OutOfContext,
+                "`ground` (the ground height of the last step) can only be used in criteria"
+                    .to_string(),
+                Some("synergies are relations between the controls of the steps".into()),
+            )),
             _ => Err((
                 Code::OutOfContext,
                 "`ground` (the ground height of the last step) can only be used in criteria"
@@ -1046,6 +1065,8 @@ fn visible_names(scope: &Scope) -> Vec<String> {
     }
     match scope.place {
         Place::Spring => out.extend(["r".to_string(), "k".to_string()]),
+        Place::Hybrid => out.push("ground".to_string()),
+        Place::Declared(dc) if dc.using != DeclaredUse::Synergy => out.push("ground".to_string()),
         Place::Criterion { has_centre } | Place::ProblemLet { has_centre, .. } => {
             out.extend(ApexVar::ALL.iter().map(|a| a.name().to_string()));
             out.push("ground".to_string());

@@ -74,7 +74,8 @@ pub enum Meaning {
     Apex(ApexVar),
     /// A constant of a circle gait (criteria).
     Gait(GaitConst),
-    /// `ground`, the ground height of the last step (criteria).
+    /// `ground`: in criteria the ground height of the last step; in a declared model's
+    /// equations the height of the step's ground.
     Ground,
     /// `r` in a spring law.
     LegLength,

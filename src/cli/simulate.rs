@@ -148,7 +148,7 @@ pub fn run(a: &SimulateArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result
         }
     };
     if let Some(p) = commands::declared::pick(&l, a.problem.problem.as_deref()) {
-        return declared(a, &l, p, terrain.is_some(), &outputs, out, err);
+        return declared(a, &l, p, terrain, &outputs, out, err);
     }
     let request = RunRequest {
         steps: a.steps,
@@ -557,7 +557,7 @@ fn declared(
     a: &SimulateArgs,
     l: &commands::spec::Loaded,
     p: &crate::check::spec::DeclaredProblem,
-    terrain: bool,
+    terrain: Option<cmd::TerrainRequest>,
     outputs: &RunOutputs<'_>,
     out: &mut dyn Write,
     err: &mut dyn Write,
@@ -573,6 +573,7 @@ fn declared(
             .iter()
             .map(|d| cmd::declared_disturbance(&map, "--disturb", d))
             .collect::<Result<Vec<_>, _>>()?,
+        terrain,
     };
     let study = match &a.noise {
         Some(n) => Some(cmd::DeclaredStudyRequest {
@@ -582,7 +583,7 @@ fn declared(
         }),
         None => None,
     };
-    cmd::validate_declared(&request, study.as_ref(), outputs, terrain, &Flags::CLI)?;
+    cmd::validate_declared(&map, &request, study.as_ref(), outputs, &Flags::CLI)?;
     if let Some(st) = study {
         let total = (st.runs * cmd::study_policies(request.policy).len()) as u64;
         let bar = study_bar(json, total);
@@ -718,6 +719,18 @@ fn render_declared(
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if run.steps.iter().any(|st| st.ground != 0.0) {
+        let h: Vec<String> = run
+            .steps
+            .iter()
+            .map(|st| format!("{:+}", st.ground))
+            .collect();
+        let _ = writeln!(
+            s,
+            "ground of each step (m, the plans see it): {}",
+            h.join(", ")
+        );
+    }
     match &run.stopped {
         Some(st) => {
             let _ = writeln!(s, "stopped at step {}: {}", st.step, st.reason);

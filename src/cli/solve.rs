@@ -159,11 +159,13 @@ fn declared(
     err: &mut dyn Write,
 ) -> Result<i32, Failure> {
     let map = commands::declared::lower(l, p)?;
-    let delta = commands::declared::perturbation_text(&map, "--perturb", &a.perturb)?;
+    let (delta, ground) =
+        commands::declared::perturbation_on_ground_text(&map, "--perturb", &a.perturb)?;
     if a.all {
+        let map = commands::declared::on_ground(&map, "--perturb", &ground)?;
         return declared_all(a, l, &map, &delta, out);
     }
-    let solved = commands::declared::solve(l, &map, delta, a.gains.wanted())?;
+    let solved = commands::declared::solve(l, &map, delta, &ground, a.gains.wanted())?;
     super::args::write_files(&solved.files, a.json.json, err)?;
     let text = if a.json.json {
         pretty(&solved.document) + "\n"
@@ -185,7 +187,7 @@ fn render_declared(
     map: &crate::lower::declared::DeclaredMap,
     solved: &commands::declared::DeclaredSolved,
 ) -> String {
-    let mut s = declared_header(map, &solved.perturbation);
+    let mut s = declared_header(&solved.map, &solved.perturbation);
     s += &declared_body(map, &solved.solution);
     s += "branch: continued along the straight path from the reference (`--all` lists every solution found at this section)\n";
     s
@@ -217,6 +219,9 @@ fn declared_header(map: &crate::lower::declared::DeclaredMap, perturbation: &[f6
             d.join(", ")
         }
     );
+    if map.ground().iter().any(|&h| h != 0.0) {
+        s += &ground_line(map.ground());
+    }
     s
 }
 

@@ -78,8 +78,81 @@ fn dim_of_unit(unit: &str) -> Dim {
         .map_or(Dim::NONE, |(_, d)| d)
 }
 
-/// `name=delta,…` (the CLI's `--perturb`) as named quantities for [`perturbation`].
-pub fn perturbation_text(map: &DeclaredMap, flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
+/// Section deltas and ground heights by name (the model's coordinates and `ground[j]`),
+/// each a number (SI) or text with its unit: the deltas and the heights of steps `0..` up to
+/// the last one named (a step not named is on the ground of the step before it, the first
+/// ones before any height on the reference's flat ground at 0; none when no height is
+/// named), as the built-in's `values::perturbation_on_ground`. A name given twice is refused.
+pub fn perturbation_on_ground(
+    map: &DeclaredMap,
+    flag: &str,
+    named: &[(String, Quantity)],
+) -> Result<(Vec<f64>, Vec<f64>), Failure> {
+    let mut section = Vec::new();
+    let mut ground: Vec<Option<f64>> = Vec::new();
+    for (name, q) in named {
+        match super::values::ground_step(name) {
+            Some(j) => {
+                let j = j.map_err(|m| Failure::argument(format!("{flag}: {m}")))?;
+                if ground.len() <= j {
+                    ground.resize(j + 1, None);
+                }
+                if ground[j].is_some() {
+                    return Err(Failure::argument(format!(
+                        "{flag}: `ground[{j}]` is given twice: give each component once"
+                    )));
+                }
+                ground[j] = Some(super::values::ground_value(flag, name, q)?);
+            }
+            None => section.push((name.clone(), q.clone())),
+        }
+    }
+    let d = perturbation(map, flag, &section)?;
+    let mut last = 0.0;
+    let ground: Vec<f64> = ground
+        .into_iter()
+        .map(|h| {
+            last = h.unwrap_or(last);
+            last
+        })
+        .collect();
+    on_ground(map, flag, &ground)?;
+    Ok((d, ground))
+}
+
+/// [`perturbation_on_ground`] from the CLI's `name=delta,…` text (`ground[0]=-10cm,z=1cm`).
+pub fn perturbation_on_ground_text(
+    map: &DeclaredMap,
+    flag: &str,
+    text: &str,
+) -> Result<(Vec<f64>, Vec<f64>), Failure> {
+    perturbation_on_ground(map, flag, &named_text(map, flag, text)?)
+}
+
+/// `map` on the ground heights `ground` of its first steps (docs/terrain.md): a usage
+/// failure where they name a step beyond the horizon, or a height for a model that never
+/// reads `ground`.
+pub fn on_ground(map: &DeclaredMap, flag: &str, ground: &[f64]) -> Result<DeclaredMap, Failure> {
+    if ground.len() > map.horizon {
+        return Err(Failure::argument(format!(
+            "{flag}: ground[{}]: the problem `{}` has a horizon of {} step{}, ground[0] to ground[{}]",
+            ground.len() - 1,
+            map.problem.name,
+            map.horizon,
+            if map.horizon == 1 { "" } else { "s" },
+            map.horizon.saturating_sub(1)
+        )));
+    }
+    map.on_ground(ground)
+        .map_err(|e| Failure::argument(format!("{flag}: {e}")))
+}
+
+/// `name=delta,…` as named quantities, each value as text.
+fn named_text(
+    map: &DeclaredMap,
+    flag: &str,
+    text: &str,
+) -> Result<Vec<(String, Quantity)>, Failure> {
     let mut named = Vec::new();
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let (name, value) = part.split_once('=').ok_or_else(|| {
@@ -94,7 +167,12 @@ pub fn perturbation_text(map: &DeclaredMap, flag: &str, text: &str) -> Result<Ve
             Quantity::Text(value.trim().to_string()),
         ));
     }
-    perturbation(map, flag, &named)
+    Ok(named)
+}
+
+/// `name=delta,…` (the CLI's `--perturb`) as named quantities for [`perturbation`].
+pub fn perturbation_text(map: &DeclaredMap, flag: &str, text: &str) -> Result<Vec<f64>, Failure> {
+    perturbation(map, flag, &named_text(map, flag, text)?)
 }
 
 /// Deltas of the model's section coordinates by name: each a number (SI) or text with a unit
@@ -111,8 +189,13 @@ pub fn perturbation(
     let mut seen = vec![false; names.len()];
     for (name, q) in named {
         let i = names.iter().position(|n| n == name).ok_or_else(|| {
+            let also = if super::values::ground_step(name).is_some() {
+                " (a ground height `ground[j]` is a perturbation of `solve` and a slice axis of `domain`; a run's ground is `simulate --terrain`)"
+            } else {
+                ""
+            };
             Failure::argument(format!(
-                "{flag}: `{name}` is not a section coordinate of model `{}` ({})",
+                "{flag}: `{name}` is not a section coordinate of model `{}` ({}){also}",
                 m.name,
                 names.join(", ")
             ))
@@ -191,8 +274,10 @@ pub fn control_ranges(
         .collect()
 }
 
-/// One slice axis along the section coordinate `name`, its bounds (deltas) numbers (SI) or
-/// text with a unit of the coordinate's dimension, within the request limits.
+/// One slice axis along the section coordinate `name` or the ground height `ground[j]` of a
+/// model that reads `ground` (index `n + j`, docs/terrain.md), its bounds (deltas; a ground
+/// height's from the reference's flat ground at 0) numbers (SI) or text with a unit of the
+/// axis's dimension, within the request limits.
 pub fn axis(
     map: &DeclaredMap,
     flag: &str,
@@ -202,6 +287,27 @@ pub fn axis(
 ) -> Result<crate::domain::Axis, Failure> {
     let names = map.coordinate_names();
     let m = map.model();
+    if let Some(j) = super::values::ground_step(name) {
+        let j = j.map_err(|e| Failure::argument(format!("{flag}: {e}")))?;
+        // The horizon and whether the model reads `ground`, said as `solve` says them.
+        on_ground(map, flag, &vec![0.0; j + 1])?;
+        if !m.reads_ground {
+            return Err(Failure::argument(format!(
+                "{flag}: {}",
+                crate::lower::LowerError::GroundNotRead(m.name.clone())
+            )));
+        }
+        let (from, to) = (
+            super::values::ground_value(flag, name, from)?,
+            super::values::ground_value(flag, name, to)?,
+        );
+        return Ok(crate::domain::Axis {
+            name: name.to_string(),
+            index: names.len() + j,
+            from,
+            to,
+        });
+    }
     let index = names.iter().position(|n| *n == name).ok_or_else(|| {
         Failure::argument(format!(
             "{flag}: `{name}` is not a section coordinate of model `{}` ({})",
@@ -235,6 +341,9 @@ pub struct DeclaredSolveDocument<'a> {
     /// The controls' names, the order of every step's controls.
     pub control_names: Vec<&'a str>,
     pub perturbation: &'a [f64],
+    /// The ground height of each of the horizon's steps (m; all 0 on the reference's flat
+    /// ground).
+    pub ground: &'a [f64],
     pub initial: Vec<f64>,
     pub branch: &'static str,
     #[serde(flatten)]
@@ -250,6 +359,8 @@ pub struct DeclaredAllDocument<'a> {
     pub coordinate_names: Vec<&'a str>,
     pub control_names: Vec<&'a str>,
     pub perturbation: &'a [f64],
+    /// The ground height of each of the horizon's steps (m).
+    pub ground: &'a [f64],
     pub initial: &'a [f64],
     #[serde(flatten)]
     pub all: &'a DeclaredAll,
@@ -265,7 +376,8 @@ pub struct DeclaredAllSolved {
     pub document: Value,
 }
 
-/// Every solution found at the reference section plus `delta` (`slipc solve --all`): the
+/// Every solution found at the reference section plus `delta` on `map`'s ground
+/// ([`on_ground`]) (`slipc solve --all`): the
 /// straight path's, the reference section's others continued there, deflation from `starts`
 /// seeded starts in the search region (`domain::declared::REGION`; at most
 /// `domain::solutions::MAX_STARTS`). No solution at all is the straight path's failure (exit
@@ -308,6 +420,7 @@ pub fn solve_all(
         coordinate_names: map.coordinate_names(),
         control_names: map.model().control_names(),
         perturbation: delta,
+        ground: map.ground(),
         initial: &x0,
         all: &all,
         straight_error: all
@@ -323,6 +436,8 @@ pub fn solve_all(
 #[derive(Debug)]
 pub struct DeclaredSolved {
     pub perturbation: Vec<f64>,
+    /// The map on the perturbation's ground heights (the lowered map itself on flat ground).
+    pub map: DeclaredMap,
     pub solution: DeclaredSolution,
     /// The gains at the solution, when asked for.
     pub gains: Option<Result<DeclaredGains, GainsError>>,
@@ -332,14 +447,18 @@ pub struct DeclaredSolved {
     pub document: Value,
 }
 
-/// Solve `map` at the reference section plus `delta` on the straight path from the
-/// reference, with the gains at the solution when asked for.
+/// Solve `map` at the reference section plus `delta` on the ground heights `ground` of its
+/// first steps (none: the reference's flat ground) on the straight path from the reference,
+/// with the gains at the solution when asked for.
 pub fn solve(
     l: &Loaded,
     map: &DeclaredMap,
     delta: Vec<f64>,
+    ground: &[f64],
     wanted: GainsWanted<'_>,
 ) -> Result<DeclaredSolved, Failure> {
+    let on = on_ground(map, "perturb", ground)?;
+    let map = &on;
     let x0: Vec<f64> = map.reference_sections[0]
         .iter()
         .zip(&delta)
@@ -349,12 +468,19 @@ pub fn solve(
         let mut f = Failure::law(&e, None);
         if let crate::deadbeat::SolveFailure::Continuation(c) = &e {
             let names = map.coordinate_names();
-            let at: Vec<String> = names
+            let mut at: Vec<String> = names
                 .iter()
                 .zip(&delta)
                 .filter(|(_, d)| **d != 0.0)
                 .map(|(n, d)| format!("{n} {:+.6}", d * c.reached))
                 .collect();
+            at.extend(
+                map.ground()
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, h)| **h != 0.0)
+                    .map(|(j, h)| format!("ground[{j}] {:+.6}", h * c.reached)),
+            );
             if !at.is_empty() {
                 f.message = format!(
                     "{}; the law was continued up to {}",
@@ -374,6 +500,7 @@ pub fn solve(
         coordinate_names: map.coordinate_names(),
         control_names: map.model().control_names(),
         perturbation: &delta,
+        ground: map.ground(),
         initial: x0.clone(),
         branch: "straight",
         solution: &solution,
@@ -388,6 +515,7 @@ pub fn solve(
     }
     Ok(DeclaredSolved {
         perturbation: delta,
+        map: on.clone(),
         solution,
         gains,
         files,

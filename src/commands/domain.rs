@@ -97,7 +97,10 @@ pub fn parse_slice(text: &str) -> Result<[Axis; 2], Failure> {
 /// bounds in each coordinate's unit.
 pub fn parse_declared_slice(map: &DeclaredMap, text: &str) -> Result<[Axis; 2], Failure> {
     let coords = map.coordinate_names();
-    let names = coords.join(", ");
+    let mut names = coords.join(", ");
+    if map.model().reads_ground {
+        names += ", ground[j]";
+    }
     let what = format!("section coordinates of model `{}`", map.model().name);
     let example = format!(
         "{}=-0.1:0.1,{}=-0.1:0.1",
@@ -105,7 +108,11 @@ pub fn parse_declared_slice(map: &DeclaredMap, text: &str) -> Result<[Axis; 2], 
         coords.get(1).copied().unwrap_or("b")
     );
     parse_slice_with(text, (&what, &names, &example), &|name, from, to| {
-        map.coordinate_names().iter().position(|n| *n == name)?;
+        let known =
+            map.coordinate_names().contains(&name) || super::values::ground_step(name).is_some();
+        if !known {
+            return None;
+        }
         Some(super::declared::axis(
             map,
             "--slice",
@@ -260,7 +267,13 @@ pub fn plan_declared(l: &Loaded, map: DeclaredMap, request: &Request) -> Result<
         axis_units: grid
             .axes
             .iter()
-            .map(|a| map.model().vars[map.model().coords[a.index]].unit.clone())
+            .map(|a| {
+                // A ground axis (after the coordinates) is a height.
+                map.model()
+                    .coords
+                    .get(a.index)
+                    .map_or_else(|| "m".to_string(), |&c| map.model().vars[c].unit.clone())
+            })
             .collect(),
         control_units: map.model().control_units(),
     };

@@ -373,6 +373,9 @@ pub struct DeclaredRunRequest {
     pub policy: Option<PolicyChoice>,
     pub initial: Vec<f64>,
     pub disturbances: Vec<DeclaredDisturbance>,
+    /// The ground the run steps on, for a model that reads `ground` (docs/models.md, "The
+    /// ground"); `None`: the reference's flat ground.
+    pub terrain: Option<TerrainRequest>,
 }
 
 /// `STEP:name=delta,…` in the model's coordinates (`1:xd=-0.02`).
@@ -448,22 +451,32 @@ fn declared_sigmas(map: &DeclaredMap, flag: &str, sigma: Vec<f64>) -> Result<Vec
     Ok(sigma)
 }
 
-/// What a declared run cannot ask, and the request's limits: terrain is the built-in SLIP's
-/// (refused in words, never ignored); a study's runs and simulated steps are bounded as the
-/// built-in's, and its runs write no files; `both` is for studies.
+/// What a declared run cannot ask, and the request's limits: a ground for a model that never
+/// reads `ground`, or a robustness study on a ground (refused in words, never ignored); a
+/// study's runs and simulated steps are bounded as the built-in's, and its runs write no
+/// files; `both` is for studies.
 pub fn validate_declared(
+    map: &DeclaredMap,
     request: &DeclaredRunRequest,
     study: Option<&DeclaredStudyRequest>,
     outputs: &RunOutputs<'_>,
-    terrain: bool,
     flags: &Flags,
 ) -> Result<(), Failure> {
     limits::steps(flags.steps, request.steps)?;
-    if terrain {
-        return Err(Failure::argument(format!(
-            "{} is the built-in SLIP's ground model; a declared model's ground is whatever its guards say (docs/models.md): drop {}",
-            flags.terrain, flags.terrain
-        )));
+    if request.terrain.is_some() {
+        if !map.model().reads_ground {
+            return Err(Failure::argument(format!(
+                "{}: {}",
+                flags.terrain,
+                crate::lower::LowerError::GroundNotRead(map.model().name.clone())
+            )));
+        }
+        if study.is_some() {
+            return Err(Failure::argument(format!(
+                "{} with {}: a robustness study of a declared model runs on flat ground; run one corrected run on the ground (drop {}), or study the built-in SLIP on it",
+                flags.terrain, flags.noise, flags.noise
+            )));
+        }
     }
     match study {
         Some(s) => {
@@ -604,6 +617,11 @@ fn declared_steps_csv(map: &DeclaredMap, run: &DeclaredRun) -> Result<Vec<u8>, c
             .zip(m.control_units())
             .map(|(n, u)| header(n, &u)),
     );
+    // A run on uneven ground says each step's height; a flat run keeps its columns.
+    let uneven = run.steps.iter().any(|s| s.ground != 0.0);
+    if uneven {
+        head.push("ground [m]".into());
+    }
     w.write_record(&head)?;
     for s in &run.steps {
         let mut row = vec![
@@ -620,6 +638,9 @@ fn declared_steps_csv(map: &DeclaredMap, run: &DeclaredRun) -> Result<Vec<u8>, c
                 .unwrap_or_default(),
         );
         row.extend(s.controls.iter().map(|v| format!("{v:e}")));
+        if uneven {
+            row.push(format!("{:e}", s.ground));
+        }
         w.write_record(&row)?;
     }
     w.into_inner().map_err(|e| e.into_error().into())
@@ -662,11 +683,16 @@ pub fn run_declared(
     request: &DeclaredRunRequest,
     outputs: &RunOutputs<'_>,
 ) -> Result<DeclaredRunOutput, Failure> {
+    let ground = match &request.terrain {
+        Some(t) => t.heights(request.steps)?,
+        None => Vec::new(),
+    };
     let config = DeclaredRunConfig {
         steps: request.steps,
         policy: command::run_policy(request.policy.and_then(PolicyChoice::named)),
         initial: request.initial.clone(),
         disturbances: request.disturbances.clone(),
+        ground,
     };
     let run = declared::run(map, &config).map_err(|e| sim_failure(&e, l))?;
     let dense =

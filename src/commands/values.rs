@@ -76,7 +76,7 @@ pub fn ground_step(name: &str) -> Option<Result<usize, String>> {
 }
 
 /// A ground height in m from `q` (a number, or text with a length unit).
-fn ground_value(flag: &str, name: &str, q: &Quantity) -> Result<f64, Failure> {
+pub(super) fn ground_value(flag: &str, name: &str, q: &Quantity) -> Result<f64, Failure> {
     let v = match q {
         Quantity::Number(v) => *v,
         Quantity::Text(t) => {

@@ -27,16 +27,18 @@ use crate::solve::{
     Continuation, ContinuationConfig, ContinuationStats, ParametrisedMap, Segment, singular_values,
 };
 
-/// The smallest value of every declared margin over one step from `coords` under `controls`,
-/// each where its phase is active, with the largest (for the margin's relative size).
+/// The smallest value of every declared margin over one step from `coords` under `controls`
+/// on a ground at height `ground`, each where its phase is active, with the largest (for the
+/// margin's relative size).
 fn step_margins(
     m: &Model,
     coords: &[f64],
     controls: &[f64],
+    ground: f64,
     accuracy: &Accuracy,
 ) -> Result<Vec<(usize, f64, f64)>, Leave> {
     let mut samples: Vec<(f64, Vec<f64>)> = Vec::new();
-    let (_, record) = m.step_recorded(coords, controls, accuracy, &mut |_, t, s| {
+    let (_, record) = m.step_recorded_on(coords, controls, ground, accuracy, &mut |_, t, s| {
         samples.push((t, s.to_vec()))
     })?;
     // The phase after each event, by time: a sample at an event's time is after its resets.
@@ -67,6 +69,7 @@ fn step_margins(
                 Slot::Declared { index, .. } => {
                     controls.get(index - states).copied().unwrap_or(f64::NAN)
                 }
+                Slot::Ground => ground,
                 _ => f64::NAN,
             });
             match out.iter_mut().find(|(j, _, _)| *j == i) {
@@ -90,16 +93,28 @@ pub fn margins(map: &DeclaredMap) -> Result<Vec<Margin>, crate::model::DomainErr
 }
 
 /// [`margins`] along any trajectory of the map: the steps from `sections[j]` under
-/// `controls[j]` (a solution's, for the domain explorer's edges).
+/// `controls[j]` on the map's ground (a solution's, for the domain explorer's edges).
 pub fn margins_along(
     map: &DeclaredMap,
     sections: &[Vec<f64>],
     controls: &[Vec<f64>],
 ) -> Result<Vec<Margin>, crate::model::DomainError> {
+    margins_on(map, sections, controls, map.ground())
+}
+
+/// [`margins_along`] with step `j` on a ground at height `ground[j]`
+/// (`model::map::ground_at`).
+pub fn margins_on(
+    map: &DeclaredMap,
+    sections: &[Vec<f64>],
+    controls: &[Vec<f64>],
+    ground: &[f64],
+) -> Result<Vec<Margin>, crate::model::DomainError> {
     let m = map.model();
     let mut out: Vec<(usize, usize, f64, f64)> = Vec::new();
     for (step, (c, x)) in controls.iter().zip(sections).enumerate() {
-        let ms = step_margins(m, x, c, &map.accuracy)
+        let h = crate::model::map::ground_at(ground, step);
+        let ms = step_margins(m, x, c, h, &map.accuracy)
             .map_err(|leave| crate::model::DomainError { step, leave })?;
         for (i, lo, hi) in ms {
             match out.iter_mut().find(|(j, ..)| *j == i) {

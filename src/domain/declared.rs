@@ -331,21 +331,39 @@ pub fn all_solutions(
     }
 }
 
-/// A declared problem's target map on a slice of initial sections.
+/// A declared problem's target map on a slice of initial sections and ground heights.
 pub struct DeclaredSlice {
     pub map: DeclaredMap,
-    /// The section coordinates along the two axes.
+    /// The two axes: a section coordinate (its index among the model's coordinates) or the
+    /// ground height of step `j` of the horizon (`n + j`, `n` the coordinates' number).
     axes: [usize; 2],
     sheets: OnceLock<Vec<DVector<f64>>>,
 }
 
 impl DeclaredSlice {
-    /// The slice along section coordinates `axes` (indices into the model's coordinates).
+    /// The slice along `axes`: section coordinates `0..n` (indices into the model's
+    /// coordinates) or the ground height of step `j` of the horizon, `n + j`, for a model
+    /// that reads `ground`.
     pub fn new(map: DeclaredMap, axes: [usize; 2]) -> Result<DeclaredSlice, DomainError> {
         let n = map.reference_sections[0].len();
-        if axes.iter().any(|&a| a >= n) || axes[0] == axes[1] {
+        if axes[0] == axes[1] {
             return Err(DomainError::Slice(
-                "the slice needs two different section coordinates".into(),
+                "the slice needs two different section coordinates or ground heights".into(),
+            ));
+        }
+        if let Some(&a) = axes.iter().find(|&&a| a >= n + map.horizon) {
+            return Err(DomainError::Slice(format!(
+                "ground[{}]: the problem `{}` has a horizon of {} step{}, ground[0] to ground[{}]",
+                a - n,
+                map.problem.name,
+                map.horizon,
+                if map.horizon == 1 { "" } else { "s" },
+                map.horizon.saturating_sub(1)
+            )));
+        }
+        if axes.iter().any(|&a| a >= n) && !map.model().reads_ground {
+            return Err(DomainError::Slice(
+                crate::lower::LowerError::GroundNotRead(map.model().name.clone()).to_string(),
             ));
         }
         if map.equations.len() != map.dim() {
@@ -367,12 +385,40 @@ impl DeclaredSlice {
         self.sheets.get_or_init(|| reference_sheets(&self.map))
     }
 
-    /// The initial section at slice value `value` (deltas from the reference's).
+    /// The initial section at slice value `value` (deltas from the reference's; a ground
+    /// axis moves none of its coordinates).
     pub fn section(&self, value: [f64; 2]) -> Vec<f64> {
         let mut x = self.map.reference_sections[0].clone();
-        x[self.axes[0]] += value[0];
-        x[self.axes[1]] += value[1];
+        for (k, &a) in self.axes.iter().enumerate() {
+            if let Some(c) = x.get_mut(a) {
+                *c += value[k];
+            }
+        }
         x
+    }
+
+    /// The ground heights at slice value `value`: each ground axis sets its step's height,
+    /// and a later step keeps the height of the step before it (the steps before the first
+    /// on flat ground); the map's own without a ground axis.
+    pub fn ground(&self, value: [f64; 2]) -> Vec<f64> {
+        let n = self.map.reference_sections[0].len();
+        if self.axes.iter().all(|&a| a < n) {
+            return self.map.ground().to_vec();
+        }
+        let mut named = vec![None; self.map.horizon];
+        for (k, &a) in self.axes.iter().enumerate() {
+            if let Some(slot) = a.checked_sub(n).and_then(|j| named.get_mut(j)) {
+                *slot = Some(value[k]);
+            }
+        }
+        let mut last = 0.0;
+        named
+            .into_iter()
+            .map(|h| {
+                last = h.unwrap_or(last);
+                last
+            })
+            .collect()
     }
 }
 
@@ -385,7 +431,8 @@ impl Slice for DeclaredSlice {
         unknown_periods(&self.map)
     }
     fn parameters(&self, value: [f64; 2]) -> DVector<f64> {
-        self.map.parameters(&self.section(value))
+        self.map
+            .parameters_on(&self.section(value), &self.ground(value))
     }
     fn reference(&self) -> (DVector<f64>, DVector<f64>) {
         (
@@ -397,7 +444,7 @@ impl Slice for DeclaredSlice {
         let x0 = self.section(value);
         let (_, sections) = self
             .map
-            .values_at(&self.map.accuracy, &x0, u)
+            .values_on(&self.map.accuracy, &x0, u, &self.ground(value))
             .map_err(|e| self.classify(&e))?;
         let d = sections
             .get(1)
@@ -434,12 +481,14 @@ impl Slice for DeclaredSlice {
     }
     fn quantities(&self, p: &DVector<f64>, u: &DVector<f64>) -> Vec<Quantity> {
         let n = self.map.reference_sections[0].len();
-        let x0 = &p.as_slice()[..n];
+        let x0 = &p.as_slice()[..n.min(p.len())];
+        // `p = (x_0, f*, h)`: the heights after the targets.
+        let ground = &p.as_slice()[(n + self.map.equations.len()).min(p.len())..];
         let cs = self.map.step_controls(u);
-        let Ok(sections) = self.map.sections_at(&self.map.accuracy, x0, &cs) else {
+        let Ok(sections) = self.map.sections_on(&self.map.accuracy, x0, &cs, ground) else {
             return Vec::new();
         };
-        let Ok(margins) = law::margins_along(&self.map, &sections, &cs) else {
+        let Ok(margins) = law::margins_on(&self.map, &sections, &cs, ground) else {
             return Vec::new();
         };
         // A margin is the model's own quantity that must stay positive: its end is an exit

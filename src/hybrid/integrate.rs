@@ -117,20 +117,21 @@ struct Along {
     regs: Vec<Dual64>,
 }
 
-/// `r_1` of `m` from section coordinates `coords` under `controls` (see `Model::step`).
+/// `r_1` of `m` from section coordinates `coords` under `inputs`, the step's controls then
+/// its ground height (see `Model::step_recorded_on`, which checks the lengths).
 pub(super) fn step<D: DualNum<Primitive = f64> + Copy>(
     m: &Model,
     coords: &[D],
-    controls: &[D],
+    inputs: &[D],
     acc: &Accuracy,
     observe: &mut dyn FnMut(usize, f64, &[f64]),
 ) -> Result<(Vec<D>, StepRecord), DeclaredExit> {
-    // A library caller may hand any slices: refuse the wrong lengths in words, never index
-    // past them.
-    if coords.len() != m.coords.len() || controls.len() != m.n_ctrl {
+    let controls = inputs;
+    // The one caller builds `inputs`; never index past what it built.
+    if coords.len() != m.coords.len() || inputs.len() != m.n_ctrl + 1 {
         return Err(DeclaredExit::Dimensions {
             coords: coords.len(),
-            controls: controls.len(),
+            controls: inputs.len().saturating_sub(1),
             want_coords: m.coords.len(),
             want_controls: m.n_ctrl,
         });

@@ -192,6 +192,9 @@ pub struct Model {
     pub longest_phase: f64,
     /// Parameters with their SI values (folded into the expressions; kept for reports).
     pub params: Vec<(String, f64, String)>,
+    /// Some equation reads `ground`, the height of the step's ground ([`Model::compile`]
+    /// sets it): only then do the model's steps depend on the terrain.
+    pub reads_ground: bool,
 }
 
 /// Why a step of a declared model ended where it did: each event in order, for reports and
@@ -216,19 +219,27 @@ impl Model {
     /// Compile every expression to its tape (the checker does, once).
     pub fn compile(mut self) -> Model {
         let ns = self.n_cont + self.n_disc;
+        let nc = self.n_ctrl;
         for ph in &mut self.phases {
             let rates: Vec<&Expr> = ph.rates.iter().collect();
-            ph.rates_tape = Tape::new(&rates, ns);
+            ph.rates_tape = Tape::new(&rates, ns, nc);
             let margins: Vec<&Expr> = ph.margins.iter().map(|&i| &self.margins[i].expr).collect();
-            ph.margins_tape = Tape::new(&margins, ns);
-            ph.nystrom = nystrom_form(&self.vars[..self.n_cont], &ph.rates, ns);
+            ph.margins_tape = Tape::new(&margins, ns, nc);
+            ph.nystrom = nystrom_form(&self.vars[..self.n_cont], &ph.rates, ns, nc);
         }
         for e in &mut self.events {
-            e.guard_tape = Tape::new(&[&e.guard], ns);
+            e.guard_tape = Tape::new(&[&e.guard], ns, nc);
             let resets: Vec<&Expr> = e.resets.iter().map(|(_, x)| x).collect();
-            e.resets_tape = Tape::new(&resets, ns);
+            e.resets_tape = Tape::new(&resets, ns, nc);
         }
+        self.reads_ground = self.equations_read_ground();
         self
+    }
+
+    /// The derivative directions a Jacobian pass carries: every section coordinate and
+    /// control, and the ground height when the model reads it.
+    pub fn directions(&self) -> usize {
+        self.dim() + self.n_ctrl + usize::from(self.reads_ground)
     }
 
     /// Number of section coordinates.
@@ -296,21 +307,35 @@ impl Model {
     }
 
     /// `r_1`: the section coordinates one step after `coords` under `controls`, in any
-    /// scalar.
+    /// scalar, on the flat ground at height 0.
     pub fn step<D: DualNum<Primitive = f64> + Copy>(
         &self,
         coords: &[D],
         controls: &[D],
         accuracy: &Accuracy,
     ) -> Result<Vec<D>, Leave> {
-        self.step_recorded(coords, controls, accuracy, &mut |_, _, _| {})
+        self.step_on(coords, controls, D::zero(), accuracy)
+    }
+
+    /// [`Model::step`] on a ground at height `ground` (m, from the reference's flat ground
+    /// at 0): the value `ground` takes in the model's equations (docs/models.md, "The
+    /// ground"). In the caller's scalar, so a dual height gives exact derivatives.
+    pub fn step_on<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        coords: &[D],
+        controls: &[D],
+        ground: D,
+        accuracy: &Accuracy,
+    ) -> Result<Vec<D>, Leave> {
+        self.step_recorded_on(coords, controls, ground, accuracy, &mut |_, _, _| {})
             .map(|(x, _)| x)
     }
 
     /// `r_1` with the step's record, calling `observe(phase, time, state)` at every accepted
     /// integration step (real parts; `phase` indexes [`Model::phases`], `time` is since the
     /// step's start, `state` every continuous and discrete state) for trajectories. A phase's
-    /// first call is at its start, after the resets of the event that began it.
+    /// first call is at its start, after the resets of the event that began it. On the flat
+    /// ground at height 0.
     pub fn step_recorded<D: DualNum<Primitive = f64> + Copy>(
         &self,
         coords: &[D],
@@ -318,13 +343,55 @@ impl Model {
         accuracy: &Accuracy,
         observe: &mut dyn FnMut(usize, f64, &[f64]),
     ) -> Result<(Vec<D>, StepRecord), Leave> {
-        integrate::step(self, coords, controls, accuracy, observe).map_err(Leave::from)
+        self.step_recorded_on(coords, controls, D::zero(), accuracy, observe)
+    }
+
+    /// [`Model::step_recorded`] on a ground at height `ground` ([`Model::step_on`]).
+    pub fn step_recorded_on<D: DualNum<Primitive = f64> + Copy>(
+        &self,
+        coords: &[D],
+        controls: &[D],
+        ground: D,
+        accuracy: &Accuracy,
+        observe: &mut dyn FnMut(usize, f64, &[f64]),
+    ) -> Result<(Vec<D>, StepRecord), Leave> {
+        // A library caller may hand any slices: refuse the wrong lengths in words, never index
+        // past them.
+        if coords.len() != self.coords.len() || controls.len() != self.n_ctrl {
+            return Err(Leave::from(crate::model::error::DeclaredExit::Dimensions {
+                coords: coords.len(),
+                controls: controls.len(),
+                want_coords: self.coords.len(),
+                want_controls: self.n_ctrl,
+            }));
+        }
+        // Every tape reads the ground height as the input after the controls.
+        let mut inputs = Vec::with_capacity(controls.len() + 1);
+        inputs.extend_from_slice(controls);
+        inputs.push(ground);
+        integrate::step(self, coords, &inputs, accuracy, observe).map_err(Leave::from)
+    }
+
+    /// Whether any equation of the model (a rate, margin, guard or reset) reads `ground`, the
+    /// height of the step's ground.
+    fn equations_read_ground(&self) -> bool {
+        let reads = |e: &Expr| {
+            e.slots()
+                .iter()
+                .any(|s| matches!(s, crate::expr::Slot::Ground))
+        };
+        self.phases.iter().flat_map(|ph| ph.rates.iter()).any(reads)
+            || self.margins.iter().any(|m| reads(&m.expr))
+            || self
+                .events
+                .iter()
+                .any(|e| reads(&e.guard) || e.resets.iter().any(|(_, x)| reads(x)))
     }
 }
 
 /// The Nyström form of a phase with `rates` over continuous variables `cont`, where it
 /// has one ([`Nystrom`]).
-fn nystrom_form(cont: &[Var], rates: &[Expr], states: usize) -> Option<Nystrom> {
+fn nystrom_form(cont: &[Var], rates: &[Expr], states: usize, controls: usize) -> Option<Nystrom> {
     use crate::expr::Slot;
     if cont.is_empty() || rates.len() != cont.len() {
         return None;
@@ -357,7 +424,7 @@ fn nystrom_form(cont: &[Var], rates: &[Expr], states: usize) -> Option<Nystrom> 
     Some(Nystrom {
         positions,
         velocities,
-        accel_tape: Tape::new(&accels, states),
+        accel_tape: Tape::new(&accels, states, controls),
         constant,
     })
 }

@@ -79,6 +79,7 @@ struct Builder {
     ops: Vec<Op>,
     seen: HashMap<Key, usize>,
     states: usize,
+    controls: usize,
 }
 
 impl Builder {
@@ -102,6 +103,10 @@ impl Builder {
                 let k = index - self.states;
                 self.push(Key::Control(k), Op::Control(k))
             }
+            // The step's ground height is the input after the controls (`Model::step_on`).
+            Expr::Slot(Slot::Ground) => {
+                self.push(Key::Control(self.controls), Op::Control(self.controls))
+            }
             Expr::Slot(_) => self.push(Key::Missing, Op::Missing),
             Expr::Unary(f, a) => {
                 let a = self.add(a);
@@ -124,13 +129,15 @@ impl Builder {
 }
 
 impl Tape {
-    /// The tape of `exprs` for a model with `states` states (continuous and discrete): the
-    /// slots below `states` read states, the rest controls.
-    pub fn new(exprs: &[&Expr], states: usize) -> Tape {
+    /// The tape of `exprs` for a model with `states` states (continuous and discrete) and
+    /// `controls` controls: the slots below `states` read states, the rest controls, and
+    /// `ground` (the step's ground height) the input after the controls.
+    pub fn new(exprs: &[&Expr], states: usize, controls: usize) -> Tape {
         let mut b = Builder {
             ops: Vec::new(),
             seen: HashMap::new(),
             states,
+            controls,
         };
         let outputs = exprs.iter().map(|e| b.add(e)).collect();
         Tape {
@@ -148,7 +155,7 @@ impl Tape {
         self.ops.is_empty()
     }
 
-    /// Evaluate at states `s` and controls `u` into `regs` (resized when too short), writing
+    /// Evaluate at states `s` and inputs `u` (the controls, then the ground height) into `regs` (resized when too short), writing
     /// output `i` to `out[i]`.
     #[inline]
     pub fn eval<D: DualNum<Primitive = f64> + Copy>(
@@ -233,7 +240,7 @@ mod tests {
             Expr::binary(Func2::Mul, var(2), var(1)),
             r.clone(),
         );
-        let tape = Tape::new(&[&a, &b], 2);
+        let tape = Tape::new(&[&a, &b], 2, 1);
         // x, y, u, x^2, y^2, +, sqrt, u*x, /, u*y, / : the root once.
         assert_eq!(tape.len(), 11);
         let (s, u) = ([0.3, -1.7], [2.5]);

@@ -1,7 +1,8 @@
 //! Lowering a problem on a declared hybrid model (docs/models.md): its target map
 //! `F(x_0, U) = S (f(x_0, U) - f*)`, `f = [h(r_N(x_0, u(U))); e(u(U))]` (eqs. 15, 16), with
 //! `x` the model's section coordinates and `u` its declared controls, evaluable with its exact
-//! Jacobians `F_U` and `F_x0`.
+//! Jacobians `F_U`, `F_x0` and `F_h`, `h` the ground heights of the horizon's steps (the
+//! value of `ground` in the model's equations, docs/terrain.md; flat at the reference).
 //!
 //! Owns the bridge from a checked problem to numbers for declared models: the solved periodic
 //! gait, the reference point (`x*_j` produced by the section map itself, `u*`, `f*`), the
@@ -38,12 +39,14 @@ pub struct DeclaredUnknown {
     pub unit: String,
 }
 
-/// `f`, `df/dU` (scaled unknowns), `df/dx_0`, unscaled rows, with the sections `x_0..x_N`.
+/// `f`, `df/dU` (scaled unknowns), `df/dx_0`, `df/dh` (the ground height of every step of
+/// the horizon), unscaled rows, with the sections `x_0..x_N`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DeclaredJacobians {
     pub f: DVector<f64>,
     pub f_u: DMatrix<f64>,
     pub f_x: DMatrix<f64>,
+    pub f_g: DMatrix<f64>,
     pub sections: Vec<Vec<f64>>,
 }
 
@@ -64,6 +67,10 @@ pub struct DeclaredMap {
     pub reference_unknowns: DVector<f64>,
     /// The values of the `fit` parameters the map was built with (their starts when lowered).
     params: Vec<f64>,
+    /// The ground height of each of the horizon's steps (m, from the reference's flat ground
+    /// at 0): the value of `ground` in step `j`'s equations. Flat when lowered; set by
+    /// [`DeclaredMap::on_ground`]. The reference point is always on flat ground.
+    ground: Vec<f64>,
     /// The linearisation at the reference point, from the Jacobians the row scales came from.
     reference_linearisation: Linearised,
 }
@@ -157,6 +164,7 @@ impl DeclaredMap {
             reference_unknowns,
             gait,
             params: problem.params.iter().map(|p| p.start).collect(),
+            ground: vec![0.0; n],
             reference_linearisation: Linearised {
                 f: DVector::zeros(0),
                 f_u: DMatrix::zeros(0, 0),
@@ -235,9 +243,14 @@ impl DeclaredMap {
                     other => Dual64::from(self.constant(other)),
                 }
             };
+            // The final section's ground is the map's; the target's, the reference's flat one.
+            let on = |s: Slot, x: &[f64], ground: f64| match s {
+                Slot::Ground => Dual64::from(ground),
+                s => slot(s, x),
+            };
             for (i, c) in self.problem.criteria.iter().enumerate() {
-                let here = c.expr.eval(&|s| slot(s, xn));
-                let there = c.expr.eval(&|s| slot(s, target));
+                let here = c.expr.eval(&|s| on(s, xn, self.last_ground()));
+                let there = c.expr.eval(&|s| on(s, target, 0.0));
                 out[(i, j)] = here.eps - there.eps;
             }
             for (i, y) in self.problem.synergies.iter().enumerate() {
@@ -269,7 +282,7 @@ impl DeclaredMap {
         let xn = map.reference_sections[n].clone();
         let mut equations = Vec::new();
         for c in &map.problem.criteria {
-            let v = map.criterion::<f64>(&c.expr, &xn);
+            let v = map.criterion_on::<f64>(&c.expr, &xn, 0.0);
             if !v.is_finite() {
                 return Err(located(
                     Code::NotFiniteAtReference,
@@ -329,10 +342,7 @@ impl DeclaredMap {
         }
         map.equations = equations;
         let at_reference = map
-            .jacobians(
-                &map.reference_sections[0].clone(),
-                &map.reference_unknowns.clone(),
-            )
+            .reference_jacobians()
             .map_err(|e| outside(e.step, e.leave))?;
         if !at_reference
             .f_u
@@ -382,28 +392,24 @@ impl DeclaredMap {
             })?;
         map.reference_sections.remove(0);
         map.reference_sections.push(next);
+        map.ground = vec![0.0; map.horizon];
         let xn = map.reference_sections[map.horizon].clone();
         let targets: Vec<f64> = map
             .problem
             .criteria
             .iter()
-            .map(|c| map.criterion::<f64>(&c.expr, &xn))
+            .map(|c| map.criterion_on::<f64>(&c.expr, &xn, 0.0))
             .collect();
         for (e, v) in map.equations.iter_mut().zip(targets) {
             e.target = v;
             e.gait_target = v;
         }
-        let at_reference = map
-            .jacobians(
-                &map.reference_sections[0].clone(),
-                &map.reference_unknowns.clone(),
-            )
-            .map_err(|e| {
-                LowerError::Internal(format!(
-                    "the reference of problem `{}` one step on leaves the model's domain: {e}",
-                    map.problem.name
-                ))
-            })?;
+        let at_reference = map.reference_jacobians().map_err(|e| {
+            LowerError::Internal(format!(
+                "the reference of problem `{}` one step on leaves the model's domain: {e}",
+                map.problem.name
+            ))
+        })?;
         let p0 = map.reference_parameters();
         map.reference_linearisation = map.scaled(&p0, at_reference).0;
         Ok(map)
@@ -450,38 +456,95 @@ impl DeclaredMap {
         }
     }
 
-    /// A criterion's value at a final section, in any scalar.
+    /// A criterion's value at a final section, in any scalar, on the map's ground.
     fn criterion<D: DualNum<Primitive = f64> + Copy>(&self, e: &Expr, x: &[D]) -> D {
+        self.criterion_on(e, x, D::from(self.last_ground()))
+    }
+
+    /// A criterion's value at a final section left from a ground at height `ground` (the
+    /// value of `ground` in a criterion), in any scalar.
+    fn criterion_on<D: DualNum<Primitive = f64> + Copy>(&self, e: &Expr, x: &[D], ground: D) -> D {
         let coords = &self.model().coords;
         e.eval(&|s| match s {
             Slot::Declared { index, .. } => coords
                 .iter()
                 .position(|&c| c == index)
                 .map_or(D::from(f64::NAN), |k| x[k]),
+            Slot::Ground => ground,
             other => D::from(self.constant(other)),
         })
     }
 
-    /// Criterion `i` at a final section.
+    /// The ground height of the horizon's last step on the map's ground.
+    fn last_ground(&self) -> f64 {
+        self.ground.last().copied().unwrap_or(0.0)
+    }
+
+    /// The ground heights of the horizon's steps this map evaluates on (m).
+    pub fn ground(&self) -> &[f64] {
+        &self.ground
+    }
+
+    /// The same map evaluated on the ground heights `ground` (m, one per step of the horizon
+    /// from the first; past the last given, the last: `model::map::ground_at`): its
+    /// [`DeclaredMap::parameters`] carry them, so a continuation from the reference moves
+    /// the ground from flat to them along with the section, and its values, Jacobians and
+    /// re-checks are taken on them. A model that never reads `ground` is refused a height
+    /// other than 0: its steps could not feel it.
+    pub fn on_ground(&self, ground: &[f64]) -> Result<DeclaredMap, LowerError> {
+        if ground.len() > self.horizon {
+            return Err(LowerError::Internal(format!(
+                "{} ground heights for a horizon of {} steps",
+                ground.len(),
+                self.horizon
+            )));
+        }
+        if !self.model().reads_ground && ground.iter().any(|&h| h != 0.0) {
+            return Err(LowerError::GroundNotRead(self.model().name.clone()));
+        }
+        let mut map = self.clone();
+        map.ground = (0..self.horizon)
+            .map(|j| crate::model::map::ground_at(ground, j))
+            .collect();
+        Ok(map)
+    }
+
+    /// Criterion `i` at a final section, on the map's ground.
     pub fn criterion_value(&self, i: usize, x: &[f64]) -> f64 {
         self.criterion(&self.problem.criteria[i].expr, x)
     }
 
-    /// The gradient of every criterion at a final section (criteria × coordinates).
+    /// The gradient of every criterion at a final section (criteria × coordinates), on the
+    /// map's ground.
     pub fn criteria_gradient(&self, x: &[f64]) -> DMatrix<f64> {
+        self.criteria_gradients(x, self.last_ground()).0
+    }
+
+    /// The gradient of every criterion at a final section left from a ground at `ground`
+    /// (criteria × coordinates), and each criterion's derivative with respect to that
+    /// ground height.
+    fn criteria_gradients(&self, x: &[f64], ground: f64) -> (DMatrix<f64>, DVector<f64>) {
         let n = x.len();
-        let mut h = DMatrix::zeros(self.problem.criteria.len(), n);
+        let nc = self.problem.criteria.len();
+        let mut h = DMatrix::zeros(nc, n);
+        let mut g = DVector::zeros(nc);
         for (i, c) in self.problem.criteria.iter().enumerate() {
-            for k in 0..n {
+            for k in 0..=n {
                 let xd: Vec<Dual64> = x
                     .iter()
                     .enumerate()
                     .map(|(j, &v)| Dual64::new(v, if j == k { 1.0 } else { 0.0 }))
                     .collect();
-                h[(i, k)] = self.criterion(&c.expr, &xd).eps;
+                let gd = Dual64::new(ground, if k == n { 1.0 } else { 0.0 });
+                let d = self.criterion_on(&c.expr, &xd, gd).eps;
+                if k < n {
+                    h[(i, k)] = d;
+                } else {
+                    g[i] = d;
+                }
             }
         }
-        h
+        (h, g)
     }
 
     /// A synergy's expression at the controls `c(step, index)` of every step, in any scalar
@@ -513,39 +576,67 @@ impl DeclaredMap {
         )
     }
 
-    /// The sections `x_0..x_N` under the controls of every step, at `accuracy`.
+    /// The sections `x_0..x_N` under the controls of every step, at `accuracy`, on the
+    /// map's ground.
     pub fn sections_at(
         &self,
         accuracy: &Accuracy,
         x0: &[f64],
         cs: &[Vec<f64>],
     ) -> Result<Vec<Vec<f64>>, DomainError> {
+        self.sections_on(accuracy, x0, cs, &self.ground)
+    }
+
+    /// [`DeclaredMap::sections_at`] on the ground heights `ground` (m, per step,
+    /// `model::map::ground_at`).
+    pub fn sections_on(
+        &self,
+        accuracy: &Accuracy,
+        x0: &[f64],
+        cs: &[Vec<f64>],
+        ground: &[f64],
+    ) -> Result<Vec<Vec<f64>>, DomainError> {
         let mut out = vec![x0.to_vec()];
         for (step, c) in cs.iter().enumerate() {
+            let h = crate::model::map::ground_at(ground, step);
             let next = self
                 .model()
-                .step(&out[step], c, accuracy)
+                .step_on(&out[step], c, h, accuracy)
                 .map_err(|leave| DomainError { step, leave })?;
             out.push(next);
         }
         Ok(out)
     }
 
-    /// The unscaled `f(x_0, U)` at `accuracy` and the sections `x_0..x_N`.
+    /// The unscaled `f(x_0, U)` at `accuracy` and the sections `x_0..x_N`, on the map's
+    /// ground.
     pub fn values_at(
         &self,
         accuracy: &Accuracy,
         x0: &[f64],
         u: &DVector<f64>,
     ) -> Result<(DVector<f64>, Vec<Vec<f64>>), DomainError> {
+        self.values_on(accuracy, x0, u, &self.ground)
+    }
+
+    /// [`DeclaredMap::values_at`] on the ground heights `ground` (m, per step,
+    /// `model::map::ground_at`).
+    pub fn values_on(
+        &self,
+        accuracy: &Accuracy,
+        x0: &[f64],
+        u: &DVector<f64>,
+        ground: &[f64],
+    ) -> Result<(DVector<f64>, Vec<Vec<f64>>), DomainError> {
         let cs = self.step_controls(u);
-        let sections = self.sections_at(accuracy, x0, &cs)?;
+        let sections = self.sections_on(accuracy, x0, &cs, ground)?;
         let xn = &sections[self.horizon];
+        let last = crate::model::map::ground_at(ground, self.horizon.saturating_sub(1));
         let mut f: Vec<f64> = self
             .problem
             .criteria
             .iter()
-            .map(|c| self.criterion(&c.expr, xn))
+            .map(|c| self.criterion_on(&c.expr, xn, last))
             .collect();
         f.extend(
             self.problem
@@ -556,23 +647,41 @@ impl DeclaredMap {
         Ok((DVector::from_vec(f), sections))
     }
 
-    /// The unscaled Jacobians `df/dU` (scaled unknowns) and `df/dx_0`, with `f`: the chain
-    /// rule over the steps' exact Jacobians.
+    /// The unscaled Jacobians `df/dU` (scaled unknowns), `df/dx_0` and `df/dh`, with `f`, on
+    /// the map's ground: the chain rule over the steps' exact Jacobians.
     pub fn jacobians(
         &self,
         x0: &[f64],
         u: &DVector<f64>,
     ) -> Result<DeclaredJacobians, DomainError> {
+        self.jacobians_on(x0, u, &self.ground)
+    }
+
+    /// The Jacobians at the reference point: its section and controls, on flat ground.
+    fn reference_jacobians(&self) -> Result<DeclaredJacobians, DomainError> {
+        self.jacobians_on(&self.reference_sections[0], &self.reference_unknowns, &[])
+    }
+
+    /// [`DeclaredMap::jacobians`] on the ground heights `ground` (m, per step,
+    /// `model::map::ground_at`).
+    pub fn jacobians_on(
+        &self,
+        x0: &[f64],
+        u: &DVector<f64>,
+        ground: &[f64],
+    ) -> Result<DeclaredJacobians, DomainError> {
         let cs = self.step_controls(u);
         let n = x0.len();
         let m = self.model();
         let mut sections = vec![x0.to_vec()];
-        // d x_j / d x_0, and d x_j / d c_i for every earlier step i (n × controls).
+        // d x_j / d x_0, d x_j / d c_i and d x_j / d h_i for every earlier step i.
         let mut dx0 = DMatrix::<f64>::identity(n, n);
         let mut dcs: Vec<DMatrix<f64>> = Vec::with_capacity(self.horizon);
+        let mut dgs: Vec<DVector<f64>> = Vec::with_capacity(self.horizon);
         for (step, c) in cs.iter().enumerate() {
+            let h = crate::model::map::ground_at(ground, step);
             let j = m
-                .jacobian(&sections[step], c, &self.accuracy)
+                .jacobian_on(&sections[step], c, h, &self.accuracy)
                 // `None` only beyond `MAX_DIRECTIONS` coordinates and controls, which the
                 // checker refuses (E0406): told as the dimensions a pass can carry.
                 .ok_or_else(|| DomainError {
@@ -589,7 +698,11 @@ impl DeclaredMap {
             for d in &mut dcs {
                 *d = &j.d_coords * &*d;
             }
+            for d in &mut dgs {
+                *d = &j.d_coords * &*d;
+            }
             dcs.push(j.d_controls);
+            dgs.push(j.d_ground);
             sections.push(j.next);
         }
         let xn = &sections[self.horizon];
@@ -599,17 +712,30 @@ impl DeclaredMap {
         let mut f = DVector::zeros(nc + ns);
         let mut f_u = DMatrix::zeros(nc + ns, k);
         let mut f_x = DMatrix::zeros(nc + ns, n);
+        let mut f_g = DMatrix::zeros(nc + ns, self.horizon);
         let mut dxn_du = DMatrix::zeros(n, k);
         for (col, unk) in self.unknowns.iter().enumerate() {
             dxn_du.set_column(col, &(dcs[unk.step].column(unk.index) * unk.scale));
         }
-        let h = self.criteria_gradient(xn);
-        for i in 0..nc {
-            f[i] = self.criterion_value(i, xn);
+        let mut dxn_dg = DMatrix::zeros(n, self.horizon);
+        for (col, d) in dgs.iter().enumerate() {
+            dxn_dg.set_column(col, d);
+        }
+        let last = crate::model::map::ground_at(ground, self.horizon.saturating_sub(1));
+        let (h, h_ground) = self.criteria_gradients(xn, last);
+        for (i, c) in self.problem.criteria.iter().enumerate() {
+            f[i] = self.criterion_on(&c.expr, xn, last);
         }
         if nc > 0 {
             f_u.rows_mut(0, nc).copy_from(&(&h * &dxn_du));
             f_x.rows_mut(0, nc).copy_from(&(&h * &dx0));
+            f_g.rows_mut(0, nc).copy_from(&(&h * &dxn_dg));
+            // `ground` in a criterion reads the last step's height directly.
+            if self.horizon > 0 {
+                for i in 0..nc {
+                    f_g[(i, self.horizon - 1)] += h_ground[i];
+                }
+            }
         }
         for (i, s) in self.problem.synergies.iter().enumerate() {
             f[nc + i] = self.synergy::<f64>(&s.residual, &|step, idx| cs[step][idx]);
@@ -628,6 +754,7 @@ impl DeclaredMap {
             f,
             f_u,
             f_x,
+            f_g,
             sections,
         })
     }
@@ -637,23 +764,36 @@ impl DeclaredMap {
         DVector::from_iterator(self.equations.len(), self.equations.iter().map(|e| e.scale))
     }
 
-    /// The solver parameters `p = (x_0, f*)` for an initial section and this map's targets.
+    /// The solver parameters `p = (x_0, f*, h)` for an initial section and this map's
+    /// targets and ground heights.
     pub fn parameters(&self, x0: &[f64]) -> DVector<f64> {
+        self.parameters_on(x0, &self.ground)
+    }
+
+    /// The solver parameters for an initial section and the ground heights `ground` (per
+    /// step, `model::map::ground_at`).
+    pub fn parameters_on(&self, x0: &[f64], ground: &[f64]) -> DVector<f64> {
         let mut p = x0.to_vec();
         p.extend(self.equations.iter().map(|e| e.target));
+        p.extend((0..self.horizon).map(|j| crate::model::map::ground_at(ground, j)));
         DVector::from_vec(p)
     }
 
-    /// The parameters of the reference point.
+    /// The parameters of the reference point, on the reference's flat ground.
     pub fn reference_parameters(&self) -> DVector<f64> {
-        self.parameters(&self.reference_sections[0])
+        self.parameters_on(&self.reference_sections[0], &[])
     }
 
-    fn split<'a>(&self, p: &'a DVector<f64>) -> (&'a [f64], DVector<f64>) {
+    /// `p` as its section, targets and ground heights.
+    fn split<'a>(&self, p: &'a DVector<f64>) -> (&'a [f64], DVector<f64>, &'a [f64]) {
         let n = self.reference_sections[0].len();
+        let t = self.equations.len();
+        let p = p.as_slice();
+        let t_end = (n + t).min(p.len());
         (
-            &p.as_slice()[..n],
-            DVector::from_column_slice(&p.as_slice()[n..]),
+            &p[..n.min(p.len())],
+            DVector::from_column_slice(&p[n.min(p.len())..t_end]),
+            &p[t_end..],
         )
     }
 
@@ -663,23 +803,17 @@ impl DeclaredMap {
             f,
             f_u,
             f_x,
+            f_g,
             sections,
         } = j;
         (
-            scaled_linearisation(
-                &self.row_scales(),
-                f,
-                f_u,
-                &f_x,
-                &DMatrix::zeros(f_x.nrows(), 0),
-                p,
-            ),
+            scaled_linearisation(&self.row_scales(), f, f_u, &f_x, &f_g, p),
             sections,
         )
     }
 }
 
-/// `F(p, U) = S (f(x_0, U) - f*)` with `p = (x_0, f*)`.
+/// `F(p, U) = S (f(x_0, U) - f*)` with `p = (x_0, f*, h)`.
 impl ParametrisedMap for DeclaredMap {
     type Error = DomainError;
 
@@ -688,13 +822,13 @@ impl ParametrisedMap for DeclaredMap {
     }
 
     fn residual(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<DVector<f64>, DomainError> {
-        let (x0, target) = self.split(p);
-        let (f, _) = self.values_at(&self.accuracy, x0, u)?;
+        let (x0, target, ground) = self.split(p);
+        let (f, _) = self.values_on(&self.accuracy, x0, u, ground)?;
         Ok((f - target).component_mul(&self.row_scales()))
     }
 
     fn linearise(&self, p: &DVector<f64>, u: &DVector<f64>) -> Result<Linearised, DomainError> {
-        let (x0, _) = self.split(p);
-        Ok(self.scaled(p, self.jacobians(x0, u)?).0)
+        let (x0, _, ground) = self.split(p);
+        Ok(self.scaled(p, self.jacobians_on(x0, u, ground)?).0)
     }
 }

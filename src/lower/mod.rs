@@ -51,6 +51,12 @@ pub enum LowerError {
     Spec(Box<Diagnostic>),
     #[error("{0}")]
     Internal(String),
+    /// A ground height other than 0 for a declared model whose equations never read
+    /// `ground`.
+    #[error(
+        "model `{0}` never reads `ground`, so its steps cannot feel a ground height: write `ground` where the model meets the ground, e.g. `guard = z - ground - leg * cos(theta)` (docs/models.md, \"The ground\")"
+    )]
+    GroundNotRead(String),
     #[error("{0}")]
     Accuracy(#[from] crate::model::stance::AccuracyError),
 }

@@ -133,6 +133,7 @@ impl Failure {
             LowerError::NoProblem(..) | LowerError::NoProblems => ("usage.problem", None),
             LowerError::Gait { span, .. } => ("gait", Some(span)),
             LowerError::Internal(_) => ("internal", None),
+            LowerError::GroundNotRead(_) => ("usage.ground", None),
             LowerError::Accuracy(_) => ("usage.tolerance", None),
         };
         let at = span.map(|s| crate::diag::line_column(source, s.start));

@@ -9,8 +9,11 @@
 //! `schedule` applies a whole N-step schedule before planning again), where a run stops (the
 //! law has no solution, or a step leaves the model's domain; what was computed is kept), and
 //! the trajectory's samples, named by the model's own states and phases. A declared gait is
-//! periodic, so every plan aims at the same targets `f* = h(x*_N)`. It must not solve (that
-//! is `deadbeat::declared`), integrate (the model's `step_recorded`) or print.
+//! periodic, so every plan aims at the same targets `f* = h(x*_N)`. On a ground profile (a
+//! model that reads `ground`, docs/terrain.md) each step is taken on its own height and each
+//! plan made on the heights of the steps it plans, as the built-in simulator plans. It must
+//! not solve (that is `deadbeat::declared`), integrate (the model's `step_recorded_on`) or
+//! print.
 
 use serde::Serialize;
 
@@ -36,6 +39,10 @@ pub struct DeclaredRunConfig {
     /// The perturbation of the initial section from `x*_0` (one entry per coordinate).
     pub initial: Vec<f64>,
     pub disturbances: Vec<DeclaredDisturbance>,
+    /// The ground height of each step from the first (m; past the last, the last:
+    /// `model::map::ground_at`); empty: the reference's flat ground. Heights other than 0
+    /// need a model that reads `ground`.
+    pub ground: Vec<f64>,
 }
 
 /// One step of a closed-loop run.
@@ -61,6 +68,8 @@ pub struct DeclaredSimStep {
     pub criteria_distance: Option<f64>,
     /// The controls applied, in the model's order.
     pub controls: Vec<f64>,
+    /// The height of the ground the step was taken on (m).
+    pub ground: f64,
     /// Time of the start section since the start of the run (s).
     pub start_time: f64,
     /// The step's duration (s).
@@ -112,6 +121,11 @@ fn deltas(map: &DeclaredMap, config: &DeclaredRunConfig) -> Result<Vec<Vec<f64>>
     };
     if config.initial.len() != n {
         return Err(wrong("the initial perturbation", config.initial.len()));
+    }
+    if !map.model().reads_ground && config.ground.iter().any(|&h| h != 0.0) {
+        return Err(SimError::Lower(crate::lower::LowerError::GroundNotRead(
+            map.model().name.clone(),
+        )));
     }
     let mut out = vec![vec![0.0; n]; config.steps + 1];
     out[0].clone_from(&config.initial);
@@ -236,7 +250,18 @@ pub fn run(map: &DeclaredMap, config: &DeclaredRunConfig) -> Result<DeclaredRun,
         }
         let planned = config.policy == Policy::FirstStep || plan.is_empty();
         if planned {
-            match declared::solve(&at, &x, &solver) {
+            // The plan sees the heights of the steps it plans (a runner that sees the ground).
+            let window: Vec<f64> = (j..j + map.horizon)
+                .map(|k| crate::model::map::ground_at(&config.ground, k))
+                .collect();
+            let on = if config.ground.is_empty() {
+                Ok(std::borrow::Cow::Borrowed(at.as_ref()))
+            } else {
+                at.on_ground(&window).map(std::borrow::Cow::Owned)
+            };
+            // Refused before the run where the model cannot read the heights (`deltas`).
+            let on = on?;
+            match declared::solve(&on, &x, &solver) {
                 Ok(sol) => plan = sol.controls.into_iter().collect(),
                 Err(failure) => {
                     run.stopped = Some(Stopped {
@@ -257,18 +282,20 @@ pub fn run(map: &DeclaredMap, config: &DeclaredRunConfig) -> Result<DeclaredRun,
             });
             return Ok(run);
         };
-        let (reached, record) = match m.step_recorded(&x, &c, &map.accuracy, &mut |_, _, _| {}) {
-            Ok(done) => done,
-            Err(leave) => {
-                run.stopped = Some(Stopped {
-                    step: j + 1,
-                    reason: StopReason::Domain {
-                        error: DomainError { step: j, leave },
-                    },
-                });
-                return Ok(run);
-            }
-        };
+        let h = crate::model::map::ground_at(&config.ground, j);
+        let (reached, record) =
+            match m.step_recorded_on(&x, &c, h, &map.accuracy, &mut |_, _, _| {}) {
+                Ok(done) => done,
+                Err(leave) => {
+                    run.stopped = Some(Stopped {
+                        step: j + 1,
+                        reason: StopReason::Domain {
+                            error: DomainError { step: j, leave },
+                        },
+                    });
+                    return Ok(run);
+                }
+            };
         let d = &deltas[j + 1];
         let disturbance = d.iter().any(|v| *v != 0.0).then(|| d.clone());
         let target = at.reference_sections[1].clone();
@@ -281,6 +308,7 @@ pub fn run(map: &DeclaredMap, config: &DeclaredRunConfig) -> Result<DeclaredRun,
             reference: target,
             section: reached.clone(),
             controls: c,
+            ground: h,
             start_time: time,
             duration: record.duration,
             events: record.events,
@@ -323,7 +351,8 @@ pub struct DeclaredTrajectory {
 }
 
 /// The dense trajectory of `run`: every step integrated again from its start section with
-/// its controls, [`DENSE`] times finer, sampled at every accepted integration step.
+/// its controls on its ground, [`DENSE`] times finer, sampled at every accepted integration
+/// step.
 pub fn trajectory(map: &DeclaredMap, run: &DeclaredRun) -> Result<DeclaredTrajectory, DomainError> {
     let m = map.model();
     let states = m.n_cont + m.n_disc;
@@ -333,14 +362,20 @@ pub fn trajectory(map: &DeclaredMap, run: &DeclaredRun) -> Result<DeclaredTrajec
     let mut samples = Vec::new();
     for s in &run.steps {
         let t0 = s.start_time;
-        m.step_recorded(&s.start, &s.controls, &accuracy, &mut |phase, t, state| {
-            samples.push(DeclaredSample {
-                step: s.step,
-                time: t0 + t,
-                phase: m.phases[phase].name.clone(),
-                state: state[..states.min(state.len())].to_vec(),
-            })
-        })
+        m.step_recorded_on(
+            &s.start,
+            &s.controls,
+            s.ground,
+            &accuracy,
+            &mut |phase, t, state| {
+                samples.push(DeclaredSample {
+                    step: s.step,
+                    time: t0 + t,
+                    phase: m.phases[phase].name.clone(),
+                    state: state[..states.min(state.len())].to_vec(),
+                })
+            },
+        )
         .map_err(|leave| DomainError {
             step: s.step - 1,
             leave,

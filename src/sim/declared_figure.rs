@@ -182,6 +182,8 @@ fn reference_steps(
             distance: 0.0,
             criteria_distance: None,
             controls: controls.clone(),
+            // The gait runs on the reference's flat ground.
+            ground: 0.0,
             start_time: time,
             duration: record.duration,
             events: record.events,

@@ -77,6 +77,9 @@ fn run_config(config: &DeclaredStudyConfig, policy: Policy, r: usize) -> Declare
         policy,
         initial,
         disturbances,
+        // A declared study runs on the reference's flat ground (`simulate --terrain` on a
+        // declared model is one run).
+        ground: Vec::new(),
     }
 }
 

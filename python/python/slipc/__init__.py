@@ -1212,13 +1212,16 @@ class DeclaredProblem:
         figure: Union[None, str, "os.PathLike[str]", Sequence[Union[str, "os.PathLike[str]"]]] = None,
         title: Optional[str] = None,
         figure_style: Optional[Mapping[str, Any]] = None,
+        terrain: Union[None, str, "os.PathLike[str]"] = None,
     ) -> DeclaredRun:
         """``slipc simulate --problem NAME``: one corrected run from the reference section
         plus ``perturb`` (coordinate name to delta), planning at every section
         (``"first-step"``, the default) or once per N-step schedule (``"schedule"``), each
         plan against the gait's own section there. ``disturb`` lists ``(step, deltas)`` added
         to the section reached at the end of that step; ``csv``, ``trajectory_csv`` and
-        ``figure`` write the CLI's files (docs/models.md, "Corrected runs")."""
+        ``figure`` write the CLI's files (docs/models.md, "Corrected runs"). ``terrain`` is
+        ``--terrain`` (a profile file or ``"random:uniform:AMPLITUDE[:seed=N]"``) for a model
+        that reads ``ground`` (docs/models.md, "The ground"); every plan sees it."""
         d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
         return DeclaredRun(
             _json.loads(
@@ -1232,6 +1235,7 @@ class DeclaredProblem:
                     _path(trajectory_csv),
                     _paths(figure),
                     title,
+                    None if terrain is None else str(_os.fspath(terrain)),
                     figure_style=_style(figure_style),
                 )
             )

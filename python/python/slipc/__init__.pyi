@@ -439,6 +439,7 @@ class DeclaredProblem:
         figure: Figures = None,
         title: Optional[str] = None,
         figure_style: Optional[FigureStyle] = None,
+        terrain: Optional[PathLike] = None,
     ) -> DeclaredRun: ...
     def synergies(
         self,
