@@ -866,6 +866,7 @@ fn a_declared_study_is_the_builtin_one_on_the_declared_slip() {
         noise: noise.clone(),
         initial: vec![0.0; n],
         disturbances: vec![],
+        terrain: None,
     };
     let s = declared_robust::study(&m, &config, slipc::sim::Policy::Schedule, &|| {}).unwrap();
     use rand_distr::Distribution;

@@ -17,6 +17,7 @@ fn appendix_a_one_step_never_reaches_the_shifted_apex_at_rest_but_two_steps_do()
     let config = ReachConfig {
         samples: 4000,
         seed: 7,
+        ..ReachConfig::default()
     };
     let r = reach(&map, &start, &map.reference_apexes[1], &config).unwrap();
     assert!(r.in_domain > 1000, "{} samples in the domain", r.in_domain);
@@ -139,6 +140,7 @@ fn declared_reach_samples_the_builtin_slips_one_step_map() {
     let config = ReachConfig {
         samples: 1500,
         seed: 3,
+        ..ReachConfig::default()
     };
     let r = declared::reach(&map, &start, &map.reference_sections[1], ranges, &config).unwrap();
     assert!(r.in_domain > 200 && r.in_domain < 1500, "{}", r.in_domain);
@@ -209,6 +211,7 @@ fn declared_reach_finds_the_walkers_target_at_its_reference_controls() {
     let config = ReachConfig {
         samples: 50,
         seed: 1,
+        ..ReachConfig::default()
     };
     let ranges = declared::ranges(&map, &narrow).unwrap();
     assert!(ranges.iter().all(|r| r.given && !r.logarithmic));
@@ -224,6 +227,7 @@ fn declared_reach_finds_the_walkers_target_at_its_reference_controls() {
         &ReachConfig {
             samples: 500,
             seed: 1,
+            ..ReachConfig::default()
         },
     )
     .unwrap();

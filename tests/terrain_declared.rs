@@ -537,3 +537,130 @@ fn a_run_over_a_known_profile_on_the_declared_slip_is_the_builtins() {
     assert_eq!(sampled.to_bits(), on(-0.05).to_bits());
     assert!((on(0.0) - sampled).abs() > 1e-3, "the flat step differs");
 }
+
+/// `reach` on a step down: every apex the built-in's sampling reaches from the reference on a
+/// ground 10 cm lower is the declared SLIP's step on that ground under the same controls (an
+/// independent integration of the same step), and none is the flat step's.
+#[test]
+fn reach_on_a_step_down_samples_the_step_on_that_ground() {
+    let map = crate::common::lowered("e1");
+    let start = map.reference_apexes[0];
+    let config = slipc::reach::ReachConfig {
+        samples: 300,
+        seed: 5,
+        ground: -0.1,
+    };
+    let r = slipc::reach::reach(&map, &start, &map.reference_apexes[1], &config).expect("samples");
+    assert_eq!(r.ground, -0.1);
+    assert!(r.reached.len() >= 20, "{} in the domain", r.reached.len());
+    let m = model_of(&text());
+    let acc = Accuracy::default();
+    let x = start.to_array();
+    for q in r.reached.iter().take(40) {
+        let on = m
+            .step_on(&x, &q.controls, -0.1, &acc)
+            .expect("the declared step");
+        let a = q.apex.to_array();
+        for (i, (p, d)) in a.iter().zip(&on).enumerate() {
+            assert!(
+                (p - d).abs() <= 1e-9,
+                "component {i}: built-in {p}, declared {d}"
+            );
+        }
+        if let Ok(flat) = m.step(&x, &q.controls, &acc) {
+            let moved = flat
+                .iter()
+                .zip(&a)
+                .map(|(f, p)| (f - p).abs())
+                .fold(0.0, f64::max);
+            assert!(moved > 1e-3, "the flat step reaches the same apex");
+        }
+    }
+    let (code, _, err) =
+        crate::common::slipc(&["reach", "specs/e1.slip", "--perturb", "ground[1]=-10cm"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("`reach` takes one step, on ground[0]"),
+        "{err}"
+    );
+}
+
+/// A robustness study of the declared SLIP on random terrain (each run its own draw) is the
+/// built-in's study on it, policy for policy: the same noise draws, the same profiles (run `r`
+/// on stream `r` of the terrain's seed), the same closed loops; the document says its ground.
+#[test]
+fn a_declared_study_on_terrain_is_the_builtin_one() {
+    let study = |args: &[&str]| -> serde_json::Value {
+        let (status, out, err) = crate::common::slipc(args);
+        assert_eq!(status, 0, "{err}");
+        serde_json::from_str(&out).expect("JSON")
+    };
+    let tail = [
+        "--noise",
+        "0.005",
+        "--runs",
+        "12",
+        "--steps",
+        "4",
+        "--seed",
+        "3",
+        "--terrain",
+        "random:uniform:3cm:seed=4",
+        "--json",
+    ];
+    let d = study(
+        &["simulate", SPEC, "--problem", "e1"]
+            .into_iter()
+            .chain(tail)
+            .collect::<Vec<_>>(),
+    );
+    let b = study(
+        &["simulate", "specs/e1.slip"]
+            .into_iter()
+            .chain(tail)
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(d["terrain"], b["terrain"]);
+    assert_eq!(d["terrain"]["kind"], "drawn");
+    let (pd, pb) = (
+        d["policies"].as_array().expect("policies"),
+        b["policies"].as_array().expect("policies"),
+    );
+    assert_eq!(pd.len(), pb.len());
+    for (x, y) in pd.iter().zip(pb) {
+        for k in ["policy", "runs", "completed", "mean_steps"] {
+            assert_eq!(x[k], y[k], "{k}: {x} {y}");
+        }
+        for q in ["count", "mean", "q50", "max"] {
+            let (a, c) = (
+                x["distance"][q].as_f64().expect("number"),
+                y["distance"][q].as_f64().expect("number"),
+            );
+            assert!(
+                (a - c).abs() <= 1e-6 * c.abs().max(1e-3),
+                "distance.{q}: {a} {c}"
+            );
+        }
+    }
+    // The ground matters: the same study on flat ground is another study.
+    let flat = study(&[
+        "simulate",
+        SPEC,
+        "--problem",
+        "e1",
+        "--noise",
+        "0.005",
+        "--runs",
+        "12",
+        "--steps",
+        "4",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert!(flat.get("terrain").is_none());
+    assert_ne!(
+        flat["policies"][0]["distance"],
+        d["policies"][0]["distance"]
+    );
+}

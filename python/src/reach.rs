@@ -17,7 +17,7 @@ use slipc::commands::values::Quantity;
 
 use crate::error::Raised;
 use crate::interrupt::interruptible;
-use crate::spec::{PyDeclaredProblem, PyProblem, figures, perturbation, quantities, write};
+use crate::spec::{PyDeclaredProblem, PyProblem, figures, quantities, write};
 
 /// The one-step reachable set from the reference apex plus `perturb`: the JSON document of
 /// `slipc reach --json`, and every reached apex as rows of the step's controls (the
@@ -35,10 +35,16 @@ pub fn _reach<'py>(
     csv: Option<PathBuf>,
     figure_style: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(String, Bound<'py, numpy::PyArray2<f64>>)> {
+    let (p, ground) = slipc::commands::values::perturbation_on_ground(
+        "perturb",
+        &quantities("perturb", perturb.as_ref())?,
+    )
+    .map_err(Raised::from)?;
     let request = ReachRequest {
-        perturbation: perturbation("perturb", perturb.as_ref())?,
+        perturbation: p,
         samples,
         seed,
+        ground: slipc::commands::reach::step_ground("perturb", &ground).map_err(Raised::from)?,
     };
     let figure = figure.unwrap_or_default();
     let figure_style = crate::spec::figure_style(figure_style)?;
@@ -86,12 +92,15 @@ pub fn _declared_reach<'py>(
     figures(&figure, &figure_style)?;
     let (map, loaded) = (problem.get().map.clone(), problem.get().loaded.clone());
     let (text, rows, width) = interruptible(py, move |_| -> Result<_, Raised> {
+        let (perturbation, ground) =
+            slipc::commands::declared::perturbation_on_ground(&map, "perturb", &named)?;
         let request = DeclaredReachRequest {
-            perturbation: slipc::commands::declared::perturbation(&map, "perturb", &named)?,
+            perturbation,
             ranges: slipc::commands::declared::control_ranges(&map, "control_range", &bounds)?,
             samples,
             seed,
             axes: axes.map(|(a, b)| [a, b]),
+            ground: slipc::commands::reach::step_ground("perturb", &ground)?,
         };
         let figs = figures(&figure, &figure_style)?;
         let r =

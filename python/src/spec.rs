@@ -1141,7 +1141,7 @@ impl PyDeclaredProblem {
     /// --problem NAME --noise … --runs R --seed S --json` (`commands::simulate::study_declared`,
     /// the CLI's call). `noise` is one standard deviation for every section coordinate or a
     /// mapping by name.
-    #[pyo3(signature = (noise, runs=100, seed=0, steps=6, policy=None, perturb=None, disturb=None))]
+    #[pyo3(signature = (noise, runs=100, seed=0, steps=6, policy=None, perturb=None, disturb=None, terrain=None))]
     #[allow(clippy::too_many_arguments)] // one per keyword of the Python call
     fn _robustness(
         &self,
@@ -1153,7 +1153,13 @@ impl PyDeclaredProblem {
         policy: Option<String>,
         perturb: Option<Bound<'_, PyDict>>,
         disturb: Option<Vec<(usize, Bound<'_, PyDict>)>>,
+        terrain: Option<String>,
     ) -> PyResult<String> {
+        let terrain = terrain
+            .as_deref()
+            .map(|t| sim::TerrainRequest::parse("terrain", t))
+            .transpose()
+            .map_err(Raised::from)?;
         let map = self.map.clone();
         let noise = if let Ok(d) = noise.cast::<PyDict>() {
             sim::declared_noise(&map, "noise", &quantities("noise", Some(d))?)
@@ -1178,7 +1184,8 @@ impl PyDeclaredProblem {
             .map_err(Raised::from)?;
         let loaded = self.loaded.clone();
         let text = crate::interrupt::interruptible(py, move |_| -> Result<String, Raised> {
-            let request = declared_run_request(&map, steps, policy, &named, disturbances)?;
+            let mut request = declared_run_request(&map, steps, policy, &named, disturbances)?;
+            request.terrain = terrain;
             let study = sim::DeclaredStudyRequest { noise, runs, seed };
             sim::validate_declared(
                 &map,

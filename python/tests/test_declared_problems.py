@@ -235,3 +235,15 @@ def test_a_declared_model_on_a_step_down_is_the_clis(cli, tmp_path):
         assert "never reads `ground`" in str(e)
     else:
         raise AssertionError("a model that never reads ground took a height")
+
+
+def test_reach_onto_a_step_down_is_the_clis(cli):
+    """`ground[0]` in `reach`'s perturbation, on the built-in SLIP and the declared one."""
+    for spec, extra in (("specs/e1.slip", []), ("specs/models/slip3d.slip", ["--problem", "e1"])):
+        s = slipc.load(ROOT / spec)
+        p = s.declared_problem("e1") if extra else s.problem("e1")
+        r = p.reach({"ground[0]": "-10cm"}, samples=200)
+        status, theirs = cli("reach", spec, *extra, "--perturb", "ground[0]=-10cm", "--samples", "200")
+        assert status == 0
+        assert _without_overrides(theirs) == _without_overrides(r.to_dict())
+        assert r.to_dict()["ground"] == -0.1

@@ -57,7 +57,6 @@ pub struct ReachArgs {
 
 pub fn run(a: &ReachArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i32, Failure> {
     let json = a.json.json;
-    let perturbation = commands::values::perturbation_text("--perturb", &a.perturb)?;
     let figures = a.figure.formats()?;
     let mut outputs = a.figure.outputs();
     if let Some(p) = &a.csv {
@@ -73,12 +72,15 @@ pub fn run(a: &ReachArgs, out: &mut dyn Write, err: &mut dyn Write) -> Result<i3
             "--control-range and --axes are for problems on declared models: the built-in SLIP's controls are drawn over the ranges the report lists (docs/cli.md)",
         ));
     }
+    let (perturbation, ground) =
+        commands::values::perturbation_on_ground_text("--perturb", &a.perturb)?;
     let p = load::problem(&l, a.problem.problem.as_deref())?;
     let map = load::lower(&l, p)?;
     let request = ReachRequest {
         perturbation,
         samples: a.samples,
         seed: a.seed,
+        ground: commands::reach::step_ground("--perturb", &ground)?,
     };
     let r = commands::reach::run(&l, &map, &request, &figures, a.csv.as_deref())?;
     super::args::write_files(&r.files, json, err)?;
@@ -102,7 +104,8 @@ fn declared(
 ) -> Result<i32, Failure> {
     let json = a.json.json;
     let map = commands::declared::lower(l, p)?;
-    let perturbation = commands::declared::perturbation_text(&map, "--perturb", &a.perturb)?;
+    let (perturbation, ground) =
+        commands::declared::perturbation_on_ground_text(&map, "--perturb", &a.perturb)?;
     let ranges =
         commands::declared::control_ranges_text(&map, "--control-range", &a.control_range)?;
     let axes = match &a.axes {
@@ -124,6 +127,7 @@ fn declared(
         samples: a.samples,
         seed: a.seed,
         axes,
+        ground: commands::reach::step_ground("--perturb", &ground)?,
     };
     let r = commands::reach::run_declared(l, &map, &request, figures, a.csv.as_deref())?;
     super::args::write_files(&r.files, json, err)?;
@@ -161,6 +165,9 @@ fn render_declared(r: &crate::reach::declared::DeclaredReachReport) -> String {
         r.problem, r.model, r.samples, r.seed
     );
     let _ = writeln!(s, "  start  {}", section(&r.start));
+    if r.ground != 0.0 {
+        let _ = writeln!(s, "  ground of the step {:+} m", r.ground);
+    }
     let _ = writeln!(
         s,
         "  target {} (distance {:.6e} from the start, SI units mixed)",
@@ -221,6 +228,9 @@ fn render(r: &ReachReport) -> String {
         r.problem, r.samples, r.seed
     );
     let _ = writeln!(s, "  start  {}", a(&r.start));
+    if r.ground != 0.0 {
+        let _ = writeln!(s, "  ground of the step {:+} m", r.ground);
+    }
     let _ = writeln!(
         s,
         "  target {} ({:.6} m from the start)",

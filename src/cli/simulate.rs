@@ -424,6 +424,7 @@ fn render_declared_study(r: &crate::sim::declared_robust::DeclaredStudyReport) -
             crate::sim::declared::describe(&r.coordinate_names, &r.initial)
         );
     }
+    s += &terrain_line(r.terrain.as_ref());
     s + &policy_rows(&r.policies, "section")
 }
 
@@ -450,15 +451,18 @@ fn render_study(r: &StudyReport) -> String {
             describe(&r.initial.to_array())
         );
     }
-    match r.terrain {
-        None => {}
-        Some(robust::StudyTerrain::Profile { heights }) => {
-            let _ = writeln!(
-                s,
-                "  terrain: every run on the profile of {} (m), the last held after it",
-                count(heights.len(), "height")
-            );
-        }
+    s += &terrain_line(r.terrain);
+    s + &policy_rows(&r.policies, "apex")
+}
+
+/// The line a study's text gives its ground (none on flat ground).
+fn terrain_line(terrain: Option<&robust::StudyTerrain>) -> String {
+    match terrain {
+        None => String::new(),
+        Some(robust::StudyTerrain::Profile { heights }) => format!(
+            "  terrain: every run on the profile of {} (m), the last held after it\n",
+            count(heights.len(), "height")
+        ),
         Some(robust::StudyTerrain::Drawn { terrain }) => {
             let draw = match terrain.draw {
                 crate::sim::terrain::Draw::Uniform { amplitude } => {
@@ -468,14 +472,12 @@ fn render_study(r: &StudyReport) -> String {
                     format!("normal with standard deviation {sigma} m")
                 }
             };
-            let _ = writeln!(
-                s,
-                "  terrain: each run on its own draw, every step's height {draw} (run r: stream r of seed {})",
+            format!(
+                "  terrain: each run on its own draw, every step's height {draw} (run r: stream r of seed {})\n",
                 terrain.seed
-            );
+            )
         }
     }
-    s + &policy_rows(&r.policies, "apex")
 }
 
 /// The policies' rows of a study: completion, the distances to the reference at every

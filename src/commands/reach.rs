@@ -29,6 +29,20 @@ pub struct ReachRequest {
     pub perturbation: Perturbation,
     pub samples: usize,
     pub seed: u64,
+    /// The height of the ground the step is taken on (m; `ground[0]` of `--perturb`).
+    pub ground: f64,
+}
+
+/// The one step's ground height from a perturbation's heights (`ground[0]`): a usage
+/// failure where they name a later step, which one step never meets.
+pub fn step_ground(flag: &str, ground: &[f64]) -> Result<f64, Failure> {
+    if ground.len() > 1 {
+        return Err(Failure::argument(format!(
+            "{flag}: ground[{}]: `reach` takes one step, on ground[0]",
+            ground.len() - 1
+        )));
+    }
+    Ok(ground.first().copied().unwrap_or(0.0))
 }
 
 /// The reached set with its document and files.
@@ -50,6 +64,7 @@ pub fn run(
     let config = ReachConfig {
         samples: request.samples,
         seed: request.seed,
+        ground: request.ground,
     };
     let report = reach(map, &start, &map.reference_apexes[1], &config)
         .map_err(|e| Failure::argument(e.to_string()))?;
@@ -78,6 +93,8 @@ pub struct DeclaredReachRequest {
     pub seed: u64,
     /// The figure's two section coordinates (default: the first two).
     pub axes: Option<[String; 2]>,
+    /// The height of the ground the step is taken on (m), for a model that reads `ground`.
+    pub ground: f64,
 }
 
 /// The reached set of a declared model with its document and files.
@@ -129,9 +146,16 @@ pub fn run_declared(
         .zip(&request.perturbation)
         .map(|(x, d)| x + d)
         .collect();
+    if request.ground != 0.0 && !map.model().reads_ground {
+        return Err(Failure::argument(format!(
+            "--perturb: {}",
+            crate::lower::LowerError::GroundNotRead(map.model().name.clone())
+        )));
+    }
     let config = ReachConfig {
         samples: request.samples,
         seed: request.seed,
+        ground: request.ground,
     };
     let err = |e: crate::reach::ReachError| Failure::argument(e.to_string());
     let ranges = declared::ranges(map, &request.ranges).map_err(err)?;

@@ -327,18 +327,27 @@ pub fn run<'m>(
     })
 }
 
+/// A study's ground from a request's terrain, for runs of `steps` steps: a file is every run's
+/// profile (read here, a located `terrain` failure), a random profile drawn for each run.
+fn study_terrain(
+    terrain: Option<&TerrainRequest>,
+    steps: usize,
+) -> Result<Option<StudyTerrain>, Failure> {
+    Ok(match terrain {
+        None => None,
+        Some(TerrainRequest::Random(terrain)) => Some(StudyTerrain::Drawn { terrain: *terrain }),
+        Some(t @ TerrainRequest::File(_)) => Some(StudyTerrain::Profile {
+            heights: t.heights(steps)?,
+        }),
+    })
+}
+
 /// The study a validated request asks for: its runs, draws and ground. A terrain file is every
 /// run's ground (read here, a located `terrain` failure); a random profile is drawn afresh for
 /// each run (run `r` on stream `r` of its seed: `random:uniform:2cm:seed=0` is then the
 /// distribution of a survival study, not one ground).
 pub fn study_config(request: &RunRequest, study: &StudyRequest) -> Result<StudyConfig, Failure> {
-    let terrain = match &request.terrain {
-        None => None,
-        Some(TerrainRequest::Random(terrain)) => Some(StudyTerrain::Drawn { terrain: *terrain }),
-        Some(t @ TerrainRequest::File(_)) => Some(StudyTerrain::Profile {
-            heights: t.heights(request.steps)?,
-        }),
-    };
+    let terrain = study_terrain(request.terrain.as_ref(), request.steps)?;
     Ok(StudyConfig {
         steps: request.steps,
         runs: study.runs,
@@ -452,7 +461,7 @@ fn declared_sigmas(map: &DeclaredMap, flag: &str, sigma: Vec<f64>) -> Result<Vec
 }
 
 /// What a declared run cannot ask, and the request's limits: a ground for a model that never
-/// reads `ground`, or a robustness study on a ground (refused in words, never ignored); a
+/// reads `ground` (refused in words, never ignored); a
 /// study's runs and simulated steps are bounded as the built-in's, and its runs write no
 /// files; `both` is for studies.
 pub fn validate_declared(
@@ -463,20 +472,12 @@ pub fn validate_declared(
     flags: &Flags,
 ) -> Result<(), Failure> {
     limits::steps(flags.steps, request.steps)?;
-    if request.terrain.is_some() {
-        if !map.model().reads_ground {
-            return Err(Failure::argument(format!(
-                "{}: {}",
-                flags.terrain,
-                crate::lower::LowerError::GroundNotRead(map.model().name.clone())
-            )));
-        }
-        if study.is_some() {
-            return Err(Failure::argument(format!(
-                "{} with {}: a robustness study of a declared model runs on flat ground; run one corrected run on the ground (drop {}), or study the built-in SLIP on it",
-                flags.terrain, flags.noise, flags.noise
-            )));
-        }
+    if request.terrain.is_some() && !map.model().reads_ground {
+        return Err(Failure::argument(format!(
+            "{}: {}",
+            flags.terrain,
+            crate::lower::LowerError::GroundNotRead(map.model().name.clone())
+        )));
     }
     match study {
         Some(s) => {
@@ -544,6 +545,7 @@ pub fn study_declared(
         noise: study.noise.clone(),
         initial: request.initial.clone(),
         disturbances: request.disturbances.clone(),
+        terrain: study_terrain(request.terrain.as_ref(), request.steps)?,
     };
     let policies = study_policies(request.policy);
     declared_robust::studies(map, &config, &policies, policy, progress)

@@ -69,6 +69,8 @@ pub struct DeclaredReachReport {
     pub ranges: Vec<DeclaredRange>,
     pub samples: usize,
     pub seed: u64,
+    /// The height of the ground the step is taken on (m; a model that reads `ground`).
+    pub ground: f64,
     /// Samples whose step stayed in the model's domain (every margin positive, the section
     /// reached).
     pub in_domain: usize,
@@ -207,7 +209,7 @@ pub fn reach(
     let reached: Vec<DeclaredReached> = draws
         .into_par_iter()
         .filter_map(|c| {
-            let section = m.step(start, &c, &map.accuracy).ok()?;
+            let section = m.step_on(start, &c, config.ground, &map.accuracy).ok()?;
             section
                 .iter()
                 .all(|v| v.is_finite())
@@ -244,6 +246,7 @@ pub fn reach(
         ranges,
         samples: config.samples,
         seed: config.seed,
+        ground: config.ground,
         in_domain: reached.len(),
         nearest,
         spans,

@@ -33,6 +33,9 @@ pub const MAX_SAMPLES: usize = 1_000_000;
 pub struct ReachConfig {
     pub samples: usize,
     pub seed: u64,
+    /// The height of the ground the step is taken on (m, from the reference's flat ground at
+    /// 0; docs/terrain.md).
+    pub ground: f64,
 }
 
 impl Default for ReachConfig {
@@ -40,6 +43,7 @@ impl Default for ReachConfig {
         ReachConfig {
             samples: 2000,
             seed: 1,
+            ground: 0.0,
         }
     }
 }
@@ -89,6 +93,8 @@ pub struct ReachReport {
     pub ranges: Vec<ControlRange>,
     pub samples: usize,
     pub seed: u64,
+    /// The height of the ground the step is taken on (m).
+    pub ground: f64,
     /// Samples whose step stayed in the model's domain.
     pub in_domain: usize,
     /// The reached apex nearest the target.
@@ -128,8 +134,8 @@ pub fn ranges(map: &TargetMap) -> Vec<ControlRange> {
     out
 }
 
-/// Sample the one-step reachable set of `start` under `map`'s first step and measure it
-/// against `target`.
+/// Sample the one-step reachable set of `start` under `map`'s first step on a ground at
+/// height `config.ground` and measure it against `target`.
 pub fn reach(
     map: &TargetMap,
     start: &Apex<f64>,
@@ -165,7 +171,7 @@ pub fn reach(
         .filter_map(|c| {
             let apex = map
                 .slip
-                .rn_in(map.chart, start, std::slice::from_ref(&c))
+                .rn_on(map.chart, start, std::slice::from_ref(&c), &[config.ground])
                 .ok()?
                 .get(1)
                 .copied()?;
@@ -197,6 +203,7 @@ pub fn reach(
         ranges,
         samples: config.samples,
         seed: config.seed,
+        ground: config.ground,
         in_domain: reached.len(),
         nearest,
         least_speed_when_displaced,

@@ -59,6 +59,7 @@ pub fn evaluate(base: &DeclaredMap, family: &Family, k: usize, cfg: &SearchConfi
             noise: rs.noise.clone(),
             initial: vec![0.0; map.model().dim()],
             disturbances: Vec::new(),
+            terrain: None,
         };
         if let Ok(st) = declared_robust::study(&map, &study, Policy::FirstStep, &|| {}) {
             c.robustness = Some(st.fraction_completed);

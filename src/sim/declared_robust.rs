@@ -7,7 +7,9 @@
 //! Owns the draws: run `r` has its own ChaCha8 stream of the seed ([`super::robust::rng`]),
 //! drawing the sections in order and the coordinates in the model's order, so the numbers are
 //! the same for a seed whatever the thread count, and the policies are compared on the same
-//! draws. It must not plan or step (that is `declared::run`) nor print.
+//! draws. On terrain (a model that reads `ground`) every run has the study's ground: one
+//! profile, or run `r` on stream `r` of a random profile's seed, as the built-in study's
+//! ([`robust::StudyTerrain`]). It must not plan or step (that is `declared::run`) nor print.
 
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
@@ -29,6 +31,8 @@ pub struct DeclaredStudyConfig {
     /// Deterministic perturbations added on top of the noise.
     pub initial: Vec<f64>,
     pub disturbances: Vec<DeclaredDisturbance>,
+    /// The runs' ground; `None`: the reference's flat ground.
+    pub terrain: Option<robust::StudyTerrain>,
 }
 
 /// The study's document: its request and one result per policy.
@@ -44,6 +48,9 @@ pub struct DeclaredStudyReport {
     pub noise: Vec<f64>,
     pub initial: Vec<f64>,
     pub disturbances: Vec<DeclaredDisturbance>,
+    /// The runs' ground, absent on flat ground.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub terrain: Option<robust::StudyTerrain>,
     pub policies: Vec<PolicyStudy>,
 }
 
@@ -77,9 +84,14 @@ fn run_config(config: &DeclaredStudyConfig, policy: Policy, r: usize) -> Declare
         policy,
         initial,
         disturbances,
-        // A declared study runs on the reference's flat ground (`simulate --terrain` on a
-        // declared model is one run).
-        ground: Vec::new(),
+        ground: match &config.terrain {
+            None => Vec::new(),
+            Some(robust::StudyTerrain::Profile { heights }) => heights.clone(),
+            // Independent of the noise's draws: the terrain's own seed, stream `r`.
+            Some(robust::StudyTerrain::Drawn { terrain }) => {
+                terrain.heights_of_run(config.steps, r)
+            }
+        },
     }
 }
 
@@ -140,6 +152,7 @@ pub fn studies(
         noise: config.noise.clone(),
         initial: config.initial.clone(),
         disturbances: config.disturbances.clone(),
+        terrain: config.terrain.clone(),
         policies: results,
     })
 }

@@ -1250,17 +1250,23 @@ class DeclaredProblem:
         policy: Optional[str] = None,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,
         disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+        terrain: Union[None, str, "os.PathLike[str]"] = None,
     ) -> StudyReport:
         """``slipc simulate --problem NAME --noise … --runs R --seed S``: ``runs`` closed-loop
         runs with a Gaussian perturbation of every section coordinate drawn at every section
         (``noise``: one standard deviation for all, or by coordinate name, numbers in SI or
         text with a unit), under both policies unless ``policy`` names one; the same draws as
-        the built-in study's (docs/models.md, "Robustness")."""
+        the built-in study's (docs/models.md, "Robustness"). ``terrain`` (a model that reads
+        ``ground``) is ``--terrain``: a profile file is every run's ground, a random profile
+        is drawn afresh for each run."""
         n = dict(noise) if isinstance(noise, _Mapping) else float(noise)
         d = [(int(s), dict(v)) for s, v in disturb] if disturb else None
+        t = None if terrain is None else str(_os.fspath(terrain))
         return StudyReport(
             _json.loads(
-                self._p._robustness(n, int(runs), int(seed), int(steps), policy, dict(perturb) if perturb else None, d)
+                self._p._robustness(
+                    n, int(runs), int(seed), int(steps), policy, dict(perturb) if perturb else None, d, t
+                )
             )
         )
 

@@ -471,6 +471,7 @@ class DeclaredProblem:
         policy: Optional[str] = None,
         perturb: Optional[Mapping[str, Union[float, str]]] = None,
         disturb: Optional[Sequence[Tuple[int, Mapping[str, Union[float, str]]]]] = None,
+        terrain: Optional[PathLike] = None,
     ) -> StudyReport: ...
     def reach(
         self,
