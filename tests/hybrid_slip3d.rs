@@ -12,7 +12,7 @@ fn declared() -> Model {
     spec.hybrid("slip3d").expect("declared").clone()
 }
 
-fn builtin(m: &Model, acc: Accuracy) -> Slip<Linear> {
+pub(crate) fn builtin(m: &Model, acc: Accuracy) -> Slip<Linear> {
     let p = |n: &str| m.params.iter().find(|(k, _, _)| k == n).expect("param").1;
     Slip::new(
         Params::new(p("mass"), p("leg"), p("gravity")).expect("params"),

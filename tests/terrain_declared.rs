@@ -7,7 +7,9 @@
 
 use slipc::hybrid::Model;
 use slipc::lower::declared::DeclaredMap;
-use slipc::model::{Accuracy, Apex, Chart, Linear, Params, Slip};
+use slipc::model::{Accuracy, Apex, Chart};
+
+use crate::hybrid_slip3d::builtin;
 
 use crate::common::central;
 
@@ -48,15 +50,6 @@ fn flat_text() -> String {
         "the spec's hip height"
     );
     t.replace("let height = z - ground", "let height = z")
-}
-
-fn builtin(m: &Model, acc: Accuracy) -> Slip<Linear> {
-    let p = |n: &str| m.params.iter().find(|(k, _, _)| k == n).expect("param").1;
-    Slip::new(
-        Params::new(p("mass"), p("leg"), p("gravity")).expect("params"),
-        Linear,
-    )
-    .with_accuracy(acc)
 }
 
 /// Points around the gait: apex and controls moved by fixed fractions of wide spans (a

@@ -88,34 +88,8 @@ pub fn perturbation_on_ground(
     flag: &str,
     named: &[(String, Quantity)],
 ) -> Result<(Vec<f64>, Vec<f64>), Failure> {
-    let mut section = Vec::new();
-    let mut ground: Vec<Option<f64>> = Vec::new();
-    for (name, q) in named {
-        match super::values::ground_step(name) {
-            Some(j) => {
-                let j = j.map_err(|m| Failure::argument(format!("{flag}: {m}")))?;
-                if ground.len() <= j {
-                    ground.resize(j + 1, None);
-                }
-                if ground[j].is_some() {
-                    return Err(Failure::argument(format!(
-                        "{flag}: `ground[{j}]` is given twice: give each component once"
-                    )));
-                }
-                ground[j] = Some(super::values::ground_value(flag, name, q)?);
-            }
-            None => section.push((name.clone(), q.clone())),
-        }
-    }
+    let (section, ground) = super::values::split_ground(flag, named)?;
     let d = perturbation(map, flag, &section)?;
-    let mut last = 0.0;
-    let ground: Vec<f64> = ground
-        .into_iter()
-        .map(|h| {
-            last = h.unwrap_or(last);
-            last
-        })
-        .collect();
     on_ground(map, flag, &ground)?;
     Ok((d, ground))
 }
@@ -134,14 +108,12 @@ pub fn perturbation_on_ground_text(
 /// reads `ground`.
 pub fn on_ground(map: &DeclaredMap, flag: &str, ground: &[f64]) -> Result<DeclaredMap, Failure> {
     if ground.len() > map.horizon {
-        return Err(Failure::argument(format!(
-            "{flag}: ground[{}]: the problem `{}` has a horizon of {} step{}, ground[0] to ground[{}]",
+        return Err(super::values::beyond_horizon(
+            flag,
             ground.len() - 1,
-            map.problem.name,
+            &map.problem.name,
             map.horizon,
-            if map.horizon == 1 { "" } else { "s" },
-            map.horizon.saturating_sub(1)
-        )));
+        ));
     }
     map.on_ground(ground)
         .map_err(|e| Failure::argument(format!("{flag}: {e}")))

@@ -39,14 +39,12 @@ impl Solved {
 /// failure where they name a step beyond the horizon.
 pub fn on_ground(map: &TargetMap, flag: &str, ground: &[f64]) -> Result<TargetMap, Failure> {
     if ground.len() > map.horizon {
-        return Err(Failure::argument(format!(
-            "{flag}: ground[{}]: the problem `{}` has a horizon of {} step{}, ground[0] to ground[{}]",
+        return Err(super::values::beyond_horizon(
+            flag,
             ground.len() - 1,
-            map.problem.name,
+            &map.problem.name,
             map.horizon,
-            if map.horizon == 1 { "" } else { "s" },
-            map.horizon - 1
-        )));
+        ));
     }
     map.on_ground(ground)
         .map_err(|e| Failure::argument(format!("{flag}: {e}")))

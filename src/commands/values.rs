@@ -97,7 +97,18 @@ pub fn perturbation_on_ground(
     flag: &str,
     named: &[(String, Quantity)],
 ) -> Result<(Perturbation, Vec<f64>), Failure> {
-    let mut apex = Vec::new();
+    let (apex, ground) = split_ground(flag, named)?;
+    Ok((perturbation(flag, &apex)?, ground))
+}
+
+/// Values by name without the ground heights, and the heights.
+pub type Split = (Vec<(String, Quantity)>, Vec<f64>);
+
+/// The ground heights `ground[j]` among `named` (each a length, a step named once), as the
+/// heights of steps `0..` up to the last one named (`model::map::held`), and the other
+/// names as given.
+pub fn split_ground(flag: &str, named: &[(String, Quantity)]) -> Result<Split, Failure> {
+    let mut rest = Vec::new();
     let mut ground: Vec<Option<f64>> = Vec::new();
     for (name, q) in named {
         match ground_step(name) {
@@ -113,19 +124,20 @@ pub fn perturbation_on_ground(
                 }
                 ground[j] = Some(ground_value(flag, name, q)?);
             }
-            None => apex.push((name.clone(), q.clone())),
+            None => rest.push((name.clone(), q.clone())),
         }
     }
-    let p = perturbation(flag, &apex)?;
-    let mut last = 0.0;
-    let ground = ground
-        .into_iter()
-        .map(|h| {
-            last = h.unwrap_or(last);
-            last
-        })
-        .collect();
-    Ok((p, ground))
+    Ok((rest, crate::model::map::held(ground)))
+}
+
+/// The usage failure of a ground height `ground[j]` beyond a horizon of `horizon` steps of
+/// problem `problem`.
+pub fn beyond_horizon(flag: &str, j: usize, problem: &str, horizon: usize) -> Failure {
+    Failure::argument(format!(
+        "{flag}: ground[{j}]: the problem `{problem}` has a horizon of {horizon} step{}, ground[0] to ground[{}]",
+        if horizon == 1 { "" } else { "s" },
+        horizon.saturating_sub(1)
+    ))
 }
 
 /// [`perturbation_on_ground`] from the CLI's `name=delta,…` text (`ground[0]=-10cm,z=1cm`).

@@ -361,11 +361,19 @@ impl DeclaredSlice {
                 map.horizon.saturating_sub(1)
             )));
         }
-        if axes.iter().any(|&a| a >= n) && !map.model().reads_ground {
+        let ground_axis = axes.iter().any(|&a| a >= n);
+        if ground_axis && !map.model().reads_ground {
             return Err(DomainError::Slice(
                 crate::lower::LowerError::GroundNotRead(map.model().name.clone()).to_string(),
             ));
         }
+        // Paths across the slice move the ground from 0: `F_h` everywhere.
+        let map = if ground_axis {
+            map.with_moving_ground()
+                .map_err(|e| DomainError::Slice(e.to_string()))?
+        } else {
+            map
+        };
         if map.equations.len() != map.dim() {
             return Err(DomainError::Slice(format!(
                 "the problem is not square ({} equations, {} unknowns): condition 1 fails",
@@ -411,14 +419,7 @@ impl DeclaredSlice {
                 *slot = Some(value[k]);
             }
         }
-        let mut last = 0.0;
-        named
-            .into_iter()
-            .map(|h| {
-                last = h.unwrap_or(last);
-                last
-            })
-            .collect()
+        crate::model::map::held(named)
     }
 }
 

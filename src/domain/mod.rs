@@ -570,14 +570,7 @@ impl SlipSlice {
                 *slot = Some(value[k]);
             }
         }
-        let mut last = 0.0;
-        named
-            .into_iter()
-            .map(|h| {
-                last = h.unwrap_or(last);
-                last
-            })
-            .collect()
+        crate::model::map::held(named)
     }
 
     /// The map on the ground at `value` (the map itself without a ground axis).

@@ -32,19 +32,22 @@ pub struct SectionJacobian {
 }
 
 impl Model {
-    /// `r_1` at `coords` under `controls` with its exact Jacobians, on the flat ground;
-    /// `None` (never a panic) only when the model has more than [`MAX_DIRECTIONS`]
-    /// directions ([`Model::directions`]), which the checker refuses.
+    /// `r_1` at `coords` under `controls` with its exact Jacobians, on the flat ground,
+    /// without the ground's direction (`d_ground` is zero, not computed: a pass one direction
+    /// smaller; [`Model::jacobian_on`] gives it). `None` (never a panic) only when the model
+    /// has more than [`MAX_DIRECTIONS`] directions ([`Model::directions`]), which the checker
+    /// refuses.
     pub fn jacobian(
         &self,
         coords: &[f64],
         controls: &[f64],
         accuracy: &Accuracy,
     ) -> Option<Result<SectionJacobian, Leave>> {
-        self.jacobian_on(coords, controls, 0.0, accuracy)
+        self.pass(coords, controls, 0.0, false, accuracy)
     }
 
-    /// [`Model::jacobian`] on a ground at height `ground` (m), with `d x_{j+1} / d h_j`.
+    /// [`Model::jacobian`] on a ground at height `ground` (m), with `d x_{j+1} / d h_j` (zero
+    /// for a model that never reads `ground`).
     pub fn jacobian_on(
         &self,
         coords: &[f64],
@@ -52,8 +55,19 @@ impl Model {
         ground: f64,
         accuracy: &Accuracy,
     ) -> Option<Result<SectionJacobian, Leave>> {
-        let n = coords.len() + controls.len() + usize::from(self.reads_ground);
-        let g = (self, coords, controls, ground, accuracy);
+        self.pass(coords, controls, ground, self.reads_ground, accuracy)
+    }
+
+    fn pass(
+        &self,
+        coords: &[f64],
+        controls: &[f64],
+        ground: f64,
+        with_ground: bool,
+        accuracy: &Accuracy,
+    ) -> Option<Result<SectionJacobian, Leave>> {
+        let n = coords.len() + controls.len() + usize::from(with_ground);
+        let g = (self, coords, controls, (ground, with_ground), accuracy);
         Some(match n {
             0..=4 => jac::<4>(g),
             5..=6 => jac::<6>(g),
@@ -67,8 +81,10 @@ impl Model {
     }
 }
 
+type Pass<'a> = (&'a Model, &'a [f64], &'a [f64], (f64, bool), &'a Accuracy);
+
 fn jac<const N: usize>(
-    (m, coords, controls, ground, accuracy): (&Model, &[f64], &[f64], f64, &Accuracy),
+    (m, coords, controls, (ground, with_ground), accuracy): Pass<'_>,
 ) -> Result<SectionJacobian, Leave> {
     type D<const N: usize> = DualSVec64<N>;
     let n = coords.len();
@@ -83,9 +99,9 @@ fn jac<const N: usize>(
         .enumerate()
         .map(|(i, &v)| D::<N>::from_re(v).derivative(n + i))
         .collect();
-    // The ground's direction only where the model reads it: a model on flat ground keeps
-    // its pass's size.
-    let h = if m.reads_ground {
+    // The ground's direction only where it is asked for: a pass on flat ground keeps its
+    // size.
+    let h = if with_ground {
         D::<N>::from_re(ground).derivative(n + nu)
     } else {
         D::<N>::from_re(ground)
@@ -103,7 +119,7 @@ fn jac<const N: usize>(
             for col in 0..nu {
                 d_controls[(row, col)] = eps[n + col];
             }
-            if m.reads_ground {
+            if with_ground {
                 d_ground[row] = eps[n + nu];
             }
         }

@@ -71,6 +71,12 @@ pub struct DeclaredMap {
     /// at 0): the value of `ground` in step `j`'s equations. Flat when lowered; set by
     /// [`DeclaredMap::on_ground`]. The reference point is always on flat ground.
     ground: Vec<f64>,
+    /// Whether a path on this map may move the ground (a map on heights other than 0, or a
+    /// slice with a ground axis): only then is `F_h` computed where every height is 0. It is
+    /// one more dual direction per step, the declared SLIP's 9 directions a pass of 12: a
+    /// flat `solve` of E1 took 25 % more instructions with it, 3.5 % more than the model's
+    /// text without `ground` once it is left out (callgrind, 28.7M against 29.7M).
+    ground_moves: bool,
     /// The linearisation at the reference point, from the Jacobians the row scales came from.
     reference_linearisation: Linearised,
 }
@@ -165,6 +171,7 @@ impl DeclaredMap {
             gait,
             params: problem.params.iter().map(|p| p.start).collect(),
             ground: vec![0.0; n],
+            ground_moves: false,
             reference_linearisation: Linearised {
                 f: DVector::zeros(0),
                 f_u: DMatrix::zeros(0, 0),
@@ -393,6 +400,7 @@ impl DeclaredMap {
         map.reference_sections.remove(0);
         map.reference_sections.push(next);
         map.ground = vec![0.0; map.horizon];
+        map.ground_moves = false;
         let xn = map.reference_sections[map.horizon].clone();
         let targets: Vec<f64> = map
             .problem
@@ -506,7 +514,29 @@ impl DeclaredMap {
         map.ground = (0..self.horizon)
             .map(|j| crate::model::map::ground_at(ground, j))
             .collect();
+        if map.ground.iter().any(|&h| h != 0.0) {
+            map = map.with_moving_ground()?;
+        }
         Ok(map)
+    }
+
+    /// The same map where paths move the ground from wherever they start (a slice with a
+    /// ground axis): `F_h` is computed at every point, flat ones included, and the reference
+    /// linearisation (a path's first predictor) is taken again with it.
+    pub fn with_moving_ground(mut self) -> Result<DeclaredMap, LowerError> {
+        if self.ground_moves || !self.model().reads_ground {
+            return Ok(self);
+        }
+        self.ground_moves = true;
+        let at_reference = self.reference_jacobians().map_err(|e| {
+            LowerError::Internal(format!(
+                "the reference of problem `{}` leaves the model's domain: {e}",
+                self.problem.name
+            ))
+        })?;
+        let p0 = self.reference_parameters();
+        self.reference_linearisation = self.scaled(&p0, at_reference).0;
+        Ok(self)
     }
 
     /// Criterion `i` at a final section, on the map's ground.
@@ -678,10 +708,17 @@ impl DeclaredMap {
         let mut dx0 = DMatrix::<f64>::identity(n, n);
         let mut dcs: Vec<DMatrix<f64>> = Vec::with_capacity(self.horizon);
         let mut dgs: Vec<DVector<f64>> = Vec::with_capacity(self.horizon);
+        // `F_h` where a path may move the ground; on flat ground otherwise its columns are 0
+        // and not computed (a pass one direction smaller).
+        let with_ground = self.ground_moves || ground.iter().any(|&h| h != 0.0);
         for (step, c) in cs.iter().enumerate() {
             let h = crate::model::map::ground_at(ground, step);
-            let j = m
-                .jacobian_on(&sections[step], c, h, &self.accuracy)
+            let j = if with_ground {
+                m.jacobian_on(&sections[step], c, h, &self.accuracy)
+            } else {
+                m.jacobian(&sections[step], c, &self.accuracy)
+            };
+            let j = j
                 // `None` only beyond `MAX_DIRECTIONS` coordinates and controls, which the
                 // checker refuses (E0406): told as the dimensions a pass can carry.
                 .ok_or_else(|| DomainError {

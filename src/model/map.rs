@@ -77,6 +77,20 @@ pub fn ground_at<D: DualNum<Primitive = f64> + Copy>(ground: &[D], j: usize) -> 
         .unwrap_or_else(D::zero)
 }
 
+/// The heights of steps `0..named.len()` from those named (`None`: not named): a step not
+/// named keeps the height of the step before it, the first ones before any height the
+/// reference's flat ground at 0 (a perturbation's `ground[j]`, a slice's ground axes).
+pub fn held(named: Vec<Option<f64>>) -> Vec<f64> {
+    let mut last = 0.0;
+    named
+        .into_iter()
+        .map(|h| {
+            last = h.unwrap_or(last);
+            last
+        })
+        .collect()
+}
+
 impl<L: SpringLaw> Slip<L> {
     pub fn new(params: Params, law: L) -> Self {
         Slip {
