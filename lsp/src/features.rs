@@ -1514,6 +1514,12 @@ fn names_at(text: String, start: usize) -> Option<Vec<CompletionItem>> {
                 out.push(it);
                 continue;
             }
+            NameKind::Ground => (
+                CompletionItemKind::VARIABLE,
+                format!(
+                    "the ground height (in a model's equations this step's, in a criterion the last step's){dim}"
+                ),
+            ),
             NameKind::Reference => (
                 CompletionItemKind::CONSTANT,
                 match n.text.trim_end_matches('*') {

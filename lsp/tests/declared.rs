@@ -141,6 +141,7 @@ fn completion_offers_declared_names_and_the_words_of_each_block() {
     let l = labels(&offered);
     for good in [
         "x", "xd", "z", "zd", "fx", "fy", "kc", "theta", "mass", "leg", "length", "radial", "sqrt",
+        "ground",
     ] {
         assert!(l.contains(&good), "{good} missing: {offered:?}");
     }

@@ -221,6 +221,9 @@ pub enum NameKind {
     Control(Control),
     /// A reference value (`theta*`, `k*`).
     Reference,
+    /// `ground`: in a declared model's equations the step's ground height, in a criterion
+    /// the last step's.
+    Ground,
     Function,
 }
 
@@ -553,6 +556,14 @@ impl Symbols {
                     );
                 }
             }
+        }
+        if allowed(Slot::Ground) {
+            push(
+                "ground".into(),
+                NameKind::Ground,
+                Some(Dim::LENGTH),
+                &mut out,
+            );
         }
         if scope.place == PlaceRecord::Spring {
             push(
