@@ -657,3 +657,38 @@ fn a_declared_study_on_terrain_is_the_builtin_one() {
         d["policies"][0]["distance"]
     );
 }
+
+/// A run's `criteria_distance` reads `ground` as the criterion does: on a held step down,
+/// `above` (the apex height above the ground just left) is met at every step, so its
+/// distance is 0 there although the absolute apex is lower.
+#[test]
+fn a_runs_criteria_distance_reads_the_ground_each_step_left() {
+    use slipc::sim::Policy;
+    use slipc::sim::declared::DeclaredRunConfig;
+    let spec = slipc::check::check_source(&(text() + ABOVE)).expect("checks");
+    let map = DeclaredMap::lower(&spec, spec.declared_problem("above").expect("problem"))
+        .expect("lowers");
+    let run = slipc::sim::declared::run(
+        &map,
+        &DeclaredRunConfig {
+            steps: 3,
+            policy: Policy::FirstStep,
+            initial: vec![0.0; 5],
+            disturbances: vec![],
+            ground: vec![-0.05],
+        },
+    )
+    .expect("runs");
+    assert!(run.completed, "{:?}", run.stopped);
+    let z0 = map.reference_sections[0][4];
+    for s in &run.steps {
+        assert!(
+            (s.section[4] - (z0 - 0.05)).abs() < 1e-8,
+            "step {}: z {}",
+            s.step,
+            s.section[4]
+        );
+        let d = s.criteria_distance.expect("finite");
+        assert!(d < 1e-8, "step {}: criteria distance {d}", s.step);
+    }
+}

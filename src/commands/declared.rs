@@ -3,7 +3,8 @@
 //!
 //! Owns the choice between a built-in problem and a declared one (a name is looked up in
 //! both; with no name, a spec whose problems are all declared picks its first), the
-//! perturbation read in the model's own coordinates and units, and the documents. It must not
+//! perturbation read in the model's own coordinates and units (and the ground heights
+//! `ground[j]` of a model that reads `ground`), and the documents. It must not
 //! render text.
 
 use serde::Serialize;

@@ -1,5 +1,6 @@
 //! The domain explorer's slice of a problem on a declared hybrid model (docs/models.md): a 2-D
-//! slice of initial sections in the model's own coordinates, explored by the same
+//! slice of initial sections in the model's own coordinates (or of the ground heights of a
+//! model that reads `ground`), explored by the same
 //! [`explore`](super::explore()) as the SLIP's maps (continuation, folds followed, the global
 //! search at the lattice, sheets named by the path back, edges where the model's margins run
 //! out).

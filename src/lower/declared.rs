@@ -544,6 +544,12 @@ impl DeclaredMap {
         self.criterion(&self.problem.criteria[i].expr, x)
     }
 
+    /// Criterion `i` at a final section left from a ground at height `ground` (the value of
+    /// `ground` in the criterion).
+    pub fn criterion_value_on(&self, i: usize, x: &[f64], ground: f64) -> f64 {
+        self.criterion_on(&self.problem.criteria[i].expr, x, ground)
+    }
+
     /// The gradient of every criterion at a final section (criteria × coordinates), on the
     /// map's ground.
     pub fn criteria_gradient(&self, x: &[f64]) -> DMatrix<f64> {

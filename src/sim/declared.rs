@@ -191,10 +191,12 @@ fn norm_between(a: &[f64], b: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// `‖h(x) - h(reference)‖` over the criteria, `None` where one is not finite.
-fn criteria_distance(map: &DeclaredMap, x: &[f64], reference: &[f64]) -> Option<f64> {
+/// `‖h(x) - h(reference)‖` over the criteria, `None` where one is not finite: `x` left from
+/// a ground at `ground`, the gait's section from the reference's flat ground (a criterion
+/// that reads `ground` sees each one's).
+fn criteria_distance(map: &DeclaredMap, x: &[f64], ground: f64, reference: &[f64]) -> Option<f64> {
     let d: Vec<f64> = (0..map.problem.criteria.len())
-        .map(|i| map.criterion_value(i, x) - map.criterion_value(i, reference))
+        .map(|i| map.criterion_value_on(i, x, ground) - map.criterion_value_on(i, reference, 0.0))
         .collect();
     d.iter()
         .all(|v| v.is_finite())
@@ -304,7 +306,7 @@ pub fn run(map: &DeclaredMap, config: &DeclaredRunConfig) -> Result<DeclaredRun,
             planned,
             start: x.clone(),
             distance: norm_between(&reached, &target),
-            criteria_distance: criteria_distance(map, &reached, &target),
+            criteria_distance: criteria_distance(map, &reached, h, &target),
             reference: target,
             section: reached.clone(),
             controls: c,
